@@ -1,0 +1,78 @@
+"""The command line: parse, call the library, print one line per error, return an exit code.
+
+Each subcommand lives in its own module here and registers itself through ``register(subparsers)``;
+this module only builds the parser and maps :class:`~scoutgcs.errors.ScoutError` to exit codes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import traceback
+from collections.abc import Sequence
+
+from scoutgcs import __version__
+from scoutgcs.errors import EXIT_USAGE, ScoutError
+
+# One module per subcommand (scoutgcs/cli/<name>.py), in the order --help lists them.
+COMMAND_MODULES = (
+    "map_cmd",
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that raises instead of exiting, so ``main`` stays in charge of the exit code."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise _UsageError(f"{self.prog}: {message}")
+
+
+class _UsageError(Exception):
+    pass
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="scoutgcs",
+        description="Plan a scouting UAV's flight over an obstacle map and hand it to an autopilot.",
+    )
+    parser.add_argument("--version", action="version", version=f"scoutgcs {__version__}")
+    parser.add_argument(
+        "--debug", action="store_true", help="show the full traceback on errors"
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in COMMAND_MODULES:
+        importlib.import_module(f"scoutgcs.cli.{name}").register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI in-process and return its exit code (0 ok, 2 usage, 3 input, 4 infeasible, 5 link)."""
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    try:
+        args = parser.parse_args(args_list)
+    except _UsageError as exc:
+        print(exc, file=sys.stderr)
+        return EXIT_USAGE
+    except SystemExit as exc:  # --help and --version
+        return int(exc.code or 0)
+    if not getattr(args, "func", None):
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    try:
+        return int(args.func(args) or 0)
+    except ScoutError as exc:
+        if args.debug:
+            traceback.print_exc()
+        print(f"scoutgcs: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("scoutgcs: interrupted", file=sys.stderr)
+        return 130
+
+
+def run() -> None:
+    """Console-script entry point."""
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Obstacle maps: ``load_map(source)`` chooses a loader by suffix (or ``builtin:`` name)."""
