@@ -162,9 +162,7 @@ class MissionItem:
             return NotImplemented
         return self._key() == other._key() and all(
             _same_float(a, b)
-            for a, b in zip(
-                (*self.params, self.z), (*other.params, other.z), strict=True
-            )
+            for a, b in zip((*self.params, self.z), (*other.params, other.z), strict=True)
         )
 
     def __hash__(self) -> int:
@@ -203,7 +201,11 @@ class MissionItem:
 ITEM_LIMITS: dict[Autopilot, dict[MissionType, int]] = {
     Autopilot.PX4: {MissionType.MISSION: 500, MissionType.FENCE: 64, MissionType.RALLY: 32},
     Autopilot.ARDUPILOT: {MissionType.MISSION: 700, MissionType.FENCE: 255, MissionType.RALLY: 100},
-    Autopilot.GENERIC: {MissionType.MISSION: 65535, MissionType.FENCE: 65535, MissionType.RALLY: 65535},
+    Autopilot.GENERIC: {
+        MissionType.MISSION: 65535,
+        MissionType.FENCE: 65535,
+        MissionType.RALLY: 65535,
+    },
 }
 
 
@@ -266,10 +268,7 @@ class Mission:
             and self.fence == other.fence
             and self.rally == other.rally
             and self.autopilot == other.autopilot
-            and all(
-                _same_float(a, b)
-                for a, b in zip(self._home(), other._home(), strict=True)
-            )
+            and all(_same_float(a, b) for a, b in zip(self._home(), other._home(), strict=True))
         )
 
     __hash__ = None  # type: ignore[assignment]

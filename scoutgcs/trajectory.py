@@ -16,7 +16,7 @@ IntArray = NDArray[np.int64]
 
 def frozen_array(values: object, dtype: type = np.float64) -> NDArray:  # type: ignore[type-arg]
     """A read-only copy of ``values``: stage outputs are shared, so nobody may write into them."""
-    array = np.array(values, dtype=dtype, copy=True)
+    array: NDArray = np.array(values, dtype=dtype, copy=True)  # type: ignore[type-arg]
     array.setflags(write=False)
     return array
 
@@ -52,12 +52,14 @@ class GridSpec:
         for axis in (0, 1):
             on_edge = np.isclose(rel[..., axis], self.shape[axis])
             idx[..., axis] = np.where(on_edge, self.shape[axis] - 1, idx[..., axis])
-        return idx
+        result: IntArray = idx.astype(np.int64)
+        return result
 
     def cell2metres(self, cells: IntArray | FloatArray) -> FloatArray:
         """Centre (x, y) in metres of each cell index (..., 2); fractional indices are allowed."""
         c = np.asarray(cells, dtype=np.float64)
-        return (c + 0.5) * self.resolution_m + np.asarray(self.origin_m)
+        centres: FloatArray = (c + 0.5) * self.resolution_m + np.asarray(self.origin_m)
+        return centres
 
     def contains(self, points_m: FloatArray) -> NDArray[np.bool_]:
         """True where a point (..., 2) lies inside the map bounds (edges included)."""

@@ -16,9 +16,9 @@ from scoutgcs import __version__
 from scoutgcs.errors import EXIT_USAGE, ScoutError
 
 # One module per subcommand (scoutgcs/cli/<name>.py), in the order --help lists them.
-COMMAND_MODULES = (
+COMMAND_MODULES: list[str] = [
     "map_cmd",
-)
+]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -38,9 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Plan a scouting UAV's flight over an obstacle map and hand it to an autopilot.",
     )
     parser.add_argument("--version", action="version", version=f"scoutgcs {__version__}")
-    parser.add_argument(
-        "--debug", action="store_true", help="show the full traceback on errors"
-    )
+    parser.add_argument("--debug", action="store_true", help="show the full traceback on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(f"scoutgcs.cli.{name}").register(sub)
