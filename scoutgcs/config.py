@@ -64,3 +64,10 @@ class PlannerSettings:
 # Numerical tolerances.
 QP_CONSTRAINT_TOL_M = 1e-6
 VERIFY_SAMPLES_PER_CELL = 4
+
+
+# --- Grid geometry and obstacle maps (scoutgcs.geometry, scoutgcs.maps) ---
+GEOMETRY_EPS_CELLS = 1e-9
+"""A coordinate this close (in cells) to a grid line counts as on it: both neighbours touch."""
+SEGMENT_BATCH_EVENTS = 2_000_000
+"""About how many grid-line crossings segments_free handles per vectorised batch (bounds memory)."""
