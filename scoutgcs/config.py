@@ -71,3 +71,182 @@ GEOMETRY_EPS_CELLS = 1e-9
 """A coordinate this close (in cells) to a grid line counts as on it: both neighbours touch."""
 SEGMENT_BATCH_EVENTS = 2_000_000
 """About how many grid-line crossings segments_free handles per vectorised batch (bounds memory)."""
+
+
+# --- Planner core: altitude QP, seed method, verification ---------------------------------------
+ALTITUDE_QP_EPS = (1e-3, 1e-5, 1e-7, 1e-10)
+"""OSQP tolerances tried in turn (warm-started) until polishing makes the active set exact."""
+ALTITUDE_QP_MAX_ITER = 200_000
+ALTITUDE_QP_RHO = 3.0
+ALTITUDE_QP_ALPHA = 1.8
+"""OSQP step size and relaxation; measured fastest on 10,000-sample city profiles."""
+GEOMETRY_TOL_M = 1e-9
+"""Distances this close to the radius count as touching, not overlapping (inflation uses >=)."""
+SEED_OCC_WEIGHT = 1.0
+"""w2 of the seed method: weight of the interpolated occupancy, fixed (the paper)."""
+SEED_TARGET_WEIGHT_MIN = 0.01
+SEED_TARGET_WEIGHT_MAX = 1.0
+"""w1 grows from MIN far away to MAX at the target as 1 / (1 + distance in steps), clipped."""
+SEED_STALL_STEPS = 25
+"""The seed method is STUCK when the best distance to the target has not improved in this many steps."""
+SEED_STEP_BUDGET_FACTOR = 4.0
+"""Step budget: this many times the straight-line distance in steps (plus the stall window)."""
+SEED_VIA_SPACING_CELLS = 100.0
+"""On large maps the seed method heads for intermediate points at most this many cells apart."""
+VERIFY_CLEARANCE_GROUPS = 32
+"""Altitude groups for the clearance metric; more groups are merged conservatively."""
+
+
+# --- Missions, geofence and rally points (scoutgcs.mission, scoutgcs.fence, scoutgcs.formats) ---
+MISSION_SPEED_M_S = 5.0
+MISSION_ACCEPTANCE_RADIUS_M = 2.0
+CAMERA_HFOV_DEG = 70.0
+"""Horizontal field of view of a typical small scouting camera."""
+CAMERA_OVERLAP = 0.7
+"""Forward overlap between consecutive pictures (the usual photogrammetry figure)."""
+FENCE_MARGIN_M = 2.0
+RALLY_ALT_M = 30.0
+SPEED_TYPE_GROUND = 1
+"""DO_CHANGE_SPEED param1: 0 airspeed, 1 ground speed."""
+THROTTLE_NO_CHANGE = -1.0
+"""DO_CHANGE_SPEED param3: -1 keeps the throttle setting."""
+WPL_MIN_DECIMALS = 8
+"""Decimals written for lat/lon in QGC WPL files (1.1 mm); enough for degE7 to round-trip."""
+GEOJSON_MATCH_TOL_DEG = 1e-7
+"""Largest gap between a GeoJSON Point and its item's degE7 x/y before the reader refuses it."""
+
+MISSION_ENDS = ("land", "rtl")
+MISSION_ALT_FRAMES = ("relative", "amsl")
+MISSION_AUTOPILOTS = ("ardupilot", "px4")
+
+
+@dataclass(frozen=True)
+class MissionSettings:
+    """How a planned path becomes a MAVLink mission (:func:`scoutgcs.mission.expand_mission`)."""
+
+    speed_m_s: float = MISSION_SPEED_M_S
+    """Ground speed set by DO_CHANGE_SPEED after take-off."""
+    camera: bool = True
+    """Trigger the camera by distance along the scouting legs."""
+    trigger_distance_m: float | None = None
+    """Camera trigger spacing; None computes it from ``camera_hfov_deg`` and ``overlap``."""
+    camera_hfov_deg: float = CAMERA_HFOV_DEG
+    overlap: float = CAMERA_OVERLAP
+    scout_height_m: float | None = None
+    """Height for the footprint; None uses the lowest flight altitude (overlap holds everywhere)."""
+    acceptance_radius_m: float = MISSION_ACCEPTANCE_RADIUS_M
+    hold_s: float = 0.0
+    end: str = "land"
+    """``land`` at the target or ``rtl`` (return to launch)."""
+    alt_frame: str = "relative"
+    """``relative`` (MAV_FRAME_GLOBAL_RELATIVE_ALT, above home) or ``amsl`` (MAV_FRAME_GLOBAL)."""
+    autopilot: str = "ardupilot"
+    """``ardupilot`` (seq 0 is the home placeholder) or ``px4``; also selects the item limits."""
+    fence: bool = True
+    """Add a geofence: the map boundary less ``fence_margin_m`` plus obstacles above the ceiling."""
+    fence_margin_m: float = FENCE_MARGIN_M
+    rally_points_m: tuple[tuple[float, ...], ...] = ()
+    """Rally points as local (x, y[, z]) metres; z defaults to ``rally_alt_m`` above home."""
+    rally_alt_m: float = RALLY_ALT_M
+
+    def __post_init__(self) -> None:
+        from scoutgcs.errors import ConfigError
+
+        def positive(name: str, value: float, allow_zero: bool = False) -> None:
+            ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
+            if not ok:
+                bound = ">= 0" if allow_zero else "> 0"
+                raise ConfigError(f"mission {name} must be a finite number {bound}, got {value}")
+
+        positive("speed_m_s", self.speed_m_s)
+        positive("acceptance_radius_m", self.acceptance_radius_m, allow_zero=True)
+        positive("hold_s", self.hold_s, allow_zero=True)
+        positive("fence_margin_m", self.fence_margin_m, allow_zero=True)
+        positive("rally_alt_m", self.rally_alt_m)
+        if self.trigger_distance_m is not None:
+            positive("trigger_distance_m", self.trigger_distance_m)
+        if self.scout_height_m is not None:
+            positive("scout_height_m", self.scout_height_m)
+        if not (math.isfinite(self.camera_hfov_deg) and 0 < self.camera_hfov_deg < 180):
+            raise ConfigError(
+                f"mission camera_hfov_deg must be in (0, 180), got {self.camera_hfov_deg}"
+            )
+        if not (math.isfinite(self.overlap) and 0 <= self.overlap < 1):
+            raise ConfigError(f"mission overlap must be in [0, 1), got {self.overlap}")
+        for name, value, allowed in (
+            ("end", self.end, MISSION_ENDS),
+            ("alt_frame", self.alt_frame, MISSION_ALT_FRAMES),
+            ("autopilot", self.autopilot, MISSION_AUTOPILOTS),
+        ):
+            if value not in allowed:
+                raise ConfigError(f"mission {name} {value!r} is not one of {', '.join(allowed)}")
+        for index, point in enumerate(self.rally_points_m):
+            if len(point) not in (2, 3) or not all(math.isfinite(v) for v in point):
+                raise ConfigError(
+                    f"mission rally_points_m[{index}] {point!r}: expected finite (x, y[, z]) metres"
+                )
+
+
+# --- Vehicle link: connection, transfer timers, readback (scoutgcs.link) ---------------------------
+GCS_SYSID = 255
+"""Our own MAVLink system id (the usual ground-station id)."""
+GCS_COMPID = 190
+"""MAV_COMP_ID_MISSIONPLANNER: the component id a GCS uses for mission transfers."""
+AUTOPILOT_COMPID = 1
+"""MAV_COMP_ID_AUTOPILOT1: where transfers are addressed when the vehicle's compid is unknown."""
+LINK_HEARTBEAT_INTERVAL_S = 1.0
+"""Our heartbeat rate while connected (MAVLink's customary 1 Hz)."""
+LINK_SIGNING_KEY_BYTES = 32
+RTT_SMOOTHING_GAIN = 0.125
+"""Weight of a new round-trip sample in the smoothed RTT (RFC 6298 alpha)."""
+RTT_VARIANCE_GAIN = 0.25
+"""Weight of a new deviation sample in the RTT variance (RFC 6298 beta)."""
+RTT_VARIANCE_FACTOR = 4.0
+"""Timeout = smoothed RTT + this many mean deviations (RFC 6298 K)."""
+RTT_BACKOFF_FACTOR = 1.5
+"""Each consecutive timeout without progress stretches the next one by this factor."""
+READBACK_LATLON_TOL_E7 = 1
+"""Latitude/longitude readback tolerance, degE7 (one unit of rounding)."""
+READBACK_ALT_TOL_M = 0.01
+"""Altitude readback tolerance: ArduPilot stores altitude in centimetres."""
+READBACK_PARAM_REL_TOL = 1e-6
+"""Parameters travel as float32; compare them to float32 precision."""
+READBACK_YAW_TOL_DEG = 0.01
+"""PX4 stores yaw in radians and wraps it; compare yaw modulo 360 degrees."""
+
+
+@dataclass(frozen=True)
+class LinkSettings:
+    """Timers and retries of the mission transfer (protocol.md A7, A12)."""
+
+    initial_timeout_s: float = 0.5
+    """Reply timeout before any round trip has been measured."""
+    min_timeout_s: float = 0.05
+    """Floor of the adaptive reply timeout (spurious resends are harmless, slow ones are not)."""
+    max_timeout_s: float = 1.0
+    """Ceiling of the adaptive timeout: below the vehicles' own re-request give-up times."""
+    max_retries: int = 20
+    """Consecutive timeouts without progress before a transfer gives up."""
+    total_timeout_s: float = 120.0
+    """Bound on one whole transfer (upload or download of one list)."""
+    download_window: int = 4
+    """Item requests kept outstanding during a download (1 for PX4, which rejects look-ahead)."""
+    upload_attempts: int = 3
+    """Whole-upload attempts (cancel, then restart) after a retryable failure such as a lost ACK."""
+    heartbeat_timeout_s: float = 5.0
+    """How long to wait for the vehicle's first heartbeat."""
+
+    def __post_init__(self) -> None:
+        from scoutgcs.errors import ConfigError
+
+        if not 0 < self.min_timeout_s <= self.initial_timeout_s <= self.max_timeout_s:
+            raise ConfigError(
+                "link timeouts: expected 0 < min_timeout_s <= initial_timeout_s <= max_timeout_s, "
+                f"got {self.min_timeout_s}, {self.initial_timeout_s}, {self.max_timeout_s}"
+            )
+        for name in ("max_retries", "download_window", "upload_attempts"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"link {name}: expected >= 1, got {getattr(self, name)}")
+        for name in ("total_timeout_s", "heartbeat_timeout_s"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"link {name}: expected > 0 s, got {getattr(self, name)}")

@@ -1,0 +1,456 @@
+"""Altitude profile along a 2D path: floors from the map, the climb-limited QP, and simplification.
+
+This is the only module that knows the QP solver (OSQP). The profile holds the scouting height where
+the floor (ground or overflown obstacle plus clearance), the ceiling and the climb limit allow, then
+keeps only the altitude breakpoints the autopilot needs (it flies straight legs, altitude linear).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from scoutgcs.config import (
+    ALTITUDE_QP_ALPHA,
+    ALTITUDE_QP_EPS,
+    ALTITUDE_QP_MAX_ITER,
+    ALTITUDE_QP_RHO,
+    GEOMETRY_TOL_M,
+    QP_CONSTRAINT_TOL_M,
+    PlannerSettings,
+    VehicleLimits,
+)
+from scoutgcs.errors import AltitudeInfeasibleError, PlanningError
+from scoutgcs.trajectory import (
+    FloatArray,
+    GridSpec,
+    Path2D,
+    Path3D,
+    cumulative_distance_m,
+    frozen_array,
+    resample_polyline,
+)
+
+__all__ = [
+    "AltitudeProfile",
+    "altitude_envelope_solution",
+    "altitude_objective",
+    "check_altitude_feasible",
+    "leg_floors_m",
+    "plan_altitude",
+    "segment_square_distance_m",
+    "simplify_altitude",
+    "solve_altitude_qp",
+]
+
+
+def segment_square_distance_m(
+    a_m: FloatArray, b_m: FloatArray, lo_m: FloatArray, hi_m: FloatArray
+) -> FloatArray:
+    """Exact distance from segments ``a``-``b`` to axis-aligned squares ``[lo, hi]`` (all (..., 2)).
+
+    Two disjoint convex sets are closest at a vertex of one of them, so the distance is the smallest
+    of the endpoint-to-square and corner-to-segment distances, or zero where they intersect.
+    """
+    a = np.asarray(a_m, dtype=np.float64)
+    b = np.asarray(b_m, dtype=np.float64)
+    lo = np.asarray(lo_m, dtype=np.float64)
+    hi = np.asarray(hi_m, dtype=np.float64)
+
+    def point_box(p: FloatArray) -> FloatArray:
+        d = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+        return np.asarray(np.hypot(d[..., 0], d[..., 1]))
+
+    ab = b - a
+    ab2 = np.einsum("...i,...i->...", ab, ab)
+    safe_ab2 = np.where(ab2 > 0, ab2, 1.0)
+    best = np.minimum(point_box(a), point_box(b))
+    corners = (
+        lo,
+        hi,
+        np.stack([lo[..., 0], hi[..., 1]], axis=-1),
+        np.stack([hi[..., 0], lo[..., 1]], axis=-1),
+    )
+    side = []
+    for c in corners:
+        t = np.clip(np.einsum("...i,...i->...", c - a, ab) / safe_ab2, 0.0, 1.0)
+        closest = a + t[..., None] * ab
+        best = np.minimum(best, np.hypot(*np.moveaxis(c - closest, -1, 0)))
+        side.append(ab[..., 0] * (c[..., 1] - a[..., 1]) - ab[..., 1] * (c[..., 0] - a[..., 0]))
+    # Separating axes: x, y, and the segment's normal (corners all on one side of its line).
+    seg_lo = np.minimum(a, b)
+    seg_hi = np.maximum(a, b)
+    overlap_xy = np.all((seg_lo <= hi) & (seg_hi >= lo), axis=-1)
+    s = np.stack(side, axis=-1)
+    straddles = (s.min(axis=-1) <= 0) & (s.max(axis=-1) >= 0)
+    return np.asarray(np.where(overlap_xy & straddles, 0.0, best))
+
+
+def leg_floors_m(
+    samples_xy_m: FloatArray,
+    heightmap_m: FloatArray,
+    grid: GridSpec,
+    vehicle: VehicleLimits,
+) -> FloatArray:
+    """The lowest safe altitude at each sample, counting the legs on either side of it.
+
+    A leg's floor is the highest finite obstacle top within ``radius_m`` of the leg (exact
+    segment-to-cell distance) plus the vertical clearance, never below the ground floor. Both ends
+    of a leg get its floor: the altitude is linear along a leg, so it then stays above the floor
+    everywhere on it. Unbounded (2D) obstacles are walls the 2D planner keeps away from, not
+    floors.
+    """
+    pts = np.asarray(samples_xy_m, dtype=np.float64)
+    n = len(pts)
+    ground_m = max(vehicle.min_alt_m, vehicle.vertical_clearance_m)
+    if n < 2:
+        return np.full(n, ground_m)
+    res = grid.resolution_m
+    tops = np.where(np.isfinite(heightmap_m), heightmap_m, 0.0)
+    a, b = pts[:-1], pts[1:]
+    reach = vehicle.radius_m
+    lo_c = np.floor((np.minimum(a, b) - reach - np.asarray(grid.origin_m)) / res).astype(np.int64)
+    hi_c = np.floor((np.maximum(a, b) + reach - np.asarray(grid.origin_m)) / res).astype(np.int64)
+    span = int((hi_c - lo_c).max()) + 1
+    offsets = np.arange(span)
+    leg_top = np.zeros(n - 1)
+    for dx in offsets:
+        for dy in offsets:
+            ix = lo_c[:, 0] + dx
+            iy = lo_c[:, 1] + dy
+            valid = (
+                (ix <= hi_c[:, 0])
+                & (iy <= hi_c[:, 1])
+                & (ix >= 0)
+                & (iy >= 0)
+                & (ix < grid.shape[0])
+                & (iy < grid.shape[1])
+            )
+            if not valid.any():
+                continue
+            k = np.nonzero(valid)[0]
+            h = tops[ix[k], iy[k]]
+            hit = h > leg_top[k]
+            if not hit.any():
+                continue
+            k, h = k[hit], h[hit]
+            cell = np.stack([ix[k], iy[k]], axis=-1).astype(np.float64)
+            cell_lo = cell * res + np.asarray(grid.origin_m)
+            d = segment_square_distance_m(a[k], b[k], cell_lo, cell_lo + res)
+            near = d < reach - GEOMETRY_TOL_M
+            leg_top[k[near]] = np.maximum(leg_top[k[near]], h[near])
+    leg_floor = np.where(leg_top > 0, leg_top + vehicle.vertical_clearance_m, 0.0)
+    leg_floor = np.maximum(leg_floor, ground_m)
+    floors = np.empty(n)
+    floors[0] = leg_floor[0]
+    floors[-1] = leg_floor[-1]
+    floors[1:-1] = np.maximum(leg_floor[:-1], leg_floor[1:])
+    return floors
+
+
+def _where(distance_m: FloatArray, xy_m: FloatArray | None, i: int) -> str:
+    at = f"{distance_m[i]:.1f} m along the path"
+    if xy_m is not None:
+        at += f" at ({xy_m[i, 0]:.1f}, {xy_m[i, 1]:.1f})"
+    return at
+
+
+def check_altitude_feasible(
+    distance_m: FloatArray,
+    floor_m: FloatArray,
+    ceiling_m: float,
+    start_z_m: float,
+    target_z_m: float,
+    max_slope: float,
+    xy_m: FloatArray | None = None,
+) -> None:
+    """Raise :class:`AltitudeInfeasibleError` naming the first place the constraints conflict.
+
+    Forward and backward sweeps of the reachable altitude interval find the exact sample: a
+    ceiling below a floor, a start or target outside its bounds, or a climb limit too tight to get
+    over a floor or down to the target.
+    """
+    d = np.asarray(distance_m, dtype=np.float64)
+    f = np.asarray(floor_m, dtype=np.float64)
+    n = len(d)
+    tol = QP_CONSTRAINT_TOL_M
+    bad = np.nonzero(f > ceiling_m + tol)[0]
+    if len(bad):
+        i = int(bad[0])
+        raise AltitudeInfeasibleError(
+            f"ceiling {ceiling_m:.1f} m is below the floor {f[i]:.1f} m "
+            f"{_where(d, xy_m, i)}: raise --max-alt or plan around the obstacle"
+        )
+    for name, z, i in (("start", start_z_m, 0), ("target", target_z_m, n - 1)):
+        if z < f[i] - tol or z > ceiling_m + tol:
+            raise AltitudeInfeasibleError(
+                f"{name} altitude {z:.1f} m is outside [{f[i]:.1f}, {ceiling_m:.1f}] m "
+                f"{_where(d, xy_m, i)}"
+            )
+    step = np.diff(d) * max_slope
+    lo, hi = start_z_m, start_z_m
+    fwd_lo = np.empty(n)
+    fwd_hi = np.empty(n)
+    fwd_lo[0], fwd_hi[0] = lo, hi
+    for i in range(1, n):
+        lo = max(f[i], lo - step[i - 1])
+        hi = min(ceiling_m, hi + step[i - 1])
+        if lo > hi + tol:
+            raise AltitudeInfeasibleError(
+                f"climb limit {max_slope:.3f} m/m is too tight to clear the floor {f[i]:.1f} m "
+                f"{_where(d, xy_m, i)} from the start altitude {start_z_m:.1f} m"
+            )
+        fwd_lo[i], fwd_hi[i] = lo, hi
+    lo, hi = target_z_m, target_z_m
+    for i in range(n - 2, -1, -1):
+        lo = max(f[i], lo - step[i])
+        hi = min(ceiling_m, hi + step[i])
+        if max(lo, fwd_lo[i]) > min(hi, fwd_hi[i]) + tol:
+            raise AltitudeInfeasibleError(
+                f"climb limit {max_slope:.3f} m/m is too tight to reach the target altitude "
+                f"{target_z_m:.1f} m: the leg {_where(d, xy_m, i)} cannot meet both ends"
+            )
+
+
+def altitude_objective(z_m: FloatArray, height_m: float) -> float:
+    """The QP's objective: sum of squared deviations from the scouting height (m^2)."""
+    return float(np.sum((np.asarray(z_m) - height_m) ** 2))
+
+
+def altitude_envelope_solution(
+    distance_m: FloatArray,
+    floor_m: FloatArray,
+    ceiling_m: float,
+    start_z_m: float,
+    target_z_m: float,
+    height_m: float,
+    max_slope: float,
+) -> FloatArray:
+    """The QP's exact optimum in O(n), independent of any solver (a check on OSQP).
+
+    Every feasible profile lies between the lowest and highest slope-limited envelopes through the
+    floors, ceiling and end heights (two sweeps each). Both envelopes obey the climb limit, so the
+    height clipped into them does too, and it minimises each (z_i - h)^2 on its own: it is optimal.
+    Assumes :func:`check_altitude_feasible` passed.
+    """
+    d = np.asarray(distance_m, dtype=np.float64)
+    step = (np.diff(d) * max_slope).tolist()
+    n = len(d)
+    low = np.asarray(floor_m, dtype=np.float64).tolist()
+    high = [float(ceiling_m)] * n
+    low[0] = max(low[0], start_z_m)
+    high[0] = min(high[0], start_z_m)
+    low[-1] = max(low[-1], target_z_m)
+    high[-1] = min(high[-1], target_z_m)
+    for i in range(1, n):
+        low[i] = max(low[i], low[i - 1] - step[i - 1])
+        high[i] = min(high[i], high[i - 1] + step[i - 1])
+    for i in range(n - 2, -1, -1):
+        low[i] = max(low[i], low[i + 1] - step[i])
+        high[i] = min(high[i], high[i + 1] + step[i])
+    return np.asarray(np.clip(height_m, low, high), dtype=np.float64)
+
+
+def solve_altitude_qp(
+    distance_m: FloatArray,
+    floor_m: FloatArray,
+    ceiling_m: float,
+    start_z_m: float,
+    target_z_m: float,
+    height_m: float,
+    max_slope: float,
+    xy_m: FloatArray | None = None,
+) -> FloatArray:
+    """Altitudes z_i minimising sum (z_i - h)^2 under the floor, ceiling, climb and end constraints.
+
+    Feasibility is checked first so that an impossible profile gets a precise message; OSQP then
+    solves the sparse QP with tight tolerances and solution polishing.
+    """
+    import osqp
+    import scipy.sparse as sp
+
+    d = np.asarray(distance_m, dtype=np.float64)
+    f = np.asarray(floor_m, dtype=np.float64)
+    n = len(d)
+    check_altitude_feasible(d, f, ceiling_m, start_z_m, target_z_m, max_slope, xy_m)
+    if n == 1:
+        return np.array([start_z_m])
+    lower = f.copy()
+    upper = np.full(n, ceiling_m)
+    lower[0] = upper[0] = start_z_m
+    lower[-1] = upper[-1] = target_z_m
+    step = np.diff(d) * max_slope
+    diff = sp.diags([-np.ones(n - 1), np.ones(n - 1)], [0, 1], shape=(n - 1, n))
+    a_mat = sp.vstack([sp.identity(n), diff], format="csc")
+    l_vec = np.concatenate([lower, -step])
+    u_vec = np.concatenate([upper, step])
+    solver = osqp.OSQP()
+    solver.setup(
+        sp.identity(n, format="csc") * 2.0,
+        np.full(n, -2.0 * height_m),
+        a_mat,
+        l_vec,
+        u_vec,
+        verbose=False,
+        eps_abs=ALTITUDE_QP_EPS[0],
+        eps_rel=ALTITUDE_QP_EPS[0],
+        max_iter=ALTITUDE_QP_MAX_ITER,
+        rho=ALTITUDE_QP_RHO,
+        alpha=ALTITUDE_QP_ALPHA,
+        polishing=True,
+    )
+    # Loose tolerances plus polishing usually recover the exact active set at once; when polishing
+    # fails, tighten and continue from the warm start instead of paying for tight tolerances always.
+    for eps in ALTITUDE_QP_EPS:
+        solver.update_settings(eps_abs=eps, eps_rel=eps)
+        result = solver.solve(raise_error=False)
+        if result.info.status_polish == 1:
+            break
+    z = np.asarray(result.x, dtype=np.float64)
+    if z.shape != (n,) or not np.all(np.isfinite(z)):
+        raise PlanningError(f"altitude QP failed ({result.info.status}) on {n} samples")
+    # The problem is feasible, so tiny solver residuals are clipped into the bounds; anything bigger
+    # than the tolerance after that is a solver failure, never silently accepted.
+    z = np.clip(z, lower, upper)
+    worst = float(np.max(np.abs(np.diff(z)) - step)) if n > 1 else 0.0
+    if worst > QP_CONSTRAINT_TOL_M:
+        i = int(np.argmax(np.abs(np.diff(z)) - step))
+        raise PlanningError(
+            f"altitude QP ({result.info.status}) exceeds the climb limit by {worst:.2e} m "
+            f"{_where(d, xy_m, i)}"
+        )
+    return z
+
+
+def simplify_altitude(
+    distance_m: FloatArray,
+    z_m: FloatArray,
+    floor_m: FloatArray,
+    tolerance_m: float,
+    keep: np.ndarray | None = None,
+) -> np.ndarray:
+    """Indices of the altitude breakpoints to keep (first and last always, plus ``keep``).
+
+    Greedy furthest reach: a chord from breakpoint i to j is allowed when the linear altitude
+    stays within ``tolerance_m`` of the QP profile and above every floor in between. Its slope is a
+    weighted mean of the per-step slopes and it lies between two altitudes under the ceiling, so the
+    climb limit and the ceiling keep holding. Each chord is found in one pass (a slope window).
+    """
+    d = np.asarray(distance_m, dtype=np.float64)
+    z = np.asarray(z_m, dtype=np.float64)
+    f = np.asarray(floor_m, dtype=np.float64)
+    n = len(d)
+    forced = np.zeros(n, dtype=bool)
+    forced[0] = forced[-1] = True
+    if keep is not None:
+        forced[np.asarray(keep, dtype=np.int64)] = True
+    lows = np.maximum(z - tolerance_m, f)
+    highs = z + tolerance_m
+    kept = [0]
+    i = 0
+    dl, zl, lol, hil, fl = d.tolist(), z.tolist(), lows.tolist(), highs.tolist(), forced.tolist()
+    while i < n - 1:
+        s_lo, s_hi = -np.inf, np.inf
+        best = i + 1
+        j = i + 1
+        while j < n:
+            run = dl[j] - dl[i]
+            if run <= 0:
+                best = j
+                break
+            s = (zl[j] - zl[i]) / run
+            if s_lo - 1e-12 <= s <= s_hi + 1e-12:
+                best = j
+            if fl[j]:
+                break
+            s_lo = max(s_lo, (lol[j] - zl[i]) / run)
+            s_hi = min(s_hi, (hil[j] - zl[i]) / run)
+            if s_lo > s_hi:
+                break
+            j += 1
+        kept.append(best)
+        i = best
+    return np.asarray(kept, dtype=np.int64)
+
+
+@dataclass(frozen=True)
+class AltitudeProfile:
+    """The altitude stage's output: the dense QP profile and the simplified flyable path."""
+
+    samples_xy_m: FloatArray = field(repr=False)
+    distance_m: FloatArray = field(repr=False)
+    floor_m: FloatArray = field(repr=False)
+    z_m: FloatArray = field(repr=False)
+    """QP altitude at each sample."""
+    ceiling_m: float
+    height_m: float
+    kept: np.ndarray = field(repr=False)
+    """Indices of the samples kept as waypoints."""
+    path3d: Path3D
+    objective_m2: float
+    rmse_m: float
+    """Root mean square deviation of the dense profile from the scouting height."""
+    solve_time_s: float
+
+    def __post_init__(self) -> None:
+        for name in ("samples_xy_m", "distance_m", "floor_m", "z_m"):
+            object.__setattr__(self, name, frozen_array(getattr(self, name)))
+        object.__setattr__(self, "kept", frozen_array(self.kept, dtype=np.int64))
+
+
+def plan_altitude(
+    path: Path2D,
+    heightmap_m: FloatArray,
+    grid: GridSpec,
+    start_z_m: float,
+    target_z_m: float,
+    *,
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+) -> AltitudeProfile:
+    """Sample ``path`` (keeping every vertex), solve the altitude QP, simplify it to waypoints."""
+    samples = resample_polyline(path.points_m, settings.sample_spacing_m)
+    if len(samples) > 1:
+        # Repeated vertices carry no horizontal travel; drop them so every leg has a length.
+        step = np.linalg.norm(np.diff(samples, axis=0), axis=1)
+        samples = np.concatenate([samples[:1], samples[1:][step > 0]])
+    d = cumulative_distance_m(samples)
+    floors = leg_floors_m(samples, heightmap_m, grid, vehicle)
+    t0 = time.perf_counter()
+    z = solve_altitude_qp(
+        d,
+        floors,
+        vehicle.max_alt_m,
+        start_z_m,
+        target_z_m,
+        settings.scout_height_m,
+        vehicle.max_climb_slope,
+        samples,
+    )
+    solve_time_s = time.perf_counter() - t0
+    vertex_idx = np.searchsorted(d, cumulative_distance_m(_dedupe(path.points_m)) - 1e-9)
+    kept = simplify_altitude(d, z, floors, settings.altitude_tolerance_m, keep=vertex_idx)
+    pts3 = np.column_stack([samples[kept], z[kept]])
+    return AltitudeProfile(
+        samples_xy_m=samples,
+        distance_m=d,
+        floor_m=floors,
+        z_m=z,
+        ceiling_m=vehicle.max_alt_m,
+        height_m=settings.scout_height_m,
+        kept=kept,
+        path3d=Path3D(pts3),
+        objective_m2=altitude_objective(z, settings.scout_height_m),
+        rmse_m=float(np.sqrt(np.mean((z - settings.scout_height_m) ** 2))),
+        solve_time_s=solve_time_s,
+    )
+
+
+def _dedupe(points_m: FloatArray) -> FloatArray:
+    pts = np.asarray(points_m, dtype=np.float64)
+    if len(pts) < 2:
+        return pts
+    step = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    return np.concatenate([pts[:1], pts[1:][step > 0]])

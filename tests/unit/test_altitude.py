@@ -1,0 +1,212 @@
+"""The altitude stage: floors, the climb-limited QP, infeasibility messages, simplification."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from scoutgcs.altitude import (
+    altitude_envelope_solution,
+    altitude_objective,
+    leg_floors_m,
+    plan_altitude,
+    segment_square_distance_m,
+    simplify_altitude,
+    solve_altitude_qp,
+)
+from scoutgcs.config import QP_CONSTRAINT_TOL_M, PlannerSettings, VehicleLimits
+from scoutgcs.errors import AltitudeInfeasibleError
+from scoutgcs.trajectory import GridSpec, Path2D
+
+CEILING_M = 120.0
+
+
+@st.composite
+def feasible_profiles(draw: st.DrawFn, max_n: int = 60) -> dict[str, object]:
+    """A QP instance feasible by construction: floors lie under a climb-limited witness profile."""
+    n = draw(st.integers(2, max_n))
+    steps = np.array(draw(st.lists(st.floats(0.05, 3.0), min_size=n - 1, max_size=n - 1)))
+    distance = np.concatenate([[0.0], np.cumsum(steps)])
+    slope = draw(st.floats(0.1, 2.0))
+    moves = np.array(draw(st.lists(st.floats(-1.0, 1.0), min_size=n - 1, max_size=n - 1)))
+    witness = [draw(st.floats(5.0, CEILING_M))]
+    for step_m, move in zip(steps, moves, strict=True):
+        witness.append(float(np.clip(witness[-1] + move * slope * step_m, 5.0, CEILING_M)))
+    gaps = np.array(draw(st.lists(st.floats(0.0, 40.0), min_size=n, max_size=n)))
+    floors = np.maximum(np.array(witness) - gaps, 0.0)
+    return {
+        "distance_m": distance,
+        "floor_m": floors,
+        "ceiling_m": CEILING_M,
+        "start_z_m": witness[0],
+        "target_z_m": witness[-1],
+        "height_m": draw(st.floats(5.0, 110.0)),
+        "max_slope": slope,
+    }
+
+
+def _assert_constraints_hold(z: np.ndarray, p: dict[str, object]) -> None:
+    d = np.asarray(p["distance_m"])
+    tol = QP_CONSTRAINT_TOL_M
+    assert np.all(z >= np.asarray(p["floor_m"]) - tol)
+    assert np.all(z <= CEILING_M + tol)
+    assert np.all(np.abs(np.diff(z)) <= float(p["max_slope"]) * np.diff(d) + tol)  # type: ignore[arg-type]
+    assert z[0] == pytest.approx(p["start_z_m"], abs=tol)
+    assert z[-1] == pytest.approx(p["target_z_m"], abs=tol)
+
+
+@given(feasible_profiles())
+def test_qp_solution_satisfies_every_constraint(p: dict[str, object]) -> None:
+    z = solve_altitude_qp(**p)  # type: ignore[arg-type]
+    _assert_constraints_hold(z, p)
+
+
+@given(feasible_profiles())
+def test_qp_objective_equals_exact_envelope_solution(p: dict[str, object]) -> None:
+    z = solve_altitude_qp(**p)  # type: ignore[arg-type]
+    exact = altitude_envelope_solution(**p)  # type: ignore[arg-type]
+    _assert_constraints_hold(exact, p)
+    h = float(p["height_m"])  # type: ignore[arg-type]
+    expected = altitude_objective(exact, h)
+    assert altitude_objective(z, h) == pytest.approx(expected, rel=1e-6, abs=1e-6)
+
+
+def test_qp_objective_matches_scipy_slsqp_on_a_small_case() -> None:
+    from scipy.optimize import minimize
+
+    d = np.arange(12, dtype=np.float64) * 1.5
+    floors = np.full(12, 5.0)
+    floors[5:8] = 50.0
+    slope = 4.0
+    z = solve_altitude_qp(d, floors, CEILING_M, 20.0, 30.0, 35.0, slope)
+    cons = [
+        {"type": "ineq", "fun": lambda v: slope * np.diff(d) - np.diff(v)},
+        {"type": "ineq", "fun": lambda v: slope * np.diff(d) + np.diff(v)},
+        {"type": "eq", "fun": lambda v: np.array([v[0] - 20.0, v[-1] - 30.0])},
+    ]
+    ref = minimize(
+        lambda v: np.sum((v - 35.0) ** 2),
+        jac=lambda v: 2.0 * (v - 35.0),
+        x0=np.clip(np.full(12, 35.0), floors, None),
+        method="SLSQP",
+        bounds=[(f, CEILING_M) for f in floors],
+        constraints=cons,
+        options={"ftol": 1e-12, "maxiter": 500},
+    )
+    assert ref.success
+    assert altitude_objective(z, 35.0) == pytest.approx(ref.fun, rel=1e-6)
+
+
+def test_qp_holds_height_and_ramps_at_the_climb_limit_from_low_start() -> None:
+    d = np.arange(101, dtype=np.float64)
+    z = solve_altitude_qp(d, np.full(101, 5.0), CEILING_M, 10.0, 35.0, 35.0, 1.0)
+    np.testing.assert_allclose(z[:26], 10.0 + d[:26], atol=1e-6)
+    np.testing.assert_allclose(z[25:], 35.0, atol=1e-6)
+
+
+def test_ceiling_below_a_floor_names_the_leg() -> None:
+    d = np.arange(20, dtype=np.float64)
+    xy = np.column_stack([d, np.zeros(20)])
+    floors = np.full(20, 5.0)
+    floors[12] = 130.0
+    expected = r"ceiling 120\.0 m.*12\.0 m along.*\(12\.0, 0\.0\)"
+    with pytest.raises(AltitudeInfeasibleError, match=expected):
+        solve_altitude_qp(d, floors, CEILING_M, 35.0, 35.0, 35.0, 1.0, xy)
+
+
+def test_climb_limit_too_tight_to_clear_an_obstacle_names_it() -> None:
+    d = np.arange(20, dtype=np.float64)
+    floors = np.full(20, 5.0)
+    floors[5] = 80.0
+    expected = r"too tight to clear the floor 80\.0 m 5\.0 m"
+    with pytest.raises(AltitudeInfeasibleError, match=expected):
+        solve_altitude_qp(d, floors, CEILING_M, 35.0, 35.0, 35.0, 1.0)
+
+
+def test_climb_limit_too_tight_for_the_end_heights_is_reported() -> None:
+    d = np.arange(11, dtype=np.float64)
+    with pytest.raises(AltitudeInfeasibleError, match=r"target altitude 90\.0 m"):
+        solve_altitude_qp(d, np.full(11, 5.0), CEILING_M, 30.0, 90.0, 35.0, 1.0)
+
+
+def test_start_below_its_floor_is_reported() -> None:
+    d = np.arange(5, dtype=np.float64)
+    with pytest.raises(AltitudeInfeasibleError, match=r"start altitude 2\.0 m"):
+        solve_altitude_qp(d, np.full(5, 5.0), CEILING_M, 2.0, 35.0, 35.0, 1.0)
+
+
+@given(feasible_profiles(max_n=80), st.floats(0.01, 2.0))
+def test_simplified_profile_keeps_constraints_and_tolerance(
+    p: dict[str, object], tolerance_m: float
+) -> None:
+    z = solve_altitude_qp(**p)  # type: ignore[arg-type]
+    d = np.asarray(p["distance_m"])
+    floors = np.asarray(p["floor_m"])
+    kept = simplify_altitude(d, z, floors, tolerance_m)
+    assert kept[0] == 0 and kept[-1] == len(d) - 1
+    assert np.all(np.diff(kept) > 0)
+    flown = np.interp(d, d[kept], z[kept])
+    assert np.all(np.abs(flown - z) <= tolerance_m + 1e-9)
+    _assert_constraints_hold(flown, p)
+
+
+def test_flat_profile_simplifies_to_its_two_ends_plus_forced_vertices() -> None:
+    d = np.arange(50, dtype=np.float64)
+    z = np.full(50, 35.0)
+    assert simplify_altitude(d, z, np.full(50, 5.0), 0.05).tolist() == [0, 49]
+    forced = simplify_altitude(d, z, np.full(50, 5.0), 0.05, keep=np.array([20]))
+    assert forced.tolist() == [0, 20, 49]
+
+
+@given(
+    st.tuples(st.floats(-3, 3), st.floats(-3, 3)),
+    st.tuples(st.floats(-3, 3), st.floats(-3, 3)),
+    st.tuples(st.floats(-2, 2), st.floats(-2, 2)),
+)
+def test_segment_square_distance_matches_dense_sampling(
+    a: tuple[float, float], b: tuple[float, float], lo: tuple[float, float]
+) -> None:
+    lo_a = np.array(lo)
+    hi_a = lo_a + 1.0
+    got = float(segment_square_distance_m(np.array(a), np.array(b), lo_a, hi_a))
+    t = np.linspace(0.0, 1.0, 4001)[:, None]
+    pts = np.array(a) + t * (np.array(b) - np.array(a))
+    gap = np.maximum(np.maximum(lo_a - pts, pts - hi_a), 0.0)
+    brute = float(np.hypot(gap[:, 0], gap[:, 1]).min())
+    seg_len = float(np.hypot(*(np.array(b) - np.array(a))))
+    assert got <= brute + 1e-9
+    assert got >= brute - seg_len / 4000 - 1e-9
+
+
+def test_leg_floor_counts_obstacles_within_the_radius_only() -> None:
+    grid = GridSpec((10, 10), 1.0)
+    heights = np.zeros((10, 10))
+    heights[5, 6] = 60.0  # square y in [6, 7]: 1.5 m from the leg along y = 4.5
+    heights[5, 3] = 30.0  # square y in [3, 4]: 0.5 m from the leg
+    heights[5, 5] = np.inf  # a wall is never a floor
+    samples = np.array([[4.5, 4.5], [5.5, 4.5]])
+    vehicle = VehicleLimits(radius_m=1.0, vertical_clearance_m=5.0)
+    np.testing.assert_allclose(leg_floors_m(samples, heights, grid, vehicle), [35.0, 35.0])
+    wide = VehicleLimits(radius_m=0.4, vertical_clearance_m=5.0)
+    np.testing.assert_allclose(leg_floors_m(samples, heights, grid, wide), [5.0, 5.0])
+
+
+def test_planned_profile_overflies_a_low_block_with_clearance() -> None:
+    grid = GridSpec((60, 10), 1.0)
+    heights = np.zeros((60, 10))
+    heights[28:32, :] = 40.0
+    path = Path2D(np.array([[1.0, 5.0], [59.0, 5.0]]))
+    vehicle = VehicleLimits(radius_m=1.0, vertical_clearance_m=5.0, max_climb_m=1.0, step_m=1.0)
+    profile = plan_altitude(
+        path, heights, grid, 35.0, 35.0, vehicle=vehicle, settings=PlannerSettings()
+    )
+    xy = profile.path3d.xy_m
+    assert xy[0].tolist() == [1.0, 5.0] and xy[-1].tolist() == [59.0, 5.0]
+    over = (profile.samples_xy_m[:, 0] > 26.0) & (profile.samples_xy_m[:, 0] < 34.0)
+    kept = profile.kept
+    flown = np.interp(profile.distance_m, profile.distance_m[kept], profile.z_m[kept])
+    assert np.all(flown[over] >= 45.0 - 1e-6)
+    assert len(profile.path3d) < len(profile.samples_xy_m) / 4
+    assert profile.rmse_m > 0.0
