@@ -1,1 +1,1 @@
-"""Test doubles that speak the real MAVLink wire protocol: a fake autopilot and a lossy link proxy."""
+"""Test doubles that speak the real MAVLink wire protocol: a fake autopilot, a lossy proxy."""

@@ -1,0 +1,933 @@
+"""A fake MAVLink autopilot that speaks the mission protocol the way ArduPilot or PX4 do.
+
+It runs in one thread, exchanges real MAVLink 2 bytes over real sockets, and stores what it is sent
+in three separate lists (mission, fence, rally). The two flavours differ where the real stacks
+differ (see docs/protocol.md A8): ArduPilot asks with MISSION_REQUEST, keeps home at seq 0, writes
+uploads in place and tolerates stray items; PX4 asks with MISSION_REQUEST_INT, swaps uploads in
+atomically, enforces item limits and frames, and refuses a second COUNT once items have arrived.
+
+Faults (loss, duplication, reordering, latency, bandwidth, NACKs, reboots, missing MISSION_INT
+support, required signing) are injected from one seed, so a failing run can be replayed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import threading
+import time
+from collections import Counter
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from scoutgcs.mission import GLOBAL_FRAMES, MavCmd, MavFrame, MissionItem, MissionType
+from sitl_fakes.endpoints import Endpoint, PeerKey, Transport, parse_endpoint
+from sitl_fakes.flight import FlightSim, Position
+from sitl_fakes.lanes import Lane, LaneSettings
+
+Flavor = Literal["ardupilot", "px4"]
+
+# Timers of the real stacks (protocol.md A7).
+AP_REREQUEST_S = 1.0
+AP_UPLOAD_TIMEOUT_S = 8.0
+PX4_REREQUEST_S = 0.25
+PX4_TIMEOUT_S = 5.0
+HEARTBEAT_PERIOD_S = 1.0
+MISSION_CURRENT_PERIOD_S = 1.0
+POSITION_PERIOD_S = 0.2
+SIM_STEP_S = 0.05
+POLL_S = 0.01
+DEFAULT_REBOOT_S = 2.0
+DEFAULT_CRUISE_SPEED_M_S = 10.0
+# Where home is unless told: an open field, AMSL altitude in metres.
+DEFAULT_HOME = (47.397742, 8.545594, 488.0)
+# Item limits (protocol.md A8): PX4 defaults; ArduPilot is storage bound (16 KB FRAM figure).
+PX4_LIMITS = {MissionType.MISSION: 500, MissionType.FENCE: 64, MissionType.RALLY: 32}
+AP_LIMITS = {MissionType.MISSION: 700, MissionType.FENCE: 255, MissionType.RALLY: 100}
+PX4_FRAMES = frozenset({0, 2, 3, 5, 6})
+# PX4 answers downloads in int mode with the _INT frame numbers.
+PX4_INT_FRAMES: dict[int, int] = {0: 5, 3: 6}
+AP_FRAMES = frozenset({0, 2, 3, 5, 6, 10, 11})
+# Mission-protocol messages are addressed to the autopilot; PX4 also takes the mission planner id.
+MISSION_PLANNER_COMPID = 190
+# ArduPilot allows NaN only in p4 (yaw) of these commands (AP_Mission.cpp sanity_check_params).
+AP_NAN_P4_OK = frozenset({16, 21, 22, 84, 85})
+FENCE_COMMANDS = frozenset(range(5000, 5005))
+RALLY_COMMANDS = frozenset({5100})
+PX4_RALLY_EXTRA = frozenset({int(MavCmd.NAV_LOITER_TO_ALT)})
+CM_PER_M = 100.0
+MS_PER_S = 1000.0
+DEGE7 = 1e7
+# MAVLink 2 signing timestamps count 10 us units since 2015-01-01 00:00:00 UTC.
+SIGNING_EPOCH_UNIX_S = 1420070400
+SIGNING_TICKS_PER_S = 100_000
+MAV_STATE_STANDBY = 3
+MAV_STATE_ACTIVE = 4
+MAV_STATE_POWEROFF = 7
+MISSION_STATE_NO_MISSION = 1
+MISSION_STATE_NOT_STARTED = 2
+MISSION_STATE_ACTIVE = 3
+MISSION_STATE_COMPLETE = 5
+
+R = mavlink  # MAV_MISSION_* and MAV_RESULT_* constants live in the dialect module
+
+
+@dataclass(frozen=True)
+class FakeSettings:
+    """Everything a test can turn. Probabilities in [0, 1], times in seconds."""
+
+    flavor: Flavor = "ardupilot"
+    sysid: int = 1
+    compid: int = 1
+    heartbeat_period_s: float = HEARTBEAT_PERIOD_S
+    home: tuple[float, float, float] = DEFAULT_HOME
+    """Home as (lat_deg, lon_deg, alt_amsl_m)."""
+    speedup: float = 1.0
+    """Simulated seconds per real second once the mission is started."""
+    cruise_speed_m_s: float = DEFAULT_CRUISE_SPEED_M_S
+    limits: dict[int, int] | None = None
+    """Item limits per mission type (default: the flavour's)."""
+    seed: int = 0
+    loss_in: float = 0.0
+    loss_out: float = 0.0
+    duplicate: float = 0.0
+    reorder: float = 0.0
+    latency_s: float = 0.0
+    """One-way delay added in each direction."""
+    jitter_s: float = 0.0
+    bandwidth_bytes_s: float | None = None
+    """Outgoing bytes/s (57600 baud ~ 5760 B/s); None = unlimited."""
+    reject_with: int | None = None
+    """A MAV_MISSION_RESULT to NACK an upload item with..."""
+    reject_at_seq: int = 0
+    """...when this seq arrives..."""
+    reject_times: int | None = None
+    """...this many times (None: every upload)."""
+    reboot_at_seq: int | None = None
+    """Reboot once when this upload seq arrives (state reset, silent for ``reboot_s``)."""
+    reboot_s: float = DEFAULT_REBOOT_S
+    no_mission_int: bool = False
+    """Behave like a stack without MISSION_ITEM_INT: NACK it with MAV_MISSION_UNSUPPORTED."""
+    signing_key: bytes | None = None
+    """32-byte MAVLink 2 signing key: sign everything, reject unsigned traffic."""
+
+    def __post_init__(self) -> None:
+        if self.flavor not in ("ardupilot", "px4"):
+            raise ValueError(f"flavor must be 'ardupilot' or 'px4', got {self.flavor!r}")
+        if not (1 <= self.sysid <= 255 and 0 <= self.compid <= 255):
+            raise ValueError(
+                f"sysid must be 1..255 and compid 0..255, got {self.sysid}/{self.compid}"
+            )
+        if self.signing_key is not None and len(self.signing_key) != 32:
+            raise ValueError(f"signing_key must be 32 bytes, got {len(self.signing_key)}")
+        if not self.speedup > 0:
+            raise ValueError(f"speedup must be > 0, got {self.speedup}")
+
+    def lane_in(self) -> LaneSettings:
+        return LaneSettings(loss=self.loss_in, latency_s=self.latency_s, jitter_s=self.jitter_s)
+
+    def lane_out(self) -> LaneSettings:
+        return LaneSettings(
+            loss=self.loss_out,
+            duplicate=self.duplicate,
+            reorder=self.reorder,
+            latency_s=self.latency_s,
+            jitter_s=self.jitter_s,
+            bandwidth_bytes_s=self.bandwidth_bytes_s,
+        )
+
+
+@dataclass
+class _Transfer:
+    """An upload the fake is receiving, or (PX4) a download it is sending."""
+
+    direction: Literal["up", "down"]
+    peer: PeerKey
+    sysid: int
+    compid: int
+    mission_type: int
+    count: int
+    next_seq: int = 0
+    buffer: list[MissionItem] = field(default_factory=list)
+    last_request_s: float = 0.0
+    last_activity_s: float = 0.0
+
+
+@dataclass
+class FakeCounters:
+    """What the fake saw and did, for tests to assert on."""
+
+    received: Counter[str] = field(default_factory=Counter)
+    """Messages processed, by type (after inbound loss, signing and addressing checks)."""
+    sent: Counter[str] = field(default_factory=Counter)
+    """Messages handed to the link, by type (before outbound loss)."""
+    duplicates: int = 0
+    """Upload items that arrived again after being stored."""
+    unsigned_rejected: int = 0
+    uploads_completed: Counter[int] = field(default_factory=Counter)
+    """Accepted uploads, by mission type."""
+    uploads_failed: int = 0
+    rejects_injected: int = 0
+    reboots: int = 0
+    acks_sent: list[tuple[int, int]] = field(default_factory=list)
+    """(MAV_MISSION_RESULT, mission_type) of every MISSION_ACK sent, in order."""
+    statustexts: list[str] = field(default_factory=list)
+
+
+def _wire_item(msg: Any, mission_type_default: int = 0) -> MissionItem:
+    """MISSION_ITEM_INT (or float MISSION_ITEM, converted with rounding) to a MissionItem."""
+    x, y = msg.x, msg.y
+    if msg.get_type() == "MISSION_ITEM":
+        if msg.frame in GLOBAL_FRAMES:
+            x, y = round(x * DEGE7), round(y * DEGE7)
+        else:
+            x, y = round(x), round(y)
+    return MissionItem(
+        seq=msg.seq,
+        frame=msg.frame,
+        command=msg.command,
+        current=msg.current,
+        autocontinue=msg.autocontinue,
+        param1=msg.param1,
+        param2=msg.param2,
+        param3=msg.param3,
+        param4=msg.param4,
+        x=int(x),
+        y=int(y),
+        z=msg.z,
+        mission_type=getattr(msg, "mission_type", mission_type_default),
+    )
+
+
+class FakeAutopilot:
+    """A fake vehicle on ``url`` (``udpin:127.0.0.1:0`` = ephemeral UDP port; also udpout, tcpin).
+
+    Use as a context manager, or call :meth:`start` and :meth:`stop`. ``settings`` (or keyword
+    overrides of :class:`FakeSettings`) choose the flavour and the faults; ``rng`` replaces the
+    seed when given. Read :attr:`counters`, :meth:`stored`, :attr:`flight_finished` from tests.
+    """
+
+    def __init__(
+        self,
+        url: str = "udpin:127.0.0.1:0",
+        settings: FakeSettings | None = None,
+        *,
+        rng: np.random.Generator | None = None,
+        **overrides: Any,
+    ) -> None:
+        self.settings = dataclasses.replace(settings or FakeSettings(), **overrides)
+        s = self.settings
+        self.endpoint: Endpoint = parse_endpoint(url)
+        self._transport: Transport | None = None
+        parent = rng if rng is not None else np.random.default_rng(s.seed)
+        rng_in, rng_out, self._rng_misc = parent.spawn(3)
+        self._lane_in: Lane[PeerKey] = Lane(s.lane_in(), rng_in)
+        self._lane_out: Lane[PeerKey] = Lane(s.lane_out(), rng_out)
+        self.counters = FakeCounters()
+        self.flight_finished = threading.Event()
+        self._lock = threading.RLock()
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._is_px4 = s.flavor == "px4"
+        self._limits: dict[int, int] = {
+            int(k): v for k, v in (s.limits or (PX4_LIMITS if self._is_px4 else AP_LIMITS)).items()
+        }
+        lat_deg, lon_deg, alt_m = s.home
+        self._home_item = MissionItem(
+            seq=0,
+            frame=MavFrame.GLOBAL,
+            command=MavCmd.NAV_WAYPOINT,
+            x=round(lat_deg * DEGE7),
+            y=round(lon_deg * DEGE7),
+            z=alt_m,
+        )
+        self._lists: dict[int, list[MissionItem]] = {
+            MissionType.MISSION: [] if self._is_px4 else [self._home_item],
+            MissionType.FENCE: [],
+            MissionType.RALLY: [],
+        }
+        self._transfer: _Transfer | None = None
+        self._last_upload: tuple[int, int] | None = None  # PX4: (mission_type, count)
+        self._parsers: dict[PeerKey, mavlink.MAVLink] = {}
+        self._peers: dict[PeerKey, float] = {}
+        self._routes: dict[tuple[int, int], PeerKey] = {}
+        self._mav = mavlink.MAVLink(None, srcSystem=s.sysid, srcComponent=s.compid)
+        if s.signing_key is not None:
+            self._mav.signing.secret_key = s.signing_key
+            self._mav.signing.sign_outgoing = True
+            self._mav.signing.link_id = 0
+            self._mav.signing.timestamp = int(
+                (time.time() - SIGNING_EPOCH_UNIX_S) * SIGNING_TICKS_PER_S
+            )
+        self._rebooting_until_s = 0.0
+        self._rebooted_once = False
+        self._boot_s = time.monotonic()
+        self._next_heartbeat_s = 0.0
+        self._next_current_s = 0.0
+        self._next_position_s = 0.0
+        self._next_sim_s = 0.0
+        self.current_seq = 0
+        self.armed = False
+        self._flight: FlightSim | None = None
+        self.flight_state = "idle"
+        """``idle``, ``flying``, ``landed`` or ``complete``."""
+        self.position = Position(lat_deg, lon_deg, 0.0)
+        self.reached: list[int] = []
+
+    # ----------------------------------------------------------------- lifecycle
+    def start(self) -> FakeAutopilot:
+        """Open the socket (raises ConnectionFailed on a bad address) and start the thread."""
+        if self._thread is not None:
+            return self
+        self._transport = Transport(self.endpoint, "fake autopilot")
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="fake-autopilot", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        """Stop the thread and close the socket; safe to call twice."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+        if self._transport is not None:
+            self._transport.close()
+            self._transport = None
+
+    def __enter__(self) -> FakeAutopilot:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    @property
+    def address(self) -> tuple[str, int]:
+        """The (host, port) the fake is bound to (its own port for udpout)."""
+        if self._transport is None:
+            raise RuntimeError("the fake autopilot is not started")
+        return self._transport.address
+
+    @property
+    def port(self) -> int:
+        return self.address[1]
+
+    @property
+    def connect_url(self) -> str:
+        """The URL a ground station uses to reach this fake (udpin/tcpin listeners only)."""
+        host, port = self.address
+        scheme = {"udpin": "udpout", "tcpin": "tcp"}.get(self.endpoint.kind)
+        if scheme is None:
+            raise RuntimeError(
+                "a udpout fake sends to the ground station; there is nothing to dial"
+            )
+        return f"{scheme}:{host}:{port}"
+
+    # ----------------------------------------------------------------- test API
+    def stored(self, mission_type: int = MissionType.MISSION) -> list[MissionItem]:
+        """The list a download of ``mission_type`` would return now (ArduPilot: home at seq 0)."""
+        with self._lock:
+            return [self._readback(i) for i in self._lists[int(mission_type)]]
+
+    def set_stored(self, mission_type: int, items: Iterable[MissionItem]) -> None:
+        """Preload a list as if uploaded earlier (ArduPilot: give seq 1.., home is kept at 0)."""
+        with self._lock:
+            items = list(items)
+            if not self._is_px4 and mission_type == MissionType.MISSION:
+                items = [self._home_item, *items]
+            self._lists[int(mission_type)] = [
+                dataclasses.replace(it, seq=i, mission_type=int(mission_type))
+                for i, it in enumerate(items)
+            ]
+
+    def reboot(self, duration_s: float | None = None) -> None:
+        """Power-cycle: drop the transfer and queued output, stay silent for ``duration_s``."""
+        with self._lock:
+            self.counters.reboots += 1
+            self._transfer = None
+            self._lane_out.clear()
+            self._lane_in.clear()
+            self._flight = None
+            self.armed = False
+            self.flight_state = "idle"
+            self.current_seq = 0
+            wait_s = self.settings.reboot_s if duration_s is None else duration_s
+            self._rebooting_until_s = time.monotonic() + wait_s
+            self._next_heartbeat_s = self._rebooting_until_s
+            self._boot_s = self._rebooting_until_s
+
+    @property
+    def busy(self) -> bool:
+        """True while a transfer is in progress."""
+        return self._transfer is not None
+
+    # ----------------------------------------------------------------- loop
+    def _run(self) -> None:
+        transport = self._transport
+        assert transport is not None
+        while not self._stop.is_set():
+            now_s = time.monotonic()
+            waits = [POLL_S]
+            for lane in (self._lane_in, self._lane_out):
+                due = lane.next_due_s()
+                if due is not None:
+                    waits.append(due - now_s)
+            for peer, data in transport.poll(max(0.0, min(waits))):
+                now_s = time.monotonic()
+                if now_s < self._rebooting_until_s:
+                    continue
+                self._peers.setdefault(peer, now_s)
+                with self._lock:
+                    self._lane_in.push(now_s, data, peer)
+            now_s = time.monotonic()
+            with self._lock:
+                for data, peer in self._lane_in.pop_due(now_s):
+                    self._on_bytes(peer, data, now_s)
+                if now_s >= self._rebooting_until_s:
+                    self._tick(now_s)
+                for data, peer in self._lane_out.pop_due(now_s):
+                    transport.send(peer, data)
+
+    def _parser(self, peer: PeerKey) -> mavlink.MAVLink:
+        parser = self._parsers.get(peer)
+        if parser is None:
+            parser = mavlink.MAVLink(None)
+            parser.robust_parsing = True
+            if self.settings.signing_key is not None:
+                parser.signing.secret_key = self.settings.signing_key
+                parser.signing.allow_unsigned_callback = lambda _mav, _msgid: False
+            self._parsers[peer] = parser
+        return parser
+
+    def _on_bytes(self, peer: PeerKey, data: bytes, now_s: float) -> None:
+        parser = self._parser(peer)
+        msgs = parser.parse_buffer(data) or []
+        for msg in msgs:
+            mtype = msg.get_type()
+            if mtype == "BAD_DATA":
+                if "signature" in str(getattr(msg, "reason", "")):
+                    self.counters.unsigned_rejected += 1
+                continue
+            if mtype == "UNKNOWN" or mtype.startswith("UNKNOWN"):
+                continue
+            src = (msg.get_srcSystem(), msg.get_srcComponent())
+            if src[0] == self.settings.sysid and src[1] == self.settings.compid:
+                continue  # our own echo
+            self._routes[src] = peer
+            target_sys = getattr(msg, "target_system", 0)
+            if target_sys not in (0, self.settings.sysid):
+                continue
+            self.counters.received[mtype] += 1
+            handler = getattr(self, f"_on_{mtype.lower()}", None)
+            if handler is not None:
+                handler(msg, peer, now_s)
+
+    # ----------------------------------------------------------------- sending
+    def _send(self, msg: Any, peer: PeerKey | None, now_s: float) -> None:
+        """Pack once (one MAVLink seq) and queue to one peer, or to every known peer if None."""
+        buf = msg.pack(self._mav)
+        self._mav.seq = (self._mav.seq + 1) % 256
+        self.counters.sent[msg.get_type()] += 1
+        if peer is not None:
+            dests = [peer]
+        else:
+            assert self._transport is not None
+            dests = list(dict.fromkeys([*self._transport.peers(), *self._peers]))
+        for dest in dests:
+            self._lane_out.push(now_s, bytes(buf), dest)
+
+    def _ack(
+        self, peer: PeerKey, sysid: int, compid: int, result: int, mtype: int, now_s: float
+    ) -> None:
+        self.counters.acks_sent.append((result, mtype))
+        self._send(self._mav.mission_ack_encode(sysid, compid, result, mtype), peer, now_s)
+
+    def _text(self, text: str, now_s: float, severity: int = mavlink.MAV_SEVERITY_WARNING) -> None:
+        self.counters.statustexts.append(text)
+        self._send(self._mav.statustext_encode(severity, text.encode()[:50]), None, now_s)
+
+    def _request(self, t: _Transfer, now_s: float) -> None:
+        t.last_request_s = now_s
+        if self._is_px4 and not self.settings.no_mission_int:
+            msg = self._mav.mission_request_int_encode(
+                t.sysid, t.compid, t.next_seq, t.mission_type
+            )
+        else:
+            msg = self._mav.mission_request_encode(t.sysid, t.compid, t.next_seq, t.mission_type)
+        self._send(msg, t.peer, now_s)
+
+    # ----------------------------------------------------------------- periodic
+    def _tick(self, now_s: float) -> None:
+        s = self.settings
+        if now_s >= self._next_heartbeat_s:
+            self._next_heartbeat_s = now_s + s.heartbeat_period_s
+            self._heartbeat(now_s)
+        if now_s >= self._next_current_s:
+            self._next_current_s = now_s + MISSION_CURRENT_PERIOD_S
+            self._mission_current(now_s)
+        t = self._transfer
+        if t is not None:
+            if self._is_px4:
+                if now_s - t.last_activity_s > PX4_TIMEOUT_S:
+                    self._transfer = None
+                    self.counters.uploads_failed += t.direction == "up"
+                    self._text("Operation timeout", now_s)
+                elif t.direction == "up" and now_s - t.last_request_s >= PX4_REREQUEST_S:
+                    self._request(t, now_s)
+            else:
+                if now_s - t.last_activity_s > AP_UPLOAD_TIMEOUT_S:
+                    self._transfer = None
+                    self.counters.uploads_failed += 1
+                    self._ack(
+                        t.peer,
+                        t.sysid,
+                        t.compid,
+                        R.MAV_MISSION_OPERATION_CANCELLED,
+                        t.mission_type,
+                        now_s,
+                    )
+                    self._text("Mission upload timeout", now_s)
+                elif now_s - t.last_request_s >= AP_REREQUEST_S:
+                    self._request(t, now_s)
+        if self._flight is not None and now_s >= self._next_sim_s:
+            self._next_sim_s = now_s + SIM_STEP_S
+            self._fly(now_s)
+        if self.flight_state == "flying" and now_s >= self._next_position_s:
+            self._next_position_s = now_s + POSITION_PERIOD_S
+            self._global_position(now_s)
+
+    def _heartbeat(self, now_s: float) -> None:
+        base_mode = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if self.armed:
+            base_mode |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+        autopilot = (
+            mavlink.MAV_AUTOPILOT_PX4 if self._is_px4 else mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+        )
+        status = MAV_STATE_ACTIVE if self.flight_state == "flying" else MAV_STATE_STANDBY
+        msg = self._mav.heartbeat_encode(
+            mavlink.MAV_TYPE_QUADROTOR, autopilot, base_mode, 0, status
+        )
+        self._send(msg, None, now_s)
+
+    def _mission_current(self, now_s: float) -> None:
+        total = len(self._lists[MissionType.MISSION])
+        if total == 0 or (not self._is_px4 and total <= 1):
+            state = MISSION_STATE_NO_MISSION
+        elif self.flight_state == "flying":
+            state = MISSION_STATE_ACTIVE
+        elif self.flight_state in ("landed", "complete"):
+            state = MISSION_STATE_COMPLETE
+        else:
+            state = MISSION_STATE_NOT_STARTED
+        msg = self._mav.mission_current_encode(self.current_seq, total, state, 0)
+        self._send(msg, None, now_s)
+
+    def _global_position(self, now_s: float) -> None:
+        p = self.position
+        alt_amsl_m = self.settings.home[2] + p.rel_alt_m
+        msg = self._mav.global_position_int_encode(
+            int((now_s - self._boot_s) * MS_PER_S) & 0xFFFFFFFF,
+            round(p.lat_deg * DEGE7),
+            round(p.lon_deg * DEGE7),
+            round(alt_amsl_m * MS_PER_S),
+            round(p.rel_alt_m * MS_PER_S),
+            0,
+            0,
+            0,
+            65535,
+        )
+        self._send(msg, None, now_s)
+
+    # ----------------------------------------------------------------- flight
+    def _fly(self, now_s: float) -> None:
+        flight = self._flight
+        assert flight is not None
+        for event in flight.step(SIM_STEP_S * self.settings.speedup):
+            if event.kind == "current":
+                self.current_seq = event.seq
+                self._mission_current(now_s)
+            elif event.kind == "reached":
+                self.reached.append(event.seq)
+                self._send(self._mav.mission_item_reached_encode(event.seq), None, now_s)
+            elif event.kind == "finished":
+                self.flight_state = flight.state
+                self.armed = flight.state != "landed"
+                self._flight = None
+                self._mission_current(now_s)
+                self.flight_finished.set()
+        self.position = flight.position
+
+    def _start_mission(self, first_seq: int, last_seq: int, now_s: float) -> bool:
+        items = self._lists[MissionType.MISSION]
+        lo = 0 if self._is_px4 else 1
+        start = max(lo, self.current_seq if first_seq == 0 and last_seq == 0 else first_seq)
+        if len(items) <= lo or start >= len(items) or self._transfer is not None:
+            return False
+        home = Position(self.settings.home[0], self.settings.home[1], 0.0)
+        self._flight = FlightSim(
+            items, home, self.settings.home[2], self.settings.cruise_speed_m_s, start
+        )
+        self.flight_finished.clear()
+        self.reached = []
+        self.armed = True
+        self.flight_state = "flying"
+        self.position = home
+        self._next_sim_s = now_s
+        return True
+
+    # ----------------------------------------------------------------- readback quirks
+    def _readback(self, item: MissionItem) -> MissionItem:
+        """What a download returns for a stored item: each stack loses a little (A8)."""
+        if self._is_px4:
+            frame = PX4_INT_FRAMES.get(item.frame, item.frame)
+            p3 = 0.0 if item.command == MavCmd.NAV_WAYPOINT else item.param3
+            return dataclasses.replace(item, frame=int(frame), param3=p3)
+        z_m = round(item.z * CM_PER_M) / CM_PER_M if math.isfinite(item.z) else item.z
+        return dataclasses.replace(item, autocontinue=1, z=z_m)
+
+    def _item_msg(self, item: MissionItem, sysid: int, compid: int, as_float: bool) -> Any:
+        it = self._readback(item)
+        if as_float:
+            x: float = it.x / DEGE7 if it.frame in GLOBAL_FRAMES else float(it.x)
+            y: float = it.y / DEGE7 if it.frame in GLOBAL_FRAMES else float(it.y)
+            return self._mav.mission_item_encode(
+                sysid,
+                compid,
+                it.seq,
+                it.frame,
+                it.command,
+                it.current,
+                it.autocontinue,
+                it.param1,
+                it.param2,
+                it.param3,
+                it.param4,
+                x,
+                y,
+                it.z,
+                it.mission_type,
+            )
+        return self._mav.mission_item_int_encode(
+            sysid,
+            compid,
+            it.seq,
+            it.frame,
+            it.command,
+            it.current,
+            it.autocontinue,
+            it.param1,
+            it.param2,
+            it.param3,
+            it.param4,
+            it.x,
+            it.y,
+            it.z,
+            it.mission_type,
+        )
+
+    # ----------------------------------------------------------------- validation
+    def _check_item(self, item: MissionItem, mission_type: int) -> int:
+        """MAV_MISSION_ACCEPTED, or the result the real stack answers this item with."""
+        frames = PX4_FRAMES if self._is_px4 else AP_FRAMES
+        if item.mission_type != mission_type:
+            return int(R.MAV_MISSION_ERROR)
+        if item.frame not in frames:
+            return int(R.MAV_MISSION_UNSUPPORTED_FRAME)
+        wrong_kind = {
+            MissionType.MISSION: item.command in FENCE_COMMANDS or item.command in RALLY_COMMANDS,
+            MissionType.FENCE: item.command not in FENCE_COMMANDS,
+            MissionType.RALLY: item.command not in RALLY_COMMANDS
+            and not (self._is_px4 and item.command in PX4_RALLY_EXTRA),
+        }[MissionType(mission_type)]
+        if wrong_kind:
+            return int(R.MAV_MISSION_ERROR if self._is_px4 else R.MAV_MISSION_UNSUPPORTED)
+        if not self._is_px4:
+            for index, value in enumerate(item.params, start=1):
+                nan_ok = index == 4 and item.command in AP_NAN_P4_OK
+                if not math.isfinite(value) and not nan_ok:
+                    return int(R.MAV_MISSION_INVALID_PARAM1) + index - 1
+            if item.has_position and not math.isfinite(item.z):
+                return int(R.MAV_MISSION_INVALID_PARAM7)
+        return int(R.MAV_MISSION_ACCEPTED)
+
+    # ----------------------------------------------------------------- handlers: upload
+    def _on_mission_count(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        mtype = int(msg.mission_type)
+        if mtype not in self._lists:
+            self._ack(peer, *src, R.MAV_MISSION_UNSUPPORTED, mtype, now_s)
+            return
+        t = self._transfer
+        if t is not None:
+            same_peer = (t.sysid, t.compid) == src
+            if self._is_px4:
+                if (
+                    t.direction == "up"
+                    and same_peer
+                    and t.mission_type == mtype
+                    and t.next_seq == 0
+                ):
+                    t.count = int(msg.count)  # a repeated COUNT before any item: ask again for 0
+                    t.last_activity_s = now_s
+                    self._request(t, now_s)
+                    return
+                self._text("Mission upload busy", now_s)
+                self._ack(peer, *src, R.MAV_MISSION_ERROR, mtype, now_s)
+                return
+            if not same_peer:
+                self._ack(peer, *src, R.MAV_MISSION_DENIED, mtype, now_s)
+                return
+            self._transfer = None  # ArduPilot: the same GCS may restart an upload
+        count = int(msg.count)
+        limit = self._limits.get(mtype, 0)
+        if count > limit:
+            self._text(f"Only {limit} items are supported", now_s)
+            self._ack(peer, *src, R.MAV_MISSION_NO_SPACE, mtype, now_s)
+            return
+        if count == 0:
+            self._lists[mtype] = [self._home_item] if self._ap_mission(mtype) else []
+            self.current_seq = 0
+            self.counters.uploads_completed[mtype] += 1
+            self._ack(peer, *src, R.MAV_MISSION_ACCEPTED, mtype, now_s)
+            return
+        if self._ap_mission(mtype):  # non-atomic: truncate now, overwrite as items arrive
+            self._lists[mtype] = self._lists[mtype][: max(count, 1)]
+        t = _Transfer("up", peer, src[0], src[1], mtype, count, last_activity_s=now_s)
+        self._transfer = t
+        self._request(t, now_s)
+
+    def _ap_mission(self, mtype: int) -> bool:
+        return not self._is_px4 and mtype == MissionType.MISSION
+
+    def _on_mission_item_int(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        if self.settings.no_mission_int:
+            src = (msg.get_srcSystem(), msg.get_srcComponent())
+            self._text("MISSION_ITEM_INT not supported", now_s)
+            t = self._transfer
+            if t is not None and t.direction == "up" and (t.sysid, t.compid) == src:
+                self._transfer = None
+                self.counters.uploads_failed += 1
+            self._ack(peer, *src, R.MAV_MISSION_UNSUPPORTED, int(msg.mission_type), now_s)
+            return
+        self._on_item(msg, peer, now_s)
+
+    def _on_mission_item(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        if not self._is_px4 and not self.settings.no_mission_int:
+            self._text("got MISSION_ITEM; GCS should send MISSION_ITEM_INT", now_s)
+        self._on_item(msg, peer, now_s)
+
+    def _on_item(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        mtype = int(msg.mission_type)
+        seq = int(msg.seq)
+        t = self._transfer
+        if t is None or t.direction != "up" or (t.sysid, t.compid) != src:
+            if self._is_px4:
+                if t is None and self._last_upload == (mtype, seq + 1):
+                    self._ack(peer, *src, R.MAV_MISSION_ACCEPTED, mtype, now_s)  # final ACK lost
+                    return
+                self._text("IGN MISSION_ITEM: No transfer", now_s)
+                self._ack(peer, *src, R.MAV_MISSION_ERROR, mtype, now_s)
+            else:
+                self._ack(peer, *src, R.MAV_MISSION_INVALID_SEQUENCE, mtype, now_s)
+            return
+        if seq != t.next_seq:
+            if seq < t.next_seq:
+                self.counters.duplicates += 1
+            if self._is_px4:
+                self._request(t, now_s)  # ignore it and ask again for what we need
+            else:
+                self._ack(peer, *src, R.MAV_MISSION_INVALID_SEQUENCE, mtype, now_s)
+            return
+        s = self.settings
+        if s.reboot_at_seq is not None and seq == s.reboot_at_seq and not self._rebooted_once:
+            self._rebooted_once = True
+            self.reboot()
+            return
+        if (
+            s.reject_with is not None
+            and seq == s.reject_at_seq
+            and (s.reject_times is None or self.counters.rejects_injected < s.reject_times)
+        ):
+            self.counters.rejects_injected += 1
+            self._fail_upload(t, int(s.reject_with), now_s)
+            return
+        item = _wire_item(msg)
+        result = self._check_item(item, t.mission_type)
+        if result != R.MAV_MISSION_ACCEPTED:
+            self._fail_upload(t, result, now_s)
+            return
+        t.last_activity_s = now_s
+        if self._ap_mission(mtype):
+            stored = dataclasses.replace(
+                item, z=round(item.z * CM_PER_M) / CM_PER_M if math.isfinite(item.z) else item.z
+            )
+            lst = self._lists[mtype]
+            if seq == 0:
+                pass  # slot 0 is home; AP never replaces it from an upload
+            elif seq < len(lst):
+                lst[seq] = stored
+            else:
+                lst.append(stored)
+        else:
+            t.buffer.append(item)
+        t.next_seq += 1
+        if t.next_seq < t.count:
+            self._request(t, now_s)
+            return
+        if not self._ap_mission(mtype):
+            self._lists[mtype] = t.buffer  # atomic swap
+        if mtype == MissionType.MISSION:
+            self.current_seq = 0
+            if self._is_px4:
+                currents = [i.seq for i in t.buffer if i.current]
+                self.current_seq = currents[0] if currents else 0
+        self._transfer = None
+        self._last_upload = (mtype, t.count)
+        self.counters.uploads_completed[mtype] += 1
+        self._ack(peer, *src, R.MAV_MISSION_ACCEPTED, mtype, now_s)
+
+    def _fail_upload(self, t: _Transfer, result: int, now_s: float) -> None:
+        if result != R.MAV_MISSION_INVALID_SEQUENCE:  # AP keeps waiting after this one
+            self._transfer = None
+            self.counters.uploads_failed += 1
+        self._ack(t.peer, t.sysid, t.compid, result, t.mission_type, now_s)
+
+    def _on_mission_ack(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        t = self._transfer
+        if t is None or (t.sysid, t.compid) != src or t.mission_type != int(msg.mission_type):
+            return
+        if t.direction == "down" or msg.type == R.MAV_MISSION_OPERATION_CANCELLED:
+            if t.direction == "up":
+                self.counters.uploads_failed += 1
+            self._transfer = None
+
+    # ----------------------------------------------------------------- handlers: download
+    def _on_mission_request_list(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        mtype = int(msg.mission_type)
+        if mtype not in self._lists:
+            self._ack(peer, *src, R.MAV_MISSION_UNSUPPORTED, mtype, now_s)
+            return
+        count = len(self._lists[mtype])
+        t = self._transfer
+        if t is not None and t.direction == "up":
+            result = R.MAV_MISSION_ERROR if self._is_px4 else R.MAV_MISSION_DENIED
+            self._ack(peer, *src, result, mtype, now_s)
+            return
+        if self._is_px4:
+            if t is not None and not (t.next_seq in (0, t.count) and (t.sysid, t.compid) == src):
+                self._ack(peer, *src, R.MAV_MISSION_ERROR, mtype, now_s)
+                return
+            self._transfer = (
+                _Transfer("down", peer, src[0], src[1], mtype, count, last_activity_s=now_s)
+                if count
+                else None
+            )
+        self._send(self._mav.mission_count_encode(src[0], src[1], count, mtype), peer, now_s)
+
+    def _on_mission_request_int(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        if self.settings.no_mission_int:
+            src = (msg.get_srcSystem(), msg.get_srcComponent())
+            self._ack(peer, *src, R.MAV_MISSION_UNSUPPORTED, int(msg.mission_type), now_s)
+            return
+        self._serve_item(msg, peer, now_s, as_float=False)
+
+    def _on_mission_request(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        if not self._is_px4 and not self.settings.no_mission_int:
+            self._text("got MISSION_REQUEST; use MISSION_REQUEST_INT!", now_s)
+        self._serve_item(msg, peer, now_s, as_float=True)
+
+    def _serve_item(self, msg: Any, peer: PeerKey, now_s: float, as_float: bool) -> None:
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        mtype = int(msg.mission_type)
+        seq = int(msg.seq)
+        lst = self._lists.get(mtype)
+        t = self._transfer
+        if self._is_px4:
+            if t is None or t.direction != "down" or (t.sysid, t.compid) != src:
+                self._text("Req. WP was unexpected", now_s)
+                self._ack(peer, *src, R.MAV_MISSION_ERROR, mtype, now_s)
+                return
+            if seq not in (t.next_seq, t.next_seq - 1) or seq >= t.count:
+                self._transfer = None
+                self._text("Req. WP was unexpected", now_s)
+                self._ack(peer, *src, R.MAV_MISSION_ERROR, mtype, now_s)
+                return
+            t.next_seq = max(t.next_seq, seq + 1)
+            t.last_activity_s = now_s
+        elif t is not None and t.direction == "up":
+            self._ack(peer, *src, R.MAV_MISSION_DENIED, mtype, now_s)
+            return
+        if lst is None or not 0 <= seq < len(lst):
+            self._ack(peer, *src, R.MAV_MISSION_INVALID_SEQUENCE, mtype, now_s)
+            return
+        self._send(self._item_msg(lst[seq], src[0], src[1], as_float), peer, now_s)
+
+    # ----------------------------------------------------------------- handlers: clear, commands
+    def _on_mission_clear_all(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        mtype = int(msg.mission_type)
+        t = self._transfer
+        if t is not None:
+            if self._is_px4:
+                self._text("IGN CLEAR CMD: Busy", now_s)
+                return
+            if (t.sysid, t.compid) != src:
+                self._ack(peer, *src, R.MAV_MISSION_DENIED, mtype, now_s)
+                return
+            self._transfer = None  # a clear from the uploading GCS cancels its upload
+        if not self._is_px4 and self.flight_state == "flying" and mtype in (0, 255):
+            self._ack(peer, *src, R.MAV_MISSION_ERROR, mtype, now_s)
+            return
+        kinds = list(self._lists) if mtype == MissionType.ALL else [mtype]
+        if any(k not in self._lists for k in kinds):
+            self._ack(peer, *src, R.MAV_MISSION_UNSUPPORTED, mtype, now_s)
+            return
+        for kind in kinds:
+            self._lists[kind] = [self._home_item] if self._ap_mission(kind) else []
+        if MissionType.MISSION in kinds:
+            self.current_seq = 0
+        self._ack(peer, *src, R.MAV_MISSION_ACCEPTED, mtype, now_s)
+
+    def _set_current(self, seq: int, now_s: float) -> bool:
+        n = len(self._lists[MissionType.MISSION])
+        if not 0 <= seq < n or (self._is_px4 and self._transfer is not None):
+            self._text("WPM: WP CURR CMD: Not in list", now_s)
+            return False
+        self.current_seq = seq
+        if self._flight is not None:
+            self._flight.seq = seq
+        self._mission_current(now_s)
+        return True
+
+    def _on_mission_set_current(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        self._set_current(int(msg.seq), now_s)
+
+    def _on_command_long(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        if msg.target_component not in (0, self.settings.compid):
+            return
+        cmd = int(msg.command)
+        if cmd == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
+            ok = self._set_current(int(msg.param1), now_s)
+        elif cmd == mavlink.MAV_CMD_MISSION_START:
+            ok = self._start_mission(int(msg.param1), int(msg.param2), now_s)
+        elif cmd == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
+            ok = self.flight_state != "flying" or msg.param1 >= 1
+            if ok:
+                self.armed = msg.param1 >= 1
+        else:
+            result = mavlink.MAV_RESULT_UNSUPPORTED
+            self._send(self._mav.command_ack_encode(cmd, result, 0, 0, *src), peer, now_s)
+            return
+        result = mavlink.MAV_RESULT_ACCEPTED if ok else mavlink.MAV_RESULT_FAILED
+        self._send(self._mav.command_ack_encode(cmd, result, 0, 0, *src), peer, now_s)
+
+    def _on_heartbeat(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        self._peers[peer] = now_s
