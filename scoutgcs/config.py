@@ -71,6 +71,25 @@ GEOMETRY_EPS_CELLS = 1e-9
 """A coordinate this close (in cells) to a grid line counts as on it: both neighbours touch."""
 SEGMENT_BATCH_EVENTS = 2_000_000
 """About how many grid-line crossings segments_free handles per vectorised batch (bounds memory)."""
+MESH_RASTER_BATCH_PAIRS = 4_000_000
+"""About how many (triangle, cell centre) pairs the mesh rasteriser tests per batch (bounds memory)."""
+DEFAULT_MAP_RESOLUTION_M = 1.0
+"""Cell size for sources that carry none (.npy, .png, meshes, built-ins)."""
+CITY_SIZE_M = 220.0
+CITY_BLOCK_M = 40.0
+CITY_STREET_M = 10.0
+"""Streets stay wide open after inflating buildings by the vehicle radius (8 m left at r = 1 m)."""
+CITY_ALLEY_M = 2.0
+CITY_HEIGHT_RANGE_M = (6.0, 30.0)
+"""Most buildings: below the 35 m scouting height with 5 m clearance, so band projection matters."""
+CITY_TOWER_HEIGHT_RANGE_M = (70.0, 90.0)
+CITY_TOWER_P = 0.06
+CITY_EMPTY_LOT_P = 0.08
+RANDOM_SIZE_M = 100.0
+RANDOM_FILL = 0.25
+"""The paper's random maps: about a quarter of the cells blocked."""
+RANDOM_MIN_RECT_CELLS = 2
+RANDOM_MAX_RECT_FRACTION = 0.12
 
 
 # --- Planner core: altitude QP, seed method, verification ---------------------------------------
@@ -187,7 +206,7 @@ class MissionSettings:
                 )
 
 
-# --- Vehicle link: connection, transfer timers, readback (scoutgcs.link) ---------------------------
+# --- Vehicle link: connection, transfer timers, readback (scoutgcs.link) --------------------------
 GCS_SYSID = 255
 """Our own MAVLink system id (the usual ground-station id)."""
 GCS_COMPID = 190
@@ -250,3 +269,20 @@ class LinkSettings:
         for name in ("total_timeout_s", "heartbeat_timeout_s"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"link {name}: expected > 0 s, got {getattr(self, name)}")
+
+
+# --- Default 2D planner (scoutgcs.planning.default) ------------------------------------------------
+DEFAULT_NEIGHBOURHOOD = "16"
+"""Grid moves of the fine and coarse searches: "16" adds knight moves (metric within ~3 % of Euclid)."""
+DEFAULT_COARSE_TARGET_CELLS = 40_000
+"""The coarse corridor search pools cells into blocks so that about this many blocks remain."""
+DEFAULT_CORRIDOR_HALF_WIDTH_BLOCKS = 2
+"""The fine search may stray this many blocks either side of the coarse path."""
+DEFAULT_RELOCATE_RADIUS_CELLS = 4.0
+"""A path vertex may slide onto a corner cell at most this far away per step of the refinement."""
+DEFAULT_RELOCATE_MAX_ROUNDS = 30
+"""Bound on refinement steps, per path vertex (each accepted step shortens the path)."""
+DEFAULT_IMPROVE_TOL_M = 1e-9
+"""A refinement step must lower the path cost by more than this to count."""
+DEFAULT_CLEARANCE_DECAY_M = 5.0
+"""Clearance preference: a metre costs 1 + w * exp(-clearance / this) (0 weight = shortest path)."""

@@ -1,0 +1,639 @@
+"""The sans-IO transfer machines: fed hand-built messages and a fake clock, no sockets.
+
+Names follow MAVSDK's transfer-client tests (style.md §3). The property tests run each machine
+against a small simulated vehicle over a simulated link that drops, duplicates and reorders.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from scoutgcs.config import LinkSettings
+from scoutgcs.errors import MissionFormatError
+from scoutgcs.link.messages import (
+    MAV_CMD_DO_SET_MISSION_CURRENT,
+    Ack,
+    ClearAll,
+    CommandAck,
+    CommandLong,
+    CommandResult,
+    Count,
+    CurrentSeq,
+    Item,
+    Message,
+    MissionResult,
+    Request,
+    RequestList,
+    SetCurrent,
+)
+from scoutgcs.link.transfer import (
+    Clear,
+    Download,
+    RttEstimator,
+    SetCurrentItem,
+    TransferStatus,
+    Upload,
+)
+from scoutgcs.mission import MavCmd, MavFrame, MissionItem, MissionType
+
+MISSION = int(MissionType.MISSION)
+FENCE = int(MissionType.FENCE)
+FAST = LinkSettings(initial_timeout_s=0.2, min_timeout_s=0.05, max_timeout_s=0.5, max_retries=4)
+
+
+def make_items(n: int, mission_type: int = MISSION) -> list[MissionItem]:
+    return [
+        MissionItem(
+            seq=i,
+            frame=MavFrame.GLOBAL_RELATIVE_ALT_INT,
+            command=MavCmd.NAV_WAYPOINT,
+            current=1 if (i == 0 and mission_type == MISSION) else 0,
+            x=470_000_000 + i,
+            y=80_000_000 - i,
+            z=30.0 + i,
+            mission_type=mission_type,
+        )
+        for i in range(n)
+    ]
+
+
+def items_sent(out: list[Message]) -> list[int]:
+    return [m.item.seq for m in out if isinstance(m, Item)]
+
+
+# --- upload: refusing bad input ---------------------------------------------------------------
+
+
+def test_upload_rejects_empty_mission() -> None:
+    with pytest.raises(MissionFormatError, match="nothing to upload"):
+        Upload([], MISSION)
+
+
+def test_upload_rejects_wrong_sequence() -> None:
+    items = make_items(3)
+    items[2] = MissionItem(seq=5, frame=6, command=16)
+    with pytest.raises(MissionFormatError, match="item 2: seq is 5, expected 2"):
+        Upload(items, MISSION)
+
+
+def test_upload_rejects_mission_without_current() -> None:
+    items = [MissionItem(seq=i, frame=6, command=16) for i in range(3)]
+    with pytest.raises(MissionFormatError, match="exactly one item must be marked current"):
+        Upload(items, MISSION)
+
+
+def test_upload_rejects_mission_with_two_currents() -> None:
+    items = [MissionItem(seq=i, frame=6, command=16, current=1) for i in range(2)]
+    with pytest.raises(MissionFormatError, match=r"found items \[0, 1\]"):
+        Upload(items, MISSION)
+
+
+def test_upload_rejects_items_of_another_mission_type() -> None:
+    with pytest.raises(MissionFormatError, match="mission_type is 1, expected 0"):
+        Upload(make_items(2, FENCE), MISSION)
+
+
+def test_fence_upload_needs_no_current_item() -> None:
+    up = Upload(make_items(3, FENCE), FENCE)
+    assert up.start(0.0) == [Count(3, FENCE)]
+
+
+# --- upload: the happy path and the vehicle's freedoms -------------------------------------------
+
+
+def test_upload_sends_count_then_serves_requests_until_ack() -> None:
+    up = Upload(make_items(3), MISSION, FAST)
+    assert up.start(0.0) == [Count(3, MISSION)]
+    for seq in range(3):
+        assert items_sent(up.receive(Request(seq, MISSION), 0.01 * (seq + 1))) == [seq]
+    assert up.receive(Ack(MissionResult.ACCEPTED, MISSION), 0.05) == []
+    assert up.status is TransferStatus.SUCCEEDED
+    assert up.stored == 3
+
+
+def test_upload_serves_mission_request_and_mission_request_int_alike() -> None:
+    up = Upload(make_items(2), MISSION, FAST)
+    up.start(0.0)
+    legacy = up.receive(Request(0, MISSION, int_form=False), 0.01)
+    modern = up.receive(Request(1, MISSION, int_form=True), 0.02)
+    assert [type(m) for m in legacy + modern] == [Item, Item]
+    assert items_sent(legacy + modern) == [0, 1]
+
+
+def test_upload_serves_any_rerequested_seq_without_advancing() -> None:
+    up = Upload(make_items(4), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Request(0, MISSION), 0.01)
+    up.receive(Request(1, MISSION), 0.02)
+    up.receive(Request(2, MISSION), 0.03)
+    assert items_sent(up.receive(Request(0, MISSION), 0.04)) == [0]
+    assert items_sent(up.receive(Request(1, MISSION), 0.05)) == [1]
+    assert up.highest_requested == 2
+    assert up.stats.rerequested == 2
+
+
+def test_upload_handles_duplicated_and_reordered_requests() -> None:
+    up = Upload(make_items(3), MISSION, FAST)
+    up.start(0.0)
+    for seq in (0, 0, 2, 1, 2):
+        up.receive(Request(seq, MISSION), 0.01)
+    up.receive(Ack(MissionResult.ACCEPTED, MISSION), 0.02)
+    up.receive(Ack(MissionResult.ACCEPTED, MISSION), 0.03)
+    assert up.status is TransferStatus.SUCCEEDED
+
+
+def test_upload_fails_when_vehicle_requests_seq_out_of_range() -> None:
+    up = Upload(make_items(2), MISSION, FAST)
+    up.start(0.0)
+    out = up.receive(Request(2, MISSION), 0.01)
+    assert out == [Ack(MissionResult.OPERATION_CANCELLED, MISSION)]
+    assert up.status is TransferStatus.FAILED
+    assert up.diagnosis is not None and "outside 0..1" in up.diagnosis.reason
+
+
+def test_upload_fails_when_ack_arrives_too_early() -> None:
+    up = Upload(make_items(3), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Request(0, MISSION), 0.01)
+    up.receive(Ack(MissionResult.ACCEPTED, MISSION), 0.02)
+    assert up.status is TransferStatus.FAILED
+    assert up.diagnosis is not None and "too early" in up.diagnosis.reason
+
+
+def test_upload_ignores_unrelated_and_foreign_messages() -> None:
+    up = Upload(make_items(2), MISSION, FAST)
+    up.start(0.0)
+    noise: list[Message] = [
+        CurrentSeq(0),
+        Count(7, MISSION),
+        Request(0, FENCE),
+        Ack(MissionResult.ACCEPTED, FENCE),
+        Ack(MissionResult.ERROR, MissionType.RALLY),
+        Item(make_items(1)[0]),
+        CommandAck(400, 0),
+        RequestList(MISSION),
+        ClearAll(MISSION),
+    ]
+    for msg in noise:
+        assert up.receive(msg, 0.01) == []
+    assert up.status is TransferStatus.RUNNING
+    assert up.stats.ignored == len(noise)
+    assert up.stage == "count"
+
+
+def test_upload_treats_ardupilot_invalid_sequence_as_a_warning() -> None:
+    up = Upload(make_items(2), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Request(0, MISSION), 0.01)
+    up.receive(Ack(MissionResult.INVALID_SEQUENCE, MISSION), 0.02)
+    assert up.status is TransferStatus.RUNNING
+    assert up.warnings and "INVALID_SEQUENCE" in up.warnings[0]
+    up.receive(Request(1, MISSION), 0.03)
+    up.receive(Ack(MissionResult.ACCEPTED, MISSION), 0.04)
+    assert up.status is TransferStatus.SUCCEEDED
+
+
+@pytest.mark.parametrize(
+    ("result", "name"),
+    [
+        (MissionResult.NO_SPACE, "MAV_MISSION_NO_SPACE"),
+        (MissionResult.UNSUPPORTED_FRAME, "MAV_MISSION_UNSUPPORTED_FRAME"),
+        (MissionResult.INVALID_PARAM4, "MAV_MISSION_INVALID_PARAM4"),
+        (MissionResult.DENIED, "MAV_MISSION_DENIED"),
+    ],
+)
+def test_upload_nack_is_fatal_and_names_the_vehicle_answer(result: int, name: str) -> None:
+    up = Upload(make_items(3), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Request(0, MISSION), 0.01)
+    up.receive(Ack(result, MISSION), 0.02)
+    assert up.status is TransferStatus.FAILED
+    assert up.diagnosis is not None
+    assert name in str(up.diagnosis)
+    assert not up.diagnosis.retryable
+
+
+def test_upload_vehicle_cancel_is_a_retryable_failure() -> None:
+    up = Upload(make_items(3), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Ack(MissionResult.OPERATION_CANCELLED, MISSION), 0.02)
+    assert up.status is TransferStatus.FAILED
+    assert up.diagnosis is not None and up.diagnosis.retryable
+
+
+def test_upload_can_be_cancelled() -> None:
+    up = Upload(make_items(3), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Request(0, MISSION), 0.01)
+    assert up.cancel(0.02) == [Ack(MissionResult.OPERATION_CANCELLED, MISSION)]
+    assert up.status is TransferStatus.FAILED
+    assert up.cancel(0.03) == []
+    assert up.receive(Request(1, MISSION), 0.04) == []
+
+
+# --- upload: timers ------------------------------------------------------------------------------
+
+
+def test_upload_resends_count_until_the_first_request() -> None:
+    up = Upload(make_items(2), MISSION, FAST)
+    up.start(0.0)
+    assert up.poll(up.deadline_s - 1e-3) == []
+    assert up.poll(up.deadline_s) == [Count(2, MISSION)]
+    assert up.poll(up.deadline_s) == [Count(2, MISSION)]
+    up.receive(Request(0, MISSION), up.deadline_s - 0.01)
+    assert up.stage == "items"
+
+
+def test_upload_gives_up_after_retries() -> None:
+    up = Upload(make_items(2), MISSION, FAST)
+    up.start(0.0)
+    sent: list[Message] = []
+    while not up.done:
+        sent += up.poll(up.deadline_s)
+    assert sent == [Count(2, MISSION)] * FAST.max_retries
+    assert up.status is TransferStatus.FAILED
+    assert up.diagnosis is not None
+    assert f"gave up after {FAST.max_retries} retries" in up.diagnosis.reason
+    assert up.diagnosis.stage == "count"
+
+
+def test_upload_resends_last_item_and_the_next_after_one_timeout() -> None:
+    up = Upload(make_items(5), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Request(0, MISSION), 0.01)
+    up.receive(Request(1, MISSION), 0.02)
+    assert items_sent(up.poll(up.deadline_s)) == [1, 2]
+
+
+def test_upload_resends_only_the_last_item_while_awaiting_the_final_ack() -> None:
+    up = Upload(make_items(2), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Request(0, MISSION), 0.01)
+    up.receive(Request(1, MISSION), 0.02)
+    assert up.stage == "final ack"
+    assert items_sent(up.poll(up.deadline_s)) == [1]
+
+
+def test_upload_timeout_follows_the_measured_round_trip() -> None:
+    settings_ = LinkSettings(initial_timeout_s=0.5, min_timeout_s=0.01, max_timeout_s=1.0)
+    up = Upload(make_items(30), MISSION, settings_)
+    now = 0.0
+    up.start(now)
+    for seq in range(30):
+        now += 0.03
+        up.receive(Request(seq, MISSION), now)
+    assert up.rtt.srtt_s == pytest.approx(0.03)
+    assert up.deadline_s - now < 0.1
+
+
+def test_upload_timeout_backs_off_but_stays_under_the_ceiling() -> None:
+    up = Upload(make_items(3), MISSION, FAST)
+    up.start(0.0)
+    gaps = []
+    last = 0.0
+    for _ in range(FAST.max_retries):
+        deadline = up.deadline_s
+        gaps.append(deadline - last)
+        last = deadline
+        up.poll(deadline)
+    assert gaps == sorted(gaps)
+    assert max(gaps) <= FAST.max_timeout_s + 1e-9
+
+
+def test_upload_total_time_is_bounded() -> None:
+    settings_ = LinkSettings(max_retries=1000, total_timeout_s=3.0)
+    up = Upload(make_items(3), MISSION, settings_)
+    up.start(0.0)
+    now = 0.0
+    while not up.done:
+        now = up.deadline_s
+        up.poll(now)
+        if not up.done:  # the vehicle keeps re-requesting 0 but never progresses
+            up.receive(Request(0, MISSION), now)
+    assert now <= 3.0 + 1e-9
+    assert up.diagnosis is not None and "within 3 s" in up.diagnosis.reason
+
+
+def test_diagnosis_names_stage_seq_last_message_and_counts() -> None:
+    up = Upload(make_items(4), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Request(0, MISSION), 0.01)
+    up.receive(Request(1, MISSION), 0.02)
+    while not up.done:
+        up.poll(up.deadline_s)
+    text = str(up.diagnosis)
+    assert "items (seq 1)" in text
+    assert "MISSION_REQUEST_INT seq 1" in text
+    assert f"retried {FAST.max_retries}" in text
+    assert "sent " in text and "received 2" in text
+
+
+# --- download ----------------------------------------------------------------------------------
+
+
+def test_download_requests_a_window_then_acks_the_end() -> None:
+    dl = Download(MISSION, FAST, window=2)
+    assert dl.start(0.0) == [RequestList(MISSION)]
+    assert dl.receive(Count(3, MISSION), 0.01) == [Request(0, MISSION), Request(1, MISSION)]
+    items = make_items(3)
+    assert dl.receive(Item(items[1]), 0.02) == [Request(2, MISSION)]
+    assert dl.receive(Item(items[0]), 0.02) == []
+    assert dl.receive(Item(items[2]), 0.03) == [Ack(MissionResult.ACCEPTED, MISSION)]
+    assert dl.status is TransferStatus.SUCCEEDED
+    assert dl.items == tuple(items)
+
+
+def test_download_of_an_empty_list_acks_at_once() -> None:
+    dl = Download(MISSION, FAST)
+    dl.start(0.0)
+    assert dl.receive(Count(0, MISSION), 0.01) == [Ack(MissionResult.ACCEPTED, MISSION)]
+    assert dl.status is TransferStatus.SUCCEEDED and dl.items == ()
+
+
+def test_download_resends_request_list_and_rerequests_lost_items() -> None:
+    dl = Download(MISSION, FAST, window=1)
+    dl.start(0.0)
+    assert dl.poll(dl.deadline_s) == [RequestList(MISSION)]
+    dl.receive(Count(2, MISSION), 0.5)
+    assert dl.poll(dl.deadline_s) == [Request(0, MISSION)]
+
+
+def test_download_ignores_duplicates_and_foreign_items() -> None:
+    dl = Download(MISSION, FAST, window=4)
+    dl.start(0.0)
+    dl.receive(Count(2, MISSION), 0.01)
+    items = make_items(2)
+    dl.receive(Item(items[0]), 0.02)
+    assert dl.receive(Item(items[0]), 0.02) == []
+    assert dl.receive(Item(make_items(1, FENCE)[0]), 0.02) == []
+    assert dl.receive(Count(5, MISSION), 0.02) == []
+    assert dl.status is TransferStatus.RUNNING and dl.received_count == 1
+
+
+def test_download_gives_up_after_retries() -> None:
+    dl = Download(MISSION, FAST)
+    dl.start(0.0)
+    dl.receive(Count(2, MISSION), 0.01)
+    while not dl.done:
+        dl.poll(dl.deadline_s)
+    assert dl.diagnosis is not None
+    assert dl.diagnosis.stage == "items" and dl.diagnosis.seq == 0
+
+
+def test_download_fails_on_nack_naming_it() -> None:
+    dl = Download(MISSION, FAST)
+    dl.start(0.0)
+    dl.receive(Ack(MissionResult.DENIED, MISSION), 0.01)
+    assert dl.status is TransferStatus.FAILED
+    assert "MAV_MISSION_DENIED" in str(dl.diagnosis)
+
+
+# --- clear and set current -----------------------------------------------------------------------
+
+
+def test_clear_resends_until_the_vehicle_acks() -> None:
+    cl = Clear(FENCE, FAST)
+    assert cl.start(0.0) == [ClearAll(FENCE)]
+    assert cl.poll(cl.deadline_s) == [ClearAll(FENCE)]
+    cl.receive(Ack(MissionResult.ACCEPTED, MISSION), 0.4)
+    assert not cl.done
+    cl.receive(Ack(MissionResult.ACCEPTED, FENCE), 0.4)
+    assert cl.status is TransferStatus.SUCCEEDED
+
+
+def test_clear_all_accepts_the_ack_of_any_type() -> None:
+    cl = Clear(MissionType.ALL, FAST)
+    cl.start(0.0)
+    cl.receive(Ack(MissionResult.ACCEPTED, MISSION), 0.01)
+    assert cl.status is TransferStatus.SUCCEEDED
+
+
+def test_clear_refused_names_the_answer() -> None:
+    cl = Clear(MISSION, FAST)
+    cl.start(0.0)
+    cl.receive(Ack(MissionResult.ERROR, MISSION), 0.01)
+    assert "MAV_MISSION_ERROR" in str(cl.diagnosis)
+
+
+def test_set_current_is_confirmed_only_by_mission_current() -> None:
+    sc = SetCurrentItem(3, FAST)
+    assert sc.start(0.0) == [CommandLong(MAV_CMD_DO_SET_MISSION_CURRENT, 3.0)]
+    sc.receive(CommandAck(MAV_CMD_DO_SET_MISSION_CURRENT, CommandResult.ACCEPTED), 0.01)
+    assert not sc.done
+    sc.receive(CurrentSeq(1), 0.02)
+    assert not sc.done
+    sc.receive(CurrentSeq(3), 0.03)
+    assert sc.status is TransferStatus.SUCCEEDED
+
+
+def test_set_current_falls_back_to_the_message_when_the_command_is_unsupported() -> None:
+    sc = SetCurrentItem(2, FAST)
+    sc.start(0.0)
+    out = sc.receive(CommandAck(MAV_CMD_DO_SET_MISSION_CURRENT, CommandResult.UNSUPPORTED), 0.01)
+    assert out == [SetCurrent(2)]
+
+
+def test_set_current_falls_back_to_the_message_when_the_command_goes_unanswered() -> None:
+    sc = SetCurrentItem(2, FAST)
+    sc.start(0.0)
+    assert sc.poll(sc.deadline_s) == [SetCurrent(2)]
+
+
+def test_rtt_estimator_timeout_stays_within_floor_and_ceiling() -> None:
+    est = RttEstimator(FAST)
+    assert est.timeout_s() == FAST.initial_timeout_s
+    est.sample(0.0001)
+    assert est.timeout_s() == FAST.min_timeout_s
+    est.sample(10.0)
+    assert est.timeout_s() == FAST.max_timeout_s
+
+
+# --- simulated vehicle over a faulty link --------------------------------------------------------
+
+
+@dataclass
+class SimVehicle:
+    """A vehicle-side mission server in the style of PX4 (flavor px4) or ArduPilot (ardupilot)."""
+
+    flavor: str
+    stored: list[MissionItem] = field(default_factory=list)
+    expected: int = -1
+    count: int = 0
+    retry_s: float = 0.25
+    timer_s: float = math.inf
+    idle_since_s: float = 0.0
+    abort_after_s: float = 5.0
+    committed: list[MissionItem] | None = None
+
+    def request(self, now_s: float) -> list[Message]:
+        self.timer_s = now_s + self.retry_s
+        return [Request(self.expected, MISSION, int_form=self.flavor == "px4")]
+
+    def receive(self, msg: Message, now_s: float) -> list[Message]:
+        if isinstance(msg, Count):
+            if self.expected > 0 and self.flavor == "px4":
+                return [Ack(MissionResult.ERROR, MISSION)]
+            self.count, self.expected, self.stored = msg.count, 0, []
+            self.idle_since_s = now_s
+            return self.request(now_s)
+        if isinstance(msg, Item):
+            if self.expected < 0:
+                if self.flavor == "px4" and self.committed and msg.item.seq == self.count - 1:
+                    return [Ack(MissionResult.ACCEPTED, MISSION)]
+                return []
+            if msg.item.seq != self.expected:
+                if self.flavor == "ardupilot":
+                    return [Ack(MissionResult.INVALID_SEQUENCE, MISSION)]
+                return self.request(now_s)
+            self.stored.append(msg.item)
+            self.expected += 1
+            self.idle_since_s = now_s
+            if self.expected == self.count:
+                self.expected, self.timer_s = -1, math.inf
+                self.committed = list(self.stored)
+                return [Ack(MissionResult.ACCEPTED, MISSION)]
+            return self.request(now_s)
+        if isinstance(msg, Ack) and msg.result == MissionResult.OPERATION_CANCELLED:
+            self.expected, self.timer_s = -1, math.inf
+        return []
+
+    def poll(self, now_s: float) -> list[Message]:
+        if now_s < self.timer_s:
+            return []
+        if now_s - self.idle_since_s > self.abort_after_s:
+            self.expected, self.timer_s = -1, math.inf
+            return [Ack(MissionResult.OPERATION_CANCELLED, MISSION)]
+        return self.request(now_s)
+
+
+@dataclass
+class FaultyLink:
+    """Delivers messages after a latency with jitter; drops and duplicates at random."""
+
+    rng: np.random.Generator
+    loss: float
+    dup: float
+    latency_s: float = 0.03
+    jitter_s: float = 0.02
+    queue: list[tuple[float, int, str, Message]] = field(default_factory=list)
+    order: int = 0
+
+    def send(self, to: str, msgs: list[Message], now_s: float) -> None:
+        for msg in msgs:
+            copies = 1 + int(self.rng.random() < self.dup)
+            for _ in range(copies):
+                if self.rng.random() < self.loss:
+                    continue
+                t = now_s + self.latency_s + self.rng.random() * self.jitter_s
+                self.order += 1
+                heapq.heappush(self.queue, (t, self.order, to, msg))
+
+
+def run_upload(
+    items: list[MissionItem], flavor: str, seed: int, loss: float, dup: float
+) -> tuple[Upload, SimVehicle]:
+    link = FaultyLink(np.random.default_rng(seed), loss, dup)
+    vehicle = SimVehicle(flavor)
+    up = Upload(items, MISSION, LinkSettings(max_retries=12, total_timeout_s=60.0))
+    now = 0.0
+    link.send("vehicle", up.start(now), now)
+    while not up.done:
+        t_link = link.queue[0][0] if link.queue else math.inf
+        now = min(t_link, up.deadline_s, vehicle.timer_s)
+        assert now < math.inf
+        if now == t_link:
+            _, _, to, msg = heapq.heappop(link.queue)
+            if to == "vehicle":
+                link.send("ground", vehicle.receive(msg, now), now)
+            else:
+                link.send("vehicle", up.receive(msg, now), now)
+        link.send("vehicle", up.poll(now), now)
+        link.send("ground", vehicle.poll(now), now)
+    return up, vehicle
+
+
+def test_simulated_upload_succeeds_through_thirty_percent_loss() -> None:
+    items = make_items(40)
+    up, vehicle = run_upload(items, "px4", seed=7, loss=0.3, dup=0.05)
+    assert up.status is TransferStatus.SUCCEEDED
+    assert vehicle.committed == items
+
+
+@settings(max_examples=60)
+@given(
+    n=st.integers(1, 25),
+    flavor=st.sampled_from(["px4", "ardupilot"]),
+    seed=st.integers(0, 2**32 - 1),
+    loss=st.sampled_from([0.0, 0.1, 0.3, 0.6, 0.9]),
+    dup=st.sampled_from([0.0, 0.1, 0.4]),
+)
+def test_faulty_link_never_yields_a_false_upload_success(
+    n: int, flavor: str, seed: int, loss: float, dup: float
+) -> None:
+    items = make_items(n)
+    up, vehicle = run_upload(items, flavor, seed, loss, dup)
+    if up.status is TransferStatus.SUCCEEDED:
+        assert vehicle.committed == items
+    else:
+        assert up.diagnosis is not None and up.diagnosis.reason
+
+
+def run_download(
+    items: list[MissionItem], seed: int, loss: float, dup: float, window: int
+) -> Download:
+    link = FaultyLink(np.random.default_rng(seed), loss, dup)
+    dl = Download(MISSION, LinkSettings(max_retries=12), window=window)
+    now = 0.0
+    link.send("vehicle", dl.start(now), now)
+    while not dl.done:
+        t_link = link.queue[0][0] if link.queue else math.inf
+        now = min(t_link, dl.deadline_s)
+        if now == t_link:
+            _, _, to, msg = heapq.heappop(link.queue)
+            if to == "vehicle":
+                reply: list[Message] = []
+                if isinstance(msg, RequestList):
+                    reply = [Count(len(items), MISSION)]
+                elif isinstance(msg, Request) and msg.seq < len(items):
+                    reply = [Item(items[msg.seq])]
+                link.send("ground", reply, now)
+            else:
+                link.send("vehicle", dl.receive(msg, now), now)
+        link.send("vehicle", dl.poll(now), now)
+    return dl
+
+
+@settings(max_examples=40)
+@given(
+    n=st.integers(0, 25),
+    seed=st.integers(0, 2**32 - 1),
+    loss=st.sampled_from([0.0, 0.2, 0.5, 0.9]),
+    dup=st.sampled_from([0.0, 0.3]),
+    window=st.integers(1, 6),
+)
+def test_faulty_link_never_yields_a_wrong_download(
+    n: int, seed: int, loss: float, dup: float, window: int
+) -> None:
+    items = make_items(n)
+    dl = run_download(items, seed, loss, dup, window)
+    if dl.status is TransferStatus.SUCCEEDED:
+        assert list(dl.items) == items
+    else:
+        assert dl.diagnosis is not None
+
+
+def test_upload_accepts_the_ack_after_the_last_item_went_out_ahead_of_its_request() -> None:
+    up = Upload(make_items(3), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Request(0, MISSION), 0.01)
+    up.receive(Request(1, MISSION), 0.02)
+    assert items_sent(up.poll(up.deadline_s)) == [1, 2]  # the request for 2 was lost
+    up.receive(Ack(MissionResult.ACCEPTED, MISSION), up.deadline_s)
+    assert up.status is TransferStatus.SUCCEEDED
