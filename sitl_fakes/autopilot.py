@@ -27,7 +27,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from scoutgcs.mission import GLOBAL_FRAMES, MavCmd, MavFrame, MissionItem, MissionType
 from sitl_fakes.endpoints import Endpoint, PeerKey, Transport, parse_endpoint
 from sitl_fakes.flight import FlightSim, Position
-from sitl_fakes.lanes import Lane, LaneSettings
+from sitl_fakes.lanes import Lane, LaneSettings, LaneStats
 
 Flavor = Literal["ardupilot", "px4"]
 
@@ -114,6 +114,8 @@ class FakeSettings:
     """Behave like a stack without MISSION_ITEM_INT: NACK it with MAV_MISSION_UNSUPPORTED."""
     signing_key: bytes | None = None
     """32-byte MAVLink 2 signing key: sign everything, reject unsigned traffic."""
+    timer_scale: float = 1.0
+    """Multiplies the stack's re-request and timeout timers (tests shrink the 8 s / 5 s waits)."""
 
     def __post_init__(self) -> None:
         if self.flavor not in ("ardupilot", "px4"):
@@ -126,6 +128,8 @@ class FakeSettings:
             raise ValueError(f"signing_key must be 32 bytes, got {len(self.signing_key)}")
         if not self.speedup > 0:
             raise ValueError(f"speedup must be > 0, got {self.speedup}")
+        if not self.timer_scale > 0:
+            raise ValueError(f"timer_scale must be > 0, got {self.timer_scale}")
 
     def lane_in(self) -> LaneSettings:
         return LaneSettings(loss=self.loss_in, latency_s=self.latency_s, jitter_s=self.jitter_s)
@@ -361,6 +365,18 @@ class FakeAutopilot:
             self._boot_s = self._rebooting_until_s
 
     @property
+    def inbound_stats(self) -> LaneStats:
+        """What the injected faults did to traffic towards the fake (dropped, delivered, ...)."""
+        with self._lock:
+            return dataclasses.replace(self._lane_in.stats)
+
+    @property
+    def outbound_stats(self) -> LaneStats:
+        """What the injected faults did to traffic from the fake (dropped, duplicated, ...)."""
+        with self._lock:
+            return dataclasses.replace(self._lane_out.stats)
+
+    @property
     def busy(self) -> bool:
         """True while a transfer is in progress."""
         return self._transfer is not None
@@ -470,16 +486,17 @@ class FakeAutopilot:
             self._next_current_s = now_s + MISSION_CURRENT_PERIOD_S
             self._mission_current(now_s)
         t = self._transfer
+        k = s.timer_scale
         if t is not None:
             if self._is_px4:
-                if now_s - t.last_activity_s > PX4_TIMEOUT_S:
+                if now_s - t.last_activity_s > PX4_TIMEOUT_S * k:
                     self._transfer = None
                     self.counters.uploads_failed += t.direction == "up"
                     self._text("Operation timeout", now_s)
-                elif t.direction == "up" and now_s - t.last_request_s >= PX4_REREQUEST_S:
+                elif t.direction == "up" and now_s - t.last_request_s >= PX4_REREQUEST_S * k:
                     self._request(t, now_s)
             else:
-                if now_s - t.last_activity_s > AP_UPLOAD_TIMEOUT_S:
+                if now_s - t.last_activity_s > AP_UPLOAD_TIMEOUT_S * k:
                     self._transfer = None
                     self.counters.uploads_failed += 1
                     self._ack(
@@ -491,7 +508,7 @@ class FakeAutopilot:
                         now_s,
                     )
                     self._text("Mission upload timeout", now_s)
-                elif now_s - t.last_request_s >= AP_REREQUEST_S:
+                elif now_s - t.last_request_s >= AP_REREQUEST_S * k:
                     self._request(t, now_s)
         if self._flight is not None and now_s >= self._next_sim_s:
             self._next_sim_s = now_s + SIM_STEP_S

@@ -1,0 +1,156 @@
+"""``scoutgcs fake-autopilot`` and ``scoutgcs link-proxy``: test doubles on the command line.
+
+Both run until Ctrl-C (or ``--duration`` seconds) and print the address they serve on stderr, so a
+ground station (ours, QGroundControl, MAVProxy) can be pointed at them by hand or from a script.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import threading
+from typing import Any
+
+from scoutgcs.errors import ConfigError
+
+SIGNING_KEY_BYTES = 32
+BYTES_PER_BAUD = 0.1  # 8N1 serial: ten bits on the wire per byte
+
+
+def _probability(text: str, option: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise ConfigError(f"{option} {text!r}: expected a probability in [0, 1]") from None
+    if not 0.0 <= value <= 1.0:
+        raise ConfigError(f"{option} {value}: expected a probability in [0, 1]")
+    return value
+
+
+def _non_negative(value: float | None, option: str) -> None:
+    if value is not None and not (math.isfinite(value) and value >= 0.0):
+        raise ConfigError(f"{option} {value}: expected a number of seconds >= 0")
+
+
+def _signing_key(text: str | None) -> bytes | None:
+    if text is None:
+        return None
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        raise ConfigError(f"--signing-key: expected {SIGNING_KEY_BYTES * 2} hex digits") from None
+    if len(key) != SIGNING_KEY_BYTES:
+        raise ConfigError(
+            f"--signing-key: expected {SIGNING_KEY_BYTES * 2} hex digits, got {len(text)}"
+        )
+    return key
+
+
+def _serve(thing: Any, banner: str, duration_s: float | None) -> int:
+    """Run ``thing`` (already started) until the duration ends or Ctrl-C, then stop it."""
+    try:
+        print(banner, file=sys.stderr, flush=True)
+        threading.Event().wait(duration_s)
+    finally:
+        thing.stop()
+    return 0
+
+
+def _run_fake(args: argparse.Namespace) -> int:
+    from sitl_fakes.autopilot import FakeAutopilot
+
+    loss = _probability(args.loss, "--loss")
+    _non_negative(args.latency, "--latency")
+    _non_negative(args.duration, "--duration")
+    key = _signing_key(args.signing_key)
+    try:
+        fake = FakeAutopilot(
+            args.listen,
+            flavor=args.flavor,
+            sysid=args.sysid,
+            compid=args.compid,
+            loss_in=loss,
+            loss_out=loss,
+            latency_s=args.latency,
+            signing_key=key,
+            seed=args.seed,
+            speedup=args.speedup,
+        )
+    except ValueError as exc:  # a setting out of range (sysid, compid, speedup)
+        raise ConfigError(f"fake-autopilot: {exc}") from None
+    fake.start()
+    host, port = fake.address
+    banner = (
+        f"fake-autopilot: {args.flavor} sysid {args.sysid} compid {args.compid} "
+        f"serving on {fake.endpoint.kind}:{host}:{port}"
+    )
+    return _serve(fake, banner, args.duration)
+
+
+def _run_proxy(args: argparse.Namespace) -> int:
+    from sitl_fakes.proxy import LinkProxy
+
+    loss = _probability(args.loss, "--loss")
+    _non_negative(args.latency, "--latency")
+    _non_negative(args.jitter, "--jitter")
+    _non_negative(args.duration, "--duration")
+    if args.bandwidth is not None and not args.bandwidth > 0:
+        raise ConfigError(f"--bandwidth {args.bandwidth}: expected bytes per second > 0")
+    proxy = LinkProxy(
+        args.listen,
+        args.target,
+        loss=loss,
+        latency_s=args.latency,
+        jitter_s=args.jitter,
+        bandwidth_bytes_s=args.bandwidth,
+        seed=args.seed,
+    )
+    proxy.start()
+    host, port = proxy.address
+    banner = f"link-proxy: relaying udpin:{host}:{port} <-> {proxy.target_endpoint.url}"
+    return _serve(proxy, banner, args.duration)
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``fake-autopilot`` and ``link-proxy`` subcommands."""
+    fake = subparsers.add_parser(
+        "fake-autopilot",
+        help="run a fake MAVLink autopilot (ArduPilot or PX4 mission protocol) for testing",
+        description="A fake vehicle speaking real MAVLink 2; runs until Ctrl-C or --duration.",
+    )
+    fake.add_argument(
+        "--listen", required=True, help="udpin:HOST:PORT, udpout:HOST:PORT or tcpin:HOST:PORT"
+    )
+    fake.add_argument("--flavor", choices=("ardupilot", "px4"), default="ardupilot")
+    fake.add_argument("--loss", default="0", help="drop probability, each direction (0..1)")
+    fake.add_argument("--latency", type=float, default=0.0, help="one-way delay in seconds")
+    fake.add_argument("--sysid", type=int, default=1)
+    fake.add_argument("--compid", type=int, default=1)
+    fake.add_argument("--signing-key", help="64 hex digits: require MAVLink 2 signing")
+    fake.add_argument("--seed", type=int, default=0, help="seed of the injected faults")
+    fake.add_argument("--speedup", type=float, default=1.0, help="simulated flight time factor")
+    fake.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    fake.set_defaults(func=_run_fake)
+
+    proxy = subparsers.add_parser(
+        "link-proxy",
+        help="relay UDP between a ground station and a vehicle with loss and latency",
+        description="A lossy UDP relay; runs until Ctrl-C or --duration.",
+    )
+    proxy.add_argument("--listen", required=True, help="udpin:HOST:PORT the ground station dials")
+    proxy.add_argument("--target", required=True, help="udpout:HOST:PORT of the vehicle")
+    proxy.add_argument("--loss", default="0", help="drop probability, each direction (0..1)")
+    proxy.add_argument("--latency", type=float, default=0.0, help="one-way delay in seconds")
+    proxy.add_argument(
+        "--jitter", type=float, default=0.0, help="extra random delay, up to seconds"
+    )
+    proxy.add_argument(
+        "--bandwidth",
+        type=float,
+        default=None,
+        help=f"bytes per second each way (57600 baud ~ {57600 * BYTES_PER_BAUD:.0f})",
+    )
+    proxy.add_argument("--seed", type=int, default=0, help="seed of the injected faults")
+    proxy.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    proxy.set_defaults(func=_run_proxy)
