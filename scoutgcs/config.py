@@ -101,8 +101,9 @@ ALTITUDE_QP_ALPHA = 1.8
 """OSQP step size and relaxation; measured fastest on 10,000-sample city profiles."""
 GEOMETRY_TOL_M = 1e-9
 """Distances this close to the radius count as touching, not overlapping (inflation uses >=)."""
-SEED_OCC_WEIGHT = 1.0
-"""w2 of the seed method: weight of the interpolated occupancy, fixed (the paper)."""
+SEED_OCC_WEIGHT = 10.0
+"""w2 of the seed method, fixed (the paper): five times the largest pull per step of the target term,
+so a step stops where the interpolated occupancy is about 0.2, inside a free cell."""
 SEED_TARGET_WEIGHT_MIN = 0.01
 SEED_TARGET_WEIGHT_MAX = 1.0
 """w1 grows from MIN far away to MAX at the target as 1 / (1 + distance in steps), clipped."""
@@ -286,3 +287,7 @@ DEFAULT_IMPROVE_TOL_M = 1e-9
 """A refinement step must lower the path cost by more than this to count."""
 DEFAULT_CLEARANCE_DECAY_M = 5.0
 """Clearance preference: a metre costs 1 + w * exp(-clearance / this) (0 weight = shortest path)."""
+REFERENCE_REGION_FACTOR = 1.03
+"""Any-angle reference: 16-connected distances exceed Euclidean ones by at most this factor."""
+REFERENCE_EDGE_BATCH = 4096
+"""Any-angle reference: sight lines checked per segments_free call."""
