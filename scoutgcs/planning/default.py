@@ -1,0 +1,400 @@
+"""The default 2D planner: global, complete, any-angle, with few waypoints.
+
+Algorithm (chosen by measurement on the 1 km city, 1M cells; numbers in bench/RESULTS.md):
+
+1. **Reachability first.** ``scipy.ndimage.label`` (4-connected, a few ms on 1M cells) decides
+   whether the target can be reached at all. Under the supercover rule of :func:`segments_free` two
+   free cells are joined by a collision-free path exactly when they are 4-connected, so a mismatch
+   proves UNREACHABLE and no search runs.
+2. **Coarse corridor.** The start's component is pooled into blocks of ``k`` x ``k`` cells (``k``
+   chosen so the coarse grid has about ``DEFAULT_COARSE_TARGET_CELLS`` cells) and searched with
+   scipy's compiled Dijkstra on a 16-connected graph. The blocks of that path, widened by
+   ``DEFAULT_CORRIDOR_HALF_WIDTH_BLOCKS``, form a corridor.
+3. **Fine search.** 16-connected Dijkstra (moves up to knight steps, each edge only when its
+   centre-to-centre segment is free, so the metric is within about 3 % of Euclidean rather than the
+   8 % of 8-connected grids) inside the corridor; if the corridor happens to cut the way, the whole
+   component is searched instead, which keeps the planner complete.
+4. **Any-angle refinement.** Greedy line-of-sight shortening of the cell path, then a local
+   relocation of each vertex onto nearby convex obstacle-corner cells (where taut paths bend) while
+   it shortens the path; both steps only accept legs that :func:`segments_free` passes.
+
+Why not the alternatives: a pure-Python Theta* or A* over 1M cells takes seconds (per-node heap
+work); a full-resolution compiled Dijkstra costs about 0.2 s for the search plus graph construction
+and still needs the refinement; scikit-image's MCP is an 8-connected cost-distance search (a
+benchmark baseline, not a runtime dependency). The corridor keeps the compiled search at tens of
+milliseconds.
+
+Clearance preference: with ``clearance_weight`` w > 0 every metre costs
+``1 + w * exp(-clearance / DEFAULT_CLEARANCE_DECAY_M)`` (the paper's w2 * occupancy term, made
+smooth and distance-based); shortcuts are accepted only when they do not raise that cost.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+from scoutgcs.config import (
+    DEFAULT_CLEARANCE_DECAY_M,
+    DEFAULT_COARSE_TARGET_CELLS,
+    DEFAULT_CORRIDOR_HALF_WIDTH_BLOCKS,
+    DEFAULT_IMPROVE_TOL_M,
+    DEFAULT_NEIGHBOURHOOD,
+    DEFAULT_RELOCATE_MAX_ROUNDS,
+    DEFAULT_RELOCATE_RADIUS_CELLS,
+)
+from scoutgcs.geometry import segments_free
+from scoutgcs.planning.base import PlanningProblem, PlanResult, PlanStatus
+from scoutgcs.planning.endpoints import check_endpoints
+from scoutgcs.planning.gridgraph import build_graph, shortest_cell_path
+from scoutgcs.trajectory import FloatArray, GridSpec, IntArray, Path2D
+
+BoolArray = NDArray[np.bool_]
+
+
+def clearance_cost_per_m(problem: PlanningProblem) -> FloatArray | None:
+    """Cost of one metre in each cell for the clearance preference; None when the weight is 0."""
+    weight = float(problem.clearance_weight)
+    if weight <= 0.0:
+        return None
+    clearance = np.asarray(problem.clearance_m, dtype=np.float64)
+    return np.asarray(1.0 + weight * np.exp(-clearance / DEFAULT_CLEARANCE_DECAY_M))
+
+
+def corner_cells(blocked: BoolArray) -> BoolArray:
+    """Free cells touching a convex corner of the blocked set diagonally (where taut paths bend)."""
+    b = np.pad(np.asarray(blocked, dtype=np.bool_), 1, constant_values=False)
+    free = ~b
+    nx, ny = blocked.shape
+    out = np.zeros((nx, ny), dtype=np.bool_)
+    centre = free[1 : nx + 1, 1 : ny + 1]
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            diag = b[1 + sx : nx + 1 + sx, 1 + sy : ny + 1 + sy]
+            side_x = free[1 + sx : nx + 1 + sx, 1 : ny + 1]
+            side_y = free[1 : nx + 1, 1 + sy : ny + 1 + sy]
+            out |= centre & diag & side_x & side_y
+    return out
+
+
+class _Legs:
+    """Leg checks and costs on one problem: line of sight plus the clearance-weighted cost."""
+
+    def __init__(self, problem: PlanningProblem, cost_per_m: FloatArray | None) -> None:
+        self.problem = problem
+        self.cost_per_m = cost_per_m
+
+    def free(self, a_m: FloatArray, b_m: FloatArray) -> BoolArray:
+        a = np.asarray(a_m, dtype=np.float64).reshape(-1, 2)
+        b = np.asarray(b_m, dtype=np.float64).reshape(-1, 2)
+        a, b = np.broadcast_arrays(a, b)
+        return segments_free(self.problem.blocked, self.problem.grid, a, b)
+
+    def cost(self, a_m: FloatArray, b_m: FloatArray) -> FloatArray:
+        """Cost of each leg: its length, times the mean cost per metre along it when weighted."""
+        a = np.asarray(a_m, dtype=np.float64).reshape(-1, 2)
+        b = np.asarray(b_m, dtype=np.float64).reshape(-1, 2)
+        a, b = np.broadcast_arrays(a, b)
+        length_m = np.linalg.norm(b - a, axis=1)
+        if self.cost_per_m is None or len(a) == 0:
+            return np.asarray(length_m)
+        grid = self.problem.grid
+        samples = np.maximum(2, np.ceil(length_m / grid.resolution_m).astype(np.int64) + 1)
+        seg = np.repeat(np.arange(len(a)), samples)
+        first = np.concatenate([[0], np.cumsum(samples)[:-1]])
+        t = (np.arange(len(seg)) - first[seg]) / (samples[seg] - 1)
+        pts = a[seg] + t[:, None] * (b[seg] - a[seg])
+        cells = grid.metres2cell(pts)
+        ix = np.clip(cells[:, 0], 0, grid.shape[0] - 1)
+        iy = np.clip(cells[:, 1], 0, grid.shape[1] - 1)
+        mean_cost = np.bincount(seg, weights=self.cost_per_m[ix, iy], minlength=len(a)) / samples
+        return np.asarray(length_m * mean_cost)
+
+
+def _coarse_factor(shape: tuple[int, int], target_cells: int) -> int:
+    return max(1, math.ceil(math.sqrt(shape[0] * shape[1] / max(1, target_cells))))
+
+
+def _search(
+    mask: BoolArray,
+    grid: GridSpec,
+    start_cell: IntArray,
+    target_cell: IntArray,
+    cost_per_m: FloatArray | None,
+) -> IntArray | None:
+    """Least-cost cell path inside ``mask``, cropped to its bounding box to keep the graph small."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask.any(axis=0))
+    if len(rows) == 0:
+        return None
+    x0, x1, y0, y1 = int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
+    sub = mask[x0:x1, y0:y1]
+    sub_cost = None if cost_per_m is None else cost_per_m[x0:x1, y0:y1]
+    graph = build_graph(sub, grid.resolution_m, DEFAULT_NEIGHBOURHOOD, sub_cost)
+    s = int(graph.node_of[start_cell[0] - x0, start_cell[1] - y0])
+    t = int(graph.node_of[target_cell[0] - x0, target_cell[1] - y0])
+    if s < 0 or t < 0:
+        return None
+    found = shortest_cell_path(graph, s, t)
+    if found is None:
+        return None
+    return np.asarray(found[0] + np.array([x0, y0]), dtype=np.int64)
+
+
+def _corridor(
+    component: BoolArray,
+    grid: GridSpec,
+    start_cell: IntArray,
+    target_cell: IntArray,
+    cost_per_m: FloatArray | None,
+    k: int,
+) -> BoolArray | None:
+    """Cells of ``component`` within a few blocks of the least-cost path on the k x k block grid."""
+    nx, ny = component.shape
+    bx, by = math.ceil(nx / k), math.ceil(ny / k)
+    padded = np.zeros((bx * k, by * k), dtype=np.bool_)
+    padded[:nx, :ny] = component
+    usable = np.asarray(padded.reshape(bx, k, by, k).any(axis=(1, 3)), dtype=np.bool_)
+    block_cost = None
+    if cost_per_m is not None:
+        cost = np.zeros((bx * k, by * k))
+        cost[:nx, :ny] = np.where(component, cost_per_m, 0.0)
+        count = padded.reshape(bx, k, by, k).sum(axis=(1, 3))
+        block_cost = cost.reshape(bx, k, by, k).sum(axis=(1, 3)) / np.maximum(count, 1)
+    coarse_grid = GridSpec((bx, by), grid.resolution_m * k, grid.origin_m)
+    path = _search(usable, coarse_grid, start_cell // k, target_cell // k, block_cost)
+    if path is None:
+        return None
+    blocks = np.zeros((bx, by), dtype=np.bool_)
+    blocks[path[:, 0], path[:, 1]] = True
+    blocks = ndimage.binary_dilation(
+        blocks,
+        structure=np.ones((3, 3), dtype=np.bool_),
+        iterations=DEFAULT_CORRIDOR_HALF_WIDTH_BLOCKS,
+    )
+    fine = np.repeat(np.repeat(blocks, k, axis=0), k, axis=1)[:nx, :ny]
+    return np.asarray(fine & component, dtype=np.bool_)
+
+
+def _shorten(points_m: FloatArray, fixed: BoolArray, legs: _Legs) -> tuple[FloatArray, BoolArray]:
+    """Greedy string pulling: from each kept vertex jump to the farthest one still in sight.
+
+    Probes at doubling distances go in one vectorised call, then a bisection pins the farthest jump.
+    Fixed vertices (start, via points, target) are never skipped.
+    """
+    n = len(points_m)
+    step_cost = legs.cost(points_m[:-1], points_m[1:])
+    prefix = np.concatenate([[0.0], np.cumsum(step_cost)])
+
+    def ok(i: int, js: IntArray) -> BoolArray:
+        good = legs.free(points_m[i], points_m[js])
+        if legs.cost_per_m is not None:
+            direct = legs.cost(points_m[i], points_m[js])
+            good &= direct <= prefix[js] - prefix[i] + DEFAULT_IMPROVE_TOL_M
+        return good
+
+    fixed_idx = np.flatnonzero(fixed)
+    keep = [0]
+    i = 0
+    while i < n - 1:
+        stop = int(fixed_idx[np.searchsorted(fixed_idx, i, side="right")])
+        probes: list[int] = []
+        d = 2
+        while i + d < stop:
+            probes.append(i + d)
+            d *= 2
+        probes.append(stop)
+        probe_arr = np.asarray(probes, dtype=np.int64)
+        good = ok(i, probe_arr)
+        best = i + 1
+        upper = None
+        if good.any():
+            last = int(np.flatnonzero(good)[-1])
+            best = max(best, probes[last])
+            upper = probes[last + 1] if last + 1 < len(probes) else None
+        else:
+            upper = probes[0]
+        if upper is not None:
+            lo, hi = best, upper
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if bool(ok(i, np.array([mid]))[0]):
+                    lo = mid
+                else:
+                    hi = mid
+            best = lo
+        keep.append(best)
+        i = best
+    idx = np.asarray(keep, dtype=np.int64)
+    return points_m[idx], fixed[idx]
+
+
+def _relocate(
+    points_m: FloatArray,
+    fixed: BoolArray,
+    legs: _Legs,
+    corner_tree: cKDTree | None,
+    corner_xy_m: FloatArray,
+    radius_m: float,
+) -> tuple[FloatArray, BoolArray]:
+    """Drop vertices that are no longer needed and slide the rest onto nearby corner cells.
+
+    A worklist revisits the neighbours of every vertex that changed; each change lowers the path
+    cost by more than ``DEFAULT_IMPROVE_TOL_M``, so the loop ends.
+    """
+    pts = [np.asarray(p, dtype=np.float64) for p in points_m]
+    fix = [bool(f) for f in fixed]
+    work = list(range(1, len(pts) - 1))
+    rounds = 0
+    limit = DEFAULT_RELOCATE_MAX_ROUNDS * max(1, len(pts))
+    while work and rounds < limit:
+        rounds += 1
+        i = work.pop()
+        if i <= 0 or i >= len(pts) - 1 or fix[i]:
+            continue
+        prev, cur, nxt = pts[i - 1], pts[i], pts[i + 1]
+        here = float(legs.cost(prev, cur)[0] + legs.cost(cur, nxt)[0])
+        direct = float(legs.cost(prev, nxt)[0])
+        if direct <= here + DEFAULT_IMPROVE_TOL_M and bool(legs.free(prev, nxt)[0]):
+            del pts[i]
+            del fix[i]
+            work = [j - 1 if j > i else j for j in work if j != i]
+            work.extend(j for j in (i - 1, i) if 0 < j < len(pts) - 1)
+            continue
+        if corner_tree is None:
+            continue
+        near = corner_tree.query_ball_point(cur, radius_m)
+        if not near:
+            continue
+        cand = corner_xy_m[np.asarray(near, dtype=np.int64)]
+        total = legs.cost(prev, cand) + legs.cost(cand, nxt)
+        better = np.flatnonzero(total < here - DEFAULT_IMPROVE_TOL_M)
+        if len(better) == 0:
+            continue
+        better = better[np.argsort(total[better])]
+        c = cand[better]
+        free_in = legs.free(prev, c)
+        free_out = legs.free(c, nxt)
+        valid = np.flatnonzero(free_in & free_out)
+        if len(valid) == 0:
+            continue
+        pts[i] = c[valid[0]]
+        work.extend(j for j in (i - 1, i, i + 1) if 0 < j < len(pts) - 1)
+    return np.asarray(pts), np.asarray(fix, dtype=np.bool_)
+
+
+def _dedupe(points_m: FloatArray, fixed: BoolArray) -> tuple[FloatArray, BoolArray]:
+    """Merge consecutive repeated vertices (a start exactly on its cell centre, say); fixed wins."""
+    out: list[FloatArray] = [points_m[0]]
+    flags: list[bool] = [bool(fixed[0])]
+    for point, flag in zip(points_m[1:], fixed[1:], strict=True):
+        if np.array_equal(point, out[-1]):
+            flags[-1] = flags[-1] or bool(flag)
+        else:
+            out.append(point)
+            flags.append(bool(flag))
+    return np.asarray(out, dtype=np.float64), np.asarray(flags, dtype=np.bool_)
+
+
+class DefaultPlanner:
+    """Global, complete planner on the inflated grid (see the module docstring for the method)."""
+
+    name = "default"
+
+    def __init__(self, coarse_target_cells: int = DEFAULT_COARSE_TARGET_CELLS) -> None:
+        self.coarse_target_cells = coarse_target_cells
+
+    def plan(self, problem: PlanningProblem) -> PlanResult:
+        started = time.perf_counter()
+        bad = check_endpoints(problem)
+        if bad is not None:
+            return bad
+        grid = problem.grid
+        blocked = np.asarray(problem.blocked, dtype=np.bool_)
+        labels, _ = ndimage.label(~blocked)
+        stops = [problem.start_m, *problem.via_m, problem.target_m]
+        names = ["start", *(f"via point {i}" for i in range(len(problem.via_m))), "target"]
+        stop_cells = grid.metres2cell(np.asarray(stops, dtype=np.float64))
+        cost_per_m = clearance_cost_per_m(problem)
+        k = _coarse_factor(grid.shape, self.coarse_target_cells)
+        stats: dict[str, float] = {"coarse_factor": float(k), "fallbacks": 0.0}
+
+        pieces: list[FloatArray] = [np.asarray([stops[0]], dtype=np.float64)]
+        fixed_parts: list[BoolArray] = [np.array([True])]
+        for leg in range(len(stops) - 1):
+            a_cell, b_cell = stop_cells[leg], stop_cells[leg + 1]
+            label = labels[a_cell[0], a_cell[1]]
+            if labels[b_cell[0], b_cell[1]] != label:
+                return PlanResult(
+                    PlanStatus.UNREACHABLE,
+                    None,
+                    f"{names[leg + 1]} {_fmt(stops[leg + 1])} m cannot be reached from "
+                    f"{names[leg]} {_fmt(stops[leg])} m: no free corridor joins them",
+                    stats,
+                )
+            component = np.asarray(labels == label, dtype=np.bool_)
+            cells = None
+            if k > 1:
+                corridor = _corridor(component, grid, a_cell, b_cell, cost_per_m, k)
+                if corridor is not None:
+                    cells = _search(corridor, grid, a_cell, b_cell, cost_per_m)
+            if cells is None:
+                stats["fallbacks"] += 1.0
+                cells = _search(component, grid, a_cell, b_cell, cost_per_m)
+            if cells is None:  # 4-connected cells are always joined by orthogonal moves
+                return PlanResult(PlanStatus.UNREACHABLE, None, "grid search found no path", stats)
+            centres = grid.cell2metres(cells)
+            pieces.append(np.vstack([centres, np.asarray([stops[leg + 1]], dtype=np.float64)]))
+            flags = np.zeros(len(centres) + 1, dtype=np.bool_)
+            flags[-1] = True
+            fixed_parts.append(flags)
+
+        raw = np.vstack(pieces)
+        raw_fixed = np.concatenate(fixed_parts)
+        raw, raw_fixed = _dedupe(raw, raw_fixed)
+        stats["grid_vertices"] = float(len(raw))
+        legs = _Legs(problem, cost_per_m)
+        pts, fixed = _shorten(raw, raw_fixed, legs)
+        stats["shortened_vertices"] = float(len(pts))
+        tree, corner_xy = self._corners_near(problem, pts)
+        radius_m = DEFAULT_RELOCATE_RADIUS_CELLS * grid.resolution_m
+        pts, fixed = _relocate(pts, fixed, legs, tree, corner_xy, radius_m)
+
+        if not bool(np.all(legs.free(pts[:-1], pts[1:]))):
+            # Refinement only accepts checked legs, so this is a defect; the raw grid path is safe.
+            pts = raw
+            if not bool(np.all(legs.free(pts[:-1], pts[1:]))):
+                return PlanResult(
+                    PlanStatus.COLLIDED, Path2D(pts), "a leg crosses an inflated obstacle", stats
+                )
+        stats["time_s"] = time.perf_counter() - started
+        stats["waypoints"] = float(len(pts))
+        return PlanResult(PlanStatus.REACHED, Path2D(pts), "", stats)
+
+    @staticmethod
+    def _corners_near(
+        problem: PlanningProblem, points_m: FloatArray
+    ) -> tuple[cKDTree | None, FloatArray]:
+        """Corner cells in the bounding box of the path (plus the relocation radius)."""
+        grid = problem.grid
+        cells = grid.metres2cell(points_m)
+        margin = math.ceil(DEFAULT_RELOCATE_RADIUS_CELLS) + 2
+        x0 = max(0, int(cells[:, 0].min()) - margin)
+        y0 = max(0, int(cells[:, 1].min()) - margin)
+        x1 = min(grid.shape[0], int(cells[:, 0].max()) + margin + 1)
+        y1 = min(grid.shape[1], int(cells[:, 1].max()) + margin + 1)
+        sub = np.asarray(problem.blocked, dtype=np.bool_)[x0:x1, y0:y1]
+        found = np.argwhere(corner_cells(sub)) + np.array([x0, y0])
+        if len(found) == 0:
+            return None, np.zeros((0, 2))
+        xy = grid.cell2metres(found)
+        return cKDTree(xy), xy
+
+
+def _fmt(point_m: tuple[float, float]) -> str:
+    return f"({float(point_m[0]):.2f}, {float(point_m[1]):.2f})"

@@ -1,0 +1,142 @@
+"""Free cells as a weighted graph, searched with scipy's compiled Dijkstra.
+
+A move between two cell centres is an edge only if the straight segment joining them touches no
+blocked square (the supercover rule of :func:`scoutgcs.geometry.segments_free`), so every grid path
+found here is already a collision-free polyline. Diagonal moves therefore need both side cells free
+(no corner squeezing), and knight moves need the two cells the segment passes through.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import sparse
+from scipy.sparse import csgraph
+
+from scoutgcs.trajectory import FloatArray, IntArray
+
+BoolArray = NDArray[np.bool_]
+
+# A base move (dx, dy) >= 0 and the cells, besides its two ends, that its centre-to-centre segment
+# touches. Mirror images are generated from these.
+_BASE_MOVES: dict[str, tuple[tuple[int, int, tuple[tuple[int, int], ...]], ...]] = {
+    "8": (
+        (1, 0, ()),
+        (0, 1, ()),
+        (1, 1, ((1, 0), (0, 1))),
+    ),
+    "16": (
+        (1, 0, ()),
+        (0, 1, ()),
+        (1, 1, ((1, 0), (0, 1))),
+        (2, 1, ((1, 0), (1, 1))),
+        (1, 2, ((0, 1), (1, 1))),
+    ),
+}
+
+_PAD_CELLS = 2
+"""Padding around the mask so that every move of the largest neighbourhood stays in the array."""
+
+
+@dataclass(frozen=True)
+class Move:
+    """One neighbourhood move in cells, its length in cells and the side cells it must find free."""
+
+    dx: int
+    dy: int
+    length_cells: float
+    side_cells: tuple[tuple[int, int], ...]
+
+
+def moves(neighbourhood: str) -> tuple[Move, ...]:
+    """All moves of an ``"8"`` or ``"16"`` neighbourhood, mirrored into every quadrant."""
+    if neighbourhood not in _BASE_MOVES:
+        known = sorted(_BASE_MOVES)
+        raise ValueError(f"neighbourhood must be one of {known}, got {neighbourhood!r}")
+    seen: dict[tuple[int, int], Move] = {}
+    for dx, dy, sides in _BASE_MOVES[neighbourhood]:
+        for sx in (1, -1):
+            for sy in (1, -1):
+                key = (sx * dx, sy * dy)
+                if key in seen:
+                    continue
+                mirrored = tuple((sx * ex, sy * ey) for ex, ey in sides)
+                seen[key] = Move(key[0], key[1], math.hypot(dx, dy), mirrored)
+    return tuple(seen.values())
+
+
+@dataclass(frozen=True)
+class CellGraph:
+    """The free cells of a mask (``cells[k]`` is node k) and their edges in CSR form."""
+
+    cells: IntArray
+    node_of: NDArray[np.int64]
+    """Node id of each cell of the (unpadded) mask, -1 where the cell is not a node."""
+    matrix: sparse.csr_matrix
+
+
+def build_graph(
+    free: BoolArray,
+    resolution_m: float,
+    neighbourhood: str = "16",
+    cost_per_m: FloatArray | None = None,
+) -> CellGraph:
+    """The graph of ``free`` cells; edge weight = metres x mean ``cost_per_m`` of its two ends.
+
+    Vectorised over nodes: one pass per move, no per-cell Python loop.
+    """
+    mask = np.asarray(free, dtype=np.bool_)
+    nx, ny = mask.shape
+    p = _PAD_CELLS
+    padded = np.zeros((nx + 2 * p, ny + 2 * p), dtype=np.bool_)
+    padded[p : p + nx, p : p + ny] = mask
+    cells = np.argwhere(mask).astype(np.int64)
+    n = len(cells)
+    node_pad = np.full(padded.shape, -1, dtype=np.int64)
+    node_pad[p : p + nx, p : p + ny][mask] = np.arange(n, dtype=np.int64)
+    cx = cells[:, 0] + p
+    cy = cells[:, 1] + p
+    node_cost = np.ones(n) if cost_per_m is None else np.asarray(cost_per_m, dtype=np.float64)[mask]
+
+    all_moves = moves(neighbourhood)
+    ok = np.empty((n, len(all_moves)), dtype=np.bool_)
+    nbr = np.empty((n, len(all_moves)), dtype=np.int64)
+    weight = np.empty((n, len(all_moves)), dtype=np.float64)
+    for j, mv in enumerate(all_moves):
+        tx = cx + mv.dx
+        ty = cy + mv.dy
+        valid = padded[tx, ty]
+        for ex, ey in mv.side_cells:
+            valid &= padded[cx + ex, cy + ey]
+        target = node_pad[tx, ty]
+        ok[:, j] = valid
+        nbr[:, j] = target
+        end_cost = node_cost[np.where(valid, target, 0)]
+        weight[:, j] = mv.length_cells * resolution_m * 0.5 * (node_cost + end_cost)
+    counts = ok.sum(axis=1)
+    indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    matrix = sparse.csr_matrix((weight[ok], nbr[ok], indptr), shape=(n, n))
+    return CellGraph(cells=cells, node_of=node_pad[p : p + nx, p : p + ny], matrix=matrix)
+
+
+def shortest_cell_path(graph: CellGraph, source: int, target: int) -> tuple[IntArray, float] | None:
+    """Cells (K, 2) of a least-cost path from node ``source`` to node ``target``, and its cost.
+
+    None when ``target`` cannot be reached inside this graph.
+    """
+    dist, pred = csgraph.dijkstra(
+        graph.matrix, directed=True, indices=source, return_predecessors=True
+    )
+    cost = float(dist[target])
+    if not math.isfinite(cost):
+        return None
+    chain = [target]
+    node = target
+    while node != source:
+        node = int(pred[node])
+        chain.append(node)
+    chain.reverse()
+    return graph.cells[np.asarray(chain, dtype=np.int64)], cost
