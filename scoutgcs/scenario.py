@@ -1,0 +1,258 @@
+"""Scenario TOML -> the settings each stage takes.
+
+Tables: ``[map]`` (source, resolution), ``[start]`` / ``[target]`` (x, y[, z]), optional ``[[via]]``
+(x, y), ``[vehicle]`` (:class:`~scoutgcs.config.VehicleLimits` fields), ``[planner]``
+(:class:`~scoutgcs.config.PlannerSettings` fields), optional ``[origin]`` (lat_deg, lon_deg,
+alt_amsl_m). Any other table (e.g. ``[mission]``) is kept as a raw dict in ``Scenario.tables`` for
+the stage that owns it. Unknown keys in the known tables are errors: a typo never passes silently.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from scoutgcs.config import PlannerSettings, VehicleLimits
+from scoutgcs.errors import ConfigError
+from scoutgcs.geo import GeoOrigin
+
+try:
+    import tomllib
+except ImportError:  # Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
+__all__ = [
+    "METHODS",
+    "PROJECTIONS",
+    "Point",
+    "Scenario",
+    "load_scenario",
+    "loads_scenario",
+    "validate_settings",
+]
+
+METHODS = ("default", "seed")
+PROJECTIONS = ("band", "all")
+Point = tuple[float, float, float | None]
+"""x, y in local ENU metres and an optional z (None: the scouting height)."""
+
+_SCHEME = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]+:")
+_KNOWN_TABLES = ("map", "start", "target", "via", "vehicle", "planner", "origin")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A planning scenario: where, from where to where, and with which limits and settings."""
+
+    map_source: str
+    """A map file (absolute, or relative to the working directory) or a ``builtin:`` name."""
+    start: Point
+    target: Point
+    vehicle: VehicleLimits = field(default_factory=VehicleLimits)
+    planner: PlannerSettings = field(default_factory=PlannerSettings)
+    map_resolution_m: float | None = None
+    via: tuple[tuple[float, float], ...] = ()
+    origin: GeoOrigin | None = None
+    tables: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Tables this module does not interpret (``mission`` and others), as parsed."""
+    source: str = "<string>"
+
+
+def _number(value: object, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"{where}: expected a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ConfigError(f"{where}: expected a finite number, got {value!r}")
+    return float(value)
+
+
+def _table(doc: dict[str, Any], name: str, source: str) -> dict[str, Any] | None:
+    raw = doc.get(name)
+    if raw is None:
+        return None
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{source}: [{name}] must be a table, got {type(raw).__name__}")
+    return raw
+
+
+def _check_keys(raw: dict[str, Any], allowed: tuple[str, ...], where: str) -> None:
+    for key in raw:
+        if key not in allowed:
+            raise ConfigError(
+                f"{where}: unknown key {key!r} (expected one of {', '.join(allowed)})"
+            )
+
+
+def _point(raw: dict[str, Any] | None, name: str, source: str) -> Point:
+    where = f"{source}: [{name}]"
+    if raw is None:
+        raise ConfigError(f"{where} is missing (x, y[, z] in metres)")
+    _check_keys(raw, ("x", "y", "z"), where)
+    for key in ("x", "y"):
+        if key not in raw:
+            raise ConfigError(f"{where}: missing key {key!r}")
+    x = _number(raw["x"], f"{where} x")
+    y = _number(raw["y"], f"{where} y")
+    z = _number(raw["z"], f"{where} z") if "z" in raw else None
+    return (x, y, z)
+
+
+def _settings(cls: type[Any], raw: dict[str, Any] | None, name: str, source: str) -> Any:
+    """Build a settings dataclass from its table, checking each value against the field's type."""
+    if raw is None:
+        return cls()
+    where = f"{source}: [{name}]"
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    _check_keys(raw, tuple(fields), where)
+    values: dict[str, Any] = {}
+    for key, value in raw.items():
+        kind = str(fields[key].type)
+        if kind == "float":
+            values[key] = _number(value, f"{where} {key}")
+        elif kind == "bool":
+            if not isinstance(value, bool):
+                raise ConfigError(f"{where} {key}: expected true or false, got {value!r}")
+            values[key] = value
+        elif kind == "str":
+            if not isinstance(value, str):
+                raise ConfigError(f"{where} {key}: expected a string, got {value!r}")
+            values[key] = value
+        else:
+            values[key] = value
+    return cls(**values)
+
+
+def validate_settings(vehicle: VehicleLimits, planner: PlannerSettings, where: str) -> None:
+    """Raise :class:`ConfigError` for values no stage can use; ``where`` prefixes the message."""
+    checks: list[tuple[str, float, bool, str]] = [
+        ("vehicle radius_m", vehicle.radius_m, vehicle.radius_m >= 0, ">= 0"),
+        (
+            "vehicle vertical_clearance_m",
+            vehicle.vertical_clearance_m,
+            vehicle.vertical_clearance_m >= 0,
+            ">= 0",
+        ),
+        ("vehicle max_alt_m", vehicle.max_alt_m, vehicle.max_alt_m > 0, "> 0"),
+        ("vehicle min_alt_m", vehicle.min_alt_m, vehicle.min_alt_m >= 0, ">= 0"),
+        ("vehicle max_climb_m", vehicle.max_climb_m, vehicle.max_climb_m > 0, "> 0"),
+        ("vehicle step_m", vehicle.step_m, vehicle.step_m > 0, "> 0"),
+        ("planner scout_height_m", planner.scout_height_m, planner.scout_height_m > 0, "> 0"),
+        (
+            "planner clearance_weight",
+            planner.clearance_weight,
+            planner.clearance_weight >= 0,
+            ">= 0",
+        ),
+        (
+            "planner altitude_tolerance_m",
+            planner.altitude_tolerance_m,
+            planner.altitude_tolerance_m >= 0,
+            ">= 0",
+        ),
+        (
+            "planner sample_spacing_m",
+            planner.sample_spacing_m,
+            planner.sample_spacing_m > 0,
+            "> 0",
+        ),
+    ]
+    for name, value, ok, expected in checks:
+        if not ok:
+            raise ConfigError(f"{where}: {name} = {value:g}, expected {expected}")
+    if planner.method not in METHODS:
+        raise ConfigError(
+            f"{where}: planner method {planner.method!r}, expected one of {', '.join(METHODS)}"
+        )
+    if planner.projection not in PROJECTIONS:
+        raise ConfigError(
+            f"{where}: planner projection {planner.projection!r}, "
+            f"expected one of {', '.join(PROJECTIONS)}"
+        )
+
+
+def _resolve_map(source: str, base_dir: Path | None) -> str:
+    if _SCHEME.match(source):
+        return source  # builtin:NAME and other schemes are not files
+    path = Path(source).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    return str(path)
+
+
+def loads_scenario(text: str, source: str = "<string>", base_dir: Path | None = None) -> Scenario:
+    """Parse a scenario from TOML text; relative map paths resolve against ``base_dir``."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: not valid TOML ({exc})") from exc
+    map_raw = _table(doc, "map", source)
+    if map_raw is None:
+        raise ConfigError(f"{source}: [map] is missing (source = a file or builtin:NAME)")
+    _check_keys(map_raw, ("source", "resolution"), f"{source}: [map]")
+    map_source = map_raw.get("source")
+    if not isinstance(map_source, str) or not map_source:
+        raise ConfigError(f"{source}: [map] source: expected a file or builtin:NAME")
+    resolution = (
+        _number(map_raw["resolution"], f"{source}: [map] resolution")
+        if "resolution" in map_raw
+        else None
+    )
+    if resolution is not None and resolution <= 0:
+        raise ConfigError(f"{source}: [map] resolution = {resolution:g}, expected > 0")
+    via_raw = doc.get("via", [])
+    if not isinstance(via_raw, list) or not all(isinstance(v, dict) for v in via_raw):
+        raise ConfigError(f"{source}: via must be an array of tables [[via]] with x, y")
+    via: list[tuple[float, float]] = []
+    for i, item in enumerate(via_raw):
+        where = f"{source}: [[via]] {i}"
+        _check_keys(item, ("x", "y"), where)
+        if "x" not in item or "y" not in item:
+            raise ConfigError(f"{where}: needs x and y")
+        via.append((_number(item["x"], f"{where} x"), _number(item["y"], f"{where} y")))
+    vehicle = _settings(VehicleLimits, _table(doc, "vehicle", source), "vehicle", source)
+    planner = _settings(PlannerSettings, _table(doc, "planner", source), "planner", source)
+    validate_settings(vehicle, planner, source)
+    origin = None
+    origin_raw = _table(doc, "origin", source)
+    if origin_raw is not None:
+        where = f"{source}: [origin]"
+        _check_keys(origin_raw, ("lat_deg", "lon_deg", "alt_amsl_m"), where)
+        if "lat_deg" not in origin_raw or "lon_deg" not in origin_raw:
+            raise ConfigError(f"{where}: needs lat_deg and lon_deg")
+        try:
+            origin = GeoOrigin(**origin_raw)
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from exc
+    tables = {k: v for k, v in doc.items() if k not in _KNOWN_TABLES and isinstance(v, dict)}
+    stray = [k for k, v in doc.items() if k not in _KNOWN_TABLES and not isinstance(v, dict)]
+    if stray:
+        raise ConfigError(f"{source}: top-level key {stray[0]!r} is not in a table")
+    return Scenario(
+        map_source=_resolve_map(map_source, base_dir),
+        start=_point(_table(doc, "start", source), "start", source),
+        target=_point(_table(doc, "target", source), "target", source),
+        vehicle=vehicle,
+        planner=planner,
+        map_resolution_m=resolution,
+        via=tuple(via),
+        origin=origin,
+        tables=tables,
+        source=source,
+    )
+
+
+def load_scenario(path: str | os.PathLike[str]) -> Scenario:
+    """Read a scenario TOML file; errors name the file, the table and the key."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read scenario ({exc.strerror})") from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{p}: not UTF-8 text") from exc
+    return loads_scenario(text, str(p), p.resolve().parent)
