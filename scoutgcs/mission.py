@@ -1,17 +1,23 @@
-"""Mission values: MAVLink enums, the wire-exact :class:`MissionItem` and the :class:`Mission` container.
+"""Mission values: MAVLink enums, the wire-exact :class:`MissionItem` and :class:`Mission`.
 
-``MissionItem`` copies the MISSION_ITEM_INT fields exactly (x/y as int degE7), so formats and the link
-share one type and a round trip is lossless. The semantic waypoint model and the expansion from a
-planned path live beside it (see :func:`expand_mission`, added with the missions stage).
+``MissionItem`` copies the MISSION_ITEM_INT fields exactly (x/y as int degE7), so formats and the
+link share one type and a round trip is lossless. The semantic :class:`Waypoint` and the one
+expansion from a planned local path to items, :func:`expand_mission`, live beside it.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
 
-from scoutgcs.errors import MissionLimitError, MissionFormatError
+import numpy as np
+
+from scoutgcs.config import SPEED_TYPE_GROUND, THROTTLE_NO_CHANGE, MissionSettings
+from scoutgcs.errors import MissionFormatError, MissionLimitError
+from scoutgcs.geo import GeoOrigin, enu2geodetic
+from scoutgcs.trajectory import FloatArray
 
 
 class MavCmd(IntEnum):
@@ -70,7 +76,7 @@ class MissionType(IntEnum):
 
 
 class Autopilot(IntEnum):
-    """The autopilot flavour a mission is made for (MAV_AUTOPILOT values, as in .plan firmwareType)."""
+    """The autopilot a mission is made for (MAV_AUTOPILOT values, as in .plan firmwareType)."""
 
     GENERIC = 0
     ARDUPILOT = 3
@@ -95,8 +101,8 @@ LON_E7_MAX = 1_800_000_000
 
 
 def deg2e7(deg: float) -> int:
-    """Degrees to MAVLink degE7, rounded to nearest (never truncated: truncation biases up to 1.1 cm)."""
-    return int(round(deg * DEG_E7))
+    """Degrees to MAVLink degE7, rounded to nearest (truncation would bias by up to 1.1 cm)."""
+    return round(deg * DEG_E7)
 
 
 def e72deg(value_e7: int) -> float:
@@ -169,7 +175,7 @@ class MissionItem:
         return hash(self._key())
 
     def validate(self, where: str = "") -> None:
-        """Raise :class:`MissionFormatError` naming the item if a field is out of MAVLink's range."""
+        """Raise :class:`MissionFormatError` naming the item if a field is out of range."""
         label = f"{where}item {self.seq}"
         if self.seq < 0:
             raise MissionFormatError(f"{label}: seq must be >= 0")
@@ -238,7 +244,7 @@ def _check_list(items: tuple[MissionItem, ...], kind: MissionType, autopilot: Au
 class Mission:
     """The three lists a vehicle stores, plus the planned home and the target autopilot.
 
-    ``home_*`` is the planned home (AMSL altitude). On ArduPilot, ``items[0]`` is the home placeholder.
+    ``home_*`` is the planned home (AMSL altitude); on ArduPilot ``items[0]`` is its placeholder.
     Validated on construction: contiguous seq, at most one current item, per-autopilot limits.
     """
 
@@ -287,3 +293,237 @@ class Mission:
             MissionType.FENCE: self.fence,
             MissionType.RALLY: self.rally,
         }[MissionType(kind)]
+
+
+# --- Semantic waypoints and the expansion of a planned path -------------------------------------
+
+
+def wire_float(value: float) -> float:
+    """``value`` as MAVLink carries it (float32), so what we store is what a download returns."""
+    return float(np.float32(value))
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """A position the vehicle flies to, in the terms a person plans with.
+
+    ``rel_alt_m`` is above home (the map's ground level), ``amsl_m`` above mean sea level;
+    ``yaw_deg`` NaN means "unset: the autopilot's default heading behaviour".
+    """
+
+    lat_deg: float
+    lon_deg: float
+    rel_alt_m: float
+    amsl_m: float
+    acceptance_radius_m: float = 0.0
+    hold_s: float = 0.0
+    yaw_deg: float = math.nan
+
+    def alt_m(self, frame: MavFrame) -> float:
+        """The altitude in ``frame`` (relative or AMSL)."""
+        relative = frame in (MavFrame.GLOBAL_RELATIVE_ALT, MavFrame.GLOBAL_RELATIVE_ALT_INT)
+        return self.rel_alt_m if relative else self.amsl_m
+
+
+def _yaw_param(yaw_deg: float, autopilot: Autopilot) -> float:
+    # ArduPilot rejects NaN on some builds (protocol A9): send 0 there, NaN only on PX4.
+    if math.isnan(yaw_deg):
+        return 0.0 if autopilot == Autopilot.ARDUPILOT else math.nan
+    return wire_float(yaw_deg)
+
+
+def _positional(
+    seq: int,
+    command: MavCmd,
+    wp: Waypoint,
+    frame: MavFrame,
+    autopilot: Autopilot,
+    params: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    alt_m: float | None = None,
+) -> MissionItem:
+    return MissionItem(
+        seq=seq,
+        frame=frame,
+        command=command,
+        current=1 if seq == 0 else 0,
+        param1=wire_float(params[0]),
+        param2=wire_float(params[1]),
+        param3=wire_float(params[2]),
+        param4=_yaw_param(wp.yaw_deg, autopilot),
+        x=deg2e7(wp.lat_deg),
+        y=deg2e7(wp.lon_deg),
+        z=wire_float(wp.alt_m(frame) if alt_m is None else alt_m),
+    )
+
+
+def _command(seq: int, command: MavCmd, params: tuple[float, float, float, float]) -> MissionItem:
+    return MissionItem(
+        seq=seq,
+        frame=MavFrame.MISSION,
+        command=command,
+        current=1 if seq == 0 else 0,
+        param1=wire_float(params[0]),
+        param2=wire_float(params[1]),
+        param3=wire_float(params[2]),
+        param4=wire_float(params[3]),
+    )
+
+
+def autopilot_from_name(name: str) -> Autopilot:
+    """``"ardupilot"`` / ``"px4"`` (settings and command line) to :class:`Autopilot`."""
+    from scoutgcs.errors import ConfigError
+
+    try:
+        return {"ardupilot": Autopilot.ARDUPILOT, "px4": Autopilot.PX4}[name.lower()]
+    except KeyError:
+        raise ConfigError(f"autopilot {name!r} is not one of ardupilot, px4") from None
+
+
+def _path_array(path_enu: object) -> FloatArray:
+    """The (N, 3) local path, from an array or anything with ``points_m`` (a Path3D)."""
+    from scoutgcs.errors import InputError
+
+    raw = getattr(path_enu, "points_m", path_enu)
+    pts = np.asarray(raw, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 1:
+        raise InputError(f"path: expected an (N, 3) array of local ENU metres, got {pts.shape}")
+    bad = np.flatnonzero(~np.all(np.isfinite(pts), axis=1))
+    if bad.size:
+        raise InputError(f"path waypoint {bad[0]}: coordinates must be finite, got {pts[bad[0]]}")
+    below = np.flatnonzero(pts[:, 2] < 0)
+    if below.size:
+        raise InputError(
+            f"path waypoint {below[0]}: z {pts[below[0], 2]} m is below ground level (z >= 0)"
+        )
+    return pts
+
+
+def waypoints_from_enu(
+    path_enu: FloatArray, origin: GeoOrigin, settings: MissionSettings
+) -> tuple[Waypoint, ...]:
+    """One :class:`Waypoint` per path vertex, converted in one vectorised call.
+
+    The map's ground is level at the origin's altitude, so ``amsl_m`` is the origin altitude plus
+    local z (the tangent plane's curvature drop is not an altitude above ground).
+    """
+    pts = _path_array(path_enu)
+    lat, lon, _ = enu2geodetic(pts, origin)
+    lat_a, lon_a = np.atleast_1d(lat), np.atleast_1d(lon)
+    return tuple(
+        Waypoint(
+            lat_deg=float(lat_a[i]),
+            lon_deg=float(lon_a[i]),
+            rel_alt_m=float(pts[i, 2]),
+            amsl_m=origin.alt_amsl_m + float(pts[i, 2]),
+            acceptance_radius_m=settings.acceptance_radius_m,
+            hold_s=settings.hold_s,
+        )
+        for i in range(len(pts))
+    )
+
+
+def camera_trigger_distance_m(settings: MissionSettings, height_m: float) -> float:
+    """Trigger spacing: the given distance, or footprint x (1 - overlap) at ``height_m``.
+
+    The footprint is ``2 h tan(hfov / 2)`` along the flight direction.
+    """
+    if settings.trigger_distance_m is not None:
+        return settings.trigger_distance_m
+    footprint_m = 2.0 * height_m * math.tan(math.radians(settings.camera_hfov_deg) / 2.0)
+    return footprint_m * (1.0 - settings.overlap)
+
+
+def expand_mission(
+    path_enu: FloatArray,
+    origin: GeoOrigin,
+    settings: MissionSettings,
+    *,
+    fence: Sequence[MissionItem] = (),
+    rally: Sequence[MissionItem] = (),
+) -> Mission:
+    """The mission that flies ``path_enu`` ((N, 3) local ENU metres, start first) from ``origin``.
+
+    Items: [ArduPilot: home placeholder] -> NAV_TAKEOFF to the first altitude -> DO_CHANGE_SPEED ->
+    [DO_SET_CAM_TRIGG_DIST d] -> NAV_WAYPOINT per later vertex -> [DO_SET_CAM_TRIGG_DIST 0] ->
+    NAV_LAND at the target or NAV_RETURN_TO_LAUNCH. Home is the first vertex at ground level.
+    ``fence`` and ``rally`` (built by :mod:`scoutgcs.fence`) are carried as they are.
+    Parameters and altitudes are stored at float32, as MAVLink carries them.
+    """
+    from scoutgcs.errors import InputError
+
+    pts = _path_array(path_enu)
+    autopilot = autopilot_from_name(settings.autopilot)
+    frame = MavFrame.GLOBAL_RELATIVE_ALT if settings.alt_frame == "relative" else MavFrame.GLOBAL
+    wps = waypoints_from_enu(pts, origin, settings)
+    home_lat_deg = e72deg(deg2e7(wps[0].lat_deg))
+    home_lon_deg = e72deg(deg2e7(wps[0].lon_deg))
+    home_amsl_m = wire_float(origin.alt_amsl_m)
+    airborne = np.flatnonzero(pts[:, 2] > 0)
+    if airborne.size == 0:
+        raise InputError("path: every waypoint is at ground level; nothing to take off to")
+    takeoff_alt_rel_m = float(pts[airborne[0], 2])
+
+    items: list[MissionItem] = []
+
+    def seq() -> int:
+        return len(items)
+
+    if autopilot == Autopilot.ARDUPILOT:
+        items.append(
+            MissionItem(
+                seq=0,
+                frame=MavFrame.GLOBAL,
+                command=MavCmd.NAV_WAYPOINT,
+                current=1,
+                x=deg2e7(home_lat_deg),
+                y=deg2e7(home_lon_deg),
+                z=home_amsl_m,
+            )
+        )
+    start = wps[0]
+    takeoff = Waypoint(
+        start.lat_deg,
+        start.lon_deg,
+        rel_alt_m=takeoff_alt_rel_m,
+        amsl_m=origin.alt_amsl_m + takeoff_alt_rel_m,
+    )
+    items.append(_positional(seq(), MavCmd.NAV_TAKEOFF, takeoff, frame, autopilot))
+    items.append(
+        _command(
+            seq(),
+            MavCmd.DO_CHANGE_SPEED,
+            (SPEED_TYPE_GROUND, settings.speed_m_s, THROTTLE_NO_CHANGE, 0.0),
+        )
+    )
+    if settings.camera:
+        height_m = settings.scout_height_m or float(pts[airborne, 2].min())
+        distance_m = camera_trigger_distance_m(settings, height_m)
+        items.append(_command(seq(), MavCmd.DO_SET_CAM_TRIGG_DIST, (distance_m, 0.0, 0.0, 0.0)))
+    for wp in wps[1:]:
+        items.append(
+            _positional(
+                seq(),
+                MavCmd.NAV_WAYPOINT,
+                wp,
+                frame,
+                autopilot,
+                params=(wp.hold_s, wp.acceptance_radius_m, 0.0),
+            )
+        )
+    if settings.camera:
+        items.append(_command(seq(), MavCmd.DO_SET_CAM_TRIGG_DIST, (0.0, 0.0, 0.0, 0.0)))
+    if settings.end == "land":
+        target = wps[-1]
+        ground_m = 0.0 if frame == MavFrame.GLOBAL_RELATIVE_ALT else origin.alt_amsl_m
+        items.append(_positional(seq(), MavCmd.NAV_LAND, target, frame, autopilot, alt_m=ground_m))
+    else:
+        items.append(_command(seq(), MavCmd.NAV_RETURN_TO_LAUNCH, (0.0, 0.0, 0.0, 0.0)))
+    return Mission(
+        items=tuple(items),
+        fence=tuple(fence),
+        rally=tuple(rally),
+        home_lat_deg=home_lat_deg,
+        home_lon_deg=home_lon_deg,
+        home_alt_amsl_m=home_amsl_m,
+        autopilot=autopilot,
+    )

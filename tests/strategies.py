@@ -67,3 +67,170 @@ def planning_problems(draw: st.DrawFn, max_side: int = 14) -> object:
         ends.append((float(cell[0]) + draw(fraction), float(cell[1]) + draw(fraction)))
     grid = GridSpec((nx, ny), 1.0)
     return PlanningProblem(grid, blocked, clearance_field_m(blocked, 1.0), ends[0], ends[1])
+
+
+# --- missions (scoutgcs.geo, scoutgcs.mission, scoutgcs.fence, scoutgcs.formats) ---
+
+
+def geo_origins() -> st.SearchStrategy[object]:
+    """GeoOrigins away from the poles (|lat| <= 80 deg), where 10 km of ENU stays well defined."""
+    from scoutgcs.geo import GeoOrigin
+
+    return st.builds(
+        GeoOrigin,
+        st.floats(-80, 80),
+        st.floats(-180, 180),
+        st.floats(-400, 5000),
+    )
+
+
+def enu_points(max_m: float = 10_000.0) -> st.SearchStrategy[tuple[float, float, float]]:
+    """One local ENU point within ``max_m`` on each horizontal axis, z between -100 and 2000 m."""
+    horizontal = st.floats(-max_m, max_m)
+    return st.tuples(horizontal, horizontal, st.floats(-100, 2000))
+
+
+_LAT_E7 = st.integers(-900_000_000, 900_000_000)
+_LON_E7 = st.integers(-1_800_000_000, 1_800_000_000)
+_PARAM = st.floats(allow_nan=True, allow_infinity=False, width=64)
+_ALT = st.floats(-1000, 10_000)
+_POSITION_FRAMES = (0, 3, 5, 6, 10, 11)
+
+
+@st.composite
+def mission_items(draw: st.DrawFn, seq: int, nan_params: bool = True) -> object:
+    """A wire-valid MISSION-list item at ``seq`` (current on seq 0), never a DO_JUMP."""
+    from scoutgcs.mission import MavCmd, MissionItem
+
+    param = _PARAM if nan_params else st.floats(allow_nan=False, allow_infinity=False)
+    command = draw(
+        st.sampled_from([c for c in MavCmd if c < 5000 and c != MavCmd.DO_JUMP])
+        | st.integers(0, 4999).filter(lambda c: c != MavCmd.DO_JUMP)
+    )
+    positional = draw(st.booleans())
+    if positional:
+        frame = draw(st.sampled_from(_POSITION_FRAMES))
+        x, y, z = draw(_LAT_E7), draw(_LON_E7), draw(_ALT)
+    else:
+        frame = 2
+        x = draw(st.integers(-(2**31), 2**31 - 1))
+        y = draw(st.integers(-(2**31), 2**31 - 1))
+        z = draw(param)
+    return MissionItem(
+        seq=seq,
+        frame=frame,
+        command=int(command),
+        current=1 if seq == 0 else 0,
+        autocontinue=draw(st.sampled_from((0, 1))),
+        param1=draw(param),
+        param2=draw(param),
+        param3=draw(param),
+        param4=draw(param),
+        x=x,
+        y=y,
+        z=z,
+    )
+
+
+@st.composite
+def fence_lists(draw: st.DrawFn, max_polygons: int = 3) -> tuple[object, ...]:
+    """Fence items as :func:`scoutgcs.fence.fence_items` builds them (canonical order)."""
+    from scoutgcs.fence import FenceCircle, FencePolygon, FenceShapes, fence_items
+    from scoutgcs.mission import e72deg
+
+    def latlon() -> st.SearchStrategy[tuple[float, float]]:
+        return st.tuples(_LAT_E7.map(e72deg), _LON_E7.map(e72deg))
+
+    polygons = draw(
+        st.lists(
+            st.builds(
+                FencePolygon, st.booleans(), st.lists(latlon(), min_size=3, max_size=6).map(tuple)
+            ),
+            max_size=max_polygons,
+        )
+    )
+    circles = draw(
+        st.lists(st.builds(FenceCircle, st.booleans(), latlon(), st.floats(0.1, 1e5)), max_size=2)
+    )
+    breach = draw(st.none() | st.tuples(_LAT_E7.map(e72deg), _LON_E7.map(e72deg), _ALT))
+    return fence_items(FenceShapes(tuple(polygons), tuple(circles), breach))
+
+
+@st.composite
+def rally_lists(draw: st.DrawFn) -> tuple[object, ...]:
+    """Rally items as the readers build them: 5100, relative frame, mission_type 2."""
+    from scoutgcs.mission import MavCmd, MavFrame, MissionItem, MissionType
+
+    count = draw(st.integers(0, 4))
+    return tuple(
+        MissionItem(
+            seq=i,
+            frame=MavFrame.GLOBAL_RELATIVE_ALT,
+            command=MavCmd.NAV_RALLY_POINT,
+            current=1 if i == 0 else 0,
+            x=draw(_LAT_E7),
+            y=draw(_LON_E7),
+            z=draw(_ALT),
+            mission_type=MissionType.RALLY,
+        )
+        for i in range(count)
+    )
+
+
+@st.composite
+def missions(
+    draw: st.DrawFn,
+    autopilot: object | None = None,
+    with_fence: bool = True,
+    max_items: int = 8,
+    nan_params: bool = True,
+) -> object:
+    """Missions in the canonical form every writer can hold (ArduPilot: item 0 is the home).
+
+    ``autopilot`` None draws ArduPilot or PX4.
+    """
+    import math
+
+    from scoutgcs.mission import Autopilot, MavCmd, MavFrame, Mission, MissionItem, e72deg
+
+    ap = (
+        draw(st.sampled_from((Autopilot.ARDUPILOT, Autopilot.PX4)))
+        if autopilot is None
+        else autopilot
+    )
+    count = draw(st.integers(0, max_items))
+    items: list[object] = []
+    if ap == Autopilot.ARDUPILOT and count:
+        items.append(
+            MissionItem(
+                seq=0,
+                frame=MavFrame.GLOBAL,
+                command=MavCmd.NAV_WAYPOINT,
+                current=1,
+                x=draw(_LAT_E7),
+                y=draw(_LON_E7),
+                z=draw(_ALT),
+            )
+        )
+    while len(items) < count:
+        items.append(draw(mission_items(len(items), nan_params=nan_params)))
+    if ap == Autopilot.ARDUPILOT:
+        home = (
+            (e72deg(items[0].x), e72deg(items[0].y), items[0].z)  # type: ignore[attr-defined]
+            if items
+            else (math.nan, math.nan, math.nan)
+        )
+    else:
+        home = draw(
+            st.just((math.nan, math.nan, math.nan))
+            | st.tuples(st.floats(-90, 90), st.floats(-180, 180), _ALT)
+        )
+    return Mission(
+        items=tuple(items),  # type: ignore[arg-type]
+        fence=draw(fence_lists()) if with_fence else (),  # type: ignore[arg-type]
+        rally=draw(rally_lists()) if with_fence else (),  # type: ignore[arg-type]
+        home_lat_deg=home[0],
+        home_lon_deg=home[1],
+        home_alt_amsl_m=home[2],
+        autopilot=ap,  # type: ignore[arg-type]
+    )
