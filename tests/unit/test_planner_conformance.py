@@ -15,10 +15,11 @@ from scoutgcs.geometry import clearance_field_m, segments_free
 from scoutgcs.planning.astar8 import AStar8Planner
 from scoutgcs.planning.base import Planner2D, PlanningProblem, PlanStatus
 from scoutgcs.planning.default import DefaultPlanner
+from scoutgcs.planning.seed import SeedPlanner
 from scoutgcs.trajectory import GridSpec
 from tests.strategies import planning_problems
 
-PLANNERS: list[Planner2D] = [DefaultPlanner(), AStar8Planner()]
+PLANNERS: list[Planner2D] = [DefaultPlanner(), AStar8Planner(), SeedPlanner()]
 """Every planner the suite checks; a new planner adds itself here."""
 
 COMPLETE = {"default", "astar8"}
