@@ -396,8 +396,10 @@ class FakeAutopilot:
                 now_s = time.monotonic()
                 if now_s < self._rebooting_until_s:
                     continue
-                self._peers.setdefault(peer, now_s)
                 with self._lock:
+                    if peer not in self._peers:  # greet a new ground station at once
+                        self._peers[peer] = now_s
+                        self._next_heartbeat_s = now_s
                     self._lane_in.push(now_s, data, peer)
             now_s = time.monotonic()
             with self._lock:

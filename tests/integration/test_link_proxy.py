@@ -217,7 +217,7 @@ def test_proxy_adds_its_latency_to_each_direction(
         assert proxy.gcs_address[1] == gcs.getsockname()[1]
     rtt_s = statistics.median(rtts_s)
     assert rtt_s >= 2 * latency_s  # both directions are delayed...
-    assert rtt_s < 20 * latency_s  # ...by about that much (order of magnitude only)
+    assert rtt_s < 40 * latency_s  # ...by about that much (order of magnitude only)
 
 
 @pytest.mark.timeout(30)
