@@ -72,7 +72,7 @@ GEOMETRY_EPS_CELLS = 1e-9
 SEGMENT_BATCH_EVENTS = 2_000_000
 """About how many grid-line crossings segments_free handles per vectorised batch (bounds memory)."""
 MESH_RASTER_BATCH_PAIRS = 4_000_000
-"""About how many (triangle, cell centre) pairs the mesh rasteriser tests per batch (bounds memory)."""
+"""About how many (triangle, cell centre) pairs the mesh rasteriser tests per batch (memory)."""
 DEFAULT_MAP_RESOLUTION_M = 1.0
 """Cell size for sources that carry none (.npy, .png, meshes, built-ins)."""
 CITY_SIZE_M = 220.0

@@ -1,0 +1,61 @@
+"""``scoutgcs map info MAP``: what a map holds (extent, cells, occupancy, heights)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser("map", help="inspect obstacle maps")
+    actions = parser.add_subparsers(dest="map_action", metavar="{info}", required=True)
+    info = actions.add_parser("info", help="extent, resolution, occupied fraction, heights")
+    info.add_argument("map", metavar="MAP", help="a map file or builtin:NAME[?key=value&...]")
+    info.add_argument("--json", action="store_true", help="print a JSON object instead of a table")
+    info.add_argument(
+        "--resolution",
+        type=float,
+        metavar="R",
+        help="cell size in metres for sources without one (meshes, .npy, .png, built-ins)",
+    )
+    info.set_defaults(func=_info)
+
+
+def _info(args: argparse.Namespace) -> int:
+    from scoutgcs.maps import load_map, map_summary
+
+    summary = map_summary(load_map(args.map, resolution_m=args.resolution))
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        _print_table(summary)
+    return 0
+
+
+def _print_table(summary: dict[str, Any]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(show_header=False)
+    table.add_column("field", style="bold")
+    table.add_column("value")
+    x0, y0, x1, y1 = summary["bounds_m"]
+    width, height = summary["extent_m"]
+    z_res = summary["z_resolution_m"]
+    max_h = summary["max_height_m"]
+    rows = [
+        ("map", str(summary["source"])),
+        ("kind", summary["kind"]),
+        ("shape (cells)", " x ".join(str(n) for n in summary["shape"])),
+        ("resolution", f"{summary['resolution_m']:g} m" + (f" (z {z_res:g} m)" if z_res else "")),
+        ("extent", f"{width:g} m x {height:g} m"),
+        ("bounds", f"x {x0:g}..{x1:g} m, y {y0:g}..{y1:g} m"),
+        ("occupied", f"{100 * summary['occupied_fraction']:.1f} %"),
+        ("unknown", f"{100 * summary['unknown_fraction']:.1f} %"),
+        ("max height", "unbounded" if max_h is None else f"{max_h:g} m"),
+    ]
+    for name, value in rows:
+        table.add_row(name, value)
+    Console(file=sys.stdout, width=100, highlight=False).print(table)

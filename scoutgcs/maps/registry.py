@@ -1,0 +1,67 @@
+"""Where map sources are looked up: file suffixes and ``scheme:`` names, each owned by one module.
+
+A loader module calls :func:`register_suffix` / :func:`register_scheme` when imported, so adding a
+source touches only its own file (the trimesh ``exchange`` pattern).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+from scoutgcs.errors import MapError
+from scoutgcs.maps.base import ObstacleMap
+
+FileLoader = Callable[[Path, "float | None"], ObstacleMap]
+"""Reads one file; the float is the requested resolution in metres (None: the source's own)."""
+SchemeLoader = Callable[[str, "float | None"], ObstacleMap]
+"""Builds a map from the text after ``scheme:`` (a name and ``?key=value&...`` options)."""
+
+_SUFFIX_LOADERS: dict[str, FileLoader] = {}
+_SCHEME_LOADERS: dict[str, SchemeLoader] = {}
+
+
+def register_suffix(suffixes: tuple[str, ...], loader: FileLoader) -> None:
+    """Make ``load_map`` read files ending in any of ``suffixes`` (".npz", lower case)."""
+    for suffix in suffixes:
+        _SUFFIX_LOADERS[suffix.lower()] = loader
+
+
+def register_scheme(scheme: str, loader: SchemeLoader) -> None:
+    """Make ``load_map("scheme:...")`` call ``loader`` with the text after the colon."""
+    _SCHEME_LOADERS[scheme] = loader
+
+
+def supported_suffixes() -> tuple[str, ...]:
+    return tuple(sorted(_SUFFIX_LOADERS))
+
+
+def load_map(source: str | Path, *, resolution_m: float | None = None) -> ObstacleMap:
+    """Load an obstacle map from a file (chosen by suffix) or a ``builtin:`` name.
+
+    ``resolution_m`` is the cell size for sources without one of their own (meshes, ``.npy``,
+    ``.png``, built-ins); a grid file that states a different one is refused rather than resampled.
+    Raises :class:`~scoutgcs.errors.MapError` (one line naming the source) for anything unusable.
+    """
+    if resolution_m is not None and not (math.isfinite(resolution_m) and resolution_m > 0):
+        raise MapError(
+            f"{source}: resolution must be a positive number of metres, got {resolution_m}"
+        )
+    text = str(source)
+    if not isinstance(source, Path):
+        scheme, sep, rest = text.partition(":")
+        if sep and scheme in _SCHEME_LOADERS:
+            return _SCHEME_LOADERS[scheme](rest, resolution_m)
+    path = Path(text)
+    loader = _SUFFIX_LOADERS.get(path.suffix.lower())
+    if loader is None:
+        known = ", ".join(supported_suffixes())
+        schemes = ", ".join(f"{s}:" for s in sorted(_SCHEME_LOADERS))
+        raise MapError(
+            f"{path}: unknown map type {path.suffix or '(no suffix)'!r}; expected one of {known}"
+            f" or {schemes}NAME"
+        )
+    if not path.is_file():
+        raise MapError(f"{path}: map file not found")
+    return loader(path, resolution_m)
