@@ -48,11 +48,13 @@ def _tangent(dirs: np.ndarray, d: FloatArray) -> np.ndarray:
 
 
 def any_angle_reference_length(
-    problem: PlanningProblem, upper_bound_m: float | None = None
+    problem: PlanningProblem, upper_bound_m: float | None = None, max_corners: int | None = None
 ) -> float:
     """Length in metres of the reference path from start to target (``inf`` if unreachable).
 
-    ``upper_bound_m`` defaults to the default planner's length. Via points are ignored.
+    ``upper_bound_m`` defaults to the default planner's length. Via points are ignored. With
+    ``max_corners``, returns NaN instead of building a graph on more corners than that (maps of
+    scattered cells have a corner at nearly every cell, and the all-pairs check is quadratic).
     """
     grid = problem.grid
     res = grid.resolution_m
@@ -86,6 +88,8 @@ def any_angle_reference_length(
     slack_m = 2.0 * res * math.sqrt(2.0)
     region = from_start + to_target <= REFERENCE_REGION_FACTOR * upper_bound_m + slack_m
     cells = np.argwhere(corner_cells(blocked) & region & component)
+    if max_corners is not None and len(cells) > max_corners:
+        return math.nan
     dirs = _corner_directions(blocked, cells)
 
     xy = np.vstack([start, target, grid.cell2metres(cells)])

@@ -1,0 +1,359 @@
+"""2D planner benchmark: default vs seed, 8-connected A*, scikit-image MCP and OMPL RRT*/BIT*.
+
+Run ``python bench/planner.py`` (about 5-10 minutes) or ``--quick`` (small maps only). The table
+goes into bench/RESULTS.md between the planner markers; other sections of that file are kept.
+Timings exclude map loading, footprint and inflation (the planner's input is the inflated grid).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import statistics
+import sys
+import time
+import tracemalloc
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from scoutgcs.geometry import clearance_at_m, clearance_field_m, footprint, inflate, segments_free
+from scoutgcs.planning.astar8 import AStar8Planner
+from scoutgcs.planning.base import PlanningProblem, PlanResult, PlanStatus
+from scoutgcs.planning.default import DefaultPlanner
+from scoutgcs.planning.reference import any_angle_reference_length
+from scoutgcs.trajectory import GridSpec, Path2D
+
+RESULTS = Path(__file__).with_name("RESULTS.md")
+START_MARK = "<!-- bench:planner:start -->"
+END_MARK = "<!-- bench:planner:end -->"
+RADIUS_M = 2.0
+"""Inflation for the city, trap, maze and enclosure maps (vehicle radius plus margin)."""
+OMPL_BUDGET_S = 1.0
+REPEATS = 3
+REFERENCE_MAX_CORNERS = 4000
+CLEARANCE_SAMPLES_PER_M = 4
+
+
+@dataclass
+class Case:
+    name: str
+    problem: PlanningProblem
+    footprint: np.ndarray
+    skip: frozenset[str] = frozenset()
+    note: str = ""
+
+
+def _problem(
+    raw: np.ndarray,
+    res_m: float,
+    radius_m: float,
+    start: tuple[float, float],
+    target: tuple[float, float],
+) -> tuple[PlanningProblem, np.ndarray]:
+    grid = GridSpec(raw.shape, res_m)
+    blocked = inflate(raw, res_m, radius_m) if radius_m > 0 else raw.copy()
+    return PlanningProblem(grid, blocked, clearance_field_m(raw, res_m), start, target), raw
+
+
+def _nearest_free(
+    blocked: np.ndarray, res_m: float, want_m: tuple[float, float]
+) -> tuple[float, float]:
+    """Centre of the free cell of the largest 4-connected component nearest to ``want_m``."""
+    from scipy import ndimage
+
+    labels, _ = ndimage.label(~blocked)
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    cells = np.argwhere(labels == int(np.argmax(sizes)))
+    centres = (cells + 0.5) * res_m
+    best = centres[np.argmin(np.linalg.norm(centres - np.asarray(want_m), axis=1))]
+    return (float(best[0]), float(best[1]))
+
+
+def city_case(size_m: int, skip: frozenset[str], note: str) -> Case:
+    from scoutgcs.maps import load_map
+
+    m = load_map(f"builtin:city-block?size={size_m}")
+    raw = footprint(m, "band")
+    grid_blocked = inflate(raw, m.resolution_m, RADIUS_M)
+    s = _nearest_free(grid_blocked, m.resolution_m, (0.02 * size_m, 0.02 * size_m))
+    t = _nearest_free(grid_blocked, m.resolution_m, (0.98 * size_m, 0.97 * size_m))
+    problem, fp = _problem(raw, m.resolution_m, RADIUS_M, s, t)
+    return Case(f"city {size_m} m", problem, fp, skip, note)
+
+
+def random_case(side: int, seed: int, skip: frozenset[str] = frozenset()) -> Case:
+    raw = np.random.default_rng(seed).random((side, side)) < 0.25
+    s = _nearest_free(raw, 1.0, (0.0, 0.0))
+    t = _nearest_free(raw, 1.0, (side, side))
+    problem, fp = _problem(raw, 1.0, 0.0, s, t)
+    return Case(f"random {side}^2 (25 % cells)", problem, fp, skip, "no inflation")
+
+
+def u_trap_case() -> Case:
+    raw = np.zeros((200, 200), dtype=bool)
+    raw[120, 40:160] = True
+    raw[40:121, 40] = raw[40:121, 159] = True
+    problem, fp = _problem(raw, 1.0, RADIUS_M, (80.5, 100.5), (180.5, 100.5))
+    return Case("U-trap 200^2", problem, fp)
+
+
+def maze_case(cells: int = 30, seed: int = 0) -> Case:
+    """A perfect maze (depth-first carving), corridors 6 m wide, walls 1 m."""
+    rng = np.random.default_rng(seed)
+    pitch = 7
+    side = cells * pitch + 1
+    raw = np.ones((side, side), dtype=bool)
+    seen = np.zeros((cells, cells), dtype=bool)
+    stack = [(0, 0)]
+    seen[0, 0] = True
+
+    def open_cell(i: int, j: int) -> None:
+        raw[i * pitch + 1 : (i + 1) * pitch, j * pitch + 1 : (j + 1) * pitch] = False
+
+    open_cell(0, 0)
+    while stack:
+        i, j = stack[-1]
+        nbrs = [
+            (i + di, j + dj)
+            for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1))
+            if 0 <= i + di < cells and 0 <= j + dj < cells and not seen[i + di, j + dj]
+        ]
+        if not nbrs:
+            stack.pop()
+            continue
+        ni, nj = nbrs[int(rng.integers(len(nbrs)))]
+        seen[ni, nj] = True
+        open_cell(ni, nj)
+        x0, x1 = sorted((i * pitch + 1, ni * pitch + 1))
+        y0, y1 = sorted((j * pitch + 1, nj * pitch + 1))
+        raw[x0 : x1 + pitch - 1, y0 : y1 + pitch - 1] = False
+        stack.append((ni, nj))
+    far = side - pitch / 2.0
+    problem, fp = _problem(raw, 1.0, 1.0, (pitch / 2.0, pitch / 2.0), (far, far))
+    return Case(f"maze {cells}x{cells} ({side}^2)", problem, fp)
+
+
+def enclosed_case() -> Case:
+    raw = np.zeros((300, 300), dtype=bool)
+    raw[200:260, 200] = raw[200:260, 259] = raw[200, 200:260] = raw[259, 200:260] = True
+    problem, fp = _problem(raw, 1.0, RADIUS_M, (10.5, 10.5), (230.5, 230.5))
+    return Case("enclosed target 300^2", problem, fp)
+
+
+# --- baselines that are not Planner2D classes ---------------------------------------------------
+
+
+def mcp_plan(problem: PlanningProblem) -> PlanResult:
+    """scikit-image MCP_Geometric, 8-connected, cost 1 per free cell; path = traced cell centres."""
+    from skimage.graph import MCP_Geometric
+
+    grid = problem.grid
+    costs = np.where(problem.blocked, np.inf, 1.0)
+    ends = grid.metres2cell(np.array([problem.start_m, problem.target_m]))
+    mcp = MCP_Geometric(costs, fully_connected=True)
+    cum, _ = mcp.find_costs([tuple(ends[0])], [tuple(ends[1])])
+    if not np.isfinite(cum[tuple(ends[1])]):
+        return PlanResult(PlanStatus.UNREACHABLE, None, "MCP: no finite-cost path")
+    cells = np.asarray(mcp.traceback(tuple(ends[1])), dtype=np.int64)
+    pts = np.vstack([[problem.start_m], grid.cell2metres(cells), [problem.target_m]])
+    return PlanResult(PlanStatus.REACHED, Path2D(pts))
+
+
+def ompl_plan(problem: PlanningProblem, planner_name: str) -> PlanResult:
+    """OMPL RRT* or BIT*, fixed budget; valid = inflated cell free; motion checks every 1/4 cell."""
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_NONE)
+    grid = problem.grid
+    x0, y0, x1, y1 = grid.bounds_m
+    space = ob.RealVectorStateSpace(2)
+    bounds = ob.RealVectorBounds(2)
+    bounds.setLow(0, x0)
+    bounds.setLow(1, y0)
+    bounds.setHigh(0, x1 - 1e-9)
+    bounds.setHigh(1, y1 - 1e-9)
+    space.setBounds(bounds)
+    setup = og.SimpleSetup(space)
+    free = (~problem.blocked).tolist()
+    res, ox, oy = grid.resolution_m, grid.origin_m[0], grid.origin_m[1]
+    nx, ny = grid.shape
+
+    def valid(state: object) -> bool:
+        ix = int((state[0] - ox) / res)  # type: ignore[index]
+        iy = int((state[1] - oy) / res)  # type: ignore[index]
+        return 0 <= ix < nx and 0 <= iy < ny and free[ix][iy]
+
+    setup.setStateValidityChecker(valid)
+    start = space.allocState()
+    goal = space.allocState()
+    start[0], start[1] = problem.start_m
+    goal[0], goal[1] = problem.target_m
+    setup.setStartAndGoalStates(start, goal)
+    si = setup.getSpaceInformation()
+    si.setStateValidityCheckingResolution(0.25 * res / max(x1 - x0, y1 - y0))
+    planner = og.BITstar(si) if planner_name == "bitstar" else og.RRTstar(si)
+    setup.setPlanner(planner)
+    setup.setOptimizationObjective(ob.PathLengthOptimizationObjective(si))
+    setup.solve(OMPL_BUDGET_S)
+    if not setup.haveExactSolutionPath():
+        return PlanResult(PlanStatus.STUCK, None, f"OMPL {planner_name}: no exact solution")
+    path = setup.getSolutionPath()
+    pts = np.array(
+        [[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())]
+    )
+    return PlanResult(PlanStatus.REACHED, Path2D(pts))
+
+
+def planners() -> dict[str, Callable[[PlanningProblem], PlanResult] | None]:
+    found: dict[str, Callable[[PlanningProblem], PlanResult] | None] = {
+        "default": DefaultPlanner().plan,
+    }
+    try:
+        from scoutgcs.planning.seed import SeedPlanner
+
+        found["seed"] = SeedPlanner().plan
+    except ImportError:
+        found["seed"] = None
+    found["astar8"] = AStar8Planner().plan
+    found["mcp8"] = mcp_plan
+    found["rrtstar"] = lambda p: ompl_plan(p, "rrtstar")
+    found["bitstar"] = lambda p: ompl_plan(p, "bitstar")
+    return found
+
+
+SLOW = {"seed", "astar8", "rrtstar", "bitstar"}
+"""Run once (OMPL runs are budget-bound; the pure-Python ones take seconds on 1M cells)."""
+
+
+def min_clearance_m(problem: PlanningProblem, pts: np.ndarray) -> float:
+    if len(pts) < 2:
+        return float(clearance_at_m(problem.clearance_m, problem.grid, pts).min())
+    samples = [pts[:1]]
+    for a, b in itertools.pairwise(pts):
+        n = max(2, int(np.linalg.norm(b - a) * CLEARANCE_SAMPLES_PER_M) + 1)
+        samples.append(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a))
+    return float(clearance_at_m(problem.clearance_m, problem.grid, np.vstack(samples)).min())
+
+
+def run_case(
+    case: Case, available: dict[str, Callable[[PlanningProblem], PlanResult] | None]
+) -> list[str]:
+    rows = []
+    problem = case.problem
+    ref_m = math.nan
+    default_len = None
+    for name, plan in available.items():
+        if plan is None:
+            rows.append(f"| {case.name} | {name} | skipped: module not available | | | | | | | |")
+            continue
+        if name in case.skip:
+            rows.append(
+                f"| {case.name} | {name} | skipped on this map ({case.note}) | | | | | | | |"
+            )
+            continue
+        tracemalloc.start()
+        t0 = time.perf_counter()
+        result = plan(problem)
+        first_s = time.perf_counter() - t0
+        peak_mib = tracemalloc.get_traced_memory()[1] / 2**20
+        tracemalloc.stop()
+        times = [first_s]
+        if name not in SLOW:
+            for _ in range(REPEATS):
+                t0 = time.perf_counter()
+                plan(problem)
+                times.append(time.perf_counter() - t0)
+            times = times[1:]  # the traced run is slower; keep untraced ones
+        wall_s = statistics.median(times)
+        if result.path is None or result.status is not PlanStatus.REACHED:
+            rows.append(
+                f"| {case.name} | {name} | {result.status.value} | | | | | | {wall_s:.3f} "
+                f"| {peak_mib:.0f} |"
+            )
+            continue
+        pts = result.path.points_m
+        bad_inflated = int((~segments_free(problem.blocked, problem.grid, pts[:-1], pts[1:])).sum())
+        bad_raw = int((~segments_free(case.footprint, problem.grid, pts[:-1], pts[1:])).sum())
+        length = result.path.length_m
+        if name == "default":
+            default_len = length
+            if "reference" not in case.skip:
+                ref_m = any_angle_reference_length(problem, length, REFERENCE_MAX_CORNERS)
+        ratio = f"{length / ref_m:.4f}" if math.isfinite(ref_m) else "n/a"
+        rows.append(
+            f"| {case.name} | {name} | yes | {bad_inflated} / {bad_raw} | {length:.1f} | {ratio} "
+            f"| {min_clearance_m(problem, pts):.2f} | {len(pts)} | {wall_s:.3f} | {peak_mib:.0f} |"
+        )
+    del default_len
+    ref_note = f"{ref_m:.1f} m" if math.isfinite(ref_m) else "n/a"
+    rows.append(
+        f"| {case.name} | reference | any-angle reference length {ref_note} | | | | | | | |"
+    )
+    return rows
+
+
+def write_results(table: str) -> None:
+    block = f"{START_MARK}\n{table}\n{END_MARK}"
+    text = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
+    if START_MARK in text and END_MARK in text:
+        head, rest = text.split(START_MARK, 1)
+        _, tail = rest.split(END_MARK, 1)
+        text = head + block + tail
+    else:
+        text = text.rstrip("\n") + "\n\n## 2D planners\n\n" + block + "\n"
+    tmp = RESULTS.with_suffix(".md.tmp")
+    tmp.write_text(text)
+    tmp.replace(RESULTS)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="small maps only")
+    args = parser.parse_args(argv)
+    slow_skip = frozenset({"seed", "astar8", "rrtstar", "bitstar", "mcp8", "reference"})
+    builders: list[Callable[[], Case]] = [
+        lambda: random_case(100, seed=1),
+        u_trap_case,
+        enclosed_case,
+    ]
+    if not args.quick:
+        builders += [
+            maze_case,
+            lambda: random_case(1000, seed=2, skip=frozenset({"seed", "rrtstar", "bitstar"})),
+            lambda: city_case(1000, frozenset(), ""),
+            lambda: city_case(4000, slow_skip, "16M cells: baselines and reference too slow"),
+        ]
+    available = planners()
+    rows = [
+        "| map | planner | success | collisions (inflated / footprint legs) | length m "
+        "| / reference | min clearance m | waypoints | time s (median) | peak MiB |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for build in builders:
+        case = build()
+        print(f"{case.name} ...", file=sys.stderr, flush=True)
+        rows += run_case(case, available)
+    notes = [
+        "",
+        f"Inflation {RADIUS_M} m (maze 1 m, random maps none); city footprint = band projection "
+        "(35 m band, 5 m vertical clearance). OMPL: "
+        f"{OMPL_BUDGET_S} s budget, path-length objective, motion checks every 1/4 cell; its C++ "
+        "memory is not seen by tracemalloc. Reference: visibility graph over convex corner cells "
+        "(scoutgcs.planning.reference); n/a where the map has more than "
+        f"{REFERENCE_MAX_CORNERS} candidate corners or it was skipped. Collisions count legs that "
+        "fail segments_free on the inflated grid / the raw footprint.",
+    ]
+    write_results("\n".join(rows + notes))
+    print("\n".join(rows + notes))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
