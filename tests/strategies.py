@@ -234,3 +234,26 @@ def missions(
         home_alt_amsl_m=home[2],
         autopilot=ap,  # type: ignore[arg-type]
     )
+
+
+def scout_mission(autopilot: str = "ardupilot", with_fence: bool = True) -> object:
+    """The fixed example mission behind the golden files in tests/data/missions/."""
+    from scoutgcs.config import MissionSettings
+    from scoutgcs.fence import geofence_from_heightmap, rally_items
+    from scoutgcs.geo import GeoOrigin
+    from scoutgcs.mission import expand_mission
+    from scoutgcs.trajectory import GridSpec
+
+    origin = GeoOrigin(47.397742, 8.545594, 488.0)
+    path = np.array(
+        [[10.0, 10.0, 35.0], [60.0, 70.0, 41.25], [140.0, 30.0, 38.0], [180.0, 90.0, 35.0]]
+    )
+    settings = MissionSettings(autopilot=autopilot)
+    heights = np.zeros((100, 50))
+    heights[40:50, 5:12] = np.inf
+    grid = GridSpec((100, 50), 2.0)
+    fence = geofence_from_heightmap(heights, grid, origin, settings, 120.0, path).items
+    rally = rally_items([(20.0, 80.0), (150.0, 10.0, 45.0)], origin, settings.rally_alt_m)
+    if not with_fence:
+        fence, rally = (), ()
+    return expand_mission(path, origin, settings, fence=fence, rally=rally)

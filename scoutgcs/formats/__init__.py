@@ -1,0 +1,147 @@
+"""Mission file formats, one module per format, joined in a registry by file suffix.
+
+Each format module is pure ``str <-> Mission``: ``dumps(mission, *, strict=False) -> str`` and
+``loads(text, source_name, *, autopilot=None) -> Mission``, plus ``SUFFIXES`` and ``HOLDS_FENCE``
+(whether it can carry the fence and rally lists). This module adds the file edge: reading with one
+line per error, and atomic writing (a temporary file in the same directory, then ``os.replace``).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from types import ModuleType
+from typing import Protocol, cast
+
+import numpy as np
+
+from scoutgcs.config import MissionSettings
+from scoutgcs.errors import MissionFormatError
+from scoutgcs.formats import geojson, qgc_plan, qgc_wpl
+from scoutgcs.geo import GeoOrigin
+from scoutgcs.mission import Autopilot, Mission, MissionItem, expand_mission
+
+
+class MissionFormat(Protocol):
+    """What a format module provides."""
+
+    SUFFIXES: tuple[str, ...]
+    HOLDS_FENCE: bool
+
+    def dumps(self, mission: Mission, *, strict: bool = False) -> str: ...
+
+    def loads(
+        self, text: str, source_name: str = ..., *, autopilot: Autopilot | None = None
+    ) -> Mission: ...
+
+
+_MODULES: tuple[ModuleType, ...] = (qgc_plan, qgc_wpl, geojson)
+REGISTRY: dict[str, MissionFormat] = {
+    suffix: cast(MissionFormat, module) for module in _MODULES for suffix in module.SUFFIXES
+}
+"""Suffix (lower case, with the dot) -> format module."""
+
+DEFAULT_FILE_MODE = 0o666
+
+
+def format_for(path: str | os.PathLike[str]) -> MissionFormat:
+    """The format module for ``path``'s suffix; :class:`MissionFormatError` names the known ones."""
+    suffix = Path(path).suffix.lower()
+    try:
+        return REGISTRY[suffix]
+    except KeyError:
+        known = ", ".join(sorted(REGISTRY))
+        raise MissionFormatError(
+            f"{path}: unknown mission file suffix {suffix or '(none)'!r}; expected one of {known}"
+        ) from None
+
+
+def read_mission(path: str | os.PathLike[str], *, autopilot: Autopilot | None = None) -> Mission:
+    """Read a mission file by its suffix (``autopilot`` only matters for ``.waypoints``)."""
+    fmt = format_for(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise MissionFormatError(f"{path}: no such file") from None
+    except UnicodeDecodeError as exc:
+        raise MissionFormatError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise MissionFormatError(f"{path}: cannot read ({exc.strerror})") from None
+    return fmt.loads(text, str(path), autopilot=autopilot)
+
+
+def _file_mode(target: Path) -> int:
+    """Keep an existing file's permissions; new files get the usual 0o666 less the umask."""
+    try:
+        return target.stat().st_mode & 0o777
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return DEFAULT_FILE_MODE & ~umask
+
+
+def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
+    """Write ``text`` so that ``path`` is either untouched or complete, never half-written."""
+    target = Path(path)
+    directory = target.parent if str(target.parent) else Path(".")
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+    except OSError as exc:
+        raise MissionFormatError(f"{path}: cannot write ({exc.strerror})") from None
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
+            handle.write(text)
+        os.chmod(tmp_name, _file_mode(target))
+        os.replace(tmp_name, target)
+    except BaseException:
+        Path(tmp_name).unlink(missing_ok=True)
+        raise
+
+
+def write_mission(path: str | os.PathLike[str], mission: Mission, *, strict: bool = False) -> None:
+    """Write ``mission`` in the format of ``path``'s suffix, atomically.
+
+    With ``strict``, a format that cannot hold the fence or rally list refuses instead of
+    leaving them out.
+    """
+    fmt = format_for(path)
+    try:
+        text = fmt.dumps(mission, strict=strict)
+    except MissionFormatError as exc:
+        raise MissionFormatError(f"{path}: {exc}") from None
+    write_text_atomic(path, text)
+
+
+def dropped_lists(path: str | os.PathLike[str], mission: Mission) -> tuple[str, ...]:
+    """Names of the lists (``fence``, ``rally``) that writing ``mission`` to ``path`` leaves out."""
+    if format_for(path).HOLDS_FENCE:
+        return ()
+    return tuple(
+        name for name, items in (("fence", mission.fence), ("rally", mission.rally)) if items
+    )
+
+
+def mission_from_path(
+    points_enu: object,
+    origin: GeoOrigin,
+    settings: MissionSettings,
+    *,
+    fence: tuple[MissionItem, ...] = (),
+    rally: tuple[MissionItem, ...] = (),
+) -> Mission:
+    """The seam for path files: an (N, 3) local ENU array or a Path3D -> the expanded Mission."""
+    pts = np.asarray(getattr(points_enu, "points_m", points_enu), dtype=np.float64)
+    return expand_mission(pts, origin, settings, fence=fence, rally=rally)
+
+
+__all__ = [
+    "REGISTRY",
+    "MissionFormat",
+    "dropped_lists",
+    "format_for",
+    "mission_from_path",
+    "read_mission",
+    "write_mission",
+    "write_text_atomic",
+]

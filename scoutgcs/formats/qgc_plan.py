@@ -1,0 +1,424 @@
+"""QGroundControl ``.plan`` (JSON): mission v2, geoFence v2, rallyPoints v2 <-> :class:`Mission`.
+
+Writes what QGC and MAVSDK load (fileType "Plan", version 1, 7-element params with null for NaN,
+doJumpId, AltitudeMode/Altitude, full double precision). For ArduPilot, mission item 0 (the home
+placeholder) is written as ``plannedHomePosition`` and comes back as item 0 on reading, as QGC and
+MAVSDK do. The reader accepts CRLF, unknown keys and the legacy SimpleItem forms, and refuses
+ComplexItems, other versions and other file types with one line naming the item.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from scoutgcs.errors import InputError, MissionFormatError
+from scoutgcs.fence import FenceCircle, FencePolygon, FenceShapes, fence_items, fence_shapes
+from scoutgcs.formats._util import degrees2e7, integer, json_float, number
+from scoutgcs.mission import (
+    GLOBAL_FRAMES,
+    Autopilot,
+    MavCmd,
+    MavFrame,
+    Mission,
+    MissionItem,
+    MissionType,
+    e72deg,
+)
+
+SUFFIXES = (".plan",)
+HOLDS_FENCE = True
+
+FILE_TYPE = "Plan"
+PLAN_VERSION = 1
+MISSION_VERSION = 2
+FENCE_VERSION = 2
+RALLY_VERSION = 2
+POLYGON_VERSION = 1
+CIRCLE_VERSION = 1
+GROUND_STATION = "scoutgcs"
+VEHICLE_TYPE_QUADROTOR = 2
+CRUISE_SPEED_M_S = 15
+HOVER_SPEED_M_S = 5
+PARAM_COUNT = 7
+LEGACY_PARAM_COUNT = 4
+
+# QGC AltMode (QGroundControlQmlGlobal.h) for each frame with an altitude.
+ALT_MODE_RELATIVE = 1
+ALT_MODE_ABSOLUTE = 2
+ALT_MODE_TERRAIN_FRAME = 4
+_ALT_MODE = {
+    MavFrame.GLOBAL: ALT_MODE_ABSOLUTE,
+    MavFrame.GLOBAL_INT: ALT_MODE_ABSOLUTE,
+    MavFrame.GLOBAL_RELATIVE_ALT: ALT_MODE_RELATIVE,
+    MavFrame.GLOBAL_RELATIVE_ALT_INT: ALT_MODE_RELATIVE,
+    MavFrame.GLOBAL_TERRAIN_ALT: ALT_MODE_TERRAIN_FRAME,
+    MavFrame.GLOBAL_TERRAIN_ALT_INT: ALT_MODE_TERRAIN_FRAME,
+}
+_SIMPLE_TYPES = ("SimpleItem", "missionItem")
+
+
+# --- writing ---
+
+
+def _coordinate(item: MissionItem) -> tuple[float, float]:
+    if item.has_position:
+        return (e72deg(item.x), e72deg(item.y))
+    return (float(item.x), float(item.y))
+
+
+def _simple_item(item: MissionItem, jump_id: int, seq2jump: Mapping[int, int]) -> dict[str, Any]:
+    lat, lon = _coordinate(item)
+    params = [*item.params, lat, lon, item.z]
+    if item.command == MavCmd.DO_JUMP and item.param1 in seq2jump:
+        # .plan DO_JUMP targets are doJumpIds, not sequence numbers (QGC MissionController).
+        params[0] = float(seq2jump[int(item.param1)])
+    out: dict[str, Any] = {
+        "type": "SimpleItem",
+        "command": int(item.command),
+        "frame": int(item.frame),
+        "autoContinue": bool(item.autocontinue),
+        "params": [json_float(p) for p in params],
+        "doJumpId": jump_id,
+    }
+    mode = _ALT_MODE.get(MavFrame(item.frame)) if item.frame in _ALT_MODE else None
+    if mode is not None:
+        out["AltitudeMode"] = mode
+        out["Altitude"] = json_float(item.z)
+        out["AMSLAltAboveTerrain"] = None
+    return out
+
+
+def _home(mission: Mission) -> tuple[list[float | None], tuple[MissionItem, ...]]:
+    """plannedHomePosition and the items written after it."""
+    items = mission.items
+    if mission.autopilot == Autopilot.ARDUPILOT and items:
+        home = items[0]
+        if home.command != MavCmd.NAV_WAYPOINT or not home.has_position:
+            raise MissionFormatError(
+                f"mission item 0 (command {home.command}): an ArduPilot mission starts with the "
+                "home placeholder NAV_WAYPOINT (16) in a global frame"
+            )
+        return [e72deg(home.x), e72deg(home.y), json_float(home.z)], items[1:]
+    return [
+        json_float(mission.home_lat_deg),
+        json_float(mission.home_lon_deg),
+        json_float(mission.home_alt_amsl_m),
+    ], items
+
+
+def _geofence(mission: Mission) -> dict[str, Any]:
+    shapes = fence_shapes(mission.fence)
+    out: dict[str, Any] = {
+        "version": FENCE_VERSION,
+        "polygons": [
+            {
+                "version": POLYGON_VERSION,
+                "inclusion": p.inclusion,
+                "polygon": [[lat, lon] for lat, lon in p.vertices_deg],
+            }
+            for p in shapes.polygons
+        ],
+        "circles": [
+            {
+                "version": CIRCLE_VERSION,
+                "inclusion": c.inclusion,
+                "circle": {"center": list(c.center_deg), "radius": json_float(c.radius_m)},
+            }
+            for c in shapes.circles
+        ],
+    }
+    if shapes.return_point is not None:
+        out["breachReturn"] = [json_float(v) for v in shapes.return_point]
+    return out
+
+
+def dumps(mission: Mission, *, strict: bool = False) -> str:
+    """The ``.plan`` JSON text for ``mission`` (fence and rally included; ``strict`` is unused)."""
+    home, items = _home(mission)
+    first_seq = len(mission.items) - len(items)
+    seq2jump = {first_seq + i: i + 1 for i in range(len(items))}
+    body = {
+        "fileType": FILE_TYPE,
+        "version": PLAN_VERSION,
+        "groundStation": GROUND_STATION,
+        "mission": {
+            "version": MISSION_VERSION,
+            "firmwareType": int(mission.autopilot),
+            "vehicleType": VEHICLE_TYPE_QUADROTOR,
+            "cruiseSpeed": CRUISE_SPEED_M_S,
+            "hoverSpeed": HOVER_SPEED_M_S,
+            "globalPlanAltitudeMode": ALT_MODE_RELATIVE,
+            "plannedHomePosition": home,
+            "items": [_simple_item(it, i + 1, seq2jump) for i, it in enumerate(items)],
+        },
+        "geoFence": _geofence(mission),
+        "rallyPoints": {
+            "version": RALLY_VERSION,
+            "points": [[it.lat_deg, it.lon_deg, json_float(it.z)] for it in mission.rally],
+        },
+    }
+    return json.dumps(body, indent=4, allow_nan=False) + "\n"
+
+
+# --- reading ---
+
+
+def _object(value: object, where: str) -> Mapping[str, Any]:
+    if not isinstance(value, dict):
+        raise MissionFormatError(f"{where}: expected a JSON object, got {type(value).__name__}")
+    return value
+
+
+def _list(value: object, where: str) -> list[Any]:
+    if not isinstance(value, list):
+        raise MissionFormatError(f"{where}: expected a JSON array, got {type(value).__name__}")
+    return value
+
+
+def _version(section: Mapping[str, Any], expected: int, where: str) -> None:
+    found = section.get("version")
+    if isinstance(found, bool) or found != expected:
+        raise MissionFormatError(
+            f"{where}: version {found!r} is not supported (expected {expected})"
+        )
+
+
+def _item_values(raw: Mapping[str, Any], where: str) -> tuple[list[float], int, int, bool]:
+    """(7 params, command, frame, autocontinue) from any SimpleItem form QGC still loads."""
+    for key in ("command", "frame", "autoContinue"):
+        if key not in raw:
+            raise MissionFormatError(f"{where}: missing {key!r}")
+    command = integer(raw["command"], f"{where} command")
+    frame = integer(raw["frame"], f"{where} frame")
+    autocontinue = raw["autoContinue"]
+    if not isinstance(autocontinue, bool):
+        raise MissionFormatError(f"{where}: autoContinue must be true or false")
+    if "params" in raw:
+        params = _list(raw["params"], f"{where} params")
+    else:  # v1 items: param1..param4 keys
+        params = [raw.get(f"param{i}", 0.0) for i in range(1, LEGACY_PARAM_COUNT + 1)]
+    if len(params) == LEGACY_PARAM_COUNT and "coordinate" in raw:
+        coordinate = _list(raw["coordinate"], f"{where} coordinate")
+        if len(coordinate) != 3:
+            raise MissionFormatError(f"{where}: coordinate must be [lat, lon, alt]")
+        params = [*params, *coordinate]
+    if len(params) != PARAM_COUNT:
+        raise MissionFormatError(f"{where}: params must hold 7 values, got {len(params)}")
+    values = [number(p, f"{where} params[{i}]", allow_null=True) for i, p in enumerate(params)]
+    return values, command, frame, autocontinue
+
+
+def _mission_item(
+    seq: int, values: list[float], command: int, frame: int, ac: bool, where: str
+) -> MissionItem:
+    if frame in GLOBAL_FRAMES:
+        x = degrees2e7(values[4], f"{where} latitude")
+        y = degrees2e7(values[5], f"{where} longitude")
+    else:  # MAV_FRAME_MISSION: x/y are raw integers (null reads as 0, as MAVSDK does)
+        raw = [0.0 if math.isnan(v) else v for v in values[4:6]]
+        for i, v in zip((4, 5), raw, strict=True):
+            if not (math.isfinite(v) and v.is_integer()):
+                raise MissionFormatError(
+                    f"{where}: params[{i}] must be an integer in frame {frame}"
+                )
+        x, y = int(raw[0]), int(raw[1])
+    item = MissionItem(
+        seq=seq,
+        frame=frame,
+        command=command,
+        current=1 if seq == 0 else 0,
+        autocontinue=int(ac),
+        param1=values[0],
+        param2=values[1],
+        param3=values[2],
+        param4=values[3],
+        x=x,
+        y=y,
+        z=values[6],
+    )
+    try:
+        item.validate()
+    except MissionFormatError as exc:
+        raise MissionFormatError(f"{where}: {str(exc).split(': ', 1)[-1]}") from None
+    return item
+
+
+def _read_items(mission: Mapping[str, Any], first_seq: int) -> list[MissionItem]:
+    raw_items = _list(mission.get("items"), "mission items")
+    parsed: list[tuple[list[float], int, int, bool, int, str]] = []
+    jump2seq: dict[int, int] = {}
+    for index, raw_any in enumerate(raw_items):
+        raw = _object(raw_any, f"mission item {index}")
+        kind = raw.get("type")
+        where = f"mission item {index} ({kind})"
+        if kind == "ComplexItem":
+            raise MissionFormatError(
+                f"mission item {index}: ComplexItem {raw.get('complexItemType')!r} is not "
+                "supported; only SimpleItems are read (flatten it in QGroundControl first)"
+            )
+        if kind not in _SIMPLE_TYPES:
+            raise MissionFormatError(f"mission item {index}: unknown item type {kind!r}")
+        values, command, frame, ac = _item_values(raw, where)
+        seq = first_seq + index
+        jump_id = raw.get("doJumpId", index + 1)
+        jump2seq[integer(jump_id, f"{where} doJumpId")] = seq
+        parsed.append((values, command, frame, ac, seq, where))
+    items = []
+    for values, command, frame, ac, seq, where in parsed:
+        if command == MavCmd.DO_JUMP:
+            target = values[0]
+            if not (math.isfinite(target) and int(target) in jump2seq):
+                raise MissionFormatError(f"{where}: DO_JUMP target doJumpId {target} not found")
+            values = [float(jump2seq[int(target)]), *values[1:]]
+        items.append(_mission_item(seq, values, command, frame, ac, where))
+    return items
+
+
+def _read_fence(root: Mapping[str, Any]) -> tuple[MissionItem, ...]:
+    if "geoFence" not in root:
+        return ()
+    fence = _object(root["geoFence"], "geoFence")
+    _version(fence, FENCE_VERSION, "geoFence")
+    polygons = []
+    for i, raw_any in enumerate(_list(fence.get("polygons", []), "geoFence polygons")):
+        where = f"geoFence polygon {i}"
+        raw = _object(raw_any, where)
+        inclusion = raw.get("inclusion", True)
+        if not isinstance(inclusion, bool):
+            raise MissionFormatError(f"{where}: inclusion must be true or false")
+        vertices = []
+        for j, v in enumerate(_list(raw.get("polygon"), f"{where} polygon")):
+            pair = _list(v, f"{where} vertex {j}")
+            if len(pair) != 2:
+                raise MissionFormatError(f"{where} vertex {j}: expected [lat, lon]")
+            lat = number(pair[0], f"{where} vertex {j} latitude")
+            lon = number(pair[1], f"{where} vertex {j} longitude")
+            vertices.append((e72deg(degrees2e7(lat, where)), e72deg(degrees2e7(lon, where))))
+        polygons.append(FencePolygon(inclusion, tuple(vertices)))
+    circles = []
+    for i, raw_any in enumerate(_list(fence.get("circles", []), "geoFence circles")):
+        where = f"geoFence circle {i}"
+        raw = _object(raw_any, where)
+        inclusion = raw.get("inclusion", True)
+        if not isinstance(inclusion, bool):
+            raise MissionFormatError(f"{where}: inclusion must be true or false")
+        circle = _object(raw.get("circle"), f"{where} circle")
+        center = _list(circle.get("center"), f"{where} center")
+        if len(center) != 2:
+            raise MissionFormatError(f"{where}: center must be [lat, lon]")
+        lat = degrees2e7(number(center[0], f"{where} latitude"), where)
+        lon = degrees2e7(number(center[1], f"{where} longitude"), where)
+        radius = number(circle.get("radius"), f"{where} radius")
+        circles.append(FenceCircle(inclusion, (e72deg(lat), e72deg(lon)), radius))
+    breach = None
+    if fence.get("breachReturn") is not None:
+        point = _list(fence["breachReturn"], "geoFence breachReturn")
+        if len(point) != 3:
+            raise MissionFormatError("geoFence breachReturn: expected [lat, lon, alt]")
+        lat = degrees2e7(number(point[0], "geoFence breachReturn latitude"), "geoFence")
+        lon = degrees2e7(number(point[1], "geoFence breachReturn longitude"), "geoFence")
+        breach = (e72deg(lat), e72deg(lon), number(point[2], "geoFence breachReturn altitude"))
+    return fence_items(FenceShapes(tuple(polygons), tuple(circles), breach))
+
+
+def _read_rally(root: Mapping[str, Any]) -> tuple[MissionItem, ...]:
+    if "rallyPoints" not in root:
+        return ()
+    rally = _object(root["rallyPoints"], "rallyPoints")
+    _version(rally, RALLY_VERSION, "rallyPoints")
+    items = []
+    for i, raw in enumerate(_list(rally.get("points", []), "rallyPoints points")):
+        where = f"rally point {i}"
+        point = _list(raw, where)
+        if len(point) != 3:
+            raise MissionFormatError(f"{where}: expected [lat, lon, alt]")
+        item = MissionItem(
+            seq=i,
+            frame=MavFrame.GLOBAL_RELATIVE_ALT,
+            command=MavCmd.NAV_RALLY_POINT,
+            current=1 if i == 0 else 0,
+            x=degrees2e7(number(point[0], f"{where} latitude"), where),
+            y=degrees2e7(number(point[1], f"{where} longitude"), where),
+            z=number(point[2], f"{where} altitude", allow_null=True),
+            mission_type=MissionType.RALLY,
+        )
+        try:
+            item.validate()
+        except MissionFormatError as exc:
+            raise MissionFormatError(f"{where}: {str(exc).split(': ', 1)[-1]}") from None
+        items.append(item)
+    return tuple(items)
+
+
+def _parse(text: str) -> Mission:
+    if not text.strip():
+        raise MissionFormatError("empty file, expected a QGroundControl plan (JSON)")
+    try:
+        root_any = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise MissionFormatError(
+            f"line {exc.lineno} column {exc.colno}: not valid JSON ({exc.msg})"
+        ) from None
+    root = _object(root_any, "plan")
+    if root.get("fileType") != FILE_TYPE:
+        raise MissionFormatError(f"fileType {root.get('fileType')!r} is not 'Plan'")
+    _version(root, PLAN_VERSION, "plan")
+    if "mission" not in root:
+        raise MissionFormatError("no 'mission' section")
+    mission = _object(root["mission"], "mission")
+    _version(mission, MISSION_VERSION, "mission")
+    if "firmwareType" not in mission:
+        raise MissionFormatError("mission: missing 'firmwareType' (3 ArduPilot, 12 PX4, 0 generic)")
+    firmware = integer(mission["firmwareType"], "mission firmwareType")
+    try:
+        autopilot = Autopilot(firmware)
+    except ValueError:
+        autopilot = Autopilot.GENERIC
+    home_raw = _list(mission.get("plannedHomePosition"), "mission plannedHomePosition")
+    if len(home_raw) != 3:
+        raise MissionFormatError("mission plannedHomePosition: expected [lat, lon, alt AMSL]")
+    home = [
+        number(v, f"mission plannedHomePosition[{i}]", allow_null=True)
+        for i, v in enumerate(home_raw)
+    ]
+    items: list[MissionItem] = []
+    if autopilot == Autopilot.ARDUPILOT and not any(math.isnan(v) for v in home):
+        items.append(
+            MissionItem(
+                seq=0,
+                frame=MavFrame.GLOBAL,
+                command=MavCmd.NAV_WAYPOINT,
+                current=1,
+                x=degrees2e7(home[0], "mission plannedHomePosition latitude"),
+                y=degrees2e7(home[1], "mission plannedHomePosition longitude"),
+                z=home[2],
+            )
+        )
+        items[0].validate(where="mission plannedHomePosition ")
+        home = [items[0].lat_deg, items[0].lon_deg, home[2]]
+    items += _read_items(mission, first_seq=len(items))
+    return Mission(
+        items=tuple(items),
+        fence=_read_fence(root),
+        rally=_read_rally(root),
+        home_lat_deg=home[0],
+        home_lon_deg=home[1],
+        home_alt_amsl_m=home[2],
+        autopilot=autopilot,
+    )
+
+
+def loads(
+    text: str, source_name: str = "<string>", *, autopilot: Autopilot | None = None
+) -> Mission:
+    """Parse ``.plan`` text; errors are one line naming ``source_name`` and the item.
+
+    ``autopilot`` is ignored: the plan names its own (``firmwareType``).
+    """
+    try:
+        return _parse(text)
+    except InputError as exc:
+        raise type(exc)(f"{source_name}: {exc}") from None

@@ -1,0 +1,180 @@
+"""formats.qgc_plan: QGroundControl .plan JSON <-> Mission."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+from hypothesis import given
+
+from scoutgcs.errors import InputError, MissionFormatError, MissionLimitError
+from scoutgcs.formats import qgc_plan
+from scoutgcs.mission import Autopilot, MavCmd, Mission, MissionItem
+from tests.strategies import missions, scout_mission
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "missions"
+
+
+@given(missions())
+def test_loads_dumps_round_trips_exactly_nan_included(mission):
+    assert qgc_plan.loads(qgc_plan.dumps(mission)) == mission
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_writer_matches_the_golden_file(autopilot):
+    golden = (DATA / f"scout_{autopilot}.plan").read_text(encoding="utf-8")
+    mission = scout_mission(autopilot)
+    assert qgc_plan.dumps(mission) == golden
+    assert qgc_plan.loads(golden, "golden") == mission
+
+
+def test_ardupilot_home_placeholder_becomes_planned_home_and_comes_back_as_item_0():
+    mission = scout_mission("ardupilot")
+    body = json.loads(qgc_plan.dumps(mission))
+    home = mission.items[0]
+    assert body["mission"]["firmwareType"] == 3
+    assert body["mission"]["plannedHomePosition"] == [home.lat_deg, home.lon_deg, home.z]
+    assert len(body["mission"]["items"]) == len(mission.items) - 1
+    assert body["mission"]["items"][0]["command"] == MavCmd.NAV_TAKEOFF
+    assert [i["doJumpId"] for i in body["mission"]["items"]] == list(range(1, len(mission.items)))
+    assert qgc_plan.loads(qgc_plan.dumps(mission)).items[0] == home
+
+
+def test_px4_plan_keeps_every_item_and_writes_null_for_nan_yaw():
+    mission = scout_mission("px4")
+    body = json.loads(qgc_plan.dumps(mission))
+    items = body["mission"]["items"]
+    assert body["mission"]["firmwareType"] == 12
+    assert len(items) == len(mission.items)
+    assert items[0]["params"][3] is None
+    assert all(len(i["params"]) == 7 for i in items)
+    waypoint = next(i for i in items if i["command"] == 16)
+    assert (waypoint["AltitudeMode"], waypoint["Altitude"]) == (1, waypoint["params"][6])
+
+
+def test_writer_emits_all_three_sections_with_supported_versions():
+    body = json.loads(qgc_plan.dumps(scout_mission("ardupilot")))
+    assert (body["fileType"], body["version"], body["mission"]["version"]) == ("Plan", 1, 2)
+    assert body["geoFence"]["version"] == 2
+    assert body["rallyPoints"]["version"] == 2
+    assert [p["inclusion"] for p in body["geoFence"]["polygons"]] == [True, False]
+    assert len(body["rallyPoints"]["points"]) == 2
+
+
+def test_latitudes_are_written_at_full_double_precision():
+    mission = scout_mission("px4")
+    body = json.loads(qgc_plan.dumps(mission))
+    lat = body["mission"]["items"][3]["params"][4]
+    assert lat == mission.items[3].lat_deg
+    assert round(lat * 1e7) == mission.items[3].x
+
+
+def test_do_jump_targets_are_written_as_do_jump_ids_and_read_back_as_seq():
+    items = (
+        MissionItem(seq=0, frame=3, command=22, current=1, x=1, y=1, z=10.0),
+        MissionItem(seq=1, frame=3, command=16, x=2, y=2, z=10.0),
+        MissionItem(seq=2, frame=2, command=MavCmd.DO_JUMP, param1=1.0, param2=3.0),
+    )
+    mission = Mission(items=items, autopilot=Autopilot.PX4)
+    body = json.loads(qgc_plan.dumps(mission))
+    assert body["mission"]["items"][2]["params"][0] == 2.0  # doJumpId of seq 1
+    assert qgc_plan.loads(qgc_plan.dumps(mission)) == mission
+
+
+def test_reader_accepts_crlf_unknown_keys_and_legacy_item_forms():
+    mission = qgc_plan.loads((DATA / "legacy_forms_px4.plan").read_text(encoding="utf-8"))
+    assert "\r\n" in (DATA / "legacy_forms_px4.plan").read_bytes().decode()
+    assert mission.autopilot == Autopilot.PX4
+    assert [i.command for i in mission.items] == [22, 16, 16, 20]
+    assert math.isnan(mission.items[0].param4)  # v1 param4 null
+    assert mission.items[1].param2 == 2.0  # v2 coordinate + 4 params
+    assert (mission.items[1].x, mission.items[1].y, mission.items[1].z) == (
+        473980000,
+        85460000,
+        40.5,
+    )
+    assert mission.items[2].autocontinue == 0  # "missionItem" type
+    assert (mission.home_lat_deg, mission.home_alt_amsl_m) == (47.3977419, 488.0)
+
+
+def _plan(**changes: object) -> dict[str, object]:
+    body = json.loads(qgc_plan.dumps(scout_mission("px4")))
+    body.update(changes)
+    return body
+
+
+def _load_error(text: str) -> str:
+    with pytest.raises(InputError) as info:
+        qgc_plan.loads(text, "bad.plan")
+    message = str(info.value)
+    assert message.startswith("bad.plan: ")
+    assert "\n" not in message
+    return message
+
+
+def test_truncated_json_names_the_file_and_line():
+    text = qgc_plan.dumps(scout_mission("px4"))
+    message = _load_error(text[: len(text) // 2])
+    assert "line " in message and "not valid JSON" in message
+
+
+def test_empty_file_is_refused():
+    assert "empty" in _load_error("  \n")
+
+
+def test_wrong_file_type_is_refused():
+    assert "fileType 'Mission'" in _load_error(json.dumps(_plan(fileType="Mission")))
+
+
+@pytest.mark.parametrize("section", ["plan", "mission", "geoFence", "rallyPoints"])
+def test_unsupported_versions_are_refused_naming_the_section(section):
+    body = _plan()
+    target = body if section == "plan" else body[section]
+    target["version"] = 9  # type: ignore[index]
+    assert f"{section}: version 9" in _load_error(json.dumps(body))
+
+
+def test_complex_item_is_refused_naming_index_and_type():
+    body = _plan()
+    body["mission"]["items"].insert(2, {"type": "ComplexItem", "complexItemType": "survey"})  # type: ignore[index]
+    message = _load_error(json.dumps(body))
+    assert "mission item 2" in message and "'survey'" in message
+
+
+def test_latitude_91_is_refused_naming_the_item():
+    body = _plan()
+    body["mission"]["items"][3]["params"][4] = 91.0  # type: ignore[index]
+    message = _load_error(json.dumps(body))
+    assert "mission item 3" in message and "latitude" in message
+
+
+def test_nan_altitude_on_a_positional_item_is_refused():
+    body = _plan()
+    body["mission"]["items"][3]["params"][6] = None  # type: ignore[index]
+    message = _load_error(json.dumps(body))
+    assert "mission item 3" in message and "altitude" in message
+
+
+def test_params_of_the_wrong_length_or_type_are_refused():
+    body = _plan()
+    body["mission"]["items"][1]["params"] = [1, 2, 3]  # type: ignore[index]
+    assert "7 values" in _load_error(json.dumps(body))
+    body = _plan()
+    body["mission"]["items"][1]["params"][1] = "5"  # type: ignore[index]
+    assert "params[1]" in _load_error(json.dumps(body))
+
+
+def test_mission_over_the_px4_limit_is_refused_with_a_limit_error():
+    body = _plan()
+    item = body["mission"]["items"][3]  # type: ignore[index]
+    body["mission"]["items"] = [item] * 501  # type: ignore[index]
+    with pytest.raises(MissionLimitError, match="500"):
+        qgc_plan.loads(json.dumps(body), "big.plan")
+
+
+def test_ardupilot_writer_refuses_a_mission_without_a_home_placeholder():
+    items = (MissionItem(seq=0, frame=3, command=22, current=1, x=1, y=1, z=10.0),)
+    with pytest.raises(MissionFormatError, match="home placeholder"):
+        qgc_plan.dumps(Mission(items=items, autopilot=Autopilot.ARDUPILOT))
