@@ -19,6 +19,7 @@ from scoutgcs.errors import EXIT_USAGE, ScoutError
 COMMAND_MODULES: list[str] = [
     "map_cmd",
     "fakes_cmd",
+    "export_cmd",
 ]
 
 

@@ -1,0 +1,104 @@
+"""`scoutgcs export`: convert between mission formats, in-process through main(argv)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from scoutgcs.cli import main
+from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_OK
+from scoutgcs.formats import read_mission
+from scoutgcs.mission import Autopilot
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "missions"
+
+
+@pytest.fixture
+def plan_file(tmp_path: Path) -> Path:
+    target = tmp_path / "scout.plan"
+    shutil.copy(DATA / "scout_ardupilot.plan", target)
+    return target
+
+
+def test_export_plan_to_every_format_keeps_the_mission(plan_file, tmp_path, capsys):
+    outs = [tmp_path / "out.geojson", tmp_path / "out.plan", tmp_path / "out.waypoints"]
+    argv = ["export", str(plan_file)] + [arg for o in outs for arg in ("-o", str(o))]
+    assert main(argv) == EXIT_OK
+    original = read_mission(plan_file)
+    assert read_mission(outs[0]) == original
+    assert read_mission(outs[1]) == original
+    assert read_mission(outs[2]).items == original.items
+    assert "cannot hold the fence and rally" in capsys.readouterr().err
+
+
+def test_export_json_summary_goes_to_stdout(plan_file, tmp_path, capsys):
+    out = tmp_path / "x.geojson"
+    assert main(["export", str(plan_file), "-o", str(out), "--json"]) == EXIT_OK
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["autopilot"] == "ardupilot"
+    assert summary["fence_items"] > 0 and summary["outputs"] == [str(out)]
+
+
+def test_strict_export_to_waypoints_refuses_to_drop_the_fence(plan_file, tmp_path, capsys):
+    out = tmp_path / "x.waypoints"
+    assert main(["export", str(plan_file), "-o", str(out), "--strict"]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(out) in err
+    assert not out.exists()
+
+
+def test_waypoints_input_takes_the_autopilot_option(tmp_path):
+    src = tmp_path / "px4.waypoints"
+    shutil.copy(DATA / "scout_px4.waypoints", src)
+    out = tmp_path / "px4.plan"
+    assert main(["export", str(src), "-o", str(out), "--autopilot", "px4"]) == EXIT_OK
+    mission = read_mission(out)
+    assert mission.autopilot == Autopilot.PX4
+    assert mission.items == read_mission(src, autopilot=Autopilot.PX4).items
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "expected"),
+    [
+        ("trunc.plan", '{"fileType": "Plan", "version": 1, "miss', "line 1"),
+        ("empty.waypoints", "", "empty"),
+        ("short.waypoints", "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t1\t2\t3\n", "line 2"),
+        ("complex.plan", None, "mission item 1"),
+    ],
+)
+def test_bad_input_exits_3_with_one_line_and_leaves_outputs_untouched(
+    tmp_path, capsys, name, content, expected
+):
+    src = tmp_path / name
+    if content is None:
+        body = json.loads((DATA / "scout_px4.plan").read_text(encoding="utf-8"))
+        body["mission"]["items"][1] = {"type": "ComplexItem", "complexItemType": "StructureScan"}
+        content = json.dumps(body)
+    src.write_text(content, encoding="utf-8")
+    out = tmp_path / "existing.geojson"
+    out.write_text("precious", encoding="utf-8")
+    assert main(["export", str(src), "-o", str(out)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert str(src) in err and expected in err
+    assert "Traceback" not in err
+    assert out.read_text(encoding="utf-8") == "precious"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([name, "existing.geojson"])
+
+
+def test_unknown_suffix_and_missing_file_exit_3(plan_file, tmp_path, capsys):
+    assert main(["export", str(plan_file), "-o", str(tmp_path / "x.kml")]) == EXIT_BAD_INPUT
+    assert "unknown mission file suffix '.kml'" in capsys.readouterr().err
+    assert main(["export", str(tmp_path / "nope.plan"), "-o", str(tmp_path / "x.plan")]) == 3
+    assert "no such file" in capsys.readouterr().err
+
+
+def test_one_bad_output_means_no_output_is_written(plan_file, tmp_path):
+    good = tmp_path / "good.geojson"
+    bad = tmp_path / "bad.waypoints"
+    argv = ["export", str(plan_file), "-o", str(good), "-o", str(bad), "--strict"]
+    assert main(argv) == EXIT_BAD_INPUT
+    assert not good.exists() and not bad.exists()
