@@ -34,6 +34,16 @@ FLAVORS = ("ardupilot", "px4")
 SHORT_S = 0.6
 
 
+def wait_until(condition: Callable[[], bool], timeout_s: float = 5.0) -> bool:
+    """Poll ``condition`` (a state change in the fake's thread) until true or timed out."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
+
+
 def make_items(n: int, mission_type: int = MissionType.MISSION) -> list[MissionItem]:
     """n distinct items of ``mission_type`` (first one current), positions a few metres apart."""
     command = {
@@ -144,11 +154,15 @@ def test_udpout_fake_sends_heartbeats_to_a_listening_gcs() -> None:
     listener.bind(("127.0.0.1", 0))
     listener.settimeout(3.0)
     port = listener.getsockname()[1]
-    with FakeAutopilot(f"udpout:127.0.0.1:{port}", heartbeat_period_s=0.1):
-        data, _ = listener.recvfrom(4096)
+    parser = mavlink.MAVLink(None)
+    types: list[str] = []
+    with FakeAutopilot(f"udpout:127.0.0.1:{port}", sysid=5, heartbeat_period_s=0.1):
+        while "HEARTBEAT" not in types:
+            data, _ = listener.recvfrom(4096)  # times out (fails) if the fake never sends
+            msgs = parser.parse_buffer(data) or []
+            types += [m.get_type() for m in msgs]
+            assert all(m.get_srcSystem() == 5 for m in msgs)
     listener.close()
-    msgs = mavlink.MAVLink(None).parse_buffer(data) or []
-    assert [m.get_type() for m in msgs][:1] in (["HEARTBEAT"], ["MISSION_CURRENT"])
 
 
 def test_tcpin_fake_serves_a_download_over_tcp(fake_autopilot: FakeFactory) -> None:
@@ -434,8 +448,7 @@ def test_px4_ignores_clear_while_busy_and_clears_when_idle(
     gcs.send(gcs.mav.mission_clear_all_encode(1, 1, 0))
     assert gcs.recv("MISSION_ACK", timeout_s=SHORT_S) is None
     gcs.send(gcs.mav.mission_ack_encode(1, 1, mavlink.MAV_MISSION_OPERATION_CANCELLED, 1))
-    time.sleep(0.1)
-    assert not fake.busy
+    assert wait_until(lambda: not fake.busy)
     gcs.send(gcs.mav.mission_clear_all_encode(1, 1, 0))
     ack = gcs.recv("MISSION_ACK")
     assert ack is not None and ack.type == mavlink.MAV_MISSION_ACCEPTED
@@ -495,7 +508,7 @@ def test_nack_injected_at_chosen_seq_with_chosen_result(
 def test_inbound_loss_makes_the_fake_rerequest_and_the_upload_still_completes(
     fake_autopilot: FakeFactory, raw_gcs: GcsFactory, flavor: str
 ) -> None:
-    fake = fake_autopilot(flavor=flavor, loss_in=0.3, seed=4, timer_scale=0.2)
+    fake = fake_autopilot(flavor=flavor, loss_in=0.3, seed=4, timer_scale=0.5)
     gcs = raw_gcs(fake.address)
     items = make_items(12)
     ack = upload(gcs, fake, items)
@@ -544,7 +557,7 @@ def test_no_mission_int_nacks_item_int_with_unsupported(
 def test_reboot_mid_upload_drops_the_transfer_and_stops_heartbeats(
     fake_autopilot: FakeFactory, raw_gcs: GcsFactory
 ) -> None:
-    fake = fake_autopilot(flavor="px4", reboot_at_seq=1, reboot_s=1.0, heartbeat_period_s=0.1)
+    fake = fake_autopilot(flavor="px4", reboot_at_seq=1, reboot_s=2.0, heartbeat_period_s=0.1)
     gcs = raw_gcs(fake.address)
     items = make_items(3)
     gcs.send(gcs.mav.mission_count_encode(1, 1, 3, 0))
@@ -552,11 +565,11 @@ def test_reboot_mid_upload_drops_the_transfer_and_stops_heartbeats(
     gcs.send(item_msg(gcs, items[0], fake))
     assert gcs.recv("MISSION_REQUEST_INT", where=lambda m: m.seq == 1) is not None
     gcs.send(item_msg(gcs, items[1], fake))
-    time.sleep(0.2)
+    assert wait_until(lambda: fake.counters.reboots == 1)
+    assert not fake.busy
     gcs.drain()
     assert gcs.recv("HEARTBEAT", timeout_s=0.5) is None  # silent while "rebooting"
-    assert fake.counters.reboots == 1 and not fake.busy
-    assert gcs.recv("HEARTBEAT", timeout_s=3.0) is not None  # back after reboot_s
+    assert gcs.recv("HEARTBEAT", timeout_s=5.0) is not None  # back after reboot_s
     gcs.heartbeat()
     ack = upload(gcs, fake, items)
     assert ack is not None and ack.type == mavlink.MAV_MISSION_ACCEPTED

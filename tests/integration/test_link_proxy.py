@@ -185,16 +185,17 @@ def test_proxy_drops_about_the_configured_fraction(
 ) -> None:
     sink = udp_peer()
     proxy = link_proxy(sink.url, loss=0.2, seed=7)
-    n = 1500
+    n, burst = 1500, 50
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as gcs:
         for i in range(n):
             gcs.sendto(i.to_bytes(4, "big"), proxy.address)
-            if i % 100 == 99:
-                time.sleep(0.005)  # keep loopback buffers from overflowing
-    assert wait_for(lambda: proxy.up_stats.pushed == n)
+            if i % burst == burst - 1:  # let both hops catch up, so no socket buffer overflows
+                assert wait_for(lambda k=i: proxy.up_stats.pushed == k + 1)
+                assert wait_for(lambda: len(sink.received) == proxy.up_stats.delivered)
     stats = proxy.up_stats
+    assert stats.pushed == n
     assert stats.dropped / n == pytest.approx(0.2, abs=0.04)
-    assert wait_for(lambda: len(sink.received) == stats.delivered)
+    assert len(sink.received) == stats.delivered
     assert len(set(sink.received)) == len(sink.received)  # no duplication unless asked
 
 
