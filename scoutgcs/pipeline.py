@@ -1,0 +1,310 @@
+"""The planning pipeline: map -> footprint -> inflate -> 2D plan -> altitude QP -> verify.
+
+:func:`plan_outcome` runs the stages and returns what happened as a value, including the partial
+path of a seed run that stalled or collided (for benchmarks and pictures). :func:`plan_path` is the
+API edge: it raises the typed error for any outcome short of a verified path.
+:func:`write_plan_outputs` writes the result files by suffix.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from scoutgcs.config import PlannerSettings, VehicleLimits
+from scoutgcs.errors import (
+    InputError,
+    InvalidEndpointError,
+    PlanningError,
+    ScoutError,
+    UnreachableError,
+    VerificationError,
+)
+from scoutgcs.trajectory import Path2D, Path3D
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
+    from scoutgcs.altitude import AltitudeProfile
+    from scoutgcs.geo import GeoOrigin
+    from scoutgcs.maps.base import ObstacleMap
+    from scoutgcs.planning.base import Planner2D, PlanResult
+    from scoutgcs.verify import VerifyReport
+
+__all__ = [
+    "OUTPUT_WRITERS",
+    "PlanOutcome",
+    "PlannedPath",
+    "make_planner",
+    "plan_outcome",
+    "plan_path",
+    "write_plan_outputs",
+]
+
+PointLike = Sequence[float | None]
+Metric = float | int | str
+
+
+@dataclass(frozen=True)
+class PlannedPath:
+    """A verified plan: the flyable 3D path and everything that explains it."""
+
+    path3d: Path3D
+    """Waypoints from start to target; straight legs, altitude linear along each."""
+    path2d: Path2D
+    """The planner's horizontal path (before altitude breakpoints were added)."""
+    plan: PlanResult
+    profile: AltitudeProfile
+    """Dense altitude samples: distance, floor, QP altitude, ceiling (for profile pictures)."""
+    report: VerifyReport
+    metrics: dict[str, Metric]
+    map: ObstacleMap = field(repr=False)
+    blocked: NDArray[np.bool_] = field(repr=False)
+    """The inflated footprint the planner saw."""
+    start_m: tuple[float, float, float]
+    target_m: tuple[float, float, float]
+    via_m: tuple[tuple[float, float], ...] = ()
+
+
+@dataclass(frozen=True)
+class PlanOutcome:
+    """What :func:`plan_outcome` found, without raising: a plan, or the error plan_path would raise.
+
+    ``plan`` (the planner's own result, partial path included) is None when planning never started
+    (bad endpoints). ``planned`` is set only for a verified path.
+    """
+
+    status: str
+    """``ok`` or the failing stage's status: invalid_start, unreachable, stuck, collided,
+    altitude_infeasible, verification_failed."""
+    planned: PlannedPath | None
+    plan: PlanResult | None
+    error: ScoutError | None
+    map: ObstacleMap = field(repr=False)
+    blocked: NDArray[np.bool_] | None = field(default=None, repr=False)
+    metrics: dict[str, Metric] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.planned is not None
+
+
+def make_planner(name: str) -> Planner2D:
+    """The 2D planner called ``name`` (``default`` or ``seed``)."""
+    if name == "default":
+        from scoutgcs.planning.default import DefaultPlanner
+
+        return DefaultPlanner()
+    if name == "seed":
+        from scoutgcs.planning.seed import SeedPlanner
+
+        return SeedPlanner()
+    from scoutgcs.errors import ConfigError
+
+    raise ConfigError(f"planner method {name!r} is not one of default, seed")
+
+
+def _point3(value: PointLike, role: str, height_m: float) -> tuple[float, float, float]:
+    vals = list(value)
+    if len(vals) not in (2, 3) or vals[0] is None or vals[1] is None:
+        raise InputError(f"{role} {tuple(value)!r}: expected (x, y) or (x, y, z) in metres")
+    z = vals[2] if len(vals) == 3 and vals[2] is not None else height_m
+    out = (float(vals[0]), float(vals[1]), float(z))
+    if not all(math.isfinite(v) for v in out):
+        raise InputError(f"{role} {out!r}: coordinates must be finite")
+    return out
+
+
+def _fmt(p: Sequence[float]) -> str:
+    return f"({p[0]:.2f}, {p[1]:.2f})"
+
+
+def plan_outcome(
+    map_or_source: ObstacleMap | str | Path,
+    start: PointLike,
+    target: PointLike,
+    *,
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+    via: Sequence[Sequence[float]] = (),
+    map_resolution_m: float | None = None,
+) -> PlanOutcome:
+    """Run every stage and report the outcome as a value (errors in bad input still raise)."""
+
+    from scoutgcs.altitude import plan_altitude
+    from scoutgcs.geometry import clearance_field_m, footprint, inflate
+    from scoutgcs.maps import load_map
+    from scoutgcs.maps.base import ObstacleMap
+    from scoutgcs.planning.base import PlanningProblem, PlanStatus
+    from scoutgcs.planning.endpoints import check_endpoints
+    from scoutgcs.scenario import validate_settings
+    from scoutgcs.verify import verify_path
+
+    validate_settings(vehicle, settings, "settings")
+    t0 = time.perf_counter()
+    m = (
+        map_or_source
+        if isinstance(map_or_source, ObstacleMap)
+        else load_map(map_or_source, resolution_m=map_resolution_m)
+    )
+    h = settings.scout_height_m
+    s3 = _point3(start, "start", h)
+    t3 = _point3(target, "target", h)
+    via_m = tuple((float(v[0]), float(v[1])) for v in via)
+    # The band reaches the scouting height, or the ceiling if that is lower: anything taller must be
+    # flown around.
+    band_top_m = min(h, vehicle.max_alt_m)
+    raw = footprint(m, settings.projection, band_top_m, vehicle.vertical_clearance_m)
+    res = m.grid.resolution_m
+    blocked = inflate(raw, res, vehicle.radius_m)
+    problem = PlanningProblem(
+        m.grid,
+        blocked,
+        clearance_field_m(raw, res),
+        (s3[0], s3[1]),
+        (t3[0], t3[1]),
+        via_m=via_m,
+        clearance_weight=settings.clearance_weight,
+    )
+    metrics: dict[str, Metric] = {"method": settings.method, "projection": settings.projection}
+
+    def failed(status: str, error: ScoutError, plan: PlanResult | None) -> PlanOutcome:
+        metrics["status"] = status
+        metrics["plan_time_s"] = time.perf_counter() - t0
+        return PlanOutcome(status, None, plan, error, m, blocked, metrics)
+
+    bad = check_endpoints(problem)
+    if bad is not None:
+        return failed(bad.status.value, InvalidEndpointError(bad.message), None)
+    planner = make_planner(settings.method)
+    result = planner.plan(problem)
+    metrics["planner_time_s"] = time.perf_counter() - t0
+    if result.status is PlanStatus.UNREACHABLE:
+        msg = f"target {_fmt(t3)} is unreachable from start {_fmt(s3)}"
+        if via_m:
+            msg += f" ({result.message})"
+        return failed("unreachable", UnreachableError(msg), result)
+    if result.status in (PlanStatus.INVALID_START, PlanStatus.INVALID_TARGET):
+        return failed(result.status.value, InvalidEndpointError(result.message), result)
+    if result.status is not PlanStatus.REACHED or result.path is None:
+        message = result.message or f"{planner.name} planner: {result.status.value}"
+        return failed(result.status.value, PlanningError(message), result)
+    try:
+        profile = plan_altitude(
+            result.path, m.heightmap_m, m.grid, s3[2], t3[2], vehicle=vehicle, settings=settings
+        )
+    except PlanningError as exc:
+        return failed("altitude_infeasible", exc, result)
+    report = verify_path(profile.path3d, m, vehicle)
+    path3d = profile.path3d
+    metrics.update(
+        {
+            "status": "ok" if report.ok else "verification_failed",
+            "length_m": path3d.length_m,
+            "horizontal_length_m": path3d.horizontal_length_m,
+            "min_clearance_m": report.min_clearance_m,
+            "min_height_above_obstacles_m": report.min_height_above_obstacles_m,
+            "max_climb_slope": report.max_climb_slope,
+            "max_alt_m": report.max_alt_m,
+            "altitude_rmse_m": profile.rmse_m,
+            "altitude_objective_m2": profile.objective_m2,
+            "qp_time_s": profile.solve_time_s,
+            "altitude_samples": len(profile.z_m),
+            "planner_vertices": len(result.path),
+            "waypoint_count": len(path3d),
+            "plan_time_s": time.perf_counter() - t0,
+        }
+    )
+    metrics.update({f"planner_{k}": float(v) for k, v in result.stats.items()})
+    if not report.ok:
+        error = VerificationError(f"planned path fails the final map check: {report.failure}")
+        return PlanOutcome("verification_failed", None, result, error, m, blocked, metrics)
+    planned = PlannedPath(
+        path3d=path3d,
+        path2d=result.path,
+        plan=result,
+        profile=profile,
+        report=report,
+        metrics=metrics,
+        map=m,
+        blocked=blocked,
+        start_m=s3,
+        target_m=t3,
+        via_m=via_m,
+    )
+    return PlanOutcome("ok", planned, result, None, m, blocked, metrics)
+
+
+def plan_path(
+    map_or_source: ObstacleMap | str | Path,
+    start: PointLike,
+    target: PointLike,
+    *,
+    vehicle: VehicleLimits | None = None,
+    settings: PlannerSettings | None = None,
+    via: Sequence[Sequence[float]] = (),
+    map_resolution_m: float | None = None,
+) -> PlannedPath:
+    """Plan a verified 3D path from ``start`` to ``target`` (z defaults to the scouting height).
+
+    Raises InvalidEndpointError (start/target outside the map or in an inflated obstacle),
+    UnreachableError, PlanningError (the seed method stalled or collided),
+    AltitudeInfeasibleError or VerificationError; :func:`plan_outcome` returns these as values.
+    """
+    outcome = plan_outcome(
+        map_or_source,
+        start,
+        target,
+        vehicle=vehicle or VehicleLimits(),
+        settings=settings or PlannerSettings(),
+        via=via,
+        map_resolution_m=map_resolution_m,
+    )
+    if outcome.error is not None:
+        raise outcome.error
+    assert outcome.planned is not None
+    return outcome.planned
+
+
+def _write_json(out: Path, planned: PlannedPath, **options: Any) -> None:
+    from scoutgcs.pathfile import PathFile, write_path_json
+
+    write_path_json(
+        out,
+        PathFile(
+            planned.path3d.points_m,
+            planned.start_m,
+            planned.target_m,
+            options.get("origin"),
+            dict(planned.metrics),
+        ),
+    )
+
+
+OUTPUT_WRITERS: dict[str, Any] = {".json": _write_json}
+"""Output writers by file suffix: ``writer(path, planned, **options)``."""
+
+
+def write_plan_outputs(
+    outputs: Sequence[str | Path],
+    planned: PlannedPath,
+    *,
+    origin: GeoOrigin | None = None,
+    **options: Any,
+) -> list[Path]:
+    """Write ``planned`` to each output by suffix, checking every suffix before writing any."""
+    paths = [Path(o) for o in outputs]
+    for p in paths:
+        if p.suffix.lower() not in OUTPUT_WRITERS:
+            known = " ".join(sorted(OUTPUT_WRITERS))
+            raise InputError(f"unsupported output suffix {p.suffix!r} for {p} (expected {known})")
+        if not p.parent.is_dir():
+            raise InputError(f"output {p}: directory {p.parent} does not exist")
+    for p in paths:
+        OUTPUT_WRITERS[p.suffix.lower()](p, planned, origin=origin, **options)
+    return paths

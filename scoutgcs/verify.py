@@ -1,0 +1,229 @@
+"""The final check of a flown 3D path against the ORIGINAL map (not the planner's inflated grid).
+
+The vehicle flies straight legs between waypoints with altitude linear along each leg. The legs are
+sampled at ``VERIFY_SAMPLES_PER_CELL`` points per cell; at each sample, every cell whose square lies
+closer than the vehicle radius must be clear vertically by the vertical clearance: in a 3D occupancy
+grid no occupied (or unknown) voxel within that band, in a height map the top below
+``z - vertical_clearance``; a 2D map's obstacles are walls of unbounded height. Climb slope,
+ceiling, ground clearance and map bounds are checked too. The result is a value; the pipeline
+raises.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from scoutgcs.config import (
+    FREE_P,
+    GEOMETRY_TOL_M,
+    QP_CONSTRAINT_TOL_M,
+    VERIFY_CLEARANCE_GROUPS,
+    VERIFY_SAMPLES_PER_CELL,
+    VehicleLimits,
+)
+from scoutgcs.maps.base import ObstacleMap
+from scoutgcs.trajectory import FloatArray, GridSpec, Path3D
+
+__all__ = ["VerifyFailure", "VerifyReport", "sample_legs", "verify_path"]
+
+_NEAREST_CELLS = 8
+
+
+@dataclass(frozen=True)
+class VerifyFailure:
+    """Where the path first fails: leg index (0 = first leg), the point, and what is wrong."""
+
+    leg: int
+    point_m: tuple[float, float, float]
+    what: str
+
+    def __str__(self) -> str:
+        x, y, z = self.point_m
+        return f"leg {self.leg} at ({x:.2f}, {y:.2f}, {z:.2f}) m: {self.what}"
+
+
+@dataclass(frozen=True)
+class VerifyReport:
+    """The outcome of :func:`verify_path`; ``ok`` is True when nothing failed."""
+
+    ok: bool
+    min_clearance_m: float
+    """Horizontal distance from the path to the nearest obstacle column it is not above by the
+    vertical clearance (height-map reading; inf if none). Exact to about 0.3 cells."""
+    min_height_above_obstacles_m: float
+    """Smallest height of the path above the highest obstacle top (or ground) within the radius."""
+    max_climb_slope: float
+    max_alt_m: float
+    samples: int
+    failure: VerifyFailure | None = None
+
+
+def sample_legs(points_m: FloatArray, spacing_m: float) -> tuple[FloatArray, np.ndarray]:
+    """Points (K, 3) along each straight leg at most ``spacing_m`` apart, with each one's leg index.
+
+    Both ends of each leg are included, so every waypoint is checked.
+    """
+    pts = np.asarray(points_m, dtype=np.float64)
+    if len(pts) == 1:
+        return pts.copy(), np.zeros(1, dtype=np.int64)
+    horiz = np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1)
+    counts = np.maximum(1, np.ceil(horiz / spacing_m - 1e-9).astype(np.int64)) + 1
+    leg = np.repeat(np.arange(len(pts) - 1), counts)
+    offsets = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    t = (np.arange(counts.sum()) - np.repeat(offsets, counts)) / np.repeat(counts - 1, counts)
+    a, b = pts[:-1][leg], pts[1:][leg]
+    # (1 - t) a + t b hits both ends exactly, so every waypoint itself is checked.
+    return (1.0 - t[:, None]) * a + t[:, None] * b, leg
+
+
+def _square_distance(points_xy: FloatArray, cells: np.ndarray, grid: GridSpec) -> FloatArray:
+    lo = cells * grid.resolution_m + np.asarray(grid.origin_m)
+    gap = np.maximum(np.maximum(lo - points_xy, points_xy - (lo + grid.resolution_m)), 0.0)
+    return np.asarray(np.hypot(gap[..., 0], gap[..., 1]))
+
+
+def _solid_below(m: ObstacleMap) -> np.ndarray | None:
+    """For 3D maps, ``below[ix, iy, k]``: solid voxels under layer k (a prefix sum along z)."""
+    occ = m.occupancy
+    if occ is None or occ.ndim != 3 or not m.z_resolution_m:
+        return None
+    solid = occ > FREE_P  # occupied or unknown: the safe reading
+    zeros = np.zeros((*occ.shape[:2], 1), dtype=np.int64)
+    return np.concatenate([zeros, np.cumsum(solid, axis=2)], axis=2)
+
+
+def _column_conflicts(
+    m: ObstacleMap,
+    below: np.ndarray | None,
+    cells: np.ndarray,
+    z_m: FloatArray,
+    vertical_clearance_m: float,
+) -> np.ndarray:
+    """True where a column holds obstacle within ``vertical_clearance_m`` of altitude z."""
+    ix, iy = cells[:, 0], cells[:, 1]
+    if below is not None and m.z_resolution_m:
+        zr = float(m.z_resolution_m)
+        nz = below.shape[2] - 1
+        # Voxel k spans [k*zr, (k+1)*zr]; it conflicts when it overlaps (z - vc, z + vc).
+        lo = np.clip(np.floor((z_m - vertical_clearance_m) / zr + 1e-12), 0, nz).astype(np.int64)
+        hi = np.clip(np.ceil((z_m + vertical_clearance_m) / zr - 1e-12), 0, nz).astype(np.int64)
+        hits = below[ix, iy, hi] - below[ix, iy, lo] > 0
+        return np.asarray(hits | (m.heightmap_m[ix, iy] == np.inf))
+    tops = m.heightmap_m[ix, iy]
+    return np.asarray((tops > 0) & (tops > z_m - vertical_clearance_m + QP_CONSTRAINT_TOL_M))
+
+
+def _min_clearance_m(m: ObstacleMap, samples: FloatArray, vertical_clearance_m: float) -> float:
+    """Horizontal distance to the nearest column not cleared vertically (height-map reading)."""
+    from scipy.spatial import cKDTree
+
+    tops = m.heightmap_m
+    cells = np.argwhere(tops > 0)
+    if len(cells) == 0:
+        return math.inf
+    cell_tops = tops[cells[:, 0], cells[:, 1]]
+    thresholds = samples[:, 2] - vertical_clearance_m
+    levels = np.unique(thresholds)
+    if len(levels) > VERIFY_CLEARANCE_GROUPS:
+        # Too many distinct altitudes: round each threshold down to a group edge. A lower threshold
+        # counts more columns as obstacles, so the reported clearance can only be smaller.
+        edges = np.quantile(levels, np.linspace(0.0, 1.0, VERIFY_CLEARANCE_GROUPS))
+        thresholds = edges[np.searchsorted(edges, thresholds, side="right") - 1]
+        levels = np.unique(thresholds)
+    centres = m.grid.cell2metres(cells)
+    best = math.inf
+    for level in levels:
+        mask = cell_tops > level + QP_CONSTRAINT_TOL_M
+        if not mask.any():
+            continue
+        pts = samples[thresholds == level, :2]
+        k = int(min(_NEAREST_CELLS, mask.sum()))
+        _, idx = cKDTree(centres[mask]).query(pts, k=k)
+        idx = np.asarray(idx).reshape(len(pts), k)
+        near = cells[mask][idx]
+        d = _square_distance(pts[:, None, :], near, m.grid)
+        best = min(best, float(d.min()))
+    return best
+
+
+def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyReport:
+    """Check ``path`` against the original map ``m``; the first failure along the path is kept."""
+    grid = m.grid
+    pts = path.points_m
+    spacing_m = grid.resolution_m / VERIFY_SAMPLES_PER_CELL
+    samples, leg = sample_legs(pts, spacing_m)
+    fail_at = np.full(len(samples), "", dtype=object)
+
+    def flag(mask: np.ndarray, what: str) -> None:
+        fresh = mask & (fail_at == "")
+        fail_at[fresh] = what
+
+    inside = grid.contains(samples[:, :2])
+    flag(~inside, "outside the map")
+    ground_m = max(vehicle.min_alt_m, vehicle.vertical_clearance_m)
+    flag(
+        samples[:, 2] < ground_m - QP_CONSTRAINT_TOL_M,
+        f"below the ground clearance {ground_m:.2f} m",
+    )
+    flag(samples[:, 2] > vehicle.max_alt_m + QP_CONSTRAINT_TOL_M, "above the ceiling")
+
+    # Every cell whose square is closer than the radius, around each sample.
+    res = grid.resolution_m
+    reach = math.ceil(vehicle.radius_m / res) + 1
+    base = np.floor((samples[:, :2] - np.asarray(grid.origin_m)) / res).astype(np.int64)
+    below = _solid_below(m)
+    top_near = np.zeros(len(samples))
+    conflict = np.zeros(len(samples), dtype=bool)
+    for dx in range(-reach, reach + 1):
+        for dy in range(-reach, reach + 1):
+            cells = base + np.array([dx, dy])
+            valid = inside & np.all((cells >= 0) & (cells < np.array(grid.shape)), axis=1)
+            if not valid.any():
+                continue
+            k = np.nonzero(valid)[0]
+            d = _square_distance(samples[k, :2], cells[k], grid)
+            near = d < vehicle.radius_m - GEOMETRY_TOL_M
+            k, c = k[near], cells[k][near]
+            if len(k) == 0:
+                continue
+            top_near[k] = np.maximum(top_near[k], m.heightmap_m[c[:, 0], c[:, 1]])
+            hit = _column_conflicts(m, below, c, samples[k, 2], vehicle.vertical_clearance_m)
+            conflict[k[hit]] = True
+    flag(
+        conflict,
+        f"an obstacle within {vehicle.radius_m:g} m horizontally and "
+        f"{vehicle.vertical_clearance_m:g} m vertically",
+    )
+
+    slope = vehicle.max_climb_slope
+    max_slope = 0.0
+    if len(pts) > 1:
+        horiz = np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1)
+        rise = np.abs(np.diff(pts[:, 2]))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            leg_slope = np.where(rise > QP_CONSTRAINT_TOL_M, rise / horiz, 0.0)
+        max_slope = float(leg_slope.max())
+        steep = leg_slope > slope + QP_CONSTRAINT_TOL_M
+        flag(steep[leg] & (fail_at == ""), f"climb slope above {slope:.3f} m/m")
+
+    failure = None
+    bad = np.nonzero(fail_at != "")[0]
+    if len(bad):
+        i = int(bad[0])
+        x, y, z = (float(v) for v in samples[i])
+        what = str(fail_at[i])
+        if what.startswith("climb"):
+            what = f"climb slope {leg_slope[leg[i]]:.3f} m/m above {slope:.3f} m/m"
+        failure = VerifyFailure(int(leg[i]), (x, y, z), what)
+    return VerifyReport(
+        ok=failure is None,
+        min_clearance_m=_min_clearance_m(m, samples, vehicle.vertical_clearance_m),
+        min_height_above_obstacles_m=float(np.min(samples[:, 2] - top_near)),
+        max_climb_slope=max_slope,
+        max_alt_m=float(samples[:, 2].max()),
+        samples=len(samples),
+        failure=failure,
+    )

@@ -1,0 +1,133 @@
+"""The final check against the original map: 2D walls, heights, 3D voxels, climb, ceiling."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from scoutgcs.altitude import plan_altitude
+from scoutgcs.config import PlannerSettings, VehicleLimits
+from scoutgcs.maps.base import ObstacleMap
+from scoutgcs.trajectory import GridSpec, Path2D, Path3D
+from scoutgcs.verify import sample_legs, verify_path
+
+VEHICLE = VehicleLimits(radius_m=1.0, vertical_clearance_m=5.0, max_alt_m=120.0)
+
+
+def _height_map(heights: np.ndarray) -> ObstacleMap:
+    return ObstacleMap(GridSpec(heights.shape, 1.0), heights)  # type: ignore[arg-type]
+
+
+def _path(*points: tuple[float, float, float]) -> Path3D:
+    return Path3D(np.array(points, dtype=np.float64))
+
+
+def test_path_high_over_a_low_block_passes_with_its_margins() -> None:
+    heights = np.zeros((30, 10))
+    heights[10:20, :] = 20.0
+    report = verify_path(_path((1, 5, 35), (29, 5, 35)), _height_map(heights), VEHICLE)
+    assert report.ok and report.failure is None
+    assert report.min_height_above_obstacles_m == pytest.approx(15.0)
+    assert report.min_clearance_m == np.inf  # nothing reaches within 5 m of 35 m
+    assert report.max_climb_slope == 0.0 and report.max_alt_m == 35.0
+
+
+def test_path_too_low_over_a_block_fails_at_the_block_edge() -> None:
+    heights = np.zeros((30, 10))
+    heights[10:20, :] = 20.0
+    path = _path((1, 5, 24), (5, 5, 24), (29, 5, 24))
+    report = verify_path(path, _height_map(heights), VEHICLE)
+    assert not report.ok and report.failure is not None
+    assert report.failure.leg == 1
+    x, y, z = report.failure.point_m
+    assert 9.0 - 1e-9 <= x < 9.5 and y == 5.0 and z == 24.0  # within 1 m of the block at x = 10
+    assert "obstacle within 1 m horizontally and 5 m vertically" in report.failure.what
+    assert "leg 1 at (" in str(report.failure)
+
+
+def test_two_d_walls_block_at_any_altitude_but_not_beyond_the_radius() -> None:
+    heights = np.zeros((20, 20))
+    heights[10, :] = np.inf
+    m = ObstacleMap(GridSpec((20, 20), 1.0), heights, has_heights=False)
+    near = verify_path(_path((9.2, 1, 100), (9.2, 19, 100)), m, VEHICLE)
+    assert not near.ok
+    touching = verify_path(_path((9.0, 1, 100), (9.0, 19, 100)), m, VEHICLE)
+    assert touching.ok  # exactly 1 m from the wall square: clearance kept, not violated
+    assert touching.min_clearance_m == pytest.approx(1.0)
+
+
+def test_three_d_occupancy_allows_flying_under_an_overhang() -> None:
+    occ = np.zeros((30, 10, 40))
+    occ[10:20, :, 20:30] = 1.0  # a bridge from 20 m to 30 m
+    heights = np.zeros((30, 10))
+    heights[10:20, :] = 30.0
+    m = ObstacleMap(GridSpec((30, 10), 1.0), heights, occupancy=occ, z_resolution_m=1.0)
+    assert verify_path(_path((1, 5, 12), (29, 5, 12)), m, VEHICLE).ok
+    under = verify_path(_path((1, 5, 17), (29, 5, 17)), m, VEHICLE)
+    assert not under.ok and under.failure is not None
+    assert "vertically" in under.failure.what
+
+
+def test_unknown_voxels_count_as_obstacles() -> None:
+    occ = np.zeros((10, 10, 20))
+    occ[5, 5, 8] = 0.5
+    m = ObstacleMap(GridSpec((10, 10), 1.0), np.zeros((10, 10)), occupancy=occ, z_resolution_m=1.0)
+    assert not verify_path(_path((1, 5.5, 10), (9, 5.5, 10)), m, VEHICLE).ok
+
+
+@pytest.mark.parametrize(
+    ("points", "what", "leg", "climb_m"),
+    [
+        (((1, 5, 35), (3, 5, 40)), "climb slope 2.500 m/m above 0.707 m/m", 0, 1.0),
+        (((1, 5, 35), (5, 5, 35), (9, 5, 125)), "above the ceiling", 1, 100.0),
+        (((1, 5, 35), (9, 5, 3)), "below the ground clearance", 0, 100.0),
+        (((1, 5, 35), (12, 5, 35)), "outside the map", 0, 1.0),
+    ],
+)
+def test_limits_are_checked_and_the_first_failure_named(
+    points: tuple[tuple[float, float, float], ...], what: str, leg: int, climb_m: float
+) -> None:
+    vehicle = VehicleLimits(max_climb_m=climb_m, step_m=np.sqrt(2.0))
+    report = verify_path(_path(*points), _height_map(np.zeros((10, 10))), vehicle)
+    assert not report.ok and report.failure is not None
+    assert what in report.failure.what
+    assert report.failure.leg == leg
+
+
+@given(
+    st.lists(
+        st.tuples(st.floats(0, 20), st.floats(0, 20), st.floats(0, 50)), min_size=1, max_size=6
+    ),
+    st.floats(0.05, 2.0),
+)
+def test_leg_samples_keep_every_vertex_and_the_spacing(
+    points: list[tuple[float, float, float]], spacing_m: float
+) -> None:
+    pts = np.array(points)
+    samples, leg = sample_legs(pts, spacing_m)
+    for v in pts:
+        assert np.any(np.all(samples == v, axis=1))
+    same_leg = leg[1:] == leg[:-1]
+    gaps = np.linalg.norm(np.diff(samples[:, :2], axis=0), axis=1)[same_leg]
+    assert np.all(gaps <= spacing_m + 1e-9)
+
+
+@settings(max_examples=30)
+@given(st.integers(0, 2**32 - 1))
+def test_altitude_profile_over_random_low_blocks_always_verifies(seed: int) -> None:
+    """The QP floors are conservative, so whatever they produce passes the independent check."""
+    rng = np.random.default_rng(seed)
+    heights = np.zeros((40, 12))
+    for _ in range(6):
+        x0, y0 = rng.integers(0, 38), rng.integers(0, 10)
+        heights[x0 : x0 + rng.integers(1, 4), y0 : y0 + rng.integers(1, 4)] = rng.uniform(1, 60)
+    m = _height_map(heights)
+    path = Path2D(np.array([[0.5, rng.uniform(1, 11)], [20.3, rng.uniform(1, 11)], [39.5, 6.0]]))
+    vehicle = VehicleLimits(radius_m=float(rng.uniform(0.2, 2.0)), max_alt_m=130.0, max_climb_m=3.0)
+    profile = plan_altitude(
+        path, heights, m.grid, 70.0, 70.0, vehicle=vehicle, settings=PlannerSettings()
+    )
+    report = verify_path(profile.path3d, m, vehicle)
+    assert report.ok, report.failure
