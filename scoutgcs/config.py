@@ -251,7 +251,9 @@ class LinkSettings:
     """Bound on one whole transfer (upload or download of one list)."""
     download_window: int = 4
     """Item requests kept outstanding during a download (1 for PX4, which rejects look-ahead)."""
-    upload_attempts: int = 3
+    final_ack_retries: int = 5
+    """Resends of the last item while waiting for the final ACK (it may simply have been lost)."""
+    upload_attempts: int = 4
     """Whole-upload attempts (cancel, then restart) after a retryable failure such as a lost ACK."""
     heartbeat_timeout_s: float = 5.0
     """How long to wait for the vehicle's first heartbeat."""
@@ -264,7 +266,7 @@ class LinkSettings:
                 "link timeouts: expected 0 < min_timeout_s <= initial_timeout_s <= max_timeout_s, "
                 f"got {self.min_timeout_s}, {self.initial_timeout_s}, {self.max_timeout_s}"
             )
-        for name in ("max_retries", "download_window", "upload_attempts"):
+        for name in ("max_retries", "final_ack_retries", "download_window", "upload_attempts"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"link {name}: expected >= 1, got {getattr(self, name)}")
         for name in ("total_timeout_s", "heartbeat_timeout_s"):

@@ -203,10 +203,11 @@ class _Transfer:
         if now_s < self._timer_s:
             return []
         self._retries += 1
-        if self._retries > self.settings.max_retries:
+        limit = self._retry_limit()
+        if self._retries > limit:
             self._fail(
                 now_s,
-                f"gave up after {self.settings.max_retries} retries "
+                f"gave up after {limit} retries "
                 f"(timeout {self.rtt.timeout_s(self._retries):.3g} s)",
                 retryable=True,
             )
@@ -236,6 +237,9 @@ class _Transfer:
 
     def _seq_for_diagnosis(self) -> int | None:
         return None
+
+    def _retry_limit(self) -> int:
+        return self.settings.max_retries
 
     def _arm(self, now_s: float) -> None:
         self._timer_s = now_s + self.rtt.timeout_s(self._retries)
@@ -328,6 +332,7 @@ class Upload(_Transfer):
         self._sends: dict[int, int] = {}
         self._count_sent_s = math.nan
         self._count_sends = 0
+        self._final_refusals = 0
 
     @property
     def n_items(self) -> int:
@@ -342,6 +347,11 @@ class Upload(_Transfer):
 
     def _seq_for_diagnosis(self) -> int | None:
         return None if self.highest_requested < 0 else self.highest_requested
+
+    def _retry_limit(self) -> int:
+        if self.stage == "final ack":
+            return min(self.settings.max_retries, self.settings.final_ack_retries)
+        return self.settings.max_retries
 
     def _on_start(self, now_s: float) -> list[Message]:
         self.stage = "count"
@@ -408,7 +418,17 @@ class Upload(_Transfer):
                 )
             return []
         if result == MissionResult.INVALID_SEQUENCE:
-            # ArduPilot answers every duplicate or stray item this way and keeps waiting (A6).
+            # ArduPilot answers every duplicate or stray item this way and keeps waiting (A6). But
+            # refusing the last item twice means it is no longer receiving: its ACK was lost.
+            if self.stage == "final ack":
+                self._final_refusals += 1
+                if self._final_refusals >= 2:
+                    self._fail(
+                        now_s,
+                        "vehicle stopped receiving after the last item but its ACK never came",
+                        retryable=True,
+                    )
+                    return []
             self.warnings.append(
                 f"vehicle answered {result_name(result)} near seq {self.highest_requested} "
                 "(a duplicate item; harmless)"
@@ -536,6 +556,13 @@ class Download(_Transfer):
             if msg.mission_type != self.mission_type or msg.result == MissionResult.ACCEPTED:
                 return None
             self._heard(msg)
+            stale = msg.result == MissionResult.INVALID_SEQUENCE or (
+                msg.result == MissionResult.ERROR and self.stage == "request list"
+            )
+            if stale:
+                # Late answers to a previous upload's duplicate items; a real refusal repeats.
+                self.warnings.append(f"ignored {describe(msg)} before the download began")
+                return []
             self._fail(
                 now_s,
                 f"vehicle refused the download with {result_name(msg.result)}",

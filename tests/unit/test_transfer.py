@@ -637,3 +637,12 @@ def test_upload_accepts_the_ack_after_the_last_item_went_out_ahead_of_its_reques
     assert items_sent(up.poll(up.deadline_s)) == [1, 2]  # the request for 2 was lost
     up.receive(Ack(MissionResult.ACCEPTED, MISSION), up.deadline_s)
     assert up.status is TransferStatus.SUCCEEDED
+
+
+def test_download_ignores_stale_nacks_left_over_from_an_upload() -> None:
+    dl = Download(MISSION, FAST)
+    dl.start(0.0)
+    assert dl.receive(Ack(MissionResult.INVALID_SEQUENCE, MISSION), 0.01) == []
+    assert dl.receive(Ack(MissionResult.ERROR, MISSION), 0.01) == []
+    assert dl.status is TransferStatus.RUNNING
+    assert dl.receive(Count(0, MISSION), 0.02) == [Ack(MissionResult.ACCEPTED, MISSION)]

@@ -1,0 +1,303 @@
+"""Upload, download, clear and set-current over a :class:`Connection`, and verify by readback.
+
+This is the thin driver between the sans-IO machines (:mod:`scoutgcs.link.transfer`) and the
+socket (:mod:`scoutgcs.link.connection`). An upload counts as done only when the vehicle ACCEPTED
+it *and* a fresh download matches what was sent under the readback rules (A8); anything else
+raises :class:`TransferFailed` with the machine's diagnosis.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
+
+from scoutgcs.config import LinkSettings
+from scoutgcs.errors import ConfigError, TransferFailed
+from scoutgcs.link.connection import Connection
+from scoutgcs.link.messages import Ack, MissionResult
+from scoutgcs.link.readback import readback_differences
+from scoutgcs.link.transfer import (
+    Clear,
+    Download,
+    RttEstimator,
+    SetCurrentItem,
+    TransferStatus,
+    Upload,
+    _Transfer,
+)
+from scoutgcs.mission import Autopilot, Mission, MissionItem, MissionType
+
+ProgressCallback = Callable[[str, int, int], None]
+"""``progress(stage, done, total)``: stage is e.g. ``upload mission`` or ``verify fence``."""
+
+_UPLOADABLE = (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY)
+_M = TypeVar("_M", bound=_Transfer)
+
+
+@dataclass
+class ListReport:
+    """What happened to one list (mission, fence or rally)."""
+
+    mission_type: str
+    items: int
+    attempts: int = 0
+    upload_s: float = 0.0
+    verify_s: float = 0.0
+    verified: bool = False
+    cleared: bool = False
+    sent: int = 0
+    received: int = 0
+    retried: int = 0
+    warnings: list[str] = field(default_factory=list)
+
+
+@dataclass
+class UploadReport:
+    """Summary of :func:`upload`; ``to_json()`` is what ``scoutgcs upload --json`` prints."""
+
+    vehicle_sysid: int
+    vehicle_compid: int
+    autopilot: str
+    lists: list[ListReport] = field(default_factory=list)
+    duration_s: float = 0.0
+    rtt_s: float | None = None
+
+    @property
+    def items(self) -> int:
+        return sum(r.items for r in self.lists)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "ok": True,
+            "vehicle": {"sysid": self.vehicle_sysid, "compid": self.vehicle_compid},
+            "autopilot": self.autopilot,
+            "items": self.items,
+            "duration_s": round(self.duration_s, 4),
+            "rtt_s": None if self.rtt_s is None else round(self.rtt_s, 5),
+            "lists": [dataclasses.asdict(r) for r in self.lists],
+        }
+
+
+class Session:
+    """Per-connection state the transfers share: settings and the round-trip estimate."""
+
+    def __init__(self, conn: Connection, settings: LinkSettings | None = None) -> None:
+        self.conn = conn
+        self.settings = settings if settings is not None else LinkSettings()
+        self.rtt = RttEstimator(self.settings)
+
+    @property
+    def autopilot(self) -> Autopilot:
+        return self.conn.vehicle.autopilot if self.conn.vehicle else Autopilot.GENERIC
+
+    def run(self, machine: _M, progress: Callable[[_M], None] | None = None) -> _M:
+        """Drive ``machine`` to completion over the connection."""
+        conn = self.conn
+        for msg in machine.start(conn.now_s()):
+            conn.send(msg)
+        try:
+            while not machine.done:
+                wait_s = machine.deadline_s - conn.now_s()
+                incoming = conn.recv(wait_s) if wait_s > 0 else None
+                now_s = conn.now_s()
+                out = machine.receive(incoming, now_s) if incoming is not None else []
+                out += machine.poll(now_s)
+                for msg in out:
+                    conn.send(msg)
+                if progress is not None and incoming is not None:
+                    progress(machine)
+        except BaseException:
+            for msg in machine.cancel(conn.now_s()):
+                conn.send(msg)
+            raise
+        return machine
+
+
+def _session(conn: Connection | Session, settings: LinkSettings | None) -> Session:
+    if isinstance(conn, Session):
+        return conn
+    return Session(conn, settings)
+
+
+def _failed(machine: _Transfer) -> TransferFailed:
+    return TransferFailed(str(machine.diagnosis))
+
+
+def _window(session: Session) -> int:
+    # PX4 answers a request for anything but seq or seq-1 with an error: no look-ahead there.
+    return 1 if session.autopilot == Autopilot.PX4 else session.settings.download_window
+
+
+def download(
+    conn: Connection | Session,
+    mission_type: int = MissionType.MISSION,
+    *,
+    settings: LinkSettings | None = None,
+    progress: ProgressCallback | None = None,
+) -> list[MissionItem]:
+    """The vehicle's ``mission_type`` list, exactly as it sent it (ArduPilot: home at seq 0)."""
+    session = _session(conn, settings)
+    name = MissionType(mission_type).name.lower()
+    machine = Download(mission_type, session.settings, session.rtt, window=_window(session))
+
+    def report(m: Download) -> None:
+        if progress is not None and m.n_items > 0:
+            progress(f"download {name}", m.received_count, m.n_items)
+
+    session.run(machine, report)
+    if machine.status is not TransferStatus.SUCCEEDED:
+        raise _failed(machine)
+    return list(machine.items)
+
+
+def clear(
+    conn: Connection | Session,
+    mission_type: int = MissionType.MISSION,
+    *,
+    settings: LinkSettings | None = None,
+) -> None:
+    """MISSION_CLEAR_ALL for ``mission_type`` (255 clears all three lists)."""
+    session = _session(conn, settings)
+    machine = session.run(Clear(mission_type, session.settings, session.rtt))
+    if machine.status is not TransferStatus.SUCCEEDED:
+        raise _failed(machine)
+
+
+def set_current(
+    conn: Connection | Session, seq: int, *, settings: LinkSettings | None = None
+) -> None:
+    """Make mission item ``seq`` the active one, confirmed by MISSION_CURRENT."""
+    session = _session(conn, settings)
+    machine = session.run(SetCurrentItem(seq, session.settings, session.rtt))
+    if machine.status is not TransferStatus.SUCCEEDED:
+        raise _failed(machine)
+
+
+def _check_autopilot(mission: Mission, vehicle: Autopilot) -> None:
+    known = (Autopilot.ARDUPILOT, Autopilot.PX4)
+    if mission.autopilot in known and vehicle in known and mission.autopilot != vehicle:
+        raise ConfigError(
+            f"mission is built for {mission.autopilot.name} but the vehicle reports "
+            f"{vehicle.name}; re-export it for {vehicle.name} (seq 0 is home only on ArduPilot)"
+        )
+
+
+def _upload_list(
+    session: Session,
+    items: Sequence[MissionItem],
+    kind: MissionType,
+    report: ListReport,
+    progress: ProgressCallback | None,
+) -> None:
+    name = kind.name.lower()
+    attempts = session.settings.upload_attempts
+    for attempt in range(1, attempts + 1):
+        report.attempts = attempt
+        machine = Upload(items, kind, session.settings, session.rtt)
+
+        def tick(m: Upload) -> None:
+            if progress is not None:
+                progress(f"upload {name}", m.stored, m.n_items)
+
+        session.run(machine, tick)
+        report.sent += machine.stats.sent
+        report.received += machine.stats.received
+        report.retried += machine.stats.retried
+        report.upload_s += machine.duration_s
+        report.warnings.extend(machine.warnings)
+        if machine.status is TransferStatus.SUCCEEDED:
+            return
+        diagnosis = machine.diagnosis
+        if diagnosis is None or not diagnosis.retryable or attempt == attempts:
+            suffix = f" (attempt {attempt} of {attempts})" if attempt > 1 else ""
+            raise TransferFailed(f"{diagnosis}{suffix}")
+        # Tell the vehicle to drop the half-done transfer before restarting (PX4 needs it).
+        session.conn.send(Ack(MissionResult.OPERATION_CANCELLED, kind))
+        report.warnings.append(f"attempt {attempt} failed ({diagnosis.reason}); restarting")
+
+
+def upload(
+    conn: Connection | Session,
+    mission: Mission,
+    mission_types: Sequence[int] = (MissionType.MISSION,),
+    *,
+    verify: bool = True,
+    settings: LinkSettings | None = None,
+    progress: ProgressCallback | None = None,
+) -> UploadReport:
+    """Put ``mission``'s lists on the vehicle and (by default) prove it by downloading them.
+
+    ``mission_types`` may hold MISSION, FENCE, RALLY or ALL. With ALL, an empty list is cleared on
+    the vehicle so that it ends up holding exactly the file; a single named type that is empty is
+    refused. Raises :class:`TransferFailed` (with the diagnosis) unless every list was ACCEPTED and,
+    with ``verify``, reads back equal.
+    """
+    session = _session(conn, settings)
+    vehicle = session.conn._selected()
+    _check_autopilot(mission, vehicle.autopilot)
+    kinds = _expand_types(mission_types)
+    started_s = session.conn.now_s()
+    out = UploadReport(vehicle.sysid, vehicle.compid, vehicle.autopilot.name.lower())
+    stack = vehicle.autopilot
+    if stack == Autopilot.GENERIC and mission.autopilot == Autopilot.ARDUPILOT:
+        stack = Autopilot.ARDUPILOT  # a generic peer stores seq 0 verbatim; skipping it is harmless
+    for kind, clear_if_empty in kinds:
+        items = mission.items_of(kind)
+        report = ListReport(kind.name.lower(), len(items))
+        out.lists.append(report)
+        if not items and clear_if_empty:
+            clear(session, kind)
+            report.cleared = True
+            continue
+        _upload_list(session, items, kind, report, progress)
+        if verify:
+            verify_started_s = session.conn.now_s()
+            got = download(session, kind, progress=_renamed(progress, "verify"))
+            report.verify_s = session.conn.now_s() - verify_started_s
+            diffs = readback_differences(items, got, stack, kind)
+            if diffs:
+                shown = "; ".join(diffs[:3]) + ("" if len(diffs) <= 3 else f"; +{len(diffs) - 3}")
+                raise TransferFailed(
+                    f"verify of the {kind.name.lower()} list failed: the vehicle ACCEPTED the "
+                    f"upload but reads back differently: {shown}"
+                )
+            report.verified = True
+    out.duration_s = session.conn.now_s() - started_s
+    out.rtt_s = session.rtt.srtt_s
+    return out
+
+
+def _renamed(progress: ProgressCallback | None, verb: str) -> ProgressCallback | None:
+    if progress is None:
+        return None
+
+    def inner(stage: str, done: int, total: int) -> None:
+        progress(stage.replace("download", verb, 1), done, total)
+
+    return inner
+
+
+def _expand_types(mission_types: Sequence[int]) -> list[tuple[MissionType, bool]]:
+    if not mission_types:
+        raise ConfigError("mission types: expected at least one of mission, fence, rally, all")
+    out: list[tuple[MissionType, bool]] = []
+    for value in mission_types:
+        try:
+            kind = MissionType(value)
+        except ValueError:
+            raise ConfigError(
+                f"mission type {value}: expected 0 (mission), 1 (fence), 2 (rally) or 255 (all)"
+            ) from None
+        if kind == MissionType.ALL:
+            out.extend((k, True) for k in _UPLOADABLE)
+        else:
+            out.append((kind, False))
+    seen: set[MissionType] = set()
+    unique = []
+    for kind, clear_if_empty in out:
+        if kind not in seen:
+            seen.add(kind)
+            unique.append((kind, clear_if_empty))
+    return unique

@@ -1,0 +1,442 @@
+"""The only socket code: open a MAVLink link, find the vehicle, translate messages both ways.
+
+Connection strings come in pymavlink/MAVProxy form (``udp:`` and ``udpin:`` listen, ``udpout:``
+sends, ``tcp:`` dials, ``tcpin:`` listens, serial ``/dev/ttyUSB0:57600`` or ``COM3,57600``) and in
+MAVSDK form (``udpin://``, ``udpout://``, ``udp://`` = listen, ``tcp://``, ``tcpin://``,
+``serial:///dev/ttyUSB0:57600``). Everything the transfer machines see is a
+:mod:`scoutgcs.link.messages` value from the chosen vehicle only: other systems' traffic, and
+messages addressed to someone else, are dropped here.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+import time
+from dataclasses import dataclass
+from types import TracebackType
+from typing import Any
+
+from scoutgcs.config import (
+    AUTOPILOT_COMPID,
+    GCS_COMPID,
+    GCS_SYSID,
+    LINK_HEARTBEAT_INTERVAL_S,
+    LINK_SIGNING_KEY_BYTES,
+)
+from scoutgcs.errors import ConfigError, ConnectionFailed
+from scoutgcs.link.messages import (
+    Ack,
+    ClearAll,
+    CommandAck,
+    CommandLong,
+    Count,
+    CurrentSeq,
+    Item,
+    Message,
+    Request,
+    RequestList,
+    SetCurrent,
+)
+from scoutgcs.mission import Autopilot, MissionItem
+
+os.environ.setdefault("MAVLINK20", "1")
+
+MAV_TYPE_GCS = 6
+MAV_AUTOPILOT_INVALID = 8
+MAV_AUTOPILOT_ARDUPILOTMEGA = 3
+MAV_AUTOPILOT_PX4 = 12
+MAX_PORT = 65535
+MAX_ID = 255
+_HOST_PORT = re.compile(r"^(?P<host>[^:/]*):(?P<port>[^:/]+)$")
+_SERIAL = re.compile(r"^(?P<dev>/dev/[^:,]+|COM\d+)[:,](?P<baud>\d+)$", re.IGNORECASE)
+_MAVSDK_SCHEMES = {
+    "udpin": "udpin",
+    "udp": "udpin",
+    "udpout": "udpout",
+    "tcp": "tcp",
+    "tcpout": "tcp",
+    "tcpin": "tcpin",
+}
+_PYMAVLINK_SCHEMES = {
+    "udp": "udpin",
+    "udpin": "udpin",
+    "udpout": "udpout",
+    "tcp": "tcp",
+    "tcpin": "tcpin",
+}
+_EXPECTED = (
+    "expected udpin:HOST:PORT, udpout:HOST:PORT, udp:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT, "
+    "DEVICE:BAUD, or the MAVSDK forms udpin://HOST:PORT, udpout://, tcp://, serial://DEVICE:BAUD"
+)
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    """A parsed connection string. ``kind`` is udpin, udpout, tcp, tcpin or serial."""
+
+    kind: str
+    host: str = ""
+    port: int = 0
+    device: str = ""
+    baud: int = 0
+
+    @property
+    def mavutil_url(self) -> str:
+        """The string :func:`pymavlink.mavutil.mavlink_connection` understands."""
+        if self.kind == "serial":
+            return self.device
+        host = self.host or ("0.0.0.0" if self.kind in ("udpin", "tcpin") else "")
+        return f"{self.kind}:{host}:{self.port}"
+
+    def __str__(self) -> str:
+        if self.kind == "serial":
+            return f"{self.device}:{self.baud}"
+        return f"{self.kind}:{self.host}:{self.port}"
+
+
+def _port(url: str, text: str) -> int:
+    if not text.isdigit() or not 0 < int(text) <= MAX_PORT:
+        raise ConnectionFailed(
+            f"connection {url!r}: port {text!r} is not a number in 1..{MAX_PORT}"
+        )
+    return int(text)
+
+
+def parse_url(url: str) -> Endpoint:
+    """Parse and validate a connection string; raises :class:`ConnectionFailed` with one line."""
+    text = url.strip()
+    if not text:
+        raise ConnectionFailed(f"connection string is empty; {_EXPECTED}")
+    serial = _SERIAL.match(text.removeprefix("serial://"))
+    if serial is not None:
+        baud = int(serial.group("baud"))
+        if baud <= 0:
+            raise ConnectionFailed(f"connection {url!r}: baud rate must be > 0")
+        return Endpoint("serial", device=serial.group("dev"), baud=baud)
+    if "://" in text:
+        scheme, _, rest = text.partition("://")
+        kind = _MAVSDK_SCHEMES.get(scheme.lower())
+    else:
+        scheme, _, rest = text.partition(":")
+        kind = _PYMAVLINK_SCHEMES.get(scheme.lower())
+    if kind is None:
+        raise ConnectionFailed(f"connection {url!r}: unknown scheme {scheme!r}; {_EXPECTED}")
+    match = _HOST_PORT.match(rest)
+    if match is None:
+        raise ConnectionFailed(f"connection {url!r}: expected HOST:PORT after {scheme!r}")
+    host = match.group("host")
+    if kind in ("udpout", "tcp") and not host:
+        raise ConnectionFailed(f"connection {url!r}: {kind} needs a host to send to")
+    return Endpoint(kind, host=host, port=_port(url, match.group("port")))
+
+
+def parse_signing_key(text: str) -> bytes:
+    """A MAVLink 2 signing key: 32 bytes written as 64 hex digits; raises :class:`ConfigError`."""
+    try:
+        key = bytes.fromhex(text.strip())
+    except ValueError:
+        raise ConfigError(
+            f"signing key: {text[:8]!r}... is not hexadecimal; expected "
+            f"{2 * LINK_SIGNING_KEY_BYTES} hex digits"
+        ) from None
+    if len(key) != LINK_SIGNING_KEY_BYTES:
+        raise ConfigError(
+            f"signing key: {len(key)} bytes, expected {LINK_SIGNING_KEY_BYTES} "
+            f"({2 * LINK_SIGNING_KEY_BYTES} hex digits)"
+        )
+    return key
+
+
+def _check_id(name: str, value: int | None, low: int) -> None:
+    if value is not None and not low <= value <= MAX_ID:
+        raise ConfigError(f"{name} {value}: expected {low}..{MAX_ID}")
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """The system we talk to, as its first heartbeat described it."""
+
+    sysid: int
+    compid: int
+    autopilot_id: int
+    """MAV_AUTOPILOT of the heartbeat (3 ArduPilot, 12 PX4, 0 generic)."""
+    vehicle_type: int
+
+    @property
+    def autopilot(self) -> Autopilot:
+        if self.autopilot_id == MAV_AUTOPILOT_ARDUPILOTMEGA:
+            return Autopilot.ARDUPILOT
+        if self.autopilot_id == MAV_AUTOPILOT_PX4:
+            return Autopilot.PX4
+        return Autopilot.GENERIC
+
+
+class Connection:
+    """An open MAVLink link to one vehicle. Use :func:`connect`; close it (or use ``with``)."""
+
+    def __init__(
+        self,
+        endpoint: Endpoint,
+        *,
+        source_sysid: int = GCS_SYSID,
+        source_compid: int = GCS_COMPID,
+        signing_key: bytes | None = None,
+    ) -> None:
+        from pymavlink import mavutil
+
+        self.endpoint = endpoint
+        self.vehicle: Vehicle | None = None
+        self.source_sysid = source_sysid
+        self.source_compid = source_compid
+        self.foreign_dropped = 0
+        self.bad_signature_dropped = 0
+        self.last_error: str | None = None
+        self._next_heartbeat_s = 0.0
+        kwargs: dict[str, Any] = {
+            "source_system": source_sysid,
+            "source_component": source_compid,
+            "autoreconnect": False,
+            "retries": 0,
+        }
+        if endpoint.kind == "serial":
+            if not os.path.exists(endpoint.device):
+                raise ConnectionFailed(f"connection {endpoint}: no such serial device")
+            kwargs["baud"] = endpoint.baud
+        try:
+            self._mav: Any = mavutil.mavlink_connection(endpoint.mavutil_url, **kwargs)
+        except OSError as exc:
+            raise ConnectionFailed(f"connection {endpoint}: {_os_reason(exc, endpoint)}") from None
+        if signing_key is not None:
+            self._mav.setup_signing(signing_key, sign_outgoing=True)
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def close(self) -> None:
+        with contextlib.suppress(OSError):
+            self._mav.close()
+
+    def __enter__(self) -> Connection:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    @staticmethod
+    def now_s() -> float:
+        return time.monotonic()
+
+    # -- discovery ---------------------------------------------------------------------------
+    def wait_vehicle(
+        self, timeout_s: float, sysid: int | None = None, compid: int | None = None
+    ) -> Vehicle:
+        """Wait for a vehicle heartbeat (matching ``sysid``/``compid`` if given) and select it."""
+        deadline_s = self.now_s() + timeout_s
+        while True:
+            self._heartbeat_due()
+            remaining_s = deadline_s - self.now_s()
+            if remaining_s <= 0:
+                break
+            msg = self._recv_raw(min(remaining_s, LINK_HEARTBEAT_INTERVAL_S))
+            if msg is None or msg.get_type() != "HEARTBEAT":
+                continue
+            if msg.type == MAV_TYPE_GCS or msg.autopilot == MAV_AUTOPILOT_INVALID:
+                continue
+            src_sys, src_comp = msg.get_srcSystem(), msg.get_srcComponent()
+            if (sysid is not None and src_sys != sysid) or (
+                compid is not None and src_comp != compid
+            ):
+                continue
+            self.vehicle = Vehicle(src_sys, src_comp, msg.autopilot, msg.type)
+            self._mav.target_system = src_sys
+            self._mav.target_component = src_comp
+            return self.vehicle
+        wanted = "" if sysid is None else f" from sysid {sysid}"
+        wanted += "" if compid is None else f" compid {compid}"
+        hint = ""
+        if self.bad_signature_dropped:
+            hint = f" ({self.bad_signature_dropped} packets with a bad or no signature dropped)"
+        raise ConnectionFailed(
+            f"connection {self.endpoint}: no vehicle heartbeat{wanted} within {timeout_s:g} s{hint}"
+        )
+
+    # -- I/O ---------------------------------------------------------------------------------
+    def _heartbeat_due(self) -> None:
+        now_s = self.now_s()
+        if now_s >= self._next_heartbeat_s:
+            self._next_heartbeat_s = now_s + LINK_HEARTBEAT_INTERVAL_S
+            self._mav.mav.heartbeat_send(MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, 0, 0, 0)
+
+    def _recv_raw(self, timeout_s: float) -> Any:
+        """One decoded pymavlink message, or None when ``timeout_s`` passes without one."""
+        from pymavlink import mavutil
+
+        deadline_s = self.now_s() + timeout_s
+        while True:
+            try:
+                msg = self._mav.recv_msg()
+            except mavutil.mavlink.MAVError:
+                self.bad_signature_dropped += 1
+                continue
+            except OSError as exc:
+                reason = exc.strerror or str(exc)
+                raise ConnectionFailed(f"connection {self.endpoint}: {reason}") from None
+            if msg is not None:
+                if msg.get_type() == "BAD_DATA":
+                    continue
+                return msg
+            remaining_s = deadline_s - self.now_s()
+            if remaining_s <= 0:
+                return None
+            self._mav.select(remaining_s)
+
+    def recv(self, timeout_s: float) -> Message | None:
+        """The next mission-protocol message from the selected vehicle, or None on timeout."""
+        vehicle = self._selected()
+        deadline_s = self.now_s() + max(0.0, timeout_s)
+        while True:
+            self._heartbeat_due()
+            remaining_s = deadline_s - self.now_s()
+            raw = self._recv_raw(max(0.0, min(remaining_s, LINK_HEARTBEAT_INTERVAL_S)))
+            if raw is None:
+                if self.now_s() >= deadline_s:
+                    return None
+                continue
+            if raw.get_srcSystem() != vehicle.sysid or raw.get_srcComponent() != vehicle.compid:
+                self.foreign_dropped += 1
+                continue
+            target = getattr(raw, "target_system", 0)
+            if target not in (0, self.source_sysid):
+                self.foreign_dropped += 1
+                continue
+            msg = decode(raw)
+            if msg is not None:
+                return msg
+
+    def send(self, msg: Message) -> None:
+        """Encode and send one message to the selected vehicle."""
+        vehicle = self._selected()
+        encode(self._mav.mav, msg, vehicle.sysid, vehicle.compid)
+
+    def _selected(self) -> Vehicle:
+        if self.vehicle is None:
+            raise ConnectionFailed(f"connection {self.endpoint}: no vehicle selected yet")
+        return self.vehicle
+
+
+def _os_reason(exc: OSError, endpoint: Endpoint) -> str:
+    import errno
+
+    if exc.errno == errno.EADDRINUSE:
+        return f"cannot listen: port {endpoint.port} is already in use"
+    if exc.errno == errno.ECONNREFUSED:
+        return "connection refused (nothing listens there)"
+    if exc.errno == errno.EADDRNOTAVAIL:
+        return f"address {endpoint.host} is not available on this machine"
+    return str(exc.strerror or exc)
+
+
+def connect(
+    url: str,
+    *,
+    sysid: int | None = None,
+    compid: int | None = None,
+    signing_key: bytes | str | None = None,
+    timeout_s: float = 5.0,
+    source_sysid: int = GCS_SYSID,
+    source_compid: int = GCS_COMPID,
+) -> Connection:
+    """Open ``url`` and wait up to ``timeout_s`` for the vehicle's heartbeat.
+
+    Raises :class:`ConnectionFailed` (bad URL, port in use, no heartbeat) or :class:`ConfigError`
+    (ids out of range, malformed signing key), each with one line naming the problem.
+    """
+    _check_id("sysid", sysid, 1)
+    _check_id("compid", compid, 0)
+    _check_id("source sysid", source_sysid, 1)
+    _check_id("source compid", source_compid, 0)
+    if not timeout_s > 0:
+        raise ConfigError(f"timeout {timeout_s}: expected > 0 s")
+    key = parse_signing_key(signing_key) if isinstance(signing_key, str) else signing_key
+    if key is not None and len(key) != LINK_SIGNING_KEY_BYTES:
+        raise ConfigError(f"signing key: {len(key)} bytes, expected {LINK_SIGNING_KEY_BYTES}")
+    conn = Connection(
+        parse_url(url), source_sysid=source_sysid, source_compid=source_compid, signing_key=key
+    )
+    try:
+        conn.wait_vehicle(timeout_s, sysid=sysid, compid=compid)
+    except BaseException:
+        conn.close()
+        raise
+    return conn
+
+
+# -- translation between pymavlink objects and sans-IO messages --------------------------------
+
+
+def decode(raw: Any) -> Message | None:
+    """A pymavlink message as a sans-IO value (None for everything the transfers do not use)."""
+    kind = raw.get_type()
+    if kind == "MISSION_REQUEST_INT":
+        return Request(raw.seq, raw.mission_type, int_form=True)
+    if kind == "MISSION_REQUEST":
+        return Request(raw.seq, raw.mission_type, int_form=False)
+    if kind == "MISSION_ACK":
+        return Ack(raw.type, raw.mission_type)
+    if kind == "MISSION_COUNT":
+        return Count(raw.count, raw.mission_type)
+    if kind == "MISSION_ITEM_INT":
+        return Item(
+            MissionItem(
+                seq=raw.seq,
+                frame=raw.frame,
+                command=raw.command,
+                current=raw.current,
+                autocontinue=raw.autocontinue,
+                param1=raw.param1,
+                param2=raw.param2,
+                param3=raw.param3,
+                param4=raw.param4,
+                x=raw.x,
+                y=raw.y,
+                z=raw.z,
+                mission_type=raw.mission_type,
+            )
+        )
+    if kind == "MISSION_CURRENT":
+        return CurrentSeq(raw.seq)
+    if kind == "COMMAND_ACK":
+        return CommandAck(raw.command, raw.result)
+    return None
+
+
+def encode(mav: Any, msg: Message, target_sysid: int, target_compid: int) -> None:
+    """Send ``msg`` through a pymavlink ``MAVLink`` object, addressed to the vehicle."""
+    ts, tc = target_sysid, target_compid or AUTOPILOT_COMPID
+    if isinstance(msg, Item):
+        i = msg.item
+        mav.mission_item_int_send(
+            ts, tc, i.seq, i.frame, i.command, i.current, i.autocontinue,
+            i.param1, i.param2, i.param3, i.param4, i.x, i.y, i.z, i.mission_type,
+        )  # fmt: skip
+    elif isinstance(msg, Count):
+        mav.mission_count_send(ts, tc, msg.count, msg.mission_type)
+    elif isinstance(msg, Request):
+        mav.mission_request_int_send(ts, tc, msg.seq, msg.mission_type)
+    elif isinstance(msg, Ack):
+        mav.mission_ack_send(ts, tc, msg.result, msg.mission_type)
+    elif isinstance(msg, RequestList):
+        mav.mission_request_list_send(ts, tc, msg.mission_type)
+    elif isinstance(msg, ClearAll):
+        mav.mission_clear_all_send(ts, tc, msg.mission_type)
+    elif isinstance(msg, SetCurrent):
+        mav.mission_set_current_send(ts, tc, msg.seq)
+    elif isinstance(msg, CommandLong):
+        mav.command_long_send(ts, tc, msg.command, 0, msg.param1, 0, 0, 0, 0, 0, 0)
+    else:
+        raise TypeError(f"cannot send {type(msg).__name__} to a vehicle")
