@@ -601,7 +601,57 @@ def test_outbound_duplication_is_counted_and_harmless(
     assert fake.counters.duplicates > 0  # duplicated requests made the GCS resend stored items
 
 
+def test_outbound_bandwidth_paces_what_the_fake_sends(
+    fake_autopilot: FakeFactory, raw_gcs: GcsFactory
+) -> None:
+    rate_b_s = 2000.0
+    fake = fake_autopilot(flavor="px4", bandwidth_bytes_s=rate_b_s, heartbeat_period_s=10.0)
+    fake.set_stored(MissionType.MISSION, make_items(40))
+    gcs = raw_gcs(fake.address)
+    gcs.heartbeat()
+    assert gcs.recv("HEARTBEAT") is not None
+    before_b = fake.outbound_stats.bytes_delivered
+    t0_s = time.monotonic()
+    got = download(gcs, fake)
+    elapsed_s = time.monotonic() - t0_s
+    assert got is not None and len(got) == 40
+    sent_b = fake.outbound_stats.bytes_delivered - before_b
+    assert sent_b > 40 * 30  # forty MISSION_ITEM_INT frames went out...
+    assert elapsed_s >= 0.9 * sent_b / rate_b_s  # ...no faster than the configured rate
+
+
 # --------------------------------------------------------------------------- flight
+def test_flight_sim_returns_home_on_rtl_and_lands() -> None:
+    from sitl_fakes.flight import FlightSim, Position
+
+    home = Position(47.0, 8.0, 0.0)
+    items = [
+        MissionItem(seq=0, frame=6, command=22, z=15.0),
+        MissionItem(seq=1, frame=6, command=16, x=470_010_000, y=80_010_000, z=15.0),
+        MissionItem(seq=2, frame=2, command=20),
+    ]
+    sim = FlightSim(items, home, 400.0, speed_m_s=10.0, start_seq=0)
+    kinds = []
+    while not sim.finished:
+        kinds += [(e.kind, e.seq) for e in sim.step(1.0)]
+    assert sim.state == "landed"
+    assert (sim.position.lat_deg, sim.position.lon_deg) == pytest.approx((47.0, 8.0))
+    assert sim.position.rel_alt_m == 0.0
+    assert [s for k, s in kinds if k == "reached"] == [0, 1, 2]
+    assert kinds[-1] == ("finished", 2)
+
+
+def test_flight_sim_without_landing_ends_complete_in_the_air() -> None:
+    from sitl_fakes.flight import FlightSim, Position
+
+    items = [MissionItem(seq=0, frame=0, command=16, x=470_000_500, y=80_000_000, z=430.0)]
+    sim = FlightSim(items, Position(47.0, 8.0, 0.0), 400.0, speed_m_s=5.0, start_seq=0)
+    for _ in range(100):
+        sim.step(0.5)
+    assert sim.state == "complete"
+    assert sim.position.rel_alt_m == pytest.approx(30.0)  # AMSL 430 m over a 400 m home
+
+
 @pytest.mark.parametrize("flavor", FLAVORS)
 def test_mission_start_flies_the_items_and_lands(
     fake_autopilot: FakeFactory, raw_gcs: GcsFactory, flavor: str
