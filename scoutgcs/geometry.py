@@ -96,7 +96,13 @@ def clearance_at_m(clearance_field: FloatArray, grid: GridSpec, points_m: FloatA
     if field.shape != grid.shape:
         raise ValueError(f"clearance field shape {field.shape} does not match grid {grid.shape}")
     cells = grid.metres2cell(pts)
-    inside = grid.contains(pts) & _cells_in_grid(cells, grid.shape)
+    inside = (
+        grid.contains(pts)
+        & (cells[..., 0] >= 0)
+        & (cells[..., 0] < grid.shape[0])
+        & (cells[..., 1] >= 0)
+        & (cells[..., 1] < grid.shape[1])
+    )
     ix = np.clip(cells[..., 0], 0, grid.shape[0] - 1)
     iy = np.clip(cells[..., 1], 0, grid.shape[1] - 1)
     return np.where(inside, field[ix, iy], 0.0)
@@ -110,130 +116,8 @@ def segment_cells(grid: GridSpec, a_m: FloatArray, b_m: FloatArray) -> IntArray:
     left out. Coordinates within ``GEOMETRY_EPS_CELLS`` of a grid line count as on it (the safe
     side).
     """
-    a = np.asarray(a_m, dtype=np.float64).reshape(1, 2)
-    b = np.asarray(b_m, dtype=np.float64).reshape(1, 2)
-    _, t, cells = _touch_events(grid, a, b)
-    order = np.argsort(np.repeat(t, 4), kind="stable")
-    flat = cells.reshape(-1, 2)[order]
-    flat = flat[_cells_in_grid(flat, grid.shape)]
-    if len(flat) == 0:
-        return np.zeros((0, 2), dtype=np.int64)
-    _, first = np.unique(flat, axis=0, return_index=True)
-    return np.asarray(flat[np.sort(first)], dtype=np.int64)
-
-
-def segments_free(
-    blocked: BoolArray, grid: GridSpec, a_m: FloatArray, b_m: FloatArray
-) -> BoolArray:
-    """For each segment a_m[i]-b_m[i] ((N, 2) each), True if it touches no blocked cell's square.
-
-    A segment with an end outside the map is not free. Vectorised over segments and their grid-line
-    crossings; work is split into batches of about ``SEGMENT_BATCH_EVENTS`` crossings.
-    """
-    mask = np.asarray(blocked, dtype=np.bool_)
-    if mask.shape != grid.shape:
-        raise ValueError(f"blocked shape {mask.shape} does not match grid {grid.shape}")
-    a = np.asarray(a_m, dtype=np.float64).reshape(-1, 2)
-    b = np.asarray(b_m, dtype=np.float64).reshape(-1, 2)
-    if a.shape != b.shape:
-        raise ValueError(f"a_m and b_m must have the same shape, got {a.shape} and {b.shape}")
-    n = len(a)
-    free = grid.contains(a) & grid.contains(b)
-    if n == 0:
-        return free
-    span = np.abs((b - a) / grid.resolution_m).sum(axis=1) + 4.0
-    # Segments with an end outside the map are already answered (and may be huge): skip them.
-    cumulative = np.cumsum(np.where(free, span, 0.0))
-    start = 0
-    while start < n:
-        base = cumulative[start - 1] if start > 0 else 0.0
-        stop = int(np.searchsorted(cumulative, base + SEGMENT_BATCH_EVENTS, side="right"))
-        stop = max(stop, start + 1)
-        idx = np.arange(start, stop)
-        idx = idx[free[idx]]
-        if len(idx):
-            seg, _, cells = _touch_events(grid, a[idx], b[idx])
-            hit = _blocked_at(mask, cells).any(axis=1)
-            hit_count = np.bincount(seg[hit], minlength=len(idx))
-            free[idx] = hit_count == 0
-        start = stop
-    return free
-
-
-def line_of_sight(blocked: BoolArray, grid: GridSpec, a_m: FloatArray, b_m: FloatArray) -> bool:
-    """True if the segment a-b stays inside the map and touches no blocked cell's square."""
-    a = np.asarray(a_m, dtype=np.float64).reshape(1, 2)
-    b = np.asarray(b_m, dtype=np.float64).reshape(1, 2)
-    return bool(segments_free(blocked, grid, a, b)[0])
-
-
-def _cells_in_grid(cells: IntArray, shape: tuple[int, int]) -> BoolArray:
-    return np.asarray(
-        (cells[..., 0] >= 0)
-        & (cells[..., 0] < shape[0])
-        & (cells[..., 1] >= 0)
-        & (cells[..., 1] < shape[1]),
-        dtype=np.bool_,
-    )
-
-
-def _blocked_at(mask: BoolArray, cells: IntArray) -> BoolArray:
-    """``mask`` at each cell (..., 2); cells outside the grid are not blocked."""
-    inside = _cells_in_grid(cells, (mask.shape[0], mask.shape[1]))
-    ix = np.clip(cells[..., 0], 0, mask.shape[0] - 1)
-    iy = np.clip(cells[..., 1], 0, mask.shape[1] - 1)
-    return np.asarray(inside & mask[ix, iy], dtype=np.bool_)
-
-
-def _axis_crossings(u0: FloatArray, u1: FloatArray) -> tuple[IntArray, FloatArray, FloatArray]:
-    """Every integer grid line k crossed along one axis: (segment id, line k, parameter t)."""
-    lo = np.minimum(u0, u1)
-    hi = np.maximum(u0, u1)
-    du = u1 - u0
-    first = np.ceil(lo)
-    count = np.floor(hi) - first + 1.0
-    # A segment parallel to the lines crosses none; lying on one is caught by the other axis.
-    count = np.where(np.abs(du) > GEOMETRY_EPS_CELLS, np.maximum(count, 0.0), 0.0)
-    counts = count.astype(np.int64)
-    seg = np.repeat(np.arange(len(u0)), counts)
-    offsets = np.concatenate([[0], np.cumsum(counts)[:-1]]) if len(counts) else counts
-    k = first[seg] + (np.arange(len(seg)) - offsets[seg])
-    t = (k - u0[seg]) / du[seg]
-    return seg, k, np.clip(t, 0.0, 1.0)
-
-
-def _touch_events(
-    grid: GridSpec, a_m: FloatArray, b_m: FloatArray
-) -> tuple[IntArray, FloatArray, IntArray]:
-    """Event points of each segment (its ends and every grid-line crossing) and their cells.
-
-    The cells touched by a segment are exactly the closed squares holding one of its event points:
-    between two consecutive events the segment stays inside one cell (or on one cell edge), and that
-    cell holds both events. Returns (segment id (E,), parameter t (E,), cells (E, 4, 2)).
-    """
-    origin = np.asarray(grid.origin_m, dtype=np.float64)
-    ua = (a_m - origin) / grid.resolution_m
-    ub = (b_m - origin) / grid.resolution_m
-    n = len(ua)
-    ends_seg = np.concatenate([np.arange(n), np.arange(n)])
-    ends_t = np.concatenate([np.zeros(n), np.ones(n)])
-    ends_u = np.concatenate([ua, ub])
-
-    seg_x, kx, tx = _axis_crossings(ua[:, 0], ub[:, 0])
-    ux_at_x = np.column_stack([kx, ua[seg_x, 1] + tx * (ub[seg_x, 1] - ua[seg_x, 1])])
-    seg_y, ky, ty = _axis_crossings(ua[:, 1], ub[:, 1])
-    uy_at_y = np.column_stack([ua[seg_y, 0] + ty * (ub[seg_y, 0] - ua[seg_y, 0]), ky])
-
-    seg = np.concatenate([ends_seg, seg_x, seg_y])
-    t = np.concatenate([ends_t, tx, ty])
-    u = np.concatenate([ends_u, ux_at_x, uy_at_y])
-
-    nearest = np.round(u)
-    on_line = np.abs(u - nearest) <= GEOMETRY_EPS_CELLS
-    floor = np.floor(u)
-    # On a grid line k the point belongs to cells k-1 and k; elsewhere only to floor(u).
-    low = np.where(on_line, nearest - 1.0, floor).astype(np.int64)
-    high = np.where(on_line, nearest, floor).astype(np.int64)
+    ua, ub = _to_cell_units(grid, a_m, b_m)
+    _, t, low, high = _touch_events(ua, ub)
     cells = np.stack(
         [
             np.column_stack([low[:, 0], low[:, 1]]),
@@ -242,5 +126,131 @@ def _touch_events(
             np.column_stack([high[:, 0], high[:, 1]]),
         ],
         axis=1,
+    ).reshape(-1, 2)
+    cells = cells[np.argsort(np.repeat(t, 4), kind="stable")]
+    inside = (
+        (cells[:, 0] >= 0)
+        & (cells[:, 0] < grid.shape[0])
+        & (cells[:, 1] >= 0)
+        & (cells[:, 1] < grid.shape[1])
     )
-    return seg, t, cells
+    cells = cells[inside]
+    if len(cells) == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    _, first = np.unique(cells, axis=0, return_index=True)
+    return np.asarray(cells[np.sort(first)], dtype=np.int64)
+
+
+def segments_free(
+    blocked: BoolArray, grid: GridSpec, a_m: FloatArray, b_m: FloatArray
+) -> BoolArray:
+    """For each segment a_m[i]-b_m[i] ((N, 2) each), True if it touches no blocked cell's square.
+
+    A segment with an end outside the map (or NaN) is not free. Vectorised over segments and their
+    grid-line crossings; long batches are split into chunks of about ``SEGMENT_BATCH_EVENTS``
+    crossings to bound memory.
+    """
+    mask = np.asarray(blocked, dtype=np.bool_)
+    if mask.shape != grid.shape:
+        raise ValueError(f"blocked shape {mask.shape} does not match grid {grid.shape}")
+    ua, ub = _to_cell_units(grid, a_m, b_m)
+    if ua.shape != ub.shape:
+        raise ValueError(f"a_m and b_m must have the same shape, got {ua.shape} and {ub.shape}")
+    limit = np.array(grid.shape, dtype=np.float64) + GEOMETRY_EPS_CELLS
+    inside = (
+        (ua >= -GEOMETRY_EPS_CELLS) & (ua <= limit) & (ub >= -GEOMETRY_EPS_CELLS) & (ub <= limit)
+    )
+    free: BoolArray = np.asarray(inside[:, 0] & inside[:, 1], dtype=np.bool_)
+    n = len(ua)
+    if n == 0 or not free.any():
+        return free
+    span = np.where(free, np.abs(ub - ua).sum(axis=1) + 4.0, 0.0)
+    flat_mask = mask.ravel()
+    cumulative = np.cumsum(span)
+    if cumulative[-1] <= SEGMENT_BATCH_EVENTS:
+        free[free] = _free_in_map(flat_mask, grid.shape, ua[free], ub[free])
+        return free
+    start = 0
+    while start < n:
+        base = cumulative[start - 1] if start > 0 else 0.0
+        stop = int(np.searchsorted(cumulative, base + SEGMENT_BATCH_EVENTS, side="right"))
+        stop = max(stop, start + 1)
+        idx = np.arange(start, stop)[free[start:stop]]
+        if len(idx):
+            free[idx] = _free_in_map(flat_mask, grid.shape, ua[idx], ub[idx])
+        start = stop
+    return free
+
+
+def line_of_sight(blocked: BoolArray, grid: GridSpec, a_m: FloatArray, b_m: FloatArray) -> bool:
+    """True if the segment a-b stays inside the map and touches no blocked cell's square."""
+    return bool(segments_free(blocked, grid, a_m, b_m)[0])
+
+
+def _to_cell_units(
+    grid: GridSpec, a_m: FloatArray, b_m: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    origin = np.asarray(grid.origin_m, dtype=np.float64)
+    ua = (np.asarray(a_m, dtype=np.float64).reshape(-1, 2) - origin) / grid.resolution_m
+    ub = (np.asarray(b_m, dtype=np.float64).reshape(-1, 2) - origin) / grid.resolution_m
+    return ua, ub
+
+
+def _free_in_map(
+    flat_mask: BoolArray, shape: tuple[int, int], ua: FloatArray, ub: FloatArray
+) -> BoolArray:
+    """Segments with both ends in the map (cell units): True where no touched cell is blocked."""
+    seg, _, low, high = _touch_events(ua, ub)
+    # Ends are inside the map, so an index of -1 or n only arises on the map's edge line, where its
+    # partner cell (0 or n - 1) is touched too: clipping onto the partner is exact.
+    upper = np.array(shape, dtype=np.int64) - 1
+    low = np.minimum(np.maximum(low, 0), upper)
+    high = np.minimum(np.maximum(high, 0), upper)
+    ny = shape[1]
+    lx, ly, hx, hy = low[:, 0] * ny, low[:, 1], high[:, 0] * ny, high[:, 1]
+    hit = flat_mask[lx + ly] | flat_mask[lx + hy] | flat_mask[hx + ly] | flat_mask[hx + hy]
+    return np.asarray(np.bincount(seg[hit], minlength=len(ua)) == 0, dtype=np.bool_)
+
+
+def _touch_events(
+    ua: FloatArray, ub: FloatArray
+) -> tuple[IntArray, FloatArray, IntArray, IntArray]:
+    """Event points of each segment (its ends and every grid-line crossing) and their cells.
+
+    The cells touched by a segment are exactly the closed squares holding one of its event points:
+    between two consecutive events the segment stays inside one cell (or on one cell edge), and that
+    cell holds both events. A point on grid line k belongs to cells k - 1 and k along that axis,
+    otherwise to floor(u) only. Returns (segment id, parameter t, low cell, high cell) per event;
+    the four cells (low/high x, low/high y) are the ones holding it. Inputs are in cell units.
+    """
+    n = len(ua)
+    du = ub - ua
+    first = np.ceil(np.minimum(ua, ub))
+    count = np.floor(np.maximum(ua, ub)) - first + 1.0
+    # A segment parallel to the lines of an axis crosses none; lying on one is caught by the
+    # other axis's crossings and the ends.
+    count = np.where(np.abs(du) > GEOMETRY_EPS_CELLS, np.maximum(count, 0.0), 0.0)
+    counts = count.astype(np.int64).ravel()  # (seg 0 x, seg 0 y, seg 1 x, ...)
+    total = int(counts.sum())
+    if total:
+        owner = np.repeat(np.arange(2 * n), counts)
+        offsets = np.cumsum(counts) - counts
+        k = first.ravel()[owner] + (np.arange(total) - offsets[owner])
+        seg_c = owner >> 1
+        axis = owner & 1
+        t_c = (k - ua.ravel()[owner]) / du.ravel()[owner]
+        pts_c = ua[seg_c] + t_c[:, None] * du[seg_c]
+        pts_c[np.arange(total), axis] = k  # exactly on the line it crosses
+        seg = np.concatenate([np.arange(n), np.arange(n), seg_c])
+        t = np.concatenate([np.zeros(n), np.ones(n), t_c])
+        pts = np.concatenate([ua, ub, pts_c])
+    else:
+        seg = np.concatenate([np.arange(n), np.arange(n)])
+        t = np.concatenate([np.zeros(n), np.ones(n)])
+        pts = np.concatenate([ua, ub])
+    nearest = np.rint(pts)
+    on_line = np.abs(pts - nearest) <= GEOMETRY_EPS_CELLS
+    floor = np.floor(pts)
+    low = np.where(on_line, nearest - 1.0, floor).astype(np.int64)
+    high = np.where(on_line, nearest, floor).astype(np.int64)
+    return seg, t, low, high

@@ -208,8 +208,8 @@ def test_segments_free_handles_many_long_segments_in_batches() -> None:
     blocked = np.zeros(grid.shape, dtype=bool)
     blocked[150, :] = True
     rng = np.random.default_rng(7)
-    a = rng.uniform(0, 149, size=(4000, 2))
-    b = rng.uniform(0, 300, size=(4000, 2))
+    a = rng.uniform(0, 149, size=(12000, 2))
+    b = rng.uniform(0, 300, size=(12000, 2))
     got = segments_free(blocked, grid, a, b)
     # The wall at x in [150, 151] is crossed exactly when the far end reaches x >= 150.
     np.testing.assert_array_equal(got, b[:, 0] < 150.0)
