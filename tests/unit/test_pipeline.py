@@ -1,0 +1,163 @@
+"""The pipeline end to end on small maps: verified plans, and each failure as its typed error."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import scoutgcs
+from scoutgcs.config import PlannerSettings, VehicleLimits
+from scoutgcs.errors import (
+    AltitudeInfeasibleError,
+    InputError,
+    InvalidEndpointError,
+    PlanningError,
+    UnreachableError,
+)
+from scoutgcs.maps.base import ObstacleMap
+from scoutgcs.pathfile import read_path_json
+from scoutgcs.pipeline import plan_outcome, plan_path, write_plan_outputs
+from scoutgcs.trajectory import GridSpec
+from scoutgcs.verify import sample_legs, verify_path
+
+VEHICLE = VehicleLimits(radius_m=1.0, vertical_clearance_m=5.0, max_alt_m=120.0)
+
+
+def _block_map() -> ObstacleMap:
+    """40 x 20 m: a low block (20 m, overflown) and a tower (80 m, flown around)."""
+    heights = np.zeros((40, 20))
+    heights[10:15, 0:20] = 20.0
+    heights[25:30, 5:20] = 80.0
+    return ObstacleMap(GridSpec((40, 20), 1.0), heights)
+
+
+def test_plan_is_verified_with_exact_ends_at_scouting_height() -> None:
+    planned = plan_path(_block_map(), (2.0, 10.0), (38.0, 10.0), vehicle=VEHICLE)
+    pts = planned.path3d.points_m
+    assert pts[0].tolist() == [2.0, 10.0, 35.0] and pts[-1].tolist() == [38.0, 10.0, 35.0]
+    assert verify_path(planned.path3d, planned.map, VEHICLE).ok
+    # The tower is flown around (south of it), the low block overflown in a straight line.
+    assert planned.path2d.length_m > 36.0
+    flown, _ = sample_legs(pts, 0.25)
+    beside_tower = (flown[:, 0] > 25.0) & (flown[:, 0] < 30.0)
+    assert beside_tower.any() and np.all(flown[beside_tower, 1] <= 4.0 + 1e-9)
+    metrics = planned.metrics
+    for key in (
+        "length_m",
+        "min_clearance_m",
+        "max_climb_slope",
+        "altitude_rmse_m",
+        "plan_time_s",
+        "waypoint_count",
+        "method",
+        "status",
+    ):
+        assert key in metrics
+    assert metrics["status"] == "ok" and metrics["method"] == "default"
+    assert metrics["waypoint_count"] == len(pts)
+    assert float(metrics["min_clearance_m"]) >= VEHICLE.radius_m
+
+
+def test_prism_projection_flies_around_the_low_block_too() -> None:
+    band = plan_path(_block_map(), (2.0, 10.0), (20.0, 10.0), vehicle=VEHICLE)
+    assert band.path2d.length_m == pytest.approx(18.0)  # straight over the low block
+    with pytest.raises(UnreachableError):
+        # The low block spans the whole map height: with the prism rule nothing gets past it.
+        plan_path(
+            _block_map(),
+            (2.0, 10.0),
+            (20.0, 10.0),
+            vehicle=VEHICLE,
+            settings=PlannerSettings(projection="all"),
+        )
+
+
+def test_low_ceiling_makes_the_band_lower_so_blocks_are_avoided_not_infeasible() -> None:
+    heights = np.zeros((40, 20))
+    heights[18:22, 0:12] = 22.0
+    m = ObstacleMap(GridSpec((40, 20), 1.0), heights)
+    vehicle = VehicleLimits(max_alt_m=25.0)
+    planned = plan_path(
+        m, (2.0, 5.0, 20.0), (38.0, 5.0, 20.0), vehicle=vehicle, settings=PlannerSettings()
+    )
+    assert planned.report.max_alt_m <= 25.0 + 1e-6
+    assert planned.path2d.length_m > 36.0  # went round the block's north end
+
+
+def test_start_outside_the_map_names_the_point() -> None:
+    with pytest.raises(InvalidEndpointError, match=r"start \(-3\.00, 10\.00\) m is outside"):
+        plan_path(_block_map(), (-3.0, 10.0), (38.0, 10.0), vehicle=VEHICLE)
+
+
+def test_target_in_an_inflated_obstacle_names_its_clearance() -> None:
+    with pytest.raises(InvalidEndpointError, match=r"target \(27\.00, 10\.00\).*clearance"):
+        plan_path(_block_map(), (2.0, 10.0), (27.0, 10.0), vehicle=VEHICLE)
+
+
+def test_enclosed_target_is_unreachable_with_the_documented_message() -> None:
+    heights = np.zeros((20, 20))
+    heights[8:16, 8] = heights[8:16, 15] = heights[8, 8:16] = heights[15, 8:16] = np.inf
+    m = ObstacleMap(GridSpec((20, 20), 1.0), heights, has_heights=False)
+    with pytest.raises(
+        UnreachableError,
+        match=r"^target \(12\.00, 12\.00\) is unreachable from start \(2\.00, 2\.00\)$",
+    ):
+        plan_path(m, (2.0, 2.0), (12.0, 12.0), vehicle=VEHICLE)
+
+
+def test_stuck_seed_method_raises_but_its_partial_path_is_kept() -> None:
+    heights = np.zeros((60, 60))
+    heights[25:35, 10:40] = np.inf
+    m = ObstacleMap(GridSpec((60, 60), 1.0), heights, has_heights=False)
+    seed = PlannerSettings(method="seed")
+    outcome = plan_outcome(m, (5.0, 25.0), (55.0, 25.0), vehicle=VEHICLE, settings=seed)
+    assert outcome.status == "stuck" and not outcome.ok
+    assert outcome.plan is not None and outcome.plan.path is not None
+    assert len(outcome.plan.path) > 2
+    assert isinstance(outcome.error, PlanningError)
+    assert "stuck at" in str(outcome.error)
+    with pytest.raises(PlanningError, match="seed method stuck at"):
+        plan_path(m, (5.0, 25.0), (55.0, 25.0), vehicle=VEHICLE, settings=seed)
+
+
+def test_climb_limit_too_tight_from_a_low_start_is_altitude_infeasible() -> None:
+    heights = np.zeros((40, 20))
+    heights[6:10, :] = 28.0
+    m = ObstacleMap(GridSpec((40, 20), 1.0), heights)
+    with pytest.raises(AltitudeInfeasibleError, match="too tight"):
+        plan_path(m, (2.0, 10.0, 6.0), (38.0, 10.0), vehicle=VEHICLE)
+
+
+def test_write_outputs_json_round_trips_and_unknown_suffix_writes_nothing(tmp_path: Path) -> None:
+    planned = plan_path(_block_map(), (2.0, 10.0), (38.0, 10.0), vehicle=VEHICLE)
+    out = tmp_path / "p.json"
+    with pytest.raises(InputError, match=r"unsupported output suffix '\.plan'"):
+        write_plan_outputs([out, tmp_path / "p.plan"], planned)
+    assert not out.exists()
+    write_plan_outputs([out], planned)
+    back = read_path_json(out)
+    np.testing.assert_array_equal(back.waypoints_m, planned.path3d.points_m)
+    assert back.start_m == planned.start_m and back.origin is None
+    assert json.loads(out.read_text())["metrics"]["status"] == "ok"
+
+
+def test_plan_path_is_exported_from_the_package() -> None:
+    assert scoutgcs.plan_path is plan_path
+
+
+@pytest.mark.parametrize("method", ["default", "seed"])
+def test_city_block_across_the_street_grid(method: str) -> None:
+    outcome = plan_outcome(
+        "builtin:city-block",
+        (5.0, 110.0),
+        (215.0, 110.0),
+        vehicle=VehicleLimits(),
+        settings=PlannerSettings(method=method),
+    )
+    assert outcome.ok, outcome.error
+    assert outcome.planned is not None
+    assert outcome.planned.report.ok
+    assert outcome.planned.path2d.length_m >= 210.0 - 1e-9
