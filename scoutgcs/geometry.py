@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from scoutgcs.config import GEOMETRY_EPS_CELLS, SEGMENT_BATCH_EVENTS
+from scoutgcs.config import GEOMETRY_EPS_CELLS, OCCUPIED_P, SEGMENT_BATCH_EVENTS
 from scoutgcs.errors import ConfigError
 from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.trajectory import FloatArray, GridSpec, IntArray
@@ -33,6 +33,8 @@ def footprint(
     projection: str = "band",
     band_top_m: float = 35.0,
     vertical_clearance_m: float = 5.0,
+    *,
+    unknown_is_free: bool = False,
 ) -> BoolArray:
     """The 2D mask of columns the vehicle may not cross horizontally.
 
@@ -40,15 +42,28 @@ def footprint(
     columns whose obstacle top plus ``vertical_clearance_m`` exceeds ``band_top_m`` (the highest the
     vehicle may fly there); lower obstacles are flown over and become altitude floors. Ground
     (height 0) is never blocked. A 2D map has no heights, so every occupied column is blocked in
-    either projection.
+    either projection. Unknown cells count as occupied unless ``unknown_is_free``.
     """
     if projection not in PROJECTIONS:
         raise ConfigError(f"projection {projection!r} is not one of {', '.join(PROJECTIONS)}")
-    occupied = np.asarray(m.heightmap_m > 0, dtype=np.bool_)
+    heights = _heights_without_unknown(m) if unknown_is_free else m.heightmap_m
+    occupied = np.asarray(heights > 0, dtype=np.bool_)
     if projection == "all" or not m.has_heights:
         return occupied
-    reaches_band = (m.heightmap_m + vertical_clearance_m) > band_top_m
+    reaches_band = (heights + vertical_clearance_m) > band_top_m
     return np.asarray(occupied & reaches_band, dtype=np.bool_)
+
+
+def _heights_without_unknown(m: ObstacleMap) -> FloatArray:
+    """The map's heights if unknown cells (FREE_P < p < OCCUPIED_P) were free."""
+    if m.occupancy is None or m.unknown is None or not m.unknown.any():
+        return m.heightmap_m
+    solid = m.occupancy >= OCCUPIED_P
+    if solid.ndim == 2:
+        return np.where(solid, m.heightmap_m, 0.0)
+    z_res = m.z_resolution_m if m.z_resolution_m is not None else m.resolution_m
+    top = solid.shape[2] - np.argmax(solid[:, :, ::-1], axis=2)
+    return np.where(solid.any(axis=2), top * z_res, 0.0)
 
 
 def clearance_field_m(blocked: BoolArray, resolution_m: float) -> FloatArray:

@@ -246,6 +246,29 @@ def test_band_projection_of_a_2d_map_blocks_every_occupied_cell() -> None:
     np.testing.assert_array_equal(footprint(m, "band", band_top_m=500.0)[0], [False, True, True])
 
 
+def test_unknown_cells_block_unless_declared_free() -> None:
+    from scoutgcs.maps.grid import occupancy_map
+
+    occ3 = np.zeros((3, 1, 4))
+    occ3[0, 0, 1] = 1.0  # solid to 2 m
+    occ3[0, 0, 3] = 0.5  # unknown at the top: 4 m if it counts
+    occ3[1, 0, 2] = 0.4  # only unknown
+    m3 = occupancy_map(occ3, 1.0)
+    np.testing.assert_array_equal(footprint(m3, "all")[:, 0], [True, True, False])
+    np.testing.assert_array_equal(
+        footprint(m3, "all", unknown_is_free=True)[:, 0], [True, False, False]
+    )
+    # Column 0 is 4 m tall with its unknown top (4 + 3 > 6.5), 2 m without it (2 + 3 < 6.5).
+    np.testing.assert_array_equal(
+        footprint(m3, "band", band_top_m=6.5, vertical_clearance_m=3.0)[:, 0], [True, False, False]
+    )
+    np.testing.assert_array_equal(
+        footprint(m3, "band", 6.5, 3.0, unknown_is_free=True)[:, 0], [False, False, False]
+    )
+    m2 = occupancy_map(np.array([[0.9, 0.5, 0.0]]), 1.0)
+    np.testing.assert_array_equal(footprint(m2, unknown_is_free=True)[0], [True, False, False])
+
+
 def test_unknown_projection_is_a_config_error() -> None:
     with pytest.raises(ConfigError, match="projection 'prism'"):
         footprint(_map(np.zeros((2, 2))), "prism")
