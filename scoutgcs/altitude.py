@@ -17,6 +17,7 @@ from scoutgcs.config import (
     ALTITUDE_QP_EPS,
     ALTITUDE_QP_MAX_ITER,
     ALTITUDE_QP_RHO,
+    ALTITUDE_SNAP_M,
     GEOMETRY_TOL_M,
     QP_CONSTRAINT_TOL_M,
     PlannerSettings,
@@ -314,6 +315,9 @@ def solve_altitude_qp(
     # The problem is feasible, so tiny solver residuals are clipped into the bounds; anything bigger
     # than the tolerance after that is a solver failure, never silently accepted.
     z = np.clip(z, lower, upper)
+    # Polishing leaves ~1e-14 noise on active values; snap it so that waypoints read 35.0.
+    for level in (lower, upper, np.full(n, height_m)):
+        z = np.where(np.abs(z - level) <= ALTITUDE_SNAP_M, level, z)
     worst = float(np.max(np.abs(np.diff(z)) - step)) if n > 1 else 0.0
     if worst > QP_CONSTRAINT_TOL_M:
         i = int(np.argmax(np.abs(np.diff(z)) - step))

@@ -99,6 +99,8 @@ ALTITUDE_QP_MAX_ITER = 200_000
 ALTITUDE_QP_RHO = 3.0
 ALTITUDE_QP_ALPHA = 1.8
 """OSQP step size and relaxation; measured fastest on 10,000-sample city profiles."""
+ALTITUDE_SNAP_M = 1e-9
+"""QP altitudes this close to a bound or the scouting height are set exactly to it."""
 GEOMETRY_TOL_M = 1e-9
 """Distances this close to the radius count as touching, not overlapping (inflation uses >=)."""
 SEED_OCC_WEIGHT = 10.0

@@ -1,0 +1,106 @@
+"""`scoutgcs plan` in-process: scenario and flag runs, outputs, the exit code of each failure."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scoutgcs.cli import main
+from scoutgcs.pathfile import read_path_json
+
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
+SMALL = "builtin:random?size=30&seed=3&fill=0.1"
+
+
+def _enclosed_map(tmp_path: Path) -> Path:
+    occ = np.zeros((20, 20))
+    occ[8:16, 8] = occ[8:16, 15] = occ[8, 8:16] = occ[15, 8:16] = 1.0
+    path = tmp_path / "enclosed.npz"
+    np.savez(path, occupancy=occ, resolution_m=1.0)
+    return path
+
+
+def test_city_block_scenario_writes_a_verified_path_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "city.json"
+    assert main(["plan", str(MISSIONS / "city-block.toml"), "-o", str(out)]) == 0
+    data = read_path_json(out)
+    assert data.waypoints_m[0].tolist() == [5.0, 5.0, 35.0]
+    assert data.waypoints_m[-1].tolist() == [215.0, 215.0, 35.0]
+    assert data.origin is not None and data.origin.lat_deg == pytest.approx(47.3977)
+    assert data.metrics["status"] == "ok"
+    err = capsys.readouterr().err
+    assert "planned" in err and str(out) in err
+
+
+def test_flags_override_the_scenario_method(capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["plan", str(MISSIONS / "city-block.toml"), "--method", "seed", "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["metrics"]["method"] == "seed"
+    assert code == (0 if summary["status"] == "ok" else 4)
+
+
+def test_flag_run_prints_a_json_summary(capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(
+        ["plan", "--map", SMALL, "--start", "0.5,0.5", "--target", "29.5,29.5,40", "--json"]
+    )
+    assert code == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["status"] == "ok"
+    assert summary["waypoints"][0] == [0.5, 0.5, 35.0]
+    assert summary["waypoints"][-1] == [29.5, 29.5, 40.0]
+    assert summary["metrics"]["waypoint_count"] == len(summary["waypoints"])
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--start", "1,x", "--target", "9,9"], "--start '1,x'"),
+        (["--start", "1,1", "--target", "99,9"], "target (99.00, 9.00) m is outside"),
+        (["--start", "1,1", "--target", "9,9", "--radius", "-1"], "radius_m = -1"),
+        (["--start", "1,1", "--target", "9,9", "--origin", "95,0,0"], "latitude 95"),
+    ],
+)
+def test_bad_input_exits_3_with_one_line(
+    argv: list[str], needle: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["plan", "--map", SMALL, *argv]) == 3
+    err = capsys.readouterr().err.strip()
+    assert needle in err and len(err.splitlines()) == 1
+
+
+def test_unreachable_target_exits_4(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(
+        ["plan", "--map", str(_enclosed_map(tmp_path)), "--start", "2,2", "--target", "12,12"]
+    )
+    assert code == 4
+    assert "target (12.00, 12.00) is unreachable from start (2.00, 2.00)" in capsys.readouterr().err
+
+
+def test_unsupported_output_suffix_exits_3_and_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out_json, out_plan = tmp_path / "p.json", tmp_path / "p.plan"
+    argv = ["plan", "--map", SMALL, "--start", "0.5,0.5", "--target", "29.5,29.5"]
+    assert main([*argv, "-o", str(out_json), "-o", str(out_plan)]) == 3
+    assert "unsupported output suffix '.plan'" in capsys.readouterr().err
+    assert not out_json.exists() and not out_plan.exists()
+
+
+def test_scenario_typo_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    toml = tmp_path / "s.toml"
+    toml.write_text(
+        '[map]\nsource = "builtin:random?size=30"\n[start]\nx = 1\ny = 1\n'
+        "[target]\nx = 9\ny = 9\n[vehicle]\nradiuss_m = 2\n"
+    )
+    assert main(["plan", str(toml)]) == 3
+    assert "[vehicle]: unknown key 'radiuss_m'" in capsys.readouterr().err
+
+
+def test_missing_map_or_points_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["plan", "--map", SMALL, "--start", "1,1"]) == 2
+    assert "--target" in capsys.readouterr().err
