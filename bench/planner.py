@@ -86,12 +86,14 @@ def city_case(size_m: int, skip: frozenset[str], note: str) -> Case:
     return Case(f"city {size_m} m", problem, fp, skip, note)
 
 
-def random_case(side: int, seed: int, skip: frozenset[str] = frozenset()) -> Case:
+def random_case(
+    side: int, seed: int, skip: frozenset[str] = frozenset(), note: str = "no inflation"
+) -> Case:
     raw = np.random.default_rng(seed).random((side, side)) < 0.25
     s = _nearest_free(raw, 1.0, (0.0, 0.0))
     t = _nearest_free(raw, 1.0, (side, side))
     problem, fp = _problem(raw, 1.0, 0.0, s, t)
-    return Case(f"random {side}^2 (25 % cells)", problem, fp, skip, "no inflation")
+    return Case(f"random {side}^2 (25 % cells)", problem, fp, skip, note)
 
 
 def u_trap_case() -> Case:
@@ -326,7 +328,12 @@ def main(argv: list[str] | None = None) -> int:
     if not args.quick:
         builders += [
             maze_case,
-            lambda: random_case(1000, seed=2, skip=frozenset({"seed", "rrtstar", "bitstar"})),
+            lambda: random_case(
+                1000,
+                seed=2,
+                skip=frozenset({"seed", "rrtstar", "bitstar"}),
+                note="250k scattered obstacle cells: too slow for these",
+            ),
             lambda: city_case(1000, frozenset(), ""),
             lambda: city_case(4000, slow_skip, "16M cells: baselines and reference too slow"),
         ]
