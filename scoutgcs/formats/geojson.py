@@ -1,11 +1,13 @@
 """GeoJSON (RFC 7946) FeatureCollection <-> :class:`Mission`, for GIS tools and web maps.
 
-Features: the flight ``LineString`` ([lon, lat, z] of the positional mission items), one
-``Polygon`` per fence polygon (for display), and one Feature per item of every list, with a
-``Point`` where the item has a position and ``null`` geometry where it has none. The item
-Features keep every wire field in their properties (x/y as degE7, params with null for NaN), so
-reading the file back restores the Mission exactly; the display Features are ignored on reading.
-The third coordinate is the item's z in its own frame (see ``frame``), not the ellipsoid height.
+Features: the flight ``LineString`` ([lon, lat, alt AMSL] of the positional mission items, the
+relative ones lifted by the home altitude when it is known), one ``Polygon`` per fence polygon
+(for display), and one Feature per item of every list, with a ``Point`` where the item has a
+position and ``null`` geometry where it has none. The item Features keep every wire field in
+their properties (x/y as degE7, params with null for NaN), so reading the file back restores the
+Mission exactly; the display Features are ignored on reading. A Point's third coordinate is the
+item's z in its own frame (``frame``, ``alt_m``): not the ellipsoidal height RFC 7946 suggests,
+which no autopilot flies by.
 """
 
 from __future__ import annotations
@@ -39,6 +41,14 @@ def _name(enum: type[MavCmd] | type[MavFrame], value: int) -> str:
         return str(value)
 
 
+def _amsl_m(item: MissionItem, mission: Mission) -> float:
+    """The item's altitude above mean sea level, where the frame and the home allow it."""
+    relative = item.frame in (MavFrame.GLOBAL_RELATIVE_ALT, MavFrame.GLOBAL_RELATIVE_ALT_INT)
+    if relative and mission.has_home:
+        return mission.home_alt_amsl_m + item.z
+    return item.z
+
+
 def _item_feature(item: MissionItem, list_name: str) -> dict[str, Any]:
     geometry = None
     if item.has_position:
@@ -57,6 +67,7 @@ def _item_feature(item: MissionItem, list_name: str) -> dict[str, Any]:
             **{key: int(getattr(item, key)) for key in _WIRE_INT_FIELDS},
             "params": [json_float(p) for p in item.params],
             "z": json_float(item.z),
+            "alt_m": json_float(item.z),
         },
     }
 
@@ -71,9 +82,11 @@ def dumps(mission: Mission, *, strict: bool = False) -> str:
                 "type": "Feature",
                 "geometry": {
                     "type": "LineString",
-                    "coordinates": [[it.lon_deg, it.lat_deg, json_float(it.z)] for it in flight],
+                    "coordinates": [
+                        [it.lon_deg, it.lat_deg, json_float(_amsl_m(it, mission))] for it in flight
+                    ],
                 },
-                "properties": {"role": ROLE_PATH},
+                "properties": {"role": ROLE_PATH, "altitude": "amsl"},
             }
         )
     for polygon in fence_shapes(mission.fence).polygons:

@@ -31,14 +31,17 @@ def _features(role: str, body: dict) -> list[dict]:
     return [f for f in body["features"] if f["properties"]["role"] == role]
 
 
-def test_flight_path_is_a_lon_lat_alt_linestring_of_the_positional_items():
+def test_flight_path_is_a_lon_lat_amsl_linestring_of_the_positional_items():
     mission = scout_mission("px4")
     body = json.loads(geojson.dumps(mission))
     assert body["type"] == "FeatureCollection"
     (path,) = _features("flight_path", body)
     positional = [i for i in mission.items if i.has_position]
     assert path["geometry"]["type"] == "LineString"
-    assert path["geometry"]["coordinates"] == [[i.lon_deg, i.lat_deg, i.z] for i in positional]
+    home_m = mission.home_alt_amsl_m
+    expected = [[i.lon_deg, i.lat_deg, i.z + (home_m if i.frame == 3 else 0.0)] for i in positional]
+    assert path["geometry"]["coordinates"] == expected
+    assert expected[0][2] == home_m + 35.0  # take-off altitude, relative to home
 
 
 def test_every_item_is_a_feature_with_its_wire_fields():
