@@ -178,3 +178,82 @@ def test_ardupilot_writer_refuses_a_mission_without_a_home_placeholder():
     items = (MissionItem(seq=0, frame=3, command=22, current=1, x=1, y=1, z=10.0),)
     with pytest.raises(MissionFormatError, match="home placeholder"):
         qgc_plan.dumps(Mission(items=items, autopilot=Autopilot.ARDUPILOT))
+
+
+# --- the registry and the file edge (scoutgcs.formats) ---
+
+
+def test_registry_picks_the_format_by_suffix_case_insensitively():
+    from scoutgcs.formats import format_for, geojson, qgc_wpl
+
+    assert format_for("a/b/m.PLAN") is qgc_plan
+    assert format_for("m.waypoints") is qgc_wpl
+    assert format_for("m.geojson") is geojson
+    with pytest.raises(MissionFormatError, match=r"m\.kml.*\.geojson, \.plan, \.waypoints"):
+        format_for("m.kml")
+
+
+def test_write_then_read_gives_back_the_mission_with_ordinary_permissions(tmp_path):
+    from scoutgcs.formats import read_mission, write_mission
+
+    mission = scout_mission("px4")
+    target = tmp_path / "m.plan"
+    write_mission(target, mission)
+    assert read_mission(target) == mission
+    assert target.stat().st_mode & 0o777 == 0o666 & ~_umask()
+    assert [p.name for p in tmp_path.iterdir()] == ["m.plan"]  # no temp file left behind
+
+
+def _umask() -> int:
+    import os
+
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def test_a_refused_write_leaves_the_existing_file_untouched(tmp_path):
+    from scoutgcs.formats import write_mission
+
+    target = tmp_path / "m.waypoints"
+    target.write_text("precious", encoding="utf-8")
+    with pytest.raises(MissionFormatError, match=r"m\.waypoints: .*cannot hold the fence"):
+        write_mission(target, scout_mission("ardupilot"), strict=True)
+    assert target.read_text(encoding="utf-8") == "precious"
+    assert [p.name for p in tmp_path.iterdir()] == ["m.waypoints"]
+
+
+def test_read_errors_name_the_file(tmp_path):
+    from scoutgcs.formats import read_mission
+
+    with pytest.raises(MissionFormatError, match="no such file"):
+        read_mission(tmp_path / "missing.plan")
+    binary = tmp_path / "binary.plan"
+    binary.write_bytes(b"\xff\xfe\x00junk")
+    with pytest.raises(MissionFormatError, match=r"binary\.plan: not UTF-8"):
+        read_mission(binary)
+
+
+def test_dropped_lists_name_what_a_format_cannot_hold():
+    from scoutgcs.formats import dropped_lists
+
+    mission = scout_mission("ardupilot")
+    assert dropped_lists("m.waypoints", mission) == ("fence", "rally")
+    assert dropped_lists("m.plan", mission) == ()
+    assert dropped_lists("m.waypoints", scout_mission("ardupilot", with_fence=False)) == ()
+
+
+def test_mission_from_path_is_the_expansion_of_an_array_or_a_path3d():
+    import numpy as np
+
+    from scoutgcs.config import MissionSettings
+    from scoutgcs.formats import mission_from_path
+    from scoutgcs.geo import GeoOrigin
+    from scoutgcs.mission import expand_mission
+    from scoutgcs.trajectory import Path3D
+
+    pts = np.array([[0.0, 0.0, 30.0], [50.0, 20.0, 30.0]])
+    origin = GeoOrigin(10.0, 20.0, 5.0)
+    expected = expand_mission(pts, origin, MissionSettings())
+    assert mission_from_path(Path3D(pts), origin, MissionSettings()) == expected
+    assert mission_from_path(pts.tolist(), origin, MissionSettings()) == expected
