@@ -241,3 +241,24 @@ def test_pymavlink_loads_our_waypoints_with_the_same_items(tmp_path, autopilot):
         assert all(
             (math.isnan(a) and math.isnan(b)) or a == b for a, b in zip(mine, theirs, strict=True)
         )
+
+
+def test_we_read_what_pymavlink_saves(tmp_path):
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink import mavwp
+
+    from scoutgcs.formats import read_mission
+
+    mission = scout_mission("ardupilot", with_fence=False)
+    ours = tmp_path / "ours.waypoints"
+    theirs = tmp_path / "theirs.waypoints"
+    write_mission(ours, mission)
+    loader = mavwp.MAVWPLoader()
+    loader.load(str(ours))
+    loader.save(str(theirs))  # printf %f: 6 decimals
+    read = read_mission(theirs)
+    assert len(read.items) == len(mission.items)
+    for a, b in zip(mission.items, read.items, strict=True):
+        assert (a.seq, a.frame, a.command, a.current) == (b.seq, b.frame, b.command, b.current)
+        assert abs(a.x - b.x) <= 5 and abs(a.y - b.y) <= 5  # 0.5e-6 deg from %f
+        assert (*a.params, a.z) == pytest.approx((*b.params, b.z), abs=1e-6)

@@ -128,3 +128,17 @@ def test_malformed_files_are_refused(text, expected):
 
 def test_header_only_is_an_empty_mission():
     assert qgc_wpl.loads("QGC WPL 110\n").items == ()
+
+
+def test_a_mission_planner_file_keeps_each_line_in_its_own_frame():
+    # Hand-written in Mission Planner's style: CRLF, 6 decimals, a blank line, frames 0/3/10/2.
+    mission = qgc_wpl.loads((DATA / "mission_planner_mixed_frames.waypoints").read_text("utf-8"))
+    assert [int(i.frame) for i in mission.items] == [0, 3, 10, 0, 2]
+    assert [int(i.command) for i in mission.items] == [16, 22, 16, 16, 20]
+    assert (mission.items[2].x, mission.items[2].y, mission.items[2].z) == (
+        -353615530,
+        1491639560,
+        30.0,
+    )
+    assert (mission.home_lat_deg, mission.home_alt_amsl_m) == (-35.363262, 584.09)
+    assert mission.items[3].param1 == 2.0
