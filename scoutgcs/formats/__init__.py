@@ -94,6 +94,9 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
             handle.write(text)
         os.chmod(tmp_name, _file_mode(target))
         os.replace(tmp_name, target)
+    except OSError as exc:
+        Path(tmp_name).unlink(missing_ok=True)
+        raise MissionFormatError(f"{path}: cannot write ({exc.strerror})") from None
     except BaseException:
         Path(tmp_name).unlink(missing_ok=True)
         raise

@@ -102,3 +102,9 @@ def test_one_bad_output_means_no_output_is_written(plan_file, tmp_path):
     argv = ["export", str(plan_file), "-o", str(good), "-o", str(bad), "--strict"]
     assert main(argv) == EXIT_BAD_INPUT
     assert not good.exists() and not bad.exists()
+
+
+def test_output_into_a_missing_directory_exits_3_naming_it(plan_file, tmp_path, capsys):
+    out = tmp_path / "no" / "such" / "dir.plan"
+    assert main(["export", str(plan_file), "-o", str(out)]) == EXIT_BAD_INPUT
+    assert "cannot write" in capsys.readouterr().err
