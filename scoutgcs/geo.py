@@ -8,6 +8,7 @@ level. Conversions are vectorised and shape-preserving: scalars in give floats o
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +31,7 @@ class GeoOrigin:
     def __post_init__(self) -> None:
         for name in ("lat_deg", "lon_deg", "alt_amsl_m"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise ConfigError(f"origin {name} must be a number, got {value!r}")
             if not math.isfinite(value):
                 raise ConfigError(f"origin {name} must be finite, got {value}")
@@ -98,7 +99,10 @@ def geodetic2enu(
     alt_amsl_m: FloatArray | float,
     origin: GeoOrigin,
 ) -> FloatArray:
-    """WGS84 positions to local ENU metres, shape ``broadcast(lat, lon, alt).shape + (3,)``."""
+    """WGS84 positions to local ENU metres, shape ``broadcast(lat, lon, alt).shape + (3,)``.
+
+    Scalars give one (3,) array: (east, north, up) metres.
+    """
     import pymap3d
 
     lat, lon, alt = np.broadcast_arrays(
