@@ -91,18 +91,21 @@ def importers() -> Iterator[dict[str, Any]]:
     from mavsdk.plugins.mission_raw import MissionRaw
 
     ap_port, px4_port = _free_udp_port(), _free_udp_port()
-    gs_ap, gs_px4 = _ground_station(ap_port), _ground_station(px4_port)
-    peer = Mavsdk(Configuration.create_with_component_type(ComponentType.AUTOPILOT))
-    assert int(peer.add_any_connection(f"udpout://127.0.0.1:{px4_port}")) == 0
-    with _ArduPilotHeartbeat(ap_port):
-        ap_system = gs_ap.first_autopilot(DISCOVERY_TIMEOUT_S)
-        px4_system = gs_px4.first_autopilot(DISCOVERY_TIMEOUT_S)
-        assert ap_system is not None and px4_system is not None
-        assert ap_system.autopilot_type() == MavsdkAutopilot.ARDUPILOT
-        assert px4_system.autopilot_type() != MavsdkAutopilot.ARDUPILOT
-        yield {"ardupilot": MissionRaw(ap_system), "px4": MissionRaw(px4_system)}
-    for instance in (gs_ap, gs_px4, peer):
-        instance.destroy()
+    instances = [_ground_station(ap_port), _ground_station(px4_port)]
+    try:
+        peer = Mavsdk(Configuration.create_with_component_type(ComponentType.AUTOPILOT))
+        instances.append(peer)
+        assert int(peer.add_any_connection(f"udpout://127.0.0.1:{px4_port}")) == 0
+        with _ArduPilotHeartbeat(ap_port):
+            ap_system = instances[0].first_autopilot(DISCOVERY_TIMEOUT_S)
+            px4_system = instances[1].first_autopilot(DISCOVERY_TIMEOUT_S)
+            assert ap_system is not None and px4_system is not None
+            assert ap_system.autopilot_type() == MavsdkAutopilot.ARDUPILOT
+            assert px4_system.autopilot_type() != MavsdkAutopilot.ARDUPILOT
+            yield {"ardupilot": MissionRaw(ap_system), "px4": MissionRaw(px4_system)}
+    finally:
+        for instance in instances:
+            instance.destroy()
 
 
 def _f32(value: float) -> float:
