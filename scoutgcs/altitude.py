@@ -420,6 +420,13 @@ def plan_altitude(
         # Repeated vertices carry no horizontal travel; drop them so every leg has a length.
         step = np.linalg.norm(np.diff(samples, axis=0), axis=1)
         samples = np.concatenate([samples[:1], samples[1:][step > 0]])
+    vertices = _dedupe(path.points_m)
+    vertex_idx = np.searchsorted(
+        cumulative_distance_m(samples), cumulative_distance_m(vertices) - 1e-9
+    )
+    # Resampling computes a + 1.0 * (b - a), which can miss b by an ulp: put the vertices back
+    # exactly: the flown path starts and ends where asked and keeps the planner's checked corners.
+    samples[vertex_idx] = vertices
     d = cumulative_distance_m(samples)
     floors = leg_floors_m(samples, heightmap_m, grid, vehicle)
     t0 = time.perf_counter()
@@ -434,7 +441,6 @@ def plan_altitude(
         samples,
     )
     solve_time_s = time.perf_counter() - t0
-    vertex_idx = np.searchsorted(d, cumulative_distance_m(_dedupe(path.points_m)) - 1e-9)
     kept = simplify_altitude(d, z, floors, settings.altitude_tolerance_m, keep=vertex_idx)
     pts3 = np.column_stack([samples[kept], z[kept]])
     return AltitudeProfile(

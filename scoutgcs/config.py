@@ -104,19 +104,24 @@ ALTITUDE_SNAP_M = 1e-9
 GEOMETRY_TOL_M = 1e-9
 """Distances this close to the radius count as touching, not overlapping (inflation uses >=)."""
 SEED_OCC_WEIGHT = 10.0
-"""w2 of the seed method, fixed (the paper): five times the largest pull per step of the target term,
+"""w2 of the seed method, fixed (the paper): five times the target term's largest pull per step,
 so a step stops where the interpolated occupancy is about 0.2, inside a free cell."""
 SEED_TARGET_WEIGHT_MIN = 0.01
 SEED_TARGET_WEIGHT_MAX = 1.0
 """w1 grows from MIN far away to MAX at the target as 1 / (1 + distance in steps), clipped."""
 SEED_STALL_STEPS = 25
-"""The seed method is STUCK when the best distance to the target has not improved in this many steps."""
+"""The seed method is STUCK when its best distance to the target has not improved in this many
+steps."""
 SEED_STEP_BUDGET_FACTOR = 4.0
 """Step budget: this many times the straight-line distance in steps (plus the stall window)."""
 SEED_VIA_SPACING_CELLS = 100.0
 """On large maps the seed method heads for intermediate points at most this many cells apart."""
 VERIFY_CLEARANCE_GROUPS = 32
 """Altitude groups for the clearance metric; more groups are merged conservatively."""
+VERIFY_CLEARANCE_CHUNK = 512
+"""Consecutive path samples that share one search window for the clearance metric."""
+VERIFY_CLEARANCE_WINDOW_CELLS = 32
+"""First search margin (cells) around a chunk; doubled until the nearest obstacle is inside it."""
 
 
 # --- Missions, geofence and rally points (scoutgcs.mission, scoutgcs.fence, scoutgcs.formats) ---
@@ -219,12 +224,10 @@ AUTOPILOT_COMPID = 1
 LINK_HEARTBEAT_INTERVAL_S = 1.0
 """Our heartbeat rate while connected (MAVLink's customary 1 Hz)."""
 LINK_SIGNING_KEY_BYTES = 32
-RTT_SMOOTHING_GAIN = 0.125
-"""Weight of a new round-trip sample in the smoothed RTT (RFC 6298 alpha)."""
-RTT_VARIANCE_GAIN = 0.25
-"""Weight of a new deviation sample in the RTT variance (RFC 6298 beta)."""
+RTT_WINDOW_SAMPLES = 16
+"""Round-trip samples kept; the timeout follows their median, robust to vehicle-side retries."""
 RTT_VARIANCE_FACTOR = 4.0
-"""Timeout = smoothed RTT + this many mean deviations (RFC 6298 K)."""
+"""Timeout = median RTT + this many mean deviations (the K of RFC 6298)."""
 RTT_BACKOFF_FACTOR = 1.5
 """Each consecutive timeout without progress stretches the next one by this factor."""
 READBACK_LATLON_TOL_E7 = 1

@@ -20,7 +20,9 @@ from scoutgcs.config import (
     FREE_P,
     GEOMETRY_TOL_M,
     QP_CONSTRAINT_TOL_M,
+    VERIFY_CLEARANCE_CHUNK,
     VERIFY_CLEARANCE_GROUPS,
+    VERIFY_CLEARANCE_WINDOW_CELLS,
     VERIFY_SAMPLES_PER_CELL,
     VehicleLimits,
 )
@@ -117,14 +119,15 @@ def _column_conflicts(
 
 
 def _min_clearance_m(m: ObstacleMap, samples: FloatArray, vertical_clearance_m: float) -> float:
-    """Horizontal distance to the nearest column not cleared vertically (height-map reading)."""
-    from scipy.spatial import cKDTree
+    """Horizontal distance to the nearest column not cleared vertically (height-map reading).
 
+    Consecutive samples are taken in chunks; each chunk searches a window around its bounding box
+    that doubles until the nearest obstacle found is inside it, so the answer equals a search of
+    the whole map while large maps only pay for the cells near the path.
+    """
     tops = m.heightmap_m
-    cells = np.argwhere(tops > 0)
-    if len(cells) == 0:
+    if not np.any(tops > 0):
         return math.inf
-    cell_tops = tops[cells[:, 0], cells[:, 1]]
     thresholds = samples[:, 2] - vertical_clearance_m
     levels = np.unique(thresholds)
     if len(levels) > VERIFY_CLEARANCE_GROUPS:
@@ -132,20 +135,49 @@ def _min_clearance_m(m: ObstacleMap, samples: FloatArray, vertical_clearance_m: 
         # counts more columns as obstacles, so the reported clearance can only be smaller.
         edges = np.quantile(levels, np.linspace(0.0, 1.0, VERIFY_CLEARANCE_GROUPS))
         thresholds = edges[np.searchsorted(edges, thresholds, side="right") - 1]
-        levels = np.unique(thresholds)
-    centres = m.grid.cell2metres(cells)
+    grid = m.grid
+    res = grid.resolution_m
+    origin = np.asarray(grid.origin_m)
+    shape = np.array(grid.shape)
     best = math.inf
-    for level in levels:
-        mask = cell_tops > level + QP_CONSTRAINT_TOL_M
-        if not mask.any():
+    for first in range(0, len(samples), VERIFY_CLEARANCE_CHUNK):
+        pts = samples[first : first + VERIFY_CLEARANCE_CHUNK, :2]
+        level = thresholds[first : first + VERIFY_CLEARANCE_CHUNK]
+        window_m = VERIFY_CLEARANCE_WINDOW_CELLS * res
+        while True:
+            lo = np.clip(np.floor((pts.min(axis=0) - window_m - origin) / res), 0, shape)
+            hi = np.clip(np.floor((pts.max(axis=0) + window_m - origin) / res) + 1, 0, shape)
+            i0, j0 = (int(v) for v in lo)
+            i1, j1 = (int(v) for v in hi)
+            found = _nearest_in_window(tops[i0:i1, j0:j1], (i0, j0), pts, level, grid)
+            whole_map = i0 == 0 and j0 == 0 and i1 == shape[0] and j1 == shape[1]
+            if found <= window_m or whole_map:
+                best = min(best, found)
+                break
+            window_m *= 2.0
+    return best
+
+
+def _nearest_in_window(
+    tops: FloatArray,
+    offset: tuple[int, int],
+    pts: FloatArray,
+    level: FloatArray,
+    grid: GridSpec,
+) -> float:
+    from scipy.spatial import cKDTree
+
+    best = math.inf
+    for value in np.unique(level):
+        cells = np.argwhere(tops > value + QP_CONSTRAINT_TOL_M)
+        if len(cells) == 0:
             continue
-        pts = samples[thresholds == level, :2]
-        k = int(min(_NEAREST_CELLS, mask.sum()))
-        _, idx = cKDTree(centres[mask]).query(pts, k=k)
-        idx = np.asarray(idx).reshape(len(pts), k)
-        near = cells[mask][idx]
-        d = _square_distance(pts[:, None, :], near, m.grid)
-        best = min(best, float(d.min()))
+        cells = cells + np.asarray(offset)
+        query = pts[level == value]
+        k = int(min(_NEAREST_CELLS, len(cells)))
+        _, idx = cKDTree(grid.cell2metres(cells)).query(query, k=k)
+        near = cells[np.asarray(idx).reshape(len(query), k)]
+        best = min(best, float(_square_distance(query[:, None, :], near, grid).min()))
     return best
 
 

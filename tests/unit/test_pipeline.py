@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import scoutgcs
 from scoutgcs.config import PlannerSettings, VehicleLimits
@@ -161,3 +163,30 @@ def test_city_block_across_the_street_grid(method: str) -> None:
     assert outcome.planned is not None
     assert outcome.planned.report.ok
     assert outcome.planned.path2d.length_m >= 210.0 - 1e-9
+
+
+@settings(max_examples=20)
+@given(st.integers(0, 2**32 - 1))
+def test_any_plan_returned_passes_the_independent_map_check(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    heights = np.zeros((30, 30))
+    for _ in range(8):
+        x0, y0 = rng.integers(0, 28, size=2)
+        w, h = rng.integers(1, 6, size=2)
+        heights[x0 : x0 + w, y0 : y0 + h] = rng.choice([8.0, 25.0, 60.0, 100.0])
+    m = ObstacleMap(GridSpec((30, 30), 1.0), heights)
+    method = "seed" if seed % 2 else "default"
+    outcome = plan_outcome(
+        m,
+        (float(rng.uniform(0, 30)), float(rng.uniform(0, 30))),
+        (float(rng.uniform(0, 30)), float(rng.uniform(0, 30))),
+        vehicle=VehicleLimits(max_climb_m=2.0, step_m=1.0),
+        settings=PlannerSettings(method=method),
+    )
+    if outcome.planned is None:
+        assert outcome.error is not None and outcome.status != "ok"
+        return
+    planned = outcome.planned
+    assert verify_path(planned.path3d, m, VehicleLimits(max_climb_m=2.0, step_m=1.0)).ok
+    assert planned.path3d.points_m[0, :2].tolist() == list(planned.start_m[:2])
+    assert planned.path3d.points_m[-1, :2].tolist() == list(planned.target_m[:2])
