@@ -304,10 +304,24 @@ def solve_altitude_qp(
     )
     # Loose tolerances plus polishing usually recover the exact active set at once; when polishing
     # fails, tighten and continue from the warm start instead of paying for tight tolerances always.
+    # Polishing can "succeed" on a wrong active set, so a solution is only taken when its own
+    # constraint violation and the dual residual are both within tolerance.
     for eps in ALTITUDE_QP_EPS:
         solver.update_settings(eps_abs=eps, eps_rel=eps)
         result = solver.solve(raise_error=False)
-        if result.info.status_polish == 1:
+        x = np.asarray(result.x, dtype=np.float64)
+        if x.shape != (n,) or not np.all(np.isfinite(x)):
+            continue
+        worst = max(
+            float(np.max(lower - x)),
+            float(np.max(x - upper)),
+            float(np.max(np.abs(np.diff(x)) - step)),
+        )
+        if (
+            result.info.status_polish == 1
+            and worst <= QP_CONSTRAINT_TOL_M
+            and result.info.dual_res <= QP_CONSTRAINT_TOL_M
+        ):
             break
     z = np.asarray(result.x, dtype=np.float64)
     if z.shape != (n,) or not np.all(np.isfinite(z)):

@@ -226,8 +226,9 @@ LINK_HEARTBEAT_INTERVAL_S = 1.0
 LINK_SIGNING_KEY_BYTES = 32
 RTT_WINDOW_SAMPLES = 16
 """Round-trip samples kept; the timeout follows their median, robust to vehicle-side retries."""
+RTT_MARGIN_FACTOR = 1.25
 RTT_VARIANCE_FACTOR = 4.0
-"""Timeout = median RTT + this many mean deviations (the K of RFC 6298)."""
+"""Timeout = RTT_MARGIN_FACTOR x median RTT + this many median deviations (K of RFC 6298)."""
 RTT_BACKOFF_FACTOR = 1.5
 """Each consecutive timeout without progress stretches the next one by this factor."""
 READBACK_LATLON_TOL_E7 = 1

@@ -54,7 +54,7 @@ class VerifyReport:
     ok: bool
     min_clearance_m: float
     """Horizontal distance from the path to the nearest obstacle column it is not above by the
-    vertical clearance (height-map reading; inf if none). Exact to about 0.3 cells."""
+    vertical clearance (height-map reading; inf if none)."""
     min_height_above_obstacles_m: float
     """Smallest height of the path above the highest obstacle top (or ground) within the radius."""
     max_climb_slope: float
@@ -165,19 +165,34 @@ def _nearest_in_window(
     level: FloatArray,
     grid: GridSpec,
 ) -> float:
+    """Smallest point-to-square distance from ``pts`` to the window's cells taller than their level.
+
+    The k nearest centres give a candidate distance D per point; every square closer than D has its
+    centre within D + half a cell diagonal, so when no more than k centres lie that close the
+    candidate is exact, and otherwise k grows.
+    """
     from scipy.spatial import cKDTree
 
+    half_diag_m = grid.resolution_m * math.sqrt(0.5)
     best = math.inf
     for value in np.unique(level):
         cells = np.argwhere(tops > value + QP_CONSTRAINT_TOL_M)
         if len(cells) == 0:
             continue
         cells = cells + np.asarray(offset)
+        tree = cKDTree(grid.cell2metres(cells))
         query = pts[level == value]
-        k = int(min(_NEAREST_CELLS, len(cells)))
-        _, idx = cKDTree(grid.cell2metres(cells)).query(query, k=k)
-        near = cells[np.asarray(idx).reshape(len(query), k)]
-        best = min(best, float(_square_distance(query[:, None, :], near, grid).min()))
+        k = _NEAREST_CELLS
+        while len(query):
+            kk = int(min(k, len(cells)))
+            _, idx = tree.query(query, k=kk)
+            near = cells[np.asarray(idx).reshape(len(query), kk)]
+            d = _square_distance(query[:, None, :], near, grid).min(axis=1)
+            crowd = np.asarray(tree.query_ball_point(query, d + half_diag_m, return_length=True))
+            exact = (crowd <= kk) | (kk == len(cells))
+            best = min(best, float(d[exact].min())) if exact.any() else best
+            query = query[~exact]
+            k *= 4
     return best
 
 

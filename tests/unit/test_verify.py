@@ -131,3 +131,22 @@ def test_altitude_profile_over_random_low_blocks_always_verifies(seed: int) -> N
     )
     report = verify_path(profile.path3d, m, vehicle)
     assert report.ok, report.failure
+
+
+@settings(max_examples=25)
+@given(st.integers(0, 2**32 - 1))
+def test_min_clearance_matches_a_brute_force_search(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    heights = np.where(rng.random((25, 25)) < 0.05, rng.choice([10.0, 40.0, 90.0], (25, 25)), 0.0)
+    m = _height_map(heights)
+    pts = np.column_stack([rng.uniform(0, 25, 4), rng.uniform(0, 25, 4), rng.choice([20, 50], 4)])
+    report = verify_path(Path3D(pts), m, VehicleLimits(radius_m=0.1, max_climb_m=100.0))
+    samples, _ = sample_legs(pts, 0.25)
+    cells = np.argwhere(heights > 0)
+    brute = np.inf
+    for x, y, z in samples:
+        tall = cells[heights[cells[:, 0], cells[:, 1]] > z - 5.0]
+        if len(tall):
+            gap = np.maximum(np.maximum(tall - [x, y], [x, y] - (tall + 1.0)), 0.0)
+            brute = min(brute, float(np.hypot(gap[:, 0], gap[:, 1]).min()))
+    assert report.min_clearance_m == pytest.approx(brute, abs=1e-9)
