@@ -104,3 +104,11 @@ def test_scenario_typo_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[st
 def test_missing_map_or_points_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["plan", "--map", SMALL, "--start", "1,1"]) == 2
     assert "--target" in capsys.readouterr().err
+
+
+def test_via_points_are_flown_through(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "via.json"
+    argv = ["plan", "--map", str(_enclosed_map(tmp_path)), "--start", "2,2", "--target", "18,2"]
+    assert main([*argv, "--via", "2,18", "18,18", "-o", str(out)]) == 0
+    xy = [tuple(p[:2]) for p in read_path_json(out).waypoints_m.tolist()]
+    assert xy.index((2.0, 18.0)) < xy.index((18.0, 18.0)) < len(xy) - 1
