@@ -11,7 +11,7 @@ to send; it never touches a socket or sleeps, so retries and timeouts are determ
         out = machine.receive(msg, now_s)   or   out = machine.poll(now_s)
 
 Robustness on bad links comes from two things. Reply timeouts follow the measured round trip
-(smoothed RTT + K x mean deviation, RFC 6298 style, with Karn's rule: no samples from resent
+(median of recent samples + K x their median deviation, with Karn's rule: no samples from resent
 messages). And the uploader does not wait for the vehicle's slow re-request timer (0.25-1 s): when
 the next request is late by one timeout it re-sends the last requested item *and* the one after it.
 If the item was lost, the first copy repairs it; if the vehicle's request was lost, the vehicle has
@@ -22,15 +22,16 @@ about one round-trip timeout.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 
 from scoutgcs.config import (
     RTT_BACKOFF_FACTOR,
-    RTT_SMOOTHING_GAIN,
+    RTT_MARGIN_FACTOR,
     RTT_VARIANCE_FACTOR,
-    RTT_VARIANCE_GAIN,
+    RTT_WINDOW_SAMPLES,
     LinkSettings,
 )
 from scoutgcs.errors import MissionFormatError
@@ -102,24 +103,28 @@ class Diagnosis:
 
 
 class RttEstimator:
-    """Smoothed round trip and its mean deviation; gives the adaptive reply timeout."""
+    """Round trip over a window of recent samples; gives the adaptive reply timeout.
+
+    The centre is the window's (lower) median and the spread the median absolute deviation, so
+    a sample inflated by the *vehicle's* own re-request timer (its first request was lost, which
+    Karn's rule cannot see) does not move the timeout, as it would a running average.
+    """
 
     def __init__(self, settings: LinkSettings) -> None:
         self._settings = settings
+        self._window: deque[float] = deque(maxlen=RTT_WINDOW_SAMPLES)
         self.srtt_s: float | None = None
+        """The smoothed (median) round trip, None until the first sample."""
         self.rttvar_s = 0.0
         self.samples = 0
 
     def sample(self, rtt_s: float) -> None:
         """Fold in one measured round trip (only from a message that was sent once: Karn)."""
-        rtt_s = max(0.0, rtt_s)
+        self._window.append(max(0.0, rtt_s))
         self.samples += 1
-        if self.srtt_s is None:
-            self.srtt_s = rtt_s
-            self.rttvar_s = rtt_s / 2.0
-            return
-        self.rttvar_s += RTT_VARIANCE_GAIN * (abs(self.srtt_s - rtt_s) - self.rttvar_s)
-        self.srtt_s += RTT_SMOOTHING_GAIN * (rtt_s - self.srtt_s)
+        centre_s = _lower_median(self._window)
+        self.srtt_s = centre_s
+        self.rttvar_s = _lower_median([abs(v - centre_s) for v in self._window])
 
     def timeout_s(self, backoff: int = 0) -> float:
         """Reply timeout after ``backoff`` consecutive timeouts, within the floor/ceiling."""
@@ -127,9 +132,14 @@ class RttEstimator:
         if self.srtt_s is None:
             base_s = s.initial_timeout_s
         else:
-            base_s = self.srtt_s + RTT_VARIANCE_FACTOR * self.rttvar_s
+            base_s = RTT_MARGIN_FACTOR * self.srtt_s + RTT_VARIANCE_FACTOR * self.rttvar_s
         stretched_s = base_s * RTT_BACKOFF_FACTOR ** min(backoff, 32)
         return min(s.max_timeout_s, max(s.min_timeout_s, stretched_s))
+
+
+def _lower_median(values: Sequence[float] | deque[float]) -> float:
+    ordered = sorted(values)
+    return ordered[(len(ordered) - 1) // 2]
 
 
 class _Transfer:

@@ -451,8 +451,18 @@ def test_rtt_estimator_timeout_stays_within_floor_and_ceiling() -> None:
     assert est.timeout_s() == FAST.initial_timeout_s
     est.sample(0.0001)
     assert est.timeout_s() == FAST.min_timeout_s
-    est.sample(10.0)
+    for _ in range(3):
+        est.sample(10.0)
     assert est.timeout_s() == FAST.max_timeout_s
+
+
+def test_rtt_estimate_shrugs_off_a_sample_inflated_by_the_vehicle_retry_timer() -> None:
+    est = RttEstimator(LinkSettings(min_timeout_s=0.01))
+    est.sample(0.25)  # the vehicle's first request was lost; it re-requested 0.25 s later
+    for _ in range(4):
+        est.sample(0.06)
+    assert est.srtt_s == pytest.approx(0.06)
+    assert est.timeout_s() < 0.1
 
 
 # --- simulated vehicle over a faulty link --------------------------------------------------------

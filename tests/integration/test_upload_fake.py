@@ -1,0 +1,183 @@
+"""Our uploader against the fake autopilot over real UDP sockets, clean and through a lossy link."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+from scoutgcs.config import LinkSettings
+from scoutgcs.errors import ConfigError, TransferFailed
+from scoutgcs.link.client import Session, clear, download, set_current, upload
+from scoutgcs.link.connection import Connection, connect
+from scoutgcs.link.readback import readback_differences
+from scoutgcs.mission import Autopilot, MavCmd, MavFrame, Mission, MissionItem, MissionType
+from tests.fakes_fixtures import fake_autopilot, link_proxy
+
+__all__ = ["fake_autopilot", "link_proxy"]  # fixtures used by name below
+
+pytestmark = pytest.mark.timeout(60)
+
+HOME = (473977420, 85455940, 488.0)
+
+
+def mission_for(autopilot: Autopilot, n: int, *, fence: int = 0) -> Mission:
+    items = []
+    for seq in range(n):
+        if seq == 0 and autopilot == Autopilot.ARDUPILOT:
+            items.append(
+                MissionItem(0, MavFrame.GLOBAL, MavCmd.NAV_WAYPOINT, current=1, x=HOME[0],
+                            y=HOME[1], z=HOME[2])
+            )  # fmt: skip
+            continue
+        items.append(
+            MissionItem(seq, MavFrame.GLOBAL_RELATIVE_ALT_INT, MavCmd.NAV_WAYPOINT,
+                        current=int(seq == 0), param1=float(seq % 3), x=HOME[0] + 97 * seq,
+                        y=HOME[1] - 31 * seq, z=30.0 + 0.37 * seq)
+        )  # fmt: skip
+    vertices = [
+        MissionItem(i, MavFrame.GLOBAL, MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION, param1=fence,
+                    x=HOME[0] + 1000 * (i % 2), y=HOME[1] + 1000 * (i // 2),
+                    mission_type=MissionType.FENCE)
+        for i in range(fence)
+    ]  # fmt: skip
+    return Mission(items=tuple(items), fence=tuple(vertices), autopilot=autopilot)
+
+
+def _connect(url: str, **kwargs: Any) -> Connection:
+    return connect(url, timeout_s=5.0, **kwargs)
+
+
+@pytest.mark.parametrize(
+    ("flavor", "autopilot"), [("ardupilot", Autopilot.ARDUPILOT), ("px4", Autopilot.PX4)]
+)
+def test_upload_stores_the_mission_and_verifies_it(
+    fake_autopilot: Callable[..., Any], flavor: str, autopilot: Autopilot
+) -> None:
+    fake = fake_autopilot(flavor=flavor)
+    mission = mission_for(autopilot, 40)
+    with _connect(fake.connect_url) as conn:
+        report = upload(conn, mission)
+    assert report.lists[0].verified and report.lists[0].attempts == 1
+    assert readback_differences(mission.items, fake.stored(), autopilot) == []
+
+
+def test_upload_all_puts_fence_on_the_vehicle_and_clears_empty_rally(
+    fake_autopilot: Callable[..., Any],
+) -> None:
+    fake = fake_autopilot(flavor="px4")
+    fake.set_stored(MissionType.RALLY, [
+        MissionItem(0, MavFrame.GLOBAL_RELATIVE_ALT, MavCmd.NAV_RALLY_POINT, x=HOME[0], y=HOME[1],
+                    z=20.0, mission_type=MissionType.RALLY)
+    ])  # fmt: skip
+    mission = mission_for(Autopilot.PX4, 5, fence=4)
+    with _connect(fake.connect_url) as conn:
+        report = upload(conn, mission, (MissionType.ALL,))
+    assert [r.mission_type for r in report.lists] == ["mission", "fence", "rally"]
+    assert report.lists[2].cleared
+    fence = fake.stored(MissionType.FENCE)
+    assert readback_differences(mission.fence, fence, Autopilot.PX4, MissionType.FENCE) == []
+    assert fake.stored(MissionType.RALLY) == []
+
+
+def test_upload_through_thirty_percent_loss_still_verifies(
+    fake_autopilot: Callable[..., Any], link_proxy: Callable[..., Any]
+) -> None:
+    fake = fake_autopilot(flavor="px4")
+    proxy = link_proxy(fake.connect_url, loss=0.3, seed=11)
+    mission = mission_for(Autopilot.PX4, 30)
+    with _connect(proxy.connect_url) as conn:
+        report = upload(conn, mission)
+    assert report.lists[0].verified
+    assert report.lists[0].retried > 0
+    assert readback_differences(mission.items, fake.stored(), Autopilot.PX4) == []
+
+
+def test_upload_nack_fails_naming_the_vehicle_answer(fake_autopilot: Callable[..., Any]) -> None:
+    fake = fake_autopilot(flavor="px4", reject_with=4, reject_at_seq=3)
+    with _connect(fake.connect_url) as conn, pytest.raises(TransferFailed) as info:
+        upload(conn, mission_for(Autopilot.PX4, 10))
+    assert "MAV_MISSION_NO_SPACE" in str(info.value)
+    assert "seq 3" in str(info.value)
+
+
+def test_upload_refuses_a_mission_built_for_another_autopilot(
+    fake_autopilot: Callable[..., Any],
+) -> None:
+    fake = fake_autopilot(flavor="px4")
+    with _connect(fake.connect_url) as conn, pytest.raises(ConfigError, match="ARDUPILOT"):
+        upload(conn, mission_for(Autopilot.ARDUPILOT, 3))
+
+
+def test_download_and_clear_round_trip(fake_autopilot: Callable[..., Any]) -> None:
+    fake = fake_autopilot(flavor="px4")
+    mission = mission_for(Autopilot.PX4, 12)
+    with _connect(fake.connect_url) as conn:
+        session = Session(conn)
+        upload(session, mission, verify=False)
+        assert readback_differences(mission.items, download(session), Autopilot.PX4) == []
+        clear(session)
+        assert download(session) == []
+
+
+def test_set_current_is_confirmed_by_the_vehicle(fake_autopilot: Callable[..., Any]) -> None:
+    fake = fake_autopilot(flavor="ardupilot")
+    with _connect(fake.connect_url) as conn:
+        upload(conn, mission_for(Autopilot.ARDUPILOT, 6))
+        set_current(conn, 4)
+    assert fake.current_seq == 4
+
+
+def test_upload_signed_link_works_and_unsigned_gcs_is_refused(
+    fake_autopilot: Callable[..., Any],
+) -> None:
+    key = bytes(range(32))
+    fake = fake_autopilot(flavor="px4", signing_key=key)
+    with _connect(fake.connect_url, signing_key=key.hex()) as conn:
+        report = upload(conn, mission_for(Autopilot.PX4, 5))
+    assert report.lists[0].verified
+    fake2 = fake_autopilot(flavor="px4", signing_key=key)
+    with _connect(fake2.connect_url) as conn, pytest.raises(TransferFailed):
+        upload(conn, mission_for(Autopilot.PX4, 5), settings=FAST_FAIL)
+    assert fake2.counters.unsigned_rejected > 0
+
+
+FAST_FAIL = LinkSettings(max_retries=3, upload_attempts=1, total_timeout_s=5.0)
+SOAK_UPLOADS = 30
+
+
+def test_random_fault_soak_never_reports_a_false_success(
+    fake_autopilot: Callable[..., Any],
+) -> None:
+    """Seeded random faults; every upload either verifies identical or fails with a diagnosis."""
+    rng = np.random.default_rng(2024)
+    settings = LinkSettings(max_retries=8, upload_attempts=2, total_timeout_s=10.0)
+    outcomes = {"verified": 0, "failed": 0}
+    for trial in range(SOAK_UPLOADS):
+        flavor = str(rng.choice(["ardupilot", "px4"]))
+        autopilot = Autopilot.ARDUPILOT if flavor == "ardupilot" else Autopilot.PX4
+        faults = {
+            "loss_in": float(rng.choice([0.0, 0.1, 0.3])),
+            "loss_out": float(rng.choice([0.0, 0.1, 0.3])),
+            "duplicate": float(rng.choice([0.0, 0.1])),
+            "reorder": float(rng.choice([0.0, 0.1])),
+        }
+        if rng.random() < 0.2:
+            faults["reject_with"] = int(rng.choice([1, 2, 4, 5]))
+            faults["reject_at_seq"] = int(rng.integers(1, 5))
+        fake = fake_autopilot(flavor=flavor, seed=trial, **faults)
+        mission = mission_for(autopilot, int(rng.integers(2, 15)))
+        with _connect(fake.connect_url) as conn:
+            try:
+                upload(conn, mission, settings=settings)
+            except TransferFailed as exc:
+                outcomes["failed"] += 1
+                assert "failed" in str(exc) and ("vehicle" in str(exc) or "retries" in str(exc))
+                continue
+        stored = fake.stored()
+        assert readback_differences(mission.items, stored, autopilot) == [], faults
+        outcomes["verified"] += 1
+        fake.stop()
+    assert outcomes["verified"] > 0 and outcomes["failed"] > 0  # both branches were exercised
