@@ -139,7 +139,9 @@ def test_min_clearance_matches_a_brute_force_search(seed: int) -> None:
     rng = np.random.default_rng(seed)
     heights = np.where(rng.random((25, 25)) < 0.05, rng.choice([10.0, 40.0, 90.0], (25, 25)), 0.0)
     m = _height_map(heights)
-    pts = np.column_stack([rng.uniform(0, 25, 4), rng.uniform(0, 25, 4), rng.choice([20, 50], 4)])
+    # One altitude per path: with many distinct altitudes the metric groups them conservatively.
+    z_m = np.full(4, rng.choice([20.0, 50.0]))
+    pts = np.column_stack([rng.uniform(0, 25, 4), rng.uniform(0, 25, 4), z_m])
     report = verify_path(Path3D(pts), m, VehicleLimits(radius_m=0.1, max_climb_m=100.0))
     samples, _ = sample_legs(pts, 0.25)
     cells = np.argwhere(heights > 0)
@@ -150,3 +152,12 @@ def test_min_clearance_matches_a_brute_force_search(seed: int) -> None:
             gap = np.maximum(np.maximum(tall - [x, y], [x, y] - (tall + 1.0)), 0.0)
             brute = min(brute, float(np.hypot(gap[:, 0], gap[:, 1]).min()))
     assert report.min_clearance_m == pytest.approx(brute, abs=1e-9)
+
+
+def test_min_clearance_is_never_overstated_on_a_climbing_path() -> None:
+    heights = np.zeros((40, 10))
+    heights[20, 8] = 40.0  # 3 m north of the path
+    pts = np.array([[1.0, 5.0, 20.0], [39.0, 5.0, 60.0]])  # z - 5 passes 40 m at x = 26
+    report = verify_path(Path3D(pts), _height_map(heights), VehicleLimits(max_climb_m=10.0))
+    assert report.ok
+    assert report.min_clearance_m <= 3.0 + 1e-9
