@@ -204,6 +204,7 @@ class Connection:
             if not os.path.exists(endpoint.device):
                 raise ConnectionFailed(f"connection {endpoint}: no such serial device")
             kwargs["baud"] = endpoint.baud
+        _probe_listen(endpoint)
         try:
             self._mav: Any = mavutil.mavlink_connection(endpoint.mavutil_url, **kwargs)
         except OSError as exc:
@@ -288,6 +289,8 @@ class Connection:
                 raise ConnectionFailed(f"connection {self.endpoint}: {reason}") from None
             if msg is not None:
                 if msg.get_type() == "BAD_DATA":
+                    if "signature" in str(getattr(msg, "reason", "")):
+                        self.bad_signature_dropped += 1
                     continue
                 return msg
             remaining_s = deadline_s - self.now_s()
@@ -327,6 +330,20 @@ class Connection:
         if self.vehicle is None:
             raise ConnectionFailed(f"connection {self.endpoint}: no vehicle selected yet")
         return self.vehicle
+
+
+def _probe_listen(endpoint: Endpoint) -> None:
+    """Bind the listening port once ourselves: pymavlink leaks its socket when a bind fails."""
+    import socket
+
+    if endpoint.kind not in ("udpin", "tcpin"):
+        return
+    kind = socket.SOCK_DGRAM if endpoint.kind == "udpin" else socket.SOCK_STREAM
+    with socket.socket(socket.AF_INET, kind) as probe:
+        try:
+            probe.bind((endpoint.host or "0.0.0.0", endpoint.port))
+        except OSError as exc:
+            raise ConnectionFailed(f"connection {endpoint}: {_os_reason(exc, endpoint)}") from None
 
 
 def _os_reason(exc: OSError, endpoint: Endpoint) -> str:

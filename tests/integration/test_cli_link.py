@@ -1,0 +1,129 @@
+"""``scoutgcs upload | download | clear`` in-process against the fake autopilot."""
+
+from __future__ import annotations
+
+import json
+import socket
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from scoutgcs.cli import main
+from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_LINK, EXIT_OK
+from scoutgcs.formats import read_mission, write_mission
+from scoutgcs.link.readback import readback_differences
+from scoutgcs.mission import Autopilot, MavCmd, MavFrame, Mission, MissionItem, MissionType
+from tests.fakes_fixtures import fake_autopilot
+
+__all__ = ["fake_autopilot"]  # fixture used by name below
+
+pytestmark = pytest.mark.timeout(30)
+HOME_E7 = (473977420, 85455940)
+HOME_ALT_AMSL_M = 488.0
+
+
+def px4_mission(n: int) -> Mission:
+    items = tuple(
+        MissionItem(seq, MavFrame.GLOBAL_RELATIVE_ALT, MavCmd.NAV_WAYPOINT,
+                    current=int(seq == 0), x=HOME_E7[0] + 50 * seq, y=HOME_E7[1] + 20 * seq,
+                    z=25.0 + seq)
+        for seq in range(n)
+    )  # fmt: skip
+    return Mission(
+        items=items,
+        home_lat_deg=HOME_E7[0] / 1e7,
+        home_lon_deg=HOME_E7[1] / 1e7,
+        home_alt_amsl_m=HOME_ALT_AMSL_M,
+        autopilot=Autopilot.PX4,
+    )
+
+
+def test_upload_json_summary_and_vehicle_holds_the_file(
+    fake_autopilot: Callable[..., Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake = fake_autopilot(flavor="px4")
+    path = tmp_path / "m.plan"
+    write_mission(path, px4_mission(9))
+    code = main(["upload", str(path), "--connect", fake.connect_url, "--json"])
+    out, err = capsys.readouterr()
+    assert code == EXIT_OK, err
+    summary = json.loads(out)
+    assert summary["ok"] and summary["verified"] and summary["items"] == 9
+    assert summary["lists"][0]["attempts"] == 1
+    mission = read_mission(path)
+    assert readback_differences(mission.items, fake.stored(), Autopilot.PX4) == []
+    assert "verified" in err
+
+
+def test_download_writes_the_vehicle_mission_to_a_file(
+    fake_autopilot: Callable[..., Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake = fake_autopilot(flavor="px4")
+    mission = px4_mission(6)
+    fake.set_stored(MissionType.MISSION, mission.items)
+    out_path = tmp_path / "down.plan"
+    code = main(["download", "--connect", fake.connect_url, "-o", str(out_path), "--json"])
+    out, err = capsys.readouterr()
+    assert code == EXIT_OK, err
+    assert json.loads(out)["mission"] == 6
+    got = read_mission(out_path)
+    assert readback_differences(mission.items, got.items, Autopilot.PX4) == []
+
+
+def test_clear_empties_the_vehicle_list(
+    fake_autopilot: Callable[..., Any], capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake = fake_autopilot(flavor="px4")
+    fake.set_stored(MissionType.MISSION, px4_mission(4).items)
+    assert main(["clear", "--connect", fake.connect_url]) == EXIT_OK
+    assert fake.stored() == []
+    assert "cleared" in capsys.readouterr().err
+
+
+def _one_line_error(err: str) -> str:
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+def test_bad_url_exits_5_with_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "m.plan"
+    write_mission(path, px4_mission(2))
+    assert main(["upload", str(path), "--connect", "carrier-pigeon:1"]) == EXIT_LINK
+    assert "unknown scheme" in _one_line_error(capsys.readouterr().err)
+
+
+def test_port_in_use_exits_5_with_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as busy:
+        busy.bind(("127.0.0.1", 0))
+        port = busy.getsockname()[1]
+        code = main(["clear", "--connect", f"udpin:127.0.0.1:{port}", "--timeout", "1"])
+    assert code == EXIT_LINK
+    assert "already in use" in _one_line_error(capsys.readouterr().err)
+
+
+def test_silent_vehicle_exits_5_within_the_timeout(capsys: pytest.CaptureFixture[str]) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as silent:
+        silent.bind(("127.0.0.1", 0))
+        port = silent.getsockname()[1]
+        code = main(["clear", "--connect", f"udpout:127.0.0.1:{port}", "--timeout", "0.5"])
+    assert code == EXIT_LINK
+    assert "no vehicle heartbeat within 0.5 s" in _one_line_error(capsys.readouterr().err)
+
+
+def test_bad_signing_key_exits_3(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["clear", "--connect", "udpout:127.0.0.1:9", "--signing-key", "xyz"])
+    assert code == EXIT_BAD_INPUT
+    assert "signing key" in _one_line_error(capsys.readouterr().err)
+
+
+def test_upload_vehicle_nack_exits_5_naming_it(
+    fake_autopilot: Callable[..., Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake = fake_autopilot(flavor="px4", reject_with=4, reject_at_seq=0)
+    path = tmp_path / "m.plan"
+    write_mission(path, px4_mission(3))
+    assert main(["upload", str(path), "--connect", fake.connect_url]) == EXIT_LINK
+    assert "MAV_MISSION_NO_SPACE" in _one_line_error(capsys.readouterr().err)
