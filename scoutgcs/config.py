@@ -256,7 +256,7 @@ class LinkSettings:
     total_timeout_s: float = 120.0
     """Bound on one whole transfer (upload or download of one list)."""
     download_window: int = 4
-    """Item requests kept outstanding during a download (1 for PX4, which rejects look-ahead)."""
+    """Item requests kept outstanding while downloading from ArduPilot (others get 1)."""
     final_ack_retries: int = 5
     """Resends of the last item while waiting for the final ACK (it may simply have been lost)."""
     upload_attempts: int = 4

@@ -126,8 +126,14 @@ def _failed(machine: _Transfer) -> TransferFailed:
 
 
 def _window(session: Session) -> int:
-    # PX4 answers a request for anything but seq or seq-1 with an error: no look-ahead there.
-    return 1 if session.autopilot == Autopilot.PX4 else session.settings.download_window
+    """Pipelined requests only where the stack is known to take them (ArduPilot, as MAVProxy does).
+
+    PX4 answers a request for anything but seq or seq-1 with an error; MAVSDK's server ignores
+    look-ahead requests and counts every repeated request against one shared retry budget.
+    """
+    if session.autopilot == Autopilot.ARDUPILOT:
+        return session.settings.download_window
+    return 1
 
 
 def download(
