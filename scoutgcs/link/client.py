@@ -23,9 +23,9 @@ from scoutgcs.link.transfer import (
     Download,
     RttEstimator,
     SetCurrentItem,
+    TransferMachine,
     TransferStatus,
     Upload,
-    _Transfer,
 )
 from scoutgcs.mission import Autopilot, Mission, MissionItem, MissionType
 
@@ -33,7 +33,7 @@ ProgressCallback = Callable[[str, int, int], None]
 """``progress(stage, done, total)``: stage is e.g. ``upload mission`` or ``verify fence``."""
 
 _UPLOADABLE = (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY)
-_M = TypeVar("_M", bound=_Transfer)
+_M = TypeVar("_M", bound=TransferMachine)
 
 
 @dataclass
@@ -121,7 +121,7 @@ def _session(conn: Connection | Session, settings: LinkSettings | None) -> Sessi
     return Session(conn, settings)
 
 
-def _failed(machine: _Transfer) -> TransferFailed:
+def _failed(machine: TransferMachine) -> TransferFailed:
     return TransferFailed(str(machine.diagnosis))
 
 
@@ -182,6 +182,12 @@ def set_current(
 
 
 def _check_autopilot(mission: Mission, vehicle: Autopilot) -> None:
+    """Refuse a mission whose seq-0 convention does not match the vehicle's (protocol.md A10)."""
+    if vehicle == Autopilot.ARDUPILOT and mission.autopilot == Autopilot.GENERIC:
+        raise ConfigError(
+            "mission is generic but the vehicle is ARDUPILOT, which overwrites seq 0 with its "
+            "home; re-export it for ARDUPILOT (a home placeholder at seq 0)"
+        )
     known = (Autopilot.ARDUPILOT, Autopilot.PX4)
     if mission.autopilot in known and vehicle in known and mission.autopilot != vehicle:
         raise ConfigError(

@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import Enum
 
 from scoutgcs.config import (
@@ -142,7 +142,7 @@ def _lower_median(values: Sequence[float] | deque[float]) -> float:
     return ordered[(len(ordered) - 1) // 2]
 
 
-class _Transfer:
+class TransferMachine:
     """Timers, retry counting, statistics and failure bookkeeping shared by every machine."""
 
     operation = "transfer"
@@ -321,7 +321,7 @@ def check_upload_items(items: Sequence[MissionItem], mission_type: int) -> None:
             )
 
 
-class Upload(_Transfer):
+class Upload(TransferMachine):
     """Ground -> vehicle: COUNT, then serve whatever the vehicle requests, until its ACK."""
 
     def __init__(
@@ -464,7 +464,7 @@ class Upload(_Transfer):
         return out
 
 
-class Download(_Transfer):
+class Download(TransferMachine):
     """Vehicle -> ground: REQUEST_LIST, COUNT, a small window of pipelined requests, final ACK."""
 
     def __init__(
@@ -598,7 +598,7 @@ class Download(_Transfer):
             super()._arm(now_s)
 
 
-class Clear(_Transfer):
+class Clear(TransferMachine):
     """MISSION_CLEAR_ALL until the vehicle ACKs (PX4 silently ignores a clear while busy: retry)."""
 
     def __init__(
@@ -641,7 +641,7 @@ class Clear(_Transfer):
         return [ClearAll(self.mission_type)]
 
 
-class SetCurrentItem(_Transfer):
+class SetCurrentItem(TransferMachine):
     """Make ``seq`` the active item: DO_SET_MISSION_CURRENT (224), falling back to message 41.
 
     Success is only ever shown by MISSION_CURRENT reporting ``seq`` (protocol.md A4).
@@ -703,26 +703,3 @@ class SetCurrentItem(_Transfer):
             self._legacy = True
             self.stage = "legacy"
         return self._send()
-
-
-@dataclass
-class TransferLog:
-    """A record of one finished transfer for reports (kept apart from the live machine)."""
-
-    operation: str
-    status: TransferStatus
-    duration_s: float
-    stats: TransferStats
-    warnings: list[str] = field(default_factory=list)
-    diagnosis: Diagnosis | None = None
-
-    @classmethod
-    def of(cls, machine: _Transfer) -> TransferLog:
-        return cls(
-            operation=machine.operation,
-            status=machine.status,
-            duration_s=machine.duration_s,
-            stats=machine.stats,
-            warnings=list(machine.warnings),
-            diagnosis=machine.diagnosis,
-        )

@@ -111,6 +111,15 @@ def test_upload_refuses_a_mission_built_for_another_autopilot(
         upload(conn, mission_for(Autopilot.ARDUPILOT, 3))
 
 
+def test_upload_refuses_a_generic_mission_for_ardupilot(
+    fake_autopilot: Callable[..., Any],
+) -> None:
+    fake = fake_autopilot(flavor="ardupilot")
+    with _connect(fake.connect_url) as conn, pytest.raises(ConfigError, match="seq 0"):
+        upload(conn, mission_for(Autopilot.GENERIC, 3))
+    assert fake.counters.uploads_completed[MissionType.MISSION] == 0
+
+
 def test_download_and_clear_round_trip(fake_autopilot: Callable[..., Any]) -> None:
     fake = fake_autopilot(flavor="px4")
     mission = mission_for(Autopilot.PX4, 12)

@@ -1,0 +1,433 @@
+"""Link benchmark: upload + verify time and success vs mission size and packet loss.
+
+Run ``python bench/link.py`` (about 15 minutes; ``--quick`` for a 2-minute subset). Each trial
+starts its own vehicle (our fake autopilot in PX4 flavour, or MAVSDK's MissionRawServer), a
+LinkProxy with the given loss on *each* direction and 30 ms one-way latency, and one ground
+client: ours (scoutgcs.link.client.upload, which verifies by download) or MAVSDK's
+(MissionRaw.upload_mission, then download_mission). A trial succeeds only when the client says so
+*and* the vehicle holds the items (readback rules); a client success with wrong vehicle contents is
+counted as a false success. Trials of one cell run concurrently in separate processes (they are
+latency bound, not CPU bound). The seeded random-fault soak uploads to the fake with random faults
+and no proxy. The table goes into bench/RESULTS.md between the link markers; the rest of the file
+is kept.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import os
+import socket
+import statistics
+import sys
+import tempfile
+import time
+import traceback
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+os.environ.setdefault("MAVLINK20", "1")
+
+RESULTS = Path(__file__).with_name("RESULTS.md")
+START_MARK = "<!-- bench:link:start -->"
+END_MARK = "<!-- bench:link:end -->"
+LATENCY_S = 0.03
+NOMINAL_RTT_S = 2 * LATENCY_S
+TRIALS = 5
+CONNECT_TIMEOUT_S = 10.0
+HOME_E7 = (473977420, 85455940)
+SOAK_UPLOADS = 200
+SOAK_SEED = 20240
+
+
+@dataclass(frozen=True)
+class Cell:
+    client: str  # ours | mavsdk
+    server: str  # fake | mavsdk
+    n: int
+    loss: float
+
+
+def full_plan() -> list[Cell]:
+    cells = []
+    for client in ("ours", "mavsdk"):
+        for server in ("fake", "mavsdk"):
+            for loss in (0.0, 0.05, 0.10, 0.20, 0.30):
+                cells.append(Cell(client, server, 10, loss))
+                cells.append(Cell(client, server, 100, loss))
+            cells.append(Cell(client, server, 500, 0.0))
+            cells.append(Cell(client, server, 500, 0.10))
+    return cells
+
+
+def quick_plan() -> list[Cell]:
+    cells = []
+    for client in ("ours", "mavsdk"):
+        for server in ("fake", "mavsdk"):
+            for loss in (0.0, 0.10, 0.30):
+                cells.append(Cell(client, server, 100 if loss != 0.30 else 10, loss))
+    return cells
+
+
+def _items(n: int) -> list[Any]:
+    from scoutgcs.mission import MavCmd, MavFrame, MissionItem
+
+    return [
+        MissionItem(
+            seq=seq,
+            frame=MavFrame.GLOBAL_RELATIVE_ALT_INT,
+            command=MavCmd.NAV_WAYPOINT,
+            current=int(seq == 0),
+            x=HOME_E7[0] + 37 * seq,
+            y=HOME_E7[1] - 11 * seq,
+            z=30.0 + 0.25 * (seq % 40),
+        )
+        for seq in range(n)
+    ]
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def _to_ours(item: Any) -> Any:
+    from scoutgcs.mission import MissionItem
+
+    return MissionItem(
+        seq=item.seq,
+        frame=item.frame,
+        command=item.command,
+        current=item.current,
+        autocontinue=item.autocontinue,
+        param1=item.param1,
+        param2=item.param2,
+        param3=item.param3,
+        param4=item.param4,
+        x=item.x,
+        y=item.y,
+        z=item.z,
+        mission_type=item.mission_type,
+    )
+
+
+class _MavsdkServer:
+    def __init__(self) -> None:
+        from mavsdk import ComponentType, Configuration, Mavsdk
+        from mavsdk.plugins.mission_raw_server import MissionRawServer
+
+        self.port = _free_udp_port()
+        self.sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.AUTOPILOT))
+        self.sdk.add_any_connection(f"udpin://127.0.0.1:{self.port}")
+        self.server = MissionRawServer(self.sdk.server_component())
+        self.received: list[Any] = []
+        self.server.subscribe_incoming_mission(self._got)
+
+    def _got(self, result: Any, plan: Any, _user: Any) -> None:
+        self.received = [_to_ours(i) for i in plan.mission_items]
+
+    @property
+    def target_url(self) -> str:
+        return f"udpout:127.0.0.1:{self.port}"
+
+    def stored(self) -> list[Any]:
+        return list(self.received)
+
+    def close(self) -> None:
+        self.server.destroy()
+        self.sdk.destroy()
+
+
+def run_trial(cell: Cell, seed: int) -> dict[str, Any]:
+    """One upload + verify through a fresh proxy and vehicle; never raises."""
+    import logging
+
+    from scoutgcs.link.readback import readback_differences
+    from scoutgcs.mission import Autopilot, Mission
+    from sitl_fakes.autopilot import FakeAutopilot
+    from sitl_fakes.proxy import LinkProxy
+
+    logging.disable(logging.CRITICAL)
+    items = _items(cell.n)
+    out: dict[str, Any] = {"ok": False, "false_success": False, "upload_s": None, "error": ""}
+    vehicle: Any = None
+    proxy: Any = None
+    try:
+        if cell.server == "fake":
+            vehicle = FakeAutopilot("udpin:127.0.0.1:0", flavor="px4", seed=seed).start()
+            target = vehicle.connect_url
+        else:
+            vehicle = _MavsdkServer()
+            target = vehicle.target_url
+        proxy = LinkProxy(
+            "udpin:127.0.0.1:0", target, loss=cell.loss, latency_s=LATENCY_S, seed=seed
+        ).start()
+        started_s = time.monotonic()
+        if cell.client == "ours":
+            from scoutgcs.link.client import upload
+            from scoutgcs.link.connection import connect
+
+            with connect(proxy.connect_url, timeout_s=CONNECT_TIMEOUT_S) as conn:
+                t0 = time.monotonic()
+                report = upload(conn, Mission(items=tuple(items), autopilot=Autopilot.GENERIC))
+            listed = report.lists[0]
+            out.update(
+                upload_s=listed.upload_s,
+                verify_s=listed.verify_s,
+                total_s=time.monotonic() - t0,
+                rtt_s=report.rtt_s,
+                attempts=listed.attempts,
+            )
+            client_ok = True
+        else:
+            client_ok = _mavsdk_client(proxy.connect_url, items, out)
+        out["wall_s"] = time.monotonic() - started_s
+        if client_ok:
+            time.sleep(0.05)  # let the MAVSDK server's callback land
+            diffs = readback_differences(items, vehicle.stored(), Autopilot.PX4)
+            out["ok"] = not diffs
+            out["false_success"] = bool(diffs)
+            if diffs:
+                out["error"] = "FALSE SUCCESS: " + "; ".join(diffs[:2])
+    except Exception as exc:  # a benchmark records every failure and keeps going
+        out["error"] = f"{type(exc).__name__}: {exc}".splitlines()[0][:160]
+        if not str(exc):
+            out["error"] += traceback.format_exc(limit=1).splitlines()[-1]
+    finally:
+        if proxy is not None:
+            proxy.stop()
+        if vehicle is not None:
+            (vehicle.close if cell.server == "mavsdk" else vehicle.stop)()
+    return out
+
+
+def _mavsdk_client(url: str, items: list[Any], out: dict[str, Any]) -> bool:
+    from mavsdk import ComponentType, Configuration, Mavsdk
+    from mavsdk.plugins.mission_raw import MissionItem, MissionRaw
+
+    from scoutgcs.link.readback import readback_differences
+    from scoutgcs.mission import Autopilot
+
+    host_port = url.split(":", 1)[1]
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    try:
+        sdk.add_any_connection(f"udpout://{host_port}")
+        system = sdk.first_autopilot(CONNECT_TIMEOUT_S)
+        if system is None:
+            raise RuntimeError("MAVSDK found no autopilot")
+        raw = MissionRaw(system)
+        theirs = [
+            MissionItem(i.seq, i.frame, i.command, i.current, i.autocontinue, i.param1,
+                        i.param2, i.param3, i.param4, i.x, i.y, i.z, i.mission_type)
+            for i in items
+        ]  # fmt: skip
+        t0 = time.monotonic()
+        raw.upload_mission(theirs)
+        t1 = time.monotonic()
+        got = [_to_ours(i) for i in raw.download_mission()]
+        t2 = time.monotonic()
+        out.update(upload_s=t1 - t0, verify_s=t2 - t1, total_s=t2 - t0)
+        diffs = readback_differences(items, got, Autopilot.PX4)
+        if diffs:
+            raise RuntimeError("MAVSDK download differs: " + diffs[0])
+        raw.destroy()
+        return True
+    finally:
+        sdk.destroy()
+
+
+def run_cell(pool: ProcessPoolExecutor, cell: Cell, trials: int) -> dict[str, Any]:
+    futures = [pool.submit(run_trial, cell, 1000 * cell.n + int(cell.loss * 100) * 7 + t)
+               for t in range(trials)]  # fmt: skip
+    results = [f.result() for f in futures]
+    ok = [r for r in results if r["ok"]]
+    summary: dict[str, Any] = {
+        "cell": cell,
+        "trials": trials,
+        "success": len(ok),
+        "false_success": sum(r["false_success"] for r in results),
+        "errors": sorted({r["error"] for r in results if r["error"]}),
+    }
+    for key in ("upload_s", "verify_s", "total_s"):
+        values = [r[key] for r in ok if r.get(key) is not None]
+        summary[key] = statistics.median(values) if values else None
+    rtts = [r["rtt_s"] for r in ok if r.get("rtt_s")]
+    summary["rtt_s"] = statistics.median(rtts) if rtts else None
+    return summary
+
+
+def run_soak(count: int) -> dict[str, Any]:
+    """Seeded random faults against the fake (no proxy): verified identical, or a clear failure."""
+    import numpy as np
+
+    from scoutgcs.config import LinkSettings
+    from scoutgcs.errors import TransferFailed
+    from scoutgcs.link.client import upload
+    from scoutgcs.link.connection import connect
+    from scoutgcs.link.readback import readback_differences
+    from scoutgcs.mission import Autopilot, MavCmd, MavFrame, Mission, MissionItem
+    from sitl_fakes.autopilot import FakeAutopilot
+
+    rng = np.random.default_rng(SOAK_SEED)
+    settings = LinkSettings(max_retries=8, upload_attempts=2, total_timeout_s=15.0)
+    tally = {"verified": 0, "failed": 0, "false_success": 0, "unclear": 0}
+    reasons: dict[str, int] = {}
+    started_s = time.monotonic()
+    for trial in range(count):
+        flavor = str(rng.choice(["ardupilot", "px4"]))
+        autopilot = Autopilot.ARDUPILOT if flavor == "ardupilot" else Autopilot.PX4
+        faults: dict[str, Any] = {
+            "loss_in": float(rng.choice([0.0, 0.05, 0.1, 0.2, 0.3])),
+            "loss_out": float(rng.choice([0.0, 0.05, 0.1, 0.2, 0.3])),
+            "duplicate": float(rng.choice([0.0, 0.05, 0.2])),
+            "reorder": float(rng.choice([0.0, 0.05, 0.2])),
+            "latency_s": float(rng.choice([0.0, 0.005, 0.02])),
+        }
+        roll = rng.random()
+        if roll < 0.15:
+            faults["reject_with"] = int(rng.choice([1, 2, 3, 4, 5, 14]))
+            faults["reject_at_seq"] = int(rng.integers(0, 6))
+        elif roll < 0.25:
+            faults["reboot_at_seq"] = int(rng.integers(1, 6))
+            faults["reboot_s"] = 0.5
+        n = int(rng.integers(2, 40))
+        items = []
+        for seq in range(n):
+            if seq == 0 and autopilot == Autopilot.ARDUPILOT:
+                items.append(MissionItem(0, MavFrame.GLOBAL, MavCmd.NAV_WAYPOINT, current=1,
+                                         x=HOME_E7[0], y=HOME_E7[1], z=488.0))  # fmt: skip
+                continue
+            items.append(MissionItem(seq, MavFrame.GLOBAL_RELATIVE_ALT_INT, MavCmd.NAV_WAYPOINT,
+                                     current=int(seq == 0), x=HOME_E7[0] + 41 * seq,
+                                     y=HOME_E7[1] + 13 * seq, z=20.0 + seq))  # fmt: skip
+        with FakeAutopilot("udpin:127.0.0.1:0", flavor=flavor, seed=trial, **faults) as fake:
+            try:
+                with connect(fake.connect_url, timeout_s=CONNECT_TIMEOUT_S) as conn:
+                    upload(conn, Mission(items=tuple(items), autopilot=autopilot),
+                           settings=settings)  # fmt: skip
+            except TransferFailed as exc:
+                text = str(exc)
+                clear = "failed at" in text or "verify" in text
+                tally["failed" if clear else "unclear"] += 1
+                key = text.split(":")[1].strip()[:60] if ":" in text else text[:60]
+                reasons[key] = reasons.get(key, 0) + 1
+                continue
+            diffs = readback_differences(items, fake.stored(), autopilot)
+            tally["false_success" if diffs else "verified"] += 1
+    tally_out: dict[str, Any] = dict(tally)
+    tally_out["count"] = count
+    tally_out["wall_s"] = time.monotonic() - started_s
+    tally_out["reasons"] = sorted(reasons.items(), key=lambda kv: -kv[1])[:6]
+    return tally_out
+
+
+def _fmt(value: float | None, digits: int = 2) -> str:
+    return "" if value is None else f"{value:.{digits}f}"
+
+
+def render(summaries: list[dict[str, Any]], soak: dict[str, Any] | None, note: str) -> str:
+    lines = [
+        f"_{note}_",
+        "",
+        "Loss is per direction; one-way latency 30 ms (nominal round trip 60 ms). Times are",
+        "medians over successful trials; `upload / N·RTT` sets the upload time against the",
+        "protocol's floor of one round trip per item (nominal RTT).",
+        "",
+        "| client | vehicle | N | loss | success | upload s | verify s | upload / N·RTT "
+        "| vs loss-free | failures |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    base: dict[tuple[str, str, int], float] = {}
+    for s in summaries:
+        c = s["cell"]
+        if c.loss == 0.0 and s["upload_s"] is not None:
+            base[(c.client, c.server, c.n)] = s["upload_s"]
+    for s in summaries:
+        c = s["cell"]
+        ratio = None if s["upload_s"] is None else s["upload_s"] / (c.n * NOMINAL_RTT_S)
+        ref = base.get((c.client, c.server, c.n))
+        vs = None if (ref is None or s["upload_s"] is None) else s["upload_s"] / ref
+        success = f"{s['success']}/{s['trials']}"
+        if s["false_success"]:
+            success += f" ({s['false_success']} FALSE)"
+        errors = "; ".join(e[:90] for e in s["errors"][:2]).replace("|", "/")
+        server = "fake (PX4)" if c.server == "fake" else "MAVSDK server"
+        client = "scoutgcs" if c.client == "ours" else "MAVSDK MissionRaw"
+        lines.append(
+            f"| {client} | {server} | {c.n} | {c.loss:.0%} | {success} | {_fmt(s['upload_s'])} "
+            f"| {_fmt(s['verify_s'])} | {_fmt(ratio)} | {_fmt(vs)} | {errors} |"
+        )
+    if soak is not None:
+        lines += [
+            "",
+            f"Random-fault soak against the fake (seed {SOAK_SEED}, {soak['count']} uploads, "
+            f"{soak['wall_s']:.0f} s): {soak['verified']} verified identical, {soak['failed']} "
+            f"failed with a diagnosis, {soak['unclear']} failed unclearly, "
+            f"**{soak['false_success']} false successes**.",
+            "Most common failure reasons: "
+            + "; ".join(f"{k} ({v})" for k, v in soak["reasons"]).replace("|", "/"),
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def write_results(table: str) -> None:
+    """Replace only the text between the link markers (re-read just before writing)."""
+    text = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else "# Benchmark results\n"
+    block = f"{START_MARK}\n{table}{END_MARK}"
+    if START_MARK in text and END_MARK in text:
+        head, rest = text.split(START_MARK, 1)
+        _, tail = rest.split(END_MARK, 1)
+        text = head + block + tail
+    else:
+        text = text.rstrip("\n") + "\n\n## Vehicle link\n\n" + block + "\n"
+    fd, tmp = tempfile.mkstemp(prefix=".RESULTS.", suffix=".tmp", dir=RESULTS.parent)
+    with os.fdopen(fd, "w", encoding="utf-8") as handle:
+        handle.write(text)
+    os.replace(tmp, RESULTS)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="a 2-minute subset")
+    parser.add_argument("--trials", type=int, default=TRIALS)
+    parser.add_argument("--jobs", type=int, default=TRIALS, help="concurrent trial processes")
+    parser.add_argument("--soak", type=int, default=None, help="soak uploads (default 200/40)")
+    parser.add_argument("--no-write", action="store_true", help="print only")
+    args = parser.parse_args(argv)
+    cells = quick_plan() if args.quick else full_plan()
+    soak_count = args.soak if args.soak is not None else (40 if args.quick else SOAK_UPLOADS)
+    started_s = time.monotonic()
+    summaries = []
+    ctx = multiprocessing.get_context("spawn")  # MAVSDK's C++ threads do not survive fork
+    with ProcessPoolExecutor(max_workers=args.jobs, mp_context=ctx) as pool:
+        for cell in cells:
+            s = run_cell(pool, cell, args.trials)
+            summaries.append(s)
+            print(
+                f"{cell.client:6} {cell.server:6} N={cell.n:3} loss={cell.loss:.0%} "
+                f"ok {s['success']}/{s['trials']} up {_fmt(s['upload_s'])} "
+                f"verify {_fmt(s['verify_s'])} {s['errors'][:1]}",
+                flush=True,
+            )
+    soak = run_soak(soak_count) if soak_count > 0 else None
+    if soak is not None:
+        print(f"soak: {soak}", flush=True)
+    minutes = (time.monotonic() - started_s) / 60
+    note = (
+        f"{'quick' if args.quick else 'full'} run: {len(cells)} cells x {args.trials} trials, "
+        f"{args.jobs} concurrent, {minutes:.1f} min on a shared 2-core machine"
+    )
+    table = render(summaries, soak, note)
+    print(table)
+    if not args.no_write:
+        write_results(table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
