@@ -46,7 +46,7 @@ class PlannerSettings:
     """How the path is planned."""
 
     method: str = "default"
-    """``default`` (global search, provably collision-free) or ``seed`` (the paper's stepwise SQP)."""
+    """``default`` (global, provably collision-free) or ``seed`` (the paper's stepwise SQP)."""
     projection: str = "band"
     """``band``: obstacles below the flight band are overflown; ``all``: the paper's prism rule."""
     scout_height_m: float = PAPER_SCOUT_HEIGHT_M
@@ -54,7 +54,7 @@ class PlannerSettings:
     clearance_weight: float = 0.0
     """Preference for clearance from obstacles (0 = shortest path)."""
     altitude_tolerance_m: float = 0.05
-    """Largest altitude error allowed when dropping altitude breakpoints the autopilot does not need."""
+    """Largest altitude error allowed when dropping breakpoints the autopilot does not need."""
     sample_spacing_m: float = 1.0
     """Horizontal spacing of altitude samples along the 2D path."""
     unknown_is_free: bool = False
@@ -280,9 +280,9 @@ class LinkSettings:
                 raise ConfigError(f"link {name}: expected > 0 s, got {getattr(self, name)}")
 
 
-# --- Default 2D planner (scoutgcs.planning.default) ------------------------------------------------
+# --- Default 2D planner (scoutgcs.planning.default) -----------------------------------------------
 DEFAULT_NEIGHBOURHOOD = "16"
-"""Grid moves of the fine and coarse searches: "16" adds knight moves (metric within ~3 % of Euclid)."""
+"""Grid moves of the searches: "16" adds knight moves (metric within ~3 % of Euclidean)."""
 DEFAULT_COARSE_TARGET_CELLS = 40_000
 """The coarse corridor search pools cells into blocks so that about this many blocks remain."""
 DEFAULT_CORRIDOR_HALF_WIDTH_BLOCKS = 2

@@ -1,6 +1,7 @@
 """The scoutgcs exception tree.
 
-Every error a user can cause is a :class:`ScoutError`; the CLI turns each into one line and an exit code::
+Every error a user can cause is a :class:`ScoutError`; the CLI turns each into one line and an
+exit code::
 
     ScoutError                      base; ``exit_code`` says how the CLI ends
     ├── InputError(ValueError)      bad file, field or value (exit 3)

@@ -10,13 +10,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from scoutgcs.atomic import write_text_atomic
 from scoutgcs.errors import ConfigError, MissionFormatError
 from scoutgcs.geo import GeoOrigin
 from scoutgcs.trajectory import FloatArray, frozen_array
@@ -128,15 +128,7 @@ def loads_path_json(text: str, source: str = "<string>") -> PathFile:
 
 def write_path_json(path: str | os.PathLike[str], data: PathFile) -> None:
     """Write ``data`` atomically: a temporary file in the same directory, then ``os.replace``."""
-    target = Path(path)
-    text = dumps_path_json(data)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, target)
-    finally:
-        Path(tmp).unlink(missing_ok=True)  # gone already after a successful replace
+    write_text_atomic(path, dumps_path_json(data), error=MissionFormatError)
 
 
 def read_path_json(path: str | os.PathLike[str]) -> PathFile:

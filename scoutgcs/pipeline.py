@@ -3,7 +3,7 @@
 :func:`plan_outcome` runs the stages and returns what happened as a value, including the partial
 path of a seed run that stalled or collided (for benchmarks and pictures). :func:`plan_path` is the
 API edge: it raises the typed error for any outcome short of a verified path.
-:func:`write_plan_outputs` writes the result files by suffix.
+Writing the results is :mod:`scoutgcs.outputs`' job.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from scoutgcs.config import PlannerSettings, VehicleLimits
 from scoutgcs.errors import (
@@ -31,19 +31,16 @@ if TYPE_CHECKING:
     from numpy.typing import NDArray
 
     from scoutgcs.altitude import AltitudeProfile
-    from scoutgcs.geo import GeoOrigin
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.planning.base import Planner2D, PlanResult
     from scoutgcs.verify import VerifyReport
 
 __all__ = [
-    "OUTPUT_WRITERS",
     "PlanOutcome",
     "PlannedPath",
     "make_planner",
     "plan_outcome",
     "plan_path",
-    "write_plan_outputs",
 ]
 
 PointLike = Sequence[float | None]
@@ -269,42 +266,3 @@ def plan_path(
         raise outcome.error
     assert outcome.planned is not None
     return outcome.planned
-
-
-def _write_json(out: Path, planned: PlannedPath, **options: Any) -> None:
-    from scoutgcs.pathfile import PathFile, write_path_json
-
-    write_path_json(
-        out,
-        PathFile(
-            planned.path3d.points_m,
-            planned.start_m,
-            planned.target_m,
-            options.get("origin"),
-            dict(planned.metrics),
-        ),
-    )
-
-
-OUTPUT_WRITERS: dict[str, Any] = {".json": _write_json}
-"""Output writers by file suffix: ``writer(path, planned, **options)``."""
-
-
-def write_plan_outputs(
-    outputs: Sequence[str | Path],
-    planned: PlannedPath,
-    *,
-    origin: GeoOrigin | None = None,
-    **options: Any,
-) -> list[Path]:
-    """Write ``planned`` to each output by suffix, checking every suffix before writing any."""
-    paths = [Path(o) for o in outputs]
-    for p in paths:
-        if p.suffix.lower() not in OUTPUT_WRITERS:
-            known = " ".join(sorted(OUTPUT_WRITERS))
-            raise InputError(f"unsupported output suffix {p.suffix!r} for {p} (expected {known})")
-        if not p.parent.is_dir():
-            raise InputError(f"output {p}: directory {p.parent} does not exist")
-    for p in paths:
-        OUTPUT_WRITERS[p.suffix.lower()](p, planned, origin=origin, **options)
-    return paths

@@ -7,8 +7,6 @@ arrays handed to it in a :class:`PlanPicture`, so it knows nothing of how they w
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -16,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from scoutgcs.atomic import write_atomically
 from scoutgcs.errors import InputError
 from scoutgcs.trajectory import FloatArray, GridSpec, cumulative_distance_m
 
@@ -201,14 +200,8 @@ def render_plan(pic: PlanPicture, out_png: str | Path) -> Path:
             family="monospace",
         )
     fig.tight_layout(rect=(0, 0.02, 1, 0.97))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".png", dir=out.parent)
-    os.close(fd)
     try:
-        fig.savefig(tmp, format="png")
-        os.replace(tmp, out)
+        write_atomically(out, lambda tmp: fig.savefig(tmp, format="png"))
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return out

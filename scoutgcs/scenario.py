@@ -3,8 +3,9 @@
 Tables: ``[map]`` (source, resolution), ``[start]`` / ``[target]`` (x, y[, z]), optional ``[[via]]``
 (x, y), ``[vehicle]`` (:class:`~scoutgcs.config.VehicleLimits` fields), ``[planner]``
 (:class:`~scoutgcs.config.PlannerSettings` fields), optional ``[origin]`` (lat_deg, lon_deg,
-alt_amsl_m). Any other table (e.g. ``[mission]``) is kept as a raw dict in ``Scenario.tables`` for
-the stage that owns it. Unknown keys in the known tables are errors: a typo never passes silently.
+alt_amsl_m), optional ``[mission]`` (:class:`~scoutgcs.config.MissionSettings` fields). Any other
+table is kept as a raw dict in ``Scenario.tables``. Unknown keys in the known tables are errors: a
+typo never passes silently.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from scoutgcs.config import PlannerSettings, VehicleLimits
+from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import ConfigError
 from scoutgcs.geo import GeoOrigin
 
@@ -42,7 +43,7 @@ Point = tuple[float, float, float | None]
 """x, y in local ENU metres and an optional z (None: the scouting height)."""
 
 _SCHEME = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]+:")
-_KNOWN_TABLES = ("map", "start", "target", "via", "vehicle", "planner", "origin")
+_KNOWN_TABLES = ("map", "start", "target", "via", "vehicle", "planner", "origin", "mission")
 
 
 @dataclass(frozen=True)
@@ -58,8 +59,9 @@ class Scenario:
     map_resolution_m: float | None = None
     via: tuple[tuple[float, float], ...] = ()
     origin: GeoOrigin | None = None
+    mission: MissionSettings = field(default_factory=MissionSettings)
     tables: dict[str, dict[str, Any]] = field(default_factory=dict)
-    """Tables this module does not interpret (``mission`` and others), as parsed."""
+    """Tables this module does not interpret, as parsed (for tools that extend a scenario)."""
     source: str = "<string>"
 
 
@@ -112,8 +114,15 @@ def _settings(cls: type[Any], raw: dict[str, Any] | None, name: str, source: str
     values: dict[str, Any] = {}
     for key, value in raw.items():
         kind = str(fields[key].type)
-        if kind == "float":
+        if kind == "float" or (kind == "float | None" and value is not None):
             values[key] = _number(value, f"{where} {key}")
+        elif kind.startswith("tuple[tuple[float"):
+            if not isinstance(value, list) or not all(isinstance(v, list) for v in value):
+                raise ConfigError(f"{where} {key}: expected a list of [x, y] or [x, y, z] points")
+            values[key] = tuple(
+                tuple(_number(c, f"{where} {key}[{i}]") for c in point)
+                for i, point in enumerate(value)
+            )
         elif kind == "bool":
             if not isinstance(value, bool):
                 raise ConfigError(f"{where} {key}: expected true or false, got {value!r}")
@@ -228,6 +237,7 @@ def loads_scenario(text: str, source: str = "<string>", base_dir: Path | None = 
             origin = GeoOrigin(**origin_raw)
         except ConfigError as exc:
             raise ConfigError(f"{where}: {exc}") from exc
+    mission = _settings(MissionSettings, _table(doc, "mission", source), "mission", source)
     tables = {k: v for k, v in doc.items() if k not in _KNOWN_TABLES and isinstance(v, dict)}
     stray = [k for k, v in doc.items() if k not in _KNOWN_TABLES and not isinstance(v, dict)]
     if stray:
@@ -241,6 +251,7 @@ def loads_scenario(text: str, source: str = "<string>", base_dir: Path | None = 
         map_resolution_m=resolution,
         via=tuple(via),
         origin=origin,
+        mission=mission,
         tables=tables,
         source=source,
     )

@@ -5,6 +5,7 @@ Frames: local ENU metres, x east, y north, z up above the map's ground level.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,7 +24,7 @@ def frozen_array(values: object, dtype: type = np.float64) -> NDArray:  # type: 
 
 @dataclass(frozen=True)
 class GridSpec:
-    """Horizontal raster: ``shape`` cells of ``resolution_m``; cell (0, 0) has its lower corner at ``origin_m``.
+    """Horizontal raster of ``shape`` cells of ``resolution_m``, lower corner at ``origin_m``.
 
     Arrays on this grid are indexed ``[ix, iy]`` (x first).
     """
@@ -44,7 +45,7 @@ class GridSpec:
         return (self.origin_m[0], self.origin_m[1], self.origin_m[0] + w, self.origin_m[1] + h)
 
     def metres2cell(self, points_m: FloatArray) -> IntArray:
-        """Cell indices (ix, iy) holding each point (..., 2); points on an upper edge go to the last cell."""
+        """Cell indices (ix, iy) of each point (..., 2); the upper edge is in the last cell."""
         pts = np.asarray(points_m, dtype=np.float64)
         rel = (pts[..., :2] - np.asarray(self.origin_m)) / self.resolution_m
         idx = np.floor(rel).astype(np.int64)
@@ -102,7 +103,7 @@ def resample_polyline(points: FloatArray, spacing_m: float) -> FloatArray:
     if len(pts) < 2:
         return pts.copy()
     pieces = [pts[:1]]
-    for a, b in zip(pts[:-1], pts[1:], strict=True):
+    for a, b in itertools.pairwise(pts):
         n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing_m - 1e-9)))
         t = np.arange(1, n + 1, dtype=np.float64)[:, None] / n
         pieces.append(a + t * (b - a))

@@ -39,7 +39,7 @@ class _UsageError(Exception):
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="scoutgcs",
-        description="Plan a scouting UAV's flight over an obstacle map and hand it to an autopilot.",
+        description="Plan a scouting UAV's flight over an obstacle map and fly it on an autopilot.",
     )
     parser.add_argument("--version", action="version", version=f"scoutgcs {__version__}")
     parser.add_argument("--debug", action="store_true", help="show the full traceback on errors")
@@ -50,7 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI in-process and return its exit code (0 ok, 2 usage, 3 input, 4 infeasible, 5 link)."""
+    """Run the CLI in-process; exit code 0 ok, 2 usage, 3 bad input, 4 infeasible, 5 link."""
     args_list = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     try:

@@ -13,6 +13,7 @@ import math
 import sys
 from typing import Any
 
+from scoutgcs.config import MissionSettings
 from scoutgcs.errors import EXIT_USAGE, ConfigError, ScoutError
 
 
@@ -42,7 +43,35 @@ def register(subparsers: Any) -> None:
     p.add_argument("--clearance-weight", type=float, metavar="W", help="prefer clearance (>= 0)")
     p.add_argument("--origin", metavar="LAT,LON,ALT", help="geodetic position of local (0, 0, 0)")
     p.add_argument(
-        "-o", "--output", action="append", default=[], metavar="OUT", help="output file (.json)"
+        "-o",
+        "--output",
+        action="append",
+        default=[],
+        metavar="OUT",
+        help="output file by suffix: .json (path), .plan .waypoints .geojson (mission), .png",
+    )
+    p.add_argument("--png", metavar="PIC.png", help="also draw the plan (same as -o PIC.png)")
+    m = p.add_argument_group("mission (for .plan .waypoints .geojson; needs --origin)")
+    m.add_argument("--autopilot", choices=("ardupilot", "px4"), help="home rule and item limits")
+    m.add_argument("--speed", type=float, metavar="M_S", help="ground speed after take-off")
+    m.add_argument("--trigger-distance", type=float, metavar="M", help="camera trigger spacing (m)")
+    m.add_argument(
+        "--overlap", type=float, metavar="F", help="image overlap 0..1 (spacing from the FOV)"
+    )
+    m.add_argument("--camera-fov", type=float, metavar="DEG", help="camera horizontal FOV")
+    m.add_argument("--no-camera", action="store_true", help="no camera triggering")
+    m.add_argument("--acceptance-radius", type=float, metavar="M", help="waypoint radius")
+    m.add_argument("--end", choices=("land", "rtl"), help="land at the target or return")
+    m.add_argument("--alt-frame", choices=("relative", "amsl"), help="altitude frame")
+    m.add_argument(
+        "--fence",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="geofence: map boundary and obstacles above the ceiling (default on)",
+    )
+    m.add_argument("--fence-margin", type=float, metavar="M", help="geofence margin")
+    m.add_argument(
+        "--rally", action="append", default=[], metavar="X,Y[,Z]", help="rally point (local m)"
     )
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(func=_plan)
@@ -63,10 +92,11 @@ def _point(text: str, flag: str, dims: tuple[int, ...] = (2, 3)) -> tuple[float,
 def _plan(args: argparse.Namespace) -> int:
     from scoutgcs.config import PlannerSettings, VehicleLimits
     from scoutgcs.geo import GeoOrigin
-    from scoutgcs.pipeline import plan_outcome, write_plan_outputs
+    from scoutgcs.outputs import write_plan_outputs
+    from scoutgcs.pipeline import plan_outcome
     from scoutgcs.scenario import load_scenario
 
-    tables: dict[str, dict[str, Any]] = {}
+    mission_settings = MissionSettings()
     if args.scenario:
         sc = load_scenario(args.scenario)
         map_source: str | None = sc.map_source
@@ -74,7 +104,8 @@ def _plan(args: argparse.Namespace) -> int:
         start: tuple[float | None, ...] | None = sc.start
         target: tuple[float | None, ...] | None = sc.target
         via: list[tuple[float, ...]] = list(sc.via)
-        vehicle, planner, origin, tables = sc.vehicle, sc.planner, sc.origin, sc.tables
+        vehicle, planner, origin = sc.vehicle, sc.planner, sc.origin
+        mission_settings = sc.mission
     else:
         map_source, resolution, start, target, via = None, None, None, None, []
         vehicle, planner, origin = VehicleLimits(), PlannerSettings(), None
@@ -123,6 +154,8 @@ def _plan(args: argparse.Namespace) -> int:
     )
     if args.origin:
         origin = GeoOrigin.parse(args.origin)
+    mission_settings = _mission_settings(args, mission_settings)
+    outputs = [*args.output, *([args.png] if args.png else [])]
 
     outcome = plan_outcome(
         map_source,
@@ -147,9 +180,12 @@ def _plan(args: argparse.Namespace) -> int:
     assert planned is not None
     written: list[str] = []
     try:
-        written = [
-            str(p) for p in write_plan_outputs(args.output, planned, origin=origin, tables=tables)
-        ]
+        result = write_plan_outputs(
+            outputs, planned, origin=origin, mission_settings=mission_settings
+        )
+        written = [str(p) for p in result.written]
+        for warning in result.warnings:
+            print(f"scoutgcs: warning: {warning}", file=sys.stderr)
     except ScoutError as exc:
         summary.update(status="output_failed", error=str(exc))
         if args.json:
@@ -170,6 +206,31 @@ def _plan(args: argparse.Namespace) -> int:
         summary["origin"] = None if origin is None else dataclasses.asdict(origin)
         print(json.dumps(summary))
     return 0
+
+
+def _mission_settings(args: argparse.Namespace, base: MissionSettings) -> MissionSettings:
+    """The scenario's [mission] settings with the command-line flags on top."""
+    rally = tuple(_point(r, "--rally") for r in args.rally)
+    changes = {
+        k: v
+        for k, v in {
+            "autopilot": args.autopilot,
+            "speed_m_s": args.speed,
+            "trigger_distance_m": args.trigger_distance,
+            "overlap": args.overlap,
+            "camera_hfov_deg": args.camera_fov,
+            "camera": False if args.no_camera else None,
+            "acceptance_radius_m": args.acceptance_radius,
+            "end": args.end,
+            "alt_frame": args.alt_frame,
+            "fence": args.fence,
+            "fence_margin_m": args.fence_margin,
+            "rally_points_m": rally or None,
+            "scout_height_m": args.height,
+        }.items()
+        if v is not None
+    }
+    return dataclasses.replace(base, **changes)
 
 
 def _jsonable(metrics: dict[str, Any]) -> dict[str, Any]:

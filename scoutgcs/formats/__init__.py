@@ -9,13 +9,13 @@ line per error, and atomic writing (a temporary file in the same directory, then
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from types import ModuleType
 from typing import Protocol, cast
 
 import numpy as np
 
+from scoutgcs.atomic import write_text_atomic as _write_text_atomic
 from scoutgcs.config import MissionSettings
 from scoutgcs.errors import MissionFormatError
 from scoutgcs.formats import geojson, qgc_plan, qgc_wpl
@@ -41,8 +41,6 @@ REGISTRY: dict[str, MissionFormat] = {
     suffix: cast(MissionFormat, module) for module in _MODULES for suffix in module.SUFFIXES
 }
 """Suffix (lower case, with the dot) -> format module."""
-
-DEFAULT_FILE_MODE = 0o666
 
 
 def format_for(path: str | os.PathLike[str]) -> MissionFormat:
@@ -71,35 +69,9 @@ def read_mission(path: str | os.PathLike[str], *, autopilot: Autopilot | None = 
     return fmt.loads(text, str(path), autopilot=autopilot)
 
 
-def _file_mode(target: Path) -> int:
-    """Keep an existing file's permissions; new files get the usual 0o666 less the umask."""
-    try:
-        return target.stat().st_mode & 0o777
-    except OSError:
-        umask = os.umask(0)
-        os.umask(umask)
-        return DEFAULT_FILE_MODE & ~umask
-
-
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` so that ``path`` is either untouched or complete, never half-written."""
-    target = Path(path)
-    directory = target.parent if str(target.parent) else Path(".")
-    try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
-    except OSError as exc:
-        raise MissionFormatError(f"{path}: cannot write ({exc.strerror})") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(text)
-        os.chmod(tmp_name, _file_mode(target))
-        os.replace(tmp_name, target)
-    except OSError as exc:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise MissionFormatError(f"{path}: cannot write ({exc.strerror})") from None
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
+    _write_text_atomic(path, text, error=MissionFormatError)
 
 
 def write_mission(path: str | os.PathLike[str], mission: Mission, *, strict: bool = False) -> None:

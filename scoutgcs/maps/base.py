@@ -18,8 +18,9 @@ class ObstacleMap:
     """An immutable obstacle map in the local ENU frame.
 
     ``heightmap_m[ix, iy]`` is the top of the obstacle in each column above ground level (0 = free,
-    ``inf`` = unbounded, as in a 2D map). ``occupancy`` holds the source's probabilities where it has
-    them: 2D ``[ix, iy]`` or 3D ``[ix, iy, iz]`` with layers of ``z_resolution_m`` from the ground up.
+    ``inf`` = unbounded, as in a 2D map). ``occupancy`` holds the source's probabilities where it
+    has them: 2D ``[ix, iy]`` or 3D ``[ix, iy, iz]`` with layers of ``z_resolution_m`` from the
+    ground up.
     ``unknown`` marks columns (2D) or cells (3D) whose probability is between the free and occupied
     thresholds; ``heightmap_m`` already counts them as occupied (the safe reading).
     """

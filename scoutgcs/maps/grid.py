@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from scoutgcs.atomic import write_atomically
 from scoutgcs.config import DEFAULT_MAP_RESOLUTION_M, FREE_P, OCCUPIED_P
 from scoutgcs.errors import MapError
-from scoutgcs.maps.atomic import write_atomically
 from scoutgcs.maps.base import UNBOUNDED_HEIGHT_M, ObstacleMap
 from scoutgcs.maps.registry import register_suffix
 from scoutgcs.trajectory import FloatArray, GridSpec

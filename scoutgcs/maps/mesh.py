@@ -15,9 +15,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from scoutgcs.atomic import write_atomically
 from scoutgcs.config import DEFAULT_MAP_RESOLUTION_M, GEOMETRY_EPS_CELLS, MESH_RASTER_BATCH_PAIRS
 from scoutgcs.errors import MapError
-from scoutgcs.maps.atomic import write_atomically
 from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.maps.registry import register_suffix
 from scoutgcs.trajectory import FloatArray, GridSpec

@@ -1,8 +1,8 @@
 """The one interface every 2D planner implements, and the outcome it returns.
 
 A planner sees the world only through a :class:`PlanningProblem` (the blocked footprint already
-inflated, plus a clearance field) and returns a :class:`PlanResult` whose ``status`` says what happened;
-outcomes are values, and only the API edge raises (OMPL's PlannerStatus, in Python).
+inflated, plus a clearance field) and returns a :class:`PlanResult` whose ``status`` says what
+happened; outcomes are values, and only the API edge raises (OMPL's PlannerStatus, in Python).
 """
 
 from __future__ import annotations
@@ -35,10 +35,11 @@ class PlanStatus(Enum):
 class PlanningProblem:
     """A 2D planning query on an inflated footprint.
 
-    ``blocked[ix, iy]`` is True where the vehicle's centre may not be (obstacles already inflated by the
-    vehicle radius). ``clearance_m[ix, iy]`` is the distance from any point of each cell's square to
-    the nearest square blocked before inflation (the raw footprint; a lower bound on every point's
-    clearance, see :func:`scoutgcs.geometry.clearance_field_m`), for clearance preferences and reports.
+    ``blocked[ix, iy]`` is True where the vehicle's centre may not be (obstacles already inflated by
+    the vehicle radius). ``clearance_m[ix, iy]`` is the distance from any point of each cell's
+    square to the nearest square blocked before inflation (the raw footprint; a lower bound on every
+    point's clearance, see :func:`scoutgcs.geometry.clearance_field_m`), for clearance preferences
+    and reports.
     """
 
     grid: GridSpec

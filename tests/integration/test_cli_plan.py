@@ -84,11 +84,43 @@ def test_unreachable_target_exits_4(tmp_path: Path, capsys: pytest.CaptureFixtur
 def test_unsupported_output_suffix_exits_3_and_writes_nothing(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    out_json, out_txt = tmp_path / "p.json", tmp_path / "p.txt"
+    argv = ["plan", "--map", SMALL, "--start", "0.5,0.5", "--target", "29.5,29.5"]
+    assert main([*argv, "-o", str(out_json), "-o", str(out_txt)]) == 3
+    assert "unsupported suffix '.txt'" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_mission_output_without_origin_exits_3_and_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out_json, out_plan = tmp_path / "p.json", tmp_path / "p.plan"
     argv = ["plan", "--map", SMALL, "--start", "0.5,0.5", "--target", "29.5,29.5"]
     assert main([*argv, "-o", str(out_json), "-o", str(out_plan)]) == 3
-    assert "unsupported output suffix '.plan'" in capsys.readouterr().err
-    assert not out_json.exists() and not out_plan.exists()
+    err = capsys.readouterr().err
+    assert "p.plan: a mission file needs the map's geodetic origin" in err
+    assert len(err.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_plan_writes_mission_files_that_read_back_alike(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from scoutgcs.formats import read_mission
+    from scoutgcs.mission import MavCmd
+
+    outs = [tmp_path / n for n in ("c.plan", "c.waypoints", "c.geojson", "c.json")]
+    argv = ["plan", "--map", SMALL, "--start", "0.5,0.5", "--target", "29.5,29.5"]
+    argv += ["--origin", "47.3977,8.5456,488", "--end", "rtl", "--speed", "7", "--no-fence"]
+    argv += [x for o in outs for x in ("-o", str(o))]
+    argv += ["--png", str(tmp_path / "c.png")]
+    assert main(argv) == 0
+    plan, wpl, geojson = (read_mission(o) for o in outs[:3])
+    assert plan == geojson and plan.items == wpl.items and plan.fence == ()
+    assert plan.items[-1].command == MavCmd.NAV_RETURN_TO_LAUNCH
+    speed = [i for i in plan.items if i.command == MavCmd.DO_CHANGE_SPEED]
+    assert speed and speed[0].param2 == 7.0
+    assert (tmp_path / "c.png").stat().st_size > 10_000
 
 
 def test_scenario_typo_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

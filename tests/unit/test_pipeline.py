@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -14,14 +11,12 @@ import scoutgcs
 from scoutgcs.config import PlannerSettings, VehicleLimits
 from scoutgcs.errors import (
     AltitudeInfeasibleError,
-    InputError,
     InvalidEndpointError,
     PlanningError,
     UnreachableError,
 )
 from scoutgcs.maps.base import ObstacleMap
-from scoutgcs.pathfile import read_path_json
-from scoutgcs.pipeline import plan_outcome, plan_path, write_plan_outputs
+from scoutgcs.pipeline import plan_outcome, plan_path
 from scoutgcs.trajectory import GridSpec
 from scoutgcs.verify import sample_legs, verify_path
 
@@ -133,17 +128,6 @@ def test_climb_limit_too_tight_from_a_low_start_is_altitude_infeasible() -> None
         plan_path(m, (2.0, 10.0, 6.0), (38.0, 10.0), vehicle=VEHICLE)
 
 
-def test_write_outputs_json_round_trips_and_unknown_suffix_writes_nothing(tmp_path: Path) -> None:
-    planned = plan_path(_block_map(), (2.0, 10.0), (38.0, 10.0), vehicle=VEHICLE)
-    out = tmp_path / "p.json"
-    with pytest.raises(InputError, match=r"unsupported output suffix '\.plan'"):
-        write_plan_outputs([out, tmp_path / "p.plan"], planned)
-    assert not out.exists()
-    write_plan_outputs([out], planned)
-    back = read_path_json(out)
-    np.testing.assert_array_equal(back.waypoints_m, planned.path3d.points_m)
-    assert back.start_m == planned.start_m and back.origin is None
-    assert json.loads(out.read_text())["metrics"]["status"] == "ok"
 
 
 def test_plan_path_is_exported_from_the_package() -> None:

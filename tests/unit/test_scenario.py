@@ -53,6 +53,9 @@ y = 3.0
 [mission]
 end = "rtl"
 speed_m_s = 7.5
+rally_points_m = [[5, 6], [7, 8, 40]]
+[camera_rig]
+model = "anything"
 """
     )
     sc = loads_scenario(text)
@@ -61,7 +64,9 @@ speed_m_s = 7.5
     assert sc.planner.unknown_is_free is True
     assert sc.origin is not None and sc.origin.lat_deg == 47.0 and sc.origin.alt_amsl_m == 0.0
     assert sc.via == ((10.0, 3.0),)
-    assert sc.tables == {"mission": {"end": "rtl", "speed_m_s": 7.5}}
+    assert sc.mission.end == "rtl" and sc.mission.speed_m_s == 7.5
+    assert sc.mission.rally_points_m == ((5.0, 6.0), (7.0, 8.0, 40.0))
+    assert sc.tables == {"camera_rig": {"model": "anything"}}
 
 
 @pytest.mark.parametrize(
@@ -78,6 +83,11 @@ speed_m_s = 7.5
         ("[origin]\nlat_deg = 91.0\nlon_deg = 0.0\n", r"\[origin\]: .*latitude 91\.0"),
         ("[origin]\nlat = 1.0\n", r"\[origin\]: unknown key 'lat'"),
         ("[[via]]\nx = 1.0\n", r"\[\[via\]\] 0: needs x and y"),
+        ("[mission]\nend = 'crash'\n", r"mission end 'crash' is not one of"),
+        ("[mission]\nspeed = 5\n", r"\[mission\]: unknown key 'speed'"),
+        ("[mission]\ntrigger_distance_m = 'far'\n", r"trigger_distance_m: expected a number"),
+        ("[mission]\nrally_points_m = [[1, 'a']]\n", r"rally_points_m\[0\]: expected a number"),
+        ("[mission]\nrally_points_m = [1, 2]\n", r"rally_points_m: expected a list of"),
     ],
 )
 def test_bad_table_content_is_named(extra: str, message: str) -> None:

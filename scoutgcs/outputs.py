@@ -1,0 +1,178 @@
+"""What a plan is written as: the path file, the mission files and the picture, chosen by suffix.
+
+Here the planning stages meet the mission stages: a verified :class:`PlannedPath`, a
+:class:`GeoOrigin` and :class:`MissionSettings` become one :class:`Mission` (items, geofence,
+rally), which every mission format then writes. It is built once, however many files are asked for.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from scoutgcs.config import MissionSettings
+from scoutgcs.errors import InputError
+
+if TYPE_CHECKING:
+    from scoutgcs.geo import GeoOrigin
+    from scoutgcs.mission import Mission
+    from scoutgcs.pipeline import PlannedPath, PlanOutcome
+    from scoutgcs.render import PlanPicture
+
+__all__ = [
+    "MISSION_SUFFIXES",
+    "OUTPUT_SUFFIXES",
+    "PlanWriteResult",
+    "mission_for_plan",
+    "plan_picture",
+    "write_plan_outputs",
+]
+
+PATH_SUFFIX = ".json"
+PICTURE_SUFFIX = ".png"
+MISSION_SUFFIXES = (".plan", ".waypoints", ".geojson")
+OUTPUT_SUFFIXES = (PATH_SUFFIX, *MISSION_SUFFIXES, PICTURE_SUFFIX)
+
+
+@dataclass(frozen=True)
+class PlanWriteResult:
+    """What :func:`write_plan_outputs` wrote, and what the user should be told about it."""
+
+    written: tuple[Path, ...]
+    mission: Mission | None = None
+    warnings: tuple[str, ...] = field(default=())
+
+
+def mission_for_plan(
+    planned: PlannedPath, origin: GeoOrigin, settings: MissionSettings
+) -> tuple[Mission, tuple[str, ...]]:
+    """The mission that flies ``planned`` from ``origin``, and notes about its geofence.
+
+    The geofence (when ``settings.fence``) bounds the map less a margin and excludes obstacles above
+    the ceiling; it needs the map, which is why it is built here and not in the expansion.
+    """
+    from scoutgcs.fence import geofence_from_heightmap, rally_for_settings
+    from scoutgcs.mission import expand_mission
+
+    path_enu = planned.path3d.points_m
+    notes: tuple[str, ...] = ()
+    fence_items: tuple[object, ...] = ()
+    if settings.fence:
+        fence = geofence_from_heightmap(
+            planned.map.heightmap_m,
+            planned.map.grid,
+            origin,
+            settings,
+            float(planned.profile.ceiling_m),
+            path_enu=path_enu,
+        )
+        fence_items = tuple(fence.items)
+        notes = tuple(fence.notes)
+    mission = expand_mission(
+        path_enu,
+        origin,
+        settings,
+        fence=fence_items,  # type: ignore[arg-type]
+        rally=rally_for_settings(origin, settings),
+    )
+    return mission, notes
+
+
+def plan_picture(
+    planned: PlannedPath, others: dict[str, PlanOutcome] | None = None, title: str = ""
+) -> PlanPicture:
+    """The picture of ``planned`` (labelled by its method), with other methods' paths beside it.
+
+    Another method's path is drawn even when it stalled or collided, so the picture shows why.
+    """
+    from scoutgcs.render import AltitudeProfile, PlanPicture
+
+    method = str(planned.metrics.get("method", "default"))
+    paths = {method: planned.path3d.points_m}
+    for label, outcome in (others or {}).items():
+        if outcome.planned is not None:
+            paths[label] = outcome.planned.path3d.points_m
+        elif outcome.plan is not None and outcome.plan.path is not None:
+            import numpy as np
+
+            xy = outcome.plan.path.points_m
+            paths[label] = np.column_stack([xy, np.full(len(xy), planned.start_m[2])])
+    prof = planned.profile
+    return PlanPicture(
+        grid=planned.map.grid,
+        heightmap_m=planned.map.heightmap_m,
+        inflated=planned.blocked,
+        paths=paths,
+        start_m=planned.start_m,
+        target_m=planned.target_m,
+        profile=AltitudeProfile(
+            prof.distance_m, prof.floor_m, float(prof.ceiling_m), float(prof.height_m)
+        ),
+        title=title,
+    )
+
+
+def _check_outputs(paths: Sequence[Path], origin: GeoOrigin | None) -> None:
+    for p in paths:
+        suffix = p.suffix.lower()
+        if suffix not in OUTPUT_SUFFIXES:
+            known = " ".join(OUTPUT_SUFFIXES)
+            raise InputError(f"output {p}: unsupported suffix {p.suffix!r} (expected {known})")
+        if not p.parent.is_dir():
+            raise InputError(f"output {p}: directory {p.parent} does not exist")
+        if suffix in MISSION_SUFFIXES and origin is None:
+            raise InputError(
+                f"output {p}: a mission file needs the map's geodetic origin "
+                "(--origin LAT,LON,ALT or [origin] in the scenario)"
+            )
+
+
+def write_plan_outputs(
+    outputs: Sequence[str | Path],
+    planned: PlannedPath,
+    *,
+    origin: GeoOrigin | None = None,
+    mission_settings: MissionSettings | None = None,
+    picture: Callable[[], PlanPicture] | None = None,
+) -> PlanWriteResult:
+    """Write ``planned`` to each output by suffix; every output is checked before any is written.
+
+    ``.json`` is the local path file; ``.plan``/``.waypoints``/``.geojson`` the mission (needs
+    ``origin``); ``.png`` the picture (``picture`` builds it, by default from ``planned`` alone).
+    """
+    from scoutgcs.formats import dropped_lists, write_mission
+    from scoutgcs.pathfile import PathFile, write_path_json
+
+    paths = [Path(o) for o in outputs]
+    _check_outputs(paths, origin)
+    mission: Mission | None = None
+    warnings: list[str] = []
+    if origin is not None and any(p.suffix.lower() in MISSION_SUFFIXES for p in paths):
+        mission, notes = mission_for_plan(planned, origin, mission_settings or MissionSettings())
+        warnings.extend(f"geofence: {n}" for n in notes)
+    for p in paths:
+        suffix = p.suffix.lower()
+        if suffix == PATH_SUFFIX:
+            write_path_json(
+                p,
+                PathFile(
+                    planned.path3d.points_m,
+                    planned.start_m,
+                    planned.target_m,
+                    origin,
+                    dict(planned.metrics),
+                ),
+            )
+        elif suffix == PICTURE_SUFFIX:
+            from scoutgcs.render import render_plan
+
+            render_plan(picture() if picture is not None else plan_picture(planned), p)
+        else:
+            assert mission is not None
+            write_mission(p, mission)
+            dropped = dropped_lists(p, mission)
+            if dropped:
+                warnings.append(f"{p}: {suffix} files cannot hold the {' and '.join(dropped)}")
+    return PlanWriteResult(tuple(paths), mission, tuple(warnings))
