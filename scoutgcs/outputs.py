@@ -114,6 +114,23 @@ def plan_picture(
     )
 
 
+def _map_source_for(out: Path, source: str) -> str:
+    """``source`` as the file at ``out`` should name it: a map file relative to its directory.
+
+    Relative names keep a folder of examples movable; ``builtin:`` names and sources that are not
+    existing files are kept as they are.
+    """
+    import os
+
+    src = Path(source)
+    if not src.is_file():
+        return source
+    try:
+        return Path(os.path.relpath(src.resolve(), out.resolve().parent)).as_posix()
+    except ValueError:  # another drive on Windows
+        return str(src.resolve())
+
+
 def _check_outputs(paths: Sequence[Path], origin: GeoOrigin | None) -> None:
     for p in paths:
         suffix = p.suffix.lower()
@@ -143,7 +160,7 @@ def write_plan_outputs(
     ``origin``); ``.png`` the picture (``picture`` builds it, by default from ``planned`` alone).
     """
     from scoutgcs.formats import dropped_lists, write_mission
-    from scoutgcs.pathfile import PathFile, write_path_json
+    from scoutgcs.pathfile import MapRef, PathFile, PathSettings, write_path_json
 
     paths = [Path(o) for o in outputs]
     _check_outputs(paths, origin)
@@ -163,6 +180,11 @@ def write_plan_outputs(
                     planned.target_m,
                     origin,
                     dict(planned.metrics),
+                    # A map built in memory has no source to reload it from.
+                    MapRef(_map_source_for(p, planned.map.source), planned.map.resolution_m)
+                    if planned.map.source
+                    else None,
+                    PathSettings.from_settings(planned.vehicle, planned.settings),
                 ),
             )
         elif suffix == PICTURE_SUFFIX:

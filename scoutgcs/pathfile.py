@@ -1,8 +1,12 @@
 """The path JSON (``-o path.json``): the local plan as an exchange file (schema in design.md).
 
 ``{"frame": "local_enu", "units": "m", "waypoints": [[x, y, z], ...], "start": [x, y, z],
-"target": [x, y, z], "origin": {"lat_deg", "lon_deg", "alt_amsl_m"} | null, "metrics": {...}}``.
-Parsing is pure (``str`` in, value out) and names the bad field; writing is atomic.
+"target": [x, y, z], "origin": {"lat_deg", "lon_deg", "alt_amsl_m"} | null, "metrics": {...}}``,
+optionally with ``"map": {"source", "resolution_m"}`` and ``"settings": {"radius_m",
+"vertical_clearance_m", "max_alt_m", "min_alt_m", "scout_height_m", "projection"}`` so that a
+picture can be redrawn from the file alone (older files without them still load). A relative map
+source is relative to the directory of the path file. Parsing is pure (``str`` in, value out) and
+names the bad field; writing is atomic.
 """
 
 from __future__ import annotations
@@ -17,15 +21,78 @@ from typing import Any
 import numpy as np
 
 from scoutgcs.atomic import write_text_atomic
+from scoutgcs.config import PlannerSettings, VehicleLimits
 from scoutgcs.errors import ConfigError, MissionFormatError
 from scoutgcs.geo import GeoOrigin
 from scoutgcs.trajectory import FloatArray, frozen_array
 
-__all__ = ["PathFile", "dumps_path_json", "loads_path_json", "read_path_json", "write_path_json"]
+__all__ = [
+    "MapRef",
+    "PathFile",
+    "PathSettings",
+    "dumps_path_json",
+    "loads_path_json",
+    "read_path_json",
+    "write_path_json",
+]
 
 FRAME = "local_enu"
 UNITS = "m"
 Metric = float | int | str | bool | None
+
+
+@dataclass(frozen=True)
+class MapRef:
+    """Where a plan's map came from: a file (relative to the path file) or a ``builtin:`` name."""
+
+    source: str
+    resolution_m: float
+
+
+_SETTINGS_FIELDS = (
+    "radius_m",
+    "vertical_clearance_m",
+    "max_alt_m",
+    "min_alt_m",
+    "scout_height_m",
+    "projection",
+)
+
+
+@dataclass(frozen=True)
+class PathSettings:
+    """The limits that shape a plan's picture: keep-out margin, floors, ceiling, scouting height."""
+
+    radius_m: float
+    vertical_clearance_m: float
+    max_alt_m: float
+    min_alt_m: float
+    scout_height_m: float
+    projection: str
+
+    @classmethod
+    def from_settings(cls, vehicle: VehicleLimits, planner: PlannerSettings) -> PathSettings:
+        return cls(
+            vehicle.radius_m,
+            vehicle.vertical_clearance_m,
+            vehicle.max_alt_m,
+            vehicle.min_alt_m,
+            planner.scout_height_m,
+            planner.projection,
+        )
+
+    def vehicle(self) -> VehicleLimits:
+        """Default vehicle limits with these fields set."""
+        return VehicleLimits(
+            radius_m=self.radius_m,
+            vertical_clearance_m=self.vertical_clearance_m,
+            max_alt_m=self.max_alt_m,
+            min_alt_m=self.min_alt_m,
+        )
+
+    def planner(self) -> PlannerSettings:
+        """Default planner settings with these fields set."""
+        return PlannerSettings(scout_height_m=self.scout_height_m, projection=self.projection)
 
 
 @dataclass(frozen=True)
@@ -37,6 +104,8 @@ class PathFile:
     target_m: tuple[float, float, float]
     origin: GeoOrigin | None = None
     metrics: dict[str, Metric] = field(default_factory=dict)
+    map: MapRef | None = None
+    settings: PathSettings | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "waypoints_m", frozen_array(self.waypoints_m))
@@ -66,6 +135,15 @@ def dumps_path_json(data: PathFile) -> str:
         },
         "metrics": metrics,
     }
+    if data.map is not None:
+        doc["map"] = {"source": data.map.source, "resolution_m": float(data.map.resolution_m)}
+    if data.settings is not None:
+        doc["settings"] = {
+            key: getattr(data.settings, key)
+            if key == "projection"
+            else float(getattr(data.settings, key))
+            for key in _SETTINGS_FIELDS
+        }
     return json.dumps(doc, indent=2, allow_nan=False) + "\n"
 
 
@@ -123,7 +201,67 @@ def loads_path_json(text: str, source: str = "<string>") -> PathFile:
     for key, value in metrics.items():
         if isinstance(value, list | dict):
             raise MissionFormatError(f"{source}: metrics.{key} must be a number, string or null")
-    return PathFile(waypoints, start, target, origin, dict(metrics))
+    return PathFile(
+        waypoints,
+        start,
+        target,
+        origin,
+        dict(metrics),
+        _map_ref(doc.get("map"), source),
+        _path_settings(doc.get("settings"), source),
+    )
+
+
+def _number(value: object, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise MissionFormatError(f"{where}: expected a finite number, got {value!r}")
+    return float(value)
+
+
+def _map_ref(raw: object, source: str) -> MapRef | None:
+    if raw is None:
+        return None
+    if not isinstance(raw, dict) or set(raw) != {"source", "resolution_m"}:
+        got = sorted(raw) if isinstance(raw, dict) else type(raw).__name__
+        raise MissionFormatError(f"{source}: map needs exactly source and resolution_m, got {got}")
+    src = raw["source"]
+    if not isinstance(src, str) or not src:
+        raise MissionFormatError(
+            f"{source}: map.source: expected a file or builtin:NAME, got {src!r}"
+        )
+    res = _number(raw["resolution_m"], f"{source}: map.resolution_m")
+    if res <= 0:
+        raise MissionFormatError(f"{source}: map.resolution_m = {res:g}, expected > 0")
+    return MapRef(src, res)
+
+
+def _path_settings(raw: object, source: str) -> PathSettings | None:
+    from scoutgcs.scenario import validate_settings
+
+    if raw is None:
+        return None
+    if not isinstance(raw, dict) or set(raw) != set(_SETTINGS_FIELDS):
+        got = sorted(raw) if isinstance(raw, dict) else type(raw).__name__
+        raise MissionFormatError(
+            f"{source}: settings needs exactly {', '.join(_SETTINGS_FIELDS)}, got {got}"
+        )
+    projection = raw["projection"]
+    if not isinstance(projection, str):
+        raise MissionFormatError(f"{source}: settings.projection: expected a string")
+    n = {k: _number(raw[k], f"{source}: settings.{k}") for k in _SETTINGS_FIELDS[:-1]}
+    settings = PathSettings(
+        radius_m=n["radius_m"],
+        vertical_clearance_m=n["vertical_clearance_m"],
+        max_alt_m=n["max_alt_m"],
+        min_alt_m=n["min_alt_m"],
+        scout_height_m=n["scout_height_m"],
+        projection=projection,
+    )
+    try:
+        validate_settings(settings.vehicle(), settings.planner(), f"{source}: settings")
+    except ConfigError as exc:
+        raise MissionFormatError(str(exc)) from None
+    return settings
 
 
 def write_path_json(path: str | os.PathLike[str], data: PathFile) -> None:

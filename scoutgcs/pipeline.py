@@ -38,6 +38,7 @@ if TYPE_CHECKING:
 __all__ = [
     "PlanOutcome",
     "PlannedPath",
+    "blocked_footprint",
     "make_planner",
     "plan_outcome",
     "plan_path",
@@ -66,6 +67,9 @@ class PlannedPath:
     start_m: tuple[float, float, float]
     target_m: tuple[float, float, float]
     via_m: tuple[tuple[float, float], ...] = ()
+    vehicle: VehicleLimits = field(default_factory=VehicleLimits)
+    """The limits it was planned with (path files keep them so pictures can be redrawn)."""
+    settings: PlannerSettings = field(default_factory=PlannerSettings)
 
 
 @dataclass(frozen=True)
@@ -117,6 +121,19 @@ def _point3(value: PointLike, role: str, height_m: float) -> tuple[float, float,
     return out
 
 
+def blocked_footprint(
+    m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """The columns the planner must fly around, before and after inflation by the radius."""
+    from scoutgcs.geometry import footprint, inflate
+
+    # The band reaches the scouting height, or the ceiling if that is lower: anything taller must be
+    # flown around.
+    band_top_m = min(settings.scout_height_m, vehicle.max_alt_m)
+    raw = footprint(m, settings.projection, band_top_m, vehicle.vertical_clearance_m)
+    return raw, inflate(raw, m.grid.resolution_m, vehicle.radius_m)
+
+
 def _fmt(p: Sequence[float]) -> str:
     return f"({p[0]:.2f}, {p[1]:.2f})"
 
@@ -134,7 +151,7 @@ def plan_outcome(
     """Run every stage and report the outcome as a value (errors in bad input still raise)."""
 
     from scoutgcs.altitude import plan_altitude
-    from scoutgcs.geometry import clearance_field_m, footprint, inflate
+    from scoutgcs.geometry import clearance_field_m
     from scoutgcs.maps import load_map
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.planning.base import PlanningProblem, PlanStatus
@@ -153,12 +170,8 @@ def plan_outcome(
     s3 = _point3(start, "start", h)
     t3 = _point3(target, "target", h)
     via_m = tuple((float(v[0]), float(v[1])) for v in via)
-    # The band reaches the scouting height, or the ceiling if that is lower: anything taller must be
-    # flown around.
-    band_top_m = min(h, vehicle.max_alt_m)
-    raw = footprint(m, settings.projection, band_top_m, vehicle.vertical_clearance_m)
+    raw, blocked = blocked_footprint(m, vehicle, settings)
     res = m.grid.resolution_m
-    blocked = inflate(raw, res, vehicle.radius_m)
     problem = PlanningProblem(
         m.grid,
         blocked,
@@ -233,6 +246,8 @@ def plan_outcome(
         start_m=s3,
         target_m=t3,
         via_m=via_m,
+        vehicle=vehicle,
+        settings=settings,
     )
     return PlanOutcome("ok", planned, result, None, m, blocked, metrics)
 
