@@ -54,7 +54,7 @@ def test_every_output_is_written_and_the_mission_files_agree(
 
 
 def test_mission_flies_the_path_and_fences_the_tower(planned: PlannedPath) -> None:
-    # The path passes the tower at the vehicle radius (1 m): a smaller fence margin keeps it outside.
+    # The path passes the tower at the vehicle radius (1 m): a smaller fence margin keeps it out.
     mission, notes = mission_for_plan(planned, ORIGIN, MissionSettings(fence_margin_m=0.5))
     assert notes == ()
     commands = [item.command for item in mission.items]
