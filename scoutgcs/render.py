@@ -99,6 +99,18 @@ def _draw_map(ax: Axes, pic: PlanPicture) -> None:
         ax.plot(p[:, 0], p[:, 1], label=f"{label} path", **_style(label, i))
         if label == "default":
             ax.plot(p[:, 0], p[:, 1], "o", ms=3.5, color=_style(label, i)["color"])
+        elif not np.allclose(p[-1, :2], pic.target_m[:2]):
+            # A path that stalled or collided: mark where it gave up.
+            ax.plot(
+                p[-1, 0],
+                p[-1, 1],
+                marker="X",
+                ms=11,
+                color=_style(label, i)["color"],
+                mec="k",
+                ls="",
+                label=f"{label} stopped",
+            )
     ax.plot(*pic.start_m[:2], marker="^", ms=11, color="#2ca02c", mec="k", ls="", label="start")
     ax.plot(*pic.target_m[:2], marker="*", ms=15, color="#ffbf00", mec="k", ls="", label="target")
     ax.set_xlim(x0, x1)
@@ -125,9 +137,13 @@ def _draw_3d(ax: Axes3D, pic: PlanPicture) -> None:
     ax.plot_surface(
         gx, gy, pooled, cmap="Greys", linewidth=0, antialiased=False, alpha=0.55, vmin=-20
     )
+    # Paths and markers are drawn over the buildings (computed_zorder is off): a flight hidden
+    # behind a tower says nothing.
     for i, (label, pts) in enumerate(pic.paths.items()):
         p = np.asarray(pts)
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], label=label, **_style(label, i))
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], label=label, zorder=3, **_style(label, i))
+    ax.scatter(*pic.start_m, marker="^", s=80, color="#2ca02c", edgecolors="k", zorder=4)
+    ax.scatter(*pic.target_m, marker="*", s=160, color="#ffbf00", edgecolors="k", zorder=4)
     ax.set_xlabel("east x [m]")
     ax.set_ylabel("north y [m]")
     ax.set_zlabel("height z [m]")
@@ -187,7 +203,7 @@ def render_plan(pic: PlanPicture, out_png: str | Path) -> Path:
     fig = plt.figure(figsize=(15, 8.5), dpi=110)
     grid = fig.add_gridspec(2, 2, width_ratios=(1.15, 1.0), height_ratios=(1.0, 0.8))
     _draw_map(fig.add_subplot(grid[:, 0]), pic)
-    _draw_3d(fig.add_subplot(grid[0, 1], projection="3d"), pic)
+    _draw_3d(fig.add_subplot(grid[0, 1], projection="3d", computed_zorder=False), pic)
     _draw_profile(fig.add_subplot(grid[1, 1]), pic)
     if pic.title:
         fig.suptitle(pic.title, fontsize=13)

@@ -1,0 +1,179 @@
+"""``scoutgcs render IN -o PIC.png``: draw a plan from a path file, or plan a scenario both ways.
+
+A path ``.json`` is drawn over the map it names (its ``"map"`` field, which ``scoutgcs plan``
+writes); a file without one is refused, since a path drawn without its obstacles explains nothing.
+A scenario ``.toml`` is planned with the default method and with the seed method, and the seed's
+path is drawn even when it stalled or collided: that is what the comparison is for.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import re
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from scoutgcs.errors import InputError
+
+if TYPE_CHECKING:
+    from scoutgcs.pipeline import PlanOutcome
+    from scoutgcs.render import PlanPicture
+
+SCENARIO_SUFFIX = ".toml"
+PATH_SUFFIX = ".json"
+COMPARED_METHOD = "seed"
+"""The method drawn beside the default one for a scenario."""
+
+_SCHEME = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]+:")
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "render",
+        help="draw a plan picture from a path .json or a scenario .toml",
+        description="Draw the map from above, a 3D view and the altitude profile. A path .json "
+        "is drawn over the map it names; a scenario .toml is planned with the default and the "
+        "seed method and both paths are drawn.",
+    )
+    p.add_argument("input", metavar="IN", help="path file (.json) or scenario (.toml)")
+    p.add_argument("-o", "--output", required=True, metavar="PIC.png", help="picture to write")
+    p.set_defaults(func=_render)
+
+
+def _render(args: argparse.Namespace) -> int:
+    from scoutgcs.render import render_plan
+
+    source = Path(args.input)
+    out = Path(args.output)
+    # Check everything cheap before planning: bad input must leave nothing behind.
+    if out.suffix.lower() != ".png":
+        raise InputError(
+            f"output {out}: pictures are written as .png, got {out.suffix or '(none)'!r}"
+        )
+    if not out.parent.is_dir():
+        raise InputError(f"output {out}: directory {out.parent} does not exist")
+    suffix = source.suffix.lower()
+    if suffix not in (PATH_SUFFIX, SCENARIO_SUFFIX):
+        raise InputError(
+            f"{source}: expected a path file (.json) or a scenario (.toml), "
+            f"got suffix {source.suffix or '(none)'!r}"
+        )
+    if not source.is_file():
+        raise InputError(f"{source}: file not found")
+    if suffix == PATH_SUFFIX:
+        picture = picture_from_path_file(source)
+    else:
+        picture = picture_from_scenario(source)
+    render_plan(picture, out)
+    print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
+def picture_from_scenario(path: Path) -> PlanPicture:
+    """Plan the scenario at ``path`` with the default and the seed method; the picture of both.
+
+    Raises the default method's error when it finds no verified path (nothing to draw then).
+    """
+    from scoutgcs.maps import load_map
+    from scoutgcs.outputs import plan_picture
+    from scoutgcs.pipeline import plan_outcome
+    from scoutgcs.scenario import load_scenario
+
+    sc = load_scenario(path)
+    m = load_map(sc.map_source, resolution_m=sc.map_resolution_m)
+    outcomes: dict[str, PlanOutcome] = {}
+    for method in ("default", COMPARED_METHOD):
+        outcomes[method] = plan_outcome(
+            m,
+            sc.start,
+            sc.target,
+            vehicle=sc.vehicle,
+            settings=dataclasses.replace(sc.planner, method=method),
+            via=sc.via,
+        )
+    default = outcomes["default"]
+    if default.error is not None:
+        raise default.error
+    assert default.planned is not None
+    pic = plan_picture(default.planned, {COMPARED_METHOD: outcomes[COMPARED_METHOD]})
+    notes = {method: _outcome_note(o) for method, o in outcomes.items()}
+    title = f"{path.name}: default vs seed method ({sc.planner.projection} projection)"
+    return dataclasses.replace(pic, title=title, notes=notes)
+
+
+def _outcome_note(outcome: PlanOutcome) -> str:
+    """One short line: how long the verified path is, or where the method gave up."""
+    m = outcome.metrics
+    if outcome.planned is not None:
+        return (
+            f"ok, {float(m['length_m']):.0f} m, {m['waypoint_count']} waypoints, "
+            f"min clearance {float(m['min_clearance_m']):.2f} m"
+        )
+    plan = outcome.plan
+    if plan is not None and plan.path is not None:
+        return f"{outcome.status} after {plan.path.length_m:.0f} m (path drawn to where it stopped)"
+    return outcome.status
+
+
+def resolve_map_source(source: str, base_dir: Path) -> str:
+    """A path file's map source: ``builtin:`` names as they are, files relative to ``base_dir``."""
+    if _SCHEME.match(source) and not Path(source).drive:
+        return source
+    p = Path(source).expanduser()
+    return str(p if p.is_absolute() else base_dir / p)
+
+
+def picture_from_path_file(path: Path) -> PlanPicture:
+    """The picture of the path file at ``path``, over the map and with the settings it names."""
+    import numpy as np
+
+    from scoutgcs.altitude import leg_floors_m
+    from scoutgcs.config import PlannerSettings, VehicleLimits
+    from scoutgcs.maps import load_map
+    from scoutgcs.pathfile import PathSettings, read_path_json
+    from scoutgcs.pipeline import blocked_footprint
+    from scoutgcs.render import AltitudeProfile, PlanPicture
+    from scoutgcs.trajectory import cumulative_distance_m, resample_polyline
+
+    pf = read_path_json(path)
+    if pf.map is None:
+        raise InputError(
+            f'{path}: no "map" field, so there is no map to draw the path over '
+            "(re-plan with scoutgcs plan -o, which records it)"
+        )
+    m = load_map(
+        resolve_map_source(pf.map.source, path.resolve().parent),
+        resolution_m=pf.map.resolution_m,
+    )
+    notes: dict[str, str] = {}
+    settings = pf.settings
+    if settings is None:
+        settings = PathSettings.from_settings(VehicleLimits(), PlannerSettings())
+        notes["settings"] = "not in the file; drawn with the defaults"
+    vehicle, planner = settings.vehicle(), settings.planner()
+    _, blocked = blocked_footprint(m, vehicle, planner)
+    waypoints = np.asarray(pf.waypoints_m)
+    samples = resample_polyline(waypoints[:, :2], planner.sample_spacing_m)
+    method = pf.metrics.get("method")
+    label = method if isinstance(method, str) and method else "default"
+    length = pf.metrics.get("length_m")
+    if isinstance(length, int | float):
+        notes[label] = f"{float(length):.0f} m, {len(waypoints)} waypoints"
+    return PlanPicture(
+        grid=m.grid,
+        heightmap_m=m.heightmap_m,
+        inflated=blocked,
+        paths={label: waypoints},
+        start_m=pf.start_m,
+        target_m=pf.target_m,
+        profile=AltitudeProfile(
+            cumulative_distance_m(samples),
+            leg_floors_m(samples, m.heightmap_m, m.grid, vehicle),
+            vehicle.max_alt_m,
+            planner.scout_height_m,
+        ),
+        title=f"{path.name} ({settings.projection} projection, radius {settings.radius_m:g} m)",
+        notes=notes,
+    )
