@@ -71,6 +71,11 @@ GEOMETRY_EPS_CELLS = 1e-9
 """A coordinate this close (in cells) to a grid line counts as on it: both neighbours touch."""
 SEGMENT_BATCH_EVENTS = 2_000_000
 """About how many grid-line crossings segments_free handles per vectorised batch (bounds memory)."""
+INFLATE_DILATION_MAX_CELLS = 12
+"""Up to this radius (in cells) inflation is a row-wise dilation; beyond it a distance transform."""
+CLEARANCE_SHIFT_MAX_OFFSETS = 48
+"""A capped clearance field with at most this many cell offsets inside the cap is built from
+shifted masks; larger caps use the distance transform."""
 MESH_RASTER_BATCH_PAIRS = 4_000_000
 """About how many (triangle, cell centre) pairs the mesh rasteriser tests per batch (memory)."""
 DEFAULT_MAP_RESOLUTION_M = 1.0

@@ -13,11 +13,19 @@ scipy call gives it.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from scoutgcs.config import GEOMETRY_EPS_CELLS, OCCUPIED_P, SEGMENT_BATCH_EVENTS
+from scoutgcs.config import (
+    CLEARANCE_SHIFT_MAX_OFFSETS,
+    GEOMETRY_EPS_CELLS,
+    INFLATE_DILATION_MAX_CELLS,
+    OCCUPIED_P,
+    SEGMENT_BATCH_EVENTS,
+)
 from scoutgcs.errors import ConfigError
 from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.trajectory import FloatArray, GridSpec, IntArray
@@ -66,7 +74,9 @@ def _heights_without_unknown(m: ObstacleMap) -> FloatArray:
     return np.where(solid.any(axis=2), top * z_res, 0.0)
 
 
-def clearance_field_m(blocked: BoolArray, resolution_m: float) -> FloatArray:
+def clearance_field_m(
+    blocked: BoolArray, resolution_m: float, max_m: float = math.inf
+) -> FloatArray:
     """Distance in metres from each cell's square to the nearest blocked cell's square.
 
     This is the smallest distance from ANY point of the cell to any point of any blocked cell, so it
@@ -74,16 +84,36 @@ def clearance_field_m(blocked: BoolArray, resolution_m: float) -> FloatArray:
     clearance is between this value + 0.5 * res and + 0.71 * res). Blocked cells and their 8
     neighbours get 0 (their squares touch a blocked square). A mask with no blocked cell gives
     ``inf`` everywhere. The map edge is not an obstacle here: leaving the map is checked apart.
+
+    With a finite ``max_m`` every distance at or beyond it reads ``max_m`` (still a lower bound):
+    a small cap is computed from a few shifted copies of the mask instead of a map-wide distance
+    transform, which is what callers that only need the near field should ask for.
     """
     mask = np.asarray(blocked, dtype=np.bool_)
     if mask.ndim != 2:
         raise ValueError(f"blocked must be a 2D [ix, iy] mask, got shape {mask.shape}")
+    if resolution_m <= 0:
+        raise ValueError(f"resolution_m must be > 0, got {resolution_m}")
+    if not max_m >= 0:
+        raise ValueError(f"max_m must be >= 0, got {max_m}")
     if not np.any(mask):
-        return np.full(mask.shape, np.inf)
-    grown = ndimage.binary_dilation(mask, structure=np.ones((3, 3), dtype=bool))
-    # EDT measures the distance to the nearest zero, so the obstacles must be the zeros.
-    dist_cells = ndimage.distance_transform_edt(~grown)
-    return np.asarray(dist_cells, dtype=np.float64) * resolution_m
+        return np.full(mask.shape, max_m)
+    grown = _dilate_rows(mask, {-1: 1, 0: 1, 1: 1})
+    levels = _offset_levels(resolution_m, max_m)
+    if levels is None:
+        # EDT measures the distance to the nearest zero, so the obstacles must be the zeros.
+        dist_cells = ndimage.distance_transform_edt(~grown)
+        field = np.asarray(dist_cells, dtype=np.float64) * resolution_m
+        return np.minimum(field, max_m) if math.isfinite(max_m) else field
+    out = np.where(grown, 0.0, max_m)
+    reached = grown.copy()
+    for level_m, offsets in levels:
+        wider = reached.copy()
+        for dx, dy in offsets:
+            _shift_or(wider, grown, dx, dy)
+        out[wider & ~reached] = level_m
+        reached = wider
+    return out
 
 
 def inflate(blocked: BoolArray, resolution_m: float, radius_m: float) -> BoolArray:
@@ -92,13 +122,111 @@ def inflate(blocked: BoolArray, resolution_m: float, radius_m: float) -> BoolArr
     Guarantee: every point of a cell left free is at distance >= ``radius_m`` from every point of
     every blocked cell (square-to-square distance, see :func:`clearance_field_m`). With
     ``radius_m <= 0`` nothing grows. Monotone: a larger radius never frees a cell.
+
+    Equal to ``clearance_field_m(blocked, resolution_m) < radius_m``. A radius of up to
+    ``INFLATE_DILATION_MAX_CELLS`` cells is a dilation by exactly the cells closer than the radius,
+    done row by row (a few passes over the mask); larger radii use the distance transform.
     """
     mask = np.asarray(blocked, dtype=np.bool_)
     if resolution_m <= 0:
         raise ValueError(f"resolution_m must be > 0, got {resolution_m}")
     if radius_m <= 0 or not np.any(mask):
         return mask.copy()
-    return np.asarray(clearance_field_m(mask, resolution_m) < radius_m, dtype=np.bool_)
+    if radius_m / resolution_m > INFLATE_DILATION_MAX_CELLS:
+        return np.asarray(clearance_field_m(mask, resolution_m) < radius_m, dtype=np.bool_)
+    return _dilate_rows(mask, _row_half_widths(resolution_m, radius_m))
+
+
+def inflate_with_clearance(
+    blocked: BoolArray, resolution_m: float, radius_m: float, clearance_max_m: float = math.inf
+) -> tuple[BoolArray, FloatArray]:
+    """:func:`inflate` and :func:`clearance_field_m` (capped at ``clearance_max_m``, never below
+    the radius) from one computation, since the inflated mask is the field below the radius."""
+    cap_m = max(float(clearance_max_m), float(radius_m), 0.0)
+    mask = np.asarray(blocked, dtype=np.bool_)
+    field = clearance_field_m(mask, resolution_m, max_m=cap_m)
+    if radius_m <= 0:
+        return mask.copy(), field
+    return np.asarray(field < radius_m, dtype=np.bool_), field
+
+
+def _row_half_widths(resolution_m: float, radius_m: float) -> dict[int, int]:
+    """For each row offset dx, the largest |dy| of a cell whose square is closer than the radius.
+
+    The square-to-square distance of offset (dx, dy) is ``res * hypot(max(|dx|-1, 0),
+    max(|dy|-1, 0))``, computed as the distance transform does (sqrt of an integer sum, then times
+    res) so both inflation paths agree to the last bit.
+    """
+    widths: dict[int, int] = {}
+    reach = math.ceil(radius_m / resolution_m) + 1
+    for dx in range(reach + 1):
+        a = max(dx - 1, 0)
+        if math.sqrt(float(a * a)) * resolution_m >= radius_m:
+            break
+        b = 0
+        while math.sqrt(float(a * a + (b + 1) ** 2)) * resolution_m < radius_m:
+            b += 1
+        widths[dx] = widths[-dx] = b + 1
+    return widths
+
+
+def _offset_levels(
+    resolution_m: float, max_m: float
+) -> list[tuple[float, list[tuple[int, int]]]] | None:
+    """Offsets from the 3x3-grown mask closer than ``max_m``, grouped by distance (ascending).
+
+    None when there are more than ``CLEARANCE_SHIFT_MAX_OFFSETS`` of them (a distance transform is
+    then cheaper), or the cap is infinite.
+    """
+    if not math.isfinite(max_m):
+        return None
+    reach = math.ceil(max_m / resolution_m)
+    if (2 * reach + 1) ** 2 > 4 * CLEARANCE_SHIFT_MAX_OFFSETS:
+        return None
+    by_level: dict[float, list[tuple[int, int]]] = {}
+    count = 0
+    for dx in range(-reach, reach + 1):
+        for dy in range(-reach, reach + 1):
+            if dx == 0 and dy == 0:
+                continue
+            d_m = math.sqrt(float(dx * dx + dy * dy)) * resolution_m
+            if d_m < max_m:
+                by_level.setdefault(d_m, []).append((dx, dy))
+                count += 1
+    if count > CLEARANCE_SHIFT_MAX_OFFSETS:
+        return None
+    return sorted(by_level.items())
+
+
+def _shift_or(dst: BoolArray, src: BoolArray, dx: int, dy: int) -> None:
+    """``dst[i, j] |= src[i - dx, j - dy]`` wherever both are inside the array (in place)."""
+    nx, ny = src.shape
+    if abs(dx) >= nx or abs(dy) >= ny:
+        return
+    dst[max(dx, 0) : nx + min(dx, 0), max(dy, 0) : ny + min(dy, 0)] |= src[
+        max(-dx, 0) : nx + min(-dx, 0), max(-dy, 0) : ny + min(-dy, 0)
+    ]
+
+
+def _dilate_rows(mask: BoolArray, half_widths: dict[int, int]) -> BoolArray:
+    """Dilation by the symmetric shape {(dx, dy): |dy| <= half_widths[dx]}.
+
+    Each distinct width is a run of shifted ORs along y, reused by every row offset that needs
+    it, so the cost is about (rows + widest width) passes over the mask.
+    """
+    along_y: dict[int, BoolArray] = {}
+    current = mask.copy()
+    for w in range(1, max(half_widths.values()) + 1):
+        _shift_or(current, mask, 0, w)
+        _shift_or(current, mask, 0, -w)
+        if w in half_widths.values():
+            along_y[w] = current.copy()
+    along_y[0] = mask
+    out = along_y[half_widths.get(0, 0)].copy()
+    for dx, w in half_widths.items():
+        if dx != 0:
+            _shift_or(out, along_y[w], dx, 0)
+    return out
 
 
 def clearance_at_m(clearance_field: FloatArray, grid: GridSpec, points_m: FloatArray) -> FloatArray:

@@ -125,13 +125,28 @@ def blocked_footprint(
     m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
     """The columns the planner must fly around, before and after inflation by the radius."""
-    from scoutgcs.geometry import footprint, inflate
+    raw, blocked, _ = _footprint_stages(m, vehicle, settings)
+    return raw, blocked
+
+
+def _footprint_stages(
+    m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.float64]]:
+    """Raw footprint, inflated footprint and the clearance field, from one distance computation.
+
+    Only a clearance preference reads the field far from obstacles; otherwise it is capped at the
+    radius (a lower bound, exact inside the inflated cells that endpoint messages quote), which
+    costs a few mask passes instead of a map-wide distance transform.
+    """
+    from scoutgcs.geometry import footprint, inflate_with_clearance
 
     # The band reaches the scouting height, or the ceiling if that is lower: anything taller must be
     # flown around.
     band_top_m = min(settings.scout_height_m, vehicle.max_alt_m)
     raw = footprint(m, settings.projection, band_top_m, vehicle.vertical_clearance_m)
-    return raw, inflate(raw, m.grid.resolution_m, vehicle.radius_m)
+    cap_m = math.inf if settings.clearance_weight > 0 else vehicle.radius_m
+    blocked, clearance_m = inflate_with_clearance(raw, m.grid.resolution_m, vehicle.radius_m, cap_m)
+    return raw, blocked, clearance_m
 
 
 def _fmt(p: Sequence[float]) -> str:
@@ -151,7 +166,6 @@ def plan_outcome(
     """Run every stage and report the outcome as a value (errors in bad input still raise)."""
 
     from scoutgcs.altitude import plan_altitude
-    from scoutgcs.geometry import clearance_field_m
     from scoutgcs.maps import load_map
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.planning.base import PlanningProblem, PlanStatus
@@ -170,12 +184,11 @@ def plan_outcome(
     s3 = _point3(start, "start", h)
     t3 = _point3(target, "target", h)
     via_m = tuple((float(v[0]), float(v[1])) for v in via)
-    raw, blocked = blocked_footprint(m, vehicle, settings)
-    res = m.grid.resolution_m
+    _, blocked, clearance_m = _footprint_stages(m, vehicle, settings)
     problem = PlanningProblem(
         m.grid,
         blocked,
-        clearance_field_m(raw, res),
+        clearance_m,
         (s3[0], s3[1]),
         (t3[0], t3[1]),
         via_m=via_m,

@@ -10,12 +10,14 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from scoutgcs.config import INFLATE_DILATION_MAX_CELLS
 from scoutgcs.errors import ConfigError
 from scoutgcs.geometry import (
     clearance_at_m,
     clearance_field_m,
     footprint,
     inflate,
+    inflate_with_clearance,
     line_of_sight,
     segment_cells,
     segments_free,
@@ -114,6 +116,56 @@ def test_inflation_is_monotone_in_radius(
 @given(blocked=blocked_masks(max_side=9), res=RESOLUTIONS_M)
 def test_clearance_field_is_the_square_to_square_distance(blocked: np.ndarray, res: float) -> None:
     np.testing.assert_allclose(clearance_field_m(blocked, res), _brute_clearance_m(blocked, res))
+
+
+@given(
+    blocked=blocked_masks(max_side=12),
+    res=st.sampled_from([0.25, 0.3, 0.5, 1.0, 2.0]),
+    radius=st.sampled_from([0.1, 0.5, 1.0, math.sqrt(2.0), 2.0, 2.5, math.sqrt(5.0), 3.0, 4.4]),
+)
+def test_row_dilation_inflation_equals_the_distance_transform_threshold(
+    blocked: np.ndarray, res: float, radius: float
+) -> None:
+    # The fast path must agree bit for bit with the field it replaces, boundary radii included.
+    expected = clearance_field_m(blocked, res) < radius if blocked.any() else blocked
+    np.testing.assert_array_equal(inflate(blocked, res, radius), expected)
+
+
+def test_inflation_beyond_the_dilation_limit_keeps_the_radius_from_every_square() -> None:
+    blocked = np.zeros((40, 30), dtype=bool)
+    blocked[5, 7] = blocked[30, 20] = blocked[31, 20] = True
+    radius_m = (INFLATE_DILATION_MAX_CELLS + 1.5) * 0.5
+    grown = inflate(blocked, 0.5, radius_m)
+    brute = _brute_clearance_m(blocked, 0.5)
+    np.testing.assert_array_equal(grown, brute < radius_m)
+
+
+@given(
+    blocked=blocked_masks(max_side=10),
+    res=RESOLUTIONS_M,
+    cap=st.sampled_from([0.0, 0.5, 1.0, 2.0, math.sqrt(5.0), 3.0, 7.5, 40.0]),
+)
+def test_capped_clearance_field_is_the_exact_field_clipped_at_the_cap(
+    blocked: np.ndarray, res: float, cap: float
+) -> None:
+    exact = _brute_clearance_m(blocked, res)
+    np.testing.assert_allclose(clearance_field_m(blocked, res, max_m=cap), np.minimum(exact, cap))
+
+
+@given(blocked=blocked_masks(max_side=10), res=RESOLUTIONS_M, radius=RADII_M)
+def test_inflate_with_clearance_gives_inflate_and_a_field_capped_at_the_radius(
+    blocked: np.ndarray, res: float, radius: float
+) -> None:
+    grown, field = inflate_with_clearance(blocked, res, radius, clearance_max_m=radius)
+    np.testing.assert_array_equal(grown, inflate(blocked, res, radius))
+    np.testing.assert_array_equal(field, clearance_field_m(blocked, res, max_m=radius))
+    _, full = inflate_with_clearance(blocked, res, radius)
+    np.testing.assert_allclose(full, _brute_clearance_m(blocked, res))
+
+
+def test_clearance_field_rejects_a_negative_cap() -> None:
+    with pytest.raises(ValueError, match="max_m"):
+        clearance_field_m(np.ones((2, 2), dtype=bool), 1.0, max_m=-1.0)
 
 
 def test_inflate_with_zero_radius_changes_nothing() -> None:
