@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from scoutgcs.errors import InputError
+from scoutgcs.errors import InputError, MapError
 
 if TYPE_CHECKING:
     from scoutgcs.pipeline import PlanOutcome
@@ -122,7 +122,7 @@ def resolve_map_source(source: str, base_dir: Path) -> str:
     if _SCHEME.match(source) and not Path(source).drive:
         return source
     p = Path(source).expanduser()
-    return str(p if p.is_absolute() else base_dir / p)
+    return str((p if p.is_absolute() else base_dir / p).resolve())
 
 
 def picture_from_path_file(path: Path) -> PlanPicture:
@@ -143,10 +143,13 @@ def picture_from_path_file(path: Path) -> PlanPicture:
             f'{path}: no "map" field, so there is no map to draw the path over '
             "(re-plan with scoutgcs plan -o, which records it)"
         )
-    m = load_map(
-        resolve_map_source(pf.map.source, path.resolve().parent),
-        resolution_m=pf.map.resolution_m,
-    )
+    try:
+        m = load_map(
+            resolve_map_source(pf.map.source, path.resolve().parent),
+            resolution_m=pf.map.resolution_m,
+        )
+    except MapError as exc:
+        raise MapError(f"{path}: map: {exc}") from None
     notes: dict[str, str] = {}
     settings = pf.settings
     if settings is None:
