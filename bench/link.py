@@ -53,6 +53,8 @@ class Cell:
 
 
 def full_plan() -> list[Cell]:
+    """N = 10 and 100 at every loss for all four client/vehicle pairs; N = 500 loss-free for all
+    and at 10 % loss for ours against the fake (each 500-item trial takes about a minute)."""
     cells = []
     for client in ("ours", "mavsdk"):
         for server in ("fake", "mavsdk"):
@@ -60,7 +62,7 @@ def full_plan() -> list[Cell]:
                 cells.append(Cell(client, server, 10, loss))
                 cells.append(Cell(client, server, 100, loss))
             cells.append(Cell(client, server, 500, 0.0))
-            cells.append(Cell(client, server, 500, 0.10))
+    cells.append(Cell("ours", "fake", 500, 0.10))
     return cells
 
 
@@ -195,7 +197,8 @@ def run_trial(cell: Cell, seed: int) -> dict[str, Any]:
             if diffs:
                 out["error"] = "FALSE SUCCESS: " + "; ".join(diffs[:2])
     except Exception as exc:  # a benchmark records every failure and keeps going
-        out["error"] = f"{type(exc).__name__}: {exc}".splitlines()[0][:160]
+        text = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        out["error"] = text.split("; params")[0][:160]
         if not str(exc):
             out["error"] += traceback.format_exc(limit=1).splitlines()[-1]
     finally:
@@ -261,26 +264,13 @@ def run_cell(pool: ProcessPoolExecutor, cell: Cell, trials: int) -> dict[str, An
     return summary
 
 
-def run_soak(count: int) -> dict[str, Any]:
-    """Seeded random faults against the fake (no proxy): verified identical, or a clear failure."""
+def soak_specs(count: int) -> list[dict[str, Any]]:
+    """The soak's trials, drawn from one seeded generator (so a failing trial can be replayed)."""
     import numpy as np
 
-    from scoutgcs.config import LinkSettings
-    from scoutgcs.errors import TransferFailed
-    from scoutgcs.link.client import upload
-    from scoutgcs.link.connection import connect
-    from scoutgcs.link.readback import readback_differences
-    from scoutgcs.mission import Autopilot, MavCmd, MavFrame, Mission, MissionItem
-    from sitl_fakes.autopilot import FakeAutopilot
-
     rng = np.random.default_rng(SOAK_SEED)
-    settings = LinkSettings(max_retries=8, upload_attempts=2, total_timeout_s=15.0)
-    tally = {"verified": 0, "failed": 0, "false_success": 0, "unclear": 0}
-    reasons: dict[str, int] = {}
-    started_s = time.monotonic()
+    specs = []
     for trial in range(count):
-        flavor = str(rng.choice(["ardupilot", "px4"]))
-        autopilot = Autopilot.ARDUPILOT if flavor == "ardupilot" else Autopilot.PX4
         faults: dict[str, Any] = {
             "loss_in": float(rng.choice([0.0, 0.05, 0.1, 0.2, 0.3])),
             "loss_out": float(rng.choice([0.0, 0.05, 0.1, 0.2, 0.3])),
@@ -295,35 +285,67 @@ def run_soak(count: int) -> dict[str, Any]:
         elif roll < 0.25:
             faults["reboot_at_seq"] = int(rng.integers(1, 6))
             faults["reboot_s"] = 0.5
-        n = int(rng.integers(2, 40))
-        items = []
-        for seq in range(n):
-            if seq == 0 and autopilot == Autopilot.ARDUPILOT:
-                items.append(MissionItem(0, MavFrame.GLOBAL, MavCmd.NAV_WAYPOINT, current=1,
-                                         x=HOME_E7[0], y=HOME_E7[1], z=488.0))  # fmt: skip
-                continue
-            items.append(MissionItem(seq, MavFrame.GLOBAL_RELATIVE_ALT_INT, MavCmd.NAV_WAYPOINT,
-                                     current=int(seq == 0), x=HOME_E7[0] + 41 * seq,
-                                     y=HOME_E7[1] + 13 * seq, z=20.0 + seq))  # fmt: skip
-        with FakeAutopilot("udpin:127.0.0.1:0", flavor=flavor, seed=trial, **faults) as fake:
-            try:
-                with connect(fake.connect_url, timeout_s=CONNECT_TIMEOUT_S) as conn:
-                    upload(conn, Mission(items=tuple(items), autopilot=autopilot),
-                           settings=settings)  # fmt: skip
-            except TransferFailed as exc:
-                text = str(exc)
-                clear = "failed at" in text or "verify" in text
-                tally["failed" if clear else "unclear"] += 1
-                key = text.split(":")[1].strip()[:60] if ":" in text else text[:60]
-                reasons[key] = reasons.get(key, 0) + 1
-                continue
-            diffs = readback_differences(items, fake.stored(), autopilot)
-            tally["false_success" if diffs else "verified"] += 1
-    tally_out: dict[str, Any] = dict(tally)
-    tally_out["count"] = count
-    tally_out["wall_s"] = time.monotonic() - started_s
-    tally_out["reasons"] = sorted(reasons.items(), key=lambda kv: -kv[1])[:6]
-    return tally_out
+        specs.append(
+            {
+                "trial": trial,
+                "flavor": str(rng.choice(["ardupilot", "px4"])),
+                "n": int(rng.integers(2, 40)),
+                "faults": faults,
+            }
+        )
+    return specs
+
+
+def soak_trial(spec: dict[str, Any]) -> tuple[str, str]:
+    """One soak upload: ("verified" | "failed" | "unclear" | "false_success", reason)."""
+    from scoutgcs.config import LinkSettings
+    from scoutgcs.errors import TransferFailed
+    from scoutgcs.link.client import upload
+    from scoutgcs.link.connection import connect
+    from scoutgcs.link.readback import readback_differences
+    from scoutgcs.mission import Autopilot, MavCmd, MavFrame, Mission, MissionItem
+    from sitl_fakes.autopilot import FakeAutopilot
+
+    settings = LinkSettings(max_retries=8, upload_attempts=2, total_timeout_s=15.0)
+    autopilot = Autopilot.ARDUPILOT if spec["flavor"] == "ardupilot" else Autopilot.PX4
+    items = []
+    for seq in range(spec["n"]):
+        if seq == 0 and autopilot == Autopilot.ARDUPILOT:
+            items.append(MissionItem(0, MavFrame.GLOBAL, MavCmd.NAV_WAYPOINT, current=1,
+                                     x=HOME_E7[0], y=HOME_E7[1], z=488.0))  # fmt: skip
+            continue
+        items.append(MissionItem(seq, MavFrame.GLOBAL_RELATIVE_ALT_INT, MavCmd.NAV_WAYPOINT,
+                                 current=int(seq == 0), x=HOME_E7[0] + 41 * seq,
+                                 y=HOME_E7[1] + 13 * seq, z=20.0 + seq))  # fmt: skip
+    with FakeAutopilot(
+        "udpin:127.0.0.1:0", flavor=spec["flavor"], seed=spec["trial"], **spec["faults"]
+    ) as fake:
+        try:
+            with connect(fake.connect_url, timeout_s=CONNECT_TIMEOUT_S) as conn:
+                upload(conn, Mission(items=tuple(items), autopilot=autopilot), settings=settings)
+        except TransferFailed as exc:
+            text = str(exc)
+            clear = "failed at" in text or "verify" in text
+            reason = text.split(": ", 1)[1][:60] if ": " in text else text[:60]
+            return ("failed" if clear else "unclear", reason)
+        diffs = readback_differences(items, fake.stored(), autopilot)
+    return ("false_success", diffs[0]) if diffs else ("verified", "")
+
+
+def run_soak(pool: ProcessPoolExecutor, count: int) -> dict[str, Any]:
+    """Seeded random faults against the fake (no proxy): verified identical, or a clear failure."""
+    started_s = time.monotonic()
+    outcomes = list(pool.map(soak_trial, soak_specs(count)))
+    tally: dict[str, Any] = {k: 0 for k in ("verified", "failed", "unclear", "false_success")}
+    reasons: dict[str, int] = {}
+    for kind, reason in outcomes:
+        tally[kind] += 1
+        if reason:
+            reasons[reason] = reasons.get(reason, 0) + 1
+    tally["count"] = count
+    tally["wall_s"] = time.monotonic() - started_s
+    tally["reasons"] = sorted(reasons.items(), key=lambda kv: -kv[1])[:6]
+    return tally
 
 
 def _fmt(value: float | None, digits: int = 2) -> str:
@@ -414,7 +436,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"verify {_fmt(s['verify_s'])} {s['errors'][:1]}",
                 flush=True,
             )
-    soak = run_soak(soak_count) if soak_count > 0 else None
+        soak = run_soak(pool, soak_count) if soak_count > 0 else None
     if soak is not None:
         print(f"soak: {soak}", flush=True)
     minutes = (time.monotonic() - started_s) / 60

@@ -266,6 +266,11 @@ class LinkSettings:
     """Resends of the last item while waiting for the final ACK (it may simply have been lost)."""
     upload_attempts: int = 4
     """Whole-upload attempts (cancel, then restart) after a retryable failure such as a lost ACK."""
+    download_item_retries: int = 8
+    """Re-requests without a new item before a download starts over (MAVSDK's server abandons a
+    download after 5 repeated requests)."""
+    download_attempts: int = 3
+    """Whole-download attempts (from REQUEST_LIST again) after a retryable failure."""
     heartbeat_timeout_s: float = 5.0
     """How long to wait for the vehicle's first heartbeat."""
 
@@ -277,7 +282,14 @@ class LinkSettings:
                 "link timeouts: expected 0 < min_timeout_s <= initial_timeout_s <= max_timeout_s, "
                 f"got {self.min_timeout_s}, {self.initial_timeout_s}, {self.max_timeout_s}"
             )
-        for name in ("max_retries", "final_ack_retries", "download_window", "upload_attempts"):
+        for name in (
+            "max_retries",
+            "final_ack_retries",
+            "download_window",
+            "upload_attempts",
+            "download_item_retries",
+            "download_attempts",
+        ):
             if getattr(self, name) < 1:
                 raise ConfigError(f"link {name}: expected >= 1, got {getattr(self, name)}")
         for name in ("total_timeout_s", "heartbeat_timeout_s"):
@@ -292,6 +304,12 @@ DEFAULT_COARSE_TARGET_CELLS = 40_000
 """The coarse corridor search pools cells into blocks so that about this many blocks remain."""
 DEFAULT_CORRIDOR_HALF_WIDTH_BLOCKS = 2
 """The fine search may stray this many blocks either side of the coarse path."""
+DEFAULT_FINE_BLOCK_CELLS = 5
+"""Block size (cells) of the last corridor level: the 1 km city's single level, measured good."""
+DEFAULT_REFINE_RATIO = 4
+"""Each nested corridor level uses blocks about this many times smaller than the one before."""
+DEFAULT_SKIP_WINDOW = 8
+"""The final fewest-vertex pass tries legs that skip up to this many vertices."""
 DEFAULT_RELOCATE_RADIUS_CELLS = 4.0
 """A path vertex may slide onto a corner cell at most this far away per step of the refinement."""
 DEFAULT_RELOCATE_MAX_ROUNDS = 30

@@ -146,16 +146,22 @@ def download(
     """The vehicle's ``mission_type`` list, exactly as it sent it (ArduPilot: home at seq 0)."""
     session = _session(conn, settings)
     name = MissionType(mission_type).name.lower()
-    machine = Download(mission_type, session.settings, session.rtt, window=_window(session))
 
     def report(m: Download) -> None:
         if progress is not None and m.n_items > 0:
             progress(f"download {name}", m.received_count, m.n_items)
 
-    session.run(machine, report)
-    if machine.status is not TransferStatus.SUCCEEDED:
-        raise _failed(machine)
-    return list(machine.items)
+    attempts = session.settings.download_attempts
+    for attempt in range(1, attempts + 1):
+        machine = Download(mission_type, session.settings, session.rtt, window=_window(session))
+        session.run(machine, report)
+        if machine.status is TransferStatus.SUCCEEDED:
+            return list(machine.items)
+        diagnosis = machine.diagnosis
+        if diagnosis is None or not diagnosis.retryable or attempt == attempts:
+            suffix = f" (attempt {attempt} of {attempts})" if attempt > 1 else ""
+            raise TransferFailed(f"{diagnosis}{suffix}")
+    raise AssertionError("unreachable")
 
 
 def clear(

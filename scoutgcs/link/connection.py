@@ -24,6 +24,7 @@ from scoutgcs.config import (
     GCS_SYSID,
     LINK_HEARTBEAT_INTERVAL_S,
     LINK_SIGNING_KEY_BYTES,
+    LinkSettings,
 )
 from scoutgcs.errors import ConfigError, ConnectionFailed
 from scoutgcs.link.messages import (
@@ -33,7 +34,9 @@ from scoutgcs.link.messages import (
     CommandLong,
     Count,
     CurrentSeq,
+    GlobalPosition,
     Item,
+    ItemReached,
     Message,
     Request,
     RequestList,
@@ -364,11 +367,11 @@ def connect(
     sysid: int | None = None,
     compid: int | None = None,
     signing_key: bytes | str | None = None,
-    timeout_s: float = 5.0,
+    timeout_s: float | None = None,
     source_sysid: int = GCS_SYSID,
     source_compid: int = GCS_COMPID,
 ) -> Connection:
-    """Open ``url`` and wait up to ``timeout_s`` for the vehicle's heartbeat.
+    """Open ``url`` and wait up to ``timeout_s`` (default: LinkSettings) for a vehicle heartbeat.
 
     Raises :class:`ConnectionFailed` (bad URL, port in use, no heartbeat) or :class:`ConfigError`
     (ids out of range, malformed signing key), each with one line naming the problem.
@@ -377,6 +380,8 @@ def connect(
     _check_id("compid", compid, 0)
     _check_id("source sysid", source_sysid, 1)
     _check_id("source compid", source_compid, 0)
+    if timeout_s is None:
+        timeout_s = LinkSettings().heartbeat_timeout_s
     if not timeout_s > 0:
         raise ConfigError(f"timeout {timeout_s}: expected > 0 s")
     key = parse_signing_key(signing_key) if isinstance(signing_key, str) else signing_key
@@ -426,7 +431,11 @@ def decode(raw: Any) -> Message | None:
             )
         )
     if kind == "MISSION_CURRENT":
-        return CurrentSeq(raw.seq)
+        return CurrentSeq(raw.seq, int(getattr(raw, "mission_state", 0)))
+    if kind == "MISSION_ITEM_REACHED":
+        return ItemReached(raw.seq)
+    if kind == "GLOBAL_POSITION_INT":
+        return GlobalPosition(raw.lat, raw.lon, raw.relative_alt / 1000.0)
     if kind == "COMMAND_ACK":
         return CommandAck(raw.command, raw.result)
     return None

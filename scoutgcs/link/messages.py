@@ -55,6 +55,7 @@ class CommandResult(IntEnum):
 
 
 MAV_CMD_DO_SET_MISSION_CURRENT = 224
+MAV_CMD_MISSION_START = 300
 
 
 @dataclass(frozen=True)
@@ -115,6 +116,24 @@ class CurrentSeq:
     """MISSION_CURRENT (42): the vehicle's active item, streamed at about 1 Hz."""
 
     seq: int
+    mission_state: int = 0
+    """MISSION_STATE (0 unknown, 1 no mission, 2 not started, 3 active, 4 paused, 5 complete)."""
+
+
+@dataclass(frozen=True)
+class ItemReached:
+    """MISSION_ITEM_REACHED (46): the vehicle has reached item ``seq``."""
+
+    seq: int
+
+
+@dataclass(frozen=True)
+class GlobalPosition:
+    """GLOBAL_POSITION_INT (33): where the vehicle is (degE7, metres above home)."""
+
+    lat_e7: int
+    lon_e7: int
+    rel_alt_m: float
 
 
 @dataclass(frozen=True)
@@ -144,6 +163,8 @@ Message = (
     | CurrentSeq
     | CommandLong
     | CommandAck
+    | ItemReached
+    | GlobalPosition
 )
 
 
@@ -168,4 +189,8 @@ def describe(msg: Message) -> str:
         return f"MISSION_CURRENT seq {msg.seq}"
     if isinstance(msg, CommandLong):
         return f"COMMAND_LONG {msg.command} p1={msg.param1:g}"
+    if isinstance(msg, ItemReached):
+        return f"MISSION_ITEM_REACHED seq {msg.seq}"
+    if isinstance(msg, GlobalPosition):
+        return f"GLOBAL_POSITION_INT {msg.lat_e7 / 1e7:.7f}, {msg.lon_e7 / 1e7:.7f}"
     return f"COMMAND_ACK {msg.command} result {msg.result}"

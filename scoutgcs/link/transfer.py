@@ -37,6 +37,7 @@ from scoutgcs.config import (
 from scoutgcs.errors import MissionFormatError
 from scoutgcs.link.messages import (
     MAV_CMD_DO_SET_MISSION_CURRENT,
+    MAV_CMD_MISSION_START,
     Ack,
     ClearAll,
     CommandAck,
@@ -499,6 +500,11 @@ class Download(TransferMachine):
             return min(self._outstanding)
         return None
 
+    def _retry_limit(self) -> int:
+        if self.stage == "items":
+            return min(self.settings.max_retries, self.settings.download_item_retries)
+        return self.settings.max_retries
+
     def _on_start(self, now_s: float) -> list[Message]:
         self.stage = "request list"
         self._list_sent_s = now_s
@@ -703,3 +709,43 @@ class SetCurrentItem(TransferMachine):
             self._legacy = True
             self.stage = "legacy"
         return self._send()
+
+
+class StartMission(TransferMachine):
+    """Start the stored mission with MAV_CMD_MISSION_START (300), resent until a COMMAND_ACK.
+
+    Only an ACCEPTED (or IN_PROGRESS) acknowledgement counts; a refusal names the MAV_RESULT. On a
+    real vehicle the mode and arming state decide whether it is accepted.
+    """
+
+    def __init__(
+        self, settings: LinkSettings | None = None, rtt: RttEstimator | None = None
+    ) -> None:
+        super().__init__(MissionType.MISSION, settings or LinkSettings(), rtt)
+        self.operation = "start mission"
+
+    def _on_start(self, now_s: float) -> list[Message]:
+        self.stage = "command"
+        self._arm(now_s)
+        return [CommandLong(MAV_CMD_MISSION_START, 0.0)]
+
+    def _on_message(self, msg: Message, now_s: float) -> list[Message] | None:
+        if not (isinstance(msg, CommandAck) and msg.command == MAV_CMD_MISSION_START):
+            return None
+        self._heard(msg)
+        if msg.result in (CommandResult.ACCEPTED, CommandResult.IN_PROGRESS):
+            self._succeed(now_s)
+        elif msg.result != CommandResult.TEMPORARILY_REJECTED:
+            name = _command_result_name(msg.result)
+            self._fail(now_s, f"vehicle refused MISSION_START ({name})", retryable=False)
+        return []
+
+    def _on_timeout(self, now_s: float) -> list[Message]:
+        return [CommandLong(MAV_CMD_MISSION_START, 0.0)]
+
+
+def _command_result_name(result: int) -> str:
+    try:
+        return f"MAV_RESULT_{CommandResult(result).name}"
+    except ValueError:
+        return f"MAV_RESULT {result}"

@@ -656,3 +656,14 @@ def test_download_ignores_stale_nacks_left_over_from_an_upload() -> None:
     assert dl.receive(Ack(MissionResult.ERROR, MISSION), 0.01) == []
     assert dl.status is TransferStatus.RUNNING
     assert dl.receive(Count(0, MISSION), 0.02) == [Ack(MissionResult.ACCEPTED, MISSION)]
+
+
+def test_download_gives_up_on_items_sooner_so_the_client_can_start_over() -> None:
+    settings_ = LinkSettings(max_retries=20, download_item_retries=3)
+    dl = Download(MISSION, settings_)
+    dl.start(0.0)
+    dl.receive(Count(2, MISSION), 0.01)
+    while not dl.done:
+        dl.poll(dl.deadline_s)
+    assert dl.stats.retried == 3
+    assert dl.diagnosis is not None and dl.diagnosis.retryable
