@@ -22,6 +22,9 @@ from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.maps.registry import register_suffix
 from scoutgcs.trajectory import FloatArray, GridSpec
 
+MESH_HEIGHT_DECIMALS = 6
+"""Heights read from a mesh are rounded to a micrometre (far below any map resolution)."""
+
 if TYPE_CHECKING:
     import trimesh
 
@@ -66,6 +69,9 @@ def mesh_to_map(mesh: trimesh.Trimesh, resolution_m: float, *, source: str = "")
     top = rasterise_top_m(upward, grid)
     ground_z = _ground_z_m(upward, lo, hi)
     heights = np.where(np.isfinite(top), np.maximum(top - ground_z, 0.0), 0.0)
+    # Ray casting leaves ~1e-14 m of noise; a roof modelled at exactly 30 m must read as 30 m, or a
+    # threshold test (band projection) would flip at scattered cells.
+    heights = np.round(heights, MESH_HEIGHT_DECIMALS)
     return ObstacleMap(grid, heights, source=source)
 
 

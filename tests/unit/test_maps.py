@@ -260,6 +260,17 @@ def test_mesh_heights_are_above_its_lowest_point_and_origin_is_its_corner() -> N
     np.testing.assert_allclose(m.heightmap_m[:, 0], [10, 10, 10, 10, 3, 3])
 
 
+def test_mesh_roof_at_a_round_height_reads_exactly_that_height() -> None:
+    # A 30 m roof at a site 487.3 m up: float noise must not make the band rule flip at 30 m.
+    mesh = box_city_mesh(np.array([[3.0, 7.0, 41.0, 29.0, 30.0]]), ground_m=(0, 0, 50, 40))
+    mesh.apply_translation((0.0, 0.0, 487.3))
+    m = mesh_to_map(mesh, 1.0)
+    roof = m.heightmap_m[m.heightmap_m > 0]
+    assert roof.size > 0 and np.all(roof == 30.0)
+    blocked = footprint(m, "band", band_top_m=35.0, vertical_clearance_m=5.0)
+    assert not blocked.any()
+
+
 def test_mesh_winding_does_not_change_the_map() -> None:
     mesh = box_city_mesh(np.array([[1.0, 1.0, 3.0, 4.0, 7.0]]), ground_m=(0, 0, 5, 5))
     before = mesh_to_map(mesh, 0.5).heightmap_m
