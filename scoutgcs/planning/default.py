@@ -43,10 +43,13 @@ from scoutgcs.config import (
     DEFAULT_CLEARANCE_DECAY_M,
     DEFAULT_COARSE_TARGET_CELLS,
     DEFAULT_CORRIDOR_HALF_WIDTH_BLOCKS,
+    DEFAULT_FINE_BLOCK_CELLS,
     DEFAULT_IMPROVE_TOL_M,
     DEFAULT_NEIGHBOURHOOD,
+    DEFAULT_REFINE_RATIO,
     DEFAULT_RELOCATE_MAX_ROUNDS,
     DEFAULT_RELOCATE_RADIUS_CELLS,
+    DEFAULT_SKIP_WINDOW,
 )
 from scoutgcs.geometry import segments_free
 from scoutgcs.planning.base import PlanningProblem, PlanResult, PlanStatus
@@ -118,6 +121,19 @@ class _Legs:
 
 def _coarse_factor(shape: tuple[int, int], target_cells: int) -> int:
     return max(1, math.ceil(math.sqrt(shape[0] * shape[1] / max(1, target_cells))))
+
+
+def _block_factors(k: int) -> list[int]:
+    """Block sizes of the nested corridor searches, coarsest first, ending near the fine size.
+
+    Each level searches only the previous level's corridor, so the fine corridor stays about
+    ``DEFAULT_FINE_BLOCK_CELLS`` blocks wide whatever the map size (the work grows with the path
+    length, not with the map's area).
+    """
+    levels = [k]
+    while levels[-1] > DEFAULT_FINE_BLOCK_CELLS:
+        levels.append(max(DEFAULT_FINE_BLOCK_CELLS, math.ceil(levels[-1] / DEFAULT_REFINE_RATIO)))
+    return levels
 
 
 def _search(
@@ -288,6 +304,62 @@ def _relocate(
     return np.asarray(pts), np.asarray(fix, dtype=np.bool_)
 
 
+def _fewest_vertices(
+    points_m: FloatArray, fixed: BoolArray, legs: _Legs
+) -> tuple[FloatArray, BoolArray]:
+    """Fewest vertices of the path (fixed ones kept) whose legs are all free: a hop-count DP.
+
+    A leg may skip up to ``DEFAULT_SKIP_WINDOW`` vertices; every candidate leg is checked in one
+    vectorised call. Dropping vertices never lengthens a polyline (triangle inequality); with a
+    clearance preference a skip is taken only when it does not raise the cost. Ties in hop count
+    go to the cheaper path.
+    """
+    n = len(points_m)
+    if n <= 2:
+        return points_m, fixed
+    step_cost = legs.cost(points_m[:-1], points_m[1:])
+    prefix = np.concatenate([[0.0], np.cumsum(step_cost)])
+    fixed_idx = np.flatnonzero(fixed)
+    # The next fixed vertex at or after i + 1: a leg from i may not jump past it.
+    limit = fixed_idx[
+        np.searchsorted(fixed_idx, np.arange(n), side="right").clip(max=len(fixed_idx) - 1)
+    ]
+    src_list: list[IntArray] = []
+    dst_list: list[IntArray] = []
+    for skip in range(2, DEFAULT_SKIP_WINDOW + 2):
+        i = np.arange(n - skip)
+        j = i + skip
+        keep = j <= limit[i]
+        src_list.append(i[keep])
+        dst_list.append(j[keep])
+    src = np.concatenate(src_list)
+    dst = np.concatenate(dst_list)
+    ok = legs.free(points_m[src], points_m[dst])
+    if legs.cost_per_m is not None and len(src):
+        direct = legs.cost(points_m[src], points_m[dst])
+        ok &= direct <= prefix[dst] - prefix[src] + DEFAULT_IMPROVE_TOL_M
+    src, dst = src[ok], dst[ok]
+    leg_cost = legs.cost(points_m[src], points_m[dst]) if len(src) else np.zeros(0)
+    into: list[list[tuple[int, float]]] = [[] for _ in range(n)]
+    for a, b, c in zip(src.tolist(), dst.tolist(), leg_cost.tolist(), strict=True):
+        into[b].append((a, c))
+    hops = [0] * n
+    cost = [0.0] * n
+    back = [0] * n
+    for b in range(1, n):
+        best = (hops[b - 1] + 1, cost[b - 1] + float(step_cost[b - 1]), b - 1)
+        for a, c in into[b]:
+            cand = (hops[a] + 1, cost[a] + c, a)
+            if cand[:2] < best[:2]:
+                best = cand
+        hops[b], cost[b], back[b] = best
+    chain = [n - 1]
+    while chain[-1] != 0:
+        chain.append(back[chain[-1]])
+    idx = np.asarray(chain[::-1], dtype=np.int64)
+    return points_m[idx], fixed[idx]
+
+
 def _dedupe(points_m: FloatArray, fixed: BoolArray) -> tuple[FloatArray, BoolArray]:
     """Merge consecutive repeated vertices (a start exactly on its cell centre, say); fixed wins."""
     out: list[FloatArray] = [points_m[0]]
@@ -340,7 +412,10 @@ class DefaultPlanner:
             component = np.asarray(labels == label, dtype=np.bool_)
             cells = None
             if k > 1:
-                corridor = _corridor(component, grid, a_cell, b_cell, cost_per_m, k)
+                corridor: BoolArray | None = component
+                for kk in _block_factors(k):
+                    if corridor is not None:
+                        corridor = _corridor(corridor, grid, a_cell, b_cell, cost_per_m, kk)
                 if corridor is not None:
                     cells = _search(corridor, grid, a_cell, b_cell, cost_per_m)
             if cells is None:
@@ -364,6 +439,12 @@ class DefaultPlanner:
         tree, corner_xy = self._corners_near(problem, pts)
         radius_m = DEFAULT_RELOCATE_RADIUS_CELLS * grid.resolution_m
         pts, fixed = _relocate(pts, fixed, legs, tree, corner_xy, radius_m)
+        relocated = len(pts)
+        pts, fixed = _fewest_vertices(pts, fixed, legs)
+        if len(pts) < relocated:
+            # Fewer vertices can open new corner moves; relocation only ever lowers the cost.
+            pts, fixed = _relocate(pts, fixed, legs, tree, corner_xy, radius_m)
+        stats["relocated_vertices"] = float(relocated)
 
         if not bool(np.all(legs.free(pts[:-1], pts[1:]))):
             # Refinement only accepts checked legs, so this is a defect; the raw grid path is safe.

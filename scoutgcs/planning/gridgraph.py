@@ -73,7 +73,7 @@ class CellGraph:
     """The free cells of a mask (``cells[k]`` is node k) and their edges in CSR form."""
 
     cells: IntArray
-    node_of: NDArray[np.int64]
+    node_of: NDArray[np.int32]
     """Node id of each cell of the (unpadded) mask, -1 where the cell is not a node."""
     matrix: sparse.csr_matrix
 
@@ -86,36 +86,42 @@ def build_graph(
 ) -> CellGraph:
     """The graph of ``free`` cells; edge weight = metres x mean ``cost_per_m`` of its two ends.
 
-    Vectorised over nodes: one pass per move, no per-cell Python loop.
+    Vectorised over nodes: one pass per move on flat indices into the padded mask (cheaper than
+    2D fancy indexing), 32-bit node ids, and constant weights per move when there is no cost.
     """
     mask = np.asarray(free, dtype=np.bool_)
     nx, ny = mask.shape
     p = _PAD_CELLS
-    padded = np.zeros((nx + 2 * p, ny + 2 * p), dtype=np.bool_)
+    pny = ny + 2 * p
+    padded = np.zeros((nx + 2 * p, pny), dtype=np.bool_)
     padded[p : p + nx, p : p + ny] = mask
+    flat_free = padded.ravel()
     cells = np.argwhere(mask).astype(np.int64)
     n = len(cells)
-    node_pad = np.full(padded.shape, -1, dtype=np.int64)
-    node_pad[p : p + nx, p : p + ny][mask] = np.arange(n, dtype=np.int64)
-    cx = cells[:, 0] + p
-    cy = cells[:, 1] + p
-    node_cost = np.ones(n) if cost_per_m is None else np.asarray(cost_per_m, dtype=np.float64)[mask]
+    node_pad = np.full(padded.shape, -1, dtype=np.int32)
+    node_pad[p : p + nx, p : p + ny][mask] = np.arange(n, dtype=np.int32)
+    flat_node = node_pad.ravel()
+    here = (cells[:, 0] + p) * pny + (cells[:, 1] + p)
+    node_cost = None if cost_per_m is None else np.asarray(cost_per_m, dtype=np.float64)[mask]
 
     all_moves = moves(neighbourhood)
     ok = np.empty((n, len(all_moves)), dtype=np.bool_)
-    nbr = np.empty((n, len(all_moves)), dtype=np.int64)
+    nbr = np.empty((n, len(all_moves)), dtype=np.int32)
     weight = np.empty((n, len(all_moves)), dtype=np.float64)
     for j, mv in enumerate(all_moves):
-        tx = cx + mv.dx
-        ty = cy + mv.dy
-        valid = padded[tx, ty]
+        there = here + (mv.dx * pny + mv.dy)
+        valid = flat_free[there]
         for ex, ey in mv.side_cells:
-            valid &= padded[cx + ex, cy + ey]
-        target = node_pad[tx, ty]
+            valid &= flat_free[here + (ex * pny + ey)]
+        target = flat_node[there]
         ok[:, j] = valid
         nbr[:, j] = target
-        end_cost = node_cost[np.where(valid, target, 0)]
-        weight[:, j] = mv.length_cells * resolution_m * 0.5 * (node_cost + end_cost)
+        step_m = mv.length_cells * resolution_m
+        if node_cost is None:
+            weight[:, j] = step_m
+        else:
+            end_cost = node_cost[np.where(valid, target, 0)]
+            weight[:, j] = step_m * 0.5 * (node_cost + end_cost)
     counts = ok.sum(axis=1)
     indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     matrix = sparse.csr_matrix((weight[ok], nbr[ok], indptr), shape=(n, n))

@@ -214,3 +214,30 @@ def test_corner_cells_skip_the_inside_of_a_wall() -> None:
     blocked[1:6, 1] = True
     corners = {tuple(c) for c in np.argwhere(corner_cells(blocked))}
     assert corners == {(0, 0), (0, 2), (6, 0), (6, 2)}
+
+
+@settings(max_examples=60)
+@given(problem=planning_problems(max_side=20))
+def test_no_waypoint_of_a_default_path_can_be_dropped(problem: PlanningProblem) -> None:
+    """The fewest-vertex pass leaves no interior vertex whose two legs could be merged."""
+    if check_endpoints(problem) is not None or not connected(problem):
+        return
+    result = DefaultPlanner().plan(problem)
+    assert result.path is not None
+    pts = result.path.points_m
+    if len(pts) > 2:
+        skips = segments_free(problem.blocked, problem.grid, pts[:-2], pts[2:])
+        assert not skips.any()
+
+
+def test_nested_corridors_keep_a_large_block_factor_within_one_percent_of_the_full_search() -> None:
+    problem = city_problem(400)
+    nested = DefaultPlanner(coarse_target_cells=16)  # blocks of 100, 25, 7 and 5 cells
+    full = DefaultPlanner(coarse_target_cells=10**9)  # one block per cell: no corridor at all
+    got, exact = nested.plan(problem), full.plan(problem)
+    assert got.status is PlanStatus.REACHED and exact.status is PlanStatus.REACHED
+    assert got.path is not None and exact.path is not None
+    assert got.stats["coarse_factor"] == 100.0 and got.stats["fallbacks"] == 0.0
+    assert got.path.length_m <= 1.01 * exact.path.length_m
+    pts = got.path.points_m
+    assert segments_free(problem.blocked, problem.grid, pts[:-1], pts[1:]).all()
