@@ -17,6 +17,7 @@ from scoutgcs.errors import EXIT_USAGE, ScoutError
 
 # One module per subcommand (scoutgcs/cli/<name>.py), in the order --help lists them.
 COMMAND_MODULES: list[str] = [
+    "demo_cmd",
     "plan_cmd",
     "map_cmd",
     "fakes_cmd",
