@@ -20,10 +20,10 @@ COMMAND_MODULES: list[str] = [
     "demo_cmd",
     "plan_cmd",
     "map_cmd",
-    "fakes_cmd",
+    "render_cmd",
     "export_cmd",
     "link_cmd",
-    "render_cmd",
+    "fakes_cmd",
 ]
 
 

@@ -698,13 +698,6 @@ def _free_udp_port() -> int:
         return int(s.getsockname()[1])
 
 
-@pytest.fixture
-def only_fakes_cli(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Build the parser with just this subcommand, so these tests do not hinge on the others."""
-    monkeypatch.setattr(cli, "COMMAND_MODULES", ["fakes_cmd"])
-
-
-@pytest.mark.usefixtures("only_fakes_cli")
 def test_cli_fake_autopilot_runs_for_duration_and_answers_heartbeat(
     raw_gcs: GcsFactory, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -727,7 +720,6 @@ def test_cli_fake_autopilot_runs_for_duration_and_answers_heartbeat(
     assert f"127.0.0.1:{port}" in capsys.readouterr().err
 
 
-@pytest.mark.usefixtures("only_fakes_cli")
 @pytest.mark.parametrize("url", ["bogus", "udpin:127.0.0.1:notaport", "serial:/dev/x:1"])
 def test_cli_fake_autopilot_bad_url_exits_5_with_one_line(
     url: str, capsys: pytest.CaptureFixture[str]
@@ -737,7 +729,6 @@ def test_cli_fake_autopilot_bad_url_exits_5_with_one_line(
     assert len(err) == 1 and url in err[0]
 
 
-@pytest.mark.usefixtures("only_fakes_cli")
 def test_cli_fake_autopilot_port_in_use_exits_5(capsys: pytest.CaptureFixture[str]) -> None:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as busy:
         busy.bind(("127.0.0.1", 0))

@@ -281,14 +281,7 @@ def test_proxy_refuses_a_listen_url_that_is_not_udpin() -> None:
 
 
 # --------------------------------------------------------------------------- CLI
-@pytest.fixture
-def only_fakes_cli(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Build the parser with just this subcommand, so these tests do not hinge on the others."""
-    monkeypatch.setattr(cli, "COMMAND_MODULES", ["fakes_cmd"])
-
-
 @pytest.mark.timeout(30)
-@pytest.mark.usefixtures("only_fakes_cli")
 def test_cli_link_proxy_relays_for_its_duration(
     udp_peer: Callable[..., UdpPeer], capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -317,7 +310,6 @@ def test_cli_link_proxy_relays_for_its_duration(
     assert f"127.0.0.1:{port}" in capsys.readouterr().err
 
 
-@pytest.mark.usefixtures("only_fakes_cli")
 @pytest.mark.parametrize(
     ("argv", "code"),
     [
