@@ -2,7 +2,8 @@
 
 Run ``python bench/planner.py`` (about 5-10 minutes) or ``--quick`` (small maps only). The table
 goes into bench/RESULTS.md between the planner markers; other sections of that file are kept.
-Timings exclude map loading, footprint and inflation (the planner's input is the inflated grid).
+Planner timings exclude map loading, footprint and inflation (the planner's input is the inflated
+grid); the pipeline table times everything ``plan_outcome`` does after the map is loaded.
 """
 
 from __future__ import annotations
@@ -301,6 +302,62 @@ def run_case(
     return rows
 
 
+PIPELINE_SIZES_M = (250, 1000, 4000)
+PIPELINE_REPEATS = 5
+STAGES = (
+    ("footprint_stage_s", "footprint + inflation"),
+    ("planner_stage_s", "2D planner"),
+    ("altitude_stage_s", "altitude QP"),
+    ("verify_stage_s", "verify + metrics"),
+)
+
+
+def pipeline_rows(sizes_m: tuple[int, ...]) -> list[str]:
+    """End-to-end default-method plans on the built-in city (load excluded), medians per stage."""
+    from scoutgcs.config import PlannerSettings, VehicleLimits
+    from scoutgcs.maps import load_map
+    from scoutgcs.pipeline import blocked_footprint, plan_outcome
+
+    vehicle = VehicleLimits(radius_m=RADIUS_M)
+    settings = PlannerSettings()
+    rows = [
+        "| map | cells | status | waypoints | length m | end-to-end s (median) "
+        + "".join(f"| {label} s " for _, label in STAGES)
+        + "|",
+        "|---|---|---|---|---|---" + "|---" * len(STAGES) + "|",
+    ]
+    total_s: dict[int, float] = {}
+    planner_s: dict[int, float] = {}
+    for size_m in sizes_m:
+        m = load_map(f"builtin:city-block?size={size_m}")
+        _, blocked = blocked_footprint(m, vehicle, settings)
+        s = _nearest_free(blocked, m.resolution_m, (0.02 * size_m, 0.02 * size_m))
+        t = _nearest_free(blocked, m.resolution_m, (0.98 * size_m, 0.97 * size_m))
+        runs = []
+        for _ in range(PIPELINE_REPEATS + 1):
+            outcome = plan_outcome(m, s, t, vehicle=vehicle, settings=settings)
+            runs.append(outcome.metrics)
+        runs = runs[1:]  # the first run pays for imports and cold caches
+        last = runs[-1]
+        med = {k: statistics.median(float(r[k]) for r in runs) for k, _ in STAGES}
+        total_s[size_m] = statistics.median(float(r["pipeline_time_s"]) for r in runs)
+        planner_s[size_m] = med["planner_stage_s"]
+        rows.append(
+            f"| city {size_m} m | {m.grid.shape[0] * m.grid.shape[1]:,} | {last['status']} "
+            f"| {last.get('waypoint_count', '')} | {float(last.get('length_m', math.nan)):.1f} "
+            f"| {total_s[size_m]:.3f} " + "".join(f"| {med[k]:.3f} " for k, _ in STAGES) + "|"
+        )
+    if 1000 in total_s and 4000 in total_s:
+        rows += [
+            "",
+            f"4 km / 1 km: end to end {total_s[4000] / total_s[1000]:.1f} x, "
+            f"2D planner alone {planner_s[4000] / planner_s[1000]:.1f} x (16 x the cells). "
+            f"Radius {RADIUS_M} m, default settings (band projection, 35 m scouting height); "
+            f"median of {PIPELINE_REPEATS} runs after one warm-up.",
+        ]
+    return rows
+
+
 def write_results(table: str) -> None:
     block = f"{START_MARK}\n{table}\n{END_MARK}"
     text = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
@@ -347,6 +404,10 @@ def main(argv: list[str] | None = None) -> int:
         case = build()
         print(f"{case.name} ...", file=sys.stderr, flush=True)
         rows += run_case(case, available)
+    print("pipeline ...", file=sys.stderr, flush=True)
+    sizes = PIPELINE_SIZES_M if not args.quick else PIPELINE_SIZES_M[:1]
+    pipeline = ["", "End-to-end pipeline (default method, map load excluded):", ""]
+    pipeline += pipeline_rows(sizes)
     notes = [
         "",
         f"Inflation {RADIUS_M} m (maze 1 m, random maps none); city footprint = band projection "
@@ -357,8 +418,8 @@ def main(argv: list[str] | None = None) -> int:
         f"{REFERENCE_MAX_CORNERS} candidate corners or it was skipped. Collisions count legs that "
         "fail segments_free on the inflated grid / the raw footprint.",
     ]
-    write_results("\n".join(rows + notes))
-    print("\n".join(rows + notes))
+    write_results("\n".join(rows + notes + pipeline))
+    print("\n".join(rows + notes + pipeline))
     return 0
 
 

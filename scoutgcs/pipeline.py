@@ -184,7 +184,9 @@ def plan_outcome(
     s3 = _point3(start, "start", h)
     t3 = _point3(target, "target", h)
     via_m = tuple((float(v[0]), float(v[1])) for v in via)
+    t_loaded = time.perf_counter()
     _, blocked, clearance_m = _footprint_stages(m, vehicle, settings)
+    t_footprint = time.perf_counter()
     problem = PlanningProblem(
         m.grid,
         blocked,
@@ -206,7 +208,11 @@ def plan_outcome(
         return failed(bad.status.value, InvalidEndpointError(bad.message), None)
     planner = make_planner(settings.method)
     result = planner.plan(problem)
-    metrics["planner_time_s"] = time.perf_counter() - t0
+    t_planned = time.perf_counter()
+    metrics["planner_time_s"] = t_planned - t0
+    # Stage times, map loading excluded (for benchmarks: where the time of a plan goes).
+    metrics["footprint_stage_s"] = t_footprint - t_loaded
+    metrics["planner_stage_s"] = t_planned - t_footprint
     if result.status is PlanStatus.UNREACHABLE:
         msg = f"target {_fmt(t3)} is unreachable from start {_fmt(s3)}"
         if via_m:
@@ -223,7 +229,9 @@ def plan_outcome(
         )
     except PlanningError as exc:
         return failed("altitude_infeasible", exc, result)
+    t_altitude = time.perf_counter()
     report = verify_path(profile.path3d, m, vehicle)
+    t_verified = time.perf_counter()
     path3d = profile.path3d
     metrics.update(
         {
@@ -241,6 +249,9 @@ def plan_outcome(
             "planner_vertices": len(result.path),
             "waypoint_count": len(path3d),
             "plan_time_s": time.perf_counter() - t0,
+            "altitude_stage_s": t_altitude - t_planned,
+            "verify_stage_s": t_verified - t_altitude,
+            "pipeline_time_s": time.perf_counter() - t_loaded,
         }
     )
     metrics.update({f"planner_{k}": float(v) for k, v in result.stats.items()})
