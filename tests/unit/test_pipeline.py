@@ -128,8 +128,6 @@ def test_climb_limit_too_tight_from_a_low_start_is_altitude_infeasible() -> None
         plan_path(m, (2.0, 10.0, 6.0), (38.0, 10.0), vehicle=VEHICLE)
 
 
-
-
 def test_plan_path_is_exported_from_the_package() -> None:
     assert scoutgcs.plan_path is plan_path
 
@@ -174,3 +172,22 @@ def test_any_plan_returned_passes_the_independent_map_check(seed: int) -> None:
     assert verify_path(planned.path3d, m, VehicleLimits(max_climb_m=2.0, step_m=1.0)).ok
     assert planned.path3d.points_m[0, :2].tolist() == list(planned.start_m[:2])
     assert planned.path3d.points_m[-1, :2].tolist() == list(planned.target_m[:2])
+
+
+def test_clearance_preference_sees_distances_beyond_the_radius() -> None:
+    """The radius-capped field is only for plain shortest paths: a preference gets the full one."""
+    heights = np.zeros((60, 40))
+    heights[28:32, 0:25] = 80.0  # a wall the path must round near its tip at y = 25
+    m = ObstacleMap(GridSpec((60, 40), 1.0), heights)
+    shortest = plan_path(m, (5.0, 10.0), (55.0, 10.0), vehicle=VEHICLE)
+    wide = plan_path(
+        m,
+        (5.0, 10.0),
+        (55.0, 10.0),
+        vehicle=VEHICLE,
+        settings=PlannerSettings(clearance_weight=2.0),
+    )
+    assert float(shortest.metrics["min_clearance_m"]) < VEHICLE.radius_m + 1.0
+    assert float(wide.metrics["min_clearance_m"]) > float(shortest.metrics["min_clearance_m"]) + 1.0
+    assert float(shortest.metrics["footprint_stage_s"]) >= 0.0
+    assert float(shortest.metrics["pipeline_time_s"]) >= float(shortest.metrics["planner_stage_s"])
