@@ -9,7 +9,10 @@ Algorithm (chosen by measurement on the 1 km city, 1M cells; numbers in bench/RE
 2. **Coarse corridor.** The start's component is pooled into blocks of ``k`` x ``k`` cells (``k``
    chosen so the coarse grid has about ``DEFAULT_COARSE_TARGET_CELLS`` cells) and searched with
    scipy's compiled Dijkstra on a 16-connected graph. The blocks of that path, widened by
-   ``DEFAULT_CORRIDOR_HALF_WIDTH_BLOCKS``, form a corridor.
+   ``DEFAULT_CORRIDOR_HALF_WIDTH_BLOCKS``, form a corridor. On large maps the corridor is refined
+   by nested searches with blocks ``DEFAULT_REFINE_RATIO`` times smaller, down to
+   ``DEFAULT_FINE_BLOCK_CELLS``, each inside the previous corridor, so the fine corridor's width in
+   cells does not grow with the map (4 km city: blocks of 20 then 5 cells).
 3. **Fine search.** 16-connected Dijkstra (moves up to knight steps, each edge only when its
    centre-to-centre segment is free, so the metric is within about 3 % of Euclidean rather than the
    8 % of 8-connected grids) inside the corridor; if the corridor happens to cut the way, the whole
@@ -17,6 +20,9 @@ Algorithm (chosen by measurement on the 1 km city, 1M cells; numbers in bench/RE
 4. **Any-angle refinement.** Greedy line-of-sight shortening of the cell path, then a local
    relocation of each vertex onto nearby convex obstacle-corner cells (where taut paths bend) while
    it shortens the path; both steps only accept legs that :func:`segments_free` passes.
+5. **Fewest vertices.** A hop-count DP over legs that skip up to ``DEFAULT_SKIP_WINDOW`` vertices
+   keeps the fewest vertices whose legs are all free (never longer, by the triangle inequality),
+   then relocation runs once more.
 
 Why not the alternatives: a pure-Python Theta* or A* over 1M cells takes seconds (per-node heap
 work); a full-resolution compiled Dijkstra costs about 0.2 s for the search plus graph construction
