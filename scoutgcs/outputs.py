@@ -14,9 +14,11 @@ from typing import TYPE_CHECKING
 
 from scoutgcs.config import MissionSettings
 from scoutgcs.errors import InputError
+from scoutgcs.trajectory import FloatArray
 
 if TYPE_CHECKING:
     from scoutgcs.geo import GeoOrigin
+    from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.mission import Mission
     from scoutgcs.pipeline import PlannedPath, PlanOutcome
     from scoutgcs.render import PlanPicture
@@ -25,6 +27,8 @@ __all__ = [
     "MISSION_SUFFIXES",
     "OUTPUT_SUFFIXES",
     "PlanWriteResult",
+    "build_mission",
+    "mission_for_path_file",
     "mission_for_plan",
     "plan_picture",
     "write_plan_outputs",
@@ -45,39 +49,80 @@ class PlanWriteResult:
     warnings: tuple[str, ...] = field(default=())
 
 
-def mission_for_plan(
-    planned: PlannedPath, origin: GeoOrigin, settings: MissionSettings
+def build_mission(
+    path_enu: FloatArray,
+    origin: GeoOrigin,
+    settings: MissionSettings,
+    *,
+    obstacle_map: ObstacleMap | None,
+    ceiling_m: float,
 ) -> tuple[Mission, tuple[str, ...]]:
-    """The mission that flies ``planned`` from ``origin``, and notes about its geofence.
+    """The mission that flies ``path_enu`` (local ENU, start first) from ``origin``, and notes.
 
     The geofence (when ``settings.fence``) bounds the map less a margin and excludes obstacles above
-    the ceiling; it needs the map, which is why it is built here and not in the expansion.
+    ``ceiling_m``; it needs the map, which is why it is built here and not in the expansion. Without
+    a map there is no fence, and a note says so.
     """
     from scoutgcs.fence import geofence_from_heightmap, rally_for_settings
-    from scoutgcs.mission import expand_mission
+    from scoutgcs.mission import MissionItem, expand_mission
 
-    path_enu = planned.path3d.points_m
     notes: tuple[str, ...] = ()
-    fence_items: tuple[object, ...] = ()
-    if settings.fence:
+    fence_items: tuple[MissionItem, ...] = ()
+    if settings.fence and obstacle_map is None:
+        notes = ("no map to draw a geofence from: the mission has none",)
+    elif settings.fence and obstacle_map is not None:
         fence = geofence_from_heightmap(
-            planned.map.heightmap_m,
-            planned.map.grid,
+            obstacle_map.heightmap_m,
+            obstacle_map.grid,
             origin,
             settings,
-            float(planned.profile.ceiling_m),
+            ceiling_m,
             path_enu=path_enu,
         )
         fence_items = tuple(fence.items)
         notes = tuple(fence.notes)
     mission = expand_mission(
-        path_enu,
-        origin,
-        settings,
-        fence=fence_items,  # type: ignore[arg-type]
-        rally=rally_for_settings(origin, settings),
+        path_enu, origin, settings, fence=fence_items, rally=rally_for_settings(origin, settings)
     )
     return mission, notes
+
+
+def mission_for_plan(
+    planned: PlannedPath, origin: GeoOrigin, settings: MissionSettings
+) -> tuple[Mission, tuple[str, ...]]:
+    """The mission that flies ``planned`` from ``origin`` (see :func:`build_mission`)."""
+    return build_mission(
+        planned.path3d.points_m,
+        origin,
+        settings,
+        obstacle_map=planned.map,
+        ceiling_m=float(planned.profile.ceiling_m),
+    )
+
+
+def mission_for_path_file(
+    path: str | Path, origin: GeoOrigin | None, settings: MissionSettings
+) -> tuple[Mission, tuple[str, ...]]:
+    """The mission for a path ``.json`` file: its own origin unless ``origin`` is given, and the
+    geofence from the map it names (resolved against the file's folder)."""
+    from scoutgcs.config import VehicleLimits
+    from scoutgcs.maps import load_map, resolve_map_source
+    from scoutgcs.pathfile import read_path_json
+
+    pf = read_path_json(path)
+    chosen = origin if origin is not None else pf.origin
+    if chosen is None:
+        raise InputError(
+            f"{path}: the path file has no origin; give --origin LAT,LON,ALT to place it on Earth"
+        )
+    obstacle_map = None
+    if pf.map is not None and settings.fence:
+        source = resolve_map_source(pf.map.source, Path(path).resolve().parent)
+        obstacle_map = load_map(source, resolution_m=pf.map.resolution_m)
+    ceiling_m = pf.settings.max_alt_m if pf.settings is not None else VehicleLimits().max_alt_m
+    return build_mission(
+        pf.waypoints_m, chosen, settings, obstacle_map=obstacle_map, ceiling_m=ceiling_m
+    )
 
 
 def plan_picture(

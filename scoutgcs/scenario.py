@@ -13,7 +13,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,6 +20,7 @@ from typing import Any
 from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import ConfigError
 from scoutgcs.geo import GeoOrigin
+from scoutgcs.maps.registry import resolve_map_source
 
 try:
     import tomllib
@@ -42,7 +42,6 @@ PROJECTIONS = ("band", "all")
 Point = tuple[float, float, float | None]
 """x, y in local ENU metres and an optional z (None: the scouting height)."""
 
-_SCHEME = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]+:")
 _KNOWN_TABLES = ("map", "start", "target", "via", "vehicle", "planner", "origin", "mission")
 
 
@@ -184,15 +183,6 @@ def validate_settings(vehicle: VehicleLimits, planner: PlannerSettings, where: s
         )
 
 
-def _resolve_map(source: str, base_dir: Path | None) -> str:
-    if _SCHEME.match(source):
-        return source  # builtin:NAME and other schemes are not files
-    path = Path(source).expanduser()
-    if not path.is_absolute() and base_dir is not None:
-        path = base_dir / path
-    return str(path)
-
-
 def loads_scenario(text: str, source: str = "<string>", base_dir: Path | None = None) -> Scenario:
     """Parse a scenario from TOML text; relative map paths resolve against ``base_dir``."""
     try:
@@ -243,7 +233,7 @@ def loads_scenario(text: str, source: str = "<string>", base_dir: Path | None = 
     if stray:
         raise ConfigError(f"{source}: top-level key {stray[0]!r} is not in a table")
     return Scenario(
-        map_source=_resolve_map(map_source, base_dir),
+        map_source=resolve_map_source(map_source, base_dir),
         start=_point(_table(doc, "start", source), "start", source),
         target=_point(_table(doc, "target", source), "target", source),
         vehicle=vehicle,

@@ -1,5 +1,8 @@
 """``scoutgcs export IN -o OUT [-o OUT ...]``: convert missions (.plan, .waypoints, .geojson).
 
+IN may also be a path ``.json`` from ``scoutgcs plan``; it becomes a mission at its own origin (or
+``--origin``), with the geofence drawn from the map it names.
+
 Every output is rendered before any is written, and each is written atomically, so a bad input
 or an unrepresentable mission leaves existing output files untouched.
 """
@@ -9,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 
@@ -18,7 +22,12 @@ def register(subparsers: Any) -> None:
         help="convert a mission between .plan, .waypoints and .geojson",
         description="Convert a mission file; the format of each file follows its suffix.",
     )
-    parser.add_argument("input", metavar="IN", help="a .plan, .waypoints or .geojson mission")
+    parser.add_argument(
+        "input", metavar="IN", help="a .plan, .waypoints or .geojson mission, or a path .json"
+    )
+    parser.add_argument(
+        "--origin", metavar="LAT,LON,ALT", help="for a path .json: geodetic position of (0, 0, 0)"
+    )
     parser.add_argument(
         "-o",
         "--output",
@@ -31,7 +40,8 @@ def register(subparsers: Any) -> None:
         "--autopilot",
         choices=("ardupilot", "px4"),
         default=None,
-        help="autopilot of a .waypoints input, which does not say (default ardupilot)",
+        help="autopilot of a .waypoints input (which does not say) or of a path .json's mission "
+        "(default ardupilot)",
     )
     parser.add_argument(
         "--strict",
@@ -43,12 +53,27 @@ def register(subparsers: Any) -> None:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from scoutgcs.errors import MissionFormatError
+    from scoutgcs.errors import ConfigError, MissionFormatError
     from scoutgcs.formats import dropped_lists, format_for, read_mission, write_text_atomic
     from scoutgcs.mission import autopilot_from_name
 
     autopilot = autopilot_from_name(args.autopilot) if args.autopilot else None
-    mission = read_mission(args.input, autopilot=autopilot)
+    if Path(args.input).suffix.lower() == ".json":
+        from scoutgcs.config import MissionSettings
+        from scoutgcs.geo import GeoOrigin
+        from scoutgcs.outputs import mission_for_path_file
+
+        for out in args.output:
+            format_for(out)  # a bad output suffix is refused before the path file is read
+        origin = GeoOrigin.parse(args.origin) if args.origin else None
+        settings = MissionSettings(autopilot=args.autopilot or MissionSettings().autopilot)
+        mission, notes = mission_for_path_file(args.input, origin, settings)
+        for note in notes:
+            print(f"scoutgcs: warning: geofence: {note}", file=sys.stderr)
+    else:
+        if args.origin:
+            raise ConfigError(f"--origin applies to a path .json input, not {args.input}")
+        mission = read_mission(args.input, autopilot=autopilot)
     rendered: list[tuple[str, str]] = []
     for out in args.output:
         fmt = format_for(out)

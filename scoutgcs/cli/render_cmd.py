@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import re
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -26,7 +25,6 @@ PATH_SUFFIX = ".json"
 COMPARED_METHOD = "seed"
 """The method drawn beside the default one for a scenario."""
 
-_SCHEME = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]+:")
 
 
 def register(subparsers: Any) -> None:
@@ -117,21 +115,13 @@ def _outcome_note(outcome: PlanOutcome) -> str:
     return outcome.status
 
 
-def resolve_map_source(source: str, base_dir: Path) -> str:
-    """A path file's map source: ``builtin:`` names as they are, files relative to ``base_dir``."""
-    if _SCHEME.match(source) and not Path(source).drive:
-        return source
-    p = Path(source).expanduser()
-    return str((p if p.is_absolute() else base_dir / p).resolve())
-
-
 def picture_from_path_file(path: Path) -> PlanPicture:
     """The picture of the path file at ``path``, over the map and with the settings it names."""
     import numpy as np
 
     from scoutgcs.altitude import leg_floors_m
     from scoutgcs.config import PlannerSettings, VehicleLimits
-    from scoutgcs.maps import load_map
+    from scoutgcs.maps import load_map, resolve_map_source
     from scoutgcs.pathfile import PathSettings, read_path_json
     from scoutgcs.pipeline import blocked_footprint
     from scoutgcs.render import AltitudeProfile, PlanPicture

@@ -10,6 +10,13 @@ from scoutgcs.maps import builtin, grid, mesh  # noqa: F401  (each registers its
 from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.maps.grid import save_npz
 from scoutgcs.maps.info import map_summary
-from scoutgcs.maps.registry import load_map, supported_suffixes
+from scoutgcs.maps.registry import load_map, resolve_map_source, supported_suffixes
 
-__all__ = ["ObstacleMap", "load_map", "map_summary", "save_npz", "supported_suffixes"]
+__all__ = [
+    "ObstacleMap",
+    "load_map",
+    "map_summary",
+    "resolve_map_source",
+    "save_npz",
+    "supported_suffixes",
+]

@@ -71,7 +71,7 @@ def mesh_to_map(mesh: trimesh.Trimesh, resolution_m: float, *, source: str = "")
     heights = np.where(np.isfinite(top), np.maximum(top - ground_z, 0.0), 0.0)
     # Ray casting leaves ~1e-14 m of noise; a roof modelled at exactly 30 m must read as 30 m, or a
     # threshold test (band projection) would flip at scattered cells.
-    heights = np.round(heights, MESH_HEIGHT_DECIMALS)
+    heights = np.round(heights, MESH_HEIGHT_DECIMALS).astype(np.float64)
     return ObstacleMap(grid, heights, source=source)
 
 

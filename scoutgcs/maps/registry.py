@@ -65,3 +65,15 @@ def load_map(source: str | Path, *, resolution_m: float | None = None) -> Obstac
     if not path.is_file():
         raise MapError(f"{path}: map file not found")
     return loader(path, resolution_m)
+
+
+def resolve_map_source(source: str, base_dir: Path | None) -> str:
+    """A map source named in a file: scheme names (``builtin:...``) as they are, relative file
+    paths against ``base_dir`` (the folder of the scenario or path file that names them)."""
+    scheme, sep, _rest = source.partition(":")
+    if sep and scheme in _SCHEME_LOADERS:
+        return source
+    path = Path(source).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    return str(path)

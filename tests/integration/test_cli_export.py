@@ -108,3 +108,38 @@ def test_output_into_a_missing_directory_exits_3_naming_it(plan_file, tmp_path, 
     out = tmp_path / "no" / "such" / "dir.plan"
     assert main(["export", str(plan_file), "-o", str(out)]) == EXIT_BAD_INPUT
     assert "cannot write" in capsys.readouterr().err
+
+
+SMALL_CITY = "builtin:city-block?size=100&seed=2"
+PLAN_ARGS = ["plan", "--map", SMALL_CITY, "--start", "5,5", "--target", "95,95"]
+ORIGIN = "47.3977,8.5456,488"
+
+
+def test_export_from_a_path_file_equals_planning_straight_to_a_mission(tmp_path, capsys):
+    direct, path_json, exported = tmp_path / "d.plan", tmp_path / "p.json", tmp_path / "e.plan"
+    argv = [*PLAN_ARGS, "--origin", ORIGIN, "-o", str(direct), "-o", str(path_json)]
+    assert main(argv) == EXIT_OK
+    assert main(["export", str(path_json), "-o", str(exported)]) == EXIT_OK
+    assert read_mission(exported) == read_mission(direct)  # geofence from the named map included
+    assert read_mission(exported).fence
+
+
+def test_export_from_a_path_file_without_origin_needs_one(tmp_path, capsys):
+    path_json, out = tmp_path / "p.json", tmp_path / "e.plan"
+    assert main([*PLAN_ARGS, "-o", str(path_json)]) == EXIT_OK
+    capsys.readouterr()
+    assert main(["export", str(path_json), "-o", str(out)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert err.endswith(
+        "the path file has no origin; give --origin LAT,LON,ALT to place it on Earth"
+    )
+    assert len(err.splitlines()) == 1 and not out.exists()
+    assert main(["export", str(path_json), "--origin", ORIGIN, "-o", str(out)]) == EXIT_OK
+    assert read_mission(out).has_home
+
+
+def test_export_refuses_origin_for_a_mission_input(plan_file, tmp_path, capsys):
+    out = tmp_path / "x.plan"
+    assert main(["export", str(plan_file), "--origin", ORIGIN, "-o", str(out)]) == EXIT_BAD_INPUT
+    assert "--origin applies to a path .json input" in capsys.readouterr().err
+    assert not out.exists()

@@ -14,9 +14,8 @@ import numpy as np
 import pytest
 
 from scoutgcs.cli import main
-from scoutgcs.cli.render_cmd import resolve_map_source
 from scoutgcs.formats import read_mission
-from scoutgcs.maps import load_map
+from scoutgcs.maps import load_map, resolve_map_source
 from scoutgcs.pathfile import read_path_json
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
@@ -59,9 +58,8 @@ def test_a_shipped_example_equals_what_its_scenario_plans_now(
     assert now.origin == shipped_path.origin and now.settings == shipped_path.settings
     assert shipped_path.map is not None and now.map is not None
     # The shipped file names its map relative to missions/, the new one relative to tmp_path.
-    assert resolve_map_source(shipped_path.map.source, MISSIONS) == resolve_map_source(
-        now.map.source, tmp_path
-    )
+    shipped_map = Path(resolve_map_source(shipped_path.map.source, MISSIONS)).resolve()
+    assert shipped_map == Path(resolve_map_source(now.map.source, tmp_path)).resolve()
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS, ids=[p.stem for p in SCENARIOS])
