@@ -344,6 +344,7 @@ class Upload(TransferMachine):
         self._count_sent_s = math.nan
         self._count_sends = 0
         self._final_refusals = 0
+        self._probed_last = False
 
     @property
     def n_items(self) -> int:
@@ -418,7 +419,7 @@ class Upload(TransferMachine):
     def _on_ack(self, result: int, now_s: float) -> list[Message]:
         if result == MissionResult.ACCEPTED:
             # The last item may have gone out unrequested (a resend ahead of a lost request).
-            if self.n_items - 1 in self._sends:
+            if self._last_item_sent:
                 self._succeed(now_s)
             else:
                 self._fail(
@@ -430,8 +431,8 @@ class Upload(TransferMachine):
             return []
         if result == MissionResult.INVALID_SEQUENCE:
             # ArduPilot answers every duplicate or stray item this way and keeps waiting (A6). But
-            # refusing the last item twice means it is no longer receiving: its ACK was lost.
-            if self.stage == "final ack":
+            # refusals once the last item is out mean it is no longer receiving: its ACK was lost.
+            if self._last_item_sent:
                 self._final_refusals += 1
                 if self._final_refusals >= 2:
                     self._fail(
@@ -450,9 +451,24 @@ class Upload(TransferMachine):
                 now_s, f"vehicle cancelled the upload ({result_name(result)})", retryable=True
             )
             return []
+        if result == MissionResult.ERROR and self._last_item_sent and not self._probed_last:
+            # PX4 answers a stray duplicate with ERROR once it has finished (its ACK was lost), and
+            # re-ACKs a repeat of the last item: ask it with the last item instead of giving up.
+            self._probed_last = True
+            self.stage = "final ack"
+            self.warnings.append(
+                f"vehicle answered {result_name(result)} after the last item went out; "
+                "asked again with the last item"
+            )
+            self._arm(now_s)
+            return [self._send_item(self.n_items - 1, now_s)]
         reason = f"vehicle rejected the upload with {result_name(result)}"
-        self._fail(now_s, reason, retryable=False)
+        self._fail(now_s, reason, retryable=self._probed_last)
         return []
+
+    @property
+    def _last_item_sent(self) -> bool:
+        return self.n_items - 1 in self._sends
 
     def _on_timeout(self, now_s: float) -> list[Message]:
         if self.stage == "count":

@@ -667,3 +667,36 @@ def test_download_gives_up_on_items_sooner_so_the_client_can_start_over() -> Non
         dl.poll(dl.deadline_s)
     assert dl.stats.retried == 3
     assert dl.diagnosis is not None and dl.diagnosis.retryable
+
+
+def test_upload_error_after_the_last_item_went_out_asks_again_with_the_last_item() -> None:
+    up = Upload(make_items(3), MISSION, FAST)
+    up.start(0.0)
+    for seq in range(2):
+        up.receive(Request(seq, MISSION), 0.01)
+    up.poll(up.deadline_s)  # resends 1 and, ahead of its request, 2
+    out = up.receive(Ack(MissionResult.ERROR, MISSION), 0.5)  # PX4: "No transfer" for stray 1
+    assert items_sent(out) == [2]
+    assert up.status is TransferStatus.RUNNING
+    up.receive(Ack(MissionResult.ACCEPTED, MISSION), 0.6)  # PX4 re-ACKs the repeated last item
+    assert up.status is TransferStatus.SUCCEEDED
+
+
+def test_upload_error_repeated_for_the_last_item_fails_but_may_be_retried() -> None:
+    up = Upload(make_items(2), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Request(0, MISSION), 0.01)
+    up.receive(Request(1, MISSION), 0.02)
+    up.receive(Ack(MissionResult.ERROR, MISSION), 0.03)
+    up.receive(Ack(MissionResult.ERROR, MISSION), 0.04)
+    assert up.status is TransferStatus.FAILED
+    assert up.diagnosis is not None and up.diagnosis.retryable
+    assert "MAV_MISSION_ERROR" in up.diagnosis.reason
+
+
+def test_upload_error_before_the_last_item_is_fatal() -> None:
+    up = Upload(make_items(3), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Request(0, MISSION), 0.01)
+    up.receive(Ack(MissionResult.ERROR, MISSION), 0.02)
+    assert up.diagnosis is not None and not up.diagnosis.retryable
