@@ -127,3 +127,17 @@ def test_upload_vehicle_nack_exits_5_naming_it(
     write_mission(path, px4_mission(3))
     assert main(["upload", str(path), "--connect", fake.connect_url]) == EXIT_LINK
     assert "MAV_MISSION_NO_SPACE" in _one_line_error(capsys.readouterr().err)
+
+
+def test_upload_no_verify_says_so_in_the_summary(
+    fake_autopilot: Callable[..., Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake = fake_autopilot(flavor="px4")
+    path = tmp_path / "m.plan"
+    write_mission(path, px4_mission(4))
+    code = main(["upload", str(path), "--connect", fake.connect_url, "--no-verify", "--json"])
+    out, err = capsys.readouterr()
+    assert code == EXIT_OK, err
+    assert json.loads(out)["verified"] is False
+    assert "not verified" in err
+    assert len(fake.stored()) == 4
