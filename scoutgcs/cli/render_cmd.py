@@ -26,7 +26,6 @@ COMPARED_METHOD = "seed"
 """The method drawn beside the default one for a scenario."""
 
 
-
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "render",
