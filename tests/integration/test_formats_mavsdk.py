@@ -265,3 +265,26 @@ def test_we_read_what_pymavlink_saves(tmp_path):
         assert (a.seq, a.frame, a.command, a.current) == (b.seq, b.frame, b.command, b.current)
         assert abs(a.x - b.x) <= 5 and abs(a.y - b.y) <= 5  # 0.5e-6 deg from %f
         assert (*a.params, a.z) == pytest.approx((*b.params, b.z), abs=1e-6)
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_files_from_scoutgcs_plan_are_read_by_mavsdk_and_pymavlink(tmp_path, importers, autopilot):
+    """The missions issue's "done when": plan the city with an origin, and real readers agree."""
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink import mavwp
+
+    from scoutgcs.cli import main
+    from scoutgcs.formats import read_mission
+
+    plan, wpl = tmp_path / "city.plan", tmp_path / "city.waypoints"
+    argv = ["plan", "--map", "builtin:city-block", "--start", "5,5", "--target", "215,215"]
+    argv += ["--origin", "47.3977,8.5456,488", "--autopilot", autopilot]
+    assert main([*argv, "-o", str(plan), "-o", str(wpl)]) == 0
+    mission = read_mission(plan)
+    assert mission.fence  # the city's boundary fence travels in the .plan
+    _check_plan(importers, mission, autopilot)
+    mission_only = read_mission(wpl, autopilot=mission.autopilot)
+    assert mission_only.items == mission.items
+    _check_wpl(importers, mission_only, autopilot)
+    loader = mavwp.MAVWPLoader()
+    assert loader.load(str(wpl)) == len(mission.items) + (autopilot == "px4")
