@@ -20,6 +20,7 @@ from scoutgcs.config import GEOJSON_MATCH_TOL_DEG
 from scoutgcs.errors import InputError, MissionFormatError
 from scoutgcs.fence import fence_shapes
 from scoutgcs.formats._util import integer, json_float, number
+from scoutgcs.formats.jsontext import json_object, parse_json_object
 from scoutgcs.mission import Autopilot, MavCmd, MavFrame, Mission, MissionItem, MissionType
 
 SUFFIXES = (".geojson",)
@@ -116,12 +117,6 @@ def dumps(mission: Mission, *, strict: bool = False) -> str:
     return json.dumps(body, indent=2, allow_nan=False) + "\n"
 
 
-def _object(value: object, where: str) -> Mapping[str, Any]:
-    if not isinstance(value, dict):
-        raise MissionFormatError(f"{where}: expected a JSON object")
-    return value
-
-
 def _read_item(index: int, feature: Mapping[str, Any], props: Mapping[str, Any]) -> MissionItem:
     where = f"feature {index} ({props.get('command_name', 'item')})"
     values = {}
@@ -147,7 +142,7 @@ def _read_item(index: int, feature: Mapping[str, Any], props: Mapping[str, Any])
         raise MissionFormatError(f"{where}: {str(exc).split(': ', 1)[-1]}") from None
     geometry = feature.get("geometry")
     if item.has_position:
-        coords = _object(geometry, f"{where} geometry").get("coordinates")
+        coords = json_object(geometry, f"{where} geometry").get("coordinates")
         if not isinstance(coords, list) or len(coords) < 2:
             raise MissionFormatError(f"{where}: expected a Point [lon, lat, alt]")
         lon = number(coords[0], f"{where} longitude")
@@ -165,20 +160,12 @@ def _read_item(index: int, feature: Mapping[str, Any], props: Mapping[str, Any])
 
 
 def _parse(text: str) -> Mission:
-    if not text.strip():
-        raise MissionFormatError("empty file, expected a GeoJSON FeatureCollection")
-    try:
-        root_any = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise MissionFormatError(
-            f"line {exc.lineno} column {exc.colno}: not valid JSON ({exc.msg})"
-        ) from None
-    root = _object(root_any, "GeoJSON")
+    root = parse_json_object(text, "a GeoJSON FeatureCollection")
     if root.get("type") != "FeatureCollection":
         raise MissionFormatError(f"type {root.get('type')!r} is not 'FeatureCollection'")
     if MEMBER not in root:
         raise MissionFormatError(f"no {MEMBER!r} member: not a mission written by scoutgcs")
-    meta = _object(root[MEMBER], MEMBER)
+    meta = json_object(root[MEMBER], MEMBER)
     if meta.get("version") != FORMAT_VERSION:
         raise MissionFormatError(
             f"{MEMBER} version {meta.get('version')!r} is not supported, expected {FORMAT_VERSION}"
@@ -196,8 +183,8 @@ def _parse(text: str) -> Mission:
         raise MissionFormatError("features: expected a JSON array")
     lists: dict[str, list[MissionItem]] = {name: [] for name in _LISTS}
     for index, feature_any in enumerate(features):
-        feature = _object(feature_any, f"feature {index}")
-        props = _object(feature.get("properties") or {}, f"feature {index} properties")
+        feature = json_object(feature_any, f"feature {index}")
+        props = json_object(feature.get("properties") or {}, f"feature {index} properties")
         if props.get("role") != ROLE_ITEM:
             continue
         list_name = props.get("list")

@@ -17,6 +17,7 @@ from typing import Any
 from scoutgcs.errors import InputError, MissionFormatError
 from scoutgcs.fence import FenceCircle, FencePolygon, FenceShapes, fence_items, fence_shapes
 from scoutgcs.formats._util import degrees2e7, integer, json_float, number
+from scoutgcs.formats.jsontext import json_object, parse_json_object
 from scoutgcs.mission import (
     GLOBAL_FRAMES,
     Autopilot,
@@ -166,12 +167,6 @@ def dumps(mission: Mission, *, strict: bool = False) -> str:
 # --- reading ---
 
 
-def _object(value: object, where: str) -> Mapping[str, Any]:
-    if not isinstance(value, dict):
-        raise MissionFormatError(f"{where}: expected a JSON object, got {type(value).__name__}")
-    return value
-
-
 def _list(value: object, where: str) -> list[Any]:
     if not isinstance(value, list):
         raise MissionFormatError(f"{where}: expected a JSON array, got {type(value).__name__}")
@@ -251,7 +246,7 @@ def _read_items(mission: Mapping[str, Any], first_seq: int) -> list[MissionItem]
     parsed: list[tuple[list[float], int, int, bool, int, str]] = []
     jump2seq: dict[int, int] = {}
     for index, raw_any in enumerate(raw_items):
-        raw = _object(raw_any, f"mission item {index}")
+        raw = json_object(raw_any, f"mission item {index}")
         kind = raw.get("type")
         where = f"mission item {index} ({kind})"
         if kind == "ComplexItem":
@@ -280,12 +275,12 @@ def _read_items(mission: Mapping[str, Any], first_seq: int) -> list[MissionItem]
 def _read_fence(root: Mapping[str, Any]) -> tuple[MissionItem, ...]:
     if "geoFence" not in root:
         return ()
-    fence = _object(root["geoFence"], "geoFence")
+    fence = json_object(root["geoFence"], "geoFence")
     _version(fence, FENCE_VERSION, "geoFence")
     polygons = []
     for i, raw_any in enumerate(_list(fence.get("polygons", []), "geoFence polygons")):
         where = f"geoFence polygon {i}"
-        raw = _object(raw_any, where)
+        raw = json_object(raw_any, where)
         inclusion = raw.get("inclusion", True)
         if not isinstance(inclusion, bool):
             raise MissionFormatError(f"{where}: inclusion must be true or false")
@@ -301,11 +296,11 @@ def _read_fence(root: Mapping[str, Any]) -> tuple[MissionItem, ...]:
     circles = []
     for i, raw_any in enumerate(_list(fence.get("circles", []), "geoFence circles")):
         where = f"geoFence circle {i}"
-        raw = _object(raw_any, where)
+        raw = json_object(raw_any, where)
         inclusion = raw.get("inclusion", True)
         if not isinstance(inclusion, bool):
             raise MissionFormatError(f"{where}: inclusion must be true or false")
-        circle = _object(raw.get("circle"), f"{where} circle")
+        circle = json_object(raw.get("circle"), f"{where} circle")
         center = _list(circle.get("center"), f"{where} center")
         if len(center) != 2:
             raise MissionFormatError(f"{where}: center must be [lat, lon]")
@@ -327,7 +322,7 @@ def _read_fence(root: Mapping[str, Any]) -> tuple[MissionItem, ...]:
 def _read_rally(root: Mapping[str, Any]) -> tuple[MissionItem, ...]:
     if "rallyPoints" not in root:
         return ()
-    rally = _object(root["rallyPoints"], "rallyPoints")
+    rally = json_object(root["rallyPoints"], "rallyPoints")
     _version(rally, RALLY_VERSION, "rallyPoints")
     items = []
     for i, raw in enumerate(_list(rally.get("points", []), "rallyPoints points")):
@@ -354,21 +349,13 @@ def _read_rally(root: Mapping[str, Any]) -> tuple[MissionItem, ...]:
 
 
 def _parse(text: str) -> Mission:
-    if not text.strip():
-        raise MissionFormatError("empty file, expected a QGroundControl plan (JSON)")
-    try:
-        root_any = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise MissionFormatError(
-            f"line {exc.lineno} column {exc.colno}: not valid JSON ({exc.msg})"
-        ) from None
-    root = _object(root_any, "plan")
+    root = parse_json_object(text, "a QGroundControl plan (JSON)")
     if root.get("fileType") != FILE_TYPE:
         raise MissionFormatError(f"fileType {root.get('fileType')!r} is not 'Plan'")
     _version(root, PLAN_VERSION, "plan")
     if "mission" not in root:
         raise MissionFormatError("no 'mission' section")
-    mission = _object(root["mission"], "mission")
+    mission = json_object(root["mission"], "mission")
     _version(mission, MISSION_VERSION, "mission")
     if "firmwareType" not in mission:
         raise MissionFormatError("mission: missing 'firmwareType' (3 ArduPilot, 12 PX4, 0 generic)")
