@@ -184,6 +184,8 @@ def _check_outputs(paths: Sequence[Path], origin: GeoOrigin | None) -> None:
             raise InputError(f"output {p}: unsupported suffix {p.suffix!r} (expected {known})")
         if not p.parent.is_dir():
             raise InputError(f"output {p}: directory {p.parent} does not exist")
+        if p.is_dir():
+            raise InputError(f"output {p}: is a directory; expected a file name")
         if suffix in MISSION_SUFFIXES and origin is None:
             raise InputError(
                 f"output {p}: a mission file needs the map's geodetic origin "

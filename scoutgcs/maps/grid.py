@@ -78,6 +78,8 @@ def heightmap_map(
 def load_npz(path: Path, resolution_m: float | None) -> ObstacleMap:
     """``.npz``: ``occupancy`` or ``heightmap_m``, and ``resolution_m``; see design.md."""
     src = str(path)
+    if not zipfile.is_zipfile(path):  # np.load would take a bare .npy or try to unpickle it
+        raise MapError(f"{src}: not a readable .npz file (not a zip archive of arrays)")
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {key: np.asarray(data[key]) for key in data.files}

@@ -54,6 +54,8 @@ def load_map(source: str | Path, *, resolution_m: float | None = None) -> Obstac
         if sep and scheme in _SCHEME_LOADERS:
             return _SCHEME_LOADERS[scheme](rest, resolution_m)
     path = Path(text)
+    if path.is_dir():
+        raise MapError(f"{path}: is a directory; expected a map file or builtin:NAME")
     loader = _SUFFIX_LOADERS.get(path.suffix.lower())
     if loader is None:
         known = ", ".join(supported_suffixes())

@@ -132,11 +132,18 @@ def _bad_files(tmp: Path) -> dict[str, tuple[Path, str]]:
     corrupt.write_bytes(b"this is not a zip archive")
     bad_png = tmp / "bad.png"
     bad_png.write_bytes(b"\x89PNG not really")
+    npy_named_npz = tmp / "bare.npz"
+    with npy_named_npz.open("wb") as fh:
+        np.save(fh, np.zeros((3, 3)))
+    folder = tmp / "folder.npz"
+    folder.mkdir()
     return {
         "missing": (tmp / "nope.npz", "not found"),
         "suffix": (tmp / "map.tif", "unknown map type '.tif'"),
         "corrupt": (corrupt, "not a readable .npz"),
         "bad png": (bad_png, "not a readable image"),
+        "npy named npz": (npy_named_npz, "not a zip archive"),
+        "directory": (folder, "is a directory"),
         "1d": (_npz(tmp / "a.npz", occupancy=np.zeros(4), resolution_m=1.0), "got shape (4,)"),
         "4d": (_npz(tmp / "b.npz", occupancy=np.zeros((2, 2, 2, 2)), resolution_m=1.0), "3D"),
         "strings": (
@@ -191,7 +198,8 @@ def _bad_files(tmp: Path) -> dict[str, tuple[Path, str]]:
 
 
 BAD_FILE_CASES = [
-    "missing", "suffix", "corrupt", "bad png", "1d", "4d", "strings", "nan", "inf height", "p > 1",
+    "missing", "suffix", "corrupt", "bad png", "npy named npz", "directory", "1d", "4d",
+    "strings", "nan", "inf height", "p > 1",
     "p < 0", "zero res", "bad z res", "no res", "both", "neither", "extra key", "origin",
     "negative height", "empty array", "empty mesh", "open mesh",
 ]  # fmt: skip

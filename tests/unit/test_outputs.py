@@ -91,6 +91,13 @@ def test_missing_directory_is_named(planned: PlannedPath, tmp_path: Path) -> Non
         write_plan_outputs([tmp_path / "nowhere" / "p.json"], planned)
 
 
+def test_output_that_is_a_directory_writes_nothing(planned: PlannedPath, tmp_path: Path) -> None:
+    (tmp_path / "taken.json").mkdir()
+    with pytest.raises(InputError, match=r"taken\.json: is a directory"):
+        write_plan_outputs([tmp_path / "p.plan", tmp_path / "taken.json"], planned, origin=ORIGIN)
+    assert [p.name for p in tmp_path.iterdir()] == ["taken.json"]
+
+
 def test_path_json_metrics_are_plain_json(planned: PlannedPath, tmp_path: Path) -> None:
     write_plan_outputs([tmp_path / "p.json"], planned)
     doc = json.loads((tmp_path / "p.json").read_text())
