@@ -8,9 +8,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 import traceback
 from collections.abc import Sequence
+from typing import Any
 
 from scoutgcs import __version__
 from scoutgcs.errors import EXIT_USAGE, ScoutError
@@ -29,6 +31,12 @@ COMMAND_MODULES: list[str] = [
 
 class _Parser(argparse.ArgumentParser):
     """argparse that raises instead of exiting, so ``main`` stays in charge of the exit code."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        # "-5,12" or "-33.9,151.2,10" (west or south of the origin) is a value, not an unknown
+        # option: argparse only knows bare negative numbers. No option starts with a digit.
+        self._negative_number_matcher = re.compile(r"^-\.?\d[\d.,eE+-]*$")
 
     def error(self, message: str) -> None:  # type: ignore[override]
         raise _UsageError(f"{self.prog}: {message}")

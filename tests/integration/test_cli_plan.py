@@ -63,6 +63,8 @@ def test_flag_run_prints_a_json_summary(capsys: pytest.CaptureFixture[str]) -> N
         (["--start", "1,1", "--target", "99,9"], "target (99.00, 9.00) m is outside"),
         (["--start", "1,1", "--target", "9,9", "--radius", "-1"], "radius_m = -1"),
         (["--start", "1,1", "--target", "9,9", "--origin", "95,0,0"], "latitude 95"),
+        (["--start", "-1,1", "--target", "9,9"], "start (-1.00, 1.00) m is outside"),
+        (["--start", "1,1", "--target", "-9.5,-1e1"], "target (-9.50, -10.00) m is outside"),
     ],
 )
 def test_bad_input_exits_3_with_one_line(
@@ -71,6 +73,27 @@ def test_bad_input_exits_3_with_one_line(
     assert main(["plan", "--map", SMALL, *argv]) == 3
     err = capsys.readouterr().err.strip()
     assert needle in err and len(err.splitlines()) == 1
+
+
+def test_negative_origin_is_a_value_not_an_option(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "south.plan"
+    argv = ["plan", "--map", SMALL, "--start", "0.5,0.5", "--target", "29.5,29.5"]
+    assert main([*argv, "--origin", "-33.86,-151.2,10", "--no-fence", "-o", str(out)]) == 0
+    assert '"plannedHomePosition"' in out.read_text()
+
+
+def test_ceiling_below_the_scouting_height_exits_4_naming_the_start_and_the_ceiling(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "p.json"
+    argv = ["plan", "--map", SMALL, "--start", "0.5,0.5", "--target", "29.5,29.5"]
+    assert main([*argv, "--height", "35", "--max-alt", "20", "-o", str(out)]) == 4
+    err = capsys.readouterr().err.strip()
+    assert "start altitude 35.0 m" in err and "ceiling 20.0 m" in err and "--max-alt" in err
+    assert len(err.splitlines()) == 1
+    assert not out.exists()
 
 
 def test_unreachable_target_exits_4(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -137,6 +137,13 @@ def test_start_below_its_floor_is_reported() -> None:
         solve_altitude_qp(d, np.full(5, 5.0), CEILING_M, 2.0, 35.0, 35.0, 1.0)
 
 
+def test_end_height_above_the_ceiling_names_the_band_and_the_flag_to_change() -> None:
+    d = np.arange(5, dtype=np.float64)
+    expected = r"start altitude 35\.0 m .* floor 5\.0 m to the ceiling 20\.0 m .*raise --max-alt"
+    with pytest.raises(AltitudeInfeasibleError, match=expected):
+        solve_altitude_qp(d, np.full(5, 5.0), 20.0, 35.0, 15.0, 35.0, 1.0)
+
+
 @given(feasible_profiles(max_n=80), st.floats(0.01, 2.0))
 def test_simplified_profile_keeps_constraints_and_tolerance(
     p: dict[str, object], tolerance_m: float
