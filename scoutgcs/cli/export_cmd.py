@@ -77,6 +77,7 @@ def _export(args: argparse.Namespace) -> int:
     rendered: list[tuple[str, str]] = []
     for out in args.output:
         fmt = format_for(out)
+        _check_writable(out)
         try:
             rendered.append((out, fmt.dumps(mission, strict=args.strict)))
         except MissionFormatError as exc:
@@ -107,3 +108,14 @@ def _export(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     return 0
+
+
+def _check_writable(out: str) -> None:
+    """Refuse an output that cannot be written before any file is, so no set is half-written."""
+    from scoutgcs.errors import InputError
+
+    path = Path(out)
+    if not path.parent.is_dir():
+        raise InputError(f"output {out}: directory {path.parent} does not exist")
+    if path.is_dir():
+        raise InputError(f"output {out}: is a directory; expected a file name")

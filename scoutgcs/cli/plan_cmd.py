@@ -157,15 +157,20 @@ def _plan(args: argparse.Namespace) -> int:
     mission_settings = _mission_settings(args, mission_settings)
     outputs = [*args.output, *([args.png] if args.png else [])]
 
-    outcome = plan_outcome(
-        map_source,
-        start,
-        target,
-        vehicle=vehicle,
-        settings=planner,
-        via=via,
-        map_resolution_m=resolution,
-    )
+    try:
+        outcome = plan_outcome(
+            map_source,
+            start,
+            target,
+            vehicle=vehicle,
+            settings=planner,
+            via=via,
+            map_resolution_m=resolution,
+        )
+    except ScoutError as exc:  # a map or setting no stage can use: --json still gets its summary
+        if args.json:
+            print(json.dumps({"status": "invalid_input", "map": map_source, "error": str(exc)}))
+        raise
     summary: dict[str, Any] = {
         "status": outcome.status,
         "map": map_source,

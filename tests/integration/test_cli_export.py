@@ -104,10 +104,25 @@ def test_one_bad_output_means_no_output_is_written(plan_file, tmp_path):
     assert not good.exists() and not bad.exists()
 
 
-def test_output_into_a_missing_directory_exits_3_naming_it(plan_file, tmp_path, capsys):
+def test_output_into_a_missing_directory_exits_3_naming_it_and_writes_nothing(
+    plan_file, tmp_path, capsys
+):
+    first = tmp_path / "first.geojson"
     out = tmp_path / "no" / "such" / "dir.plan"
-    assert main(["export", str(plan_file), "-o", str(out)]) == EXIT_BAD_INPUT
-    assert "cannot write" in capsys.readouterr().err
+    assert main(["export", str(plan_file), "-o", str(first), "-o", str(out)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert f"directory {out.parent} does not exist" in err and len(err.splitlines()) == 1
+    assert not first.exists()
+
+
+def test_output_that_is_a_directory_exits_3_and_writes_nothing(plan_file, tmp_path, capsys):
+    first = tmp_path / "first.waypoints"
+    taken = tmp_path / "taken.plan"
+    taken.mkdir()
+    assert main(["export", str(plan_file), "-o", str(first), "-o", str(taken)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert "taken.plan: is a directory" in err and len(err.splitlines()) == 1
+    assert not first.exists()
 
 
 SMALL_CITY = "builtin:city-block?size=100&seed=2"

@@ -96,6 +96,19 @@ def test_ceiling_below_the_scouting_height_exits_4_naming_the_start_and_the_ceil
     assert not out.exists()
 
 
+def test_json_summary_is_printed_for_an_unusable_map_too(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bad = tmp_path / "nan.npz"
+    np.savez(bad, occupancy=np.array([[np.nan, 0.0]]), resolution_m=1.0)
+    argv = ["plan", "--map", str(bad), "--start", "0.5,0.5", "--target", "1.5,0.5", "--json"]
+    assert main(argv) == 3
+    captured = capsys.readouterr()
+    summary = json.loads(captured.out)
+    assert summary["status"] == "invalid_input" and "NaN" in summary["error"]
+    assert len(captured.err.strip().splitlines()) == 1
+
+
 def test_unreachable_target_exits_4(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code = main(
         ["plan", "--map", str(_enclosed_map(tmp_path)), "--start", "2,2", "--target", "12,12"]
