@@ -47,3 +47,29 @@ def check_endpoints(problem: PlanningProblem) -> PlanResult | None:
     if message is not None:
         return PlanResult(PlanStatus.INVALID_TARGET, None, message)
     return None
+
+
+def check_reachable(problem: PlanningProblem) -> PlanResult | None:
+    """UNREACHABLE when a stop (via point or target) lies in another free region than the one
+    before it, None otherwise; for planners that would otherwise walk until they are stuck.
+
+    Free cells are joined by a collision-free path exactly when they are 4-connected (the rule the
+    default planner proves its answers with), so one labelling decides every leg at once.
+    """
+    from scipy import ndimage
+
+    labels, _ = ndimage.label(~np.asarray(problem.blocked, dtype=np.bool_))
+    stops = [problem.start_m, *problem.via_m, problem.target_m]
+    names = ["start", *(f"via point {i}" for i in range(len(problem.via_m))), "target"]
+    cells = problem.grid.metres2cell(np.asarray(stops, dtype=np.float64))
+    for leg in range(len(stops) - 1):
+        (ax, ay), (bx, by) = cells[leg], cells[leg + 1]
+        if labels[ax, ay] != labels[bx, by]:
+            a, b = stops[leg], stops[leg + 1]
+            return PlanResult(
+                PlanStatus.UNREACHABLE,
+                None,
+                f"{names[leg + 1]} ({b[0]:.2f}, {b[1]:.2f}) m cannot be reached from "
+                f"{names[leg]} ({a[0]:.2f}, {a[1]:.2f}) m: no free corridor joins them",
+            )
+    return None

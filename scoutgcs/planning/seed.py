@@ -28,7 +28,7 @@ from scoutgcs.config import (
 )
 from scoutgcs.geometry import segments_free
 from scoutgcs.planning.base import PlanningProblem, PlanResult, PlanStatus
-from scoutgcs.planning.endpoints import check_endpoints
+from scoutgcs.planning.endpoints import check_endpoints, check_reachable
 from scoutgcs.trajectory import FloatArray, GridSpec, Path2D
 
 __all__ = ["SeedPlanner", "target_weight"]
@@ -77,7 +77,7 @@ class SeedPlanner:
 
     def plan(self, problem: PlanningProblem) -> PlanResult:
         t0 = time.perf_counter()
-        invalid = check_endpoints(problem)
+        invalid = check_endpoints(problem) or check_reachable(problem)
         if invalid is not None:
             return invalid
         grid = problem.grid

@@ -74,8 +74,8 @@ def test_wall_met_head_on_is_stuck_and_says_where() -> None:
 
 
 def test_weak_occupancy_weight_collides_and_names_the_first_bad_leg() -> None:
-    raw = np.zeros((40, 20), dtype=bool)
-    raw[18:22, :] = True
+    raw = np.zeros((40, 30), dtype=bool)
+    raw[18:22, :22] = True  # reachable round the far end, but the weak weight goes straight on
     problem = _problem(raw, (5.0, 10.0), (35.0, 10.0))
     result = SeedPlanner(occ_weight=0.01).plan(problem)
     assert result.status is PlanStatus.COLLIDED
@@ -130,6 +130,9 @@ def test_outcome_is_reported_honestly_on_random_grids(seed: int) -> None:
     raw[-3:, -3:] = False
     problem = _problem(raw, (0.5, 0.5), (23.5, 23.5))
     result = SeedPlanner().plan(problem)
+    if result.status is PlanStatus.UNREACHABLE:  # the walls close the target off: no walk at all
+        assert result.path is None and "cannot be reached" in result.message
+        return
     assert result.status in (PlanStatus.REACHED, PlanStatus.STUCK, PlanStatus.COLLIDED)
     assert result.path is not None
     pts = result.path.points_m
@@ -142,3 +145,21 @@ def test_outcome_is_reported_honestly_on_random_grids(seed: int) -> None:
         assert not free.all() and pts[-1].tolist() == [23.5, 23.5]
     else:
         assert pts[-1].tolist() != [23.5, 23.5] and result.message
+
+
+def test_target_behind_a_full_wall_is_unreachable_before_any_step() -> None:
+    raw = np.zeros((40, 30), dtype=bool)
+    raw[20, :] = True  # a wall across the whole map: the far side is another free region
+    result = SeedPlanner().plan(_problem(raw, (5.0, 15.0), (35.0, 15.0)))
+    assert result.status is PlanStatus.UNREACHABLE
+    assert result.path is None
+    assert "target (35.00, 15.00) m cannot be reached from start (5.00, 15.00) m" in result.message
+
+
+def test_via_point_in_another_free_region_names_that_leg() -> None:
+    raw = np.zeros((40, 30), dtype=bool)
+    raw[20, :] = True
+    problem = _problem(raw, (5.0, 5.0), (5.0, 25.0), via=((35.0, 15.0),))
+    result = SeedPlanner().plan(problem)
+    assert result.status is PlanStatus.UNREACHABLE
+    assert result.message.startswith("via point 0 (35.00, 15.00) m cannot be reached from start")
