@@ -13,8 +13,11 @@ import math
 import sys
 from typing import Any
 
-from scoutgcs.config import MissionSettings
+from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import EXIT_USAGE, ConfigError, ScoutError
+
+_V, _P, _M = VehicleLimits(), PlannerSettings(), MissionSettings()
+"""The defaults the help text states (flags left out keep the scenario's or these values)."""
 
 
 def register(subparsers: Any) -> None:
@@ -32,15 +35,54 @@ def register(subparsers: Any) -> None:
     p.add_argument("--start", metavar="X,Y[,Z]", help="start in local metres")
     p.add_argument("--target", metavar="X,Y[,Z]", help="target in local metres")
     p.add_argument("--via", nargs="+", action="extend", metavar="X,Y", help="intermediate points")
-    p.add_argument("--height", type=float, metavar="M", help="scouting height (default 35)")
-    p.add_argument("--method", choices=("default", "seed"), help="2D planner")
-    p.add_argument("--projection", choices=("band", "all"), help="footprint rule (default band)")
-    p.add_argument("--radius", type=float, metavar="M", help="vehicle radius + safety margin")
-    p.add_argument("--vertical-clearance", type=float, metavar="M", help="height over obstacles")
-    p.add_argument("--max-alt", type=float, metavar="M", help="ceiling above ground")
-    p.add_argument("--max-climb", type=float, metavar="M", help="altitude change per --step")
-    p.add_argument("--step", type=float, metavar="M", help="horizontal distance of --max-climb")
-    p.add_argument("--clearance-weight", type=float, metavar="W", help="prefer clearance (>= 0)")
+    p.add_argument(
+        "--height",
+        type=float,
+        metavar="M",
+        help=f"scouting height (default {_P.scout_height_m:g} m)",
+    )
+    p.add_argument(
+        "--method", choices=("default", "seed"), help=f"2D planner (default {_P.method})"
+    )
+    p.add_argument(
+        "--projection", choices=("band", "all"), help=f"footprint rule (default {_P.projection})"
+    )
+    p.add_argument(
+        "--radius",
+        type=float,
+        metavar="M",
+        help=f"vehicle radius + safety margin (default {_V.radius_m:g} m)",
+    )
+    p.add_argument(
+        "--vertical-clearance",
+        type=float,
+        metavar="M",
+        help=f"height kept over obstacles (default {_V.vertical_clearance_m:g} m)",
+    )
+    p.add_argument(
+        "--max-alt",
+        type=float,
+        metavar="M",
+        help=f"ceiling above ground (default {_V.max_alt_m:g} m)",
+    )
+    p.add_argument(
+        "--max-climb",
+        type=float,
+        metavar="M",
+        help=f"altitude change per --step (default {_V.max_climb_m:g} m)",
+    )
+    p.add_argument(
+        "--step",
+        type=float,
+        metavar="M",
+        help=f"horizontal distance of --max-climb (default {_V.step_m:g} m)",
+    )
+    p.add_argument(
+        "--clearance-weight",
+        type=float,
+        metavar="W",
+        help="prefer clearance (>= 0; default 0: shortest)",
+    )
     p.add_argument("--origin", metavar="LAT,LON,ALT", help="geodetic position of local (0, 0, 0)")
     p.add_argument(
         "-o",
@@ -52,24 +94,54 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--png", metavar="PIC.png", help="also draw the plan (same as -o PIC.png)")
     m = p.add_argument_group("mission (for .plan .waypoints .geojson; needs --origin)")
-    m.add_argument("--autopilot", choices=("ardupilot", "px4"), help="home rule and item limits")
-    m.add_argument("--speed", type=float, metavar="M_S", help="ground speed after take-off")
+    m.add_argument(
+        "--autopilot",
+        choices=("ardupilot", "px4"),
+        help="home rule and item limits (default ardupilot)",
+    )
+    m.add_argument(
+        "--speed",
+        type=float,
+        metavar="M_S",
+        help=f"ground speed after take-off (default {_M.speed_m_s:g} m/s)",
+    )
     m.add_argument("--trigger-distance", type=float, metavar="M", help="camera trigger spacing (m)")
     m.add_argument(
         "--overlap", type=float, metavar="F", help="image overlap 0..1 (spacing from the FOV)"
     )
-    m.add_argument("--camera-fov", type=float, metavar="DEG", help="camera horizontal FOV")
+    m.add_argument(
+        "--camera-fov",
+        type=float,
+        metavar="DEG",
+        help=f"camera horizontal FOV (default {_M.camera_hfov_deg:g} deg)",
+    )
     m.add_argument("--no-camera", action="store_true", help="no camera triggering")
-    m.add_argument("--acceptance-radius", type=float, metavar="M", help="waypoint radius")
-    m.add_argument("--end", choices=("land", "rtl"), help="land at the target or return")
-    m.add_argument("--alt-frame", choices=("relative", "amsl"), help="altitude frame")
+    m.add_argument(
+        "--acceptance-radius",
+        type=float,
+        metavar="M",
+        help=f"waypoint radius (default {_M.acceptance_radius_m:g} m)",
+    )
+    m.add_argument(
+        "--end", choices=("land", "rtl"), help="land at the target or return (default land)"
+    )
+    m.add_argument(
+        "--alt-frame",
+        choices=("relative", "amsl"),
+        help="altitude frame (default relative to home)",
+    )
     m.add_argument(
         "--fence",
         action=argparse.BooleanOptionalAction,
         default=None,
         help="geofence: map boundary and obstacles above the ceiling (default on)",
     )
-    m.add_argument("--fence-margin", type=float, metavar="M", help="geofence margin")
+    m.add_argument(
+        "--fence-margin",
+        type=float,
+        metavar="M",
+        help=f"geofence margin (default {_M.fence_margin_m:g} m)",
+    )
     m.add_argument(
         "--rally", action="append", default=[], metavar="X,Y[,Z]", help="rally point (local m)"
     )
@@ -90,7 +162,6 @@ def _point(text: str, flag: str, dims: tuple[int, ...] = (2, 3)) -> tuple[float,
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from scoutgcs.config import PlannerSettings, VehicleLimits
     from scoutgcs.geo import GeoOrigin
     from scoutgcs.outputs import write_plan_outputs
     from scoutgcs.pipeline import plan_outcome
