@@ -56,7 +56,11 @@ def format_for(path: str | os.PathLike[str]) -> MissionFormat:
 
 
 def read_mission(path: str | os.PathLike[str], *, autopilot: Autopilot | None = None) -> Mission:
-    """Read a mission file by its suffix (``autopilot`` only matters for ``.waypoints``)."""
+    """Read a mission file by its suffix (``autopilot`` only matters for ``.waypoints``).
+
+    A file with no items at all is refused: there is nothing to convert or fly (clearing a vehicle
+    is ``scoutgcs clear``).
+    """
     fmt = format_for(path)
     try:
         text = Path(path).read_text(encoding="utf-8")
@@ -66,7 +70,10 @@ def read_mission(path: str | os.PathLike[str], *, autopilot: Autopilot | None = 
         raise MissionFormatError(f"{path}: not UTF-8 text (byte {exc.start})") from None
     except OSError as exc:
         raise MissionFormatError(f"{path}: cannot read ({exc.strerror})") from None
-    return fmt.loads(text, str(path), autopilot=autopilot)
+    mission = fmt.loads(text, str(path), autopilot=autopilot)
+    if not (mission.items or mission.fence or mission.rally):
+        raise MissionFormatError(f"{path}: the file holds no mission, fence or rally items")
+    return mission
 
 
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:

@@ -158,3 +158,25 @@ def test_export_refuses_origin_for_a_mission_input(plan_file, tmp_path, capsys):
     assert main(["export", str(plan_file), "--origin", ORIGIN, "-o", str(out)]) == EXIT_BAD_INPUT
     assert "--origin applies to a path .json input" in capsys.readouterr().err
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("name", "text"),
+    [
+        ("empty.waypoints", "QGC WPL 110\n"),
+        (
+            "empty.plan",
+            '{"fileType": "Plan", "version": 1, "groundStation": "x", "mission": {"version": 2, '
+            '"firmwareType": 12, "plannedHomePosition": [47, 8, 400], "items": []}, '
+            '"geoFence": {"version": 2, "polygons": [], "circles": []}, '
+            '"rallyPoints": {"version": 2, "points": []}}',
+        ),
+    ],
+)
+def test_export_refuses_a_file_without_items(tmp_path, capsys, name, text):
+    src, out = tmp_path / name, tmp_path / "out.geojson"
+    src.write_text(text, encoding="utf-8")
+    assert main(["export", str(src), "-o", str(out)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert err.endswith(f"{name}: the file holds no mission, fence or rally items")
+    assert len(err.splitlines()) == 1 and not out.exists()
