@@ -8,7 +8,7 @@ radio proxy, uploads and verifies the mission, starts it and follows the simulat
 
 from __future__ import annotations
 
-import math
+import dataclasses
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -24,7 +24,6 @@ from scoutgcs.config import (
     PlannerSettings,
     VehicleLimits,
 )
-from scoutgcs.errors import PlanningError
 
 if TYPE_CHECKING:
     from scoutgcs.geo import GeoOrigin
@@ -114,7 +113,7 @@ def run_demo(
     from scoutgcs.link.flight import start_mission, watch_mission
     from scoutgcs.maps import load_map
     from scoutgcs.mission import MissionType
-    from scoutgcs.outputs import plan_picture, write_plan_outputs
+    from scoutgcs.outputs import outcome_note, plan_picture, write_plan_outputs
     from scoutgcs.pathfile import PathFile, write_path_json
     from scoutgcs.pipeline import plan_outcome
 
@@ -146,10 +145,13 @@ def run_demo(
         planned,
         origin=origin,
         mission_settings=mission_settings,
-        picture=lambda: plan_picture(
-            planned,
-            {"seed": report.outcomes["seed"]},
-            title="Scouting flight over the city block: default vs. seed (paper) method",
+        picture=lambda: dataclasses.replace(
+            plan_picture(
+                planned,
+                {"seed": report.outcomes["seed"]},
+                title="Scouting flight over the city block: default vs. seed (paper) method",
+            ),
+            notes={m: outcome_note(o) for m, o in report.outcomes.items()},
         ),
     )
     report.files.extend(result.written)
@@ -205,8 +207,4 @@ def seed_summary(outcome: PlanOutcome) -> str:
     return text.removeprefix("seed method ").removeprefix("seed method: ")
 
 
-def is_finite_number(value: object) -> bool:
-    return isinstance(value, int | float) and math.isfinite(float(value))
-
-
-__all__ = ["DemoReport", "PlanningError", "demo_settings", "run_demo", "seed_summary"]
+__all__ = ["DemoReport", "demo_settings", "run_demo", "seed_summary"]

@@ -30,6 +30,7 @@ __all__ = [
     "build_mission",
     "mission_for_path_file",
     "mission_for_plan",
+    "outcome_note",
     "plan_picture",
     "write_plan_outputs",
 ]
@@ -123,6 +124,20 @@ def mission_for_path_file(
     return build_mission(
         pf.waypoints_m, chosen, settings, obstacle_map=obstacle_map, ceiling_m=ceiling_m
     )
+
+
+def outcome_note(outcome: PlanOutcome) -> str:
+    """One short line: how long the verified path is, or where the method gave up."""
+    m = outcome.metrics
+    if outcome.planned is not None:
+        return (
+            f"ok, {float(m['length_m']):.0f} m, {m['waypoint_count']} waypoints, "
+            f"min clearance {float(m['min_clearance_m']):.2f} m"
+        )
+    plan = outcome.plan
+    if plan is not None and plan.path is not None:
+        return f"{outcome.status} after {plan.path.length_m:.0f} m (path drawn to where it stopped)"
+    return outcome.status
 
 
 def plan_picture(

@@ -74,7 +74,7 @@ def picture_from_scenario(path: Path) -> PlanPicture:
     Raises the default method's error when it finds no verified path (nothing to draw then).
     """
     from scoutgcs.maps import load_map
-    from scoutgcs.outputs import plan_picture
+    from scoutgcs.outputs import outcome_note, plan_picture
     from scoutgcs.pipeline import plan_outcome
     from scoutgcs.scenario import load_scenario
 
@@ -95,23 +95,9 @@ def picture_from_scenario(path: Path) -> PlanPicture:
         raise default.error
     assert default.planned is not None
     pic = plan_picture(default.planned, {COMPARED_METHOD: outcomes[COMPARED_METHOD]})
-    notes = {method: _outcome_note(o) for method, o in outcomes.items()}
+    notes = {method: outcome_note(o) for method, o in outcomes.items()}
     title = f"{path.name}: default vs seed method ({sc.planner.projection} projection)"
     return dataclasses.replace(pic, title=title, notes=notes)
-
-
-def _outcome_note(outcome: PlanOutcome) -> str:
-    """One short line: how long the verified path is, or where the method gave up."""
-    m = outcome.metrics
-    if outcome.planned is not None:
-        return (
-            f"ok, {float(m['length_m']):.0f} m, {m['waypoint_count']} waypoints, "
-            f"min clearance {float(m['min_clearance_m']):.2f} m"
-        )
-    plan = outcome.plan
-    if plan is not None and plan.path is not None:
-        return f"{outcome.status} after {plan.path.length_m:.0f} m (path drawn to where it stopped)"
-    return outcome.status
 
 
 def picture_from_path_file(path: Path) -> PlanPicture:
