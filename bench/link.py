@@ -358,7 +358,10 @@ def render(summaries: list[dict[str, Any]], soak: dict[str, Any] | None, note: s
         "",
         "Loss is per direction; one-way latency 30 ms (nominal round trip 60 ms). Times are",
         "medians over successful trials; `upload / N·RTT` sets the upload time against the",
-        "protocol's floor of one round trip per item (nominal RTT).",
+        "protocol's floor of one round trip per item (nominal RTT); an upload really needs",
+        "N + 1 round trips (COUNT first), which is why N = 10 sits near 1.1. MAVSDK's server",
+        "abandons a transfer after 5 repeats of one request and never re-sends its final ACK,",
+        "which caps every client against it at high loss (ours then starts the transfer over).",
         "",
         "| client | vehicle | N | loss | success | upload s | verify s | upload / N·RTT "
         "| vs loss-free | failures |",
@@ -384,6 +387,7 @@ def render(summaries: list[dict[str, Any]], soak: dict[str, Any] | None, note: s
             f"| {client} | {server} | {c.n} | {c.loss:.0%} | {success} | {_fmt(s['upload_s'])} "
             f"| {_fmt(s['verify_s'])} | {_fmt(ratio)} | {_fmt(vs)} | {errors} |"
         )
+    lines += ["", *targets(summaries)]
     if soak is not None:
         lines += [
             "",
@@ -395,6 +399,35 @@ def render(summaries: list[dict[str, Any]], soak: dict[str, Any] | None, note: s
             + "; ".join(f"{k} ({v})" for k, v in soak["reasons"]).replace("|", "/"),
         ]
     return "\n".join(lines) + "\n"
+
+
+def targets(summaries: list[dict[str, Any]]) -> list[str]:
+    """The issue's targets for scoutgcs against the fake, checked against this run."""
+    ours = {(s["cell"].n, s["cell"].loss): s for s in summaries
+            if s["cell"].client == "ours" and s["cell"].server == "fake"}  # fmt: skip
+    out = ["Targets (scoutgcs against the fake):"]
+    free = [(n, s["upload_s"] / (n * NOMINAL_RTT_S)) for (n, loss), s in sorted(ours.items())
+            if loss == 0.0 and s["upload_s"] is not None and n >= 100]  # fmt: skip
+    if free:
+        shown = ", ".join(f"N={n}: {r:.2f}" for n, r in free)
+        verdict = "met" if all(r <= 1.1 for _, r in free) else "MISSED"
+        out.append(f"- loss-free upload within 1.1 x N x RTT: {shown} ({verdict})")
+    lossy = [(n, loss, s["success"], s["trials"]) for (n, loss), s in sorted(ours.items())
+             if loss >= 0.10]  # fmt: skip
+    if lossy:
+        shown = ", ".join(f"N={n} {loss:.0%}: {ok}/{t}" for n, loss, ok, t in lossy)
+        verdict = "met" if all(ok == t for _, _, ok, t in lossy) else "MISSED"
+        out.append(f"- 100 % success at 10, 20, 30 % loss: {shown} ({verdict})")
+    slow = []
+    for (n, loss), s in sorted(ours.items()):
+        base = ours.get((n, 0.0))
+        if loss == 0.10 and base and s["upload_s"] and base["upload_s"]:
+            slow.append((n, s["upload_s"] / base["upload_s"]))
+    if slow:
+        shown = ", ".join(f"N={n}: {r:.2f}" for n, r in slow)
+        verdict = "met" if all(r <= 1.6 for _, r in slow) else "MISSED"
+        out.append(f"- upload at 10 % loss <= 1.6 x loss-free: {shown} ({verdict})")
+    return out
 
 
 def write_results(table: str) -> None:
