@@ -159,6 +159,12 @@ def _parse(text: str, autopilot: Autopilot) -> Mission:
         home = (items[0].lat_deg, items[0].lon_deg, items[0].z)
         if not items[0].has_position:
             raise MissionFormatError(f"line {rows[0][0]}: the home line needs a global frame")
+        if len(items) > 1 and items[0].current and items[1].current:
+            # PX4 files mark their first real item current after the home line.
+            raise MissionFormatError(
+                f"line {rows[1][0]}: a second item marked current after the home line; this looks "
+                "like a PX4 file (read it with --autopilot px4)"
+            )
     else:
         # Line 0 is the planned home only (QGC convention), not an item: NaN means "no home".
         n0, f0 = rows[0]

@@ -142,3 +142,12 @@ def test_a_mission_planner_file_keeps_each_line_in_its_own_frame():
     )
     assert (mission.home_lat_deg, mission.home_alt_amsl_m) == (-35.363262, 584.09)
     assert mission.items[3].param1 == 2.0
+
+
+def test_a_px4_file_read_as_ardupilot_says_which_autopilot_it_looks_like():
+    px4 = (DATA / "scout_px4.waypoints").read_text("utf-8")
+    with pytest.raises(
+        MissionFormatError, match=r"line 3: .*looks like a PX4 file.*--autopilot px4"
+    ):
+        qgc_wpl.loads(px4)
+    assert qgc_wpl.loads(px4, autopilot=Autopilot.PX4).autopilot == Autopilot.PX4
