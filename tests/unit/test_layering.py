@@ -1,0 +1,83 @@
+"""The dependency rules of the design hold in the source: checked from the import statements.
+
+The planner core never imports MAVLink (or the link, or any file format); the link never imports
+the planner; heavy libraries are imported only by the module that owns them.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[2] / "scoutgcs"
+
+PLANNER_CORE = [
+    "trajectory.py",
+    "geometry.py",
+    "altitude.py",
+    "verify.py",
+    "pipeline.py",
+    "planning",
+    "maps",
+]
+MAVLINK_WORLD = ("pymavlink", "mavsdk", "scoutgcs.link", "scoutgcs.formats", "scoutgcs.mission")
+PLANNER_WORLD = (
+    "scoutgcs.planning",
+    "scoutgcs.pipeline",
+    "scoutgcs.geometry",
+    "scoutgcs.altitude",
+    "scoutgcs.verify",
+    "scoutgcs.maps",
+)
+OWNERS = {"osqp": {"altitude.py"}, "pymap3d": {"geo.py"}, "matplotlib": {"render.py"}}
+
+
+def _modules(relative: str) -> list[Path]:
+    path = PACKAGE / relative
+    return sorted(path.rglob("*.py")) if path.is_dir() else [path]
+
+
+def _imports(path: Path) -> set[str]:
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+    return names
+
+
+def _offending(paths: list[Path], forbidden: tuple[str, ...]) -> list[str]:
+    return [
+        f"{p.relative_to(PACKAGE)} imports {name}"
+        for p in paths
+        for name in sorted(_imports(p))
+        if any(name == f or name.startswith(f + ".") for f in forbidden)
+    ]
+
+
+@pytest.mark.parametrize("part", PLANNER_CORE)
+def test_planner_core_never_imports_mavlink_the_link_or_the_formats(part: str) -> None:
+    assert _offending(_modules(part), MAVLINK_WORLD) == []
+
+
+def test_link_never_imports_the_planner() -> None:
+    assert _offending(_modules("link"), PLANNER_WORLD) == []
+
+
+@pytest.mark.parametrize("library", sorted(OWNERS))
+def test_heavy_libraries_are_imported_only_by_their_owner(library: str) -> None:
+    users = {
+        str(p.relative_to(PACKAGE))
+        for p in PACKAGE.rglob("*.py")
+        if any(n == library or n.startswith(library + ".") for n in _imports(p))
+    }
+    assert users <= OWNERS[library]
+
+
+def test_the_rule_checker_sees_imports_inside_functions(tmp_path: Path) -> None:
+    probe = tmp_path / "probe.py"
+    probe.write_text("def f():\n    from pymavlink import mavutil\n", encoding="utf-8")
+    assert _imports(probe) == {"pymavlink"}
