@@ -118,6 +118,11 @@ def parse_url(url: str) -> Endpoint:
         if baud <= 0:
             raise ConnectionFailed(f"connection {url!r}: baud rate must be > 0")
         return Endpoint("serial", device=serial.group("dev"), baud=baud)
+    if text.lower().startswith("serial:"):
+        raise ConnectionFailed(
+            f"connection {url!r}: a serial link is serial://DEVICE:BAUD (e.g. "
+            "serial:///dev/ttyUSB0:57600) or DEVICE:BAUD"
+        )
     if "://" in text:
         scheme, _, rest = text.partition("://")
         kind = _MAVSDK_SCHEMES.get(scheme.lower())
@@ -206,6 +211,7 @@ class Connection:
         if endpoint.kind == "serial":
             if not os.path.exists(endpoint.device):
                 raise ConnectionFailed(f"connection {endpoint}: no such serial device")
+            _require_pyserial(endpoint)
             kwargs["baud"] = endpoint.baud
         _probe_listen(endpoint)
         try:
@@ -333,6 +339,17 @@ class Connection:
         if self.vehicle is None:
             raise ConnectionFailed(f"connection {self.endpoint}: no vehicle selected yet")
         return self.vehicle
+
+
+def _require_pyserial(endpoint: Endpoint) -> None:
+    """pymavlink imports pyserial only when a serial link opens; say so instead of a traceback."""
+    import importlib.util
+
+    if importlib.util.find_spec("serial") is None:
+        raise ConnectionFailed(
+            f"connection {endpoint}: serial links need the pyserial package "
+            "(pip install pyserial), which is not installed"
+        )
 
 
 def _probe_listen(endpoint: Endpoint) -> None:

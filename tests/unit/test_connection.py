@@ -58,6 +58,8 @@ def test_listening_endpoint_without_host_binds_all_interfaces() -> None:
         ("udpout:127.0.0.1:abc", "'abc'"),
         ("udpout::14550", "needs a host"),
         ("tcp://:5760", "needs a host"),
+        ("serial:///x", "a serial link is serial://DEVICE:BAUD"),
+        ("serial:/dev/ttyS0:57600", "a serial link is"),
     ],
 )
 def test_parse_url_rejects_bad_strings_in_one_line(url: str, says: str) -> None:
@@ -109,6 +111,15 @@ def test_listening_on_a_port_in_use_fails_clearly(busy_udp_port: int) -> None:
 def test_no_heartbeat_within_the_timeout_fails_clearly(busy_udp_port: int) -> None:
     with pytest.raises(ConnectionFailed, match=r"no vehicle heartbeat within 0.3 s"):
         connect(f"udpout:127.0.0.1:{busy_udp_port}", timeout_s=0.3)
+
+
+@pytest.mark.timeout(10)
+def test_serial_device_that_is_not_a_port_fails_in_one_line() -> None:
+    # Without pyserial this names the missing package; with it, /dev/null is not a serial port.
+    with pytest.raises(ConnectionFailed) as info:
+        connect("/dev/null:57600", timeout_s=0.3)
+    message = str(info.value)
+    assert message.startswith("connection /dev/null:57600: ") and "\n" not in message
 
 
 @pytest.mark.timeout(10)
