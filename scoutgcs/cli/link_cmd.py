@@ -56,6 +56,13 @@ def register(subparsers: Any) -> None:
     )
     up.add_argument("file", metavar="FILE", help="a .plan, .waypoints or .geojson mission")
     up.add_argument("--no-verify", action="store_true", help="skip the readback check")
+    up.add_argument(
+        "--autopilot",
+        choices=("ardupilot", "px4"),
+        default=None,
+        help="autopilot a .waypoints FILE was written for (the format does not say; "
+        "default: the connected vehicle's)",
+    )
     _common(up, types_default="mission")
     up.set_defaults(func=_upload)
 
@@ -124,12 +131,38 @@ def _emit(args: argparse.Namespace, summary: dict[str, Any], line: str) -> None:
     print(line, file=sys.stderr)
 
 
-def _upload(args: argparse.Namespace) -> int:
+def _readable_for_some_autopilot(path: str) -> None:
+    """Refuse a broken .waypoints before connecting: it must read for ArduPilot or for PX4."""
+    from scoutgcs.errors import MissionFormatError
     from scoutgcs.formats import read_mission
-    from scoutgcs.link.client import upload
+    from scoutgcs.mission import Autopilot
 
-    mission = read_mission(args.file)
+    try:
+        read_mission(path, autopilot=Autopilot.ARDUPILOT)
+    except MissionFormatError as first:
+        try:
+            read_mission(path, autopilot=Autopilot.PX4)
+        except MissionFormatError:
+            raise first from None
+
+
+def _upload(args: argparse.Namespace) -> int:
+    from scoutgcs.formats import format_for, qgc_wpl, read_mission
+    from scoutgcs.link.client import upload
+    from scoutgcs.mission import Autopilot, autopilot_from_name
+
+    # A .waypoints file does not name its autopilot (line 0 is home on ArduPilot only): without
+    # --autopilot it is read for the vehicle that answers. Every other file is checked up front.
+    names_itself = format_for(args.file).SUFFIXES != qgc_wpl.SUFFIXES
+    chosen = autopilot_from_name(args.autopilot) if args.autopilot else None
+    mission = read_mission(args.file, autopilot=chosen) if names_itself or chosen else None
+    if mission is None:
+        _readable_for_some_autopilot(args.file)
     with _connect(args) as conn, _progress_bar(sys.stderr.isatty()) as progress:
+        if mission is None:
+            vehicle = conn.vehicle.autopilot if conn.vehicle else Autopilot.GENERIC
+            stack = Autopilot.PX4 if vehicle == Autopilot.PX4 else Autopilot.ARDUPILOT
+            mission = read_mission(args.file, autopilot=stack)
         report = upload(
             conn,
             mission,
@@ -141,17 +174,35 @@ def _upload(args: argparse.Namespace) -> int:
     summary["file"] = args.file
     summary["verified"] = all(r.verified or r.cleared for r in report.lists)
     state = "verified" if summary["verified"] else "accepted (not verified)"
-    lists = ", ".join(f"{r.mission_type} {r.items}" for r in report.lists)
-    _emit(args, summary, f"uploaded {lists} items in {report.duration_s:.2f} s: {state}")
+    sent = ", ".join(f"{r.mission_type} {r.items}" for r in report.lists if not r.cleared)
+    cleared = ", ".join(r.mission_type for r in report.lists if r.cleared)
+    text = (f"uploaded {sent} items" if sent else "uploaded nothing") + (
+        f" and cleared {cleared} (empty in the file)" if cleared else ""
+    )
+    _emit(args, summary, f"{text} in {report.duration_s:.2f} s: {state}")
     return 0
 
 
 def _download(args: argparse.Namespace) -> int:
+    """Write what the vehicle holds so that ``upload`` takes the file back unchanged.
+
+    The current flag is reset to seq 0 (the vehicle marks its active item, or none). A vehicle
+    with nothing to write (ArduPilot: only its home) is an error and no file is written, since
+    the formats refuse a file without items; lists the format cannot hold are named, not hidden.
+    """
+    from dataclasses import replace
+
+    from scoutgcs.errors import ConfigError, LinkError
     from scoutgcs.formats import format_for, write_mission
     from scoutgcs.link.client import Session, download
     from scoutgcs.mission import Autopilot, Mission, MissionType
 
-    format_for(args.output)  # refuse an unknown suffix before touching the link
+    fmt = format_for(args.output)  # refuse an unknown suffix before touching the link
+    if args.mission_type in ("fence", "rally") and not fmt.HOLDS_FENCE:
+        raise ConfigError(
+            f"{args.output}: a {fmt.SUFFIXES[0]} file holds only the mission list, not the "
+            f"{args.mission_type}; write a .plan or .geojson"
+        )
     kinds = (
         (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY)
         if args.mission_type == "all"
@@ -161,11 +212,33 @@ def _download(args: argparse.Namespace) -> int:
         session = Session(conn)
         lists = {kind: tuple(download(session, kind, progress=progress)) for kind in kinds}
         autopilot = session.autopilot
-    mission_items = lists.get(MissionType.MISSION, ())
+    mission_items = tuple(
+        replace(item, current=int(item.seq == 0)) for item in lists.get(MissionType.MISSION, ())
+    )
     home_deg_m = (math.nan, math.nan, math.nan)
     if autopilot == Autopilot.ARDUPILOT and mission_items:
         seq0 = mission_items[0]  # ArduPilot's seq 0 is the vehicle's home (AMSL)
         home_deg_m = (seq0.lat_deg, seq0.lon_deg, seq0.z)
+    real_items = len(mission_items) - (1 if autopilot == Autopilot.ARDUPILOT else 0)
+    left_out = [
+        kind.name.lower()
+        for kind in (MissionType.FENCE, MissionType.RALLY)
+        if lists.get(kind) and not fmt.HOLDS_FENCE
+    ]
+    kept = [
+        kind for kind in (MissionType.FENCE, MissionType.RALLY) if kind.name.lower() not in left_out
+    ]
+    if real_items <= 0 and not any(lists.get(kind) for kind in kept):
+        every = args.mission_type == "all" and not left_out
+        asked = (
+            "mission, fence and rally lists are" if every else f"{kinds[0].name.lower()} list is"
+        )
+        home = " (only its home at seq 0)" if mission_items and real_items == 0 else ""
+        dropped = f" and its {' and '.join(left_out)} cannot go in {fmt.SUFFIXES[0]}"
+        raise LinkError(
+            f"download: the vehicle's {asked} empty{home}{dropped if left_out else ''}; "
+            f"nothing written to {args.output}"
+        )
     mission = Mission(
         items=mission_items,
         fence=lists.get(MissionType.FENCE, ()),
@@ -177,9 +250,16 @@ def _download(args: argparse.Namespace) -> int:
     )
     write_mission(args.output, mission)
     counts = {kind.name.lower(): len(items) for kind, items in lists.items()}
-    summary = {"ok": True, "file": args.output, "autopilot": autopilot.name.lower(), **counts}
+    summary = {
+        "ok": True,
+        "file": args.output,
+        "autopilot": autopilot.name.lower(),
+        "left_out": left_out,
+        **counts,
+    }
     text = ", ".join(f"{k} {v}" for k, v in counts.items())
-    _emit(args, summary, f"downloaded {text} items to {args.output}")
+    note = f" ({' and '.join(left_out)} left out: {fmt.SUFFIXES[0]} cannot hold them)"
+    _emit(args, summary, f"downloaded {text} items to {args.output}{note if left_out else ''}")
     return 0
 
 

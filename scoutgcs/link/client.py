@@ -198,7 +198,8 @@ def _check_autopilot(mission: Mission, vehicle: Autopilot) -> None:
     if mission.autopilot in known and vehicle in known and mission.autopilot != vehicle:
         raise ConfigError(
             f"mission is built for {mission.autopilot.name} but the vehicle reports "
-            f"{vehicle.name}; re-export it for {vehicle.name} (seq 0 is home only on ArduPilot)"
+            f"{vehicle.name}; re-export it with --autopilot {vehicle.name.lower()} (seq 0 is home "
+            "only on ArduPilot)"
         )
 
 

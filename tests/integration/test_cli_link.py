@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import socket
 from collections.abc import Callable
@@ -141,3 +142,105 @@ def test_upload_no_verify_says_so_in_the_summary(
     assert json.loads(out)["verified"] is False
     assert "not verified" in err
     assert len(fake.stored()) == 4
+
+
+def ardupilot_mission(n: int) -> Mission:
+    """Home placeholder at seq 0, then ``n`` waypoints (what ``plan`` writes for ArduPilot)."""
+    home = MissionItem(0, MavFrame.GLOBAL, MavCmd.NAV_WAYPOINT, current=1, x=HOME_E7[0],
+                       y=HOME_E7[1], z=HOME_ALT_AMSL_M)  # fmt: skip
+    rest = tuple(dataclasses.replace(item, seq=item.seq + 1) for item in px4_mission(n).items)
+    return dataclasses.replace(
+        px4_mission(0), items=(home, *(dataclasses.replace(i, current=0) for i in rest)),
+        autopilot=Autopilot.ARDUPILOT,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("suffix", [".waypoints", ".geojson", ".plan"])
+def test_download_from_ardupilot_then_upload_round_trips(
+    fake_autopilot: Callable[..., Any],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    suffix: str,
+) -> None:
+    # The vehicle marks no item current on download; the file must still be uploadable.
+    fake = fake_autopilot(flavor="ardupilot")
+    sent = ardupilot_mission(4)
+    path = tmp_path / "sent.plan"
+    write_mission(path, sent)
+    assert main(["upload", str(path), "--connect", fake.connect_url]) == EXIT_OK
+    back = tmp_path / f"back{suffix}"
+    assert main(["download", "--connect", fake.connect_url, "-o", str(back)]) == EXIT_OK
+    code = main(["upload", str(back), "--connect", fake.connect_url])
+    err = capsys.readouterr().err
+    assert code == EXIT_OK, err
+    assert readback_differences(sent.items, fake.stored(), Autopilot.ARDUPILOT) == []
+
+
+def test_px4_waypoints_file_is_read_for_the_px4_vehicle(
+    fake_autopilot: Callable[..., Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake = fake_autopilot(flavor="px4")
+    sent = px4_mission(5)
+    path = tmp_path / "px4.waypoints"
+    write_mission(path, sent)
+    code = main(["upload", str(path), "--connect", fake.connect_url])
+    assert code == EXIT_OK, capsys.readouterr().err
+    assert readback_differences(sent.items, fake.stored(), Autopilot.PX4) == []
+
+
+def test_px4_waypoints_file_for_an_ardupilot_vehicle_names_the_flag(
+    fake_autopilot: Callable[..., Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake = fake_autopilot(flavor="ardupilot")
+    path = tmp_path / "px4.waypoints"
+    write_mission(path, px4_mission(3))
+    args = ["upload", str(path), "--connect", fake.connect_url, "--autopilot", "px4"]
+    assert main(args) == EXIT_BAD_INPUT
+    assert "--autopilot ardupilot" in _one_line_error(capsys.readouterr().err)
+    assert fake.stored()[1:] == []  # nothing but the vehicle's home at seq 0
+
+
+@pytest.mark.parametrize("flavor", ["px4", "ardupilot"])
+def test_download_of_an_empty_vehicle_writes_no_file(
+    fake_autopilot: Callable[..., Any],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    flavor: str,
+) -> None:
+    fake = fake_autopilot(flavor=flavor)
+    out_path = tmp_path / "empty.plan"
+    code = main(["download", "--connect", fake.connect_url, "-o", str(out_path)])
+    assert code == EXIT_LINK
+    line = _one_line_error(capsys.readouterr().err)
+    assert "mission list is empty" in line and "nothing written" in line
+    assert not out_path.exists()
+
+
+def test_download_of_a_fence_to_waypoints_is_refused_before_connecting(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out_path = tmp_path / "fence.waypoints"
+    args = ["download", "--connect", "udpout:127.0.0.1:9", "-o", str(out_path)]
+    assert main([*args, "--mission-type", "fence", "--timeout", "0.2"]) == EXIT_BAD_INPUT
+    assert "holds only the mission list" in _one_line_error(capsys.readouterr().err)
+
+
+def test_download_all_to_waypoints_names_the_fence_it_leaves_out(
+    fake_autopilot: Callable[..., Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake = fake_autopilot(flavor="px4")
+    path = tmp_path / "m.plan"
+    fence = tuple(
+        MissionItem(seq, MavFrame.GLOBAL, MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION, param1=3,
+                    x=HOME_E7[0] + dx, y=HOME_E7[1] + dy, mission_type=MissionType.FENCE)
+        for seq, (dx, dy) in enumerate([(0, 0), (900, 0), (0, 900)])
+    )  # fmt: skip
+    write_mission(path, dataclasses.replace(px4_mission(3), fence=fence))
+    assert main(["upload", str(path), "--connect", fake.connect_url, "--mission-type", "all"]) == 0
+    capsys.readouterr()
+    out_path = tmp_path / "back.waypoints"
+    args = ["download", "--connect", fake.connect_url, "-o", str(out_path), "--json"]
+    assert main([*args, "--mission-type", "all"]) == EXIT_OK
+    out, err = capsys.readouterr()
+    assert json.loads(out)["left_out"] == ["fence"]
+    assert "fence left out" in err
