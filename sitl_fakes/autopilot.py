@@ -76,6 +76,11 @@ MISSION_STATE_COMPLETE = 5
 R = mavlink  # MAV_MISSION_* and MAV_RESULT_* constants live in the dialect module
 
 
+def _signing_now() -> int:
+    """The MAVLink 2 signing timestamp for now (10 us ticks since 2015-01-01 UTC)."""
+    return int((time.time() - SIGNING_EPOCH_UNIX_S) * SIGNING_TICKS_PER_S)
+
+
 @dataclass(frozen=True)
 class FakeSettings:
     """Everything a test can turn. Probabilities in [0, 1], times in seconds."""
@@ -264,9 +269,7 @@ class FakeAutopilot:
             self._mav.signing.secret_key = s.signing_key
             self._mav.signing.sign_outgoing = True
             self._mav.signing.link_id = 0
-            self._mav.signing.timestamp = int(
-                (time.time() - SIGNING_EPOCH_UNIX_S) * SIGNING_TICKS_PER_S
-            )
+            self._mav.signing.timestamp = _signing_now()
         self._rebooting_until_s = 0.0
         self._rebooted_once = False
         self._boot_s = time.monotonic()
@@ -447,6 +450,10 @@ class FakeAutopilot:
     # ----------------------------------------------------------------- sending
     def _send(self, msg: Any, peer: PeerKey | None, now_s: float) -> None:
         """Pack once (one MAVLink seq) and queue to one peer, or to every known peer if None."""
+        if self.settings.signing_key is not None:
+            # Keep the signing clock on wall time as autopilots do: a receiver refuses
+            # timestamps over a minute older than its own, so a long-running fake went deaf.
+            self._mav.signing.timestamp = max(self._mav.signing.timestamp, _signing_now())
         buf = msg.pack(self._mav)
         self._mav.seq = (self._mav.seq + 1) % 256
         self.counters.sent[msg.get_type()] += 1

@@ -121,8 +121,24 @@ def _session(conn: Connection | Session, settings: LinkSettings | None) -> Sessi
     return Session(conn, settings)
 
 
-def _failed(machine: TransferMachine) -> TransferFailed:
-    return TransferFailed(str(machine.diagnosis))
+def _silence_hint(session: Session, diagnosis: object) -> str:
+    """Why a vehicle whose heartbeats arrive may say nothing to us (protocol.md A11)."""
+    if diagnosis is None or getattr(diagnosis, "last_vehicle_message", "") is not None:
+        return ""
+    conn = session.conn
+    if conn.vehicle_signs and not conn.signing:
+        return (
+            "; the vehicle signs its messages (MAVLink 2 signing) but no --signing-key was given: "
+            "it drops unsigned packets without a word"
+        )
+    return (
+        "; its heartbeats arrive but nothing else does: a one-way link, or a MAVLink 2 signing "
+        "mismatch (that looks like a lossy link)"
+    )
+
+
+def _failed(machine: TransferMachine, session: Session) -> TransferFailed:
+    return TransferFailed(f"{machine.diagnosis}{_silence_hint(session, machine.diagnosis)}")
 
 
 def _window(session: Session) -> int:
@@ -160,7 +176,7 @@ def download(
         diagnosis = machine.diagnosis
         if diagnosis is None or not diagnosis.retryable or attempt == attempts:
             suffix = f" (attempt {attempt} of {attempts})" if attempt > 1 else ""
-            raise TransferFailed(f"{diagnosis}{suffix}")
+            raise TransferFailed(f"{diagnosis}{_silence_hint(session, diagnosis)}{suffix}")
     raise AssertionError("unreachable")
 
 
@@ -174,7 +190,7 @@ def clear(
     session = _session(conn, settings)
     machine = session.run(Clear(mission_type, session.settings, session.rtt))
     if machine.status is not TransferStatus.SUCCEEDED:
-        raise _failed(machine)
+        raise _failed(machine, session)
 
 
 def set_current(
@@ -184,7 +200,7 @@ def set_current(
     session = _session(conn, settings)
     machine = session.run(SetCurrentItem(seq, session.settings, session.rtt))
     if machine.status is not TransferStatus.SUCCEEDED:
-        raise _failed(machine)
+        raise _failed(machine, session)
 
 
 def _check_autopilot(mission: Mission, vehicle: Autopilot) -> None:
@@ -231,7 +247,7 @@ def _upload_list(
         diagnosis = machine.diagnosis
         if diagnosis is None or not diagnosis.retryable or attempt == attempts:
             suffix = f" (attempt {attempt} of {attempts})" if attempt > 1 else ""
-            raise TransferFailed(f"{diagnosis}{suffix}")
+            raise TransferFailed(f"{diagnosis}{_silence_hint(session, diagnosis)}{suffix}")
         # Tell the vehicle to drop the half-done transfer before restarting (PX4 needs it).
         session.conn.send(Ack(MissionResult.OPERATION_CANCELLED, kind))
         report.warnings.append(f"attempt {attempt} failed ({diagnosis.reason}); restarting")

@@ -50,6 +50,8 @@ MAV_TYPE_GCS = 6
 MAV_AUTOPILOT_INVALID = 8
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_AUTOPILOT_PX4 = 12
+MAVLINK2_MAGIC = 0xFD
+INCOMPAT_SIGNED = 0x01
 MAX_PORT = 65535
 MAX_ID = 255
 _HOST_PORT = re.compile(r"^(?P<host>[^:/]*):(?P<port>[^:/]+)$")
@@ -200,6 +202,9 @@ class Connection:
         self.source_compid = source_compid
         self.foreign_dropped = 0
         self.bad_signature_dropped = 0
+        self.signing = signing_key is not None
+        self.vehicle_signs = False
+        """The vehicle's messages carry a MAVLink 2 signature (seen whether or not we verify)."""
         self.last_error: str | None = None
         self._next_heartbeat_s = 0.0
         kwargs: dict[str, Any] = {
@@ -263,6 +268,7 @@ class Connection:
             ):
                 continue
             self.vehicle = Vehicle(src_sys, src_comp, msg.autopilot, msg.type)
+            self.vehicle_signs = bool(msg.get_signed()) or _has_signature(msg)
             self._mav.target_system = src_sys
             self._mav.target_component = src_comp
             return self.vehicle
@@ -270,7 +276,10 @@ class Connection:
         wanted += "" if compid is None else f" compid {compid}"
         hint = ""
         if self.bad_signature_dropped:
-            hint = f" ({self.bad_signature_dropped} packets with a bad or no signature dropped)"
+            hint = (
+                f" ({self.bad_signature_dropped} packets with a bad or no signature dropped: "
+                "the vehicle is not signing with this --signing-key)"
+            )
         raise ConnectionFailed(
             f"connection {self.endpoint}: no vehicle heartbeat{wanted} within {timeout_s:g} s{hint}"
         )
@@ -322,6 +331,7 @@ class Connection:
             if raw.get_srcSystem() != vehicle.sysid or raw.get_srcComponent() != vehicle.compid:
                 self.foreign_dropped += 1
                 continue
+            self.vehicle_signs = self.vehicle_signs or bool(raw.get_signed()) or _has_signature(raw)
             target = getattr(raw, "target_system", 0)
             if target not in (0, self.source_sysid):
                 self.foreign_dropped += 1
@@ -339,6 +349,15 @@ class Connection:
         if self.vehicle is None:
             raise ConnectionFailed(f"connection {self.endpoint}: no vehicle selected yet")
         return self.vehicle
+
+
+def _has_signature(raw: Any) -> bool:
+    """A MAVLink 2 frame with the signed flag, which pymavlink leaves unchecked without a key."""
+    try:
+        header = raw.get_msgbuf()
+    except (AttributeError, TypeError):
+        return False
+    return len(header) > 2 and header[0] == MAVLINK2_MAGIC and bool(header[2] & INCOMPAT_SIGNED)
 
 
 def _require_pyserial(endpoint: Endpoint) -> None:

@@ -216,6 +216,15 @@ class TransferMachine:
         self._retries += 1
         limit = self._retry_limit()
         if self._retries > limit:
+            if self._last_vehicle is None:
+                # No answer to anything we sent: a fresh attempt would only repeat the silence.
+                self._fail(
+                    now_s,
+                    f"the vehicle never answered ({self.stats.sent} sends over "
+                    f"{now_s - self.started_s:.1f} s)",
+                    retryable=False,
+                )
+                return []
             self._fail(
                 now_s,
                 f"gave up after {limit} retries "

@@ -162,3 +162,39 @@ def test_wrong_signing_key_is_named_in_the_failure(fake_autopilot: Callable[...,
     fake_autopilot(f"udpout:127.0.0.1:{port}", flavor="px4", signing_key=KEY_A)
     with pytest.raises(ConnectionFailed, match="bad or no signature"):
         connect(f"udpin:127.0.0.1:{port}", signing_key=KEY_B, timeout_s=1.5)
+
+
+def _px4_items(n: int) -> tuple[MissionItem, ...]:
+    return tuple(
+        MissionItem(seq, MavFrame.GLOBAL_RELATIVE_ALT, MavCmd.NAV_WAYPOINT, current=int(seq == 0),
+                    x=473977420 + 40 * seq, y=85455940, z=20.0)
+        for seq in range(n)
+    )  # fmt: skip
+
+
+@pytest.mark.timeout(20)
+def test_upload_without_key_to_a_signing_vehicle_says_signing_after_one_attempt(
+    fake_autopilot: Callable[..., Any],
+) -> None:
+    from scoutgcs.config import LinkSettings
+    from scoutgcs.errors import TransferFailed
+
+    fake = fake_autopilot(flavor="px4", signing_key=KEY_A)
+    quick = LinkSettings(initial_timeout_s=0.1, max_timeout_s=0.1, max_retries=3)
+    with connect(fake.connect_url, timeout_s=2.0) as conn, pytest.raises(TransferFailed) as info:
+        upload(conn, Mission(items=_px4_items(3), autopilot=Autopilot.PX4), settings=quick)
+    message = str(info.value)
+    assert "never answered" in message and "no --signing-key" in message
+    assert "attempt" not in message  # silence is not retried four times over
+    assert fake.counters.unsigned_rejected > 0
+
+
+@pytest.mark.timeout(10)
+def test_signing_vehicle_keeps_its_clock_on_wall_time(fake_autopilot: Callable[..., Any]) -> None:
+    # A GCS refuses signed timestamps over a minute behind its own: a fake that had counted
+    # one tick per packet since start went deaf to every new ground station after a minute.
+    fake = fake_autopilot(flavor="px4", signing_key=KEY_A)
+    fake._mav.signing.timestamp -= 120 * 100_000  # as if started two quiet minutes ago
+    with connect(fake.connect_url, signing_key=KEY_A, timeout_s=2.0) as conn:
+        upload(conn, Mission(items=_px4_items(3), autopilot=Autopilot.PX4))
+    assert len(fake.stored()) == 3

@@ -260,7 +260,9 @@ def test_upload_gives_up_after_retries() -> None:
     assert sent == [Count(2, MISSION)] * FAST.max_retries
     assert up.status is TransferStatus.FAILED
     assert up.diagnosis is not None
-    assert f"gave up after {FAST.max_retries} retries" in up.diagnosis.reason
+    # Silence from the start: said as such, and not worth a fresh attempt.
+    assert f"never answered ({FAST.max_retries + 1} sends" in up.diagnosis.reason
+    assert not up.diagnosis.retryable
     assert up.diagnosis.stage == "count"
 
 
