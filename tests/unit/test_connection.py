@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import select
 import socket
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -198,3 +199,40 @@ def test_signing_vehicle_keeps_its_clock_on_wall_time(fake_autopilot: Callable[.
     with connect(fake.connect_url, signing_key=KEY_A, timeout_s=2.0) as conn:
         upload(conn, Mission(items=_px4_items(3), autopilot=Autopilot.PX4))
     assert len(fake.stored()) == 3
+
+
+@pytest.mark.timeout(30)
+def test_serial_link_finds_the_vehicle_on_a_pseudo_terminal() -> None:
+    """A real serial path (pyserial on a pty pair): the vehicle's heartbeats arrive, ours go out."""
+    import os
+    import pty
+    import threading
+
+    from pymavlink.dialects.v20 import common
+
+    master_fd, slave_fd = pty.openpty()
+    device = os.ttyname(slave_fd)
+    vehicle = common.MAVLink(None, srcSystem=7, srcComponent=1)
+    beat = vehicle.heartbeat_encode(2, 3, 0, 0, 4).pack(vehicle)
+    heard = bytearray()
+    stop = threading.Event()
+
+    def autopilot() -> None:
+        while not stop.is_set():
+            os.write(master_fd, beat)
+            readable, _, _ = select.select([master_fd], [], [], 0.1)
+            if readable:
+                heard.extend(os.read(master_fd, 4096))
+
+    thread = threading.Thread(target=autopilot, daemon=True)
+    thread.start()
+    try:
+        with connect(f"{device}:57600", timeout_s=5.0) as conn:
+            assert conn.vehicle is not None and conn.vehicle.sysid == 7
+            assert conn.vehicle.autopilot.name == "ARDUPILOT"
+    finally:
+        stop.set()
+        thread.join(2)
+        os.close(master_fd)
+        os.close(slave_fd)
+    assert heard  # our own heartbeats went out over the serial line too
