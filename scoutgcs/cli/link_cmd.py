@@ -20,7 +20,15 @@ if TYPE_CHECKING:
 _TYPES = {"mission": 0, "fence": 1, "rally": 2, "all": 255}
 
 
-def _common(parser: argparse.ArgumentParser, *, types_default: str) -> None:
+UPLOAD_TYPES_HELP = (
+    "which list(s) (default: all for a .plan or .geojson, so the vehicle ends up holding exactly "
+    "the file, as QGroundControl does; mission for a .waypoints)"
+)
+
+
+def _common(
+    parser: argparse.ArgumentParser, *, types_default: str | None, types_help: str | None = None
+) -> None:
     parser.add_argument(
         "--connect",
         metavar="URL",
@@ -31,7 +39,7 @@ def _common(parser: argparse.ArgumentParser, *, types_default: str) -> None:
         "--mission-type",
         choices=tuple(_TYPES),
         default=types_default,
-        help=f"which list(s) (default {types_default})",
+        help=types_help or f"which list(s) (default {types_default})",
     )
     parser.add_argument("--sysid", type=int, default=None, help="the vehicle's system id")
     parser.add_argument("--compid", type=int, default=None, help="the vehicle's component id")
@@ -63,7 +71,7 @@ def register(subparsers: Any) -> None:
         help="autopilot a .waypoints FILE was written for (the format does not say; "
         "default: the connected vehicle's)",
     )
-    _common(up, types_default="mission")
+    _common(up, types_default=None, types_help=UPLOAD_TYPES_HELP)
     up.set_defaults(func=_upload)
 
     down = subparsers.add_parser(
@@ -156,6 +164,8 @@ def _upload(args: argparse.Namespace) -> int:
     names_itself = format_for(args.file).SUFFIXES != qgc_wpl.SUFFIXES
     chosen = autopilot_from_name(args.autopilot) if args.autopilot else None
     mission = read_mission(args.file, autopilot=chosen) if names_itself or chosen else None
+    if args.mission_type is None:
+        args.mission_type = "all" if format_for(args.file).HOLDS_FENCE else "mission"
     if mission is None:
         _readable_for_some_autopilot(args.file)
     with _connect(args) as conn, _progress_bar(sys.stderr.isatty()) as progress:

@@ -244,3 +244,26 @@ def test_download_all_to_waypoints_names_the_fence_it_leaves_out(
     out, err = capsys.readouterr()
     assert json.loads(out)["left_out"] == ["fence"]
     assert "fence left out" in err
+
+
+def test_upload_of_a_plan_puts_its_fence_on_the_vehicle_by_default(
+    fake_autopilot: Callable[..., Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake = fake_autopilot(flavor="px4")
+    plan = tmp_path / "city.plan"
+    argv = ["plan", "--map", "builtin:city-block?size=100&seed=2", "--start", "5,5"]
+    argv += ["--target", "95,95", "--origin", "47.3977,8.5456,488", "--autopilot", "px4"]
+    assert main([*argv, "-o", str(plan)]) == EXIT_OK
+    mission = read_mission(plan)
+    assert mission.fence
+    assert main(["upload", str(plan), "--connect", fake.connect_url]) == EXIT_OK
+    assert len(fake.stored(MissionType.FENCE)) == len(mission.fence)
+    assert len(fake.stored(MissionType.MISSION)) == len(mission.items)
+    # A .waypoints file holds the mission only: by default the vehicle's fence is left alone.
+    wpl = tmp_path / "city.waypoints"
+    assert main(["export", str(plan), "-o", str(wpl)]) == EXIT_OK
+    capsys.readouterr()
+    assert main(["upload", str(wpl), "--connect", fake.connect_url, "--json"]) == EXIT_OK
+    summary = json.loads(capsys.readouterr().out)
+    assert [r["mission_type"] for r in summary["lists"]] == ["mission"]
+    assert len(fake.stored(MissionType.FENCE)) == len(mission.fence)
