@@ -9,6 +9,7 @@ raises :class:`TransferFailed` with the machine's diagnosis.
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
@@ -241,7 +242,7 @@ def _upload_list(
         report.received += machine.stats.received
         report.retried += machine.stats.retried
         report.upload_s += machine.duration_s
-        report.warnings.extend(machine.warnings)
+        report.warnings.extend(collapse_warnings(machine.warnings))
         if machine.status is TransferStatus.SUCCEEDED:
             return
         diagnosis = machine.diagnosis
@@ -336,3 +337,31 @@ def _expand_types(mission_types: Sequence[int]) -> list[tuple[MissionType, bool]
             seen.add(kind)
             unique.append((kind, clear_if_empty))
     return unique
+
+
+_DUPLICATE_NACK = re.compile(
+    r"^vehicle answered (\S+) near seq \d+ \(a duplicate item; harmless\)$"
+)
+
+
+def collapse_warnings(warnings: Sequence[str]) -> list[str]:
+    """The machine's warnings with the per-item duplicate NACKs (ArduPilot's INVALID_SEQUENCE on
+    a lossy link can send dozens) folded into one line per answer, in first-seen order."""
+    out: list[str] = []
+    counts: dict[str, int] = {}
+    for text in warnings:
+        match = _DUPLICATE_NACK.match(text)
+        if match is None:
+            out.append(text)
+            continue
+        answer = match.group(1)
+        if answer not in counts:
+            out.append(answer)
+        counts[answer] = counts.get(answer, 0) + 1
+    return [
+        f"vehicle answered {w} {counts[w]} time{'s' if counts[w] > 1 else ''} to duplicate items "
+        "(harmless on a lossy link)"
+        if w in counts
+        else w
+        for w in out
+    ]

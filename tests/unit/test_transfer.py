@@ -702,3 +702,20 @@ def test_upload_error_before_the_last_item_is_fatal() -> None:
     up.receive(Request(0, MISSION), 0.01)
     up.receive(Ack(MissionResult.ERROR, MISSION), 0.02)
     assert up.diagnosis is not None and not up.diagnosis.retryable
+
+
+def test_duplicate_item_nacks_are_folded_into_one_warning_per_answer() -> None:
+    from scoutgcs.link.client import collapse_warnings
+
+    raw = [
+        "vehicle answered MAV_MISSION_INVALID_SEQUENCE near seq 3 (a duplicate item; harmless)",
+        "attempt 1 failed (timeout); restarting",
+        "vehicle answered MAV_MISSION_INVALID_SEQUENCE near seq 9 (a duplicate item; harmless)",
+        "vehicle answered MAV_MISSION_INVALID_SEQUENCE near seq 12 (a duplicate item; harmless)",
+    ]
+    assert collapse_warnings(raw) == [
+        "vehicle answered MAV_MISSION_INVALID_SEQUENCE 3 times to duplicate items "
+        "(harmless on a lossy link)",
+        "attempt 1 failed (timeout); restarting",
+    ]
+    assert collapse_warnings(raw[1:2]) == raw[1:2]
