@@ -14,7 +14,9 @@ from hypothesis.extra.numpy import arrays
 from scoutgcs.errors import MissionFormatError
 from scoutgcs.geo import GeoOrigin
 from scoutgcs.pathfile import (
+    MapRef,
     PathFile,
+    PathSettings,
     dumps_path_json,
     loads_path_json,
     read_path_json,
@@ -48,6 +50,38 @@ def test_loads_inverts_dumps(waypoints: np.ndarray, origin: GeoOrigin | None) ->
     assert back.start_m == start and back.target_m == target
     assert back.origin == origin
     assert back.metrics == {"length_m": 1.5}
+
+
+positive = st.floats(0.01, 500.0, allow_nan=False)
+map_refs = st.builds(
+    MapRef,
+    st.one_of(
+        st.just("builtin:city-block?size=220&seed=0"),
+        st.text("abcdefghij_-", min_size=1, max_size=12).map(lambda s: f"maps/{s}.npz"),
+    ),
+    positive,
+)
+path_settings = st.builds(
+    PathSettings,
+    st.floats(0.0, 50.0),
+    st.floats(0.0, 50.0),
+    positive,
+    st.floats(0.0, 10.0),
+    positive,
+    st.sampled_from(["band", "all"]),
+)
+
+
+@given(st.one_of(st.none(), map_refs), st.one_of(st.none(), path_settings))
+def test_optional_map_and_settings_survive_a_round_trip(
+    map_ref: MapRef | None, settings: PathSettings | None
+) -> None:
+    base = _sample()
+    data = PathFile(
+        base.waypoints_m, base.start_m, base.target_m, base.origin, base.metrics, map_ref, settings
+    )
+    back = loads_path_json(dumps_path_json(data))
+    assert back.map == map_ref and back.settings == settings
 
 
 def test_dump_follows_the_documented_schema() -> None:
