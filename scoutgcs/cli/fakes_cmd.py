@@ -120,17 +120,40 @@ def register(subparsers: Any) -> None:
         description="A fake vehicle speaking real MAVLink 2; runs until Ctrl-C or --duration.",
     )
     fake.add_argument(
-        "--listen", required=True, help="udpin:HOST:PORT, udpout:HOST:PORT or tcpin:HOST:PORT"
+        "--listen",
+        required=True,
+        metavar="URL",
+        help="udpin:HOST:PORT (wait for a GCS), udpout:HOST:PORT (send to a GCS, e.g. "
+        "QGroundControl on 14550) or tcpin:HOST:PORT",
     )
-    fake.add_argument("--flavor", choices=("ardupilot", "px4"), default="ardupilot")
-    fake.add_argument("--loss", default="0", help="drop probability, each direction (0..1)")
-    fake.add_argument("--latency", type=float, default=0.0, help="one-way delay in seconds")
-    fake.add_argument("--sysid", type=int, default=1)
-    fake.add_argument("--compid", type=int, default=1)
-    fake.add_argument("--signing-key", help="64 hex digits: require MAVLink 2 signing")
-    fake.add_argument("--seed", type=int, default=0, help="seed of the injected faults")
-    fake.add_argument("--speedup", type=float, default=1.0, help="simulated flight time factor")
-    fake.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    fake.add_argument(
+        "--flavor",
+        choices=("ardupilot", "px4"),
+        default="ardupilot",
+        help="whose mission-protocol quirks to play (default ardupilot)",
+    )
+    fake.add_argument(
+        "--loss", default="0", metavar="P", help="drop probability, each direction (0..1)"
+    )
+    fake.add_argument(
+        "--latency", type=float, default=0.0, metavar="S", help="one-way delay in seconds"
+    )
+    fake.add_argument("--sysid", type=int, default=1, metavar="N", help="system id (default 1)")
+    fake.add_argument("--compid", type=int, default=1, metavar="N", help="component id (default 1)")
+    fake.add_argument(
+        "--signing-key", metavar="HEX", help="64 hex digits: require MAVLink 2 signing"
+    )
+    fake.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the faults")
+    fake.add_argument(
+        "--speedup",
+        type=float,
+        default=1.0,
+        metavar="X",
+        help="fly the simulated mission X times faster than real time (default 1)",
+    )
+    fake.add_argument(
+        "--duration", type=float, default=None, metavar="S", help="stop after S seconds"
+    )
     fake.set_defaults(func=_run_fake)
 
     proxy = subparsers.add_parser(
@@ -138,19 +161,30 @@ def register(subparsers: Any) -> None:
         help="relay UDP between a ground station and a vehicle with loss and latency",
         description="A lossy UDP relay; runs until Ctrl-C or --duration.",
     )
-    proxy.add_argument("--listen", required=True, help="udpin:HOST:PORT the ground station dials")
-    proxy.add_argument("--target", required=True, help="udpout:HOST:PORT of the vehicle")
-    proxy.add_argument("--loss", default="0", help="drop probability, each direction (0..1)")
-    proxy.add_argument("--latency", type=float, default=0.0, help="one-way delay in seconds")
     proxy.add_argument(
-        "--jitter", type=float, default=0.0, help="extra random delay, up to seconds"
+        "--listen", required=True, metavar="URL", help="udpin:HOST:PORT the ground station dials"
+    )
+    proxy.add_argument(
+        "--target", required=True, metavar="URL", help="udpout:HOST:PORT of the vehicle"
+    )
+    proxy.add_argument(
+        "--loss", default="0", metavar="P", help="drop probability, each direction (0..1)"
+    )
+    proxy.add_argument(
+        "--latency", type=float, default=0.0, metavar="S", help="one-way delay in seconds"
+    )
+    proxy.add_argument(
+        "--jitter", type=float, default=0.0, metavar="S", help="extra random delay, up to S"
     )
     proxy.add_argument(
         "--bandwidth",
         type=float,
         default=None,
+        metavar="B_S",
         help=f"bytes per second each way (57600 baud ~ {57600 * BYTES_PER_BAUD:.0f})",
     )
-    proxy.add_argument("--seed", type=int, default=0, help="seed of the injected faults")
-    proxy.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    proxy.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the faults")
+    proxy.add_argument(
+        "--duration", type=float, default=None, metavar="S", help="stop after S seconds"
+    )
     proxy.set_defaults(func=_run_proxy)
