@@ -81,10 +81,13 @@ def _run_fake(args: argparse.Namespace) -> int:
         raise ConfigError(f"fake-autopilot: {exc}") from None
     fake.start()
     host, port = fake.address
-    banner = (
-        f"fake-autopilot: {args.flavor} sysid {args.sysid} compid {args.compid} "
-        f"serving on {fake.endpoint.kind}:{host}:{port}"
+    where = (
+        f"sending to {fake.endpoint.host}:{fake.endpoint.port} (connect with "
+        f"udpin:{fake.endpoint.host}:{fake.endpoint.port})"
+        if fake.endpoint.kind == "udpout"
+        else f"serving on {fake.endpoint.kind}:{host}:{port}"
     )
+    banner = f"fake-autopilot: {args.flavor} sysid {args.sysid} compid {args.compid} {where}"
     return _serve(fake, banner, args.duration)
 
 
