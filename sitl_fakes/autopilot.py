@@ -616,28 +616,16 @@ class FakeAutopilot:
         return dataclasses.replace(item, autocontinue=1, z=z_m)
 
     def _item_msg(self, item: MissionItem, sysid: int, compid: int, as_float: bool) -> Any:
+        """MISSION_ITEM_INT, or the float MISSION_ITEM (x/y in degrees) a legacy request gets."""
         it = self._readback(item)
+        x: float = it.x
+        y: float = it.y
+        encode = self._mav.mission_item_int_encode
         if as_float:
-            x: float = it.x / DEGE7 if it.frame in GLOBAL_FRAMES else float(it.x)
-            y: float = it.y / DEGE7 if it.frame in GLOBAL_FRAMES else float(it.y)
-            return self._mav.mission_item_encode(
-                sysid,
-                compid,
-                it.seq,
-                it.frame,
-                it.command,
-                it.current,
-                it.autocontinue,
-                it.param1,
-                it.param2,
-                it.param3,
-                it.param4,
-                x,
-                y,
-                it.z,
-                it.mission_type,
-            )
-        return self._mav.mission_item_int_encode(
+            scale = DEGE7 if it.frame in GLOBAL_FRAMES else 1.0
+            x, y = it.x / scale, it.y / scale
+            encode = self._mav.mission_item_encode
+        return encode(
             sysid,
             compid,
             it.seq,
@@ -649,8 +637,8 @@ class FakeAutopilot:
             it.param2,
             it.param3,
             it.param4,
-            it.x,
-            it.y,
+            x,
+            y,
             it.z,
             it.mission_type,
         )
