@@ -216,9 +216,8 @@ def test_proxy_adds_its_latency_to_each_direction(
             rtts_s.append(time.monotonic() - t0)
         assert proxy.gcs_address is not None  # learned from the first datagram
         assert proxy.gcs_address[1] == gcs.getsockname()[1]
-    rtt_s = statistics.median(rtts_s)
-    assert rtt_s >= 2 * latency_s  # both directions are delayed...
-    assert rtt_s < 40 * latency_s  # ...by about that much (order of magnitude only)
+    # Lower bound only (both directions are delayed); the relay's own speed is bench/'s job.
+    assert statistics.median(rtts_s) >= 2 * latency_s
 
 
 @pytest.mark.timeout(30)
@@ -260,14 +259,21 @@ def test_upload_through_a_lossy_proxy_stores_exactly_what_was_sent(
     assert proxy.up_stats.dropped + proxy.down_stats.dropped > 0  # the link really was lossy
 
 
+def _proxy_threads() -> int:
+    return sum(t.name == "link-proxy" and t.is_alive() for t in threading.enumerate())
+
+
 @pytest.mark.timeout(30)
 def test_proxy_stop_joins_its_thread_and_frees_its_port(
     udp_peer: Callable[..., UdpPeer],
 ) -> None:
     sink = udp_peer()
+    relays_before = _proxy_threads()
     proxy = LinkProxy("udpin:127.0.0.1:0", sink.url).start()
     port = proxy.address[1]
+    assert _proxy_threads() == relays_before + 1
     proxy.stop()
+    assert _proxy_threads() == relays_before  # joined, not just told to stop
     proxy.stop()  # idempotent
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as again:
         again.bind(("127.0.0.1", port))  # would fail if the proxy still held it
