@@ -353,6 +353,7 @@ class Upload(TransferMachine):
         self._count_sent_s = math.nan
         self._count_sends = 0
         self._final_refusals = 0
+        self._final_resent = False
         self._probed_last = False
 
     @property
@@ -440,8 +441,9 @@ class Upload(TransferMachine):
             return []
         if result == MissionResult.INVALID_SEQUENCE:
             # ArduPilot answers every duplicate or stray item this way and keeps waiting (A6). But
-            # refusals once the last item is out mean it is no longer receiving: its ACK was lost.
-            if self._last_item_sent:
+            # refusals after we re-sent the last item on a timeout mean it is no longer receiving:
+            # its ACK was lost. (Before that, they answer stale duplicates still in flight.)
+            if self._final_resent:
                 self._final_refusals += 1
                 if self._final_refusals >= 2:
                     self._fail(
@@ -484,6 +486,7 @@ class Upload(TransferMachine):
             self._count_sends += 1
             return [Count(self.n_items, self.mission_type)]
         seq = self.highest_requested
+        self._final_resent = self._final_resent or seq == self.n_items - 1
         out: list[Message] = [self._send_item(seq, now_s)]
         if seq + 1 < self.n_items:
             out.append(self._send_item(seq + 1, now_s))

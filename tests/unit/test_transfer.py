@@ -591,6 +591,8 @@ def test_faulty_link_never_yields_a_false_upload_success(
 ) -> None:
     items = make_items(n)
     up, vehicle = run_upload(items, flavor, seed, loss, dup)
+    if loss == 0.0:  # so the success branch below is exercised, not only the failure one
+        assert up.status is TransferStatus.SUCCEEDED
     if up.status is TransferStatus.SUCCEEDED:
         assert vehicle.committed == items
     else:
@@ -635,6 +637,8 @@ def test_faulty_link_never_yields_a_wrong_download(
 ) -> None:
     items = make_items(n)
     dl = run_download(items, seed, loss, dup, window)
+    if loss == 0.0:  # so the success branch below is exercised, not only the failure one
+        assert dl.status is TransferStatus.SUCCEEDED
     if dl.status is TransferStatus.SUCCEEDED:
         assert list(dl.items) == items
     else:
