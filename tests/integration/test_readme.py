@@ -97,5 +97,7 @@ def test_the_python_api_example_runs() -> None:
 
 
 def test_benchmark_scripts_named_in_the_readme_exist() -> None:
-    for script in re.findall(r"python (bench/\w+\.py)", _section("Benchmarks")):
+    scripts = re.findall(r"python (bench/\w+\.py)", _section("Benchmarks"))
+    assert scripts, "the Benchmarks section names no bench/ script"
+    for script in scripts:
         assert (ROOT / script).is_file(), script
