@@ -120,7 +120,9 @@ def test_upload_refuses_a_generic_mission_for_ardupilot(
     assert fake.counters.uploads_completed[MissionType.MISSION] == 0
 
 
-def test_download_and_clear_round_trip(fake_autopilot: Callable[..., Any]) -> None:
+def test_download_returns_the_uploaded_mission_and_clear_empties_it(
+    fake_autopilot: Callable[..., Any],
+) -> None:
     fake = fake_autopilot(flavor="px4")
     mission = mission_for(Autopilot.PX4, 12)
     with _connect(fake.connect_url) as conn:

@@ -135,7 +135,17 @@ def test_validate_settings_accepts_defaults_and_rejects_zero_spacing() -> None:
 
 
 @pytest.mark.parametrize("name", ["city-block.toml", "random-grid.toml"])
-def test_shipped_scenarios_load(name: str) -> None:
+def test_shipped_scenarios_fly_between_two_points_inside_their_builtin_map_from_an_origin(
+    name: str,
+) -> None:
+    from scoutgcs.maps import load_map
+
     sc = load_scenario(REPO_MISSIONS / name)
     assert sc.map_source.startswith("builtin:")
-    assert sc.origin is not None
+    x_min, y_min, x_max, y_max = load_map(
+        sc.map_source, resolution_m=sc.map_resolution_m
+    ).grid.bounds_m
+    for x, y, _ in (sc.start, sc.target):
+        assert x_min <= x <= x_max and y_min <= y <= y_max, (x, y)
+    assert sc.start[:2] != sc.target[:2]
+    assert sc.origin is not None and -90.0 <= sc.origin.lat_deg <= 90.0

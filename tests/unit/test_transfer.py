@@ -142,10 +142,11 @@ def test_upload_serves_any_rerequested_seq_without_advancing() -> None:
 def test_upload_handles_duplicated_and_reordered_requests() -> None:
     up = Upload(make_items(3), MISSION, FAST)
     up.start(0.0)
-    for seq in (0, 0, 2, 1, 2):
-        up.receive(Request(seq, MISSION), 0.01)
-    up.receive(Ack(MissionResult.ACCEPTED, MISSION), 0.02)
-    up.receive(Ack(MissionResult.ACCEPTED, MISSION), 0.03)
+    answered = [items_sent(up.receive(Request(seq, MISSION), 0.01)) for seq in (0, 0, 2, 1, 2)]
+    assert answered == [[0], [0], [2], [1], [2]]  # each request gets the item it asked for
+    assert up.receive(Ack(MissionResult.ACCEPTED, MISSION), 0.02) == []
+    assert up.status is TransferStatus.SUCCEEDED
+    assert up.receive(Ack(MissionResult.ACCEPTED, MISSION), 0.03) == []  # a duplicate ACK
     assert up.status is TransferStatus.SUCCEEDED
 
 
@@ -421,6 +422,7 @@ def test_clear_refused_names_the_answer() -> None:
     cl = Clear(MISSION, FAST)
     cl.start(0.0)
     cl.receive(Ack(MissionResult.ERROR, MISSION), 0.01)
+    assert cl.status is TransferStatus.FAILED
     assert "MAV_MISSION_ERROR" in str(cl.diagnosis)
 
 
