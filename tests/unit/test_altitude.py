@@ -196,8 +196,8 @@ def test_leg_floor_counts_obstacles_within_the_radius_only() -> None:
     samples = np.array([[4.5, 4.5], [5.5, 4.5]])
     vehicle = VehicleLimits(radius_m=1.0, vertical_clearance_m=5.0)
     np.testing.assert_allclose(leg_floors_m(samples, heights, grid, vehicle), [35.0, 35.0])
-    wide = VehicleLimits(radius_m=0.4, vertical_clearance_m=5.0)
-    np.testing.assert_allclose(leg_floors_m(samples, heights, grid, wide), [5.0, 5.0])
+    narrow = VehicleLimits(radius_m=0.4, vertical_clearance_m=5.0)
+    np.testing.assert_allclose(leg_floors_m(samples, heights, grid, narrow), [5.0, 5.0])
 
 
 def test_planned_profile_overflies_a_low_block_with_clearance() -> None:

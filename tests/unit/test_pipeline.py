@@ -133,7 +133,7 @@ def test_plan_path_is_exported_from_the_package() -> None:
 
 
 @pytest.mark.parametrize("method", ["default", "seed"])
-def test_city_block_across_the_street_grid(method: str) -> None:
+def test_city_block_crossing_is_verified_and_no_shorter_than_the_straight_line(method: str) -> None:
     outcome = plan_outcome(
         "builtin:city-block",
         (5.0, 110.0),

@@ -73,8 +73,14 @@ def test_three_d_occupancy_allows_flying_under_an_overhang() -> None:
 def test_unknown_voxels_count_as_obstacles() -> None:
     occ = np.zeros((10, 10, 20))
     occ[5, 5, 8] = 0.5
-    m = ObstacleMap(GridSpec((10, 10), 1.0), np.zeros((10, 10)), occupancy=occ, z_resolution_m=1.0)
-    assert not verify_path(_path((1, 5.5, 10), (9, 5.5, 10)), m, VEHICLE).ok
+    grid = GridSpec((10, 10), 1.0)
+    m = ObstacleMap(grid, np.zeros((10, 10)), occupancy=occ, z_resolution_m=1.0)
+    path = _path((1, 5.5, 10), (9, 5.5, 10))
+    report = verify_path(path, m, VEHICLE)
+    assert not report.ok and report.failure is not None
+    assert "obstacle within" in report.failure.what
+    free = ObstacleMap(grid, np.zeros((10, 10)), occupancy=np.zeros_like(occ), z_resolution_m=1.0)
+    assert verify_path(path, free, VEHICLE).ok  # the same path is fine once the voxel is free
 
 
 @pytest.mark.parametrize(
