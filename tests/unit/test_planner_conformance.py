@@ -88,6 +88,8 @@ def test_path_starts_and_ends_exactly_at_the_endpoints(planner: Planner2D) -> No
 def test_every_leg_is_free_and_not_shorter_than_the_straight_line(planner: Planner2D) -> None:
     problem = rows_problem(WALL, (2.5, 4.5), (7.5, 4.5))
     result = planner.plan(problem)
+    if planner.name in COMPLETE:  # so the checks below run at least for these
+        assert result.status is PlanStatus.REACHED
     if result.status is PlanStatus.REACHED:
         assert result.path is not None
         assert_valid_path(problem, result.path.points_m)

@@ -193,7 +193,7 @@ def test_start_on_a_cell_centre_keeps_the_exact_endpoints() -> None:
         problem.grid, problem.blocked, problem.clearance_m, (2.5, 2.5), (47.5, 117.5)
     )
     result = DefaultPlanner().plan(problem)
-    assert result.path is not None
+    assert result.status is PlanStatus.REACHED and result.path is not None
     assert tuple(result.path.points_m[0]) == (2.5, 2.5)
     assert tuple(result.path.points_m[-1]) == (47.5, 117.5)
 
