@@ -81,7 +81,9 @@ def test_negative_origin_is_a_value_not_an_option(
     out = tmp_path / "south.plan"
     argv = ["plan", "--map", SMALL, "--start", "0.5,0.5", "--target", "29.5,29.5"]
     assert main([*argv, "--origin", "-33.86,-151.2,10", "--no-fence", "-o", str(out)]) == 0
-    assert '"plannedHomePosition"' in out.read_text()
+    home = json.loads(out.read_text())["mission"]["plannedHomePosition"]
+    # Home is the start, half a metre north-east of the origin: well within 1e-4 degrees of it.
+    assert home == pytest.approx([-33.86, -151.2, 10.0], abs=1e-4)
 
 
 def test_ceiling_below_the_scouting_height_exits_4_naming_the_start_and_the_ceiling(
@@ -109,7 +111,9 @@ def test_json_summary_is_printed_for_an_unusable_map_too(
     assert len(captured.err.strip().splitlines()) == 1
 
 
-def test_unreachable_target_exits_4(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_unreachable_target_exits_4_naming_start_and_target(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     code = main(
         ["plan", "--map", str(_enclosed_map(tmp_path)), "--start", "2,2", "--target", "12,12"]
     )
@@ -159,7 +163,9 @@ def test_plan_writes_mission_files_that_read_back_alike(
     assert (tmp_path / "c.png").stat().st_size > 10_000
 
 
-def test_scenario_typo_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_scenario_typo_exits_3_naming_the_table_and_key(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     toml = tmp_path / "s.toml"
     toml.write_text(
         '[map]\nsource = "builtin:random?size=30"\n[start]\nx = 1\ny = 1\n'
