@@ -46,7 +46,9 @@ def test_map_info_rasterises_a_mesh_at_the_requested_resolution(
     assert out["kind"] == "2.5D"
 
 
-def test_map_info_of_a_builtin_city(capsys: pytest.CaptureFixture[str]) -> None:
+def test_map_info_json_of_a_builtin_city_gives_its_extent_and_a_partial_fill(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
     assert main(["map", "info", "builtin:city-block?size=120&seed=4", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["extent_m"] == [120.0, 120.0]

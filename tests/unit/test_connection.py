@@ -235,4 +235,10 @@ def test_serial_link_finds_the_vehicle_on_a_pseudo_terminal() -> None:
         thread.join(2)
         os.close(master_fd)
         os.close(slave_fd)
-    assert heard  # our own heartbeats went out over the serial line too
+    parser = common.MAVLink(None)
+    parser.robust_parsing = True  # the pty's line discipline may mangle a few bytes
+    sent = parser.parse_buffer(bytes(heard)) or []
+    # Our own heartbeats went out over the serial line too, as a ground station's.
+    assert any(m.get_type() == "HEARTBEAT" and m.type == common.MAV_TYPE_GCS for m in sent), [
+        m.get_type() for m in sent
+    ]
