@@ -177,6 +177,7 @@ def test_mavsdk_sees_no_space_from_px4_limits(
     with pytest.raises(mission_raw.MissionRawError) as caught:
         gcs.raw.upload_mission(to_mavsdk(waypoints(501)))
     assert caught.value.result == mission_raw.MissionRawResult.TOO_MANY_MISSION_ITEMS
+    assert fake.stored() == []  # nothing of the refused upload was kept
 
 
 def test_mavsdk_clear_empties_the_px4_mission(

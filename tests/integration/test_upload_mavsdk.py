@@ -113,6 +113,7 @@ def test_mavsdk_server_through_a_lossy_link_receives_our_items(
     with connect(proxy.connect_url, timeout_s=5.0) as conn:
         report = upload(conn, mission)
     assert report.lists[0].verified
+    assert proxy.up_stats.dropped + proxy.down_stats.dropped > 0  # the link really was lossy
     assert mavsdk_vehicle.arrived.wait(RECEIVE_WAIT_S)
     got = [as_ours(i) for i in mavsdk_vehicle.received[-1]]
     assert readback_differences(mission.items, got, Autopilot.GENERIC) == []
