@@ -462,7 +462,8 @@ def test_ardupilot_clear_leaves_only_home(fake_autopilot: FakeFactory, raw_gcs: 
     gcs.send(gcs.mav.mission_clear_all_encode(1, 1, 0))
     ack = gcs.recv("MISSION_ACK")
     assert ack is not None and ack.type == mavlink.MAV_MISSION_ACCEPTED
-    assert len(fake.stored()) == 1
+    stored = fake.stored()
+    assert len(stored) == 1 and stored[0].x == round(DEFAULT_HOME[0] * 1e7)  # home, not item 0
 
 
 # --------------------------------------------------------------------------- set current

@@ -36,16 +36,26 @@ OWNERS = {"osqp": {"altitude.py"}, "pymap3d": {"geo.py"}, "matplotlib": {"render
 
 def _modules(relative: str) -> list[Path]:
     path = PACKAGE / relative
-    return sorted(path.rglob("*.py")) if path.is_dir() else [path]
+    found = sorted(path.rglob("*.py")) if path.is_dir() else [path]
+    assert found and all(p.is_file() for p in found), f"{relative}: no such module"
+    return found
 
 
-def _imports(path: Path) -> set[str]:
+def _imports(path: Path, package_root: Path = PACKAGE) -> set[str]:
+    """Absolute names imported anywhere in ``path``; relative imports are resolved first."""
     names: set[str] = set()
+    package = [package_root.name, *path.relative_to(package_root).parent.parts]
     for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
         if isinstance(node, ast.Import):
             names.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
             names.add(node.module)
+        elif isinstance(node, ast.ImportFrom) and node.level > 0:
+            base = package[: len(package) - (node.level - 1)]
+            if node.module:
+                names.add(".".join([*base, node.module]))
+            else:  # from . import x: each x may be a module
+                names.update(".".join([*base, alias.name]) for alias in node.names)
     return names
 
 
@@ -80,4 +90,12 @@ def test_heavy_libraries_are_imported_only_by_their_owner(library: str) -> None:
 def test_the_rule_checker_sees_imports_inside_functions(tmp_path: Path) -> None:
     probe = tmp_path / "probe.py"
     probe.write_text("def f():\n    from pymavlink import mavutil\n", encoding="utf-8")
-    assert _imports(probe) == {"pymavlink"}
+    assert _imports(probe, tmp_path) == {"pymavlink"}
+
+
+def test_the_rule_checker_resolves_relative_imports(tmp_path: Path) -> None:
+    pkg = tmp_path / "scoutgcs" / "planning"
+    pkg.mkdir(parents=True)
+    probe = pkg / "probe.py"
+    probe.write_text("from ..link import client\nfrom . import base\n", encoding="utf-8")
+    assert _imports(probe, tmp_path / "scoutgcs") == {"scoutgcs.link", "scoutgcs.planning.base"}
