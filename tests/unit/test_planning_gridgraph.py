@@ -11,9 +11,12 @@ from scoutgcs.trajectory import GridSpec
 from tests.strategies import blocked_masks
 
 
-def test_neighbourhoods_have_8_and_16_distinct_moves() -> None:
-    assert len({(m.dx, m.dy) for m in moves("8")}) == 8
-    assert len({(m.dx, m.dy) for m in moves("16")}) == 16
+def test_neighbourhoods_are_the_8_king_moves_and_those_plus_the_8_knight_moves() -> None:
+    king = {(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)} - {(0, 0)}
+    knight = {(sx * a, sy * b) for a, b in ((1, 2), (2, 1)) for sx in (-1, 1) for sy in (-1, 1)}
+    eight, sixteen = [(m.dx, m.dy) for m in moves("8")], [(m.dx, m.dy) for m in moves("16")]
+    assert len(eight) == 8 and set(eight) == king
+    assert len(sixteen) == 16 and set(sixteen) == king | knight
 
 
 @settings(max_examples=40)
