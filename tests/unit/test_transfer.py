@@ -725,3 +725,30 @@ def test_duplicate_item_nacks_are_folded_into_one_warning_per_answer() -> None:
         "attempt 1 failed (timeout); restarting",
     ]
     assert collapse_warnings(raw[1:2]) == raw[1:2]
+
+
+def test_upload_shrugs_off_refusals_of_stale_duplicates_once_the_last_item_is_out() -> None:
+    up = Upload(make_items(2), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Request(0, MISSION), 0.01)
+    up.receive(Request(1, MISSION), 0.02)
+    up.receive(Request(1, MISSION), 0.03)  # a duplicated request: the last item goes out twice
+    for t_s in (0.04, 0.05):  # answers to duplicates of item 0 that were still in flight
+        assert up.receive(Ack(MissionResult.INVALID_SEQUENCE, MISSION), t_s) == []
+    assert up.status is TransferStatus.RUNNING
+    up.receive(Ack(MissionResult.ACCEPTED, MISSION), 0.06)
+    assert up.status is TransferStatus.SUCCEEDED
+
+
+def test_upload_refusals_of_the_resent_last_item_mean_its_ack_was_lost() -> None:
+    up = Upload(make_items(2), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Request(0, MISSION), 0.01)
+    up.receive(Request(1, MISSION), 0.02)
+    now = up.deadline_s
+    assert items_sent(up.poll(now)) == [1]  # no ACK: the last item again
+    up.receive(Ack(MissionResult.INVALID_SEQUENCE, MISSION), now + 0.01)
+    up.receive(Ack(MissionResult.INVALID_SEQUENCE, MISSION), now + 0.02)
+    assert up.status is TransferStatus.FAILED
+    assert up.diagnosis is not None and up.diagnosis.retryable
+    assert "ACK never came" in up.diagnosis.reason
