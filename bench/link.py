@@ -101,21 +101,7 @@ def _free_udp_port() -> int:
 def _to_ours(item: Any) -> Any:
     from scoutgcs.mission import MissionItem
 
-    return MissionItem(
-        seq=item.seq,
-        frame=item.frame,
-        command=item.command,
-        current=item.current,
-        autocontinue=item.autocontinue,
-        param1=item.param1,
-        param2=item.param2,
-        param3=item.param3,
-        param4=item.param4,
-        x=item.x,
-        y=item.y,
-        z=item.z,
-        mission_type=item.mission_type,
-    )
+    return MissionItem.from_wire(item)
 
 
 class _MavsdkServer:
@@ -224,11 +210,7 @@ def _mavsdk_client(url: str, items: list[Any], out: dict[str, Any]) -> bool:
         if system is None:
             raise RuntimeError("MAVSDK found no autopilot")
         raw = MissionRaw(system)
-        theirs = [
-            MissionItem(i.seq, i.frame, i.command, i.current, i.autocontinue, i.param1,
-                        i.param2, i.param3, i.param4, i.x, i.y, i.z, i.mission_type)
-            for i in items
-        ]  # fmt: skip
+        theirs = [MissionItem(**i.wire_fields()) for i in items]
         t0 = time.monotonic()
         raw.upload_mission(theirs)
         t1 = time.monotonic()

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from enum import IntEnum
 
 import numpy as np
@@ -151,6 +151,20 @@ class MissionItem:
     def lon_deg(self) -> float:
         return e72deg(self.y)
 
+    @classmethod
+    def from_wire(cls, msg: object, *, mission_type: int | None = None) -> MissionItem:
+        """The item in anything that carries the MISSION_ITEM_INT field names: a pymavlink
+        message, a MAVSDK ``MissionRaw.MissionItem``. ``mission_type`` stands in where the source
+        has none (MAVLink 1)."""
+        values = {name: getattr(msg, name) for name in WIRE_FIELDS if name != "mission_type"}
+        fallback = MissionType.MISSION if mission_type is None else mission_type
+        values["mission_type"] = getattr(msg, "mission_type", fallback)
+        return cls(**values)
+
+    def wire_fields(self) -> dict[str, int | float]:
+        """The MISSION_ITEM_INT fields by name, ready for ``mission_raw.MissionItem(**...)``."""
+        return {name: getattr(self, name) for name in WIRE_FIELDS}
+
     def _key(self) -> tuple[object, ...]:
         return (
             self.seq,
@@ -200,6 +214,10 @@ class MissionItem:
         for i, p in enumerate(self.params, start=1):
             if math.isinf(p):
                 raise MissionFormatError(f"{label}: param{i} is infinite")
+
+
+WIRE_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(MissionItem))
+"""MISSION_ITEM_INT's fields, in message order (also MAVSDK's MissionRaw.MissionItem's)."""
 
 
 # Per-autopilot item limits (mission, fence, rally). ArduPilot's is storage based; we use the

@@ -195,21 +195,8 @@ def _wire_item(msg: Any, mission_type_default: int = 0) -> MissionItem:
             x, y = round(x * DEGE7), round(y * DEGE7)
         else:
             x, y = round(x), round(y)
-    return MissionItem(
-        seq=msg.seq,
-        frame=msg.frame,
-        command=msg.command,
-        current=msg.current,
-        autocontinue=msg.autocontinue,
-        param1=msg.param1,
-        param2=msg.param2,
-        param3=msg.param3,
-        param4=msg.param4,
-        x=int(x),
-        y=int(y),
-        z=msg.z,
-        mission_type=getattr(msg, "mission_type", mission_type_default),
-    )
+    item = MissionItem.from_wire(msg, mission_type=mission_type_default)
+    return dataclasses.replace(item, x=int(x), y=int(y))
 
 
 class FakeAutopilot:

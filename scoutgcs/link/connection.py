@@ -449,23 +449,7 @@ def decode(raw: Any) -> Message | None:
     if kind == "MISSION_COUNT":
         return Count(raw.count, raw.mission_type)
     if kind == "MISSION_ITEM_INT":
-        return Item(
-            MissionItem(
-                seq=raw.seq,
-                frame=raw.frame,
-                command=raw.command,
-                current=raw.current,
-                autocontinue=raw.autocontinue,
-                param1=raw.param1,
-                param2=raw.param2,
-                param3=raw.param3,
-                param4=raw.param4,
-                x=raw.x,
-                y=raw.y,
-                z=raw.z,
-                mission_type=raw.mission_type,
-            )
-        )
+        return Item(MissionItem.from_wire(raw))
     if kind == "MISSION_CURRENT":
         return CurrentSeq(raw.seq, int(getattr(raw, "mission_state", 0)))
     if kind == "MISSION_ITEM_REACHED":

@@ -61,45 +61,11 @@ def mavsdk_gcs() -> Iterator[Callable[[str], MavsdkGcs]]:
 
 
 def to_mavsdk(items: list[MissionItem]) -> list[Any]:
-    return [
-        mission_raw.MissionItem(
-            seq=i.seq,
-            frame=i.frame,
-            command=i.command,
-            current=i.current,
-            autocontinue=i.autocontinue,
-            param1=i.param1,
-            param2=i.param2,
-            param3=i.param3,
-            param4=i.param4,
-            x=i.x,
-            y=i.y,
-            z=i.z,
-            mission_type=i.mission_type,
-        )
-        for i in items
-    ]
+    return [mission_raw.MissionItem(**i.wire_fields()) for i in items]
 
 
 def from_mavsdk(items: list[Any]) -> list[MissionItem]:
-    return [
-        MissionItem(
-            seq=i.seq,
-            frame=i.frame,
-            command=i.command,
-            current=i.current,
-            autocontinue=i.autocontinue,
-            param1=i.param1,
-            param2=i.param2,
-            param3=i.param3,
-            param4=i.param4,
-            x=i.x,
-            y=i.y,
-            z=i.z,
-            mission_type=i.mission_type,
-        )
-        for i in items
-    ]
+    return [MissionItem.from_wire(i) for i in items]
 
 
 def waypoints(n: int, first_seq: int = 0) -> list[MissionItem]:

@@ -82,12 +82,7 @@ def generic_mission(n: int) -> Mission:
 
 
 def as_ours(item: Any) -> MissionItem:
-    return MissionItem(
-        seq=item.seq, frame=item.frame, command=item.command, current=item.current,
-        autocontinue=item.autocontinue, param1=item.param1, param2=item.param2,
-        param3=item.param3, param4=item.param4, x=item.x, y=item.y, z=item.z,
-        mission_type=item.mission_type,
-    )  # fmt: skip
+    return MissionItem.from_wire(item)
 
 
 def test_mavsdk_server_receives_exactly_our_items(mavsdk_vehicle: MavsdkVehicle) -> None:

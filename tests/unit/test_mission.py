@@ -250,3 +250,32 @@ def test_item_equality_treats_nan_as_equal():
     a = MissionItem(seq=0, frame=2, command=16, param4=math.nan)
     assert a == MissionItem(seq=0, frame=2, command=16, param4=math.nan)
     assert a != MissionItem(seq=0, frame=2, command=16, param4=0.0)
+
+
+def test_wire_fields_and_from_wire_round_trip_through_a_pymavlink_message() -> None:
+    import os
+
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink.dialects.v20 import common
+
+    from scoutgcs.mission import WIRE_FIELDS, MissionItem
+
+    item = MissionItem(3, 6, 16, 0, 1, 2.5, 1.0, 0.0, 90.0, 473977420, 85455940, 35.25, 2)
+    assert tuple(item.wire_fields()) == WIRE_FIELDS
+    mav = common.MAVLink(None, srcSystem=1, srcComponent=1)
+    wire = mav.mission_item_int_encode(1, 1, *item.wire_fields().values())
+    decoded = mav.decode(bytearray(wire.pack(mav)))
+    assert MissionItem.from_wire(decoded) == item
+
+
+def test_from_wire_uses_the_given_list_where_the_source_has_no_mission_type() -> None:
+    from types import SimpleNamespace
+
+    from scoutgcs.mission import WIRE_FIELDS, MissionItem, MissionType
+
+    item = MissionItem(0, 0, 5001, param1=3.0, x=1, y=2, mission_type=MissionType.FENCE)
+    mavlink1 = SimpleNamespace(
+        **{k: v for k, v in item.wire_fields().items() if k in WIRE_FIELDS[:-1]}
+    )
+    assert MissionItem.from_wire(mavlink1, mission_type=MissionType.FENCE) == item
+    assert MissionItem.from_wire(mavlink1).mission_type == MissionType.MISSION
