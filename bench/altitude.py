@@ -17,8 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from scoutgcs.altitude import altitude_envelope_solution, altitude_objective, solve_altitude_qp
 from scoutgcs.config import PAPER_CLIMB_STEP_M, PAPER_SCOUT_HEIGHT_M, PAPER_STEP_CELLS
+from scoutgcs.planning.altitude import (
+    altitude_envelope_solution,
+    altitude_objective,
+    solve_altitude_qp,
+)
 
 RESULTS = Path(__file__).with_name("RESULTS.md")
 START_MARK = "<!-- bench:altitude:start -->"

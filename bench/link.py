@@ -76,7 +76,7 @@ def quick_plan() -> list[Cell]:
 
 
 def _items(n: int) -> list[Any]:
-    from scoutgcs.mission import MavCmd, MavFrame, MissionItem
+    from scoutgcs.mission.items import MavCmd, MavFrame, MissionItem
 
     return [
         MissionItem(
@@ -99,7 +99,7 @@ def _free_udp_port() -> int:
 
 
 def _to_ours(item: Any) -> Any:
-    from scoutgcs.mission import MissionItem
+    from scoutgcs.mission.items import MissionItem
 
     return MissionItem.from_wire(item)
 
@@ -136,7 +136,7 @@ def run_trial(cell: Cell, seed: int) -> dict[str, Any]:
     import logging
 
     from scoutgcs.link.readback import readback_differences
-    from scoutgcs.mission import Autopilot, Mission
+    from scoutgcs.mission.items import Autopilot, Mission
     from sitl_fakes.autopilot import FakeAutopilot
     from sitl_fakes.proxy import LinkProxy
 
@@ -200,7 +200,7 @@ def _mavsdk_client(url: str, items: list[Any], out: dict[str, Any]) -> bool:
     from mavsdk.plugins.mission_raw import MissionItem, MissionRaw
 
     from scoutgcs.link.readback import readback_differences
-    from scoutgcs.mission import Autopilot
+    from scoutgcs.mission.items import Autopilot
 
     host_port = url.split(":", 1)[1]
     sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
@@ -285,7 +285,7 @@ def soak_trial(spec: dict[str, Any]) -> tuple[str, str]:
     from scoutgcs.link.client import upload
     from scoutgcs.link.connection import connect
     from scoutgcs.link.readback import readback_differences
-    from scoutgcs.mission import Autopilot, MavCmd, MavFrame, Mission, MissionItem
+    from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, Mission, MissionItem
     from sitl_fakes.autopilot import FakeAutopilot
 
     settings = LinkSettings(max_retries=8, upload_attempts=2, total_timeout_s=15.0)

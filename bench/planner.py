@@ -21,11 +21,17 @@ from pathlib import Path
 
 import numpy as np
 
-from scoutgcs.geometry import clearance_at_m, clearance_field_m, footprint, inflate, segments_free
-from scoutgcs.planning.astar8 import AStar8Planner
-from scoutgcs.planning.base import PlanningProblem, PlanResult, PlanStatus
-from scoutgcs.planning.default import DefaultPlanner
-from scoutgcs.planning.reference import any_angle_reference_length
+from scoutgcs.planning.geometry import (
+    clearance_at_m,
+    clearance_field_m,
+    footprint,
+    inflate,
+    segments_free,
+)
+from scoutgcs.planning.path2d.astar8 import AStar8Planner
+from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatus
+from scoutgcs.planning.path2d.default import DefaultPlanner
+from scoutgcs.planning.path2d.reference import any_angle_reference_length
 from scoutgcs.trajectory import GridSpec, Path2D
 
 RESULTS = Path(__file__).with_name("RESULTS.md")
@@ -219,7 +225,7 @@ def planners() -> dict[str, Callable[[PlanningProblem], PlanResult] | None]:
         "default": DefaultPlanner().plan,
     }
     try:
-        from scoutgcs.planning.seed import SeedPlanner
+        from scoutgcs.planning.path2d.seed import SeedPlanner
 
         found["seed"] = SeedPlanner().plan
     except ImportError:
@@ -314,9 +320,9 @@ STAGES = (
 
 def pipeline_rows(sizes_m: tuple[int, ...]) -> list[str]:
     """End-to-end default-method plans on the built-in city (load excluded), medians per stage."""
+    from scoutgcs.app.pipeline import blocked_footprint, plan_outcome
     from scoutgcs.config import PlannerSettings, VehicleLimits
     from scoutgcs.maps import load_map
-    from scoutgcs.pipeline import blocked_footprint, plan_outcome
 
     vehicle = VehicleLimits(radius_m=RADIUS_M)
     settings = PlannerSettings()
@@ -414,7 +420,7 @@ def main(argv: list[str] | None = None) -> int:
         "(35 m band, 5 m vertical clearance). OMPL: "
         f"{OMPL_BUDGET_S} s budget, path-length objective, motion checks every 1/4 cell; its C++ "
         "memory is not seen by tracemalloc. Reference: visibility graph over convex corner cells "
-        "(scoutgcs.planning.reference); n/a where the map has more than "
+        "(scoutgcs.planning.path2d.reference); n/a where the map has more than "
         f"{REFERENCE_MAX_CORNERS} candidate corners or it was skipped. Collisions count legs that "
         "fail segments_free on the inflated grid / the raw footprint.",
     ]

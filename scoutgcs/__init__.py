@@ -9,13 +9,13 @@ __version__ = "0.1.0"
 __all__ = ["__version__", "plan_path"]
 
 if TYPE_CHECKING:
-    from scoutgcs.pipeline import plan_path
+    from scoutgcs.app.pipeline import plan_path
 
 
 def __getattr__(name: str) -> Any:
     # Lazy, so that ``import scoutgcs`` (and the CLI's --help) never pays for numpy and the solvers.
     if name == "plan_path":
-        from scoutgcs.pipeline import plan_path
+        from scoutgcs.app.pipeline import plan_path
 
         return plan_path
     raise AttributeError(f"module 'scoutgcs' has no attribute {name!r}")

@@ -1,7 +1,7 @@
 """Frozen settings for each stage, their defaults, and named tolerances.
 
 Every tunable number lives here (no magic numbers in the stages). Each stage owns one dataclass;
-scenario TOML files map onto them table by table (see :mod:`scoutgcs.scenario`).
+scenario TOML files map onto them table by table (see :mod:`scoutgcs.app.scenario`).
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ QP_CONSTRAINT_TOL_M = 1e-6
 VERIFY_SAMPLES_PER_CELL = 4
 
 
-# --- Grid geometry and obstacle maps (scoutgcs.geometry, scoutgcs.maps) ---
+# --- Grid geometry and obstacle maps (scoutgcs.planning.geometry, scoutgcs.maps) ---
 GEOMETRY_EPS_CELLS = 1e-9
 """A coordinate this close (in cells) to a grid line counts as on it: both neighbours touch."""
 SEGMENT_BATCH_EVENTS = 2_000_000
@@ -129,7 +129,7 @@ VERIFY_CLEARANCE_WINDOW_CELLS = 32
 """First search margin (cells) around a chunk; doubled until the nearest obstacle is inside it."""
 
 
-# --- Missions, geofence and rally points (scoutgcs.mission, scoutgcs.fence, scoutgcs.formats) ---
+# --- Missions, geofence and rally points (scoutgcs.mission: items, fence, formats) ----------------
 MISSION_SPEED_M_S = 5.0
 MISSION_ACCEPTANCE_RADIUS_M = 2.0
 CAMERA_HFOV_DEG = 70.0
@@ -297,7 +297,7 @@ class LinkSettings:
                 raise ConfigError(f"link {name}: expected > 0 s, got {getattr(self, name)}")
 
 
-# --- Default 2D planner (scoutgcs.planning.default) -----------------------------------------------
+# --- Default 2D planner (scoutgcs.planning.path2d.default) ------------------------------------
 DEFAULT_NEIGHBOURHOOD = "16"
 """Grid moves of the searches: "16" adds knight moves (metric within ~3 % of Euclidean)."""
 DEFAULT_COARSE_TARGET_CELLS = 40_000

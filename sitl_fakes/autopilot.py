@@ -24,7 +24,7 @@ from typing import Any, Literal
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from scoutgcs.mission import GLOBAL_FRAMES, MavCmd, MavFrame, MissionItem, MissionType
+from scoutgcs.mission.items import GLOBAL_FRAMES, MavCmd, MavFrame, MissionItem, MissionType
 from sitl_fakes.endpoints import Endpoint, PeerKey, Transport, parse_endpoint
 from sitl_fakes.flight import FlightSim, Position
 from sitl_fakes.lanes import Lane, LaneSettings, LaneStats

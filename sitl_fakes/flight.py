@@ -11,7 +11,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from scoutgcs.mission import GLOBAL_FRAMES, MavCmd, MavFrame, MissionItem
+from scoutgcs.mission.items import GLOBAL_FRAMES, MavCmd, MavFrame, MissionItem
 
 EARTH_RADIUS_M = 6_378_137.0
 ARRIVAL_TOLERANCE_M = 0.5

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-# --- maps and grids (scoutgcs.geometry, scoutgcs.maps) ---
+# --- maps and grids (scoutgcs.planning.geometry, scoutgcs.maps) ---
 
 
 @st.composite
@@ -47,8 +47,8 @@ def planning_problems(draw: st.DrawFn, max_side: int = 14) -> object:
     Endpoints sit on a quarter-cell lattice inside their cells, sometimes on a cell edge (where they
     may touch a blocked neighbour, which planners must report as invalid).
     """
-    from scoutgcs.geometry import clearance_field_m
-    from scoutgcs.planning.base import PlanningProblem
+    from scoutgcs.planning.geometry import clearance_field_m
+    from scoutgcs.planning.path2d.base import PlanningProblem
     from scoutgcs.trajectory import GridSpec
 
     nx = draw(st.integers(2, max_side))
@@ -69,12 +69,12 @@ def planning_problems(draw: st.DrawFn, max_side: int = 14) -> object:
     return PlanningProblem(grid, blocked, clearance_field_m(blocked, 1.0), ends[0], ends[1])
 
 
-# --- missions (scoutgcs.geo, scoutgcs.mission, scoutgcs.fence, scoutgcs.formats) ---
+# --- missions (scoutgcs.mission: geo, items, fence, formats) ---
 
 
 def geo_origins() -> st.SearchStrategy[object]:
     """GeoOrigins away from the poles (|lat| <= 80 deg), where 10 km of ENU stays well defined."""
-    from scoutgcs.geo import GeoOrigin
+    from scoutgcs.mission.geo import GeoOrigin
 
     return st.builds(
         GeoOrigin,
@@ -100,7 +100,7 @@ _POSITION_FRAMES = (0, 3, 5, 6, 10, 11)
 @st.composite
 def mission_items(draw: st.DrawFn, seq: int, nan_params: bool = True) -> object:
     """A wire-valid MISSION-list item at ``seq`` (current on seq 0), never a DO_JUMP."""
-    from scoutgcs.mission import MavCmd, MissionItem
+    from scoutgcs.mission.items import MavCmd, MissionItem
 
     param = _PARAM if nan_params else st.floats(allow_nan=False, allow_infinity=False)
     command = draw(
@@ -134,9 +134,9 @@ def mission_items(draw: st.DrawFn, seq: int, nan_params: bool = True) -> object:
 
 @st.composite
 def fence_lists(draw: st.DrawFn, max_polygons: int = 3) -> tuple[object, ...]:
-    """Fence items as :func:`scoutgcs.fence.fence_items` builds them (canonical order)."""
-    from scoutgcs.fence import FenceCircle, FencePolygon, FenceShapes, fence_items
-    from scoutgcs.mission import e72deg
+    """Fence items as :func:`scoutgcs.mission.fence.fence_items` builds them (canonical order)."""
+    from scoutgcs.mission.fence import FenceCircle, FencePolygon, FenceShapes, fence_items
+    from scoutgcs.mission.items import e72deg
 
     def latlon() -> st.SearchStrategy[tuple[float, float]]:
         return st.tuples(_LAT_E7.map(e72deg), _LON_E7.map(e72deg))
@@ -159,7 +159,7 @@ def fence_lists(draw: st.DrawFn, max_polygons: int = 3) -> tuple[object, ...]:
 @st.composite
 def rally_lists(draw: st.DrawFn) -> tuple[object, ...]:
     """Rally items as the readers build them: 5100, relative frame, mission_type 2."""
-    from scoutgcs.mission import MavCmd, MavFrame, MissionItem, MissionType
+    from scoutgcs.mission.items import MavCmd, MavFrame, MissionItem, MissionType
 
     count = draw(st.integers(0, 4))
     return tuple(
@@ -191,7 +191,7 @@ def missions(
     """
     import math
 
-    from scoutgcs.mission import Autopilot, MavCmd, MavFrame, Mission, MissionItem, e72deg
+    from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, Mission, MissionItem, e72deg
 
     ap = (
         draw(st.sampled_from((Autopilot.ARDUPILOT, Autopilot.PX4)))
@@ -239,9 +239,9 @@ def missions(
 def scout_mission(autopilot: str = "ardupilot", with_fence: bool = True) -> object:
     """The fixed example mission behind the golden files in tests/data/missions/."""
     from scoutgcs.config import MissionSettings
-    from scoutgcs.fence import geofence_from_heightmap, rally_items
-    from scoutgcs.geo import GeoOrigin
-    from scoutgcs.mission import expand_mission
+    from scoutgcs.mission.fence import geofence_from_heightmap, rally_items
+    from scoutgcs.mission.geo import GeoOrigin
+    from scoutgcs.mission.items import expand_mission
     from scoutgcs.trajectory import GridSpec
 
     origin = GeoOrigin(47.397742, 8.545594, 488.0)

@@ -1,4 +1,4 @@
-"""``scoutgcs demo [--outdir DIR]``: the whole job end to end with no hardware (see scoutgcs.demo).
+"""``scoutgcs demo [--outdir DIR]``: the whole job end to end, no hardware (scoutgcs.app.demo).
 
 Progress goes to stderr while it works; the summary is printed on stdout (``--json`` for a
 machine-readable one).
@@ -42,7 +42,7 @@ def _demo(args: argparse.Namespace) -> int:
         TimeElapsedColumn,
     )
 
-    from scoutgcs.demo import DEMO_RADIO_LOSS, run_demo
+    from scoutgcs.app.demo import DEMO_RADIO_LOSS, run_demo
     from scoutgcs.errors import ConfigError
 
     loss = DEMO_RADIO_LOSS if args.loss is None else args.loss
@@ -79,7 +79,7 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _summary(report: Any) -> dict[str, Any]:
-    from scoutgcs.demo import seed_summary
+    from scoutgcs.app.demo import seed_summary
 
     plans: dict[str, Any] = {}
     for method, outcome in report.outcomes.items():

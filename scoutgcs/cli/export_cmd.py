@@ -54,14 +54,14 @@ def register(subparsers: Any) -> None:
 
 def _export(args: argparse.Namespace) -> int:
     from scoutgcs.errors import ConfigError, MissionFormatError
-    from scoutgcs.formats import dropped_lists, format_for, read_mission, write_text_atomic
-    from scoutgcs.mission import autopilot_from_name
+    from scoutgcs.mission.formats import dropped_lists, format_for, read_mission, write_text_atomic
+    from scoutgcs.mission.items import autopilot_from_name
 
     autopilot = autopilot_from_name(args.autopilot) if args.autopilot else None
     if Path(args.input).suffix.lower() == ".json":
+        from scoutgcs.app.outputs import mission_for_path_file
         from scoutgcs.config import MissionSettings
-        from scoutgcs.geo import GeoOrigin
-        from scoutgcs.outputs import mission_for_path_file
+        from scoutgcs.mission.geo import GeoOrigin
 
         for out in args.output:
             format_for(out)  # a bad output suffix is refused before the path file is read

@@ -142,8 +142,8 @@ def _emit(args: argparse.Namespace, summary: dict[str, Any], line: str) -> None:
 def _readable_for_some_autopilot(path: str) -> None:
     """Refuse a broken .waypoints before connecting: it must read for ArduPilot or for PX4."""
     from scoutgcs.errors import MissionFormatError
-    from scoutgcs.formats import read_mission
-    from scoutgcs.mission import Autopilot
+    from scoutgcs.mission.formats import read_mission
+    from scoutgcs.mission.items import Autopilot
 
     try:
         read_mission(path, autopilot=Autopilot.ARDUPILOT)
@@ -155,9 +155,9 @@ def _readable_for_some_autopilot(path: str) -> None:
 
 
 def _upload(args: argparse.Namespace) -> int:
-    from scoutgcs.formats import format_for, qgc_wpl, read_mission
     from scoutgcs.link.client import upload
-    from scoutgcs.mission import Autopilot, autopilot_from_name
+    from scoutgcs.mission.formats import format_for, qgc_wpl, read_mission
+    from scoutgcs.mission.items import Autopilot, autopilot_from_name
 
     # A .waypoints file does not name its autopilot (line 0 is home on ArduPilot only): without
     # --autopilot it is read for the vehicle that answers. Every other file is checked up front.
@@ -203,9 +203,9 @@ def _download(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from scoutgcs.errors import ConfigError, LinkError
-    from scoutgcs.formats import format_for, write_mission
     from scoutgcs.link.client import Session, download
-    from scoutgcs.mission import Autopilot, Mission, MissionType
+    from scoutgcs.mission.formats import format_for, write_mission
+    from scoutgcs.mission.items import Autopilot, Mission, MissionType
 
     fmt = format_for(args.output)  # refuse an unknown suffix before touching the link
     if args.mission_type in ("fence", "rally") and not fmt.HOLDS_FENCE:

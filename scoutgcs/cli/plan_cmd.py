@@ -162,10 +162,10 @@ def _point(text: str, flag: str, dims: tuple[int, ...] = (2, 3)) -> tuple[float,
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from scoutgcs.geo import GeoOrigin
-    from scoutgcs.outputs import write_plan_outputs
-    from scoutgcs.pipeline import plan_outcome
-    from scoutgcs.scenario import load_scenario
+    from scoutgcs.app.outputs import write_plan_outputs
+    from scoutgcs.app.pipeline import plan_outcome
+    from scoutgcs.app.scenario import load_scenario
+    from scoutgcs.mission.geo import GeoOrigin
 
     mission_settings = MissionSettings()
     if args.scenario:

@@ -17,8 +17,8 @@ from typing import TYPE_CHECKING, Any
 from scoutgcs.errors import InputError, MapError
 
 if TYPE_CHECKING:
-    from scoutgcs.pipeline import PlanOutcome
-    from scoutgcs.render import PlanPicture
+    from scoutgcs.app.pipeline import PlanOutcome
+    from scoutgcs.app.render import PlanPicture
 
 SCENARIO_SUFFIX = ".toml"
 PATH_SUFFIX = ".json"
@@ -40,7 +40,7 @@ def register(subparsers: Any) -> None:
 
 
 def _render(args: argparse.Namespace) -> int:
-    from scoutgcs.render import render_plan
+    from scoutgcs.app.render import render_plan
 
     source = Path(args.input)
     out = Path(args.output)
@@ -73,10 +73,10 @@ def picture_from_scenario(path: Path) -> PlanPicture:
 
     Raises the default method's error when it finds no verified path (nothing to draw then).
     """
+    from scoutgcs.app.outputs import outcome_note, plan_picture
+    from scoutgcs.app.pipeline import plan_outcome
+    from scoutgcs.app.scenario import load_scenario
     from scoutgcs.maps import load_map
-    from scoutgcs.outputs import outcome_note, plan_picture
-    from scoutgcs.pipeline import plan_outcome
-    from scoutgcs.scenario import load_scenario
 
     sc = load_scenario(path)
     m = load_map(sc.map_source, resolution_m=sc.map_resolution_m)
@@ -104,12 +104,12 @@ def picture_from_path_file(path: Path) -> PlanPicture:
     """The picture of the path file at ``path``, over the map and with the settings it names."""
     import numpy as np
 
-    from scoutgcs.altitude import leg_floors_m
+    from scoutgcs.app.pathfile import PathSettings, read_path_json
+    from scoutgcs.app.pipeline import blocked_footprint
+    from scoutgcs.app.render import AltitudeProfile, PlanPicture
     from scoutgcs.config import PlannerSettings, VehicleLimits
     from scoutgcs.maps import load_map, resolve_map_source
-    from scoutgcs.pathfile import PathSettings, read_path_json
-    from scoutgcs.pipeline import blocked_footprint
-    from scoutgcs.render import AltitudeProfile, PlanPicture
+    from scoutgcs.planning.altitude import leg_floors_m
     from scoutgcs.trajectory import cumulative_distance_m, resample_polyline
 
     pf = read_path_json(path)

@@ -28,7 +28,7 @@ from scoutgcs.link.transfer import (
     TransferStatus,
     Upload,
 )
-from scoutgcs.mission import Autopilot, Mission, MissionItem, MissionType
+from scoutgcs.mission.items import Autopilot, Mission, MissionItem, MissionType
 
 ProgressCallback = Callable[[str, int, int], None]
 """``progress(stage, done, total)``: stage is e.g. ``upload mission`` or ``verify fence``."""

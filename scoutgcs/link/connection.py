@@ -42,7 +42,7 @@ from scoutgcs.link.messages import (
     RequestList,
     SetCurrent,
 )
-from scoutgcs.mission import Autopilot, MissionItem
+from scoutgcs.mission.items import Autopilot, MissionItem
 
 os.environ.setdefault("MAVLINK20", "1")
 

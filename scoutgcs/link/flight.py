@@ -16,7 +16,7 @@ from scoutgcs.link.client import Session, _session
 from scoutgcs.link.connection import Connection
 from scoutgcs.link.messages import CurrentSeq, GlobalPosition, ItemReached
 from scoutgcs.link.transfer import StartMission, TransferStatus
-from scoutgcs.mission import MissionItem
+from scoutgcs.mission.items import MissionItem
 
 MISSION_STATE_COMPLETE = 5
 """MISSION_STATE_COMPLETE in MISSION_CURRENT.mission_state."""

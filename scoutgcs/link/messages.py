@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import IntEnum
 
-from scoutgcs.mission import MissionItem
+from scoutgcs.mission.items import MissionItem
 
 
 class MissionResult(IntEnum):

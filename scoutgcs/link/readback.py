@@ -18,7 +18,7 @@ from scoutgcs.config import (
     READBACK_PARAM_REL_TOL,
     READBACK_YAW_TOL_DEG,
 )
-from scoutgcs.mission import Autopilot, MavCmd, MavFrame, MissionItem, MissionType
+from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, MissionItem, MissionType
 
 _FRAME_CLASS = {
     MavFrame.GLOBAL: MavFrame.GLOBAL,

@@ -54,7 +54,7 @@ from scoutgcs.link.messages import (
     describe,
     result_name,
 )
-from scoutgcs.mission import MissionItem, MissionType
+from scoutgcs.mission.items import MissionItem, MissionType
 
 
 class TransferStatus(Enum):

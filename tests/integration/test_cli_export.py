@@ -10,8 +10,8 @@ import pytest
 
 from scoutgcs.cli import main
 from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_OK
-from scoutgcs.formats import read_mission
-from scoutgcs.mission import Autopilot
+from scoutgcs.mission.formats import read_mission
+from scoutgcs.mission.items import Autopilot
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "missions"
 

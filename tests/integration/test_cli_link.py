@@ -13,9 +13,9 @@ import pytest
 
 from scoutgcs.cli import main
 from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_LINK, EXIT_OK
-from scoutgcs.formats import read_mission, write_mission
 from scoutgcs.link.readback import readback_differences
-from scoutgcs.mission import Autopilot, MavCmd, MavFrame, Mission, MissionItem, MissionType
+from scoutgcs.mission.formats import read_mission, write_mission
+from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, Mission, MissionItem, MissionType
 from tests.fakes_fixtures import fake_autopilot
 
 __all__ = ["fake_autopilot"]  # fixture used by name below

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from scoutgcs.app.pathfile import read_path_json
 from scoutgcs.cli import main
-from scoutgcs.pathfile import read_path_json
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 SMALL = "builtin:random?size=30&seed=3&fill=0.1"
@@ -146,8 +146,8 @@ def test_mission_output_without_origin_exits_3_and_writes_nothing(
 def test_plan_writes_mission_files_that_read_back_alike(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from scoutgcs.formats import read_mission
-    from scoutgcs.mission import MavCmd
+    from scoutgcs.mission.formats import read_mission
+    from scoutgcs.mission.items import MavCmd
 
     outs = [tmp_path / n for n in ("c.plan", "c.waypoints", "c.geojson", "c.json")]
     argv = ["plan", "--map", SMALL, "--start", "0.5,0.5", "--target", "29.5,29.5"]

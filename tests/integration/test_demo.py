@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from scoutgcs.cli import main
-from scoutgcs.formats import read_mission
-from scoutgcs.mission import MavCmd
+from scoutgcs.mission.formats import read_mission
+from scoutgcs.mission.items import MavCmd
 
 
 @pytest.mark.timeout(120)

@@ -13,10 +13,10 @@ from types import ModuleType
 import numpy as np
 import pytest
 
+from scoutgcs.app.pathfile import read_path_json
 from scoutgcs.cli import main
-from scoutgcs.formats import read_mission
 from scoutgcs.maps import load_map, resolve_map_source
-from scoutgcs.pathfile import read_path_json
+from scoutgcs.mission.formats import read_mission
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 WAYPOINT_TOLERANCE_M = 1e-6

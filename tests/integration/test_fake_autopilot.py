@@ -18,7 +18,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from scoutgcs import cli
 from scoutgcs.errors import EXIT_LINK, EXIT_OK
-from scoutgcs.mission import MavCmd, MissionItem, MissionType
+from scoutgcs.mission.items import MavCmd, MissionItem, MissionType
 from sitl_fakes.autopilot import DEFAULT_HOME, FakeAutopilot
 from tests.fakes_fixtures import RawGcs, fake_autopilot, raw_gcs
 

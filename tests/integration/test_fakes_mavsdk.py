@@ -12,7 +12,7 @@ from typing import Any
 
 import pytest
 
-from scoutgcs.mission import MissionItem, MissionType
+from scoutgcs.mission.items import MissionItem, MissionType
 from sitl_fakes.autopilot import FakeAutopilot
 from sitl_fakes.proxy import LinkProxy
 from tests.fakes_fixtures import fake_autopilot, link_proxy

@@ -11,7 +11,7 @@ from scoutgcs.errors import TransferFailed
 from scoutgcs.link.client import upload
 from scoutgcs.link.connection import connect
 from scoutgcs.link.flight import start_mission, watch_mission
-from scoutgcs.mission import Autopilot, MavCmd, MavFrame, Mission, MissionItem
+from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, Mission, MissionItem
 from tests.fakes_fixtures import fake_autopilot, link_proxy
 
 __all__ = ["fake_autopilot", "link_proxy"]  # fixtures used by name below

@@ -22,9 +22,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from scoutgcs.config import MissionSettings
-from scoutgcs.fence import FenceShapes, fence_items, fence_shapes
-from scoutgcs.formats import qgc_plan, qgc_wpl, write_mission
-from scoutgcs.mission import Mission, MissionItem, expand_mission
+from scoutgcs.mission.fence import FenceShapes, fence_items, fence_shapes
+from scoutgcs.mission.formats import qgc_plan, qgc_wpl, write_mission
+from scoutgcs.mission.items import Mission, MissionItem, expand_mission
 from tests.strategies import enu_points, fence_lists, geo_origins, scout_mission
 
 pytestmark = pytest.mark.mavsdk
@@ -250,7 +250,7 @@ def test_we_read_what_pymavlink_saves(tmp_path):
     os.environ.setdefault("MAVLINK20", "1")
     from pymavlink import mavwp
 
-    from scoutgcs.formats import read_mission
+    from scoutgcs.mission.formats import read_mission
 
     mission = scout_mission("ardupilot", with_fence=False)
     ours = tmp_path / "ours.waypoints"
@@ -274,7 +274,7 @@ def test_files_from_scoutgcs_plan_are_read_by_mavsdk_and_pymavlink(tmp_path, imp
     from pymavlink import mavwp
 
     from scoutgcs.cli import main
-    from scoutgcs.formats import read_mission
+    from scoutgcs.mission.formats import read_mission
 
     plan, wpl = tmp_path / "city.plan", tmp_path / "city.waypoints"
     argv = ["plan", "--map", "builtin:city-block", "--start", "5,5", "--target", "215,215"]

@@ -16,7 +16,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from scoutgcs import cli
 from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_LINK, EXIT_OK
-from scoutgcs.mission import MissionItem
+from scoutgcs.mission.items import MissionItem
 from sitl_fakes.autopilot import FakeAutopilot
 from sitl_fakes.lanes import MAX_BACKLOG_S, Lane, LaneSettings
 from sitl_fakes.proxy import LinkProxy

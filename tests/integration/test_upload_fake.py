@@ -13,7 +13,7 @@ from scoutgcs.errors import ConfigError, TransferFailed
 from scoutgcs.link.client import Session, clear, download, set_current, upload
 from scoutgcs.link.connection import Connection, connect
 from scoutgcs.link.readback import readback_differences
-from scoutgcs.mission import Autopilot, MavCmd, MavFrame, Mission, MissionItem, MissionType
+from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, Mission, MissionItem, MissionType
 from tests.fakes_fixtures import fake_autopilot, link_proxy
 
 __all__ = ["fake_autopilot", "link_proxy"]  # fixtures used by name below

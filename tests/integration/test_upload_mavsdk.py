@@ -15,7 +15,7 @@ import pytest
 from scoutgcs.link.client import download, upload
 from scoutgcs.link.connection import connect
 from scoutgcs.link.readback import readback_differences
-from scoutgcs.mission import Autopilot, MavCmd, MavFrame, Mission, MissionItem
+from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, Mission, MissionItem
 from tests.fakes_fixtures import link_proxy
 
 __all__ = ["link_proxy"]  # fixture used by name below

@@ -7,7 +7,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from scoutgcs.altitude import (
+from scoutgcs.config import QP_CONSTRAINT_TOL_M, PlannerSettings, VehicleLimits
+from scoutgcs.errors import AltitudeInfeasibleError
+from scoutgcs.planning.altitude import (
     altitude_envelope_solution,
     altitude_objective,
     leg_floors_m,
@@ -16,8 +18,6 @@ from scoutgcs.altitude import (
     simplify_altitude,
     solve_altitude_qp,
 )
-from scoutgcs.config import QP_CONSTRAINT_TOL_M, PlannerSettings, VehicleLimits
-from scoutgcs.errors import AltitudeInfeasibleError
 from scoutgcs.trajectory import GridSpec, Path2D
 
 CEILING_M = 120.0

@@ -12,7 +12,7 @@ import pytest
 from scoutgcs.errors import ConfigError, ConnectionFailed
 from scoutgcs.link.client import upload
 from scoutgcs.link.connection import Endpoint, connect, parse_signing_key, parse_url
-from scoutgcs.mission import Autopilot, MavCmd, MavFrame, Mission, MissionItem
+from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, Mission, MissionItem
 from tests.fakes_fixtures import fake_autopilot
 
 __all__ = ["fake_autopilot"]  # fixture used by name below

@@ -8,7 +8,7 @@ from hypothesis import given
 
 from scoutgcs.config import MissionSettings
 from scoutgcs.errors import ConfigError, MissionFormatError, MissionLimitError
-from scoutgcs.fence import (
+from scoutgcs.mission.fence import (
     FencePolygon,
     FenceShapes,
     fence_items,
@@ -17,8 +17,8 @@ from scoutgcs.fence import (
     rally_for_settings,
     rally_items,
 )
-from scoutgcs.geo import GeoOrigin, geodetic2enu
-from scoutgcs.mission import Autopilot, MavCmd, MavFrame, Mission, MissionItem, MissionType
+from scoutgcs.mission.geo import GeoOrigin, geodetic2enu
+from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, Mission, MissionItem, MissionType
 from scoutgcs.trajectory import GridSpec
 from tests.strategies import fence_lists
 

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 
 from scoutgcs.errors import InputError
-from scoutgcs.formats import geojson
+from scoutgcs.mission.formats import geojson
 from tests.strategies import missions, scout_mission
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "missions"

@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given
 
 from scoutgcs.errors import InputError, MissionFormatError, MissionLimitError
-from scoutgcs.formats import qgc_plan
-from scoutgcs.mission import Autopilot, MavCmd, Mission, MissionItem
+from scoutgcs.mission.formats import qgc_plan
+from scoutgcs.mission.items import Autopilot, MavCmd, Mission, MissionItem
 from tests.strategies import missions, scout_mission
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "missions"
@@ -180,11 +180,11 @@ def test_ardupilot_writer_refuses_a_mission_without_a_home_placeholder():
         qgc_plan.dumps(Mission(items=items, autopilot=Autopilot.ARDUPILOT))
 
 
-# --- the registry and the file edge (scoutgcs.formats) ---
+# --- the registry and the file edge (scoutgcs.mission.formats) ---
 
 
 def test_registry_picks_the_format_by_suffix_case_insensitively():
-    from scoutgcs.formats import format_for, geojson, qgc_wpl
+    from scoutgcs.mission.formats import format_for, geojson, qgc_wpl
 
     assert format_for("a/b/m.PLAN") is qgc_plan
     assert format_for("m.waypoints") is qgc_wpl
@@ -194,7 +194,7 @@ def test_registry_picks_the_format_by_suffix_case_insensitively():
 
 
 def test_write_then_read_gives_back_the_mission_with_ordinary_permissions(tmp_path):
-    from scoutgcs.formats import read_mission, write_mission
+    from scoutgcs.mission.formats import read_mission, write_mission
 
     mission = scout_mission("px4")
     target = tmp_path / "m.plan"
@@ -213,7 +213,7 @@ def _umask() -> int:
 
 
 def test_a_refused_write_leaves_the_existing_file_untouched(tmp_path):
-    from scoutgcs.formats import write_mission
+    from scoutgcs.mission.formats import write_mission
 
     target = tmp_path / "m.waypoints"
     target.write_text("precious", encoding="utf-8")
@@ -224,7 +224,7 @@ def test_a_refused_write_leaves_the_existing_file_untouched(tmp_path):
 
 
 def test_read_errors_name_the_file(tmp_path):
-    from scoutgcs.formats import read_mission
+    from scoutgcs.mission.formats import read_mission
 
     with pytest.raises(MissionFormatError, match="no such file"):
         read_mission(tmp_path / "missing.plan")
@@ -235,7 +235,7 @@ def test_read_errors_name_the_file(tmp_path):
 
 
 def test_dropped_lists_name_what_a_format_cannot_hold():
-    from scoutgcs.formats import dropped_lists
+    from scoutgcs.mission.formats import dropped_lists
 
     mission = scout_mission("ardupilot")
     assert dropped_lists("m.waypoints", mission) == ("fence", "rally")
@@ -247,9 +247,9 @@ def test_mission_from_path_is_the_expansion_of_an_array_or_a_path3d():
     import numpy as np
 
     from scoutgcs.config import MissionSettings
-    from scoutgcs.formats import mission_from_path
-    from scoutgcs.geo import GeoOrigin
-    from scoutgcs.mission import expand_mission
+    from scoutgcs.mission.formats import mission_from_path
+    from scoutgcs.mission.geo import GeoOrigin
+    from scoutgcs.mission.items import expand_mission
     from scoutgcs.trajectory import Path3D
 
     pts = np.array([[0.0, 0.0, 30.0], [50.0, 20.0, 30.0]])

@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given
 
 from scoutgcs.errors import InputError, MissionFormatError
-from scoutgcs.formats import qgc_wpl
-from scoutgcs.mission import Autopilot, MavCmd
+from scoutgcs.mission.formats import qgc_wpl
+from scoutgcs.mission.items import Autopilot, MavCmd
 from tests.strategies import missions, scout_mission
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "missions"

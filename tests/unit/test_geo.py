@@ -10,7 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from scoutgcs.errors import ConfigError, InputError
-from scoutgcs.geo import GeoOrigin, enu2geodetic, geodetic2enu, parse_origin
+from scoutgcs.mission.geo import GeoOrigin, enu2geodetic, geodetic2enu, parse_origin
 from tests.strategies import enu_points, geo_origins
 
 WGS84_A_M = 6378137.0

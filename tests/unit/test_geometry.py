@@ -12,7 +12,8 @@ from hypothesis import strategies as st
 
 from scoutgcs.config import INFLATE_DILATION_MAX_CELLS
 from scoutgcs.errors import ConfigError
-from scoutgcs.geometry import (
+from scoutgcs.maps.base import ObstacleMap
+from scoutgcs.planning.geometry import (
     clearance_at_m,
     clearance_field_m,
     footprint,
@@ -22,7 +23,6 @@ from scoutgcs.geometry import (
     segment_cells,
     segments_free,
 )
-from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.trajectory import GridSpec
 from tests.strategies import blocked_masks, quarter_points
 

@@ -15,23 +15,17 @@ PACKAGE = Path(__file__).resolve().parents[2] / "scoutgcs"
 
 PLANNER_CORE = [
     "trajectory.py",
-    "geometry.py",
-    "altitude.py",
-    "verify.py",
-    "pipeline.py",
     "planning",
     "maps",
+    "app/pipeline.py",
 ]
-MAVLINK_WORLD = ("pymavlink", "mavsdk", "scoutgcs.link", "scoutgcs.formats", "scoutgcs.mission")
-PLANNER_WORLD = (
-    "scoutgcs.planning",
-    "scoutgcs.pipeline",
-    "scoutgcs.geometry",
-    "scoutgcs.altitude",
-    "scoutgcs.verify",
-    "scoutgcs.maps",
-)
-OWNERS = {"osqp": {"altitude.py"}, "pymap3d": {"geo.py"}, "matplotlib": {"render.py"}}
+MAVLINK_WORLD = ("pymavlink", "mavsdk", "scoutgcs.link", "scoutgcs.mission")
+PLANNER_WORLD = ("scoutgcs.planning", "scoutgcs.app", "scoutgcs.maps")
+OWNERS = {
+    "osqp": {"planning/altitude.py"},
+    "pymap3d": {"mission/geo.py"},
+    "matplotlib": {"app/render.py"},
+}
 
 
 def _modules(relative: str) -> list[Path]:
@@ -75,6 +69,10 @@ def test_planner_core_never_imports_mavlink_the_link_or_the_formats(part: str) -
 
 def test_link_never_imports_the_planner() -> None:
     assert _offending(_modules("link"), PLANNER_WORLD) == []
+
+
+def test_mission_half_never_imports_the_planner() -> None:
+    assert _offending(_modules("mission"), PLANNER_WORLD) == []
 
 
 @pytest.mark.parametrize("library", sorted(OWNERS))

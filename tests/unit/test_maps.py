@@ -14,11 +14,11 @@ from scipy import ndimage
 
 from scoutgcs.config import CITY_STREET_M, FREE_P, OCCUPIED_P
 from scoutgcs.errors import MapError
-from scoutgcs.geometry import footprint, inflate
 from scoutgcs.maps import load_map, map_summary, save_npz
 from scoutgcs.maps.builtin import city_block, random_grid
 from scoutgcs.maps.grid import occupancy_map
 from scoutgcs.maps.mesh import box_city_heightmap, box_city_mesh, export_mesh, mesh_to_map
+from scoutgcs.planning.geometry import footprint, inflate
 from scoutgcs.trajectory import GridSpec
 from tests.strategies import height_columns
 

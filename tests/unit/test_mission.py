@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 
 from scoutgcs.config import MissionSettings
 from scoutgcs.errors import ConfigError, InputError, MissionLimitError
-from scoutgcs.geo import GeoOrigin, geodetic2enu
-from scoutgcs.mission import (
+from scoutgcs.mission.geo import GeoOrigin, geodetic2enu
+from scoutgcs.mission.items import (
     Autopilot,
     MavCmd,
     MavFrame,
@@ -258,7 +258,7 @@ def test_wire_fields_and_from_wire_round_trip_through_a_pymavlink_message() -> N
     os.environ.setdefault("MAVLINK20", "1")
     from pymavlink.dialects.v20 import common
 
-    from scoutgcs.mission import WIRE_FIELDS, MissionItem
+    from scoutgcs.mission.items import WIRE_FIELDS, MissionItem
 
     item = MissionItem(3, 6, 16, 0, 1, 2.5, 1.0, 0.0, 90.0, 473977420, 85455940, 35.25, 2)
     assert tuple(item.wire_fields()) == WIRE_FIELDS
@@ -271,7 +271,7 @@ def test_wire_fields_and_from_wire_round_trip_through_a_pymavlink_message() -> N
 def test_from_wire_uses_the_given_list_where_the_source_has_no_mission_type() -> None:
     from types import SimpleNamespace
 
-    from scoutgcs.mission import WIRE_FIELDS, MissionItem, MissionType
+    from scoutgcs.mission.items import WIRE_FIELDS, MissionItem, MissionType
 
     item = MissionItem(0, 0, 5001, param1=3.0, x=1, y=2, mission_type=MissionType.FENCE)
     mavlink1 = SimpleNamespace(

@@ -8,15 +8,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from scoutgcs.app.outputs import mission_for_plan, write_plan_outputs
+from scoutgcs.app.pathfile import read_path_json
+from scoutgcs.app.pipeline import PlannedPath, plan_path
 from scoutgcs.config import MissionSettings, VehicleLimits
 from scoutgcs.errors import InputError
-from scoutgcs.formats import read_mission
-from scoutgcs.geo import GeoOrigin
 from scoutgcs.maps.base import ObstacleMap
-from scoutgcs.mission import MavCmd, MissionType
-from scoutgcs.outputs import mission_for_plan, write_plan_outputs
-from scoutgcs.pathfile import read_path_json
-from scoutgcs.pipeline import PlannedPath, plan_path
+from scoutgcs.mission.formats import read_mission
+from scoutgcs.mission.geo import GeoOrigin
+from scoutgcs.mission.items import MavCmd, MissionType
 from scoutgcs.trajectory import GridSpec
 
 ORIGIN = GeoOrigin(47.3977, 8.5456, 488.0)

@@ -11,9 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from scoutgcs.errors import MissionFormatError
-from scoutgcs.geo import GeoOrigin
-from scoutgcs.pathfile import (
+from scoutgcs.app.pathfile import (
     MapRef,
     PathFile,
     PathSettings,
@@ -22,6 +20,8 @@ from scoutgcs.pathfile import (
     read_path_json,
     write_path_json,
 )
+from scoutgcs.errors import MissionFormatError
+from scoutgcs.mission.geo import GeoOrigin
 
 coords = st.floats(-1e4, 1e4, allow_nan=False)
 

@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import scoutgcs
+from scoutgcs.app.pipeline import plan_outcome, plan_path
 from scoutgcs.config import PlannerSettings, VehicleLimits
 from scoutgcs.errors import (
     AltitudeInfeasibleError,
@@ -16,9 +17,8 @@ from scoutgcs.errors import (
     UnreachableError,
 )
 from scoutgcs.maps.base import ObstacleMap
-from scoutgcs.pipeline import plan_outcome, plan_path
+from scoutgcs.planning.verify import sample_legs, verify_path
 from scoutgcs.trajectory import GridSpec
-from scoutgcs.verify import sample_legs, verify_path
 
 VEHICLE = VehicleLimits(radius_m=1.0, vertical_clearance_m=5.0, max_alt_m=120.0)
 

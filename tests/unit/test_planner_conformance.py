@@ -11,11 +11,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from scoutgcs.geometry import clearance_field_m, segments_free
-from scoutgcs.planning.astar8 import AStar8Planner
-from scoutgcs.planning.base import Planner2D, PlanningProblem, PlanStatus
-from scoutgcs.planning.default import DefaultPlanner
-from scoutgcs.planning.seed import SeedPlanner
+from scoutgcs.planning.geometry import clearance_field_m, segments_free
+from scoutgcs.planning.path2d.astar8 import AStar8Planner
+from scoutgcs.planning.path2d.base import Planner2D, PlanningProblem, PlanStatus
+from scoutgcs.planning.path2d.default import DefaultPlanner
+from scoutgcs.planning.path2d.seed import SeedPlanner
 from scoutgcs.trajectory import GridSpec
 from tests.strategies import planning_problems
 

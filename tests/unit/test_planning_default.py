@@ -10,11 +10,11 @@ import numpy as np
 from hypothesis import given, settings
 from scipy import ndimage
 
-from scoutgcs.geometry import clearance_field_m, inflate, segments_free
-from scoutgcs.planning.base import PlanningProblem, PlanStatus
-from scoutgcs.planning.default import DefaultPlanner, corner_cells
-from scoutgcs.planning.endpoints import check_endpoints
-from scoutgcs.planning.reference import any_angle_reference_length
+from scoutgcs.planning.geometry import clearance_field_m, inflate, segments_free
+from scoutgcs.planning.path2d.base import PlanningProblem, PlanStatus
+from scoutgcs.planning.path2d.default import DefaultPlanner, corner_cells
+from scoutgcs.planning.path2d.endpoints import check_endpoints
+from scoutgcs.planning.path2d.reference import any_angle_reference_length
 from scoutgcs.trajectory import GridSpec
 from tests.strategies import planning_problems
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given, settings
 
-from scoutgcs.geometry import segments_free
-from scoutgcs.planning.gridgraph import build_graph, moves, shortest_cell_path
+from scoutgcs.planning.geometry import segments_free
+from scoutgcs.planning.path2d.gridgraph import build_graph, moves, shortest_cell_path
 from scoutgcs.trajectory import GridSpec
 from tests.strategies import blocked_masks
 

@@ -10,7 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from scoutgcs.link.readback import frame_class, readback_differences
-from scoutgcs.mission import Autopilot, MavCmd, MavFrame, MissionItem, MissionType
+from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, MissionItem, MissionType
 
 WP = MissionItem(
     seq=1, frame=MavFrame.GLOBAL_RELATIVE_ALT, command=MavCmd.NAV_WAYPOINT,

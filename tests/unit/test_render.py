@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from scoutgcs.app.render import AltitudeProfile, PlanPicture, render_plan
 from scoutgcs.errors import InputError
-from scoutgcs.render import AltitudeProfile, PlanPicture, render_plan
 from scoutgcs.trajectory import GridSpec
 
 

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
+from scoutgcs.app.scenario import load_scenario, loads_scenario, validate_settings
 from scoutgcs.config import PlannerSettings, VehicleLimits
 from scoutgcs.errors import ConfigError
-from scoutgcs.scenario import load_scenario, loads_scenario, validate_settings
 
 MINIMAL = """
 [map]

@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from scoutgcs.config import PAPER_STEP_CELLS
-from scoutgcs.geometry import clearance_field_m, inflate, segments_free
-from scoutgcs.planning.base import PlanningProblem, PlanStatus
-from scoutgcs.planning.seed import SeedPlanner, target_weight
+from scoutgcs.planning.geometry import clearance_field_m, inflate, segments_free
+from scoutgcs.planning.path2d.base import PlanningProblem, PlanStatus
+from scoutgcs.planning.path2d.seed import SeedPlanner, target_weight
 from scoutgcs.trajectory import GridSpec
 
 RADIUS_M = 1.0

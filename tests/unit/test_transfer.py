@@ -41,7 +41,7 @@ from scoutgcs.link.transfer import (
     TransferStatus,
     Upload,
 )
-from scoutgcs.mission import MavCmd, MavFrame, MissionItem, MissionType
+from scoutgcs.mission.items import MavCmd, MavFrame, MissionItem, MissionType
 
 MISSION = int(MissionType.MISSION)
 FENCE = int(MissionType.FENCE)

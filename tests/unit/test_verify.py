@@ -7,11 +7,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from scoutgcs.altitude import plan_altitude
 from scoutgcs.config import PlannerSettings, VehicleLimits
 from scoutgcs.maps.base import ObstacleMap
+from scoutgcs.planning.altitude import plan_altitude
+from scoutgcs.planning.verify import sample_legs, verify_path
 from scoutgcs.trajectory import GridSpec, Path2D, Path3D
-from scoutgcs.verify import sample_legs, verify_path
 
 VEHICLE = VehicleLimits(radius_m=1.0, vertical_clearance_m=5.0, max_alt_m=120.0)
 

@@ -6,7 +6,7 @@ import math
 from decimal import Decimal
 
 from scoutgcs.errors import MissionFormatError
-from scoutgcs.mission import DEG_E7, deg2e7
+from scoutgcs.mission.items import DEG_E7, deg2e7
 
 
 def number(value: object, where: str, *, allow_null: bool = False) -> float:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from scoutgcs.geometry import segments_free
-from scoutgcs.planning.base import PlanningProblem, PlanResult, PlanStatus
+from scoutgcs.planning.geometry import segments_free
+from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatus
 
 
 def point_problem(problem: PlanningProblem, point_m: tuple[float, float], role: str) -> str | None:

@@ -19,8 +19,8 @@ from typing import Any
 
 from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import ConfigError
-from scoutgcs.geo import GeoOrigin
 from scoutgcs.maps.registry import resolve_map_source
+from scoutgcs.mission.geo import GeoOrigin
 
 try:
     import tomllib

@@ -3,7 +3,7 @@
 :func:`plan_outcome` runs the stages and returns what happened as a value, including the partial
 path of a seed run that stalled or collided (for benchmarks and pictures). :func:`plan_path` is the
 API edge: it raises the typed error for any outcome short of a verified path.
-Writing the results is :mod:`scoutgcs.outputs`' job.
+Writing the results is :mod:`scoutgcs.app.outputs`' job.
 """
 
 from __future__ import annotations
@@ -30,10 +30,10 @@ if TYPE_CHECKING:
     import numpy as np
     from numpy.typing import NDArray
 
-    from scoutgcs.altitude import AltitudeProfile
     from scoutgcs.maps.base import ObstacleMap
-    from scoutgcs.planning.base import Planner2D, PlanResult
-    from scoutgcs.verify import VerifyReport
+    from scoutgcs.planning.altitude import AltitudeProfile
+    from scoutgcs.planning.path2d.base import Planner2D, PlanResult
+    from scoutgcs.planning.verify import VerifyReport
 
 __all__ = [
     "PlanOutcome",
@@ -98,11 +98,11 @@ class PlanOutcome:
 def make_planner(name: str) -> Planner2D:
     """The 2D planner called ``name`` (``default`` or ``seed``)."""
     if name == "default":
-        from scoutgcs.planning.default import DefaultPlanner
+        from scoutgcs.planning.path2d.default import DefaultPlanner
 
         return DefaultPlanner()
     if name == "seed":
-        from scoutgcs.planning.seed import SeedPlanner
+        from scoutgcs.planning.path2d.seed import SeedPlanner
 
         return SeedPlanner()
     from scoutgcs.errors import ConfigError
@@ -138,7 +138,7 @@ def _footprint_stages(
     radius (a lower bound, exact inside the inflated cells that endpoint messages quote), which
     costs a few mask passes instead of a map-wide distance transform.
     """
-    from scoutgcs.geometry import footprint, inflate_with_clearance
+    from scoutgcs.planning.geometry import footprint, inflate_with_clearance
 
     # The band reaches the scouting height, or the ceiling if that is lower: anything taller must be
     # flown around.
@@ -165,13 +165,13 @@ def plan_outcome(
 ) -> PlanOutcome:
     """Run every stage and report the outcome as a value (errors in bad input still raise)."""
 
-    from scoutgcs.altitude import plan_altitude
+    from scoutgcs.app.scenario import validate_settings
     from scoutgcs.maps import load_map
     from scoutgcs.maps.base import ObstacleMap
-    from scoutgcs.planning.base import PlanningProblem, PlanStatus
-    from scoutgcs.planning.endpoints import check_endpoints
-    from scoutgcs.scenario import validate_settings
-    from scoutgcs.verify import verify_path
+    from scoutgcs.planning.altitude import plan_altitude
+    from scoutgcs.planning.path2d.base import PlanningProblem, PlanStatus
+    from scoutgcs.planning.path2d.endpoints import check_endpoints
+    from scoutgcs.planning.verify import verify_path
 
     validate_settings(vehicle, settings, "settings")
     t0 = time.perf_counter()

@@ -18,10 +18,10 @@ from typing import Any
 
 from scoutgcs.config import GEOJSON_MATCH_TOL_DEG
 from scoutgcs.errors import InputError, MissionFormatError
-from scoutgcs.fence import fence_shapes
-from scoutgcs.formats._util import integer, json_float, number
-from scoutgcs.formats.jsontext import json_object, parse_json_object
-from scoutgcs.mission import Autopilot, MavCmd, MavFrame, Mission, MissionItem, MissionType
+from scoutgcs.mission.fence import fence_shapes
+from scoutgcs.mission.formats._util import integer, json_float, number
+from scoutgcs.mission.formats.jsontext import json_object, parse_json_object
+from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, Mission, MissionItem, MissionType
 
 SUFFIXES = (".geojson",)
 HOLDS_FENCE = True

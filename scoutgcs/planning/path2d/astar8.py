@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 
-from scoutgcs.planning.base import PlanningProblem, PlanResult, PlanStatus
-from scoutgcs.planning.endpoints import check_endpoints
+from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatus
+from scoutgcs.planning.path2d.endpoints import check_endpoints
 from scoutgcs.trajectory import Path2D
 
 _SQRT2 = math.sqrt(2.0)

@@ -17,11 +17,11 @@ from scoutgcs.errors import InputError
 from scoutgcs.trajectory import FloatArray
 
 if TYPE_CHECKING:
-    from scoutgcs.geo import GeoOrigin
+    from scoutgcs.app.pipeline import PlannedPath, PlanOutcome
+    from scoutgcs.app.render import PlanPicture
     from scoutgcs.maps.base import ObstacleMap
-    from scoutgcs.mission import Mission
-    from scoutgcs.pipeline import PlannedPath, PlanOutcome
-    from scoutgcs.render import PlanPicture
+    from scoutgcs.mission.geo import GeoOrigin
+    from scoutgcs.mission.items import Mission
 
 __all__ = [
     "MISSION_SUFFIXES",
@@ -64,8 +64,8 @@ def build_mission(
     ``ceiling_m``; it needs the map, which is why it is built here and not in the expansion. Without
     a map there is no fence, and a note says so.
     """
-    from scoutgcs.fence import geofence_from_heightmap, rally_for_settings
-    from scoutgcs.mission import MissionItem, expand_mission
+    from scoutgcs.mission.fence import geofence_from_heightmap, rally_for_settings
+    from scoutgcs.mission.items import MissionItem, expand_mission
 
     notes: tuple[str, ...] = ()
     fence_items: tuple[MissionItem, ...] = ()
@@ -106,9 +106,9 @@ def mission_for_path_file(
 ) -> tuple[Mission, tuple[str, ...]]:
     """The mission for a path ``.json`` file: its own origin unless ``origin`` is given, and the
     geofence from the map it names (resolved against the file's folder)."""
+    from scoutgcs.app.pathfile import read_path_json
     from scoutgcs.config import VehicleLimits
     from scoutgcs.maps import load_map, resolve_map_source
-    from scoutgcs.pathfile import read_path_json
 
     pf = read_path_json(path)
     chosen = origin if origin is not None else pf.origin
@@ -147,7 +147,7 @@ def plan_picture(
 
     Another method's path is drawn even when it stalled or collided, so the picture shows why.
     """
-    from scoutgcs.render import AltitudeProfile, PlanPicture
+    from scoutgcs.app.render import AltitudeProfile, PlanPicture
 
     method = str(planned.metrics.get("method", "default"))
     paths = {method: planned.path3d.points_m}
@@ -221,8 +221,8 @@ def write_plan_outputs(
     ``.json`` is the local path file; ``.plan``/``.waypoints``/``.geojson`` the mission (needs
     ``origin``); ``.png`` the picture (``picture`` builds it, by default from ``planned`` alone).
     """
-    from scoutgcs.formats import dropped_lists, write_mission
-    from scoutgcs.pathfile import MapRef, PathFile, PathSettings, write_path_json
+    from scoutgcs.app.pathfile import MapRef, PathFile, PathSettings, write_path_json
+    from scoutgcs.mission.formats import dropped_lists, write_mission
 
     paths = [Path(o) for o in outputs]
     _check_outputs(paths, origin)
@@ -250,7 +250,7 @@ def write_plan_outputs(
                 ),
             )
         elif suffix == PICTURE_SUFFIX:
-            from scoutgcs.render import render_plan
+            from scoutgcs.app.render import render_plan
 
             render_plan(picture() if picture is not None else plan_picture(planned), p)
         else:

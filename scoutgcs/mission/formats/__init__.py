@@ -18,9 +18,9 @@ import numpy as np
 from scoutgcs.atomic import write_text_atomic as _write_text_atomic
 from scoutgcs.config import MissionSettings
 from scoutgcs.errors import MissionFormatError
-from scoutgcs.formats import geojson, qgc_plan, qgc_wpl
-from scoutgcs.geo import GeoOrigin
-from scoutgcs.mission import Autopilot, Mission, MissionItem, expand_mission
+from scoutgcs.mission.formats import geojson, qgc_plan, qgc_wpl
+from scoutgcs.mission.geo import GeoOrigin
+from scoutgcs.mission.items import Autopilot, Mission, MissionItem, expand_mission
 
 
 class MissionFormat(Protocol):

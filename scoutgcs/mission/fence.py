@@ -17,8 +17,8 @@ from numpy.typing import NDArray
 
 from scoutgcs.config import MissionSettings
 from scoutgcs.errors import ConfigError, MissionFormatError
-from scoutgcs.geo import GeoOrigin, enu2geodetic
-from scoutgcs.mission import (
+from scoutgcs.mission.geo import GeoOrigin, enu2geodetic
+from scoutgcs.mission.items import (
     ITEM_LIMITS,
     MavCmd,
     MavFrame,

@@ -14,8 +14,8 @@ from dataclasses import replace
 
 from scoutgcs.config import WPL_MIN_DECIMALS
 from scoutgcs.errors import InputError, MissionFormatError
-from scoutgcs.formats._util import degrees2e7, e7_text, float_text
-from scoutgcs.mission import GLOBAL_FRAMES, Autopilot, MavCmd, MavFrame, Mission, MissionItem
+from scoutgcs.mission.formats._util import degrees2e7, e7_text, float_text
+from scoutgcs.mission.items import GLOBAL_FRAMES, Autopilot, MavCmd, MavFrame, Mission, MissionItem
 
 SUFFIXES = (".waypoints",)
 HOLDS_FENCE = False

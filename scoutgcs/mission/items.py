@@ -16,7 +16,7 @@ import numpy as np
 
 from scoutgcs.config import SPEED_TYPE_GROUND, THROTTLE_NO_CHANGE, MissionSettings
 from scoutgcs.errors import MissionFormatError, MissionLimitError
-from scoutgcs.geo import GeoOrigin, enu2geodetic
+from scoutgcs.mission.geo import GeoOrigin, enu2geodetic
 from scoutgcs.trajectory import FloatArray
 
 
@@ -464,7 +464,7 @@ def expand_mission(
     Items: [ArduPilot: home placeholder] -> NAV_TAKEOFF to the first altitude -> DO_CHANGE_SPEED ->
     [DO_SET_CAM_TRIGG_DIST d] -> NAV_WAYPOINT per later vertex -> [DO_SET_CAM_TRIGG_DIST 0] ->
     NAV_LAND at the target or NAV_RETURN_TO_LAUNCH. Home is the first vertex at ground level.
-    ``fence`` and ``rally`` (built by :mod:`scoutgcs.fence`) are carried as they are.
+    ``fence`` and ``rally`` (built by :mod:`scoutgcs.mission.fence`) are carried as they are.
     Parameters and altitudes are stored at float32, as MAVLink carries them.
     """
     from scoutgcs.errors import InputError

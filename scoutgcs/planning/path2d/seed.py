@@ -26,9 +26,9 @@ from scoutgcs.config import (
     SEED_TARGET_WEIGHT_MIN,
     SEED_VIA_SPACING_CELLS,
 )
-from scoutgcs.geometry import segments_free
-from scoutgcs.planning.base import PlanningProblem, PlanResult, PlanStatus
-from scoutgcs.planning.endpoints import check_endpoints, check_reachable
+from scoutgcs.planning.geometry import segments_free
+from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatus
+from scoutgcs.planning.path2d.endpoints import check_endpoints, check_reachable
 from scoutgcs.trajectory import FloatArray, GridSpec, Path2D
 
 __all__ = ["SeedPlanner", "target_weight"]

@@ -15,10 +15,10 @@ from collections.abc import Mapping
 from typing import Any
 
 from scoutgcs.errors import InputError, MissionFormatError
-from scoutgcs.fence import FenceCircle, FencePolygon, FenceShapes, fence_items, fence_shapes
-from scoutgcs.formats._util import degrees2e7, integer, json_float, number
-from scoutgcs.formats.jsontext import json_object, parse_json_object
-from scoutgcs.mission import (
+from scoutgcs.mission.fence import FenceCircle, FencePolygon, FenceShapes, fence_items, fence_shapes
+from scoutgcs.mission.formats._util import degrees2e7, integer, json_float, number
+from scoutgcs.mission.formats.jsontext import json_object, parse_json_object
+from scoutgcs.mission.items import (
     GLOBAL_FRAMES,
     Autopilot,
     MavCmd,

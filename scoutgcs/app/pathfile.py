@@ -23,7 +23,7 @@ import numpy as np
 from scoutgcs.atomic import write_text_atomic
 from scoutgcs.config import PlannerSettings, VehicleLimits
 from scoutgcs.errors import ConfigError, MissionFormatError
-from scoutgcs.geo import GeoOrigin
+from scoutgcs.mission.geo import GeoOrigin
 from scoutgcs.trajectory import FloatArray, frozen_array
 
 __all__ = [
@@ -236,7 +236,7 @@ def _map_ref(raw: object, source: str) -> MapRef | None:
 
 
 def _path_settings(raw: object, source: str) -> PathSettings | None:
-    from scoutgcs.scenario import validate_settings
+    from scoutgcs.app.scenario import validate_settings
 
     if raw is None:
         return None

@@ -26,10 +26,10 @@ from scoutgcs.config import (
 )
 
 if TYPE_CHECKING:
-    from scoutgcs.geo import GeoOrigin
+    from scoutgcs.app.pipeline import PlanOutcome
     from scoutgcs.link.client import UploadReport
     from scoutgcs.link.flight import FlightReport
-    from scoutgcs.pipeline import PlanOutcome
+    from scoutgcs.mission.geo import GeoOrigin
 
 DEMO_MAP = "builtin:city-block"
 DEMO_START_M = (5.0, 5.0)
@@ -65,7 +65,7 @@ class DemoReport:
 
 def demo_settings() -> tuple[VehicleLimits, PlannerSettings, MissionSettings, GeoOrigin]:
     """The paper's settings: h = 35 m, 1 m of climb per sqrt(2) cells, the prism footprint."""
-    from scoutgcs.geo import GeoOrigin
+    from scoutgcs.mission.geo import GeoOrigin
 
     vehicle = VehicleLimits(radius_m=1.0, max_climb_m=PAPER_CLIMB_STEP_M, step_m=PAPER_STEP_CELLS)
     planner = PlannerSettings(scout_height_m=PAPER_SCOUT_HEIGHT_M, projection="all")
@@ -109,13 +109,13 @@ def run_demo(
     progress: Callable[[str, int, int], None] | None = None,
 ) -> DemoReport:
     """Run the demo, writing into ``outdir``; ``step(text)`` announces each stage."""
+    from scoutgcs.app.outputs import outcome_note, plan_picture, write_plan_outputs
+    from scoutgcs.app.pathfile import PathFile, write_path_json
+    from scoutgcs.app.pipeline import plan_outcome
     from scoutgcs.link import connect, upload
     from scoutgcs.link.flight import start_mission, watch_mission
     from scoutgcs.maps import load_map
-    from scoutgcs.mission import MissionType
-    from scoutgcs.outputs import outcome_note, plan_picture, write_plan_outputs
-    from scoutgcs.pathfile import PathFile, write_path_json
-    from scoutgcs.pipeline import plan_outcome
+    from scoutgcs.mission.items import MissionType
 
     say = step or (lambda _text: None)
     started_s = time.perf_counter()

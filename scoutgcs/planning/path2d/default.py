@@ -57,10 +57,10 @@ from scoutgcs.config import (
     DEFAULT_RELOCATE_RADIUS_CELLS,
     DEFAULT_SKIP_WINDOW,
 )
-from scoutgcs.geometry import segments_free
-from scoutgcs.planning.base import PlanningProblem, PlanResult, PlanStatus
-from scoutgcs.planning.endpoints import check_endpoints
-from scoutgcs.planning.gridgraph import build_graph, shortest_cell_path
+from scoutgcs.planning.geometry import segments_free
+from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatus
+from scoutgcs.planning.path2d.endpoints import check_endpoints
+from scoutgcs.planning.path2d.gridgraph import build_graph, shortest_cell_path
 from scoutgcs.trajectory import FloatArray, GridSpec, IntArray, Path2D
 
 BoolArray = NDArray[np.bool_]

@@ -1,9 +1,10 @@
 """The any-angle reference length the benchmark compares planners with (slow; not a planner).
 
 What it computes: the shortest path over a visibility graph whose vertices are the start, the target
-and every convex obstacle-corner cell centre (see :func:`~scoutgcs.planning.default.corner_cells`),
-whose edges are the pairs that :func:`segments_free` passes. Taut paths among cell obstacles bend
-only at such corners, so this is the any-angle optimum up to cell-centre placement of the bends.
+and every convex obstacle-corner cell centre (see
+:func:`~scoutgcs.planning.path2d.default.corner_cells`), whose edges are the pairs that
+:func:`segments_free` passes. Taut paths among cell obstacles bend only at such corners, so this is
+the any-angle optimum up to cell-centre placement of the bends.
 
 Two prunings keep it tractable on 1M-cell maps, both stated so the figure can be judged:
 
@@ -23,10 +24,10 @@ from scipy import ndimage, sparse
 from scipy.sparse import csgraph
 
 from scoutgcs.config import REFERENCE_EDGE_BATCH, REFERENCE_REGION_FACTOR
-from scoutgcs.geometry import segments_free
-from scoutgcs.planning.base import PlanningProblem
-from scoutgcs.planning.default import DefaultPlanner, corner_cells
-from scoutgcs.planning.gridgraph import build_graph
+from scoutgcs.planning.geometry import segments_free
+from scoutgcs.planning.path2d.base import PlanningProblem
+from scoutgcs.planning.path2d.default import DefaultPlanner, corner_cells
+from scoutgcs.planning.path2d.gridgraph import build_graph
 from scoutgcs.trajectory import FloatArray, IntArray
 
 

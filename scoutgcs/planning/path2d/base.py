@@ -38,8 +38,8 @@ class PlanningProblem:
     ``blocked[ix, iy]`` is True where the vehicle's centre may not be (obstacles already inflated by
     the vehicle radius). ``clearance_m[ix, iy]`` is the distance from any point of each cell's
     square to the nearest square blocked before inflation (the raw footprint; a lower bound on every
-    point's clearance, see :func:`scoutgcs.geometry.clearance_field_m`), for clearance preferences
-    and reports.
+    point's clearance, see :func:`~scoutgcs.planning.geometry.clearance_field_m`), for clearance
+    preferences and reports.
     """
 
     grid: GridSpec

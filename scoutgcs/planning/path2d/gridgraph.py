@@ -1,9 +1,9 @@
 """Free cells as a weighted graph, searched with scipy's compiled Dijkstra.
 
 A move between two cell centres is an edge only if the straight segment joining them touches no
-blocked square (the supercover rule of :func:`scoutgcs.geometry.segments_free`), so every grid path
-found here is already a collision-free polyline. Diagonal moves therefore need both side cells free
-(no corner squeezing), and knight moves need the two cells the segment passes through.
+blocked square (the supercover rule of :func:`~scoutgcs.planning.geometry.segments_free`), so every
+grid path found here is already a collision-free polyline. Diagonal moves therefore need both side
+cells free (no corner squeezing), and knight moves need the two cells the segment passes through.
 """
 
 from __future__ import annotations

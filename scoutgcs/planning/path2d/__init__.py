@@ -1,0 +1,1 @@
+"""2D planners behind one interface (:mod:`scoutgcs.planning.path2d.base`)."""
