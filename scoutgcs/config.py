@@ -104,6 +104,11 @@ ALTITUDE_QP_MAX_ITER = 200_000
 ALTITUDE_QP_RHO = 3.0
 ALTITUDE_QP_ALPHA = 1.8
 """OSQP step size and relaxation; measured fastest on 10,000-sample city profiles."""
+ALTITUDE_MAX_SAMPLES = 500_000
+"""Most altitude samples one profile may take (the QP's size); a finer spacing is refused, not
+left to run for minutes."""
+ALTITUDE_SPACING_SLACK = 1e-9
+"""A leg within this fraction of a piece of a whole number of spacings is not cut once more."""
 ALTITUDE_SNAP_M = 1e-9
 """QP altitudes this close to a bound or the scouting height are set exactly to it."""
 GEOMETRY_TOL_M = 1e-9

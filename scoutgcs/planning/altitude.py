@@ -13,17 +13,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from scoutgcs.config import (
+    ALTITUDE_MAX_SAMPLES,
     ALTITUDE_QP_ALPHA,
     ALTITUDE_QP_EPS,
     ALTITUDE_QP_MAX_ITER,
     ALTITUDE_QP_RHO,
     ALTITUDE_SNAP_M,
+    ALTITUDE_SPACING_SLACK,
     GEOMETRY_TOL_M,
     QP_CONSTRAINT_TOL_M,
     PlannerSettings,
     VehicleLimits,
 )
-from scoutgcs.errors import AltitudeInfeasibleError, PlanningError
+from scoutgcs.errors import AltitudeInfeasibleError, ConfigError, PlanningError
 from scoutgcs.trajectory import (
     FloatArray,
     GridSpec,
@@ -31,7 +33,6 @@ from scoutgcs.trajectory import (
     Path3D,
     cumulative_distance_m,
     frozen_array,
-    resample_polyline,
 )
 
 __all__ = [
@@ -41,6 +42,7 @@ __all__ = [
     "check_altitude_feasible",
     "leg_floors_m",
     "plan_altitude",
+    "sample_legs",
     "segment_square_distance_m",
     "simplify_altitude",
     "solve_altitude_qp",
@@ -114,7 +116,12 @@ def leg_floors_m(
     reach = vehicle.radius_m
     lo_c = np.floor((np.minimum(a, b) - reach - np.asarray(grid.origin_m)) / res).astype(np.int64)
     hi_c = np.floor((np.maximum(a, b) + reach - np.asarray(grid.origin_m)) / res).astype(np.int64)
-    span = int((hi_c - lo_c).max()) + 1
+    # Only cells on the map matter: a radius of many cells (1 m at 1 mm cells) must not make the
+    # loop below walk thousands of offsets beyond the map's edge.
+    upper = np.asarray(grid.shape, dtype=np.int64) - 1
+    lo_c = np.clip(lo_c, 0, upper)
+    hi_c = np.clip(hi_c, -1, upper)
+    span = max(0, int((hi_c - lo_c).max()) + 1)
     offsets = np.arange(span)
     leg_top = np.zeros(n - 1)
     for dx in offsets:
@@ -431,18 +438,8 @@ def plan_altitude(
     settings: PlannerSettings,
 ) -> AltitudeProfile:
     """Sample ``path`` (keeping every vertex), solve the altitude QP, simplify it to waypoints."""
-    samples = resample_polyline(path.points_m, settings.sample_spacing_m)
-    if len(samples) > 1:
-        # Repeated vertices carry no horizontal travel; drop them so every leg has a length.
-        step = np.linalg.norm(np.diff(samples, axis=0), axis=1)
-        samples = np.concatenate([samples[:1], samples[1:][step > 0]])
     vertices = _dedupe(path.points_m)
-    vertex_idx = np.searchsorted(
-        cumulative_distance_m(samples), cumulative_distance_m(vertices) - 1e-9
-    )
-    # Resampling computes a + 1.0 * (b - a), which can miss b by an ulp: put the vertices back
-    # exactly: the flown path starts and ends where asked and keeps the planner's checked corners.
-    samples[vertex_idx] = vertices
+    samples, vertex_idx = sample_legs(vertices, settings.sample_spacing_m)
     d = cumulative_distance_m(samples)
     floors = leg_floors_m(samples, heightmap_m, grid, vehicle)
     t0 = time.perf_counter()
@@ -472,6 +469,36 @@ def plan_altitude(
         rmse_m=float(np.sqrt(np.mean((z - settings.scout_height_m) ** 2))),
         solve_time_s=solve_time_s,
     )
+
+
+def sample_legs(vertices_m: FloatArray, spacing_m: float) -> tuple[FloatArray, np.ndarray]:
+    """Samples at most ``spacing_m`` apart along each leg, and the exact index of every vertex.
+
+    Each leg is cut into a whole number of equal pieces, so a vertex's index is the running sum of
+    the piece counts: integer arithmetic, never a float search, so a 1 km leg at 1 mm spacing or a
+    leg one ulp long still lands every vertex on its own sample. The vertices are copied in
+    exactly (``a + 1.0 * (b - a)`` can miss ``b`` by an ulp), so the flown path keeps the planner's
+    checked corners. ``vertices_m`` must have no repeated consecutive points.
+    """
+    pts = np.asarray(vertices_m, dtype=np.float64)
+    if len(pts) < 2:
+        return pts.copy(), np.zeros(len(pts), dtype=np.int64)
+    leg_m = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    pieces = np.maximum(1, np.ceil(leg_m / spacing_m - ALTITUDE_SPACING_SLACK)).astype(np.int64)
+    total = int(pieces.sum()) + 1
+    if total > ALTITUDE_MAX_SAMPLES:
+        raise ConfigError(
+            f"planner sample_spacing_m {spacing_m:g} m would take {total:,} altitude samples over "
+            f"{float(leg_m.sum()):.6g} m; at most {ALTITUDE_MAX_SAMPLES:,}: use a larger spacing"
+        )
+    vertex_idx = np.concatenate([[0], np.cumsum(pieces)])
+    leg_of = np.repeat(np.arange(len(pieces)), pieces)
+    within = np.arange(total - 1) - vertex_idx[leg_of] + 1
+    t = (within / pieces[leg_of])[:, None]
+    a = pts[:-1][leg_of]
+    samples = np.concatenate([pts[:1], a + t * (pts[1:][leg_of] - a)])
+    samples[vertex_idx] = pts
+    return samples, vertex_idx
 
 
 def _dedupe(points_m: FloatArray) -> FloatArray:

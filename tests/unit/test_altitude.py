@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from scoutgcs.config import QP_CONSTRAINT_TOL_M, PlannerSettings, VehicleLimits
-from scoutgcs.errors import AltitudeInfeasibleError
+from scoutgcs.errors import AltitudeInfeasibleError, ConfigError
 from scoutgcs.planning.altitude import (
     altitude_envelope_solution,
     altitude_objective,
     leg_floors_m,
     plan_altitude,
+    sample_legs,
     segment_square_distance_m,
     simplify_altitude,
     solve_altitude_qp,
@@ -217,3 +218,94 @@ def test_planned_profile_overflies_a_low_block_with_clearance() -> None:
     assert np.all(flown[over] >= 45.0 - 1e-6)
     assert len(profile.path3d) < len(profile.samples_xy_m) / 4
     assert profile.rmse_m > 0.0
+
+
+SCALES_M = [1e-3, 1e-2, 0.1, 1.0, 10.0, 100.0, 1000.0]
+"""Cell sizes from millimetre maps to kilometre cells."""
+
+
+@st.composite
+def scaled_polylines(draw: st.DrawFn) -> tuple[np.ndarray, float]:
+    """Vertices with long, short and near-duplicate (one ulp) legs, on a map of cell ``scale``."""
+    scale = draw(st.sampled_from(SCALES_M))
+    n = draw(st.integers(2, 8))
+    pts = [np.array(draw(st.lists(st.floats(0.0, 50.0), min_size=2, max_size=2))) * scale]
+    for _ in range(n - 1):
+        kind = draw(st.sampled_from(["long", "short", "ulp"]))
+        if kind == "ulp":
+            nxt = np.nextafter(pts[-1], np.inf) if draw(st.booleans()) else pts[-1] * (1 + 1e-15)
+            nxt = np.where(nxt == pts[-1], np.nextafter(pts[-1], np.inf), nxt)
+        else:
+            reach = 50.0 if kind == "long" else 1e-3
+            delta = np.array(draw(st.lists(st.floats(-reach, reach), min_size=2, max_size=2)))
+            nxt = pts[-1] + delta * scale
+        if not np.linalg.norm(nxt - pts[-1]) > 0:  # a repeat, as the planner drops it
+            continue
+        pts.append(nxt)
+    return np.array(pts), scale
+
+
+@settings(max_examples=200)
+@given(scaled_polylines(), st.sampled_from([1e-3, 0.1, 1.0, 7.0]))
+def test_sampling_puts_every_vertex_exactly_on_its_own_sample_at_every_scale(
+    case: tuple[np.ndarray, float], spacing_factor: float
+) -> None:
+    vertices, scale = case
+    spacing_m = spacing_factor * scale
+    try:
+        samples, idx = sample_legs(vertices, spacing_m)
+    except ConfigError:
+        # Refused only when the profile really would be that large.
+        legs = np.linalg.norm(np.diff(vertices, axis=0), axis=1)
+        assert np.sum(np.ceil(legs / spacing_m)) > 400_000
+        return
+    assert idx[0] == 0 and idx[-1] == len(samples) - 1
+    assert np.all(np.diff(idx) >= 1)
+    assert np.array_equal(samples[idx], vertices)
+    steps = np.linalg.norm(np.diff(samples, axis=0), axis=1)
+    assert np.all(steps > 0)
+    assert np.all(steps <= spacing_m * (1 + 1e-6) + 1e-12 * scale)
+
+
+def test_sampling_refuses_a_spacing_that_would_take_millions_of_samples() -> None:
+    with pytest.raises(ConfigError, match=r"sample_spacing_m 0\.0001 m .* altitude samples"):
+        sample_legs(np.array([[0.0, 0.0], [300.0, 400.0]]), 1e-4)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.sampled_from(SCALES_M), st.integers(0, 3))
+def test_long_corner_to_corner_leg_plans_at_every_cell_size(scale_m: float, bend: int) -> None:
+    # A 50 x 50 km map at 1 km cells once crashed here (a float search missed the last vertex).
+    cells = 12
+    grid = GridSpec((cells, cells), scale_m)
+    far = (cells - 0.5) * scale_m
+    mid = [[0.5 * scale_m, far]] * bend
+    path = Path2D(np.array([[0.5 * scale_m, 0.5 * scale_m], *mid, [far, far]]))
+    profile = plan_altitude(
+        path,
+        np.zeros((cells, cells)),
+        grid,
+        35.0,
+        35.0,
+        vehicle=VehicleLimits(),
+        settings=PlannerSettings(),
+    )
+    assert np.array_equal(profile.path3d.xy_m[[0, -1]], path.points_m[[0, -1]])
+    assert np.array_equal(profile.samples_xy_m[profile.kept][[0, -1]], path.points_m[[0, -1]])
+
+
+def test_fifty_km_diagonal_at_one_km_cells_ends_exactly_at_the_target() -> None:
+    # The float search for vertex samples overshot the last sample on this 69 km leg.
+    grid = GridSpec((50, 50), 1000.0)
+    path = Path2D(np.array([[500.0, 500.0], [49_500.0, 49_500.0]]))
+    profile = plan_altitude(
+        path,
+        np.zeros((50, 50)),
+        grid,
+        35.0,
+        35.0,
+        vehicle=VehicleLimits(),
+        settings=PlannerSettings(),
+    )
+    assert profile.path3d.xy_m[-1].tolist() == [49_500.0, 49_500.0]
+    assert len(profile.samples_xy_m) == int(np.ceil(49_000 * np.sqrt(2))) + 1
