@@ -92,7 +92,9 @@ def enu_points(max_m: float = 10_000.0) -> st.SearchStrategy[tuple[float, float,
 
 _LAT_E7 = st.integers(-900_000_000, 900_000_000)
 _LON_E7 = st.integers(-1_800_000_000, 1_800_000_000)
-_PARAM = st.floats(allow_nan=True, allow_infinity=False, width=64)
+_FLOAT32_MAX = 3.4028234663852886e38
+_PARAM = st.floats(-_FLOAT32_MAX, _FLOAT32_MAX) | st.just(float("nan"))
+"""Any double the wire's float32 can carry (a wider one is refused by MissionItem.validate)."""
 _ALT = st.floats(-1000, 10_000)
 _POSITION_FRAMES = (0, 3, 5, 6, 10, 11)
 
@@ -102,7 +104,7 @@ def mission_items(draw: st.DrawFn, seq: int, nan_params: bool = True) -> object:
     """A wire-valid MISSION-list item at ``seq`` (current on seq 0), never a DO_JUMP."""
     from scoutgcs.mission.items import MavCmd, MissionItem
 
-    param = _PARAM if nan_params else st.floats(allow_nan=False, allow_infinity=False)
+    param = _PARAM if nan_params else st.floats(-_FLOAT32_MAX, _FLOAT32_MAX, allow_nan=False)
     command = draw(
         st.sampled_from([c for c in MavCmd if c < 5000 and c != MavCmd.DO_JUMP])
         | st.integers(0, 4999).filter(lambda c: c != MavCmd.DO_JUMP)

@@ -202,7 +202,7 @@ def _download(args: argparse.Namespace) -> int:
     """
     from dataclasses import replace
 
-    from scoutgcs.errors import ConfigError, LinkError
+    from scoutgcs.errors import ConfigError, LinkError, MissionFormatError, TransferFailed
     from scoutgcs.link.client import Session, download
     from scoutgcs.mission.formats import format_for, write_mission
     from scoutgcs.mission.items import Autopilot, Mission, MissionType
@@ -249,15 +249,21 @@ def _download(args: argparse.Namespace) -> int:
             f"download: the vehicle's {asked} empty{home}{dropped if left_out else ''}; "
             f"nothing written to {args.output}"
         )
-    mission = Mission(
-        items=mission_items,
-        fence=lists.get(MissionType.FENCE, ()),
-        rally=lists.get(MissionType.RALLY, ()),
-        home_lat_deg=home_deg_m[0],
-        home_lon_deg=home_deg_m[1],
-        home_alt_amsl_m=home_deg_m[2],
-        autopilot=autopilot,
-    )
+    try:
+        mission = Mission(
+            items=mission_items,
+            fence=lists.get(MissionType.FENCE, ()),
+            rally=lists.get(MissionType.RALLY, ()),
+            home_lat_deg=home_deg_m[0],
+            home_lon_deg=home_deg_m[1],
+            home_alt_amsl_m=home_deg_m[2],
+            autopilot=autopilot,
+        )
+    except MissionFormatError as exc:
+        # A value no mission file can hold (inf, out of range) came from the vehicle, not a file.
+        raise TransferFailed(
+            f"download: the vehicle at {args.connect} sent {exc}; nothing written to {args.output}"
+        ) from None
     write_mission(args.output, mission)
     counts = {kind.name.lower(): len(items) for kind, items in lists.items()}
     summary = {

@@ -110,6 +110,20 @@ def e72deg(value_e7: int) -> float:
     return value_e7 / DEG_E7
 
 
+def show_number(value: object) -> str:
+    """A value for a one-line message: a huge integer as its size, not thousands of digits."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= SHOW_INT_LIMIT:
+        sign = "a negative" if value < 0 else "an"
+        return f"{sign} integer of about {value.bit_length() * LOG10_2:.0f} digits"
+    text = repr(value)
+    return text if len(text) <= SHOW_TEXT_CHARS else f"{text[:SHOW_TEXT_CHARS]}..."
+
+
+SHOW_INT_LIMIT = 10**20
+SHOW_TEXT_CHARS = 40
+LOG10_2 = math.log10(2)
+
+
 def _same_float(a: float, b: float) -> bool:
     return (math.isnan(a) and math.isnan(b)) or a == b
 
@@ -189,14 +203,40 @@ class MissionItem:
         return hash(self._key())
 
     def validate(self, where: str = "") -> None:
-        """Raise :class:`MissionFormatError` naming the item if a field is out of range."""
+        """Raise :class:`MissionFormatError` naming the item and field if a value cannot be sent.
+
+        Every field is checked against its MISSION_ITEM_INT type (uint8/uint16/int32/float32), so
+        an item that passes can always be encoded: a reader, ``export`` and ``upload`` refuse it up
+        front instead of failing after MISSION_COUNT went out. NaN is MAVLink's "unset" for
+        parameters and for a non-positional item's z; infinity is never valid.
+        """
         label = f"{where}item {self.seq}"
-        if self.seq < 0:
-            raise MissionFormatError(f"{label}: seq must be >= 0")
+        for name, (lo, hi, kind) in WIRE_INT_RANGES.items():
+            whole = getattr(self, name)
+            if isinstance(whole, bool) or not isinstance(whole, (int, np.integer)):
+                raise MissionFormatError(
+                    f"{label}: {name} {show_number(whole)} is not an integer ({kind})"
+                )
+            if not lo <= whole <= hi:
+                raise MissionFormatError(
+                    f"{label}: {name} {show_number(whole)} is outside {lo}..{hi} ({kind})"
+                )
         if self.current not in (0, 1) or self.autocontinue not in (0, 1):
             raise MissionFormatError(f"{label}: current and autocontinue must be 0 or 1")
-        if not 0 <= self.command <= 65535:
-            raise MissionFormatError(f"{label}: command {self.command} is not a MAV_CMD (0..65535)")
+        for name in ("param1", "param2", "param3", "param4", "z"):
+            raw = getattr(self, name)
+            if isinstance(raw, bool) or not isinstance(raw, (int, float, np.floating)):
+                raise MissionFormatError(f"{label}: {name} {show_number(raw)} is not a number")
+            value = raw  # an int stays exact: float() of a 400-digit int overflows
+            if not isinstance(raw, int) and math.isinf(value):
+                raise MissionFormatError(
+                    f"{label}: {name} is {value}; expected a finite number (or NaN for unset)"
+                )
+            if abs(value) >= FLOAT32_OVERFLOW:
+                raise MissionFormatError(
+                    f"{label}: {name} {show_number(value)} does not fit a float32 "
+                    f"(|value| <= {FLOAT32_MAX:.7g})"
+                )
         if self.has_position:
             if not -LAT_E7_MAX <= self.x <= LAT_E7_MAX:
                 raise MissionFormatError(
@@ -208,12 +248,23 @@ class MissionItem:
                 )
             if not math.isfinite(self.z):
                 raise MissionFormatError(f"{label}: altitude must be a finite number, got {self.z}")
-        else:
-            if not (-(2**31) <= self.x < 2**31 and -(2**31) <= self.y < 2**31):
-                raise MissionFormatError(f"{label}: x/y do not fit int32")
-        for i, p in enumerate(self.params, start=1):
-            if math.isinf(p):
-                raise MissionFormatError(f"{label}: param{i} is infinite")
+
+
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+FLOAT32_OVERFLOW = FLOAT32_MAX + 2.0**103
+"""Half a float32 ulp above the largest float32: from here on, rounding to float32 gives inf."""
+INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
+WIRE_INT_RANGES: dict[str, tuple[int, int, str]] = {
+    "seq": (0, 65535, "uint16"),
+    "frame": (0, 255, "uint8 MAV_FRAME"),
+    "command": (0, 65535, "uint16 MAV_CMD"),
+    "current": (0, 255, "uint8"),
+    "autocontinue": (0, 255, "uint8"),
+    "x": (INT32_MIN, INT32_MAX, "int32"),
+    "y": (INT32_MIN, INT32_MAX, "int32"),
+    "mission_type": (0, 255, "uint8 MAV_MISSION_TYPE"),
+}
+"""MISSION_ITEM_INT's integer fields: the range their wire type holds."""
 
 
 WIRE_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(MissionItem))
