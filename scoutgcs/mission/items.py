@@ -11,6 +11,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from enum import IntEnum
+from typing import cast
 
 import numpy as np
 
@@ -227,7 +228,7 @@ class MissionItem:
             raw = getattr(self, name)
             if isinstance(raw, bool) or not isinstance(raw, (int, float, np.floating)):
                 raise MissionFormatError(f"{label}: {name} {show_number(raw)} is not a number")
-            value = raw  # an int stays exact: float() of a 400-digit int overflows
+            value = cast(float, raw)  # an int stays exact: float() of a 400-digit int overflows
             if not isinstance(raw, int) and math.isinf(value):
                 raise MissionFormatError(
                     f"{label}: {name} is {value}; expected a finite number (or NaN for unset)"
