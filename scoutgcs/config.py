@@ -78,6 +78,13 @@ CLEARANCE_SHIFT_MAX_OFFSETS = 48
 shifted masks; larger caps use the distance transform."""
 MESH_RASTER_BATCH_PAIRS = 4_000_000
 """About how many (triangle, cell centre) pairs the mesh rasteriser tests per batch (memory)."""
+MAX_MAP_CELLS = 400_000_000
+"""The map size budget: most cells a map may have (``--max-cells`` raises it). Checked before
+allocating, from headers and extents (:mod:`scoutgcs.maps.budget`)."""
+MAX_CELLS_FLAG = "--max-cells"
+"""The command-line option that raises the map size budget (named in every refusal)."""
+MAP_BYTES_PER_CELL = 8
+"""Bytes one cell takes in a float64 layer (what a refusal reports as the size)."""
 DEFAULT_MAP_RESOLUTION_M = 1.0
 """Cell size for sources that carry none (.npy, .png, meshes, built-ins)."""
 CITY_SIZE_M = 220.0
@@ -93,6 +100,11 @@ CITY_EMPTY_LOT_P = 0.08
 RANDOM_SIZE_M = 100.0
 RANDOM_FILL = 0.25
 """The paper's random maps: about a quarter of the cells blocked."""
+RANDOM_MAX_FILL = 0.9
+"""Densest random map: beyond this there is hardly room for a path, and filling the last free
+cells by random rectangles takes ever longer."""
+RANDOM_MAX_RECTS = 20_000
+"""Bound on rectangles drawn for one random map (about 700 reach the largest fill)."""
 RANDOM_MIN_RECT_CELLS = 2
 RANDOM_MAX_RECT_FRACTION = 0.12
 

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from scoutgcs import __version__
+from scoutgcs.config import MAX_CELLS_FLAG, MAX_MAP_CELLS
 from scoutgcs.errors import EXIT_USAGE, ScoutError
 
 # One module per subcommand (scoutgcs/cli/<name>.py), in the order --help lists them.
@@ -53,10 +54,51 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"scoutgcs {__version__}")
     parser.add_argument("--debug", action="store_true", help="show the full traceback on errors")
+    parser.add_argument(
+        MAX_CELLS_FLAG,
+        type=_cell_count,
+        default=MAX_MAP_CELLS,
+        metavar="N",
+        help=f"map size budget: most cells a map may have (default {MAX_MAP_CELLS:,})",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(f"scoutgcs.cli.{name}").register(sub)
+    for leaf in _leaf_parsers(parser):
+        if leaf.prog.split()[-1] not in _NO_MAP_COMMANDS:
+            # Also after the subcommand; SUPPRESS keeps a top-level value when it is not given.
+            leaf.add_argument(
+                MAX_CELLS_FLAG,
+                type=_cell_count,
+                default=argparse.SUPPRESS,
+                metavar="N",
+                help=f"map size budget in cells (default {MAX_MAP_CELLS:,})",
+            )
     return parser
+
+
+_NO_MAP_COMMANDS = frozenset({"upload", "download", "clear", "fake-autopilot", "link-proxy"})
+"""Subcommands that never load a map, so ``--max-cells`` would only clutter their help."""
+
+
+def _leaf_parsers(parser: argparse.ArgumentParser) -> list[argparse.ArgumentParser]:
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        return [parser]
+    unique = {id(p): p for action in subs for p in action.choices.values()}
+    return [leaf for p in unique.values() for leaf in _leaf_parsers(p)]
+
+
+def _cell_count(text: str) -> int:
+    try:
+        value = int(text.replace("_", "").replace(",", ""))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number of cells, got {text!r}"
+        ) from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected at least 1 cell, got {value}")
+    return value
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -74,7 +116,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     try:
-        return int(args.func(args) or 0)
+        if args.max_cells == MAX_MAP_CELLS:  # the default: no need to import the map package
+            return int(args.func(args) or 0)
+        from scoutgcs.maps.budget import map_cell_budget
+
+        with map_cell_budget(args.max_cells):
+            return int(args.func(args) or 0)
     except ScoutError as exc:
         if args.debug:
             traceback.print_exc()

@@ -23,12 +23,15 @@ from scoutgcs.config import (
     CITY_TOWER_P,
     DEFAULT_MAP_RESOLUTION_M,
     RANDOM_FILL,
+    RANDOM_MAX_FILL,
     RANDOM_MAX_RECT_FRACTION,
+    RANDOM_MAX_RECTS,
     RANDOM_MIN_RECT_CELLS,
     RANDOM_SIZE_M,
 )
 from scoutgcs.errors import MapError
 from scoutgcs.maps.base import UNBOUNDED_HEIGHT_M, ObstacleMap
+from scoutgcs.maps.budget import check_map_cells
 from scoutgcs.maps.registry import register_scheme
 from scoutgcs.trajectory import GridSpec
 
@@ -102,6 +105,8 @@ def random_grid(
     Rectangle sides are drawn between ``RANDOM_MIN_RECT_CELLS`` and ``RANDOM_MAX_RECT_FRACTION`` of
     the map side; the last rectangle stops the fill as soon as the target is reached, so the blocked
     fraction is ``fill`` to within one rectangle. Obstacles are of unbounded height (a 2D map).
+    ``fill`` is at most ``RANDOM_MAX_FILL`` and at most ``RANDOM_MAX_RECTS`` rectangles are drawn:
+    covering the last free cells by chance would take ever longer (a coupon collector's wait).
     """
     rng = np.random.default_rng(seed)
     n = max(1, round(size_m / resolution_m))
@@ -110,7 +115,9 @@ def random_grid(
     max_side = max(RANDOM_MIN_RECT_CELLS, round(RANDOM_MAX_RECT_FRACTION * n))
     covered = 0
     # One slice per rectangle (a hundred or so), never a loop over cells.
-    while covered < target:
+    for _ in range(RANDOM_MAX_RECTS):
+        if covered >= target:
+            break
         wx, wy = rng.integers(RANDOM_MIN_RECT_CELLS, max_side + 1, size=2)
         x0 = int(rng.integers(0, max(1, n - wx + 1)))
         y0 = int(rng.integers(0, max(1, n - wy + 1)))
@@ -151,7 +158,7 @@ def load_builtin(spec: str, resolution_m: float | None) -> ObstacleMap:
         raise MapError(f"{where}: unknown option {unknown[0]!r}; {name} takes {', '.join(allowed)}")
     res = _float_option(raw, "resolution", where, resolution_m or DEFAULT_MAP_RESOLUTION_M)
     size = _float_option(raw, "size", where, _DEFAULT_SIZES_M[name])
-    fill = _float_option(raw, "fill", where, RANDOM_FILL, upper=1.0)
+    fill = _float_option(raw, "fill", where, RANDOM_FILL, upper=RANDOM_MAX_FILL)
     seed_text = raw.get("seed", "0")
     try:
         seed = int(seed_text)
@@ -161,6 +168,7 @@ def load_builtin(spec: str, resolution_m: float | None) -> ObstacleMap:
         raise MapError(f"{where}: option seed must be >= 0, got {seed}")
     if size < res:
         raise MapError(f"{where}: option size ({size} m) is smaller than one cell ({res} m)")
+    check_map_cells(where, (size / res, size / res), "the built-in map")
     return _BUILDERS[name](_Options(size, seed, res, fill))
 
 

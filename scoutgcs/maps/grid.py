@@ -7,8 +7,11 @@ cells kept in ``ObstacleMap.unknown`` so a caller may choose otherwise.
 
 from __future__ import annotations
 
+import math
+import warnings
 import zipfile
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,10 +20,15 @@ from scoutgcs.atomic import write_atomically
 from scoutgcs.config import DEFAULT_MAP_RESOLUTION_M, FREE_P, OCCUPIED_P
 from scoutgcs.errors import MapError
 from scoutgcs.maps.base import UNBOUNDED_HEIGHT_M, ObstacleMap
+from scoutgcs.maps.budget import check_map_cells
 from scoutgcs.maps.registry import register_suffix
 from scoutgcs.trajectory import FloatArray, GridSpec
 
 NPZ_KEYS = ("occupancy", "heightmap_m", "resolution_m", "z_resolution_m", "origin_m")
+NPZ_MAX_ITEM_BYTES = 16
+"""Largest numeric dtype a map array may use (complex128 is refused later, but sized here)."""
+NPZ_HEADER_SLACK_BYTES = 65_536
+"""Room for an .npy member's header (numpy pads it to 64 bytes; version 2 allows 4 GB)."""
 
 
 def occupancy_map(
@@ -82,12 +90,17 @@ def load_npz(path: Path, resolution_m: float | None) -> ObstacleMap:
         raise MapError(f"{src}: not a readable .npz file (not a zip archive of arrays)")
     try:
         with np.load(path, allow_pickle=False) as data:
+            unexpected = sorted(set(data.files) - set(NPZ_KEYS))
+            if unexpected:
+                raise MapError(
+                    f"{src}: unexpected arrays {unexpected}; expected only {list(NPZ_KEYS)}"
+                )
+            _check_npz_members(path, src)  # a zip bomb is refused from its headers, unexpanded
             arrays = {key: np.asarray(data[key]) for key in data.files}
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        if isinstance(exc, MapError):
+            raise
         raise MapError(f"{src}: not a readable .npz file ({_reason(exc)})") from None
-    unexpected = sorted(set(arrays) - set(NPZ_KEYS))
-    if unexpected:
-        raise MapError(f"{src}: unexpected arrays {unexpected}; expected only {list(NPZ_KEYS)}")
     has_occ, has_hm = "occupancy" in arrays, "heightmap_m" in arrays
     if has_occ == has_hm:
         raise MapError(f"{src}: needs exactly one of 'occupancy' or 'heightmap_m'")
@@ -117,7 +130,11 @@ def load_npy(path: Path, resolution_m: float | None) -> ObstacleMap:
     """A bare 2D or 3D occupancy array, at 1 m cells unless told otherwise."""
     src = str(path)
     try:
+        with path.open("rb") as fh:
+            check_map_cells(src, _npy_shape(fh), "the array's header says the map")
         occ = np.load(path, allow_pickle=False)
+    except MapError:
+        raise
     except (OSError, ValueError, EOFError) as exc:
         raise MapError(f"{src}: not a readable .npy file ({_reason(exc)})") from None
     res = DEFAULT_MAP_RESOLUTION_M if resolution_m is None else resolution_m
@@ -130,9 +147,21 @@ def load_png(path: Path, resolution_m: float | None) -> ObstacleMap:
 
     src = str(path)
     try:
-        with Image.open(path) as img:
-            grey = np.asarray(img.convert("L"), dtype=np.float64)
-    except (OSError, UnidentifiedImageError, ValueError) as exc:
+        with warnings.catch_warnings():
+            # Our budget decides, not Pillow's: its warning would be a second line, and its
+            # DecompressionBombError fires at twice its own 89 M pixel default.
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            pillow_limit, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None
+            try:
+                with Image.open(path) as img:
+                    width_px, height_px = img.size
+                    check_map_cells(src, (width_px, height_px), "the image")
+                    grey = np.asarray(img.convert("L"), dtype=np.float64)
+            finally:
+                Image.MAX_IMAGE_PIXELS = pillow_limit
+    except MapError:
+        raise
+    except (OSError, UnidentifiedImageError, ValueError, Image.DecompressionBombError) as exc:
         raise MapError(f"{src}: not a readable image ({_reason(exc)})") from None
     if grey.size == 0:
         raise MapError(f"{src}: the image is empty")
@@ -168,6 +197,35 @@ def save_npz(path: str | Path, m: ObstacleMap) -> None:
             np.savez_compressed(fh, **arrays)  # type: ignore[arg-type]
 
     write_atomically(target, write)
+
+
+def _npy_shape(fh: IO[bytes]) -> tuple[int, ...]:
+    """The shape an ``.npy`` stream's header declares, read without touching its data."""
+    version = np.lib.format.read_magic(fh)
+    if version == (1, 0):
+        shape, _order, _dtype = np.lib.format.read_array_header_1_0(fh)
+    elif version == (2, 0):
+        shape, _order, _dtype = np.lib.format.read_array_header_2_0(fh)
+    else:
+        raise ValueError(f"unsupported .npy format version {version[0]}.{version[1]}")
+    return tuple(int(s) for s in shape)
+
+
+def _check_npz_members(path: Path, src: str) -> None:
+    """Check every member's declared shape (and its uncompressed size) against the budget."""
+    with zipfile.ZipFile(path) as archive:
+        for info in archive.infolist():
+            with archive.open(info) as member:
+                shape = _npy_shape(member)
+            name = info.filename.removesuffix(".npy")
+            check_map_cells(src, shape, f"array {name!r}")
+            # A member bigger than its header says is not a valid array; refuse it unread.
+            declared_bytes = math.prod(shape) * NPZ_MAX_ITEM_BYTES + NPZ_HEADER_SLACK_BYTES
+            if info.file_size > declared_bytes:
+                raise MapError(
+                    f"{src}: array {name!r} expands to {info.file_size:,} bytes, more than its "
+                    f"shape {shape} can hold"
+                )
 
 
 def _reason(exc: BaseException) -> str:

@@ -19,6 +19,7 @@ from scoutgcs.atomic import write_atomically
 from scoutgcs.config import DEFAULT_MAP_RESOLUTION_M, GEOMETRY_EPS_CELLS, MESH_RASTER_BATCH_PAIRS
 from scoutgcs.errors import MapError
 from scoutgcs.maps.base import ObstacleMap
+from scoutgcs.maps.budget import check_map_cells
 from scoutgcs.maps.registry import register_suffix
 from scoutgcs.trajectory import FloatArray, GridSpec
 
@@ -58,6 +59,7 @@ def mesh_to_map(mesh: trimesh.Trimesh, resolution_m: float, *, source: str = "")
     vertices = np.asarray(mesh.vertices, dtype=np.float64)
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
     extent = (hi[:2] - lo[:2]) / resolution_m
+    check_map_cells(source or "mesh", tuple(float(e) for e in extent), "the rasterised mesh")
     # A mesh exactly 100 m wide at 1 m is 100 cells, not 101 because of rounding noise.
     shape = tuple(max(1, math.ceil(e - GEOMETRY_EPS_CELLS * max(1.0, e))) for e in extent)
     grid = GridSpec((int(shape[0]), int(shape[1])), resolution_m, (float(lo[0]), float(lo[1])))

@@ -225,7 +225,7 @@ def test_bad_map_file_is_one_line_map_error_naming_the_file(tmp_path: Path, case
         ("builtin:city-block?fill=0.3", "unknown option 'fill'"),
         ("builtin:city-block?size=big", "option size must be a number"),
         ("builtin:city-block?size=-5", "option size must be > 0"),
-        ("builtin:random?fill=1.5", "option fill must be in (0, 1.0]"),
+        ("builtin:random?fill=1.5", "option fill must be in (0, 0.9]"),
         ("builtin:random?seed=x", "option seed must be a whole number"),
         ("builtin:random?seed=-1", "option seed must be >= 0"),
         ("builtin:random?seed", "is not key=value"),
