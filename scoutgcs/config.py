@@ -146,6 +146,16 @@ VERIFY_CLEARANCE_WINDOW_CELLS = 32
 """First search margin (cells) around a chunk; doubled until the nearest obstacle is inside it."""
 
 
+# --- Untrusted input files (scoutgcs.inputs) -----------------------------------------------------
+INPUT_FILE_MAX_BYTES = 32 * 2**20
+"""Largest mission, path or scenario file read (32 MiB): a 65,535-item .plan as QGroundControl
+indents it is about 26 MB; anything larger is refused before it is read."""
+INPUT_MAX_NESTING = 64
+"""Deepest JSON nesting accepted (a .plan nests 6 levels, GeoJSON coordinates 5)."""
+INPUT_MAX_INT_DIGITS = 40
+"""Longest integer literal accepted; int64 has 19 digits, and Python refuses over 4,300."""
+
+
 # --- Missions, geofence and rally points (scoutgcs.mission: items, fence, formats) ----------------
 MISSION_SPEED_M_S = 5.0
 MISSION_ACCEPTANCE_RADIUS_M = 2.0

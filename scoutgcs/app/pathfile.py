@@ -23,6 +23,7 @@ import numpy as np
 from scoutgcs.atomic import write_text_atomic
 from scoutgcs.config import PlannerSettings, VehicleLimits
 from scoutgcs.errors import ConfigError, MissionFormatError
+from scoutgcs.inputs import loads_json, read_text_file
 from scoutgcs.mission.geo import GeoOrigin
 from scoutgcs.trajectory import FloatArray, frozen_array
 
@@ -163,7 +164,9 @@ def _point(value: object, where: str) -> tuple[float, float, float]:
 def loads_path_json(text: str, source: str = "<string>") -> PathFile:
     """Parse a path JSON document; ``source`` names it in error messages."""
     try:
-        doc = json.loads(text)
+        doc = loads_json(text, error=MissionFormatError)
+    except MissionFormatError as exc:
+        raise MissionFormatError(f"{source}: {exc}") from None
     except json.JSONDecodeError as exc:
         raise MissionFormatError(f"{source}: not JSON ({exc.msg} at line {exc.lineno})") from exc
     if not isinstance(doc, dict):
@@ -272,10 +275,5 @@ def write_path_json(path: str | os.PathLike[str], data: PathFile) -> None:
 def read_path_json(path: str | os.PathLike[str]) -> PathFile:
     """Read and validate a path JSON file; errors name the file and the field."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise MissionFormatError(f"{p}: cannot read ({exc.strerror})") from exc
-    except UnicodeDecodeError as exc:
-        raise MissionFormatError(f"{p}: not UTF-8 text") from exc
+    text = read_text_file(p, error=MissionFormatError, what="path")
     return loads_path_json(text, str(p))

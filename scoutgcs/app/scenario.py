@@ -19,13 +19,9 @@ from typing import Any
 
 from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import ConfigError
+from scoutgcs.inputs import loads_toml, read_text_file, show_number
 from scoutgcs.maps.registry import resolve_map_source
 from scoutgcs.mission.geo import GeoOrigin
-
-try:
-    import tomllib
-except ImportError:  # Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
 
 __all__ = [
     "METHODS",
@@ -41,6 +37,9 @@ METHODS = ("default", "seed")
 PROJECTIONS = ("band", "all")
 Point = tuple[float, float, float | None]
 """x, y in local ENU metres and an optional z (None: the scouting height)."""
+
+MAX_EXACT_INT = 2**53
+"""Largest integer a scenario value may be: beyond it a float no longer holds it exactly."""
 
 _KNOWN_TABLES = ("map", "start", "target", "via", "vehicle", "planner", "origin", "mission")
 
@@ -66,7 +65,9 @@ class Scenario:
 
 def _number(value: object, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"{where}: expected a number, got {value!r}")
+        raise ConfigError(f"{where}: expected a number, got {show_number(value)}")
+    if isinstance(value, int) and abs(value) > MAX_EXACT_INT:
+        raise ConfigError(f"{where}: expected a number of sensible size, got {show_number(value)}")
     if not math.isfinite(value):
         raise ConfigError(f"{where}: expected a finite number, got {value!r}")
     return float(value)
@@ -186,9 +187,9 @@ def validate_settings(vehicle: VehicleLimits, planner: PlannerSettings, where: s
 def loads_scenario(text: str, source: str = "<string>", base_dir: Path | None = None) -> Scenario:
     """Parse a scenario from TOML text; relative map paths resolve against ``base_dir``."""
     try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{source}: not valid TOML ({exc})") from exc
+        doc = loads_toml(text, error=ConfigError)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
     map_raw = _table(doc, "map", source)
     if map_raw is None:
         raise ConfigError(f"{source}: [map] is missing (source = a file or builtin:NAME)")
@@ -250,10 +251,5 @@ def loads_scenario(text: str, source: str = "<string>", base_dir: Path | None = 
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     """Read a scenario TOML file; errors name the file, the table and the key."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read scenario ({exc.strerror})") from exc
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{p}: not UTF-8 text") from exc
+    text = read_text_file(p, error=ConfigError, what="scenario")
     return loads_scenario(text, str(p), p.resolve().parent)

@@ -17,6 +17,7 @@ import numpy as np
 
 from scoutgcs.config import SPEED_TYPE_GROUND, THROTTLE_NO_CHANGE, MissionSettings
 from scoutgcs.errors import MissionFormatError, MissionLimitError
+from scoutgcs.inputs import show_number
 from scoutgcs.mission.geo import GeoOrigin, enu2geodetic
 from scoutgcs.trajectory import FloatArray
 
@@ -109,20 +110,6 @@ def deg2e7(deg: float) -> int:
 def e72deg(value_e7: int) -> float:
     """MAVLink degE7 to degrees."""
     return value_e7 / DEG_E7
-
-
-def show_number(value: object) -> str:
-    """A value for a one-line message: a huge integer as its size, not thousands of digits."""
-    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= SHOW_INT_LIMIT:
-        sign = "a negative" if value < 0 else "an"
-        return f"{sign} integer of about {value.bit_length() * LOG10_2:.0f} digits"
-    text = repr(value)
-    return text if len(text) <= SHOW_TEXT_CHARS else f"{text[:SHOW_TEXT_CHARS]}..."
-
-
-SHOW_INT_LIMIT = 10**20
-SHOW_TEXT_CHARS = 40
-LOG10_2 = math.log10(2)
 
 
 def _same_float(a: float, b: float) -> bool:
@@ -303,10 +290,15 @@ def _check_list(items: tuple[MissionItem, ...], kind: MissionType, autopilot: Au
             raise MissionFormatError(
                 f"mission: items {currents} are all marked current; exactly one may be"
             )
+    check_item_count(len(items), kind, autopilot)
+
+
+def check_item_count(count: int, kind: MissionType, autopilot: Autopilot) -> None:
+    """Refuse a list over the autopilot's item limit; readers call it before parsing items."""
     limit = ITEM_LIMITS[autopilot][kind]
-    if len(items) > limit:
+    if count > limit:
         raise MissionLimitError(
-            f"{name}: {len(items)} items exceed the {autopilot.name} limit of {limit}"
+            f"{kind.name.lower()}: {count} items exceed the {autopilot.name} limit of {limit}"
         )
 
 

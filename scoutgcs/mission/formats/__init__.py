@@ -18,6 +18,7 @@ import numpy as np
 from scoutgcs.atomic import write_text_atomic as _write_text_atomic
 from scoutgcs.config import MissionSettings
 from scoutgcs.errors import MissionFormatError
+from scoutgcs.inputs import read_text_file
 from scoutgcs.mission.formats import geojson, qgc_plan, qgc_wpl
 from scoutgcs.mission.geo import GeoOrigin
 from scoutgcs.mission.items import Autopilot, Mission, MissionItem, expand_mission
@@ -62,14 +63,7 @@ def read_mission(path: str | os.PathLike[str], *, autopilot: Autopilot | None = 
     is ``scoutgcs clear``).
     """
     fmt = format_for(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise MissionFormatError(f"{path}: no such file") from None
-    except UnicodeDecodeError as exc:
-        raise MissionFormatError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    except OSError as exc:
-        raise MissionFormatError(f"{path}: cannot read ({exc.strerror})") from None
+    text = read_text_file(path, error=MissionFormatError, what="mission")
     mission = fmt.loads(text, str(path), autopilot=autopilot)
     if not (mission.items or mission.fence or mission.rally):
         raise MissionFormatError(f"{path}: the file holds no mission, fence or rally items")

@@ -11,6 +11,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from scoutgcs.errors import MissionFormatError
+from scoutgcs.inputs import loads_json
 
 
 def json_object(value: object, where: str) -> Mapping[str, Any]:
@@ -25,7 +26,7 @@ def parse_json_object(text: str, expected: str) -> Mapping[str, Any]:
     if not text.strip():
         raise MissionFormatError(f"empty file, expected {expected}")
     try:
-        root = json.loads(text)
+        root = loads_json(text, error=MissionFormatError)
     except json.JSONDecodeError as exc:
         raise MissionFormatError(
             f"line {exc.lineno} column {exc.colno}: not valid JSON ({exc.msg})"

@@ -15,7 +15,16 @@ from dataclasses import replace
 from scoutgcs.config import WPL_MIN_DECIMALS
 from scoutgcs.errors import InputError, MissionFormatError
 from scoutgcs.mission.formats._util import degrees2e7, e7_text, float_text
-from scoutgcs.mission.items import GLOBAL_FRAMES, Autopilot, MavCmd, MavFrame, Mission, MissionItem
+from scoutgcs.mission.items import (
+    GLOBAL_FRAMES,
+    Autopilot,
+    MavCmd,
+    MavFrame,
+    Mission,
+    MissionItem,
+    MissionType,
+    check_item_count,
+)
 
 SUFFIXES = (".waypoints",)
 HOLDS_FENCE = False
@@ -144,6 +153,9 @@ def _parse(text: str, autopilot: Autopilot) -> Mission:
     header_no, header = content[0]
     if header.strip() != HEADER:
         raise MissionFormatError(f"line {header_no}: expected {HEADER!r}, got {header.strip()!r}")
+    # Count before parsing: a huge file is refused in a moment, not after every line is read.
+    home_line = 0 if autopilot == Autopilot.ARDUPILOT else 1
+    check_item_count(len(content) - 1 - home_line, MissionType.MISSION, autopilot)
     rows: list[tuple[int, list[str]]] = []
     for number, line in content[1:]:
         fields = line.split()
