@@ -153,6 +153,9 @@ indents it is about 26 MB; anything larger is refused before it is read."""
 INPUT_MAX_NESTING = 64
 """Deepest JSON nesting accepted (a .plan nests 6 levels, GeoJSON coordinates 5)."""
 INPUT_MAX_INT_DIGITS = 40
+LOCAL_MAX_ABS_M = 1e8
+"""Largest local ENU coordinate or altitude read from a file (100,000 km, far beyond any map):
+1e308 would overflow in the geodesy and the fence long before meaning anything."""
 """Longest integer literal accepted; int64 has 19 digits, and Python refuses over 4,300."""
 
 

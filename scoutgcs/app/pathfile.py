@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from scoutgcs.atomic import write_text_atomic
-from scoutgcs.config import PlannerSettings, VehicleLimits
+from scoutgcs.config import LOCAL_MAX_ABS_M, PlannerSettings, VehicleLimits
 from scoutgcs.errors import ConfigError, MissionFormatError
 from scoutgcs.inputs import loads_json, read_text_file
 from scoutgcs.mission.geo import GeoOrigin
@@ -158,6 +158,10 @@ def _point(value: object, where: str) -> tuple[float, float, float]:
         raise MissionFormatError(f"{where}: expected [x, y, z] of 3 finite numbers, got {value!r}")
     if not all(math.isfinite(v) for v in numbers):
         raise MissionFormatError(f"{where}: expected [x, y, z] of 3 finite numbers, got {value!r}")
+    if max(abs(v) for v in numbers) > LOCAL_MAX_ABS_M:
+        raise MissionFormatError(
+            f"{where}: {value!r} is more than {LOCAL_MAX_ABS_M:g} m from the origin"
+        )
     return (numbers[0], numbers[1], numbers[2])
 
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
+from scoutgcs.config import LOCAL_MAX_ABS_M, MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import ConfigError
 from scoutgcs.inputs import loads_toml, read_text_file, show_number
 from scoutgcs.maps.registry import resolve_map_source
@@ -70,6 +70,8 @@ def _number(value: object, where: str) -> float:
         raise ConfigError(f"{where}: expected a number of sensible size, got {show_number(value)}")
     if not math.isfinite(value):
         raise ConfigError(f"{where}: expected a finite number, got {value!r}")
+    if abs(value) > LOCAL_MAX_ABS_M:
+        raise ConfigError(f"{where}: {value:g} is beyond +-{LOCAL_MAX_ABS_M:g}")
     return float(value)
 
 
@@ -171,6 +173,8 @@ def validate_settings(vehicle: VehicleLimits, planner: PlannerSettings, where: s
         ),
     ]
     for name, value, ok, expected in checks:
+        if not math.isfinite(value):
+            raise ConfigError(f"{where}: {name} = {value:g}, expected a finite number")
         if not ok:
             raise ConfigError(f"{where}: {name} = {value:g}, expected {expected}")
     if planner.method not in METHODS:

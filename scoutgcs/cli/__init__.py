@@ -11,6 +11,7 @@ import importlib
 import re
 import sys
 import traceback
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -115,21 +116,43 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    caught: list[warnings.WarningMessage] = []
     try:
-        if args.max_cells == MAX_MAP_CELLS:  # the default: no need to import the map package
-            return int(args.func(args) or 0)
-        from scoutgcs.maps.budget import map_cell_budget
-
-        with map_cell_budget(args.max_cells):
-            return int(args.func(args) or 0)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("default")
+            code = _run_command(args)
     except ScoutError as exc:
+        # The error line says what went wrong; library warnings on the way there (numpy
+        # overflow, Pillow's size warning) would only bury it.
         if args.debug:
             traceback.print_exc()
+            _print_warnings(caught)
         print(f"scoutgcs: error: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         print("scoutgcs: interrupted", file=sys.stderr)
         return 130
+    _print_warnings(caught)
+    return code
+
+
+def _run_command(args: argparse.Namespace) -> int:
+    if args.max_cells == MAX_MAP_CELLS:  # the default: no need to import the map package
+        return int(args.func(args) or 0)
+    from scoutgcs.maps.budget import map_cell_budget
+
+    with map_cell_budget(args.max_cells):
+        return int(args.func(args) or 0)
+
+
+def _print_warnings(caught: Sequence[warnings.WarningMessage]) -> None:
+    """Each library warning as one line (never the source line Python would add)."""
+    seen: set[str] = set()
+    for item in caught:
+        text = f"scoutgcs: warning: {item.category.__name__}: {str(item.message).splitlines()[0]}"
+        if text not in seen:
+            seen.add(text)
+            print(text, file=sys.stderr)
 
 
 def run() -> None:

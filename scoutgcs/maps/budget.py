@@ -40,7 +40,14 @@ def map_cell_budget(max_cells: int) -> Iterator[None]:
 
 def map_cells(shape: Sequence[int | float]) -> int:
     """Cells of a grid of ``shape`` as an exact integer (no float or int64 overflow)."""
-    return math.prod(max(1, math.ceil(s)) if math.isfinite(s) else 2**63 for s in shape)
+    # A side is capped at 2**63 (an inf or 1e308 extent), so the product stays printable.
+    return math.prod(
+        min(MAX_SIDE_CELLS, max(1, math.ceil(s))) if math.isfinite(s) else MAX_SIDE_CELLS
+        for s in shape
+    )
+
+
+MAX_SIDE_CELLS = 2**63
 
 
 def check_map_cells(source: object, shape: Sequence[int | float], what: str = "the map") -> int:

@@ -9,6 +9,7 @@ the whole extent, e.g. a slab under the city), otherwise the mesh's lowest z.
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -41,7 +42,11 @@ def load_mesh(path: Path, resolution_m: float | None) -> ObstacleMap:
 
     src = str(path)
     try:
-        loaded = trimesh.load(path, force="mesh")
+        with warnings.catch_warnings():
+            # Absurd coordinates (1e308) overflow inside trimesh's vertex merging; the extent
+            # check below refuses them in one line, so its numpy warnings would only be noise.
+            warnings.simplefilter("ignore", RuntimeWarning)
+            loaded = trimesh.load(path, force="mesh")
     except Exception as exc:  # trimesh raises many unrelated types for a bad file
         raise MapError(f"{src}: not a readable mesh ({_reason(exc)})") from None
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
@@ -58,7 +63,8 @@ def mesh_to_map(mesh: trimesh.Trimesh, resolution_m: float, *, source: str = "")
     """Rasterise ``mesh`` to a height map whose origin is the mesh bounds' min x/y."""
     vertices = np.asarray(mesh.vertices, dtype=np.float64)
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
-    extent = (hi[:2] - lo[:2]) / resolution_m
+    with np.errstate(over="ignore"):  # an extent beyond float range is inf: refused below
+        extent = (hi[:2] - lo[:2]) / resolution_m
     check_map_cells(source or "mesh", tuple(float(e) for e in extent), "the rasterised mesh")
     # A mesh exactly 100 m wide at 1 m is 100 cells, not 101 because of rounding noise.
     shape = tuple(max(1, math.ceil(e - GEOMETRY_EPS_CELLS * max(1.0, e))) for e in extent)

@@ -54,7 +54,11 @@ def load_map(source: str | Path, *, resolution_m: float | None = None) -> Obstac
         if sep and scheme in _SCHEME_LOADERS:
             return _SCHEME_LOADERS[scheme](rest, resolution_m)
     path = Path(text)
-    if path.is_dir():
+    try:
+        is_dir, is_file = path.is_dir(), path.is_file()
+    except OSError as exc:  # e.g. a file name too long
+        raise MapError(f"{_short(text)}: cannot read map ({exc.strerror})") from None
+    if is_dir:
         raise MapError(f"{path}: is a directory; expected a map file or builtin:NAME")
     loader = _SUFFIX_LOADERS.get(path.suffix.lower())
     if loader is None:
@@ -64,9 +68,17 @@ def load_map(source: str | Path, *, resolution_m: float | None = None) -> Obstac
             f"{path}: unknown map type {path.suffix or '(no suffix)'!r}; expected one of {known}"
             f" or {schemes}NAME"
         )
-    if not path.is_file():
+    if not is_file:
         raise MapError(f"{path}: map file not found")
     return loader(path, resolution_m)
+
+
+def _short(text: str) -> str:
+    """A path for a one-line message: a name of thousands of characters is cut."""
+    return text if len(text) <= MESSAGE_PATH_CHARS else f"{text[:MESSAGE_PATH_CHARS]}..."
+
+
+MESSAGE_PATH_CHARS = 120
 
 
 def resolve_map_source(source: str, base_dir: Path | None) -> str:

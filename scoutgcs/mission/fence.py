@@ -311,10 +311,16 @@ def geofence_from_heightmap(
     samples_m: FloatArray | None = None
     if path_enu is not None:
         path = np.asarray(path_enu, dtype=np.float64)[:, :2]
-        samples_m = resample_polyline(path, grid.resolution_m * PATH_CHECK_SPACING_CELLS)
-        outside = np.flatnonzero(~_inside_convex(boundary_m, samples_m))
+        # The boundary is convex, so the path is inside it exactly when its vertices are: check
+        # them first, so a far-off waypoint (1e7 m) is refused without sampling 1e7 m of legs.
+        checked = path
+        outside = np.flatnonzero(~_inside_convex(boundary_m, path))
+        if not outside.size:
+            samples_m = resample_polyline(path, grid.resolution_m * PATH_CHECK_SPACING_CELLS)
+            checked = samples_m
+            outside = np.flatnonzero(~_inside_convex(boundary_m, samples_m))
         if outside.size:
-            p = samples_m[outside[0]]
+            p = checked[outside[0]]
             raise ConfigError(
                 f"mission fence_margin_m {margin_m} m: the path passes ({p[0]:.1f}, {p[1]:.1f}) m, "
                 "outside the boundary fence; lower the margin or keep the path off the map edge"

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from scoutgcs.config import LOCAL_MAX_ABS_M
 from scoutgcs.errors import ConfigError
 from scoutgcs.trajectory import FloatArray
 
@@ -40,6 +41,10 @@ class GeoOrigin:
             raise ConfigError(f"origin latitude {self.lat_deg} deg is outside -90..90")
         if abs(self.lon_deg) > LON_LIMIT_DEG:
             raise ConfigError(f"origin longitude {self.lon_deg} deg is outside -180..180")
+        if abs(self.alt_amsl_m) > LOCAL_MAX_ABS_M:  # 1e308 m would overflow in the geodesy
+            raise ConfigError(
+                f"origin alt_amsl_m {self.alt_amsl_m:g} m is outside +-{LOCAL_MAX_ABS_M:g} m"
+            )
 
     @classmethod
     def parse(cls, text: str) -> GeoOrigin:

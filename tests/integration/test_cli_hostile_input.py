@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hostile_inputs.corpus import Case, build_corpus, make_base_files
 from scoutgcs.cli import main
 from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_USAGE
 
@@ -39,3 +40,71 @@ def test_a_built_in_map_of_ten_billion_cells_is_refused_in_one_line(
     )
     assert code == EXIT_BAD_INPUT and err.count("\n") == 1
     assert "10,000,000,000 cells" in err
+
+
+# --- a regression subset of the fuzz corpus (bench/robustness.py runs all of it) ----------------
+
+REGRESSIONS = (
+    "plan:mission/items/3/params/4=1e308",
+    "geojson:features/10/properties/list=[]",
+    "waypoints:line2:field8=-1e308",
+    "path:long-map-name:export",
+    "path:single-far-waypoint:export",
+    "path:origin-alt-1e308",
+    "path:altitude-1e308",
+    "path:waypoint-1e308",
+    "map:mesh-1e308",
+    "map:npy-header-1e10",
+    "map:npz-lying-header",
+    "map:png-bomb",
+    "map:png-bomb-pillow",
+    "builtin:random?fill=1&size=5000",
+    "plan:deep-100k",
+    "scenario:deep-array",
+    "waypoints:100k-lines",
+    "path:over-size-limit",
+)
+"""Cases that once ended in a traceback, a hang or a multi-line error."""
+FUZZ_STRIDE = 29
+"""Besides the regressions, every 29th corpus case that needs no planning or drawing."""
+
+
+@pytest.fixture(scope="module")
+def corpus(tmp_path_factory: pytest.TempPathFactory) -> list[Case]:
+    import contextlib
+    import io
+
+    with contextlib.redirect_stderr(io.StringIO()):
+        base = make_base_files(tmp_path_factory.mktemp("base"), main)
+    return build_corpus(base)
+
+
+def _subset(cases: list[Case]) -> list[Case]:
+    named = [c for c in cases if c.name in REGRESSIONS]
+    cheap = [c for c in cases if c.argv[:1] not in (("plan",), ("render",))]
+    return named + cheap[::FUZZ_STRIDE]
+
+
+def test_the_regression_subset_names_every_case_it_means(corpus: list[Case]) -> None:
+    assert {c.name for c in corpus} >= set(REGRESSIONS)
+    assert len(corpus) >= 500
+
+
+def test_hostile_files_end_in_one_line_and_a_contract_exit_code(
+    corpus: list[Case],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    failures = []
+    for index, case in enumerate(_subset(corpus)):
+        where = tmp_path / f"case{index}"
+        case.materialise(where)
+        monkeypatch.chdir(where)
+        code = main(list(case.argv))
+        err = capsys.readouterr().err
+        lines = [line for line in err.splitlines() if line.strip()]
+        leftovers = [n.name for n in where.iterdir() if ".tmp" in n.name]
+        if code not in (0, 2, 3, 4) or (code and len(lines) != 1) or leftovers:
+            failures.append(f"{case.name}: exit {code}, {lines[:3]}, {leftovers}")
+    assert failures == []

@@ -37,7 +37,12 @@ def degrees2e7(value: float, where: str) -> int:
     """Degrees (from a file) to degE7, refusing NaN and infinities before rounding."""
     if not math.isfinite(value):
         raise MissionFormatError(f"{where}: expected finite degrees, got {value}")
+    if abs(value) > MAX_ABS_DEG:  # 1e308 degrees would overflow when scaled to degE7
+        raise MissionFormatError(f"{where}: {value:g} deg is outside -180..180")
     return deg2e7(value)
+
+
+MAX_ABS_DEG = 180.0
 
 
 def e7_text(value_e7: int, decimals: int) -> str:

@@ -188,7 +188,7 @@ def _parse(text: str) -> Mission:
         if props.get("role") != ROLE_ITEM:
             continue
         list_name = props.get("list")
-        if list_name not in _LISTS:
+        if not isinstance(list_name, str) or list_name not in _LISTS:
             raise MissionFormatError(
                 f"feature {index}: list {list_name!r} is not one of mission, fence, rally"
             )
