@@ -2,16 +2,22 @@
 
 Every file scoutgcs writes goes through here, so readers never see a half-written file and a failed
 write leaves the old one untouched. A replaced file keeps its permissions; a new one gets the usual
-0o666 less the umask (not mkstemp's private 0o600).
+0o666 less the umask (not mkstemp's private 0o600). The temporary file is removed on any exception,
+KeyboardInterrupt and (through the CLI's handler) SIGTERM; one left by SIGKILL or a power cut is
+removed by the next write beside it once it is ``STALE_TEMP_AGE_S`` old.
 """
 
 from __future__ import annotations
 
 import os
+import re
+import stat
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
 
+from scoutgcs.config import STALE_TEMP_AGE_S
 from scoutgcs.errors import InputError
 
 DEFAULT_FILE_MODE = 0o666
@@ -24,6 +30,43 @@ def _file_mode(target: Path) -> int:
         umask = os.umask(0)
         os.umask(umask)
         return DEFAULT_FILE_MODE & ~umask
+
+
+def _temp_name_pattern(target: Path) -> re.Pattern[str]:
+    """Names ``mkstemp`` gives our temporary files for ``target`` (8 random characters)."""
+    return re.compile(
+        rf"\.{re.escape(target.name)}\.[A-Za-z0-9_]{{8}}\.tmp{re.escape(target.suffix)}"
+    )
+
+
+def remove_stale_temp_files(target: Path, *, now_s: float | None = None) -> list[Path]:
+    """Delete our temporary files for ``target`` older than ``STALE_TEMP_AGE_S``; return them.
+
+    Only names this module makes, only regular files the current user owns, and only old ones: a
+    write running in parallel keeps its fresh temporary file.
+    """
+    directory = target.parent if str(target.parent) else Path(".")
+    pattern = _temp_name_pattern(target)
+    cutoff_s = (time.time() if now_s is None else now_s) - STALE_TEMP_AGE_S
+    removed: list[Path] = []
+    try:
+        names = [n for n in os.listdir(directory) if pattern.fullmatch(n)]
+    except OSError:
+        return removed
+    for name in names:
+        path = directory / name
+        try:
+            info = path.lstat()
+            if (
+                stat.S_ISREG(info.st_mode)
+                and info.st_uid == os.getuid()
+                and (info.st_mtime < cutoff_s)
+            ):
+                path.unlink()
+                removed.append(path)
+        except OSError:
+            continue
+    return removed
 
 
 def write_atomically(
@@ -39,6 +82,7 @@ def write_atomically(
     """
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
+    remove_stale_temp_files(target)
     try:
         fd, tmp_name = tempfile.mkstemp(
             prefix=f".{target.name}.", suffix=f".tmp{target.suffix}", dir=directory

@@ -146,6 +146,12 @@ VERIFY_CLEARANCE_WINDOW_CELLS = 32
 """First search margin (cells) around a chunk; doubled until the nearest obstacle is inside it."""
 
 
+# --- Output files (scoutgcs.atomic) ---------------------------------------------------------------
+STALE_TEMP_AGE_S = 60.0
+"""A temporary output file of ours this old was left by a killed run and is removed by the next
+write beside it (no single write takes a minute)."""
+
+
 # --- Untrusted input files (scoutgcs.inputs) -----------------------------------------------------
 INPUT_FILE_MAX_BYTES = 32 * 2**20
 """Largest mission, path or scenario file read (32 MiB): a 65,535-item .plan as QGroundControl

@@ -9,7 +9,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import re
+import signal
 import sys
+import threading
 import traceback
 import warnings
 from collections.abc import Sequence
@@ -117,6 +119,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     caught: list[warnings.WarningMessage] = []
+    previous_handler = _handle_sigterm()
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("default")
@@ -132,8 +135,35 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("scoutgcs: interrupted", file=sys.stderr)
         return 130
+    except _Terminated:
+        print("scoutgcs: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
+    finally:
+        if previous_handler is not None:
+            signal.signal(signal.SIGTERM, previous_handler)
     _print_warnings(caught)
     return code
+
+
+EXIT_TERMINATED = 128 + signal.SIGTERM
+"""The shell's code for a process ended by SIGTERM."""
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised like KeyboardInterrupt so that every ``finally`` (temporary files of an
+    atomic write, sockets) runs instead of the process vanishing mid-write."""
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise _Terminated
+
+
+def _handle_sigterm() -> Any:
+    """Turn SIGTERM into :class:`_Terminated` while a command runs; the previous handler, or None
+    where signals cannot be handled (not the main thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _raise_terminated)
 
 
 def _run_command(args: argparse.Namespace) -> int:
