@@ -19,7 +19,7 @@ from typing import Any
 
 from scoutgcs import __version__
 from scoutgcs.config import MAX_CELLS_FLAG, MAX_MAP_CELLS
-from scoutgcs.errors import EXIT_USAGE, ScoutError
+from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_USAGE, ScoutError
 
 # One module per subcommand (scoutgcs/cli/<name>.py), in the order --help lists them.
 COMMAND_MODULES: list[str] = [
@@ -132,6 +132,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             _print_warnings(caught)
         print(f"scoutgcs: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except OSError as exc:
+        # A file the operating system refused (a name too long, a full disk) on a path no
+        # module turned into an InputError first: still one line naming it, never a traceback.
+        if args.debug:
+            traceback.print_exc()
+        print(f"scoutgcs: error: {_os_error_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("scoutgcs: interrupted", file=sys.stderr)
         return 130
@@ -144,6 +151,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     _print_warnings(caught)
     return code
 
+
+def _os_error_line(exc: OSError) -> str:
+    name = "" if exc.filename is None else str(exc.filename)
+    if len(name) > MESSAGE_PATH_CHARS:
+        name = f"{name[:MESSAGE_PATH_CHARS]}... ({len(name):,} characters)"
+    reason = exc.strerror or type(exc).__name__
+    return f"{name}: {reason}" if name else reason
+
+
+MESSAGE_PATH_CHARS = 120
+"""A file name longer than this is cut in messages (the OS refused it anyway)."""
 
 EXIT_TERMINATED = 128 + signal.SIGTERM
 """The shell's code for a process ended by SIGTERM."""

@@ -108,3 +108,36 @@ def test_hostile_files_end_in_one_line_and_a_contract_exit_code(
         if code not in (0, 2, 3, 4) or (code and len(lines) != 1) or leftovers:
             failures.append(f"{case.name}: exit {code}, {lines[:3]}, {leftovers}")
     assert failures == []
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["export", "{plan}", "-o", "{long}.geojson"],
+        ["render", "{path}", "-o", "{long}.png"],
+        ["plan", "--map", "builtin:city-block?size=120", "--start", "5,5", "--target", "110,110",
+         "-o", "{long}.json"],
+        ["demo", "--outdir", "{long}"],
+    ],
+)  # fmt: skip
+def test_an_output_name_too_long_for_the_os_is_one_line(
+    argv: list[str], corpus_base: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    long = str(tmp_path / ("n" * 300))
+    names = {"plan": str(corpus_base / "m.plan"), "path": str(corpus_base / "p.json"), "long": long}
+    code, err = _run([a.format(**names) for a in argv], capsys)
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == EXIT_BAD_INPUT and len(lines) == 1, err
+    assert "File name too long" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.fixture(scope="module")
+def corpus_base(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    import contextlib
+    import io
+
+    where = tmp_path_factory.mktemp("outputs")
+    with contextlib.redirect_stderr(io.StringIO()):
+        make_base_files(where, main)
+    return where
