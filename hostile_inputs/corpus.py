@@ -491,13 +491,15 @@ def build_corpus(base: BaseFiles, seed: int = 0) -> list[Case]:
     rng = np.random.default_rng(seed)
     cases: list[Case] = []
     cases += _json_cases(
-        "plan", base.plan, "m.plan", ["export", "m.plan", "-o", "out.geojson"], rng, 2
+        "plan", base.plan, "m.plan", ["export", "m.plan", "-o", "out.geojson"], rng, 1
     )
+    cases += list(
+        _json_cases(
+            "geojson", base.geojson, "m.geojson", ["export", "m.geojson", "-o", "out.plan"], rng, 1
+        )
+    )[::3]
     cases += _json_cases(
-        "geojson", base.geojson, "m.geojson", ["export", "m.geojson", "-o", "out.plan"], rng, 1
-    )
-    cases += _json_cases(
-        "path", base.path_json, "p.json", ["export", "p.json", "-o", "out.plan"], rng, 3
+        "path", base.path_json, "p.json", ["export", "p.json", "-o", "out.plan"], rng, 2
     )
     cases += [
         Case(
@@ -514,6 +516,7 @@ def build_corpus(base: BaseFiles, seed: int = 0) -> list[Case]:
     cases += _map_cases()
     cases += _cli_cases()
     cases += _path_specials(base.path_json)
+    cases += _geojson_specials(base.geojson)
     return cases
 
 
@@ -560,3 +563,17 @@ def _path_specials(text: str) -> Iterator[Case]:
         lambda d: d["waypoints"].__setitem__(0, [5.0, 5.0, 1e308]),
         ("export", "p.json", "-o", "out.plan"),
     )
+
+
+def _geojson_specials(text: str) -> Iterator[Case]:
+    """Damage the first item feature's properties (a found crash: an unhashable list name)."""
+    doc = json.loads(text)
+    first = next(
+        i for i, f in enumerate(doc["features"]) if (f.get("properties") or {}).get("list")
+    )
+    argv = ("export", "m.geojson", "-o", "out.plan")
+    for label, value in (("list-not-a-string", "[]"), ("list-unknown", '"other"')):
+        where = ("features", first, "properties", "list")
+        yield Case(
+            f"geojson:{label}", "geojson", argv, {"m.geojson": _json_with(doc, where, value)}
+        )

@@ -46,8 +46,9 @@ def test_a_built_in_map_of_ten_billion_cells_is_refused_in_one_line(
 
 REGRESSIONS = (
     "plan:mission/items/3/params/4=1e308",
-    "geojson:features/10/properties/list=[]",
-    "waypoints:line2:field8=-1e308",
+    "plan:geoFence/polygons/0/polygon/2=1e308",
+    "waypoints:line4:field9=-1e308",
+    "geojson:list-not-a-string",
     "path:long-map-name:export",
     "path:single-far-waypoint:export",
     "path:origin-alt-1e308",
