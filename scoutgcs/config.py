@@ -119,6 +119,9 @@ ALTITUDE_QP_ALPHA = 1.8
 ALTITUDE_MAX_SAMPLES = 500_000
 """Most altitude samples one profile may take (the QP's size); a finer spacing is refused, not
 left to run for minutes."""
+SAMPLE_SPACING_MIN_M = 0.1
+"""Finest altitude sample spacing accepted: the floors are exact per leg, so finer buys nothing,
+and the QP's iterations grow as the spacing shrinks (1 cm over 500 m: a minute; 1e-4 m: hours)."""
 ALTITUDE_SPACING_SLACK = 1e-9
 """A leg within this fraction of a piece of a whole number of spacings is not cut once more."""
 ALTITUDE_SNAP_M = 1e-9

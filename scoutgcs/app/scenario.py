@@ -17,7 +17,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from scoutgcs.config import LOCAL_MAX_ABS_M, MissionSettings, PlannerSettings, VehicleLimits
+from scoutgcs.config import (
+    LOCAL_MAX_ABS_M,
+    SAMPLE_SPACING_MIN_M,
+    MissionSettings,
+    PlannerSettings,
+    VehicleLimits,
+)
 from scoutgcs.errors import ConfigError
 from scoutgcs.inputs import loads_toml, read_text_file, show_number
 from scoutgcs.maps.registry import resolve_map_source
@@ -168,8 +174,8 @@ def validate_settings(vehicle: VehicleLimits, planner: PlannerSettings, where: s
         (
             "planner sample_spacing_m",
             planner.sample_spacing_m,
-            planner.sample_spacing_m > 0,
-            "> 0",
+            planner.sample_spacing_m >= SAMPLE_SPACING_MIN_M,
+            f">= {SAMPLE_SPACING_MIN_M:g} m",
         ),
     ]
     for name, value, ok, expected in checks:

@@ -149,3 +149,11 @@ def test_shipped_scenarios_fly_between_two_points_inside_their_builtin_map_from_
         assert x_min <= x <= x_max and y_min <= y <= y_max, (x, y)
     assert sc.start[:2] != sc.target[:2]
     assert sc.origin is not None and -90.0 <= sc.origin.lat_deg <= 90.0
+
+
+def test_a_sample_spacing_finer_than_the_stated_minimum_is_refused_not_left_to_run() -> None:
+    # 1e-4 m once ran past 300 s in the altitude QP.
+    text = MINIMAL + "[planner]\nsample_spacing_m = 1e-4\n"
+    with pytest.raises(ConfigError, match=r"planner sample_spacing_m = 0.0001, expected >= 0.1 m"):
+        loads_scenario(text, "s.toml")
+    assert loads_scenario(MINIMAL + "[planner]\nsample_spacing_m = 0.1\n").planner.sample_spacing_m
