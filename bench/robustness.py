@@ -61,6 +61,7 @@ class Outcome:
     timed_out: bool
     litter: tuple[str, ...]
     first_line: str
+    limit_s: float
 
     @property
     def ok(self) -> bool:
@@ -69,7 +70,7 @@ class Outcome:
             and not self.traceback
             and not self.timed_out
             and (self.code == 0 or self.stderr_lines == 1)
-            and self.seconds <= TIMEOUT_S
+            and self.seconds <= self.limit_s
             and self.rss_mb <= MAX_RSS_MB
             and not self.litter
         )
@@ -101,7 +102,8 @@ def run_case(case: Case, workdir: Path, timeout_s: float) -> Outcome:
             timed_out.set()
             child.kill()
 
-        timer = threading.Timer(timeout_s, kill)
+        limit_s = case.time_limit_s or timeout_s
+        timer = threading.Timer(limit_s, kill)
         timer.start()
         _pid, status, usage = os.wait4(child.pid, 0)
         timer.cancel()
@@ -123,6 +125,7 @@ def run_case(case: Case, workdir: Path, timeout_s: float) -> Outcome:
         timed_out=timed_out.is_set(),
         litter=litter,
         first_line=(lines[0] if lines else "")[:160],
+        limit_s=limit_s,
     )
 
 
@@ -178,11 +181,17 @@ def summarise(outcomes: list[Outcome], vehicles: list[dict[str, Any]] | None, qu
             f"| {reader} | {len(group)} | {sum(o.ok for o in group)} "
             f"| {sum(o.traceback for o in group)} "
             f"| {sum(o.code != 0 and o.stderr_lines > 1 for o in group)} "
-            f"| {sum(o.timed_out or o.seconds > TIMEOUT_S for o in group)} "
+            f"| {sum(o.timed_out or o.seconds > o.limit_s for o in group)} "
             f"| {sum(o.rss_mb > MAX_RSS_MB for o in group)} "
             f"| {', '.join(f'{k}: {v}' for k, v in sorted(codes.items()))} "
             f"| {statistics.median(seconds):.2f} | {max(seconds):.2f} "
             f"| {max(o.rss_mb for o in group):.0f} |"
+        )
+    large = [o for o in outcomes if o.limit_s > TIMEOUT_S]
+    for o in large:
+        lines.append(
+            f"\nLegitimately large (stated limit {o.limit_s:g} s): `{o.case}` took "
+            f"{o.seconds:.1f} s, {o.rss_mb:.0f} MB, exit {o.code}."
         )
     failed = [o for o in outcomes if not o.ok]
     if failed:

@@ -162,6 +162,8 @@ indents it is about 26 MB; anything larger is refused before it is read."""
 INPUT_MAX_NESTING = 64
 """Deepest JSON nesting accepted (a .plan nests 6 levels, GeoJSON coordinates 5)."""
 INPUT_MAX_INT_DIGITS = 40
+PATH_MAX_WAYPOINTS = 100_000
+"""Most waypoints a path JSON may hold (a planned path has tens; a mission at most 65,535 items)."""
 LOCAL_MAX_ABS_M = 1e8
 """Largest local ENU coordinate or altitude read from a file (100,000 km, far beyond any map):
 1e308 would overflow in the geodesy and the fence long before meaning anything."""

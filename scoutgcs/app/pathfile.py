@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from scoutgcs.atomic import write_text_atomic
-from scoutgcs.config import LOCAL_MAX_ABS_M, PlannerSettings, VehicleLimits
+from scoutgcs.config import LOCAL_MAX_ABS_M, PATH_MAX_WAYPOINTS, PlannerSettings, VehicleLimits
 from scoutgcs.errors import ConfigError, MissionFormatError
 from scoutgcs.inputs import loads_json, read_text_file
 from scoutgcs.mission.geo import GeoOrigin
@@ -185,6 +185,10 @@ def loads_path_json(text: str, source: str = "<string>") -> PathFile:
     raw = doc["waypoints"]
     if not isinstance(raw, list) or not raw:
         raise MissionFormatError(f"{source}: waypoints must be a non-empty list of [x, y, z]")
+    if len(raw) > PATH_MAX_WAYPOINTS:
+        raise MissionFormatError(
+            f"{source}: {len(raw):,} waypoints; a path holds at most {PATH_MAX_WAYPOINTS:,}"
+        )
     waypoints = np.array([_point(p, f"{source}: waypoints[{i}]") for i, p in enumerate(raw)])
     start = _point(doc["start"], f"{source}: start")
     target = _point(doc["target"], f"{source}: target")

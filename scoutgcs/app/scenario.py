@@ -179,8 +179,11 @@ def validate_settings(vehicle: VehicleLimits, planner: PlannerSettings, where: s
         ),
     ]
     for name, value, ok, expected in checks:
-        if not math.isfinite(value):
-            raise ConfigError(f"{where}: {name} = {value:g}, expected a finite number")
+        if not math.isfinite(value) or abs(value) > LOCAL_MAX_ABS_M:
+            raise ConfigError(
+                f"{where}: {name} = {value:g}, expected a finite number within "
+                f"+-{LOCAL_MAX_ABS_M:g}"
+            )
         if not ok:
             raise ConfigError(f"{where}: {name} = {value:g}, expected {expected}")
     if planner.method not in METHODS:

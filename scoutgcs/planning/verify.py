@@ -219,7 +219,8 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
 
     # Every cell whose square is closer than the radius, around each sample.
     res = grid.resolution_m
-    reach = math.ceil(vehicle.radius_m / res) + 1
+    # Offsets beyond the map's size never land on it: a radius of 1e6 m must not mean 4e12 loops.
+    reach = min(math.ceil(vehicle.radius_m / res) + 1, max(grid.shape))
     base = np.floor((samples[:, :2] - np.asarray(grid.origin_m)) / res).astype(np.int64)
     below = _solid_below(m)
     top_near = np.zeros(len(samples))

@@ -142,3 +142,31 @@ def corpus_base(tmp_path_factory: pytest.TempPathFactory) -> Path:
     with contextlib.redirect_stderr(io.StringIO()):
         make_base_files(where, main)
     return where
+
+
+def test_a_radius_far_larger_than_the_map_plans_in_bounded_time(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # The clearance loops once walked (2 r / cell)^2 offsets: 4e12 for r = 1e6 m.
+    import time
+
+    argv = ["plan", "--map", "builtin:city-block?size=50", "--start", "5,5", "--target", "45,45"]
+    start_s = time.perf_counter()
+    code, err = _run([*argv, "--radius", "1e6"], capsys)
+    assert code in (EXIT_OK, EXIT_BAD_INPUT, 4), err
+    assert time.perf_counter() - start_s < 10
+    code, err = _run([*argv, "--radius", "1e308"], capsys)
+    assert code == EXIT_BAD_INPUT and "radius_m = 1e+308, expected a finite number within" in err
+
+
+def test_a_path_file_over_the_waypoint_limit_is_refused_by_count(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "p.json"
+    point = "[5.0, 5.0, 35.0]"
+    path.write_text(
+        '{"frame": "local_enu", "units": "m", "start": [5, 5, 35], "target": [5, 5, 35], '
+        f'"waypoints": [{", ".join([point] * 100_001)}]}}'
+    )
+    code, err = _run(["export", str(path), "-o", str(tmp_path / "m.plan")], capsys)
+    assert code == EXIT_BAD_INPUT and "100,001 waypoints; a path holds at most 100,000" in err
