@@ -97,6 +97,20 @@ RANDOM_MIN_RECT_CELLS = 2
 RANDOM_MAX_RECT_FRACTION = 0.12
 
 
+# --- Georeferenced maps and terrain (scoutgcs.geodata) -------------------------------------------
+GEO_WINDOW_MARGIN_M = 300.0
+"""A windowed read covers the endpoints' bounding box plus this much on every side."""
+GEO_LATTICE_CELLS = 16
+"""Cell centres are projected exactly every this many cells and interpolated in between (the
+map-projection distortion over 16 m is far below a millimetre)."""
+GEO_MIN_OBSTACLE_M = 0.5
+"""DSM minus DTM below this is ground (survey noise), not an obstacle."""
+GEO_MAX_MAP_CELLS = 60_000_000
+"""Largest local grid a georeferenced map may be read into (about 1 GB of working arrays)."""
+ROOF_MIN_HEIGHT_M = 2.0
+"""A start or target standing on an obstacle taller than this is on a roof, not on the ground."""
+
+
 # --- Planner core: altitude QP, seed method, verification ---------------------------------------
 ALTITUDE_QP_EPS = (1e-3, 1e-5, 1e-7, 1e-10)
 """OSQP tolerances tried in turn (warm-started) until polishing makes the active set exact."""

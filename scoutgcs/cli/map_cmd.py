@@ -56,6 +56,32 @@ def _print_table(summary: dict[str, Any]) -> None:
         ("unknown", f"{100 * summary['unknown_fraction']:.1f} %"),
         ("max height", "unbounded" if max_h is None else f"{max_h:g} m"),
     ]
+    rows += _terrain_rows(summary)
     for name, value in rows:
         table.add_row(name, value)
     Console(file=sys.stdout, width=100, highlight=False).print(table)
+
+
+def _terrain_rows(summary: dict[str, Any]) -> list[tuple[str, str]]:
+    """Rows for a georeferenced or terrain map: where it is and how high its ground lies."""
+    rows: list[tuple[str, str]] = []
+    if "crs" in summary:
+        lon0, lat0, lon1, lat1 = summary["bounds_lonlat"]
+        home = summary["home"]
+        g0, g1 = summary["ground_range_amsl_m"]
+        rows += [
+            ("CRS", str(summary["crs"])),
+            ("lat/lon extent", f"lat {lat0:.6f}..{lat1:.6f}, lon {lon0:.6f}..{lon1:.6f}"),
+            (
+                "local origin",
+                f"{home['lat_deg']:.6f}, {home['lon_deg']:.6f}, {home['alt_amsl_m']:.1f} m AMSL"
+                " (x, y count from here)",
+            ),
+            ("ground", f"{g0:.1f}..{g1:.1f} m AMSL"),
+        ]
+    elif "ground_range_m" in summary:
+        g0, g1 = summary["ground_range_m"]
+        rows.append(("ground", f"{g0:.1f}..{g1:.1f} m"))
+    if "max_obstacle_height_m" in summary:
+        rows.append(("obstacles", f"up to {summary['max_obstacle_height_m']:.1f} m above ground"))
+    return rows

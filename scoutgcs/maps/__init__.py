@@ -6,6 +6,7 @@ Sources: ``.npz`` / ``.npy`` / ``.png`` grids (:mod:`.grid`), ``.obj .stl .ply .
 
 from __future__ import annotations
 
+from scoutgcs import geodata  # noqa: F401  (registers .tif/.tiff; imports maps.base)
 from scoutgcs.maps import builtin, grid, mesh  # noqa: F401  (each registers its sources on import)
 from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.maps.grid import save_npz

@@ -14,6 +14,23 @@ UNBOUNDED_HEIGHT_M = np.inf
 
 
 @dataclass(frozen=True)
+class MapGeoref:
+    """Where a georeferenced map sits on Earth: the WGS84 position of local (0, 0, 0) and the CRS.
+
+    The local frame is ENU at that point; ``alt_amsl_m`` is the ground (DTM) there, so local z is
+    height above that ground. Kept free of the mission half: the app turns it into a GeoOrigin.
+    """
+
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
+    crs: str
+    """The source's coordinate reference system, as its authority code or name (``EPSG:32632``)."""
+    bounds_lonlat: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    """The map's extent: (lon_min, lat_min, lon_max, lat_max) in degrees."""
+
+
+@dataclass(frozen=True)
 class ObstacleMap:
     """An immutable obstacle map in the local ENU frame.
 
@@ -33,6 +50,10 @@ class ObstacleMap:
     has_heights: bool = True
     """False for 2D occupancy maps and images: their obstacles are of unbounded height."""
     source: str = ""
+    ground_m: FloatArray | None = field(default=None, repr=False)
+    """Ground (DTM) height ``[ix, iy]`` above local z = 0; obstacles stand on it. Flat maps: 0."""
+    geo: MapGeoref | None = None
+    """The geodetic reference of a georeferenced map (GeoTIFF, footprints, LiDAR); else None."""
 
     def __post_init__(self) -> None:
         hm = np.asarray(self.heightmap_m, dtype=np.float64)
@@ -43,6 +64,27 @@ class ObstacleMap:
             object.__setattr__(self, "occupancy", frozen_array(self.occupancy))
         if self.unknown is not None:
             object.__setattr__(self, "unknown", frozen_array(self.unknown, dtype=np.bool_))
+        if self.ground_m is None:
+            # A read-only zero view costs no memory, so flat maps need no special case downstream.
+            object.__setattr__(self, "ground_m", np.broadcast_to(np.float64(0.0), hm.shape))
+        else:
+            ground = np.asarray(self.ground_m, dtype=np.float64)
+            if ground.shape != self.grid.shape or not np.all(np.isfinite(ground)):
+                raise ValueError(
+                    f"ground shape {ground.shape} must match grid {self.grid.shape}, all finite"
+                )
+            object.__setattr__(self, "ground_m", frozen_array(ground))
+
+    @property
+    def ground(self) -> FloatArray:
+        """``ground_m`` as a plain array type (never None after construction)."""
+        assert self.ground_m is not None
+        return self.ground_m
+
+    @property
+    def has_terrain(self) -> bool:
+        """True when the ground is not level at z = 0 (a DTM was loaded)."""
+        return bool(np.any(self.ground != 0.0))
 
     @property
     def resolution_m(self) -> float:

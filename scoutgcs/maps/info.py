@@ -36,4 +36,32 @@ def map_summary(m: ObstacleMap) -> dict[str, object]:
         "occupied_fraction": m.occupied_fraction,
         "unknown_fraction": unknown,
         "max_height_m": max_height,
+        **terrain_summary(m),
     }
+
+
+def terrain_summary(m: ObstacleMap) -> dict[str, object]:
+    """Facts only a georeferenced or terrain map has: CRS, WGS84 extent, ground and obstacle
+    heights over the known cells (nodata excluded); empty for a flat local map."""
+    if m.geo is None and not m.has_terrain:
+        return {}
+    unknown = np.zeros(m.shape, dtype=bool) if m.unknown is None else np.asarray(m.unknown)
+    known = ~(unknown.any(axis=2) if unknown.ndim == 3 else unknown)
+    ground = m.ground[known] if known.any() else m.ground.ravel()
+    tops = m.heightmap_m[known & np.isfinite(m.heightmap_m)]
+    out: dict[str, object] = {
+        "ground_range_m": [float(ground.min()), float(ground.max())],
+        "max_obstacle_height_m": float(tops.max()) if tops.size else 0.0,
+    }
+    if m.geo is not None:
+        g = m.geo
+        out.update(
+            crs=g.crs,
+            home={"lat_deg": g.lat_deg, "lon_deg": g.lon_deg, "alt_amsl_m": g.alt_amsl_m},
+            bounds_lonlat=list(g.bounds_lonlat),
+            ground_range_amsl_m=[
+                float(ground.min()) + g.alt_amsl_m,
+                float(ground.max()) + g.alt_amsl_m,
+            ],
+        )
+    return out

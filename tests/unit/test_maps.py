@@ -139,7 +139,7 @@ def _bad_files(tmp: Path) -> dict[str, tuple[Path, str]]:
     folder.mkdir()
     return {
         "missing": (tmp / "nope.npz", "not found"),
-        "suffix": (tmp / "map.tif", "unknown map type '.tif'"),
+        "suffix": (tmp / "map.xyz", "unknown map type '.xyz'"),
         "corrupt": (corrupt, "not a readable .npz"),
         "bad png": (bad_png, "not a readable image"),
         "npy named npz": (npy_named_npz, "not a zip archive"),

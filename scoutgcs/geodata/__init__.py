@@ -1,0 +1,38 @@
+"""Georeferenced map sources: GeoTIFF DSM/DTM (:mod:`.geotiff`), read by window onto ENU grids.
+
+The local frame of a georeferenced map is ENU at the take-off point (or the source's south-west
+corner when none is given), its altitude the ground there (AMSL). Coordinates go through PROJ
+(:mod:`.georef`); the area a plan needs is chosen in :mod:`.area`. Each source registers its file
+suffixes with the map registry, and :func:`load_georeferenced` reads the window a plan asks for.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from scoutgcs.geodata.area import GeoRequest
+from scoutgcs.geodata.geotiff import GEOTIFF_SUFFIXES, load_geotiff, raster_reference
+from scoutgcs.maps.base import ObstacleMap
+from scoutgcs.maps.registry import register_suffix
+
+__all__ = ["GeoRequest", "is_georeferenced", "load_georeferenced", "source_reference_lonlat"]
+
+
+def is_georeferenced(source: str | Path) -> bool:
+    """True when ``source`` is a file type that carries its own geodetic reference."""
+    return Path(str(source)).suffix.lower() in GEOTIFF_SUFFIXES
+
+
+def load_georeferenced(source: str | Path, request: GeoRequest) -> ObstacleMap:
+    """The part of a georeferenced source ``request`` asks for, ENU at its home."""
+    return load_geotiff(Path(str(source)), request)
+
+
+def source_reference_lonlat(source: str | Path) -> tuple[float, float]:
+    """(lon, lat) of local (0, 0) for a georeferenced map loaded whole: its south-west corner."""
+    return raster_reference(Path(str(source)))
+
+
+register_suffix(
+    GEOTIFF_SUFFIXES, lambda path, res: load_geotiff(path, GeoRequest(resolution_m=res))
+)

@@ -1,0 +1,83 @@
+"""Which part of a georeferenced source to read, and the local ENU grid it is read onto.
+
+A plan needs only the area around its endpoints (their bounding box plus a margin, or an explicit
+area), so every georeferenced loader reads a window, never the whole file. The grid's size is
+checked against the map budget before anything is read.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from scoutgcs.config import GEO_MAX_MAP_CELLS, GEO_WINDOW_MARGIN_M
+from scoutgcs.errors import MapError
+from scoutgcs.geodata.georef import EnuFrame
+from scoutgcs.trajectory import FloatArray, GridSpec
+
+__all__ = ["GeoRequest", "LabelledPoint", "check_cell_budget", "local_grid"]
+
+LabelledPoint = tuple[str, float, float]
+"""A named position: (role such as ``start``, longitude deg, latitude deg)."""
+
+
+@dataclass(frozen=True)
+class GeoRequest:
+    """What a plan needs from a georeferenced map source.
+
+    ``home_lonlat`` anchors the local ENU frame (the take-off point; None: the source's south-west
+    corner). ``points`` (start, target, via) must lie on the map and span the window, widened by
+    ``margin_m``; ``area_lonlat`` (a polygon's corners) replaces that window when given.
+    """
+
+    home_lonlat: tuple[float, float] | None = None
+    points: tuple[LabelledPoint, ...] = ()
+    area_lonlat: tuple[tuple[float, float], ...] = ()
+    resolution_m: float | None = None
+    ground: Path | None = None
+    """A bare-earth DTM (GeoTIFF) resampled onto the map grid; None: the map is its own ground."""
+    margin_m: float = GEO_WINDOW_MARGIN_M
+
+
+def check_cell_budget(shape: tuple[int, int], resolution_m: float, source: str) -> None:
+    """Refuse a grid larger than ``GEO_MAX_MAP_CELLS`` before any memory is spent on it."""
+    cells = shape[0] * shape[1]
+    if cells > GEO_MAX_MAP_CELLS:
+        raise MapError(
+            f"{source}: the area needs {shape[0]} x {shape[1]} cells at {resolution_m:g} m "
+            f"({cells:,} cells, the limit is {GEO_MAX_MAP_CELLS:,}); give --area, a coarser "
+            "--resolution, or endpoints closer together"
+        )
+
+
+def local_grid(
+    frame: EnuFrame,
+    source_outline_lonlat: tuple[FloatArray, FloatArray],
+    request: GeoRequest,
+    resolution_m: float,
+    source: str,
+) -> GridSpec:
+    """The ENU grid at ``frame`` covering the requested area, clipped to the source's outline."""
+    lon, lat = source_outline_lonlat
+    outline = frame.lonlat2enu(lon, lat)[..., :2]
+    lo, hi = outline.min(axis=0), outline.max(axis=0)
+    if request.area_lonlat:
+        a = np.asarray(request.area_lonlat, dtype=np.float64)
+        pts = frame.lonlat2enu(a[:, 0], a[:, 1])[:, :2]
+        lo, hi = np.maximum(lo, pts.min(axis=0)), np.minimum(hi, pts.max(axis=0))
+    elif request.points:
+        p = np.asarray([(pt[1], pt[2]) for pt in request.points], dtype=np.float64)
+        pts = frame.lonlat2enu(p[:, 0], p[:, 1])[:, :2]
+        margin = request.margin_m
+        lo = np.maximum(lo, pts.min(axis=0) - margin)
+        hi = np.minimum(hi, pts.max(axis=0) + margin)
+    if not np.all(hi > lo):
+        raise MapError(f"{source}: the requested area does not overlap the map")
+    res = resolution_m
+    origin = np.floor(lo / res) * res
+    shape = tuple(max(1, math.ceil((hi[k] - origin[k]) / res - 1e-9)) for k in (0, 1))
+    check_cell_budget((int(shape[0]), int(shape[1])), res, source)
+    return GridSpec((int(shape[0]), int(shape[1])), res, (float(origin[0]), float(origin[1])))

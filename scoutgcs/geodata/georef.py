@@ -1,0 +1,150 @@
+"""Coordinate reference systems for georeferenced maps, all through PROJ (pyproj).
+
+A georeferenced map's local frame is ENU (x east, y north, z up) at a reference point on the
+ground. PROJ's ``topocentric`` conversion gives ENU from WGS84 exactly as pymap3d does for the
+mission half, so the planner side needs no mission import. Every conversion is vectorised and
+shape-preserving.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from scoutgcs.config import GEO_LATTICE_CELLS
+from scoutgcs.errors import MapError
+from scoutgcs.trajectory import FloatArray, GridSpec
+
+if TYPE_CHECKING:
+    from pyproj import CRS, Transformer
+
+__all__ = [
+    "EnuFrame",
+    "crs2lonlat",
+    "crs_label",
+    "grid_centres_in_crs",
+    "lonlat2crs",
+    "parse_crs",
+]
+
+WGS84_3D = "EPSG:4979"
+"""Geodetic WGS84 with ellipsoidal height: the frame the ENU conversion starts from."""
+
+
+def parse_crs(value: object, source: str) -> CRS:
+    """The pyproj CRS of ``value`` (a rasterio CRS, WKT or code); one-line MapError if absent."""
+    from pyproj import CRS
+    from pyproj.exceptions import CRSError
+
+    if value is None:
+        raise MapError(f"{source}: the file has no coordinate reference system (CRS)")
+    text = value.to_wkt() if hasattr(value, "to_wkt") else value
+    try:
+        return CRS.from_user_input(text)
+    except CRSError as exc:
+        raise MapError(f"{source}: unreadable coordinate reference system ({exc})") from None
+
+
+def crs_label(crs: CRS) -> str:
+    """``EPSG:32632`` where an authority code exists, else the CRS's name."""
+    auth = crs.to_authority()
+    return f"{auth[0]}:{auth[1]}" if auth else str(crs.name)
+
+
+def _to_lonlat(crs: CRS) -> Transformer:
+    from pyproj import Transformer
+
+    return Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
+
+
+def crs2lonlat(crs: CRS, x: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Coordinates in ``crs`` to WGS84 longitude and latitude in degrees."""
+    lon, lat = _to_lonlat(crs).transform(np.asarray(x, float), np.asarray(y, float))
+    return np.asarray(lon, dtype=np.float64), np.asarray(lat, dtype=np.float64)
+
+
+def lonlat2crs(crs: CRS, lon_deg: FloatArray, lat_deg: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """WGS84 longitude and latitude in degrees to coordinates in ``crs``."""
+    from pyproj import Transformer
+
+    t = Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+    x, y = t.transform(np.asarray(lon_deg, float), np.asarray(lat_deg, float))
+    return np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class EnuFrame:
+    """A local ENU frame at ``(lat_deg, lon_deg, alt_amsl_m)`` (altitude as ellipsoidal height:
+    the same convention the mission half's geodesy uses for its origin)."""
+
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float = 0.0
+
+    def _pipeline(self) -> Transformer:
+        from pyproj import Transformer
+
+        return Transformer.from_pipeline(
+            "+proj=pipeline +step +proj=axisswap +order=2,1 "
+            "+step +proj=unitconvert +xy_in=deg +xy_out=rad +z_in=m +z_out=m "
+            "+step +proj=cart +ellps=WGS84 "
+            f"+step +proj=topocentric +ellps=WGS84 +lat_0={self.lat_deg!r} "
+            f"+lon_0={self.lon_deg!r} +h_0={self.alt_amsl_m!r}"
+        )
+
+    def lonlat2enu(
+        self, lon_deg: FloatArray, lat_deg: FloatArray, alt_m: FloatArray | float | None = None
+    ) -> FloatArray:
+        """WGS84 positions to ENU metres, shape ``broadcast(...) + (3,)``; altitude defaults to
+        the frame's own (points on its horizontal plane)."""
+        lon, lat = np.broadcast_arrays(np.asarray(lon_deg, float), np.asarray(lat_deg, float))
+        alt = np.broadcast_to(
+            np.asarray(self.alt_amsl_m if alt_m is None else alt_m, float), lon.shape
+        )
+        e, n, u = self._pipeline().transform(lat, lon, alt)
+        return np.stack([np.asarray(e), np.asarray(n), np.asarray(u)], axis=-1).astype(np.float64)
+
+    def enu2lonlat(self, points_enu: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """ENU metres ``(..., 2 or 3)`` to WGS84 longitude, latitude (deg) and altitude (m)."""
+        from pyproj.enums import TransformDirection
+
+        pts = np.asarray(points_enu, dtype=np.float64)
+        z = pts[..., 2] if pts.shape[-1] == 3 else np.zeros(pts.shape[:-1])
+        lat, lon, alt = self._pipeline().transform(
+            pts[..., 0], pts[..., 1], z, direction=TransformDirection.INVERSE
+        )
+        return (
+            np.asarray(lon, dtype=np.float64),
+            np.asarray(lat, dtype=np.float64),
+            np.asarray(alt, dtype=np.float64),
+        )
+
+
+def grid_centres_in_crs(grid: GridSpec, frame: EnuFrame, crs: CRS) -> tuple[FloatArray, FloatArray]:
+    """Coordinates in ``crs`` of every cell centre of ``grid`` (ENU at ``frame``), ``[ix, iy]``.
+
+    Only a lattice every ``GEO_LATTICE_CELLS`` cells goes through PROJ; the centres in between are
+    bilinear in the lattice (projections are smooth at this scale), which keeps a 25-million-cell
+    window to a fraction of a second.
+    """
+    from scipy.ndimage import map_coordinates
+
+    step = GEO_LATTICE_CELLS
+    nx, ny = grid.shape
+    lx = np.arange(0, nx + step, step, dtype=np.float64)
+    ly = np.arange(0, ny + step, step, dtype=np.float64)
+    cx, cy = np.meshgrid(lx, ly, indexing="ij")
+    centres = grid.cell2metres(np.stack([cx, cy], axis=-1))
+    lon, lat, _ = frame.enu2lonlat(centres)
+    x_crs, y_crs = lonlat2crs(crs, lon, lat)
+    fx, fy = np.meshgrid(
+        np.arange(nx, dtype=np.float64) / step,
+        np.arange(ny, dtype=np.float64) / step,
+        indexing="ij",
+    )
+    at = np.stack([fx, fy])
+    x = map_coordinates(x_crs, at, order=1, mode="nearest")
+    y = map_coordinates(y_crs, at, order=1, mode="nearest")
+    return np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)

@@ -1,0 +1,259 @@
+"""GeoTIFF surface (DSM) and bare-earth (DTM) models, read by window with rasterio.
+
+The DSM is sampled at each local cell centre (nearest pixel: building edges stay sharp), the DTM
+bilinearly (ground is smooth); obstacles are DSM minus DTM, ground is the DTM. Without a DTM the
+raster is pure terrain with nothing standing on it. Nodata, and cells beyond the raster, are
+unknown: unbounded obstacles, as for unknown cells in any map. Any CRS pyproj knows is accepted.
+"""
+
+from __future__ import annotations
+
+import warnings
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from scoutgcs.config import GEO_MIN_OBSTACLE_M
+from scoutgcs.errors import MapError
+from scoutgcs.geodata.area import GeoRequest, local_grid
+from scoutgcs.geodata.georef import (
+    EnuFrame,
+    crs2lonlat,
+    crs_label,
+    grid_centres_in_crs,
+    lonlat2crs,
+    parse_crs,
+)
+from scoutgcs.maps.base import UNBOUNDED_HEIGHT_M, MapGeoref, ObstacleMap
+from scoutgcs.trajectory import FloatArray, GridSpec
+
+if TYPE_CHECKING:
+    from collections.abc import Iterator
+
+    from pyproj import CRS
+    from rasterio.io import DatasetReader
+
+__all__ = ["GEOTIFF_SUFFIXES", "load_geotiff", "raster_reference"]
+
+GEOTIFF_SUFFIXES = (".tif", ".tiff")
+_OUTLINE_POINTS = 32
+"""Points per raster edge when its outline is projected (edges bend in other CRSs)."""
+_EDGE_TOL_PX = 1e-6
+"""A point this close to the raster's edge (in pixels, after a CRS round trip) is on it."""
+
+
+@contextmanager
+def _open(path: Path, role: str) -> Iterator[DatasetReader]:
+    import rasterio
+    from rasterio.errors import NotGeoreferencedWarning, RasterioIOError
+
+    try:
+        with warnings.catch_warnings():
+            # A file without georeferencing is refused below with a clear message instead.
+            warnings.simplefilter("ignore", NotGeoreferencedWarning)
+            ds = rasterio.open(path)
+    except RasterioIOError as exc:
+        raise MapError(f"{path}: not a readable GeoTIFF {role} ({exc})") from None
+    with ds:
+        if ds.count < 1:
+            raise MapError(f"{path}: the GeoTIFF has no raster band")
+        if ds.crs is None:
+            raise MapError(
+                f"{path}: the GeoTIFF {role} has no coordinate reference system (CRS); "
+                "georeference it (e.g. gdal_edit.py -a_srs EPSG:...)"
+            )
+        yield ds
+
+
+def _outline_lonlat(ds: DatasetReader, crs: CRS) -> tuple[FloatArray, FloatArray]:
+    left, bottom, right, top = ds.bounds
+    t = np.linspace(0.0, 1.0, _OUTLINE_POINTS)
+    xs = np.concatenate([left + (right - left) * t, np.full_like(t, right)])
+    xs = np.concatenate([xs, right - (right - left) * t, np.full_like(t, left)])
+    ys = np.concatenate([np.full_like(t, bottom), bottom + (top - bottom) * t])
+    ys = np.concatenate([ys, np.full_like(t, top), top - (top - bottom) * t])
+    return crs2lonlat(crs, xs, ys)
+
+
+def _native_resolution_m(ds: DatasetReader, crs: CRS) -> float:
+    """The raster's pixel size in metres at its centre (the smaller side)."""
+    c, r = ds.width / 2.0, ds.height / 2.0
+    corners = [ds.transform @ (c, r), ds.transform @ (c + 1, r), ds.transform @ (c, r + 1)]
+    x = np.array([p[0] for p in corners])
+    y = np.array([p[1] for p in corners])
+    lon, lat = crs2lonlat(crs, x, y)
+    enu = EnuFrame(float(lat[0]), float(lon[0])).lonlat2enu(lon, lat)[:, :2]
+    return float(min(np.linalg.norm(enu[1] - enu[0]), np.linalg.norm(enu[2] - enu[0])))
+
+
+@dataclass(frozen=True)
+class _Samples:
+    values: FloatArray
+    valid: NDArray[np.bool_]
+
+
+def _sample(ds: DatasetReader, x: FloatArray, y: FloatArray, *, bilinear: bool) -> _Samples:
+    """Raster values at CRS points (any shape), reading only the window that covers them."""
+    from rasterio.windows import Window
+    from scipy.ndimage import map_coordinates
+
+    col, row = ~ds.transform @ (np.asarray(x, float), np.asarray(y, float))
+    col, row = np.asarray(col, dtype=np.float64), np.asarray(row, dtype=np.float64)
+    tol = _EDGE_TOL_PX
+    inside = (col >= -tol) & (col <= ds.width + tol) & (row >= -tol) & (row <= ds.height + tol)
+    if not inside.any():
+        return _Samples(np.zeros(col.shape), np.zeros(col.shape, dtype=bool))
+    c0 = max(int(np.floor(col[inside].min())) - 1, 0)
+    r0 = max(int(np.floor(row[inside].min())) - 1, 0)
+    c1 = min(int(np.ceil(col[inside].max())) + 1, ds.width)
+    r1 = min(int(np.ceil(row[inside].max())) + 1, ds.height)
+    band = ds.read(1, window=Window(c0, r0, c1 - c0, r1 - r0), masked=True)
+    data = np.asarray(band.filled(0), dtype=np.float64)
+    ok = ~np.ma.getmaskarray(band) & np.isfinite(data)
+    data = np.where(ok, data, 0.0)
+    if bilinear:
+        at = np.stack([row - 0.5 - r0, col - 0.5 - c0])
+        values = map_coordinates(data, at, order=1, mode="nearest")
+        weight = map_coordinates(ok.astype(np.float64), at, order=1, mode="nearest")
+        # Where a neighbour is nodata the interpolation leans on a fill value: not a ground value.
+        values = np.where(weight > 0, values / np.maximum(weight, 1e-12), 0.0)
+        valid = inside & (weight > 1.0 - 1e-9)
+    else:
+        ri = np.clip(np.floor(row).astype(np.int64) - r0, 0, r1 - r0 - 1)
+        ci = np.clip(np.floor(col).astype(np.int64) - c0, 0, c1 - c0 - 1)
+        values, valid = data[ri, ci], inside & ok[ri, ci]
+    return _Samples(np.asarray(values, dtype=np.float64), np.asarray(valid, dtype=bool))
+
+
+def _point_in_crs(crs: CRS, lon: float, lat: float) -> tuple[FloatArray, FloatArray]:
+    return lonlat2crs(crs, np.array([lon]), np.array([lat]))
+
+
+def _check_points_inside(ds: DatasetReader, crs: CRS, request: GeoRequest, src: str) -> None:
+    for role, lon, lat in request.points:
+        x, y = _point_in_crs(crs, lon, lat)
+        col, row = ~ds.transform @ (float(x[0]), float(y[0]))
+        tol = _EDGE_TOL_PX
+        if not (-tol <= col <= ds.width + tol and -tol <= row <= ds.height + tol):
+            lon_lo, lat_lo, lon_hi, lat_hi = _lonlat_bounds(_outline_lonlat(ds, crs))
+            raise MapError(
+                f"{src}: {role} ({lat:.6f}, {lon:.6f}) is outside the raster, which covers "
+                f"lat {lat_lo:.6f}..{lat_hi:.6f}, lon {lon_lo:.6f}..{lon_hi:.6f}"
+            )
+
+
+def _lonlat_bounds(outline: tuple[FloatArray, FloatArray]) -> tuple[float, float, float, float]:
+    lon, lat = outline
+    return (float(lon.min()), float(lat.min()), float(lon.max()), float(lat.max()))
+
+
+def raster_reference(path: Path) -> tuple[float, float]:
+    """(lon, lat) of the raster's south-west corner: local X, Y of a GeoTIFF count from there."""
+    src = str(path)
+    with _open(path, "map") as ds:
+        crs = parse_crs(ds.crs, src)
+        lon, lat = crs2lonlat(crs, np.array([ds.bounds.left]), np.array([ds.bounds.bottom]))
+    return float(lon[0]), float(lat[0])
+
+
+def load_geotiff(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
+    """Read the part of a GeoTIFF DSM (and optional DTM) a plan needs onto a local ENU grid."""
+    req = request or GeoRequest()
+    src = str(path)
+    with _open(path, "map") as dsm:
+        crs = parse_crs(dsm.crs, src)
+        outline = _outline_lonlat(dsm, crs)
+        _check_points_inside(dsm, crs, req, src)
+        if req.home_lonlat is not None:
+            home_lon, home_lat = req.home_lonlat
+        else:
+            sw_lon, sw_lat = crs2lonlat(
+                crs, np.array([dsm.bounds.left]), np.array([dsm.bounds.bottom])
+            )
+            home_lon, home_lat = float(sw_lon[0]), float(sw_lat[0])
+        res = req.resolution_m or _native_resolution_m(dsm, crs)
+        ground_file = req.ground
+        if ground_file is None:
+            hx, hy = _point_in_crs(crs, home_lon, home_lat)
+            home_ground = _sample(dsm, hx, hy, bilinear=True)
+        else:
+            home_ground = _ground_at(ground_file, home_lon, home_lat)
+        home_alt = float(home_ground.values[0]) if home_ground.valid[0] else 0.0
+        frame = EnuFrame(home_lat, home_lon, home_alt)
+        grid = local_grid(frame, outline, req, res, src)
+        xs, ys = grid_centres_in_crs(grid, frame, crs)
+        if ground_file is None:
+            ground = _sample(dsm, xs, ys, bilinear=True)
+            surface = ground
+        else:
+            surface = _sample(dsm, xs, ys, bilinear=False)
+            ground = _ground_on_grid(ground_file, grid, frame, src)
+    obstacle_m = np.where(surface.valid & ground.valid, surface.values - ground.values, 0.0)
+    obstacle_m = np.where(obstacle_m >= GEO_MIN_OBSTACLE_M, obstacle_m, 0.0)
+    unknown = ~(surface.valid & ground.valid)
+    if unknown.all():
+        raise MapError(f"{src}: the requested area holds no data (all nodata)")
+    heights = np.where(unknown, UNBOUNDED_HEIGHT_M, obstacle_m)
+    ground_abs = _fill_from_nearest(ground.values, ground.valid, surface, src)
+    geo = MapGeoref(
+        lat_deg=home_lat,
+        lon_deg=home_lon,
+        alt_amsl_m=home_alt,
+        crs=crs_label(crs),
+        bounds_lonlat=_grid_lonlat_bounds(grid, frame),
+    )
+    return ObstacleMap(
+        grid,
+        heights,
+        unknown=unknown,
+        source=src,
+        ground_m=ground_abs - home_alt,
+        geo=geo,
+    )
+
+
+def _ground_at(path: Path, lon: float, lat: float) -> _Samples:
+    with _open(path, "ground model") as dtm:
+        crs = parse_crs(dtm.crs, str(path))
+        x, y = _point_in_crs(crs, lon, lat)
+        return _sample(dtm, x, y, bilinear=True)
+
+
+def _ground_on_grid(path: Path, grid: GridSpec, frame: EnuFrame, map_src: str) -> _Samples:
+    with _open(path, "ground model") as dtm:
+        crs = parse_crs(dtm.crs, str(path))
+        xs, ys = grid_centres_in_crs(grid, frame, crs)
+        ground = _sample(dtm, xs, ys, bilinear=True)
+    if not ground.valid.any():
+        raise MapError(
+            f"{path}: the ground model does not overlap the map {map_src} where the plan needs it"
+        )
+    return ground
+
+
+def _fill_from_nearest(
+    values: FloatArray, valid: NDArray[np.bool_], surface: _Samples, src: str
+) -> FloatArray:
+    """Ground everywhere: nodata cells take the nearest known ground (they are unknown anyway)."""
+    from scipy.ndimage import distance_transform_edt
+
+    known = valid
+    if not known.any():
+        known, values = surface.valid, surface.values
+    if not known.any():
+        raise MapError(f"{src}: no ground height is known anywhere in the requested area")
+    if known.all():
+        return np.asarray(values, dtype=np.float64)
+    idx = distance_transform_edt(~known, return_distances=False, return_indices=True)
+    return np.asarray(values[idx[0], idx[1]], dtype=np.float64)
+
+
+def _grid_lonlat_bounds(grid: GridSpec, frame: EnuFrame) -> tuple[float, float, float, float]:
+    x0, y0, x1, y1 = grid.bounds_m
+    corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+    lon, lat, _ = frame.enu2lonlat(corners)
+    return (float(lon.min()), float(lat.min()), float(lon.max()), float(lat.max()))

@@ -1,0 +1,168 @@
+"""GeoTIFF DSM/DTM loading: any CRS onto a local ENU grid, windowed, with nodata as unknown."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pymap3d
+import pytest
+
+from scoutgcs.errors import MapError
+from scoutgcs.geodata import GeoRequest, load_georeferenced
+from scoutgcs.geodata.georef import EnuFrame, crs2lonlat, parse_crs
+from scoutgcs.maps import load_map
+from tests.geotiffs import SW_CORNER_LONLAT, SW_CORNER_UTM, UTM32N, WGS84, ridge_terrain, write_tif
+
+
+@pytest.fixture(scope="module")
+def ridge_files(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    d = tmp_path_factory.mktemp("ridge")
+    t = ridge_terrain()
+    return write_tif(d / "dsm.tif", t.dsm_m), write_tif(d / "dtm.tif", t.dtm_m)
+
+
+def _pixel_lonlat(col: int, row: int, rows: int, pixel: float) -> tuple[float, float]:
+    """WGS84 position of a UTM pixel centre (row 0 = north), straight from pyproj."""
+    x = SW_CORNER_UTM[0] + (col + 0.5) * pixel
+    y = SW_CORNER_UTM[1] + (rows - row - 0.5) * pixel
+    lon, lat = crs2lonlat(parse_crs(UTM32N, "test"), np.array([x]), np.array([y]))
+    return float(lon[0]), float(lat[0])
+
+
+def test_dsm_minus_dtm_gives_the_building_height_and_the_dtm_the_ground(
+    ridge_files: tuple[Path, Path],
+) -> None:
+    dsm, dtm = ridge_files
+    m = load_georeferenced(dsm, GeoRequest(ground=dtm))
+    t = ridge_terrain()
+    assert m.geo is not None and m.geo.crs == "EPSG:32632"
+    known = ~m.unknown if m.unknown is not None else np.ones(m.shape, bool)
+    assert m.heightmap_m[known].max() == pytest.approx(12.0, abs=0.5)
+    # Ground relative to home (the SW corner): the ridge's relief, 0 at home.
+    assert m.ground[known].min() == pytest.approx(0.0, abs=0.5)
+    assert m.ground[known].max() + m.geo.alt_amsl_m == pytest.approx(t.dtm_m.max(), abs=0.5)
+    assert m.geo.alt_amsl_m == pytest.approx(t.dtm_m[-1, 0], abs=0.5)
+
+
+def test_a_dem_alone_is_pure_terrain_with_nothing_standing_on_it(
+    ridge_files: tuple[Path, Path],
+) -> None:
+    _, dtm = ridge_files
+    m = load_map(dtm)
+    known = ~m.unknown if m.unknown is not None else np.ones(m.shape, bool)
+    assert np.all(m.heightmap_m[known] == 0.0)
+    assert m.ground[known].max() - m.ground[known].min() == pytest.approx(150.0, abs=2.0)
+
+
+@pytest.mark.parametrize("crs", [UTM32N, WGS84])
+def test_local_cells_sit_where_pymap3d_puts_their_pixels(tmp_path: Path, crs: str) -> None:
+    """Cross-check of the whole chain (CRS -> WGS84 -> ENU at home) against pymap3d: < 0.5 m."""
+    rows = cols = 100
+    heights = np.full((rows, cols), 500.0)
+    hot = (37, 61)  # (row, col) of one marked pixel
+    heights[hot] = 530.0
+    if crs == UTM32N:
+        pixel, west, south = 2.0, *SW_CORNER_UTM
+        lon, lat = _pixel_lonlat(hot[1], hot[0], rows, pixel)
+    else:
+        pixel, (west, south) = 2e-5, SW_CORNER_LONLAT
+        lon = west + (hot[1] + 0.5) * pixel
+        lat = south + (rows - hot[0] - 0.5) * pixel
+    path = write_tif(tmp_path / "dem.tif", heights, crs=crs, pixel=pixel, west=west, south=south)
+    dtm = write_tif(
+        tmp_path / "flat.tif",
+        np.full((rows, cols), 500.0),
+        crs=crs,
+        pixel=pixel,
+        west=west,
+        south=south,
+    )
+    home = (west + 0.3 * cols * pixel, south + 0.4 * rows * pixel)
+    home_lon, home_lat = crs2lonlat(parse_crs(crs, "t"), np.array([home[0]]), np.array([home[1]]))
+    m = load_georeferenced(
+        path,
+        GeoRequest(
+            ground=dtm, home_lonlat=(float(home_lon[0]), float(home_lat[0])), resolution_m=0.5
+        ),
+    )
+    hm = m.heightmap_m
+    centres = m.grid.cell2metres(np.argwhere(np.isfinite(hm) & (hm > 10.0)))
+    found = centres.mean(axis=0)
+    assert m.geo is not None
+    e, n, _ = pymap3d.geodetic2enu(lat, lon, 500.0, m.geo.lat_deg, m.geo.lon_deg, 500.0)
+    assert np.hypot(found[0] - e, found[1] - n) < 0.5
+
+
+def test_enu_frame_agrees_with_pymap3d_both_ways() -> None:
+    frame = EnuFrame(47.38, 8.55, 420.0)
+    lon = np.array([8.55, 8.56, 8.541])
+    lat = np.array([47.38, 47.371, 47.39])
+    enu = frame.lonlat2enu(lon, lat, 450.0)
+    e, n, u = pymap3d.geodetic2enu(lat, lon, 450.0, 47.38, 8.55, 420.0)
+    assert np.allclose(enu, np.stack([e, n, u], axis=-1), atol=1e-3)
+    back_lon, back_lat, back_alt = frame.enu2lonlat(enu)
+    assert np.allclose(back_lon, lon, atol=1e-9) and np.allclose(back_lat, lat, atol=1e-9)
+    assert np.allclose(back_alt, 450.0, atol=1e-3)
+
+
+def test_nodata_holes_are_unknown_obstacles(tmp_path: Path) -> None:
+    t = ridge_terrain()
+    dsm = t.dsm_m.copy()
+    dsm[20:30, 40:50] = -9999.0
+    m = load_map(write_tif(tmp_path / "holes.tif", dsm))
+    whole = load_map(write_tif(tmp_path / "whole.tif", t.dsm_m))
+    assert m.unknown is not None and whole.unknown is not None
+    # The 10 x 10 pixel hole (give or take its rim) on top of the sliver beyond the rotated raster.
+    assert 80 <= int(m.unknown.sum() - whole.unknown.sum()) <= 160
+    assert np.all(np.isinf(m.heightmap_m[m.unknown]))
+    assert np.all(np.isfinite(m.ground))
+
+
+def test_the_window_covers_only_the_endpoints_and_their_margin(
+    ridge_files: tuple[Path, Path],
+) -> None:
+    dsm, dtm = ridge_files
+    whole = load_map(dsm)
+    a = _pixel_lonlat(20, 180, 200, 2.0)
+    b = _pixel_lonlat(40, 170, 200, 2.0)
+    req = GeoRequest(
+        ground=dtm, home_lonlat=a, points=(("start", *a), ("target", *b)), margin_m=20.0
+    )
+    part = load_georeferenced(dsm, req)
+    x0, y0, x1, y1 = part.bounds_m
+    assert (x1 - x0) < 90 and (y1 - y0) < 70
+    assert part.heightmap_m.size < whole.heightmap_m.size / 10
+
+
+def test_a_geotiff_without_crs_is_refused_in_one_line(tmp_path: Path) -> None:
+    path = write_tif(tmp_path / "nocrs.tif", ridge_terrain().dsm_m, crs=None)
+    with pytest.raises(MapError, match="no coordinate reference system") as info:
+        load_map(path)
+    assert "\n" not in str(info.value) and "nocrs.tif" in str(info.value)
+
+
+def test_a_dtm_that_does_not_overlap_the_dsm_is_refused(
+    ridge_files: tuple[Path, Path], tmp_path: Path
+) -> None:
+    dsm, _ = ridge_files
+    far = write_tif(tmp_path / "far.tif", ridge_terrain().dtm_m, west=600_000.0)
+    with pytest.raises(MapError, match="does not overlap"):
+        load_georeferenced(dsm, GeoRequest(ground=far))
+
+
+def test_an_endpoint_outside_the_raster_is_refused_naming_it(
+    ridge_files: tuple[Path, Path],
+) -> None:
+    dsm, _ = ridge_files
+    req = GeoRequest(points=(("target", 8.7, 47.38),))
+    with pytest.raises(MapError, match=r"target \(47\.380000, 8\.700000\) is outside the raster"):
+        load_georeferenced(dsm, req)
+
+
+def test_an_area_over_the_cell_budget_is_refused_before_reading(
+    ridge_files: tuple[Path, Path],
+) -> None:
+    dsm, _ = ridge_files
+    with pytest.raises(MapError, match="cells"):
+        load_georeferenced(dsm, GeoRequest(resolution_m=0.05))
