@@ -107,6 +107,10 @@ GEO_MIN_OBSTACLE_M = 0.5
 """DSM minus DTM below this is ground (survey noise), not an obstacle."""
 GEO_MAX_MAP_CELLS = 60_000_000
 """Largest local grid a georeferenced map may be read into (about 1 GB of working arrays)."""
+TERRAIN_ALTITUDE_TOLERANCE_M = 1.0
+"""Over terrain, altitude breakpoints may be dropped where the flown line stays this close to the
+QP profile (floors and ceilings still hold exactly): a 0.05 m tolerance would follow every bump
+of the ground with a waypoint."""
 ROOF_MIN_HEIGHT_M = 2.0
 """A start or target standing on an obstacle taller than this is on a roof, not on the ground."""
 

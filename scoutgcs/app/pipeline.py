@@ -38,6 +38,7 @@ if TYPE_CHECKING:
 __all__ = [
     "PlanOutcome",
     "PlannedPath",
+    "TerrainOptions",
     "blocked_footprint",
     "make_planner",
     "plan_outcome",
@@ -149,6 +150,55 @@ def _footprint_stages(
     return raw, blocked, clearance_m
 
 
+@dataclass(frozen=True)
+class TerrainOptions:
+    """How a plan meets real terrain: point coordinates, a ground model, roofs at the ends."""
+
+    coords: str = "local"
+    """``local`` (metres east/north of the map origin) or ``wgs84`` (LAT,LON degrees)."""
+    ground: str | Path | None = None
+    """A bare-earth DTM GeoTIFF for a DSM map (obstacles = DSM - DTM)."""
+    area: tuple[tuple[float, float], ...] = ()
+    """Corners of the area to read (in ``coords``); default: around the endpoints."""
+    start_on_roof: bool = False
+    target_on_roof: bool = False
+
+
+def _georeferenced(source: str | Path) -> bool:
+    from scoutgcs.geodata import is_georeferenced
+
+    return is_georeferenced(source)
+
+
+def _on_ground(m: ObstacleMap, point: tuple[float, float, float]) -> tuple[float, float, float]:
+    """A point whose z is height above the ground beneath, in the map's local z."""
+    if not m.has_terrain:
+        return point
+    import numpy as np
+
+    ground = float(m.ground_at_m(np.asarray(point[:2], dtype=np.float64)))
+    return (point[0], point[1], point[2] + ground)
+
+
+def _roof_refusal(
+    m: ObstacleMap,
+    start: tuple[float, float, float],
+    target: tuple[float, float, float],
+    opts: TerrainOptions,
+) -> tuple[str, str] | None:
+    from scoutgcs.planning.takeoff import roof_problem
+
+    if not opts.start_on_roof:
+        msg = roof_problem(m, (start[0], start[1]), "start", "--start-on-roof")
+        if msg is not None:
+            return "invalid_start", msg
+    if not opts.target_on_roof:
+        msg = roof_problem(m, (target[0], target[1]), "target", "--target-on-roof")
+        if msg is not None:
+            return "invalid_target", msg
+    return None
+
+
 def _fmt(p: Sequence[float]) -> str:
     return f"({p[0]:.2f}, {p[1]:.2f})"
 
@@ -162,9 +212,16 @@ def plan_outcome(
     settings: PlannerSettings,
     via: Sequence[Sequence[float]] = (),
     map_resolution_m: float | None = None,
+    terrain: TerrainOptions | None = None,
 ) -> PlanOutcome:
-    """Run every stage and report the outcome as a value (errors in bad input still raise)."""
+    """Run every stage and report the outcome as a value (errors in bad input still raise).
 
+    ``terrain`` says how points are given (local metres or WGS84), which ground model to use and
+    whether the start or target may be a roof. Heights given (Z, the scouting height) are above
+    the ground beneath; over a flat map that ground is z = 0.
+    """
+
+    from scoutgcs.app.georoute import route_map
     from scoutgcs.app.scenario import validate_settings
     from scoutgcs.maps import load_map
     from scoutgcs.maps.base import ObstacleMap
@@ -175,14 +232,33 @@ def plan_outcome(
 
     validate_settings(vehicle, settings, "settings")
     t0 = time.perf_counter()
-    m = (
-        map_or_source
-        if isinstance(map_or_source, ObstacleMap)
-        else load_map(map_or_source, resolution_m=map_resolution_m)
-    )
+    opts = terrain or TerrainOptions()
+    if (
+        opts.coords == "local"
+        and opts.ground is None
+        and not opts.area
+        and (isinstance(map_or_source, ObstacleMap) or not _georeferenced(map_or_source))
+    ):
+        m = (
+            map_or_source
+            if isinstance(map_or_source, ObstacleMap)
+            else load_map(map_or_source, resolution_m=map_resolution_m)
+        )
+    else:
+        routed = route_map(
+            map_or_source,
+            start,
+            target,
+            via,
+            coords=opts.coords,
+            ground=opts.ground,
+            area=opts.area,
+            resolution_m=map_resolution_m,
+        )
+        m, start, target, via = routed.map, routed.start, routed.target, routed.via
     h = settings.scout_height_m
-    s3 = _point3(start, "start", h)
-    t3 = _point3(target, "target", h)
+    s3 = _on_ground(m, _point3(start, "start", h))
+    t3 = _on_ground(m, _point3(target, "target", h))
     via_m = tuple((float(v[0]), float(v[1])) for v in via)
     t_loaded = time.perf_counter()
     _, blocked, clearance_m = _footprint_stages(m, vehicle, settings)
@@ -206,6 +282,10 @@ def plan_outcome(
     bad = check_endpoints(problem)
     if bad is not None:
         return failed(bad.status.value, InvalidEndpointError(bad.message), None)
+    roof = _roof_refusal(m, s3, t3, opts)
+    if roof is not None:
+        status, message = roof
+        return failed(status, InvalidEndpointError(message), None)
     planner = make_planner(settings.method)
     result = planner.plan(problem)
     t_planned = time.perf_counter()
@@ -225,7 +305,14 @@ def plan_outcome(
         return failed(result.status.value, PlanningError(message), result)
     try:
         profile = plan_altitude(
-            result.path, m.heightmap_m, m.grid, s3[2], t3[2], vehicle=vehicle, settings=settings
+            result.path,
+            m.heightmap_m,
+            m.grid,
+            s3[2],
+            t3[2],
+            vehicle=vehicle,
+            settings=settings,
+            ground_m=m.ground if m.has_terrain else None,
         )
     except PlanningError as exc:
         return failed("altitude_infeasible", exc, result)
@@ -285,6 +372,7 @@ def plan_path(
     settings: PlannerSettings | None = None,
     via: Sequence[Sequence[float]] = (),
     map_resolution_m: float | None = None,
+    terrain: TerrainOptions | None = None,
 ) -> PlannedPath:
     """Plan a verified 3D path from ``start`` to ``target`` (z defaults to the scouting height).
 
@@ -300,6 +388,7 @@ def plan_path(
         settings=settings or PlannerSettings(),
         via=via,
         map_resolution_m=map_resolution_m,
+        terrain=terrain,
     )
     if outcome.error is not None:
         raise outcome.error

@@ -1,6 +1,7 @@
 """Scenario TOML -> the settings each stage takes.
 
-Tables: ``[map]`` (source, resolution), ``[start]`` / ``[target]`` (x, y[, z]), optional ``[[via]]``
+Tables: ``[map]`` (source, resolution, optional ``ground`` DTM and ``coords`` = "local" | "wgs84"),
+``[start]`` / ``[target]`` (x, y[, z], or lat_deg, lon_deg[, z] with wgs84), optional ``[[via]]``
 (x, y), ``[vehicle]`` (:class:`~scoutgcs.config.VehicleLimits` fields), ``[planner]``
 (:class:`~scoutgcs.config.PlannerSettings` fields), optional ``[origin]`` (lat_deg, lon_deg,
 alt_amsl_m), optional ``[mission]`` (:class:`~scoutgcs.config.MissionSettings` fields). Any other
@@ -62,6 +63,10 @@ class Scenario:
     tables: dict[str, dict[str, Any]] = field(default_factory=dict)
     """Tables this module does not interpret, as parsed (for tools that extend a scenario)."""
     source: str = "<string>"
+    coords: str = "local"
+    """``wgs84``: start, target and via are (lat, lon) degrees ([map] coords)."""
+    ground: str | None = None
+    """A bare-earth DTM for a DSM map ([map] ground), resolved like the map source."""
 
 
 def _number(value: object, where: str) -> float:
@@ -89,11 +94,39 @@ def _check_keys(raw: dict[str, Any], allowed: tuple[str, ...], where: str) -> No
             )
 
 
-def _point(raw: dict[str, Any] | None, name: str, source: str) -> Point:
+def _terrain_keys(
+    map_raw: dict[str, Any], source: str, base_dir: Path | None
+) -> tuple[str, str | None]:
+    """``coords`` (local or wgs84) and the ``ground`` DTM file of a [map] table."""
+    coords = map_raw.get("coords", "local")
+    if coords not in ("local", "wgs84"):
+        raise ConfigError(f"{source}: [map] coords = {coords!r}, expected 'local' or 'wgs84'")
+    ground = map_raw.get("ground")
+    if ground is not None and (not isinstance(ground, str) or not ground):
+        raise ConfigError(f"{source}: [map] ground: expected a GeoTIFF file name")
+    return coords, None if ground is None else resolve_map_source(ground, base_dir)
+
+
+def _geo_point_keys(raw: dict[str, Any], coords: str, where: str) -> dict[str, Any]:
+    """With coords = "wgs84" a point is lat_deg, lon_deg (kept as x = lat, y = lon, the order of
+    --start LAT,LON); local points are x, y."""
+    geo = "lat_deg" in raw or "lon_deg" in raw
+    if coords == "wgs84":
+        if "x" in raw or "y" in raw or not ("lat_deg" in raw and "lon_deg" in raw):
+            raise ConfigError(f"{where}: with [map] coords = 'wgs84' give lat_deg and lon_deg")
+        out = {k: v for k, v in raw.items() if k not in ("lat_deg", "lon_deg")}
+        return {"x": raw["lat_deg"], "y": raw["lon_deg"], **out}
+    if geo:
+        raise ConfigError(f"{where}: lat_deg/lon_deg need [map] coords = 'wgs84'")
+    return raw
+
+
+def _point(raw: dict[str, Any] | None, name: str, source: str, coords: str = "local") -> Point:
     where = f"{source}: [{name}]"
     if raw is None:
         raise ConfigError(f"{where} is missing (x, y[, z] in metres)")
-    _check_keys(raw, ("x", "y", "z"), where)
+    _check_keys(raw, ("x", "y", "z", "lat_deg", "lon_deg"), where)
+    raw = _geo_point_keys(raw, coords, where)
     for key in ("x", "y"):
         if key not in raw:
             raise ConfigError(f"{where}: missing key {key!r}")
@@ -192,7 +225,8 @@ def loads_scenario(text: str, source: str = "<string>", base_dir: Path | None = 
     map_raw = _table(doc, "map", source)
     if map_raw is None:
         raise ConfigError(f"{source}: [map] is missing (source = a file or builtin:NAME)")
-    _check_keys(map_raw, ("source", "resolution"), f"{source}: [map]")
+    _check_keys(map_raw, ("source", "resolution", "ground", "coords"), f"{source}: [map]")
+    coords, ground = _terrain_keys(map_raw, source, base_dir)
     map_source = map_raw.get("source")
     if not isinstance(map_source, str) or not map_source:
         raise ConfigError(f"{source}: [map] source: expected a file or builtin:NAME")
@@ -209,7 +243,8 @@ def loads_scenario(text: str, source: str = "<string>", base_dir: Path | None = 
     via: list[tuple[float, float]] = []
     for i, item in enumerate(via_raw):
         where = f"{source}: [[via]] {i}"
-        _check_keys(item, ("x", "y"), where)
+        _check_keys(item, ("x", "y", "lat_deg", "lon_deg"), where)
+        item = _geo_point_keys(item, coords, where)
         if "x" not in item or "y" not in item:
             raise ConfigError(f"{where}: needs x and y")
         via.append((_number(item["x"], f"{where} x"), _number(item["y"], f"{where} y")))
@@ -234,8 +269,8 @@ def loads_scenario(text: str, source: str = "<string>", base_dir: Path | None = 
         raise ConfigError(f"{source}: top-level key {stray[0]!r} is not in a table")
     return Scenario(
         map_source=resolve_map_source(map_source, base_dir),
-        start=_point(_table(doc, "start", source), "start", source),
-        target=_point(_table(doc, "target", source), "target", source),
+        start=_point(_table(doc, "start", source), "start", source, coords),
+        target=_point(_table(doc, "target", source), "target", source, coords),
         vehicle=vehicle,
         planner=planner,
         map_resolution_m=resolution,
@@ -244,6 +279,8 @@ def loads_scenario(text: str, source: str = "<string>", base_dir: Path | None = 
         mission=mission,
         tables=tables,
         source=source,
+        coords=coords,
+        ground=ground,
     )
 
 

@@ -84,6 +84,7 @@ def register(subparsers: Any) -> None:
         help="prefer clearance (>= 0; default 0: shortest)",
     )
     p.add_argument("--origin", metavar="LAT,LON,ALT", help="geodetic position of local (0, 0, 0)")
+    _register_terrain(p)
     p.add_argument(
         "-o",
         "--output",
@@ -149,15 +150,55 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=_plan)
 
 
-def _point(text: str, flag: str, dims: tuple[int, ...] = (2, 3)) -> tuple[float, ...]:
+def _register_terrain(p: argparse.ArgumentParser) -> None:
+    """Flags for real terrain: georeferenced points, a ground model, the area, roofs."""
+    t = p.add_argument_group("terrain (GeoTIFF maps; heights are above the ground beneath)")
+    t.add_argument("--ground", metavar="DTM.tif", help="bare-earth DTM for a DSM --map")
+    t.add_argument(
+        "--coords",
+        choices=("local", "wgs84"),
+        help="--start/--target/--via as local X,Y metres (default) or LAT,LON degrees",
+    )
+    t.add_argument(
+        "--area",
+        metavar="P;P;...",
+        help="corners of the area to read from a large raster (default: around the endpoints)",
+    )
+    t.add_argument(
+        "--start-on-roof", action="store_true", help="allow a start on a roof (take off there)"
+    )
+    t.add_argument(
+        "--target-on-roof", action="store_true", help="allow a target on a roof (land there)"
+    )
+
+
+def _terrain_options(args: argparse.Namespace, sc: Any) -> Any:
+    from scoutgcs.app.pipeline import TerrainOptions
+
+    coords = args.coords or (sc.coords if sc is not None else "local")
+    area = tuple(_point(c, "--area", (2,), coords) for c in (args.area or "").split(";") if c)
+    return TerrainOptions(
+        coords=coords,
+        ground=args.ground or (sc.ground if sc is not None else None),
+        area=tuple((a[0], a[1]) for a in area),
+        start_on_roof=args.start_on_roof,
+        target_on_roof=args.target_on_roof,
+    )
+
+
+def _point(
+    text: str, flag: str, dims: tuple[int, ...] = (2, 3), coords: str = "local"
+) -> tuple[float, ...]:
     parts = [s.strip() for s in text.split(",")]
-    shape = " or ".join({2: "X,Y", 3: "X,Y,Z"}[d] for d in dims)
+    names = {2: "X,Y", 3: "X,Y,Z"} if coords == "local" else {2: "LAT,LON", 3: "LAT,LON,H"}
+    shape = " or ".join(names[d] for d in dims)
+    unit = "in metres" if coords == "local" else "(degrees; H in metres above ground)"
     try:
         values = tuple(float(s) for s in parts)
     except ValueError:
-        raise ConfigError(f"{flag} {text!r}: expected {shape} in metres") from None
+        raise ConfigError(f"{flag} {text!r}: expected {shape} {unit}") from None
     if len(values) not in dims or not all(math.isfinite(v) for v in values):
-        raise ConfigError(f"{flag} {text!r}: expected {shape} in metres (finite numbers)")
+        raise ConfigError(f"{flag} {text!r}: expected {shape} {unit} (finite numbers)")
     return values
 
 
@@ -168,6 +209,7 @@ def _plan(args: argparse.Namespace) -> int:
     from scoutgcs.mission.geo import GeoOrigin
 
     mission_settings = MissionSettings()
+    sc = None
     if args.scenario:
         sc = load_scenario(args.scenario)
         map_source: str | None = sc.map_source
@@ -184,12 +226,13 @@ def _plan(args: argparse.Namespace) -> int:
         map_source = args.map
     if args.resolution is not None:
         resolution = args.resolution
+    terrain = _terrain_options(args, sc)
     if args.start:
-        start = _point(args.start, "--start")
+        start = _point(args.start, "--start", coords=terrain.coords)
     if args.target:
-        target = _point(args.target, "--target")
+        target = _point(args.target, "--target", coords=terrain.coords)
     if args.via:
-        via = [_point(v, "--via", (2,)) for v in args.via]
+        via = [_point(v, "--via", (2,), terrain.coords) for v in args.via]
     if map_source is None or start is None or target is None:
         print(
             "scoutgcs plan: give SCENARIO.toml, or --map, --start and --target",
@@ -237,6 +280,7 @@ def _plan(args: argparse.Namespace) -> int:
             settings=planner,
             via=via,
             map_resolution_m=resolution,
+            terrain=terrain,
         )
     except ScoutError as exc:  # a map or setting no stage can use: --json still gets its summary
         if args.json:
@@ -254,6 +298,7 @@ def _plan(args: argparse.Namespace) -> int:
         raise outcome.error
     planned = outcome.planned
     assert planned is not None
+    origin = _map_origin(planned.map, origin, bool(args.origin))
     written: list[str] = []
     try:
         result = write_plan_outputs(
@@ -282,6 +327,20 @@ def _plan(args: argparse.Namespace) -> int:
         summary["origin"] = None if origin is None else dataclasses.asdict(origin)
         print(json.dumps(summary))
     return 0
+
+
+def _map_origin(m: Any, origin: Any, from_flag: bool) -> Any:
+    """A georeferenced map brings its own origin (home = the start on the ground)."""
+    from scoutgcs.mission.geo import GeoOrigin
+
+    if m.geo is None:
+        return origin
+    if from_flag:
+        raise ConfigError(
+            f"--origin is not used with the georeferenced map {m.source}: home is the start on "
+            "the ground, placed by the map"
+        )
+    return GeoOrigin(m.geo.lat_deg, m.geo.lon_deg, m.geo.alt_amsl_m)
 
 
 def _mission_settings(args: argparse.Namespace, base: MissionSettings) -> MissionSettings:

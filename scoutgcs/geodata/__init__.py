@@ -15,7 +15,7 @@ from scoutgcs.geodata.geotiff import GEOTIFF_SUFFIXES, load_geotiff, raster_refe
 from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.maps.registry import register_suffix
 
-__all__ = ["GeoRequest", "is_georeferenced", "load_georeferenced", "source_reference_lonlat"]
+__all__ = ["GeoRequest", "is_georeferenced", "load_georeferenced", "source_reference"]
 
 
 def is_georeferenced(source: str | Path) -> bool:
@@ -28,8 +28,8 @@ def load_georeferenced(source: str | Path, request: GeoRequest) -> ObstacleMap:
     return load_geotiff(Path(str(source)), request)
 
 
-def source_reference_lonlat(source: str | Path) -> tuple[float, float]:
-    """(lon, lat) of local (0, 0) for a georeferenced map loaded whole: its south-west corner."""
+def source_reference(source: str | Path) -> tuple[float, float, float]:
+    """(lon, lat, alt) of local (0, 0, 0) for a georeferenced map loaded whole (SW corner)."""
     return raster_reference(Path(str(source)))
 
 

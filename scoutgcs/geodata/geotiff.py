@@ -151,13 +151,17 @@ def _lonlat_bounds(outline: tuple[FloatArray, FloatArray]) -> tuple[float, float
     return (float(lon.min()), float(lat.min()), float(lon.max()), float(lat.max()))
 
 
-def raster_reference(path: Path) -> tuple[float, float]:
-    """(lon, lat) of the raster's south-west corner: local X, Y of a GeoTIFF count from there."""
+def raster_reference(path: Path) -> tuple[float, float, float]:
+    """(lon, lat, alt) of local (0, 0, 0) when the raster is loaded whole: its south-west corner
+    on the raster's own surface there (local X, Y of a GeoTIFF count from this point)."""
     src = str(path)
     with _open(path, "map") as ds:
         crs = parse_crs(ds.crs, src)
-        lon, lat = crs2lonlat(crs, np.array([ds.bounds.left]), np.array([ds.bounds.bottom]))
-    return float(lon[0]), float(lat[0])
+        x, y = np.array([ds.bounds.left]), np.array([ds.bounds.bottom])
+        lon, lat = crs2lonlat(crs, x, y)
+        surface = _sample(ds, x, y, bilinear=True)
+    alt = float(surface.values[0]) if surface.valid[0] else 0.0
+    return float(lon[0]), float(lat[0]), alt
 
 
 def load_geotiff(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
@@ -171,10 +175,7 @@ def load_geotiff(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
         if req.home_lonlat is not None:
             home_lon, home_lat = req.home_lonlat
         else:
-            sw_lon, sw_lat = crs2lonlat(
-                crs, np.array([dsm.bounds.left]), np.array([dsm.bounds.bottom])
-            )
-            home_lon, home_lat = float(sw_lon[0]), float(sw_lat[0])
+            home_lon, home_lat, _ = raster_reference(path)
         res = req.resolution_m or _native_resolution_m(dsm, crs)
         ground_file = req.ground
         if ground_file is None:

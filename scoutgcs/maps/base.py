@@ -54,6 +54,7 @@ class ObstacleMap:
     """Ground (DTM) height ``[ix, iy]`` above local z = 0; obstacles stand on it. Flat maps: 0."""
     geo: MapGeoref | None = None
     """The geodetic reference of a georeferenced map (GeoTIFF, footprints, LiDAR); else None."""
+    _terrain: bool = field(init=False, repr=False, compare=False, default=False)
 
     def __post_init__(self) -> None:
         hm = np.asarray(self.heightmap_m, dtype=np.float64)
@@ -74,6 +75,7 @@ class ObstacleMap:
                     f"ground shape {ground.shape} must match grid {self.grid.shape}, all finite"
                 )
             object.__setattr__(self, "ground_m", frozen_array(ground))
+            object.__setattr__(self, "_terrain", bool(np.any(ground != 0.0)))
 
     @property
     def ground(self) -> FloatArray:
@@ -84,7 +86,15 @@ class ObstacleMap:
     @property
     def has_terrain(self) -> bool:
         """True when the ground is not level at z = 0 (a DTM was loaded)."""
-        return bool(np.any(self.ground != 0.0))
+        return self._terrain
+
+    def ground_at_m(self, points_xy_m: FloatArray) -> FloatArray:
+        """Ground height (local z) under points (..., 2): the value of the cell holding each,
+        clipped to the map (the ground is constant per cell, as obstacle heights are)."""
+        idx = self.grid.metres2cell(np.asarray(points_xy_m, dtype=np.float64))
+        ix = np.clip(idx[..., 0], 0, self.grid.shape[0] - 1)
+        iy = np.clip(idx[..., 1], 0, self.grid.shape[1] - 1)
+        return np.asarray(self.ground[ix, iy], dtype=np.float64)
 
     @property
     def resolution_m(self) -> float:

@@ -20,6 +20,7 @@ from scoutgcs.config import (
     ALTITUDE_SNAP_M,
     GEOMETRY_TOL_M,
     QP_CONSTRAINT_TOL_M,
+    TERRAIN_ALTITUDE_TOLERANCE_M,
     PlannerSettings,
     VehicleLimits,
 )
@@ -39,6 +40,7 @@ __all__ = [
     "altitude_envelope_solution",
     "altitude_objective",
     "check_altitude_feasible",
+    "leg_ceilings_m",
     "leg_floors_m",
     "plan_altitude",
     "segment_square_distance_m",
@@ -94,6 +96,7 @@ def leg_floors_m(
     heightmap_m: FloatArray,
     grid: GridSpec,
     vehicle: VehicleLimits,
+    ground_m: FloatArray | None = None,
 ) -> FloatArray:
     """The lowest safe altitude at each sample, counting the legs on either side of it.
 
@@ -101,22 +104,66 @@ def leg_floors_m(
     segment-to-cell distance) plus the vertical clearance, never below the ground floor. Both ends
     of a leg get its floor: the altitude is linear along a leg, so it then stays above the floor
     everywhere on it. Unbounded (2D) obstacles are walls the 2D planner keeps away from, not
-    floors.
+    floors. Over terrain (``ground_m``, local z of the ground per cell) obstacles stand on the
+    ground and the ground floor is kept above the highest ground near the leg.
     """
     pts = np.asarray(samples_xy_m, dtype=np.float64)
     n = len(pts)
-    ground_m = max(vehicle.min_alt_m, vehicle.vertical_clearance_m)
+    ground_floor_m = max(vehicle.min_alt_m, vehicle.vertical_clearance_m)
+    if ground_m is not None:
+        tops = np.where(np.isfinite(heightmap_m) & (heightmap_m > 0), heightmap_m, -np.inf)
+        surface = np.maximum(
+            ground_m + tops + vehicle.vertical_clearance_m, ground_m + ground_floor_m
+        )
+        if n < 2:
+            return np.asarray(surface[tuple(grid.metres2cell(pts).T)], dtype=np.float64)
+        return _per_sample(
+            _leg_reduce(pts, surface, grid, vehicle.radius_m, np.maximum), np.maximum
+        )
     if n < 2:
-        return np.full(n, ground_m)
-    res = grid.resolution_m
+        return np.full(n, ground_floor_m)
     tops = np.where(np.isfinite(heightmap_m), heightmap_m, 0.0)
+    leg_top = np.maximum(_leg_reduce(pts, tops, grid, vehicle.radius_m, np.maximum), 0.0)
+    leg_floor = np.where(leg_top > 0, leg_top + vehicle.vertical_clearance_m, 0.0)
+    return _per_sample(np.maximum(leg_floor, ground_floor_m), np.maximum)
+
+
+def leg_ceilings_m(
+    samples_xy_m: FloatArray, ground_m: FloatArray, grid: GridSpec, vehicle: VehicleLimits
+) -> FloatArray:
+    """The highest allowed altitude at each sample: the ceiling above the LOWEST ground within the
+    radius of the legs on either side, so the linear altitude of a leg never exceeds it."""
+    pts = np.asarray(samples_xy_m, dtype=np.float64)
+    if len(pts) < 2:
+        return np.asarray(ground_m[tuple(grid.metres2cell(pts).T)] + vehicle.max_alt_m)
+    low = _leg_reduce(pts, np.asarray(ground_m), grid, vehicle.radius_m, np.minimum)
+    return _per_sample(low, np.minimum) + vehicle.max_alt_m
+
+
+def _per_sample(per_leg: FloatArray, op: np.ufunc) -> FloatArray:
+    """Both ends of each leg take its value; inner samples the stricter of their two legs."""
+    n = len(per_leg) + 1
+    out = np.empty(n)
+    out[0] = per_leg[0]
+    out[-1] = per_leg[-1]
+    out[1:-1] = op(per_leg[:-1], per_leg[1:])
+    return out
+
+
+def _leg_reduce(
+    pts: FloatArray, field_m: FloatArray, grid: GridSpec, reach_m: float, op: np.ufunc
+) -> FloatArray:
+    """``op`` (np.maximum or np.minimum) of ``field_m`` over the cells within ``reach_m`` of each
+    leg between consecutive points (exact segment-to-cell distance; the cells a leg crosses always
+    count)."""
+    res = grid.resolution_m
     a, b = pts[:-1], pts[1:]
-    reach = vehicle.radius_m
-    lo_c = np.floor((np.minimum(a, b) - reach - np.asarray(grid.origin_m)) / res).astype(np.int64)
-    hi_c = np.floor((np.maximum(a, b) + reach - np.asarray(grid.origin_m)) / res).astype(np.int64)
+    lo_c = np.floor((np.minimum(a, b) - reach_m - np.asarray(grid.origin_m)) / res).astype(np.int64)
+    hi_c = np.floor((np.maximum(a, b) + reach_m - np.asarray(grid.origin_m)) / res).astype(np.int64)
     span = int((hi_c - lo_c).max()) + 1
     offsets = np.arange(span)
-    leg_top = np.zeros(n - 1)
+    worst = np.inf if op is np.minimum else -np.inf
+    out = np.full(len(a), worst)
     for dx in offsets:
         for dy in offsets:
             ix = lo_c[:, 0] + dx
@@ -132,23 +179,17 @@ def leg_floors_m(
             if not valid.any():
                 continue
             k = np.nonzero(valid)[0]
-            h = tops[ix[k], iy[k]]
-            hit = h > leg_top[k]
+            h = field_m[ix[k], iy[k]]
+            hit = op(h, out[k]) != out[k]
             if not hit.any():
                 continue
             k, h = k[hit], h[hit]
             cell = np.stack([ix[k], iy[k]], axis=-1).astype(np.float64)
             cell_lo = cell * res + np.asarray(grid.origin_m)
             d = segment_square_distance_m(a[k], b[k], cell_lo, cell_lo + res)
-            near = d < reach - GEOMETRY_TOL_M
-            leg_top[k[near]] = np.maximum(leg_top[k[near]], h[near])
-    leg_floor = np.where(leg_top > 0, leg_top + vehicle.vertical_clearance_m, 0.0)
-    leg_floor = np.maximum(leg_floor, ground_m)
-    floors = np.empty(n)
-    floors[0] = leg_floor[0]
-    floors[-1] = leg_floor[-1]
-    floors[1:-1] = np.maximum(leg_floor[:-1], leg_floor[1:])
-    return floors
+            near = (d < reach_m - GEOMETRY_TOL_M) | (d <= 0.0)
+            out[k[near]] = op(out[k[near]], h[near])
+    return out
 
 
 def _where(distance_m: FloatArray, xy_m: FloatArray | None, i: int) -> str:
@@ -161,7 +202,7 @@ def _where(distance_m: FloatArray, xy_m: FloatArray | None, i: int) -> str:
 def check_altitude_feasible(
     distance_m: FloatArray,
     floor_m: FloatArray,
-    ceiling_m: float,
+    ceiling_m: float | FloatArray,
     start_z_m: float,
     target_z_m: float,
     max_slope: float,
@@ -171,25 +212,26 @@ def check_altitude_feasible(
 
     Forward and backward sweeps of the reachable altitude interval find the exact sample: a
     ceiling below a floor, a start or target outside its bounds, or a climb limit too tight to get
-    over a floor or down to the target.
+    over a floor or down to the target. ``ceiling_m`` may vary per sample (over terrain).
     """
     d = np.asarray(distance_m, dtype=np.float64)
     f = np.asarray(floor_m, dtype=np.float64)
     n = len(d)
+    c = np.broadcast_to(np.asarray(ceiling_m, dtype=np.float64), (n,))
     tol = QP_CONSTRAINT_TOL_M
-    bad = np.nonzero(f > ceiling_m + tol)[0]
+    bad = np.nonzero(f > c + tol)[0]
     if len(bad):
         i = int(bad[0])
         raise AltitudeInfeasibleError(
-            f"ceiling {ceiling_m:.1f} m is below the floor {f[i]:.1f} m "
+            f"ceiling {c[i]:.1f} m is below the floor {f[i]:.1f} m "
             f"{_where(d, xy_m, i)}: raise --max-alt or plan around the obstacle"
         )
     for name, z, i in (("start", start_z_m, 0), ("target", target_z_m, n - 1)):
-        if z < f[i] - tol or z > ceiling_m + tol:
-            fix = "raise --max-alt" if z > ceiling_m else "lower --vertical-clearance"
+        if z < f[i] - tol or z > c[i] + tol:
+            fix = "raise --max-alt" if z > c[i] else "lower --vertical-clearance"
             raise AltitudeInfeasibleError(
                 f"{name} altitude {z:.1f} m is outside the allowed band from the floor "
-                f"{f[i]:.1f} m to the ceiling {ceiling_m:.1f} m {_where(d, xy_m, i)}: give its "
+                f"{f[i]:.1f} m to the ceiling {c[i]:.1f} m {_where(d, xy_m, i)}: give its "
                 f"Z (it defaults to --height) within the band or {fix}"
             )
     step = np.diff(d) * max_slope
@@ -199,7 +241,7 @@ def check_altitude_feasible(
     fwd_lo[0], fwd_hi[0] = lo, hi
     for i in range(1, n):
         lo = max(f[i], lo - step[i - 1])
-        hi = min(ceiling_m, hi + step[i - 1])
+        hi = min(c[i], hi + step[i - 1])
         if lo > hi + tol:
             raise AltitudeInfeasibleError(
                 f"climb limit {max_slope:.3f} m/m is too tight to clear the floor {f[i]:.1f} m "
@@ -209,7 +251,7 @@ def check_altitude_feasible(
     lo, hi = target_z_m, target_z_m
     for i in range(n - 2, -1, -1):
         lo = max(f[i], lo - step[i])
-        hi = min(ceiling_m, hi + step[i])
+        hi = min(c[i], hi + step[i])
         if max(lo, fwd_lo[i]) > min(hi, fwd_hi[i]) + tol:
             raise AltitudeInfeasibleError(
                 f"climb limit {max_slope:.3f} m/m is too tight to reach the target altitude "
@@ -217,7 +259,7 @@ def check_altitude_feasible(
             )
 
 
-def altitude_objective(z_m: FloatArray, height_m: float) -> float:
+def altitude_objective(z_m: FloatArray, height_m: float | FloatArray) -> float:
     """The QP's objective: sum of squared deviations from the scouting height (m^2)."""
     return float(np.sum((np.asarray(z_m) - height_m) ** 2))
 
@@ -225,10 +267,10 @@ def altitude_objective(z_m: FloatArray, height_m: float) -> float:
 def altitude_envelope_solution(
     distance_m: FloatArray,
     floor_m: FloatArray,
-    ceiling_m: float,
+    ceiling_m: float | FloatArray,
     start_z_m: float,
     target_z_m: float,
-    height_m: float,
+    height_m: float | FloatArray,
     max_slope: float,
 ) -> FloatArray:
     """The QP's exact optimum in O(n), independent of any solver (a check on OSQP).
@@ -242,7 +284,7 @@ def altitude_envelope_solution(
     step = (np.diff(d) * max_slope).tolist()
     n = len(d)
     low = np.asarray(floor_m, dtype=np.float64).tolist()
-    high = [float(ceiling_m)] * n
+    high = np.broadcast_to(np.asarray(ceiling_m, dtype=np.float64), (n,)).tolist()
     low[0] = max(low[0], start_z_m)
     high[0] = min(high[0], start_z_m)
     low[-1] = max(low[-1], target_z_m)
@@ -259,10 +301,10 @@ def altitude_envelope_solution(
 def solve_altitude_qp(
     distance_m: FloatArray,
     floor_m: FloatArray,
-    ceiling_m: float,
+    ceiling_m: float | FloatArray,
     start_z_m: float,
     target_z_m: float,
-    height_m: float,
+    height_m: float | FloatArray,
     max_slope: float,
     xy_m: FloatArray | None = None,
 ) -> FloatArray:
@@ -281,7 +323,8 @@ def solve_altitude_qp(
     if n == 1:
         return np.array([start_z_m])
     lower = f.copy()
-    upper = np.full(n, ceiling_m)
+    upper = np.broadcast_to(np.asarray(ceiling_m, dtype=np.float64), (n,)).copy()
+    target = np.broadcast_to(np.asarray(height_m, dtype=np.float64), (n,))
     lower[0] = upper[0] = start_z_m
     lower[-1] = upper[-1] = target_z_m
     step = np.diff(d) * max_slope
@@ -292,7 +335,7 @@ def solve_altitude_qp(
     solver = osqp.OSQP()
     solver.setup(
         sp.identity(n, format="csc") * 2.0,
-        np.full(n, -2.0 * height_m),
+        -2.0 * target,
         a_mat,
         l_vec,
         u_vec,
@@ -332,7 +375,7 @@ def solve_altitude_qp(
     # than the tolerance after that is a solver failure, never silently accepted.
     z = np.clip(z, lower, upper)
     # Polishing leaves ~1e-14 noise on active values; snap it so that waypoints read 35.0.
-    for level in (lower, upper, np.full(n, height_m)):
+    for level in (lower, upper, target):
         z = np.where(np.abs(z - level) <= ALTITUDE_SNAP_M, level, z)
     worst = float(np.max(np.abs(np.diff(z)) - step)) if n > 1 else 0.0
     if worst > QP_CONSTRAINT_TOL_M:
@@ -350,13 +393,16 @@ def simplify_altitude(
     floor_m: FloatArray,
     tolerance_m: float,
     keep: np.ndarray | None = None,
+    ceiling_m: FloatArray | None = None,
 ) -> np.ndarray:
     """Indices of the altitude breakpoints to keep (first and last always, plus ``keep``).
 
     Greedy furthest reach: a chord from breakpoint i to j is allowed when the linear altitude
     stays within ``tolerance_m`` of the QP profile and above every floor in between. Its slope is a
     weighted mean of the per-step slopes and it lies between two altitudes under the ceiling, so the
-    climb limit and the ceiling keep holding. Each chord is found in one pass (a slope window).
+    climb limit and a constant ceiling keep holding; a ceiling that varies (``ceiling_m``, over
+    terrain) bounds the chord like the floor does. Each chord is found in one pass (a slope
+    window).
     """
     d = np.asarray(distance_m, dtype=np.float64)
     z = np.asarray(z_m, dtype=np.float64)
@@ -368,6 +414,8 @@ def simplify_altitude(
         forced[np.asarray(keep, dtype=np.int64)] = True
     lows = np.maximum(z - tolerance_m, f)
     highs = z + tolerance_m
+    if ceiling_m is not None:
+        highs = np.minimum(highs, np.asarray(ceiling_m, dtype=np.float64))
     kept = [0]
     i = 0
     dl, zl, lol, hil, fl = d.tolist(), z.tolist(), lows.tolist(), highs.tolist(), forced.tolist()
@@ -413,10 +461,17 @@ class AltitudeProfile:
     rmse_m: float
     """Root mean square deviation of the dense profile from the scouting height."""
     solve_time_s: float
+    ground_m: FloatArray | None = field(default=None, repr=False)
+    """Ground (local z) under each sample over terrain; None over flat ground (z = 0)."""
+    ceiling_profile_m: FloatArray | None = field(default=None, repr=False)
+    """Highest allowed local z at each sample over terrain (``ceiling_m`` above the ground)."""
 
     def __post_init__(self) -> None:
         for name in ("samples_xy_m", "distance_m", "floor_m", "z_m"):
             object.__setattr__(self, name, frozen_array(getattr(self, name)))
+        for name in ("ground_m", "ceiling_profile_m"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, frozen_array(getattr(self, name)))
         object.__setattr__(self, "kept", frozen_array(self.kept, dtype=np.int64))
 
 
@@ -429,8 +484,14 @@ def plan_altitude(
     *,
     vehicle: VehicleLimits,
     settings: PlannerSettings,
+    ground_m: FloatArray | None = None,
 ) -> AltitudeProfile:
-    """Sample ``path`` (keeping every vertex), solve the altitude QP, simplify it to waypoints."""
+    """Sample ``path`` (keeping every vertex), solve the altitude QP, simplify it to waypoints.
+
+    Over terrain (``ground_m``: local z of the ground per cell) the QP holds the scouting height
+    above the ground beneath each sample, under a ceiling above the lowest nearby ground and over
+    floors above the highest; start and target z are local (ground plus their height).
+    """
     samples = resample_polyline(path.points_m, settings.sample_spacing_m)
     if len(samples) > 1:
         # Repeated vertices carry no horizontal travel; drop them so every leg has a length.
@@ -444,20 +505,39 @@ def plan_altitude(
     # exactly: the flown path starts and ends where asked and keeps the planner's checked corners.
     samples[vertex_idx] = vertices
     d = cumulative_distance_m(samples)
-    floors = leg_floors_m(samples, heightmap_m, grid, vehicle)
+    floors = leg_floors_m(samples, heightmap_m, grid, vehicle, ground_m)
+    under: FloatArray | None = None
+    ceiling: float | FloatArray = vehicle.max_alt_m
+    wanted: float | FloatArray = settings.scout_height_m
+    if ground_m is not None:
+        cells = grid.metres2cell(samples)
+        ix = np.clip(cells[:, 0], 0, grid.shape[0] - 1)
+        iy = np.clip(cells[:, 1], 0, grid.shape[1] - 1)
+        under = np.asarray(ground_m[ix, iy], dtype=np.float64)
+        ceiling = leg_ceilings_m(samples, ground_m, grid, vehicle)
+        wanted = under + settings.scout_height_m
     t0 = time.perf_counter()
     z = solve_altitude_qp(
         d,
         floors,
-        vehicle.max_alt_m,
+        ceiling,
         start_z_m,
         target_z_m,
-        settings.scout_height_m,
+        wanted,
         vehicle.max_climb_slope,
         samples,
     )
     solve_time_s = time.perf_counter() - t0
-    kept = simplify_altitude(d, z, floors, settings.altitude_tolerance_m, keep=vertex_idx)
+    kept = simplify_altitude(
+        d,
+        z,
+        floors,
+        settings.altitude_tolerance_m
+        if under is None
+        else max(settings.altitude_tolerance_m, TERRAIN_ALTITUDE_TOLERANCE_M),
+        keep=vertex_idx,
+        ceiling_m=None if under is None else np.asarray(ceiling),
+    )
     pts3 = np.column_stack([samples[kept], z[kept]])
     return AltitudeProfile(
         samples_xy_m=samples,
@@ -468,9 +548,11 @@ def plan_altitude(
         height_m=settings.scout_height_m,
         kept=kept,
         path3d=Path3D(pts3),
-        objective_m2=altitude_objective(z, settings.scout_height_m),
-        rmse_m=float(np.sqrt(np.mean((z - settings.scout_height_m) ** 2))),
+        objective_m2=altitude_objective(z, wanted),
+        rmse_m=float(np.sqrt(np.mean((z - wanted) ** 2))),
         solve_time_s=solve_time_s,
+        ground_m=under,
+        ceiling_profile_m=None if under is None else np.asarray(ceiling),
     )
 
 

@@ -128,6 +128,9 @@ def _min_clearance_m(m: ObstacleMap, samples: FloatArray, vertical_clearance_m: 
     tops = m.heightmap_m
     if not np.any(tops > 0):
         return math.inf
+    if m.has_terrain:
+        # Obstacles stand on the ground: compare their absolute tops with the path's altitude.
+        tops = np.where(tops > 0, tops + m.ground, -np.inf)
     thresholds = samples[:, 2] - vertical_clearance_m
     levels = np.unique(thresholds)
     if len(levels) > VERIFY_CLEARANCE_GROUPS:
@@ -210,19 +213,29 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
 
     inside = grid.contains(samples[:, :2])
     flag(~inside, "outside the map")
-    ground_m = max(vehicle.min_alt_m, vehicle.vertical_clearance_m)
+    ground_floor_m = max(vehicle.min_alt_m, vehicle.vertical_clearance_m)
+    terrain = m.has_terrain
+    ground = m.ground
+    # Over terrain, heights are above the ground beneath: the ground under each sample is its
+    # cell's, and the ground floor holds over the highest ground within the radius (found below).
+    ground_own = m.ground_at_m(samples[:, :2]) if terrain else np.zeros(len(samples))
+    ground_near = ground_own.copy()
+    if not terrain:
+        flag(
+            samples[:, 2] < ground_floor_m - QP_CONSTRAINT_TOL_M,
+            f"below the ground clearance {ground_floor_m:.2f} m",
+        )
     flag(
-        samples[:, 2] < ground_m - QP_CONSTRAINT_TOL_M,
-        f"below the ground clearance {ground_m:.2f} m",
+        samples[:, 2] - ground_own > vehicle.max_alt_m + QP_CONSTRAINT_TOL_M,
+        f"above the ceiling {vehicle.max_alt_m:g} m" + (" above ground" if terrain else ""),
     )
-    flag(samples[:, 2] > vehicle.max_alt_m + QP_CONSTRAINT_TOL_M, "above the ceiling")
 
     # Every cell whose square is closer than the radius, around each sample.
     res = grid.resolution_m
     reach = math.ceil(vehicle.radius_m / res) + 1
     base = np.floor((samples[:, :2] - np.asarray(grid.origin_m)) / res).astype(np.int64)
     below = _solid_below(m)
-    top_near = np.zeros(len(samples))
+    top_near = ground_own.copy()
     conflict = np.zeros(len(samples), dtype=bool)
     for dx in range(-reach, reach + 1):
         for dy in range(-reach, reach + 1):
@@ -236,9 +249,17 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
             k, c = k[near], cells[k][near]
             if len(k) == 0:
                 continue
-            top_near[k] = np.maximum(top_near[k], m.heightmap_m[c[:, 0], c[:, 1]])
-            hit = _column_conflicts(m, below, c, samples[k, 2], vehicle.vertical_clearance_m)
+            g = ground[c[:, 0], c[:, 1]]
+            top_near[k] = np.maximum(top_near[k], g + m.heightmap_m[c[:, 0], c[:, 1]])
+            ground_near[k] = np.maximum(ground_near[k], g)
+            hit = _column_conflicts(m, below, c, samples[k, 2] - g, vehicle.vertical_clearance_m)
             conflict[k[hit]] = True
+    if terrain:
+        flag(
+            samples[:, 2] - ground_near < ground_floor_m - QP_CONSTRAINT_TOL_M,
+            f"below the ground clearance {ground_floor_m:.2f} m above the terrain within "
+            f"{vehicle.radius_m:g} m",
+        )
     flag(
         conflict,
         f"an obstacle within {vehicle.radius_m:g} m horizontally and "

@@ -1,0 +1,135 @@
+"""Endpoints and maps for a plan over georeferenced data: WGS84 or local points, the window read.
+
+With ``coords="wgs84"`` points are (lat, lon[, height]) degrees; with ``local`` they are metres
+east/north of the map's local origin (for a georeferenced file loaded whole: its south-west
+corner). A georeferenced file is then read only around the points, with the local frame moved to
+ENU at the start (home), and the points are returned in that frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from scoutgcs.errors import ConfigError
+from scoutgcs.maps.base import ObstacleMap
+
+__all__ = ["COORDS", "RoutedMap", "route_map"]
+
+COORDS = ("local", "wgs84")
+
+Point = Sequence[float | None]
+
+
+@dataclass(frozen=True)
+class RoutedMap:
+    """The map a plan runs on and its points in the map's local frame (heights untouched)."""
+
+    map: ObstacleMap
+    start: tuple[float | None, ...]
+    target: tuple[float | None, ...]
+    via: tuple[tuple[float, float], ...]
+
+
+def _xy(point: Point, role: str, coords: str) -> tuple[float, float]:
+    vals = list(point)
+    if len(vals) < 2 or vals[0] is None or vals[1] is None:
+        shape = "LAT,LON" if coords == "wgs84" else "X,Y"
+        raise ConfigError(f"{role} {tuple(point)!r}: expected {shape}")
+    return float(vals[0]), float(vals[1])
+
+
+def _lonlat(point: Point, role: str) -> tuple[float, float]:
+    lat, lon = _xy(point, role, "wgs84")
+    if not (abs(lat) <= 90 and abs(lon) <= 180):
+        raise ConfigError(f"{role} {lat},{lon}: expected LAT,LON in degrees (-90..90, -180..180)")
+    return lon, lat
+
+
+def _local2lonlat(source: str | Path, xy: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Local metres of a georeferenced file loaded whole (ENU at its south-west corner) to WGS84."""
+    from scoutgcs.geodata import source_reference
+    from scoutgcs.geodata.georef import EnuFrame
+
+    if not xy:
+        return []
+    ref_lon, ref_lat, ref_alt = source_reference(source)
+    lon, lat, _ = EnuFrame(ref_lat, ref_lon, ref_alt).enu2lonlat(np.asarray(xy, dtype=np.float64))
+    return [(float(a), float(b)) for a, b in zip(lon.tolist(), lat.tolist(), strict=True)]
+
+
+def route_map(
+    source: ObstacleMap | str | Path,
+    start: Point,
+    target: Point,
+    via: Sequence[Point],
+    *,
+    coords: str = "local",
+    ground: str | Path | None = None,
+    area: Sequence[Point] = (),
+    resolution_m: float | None = None,
+) -> RoutedMap:
+    """Load ``source`` for a plan between the points and give the points in its local frame."""
+    from scoutgcs.geodata import GeoRequest, is_georeferenced, load_georeferenced
+    from scoutgcs.geodata.georef import EnuFrame
+    from scoutgcs.maps import load_map
+
+    if coords not in COORDS:
+        raise ConfigError(f"coords {coords!r} is not one of {', '.join(COORDS)}")
+    roles = ["start", *(f"via point {i}" for i in range(len(via))), "target"]
+    points = [start, *via, target]
+    georef_file = not isinstance(source, ObstacleMap) and is_georeferenced(source)
+    if isinstance(source, ObstacleMap) or not georef_file:
+        if ground is not None:
+            raise ConfigError(f"--ground needs a georeferenced map (GeoTIFF), not {source}")
+        m = (
+            source
+            if isinstance(source, ObstacleMap)
+            else load_map(source, resolution_m=resolution_m)
+        )
+        if coords == "local":
+            return RoutedMap(
+                m, tuple(start), tuple(target), tuple(_xy(v, "via", coords) for v in via)
+            )
+        if m.geo is None:
+            raise ConfigError(
+                f"--coords wgs84 needs a georeferenced map (GeoTIFF); {m.source or 'this map'} "
+                "has no geodetic reference: give X,Y in local metres"
+            )
+        frame = EnuFrame(m.geo.lat_deg, m.geo.lon_deg, m.geo.alt_amsl_m)
+        lonlat = [_lonlat(p, r) for p, r in zip(points, roles, strict=True)]
+    else:
+        if coords == "wgs84":
+            lonlat = [_lonlat(p, r) for p, r in zip(points, roles, strict=True)]
+            area_lonlat = [_lonlat(p, "area corner") for p in area]
+        else:
+            lonlat = _local2lonlat(
+                source, [_xy(p, r, coords) for p, r in zip(points, roles, strict=True)]
+            )
+            area_lonlat = _local2lonlat(source, [_xy(p, "area corner", coords) for p in area])
+        request = GeoRequest(
+            home_lonlat=lonlat[0],
+            points=tuple((r, lo, la) for r, (lo, la) in zip(roles, lonlat, strict=True)),
+            area_lonlat=tuple(area_lonlat),
+            resolution_m=resolution_m,
+            ground=None if ground is None else Path(ground),
+        )
+        m = load_georeferenced(source, request)
+        assert m.geo is not None
+        frame = EnuFrame(m.geo.lat_deg, m.geo.lon_deg, m.geo.alt_amsl_m)
+    ll = np.asarray(lonlat, dtype=np.float64)
+    local = frame.lonlat2enu(ll[:, 0], ll[:, 1])[:, :2]
+
+    def with_height(p: Point, xy: np.ndarray) -> tuple[float | None, ...]:
+        extra = tuple(list(p)[2:3])
+        return (float(xy[0]), float(xy[1]), *extra)
+
+    return RoutedMap(
+        m,
+        with_height(start, local[0]),
+        with_height(target, local[-1]),
+        tuple((float(x), float(y)) for x, y in local[1:-1]),
+    )
