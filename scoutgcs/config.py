@@ -166,7 +166,7 @@ GEOJSON_MATCH_TOL_DEG = 1e-7
 """Largest gap between a GeoJSON Point and its item's degE7 x/y before the reader refuses it."""
 
 MISSION_ENDS = ("land", "rtl")
-MISSION_ALT_FRAMES = ("relative", "amsl")
+MISSION_ALT_FRAMES = ("relative", "amsl", "terrain")
 MISSION_AUTOPILOTS = ("ardupilot", "px4")
 
 
@@ -189,7 +189,8 @@ class MissionSettings:
     end: str = "land"
     """``land`` at the target or ``rtl`` (return to launch)."""
     alt_frame: str = "relative"
-    """``relative`` (MAV_FRAME_GLOBAL_RELATIVE_ALT, above home) or ``amsl`` (MAV_FRAME_GLOBAL)."""
+    """``relative`` (MAV_FRAME_GLOBAL_RELATIVE_ALT, above home), ``amsl`` (MAV_FRAME_GLOBAL) or
+    ``terrain`` (MAV_FRAME_GLOBAL_TERRAIN_ALT, above the ground beneath; needs a terrain map)."""
     autopilot: str = "ardupilot"
     """``ardupilot`` (seq 0 is the home placeholder) or ``px4``; also selects the item limits."""
     fence: bool = True

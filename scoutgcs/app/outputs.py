@@ -57,6 +57,7 @@ def build_mission(
     *,
     obstacle_map: ObstacleMap | None,
     ceiling_m: float,
+    ground_m: FloatArray | None = None,
 ) -> tuple[Mission, tuple[str, ...]]:
     """The mission that flies ``path_enu`` (local ENU, start first) from ``origin``, and notes.
 
@@ -83,7 +84,12 @@ def build_mission(
         fence_items = tuple(fence.items)
         notes = tuple(fence.notes)
     mission = expand_mission(
-        path_enu, origin, settings, fence=fence_items, rally=rally_for_settings(origin, settings)
+        path_enu,
+        origin,
+        settings,
+        fence=fence_items,
+        rally=rally_for_settings(origin, settings),
+        ground_m=ground_m,
     )
     return mission, notes
 
@@ -98,7 +104,15 @@ def mission_for_plan(
         settings,
         obstacle_map=planned.map,
         ceiling_m=float(planned.profile.ceiling_m),
+        ground_m=terrain_under_path_m(planned),
     )
+
+
+def terrain_under_path_m(planned: PlannedPath) -> FloatArray | None:
+    """Local z of the ground under each waypoint over a terrain map (None: flat ground, z = 0)."""
+    if not planned.map.has_terrain:
+        return None
+    return planned.map.ground_at_m(planned.path3d.xy_m)
 
 
 def mission_for_path_file(

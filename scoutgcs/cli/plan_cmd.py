@@ -128,8 +128,8 @@ def register(subparsers: Any) -> None:
     )
     m.add_argument(
         "--alt-frame",
-        choices=("relative", "amsl"),
-        help="altitude frame (default relative to home)",
+        choices=("relative", "amsl", "terrain"),
+        help="altitude frame (default relative to home; terrain: above the ground beneath)",
     )
     m.add_argument(
         "--fence",

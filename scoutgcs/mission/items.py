@@ -325,7 +325,8 @@ def wire_float(value: float) -> float:
 class Waypoint:
     """A position the vehicle flies to, in the terms a person plans with.
 
-    ``rel_alt_m`` is above home (the map's ground level), ``amsl_m`` above mean sea level;
+    ``rel_alt_m`` is above home (the map's ground level), ``amsl_m`` above mean sea level,
+    ``terrain_alt_m`` above the ground beneath (NaN: unknown, the map has no terrain);
     ``yaw_deg`` NaN means "unset: the autopilot's default heading behaviour".
     """
 
@@ -336,10 +337,13 @@ class Waypoint:
     acceptance_radius_m: float = 0.0
     hold_s: float = 0.0
     yaw_deg: float = math.nan
+    terrain_alt_m: float = math.nan
 
     def alt_m(self, frame: MavFrame) -> float:
-        """The altitude in ``frame`` (relative or AMSL)."""
+        """The altitude in ``frame`` (relative, terrain or AMSL)."""
         relative = frame in (MavFrame.GLOBAL_RELATIVE_ALT, MavFrame.GLOBAL_RELATIVE_ALT_INT)
+        if frame in (MavFrame.GLOBAL_TERRAIN_ALT, MavFrame.GLOBAL_TERRAIN_ALT_INT):
+            return self.terrain_alt_m
         return self.rel_alt_m if relative else self.amsl_m
 
 
@@ -397,7 +401,7 @@ def autopilot_from_name(name: str) -> Autopilot:
         raise ConfigError(f"autopilot {name!r} is not one of ardupilot, px4") from None
 
 
-def _path_array(path_enu: object) -> FloatArray:
+def _path_array(path_enu: object, ground_m: FloatArray | None = None) -> FloatArray:
     """The (N, 3) local path, from an array or anything with ``points_m`` (a Path3D)."""
     from scoutgcs.errors import InputError
 
@@ -408,23 +412,33 @@ def _path_array(path_enu: object) -> FloatArray:
     bad = np.flatnonzero(~np.all(np.isfinite(pts), axis=1))
     if bad.size:
         raise InputError(f"path waypoint {bad[0]}: coordinates must be finite, got {pts[bad[0]]}")
-    below = np.flatnonzero(pts[:, 2] < 0)
+    floor = np.zeros(len(pts)) if ground_m is None else np.asarray(ground_m, dtype=np.float64)
+    if floor.shape != (len(pts),):
+        raise InputError(f"path: {len(floor)} ground heights for {len(pts)} waypoints")
+    below = np.flatnonzero(pts[:, 2] < floor)
     if below.size:
         raise InputError(
-            f"path waypoint {below[0]}: z {pts[below[0], 2]} m is below ground level (z >= 0)"
+            f"path waypoint {below[0]}: z {pts[below[0], 2]} m is below the ground "
+            f"{floor[below[0]]:g} m beneath it"
         )
     return pts
 
 
 def waypoints_from_enu(
-    path_enu: FloatArray, origin: GeoOrigin, settings: MissionSettings
+    path_enu: FloatArray,
+    origin: GeoOrigin,
+    settings: MissionSettings,
+    ground_m: FloatArray | None = None,
 ) -> tuple[Waypoint, ...]:
     """One :class:`Waypoint` per path vertex, converted in one vectorised call.
 
-    The map's ground is level at the origin's altitude, so ``amsl_m`` is the origin altitude plus
-    local z (the tangent plane's curvature drop is not an altitude above ground).
+    Local z is up from the origin's altitude, so ``amsl_m`` is the origin altitude plus local z
+    (the tangent plane's curvature drop is not an altitude above ground). ``ground_m`` (local z
+    of the ground under each vertex, over terrain) gives the height above the terrain.
     """
-    pts = _path_array(path_enu)
+    pts = _path_array(path_enu, ground_m)
+    above = pts[:, 2] - (np.zeros(len(pts)) if ground_m is None else np.asarray(ground_m))
+    known = ground_m is not None
     lat, lon, _ = enu2geodetic(pts, origin)
     lat_a, lon_a = np.atleast_1d(lat), np.atleast_1d(lon)
     return tuple(
@@ -435,6 +449,7 @@ def waypoints_from_enu(
             amsl_m=origin.alt_amsl_m + float(pts[i, 2]),
             acceptance_radius_m=settings.acceptance_radius_m,
             hold_s=settings.hold_s,
+            terrain_alt_m=float(above[i]) if known else math.nan,
         )
         for i in range(len(pts))
     )
@@ -451,6 +466,14 @@ def camera_trigger_distance_m(settings: MissionSettings, height_m: float) -> flo
     return footprint_m * (1.0 - settings.overlap)
 
 
+_ALT_FRAMES = {
+    "relative": MavFrame.GLOBAL_RELATIVE_ALT,
+    "amsl": MavFrame.GLOBAL,
+    "terrain": MavFrame.GLOBAL_TERRAIN_ALT,
+}
+"""The mission frame of each ``MissionSettings.alt_frame``."""
+
+
 def expand_mission(
     path_enu: FloatArray,
     origin: GeoOrigin,
@@ -458,6 +481,7 @@ def expand_mission(
     *,
     fence: Sequence[MissionItem] = (),
     rally: Sequence[MissionItem] = (),
+    ground_m: FloatArray | None = None,
 ) -> Mission:
     """The mission that flies ``path_enu`` ((N, 3) local ENU metres, start first) from ``origin``.
 
@@ -465,18 +489,26 @@ def expand_mission(
     [DO_SET_CAM_TRIGG_DIST d] -> NAV_WAYPOINT per later vertex -> [DO_SET_CAM_TRIGG_DIST 0] ->
     NAV_LAND at the target or NAV_RETURN_TO_LAUNCH. Home is the first vertex at ground level.
     ``fence`` and ``rally`` (built by :mod:`scoutgcs.mission.fence`) are carried as they are.
+    ``ground_m`` (local z of the ground under each vertex) is needed by the terrain frame, whose
+    altitudes are above the ground beneath; it also lets a path dip below home's altitude.
     Parameters and altitudes are stored at float32, as MAVLink carries them.
     """
     from scoutgcs.errors import InputError
 
-    pts = _path_array(path_enu)
+    pts = _path_array(path_enu, ground_m)
     autopilot = autopilot_from_name(settings.autopilot)
-    frame = MavFrame.GLOBAL_RELATIVE_ALT if settings.alt_frame == "relative" else MavFrame.GLOBAL
-    wps = waypoints_from_enu(pts, origin, settings)
+    frame = _ALT_FRAMES[settings.alt_frame]
+    if frame == MavFrame.GLOBAL_TERRAIN_ALT and ground_m is None:
+        raise InputError(
+            "--alt-frame terrain needs the ground beneath each waypoint: plan over a terrain map"
+        )
+    wps = waypoints_from_enu(pts, origin, settings, ground_m)
+    ground0_m = 0.0 if ground_m is None else float(np.asarray(ground_m)[0])
     home_lat_deg = e72deg(deg2e7(wps[0].lat_deg))
     home_lon_deg = e72deg(deg2e7(wps[0].lon_deg))
     home_amsl_m = wire_float(origin.alt_amsl_m)
-    airborne = np.flatnonzero(pts[:, 2] > 0)
+    lift_m = pts[:, 2] - (0.0 if ground_m is None else np.asarray(ground_m, dtype=np.float64))
+    airborne = np.flatnonzero(lift_m > 0)
     if airborne.size == 0:
         raise InputError("path: every waypoint is at ground level; nothing to take off to")
     takeoff_alt_rel_m = float(pts[airborne[0], 2])
@@ -504,6 +536,7 @@ def expand_mission(
         start.lon_deg,
         rel_alt_m=takeoff_alt_rel_m,
         amsl_m=origin.alt_amsl_m + takeoff_alt_rel_m,
+        terrain_alt_m=takeoff_alt_rel_m - ground0_m,
     )
     items.append(_positional(seq(), MavCmd.NAV_TAKEOFF, takeoff, frame, autopilot))
     items.append(
@@ -514,7 +547,7 @@ def expand_mission(
         )
     )
     if settings.camera:
-        height_m = settings.scout_height_m or float(pts[airborne, 2].min())
+        height_m = settings.scout_height_m or float(lift_m[airborne].min())
         distance_m = camera_trigger_distance_m(settings, height_m)
         items.append(_command(seq(), MavCmd.DO_SET_CAM_TRIGG_DIST, (distance_m, 0.0, 0.0, 0.0)))
     for wp in wps[1:]:
@@ -532,8 +565,11 @@ def expand_mission(
         items.append(_command(seq(), MavCmd.DO_SET_CAM_TRIGG_DIST, (0.0, 0.0, 0.0, 0.0)))
     if settings.end == "land":
         target = wps[-1]
-        ground_m = 0.0 if frame == MavFrame.GLOBAL_RELATIVE_ALT else origin.alt_amsl_m
-        items.append(_positional(seq(), MavCmd.NAV_LAND, target, frame, autopilot, alt_m=ground_m))
+        land_m = {
+            MavFrame.GLOBAL_RELATIVE_ALT: 0.0,
+            MavFrame.GLOBAL_TERRAIN_ALT: 0.0,
+        }.get(frame, origin.alt_amsl_m + float(pts[-1, 2] - lift_m[-1]))
+        items.append(_positional(seq(), MavCmd.NAV_LAND, target, frame, autopilot, alt_m=land_m))
     else:
         items.append(_command(seq(), MavCmd.NAV_RETURN_TO_LAUNCH, (0.0, 0.0, 0.0, 0.0)))
     return Mission(

@@ -46,3 +46,225 @@ def test_map_info_of_a_geotiff_without_crs_is_one_line_exit_3(
     assert main(["map", "info", str(path)]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "coordinate reference system" in err
+
+
+@pytest.fixture(scope="module")
+def gentle(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """1.2 km of valley and ridge with slopes the climb limit allows."""
+    d = tmp_path_factory.mktemp("cli-gentle")
+    t = ridge_terrain(size_px=300, pixel_m=4.0)
+    return write_tif(d / "dsm.tif", t.dsm_m, pixel=4.0), write_tif(
+        d / "dtm.tif", t.dtm_m, pixel=4.0
+    )
+
+
+def _dtm_amsl_at(dtm: Path, lat: float, lon: float) -> float:
+    """The DTM under a WGS84 point, read straight from the raster (an independent check)."""
+    import rasterio
+    from pyproj import Transformer
+
+    with rasterio.open(dtm) as ds:
+        x, y = Transformer.from_crs("EPSG:4326", ds.crs, always_xy=True).transform(lon, lat)
+        return float(next(ds.sample([(x, y)]))[0])
+
+
+def _positional(items: list[dict[str, object]]) -> list[dict[str, object]]:
+    return [it for it in items if int(it["command"]) in (16, 22)]  # type: ignore[call-overload]
+
+
+@pytest.mark.parametrize("frame", ["relative", "amsl"])
+def test_mission_altitudes_over_terrain_are_the_height_above_the_dtm(
+    gentle: tuple[Path, Path], tmp_path: Path, frame: str
+) -> None:
+    dsm, dtm = gentle
+    out = tmp_path / "m.plan"
+    argv = [
+        "plan",
+        "--map",
+        str(dsm),
+        "--ground",
+        str(dtm),
+        "--start",
+        "30,150",
+        "--target",
+        "1150,1000",
+        "--alt-frame",
+        frame,
+        "-o",
+        str(out),
+    ]
+    assert main(argv) == EXIT_OK
+    plan = json.loads(out.read_text())
+    home_lat, home_lon, home_alt = plan["mission"]["plannedHomePosition"]
+    assert home_alt == pytest.approx(_dtm_amsl_at(dtm, home_lat, home_lon), abs=0.5)
+    wps = [it for it in _positional(plan["mission"]["items"]) if int(it["command"]) == 16]
+    assert len(wps) >= 2
+    for it in wps:
+        lat, lon, z = it["params"][4:7]
+        amsl = z + home_alt if frame == "relative" else z
+        agl = amsl - _dtm_amsl_at(dtm, lat, lon)
+        assert 30.0 <= agl <= 40.0, (it, agl)
+
+
+def test_terrain_frame_items_carry_the_height_above_ground(
+    gentle: tuple[Path, Path], tmp_path: Path
+) -> None:
+    dsm, dtm = gentle
+    out = tmp_path / "t.plan"
+    argv = [
+        "plan",
+        "--map",
+        str(dsm),
+        "--ground",
+        str(dtm),
+        "--start",
+        "30,150",
+        "--target",
+        "1150,1000",
+        "--alt-frame",
+        "terrain",
+        "-o",
+        str(out),
+    ]
+    assert main(argv) == EXIT_OK
+    items = json.loads(out.read_text())["mission"]["items"]
+    flown = _positional(items)
+    assert flown and all(it["frame"] == 10 and it["AltitudeMode"] == 4 for it in flown)
+    assert all(30.0 <= float(it["Altitude"]) <= 40.0 for it in flown)  # type: ignore[arg-type]
+    land = [it for it in items if it["command"] == 21]
+    assert land and land[0]["params"][6] == 0.0
+
+
+def test_terrain_frame_on_a_flat_map_is_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = [
+        "plan",
+        "--map",
+        "builtin:city-block",
+        "--start",
+        "5,5",
+        "--target",
+        "210,205",
+        "--origin",
+        "47.3977,8.5456,488",
+        "--alt-frame",
+        "terrain",
+        "-o",
+        str(tmp_path / "x.plan"),
+    ]
+    assert main(argv) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "terrain" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "x.plan").exists()
+
+
+def test_wgs84_endpoints_on_the_command_line(
+    gentle: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    dsm, dtm = gentle
+    argv = [
+        "plan",
+        "--map",
+        str(dsm),
+        "--ground",
+        str(dtm),
+        "--coords",
+        "wgs84",
+        "--start",
+        "47.3775,8.5390",
+        "--target",
+        "47.3850,8.5500",
+        "--json",
+    ]
+    assert main(argv) == EXIT_OK
+    out = json.loads(capsys.readouterr().out)
+    assert out["origin"]["lat_deg"] == pytest.approx(47.3775)
+    assert out["origin"]["lon_deg"] == pytest.approx(8.5390)
+
+
+def test_origin_with_a_georeferenced_map_is_refused(
+    gentle: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    dsm, _ = gentle
+    argv = [
+        "plan",
+        "--map",
+        str(dsm),
+        "--start",
+        "30,150",
+        "--target",
+        "300,300",
+        "--origin",
+        "47,8,400",
+    ]
+    assert main(argv) == EXIT_BAD_INPUT
+    assert "--origin is not used" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (
+            ["--coords", "wgs84", "--start", "47.0,8.0", "--target", "47.3850,8.5500"],
+            "outside the raster",
+        ),
+        (["--start", "30,150", "--target", "300,300", "--ground", "FAR"], "does not overlap"),
+    ],
+)
+def test_bad_terrain_input_is_one_line_exit_3(
+    gentle: tuple[Path, Path],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    extra: list[str],
+    needle: str,
+) -> None:
+    dsm, _ = gentle
+    far = write_tif(tmp_path / "far.tif", np.full((20, 20), 300.0), west=700_000.0)
+    argv = ["plan", "--map", str(dsm), *[str(far) if e == "FAR" else e for e in extra]]
+    assert main(argv) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert needle in err and len(err.splitlines()) == 1
+
+
+def test_a_start_on_a_roof_is_exit_3_naming_the_height(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from scoutgcs.maps.grid import heightmap_map, save_npz
+
+    tops = np.zeros((40, 40))
+    tops[5:15, 5:15] = 9.0
+    path = tmp_path / "roof.npz"
+    save_npz(path, heightmap_map(tops, 1.0))
+    argv = ["plan", "--map", str(path), "--start", "10,10", "--target", "35,35"]
+    assert main(argv) == EXIT_BAD_INPUT
+    assert "roof 9.0 m above the ground" in capsys.readouterr().err
+    assert main([*argv, "--start-on-roof"]) == EXIT_OK
+
+
+def test_a_scenario_gives_wgs84_points_and_a_ground_model(
+    gentle: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    dsm, dtm = gentle
+    scenario = tmp_path / "ridge.toml"
+    scenario.write_text(
+        f'[map]\nsource = "{dsm.name}"\nground = "{dtm}"\ncoords = "wgs84"\n'
+        "[start]\nlat_deg = 47.3775\nlon_deg = 8.5390\n"
+        "[target]\nlat_deg = 47.3850\nlon_deg = 8.5500\n",
+        encoding="utf-8",
+    )
+    (tmp_path / dsm.name).write_bytes(dsm.read_bytes())
+    assert main(["plan", str(scenario), "--json"]) == EXIT_OK
+    out = json.loads(capsys.readouterr().out)
+    assert out["origin"]["lat_deg"] == pytest.approx(47.3775)
+
+
+def test_a_scenario_mixing_lat_lon_into_local_points_is_refused(tmp_path: Path) -> None:
+    from scoutgcs.app.scenario import loads_scenario
+    from scoutgcs.errors import ConfigError
+
+    text = (
+        '[map]\nsource = "x.tif"\n[start]\nlat_deg = 47.0\nlon_deg = 8.0\n[target]\nx = 1\ny = 2\n'
+    )
+    with pytest.raises(ConfigError, match="coords = 'wgs84'"):
+        loads_scenario(text)

@@ -216,7 +216,7 @@ def test_fence_and_rally_are_carried_as_given():
     ("field", "value"),
     [
         ("end", "crash"),
-        ("alt_frame", "terrain"),
+        ("alt_frame", "ground"),
         ("autopilot", "inav"),
         ("speed_m_s", 0.0),
         ("overlap", 1.0),
