@@ -129,8 +129,6 @@ def grid_centres_in_crs(grid: GridSpec, frame: EnuFrame, crs: CRS) -> tuple[Floa
     bilinear in the lattice (projections are smooth at this scale), which keeps a 25-million-cell
     window to a fraction of a second.
     """
-    from scipy.ndimage import map_coordinates
-
     step = GEO_LATTICE_CELLS
     nx, ny = grid.shape
     lx = np.arange(0, nx + step, step, dtype=np.float64)
@@ -139,12 +137,18 @@ def grid_centres_in_crs(grid: GridSpec, frame: EnuFrame, crs: CRS) -> tuple[Floa
     centres = grid.cell2metres(np.stack([cx, cy], axis=-1))
     lon, lat, _ = frame.enu2lonlat(centres)
     x_crs, y_crs = lonlat2crs(crs, lon, lat)
-    fx, fy = np.meshgrid(
-        np.arange(nx, dtype=np.float64) / step,
-        np.arange(ny, dtype=np.float64) / step,
-        indexing="ij",
-    )
-    at = np.stack([fx, fy])
-    x = map_coordinates(x_crs, at, order=1, mode="nearest")
-    y = map_coordinates(y_crs, at, order=1, mode="nearest")
-    return np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    return _bilinear_from_lattice(x_crs, nx, ny, step), _bilinear_from_lattice(y_crs, nx, ny, step)
+
+
+def _bilinear_from_lattice(lattice: FloatArray, nx: int, ny: int, step: int) -> FloatArray:
+    """Values at every cell (nx, ny) from a lattice sampled every ``step`` cells (separable
+    weights and four gathers: no general-purpose interpolator needed on a regular lattice)."""
+    fx = np.arange(nx, dtype=np.float64) / step
+    fy = np.arange(ny, dtype=np.float64) / step
+    i0 = np.minimum(fx.astype(np.int64), lattice.shape[0] - 2)[:, None]
+    j0 = np.minimum(fy.astype(np.int64), lattice.shape[1] - 2)[None, :]
+    wx = (fx[:, None] - i0).astype(np.float64)
+    wy = (fy[None, :] - j0).astype(np.float64)
+    top = lattice[i0, j0] * (1 - wy) + lattice[i0, j0 + 1] * wy
+    bottom = lattice[i0 + 1, j0] * (1 - wy) + lattice[i0 + 1, j0 + 1] * wy
+    return np.asarray(top * (1 - wx) + bottom * wx, dtype=np.float64)

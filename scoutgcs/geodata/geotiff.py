@@ -118,7 +118,11 @@ def _sample(ds: DatasetReader, x: FloatArray, y: FloatArray, *, bilinear: bool) 
     if bilinear:
         at = np.stack([row - 0.5 - r0, col - 0.5 - c0])
         values = map_coordinates(data, at, order=1, mode="nearest")
-        weight = map_coordinates(ok.astype(np.float64), at, order=1, mode="nearest")
+        weight = (
+            np.ones(col.shape)
+            if ok.all()
+            else map_coordinates(ok.astype(np.float64), at, order=1, mode="nearest")
+        )
         # Where a neighbour is nodata the interpolation leans on a fill value: not a ground value.
         values = np.where(weight > 0, values / np.maximum(weight, 1e-12), 0.0)
         valid = inside & (weight > 1.0 - 1e-9)
