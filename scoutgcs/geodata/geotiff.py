@@ -1,4 +1,4 @@
-"""GeoTIFF surface (DSM) and bare-earth (DTM) models, read by window with rasterio.
+"""GeoTIFF (or ESRI ASCII grid) surface (DSM) and bare-earth (DTM) models, read by window.
 
 The DSM is sampled at each local cell centre (nearest pixel: building edges stay sharp), the DTM
 bilinearly (ground is smooth); obstacles are DSM minus DTM, ground is the DTM. Without a DTM the
@@ -39,7 +39,8 @@ if TYPE_CHECKING:
 
 __all__ = ["GEOTIFF_SUFFIXES", "load_geotiff", "raster_reference"]
 
-GEOTIFF_SUFFIXES = (".tif", ".tiff")
+GEOTIFF_SUFFIXES = (".tif", ".tiff", ".asc")
+"""GeoTIFF, and the ESRI ASCII grid (``.asc`` with its ``.prj``) that GDAL reads the same way."""
 _OUTLINE_POINTS = 32
 """Points per raster edge when its outline is projected (edges bend in other CRSs)."""
 _EDGE_TOL_PX = 1e-6

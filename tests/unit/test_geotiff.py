@@ -166,3 +166,30 @@ def test_an_area_over_the_cell_budget_is_refused_before_reading(
     dsm, _ = ridge_files
     with pytest.raises(MapError, match="cells"):
         load_georeferenced(dsm, GeoRequest(resolution_m=0.05))
+
+
+PUBLIC_DEM = Path(__file__).resolve().parents[1] / "data" / "terrain" / "case_sensitive.ASC"
+
+
+def test_a_public_ascii_grid_in_albers_lands_where_pyproj_puts_it() -> None:
+    """GDAL's own test grid (NAD83 / Yukon Albers, 50 m cells; provenance in tests/data/README.md):
+    its highest cell, found on our local ENU grid, sits where pyproj and pymap3d put that pixel."""
+    import rasterio
+
+    m = load_map(PUBLIC_DEM, resolution_m=0.5)
+    assert m.geo is not None and m.geo.crs == "EPSG:3578"
+    with rasterio.open(PUBLIC_DEM) as ds:
+        values = ds.read(1)
+        row, col = np.unravel_index(int(np.argmax(values)), values.shape)
+        x, y = ds.xy(row, col)  # the pixel centre in the grid's CRS
+        peak = float(values[row, col])
+    lon, lat = crs2lonlat(parse_crs("EPSG:3578", "t"), np.array([x]), np.array([y]))
+    e, n, _ = pymap3d.geodetic2enu(float(lat[0]), float(lon[0]), m.geo.alt_amsl_m,
+                                   m.geo.lat_deg, m.geo.lon_deg, m.geo.alt_amsl_m)
+    # Bilinear ground peaks exactly at the pixel centre: the highest cell is within 0.35 m of it.
+    ground = np.where(m.unknown, -np.inf, m.ground) if m.unknown is not None else m.ground
+    best = np.unravel_index(int(np.argmax(ground)), ground.shape)
+    found = m.grid.cell2metres(np.array(best))
+    assert float(ground[best]) + m.geo.alt_amsl_m == pytest.approx(peak, abs=20.0)
+    assert 60.0 < m.geo.lat_deg < 61.0 and -140.0 < m.geo.lon_deg < -139.0
+    assert np.hypot(found[0] - e, found[1] - n) < 0.5
