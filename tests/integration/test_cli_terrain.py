@@ -268,3 +268,29 @@ def test_a_scenario_mixing_lat_lon_into_local_points_is_refused(tmp_path: Path) 
     )
     with pytest.raises(ConfigError, match="coords = 'wgs84'"):
         loads_scenario(text)
+
+
+def test_the_readme_terrain_commands_run_as_written(
+    gentle: tuple[Path, Path],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import re
+    import shlex
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    section = re.search(r"^## Real terrain\n(.*?)(?=^## )", readme, re.S | re.M)
+    assert section is not None
+    block = re.findall(r"```bash\n(.*?)```", section.group(1), re.S)[0]
+    dsm, dtm = gentle
+    (tmp_path / "dsm.tif").write_bytes(dsm.read_bytes())
+    (tmp_path / "dtm.tif").write_bytes(dtm.read_bytes())
+    monkeypatch.chdir(tmp_path)
+    commands = [c for c in block.replace("\\\n", " ").splitlines() if c.strip()]
+    assert len(commands) == 3
+    for command in commands:
+        argv = shlex.split(command)
+        assert argv[0] == "scoutgcs"
+        assert main(argv[1:]) == EXIT_OK, command
+    assert (tmp_path / "ridge.plan").is_file() and (tmp_path / "ridge-terrain.plan").is_file()

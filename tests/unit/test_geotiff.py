@@ -184,8 +184,14 @@ def test_a_public_ascii_grid_in_albers_lands_where_pyproj_puts_it() -> None:
         x, y = ds.xy(row, col)  # the pixel centre in the grid's CRS
         peak = float(values[row, col])
     lon, lat = crs2lonlat(parse_crs("EPSG:3578", "t"), np.array([x]), np.array([y]))
-    e, n, _ = pymap3d.geodetic2enu(float(lat[0]), float(lon[0]), m.geo.alt_amsl_m,
-                                   m.geo.lat_deg, m.geo.lon_deg, m.geo.alt_amsl_m)
+    e, n, _ = pymap3d.geodetic2enu(
+        float(lat[0]),
+        float(lon[0]),
+        m.geo.alt_amsl_m,
+        m.geo.lat_deg,
+        m.geo.lon_deg,
+        m.geo.alt_amsl_m,
+    )
     # Bilinear ground peaks exactly at the pixel centre: the highest cell is within 0.35 m of it.
     ground = np.where(m.unknown, -np.inf, m.ground) if m.unknown is not None else m.ground
     best = np.unravel_index(int(np.argmax(ground)), ground.shape)
