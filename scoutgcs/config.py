@@ -111,6 +111,12 @@ TERRAIN_ALTITUDE_TOLERANCE_M = 1.0
 """Over terrain, altitude breakpoints may be dropped where the flown line stays this close to the
 QP profile (floors and ceilings still hold exactly): a 0.05 m tolerance would follow every bump
 of the ground with a waypoint."""
+BUILDING_LEVEL_HEIGHT_M = 3.0
+"""Height of one storey: a footprint with ``building:levels`` = n stands n x 3 m tall."""
+BUILDING_DEFAULT_HEIGHT_M = 10.0
+"""Height of a footprint with neither ``height`` nor ``building:levels`` (a warning says so)."""
+FOOTPRINT_MARGIN_M = 50.0
+"""Footprints loaded whole are mapped with this much open ground around them."""
 ROOF_MIN_HEIGHT_M = 2.0
 """A start or target standing on an obstacle taller than this is on a roof, not on the ground."""
 

@@ -26,7 +26,10 @@ def register(subparsers: Any) -> None:
 def _info(args: argparse.Namespace) -> int:
     from scoutgcs.maps import load_map, map_summary
 
-    summary = map_summary(load_map(args.map, resolution_m=args.resolution))
+    m = load_map(args.map, resolution_m=args.resolution)
+    for note in m.notes:
+        print(f"scoutgcs: warning: {note}", file=sys.stderr)
+    summary = map_summary(m)
     if args.json:
         print(json.dumps(summary))
     else:

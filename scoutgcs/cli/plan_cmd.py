@@ -286,6 +286,8 @@ def _plan(args: argparse.Namespace) -> int:
         if args.json:
             print(json.dumps({"status": "invalid_input", "map": map_source, "error": str(exc)}))
         raise
+    for note in outcome.map.notes:
+        print(f"scoutgcs: warning: {note}", file=sys.stderr)
     summary: dict[str, Any] = {
         "status": outcome.status,
         "map": map_source,

@@ -1,4 +1,5 @@
-"""Georeferenced map sources: GeoTIFF DSM/DTM (:mod:`.geotiff`), read by window onto ENU grids.
+"""Georeferenced map sources, read by window onto ENU grids: GeoTIFF DSM/DTM (:mod:`.geotiff`),
+building footprints from GeoJSON or OSM (:mod:`.footprints`).
 
 The local frame of a georeferenced map is ENU at the take-off point (or the source's south-west
 corner when none is given), its altitude the ground there (AMSL). Coordinates go through PROJ
@@ -11,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from scoutgcs.geodata.area import GeoRequest
+from scoutgcs.geodata.footprints import FOOTPRINT_SUFFIXES, footprints_reference, load_footprints
 from scoutgcs.geodata.geotiff import GEOTIFF_SUFFIXES, load_geotiff, raster_reference
 from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.maps.registry import register_suffix
@@ -20,19 +22,28 @@ __all__ = ["GeoRequest", "is_georeferenced", "load_georeferenced", "source_refer
 
 def is_georeferenced(source: str | Path) -> bool:
     """True when ``source`` is a file type that carries its own geodetic reference."""
-    return Path(str(source)).suffix.lower() in GEOTIFF_SUFFIXES
+    return Path(str(source)).suffix.lower() in (*GEOTIFF_SUFFIXES, *FOOTPRINT_SUFFIXES)
 
 
 def load_georeferenced(source: str | Path, request: GeoRequest) -> ObstacleMap:
     """The part of a georeferenced source ``request`` asks for, ENU at its home."""
-    return load_geotiff(Path(str(source)), request)
+    path = Path(str(source))
+    if path.suffix.lower() in FOOTPRINT_SUFFIXES:
+        return load_footprints(path, request)
+    return load_geotiff(path, request)
 
 
 def source_reference(source: str | Path) -> tuple[float, float, float]:
     """(lon, lat, alt) of local (0, 0, 0) for a georeferenced map loaded whole (SW corner)."""
-    return raster_reference(Path(str(source)))
+    path = Path(str(source))
+    if path.suffix.lower() in FOOTPRINT_SUFFIXES:
+        return footprints_reference(path)
+    return raster_reference(path)
 
 
 register_suffix(
     GEOTIFF_SUFFIXES, lambda path, res: load_geotiff(path, GeoRequest(resolution_m=res))
+)
+register_suffix(
+    FOOTPRINT_SUFFIXES, lambda path, res: load_footprints(path, GeoRequest(resolution_m=res))
 )

@@ -83,6 +83,11 @@ class EnuFrame:
     lon_deg: float
     alt_amsl_m: float = 0.0
 
+    def __post_init__(self) -> None:
+        # Plain floats: the PROJ string is built from their repr (numpy's would not parse).
+        for name in ("lat_deg", "lon_deg", "alt_amsl_m"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
     def _pipeline(self) -> Transformer:
         from pyproj import Transformer
 

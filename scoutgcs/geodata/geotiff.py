@@ -37,7 +37,7 @@ if TYPE_CHECKING:
     from pyproj import CRS
     from rasterio.io import DatasetReader
 
-__all__ = ["GEOTIFF_SUFFIXES", "load_geotiff", "raster_reference"]
+__all__ = ["GEOTIFF_SUFFIXES", "ground_at", "ground_on_grid", "load_geotiff", "raster_reference"]
 
 GEOTIFF_SUFFIXES = (".tif", ".tiff", ".asc")
 """GeoTIFF, and the ESRI ASCII grid (``.asc`` with its ``.prj``) that GDAL reads the same way."""
@@ -93,6 +93,8 @@ def _native_resolution_m(ds: DatasetReader, crs: CRS) -> float:
 
 @dataclass(frozen=True)
 class _Samples:
+    """Raster values at points, and where they are data (not nodata, not off the raster)."""
+
     values: FloatArray
     valid: NDArray[np.bool_]
 
@@ -187,7 +189,7 @@ def load_geotiff(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
             hx, hy = _point_in_crs(crs, home_lon, home_lat)
             home_ground = _sample(dsm, hx, hy, bilinear=True)
         else:
-            home_ground = _ground_at(ground_file, home_lon, home_lat)
+            home_ground = ground_at(ground_file, home_lon, home_lat)
         home_alt = float(home_ground.values[0]) if home_ground.valid[0] else 0.0
         frame = EnuFrame(home_lat, home_lon, home_alt)
         grid = local_grid(frame, outline, req, res, src)
@@ -197,7 +199,7 @@ def load_geotiff(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
             surface = ground
         else:
             surface = _sample(dsm, xs, ys, bilinear=False)
-            ground = _ground_on_grid(ground_file, grid, frame, src)
+            ground = ground_on_grid(ground_file, grid, frame, src)
     obstacle_m = np.where(surface.valid & ground.valid, surface.values - ground.values, 0.0)
     obstacle_m = np.where(obstacle_m >= GEO_MIN_OBSTACLE_M, obstacle_m, 0.0)
     unknown = ~(surface.valid & ground.valid)
@@ -222,14 +224,14 @@ def load_geotiff(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
     )
 
 
-def _ground_at(path: Path, lon: float, lat: float) -> _Samples:
+def ground_at(path: Path, lon: float, lat: float) -> _Samples:
     with _open(path, "ground model") as dtm:
         crs = parse_crs(dtm.crs, str(path))
         x, y = _point_in_crs(crs, lon, lat)
         return _sample(dtm, x, y, bilinear=True)
 
 
-def _ground_on_grid(path: Path, grid: GridSpec, frame: EnuFrame, map_src: str) -> _Samples:
+def ground_on_grid(path: Path, grid: GridSpec, frame: EnuFrame, map_src: str) -> _Samples:
     with _open(path, "ground model") as dtm:
         crs = parse_crs(dtm.crs, str(path))
         xs, ys = grid_centres_in_crs(grid, frame, crs)

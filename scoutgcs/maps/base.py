@@ -54,6 +54,8 @@ class ObstacleMap:
     """Ground (DTM) height ``[ix, iy]`` above local z = 0; obstacles stand on it. Flat maps: 0."""
     geo: MapGeoref | None = None
     """The geodetic reference of a georeferenced map (GeoTIFF, footprints, LiDAR); else None."""
+    notes: tuple[str, ...] = ()
+    """What the loader assumed that the user should hear (a default height, flat ground)."""
     _terrain: bool = field(init=False, repr=False, compare=False, default=False)
 
     def __post_init__(self) -> None:
