@@ -182,10 +182,36 @@ def plan_picture(
         start_m=planned.start_m,
         target_m=planned.target_m,
         profile=AltitudeProfile(
-            prof.distance_m, prof.floor_m, float(prof.ceiling_m), float(prof.height_m)
+            prof.distance_m,
+            prof.floor_m,
+            float(prof.ceiling_m),
+            float(prof.height_m),
+            **_terrain_profile(planned),
         ),
         title=title,
+        ground_m=planned.map.ground if planned.map.has_terrain else None,
     )
+
+
+def _terrain_profile(planned: PlannedPath) -> dict[str, FloatArray]:
+    """Ground, obstacle tops and ceiling along the profile's samples (terrain maps only)."""
+    import numpy as np
+
+    prof = planned.profile
+    if prof.ground_m is None:
+        return {}
+    m = planned.map
+    cells = m.grid.metres2cell(prof.samples_xy_m)
+    ix = np.clip(cells[:, 0], 0, m.shape[0] - 1)
+    iy = np.clip(cells[:, 1], 0, m.shape[1] - 1)
+    tops = m.heightmap_m[ix, iy]
+    out = {
+        "ground_m": np.asarray(prof.ground_m),
+        "obstacle_top_m": np.asarray(prof.ground_m) + np.where(np.isfinite(tops), tops, 0.0),
+    }
+    if prof.ceiling_profile_m is not None:
+        out["ceiling_profile_m"] = np.asarray(prof.ceiling_profile_m)
+    return out
 
 
 def _map_source_for(out: Path, source: str) -> str:

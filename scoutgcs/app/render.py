@@ -40,6 +40,12 @@ class AltitudeProfile:
     floor_m: FloatArray
     ceiling_m: float
     scout_height_m: float
+    ground_m: FloatArray | None = None
+    """Over terrain: the ground (local z) under each sample; the limits are then local z too."""
+    obstacle_top_m: FloatArray | None = None
+    """Over terrain: ground plus the obstacle standing under each sample (local z)."""
+    ceiling_profile_m: FloatArray | None = None
+    """Over terrain: the ceiling above ground at each sample, as local z."""
 
 
 @dataclass(frozen=True)
@@ -55,6 +61,8 @@ class PlanPicture:
     profile: AltitudeProfile | None = None
     title: str = ""
     notes: dict[str, str] = field(default_factory=dict)
+    ground_m: FloatArray | None = None
+    """The map's ground ``[ix, iy]`` (local z) over terrain; the map view shades its relief."""
 
 
 def _style(label: str, index: int) -> dict[str, Any]:
@@ -76,6 +84,8 @@ def _draw_map(ax: Axes, pic: PlanPicture) -> None:
     import matplotlib.colors as mcolors
 
     x0, y0, x1, y1 = pic.grid.bounds_m
+    if pic.ground_m is not None:
+        _shade_relief(ax, pic)
     heights = _finite_heights(pic.heightmap_m)
     shown = np.ma.masked_where(heights <= 0, heights)
     cmap = mcolors.LinearSegmentedColormap.from_list("buildings", ["#c9c9c9", "#3a3a3a"])
@@ -151,7 +161,80 @@ def _draw_3d(ax: Axes3D, pic: PlanPicture) -> None:
     ax.view_init(elev=32, azim=-60)
 
 
+def _draw_terrain_profile(ax: Axes, pic: PlanPicture, prof: AltitudeProfile) -> None:
+    """The profile over terrain: ground, what stands on it, the floor and ceiling that follow the
+    ground, and each flown altitude, all in local z (metres above home)."""
+    assert prof.ground_m is not None
+    d = prof.distance_m
+    bottom = float(np.min(prof.ground_m)) - 10.0
+    ax.fill_between(d, bottom, prof.ground_m, color="#a6761d", alpha=0.55, label="ground (DTM)")
+    if prof.obstacle_top_m is not None:
+        ax.fill_between(
+            d,
+            prof.ground_m,
+            prof.obstacle_top_m,
+            where=prof.obstacle_top_m > prof.ground_m,
+            color="#3a3a3a",
+            alpha=0.6,
+            step="mid",
+            label="obstacles",
+        )
+    ax.plot(d, prof.floor_m, color="#7f7f7f", lw=1.0, label="floor (ground or roof + clearance)")
+    if prof.ceiling_profile_m is not None:
+        ax.plot(
+            d,
+            prof.ceiling_profile_m,
+            color="#9467bd",
+            ls=":",
+            lw=1.2,
+            label=f"ceiling {prof.ceiling_m:g} m above ground",
+        )
+    ax.plot(
+        d,
+        prof.ground_m + prof.scout_height_m,
+        color="#2ca02c",
+        ls="--",
+        lw=1.0,
+        label=f"h = {prof.scout_height_m:g} m above ground",
+    )
+    for i, (label, pts) in enumerate(pic.paths.items()):
+        p = np.asarray(pts)
+        ax.plot(
+            cumulative_distance_m(p[:, :2]), p[:, 2], label=f"{label} altitude", **_style(label, i)
+        )
+    top = prof.ceiling_profile_m if prof.ceiling_profile_m is not None else prof.floor_m
+    ax.set_ylim(bottom, float(np.max(top)) + 10.0)
+    ax.set_xlabel("distance along path [m]")
+    ax.set_ylabel("altitude above home [m]")
+    ax.set_title("Altitude profile over the terrain")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
+
+
+def _shade_relief(ax: Axes, pic: PlanPicture) -> None:
+    """Hill shading of the ground under the map view (terrain maps only)."""
+    from matplotlib.colors import LightSource
+
+    assert pic.ground_m is not None
+    x0, y0, x1, y1 = pic.grid.bounds_m
+    res = pic.grid.resolution_m
+    shade = LightSource(azdeg=315, altdeg=45).hillshade(
+        np.asarray(pic.ground_m).T, vert_exag=1.0, dx=res, dy=res
+    )
+    ax.imshow(
+        shade,
+        origin="lower",
+        extent=(x0, x1, y0, y1),
+        cmap="gray",
+        alpha=0.5,
+        interpolation="bilinear",
+    )
+
+
 def _draw_profile(ax: Axes, pic: PlanPicture) -> None:
+    if pic.profile is not None and pic.profile.ground_m is not None:
+        _draw_terrain_profile(ax, pic, pic.profile)
+        return
     for i, (label, pts) in enumerate(pic.paths.items()):
         p = np.asarray(pts)
         ax.plot(

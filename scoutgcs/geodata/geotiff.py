@@ -196,11 +196,14 @@ def load_geotiff(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
         xs, ys = grid_centres_in_crs(grid, frame, crs)
         if ground_file is None:
             ground = _sample(dsm, xs, ys, bilinear=True)
-            surface = ground
+            surface = base = ground
         else:
+            # Obstacles are the difference of the SAME pixels (nearest in both models): a DSM
+            # pixel against interpolated ground would raise phantom obstacles on every slope.
             surface = _sample(dsm, xs, ys, bilinear=False)
+            base = ground_on_grid(ground_file, grid, frame, src, bilinear=False)
             ground = ground_on_grid(ground_file, grid, frame, src)
-    obstacle_m = np.where(surface.valid & ground.valid, surface.values - ground.values, 0.0)
+    obstacle_m = np.where(surface.valid & base.valid, surface.values - base.values, 0.0)
     obstacle_m = np.where(obstacle_m >= GEO_MIN_OBSTACLE_M, obstacle_m, 0.0)
     unknown = ~(surface.valid & ground.valid)
     if unknown.all():
@@ -231,11 +234,14 @@ def ground_at(path: Path, lon: float, lat: float) -> _Samples:
         return _sample(dtm, x, y, bilinear=True)
 
 
-def ground_on_grid(path: Path, grid: GridSpec, frame: EnuFrame, map_src: str) -> _Samples:
+def ground_on_grid(
+    path: Path, grid: GridSpec, frame: EnuFrame, map_src: str, *, bilinear: bool = True
+) -> _Samples:
+    """The DTM at every cell centre of ``grid`` (bilinear: smooth ground; else nearest pixel)."""
     with _open(path, "ground model") as dtm:
         crs = parse_crs(dtm.crs, str(path))
         xs, ys = grid_centres_in_crs(grid, frame, crs)
-        ground = _sample(dtm, xs, ys, bilinear=True)
+        ground = _sample(dtm, xs, ys, bilinear=bilinear)
     if not ground.valid.any():
         raise MapError(
             f"{path}: the ground model does not overlap the map {map_src} where the plan needs it"

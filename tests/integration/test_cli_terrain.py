@@ -294,3 +294,24 @@ def test_the_readme_terrain_commands_run_as_written(
         assert argv[0] == "scoutgcs"
         assert main(argv[1:]) == EXIT_OK, command
     assert (tmp_path / "ridge.plan").is_file() and (tmp_path / "ridge-terrain.plan").is_file()
+
+
+def test_the_picture_of_a_terrain_plan_shows_ground_obstacles_and_limits(
+    gentle: tuple[Path, Path], tmp_path: Path
+) -> None:
+    from scoutgcs.app.outputs import plan_picture
+    from scoutgcs.app.pipeline import TerrainOptions, plan_path
+    from scoutgcs.app.render import render_plan
+
+    dsm, dtm = gentle
+    planned = plan_path(dsm, (30.0, 150.0), (1150.0, 1000.0), terrain=TerrainOptions(ground=dtm))
+    pic = plan_picture(planned)
+    prof = pic.profile
+    assert prof is not None and prof.ground_m is not None and pic.ground_m is not None
+    assert prof.obstacle_top_m is not None and prof.ceiling_profile_m is not None
+    assert np.ptp(prof.ground_m) > 100.0  # the profile climbs with the ridge
+    assert np.all(prof.obstacle_top_m >= prof.ground_m)
+    assert np.all(prof.ceiling_profile_m <= prof.ground_m + 120.0 + 1e-9)
+    assert np.all(prof.floor_m >= prof.ground_m)
+    out = render_plan(pic, tmp_path / "ridge.png")
+    assert out.stat().st_size > 10_000

@@ -199,3 +199,13 @@ def test_a_public_ascii_grid_in_albers_lands_where_pyproj_puts_it() -> None:
     assert float(ground[best]) + m.geo.alt_amsl_m == pytest.approx(peak, abs=20.0)
     assert 60.0 < m.geo.lat_deg < 61.0 and -140.0 < m.geo.lon_deg < -139.0
     assert np.hypot(found[0] - e, found[1] - n) < 0.5
+
+
+def test_a_steep_slope_raises_no_phantom_obstacles(ridge_files: tuple[Path, Path]) -> None:
+    """DSM and DTM agree off the building, so only the building (20 x 20 pixels of 2 m, a
+    40 m square) may count as an obstacle, also where the ground climbs 1 m per metre."""
+    dsm, dtm = ridge_files
+    m = load_georeferenced(dsm, GeoRequest(ground=dtm))
+    known = np.isfinite(m.heightmap_m)
+    area_m2 = np.count_nonzero(known & (m.heightmap_m > 0)) * m.resolution_m**2
+    assert 40.0 * 40.0 * 0.9 <= area_m2 <= 44.0 * 44.0
