@@ -252,6 +252,15 @@ GCS_COMPID = 190
 AUTOPILOT_COMPID = 1
 """MAV_COMP_ID_AUTOPILOT1: where transfers are addressed when the vehicle's compid is unknown."""
 LINK_HEARTBEAT_INTERVAL_S = 1.0
+TERRAIN_GRIDS_EAST = 8
+TERRAIN_GRIDS_NORTH = 7
+"""A TERRAIN_REQUEST mask covers 8 x 7 grids (56 bits, row major from the south-west)."""
+TERRAIN_GRID_POINTS = 4
+"""Each grid (one TERRAIN_DATA) holds 4 x 4 heights, ``grid_spacing`` apart."""
+TERRAIN_SERVE_IDLE_S = 1.5
+"""After an upload, terrain requests are answered until the vehicle is quiet this long ..."""
+TERRAIN_SERVE_MAX_S = 20.0
+"""... or for at most this long."""
 """Our heartbeat rate while connected (MAVLink's customary 1 Hz)."""
 LINK_SIGNING_KEY_BYTES = 32
 RTT_WINDOW_SAMPLES = 16

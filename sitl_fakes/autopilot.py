@@ -28,6 +28,7 @@ from scoutgcs.mission.items import GLOBAL_FRAMES, MavCmd, MavFrame, MissionItem,
 from sitl_fakes.endpoints import Endpoint, PeerKey, Transport, parse_endpoint
 from sitl_fakes.flight import FlightSim, Position
 from sitl_fakes.lanes import Lane, LaneSettings, LaneStats
+from sitl_fakes.terrain import VehicleTerrain
 
 Flavor = Literal["ardupilot", "px4"]
 
@@ -121,6 +122,8 @@ class FakeSettings:
     """32-byte MAVLink 2 signing key: sign everything, reject unsigned traffic."""
     timer_scale: float = 1.0
     """Multiplies the stack's re-request and timeout timers (tests shrink the 8 s / 5 s waits)."""
+    terrain_spacing_m: int = 100
+    """ArduPilot's TERRAIN_SPACING: the grid it requests for terrain-frame items."""
 
     def __post_init__(self) -> None:
         if self.flavor not in ("ardupilot", "px4"):
@@ -271,6 +274,8 @@ class FakeAutopilot:
         """``idle``, ``flying``, ``landed`` or ``complete``."""
         self.position = Position(lat_deg, lon_deg, 0.0)
         self.reached: list[int] = []
+        self.terrain = VehicleTerrain(spacing_m=s.terrain_spacing_m)
+        """The terrain the vehicle asked the ground station for, and what it got."""
 
     # ----------------------------------------------------------------- lifecycle
     def start(self) -> FakeAutopilot:
@@ -506,6 +511,8 @@ class FakeAutopilot:
                     self._text("Mission upload timeout", now_s)
                 elif now_s - t.last_request_s >= AP_REREQUEST_S * k:
                     self._request(t, now_s)
+        for lat_e7, lon_e7, spacing, mask in self.terrain.due_requests(now_s):
+            self._send(self._mav.terrain_request_encode(lat_e7, lon_e7, spacing, mask), None, now_s)
         if self._flight is not None and now_s >= self._next_sim_s:
             self._next_sim_s = now_s + SIM_STEP_S
             self._fly(now_s)
@@ -791,6 +798,24 @@ class FakeAutopilot:
         self._last_upload = (mtype, t.count)
         self.counters.uploads_completed[mtype] += 1
         self._ack(peer, *src, R.MAV_MISSION_ACCEPTED, mtype, now_s)
+        if mtype == MissionType.MISSION and not self._is_px4:
+            self._want_terrain(self._lists[mtype])
+
+    def _want_terrain(self, items: list[MissionItem]) -> None:
+        """ArduPilot loads the terrain under terrain-frame items from the ground station."""
+        terrain_frames = (MavFrame.GLOBAL_TERRAIN_ALT, MavFrame.GLOBAL_TERRAIN_ALT_INT)
+        points = [
+            (i.x / DEGE7, i.y / DEGE7)
+            for i in items
+            if i.frame in terrain_frames and i.has_position
+        ]
+        if points:
+            self.terrain.want(points)
+
+    def _on_terrain_data(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        self.terrain.on_data(
+            int(msg.lat), int(msg.lon), int(msg.grid_spacing), int(msg.gridbit), list(msg.data)
+        )
 
     def _fail_upload(self, t: _Transfer, result: int, now_s: float) -> None:
         if result != R.MAV_MISSION_INVALID_SEQUENCE:  # AP keeps waiting after this one

@@ -71,6 +71,12 @@ def register(subparsers: Any) -> None:
         help="autopilot a .waypoints FILE was written for (the format does not say; "
         "default: the connected vehicle's)",
     )
+    up.add_argument(
+        "--terrain",
+        metavar="DEM.tif",
+        help="answer the vehicle's terrain requests (terrain-frame missions) from this DEM, "
+        "during the upload and until the vehicle stops asking",
+    )
     _common(up, types_default=None, types_help=UPLOAD_TYPES_HELP)
     up.set_defaults(func=_upload)
 
@@ -154,6 +160,19 @@ def _readable_for_some_autopilot(path: str) -> None:
             raise first from None
 
 
+@contextmanager
+def _terrain_service(dem: str | None) -> Iterator[Any]:
+    """A terrain responder over ``dem`` for the length of the link (None without a DEM)."""
+    if dem is None:
+        yield None
+        return
+    from scoutgcs.geodata.heights import RasterHeights
+    from scoutgcs.link.terrain import TerrainResponder
+
+    with RasterHeights(dem) as heights:
+        yield TerrainResponder(heights)
+
+
 def _upload(args: argparse.Namespace) -> int:
     from scoutgcs.link.client import upload
     from scoutgcs.mission.formats import format_for, qgc_wpl, read_mission
@@ -168,7 +187,13 @@ def _upload(args: argparse.Namespace) -> int:
         args.mission_type = "all" if format_for(args.file).HOLDS_FENCE else "mission"
     if mission is None:
         _readable_for_some_autopilot(args.file)
-    with _connect(args) as conn, _progress_bar(sys.stderr.isatty()) as progress:
+    with (
+        _terrain_service(args.terrain) as terrain,
+        _connect(args) as conn,
+        _progress_bar(sys.stderr.isatty()) as progress,
+    ):
+        if terrain is not None:
+            conn.listeners.append(terrain)
         if mission is None:
             vehicle = conn.vehicle.autopilot if conn.vehicle else Autopilot.GENERIC
             stack = Autopilot.PX4 if vehicle == Autopilot.PX4 else Autopilot.ARDUPILOT
@@ -180,6 +205,10 @@ def _upload(args: argparse.Namespace) -> int:
             verify=not args.no_verify,
             progress=progress,
         )
+        if terrain is not None:
+            from scoutgcs.link.terrain import serve_terrain
+
+            serve_terrain(conn, terrain)
     summary = report.to_json()
     summary["file"] = args.file
     summary["verified"] = all(r.verified or r.cleared for r in report.lists)

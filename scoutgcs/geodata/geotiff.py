@@ -37,7 +37,15 @@ if TYPE_CHECKING:
     from pyproj import CRS
     from rasterio.io import DatasetReader
 
-__all__ = ["GEOTIFF_SUFFIXES", "ground_at", "ground_on_grid", "load_geotiff", "raster_reference"]
+__all__ = [
+    "GEOTIFF_SUFFIXES",
+    "ground_at",
+    "ground_on_grid",
+    "load_geotiff",
+    "open_raster",
+    "raster_reference",
+    "sample_raster",
+]
 
 GEOTIFF_SUFFIXES = (".tif", ".tiff", ".asc")
 """GeoTIFF, and the ESRI ASCII grid (``.asc`` with its ``.prj``) that GDAL reads the same way."""
@@ -48,7 +56,7 @@ _EDGE_TOL_PX = 1e-6
 
 
 @contextmanager
-def _open(path: Path, role: str) -> Iterator[DatasetReader]:
+def open_raster(path: Path, role: str) -> Iterator[DatasetReader]:
     import rasterio
     from rasterio.errors import NotGeoreferencedWarning, RasterioIOError
 
@@ -99,7 +107,7 @@ class _Samples:
     valid: NDArray[np.bool_]
 
 
-def _sample(ds: DatasetReader, x: FloatArray, y: FloatArray, *, bilinear: bool) -> _Samples:
+def sample_raster(ds: DatasetReader, x: FloatArray, y: FloatArray, *, bilinear: bool) -> _Samples:
     """Raster values at CRS points (any shape), reading only the window that covers them."""
     from rasterio.windows import Window
     from scipy.ndimage import map_coordinates
@@ -162,11 +170,11 @@ def raster_reference(path: Path) -> tuple[float, float, float]:
     """(lon, lat, alt) of local (0, 0, 0) when the raster is loaded whole: its south-west corner
     on the raster's own surface there (local X, Y of a GeoTIFF count from this point)."""
     src = str(path)
-    with _open(path, "map") as ds:
+    with open_raster(path, "map") as ds:
         crs = parse_crs(ds.crs, src)
         x, y = np.array([ds.bounds.left]), np.array([ds.bounds.bottom])
         lon, lat = crs2lonlat(crs, x, y)
-        surface = _sample(ds, x, y, bilinear=True)
+        surface = sample_raster(ds, x, y, bilinear=True)
     alt = float(surface.values[0]) if surface.valid[0] else 0.0
     return float(lon[0]), float(lat[0]), alt
 
@@ -175,7 +183,7 @@ def load_geotiff(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
     """Read the part of a GeoTIFF DSM (and optional DTM) a plan needs onto a local ENU grid."""
     req = request or GeoRequest()
     src = str(path)
-    with _open(path, "map") as dsm:
+    with open_raster(path, "map") as dsm:
         crs = parse_crs(dsm.crs, src)
         outline = _outline_lonlat(dsm, crs)
         _check_points_inside(dsm, crs, req, src)
@@ -187,7 +195,7 @@ def load_geotiff(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
         ground_file = req.ground
         if ground_file is None:
             hx, hy = _point_in_crs(crs, home_lon, home_lat)
-            home_ground = _sample(dsm, hx, hy, bilinear=True)
+            home_ground = sample_raster(dsm, hx, hy, bilinear=True)
         else:
             home_ground = ground_at(ground_file, home_lon, home_lat)
         home_alt = float(home_ground.values[0]) if home_ground.valid[0] else 0.0
@@ -195,12 +203,12 @@ def load_geotiff(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
         grid = local_grid(frame, outline, req, res, src)
         xs, ys = grid_centres_in_crs(grid, frame, crs)
         if ground_file is None:
-            ground = _sample(dsm, xs, ys, bilinear=True)
+            ground = sample_raster(dsm, xs, ys, bilinear=True)
             surface = base = ground
         else:
             # Obstacles are the difference of the SAME pixels (nearest in both models): a DSM
             # pixel against interpolated ground would raise phantom obstacles on every slope.
-            surface = _sample(dsm, xs, ys, bilinear=False)
+            surface = sample_raster(dsm, xs, ys, bilinear=False)
             base = ground_on_grid(ground_file, grid, frame, src, bilinear=False)
             ground = ground_on_grid(ground_file, grid, frame, src)
     obstacle_m = np.where(surface.valid & base.valid, surface.values - base.values, 0.0)
@@ -228,20 +236,20 @@ def load_geotiff(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
 
 
 def ground_at(path: Path, lon: float, lat: float) -> _Samples:
-    with _open(path, "ground model") as dtm:
+    with open_raster(path, "ground model") as dtm:
         crs = parse_crs(dtm.crs, str(path))
         x, y = _point_in_crs(crs, lon, lat)
-        return _sample(dtm, x, y, bilinear=True)
+        return sample_raster(dtm, x, y, bilinear=True)
 
 
 def ground_on_grid(
     path: Path, grid: GridSpec, frame: EnuFrame, map_src: str, *, bilinear: bool = True
 ) -> _Samples:
     """The DTM at every cell centre of ``grid`` (bilinear: smooth ground; else nearest pixel)."""
-    with _open(path, "ground model") as dtm:
+    with open_raster(path, "ground model") as dtm:
         crs = parse_crs(dtm.crs, str(path))
         xs, ys = grid_centres_in_crs(grid, frame, crs)
-        ground = _sample(dtm, xs, ys, bilinear=bilinear)
+        ground = sample_raster(dtm, xs, ys, bilinear=bilinear)
     if not ground.valid.any():
         raise MapError(
             f"{path}: the ground model does not overlap the map {map_src} where the plan needs it"

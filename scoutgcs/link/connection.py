@@ -14,6 +14,7 @@ import contextlib
 import os
 import re
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from types import TracebackType
 from typing import Any
@@ -206,6 +207,9 @@ class Connection:
         self.vehicle_signs = False
         """The vehicle's messages carry a MAVLink 2 signature (seen whether or not we verify)."""
         self.last_error: str | None = None
+        self.listeners: list[Callable[[Any, Any], None]] = []
+        """Called with every raw message from the vehicle and the pymavlink encoder, before the
+        transfers see it: services beside the mission protocol (terrain) answer through it."""
         self._next_heartbeat_s = 0.0
         kwargs: dict[str, Any] = {
             "source_system": source_sysid,
@@ -336,6 +340,8 @@ class Connection:
             if target not in (0, self.source_sysid):
                 self.foreign_dropped += 1
                 continue
+            for listener in self.listeners:
+                listener(raw, self._mav.mav)
             msg = decode(raw)
             if msg is not None:
                 return msg
