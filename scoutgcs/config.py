@@ -117,6 +117,10 @@ BUILDING_DEFAULT_HEIGHT_M = 10.0
 """Height of a footprint with neither ``height`` nor ``building:levels`` (a warning says so)."""
 FOOTPRINT_MARGIN_M = 50.0
 """Footprints loaded whole are mapped with this much open ground around them."""
+LIDAR_GROUND_CLASS = 2
+"""ASPRS LAS classification of ground points (the DTM is built from them)."""
+LIDAR_MIN_GAP_M = 3.0
+"""Space under an overhang (ground seen below the lowest return) must be this tall to be kept."""
 ROOF_MIN_HEIGHT_M = 2.0
 """A start or target standing on an obstacle taller than this is on a roof, not on the ground."""
 

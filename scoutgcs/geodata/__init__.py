@@ -1,5 +1,5 @@
 """Georeferenced map sources, read by window onto ENU grids: GeoTIFF DSM/DTM (:mod:`.geotiff`),
-building footprints from GeoJSON or OSM (:mod:`.footprints`).
+building footprints from GeoJSON or OSM (:mod:`.footprints`), LiDAR LAS/LAZ (:mod:`.lidar`).
 
 The local frame of a georeferenced map is ENU at the take-off point (or the source's south-west
 corner when none is given), its altitude the ground there (AMSL). Coordinates go through PROJ
@@ -14,6 +14,7 @@ from pathlib import Path
 from scoutgcs.geodata.area import GeoRequest
 from scoutgcs.geodata.footprints import FOOTPRINT_SUFFIXES, footprints_reference, load_footprints
 from scoutgcs.geodata.geotiff import GEOTIFF_SUFFIXES, load_geotiff, raster_reference
+from scoutgcs.geodata.lidar import LIDAR_SUFFIXES, lidar_reference, load_lidar
 from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.maps.registry import register_suffix
 
@@ -22,7 +23,11 @@ __all__ = ["GeoRequest", "is_georeferenced", "load_georeferenced", "source_refer
 
 def is_georeferenced(source: str | Path) -> bool:
     """True when ``source`` is a file type that carries its own geodetic reference."""
-    return Path(str(source)).suffix.lower() in (*GEOTIFF_SUFFIXES, *FOOTPRINT_SUFFIXES)
+    return Path(str(source)).suffix.lower() in (
+        *GEOTIFF_SUFFIXES,
+        *FOOTPRINT_SUFFIXES,
+        *LIDAR_SUFFIXES,
+    )
 
 
 def load_georeferenced(source: str | Path, request: GeoRequest) -> ObstacleMap:
@@ -30,6 +35,8 @@ def load_georeferenced(source: str | Path, request: GeoRequest) -> ObstacleMap:
     path = Path(str(source))
     if path.suffix.lower() in FOOTPRINT_SUFFIXES:
         return load_footprints(path, request)
+    if path.suffix.lower() in LIDAR_SUFFIXES:
+        return load_lidar(path, request)
     return load_geotiff(path, request)
 
 
@@ -38,6 +45,8 @@ def source_reference(source: str | Path) -> tuple[float, float, float]:
     path = Path(str(source))
     if path.suffix.lower() in FOOTPRINT_SUFFIXES:
         return footprints_reference(path)
+    if path.suffix.lower() in LIDAR_SUFFIXES:
+        return lidar_reference(path)
     return raster_reference(path)
 
 
@@ -47,3 +56,4 @@ register_suffix(
 register_suffix(
     FOOTPRINT_SUFFIXES, lambda path, res: load_footprints(path, GeoRequest(resolution_m=res))
 )
+register_suffix(LIDAR_SUFFIXES, lambda path, res: load_lidar(path, GeoRequest(resolution_m=res)))

@@ -18,7 +18,14 @@ from scoutgcs.errors import MapError
 from scoutgcs.geodata.georef import EnuFrame
 from scoutgcs.trajectory import FloatArray, GridSpec
 
-__all__ = ["GeoRequest", "LabelledPoint", "check_cell_budget", "local_grid"]
+__all__ = [
+    "GeoRequest",
+    "LabelledPoint",
+    "check_cell_budget",
+    "grid_lonlat_bounds",
+    "local_grid",
+    "rectangle_outline",
+]
 
 LabelledPoint = tuple[str, float, float]
 """A named position: (role such as ``start``, longitude deg, latitude deg)."""
@@ -40,6 +47,30 @@ class GeoRequest:
     ground: Path | None = None
     """A bare-earth DTM (GeoTIFF) resampled onto the map grid; None: the map is its own ground."""
     margin_m: float = GEO_WINDOW_MARGIN_M
+
+
+def rectangle_outline(
+    lo: tuple[float, float], hi: tuple[float, float], points_per_edge: int = 32
+) -> tuple[FloatArray, FloatArray]:
+    """The boundary of the rectangle [lo, hi] as points (x, y), densified so that its image in
+    another CRS follows the curved edges."""
+    t = np.linspace(0.0, 1.0, points_per_edge)
+    (x0, y0), (x1, y1) = lo, hi
+    xs = np.concatenate(
+        [x0 + (x1 - x0) * t, np.full_like(t, x1), x1 - (x1 - x0) * t, np.full_like(t, x0)]
+    )
+    ys = np.concatenate(
+        [np.full_like(t, y0), y0 + (y1 - y0) * t, np.full_like(t, y1), y1 - (y1 - y0) * t]
+    )
+    return xs, ys
+
+
+def grid_lonlat_bounds(grid: GridSpec, frame: EnuFrame) -> tuple[float, float, float, float]:
+    """(lon_min, lat_min, lon_max, lat_max) of a local grid's corners, for ``map info``."""
+    x0, y0, x1, y1 = grid.bounds_m
+    corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+    lon, lat, _ = frame.enu2lonlat(corners)
+    return (float(lon.min()), float(lat.min()), float(lon.max()), float(lat.max()))
 
 
 def check_cell_budget(shape: tuple[int, int], resolution_m: float, source: str) -> None:

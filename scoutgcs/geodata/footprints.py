@@ -24,7 +24,7 @@ from scoutgcs.config import (
     FOOTPRINT_MARGIN_M,
 )
 from scoutgcs.errors import MapError
-from scoutgcs.geodata.area import GeoRequest, local_grid
+from scoutgcs.geodata.area import GeoRequest, grid_lonlat_bounds, local_grid, rectangle_outline
 from scoutgcs.geodata.georef import EnuFrame
 from scoutgcs.maps.base import MapGeoref, ObstacleMap
 from scoutgcs.trajectory import FloatArray, GridSpec
@@ -172,22 +172,8 @@ def _extent_outline(
     corners = frame.lonlat2enu(np.array([min(lons), max(lons)]), np.array([min(lats), max(lats)]))
     lo = corners[0, :2] - FOOTPRINT_MARGIN_M
     hi = corners[1, :2] + FOOTPRINT_MARGIN_M
-    t = np.linspace(0.0, 1.0, _OUTLINE_POINTS)
-    xs = np.concatenate(
-        [
-            lo[0] + (hi[0] - lo[0]) * t,
-            np.full_like(t, hi[0]),
-            hi[0] - (hi[0] - lo[0]) * t,
-            np.full_like(t, lo[0]),
-        ]
-    )
-    ys = np.concatenate(
-        [
-            np.full_like(t, lo[1]),
-            lo[1] + (hi[1] - lo[1]) * t,
-            np.full_like(t, hi[1]),
-            hi[1] - (hi[1] - lo[1]) * t,
-        ]
+    xs, ys = rectangle_outline(
+        (float(lo[0]), float(lo[1])), (float(hi[0]), float(hi[1])), _OUTLINE_POINTS
     )
     lon, lat, _ = frame.enu2lonlat(np.stack([xs, ys], axis=-1))
     sw_lon, sw_lat, _ = frame.enu2lonlat(lo[None, :])
@@ -253,15 +239,12 @@ def load_footprints(path: Path, request: GeoRequest | None = None) -> ObstacleMa
             f"{src}: {defaulted} of {len(buildings)} buildings have no height or building:levels; "
             f"taken as {BUILDING_DEFAULT_HEIGHT_M:g} m"
         )
-    lon, lat, _ = frame.enu2lonlat(
-        np.array([[grid.bounds_m[0], grid.bounds_m[1]], [grid.bounds_m[2], grid.bounds_m[3]]])
-    )
     geo = MapGeoref(
         lat_deg=home_lat,
         lon_deg=home_lon,
         alt_amsl_m=home_alt,
         crs="EPSG:4326",
-        bounds_lonlat=(float(lon.min()), float(lat.min()), float(lon.max()), float(lat.max())),
+        bounds_lonlat=grid_lonlat_bounds(grid, frame),
     )
     return ObstacleMap(grid, heights, source=src, ground_m=ground, geo=geo, notes=tuple(notes))
 

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from scoutgcs.config import GEO_MIN_OBSTACLE_M
 from scoutgcs.errors import MapError
-from scoutgcs.geodata.area import GeoRequest, local_grid
+from scoutgcs.geodata.area import GeoRequest, grid_lonlat_bounds, local_grid, rectangle_outline
 from scoutgcs.geodata.georef import (
     EnuFrame,
     crs2lonlat,
@@ -80,12 +80,7 @@ def open_raster(path: Path, role: str) -> Iterator[DatasetReader]:
 
 def _outline_lonlat(ds: DatasetReader, crs: CRS) -> tuple[FloatArray, FloatArray]:
     left, bottom, right, top = ds.bounds
-    t = np.linspace(0.0, 1.0, _OUTLINE_POINTS)
-    xs = np.concatenate([left + (right - left) * t, np.full_like(t, right)])
-    xs = np.concatenate([xs, right - (right - left) * t, np.full_like(t, left)])
-    ys = np.concatenate([np.full_like(t, bottom), bottom + (top - bottom) * t])
-    ys = np.concatenate([ys, np.full_like(t, top), top - (top - bottom) * t])
-    return crs2lonlat(crs, xs, ys)
+    return crs2lonlat(crs, *rectangle_outline((left, bottom), (right, top), _OUTLINE_POINTS))
 
 
 def _native_resolution_m(ds: DatasetReader, crs: CRS) -> float:
@@ -223,7 +218,7 @@ def load_geotiff(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
         lon_deg=home_lon,
         alt_amsl_m=home_alt,
         crs=crs_label(crs),
-        bounds_lonlat=_grid_lonlat_bounds(grid, frame),
+        bounds_lonlat=grid_lonlat_bounds(grid, frame),
     )
     return ObstacleMap(
         grid,
@@ -272,10 +267,3 @@ def _fill_from_nearest(
         return np.asarray(values, dtype=np.float64)
     idx = distance_transform_edt(~known, return_distances=False, return_indices=True)
     return np.asarray(values[idx[0], idx[1]], dtype=np.float64)
-
-
-def _grid_lonlat_bounds(grid: GridSpec, frame: EnuFrame) -> tuple[float, float, float, float]:
-    x0, y0, x1, y1 = grid.bounds_m
-    corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
-    lon, lat, _ = frame.enu2lonlat(corners)
-    return (float(lon.min()), float(lat.min()), float(lon.max()), float(lat.max()))
