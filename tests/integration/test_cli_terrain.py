@@ -315,3 +315,32 @@ def test_the_picture_of_a_terrain_plan_shows_ground_obstacles_and_limits(
     assert np.all(prof.floor_m >= prof.ground_m)
     out = render_plan(pic, tmp_path / "ridge.png")
     assert out.stat().st_size > 10_000
+
+
+def test_geojson_of_a_terrain_frame_mission_says_what_its_altitudes_are(
+    gentle: tuple[Path, Path], tmp_path: Path
+) -> None:
+    dsm, dtm = gentle
+    out = tmp_path / "t.geojson"
+    argv = [
+        "plan",
+        "--map",
+        str(dsm),
+        "--ground",
+        str(dtm),
+        "--start",
+        "30,150",
+        "--target",
+        "1150,1000",
+        "--alt-frame",
+        "terrain",
+        "-o",
+        str(out),
+    ]
+    assert main(argv) == EXIT_OK
+    line = next(
+        f
+        for f in json.loads(out.read_text())["features"]
+        if f["geometry"] and f["geometry"]["type"] == "LineString"
+    )
+    assert "above the ground beneath" in line["properties"]["altitude"]

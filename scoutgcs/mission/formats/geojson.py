@@ -50,6 +50,15 @@ def _amsl_m(item: MissionItem, mission: Mission) -> float:
     return item.z
 
 
+def _line_reference(flight: list[MissionItem]) -> str:
+    """What the flight line's third coordinates are: AMSL, except that terrain-frame items can
+    only give their height above the ground beneath (the mission holds no terrain model)."""
+    terrain = (MavFrame.GLOBAL_TERRAIN_ALT, MavFrame.GLOBAL_TERRAIN_ALT_INT)
+    if any(it.frame in terrain for it in flight):
+        return "amsl; terrain-frame items: metres above the ground beneath"
+    return "amsl"
+
+
 def _item_feature(item: MissionItem, list_name: str) -> dict[str, Any]:
     geometry = None
     if item.has_position:
@@ -87,7 +96,7 @@ def dumps(mission: Mission, *, strict: bool = False) -> str:
                         [it.lon_deg, it.lat_deg, json_float(_amsl_m(it, mission))] for it in flight
                     ],
                 },
-                "properties": {"role": ROLE_PATH, "altitude": "amsl"},
+                "properties": {"role": ROLE_PATH, "altitude": _line_reference(flight)},
             }
         )
     for polygon in fence_shapes(mission.fence).polygons:
