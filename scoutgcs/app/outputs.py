@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from scoutgcs.config import MissionSettings
+from scoutgcs.config import ROOF_MIN_HEIGHT_M, MissionSettings
 from scoutgcs.errors import InputError
 from scoutgcs.trajectory import FloatArray
 
@@ -97,14 +97,33 @@ def build_mission(
 def mission_for_plan(
     planned: PlannedPath, origin: GeoOrigin, settings: MissionSettings
 ) -> tuple[Mission, tuple[str, ...]]:
-    """The mission that flies ``planned`` from ``origin`` (see :func:`build_mission`)."""
+    """The mission that flies ``planned`` from ``origin`` (see :func:`build_mission`).
+
+    A take-off from a roof (allowed by ``--start-on-roof``) puts home on the roof: the vehicle
+    measures relative altitudes from where it stands, so home's altitude rises by the roof's
+    height and every relative altitude drops by it (AMSL and terrain heights stay the same).
+    """
+    import dataclasses
+
+    import numpy as np
+
+    from scoutgcs.planning.takeoff import roof_height_m
+
+    roof_m = roof_height_m(planned.map, planned.start_m[:2])
+    roof_m = roof_m if roof_m > ROOF_MIN_HEIGHT_M else 0.0
+    path = np.asarray(planned.path3d.points_m, dtype=np.float64).copy()
+    ground = terrain_under_path_m(planned)
+    if roof_m > 0:
+        origin = dataclasses.replace(origin, alt_amsl_m=origin.alt_amsl_m + roof_m)
+        path[:, 2] -= roof_m
+        ground = (np.zeros(len(path)) if ground is None else ground) - roof_m
     return build_mission(
-        planned.path3d.points_m,
+        path,
         origin,
         settings,
         obstacle_map=planned.map,
         ceiling_m=float(planned.profile.ceiling_m),
-        ground_m=terrain_under_path_m(planned),
+        ground_m=ground,
     )
 
 

@@ -320,6 +320,12 @@ def _plan(args: argparse.Namespace) -> int:
         f"({m['method']}, {m['projection']}): min clearance {float(m['min_clearance_m']):.2f} m, "
         f"max climb {float(m['max_climb_slope']):.3f} m/m, altitude rmse "
         f"{float(m['altitude_rmse_m']):.2f} m, {float(m['plan_time_s']):.2f} s"
+        + (
+            f", {float(m['min_height_above_ground_m']):.1f}.."
+            f"{float(m['max_height_above_ground_m']):.1f} m above the ground"
+            if m.get("terrain")
+            else ""
+        )
         + (f"; wrote {', '.join(written)}" if written else ""),
         file=sys.stderr,
     )

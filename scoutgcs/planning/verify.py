@@ -61,6 +61,9 @@ class VerifyReport:
     max_alt_m: float
     samples: int
     failure: VerifyFailure | None = None
+    min_height_above_ground_m: float = math.nan
+    """Lowest height of the flown legs above the ground beneath (the DTM over terrain)."""
+    max_height_above_ground_m: float = math.nan
 
 
 def sample_legs(points_m: FloatArray, spacing_m: float) -> tuple[FloatArray, np.ndarray]:
@@ -294,4 +297,6 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
         max_alt_m=float(samples[:, 2].max()),
         samples=len(samples),
         failure=failure,
+        min_height_above_ground_m=float(np.min(samples[:, 2] - ground_own)),
+        max_height_above_ground_m=float(np.max(samples[:, 2] - ground_own)),
     )

@@ -344,3 +344,44 @@ def test_geojson_of_a_terrain_frame_mission_says_what_its_altitudes_are(
         if f["geometry"] and f["geometry"]["type"] == "LineString"
     )
     assert "above the ground beneath" in line["properties"]["altitude"]
+
+
+def test_a_take_off_from_a_roof_puts_home_on_the_roof(tmp_path: Path) -> None:
+    """Relative altitudes are measured from where the vehicle stands: a 9 m roof raises home
+    by 9 m and lowers every relative altitude by 9 m, so the flown AMSL altitudes are unchanged."""
+    from scoutgcs.maps.grid import heightmap_map, save_npz
+    from scoutgcs.mission.formats import read_mission
+
+    tops = np.zeros((60, 60))
+    tops[5:15, 5:15] = 9.0
+    path = tmp_path / "roof.npz"
+    save_npz(path, heightmap_map(tops, 1.0))
+    out = tmp_path / "roof.waypoints"
+    local = tmp_path / "roof.json"
+    argv = [
+        "plan",
+        "--map",
+        str(path),
+        "--start",
+        "10,10",
+        "--target",
+        "50,50",
+        "--height",
+        "30",
+        "--origin",
+        "47.3977,8.5456,488",
+        "--start-on-roof",
+        "--no-fence",
+        "-o",
+        str(out),
+        "-o",
+        str(local),
+    ]
+    assert main(argv) == EXIT_OK
+    mission = read_mission(out)
+    assert mission.home_alt_amsl_m == pytest.approx(488.0 + 9.0)
+    takeoff = next(it for it in mission.items if it.command == 22)
+    assert takeoff.z == pytest.approx(30.0 - 9.0, abs=0.01)
+    flown = [it.z for it in mission.items if it.command == 16 and it.frame == 3]
+    planned_z = [p[2] for p in json.loads(local.read_text())["waypoints"]][1:]
+    assert flown == pytest.approx([z - 9.0 for z in planned_z], abs=0.01)

@@ -218,3 +218,21 @@ def test_a_start_outside_the_raster_is_one_line_map_error(gentle_ridge: tuple[Pa
     dsm, _ = gentle_ridge
     with pytest.raises(MapError, match=r"start .* is outside the raster"):
         plan_path(dsm, (47.0, 8.0), (47.3850, 8.5500), terrain=TerrainOptions(coords="wgs84"))
+
+
+def test_an_area_bounds_the_window_read_and_the_metrics_state_heights_above_ground(
+    gentle_ridge: tuple[Path, Path],
+) -> None:
+    dsm, dtm = gentle_ridge
+    area = ((0.0, 100.0), (1200.0, 100.0), (1200.0, 1100.0), (0.0, 1100.0))
+    planned = plan_path(
+        dsm, (30.0, 150.0), (1150.0, 1000.0), terrain=TerrainOptions(ground=dtm, area=area)
+    )
+    x0, y0, x1, y1 = planned.map.bounds_m
+    # Local frame at the start (30, 150): the area's 1200 m x 1000 m, give or take a cell.
+    assert 1190.0 <= x1 - x0 <= 1210.0 and 990.0 <= y1 - y0 <= 1010.0
+    assert y0 == pytest.approx(-50.0, abs=5.0)
+    m = planned.metrics
+    assert m["terrain"] is True
+    assert 30.0 <= float(m["min_height_above_ground_m"]) <= float(m["max_height_above_ground_m"])
+    assert float(m["max_height_above_ground_m"]) <= 120.0
