@@ -378,6 +378,13 @@ def solve_altitude_qp(
     for level in (lower, upper, target):
         z = np.where(np.abs(z - level) <= ALTITUDE_SNAP_M, level, z)
     worst = float(np.max(np.abs(np.diff(z)) - step)) if n > 1 else 0.0
+    if worst > QP_CONSTRAINT_TOL_M and np.ndim(height_m) == 0:
+        # OSQP settled on a slightly wrong active set. With one scouting height the exact optimum
+        # is known in O(n) (the clipped envelope), so take it rather than fail a feasible plan.
+        z = altitude_envelope_solution(
+            d, f, ceiling_m, start_z_m, target_z_m, float(height_m), max_slope
+        )
+        worst = float(np.max(np.abs(np.diff(z)) - step))
     if worst > QP_CONSTRAINT_TOL_M:
         i = int(np.argmax(np.abs(np.diff(z)) - step))
         raise PlanningError(

@@ -217,3 +217,22 @@ def test_planned_profile_overflies_a_low_block_with_clearance() -> None:
     assert np.all(flown[over] >= 45.0 - 1e-6)
     assert len(profile.path3d) < len(profile.samples_xy_m) / 4
     assert profile.rmse_m > 0.0
+
+
+def test_a_profile_osqp_leaves_over_the_climb_limit_gets_the_exact_envelope_optimum() -> None:
+    """Hypothesis found this one: OSQP stops 1.5e-6 m over the climb limit after polishing."""
+    d = np.array(
+        [0.0, 1.0, 2.0, 3.0, 4.0, 6.0, 6.52527852, 7.56814507, *np.arange(8.67844785, 27.0, 1.0)]
+    )
+    f = np.array([24.0] * 5 + [23.15, 21.86162238, 23.43654218] + [24.43654218] * 19)
+    kwargs = {
+        "ceiling_m": 120.0,
+        "start_z_m": 24.0,
+        "target_z_m": 24.436542177158145,
+        "height_m": 5.0,
+        "max_slope": 0.790309975328111,
+    }
+    z = solve_altitude_qp(d, f, **kwargs)  # type: ignore[arg-type]
+    exact = altitude_envelope_solution(d, f, **kwargs)  # type: ignore[arg-type]
+    assert np.max(np.abs(np.diff(z)) - np.diff(d) * kwargs["max_slope"]) <= 1e-6
+    assert np.allclose(z, exact, atol=1e-5)
