@@ -16,8 +16,9 @@ import numpy as np
 
 from scoutgcs.errors import ConfigError
 from scoutgcs.maps.base import ObstacleMap
+from scoutgcs.trajectory import FloatArray
 
-__all__ = ["COORDS", "RoutedMap", "route_map"]
+__all__ = ["COORDS", "RoutedMap", "load_map_for_path", "route_map"]
 
 COORDS = ("local", "wgs84")
 
@@ -133,3 +134,36 @@ def route_map(
         with_height(target, local[-1]),
         tuple((float(x), float(y)) for x, y in local[1:-1]),
     )
+
+
+def load_map_for_path(
+    source: str,
+    resolution_m: float | None,
+    origin_deg: tuple[float, float, float] | None,
+    waypoints_m: FloatArray,
+) -> ObstacleMap:
+    """The map a path file was planned on, in the path's own frame.
+
+    A georeferenced map is read around the waypoints with its local frame at the path's origin
+    (home), so the path and the map line up; the path file does not record a ``--ground`` model,
+    so the surface model is read as the ground (a note says so). Other maps load as they are.
+    """
+    import dataclasses
+
+    from scoutgcs.geodata import GeoRequest, is_georeferenced, load_georeferenced
+    from scoutgcs.geodata.georef import EnuFrame
+    from scoutgcs.maps import load_map
+
+    if origin_deg is None or not is_georeferenced(source):
+        return load_map(source, resolution_m=resolution_m)
+    lat0, lon0, alt0 = origin_deg
+    lon, lat, _ = EnuFrame(lat0, lon0, alt0).enu2lonlat(np.asarray(waypoints_m)[:, :2])
+    points = tuple(
+        (f"waypoint {i}", float(a), float(b))
+        for i, (a, b) in enumerate(zip(lon.tolist(), lat.tolist(), strict=True))
+    )
+    m = load_georeferenced(
+        source, GeoRequest(home_lonlat=(lon0, lat0), points=points, resolution_m=resolution_m)
+    )
+    note = f"{source}: drawn without the ground model the plan may have used (not in the path file)"
+    return dataclasses.replace(m, notes=(*m.notes, note))

@@ -139,9 +139,10 @@ def mission_for_path_file(
 ) -> tuple[Mission, tuple[str, ...]]:
     """The mission for a path ``.json`` file: its own origin unless ``origin`` is given, and the
     geofence from the map it names (resolved against the file's folder)."""
+    from scoutgcs.app.georoute import load_map_for_path
     from scoutgcs.app.pathfile import read_path_json
     from scoutgcs.config import VehicleLimits
-    from scoutgcs.maps import load_map, resolve_map_source
+    from scoutgcs.maps import resolve_map_source
 
     pf = read_path_json(path)
     chosen = origin if origin is not None else pf.origin
@@ -152,7 +153,12 @@ def mission_for_path_file(
     obstacle_map = None
     if pf.map is not None and settings.fence:
         source = resolve_map_source(pf.map.source, Path(path).resolve().parent)
-        obstacle_map = load_map(source, resolution_m=pf.map.resolution_m)
+        obstacle_map = load_map_for_path(
+            source,
+            pf.map.resolution_m,
+            (chosen.lat_deg, chosen.lon_deg, chosen.alt_amsl_m),
+            pf.waypoints_m,
+        )
     ceiling_m = pf.settings.max_alt_m if pf.settings is not None else VehicleLimits().max_alt_m
     return build_mission(
         pf.waypoints_m, chosen, settings, obstacle_map=obstacle_map, ceiling_m=ceiling_m

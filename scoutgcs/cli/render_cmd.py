@@ -104,11 +104,12 @@ def picture_from_path_file(path: Path) -> PlanPicture:
     """The picture of the path file at ``path``, over the map and with the settings it names."""
     import numpy as np
 
+    from scoutgcs.app.georoute import load_map_for_path
     from scoutgcs.app.pathfile import PathSettings, read_path_json
     from scoutgcs.app.pipeline import blocked_footprint
     from scoutgcs.app.render import AltitudeProfile, PlanPicture
     from scoutgcs.config import PlannerSettings, VehicleLimits
-    from scoutgcs.maps import load_map, resolve_map_source
+    from scoutgcs.maps import resolve_map_source
     from scoutgcs.planning.altitude import leg_floors_m
     from scoutgcs.trajectory import cumulative_distance_m, resample_polyline
 
@@ -119,9 +120,13 @@ def picture_from_path_file(path: Path) -> PlanPicture:
             "(re-plan with scoutgcs plan -o, which records it)"
         )
     try:
-        m = load_map(
+        m = load_map_for_path(
             resolve_map_source(pf.map.source, path.resolve().parent),
-            resolution_m=pf.map.resolution_m,
+            pf.map.resolution_m,
+            None
+            if pf.origin is None
+            else (pf.origin.lat_deg, pf.origin.lon_deg, pf.origin.alt_amsl_m),
+            np.asarray(pf.waypoints_m),
         )
     except MapError as exc:
         raise MapError(f"{path}: map: {exc}") from None

@@ -385,3 +385,45 @@ def test_a_take_off_from_a_roof_puts_home_on_the_roof(tmp_path: Path) -> None:
     flown = [it.z for it in mission.items if it.command == 16 and it.frame == 3]
     planned_z = [p[2] for p in json.loads(local.read_text())["waypoints"]][1:]
     assert flown == pytest.approx([z - 9.0 for z in planned_z], abs=0.01)
+
+
+def test_a_path_file_over_a_geotiff_redraws_and_exports_in_its_own_frame(
+    gentle: tuple[Path, Path], tmp_path: Path
+) -> None:
+    from scoutgcs.app.georoute import load_map_for_path
+    from scoutgcs.app.pathfile import read_path_json
+    from scoutgcs.mission.formats import read_mission
+
+    dsm, dtm = gentle
+    local = tmp_path / "ridge.json"
+    argv = [
+        "plan",
+        "--map",
+        str(dsm),
+        "--ground",
+        str(dtm),
+        "--start",
+        "30,150",
+        "--target",
+        "1150,1000",
+        "-o",
+        str(local),
+    ]
+    assert main(argv) == EXIT_OK
+    pf = read_path_json(local)
+    assert pf.origin is not None and pf.map is not None
+    origin = (pf.origin.lat_deg, pf.origin.lon_deg, pf.origin.alt_amsl_m)
+    m = load_map_for_path(str(dsm), pf.map.resolution_m, origin, np.asarray(pf.waypoints_m))
+    # The map comes back in the path's frame: home (0, 0) on the map, every waypoint inside it.
+    assert bool(np.all(m.grid.contains(np.asarray(pf.waypoints_m)[:, :2])))
+    assert m.geo is not None and (m.geo.lat_deg, m.geo.lon_deg) == pytest.approx(origin[:2])
+    assert main(["render", str(local), "-o", str(tmp_path / "again.png")]) == EXIT_OK
+    assert main(["export", str(local), "-o", str(tmp_path / "again.plan")]) == EXIT_OK
+    mission = read_mission(tmp_path / "again.plan")
+    from shapely.geometry import Point, Polygon
+
+    inclusion = [(it.y / 1e7, it.x / 1e7) for it in mission.fence if it.command == 5001]
+    assert len(inclusion) >= 3
+    ring = Polygon(inclusion)
+    flown = [(it.y / 1e7, it.x / 1e7) for it in mission.items if it.command == 16 and it.seq > 0]
+    assert flown and all(ring.contains(Point(p)) for p in flown)
