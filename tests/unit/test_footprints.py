@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pymap3d
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from scoutgcs.app.pipeline import TerrainOptions, plan_path
 from scoutgcs.cli import main
@@ -136,3 +138,58 @@ def test_a_plan_over_the_osm_town_flies_over_the_houses_and_refuses_a_roof_landi
     roof = (48.13594, 10.06979)  # inside house no. 6 (Haydnstrasse), no height: 10 m
     with pytest.raises(InvalidEndpointError, match=r"roof 10\.0 m"):
         plan_path(OSM, start, roof, terrain=TerrainOptions(coords="wgs84"))
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    east_m=st.floats(20.0, 80.0),
+    north_m=st.floats(20.0, 80.0),
+    width_m=st.floats(4.0, 30.0),
+    depth_m=st.floats(4.0, 30.0),
+    levels=st.integers(1, 30),
+)
+def test_a_footprint_covers_its_own_cells_at_its_height_and_nothing_far_from_it(
+    tmp_path_factory: pytest.TempPathFactory,
+    east_m: float,
+    north_m: float,
+    width_m: float,
+    depth_m: float,
+    levels: int,
+) -> None:
+    frame_lat, frame_lon = LAT0, LON0
+    corners_enu = np.array(
+        [
+            [east_m, north_m],
+            [east_m + width_m, north_m],
+            [east_m + width_m, north_m + depth_m],
+            [east_m, north_m + depth_m],
+        ]
+    )
+    lat, lon, _ = pymap3d.enu2geodetic(
+        corners_enu[:, 0], corners_enu[:, 1], 0.0, frame_lat, frame_lon, 0.0
+    )
+    ring = [[float(a), float(b)] for a, b in zip(lon, lat, strict=True)]
+    path = _geojson(
+        tmp_path_factory.mktemp("fp"),
+        [
+            {
+                "type": "Feature",
+                "properties": {"building:levels": str(levels)},
+                "geometry": {"type": "Polygon", "coordinates": [[*ring, ring[0]]]},
+            },
+        ],
+    )
+    m = load_georeferenced(
+        path,
+        GeoRequest(home_lonlat=(frame_lon, frame_lat), points=(("start", frame_lon, frame_lat),)),
+    )
+    centre = corners_enu.mean(axis=0)
+    ix, iy = m.grid.metres2cell(centre)
+    assert m.heightmap_m[ix, iy] == 3.0 * levels
+    cells = np.argwhere(m.heightmap_m > 0)
+    xy = m.grid.cell2metres(cells)
+    # Every marked cell touches the footprint: its centre is within half a cell diagonal of it.
+    slack = m.resolution_m * 0.7072 + 0.05
+    assert np.all(xy[:, 0] >= east_m - slack) and np.all(xy[:, 0] <= east_m + width_m + slack)
+    assert np.all(xy[:, 1] >= north_m - slack) and np.all(xy[:, 1] <= north_m + depth_m + slack)
+    assert len(cells) >= int(width_m - 1) * int(depth_m - 1)
