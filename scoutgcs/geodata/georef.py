@@ -146,14 +146,17 @@ def grid_centres_in_crs(grid: GridSpec, frame: EnuFrame, crs: CRS) -> tuple[Floa
 
 
 def _bilinear_from_lattice(lattice: FloatArray, nx: int, ny: int, step: int) -> FloatArray:
-    """Values at every cell (nx, ny) from a lattice sampled every ``step`` cells (separable
-    weights and four gathers: no general-purpose interpolator needed on a regular lattice)."""
-    fx = np.arange(nx, dtype=np.float64) / step
-    fy = np.arange(ny, dtype=np.float64) / step
-    i0 = np.minimum(fx.astype(np.int64), lattice.shape[0] - 2)[:, None]
-    j0 = np.minimum(fy.astype(np.int64), lattice.shape[1] - 2)[None, :]
-    wx = (fx[:, None] - i0).astype(np.float64)
-    wy = (fy[None, :] - j0).astype(np.float64)
-    top = lattice[i0, j0] * (1 - wy) + lattice[i0, j0 + 1] * wy
-    bottom = lattice[i0 + 1, j0] * (1 - wy) + lattice[i0 + 1, j0 + 1] * wy
-    return np.asarray(top * (1 - wx) + bottom * wx, dtype=np.float64)
+    """Values at every cell (nx, ny) from a lattice sampled every ``step`` cells.
+
+    Bilinear interpolation on a regular lattice is separable: ``Wx @ lattice @ Wy.T`` with the
+    hat-function weights of each axis, two small matrix products instead of per-cell gathers.
+    """
+
+    def weights(n: int, size: int) -> FloatArray:
+        f = np.arange(n, dtype=np.float64)[:, None] / step
+        k = np.arange(size, dtype=np.float64)[None, :]
+        return np.asarray(np.maximum(0.0, 1.0 - np.abs(f - k)), dtype=np.float64)
+
+    wx = weights(nx, lattice.shape[0])
+    wy = weights(ny, lattice.shape[1])
+    return np.asarray(wx @ lattice @ wy.T, dtype=np.float64)

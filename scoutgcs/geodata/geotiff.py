@@ -102,13 +102,19 @@ class _Samples:
     valid: NDArray[np.bool_]
 
 
+def _pixel_of(ds: DatasetReader, x: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Fractional (col, row) of CRS points: the inverse geotransform's six coefficients applied
+    directly (affine's operator builds temporaries per element group and was the hot spot)."""
+    a, b, c, d, e, f = (~ds.transform)[:6]
+    return a * x + b * y + c, d * x + e * y + f
+
+
 def sample_raster(ds: DatasetReader, x: FloatArray, y: FloatArray, *, bilinear: bool) -> _Samples:
     """Raster values at CRS points (any shape), reading only the window that covers them."""
     from rasterio.windows import Window
     from scipy.ndimage import map_coordinates
 
-    col, row = ~ds.transform @ (np.asarray(x, float), np.asarray(y, float))
-    col, row = np.asarray(col, dtype=np.float64), np.asarray(row, dtype=np.float64)
+    col, row = _pixel_of(ds, np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64))
     tol = _EDGE_TOL_PX
     inside = (col >= -tol) & (col <= ds.width + tol) & (row >= -tol) & (row <= ds.height + tol)
     if not inside.any():
