@@ -73,6 +73,19 @@ def grid_lonlat_bounds(grid: GridSpec, frame: EnuFrame) -> tuple[float, float, f
     return (float(lon.min()), float(lat.min()), float(lon.max()), float(lat.max()))
 
 
+def _inscribed(outline_enu: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The largest axis-aligned box inside a source's outline (from :func:`rectangle_outline`:
+    bottom, right, top and left edges in turn). A raster in another CRS is slightly rotated in
+    ENU; its bounding box would add slivers of no data along every edge."""
+    n = len(outline_enu) // 4
+    if n * 4 != len(outline_enu) or n < 2:
+        return outline_enu.min(axis=0), outline_enu.max(axis=0)
+    bottom, right, top, left = (outline_enu[k * n : (k + 1) * n] for k in range(4))
+    lo = np.array([left[:, 0].max(), bottom[:, 1].max()])
+    hi = np.array([right[:, 0].min(), top[:, 1].min()])
+    return lo, hi
+
+
 def check_cell_budget(shape: tuple[int, int], resolution_m: float, source: str) -> None:
     """Refuse a grid larger than ``GEO_MAX_MAP_CELLS`` before any memory is spent on it."""
     cells = shape[0] * shape[1]
@@ -94,7 +107,7 @@ def local_grid(
     """The ENU grid at ``frame`` covering the requested area, clipped to the source's outline."""
     lon, lat = source_outline_lonlat
     outline = frame.lonlat2enu(lon, lat)[..., :2]
-    lo, hi = outline.min(axis=0), outline.max(axis=0)
+    lo, hi = _inscribed(outline)
     if request.area_lonlat:
         a = np.asarray(request.area_lonlat, dtype=np.float64)
         pts = frame.lonlat2enu(a[:, 0], a[:, 1])[:, :2]
@@ -108,7 +121,8 @@ def local_grid(
     if not np.all(hi > lo):
         raise MapError(f"{source}: the requested area does not overlap the map")
     res = resolution_m
-    origin = np.floor(lo / res) * res
-    shape = tuple(max(1, math.ceil((hi[k] - origin[k]) / res - 1e-9)) for k in (0, 1))
+    # Cells on the lattice of the local frame, all inside [lo, hi]: none reaches beyond the data.
+    origin = np.ceil(lo / res - 1e-9) * res + 0.0  # + 0.0: no "-0" in map info
+    shape = tuple(max(1, math.floor((hi[k] - origin[k]) / res + 1e-9)) for k in (0, 1))
     check_cell_budget((int(shape[0]), int(shape[1])), res, source)
     return GridSpec((int(shape[0]), int(shape[1])), res, (float(origin[0]), float(origin[1])))

@@ -50,6 +50,8 @@ def test_a_dem_alone_is_pure_terrain_with_nothing_standing_on_it(
 ) -> None:
     _, dtm = ridge_files
     m = load_map(dtm)
+    # The local grid is the box inscribed in the (slightly turned) raster: no nodata slivers.
+    assert m.unknown is None or not m.unknown.any()
     known = ~m.unknown if m.unknown is not None else np.ones(m.shape, bool)
     assert np.all(m.heightmap_m[known] == 0.0)
     assert m.ground[known].max() - m.ground[known].min() == pytest.approx(150.0, abs=2.0)

@@ -229,8 +229,9 @@ def test_an_area_bounds_the_window_read_and_the_metrics_state_heights_above_grou
         dsm, (30.0, 150.0), (1150.0, 1000.0), terrain=TerrainOptions(ground=dtm, area=area)
     )
     x0, y0, x1, y1 = planned.map.bounds_m
-    # Local frame at the start (30, 150): the area's 1200 m x 1000 m, give or take a cell.
-    assert 1190.0 <= x1 - x0 <= 1210.0 and 990.0 <= y1 - y0 <= 1010.0
+    # Local frame at the start (30, 150): the area, 1200 m x 1000 m, clipped to the raster's
+    # inscribed box (it is turned by the grid convergence), give or take a cell.
+    assert 1180.0 <= x1 - x0 <= 1210.0 and 985.0 <= y1 - y0 <= 1010.0
     assert y0 == pytest.approx(-50.0, abs=5.0)
     m = planned.metrics
     assert m["terrain"] is True
