@@ -427,3 +427,38 @@ def test_a_path_file_over_a_geotiff_redraws_and_exports_in_its_own_frame(
     ring = Polygon(inclusion)
     flown = [(it.y / 1e7, it.x / 1e7) for it in mission.items if it.command == 16 and it.seq > 0]
     assert flown and all(ring.contains(Point(p)) for p in flown)
+
+
+def test_wgs84_via_points_are_visited(gentle: tuple[Path, Path], tmp_path: Path) -> None:
+    import pymap3d
+
+    from scoutgcs.app.pathfile import read_path_json
+
+    dsm, dtm = gentle
+    out = tmp_path / "via.json"
+    via = (47.3800, 8.5480)
+    argv = [
+        "plan",
+        "--map",
+        str(dsm),
+        "--ground",
+        str(dtm),
+        "--coords",
+        "wgs84",
+        "--start",
+        "47.3775,8.5390",
+        "--target",
+        "47.3850,8.5500",
+        "--via",
+        f"{via[0]},{via[1]}",
+        "-o",
+        str(out),
+    ]
+    assert main(argv) == EXIT_OK
+    pf = read_path_json(out)
+    assert pf.origin is not None
+    e, n, _ = pymap3d.geodetic2enu(
+        *via, pf.origin.alt_amsl_m, pf.origin.lat_deg, pf.origin.lon_deg, pf.origin.alt_amsl_m
+    )
+    xy = np.asarray(pf.waypoints_m)[:, :2]
+    assert float(np.min(np.hypot(xy[:, 0] - e, xy[:, 1] - n))) < 0.5
