@@ -207,10 +207,12 @@ def load_geotiff(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
             ground = sample_raster(dsm, xs, ys, bilinear=True)
             surface = base = ground
         else:
-            # Obstacles are the difference of the SAME pixels (nearest in both models): a DSM
-            # pixel against interpolated ground would raise phantom obstacles on every slope.
+            # Obstacles are measured at the DSM pixel itself: the DTM is read at that pixel's
+            # centre (its own value when both share a grid). The ground at the cell centre
+            # instead would raise phantom obstacles of slope x offset on every hillside.
             surface = sample_raster(dsm, xs, ys, bilinear=False)
-            base = ground_on_grid(ground_file, grid, frame, src, bilinear=False)
+            px, py = _pixel_centres(dsm, xs, ys)
+            base = _ground_at_crs_points(ground_file, crs, px, py)
             ground = ground_on_grid(ground_file, grid, frame, src)
     obstacle_m = np.where(surface.valid & base.valid, surface.values - base.values, 0.0)
     obstacle_m = np.where(obstacle_m >= GEO_MIN_OBSTACLE_M, obstacle_m, 0.0)
@@ -234,6 +236,27 @@ def load_geotiff(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
         ground_m=ground_abs - home_alt,
         geo=geo,
     )
+
+
+def _pixel_centres(
+    ds: DatasetReader, x: FloatArray, y: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """CRS coordinates of the centre of the pixel holding each point."""
+    col, row = _pixel_of(ds, x, y)
+    a, b, c, d, e, f = ds.transform[:6]
+    cc, rc = np.floor(col) + 0.5, np.floor(row) + 0.5
+    return a * cc + b * rc + c, d * cc + e * rc + f
+
+
+def _ground_at_crs_points(path: Path, crs: CRS, x: FloatArray, y: FloatArray) -> _Samples:
+    """The DTM (bilinear) at points given in ``crs``, reprojected if the DTM uses another."""
+    from pyproj import Transformer
+
+    with open_raster(path, "ground model") as dtm:
+        dtm_crs = parse_crs(dtm.crs, str(path))
+        if not dtm_crs.equals(crs):
+            x, y = Transformer.from_crs(crs, dtm_crs, always_xy=True).transform(x, y)
+        return sample_raster(dtm, np.asarray(x), np.asarray(y), bilinear=True)
 
 
 def ground_at(path: Path, lon: float, lat: float) -> _Samples:

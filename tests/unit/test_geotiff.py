@@ -211,3 +211,47 @@ def test_a_steep_slope_raises_no_phantom_obstacles(ridge_files: tuple[Path, Path
     known = np.isfinite(m.heightmap_m)
     area_m2 = np.count_nonzero(known & (m.heightmap_m > 0)) * m.resolution_m**2
     assert 40.0 * 40.0 * 0.9 <= area_m2 <= 44.0 * 44.0
+
+
+def test_a_dtm_in_another_crs_and_resolution_is_resampled_onto_the_map_grid(
+    ridge_files: tuple[Path, Path], tmp_path: Path
+) -> None:
+    """The DSM is UTM at 2 m; the DTM is the same ridge sampled on a WGS84 grid of ~3.5 m."""
+    from pyproj import Transformer
+
+    dsm, dtm_utm = ridge_files
+    t = ridge_terrain()
+    span_m = 200 * 2.0
+
+    def ridge_at(x_m: np.ndarray) -> np.ndarray:  # the formula ridge_terrain uses
+        return 400.0 + 150.0 / (1.0 + np.exp(-(x_m - 0.6 * span_m) / (0.08 * span_m)))
+
+    a = load_georeferenced(dsm, GeoRequest(ground=dtm_utm))
+    assert a.geo is not None
+    lon0, lat0, lon1, lat1 = a.geo.bounds_lonlat
+    pixel = 4.5e-5  # about 3.4 m east, 5 m north
+    west, south = lon0 - 5 * pixel, lat0 - 5 * pixel
+    cols = int((lon1 - lon0) / pixel) + 10
+    rows = int((lat1 - lat0) / pixel) + 10
+    lon = west + (np.arange(cols) + 0.5) * pixel
+    lat = south + (rows - np.arange(rows) - 0.5) * pixel
+    lon_g, lat_g = np.meshgrid(lon, lat)
+    x_utm, _ = Transformer.from_crs(WGS84, UTM32N, always_xy=True).transform(lon_g, lat_g)
+    heights = ridge_at(np.asarray(x_utm) - SW_CORNER_UTM[0])
+    dtm_geo = write_tif(
+        tmp_path / "dtm_wgs84.tif", heights, crs=WGS84, pixel=pixel, west=west, south=south
+    )
+    b = load_georeferenced(dsm, GeoRequest(ground=dtm_geo))
+    assert a.geo is not None and b.geo is not None
+    both = ~a.unknown & ~b.unknown if a.unknown is not None and b.unknown is not None else None
+    assert both is not None and both.mean() > 0.9
+    ground_a = a.ground + a.geo.alt_amsl_m
+    ground_b = b.ground + b.geo.alt_amsl_m
+    # Bilinear ground from two grids of one smooth ridge: within half a metre where it is gentle.
+    assert float(np.median(np.abs(ground_a - ground_b)[both])) < 0.2
+    # The building stands out of either ground by its 12 m, and nothing else does (the DTM is
+    # read at each DSM pixel's centre, so the steep slope raises no phantom obstacles).
+    assert float(np.max(b.heightmap_m[both])) == pytest.approx(12.0, abs=1.5)
+    area_m2 = np.count_nonzero(both & (b.heightmap_m > 0)) * b.resolution_m**2
+    assert 40.0 * 40.0 * 0.9 <= area_m2 <= 44.0 * 44.0
+    assert t.dsm_m.max() > t.dtm_m.max() - 1.0
