@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from scoutgcs.errors import MapError
 from scoutgcs.geodata.area import GeoRequest
 from scoutgcs.geodata.footprints import FOOTPRINT_SUFFIXES, footprints_reference, load_footprints
 from scoutgcs.geodata.geotiff import GEOTIFF_SUFFIXES, load_geotiff, raster_reference
@@ -36,6 +37,11 @@ def load_georeferenced(source: str | Path, request: GeoRequest) -> ObstacleMap:
     if path.suffix.lower() in FOOTPRINT_SUFFIXES:
         return load_footprints(path, request)
     if path.suffix.lower() in LIDAR_SUFFIXES:
+        if request.ground is not None:
+            raise MapError(
+                f"{path}: a point cloud brings its own ground (class 2 returns); --ground is for "
+                "GeoTIFF surface models and building footprints"
+            )
         return load_lidar(path, request)
     return load_geotiff(path, request)
 

@@ -153,3 +153,10 @@ def test_a_plan_over_the_point_cloud_holds_its_height_above_the_ground(cloud: Pa
     samples, _ = sample_legs(planned.path3d.points_m, 0.25)
     agl = samples[:, 2] - planned.map.ground_at_m(samples[:, :2])
     assert agl.min() >= VehicleLimits().vertical_clearance_m - 1e-6
+
+
+def test_a_ground_model_beside_a_point_cloud_is_refused(cloud: Path, tmp_path: Path) -> None:
+    from scoutgcs.geodata import GeoRequest, load_georeferenced
+
+    with pytest.raises(MapError, match="brings its own ground"):
+        load_georeferenced(cloud, GeoRequest(ground=tmp_path / "dtm.tif"))
