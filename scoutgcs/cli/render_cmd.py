@@ -74,12 +74,20 @@ def picture_from_scenario(path: Path) -> PlanPicture:
     Raises the default method's error when it finds no verified path (nothing to draw then).
     """
     from scoutgcs.app.outputs import outcome_note, plan_picture
-    from scoutgcs.app.pipeline import plan_outcome
+    from scoutgcs.app.pipeline import TerrainOptions, plan_outcome
     from scoutgcs.app.scenario import load_scenario
+    from scoutgcs.geodata import is_georeferenced
     from scoutgcs.maps import load_map
+    from scoutgcs.maps.base import ObstacleMap
 
     sc = load_scenario(path)
-    m = load_map(sc.map_source, resolution_m=sc.map_resolution_m)
+    # A georeferenced scenario is read around its own points (and in its coordinates).
+    terrain = TerrainOptions(coords=sc.coords, ground=sc.ground)
+    m: ObstacleMap | str = (
+        sc.map_source
+        if is_georeferenced(sc.map_source)
+        else load_map(sc.map_source, resolution_m=sc.map_resolution_m)
+    )
     outcomes: dict[str, PlanOutcome] = {}
     for method in ("default", COMPARED_METHOD):
         outcomes[method] = plan_outcome(
@@ -89,6 +97,8 @@ def picture_from_scenario(path: Path) -> PlanPicture:
             vehicle=sc.vehicle,
             settings=dataclasses.replace(sc.planner, method=method),
             via=sc.via,
+            map_resolution_m=sc.map_resolution_m,
+            terrain=terrain,
         )
     default = outcomes["default"]
     if default.error is not None:

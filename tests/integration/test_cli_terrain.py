@@ -462,3 +462,19 @@ def test_wgs84_via_points_are_visited(gentle: tuple[Path, Path], tmp_path: Path)
     )
     xy = np.asarray(pf.waypoints_m)[:, :2]
     assert float(np.min(np.hypot(xy[:, 0] - e, xy[:, 1] - n))) < 0.5
+
+
+def test_render_draws_a_wgs84_terrain_scenario(
+    gentle: tuple[Path, Path], tmp_path: Path
+) -> None:
+    dsm, dtm = gentle
+    scenario = tmp_path / "ridge.toml"
+    scenario.write_text(
+        f'[map]\nsource = "{dsm}"\nground = "{dtm}"\ncoords = "wgs84"\n'
+        "[start]\nlat_deg = 47.3775\nlon_deg = 8.5390\n"
+        "[target]\nlat_deg = 47.3850\nlon_deg = 8.5500\n",
+        encoding="utf-8",
+    )
+    out = tmp_path / "ridge.png"
+    assert main(["render", str(scenario), "-o", str(out)]) == EXIT_OK
+    assert out.stat().st_size > 10_000
