@@ -56,7 +56,26 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(f"scoutgcs.cli.{name}").register(sub)
+    _accept_debug_everywhere(sub)
     return parser
+
+
+def _accept_debug_everywhere(sub: argparse._SubParsersAction[Any]) -> None:
+    """Let ``--debug`` follow the subcommand too (``scoutgcs plan ... --debug``).
+
+    SUPPRESS keeps a subcommand from resetting a ``--debug`` given before it.
+    """
+    for child in set(sub.choices.values()):
+        if "--debug" not in child._option_string_actions:
+            child.add_argument(
+                "--debug",
+                action="store_true",
+                default=argparse.SUPPRESS,
+                help="show the full traceback on errors",
+            )
+        for action in child._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                _accept_debug_everywhere(action)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

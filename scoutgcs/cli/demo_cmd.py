@@ -22,11 +22,26 @@ def register(subparsers: Any) -> None:
         "the mission files and a picture, upload them to a simulated autopilot behind a lossy "
         "radio link, verify, start the mission and follow the flight.",
     )
-    p.add_argument("--outdir", default=DEFAULT_OUTDIR, metavar="DIR", help="where files go")
     p.add_argument(
-        "--loss", type=float, default=None, metavar="P", help="radio packet loss each way (0.1)"
+        "--outdir",
+        default=DEFAULT_OUTDIR,
+        metavar="DIR",
+        help=f"folder the files are written to (default {DEFAULT_OUTDIR}/, created if missing)",
     )
-    p.add_argument("--seed", type=int, default=1, help="seed of the simulated radio's losses")
+    p.add_argument(
+        "--loss",
+        type=float,
+        default=None,
+        metavar="P",
+        help="radio packet loss probability each way, in [0, 1) (default 0.1)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=1,
+        metavar="N",
+        help="seed of the simulated radio's losses (default 1)",
+    )
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(func=_demo)
 

@@ -136,17 +136,26 @@ def register(subparsers: Any) -> None:
         help="whose mission-protocol quirks to play (default ardupilot)",
     )
     fake.add_argument(
-        "--loss", default="0", metavar="P", help="drop probability, each direction (0..1)"
+        "--loss",
+        default="0",
+        metavar="P",
+        help="drop probability each direction, in [0, 1] (default 0: no loss)",
     )
     fake.add_argument(
-        "--latency", type=float, default=0.0, metavar="S", help="one-way delay in seconds"
+        "--latency",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="one-way delay in seconds (default 0)",
     )
     fake.add_argument("--sysid", type=int, default=1, metavar="N", help="system id (default 1)")
     fake.add_argument("--compid", type=int, default=1, metavar="N", help="component id (default 1)")
     fake.add_argument(
         "--signing-key", metavar="HEX", help="64 hex digits: require MAVLink 2 signing"
     )
-    fake.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the faults")
+    fake.add_argument(
+        "--seed", type=int, default=0, metavar="N", help="seed of the faults (default 0)"
+    )
     fake.add_argument(
         "--speedup",
         type=float,
@@ -155,7 +164,11 @@ def register(subparsers: Any) -> None:
         help="fly the simulated mission X times faster than real time (default 1)",
     )
     fake.add_argument(
-        "--duration", type=float, default=None, metavar="S", help="stop after S seconds"
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="stop after S seconds (default: run until Ctrl-C)",
     )
     fake.set_defaults(func=_run_fake)
 
@@ -171,13 +184,24 @@ def register(subparsers: Any) -> None:
         "--target", required=True, metavar="URL", help="udpout:HOST:PORT of the vehicle"
     )
     proxy.add_argument(
-        "--loss", default="0", metavar="P", help="drop probability, each direction (0..1)"
+        "--loss",
+        default="0",
+        metavar="P",
+        help="drop probability each direction, in [0, 1] (default 0: no loss)",
     )
     proxy.add_argument(
-        "--latency", type=float, default=0.0, metavar="S", help="one-way delay in seconds"
+        "--latency",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="one-way delay in seconds (default 0)",
     )
     proxy.add_argument(
-        "--jitter", type=float, default=0.0, metavar="S", help="extra random delay, up to S"
+        "--jitter",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="extra random delay in seconds, up to S (default 0)",
     )
     proxy.add_argument(
         "--bandwidth",
@@ -186,8 +210,14 @@ def register(subparsers: Any) -> None:
         metavar="B_S",
         help=f"bytes per second each way (57600 baud ~ {57600 * BYTES_PER_BAUD:.0f})",
     )
-    proxy.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the faults")
     proxy.add_argument(
-        "--duration", type=float, default=None, metavar="S", help="stop after S seconds"
+        "--seed", type=int, default=0, metavar="N", help="seed of the faults (default 0)"
+    )
+    proxy.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="stop after S seconds (default: run until Ctrl-C)",
     )
     proxy.set_defaults(func=_run_proxy)

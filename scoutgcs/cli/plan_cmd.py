@@ -69,13 +69,15 @@ def register(subparsers: Any) -> None:
         "--max-climb",
         type=float,
         metavar="M",
-        help=f"altitude change per --step (default {_V.max_climb_m:g} m)",
+        help=f"largest altitude change in metres per --step of horizontal travel (default "
+        f"{_V.max_climb_m:g} m per {_V.step_m:.3g} m, a slope of {_V.max_climb_slope:.3g} m per m "
+        f"= {math.degrees(math.atan(_V.max_climb_slope)):.0f} deg)",
     )
     p.add_argument(
         "--step",
         type=float,
         metavar="M",
-        help=f"horizontal distance of --max-climb (default {_V.step_m:g} m)",
+        help=f"horizontal distance of --max-climb (default {_V.step_m:.3g} m)",
     )
     p.add_argument(
         "--clearance-weight",
@@ -83,7 +85,12 @@ def register(subparsers: Any) -> None:
         metavar="W",
         help="prefer clearance (>= 0; default 0: shortest)",
     )
-    p.add_argument("--origin", metavar="LAT,LON,ALT", help="geodetic position of local (0, 0, 0)")
+    p.add_argument(
+        "--origin",
+        metavar="LAT,LON,ALT",
+        help="geodetic position of local (0, 0, 0): latitude and longitude in degrees, "
+        "altitude in metres AMSL (above mean sea level)",
+    )
     p.add_argument(
         "-o",
         "--output",
@@ -105,9 +112,18 @@ def register(subparsers: Any) -> None:
         metavar="M_S",
         help=f"ground speed after take-off (default {_M.speed_m_s:g} m/s)",
     )
-    m.add_argument("--trigger-distance", type=float, metavar="M", help="camera trigger spacing (m)")
     m.add_argument(
-        "--overlap", type=float, metavar="F", help="image overlap 0..1 (spacing from the FOV)"
+        "--trigger-distance",
+        type=float,
+        metavar="M",
+        help="camera trigger spacing in metres (default: from --camera-fov and --overlap at the "
+        "flight height)",
+    )
+    m.add_argument(
+        "--overlap",
+        type=float,
+        metavar="F",
+        help=f"forward image overlap, a fraction in [0, 1) (default {_M.overlap:g})",
     )
     m.add_argument(
         "--camera-fov",
