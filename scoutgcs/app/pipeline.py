@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from scoutgcs.config import PlannerSettings, VehicleLimits
+from scoutgcs.config import GEOMETRY_TOL_M, PlannerSettings, VehicleLimits
 from scoutgcs.errors import (
+    ConfigError,
     InputError,
     InvalidEndpointError,
     PlanningError,
@@ -121,6 +122,20 @@ def _point3(value: PointLike, role: str, height_m: float) -> tuple[float, float,
     return out
 
 
+def _check_under_ceiling(
+    role: str, z_given: bool, point: tuple[float, float, float], vehicle: VehicleLimits
+) -> None:
+    """An end height above the ceiling contradicts the user's own settings: bad input (exit 3)."""
+    z_m = point[2]
+    if z_m <= vehicle.max_alt_m + GEOMETRY_TOL_M:
+        return
+    source = f"its Z in --{role}" if z_given else "--height, which its Z defaults to"
+    raise ConfigError(
+        f"{role} altitude {z_m:g} m is above the ceiling {vehicle.max_alt_m:g} m (--max-alt): "
+        f"lower {source}, or raise --max-alt"
+    )
+
+
 def blocked_footprint(
     m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
@@ -183,6 +198,10 @@ def plan_outcome(
     h = settings.scout_height_m
     s3 = _point3(start, "start", h)
     t3 = _point3(target, "target", h)
+    for role, given, point in (("start", start, s3), ("target", target, t3)):
+        _check_under_ceiling(
+            role, len(list(given)) == 3 and list(given)[2] is not None, point, vehicle
+        )
     via_m = tuple((float(v[0]), float(v[1])) for v in via)
     t_loaded = time.perf_counter()
     _, blocked, clearance_m = _footprint_stages(m, vehicle, settings)

@@ -10,9 +10,12 @@ import argparse
 import math
 import sys
 import threading
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from scoutgcs.errors import ConfigError
+
+if TYPE_CHECKING:
+    from sitl_fakes.endpoints import Kind
 
 SIGNING_KEY_BYTES = 32
 BYTES_PER_BAUD = 0.1  # 8N1 serial: ten bits on the wire per byte
@@ -47,6 +50,17 @@ def _signing_key(text: str | None) -> bytes | None:
     return key
 
 
+def _url(text: str, option: str, allowed: tuple[Kind, ...]) -> None:
+    """A malformed URL is bad input (exit 3), not a link failure; a port in use stays exit 5."""
+    from scoutgcs.errors import ConnectionFailed
+    from sitl_fakes.endpoints import parse_endpoint
+
+    try:
+        parse_endpoint(text, allowed)
+    except ConnectionFailed as exc:
+        raise ConfigError(f"{option}: {exc}") from None
+
+
 def _serve(thing: Any, banner: str, duration_s: float | None) -> int:
     """Run ``thing`` (already started) until the duration ends or Ctrl-C, then stop it."""
     try:
@@ -60,6 +74,7 @@ def _serve(thing: Any, banner: str, duration_s: float | None) -> int:
 def _run_fake(args: argparse.Namespace) -> int:
     from sitl_fakes.autopilot import FakeAutopilot
 
+    _url(args.listen, "--listen", ("udpin", "udpout", "tcpin"))
     loss = _probability(args.loss, "--loss")
     _non_negative(args.latency, "--latency")
     _non_negative(args.duration, "--duration")
@@ -94,6 +109,8 @@ def _run_fake(args: argparse.Namespace) -> int:
 def _run_proxy(args: argparse.Namespace) -> int:
     from sitl_fakes.proxy import LinkProxy
 
+    _url(args.listen, "--listen", ("udpin",))
+    _url(args.target, "--target", ("udpout",))
     loss = _probability(args.loss, "--loss")
     _non_negative(args.latency, "--latency")
     _non_negative(args.jitter, "--jitter")

@@ -1,7 +1,8 @@
 """``scoutgcs upload | download | clear``: the vehicle link from the command line.
 
-Progress goes to stderr (a rich bar), the ``--json`` summary to stdout; a bad URL, a port in use
-or a silent vehicle ends with exit 5 and one line, within ``--timeout``.
+Progress goes to stderr (a rich bar), the ``--json`` summary to stdout; a malformed URL is bad
+input (exit 3); a port in use or a silent vehicle ends with exit 5 and one line, within
+``--timeout``. An empty vehicle is not a failure: ``download`` says so and exits 0.
 """
 
 from __future__ import annotations
@@ -93,11 +94,15 @@ def register(subparsers: Any) -> None:
 
 
 def _connect(args: argparse.Namespace) -> Connection:
-    from scoutgcs.errors import ConfigError
-    from scoutgcs.link.connection import connect
+    from scoutgcs.errors import ConfigError, ConnectionFailed
+    from scoutgcs.link.connection import connect, parse_url
 
     if not args.timeout > 0:
         raise ConfigError(f"--timeout {args.timeout}: expected > 0 s")
+    try:
+        parse_url(args.connect)
+    except ConnectionFailed as exc:  # a malformed URL is bad input (exit 3), not a link failure
+        raise ConfigError(f"--connect: {exc}") from None
     return connect(
         args.connect,
         sysid=args.sysid,
@@ -197,12 +202,13 @@ def _download(args: argparse.Namespace) -> int:
     """Write what the vehicle holds so that ``upload`` takes the file back unchanged.
 
     The current flag is reset to seq 0 (the vehicle marks its active item, or none). A vehicle
-    with nothing to write (ArduPilot: only its home) is an error and no file is written, since
-    the formats refuse a file without items; lists the format cannot hold are named, not hidden.
+    with nothing to write (ArduPilot: only its home) ends with exit 0 and a message, and no file
+    is written, since the formats refuse a file without items; lists the format cannot hold are
+    named, not hidden.
     """
     from dataclasses import replace
 
-    from scoutgcs.errors import ConfigError, LinkError
+    from scoutgcs.errors import ConfigError
     from scoutgcs.link.client import Session, download
     from scoutgcs.mission.formats import format_for, write_mission
     from scoutgcs.mission.items import Autopilot, Mission, MissionType
@@ -245,10 +251,14 @@ def _download(args: argparse.Namespace) -> int:
         )
         home = " (only its home at seq 0)" if mission_items and real_items == 0 else ""
         dropped = f" and its {' and '.join(left_out)} cannot go in {fmt.SUFFIXES[0]}"
-        raise LinkError(
+        # An empty vehicle is an answer, not a link failure: exit 0, say so, write nothing.
+        _emit(
+            args,
+            {"ok": True, "file": None, "empty": True, "autopilot": autopilot.name.lower()},
             f"download: the vehicle's {asked} empty{home}{dropped if left_out else ''}; "
-            f"nothing written to {args.output}"
+            f"nothing written to {args.output}",
         )
+        return 0
     mission = Mission(
         items=mission_items,
         fence=lists.get(MissionType.FENCE, ()),

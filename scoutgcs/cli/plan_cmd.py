@@ -177,12 +177,51 @@ def _point(text: str, flag: str, dims: tuple[int, ...] = (2, 3)) -> tuple[float,
     return values
 
 
+def _in(low: float, high: float, *, low_open: bool = False, high_open: bool = False) -> Any:
+    def ok(v: float) -> bool:
+        above = v > low if low_open else v >= low
+        below = v < high if high_open else v <= high
+        return math.isfinite(v) and above and below
+
+    return ok
+
+
+_POSITIVE = _in(0.0, math.inf, low_open=True)
+_NON_NEGATIVE = _in(0.0, math.inf)
+FLAG_RANGES: dict[str, tuple[Any, str]] = {
+    "height": (_POSITIVE, "metres > 0"),
+    "resolution": (_POSITIVE, "metres > 0"),
+    "radius": (_NON_NEGATIVE, "metres >= 0"),
+    "vertical_clearance": (_NON_NEGATIVE, "metres >= 0"),
+    "max_alt": (_POSITIVE, "metres > 0"),
+    "max_climb": (_POSITIVE, "metres > 0"),
+    "step": (_POSITIVE, "metres > 0"),
+    "clearance_weight": (_NON_NEGATIVE, "a weight >= 0"),
+    "speed": (_POSITIVE, "m/s > 0"),
+    "trigger_distance": (_POSITIVE, "metres > 0"),
+    "overlap": (_in(0.0, 1.0, high_open=True), "a fraction in [0, 1)"),
+    "camera_fov": (_in(0.0, 180.0, low_open=True, high_open=True), "degrees in (0, 180)"),
+    "acceptance_radius": (_NON_NEGATIVE, "metres >= 0"),
+    "fence_margin": (_NON_NEGATIVE, "metres >= 0"),
+}
+"""Each numeric flag's valid range, checked up front so that errors name the flag the user typed."""
+
+
+def _check_flag_values(args: argparse.Namespace) -> None:
+    for dest, (ok, expected) in FLAG_RANGES.items():
+        value = getattr(args, dest, None)
+        if value is not None and not ok(value):
+            flag = "--" + dest.replace("_", "-")
+            raise ConfigError(f"{flag} {value:g}: expected {expected}")
+
+
 def _plan(args: argparse.Namespace) -> int:
     from scoutgcs.app.outputs import write_plan_outputs
     from scoutgcs.app.pipeline import plan_outcome
     from scoutgcs.app.scenario import load_scenario
     from scoutgcs.mission.geo import GeoOrigin
 
+    _check_flag_values(args)
     mission_settings = MissionSettings()
     if args.scenario:
         sc = load_scenario(args.scenario)

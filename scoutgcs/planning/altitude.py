@@ -187,10 +187,11 @@ def check_altitude_feasible(
     for name, z, i in (("start", start_z_m, 0), ("target", target_z_m, n - 1)):
         if z < f[i] - tol or z > ceiling_m + tol:
             fix = "raise --max-alt" if z > ceiling_m else "lower --vertical-clearance"
+            at = "" if xy_m is None else f" ({xy_m[i, 0]:.1f}, {xy_m[i, 1]:.1f})"
             raise AltitudeInfeasibleError(
-                f"{name} altitude {z:.1f} m is outside the allowed band from the floor "
-                f"{f[i]:.1f} m to the ceiling {ceiling_m:.1f} m {_where(d, xy_m, i)}: give its "
-                f"Z (it defaults to --height) within the band or {fix}"
+                f"{name} altitude {z:.1f} m is outside the allowed band at the {name}{at}, "
+                f"from the floor {f[i]:.1f} m to the ceiling {ceiling_m:.1f} m: give its Z "
+                f"(it defaults to --height) within the band or {fix}"
             )
     step = np.diff(d) * max_slope
     lo, hi = start_z_m, start_z_m

@@ -89,10 +89,10 @@ def _one_line_error(err: str) -> str:
     return lines[0]
 
 
-def test_bad_url_exits_5_with_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_bad_url_exits_3_with_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "m.plan"
     write_mission(path, px4_mission(2))
-    assert main(["upload", str(path), "--connect", "carrier-pigeon:1"]) == EXIT_LINK
+    assert main(["upload", str(path), "--connect", "carrier-pigeon:1"]) == EXIT_BAD_INPUT
     assert "unknown scheme" in _one_line_error(capsys.readouterr().err)
 
 
@@ -210,7 +210,7 @@ def test_download_of_an_empty_vehicle_writes_no_file(
     fake = fake_autopilot(flavor=flavor)
     out_path = tmp_path / "empty.plan"
     code = main(["download", "--connect", fake.connect_url, "-o", str(out_path)])
-    assert code == EXIT_LINK
+    assert code == EXIT_OK  # an empty vehicle is an answer, not a link failure
     line = _one_line_error(capsys.readouterr().err)
     assert "mission list is empty" in line and "nothing written" in line
     assert not out_path.exists()

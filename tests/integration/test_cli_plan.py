@@ -61,7 +61,8 @@ def test_flag_run_prints_a_json_summary(capsys: pytest.CaptureFixture[str]) -> N
     [
         (["--start", "1,x", "--target", "9,9"], "--start '1,x'"),
         (["--start", "1,1", "--target", "99,9"], "target (99.00, 9.00) m is outside"),
-        (["--start", "1,1", "--target", "9,9", "--radius", "-1"], "radius_m = -1"),
+        (["--start", "1,1", "--target", "9,9", "--radius", "-1"], "--radius -1: expected"),
+        (["--start", "1,1", "--target", "9,9", "--height", "-5"], "--height -5: expected"),
         (["--start", "1,1", "--target", "9,9", "--origin", "95,0,0"], "latitude 95"),
         (["--start", "-1,1", "--target", "9,9"], "start (-1.00, 1.00) m is outside"),
         (["--start", "1,1", "--target", "-9.5,-1e1"], "target (-9.50, -10.00) m is outside"),
@@ -86,14 +87,14 @@ def test_negative_origin_is_a_value_not_an_option(
     assert home == pytest.approx([-33.86, -151.2, 10.0], abs=1e-4)
 
 
-def test_ceiling_below_the_scouting_height_exits_4_naming_the_start_and_the_ceiling(
+def test_ceiling_below_the_scouting_height_exits_3_naming_the_start_and_the_ceiling(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "p.json"
     argv = ["plan", "--map", SMALL, "--start", "0.5,0.5", "--target", "29.5,29.5"]
-    assert main([*argv, "--height", "35", "--max-alt", "20", "-o", str(out)]) == 4
+    assert main([*argv, "--height", "35", "--max-alt", "20", "-o", str(out)]) == 3
     err = capsys.readouterr().err.strip()
-    assert "start altitude 35.0 m" in err and "ceiling 20.0 m" in err and "--max-alt" in err
+    assert "start altitude 35 m" in err and "ceiling 20 m" in err and "--max-alt" in err
     assert len(err.splitlines()) == 1
     assert not out.exists()
 

@@ -17,7 +17,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from scoutgcs import cli
-from scoutgcs.errors import EXIT_LINK, EXIT_OK
+from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_LINK, EXIT_OK
 from scoutgcs.mission.items import MavCmd, MissionItem, MissionType
 from sitl_fakes.autopilot import DEFAULT_HOME, FakeAutopilot
 from tests.fakes_fixtures import RawGcs, fake_autopilot, raw_gcs
@@ -722,10 +722,10 @@ def test_cli_fake_autopilot_runs_for_duration_and_answers_heartbeat(
 
 
 @pytest.mark.parametrize("url", ["bogus", "udpin:127.0.0.1:notaport", "serial:/dev/x:1"])
-def test_cli_fake_autopilot_bad_url_exits_5_with_one_line(
+def test_cli_fake_autopilot_bad_url_exits_3_with_one_line(
     url: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert cli.main(["fake-autopilot", "--listen", url, "--duration", "0"]) == EXIT_LINK
+    assert cli.main(["fake-autopilot", "--listen", url, "--duration", "0"]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and url in err[0]
 

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink
 
 from scoutgcs import cli
-from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_LINK, EXIT_OK
+from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_OK
 from scoutgcs.mission.items import MissionItem
 from sitl_fakes.autopilot import FakeAutopilot
 from sitl_fakes.lanes import MAX_BACKLOG_S, Lane, LaneSettings
@@ -319,8 +319,8 @@ def test_cli_link_proxy_relays_for_its_duration(
 @pytest.mark.parametrize(
     ("argv", "code"),
     [
-        (["--target", "udpout:127.0.0.1"], EXIT_LINK),
-        (["--target", "udpout:127.0.0.1:0"], EXIT_LINK),
+        (["--target", "udpout:127.0.0.1"], EXIT_BAD_INPUT),
+        (["--target", "udpout:127.0.0.1:0"], EXIT_BAD_INPUT),
         (["--target", "udpout:127.0.0.1:9", "--loss", "2"], EXIT_BAD_INPUT),
         (["--target", "udpout:127.0.0.1:9", "--bandwidth", "-5"], EXIT_BAD_INPUT),
     ],

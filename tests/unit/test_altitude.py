@@ -12,6 +12,7 @@ from scoutgcs.errors import AltitudeInfeasibleError
 from scoutgcs.planning.altitude import (
     altitude_envelope_solution,
     altitude_objective,
+    check_altitude_feasible,
     leg_floors_m,
     plan_altitude,
     segment_square_distance_m,
@@ -139,7 +140,7 @@ def test_start_below_its_floor_is_reported() -> None:
 
 def test_end_height_above_the_ceiling_names_the_band_and_the_flag_to_change() -> None:
     d = np.arange(5, dtype=np.float64)
-    expected = r"start altitude 35\.0 m .* floor 5\.0 m to the ceiling 20\.0 m .*raise --max-alt"
+    expected = r"start altitude 35\.0 m .* floor 5\.0 m to the ceiling 20\.0 m: .*raise --max-alt"
     with pytest.raises(AltitudeInfeasibleError, match=expected):
         solve_altitude_qp(d, np.full(5, 5.0), 20.0, 35.0, 15.0, 35.0, 1.0)
 
@@ -217,3 +218,13 @@ def test_planned_profile_overflies_a_low_block_with_clearance() -> None:
     assert np.all(flown[over] >= 45.0 - 1e-6)
     assert len(profile.path3d) < len(profile.samples_xy_m) / 4
     assert profile.rmse_m > 0.0
+
+
+def test_end_height_outside_the_band_reads_as_one_clause_naming_the_place() -> None:
+    d = np.arange(5, dtype=np.float64)
+    xy = np.column_stack([d + 5.0, np.full(5, 5.0)])
+    with pytest.raises(AltitudeInfeasibleError) as caught:
+        check_altitude_feasible(d, np.full(5, 5.0), 120.0, 2.0, 35.0, 1.0, xy_m=xy)
+    message = str(caught.value)
+    assert "start altitude 2.0 m is outside the allowed band at the start (5.0, 5.0), " in message
+    assert "from the floor 5.0 m to the ceiling 120.0 m: give its Z" in message
