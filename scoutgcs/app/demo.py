@@ -24,6 +24,7 @@ from scoutgcs.config import (
     PlannerSettings,
     VehicleLimits,
 )
+from scoutgcs.wording import counted
 
 if TYPE_CHECKING:
     from scoutgcs.app.pipeline import PlanOutcome
@@ -201,7 +202,8 @@ def seed_summary(outcome: PlanOutcome) -> str:
     """One honest line about the seed method's result."""
     if outcome.planned is not None:
         m = outcome.planned.metrics
-        return f"reached, {float(m['length_m']):.1f} m, {m['waypoint_count']} waypoints"
+        waypoints = counted(int(m["waypoint_count"]), "waypoint")
+        return f"reached, {float(m['length_m']):.1f} m, {waypoints}"
     err = outcome.error
     text = str(err) if err is not None else outcome.status
     return text.removeprefix("seed method ").removeprefix("seed method: ")

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 from scoutgcs.config import MissionSettings
 from scoutgcs.errors import InputError
 from scoutgcs.trajectory import FloatArray
+from scoutgcs.wording import counted
 
 if TYPE_CHECKING:
     from scoutgcs.app.pipeline import PlannedPath, PlanOutcome
@@ -131,7 +132,7 @@ def outcome_note(outcome: PlanOutcome) -> str:
     m = outcome.metrics
     if outcome.planned is not None:
         return (
-            f"ok, {float(m['length_m']):.0f} m, {m['waypoint_count']} waypoints, "
+            f"ok, {float(m['length_m']):.0f} m, {counted(int(m['waypoint_count']), 'waypoint')}, "
             f"min clearance {float(m['min_clearance_m']):.2f} m"
         )
     plan = outcome.plan

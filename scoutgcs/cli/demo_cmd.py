@@ -138,6 +138,8 @@ def _summary(report: Any) -> dict[str, Any]:
 def _print_summary(out: Any, s: dict[str, Any]) -> None:
     from rich.table import Table
 
+    from scoutgcs.wording import counted, duration_text
+
     plans = Table(title="Plans over builtin:city-block (paper settings: h 35 m, prism footprint)")
     for col in ("method", "result", "length", "waypoints", "min clearance", "time"):
         plans.add_column(col)
@@ -157,19 +159,19 @@ def _print_summary(out: Any, s: dict[str, Any]) -> None:
     up = s["upload"]
     radio = s["radio"]
     lists = ", ".join(
-        f"{lst['mission_type']} {lst['items']} items ({lst['retried']} resent)"
+        f"{counted(lst['items'], lst['mission_type'] + ' item')} ({lst['retried']} resent)"
         for lst in up["lists"]
     )
     out.print(
         f"[bold]Upload[/bold] to the fake ArduPilot through a radio losing "
         f"{radio['loss_each_way']:.0%} each way ({radio['up_dropped']} up and "
         f"{radio['down_dropped']} down packets dropped): {lists}; verified by download in "
-        f"{up['duration_s']:.2f} s, round trip {1000 * (up['rtt_s'] or 0):.0f} ms."
+        f"{duration_text(up['duration_s'])}, round trip {duration_text(up['rtt_s'] or 0)}."
     )
     f = s["flight"]
     out.print(
         f"[bold]Flight[/bold]: {'finished' if f['finished'] else 'NOT finished'} — "
-        f"{f['items_reached']} items reached, last item {f['last_item']}, vehicle "
+        f"{counted(f['items_reached'], 'item')} reached, last item {f['last_item']}, vehicle "
         f"{f['vehicle_state']}, peak {f['max_rel_alt_m']} m above home, "
         f"{f['duration_s']} s (simulated faster than real time)."
     )

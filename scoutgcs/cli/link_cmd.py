@@ -15,6 +15,8 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
+from scoutgcs.wording import counted, duration_text
+
 if TYPE_CHECKING:
     from scoutgcs.link.connection import Connection
 
@@ -189,13 +191,26 @@ def _upload(args: argparse.Namespace) -> int:
     summary["file"] = args.file
     summary["verified"] = all(r.verified or r.cleared for r in report.lists)
     state = "verified" if summary["verified"] else "accepted (not verified)"
-    sent = ", ".join(f"{r.mission_type} {r.items}" for r in report.lists if not r.cleared)
-    cleared = ", ".join(r.mission_type for r in report.lists if r.cleared)
-    text = (f"uploaded {sent} items" if sent else "uploaded nothing") + (
-        f" and cleared {cleared} (empty in the file)" if cleared else ""
+    home_at_seq0 = mission.autopilot == Autopilot.ARDUPILOT
+    sent = ", ".join(
+        _list_count(r.mission_type, r.items, home_at_seq0) for r in report.lists if not r.cleared
     )
-    _emit(args, summary, f"{text} in {report.duration_s:.2f} s: {state}")
+    cleared = " and ".join(r.mission_type for r in report.lists if r.cleared)
+    text = (f"uploaded {sent}" if sent else "uploaded nothing") + (
+        f" and cleared the {cleared} {'list' if ' and ' not in cleared else 'lists'} "
+        "(empty in the file)"
+        if cleared
+        else ""
+    )
+    _emit(args, summary, f"{text} in {duration_text(report.duration_s)}: {state}")
     return 0
+
+
+def _list_count(mission_type: str, items: int, home_at_seq0: bool) -> str:
+    """A list's size as QGroundControl shows it: ArduPilot's home at seq 0 is named, not counted."""
+    if mission_type == "mission" and home_at_seq0 and items > 0:
+        return f"{counted(items - 1, 'mission item')} (+ the home at seq 0: {items} on the vehicle)"
+    return counted(items, f"{mission_type} item")
 
 
 def _download(args: argparse.Namespace) -> int:
@@ -277,9 +292,9 @@ def _download(args: argparse.Namespace) -> int:
         "left_out": left_out,
         **counts,
     }
-    text = ", ".join(f"{k} {v}" for k, v in counts.items())
+    text = ", ".join(_list_count(k, v, autopilot == Autopilot.ARDUPILOT) for k, v in counts.items())
     note = f" ({' and '.join(left_out)} left out: {fmt.SUFFIXES[0]} cannot hold them)"
-    _emit(args, summary, f"downloaded {text} items to {args.output}{note if left_out else ''}")
+    _emit(args, summary, f"downloaded {text} to {args.output}{note if left_out else ''}")
     return 0
 
 
@@ -288,9 +303,10 @@ def _clear(args: argparse.Namespace) -> int:
 
     with _connect(args) as conn:
         clear(conn, _TYPES[args.mission_type])
-    _emit(
-        args,
-        {"ok": True, "cleared": args.mission_type},
-        f"cleared the vehicle's {args.mission_type} list",
+    lists = (
+        "mission, fence and rally lists"
+        if args.mission_type == "all"
+        else f"{args.mission_type} list"
     )
+    _emit(args, {"ok": True, "cleared": args.mission_type}, f"cleared the vehicle's {lists}")
     return 0

@@ -111,6 +111,7 @@ def picture_from_path_file(path: Path) -> PlanPicture:
     from scoutgcs.maps import load_map, resolve_map_source
     from scoutgcs.planning.altitude import leg_floors_m
     from scoutgcs.trajectory import cumulative_distance_m, resample_polyline
+    from scoutgcs.wording import counted
 
     pf = read_path_json(path)
     if pf.map is None:
@@ -138,7 +139,7 @@ def picture_from_path_file(path: Path) -> PlanPicture:
     label = method if isinstance(method, str) and method else "default"
     length = pf.metrics.get("length_m")
     if isinstance(length, int | float):
-        notes[label] = f"{float(length):.0f} m, {len(waypoints)} waypoints"
+        notes[label] = f"{float(length):.0f} m, {counted(len(waypoints), 'waypoint')}"
     return PlanPicture(
         grid=m.grid,
         heightmap_m=m.heightmap_m,

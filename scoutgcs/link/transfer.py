@@ -55,6 +55,7 @@ from scoutgcs.link.messages import (
     result_name,
 )
 from scoutgcs.mission.items import MissionItem, MissionType
+from scoutgcs.wording import counted
 
 
 class TransferStatus(Enum):
@@ -95,7 +96,10 @@ class Diagnosis:
     """True when a fresh attempt may succeed (timeouts, lost ACK); False for a vehicle NACK."""
 
     def __str__(self) -> str:
-        where = self.stage if self.seq is None else f"{self.stage} (seq {self.seq})"
+        if self.stage == "items" and self.seq is not None:
+            where = f"item seq {self.seq}"
+        else:
+            where = f"the {self.stage} stage" + ("" if self.seq is None else f" (seq {self.seq})")
         last = self.last_vehicle_message or "nothing"
         return (
             f"{self.operation} failed at {where}: {self.reason}; vehicle's last message: {last}; "
@@ -344,7 +348,7 @@ class Upload(TransferMachine):
         check_upload_items(items, int(mission_type))
         settings = settings if settings is not None else LinkSettings()
         super().__init__(mission_type, settings, rtt)
-        self.operation = f"upload of {len(items)} {_type_name(self.mission_type)} items"
+        self.operation = f"upload of {counted(len(items), _type_name(self.mission_type) + ' item')}"
         self.items = tuple(items)
         self.highest_requested = -1
         """The vehicle has stored every item below this seq."""

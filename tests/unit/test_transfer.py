@@ -332,7 +332,7 @@ def test_diagnosis_names_stage_seq_last_message_and_counts() -> None:
     while not up.done:
         up.poll(up.deadline_s)
     text = str(up.diagnosis)
-    assert "items (seq 1)" in text
+    assert "upload of 4 mission items failed at item seq 1:" in text
     assert "MISSION_REQUEST_INT seq 1" in text
     assert f"retried {FAST.max_retries}" in text
     assert "sent " in text and "received 2" in text
@@ -752,3 +752,12 @@ def test_upload_refusals_of_the_resent_last_item_mean_its_ack_was_lost() -> None
     assert up.status is TransferStatus.FAILED
     assert up.diagnosis is not None and up.diagnosis.retryable
     assert "ACK never came" in up.diagnosis.reason
+
+
+def test_diagnosis_of_a_one_item_upload_reads_in_the_singular_and_names_the_stage() -> None:
+    up = Upload(make_items(1), MISSION, FAST)
+    up.start(0.0)
+    while not up.done:
+        up.poll(up.deadline_s)
+    text = str(up.diagnosis)
+    assert text.startswith("upload of 1 mission item failed at the count stage:"), text
