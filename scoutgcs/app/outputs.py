@@ -131,10 +131,10 @@ def outcome_note(outcome: PlanOutcome) -> str:
     """One short line: how long the verified path is, or where the method gave up."""
     m = outcome.metrics
     if outcome.planned is not None:
-        return (
-            f"ok, {float(m['length_m']):.0f} m, {counted(int(m['waypoint_count']), 'waypoint')}, "
-            f"min clearance {float(m['min_clearance_m']):.2f} m"
-        )
+        from scoutgcs.app.pipeline import clearance_summary
+
+        waypoints = counted(int(m["waypoint_count"]), "waypoint")
+        return f"ok, {float(m['length_m']):.0f} m, {waypoints}, {clearance_summary(m)}"
     plan = outcome.plan
     if plan is not None and plan.path is not None:
         return f"{outcome.status} after {plan.path.length_m:.0f} m (path drawn to where it stopped)"

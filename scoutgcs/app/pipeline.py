@@ -40,6 +40,8 @@ __all__ = [
     "PlanOutcome",
     "PlannedPath",
     "blocked_footprint",
+    "clearance_metrics",
+    "clearance_summary",
     "make_planner",
     "plan_outcome",
     "plan_path",
@@ -164,6 +166,35 @@ def _footprint_stages(
     return raw, blocked, clearance_m
 
 
+CLEARANCE_KEYS = ("min_horizontal_clearance_m", "min_vertical_clearance_m", "min_clearance_m")
+"""Horizontal clearance to the obstacles beside the path, vertical clearance over the roofs flown
+over, and the path file's original name for the horizontal one (kept for its readers)."""
+
+
+def clearance_metrics(report: VerifyReport) -> dict[str, Metric]:
+    """The clearances that have something to be measured to; an absent key means nothing (never
+    infinity): no obstacle beside the path reaches the flight height, or no roof is flown over."""
+    values = (report.min_clearance_m, report.min_vertical_clearance_m, report.min_clearance_m)
+    return {k: v for k, v in zip(CLEARANCE_KEYS, values, strict=True) if math.isfinite(v)}
+
+
+def clearance_summary(metrics: dict[str, Metric]) -> str:
+    """Both clearances in words: beside the path (horizontal) and over the roofs (vertical)."""
+    beside = metrics.get("min_horizontal_clearance_m")
+    over = metrics.get("min_vertical_clearance_m")
+    horizontal = (
+        "no obstacle beside the path reaches the flight height"
+        if not isinstance(beside, int | float)
+        else f"horizontal clearance {float(beside):.2f} m to the obstacles beside the path"
+    )
+    vertical = (
+        "no roof flown over"
+        if not isinstance(over, int | float)
+        else f"vertical clearance {float(over):.2f} m over the roofs flown over"
+    )
+    return f"{horizontal}, {vertical}"
+
+
 def _fmt(p: Sequence[float]) -> str:
     return f"({p[0]:.2f}, {p[1]:.2f})"
 
@@ -257,7 +288,6 @@ def plan_outcome(
             "status": "ok" if report.ok else "verification_failed",
             "length_m": path3d.length_m,
             "horizontal_length_m": path3d.horizontal_length_m,
-            "min_clearance_m": report.min_clearance_m,
             "min_height_above_obstacles_m": report.min_height_above_obstacles_m,
             "max_climb_slope": report.max_climb_slope,
             "max_alt_m": report.max_alt_m,
@@ -274,6 +304,7 @@ def plan_outcome(
         }
     )
     metrics.update({f"planner_{k}": float(v) for k, v in result.stats.items()})
+    metrics.update(clearance_metrics(report))
     if not report.ok:
         error = VerificationError(f"planned path fails the final map check: {report.failure}")
         return PlanOutcome("verification_failed", None, result, error, m, blocked, metrics)

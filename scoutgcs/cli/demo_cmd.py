@@ -104,7 +104,8 @@ def _summary(report: Any) -> dict[str, Any]:
             entry.update(
                 length_m=round(float(m["length_m"]), 1),
                 waypoints=int(m["waypoint_count"]),
-                min_clearance_m=round(float(m["min_clearance_m"]), 2),
+                min_horizontal_clearance_m=_rounded(m.get("min_horizontal_clearance_m")),
+                min_vertical_clearance_m=_rounded(m.get("min_vertical_clearance_m")),
                 plan_time_s=round(float(m["plan_time_s"]), 3),
             )
         entry["result"] = "reached" if outcome.planned is not None else outcome.status
@@ -135,13 +136,22 @@ def _summary(report: Any) -> dict[str, Any]:
     }
 
 
+def _rounded(value_m: object) -> float | None:
+    return round(float(value_m), 2) if isinstance(value_m, int | float) else None
+
+
+def _metres(value_m: object) -> str:
+    """A clearance cell: metres, or "-" where there was nothing to measure it to."""
+    return f"{value_m} m" if isinstance(value_m, int | float) else "-"
+
+
 def _print_summary(out: Any, s: dict[str, Any]) -> None:
     from rich.table import Table
 
     from scoutgcs.wording import counted, duration_text
 
     plans = Table(title="Plans over builtin:city-block (paper settings: h 35 m, prism footprint)")
-    for col in ("method", "result", "length", "waypoints", "min clearance", "time"):
+    for col in ("method", "result", "length", "waypoints", "clear beside", "clear over", "time"):
         plans.add_column(col)
     for method, p in s["plans"].items():
         plans.add_row(
@@ -149,7 +159,8 @@ def _print_summary(out: Any, s: dict[str, Any]) -> None:
             p["result"],
             f"{p['length_m']} m" if "length_m" in p else "-",
             str(p.get("waypoints", "-")),
-            f"{p['min_clearance_m']} m" if "min_clearance_m" in p else "-",
+            _metres(p.get("min_horizontal_clearance_m")),
+            _metres(p.get("min_vertical_clearance_m")),
             f"{p['plan_time_s']} s" if "plan_time_s" in p else "-",
         )
     out.print(plans)

@@ -217,9 +217,10 @@ def _check_flag_values(args: argparse.Namespace) -> None:
 
 def _plan(args: argparse.Namespace) -> int:
     from scoutgcs.app.outputs import write_plan_outputs
-    from scoutgcs.app.pipeline import plan_outcome
+    from scoutgcs.app.pipeline import CLEARANCE_KEYS, clearance_summary, plan_outcome
     from scoutgcs.app.scenario import load_scenario
     from scoutgcs.mission.geo import GeoOrigin
+    from scoutgcs.wording import counted, duration_text
 
     _check_flag_values(args)
     mission_settings = MissionSettings()
@@ -302,6 +303,8 @@ def _plan(args: argparse.Namespace) -> int:
         "map": map_source,
         "metrics": _jsonable(outcome.metrics),
     }
+    if outcome.planned is not None:  # null: nothing beside the path / no roof flown over
+        summary["metrics"].update({k: outcome.metrics.get(k) for k in CLEARANCE_KEYS})
     if outcome.error is not None:
         summary["error"] = str(outcome.error)
         if args.json:
@@ -323,11 +326,12 @@ def _plan(args: argparse.Namespace) -> int:
             print(json.dumps(summary))
         raise
     m = planned.metrics
+    waypoints = counted(int(m["waypoint_count"]), "waypoint")
     print(
-        f"planned {float(m['length_m']):.1f} m with {m['waypoint_count']} waypoints "
-        f"({m['method']}, {m['projection']}): min clearance {float(m['min_clearance_m']):.2f} m, "
-        f"max climb {float(m['max_climb_slope']):.3f} m/m, altitude rmse "
-        f"{float(m['altitude_rmse_m']):.2f} m, {float(m['plan_time_s']):.2f} s"
+        f"planned {float(m['length_m']):.1f} m with {waypoints} ({m['method']}, "
+        f"{m['projection']}): {clearance_summary(m)}; max climb "
+        f"{float(m['max_climb_slope']):.3f} m per m, altitude rmse "
+        f"{float(m['altitude_rmse_m']):.2f} m, in {duration_text(float(m['plan_time_s']))}"
         + (f"; wrote {', '.join(written)}" if written else ""),
         file=sys.stderr,
     )

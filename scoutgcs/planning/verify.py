@@ -53,14 +53,18 @@ class VerifyReport:
 
     ok: bool
     min_clearance_m: float
-    """Horizontal distance from the path to the nearest obstacle column it is not above by the
-    vertical clearance (height-map reading; inf if none)."""
+    """Horizontal clearance: distance from the path to the nearest obstacle column it is not
+    above by the vertical clearance, i.e. one it flies beside (height-map reading; inf if no
+    obstacle reaches the flight height)."""
     min_height_above_obstacles_m: float
     """Smallest height of the path above the highest obstacle top (or ground) within the radius."""
     max_climb_slope: float
     max_alt_m: float
     samples: int
     failure: VerifyFailure | None = None
+    min_vertical_clearance_m: float = math.inf
+    """Vertical clearance: smallest height of the path above a roof it flies over (an obstacle
+    top within the radius horizontally; inf if it flies over none)."""
 
 
 def sample_legs(points_m: FloatArray, spacing_m: float) -> tuple[FloatArray, np.ndarray]:
@@ -223,6 +227,7 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
     base = np.floor((samples[:, :2] - np.asarray(grid.origin_m)) / res).astype(np.int64)
     below = _solid_below(m)
     top_near = np.zeros(len(samples))
+    over_roof_m = np.full(len(samples), math.inf)
     conflict = np.zeros(len(samples), dtype=bool)
     for dx in range(-reach, reach + 1):
         for dy in range(-reach, reach + 1):
@@ -236,7 +241,13 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
             k, c = k[near], cells[k][near]
             if len(k) == 0:
                 continue
-            top_near[k] = np.maximum(top_near[k], m.heightmap_m[c[:, 0], c[:, 1]])
+            tops = m.heightmap_m[c[:, 0], c[:, 1]]
+            top_near[k] = np.maximum(top_near[k], tops)
+            # Finite tops above the ground are roofs (a 2D map's walls are never flown over).
+            roof = (tops > 0) & np.isfinite(tops)
+            over_roof_m[k[roof]] = np.minimum(
+                over_roof_m[k[roof]], samples[k[roof], 2] - tops[roof]
+            )
             hit = _column_conflicts(m, below, c, samples[k, 2], vehicle.vertical_clearance_m)
             conflict[k[hit]] = True
     flag(
@@ -269,6 +280,7 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
         ok=failure is None,
         min_clearance_m=_min_clearance_m(m, samples, vehicle.vertical_clearance_m),
         min_height_above_obstacles_m=float(np.min(samples[:, 2] - top_near)),
+        min_vertical_clearance_m=float(over_roof_m.min()),
         max_climb_slope=max_slope,
         max_alt_m=float(samples[:, 2].max()),
         samples=len(samples),

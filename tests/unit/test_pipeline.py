@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import scoutgcs
-from scoutgcs.app.pipeline import plan_outcome, plan_path
+from scoutgcs.app.pipeline import clearance_summary, plan_outcome, plan_path
 from scoutgcs.config import PlannerSettings, VehicleLimits
 from scoutgcs.errors import (
     AltitudeInfeasibleError,
@@ -191,3 +191,36 @@ def test_clearance_preference_sees_distances_beyond_the_radius() -> None:
     assert float(wide.metrics["min_clearance_m"]) > float(shortest.metrics["min_clearance_m"]) + 1.0
     assert float(shortest.metrics["footprint_stage_s"]) >= 0.0
     assert float(shortest.metrics["pipeline_time_s"]) >= float(shortest.metrics["planner_stage_s"])
+
+
+def test_a_plan_over_a_roof_and_beside_a_tower_names_both_clearances() -> None:
+    planned = plan_path(_block_map(), (2.0, 10.0), (38.0, 10.0), vehicle=VEHICLE)
+    m = planned.metrics
+    # Over the 20 m block at 35 m: 15 m of vertical clearance; beside the 80 m tower: >= radius.
+    assert float(m["min_vertical_clearance_m"]) == pytest.approx(15.0)
+    assert float(m["min_horizontal_clearance_m"]) >= VEHICLE.radius_m
+    assert m["min_clearance_m"] == m["min_horizontal_clearance_m"]
+    text = clearance_summary(m)
+    assert "horizontal clearance" in text and "vertical clearance 15.00 m over the roofs" in text
+
+
+def test_a_plan_high_above_everything_has_no_infinite_clearance() -> None:
+    heights = np.zeros((30, 10))
+    heights[10:20, :] = 20.0
+    planned = plan_path(
+        ObstacleMap(GridSpec((30, 10), 1.0), heights), (1.0, 5.0), (29.0, 5.0), vehicle=VEHICLE
+    )
+    m = planned.metrics
+    assert "min_horizontal_clearance_m" not in m and "min_clearance_m" not in m
+    assert not any(v == np.inf for v in m.values() if isinstance(v, float))
+    assert clearance_summary(m).startswith("no obstacle beside the path reaches the flight height")
+
+
+def test_a_plan_over_open_ground_flies_over_no_roof() -> None:
+    heights = np.zeros((30, 10))
+    heights[10:20, 8:] = 80.0
+    planned = plan_path(
+        ObstacleMap(GridSpec((30, 10), 1.0), heights), (1.0, 3.0), (29.0, 3.0), vehicle=VEHICLE
+    )
+    assert "min_vertical_clearance_m" not in planned.metrics
+    assert clearance_summary(planned.metrics).endswith(", no roof flown over")

@@ -167,3 +167,29 @@ def test_min_clearance_is_never_overstated_on_a_climbing_path() -> None:
     report = verify_path(Path3D(pts), _height_map(heights), VehicleLimits(max_climb_m=10.0))
     assert report.ok
     assert report.min_clearance_m <= 3.0 + 1e-9
+
+
+def test_vertical_clearance_is_the_height_over_the_roofs_flown_over() -> None:
+    heights = np.zeros((30, 10))
+    heights[10:20, :] = 20.0
+    heights[22:24, :] = 27.0
+    report = verify_path(_path((1, 5, 35), (29, 5, 35)), _height_map(heights), VEHICLE)
+    assert report.min_vertical_clearance_m == pytest.approx(8.0)  # 35 m over the 27 m roof
+    assert report.min_clearance_m == np.inf  # and nothing beside the path reaches 30 m
+
+
+def test_a_path_beside_a_tower_has_horizontal_clearance_and_no_roof_below() -> None:
+    heights = np.zeros((30, 10))
+    heights[10:20, 7:] = 80.0
+    report = verify_path(_path((1, 3, 35), (29, 3, 35)), _height_map(heights), VEHICLE)
+    assert report.ok
+    assert report.min_clearance_m == pytest.approx(4.0)  # y = 3 to the tower's edge at y = 7
+    assert report.min_vertical_clearance_m == np.inf
+
+
+def test_two_d_walls_are_never_counted_as_roofs_flown_over() -> None:
+    heights = np.zeros((20, 20))
+    heights[10, :] = np.inf
+    m = ObstacleMap(GridSpec((20, 20), 1.0), heights, has_heights=False)
+    report = verify_path(_path((9.0, 1, 100), (9.0, 19, 100)), m, VEHICLE)
+    assert report.min_vertical_clearance_m == np.inf
