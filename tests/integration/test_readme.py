@@ -1,9 +1,10 @@
 """The README's commands work as written, so the README cannot rot.
 
 The set-up section must hold exactly two commands (the demo, the tests) and ``.ci/run`` must run the
-second one verbatim. Every ``scoutgcs`` line of the five-minute tour is run in order, in-process, in
-a scratch folder holding a copy of ``missions/``; the fake autopilot the tour starts "in another
-terminal" runs in a thread on a free port. The Python API example is executed as it stands.
+second one verbatim. The five-minute tour starts by making a scratch folder holding a copy of
+``missions/`` (the test's own temporary folder stands in for it); every ``scoutgcs`` line after
+that is run in order, in-process, there; the fake autopilot the tour starts "in another terminal"
+runs in a thread on a free port. The Python API example is executed as it stands.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from scoutgcs.cli import main
 ROOT = Path(__file__).resolve().parents[2]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 TOUR_PORT = "14550"
+SCRATCH_SETUP = "mkdir -p scoutgcs-tour && cp -r missions scoutgcs-tour/ && cd scoutgcs-tour"
 
 
 def _section(title: str) -> str:
@@ -68,9 +70,11 @@ def test_the_five_minute_tour_runs_as_written(
         for block in _blocks(_section("A five-minute tour"), "bash")
         for c in _commands(block)
     ]
+    # The first line makes the scratch folder the test stands in: tmp_path, holding missions/.
+    assert commands[0] == SCRATCH_SETUP, "the tour must start in a scratch folder of its own"
     fake_threads: list[threading.Thread] = []
     ran = 0
-    for command in commands:
+    for command in commands[1:]:
         argv = shlex.split(command)
         assert argv[0] == "scoutgcs", f"tour line is not a scoutgcs command: {command}"
         if argv[1] == "fake-autopilot":  # "in one terminal": runs beside the rest
@@ -86,6 +90,11 @@ def test_the_five_minute_tour_runs_as_written(
     assert ran >= 8 and fake_threads
     for produced in ("city.json", "city.plan", "city.png", "prism.png", "readback.plan"):
         assert (tmp_path / produced).stat().st_size > 0, produced
+
+
+def test_gitignore_covers_what_the_tour_and_the_demo_write_by_default() -> None:
+    ignored = (ROOT / ".gitignore").read_text(encoding="utf-8").splitlines()
+    assert "/scoutgcs-tour/" in ignored and "/scoutgcs-demo/" in ignored
 
 
 def test_the_python_api_example_runs() -> None:
