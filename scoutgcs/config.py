@@ -121,6 +121,12 @@ SEED_STEP_BUDGET_FACTOR = 4.0
 """Step budget: this many times the straight-line distance in steps (plus the stall window)."""
 SEED_VIA_SPACING_CELLS = 100.0
 """On large maps the seed method heads for intermediate points at most this many cells apart."""
+SEED_REDUCE_TOL_CELLS = 0.5
+"""A reached seed path is reduced to the waypoints a mission needs by Douglas-Peucker within this
+many cells of the published stepwise path (every kept leg still checked free)."""
+SEED_REDUCE_HALVINGS = 8
+"""If a reduced leg crosses an inflated obstacle, the tolerance is halved up to this many times
+before the reduction keeps only the exact repeats' removal."""
 VERIFY_CLEARANCE_GROUPS = 32
 """Altitude groups for the clearance metric; more groups are merged conservatively."""
 VERIFY_CLEARANCE_CHUNK = 512

@@ -29,6 +29,7 @@ __all__ = [
     "OUTPUT_SUFFIXES",
     "PlanWriteResult",
     "build_mission",
+    "failure_picture",
     "mission_for_path_file",
     "mission_for_plan",
     "outcome_note",
@@ -172,6 +173,42 @@ def plan_picture(
             prof.distance_m, prof.floor_m, float(prof.ceiling_m), float(prof.height_m)
         ),
         title=title,
+    )
+
+
+def failure_picture(outcome: PlanOutcome) -> PlanPicture | None:
+    """The picture of a failed plan's partial path (the seed method's walk up to where it stopped),
+    or None when planning never drew a path (bad endpoints, unreachable)."""
+    import numpy as np
+
+    from scoutgcs.app.render import AltitudeProfile, PlanPicture
+    from scoutgcs.planning.altitude import leg_floors_m
+    from scoutgcs.trajectory import cumulative_distance_m, resample_polyline
+
+    plan = outcome.plan
+    if plan is None or plan.path is None or outcome.start_m is None or outcome.target_m is None:
+        return None
+    vehicle, settings = outcome.vehicle, outcome.settings
+    assert vehicle is not None and settings is not None
+    xy = plan.path.points_m
+    method = str(outcome.metrics.get("method", settings.method))
+    samples = resample_polyline(xy, settings.sample_spacing_m)
+    m = outcome.map
+    return PlanPicture(
+        grid=m.grid,
+        heightmap_m=m.heightmap_m,
+        inflated=outcome.blocked,
+        paths={method: np.column_stack([xy, np.full(len(xy), outcome.start_m[2])])},
+        start_m=outcome.start_m,
+        target_m=outcome.target_m,
+        profile=AltitudeProfile(
+            cumulative_distance_m(samples),
+            leg_floors_m(samples, m.heightmap_m, m.grid, vehicle),
+            vehicle.max_alt_m,
+            settings.scout_height_m,
+        ),
+        title=f"{method} method: {outcome.status} (path drawn to where it stopped)",
+        notes={method: outcome_note(outcome)},
     )
 
 

@@ -92,6 +92,11 @@ class PlanOutcome:
     map: ObstacleMap = field(repr=False)
     blocked: NDArray[np.bool_] | None = field(default=None, repr=False)
     metrics: dict[str, Metric] = field(default_factory=dict)
+    start_m: tuple[float, float, float] | None = None
+    target_m: tuple[float, float, float] | None = None
+    """The ends as planned (z filled in), so a failed plan can still be drawn."""
+    settings: PlannerSettings | None = None
+    vehicle: VehicleLimits | None = None
 
     @property
     def ok(self) -> bool:
@@ -251,7 +256,9 @@ def plan_outcome(
     def failed(status: str, error: ScoutError, plan: PlanResult | None) -> PlanOutcome:
         metrics["status"] = status
         metrics["plan_time_s"] = time.perf_counter() - t0
-        return PlanOutcome(status, None, plan, error, m, blocked, metrics)
+        return PlanOutcome(
+            status, None, plan, error, m, blocked, metrics, s3, t3, settings, vehicle
+        )
 
     bad = check_endpoints(problem)
     if bad is not None:
@@ -307,7 +314,19 @@ def plan_outcome(
     metrics.update(clearance_metrics(report))
     if not report.ok:
         error = VerificationError(f"planned path fails the final map check: {report.failure}")
-        return PlanOutcome("verification_failed", None, result, error, m, blocked, metrics)
+        return PlanOutcome(
+            "verification_failed",
+            None,
+            result,
+            error,
+            m,
+            blocked,
+            metrics,
+            s3,
+            t3,
+            settings,
+            vehicle,
+        )
     planned = PlannedPath(
         path3d=path3d,
         path2d=result.path,
@@ -323,7 +342,7 @@ def plan_outcome(
         vehicle=vehicle,
         settings=settings,
     )
-    return PlanOutcome("ok", planned, result, None, m, blocked, metrics)
+    return PlanOutcome("ok", planned, result, None, m, blocked, metrics, s3, t3, settings, vehicle)
 
 
 def plan_path(

@@ -11,10 +11,13 @@ import dataclasses
 import json
 import math
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import EXIT_USAGE, ConfigError, ScoutError
+
+if TYPE_CHECKING:
+    from scoutgcs.app.pipeline import PlanOutcome
 
 _V, _P, _M = VehicleLimits(), PlannerSettings(), MissionSettings()
 """The defaults the help text states (flags left out keep the scenario's or these values)."""
@@ -307,6 +310,7 @@ def _plan(args: argparse.Namespace) -> int:
         summary["metrics"].update({k: outcome.metrics.get(k) for k in CLEARANCE_KEYS})
     if outcome.error is not None:
         summary["error"] = str(outcome.error)
+        summary["outputs"] = _draw_failure(outcome, outputs)
         if args.json:
             print(json.dumps(summary))
         raise outcome.error
@@ -341,6 +345,29 @@ def _plan(args: argparse.Namespace) -> int:
         summary["origin"] = None if origin is None else dataclasses.asdict(origin)
         print(json.dumps(summary))
     return 0
+
+
+def _draw_failure(outcome: PlanOutcome, outputs: list[str]) -> list[str]:
+    """A failed plan still gets its pictures (where the method stopped is what they are for);
+    no other output is written for it."""
+    from pathlib import Path
+
+    from scoutgcs.app.outputs import PICTURE_SUFFIX, failure_picture
+    from scoutgcs.app.render import render_plan
+
+    pngs = [o for o in outputs if Path(o).suffix.lower() == PICTURE_SUFFIX]
+    picture = failure_picture(outcome) if pngs else None
+    if picture is None:
+        return []
+    drawn = []
+    for png in pngs:
+        if not Path(png).parent.is_dir():
+            print(f"scoutgcs: warning: output {png}: directory does not exist", file=sys.stderr)
+            continue
+        render_plan(picture, png)
+        drawn.append(png)
+        print(f"scoutgcs: drew the failed plan to where it stopped: {png}", file=sys.stderr)
+    return drawn
 
 
 def _mission_settings(args: argparse.Namespace, base: MissionSettings) -> MissionSettings:

@@ -45,3 +45,28 @@ def test_the_path_file_keeps_the_named_clearances(
     metrics = json.loads(out.read_text(encoding="utf-8"))["metrics"]
     assert metrics["min_vertical_clearance_m"] == pytest.approx(15.0)
     assert "Infinity" not in out.read_text(encoding="utf-8")
+
+
+def test_a_stuck_seed_plan_still_draws_its_picture_and_writes_nothing_else(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scenario = Path(__file__).resolve().parents[2] / "missions" / "city-block-prism.toml"
+    png, path_file = tmp_path / "seed.png", tmp_path / "seed.json"
+    argv = ["plan", str(scenario), "--method", "seed", "--png", str(png), "-o", str(path_file)]
+    assert main([*argv, "--json"]) == 4
+    out, err = capsys.readouterr()
+    summary = json.loads(out)
+    assert summary["status"] == "stuck" and summary["outputs"] == [str(png)]
+    assert png.stat().st_size > 0 and not path_file.exists()
+    assert "stuck at" in err.strip().splitlines()[-1]
+
+
+def test_a_reached_seed_plan_is_a_mission_of_few_waypoints(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["plan", "--map", "builtin:city-block", "--start", "5,5", "--target", "210,205"]
+    assert main([*argv, "--method", "seed", "--json"]) == 0
+    waypoints = json.loads(capsys.readouterr().out)["waypoints"]
+    assert len(waypoints) < 20  # the walk takes ~200 steps of 1.4 m
+    xy = np.asarray(waypoints)[:, :2]
+    assert np.all(np.linalg.norm(np.diff(xy, axis=0), axis=1) > 0.01)  # no repeated lat/lon

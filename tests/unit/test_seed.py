@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from scoutgcs.config import PAPER_STEP_CELLS
 from scoutgcs.planning.geometry import clearance_field_m, inflate, segments_free
 from scoutgcs.planning.path2d.base import PlanningProblem, PlanStatus
-from scoutgcs.planning.path2d.seed import SeedPlanner, target_weight
+from scoutgcs.planning.path2d.seed import SeedPlanner, reduce_path, target_weight
 from scoutgcs.trajectory import GridSpec
 
 RADIUS_M = 1.0
@@ -39,7 +39,7 @@ def _steps_within_limit(points: np.ndarray, resolution_m: float = 1.0) -> bool:
 
 def test_open_field_reaches_target_exactly_in_short_steps() -> None:
     raw = np.zeros((40, 40), dtype=bool)
-    result = SeedPlanner().plan(_problem(raw, (2.0, 3.0), (37.5, 31.0)))
+    result = SeedPlanner(reduce=False).plan(_problem(raw, (2.0, 3.0), (37.5, 31.0)))
     assert result.status is PlanStatus.REACHED and result.status
     assert result.path is not None
     pts = result.path.points_m
@@ -52,7 +52,7 @@ def test_open_field_reaches_target_exactly_in_short_steps() -> None:
 def test_slides_around_an_obstacle_met_at_an_angle() -> None:
     raw = np.zeros((60, 60), dtype=bool)
     raw[25:35, 10:40] = True
-    result = SeedPlanner().plan(_problem(raw, (5.5, 50.5), (50.0, 5.0)))
+    result = SeedPlanner(reduce=False).plan(_problem(raw, (5.5, 50.5), (50.0, 5.0)))
     assert result.status is PlanStatus.REACHED
     assert result.path is not None
     pts = result.path.points_m
@@ -107,7 +107,9 @@ def test_invalid_start_is_reported_not_planned() -> None:
 
 def test_step_length_scales_with_resolution() -> None:
     raw = np.zeros((40, 40), dtype=bool)
-    result = SeedPlanner().plan(_problem(raw, (1.0, 1.0), (18.0, 2.0), resolution_m=0.5))
+    result = SeedPlanner(reduce=False).plan(
+        _problem(raw, (1.0, 1.0), (18.0, 2.0), resolution_m=0.5)
+    )
     assert result.status is PlanStatus.REACHED
     assert result.path is not None
     assert _steps_within_limit(result.path.points_m, resolution_m=0.5)
@@ -129,7 +131,7 @@ def test_outcome_is_reported_honestly_on_random_grids(seed: int) -> None:
     raw[:3, :3] = False
     raw[-3:, -3:] = False
     problem = _problem(raw, (0.5, 0.5), (23.5, 23.5))
-    result = SeedPlanner().plan(problem)
+    result = SeedPlanner(reduce=False).plan(problem)
     if result.status is PlanStatus.UNREACHABLE:  # the walls close the target off: no walk at all
         assert result.path is None and "cannot be reached" in result.message
         return
@@ -163,3 +165,56 @@ def test_via_point_in_another_free_region_names_that_leg() -> None:
     result = SeedPlanner().plan(problem)
     assert result.status is PlanStatus.UNREACHABLE
     assert result.message.startswith("via point 0 (35.00, 15.00) m cannot be reached from start")
+
+
+def _distance_to_polyline_m(points: np.ndarray, line: np.ndarray) -> np.ndarray:
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    t = np.einsum("pkd,kd->pk", points[:, None, :] - a[None], ab) / np.maximum(
+        np.einsum("kd,kd->k", ab, ab), 1e-18
+    )
+    nearest = a[None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None]
+    return np.asarray(np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1))
+
+
+@settings(max_examples=15)
+@given(st.integers(0, 2**32 - 1))
+def test_a_reached_seed_plan_is_reduced_free_near_the_steps_and_without_repeats(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    raw = rng.random((24, 24)) < 0.06
+    raw[:3, :3] = False
+    raw[-3:, -3:] = False
+    problem = _problem(raw, (0.5, 0.5), (23.5, 23.5))
+    stepwise = SeedPlanner(reduce=False).plan(problem)
+    if stepwise.status is not PlanStatus.REACHED:
+        return
+    reduced = SeedPlanner().plan(problem)
+    assert reduced.status is PlanStatus.REACHED and reduced.path is not None
+    assert stepwise.path is not None
+    steps, pts = stepwise.path.points_m, reduced.path.points_m
+    assert pts[0].tolist() == [0.5, 0.5] and pts[-1].tolist() == [23.5, 23.5]
+    assert len(pts) <= len(steps)
+    assert segments_free(problem.blocked, problem.grid, pts[:-1], pts[1:]).all()
+    assert np.all(np.any(np.diff(pts, axis=0) != 0.0, axis=1))  # no repeated waypoint
+    # Every step of the published walk stays within half a cell of the reduced path.
+    assert _distance_to_polyline_m(steps, pts).max() <= 0.5 + 1e-9
+
+
+def test_reduction_drops_the_repeats_of_a_creeping_walk() -> None:
+    grid = GridSpec((20, 20), 1.0)
+    blocked = np.zeros((20, 20), dtype=bool)
+    creeping = np.array([[1.0, 1.0]] * 13 + [[2.0, 2.0]] * 13 + [[15.0, 15.0]])
+    reduced = reduce_path(creeping, blocked, grid)
+    assert reduced.tolist() == [[1.0, 1.0], [15.0, 15.0]]
+
+
+def test_reduction_keeps_the_corner_that_a_straight_leg_would_cut() -> None:
+    grid = GridSpec((20, 20), 1.0)
+    blocked = np.zeros((20, 20), dtype=bool)
+    blocked[10, 5] = True  # the square x 10..11, y 5..6
+    # A walk that dips 0.4 m under the square: within tolerance, but the chord crosses it.
+    walk = np.array([[0.5, 5.2], [10.0, 4.8], [19.5, 5.2]])
+    assert not segments_free(blocked, grid, walk[:1], walk[2:]).any()
+    reduced = reduce_path(walk, blocked, grid)
+    assert segments_free(blocked, grid, reduced[:-1], reduced[1:]).all()
+    assert len(reduced) == 3

@@ -20,6 +20,8 @@ import numpy as np
 from scoutgcs.config import (
     PAPER_STEP_CELLS,
     SEED_OCC_WEIGHT,
+    SEED_REDUCE_HALVINGS,
+    SEED_REDUCE_TOL_CELLS,
     SEED_STALL_STEPS,
     SEED_STEP_BUDGET_FACTOR,
     SEED_TARGET_WEIGHT_MAX,
@@ -31,7 +33,31 @@ from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatu
 from scoutgcs.planning.path2d.endpoints import check_endpoints, check_reachable
 from scoutgcs.trajectory import FloatArray, GridSpec, Path2D
 
-__all__ = ["SeedPlanner", "target_weight"]
+__all__ = ["SeedPlanner", "reduce_path", "target_weight"]
+
+
+def reduce_path(points_m: FloatArray, blocked: np.ndarray, grid: GridSpec) -> FloatArray:
+    """The stepwise path with only the waypoints a mission needs, every leg still free.
+
+    One step per sqrt(2) cells makes hundreds of waypoints, many of them repeats where the method
+    crept; Douglas-Peucker (shapely) keeps the path within ``SEED_REDUCE_TOL_CELLS`` of the
+    published one. A tolerance whose legs cut an inflated corner is halved until they are free.
+    """
+    from shapely import LineString
+
+    walk = np.asarray(points_m, dtype=np.float64)
+    # The first of each run of repeats (the last one has the target's coordinates exactly).
+    pts: FloatArray = walk[np.concatenate([[True], np.any(np.diff(walk, axis=0) != 0.0, axis=1)])]
+    if len(pts) < 3:
+        return pts
+    tol_m = SEED_REDUCE_TOL_CELLS * grid.resolution_m
+    for _ in range(SEED_REDUCE_HALVINGS):
+        line = LineString(pts).simplify(tol_m, preserve_topology=False)
+        reduced: FloatArray = np.asarray(line.coords, dtype=np.float64)
+        if bool(segments_free(blocked, grid, reduced[:-1], reduced[1:]).all()):
+            return reduced
+        tol_m /= 2.0
+    return pts
 
 
 def target_weight(distance_m: float, step_m: float) -> float:
@@ -70,10 +96,15 @@ class SeedPlanner:
 
     name = "seed"
 
-    def __init__(self, auto_via: bool = True, occ_weight: float = SEED_OCC_WEIGHT) -> None:
+    def __init__(
+        self, auto_via: bool = True, occ_weight: float = SEED_OCC_WEIGHT, reduce: bool = True
+    ) -> None:
         self.auto_via = auto_via
         """On large maps, head for points SEED_VIA_SPACING_CELLS apart on the straight line."""
         self.occ_weight = occ_weight
+        self.reduce = reduce
+        """Reduce a reached path to the waypoints a mission needs (False: every step, as
+        published; a stalled or colliding path is always kept step by step, to show where)."""
 
     def plan(self, problem: PlanningProblem) -> PlanResult:
         t0 = time.perf_counter()
@@ -107,7 +138,11 @@ class SeedPlanner:
                     f"({b[0]:.2f}, {b[1]:.2f}) m crosses an inflated obstacle",
                     stats,
                 )
-        return PlanResult(PlanStatus.REACHED, path, "", stats)
+        if not self.reduce:
+            return PlanResult(PlanStatus.REACHED, path, "", stats)
+        reduced = reduce_path(pts, problem.blocked, grid)
+        stats["reduced_vertices"] = float(len(reduced))
+        return PlanResult(PlanStatus.REACHED, Path2D(reduced), "", stats)
 
     def _subgoals(self, problem: PlanningProblem) -> list[FloatArray]:
         """The via points, then the target; on large maps extra points on the straight lines."""
