@@ -12,12 +12,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from scoutgcs.config import MissionSettings
+from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import InputError
 from scoutgcs.trajectory import FloatArray
 from scoutgcs.wording import counted
 
 if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
     from scoutgcs.app.pipeline import PlannedPath, PlanOutcome
     from scoutgcs.app.render import PlanPicture
     from scoutgcs.maps.base import ObstacleMap
@@ -33,6 +36,7 @@ __all__ = [
     "mission_for_path_file",
     "mission_for_plan",
     "outcome_note",
+    "path_picture",
     "plan_picture",
     "write_plan_outputs",
 ]
@@ -176,14 +180,49 @@ def plan_picture(
     )
 
 
+def path_picture(
+    obstacle_map: ObstacleMap,
+    blocked: NDArray[np.bool_] | None,
+    paths: dict[str, FloatArray],
+    ends_m: tuple[tuple[float, float, float], tuple[float, float, float]],
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+    title: str = "",
+    notes: dict[str, str] | None = None,
+) -> PlanPicture:
+    """The picture of ``paths`` (N x 3 ENU each) over a map, with the floor along the first one.
+
+    For paths that did not come out of the pipeline whole: a path file, a failed plan.
+    """
+    from scoutgcs.app.render import AltitudeProfile, PlanPicture
+    from scoutgcs.planning.altitude import leg_floors_m
+    from scoutgcs.trajectory import cumulative_distance_m, resample_polyline
+
+    first = next(iter(paths.values()))
+    samples = resample_polyline(first[:, :2], settings.sample_spacing_m)
+    m = obstacle_map
+    return PlanPicture(
+        grid=m.grid,
+        heightmap_m=m.heightmap_m,
+        inflated=blocked,
+        paths=paths,
+        start_m=ends_m[0],
+        target_m=ends_m[1],
+        profile=AltitudeProfile(
+            cumulative_distance_m(samples),
+            leg_floors_m(samples, m.heightmap_m, m.grid, vehicle),
+            vehicle.max_alt_m,
+            settings.scout_height_m,
+        ),
+        title=title,
+        notes=dict(notes or {}),
+    )
+
+
 def failure_picture(outcome: PlanOutcome) -> PlanPicture | None:
     """The picture of a failed plan's partial path (the seed method's walk up to where it stopped),
     or None when planning never drew a path (bad endpoints, unreachable)."""
     import numpy as np
-
-    from scoutgcs.app.render import AltitudeProfile, PlanPicture
-    from scoutgcs.planning.altitude import leg_floors_m
-    from scoutgcs.trajectory import cumulative_distance_m, resample_polyline
 
     plan = outcome.plan
     if plan is None or plan.path is None or outcome.start_m is None or outcome.target_m is None:
@@ -192,21 +231,13 @@ def failure_picture(outcome: PlanOutcome) -> PlanPicture | None:
     assert vehicle is not None and settings is not None
     xy = plan.path.points_m
     method = str(outcome.metrics.get("method", settings.method))
-    samples = resample_polyline(xy, settings.sample_spacing_m)
-    m = outcome.map
-    return PlanPicture(
-        grid=m.grid,
-        heightmap_m=m.heightmap_m,
-        inflated=outcome.blocked,
-        paths={method: np.column_stack([xy, np.full(len(xy), outcome.start_m[2])])},
-        start_m=outcome.start_m,
-        target_m=outcome.target_m,
-        profile=AltitudeProfile(
-            cumulative_distance_m(samples),
-            leg_floors_m(samples, m.heightmap_m, m.grid, vehicle),
-            vehicle.max_alt_m,
-            settings.scout_height_m,
-        ),
+    return path_picture(
+        outcome.map,
+        outcome.blocked,
+        {method: np.column_stack([xy, np.full(len(xy), outcome.start_m[2])])},
+        (outcome.start_m, outcome.target_m),
+        vehicle,
+        settings,
         title=f"{method} method: {outcome.status} (path drawn to where it stopped)",
         notes={method: outcome_note(outcome)},
     )

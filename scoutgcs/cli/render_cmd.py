@@ -104,13 +104,11 @@ def picture_from_path_file(path: Path) -> PlanPicture:
     """The picture of the path file at ``path``, over the map and with the settings it names."""
     import numpy as np
 
+    from scoutgcs.app.outputs import path_picture
     from scoutgcs.app.pathfile import PathSettings, read_path_json
     from scoutgcs.app.pipeline import blocked_footprint
-    from scoutgcs.app.render import AltitudeProfile, PlanPicture
     from scoutgcs.config import PlannerSettings, VehicleLimits
     from scoutgcs.maps import load_map, resolve_map_source
-    from scoutgcs.planning.altitude import leg_floors_m
-    from scoutgcs.trajectory import cumulative_distance_m, resample_polyline
     from scoutgcs.wording import counted
 
     pf = read_path_json(path)
@@ -134,25 +132,18 @@ def picture_from_path_file(path: Path) -> PlanPicture:
     vehicle, planner = settings.vehicle(), settings.planner()
     _, blocked = blocked_footprint(m, vehicle, planner)
     waypoints = np.asarray(pf.waypoints_m)
-    samples = resample_polyline(waypoints[:, :2], planner.sample_spacing_m)
     method = pf.metrics.get("method")
     label = method if isinstance(method, str) and method else "default"
     length = pf.metrics.get("length_m")
     if isinstance(length, int | float):
         notes[label] = f"{float(length):.0f} m, {counted(len(waypoints), 'waypoint')}"
-    return PlanPicture(
-        grid=m.grid,
-        heightmap_m=m.heightmap_m,
-        inflated=blocked,
-        paths={label: waypoints},
-        start_m=pf.start_m,
-        target_m=pf.target_m,
-        profile=AltitudeProfile(
-            cumulative_distance_m(samples),
-            leg_floors_m(samples, m.heightmap_m, m.grid, vehicle),
-            vehicle.max_alt_m,
-            planner.scout_height_m,
-        ),
+    return path_picture(
+        m,
+        blocked,
+        {label: waypoints},
+        (pf.start_m, pf.target_m),
+        vehicle,
+        planner,
         title=f"{path.name} ({settings.projection} projection, radius {settings.radius_m:g} m)",
         notes=notes,
     )
