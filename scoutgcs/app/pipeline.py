@@ -262,7 +262,12 @@ def plan_outcome(
 
     bad = check_endpoints(problem)
     if bad is not None:
-        return failed(bad.status.value, InvalidEndpointError(bad.message), None)
+        message = bad.message
+        if "outside the map" in message:  # which way the file's axes run is the usual mistake
+            from scoutgcs.maps.info import axes_note
+
+            message += f" ({axes_note(m)})"
+        return failed(bad.status.value, InvalidEndpointError(message), None)
     planner = make_planner(settings.method)
     result = planner.plan(problem)
     t_planned = time.perf_counter()

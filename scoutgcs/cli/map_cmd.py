@@ -48,13 +48,14 @@ def _print_table(summary: dict[str, Any]) -> None:
     rows = [
         ("map", str(summary["source"])),
         ("kind", summary["kind"]),
-        ("shape (cells)", " x ".join(str(n) for n in summary["shape"])),
+        ("shape (cells)", " x ".join(str(n) for n in summary["shape"]) + " (x by y)"),
         ("resolution", f"{summary['resolution_m']:g} m" + (f" (z {z_res:g} m)" if z_res else "")),
         ("extent", f"{width:g} m x {height:g} m"),
         ("bounds", f"x {x0:g}..{x1:g} m, y {y0:g}..{y1:g} m"),
         ("occupied", f"{100 * summary['occupied_fraction']:.1f} %"),
         ("unknown", f"{100 * summary['unknown_fraction']:.1f} %"),
         ("max height", "unbounded" if max_h is None else f"{max_h:g} m"),
+        ("axes", str(summary["axes"])),
     ]
     for name, value in rows:
         table.add_row(name, value)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import PurePath
+
 import numpy as np
 
 from scoutgcs.maps.base import ObstacleMap
@@ -14,6 +16,24 @@ def map_kind(m: ObstacleMap) -> str:
     if m.occupancy is not None and m.occupancy.ndim == 3:
         return "3D"
     return "2.5D"
+
+
+ARRAY_AXES = "array axis 0 is x (east), axis 1 y (north); cell [0, 0] at the south-west corner"
+IMAGE_AXES = "image row 0 is the north edge, column 0 the west edge"
+MESH_AXES = "mesh x is east, y north, z up, in metres"
+LOCAL_AXES = "x is east, y north, in metres"
+_AXES_BY_SUFFIX = {".npz": ARRAY_AXES, ".npy": ARRAY_AXES, ".png": IMAGE_AXES}
+_MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
+
+
+def axes_note(m: ObstacleMap) -> str:
+    """Which way the map file's axes run on the ground (what an endpoint outside it raises)."""
+    if m.source.startswith("builtin:") or not m.source:
+        return LOCAL_AXES
+    suffix = PurePath(m.source).suffix.lower()
+    if suffix in _MESH_SUFFIXES:
+        return MESH_AXES
+    return _AXES_BY_SUFFIX.get(suffix, LOCAL_AXES)
 
 
 def map_summary(m: ObstacleMap) -> dict[str, object]:
@@ -36,4 +56,5 @@ def map_summary(m: ObstacleMap) -> dict[str, object]:
         "occupied_fraction": m.occupied_fraction,
         "unknown_fraction": unknown,
         "max_height_m": max_height,
+        "axes": axes_note(m),
     }

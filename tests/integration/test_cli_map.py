@@ -96,3 +96,29 @@ def test_bad_map_with_debug_shows_the_traceback(capsys: pytest.CaptureFixture[st
 def test_map_without_an_action_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["map"]) == EXIT_USAGE
     assert "info" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("name", "needle"),
+    [("layers.npz", "array axis 0 is x (east)"), ("tiny.png", "image row 0 is the north edge")],
+)
+def test_map_info_says_which_way_the_file_axes_run(
+    name: str, needle: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["map", "info", str(DATA / name), "--json"]) == EXIT_OK
+    assert needle in json.loads(capsys.readouterr().out)["axes"]
+    assert main(["map", "info", str(DATA / name)]) == EXIT_OK
+    table = capsys.readouterr().out
+    assert "axes" in table and "extent" in table and "(x by y)" in table
+
+
+def test_an_endpoint_outside_an_npz_map_names_the_axis_order(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "wide.npz"
+    np.savez(path, occupancy=np.zeros((40, 20)), resolution_m=1.0)  # 40 m east, 20 m north
+    argv = ["plan", "--map", str(path), "--start", "1,1", "--target", "10,30"]
+    assert main(argv) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert "outside the map [0.00, 40.00] x [0.00, 20.00] m" in err
+    assert "array axis 0 is x (east), axis 1 y (north)" in err and len(err.splitlines()) == 1
