@@ -76,6 +76,9 @@ INFLATE_DILATION_MAX_CELLS = 12
 CLEARANCE_SHIFT_MAX_OFFSETS = 48
 """A capped clearance field with at most this many cell offsets inside the cap is built from
 shifted masks; larger caps use the distance transform."""
+MESH_MARGIN_M = 10.0
+"""A mesh map reaches this far beyond the mesh's bounds, as open ground, unless ``?margin=M`` or
+``?extent=X0,Y0,X1,Y1`` says otherwise: a building standing alone gets ground to be flown round."""
 MESH_RASTER_BATCH_PAIRS = 4_000_000
 """About how many (triangle, cell centre) pairs the mesh rasteriser tests per batch (memory)."""
 DEFAULT_MAP_RESOLUTION_M = 1.0

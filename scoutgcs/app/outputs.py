@@ -251,13 +251,17 @@ def _map_source_for(out: Path, source: str) -> str:
     """
     import os
 
-    src = Path(source)
+    from scoutgcs.maps.registry import split_options
+
+    name, query = split_options(source)
+    options = f"?{query}" if query else ""
+    src = Path(name)
     if not src.is_file():
         return source
     try:
-        return Path(os.path.relpath(src.resolve(), out.resolve().parent)).as_posix()
+        return Path(os.path.relpath(src.resolve(), out.resolve().parent)).as_posix() + options
     except ValueError:  # another drive on Windows
-        return str(src.resolve())
+        return str(src.resolve()) + options
 
 
 def _check_outputs(paths: Sequence[Path], origin: GeoOrigin | None) -> None:

@@ -7,6 +7,8 @@ import json
 import sys
 from typing import Any
 
+from scoutgcs.config import MESH_MARGIN_M
+
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser("map", help="inspect obstacle maps")
@@ -20,13 +22,43 @@ def register(subparsers: Any) -> None:
         metavar="R",
         help="cell size in metres for sources without one (meshes, .npy, .png, built-ins)",
     )
+    info.add_argument(
+        "--extent",
+        metavar="X0,Y0,X1,Y1|M",
+        help=f"for a mesh: the map's extent in metres, or a margin of ground around the mesh "
+        f"(default {MESH_MARGIN_M:g} m)",
+    )
     info.set_defaults(func=_info)
+
+
+def with_extent(source: str, extent: str | None) -> str:
+    """``source`` with ``--extent`` as its mesh option: four numbers are the extent, one a margin.
+
+    Written into the source, the choice travels with it into path files, so pictures redraw it.
+    """
+    if extent is None:
+        return source
+    from pathlib import PurePath
+
+    from scoutgcs.errors import ConfigError
+    from scoutgcs.maps.mesh import MESH_SUFFIXES
+    from scoutgcs.maps.registry import split_options
+
+    name, query = split_options(source)
+    if PurePath(name).suffix.lower() not in MESH_SUFFIXES or source.startswith("builtin:"):
+        raise ConfigError(
+            f"--extent {extent}: only a mesh map ({' '.join(MESH_SUFFIXES)}) takes an extent; "
+            f"{source} has its own"
+        )
+    key = "extent" if "," in extent else "margin"
+    return f"{name}?{'&'.join(filter(None, [query, f'{key}={extent.strip()}']))}"
 
 
 def _info(args: argparse.Namespace) -> int:
     from scoutgcs.maps import load_map, map_summary
 
-    summary = map_summary(load_map(args.map, resolution_m=args.resolution))
+    source = with_extent(args.map, args.extent)
+    summary = map_summary(load_map(source, resolution_m=args.resolution))
     if args.json:
         print(json.dumps(summary))
     else:
@@ -56,6 +88,7 @@ def _print_table(summary: dict[str, Any]) -> None:
         ("unknown", f"{100 * summary['unknown_fraction']:.1f} %"),
         ("max height", "unbounded" if max_h is None else f"{max_h:g} m"),
         ("axes", str(summary["axes"])),
+        *([("map edge", str(summary["edge"]))] if summary["edge"] else []),
     ]
     for name, value in rows:
         table.add_row(name, value)

@@ -13,7 +13,7 @@ import math
 import sys
 from typing import TYPE_CHECKING, Any
 
-from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
+from scoutgcs.config import MESH_MARGIN_M, MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import EXIT_USAGE, ConfigError, ScoutError
 
 if TYPE_CHECKING:
@@ -34,6 +34,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--map", metavar="MAP", help="map file or builtin:NAME[?key=value&...]")
     p.add_argument(
         "--resolution", type=float, metavar="M", help="cell size for sources without one"
+    )
+    p.add_argument(
+        "--extent",
+        metavar="X0,Y0,X1,Y1|M",
+        help=f"for a mesh map: its extent in metres, or a margin of ground around the mesh "
+        f"(default {MESH_MARGIN_M:g} m)",
     )
     p.add_argument("--start", metavar="X,Y[,Z]", help="start in local metres")
     p.add_argument("--target", metavar="X,Y[,Z]", help="target in local metres")
@@ -243,6 +249,10 @@ def _plan(args: argparse.Namespace) -> int:
         map_source = args.map
     if args.resolution is not None:
         resolution = args.resolution
+    if args.extent is not None and map_source is not None:
+        from scoutgcs.cli.map_cmd import with_extent
+
+        map_source = with_extent(map_source, args.extent)
     if args.start:
         start = _point(args.start, "--start")
     if args.target:

@@ -29,7 +29,7 @@ from scoutgcs.config import (
 )
 from scoutgcs.errors import MapError
 from scoutgcs.maps.base import UNBOUNDED_HEIGHT_M, ObstacleMap
-from scoutgcs.maps.registry import register_scheme
+from scoutgcs.maps.registry import parse_options, register_scheme
 from scoutgcs.trajectory import GridSpec
 
 
@@ -144,7 +144,7 @@ def load_builtin(spec: str, resolution_m: float | None) -> ObstacleMap:
         raise MapError(
             f"{where}: unknown built-in map {name!r}; expected one of {sorted(_BUILDERS)}"
         )
-    raw = _parse_query(query, where)
+    raw = parse_options(query, where)
     allowed = _OPTION_NAMES[name]
     unknown = sorted(set(raw) - set(allowed))
     if unknown:
@@ -162,18 +162,6 @@ def load_builtin(spec: str, resolution_m: float | None) -> ObstacleMap:
     if size < res:
         raise MapError(f"{where}: option size ({size} m) is smaller than one cell ({res} m)")
     return _BUILDERS[name](_Options(size, seed, res, fill))
-
-
-def _parse_query(query: str, where: str) -> dict[str, str]:
-    options: dict[str, str] = {}
-    for part in filter(None, query.split("&")):
-        key, sep, value = part.partition("=")
-        if not sep or not key:
-            raise MapError(f"{where}: option {part!r} is not key=value")
-        if key in options:
-            raise MapError(f"{where}: option {key!r} given twice")
-        options[key] = value
-    return options
 
 
 def _float_option(

@@ -28,12 +28,30 @@ _MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
 
 def axes_note(m: ObstacleMap) -> str:
     """Which way the map file's axes run on the ground (what an endpoint outside it raises)."""
+    from scoutgcs.maps.registry import split_options
+
     if m.source.startswith("builtin:") or not m.source:
         return LOCAL_AXES
-    suffix = PurePath(m.source).suffix.lower()
+    suffix = PurePath(split_options(m.source)[0]).suffix.lower()
     if suffix in _MESH_SUFFIXES:
         return MESH_AXES
     return _AXES_BY_SUFFIX.get(suffix, LOCAL_AXES)
+
+
+def edge_note(m: ObstacleMap) -> str:
+    """Where the map ends, when the source chose it: a mesh's margin of ground or given extent."""
+    from scoutgcs.config import MESH_MARGIN_M
+    from scoutgcs.maps.registry import parse_options, split_options
+
+    name, query = split_options(m.source)
+    if PurePath(name).suffix.lower() not in _MESH_SUFFIXES or m.source.startswith("builtin:"):
+        return ""
+    options = parse_options(query, m.source)
+    if "extent" in options:
+        return f"as given (?extent={options['extent']})"
+    margin = f"{float(options['margin']):g} m" if "margin" in options else f"{MESH_MARGIN_M:g} m"
+    how = "" if "margin" in options else "by default; --extent X0,Y0,X1,Y1 or M to change"
+    return f"the mesh's bounds plus {margin} of open ground ({how.lstrip('; ') or 'as given'})"
 
 
 def map_summary(m: ObstacleMap) -> dict[str, object]:
@@ -57,4 +75,5 @@ def map_summary(m: ObstacleMap) -> dict[str, object]:
         "unknown_fraction": unknown,
         "max_height_m": max_height,
         "axes": axes_note(m),
+        "edge": edge_note(m) or None,
     }

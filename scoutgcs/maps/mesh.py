@@ -1,5 +1,8 @@
 """Triangle meshes (``.obj .stl .ply .glb .off``, metres, z up) rasterised to a height map.
 
+The map reaches a margin of open ground beyond the mesh (``MESH_MARGIN_M``; ``city.obj?margin=M``
+or ``city.obj?extent=X0,Y0,X1,Y1`` to choose), so a building standing alone can be flown round.
+
 Each cell takes the highest surface above its centre: every upward-facing triangle is tested against
 the cell centres inside its bounding box, all in numpy (no ray casting, no per-cell loop). Heights
 are measured from the ground: the top of a ground plane if the mesh has one (an upward face spanning
@@ -16,10 +19,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from scoutgcs.atomic import write_atomically
-from scoutgcs.config import DEFAULT_MAP_RESOLUTION_M, GEOMETRY_EPS_CELLS, MESH_RASTER_BATCH_PAIRS
+from scoutgcs.config import (
+    DEFAULT_MAP_RESOLUTION_M,
+    GEOMETRY_EPS_CELLS,
+    MESH_MARGIN_M,
+    MESH_RASTER_BATCH_PAIRS,
+)
 from scoutgcs.errors import MapError
 from scoutgcs.maps.base import ObstacleMap
-from scoutgcs.maps.registry import register_suffix
+from scoutgcs.maps.registry import parse_options, register_suffix_with_options
 from scoutgcs.trajectory import FloatArray, GridSpec
 
 MESH_HEIGHT_DECIMALS = 6
@@ -34,11 +42,16 @@ BOX_COLUMNS = ("x_min_m", "y_min_m", "x_max_m", "y_max_m", "height_m")
 """Columns of a box-city array: footprint corners and height above ground (z = 0)."""
 
 
-def load_mesh(path: Path, resolution_m: float | None) -> ObstacleMap:
-    """Read a closed mesh and rasterise it at ``resolution_m`` (default 1 m)."""
+def load_mesh(path: Path, resolution_m: float | None, options: str = "") -> ObstacleMap:
+    """Read a closed mesh and rasterise it at ``resolution_m`` (default 1 m).
+
+    The map reaches ``MESH_MARGIN_M`` beyond the mesh's bounds unless ``options`` (the text after
+    ``?`` in ``city.obj?margin=20``) give ``margin=M`` or ``extent=X0,Y0,X1,Y1`` in metres.
+    """
     import trimesh
 
-    src = str(path)
+    src = str(path) + (f"?{options}" if options else "")
+    margin_m, extent_m = _extent_options(options, src)
     try:
         loaded = trimesh.load(path, force="mesh")
     except Exception as exc:  # trimesh raises many unrelated types for a bad file
@@ -50,17 +63,67 @@ def load_mesh(path: Path, resolution_m: float | None) -> ObstacleMap:
     if not _is_closed(loaded):
         raise MapError(f"{src}: the mesh is not watertight (closed); obstacles need closed solids")
     res = DEFAULT_MAP_RESOLUTION_M if resolution_m is None else resolution_m
-    return mesh_to_map(loaded, res, source=src)
+    return mesh_to_map(loaded, res, source=src, margin_m=margin_m, extent_m=extent_m)
 
 
-def mesh_to_map(mesh: trimesh.Trimesh, resolution_m: float, *, source: str = "") -> ObstacleMap:
-    """Rasterise ``mesh`` to a height map whose origin is the mesh bounds' min x/y."""
+def _extent_options(options: str, where: str) -> tuple[float, Extent | None]:
+    """``margin=M`` (metres >= 0) or ``extent=X0,Y0,X1,Y1`` (metres, X1 > X0, Y1 > Y0)."""
+    raw = parse_options(options, where)
+    unknown = sorted(set(raw) - {"margin", "extent"})
+    if unknown:
+        raise MapError(f"{where}: unknown mesh option {unknown[0]!r}; expected margin or extent")
+    if "margin" in raw and "extent" in raw:
+        raise MapError(f"{where}: give margin or extent, not both")
+    if "extent" in raw:
+        try:
+            x0, y0, x1, y1 = (float(v) for v in raw["extent"].split(","))
+        except ValueError:
+            raise MapError(
+                f"{where}: extent {raw['extent']!r}: expected X0,Y0,X1,Y1 in metres"
+            ) from None
+        if not (all(math.isfinite(v) for v in (x0, y0, x1, y1)) and x1 > x0 and y1 > y0):
+            raise MapError(
+                f"{where}: extent {raw['extent']!r}: expected finite X0 < X1 and Y0 < Y1"
+            )
+        return 0.0, (x0, y0, x1, y1)
+    if "margin" in raw:
+        try:
+            margin_m = float(raw["margin"])
+        except ValueError:
+            margin_m = math.nan
+        if not (math.isfinite(margin_m) and margin_m >= 0):
+            raise MapError(f"{where}: margin {raw['margin']!r}: expected metres >= 0")
+        return margin_m, None
+    return MESH_MARGIN_M, None
+
+
+Extent = tuple[float, float, float, float]
+"""x0, y0, x1, y1 in metres (the mesh's frame)."""
+
+
+def mesh_to_map(
+    mesh: trimesh.Trimesh,
+    resolution_m: float,
+    *,
+    source: str = "",
+    margin_m: float = 0.0,
+    extent_m: Extent | None = None,
+) -> ObstacleMap:
+    """Rasterise ``mesh`` to a height map: over ``extent_m`` if given, else over the mesh's
+    bounds grown by ``margin_m`` on every side (open ground there)."""
     vertices = np.asarray(mesh.vertices, dtype=np.float64)
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
-    extent = (hi[:2] - lo[:2]) / resolution_m
+    if extent_m is None:
+        corner = lo[:2] - margin_m
+        far = hi[:2] + margin_m
+    else:
+        corner, far = np.array(extent_m[:2]), np.array(extent_m[2:])
+    extent = (far - corner) / resolution_m
     # A mesh exactly 100 m wide at 1 m is 100 cells, not 101 because of rounding noise.
     shape = tuple(max(1, math.ceil(e - GEOMETRY_EPS_CELLS * max(1.0, e))) for e in extent)
-    grid = GridSpec((int(shape[0]), int(shape[1])), resolution_m, (float(lo[0]), float(lo[1])))
+    grid = GridSpec(
+        (int(shape[0]), int(shape[1])), resolution_m, (float(corner[0]), float(corner[1]))
+    )
     triangles = vertices[np.asarray(mesh.faces)]
     # The highest surface over a point of a closed solid is always an upward-facing face, so the
     # downward faces (half of them) need no testing. Winding says which way a face points.
@@ -267,4 +330,4 @@ def _reason(exc: BaseException) -> str:
     return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
 
 
-register_suffix(MESH_SUFFIXES, load_mesh)
+register_suffix_with_options(MESH_SUFFIXES, load_mesh)

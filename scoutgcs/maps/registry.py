@@ -18,8 +18,45 @@ FileLoader = Callable[[Path, "float | None"], ObstacleMap]
 SchemeLoader = Callable[[str, "float | None"], ObstacleMap]
 """Builds a map from the text after ``scheme:`` (a name and ``?key=value&...`` options)."""
 
+OptionsLoader = Callable[[Path, "float | None", str], ObstacleMap]
+"""Reads one file with the ``key=value&...`` options after its name (``city.obj?margin=20``)."""
+
 _SUFFIX_LOADERS: dict[str, FileLoader] = {}
+_OPTIONS_LOADERS: dict[str, OptionsLoader] = {}
 _SCHEME_LOADERS: dict[str, SchemeLoader] = {}
+
+
+def register_suffix_with_options(suffixes: tuple[str, ...], loader: OptionsLoader) -> None:
+    """Like :func:`register_suffix`, for a loader that takes options after the file name."""
+
+    def without_options(path: Path, resolution_m: float | None) -> ObstacleMap:
+        return loader(path, resolution_m, "")
+
+    for suffix in suffixes:
+        _OPTIONS_LOADERS[suffix.lower()] = loader
+        _SUFFIX_LOADERS[suffix.lower()] = without_options
+
+
+def parse_options(query: str, where: str) -> dict[str, str]:
+    """``key=value&...`` as a dict; a malformed or repeated option is a MapError naming where."""
+    options: dict[str, str] = {}
+    for part in filter(None, query.split("&")):
+        key, sep, value = part.partition("=")
+        if not sep or not key:
+            raise MapError(f"{where}: option {part!r} is not key=value")
+        if key in options:
+            raise MapError(f"{where}: option {key!r} given twice")
+        options[key] = value
+    return options
+
+
+def split_options(source: str) -> tuple[str, str]:
+    """``"city.obj?margin=20"`` -> ``("city.obj", "margin=20")``; a file named with a ``?`` stays
+    whole. The options travel with the source, so path files that name it keep them."""
+    if "?" not in source or Path(source).is_file():
+        return source, ""
+    name, _, query = source.rpartition("?")
+    return name, query
 
 
 def register_suffix(suffixes: tuple[str, ...], loader: FileLoader) -> None:
@@ -53,7 +90,18 @@ def load_map(source: str | Path, *, resolution_m: float | None = None) -> Obstac
         scheme, sep, rest = text.partition(":")
         if sep and scheme in _SCHEME_LOADERS:
             return _SCHEME_LOADERS[scheme](rest, resolution_m)
-    path = Path(text)
+    name, query = split_options(text)
+    path = Path(name)
+    if query:
+        options_loader = _OPTIONS_LOADERS.get(path.suffix.lower())
+        if options_loader is None:
+            raise MapError(
+                f"{text}: options after '?' are read only for meshes "
+                f"({', '.join(sorted(_OPTIONS_LOADERS))}), not {path.suffix or 'this file'}"
+            )
+        if not path.is_file():
+            raise MapError(f"{path}: map file not found")
+        return options_loader(path, resolution_m, query)
     if path.is_dir():
         raise MapError(f"{path}: is a directory; expected a map file or builtin:NAME")
     loader = _SUFFIX_LOADERS.get(path.suffix.lower())
@@ -75,7 +123,8 @@ def resolve_map_source(source: str, base_dir: Path | None) -> str:
     scheme, sep, _rest = source.partition(":")
     if sep and scheme in _SCHEME_LOADERS:
         return source
-    path = Path(source).expanduser()
+    name, query = split_options(source)
+    path = Path(name).expanduser()
     if not path.is_absolute() and base_dir is not None:
         path = base_dir / path
-    return str(path)
+    return str(path) + (f"?{query}" if query else "")

@@ -38,9 +38,8 @@ def test_map_info_table_says_unbounded_for_a_2d_image(capsys: pytest.CaptureFixt
 def test_map_info_rasterises_a_mesh_at_the_requested_resolution(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    assert (
-        main(["map", "info", str(DATA / "two_buildings.obj"), "--resolution", "0.5", "--json"]) == 0
-    )
+    mesh = f"{DATA / 'two_buildings.obj'}?margin=0"
+    assert main(["map", "info", mesh, "--resolution", "0.5", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["shape"] == [40, 20] and out["max_height_m"] == pytest.approx(40.0)
     assert out["kind"] == "2.5D"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,7 @@ from hypothesis import strategies as st
 from PIL import Image
 from scipy import ndimage
 
-from scoutgcs.config import CITY_STREET_M, FREE_P, OCCUPIED_P
+from scoutgcs.config import CITY_STREET_M, FREE_P, MESH_MARGIN_M, OCCUPIED_P
 from scoutgcs.errors import MapError
 from scoutgcs.maps import load_map, map_summary, save_npz
 from scoutgcs.maps.builtin import city_block, random_grid
@@ -252,7 +253,7 @@ def test_non_positive_requested_resolution_is_refused(resolution: float) -> None
 
 
 def test_mesh_fixture_rasterises_two_buildings_on_the_ground() -> None:
-    m = load_map(DATA / "two_buildings.obj")
+    m = load_map(f"{DATA / 'two_buildings.obj'}?margin=0")
     assert m.grid == GridSpec((20, 10), 1.0, (0.0, 0.0))
     assert m.heightmap_m[3, 5] == pytest.approx(12.0)
     assert m.heightmap_m[12, 4] == pytest.approx(40.0)
@@ -326,7 +327,7 @@ def test_box_city_from_npz_and_from_obj_agree_except_on_building_edges(
     grid = GridSpec((24, 24), 1.0)
     save_npz(tmp / "city.npz", type(city_block(10.0))(grid, box_city_heightmap(arr, grid)))
     export_mesh(box_city_mesh(arr, ground_m=(0.0, 0.0, 24.0, 24.0)), tmp / "city.obj")
-    from_npz, from_obj = load_map(tmp / "city.npz"), load_map(tmp / "city.obj")
+    from_npz, from_obj = load_map(tmp / "city.npz"), load_map(f"{tmp / 'city.obj'}?margin=0")
     assert from_obj.grid == from_npz.grid
     differs = ~np.isclose(from_npz.heightmap_m, from_obj.heightmap_m, atol=1e-6)
     assert not np.any(differs & ~_on_box_edge(arr, grid))
@@ -337,8 +338,58 @@ def test_touching_and_coinciding_buildings_are_still_closed_solids(tmp_path: Pat
         [[0.0, 0.0, 2.0, 2.0, 5.0], [2.0, 0.0, 4.0, 2.0, 8.0], [0.0, 0.0, 2.0, 2.0, 5.0]]
     )
     export_mesh(box_city_mesh(boxes), tmp_path / "row.stl")
-    m = load_map(tmp_path / "row.stl")
+    m = load_map(f"{tmp_path / 'row.stl'}?margin=0")
     np.testing.assert_allclose(m.heightmap_m[:, 0], [5, 5, 8, 8])
+
+
+def test_a_mesh_map_has_a_margin_of_ground_around_the_mesh_by_default() -> None:
+    m = load_map(DATA / "two_buildings.obj")  # the mesh spans x 0..20, y 0..10
+    margin = MESH_MARGIN_M
+    assert m.grid == GridSpec((20 + 2 * int(margin), 10 + 2 * int(margin)), 1.0, (-margin, -margin))
+    inner = load_map(f"{DATA / 'two_buildings.obj'}?margin=0")
+    k = int(margin)
+    np.testing.assert_array_equal(m.heightmap_m[k:-k, k:-k], inner.heightmap_m)
+    assert not m.heightmap_m[:k].any() and not m.heightmap_m[:, -k:].any()  # open ground
+
+
+@pytest.mark.parametrize(
+    ("options", "grid"),
+    [
+        ("margin=2.5", GridSpec((25, 15), 1.0, (-2.5, -2.5))),
+        ("extent=-5,-5,45,15", GridSpec((50, 20), 1.0, (-5.0, -5.0))),
+        ("extent=5,0,15,10", GridSpec((10, 10), 1.0, (5.0, 0.0))),  # a crop of the mesh
+    ],
+)
+def test_a_mesh_map_takes_its_margin_or_extent_from_the_options(
+    options: str, grid: GridSpec
+) -> None:
+    m = load_map(f"{DATA / 'two_buildings.obj'}?{options}")
+    assert m.grid == grid and m.source.endswith(f"two_buildings.obj?{options}")
+    whole = load_map(f"{DATA / 'two_buildings.obj'}?margin=0")
+    centre = np.array([[12.5, 4.5]])  # inside the 40 m building in every map above
+    (ix, iy), (jx, jy) = m.grid.metres2cell(centre)[0], whole.grid.metres2cell(centre)[0]
+    assert m.heightmap_m[ix, iy] == whole.heightmap_m[jx, jy] == pytest.approx(40.0)
+
+
+@pytest.mark.parametrize(
+    ("options", "needle"),
+    [
+        ("margin=-1", "margin '-1': expected metres >= 0"),
+        ("extent=0,0,10", "expected X0,Y0,X1,Y1"),
+        ("extent=10,0,0,10", "expected finite X0 < X1"),
+        ("margin=1&extent=0,0,1,1", "not both"),
+        ("size=3", "unknown mesh option 'size'"),
+    ],
+)
+def test_bad_mesh_options_are_one_line_map_errors(options: str, needle: str) -> None:
+    with pytest.raises(MapError, match=re.escape(needle)):
+        load_map(f"{DATA / 'two_buildings.obj'}?{options}")
+
+
+def test_options_after_a_grid_file_are_refused(tmp_path: Path) -> None:
+    path = _npz(tmp_path / "g.npz", occupancy=np.zeros((3, 3)), resolution_m=1.0)
+    with pytest.raises(MapError, match="read only for meshes"):
+        load_map(f"{path}?margin=3")
 
 
 @pytest.mark.parametrize("suffix", [".stl", ".ply", ".glb", ".off"])
