@@ -151,6 +151,7 @@ def run_demo(
                 planned,
                 {"seed": report.outcomes["seed"]},
                 title="Scouting flight over the city block: default vs. seed (paper) method",
+                mission_settings=mission_settings,
             ),
             notes={m: outcome_note(o) for m, o in report.outcomes.items()},
         ),

@@ -146,10 +146,36 @@ def outcome_note(outcome: PlanOutcome) -> str:
     return outcome.status
 
 
+def fence_for_picture(
+    obstacle_map: ObstacleMap,
+    settings: MissionSettings,
+    ceiling_m: float,
+    path_enu: FloatArray | None,
+) -> tuple[FloatArray | None, tuple[FloatArray, ...]]:
+    """The geofence a mission would get, to draw: its boundary (None if it has no fence, or if no
+    fence fits: the mission file says why) and its exclusion outlines, in local ENU metres."""
+    from scoutgcs.errors import ConfigError
+    from scoutgcs.mission.fence import fence_outlines_m
+
+    if not settings.fence:
+        return None, ()
+    try:
+        outlines = fence_outlines_m(
+            obstacle_map.heightmap_m, obstacle_map.grid, settings, ceiling_m, path_enu
+        )
+    except ConfigError:
+        return None, ()
+    return outlines.boundary_m, outlines.exclusions_m
+
+
 def plan_picture(
-    planned: PlannedPath, others: dict[str, PlanOutcome] | None = None, title: str = ""
+    planned: PlannedPath,
+    others: dict[str, PlanOutcome] | None = None,
+    title: str = "",
+    mission_settings: MissionSettings | None = None,
 ) -> PlanPicture:
-    """The picture of ``planned`` (labelled by its method), with other methods' paths beside it.
+    """The picture of ``planned`` (labelled by its method), with other methods' paths beside it,
+    its via points and the geofence its mission gets.
 
     Another method's path is drawn even when it stalled or collided, so the picture shows why.
     """
@@ -166,6 +192,12 @@ def plan_picture(
             xy = outcome.plan.path.points_m
             paths[label] = np.column_stack([xy, np.full(len(xy), planned.start_m[2])])
     prof = planned.profile
+    boundary, exclusions = fence_for_picture(
+        planned.map,
+        mission_settings or MissionSettings(),
+        float(prof.ceiling_m),
+        planned.path3d.points_m,
+    )
     return PlanPicture(
         grid=planned.map.grid,
         heightmap_m=planned.map.heightmap_m,
@@ -177,6 +209,9 @@ def plan_picture(
             prof.distance_m, prof.floor_m, float(prof.ceiling_m), float(prof.height_m)
         ),
         title=title,
+        via_m=planned.via_m,
+        fence_boundary_m=boundary,
+        fence_exclusions_m=exclusions,
     )
 
 
@@ -189,8 +224,10 @@ def path_picture(
     settings: PlannerSettings,
     title: str = "",
     notes: dict[str, str] | None = None,
+    via_m: tuple[tuple[float, float], ...] = (),
 ) -> PlanPicture:
-    """The picture of ``paths`` (N x 3 ENU each) over a map, with the floor along the first one.
+    """The picture of ``paths`` (N x 3 ENU each) over a map, with the floor along the first one
+    and the geofence a mission would get (default mission settings).
 
     For paths that did not come out of the pipeline whole: a path file, a failed plan.
     """
@@ -201,6 +238,7 @@ def path_picture(
     first = next(iter(paths.values()))
     samples = resample_polyline(first[:, :2], settings.sample_spacing_m)
     m = obstacle_map
+    boundary, exclusions = fence_for_picture(m, MissionSettings(), vehicle.max_alt_m, None)
     return PlanPicture(
         grid=m.grid,
         heightmap_m=m.heightmap_m,
@@ -216,6 +254,9 @@ def path_picture(
         ),
         title=title,
         notes=dict(notes or {}),
+        via_m=via_m,
+        fence_boundary_m=boundary,
+        fence_exclusions_m=exclusions,
     )
 
 
@@ -325,7 +366,12 @@ def write_plan_outputs(
         elif suffix == PICTURE_SUFFIX:
             from scoutgcs.app.render import render_plan
 
-            render_plan(picture() if picture is not None else plan_picture(planned), p)
+            drawn = (
+                picture()
+                if picture is not None
+                else plan_picture(planned, mission_settings=mission_settings)
+            )
+            render_plan(drawn, p)
         else:
             assert mission is not None
             write_mission(p, mission)

@@ -7,6 +7,7 @@ arrays handed to it in a :class:`PlanPicture`, so it knows nothing of how they w
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -20,6 +21,7 @@ from scoutgcs.trajectory import FloatArray, GridSpec, cumulative_distance_m
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
     from mpl_toolkits.mplot3d import Axes3D
 
 # Largest number of cells per side drawn in the 3D view (the surface is decimated beyond this).
@@ -30,6 +32,14 @@ PATH_STYLES: dict[str, dict[str, Any]] = {
     "seed": {"color": "#1f77b4", "linewidth": 1.6, "linestyle": "--"},
 }
 FALLBACK_COLOURS = ("#2ca02c", "#9467bd", "#8c564b", "#e377c2")
+WALL_COLOUR = "#2b2b2b"
+MARGIN_COLOUR = "#f4a582"
+FENCE_COLOUR = "#7b3294"
+START_COLOUR = "#2ca02c"
+TARGET_COLOUR = "#ffbf00"
+VIA_COLOUR = "#17becf"
+MAX_MARKED_WAYPOINTS = 60
+"""Waypoints are dotted on the map up to this many (a seed walk of hundreds would be a smear)."""
 
 
 @dataclass(frozen=True)
@@ -55,6 +65,10 @@ class PlanPicture:
     profile: AltitudeProfile | None = None
     title: str = ""
     notes: dict[str, str] = field(default_factory=dict)
+    via_m: tuple[tuple[float, float], ...] = ()
+    fence_boundary_m: FloatArray | None = None
+    """The geofence polygon to stay inside (K, 2) ENU metres; None: no fence drawn."""
+    fence_exclusions_m: tuple[FloatArray, ...] = ()
 
 
 def _style(label: str, index: int) -> dict[str, Any]:
@@ -63,69 +77,110 @@ def _style(label: str, index: int) -> dict[str, Any]:
     return {"color": FALLBACK_COLOURS[index % len(FALLBACK_COLOURS)], "linewidth": 1.6}
 
 
+def _walls(heightmap_m: FloatArray) -> NDArray[np.bool_]:
+    """Columns of unbounded height (a 2D map's obstacles): walls, never overflown."""
+    return np.asarray(np.isinf(np.asarray(heightmap_m, dtype=np.float64)))
+
+
 def _finite_heights(heightmap_m: FloatArray) -> FloatArray:
-    """Heights with unbounded (2D) obstacles drawn at a visible, finite height."""
+    """Heights with walls at ground level: they are drawn as footprints, not as towers."""
     hm = np.asarray(heightmap_m, dtype=np.float64)
-    finite = hm[np.isfinite(hm)]
-    top = float(finite.max()) if finite.size else 0.0
-    wall = max(top, 10.0) * 1.2 if top > 0 else 50.0
-    return np.where(np.isfinite(hm), hm, wall)
+    return np.where(np.isfinite(hm), hm, 0.0)
+
+
+def _marker(ax: Any, xy: Sequence[float], **style: Any) -> None:
+    """A point marker that stays whole at the map edge (not clipped by the axes)."""
+    ax.plot(*xy[:2], ls="", clip_on=False, zorder=5, **style)
 
 
 def _draw_map(ax: Axes, pic: PlanPicture) -> None:
     import matplotlib.colors as mcolors
+    from matplotlib.patches import Patch
 
     x0, y0, x1, y1 = pic.grid.bounds_m
+    extent = (x0, x1, y0, y1)
     heights = _finite_heights(pic.heightmap_m)
-    shown = np.ma.masked_where(heights <= 0, heights)
-    cmap = mcolors.LinearSegmentedColormap.from_list("buildings", ["#c9c9c9", "#3a3a3a"])
+    walls = _walls(pic.heightmap_m)
+    extra: list[Any] = []
+    image = None
     # imshow wants [row, col] = [y, x] with origin at the bottom: transpose our [ix, iy] arrays.
-    image = ax.imshow(
-        shown.T, origin="lower", extent=(x0, x1, y0, y1), cmap=cmap, interpolation="nearest"
-    )
+    if np.any(heights > 0):
+        shown = np.ma.masked_where(heights <= 0, heights)
+        cmap = mcolors.LinearSegmentedColormap.from_list("buildings", ["#c9c9c9", "#3a3a3a"])
+        image = ax.imshow(
+            shown.T, origin="lower", extent=extent, cmap=cmap, interpolation="nearest"
+        )
+    if walls.any():
+        ax.imshow(
+            np.ma.masked_where(~walls, np.ones(walls.shape)).T,
+            origin="lower",
+            extent=extent,
+            cmap=mcolors.ListedColormap([WALL_COLOUR]),
+            interpolation="nearest",
+        )
+        extra.append(Patch(color=WALL_COLOUR, label="wall (2D map: unbounded height)"))
     if pic.inflated is not None:
         margin = np.asarray(pic.inflated) & (np.asarray(pic.heightmap_m) <= 0)
         overlay = np.ma.masked_where(~margin, np.ones(margin.shape))
         ax.imshow(
             overlay.T,
             origin="lower",
-            extent=(x0, x1, y0, y1),
-            cmap=mcolors.ListedColormap(["#f4a582"]),
+            extent=extent,
+            cmap=mcolors.ListedColormap([MARGIN_COLOUR]),
             alpha=0.55,
             interpolation="nearest",
         )
+        extra.append(Patch(color=MARGIN_COLOUR, alpha=0.55, label="keep-out margin (radius)"))
+    if pic.fence_boundary_m is not None:
+        _polygon(ax, pic.fence_boundary_m, FENCE_COLOUR, "geofence (stay inside)")
+    for i, outline in enumerate(pic.fence_exclusions_m):
+        _polygon(ax, outline, FENCE_COLOUR, "geofence exclusion" if i == 0 else None, ls=":")
     for i, (label, pts) in enumerate(pic.paths.items()):
         p = np.asarray(pts)
-        ax.plot(p[:, 0], p[:, 1], label=f"{label} path", **_style(label, i))
-        if label == "default":
-            ax.plot(p[:, 0], p[:, 1], "o", ms=3.5, color=_style(label, i)["color"])
-        elif not np.allclose(p[-1, :2], pic.target_m[:2]):
+        style = _style(label, i)
+        ax.plot(p[:, 0], p[:, 1], label=f"{label} path", **style)
+        if np.allclose(p[-1, :2], pic.target_m[:2]):
+            if len(p) <= MAX_MARKED_WAYPOINTS:
+                ax.plot(p[1:-1, 0], p[1:-1, 1], "o", ms=3.5, color=style["color"])
+        else:
             # A path that stalled or collided: mark where it gave up.
-            ax.plot(
-                p[-1, 0],
-                p[-1, 1],
-                marker="X",
-                ms=11,
-                color=_style(label, i)["color"],
-                mec="k",
-                ls="",
-                label=f"{label} stopped",
-            )
-    ax.plot(*pic.start_m[:2], marker="^", ms=11, color="#2ca02c", mec="k", ls="", label="start")
-    ax.plot(*pic.target_m[:2], marker="*", ms=15, color="#ffbf00", mec="k", ls="", label="target")
+            _marker(ax, p[-1], marker="X", ms=11, color=style["color"], mec="k",
+                    label=f"{label} stopped")  # fmt: skip
+    _marker(ax, pic.start_m, marker="^", ms=11, color=START_COLOUR, mec="k", label="start")
+    _marker(ax, pic.target_m, marker="*", ms=15, color=TARGET_COLOUR, mec="k", label="target")
+    for i, via in enumerate(pic.via_m):
+        _marker(ax, via, marker="D", ms=8, color=VIA_COLOUR, mec="k",
+                label="via point" if i == 0 else None)  # fmt: skip
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_xlabel("east x [m]")
     ax.set_ylabel("north y [m]")
     ax.set_aspect("equal")
-    ax.set_title("Map from above (grey: obstacles by height, orange: keep-out margin)")
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
-    fig = ax.figure
-    fig.colorbar(image, ax=ax, shrink=0.7, label="obstacle height [m]")
+    ax.set_title("Map from above")
+    handles, _ = ax.get_legend_handles_labels()
+    # Below the map, outside it: a legend inside would hide part of the flight.
+    ax.legend(
+        handles=[*handles, *extra],
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.09),
+        ncol=3,
+        fontsize=8,
+        frameon=False,
+    )
+    if image is not None:
+        ax.figure.colorbar(image, ax=ax, shrink=0.7, label="obstacle height [m]")
+
+
+def _polygon(
+    ax: Axes, vertices_m: FloatArray, colour: str, label: str | None, ls: str = "--"
+) -> None:
+    ring = np.vstack([vertices_m, vertices_m[:1]])
+    ax.plot(ring[:, 0], ring[:, 1], color=colour, lw=1.3, ls=ls, label=label)
 
 
 def _draw_3d(ax: Axes3D, pic: PlanPicture) -> None:
     heights = _finite_heights(pic.heightmap_m)
+    walls = _walls(pic.heightmap_m)
     nx, ny = heights.shape
     step = max(1, math.ceil(max(nx, ny) / MAX_SURFACE_CELLS))
     # Max-pool so thin towers survive the decimation.
@@ -134,29 +189,58 @@ def _draw_3d(ax: Axes3D, pic: PlanPicture) -> None:
     xs = pic.grid.origin_m[0] + (np.arange(pooled.shape[0]) + 0.5) * step * pic.grid.resolution_m
     ys = pic.grid.origin_m[1] + (np.arange(pooled.shape[1]) + 0.5) * step * pic.grid.resolution_m
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
-    ax.plot_surface(
-        gx, gy, pooled, cmap="Greys", linewidth=0, antialiased=False, alpha=0.55, vmin=-20
-    )
+    if np.any(pooled > 0):
+        ax.plot_surface(
+            gx, gy, pooled, cmap="Greys", linewidth=0, antialiased=False, alpha=0.55, vmin=-20
+        )
+    if walls.any():
+        # Walls of unbounded height have no top to draw: their footprint is laid on the ground.
+        wall_pool = walls[:px, :py].reshape(px // step, step, py // step, step).any(axis=(1, 3))
+        ax.contourf(
+            gx, gy, wall_pool.astype(float), levels=[0.5, 1.5], zdir="z", offset=0.0,
+            colors=[WALL_COLOUR],
+        )  # fmt: skip
     # Paths and markers are drawn over the buildings (computed_zorder is off): a flight hidden
     # behind a tower says nothing.
     for i, (label, pts) in enumerate(pic.paths.items()):
         p = np.asarray(pts)
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], label=label, zorder=3, **_style(label, i))
-    ax.scatter(*pic.start_m, marker="^", s=80, color="#2ca02c", edgecolors="k", zorder=4)
-    ax.scatter(*pic.target_m, marker="*", s=160, color="#ffbf00", edgecolors="k", zorder=4)
+        style = _style(label, i)
+        ax.plot(
+            p[:, 0],
+            p[:, 1],
+            np.zeros(len(p)),
+            color=style["color"],
+            lw=0.9,
+            ls=":",
+            alpha=0.8,
+            zorder=3,
+        )  # fmt: skip  (the ground track)
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], label=label, zorder=3, **style)
+    ax.scatter(*pic.start_m, marker="^", s=80, color=START_COLOUR, edgecolors="k", zorder=4)
+    ax.scatter(*pic.target_m, marker="*", s=160, color=TARGET_COLOUR, edgecolors="k", zorder=4)
     ax.set_xlabel("east x [m]")
     ax.set_ylabel("north y [m]")
     ax.set_zlabel("height z [m]")
-    ax.set_title("3D view over the buildings")
+    ax.set_title(
+        "3D view (dotted: ground track; walls drawn at their footprint)"
+        if walls.any()
+        else "3D view (dotted: ground track)"
+    )
     ax.view_init(elev=32, azim=-60)
 
 
 def _draw_profile(ax: Axes, pic: PlanPicture) -> None:
     for i, (label, pts) in enumerate(pic.paths.items()):
         p = np.asarray(pts)
-        ax.plot(
-            cumulative_distance_m(p[:, :2]), p[:, 2], label=f"{label} altitude", **_style(label, i)
-        )
+        style = _style(label, i)
+        d = cumulative_distance_m(p[:, :2])
+        ax.plot(d, p[:, 2], label=f"{label} altitude", **style)
+        # The mission takes off vertically at the start and lands at the target (NAV_LAND).
+        reached = np.allclose(p[-1, :2], pic.target_m[:2])
+        ax.plot([0.0, 0.0], [0.0, p[0, 2]], color=style["color"], lw=1.4, ls=":",
+                label="vertical take-off and landing" if i == 0 else None)  # fmt: skip
+        if reached:
+            ax.plot([d[-1], d[-1]], [p[-1, 2], 0.0], color=style["color"], lw=1.4, ls=":")
     prof = pic.profile
     if prof is not None:
         ax.fill_between(
@@ -183,39 +267,48 @@ def _draw_profile(ax: Axes, pic: PlanPicture) -> None:
     ax.set_ylabel("height above ground [m]")
     ax.set_title("Altitude profile")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
+    # Beside the profile, outside it: inside, it would cover the ceiling or the climb.
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
 
 
-def render_plan(pic: PlanPicture, out_png: str | Path) -> Path:
-    """Draw the three views into one PNG, written atomically; returns the path written."""
+def draw_plan(pic: PlanPicture) -> Figure:
+    """The three views in one matplotlib figure (the caller closes it): the map from above, the 3D
+    view and the altitude profile, as :func:`render_plan` writes them."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
-    out = Path(out_png)
-    if out.suffix.lower() != ".png":
-        raise InputError(
-            f"{out}: pictures are written as .png, got suffix {out.suffix or '(none)'!r}"
-        )
     if not pic.paths:
         raise InputError("nothing to draw: no path was given")
-    fig = plt.figure(figsize=(15, 8.5), dpi=110)
-    grid = fig.add_gridspec(2, 2, width_ratios=(1.15, 1.0), height_ratios=(1.0, 0.8))
+    fig = plt.figure(figsize=(16, 9), dpi=110, layout="constrained")
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.1, 1.0), height_ratios=(1.0, 0.8))
     _draw_map(fig.add_subplot(grid[:, 0]), pic)
     _draw_3d(fig.add_subplot(grid[0, 1], projection="3d", computed_zorder=False), pic)
     _draw_profile(fig.add_subplot(grid[1, 1]), pic)
     if pic.title:
         fig.suptitle(pic.title, fontsize=13)
     if pic.notes:
-        fig.text(
-            0.01,
-            0.005,
+        fig.supxlabel(
             "   ".join(f"{k}: {v}" for k, v in pic.notes.items()),
             fontsize=8.5,
             family="monospace",
+            x=0.01,
+            ha="left",
         )
-    fig.tight_layout(rect=(0, 0.02, 1, 0.97))
+    return fig
+
+
+def render_plan(pic: PlanPicture, out_png: str | Path) -> Path:
+    """Draw the three views into one PNG, written atomically; returns the path written."""
+    out = Path(out_png)
+    if out.suffix.lower() != ".png":
+        raise InputError(
+            f"{out}: pictures are written as .png, got suffix {out.suffix or '(none)'!r}"
+        )
+    fig = draw_plan(pic)  # selects the Agg backend before pyplot is imported
+    import matplotlib.pyplot as plt
+
     try:
         write_atomically(out, lambda tmp: fig.savefig(tmp, format="png"))
     finally:

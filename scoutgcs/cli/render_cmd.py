@@ -94,7 +94,9 @@ def picture_from_scenario(path: Path) -> PlanPicture:
     if default.error is not None:
         raise default.error
     assert default.planned is not None
-    pic = plan_picture(default.planned, {COMPARED_METHOD: outcomes[COMPARED_METHOD]})
+    pic = plan_picture(
+        default.planned, {COMPARED_METHOD: outcomes[COMPARED_METHOD]}, mission_settings=sc.mission
+    )
     notes = {method: outcome_note(o) for method, o in outcomes.items()}
     title = f"{path.name}: default vs seed method ({sc.planner.projection} projection)"
     return dataclasses.replace(pic, title=title, notes=notes)

@@ -270,6 +270,16 @@ def _to_polygon(vertices_m: FloatArray, origin: GeoOrigin, inclusion: bool) -> F
     )
 
 
+@dataclass(frozen=True)
+class FenceOutlines:
+    """The geofence in the local frame: the boundary to stay inside and the outlines to keep out
+    of, each a (K, 2) array of ENU metres; notes say which obstacles were left out and why."""
+
+    boundary_m: FloatArray
+    exclusions_m: tuple[FloatArray, ...]
+    notes: tuple[str, ...] = ()
+
+
 def geofence_from_heightmap(
     heightmap_m: FloatArray,
     grid: GridSpec,
@@ -278,6 +288,20 @@ def geofence_from_heightmap(
     ceiling_m: float,
     path_enu: FloatArray | None = None,
 ) -> Geofence:
+    """The geofence for a map as mission items (see :func:`fence_outlines_m`)."""
+    outlines = fence_outlines_m(heightmap_m, grid, settings, ceiling_m, path_enu)
+    polygons = [_to_polygon(outlines.boundary_m, origin, inclusion=True)]
+    polygons += [_to_polygon(o, origin, inclusion=False) for o in outlines.exclusions_m]
+    return Geofence(fence_items(FenceShapes(polygons=tuple(polygons))), outlines.notes)
+
+
+def fence_outlines_m(
+    heightmap_m: FloatArray,
+    grid: GridSpec,
+    settings: MissionSettings,
+    ceiling_m: float,
+    path_enu: FloatArray | None = None,
+) -> FenceOutlines:
     """The geofence for a map: boundary inclusion polygon and exclusions above ``ceiling_m``.
 
     ``heightmap_m[ix, iy]`` is the obstacle top above ground (``inf`` for 2D maps). Obstacles are
@@ -356,9 +380,7 @@ def geofence_from_heightmap(
             f"obstacle at ({lo[0]:.0f}, {lo[1]:.0f}) m: left out, the {limit}-item fence limit "
             "is reached"
         )
-    polygons = [_to_polygon(boundary_m, origin, inclusion=True)]
-    polygons += [_to_polygon(outlines[i], origin, inclusion=False) for i in sorted(kept)]
-    return Geofence(fence_items(FenceShapes(polygons=tuple(polygons))), tuple(notes))
+    return FenceOutlines(boundary_m, tuple(outlines[i] for i in sorted(kept)), tuple(notes))
 
 
 def rally_for_settings(origin: GeoOrigin, settings: MissionSettings) -> tuple[MissionItem, ...]:

@@ -102,3 +102,29 @@ def test_path_json_metrics_are_plain_json(planned: PlannedPath, tmp_path: Path) 
     write_plan_outputs([tmp_path / "p.json"], planned)
     doc = json.loads((tmp_path / "p.json").read_text())
     assert doc["metrics"]["status"] == "ok" and doc["origin"] is None
+
+
+def test_the_picture_of_a_plan_draws_the_fence_its_mission_gets(planned: PlannedPath) -> None:
+    from scoutgcs.app.outputs import plan_picture
+    from scoutgcs.mission.fence import fence_outlines_m
+
+    pic = plan_picture(planned)
+    expected = fence_outlines_m(
+        planned.map.heightmap_m, planned.map.grid, MissionSettings(), 60.0, planned.path3d.points_m
+    )
+    assert pic.fence_boundary_m is not None
+    np.testing.assert_array_equal(pic.fence_boundary_m, expected.boundary_m)
+    assert len(pic.fence_exclusions_m) == len(expected.exclusions_m)
+    unfenced = plan_picture(planned, mission_settings=MissionSettings(fence=False))
+    assert unfenced.fence_boundary_m is None and unfenced.fence_exclusions_m == ()
+
+
+def test_the_picture_of_a_plan_marks_its_via_points() -> None:
+    heights = np.zeros((40, 20))
+    planned = plan_path(
+        ObstacleMap(GridSpec((40, 20), 1.0), heights), (2, 2), (38, 2), via=[(20, 15)],
+        vehicle=VEHICLE,
+    )  # fmt: skip
+    from scoutgcs.app.outputs import plan_picture
+
+    assert plan_picture(planned).via_m == ((20.0, 15.0),)

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Callable, Iterator
+from typing import Any
+
 import numpy as np
 import pytest
 from PIL import Image
 
-from scoutgcs.app.render import AltitudeProfile, PlanPicture, render_plan
+from scoutgcs.app.render import AltitudeProfile, PlanPicture, draw_plan, render_plan
 from scoutgcs.errors import InputError
 from scoutgcs.trajectory import GridSpec
 
@@ -60,3 +64,118 @@ def test_render_refuses_a_non_png_name_and_writes_nothing(tmp_path):
 def test_render_refuses_a_picture_without_paths(tmp_path):
     with pytest.raises(InputError, match="no path"):
         render_plan(_picture({}), tmp_path / "plan.png")
+
+
+# --- what each view shows (read from the figure, not from pixels) -------------------------------
+
+
+@pytest.fixture
+def figure_of() -> Iterator[Callable[[PlanPicture], Any]]:
+    import matplotlib.pyplot as plt
+
+    drawn: list[Any] = []
+
+    def draw(pic: PlanPicture) -> Any:
+        fig = draw_plan(pic)
+        fig.canvas.draw()  # lay out, so that bounding boxes are final
+        drawn.append(fig)
+        return fig
+
+    yield draw
+    for fig in drawn:
+        plt.close(fig)
+
+
+def _views(fig: Any) -> tuple[Any, Any, Any]:
+    plain = [ax for ax in fig.axes if ax.get_label() != "<colorbar>" and ax.name != "3d"]
+    (three_d,) = [ax for ax in fig.axes if ax.name == "3d"]
+    top = [ax for ax in plain if ax.get_title() == "Map from above"]
+    profile = [ax for ax in plain if ax.get_title() == "Altitude profile"]
+    return top[0], three_d, profile[0]
+
+
+def _legend_texts(ax: Any) -> list[str]:
+    return [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def _wall_picture() -> PlanPicture:
+    heights = np.zeros((60, 40))
+    heights[20:30, 10:30] = np.inf  # a 2D map: walls only
+    path = np.array([[2.0, 2.0, 35.0], [40.0, 5.0, 35.0], [58.0, 38.0, 35.0]])
+    return PlanPicture(
+        grid=GridSpec((60, 40), 1.0),
+        heightmap_m=heights,
+        inflated=heights > 0,
+        paths={"default": path},
+        start_m=(2.0, 2.0, 35.0),
+        target_m=(58.0, 38.0, 35.0),
+        profile=AltitudeProfile(np.linspace(0, 70, 71), np.full(71, 5.0), 120.0, 35.0),
+    )
+
+
+def test_a_2d_map_is_drawn_as_walls_without_a_height_bar_or_towers(figure_of: Any) -> None:
+    fig = figure_of(_wall_picture())
+    top, three_d, _ = _views(fig)
+    assert not [ax for ax in fig.axes if ax.get_label() == "<colorbar>"]
+    assert "wall (2D map: unbounded height)" in _legend_texts(top)
+    # No surface stands up from the ground: the walls lie on it as their footprint.
+    kinds = [type(c).__name__ for c in three_d.collections]
+    assert "Poly3DCollection" not in kinds and "QuadContourSet3D" in kinds
+
+
+def test_a_height_map_keeps_its_height_bar(figure_of: Any) -> None:
+    fig = figure_of(_picture())
+    assert [ax for ax in fig.axes if ax.get_label() == "<colorbar>"]
+    _, three_d, _ = _views(fig)
+    assert "Poly3DCollection" in [type(c).__name__ for c in three_d.collections]
+
+
+def test_legends_sit_outside_the_map_and_the_profile(figure_of: Any) -> None:
+    fig = figure_of(_picture())
+    top, _, profile = _views(fig)
+    renderer = fig.canvas.get_renderer()
+    for ax in (top, profile):
+        legend_box = ax.get_legend().get_window_extent(renderer)
+        assert not legend_box.overlaps(ax.get_window_extent(renderer)), ax.get_title()
+
+
+def test_start_target_and_via_markers_are_never_clipped_at_the_map_edge(figure_of: Any) -> None:
+    pic = dataclasses.replace(_picture(), start_m=(0.0, 0.0, 35.0), via_m=((30.0, 39.9),))
+    top, _, _ = _views(figure_of(pic))
+    markers = {line.get_label(): line for line in top.get_lines()}
+    for label in ("start", "target", "via point"):
+        assert markers[label].get_clip_on() is False, label
+    assert markers["via point"].get_xydata().tolist() == [[30.0, 39.9]]
+
+
+def test_the_geofence_is_drawn_on_the_map(figure_of: Any) -> None:
+    boundary = np.array([[2.0, 2.0], [58.0, 2.0], [58.0, 38.0], [2.0, 38.0]])
+    exclusion = np.array([[20.0, 10.0], [30.0, 10.0], [30.0, 30.0], [20.0, 30.0]])
+    pic = dataclasses.replace(
+        _picture(), fence_boundary_m=boundary, fence_exclusions_m=(exclusion,)
+    )
+    top, _, _ = _views(figure_of(pic))
+    lines = {line.get_label(): line.get_xydata() for line in top.get_lines()}
+    ring = lines["geofence (stay inside)"]
+    assert ring.tolist() == [*boundary.tolist(), boundary[0].tolist()]
+    assert "geofence exclusion" in lines
+
+
+def test_the_profile_shows_the_take_off_climb_and_the_landing(figure_of: Any) -> None:
+    _, _, profile = _views(figure_of(_picture({"default": _picture().paths["default"]})))
+    verticals = [
+        line.get_xydata()
+        for line in profile.get_lines()
+        if len(line.get_xydata()) == 2 and line.get_xydata()[0, 0] == line.get_xydata()[1, 0]
+    ]
+    starts = sorted(tuple(v[:, 1]) for v in verticals)
+    assert (0.0, 35.0) in starts and (35.0, 0.0) in starts  # up from the ground, down to it
+
+
+def test_the_3d_view_has_a_ground_track_under_each_path(figure_of: Any) -> None:
+    pic = _picture()
+    _, three_d, _ = _views(figure_of(pic))
+    tracks = [line for line in three_d.get_lines() if np.allclose(line.get_data_3d()[2], 0.0)]
+    drawn_xy = [np.column_stack(line.get_data_3d()[:2]).tolist() for line in tracks]
+    for path in pic.paths.values():
+        assert path[:, :2].tolist() in drawn_xy
