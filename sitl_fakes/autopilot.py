@@ -13,6 +13,7 @@ support, required signing) are injected from one seed, so a failing run can be r
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import threading
 import time
@@ -32,6 +33,17 @@ from sitl_fakes.lanes import Lane, LaneSettings, LaneStats
 Flavor = Literal["ardupilot", "px4"]
 
 # Timers of the real stacks (protocol.md A7).
+log = logging.getLogger(__name__)
+"""What the fake does, at INFO (connections, transfers, flight, faults injected). Silent unless a
+handler is set up (``scoutgcs fake-autopilot`` does; tests ask with pytest's ``caplog``)."""
+FAULT_LOG_PERIOD_S = 5.0
+"""The radio faults injected so far are summed up at most this often, and only when they change."""
+_TYPE_NAMES = {
+    MissionType.MISSION: "mission",
+    MissionType.FENCE: "fence",
+    MissionType.RALLY: "rally",
+}
+
 AP_REREQUEST_S = 1.0
 AP_UPLOAD_TIMEOUT_S = 8.0
 PX4_REREQUEST_S = 0.25
@@ -199,6 +211,23 @@ def _wire_item(msg: Any, mission_type_default: int = 0) -> MissionItem:
     return dataclasses.replace(item, x=int(x), y=int(y))
 
 
+def _peer_text(peer: PeerKey) -> str:
+    return f"{peer[0]}:{peer[1]}"
+
+
+def _type_name(t: _Transfer) -> str:
+    return _TYPE_NAMES.get(t.mission_type, str(t.mission_type))
+
+
+def _direction(t: _Transfer) -> str:
+    return "upload" if t.direction == "up" else "download"
+
+
+def _result_name(result: int) -> str:
+    entry = mavlink.enums["MAV_MISSION_RESULT"].get(int(result))
+    return entry.name if entry is not None else str(result)
+
+
 class FakeAutopilot:
     """A fake vehicle on ``url`` (``udpin:127.0.0.1:0`` = ephemeral UDP port; also udpout, tcpin).
 
@@ -271,6 +300,8 @@ class FakeAutopilot:
         """``idle``, ``flying``, ``landed`` or ``complete``."""
         self.position = Position(lat_deg, lon_deg, 0.0)
         self.reached: list[int] = []
+        self._next_fault_log_s = 0.0
+        self._faults_logged = (0, 0)
 
     # ----------------------------------------------------------------- lifecycle
     def start(self) -> FakeAutopilot:
@@ -390,6 +421,7 @@ class FakeAutopilot:
                     if peer not in self._peers:  # greet a new ground station at once
                         self._peers[peer] = now_s
                         self._next_heartbeat_s = now_s
+                        log.info("ground station connected from %s", _peer_text(peer))
                     self._lane_in.push(now_s, data, peer)
             now_s = time.monotonic()
             with self._lock:
@@ -489,6 +521,7 @@ class FakeAutopilot:
                     self._transfer = None
                     self.counters.uploads_failed += t.direction == "up"
                     self._text("Operation timeout", now_s)
+                    log.info("%s of the %s list timed out", _direction(t), _type_name(t))
                 elif t.direction == "up" and now_s - t.last_request_s >= PX4_REREQUEST_S * k:
                     self._request(t, now_s)
             else:
@@ -504,14 +537,33 @@ class FakeAutopilot:
                         now_s,
                     )
                     self._text("Mission upload timeout", now_s)
+                    log.info("upload of the %s list timed out", _type_name(t))
                 elif now_s - t.last_request_s >= AP_REREQUEST_S * k:
                     self._request(t, now_s)
+        if now_s >= self._next_fault_log_s:
+            self._next_fault_log_s = now_s + FAULT_LOG_PERIOD_S
+            self.log_fault_summary()
         if self._flight is not None and now_s >= self._next_sim_s:
             self._next_sim_s = now_s + SIM_STEP_S
             self._fly(now_s)
         if self.flight_state == "flying" and now_s >= self._next_position_s:
             self._next_position_s = now_s + POSITION_PERIOD_S
             self._global_position(now_s)
+
+    def log_fault_summary(self) -> None:
+        """One line summing up the radio faults injected so far, when they changed."""
+        inbound, outbound = self._lane_in.stats, self._lane_out.stats
+        dropped = (inbound.dropped, outbound.dropped)
+        if dropped == self._faults_logged:
+            return
+        self._faults_logged = dropped
+        log.info(
+            "radio faults so far: dropped %d of %d packets to the vehicle, %d of %d from it",
+            inbound.dropped,
+            inbound.pushed,
+            outbound.dropped,
+            outbound.pushed,
+        )
 
     def _heartbeat(self, now_s: float) -> None:
         base_mode = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
@@ -565,9 +617,12 @@ class FakeAutopilot:
                 self._mission_current(now_s)
             elif event.kind == "reached":
                 self.reached.append(event.seq)
+                last = len(self._lists[MissionType.MISSION]) - 1
+                log.info("reached item %d of %d", event.seq, last)
                 self._send(self._mav.mission_item_reached_encode(event.seq), None, now_s)
             elif event.kind == "finished":
                 self.flight_state = flight.state
+                log.info("mission finished: %s", flight.state)
                 self.armed = flight.state != "landed"
                 self._flight = None
                 self._mission_current(now_s)
@@ -590,6 +645,7 @@ class FakeAutopilot:
         self.flight_state = "flying"
         self.position = home
         self._next_sim_s = now_s
+        log.info("mission started at item %d of %d: armed, taking off", start, len(items) - 1)
         return True
 
     # ----------------------------------------------------------------- readback quirks
@@ -691,6 +747,7 @@ class FakeAutopilot:
             return
         if count == 0:
             self._lists[mtype] = [self._home_item] if self._ap_mission(mtype) else []
+            log.info("%s list cleared by an upload of 0 items", _TYPE_NAMES.get(mtype, str(mtype)))
             self.current_seq = 0
             self.counters.uploads_completed[mtype] += 1
             self._ack(peer, *src, R.MAV_MISSION_ACCEPTED, mtype, now_s)
@@ -699,6 +756,7 @@ class FakeAutopilot:
             self._lists[mtype] = self._lists[mtype][: max(count, 1)]
         t = _Transfer("up", peer, src[0], src[1], mtype, count, last_activity_s=now_s)
         self._transfer = t
+        log.info("upload of %d %s items started", count, _TYPE_NAMES.get(mtype, str(mtype)))
         self._request(t, now_s)
 
     def _ap_mission(self, mtype: int) -> bool:
@@ -747,6 +805,7 @@ class FakeAutopilot:
         s = self.settings
         if s.reboot_at_seq is not None and seq == s.reboot_at_seq and not self._rebooted_once:
             self._rebooted_once = True
+            log.info("fault injected: rebooting at item %d", seq)
             self.reboot()
             return
         if (
@@ -755,6 +814,7 @@ class FakeAutopilot:
             and (s.reject_times is None or self.counters.rejects_injected < s.reject_times)
         ):
             self.counters.rejects_injected += 1
+            log.info("fault injected: refusing item %d with %s", seq, _result_name(s.reject_with))
             self._fail_upload(t, int(s.reject_with), now_s)
             return
         item = _wire_item(msg)
@@ -790,9 +850,11 @@ class FakeAutopilot:
         self._transfer = None
         self._last_upload = (mtype, t.count)
         self.counters.uploads_completed[mtype] += 1
+        log.info("upload complete: stored %d %s items", t.count, _type_name(t))
         self._ack(peer, *src, R.MAV_MISSION_ACCEPTED, mtype, now_s)
 
     def _fail_upload(self, t: _Transfer, result: int, now_s: float) -> None:
+        log.info("upload of the %s list refused: %s", _type_name(t), _result_name(result))
         if result != R.MAV_MISSION_INVALID_SEQUENCE:  # AP keeps waiting after this one
             self._transfer = None
             self.counters.uploads_failed += 1
@@ -830,6 +892,7 @@ class FakeAutopilot:
                 if count
                 else None
             )
+        log.info("download of the %s list: %d items", _TYPE_NAMES.get(mtype, str(mtype)), count)
         self._send(self._mav.mission_count_encode(src[0], src[1], count, mtype), peer, now_s)
 
     def _on_mission_request_int(self, msg: Any, peer: PeerKey, now_s: float) -> None:
@@ -892,6 +955,10 @@ class FakeAutopilot:
             return
         for kind in kinds:
             self._lists[kind] = [self._home_item] if self._ap_mission(kind) else []
+        log.info(
+            "cleared the %s list",
+            "mission, fence and rally" if mtype == 255 else _TYPE_NAMES.get(mtype, str(mtype)),
+        )
         if MissionType.MISSION in kinds:
             self.current_seq = 0
         self._ack(peer, *src, R.MAV_MISSION_ACCEPTED, mtype, now_s)

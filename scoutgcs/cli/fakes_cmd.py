@@ -10,6 +10,8 @@ import argparse
 import math
 import sys
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
 from scoutgcs.errors import ConfigError
@@ -61,6 +63,28 @@ def _url(text: str, option: str, allowed: tuple[Kind, ...]) -> None:
         raise ConfigError(f"{option}: {exc}") from None
 
 
+@contextmanager
+def _logging_to_stderr(logger_name: str, prefix: str, enabled: bool) -> Iterator[None]:
+    """Show what a fake does on stderr, one line per event, while it runs (it logs at INFO and is
+    quiet without a handler, as in tests that start it in-process)."""
+    import logging
+
+    if not enabled:
+        yield
+        return
+    logger = logging.getLogger(logger_name)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter(f"{prefix}: %(asctime)s %(message)s", "%H:%M:%S"))
+    level = logger.level
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+        logger.setLevel(level)
+
+
 def _serve(thing: Any, banner: str, duration_s: float | None) -> int:
     """Run ``thing`` (already started) until the duration ends or Ctrl-C, then stop it."""
     try:
@@ -94,16 +118,17 @@ def _run_fake(args: argparse.Namespace) -> int:
         )
     except ValueError as exc:  # a setting out of range (sysid, compid, speedup)
         raise ConfigError(f"fake-autopilot: {exc}") from None
-    fake.start()
-    host, port = fake.address
-    where = (
-        f"sending to {fake.endpoint.host}:{fake.endpoint.port} (connect with "
-        f"udpin:{fake.endpoint.host}:{fake.endpoint.port})"
-        if fake.endpoint.kind == "udpout"
-        else f"serving on {fake.endpoint.kind}:{host}:{port}"
-    )
-    banner = f"fake-autopilot: {args.flavor} sysid {args.sysid} compid {args.compid} {where}"
-    return _serve(fake, banner, args.duration)
+    with _logging_to_stderr("sitl_fakes.autopilot", "fake-autopilot", not args.quiet):
+        fake.start()
+        host, port = fake.address
+        where = (
+            f"sending to {fake.endpoint.host}:{fake.endpoint.port} (connect with "
+            f"udpin:{fake.endpoint.host}:{fake.endpoint.port})"
+            if fake.endpoint.kind == "udpout"
+            else f"serving on {fake.endpoint.kind}:{host}:{port}"
+        )
+        banner = f"fake-autopilot: {args.flavor} sysid {args.sysid} compid {args.compid} {where}"
+        return _serve(fake, banner, args.duration)
 
 
 def _run_proxy(args: argparse.Namespace) -> int:
@@ -186,6 +211,12 @@ def register(subparsers: Any) -> None:
         default=None,
         metavar="S",
         help="stop after S seconds (default: run until Ctrl-C)",
+    )
+    fake.add_argument(
+        "--quiet",
+        action="store_true",
+        help="do not log what happens (default: connections, transfers, the flight and the "
+        "faults injected, on stderr)",
     )
     fake.set_defaults(func=_run_fake)
 
