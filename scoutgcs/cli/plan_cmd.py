@@ -11,6 +11,7 @@ import dataclasses
 import json
 import math
 import sys
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from scoutgcs.config import MESH_MARGIN_M, MissionSettings, PlannerSettings, VehicleLimits
@@ -186,7 +187,11 @@ def _point(text: str, flag: str, dims: tuple[int, ...] = (2, 3)) -> tuple[float,
     return values
 
 
-def _in(low: float, high: float, *, low_open: bool = False, high_open: bool = False) -> Any:
+def _in(
+    low: float, high: float, *, low_open: bool = False, high_open: bool = False
+) -> Callable[[float], bool]:
+    """A range test for a flag's value: finite, and between the bounds (open or closed)."""
+
     def ok(v: float) -> bool:
         above = v > low if low_open else v >= low
         below = v < high if high_open else v <= high
@@ -197,7 +202,7 @@ def _in(low: float, high: float, *, low_open: bool = False, high_open: bool = Fa
 
 _POSITIVE = _in(0.0, math.inf, low_open=True)
 _NON_NEGATIVE = _in(0.0, math.inf)
-FLAG_RANGES: dict[str, tuple[Any, str]] = {
+FLAG_RANGES: dict[str, tuple[Callable[[float], bool], str]] = {
     "height": (_POSITIVE, "metres > 0"),
     "resolution": (_POSITIVE, "metres > 0"),
     "radius": (_NON_NEGATIVE, "metres >= 0"),
