@@ -85,7 +85,8 @@ def run(quick: bool) -> str:
             f"Reached plans: {len(ratios)}. Waypoints kept: median "
             f"{statistics.median(ratios):.3f}, worst {max(ratios):.3f} of the stepwise walk; "
             f"planning time with the reduction: median {statistics.median(times):.2f} x, "
-            f"worst {max(times):.2f} x the stepwise planner's (median of {REPEATS} runs each). Radius 1 m, band projection, 35 m.",
+            f"worst {max(times):.2f} x the stepwise planner's (median of {REPEATS} runs each). "
+            "Radius 1 m, band projection, 35 m.",
         ]
     return "\n".join(rows)
 
