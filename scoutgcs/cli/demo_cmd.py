@@ -148,7 +148,7 @@ def _metres(value_m: object) -> str:
 def _print_summary(out: Any, s: dict[str, Any]) -> None:
     from rich.table import Table
 
-    from scoutgcs.wording import counted, duration_text
+    from scoutgcs.wording import counted, duration_text, list_count
 
     plans = Table(title="Plans over builtin:city-block (paper settings: h 35 m, prism footprint)")
     for col in ("method", "result", "length", "waypoints", "clear beside", "clear over", "time"):
@@ -169,8 +169,9 @@ def _print_summary(out: Any, s: dict[str, Any]) -> None:
             out.print(f"[bold]{method}[/bold]: {p['detail']}")
     up = s["upload"]
     radio = s["radio"]
+    home_at_seq0 = up["autopilot"] == "ardupilot"
     lists = ", ".join(
-        f"{counted(lst['items'], lst['mission_type'] + ' item')} ({lst['retried']} resent)"
+        f"{list_count(lst['mission_type'], lst['items'], home_at_seq0)} ({lst['retried']} resent)"
         for lst in up["lists"]
     )
     out.print(

@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
-from scoutgcs.wording import counted, duration_text
+from scoutgcs.wording import duration_text, list_count
 
 if TYPE_CHECKING:
     from scoutgcs.link.connection import Connection
@@ -193,7 +193,7 @@ def _upload(args: argparse.Namespace) -> int:
     state = "verified" if summary["verified"] else "accepted (not verified)"
     home_at_seq0 = mission.autopilot == Autopilot.ARDUPILOT
     sent = ", ".join(
-        _list_count(r.mission_type, r.items, home_at_seq0) for r in report.lists if not r.cleared
+        list_count(r.mission_type, r.items, home_at_seq0) for r in report.lists if not r.cleared
     )
     cleared = " and ".join(r.mission_type for r in report.lists if r.cleared)
     text = (f"uploaded {sent}" if sent else "uploaded nothing") + (
@@ -204,13 +204,6 @@ def _upload(args: argparse.Namespace) -> int:
     )
     _emit(args, summary, f"{text} in {duration_text(report.duration_s)}: {state}")
     return 0
-
-
-def _list_count(mission_type: str, items: int, home_at_seq0: bool) -> str:
-    """A list's size as QGroundControl shows it: ArduPilot's home at seq 0 is named, not counted."""
-    if mission_type == "mission" and home_at_seq0 and items > 0:
-        return f"{counted(items - 1, 'mission item')} (+ the home at seq 0: {items} on the vehicle)"
-    return counted(items, f"{mission_type} item")
 
 
 def _download(args: argparse.Namespace) -> int:
@@ -292,7 +285,7 @@ def _download(args: argparse.Namespace) -> int:
         "left_out": left_out,
         **counts,
     }
-    text = ", ".join(_list_count(k, v, autopilot == Autopilot.ARDUPILOT) for k, v in counts.items())
+    text = ", ".join(list_count(k, v, autopilot == Autopilot.ARDUPILOT) for k, v in counts.items())
     note = f" ({' and '.join(left_out)} left out: {fmt.SUFFIXES[0]} cannot hold them)"
     _emit(args, summary, f"downloaded {text} to {args.output}{note if left_out else ''}")
     return 0

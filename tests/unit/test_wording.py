@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from scoutgcs.wording import counted, duration_text
+from scoutgcs.wording import counted, duration_text, list_count
 
 
 @pytest.mark.parametrize(
@@ -33,3 +33,19 @@ def test_a_positive_duration_never_reads_as_zero_seconds(duration_s: float) -> N
     text = duration_text(duration_s)
     assert text not in ("0 ms", "0 s", "0.0 s", "0.00 s")
     assert text.endswith(" ms") or text.endswith(" s")
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (("mission", 6, True), "5 mission items (+ the home at seq 0: 6 on the vehicle)"),
+        (("mission", 2, True), "1 mission item (+ the home at seq 0: 2 on the vehicle)"),
+        (("mission", 6, False), "6 mission items"),
+        (("fence", 4, True), "4 fence items"),
+        (("rally", 1, False), "1 rally item"),
+    ],
+)
+def test_list_count_counts_as_qgroundcontrol_and_names_the_home(
+    args: tuple[str, int, bool], expected: str
+) -> None:
+    assert list_count(*args) == expected
