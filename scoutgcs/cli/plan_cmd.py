@@ -81,7 +81,9 @@ def register(subparsers: Any) -> None:
         metavar="M",
         help=f"largest altitude change in metres per --step of horizontal travel (default "
         f"{_V.max_climb_m:g} m per {_V.step_m:.3g} m, a slope of {_V.max_climb_slope:.3g} m per m "
-        f"= {math.degrees(math.atan(_V.max_climb_slope)):.0f} deg)",
+        f"= {math.degrees(math.atan(_V.max_climb_slope)):.0f} deg, i.e. "
+        f"{_V.max_climb_slope * _M.speed_m_s:.1f} m/s of climb at the default "
+        f"{_M.speed_m_s:g} m/s)",
     )
     p.add_argument(
         "--step",

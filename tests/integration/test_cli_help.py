@@ -50,7 +50,7 @@ def test_every_option_with_a_default_states_it(command: str, option: str, help_t
         ("demo", "--loss", ("default 0.1",)),
         ("plan", "--trigger-distance", ("metres", "default")),
         ("plan", "--overlap", ("default 0.7",)),
-        ("plan", "--max-climb", ("m per m", "deg")),
+        ("plan", "--max-climb", ("m per m", "deg", "m/s of climb")),
         ("plan", "--origin", ("AMSL", "degrees")),
         ("fake-autopilot", "--loss", ("default 0",)),
         ("fake-autopilot", "--latency", ("seconds", "default 0")),
