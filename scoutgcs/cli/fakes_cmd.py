@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from sitl_fakes.endpoints import Kind
 
 SIGNING_KEY_BYTES = 32
+MAVLINK_ID_MAX = 255
 BYTES_PER_BAUD = 0.1  # 8N1 serial: ten bits on the wire per byte
 
 
@@ -99,6 +100,9 @@ def _run_fake(args: argparse.Namespace) -> int:
     from sitl_fakes.autopilot import FakeAutopilot
 
     _url(args.listen, "--listen", ("udpin", "udpout", "tcpin"))
+    for flag, value, low in (("--sysid", args.sysid, 1), ("--compid", args.compid, 0)):
+        if not low <= value <= MAVLINK_ID_MAX:
+            raise ConfigError(f"{flag} {value}: expected {low}..{MAVLINK_ID_MAX}")
     loss = _probability(args.loss, "--loss")
     _non_negative(args.latency, "--latency")
     _non_negative(args.duration, "--duration")

@@ -321,7 +321,8 @@ def fence_outlines_m(
     x0, y0, x1, y1 = grid.bounds_m
     if 2 * margin_m >= min(x1 - x0, y1 - y0):
         raise ConfigError(
-            f"mission fence_margin_m {margin_m} m leaves no room inside a "
+            f"geofence margin {margin_m:g} m (--fence-margin; fence_margin_m in a scenario) "
+            "leaves no room inside a "
             f"{x1 - x0:g} x {y1 - y0:g} m map"
         )
     boundary_m = np.array(
@@ -340,8 +341,10 @@ def fence_outlines_m(
         if outside.size:
             p = samples_m[outside[0]]
             raise ConfigError(
-                f"mission fence_margin_m {margin_m} m: the path passes ({p[0]:.1f}, {p[1]:.1f}) m, "
-                "outside the boundary fence; lower the margin or keep the path off the map edge"
+                f"geofence margin {margin_m:g} m (--fence-margin; fence_margin_m in a scenario): "
+                "the path passes "
+                f"({p[0]:.1f}, {p[1]:.1f}) m, outside the boundary fence; lower the margin or keep "
+                "the path off the map edge"
             )
 
     labels, count = ndimage.label(heights > ceiling_m, structure=np.ones((3, 3)))

@@ -101,3 +101,33 @@ def test_a_vehicle_that_never_answers_is_a_link_failure(tmp_path: Path) -> None:
     url = f"udpout:127.0.0.1:{_silent_udp_port()}"
     argv = ["download", "--connect", url, "--timeout", "0.3", "-o", str(tmp_path / "m.plan")]
     assert main(argv) == EXIT_LINK
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (
+            ["fake-autopilot", "--listen", "udpin:127.0.0.1:0", "--sysid", "0"],
+            "--sysid 0: expected 1..255",
+        ),
+        (
+            ["fake-autopilot", "--listen", "udpin:127.0.0.1:0", "--compid", "300"],
+            "--compid 300: expected 0..255",
+        ),
+        (
+            [*PLAN, "--fence-margin", "20", "--origin", "47,8,400", "-o", "x.plan"],
+            "geofence margin 20 m (--fence-margin",
+        ),
+    ],
+)
+def test_bad_values_are_named_by_the_flag_the_user_typed(
+    argv: list[str],
+    needle: str,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == EXIT_BAD_INPUT
+    assert needle in capsys.readouterr().err
+    assert not (tmp_path / "x.plan").exists()
