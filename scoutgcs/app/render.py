@@ -237,8 +237,9 @@ def _draw_profile(ax: Axes, pic: PlanPicture) -> None:
         ax.plot(d, p[:, 2], label=f"{label} altitude", **style)
         # The mission takes off vertically at the start and lands at the target (NAV_LAND).
         reached = np.allclose(p[-1, :2], pic.target_m[:2])
+        said = "vertical take-off and landing" if reached else "vertical take-off"
         ax.plot([0.0, 0.0], [0.0, p[0, 2]], color=style["color"], lw=1.4, ls=":",
-                label="vertical take-off and landing" if i == 0 else None)  # fmt: skip
+                label=said if i == 0 else None)  # fmt: skip
         if reached:
             ax.plot([d[-1], d[-1]], [p[-1, 2], 0.0], color=style["color"], lw=1.4, ls=":")
     prof = pic.profile
