@@ -263,7 +263,10 @@ def plan_outcome(
     bad = check_endpoints(problem)
     if bad is not None:
         message = bad.message
-        if "outside the map" in message:  # which way the file's axes run is the usual mistake
+        import numpy as np
+
+        ends = np.array([s3[:2], *via_m, t3[:2]], dtype=np.float64)
+        if not bool(m.grid.contains(ends).all()):  # which way the axes run is the usual mistake
             from scoutgcs.maps.info import axes_note
 
             message += f" ({axes_note(m)})"
