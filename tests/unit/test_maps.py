@@ -454,3 +454,23 @@ def test_map_summary_reports_unbounded_heights_of_2d_maps() -> None:
     summary = map_summary(load_map("builtin:random?size=30"))
     assert summary["kind"] == "2D" and summary["max_height_m"] is None
     assert summary["shape"] == [30, 30]
+
+
+@given(
+    st.text(st.characters(blacklist_characters="?\x00/", blacklist_categories=("Cs",)), min_size=1),
+    st.dictionaries(
+        st.text("abcdefghijklmnopqrstuvwxyz_", min_size=1, max_size=8),
+        st.text("0123456789.,-", max_size=12),
+        max_size=4,
+    ),
+)
+def test_options_after_a_map_name_split_off_and_parse_back(
+    stem: str, options: dict[str, str]
+) -> None:
+    from scoutgcs.maps.registry import parse_options, split_options
+
+    query = "&".join(f"{k}={v}" for k, v in options.items())
+    name = f"no-such-dir-{stem}.obj"
+    source = f"{name}?{query}" if query else name
+    assert split_options(source) == (name, query)
+    assert parse_options(query, source) == options
