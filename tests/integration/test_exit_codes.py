@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import socket
 from collections.abc import Callable
@@ -57,8 +58,12 @@ def test_download_of_an_empty_vehicle_is_done_not_a_link_failure(
 ) -> None:
     fake = fake_autopilot(flavor="ardupilot")
     out = tmp_path / "empty.plan"
-    assert main(["download", "--connect", fake.connect_url, "-o", str(out)]) == EXIT_OK
-    assert "nothing written" in capsys.readouterr().err
+    assert main(["download", "--connect", fake.connect_url, "-o", str(out), "--json"]) == EXIT_OK
+    printed = capsys.readouterr()
+    assert "nothing written" in printed.err
+    assert json.loads(printed.out) == {
+        "ok": True, "file": None, "empty": True, "autopilot": "ardupilot"
+    }  # fmt: skip
     assert not out.exists()
 
 
