@@ -104,7 +104,7 @@ def test_the_cli_fake_autopilot_shows_activity_on_stderr(
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    argv = ["fake-autopilot", "--listen", f"udpin:127.0.0.1:{port}", "--duration", "4"]
+    argv = ["fake-autopilot", "--listen", f"udpin:127.0.0.1:{port}", "--duration", "3"]
     fake = threading.Thread(target=main, args=(argv,))
     fake.start()
     plan = tmp_path / "m.plan"
