@@ -38,7 +38,7 @@ log = logging.getLogger(__name__)
 handler is set up (``scoutgcs fake-autopilot`` does; tests ask with pytest's ``caplog``)."""
 FAULT_LOG_PERIOD_S = 5.0
 """The radio faults injected so far are summed up at most this often, and only when they change."""
-_TYPE_NAMES = {
+_TYPE_NAMES: dict[int, str] = {
     MissionType.MISSION: "mission",
     MissionType.FENCE: "fence",
     MissionType.RALLY: "rally",
