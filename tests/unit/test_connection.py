@@ -152,6 +152,10 @@ def test_target_selection_ignores_other_systems(fake_autopilot: Callable[..., An
     with connect(f"udpin:127.0.0.1:{port}", sysid=7, timeout_s=3.0) as conn:
         assert conn.vehicle is not None and conn.vehicle.sysid == 7
         upload(conn, Mission(items=items, autopilot=Autopilot.PX4))
+        # The other vehicle heartbeats at 1 Hz: a fast upload can end between two of its beats.
+        deadline_s = conn.now_s() + 3.0
+        while conn.foreign_dropped == 0 and conn.now_s() < deadline_s:
+            conn.recv(0.2)
         assert conn.foreign_dropped > 0
     assert len(chosen.stored()) == 8
     assert other.stored() == []
