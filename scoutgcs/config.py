@@ -76,6 +76,9 @@ INFLATE_DILATION_MAX_CELLS = 12
 CLEARANCE_SHIFT_MAX_OFFSETS = 48
 """A capped clearance field with at most this many cell offsets inside the cap is built from
 shifted masks; larger caps use the distance transform."""
+MESH_MARGIN_M = 10.0
+"""A mesh map reaches this far beyond the mesh's bounds, as open ground, unless ``?margin=M`` or
+``?extent=X0,Y0,X1,Y1`` says otherwise: a building standing alone gets ground to be flown round."""
 MESH_RASTER_BATCH_PAIRS = 4_000_000
 """About how many (triangle, cell centre) pairs the mesh rasteriser tests per batch (memory)."""
 DEFAULT_MAP_RESOLUTION_M = 1.0
@@ -149,6 +152,12 @@ SEED_STEP_BUDGET_FACTOR = 4.0
 """Step budget: this many times the straight-line distance in steps (plus the stall window)."""
 SEED_VIA_SPACING_CELLS = 100.0
 """On large maps the seed method heads for intermediate points at most this many cells apart."""
+SEED_REDUCE_TOL_CELLS = 0.5
+"""A reached seed path is reduced to the waypoints a mission needs by Douglas-Peucker within this
+many cells of the published stepwise path (every kept leg still checked free)."""
+SEED_REDUCE_HALVINGS = 8
+"""If a reduced leg crosses an inflated obstacle, the tolerance is halved up to this many times
+before the reduction keeps only the exact repeats' removal."""
 VERIFY_CLEARANCE_GROUPS = 32
 """Altitude groups for the clearance metric; more groups are merged conservatively."""
 VERIFY_CLEARANCE_CHUNK = 512

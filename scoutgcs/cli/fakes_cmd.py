@@ -10,11 +10,17 @@ import argparse
 import math
 import sys
 import threading
-from typing import Any
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, Any
 
 from scoutgcs.errors import ConfigError
 
+if TYPE_CHECKING:
+    from sitl_fakes.endpoints import Kind
+
 SIGNING_KEY_BYTES = 32
+MAVLINK_ID_MAX = 255
 BYTES_PER_BAUD = 0.1  # 8N1 serial: ten bits on the wire per byte
 
 
@@ -47,6 +53,39 @@ def _signing_key(text: str | None) -> bytes | None:
     return key
 
 
+def _url(text: str, option: str, allowed: tuple[Kind, ...]) -> None:
+    """A malformed URL is bad input (exit 3), not a link failure; a port in use stays exit 5."""
+    from scoutgcs.errors import ConnectionFailed
+    from sitl_fakes.endpoints import parse_endpoint
+
+    try:
+        parse_endpoint(text, allowed)
+    except ConnectionFailed as exc:
+        raise ConfigError(f"{option}: {exc}") from None
+
+
+@contextmanager
+def _logging_to_stderr(logger_name: str, prefix: str, enabled: bool) -> Iterator[None]:
+    """Show what a fake does on stderr, one line per event, while it runs (it logs at INFO and is
+    quiet without a handler, as in tests that start it in-process)."""
+    import logging
+
+    if not enabled:
+        yield
+        return
+    logger = logging.getLogger(logger_name)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter(f"{prefix}: %(asctime)s %(message)s", "%H:%M:%S"))
+    level = logger.level
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+        logger.setLevel(level)
+
+
 def _serve(thing: Any, banner: str, duration_s: float | None) -> int:
     """Run ``thing`` (already started) until the duration ends or Ctrl-C, then stop it."""
     try:
@@ -60,6 +99,10 @@ def _serve(thing: Any, banner: str, duration_s: float | None) -> int:
 def _run_fake(args: argparse.Namespace) -> int:
     from sitl_fakes.autopilot import FakeAutopilot
 
+    _url(args.listen, "--listen", ("udpin", "udpout", "tcpin"))
+    for flag, value, low in (("--sysid", args.sysid, 1), ("--compid", args.compid, 0)):
+        if not low <= value <= MAVLINK_ID_MAX:
+            raise ConfigError(f"{flag} {value}: expected {low}..{MAVLINK_ID_MAX}")
     loss = _probability(args.loss, "--loss")
     _non_negative(args.latency, "--latency")
     _non_negative(args.duration, "--duration")
@@ -79,21 +122,24 @@ def _run_fake(args: argparse.Namespace) -> int:
         )
     except ValueError as exc:  # a setting out of range (sysid, compid, speedup)
         raise ConfigError(f"fake-autopilot: {exc}") from None
-    fake.start()
-    host, port = fake.address
-    where = (
-        f"sending to {fake.endpoint.host}:{fake.endpoint.port} (connect with "
-        f"udpin:{fake.endpoint.host}:{fake.endpoint.port})"
-        if fake.endpoint.kind == "udpout"
-        else f"serving on {fake.endpoint.kind}:{host}:{port}"
-    )
-    banner = f"fake-autopilot: {args.flavor} sysid {args.sysid} compid {args.compid} {where}"
-    return _serve(fake, banner, args.duration)
+    with _logging_to_stderr("sitl_fakes.autopilot", "fake-autopilot", not args.quiet):
+        fake.start()
+        host, port = fake.address
+        where = (
+            f"sending to {fake.endpoint.host}:{fake.endpoint.port} (connect with "
+            f"udpin:{fake.endpoint.host}:{fake.endpoint.port})"
+            if fake.endpoint.kind == "udpout"
+            else f"serving on {fake.endpoint.kind}:{host}:{port}"
+        )
+        banner = f"fake-autopilot: {args.flavor} sysid {args.sysid} compid {args.compid} {where}"
+        return _serve(fake, banner, args.duration)
 
 
 def _run_proxy(args: argparse.Namespace) -> int:
     from sitl_fakes.proxy import LinkProxy
 
+    _url(args.listen, "--listen", ("udpin",))
+    _url(args.target, "--target", ("udpout",))
     loss = _probability(args.loss, "--loss")
     _non_negative(args.latency, "--latency")
     _non_negative(args.jitter, "--jitter")
@@ -136,17 +182,26 @@ def register(subparsers: Any) -> None:
         help="whose mission-protocol quirks to play (default ardupilot)",
     )
     fake.add_argument(
-        "--loss", default="0", metavar="P", help="drop probability, each direction (0..1)"
+        "--loss",
+        default="0",
+        metavar="P",
+        help="drop probability each direction, in [0, 1] (default 0: no loss)",
     )
     fake.add_argument(
-        "--latency", type=float, default=0.0, metavar="S", help="one-way delay in seconds"
+        "--latency",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="one-way delay in seconds (default 0)",
     )
     fake.add_argument("--sysid", type=int, default=1, metavar="N", help="system id (default 1)")
     fake.add_argument("--compid", type=int, default=1, metavar="N", help="component id (default 1)")
     fake.add_argument(
         "--signing-key", metavar="HEX", help="64 hex digits: require MAVLink 2 signing"
     )
-    fake.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the faults")
+    fake.add_argument(
+        "--seed", type=int, default=0, metavar="N", help="seed of the faults (default 0)"
+    )
     fake.add_argument(
         "--speedup",
         type=float,
@@ -155,7 +210,17 @@ def register(subparsers: Any) -> None:
         help="fly the simulated mission X times faster than real time (default 1)",
     )
     fake.add_argument(
-        "--duration", type=float, default=None, metavar="S", help="stop after S seconds"
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="stop after S seconds (default: run until Ctrl-C)",
+    )
+    fake.add_argument(
+        "--quiet",
+        action="store_true",
+        help="do not log what happens (default: connections, transfers, the flight and the "
+        "faults injected, on stderr)",
     )
     fake.set_defaults(func=_run_fake)
 
@@ -171,13 +236,24 @@ def register(subparsers: Any) -> None:
         "--target", required=True, metavar="URL", help="udpout:HOST:PORT of the vehicle"
     )
     proxy.add_argument(
-        "--loss", default="0", metavar="P", help="drop probability, each direction (0..1)"
+        "--loss",
+        default="0",
+        metavar="P",
+        help="drop probability each direction, in [0, 1] (default 0: no loss)",
     )
     proxy.add_argument(
-        "--latency", type=float, default=0.0, metavar="S", help="one-way delay in seconds"
+        "--latency",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="one-way delay in seconds (default 0)",
     )
     proxy.add_argument(
-        "--jitter", type=float, default=0.0, metavar="S", help="extra random delay, up to S"
+        "--jitter",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="extra random delay in seconds, up to S (default 0)",
     )
     proxy.add_argument(
         "--bandwidth",
@@ -186,8 +262,14 @@ def register(subparsers: Any) -> None:
         metavar="B_S",
         help=f"bytes per second each way (57600 baud ~ {57600 * BYTES_PER_BAUD:.0f})",
     )
-    proxy.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the faults")
     proxy.add_argument(
-        "--duration", type=float, default=None, metavar="S", help="stop after S seconds"
+        "--seed", type=int, default=0, metavar="N", help="seed of the faults (default 0)"
+    )
+    proxy.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="stop after S seconds (default: run until Ctrl-C)",
     )
     proxy.set_defaults(func=_run_proxy)

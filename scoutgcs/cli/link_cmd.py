@@ -1,7 +1,8 @@
 """``scoutgcs upload | download | clear``: the vehicle link from the command line.
 
-Progress goes to stderr (a rich bar), the ``--json`` summary to stdout; a bad URL, a port in use
-or a silent vehicle ends with exit 5 and one line, within ``--timeout``.
+Progress goes to stderr (a rich bar), the ``--json`` summary to stdout; a malformed URL is bad
+input (exit 3); a port in use or a silent vehicle ends with exit 5 and one line, within
+``--timeout``. An empty vehicle is not a failure: ``download`` says so and exits 0.
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
+
+from scoutgcs.wording import duration_text, list_count
 
 if TYPE_CHECKING:
     from scoutgcs.link.connection import Connection
@@ -99,11 +102,15 @@ def register(subparsers: Any) -> None:
 
 
 def _connect(args: argparse.Namespace) -> Connection:
-    from scoutgcs.errors import ConfigError
-    from scoutgcs.link.connection import connect
+    from scoutgcs.errors import ConfigError, ConnectionFailed
+    from scoutgcs.link.connection import connect, parse_url
 
     if not args.timeout > 0:
         raise ConfigError(f"--timeout {args.timeout}: expected > 0 s")
+    try:
+        parse_url(args.connect)
+    except ConnectionFailed as exc:  # a malformed URL is bad input (exit 3), not a link failure
+        raise ConfigError(f"--connect: {exc}") from None
     return connect(
         args.connect,
         sysid=args.sysid,
@@ -213,12 +220,18 @@ def _upload(args: argparse.Namespace) -> int:
     summary["file"] = args.file
     summary["verified"] = all(r.verified or r.cleared for r in report.lists)
     state = "verified" if summary["verified"] else "accepted (not verified)"
-    sent = ", ".join(f"{r.mission_type} {r.items}" for r in report.lists if not r.cleared)
-    cleared = ", ".join(r.mission_type for r in report.lists if r.cleared)
-    text = (f"uploaded {sent} items" if sent else "uploaded nothing") + (
-        f" and cleared {cleared} (empty in the file)" if cleared else ""
+    home_at_seq0 = mission.autopilot == Autopilot.ARDUPILOT
+    sent = ", ".join(
+        list_count(r.mission_type, r.items, home_at_seq0) for r in report.lists if not r.cleared
     )
-    _emit(args, summary, f"{text} in {report.duration_s:.2f} s: {state}")
+    cleared = " and ".join(r.mission_type for r in report.lists if r.cleared)
+    text = (f"uploaded {sent}" if sent else "uploaded nothing") + (
+        f" and cleared the {cleared} {'list' if ' and ' not in cleared else 'lists'} "
+        "(empty in the file)"
+        if cleared
+        else ""
+    )
+    _emit(args, summary, f"{text} in {duration_text(report.duration_s)}: {state}")
     return 0
 
 
@@ -226,12 +239,13 @@ def _download(args: argparse.Namespace) -> int:
     """Write what the vehicle holds so that ``upload`` takes the file back unchanged.
 
     The current flag is reset to seq 0 (the vehicle marks its active item, or none). A vehicle
-    with nothing to write (ArduPilot: only its home) is an error and no file is written, since
-    the formats refuse a file without items; lists the format cannot hold are named, not hidden.
+    with nothing to write (ArduPilot: only its home) ends with exit 0 and a message, and no file
+    is written, since the formats refuse a file without items; lists the format cannot hold are
+    named, not hidden.
     """
     from dataclasses import replace
 
-    from scoutgcs.errors import ConfigError, LinkError
+    from scoutgcs.errors import ConfigError
     from scoutgcs.link.client import Session, download
     from scoutgcs.mission.formats import format_for, write_mission
     from scoutgcs.mission.items import Autopilot, Mission, MissionType
@@ -274,10 +288,14 @@ def _download(args: argparse.Namespace) -> int:
         )
         home = " (only its home at seq 0)" if mission_items and real_items == 0 else ""
         dropped = f" and its {' and '.join(left_out)} cannot go in {fmt.SUFFIXES[0]}"
-        raise LinkError(
+        # An empty vehicle is an answer, not a link failure: exit 0, say so, write nothing.
+        _emit(
+            args,
+            {"ok": True, "file": None, "empty": True, "autopilot": autopilot.name.lower()},
             f"download: the vehicle's {asked} empty{home}{dropped if left_out else ''}; "
-            f"nothing written to {args.output}"
+            f"nothing written to {args.output}",
         )
+        return 0
     mission = Mission(
         items=mission_items,
         fence=lists.get(MissionType.FENCE, ()),
@@ -296,9 +314,9 @@ def _download(args: argparse.Namespace) -> int:
         "left_out": left_out,
         **counts,
     }
-    text = ", ".join(f"{k} {v}" for k, v in counts.items())
+    text = ", ".join(list_count(k, v, autopilot == Autopilot.ARDUPILOT) for k, v in counts.items())
     note = f" ({' and '.join(left_out)} left out: {fmt.SUFFIXES[0]} cannot hold them)"
-    _emit(args, summary, f"downloaded {text} items to {args.output}{note if left_out else ''}")
+    _emit(args, summary, f"downloaded {text} to {args.output}{note if left_out else ''}")
     return 0
 
 
@@ -307,9 +325,10 @@ def _clear(args: argparse.Namespace) -> int:
 
     with _connect(args) as conn:
         clear(conn, _TYPES[args.mission_type])
-    _emit(
-        args,
-        {"ok": True, "cleared": args.mission_type},
-        f"cleared the vehicle's {args.mission_type} list",
+    lists = (
+        "mission, fence and rally lists"
+        if args.mission_type == "all"
+        else f"{args.mission_type} list"
     )
+    _emit(args, {"ok": True, "cleared": args.mission_type}, f"cleared the vehicle's {lists}")
     return 0

@@ -464,9 +464,7 @@ def test_wgs84_via_points_are_visited(gentle: tuple[Path, Path], tmp_path: Path)
     assert float(np.min(np.hypot(xy[:, 0] - e, xy[:, 1] - n))) < 0.5
 
 
-def test_render_draws_a_wgs84_terrain_scenario(
-    gentle: tuple[Path, Path], tmp_path: Path
-) -> None:
+def test_render_draws_a_wgs84_terrain_scenario(gentle: tuple[Path, Path], tmp_path: Path) -> None:
     dsm, dtm = gentle
     scenario = tmp_path / "ridge.toml"
     scenario.write_text(
