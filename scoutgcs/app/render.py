@@ -277,9 +277,17 @@ def _draw_terrain_profile(ax: Axes, pic: PlanPicture, prof: AltitudeProfile) -> 
     )
     for i, (label, pts) in enumerate(pic.paths.items()):
         p = np.asarray(pts)
-        ax.plot(
-            cumulative_distance_m(p[:, :2]), p[:, 2], label=f"{label} altitude", **_style(label, i)
-        )
+        style = _style(label, i)
+        d_path = cumulative_distance_m(p[:, :2])
+        ax.plot(d_path, p[:, 2], label=f"{label} altitude", **style)
+        # Vertical take-off from the ground at the start, landing on the ground at the target.
+        reached = np.allclose(p[-1, :2], pic.target_m[:2])
+        said = "vertical take-off and landing" if reached else "vertical take-off"
+        ax.plot([0.0, 0.0], [prof.ground_m[0], p[0, 2]], color=style["color"], lw=1.4, ls=":",
+                label=said if i == 0 else None)  # fmt: skip
+        if reached:
+            ax.plot([d_path[-1], d_path[-1]], [p[-1, 2], prof.ground_m[-1]], color=style["color"],
+                    lw=1.4, ls=":")  # fmt: skip
     top = prof.ceiling_profile_m if prof.ceiling_profile_m is not None else prof.floor_m
     ax.set_ylim(bottom, float(np.max(top)) + 10.0)
     ax.set_xlabel("distance along path [m]")
