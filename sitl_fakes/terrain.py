@@ -16,7 +16,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from scoutgcs.link.terrain import GRID_BITS, grid_points_deg
 from scoutgcs.mission.geo import GeoOrigin, enu2geodetic, geodetic2enu
 
 __all__ = ["TerrainBlockStore", "VehicleTerrain"]
@@ -26,6 +25,9 @@ BLOCK_POINTS_EAST = 32
 BLOCK_STEP_NORTH = 24
 BLOCK_STEP_EAST = 28
 """Points per block, and the lattice step between block corners (AP_Terrain's numbers)."""
+GRID_BITS = 56
+"""8 x 7 grids of 4 x 4 points per block, as the protocol defines them (kept apart from the
+ground station's code on purpose: the fake checks it, it does not share it)."""
 FULL_MASK = (1 << GRID_BITS) - 1
 
 
@@ -136,7 +138,3 @@ class VehicleTerrain:
                 + tn * ((1 - te) * h[i + 1, j] + te * h[i + 1, j + 1])
             )
         return math.nan
-
-    def expected_points(self, lat_e7: int, lon_e7: int, gridbit: int) -> tuple[np.ndarray, ...]:
-        """Where the 16 heights of a grid lie (the layout both sides share)."""
-        return grid_points_deg(lat_e7, lon_e7, self.spacing_m, gridbit)
