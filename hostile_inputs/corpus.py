@@ -215,6 +215,16 @@ def _wpl_cases(text: str, rng: np.random.Generator, per_field: int) -> Iterator[
         tuple(argv),
         {"m.waypoints": (text.replace("\n1\t", "\n1\t0\t", 1)).encode()},
     )
+    for col, token in ((8, "1e308"), (9, "-1e308"), (10, "1e39")):  # once an OverflowError
+        fields = lines[1].split("\t")
+        fields[col] = token
+        body = "\n".join([lines[0], "\t".join(fields), *lines[2:]]) + "\n"
+        yield Case(
+            f"waypoints:home-field{col}={token}",
+            "waypoints",
+            tuple(argv),
+            {"m.waypoints": body.encode()},
+        )
     yield Case(
         "waypoints:px4", "waypoints", (*argv, "--autopilot", "px4"), {"m.waypoints": text.encode()}
     )

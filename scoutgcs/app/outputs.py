@@ -12,11 +12,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from scoutgcs.config import MissionSettings
+from scoutgcs.config import ROOF_MIN_HEIGHT_M, MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import InputError
 from scoutgcs.trajectory import FloatArray
+from scoutgcs.wording import counted
 
 if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
     from scoutgcs.app.pipeline import PlannedPath, PlanOutcome
     from scoutgcs.app.render import PlanPicture
     from scoutgcs.maps.base import ObstacleMap
@@ -28,9 +32,11 @@ __all__ = [
     "OUTPUT_SUFFIXES",
     "PlanWriteResult",
     "build_mission",
+    "failure_picture",
     "mission_for_path_file",
     "mission_for_plan",
     "outcome_note",
+    "path_picture",
     "plan_picture",
     "write_plan_outputs",
 ]
@@ -57,6 +63,7 @@ def build_mission(
     *,
     obstacle_map: ObstacleMap | None,
     ceiling_m: float,
+    ground_m: FloatArray | None = None,
 ) -> tuple[Mission, tuple[str, ...]]:
     """The mission that flies ``path_enu`` (local ENU, start first) from ``origin``, and notes.
 
@@ -83,7 +90,12 @@ def build_mission(
         fence_items = tuple(fence.items)
         notes = tuple(fence.notes)
     mission = expand_mission(
-        path_enu, origin, settings, fence=fence_items, rally=rally_for_settings(origin, settings)
+        path_enu,
+        origin,
+        settings,
+        fence=fence_items,
+        rally=rally_for_settings(origin, settings),
+        ground_m=ground_m,
     )
     return mission, notes
 
@@ -91,14 +103,41 @@ def build_mission(
 def mission_for_plan(
     planned: PlannedPath, origin: GeoOrigin, settings: MissionSettings
 ) -> tuple[Mission, tuple[str, ...]]:
-    """The mission that flies ``planned`` from ``origin`` (see :func:`build_mission`)."""
+    """The mission that flies ``planned`` from ``origin`` (see :func:`build_mission`).
+
+    A take-off from a roof (allowed by ``--start-on-roof``) puts home on the roof: the vehicle
+    measures relative altitudes from where it stands, so home's altitude rises by the roof's
+    height and every relative altitude drops by it (AMSL and terrain heights stay the same).
+    """
+    import dataclasses
+
+    import numpy as np
+
+    from scoutgcs.planning.takeoff import roof_height_m
+
+    roof_m = roof_height_m(planned.map, planned.start_m[:2])
+    roof_m = roof_m if roof_m > ROOF_MIN_HEIGHT_M else 0.0
+    path = np.asarray(planned.path3d.points_m, dtype=np.float64).copy()
+    ground = terrain_under_path_m(planned)
+    if roof_m > 0:
+        origin = dataclasses.replace(origin, alt_amsl_m=origin.alt_amsl_m + roof_m)
+        path[:, 2] -= roof_m
+        ground = (np.zeros(len(path)) if ground is None else ground) - roof_m
     return build_mission(
-        planned.path3d.points_m,
+        path,
         origin,
         settings,
         obstacle_map=planned.map,
         ceiling_m=float(planned.profile.ceiling_m),
+        ground_m=ground,
     )
+
+
+def terrain_under_path_m(planned: PlannedPath) -> FloatArray | None:
+    """Local z of the ground under each waypoint over a terrain map (None: flat ground, z = 0)."""
+    if not planned.map.has_terrain:
+        return None
+    return planned.map.ground_at_m(planned.path3d.xy_m)
 
 
 def mission_for_path_file(
@@ -106,9 +145,10 @@ def mission_for_path_file(
 ) -> tuple[Mission, tuple[str, ...]]:
     """The mission for a path ``.json`` file: its own origin unless ``origin`` is given, and the
     geofence from the map it names (resolved against the file's folder)."""
+    from scoutgcs.app.georoute import load_map_for_path
     from scoutgcs.app.pathfile import read_path_json
     from scoutgcs.config import VehicleLimits
-    from scoutgcs.maps import load_map, resolve_map_source
+    from scoutgcs.maps import resolve_map_source
 
     pf = read_path_json(path)
     chosen = origin if origin is not None else pf.origin
@@ -119,7 +159,12 @@ def mission_for_path_file(
     obstacle_map = None
     if pf.map is not None and settings.fence:
         source = resolve_map_source(pf.map.source, Path(path).resolve().parent)
-        obstacle_map = load_map(source, resolution_m=pf.map.resolution_m)
+        obstacle_map = load_map_for_path(
+            source,
+            pf.map.resolution_m,
+            (chosen.lat_deg, chosen.lon_deg, chosen.alt_amsl_m),
+            pf.waypoints_m,
+        )
     ceiling_m = pf.settings.max_alt_m if pf.settings is not None else VehicleLimits().max_alt_m
     return build_mission(
         pf.waypoints_m, chosen, settings, obstacle_map=obstacle_map, ceiling_m=ceiling_m
@@ -130,20 +175,46 @@ def outcome_note(outcome: PlanOutcome) -> str:
     """One short line: how long the verified path is, or where the method gave up."""
     m = outcome.metrics
     if outcome.planned is not None:
-        return (
-            f"ok, {float(m['length_m']):.0f} m, {m['waypoint_count']} waypoints, "
-            f"min clearance {float(m['min_clearance_m']):.2f} m"
-        )
+        from scoutgcs.app.pipeline import clearance_summary
+
+        waypoints = counted(int(m["waypoint_count"]), "waypoint")
+        return f"ok, {float(m['length_m']):.0f} m, {waypoints}, {clearance_summary(m)}"
     plan = outcome.plan
     if plan is not None and plan.path is not None:
         return f"{outcome.status} after {plan.path.length_m:.0f} m (path drawn to where it stopped)"
     return outcome.status
 
 
+def fence_for_picture(
+    obstacle_map: ObstacleMap,
+    settings: MissionSettings,
+    ceiling_m: float,
+    path_enu: FloatArray | None,
+) -> tuple[FloatArray | None, tuple[FloatArray, ...]]:
+    """The geofence a mission would get, to draw: its boundary (None if it has no fence, or if no
+    fence fits: the mission file says why) and its exclusion outlines, in local ENU metres."""
+    from scoutgcs.errors import ConfigError
+    from scoutgcs.mission.fence import fence_outlines_m
+
+    if not settings.fence:
+        return None, ()
+    try:
+        outlines = fence_outlines_m(
+            obstacle_map.heightmap_m, obstacle_map.grid, settings, ceiling_m, path_enu
+        )
+    except ConfigError:
+        return None, ()
+    return outlines.boundary_m, outlines.exclusions_m
+
+
 def plan_picture(
-    planned: PlannedPath, others: dict[str, PlanOutcome] | None = None, title: str = ""
+    planned: PlannedPath,
+    others: dict[str, PlanOutcome] | None = None,
+    title: str = "",
+    mission_settings: MissionSettings | None = None,
 ) -> PlanPicture:
-    """The picture of ``planned`` (labelled by its method), with other methods' paths beside it.
+    """The picture of ``planned`` (labelled by its method), with other methods' paths beside it,
+    its via points and the geofence its mission gets.
 
     Another method's path is drawn even when it stalled or collided, so the picture shows why.
     """
@@ -160,6 +231,12 @@ def plan_picture(
             xy = outcome.plan.path.points_m
             paths[label] = np.column_stack([xy, np.full(len(xy), planned.start_m[2])])
     prof = planned.profile
+    boundary, exclusions = fence_for_picture(
+        planned.map,
+        mission_settings or MissionSettings(),
+        float(prof.ceiling_m),
+        planned.path3d.points_m,
+    )
     return PlanPicture(
         grid=planned.map.grid,
         heightmap_m=planned.map.heightmap_m,
@@ -168,10 +245,114 @@ def plan_picture(
         start_m=planned.start_m,
         target_m=planned.target_m,
         profile=AltitudeProfile(
-            prof.distance_m, prof.floor_m, float(prof.ceiling_m), float(prof.height_m)
+            prof.distance_m,
+            prof.floor_m,
+            float(prof.ceiling_m),
+            float(prof.height_m),
+            **_terrain_profile(planned.map, prof.samples_xy_m, planned.vehicle),
         ),
         title=title,
+        ground_m=planned.map.ground if planned.map.has_terrain else None,
+        via_m=planned.via_m,
+        fence_boundary_m=boundary,
+        fence_exclusions_m=exclusions,
     )
+
+
+def path_picture(
+    obstacle_map: ObstacleMap,
+    blocked: NDArray[np.bool_] | None,
+    paths: dict[str, FloatArray],
+    ends_m: tuple[tuple[float, float, float], tuple[float, float, float]],
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+    title: str = "",
+    notes: dict[str, str] | None = None,
+    via_m: tuple[tuple[float, float], ...] = (),
+) -> PlanPicture:
+    """The picture of ``paths`` (N x 3 ENU each) over a map, with the floor along the first one
+    and the geofence a mission would get (default mission settings).
+
+    For paths that did not come out of the pipeline whole: a path file, a failed plan.
+    """
+    from scoutgcs.app.render import AltitudeProfile, PlanPicture
+    from scoutgcs.planning.altitude import leg_floors_m
+    from scoutgcs.trajectory import cumulative_distance_m, resample_polyline
+
+    first = next(iter(paths.values()))
+    samples = resample_polyline(first[:, :2], settings.sample_spacing_m)
+    m = obstacle_map
+    boundary, exclusions = fence_for_picture(m, MissionSettings(), vehicle.max_alt_m, None)
+    return PlanPicture(
+        grid=m.grid,
+        heightmap_m=m.heightmap_m,
+        inflated=blocked,
+        paths=paths,
+        start_m=ends_m[0],
+        target_m=ends_m[1],
+        profile=AltitudeProfile(
+            cumulative_distance_m(samples),
+            leg_floors_m(
+                samples, m.heightmap_m, m.grid, vehicle, m.ground if m.has_terrain else None
+            ),
+            vehicle.max_alt_m,
+            settings.scout_height_m,
+            **_terrain_profile(m, samples, vehicle),
+        ),
+        title=title,
+        notes=dict(notes or {}),
+        ground_m=m.ground if m.has_terrain else None,
+        via_m=via_m,
+        fence_boundary_m=boundary,
+        fence_exclusions_m=exclusions,
+    )
+
+
+def failure_picture(outcome: PlanOutcome) -> PlanPicture | None:
+    """The picture of a failed plan's partial path (the seed method's walk up to where it stopped),
+    or None when planning never drew a path (bad endpoints, unreachable)."""
+    import numpy as np
+
+    plan = outcome.plan
+    if plan is None or plan.path is None or outcome.start_m is None or outcome.target_m is None:
+        return None
+    vehicle, settings = outcome.vehicle, outcome.settings
+    assert vehicle is not None and settings is not None
+    xy = plan.path.points_m
+    method = str(outcome.metrics.get("method", settings.method))
+    return path_picture(
+        outcome.map,
+        outcome.blocked,
+        {method: np.column_stack([xy, np.full(len(xy), outcome.start_m[2])])},
+        (outcome.start_m, outcome.target_m),
+        vehicle,
+        settings,
+        title=f"{method} method: {outcome.status} (path drawn to where it stopped)",
+        notes={method: outcome_note(outcome)},
+    )
+
+
+def _terrain_profile(
+    m: ObstacleMap, samples_xy_m: FloatArray, vehicle: VehicleLimits
+) -> dict[str, FloatArray]:
+    """Ground, obstacle tops and the ceiling above ground along profile samples (terrain maps
+    only: an empty dict over flat ground)."""
+    import numpy as np
+
+    from scoutgcs.planning.altitude import leg_ceilings_m
+
+    if not m.has_terrain:
+        return {}
+    cells = m.grid.metres2cell(samples_xy_m)
+    ix = np.clip(cells[:, 0], 0, m.shape[0] - 1)
+    iy = np.clip(cells[:, 1], 0, m.shape[1] - 1)
+    ground = np.asarray(m.ground[ix, iy], dtype=np.float64)
+    tops = m.heightmap_m[ix, iy]
+    return {
+        "ground_m": ground,
+        "obstacle_top_m": ground + np.where(np.isfinite(tops), tops, 0.0),
+        "ceiling_profile_m": leg_ceilings_m(samples_xy_m, m.ground, m.grid, vehicle),
+    }
 
 
 def _map_source_for(out: Path, source: str) -> str:
@@ -182,13 +363,17 @@ def _map_source_for(out: Path, source: str) -> str:
     """
     import os
 
-    src = Path(source)
+    from scoutgcs.maps.registry import split_options
+
+    name, query = split_options(source)
+    options = f"?{query}" if query else ""
+    src = Path(name)
     if not src.is_file():
         return source
     try:
-        return Path(os.path.relpath(src.resolve(), out.resolve().parent)).as_posix()
+        return Path(os.path.relpath(src.resolve(), out.resolve().parent)).as_posix() + options
     except ValueError:  # another drive on Windows
-        return str(src.resolve())
+        return str(src.resolve()) + options
 
 
 def _check_outputs(paths: Sequence[Path], origin: GeoOrigin | None) -> None:
@@ -252,7 +437,12 @@ def write_plan_outputs(
         elif suffix == PICTURE_SUFFIX:
             from scoutgcs.app.render import render_plan
 
-            render_plan(picture() if picture is not None else plan_picture(planned), p)
+            drawn = (
+                picture()
+                if picture is not None
+                else plan_picture(planned, mission_settings=mission_settings)
+            )
+            render_plan(drawn, p)
         else:
             assert mission is not None
             write_mission(p, mission)

@@ -67,6 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(f"scoutgcs.cli.{name}").register(sub)
+    _accept_debug_everywhere(sub)
     for leaf in _leaf_parsers(parser):
         if leaf.prog.split()[-1] not in _NO_MAP_COMMANDS:
             # Also after the subcommand; SUPPRESS keeps a top-level value when it is not given.
@@ -102,6 +103,24 @@ def _cell_count(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected at least 1 cell, got {value}")
     return value
+
+
+def _accept_debug_everywhere(sub: argparse._SubParsersAction[Any]) -> None:
+    """Let ``--debug`` follow the subcommand too (``scoutgcs plan ... --debug``).
+
+    SUPPRESS keeps a subcommand from resetting a ``--debug`` given before it.
+    """
+    for child in set(sub.choices.values()):
+        if "--debug" not in child._option_string_actions:
+            child.add_argument(
+                "--debug",
+                action="store_true",
+                default=argparse.SUPPRESS,
+                help="show the full traceback on errors",
+            )
+        for action in child._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                _accept_debug_everywhere(action)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,7 +1,8 @@
 """``scoutgcs upload | download | clear``: the vehicle link from the command line.
 
-Progress goes to stderr (a rich bar), the ``--json`` summary to stdout; a bad URL, a port in use
-or a silent vehicle ends with exit 5 and one line, within ``--timeout``.
+Progress goes to stderr (a rich bar), the ``--json`` summary to stdout; a malformed URL is bad
+input (exit 3); a port in use or a silent vehicle ends with exit 5 and one line, within
+``--timeout``. An empty vehicle is not a failure: ``download`` says so and exits 0.
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
+
+from scoutgcs.wording import duration_text, list_count
 
 if TYPE_CHECKING:
     from scoutgcs.link.connection import Connection
@@ -71,6 +74,12 @@ def register(subparsers: Any) -> None:
         help="autopilot a .waypoints FILE was written for (the format does not say; "
         "default: the connected vehicle's)",
     )
+    up.add_argument(
+        "--terrain",
+        metavar="DEM.tif",
+        help="answer the vehicle's terrain requests (terrain-frame missions) from this DEM, "
+        "during the upload and until the vehicle stops asking",
+    )
     _common(up, types_default=None, types_help=UPLOAD_TYPES_HELP)
     up.set_defaults(func=_upload)
 
@@ -93,11 +102,15 @@ def register(subparsers: Any) -> None:
 
 
 def _connect(args: argparse.Namespace) -> Connection:
-    from scoutgcs.errors import ConfigError
-    from scoutgcs.link.connection import connect
+    from scoutgcs.errors import ConfigError, ConnectionFailed
+    from scoutgcs.link.connection import connect, parse_url
 
     if not args.timeout > 0:
         raise ConfigError(f"--timeout {args.timeout}: expected > 0 s")
+    try:
+        parse_url(args.connect)
+    except ConnectionFailed as exc:  # a malformed URL is bad input (exit 3), not a link failure
+        raise ConfigError(f"--connect: {exc}") from None
     return connect(
         args.connect,
         sysid=args.sysid,
@@ -154,6 +167,19 @@ def _readable_for_some_autopilot(path: str) -> None:
             raise first from None
 
 
+@contextmanager
+def _terrain_service(dem: str | None) -> Iterator[Any]:
+    """A terrain responder over ``dem`` for the length of the link (None without a DEM)."""
+    if dem is None:
+        yield None
+        return
+    from scoutgcs.geodata.heights import RasterHeights
+    from scoutgcs.link.terrain import TerrainResponder
+
+    with RasterHeights(dem) as heights:
+        yield TerrainResponder(heights)
+
+
 def _upload(args: argparse.Namespace) -> int:
     from scoutgcs.link.client import upload
     from scoutgcs.mission.formats import format_for, qgc_wpl, read_mission
@@ -168,7 +194,13 @@ def _upload(args: argparse.Namespace) -> int:
         args.mission_type = "all" if format_for(args.file).HOLDS_FENCE else "mission"
     if mission is None:
         _readable_for_some_autopilot(args.file)
-    with _connect(args) as conn, _progress_bar(sys.stderr.isatty()) as progress:
+    with (
+        _terrain_service(args.terrain) as terrain,
+        _connect(args) as conn,
+        _progress_bar(sys.stderr.isatty()) as progress,
+    ):
+        if terrain is not None:
+            conn.listeners.append(terrain)
         if mission is None:
             vehicle = conn.vehicle.autopilot if conn.vehicle else Autopilot.GENERIC
             stack = Autopilot.PX4 if vehicle == Autopilot.PX4 else Autopilot.ARDUPILOT
@@ -180,16 +212,26 @@ def _upload(args: argparse.Namespace) -> int:
             verify=not args.no_verify,
             progress=progress,
         )
+        if terrain is not None:
+            from scoutgcs.link.terrain import serve_terrain
+
+            serve_terrain(conn, terrain)
     summary = report.to_json()
     summary["file"] = args.file
     summary["verified"] = all(r.verified or r.cleared for r in report.lists)
     state = "verified" if summary["verified"] else "accepted (not verified)"
-    sent = ", ".join(f"{r.mission_type} {r.items}" for r in report.lists if not r.cleared)
-    cleared = ", ".join(r.mission_type for r in report.lists if r.cleared)
-    text = (f"uploaded {sent} items" if sent else "uploaded nothing") + (
-        f" and cleared {cleared} (empty in the file)" if cleared else ""
+    home_at_seq0 = mission.autopilot == Autopilot.ARDUPILOT
+    sent = ", ".join(
+        list_count(r.mission_type, r.items, home_at_seq0) for r in report.lists if not r.cleared
     )
-    _emit(args, summary, f"{text} in {report.duration_s:.2f} s: {state}")
+    cleared = " and ".join(r.mission_type for r in report.lists if r.cleared)
+    text = (f"uploaded {sent}" if sent else "uploaded nothing") + (
+        f" and cleared the {cleared} {'list' if ' and ' not in cleared else 'lists'} "
+        "(empty in the file)"
+        if cleared
+        else ""
+    )
+    _emit(args, summary, f"{text} in {duration_text(report.duration_s)}: {state}")
     return 0
 
 
@@ -197,12 +239,13 @@ def _download(args: argparse.Namespace) -> int:
     """Write what the vehicle holds so that ``upload`` takes the file back unchanged.
 
     The current flag is reset to seq 0 (the vehicle marks its active item, or none). A vehicle
-    with nothing to write (ArduPilot: only its home) is an error and no file is written, since
-    the formats refuse a file without items; lists the format cannot hold are named, not hidden.
+    with nothing to write (ArduPilot: only its home) ends with exit 0 and a message, and no file
+    is written, since the formats refuse a file without items; lists the format cannot hold are
+    named, not hidden.
     """
     from dataclasses import replace
 
-    from scoutgcs.errors import ConfigError, LinkError, MissionFormatError, TransferFailed
+    from scoutgcs.errors import ConfigError, MissionFormatError, TransferFailed
     from scoutgcs.link.client import Session, download
     from scoutgcs.mission.formats import format_for, write_mission
     from scoutgcs.mission.items import Autopilot, Mission, MissionType
@@ -245,10 +288,14 @@ def _download(args: argparse.Namespace) -> int:
         )
         home = " (only its home at seq 0)" if mission_items and real_items == 0 else ""
         dropped = f" and its {' and '.join(left_out)} cannot go in {fmt.SUFFIXES[0]}"
-        raise LinkError(
+        # An empty vehicle is an answer, not a link failure: exit 0, say so, write nothing.
+        _emit(
+            args,
+            {"ok": True, "file": None, "empty": True, "autopilot": autopilot.name.lower()},
             f"download: the vehicle's {asked} empty{home}{dropped if left_out else ''}; "
-            f"nothing written to {args.output}"
+            f"nothing written to {args.output}",
         )
+        return 0
     try:
         mission = Mission(
             items=mission_items,
@@ -273,9 +320,9 @@ def _download(args: argparse.Namespace) -> int:
         "left_out": left_out,
         **counts,
     }
-    text = ", ".join(f"{k} {v}" for k, v in counts.items())
+    text = ", ".join(list_count(k, v, autopilot == Autopilot.ARDUPILOT) for k, v in counts.items())
     note = f" ({' and '.join(left_out)} left out: {fmt.SUFFIXES[0]} cannot hold them)"
-    _emit(args, summary, f"downloaded {text} items to {args.output}{note if left_out else ''}")
+    _emit(args, summary, f"downloaded {text} to {args.output}{note if left_out else ''}")
     return 0
 
 
@@ -284,9 +331,10 @@ def _clear(args: argparse.Namespace) -> int:
 
     with _connect(args) as conn:
         clear(conn, _TYPES[args.mission_type])
-    _emit(
-        args,
-        {"ok": True, "cleared": args.mission_type},
-        f"cleared the vehicle's {args.mission_type} list",
+    lists = (
+        "mission, fence and rally lists"
+        if args.mission_type == "all"
+        else f"{args.mission_type} list"
     )
+    _emit(args, {"ok": True, "cleared": args.mission_type}, f"cleared the vehicle's {lists}")
     return 0

@@ -53,14 +53,21 @@ class VerifyReport:
 
     ok: bool
     min_clearance_m: float
-    """Horizontal distance from the path to the nearest obstacle column it is not above by the
-    vertical clearance (height-map reading; inf if none)."""
+    """Horizontal clearance: distance from the path to the nearest obstacle column it is not
+    above by the vertical clearance, i.e. one it flies beside (height-map reading; inf if no
+    obstacle reaches the flight height)."""
     min_height_above_obstacles_m: float
     """Smallest height of the path above the highest obstacle top (or ground) within the radius."""
     max_climb_slope: float
     max_alt_m: float
     samples: int
     failure: VerifyFailure | None = None
+    min_vertical_clearance_m: float = math.inf
+    """Vertical clearance: smallest height of the path above a roof it flies over (an obstacle
+    top within the radius horizontally; inf if it flies over none)."""
+    min_height_above_ground_m: float = math.nan
+    """Lowest height of the flown legs above the ground beneath (the DTM over terrain)."""
+    max_height_above_ground_m: float = math.nan
 
 
 def sample_legs(points_m: FloatArray, spacing_m: float) -> tuple[FloatArray, np.ndarray]:
@@ -128,6 +135,9 @@ def _min_clearance_m(m: ObstacleMap, samples: FloatArray, vertical_clearance_m: 
     tops = m.heightmap_m
     if not np.any(tops > 0):
         return math.inf
+    if m.has_terrain:
+        # Obstacles stand on the ground: compare their absolute tops with the path's altitude.
+        tops = np.where(tops > 0, tops + m.ground, -np.inf)
     thresholds = samples[:, 2] - vertical_clearance_m
     levels = np.unique(thresholds)
     if len(levels) > VERIFY_CLEARANCE_GROUPS:
@@ -210,12 +220,22 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
 
     inside = grid.contains(samples[:, :2])
     flag(~inside, "outside the map")
-    ground_m = max(vehicle.min_alt_m, vehicle.vertical_clearance_m)
+    ground_floor_m = max(vehicle.min_alt_m, vehicle.vertical_clearance_m)
+    terrain = m.has_terrain
+    ground = m.ground
+    # Over terrain, heights are above the ground beneath: the ground under each sample is its
+    # cell's, and the ground floor holds over the highest ground within the radius (found below).
+    ground_own = m.ground_at_m(samples[:, :2]) if terrain else np.zeros(len(samples))
+    ground_near = ground_own.copy()
+    if not terrain:
+        flag(
+            samples[:, 2] < ground_floor_m - QP_CONSTRAINT_TOL_M,
+            f"below the ground clearance {ground_floor_m:.2f} m",
+        )
     flag(
-        samples[:, 2] < ground_m - QP_CONSTRAINT_TOL_M,
-        f"below the ground clearance {ground_m:.2f} m",
+        samples[:, 2] - ground_own > vehicle.max_alt_m + QP_CONSTRAINT_TOL_M,
+        f"above the ceiling {vehicle.max_alt_m:g} m" + (" above ground" if terrain else ""),
     )
-    flag(samples[:, 2] > vehicle.max_alt_m + QP_CONSTRAINT_TOL_M, "above the ceiling")
 
     # Every cell whose square is closer than the radius, around each sample.
     res = grid.resolution_m
@@ -223,7 +243,8 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
     reach = min(math.ceil(vehicle.radius_m / res) + 1, max(grid.shape))
     base = np.floor((samples[:, :2] - np.asarray(grid.origin_m)) / res).astype(np.int64)
     below = _solid_below(m)
-    top_near = np.zeros(len(samples))
+    top_near = ground_own.copy()
+    over_roof_m = np.full(len(samples), math.inf)
     conflict = np.zeros(len(samples), dtype=bool)
     for dx in range(-reach, reach + 1):
         for dy in range(-reach, reach + 1):
@@ -237,9 +258,23 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
             k, c = k[near], cells[k][near]
             if len(k) == 0:
                 continue
-            top_near[k] = np.maximum(top_near[k], m.heightmap_m[c[:, 0], c[:, 1]])
-            hit = _column_conflicts(m, below, c, samples[k, 2], vehicle.vertical_clearance_m)
+            g = ground[c[:, 0], c[:, 1]]
+            tops = m.heightmap_m[c[:, 0], c[:, 1]]
+            top_near[k] = np.maximum(top_near[k], g + tops)
+            ground_near[k] = np.maximum(ground_near[k], g)
+            # Finite tops above the ground are roofs (a 2D map's walls are never flown over).
+            roof = (tops > 0) & np.isfinite(tops)
+            over_roof_m[k[roof]] = np.minimum(
+                over_roof_m[k[roof]], samples[k[roof], 2] - (g + tops)[roof]
+            )
+            hit = _column_conflicts(m, below, c, samples[k, 2] - g, vehicle.vertical_clearance_m)
             conflict[k[hit]] = True
+    if terrain:
+        flag(
+            samples[:, 2] - ground_near < ground_floor_m - QP_CONSTRAINT_TOL_M,
+            f"below the ground clearance {ground_floor_m:.2f} m above the terrain within "
+            f"{vehicle.radius_m:g} m",
+        )
     flag(
         conflict,
         f"an obstacle within {vehicle.radius_m:g} m horizontally and "
@@ -270,8 +305,11 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
         ok=failure is None,
         min_clearance_m=_min_clearance_m(m, samples, vehicle.vertical_clearance_m),
         min_height_above_obstacles_m=float(np.min(samples[:, 2] - top_near)),
+        min_vertical_clearance_m=float(over_roof_m.min()),
         max_climb_slope=max_slope,
         max_alt_m=float(samples[:, 2].max()),
         samples=len(samples),
         failure=failure,
+        min_height_above_ground_m=float(np.min(samples[:, 2] - ground_own)),
+        max_height_above_ground_m=float(np.max(samples[:, 2] - ground_own)),
     )

@@ -12,6 +12,7 @@ from scoutgcs.errors import AltitudeInfeasibleError, ConfigError
 from scoutgcs.planning.altitude import (
     altitude_envelope_solution,
     altitude_objective,
+    check_altitude_feasible,
     leg_floors_m,
     plan_altitude,
     sample_legs,
@@ -140,7 +141,7 @@ def test_start_below_its_floor_is_reported() -> None:
 
 def test_end_height_above_the_ceiling_names_the_band_and_the_flag_to_change() -> None:
     d = np.arange(5, dtype=np.float64)
-    expected = r"start altitude 35\.0 m .* floor 5\.0 m to the ceiling 20\.0 m .*raise --max-alt"
+    expected = r"start altitude 35\.0 m .* floor 5\.0 m to the ceiling 20\.0 m: .*raise --max-alt"
     with pytest.raises(AltitudeInfeasibleError, match=expected):
         solve_altitude_qp(d, np.full(5, 5.0), 20.0, 35.0, 15.0, 35.0, 1.0)
 
@@ -309,3 +310,32 @@ def test_fifty_km_diagonal_at_one_km_cells_ends_exactly_at_the_target() -> None:
     )
     assert profile.path3d.xy_m[-1].tolist() == [49_500.0, 49_500.0]
     assert len(profile.samples_xy_m) == int(np.ceil(49_000 * np.sqrt(2))) + 1
+
+
+def test_a_profile_osqp_leaves_over_the_climb_limit_gets_the_exact_envelope_optimum() -> None:
+    """Hypothesis found this one: OSQP stops 1.5e-6 m over the climb limit after polishing."""
+    d = np.array(
+        [0.0, 1.0, 2.0, 3.0, 4.0, 6.0, 6.52527852, 7.56814507, *np.arange(8.67844785, 27.0, 1.0)]
+    )
+    f = np.array([24.0] * 5 + [23.15, 21.86162238, 23.43654218] + [24.43654218] * 19)
+    kwargs = {
+        "ceiling_m": 120.0,
+        "start_z_m": 24.0,
+        "target_z_m": 24.436542177158145,
+        "height_m": 5.0,
+        "max_slope": 0.790309975328111,
+    }
+    z = solve_altitude_qp(d, f, **kwargs)  # type: ignore[arg-type]
+    exact = altitude_envelope_solution(d, f, **kwargs)  # type: ignore[arg-type]
+    assert np.max(np.abs(np.diff(z)) - np.diff(d) * kwargs["max_slope"]) <= 1e-6
+    assert np.allclose(z, exact, atol=1e-5)
+
+
+def test_end_height_outside_the_band_reads_as_one_clause_naming_the_place() -> None:
+    d = np.arange(5, dtype=np.float64)
+    xy = np.column_stack([d + 5.0, np.full(5, 5.0)])
+    with pytest.raises(AltitudeInfeasibleError) as caught:
+        check_altitude_feasible(d, np.full(5, 5.0), 120.0, 2.0, 35.0, 1.0, xy_m=xy)
+    message = str(caught.value)
+    assert "start altitude 2.0 m is outside the allowed band at the start (5.0, 5.0), " in message
+    assert "from the floor 5.0 m to the ceiling 120.0 m: give its Z" in message

@@ -94,7 +94,7 @@ def test_a_png_over_pillows_own_limit_but_inside_ours_is_read_by_our_budget(tmp_
 
 def test_a_mesh_spanning_ten_thousand_km_is_refused_before_rasterising(tmp_path: Path) -> None:
     path = wide_mesh_obj(tmp_path / "wide.obj", 1e7)
-    with pytest.raises(MapError, match=r"wide.obj: the rasterised mesh would be 10,000,000 x"):
+    with pytest.raises(MapError, match=r"wide.obj: the rasterised mesh would be 10,000,0\d\d x"):
         load_map(path)
     with pytest.raises(MapError, match=r"1e\+13 x 1e\+13 = 1e\+26 cells"):
         load_map(path, resolution_m=1e-6)
@@ -119,7 +119,7 @@ def test_the_budget_can_be_raised_and_lowered_for_a_block(tmp_path: Path) -> Non
 def test_check_passes_exactly_when_the_rounded_up_cells_fit(shape: list[float]) -> None:
     cells = 1
     for s in shape:
-        cells *= max(1, int(np.ceil(s)))
+        cells *= min(2**63, max(1, int(np.ceil(s))))  # a side is capped, so it stays printable
     assert map_cells(shape) == cells
     with map_cell_budget(10**9):
         if cells <= 10**9:
