@@ -16,6 +16,7 @@ import numpy as np
 from scoutgcs.config import GEO_MAX_MAP_CELLS, GEO_WINDOW_MARGIN_M
 from scoutgcs.errors import MapError
 from scoutgcs.geodata.georef import EnuFrame
+from scoutgcs.maps.budget import check_map_cells
 from scoutgcs.trajectory import FloatArray, GridSpec
 
 __all__ = [
@@ -87,7 +88,12 @@ def _inscribed(outline_enu: FloatArray) -> tuple[FloatArray, FloatArray]:
 
 
 def check_cell_budget(shape: tuple[int, int], resolution_m: float, source: str) -> None:
-    """Refuse a grid larger than ``GEO_MAX_MAP_CELLS`` before any memory is spent on it."""
+    """Refuse a grid larger than ``GEO_MAX_MAP_CELLS`` before any memory is spent on it.
+
+    The general map budget (``--max-cells``, :mod:`scoutgcs.maps.budget`) applies too, so a lower
+    budget given on the command line holds for georeferenced maps as for every other source.
+    """
+    check_map_cells(source, shape, "the area")
     cells = shape[0] * shape[1]
     if cells > GEO_MAX_MAP_CELLS:
         raise MapError(

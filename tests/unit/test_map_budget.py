@@ -127,3 +127,13 @@ def test_check_passes_exactly_when_the_rounded_up_cells_fit(shape: list[float]) 
         else:
             with pytest.raises(MapError):
                 check_map_cells("x", shape)
+
+
+def test_a_lowered_budget_holds_for_georeferenced_maps_too(tmp_path: Path) -> None:
+    from scoutgcs.geodata import GeoRequest, load_georeferenced
+    from tests.geotiffs import ridge_terrain, write_tif
+
+    dsm = write_tif(tmp_path / "dsm.tif", ridge_terrain().dsm_m)
+    assert load_georeferenced(dsm, GeoRequest()).grid.shape  # inside the default budget
+    with map_cell_budget(1000), pytest.raises(MapError, match="over the map budget of 1,000"):
+        load_georeferenced(dsm, GeoRequest())
