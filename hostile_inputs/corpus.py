@@ -403,6 +403,35 @@ def _map_cases() -> Iterator[Case]:
             lambda d: (d / "m.obj").write_text("v 0 0 0\nf 1 2 99999999\n"),
         ),
         ("unknown-suffix", "m.tif2", lambda d: (d / "m.tif2").write_bytes(b"x")),
+        ("tif-garbage", "m.tif", lambda d: (d / "m.tif").write_bytes(b"II*\x00" + bytes(200))),
+        ("tif-no-crs", "m.tif", lambda d: _tif(d / "m.tif", (50, 50), crs=None)),
+        (
+            "tif-huge-sparse",
+            "m.tif",
+            lambda d: _tif(d / "m.tif", (200_000, 200_000), crs="EPSG:32632"),
+        ),
+        (
+            "asc-huge-header",
+            "m.asc",
+            lambda d: (d / "m.asc").write_text(
+                "ncols 1000000\nnrows 1000000\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2 3\n"
+            ),
+        ),
+        (
+            "asc-nan",
+            "m.asc",
+            lambda d: (d / "m.asc").write_text(
+                "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize nan\n1 2\n3 4\n"
+            ),
+        ),
+        ("las-garbage", "m.las", lambda d: (d / "m.las").write_bytes(b"LASF" + bytes(400))),
+        ("laz-empty", "m.laz", lambda d: (d / "m.laz").write_bytes(b"")),
+        (
+            "osm-garbage",
+            "m.osm",
+            lambda d: (d / "m.osm").write_text("<osm><way id='1'><nd ref='99'/></way>" * 3),
+        ),
+        ("osm-billion-laughs", "m.osm", lambda d: (d / "m.osm").write_text(_LAUGHS)),
         ("long-name", "n" * 300 + ".npy", lambda d: None),
     ]
     for label, name, make in files:
@@ -440,6 +469,32 @@ def _map_cases() -> Iterator[Case]:
             "map",
             (*info, "builtin:city-block?size=100", "--resolution", flag_value),
         )
+
+
+_LAUGHS = (
+    '<?xml version="1.0"?><!DOCTYPE lolz [<!ENTITY lol "lol">'
+    + "".join(
+        f'<!ENTITY lol{i} "{("&lol" + (str(i - 1) if i > 1 else "") + ";") * 10}">'
+        for i in range(1, 10)
+    )
+    + ']><osm version="0.6"><node id="1" lat="0" lon="0"><tag k="x" v="&lol9;"/></node></osm>'
+)
+"""The billion-laughs XML entity bomb (a few hundred bytes, gigabytes if expanded)."""
+
+
+def _tif(path: Path, shape: tuple[int, int], crs: str | None) -> None:
+    """A GeoTIFF of ``shape`` pixels: tiled and compressed, with only one tile written (sparse)."""
+    import rasterio
+    from rasterio.transform import from_origin
+    from rasterio.windows import Window
+
+    profile = {
+        "driver": "GTiff", "width": shape[1], "height": shape[0], "count": 1, "dtype": "float32",
+        "crs": crs, "transform": from_origin(500_000, 5_300_000, 1.0, 1.0), "tiled": True,
+        "compress": "deflate", "sparse_ok": True, "BIGTIFF": "YES",
+    }  # fmt: skip
+    with rasterio.open(path, "w", **profile) as out:
+        out.write(np.zeros((1, 16, 16), dtype=np.float32), window=Window(0, 0, 16, 16))
 
 
 def _cli_cases() -> Iterator[Case]:
