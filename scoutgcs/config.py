@@ -322,3 +322,14 @@ REFERENCE_REGION_FACTOR = 1.03
 """Any-angle reference: 16-connected distances exceed Euclidean ones by at most this factor."""
 REFERENCE_EDGE_BATCH = 4096
 """Any-angle reference: sight lines checked per segments_free call."""
+
+# --- Exact any-angle search (scoutgcs.planning.path2d.visgraph) -------------------------------
+EXACT_CORNER_OFFSET_M = 1e-3
+"""Bends sit this far from the obstacle corner they wrap (diagonally, in free space): the infimum
+touches the corner, which the supercover rule forbids; the excess is <= this x total turning."""
+EXACT_MAX_CANDIDATES = 20_000
+"""The exact search gives up (the grid planner's path stands) above this many corners in reach."""
+EXACT_SIGHT_STEP_CELLS = 4.0
+"""Batched sight lines march outwards in pieces of this many cells, doubling each round."""
+EXACT_TOL_M = 1e-9
+"""Length comparisons of the exact search (relaxation, the ellipse bound, straight-vertex drops)."""

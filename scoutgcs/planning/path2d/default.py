@@ -23,6 +23,12 @@ Algorithm (chosen by measurement on the 1 km city, 1M cells; numbers in bench/RE
 5. **Fewest vertices.** A hop-count DP over legs that skip up to ``DEFAULT_SKIP_WINDOW`` vertices
    keeps the fewest vertices whose legs are all free (never longer, by the triangle inequality),
    then relocation runs once more.
+6. **Exact optimum.** Without a clearance preference, each leg between stops is replaced by the
+   exact Euclidean shortest path (:mod:`~scoutgcs.planning.path2d.visgraph`: A* over the taut
+   visibility graph of convex corners), with the refined grid path's length as the bound that
+   limits the corners it considers. The grid path stays the answer only where that search gives
+   up (more than ``EXACT_MAX_CANDIDATES`` corners in reach, e.g. a 1000^2 field of scattered
+   cells); ``stats["exact"]`` says which happened.
 
 Why not the alternatives: a pure-Python Theta* or A* over 1M cells takes seconds (per-node heap
 work); a full-resolution compiled Dijkstra costs about 0.2 s for the search plus graph construction
@@ -37,6 +43,7 @@ smooth and distance-based); shortcuts are accepted only when they do not raise t
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 
@@ -56,11 +63,13 @@ from scoutgcs.config import (
     DEFAULT_RELOCATE_MAX_ROUNDS,
     DEFAULT_RELOCATE_RADIUS_CELLS,
     DEFAULT_SKIP_WINDOW,
+    EXACT_MAX_CANDIDATES,
 )
 from scoutgcs.planning.geometry import segments_free
 from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatus
 from scoutgcs.planning.path2d.endpoints import check_endpoints
 from scoutgcs.planning.path2d.gridgraph import build_graph, shortest_cell_path
+from scoutgcs.planning.path2d.visgraph import shortest_path
 from scoutgcs.trajectory import FloatArray, GridSpec, IntArray, Path2D
 
 BoolArray = NDArray[np.bool_]
@@ -384,8 +393,16 @@ class DefaultPlanner:
 
     name = "default"
 
-    def __init__(self, coarse_target_cells: int = DEFAULT_COARSE_TARGET_CELLS) -> None:
+    def __init__(
+        self,
+        coarse_target_cells: int = DEFAULT_COARSE_TARGET_CELLS,
+        *,
+        exact: bool = True,
+        exact_max_candidates: int = EXACT_MAX_CANDIDATES,
+    ) -> None:
         self.coarse_target_cells = coarse_target_cells
+        self.exact = exact
+        self.exact_max_candidates = exact_max_candidates
 
     def plan(self, problem: PlanningProblem) -> PlanResult:
         started = time.perf_counter()
@@ -451,6 +468,8 @@ class DefaultPlanner:
             # Fewer vertices can open new corner moves; relocation only ever lowers the cost.
             pts, fixed = _relocate(pts, fixed, legs, tree, corner_xy, radius_m)
         stats["relocated_vertices"] = float(relocated)
+        if cost_per_m is None and self.exact:
+            pts, fixed = _exact_legs(problem, pts, fixed, self.exact_max_candidates, stats)
 
         if not bool(np.all(legs.free(pts[:-1], pts[1:]))):
             # Refinement only accepts checked legs, so this is a defect; the raw grid path is safe.
@@ -481,6 +500,50 @@ class DefaultPlanner:
             return None, np.zeros((0, 2))
         xy = grid.cell2metres(found)
         return cKDTree(xy), xy
+
+
+def _exact_legs(
+    problem: PlanningProblem,
+    points_m: FloatArray,
+    fixed: BoolArray,
+    max_candidates: int,
+    stats: dict[str, float],
+) -> tuple[FloatArray, BoolArray]:
+    """Replace each leg between fixed stops by the exact shortest path (the grid path bounds it).
+
+    A leg whose exact search gives up (too many corners in reach) keeps the refined grid path;
+    ``stats["exact"]`` is 1 only when every leg is exact.
+    """
+    stops = np.flatnonzero(fixed)
+    pieces: list[FloatArray] = [points_m[:1]]
+    flags: list[BoolArray] = [np.array([True])]
+    exact_all = True
+    expansions = candidates = 0.0
+    for a, b in itertools.pairwise(stops.tolist()):
+        leg = points_m[a : b + 1]
+        bound_m = float(np.linalg.norm(np.diff(leg, axis=0), axis=1).sum())
+        found = shortest_path(
+            problem.blocked,
+            problem.grid,
+            (float(leg[0, 0]), float(leg[0, 1])),
+            (float(leg[-1, 0]), float(leg[-1, 1])),
+            bound_m,
+            max_candidates=max_candidates,
+        )
+        if found is not None and found.length_m <= bound_m:
+            expansions += found.expansions
+            candidates += found.candidates
+            leg = found.points_m
+        else:
+            exact_all = False
+        pieces.append(leg[1:])
+        leg_flags = np.zeros(len(leg) - 1, dtype=np.bool_)
+        leg_flags[-1] = True
+        flags.append(leg_flags)
+    stats["exact"] = 1.0 if exact_all else 0.0
+    stats["exact_expansions"] = expansions
+    stats["exact_candidates"] = candidates
+    return np.vstack(pieces), np.concatenate(flags)
 
 
 def _fmt(point_m: tuple[float, float]) -> str:

@@ -1,0 +1,252 @@
+"""Exact any-angle shortest paths on blocked squares: A* over the tangent visibility graph.
+
+The free space is the map minus the closed blocked squares (the supercover rule of
+:func:`~scoutgcs.planning.geometry.segments_free`: touching a square is a collision, so a diagonal
+squeeze between two squares that share only a corner is closed). A Euclidean shortest path in such
+a polygonal domain is a polyline that bends only at convex obstacle vertices: grid vertices with
+exactly one of their four squares blocked. Its infimum is not attained (it touches the squares), so
+bends are placed ``EXACT_CORNER_OFFSET_M`` outward along the corner's diagonal; the excess over the
+infimum is at most that offset times the path's total turning, far below the 0.2 % the planner
+promises.
+
+Search (ENLSVG's ideas, vectorised with numpy rather than a per-node heap):
+
+* **Candidates** are the corners inside the ellipse ``|s - c| + |c - t| <= bound`` (``bound`` is
+  any known path length, e.g. the grid planner's): no shorter path can use another corner.
+* **Taut edges only.** An edge must be tangent to the obstacle at each corner end, and at a corner
+  the path must turn around that corner's square (the square on the inside of the turn); a shortest
+  path has no other edges.
+* **Sight lines in one batch per expansion**, only to the candidates the expansion would improve,
+  marched outwards piece by piece so a blocked line costs the distance to its first obstacle
+  (:func:`sight_lines`). (Checking lazily, when a node is popped, was measured slower on dense
+  maps: most optimistic parents fail and each failure re-derives a parent.)
+
+A* with the Euclidean heuristic (consistent) pops every node at its exact distance, so the target
+is popped at the exact length. The open set is a masked ``argmin`` over the candidate arrays,
+which for a few thousand candidates beats a Python heap fed thousands of pushes per expansion.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from scoutgcs.config import (
+    EXACT_CORNER_OFFSET_M,
+    EXACT_MAX_CANDIDATES,
+    EXACT_SIGHT_STEP_CELLS,
+    EXACT_TOL_M,
+)
+from scoutgcs.planning.geometry import segments_free
+from scoutgcs.trajectory import FloatArray, GridSpec, IntArray
+
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class Corners:
+    """Convex corners of the blocked set: where shortest paths may bend.
+
+    ``vertex_cells`` are the grid vertices in cell units (integers), ``towards`` the diagonal
+    (+/-1, +/-1) from each vertex into its one blocked square, ``bend_m`` the bend points in metres
+    (the vertex moved ``EXACT_CORNER_OFFSET_M`` away from that square, into free space).
+    """
+
+    vertex_cells: IntArray
+    towards: IntArray
+    bend_m: FloatArray
+
+
+def convex_corners(
+    blocked: BoolArray, grid: GridSpec, window: tuple[int, int, int, int] | None = None
+) -> Corners:
+    """Grid vertices with exactly one of their four squares blocked, optionally in a cell window.
+
+    ``window`` = (x0, y0, x1, y1) in cells limits the vertices to ``x0 < i < x1``, ``y0 < j < y1``
+    (vertices on the map edge never count: the map's outside is not an obstacle to bend around,
+    and an edge vertex has at most one free square in the map, a 90 degree wedge no path bends in).
+    """
+    nx, ny = grid.shape
+    x0, y0, x1, y1 = window if window is not None else (0, 0, nx, ny)
+    x0, y0 = max(0, x0), max(0, y0)
+    x1, y1 = min(nx, x1), min(ny, y1)
+    sub = np.asarray(blocked[x0:x1, y0:y1], dtype=np.int8)
+    if sub.shape[0] < 2 or sub.shape[1] < 2:
+        empty = np.zeros((0, 2), dtype=np.int64)
+        return Corners(empty, empty.copy(), np.zeros((0, 2)))
+    ll, lh, hl, hh = sub[:-1, :-1], sub[:-1, 1:], sub[1:, :-1], sub[1:, 1:]
+    count = ll + lh + hl + hh
+    found = np.argwhere(count == 1)
+    fx, fy = found[:, 0], found[:, 1]
+    # The blocked square is on the high side in x when it is hl or hh, in y when lh or hh.
+    sx = np.where((hl[fx, fy] + hh[fx, fy]) > 0, 1, -1)
+    sy = np.where((lh[fx, fy] + hh[fx, fy]) > 0, 1, -1)
+    vertex = found + np.array([x0 + 1, y0 + 1])
+    towards = np.column_stack([sx, sy]).astype(np.int64)
+    offset_cells = EXACT_CORNER_OFFSET_M / grid.resolution_m
+    bend = np.asarray(grid.origin_m) + grid.resolution_m * (vertex - offset_cells * towards)
+    return Corners(vertex.astype(np.int64), towards, np.asarray(bend, dtype=np.float64))
+
+
+@dataclass(frozen=True)
+class ExactResult:
+    """Waypoints (start and target included) of a shortest path, its length and search counts."""
+
+    points_m: FloatArray
+    length_m: float
+    expansions: int
+    candidates: int
+
+
+def shortest_path(
+    blocked: BoolArray,
+    grid: GridSpec,
+    start_m: tuple[float, float],
+    target_m: tuple[float, float],
+    bound_m: float,
+    corners: Corners | None = None,
+    max_candidates: int = EXACT_MAX_CANDIDATES,
+) -> ExactResult | None:
+    """The shortest collision-free polyline from start to target no longer than ``bound_m``.
+
+    None when no such path exists within the bound, or when more than ``max_candidates`` corners
+    lie inside the bound's ellipse (the caller keeps its own path then). ``corners`` may be given
+    to share one extraction between legs.
+    """
+    s = np.asarray(start_m, dtype=np.float64)
+    t = np.asarray(target_m, dtype=np.float64)
+    direct = float(np.linalg.norm(t - s))
+    if bool(segments_free(blocked, grid, s[None], t[None])[0]):
+        return ExactResult(np.stack([s, t]), direct, 0, 0)
+    bound = float(bound_m) + EXACT_TOL_M
+    if corners is None:
+        corners = convex_corners(blocked, grid, _ellipse_window(grid, s, t, bound))
+    bend = corners.bend_m
+    inside = np.linalg.norm(bend - s, axis=1) + np.linalg.norm(bend - t, axis=1) <= bound
+    if int(inside.sum()) > max_candidates:
+        return None
+    res = grid.resolution_m
+    origin = np.asarray(grid.origin_m, dtype=np.float64)
+    xy = np.vstack([s, t, bend[inside]])
+    # Tangency and turns are judged on the exact vertices (integers in cell units); the start and
+    # target stand for themselves.
+    vert = np.vstack([(s - origin) / res, (t - origin) / res, corners.vertex_cells[inside]])
+    towards = np.vstack([np.zeros((2, 2), dtype=np.int64), corners.towards[inside]])
+    q_sign = towards[:, 0] * towards[:, 1]
+    n = len(xy)
+    h = np.linalg.norm(xy - t, axis=1)
+    g = np.full(n, np.inf)
+    parent = np.full(n, -1, dtype=np.int64)
+    closed = np.zeros(n, dtype=np.bool_)
+    g[0] = 0.0
+    is_corner = np.ones(n, dtype=np.bool_)
+    is_corner[:2] = False
+    expansions = 0
+    while True:
+        f = np.where(closed, np.inf, g + h)
+        u = int(np.argmin(f))
+        if not math.isfinite(float(f[u])) or f[u] > bound:
+            return None
+        closed[u] = True
+        expansions += 1
+        if u == 1:
+            break
+        d_vec = vert - vert[u]
+        length = np.linalg.norm(xy - xy[u], axis=1)
+        new_g = g[u] + length
+        # Once the target has a path, nothing longer than it can help.
+        limit = min(bound, float(g[1]) + EXACT_TOL_M)
+        ok = ~closed & (new_g < g - EXACT_TOL_M) & (new_g + h <= limit)
+        # Tangent at the far corner: the line does not enter its square there.
+        ok &= ~is_corner | (q_sign * d_vec[:, 0] * d_vec[:, 1] <= 0)
+        if is_corner[u]:
+            # Tangent here too, and turning around this corner's square (square inside the turn).
+            ok &= q_sign[u] * d_vec[:, 0] * d_vec[:, 1] <= 0
+            a = vert[u] - vert[parent[u]]
+            turn = a[0] * d_vec[:, 1] - a[1] * d_vec[:, 0]
+            side = a[0] * towards[u, 1] - a[1] * towards[u, 0]
+            ok &= turn * side >= 0
+        idx = np.flatnonzero(ok)
+        if len(idx) == 0:
+            continue
+        seen = sight_lines(blocked, grid, xy[u], xy[idx])
+        idx = idx[seen]
+        g[idx] = new_g[idx]
+        parent[idx] = u
+
+    chain = [1]
+    while chain[-1] != 0:
+        chain.append(int(parent[chain[-1]]))
+    pts = xy[np.asarray(chain[::-1], dtype=np.int64)]
+    pts = drop_straight_vertices(blocked, grid, pts)
+    length_m = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+    return ExactResult(pts, length_m, expansions, n - 2)
+
+
+def sight_lines(blocked: BoolArray, grid: GridSpec, a_m: FloatArray, b_m: FloatArray) -> BoolArray:
+    """:func:`segments_free` from one point ``a_m`` to many ``b_m`` (K, 2), marching outwards.
+
+    Each round checks the next piece of every still-open sight line (pieces double in length), and
+    drops the blocked ones, so the work follows the distance to the first obstacle, not the full
+    length: among dense obstacles most lines die within a few cells. The union of the pieces'
+    touched squares is the whole segment's.
+    """
+    a = np.asarray(a_m, dtype=np.float64).reshape(1, 2)
+    b = np.asarray(b_m, dtype=np.float64).reshape(-1, 2)
+    d = b - a
+    span_cells = np.maximum(np.abs(d).max(axis=1) / grid.resolution_m, 1e-12)
+    out = np.zeros(len(b), dtype=np.bool_)
+    alive = np.arange(len(b))
+    t0 = np.zeros(len(b))
+    step_cells = EXACT_SIGHT_STEP_CELLS
+    while len(alive):
+        t1 = np.minimum(1.0, t0[alive] + step_cells / span_cells[alive])
+        p0 = a + t0[alive, None] * d[alive]
+        p1 = np.where((t1 >= 1.0)[:, None], b[alive], a + t1[:, None] * d[alive])
+        free = segments_free(blocked, grid, p0, p1)
+        done = free & (t1 >= 1.0)
+        out[alive[done]] = True
+        t0[alive] = t1
+        alive = alive[free & ~done]
+        step_cells *= 2.0
+    return out
+
+
+def drop_straight_vertices(blocked: BoolArray, grid: GridSpec, points_m: FloatArray) -> FloatArray:
+    """Remove interior vertices whose neighbours see each other without a longer path.
+
+    On a shortest path that only happens where the path runs straight through a corner, so the
+    length stays the same and the waypoint count drops to the fewest for that length.
+    """
+    pts = [np.asarray(p, dtype=np.float64) for p in points_m]
+    i = 1
+    while i < len(pts) - 1:
+        a, b, c = pts[i - 1], pts[i], pts[i + 1]
+        via = float(np.linalg.norm(b - a) + np.linalg.norm(c - b))
+        if float(np.linalg.norm(c - a)) <= via + EXACT_TOL_M and bool(
+            segments_free(blocked, grid, a[None], c[None])[0]
+        ):
+            del pts[i]
+            i = max(1, i - 1)
+        else:
+            i += 1
+    return np.asarray(pts)
+
+
+def _ellipse_window(
+    grid: GridSpec, s: FloatArray, t: FloatArray, bound_m: float
+) -> tuple[int, int, int, int]:
+    """Cells of the bounding box of the ellipse |p - s| + |p - t| <= bound (plus one cell)."""
+    centre = 0.5 * (s + t)
+    half = 0.5 * bound_m
+    lo = (centre - half - np.asarray(grid.origin_m)) / grid.resolution_m
+    hi = (centre + half - np.asarray(grid.origin_m)) / grid.resolution_m
+    return (
+        math.floor(lo[0]) - 1,
+        math.floor(lo[1]) - 1,
+        math.ceil(hi[0]) + 2,
+        math.ceil(hi[1]) + 2,
+    )
