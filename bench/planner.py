@@ -31,7 +31,7 @@ from scoutgcs.planning.geometry import (
 from scoutgcs.planning.path2d.astar8 import AStar8Planner
 from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatus
 from scoutgcs.planning.path2d.default import DefaultPlanner
-from scoutgcs.planning.path2d.reference import any_angle_reference_length
+from scoutgcs.planning.path2d.visgraph import shortest_path
 from scoutgcs.trajectory import GridSpec, Path2D
 
 RESULTS = Path(__file__).with_name("RESULTS.md")
@@ -41,7 +41,8 @@ RADIUS_M = 2.0
 """Inflation for the city, trap, maze and enclosure maps (vehicle radius plus margin)."""
 OMPL_BUDGET_S = 1.0
 REPEATS = 3
-REFERENCE_MAX_CORNERS = 4000
+REFERENCE_MAX_CANDIDATES = 100_000
+"""The exact solver's corner budget for the optimum column (large scattered maps exceed it)."""
 CLEARANCE_SAMPLES_PER_M = 4
 
 
@@ -81,16 +82,17 @@ def _nearest_free(
     return (float(best[0]), float(best[1]))
 
 
-def city_case(size_m: int, skip: frozenset[str], note: str) -> Case:
+def city_case(size_m: int, skip: frozenset[str], note: str, seed: int = 0) -> Case:
     from scoutgcs.maps import load_map
 
-    m = load_map(f"builtin:city-block?size={size_m}")
+    m = load_map(f"builtin:city-block?size={size_m}&seed={seed}")
     raw = footprint(m, "band")
     grid_blocked = inflate(raw, m.resolution_m, RADIUS_M)
     s = _nearest_free(grid_blocked, m.resolution_m, (0.02 * size_m, 0.02 * size_m))
     t = _nearest_free(grid_blocked, m.resolution_m, (0.98 * size_m, 0.97 * size_m))
     problem, fp = _problem(raw, m.resolution_m, RADIUS_M, s, t)
-    return Case(f"city {size_m} m", problem, fp, skip, note)
+    label = f"city {size_m} m" + (f" seed {seed}" if seed else "")
+    return Case(label, problem, fp, skip, note)
 
 
 def random_case(
@@ -100,7 +102,7 @@ def random_case(
     s = _nearest_free(raw, 1.0, (0.0, 0.0))
     t = _nearest_free(raw, 1.0, (side, side))
     problem, fp = _problem(raw, 1.0, 0.0, s, t)
-    return Case(f"random {side}^2 (25 % cells)", problem, fp, skip, note)
+    return Case(f"random {side}^2 seed {seed} (25 % cells)", problem, fp, skip, note)
 
 
 def u_trap_case() -> Case:
@@ -144,7 +146,7 @@ def maze_case(cells: int = 30, seed: int = 0) -> Case:
         stack.append((ni, nj))
     far = side - pitch / 2.0
     problem, fp = _problem(raw, 1.0, 1.0, (pitch / 2.0, pitch / 2.0), (far, far))
-    return Case(f"maze {cells}x{cells} ({side}^2)", problem, fp)
+    return Case(f"maze {cells}x{cells} ({side}^2) seed {seed}", problem, fp)
 
 
 def enclosed_case() -> Case:
@@ -251,21 +253,44 @@ def min_clearance_m(problem: PlanningProblem, pts: np.ndarray) -> float:
     return float(clearance_at_m(problem.clearance_m, problem.grid, np.vstack(samples)).min())
 
 
+def _optimum_m(case: Case, paths: dict[str, np.ndarray]) -> tuple[float, str]:
+    """The exact shortest length (``exact``), else the shortest collision-free length found
+    by any planner in this run (``best known``), with which of the two it is."""
+    problem = case.problem
+    free_lengths = [
+        float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+        for pts in paths.values()
+        if segments_free(problem.blocked, problem.grid, pts[:-1], pts[1:]).all()
+    ]
+    if not free_lengths:
+        return math.nan, "n/a"
+    best_m = min(free_lengths)
+    if "reference" not in case.skip:
+        found = shortest_path(
+            problem.blocked,
+            problem.grid,
+            problem.start_m,
+            problem.target_m,
+            best_m,
+            max_candidates=REFERENCE_MAX_CANDIDATES,
+        )
+        if found is not None:
+            return found.length_m, "exact"
+    return best_m, "best known"
+
+
 def run_case(
     case: Case, available: dict[str, Callable[[PlanningProblem], PlanResult] | None]
 ) -> list[str]:
-    rows = []
     problem = case.problem
-    ref_m = math.nan
-    default_len = None
+    done: dict[str, tuple[PlanResult, list[float], float]] = {}
+    rows: list[str] = []
     for name, plan in available.items():
         if plan is None:
-            rows.append(f"| {case.name} | {name} | skipped: module not available | | | | | | | |")
+            rows.append(f"| {case.name} | {name} | skipped: module not available |" + " |" * 8)
             continue
         if name in case.skip:
-            rows.append(
-                f"| {case.name} | {name} | skipped on this map ({case.note}) | | | | | | | |"
-            )
+            rows.append(f"| {case.name} | {name} | skipped on this map ({case.note}) |" + " |" * 8)
             continue
         tracemalloc.start()
         t0 = time.perf_counter()
@@ -275,36 +300,37 @@ def run_case(
         tracemalloc.stop()
         times = [first_s]
         if name not in SLOW:
+            times = []  # the traced run is slower; keep untraced ones
             for _ in range(REPEATS):
                 t0 = time.perf_counter()
                 plan(problem)
                 times.append(time.perf_counter() - t0)
-            times = times[1:]  # the traced run is slower; keep untraced ones
-        wall_s = statistics.median(times)
-        if result.path is None or result.status is not PlanStatus.REACHED:
-            rows.append(
-                f"| {case.name} | {name} | {result.status.value} | | | | | | {wall_s:.3f} "
-                f"| {peak_mib:.0f} |"
-            )
+        done[name] = (result, times, peak_mib)
+    paths = {
+        name: r.path.points_m
+        for name, (r, _, _) in done.items()
+        if r.path is not None and r.status is PlanStatus.REACHED
+    }
+    optimum_m, kind = _optimum_m(case, paths)
+    for name, (result, times, peak_mib) in done.items():
+        timing = f"{statistics.median(times):.3f} | {max(times):.3f} | {peak_mib:.0f}"
+        if name not in paths:
+            status = result.status.value
+            rows.append(f"| {case.name} | {name} | {status} |" + " |" * 5 + f" {timing} |")
             continue
-        pts = result.path.points_m
+        pts = paths[name]
         bad_inflated = int((~segments_free(problem.blocked, problem.grid, pts[:-1], pts[1:])).sum())
         bad_raw = int((~segments_free(case.footprint, problem.grid, pts[:-1], pts[1:])).sum())
-        length = result.path.length_m
-        if name == "default":
-            default_len = length
-            if "reference" not in case.skip:
-                ref_m = any_angle_reference_length(problem, length, REFERENCE_MAX_CORNERS)
-        ratio = f"{length / ref_m:.4f}" if math.isfinite(ref_m) else "n/a"
+        length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+        ratio = f"{length / optimum_m:.4f}" if math.isfinite(optimum_m) else "n/a"
+        exact = result.stats.get("exact")
+        flag = "" if exact is None else (" (exact)" if exact == 1.0 else " (grid path kept)")
         rows.append(
-            f"| {case.name} | {name} | yes | {bad_inflated} / {bad_raw} | {length:.1f} | {ratio} "
-            f"| {min_clearance_m(problem, pts):.2f} | {len(pts)} | {wall_s:.3f} | {peak_mib:.0f} |"
+            f"| {case.name} | {name} | yes{flag} | {bad_inflated} / {bad_raw} | {length:.1f} "
+            f"| {ratio} | {min_clearance_m(problem, pts):.2f} | {len(pts)} | {timing} |"
         )
-    del default_len
-    ref_note = f"{ref_m:.1f} m" if math.isfinite(ref_m) else "n/a"
-    rows.append(
-        f"| {case.name} | reference | any-angle reference length {ref_note} | | | | | | | |"
-    )
+    note = f"{optimum_m:.2f} m ({kind})" if math.isfinite(optimum_m) else "n/a"
+    rows.append(f"| {case.name} | optimum | shortest length {note} |" + " |" * 8)
     return rows
 
 
@@ -385,12 +411,16 @@ def main(argv: list[str] | None = None) -> int:
     slow_skip = frozenset({"seed", "astar8", "rrtstar", "bitstar", "mcp8", "reference"})
     builders: list[Callable[[], Case]] = [
         lambda: random_case(100, seed=1),
+        # Seeds the planner was never tuned on.
+        lambda: random_case(100, seed=41),
+        lambda: random_case(100, seed=57),
         u_trap_case,
         enclosed_case,
     ]
     if not args.quick:
         builders += [
             maze_case,
+            lambda: maze_case(seed=23),
             lambda: random_case(
                 1000,
                 seed=2,
@@ -398,13 +428,14 @@ def main(argv: list[str] | None = None) -> int:
                 note="250k scattered obstacle cells: too slow for these",
             ),
             lambda: city_case(1000, frozenset(), ""),
-            lambda: city_case(4000, slow_skip, "16M cells: baselines and reference too slow"),
+            lambda: city_case(1000, frozenset({"seed"}), "", seed=9),
+            lambda: city_case(4000, slow_skip - {"reference"}, "16M cells: baselines too slow"),
         ]
     available = planners()
     rows = [
         "| map | planner | success | collisions (inflated / footprint legs) | length m "
-        "| / reference | min clearance m | waypoints | time s (median) | peak MiB |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| / optimum | min clearance m | waypoints | time s (median) | worst s | peak MiB |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for build in builders:
         case = build()
@@ -419,10 +450,12 @@ def main(argv: list[str] | None = None) -> int:
         f"Inflation {RADIUS_M} m (maze 1 m, random maps none); city footprint = band projection "
         "(35 m band, 5 m vertical clearance). OMPL: "
         f"{OMPL_BUDGET_S} s budget, path-length objective, motion checks every 1/4 cell; its C++ "
-        "memory is not seen by tracemalloc. Reference: visibility graph over convex corner cells "
-        "(scoutgcs.planning.path2d.reference); n/a where the map has more than "
-        f"{REFERENCE_MAX_CORNERS} candidate corners or it was skipped. Collisions count legs that "
-        "fail segments_free on the inflated grid / the raw footprint.",
+        "memory is not seen by tracemalloc. Optimum: the exact shortest length "
+        "(scoutgcs.planning.path2d.visgraph, bounded by the shortest collision-free path of "
+        "the run; checked in the tests against a brute-force visibility graph and "
+        f"extremitypathfinder), or the best known where more than {REFERENCE_MAX_CANDIDATES} "
+        "corners are in reach. Ratios below 1 belong to paths that cut corners (collisions > 0). "
+        "Collisions count legs that fail segments_free on the inflated grid / the raw footprint.",
     ]
     write_results("\n".join(rows + notes + pipeline))
     print("\n".join(rows + notes + pipeline))
