@@ -18,6 +18,22 @@ PAPER_SCOUT_HEIGHT_M = 35.0
 PAPER_CLIMB_STEP_M = 1.0
 PAPER_STEP_CELLS = math.sqrt(2.0)
 
+# --- Flight-time objective and 3D decisions (scoutgcs.planning.decide3d) -----------------------
+COSTS = ("length", "time")
+"""``length``: the shortest path at the scouting height (flying over only what sits below the
+band); ``time``: the quickest flight, climbing over taller obstacles when that beats the detour."""
+CLIMB_RATE_M_S = 2.5
+"""Vertical speed up, as ArduPilot's WPNAV_SPEED_UP default (250 cm/s)."""
+DESCENT_RATE_M_S = 1.5
+"""Vertical speed down, as ArduPilot's WPNAV_SPEED_DN default (150 cm/s)."""
+OFF_HEIGHT_PENALTY_S_PER_M_S = 0.01
+"""Cost of flying away from the scouting height: this many seconds per metre-second (|z - h| dt),
+so 10 m above the scouting height for 100 s costs as much as 10 s more flight."""
+DECIDE_MAX_LEVELS = 6
+"""Band tops tried by the time objective besides the scouting height (distinct obstacle tops)."""
+DECIDE_LEVEL_STEP_M = 5.0
+"""Obstacle tops are grouped into levels this far apart (one plan per level)."""
+
 
 @dataclass(frozen=True)
 class VehicleLimits:
@@ -59,6 +75,17 @@ class PlannerSettings:
     """Horizontal spacing of altitude samples along the 2D path."""
     unknown_is_free: bool = False
     """Treat unknown cells (0.20 < p < 0.65) as free instead of occupied."""
+    cost: str = "length"
+    """``length`` or ``time`` (see ``COSTS``): what the plan minimises."""
+    speed_m_s: float | None = None
+    """Horizontal speed the flight-time objective assumes (None: ``MISSION_SPEED_M_S``, the
+    mission's DO_CHANGE_SPEED)."""
+    climb_rate_m_s: float = CLIMB_RATE_M_S
+    descent_rate_m_s: float = DESCENT_RATE_M_S
+    off_height_penalty_s_per_m_s: float = OFF_HEIGHT_PENALTY_S_PER_M_S
+    band_top_m: float | None = None
+    """Highest altitude the band projection lets the vehicle use (None: the scouting height, or
+    the ceiling if lower); the time objective raises it to climb over taller obstacles."""
 
 
 # Numerical tolerances.

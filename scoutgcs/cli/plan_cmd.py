@@ -13,7 +13,7 @@ import math
 import sys
 from typing import Any
 
-from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
+from scoutgcs.config import COSTS, MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import EXIT_USAGE, ConfigError, ScoutError
 
 _V, _P, _M = VehicleLimits(), PlannerSettings(), MissionSettings()
@@ -82,6 +82,32 @@ def register(subparsers: Any) -> None:
         type=float,
         metavar="W",
         help="prefer clearance (>= 0; default 0: shortest)",
+    )
+    t = p.add_argument_group("flight-time objective (--cost time)")
+    t.add_argument(
+        "--cost",
+        choices=COSTS,
+        help=f"minimise path length or flight time, climbing over obstacles when quicker "
+        f"(default {_P.cost})",
+    )
+    t.add_argument(
+        "--climb-rate",
+        type=float,
+        metavar="M/S",
+        help=f"climb rate (default {_P.climb_rate_m_s:g} m/s, as WPNAV_SPEED_UP)",
+    )
+    t.add_argument(
+        "--descent-rate",
+        type=float,
+        metavar="M/S",
+        help=f"descent rate (default {_P.descent_rate_m_s:g} m/s, as WPNAV_SPEED_DN)",
+    )
+    t.add_argument(
+        "--height-penalty",
+        type=float,
+        metavar="S/(M*S)",
+        help="cost in seconds per metre-second away from the scouting height "
+        f"(default {_P.off_height_penalty_s_per_m_s:g}); horizontal speed = --speed",
     )
     p.add_argument("--origin", metavar="LAT,LON,ALT", help="geodetic position of local (0, 0, 0)")
     p.add_argument(
@@ -219,6 +245,10 @@ def _plan(args: argparse.Namespace) -> int:
                 "method": args.method,
                 "projection": args.projection,
                 "clearance_weight": args.clearance_weight,
+                "cost": args.cost,
+                "climb_rate_m_s": args.climb_rate,
+                "descent_rate_m_s": args.descent_rate,
+                "off_height_penalty_s_per_m_s": args.height_penalty,
             }.items()
             if v is not None
         },
@@ -226,6 +256,8 @@ def _plan(args: argparse.Namespace) -> int:
     if args.origin:
         origin = GeoOrigin.parse(args.origin)
     mission_settings = _mission_settings(args, mission_settings)
+    if planner.speed_m_s is None:  # the time objective flies at the mission's speed
+        planner = dataclasses.replace(planner, speed_m_s=mission_settings.speed_m_s)
     outputs = [*args.output, *([args.png] if args.png else [])]
 
     try:
@@ -276,6 +308,8 @@ def _plan(args: argparse.Namespace) -> int:
         + (f"; wrote {', '.join(written)}" if written else ""),
         file=sys.stderr,
     )
+    if "decision" in m:
+        print(f"flight time {float(m['flight_time_s']):.1f} s; {m['decision']}", file=sys.stderr)
     if args.json:
         summary["outputs"] = written
         summary["waypoints"] = planned.path3d.points_m.tolist()

@@ -1,0 +1,191 @@
+"""True 3D decisions: fly over an obstacle or around it, judged by flight time.
+
+The band projection flies around everything that reaches into the flight band. A climb over a
+long wall is often far quicker than the detour, so the time objective plans once per *band top*
+(the scouting height, then each group of taller obstacle tops up to the ceiling, plus the vertical
+clearance), each with the same exact 2D planner and altitude QP, and keeps the plan of least cost:
+
+    cost_s = flight time + OFF_HEIGHT_PENALTY_S_PER_M_S x integral of |z - h| dt
+
+Flight time follows a multicopter's waypoint navigation (ArduPilot's WPNAV_SPEED,
+WPNAV_SPEED_UP / _DN): horizontal and vertical motion run together, so each straight leg takes the
+longest of horizontal distance / speed and climb / climb rate (or descent / descent rate). The
+penalty is what the scouting height is worth: the sensors see best there. Since the band plan at
+the scouting height is always one of the candidates, the time objective is never worse than it.
+
+This module is the pure part (levels, costs, which obstacles a path went over); the pipeline runs
+the candidate plans.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from scoutgcs.config import (
+    COSTS,
+    DECIDE_LEVEL_STEP_M,
+    DECIDE_MAX_LEVELS,
+    MISSION_SPEED_M_S,
+    PlannerSettings,
+    VehicleLimits,
+)
+from scoutgcs.errors import ConfigError
+from scoutgcs.maps.base import ObstacleMap
+from scoutgcs.planning.geometry import footprint
+from scoutgcs.planning.verify import sample_legs
+from scoutgcs.trajectory import FloatArray
+
+
+@dataclass(frozen=True)
+class TimeModel:
+    """Speeds of the flight-time objective and the price of leaving the scouting height."""
+
+    speed_m_s: float
+    climb_rate_m_s: float
+    descent_rate_m_s: float
+    off_height_penalty_s_per_m_s: float
+    scout_height_m: float
+
+    @classmethod
+    def from_settings(cls, settings: PlannerSettings) -> TimeModel:
+        """The model a plan's settings describe; ConfigError names the first bad value."""
+        if settings.cost not in COSTS:
+            raise ConfigError(f"planner cost {settings.cost!r}: expected one of {', '.join(COSTS)}")
+        speed = MISSION_SPEED_M_S if settings.speed_m_s is None else settings.speed_m_s
+        for name, value in (
+            ("speed_m_s", speed),
+            ("climb_rate_m_s", settings.climb_rate_m_s),
+            ("descent_rate_m_s", settings.descent_rate_m_s),
+        ):
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"planner {name} {value!r}: expected a speed > 0 m/s")
+        penalty = settings.off_height_penalty_s_per_m_s
+        if not (math.isfinite(penalty) and penalty >= 0):
+            raise ConfigError(
+                f"planner off_height_penalty_s_per_m_s {penalty!r}: expected >= 0 s per m s"
+            )
+        return cls(
+            speed_m_s=float(speed),
+            climb_rate_m_s=float(settings.climb_rate_m_s),
+            descent_rate_m_s=float(settings.descent_rate_m_s),
+            off_height_penalty_s_per_m_s=float(penalty),
+            scout_height_m=float(settings.scout_height_m),
+        )
+
+
+@dataclass(frozen=True)
+class FlightCost:
+    """Flight time, metre-seconds away from the scouting height, and the combined cost."""
+
+    time_s: float
+    off_height_m_s: float
+    cost_s: float
+
+
+def flight_cost(points_m: FloatArray, model: TimeModel) -> FlightCost:
+    """Cost of flying the straight legs of ``points_m`` (N, 3), altitude linear along each leg."""
+    pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
+    if len(pts) < 2:
+        return FlightCost(0.0, 0.0, 0.0)
+    horizontal_m = np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1)
+    dz_m = np.diff(pts[:, 2])
+    vertical_s = np.where(dz_m > 0, dz_m / model.climb_rate_m_s, -dz_m / model.descent_rate_m_s)
+    leg_s = np.maximum(horizontal_m / model.speed_m_s, vertical_s)
+    # |z - h| is linear along a leg; its integral over the leg's duration in closed form.
+    a = pts[:-1, 2] - model.scout_height_m
+    b = pts[1:, 2] - model.scout_height_m
+    same_side = a * b >= 0
+    total = np.abs(a) + np.abs(b)
+    mean_off = np.where(
+        same_side,
+        0.5 * total,
+        np.divide(a * a + b * b, 2.0 * total, out=np.zeros_like(total), where=total > 0),
+    )
+    off_m_s = float((leg_s * mean_off).sum())
+    time_s = float(leg_s.sum())
+    return FlightCost(time_s, off_m_s, time_s + model.off_height_penalty_s_per_m_s * off_m_s)
+
+
+def default_band_top_m(vehicle: VehicleLimits, settings: PlannerSettings) -> float:
+    """Today's band: up to the scouting height, or the ceiling if that is lower."""
+    return min(settings.scout_height_m, vehicle.max_alt_m)
+
+
+def band_levels_m(m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings) -> list[float]:
+    """Band tops to try, lowest first: today's band, then levels that clear taller obstacles.
+
+    An obstacle the band blocks can be flown over when its top plus the vertical clearance is
+    under the ceiling; such tops are grouped into ``DECIDE_LEVEL_STEP_M`` levels (rounded up, so
+    each level clears its whole group), at most ``DECIDE_MAX_LEVELS`` of them, spread over the
+    range. A 2D map (no heights) has only today's band.
+    """
+    base_m = default_band_top_m(vehicle, settings)
+    levels = [base_m]
+    if not m.has_heights:
+        return levels
+    clear_m = vehicle.vertical_clearance_m
+    tops = np.asarray(m.heightmap_m, dtype=np.float64)
+    need = tops[(tops > 0) & np.isfinite(tops)] + clear_m
+    need = need[(need > base_m) & (need <= vehicle.max_alt_m)]
+    if len(need) == 0:
+        return levels
+    grouped = np.unique(
+        np.minimum(np.ceil(need / DECIDE_LEVEL_STEP_M) * DECIDE_LEVEL_STEP_M, vehicle.max_alt_m)
+    )
+    if len(grouped) > DECIDE_MAX_LEVELS:
+        pick = np.unique(np.linspace(0, len(grouped) - 1, DECIDE_MAX_LEVELS).round().astype(int))
+        grouped = grouped[pick]
+    levels += [float(v) for v in grouped if v > base_m]
+    return levels
+
+
+@dataclass(frozen=True)
+class Overflight:
+    """One obstacle the band at the scouting height would fly around, which this path went over."""
+
+    label: int
+    top_m: float
+    centre_m: tuple[float, float]
+    flown_at_m: float
+    """Lowest altitude of the path above the obstacle."""
+
+
+def overflown_obstacles(
+    m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings, points_m: FloatArray
+) -> list[Overflight]:
+    """The obstacles (8-connected groups of columns) that today's band would have flown around
+    and that the flown polyline ``points_m`` (N, 3) crosses, in flight order."""
+    blocked = footprint(
+        m, "band", default_band_top_m(vehicle, settings), vehicle.vertical_clearance_m
+    )
+    if not blocked.any():
+        return []
+    labels, _ = ndimage.label(blocked, structure=np.ones((3, 3), dtype=bool))
+    grid = m.grid
+    samples, _ = sample_legs(np.asarray(points_m, dtype=np.float64), 0.25 * grid.resolution_m)
+    cells = grid.metres2cell(samples[:, :2])
+    inside = (
+        (cells[:, 0] >= 0)
+        & (cells[:, 0] < grid.shape[0])
+        & (cells[:, 1] >= 0)
+        & (cells[:, 1] < grid.shape[1])
+    )
+    cells, samples = cells[inside], samples[inside]
+    hit = labels[cells[:, 0], cells[:, 1]]
+    out: list[Overflight] = []
+    for label in dict.fromkeys(int(v) for v in hit if v > 0):
+        where = np.argwhere(labels == label)
+        centre = grid.cell2metres(where).mean(axis=0)
+        out.append(
+            Overflight(
+                label=label,
+                top_m=float(m.heightmap_m[where[:, 0], where[:, 1]].max()),
+                centre_m=(float(centre[0]), float(centre[1])),
+                flown_at_m=float(samples[hit == label, 2].min()),
+            )
+        )
+    return out

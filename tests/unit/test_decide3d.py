@@ -1,0 +1,157 @@
+"""The flight-time objective: costs, the levels it tries, and its over-or-around decisions."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from scoutgcs.app.pipeline import plan_outcome
+from scoutgcs.cli import main
+from scoutgcs.config import PlannerSettings, VehicleLimits
+from scoutgcs.errors import EXIT_BAD_INPUT, ConfigError
+from scoutgcs.maps.base import ObstacleMap
+from scoutgcs.planning.decide3d import TimeModel, band_levels_m, flight_cost
+from scoutgcs.trajectory import GridSpec
+
+MODEL = TimeModel(
+    speed_m_s=5.0,
+    climb_rate_m_s=2.5,
+    descent_rate_m_s=1.5,
+    off_height_penalty_s_per_m_s=0.1,
+    scout_height_m=35.0,
+)
+
+
+def wall_map(wall_top_m: float, y_cells: tuple[int, int] = (5, 115)) -> ObstacleMap:
+    """100 x 120 m, a 2 m thick wall across x = 50 m from y0 to y1 (a gap at both ends)."""
+    heights = np.zeros((100, 120))
+    heights[50:52, y_cells[0] : y_cells[1]] = wall_top_m
+    return ObstacleMap(GridSpec(heights.shape, 1.0), heights)
+
+
+def plan(m: ObstacleMap, cost: str, **kw: float) -> dict[str, object]:
+    outcome = plan_outcome(
+        m,
+        (10.5, 60.5),
+        (90.5, 60.5),
+        vehicle=VehicleLimits(),
+        settings=PlannerSettings(cost=cost, **kw),  # type: ignore[arg-type]
+    )
+    assert outcome.planned is not None, outcome.error
+    return {**outcome.metrics, "points": outcome.planned.path3d.points_m}
+
+
+def test_a_level_leg_takes_distance_over_speed_and_costs_no_penalty() -> None:
+    cost = flight_cost(np.array([[0.0, 0.0, 35.0], [30.0, 40.0, 35.0]]), MODEL)
+    assert cost.time_s == pytest.approx(10.0)
+    assert cost.off_height_m_s == 0.0 and cost.cost_s == pytest.approx(10.0)
+
+
+def test_steep_legs_are_limited_by_the_climb_and_descent_rates() -> None:
+    up = flight_cost(np.array([[0.0, 0.0, 35.0], [5.0, 0.0, 45.0]]), MODEL)
+    down = flight_cost(np.array([[0.0, 0.0, 45.0], [5.0, 0.0, 35.0]]), MODEL)
+    assert up.time_s == pytest.approx(10.0 / 2.5)
+    assert down.time_s == pytest.approx(10.0 / 1.5)
+
+
+@given(
+    z=st.lists(st.floats(0.0, 120.0), min_size=2, max_size=6),
+    run_m=st.floats(0.5, 200.0),
+)
+def test_off_height_metre_seconds_match_a_fine_numerical_integral(
+    z: list[float], run_m: float
+) -> None:
+    pts = np.array([[i * run_m, 0.0, zi] for i, zi in enumerate(z)])
+    cost = flight_cost(pts, MODEL)
+    expected = 0.0
+    for a, b in itertools.pairwise(pts):
+        leg_s = flight_cost(np.stack([a, b]), MODEL).time_s
+        t = np.linspace(0.0, 1.0, 20001)
+        off = np.abs(a[2] + t * (b[2] - a[2]) - 35.0)
+        expected += leg_s * float(np.trapezoid(off, t))
+    assert cost.off_height_m_s == pytest.approx(expected, rel=1e-6, abs=1e-6)
+    assert cost.cost_s == pytest.approx(cost.time_s + 0.1 * cost.off_height_m_s)
+
+
+def test_levels_are_the_band_then_grouped_tops_under_the_ceiling() -> None:
+    heights = np.zeros((10, 10))
+    heights[1, 1], heights[3, 3], heights[5, 5], heights[7, 7] = 20.0, 44.0, 62.0, 200.0
+    m = ObstacleMap(GridSpec(heights.shape, 1.0), heights)
+    # 20 m is under the band already; 200 m + 5 m is above the 120 m ceiling.
+    assert band_levels_m(m, VehicleLimits(), PlannerSettings()) == [35.0, 50.0, 70.0]
+    flat = ObstacleMap(
+        GridSpec((4, 4), 1.0), np.where(np.eye(4) > 0, np.inf, 0.0), has_heights=False
+    )
+    assert band_levels_m(flat, VehicleLimits(), PlannerSettings()) == [35.0]
+
+
+def test_time_objective_climbs_over_a_long_wall_instead_of_the_detour() -> None:
+    m = wall_map(45.0)
+    band = plan(m, "length")
+    quick = plan(m, "time")
+    assert float(np.max(band["points"][:, 2])) == pytest.approx(35.0)  # type: ignore[index]
+    assert float(np.max(quick["points"][:, 2])) >= 50.0 - 1e-6  # type: ignore[index]
+    assert float(quick["time_cost_s"]) < 0.95 * float(band["time_cost_s"])  # type: ignore[arg-type]
+    assert float(quick["horizontal_length_m"]) < float(band["horizontal_length_m"])  # type: ignore[arg-type]
+    decision = str(quick["decision"])
+    assert decision.startswith("over obstacle at (51, 60) m, top 45 m, flown at 50 m")
+    assert "% less" in decision and quick["overflown_count"] == 1
+
+
+def test_a_tall_short_wall_is_flown_around_like_the_band_plan() -> None:
+    # 100 m tall: climbing 70 m and back costs far more than the short way round its end.
+    m = wall_map(100.0, (40, 80))
+    band = plan(m, "length")
+    quick = plan(m, "time")
+    assert quick["overflown_count"] == 0 and "no obstacle flown over" in str(quick["decision"])
+    assert float(quick["time_cost_s"]) == pytest.approx(float(band["time_cost_s"]))  # type: ignore[arg-type]
+
+
+@settings(max_examples=6, deadline=None)
+@given(seed=st.integers(0, 2**31), penalty=st.sampled_from([0.0, 0.01, 0.5]))
+def test_time_objective_is_never_costlier_than_the_band_plan(seed: int, penalty: float) -> None:
+    rng = np.random.default_rng(seed)
+    heights = np.zeros((80, 80))
+    for _ in range(8):
+        x, y = rng.integers(15, 65, size=2)
+        heights[x : x + rng.integers(2, 12), y : y + rng.integers(2, 12)] = rng.choice(
+            [20.0, 45.0, 70.0, 150.0]
+        )
+    heights[:12, :12] = heights[-12:, -12:] = 0.0
+    m = ObstacleMap(GridSpec(heights.shape, 1.0), heights)
+    kw = {"off_height_penalty_s_per_m_s": penalty}
+    args = ((5.5, 5.5), (74.5, 74.5))
+    band = plan_outcome(m, *args, vehicle=VehicleLimits(), settings=PlannerSettings(**kw))
+    quick = plan_outcome(
+        m, *args, vehicle=VehicleLimits(), settings=PlannerSettings(cost="time", **kw)
+    )
+    if band.planned is None:
+        return
+    assert quick.planned is not None
+    assert float(quick.metrics["time_cost_s"]) <= float(band.metrics["time_cost_s"]) + 1e-9
+
+
+def test_bad_rates_are_refused_with_the_value_named() -> None:
+    with pytest.raises(ConfigError, match=r"climb_rate_m_s -1\.0: expected a speed > 0 m/s"):
+        TimeModel.from_settings(PlannerSettings(climb_rate_m_s=-1.0))
+    with pytest.raises(ConfigError, match="cost 'fast'"):
+        TimeModel.from_settings(PlannerSettings(cost="fast"))
+
+
+def test_cli_cost_time_reports_the_decision(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    src = tmp_path / "wall.npz"
+    np.savez(src, heightmap_m=wall_map(45.0).heightmap_m, resolution_m=1.0)
+    argv = ["plan", "--map", str(src), "--start", "10.5,60.5", "--target", "90.5,60.5"]
+    assert main([*argv, "--cost", "time"]) == 0
+    err = capsys.readouterr().err
+    assert "flight time" in err and "over obstacle at (51, 60) m" in err
+    assert main([*argv, "--cost", "time", "--descent-rate", "0"]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "descent_rate_m_s 0.0" in err[0]
