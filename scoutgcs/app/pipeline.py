@@ -311,16 +311,28 @@ def _plan_by_time(
     """
     import dataclasses
 
-    from scoutgcs.planning.decide3d import TimeModel, band_levels_m, overflown_obstacles
+    from scoutgcs.planning.decide3d import (
+        TimeModel,
+        band_levels_m,
+        overflown_obstacles,
+        rate_matched_vehicle,
+    )
 
     t0 = time.perf_counter()
-    TimeModel.from_settings(settings)
+    model = TimeModel.from_settings(settings)
+    # Climbs and descents steeper than the rates allow at cruise speed slow the whole leg down,
+    # so each level is also planned with the slope the rates keep up with.
+    vehicles = [vehicle]  # first: tried[0] is today's band plan, the one to beat
+    matched = rate_matched_vehicle(vehicle, model)
+    if matched is not None:
+        vehicles.append(matched)
     tried: list[tuple[float, PlanOutcome]] = []
     for level_m in band_levels_m(m, vehicle, settings):
         level = dataclasses.replace(settings, cost="length", band_top_m=level_m)
-        tried.append(
-            (level_m, plan_outcome(m, start, target, vehicle=vehicle, settings=level, via=via))
-        )
+        for limits in vehicles:
+            outcome = plan_outcome(m, start, target, vehicle=limits, settings=level, via=via)
+            tried.append((level_m, outcome))
+    slopes = [limits.max_climb_slope for limits in vehicles] * (len(tried) // len(vehicles))
     done = [(lv, o) for lv, o in tried if o.planned is not None]
     if not done:
         return tried[0][1]
@@ -329,10 +341,9 @@ def _plan_by_time(
     band = tried[0][1]
     over = overflown_obstacles(m, vehicle, settings, best.planned.path3d.points_m)
     summary = "; ".join(
-        f"band {lv:g} m: {float(o.metrics['time_cost_s']):.1f} s"
-        if o.planned
-        else f"band {lv:g} m: {o.status}"
-        for lv, o in tried
+        f"band {lv:g} m, slope {slope:.2f}: "
+        + (f"{float(o.metrics['time_cost_s']):.1f} s" if o.planned else o.status)
+        for (lv, o), slope in zip(tried, slopes, strict=True)
     )
     if not over:
         why = "no obstacle flown over: going around (or nothing in the way) is quickest"

@@ -19,6 +19,7 @@ the candidate plans.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -108,6 +109,15 @@ def flight_cost(points_m: FloatArray, model: TimeModel) -> FlightCost:
     off_m_s = float((leg_s * mean_off).sum())
     time_s = float(leg_s.sum())
     return FlightCost(time_s, off_m_s, time_s + model.off_height_penalty_s_per_m_s * off_m_s)
+
+
+def rate_matched_vehicle(vehicle: VehicleLimits, model: TimeModel) -> VehicleLimits | None:
+    """The vehicle with its climb slope capped where climb and descent rates keep pace with the
+    horizontal speed (None when its own slope is already that gentle)."""
+    slope = min(model.climb_rate_m_s, model.descent_rate_m_s) / model.speed_m_s
+    if slope >= vehicle.max_climb_slope:
+        return None
+    return dataclasses.replace(vehicle, max_climb_m=slope * vehicle.step_m)
 
 
 def default_band_top_m(vehicle: VehicleLimits, settings: PlannerSettings) -> float:
