@@ -1,8 +1,8 @@
 """3D decision benchmark: the time objective vs today's band plan vs OMPL in R^3, on built scenes.
 
 Scenes (1 m cells, 35 m scouting height, 5 m vertical clearance, 2 m radius, 120 m ceiling):
-a long 45 m wall across the way, a bridge whose deck (15-40 m) leaves 15 m under it, and a tower
-field. Every plan is checked by ``verify_path`` against the map; flight time and cost follow
+a long 45 m wall across the way, bridges whose decks (15-40 m and 15-90 m) leave 15 m under
+them, and a tower field. Every plan is checked by ``verify_path`` against the map; flight time and cost follow
 ``scoutgcs.planning.decide3d.flight_cost`` (5 m/s, 2.5 m/s up, 1.5 m/s down, 0.01 s per m s
 away from the scouting height). Run ``python bench/scenes3d.py`` to print the table alone;
 ``bench/planner.py`` puts it into RESULTS.md.
@@ -50,15 +50,15 @@ def wall_scene() -> Scene:
     )
 
 
-def bridge_scene() -> Scene:
-    """A deck from 15 m to 40 m across the way (x 145-155 m, y 30-370 m) on two piers."""
-    nz = 60
-    occ = np.zeros((300, 400, nz))
-    occ[145:155, 30:370, 15:40] = 1.0
+def bridge_scene(deck_top_m: int = 40) -> Scene:
+    """A deck from 15 m to ``deck_top_m`` across the way (x 145-155 m, y 30-370 m) on two piers."""
+    nz = 100
+    occ = np.zeros((300, 400, nz), dtype=np.float32)
+    occ[145:155, 30:370, 15:deck_top_m] = 1.0
     occ[145:155, 30:40, :15] = occ[145:155, 360:370, :15] = 1.0
     top = np.where(occ.any(axis=2), nz - np.argmax(occ[:, :, ::-1], axis=2), 0).astype(float)
     m = ObstacleMap(GridSpec(occ.shape[:2], 1.0), top, occupancy=occ, z_resolution_m=1.0)
-    return Scene("bridge, 15 m under the deck", m, (30.5, 200.5), (270.5, 200.5))
+    return Scene(f"bridge, deck 15-{deck_top_m} m", m, (30.5, 200.5), (270.5, 200.5))
 
 
 def tower_scene(seed: int = 5) -> Scene:
@@ -186,7 +186,12 @@ def rows(ompl: bool = True) -> list[str]:
         "| planning s (median) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    builders: list[Callable[[], Scene]] = [wall_scene, bridge_scene, tower_scene]
+    builders: list[Callable[[], Scene]] = [
+        wall_scene,
+        bridge_scene,
+        lambda: bridge_scene(90),
+        tower_scene,
+    ]
     notes: list[str] = []
     for build in builders:
         scene = build()

@@ -183,7 +183,9 @@ def plan_outcome(
         else load_map(map_or_source, resolution_m=map_resolution_m)
     )
     if settings.cost == "time":
-        return _plan_by_time(m, start, target, vehicle=vehicle, settings=settings, via=via)
+        from scoutgcs.app.timeplan import plan_by_time
+
+        return plan_by_time(m, start, target, vehicle=vehicle, settings=settings, via=via)
     from scoutgcs.planning.decide3d import TimeModel
 
     TimeModel.from_settings(settings)  # the cost settings are checked whichever cost is used
@@ -262,7 +264,7 @@ def plan_outcome(
         }
     )
     metrics.update({f"planner_{k}": float(v) for k, v in result.stats.items()})
-    metrics.update(_time_metrics(path3d.points_m, settings))
+    metrics.update(time_metrics(path3d.points_m, settings))
     if not report.ok:
         error = VerificationError(f"planned path fails the final map check: {report.failure}")
         return PlanOutcome("verification_failed", None, result, error, m, blocked, metrics)
@@ -284,7 +286,7 @@ def plan_outcome(
     return PlanOutcome("ok", planned, result, None, m, blocked, metrics)
 
 
-def _time_metrics(points_m: NDArray[np.float64], settings: PlannerSettings) -> dict[str, Metric]:
+def time_metrics(points_m: NDArray[np.float64], settings: PlannerSettings) -> dict[str, Metric]:
     from scoutgcs.planning.decide3d import TimeModel, flight_cost
 
     cost = flight_cost(points_m, TimeModel.from_settings(settings))
@@ -293,88 +295,6 @@ def _time_metrics(points_m: NDArray[np.float64], settings: PlannerSettings) -> d
         "off_height_m_s": cost.off_height_m_s,
         "time_cost_s": cost.cost_s,
     }
-
-
-def _plan_by_time(
-    m: ObstacleMap,
-    start: PointLike,
-    target: PointLike,
-    *,
-    vehicle: VehicleLimits,
-    settings: PlannerSettings,
-    via: Sequence[Sequence[float]],
-) -> PlanOutcome:
-    """The ``time`` objective: one plan per band top (decide3d.band_levels_m), the cheapest wins.
-
-    The first level is today's band, so the answer is never costlier than the band plan; when no
-    level yields a verified plan, the band plan's failure is the answer.
-    """
-    import dataclasses
-
-    from scoutgcs.planning.decide3d import (
-        TimeModel,
-        band_levels_m,
-        overflown_obstacles,
-        rate_matched_vehicle,
-    )
-
-    t0 = time.perf_counter()
-    model = TimeModel.from_settings(settings)
-    # Climbs and descents steeper than the rates allow at cruise speed slow the whole leg down,
-    # so each level is also planned with the slope the rates keep up with.
-    vehicles = [vehicle]  # first: tried[0] is today's band plan, the one to beat
-    matched = rate_matched_vehicle(vehicle, model)
-    if matched is not None:
-        vehicles.append(matched)
-    tried: list[tuple[float, PlanOutcome]] = []
-    for level_m in band_levels_m(m, vehicle, settings):
-        level = dataclasses.replace(settings, cost="length", band_top_m=level_m)
-        for limits in vehicles:
-            outcome = plan_outcome(m, start, target, vehicle=limits, settings=level, via=via)
-            tried.append((level_m, outcome))
-    slopes = [limits.max_climb_slope for limits in vehicles] * (len(tried) // len(vehicles))
-    done = [(lv, o) for lv, o in tried if o.planned is not None]
-    if not done:
-        return tried[0][1]
-    best_level, best = min(done, key=lambda item: float(item[1].metrics["time_cost_s"]))
-    assert best.planned is not None
-    band = tried[0][1]
-    over = overflown_obstacles(m, vehicle, settings, best.planned.path3d.points_m)
-    summary = "; ".join(
-        f"band {lv:g} m, slope {slope:.2f}: "
-        + (f"{float(o.metrics['time_cost_s']):.1f} s" if o.planned else o.status)
-        for (lv, o), slope in zip(tried, slopes, strict=True)
-    )
-    if not over:
-        why = "no obstacle flown over: going around (or nothing in the way) is quickest"
-    else:
-        names = ", ".join(
-            f"obstacle at ({o.centre_m[0]:.0f}, {o.centre_m[1]:.0f}) m, top {o.top_m:.0f} m, "
-            f"flown at {o.flown_at_m:.0f} m"
-            for o in over
-        )
-        if band.planned is not None:
-            base = float(band.metrics["time_cost_s"])
-            gain = base - float(best.metrics["time_cost_s"])
-            why = (
-                f"over {names}: cost {float(best.metrics['time_cost_s']):.1f} s against "
-                f"{base:.1f} s around ({gain:.1f} s, {100 * gain / base:.0f} % less)"
-            )
-        else:
-            why = f"over {names}: the band at the scouting height gives no plan ({band.status})"
-    metrics = dict(best.metrics)
-    metrics.update(
-        {
-            "cost": "time",
-            "band_top_m": best_level,
-            "overflown_count": len(over),
-            "decision": why,
-            "candidates": summary,
-            "plan_time_s": time.perf_counter() - t0,
-        }
-    )
-    planned = dataclasses.replace(best.planned, metrics=metrics, settings=settings)
-    return dataclasses.replace(best, planned=planned, metrics=metrics)
 
 
 def plan_path(

@@ -20,10 +20,12 @@ the candidate plans.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy import ndimage
 
 from scoutgcs.config import (
@@ -31,6 +33,7 @@ from scoutgcs.config import (
     DECIDE_LEVEL_STEP_M,
     DECIDE_MAX_LEVELS,
     MISSION_SPEED_M_S,
+    OCCUPIED_P,
     PlannerSettings,
     VehicleLimits,
 )
@@ -38,7 +41,9 @@ from scoutgcs.errors import ConfigError
 from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.planning.geometry import footprint
 from scoutgcs.planning.verify import sample_legs
-from scoutgcs.trajectory import FloatArray
+from scoutgcs.trajectory import FloatArray, IntArray
+
+BoolArray = NDArray[np.bool_]
 
 
 @dataclass(frozen=True)
@@ -199,3 +204,94 @@ def overflown_obstacles(
             )
         )
     return out
+
+
+def under_levels_m(
+    m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings
+) -> list[float]:
+    """Cruise altitudes under overhangs (3D occupancy only), highest first: each underside of a
+    solid that has nothing beneath it gives ``bottom - vertical clearance``, kept when that is
+    still the vertical clearance above the ground and below the scouting height."""
+    occ = m.occupancy
+    if occ is None or occ.ndim != 3:
+        return []
+    z_res = m.z_resolution_m if m.z_resolution_m is not None else m.resolution_m
+    solid = occ >= OCCUPIED_P
+    empty_below = np.cumsum(solid, axis=2) == 0  # nothing solid from the ground up to here
+    underside = solid[:, :, 1:] & empty_below[:, :, :-1]
+    if not underside.any():
+        return []
+    bottoms_m = (np.unique(np.nonzero(underside)[2]) + 1) * z_res
+    clear_m = vehicle.vertical_clearance_m
+    lowest_m = max(clear_m, vehicle.min_alt_m)
+    cruise = bottoms_m - clear_m
+    cruise = cruise[(cruise >= lowest_m) & (cruise < default_band_top_m(vehicle, settings))]
+    grouped = np.unique(np.floor(cruise / DECIDE_LEVEL_STEP_M) * DECIDE_LEVEL_STEP_M)
+    grouped = np.maximum(grouped, lowest_m)
+    return [float(v) for v in np.unique(grouped)[::-1][:DECIDE_MAX_LEVELS]]
+
+
+def clear_under_mask(m: ObstacleMap, cruise_m: float, vertical_clearance_m: float) -> BoolArray:
+    """Columns with nothing solid from the ground up to ``cruise_m`` + the vertical clearance:
+    where the vehicle may pass at ``cruise_m`` whatever is above it."""
+    occ = m.occupancy
+    if occ is None or occ.ndim != 3:
+        return np.asarray(m.heightmap_m <= 0, dtype=np.bool_)
+    z_res = m.z_resolution_m if m.z_resolution_m is not None else m.resolution_m
+    layers = min(occ.shape[2], math.ceil((cruise_m + vertical_clearance_m) / z_res - 1e-9))
+    return np.asarray(~(occ[:, :, :layers] >= OCCUPIED_P).any(axis=2), dtype=np.bool_)
+
+
+def envelope_profile(
+    distance_m: FloatArray,
+    lower_m: FloatArray,
+    upper_m: FloatArray,
+    height_m: float,
+    slope: float,
+) -> FloatArray | None:
+    """Altitudes nearest ``height_m`` inside per-sample bounds with |dz/ds| <= ``slope``.
+
+    The bounds are tightened by what the slope lets the vehicle reach (a forward and a backward
+    pass), then the height is clipped into them; min and max of slope-limited functions are
+    slope-limited, so the result keeps the slope. None when the bounds cross (no profile exists).
+    With one floor per sample and no ceilings below the band this is what the altitude QP finds.
+    """
+    d = np.asarray(distance_m, dtype=np.float64)
+    lo = np.asarray(lower_m, dtype=np.float64).copy()
+    hi = np.asarray(upper_m, dtype=np.float64).copy()
+    step = np.diff(d) * slope
+    for i in range(1, len(d)):
+        lo[i] = max(lo[i], lo[i - 1] - step[i - 1])
+        hi[i] = min(hi[i], hi[i - 1] + step[i - 1])
+    for i in range(len(d) - 2, -1, -1):
+        lo[i] = max(lo[i], lo[i + 1] - step[i])
+        hi[i] = min(hi[i], hi[i + 1] + step[i])
+    if np.any(lo > hi + 1e-9):
+        return None
+    return np.asarray(np.clip(height_m, lo, hi))
+
+
+def breakpoints(distance_m: FloatArray, z_m: FloatArray, keep: IntArray) -> IntArray:
+    """Indices where the piecewise-linear altitude changes slope, plus ``keep`` and both ends:
+    the flown legs then reproduce the profile exactly (no tolerance against ceilings)."""
+    d = np.asarray(distance_m, dtype=np.float64)
+    z = np.asarray(z_m, dtype=np.float64)
+    slope = np.diff(z) / np.maximum(np.diff(d), 1e-12)
+    bend = np.flatnonzero(np.abs(np.diff(slope)) > 1e-9) + 1
+    return np.unique(np.concatenate([[0, len(d) - 1], bend, np.asarray(keep, dtype=np.int64)]))
+
+
+def sample_polyline(points_m: FloatArray, spacing_m: float) -> tuple[FloatArray, IntArray]:
+    """Points along each leg at most ``spacing_m`` apart (every vertex exactly, once) and the
+    index of each vertex among them."""
+    pts = np.asarray(points_m, dtype=np.float64)
+    parts = [pts[:1]]
+    vertex_idx = [0]
+    for a, b in itertools.pairwise(pts):
+        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / spacing_m - 1e-9))
+        t = np.arange(1, n + 1)[:, None] / n
+        leg = (1.0 - t) * a + t * b
+        leg[-1] = b
+        parts.append(leg)
+        vertex_idx.append(vertex_idx[-1] + n)
+    return np.vstack(parts), np.asarray(vertex_idx, dtype=np.int64)

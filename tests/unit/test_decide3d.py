@@ -15,7 +15,14 @@ from scoutgcs.cli import main
 from scoutgcs.config import PlannerSettings, VehicleLimits
 from scoutgcs.errors import EXIT_BAD_INPUT, ConfigError
 from scoutgcs.maps.base import ObstacleMap
-from scoutgcs.planning.decide3d import TimeModel, band_levels_m, flight_cost
+from scoutgcs.planning.decide3d import (
+    TimeModel,
+    band_levels_m,
+    breakpoints,
+    envelope_profile,
+    flight_cost,
+    under_levels_m,
+)
 from scoutgcs.trajectory import GridSpec
 
 MODEL = TimeModel(
@@ -99,8 +106,8 @@ def test_time_objective_climbs_over_a_long_wall_instead_of_the_detour() -> None:
     assert float(quick["time_cost_s"]) < 0.95 * float(band["time_cost_s"])  # type: ignore[arg-type]
     assert float(quick["horizontal_length_m"]) < float(band["horizontal_length_m"])  # type: ignore[arg-type]
     decision = str(quick["decision"])
-    assert decision.startswith("over obstacle at (51, 60) m, top 45 m, flown at 50 m")
-    assert "% less" in decision and quick["overflown_count"] == 1
+    assert decision.startswith("over the obstacle at (51, 60) m, top 45 m, flown at 50 m")
+    assert "% less" in decision and quick["crossed_count"] == 1
 
 
 def test_a_tall_short_wall_is_flown_around_like_the_band_plan() -> None:
@@ -108,7 +115,7 @@ def test_a_tall_short_wall_is_flown_around_like_the_band_plan() -> None:
     m = wall_map(100.0, (40, 80))
     band = plan(m, "length")
     quick = plan(m, "time")
-    assert quick["overflown_count"] == 0 and "no obstacle flown over" in str(quick["decision"])
+    assert quick["crossed_count"] == 0 and "no obstacle flown over" in str(quick["decision"])
     assert float(quick["time_cost_s"]) == pytest.approx(float(band["time_cost_s"]))  # type: ignore[arg-type]
 
 
@@ -151,7 +158,63 @@ def test_cli_cost_time_reports_the_decision(
     argv = ["plan", "--map", str(src), "--start", "10.5,60.5", "--target", "90.5,60.5"]
     assert main([*argv, "--cost", "time"]) == 0
     err = capsys.readouterr().err
-    assert "flight time" in err and "over obstacle at (51, 60) m" in err
+    assert "flight time" in err and "over the obstacle at (51, 60) m" in err
     assert main([*argv, "--cost", "time", "--descent-rate", "0"]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "descent_rate_m_s 0.0" in err[0]
+
+
+def bridge_map(deck_top_m: int) -> ObstacleMap:
+    """3D occupancy, 1 m voxels: a deck from 15 m up across x = 60-66 m (y 5-235 m) on piers."""
+    occ = np.zeros((120, 240, 100), dtype=np.float32)
+    occ[60:66, 5:235, 15:deck_top_m] = 1.0
+    occ[60:66, 5:9, :15] = occ[60:66, 231:235, :15] = 1.0
+    top = np.where(occ.any(axis=2), 100 - np.argmax(occ[:, :, ::-1], axis=2), 0).astype(float)
+    return ObstacleMap(GridSpec(occ.shape[:2], 1.0), top, occupancy=occ, z_resolution_m=1.0)
+
+
+def test_under_levels_are_deck_bottoms_less_the_clearance() -> None:
+    assert under_levels_m(bridge_map(90), VehicleLimits(), PlannerSettings()) == [10.0]
+    assert under_levels_m(wall_map(45.0), VehicleLimits(), PlannerSettings()) == []
+
+
+def test_time_objective_flies_under_a_tall_deck_and_the_map_check_agrees() -> None:
+    outcome = plan_outcome(
+        bridge_map(90),
+        (5.5, 120.5),
+        (115.5, 120.5),
+        vehicle=VehicleLimits(),
+        settings=PlannerSettings(cost="time"),
+    )
+    assert outcome.planned is not None and outcome.planned.report.ok
+    pts = outcome.planned.path3d.points_m
+    under_deck = (pts[:, 0] > 58) & (pts[:, 0] < 68)
+    assert under_deck.any() and float(pts[under_deck, 2].max()) <= 10.0 + 1e-9
+    assert abs(float(pts[:, 1].max()) - 120.5) < 1e-9  # straight across, no detour round the end
+    decision = str(outcome.metrics["decision"])
+    assert decision.startswith("under the obstacle at") and "flown at 10 m" in decision
+
+
+@given(
+    bounds=st.lists(st.tuples(st.floats(0.0, 60.0), st.floats(0.0, 60.0)), min_size=2, max_size=40),
+    slope=st.floats(0.05, 2.0),
+)
+def test_envelope_profile_keeps_bounds_and_slope_or_says_none(
+    bounds: list[tuple[float, float]], slope: float
+) -> None:
+    lo = np.array([min(a, b) for a, b in bounds])
+    hi = np.array([max(a, b) for a, b in bounds])
+    d = np.arange(len(bounds), dtype=float)
+    z = envelope_profile(d, lo, hi, 35.0, slope)
+    if z is None:
+        # Infeasible means some pair of samples cannot be joined within the slope.
+        gap = lo[:, None] - hi[None, :] - slope * np.abs(d[:, None] - d[None, :])
+        assert gap.max() > 0
+        return
+    assert np.all(z >= lo - 1e-9) and np.all(z <= hi + 1e-9)
+    assert np.all(np.abs(np.diff(z)) <= slope + 1e-9)
+    # Where every bound leaves room for the height, the height itself is flown throughout.
+    if np.all((lo <= 35.0) & (hi >= 35.0)):
+        assert np.all(z == 35.0)
+    kept = breakpoints(d, z, np.array([0]))
+    assert np.allclose(np.interp(d, d[kept], z[kept]), z)
