@@ -404,10 +404,47 @@ def write_results(table: str) -> None:
     tmp.replace(RESULTS)
 
 
+SUB_START = "<!-- planner:3d:start -->"
+SUB_END = "<!-- planner:3d:end -->"
+
+
+def three_d_block() -> str:
+    """The 3D decision table (bench/scenes3d.py), between its own markers inside this section."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    import scenes3d
+
+    print("3D scenes ...", file=sys.stderr, flush=True)
+    lines = ["", "3D decisions (--cost time) on scenes built for them:", "", *scenes3d.rows()]
+    return "\n".join([SUB_START, *lines, SUB_END])
+
+
+def current_block() -> str:
+    """This section's text as it stands in RESULTS.md (empty if none)."""
+    text = RESULTS.read_text() if RESULTS.exists() else ""
+    if START_MARK not in text or END_MARK not in text:
+        return ""
+    return text.split(START_MARK, 1)[1].split(END_MARK, 1)[0].strip("\n")
+
+
+def replace_3d(block: str, three_d: str) -> str:
+    if SUB_START in block and SUB_END in block:
+        head, rest = block.split(SUB_START, 1)
+        return head + three_d + rest.split(SUB_END, 1)[1]
+    return block + "\n\n" + three_d
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="small maps only")
+    parser.add_argument(
+        "--only-3d", action="store_true", help="rerun the 3D table only, keeping the 2D tables"
+    )
     args = parser.parse_args(argv)
+    if args.only_3d:
+        table = replace_3d(current_block(), three_d_block())
+        write_results(table)
+        print(table)
+        return 0
     slow_skip = frozenset({"seed", "astar8", "rrtstar", "bitstar", "mcp8", "reference"})
     builders: list[Callable[[], Case]] = [
         lambda: random_case(100, seed=1),
@@ -457,8 +494,11 @@ def main(argv: list[str] | None = None) -> int:
         "corners are in reach. Ratios below 1 belong to paths that cut corners (collisions > 0). "
         "Collisions count legs that fail segments_free on the inflated grid / the raw footprint.",
     ]
-    write_results("\n".join(rows + notes + pipeline))
-    print("\n".join(rows + notes + pipeline))
+    table = "\n".join(rows + notes + pipeline)
+    if not args.quick:
+        table = replace_3d(table, three_d_block())
+    write_results(table)
+    print(table)
     return 0
 
 

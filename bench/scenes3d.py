@@ -2,10 +2,10 @@
 
 Scenes (1 m cells, 35 m scouting height, 5 m vertical clearance, 2 m radius, 120 m ceiling):
 a long 45 m wall across the way, bridges whose decks (15-40 m and 15-90 m) leave 15 m under
-them, and a tower field. Every plan is checked by ``verify_path`` against the map; flight time and cost follow
-``scoutgcs.planning.decide3d.flight_cost`` (5 m/s, 2.5 m/s up, 1.5 m/s down, 0.01 s per m s
-away from the scouting height). Run ``python bench/scenes3d.py`` to print the table alone;
-``bench/planner.py`` puts it into RESULTS.md.
+them, and a tower field. Every plan is checked by ``verify_path`` against the map; flight time
+and cost follow ``scoutgcs.planning.decide3d.flight_cost`` (5 m/s, 2.5 m/s up, 1.5 m/s down,
+0.01 s per m s away from the scouting height). ``python bench/scenes3d.py`` prints the table;
+``python bench/planner.py`` (or ``--only-3d``) puts it into RESULTS.md.
 """
 
 from __future__ import annotations

@@ -263,8 +263,7 @@ def plan_outcome(
             "pipeline_time_s": time.perf_counter() - t_loaded,
         }
     )
-    metrics.update({f"planner_{k}": float(v) for k, v in result.stats.items()})
-    metrics.update(time_metrics(path3d.points_m, settings))
+    metrics.update(result_metrics(result, path3d.points_m, settings))
     if not report.ok:
         error = VerificationError(f"planned path fails the final map check: {report.failure}")
         return PlanOutcome("verification_failed", None, result, error, m, blocked, metrics)
@@ -286,11 +285,15 @@ def plan_outcome(
     return PlanOutcome("ok", planned, result, None, m, blocked, metrics)
 
 
-def time_metrics(points_m: NDArray[np.float64], settings: PlannerSettings) -> dict[str, Metric]:
+def result_metrics(
+    result: PlanResult, points_m: NDArray[np.float64], settings: PlannerSettings
+) -> dict[str, Metric]:
+    """The 2D planner's counts and the flown path's time and cost (whatever the objective)."""
     from scoutgcs.planning.decide3d import TimeModel, flight_cost
 
     cost = flight_cost(points_m, TimeModel.from_settings(settings))
     return {
+        **{f"planner_{k}": float(v) for k, v in result.stats.items()},
         "flight_time_s": cost.time_s,
         "off_height_m_s": cost.off_height_m_s,
         "time_cost_s": cost.cost_s,

@@ -24,7 +24,7 @@ from scoutgcs.app.pipeline import (
     _point3,
     make_planner,
     plan_outcome,
-    time_metrics,
+    result_metrics,
 )
 from scoutgcs.config import PlannerSettings, VehicleLimits
 from scoutgcs.errors import AltitudeInfeasibleError, PlanningError, VerificationError
@@ -234,8 +234,7 @@ def plan_under(
             "plan_time_s": time.perf_counter() - t0,
         }
     )
-    metrics.update({f"planner_{k}": float(v) for k, v in result.stats.items()})
-    metrics.update(time_metrics(path3d.points_m, settings))
+    metrics.update(result_metrics(result, path3d.points_m, settings))
     planned = PlannedPath(
         path3d=path3d,
         path2d=result.path,
