@@ -12,11 +12,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from scoutgcs.config import MissionSettings
+from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import InputError
 from scoutgcs.trajectory import FloatArray
+from scoutgcs.wording import counted
 
 if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
     from scoutgcs.app.pipeline import PlannedPath, PlanOutcome
     from scoutgcs.app.render import PlanPicture
     from scoutgcs.maps.base import ObstacleMap
@@ -28,9 +32,11 @@ __all__ = [
     "OUTPUT_SUFFIXES",
     "PlanWriteResult",
     "build_mission",
+    "failure_picture",
     "mission_for_path_file",
     "mission_for_plan",
     "outcome_note",
+    "path_picture",
     "plan_picture",
     "write_plan_outputs",
 ]
@@ -130,20 +136,46 @@ def outcome_note(outcome: PlanOutcome) -> str:
     """One short line: how long the verified path is, or where the method gave up."""
     m = outcome.metrics
     if outcome.planned is not None:
-        return (
-            f"ok, {float(m['length_m']):.0f} m, {m['waypoint_count']} waypoints, "
-            f"min clearance {float(m['min_clearance_m']):.2f} m"
-        )
+        from scoutgcs.app.pipeline import clearance_summary
+
+        waypoints = counted(int(m["waypoint_count"]), "waypoint")
+        return f"ok, {float(m['length_m']):.0f} m, {waypoints}, {clearance_summary(m)}"
     plan = outcome.plan
     if plan is not None and plan.path is not None:
         return f"{outcome.status} after {plan.path.length_m:.0f} m (path drawn to where it stopped)"
     return outcome.status
 
 
+def fence_for_picture(
+    obstacle_map: ObstacleMap,
+    settings: MissionSettings,
+    ceiling_m: float,
+    path_enu: FloatArray | None,
+) -> tuple[FloatArray | None, tuple[FloatArray, ...]]:
+    """The geofence a mission would get, to draw: its boundary (None if it has no fence, or if no
+    fence fits: the mission file says why) and its exclusion outlines, in local ENU metres."""
+    from scoutgcs.errors import ConfigError
+    from scoutgcs.mission.fence import fence_outlines_m
+
+    if not settings.fence:
+        return None, ()
+    try:
+        outlines = fence_outlines_m(
+            obstacle_map.heightmap_m, obstacle_map.grid, settings, ceiling_m, path_enu
+        )
+    except ConfigError:
+        return None, ()
+    return outlines.boundary_m, outlines.exclusions_m
+
+
 def plan_picture(
-    planned: PlannedPath, others: dict[str, PlanOutcome] | None = None, title: str = ""
+    planned: PlannedPath,
+    others: dict[str, PlanOutcome] | None = None,
+    title: str = "",
+    mission_settings: MissionSettings | None = None,
 ) -> PlanPicture:
-    """The picture of ``planned`` (labelled by its method), with other methods' paths beside it.
+    """The picture of ``planned`` (labelled by its method), with other methods' paths beside it,
+    its via points and the geofence its mission gets.
 
     Another method's path is drawn even when it stalled or collided, so the picture shows why.
     """
@@ -160,6 +192,12 @@ def plan_picture(
             xy = outcome.plan.path.points_m
             paths[label] = np.column_stack([xy, np.full(len(xy), planned.start_m[2])])
     prof = planned.profile
+    boundary, exclusions = fence_for_picture(
+        planned.map,
+        mission_settings or MissionSettings(),
+        float(prof.ceiling_m),
+        planned.path3d.points_m,
+    )
     return PlanPicture(
         grid=planned.map.grid,
         heightmap_m=planned.map.heightmap_m,
@@ -171,6 +209,78 @@ def plan_picture(
             prof.distance_m, prof.floor_m, float(prof.ceiling_m), float(prof.height_m)
         ),
         title=title,
+        via_m=planned.via_m,
+        fence_boundary_m=boundary,
+        fence_exclusions_m=exclusions,
+    )
+
+
+def path_picture(
+    obstacle_map: ObstacleMap,
+    blocked: NDArray[np.bool_] | None,
+    paths: dict[str, FloatArray],
+    ends_m: tuple[tuple[float, float, float], tuple[float, float, float]],
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+    title: str = "",
+    notes: dict[str, str] | None = None,
+    via_m: tuple[tuple[float, float], ...] = (),
+) -> PlanPicture:
+    """The picture of ``paths`` (N x 3 ENU each) over a map, with the floor along the first one
+    and the geofence a mission would get (default mission settings).
+
+    For paths that did not come out of the pipeline whole: a path file, a failed plan.
+    """
+    from scoutgcs.app.render import AltitudeProfile, PlanPicture
+    from scoutgcs.planning.altitude import leg_floors_m
+    from scoutgcs.trajectory import cumulative_distance_m, resample_polyline
+
+    first = next(iter(paths.values()))
+    samples = resample_polyline(first[:, :2], settings.sample_spacing_m)
+    m = obstacle_map
+    boundary, exclusions = fence_for_picture(m, MissionSettings(), vehicle.max_alt_m, None)
+    return PlanPicture(
+        grid=m.grid,
+        heightmap_m=m.heightmap_m,
+        inflated=blocked,
+        paths=paths,
+        start_m=ends_m[0],
+        target_m=ends_m[1],
+        profile=AltitudeProfile(
+            cumulative_distance_m(samples),
+            leg_floors_m(samples, m.heightmap_m, m.grid, vehicle),
+            vehicle.max_alt_m,
+            settings.scout_height_m,
+        ),
+        title=title,
+        notes=dict(notes or {}),
+        via_m=via_m,
+        fence_boundary_m=boundary,
+        fence_exclusions_m=exclusions,
+    )
+
+
+def failure_picture(outcome: PlanOutcome) -> PlanPicture | None:
+    """The picture of a failed plan's partial path (the seed method's walk up to where it stopped),
+    or None when planning never drew a path (bad endpoints, unreachable)."""
+    import numpy as np
+
+    plan = outcome.plan
+    if plan is None or plan.path is None or outcome.start_m is None or outcome.target_m is None:
+        return None
+    vehicle, settings = outcome.vehicle, outcome.settings
+    assert vehicle is not None and settings is not None
+    xy = plan.path.points_m
+    method = str(outcome.metrics.get("method", settings.method))
+    return path_picture(
+        outcome.map,
+        outcome.blocked,
+        {method: np.column_stack([xy, np.full(len(xy), outcome.start_m[2])])},
+        (outcome.start_m, outcome.target_m),
+        vehicle,
+        settings,
+        title=f"{method} method: {outcome.status} (path drawn to where it stopped)",
+        notes={method: outcome_note(outcome)},
     )
 
 
@@ -182,13 +292,17 @@ def _map_source_for(out: Path, source: str) -> str:
     """
     import os
 
-    src = Path(source)
+    from scoutgcs.maps.registry import split_options
+
+    name, query = split_options(source)
+    options = f"?{query}" if query else ""
+    src = Path(name)
     if not src.is_file():
         return source
     try:
-        return Path(os.path.relpath(src.resolve(), out.resolve().parent)).as_posix()
+        return Path(os.path.relpath(src.resolve(), out.resolve().parent)).as_posix() + options
     except ValueError:  # another drive on Windows
-        return str(src.resolve())
+        return str(src.resolve()) + options
 
 
 def _check_outputs(paths: Sequence[Path], origin: GeoOrigin | None) -> None:
@@ -252,7 +366,12 @@ def write_plan_outputs(
         elif suffix == PICTURE_SUFFIX:
             from scoutgcs.app.render import render_plan
 
-            render_plan(picture() if picture is not None else plan_picture(planned), p)
+            drawn = (
+                picture()
+                if picture is not None
+                else plan_picture(planned, mission_settings=mission_settings)
+            )
+            render_plan(drawn, p)
         else:
             assert mission is not None
             write_mission(p, mission)

@@ -22,6 +22,7 @@ from scoutgcs.app.pipeline import (
     PlanOutcome,
     PointLike,
     _point3,
+    clearance_metrics,
     make_planner,
     plan_outcome,
     result_metrics,
@@ -235,6 +236,7 @@ def plan_under(
         }
     )
     metrics.update(result_metrics(result, path3d.points_m, settings))
+    metrics.update(clearance_metrics(report))
     planned = PlannedPath(
         path3d=path3d,
         path2d=result.path,
