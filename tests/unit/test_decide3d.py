@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 from pathlib import Path
 
 import numpy as np
@@ -218,3 +219,19 @@ def test_envelope_profile_keeps_bounds_and_slope_or_says_none(
         assert np.all(z == 35.0)
     kept = breakpoints(d, z, np.array([0]))
     assert np.allclose(np.interp(d, d[kept], z[kept]), z)
+
+
+def test_a_scenario_asks_for_the_time_objective_in_its_planner_table(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    np.savez(tmp_path / "wall.npz", heightmap_m=wall_map(45.0).heightmap_m, resolution_m=1.0)
+    scenario = tmp_path / "wall.toml"
+    scenario.write_text(
+        '[map]\nsource = "wall.npz"\n[start]\nx = 10.5\ny = 60.5\n[target]\nx = 90.5\n'
+        'y = 60.5\n[planner]\ncost = "time"\nclimb_rate_m_s = 3.0\n'
+    )
+    assert main(["plan", str(scenario), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["metrics"]["cost"] == "time"
+    assert summary["metrics"]["decision"].startswith("over the obstacle at (51, 60) m")
+    assert "band 50 m" in summary["metrics"]["candidates"]

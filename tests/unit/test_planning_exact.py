@@ -147,3 +147,28 @@ def test_default_agrees_with_extremitypathfinder(
     assert reference_m is not None
     length_m = result.path.length_m
     assert reference_m - FLOAT_NOISE_M <= length_m <= EXACT_FACTOR * reference_m + FLOAT_NOISE_M
+
+
+@settings(max_examples=25, deadline=None)
+@given(problem=planning_problems(), via=quarter_points(0.0, 14.0))
+def test_a_via_point_gives_the_sum_of_two_exact_legs(
+    problem: PlanningProblem, via: tuple[float, float]
+) -> None:
+    with_via = PlanningProblem(
+        problem.grid,
+        problem.blocked,
+        problem.clearance_m,
+        problem.start_m,
+        problem.target_m,
+        via_m=(via,),
+    )
+    result = DefaultPlanner().plan(with_via)
+    if result.status is not PlanStatus.REACHED:
+        return
+    assert result.path is not None
+    legs_m = oracle_length_cells(problem.blocked, problem.start_m, via) + oracle_length_cells(
+        problem.blocked, via, problem.target_m
+    )
+    length_m = result.path.length_m
+    assert legs_m - FLOAT_NOISE_M <= length_m <= EXACT_FACTOR * legs_m + FLOAT_NOISE_M
+    assert any(np.array_equal(p, np.asarray(via)) for p in result.path.points_m)
