@@ -366,6 +366,9 @@ touches the corner, which the supercover rule forbids; the excess is <= this x t
 EXACT_MAX_CANDIDATES = 20_000
 """The exact search gives up (the grid planner's path stands) above this many corners in reach."""
 EXACT_SIGHT_STEP_CELLS = 4.0
-"""Batched sight lines march outwards in pieces of this many cells, doubling each round."""
+"""Batched sight lines march outwards in pieces of this many cells at first (most lines among
+dense obstacles die in the first piece)."""
+EXACT_SIGHT_GROWTH = 4.0
+"""Each round's piece is this many times longer: few rounds (numpy calls) for long free lines."""
 EXACT_TOL_M = 1e-9
 """Length comparisons of the exact search (relaxation, the ellipse bound, straight-vertex drops)."""

@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 from scoutgcs.config import (
     EXACT_CORNER_OFFSET_M,
     EXACT_MAX_CANDIDATES,
+    EXACT_SIGHT_GROWTH,
     EXACT_SIGHT_STEP_CELLS,
     EXACT_TOL_M,
 )
@@ -189,7 +190,7 @@ def shortest_path(
 def sight_lines(blocked: BoolArray, grid: GridSpec, a_m: FloatArray, b_m: FloatArray) -> BoolArray:
     """:func:`segments_free` from one point ``a_m`` to many ``b_m`` (K, 2), marching outwards.
 
-    Each round checks the next piece of every still-open sight line (pieces double in length), and
+    Each round checks the next piece of every still-open sight line (pieces grow geometrically), and
     drops the blocked ones, so the work follows the distance to the first obstacle, not the full
     length: among dense obstacles most lines die within a few cells. The union of the pieces'
     touched squares is the whole segment's.
@@ -211,7 +212,7 @@ def sight_lines(blocked: BoolArray, grid: GridSpec, a_m: FloatArray, b_m: FloatA
         out[alive[done]] = True
         t0[alive] = t1
         alive = alive[free & ~done]
-        step_cells *= 2.0
+        step_cells *= EXACT_SIGHT_GROWTH
     return out
 
 
