@@ -363,8 +363,10 @@ REFERENCE_EDGE_BATCH = 4096
 EXACT_CORNER_OFFSET_M = 1e-3
 """Bends sit this far from the obstacle corner they wrap (diagonally, in free space): the infimum
 touches the corner, which the supercover rule forbids; the excess is <= this x total turning."""
-EXACT_MAX_CANDIDATES = 20_000
-"""The exact search gives up (the grid planner's path stands) above this many corners in reach."""
+EXACT_MAX_CANDIDATES = 8_000
+"""The exact search gives up (the grid planner's path stands) above this many corners in reach.
+Its cost grows about as the square of that count on dense maps (measured on 25 % random grids:
+2,800 corners 1 s, 10,000 corners 9 s, 23,000 corners 40 s); city maps have a few hundred."""
 EXACT_SIGHT_STEP_CELLS = 4.0
 """Batched sight lines march outwards in pieces of this many cells at first (most lines among
 dense obstacles die in the first piece)."""

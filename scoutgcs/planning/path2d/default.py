@@ -27,7 +27,7 @@ Algorithm (chosen by measurement on the 1 km city, 1M cells; numbers in bench/RE
    exact Euclidean shortest path (:mod:`~scoutgcs.planning.path2d.visgraph`: A* over the taut
    visibility graph of convex corners), with the refined grid path's length as the bound that
    limits the corners it considers. The grid path stays the answer only where that search gives
-   up (more than ``EXACT_MAX_CANDIDATES`` corners in reach, e.g. a 1000^2 field of scattered
+   up (more than ``EXACT_MAX_CANDIDATES`` corners in reach, e.g. a 200^2 field of scattered
    cells); ``stats["exact"]`` says which happened.
 
 Why not the alternatives: a pure-Python Theta* or A* over 1M cells takes seconds (per-node heap
