@@ -124,7 +124,9 @@ def separated_boxes(draw: st.DrawFn) -> tuple[np.ndarray, list[tuple[int, int, i
 
 
 @settings(max_examples=30, deadline=None)
-@given(world=separated_boxes(), a=quarter_points(0.0, 16.0), b=quarter_points(0.0, 16.0))
+# Ends strictly inside the map: on its edge extremitypathfinder reports detours, e.g. 2.66 m for
+# (0, 0) to (0, 0.25), where the edge itself is free here.
+@given(world=separated_boxes(), a=quarter_points(0.25, 15.75), b=quarter_points(0.25, 15.75))
 def test_default_agrees_with_extremitypathfinder(
     world: tuple[np.ndarray, list[tuple[int, int, int, int]]],
     a: tuple[float, float],

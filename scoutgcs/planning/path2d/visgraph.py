@@ -16,10 +16,13 @@ Search (ENLSVG's ideas, vectorised with numpy rather than a per-node heap):
 * **Taut edges only.** An edge must be tangent to the obstacle at each corner end, and at a corner
   the path must turn around that corner's square (the square on the inside of the turn); a shortest
   path has no other edges.
-* **Sight lines in one batch per expansion**, only to the candidates the expansion would improve,
-  marched outwards piece by piece so a blocked line costs the distance to its first obstacle
-  (:func:`sight_lines`). (Checking lazily, when a node is popped, was measured slower on dense
-  maps: most optimistic parents fail and each failure re-derives a parent.)
+* **Sight lines in batches**, only to the candidates an expansion would improve, marched outwards
+  piece by piece so a blocked line costs the distance to its first obstacle (:func:`sight_lines`).
+  Partial expansion: a node first checks the candidates whose f (via it) is at most halfway from
+  the search frontier to the bound; the rest wait under a key (their least f) in the open set and
+  are checked only if the frontier reaches it, which for most never happens. (Checking lazily,
+  when a node is popped, was measured slower on dense maps: most optimistic parents fail and each
+  failure re-derives a parent.)
 
 A* with the Euclidean heuristic (consistent) pops every node at its exact distance, so the target
 is popped at the exact length. The open set is a masked ``argmin`` over the candidate arrays,
@@ -146,9 +149,40 @@ def shortest_path(
     is_corner = np.ones(n, dtype=np.bool_)
     is_corner[:2] = False
     expansions = 0
+    # Partial expansion: a closed node relaxes its candidates in batches of rising f, the rest
+    # wait under the key ``resume[u]`` (their smallest f) until the search frontier reaches it.
+    resume = np.full(n, np.inf)
+    waiting: dict[int, tuple[IntArray, FloatArray]] = {}
+
+    def relax(u: int, idx: IntArray, frontier: float) -> None:
+        """Check sight lines from ``u`` to the waiting candidates ``idx`` with f up to halfway
+        between the frontier and the bound; keep the rest waiting."""
+        limit = min(bound, float(g[1]) + EXACT_TOL_M)  # nothing longer than a known path helps
+        new_g = g[u] + np.linalg.norm(xy[idx] - xy[u], axis=1)
+        f_via = new_g + h[idx]
+        keep = ~closed[idx] & (new_g < g[idx] - EXACT_TOL_M) & (f_via <= limit)
+        idx, new_g, f_via = idx[keep], new_g[keep], f_via[keep]
+        now = f_via <= frontier + 0.5 * (limit - frontier) + EXACT_TOL_M
+        if (~now).any():
+            waiting[u] = (idx[~now], f_via[~now])
+            resume[u] = float(f_via[~now].min())
+        else:
+            waiting.pop(u, None)
+            resume[u] = np.inf
+        idx, new_g = idx[now], new_g[now]
+        if len(idx) == 0:
+            return
+        seen = sight_lines(blocked, grid, xy[u], xy[idx])
+        g[idx[seen]] = new_g[seen]
+        parent[idx[seen]] = u
+
     while True:
         f = np.where(closed, np.inf, g + h)
         u = int(np.argmin(f))
+        r = int(np.argmin(resume))
+        if resume[r] < f[u]:
+            relax(r, waiting[r][0], float(resume[r]))
+            continue
         if not math.isfinite(float(f[u])) or f[u] > bound:
             return None
         closed[u] = True
@@ -156,11 +190,7 @@ def shortest_path(
         if u == 1:
             break
         d_vec = vert - vert[u]
-        length = np.linalg.norm(xy - xy[u], axis=1)
-        new_g = g[u] + length
-        # Once the target has a path, nothing longer than it can help.
-        limit = min(bound, float(g[1]) + EXACT_TOL_M)
-        ok = ~closed & (new_g < g - EXACT_TOL_M) & (new_g + h <= limit)
+        ok = ~closed.copy()
         # Tangent at the far corner: the line does not enter its square there.
         ok &= ~is_corner | (q_sign * d_vec[:, 0] * d_vec[:, 1] <= 0)
         if is_corner[u]:
@@ -170,13 +200,7 @@ def shortest_path(
             turn = a[0] * d_vec[:, 1] - a[1] * d_vec[:, 0]
             side = a[0] * towards[u, 1] - a[1] * towards[u, 0]
             ok &= turn * side >= 0
-        idx = np.flatnonzero(ok)
-        if len(idx) == 0:
-            continue
-        seen = sight_lines(blocked, grid, xy[u], xy[idx])
-        idx = idx[seen]
-        g[idx] = new_g[idx]
-        parent[idx] = u
+        relax(u, np.flatnonzero(ok), float(f[u]))
 
     chain = [1]
     while chain[-1] != 0:
