@@ -10,8 +10,11 @@ vehicle's own climb slope and with the slope its climb and descent rates keep pa
 from __future__ import annotations
 
 import dataclasses
+import functools
+import itertools
+import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -27,7 +30,7 @@ from scoutgcs.app.pipeline import (
     plan_outcome,
     result_metrics,
 )
-from scoutgcs.config import PlannerSettings, VehicleLimits
+from scoutgcs.config import TIME_FLOOR_REL_TOL, PlannerSettings, VehicleLimits
 from scoutgcs.errors import AltitudeInfeasibleError, PlanningError, VerificationError
 
 if TYPE_CHECKING:
@@ -60,20 +63,40 @@ def plan_by_time(
     matched = rate_matched_vehicle(vehicle, model)
     if matched is not None:
         vehicles.append(matched)
-    tried: list[tuple[str, PlanOutcome]] = []
+    # No plan beats flying the straight lines between the stops at cruise speed: once one does
+    # that, the rest need not be planned (a straight band plan ends the search at once).
+    stops = [_point3(p, "stop", 0.0)[:2] for p in (start, *via, target)]
+    floor_s = sum(math.dist(a, b) for a, b in itertools.pairwise(stops)) / model.speed_m_s
+    plain = dataclasses.replace(settings, cost="length")
+    plans: list[tuple[str, Callable[[], PlanOutcome]]] = []
     for level_m in band_levels_m(m, vehicle, settings):
         level = dataclasses.replace(settings, cost="length", band_top_m=level_m)
-        for limits in vehicles:
-            outcome = plan_outcome(m, start, target, vehicle=limits, settings=level, via=via)
-            tried.append((f"band {level_m:g} m, slope {limits.max_climb_slope:.2f}", outcome))
-    plain = dataclasses.replace(settings, cost="length")
-    for cruise_m in under_levels_m(m, vehicle, settings):
-        for limits in vehicles:
-            outcome = plan_under(
-                m, start, target, cruise_m, vehicle=limits, settings=plain, via=via
+        plans += [
+            (
+                f"band {level_m:g} m, slope {limits.max_climb_slope:.2f}",
+                functools.partial(
+                    plan_outcome, m, start, target, vehicle=limits, settings=level, via=via
+                ),
             )
-            label = f"under at {cruise_m:g} m, slope {limits.max_climb_slope:.2f}"
-            tried.append((label, outcome))
+            for limits in vehicles
+        ]
+    for cruise_m in under_levels_m(m, vehicle, settings):
+        plans += [
+            (
+                f"under at {cruise_m:g} m, slope {limits.max_climb_slope:.2f}",
+                functools.partial(
+                    plan_under, m, start, target, cruise_m, vehicle=limits, settings=plain, via=via
+                ),
+            )
+            for limits in vehicles
+        ]
+    tried: list[tuple[str, PlanOutcome]] = []
+    for label, run in plans:
+        outcome = run()
+        tried.append((label, outcome))
+        cost_s = float(outcome.metrics.get("time_cost_s", math.inf))
+        if outcome.planned is not None and cost_s <= floor_s * (1.0 + TIME_FLOOR_REL_TOL):
+            break
     done = [(label, o) for label, o in tried if o.planned is not None]
     if not done:
         return tried[0][1]

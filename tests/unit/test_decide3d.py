@@ -235,3 +235,13 @@ def test_a_scenario_asks_for_the_time_objective_in_its_planner_table(
     assert summary["metrics"]["cost"] == "time"
     assert summary["metrics"]["decision"].startswith("over the obstacle at (51, 60) m")
     assert "band 50 m" in summary["metrics"]["candidates"]
+
+
+def test_a_straight_band_plan_ends_the_search_before_any_other_level() -> None:
+    heights = np.zeros((100, 120))
+    heights[5:10, 100:110] = 90.0  # a tower well off the straight line: a level, never needed
+    m = ObstacleMap(GridSpec(heights.shape, 1.0), heights)
+    assert band_levels_m(m, VehicleLimits(), PlannerSettings()) == [35.0, 95.0]
+    quick = plan(m, "time")
+    assert quick["candidates"] == "band 35 m, slope 0.71: 16.0 s"
+    assert float(quick["flight_time_s"]) == pytest.approx(80.0 / 5.0)
