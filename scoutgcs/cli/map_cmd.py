@@ -58,7 +58,10 @@ def _info(args: argparse.Namespace) -> int:
     from scoutgcs.maps import load_map, map_summary
 
     source = with_extent(args.map, args.extent)
-    summary = map_summary(load_map(source, resolution_m=args.resolution))
+    m = load_map(source, resolution_m=args.resolution)
+    for note in m.notes:
+        print(f"scoutgcs: warning: {note}", file=sys.stderr)
+    summary = map_summary(m)
     if args.json:
         print(json.dumps(summary))
     else:
@@ -90,6 +93,32 @@ def _print_table(summary: dict[str, Any]) -> None:
         ("axes", str(summary["axes"])),
         *([("map edge", str(summary["edge"]))] if summary["edge"] else []),
     ]
+    rows += _terrain_rows(summary)
     for name, value in rows:
         table.add_row(name, value)
     Console(file=sys.stdout, width=100, highlight=False).print(table)
+
+
+def _terrain_rows(summary: dict[str, Any]) -> list[tuple[str, str]]:
+    """Rows for a georeferenced or terrain map: where it is and how high its ground lies."""
+    rows: list[tuple[str, str]] = []
+    if "crs" in summary:
+        lon0, lat0, lon1, lat1 = summary["bounds_lonlat"]
+        home = summary["home"]
+        g0, g1 = summary["ground_range_amsl_m"]
+        rows += [
+            ("CRS", str(summary["crs"])),
+            ("lat/lon extent", f"lat {lat0:.6f}..{lat1:.6f}, lon {lon0:.6f}..{lon1:.6f}"),
+            (
+                "local origin",
+                f"{home['lat_deg']:.6f}, {home['lon_deg']:.6f}, {home['alt_amsl_m']:.1f} m AMSL"
+                " (x, y count from here)",
+            ),
+            ("ground", f"{g0:.1f}..{g1:.1f} m AMSL"),
+        ]
+    elif "ground_range_m" in summary:
+        g0, g1 = summary["ground_range_m"]
+        rows.append(("ground", f"{g0:.1f}..{g1:.1f} m"))
+    if "max_obstacle_height_m" in summary:
+        rows.append(("obstacles", f"up to {summary['max_obstacle_height_m']:.1f} m above ground"))
+    return rows
