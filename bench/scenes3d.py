@@ -175,14 +175,14 @@ def _row(
     length_m = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
     return (
         f"| {scene.name} | {name} | {verdict} | {cost.time_s:.1f} | {cost.cost_s:.1f} | {vs_band} "
-        f"| {length_m:.1f} | {float(pts[:, 2].max()):.0f} | {wall_s:.2f} |"
-        + (f" {note}" if note else "")
+        f"| {length_m:.1f} | {float(pts[:, 2].min()):.0f}-{float(pts[:, 2].max()):.0f} "
+        f"| {wall_s:.2f} |" + (f" {note}" if note else "")
     )
 
 
 def rows(ompl: bool = True) -> list[str]:
     out = [
-        "| scene | plan | verified | flight time s | cost s | cost / band | length m | max z m "
+        "| scene | plan | verified | flight time s | cost s | cost / band | length m | z range m "
         "| planning s (median) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
