@@ -363,8 +363,10 @@ def pipeline_rows(sizes_m: tuple[int, ...]) -> list[str]:
     for size_m in sizes_m:
         m = load_map(f"builtin:city-block?size={size_m}")
         _, blocked = blocked_footprint(m, vehicle, settings)
-        s = _nearest_free(blocked, m.resolution_m, (0.02 * size_m, 0.02 * size_m))
-        t = _nearest_free(blocked, m.resolution_m, (0.98 * size_m, 0.97 * size_m))
+        # On open ground: the pipeline refuses a take-off from a roof unless asked for one.
+        ground = blocked | (m.heightmap_m > 0)
+        s = _nearest_free(ground, m.resolution_m, (0.02 * size_m, 0.02 * size_m))
+        t = _nearest_free(ground, m.resolution_m, (0.98 * size_m, 0.97 * size_m))
         runs = []
         for _ in range(PIPELINE_REPEATS + 1):
             outcome = plan_outcome(m, s, t, vehicle=vehicle, settings=settings)
