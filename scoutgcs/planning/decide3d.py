@@ -13,8 +13,9 @@ longest of horizontal distance / speed and climb / climb rate (or descent / desc
 penalty is what the scouting height is worth: the sensors see best there. Since the band plan at
 the scouting height is always one of the candidates, the time objective is never worse than it.
 
-This module is the pure part (levels, costs, which obstacles a path went over); the pipeline runs
-the candidate plans.
+On 3D occupancy maps a pass under each overhang is a candidate too (:func:`under_levels_m`,
+:func:`clear_under_mask`, :func:`envelope_profile`). This module is the pure part (levels, costs,
+profiles, which obstacles a path crossed); :mod:`scoutgcs.app.timeplan` runs the candidate plans.
 """
 
 from __future__ import annotations
@@ -160,20 +161,21 @@ def band_levels_m(m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSetti
 
 @dataclass(frozen=True)
 class Overflight:
-    """One obstacle the band at the scouting height would fly around, which this path went over."""
+    """One obstacle the band at the scouting height would fly around, which this path crossed
+    (over it, or under it when ``flown_at_m`` is below ``top_m``)."""
 
     label: int
     top_m: float
     centre_m: tuple[float, float]
     flown_at_m: float
-    """Lowest altitude of the path above the obstacle."""
+    """Lowest altitude of the path where it crosses the obstacle's columns."""
 
 
 def overflown_obstacles(
     m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings, points_m: FloatArray
 ) -> list[Overflight]:
     """The obstacles (8-connected groups of columns) that today's band would have flown around
-    and that the flown polyline ``points_m`` (N, 3) crosses, in flight order."""
+    and that the flown polyline ``points_m`` (N, 3) crosses, over or under, in flight order."""
     blocked = footprint(
         m, "band", default_band_top_m(vehicle, settings), vehicle.vertical_clearance_m
     )
