@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from enum import IntEnum
 
 import numpy as np
@@ -95,6 +95,38 @@ GLOBAL_FRAMES = frozenset(
     }
 )
 
+# Commands whose x/y/z name a place. Others leave x/y at 0 or use them as raw values, and
+# TAKEOFF/LAND at lat/lon 0,0 mean "here" (protocol D): neither is a point on a map.
+LOCATED_COMMANDS = frozenset(
+    {
+        MavCmd.NAV_WAYPOINT,
+        MavCmd.NAV_LOITER_UNLIM,
+        MavCmd.NAV_LOITER_TURNS,
+        MavCmd.NAV_LOITER_TIME,
+        MavCmd.NAV_LAND,
+        MavCmd.NAV_TAKEOFF,
+        MavCmd.NAV_LOITER_TO_ALT,
+        MavCmd.NAV_SPLINE_WAYPOINT,
+        MavCmd.NAV_VTOL_TAKEOFF,
+        MavCmd.NAV_VTOL_LAND,
+        MavCmd.DO_LAND_START,
+        MavCmd.DO_SET_ROI_LOCATION,
+        MavCmd.DO_SET_ROI,
+        MavCmd.NAV_FENCE_RETURN_POINT,
+        MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+        MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+        MavCmd.NAV_FENCE_CIRCLE_INCLUSION,
+        MavCmd.NAV_FENCE_CIRCLE_EXCLUSION,
+        MavCmd.NAV_RALLY_POINT,
+    }
+)
+FENCE_COMMANDS = frozenset(
+    range(MavCmd.NAV_FENCE_RETURN_POINT, MavCmd.NAV_FENCE_CIRCLE_EXCLUSION + 1)
+)
+RALLY_COMMANDS = frozenset({MavCmd.NAV_RALLY_POINT})
+ABSOLUTE_FRAMES = frozenset({MavFrame.GLOBAL, MavFrame.GLOBAL_INT})
+TERRAIN_FRAMES = frozenset({MavFrame.GLOBAL_TERRAIN_ALT, MavFrame.GLOBAL_TERRAIN_ALT_INT})
+
 DEG_E7 = 1e7
 LAT_E7_MAX = 900_000_000
 LON_E7_MAX = 1_800_000_000
@@ -142,6 +174,15 @@ class MissionItem:
     @property
     def has_position(self) -> bool:
         return self.frame in GLOBAL_FRAMES
+
+    @property
+    def located(self) -> bool:
+        """A place on the map: a command that names one, in a global frame, not at 0,0 ("here")."""
+        return (
+            self.has_position
+            and self.command in LOCATED_COMMANDS
+            and not (self.x == 0 and self.y == 0)
+        )
 
     @property
     def lat_deg(self) -> float:
@@ -218,6 +259,26 @@ class MissionItem:
 
 WIRE_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(MissionItem))
 """MISSION_ITEM_INT's fields, in message order (also MAVSDK's MissionRaw.MissionItem's)."""
+
+
+def looks_like_home(item: MissionItem) -> bool:
+    """A home line as ArduPilot, Mission Planner and MAVProxy write it: NAV_WAYPOINT (or Mission
+    Planner's command 0) in an absolute frame. Anything else at seq 0 is a real item."""
+    return item.command in (0, MavCmd.NAV_WAYPOINT) and item.frame in ABSOLUTE_FRAMES
+
+
+def with_one_current(items: Sequence[MissionItem]) -> tuple[tuple[MissionItem, ...], str | None]:
+    """``items`` with the current flag on seq 0 only, and a note when that changed anything.
+
+    A file's flag is advisory (MAVProxy writes 0 everywhere, some writers mark two); QGC and
+    Mission Planner set it on the first item when sending, and so do we.
+    """
+    flagged = [item.seq for item in items if item.current]
+    fixed = tuple(replace(item, current=int(index == 0)) for index, item in enumerate(items))
+    if not items or flagged == [items[0].seq]:
+        return fixed, None
+    found = "no item" if not flagged else f"items {flagged}"
+    return fixed, f"{found} marked current; the first item is made current, as QGC does"
 
 
 # Per-autopilot item limits (mission, fence, rally). ArduPilot's is storage based; we use the

@@ -189,7 +189,10 @@ def test_registry_picks_the_format_by_suffix_case_insensitively():
     assert format_for("a/b/m.PLAN") is qgc_plan
     assert format_for("m.waypoints") is qgc_wpl
     assert format_for("m.geojson") is geojson
-    with pytest.raises(MissionFormatError, match=r"m\.kml.*\.geojson, \.plan, \.waypoints"):
+    assert format_for("m.TXT") is qgc_wpl
+    assert format_for("m.Fence.txt") is qgc_wpl.FENCE_FILE
+    assert format_for("m.rally.txt") is qgc_wpl.RALLY_FILE
+    with pytest.raises(MissionFormatError, match=r"m\.kml.*\.geojson, \.plan, .*\.waypoints"):
         format_for("m.kml")
 
 

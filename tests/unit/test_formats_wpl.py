@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -9,7 +10,8 @@ from hypothesis import given
 
 from scoutgcs.errors import InputError, MissionFormatError
 from scoutgcs.mission.formats import qgc_wpl
-from scoutgcs.mission.items import Autopilot, MavCmd
+from scoutgcs.mission.items import Autopilot, MavCmd, MissionType, looks_like_home
+from scoutgcs.mission.retarget import retarget
 from tests.strategies import missions, scout_mission
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "missions"
@@ -144,10 +146,115 @@ def test_a_mission_planner_file_keeps_each_line_in_its_own_frame():
     assert mission.items[3].param1 == 2.0
 
 
-def test_a_px4_file_read_as_ardupilot_says_which_autopilot_it_looks_like():
+def test_a_px4_file_read_without_autopilot_is_the_px4_mission_behind_a_home_placeholder():
     px4 = (DATA / "scout_px4.waypoints").read_text("utf-8")
-    with pytest.raises(
-        MissionFormatError, match=r"line 3: .*looks like a PX4 file.*--autopilot px4"
-    ):
-        qgc_wpl.loads(px4)
-    assert qgc_wpl.loads(px4, autopilot=Autopilot.PX4).autopilot == Autopilot.PX4
+    as_px4 = qgc_wpl.loads(px4, autopilot=Autopilot.PX4)
+    plain = qgc_wpl.loads(px4)
+    assert plain.autopilot == Autopilot.ARDUPILOT
+    assert plain.items[0].command == MavCmd.NAV_WAYPOINT and plain.items[0].frame == 0
+    assert [i.command for i in plain.items[1:]] == [i.command for i in as_px4.items]
+    assert retarget(plain, Autopilot.PX4)[0] == as_px4
+
+
+def _wpl(*rows: str) -> str:
+    return "\n".join(["QGC WPL 110", *rows]) + "\n"
+
+
+TAKEOFF_FIRST = _wpl(
+    "0\t0\t3\t22\t0\t0\t0\t0\t0\t0\t10\t1",
+    "1\t0\t3\t16\t0\t0\t0\t0\t47.3980000\t8.5460000\t10\t1",
+    "2\t0\t2\t20\t0\t0\t0\t0\t0\t0\t0\t1",
+)
+
+
+def test_a_takeoff_on_line_0_is_a_mission_item_not_a_home():
+    for autopilot in (None, Autopilot.PX4):
+        mission = qgc_wpl.loads(TAKEOFF_FIRST, autopilot=autopilot)
+        assert [int(i.command) for i in mission.items] == [22, 16, 20]
+        assert not mission.has_home
+        assert any("line 2: seq 0 (command 22" in note for note in mission.extras["notes"])
+
+
+def test_a_takeoff_on_line_0_read_for_ardupilot_gets_a_placeholder_at_the_first_position():
+    mission = qgc_wpl.loads(TAKEOFF_FIRST, autopilot=Autopilot.ARDUPILOT)
+    assert [int(i.command) for i in mission.items] == [16, 22, 16, 20]
+    assert (mission.items[0].x, mission.items[0].y) == (473980000, 85460000)
+    assert mission.items[1:] == tuple(
+        replace(item, seq=item.seq + 1, current=0)
+        for item in qgc_wpl.loads(TAKEOFF_FIRST, autopilot=Autopilot.PX4).items
+    )
+    assert any("first positioned item" in note for note in mission.extras["notes"])
+
+
+@pytest.mark.parametrize("currents", [(0, 0, 0), (1, 1, 0), (0, 0, 1)])
+def test_current_flags_are_advisory_the_first_item_is_made_current_and_said_once(currents):
+    rows = TAKEOFF_FIRST.split("\n")
+    for line_no, current in enumerate(currents, start=1):
+        fields = rows[line_no].split("\t")
+        fields[1] = str(current)
+        rows[line_no] = "\t".join(fields)
+    mission = qgc_wpl.loads("\n".join(rows), autopilot=Autopilot.PX4)
+    assert [i.current for i in mission.items] == [1, 0, 0]
+    said = [n for n in mission.extras["notes"] if "marked current" in n]
+    assert len(said) == 1
+
+
+def test_mission_planner_home_command_0_is_read_as_nav_waypoint():
+    text = _wpl(
+        "0\t1\t0\t0\t0\t0\t0\t0\t-35.3632620\t149.1652300\t584.09\t1",
+        "1\t0\t3\t22\t0\t0\t0\t0\t0\t0\t20\t1",
+    )
+    mission = qgc_wpl.loads(text)
+    assert mission.items[0].command == MavCmd.NAV_WAYPOINT
+    assert mission.home_alt_amsl_m == 584.09
+    assert any("command 0" in note for note in mission.extras["notes"])
+
+
+FENCE_WPL = _wpl(
+    "0\t0\t0\t5000\t0\t0\t0\t0\t-35.36\t149.16\t0\t1",
+    *(
+        f"{i}\t0\t0\t5001\t3\t0\t0\t0\t{lat}\t{lon}\t0\t1"
+        for i, (lat, lon) in enumerate(
+            [(-35.35, 149.15), (-35.37, 149.15), (-35.36, 149.17)], start=1
+        )
+    ),
+)
+
+
+def test_a_wpl_file_of_fence_items_reads_into_the_fence_list():
+    mission = qgc_wpl.loads(FENCE_WPL)
+    assert mission.items == () and mission.rally == ()
+    assert [int(i.command) for i in mission.fence] == [5000, 5001, 5001, 5001]
+    assert {i.mission_type for i in mission.fence} == {MissionType.FENCE}
+    assert qgc_wpl.FENCE_FILE.loads(qgc_wpl.FENCE_FILE.dumps(mission)).fence == mission.fence
+
+
+def test_a_wpl_file_of_rally_items_reads_into_the_rally_list_and_writes_back():
+    text = _wpl(
+        "0\t0\t3\t5100\t0\t0\t0\t0\t-35.36\t149.16\t50\t1",
+        "1\t0\t3\t5100\t0\t0\t0\t0\t-35.37\t149.17\t60\t1",
+    )
+    mission = qgc_wpl.loads(text)
+    assert [i.z for i in mission.rally] == [50.0, 60.0] and mission.items == ()
+    written = qgc_wpl.RALLY_FILE.dumps(mission)
+    assert written.startswith("QGC WPL 110\n0\t") and qgc_wpl.loads(written).rally == mission.rally
+
+
+def test_a_fence_item_among_mission_items_is_refused_naming_its_line():
+    text = TAKEOFF_FIRST + "3\t0\t0\t5001\t3\t0\t0\t0\t-35.35\t149.15\t0\t1\n"
+    with pytest.raises(MissionFormatError, match=r"line 5: a fence item \(command 5001\)"):
+        qgc_wpl.loads(text, "mixed.txt")
+
+
+@given(missions(autopilot=Autopilot.PX4, with_fence=False))
+def test_without_a_home_line_every_line_is_an_item(mission):
+    lines = qgc_wpl.dumps(mission).split("\n")
+    del lines[1]  # the home line
+    renumbered = "\n".join(
+        [lines[0], *("\t".join([str(i), *ln.split("\t")[1:]]) for i, ln in enumerate(lines[1:-1]))]
+    )
+    read = qgc_wpl.loads(renumbered, autopilot=Autopilot.PX4)
+    first_is_home = bool(mission.items) and looks_like_home(mission.items[0])
+    expected = mission.items[1:] if first_is_home else mission.items
+    assert len(read.items) == len(expected)
+    assert [(i.command, i.x, i.y) for i in read.items] == [(i.command, i.x, i.y) for i in expected]

@@ -1,14 +1,21 @@
 """Mission file formats, one module per format, joined in a registry by file suffix.
 
 Each format module is pure ``str <-> Mission``: ``dumps(mission, *, strict=False) -> str`` and
-``loads(text, source_name, *, autopilot=None) -> Mission``, plus ``SUFFIXES`` and ``HOLDS_FENCE``
-(whether it can carry the fence and rally lists). This module adds the file edge: reading with one
-line per error, and atomic writing (a temporary file in the same directory, then ``os.replace``).
+``loads(text, source_name, *, autopilot=None) -> Mission``, plus ``SUFFIXES``, ``LISTS`` (which
+of the mission, fence and rally lists it holds) and ``HOLDS_FENCE``. This module adds the file
+edge: reading with one line per error, and atomic writing (a temporary file in the same
+directory, then ``os.replace``).
+
+Writing goes by suffix (``x.fence.txt`` and ``x.rally.txt`` before plain ``.txt``). Reading goes
+by suffix too, except where the suffix does not say (``.txt``, which Mission Planner, MAVProxy and
+ArduPilot's tests use for WPL, fence and rally files alike, or none): there the content decides.
+What a reader changed or assumed is in ``mission.extras["notes"]`` (:func:`notes`).
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 from typing import Protocol, cast
@@ -18,15 +25,16 @@ import numpy as np
 from scoutgcs.atomic import write_text_atomic as _write_text_atomic
 from scoutgcs.config import MissionSettings
 from scoutgcs.errors import MissionFormatError
-from scoutgcs.mission.formats import geojson, qgc_plan, qgc_wpl
+from scoutgcs.mission.formats import geojson, mavproxy_text, qgc_plan, qgc_wpl
 from scoutgcs.mission.geo import GeoOrigin
-from scoutgcs.mission.items import Autopilot, Mission, MissionItem, expand_mission
+from scoutgcs.mission.items import Autopilot, Mission, MissionItem, MissionType, expand_mission
 
 
 class MissionFormat(Protocol):
     """What a format module provides."""
 
     SUFFIXES: tuple[str, ...]
+    LISTS: tuple[MissionType, ...]
     HOLDS_FENCE: bool
 
     def dumps(self, mission: Mission, *, strict: bool = False) -> str: ...
@@ -36,16 +44,33 @@ class MissionFormat(Protocol):
     ) -> Mission: ...
 
 
-_MODULES: tuple[ModuleType, ...] = (qgc_plan, qgc_wpl, geojson)
+_FORMATS: tuple[ModuleType | qgc_wpl.ListFile, ...] = (
+    qgc_plan,
+    qgc_wpl,
+    geojson,
+    qgc_wpl.FENCE_FILE,
+    qgc_wpl.RALLY_FILE,
+)
 REGISTRY: dict[str, MissionFormat] = {
-    suffix: cast(MissionFormat, module) for module in _MODULES for suffix in module.SUFFIXES
+    suffix: cast(MissionFormat, fmt) for fmt in _FORMATS for suffix in fmt.SUFFIXES
 }
-"""Suffix (lower case, with the dot) -> format module."""
+"""Suffix (lower case, with the dot; ``.fence.txt`` counts as one) -> format."""
+
+BY_CONTENT_SUFFIXES = (".txt", *qgc_wpl.FENCE_FILE.SUFFIXES, *qgc_wpl.RALLY_FILE.SUFFIXES, "")
+"""Suffixes that do not say what a file holds: read by content."""
+
+
+def _suffix(path: str | os.PathLike[str]) -> str:
+    name = Path(path).name.lower()
+    for suffix in sorted(REGISTRY, key=len, reverse=True):
+        if name.endswith(suffix) and len(name) > len(suffix):
+            return suffix
+    return Path(path).suffix.lower()
 
 
 def format_for(path: str | os.PathLike[str]) -> MissionFormat:
-    """The format module for ``path``'s suffix; :class:`MissionFormatError` names the known ones."""
-    suffix = Path(path).suffix.lower()
+    """The format for ``path``'s suffix; :class:`MissionFormatError` names the known ones."""
+    suffix = _suffix(path)
     try:
         return REGISTRY[suffix]
     except KeyError:
@@ -55,22 +80,86 @@ def format_for(path: str | os.PathLike[str]) -> MissionFormat:
         ) from None
 
 
-def read_mission(path: str | os.PathLike[str], *, autopilot: Autopilot | None = None) -> Mission:
-    """Read a mission file by its suffix (``autopilot`` only matters for ``.waypoints``).
+Reader = Callable[[str, str, "Autopilot | None"], Mission]
 
-    A file with no items at all is refused: there is nothing to convert or fly (clearing a vehicle
-    is ``scoutgcs clear``).
-    """
-    fmt = format_for(path)
+
+def _read_plan(text: str, name: str, autopilot: Autopilot | None) -> Mission:
+    return qgc_plan.loads(text, name, autopilot=autopilot)
+
+
+def _read_wpl(text: str, name: str, autopilot: Autopilot | None) -> Mission:
+    return qgc_wpl.loads(text, name, autopilot=autopilot)
+
+
+def _read_geojson(text: str, name: str, autopilot: Autopilot | None) -> Mission:
+    return geojson.loads(text, name, autopilot=autopilot)
+
+
+def _read_fence_points(text: str, name: str, autopilot: Autopilot | None) -> Mission:
+    return mavproxy_text.loads_fence(text, name)
+
+
+def _read_rally_points(text: str, name: str, autopilot: Autopilot | None) -> Mission:
+    return mavproxy_text.loads_rally(text, name)
+
+
+def reader_for_content(text: str, source_name: str) -> Reader:
+    """The reader for ``text`` by what it holds: a WPL header, a QGC plan or GeoJSON (JSON),
+    MAVProxy's fence points (``lat lon`` lines) or rally lines (``RALLY ...``)."""
+    head = text.lstrip("\ufeff \t\r\n")
+    if head.startswith("QGC WPL"):
+        return _read_wpl
+    if head.startswith("{"):
+        return _read_geojson if '"FeatureCollection"' in head[:4096] else _read_plan
+    if mavproxy_text.looks_like_rally(text):
+        return _read_rally_points
+    if mavproxy_text.looks_like_fence(text):
+        return _read_fence_points
+    first = head.split("\n", 1)[0].strip()[:40]
+    raise MissionFormatError(
+        f"{source_name}: not a mission, fence or rally file (expected a 'QGC WPL 110' header, a "
+        f"QGC plan or GeoJSON, MAVProxy fence points 'lat lon' or 'RALLY' lines), got {first!r}"
+    )
+
+
+def notes(mission: Mission) -> list[str]:
+    """What the reader changed or assumed (current flags, home, dropped fields), one per line."""
+    found = mission.extras.get("notes", [])
+    return [str(n) for n in found] if isinstance(found, list) else []
+
+
+def read_text(path: str | os.PathLike[str]) -> str:
+    """The file's text, or one line saying why it cannot be read."""
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        return Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
         raise MissionFormatError(f"{path}: no such file") from None
     except UnicodeDecodeError as exc:
         raise MissionFormatError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    except IsADirectoryError:
+        raise MissionFormatError(f"{path}: is a directory, expected a mission file") from None
     except OSError as exc:
         raise MissionFormatError(f"{path}: cannot read ({exc.strerror})") from None
-    mission = fmt.loads(text, str(path), autopilot=autopilot)
+
+
+def read_mission(path: str | os.PathLike[str], *, autopilot: Autopilot | None = None) -> Mission:
+    """Read a mission, fence or rally file by its suffix, or by content where the suffix does not
+    say (``autopilot`` only matters for WPL files, which do not name theirs).
+
+    A file with no items at all is refused: there is nothing to convert or fly (clearing a vehicle
+    is ``scoutgcs clear``).
+    """
+    suffix = _suffix(path)
+    text = read_text(path)
+    if suffix in BY_CONTENT_SUFFIXES:
+        reader = reader_for_content(text, str(path))
+    else:
+        fmt = format_for(path)
+
+        def reader(text: str, name: str, ap: Autopilot | None) -> Mission:
+            return fmt.loads(text, name, autopilot=ap)
+
+    mission = reader(text, str(path), autopilot)
     if not (mission.items or mission.fence or mission.rally):
         raise MissionFormatError(f"{path}: the file holds no mission, fence or rally items")
     return mission
@@ -96,12 +185,29 @@ def write_mission(path: str | os.PathLike[str], mission: Mission, *, strict: boo
 
 
 def dropped_lists(path: str | os.PathLike[str], mission: Mission) -> tuple[str, ...]:
-    """Names of the lists (``fence``, ``rally``) that writing ``mission`` to ``path`` leaves out."""
-    if format_for(path).HOLDS_FENCE:
-        return ()
+    """Names of the lists (``mission``, ``fence``, ``rally``) that writing ``mission`` to
+    ``path`` leaves out."""
+    held = format_for(path).LISTS
     return tuple(
-        name for name, items in (("fence", mission.fence), ("rally", mission.rally)) if items
+        kind.name.lower()
+        for kind in (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY)
+        if kind not in held and mission.items_of(kind)
     )
+
+
+def lists_in_file(path: str | os.PathLike[str], mission: Mission) -> tuple[MissionType, ...]:
+    """The lists a file speaks for: all three for a .plan or .geojson (an empty one means
+    "empty"), else the one list it holds. Upload sends these, download and clear use the same
+    rule, so download -> upload never loses a list."""
+    fmt = format_for(path)
+    if len(fmt.LISTS) > 1:
+        return fmt.LISTS
+    held = tuple(
+        kind
+        for kind in (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY)
+        if mission.items_of(kind)
+    )
+    return held or fmt.LISTS
 
 
 def mission_from_path(
@@ -122,8 +228,12 @@ __all__ = [
     "MissionFormat",
     "dropped_lists",
     "format_for",
+    "lists_in_file",
     "mission_from_path",
+    "notes",
     "read_mission",
+    "read_text",
+    "reader_for_content",
     "write_mission",
     "write_text_atomic",
 ]

@@ -25,6 +25,7 @@ from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, Mission, Mission
 
 SUFFIXES = (".geojson",)
 HOLDS_FENCE = True
+LISTS = (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY)
 
 FORMAT_VERSION = 1
 MEMBER = "scoutgcs"

@@ -31,6 +31,7 @@ from scoutgcs.mission.items import (
 
 SUFFIXES = (".plan",)
 HOLDS_FENCE = True
+LISTS = (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY)
 
 FILE_TYPE = "Plan"
 PLAN_VERSION = 1

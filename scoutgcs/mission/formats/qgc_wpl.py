@@ -15,10 +15,24 @@ from dataclasses import replace
 from scoutgcs.config import WPL_MIN_DECIMALS
 from scoutgcs.errors import InputError, MissionFormatError
 from scoutgcs.mission.formats._util import degrees2e7, e7_text, float_text
-from scoutgcs.mission.items import GLOBAL_FRAMES, Autopilot, MavCmd, MavFrame, Mission, MissionItem
+from scoutgcs.mission.items import (
+    FENCE_COMMANDS,
+    GLOBAL_FRAMES,
+    RALLY_COMMANDS,
+    Autopilot,
+    MavCmd,
+    MavFrame,
+    Mission,
+    MissionItem,
+    MissionType,
+    looks_like_home,
+    with_one_current,
+)
+from scoutgcs.mission.retarget import retarget
 
-SUFFIXES = (".waypoints",)
+SUFFIXES = (".waypoints", ".txt")
 HOLDS_FENCE = False
+LISTS = (MissionType.MISSION,)
 
 HEADER = "QGC WPL 110"
 FIELD_COUNT = 12
@@ -136,7 +150,8 @@ def _parse_line(fields: list[str], where: str) -> MissionItem:
     return item
 
 
-def _parse(text: str, autopilot: Autopilot) -> Mission:
+def _content_rows(text: str) -> list[tuple[int, list[str]]]:
+    """(line number, fields) of every item line, after checking the header and the seq column."""
     lines = [(n, raw.rstrip("\r")) for n, raw in enumerate(text.lstrip("\ufeff").split("\n"), 1)]
     content = [(n, line) for n, line in lines if line.strip() and not line.startswith("#")]
     if not content:
@@ -152,45 +167,152 @@ def _parse(text: str, autopilot: Autopilot) -> Mission:
         if _int_field(fields[0], "seq", f"line {number}") != len(rows):
             raise MissionFormatError(f"line {number}: seq {fields[0]}, expected {len(rows)}")
         rows.append((number, fields))
-    if not rows:
-        return Mission(autopilot=autopilot)
-    if autopilot == Autopilot.ARDUPILOT:
-        items = tuple(_parse_line(fields, f"line {n}") for n, fields in rows)
-        home = (items[0].lat_deg, items[0].lon_deg, items[0].z)
-        if not items[0].has_position:
-            raise MissionFormatError(f"line {rows[0][0]}: the home line needs a global frame")
-        if len(items) > 1 and items[0].current and items[1].current:
-            # PX4 files mark their first real item current after the home line.
+    return rows
+
+
+def _read_home_line(number: int, fields: list[str]) -> tuple[float, float, float] | None:
+    """Line 0's home (lat_deg, lon_deg, alt_amsl_m; NaN where unknown) if it looks like one:
+    NAV_WAYPOINT (or Mission Planner's command 0) in an absolute frame. None: a real item."""
+    where = f"line {number}"
+    frame = _int_field(fields[2], "frame", where)
+    command = _int_field(fields[3], "command", where)
+    if not looks_like_home(MissionItem(seq=0, frame=frame, command=command)):
+        return None
+    return (
+        _float_field(fields[8], "home latitude", where),
+        _float_field(fields[9], "home longitude", where),
+        _float_field(fields[10], "home altitude", where),
+    )
+
+
+def _list_kind(items: list[MissionItem], rows: list[tuple[int, list[str]]]) -> MissionType:
+    """Which list the file holds: fence (5000-5004), rally (5100) or mission; never a mix."""
+
+    def kind(item: MissionItem) -> MissionType:
+        if item.command in FENCE_COMMANDS:
+            return MissionType.FENCE
+        if item.command in RALLY_COMMANDS:
+            return MissionType.RALLY
+        return MissionType.MISSION
+
+    if not items:
+        return MissionType.MISSION
+    first = kind(items[0])
+    for item, (number, _) in zip(items, rows, strict=True):
+        if kind(item) != first:
             raise MissionFormatError(
-                f"line {rows[1][0]}: a second item marked current after the home line; this looks "
-                "like a PX4 file (read it with --autopilot px4)"
+                f"line {number}: a {kind(item).name.lower()} item (command {item.command}) in a "
+                f"file of {first.name.lower()} items; a file holds one list"
             )
-    else:
-        # Line 0 is the planned home only (QGC convention), not an item: NaN means "no home".
+    return first
+
+
+def _parse(text: str, autopilot: Autopilot | None) -> Mission:
+    rows = _content_rows(text)
+    notes: list[str] = []
+    home = (math.nan, math.nan, math.nan)
+    home_row = _read_home_line(*rows[0]) if rows else None
+    body = rows[1:] if home_row is not None else rows
+    if home_row is not None:
+        home = home_row
+    items = [replace(_parse_line(fields, f"line {n}"), seq=i) for i, (n, fields) in enumerate(body)]
+    kind = _list_kind(items, body)
+    if kind != MissionType.MISSION:
+        listed = tuple(replace(item, mission_type=kind) for item in items)
+        return Mission(
+            fence=listed if kind == MissionType.FENCE else (),
+            rally=listed if kind == MissionType.RALLY else (),
+            home_lat_deg=home[0],
+            home_lon_deg=home[1],
+            home_alt_amsl_m=home[2],
+            autopilot=Autopilot.GENERIC if autopilot is None else autopilot,
+            extras={"notes": notes},
+        )
+    if rows and home_row is None:
+        notes.append(
+            f"line {rows[0][0]}: seq 0 (command {items[0].command}, frame {items[0].frame}) is a "
+            "mission item, not a home line (NAV_WAYPOINT in an absolute frame)"
+        )
+    known_home = home_row is not None and all(math.isfinite(v) for v in home)
+    if known_home and autopilot in (None, Autopilot.ARDUPILOT):
         n0, f0 = rows[0]
-        home = (
-            _float_field(f0[8], "home latitude", f"line {n0}"),
-            _float_field(f0[9], "home longitude", f"line {n0}"),
-            _float_field(f0[10], "home altitude", f"line {n0}"),
-        )
-        items = tuple(
-            replace(_parse_line(fields, f"line {n}"), seq=i)
-            for i, (n, fields) in enumerate(rows[1:])
-        )
-    return Mission(
-        items=items,
+        placeholder = _parse_line(f0, f"line {n0}")
+        if placeholder.command == 0:
+            notes.append(f"line {n0}: Mission Planner's home (command 0) read as NAV_WAYPOINT")
+            placeholder = replace(placeholder, command=MavCmd.NAV_WAYPOINT)
+        items = [placeholder, *(replace(item, seq=item.seq + 1) for item in items)]
+        home = (placeholder.lat_deg, placeholder.lon_deg, placeholder.z)
+        stack = Autopilot.ARDUPILOT
+    else:
+        stack = Autopilot.GENERIC if autopilot in (None, Autopilot.ARDUPILOT) else autopilot
+    fixed, note = with_one_current(items)
+    if note:
+        notes.append(note)
+    mission = Mission(
+        items=fixed,
         home_lat_deg=home[0],
         home_lon_deg=home[1],
         home_alt_amsl_m=home[2],
-        autopilot=autopilot,
+        autopilot=stack,
+        extras={"notes": notes},
     )
+    if autopilot == Autopilot.ARDUPILOT and stack != Autopilot.ARDUPILOT:
+        mission, changed = retarget(mission, Autopilot.ARDUPILOT)
+        mission.extras["notes"] = [*notes, *changed]
+    return mission
 
 
 def loads(
     text: str, source_name: str = "<string>", *, autopilot: Autopilot | None = None
 ) -> Mission:
-    """Parse WPL text for ``autopilot`` (default ArduPilot: line 0 is the home item 0)."""
+    """Parse WPL text; line 0 is the home only when it looks like one (:func:`looks_like_home`).
+
+    With a home line, the mission is ArduPilot's (home placeholder at item 0), or PX4's with
+    ``autopilot`` PX4 (the line is the planned home, not an item). Without one, every line is an
+    item and the mission is generic (no home slot) unless ``autopilot`` asks for ArduPilot, when
+    a placeholder is made at the first positioned item. A file of fence (5000-5004) or rally
+    (5100) items reads into that list. What was changed is in ``extras["notes"]``.
+    """
     try:
-        return _parse(text, Autopilot.ARDUPILOT if autopilot is None else Autopilot(autopilot))
+        return _parse(text, None if autopilot is None else Autopilot(autopilot))
     except InputError as exc:
         raise type(exc)(f"{source_name}: {exc}") from None
+
+
+class ListFile:
+    """A WPL file of one list (fence or rally), as MAVProxy's ``fence save`` / ``rally save``
+    write them: the header, then the list's items from seq 0, with no home line."""
+
+    HOLDS_FENCE = False
+
+    def __init__(self, kind: MissionType, suffix: str) -> None:
+        self.kind = kind
+        self.SUFFIXES = (suffix,)
+        self.LISTS = (kind,)
+
+    def dumps(self, mission: Mission, *, strict: bool = False) -> str:
+        """The WPL text of the ``kind`` list; the other lists raise with ``strict``."""
+        others = [
+            (k.name.lower(), len(mission.items_of(k)))
+            for k in (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY)
+            if k != self.kind and mission.items_of(k)
+        ]
+        if strict and others:
+            held = ", ".join(f"{name} ({n} items)" for name, n in others)
+            raise MissionFormatError(
+                f"a {self.SUFFIXES[0]} file holds only the {self.kind.name.lower()} list, not "
+                f"the {held}; write a .plan or .geojson instead"
+            )
+        items = mission.items_of(self.kind)
+        if not items:
+            raise MissionFormatError(f"the mission has no {self.kind.name.lower()} items to write")
+        return "\n".join([HEADER, *(_item_line(item, item.seq) for item in items)]) + "\n"
+
+    def loads(
+        self, text: str, source_name: str = "<string>", *, autopilot: Autopilot | None = None
+    ) -> Mission:
+        return loads(text, source_name, autopilot=autopilot)
+
+
+FENCE_FILE = ListFile(MissionType.FENCE, ".fence.txt")
+RALLY_FILE = ListFile(MissionType.RALLY, ".rally.txt")
