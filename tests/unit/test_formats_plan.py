@@ -136,11 +136,92 @@ def test_unsupported_versions_are_refused_naming_the_section(section):
     assert f"{section}: version 9" in _load_error(json.dumps(body))
 
 
-def test_complex_item_is_refused_naming_index_and_type():
+def test_a_survey_without_its_expanded_items_is_refused_naming_index_and_type():
     body = _plan()
     body["mission"]["items"].insert(2, {"type": "ComplexItem", "complexItemType": "survey"})  # type: ignore[index]
     message = _load_error(json.dumps(body))
     assert "mission item 2" in message and "'survey'" in message
+    assert "TransectStyleComplexItem.Items" in message
+
+
+def _survey(kind: str, inner: list[dict[str, object]]) -> dict[str, object]:
+    return {
+        "type": "ComplexItem",
+        "complexItemType": kind,
+        "version": 5,
+        "TransectStyleComplexItem": {"Items": inner, "version": 1},
+    }
+
+
+@pytest.mark.parametrize("kind", ["survey", "CorridorScan"])
+def test_a_transect_complex_item_reads_as_its_expanded_items_in_place(kind):
+    body = _plan()
+    items = body["mission"]["items"]  # type: ignore[index]
+    plain = qgc_plan.loads(json.dumps(body))
+    inner = [dict(item, doJumpId=100 + i) for i, item in enumerate(items[1:3])]
+    body["mission"]["items"] = [items[0], _survey(kind, inner), *items[3:]]  # type: ignore[index]
+    assert qgc_plan.loads(json.dumps(body)) == plain
+
+
+def test_a_do_jump_into_a_survey_finds_its_expanded_item():
+    body = _plan()
+    items = body["mission"]["items"]  # type: ignore[index]
+    inner = [dict(item, doJumpId=50 + i) for i, item in enumerate(items[1:3])]
+    jump = {
+        "type": "SimpleItem", "command": 177, "frame": 2, "autoContinue": True,
+        "params": [51, 2, 0, 0, 0, 0, 0], "doJumpId": 60,
+    }  # fmt: skip
+    body["mission"]["items"] = [items[0], _survey("survey", inner), jump]  # type: ignore[index]
+    mission = qgc_plan.loads(json.dumps(body))
+    assert mission.items[-1].command == MavCmd.DO_JUMP and mission.items[-1].param1 == 2.0
+
+
+@pytest.mark.parametrize("kind", ["StructureScan", "fwLandingPattern"])
+def test_complex_items_without_expanded_items_stay_a_one_line_refusal(kind):
+    body = _plan()
+    body["mission"]["items"].insert(1, {"type": "ComplexItem", "complexItemType": kind})  # type: ignore[index]
+    message = _load_error(json.dumps(body))
+    assert f"mission item 1 (ComplexItem {kind!r})" in message and "no expanded items" in message
+
+
+@pytest.mark.parametrize("section", ["geoFence", "rallyPoints"])
+@pytest.mark.parametrize("version", [1, None])
+def test_legacy_fence_and_rally_sections_are_ignored_with_a_note_as_qgc_does(section, version):
+    body = json.loads(qgc_plan.dumps(scout_mission("px4")))
+    body[section] = {"version": version, "polygon": [[1.0, 2.0]], "points": [[1.0, 2.0, 3.0]]}
+    if version is None:
+        del body[section]["version"]
+    mission = qgc_plan.loads(json.dumps(body))
+    kept = mission.rally if section == "geoFence" else mission.fence
+    assert kept == (
+        scout_mission("px4").rally if section == "geoFence" else scout_mission("px4").fence
+    )
+    assert (mission.fence if section == "geoFence" else mission.rally) == ()
+    assert [n for n in mission.extras["notes"] if n.startswith(f"{section}: version")]
+
+
+def _terrain_item(amsl: object) -> dict[str, object]:
+    return {
+        "type": "SimpleItem", "command": 16, "frame": 0, "autoContinue": True,
+        "params": [0, 0, 0, None, 47.39, 8.54, None], "AltitudeMode": 3, "Altitude": 50,
+        "AMSLAltAboveTerrain": amsl,
+    }  # fmt: skip
+
+
+def test_calc_above_terrain_without_a_computed_altitude_says_what_to_do():
+    body = _plan()
+    body["mission"]["items"].insert(2, _terrain_item(None))  # type: ignore[index]
+    message = _load_error(json.dumps(body))
+    assert "mission item 2" in message and "AltitudeMode 3 ('calc above terrain')" in message
+    assert "save it again" in message
+
+
+def test_calc_above_terrain_with_a_computed_amsl_altitude_uses_it():
+    body = _plan()
+    body["mission"]["items"].insert(2, _terrain_item(612.5))  # type: ignore[index]
+    mission = qgc_plan.loads(json.dumps(body))
+    assert mission.items[2].z == 612.5 and mission.items[2].frame == 0
+    assert any("AMSLAltAboveTerrain" in n for n in mission.extras["notes"])
 
 
 def test_latitude_91_is_refused_naming_the_item():

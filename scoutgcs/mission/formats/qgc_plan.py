@@ -3,8 +3,10 @@
 Writes what QGC and MAVSDK load (fileType "Plan", version 1, 7-element params with null for NaN,
 doJumpId, AltitudeMode/Altitude, full double precision). For ArduPilot, mission item 0 (the home
 placeholder) is written as ``plannedHomePosition`` and comes back as item 0 on reading, as QGC and
-MAVSDK do. The reader accepts CRLF, unknown keys and the legacy SimpleItem forms, and refuses
-ComplexItems, other versions and other file types with one line naming the item.
+MAVSDK do. The reader accepts CRLF, unknown keys and the legacy SimpleItem forms, reads a survey's
+or corridor scan's expanded items, ignores version-1 geoFence/rallyPoints sections as QGC does
+(with a note), and refuses other ComplexItems, other versions and other file types with one line
+naming the item.
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ LEGACY_PARAM_COUNT = 4
 # QGC AltMode (QGroundControlQmlGlobal.h) for each frame with an altitude.
 ALT_MODE_RELATIVE = 1
 ALT_MODE_ABSOLUTE = 2
+ALT_MODE_CALC_ABOVE_TERRAIN = 3
 ALT_MODE_TERRAIN_FRAME = 4
 _ALT_MODE = {
     MavFrame.GLOBAL: ALT_MODE_ABSOLUTE,
@@ -60,6 +63,10 @@ _ALT_MODE = {
     MavFrame.GLOBAL_TERRAIN_ALT_INT: ALT_MODE_TERRAIN_FRAME,
 }
 _SIMPLE_TYPES = ("SimpleItem", "missionItem")
+TRANSECT_COMPLEX_TYPES = ("survey", "CorridorScan")
+"""ComplexItems whose .plan entry carries the items they fly (TransectStyleComplexItem.Items)."""
+LEGACY_SECTION_VERSIONS = (None, 1)
+"""geoFence / rallyPoints versions QGC loads as empty (GeoFenceController, RallyPointController)."""
 
 
 # --- writing ---
@@ -208,7 +215,13 @@ def _item_values(raw: Mapping[str, Any], where: str) -> tuple[list[float], int, 
 
 
 def _mission_item(
-    seq: int, values: list[float], command: int, frame: int, ac: bool, where: str
+    seq: int,
+    values: list[float],
+    command: int,
+    frame: int,
+    ac: bool,
+    where: str,
+    notes: list[str] | None = None,
 ) -> MissionItem:
     if frame in GLOBAL_FRAMES:
         x = degrees2e7(values[4], f"{where} latitude")
@@ -216,10 +229,16 @@ def _mission_item(
     else:  # MAV_FRAME_MISSION: x/y are raw integers (null reads as 0, as MAVSDK does)
         raw = [0.0 if math.isnan(v) else v for v in values[4:6]]
         for i, v in zip((4, 5), raw, strict=True):
-            if not (math.isfinite(v) and v.is_integer()):
+            if not (math.isfinite(v) and abs(v) < 2**31):
                 raise MissionFormatError(
-                    f"{where}: params[{i}] must be an integer in frame {frame}"
+                    f"{where}: params[{i}] must be an integer in frame {frame}, got {v}"
                 )
+        if notes is not None and not all(v.is_integer() for v in raw):
+            # QGC keeps whatever a position-less item held there and sends it cast to int32.
+            notes.append(
+                f"{where}: params[4..5] {raw} in frame {frame} (no position) read as integers "
+                "toward zero, as QGroundControl does"
+            )
         x, y = int(raw[0]), int(raw[1])
     item = MissionItem(
         seq=seq,
@@ -242,22 +261,68 @@ def _mission_item(
     return item
 
 
-def _read_items(mission: Mapping[str, Any], first_seq: int) -> list[MissionItem]:
-    raw_items = _list(mission.get("items"), "mission items")
-    parsed: list[tuple[list[float], int, int, bool, int, str]] = []
-    jump2seq: dict[int, int] = {}
+def _flattened(raw_items: list[Any]) -> list[tuple[Mapping[str, Any], str]]:
+    """Every SimpleItem in order, with a survey's or corridor scan's expanded items in its place.
+
+    QGC saves the items a TransectStyle ComplexItem flies (``TransectStyleComplexItem.Items``), and
+    MAVSDK flattens them the same way; other complex items carry no items and are refused.
+    """
+    out: list[tuple[Mapping[str, Any], str]] = []
     for index, raw_any in enumerate(raw_items):
         raw = json_object(raw_any, f"mission item {index}")
         kind = raw.get("type")
-        where = f"mission item {index} ({kind})"
-        if kind == "ComplexItem":
+        if kind != "ComplexItem":
+            out.append((raw, f"mission item {index} ({kind})"))
+            continue
+        complex_type = raw.get("complexItemType")
+        where = f"mission item {index} (ComplexItem {complex_type!r})"
+        if complex_type not in TRANSECT_COMPLEX_TYPES:
             raise MissionFormatError(
-                f"mission item {index}: ComplexItem {raw.get('complexItemType')!r} is not "
-                "supported; only SimpleItems are read (flatten it in QGroundControl first)"
+                f"{where}: carries no expanded items (only survey and CorridorScan do); "
+                "QGroundControl expands it on upload: upload from QGroundControl, or download the "
+                "mission from the vehicle afterwards and use that file"
             )
+        transect = raw.get("TransectStyleComplexItem")
+        expanded = transect.get("Items") if isinstance(transect, dict) else None
+        if not isinstance(expanded, list) or not expanded:
+            raise MissionFormatError(
+                f"{where}: no TransectStyleComplexItem.Items (the expanded survey); save the plan "
+                "again from QGroundControl"
+            )
+        for sub, item_any in enumerate(expanded):
+            item = json_object(item_any, f"{where} item {sub}")
+            out.append((item, f"{where} item {sub} ({item.get('type')})"))
+    return out
+
+
+def _terrain_altitude(raw: Mapping[str, Any], values: list[float], where: str) -> str | None:
+    """QGC's AltitudeMode 3 ("calc above terrain"): params[6] is the AMSL altitude QGC computed
+    from terrain tiles, null when it never had them; ``AMSLAltAboveTerrain`` may still hold it."""
+    if raw.get("AltitudeMode") != ALT_MODE_CALC_ABOVE_TERRAIN or not math.isnan(values[6]):
+        return None
+    amsl = raw.get("AMSLAltAboveTerrain")
+    if isinstance(amsl, int | float) and not isinstance(amsl, bool) and math.isfinite(amsl):
+        values[6] = float(amsl)
+        return f"{where}: altitude from AMSLAltAboveTerrain ({amsl} m AMSL), params[6] is null"
+    raise MissionFormatError(
+        f"{where}: AltitudeMode 3 ('calc above terrain') without a computed altitude: QGC saved "
+        "the plan before it had terrain data for this item; open the plan in QGroundControl "
+        "with terrain data available and save it again"
+    )
+
+
+def _read_items(mission: Mapping[str, Any], first_seq: int, notes: list[str]) -> list[MissionItem]:
+    raw_items = _list(mission.get("items"), "mission items")
+    parsed: list[tuple[list[float], int, int, bool, int, str]] = []
+    jump2seq: dict[int, int] = {}
+    for index, (raw, where) in enumerate(_flattened(raw_items)):
+        kind = raw.get("type")
         if kind not in _SIMPLE_TYPES:
-            raise MissionFormatError(f"mission item {index}: unknown item type {kind!r}")
+            raise MissionFormatError(f"{where}: unknown item type {kind!r}")
         values, command, frame, ac = _item_values(raw, where)
+        note = _terrain_altitude(raw, values, where)
+        if note:
+            notes.append(note)
         seq = first_seq + index
         jump_id = raw.get("doJumpId", index + 1)
         jump2seq[integer(jump_id, f"{where} doJumpId")] = seq
@@ -269,12 +334,27 @@ def _read_items(mission: Mapping[str, Any], first_seq: int) -> list[MissionItem]
             if not (math.isfinite(target) and int(target) in jump2seq):
                 raise MissionFormatError(f"{where}: DO_JUMP target doJumpId {target} not found")
             values = [float(jump2seq[int(target)]), *values[1:]]
-        items.append(_mission_item(seq, values, command, frame, ac, where))
+        items.append(_mission_item(seq, values, command, frame, ac, where, notes))
     return items
 
 
-def _read_fence(root: Mapping[str, Any]) -> tuple[MissionItem, ...]:
-    if "geoFence" not in root:
+def _legacy_section(root: Mapping[str, Any], key: str, current: int, notes: list[str]) -> bool:
+    """True if ``root[key]`` is an old-format section QGC ignores (version 1 or none): say so."""
+    section = root.get(key)
+    if not isinstance(section, dict):
+        return False
+    version = section.get("version")
+    if version in LEGACY_SECTION_VERSIONS and not isinstance(version, bool):
+        notes.append(
+            f"{key}: version {version!r} is the old format QGroundControl ignores; left out "
+            f"(re-save the plan in QGroundControl to convert it to version {current})"
+        )
+        return True
+    return False
+
+
+def _read_fence(root: Mapping[str, Any], notes: list[str]) -> tuple[MissionItem, ...]:
+    if "geoFence" not in root or _legacy_section(root, "geoFence", FENCE_VERSION, notes):
         return ()
     fence = json_object(root["geoFence"], "geoFence")
     _version(fence, FENCE_VERSION, "geoFence")
@@ -320,8 +400,8 @@ def _read_fence(root: Mapping[str, Any]) -> tuple[MissionItem, ...]:
     return fence_items(FenceShapes(tuple(polygons), tuple(circles), breach))
 
 
-def _read_rally(root: Mapping[str, Any]) -> tuple[MissionItem, ...]:
-    if "rallyPoints" not in root:
+def _read_rally(root: Mapping[str, Any], notes: list[str]) -> tuple[MissionItem, ...]:
+    if "rallyPoints" not in root or _legacy_section(root, "rallyPoints", RALLY_VERSION, notes):
         return ()
     rally = json_object(root["rallyPoints"], "rallyPoints")
     _version(rally, RALLY_VERSION, "rallyPoints")
@@ -387,15 +467,17 @@ def _parse(text: str) -> Mission:
         )
         items[0].validate(where="mission plannedHomePosition ")
         home = [items[0].lat_deg, items[0].lon_deg, home[2]]
-    items += _read_items(mission, first_seq=len(items))
+    notes: list[str] = []
+    items += _read_items(mission, first_seq=len(items), notes=notes)
     return Mission(
         items=tuple(items),
-        fence=_read_fence(root),
-        rally=_read_rally(root),
+        fence=_read_fence(root, notes),
+        rally=_read_rally(root, notes),
         home_lat_deg=home[0],
         home_lon_deg=home[1],
         home_alt_amsl_m=home[2],
         autopilot=autopilot,
+        extras={"notes": notes},
     )
 
 
