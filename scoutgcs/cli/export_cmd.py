@@ -1,4 +1,7 @@
-"""``scoutgcs export IN -o OUT [-o OUT ...]``: convert missions (.plan, .waypoints, .geojson).
+"""``scoutgcs export IN -o OUT [-o OUT ...]``: convert missions, fences and rally points.
+
+Formats by suffix: .plan, .geojson, .waypoints / .txt (QGC WPL), .fence.txt / .rally.txt (WPL
+files of one list, as MAVProxy saves them); a .txt input is read by its content.
 
 IN may also be a path ``.json`` from ``scoutgcs plan``; it becomes a mission at its own origin (or
 ``--origin``), with the geofence drawn from the map it names.
@@ -40,8 +43,9 @@ def register(subparsers: Any) -> None:
         "--autopilot",
         choices=("ardupilot", "px4"),
         default=None,
-        help="autopilot of a .waypoints input (which does not say) or of a path .json's mission "
-        "(default ardupilot)",
+        help="autopilot the outputs are for: a mission made for the other one is retargeted (home "
+        "placeholder, DO_JUMP targets, NaN yaw) and each change is named; also how to read a "
+        "WPL input, which does not say (default: keep the input's own)",
     )
     parser.add_argument(
         "--strict",
@@ -53,9 +57,17 @@ def register(subparsers: Any) -> None:
 
 
 def _export(args: argparse.Namespace) -> int:
+    from scoutgcs.cli.notes import say_retargeted, warn_notes
     from scoutgcs.errors import ConfigError, MissionFormatError
-    from scoutgcs.mission.formats import dropped_lists, format_for, read_mission, write_text_atomic
+    from scoutgcs.mission.formats import (
+        dropped_lists,
+        format_for,
+        read_mission,
+        write_text_atomic,
+    )
+    from scoutgcs.mission.formats import notes as reader_notes
     from scoutgcs.mission.items import autopilot_from_name
+    from scoutgcs.mission.retarget import retarget
 
     autopilot = autopilot_from_name(args.autopilot) if args.autopilot else None
     if Path(args.input).suffix.lower() == ".json":
@@ -74,6 +86,14 @@ def _export(args: argparse.Namespace) -> int:
         if args.origin:
             raise ConfigError(f"--origin applies to a path .json input, not {args.input}")
         mission = read_mission(args.input, autopilot=autopilot)
+        warn_notes(args.input, reader_notes(mission))
+        if autopilot is not None:
+            before = mission.autopilot
+            mission, changed = retarget(mission, autopilot)
+            if before != autopilot:
+                say_retargeted(args.input, before.name, autopilot.name, changed)
+            else:
+                warn_notes(args.input, changed)
     rendered: list[tuple[str, str]] = []
     for out in args.output:
         fmt = format_for(out)
@@ -88,7 +108,7 @@ def _export(args: argparse.Namespace) -> int:
         if left_out:
             print(
                 f"scoutgcs: warning: {out} cannot hold the {' and '.join(left_out)} list; "
-                "written without it (use .plan or .geojson to keep it)",
+                "written without it (use .plan or .geojson to keep every list)",
                 file=sys.stderr,
             )
     summary = {

@@ -114,13 +114,17 @@ def planned_home(
     if mission.has_home:
         return mission._home()
     if vehicle_home is not None:
-        notes.append("home: the vehicle's HOME_POSITION (the file has none)")
+        lat, lon, alt = vehicle_home
+        notes.append(
+            f"home: the vehicle's HOME_POSITION ({lat:.7f}, {lon:.7f}, {alt:g} m AMSL), as "
+            "the file names none"
+        )
         return vehicle_home
     first = _first_located(mission)
     if first is not None:
         notes.append(
-            f"home: the first positioned item ({first[0]:.7f}, {first[1]:.7f}); the file has "
-            "none and the vehicle sent no HOME_POSITION"
+            f"home: the first positioned item ({first[0]:.7f}, {first[1]:.7f}), as the file "
+            "names none and no HOME_POSITION is known"
         )
     return first
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import shutil
 from pathlib import Path
 
@@ -10,8 +11,9 @@ import pytest
 
 from scoutgcs.cli import main
 from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_OK
-from scoutgcs.mission.formats import read_mission
-from scoutgcs.mission.items import Autopilot
+from scoutgcs.mission.formats import qgc_plan, read_mission
+from scoutgcs.mission.items import Autopilot, MissionType
+from tests.strategies import scout_mission
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "missions"
 
@@ -180,3 +182,82 @@ def test_export_refuses_a_file_without_items(tmp_path, capsys, name, text):
     err = capsys.readouterr().err.strip()
     assert err.endswith(f"{name}: the file holds no mission, fence or rally items")
     assert len(err.splitlines()) == 1 and not out.exists()
+
+
+FIELD = DATA.parent / "field"
+
+
+def test_export_autopilot_px4_retargets_an_ardupilot_plan_and_names_each_change(tmp_path, capsys):
+    src = tmp_path / "ap.plan"
+    src.write_text(qgc_plan.dumps(scout_mission("ardupilot")), encoding="utf-8")
+    out = tmp_path / "px4.plan"
+    assert main(["export", str(src), "--autopilot", "px4", "-o", str(out)]) == EXIT_OK
+    err = capsys.readouterr().err
+    assert "retargeted from ARDUPILOT to PX4" in err and "home placeholder" in err
+    assert "yaw" in err
+    written = read_mission(out)
+    ap = scout_mission("ardupilot")
+    assert written.autopilot == Autopilot.PX4 and len(written.items) == len(ap.items) - 1
+    assert [i.command for i in written.items] == [i.command for i in ap.items[1:]]
+    assert (written.home_lat_deg, written.home_lon_deg) == (
+        ap.items[0].lat_deg,
+        ap.items[0].lon_deg,
+    )
+    assert json.loads(out.read_text())["mission"]["firmwareType"] == 12
+
+
+def test_export_autopilot_ardupilot_adds_the_home_placeholder_and_shifts_do_jump(tmp_path, capsys):
+    src = tmp_path / "px4.txt"
+    src.write_text(
+        "QGC WPL 110\n"
+        "0\t0\t3\t22\t0\t0\t0\tnan\t47.1\t8.1\t20\t1\n"
+        "1\t0\t3\t16\t0\t0\t0\tnan\t47.2\t8.2\t20\t1\n"
+        "2\t0\t2\t177\t1\t3\t0\t0\t0\t0\t0\t1\n",
+        encoding="utf-8",
+    )
+    out = tmp_path / "ap.waypoints"
+    assert main(["export", str(src), "--autopilot", "ardupilot", "-o", str(out)]) == EXIT_OK
+    err = capsys.readouterr().err
+    assert "seq 0 (command 22" in err and "first positioned item" in err
+    mission = read_mission(out)
+    assert [int(i.command) for i in mission.items] == [16, 22, 16, 177]
+    assert mission.items[3].param1 == 2.0  # DO_JUMP to the waypoint, now at seq 2
+    assert not any(math.isnan(p) for i in mission.items for p in i.params)
+
+
+def test_export_for_px4_refuses_terrain_frames_with_one_line(tmp_path, capsys):
+    out = tmp_path / "px4.plan"
+    code = main(
+        ["export", str(FIELD / "ardupilot_ap_terrain.txt"), "--autopilot", "px4", "-o", str(out)]
+    )
+    assert code == EXIT_BAD_INPUT and not out.exists()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("scoutgcs: error: mission item 1: terrain frame 10")
+
+
+@pytest.mark.parametrize(
+    ("name", "suffix", "kind"),
+    [
+        ("ardupilot_dalby_obc2016.fence.txt", ".fence.txt", "fence"),
+        ("mavproxy_cmac_foamy.rally.txt", ".rally.txt", "rally"),
+        ("mavproxy_springvalleybottom_foamy_fence.txt", ".txt", "fence"),
+    ],
+)
+def test_fence_and_rally_files_convert_to_their_own_wpl_files_and_to_a_plan(
+    tmp_path, name, suffix, kind
+):
+    listed, plan = tmp_path / f"out{suffix}", tmp_path / "out.plan"
+    assert main(["export", str(FIELD / name), "-o", str(listed), "-o", str(plan)]) == EXIT_OK
+    original = read_mission(FIELD / name)
+    for back in (read_mission(listed), read_mission(plan)):
+        assert [(i.command, i.x, i.y) for i in back.items_of(MissionType[kind.upper()])] == [
+            (i.command, i.x, i.y) for i in original.items_of(MissionType[kind.upper()])
+        ]
+    assert listed.read_text().startswith("QGC WPL 110\n0\t")
+
+
+def test_a_fence_file_written_as_a_rally_file_is_refused_and_nothing_written(tmp_path, capsys):
+    out = tmp_path / "out.rally.txt"
+    code = main(["export", str(FIELD / "ardupilot_cmac.fence.txt"), "-o", str(out)])
+    assert code == EXIT_BAD_INPUT and not out.exists()
+    assert "no rally items to write" in capsys.readouterr().err

@@ -13,6 +13,7 @@ from scoutgcs.mission.formats import geojson
 from tests.strategies import missions, scout_mission
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "missions"
+FIELD = DATA.parent / "field"
 
 
 @given(missions())
@@ -99,3 +100,19 @@ def test_latitude_out_of_range_is_refused_naming_the_feature():
     feature = _features("mission_item", body)[0]
     feature["properties"]["x"] = 910_000_000
     assert "latitude" in _error(json.dumps(body))
+
+
+def test_items_without_a_place_get_null_geometry_and_stay_out_of_the_flight_line():
+    from scoutgcs.mission.formats import read_mission
+
+    mission = read_mission(FIELD / "ardupilot_copter_do_change_speed.txt")
+    body = json.loads(geojson.dumps(mission))
+    items = [f for f in body["features"] if f["properties"]["role"] == "mission_item"]
+    by_command = {(f["properties"]["seq"], f["properties"]["command"]): f for f in items}
+    # TAKEOFF at 0,0 ("here"), DO_CHANGE_SPEED in frame 3 at 0,0, RTL: none is a point on a map.
+    for seq, command in [(1, 22), (2, 178), (4, 178), (10, 20)]:
+        assert by_command[(seq, command)]["geometry"] is None
+    line = next(f for f in body["features"] if f["properties"]["role"] == "flight_path")
+    assert [0.0, 0.0] not in [c[:2] for c in line["geometry"]["coordinates"]]
+    assert len(line["geometry"]["coordinates"]) == sum(1 for i in mission.items if i.located)
+    assert geojson.loads(geojson.dumps(mission)) == mission

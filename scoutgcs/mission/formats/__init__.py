@@ -187,7 +187,9 @@ def write_mission(path: str | os.PathLike[str], mission: Mission, *, strict: boo
 def dropped_lists(path: str | os.PathLike[str], mission: Mission) -> tuple[str, ...]:
     """Names of the lists (``mission``, ``fence``, ``rally``) that writing ``mission`` to
     ``path`` leaves out."""
-    held = format_for(path).LISTS
+    fmt = format_for(path)
+    wpl = fmt is REGISTRY[qgc_wpl.SUFFIXES[0]]
+    held = qgc_wpl.lists_written(mission) if wpl else fmt.LISTS
     return tuple(
         kind.name.lower()
         for kind in (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY)

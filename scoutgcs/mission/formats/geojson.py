@@ -1,11 +1,13 @@
 """GeoJSON (RFC 7946) FeatureCollection <-> :class:`Mission`, for GIS tools and web maps.
 
-Features: the flight ``LineString`` ([lon, lat, alt AMSL] of the positional mission items, the
-relative ones lifted by the home altitude when it is known), one ``Polygon`` per fence polygon
-(for display), and one Feature per item of every list, with a ``Point`` where the item has a
-position and ``null`` geometry where it has none. The item Features keep every wire field in
-their properties (x/y as degE7, params with null for NaN), so reading the file back restores the
-Mission exactly; the display Features are ignored on reading. A Point's third coordinate is the
+Features: the flight ``LineString`` ([lon, lat, alt AMSL] of the mission items that name a place,
+the relative ones lifted by the home altitude when it is known), one ``Polygon`` per fence polygon
+(for display), and one Feature per item of every list, with a ``Point`` where the item names a
+place (:attr:`MissionItem.located`) and ``null`` geometry where it does not: DO_* and CONDITION_*
+items, RTL, and a TAKEOFF or LAND at lat/lon 0,0 ("here"), which no map should draw at 0,0.
+The item Features keep every wire field in their properties (x/y as degE7, params with null for
+NaN), so reading the file back restores the Mission exactly; the display Features are ignored on
+reading. A Point's third coordinate is the
 item's z in its own frame (``frame``, ``alt_m``): not the ellipsoidal height RFC 7946 suggests,
 which no autopilot flies by.
 """
@@ -53,7 +55,7 @@ def _amsl_m(item: MissionItem, mission: Mission) -> float:
 
 def _item_feature(item: MissionItem, list_name: str) -> dict[str, Any]:
     geometry = None
-    if item.has_position:
+    if item.located:
         geometry = {
             "type": "Point",
             "coordinates": [item.lon_deg, item.lat_deg, json_float(item.z)],
@@ -77,7 +79,7 @@ def _item_feature(item: MissionItem, list_name: str) -> dict[str, Any]:
 def dumps(mission: Mission, *, strict: bool = False) -> str:
     """The GeoJSON text for ``mission`` (every list; ``strict`` is unused)."""
     features: list[dict[str, Any]] = []
-    flight = [it for it in mission.items if it.has_position]
+    flight = [it for it in mission.items if it.located]
     if len(flight) >= 2:
         features.append(
             {
@@ -142,7 +144,7 @@ def _read_item(index: int, feature: Mapping[str, Any], props: Mapping[str, Any])
     except MissionFormatError as exc:
         raise MissionFormatError(f"{where}: {str(exc).split(': ', 1)[-1]}") from None
     geometry = feature.get("geometry")
-    if item.has_position:
+    if item.located or geometry is not None:
         coords = json_object(geometry, f"{where} geometry").get("coordinates")
         if not isinstance(coords, list) or len(coords) < 2:
             raise MissionFormatError(f"{where}: expected a Point [lon, lat, alt]")

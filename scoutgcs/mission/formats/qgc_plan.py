@@ -229,7 +229,7 @@ def _mission_item(
     else:  # MAV_FRAME_MISSION: x/y are raw integers (null reads as 0, as MAVSDK does)
         raw = [0.0 if math.isnan(v) else v for v in values[4:6]]
         for i, v in zip((4, 5), raw, strict=True):
-            if not (math.isfinite(v) and abs(v) < 2**31):
+            if not (math.isfinite(v) and -(2**31) <= v < 2**31):
                 raise MissionFormatError(
                     f"{where}: params[{i}] must be an integer in frame {frame}, got {v}"
                 )

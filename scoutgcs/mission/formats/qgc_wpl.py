@@ -85,13 +85,35 @@ def _home_line(mission: Mission) -> str:
     )
 
 
+def lists_written(mission: Mission) -> tuple[MissionType, ...]:
+    """The one list a WPL file of ``mission`` holds: the mission, or (when it has none) its
+    fence, else its rally list, as MAVProxy saves them."""
+    if mission.items or not (mission.fence or mission.rally):
+        return (MissionType.MISSION,)
+    return (MissionType.FENCE,) if mission.fence else (MissionType.RALLY,)
+
+
+def _list_text(items: tuple[MissionItem, ...]) -> str:
+    return "\n".join([HEADER, *(_item_line(item, item.seq) for item in items)]) + "\n"
+
+
 def dumps(mission: Mission, *, strict: bool = False) -> str:
-    """The WPL text for the mission list; fence/rally raise with ``strict``, else are left out."""
-    if strict and (mission.fence or mission.rally):
+    """The WPL text for the mission list (or the fence/rally list of a mission without one,
+    :func:`lists_written`); the lists left out raise with ``strict``."""
+    (kind,) = lists_written(mission)
+    left_out = [
+        (k.name.lower(), len(mission.items_of(k)))
+        for k in (MissionType.FENCE, MissionType.RALLY)
+        if k != kind and mission.items_of(k)
+    ]
+    if strict and left_out:
+        held = " or ".join(f"{name} ({n} items)" for name, n in left_out)
         raise MissionFormatError(
-            f"QGC WPL cannot hold the fence ({len(mission.fence)} items) or rally "
-            f"({len(mission.rally)} items); write a .plan or .geojson instead"
+            f"QGC WPL holds one list and cannot hold the {held} as well; write a .plan or "
+            ".geojson instead"
         )
+    if kind != MissionType.MISSION:
+        return _list_text(mission.items_of(kind))
     lines = [HEADER]
     if mission.autopilot == Autopilot.ARDUPILOT:
         lines += [_item_line(item, item.seq) for item in mission.items]
@@ -246,8 +268,11 @@ def _parse(text: str, autopilot: Autopilot | None) -> Mission:
     else:
         stack = Autopilot.GENERIC if autopilot in (None, Autopilot.ARDUPILOT) else autopilot
     fixed, note = with_one_current(items)
-    if note:
-        notes.append(note)
+    home_flagged = home_row is not None and rows[0][1][1] == "1"
+    if note and not (
+        stack != Autopilot.ARDUPILOT and home_flagged and not any(i.current for i in items)
+    ):
+        notes.append(note)  # a current home line stands for the first item when it is dropped
     mission = Mission(
         items=fixed,
         home_lat_deg=home[0],
@@ -306,7 +331,7 @@ class ListFile:
         items = mission.items_of(self.kind)
         if not items:
             raise MissionFormatError(f"the mission has no {self.kind.name.lower()} items to write")
-        return "\n".join([HEADER, *(_item_line(item, item.seq) for item in items)]) + "\n"
+        return _list_text(items)
 
     def loads(
         self, text: str, source_name: str = "<string>", *, autopilot: Autopilot | None = None
