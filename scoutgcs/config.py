@@ -273,6 +273,8 @@ class LinkSettings:
     """Whole-download attempts (from REQUEST_LIST again) after a retryable failure."""
     heartbeat_timeout_s: float = 5.0
     """How long to wait for the vehicle's first heartbeat."""
+    home_wait_s: float = 1.0
+    """How long to wait for HOME_POSITION after asking for it (only when a home is missing)."""
 
     def __post_init__(self) -> None:
         from scoutgcs.errors import ConfigError
@@ -292,7 +294,7 @@ class LinkSettings:
         ):
             if getattr(self, name) < 1:
                 raise ConfigError(f"link {name}: expected >= 1, got {getattr(self, name)}")
-        for name in ("total_timeout_s", "heartbeat_timeout_s"):
+        for name in ("total_timeout_s", "heartbeat_timeout_s", "home_wait_s"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"link {name}: expected > 0 s, got {getattr(self, name)}")
 

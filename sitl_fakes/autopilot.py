@@ -39,6 +39,9 @@ PX4_TIMEOUT_S = 5.0
 HEARTBEAT_PERIOD_S = 1.0
 MISSION_CURRENT_PERIOD_S = 1.0
 POSITION_PERIOD_S = 0.2
+PX4_HOME_PERIOD_S = 2.0
+"""PX4 streams HOME_POSITION at a low rate; ArduPilot sends it when asked."""
+MSG_ID_HOME_POSITION = 242
 SIM_STEP_S = 0.05
 POLL_S = 0.01
 DEFAULT_REBOOT_S = 2.0
@@ -263,6 +266,7 @@ class FakeAutopilot:
         self._next_heartbeat_s = 0.0
         self._next_current_s = 0.0
         self._next_position_s = 0.0
+        self._next_home_s = 0.0
         self._next_sim_s = 0.0
         self.current_seq = 0
         self.armed = False
@@ -481,6 +485,9 @@ class FakeAutopilot:
         if now_s >= self._next_current_s:
             self._next_current_s = now_s + MISSION_CURRENT_PERIOD_S
             self._mission_current(now_s)
+        if self._is_px4 and now_s >= self._next_home_s:
+            self._next_home_s = now_s + PX4_HOME_PERIOD_S
+            self._home_position(now_s)
         t = self._transfer
         k = s.timer_scale
         if t is not None:
@@ -537,6 +544,22 @@ class FakeAutopilot:
         else:
             state = MISSION_STATE_NOT_STARTED
         msg = self._mav.mission_current_encode(self.current_seq, total, state, 0)
+        self._send(msg, None, now_s)
+
+    def _home_position(self, now_s: float) -> None:
+        lat_deg, lon_deg, alt_m = self.settings.home
+        msg = self._mav.home_position_encode(
+            round(lat_deg * DEGE7),
+            round(lon_deg * DEGE7),
+            round(alt_m * MS_PER_S),
+            0.0,
+            0.0,
+            0.0,
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            0.0,
+            0.0,
+        )
         self._send(msg, None, now_s)
 
     def _global_position(self, now_s: float) -> None:
@@ -919,6 +942,16 @@ class FakeAutopilot:
             ok = self._set_current(int(msg.param1), now_s)
         elif cmd == mavlink.MAV_CMD_MISSION_START:
             ok = self._start_mission(int(msg.param1), int(msg.param2), now_s)
+        elif cmd == mavlink.MAV_CMD_GET_HOME_POSITION or (
+            cmd == mavlink.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == MSG_ID_HOME_POSITION
+        ):
+            self._send(
+                self._mav.command_ack_encode(cmd, mavlink.MAV_RESULT_ACCEPTED, 0, 0, *src),
+                peer,
+                now_s,
+            )
+            self._home_position(now_s)
+            return
         elif cmd == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
             ok = self.flight_state != "flying" or msg.param1 >= 1
             if ok:

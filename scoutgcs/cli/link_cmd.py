@@ -18,12 +18,19 @@ if TYPE_CHECKING:
     from scoutgcs.link.connection import Connection
 
 _TYPES = {"mission": 0, "fence": 1, "rally": 2, "all": 255}
+_TYPE_NAMES = {value: name for name, value in _TYPES.items()}
 
 
 UPLOAD_TYPES_HELP = (
-    "which list(s) (default: all for a .plan or .geojson, so the vehicle ends up holding exactly "
-    "the file, as QGroundControl does; mission for a .waypoints)"
+    "which list(s) (default: the lists the file speaks for: all three for a .plan or .geojson, "
+    "so the vehicle ends up holding exactly the file, as QGroundControl does; the one list a "
+    "WPL, fence or rally file holds)"
 )
+DOWNLOAD_TYPES_HELP = (
+    "which list(s) (default: every list FILE's format holds: all three for a .plan or .geojson, "
+    "the mission for .waypoints/.txt, the fence for .fence.txt, the rally for .rally.txt)"
+)
+CLEAR_TYPES_HELP = "which list(s) (default all: mission, fence and rally, each cleared in turn)"
 
 
 def _common(
@@ -68,8 +75,8 @@ def register(subparsers: Any) -> None:
         "--autopilot",
         choices=("ardupilot", "px4"),
         default=None,
-        help="autopilot a .waypoints FILE was written for (the format does not say; "
-        "default: the connected vehicle's)",
+        help="autopilot a WPL FILE was written for (the format does not say; default: the "
+        "connected vehicle's); the mission is retargeted to the vehicle's conventions either way",
     )
     _common(up, types_default=None, types_help=UPLOAD_TYPES_HELP)
     up.set_defaults(func=_upload)
@@ -80,15 +87,15 @@ def register(subparsers: Any) -> None:
         description="Download the vehicle's list(s) and write them to FILE (format by suffix).",
     )
     down.add_argument("-o", "--output", metavar="FILE", required=True, help="where to write")
-    _common(down, types_default="mission")
+    _common(down, types_default=None, types_help=DOWNLOAD_TYPES_HELP)
     down.set_defaults(func=_download)
 
     clr = subparsers.add_parser(
         "clear",
-        help="clear the vehicle's mission (or fence, rally, all)",
-        description="Send MISSION_CLEAR_ALL and wait for the vehicle's ACK.",
+        help="clear the vehicle's mission, fence and rally lists (or one of them)",
+        description="Send MISSION_CLEAR_ALL for each list and wait for the vehicle's ACKs.",
     )
-    _common(clr, types_default="mission")
+    _common(clr, types_default="all", types_help=CLEAR_TYPES_HELP)
     clr.set_defaults(func=_clear)
 
 
@@ -139,40 +146,27 @@ def _emit(args: argparse.Namespace, summary: dict[str, Any], line: str) -> None:
     print(line, file=sys.stderr)
 
 
-def _readable_for_some_autopilot(path: str) -> None:
-    """Refuse a broken .waypoints before connecting: it must read for ArduPilot or for PX4."""
-    from scoutgcs.errors import MissionFormatError
-    from scoutgcs.mission.formats import read_mission
-    from scoutgcs.mission.items import Autopilot
-
-    try:
-        read_mission(path, autopilot=Autopilot.ARDUPILOT)
-    except MissionFormatError as first:
-        try:
-            read_mission(path, autopilot=Autopilot.PX4)
-        except MissionFormatError:
-            raise first from None
-
-
 def _upload(args: argparse.Namespace) -> int:
+    """Read FILE (refused before connecting if broken), fit it to the vehicle, upload, verify.
+
+    A WPL file does not name its autopilot: without ``--autopilot`` it is read for the vehicle
+    that answers. What the readers or the retargeting changed is said on stderr, once.
+    """
+    from scoutgcs.cli.notes import warn_notes
     from scoutgcs.link.client import upload
-    from scoutgcs.mission.formats import format_for, qgc_wpl, read_mission
+    from scoutgcs.mission.formats import lists_in_file, notes, read_mission
     from scoutgcs.mission.items import Autopilot, autopilot_from_name
 
-    # A .waypoints file does not name its autopilot (line 0 is home on ArduPilot only): without
-    # --autopilot it is read for the vehicle that answers. Every other file is checked up front.
-    names_itself = format_for(args.file).SUFFIXES != qgc_wpl.SUFFIXES
     chosen = autopilot_from_name(args.autopilot) if args.autopilot else None
-    mission = read_mission(args.file, autopilot=chosen) if names_itself or chosen else None
+    mission = read_mission(args.file, autopilot=chosen)
     if args.mission_type is None:
-        args.mission_type = "all" if format_for(args.file).HOLDS_FENCE else "mission"
-    if mission is None:
-        _readable_for_some_autopilot(args.file)
+        kinds = [int(kind) for kind in lists_in_file(args.file, mission)]
+        args.mission_type = "all" if len(kinds) == len(_TYPES) - 1 else _TYPE_NAMES[kinds[0]]
     with _connect(args) as conn, _progress_bar(sys.stderr.isatty()) as progress:
-        if mission is None:
-            vehicle = conn.vehicle.autopilot if conn.vehicle else Autopilot.GENERIC
-            stack = Autopilot.PX4 if vehicle == Autopilot.PX4 else Autopilot.ARDUPILOT
-            mission = read_mission(args.file, autopilot=stack)
+        vehicle = conn.vehicle.autopilot if conn.vehicle else Autopilot.GENERIC
+        if chosen is None and vehicle == Autopilot.PX4:
+            mission = read_mission(args.file, autopilot=vehicle)  # a WPL home line is not an item
+        warn_notes(args.file, notes(mission))
         report = upload(
             conn,
             mission,
@@ -180,6 +174,7 @@ def _upload(args: argparse.Namespace) -> int:
             verify=not args.no_verify,
             progress=progress,
         )
+    warn_notes(args.file, report.changes)
     summary = report.to_json()
     summary["file"] = args.file
     summary["verified"] = all(r.verified or r.cleared for r in report.lists)
@@ -196,75 +191,87 @@ def _upload(args: argparse.Namespace) -> int:
 def _download(args: argparse.Namespace) -> int:
     """Write what the vehicle holds so that ``upload`` takes the file back unchanged.
 
-    The current flag is reset to seq 0 (the vehicle marks its active item, or none). A vehicle
-    with nothing to write (ArduPilot: only its home) is an error and no file is written, since
-    the formats refuse a file without items; lists the format cannot hold are named, not hidden.
+    By default every list the output format holds is downloaded (a .plan gets all three, so an
+    empty fence in the file means the vehicle had none). The current flag is reset to seq 0 (the
+    vehicle marks its active item, or none). The home is ArduPilot's seq 0, else the vehicle's
+    HOME_POSITION, else the first positioned item, and a note says which. A vehicle with nothing
+    to write is an error and no file is written; lists the format cannot hold are named.
     """
     from dataclasses import replace
 
+    from scoutgcs.cli.notes import warn_notes
     from scoutgcs.errors import ConfigError, LinkError
-    from scoutgcs.link.client import Session, download
+    from scoutgcs.link.client import Session, download, vehicle_home
     from scoutgcs.mission.formats import format_for, write_mission
     from scoutgcs.mission.items import Autopilot, Mission, MissionType
+    from scoutgcs.mission.retarget import planned_home
 
     fmt = format_for(args.output)  # refuse an unknown suffix before touching the link
-    if args.mission_type in ("fence", "rally") and not fmt.HOLDS_FENCE:
-        raise ConfigError(
-            f"{args.output}: a {fmt.SUFFIXES[0]} file holds only the mission list, not the "
-            f"{args.mission_type}; write a .plan or .geojson"
-        )
-    kinds = (
-        (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY)
-        if args.mission_type == "all"
-        else (MissionType(_TYPES[args.mission_type]),)
-    )
+    if args.mission_type is None:
+        kinds = tuple(fmt.LISTS)
+    elif args.mission_type == "all":
+        kinds = (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY)
+    else:
+        kinds = (MissionType(_TYPES[args.mission_type]),)
+        if kinds[0] not in fmt.LISTS:
+            held = " and ".join(k.name.lower() for k in fmt.LISTS)
+            raise ConfigError(
+                f"{args.output}: a {fmt.SUFFIXES[0]} file holds only the {held} list, not the "
+                f"{args.mission_type}; write a .plan or .geojson"
+            )
+    notes: list[str] = []
     with _connect(args) as conn, _progress_bar(sys.stderr.isatty()) as progress:
         session = Session(conn)
         lists = {kind: tuple(download(session, kind, progress=progress)) for kind in kinds}
         autopilot = session.autopilot
-    mission_items = tuple(
-        replace(item, current=int(item.seq == 0)) for item in lists.get(MissionType.MISSION, ())
-    )
-    home_deg_m = (math.nan, math.nan, math.nan)
-    if autopilot == Autopilot.ARDUPILOT and mission_items:
-        seq0 = mission_items[0]  # ArduPilot's seq 0 is the vehicle's home (AMSL)
-        home_deg_m = (seq0.lat_deg, seq0.lon_deg, seq0.z)
+        mission_items = tuple(
+            replace(item, current=int(item.seq == 0)) for item in lists.get(MissionType.MISSION, ())
+        )
+        home_deg_m: tuple[float, float, float] | None = None
+        if autopilot == Autopilot.ARDUPILOT and mission_items:
+            seq0 = mission_items[0]  # ArduPilot's seq 0 is the vehicle's home (AMSL)
+            home_deg_m = (seq0.lat_deg, seq0.lon_deg, seq0.z)
+        elif mission_items:
+            stack = Autopilot.PX4 if autopilot == Autopilot.PX4 else Autopilot.GENERIC
+            bare = Mission(items=mission_items, autopilot=stack)
+            home_deg_m = planned_home(bare, vehicle_home(session), notes)
     real_items = len(mission_items) - (1 if autopilot == Autopilot.ARDUPILOT else 0)
     left_out = [
         kind.name.lower()
         for kind in (MissionType.FENCE, MissionType.RALLY)
-        if lists.get(kind) and not fmt.HOLDS_FENCE
+        if lists.get(kind) and kind not in fmt.LISTS
     ]
-    kept = [
-        kind for kind in (MissionType.FENCE, MissionType.RALLY) if kind.name.lower() not in left_out
-    ]
+    kept = [kind for kind in kinds if kind != MissionType.MISSION and kind in fmt.LISTS]
     if real_items <= 0 and not any(lists.get(kind) for kind in kept):
-        every = args.mission_type == "all" and not left_out
+        names = [k.name.lower() for k in kinds]
         asked = (
-            "mission, fence and rally lists are" if every else f"{kinds[0].name.lower()} list is"
+            f"{', '.join(names[:-1])} and {names[-1]} lists are"
+            if len(names) > 1
+            else f"{names[0]} list is"
         )
-        home = " (only its home at seq 0)" if mission_items and real_items == 0 else ""
-        dropped = f" and its {' and '.join(left_out)} cannot go in {fmt.SUFFIXES[0]}"
+        only_home = " (only its home at seq 0)" if mission_items and real_items == 0 else ""
         raise LinkError(
-            f"download: the vehicle's {asked} empty{home}{dropped if left_out else ''}; "
-            f"nothing written to {args.output}"
+            f"download: the vehicle's {asked} empty{only_home}; nothing written to {args.output}"
         )
+    home = home_deg_m if home_deg_m is not None else (math.nan, math.nan, math.nan)
     mission = Mission(
         items=mission_items,
         fence=lists.get(MissionType.FENCE, ()),
         rally=lists.get(MissionType.RALLY, ()),
-        home_lat_deg=home_deg_m[0],
-        home_lon_deg=home_deg_m[1],
-        home_alt_amsl_m=home_deg_m[2],
+        home_lat_deg=home[0],
+        home_lon_deg=home[1],
+        home_alt_amsl_m=home[2],
         autopilot=autopilot,
     )
     write_mission(args.output, mission)
+    warn_notes(args.output, notes)
     counts = {kind.name.lower(): len(items) for kind, items in lists.items()}
     summary = {
         "ok": True,
         "file": args.output,
         "autopilot": autopilot.name.lower(),
         "left_out": left_out,
+        "notes": notes,
         **counts,
     }
     text = ", ".join(f"{k} {v}" for k, v in counts.items())
@@ -274,13 +281,27 @@ def _download(args: argparse.Namespace) -> int:
 
 
 def _clear(args: argparse.Namespace) -> int:
-    from scoutgcs.link.client import clear
+    """Clear the named list, or (default) each of the three in turn, so no list is left behind.
 
+    Each list is cleared with its own MISSION_CLEAR_ALL rather than one for MAV_MISSION_TYPE_ALL,
+    which not every stack answers.
+    """
+    from scoutgcs.link.client import Session, clear
+    from scoutgcs.mission.items import MissionType
+
+    kinds = (
+        (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY)
+        if args.mission_type == "all"
+        else (MissionType(_TYPES[args.mission_type]),)
+    )
     with _connect(args) as conn:
-        clear(conn, _TYPES[args.mission_type])
+        session = Session(conn)
+        for kind in kinds:
+            clear(session, kind)
+    names = [kind.name.lower() for kind in kinds]
     _emit(
         args,
-        {"ok": True, "cleared": args.mission_type},
-        f"cleared the vehicle's {args.mission_type} list",
+        {"ok": True, "cleared": args.mission_type, "lists": names},
+        f"cleared the vehicle's {' and '.join(names)} list{'s' if len(names) > 1 else ''}",
     )
     return 0

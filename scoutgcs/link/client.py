@@ -17,7 +17,14 @@ from typing import Any, TypeVar
 from scoutgcs.config import LinkSettings
 from scoutgcs.errors import ConfigError, TransferFailed
 from scoutgcs.link.connection import Connection
-from scoutgcs.link.messages import Ack, MissionResult
+from scoutgcs.link.messages import (
+    MAV_CMD_REQUEST_MESSAGE,
+    MSG_ID_HOME_POSITION,
+    Ack,
+    CommandLong,
+    HomePosition,
+    MissionResult,
+)
 from scoutgcs.link.readback import readback_differences
 from scoutgcs.link.transfer import (
     Clear,
@@ -28,7 +35,8 @@ from scoutgcs.link.transfer import (
     TransferStatus,
     Upload,
 )
-from scoutgcs.mission.items import Autopilot, Mission, MissionItem, MissionType
+from scoutgcs.mission.items import Autopilot, Mission, MissionItem, MissionType, e72deg
+from scoutgcs.mission.retarget import HomeDegM, retarget
 
 ProgressCallback = Callable[[str, int, int], None]
 """``progress(stage, done, total)``: stage is e.g. ``upload mission`` or ``verify fence``."""
@@ -64,6 +72,8 @@ class UploadReport:
     lists: list[ListReport] = field(default_factory=list)
     duration_s: float = 0.0
     rtt_s: float | None = None
+    changes: list[str] = field(default_factory=list)
+    """What was changed to fit the vehicle (retargeting, current flag, the home used)."""
 
     @property
     def items(self) -> int:
@@ -78,6 +88,7 @@ class UploadReport:
             "duration_s": round(self.duration_s, 4),
             "rtt_s": None if self.rtt_s is None else round(self.rtt_s, 5),
             "lists": [dataclasses.asdict(r) for r in self.lists],
+            "changes": list(self.changes),
         }
 
 
@@ -88,6 +99,12 @@ class Session:
         self.conn = conn
         self.settings = settings if settings is not None else LinkSettings()
         self.rtt = RttEstimator(self.settings)
+        self.home: HomeDegM | None = None
+        """The vehicle's last HOME_POSITION (lat_deg, lon_deg, alt_amsl_m), once one is seen."""
+
+    def _note(self, msg: object) -> None:
+        if isinstance(msg, HomePosition):
+            self.home = (e72deg(msg.lat_e7), e72deg(msg.lon_e7), msg.alt_amsl_m)
 
     @property
     def autopilot(self) -> Autopilot:
@@ -102,6 +119,7 @@ class Session:
             while not machine.done:
                 wait_s = machine.deadline_s - conn.now_s()
                 incoming = conn.recv(wait_s) if wait_s > 0 else None
+                self._note(incoming)
                 now_s = conn.now_s()
                 out = machine.receive(incoming, now_s) if incoming is not None else []
                 out += machine.poll(now_s)
@@ -120,6 +138,22 @@ def _session(conn: Connection | Session, settings: LinkSettings | None) -> Sessi
     if isinstance(conn, Session):
         return conn
     return Session(conn, settings)
+
+
+def vehicle_home(
+    conn: Connection | Session, *, settings: LinkSettings | None = None
+) -> HomeDegM | None:
+    """The vehicle's HOME_POSITION: the last one seen, else asked for (MAV_CMD_REQUEST_MESSAGE)
+    and awaited for ``home_wait_s``; None when the vehicle sends none (a generic peer)."""
+    session = _session(conn, settings)
+    if session.home is not None:
+        return session.home
+    link = session.conn
+    link.send(CommandLong(MAV_CMD_REQUEST_MESSAGE, float(MSG_ID_HOME_POSITION)))
+    deadline_s = link.now_s() + session.settings.home_wait_s
+    while session.home is None and (left_s := deadline_s - link.now_s()) > 0:
+        session._note(link.recv(left_s))
+    return session.home
 
 
 def _silence_hint(session: Session, diagnosis: object) -> str:
@@ -204,20 +238,22 @@ def set_current(
         raise _failed(machine, session)
 
 
-def _check_autopilot(mission: Mission, vehicle: Autopilot) -> None:
-    """Refuse a mission whose seq-0 convention does not match the vehicle's (protocol.md A10)."""
-    if vehicle == Autopilot.ARDUPILOT and mission.autopilot == Autopilot.GENERIC:
-        raise ConfigError(
-            "mission is generic but the vehicle is ARDUPILOT, which overwrites seq 0 with its "
-            "home; re-export it for ARDUPILOT (a home placeholder at seq 0)"
-        )
-    known = (Autopilot.ARDUPILOT, Autopilot.PX4)
-    if mission.autopilot in known and vehicle in known and mission.autopilot != vehicle:
-        raise ConfigError(
-            f"mission is built for {mission.autopilot.name} but the vehicle reports "
-            f"{vehicle.name}; re-export it with --autopilot {vehicle.name.lower()} (seq 0 is home "
-            "only on ArduPilot)"
-        )
+def fit_to_vehicle(session: Session, mission: Mission) -> tuple[Mission, list[str]]:
+    """``mission`` in the connected vehicle's conventions (:func:`retarget`), and what changed.
+
+    A generic peer (MAVSDK's server, a simulator) keeps the file's convention. A missing home on
+    the way to ArduPilot is the vehicle's HOME_POSITION when it sends one, else the first
+    positioned item; the notes say which.
+    """
+    vehicle = session.autopilot
+    target = vehicle if vehicle in (Autopilot.ARDUPILOT, Autopilot.PX4) else mission.autopilot
+    home = None
+    if target == Autopilot.ARDUPILOT and mission.autopilot != target and not mission.has_home:
+        home = vehicle_home(session)
+    fitted, changes = retarget(mission, target, vehicle_home=home)
+    if mission.autopilot != target:
+        changes.insert(0, f"retargeted from {mission.autopilot.name} to {target.name}")
+    return fitted, changes
 
 
 def _upload_list(
@@ -267,15 +303,18 @@ def upload(
 
     ``mission_types`` may hold MISSION, FENCE, RALLY or ALL. With ALL, an empty list is cleared on
     the vehicle so that it ends up holding exactly the file; a single named type that is empty is
-    refused. Raises :class:`TransferFailed` (with the diagnosis) unless every list was ACCEPTED and,
+    refused. The mission list is first fitted to the vehicle's conventions
+    (:func:`fit_to_vehicle`); ``changes`` in the report says what that changed. Raises
+    :class:`TransferFailed` (with the diagnosis) unless every list was ACCEPTED and,
     with ``verify``, reads back equal.
     """
     session = _session(conn, settings)
     vehicle = session.conn._selected()
-    _check_autopilot(mission, vehicle.autopilot)
     kinds = _expand_types(mission_types)
     started_s = session.conn.now_s()
     out = UploadReport(vehicle.sysid, vehicle.compid, vehicle.autopilot.name.lower())
+    if any(kind == MissionType.MISSION for kind, _ in kinds):
+        mission, out.changes = fit_to_vehicle(session, mission)
     stack = vehicle.autopilot
     if stack == Autopilot.GENERIC and mission.autopilot == Autopilot.ARDUPILOT:
         stack = Autopilot.ARDUPILOT  # a generic peer stores seq 0 verbatim; skipping it is harmless

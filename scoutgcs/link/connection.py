@@ -35,6 +35,7 @@ from scoutgcs.link.messages import (
     Count,
     CurrentSeq,
     GlobalPosition,
+    HomePosition,
     Item,
     ItemReached,
     Message,
@@ -458,6 +459,8 @@ def decode(raw: Any) -> Message | None:
         return GlobalPosition(raw.lat, raw.lon, raw.relative_alt / 1000.0)
     if kind == "COMMAND_ACK":
         return CommandAck(raw.command, raw.result)
+    if kind == "HOME_POSITION":
+        return HomePosition(raw.latitude, raw.longitude, raw.altitude / 1000.0)
     return None
 
 

@@ -56,6 +56,8 @@ class CommandResult(IntEnum):
 
 MAV_CMD_DO_SET_MISSION_CURRENT = 224
 MAV_CMD_MISSION_START = 300
+MAV_CMD_REQUEST_MESSAGE = 512
+MSG_ID_HOME_POSITION = 242
 
 
 @dataclass(frozen=True)
@@ -137,6 +139,15 @@ class GlobalPosition:
 
 
 @dataclass(frozen=True)
+class HomePosition:
+    """HOME_POSITION (242): the vehicle's home (degE7, metres AMSL)."""
+
+    lat_e7: int
+    lon_e7: int
+    alt_amsl_m: float
+
+
+@dataclass(frozen=True)
 class CommandLong:
     """COMMAND_LONG (76) with the first parameter only (all set-current needs)."""
 
@@ -165,6 +176,7 @@ Message = (
     | CommandAck
     | ItemReached
     | GlobalPosition
+    | HomePosition
 )
 
 
@@ -193,4 +205,6 @@ def describe(msg: Message) -> str:
         return f"MISSION_ITEM_REACHED seq {msg.seq}"
     if isinstance(msg, GlobalPosition):
         return f"GLOBAL_POSITION_INT {msg.lat_e7 / 1e7:.7f}, {msg.lon_e7 / 1e7:.7f}"
+    if isinstance(msg, HomePosition):
+        return f"HOME_POSITION {msg.lat_e7 / 1e7:.7f}, {msg.lon_e7 / 1e7:.7f}"
     return f"COMMAND_ACK {msg.command} result {msg.result}"

@@ -188,16 +188,38 @@ def test_px4_waypoints_file_is_read_for_the_px4_vehicle(
     assert readback_differences(sent.items, fake.stored(), Autopilot.PX4) == []
 
 
-def test_px4_waypoints_file_for_an_ardupilot_vehicle_names_the_flag(
+def test_a_px4_mission_for_an_ardupilot_vehicle_is_retargeted_and_the_changes_named(
     fake_autopilot: Callable[..., Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     fake = fake_autopilot(flavor="ardupilot")
     path = tmp_path / "px4.waypoints"
-    write_mission(path, px4_mission(3))
-    args = ["upload", str(path), "--connect", fake.connect_url, "--autopilot", "px4"]
-    assert main(args) == EXIT_BAD_INPUT
-    assert "--autopilot ardupilot" in _one_line_error(capsys.readouterr().err)
-    assert fake.stored()[1:] == []  # nothing but the vehicle's home at seq 0
+    sent = px4_mission(3)
+    write_mission(path, sent)
+    args = ["upload", str(path), "--connect", fake.connect_url, "--autopilot", "px4", "--json"]
+    assert main(args) == EXIT_OK
+    out, err = capsys.readouterr()
+    assert "retargeted from PX4 to ARDUPILOT" in err and "home placeholder" in err
+    assert "retargeted from PX4 to ARDUPILOT" in json.loads(out)["changes"]
+    stored = fake.stored()
+    assert [i.command for i in stored[1:]] == [i.command for i in sent.items]
+    assert [(i.x, i.y) for i in stored[1:]] == [(i.x, i.y) for i in sent.items]
+
+
+def test_a_mission_without_home_for_ardupilot_takes_the_vehicles_home_position(
+    fake_autopilot: Callable[..., Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake = fake_autopilot(flavor="ardupilot", home=(47.5, 8.25, 410.0))
+    path = tmp_path / "nohome.txt"
+    path.write_text(
+        "QGC WPL 110\n0\t0\t3\t22\t0\t0\t0\t0\t0\t0\t15\t1\n"
+        "1\t0\t3\t16\t0\t0\t0\t0\t47.51\t8.26\t15\t1\n",
+        encoding="utf-8",
+    )
+    assert main(["upload", str(path), "--connect", fake.connect_url]) == EXIT_OK
+    err = capsys.readouterr().err
+    assert "is a mission item, not a home line" in err
+    assert "home: the vehicle's HOME_POSITION (47.5000000, 8.2500000" in err
+    assert [int(i.command) for i in fake.stored()] == [16, 22, 16]  # the take-off is kept
 
 
 @pytest.mark.parametrize("flavor", ["px4", "ardupilot"])
@@ -212,7 +234,7 @@ def test_download_of_an_empty_vehicle_writes_no_file(
     code = main(["download", "--connect", fake.connect_url, "-o", str(out_path)])
     assert code == EXIT_LINK
     line = _one_line_error(capsys.readouterr().err)
-    assert "mission list is empty" in line and "nothing written" in line
+    assert "mission, fence and rally lists are empty" in line and "nothing written" in line
     assert not out_path.exists()
 
 
@@ -267,3 +289,86 @@ def test_upload_of_a_plan_puts_its_fence_on_the_vehicle_by_default(
     summary = json.loads(capsys.readouterr().out)
     assert [r["mission_type"] for r in summary["lists"]] == ["mission"]
     assert len(fake.stored(MissionType.FENCE)) == len(mission.fence)
+
+
+def _fenced(n: int) -> Mission:
+    fence = tuple(
+        MissionItem(seq, MavFrame.GLOBAL, MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION, param1=3,
+                    current=int(seq == 0), x=HOME_E7[0] + dx, y=HOME_E7[1] + dy,
+                    mission_type=MissionType.FENCE)
+        for seq, (dx, dy) in enumerate([(0, 0), (900, 0), (0, 900)])
+    )  # fmt: skip
+    rally = (
+        MissionItem(0, MavFrame.GLOBAL_RELATIVE_ALT, MavCmd.NAV_RALLY_POINT, current=1,
+                    x=HOME_E7[0] + 300, y=HOME_E7[1], z=30.0, mission_type=MissionType.RALLY),
+    )  # fmt: skip
+    return dataclasses.replace(px4_mission(n), fence=fence, rally=rally)
+
+
+@pytest.mark.parametrize("flavor", ["px4", "ardupilot"])
+@pytest.mark.parametrize("suffix", [".plan", ".geojson"])
+def test_download_then_upload_never_loses_a_list(
+    fake_autopilot: Callable[..., Any],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    flavor: str,
+    suffix: str,
+) -> None:
+    fake = fake_autopilot(flavor=flavor)
+    path = tmp_path / "sent.plan"
+    write_mission(path, _fenced(3))
+    assert main(["upload", str(path), "--connect", fake.connect_url]) == EXIT_OK
+    before = {k: fake.stored(k) for k in (MissionType.FENCE, MissionType.RALLY)}
+    back = tmp_path / f"back{suffix}"
+    assert main(["download", "--connect", fake.connect_url, "-o", str(back)]) == EXIT_OK
+    assert read_mission(back).fence and read_mission(back).rally
+    assert main(["clear", "--connect", fake.connect_url]) == EXIT_OK
+    assert fake.stored(MissionType.FENCE) == [] and fake.stored(MissionType.RALLY) == []
+    assert main(["upload", str(back), "--connect", fake.connect_url]) == EXIT_OK, (
+        capsys.readouterr().err
+    )
+    assert {k: fake.stored(k) for k in (MissionType.FENCE, MissionType.RALLY)} == before
+
+
+def test_clear_clears_fence_and_rally_by_default_and_the_flag_narrows_it(
+    fake_autopilot: Callable[..., Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake = fake_autopilot(flavor="px4")
+    path = tmp_path / "sent.plan"
+    write_mission(path, _fenced(3))
+    assert main(["upload", str(path), "--connect", fake.connect_url]) == EXIT_OK
+    assert main(["clear", "--connect", fake.connect_url, "--mission-type", "fence"]) == EXIT_OK
+    assert fake.stored(MissionType.FENCE) == [] and len(fake.stored(MissionType.RALLY)) == 1
+    assert len(fake.stored()) == 3
+    assert main(["clear", "--connect", fake.connect_url, "--json"]) == EXIT_OK
+    assert json.loads(capsys.readouterr().out)["lists"] == ["mission", "fence", "rally"]
+    assert [fake.stored(k) for k in MissionType if k != MissionType.ALL] == [[], [], []]
+
+
+def test_px4_download_writes_the_vehicles_home_position_and_says_so(
+    fake_autopilot: Callable[..., Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake = fake_autopilot(flavor="px4", home=(47.25, 8.5, 420.0))
+    fake.set_stored(MissionType.MISSION, px4_mission(3).items)
+    for out in (tmp_path / "back.plan", tmp_path / "back.waypoints"):
+        assert main(["download", "--connect", fake.connect_url, "-o", str(out)]) == EXIT_OK
+        mission = read_mission(out, autopilot=Autopilot.PX4)
+        assert (mission.home_lat_deg, mission.home_lon_deg, mission.home_alt_amsl_m) == (
+            47.25,
+            8.5,
+            420.0,
+        )
+        assert "home: the vehicle's HOME_POSITION" in capsys.readouterr().err
+
+
+def test_download_to_a_fence_file_takes_the_fence_list(
+    fake_autopilot: Callable[..., Any], tmp_path: Path
+) -> None:
+    fake = fake_autopilot(flavor="ardupilot")
+    fake.set_stored(MissionType.FENCE, _fenced(0).fence)
+    out = tmp_path / "back.fence.txt"
+    assert main(["download", "--connect", fake.connect_url, "-o", str(out)]) == EXIT_OK
+    back = read_mission(out)
+    assert [(i.command, i.x, i.y) for i in back.fence] == [
+        (i.command, i.x, i.y) for i in _fenced(0).fence
+    ]

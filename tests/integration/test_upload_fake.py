@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from scoutgcs.config import LinkSettings
-from scoutgcs.errors import ConfigError, TransferFailed
+from scoutgcs.errors import TransferFailed
 from scoutgcs.link.client import Session, clear, download, set_current, upload
 from scoutgcs.link.connection import Connection, connect
 from scoutgcs.link.readback import readback_differences
@@ -103,21 +103,30 @@ def test_upload_nack_fails_naming_the_vehicle_answer(fake_autopilot: Callable[..
     assert "seq 3" in str(info.value)
 
 
-def test_upload_refuses_a_mission_built_for_another_autopilot(
+def test_an_ardupilot_mission_uploaded_to_px4_drops_its_home_placeholder_and_says_so(
     fake_autopilot: Callable[..., Any],
 ) -> None:
     fake = fake_autopilot(flavor="px4")
-    with _connect(fake.connect_url) as conn, pytest.raises(ConfigError, match="ARDUPILOT"):
-        upload(conn, mission_for(Autopilot.ARDUPILOT, 3))
+    mission = mission_for(Autopilot.ARDUPILOT, 4)
+    with _connect(fake.connect_url) as conn:
+        report = upload(conn, mission)
+    assert report.changes[0] == "retargeted from ARDUPILOT to PX4"
+    assert any("home placeholder" in c for c in report.changes)
+    stored = fake.stored()
+    assert [(i.x, i.y) for i in stored] == [(i.x, i.y) for i in mission.items[1:]]
 
 
-def test_upload_refuses_a_generic_mission_for_ardupilot(
+def test_a_generic_mission_uploaded_to_ardupilot_gets_the_vehicles_home_in_front(
     fake_autopilot: Callable[..., Any],
 ) -> None:
-    fake = fake_autopilot(flavor="ardupilot")
-    with _connect(fake.connect_url) as conn, pytest.raises(ConfigError, match="seq 0"):
-        upload(conn, mission_for(Autopilot.GENERIC, 3))
-    assert fake.counters.uploads_completed[MissionType.MISSION] == 0
+    fake = fake_autopilot(flavor="ardupilot", home=(47.4, 8.5, 500.0))
+    mission = mission_for(Autopilot.GENERIC, 3)
+    with _connect(fake.connect_url) as conn:
+        report = upload(conn, mission)
+    assert any("HOME_POSITION (47.4000000, 8.5000000, 500 m AMSL)" in c for c in report.changes)
+    stored = fake.stored()
+    assert len(stored) == 4 and stored[0].command == MavCmd.NAV_WAYPOINT
+    assert [(i.x, i.y) for i in stored[1:]] == [(i.x, i.y) for i in mission.items]
 
 
 def test_download_returns_the_uploaded_mission_and_clear_empties_it(
