@@ -252,12 +252,7 @@ def test_download_all_to_waypoints_names_the_fence_it_leaves_out(
 ) -> None:
     fake = fake_autopilot(flavor="px4")
     path = tmp_path / "m.plan"
-    fence = tuple(
-        MissionItem(seq, MavFrame.GLOBAL, MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION, param1=3,
-                    x=HOME_E7[0] + dx, y=HOME_E7[1] + dy, mission_type=MissionType.FENCE)
-        for seq, (dx, dy) in enumerate([(0, 0), (900, 0), (0, 900)])
-    )  # fmt: skip
-    write_mission(path, dataclasses.replace(px4_mission(3), fence=fence))
+    write_mission(path, dataclasses.replace(_fenced(3), rally=()))
     assert main(["upload", str(path), "--connect", fake.connect_url, "--mission-type", "all"]) == 0
     capsys.readouterr()
     out_path = tmp_path / "back.waypoints"
