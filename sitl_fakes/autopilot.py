@@ -42,6 +42,8 @@ POSITION_PERIOD_S = 0.2
 PX4_HOME_PERIOD_S = 2.0
 """PX4 streams HOME_POSITION at a low rate; ArduPilot sends it when asked."""
 MSG_ID_HOME_POSITION = 242
+PX4_SHARED_SLOT = -1
+"""PX4's one transfer state machine for every mission type (mavlink_mission.cpp)."""
 SIM_STEP_S = 0.05
 POLL_S = 0.01
 DEFAULT_REBOOT_S = 2.0
@@ -249,7 +251,9 @@ class FakeAutopilot:
             MissionType.FENCE: [],
             MissionType.RALLY: [],
         }
-        self._transfer: _Transfer | None = None
+        self._transfers: dict[int, _Transfer] = {}
+        """Transfers in progress by slot: PX4 has one for all lists, ArduPilot one per list
+        (MissionItemProtocol per mission type), so a fence COUNT cannot end a mission upload."""
         self._last_upload: tuple[int, int] | None = None  # PX4: (mission_type, count)
         self._parsers: dict[PeerKey, mavlink.MAVLink] = {}
         self._peers: dict[PeerKey, float] = {}
@@ -346,7 +350,7 @@ class FakeAutopilot:
         """Power-cycle: drop the transfer and queued output, stay silent for ``duration_s``."""
         with self._lock:
             self.counters.reboots += 1
-            self._transfer = None
+            self._transfers.clear()
             self._lane_out.clear()
             self._lane_in.clear()
             self._flight = None
@@ -373,7 +377,19 @@ class FakeAutopilot:
     @property
     def busy(self) -> bool:
         """True while a transfer is in progress."""
-        return self._transfer is not None
+        return bool(self._transfers)
+
+    def _slot(self, mission_type: int) -> int:
+        return PX4_SHARED_SLOT if self._is_px4 else int(mission_type)
+
+    def _get(self, mission_type: int) -> _Transfer | None:
+        return self._transfers.get(self._slot(mission_type))
+
+    def _end(self, t: _Transfer) -> None:
+        """Close ``t``'s slot (if ``t`` still holds it)."""
+        slot = self._slot(t.mission_type)
+        if self._transfers.get(slot) is t:
+            del self._transfers[slot]
 
     # ----------------------------------------------------------------- loop
     def _run(self) -> None:
@@ -488,19 +504,18 @@ class FakeAutopilot:
         if self._is_px4 and now_s >= self._next_home_s:
             self._next_home_s = now_s + PX4_HOME_PERIOD_S
             self._home_position(now_s)
-        t = self._transfer
         k = s.timer_scale
-        if t is not None:
+        for t in list(self._transfers.values()):
             if self._is_px4:
                 if now_s - t.last_activity_s > PX4_TIMEOUT_S * k:
-                    self._transfer = None
+                    self._end(t)
                     self.counters.uploads_failed += t.direction == "up"
                     self._text("Operation timeout", now_s)
                 elif t.direction == "up" and now_s - t.last_request_s >= PX4_REREQUEST_S * k:
                     self._request(t, now_s)
             else:
                 if now_s - t.last_activity_s > AP_UPLOAD_TIMEOUT_S * k:
-                    self._transfer = None
+                    self._end(t)
                     self.counters.uploads_failed += 1
                     self._ack(
                         t.peer,
@@ -601,7 +616,7 @@ class FakeAutopilot:
         items = self._lists[MissionType.MISSION]
         lo = 0 if self._is_px4 else 1
         start = max(lo, self.current_seq if first_seq == 0 and last_seq == 0 else first_seq)
-        if len(items) <= lo or start >= len(items) or self._transfer is not None:
+        if len(items) <= lo or start >= len(items) or self._get(MissionType.MISSION) is not None:
             return False
         home = Position(self.settings.home[0], self.settings.home[1], 0.0)
         self._flight = FlightSim(
@@ -685,7 +700,7 @@ class FakeAutopilot:
         if mtype not in self._lists:
             self._ack(peer, *src, R.MAV_MISSION_UNSUPPORTED, mtype, now_s)
             return
-        t = self._transfer
+        t = self._get(mtype)
         if t is not None:
             same_peer = (t.sysid, t.compid) == src
             if self._is_px4:
@@ -705,7 +720,7 @@ class FakeAutopilot:
             if not same_peer:
                 self._ack(peer, *src, R.MAV_MISSION_DENIED, mtype, now_s)
                 return
-            self._transfer = None  # ArduPilot: the same GCS may restart an upload
+            self._end(t)  # ArduPilot: the same GCS may restart an upload
         count = int(msg.count)
         limit = self._limits.get(mtype, 0)
         if count > limit:
@@ -721,7 +736,7 @@ class FakeAutopilot:
         if self._ap_mission(mtype):  # non-atomic: truncate now, overwrite as items arrive
             self._lists[mtype] = self._lists[mtype][: max(count, 1)]
         t = _Transfer("up", peer, src[0], src[1], mtype, count, last_activity_s=now_s)
-        self._transfer = t
+        self._transfers[self._slot(mtype)] = t
         self._request(t, now_s)
 
     def _ap_mission(self, mtype: int) -> bool:
@@ -731,9 +746,9 @@ class FakeAutopilot:
         if self.settings.no_mission_int:
             src = (msg.get_srcSystem(), msg.get_srcComponent())
             self._text("MISSION_ITEM_INT not supported", now_s)
-            t = self._transfer
+            t = self._get(int(msg.mission_type))
             if t is not None and t.direction == "up" and (t.sysid, t.compid) == src:
-                self._transfer = None
+                self._end(t)
                 self.counters.uploads_failed += 1
             self._ack(peer, *src, R.MAV_MISSION_UNSUPPORTED, int(msg.mission_type), now_s)
             return
@@ -748,7 +763,7 @@ class FakeAutopilot:
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         mtype = int(msg.mission_type)
         seq = int(msg.seq)
-        t = self._transfer
+        t = self._get(mtype)
         if t is None or t.direction != "up" or (t.sysid, t.compid) != src:
             if self._is_px4:
                 if t is None and self._last_upload == (mtype, seq + 1):
@@ -810,26 +825,26 @@ class FakeAutopilot:
             if self._is_px4:
                 currents = [i.seq for i in t.buffer if i.current]
                 self.current_seq = currents[0] if currents else 0
-        self._transfer = None
+        self._end(t)
         self._last_upload = (mtype, t.count)
         self.counters.uploads_completed[mtype] += 1
         self._ack(peer, *src, R.MAV_MISSION_ACCEPTED, mtype, now_s)
 
     def _fail_upload(self, t: _Transfer, result: int, now_s: float) -> None:
         if result != R.MAV_MISSION_INVALID_SEQUENCE:  # AP keeps waiting after this one
-            self._transfer = None
+            self._end(t)
             self.counters.uploads_failed += 1
         self._ack(t.peer, t.sysid, t.compid, result, t.mission_type, now_s)
 
     def _on_mission_ack(self, msg: Any, peer: PeerKey, now_s: float) -> None:
         src = (msg.get_srcSystem(), msg.get_srcComponent())
-        t = self._transfer
+        t = self._get(int(msg.mission_type))
         if t is None or (t.sysid, t.compid) != src or t.mission_type != int(msg.mission_type):
             return
         if t.direction == "down" or msg.type == R.MAV_MISSION_OPERATION_CANCELLED:
             if t.direction == "up":
                 self.counters.uploads_failed += 1
-            self._transfer = None
+            self._end(t)
 
     # ----------------------------------------------------------------- handlers: download
     def _on_mission_request_list(self, msg: Any, peer: PeerKey, now_s: float) -> None:
@@ -839,7 +854,7 @@ class FakeAutopilot:
             self._ack(peer, *src, R.MAV_MISSION_UNSUPPORTED, mtype, now_s)
             return
         count = len(self._lists[mtype])
-        t = self._transfer
+        t = self._get(mtype)
         if t is not None and t.direction == "up":
             result = R.MAV_MISSION_ERROR if self._is_px4 else R.MAV_MISSION_DENIED
             self._ack(peer, *src, result, mtype, now_s)
@@ -848,11 +863,11 @@ class FakeAutopilot:
             if t is not None and not (t.next_seq in (0, t.count) and (t.sysid, t.compid) == src):
                 self._ack(peer, *src, R.MAV_MISSION_ERROR, mtype, now_s)
                 return
-            self._transfer = (
-                _Transfer("down", peer, src[0], src[1], mtype, count, last_activity_s=now_s)
-                if count
-                else None
-            )
+            self._transfers.pop(PX4_SHARED_SLOT, None)
+            if count:
+                self._transfers[PX4_SHARED_SLOT] = _Transfer(
+                    "down", peer, src[0], src[1], mtype, count, last_activity_s=now_s
+                )
         self._send(self._mav.mission_count_encode(src[0], src[1], count, mtype), peer, now_s)
 
     def _on_mission_request_int(self, msg: Any, peer: PeerKey, now_s: float) -> None:
@@ -872,14 +887,14 @@ class FakeAutopilot:
         mtype = int(msg.mission_type)
         seq = int(msg.seq)
         lst = self._lists.get(mtype)
-        t = self._transfer
+        t = self._get(mtype)
         if self._is_px4:
             if t is None or t.direction != "down" or (t.sysid, t.compid) != src:
                 self._text("Req. WP was unexpected", now_s)
                 self._ack(peer, *src, R.MAV_MISSION_ERROR, mtype, now_s)
                 return
             if seq not in (t.next_seq, t.next_seq - 1) or seq >= t.count:
-                self._transfer = None
+                self._end(t)
                 self._text("Req. WP was unexpected", now_s)
                 self._ack(peer, *src, R.MAV_MISSION_ERROR, mtype, now_s)
                 return
@@ -897,15 +912,17 @@ class FakeAutopilot:
     def _on_mission_clear_all(self, msg: Any, peer: PeerKey, now_s: float) -> None:
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         mtype = int(msg.mission_type)
-        t = self._transfer
-        if t is not None:
+        slots = list(self._lists) if mtype == MissionType.ALL else [mtype]
+        busy = [t for t in self._transfers.values() if self._is_px4 or t.mission_type in slots]
+        for t in busy:
             if self._is_px4:
                 self._text("IGN CLEAR CMD: Busy", now_s)
                 return
             if (t.sysid, t.compid) != src:
                 self._ack(peer, *src, R.MAV_MISSION_DENIED, mtype, now_s)
                 return
-            self._transfer = None  # a clear from the uploading GCS cancels its upload
+        for t in busy:
+            self._end(t)  # a clear from the uploading GCS cancels its upload
         if not self._is_px4 and self.flight_state == "flying" and mtype in (0, 255):
             self._ack(peer, *src, R.MAV_MISSION_ERROR, mtype, now_s)
             return
@@ -921,7 +938,7 @@ class FakeAutopilot:
 
     def _set_current(self, seq: int, now_s: float) -> bool:
         n = len(self._lists[MissionType.MISSION])
-        if not 0 <= seq < n or (self._is_px4 and self._transfer is not None):
+        if not 0 <= seq < n or (self._is_px4 and self._transfers):
             self._text("WPM: WP CURR CMD: Not in list", now_s)
             return False
         self.current_seq = seq
