@@ -44,6 +44,17 @@ PX4_HOME_PERIOD_S = 2.0
 MSG_ID_HOME_POSITION = 242
 PX4_SHARED_SLOT = -1
 """PX4's one transfer state machine for every mission type (mavlink_mission.cpp)."""
+PX4_FLOAT_FRAMES: dict[int, int] = {5: 0, 6: 3}
+"""Frames PX4 reports in a float MISSION_ITEM (legacy MISSION_REQUEST): the non-_INT ones."""
+PX4_MAIN_MODE_AUTO = 4
+PX4_SUB_MODE_AUTO_LOITER = 3
+PX4_SUB_MODE_AUTO_MISSION = 4
+PX4_MAIN_MODE_SHIFT = 16
+PX4_SUB_MODE_SHIFT = 24
+"""px4_custom_mode.h: custom_mode carries the main mode in byte 2 and the sub mode in byte 3."""
+AP_COPTER_MODE_STABILIZE = 0
+AP_COPTER_MODE_AUTO = 3
+"""ArduCopter's custom_mode numbers (STABILIZE, AUTO)."""
 SIM_STEP_S = 0.05
 POLL_S = 0.01
 DEFAULT_REBOOT_S = 2.0
@@ -190,6 +201,8 @@ class FakeCounters:
     acks_sent: list[tuple[int, int]] = field(default_factory=list)
     """(MAV_MISSION_RESULT, mission_type) of every MISSION_ACK sent, in order."""
     statustexts: list[str] = field(default_factory=list)
+    ignored: Counter[str] = field(default_factory=Counter)
+    """Messages dropped on purpose, by type (PX4: mission messages addressed to system 0)."""
 
 
 def _wire_item(msg: Any, mission_type_default: int = 0) -> MissionItem:
@@ -264,6 +277,10 @@ class FakeAutopilot:
             self._mav.signing.sign_outgoing = True
             self._mav.signing.link_id = 0
             self._mav.signing.timestamp = _signing_now()
+        self._px4_int_mode = True
+        """PX4 answers in the form the GCS last used: a float MISSION_ITEM switches its requests
+        to MISSION_REQUEST, any *_INT message back (mavlink_mission.cpp ``_int_mode``)."""
+        self._warned: set[tuple[PeerKey, str]] = set()
         self._rebooting_until_s = 0.0
         self._rebooted_once = False
         self._boot_s = time.monotonic()
@@ -449,6 +466,9 @@ class FakeAutopilot:
             target_sys = getattr(msg, "target_system", 0)
             if target_sys not in (0, self.settings.sysid):
                 continue
+            if self._is_px4 and target_sys == 0 and mtype.startswith("MISSION_"):
+                self.counters.ignored[mtype] += 1
+                continue  # PX4's CHECK_SYSID_COMPID_MISSION wants its own system id
             self.counters.received[mtype] += 1
             handler = getattr(self, f"_on_{mtype.lower()}", None)
             if handler is not None:
@@ -482,9 +502,15 @@ class FakeAutopilot:
         self.counters.statustexts.append(text)
         self._send(self._mav.statustext_encode(severity, text.encode()[:50]), None, now_s)
 
+    def _text_once(self, peer: PeerKey, text: str, now_s: float) -> None:
+        """A warning ArduPilot sends once per link (GCS_MAVLINK's ``*_warning_sent`` flags)."""
+        if (peer, text) not in self._warned:
+            self._warned.add((peer, text))
+            self._text(text, now_s)
+
     def _request(self, t: _Transfer, now_s: float) -> None:
         t.last_request_s = now_s
-        if self._is_px4 and not self.settings.no_mission_int:
+        if self._is_px4 and self._px4_int_mode and not self.settings.no_mission_int:
             msg = self._mav.mission_request_int_encode(
                 t.sysid, t.compid, t.next_seq, t.mission_type
             )
@@ -542,9 +568,17 @@ class FakeAutopilot:
         autopilot = (
             mavlink.MAV_AUTOPILOT_PX4 if self._is_px4 else mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
         )
-        status = MAV_STATE_ACTIVE if self.flight_state == "flying" else MAV_STATE_STANDBY
+        flying = self.flight_state == "flying"
+        status = MAV_STATE_ACTIVE if flying else MAV_STATE_STANDBY
+        if self._is_px4:  # AUTO_MISSION while flying the mission, AUTO_LOITER otherwise
+            sub_mode = PX4_SUB_MODE_AUTO_MISSION if flying else PX4_SUB_MODE_AUTO_LOITER
+            custom_mode = (PX4_MAIN_MODE_AUTO << PX4_MAIN_MODE_SHIFT) | (
+                sub_mode << PX4_SUB_MODE_SHIFT
+            )
+        else:
+            custom_mode = AP_COPTER_MODE_AUTO if flying else AP_COPTER_MODE_STABILIZE
         msg = self._mav.heartbeat_encode(
-            mavlink.MAV_TYPE_QUADROTOR, autopilot, base_mode, 0, status
+            mavlink.MAV_TYPE_QUADROTOR, autopilot, base_mode, custom_mode, status
         )
         self._send(msg, None, now_s)
 
@@ -631,18 +665,26 @@ class FakeAutopilot:
         return True
 
     # ----------------------------------------------------------------- readback quirks
-    def _readback(self, item: MissionItem) -> MissionItem:
+    def _readback(self, item: MissionItem, as_float: bool = False) -> MissionItem:
         """What a download returns for a stored item: each stack loses a little (A8)."""
         if self._is_px4:
-            frame = PX4_INT_FRAMES.get(item.frame, item.frame)
+            frames = PX4_FLOAT_FRAMES if as_float else PX4_INT_FRAMES
+            frame = frames.get(item.frame, item.frame)
             p3 = 0.0 if item.command == MavCmd.NAV_WAYPOINT else item.param3
-            return dataclasses.replace(item, frame=int(frame), param3=p3)
+            current = item.current
+            if item.mission_type == MissionType.MISSION:
+                current = int(item.seq == self.current_seq)  # PX4 keeps one current item
+            return dataclasses.replace(item, frame=int(frame), param3=p3, current=current)
+        if item.mission_type == MissionType.FENCE:
+            # AP_Polyfence keeps lat/lon (and radius) only: a download says frame 0, no
+            # autocontinue, z 0 (MissionItemProtocol_Fence.cpp)
+            return dataclasses.replace(item, frame=int(MavFrame.GLOBAL), autocontinue=0, z=0.0)
         z_m = round(item.z * CM_PER_M) / CM_PER_M if math.isfinite(item.z) else item.z
         return dataclasses.replace(item, autocontinue=1, z=z_m)
 
     def _item_msg(self, item: MissionItem, sysid: int, compid: int, as_float: bool) -> Any:
         """MISSION_ITEM_INT, or the float MISSION_ITEM (x/y in degrees) a legacy request gets."""
-        it = self._readback(item)
+        it = self._readback(item, as_float)
         x: float = it.x
         y: float = it.y
         encode = self._mav.mission_item_int_encode
@@ -676,6 +718,12 @@ class FakeAutopilot:
             return int(R.MAV_MISSION_ERROR)
         if item.frame not in frames:
             return int(R.MAV_MISSION_UNSUPPORTED_FRAME)
+        if (
+            not self._is_px4
+            and mission_type == MissionType.FENCE
+            and item.frame == MavFrame.MISSION
+        ):
+            return int(R.MAV_MISSION_UNSUPPORTED_FRAME)  # a fence point needs a global frame
         wrong_kind = {
             MissionType.MISSION: item.command in FENCE_COMMANDS or item.command in RALLY_COMMANDS,
             MissionType.FENCE: item.command not in FENCE_COMMANDS,
@@ -743,6 +791,7 @@ class FakeAutopilot:
         return not self._is_px4 and mtype == MissionType.MISSION
 
     def _on_mission_item_int(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        self._px4_int_mode = True
         if self.settings.no_mission_int:
             src = (msg.get_srcSystem(), msg.get_srcComponent())
             self._text("MISSION_ITEM_INT not supported", now_s)
@@ -755,8 +804,10 @@ class FakeAutopilot:
         self._on_item(msg, peer, now_s)
 
     def _on_mission_item(self, msg: Any, peer: PeerKey, now_s: float) -> None:
-        if not self._is_px4 and not self.settings.no_mission_int:
-            self._text("got MISSION_ITEM; GCS should send MISSION_ITEM_INT", now_s)
+        if self._is_px4:
+            self._px4_int_mode = False
+        elif not self.settings.no_mission_int:
+            self._text_once(peer, "got MISSION_ITEM; GCS should send MISSION_ITEM_INT", now_s)
         self._on_item(msg, peer, now_s)
 
     def _on_item(self, msg: Any, peer: PeerKey, now_s: float) -> None:
@@ -824,7 +875,7 @@ class FakeAutopilot:
             self.current_seq = 0
             if self._is_px4:
                 currents = [i.seq for i in t.buffer if i.current]
-                self.current_seq = currents[0] if currents else 0
+                self.current_seq = currents[-1] if currents else 0  # the last flagged wins
         self._end(t)
         self._last_upload = (mtype, t.count)
         self.counters.uploads_completed[mtype] += 1
@@ -871,6 +922,7 @@ class FakeAutopilot:
         self._send(self._mav.mission_count_encode(src[0], src[1], count, mtype), peer, now_s)
 
     def _on_mission_request_int(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        self._px4_int_mode = True
         if self.settings.no_mission_int:
             src = (msg.get_srcSystem(), msg.get_srcComponent())
             self._ack(peer, *src, R.MAV_MISSION_UNSUPPORTED, int(msg.mission_type), now_s)
@@ -878,8 +930,10 @@ class FakeAutopilot:
         self._serve_item(msg, peer, now_s, as_float=False)
 
     def _on_mission_request(self, msg: Any, peer: PeerKey, now_s: float) -> None:
-        if not self._is_px4 and not self.settings.no_mission_int:
-            self._text("got MISSION_REQUEST; use MISSION_REQUEST_INT!", now_s)
+        if self._is_px4:
+            self._px4_int_mode = False
+        elif not self.settings.no_mission_int:
+            self._text_once(peer, "got MISSION_REQUEST; use MISSION_REQUEST_INT!", now_s)
         self._serve_item(msg, peer, now_s, as_float=True)
 
     def _serve_item(self, msg: Any, peer: PeerKey, now_s: float, as_float: bool) -> None:
@@ -889,7 +943,10 @@ class FakeAutopilot:
         lst = self._lists.get(mtype)
         t = self._get(mtype)
         if self._is_px4:
-            if t is None or t.direction != "down" or (t.sysid, t.compid) != src:
+            if t is None:
+                self._text("IGN MISSION_ITEM_REQUEST: No active transfer", now_s)
+                return  # PX4 answers nothing when no download is open
+            if t.direction != "down" or (t.sysid, t.compid) != src:
                 self._text("Req. WP was unexpected", now_s)
                 self._ack(peer, *src, R.MAV_MISSION_ERROR, mtype, now_s)
                 return

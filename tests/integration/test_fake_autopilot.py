@@ -6,6 +6,7 @@ from the real stacks, the uploader's tests stop meaning anything.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import socket
 import threading
@@ -200,6 +201,8 @@ def test_upload_then_download_round_trips_each_list(
     back = [wire_to_item(m) for m in got]
     ap_mission = flavor == "ardupilot" and mtype == MissionType.MISSION
     expected = items[1:] if ap_mission else items
+    if flavor == "ardupilot" and mtype == MissionType.FENCE:  # AP keeps no fence altitude
+        expected = [dataclasses.replace(e, z=0.0) for e in expected]
     assert all(same_position(a, b) for a, b in zip(back[-len(expected) :], expected, strict=True))
     assert [b.seq for b in back] == list(range(len(back)))
     others = {0, 1, 2} - {int(mtype)}
