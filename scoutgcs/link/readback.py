@@ -93,17 +93,16 @@ def item_differences(sent: MissionItem, got: MissionItem, autopilot: Autopilot) 
     if sent.command != got.command:
         return [f"{where}: command {got.command}, sent {sent.command}"]
     out: list[str] = []
-    if frame_class(sent.frame) != frame_class(got.frame):
+    # ArduPilot keeps a fence point's lat/lon only: it reads back in frame 0 at altitude 0.
+    ap_fence = autopilot == Autopilot.ARDUPILOT and sent.mission_type == MissionType.FENCE
+    if frame_class(sent.frame) != frame_class(got.frame) and not ap_fence:
         out.append(f"{where}: frame {got.frame}, sent {sent.frame}")
     if sent.has_position:
         if abs(sent.x - got.x) > READBACK_LATLON_TOL_E7:
             out.append(f"{where}: latitude {got.x} degE7, sent {sent.x}")
         if abs(sent.y - got.y) > READBACK_LATLON_TOL_E7:
             out.append(f"{where}: longitude {got.y} degE7, sent {sent.y}")
-        fence_alt_dropped = autopilot == Autopilot.ARDUPILOT and (
-            sent.mission_type == MissionType.FENCE
-        )
-        if not fence_alt_dropped and not abs(sent.z - got.z) <= READBACK_ALT_TOL_M:
+        if not ap_fence and not abs(sent.z - got.z) <= READBACK_ALT_TOL_M:
             out.append(f"{where}: altitude {got.z:.3f} m, sent {sent.z:.3f} m")
     else:
         if (sent.x, sent.y) != (got.x, got.y):

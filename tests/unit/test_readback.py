@@ -110,3 +110,12 @@ def test_a_float32_wire_round_trip_always_matches(
         sent, param1=f32(p[0]), param2=f32(p[1]), param3=f32(p[2]), param4=f32(p[3]), z=f32(z)
     )
     assert readback_differences([sent], [wire], Autopilot.GENERIC) == []
+
+
+def test_ardupilot_fence_points_read_back_in_frame_0_at_altitude_0_and_still_match():
+    sent = MissionItem(seq=0, frame=3, command=MavCmd.NAV_FENCE_RETURN_POINT, x=1, y=2, z=55.0,
+                       mission_type=MissionType.FENCE)  # fmt: skip
+    got = MissionItem(seq=0, frame=0, command=MavCmd.NAV_FENCE_RETURN_POINT, x=1, y=2, z=0.0,
+                      autocontinue=0, mission_type=MissionType.FENCE)  # fmt: skip
+    assert readback_differences([sent], [got], Autopilot.ARDUPILOT, MissionType.FENCE) == []
+    assert readback_differences([sent], [got], Autopilot.PX4, MissionType.FENCE) != []
