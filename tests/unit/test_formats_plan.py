@@ -341,3 +341,14 @@ def test_mission_from_path_is_the_expansion_of_an_array_or_a_path3d():
     expected = expand_mission(pts, origin, MissionSettings())
     assert mission_from_path(Path3D(pts), origin, MissionSettings()) == expected
     assert mission_from_path(pts.tolist(), origin, MissionSettings()) == expected
+
+
+def test_an_ardupilot_plan_without_a_planned_home_keeps_every_item_and_says_so():
+    body = json.loads(qgc_plan.dumps(scout_mission("ardupilot")))
+    body["mission"]["plannedHomePosition"] = [None, None, None]
+    mission = qgc_plan.loads(json.dumps(body))
+    assert mission.autopilot == Autopilot.GENERIC
+    assert [i.command for i in mission.items] == [
+        i.command for i in scout_mission("ardupilot").items[1:]
+    ]
+    assert any("without plannedHomePosition" in n for n in mission.extras["notes"])

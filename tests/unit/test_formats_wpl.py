@@ -258,3 +258,15 @@ def test_without_a_home_line_every_line_is_an_item(mission):
     expected = mission.items[1:] if first_is_home else mission.items
     assert len(read.items) == len(expected)
     assert [(i.command, i.x, i.y) for i in read.items] == [(i.command, i.x, i.y) for i in expected]
+
+
+def test_a_px4_download_with_an_unknown_home_reads_every_item_with_no_home():
+    text = _wpl(
+        "0\t1\t0\t16\t0\t0\t0\t0\tnan\tnan\tnan\t1",
+        "1\t1\t3\t22\t0\t0\t0\tnan\t47.39\t8.54\t10\t1",
+        "2\t0\t3\t16\t0\t0\t0\tnan\t47.40\t8.55\t10\t1",
+    )
+    mission = qgc_wpl.loads(text)
+    assert not mission.has_home and [int(i.command) for i in mission.items] == [22, 16]
+    ap = qgc_wpl.loads(text, autopilot=Autopilot.ARDUPILOT)
+    assert (ap.items[0].x, ap.items[0].y) == (473900000, 85400000)

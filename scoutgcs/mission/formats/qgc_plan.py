@@ -469,6 +469,13 @@ def _parse(text: str) -> Mission:
         home = [items[0].lat_deg, items[0].lon_deg, home[2]]
     notes: list[str] = []
     items += _read_items(mission, first_seq=len(items), notes=notes)
+    if autopilot == Autopilot.ARDUPILOT and items and items[0].seq == 0 and math.isnan(home[0]):
+        # No planned home to make ArduPilot's seq 0 from: keep every item, fill the slot later.
+        notes.append(
+            "mission: an ArduPilot plan without plannedHomePosition; its items are kept and the "
+            "home slot is filled on export or upload (vehicle's HOME_POSITION, else first item)"
+        )
+        autopilot = Autopilot.GENERIC
     return Mission(
         items=tuple(items),
         fence=_read_fence(root, notes),
