@@ -18,7 +18,6 @@ if TYPE_CHECKING:
     from scoutgcs.link.connection import Connection
 
 _TYPES = {"mission": 0, "fence": 1, "rally": 2, "all": 255}
-_TYPE_NAMES = {value: name for name, value in _TYPES.items()}
 
 
 UPLOAD_TYPES_HELP = (
@@ -159,9 +158,12 @@ def _upload(args: argparse.Namespace) -> int:
 
     chosen = autopilot_from_name(args.autopilot) if args.autopilot else None
     mission = read_mission(args.file, autopilot=chosen)
-    if args.mission_type is None:
+    if args.mission_type is not None:
+        kinds = [_TYPES[args.mission_type]]
+    else:
         kinds = [int(kind) for kind in lists_in_file(args.file, mission)]
-        args.mission_type = "all" if len(kinds) == len(_TYPES) - 1 else _TYPE_NAMES[kinds[0]]
+        if len(kinds) == len(_TYPES) - 1:
+            kinds = [_TYPES["all"]]  # the file speaks for every list: empty ones are cleared
     with _connect(args) as conn, _progress_bar(sys.stderr.isatty()) as progress:
         vehicle = conn.vehicle.autopilot if conn.vehicle else Autopilot.GENERIC
         if chosen is None and vehicle == Autopilot.PX4:
@@ -170,7 +172,7 @@ def _upload(args: argparse.Namespace) -> int:
         report = upload(
             conn,
             mission,
-            (_TYPES[args.mission_type],),
+            kinds,
             verify=not args.no_verify,
             progress=progress,
         )

@@ -367,3 +367,16 @@ def test_download_to_a_fence_file_takes_the_fence_list(
     assert [(i.command, i.x, i.y) for i in back.fence] == [
         (i.command, i.x, i.y) for i in _fenced(0).fence
     ]
+
+
+def test_a_plan_saved_as_txt_is_read_by_content_and_uploads_every_list(
+    fake_autopilot: Callable[..., Any], tmp_path: Path
+) -> None:
+    fake = fake_autopilot(flavor="px4")
+    plan = tmp_path / "sent.plan"
+    write_mission(plan, _fenced(3))
+    txt = tmp_path / "mission.txt"
+    txt.write_text(plan.read_text(encoding="utf-8"), encoding="utf-8")
+    assert main(["upload", str(txt), "--connect", fake.connect_url]) == EXIT_OK
+    assert len(fake.stored()) == 3
+    assert len(fake.stored(MissionType.FENCE)) == 3 and len(fake.stored(MissionType.RALLY)) == 1
