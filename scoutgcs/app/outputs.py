@@ -37,7 +37,8 @@ __all__ = [
 
 PATH_SUFFIX = ".json"
 PICTURE_SUFFIX = ".png"
-MISSION_SUFFIXES = (".plan", ".waypoints", ".geojson")
+MISSION_SUFFIXES = (".plan", ".waypoints", ".geojson", ".txt")
+"""Mission files by suffix; ".txt" is WPL, and "x.fence.txt" / "x.rally.txt" hold that list."""
 OUTPUT_SUFFIXES = (PATH_SUFFIX, *MISSION_SUFFIXES, PICTURE_SUFFIX)
 
 
@@ -222,7 +223,7 @@ def write_plan_outputs(
     ``origin``); ``.png`` the picture (``picture`` builds it, by default from ``planned`` alone).
     """
     from scoutgcs.app.pathfile import MapRef, PathFile, PathSettings, write_path_json
-    from scoutgcs.mission.formats import dropped_lists, write_mission
+    from scoutgcs.mission.formats import dropped_lists, format_for, write_mission
 
     paths = [Path(o) for o in outputs]
     _check_outputs(paths, origin)
@@ -258,5 +259,6 @@ def write_plan_outputs(
             write_mission(p, mission)
             dropped = dropped_lists(p, mission)
             if dropped:
-                warnings.append(f"{p}: {suffix} files cannot hold the {' and '.join(dropped)}")
+                kind = format_for(p).SUFFIXES[0]
+                warnings.append(f"{p}: {kind} files cannot hold the {' and '.join(dropped)}")
     return PlanWriteResult(tuple(paths), mission, tuple(warnings))

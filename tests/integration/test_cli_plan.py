@@ -124,10 +124,10 @@ def test_unreachable_target_exits_4_naming_start_and_target(
 def test_unsupported_output_suffix_exits_3_and_writes_nothing(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    out_json, out_txt = tmp_path / "p.json", tmp_path / "p.txt"
+    out_json, out_txt = tmp_path / "p.json", tmp_path / "p.kml"
     argv = ["plan", "--map", SMALL, "--start", "0.5,0.5", "--target", "29.5,29.5"]
     assert main([*argv, "-o", str(out_json), "-o", str(out_txt)]) == 3
-    assert "unsupported suffix '.txt'" in capsys.readouterr().err
+    assert "unsupported suffix '.kml'" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
 
 
@@ -186,3 +186,25 @@ def test_via_points_are_flown_through(tmp_path: Path, capsys: pytest.CaptureFixt
     assert main([*argv, "--via", "2,18", "18,18", "-o", str(out)]) == 0
     xy = [tuple(p[:2]) for p in read_path_json(out).waypoints_m.tolist()]
     assert xy.index((2.0, 18.0)) < xy.index((18.0, 18.0)) < len(xy) - 1
+
+
+def test_plan_writes_txt_as_wpl_and_fence_txt_as_the_fence_list(tmp_path, capsys):
+    from scoutgcs.mission.formats import read_mission
+
+    wpl, fence = tmp_path / "city.txt", tmp_path / "city.fence.txt"
+    argv = ["plan", "--map", "builtin:city-block?size=100&seed=2", "--start", "5,5"]
+    argv += [
+        "--target",
+        "95,95",
+        "--origin",
+        "47.3977,8.5456,488",
+        "-o",
+        str(wpl),
+        "-o",
+        str(fence),
+    ]
+    assert main(argv) == 0
+    assert wpl.read_text().startswith("QGC WPL 110\n") and read_mission(wpl).items
+    back = read_mission(fence)
+    assert back.fence and back.items == ()
+    assert ".fence.txt files cannot hold the mission" in capsys.readouterr().err
