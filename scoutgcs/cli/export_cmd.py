@@ -22,11 +22,15 @@ from typing import Any
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "export",
-        help="convert a mission between .plan, .waypoints and .geojson",
-        description="Convert a mission file; the format of each file follows its suffix.",
+        help="convert a mission, fence or rally file between formats",
+        description="Convert a mission, fence or rally file; each output's format follows its "
+        "suffix, and a .txt input is read by its content.",
     )
     parser.add_argument(
-        "input", metavar="IN", help="a .plan, .waypoints or .geojson mission, or a path .json"
+        "input",
+        metavar="IN",
+        help="a .plan, .waypoints, .txt (WPL, MAVProxy fence or rally text) or .geojson file, or "
+        "a path .json",
     )
     parser.add_argument(
         "--origin", metavar="LAT,LON,ALT", help="for a path .json: geodetic position of (0, 0, 0)"
@@ -37,7 +41,8 @@ def register(subparsers: Any) -> None:
         metavar="OUT",
         action="append",
         required=True,
-        help="output file (repeatable); .plan, .waypoints or .geojson",
+        help="output file (repeatable): .plan, .geojson, .waypoints/.txt (WPL), .fence.txt or "
+        ".rally.txt (one list, as MAVProxy saves it)",
     )
     parser.add_argument(
         "--autopilot",

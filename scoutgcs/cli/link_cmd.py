@@ -68,7 +68,11 @@ def register(subparsers: Any) -> None:
         help="upload a mission file to the vehicle, then verify it by download",
         description="Upload FILE's lists; success means the vehicle ACCEPTED and reads back equal.",
     )
-    up.add_argument("file", metavar="FILE", help="a .plan, .waypoints or .geojson mission")
+    up.add_argument(
+        "file",
+        metavar="FILE",
+        help="a .plan, .geojson, .waypoints or .txt (WPL, MAVProxy fence or rally) file",
+    )
     up.add_argument("--no-verify", action="store_true", help="skip the readback check")
     up.add_argument(
         "--autopilot",
@@ -82,7 +86,7 @@ def register(subparsers: Any) -> None:
 
     down = subparsers.add_parser(
         "download",
-        help="download the vehicle's mission to a file",
+        help="download the vehicle's lists to a file (every list the format holds)",
         description="Download the vehicle's list(s) and write them to FILE (format by suffix).",
     )
     down.add_argument("-o", "--output", metavar="FILE", required=True, help="where to write")
