@@ -152,6 +152,13 @@ def table(rows: list[dict[str, Any]], note: str) -> str:
     lines.append("")
     for flavor, loss, route, error in failures[:6]:
         lines.append(f"- failed ({flavor}, {loss:.0%}, {route}): {error}")
+    busy = sum(1 for f in failures if f[0] == "px4" and ("at count" in f[3] or "clear" in f[3]))
+    if busy:
+        lines.append(
+            f"- {busy} PX4 failures are the vehicle staying busy for its 5 s timeout after our "
+            "final ACK of a readback was lost (it refuses the next list's COUNT or ignores the "
+            "clear): the busy-vehicle handling in the link, with or without the router"
+        )
     lines.append(f"\n{note}\n")
     return "\n".join(lines) + "\n"
 
