@@ -116,3 +116,13 @@ def test_items_without_a_place_get_null_geometry_and_stay_out_of_the_flight_line
     assert [0.0, 0.0] not in [c[:2] for c in line["geometry"]["coordinates"]]
     assert len(line["geometry"]["coordinates"]) == sum(1 for i in mission.items if i.located)
     assert geojson.loads(geojson.dumps(mission)) == mission
+
+
+def test_current_flags_in_a_geojson_file_are_advisory():
+    body = json.loads(geojson.dumps(scout_mission("px4")))
+    for feature in body["features"]:
+        if feature["properties"].get("role") == "mission_item":
+            feature["properties"]["current"] = 1
+    mission = geojson.loads(json.dumps(body))
+    assert [i.current for i in mission.items] == [1] + [0] * (len(mission.items) - 1)
+    assert any("marked current" in n for n in mission.extras["notes"])

@@ -23,7 +23,15 @@ from scoutgcs.errors import InputError, MissionFormatError
 from scoutgcs.mission.fence import fence_shapes
 from scoutgcs.mission.formats._util import integer, json_float, number
 from scoutgcs.mission.formats.jsontext import json_object, parse_json_object
-from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, Mission, MissionItem, MissionType
+from scoutgcs.mission.items import (
+    Autopilot,
+    MavCmd,
+    MavFrame,
+    Mission,
+    MissionItem,
+    MissionType,
+    with_one_current,
+)
 
 SUFFIXES = (".geojson",)
 HOLDS_FENCE = True
@@ -196,14 +204,16 @@ def _parse(text: str) -> Mission:
                 f"feature {index}: list {list_name!r} is not one of mission, fence, rally"
             )
         lists[str(list_name)].append(_read_item(index, feature, props))
+    items, note = with_one_current(lists["mission"])  # the flag in a file is advisory
     return Mission(
-        items=tuple(lists["mission"]),
+        items=items,
         fence=tuple(lists["fence"]),
         rally=tuple(lists["rally"]),
         home_lat_deg=home[0],
         home_lon_deg=home[1],
         home_alt_amsl_m=home[2],
         autopilot=autopilot,
+        extras={"notes": [note] if note else []},
     )
 
 
