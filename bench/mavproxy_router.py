@@ -28,10 +28,8 @@ os.environ.setdefault("MAVLINK20", "1")
 RESULTS = Path(__file__).with_name("RESULTS.md")
 START_MARK = "<!-- bench:files:start -->"
 END_MARK = "<!-- bench:files:end -->"
-PLAN = (
-    Path(__file__).resolve().parent.parent
-    / "tests/data/field/px4_multicopter_mission_geofence_avoid.plan"
-)
+FIELD = Path(__file__).resolve().parent.parent / "tests" / "data" / "field"
+PLAN = FIELD / "px4_multicopter_mission_geofence_avoid.plan"
 LOSSES = (0.0, 0.10, 0.20)
 TRIALS = 5
 MAVPROXY_SYSID = 250
@@ -97,6 +95,50 @@ def _fresh_trial(flavor: str, loss: float, route: str, seed: int) -> tuple[bool,
         fake.stop()
 
 
+GCS_FILE = FIELD / "ardupilot_cmac_copter_navtest.txt"
+GCS_WAIT_S = 20.0
+
+
+def _mavproxy_gcs_trial(loss: float, seed: int) -> bool:
+    """MAVProxy itself as the GCS: ``wp load`` of a 21-line ArduPilot file to a fresh fake at
+    ``loss``; it counts when the fake holds every item within ``GCS_WAIT_S``."""
+    import pexpect
+
+    from sitl_fakes.autopilot import FakeAutopilot
+
+    fake = FakeAutopilot(flavor="ardupilot", loss_in=loss, loss_out=loss, seed=seed).start()
+    workdir = tempfile.mkdtemp(prefix="mavproxy-bench-")
+    args = ["--master", fake.connect_url, "--mav20", "--source-system", str(MAVPROXY_SYSID)]
+    args += ["--default-modules", "wp", "--state-basedir", workdir, "--streamrate", "-1"]
+    child = pexpect.spawn("mavproxy.py", args, cwd=workdir, encoding="utf-8", timeout=20)
+    try:
+        child.expect(r"online system \d+")
+        child.sendline(f"wp load {GCS_FILE}")
+        want = sum(1 for line in GCS_FILE.read_text().splitlines()[1:] if line.strip())
+        deadline = time.monotonic() + GCS_WAIT_S
+        while time.monotonic() < deadline:
+            if len(fake.stored()) == want and fake.counters.uploads_completed[0]:
+                return True
+            time.sleep(0.1)
+        return False
+    except pexpect.ExceptionPexpect:
+        return False
+    finally:
+        child.close(force=True)
+        fake.stop()
+
+
+def run_mavproxy_gcs(trials: int) -> list[tuple[float, int, int]]:
+    """(loss, completed, trials) for MAVProxy as the uploading GCS, the reference for how a GCS
+    without retransmission fares."""
+    out = []
+    for loss in LOSSES:
+        done = sum(_mavproxy_gcs_trial(loss, seed) for seed in range(trials))
+        out.append((loss, done, trials))
+        print(f"mavproxy as GCS loss {loss:.0%}: {done}/{trials}", flush=True)
+    return out
+
+
 def run(flavors: tuple[str, ...], trials: int) -> list[dict[str, Any]]:
     rows = []
     for flavor in flavors:
@@ -126,7 +168,7 @@ def _fmt(value: float | None) -> str:
     return "–" if value is None else f"{value:.2f}"
 
 
-def table(rows: list[dict[str, Any]], note: str) -> str:
+def table(rows: list[dict[str, Any]], gcs: list[tuple[float, int, int]], note: str) -> str:
     lines = [
         "Upload + verify of PX4's public geofence test plan (5 mission + 9 fence items) through",
         "`mavproxy.py --out` (the field set-up) against the same upload straight to the fake, at",
@@ -158,6 +200,13 @@ def table(rows: list[dict[str, Any]], note: str) -> str:
             f"- {busy} PX4 failures are the vehicle staying busy for its 5 s timeout after our "
             "final ACK of a readback was lost (it refuses the next list's COUNT or ignores the "
             "clear): the busy-vehicle handling in the link, with or without the router"
+        )
+    if gcs:
+        shown = ", ".join(f"{loss:.0%}: {done}/{n}" for loss, done, n in gcs)
+        lines.append(
+            f"\nMAVProxy itself as the GCS (`wp load` of a 21-line ArduPilot file, the fake at the "
+            f"same loss, {GCS_WAIT_S:g} s to finish): {shown} completed. It does not re-send a "
+            "lost COUNT or last item, so this is how a GCS fails under loss, not a target."
         )
     lines.append(f"\n{note}\n")
     return "\n".join(lines) + "\n"
@@ -191,12 +240,13 @@ def main(argv: list[str] | None = None) -> int:
     flavors = ("px4",) if args.quick else ("px4", "ardupilot")
     started_s = time.monotonic()
     rows = run(flavors, trials)
+    gcs = run_mavproxy_gcs(trials)
     minutes = (time.monotonic() - started_s) / 60
     note = (
         f"{'quick' if args.quick else 'full'} run: {trials} trials per cell, "
         f"{minutes:.1f} min on a shared 2-core machine"
     )
-    block = table(rows, note)
+    block = table(rows, gcs, note)
     print(block)
     if not args.no_write:
         write_results(block)
