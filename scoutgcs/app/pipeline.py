@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from scoutgcs.config import PlannerSettings, VehicleLimits
+from scoutgcs.config import GEOMETRY_TOL_M, PlannerSettings, VehicleLimits
 from scoutgcs.errors import (
+    ConfigError,
     InputError,
     InvalidEndpointError,
     PlanningError,
@@ -39,6 +40,8 @@ __all__ = [
     "PlanOutcome",
     "PlannedPath",
     "blocked_footprint",
+    "clearance_metrics",
+    "clearance_summary",
     "make_planner",
     "plan_outcome",
     "plan_path",
@@ -89,6 +92,11 @@ class PlanOutcome:
     map: ObstacleMap = field(repr=False)
     blocked: NDArray[np.bool_] | None = field(default=None, repr=False)
     metrics: dict[str, Metric] = field(default_factory=dict)
+    start_m: tuple[float, float, float] | None = None
+    target_m: tuple[float, float, float] | None = None
+    """The ends as planned (z filled in), so a failed plan can still be drawn."""
+    settings: PlannerSettings | None = None
+    vehicle: VehicleLimits | None = None
 
     @property
     def ok(self) -> bool:
@@ -121,6 +129,20 @@ def _point3(value: PointLike, role: str, height_m: float) -> tuple[float, float,
     return out
 
 
+def _check_under_ceiling(
+    role: str, z_given: bool, point: tuple[float, float, float], vehicle: VehicleLimits
+) -> None:
+    """An end height above the ceiling contradicts the user's own settings: bad input (exit 3)."""
+    z_m = point[2]
+    if z_m <= vehicle.max_alt_m + GEOMETRY_TOL_M:
+        return
+    source = f"its Z in --{role}" if z_given else "--height, which its Z defaults to"
+    raise ConfigError(
+        f"{role} altitude {z_m:g} m is above the ceiling {vehicle.max_alt_m:g} m (--max-alt): "
+        f"lower {source}, or raise --max-alt"
+    )
+
+
 def blocked_footprint(
     m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
@@ -147,6 +169,35 @@ def _footprint_stages(
     cap_m = math.inf if settings.clearance_weight > 0 else vehicle.radius_m
     blocked, clearance_m = inflate_with_clearance(raw, m.grid.resolution_m, vehicle.radius_m, cap_m)
     return raw, blocked, clearance_m
+
+
+CLEARANCE_KEYS = ("min_horizontal_clearance_m", "min_vertical_clearance_m", "min_clearance_m")
+"""Horizontal clearance to the obstacles beside the path, vertical clearance over the roofs flown
+over, and the path file's original name for the horizontal one (kept for its readers)."""
+
+
+def clearance_metrics(report: VerifyReport) -> dict[str, Metric]:
+    """The clearances that have something to be measured to; an absent key means nothing (never
+    infinity): no obstacle beside the path reaches the flight height, or no roof is flown over."""
+    values = (report.min_clearance_m, report.min_vertical_clearance_m, report.min_clearance_m)
+    return {k: v for k, v in zip(CLEARANCE_KEYS, values, strict=True) if math.isfinite(v)}
+
+
+def clearance_summary(metrics: dict[str, Metric]) -> str:
+    """Both clearances in words: beside the path (horizontal) and over the roofs (vertical)."""
+    beside = metrics.get("min_horizontal_clearance_m")
+    over = metrics.get("min_vertical_clearance_m")
+    horizontal = (
+        "no obstacle beside the path reaches the flight height"
+        if not isinstance(beside, int | float)
+        else f"horizontal clearance {float(beside):.2f} m to the obstacles beside the path"
+    )
+    vertical = (
+        "no roof flown over"
+        if not isinstance(over, int | float)
+        else f"vertical clearance {float(over):.2f} m over the roofs flown over"
+    )
+    return f"{horizontal}, {vertical}"
 
 
 def _fmt(p: Sequence[float]) -> str:
@@ -183,6 +234,10 @@ def plan_outcome(
     h = settings.scout_height_m
     s3 = _point3(start, "start", h)
     t3 = _point3(target, "target", h)
+    for role, given, point in (("start", start, s3), ("target", target, t3)):
+        _check_under_ceiling(
+            role, len(list(given)) == 3 and list(given)[2] is not None, point, vehicle
+        )
     via_m = tuple((float(v[0]), float(v[1])) for v in via)
     t_loaded = time.perf_counter()
     _, blocked, clearance_m = _footprint_stages(m, vehicle, settings)
@@ -201,11 +256,21 @@ def plan_outcome(
     def failed(status: str, error: ScoutError, plan: PlanResult | None) -> PlanOutcome:
         metrics["status"] = status
         metrics["plan_time_s"] = time.perf_counter() - t0
-        return PlanOutcome(status, None, plan, error, m, blocked, metrics)
+        return PlanOutcome(
+            status, None, plan, error, m, blocked, metrics, s3, t3, settings, vehicle
+        )
 
     bad = check_endpoints(problem)
     if bad is not None:
-        return failed(bad.status.value, InvalidEndpointError(bad.message), None)
+        message = bad.message
+        import numpy as np
+
+        ends = np.array([s3[:2], *via_m, t3[:2]], dtype=np.float64)
+        if not bool(m.grid.contains(ends).all()):  # which way the axes run is the usual mistake
+            from scoutgcs.maps.info import axes_note
+
+            message += f" ({axes_note(m)})"
+        return failed(bad.status.value, InvalidEndpointError(message), None)
     planner = make_planner(settings.method)
     result = planner.plan(problem)
     t_planned = time.perf_counter()
@@ -238,7 +303,6 @@ def plan_outcome(
             "status": "ok" if report.ok else "verification_failed",
             "length_m": path3d.length_m,
             "horizontal_length_m": path3d.horizontal_length_m,
-            "min_clearance_m": report.min_clearance_m,
             "min_height_above_obstacles_m": report.min_height_above_obstacles_m,
             "max_climb_slope": report.max_climb_slope,
             "max_alt_m": report.max_alt_m,
@@ -255,9 +319,22 @@ def plan_outcome(
         }
     )
     metrics.update({f"planner_{k}": float(v) for k, v in result.stats.items()})
+    metrics.update(clearance_metrics(report))
     if not report.ok:
         error = VerificationError(f"planned path fails the final map check: {report.failure}")
-        return PlanOutcome("verification_failed", None, result, error, m, blocked, metrics)
+        return PlanOutcome(
+            "verification_failed",
+            None,
+            result,
+            error,
+            m,
+            blocked,
+            metrics,
+            s3,
+            t3,
+            settings,
+            vehicle,
+        )
     planned = PlannedPath(
         path3d=path3d,
         path2d=result.path,
@@ -273,7 +350,7 @@ def plan_outcome(
         vehicle=vehicle,
         settings=settings,
     )
-    return PlanOutcome("ok", planned, result, None, m, blocked, metrics)
+    return PlanOutcome("ok", planned, result, None, m, blocked, metrics, s3, t3, settings, vehicle)
 
 
 def plan_path(

@@ -11,10 +11,14 @@ import dataclasses
 import json
 import math
 import sys
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
-from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
+from scoutgcs.config import MESH_MARGIN_M, MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import EXIT_USAGE, ConfigError, ScoutError
+
+if TYPE_CHECKING:
+    from scoutgcs.app.pipeline import PlanOutcome
 
 _V, _P, _M = VehicleLimits(), PlannerSettings(), MissionSettings()
 """The defaults the help text states (flags left out keep the scenario's or these values)."""
@@ -31,6 +35,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--map", metavar="MAP", help="map file or builtin:NAME[?key=value&...]")
     p.add_argument(
         "--resolution", type=float, metavar="M", help="cell size for sources without one"
+    )
+    p.add_argument(
+        "--extent",
+        metavar="X0,Y0,X1,Y1|M",
+        help=f"for a mesh map: its extent in metres, or a margin of ground around the mesh "
+        f"(default {MESH_MARGIN_M:g} m)",
     )
     p.add_argument("--start", metavar="X,Y[,Z]", help="start in local metres")
     p.add_argument("--target", metavar="X,Y[,Z]", help="target in local metres")
@@ -69,13 +79,17 @@ def register(subparsers: Any) -> None:
         "--max-climb",
         type=float,
         metavar="M",
-        help=f"altitude change per --step (default {_V.max_climb_m:g} m)",
+        help=f"largest altitude change in metres per --step of horizontal travel (default "
+        f"{_V.max_climb_m:g} m per {_V.step_m:.3g} m, a slope of {_V.max_climb_slope:.3g} m per m "
+        f"= {math.degrees(math.atan(_V.max_climb_slope)):.0f} deg, i.e. "
+        f"{_V.max_climb_slope * _M.speed_m_s:.1f} m/s of climb at the default "
+        f"{_M.speed_m_s:g} m/s)",
     )
     p.add_argument(
         "--step",
         type=float,
         metavar="M",
-        help=f"horizontal distance of --max-climb (default {_V.step_m:g} m)",
+        help=f"horizontal distance of --max-climb (default {_V.step_m:.3g} m)",
     )
     p.add_argument(
         "--clearance-weight",
@@ -83,7 +97,12 @@ def register(subparsers: Any) -> None:
         metavar="W",
         help="prefer clearance (>= 0; default 0: shortest)",
     )
-    p.add_argument("--origin", metavar="LAT,LON,ALT", help="geodetic position of local (0, 0, 0)")
+    p.add_argument(
+        "--origin",
+        metavar="LAT,LON,ALT",
+        help="geodetic position of local (0, 0, 0): latitude and longitude in degrees, "
+        "altitude in metres AMSL (above mean sea level)",
+    )
     p.add_argument(
         "-o",
         "--output",
@@ -105,9 +124,18 @@ def register(subparsers: Any) -> None:
         metavar="M_S",
         help=f"ground speed after take-off (default {_M.speed_m_s:g} m/s)",
     )
-    m.add_argument("--trigger-distance", type=float, metavar="M", help="camera trigger spacing (m)")
     m.add_argument(
-        "--overlap", type=float, metavar="F", help="image overlap 0..1 (spacing from the FOV)"
+        "--trigger-distance",
+        type=float,
+        metavar="M",
+        help="camera trigger spacing in metres (default: from --camera-fov and --overlap at the "
+        "flight height)",
+    )
+    m.add_argument(
+        "--overlap",
+        type=float,
+        metavar="F",
+        help=f"forward image overlap, a fraction in [0, 1) (default {_M.overlap:g})",
     )
     m.add_argument(
         "--camera-fov",
@@ -161,12 +189,56 @@ def _point(text: str, flag: str, dims: tuple[int, ...] = (2, 3)) -> tuple[float,
     return values
 
 
+def _in(
+    low: float, high: float, *, low_open: bool = False, high_open: bool = False
+) -> Callable[[float], bool]:
+    """A range test for a flag's value: finite, and between the bounds (open or closed)."""
+
+    def ok(v: float) -> bool:
+        above = v > low if low_open else v >= low
+        below = v < high if high_open else v <= high
+        return math.isfinite(v) and above and below
+
+    return ok
+
+
+_POSITIVE = _in(0.0, math.inf, low_open=True)
+_NON_NEGATIVE = _in(0.0, math.inf)
+FLAG_RANGES: dict[str, tuple[Callable[[float], bool], str]] = {
+    "height": (_POSITIVE, "metres > 0"),
+    "resolution": (_POSITIVE, "metres > 0"),
+    "radius": (_NON_NEGATIVE, "metres >= 0"),
+    "vertical_clearance": (_NON_NEGATIVE, "metres >= 0"),
+    "max_alt": (_POSITIVE, "metres > 0"),
+    "max_climb": (_POSITIVE, "metres > 0"),
+    "step": (_POSITIVE, "metres > 0"),
+    "clearance_weight": (_NON_NEGATIVE, "a weight >= 0"),
+    "speed": (_POSITIVE, "m/s > 0"),
+    "trigger_distance": (_POSITIVE, "metres > 0"),
+    "overlap": (_in(0.0, 1.0, high_open=True), "a fraction in [0, 1)"),
+    "camera_fov": (_in(0.0, 180.0, low_open=True, high_open=True), "degrees in (0, 180)"),
+    "acceptance_radius": (_NON_NEGATIVE, "metres >= 0"),
+    "fence_margin": (_NON_NEGATIVE, "metres >= 0"),
+}
+"""Each numeric flag's valid range, checked up front so that errors name the flag the user typed."""
+
+
+def _check_flag_values(args: argparse.Namespace) -> None:
+    for dest, (ok, expected) in FLAG_RANGES.items():
+        value = getattr(args, dest, None)
+        if value is not None and not ok(value):
+            flag = "--" + dest.replace("_", "-")
+            raise ConfigError(f"{flag} {value:g}: expected {expected}")
+
+
 def _plan(args: argparse.Namespace) -> int:
     from scoutgcs.app.outputs import write_plan_outputs
-    from scoutgcs.app.pipeline import plan_outcome
+    from scoutgcs.app.pipeline import CLEARANCE_KEYS, clearance_summary, plan_outcome
     from scoutgcs.app.scenario import load_scenario
     from scoutgcs.mission.geo import GeoOrigin
+    from scoutgcs.wording import counted, duration_text
 
+    _check_flag_values(args)
     mission_settings = MissionSettings()
     if args.scenario:
         sc = load_scenario(args.scenario)
@@ -184,6 +256,10 @@ def _plan(args: argparse.Namespace) -> int:
         map_source = args.map
     if args.resolution is not None:
         resolution = args.resolution
+    if args.extent is not None and map_source is not None:
+        from scoutgcs.cli.map_cmd import with_extent
+
+        map_source = with_extent(map_source, args.extent)
     if args.start:
         start = _point(args.start, "--start")
     if args.target:
@@ -247,8 +323,11 @@ def _plan(args: argparse.Namespace) -> int:
         "map": map_source,
         "metrics": _jsonable(outcome.metrics),
     }
+    if outcome.planned is not None:  # null: nothing beside the path / no roof flown over
+        summary["metrics"].update({k: outcome.metrics.get(k) for k in CLEARANCE_KEYS})
     if outcome.error is not None:
         summary["error"] = str(outcome.error)
+        summary["outputs"] = _draw_failure(outcome, outputs)
         if args.json:
             print(json.dumps(summary))
         raise outcome.error
@@ -268,11 +347,12 @@ def _plan(args: argparse.Namespace) -> int:
             print(json.dumps(summary))
         raise
     m = planned.metrics
+    waypoints = counted(int(m["waypoint_count"]), "waypoint")
     print(
-        f"planned {float(m['length_m']):.1f} m with {m['waypoint_count']} waypoints "
-        f"({m['method']}, {m['projection']}): min clearance {float(m['min_clearance_m']):.2f} m, "
-        f"max climb {float(m['max_climb_slope']):.3f} m/m, altitude rmse "
-        f"{float(m['altitude_rmse_m']):.2f} m, {float(m['plan_time_s']):.2f} s"
+        f"planned {float(m['length_m']):.1f} m with {waypoints} ({m['method']}, "
+        f"{m['projection']}): {clearance_summary(m)}; max climb "
+        f"{float(m['max_climb_slope']):.3f} m per m, altitude rmse "
+        f"{float(m['altitude_rmse_m']):.2f} m, in {duration_text(float(m['plan_time_s']))}"
         + (f"; wrote {', '.join(written)}" if written else ""),
         file=sys.stderr,
     )
@@ -282,6 +362,29 @@ def _plan(args: argparse.Namespace) -> int:
         summary["origin"] = None if origin is None else dataclasses.asdict(origin)
         print(json.dumps(summary))
     return 0
+
+
+def _draw_failure(outcome: PlanOutcome, outputs: list[str]) -> list[str]:
+    """A failed plan still gets its pictures (where the method stopped is what they are for);
+    no other output is written for it."""
+    from pathlib import Path
+
+    from scoutgcs.app.outputs import PICTURE_SUFFIX, failure_picture
+    from scoutgcs.app.render import render_plan
+
+    pngs = [o for o in outputs if Path(o).suffix.lower() == PICTURE_SUFFIX]
+    picture = failure_picture(outcome) if pngs else None
+    if picture is None:
+        return []
+    drawn = []
+    for png in pngs:
+        if not Path(png).parent.is_dir():
+            print(f"scoutgcs: warning: output {png}: directory does not exist", file=sys.stderr)
+            continue
+        render_plan(picture, png)
+        drawn.append(png)
+        print(f"scoutgcs: drew the failed plan to where it stopped: {png}", file=sys.stderr)
+    return drawn
 
 
 def _mission_settings(args: argparse.Namespace, base: MissionSettings) -> MissionSettings:
