@@ -117,14 +117,14 @@ def planned_home(
         lat, lon, alt = vehicle_home
         notes.append(
             f"home: the vehicle's HOME_POSITION ({lat:.7f}, {lon:.7f}, {alt:g} m AMSL), as "
-            "the file names none"
+            "the mission names none"
         )
         return vehicle_home
     first = _first_located(mission)
     if first is not None:
         notes.append(
-            f"home: the first positioned item ({first[0]:.7f}, {first[1]:.7f}), as the file "
-            "names none and no HOME_POSITION is known"
+            f"home: the first positioned item ({first[0]:.7f}, {first[1]:.7f}), as the "
+            "mission names none and no HOME_POSITION is known"
         )
     return first
 

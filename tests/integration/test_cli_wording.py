@@ -43,7 +43,9 @@ def test_px4_upload_and_download_count_every_item(
     assert capsys.readouterr().err.strip().startswith("uploaded 3 mission items")
     back = tmp_path / "back.plan"
     assert main(["download", "--connect", fake.connect_url, "-o", str(back)]) == EXIT_OK
-    assert capsys.readouterr().err.strip() == f"downloaded 3 mission items to {back}"
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1] == f"downloaded 3 mission items (no fence or rally on the vehicle) to {back}"
+    assert "home: the vehicle's HOME_POSITION" in err[0]  # PX4 has no home item
 
 
 @pytest.mark.parametrize(
