@@ -300,9 +300,9 @@ def _download(args: argparse.Namespace) -> int:
         "notes": notes,
         **counts,
     }
-    held = {k: v for k, v in counts.items() if v or k == "mission"}
-    text = ", ".join(list_count(k, v, autopilot == Autopilot.ARDUPILOT) for k, v in held.items())
-    empty = [k for k in counts if k not in held]
+    present = {k: v for k, v in counts.items() if v or k == "mission"}
+    text = ", ".join(list_count(k, v, autopilot == Autopilot.ARDUPILOT) for k, v in present.items())
+    empty = [k for k in counts if k not in present]
     text += f" (no {' or '.join(empty)} on the vehicle)" if empty else ""
     note = f" ({' and '.join(left_out)} left out: {fmt.SUFFIXES[0]} cannot hold them)"
     _emit(args, summary, f"downloaded {text} to {args.output}{note if left_out else ''}")
