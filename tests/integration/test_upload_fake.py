@@ -195,6 +195,7 @@ def test_random_fault_soak_never_reports_a_false_success(
             except TransferFailed as exc:
                 outcomes["failed"] += 1
                 assert "failed" in str(exc) and ("vehicle" in str(exc) or "retries" in str(exc))
+                fake.stop()  # a finished trial's fake stops polling, so later ones see no load
                 continue
         stored = fake.stored()
         assert readback_differences(mission.items, stored, autopilot) == [], faults
