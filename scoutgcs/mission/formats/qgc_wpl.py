@@ -1,10 +1,14 @@
-"""QGC WPL 110 text (``.waypoints``) <-> :class:`Mission`: the ArduPilot / Mission Planner format.
+"""QGC WPL 110 text (``.waypoints``, ``.txt``) <-> :class:`Mission`: Mission Planner, MAVProxy and
+ArduPilot's own format.
 
 Twelve tab-separated fields per line (seq, current, frame, command, p1-p4, lat, lon, alt,
-autocontinue), line 0 is home, LF endings. Latitude and longitude are written as exact decimal
-degE7 with 8 places, so they read back to the same integer; other numbers use the shortest text
-that reads back exactly. For PX4 missions (no home item) line 0 is still the home line and is not an
-item. The format carries no fence or rally list and no autopilot: readers pass ``autopilot``.
+autocontinue), LF endings. Latitude and longitude are written as exact decimal degE7 with 8
+places, so they read back to the same integer; other numbers use the shortest text that reads
+back exactly. Writers put the home on line 0 (for PX4 missions, which have no home item, it is
+only the planned home). Readers take line 0 as the home only when it looks like one
+(:func:`looks_like_home`); anything else there is a mission item. A file holds one list: a file of
+fence (5000-5004) or rally (5100) items reads into that list, and :class:`ListFile` writes one.
+The format names no autopilot: readers pass ``autopilot`` where it matters.
 """
 
 from __future__ import annotations
