@@ -100,6 +100,34 @@ RANDOM_MIN_RECT_CELLS = 2
 RANDOM_MAX_RECT_FRACTION = 0.12
 
 
+# --- Georeferenced maps and terrain (scoutgcs.geodata) -------------------------------------------
+GEO_WINDOW_MARGIN_M = 300.0
+"""A windowed read covers the endpoints' bounding box plus this much on every side."""
+GEO_LATTICE_CELLS = 16
+"""Cell centres are projected exactly every this many cells and interpolated in between (the
+map-projection distortion over 16 m is far below a millimetre)."""
+GEO_MIN_OBSTACLE_M = 0.5
+"""DSM minus DTM below this is ground (survey noise), not an obstacle."""
+GEO_MAX_MAP_CELLS = 60_000_000
+"""Largest local grid a georeferenced map may be read into (about 1 GB of working arrays)."""
+TERRAIN_ALTITUDE_TOLERANCE_M = 1.0
+"""Over terrain, altitude breakpoints may be dropped where the flown line stays this close to the
+QP profile (floors and ceilings still hold exactly): a 0.05 m tolerance would follow every bump
+of the ground with a waypoint."""
+BUILDING_LEVEL_HEIGHT_M = 3.0
+"""Height of one storey: a footprint with ``building:levels`` = n stands n x 3 m tall."""
+BUILDING_DEFAULT_HEIGHT_M = 10.0
+"""Height of a footprint with neither ``height`` nor ``building:levels`` (a warning says so)."""
+FOOTPRINT_MARGIN_M = 50.0
+"""Footprints loaded whole are mapped with this much open ground around them."""
+LIDAR_GROUND_CLASS = 2
+"""ASPRS LAS classification of ground points (the DTM is built from them)."""
+LIDAR_MIN_GAP_M = 3.0
+"""Space under an overhang (ground seen below the lowest return) must be this tall to be kept."""
+ROOF_MIN_HEIGHT_M = 2.0
+"""A start or target standing on an obstacle taller than this is on a roof, not on the ground."""
+
+
 # --- Planner core: altitude QP, seed method, verification ---------------------------------------
 ALTITUDE_QP_EPS = (1e-3, 1e-5, 1e-7, 1e-10)
 """OSQP tolerances tried in turn (warm-started) until polishing makes the active set exact."""
@@ -157,7 +185,7 @@ GEOJSON_MATCH_TOL_DEG = 1e-7
 """Largest gap between a GeoJSON Point and its item's degE7 x/y before the reader refuses it."""
 
 MISSION_ENDS = ("land", "rtl")
-MISSION_ALT_FRAMES = ("relative", "amsl")
+MISSION_ALT_FRAMES = ("relative", "amsl", "terrain")
 MISSION_AUTOPILOTS = ("ardupilot", "px4")
 
 
@@ -180,7 +208,8 @@ class MissionSettings:
     end: str = "land"
     """``land`` at the target or ``rtl`` (return to launch)."""
     alt_frame: str = "relative"
-    """``relative`` (MAV_FRAME_GLOBAL_RELATIVE_ALT, above home) or ``amsl`` (MAV_FRAME_GLOBAL)."""
+    """``relative`` (MAV_FRAME_GLOBAL_RELATIVE_ALT, above home), ``amsl`` (MAV_FRAME_GLOBAL) or
+    ``terrain`` (MAV_FRAME_GLOBAL_TERRAIN_ALT, above the ground beneath; needs a terrain map)."""
     autopilot: str = "ardupilot"
     """``ardupilot`` (seq 0 is the home placeholder) or ``px4``; also selects the item limits."""
     fence: bool = True
@@ -236,6 +265,15 @@ GCS_COMPID = 190
 AUTOPILOT_COMPID = 1
 """MAV_COMP_ID_AUTOPILOT1: where transfers are addressed when the vehicle's compid is unknown."""
 LINK_HEARTBEAT_INTERVAL_S = 1.0
+TERRAIN_GRIDS_EAST = 8
+TERRAIN_GRIDS_NORTH = 7
+"""A TERRAIN_REQUEST mask covers 8 x 7 grids (56 bits, row major from the south-west)."""
+TERRAIN_GRID_POINTS = 4
+"""Each grid (one TERRAIN_DATA) holds 4 x 4 heights, ``grid_spacing`` apart."""
+TERRAIN_SERVE_IDLE_S = 1.5
+"""After an upload, terrain requests are answered until the vehicle is quiet this long ..."""
+TERRAIN_SERVE_MAX_S = 20.0
+"""... or for at most this long."""
 """Our heartbeat rate while connected (MAVLink's customary 1 Hz)."""
 LINK_SIGNING_KEY_BYTES = 32
 RTT_WINDOW_SAMPLES = 16

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
+from scoutgcs.config import ROOF_MIN_HEIGHT_M, MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import InputError
 from scoutgcs.trajectory import FloatArray
 from scoutgcs.wording import counted
@@ -64,6 +64,7 @@ def build_mission(
     *,
     obstacle_map: ObstacleMap | None,
     ceiling_m: float,
+    ground_m: FloatArray | None = None,
 ) -> tuple[Mission, tuple[str, ...]]:
     """The mission that flies ``path_enu`` (local ENU, start first) from ``origin``, and notes.
 
@@ -90,7 +91,12 @@ def build_mission(
         fence_items = tuple(fence.items)
         notes = tuple(fence.notes)
     mission = expand_mission(
-        path_enu, origin, settings, fence=fence_items, rally=rally_for_settings(origin, settings)
+        path_enu,
+        origin,
+        settings,
+        fence=fence_items,
+        rally=rally_for_settings(origin, settings),
+        ground_m=ground_m,
     )
     return mission, notes
 
@@ -98,14 +104,41 @@ def build_mission(
 def mission_for_plan(
     planned: PlannedPath, origin: GeoOrigin, settings: MissionSettings
 ) -> tuple[Mission, tuple[str, ...]]:
-    """The mission that flies ``planned`` from ``origin`` (see :func:`build_mission`)."""
+    """The mission that flies ``planned`` from ``origin`` (see :func:`build_mission`).
+
+    A take-off from a roof (allowed by ``--start-on-roof``) puts home on the roof: the vehicle
+    measures relative altitudes from where it stands, so home's altitude rises by the roof's
+    height and every relative altitude drops by it (AMSL and terrain heights stay the same).
+    """
+    import dataclasses
+
+    import numpy as np
+
+    from scoutgcs.planning.takeoff import roof_height_m
+
+    roof_m = roof_height_m(planned.map, planned.start_m[:2])
+    roof_m = roof_m if roof_m > ROOF_MIN_HEIGHT_M else 0.0
+    path = np.asarray(planned.path3d.points_m, dtype=np.float64).copy()
+    ground = terrain_under_path_m(planned)
+    if roof_m > 0:
+        origin = dataclasses.replace(origin, alt_amsl_m=origin.alt_amsl_m + roof_m)
+        path[:, 2] -= roof_m
+        ground = (np.zeros(len(path)) if ground is None else ground) - roof_m
     return build_mission(
-        planned.path3d.points_m,
+        path,
         origin,
         settings,
         obstacle_map=planned.map,
         ceiling_m=float(planned.profile.ceiling_m),
+        ground_m=ground,
     )
+
+
+def terrain_under_path_m(planned: PlannedPath) -> FloatArray | None:
+    """Local z of the ground under each waypoint over a terrain map (None: flat ground, z = 0)."""
+    if not planned.map.has_terrain:
+        return None
+    return planned.map.ground_at_m(planned.path3d.xy_m)
 
 
 def mission_for_path_file(
@@ -113,9 +146,10 @@ def mission_for_path_file(
 ) -> tuple[Mission, tuple[str, ...]]:
     """The mission for a path ``.json`` file: its own origin unless ``origin`` is given, and the
     geofence from the map it names (resolved against the file's folder)."""
+    from scoutgcs.app.georoute import load_map_for_path
     from scoutgcs.app.pathfile import read_path_json
     from scoutgcs.config import VehicleLimits
-    from scoutgcs.maps import load_map, resolve_map_source
+    from scoutgcs.maps import resolve_map_source
 
     pf = read_path_json(path)
     chosen = origin if origin is not None else pf.origin
@@ -126,7 +160,12 @@ def mission_for_path_file(
     obstacle_map = None
     if pf.map is not None and settings.fence:
         source = resolve_map_source(pf.map.source, Path(path).resolve().parent)
-        obstacle_map = load_map(source, resolution_m=pf.map.resolution_m)
+        obstacle_map = load_map_for_path(
+            source,
+            pf.map.resolution_m,
+            (chosen.lat_deg, chosen.lon_deg, chosen.alt_amsl_m),
+            pf.waypoints_m,
+        )
     ceiling_m = pf.settings.max_alt_m if pf.settings is not None else VehicleLimits().max_alt_m
     return build_mission(
         pf.waypoints_m, chosen, settings, obstacle_map=obstacle_map, ceiling_m=ceiling_m
@@ -207,9 +246,14 @@ def plan_picture(
         start_m=planned.start_m,
         target_m=planned.target_m,
         profile=AltitudeProfile(
-            prof.distance_m, prof.floor_m, float(prof.ceiling_m), float(prof.height_m)
+            prof.distance_m,
+            prof.floor_m,
+            float(prof.ceiling_m),
+            float(prof.height_m),
+            **_terrain_profile(planned.map, prof.samples_xy_m, planned.vehicle),
         ),
         title=title,
+        ground_m=planned.map.ground if planned.map.has_terrain else None,
         via_m=planned.via_m,
         fence_boundary_m=boundary,
         fence_exclusions_m=exclusions,
@@ -249,12 +293,16 @@ def path_picture(
         target_m=ends_m[1],
         profile=AltitudeProfile(
             cumulative_distance_m(samples),
-            leg_floors_m(samples, m.heightmap_m, m.grid, vehicle),
+            leg_floors_m(
+                samples, m.heightmap_m, m.grid, vehicle, m.ground if m.has_terrain else None
+            ),
             vehicle.max_alt_m,
             settings.scout_height_m,
+            **_terrain_profile(m, samples, vehicle),
         ),
         title=title,
         notes=dict(notes or {}),
+        ground_m=m.ground if m.has_terrain else None,
         via_m=via_m,
         fence_boundary_m=boundary,
         fence_exclusions_m=exclusions,
@@ -283,6 +331,29 @@ def failure_picture(outcome: PlanOutcome) -> PlanPicture | None:
         title=f"{method} method: {outcome.status} (path drawn to where it stopped)",
         notes={method: outcome_note(outcome)},
     )
+
+
+def _terrain_profile(
+    m: ObstacleMap, samples_xy_m: FloatArray, vehicle: VehicleLimits
+) -> dict[str, FloatArray]:
+    """Ground, obstacle tops and the ceiling above ground along profile samples (terrain maps
+    only: an empty dict over flat ground)."""
+    import numpy as np
+
+    from scoutgcs.planning.altitude import leg_ceilings_m
+
+    if not m.has_terrain:
+        return {}
+    cells = m.grid.metres2cell(samples_xy_m)
+    ix = np.clip(cells[:, 0], 0, m.shape[0] - 1)
+    iy = np.clip(cells[:, 1], 0, m.shape[1] - 1)
+    ground = np.asarray(m.ground[ix, iy], dtype=np.float64)
+    tops = m.heightmap_m[ix, iy]
+    return {
+        "ground_m": ground,
+        "obstacle_top_m": ground + np.where(np.isfinite(tops), tops, 0.0),
+        "ceiling_profile_m": leg_ceilings_m(samples_xy_m, m.ground, m.grid, vehicle),
+    }
 
 
 def _map_source_for(out: Path, source: str) -> str:

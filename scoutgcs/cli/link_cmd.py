@@ -84,6 +84,12 @@ def register(subparsers: Any) -> None:
         help="autopilot a WPL FILE was written for (the format does not say; default: the "
         "connected vehicle's); the mission is retargeted to the vehicle's conventions either way",
     )
+    up.add_argument(
+        "--terrain",
+        metavar="DEM.tif",
+        help="answer the vehicle's terrain requests (terrain-frame missions) from this DEM, "
+        "during the upload and until the vehicle stops asking",
+    )
     _common(up, types_default=None, types_help=UPLOAD_TYPES_HELP)
     up.set_defaults(func=_upload)
 
@@ -156,6 +162,19 @@ def _emit(args: argparse.Namespace, summary: dict[str, Any], line: str) -> None:
     print(line, file=sys.stderr)
 
 
+@contextmanager
+def _terrain_service(dem: str | None) -> Iterator[Any]:
+    """A terrain responder over ``dem`` for the length of the link (None without a DEM)."""
+    if dem is None:
+        yield None
+        return
+    from scoutgcs.geodata.heights import RasterHeights
+    from scoutgcs.link.terrain import TerrainResponder
+
+    with RasterHeights(dem) as heights:
+        yield TerrainResponder(heights)
+
+
 def _upload(args: argparse.Namespace) -> int:
     """Read FILE (refused before connecting if broken), fit it to the vehicle, upload, verify.
 
@@ -175,7 +194,13 @@ def _upload(args: argparse.Namespace) -> int:
         kinds = [int(kind) for kind in lists_in_file(args.file, mission)]
         if len(kinds) == len(_TYPES) - 1:
             kinds = [_TYPES["all"]]  # the file speaks for every list: empty ones are cleared
-    with _connect(args) as conn, _progress_bar(sys.stderr.isatty()) as progress:
+    with (
+        _terrain_service(args.terrain) as terrain,
+        _connect(args) as conn,
+        _progress_bar(sys.stderr.isatty()) as progress,
+    ):
+        if terrain is not None:
+            conn.listeners.append(terrain)
         vehicle = conn.vehicle.autopilot if conn.vehicle else Autopilot.GENERIC
         if chosen is None and vehicle == Autopilot.PX4:
             mission = read_mission(args.file, autopilot=vehicle)  # a WPL home line is not an item
@@ -187,6 +212,10 @@ def _upload(args: argparse.Namespace) -> int:
             verify=not args.no_verify,
             progress=progress,
         )
+        if terrain is not None:
+            from scoutgcs.link.terrain import serve_terrain
+
+            serve_terrain(conn, terrain)
     warn_notes(args.file, report.changes)
     summary = report.to_json()
     summary["file"] = args.file
