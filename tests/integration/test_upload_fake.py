@@ -21,6 +21,7 @@ __all__ = ["fake_autopilot", "link_proxy"]  # fixtures used by name below
 pytestmark = pytest.mark.timeout(60)
 
 HOME = (473977420, 85455940, 488.0)
+SOAK_CONNECT_TIMEOUT_S = 15.0
 
 
 def mission_for(autopilot: Autopilot, n: int, *, fence: int = 0) -> Mission:
@@ -189,7 +190,9 @@ def test_random_fault_soak_never_reports_a_false_success(
             faults["reject_at_seq"] = int(rng.integers(1, 5))
         fake = fake_autopilot(flavor=flavor, seed=trial, **faults)
         mission = mission_for(autopilot, int(rng.integers(2, 15)))
-        with _connect(fake.connect_url) as conn:
+        # At 30 % loss each way, one heartbeat round trip in five seconds fails about 1 in 40
+        # connects: the soak is about uploads, so it gives discovery room.
+        with connect(fake.connect_url, timeout_s=SOAK_CONNECT_TIMEOUT_S) as conn:
             try:
                 upload(conn, mission, settings=settings)
             except TransferFailed as exc:
