@@ -18,6 +18,25 @@ PAPER_SCOUT_HEIGHT_M = 35.0
 PAPER_CLIMB_STEP_M = 1.0
 PAPER_STEP_CELLS = math.sqrt(2.0)
 
+# --- Flight-time objective and 3D decisions (scoutgcs.planning.decide3d) -----------------------
+COSTS = ("length", "time")
+"""``length``: the shortest path at the scouting height (flying over only what sits below the
+band); ``time``: the quickest flight, climbing over taller obstacles when that beats the detour."""
+CLIMB_RATE_M_S = 2.5
+"""Vertical speed up, as ArduPilot's WPNAV_SPEED_UP default (250 cm/s)."""
+DESCENT_RATE_M_S = 1.5
+"""Vertical speed down, as ArduPilot's WPNAV_SPEED_DN default (150 cm/s)."""
+OFF_HEIGHT_PENALTY_S_PER_M_S = 0.01
+"""Cost of flying away from the scouting height: this many seconds per metre-second (|z - h| dt),
+so 10 m above the scouting height for 100 s costs as much as 10 s more flight."""
+DECIDE_MAX_LEVELS = 6
+"""Band tops tried by the time objective besides the scouting height (distinct obstacle tops)."""
+DECIDE_LEVEL_STEP_M = 5.0
+"""Obstacle tops are grouped into levels this far apart (one plan per level)."""
+TIME_FLOOR_REL_TOL = 1e-4
+"""A candidate within this fraction of the straight-line time ends the time objective's search:
+no other could save more than that share of the flight (a nearly straight band plan is final)."""
+
 
 @dataclass(frozen=True)
 class VehicleLimits:
@@ -59,6 +78,17 @@ class PlannerSettings:
     """Horizontal spacing of altitude samples along the 2D path."""
     unknown_is_free: bool = False
     """Treat unknown cells (0.20 < p < 0.65) as free instead of occupied."""
+    cost: str = "length"
+    """``length`` or ``time`` (see ``COSTS``): what the plan minimises."""
+    speed_m_s: float | None = None
+    """Horizontal speed the flight-time objective assumes (None: ``MISSION_SPEED_M_S``, the
+    mission's DO_CHANGE_SPEED)."""
+    climb_rate_m_s: float = CLIMB_RATE_M_S
+    descent_rate_m_s: float = DESCENT_RATE_M_S
+    off_height_penalty_s_per_m_s: float = OFF_HEIGHT_PENALTY_S_PER_M_S
+    band_top_m: float | None = None
+    """Highest altitude the band projection lets the vehicle use (None: the scouting height, or
+    the ceiling if lower); the time objective raises it to climb over taller obstacles."""
 
 
 # Numerical tolerances.
@@ -371,3 +401,19 @@ REFERENCE_REGION_FACTOR = 1.03
 """Any-angle reference: 16-connected distances exceed Euclidean ones by at most this factor."""
 REFERENCE_EDGE_BATCH = 4096
 """Any-angle reference: sight lines checked per segments_free call."""
+
+# --- Exact any-angle search (scoutgcs.planning.path2d.visgraph) -------------------------------
+EXACT_CORNER_OFFSET_M = 1e-3
+"""Bends sit this far from the obstacle corner they wrap (diagonally, in free space): the infimum
+touches the corner, which the supercover rule forbids; the excess is <= this x total turning."""
+EXACT_MAX_CANDIDATES = 8_000
+"""The exact search gives up (the grid planner's path stands) above this many corners in reach.
+Its cost grows about as the square of that count on dense maps (measured on 25 % random grids:
+2,800 corners 1 s, 10,000 corners 9 s, 23,000 corners 40 s); city maps have a few hundred."""
+EXACT_SIGHT_STEP_CELLS = 4.0
+"""Batched sight lines march outwards in pieces of this many cells at first (most lines among
+dense obstacles die in the first piece)."""
+EXACT_SIGHT_GROWTH = 4.0
+"""Each round's piece is this many times longer: few rounds (numpy calls) for long free lines."""
+EXACT_TOL_M = 1e-9
+"""Length comparisons of the exact search (relaxation, the ellipse bound, straight-vertex drops)."""

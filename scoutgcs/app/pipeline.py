@@ -166,6 +166,8 @@ def _footprint_stages(
     # The band reaches the scouting height, or the ceiling if that is lower: anything taller must be
     # flown around.
     band_top_m = min(settings.scout_height_m, vehicle.max_alt_m)
+    if settings.band_top_m is not None:  # the time objective's raised bands
+        band_top_m = settings.band_top_m
     raw = footprint(m, settings.projection, band_top_m, vehicle.vertical_clearance_m)
     cap_m = math.inf if settings.clearance_weight > 0 else vehicle.radius_m
     blocked, clearance_m = inflate_with_clearance(raw, m.grid.resolution_m, vehicle.radius_m, cap_m)
@@ -307,6 +309,13 @@ def plan_outcome(
             resolution_m=map_resolution_m,
         )
         m, start, target, via = routed.map, routed.start, routed.target, routed.via
+    if settings.cost == "time":
+        from scoutgcs.app.timeplan import plan_by_time
+
+        return plan_by_time(m, start, target, vehicle=vehicle, settings=settings, via=via)
+    from scoutgcs.planning.decide3d import TimeModel
+
+    TimeModel.from_settings(settings)  # the cost settings are checked whichever cost is used
     h = settings.scout_height_m
     s3 = _point3(start, "start", h)
     t3 = _point3(target, "target", h)
@@ -412,7 +421,7 @@ def plan_outcome(
             "pipeline_time_s": time.perf_counter() - t_loaded,
         }
     )
-    metrics.update({f"planner_{k}": float(v) for k, v in result.stats.items()})
+    metrics.update(result_metrics(result, path3d.points_m, settings))
     metrics.update(clearance_metrics(report))
     if not report.ok:
         error = VerificationError(f"planned path fails the final map check: {report.failure}")
@@ -445,6 +454,21 @@ def plan_outcome(
         settings=settings,
     )
     return PlanOutcome("ok", planned, result, None, m, blocked, metrics, s3, t3, settings, vehicle)
+
+
+def result_metrics(
+    result: PlanResult, points_m: NDArray[np.float64], settings: PlannerSettings
+) -> dict[str, Metric]:
+    """The 2D planner's counts and the flown path's time and cost (whatever the objective)."""
+    from scoutgcs.planning.decide3d import TimeModel, flight_cost
+
+    cost = flight_cost(points_m, TimeModel.from_settings(settings))
+    return {
+        **{f"planner_{k}": float(v) for k, v in result.stats.items()},
+        "flight_time_s": cost.time_s,
+        "off_height_m_s": cost.off_height_m_s,
+        "time_cost_s": cost.cost_s,
+    }
 
 
 def plan_path(
