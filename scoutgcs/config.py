@@ -219,6 +219,42 @@ class MissionSettings:
                 )
 
 
+# --- Scouting tasks: survey, many sites, sorties (scoutgcs.tasks, scoutgcs.fleet) ----------------
+SURVEY_SIDE_OVERLAP = 0.6
+"""Side overlap between neighbouring lanes' footprints (a common survey figure)."""
+SURVEY_FRONT_OVERLAP = CAMERA_OVERLAP
+CAMERA_VFOV_DEG = 55.0
+"""Vertical (along-track) field of view of the default camera: 4:3 with the 70 deg HFOV."""
+NAMED_CAMERAS_MM: dict[str, tuple[float, float, float]] = {
+    "rx100": (13.2, 8.8, 10.4),
+    "phantom4pro": (13.2, 8.8, 8.8),
+    "a6000-20mm": (23.5, 15.6, 20.0),
+}
+"""Sensor width, sensor height and focal length in millimetres; the width lies across track."""
+SURVEY_ANGLE_CANDIDATES = 12
+"""--lane-angle auto tries this many directions over 180 deg (plus the area's own edges)."""
+SURVEY_MIN_LANE_M = 1.0
+"""Lane pieces shorter than this are dropped (their neighbours' footprints cover them)."""
+SURVEY_SAMPLES_PER_CELL = 4
+"""Lanes are cut around blocked cells by sampling the footprint this many times per cell."""
+SURVEY_HOVER_S = 2.0
+"""--capture hover: how long the vehicle holds at each capture point."""
+TASK_EDGE_MARGIN_M = FENCE_MARGIN_M + 1.0
+"""Lanes and sites stay this far inside the map edge, so they are inside the geofence."""
+TRANSIT_WINDOW_MIN_M = 60.0
+TRANSIT_WINDOW_FACTOR = 0.5
+"""A transit is first planned on the map cut to its ends' bounding box plus the larger of
+MIN and FACTOR x their distance (much faster on large maps); the whole map if that fails."""
+SITES_EXACT_MAX = 10
+"""Up to this many sites the best order is exact (Held-Karp); beyond it 2-opt and Or-opt."""
+SITES_FIELD_CELLS = 250_000
+"""Distance fields are computed on a grid pooled to about this many cells (conservatively
+blocked), which keeps one Dijkstra per site fast on large maps."""
+FLEET_ALT_SEPARATION_M = 10.0
+"""Vehicle k of a fleet flies k times this much above the scouting height: own altitude band."""
+SITES_LOCAL_ROUNDS = 200
+"""Bound on improvement rounds of the site-order local search."""
+
 # --- Vehicle link: connection, transfer timers, readback (scoutgcs.link) --------------------------
 GCS_SYSID = 255
 """Our own MAVLink system id (the usual ground-station id)."""

@@ -32,7 +32,7 @@ if TYPE_CHECKING:
 
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.planning.altitude import AltitudeProfile
-    from scoutgcs.planning.path2d.base import Planner2D, PlanResult
+    from scoutgcs.planning.path2d.base import Planner2D, PlanningProblem, PlanResult
     from scoutgcs.planning.verify import VerifyReport
 
 __all__ = [
@@ -42,6 +42,7 @@ __all__ = [
     "make_planner",
     "plan_outcome",
     "plan_path",
+    "planning_problem",
 ]
 
 PointLike = Sequence[float | None]
@@ -127,6 +128,28 @@ def blocked_footprint(
     """The columns the planner must fly around, before and after inflation by the radius."""
     raw, blocked, _ = _footprint_stages(m, vehicle, settings)
     return raw, blocked
+
+
+def planning_problem(
+    m: ObstacleMap,
+    start_m: Sequence[float],
+    target_m: Sequence[float],
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+) -> PlanningProblem:
+    """The 2D query the planner of ``settings.method`` solves between two points (for tasks that
+    join many legs and check the whole flight once, instead of one pipeline run per leg)."""
+    from scoutgcs.planning.path2d.base import PlanningProblem
+
+    _, blocked, clearance_m = _footprint_stages(m, vehicle, settings)
+    return PlanningProblem(
+        m.grid,
+        blocked,
+        clearance_m,
+        (float(start_m[0]), float(start_m[1])),
+        (float(target_m[0]), float(target_m[1])),
+        clearance_weight=settings.clearance_weight,
+    )
 
 
 def _footprint_stages(

@@ -205,13 +205,20 @@ def render_plan(pic: PlanPicture, out_png: str | Path) -> Path:
     _draw_map(fig.add_subplot(grid[:, 0]), pic)
     _draw_3d(fig.add_subplot(grid[0, 1], projection="3d", computed_zorder=False), pic)
     _draw_profile(fig.add_subplot(grid[1, 1]), pic)
-    if pic.title:
-        fig.suptitle(pic.title, fontsize=13)
-    if pic.notes:
+    return save_figure(fig, out, pic.title, pic.notes)
+
+
+def save_figure(fig: Any, out: Path, title: str, notes: dict[str, str]) -> Path:
+    """Title, a line of notes at the foot, then the PNG written atomically; closes ``fig``."""
+    import matplotlib.pyplot as plt
+
+    if title:
+        fig.suptitle(title, fontsize=13)
+    if notes:
         fig.text(
             0.01,
             0.005,
-            "   ".join(f"{k}: {v}" for k, v in pic.notes.items()),
+            "   ".join(f"{k}: {v}" for k, v in notes.items()),
             fontsize=8.5,
             family="monospace",
         )

@@ -21,6 +21,7 @@ from scoutgcs.errors import EXIT_USAGE, ScoutError
 COMMAND_MODULES: list[str] = [
     "demo_cmd",
     "plan_cmd",
+    "survey_cmd",
     "map_cmd",
     "render_cmd",
     "export_cmd",

@@ -18,13 +18,20 @@ PLANNER_CORE = [
     "planning",
     "maps",
     "app/pipeline.py",
+    "tasks",
 ]
 MAVLINK_WORLD = ("pymavlink", "mavsdk", "scoutgcs.link", "scoutgcs.mission")
-PLANNER_WORLD = ("scoutgcs.planning", "scoutgcs.app", "scoutgcs.maps")
+PLANNER_WORLD = (
+    "scoutgcs.planning",
+    "scoutgcs.app",
+    "scoutgcs.maps",
+    "scoutgcs.tasks",
+    "scoutgcs.fleet",
+)
 OWNERS = {
     "osqp": {"planning/altitude.py"},
     "pymap3d": {"mission/geo.py"},
-    "matplotlib": {"app/render.py"},
+    "matplotlib": {"app/render.py", "app/render_tasks.py"},
 }
 
 

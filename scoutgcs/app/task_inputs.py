@@ -1,0 +1,143 @@
+"""Task inputs from the command line or files: the survey area and site lists, in local metres.
+
+Text is ``x,y;x,y;...`` in local ENU metres, or ``lat,lon;lat,lon;...`` with ``coords="wgs84"``.
+A GeoJSON file is WGS84 ``[lon, lat]`` by RFC 7946, so it needs the origin to be placed locally.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from scoutgcs.errors import ConfigError, InputError
+
+if TYPE_CHECKING:
+    from shapely.geometry import Polygon
+
+    from scoutgcs.mission.geo import GeoOrigin
+
+COORDS = ("local", "wgs84")
+GEOJSON_SUFFIXES = (".geojson", ".json")
+
+
+def _numbers(text: str, what: str, expected: str) -> tuple[float, float]:
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise ConfigError(f"{what} {text!r}: expected {expected}") from None
+    if len(values) != 2 or not all(math.isfinite(v) for v in values):
+        raise ConfigError(f"{what} {text!r}: expected {expected} (two finite numbers)")
+    return values[0], values[1]
+
+
+def _to_local(
+    lat_lon_deg: Sequence[tuple[float, float]], origin: GeoOrigin | None, what: str
+) -> list[tuple[float, float]]:
+    from scoutgcs.mission.geo import geodetic2enu
+
+    if origin is None:
+        raise ConfigError(f"{what}: WGS84 coordinates need --origin LAT,LON,ALT to place them")
+    arr = np.asarray(lat_lon_deg, dtype=np.float64).reshape(-1, 2)
+    bad = np.flatnonzero((np.abs(arr[:, 0]) > 90) | (np.abs(arr[:, 1]) > 180))
+    if bad.size:
+        lat, lon = arr[bad[0]]
+        raise ConfigError(f"{what} point {bad[0]}: ({lat}, {lon}) is not a latitude, longitude")
+    enu = geodetic2enu(arr[:, 0], arr[:, 1], origin.alt_amsl_m, origin)
+    return [(float(e), float(n)) for e, n in enu[:, :2]]
+
+
+def parse_point(text: str, flag: str, coords: str, origin: GeoOrigin | None) -> tuple[float, float]:
+    """One point: ``X,Y`` metres, or ``LAT,LON`` with ``coords="wgs84"``."""
+    if coords == "wgs84":
+        return _to_local([_numbers(text, flag, "LAT,LON in degrees")], origin, flag)[0]
+    return _numbers(text, flag, "X,Y in metres")
+
+
+def _geojson(path: Path, what: str) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(f"{what} {path}: cannot read ({exc.strerror})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{what} {path}: not JSON ({exc})") from None
+
+
+def _geometries(doc: Any) -> list[dict[str, Any]]:
+    """Every geometry in a GeoJSON Feature, FeatureCollection or bare geometry."""
+    if not isinstance(doc, dict):
+        return []
+    kind = doc.get("type")
+    if kind == "FeatureCollection":
+        return [g for f in doc.get("features") or [] for g in _geometries(f)]
+    if kind == "Feature":
+        return _geometries(doc.get("geometry"))
+    if kind == "GeometryCollection":
+        return [g for sub in doc.get("geometries") or [] for g in _geometries(sub)]
+    return [doc] if isinstance(kind, str) else []
+
+
+def _lon_lat(coords: Any, where: str) -> tuple[float, float]:
+    if (
+        not isinstance(coords, list)
+        or len(coords) < 2
+        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in coords[:2])
+    ):
+        raise InputError(f"{where}: expected a position [lon, lat], got {coords!r}")
+    return float(coords[1]), float(coords[0])
+
+
+def parse_area(text: str, coords: str, origin: GeoOrigin | None) -> Polygon:
+    """The survey polygon in local metres from ``--area`` text or a GeoJSON file."""
+    from shapely.geometry import Polygon
+    from shapely.validation import explain_validity
+
+    if coords not in COORDS:
+        raise ConfigError(f"--coords {coords!r} is not one of {', '.join(COORDS)}")
+    path = Path(text)
+    if path.suffix.lower() in GEOJSON_SUFFIXES:
+        polys = [g for g in _geometries(_geojson(path, "area")) if g.get("type") == "Polygon"]
+        if not polys:
+            raise InputError(f"area {path}: no GeoJSON Polygon in the file")
+        ring = (polys[0].get("coordinates") or [[]])[0]
+        latlon = [_lon_lat(c, f"area {path} vertex {i}") for i, c in enumerate(ring)]
+        points = _to_local(latlon, origin, f"area {path}")
+    else:
+        pieces = [p for p in text.split(";") if p.strip()]
+        if coords == "wgs84":
+            latlon = [_numbers(p, "--area vertex", "LAT,LON in degrees") for p in pieces]
+            points = _to_local(latlon, origin, "--area")
+        else:
+            points = [_numbers(p, "--area vertex", "X,Y in metres") for p in pieces]
+    if len({tuple(p) for p in points}) < 3:
+        raise ConfigError(f"area {text!r}: a polygon needs at least 3 distinct vertices")
+    poly = Polygon(points)
+    if not poly.is_valid or poly.area <= 0:
+        raise ConfigError(f"area {text!r}: not a simple polygon ({explain_validity(poly)})")
+    return poly
+
+
+def parse_sites(
+    values: Sequence[str], coords: str, origin: GeoOrigin | None
+) -> list[tuple[float, float]]:
+    """Sites from ``--visit`` values: each ``X,Y`` (or ``LAT,LON``) or a GeoJSON file of Points."""
+    sites: list[tuple[float, float]] = []
+    for value in values:
+        path = Path(value)
+        if path.suffix.lower() in GEOJSON_SUFFIXES:
+            points = [g for g in _geometries(_geojson(path, "sites")) if g.get("type") == "Point"]
+            if not points:
+                raise InputError(f"sites {path}: no GeoJSON Point in the file")
+            latlon = [
+                _lon_lat(g.get("coordinates"), f"sites {path} point {i}")
+                for i, g in enumerate(points)
+            ]
+            sites.extend(_to_local(latlon, origin, f"sites {path}"))
+        else:
+            sites.append(parse_point(value, "--visit", coords, origin))
+    return sites

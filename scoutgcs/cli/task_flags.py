@@ -1,0 +1,128 @@
+"""Flags the task commands share: vehicle limits, mission settings, endurance and fleet size.
+
+Defaults come from config, so help texts state them; flags left out keep the defaults.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+from typing import Any
+
+from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
+from scoutgcs.errors import ConfigError
+
+_V, _P, _M = VehicleLimits(), PlannerSettings(), MissionSettings()
+
+_VEHICLE_FLAGS = {
+    "radius": ("radius_m", f"vehicle radius + safety margin (default {_V.radius_m:g} m)"),
+    "vertical_clearance": (
+        "vertical_clearance_m",
+        f"height kept over obstacles (default {_V.vertical_clearance_m:g} m)",
+    ),
+    "max_alt": ("max_alt_m", f"ceiling above ground (default {_V.max_alt_m:g} m)"),
+    "max_climb": ("max_climb_m", f"altitude change per --step (default {_V.max_climb_m:g} m)"),
+    "step": ("step_m", f"horizontal distance of --max-climb (default {_V.step_m:g} m)"),
+}
+
+
+def add_vehicle_flags(p: Any) -> None:
+    p.add_argument(
+        "--height",
+        type=float,
+        metavar="M",
+        help=f"scouting height (default {_P.scout_height_m:g} m)",
+    )
+    p.add_argument(
+        "--method", choices=("default", "seed"), help=f"2D planner (default {_P.method})"
+    )
+    for name, (_, text) in _VEHICLE_FLAGS.items():
+        p.add_argument(f"--{name.replace('_', '-')}", type=float, metavar="M", help=text)
+
+
+def add_mission_flags(p: Any) -> None:
+    m = p.add_argument_group("mission (for .plan .waypoints .geojson; needs --origin)")
+    m.add_argument("--origin", metavar="LAT,LON,ALT", help="geodetic position of local (0, 0, 0)")
+    m.add_argument("--autopilot", choices=("ardupilot", "px4"), help="default ardupilot")
+    m.add_argument(
+        "--speed", type=float, metavar="M_S", help=f"ground speed (default {_M.speed_m_s:g} m/s)"
+    )
+    m.add_argument(
+        "--end", choices=("land", "rtl"), help="land at the end or return (default land)"
+    )
+    m.add_argument("--alt-frame", choices=("relative", "amsl"), help="default relative to home")
+    m.add_argument(
+        "--fence",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="geofence: map boundary and obstacles above the ceiling (default on)",
+    )
+    e = p.add_argument_group("endurance and fleet")
+    e.add_argument(
+        "--max-flight-time",
+        type=float,
+        metavar="S",
+        help="longest sortie in seconds at --speed (holds included); more becomes sorties",
+    )
+    e.add_argument(
+        "--max-distance", type=float, metavar="M", help="longest sortie in metres of flight"
+    )
+    e.add_argument("--vehicles", type=int, metavar="N", default=1, help="split over N vehicles")
+    p.add_argument(
+        "-o",
+        "--output",
+        action="append",
+        default=[],
+        metavar="OUT",
+        help="output file by suffix: .json (path), .plan .waypoints .geojson (mission), .png",
+    )
+    p.add_argument("--png", metavar="PIC.png", help="also draw the task (same as -o PIC.png)")
+    p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+
+
+def vehicle_and_planner(args: argparse.Namespace) -> tuple[VehicleLimits, PlannerSettings]:
+    changes = {
+        field: getattr(args, name)
+        for name, (field, _) in _VEHICLE_FLAGS.items()
+        if getattr(args, name) is not None
+    }
+    vehicle = dataclasses.replace(_V, **changes)
+    planner = dataclasses.replace(
+        _P,
+        **{
+            k: v
+            for k, v in {"scout_height_m": args.height, "method": args.method}.items()
+            if v is not None
+        },
+    )
+    from scoutgcs.app.scenario import validate_settings
+
+    validate_settings(vehicle, planner, "options")
+    return vehicle, planner
+
+
+def mission_settings(args: argparse.Namespace, **extra: Any) -> MissionSettings:
+    changes = {
+        k: v
+        for k, v in {
+            "autopilot": args.autopilot,
+            "speed_m_s": args.speed,
+            "end": args.end,
+            "alt_frame": args.alt_frame,
+            "fence": args.fence,
+        }.items()
+        if v is not None
+    }
+    return dataclasses.replace(_M, **changes, **extra)
+
+
+def positive(value: float | None, flag: str) -> float | None:
+    """``value`` if unset or a finite number > 0; otherwise a ConfigError naming the flag."""
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise ConfigError(f"{flag} {value}: expected a finite number > 0")
+    return value
+
+
+def outputs(args: argparse.Namespace) -> list[str]:
+    return [*args.output, *([args.png] if args.png else [])]

@@ -1,0 +1,1 @@
+"""Several vehicles on one task: shares of the work, and parallel upload and verification."""

@@ -1,0 +1,210 @@
+"""Survey lanes: parallel lines across an area, cut around blocked ground, grouped into cells.
+
+Lanes run along the direction ``angle_deg`` (degrees counter-clockwise from east) at a fixed
+spacing, centred across the area. Each lane is clipped to the area and cut wherever it meets the
+inflated footprint (obstacles too tall to overfly, plus the vehicle radius), so every lane piece is
+a straight, collision-free leg. Pieces are grouped into boustrophedon cells: a piece continues the
+cell of the piece on the previous lane when each is the other's only overlapping neighbour; an
+obstacle that splits or merges the lanes starts new cells (the critical events of a boustrophedon
+decomposition). Inside a cell the vehicle flies the lanes back and forth.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry import LineString, Polygon, box
+from shapely.geometry.base import BaseGeometry
+
+from scoutgcs.config import SURVEY_MIN_LANE_M, SURVEY_SAMPLES_PER_CELL
+from scoutgcs.errors import InputError
+from scoutgcs.planning.geometry import segments_free
+from scoutgcs.trajectory import FloatArray, GridSpec
+
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class Lane:
+    """A straight lane piece from ``a_m`` to ``b_m`` (local ENU metres, a before b along track)."""
+
+    a_m: tuple[float, float]
+    b_m: tuple[float, float]
+    row: int
+    """Which parallel line it lies on (0 at the lowest offset across track)."""
+    cell: int
+
+    @property
+    def length_m(self) -> float:
+        return math.dist(self.a_m, self.b_m)
+
+
+@dataclass(frozen=True)
+class LaneLayout:
+    """The lanes of one direction, and the cells they form."""
+
+    angle_deg: float
+    spacing_m: float
+    lanes: tuple[Lane, ...]
+    cells: tuple[tuple[int, ...], ...]
+    """Indices into ``lanes`` per cell, in row order."""
+    region: Polygon
+    """Where lanes may lie: the area inside the map less the edge margin."""
+
+    @property
+    def length_m(self) -> float:
+        return float(sum(lane.length_m for lane in self.lanes))
+
+
+def axes(angle_deg: float) -> tuple[FloatArray, FloatArray]:
+    """Unit vectors along track and across track (to the left) for lanes at ``angle_deg``."""
+    t = math.radians(angle_deg)
+    return np.array([math.cos(t), math.sin(t)]), np.array([-math.sin(t), math.cos(t)])
+
+
+def lane_region(area: Polygon, grid: GridSpec, edge_margin_m: float) -> Polygon:
+    """The part of ``area`` that lies inside the map, ``edge_margin_m`` in from its edge."""
+    x0, y0, x1, y1 = grid.bounds_m
+    inner = box(x0 + edge_margin_m, y0 + edge_margin_m, x1 - edge_margin_m, y1 - edge_margin_m)
+    region = area.intersection(inner)
+    polys = [g for g in getattr(region, "geoms", [region]) if isinstance(g, Polygon)]
+    if not polys or sum(p.area for p in polys) <= 0:
+        b = area.bounds
+        raise InputError(
+            f"area ({b[0]:.0f}, {b[1]:.0f})-({b[2]:.0f}, {b[3]:.0f}) m does not overlap the map "
+            f"({x0:.0f}, {y0:.0f})-({x1:.0f}, {y1:.0f}) m less its {edge_margin_m:g} m edge margin"
+        )
+    largest = max(polys, key=lambda p: p.area)
+    return largest if len(polys) == 1 else _union_polygon(polys, largest)
+
+
+def _union_polygon(polys: list[Polygon], largest: Polygon) -> Polygon:
+    merged = shapely.union_all(polys)
+    return merged if isinstance(merged, Polygon) else largest
+
+
+def _lines(geom: BaseGeometry) -> list[LineString]:
+    if isinstance(geom, LineString):
+        return [geom] if geom.length > 0 else []
+    return [g for part in getattr(geom, "geoms", []) for g in _lines(part)]
+
+
+def _free_runs(
+    line: LineString, blocked: BoolArray, grid: GridSpec
+) -> list[tuple[FloatArray, FloatArray]]:
+    """The pieces of ``line`` whose samples all lie in free cells, as (start, end) points."""
+    a = np.asarray(line.coords[0], dtype=np.float64)
+    b = np.asarray(line.coords[-1], dtype=np.float64)
+    length_m = float(np.linalg.norm(b - a))
+    n = max(2, math.ceil(length_m * SURVEY_SAMPLES_PER_CELL / grid.resolution_m) + 1)
+    t = np.linspace(0.0, 1.0, n)
+    pts = a + t[:, None] * (b - a)
+    # A sample on a grid line touches the cells on both sides (as segments_free counts it).
+    eps_m = 1e-6 * grid.resolution_m
+    free = np.ones(len(pts), dtype=np.bool_)
+    for dx, dy in ((-eps_m, -eps_m), (-eps_m, eps_m), (eps_m, -eps_m), (eps_m, eps_m)):
+        cells = grid.metres2cell(pts + np.array([dx, dy]))
+        inside = (
+            (cells[:, 0] >= 0)
+            & (cells[:, 0] < grid.shape[0])
+            & (cells[:, 1] >= 0)
+            & (cells[:, 1] < grid.shape[1])
+        )
+        free &= inside
+        free[inside] &= ~blocked[cells[inside, 0], cells[inside, 1]]
+    edges = np.diff(np.concatenate([[0], free.astype(np.int8), [0]]))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    return [(pts[i], pts[j]) for i, j in zip(starts, stops, strict=True) if j > i]
+
+
+def lay_lanes(
+    region: Polygon,
+    blocked: BoolArray,
+    grid: GridSpec,
+    spacing_m: float,
+    angle_deg: float,
+) -> LaneLayout:
+    """Lanes at ``spacing_m`` along ``angle_deg`` over ``region``, cut around ``blocked`` cells."""
+    if not (math.isfinite(spacing_m) and spacing_m > 0):
+        raise InputError(f"lane spacing must be > 0 m, got {spacing_m}")
+    along, across = axes(angle_deg)
+    coords = np.asarray(region.exterior.coords, dtype=np.float64)
+    u, v = coords @ along, coords @ across
+    width_m = float(v.max() - v.min())
+    n_rows = max(1, math.ceil(width_m / spacing_m))
+    first = float(v.min()) + (width_m - (n_rows - 1) * spacing_m) / 2
+    u_lo, u_hi = float(u.min()) - 1.0, float(u.max()) + 1.0
+    pieces: list[tuple[int, FloatArray, FloatArray]] = []
+    for row in range(n_rows):
+        offset = first + row * spacing_m
+        line = LineString([offset * across + u_lo * along, offset * across + u_hi * along])
+        for part in _lines(region.intersection(line)):
+            for a, b in _free_runs(part, blocked, grid):
+                if np.linalg.norm(b - a) >= SURVEY_MIN_LANE_M:
+                    a, b = (a, b) if a @ along <= b @ along else (b, a)
+                    pieces.append((row, a, b))
+    if pieces:
+        ok = segments_free(
+            blocked, grid, np.array([p[1] for p in pieces]), np.array([p[2] for p in pieces])
+        )
+        pieces = [p for p, good in zip(pieces, ok, strict=True) if good]
+    cell_of = _cells([(r, float(a @ along), float(b @ along)) for r, a, b in pieces])
+    lanes = tuple(
+        Lane((float(a[0]), float(a[1])), (float(b[0]), float(b[1])), row, cell)
+        for (row, a, b), cell in zip(pieces, cell_of, strict=True)
+    )
+    n_cells = max(cell_of, default=-1) + 1
+    cells = tuple(tuple(i for i, c in enumerate(cell_of) if c == k) for k in range(n_cells))
+    return LaneLayout(angle_deg % 180.0, spacing_m, lanes, cells, region)
+
+
+def _cells(spans: list[tuple[int, float, float]]) -> list[int]:
+    """Cell number of each (row, u_start, u_end) span, by the one-to-one overlap rule."""
+
+    def overlaps(i: int, j: int) -> bool:
+        return spans[i][1] <= spans[j][2] and spans[j][1] <= spans[i][2]
+
+    by_row: dict[int, list[int]] = {}
+    for i, (row, _, _) in enumerate(spans):
+        by_row.setdefault(row, []).append(i)
+    cell_of = [-1] * len(spans)
+    next_cell = 0
+    for row in sorted(by_row):
+        previous = by_row.get(row - 1, [])
+        for i in by_row[row]:
+            preds = [p for p in previous if overlaps(p, i)]
+            if len(preds) == 1:
+                succs = [s for s in by_row[row] if overlaps(preds[0], s)]
+                if succs == [i]:
+                    cell_of[i] = cell_of[preds[0]]
+                    continue
+            cell_of[i] = next_cell
+            next_cell += 1
+    return cell_of
+
+
+def candidate_angles_deg(region: Polygon, count: int) -> list[float]:
+    """Directions worth trying for the fewest lanes: evenly spread, plus the area's own edges."""
+    coords = np.asarray(region.minimum_rotated_rectangle.exterior.coords, dtype=np.float64)
+    hull = np.asarray(region.convex_hull.exterior.coords, dtype=np.float64)
+    edges = np.diff(np.vstack([coords, hull]), axis=0)
+    edges = edges[np.linalg.norm(edges, axis=1) > 0]
+    own = np.degrees(np.arctan2(edges[:, 1], edges[:, 0])) % 180.0
+    spread = np.arange(count) * 180.0 / count
+    return sorted({round(float(a), 6) for a in np.concatenate([spread, own])})
+
+
+def fewest_turns_layout(
+    region: Polygon, blocked: BoolArray, grid: GridSpec, spacing_m: float, count: int
+) -> LaneLayout:
+    """The layout with the fewest lane pieces (each one a turn) over the candidate directions;
+    ties go to fewer cells, then the shorter total lane length."""
+    layouts = [
+        lay_lanes(region, blocked, grid, spacing_m, angle)
+        for angle in candidate_angles_deg(region, count)
+    ]
+    return min(layouts, key=lambda lay: (len(lay.lanes), len(lay.cells), lay.length_m))

@@ -1,0 +1,161 @@
+"""`scoutgcs survey` in-process: files written, camera items per lane, sorties, fleet, bad input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from scoutgcs.app.pathfile import read_path_json
+from scoutgcs.cli import main
+from scoutgcs.mission.formats import read_mission
+from scoutgcs.mission.items import MavCmd
+
+CITY = "builtin:city-block"
+AREA = "20,20;200,20;200,200;20,200"
+ORIGIN = "47.3977,8.5456,488"
+
+
+def _survey(tmp_path: Path, *extra: str) -> tuple[int, dict[str, object]]:
+    import contextlib
+    import io
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = main(
+            [
+                "survey",
+                "--map",
+                CITY,
+                "--area",
+                AREA,
+                "--start",
+                "5,5",
+                "--origin",
+                ORIGIN,
+                "--json",
+                *extra,
+            ]
+        )
+    return code, (json.loads(out.getvalue()) if out.getvalue() else {})
+
+
+def test_survey_writes_a_mission_with_the_camera_on_only_along_lanes(tmp_path: Path) -> None:
+    plan = tmp_path / "s.plan"
+    code, summary = _survey(tmp_path, "-o", str(plan), "-o", str(tmp_path / "s.json"))
+    assert code == 0
+    assert summary["coverage"]["coverage"] >= 0.99  # type: ignore[index]
+    mission = read_mission(plan)
+    cmds = [it.command for it in mission.items]
+    triggers = [it.param1 for it in mission.items if it.command == MavCmd.DO_SET_CAM_TRIGG_DIST]
+    lanes = int(summary["lane_count"])  # type: ignore[arg-type]
+    # One on and one off per lane, alternating, and each "on" right after a waypoint.
+    assert len(triggers) == 2 * lanes
+    assert all(t > 0 for t in triggers[::2]) and all(t == 0 for t in triggers[1::2])
+    assert triggers[0] == pytest.approx(summary["trigger_distance_m"], rel=1e-6)
+    on = [i for i, it in enumerate(mission.items) if it.command == MavCmd.DO_SET_CAM_TRIGG_DIST]
+    assert all(cmds[i - 1] == MavCmd.NAV_WAYPOINT for i in on)
+    assert cmds[-1] == MavCmd.NAV_LAND
+    path = read_path_json(tmp_path / "s.json")
+    assert path.waypoints_m[0, :2].tolist() == [5.0, 5.0] == path.waypoints_m[-1, :2].tolist()
+
+
+def test_hover_capture_holds_and_takes_one_picture_per_stop(tmp_path: Path) -> None:
+    plan = tmp_path / "h.plan"
+    code, _ = _survey(tmp_path, "--capture", "hover", "--side-overlap", "0.2", "-o", str(plan))
+    assert code == 0
+    items = read_mission(plan).items
+    shots = [i for i, it in enumerate(items) if it.command == MavCmd.IMAGE_START_CAPTURE]
+    assert shots and all(items[i - 1].command == MavCmd.NAV_WAYPOINT for i in shots)
+    assert all(items[i - 1].param1 > 0 for i in shots)  # the hold before the picture
+    assert not any(it.command == MavCmd.DO_SET_CAM_TRIGG_DIST for it in items)
+
+
+def test_max_distance_splits_the_survey_into_sorties_each_within_it(tmp_path: Path) -> None:
+    out = tmp_path / "s.json"
+    code, summary = _survey(tmp_path, "--max-distance", "1500", "-o", str(out))
+    assert code == 0
+    flights = summary["flights"]
+    assert isinstance(flights, list) and len(flights) >= 2
+    assert all(f["length_m"] <= 1500 for f in flights)
+    files = sorted(tmp_path.glob("s-*.json"))
+    assert [p.name for p in files] == [f"s-{k + 1}.json" for k in range(len(flights))]
+    assert not out.exists()
+
+
+def test_two_vehicles_get_separate_lanes_and_altitude_bands(tmp_path: Path) -> None:
+    code, summary = _survey(tmp_path, "--vehicles", "2", "-o", str(tmp_path / "f.plan"))
+    assert code == 0
+    flights = summary["flights"]
+    assert isinstance(flights, list) and [f["vehicle"] for f in flights] == [1, 2]
+    assert flights[0]["scout_height_m"] < flights[1]["scout_height_m"]
+    lanes = [f["metrics"]["lane_count"] for f in flights]
+    assert sum(lanes) == summary["lane_count"]
+    assert (tmp_path / "f-v1.plan").exists() and (tmp_path / "f-v2.plan").exists()
+
+
+@pytest.mark.parametrize(
+    ("area", "message"),
+    [
+        ("0,0;10,10;10,0;0,10", "not a simple polygon"),
+        ("0,0;1,1", "at least 3"),
+        ("900,900;950,900;950,950", "does not overlap the map"),
+        ("0,0;x,1;2,2", "--area vertex"),
+    ],
+)
+def test_bad_area_exits_3_with_one_line_and_writes_nothing(
+    tmp_path: Path, area: str, message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "s.plan"
+    code = main(
+        [
+            "survey",
+            "--map",
+            CITY,
+            "--area",
+            area,
+            "--start",
+            "5,5",
+            "--origin",
+            ORIGIN,
+            "-o",
+            str(out),
+        ]
+    )
+    err = capsys.readouterr().err
+    assert code == 3
+    assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_a_start_inside_a_tower_is_named(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import numpy as np
+
+    from scoutgcs.maps import load_map
+
+    ix, iy = np.argwhere(load_map(CITY).heightmap_m > 60)[0]
+    code = main(["survey", "--map", CITY, "--area", AREA, "--start", f"{ix + 0.5},{iy + 0.5}"])
+    err = capsys.readouterr().err
+    assert code == 3
+    assert "start (" in err and "inside an obstacle" in err
+
+
+def test_wgs84_area_needs_an_origin(capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(
+        [
+            "survey",
+            "--map",
+            CITY,
+            "--coords",
+            "wgs84",
+            "--area",
+            "47.1,8.1;47.2,8.1;47.2,8.2",
+            "--start",
+            "47.1,8.1",
+        ]
+    )
+    assert code == 3
+    assert "--origin" in capsys.readouterr().err
