@@ -437,11 +437,8 @@ def plan_altitude(
         step = np.linalg.norm(np.diff(samples, axis=0), axis=1)
         samples = np.concatenate([samples[:1], samples[1:][step > 0]])
     vertices = _dedupe(path.points_m)
-    sample_d = cumulative_distance_m(samples)
-    # Both sums round differently over a long path (tens of km): allow for that, far below the
-    # sample spacing.
     vertex_idx = np.searchsorted(
-        sample_d, cumulative_distance_m(vertices) - 1e-9 * max(1.0, float(sample_d[-1]))
+        cumulative_distance_m(samples), cumulative_distance_m(vertices) - 1e-9
     )
     # Resampling computes a + 1.0 * (b - a), which can miss b by an ulp: put the vertices back
     # exactly: the flown path starts and ends where asked and keeps the planner's checked corners.
