@@ -233,6 +233,8 @@ NAMED_CAMERAS_MM: dict[str, tuple[float, float, float]] = {
 """Sensor width, sensor height and focal length in millimetres; the width lies across track."""
 SURVEY_ANGLE_CANDIDATES = 12
 """--lane-angle auto tries this many directions over 180 deg (plus the area's own edges)."""
+SURVEY_ANGLE_SHORTLIST = 4
+"""... and lays lanes in full only for this many of them, those with the fewest rows."""
 SURVEY_MIN_LANE_M = 1.0
 """Lane pieces shorter than this are dropped (their neighbours' footprints cover them)."""
 SURVEY_SAMPLES_PER_CELL = 4

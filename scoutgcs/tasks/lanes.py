@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from shapely.geometry import LineString, Polygon, box
 from shapely.geometry.base import BaseGeometry
 
-from scoutgcs.config import SURVEY_MIN_LANE_M, SURVEY_SAMPLES_PER_CELL
+from scoutgcs.config import SURVEY_ANGLE_SHORTLIST, SURVEY_MIN_LANE_M, SURVEY_SAMPLES_PER_CELL
 from scoutgcs.errors import InputError
 from scoutgcs.planning.geometry import segments_free
 from scoutgcs.trajectory import FloatArray, GridSpec
@@ -203,8 +203,19 @@ def fewest_turns_layout(
 ) -> LaneLayout:
     """The layout with the fewest lane pieces (each one a turn) over the candidate directions;
     ties go to fewer cells, then the shorter total lane length."""
+    coords = np.asarray(region.exterior.coords, dtype=np.float64)
+
+    def rows(angle: float) -> int:
+        across = axes(angle)[1]
+        return math.ceil(float(np.ptp(coords @ across)) / spacing_m)
+
+    # The area's width across the lanes sets the row count; obstacles only add pieces, so only
+    # the directions with the fewest rows are laid out in full.
+    ranked = sorted(candidate_angles_deg(region, count), key=rows)
+    fewest = rows(ranked[0])
     layouts = [
         lay_lanes(region, blocked, grid, spacing_m, angle)
-        for angle in candidate_angles_deg(region, count)
+        for angle in ranked[:SURVEY_ANGLE_SHORTLIST]
+        if rows(angle) <= fewest + 1
     ]
     return min(layouts, key=lambda lay: (len(lay.lanes), len(lay.cells), lay.length_m))

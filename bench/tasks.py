@@ -1,0 +1,215 @@
+"""Scouting tasks against baselines: survey lanes, site ordering (run: python bench/tasks.py).
+
+Survey: our planner against QGroundControl's survey rule, re-implemented here (parallel
+transects at the lane spacing and angle, clipped to the polygon, a turnaround beyond each end,
+joined end to end, no obstacles), on the same polygons and camera. Counted for both: lanes, total
+length, coverage of the flyable area, legs that collide (inflated footprint at the scouting
+height), and the length bound of the targets: (flyable area / spacing) x 1.15 + transit.
+
+Results go into bench/RESULTS.md between the tasks markers; other sections are kept.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from shapely.geometry import LineString, Polygon, box
+
+from scoutgcs.app.pipeline import blocked_footprint
+from scoutgcs.config import PlannerSettings, VehicleLimits
+from scoutgcs.maps import load_map
+from scoutgcs.maps.base import ObstacleMap
+from scoutgcs.planning.geometry import segments_free
+from scoutgcs.tasks.coverage import coverage_report, swaths
+from scoutgcs.tasks.lanes import Lane, axes
+from scoutgcs.tasks.survey import SurveyRequest, fly_survey, lay_survey
+
+RESULTS = Path(__file__).with_name("RESULTS.md")
+START_MARK = "<!-- bench:tasks:start -->"
+END_MARK = "<!-- bench:tasks:end -->"
+QGC_TURNAROUND_M = 10.0
+"""QGroundControl's default turnaround distance beyond the polygon at each transect end."""
+LENGTH_BOUND_FACTOR = 1.15
+SURVEY_REPEATS = 3
+
+
+@dataclass(frozen=True)
+class SurveyCase:
+    name: str
+    map_source: str
+    area: Polygon
+    start_m: tuple[float, float]
+    angle_deg: float | None
+
+
+def qgc_survey(
+    area: Polygon, spacing_m: float, angle_deg: float, start_m: tuple[float, float]
+) -> tuple[list[Lane], np.ndarray]:
+    """QGroundControl's rule: transects across the whole polygon, turnarounds outside, no map."""
+    along, across = axes(angle_deg)
+    coords = np.asarray(area.exterior.coords)
+    u, v = coords @ along, coords @ across
+    width = float(v.max() - v.min())
+    n = max(1, math.ceil(width / spacing_m))
+    first = float(v.min()) + (width - (n - 1) * spacing_m) / 2
+    lanes: list[Lane] = []
+    for row in range(n):
+        off = first + row * spacing_m
+        line = LineString(
+            [off * across + (u.min() - 1) * along, off * across + (u.max() + 1) * along]
+        )
+        seg = area.intersection(line)
+        if seg.is_empty or seg.length == 0:
+            continue
+        # A concave polygon cuts a transect in pieces; QGC flies it from end to end.
+        pts = np.asarray([c for g in getattr(seg, "geoms", [seg]) for c in g.coords])
+        s = pts @ along
+        a, b = pts[np.argmin(s)], pts[np.argmax(s)]
+        lanes.append(Lane((float(a[0]), float(a[1])), (float(b[0]), float(b[1])), row, 0))
+    path = [np.asarray(start_m)]
+    for k, lane in enumerate(lanes):
+        a, b = np.asarray(lane.a_m), np.asarray(lane.b_m)
+        if k % 2:
+            a, b = b, a
+        d = (b - a) / max(np.linalg.norm(b - a), 1e-9)
+        path += [a - QGC_TURNAROUND_M * d, a, b, b + QGC_TURNAROUND_M * d]
+    path.append(np.asarray(start_m))
+    return lanes, np.asarray(path)
+
+
+def _collisions(m: ObstacleMap, blocked: np.ndarray, path: np.ndarray) -> int:
+    """Legs that cross the inflated footprint (what the vehicle would fly into at this height)."""
+    a, b = path[:-1], path[1:]
+    inside = m.grid.contains(a) & m.grid.contains(b)
+    free = segments_free(blocked, m.grid, a, b)
+    return int(np.sum(inside & ~free))
+
+
+def _length(path: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(path[:, :2], axis=0), axis=1).sum())
+
+
+def survey_rows(cases: list[SurveyCase]) -> list[str]:
+    rows = [
+        "| area | method | lanes | cells | length km | bound km | coverage % | collisions "
+        "| plan s (median) | stages s (last run) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    vehicle, planner = VehicleLimits(), PlannerSettings()
+    for case in cases:
+        print(f"survey {case.name} ...", file=sys.stderr, flush=True)
+        m = load_map(case.map_source)
+        raw, blocked = blocked_footprint(m, vehicle, planner)
+        request = SurveyRequest(case.area, case.start_m, lane_angle_deg=case.angle_deg)
+        times, stage = [], (0.0, 0.0)
+        for _ in range(SURVEY_REPEATS):
+            t0 = time.perf_counter()
+            survey = lay_survey(m, request, vehicle=vehicle, settings=planner)
+            t1 = time.perf_counter()
+            flight = fly_survey(
+                m, survey, range(len(survey.order)), vehicle=vehicle, settings=planner
+            )
+            times.append(time.perf_counter() - t0)
+            stage = (t1 - t0, time.perf_counter() - t1)
+        cov = survey.coverage()
+        route = flight.route
+        transit_m = route.length_m - route.work_length_m
+        bound_km = (LENGTH_BOUND_FACTOR * cov.flyable_m2 / survey.spacing_m + transit_m) / 1000
+        collisions = _collisions(m, blocked, route.path3d.xy_m)
+        assert route.report.ok
+        rows.append(
+            f"| {case.name} | scoutgcs | {len(survey.order)} | {len(survey.layout.cells)} "
+            f"| {route.path3d.horizontal_length_m / 1000:.2f} | {bound_km:.2f} "
+            f"| {100 * cov.fraction:.2f} | {collisions} (3D check ok) "
+            f"| {statistics.median(times):.2f} | {stage[0]:.2f} lanes, {stage[1]:.2f} flight |"
+        )
+        lanes, path = qgc_survey(case.area, survey.spacing_m, survey.layout.angle_deg, case.start_m)
+        qcov = coverage_report(
+            case.area,
+            m.grid,
+            raw,
+            swaths(lanes, survey.layout.angle_deg, survey.footprint_m),
+            survey.edge_margin_m,
+        )
+        rows.append(
+            f"| {case.name} | QGC rule | {len(lanes)} | 1 | {_length(path) / 1000:.2f} | – "
+            f"| {100 * qcov.fraction:.2f} | {_collisions(m, blocked, path)} legs | – | – |"
+        )
+    return rows
+
+
+def survey_cases(quick: bool) -> list[SurveyCase]:
+    hexagon = Polygon(
+        [(500 + 380 * math.cos(t), 500 + 380 * math.sin(t)) for t in np.arange(6) * math.pi / 3]
+    )
+    small = [
+        SurveyCase("220 m city, whole map", "builtin:city-block", box(0, 0, 220, 220), (5, 5), None)
+    ]
+    if quick:
+        return small
+    return [
+        *small,
+        SurveyCase(
+            "1 km² over the 1 km city",
+            "builtin:city-block?size=1000",
+            box(0, 0, 1000, 1000),
+            (5, 5),
+            None,
+        ),
+        SurveyCase(
+            "0.38 km² hexagon, lanes at 30 deg",
+            "builtin:city-block?size=1000",
+            hexagon,
+            (5, 5),
+            30.0,
+        ),
+    ]
+
+
+def write_results(table: str) -> None:
+    block = f"{START_MARK}\n{table}\n{END_MARK}"
+    text = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
+    if START_MARK in text and END_MARK in text:
+        head, rest = text.split(START_MARK, 1)
+        _, tail = rest.split(END_MARK, 1)
+        text = head + block + tail
+    else:
+        text = text.rstrip("\n") + "\n\n## Scouting tasks\n\n" + block + "\n"
+    tmp = RESULTS.with_suffix(".md.tmp")
+    tmp.write_text(text)
+    tmp.replace(RESULTS)
+
+
+SECTIONS: dict[str, Callable[[bool], list[str]]] = {
+    "survey": lambda quick: survey_rows(survey_cases(quick)),
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="small cases only")
+    args = parser.parse_args(argv)
+    rows: list[str] = []
+    for name, run in SECTIONS.items():
+        rows += [f"**{name}**", "", *run(args.quick), ""]
+    rows.append(
+        "Survey: default camera (70 x 55 deg), 35 m, side overlap 0.6, front 0.7; coverage = "
+        "flyable cells inside some lane's picture swath; collisions = legs crossing the inflated "
+        "footprint at the scouting height; bound = 1.15 x flyable area / spacing + transit."
+    )
+    table = "\n".join(rows)
+    write_results(table)
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
