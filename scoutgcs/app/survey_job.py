@@ -7,12 +7,12 @@ this module strings them together for the CLI and the demo, and turns each fligh
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from scoutgcs.app.task_shares import Endurance, share_and_split
 from scoutgcs.config import SURVEY_HOVER_S, MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.tasks.survey import SurveyFlight, SurveyLayout, SurveyRequest, fly_survey, lay_survey
 
@@ -21,31 +21,6 @@ if TYPE_CHECKING:
     from scoutgcs.app.task_outputs import TaskFlight
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.tasks.coverage import CoverageReport
-
-
-@dataclass(frozen=True)
-class Endurance:
-    """What one sortie may use; None = no limit."""
-
-    max_distance_m: float | None = None
-    max_flight_time_s: float | None = None
-    speed_m_s: float = MissionSettings().speed_m_s
-
-    @property
-    def limited(self) -> bool:
-        return self.max_distance_m is not None or self.max_flight_time_s is not None
-
-    def use(self, distance_m: float, hold_s: float) -> float:
-        """Share of the limit a flight uses (> 1 does not fit)."""
-        shares = [0.0]
-        if self.max_distance_m is not None:
-            shares.append(distance_m / self.max_distance_m)
-        if self.max_flight_time_s is not None:
-            shares.append((distance_m / self.speed_m_s + hold_s) / self.max_flight_time_s)
-        return max(shares)
-
-    def flight_time_s(self, distance_m: float, hold_s: float) -> float:
-        return distance_m / self.speed_m_s + hold_s
 
 
 @dataclass(frozen=True)
@@ -78,9 +53,6 @@ def plan_survey_job(
     endurance: Endurance | None = None,
 ) -> SurveyJob:
     """Lay the lanes, share them over ``vehicles`` and cut each share into sorties."""
-    from scoutgcs.fleet.assign import fleet_heights_m, fleet_shares
-    from scoutgcs.tasks.split import sorties
-
     t0 = time.perf_counter()
     survey = lay_survey(m, request, vehicle=vehicle, settings=settings)
     endurance = endurance or Endurance()
@@ -93,27 +65,21 @@ def plan_survey_job(
         lane_m = sum(math.dist(*survey.lane_ends(k)) for k in range(i, j))
         return SURVEY_HOVER_S * (lane_m / survey.trigger_distance_m + 2 * (j - i))
 
-    flights: list[tuple[int, int, SurveyFlight]] = []
-    shares = fleet_shares(len(survey.order), vehicles, cost_m)
-    for v, ((lo, hi), height_m) in enumerate(
-        zip(shares, fleet_heights_m(settings.scout_height_m, len(shares)), strict=True)
-    ):
-        own = dataclasses.replace(settings, scout_height_m=height_m)
+    def plan(i: int, j: int, own: PlannerSettings, _last: bool) -> SurveyFlight:
+        return fly_survey(m, survey, range(i, j), vehicle=vehicle, settings=own)
 
-        def plan(i: int, j: int, lo: int = lo, own: PlannerSettings = own) -> SurveyFlight:
-            return fly_survey(m, survey, range(lo + i, lo + j), vehicle=vehicle, settings=own)
-
-        def use(i: int, j: int, lo: int = lo) -> float:
-            return endurance.use(cost_m(lo + i, lo + j), est_hold_s(lo + i, lo + j))
-
-        def used(f: SurveyFlight) -> float:
-            return endurance.use(f.route.length_m, hover_hold_s(f))
-
-        if endurance.limited:
-            planned = sorties(hi - lo, 1.0, use, plan, used, "lane")
-        else:
-            planned = [plan(0, hi - lo)]
-        flights.extend((v, s, f) for s, f in enumerate(planned))
+    flights = share_and_split(
+        len(survey.order),
+        vehicles,
+        settings,
+        endurance,
+        cost_m=cost_m,
+        hold_estimate_s=est_hold_s,
+        plan=plan,
+        length_m=lambda f: f.route.length_m,
+        hold_s=hover_hold_s,
+        unit_name=lambda k: f"lane {survey.order[k][0]}",
+    )
     return SurveyJob(survey, tuple(flights), survey.coverage(), time.perf_counter() - t0)
 
 

@@ -146,6 +146,9 @@ def register(subparsers: Any) -> None:
         "--rally", action="append", default=[], metavar="X,Y[,Z]", help="rally point (local m)"
     )
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    from scoutgcs.cli.sites_plan import add_site_flags
+
+    add_site_flags(p)
     p.set_defaults(func=_plan)
 
 
@@ -167,6 +170,10 @@ def _plan(args: argparse.Namespace) -> int:
     from scoutgcs.app.scenario import load_scenario
     from scoutgcs.mission.geo import GeoOrigin
 
+    if args.visit:
+        from scoutgcs.cli.sites_plan import plan_sites
+
+        return plan_sites(args)
     mission_settings = MissionSettings()
     if args.scenario:
         sc = load_scenario(args.scenario)

@@ -104,9 +104,10 @@ def _angle(text: str) -> float | None:
 
 
 def _survey(args: argparse.Namespace) -> int:
-    from scoutgcs.app.survey_job import Endurance, plan_survey_job, survey_picture, task_flights
+    from scoutgcs.app.survey_job import plan_survey_job, survey_picture, task_flights
     from scoutgcs.app.task_inputs import parse_area, parse_point
     from scoutgcs.app.task_outputs import write_task_outputs
+    from scoutgcs.app.task_shares import Endurance
     from scoutgcs.maps import load_map
     from scoutgcs.mission.geo import GeoOrigin
     from scoutgcs.tasks.survey import SurveyRequest

@@ -49,32 +49,28 @@ def balanced_pieces(n_units: int, n_pieces: int, cost: PieceCost) -> list[tuple[
 
 def sorties(
     n_units: int,
-    limit: float,
-    cost: PieceCost,
+    fits: Callable[[int, int], bool],
     plan: Callable[[int, int], T],
-    planned_cost: Callable[[T], float],
-    what: str,
+    planned_fits: Callable[[T], bool],
+    too_big: Callable[[int, T], str],
 ) -> list[T]:
-    """Plan the task as few sorties as the estimate allows, each within ``limit`` when planned.
+    """Plan the task as few sorties as the estimate allows, each one fitting when planned.
 
-    Raises PlanningError naming the unit that does not fit even alone.
+    ``fits(i, j)`` judges the estimate for units [i, j), ``planned_fits`` the planned flight;
+    a unit that does not fit even alone raises PlanningError with ``too_big(i, flight)``.
     """
     flights: list[T] = []
     i = 0
     while i < n_units:
         j = i + 1
-        while j < n_units and cost(i, j + 1) <= limit:
+        while j < n_units and fits(i, j + 1):
             j += 1
         while True:
             flight = plan(i, j)
-            actual = planned_cost(flight)
-            if actual <= limit:
+            if planned_fits(flight):
                 break
             if j == i + 1:
-                raise PlanningError(
-                    f"{what} {i} alone needs {actual:.0f}, over the limit of {limit:.0f} "
-                    "(from take-off and back)"
-                )
+                raise PlanningError(too_big(i, flight))
             j -= 1
         flights.append(flight)
         i = j

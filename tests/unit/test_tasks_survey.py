@@ -206,4 +206,3 @@ def test_hover_capture_stops_along_lanes_at_the_trigger_distance() -> None:
 def test_a_bad_capture_mode_is_refused() -> None:
     with pytest.raises(ConfigError, match="capture"):
         SurveyRequest(box(0, 0, 10, 10), (0.0, 0.0), capture="video")
-
