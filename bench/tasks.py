@@ -6,6 +6,10 @@ joined end to end, no obstacles), on the same polygons and camera. Counted for b
 length, coverage of the flyable area, legs that collide (inflated footprint at the scouting
 height), and the length bound of the targets: (flyable area / spacing) x 1.15 + transit.
 
+Sites: our order (exact Held-Karp up to 10 sites, 2-opt + Or-opt beyond) against OR-tools'
+routing solver (guided local search, long time limit) on the same flown-distance table; the
+time of ours includes the distance fields (one Dijkstra per site on the 1 km city).
+
 Results go into bench/RESULTS.md between the tasks markers; other sections are kept.
 """
 
@@ -188,25 +192,112 @@ def write_results(table: str) -> None:
     tmp.replace(RESULTS)
 
 
+def ortools_order(table: np.ndarray, time_limit_s: float) -> list[int]:
+    """OR-tools' best path start -> all sites -> end within ``time_limit_s`` (centimetre costs)."""
+    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+
+    n = len(table)
+    manager = pywrapcp.RoutingIndexManager(n, 1, [0], [n - 1])
+    routing = pywrapcp.RoutingModel(manager)
+    cm = np.round(table * 100).astype(np.int64)
+
+    def cost(i: int, j: int) -> int:
+        return int(cm[manager.IndexToNode(i), manager.IndexToNode(j)])
+
+    routing.SetArcCostEvaluatorOfAllVehicles(routing.RegisterTransitCallback(cost))
+    params = pywrapcp.DefaultRoutingSearchParameters()
+    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
+    params.local_search_metaheuristic = (
+        routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
+    )
+    params.time_limit.FromMilliseconds(int(time_limit_s * 1000))
+    solution = routing.SolveWithParameters(params)
+    order, index = [], routing.Start(0)
+    while not routing.IsEnd(index):
+        node = manager.IndexToNode(index)
+        if node != 0:
+            order.append(node)
+        index = solution.Value(routing.NextVar(index))
+    return order
+
+
+def _free_sites(
+    blocked: np.ndarray, m: ObstacleMap, k: int, seed: int
+) -> list[tuple[float, float]]:
+    from scipy import ndimage
+
+    labels, _ = ndimage.label(~blocked)
+    main = labels == np.bincount(labels.ravel())[1:].argmax() + 1
+    cells = np.argwhere(main)
+    rng = np.random.default_rng(seed)
+    picked = cells[rng.choice(len(cells), size=k, replace=False)]
+    return [tuple(map(float, m.grid.cell2metres(c))) for c in picked]  # type: ignore[misc]
+
+
+def sites_rows(quick: bool) -> list[str]:
+    from scoutgcs.tasks.sites import best_order, distance_table, exact_order, route_length_m
+
+    rows = [
+        "| map | sites | ours m | OR-tools m (limit) | ours / OR-tools | exact m "
+        "| ours s (fields + order) | OR-tools s |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    source = "builtin:city-block" if quick else "builtin:city-block?size=1000"
+    cases = [(8, 5.0), (20, 5.0)] if quick else [(8, 30.0), (50, 30.0)]
+    m = load_map(source)
+    vehicle, planner = VehicleLimits(), PlannerSettings()
+    _, blocked = blocked_footprint(m, vehicle, planner)
+    for k, limit_s in cases:
+        print(f"sites k={k} ...", file=sys.stderr, flush=True)
+        sites = _free_sites(blocked, m, k + 1, seed=k)
+        start, sites = sites[0], sites[1:]
+        t0 = time.perf_counter()
+        table = distance_table(blocked, m.grid, start, sites, start).metres
+        t1 = time.perf_counter()
+        ours = best_order(table)
+        t2 = time.perf_counter()
+        t3 = time.perf_counter()
+        theirs = ortools_order(table, limit_s)
+        t4 = time.perf_counter()
+        ours_m, theirs_m = route_length_m(table, ours), route_length_m(table, theirs)
+        exact = f"{route_length_m(table, exact_order(table)):.0f}" if k <= 12 else "–"
+        rows.append(
+            f"| {source.split(':')[1]} | {k} | {ours_m:.0f} | {theirs_m:.0f} ({limit_s:g} s) "
+            f"| {ours_m / theirs_m:.4f} | {exact} | {t1 - t0:.2f} + {t2 - t1:.2f} "
+            f"| {t4 - t3:.1f} |"
+        )
+    return rows
+
+
 SECTIONS: dict[str, Callable[[bool], list[str]]] = {
     "survey": lambda quick: survey_rows(survey_cases(quick)),
+    "sites": sites_rows,
 }
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="small cases only")
+    parser.add_argument(
+        "--only", choices=sorted(SECTIONS), help="run one section (printed, not written)"
+    )
     args = parser.parse_args(argv)
     rows: list[str] = []
     for name, run in SECTIONS.items():
+        if args.only and name != args.only:
+            continue
         rows += [f"**{name}**", "", *run(args.quick), ""]
     rows.append(
         "Survey: default camera (70 x 55 deg), 35 m, side overlap 0.6, front 0.7; coverage = "
         "flyable cells inside some lane's picture swath; collisions = legs crossing the inflated "
-        "footprint at the scouting height; bound = 1.15 x flyable area / spacing + transit."
+        "footprint at the scouting height; bound = 1.15 x flyable area / spacing + transit. "
+        "QGC-rule lanes run across the whole polygon and count one per transect; ours count "
+        "lane pieces between tall obstacles. Fields2Cover: `pip install fields2cover` does not "
+        "build here (its CMake build cannot find TinyXML2), so it is not compared."
     )
     table = "\n".join(rows)
-    write_results(table)
+    if not args.only:  # a partial run would drop the other sections from the file
+        write_results(table)
     print(table)
     return 0
 

@@ -64,6 +64,23 @@ def _run_fake(args: argparse.Namespace) -> int:
     _non_negative(args.latency, "--latency")
     _non_negative(args.duration, "--duration")
     key = _signing_key(args.signing_key)
+    if args.vehicles > 1:
+        from sitl_fakes.fleet import FakeFleet
+
+        fleet = FakeFleet.on_consecutive_ports(
+            args.listen,
+            args.vehicles,
+            flavor=args.flavor,
+            sysid=args.sysid,
+            compid=args.compid,
+            loss_in=loss,
+            loss_out=loss,
+            latency_s=args.latency,
+            signing_key=key,
+            seed=args.seed,
+            speedup=args.speedup,
+        )
+        return _serve(fleet.start(), fleet.banner(), args.duration)
     try:
         fake = FakeAutopilot(
             args.listen,
@@ -156,6 +173,13 @@ def register(subparsers: Any) -> None:
     )
     fake.add_argument(
         "--duration", type=float, default=None, metavar="S", help="stop after S seconds"
+    )
+    fake.add_argument(
+        "--vehicles",
+        type=int,
+        default=1,
+        metavar="N",
+        help="serve N vehicles: sysid, sysid+1, ... on PORT, PORT+1, ... (default 1)",
     )
     fake.set_defaults(func=_run_fake)
 

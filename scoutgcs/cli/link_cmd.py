@@ -27,13 +27,20 @@ UPLOAD_TYPES_HELP = (
 
 
 def _common(
-    parser: argparse.ArgumentParser, *, types_default: str | None, types_help: str | None = None
+    parser: argparse.ArgumentParser,
+    *,
+    types_default: str | None,
+    types_help: str | None = None,
+    many: bool = False,
 ) -> None:
     parser.add_argument(
         "--connect",
         metavar="URL",
-        required=True,
-        help="udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT, /dev/ttyUSB0:57600, udpin://...",
+        required=not many,
+        action="append" if many else "store",
+        default=[] if many else None,
+        help="udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT, /dev/ttyUSB0:57600, udpin://..."
+        + ("; one per FILE, in order, for several vehicles" if many else ""),
     )
     parser.add_argument(
         "--mission-type",
@@ -62,7 +69,15 @@ def register(subparsers: Any) -> None:
         help="upload a mission file to the vehicle, then verify it by download",
         description="Upload FILE's lists; success means the vehicle ACCEPTED and reads back equal.",
     )
-    up.add_argument("file", metavar="FILE", help="a .plan, .waypoints or .geojson mission")
+    up.add_argument(
+        "file",
+        metavar="FILE",
+        nargs="*",
+        help="a .plan, .waypoints or .geojson mission (several: one per vehicle, in parallel)",
+    )
+    up.add_argument(
+        "--fleet", metavar="FLEET.toml", help="[[vehicle]] tables of file and connect, in parallel"
+    )
     up.add_argument("--no-verify", action="store_true", help="skip the readback check")
     up.add_argument(
         "--autopilot",
@@ -71,7 +86,7 @@ def register(subparsers: Any) -> None:
         help="autopilot a .waypoints FILE was written for (the format does not say; "
         "default: the connected vehicle's)",
     )
-    _common(up, types_default=None, types_help=UPLOAD_TYPES_HELP)
+    _common(up, types_default=None, types_help=UPLOAD_TYPES_HELP, many=True)
     up.set_defaults(func=_upload)
 
     down = subparsers.add_parser(
@@ -159,6 +174,15 @@ def _upload(args: argparse.Namespace) -> int:
     from scoutgcs.mission.formats import format_for, qgc_wpl, read_mission
     from scoutgcs.mission.items import Autopilot, autopilot_from_name
 
+    if args.fleet or len(args.file) > 1 or len(args.connect) > 1:
+        from scoutgcs.cli.fleet_upload import upload_several
+
+        return upload_several(args)
+    if len(args.file) != 1 or len(args.connect) != 1:
+        from scoutgcs.errors import ConfigError
+
+        raise ConfigError("upload: give FILE --connect URL (or several pairs, or --fleet)")
+    args.file, args.connect = args.file[0], args.connect[0]
     # A .waypoints file does not name its autopilot (line 0 is home on ArduPilot only): without
     # --autopilot it is read for the vehicle that answers. Every other file is checked up front.
     names_itself = format_for(args.file).SUFFIXES != qgc_wpl.SUFFIXES
