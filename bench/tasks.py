@@ -16,11 +16,13 @@ Results go into bench/RESULTS.md between the tasks markers; other sections are k
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import re
 import statistics
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -269,9 +271,103 @@ def sites_rows(quick: bool) -> list[str]:
     return rows
 
 
+FLEET_LOSS = 0.1
+FLEET_REPEATS = 5
+
+
+def _bench_mission_file(directory: Path, waypoints: int) -> str:
+    from scoutgcs.config import MissionSettings
+    from scoutgcs.mission.formats import write_mission
+    from scoutgcs.mission.geo import GeoOrigin
+    from scoutgcs.mission.items import expand_mission
+
+    k = np.arange(waypoints)
+    path = np.column_stack([10.0 + 5.0 * k, np.where(k % 2, 200.0, 10.0), np.full(waypoints, 35.0)])
+    mission = expand_mission(path, GeoOrigin(47.3977, 8.5456, 488.0), MissionSettings(fence=False))
+    out = directory / f"bench-{waypoints}.plan"
+    write_mission(out, mission)
+    return str(out)
+
+
+@contextlib.contextmanager
+def _fake_fleet_process(n: int, seed: int) -> Iterator[list[str]]:
+    """``scoutgcs fake-autopilot --vehicles n`` in a child process; yields the URLs to dial."""
+    import random
+    import subprocess
+
+    base = random.Random(seed).randrange(20000, 60000, 10)
+    cmd = [
+        sys.executable,
+        "-c",
+        "from scoutgcs.cli import run; run()",
+        "fake-autopilot",
+        "--listen",
+        f"udpin:127.0.0.1:{base}",
+        "--vehicles",
+        str(n),
+        "--loss",
+        str(FLEET_LOSS),
+        "--seed",
+        str(seed),
+    ]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stderr is not None
+        urls = []
+        while len(urls) < n:
+            line = proc.stderr.readline()
+            if not line:
+                raise RuntimeError(f"fake-autopilot ended early (exit {proc.poll()})")
+            found = re.search(r"serving on udpin:([\d.]+):(\d+)", line)
+            if found:
+                urls.append(f"udpout:{found.group(1)}:{found.group(2)}")
+        yield urls
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+def fleet_rows(quick: bool) -> list[str]:
+    import tempfile
+
+    from scoutgcs.fleet.upload import VehicleJob, upload_fleet
+    from scoutgcs.mission.items import MissionType
+
+    waypoints = 40 if quick else 120
+    repeats = 2 if quick else FLEET_REPEATS
+    rows = [
+        "| vehicles | loss each way | items each | wall time s (median) | / one vehicle "
+        "| all verified |",
+        "|---|---|---|---|---|---|",
+    ]
+    with tempfile.TemporaryDirectory() as tmp:
+        plan = _bench_mission_file(Path(tmp), waypoints)
+        medians: dict[int, float] = {}
+        for n in (1, 3):
+            print(f"fleet {n} vehicles ...", file=sys.stderr, flush=True)
+            times, ok, items = [], True, 0
+            for r in range(repeats):
+                # The vehicles run in their own process, as real ones would: our process then
+                # holds only the ground station's side of every link.
+                with _fake_fleet_process(n, seed=100 * r) as urls:
+                    jobs = [VehicleJob(plan, url) for url in urls]
+                    t0 = time.perf_counter()
+                    results = upload_fleet(jobs, (MissionType.MISSION,), timeout_s=5.0)
+                    times.append(time.perf_counter() - t0)
+                    ok &= all(res.ok for res in results)
+                    items = results[0].items
+            medians[n] = statistics.median(times)
+            rows.append(
+                f"| {n} | {FLEET_LOSS:.0%} | {items} | {medians[n]:.2f} "
+                f"| {medians[n] / medians[1]:.2f} | {'yes' if ok else 'NO'} |"
+            )
+    return rows
+
+
 SECTIONS: dict[str, Callable[[bool], list[str]]] = {
     "survey": lambda quick: survey_rows(survey_cases(quick)),
     "sites": sites_rows,
+    "fleet": fleet_rows,
 }
 
 
@@ -293,7 +389,10 @@ def main(argv: list[str] | None = None) -> int:
         "footprint at the scouting height; bound = 1.15 x flyable area / spacing + transit. "
         "QGC-rule lanes run across the whole polygon and count one per transect; ours count "
         "lane pieces between tall obstacles. Fields2Cover: `pip install fields2cover` does not "
-        "build here (its CMake build cannot find TinyXML2), so it is not compared."
+        "build here (its CMake build cannot find TinyXML2), so it is not compared. "
+        "Fleet: `fake-autopilot --vehicles N` in its own process (one fake per vehicle on "
+        "127.0.0.1, each dropping 10 % of the messages in each direction); upload and readback "
+        "of one mission per vehicle, in parallel; median of the runs."
     )
     table = "\n".join(rows)
     if not args.only:  # a partial run would drop the other sections from the file
