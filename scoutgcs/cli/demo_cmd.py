@@ -28,6 +28,12 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--seed", type=int, default=1, help="seed of the simulated radio's losses")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    p.add_argument(
+        "--task",
+        choices=("flight", "survey", "sites"),
+        default="flight",
+        help="flight: start to target (default); survey or sites: a scouting task, two vehicles",
+    )
     p.set_defaults(func=_demo)
 
 
@@ -49,6 +55,8 @@ def _demo(args: argparse.Namespace) -> int:
     if not 0.0 <= loss < 1.0:
         raise ConfigError(f"--loss {loss:g}: expected a probability in [0, 1)")
     err = Console(stderr=True, highlight=False)
+    if args.task != "flight":
+        return _task_demo(args, loss, err)
     columns = (
         SpinnerColumn(),
         TextColumn("[bold]{task.description}"),
@@ -165,3 +173,27 @@ def _print_summary(out: Any, s: dict[str, Any]) -> None:
         f"(open city.plan in QGroundControl; city.png shows both paths). "
         f"Done in {s['duration_s']} s."
     )
+
+
+def _task_demo(args: argparse.Namespace, loss: float, err: Any) -> int:
+    from scoutgcs.app.demo_tasks import run_task_demo
+    from scoutgcs.errors import EXIT_LINK
+
+    report = run_task_demo(
+        args.task,
+        args.outdir,
+        loss=loss,
+        seed=args.seed,
+        step=lambda text: err.print(f"[dim]•[/dim] {text}"),
+    )
+    if args.json:
+        print(json.dumps(report.to_json()))
+    else:
+        print(report.summary_line)
+        for v in report.vehicles:
+            state = f"verified, {v['items']} items" if v["ok"] else f"FAILED: {v['error']}"
+            print(f"vehicle {v['vehicle']}: {v['file']}: {state} in {v['duration_s']:.2f} s")
+        for warning in report.warnings:
+            print(f"note: {warning}")
+        print(f"wrote {', '.join(str(p) for p in report.files)} in {report.duration_s:.1f} s")
+    return 0 if all(v["ok"] for v in report.vehicles) else EXIT_LINK

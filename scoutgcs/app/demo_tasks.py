@@ -1,0 +1,177 @@
+"""``scoutgcs demo --task survey|sites``: a scouting task end to end on the built-in city.
+
+Survey: the whole city photographed by two vehicles (their own lanes and altitude bands). Sites:
+eight sites in the best order, a photo at each, shared by two vehicles. Both write the mission
+files and the task picture, then upload every vehicle's mission in parallel to a simulated fleet
+(one fake ArduPilot per vehicle, each dropping packets on its radio) and verify them by download.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from scoutgcs.app.demo import DEMO_MAP, DEMO_ORIGIN, DEMO_START_M
+from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
+
+DEMO_TASKS = ("survey", "sites")
+DEMO_VEHICLES = 2
+DEMO_SITES_M = (
+    (100.0, 5.0),
+    (5.0, 100.0),
+    (215.0, 215.0),
+    (105.0, 105.0),
+    (205.0, 5.0),
+    (5.0, 205.0),
+    (155.0, 55.0),
+    (55.0, 155.0),
+)
+"""Street corners and crossings of the built-in city (free of its buildings and towers)."""
+DEMO_UPLOAD_TIMEOUT_S = 10.0
+
+
+@dataclass
+class TaskDemoReport:
+    task: str
+    outdir: Path
+    summary_line: str = ""
+    files: list[Path] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    vehicles: list[dict[str, Any]] = field(default_factory=list)
+    duration_s: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "task": self.task,
+            "summary": self.summary_line,
+            "files": [str(p) for p in self.files],
+            "warnings": self.warnings,
+            "vehicles": self.vehicles,
+            "duration_s": round(self.duration_s, 3),
+        }
+
+
+def run_task_demo(
+    task: str,
+    outdir: str | Path,
+    *,
+    loss: float,
+    seed: int = 1,
+    step: Callable[[str], None] | None = None,
+) -> TaskDemoReport:
+    """Plan ``task`` on the city, write its files, upload them to a fake fleet and verify."""
+    from shapely.geometry import box
+
+    from scoutgcs.app.pipeline import blocked_footprint
+    from scoutgcs.app.sites_job import SiteAction, plan_sites_job, site_task_flights, sites_picture
+    from scoutgcs.app.survey_job import plan_survey_job, survey_picture, task_flights
+    from scoutgcs.app.task_outputs import flight_path, write_task_outputs
+    from scoutgcs.errors import ConfigError
+    from scoutgcs.fleet.upload import VehicleJob, upload_fleet
+    from scoutgcs.maps import load_map
+    from scoutgcs.mission.geo import GeoOrigin
+    from scoutgcs.mission.items import MissionType
+    from scoutgcs.tasks.survey import SurveyRequest
+    from sitl_fakes.fleet import FakeFleet
+
+    if task not in DEMO_TASKS:
+        raise ConfigError(f"demo --task {task!r} is not one of flight, {', '.join(DEMO_TASKS)}")
+    say = step or (lambda _text: None)
+    started = time.perf_counter()
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    report = TaskDemoReport(task, out)
+    vehicle, planner = VehicleLimits(), PlannerSettings()
+    mission = MissionSettings()
+    origin = GeoOrigin(*DEMO_ORIGIN)
+    say(f"loading {DEMO_MAP}")
+    city = load_map(DEMO_MAP)
+    x0, y0, x1, y1 = city.grid.bounds_m
+    if task == "survey":
+        say(f"laying survey lanes over the whole city for {DEMO_VEHICLES} vehicles")
+        job = plan_survey_job(
+            city,
+            SurveyRequest(box(x0, y0, x1, y1), DEMO_START_M),
+            vehicle=vehicle,
+            settings=planner,
+            vehicles=DEMO_VEHICLES,
+        )
+        flights = task_flights(job, mission)
+        cov = job.coverage
+        report.summary_line = (
+            f"survey: {len(job.survey.order)} lanes in {len(job.survey.layout.cells)} cells, "
+            f"coverage {100 * cov.fraction:.2f} % of the flyable area, "
+            f"{sum(f.route.length_m for _, _, f in job.flights):.0f} m over "
+            f"{DEMO_VEHICLES} vehicles"
+        )
+
+        def picture() -> Any:
+            return survey_picture(job, city, "Survey of the city by two vehicles")
+
+    else:
+        say(f"ordering {len(DEMO_SITES_M)} sites on flown distances for {DEMO_VEHICLES} vehicles")
+        sites_job = plan_sites_job(
+            city,
+            DEMO_START_M,
+            DEMO_SITES_M,
+            end_m=None,
+            best=True,
+            action=SiteAction(photo=True),
+            vehicle=vehicle,
+            settings=planner,
+            vehicles=DEMO_VEHICLES,
+        )
+        flights = site_task_flights(sites_job)
+        raw, _ = blocked_footprint(city, vehicle, planner)
+        report.summary_line = (
+            f"sites: best order {' '.join(str(i + 1) for i in sites_job.order)} "
+            f"({sites_job.ordered_length_m:.0f} m against {sites_job.given_length_m:.0f} m as "
+            f"listed), a photo at each, shared by {DEMO_VEHICLES} vehicles"
+        )
+
+        def picture() -> Any:
+            return sites_picture(sites_job, city, raw, "Sites in the best order, two vehicles")
+
+    say("writing the mission files and the picture")
+    outputs = [out / f"{task}.plan", out / f"{task}.json", out / f"{task}.png"]
+    written, warnings = write_task_outputs(
+        outputs,
+        flights,
+        obstacle_map=city,
+        vehicle=vehicle,
+        settings=planner,
+        origin=origin,
+        mission_settings=mission,
+        picture=picture,
+    )
+    report.files.extend(written)
+    report.warnings.extend(warnings)
+    plans = [str(flight_path(outputs[0], f, len(flights) > 1)) for f in flights]
+    say(f"starting {len(plans)} fake autopilots, {loss:.0%} loss each way on each radio")
+    with FakeFleet.on_consecutive_ports(
+        "udpin:127.0.0.1:0",
+        len(plans),
+        loss_in=loss,
+        loss_out=loss,
+        seed=seed,
+        home=(origin.lat_deg, origin.lon_deg, origin.alt_amsl_m),
+    ) as fleet:
+        say("uploading every vehicle's mission and geofence in parallel, then verifying")
+        jobs = [VehicleJob(p, u) for p, u in zip(plans, fleet.urls(), strict=True)]
+        results = upload_fleet(jobs, (MissionType.ALL,), timeout_s=DEMO_UPLOAD_TIMEOUT_S)
+    report.vehicles = [
+        {
+            "vehicle": i + 1,
+            "file": r.job.file,
+            "ok": r.ok,
+            "items": r.items,
+            "duration_s": round(r.duration_s, 3),
+            "error": r.error or None,
+        }
+        for i, r in enumerate(results)
+    ]
+    report.duration_s = time.perf_counter() - started
+    return report
