@@ -80,6 +80,9 @@ def plan_sites(args: argparse.Namespace) -> int:
         vehicles=args.vehicles,
         endurance=endurance,
     )
+    mission = task_flags.sortie_mission_settings(
+        mission, args.end, [job.sorties_of(v) for v in range(job.vehicles)]
+    )
     raw, _ = blocked_footprint(m, vehicle, planner)
     written, warnings = write_task_outputs(
         [*args.output, *([args.png] if args.png else [])],

@@ -138,6 +138,9 @@ def _survey(args: argparse.Namespace) -> int:
         vehicles=args.vehicles,
         endurance=endurance,
     )
+    mission = task_flags.sortie_mission_settings(
+        mission, args.end, [job.sorties_of(v) for v in range(job.vehicles)]
+    )
     flights = task_flights(job, mission)
     written, warnings = write_task_outputs(
         task_flags.outputs(args),

@@ -126,3 +126,13 @@ def positive(value: float | None, flag: str) -> float | None:
 
 def outputs(args: argparse.Namespace) -> list[str]:
     return [*args.output, *([args.png] if args.png else [])]
+
+
+def sortie_mission_settings(
+    base: MissionSettings, end_flag: str | None, sorties_per_vehicle: list[int]
+) -> MissionSettings:
+    """A task split into sorties ends each with RTL (unless --end says otherwise): the vehicle is
+    back over its take-off point, and RTL lands it there on the autopilot's own rules."""
+    if end_flag is None and max(sorties_per_vehicle, default=1) > 1:
+        return dataclasses.replace(base, end="rtl")
+    return base

@@ -74,7 +74,8 @@ def test_hover_capture_holds_and_takes_one_picture_per_stop(tmp_path: Path) -> N
 
 def test_max_distance_splits_the_survey_into_sorties_each_within_it(tmp_path: Path) -> None:
     out = tmp_path / "s.json"
-    code, summary = _survey(tmp_path, "--max-distance", "1500", "-o", str(out))
+    plan = tmp_path / "s.plan"
+    code, summary = _survey(tmp_path, "--max-distance", "1500", "-o", str(out), "-o", str(plan))
     assert code == 0
     flights = summary["flights"]
     assert isinstance(flights, list) and len(flights) >= 2
@@ -82,6 +83,10 @@ def test_max_distance_splits_the_survey_into_sorties_each_within_it(tmp_path: Pa
     files = sorted(tmp_path.glob("s-*.json"))
     assert [p.name for p in files] == [f"s-{k + 1}.json" for k in range(len(flights))]
     assert not out.exists()
+    # Each sortie is its own mission, ending with a return to launch.
+    for k in range(len(flights)):
+        items = read_mission(tmp_path / f"s-{k + 1}.plan").items
+        assert items[-1].command == MavCmd.NAV_RETURN_TO_LAUNCH
 
 
 def test_two_vehicles_get_separate_lanes_and_altitude_bands(tmp_path: Path) -> None:
