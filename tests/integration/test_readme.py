@@ -64,7 +64,8 @@ def test_the_five_minute_tour_runs_as_written(
     monkeypatch.chdir(tmp_path)
     port = _free_udp_port()
     commands = [
-        c.replace(TOUR_PORT, port)
+        # 14550 + k becomes the free port + k (a fake fleet's vehicles listen on the next ports).
+        re.sub(rf"\b{TOUR_PORT[:-1]}(\d)\b", lambda m: str(int(port) + int(m.group(1))), c)
         for block in _blocks(_section("A five-minute tour"), "bash")
         for c in _commands(block)
     ]
