@@ -249,13 +249,15 @@ TRANSIT_WINDOW_FACTOR = 0.5
 MIN and FACTOR x their distance (much faster on large maps); the whole map if that fails."""
 SITES_EXACT_MAX = 10
 """Up to this many sites the best order is exact (Held-Karp); beyond it 2-opt and Or-opt."""
-SITES_FIELD_CELLS = 65_000
+SITES_FIELD_CELLS = 40_000
 """Distance fields are computed on a grid pooled to about this many cells (conservatively
 blocked), which keeps one Dijkstra per site fast on large maps."""
 FLEET_ALT_SEPARATION_M = 10.0
 """Vehicle k of a fleet flies k times this much above the scouting height: own altitude band."""
 SITES_LOCAL_ROUNDS = 200
 """Bound on improvement rounds of the site-order local search."""
+SITES_KICKS = 25
+"""Double-bridge restarts of the site-order local search (iterated local search)."""
 
 # --- Vehicle link: connection, transfer timers, readback (scoutgcs.link) --------------------------
 GCS_SYSID = 255

@@ -4,7 +4,8 @@ Each site gets one distance field: a Dijkstra over the free cells of the inflate
 same grid moves as the default planner, on a grid pooled to about ``SITES_FIELD_CELLS`` cells so
 that large maps stay fast), so the costs are flown distances around obstacles, not straight
 lines. The order is exact (Held-Karp dynamic programming) up to ``SITES_EXACT_MAX`` sites; beyond
-that nearest neighbour, then 2-opt and Or-opt moves until none improves. The flight itself is
+that nearest neighbour, then 2-opt and Or-opt moves until none improves, restarted from
+random double-bridge kicks of the best order so far (iterated local search). The flight itself is
 then planned and verified through :mod:`scoutgcs.tasks.route`.
 """
 
@@ -18,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from scoutgcs.config import SITES_EXACT_MAX, SITES_FIELD_CELLS, SITES_LOCAL_ROUNDS
+from scoutgcs.config import SITES_EXACT_MAX, SITES_FIELD_CELLS, SITES_KICKS, SITES_LOCAL_ROUNDS
 from scoutgcs.errors import UnreachableError
 from scoutgcs.trajectory import FloatArray, GridSpec
 
@@ -72,7 +73,9 @@ def distance_table(
     free[cells[:, 0], cells[:, 1]] = True  # the nodes themselves are checked free on the fine grid
     graph = build_graph(free, grid.resolution_m * k)
     ids = graph.node_of[cells[:, 0], cells[:, 1]]
-    fields = csgraph.dijkstra(graph.matrix, directed=False, indices=ids)
+    # The graph holds both directions of every move, so the directed search is exact (and
+    # skips the symmetrised copy an undirected one makes).
+    fields = csgraph.dijkstra(graph.matrix, directed=True, indices=ids)
     table = fields[:, ids]
     # Within a pooled cell the field is 0: fall back to the straight line there, and never use
     # less than it anywhere (a flight is never shorter than the straight line).
@@ -136,8 +139,7 @@ def exact_order(table: FloatArray) -> list[int]:
     return order[::-1]
 
 
-def heuristic_order(table: FloatArray, rounds: int = SITES_LOCAL_ROUNDS) -> list[int]:
-    """Nearest neighbour, then 2-opt and Or-opt (moving runs of 1-3 sites) to a local optimum."""
+def _nearest_neighbour(table: FloatArray) -> list[int]:
     k = len(table) - 2
     left = set(range(1, k + 1))
     order: list[int] = []
@@ -147,7 +149,14 @@ def heuristic_order(table: FloatArray, rounds: int = SITES_LOCAL_ROUNDS) -> list
         order.append(nxt)
         left.discard(nxt)
         here = nxt
-    end = k + 1
+    return order
+
+
+def local_search(
+    table: FloatArray, order: list[int], rounds: int = SITES_LOCAL_ROUNDS
+) -> list[int]:
+    """2-opt and Or-opt (moving runs of 1-3 sites, either way round) until neither improves."""
+    end = len(table) - 1
     for _ in range(rounds):
         improved = False
         path = [0, *order, end]
@@ -162,7 +171,6 @@ def heuristic_order(table: FloatArray, rounds: int = SITES_LOCAL_ROUNDS) -> list
                 j = i + 1 + int(np.argmax(gain))
                 path[i : j + 1] = path[i : j + 1][::-1]
                 improved = True
-        # Or-opt: move a run of 1-3 sites elsewhere (either direction).
         for run in (1, 2, 3):
             i = 1
             while i + run <= len(path) - 1:
@@ -170,13 +178,14 @@ def heuristic_order(table: FloatArray, rounds: int = SITES_LOCAL_ROUNDS) -> list
                 prev, nxt = path[i - 1], path[i + run]
                 rest = path[:i] + path[i + run :]
                 removed = table[prev, seg[0]] + table[seg[-1], nxt] - table[prev, nxt]
+                p = np.array(rest[:-1])
+                q = np.array(rest[1:])
                 best_gain, best_at, best_seg = 1e-9, -1, seg
-                for pos in range(1, len(rest)):
-                    p, q = rest[pos - 1], rest[pos]
-                    for cand in (seg, seg[::-1]):
-                        added = table[p, cand[0]] + table[cand[-1], q] - table[p, q]
-                        if removed - added > best_gain:
-                            best_gain, best_at, best_seg = removed - added, pos, cand
+                for cand in (seg, seg[::-1]):
+                    added = table[p, cand[0]] + table[cand[-1], q] - table[p, q]
+                    at = int(np.argmin(added))
+                    if removed - added[at] > best_gain:
+                        best_gain, best_at, best_seg = removed - float(added[at]), at + 1, cand
                 if best_at > 0:
                     path = rest[:best_at] + best_seg + rest[best_at:]
                     improved = True
@@ -187,8 +196,30 @@ def heuristic_order(table: FloatArray, rounds: int = SITES_LOCAL_ROUNDS) -> list
     return order
 
 
-def best_order(table: FloatArray) -> list[int]:
-    """Exact up to ``SITES_EXACT_MAX`` sites, the local search beyond."""
+def heuristic_order(
+    table: FloatArray, rng: np.random.Generator | None = None, kicks: int = SITES_KICKS
+) -> list[int]:
+    """Iterated local search: nearest neighbour, then :func:`local_search`; ``kicks`` times a
+    double-bridge move (three random cuts, middle pieces swapped) and local search again, kept
+    when shorter. Randomness only from ``rng`` (seeded by default, so results repeat)."""
+    gen = rng if rng is not None else np.random.default_rng(0)
+    best = local_search(table, _nearest_neighbour(table))
+    best_m = route_length_m(table, best)
+    k = len(best)
+    if k < 8:
+        return best
+    for _ in range(kicks):
+        a, b, c = sorted(int(v) for v in gen.choice(np.arange(1, k), size=3, replace=False))
+        kicked = best[:a] + best[b:c] + best[a:b] + best[c:]
+        cand = local_search(table, kicked)
+        cand_m = route_length_m(table, cand)
+        if cand_m < best_m - 1e-9:
+            best, best_m = cand, cand_m
+    return best
+
+
+def best_order(table: FloatArray, rng: np.random.Generator | None = None) -> list[int]:
+    """Exact up to ``SITES_EXACT_MAX`` sites, the iterated local search beyond."""
     if len(table) - 2 <= SITES_EXACT_MAX:
         return exact_order(table)
-    return heuristic_order(table)
+    return heuristic_order(table, rng)
