@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from scoutgcs.atomic import write_atomically
 from scoutgcs.errors import InputError
 from scoutgcs.trajectory import FloatArray, GridSpec
 
@@ -119,8 +120,15 @@ def render_task(pic: TaskPicture, out_png: str | Path) -> Path:
         raise InputError(f"{out}: pictures are written as .png, got {out.suffix or '(none)'!r}")
     if not pic.flights:
         raise InputError("nothing to draw: no flight was given")
-    fig = plt.figure(figsize=(10, 10), dpi=110)
+    fig = plt.figure(figsize=(10, 10), dpi=110, layout="constrained")
     _draw(fig.add_subplot(1, 1, 1), pic)
-    from scoutgcs.app.render import save_figure
-
-    return save_figure(fig, out, pic.title, pic.notes)
+    if pic.title:
+        fig.suptitle(pic.title, fontsize=13)
+    if pic.notes:
+        notes = "   ".join(f"{k}: {v}" for k, v in pic.notes.items())
+        fig.supxlabel(notes, fontsize=8.5, family="monospace", x=0.01, ha="left")
+    try:
+        write_atomically(out, lambda tmp: fig.savefig(tmp, format="png"))
+    finally:
+        plt.close(fig)
+    return out

@@ -270,6 +270,16 @@ def _to_polygon(vertices_m: FloatArray, origin: GeoOrigin, inclusion: bool) -> F
     )
 
 
+@dataclass(frozen=True)
+class FenceOutlines:
+    """The geofence in the local frame: the boundary to stay inside and the outlines to keep out
+    of, each a (K, 2) array of ENU metres; notes say which obstacles were left out and why."""
+
+    boundary_m: FloatArray
+    exclusions_m: tuple[FloatArray, ...]
+    notes: tuple[str, ...] = ()
+
+
 def geofence_from_heightmap(
     heightmap_m: FloatArray,
     grid: GridSpec,
@@ -278,6 +288,20 @@ def geofence_from_heightmap(
     ceiling_m: float,
     path_enu: FloatArray | None = None,
 ) -> Geofence:
+    """The geofence for a map as mission items (see :func:`fence_outlines_m`)."""
+    outlines = fence_outlines_m(heightmap_m, grid, settings, ceiling_m, path_enu)
+    polygons = [_to_polygon(outlines.boundary_m, origin, inclusion=True)]
+    polygons += [_to_polygon(o, origin, inclusion=False) for o in outlines.exclusions_m]
+    return Geofence(fence_items(FenceShapes(polygons=tuple(polygons))), outlines.notes)
+
+
+def fence_outlines_m(
+    heightmap_m: FloatArray,
+    grid: GridSpec,
+    settings: MissionSettings,
+    ceiling_m: float,
+    path_enu: FloatArray | None = None,
+) -> FenceOutlines:
     """The geofence for a map: boundary inclusion polygon and exclusions above ``ceiling_m``.
 
     ``heightmap_m[ix, iy]`` is the obstacle top above ground (``inf`` for 2D maps). Obstacles are
@@ -297,7 +321,8 @@ def geofence_from_heightmap(
     x0, y0, x1, y1 = grid.bounds_m
     if 2 * margin_m >= min(x1 - x0, y1 - y0):
         raise ConfigError(
-            f"mission fence_margin_m {margin_m} m leaves no room inside a "
+            f"geofence margin {margin_m:g} m (--fence-margin; fence_margin_m in a scenario) "
+            "leaves no room inside a "
             f"{x1 - x0:g} x {y1 - y0:g} m map"
         )
     boundary_m = np.array(
@@ -316,8 +341,10 @@ def geofence_from_heightmap(
         if outside.size:
             p = samples_m[outside[0]]
             raise ConfigError(
-                f"mission fence_margin_m {margin_m} m: the path passes ({p[0]:.1f}, {p[1]:.1f}) m, "
-                "outside the boundary fence; lower the margin or keep the path off the map edge"
+                f"geofence margin {margin_m:g} m (--fence-margin; fence_margin_m in a scenario): "
+                "the path passes "
+                f"({p[0]:.1f}, {p[1]:.1f}) m, outside the boundary fence; lower the margin or keep "
+                "the path off the map edge"
             )
 
     labels, count = ndimage.label(heights > ceiling_m, structure=np.ones((3, 3)))
@@ -356,9 +383,7 @@ def geofence_from_heightmap(
             f"obstacle at ({lo[0]:.0f}, {lo[1]:.0f}) m: left out, the {limit}-item fence limit "
             "is reached"
         )
-    polygons = [_to_polygon(boundary_m, origin, inclusion=True)]
-    polygons += [_to_polygon(outlines[i], origin, inclusion=False) for i in sorted(kept)]
-    return Geofence(fence_items(FenceShapes(polygons=tuple(polygons))), tuple(notes))
+    return FenceOutlines(boundary_m, tuple(outlines[i] for i in sorted(kept)), tuple(notes))
 
 
 def rally_for_settings(origin: GeoOrigin, settings: MissionSettings) -> tuple[MissionItem, ...]:
