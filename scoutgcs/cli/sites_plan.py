@@ -33,11 +33,14 @@ def add_site_flags(p: Any) -> None:
         "--at-site",
         default="",
         metavar="photo|loiter:S",
-        help="at each site: a photo, a loiter of S seconds, or both (photo+loiter:S)",
+        help="at each site: a photo, a loiter of S seconds, or both (photo+loiter:S); "
+        "default nothing",
     )
     g.add_argument("--max-flight-time", type=float, metavar="S", help="longest sortie (s)")
     g.add_argument("--max-distance", type=float, metavar="M", help="longest sortie (m)")
-    g.add_argument("--vehicles", type=int, default=1, metavar="N", help="share over N vehicles")
+    g.add_argument(
+        "--vehicles", type=int, default=1, metavar="N", help="share over N vehicles (default 1)"
+    )
 
 
 def plan_sites(args: argparse.Namespace) -> int:

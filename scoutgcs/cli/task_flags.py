@@ -68,7 +68,9 @@ def add_mission_flags(p: Any) -> None:
     e.add_argument(
         "--max-distance", type=float, metavar="M", help="longest sortie in metres of flight"
     )
-    e.add_argument("--vehicles", type=int, metavar="N", default=1, help="split over N vehicles")
+    e.add_argument(
+        "--vehicles", type=int, metavar="N", default=1, help="split over N vehicles (default 1)"
+    )
     p.add_argument(
         "-o",
         "--output",
