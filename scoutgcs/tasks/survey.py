@@ -130,16 +130,16 @@ def lay_survey(
     from scoutgcs.app.pipeline import blocked_footprint
 
     t0 = time.perf_counter()
-    h = settings.scout_height_m
-    spacing = lane_spacing_m(request.camera, h, request.side_overlap)
-    trigger = trigger_distance_m(request.camera, h, request.front_overlap)
+    height_m = settings.scout_height_m
+    spacing_m = lane_spacing_m(request.camera, height_m, request.side_overlap)
+    trigger_m = trigger_distance_m(request.camera, height_m, request.front_overlap)
     raw, blocked = blocked_footprint(m, vehicle, settings)
     margin_m = max(TASK_EDGE_MARGIN_M, vehicle.radius_m)
     region = lane_region(request.area, m.grid, margin_m)
     if request.lane_angle_deg is None:
-        layout = fewest_turns_layout(region, blocked, m.grid, spacing, SURVEY_ANGLE_CANDIDATES)
+        layout = fewest_turns_layout(region, blocked, m.grid, spacing_m, SURVEY_ANGLE_CANDIDATES)
     else:
-        layout = lay_lanes(region, blocked, m.grid, spacing, request.lane_angle_deg)
+        layout = lay_lanes(region, blocked, m.grid, spacing_m, request.lane_angle_deg)
     if not layout.lanes:
         raise PlanningError(
             "survey: no lane fits in the area (it is all inside obstacles too tall to overfly)"
@@ -148,9 +148,9 @@ def lay_survey(
         request=request,
         layout=layout,
         order=tuple(_tour(layout, request.start_m)),
-        spacing_m=spacing,
-        trigger_distance_m=trigger,
-        footprint_m=request.camera.footprint_m(h),
+        spacing_m=spacing_m,
+        trigger_distance_m=trigger_m,
+        footprint_m=request.camera.footprint_m(height_m),
         too_tall=raw,
         edge_margin_m=margin_m,
         grid=m.grid,
