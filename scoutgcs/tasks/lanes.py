@@ -131,6 +131,8 @@ def lay_lanes(
     """Lanes at ``spacing_m`` along ``angle_deg`` over ``region``, cut around ``blocked`` cells."""
     if not (math.isfinite(spacing_m) and spacing_m > 0):
         raise InputError(f"lane spacing must be > 0 m, got {spacing_m}")
+    # Lanes at 180 + a degrees are the lanes at a: one direction names them (a in [0, 180)).
+    angle_deg = angle_deg % 180.0
     along, across = axes(angle_deg)
     coords = np.asarray(region.exterior.coords, dtype=np.float64)
     u, v = coords @ along, coords @ across
@@ -159,7 +161,7 @@ def lay_lanes(
     )
     n_cells = max(cell_of, default=-1) + 1
     cells = tuple(tuple(i for i, c in enumerate(cell_of) if c == k) for k in range(n_cells))
-    return LaneLayout(angle_deg % 180.0, spacing_m, lanes, cells, region)
+    return LaneLayout(angle_deg, spacing_m, lanes, cells, region)
 
 
 def _cells(spans: list[tuple[int, float, float]]) -> list[int]:

@@ -206,3 +206,15 @@ def test_hover_capture_stops_along_lanes_at_the_trigger_distance() -> None:
 def test_a_bad_capture_mode_is_refused() -> None:
     with pytest.raises(ConfigError, match="capture"):
         SurveyRequest(box(0, 0, 10, 10), (0.0, 0.0), capture="video")
+
+
+def test_lanes_at_180_degrees_are_the_lanes_at_0() -> None:
+    m = _map(60, [(20, 20, 30, 30)])
+    blocked = m.heightmap_m > 0
+    region = lane_region(box(5, 5, 55, 55), m.grid, 1.0)
+    zero = lay_lanes(region, blocked, m.grid, 6.0, 0.0)
+    half_turn = lay_lanes(region, blocked, m.grid, 6.0, 180.0)
+    assert half_turn.angle_deg == 0.0
+    assert [(lane.a_m, lane.b_m) for lane in half_turn.lanes] == pytest.approx(
+        [(lane.a_m, lane.b_m) for lane in zero.lanes]
+    )
