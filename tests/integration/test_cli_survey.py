@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 from pathlib import Path
 
@@ -18,9 +20,6 @@ ORIGIN = "47.3977,8.5456,488"
 
 
 def _survey(tmp_path: Path, *extra: str) -> tuple[int, dict[str, object]]:
-    import contextlib
-    import io
-
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         code = main(
@@ -164,3 +163,29 @@ def test_wgs84_area_needs_an_origin(capsys: pytest.CaptureFixture[str]) -> None:
     )
     assert code == 3
     assert "--origin" in capsys.readouterr().err
+
+
+def test_wgs84_area_and_start_plan_the_same_lanes_as_local_metres(tmp_path: Path) -> None:
+    import numpy as np
+
+    from scoutgcs.mission.geo import GeoOrigin, enu2geodetic
+
+    origin = GeoOrigin.parse(ORIGIN)
+
+    def latlon(x: float, y: float) -> str:
+        lat, lon, _ = enu2geodetic(np.array([x, y, 0.0]), origin)
+        return f"{float(lat)!r},{float(lon)!r}"
+
+    ring = [tuple(map(float, p.split(","))) for p in AREA.split(";")]
+    area = ";".join(latlon(x, y) for x, y in ring)
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = main(
+            ["survey", "--map", CITY, "--coords", "wgs84", "--area", area, "--start", latlon(5, 5),
+             "--origin", ORIGIN, "--json"]
+        )  # fmt: skip
+    assert code == 0
+    wgs = json.loads(out.getvalue())
+    _, local = _survey(tmp_path)
+    assert wgs["lane_count"] == local["lane_count"]
+    assert wgs["coverage"]["flyable_m2"] == pytest.approx(local["coverage"]["flyable_m2"], rel=1e-3)  # type: ignore[index]
