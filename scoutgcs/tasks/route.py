@@ -131,8 +131,20 @@ def join_stops(
         piece_work.extend([bool(work[i])] * len(leg))
     xy = np.vstack(pieces)
     path2d = Path2D(xy)
-    h = settings.scout_height_m
-    profile = plan_altitude(path2d, m.heightmap_m, m.grid, h, h, vehicle=vehicle, settings=settings)
+    # Over terrain the flight starts and ends at the scouting height above the ground there.
+    ends_z_m = settings.scout_height_m + (
+        m.ground_at_m(xy[[0, -1]]) if m.has_terrain else np.zeros(2)
+    )
+    profile = plan_altitude(
+        path2d,
+        m.heightmap_m,
+        m.grid,
+        float(ends_z_m[0]),
+        float(ends_z_m[1]),
+        vehicle=vehicle,
+        settings=settings,
+        ground_m=m.ground if m.has_terrain else None,
+    )
     report = verify_path(profile.path3d, m, vehicle)
     if not report.ok:
         raise VerificationError(f"task flight fails the final map check: {report.failure}")

@@ -218,3 +218,22 @@ def test_lanes_at_180_degrees_are_the_lanes_at_0() -> None:
     assert [(lane.a_m, lane.b_m) for lane in half_turn.lanes] == pytest.approx(
         [(lane.a_m, lane.b_m) for lane in zero.lanes]
     )
+
+
+def test_survey_over_rising_ground_holds_the_height_above_the_ground() -> None:
+    side = 120
+    ramp = np.repeat(np.linspace(0.0, 20.0, side)[:, None], side, axis=1)  # rises to the east
+    m = ObstacleMap(GridSpec((side, side), 1.0), np.zeros((side, side)), ground_m=ramp)
+    assert m.has_terrain
+    request = SurveyRequest(box(10, 10, 110, 110), (5.0, 5.0), lane_angle_deg=90.0)
+    vehicle, planner = VehicleLimits(), PlannerSettings()
+    survey = lay_survey(m, request, vehicle=vehicle, settings=planner)
+    flight = fly_survey(m, survey, range(len(survey.order)), vehicle=vehicle, settings=planner)
+    pts = flight.route.path3d.points_m
+    above_m = pts[:, 2] - m.ground_at_m(pts[:, :2])
+    assert flight.route.report.ok
+    assert above_m[0] == pytest.approx(35.0) and above_m[-1] == pytest.approx(35.0)
+    # North-south lanes lie on level ground: flown at the scouting height above it.
+    work = np.asarray(flight.route.work_leg)
+    lane_starts = np.flatnonzero(work)
+    assert np.allclose(above_m[lane_starts], 35.0, atol=1.0)
