@@ -107,36 +107,24 @@ def _run_fake(args: argparse.Namespace) -> int:
     _non_negative(args.latency, "--latency")
     _non_negative(args.duration, "--duration")
     key = _signing_key(args.signing_key)
+    settings: dict[str, Any] = {
+        "flavor": args.flavor,
+        "sysid": args.sysid,
+        "compid": args.compid,
+        "loss_in": loss,
+        "loss_out": loss,
+        "latency_s": args.latency,
+        "signing_key": key,
+        "seed": args.seed,
+        "speedup": args.speedup,
+    }
     if args.vehicles > 1:
         from sitl_fakes.fleet import FakeFleet
 
-        fleet = FakeFleet.on_consecutive_ports(
-            args.listen,
-            args.vehicles,
-            flavor=args.flavor,
-            sysid=args.sysid,
-            compid=args.compid,
-            loss_in=loss,
-            loss_out=loss,
-            latency_s=args.latency,
-            signing_key=key,
-            seed=args.seed,
-            speedup=args.speedup,
-        )
+        fleet = FakeFleet.on_consecutive_ports(args.listen, args.vehicles, **settings)
         return _serve(fleet.start(), fleet.banner(), args.duration)
     try:
-        fake = FakeAutopilot(
-            args.listen,
-            flavor=args.flavor,
-            sysid=args.sysid,
-            compid=args.compid,
-            loss_in=loss,
-            loss_out=loss,
-            latency_s=args.latency,
-            signing_key=key,
-            seed=args.seed,
-            speedup=args.speedup,
-        )
+        fake = FakeAutopilot(args.listen, **settings)
     except ValueError as exc:  # a setting out of range (sysid, compid, speedup)
         raise ConfigError(f"fake-autopilot: {exc}") from None
     with _logging_to_stderr("sitl_fakes.autopilot", "fake-autopilot", not args.quiet):
