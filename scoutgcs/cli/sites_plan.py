@@ -15,7 +15,7 @@ from scoutgcs.errors import EXIT_USAGE
 
 
 def add_site_flags(p: Any) -> None:
-    g = p.add_argument_group("many sites (instead of --target: visit each, then return)")
+    g = p.add_argument_group("many sites (visit each once, then return or land at --target)")
     g.add_argument(
         "--visit",
         action="append",
@@ -36,11 +36,7 @@ def add_site_flags(p: Any) -> None:
         help="at each site: a photo, a loiter of S seconds, or both (photo+loiter:S); "
         "default nothing",
     )
-    g.add_argument("--max-flight-time", type=float, metavar="S", help="longest sortie (s)")
-    g.add_argument("--max-distance", type=float, metavar="M", help="longest sortie (m)")
-    g.add_argument(
-        "--vehicles", type=int, default=1, metavar="N", help="share over N vehicles (default 1)"
-    )
+    task_flags.add_endurance_flags(g)
 
 
 def plan_sites(args: argparse.Namespace) -> int:

@@ -41,6 +41,22 @@ def add_vehicle_flags(p: Any) -> None:
         p.add_argument(f"--{name.replace('_', '-')}", type=float, metavar="M", help=text)
 
 
+def add_endurance_flags(g: Any) -> None:
+    """Sortie limits and fleet size, shared by ``survey`` and ``plan --visit``."""
+    g.add_argument(
+        "--max-flight-time",
+        type=float,
+        metavar="S",
+        help="longest sortie in seconds at --speed (holds included); more becomes sorties",
+    )
+    g.add_argument(
+        "--max-distance", type=float, metavar="M", help="longest sortie in metres of flight"
+    )
+    g.add_argument(
+        "--vehicles", type=int, metavar="N", default=1, help="share over N vehicles (default 1)"
+    )
+
+
 def add_mission_flags(p: Any) -> None:
     m = p.add_argument_group("mission (for .plan .waypoints .geojson; needs --origin)")
     m.add_argument("--origin", metavar="LAT,LON,ALT", help="geodetic position of local (0, 0, 0)")
@@ -58,19 +74,7 @@ def add_mission_flags(p: Any) -> None:
         default=None,
         help="geofence: map boundary and obstacles above the ceiling (default on)",
     )
-    e = p.add_argument_group("endurance and fleet")
-    e.add_argument(
-        "--max-flight-time",
-        type=float,
-        metavar="S",
-        help="longest sortie in seconds at --speed (holds included); more becomes sorties",
-    )
-    e.add_argument(
-        "--max-distance", type=float, metavar="M", help="longest sortie in metres of flight"
-    )
-    e.add_argument(
-        "--vehicles", type=int, metavar="N", default=1, help="split over N vehicles (default 1)"
-    )
+    add_endurance_flags(p.add_argument_group("endurance and fleet"))
     p.add_argument(
         "-o",
         "--output",
