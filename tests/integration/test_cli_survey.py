@@ -189,3 +189,28 @@ def test_wgs84_area_and_start_plan_the_same_lanes_as_local_metres(tmp_path: Path
     _, local = _survey(tmp_path)
     assert wgs["lane_count"] == local["lane_count"]
     assert wgs["coverage"]["flyable_m2"] == pytest.approx(local["coverage"]["flyable_m2"], rel=1e-3)  # type: ignore[index]
+
+
+@pytest.mark.parametrize(
+    ("argv", "status", "code"),
+    [
+        (
+            ["survey", "--map", CITY, "--area", "900,900;950,900;950,950", "--start", "5,5"],
+            "invalid_input",
+            3,
+        ),
+        (
+            ["plan", "--map", CITY, "--start", "5,5", "--visit", "215,215", "--max-distance", "50"],
+            "infeasible",
+            4,
+        ),
+    ],
+)
+def test_a_failed_task_still_prints_its_json_summary(
+    argv: list[str], status: str, code: int, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main([*argv, "--json"]) == code
+    out, err = capsys.readouterr()
+    summary = json.loads(out)
+    assert summary["status"] == status and summary["exit_code"] == code
+    assert summary["error"] in err
