@@ -55,7 +55,13 @@ def plan_sites(args: argparse.Namespace) -> int:
         print("scoutgcs plan --visit: give --map and --start", file=sys.stderr)
         return EXIT_USAGE
     coords = getattr(args, "coords", None) or "local"
-    origin = GeoOrigin.parse(args.origin) if args.origin else None
+    from scoutgcs.cli.plan_cmd import _map_origin
+
+    m = load_map(args.map, resolution_m=args.resolution)
+    # A georeferenced map places itself (and WGS84 input); --origin places any other map.
+    origin = _map_origin(
+        m, GeoOrigin.parse(args.origin) if args.origin else None, bool(args.origin)
+    )
     vehicle, planner = task_flags.vehicle_and_planner(args)
     mission = _mission_settings(args, MissionSettings())
     endurance = Endurance(
@@ -67,7 +73,6 @@ def plan_sites(args: argparse.Namespace) -> int:
     target = parse_point(args.target, "--target", coords, origin) if args.target else None
     sites = parse_sites(args.visit, coords, origin)
     action = SiteAction.parse(args.at_site) if args.at_site else SiteAction()
-    m = load_map(args.map, resolution_m=args.resolution)
     job = plan_sites_job(
         m,
         start,

@@ -7,6 +7,7 @@ import io
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from scoutgcs.app.pathfile import read_path_json
@@ -166,8 +167,6 @@ def test_wgs84_area_needs_an_origin(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_wgs84_area_and_start_plan_the_same_lanes_as_local_metres(tmp_path: Path) -> None:
-    import numpy as np
-
     from scoutgcs.mission.geo import GeoOrigin, enu2geodetic
 
     origin = GeoOrigin.parse(ORIGIN)
@@ -214,3 +213,42 @@ def test_a_failed_task_still_prints_its_json_summary(
     summary = json.loads(out)
     assert summary["status"] == status and summary["exit_code"] == code
     assert summary["error"] in err
+
+
+def _flat_utm_grid(tmp_path: Path) -> Path:
+    """A flat 400 m ESRI ASCII grid in UTM 32N (near 47 N, 9 E): a georeferenced map."""
+    from pyproj import CRS
+
+    n = 40
+    rows = "\n".join(" ".join("0" for _ in range(n)) for _ in range(n))
+    header = f"ncols {n}\nnrows {n}\nxllcorner 500000\nyllcorner 5200000\ncellsize 10\n"
+    path = tmp_path / "flat.asc"
+    path.write_text(header + "nodata_value -9999\n" + rows + "\n")
+    (tmp_path / "flat.prj").write_text(CRS.from_epsg(32632).to_wkt("WKT1_ESRI"))
+    return path
+
+
+def test_a_georeferenced_map_places_wgs84_input_and_the_mission_itself(tmp_path: Path) -> None:
+    from scoutgcs.maps import load_map
+    from scoutgcs.mission.geo import GeoOrigin, enu2geodetic
+
+    grid = _flat_utm_grid(tmp_path)
+    geo = load_map(str(grid)).geo
+    assert geo is not None
+    frame = GeoOrigin(geo.lat_deg, geo.lon_deg, geo.alt_amsl_m)
+
+    def latlon(x: float, y: float) -> str:
+        lat, lon, _ = enu2geodetic(np.array([x, y, 0.0]), frame)
+        return f"{float(lat)!r},{float(lon)!r}"
+
+    area = ";".join(latlon(x, y) for x, y in ((50, 50), (350, 50), (350, 350), (50, 350)))
+    plan = tmp_path / "geo.plan"
+    argv = ["survey", "--map", str(grid), "--coords", "wgs84", "--area", area]
+    assert main([*argv, "--start", latlon(20, 20), "-o", str(plan)]) == 0
+    mission = read_mission(plan)
+    assert mission.home_lat_deg == pytest.approx(
+        float(enu2geodetic(np.array([20, 20, 0.0]), frame)[0]), abs=1e-6
+    )
+    assert (
+        main([*argv, "--start", latlon(20, 20), "--origin", ORIGIN]) == 3
+    )  # the map places itself
