@@ -36,13 +36,20 @@ CLEAR_TYPES_HELP = "which list(s) (default all: mission, fence and rally, each c
 
 
 def _common(
-    parser: argparse.ArgumentParser, *, types_default: str | None, types_help: str | None = None
+    parser: argparse.ArgumentParser,
+    *,
+    types_default: str | None,
+    types_help: str | None = None,
+    many: bool = False,
 ) -> None:
     parser.add_argument(
         "--connect",
         metavar="URL",
-        required=True,
-        help="udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT, /dev/ttyUSB0:57600, udpin://...",
+        required=not many,
+        action="append" if many else "store",
+        default=[] if many else None,
+        help="udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT, /dev/ttyUSB0:57600, udpin://..."
+        + ("; one per FILE, in order, for several vehicles" if many else ""),
     )
     parser.add_argument(
         "--mission-type",
@@ -74,7 +81,12 @@ def register(subparsers: Any) -> None:
     up.add_argument(
         "file",
         metavar="FILE",
-        help="a .plan, .geojson, .waypoints or .txt (WPL, MAVProxy fence or rally) file",
+        nargs="*",
+        help="a .plan, .geojson, .waypoints or .txt (WPL, MAVProxy fence or rally) file"
+        " (several: one per vehicle, in parallel)",
+    )
+    up.add_argument(
+        "--fleet", metavar="FLEET.toml", help="[[vehicle]] tables of file and connect, in parallel"
     )
     up.add_argument("--no-verify", action="store_true", help="skip the readback check")
     up.add_argument(
@@ -90,7 +102,7 @@ def register(subparsers: Any) -> None:
         help="answer the vehicle's terrain requests (terrain-frame missions) from this DEM, "
         "during the upload and until the vehicle stops asking",
     )
-    _common(up, types_default=None, types_help=UPLOAD_TYPES_HELP)
+    _common(up, types_default=None, types_help=UPLOAD_TYPES_HELP, many=True)
     up.set_defaults(func=_upload)
 
     down = subparsers.add_parser(
@@ -186,6 +198,15 @@ def _upload(args: argparse.Namespace) -> int:
     from scoutgcs.mission.formats import lists_in_file, notes, read_mission
     from scoutgcs.mission.items import Autopilot, autopilot_from_name
 
+    if args.fleet or len(args.file) > 1 or len(args.connect) > 1:
+        from scoutgcs.cli.fleet_upload import upload_several
+
+        return upload_several(args)
+    if len(args.file) != 1 or len(args.connect) != 1:
+        from scoutgcs.errors import ConfigError
+
+        raise ConfigError("upload: give FILE --connect URL (or several pairs, or --fleet)")
+    args.file, args.connect = args.file[0], args.connect[0]
     chosen = autopilot_from_name(args.autopilot) if args.autopilot else None
     mission = read_mission(args.file, autopilot=chosen)
     if args.mission_type is not None:
