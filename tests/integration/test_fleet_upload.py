@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import json
 from pathlib import Path
@@ -46,7 +47,9 @@ def test_three_vehicles_through_loss_each_store_their_own_mission(tmp_path: Path
         for fake, mission in zip(fleet.fakes, missions, strict=True):
             stored = fake.stored(MissionType.MISSION)
             assert stored[1:] == list(mission.items[1:])  # type: ignore[attr-defined]
-            assert fake.stored(MissionType.FENCE) == list(mission.fence)  # type: ignore[attr-defined]
+            # ArduPilot keeps fence items without the autocontinue flag (it does not apply to them).
+            fence = [dataclasses.replace(i, autocontinue=0) for i in mission.fence]  # type: ignore[attr-defined]
+            assert fake.stored(MissionType.FENCE) == fence
         assert [f.settings.sysid for f in fleet.fakes] == [1, 2, 3]
         assert all(fake.counters.received["MISSION_ITEM_INT"] > 0 for fake in fleet.fakes)
 
