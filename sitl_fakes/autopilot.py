@@ -52,6 +52,22 @@ PX4_TIMEOUT_S = 5.0
 HEARTBEAT_PERIOD_S = 1.0
 MISSION_CURRENT_PERIOD_S = 1.0
 POSITION_PERIOD_S = 0.2
+PX4_HOME_PERIOD_S = 2.0
+"""PX4 streams HOME_POSITION at a low rate; ArduPilot sends it when asked."""
+MSG_ID_HOME_POSITION = 242
+PX4_SHARED_SLOT = -1
+"""PX4's one transfer state machine for every mission type (mavlink_mission.cpp)."""
+PX4_FLOAT_FRAMES: dict[int, int] = {5: 0, 6: 3}
+"""Frames PX4 reports in a float MISSION_ITEM (legacy MISSION_REQUEST): the non-_INT ones."""
+PX4_MAIN_MODE_AUTO = 4
+PX4_SUB_MODE_AUTO_LOITER = 3
+PX4_SUB_MODE_AUTO_MISSION = 4
+PX4_MAIN_MODE_SHIFT = 16
+PX4_SUB_MODE_SHIFT = 24
+"""px4_custom_mode.h: custom_mode carries the main mode in byte 2 and the sub mode in byte 3."""
+AP_COPTER_MODE_STABILIZE = 0
+AP_COPTER_MODE_AUTO = 3
+"""ArduCopter's custom_mode numbers (STABILIZE, AUTO)."""
 SIM_STEP_S = 0.05
 POLL_S = 0.01
 DEFAULT_REBOOT_S = 2.0
@@ -200,6 +216,8 @@ class FakeCounters:
     acks_sent: list[tuple[int, int]] = field(default_factory=list)
     """(MAV_MISSION_RESULT, mission_type) of every MISSION_ACK sent, in order."""
     statustexts: list[str] = field(default_factory=list)
+    ignored: Counter[str] = field(default_factory=Counter)
+    """Messages dropped on purpose, by type (PX4: mission messages addressed to system 0)."""
 
 
 def _wire_item(msg: Any, mission_type_default: int = 0) -> MissionItem:
@@ -278,7 +296,9 @@ class FakeAutopilot:
             MissionType.FENCE: [],
             MissionType.RALLY: [],
         }
-        self._transfer: _Transfer | None = None
+        self._transfers: dict[int, _Transfer] = {}
+        """Transfers in progress by slot: PX4 has one for all lists, ArduPilot one per list
+        (MissionItemProtocol per mission type), so a fence COUNT cannot end a mission upload."""
         self._last_upload: tuple[int, int] | None = None  # PX4: (mission_type, count)
         self._parsers: dict[PeerKey, mavlink.MAVLink] = {}
         self._peers: dict[PeerKey, float] = {}
@@ -289,12 +309,17 @@ class FakeAutopilot:
             self._mav.signing.sign_outgoing = True
             self._mav.signing.link_id = 0
             self._mav.signing.timestamp = _signing_now()
+        self._px4_int_mode = True
+        """PX4 answers in the form the GCS last used: a float MISSION_ITEM switches its requests
+        to MISSION_REQUEST, any *_INT message back (mavlink_mission.cpp ``_int_mode``)."""
+        self._warned: set[tuple[PeerKey, str]] = set()
         self._rebooting_until_s = 0.0
         self._rebooted_once = False
         self._boot_s = time.monotonic()
         self._next_heartbeat_s = 0.0
         self._next_current_s = 0.0
         self._next_position_s = 0.0
+        self._next_home_s = 0.0
         self._next_sim_s = 0.0
         self.current_seq = 0
         self.armed = False
@@ -378,7 +403,7 @@ class FakeAutopilot:
         """Power-cycle: drop the transfer and queued output, stay silent for ``duration_s``."""
         with self._lock:
             self.counters.reboots += 1
-            self._transfer = None
+            self._transfers.clear()
             self._lane_out.clear()
             self._lane_in.clear()
             self._flight = None
@@ -405,7 +430,19 @@ class FakeAutopilot:
     @property
     def busy(self) -> bool:
         """True while a transfer is in progress."""
-        return self._transfer is not None
+        return bool(self._transfers)
+
+    def _slot(self, mission_type: int) -> int:
+        return PX4_SHARED_SLOT if self._is_px4 else int(mission_type)
+
+    def _get(self, mission_type: int) -> _Transfer | None:
+        return self._transfers.get(self._slot(mission_type))
+
+    def _end(self, t: _Transfer) -> None:
+        """Close ``t``'s slot (if ``t`` still holds it)."""
+        slot = self._slot(t.mission_type)
+        if self._transfers.get(slot) is t:
+            del self._transfers[slot]
 
     # ----------------------------------------------------------------- loop
     def _run(self) -> None:
@@ -466,6 +503,9 @@ class FakeAutopilot:
             target_sys = getattr(msg, "target_system", 0)
             if target_sys not in (0, self.settings.sysid):
                 continue
+            if self._is_px4 and target_sys == 0 and mtype.startswith("MISSION_"):
+                self.counters.ignored[mtype] += 1
+                continue  # PX4's CHECK_SYSID_COMPID_MISSION wants its own system id
             self.counters.received[mtype] += 1
             handler = getattr(self, f"_on_{mtype.lower()}", None)
             if handler is not None:
@@ -499,9 +539,15 @@ class FakeAutopilot:
         self.counters.statustexts.append(text)
         self._send(self._mav.statustext_encode(severity, text.encode()[:50]), None, now_s)
 
+    def _text_once(self, peer: PeerKey, text: str, now_s: float) -> None:
+        """A warning ArduPilot sends once per link (GCS_MAVLINK's ``*_warning_sent`` flags)."""
+        if (peer, text) not in self._warned:
+            self._warned.add((peer, text))
+            self._text(text, now_s)
+
     def _request(self, t: _Transfer, now_s: float) -> None:
         t.last_request_s = now_s
-        if self._is_px4 and not self.settings.no_mission_int:
+        if self._is_px4 and self._px4_int_mode and not self.settings.no_mission_int:
             msg = self._mav.mission_request_int_encode(
                 t.sysid, t.compid, t.next_seq, t.mission_type
             )
@@ -518,12 +564,14 @@ class FakeAutopilot:
         if now_s >= self._next_current_s:
             self._next_current_s = now_s + MISSION_CURRENT_PERIOD_S
             self._mission_current(now_s)
-        t = self._transfer
+        if self._is_px4 and now_s >= self._next_home_s:
+            self._next_home_s = now_s + PX4_HOME_PERIOD_S
+            self._home_position(now_s)
         k = s.timer_scale
-        if t is not None:
+        for t in list(self._transfers.values()):
             if self._is_px4:
                 if now_s - t.last_activity_s > PX4_TIMEOUT_S * k:
-                    self._transfer = None
+                    self._end(t)
                     self.counters.uploads_failed += t.direction == "up"
                     self._text("Operation timeout", now_s)
                     log.info("%s of the %s list timed out", _direction(t), _type_name(t))
@@ -531,7 +579,7 @@ class FakeAutopilot:
                     self._request(t, now_s)
             else:
                 if now_s - t.last_activity_s > AP_UPLOAD_TIMEOUT_S * k:
-                    self._transfer = None
+                    self._end(t)
                     self.counters.uploads_failed += 1
                     self._ack(
                         t.peer,
@@ -579,9 +627,17 @@ class FakeAutopilot:
         autopilot = (
             mavlink.MAV_AUTOPILOT_PX4 if self._is_px4 else mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
         )
-        status = MAV_STATE_ACTIVE if self.flight_state == "flying" else MAV_STATE_STANDBY
+        flying = self.flight_state == "flying"
+        status = MAV_STATE_ACTIVE if flying else MAV_STATE_STANDBY
+        if self._is_px4:  # AUTO_MISSION while flying the mission, AUTO_LOITER otherwise
+            sub_mode = PX4_SUB_MODE_AUTO_MISSION if flying else PX4_SUB_MODE_AUTO_LOITER
+            custom_mode = (PX4_MAIN_MODE_AUTO << PX4_MAIN_MODE_SHIFT) | (
+                sub_mode << PX4_SUB_MODE_SHIFT
+            )
+        else:
+            custom_mode = AP_COPTER_MODE_AUTO if flying else AP_COPTER_MODE_STABILIZE
         msg = self._mav.heartbeat_encode(
-            mavlink.MAV_TYPE_QUADROTOR, autopilot, base_mode, 0, status
+            mavlink.MAV_TYPE_QUADROTOR, autopilot, base_mode, custom_mode, status
         )
         self._send(msg, None, now_s)
 
@@ -596,6 +652,22 @@ class FakeAutopilot:
         else:
             state = MISSION_STATE_NOT_STARTED
         msg = self._mav.mission_current_encode(self.current_seq, total, state, 0)
+        self._send(msg, None, now_s)
+
+    def _home_position(self, now_s: float) -> None:
+        lat_deg, lon_deg, alt_m = self.settings.home
+        msg = self._mav.home_position_encode(
+            round(lat_deg * DEGE7),
+            round(lon_deg * DEGE7),
+            round(alt_m * MS_PER_S),
+            0.0,
+            0.0,
+            0.0,
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            0.0,
+            0.0,
+        )
         self._send(msg, None, now_s)
 
     def _global_position(self, now_s: float) -> None:
@@ -640,7 +712,7 @@ class FakeAutopilot:
         items = self._lists[MissionType.MISSION]
         lo = 0 if self._is_px4 else 1
         start = max(lo, self.current_seq if first_seq == 0 and last_seq == 0 else first_seq)
-        if len(items) <= lo or start >= len(items) or self._transfer is not None:
+        if len(items) <= lo or start >= len(items) or self._get(MissionType.MISSION) is not None:
             return False
         home = Position(self.settings.home[0], self.settings.home[1], 0.0)
         self._flight = FlightSim(
@@ -656,18 +728,26 @@ class FakeAutopilot:
         return True
 
     # ----------------------------------------------------------------- readback quirks
-    def _readback(self, item: MissionItem) -> MissionItem:
+    def _readback(self, item: MissionItem, as_float: bool = False) -> MissionItem:
         """What a download returns for a stored item: each stack loses a little (A8)."""
         if self._is_px4:
-            frame = PX4_INT_FRAMES.get(item.frame, item.frame)
+            frames = PX4_FLOAT_FRAMES if as_float else PX4_INT_FRAMES
+            frame = frames.get(item.frame, item.frame)
             p3 = 0.0 if item.command == MavCmd.NAV_WAYPOINT else item.param3
-            return dataclasses.replace(item, frame=int(frame), param3=p3)
+            current = item.current
+            if item.mission_type == MissionType.MISSION:
+                current = int(item.seq == self.current_seq)  # PX4 keeps one current item
+            return dataclasses.replace(item, frame=int(frame), param3=p3, current=current)
+        if item.mission_type == MissionType.FENCE:
+            # AP_Polyfence keeps lat/lon (and radius) only: a download says frame 0, no
+            # autocontinue, z 0 (MissionItemProtocol_Fence.cpp)
+            return dataclasses.replace(item, frame=int(MavFrame.GLOBAL), autocontinue=0, z=0.0)
         z_m = round(item.z * CM_PER_M) / CM_PER_M if math.isfinite(item.z) else item.z
         return dataclasses.replace(item, autocontinue=1, z=z_m)
 
     def _item_msg(self, item: MissionItem, sysid: int, compid: int, as_float: bool) -> Any:
         """MISSION_ITEM_INT, or the float MISSION_ITEM (x/y in degrees) a legacy request gets."""
-        it = self._readback(item)
+        it = self._readback(item, as_float)
         x: float = it.x
         y: float = it.y
         encode = self._mav.mission_item_int_encode
@@ -701,6 +781,12 @@ class FakeAutopilot:
             return int(R.MAV_MISSION_ERROR)
         if item.frame not in frames:
             return int(R.MAV_MISSION_UNSUPPORTED_FRAME)
+        if (
+            not self._is_px4
+            and mission_type == MissionType.FENCE
+            and item.frame == MavFrame.MISSION
+        ):
+            return int(R.MAV_MISSION_UNSUPPORTED_FRAME)  # a fence point needs a global frame
         wrong_kind = {
             MissionType.MISSION: item.command in FENCE_COMMANDS or item.command in RALLY_COMMANDS,
             MissionType.FENCE: item.command not in FENCE_COMMANDS,
@@ -725,7 +811,7 @@ class FakeAutopilot:
         if mtype not in self._lists:
             self._ack(peer, *src, R.MAV_MISSION_UNSUPPORTED, mtype, now_s)
             return
-        t = self._transfer
+        t = self._get(mtype)
         if t is not None:
             same_peer = (t.sysid, t.compid) == src
             if self._is_px4:
@@ -745,7 +831,7 @@ class FakeAutopilot:
             if not same_peer:
                 self._ack(peer, *src, R.MAV_MISSION_DENIED, mtype, now_s)
                 return
-            self._transfer = None  # ArduPilot: the same GCS may restart an upload
+            self._end(t)  # ArduPilot: the same GCS may restart an upload
         count = int(msg.count)
         limit = self._limits.get(mtype, 0)
         if count > limit:
@@ -762,7 +848,7 @@ class FakeAutopilot:
         if self._ap_mission(mtype):  # non-atomic: truncate now, overwrite as items arrive
             self._lists[mtype] = self._lists[mtype][: max(count, 1)]
         t = _Transfer("up", peer, src[0], src[1], mtype, count, last_activity_s=now_s)
-        self._transfer = t
+        self._transfers[self._slot(mtype)] = t
         log.info("upload of %d %s items started", count, _TYPE_NAMES.get(mtype, str(mtype)))
         self._request(t, now_s)
 
@@ -770,27 +856,30 @@ class FakeAutopilot:
         return not self._is_px4 and mtype == MissionType.MISSION
 
     def _on_mission_item_int(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        self._px4_int_mode = True
         if self.settings.no_mission_int:
             src = (msg.get_srcSystem(), msg.get_srcComponent())
             self._text("MISSION_ITEM_INT not supported", now_s)
-            t = self._transfer
+            t = self._get(int(msg.mission_type))
             if t is not None and t.direction == "up" and (t.sysid, t.compid) == src:
-                self._transfer = None
+                self._end(t)
                 self.counters.uploads_failed += 1
             self._ack(peer, *src, R.MAV_MISSION_UNSUPPORTED, int(msg.mission_type), now_s)
             return
         self._on_item(msg, peer, now_s)
 
     def _on_mission_item(self, msg: Any, peer: PeerKey, now_s: float) -> None:
-        if not self._is_px4 and not self.settings.no_mission_int:
-            self._text("got MISSION_ITEM; GCS should send MISSION_ITEM_INT", now_s)
+        if self._is_px4:
+            self._px4_int_mode = False
+        elif not self.settings.no_mission_int:
+            self._text_once(peer, "got MISSION_ITEM; GCS should send MISSION_ITEM_INT", now_s)
         self._on_item(msg, peer, now_s)
 
     def _on_item(self, msg: Any, peer: PeerKey, now_s: float) -> None:
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         mtype = int(msg.mission_type)
         seq = int(msg.seq)
-        t = self._transfer
+        t = self._get(mtype)
         if t is None or t.direction != "up" or (t.sysid, t.compid) != src:
             if self._is_px4:
                 if t is None and self._last_upload == (mtype, seq + 1):
@@ -853,8 +942,8 @@ class FakeAutopilot:
             self.current_seq = 0
             if self._is_px4:
                 currents = [i.seq for i in t.buffer if i.current]
-                self.current_seq = currents[0] if currents else 0
-        self._transfer = None
+                self.current_seq = currents[-1] if currents else 0  # the last flagged wins
+        self._end(t)
         self._last_upload = (mtype, t.count)
         self.counters.uploads_completed[mtype] += 1
         log.info("upload complete: stored %d %s items", t.count, _type_name(t))
@@ -881,19 +970,19 @@ class FakeAutopilot:
     def _fail_upload(self, t: _Transfer, result: int, now_s: float) -> None:
         log.info("upload of the %s list refused: %s", _type_name(t), _result_name(result))
         if result != R.MAV_MISSION_INVALID_SEQUENCE:  # AP keeps waiting after this one
-            self._transfer = None
+            self._end(t)
             self.counters.uploads_failed += 1
         self._ack(t.peer, t.sysid, t.compid, result, t.mission_type, now_s)
 
     def _on_mission_ack(self, msg: Any, peer: PeerKey, now_s: float) -> None:
         src = (msg.get_srcSystem(), msg.get_srcComponent())
-        t = self._transfer
+        t = self._get(int(msg.mission_type))
         if t is None or (t.sysid, t.compid) != src or t.mission_type != int(msg.mission_type):
             return
         if t.direction == "down" or msg.type == R.MAV_MISSION_OPERATION_CANCELLED:
             if t.direction == "up":
                 self.counters.uploads_failed += 1
-            self._transfer = None
+            self._end(t)
 
     # ----------------------------------------------------------------- handlers: download
     def _on_mission_request_list(self, msg: Any, peer: PeerKey, now_s: float) -> None:
@@ -903,7 +992,7 @@ class FakeAutopilot:
             self._ack(peer, *src, R.MAV_MISSION_UNSUPPORTED, mtype, now_s)
             return
         count = len(self._lists[mtype])
-        t = self._transfer
+        t = self._get(mtype)
         if t is not None and t.direction == "up":
             result = R.MAV_MISSION_ERROR if self._is_px4 else R.MAV_MISSION_DENIED
             self._ack(peer, *src, result, mtype, now_s)
@@ -912,15 +1001,16 @@ class FakeAutopilot:
             if t is not None and not (t.next_seq in (0, t.count) and (t.sysid, t.compid) == src):
                 self._ack(peer, *src, R.MAV_MISSION_ERROR, mtype, now_s)
                 return
-            self._transfer = (
-                _Transfer("down", peer, src[0], src[1], mtype, count, last_activity_s=now_s)
-                if count
-                else None
-            )
+            self._transfers.pop(PX4_SHARED_SLOT, None)
+            if count:
+                self._transfers[PX4_SHARED_SLOT] = _Transfer(
+                    "down", peer, src[0], src[1], mtype, count, last_activity_s=now_s
+                )
         log.info("download of the %s list: %d items", _TYPE_NAMES.get(mtype, str(mtype)), count)
         self._send(self._mav.mission_count_encode(src[0], src[1], count, mtype), peer, now_s)
 
     def _on_mission_request_int(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        self._px4_int_mode = True
         if self.settings.no_mission_int:
             src = (msg.get_srcSystem(), msg.get_srcComponent())
             self._ack(peer, *src, R.MAV_MISSION_UNSUPPORTED, int(msg.mission_type), now_s)
@@ -928,8 +1018,10 @@ class FakeAutopilot:
         self._serve_item(msg, peer, now_s, as_float=False)
 
     def _on_mission_request(self, msg: Any, peer: PeerKey, now_s: float) -> None:
-        if not self._is_px4 and not self.settings.no_mission_int:
-            self._text("got MISSION_REQUEST; use MISSION_REQUEST_INT!", now_s)
+        if self._is_px4:
+            self._px4_int_mode = False
+        elif not self.settings.no_mission_int:
+            self._text_once(peer, "got MISSION_REQUEST; use MISSION_REQUEST_INT!", now_s)
         self._serve_item(msg, peer, now_s, as_float=True)
 
     def _serve_item(self, msg: Any, peer: PeerKey, now_s: float, as_float: bool) -> None:
@@ -937,14 +1029,17 @@ class FakeAutopilot:
         mtype = int(msg.mission_type)
         seq = int(msg.seq)
         lst = self._lists.get(mtype)
-        t = self._transfer
+        t = self._get(mtype)
         if self._is_px4:
-            if t is None or t.direction != "down" or (t.sysid, t.compid) != src:
+            if t is None:
+                self._text("IGN MISSION_ITEM_REQUEST: No active transfer", now_s)
+                return  # PX4 answers nothing when no download is open
+            if t.direction != "down" or (t.sysid, t.compid) != src:
                 self._text("Req. WP was unexpected", now_s)
                 self._ack(peer, *src, R.MAV_MISSION_ERROR, mtype, now_s)
                 return
             if seq not in (t.next_seq, t.next_seq - 1) or seq >= t.count:
-                self._transfer = None
+                self._end(t)
                 self._text("Req. WP was unexpected", now_s)
                 self._ack(peer, *src, R.MAV_MISSION_ERROR, mtype, now_s)
                 return
@@ -962,15 +1057,17 @@ class FakeAutopilot:
     def _on_mission_clear_all(self, msg: Any, peer: PeerKey, now_s: float) -> None:
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         mtype = int(msg.mission_type)
-        t = self._transfer
-        if t is not None:
+        slots = list(self._lists) if mtype == MissionType.ALL else [mtype]
+        busy = [t for t in self._transfers.values() if self._is_px4 or t.mission_type in slots]
+        for t in busy:
             if self._is_px4:
                 self._text("IGN CLEAR CMD: Busy", now_s)
                 return
             if (t.sysid, t.compid) != src:
                 self._ack(peer, *src, R.MAV_MISSION_DENIED, mtype, now_s)
                 return
-            self._transfer = None  # a clear from the uploading GCS cancels its upload
+        for t in busy:
+            self._end(t)  # a clear from the uploading GCS cancels its upload
         if not self._is_px4 and self.flight_state == "flying" and mtype in (0, 255):
             self._ack(peer, *src, R.MAV_MISSION_ERROR, mtype, now_s)
             return
@@ -990,7 +1087,7 @@ class FakeAutopilot:
 
     def _set_current(self, seq: int, now_s: float) -> bool:
         n = len(self._lists[MissionType.MISSION])
-        if not 0 <= seq < n or (self._is_px4 and self._transfer is not None):
+        if not 0 <= seq < n or (self._is_px4 and self._transfers):
             self._text("WPM: WP CURR CMD: Not in list", now_s)
             return False
         self.current_seq = seq
@@ -1011,6 +1108,16 @@ class FakeAutopilot:
             ok = self._set_current(int(msg.param1), now_s)
         elif cmd == mavlink.MAV_CMD_MISSION_START:
             ok = self._start_mission(int(msg.param1), int(msg.param2), now_s)
+        elif cmd == mavlink.MAV_CMD_GET_HOME_POSITION or (
+            cmd == mavlink.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == MSG_ID_HOME_POSITION
+        ):
+            self._send(
+                self._mav.command_ack_encode(cmd, mavlink.MAV_RESULT_ACCEPTED, 0, 0, *src),
+                peer,
+                now_s,
+            )
+            self._home_position(now_s)
+            return
         elif cmd == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
             ok = self.flight_state != "flying" or msg.param1 >= 1
             if ok:
