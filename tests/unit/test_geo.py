@@ -28,7 +28,9 @@ def test_array_call_equals_scalar_loop(origin, points):
     lat, lon, alt = enu2geodetic(np.array(points), origin)
     for i, p in enumerate(points):
         s_lat, s_lon, s_alt = enu2geodetic(p, origin)
-        assert (lat[i], lon[i], alt[i]) == pytest.approx((s_lat, s_lon, s_alt), abs=1e-12)
+        assert (lat[i], lon[i]) == pytest.approx((s_lat, s_lon), abs=1e-12)  # degrees: ~0.1 um
+        # Altitude in metres: array and scalar paths differ by a few ULPs of a km-scale value.
+        assert alt[i] == pytest.approx(s_alt, abs=1e-9)
     back = geodetic2enu(lat, lon, alt, origin)
     for i in range(len(points)):
         assert np.allclose(back[i], geodetic2enu(lat[i], lon[i], alt[i], origin), atol=1e-9)
