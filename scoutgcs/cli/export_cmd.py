@@ -1,4 +1,7 @@
-"""``scoutgcs export IN -o OUT [-o OUT ...]``: convert missions (.plan, .waypoints, .geojson).
+"""``scoutgcs export IN -o OUT [-o OUT ...]``: convert missions, fences and rally points.
+
+Formats by suffix: .plan, .geojson, .waypoints / .txt (QGC WPL), .fence.txt / .rally.txt (WPL
+files of one list, as MAVProxy saves them); a .txt input is read by its content.
 
 IN may also be a path ``.json`` from ``scoutgcs plan``; it becomes a mission at its own origin (or
 ``--origin``), with the geofence drawn from the map it names.
@@ -19,11 +22,15 @@ from typing import Any
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "export",
-        help="convert a mission between .plan, .waypoints and .geojson",
-        description="Convert a mission file; the format of each file follows its suffix.",
+        help="convert a mission, fence or rally file between formats",
+        description="Convert a mission, fence or rally file; each output's format follows its "
+        "suffix, and a .txt input is read by its content.",
     )
     parser.add_argument(
-        "input", metavar="IN", help="a .plan, .waypoints or .geojson mission, or a path .json"
+        "input",
+        metavar="IN",
+        help="a .plan, .waypoints, .txt (WPL, MAVProxy fence or rally text) or .geojson file, or "
+        "a path .json",
     )
     parser.add_argument(
         "--origin", metavar="LAT,LON,ALT", help="for a path .json: geodetic position of (0, 0, 0)"
@@ -34,14 +41,16 @@ def register(subparsers: Any) -> None:
         metavar="OUT",
         action="append",
         required=True,
-        help="output file (repeatable); .plan, .waypoints or .geojson",
+        help="output file (repeatable): .plan, .geojson, .waypoints/.txt (WPL), .fence.txt or "
+        ".rally.txt (one list, as MAVProxy saves it)",
     )
     parser.add_argument(
         "--autopilot",
         choices=("ardupilot", "px4"),
         default=None,
-        help="autopilot of a .waypoints input (which does not say) or of a path .json's mission "
-        "(default ardupilot)",
+        help="autopilot the outputs are for: a mission made for the other one is retargeted (home "
+        "placeholder, DO_JUMP targets, NaN yaw) and each change is named; also how to read a "
+        "WPL input, which does not say (default: keep the input's own)",
     )
     parser.add_argument(
         "--strict",
@@ -53,9 +62,17 @@ def register(subparsers: Any) -> None:
 
 
 def _export(args: argparse.Namespace) -> int:
+    from scoutgcs.cli.notes import say_retargeted, warn_notes
     from scoutgcs.errors import ConfigError, MissionFormatError
-    from scoutgcs.mission.formats import dropped_lists, format_for, read_mission, write_text_atomic
+    from scoutgcs.mission.formats import (
+        dropped_lists,
+        format_for,
+        read_mission,
+        write_text_atomic,
+    )
+    from scoutgcs.mission.formats import notes as reader_notes
     from scoutgcs.mission.items import autopilot_from_name
+    from scoutgcs.mission.retarget import retarget
 
     autopilot = autopilot_from_name(args.autopilot) if args.autopilot else None
     if Path(args.input).suffix.lower() == ".json":
@@ -74,6 +91,14 @@ def _export(args: argparse.Namespace) -> int:
         if args.origin:
             raise ConfigError(f"--origin applies to a path .json input, not {args.input}")
         mission = read_mission(args.input, autopilot=autopilot)
+        warn_notes(args.input, reader_notes(mission))
+        if autopilot is not None:
+            before = mission.autopilot
+            mission, changed = retarget(mission, autopilot)
+            if before != autopilot:
+                say_retargeted(args.input, before.name, autopilot.name, changed)
+            else:
+                warn_notes(args.input, changed)
     rendered: list[tuple[str, str]] = []
     for out in args.output:
         fmt = format_for(out)
@@ -88,7 +113,7 @@ def _export(args: argparse.Namespace) -> int:
         if left_out:
             print(
                 f"scoutgcs: warning: {out} cannot hold the {' and '.join(left_out)} list; "
-                "written without it (use .plan or .geojson to keep it)",
+                "written without it (use .plan or .geojson to keep every list)",
                 file=sys.stderr,
             )
     summary = {

@@ -96,7 +96,7 @@ def test_a_huge_scenario_number_is_named_without_its_digits() -> None:
 
 def test_waypoints_over_the_item_limit_are_refused_before_their_lines_are_parsed() -> None:
     rows = "\n".join(f"{i}\t0\t3\t16\t0\t0\t0\t0\tnot-a-number\t8.5\t30\t1" for i in range(800))
-    with pytest.raises(MissionLimitError, match="800 items exceed the ARDUPILOT limit of 700"):
+    with pytest.raises(MissionLimitError, match="items exceed the largest list any autopilot"):
         qgc_wpl.loads("QGC WPL 110\n" + rows, "w.waypoints")
 
 
