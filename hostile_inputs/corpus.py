@@ -591,6 +591,7 @@ def build_corpus(base: BaseFiles, seed: int = 0) -> list[Case]:
     cases += _cli_cases()
     cases += _path_specials(base.path_json)
     cases += _geojson_specials(base.geojson)
+    cases += _mavproxy_text_cases()
     return cases
 
 
@@ -651,3 +652,19 @@ def _geojson_specials(text: str) -> Iterator[Case]:
         yield Case(
             f"geojson:{label}", "geojson", argv, {"m.geojson": _json_with(doc, where, value)}
         )
+
+
+def _mavproxy_text_cases() -> Iterator[Case]:
+    """MAVProxy's fence-point and rally text files (``.txt``, read by content)."""
+    argv = ("export", "f.txt", "-o", "out.plan")
+    bodies = {
+        "fence-1e308": "47.39 8.54\n1e308 8.54\n47.40 8.55\n47.39 8.56\n",
+        "fence-nan": "47.39 8.54\nnan nan\n47.40 8.55\n",
+        "fence-100k": "".join(f"47.{i % 1000:03d} 8.54\n" for i in range(100_000)),
+        "fence-huge-digits": f"47.39 8.54\n{HUGE_DIGITS} 8.54\n47.40 8.55\n",
+        "rally-1e308": "RALLY 47.39 8.54 1e308 40 0 0\n",
+        "rally-garbage": "RALLY x y z\n",
+        "rally-50k": "".join("RALLY 47.39 8.54 30 40 0 0\n" for _ in range(50_000)),
+    }
+    for label, body in bodies.items():
+        yield Case(f"mavproxy-text:{label}", "mavproxy-text", argv, {"f.txt": body.encode()})
