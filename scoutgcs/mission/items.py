@@ -15,7 +15,7 @@ from typing import cast
 
 import numpy as np
 
-from scoutgcs.config import SPEED_TYPE_GROUND, THROTTLE_NO_CHANGE, MissionSettings
+from scoutgcs.config import LOCAL_MAX_ABS_M, SPEED_TYPE_GROUND, THROTTLE_NO_CHANGE, MissionSettings
 from scoutgcs.errors import MissionFormatError, MissionLimitError
 from scoutgcs.inputs import show_number
 from scoutgcs.mission.geo import GeoOrigin, enu2geodetic
@@ -402,6 +402,14 @@ class Mission:
         _check_list(self.items, MissionType.MISSION, self.autopilot)
         _check_list(self.fence, MissionType.FENCE, self.autopilot)
         _check_list(self.rally, MissionType.RALLY, self.autopilot)
+        # NaN means "no planned home"; anything else must be a place (writers put it in JSON).
+        for name, value, limit in (
+            ("home latitude", self.home_lat_deg, 90.0),
+            ("home longitude", self.home_lon_deg, 180.0),
+            ("home altitude", self.home_alt_amsl_m, LOCAL_MAX_ABS_M),
+        ):
+            if not (math.isnan(value) or abs(value) <= limit):
+                raise MissionFormatError(f"mission {name} {value:g} is outside +-{limit:g}")
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Mission):

@@ -49,6 +49,7 @@ REGRESSIONS = (
     "plan:geoFence/polygons/0/polygon/2=1e308",
     "waypoints:home-field9=-1e308",
     "geojson:list-not-a-string",
+    "waypoints:line1:field10=inf",
     "path:long-map-name:export",
     "path:single-far-waypoint:export",
     "path:origin-alt-1e308",

@@ -103,3 +103,20 @@ def test_nan_stays_valid_as_mavlink_unset_on_params_and_non_positional_z() -> No
     item = MissionItem(seq=0, frame=2, command=16, param1=math.nan, z=math.nan)
     item.validate()
     assert _encodes(item)
+
+
+@pytest.mark.parametrize(
+    ("home", "expected"),
+    [
+        ((47.0, 8.0, math.inf), "home altitude inf"),
+        ((91.0, 8.0, 488.0), "home latitude 91"),
+        ((47.0, -1e308, 488.0), "home longitude -1e+308"),
+    ],
+)
+def test_a_planned_home_no_file_can_hold_is_refused(
+    home: tuple[float, float, float], expected: str
+) -> None:
+    # An inf home altitude once reached the .plan writer and crashed json.dumps.
+    with pytest.raises(MissionFormatError, match=re.escape(expected)):
+        Mission(home_lat_deg=home[0], home_lon_deg=home[1], home_alt_amsl_m=home[2])
+    Mission(home_lat_deg=math.nan, home_lon_deg=math.nan, home_alt_amsl_m=math.nan)
