@@ -229,6 +229,11 @@ AUTOPILOT_COMPID = 1
 LINK_HEARTBEAT_INTERVAL_S = 1.0
 """Our heartbeat rate while connected (MAVLink's customary 1 Hz)."""
 LINK_SIGNING_KEY_BYTES = 32
+LINK_DISCOVERY_S = 0.4
+"""How long to keep listening after the first autopilot heartbeat for a second one (every system
+is asked for a heartbeat at once, so this covers a round trip; the watch continues all command)."""
+LINK_WAIT_REPORT_S = 1.0
+"""How often "waiting for a heartbeat" progress is reported while nothing answers."""
 RTT_WINDOW_SAMPLES = 16
 """Round-trip samples kept; the timeout follows their median, robust to vehicle-side retries."""
 RTT_MARGIN_FACTOR = 1.25
@@ -272,7 +277,13 @@ class LinkSettings:
     download_attempts: int = 3
     """Whole-download attempts (from REQUEST_LIST again) after a retryable failure."""
     heartbeat_timeout_s: float = 5.0
-    """How long to wait for the vehicle's first heartbeat."""
+    """How long to wait for the vehicle's first heartbeat (within the command's --timeout)."""
+    busy_retries: int = 2
+    """Upload restarts after the vehicle refused the count as busy (PX4 "IGN MISSION_COUNT")."""
+    busy_wait_s: float = 5.5
+    """Wait before such a restart: PX4 closes a stale transfer after 5 s of silence."""
+    silent_retries: int = 8
+    """Sends without any answer at all before a transfer gives up (a deaf or mis-keyed vehicle)."""
 
     def __post_init__(self) -> None:
         from scoutgcs.errors import ConfigError
@@ -289,10 +300,11 @@ class LinkSettings:
             "upload_attempts",
             "download_item_retries",
             "download_attempts",
+            "silent_retries",
         ):
             if getattr(self, name) < 1:
                 raise ConfigError(f"link {name}: expected >= 1, got {getattr(self, name)}")
-        for name in ("total_timeout_s", "heartbeat_timeout_s"):
+        for name in ("total_timeout_s", "heartbeat_timeout_s", "busy_wait_s"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"link {name}: expected > 0 s, got {getattr(self, name)}")
 

@@ -18,6 +18,14 @@ if TYPE_CHECKING:
     from scoutgcs.link.connection import Connection
 
 _TYPES = {"mission": 0, "fence": 1, "rally": 2, "all": 255}
+COMMAND_TIMEOUT_S = 120.0
+TIMEOUT_HELP = (
+    "bound in seconds on the whole command: heartbeat wait (at most 5 s of it), transfers and "
+    f"readback (default {COMMAND_TIMEOUT_S:g}). Retry budget per transfer: a resend after an "
+    "adaptive timeout of 0.05-1 s, up to 20 in a row without progress (8 if the vehicle never "
+    "answers); an upload restarts up to 4 times, a download 3 times; a busy vehicle gets 2 "
+    "retries after 5.5 s"
+)
 
 
 UPLOAD_TYPES_HELP = (
@@ -41,7 +49,13 @@ def _common(
         default=types_default,
         help=types_help or f"which list(s) (default {types_default})",
     )
-    parser.add_argument("--sysid", type=int, default=None, help="the vehicle's system id")
+    parser.add_argument(
+        "--sysid",
+        type=int,
+        default=None,
+        help="the vehicle's system id (needed when several autopilots share the link; default: "
+        "the only autopilot heard)",
+    )
     parser.add_argument("--compid", type=int, default=None, help="the vehicle's component id")
     parser.add_argument(
         "--signing-key", metavar="HEX", default=None, help="MAVLink 2 signing key (64 hex digits)"
@@ -49,9 +63,9 @@ def _common(
     parser.add_argument(
         "--timeout",
         type=float,
-        default=5.0,
+        default=COMMAND_TIMEOUT_S,
         metavar="S",
-        help="seconds to wait for the vehicle's heartbeat (default 5)",
+        help=TIMEOUT_HELP,
     )
     parser.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
 
@@ -93,18 +107,52 @@ def register(subparsers: Any) -> None:
 
 
 def _connect(args: argparse.Namespace) -> Connection:
+    """Open the link and select the vehicle; starts the clock of the command's ``--timeout``."""
+    import time
+
+    from scoutgcs.config import LinkSettings
     from scoutgcs.errors import ConfigError
     from scoutgcs.link.connection import connect
 
-    if not args.timeout > 0:
-        raise ConfigError(f"--timeout {args.timeout}: expected > 0 s")
+    if not (args.timeout > 0 and math.isfinite(args.timeout)):
+        raise ConfigError(f"--timeout {args.timeout}: expected a number of seconds > 0")
+    args.deadline_s = time.monotonic() + args.timeout
+
+    def waiting(elapsed_s: float, limit_s: float) -> None:
+        print(
+            f"waiting for a vehicle heartbeat on {args.connect} ({elapsed_s:.0f} of {limit_s:g} s)",
+            file=sys.stderr,
+        )
+
     return connect(
         args.connect,
         sysid=args.sysid,
         compid=args.compid,
         signing_key=args.signing_key,
-        timeout_s=args.timeout,
+        timeout_s=min(args.timeout, LinkSettings().heartbeat_timeout_s),
+        on_wait=waiting,
     )
+
+
+def _session(args: argparse.Namespace, conn: Connection) -> Any:
+    """The link session, bounded by the command's ``--timeout``."""
+    from scoutgcs.link.client import Session
+
+    return Session(conn, deadline_s=args.deadline_s, timeout_s=args.timeout)
+
+
+def _vehicle_json(conn: Connection) -> dict[str, Any]:
+    vehicle = conn.vehicle
+    if vehicle is None:
+        return {}
+    return {"sysid": vehicle.sysid, "compid": vehicle.compid}
+
+
+def _vehicle_text(conn: Connection) -> str:
+    vehicle = conn.vehicle
+    if vehicle is None:
+        return ""
+    return f" (vehicle sysid {vehicle.sysid} compid {vehicle.compid}, {vehicle.autopilot_label})"
 
 
 @contextmanager
@@ -174,7 +222,7 @@ def _upload(args: argparse.Namespace) -> int:
             stack = Autopilot.PX4 if vehicle == Autopilot.PX4 else Autopilot.ARDUPILOT
             mission = read_mission(args.file, autopilot=stack)
         report = upload(
-            conn,
+            _session(args, conn),
             mission,
             (_TYPES[args.mission_type],),
             verify=not args.no_verify,
@@ -189,7 +237,10 @@ def _upload(args: argparse.Namespace) -> int:
     text = (f"uploaded {sent} items" if sent else "uploaded nothing") + (
         f" and cleared {cleared} (empty in the file)" if cleared else ""
     )
-    _emit(args, summary, f"{text} in {report.duration_s:.2f} s: {state}")
+    for lst in report.lists:
+        for note in lst.readback_notes:
+            print(f"note: {lst.mission_type} readback: {note}", file=sys.stderr)
+    _emit(args, summary, f"{text} in {report.duration_s:.2f} s{_vehicle_text(conn)}: {state}")
     return 0
 
 
@@ -203,7 +254,7 @@ def _download(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from scoutgcs.errors import ConfigError, LinkError
-    from scoutgcs.link.client import Session, download
+    from scoutgcs.link.client import download
     from scoutgcs.mission.formats import format_for, write_mission
     from scoutgcs.mission.items import Autopilot, Mission, MissionType
 
@@ -219,7 +270,7 @@ def _download(args: argparse.Namespace) -> int:
         else (MissionType(_TYPES[args.mission_type]),)
     )
     with _connect(args) as conn, _progress_bar(sys.stderr.isatty()) as progress:
-        session = Session(conn)
+        session = _session(args, conn)
         lists = {kind: tuple(download(session, kind, progress=progress)) for kind in kinds}
         autopilot = session.autopilot
     mission_items = tuple(
@@ -264,12 +315,17 @@ def _download(args: argparse.Namespace) -> int:
         "ok": True,
         "file": args.output,
         "autopilot": autopilot.name.lower(),
+        "vehicle": _vehicle_json(conn),
         "left_out": left_out,
         **counts,
     }
     text = ", ".join(f"{k} {v}" for k, v in counts.items())
     note = f" ({' and '.join(left_out)} left out: {fmt.SUFFIXES[0]} cannot hold them)"
-    _emit(args, summary, f"downloaded {text} items to {args.output}{note if left_out else ''}")
+    _emit(
+        args,
+        summary,
+        f"downloaded {text} items to {args.output}{note if left_out else ''}{_vehicle_text(conn)}",
+    )
     return 0
 
 
@@ -277,10 +333,10 @@ def _clear(args: argparse.Namespace) -> int:
     from scoutgcs.link.client import clear
 
     with _connect(args) as conn:
-        clear(conn, _TYPES[args.mission_type])
+        clear(_session(args, conn), _TYPES[args.mission_type])
     _emit(
         args,
-        {"ok": True, "cleared": args.mission_type},
-        f"cleared the vehicle's {args.mission_type} list",
+        {"ok": True, "cleared": args.mission_type, "vehicle": _vehicle_json(conn)},
+        f"cleared the vehicle's {args.mission_type} list{_vehicle_text(conn)}",
     )
     return 0

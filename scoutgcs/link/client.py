@@ -9,6 +9,7 @@ raises :class:`TransferFailed` with the machine's diagnosis.
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -17,8 +18,8 @@ from typing import Any, TypeVar
 from scoutgcs.config import LinkSettings
 from scoutgcs.errors import ConfigError, TransferFailed
 from scoutgcs.link.connection import Connection
-from scoutgcs.link.messages import Ack, MissionResult
-from scoutgcs.link.readback import readback_differences
+from scoutgcs.link.messages import Ack, Item, Message, MissionResult
+from scoutgcs.link.readback import Storage, compare_readback
 from scoutgcs.link.transfer import (
     Clear,
     Download,
@@ -52,6 +53,8 @@ class ListReport:
     received: int = 0
     retried: int = 0
     warnings: list[str] = field(default_factory=list)
+    readback_notes: list[str] = field(default_factory=list)
+    """Fields the vehicle normalised or does not store, as its stack is known to (not failures)."""
 
 
 @dataclass
@@ -82,12 +85,29 @@ class UploadReport:
 
 
 class Session:
-    """Per-connection state the transfers share: settings and the round-trip estimate."""
+    """Per-connection state the transfers share: settings, the round-trip estimate, the deadline.
 
-    def __init__(self, conn: Connection, settings: LinkSettings | None = None) -> None:
+    ``deadline_s`` (on the connection's monotonic clock) bounds everything run in the session:
+    a transfer still running then is cancelled and fails naming where it stood, so a command's
+    ``--timeout`` holds however slowly the vehicle answers.
+    """
+
+    def __init__(
+        self,
+        conn: Connection,
+        settings: LinkSettings | None = None,
+        *,
+        deadline_s: float = math.inf,
+        timeout_s: float | None = None,
+    ) -> None:
         self.conn = conn
         self.settings = settings if settings is not None else LinkSettings()
         self.rtt = RttEstimator(self.settings)
+        self.deadline_s = deadline_s
+        self.timeout_s = timeout_s
+        """The user's bound (for the message), when the deadline came from one."""
+        self.pending_final_ack: tuple[int, int] | None = None
+        """(mission_type, count) of the last finished download: its final ACK may be lost."""
 
     @property
     def autopilot(self) -> Autopilot:
@@ -100,10 +120,16 @@ class Session:
             conn.send(msg)
         try:
             while not machine.done:
-                wait_s = machine.deadline_s - conn.now_s()
+                if conn.now_s() >= self.deadline_s:
+                    for msg in machine.expire(conn.now_s(), self._expired_reason()):
+                        conn.send(msg)
+                    break
+                wait_s = min(machine.deadline_s, self.deadline_s) - conn.now_s()
                 incoming = conn.recv(wait_s) if wait_s > 0 else None
                 now_s = conn.now_s()
                 out = machine.receive(incoming, now_s) if incoming is not None else []
+                if incoming is not None and not out:
+                    out = self._answer_stale(incoming)
                 out += machine.poll(now_s)
                 for msg in out:
                     conn.send(msg)
@@ -114,6 +140,22 @@ class Session:
                 conn.send(msg)
             raise
         return machine
+
+    def _expired_reason(self) -> str:
+        bound = f"--timeout of {self.timeout_s:g} s" if self.timeout_s else "deadline"
+        return f"the command's {bound} ran out (raise --timeout for a slow link)"
+
+    def _answer_stale(self, msg: Message) -> list[Message]:
+        """Re-send the final ACK of the previous download when the vehicle re-sends its last item
+        (PX4 keeps the download open, busy, until that ACK or its 5 s timeout)."""
+        pending = self.pending_final_ack
+        if (
+            pending is not None
+            and isinstance(msg, Item)
+            and (msg.item.mission_type, msg.item.seq + 1) == pending
+        ):
+            return [Ack(MissionResult.ACCEPTED, pending[0])]
+        return []
 
 
 def _session(conn: Connection | Session, settings: LinkSettings | None) -> Session:
@@ -169,10 +211,12 @@ def download(
             progress(f"download {name}", m.received_count, m.n_items)
 
     attempts = session.settings.download_attempts
+    session.pending_final_ack = None
     for attempt in range(1, attempts + 1):
         machine = Download(mission_type, session.settings, session.rtt, window=_window(session))
         session.run(machine, report)
         if machine.status is TransferStatus.SUCCEEDED:
+            session.pending_final_ack = (int(mission_type), machine.n_items)
             return list(machine.items)
         diagnosis = machine.diagnosis
         if diagnosis is None or not diagnosis.retryable or attempt == attempts:
@@ -229,7 +273,10 @@ def _upload_list(
 ) -> None:
     name = kind.name.lower()
     attempts = session.settings.upload_attempts
-    for attempt in range(1, attempts + 1):
+    busy_left = session.settings.busy_retries
+    attempt = 0
+    while True:
+        attempt += 1
         report.attempts = attempt
         machine = Upload(items, kind, session.settings, session.rtt)
 
@@ -246,12 +293,39 @@ def _upload_list(
         if machine.status is TransferStatus.SUCCEEDED:
             return
         diagnosis = machine.diagnosis
-        if diagnosis is None or not diagnosis.retryable or attempt == attempts:
+        if diagnosis is not None and diagnosis.busy and busy_left > 0:
+            busy_left -= 1
+            _wait_until_idle(session, report, diagnosis.reason)
+            attempt -= 1  # a busy refusal stored nothing: it does not use up an attempt
+            continue
+        if diagnosis is None or not diagnosis.retryable or attempt >= attempts:
             suffix = f" (attempt {attempt} of {attempts})" if attempt > 1 else ""
+            if diagnosis is not None and diagnosis.busy:
+                suffix += f" (still busy after {session.settings.busy_retries} retries)"
             raise TransferFailed(f"{diagnosis}{_silence_hint(session, diagnosis)}{suffix}")
         # Tell the vehicle to drop the half-done transfer before restarting (PX4 needs it).
         session.conn.send(Ack(MissionResult.OPERATION_CANCELLED, kind))
         report.warnings.append(f"attempt {attempt} failed ({diagnosis.reason}); restarting")
+
+
+def _wait_until_idle(session: Session, report: ListReport, reason: str) -> None:
+    """A busy vehicle: close our own previous download if that is what keeps it busy (its final
+    ACK was lost), else wait out the vehicle's operation timeout (PX4: 5 s) before retrying."""
+    pending = session.pending_final_ack
+    if pending is not None:
+        session.pending_final_ack = None
+        session.conn.send(Ack(MissionResult.ACCEPTED, pending[0]))
+        report.warnings.append(f"{reason}; re-sent the final ACK of our last download, retrying")
+        wait_s = session.rtt.timeout_s()
+    else:
+        report.warnings.append(
+            f"{reason}; retrying after the vehicle's {session.settings.busy_wait_s:g} s timeout"
+        )
+        wait_s = session.settings.busy_wait_s
+    conn = session.conn
+    until_s = min(conn.now_s() + wait_s, session.deadline_s)
+    while conn.now_s() < until_s:
+        conn.recv(until_s - conn.now_s())
 
 
 def upload(
@@ -292,13 +366,15 @@ def upload(
             verify_started_s = session.conn.now_s()
             got = download(session, kind, progress=_renamed(progress, "verify"))
             report.verify_s = session.conn.now_s() - verify_started_s
-            diffs = readback_differences(items, got, stack, kind)
+            result = compare_readback(items, got, Storage(stack, vehicle.vehicle_type), kind)
+            diffs = result.differences
             if diffs:
                 shown = "; ".join(diffs[:3]) + ("" if len(diffs) <= 3 else f"; +{len(diffs) - 3}")
                 raise TransferFailed(
                     f"verify of the {kind.name.lower()} list failed: the vehicle ACCEPTED the "
                     f"upload but reads back differently: {shown}"
                 )
+            report.readback_notes = result.notes
             report.verified = True
     out.duration_s = session.conn.now_s() - started_s
     out.rtt_s = session.rtt.srtt_s

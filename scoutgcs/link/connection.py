@@ -11,9 +11,11 @@ messages addressed to someone else, are dropped here.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import re
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from types import TracebackType
 from typing import Any
@@ -22,8 +24,10 @@ from scoutgcs.config import (
     AUTOPILOT_COMPID,
     GCS_COMPID,
     GCS_SYSID,
+    LINK_DISCOVERY_S,
     LINK_HEARTBEAT_INTERVAL_S,
     LINK_SIGNING_KEY_BYTES,
+    LINK_WAIT_REPORT_S,
     LinkSettings,
 )
 from scoutgcs.errors import ConfigError, ConnectionFailed
@@ -164,6 +168,42 @@ def _check_id(name: str, value: int | None, low: int) -> None:
         raise ConfigError(f"{name} {value}: expected {low}..{MAX_ID}")
 
 
+# MAV_TYPEs that are never the vehicle's autopilot: ground stations, companions, payloads, sensors.
+NOT_AUTOPILOT_TYPES = frozenset(
+    {5, 6, 18, 26, 27, 30, 31, 32, 33, 34, 36, 37, 38, 39, 40, 41, 42, 44, 48}
+)
+_TYPE_LABELS = {
+    0: "generic", 1: "fixed wing", 2: "quadrotor", 4: "helicopter", 5: "antenna tracker",
+    6: "ground station", 10: "rover", 11: "boat", 12: "submarine", 13: "hexarotor",
+    14: "octorotor", 18: "companion computer", 20: "VTOL quadrotor", 26: "gimbal", 27: "ADS-B",
+    30: "camera",
+}  # fmt: skip
+_AUTOPILOT_LABELS = {0: "generic", 3: "ArduPilot", 8: "none", 12: "PX4"}
+MAV_CMD_REQUEST_MESSAGE = 512
+
+
+def is_autopilot(mav_type: int, mav_autopilot: int) -> bool:
+    """A heartbeat from a flight controller (its type and autopilot fields say so)."""
+    return mav_autopilot != MAV_AUTOPILOT_INVALID and mav_type not in NOT_AUTOPILOT_TYPES
+
+
+def _type_label(mav_type: int) -> str:
+    return _TYPE_LABELS.get(mav_type, f"MAV_TYPE {mav_type}")
+
+
+def ambiguous_vehicles(endpoint: Endpoint, vehicles: Sequence[Vehicle]) -> str:
+    """The one-line refusal to guess between several autopilots."""
+    shown = ", ".join(
+        f"sysid {v.sysid} compid {v.compid} ({v.autopilot_label}, {_type_label(v.vehicle_type)})"
+        for v in vehicles[:6]
+    )
+    more = "" if len(vehicles) <= 6 else f" and {len(vehicles) - 6} more"
+    return (
+        f"connection {endpoint}: several autopilots answer: {shown}{more}; "
+        "use --sysid (and --compid) to choose one"
+    )
+
+
 @dataclass(frozen=True)
 class Vehicle:
     """The system we talk to, as its first heartbeat described it."""
@@ -173,6 +213,10 @@ class Vehicle:
     autopilot_id: int
     """MAV_AUTOPILOT of the heartbeat (3 ArduPilot, 12 PX4, 0 generic)."""
     vehicle_type: int
+
+    @property
+    def autopilot_label(self) -> str:
+        return _AUTOPILOT_LABELS.get(self.autopilot_id, f"MAV_AUTOPILOT {self.autopilot_id}")
 
     @property
     def autopilot(self) -> Autopilot:
@@ -198,6 +242,8 @@ class Connection:
 
         self.endpoint = endpoint
         self.vehicle: Vehicle | None = None
+        self.pinned = False
+        """The vehicle was chosen by --sysid: other autopilots on the link are then ignored."""
         self.source_sysid = source_sysid
         self.source_compid = source_compid
         self.foreign_dropped = 0
@@ -248,30 +294,83 @@ class Connection:
 
     # -- discovery ---------------------------------------------------------------------------
     def wait_vehicle(
-        self, timeout_s: float, sysid: int | None = None, compid: int | None = None
+        self,
+        timeout_s: float,
+        sysid: int | None = None,
+        compid: int | None = None,
+        *,
+        discovery_s: float = LINK_DISCOVERY_S,
+        on_wait: Callable[[float, float], None] | None = None,
     ) -> Vehicle:
-        """Wait for a vehicle heartbeat (matching ``sysid``/``compid`` if given) and select it."""
-        deadline_s = self.now_s() + timeout_s
+        """Select the autopilot on the link (matching ``sysid``/``compid`` if given).
+
+        Only autopilot heartbeats count (not ground stations, companions, cameras, gimbals...).
+        Without ``sysid``, it listens ``discovery_s`` past the first autopilot (after asking every
+        system for a heartbeat) and refuses with :class:`ConfigError` if several answer. With
+        ``sysid``, the first match is taken. ``on_wait(elapsed_s, timeout_s)`` is called about
+        once a second while nothing has answered yet.
+        """
+        started_s = self.now_s()
+        deadline_s = started_s + timeout_s
+        found: dict[tuple[int, int], Vehicle] = {}
+        others: dict[tuple[int, int], str] = {}
+        signed: dict[tuple[int, int], bool] = {}
+        decide_s = math.inf
+        next_wait_report_s = started_s + LINK_WAIT_REPORT_S
+        self._request_heartbeats()
         while True:
             self._heartbeat_due()
-            remaining_s = deadline_s - self.now_s()
+            now_s = self.now_s()
+            if not found and on_wait is not None and now_s >= next_wait_report_s:
+                next_wait_report_s = now_s + LINK_WAIT_REPORT_S
+                on_wait(now_s - started_s, timeout_s)
+            remaining_s = min(deadline_s, decide_s) - now_s
             if remaining_s <= 0:
                 break
             msg = self._recv_raw(min(remaining_s, LINK_HEARTBEAT_INTERVAL_S))
             if msg is None or msg.get_type() != "HEARTBEAT":
                 continue
-            if msg.type == MAV_TYPE_GCS or msg.autopilot == MAV_AUTOPILOT_INVALID:
+            key = (msg.get_srcSystem(), msg.get_srcComponent())
+            if not is_autopilot(msg.type, msg.autopilot):
+                others.setdefault(key, _type_label(msg.type))
                 continue
-            src_sys, src_comp = msg.get_srcSystem(), msg.get_srcComponent()
-            if (sysid is not None and src_sys != sysid) or (
-                compid is not None and src_comp != compid
-            ):
+            if (sysid is not None and key[0] != sysid) or (compid is not None and key[1] != compid):
                 continue
-            self.vehicle = Vehicle(src_sys, src_comp, msg.autopilot, msg.type)
-            self.vehicle_signs = bool(msg.get_signed()) or _has_signature(msg)
-            self._mav.target_system = src_sys
-            self._mav.target_component = src_comp
-            return self.vehicle
+            if key not in found:
+                found[key] = Vehicle(key[0], key[1], msg.autopilot, msg.type)
+                signed[key] = bool(msg.get_signed()) or _has_signature(msg)
+            if sysid is not None:
+                break
+            decide_s = min(decide_s, self.now_s() + discovery_s)
+        if len(found) > 1:
+            raise ConfigError(ambiguous_vehicles(self.endpoint, list(found.values())))
+        if found:
+            vehicle = next(iter(found.values()))
+            self._select(vehicle, pinned=sysid is not None)
+            self.vehicle_signs = signed[(vehicle.sysid, vehicle.compid)]
+            return vehicle
+        raise ConnectionFailed(self._no_vehicle(timeout_s, sysid, compid, others))
+
+    def _select(self, vehicle: Vehicle, *, pinned: bool) -> None:
+        self.vehicle = vehicle
+        self.pinned = pinned
+        self._mav.target_system = vehicle.sysid
+        self._mav.target_component = vehicle.compid
+
+    def _request_heartbeats(self) -> None:
+        """Ask every system for a heartbeat now (MAV_CMD_REQUEST_MESSAGE, broadcast), so that
+        a second autopilot is heard within a round trip, not a heartbeat period."""
+        self._heartbeat_due()
+        with contextlib.suppress(OSError):
+            self._mav.mav.command_long_send(0, 0, MAV_CMD_REQUEST_MESSAGE, 0, 0, 0, 0, 0, 0, 0, 0)
+
+    def _no_vehicle(
+        self,
+        timeout_s: float,
+        sysid: int | None,
+        compid: int | None,
+        others: dict[tuple[int, int], str],
+    ) -> str:
         wanted = "" if sysid is None else f" from sysid {sysid}"
         wanted += "" if compid is None else f" compid {compid}"
         hint = ""
@@ -280,9 +379,14 @@ class Connection:
                 f" ({self.bad_signature_dropped} packets with a bad or no signature dropped: "
                 "the vehicle is not signing with this --signing-key)"
             )
-        raise ConnectionFailed(
-            f"connection {self.endpoint}: no vehicle heartbeat{wanted} within {timeout_s:g} s{hint}"
-        )
+        elif others:
+            heard = ", ".join(
+                f"sysid {s} compid {c} ({t})" for (s, c), t in list(others.items())[:4]
+            )
+            more = "" if len(others) <= 4 else f" and {len(others) - 4} more"
+            hint = f" (heard only systems that are not autopilots: {heard}{more})"
+        within = f"within {timeout_s:g} s"
+        return f"connection {self.endpoint}: no vehicle heartbeat{wanted} {within}{hint}"
 
     # -- I/O ---------------------------------------------------------------------------------
     def _heartbeat_due(self) -> None:
@@ -329,6 +433,7 @@ class Connection:
                     return None
                 continue
             if raw.get_srcSystem() != vehicle.sysid or raw.get_srcComponent() != vehicle.compid:
+                self._watch_foreign(raw)
                 self.foreign_dropped += 1
                 continue
             self.vehicle_signs = self.vehicle_signs or bool(raw.get_signed()) or _has_signature(raw)
@@ -339,6 +444,18 @@ class Connection:
             msg = decode(raw)
             if msg is not None:
                 return msg
+
+    def _watch_foreign(self, raw: Any) -> None:
+        """A second autopilot heard mid-command: refuse to guess which one was meant."""
+        if (
+            self.pinned
+            or raw.get_type() != "HEARTBEAT"
+            or not is_autopilot(raw.type, raw.autopilot)
+        ):
+            return
+        vehicle = self._selected()
+        other = Vehicle(raw.get_srcSystem(), raw.get_srcComponent(), raw.autopilot, raw.type)
+        raise ConfigError(ambiguous_vehicles(self.endpoint, [vehicle, other]))
 
     def send(self, msg: Message) -> None:
         """Encode and send one message to the selected vehicle."""
@@ -406,6 +523,7 @@ def connect(
     timeout_s: float | None = None,
     source_sysid: int = GCS_SYSID,
     source_compid: int = GCS_COMPID,
+    on_wait: Callable[[float, float], None] | None = None,
 ) -> Connection:
     """Open ``url`` and wait up to ``timeout_s`` (default: LinkSettings) for a vehicle heartbeat.
 
@@ -427,7 +545,7 @@ def connect(
         parse_url(url), source_sysid=source_sysid, source_compid=source_compid, signing_key=key
     )
     try:
-        conn.wait_vehicle(timeout_s, sysid=sysid, compid=compid)
+        conn.wait_vehicle(timeout_s, sysid=sysid, compid=compid, on_wait=on_wait)
     except BaseException:
         conn.close()
         raise

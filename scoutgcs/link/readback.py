@@ -1,16 +1,24 @@
-"""Does the vehicle hold what we sent? The tolerant readback comparison of protocol.md A8.
+"""Does the vehicle hold what we sent? The readback comparison of protocol.md A8.
 
-Autopilots do not store items verbatim: ArduPilot packs each into 15 bytes (altitude in cm, only
-some parameters, autocontinue forced to 1) and replaces seq 0 with its home; PX4 drops the pass
-radius and wraps yaw; frames come back as the _INT twin (0≡5, 3≡6, 10≡11). So a readback is
-compared by command, frame class, position within one degE7 and one centimetre, and only the
-parameters the stack keeps.
+Autopilots do not store items verbatim. ArduPilot packs each into 15 bytes (AP_Mission.cpp): a
+NAV_WAYPOINT keeps only the hold time as whole seconds on Copter/Rover, or acceptance and pass
+radius as whole metres up to 255 on Plane; altitude in centimetres; autocontinue always reads back
+1; seq 0 is replaced by its home. PX4 drops the pass radius and wraps yaw. Frames come back as the
+_INT twin (0≡5, 3≡6, 10≡11).
+
+So every field is compared against what the stack is known to keep, per autopilot, vehicle type
+and command: a field the stack keeps must match; a field it normalises must match either the sent
+value or its normalised form; a field it drops may read back as sent or as 0. Whenever a readback
+equals only the normalised or dropped form, :func:`compare_readback` says so in its ``notes``
+instead of skipping the field silently.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from enum import Enum
 
 from scoutgcs.config import (
     READBACK_ALT_TOL_M,
@@ -28,34 +36,73 @@ _FRAME_CLASS = {
     MavFrame.GLOBAL_TERRAIN_ALT: MavFrame.GLOBAL_TERRAIN_ALT,
     MavFrame.GLOBAL_TERRAIN_ALT_INT: MavFrame.GLOBAL_TERRAIN_ALT,
 }
-
-_ALL_PARAMS = (1, 2, 3, 4)
-
-# Parameters ArduPilot keeps, per command, across Copter, Plane and Rover (AP_Mission.cpp): what is
-# not listed for a known command is dropped or vehicle-type dependent, so it is not compared.
-_AP_STORED: dict[int, tuple[int, ...]] = {
-    MavCmd.NAV_WAYPOINT: (),
-    MavCmd.NAV_TAKEOFF: (),
-    MavCmd.NAV_LAND: (),
-    MavCmd.NAV_RETURN_TO_LAUNCH: (),
-    MavCmd.NAV_LOITER_TIME: (1,),
-    MavCmd.NAV_LOITER_UNLIM: (),
-    MavCmd.NAV_LOITER_TURNS: (1,),
-    MavCmd.DO_CHANGE_SPEED: (1, 2, 3),
-    MavCmd.DO_SET_CAM_TRIGG_DIST: (1, 3),
-    MavCmd.DO_JUMP: (1, 2),
-    MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION: (1,),
-    MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION: (1,),
-    MavCmd.NAV_FENCE_CIRCLE_INCLUSION: (1,),
-    MavCmd.NAV_FENCE_CIRCLE_EXCLUSION: (1,),
-    MavCmd.NAV_FENCE_RETURN_POINT: (),
-    MavCmd.NAV_RALLY_POINT: (),
-}
-
-# PX4 drops the NAV_WAYPOINT pass radius (p3); p4 is yaw, stored in radians and wrapped.
-_PX4_STORED: dict[int, tuple[int, ...]] = {MavCmd.NAV_WAYPOINT: (1, 2, 4)}
-_YAW_PARAM: dict[int, int] = {MavCmd.NAV_WAYPOINT: 4, MavCmd.NAV_TAKEOFF: 4, MavCmd.NAV_LAND: 4}
 _FULL_CIRCLE_DEG = 360.0
+_UINT8_MAX = 255
+_UINT16_MAX = 65535
+# MAV_TYPE values ArduPlane reports (fixed wing and the QuadPlane VTOL types): its NAV_WAYPOINT
+# storage differs from Copter's and Rover's.
+_PLANE_TYPES = frozenset({1, 19, 20, 21, 22, 23, 24, 25})
+
+
+class Keep(Enum):
+    """How a stack stores one field (protocol.md A8; AP_Mission.cpp, PX4 mavlink_mission.cpp)."""
+
+    KEPT = "kept"
+    """Stored as a float32: must read back equal."""
+    DROPPED = "dropped"
+    """Not stored: reads back as 0 (a verbatim peer may still echo it)."""
+    WHOLE = "whole"
+    """Stored as an unsigned 16-bit integer: fractions are cut off."""
+    WHOLE_255 = "whole, at most 255"
+    """Stored in one byte: whole units, clamped to 0..255 (ArduPlane radii)."""
+    SIGN = "sign only"
+    """Only the sign survives: reads back -1 or 1 (ArduPilot NAV_LAND yaw direction)."""
+    YAW = "yaw"
+    """Stored as an angle: equal modulo 360 degrees (PX4)."""
+
+
+_K, _D, _W = Keep.KEPT, Keep.DROPPED, Keep.WHOLE
+_ALL_KEPT = (_K, _K, _K, _K)
+
+# ArduPilot, per command: (param1, param2, param3, param4). Commands it does not list here are
+# compared in full (it refuses commands it does not know at upload).
+_AP_COPTER_WAYPOINT = (_W, _D, _D, _D)
+_AP_PLANE_WAYPOINT = (_D, Keep.WHOLE_255, Keep.WHOLE_255, _D)
+_AP: dict[int, tuple[Keep, Keep, Keep, Keep]] = {
+    MavCmd.NAV_TAKEOFF: (_W, _D, _D, _D),
+    MavCmd.NAV_LAND: (_W, _D, _D, Keep.SIGN),
+    MavCmd.NAV_RETURN_TO_LAUNCH: (_D, _D, _D, _D),
+    MavCmd.NAV_LOITER_TIME: (_W, _D, Keep.SIGN, _D),
+    MavCmd.NAV_LOITER_UNLIM: (_D, _D, _K, _D),
+    MavCmd.NAV_SPLINE_WAYPOINT: (_W, _D, _D, _D),
+    MavCmd.NAV_VTOL_TAKEOFF: (_D, _D, _D, _D),
+    MavCmd.NAV_VTOL_LAND: (_D, _D, _D, _D),
+    MavCmd.DO_CHANGE_SPEED: (_W, _K, _K, _D),
+    MavCmd.DO_SET_CAM_TRIGG_DIST: (_K, _D, _D, _D),
+    MavCmd.DO_JUMP: (_W, _K, _D, _D),
+    MavCmd.DO_SET_ROI: (_W, _D, _D, _D),
+    MavCmd.DO_LAND_START: (_D, _D, _D, _D),
+    MavCmd.DO_MOUNT_CONTROL: (_K, _K, _K, _D),
+    MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION: (_W, _D, _D, _D),
+    MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION: (_W, _D, _D, _D),
+    MavCmd.NAV_FENCE_CIRCLE_INCLUSION: (_K, _D, _D, _D),
+    MavCmd.NAV_FENCE_CIRCLE_EXCLUSION: (_K, _D, _D, _D),
+    MavCmd.NAV_FENCE_RETURN_POINT: (_D, _D, _D, _D),
+    MavCmd.NAV_RALLY_POINT: (_D, _D, _D, _D),
+}
+# PX4 keeps hold time, acceptance radius and yaw of a waypoint (not the pass radius); take-off
+# and landing keep their yaw; other commands keep their parameters as they are.
+_Y = Keep.YAW
+_PX4: dict[int, tuple[Keep, Keep, Keep, Keep]] = {
+    MavCmd.NAV_WAYPOINT: (_K, _K, _D, _Y),
+    MavCmd.NAV_TAKEOFF: (_K, _D, _D, _Y),
+    MavCmd.NAV_LAND: (_D, _K, _D, _Y),
+}
+_PARAM_NAMES: dict[int, tuple[str, str, str, str]] = {
+    MavCmd.NAV_WAYPOINT: ("hold time", "acceptance radius", "pass radius", "yaw"),
+    MavCmd.NAV_TAKEOFF: ("pitch", "param2", "param3", "yaw"),
+    MavCmd.NAV_LAND: ("abort altitude", "precision land", "param3", "yaw"),
+}
 
 
 def frame_class(frame: int) -> int:
@@ -66,12 +113,56 @@ def frame_class(frame: int) -> int:
         return frame
 
 
-def _stored_params(autopilot: Autopilot, command: int) -> tuple[int, ...]:
-    if autopilot == Autopilot.ARDUPILOT:
-        return _AP_STORED.get(command, _ALL_PARAMS)
-    if autopilot == Autopilot.PX4:
-        return _PX4_STORED.get(command, _ALL_PARAMS)
-    return _ALL_PARAMS
+@dataclass(frozen=True)
+class Storage:
+    """What one vehicle keeps of a mission item; built by :func:`storage_for`."""
+
+    autopilot: Autopilot
+    vehicle_type: int | None = None
+    """MAV_TYPE from the heartbeat; None when unknown (both ArduPilot layouts are then allowed)."""
+
+    @property
+    def name(self) -> str:
+        if self.autopilot != Autopilot.ARDUPILOT:
+            return self.autopilot.name.capitalize() if self.autopilot != Autopilot.PX4 else "PX4"
+        if self.vehicle_type is None:
+            return "ArduPilot"
+        return "ArduPlane" if self.vehicle_type in _PLANE_TYPES else "ArduPilot Copter/Rover"
+
+    def params(self, command: int) -> list[tuple[Keep, Keep, Keep, Keep]]:
+        """The possible storage layouts of ``command`` (two for an ArduPilot of unknown type)."""
+        if self.autopilot == Autopilot.ARDUPILOT:
+            if command == MavCmd.NAV_WAYPOINT:
+                if self.vehicle_type is None:
+                    return [_AP_COPTER_WAYPOINT, _AP_PLANE_WAYPOINT]
+                plane = self.vehicle_type in _PLANE_TYPES
+                return [_AP_PLANE_WAYPOINT if plane else _AP_COPTER_WAYPOINT]
+            return [_AP.get(command, _ALL_KEPT)]
+        if self.autopilot == Autopilot.PX4:
+            return [_PX4.get(command, _ALL_KEPT)]
+        return [_ALL_KEPT]
+
+    @property
+    def autocontinue(self) -> Keep:
+        return Keep.DROPPED if self.autopilot == Autopilot.ARDUPILOT else Keep.KEPT
+
+
+def storage_for(autopilot: Autopilot, vehicle_type: int | None = None) -> Storage:
+    return Storage(autopilot, vehicle_type)
+
+
+@dataclass
+class Readback:
+    """The outcome of a readback comparison."""
+
+    differences: list[str] = field(default_factory=list)
+    """What the vehicle holds differently: any entry means the upload is not verified."""
+    notes: list[str] = field(default_factory=list)
+    """Fields the vehicle normalised or dropped as its stack is known to (one line per kind)."""
+
+    @property
+    def verified(self) -> bool:
+        return not self.differences
 
 
 def _same_param(sent: float, got: float) -> bool:
@@ -87,55 +178,178 @@ def _same_yaw(sent_deg: float, got_deg: float) -> bool:
     return abs(diff) <= READBACK_YAW_TOL_DEG
 
 
-def item_differences(sent: MissionItem, got: MissionItem, autopilot: Autopilot) -> list[str]:
-    """What differs between a sent item and its readback, beyond what the stack may change."""
+def _whole(value: float, ceiling: int) -> float:
+    if not math.isfinite(value):
+        return 0.0
+    return float(min(ceiling, max(0, math.trunc(value))))
+
+
+_NORMALISED: dict[Keep, Callable[[float], float]] = {
+    Keep.DROPPED: lambda _v: 0.0,
+    Keep.WHOLE: lambda v: _whole(v, _UINT16_MAX),
+    Keep.WHOLE_255: lambda v: _whole(v, _UINT8_MAX),
+    Keep.SIGN: lambda v: -1.0 if v < 0 else 1.0,
+}
+
+
+def _param_outcome(keep: Keep, sent: float, got: float) -> str | None:
+    """``"same"``, ``"normalised"`` (equal to the stack's stored form only) or None (differs)."""
+    if keep == Keep.YAW:
+        return "same" if _same_yaw(sent, got) else None
+    if _same_param(sent, got):
+        return "same"
+    normalise = _NORMALISED.get(keep)
+    if normalise is not None and _same_param(normalise(sent), got):
+        return "normalised"
+    return None
+
+
+class _Notes:
+    """Folds per-item normalisations into one line per (command, field, storage rule)."""
+
+    def __init__(self, storage: Storage) -> None:
+        self._storage = storage
+        self._seen: dict[tuple[str, str, str], list[tuple[int, float, float]]] = {}
+
+    def add(
+        self, command: int, field_name: str, keep: Keep, seq: int, sent: float, got: float
+    ) -> None:
+        try:
+            cmd = MavCmd(command).name
+        except ValueError:
+            cmd = f"command {command}"
+        self._seen.setdefault((cmd, field_name, keep.value), []).append((seq, sent, got))
+
+    def lines(self) -> list[str]:
+        out = []
+        for (cmd, field_name, rule), hits in self._seen.items():
+            seq, sent, got = hits[0]
+            verb = "does not store" if rule == Keep.DROPPED.value else f"stores ({rule})"
+            many = f"{len(hits)} items" if len(hits) > 1 else "1 item"
+            out.append(
+                f"{self._storage.name} {verb} {cmd} {field_name}: {many} read back as stored "
+                f"(seq {seq}: sent {sent:g}, holds {got:g})"
+            )
+        return out
+
+
+def _param_name(command: int, index: int) -> str:
+    names = _PARAM_NAMES.get(command)
+    label = f"param{index}"
+    return (
+        label
+        if names is None or names[index - 1].startswith("param")
+        else (f"{label} ({names[index - 1]})")
+    )
+
+
+def _compare_params(
+    sent: MissionItem, got: MissionItem, storage: Storage, notes: _Notes
+) -> list[str]:
+    """Differences in param1..4 under the best-matching layout of the stack."""
+    best: tuple[list[str], list[tuple[int, Keep]]] | None = None
+    for layout in storage.params(sent.command):
+        diffs: list[str] = []
+        normalised: list[tuple[int, Keep]] = []
+        for index, keep in enumerate(layout, start=1):
+            a, b = sent.params[index - 1], got.params[index - 1]
+            outcome = _param_outcome(keep, a, b)
+            if outcome is None:
+                diffs.append(
+                    f"seq {sent.seq}: {_param_name(sent.command, index)} {b:g}, sent {a:g}"
+                )
+            elif outcome == "normalised":
+                normalised.append((index, keep))
+        if best is None or len(diffs) < len(best[0]):
+            best = (diffs, normalised)
+    assert best is not None
+    diffs, normalised = best
+    if not diffs:
+        for index, keep in normalised:
+            notes.add(
+                sent.command, _param_name(sent.command, index), keep, sent.seq,
+                sent.params[index - 1], got.params[index - 1],
+            )  # fmt: skip
+    return diffs
+
+
+def _compare_item(
+    sent: MissionItem, got: MissionItem, storage: Storage, notes: _Notes
+) -> list[str]:
     where = f"seq {sent.seq}"
     if sent.command != got.command:
         return [f"{where}: command {got.command}, sent {sent.command}"]
     out: list[str] = []
+    ardupilot = storage.autopilot == Autopilot.ARDUPILOT
+    ap_fence = ardupilot and sent.mission_type == MissionType.FENCE
     if frame_class(sent.frame) != frame_class(got.frame):
-        out.append(f"{where}: frame {got.frame}, sent {sent.frame}")
+        # ArduPilot reports DO items in frame 2 and fence points in frame 0 whatever was sent.
+        normal = MavFrame.GLOBAL if ap_fence else MavFrame.MISSION
+        if ardupilot and (ap_fence or not sent.has_position) and got.frame == normal:
+            notes.add(sent.command, "frame", Keep.DROPPED, sent.seq, sent.frame, got.frame)
+        else:
+            out.append(f"{where}: frame {got.frame}, sent {sent.frame}")
     if sent.has_position:
         if abs(sent.x - got.x) > READBACK_LATLON_TOL_E7:
             out.append(f"{where}: latitude {got.x} degE7, sent {sent.x}")
         if abs(sent.y - got.y) > READBACK_LATLON_TOL_E7:
             out.append(f"{where}: longitude {got.y} degE7, sent {sent.y}")
-        fence_alt_dropped = autopilot == Autopilot.ARDUPILOT and (
-            sent.mission_type == MissionType.FENCE
-        )
-        if not fence_alt_dropped and not abs(sent.z - got.z) <= READBACK_ALT_TOL_M:
-            out.append(f"{where}: altitude {got.z:.3f} m, sent {sent.z:.3f} m")
+        if not abs(sent.z - got.z) <= READBACK_ALT_TOL_M:
+            if ap_fence:  # fence points carry no altitude on ArduPilot
+                notes.add(sent.command, "altitude", Keep.DROPPED, sent.seq, sent.z, got.z)
+            else:
+                out.append(f"{where}: altitude {got.z:.3f} m, sent {sent.z:.3f} m")
     else:
         if (sent.x, sent.y) != (got.x, got.y):
             out.append(f"{where}: x/y {got.x}/{got.y}, sent {sent.x}/{sent.y}")
         if not _same_param(sent.z, got.z):
             out.append(f"{where}: z {got.z:g}, sent {sent.z:g}")
-    yaw_index = _YAW_PARAM.get(sent.command) if autopilot == Autopilot.PX4 else None
-    for index in _stored_params(autopilot, sent.command):
-        a, b = sent.params[index - 1], got.params[index - 1]
-        same = _same_yaw(a, b) if index == yaw_index else _same_param(a, b)
-        if not same:
-            out.append(f"{where}: param{index} {b:g}, sent {a:g}")
+    out.extend(_compare_params(sent, got, storage, notes))
+    if sent.autocontinue != got.autocontinue:
+        if storage.autocontinue == Keep.DROPPED:  # ArduPilot: 1 for items, 0 for fence points
+            notes.add(
+                sent.command, "autocontinue", Keep.DROPPED, sent.seq,
+                sent.autocontinue, got.autocontinue,
+            )  # fmt: skip
+        else:
+            out.append(f"{where}: autocontinue {got.autocontinue}, sent {sent.autocontinue}")
     return out
+
+
+def compare_readback(
+    sent: Sequence[MissionItem],
+    got: Sequence[MissionItem],
+    storage: Storage | Autopilot,
+    mission_type: int = MissionType.MISSION,
+) -> Readback:
+    """Compare a downloaded list with the one sent, under the storing stack's rules.
+
+    ``storage`` is the stack that stores the list (an :class:`Autopilot` means "vehicle type
+    unknown"). On ArduPilot, mission seq 0 is the vehicle's home and is not compared.
+    """
+    rules = storage if isinstance(storage, Storage) else Storage(storage)
+    if len(sent) != len(got):
+        return Readback([f"vehicle holds {len(got)} items, sent {len(sent)}"])
+    notes = _Notes(rules)
+    skip_home = rules.autopilot == Autopilot.ARDUPILOT and mission_type == MissionType.MISSION
+    out: list[str] = []
+    for index, (a, b) in enumerate(zip(sent, got, strict=True)):
+        if skip_home and index == 0:
+            continue
+        out.extend(_compare_item(a, b, rules, notes))
+    return Readback(out, notes.lines() if not out else [])
+
+
+def item_differences(sent: MissionItem, got: MissionItem, autopilot: Autopilot) -> list[str]:
+    """What differs between a sent item and its readback, beyond what the stack may change."""
+    return _compare_item(sent, got, Storage(autopilot), _Notes(Storage(autopilot)))
 
 
 def readback_differences(
     sent: Sequence[MissionItem],
     got: Sequence[MissionItem],
-    autopilot: Autopilot,
+    autopilot: Autopilot | Storage,
     mission_type: int = MissionType.MISSION,
 ) -> list[str]:
-    """Every difference that matters; an empty list means the vehicle holds what was sent.
-
-    ``autopilot`` is the stack that stores the list: on ArduPilot, mission seq 0 is the vehicle's
-    home and is skipped.
-    """
-    if len(sent) != len(got):
-        return [f"vehicle holds {len(got)} items, sent {len(sent)}"]
-    skip_home = autopilot == Autopilot.ARDUPILOT and mission_type == MissionType.MISSION
-    out: list[str] = []
-    for index, (a, b) in enumerate(zip(sent, got, strict=True)):
-        if skip_home and index == 0:
-            continue
-        out.extend(item_differences(a, b, autopilot))
-    return out
+    """Every difference that matters; an empty list means the vehicle holds what was sent."""
+    return compare_readback(sent, got, autopilot, mission_type).differences

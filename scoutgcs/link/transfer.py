@@ -93,6 +93,8 @@ class Diagnosis:
     retried: int
     retryable: bool
     """True when a fresh attempt may succeed (timeouts, lost ACK); False for a vehicle NACK."""
+    busy: bool = False
+    """The vehicle refused to start because another transfer is still open on it (PX4)."""
 
     def __str__(self) -> str:
         where = self.stage if self.seq is None else f"{self.stage} (seq {self.seq})"
@@ -215,6 +217,8 @@ class TransferMachine:
             return []
         self._retries += 1
         limit = self._retry_limit()
+        if self._last_vehicle is None:
+            limit = min(limit, self.settings.silent_retries)
         if self._retries > limit:
             if self._last_vehicle is None:
                 # No answer to anything we sent: a fresh attempt would only repeat the silence.
@@ -236,6 +240,13 @@ class TransferMachine:
         out = self._on_timeout(now_s)
         self._arm(now_s)
         return self._count(out)
+
+    def expire(self, now_s: float, reason: str) -> list[Message]:
+        """The caller's overall deadline passed: fail (not retryable) and tell the vehicle."""
+        if self.done:
+            return []
+        self._fail(now_s, reason, retryable=False)
+        return self._count([Ack(MissionResult.OPERATION_CANCELLED, self.mission_type)])
 
     def cancel(self, now_s: float) -> list[Message]:
         """Abort: tell the vehicle with MISSION_ACK(OPERATION_CANCELLED) so that it goes idle."""
@@ -279,7 +290,7 @@ class TransferMachine:
         self.stage = "done"
         self.finished_s = now_s
 
-    def _fail(self, now_s: float, reason: str, *, retryable: bool) -> None:
+    def _fail(self, now_s: float, reason: str, *, retryable: bool, busy: bool = False) -> None:
         self.status = TransferStatus.FAILED
         self.finished_s = now_s
         self.diagnosis = Diagnosis(
@@ -292,6 +303,7 @@ class TransferMachine:
             received=self.stats.received,
             retried=self.stats.retried,
             retryable=retryable,
+            busy=busy,
         )
 
 
@@ -473,6 +485,17 @@ class Upload(TransferMachine):
             )
             self._arm(now_s)
             return [self._send_item(self.n_items - 1, now_s)]
+        if result == MissionResult.ERROR and self.stage == "count":
+            # PX4 refuses a COUNT with ERROR while any transfer is open on it ("IGN MISSION_COUNT:
+            # Busy"), e.g. a download whose final ACK was lost: worth retrying once it is idle.
+            self._fail(
+                now_s,
+                f"vehicle refused the count with {result_name(result)} (busy with another "
+                "transfer)",
+                retryable=True,
+                busy=True,
+            )
+            return []
         reason = f"vehicle rejected the upload with {result_name(result)}"
         self._fail(now_s, reason, retryable=self._probed_last)
         return []

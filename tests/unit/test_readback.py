@@ -9,7 +9,7 @@ import struct
 from hypothesis import given
 from hypothesis import strategies as st
 
-from scoutgcs.link.readback import frame_class, readback_differences
+from scoutgcs.link.readback import Storage, compare_readback, frame_class, readback_differences
 from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, MissionItem, MissionType
 
 WP = MissionItem(
@@ -110,3 +110,97 @@ def test_a_float32_wire_round_trip_always_matches(
         sent, param1=f32(p[0]), param2=f32(p[1]), param3=f32(p[2]), param4=f32(p[3]), z=f32(z)
     )
     assert readback_differences([sent], [wire], Autopilot.GENERIC) == []
+
+
+# --- per-stack storage rules: every kept field is compared, normalisations are reported ---------
+
+TAKEOFF = MissionItem(1, MavFrame.GLOBAL_RELATIVE_ALT, MavCmd.NAV_TAKEOFF, param1=15.0, z=20.0)
+LAND = MissionItem(
+    2, MavFrame.GLOBAL_RELATIVE_ALT, MavCmd.NAV_LAND, param1=30.0, param4=-1.0,
+    x=WP.x, y=WP.y, z=0.0,
+)  # fmt: skip
+COPTER, PLANE = 2, 1
+
+
+def test_ardupilot_copter_waypoint_hold_time_is_compared() -> None:
+    held_longer = dataclasses.replace(WP, param1=7.0)
+    diffs = readback_differences(
+        [HOME, WP], [HOME, held_longer], Storage(Autopilot.ARDUPILOT, COPTER)
+    )
+    assert diffs == ["seq 1: param1 (hold time) 7, sent 2"]
+
+
+def test_ardupilot_takeoff_pitch_and_landing_abort_altitude_are_compared() -> None:
+    storage = Storage(Autopilot.ARDUPILOT, COPTER)
+    got_takeoff = dataclasses.replace(TAKEOFF, param1=0.0)
+    assert readback_differences([HOME, TAKEOFF], [HOME, got_takeoff], storage) == [
+        "seq 1: param1 (pitch) 0, sent 15"
+    ]
+    got_land = dataclasses.replace(LAND, seq=1, param1=10.0)
+    assert readback_differences([HOME, dataclasses.replace(LAND, seq=1)], [HOME, got_land], storage)
+
+
+def test_ardupilot_landing_yaw_keeps_only_its_sign() -> None:
+    storage = Storage(Autopilot.ARDUPILOT, COPTER)
+    flipped = dataclasses.replace(LAND, param4=1.0)
+    assert readback_differences([HOME, TAKEOFF, LAND], [HOME, TAKEOFF, flipped], storage) == [
+        "seq 2: param4 (yaw) 1, sent -1"
+    ]
+    sent = dataclasses.replace(LAND, param4=-35.0)
+    result = compare_readback([HOME, TAKEOFF, sent], [HOME, TAKEOFF, LAND], storage)
+    assert result.verified
+    assert any("NAV_LAND param4 (yaw)" in note and "sign only" in note for note in result.notes)
+
+
+def test_ardupilot_autocontinue_is_reported_not_skipped() -> None:
+    sent = dataclasses.replace(WP, autocontinue=0)
+    result = compare_readback([HOME, sent], [HOME, WP], Storage(Autopilot.ARDUPILOT, COPTER))
+    assert result.verified
+    assert any("autocontinue" in note for note in result.notes)
+    strict = compare_readback([sent], [WP], Autopilot.PX4)
+    assert strict.differences == ["seq 1: autocontinue 1, sent 0"]
+
+
+def test_ardupilot_hold_time_in_whole_seconds_is_a_note_and_other_values_fail() -> None:
+    storage = Storage(Autopilot.ARDUPILOT, COPTER)
+    sent = dataclasses.replace(WP, param1=2.7)
+    truncated = dataclasses.replace(WP, param1=2.0, param2=0.0, param3=0.0, param4=0.0)
+    result = compare_readback([HOME, sent], [HOME, truncated], storage)
+    assert result.verified
+    assert any("hold time" in n and "whole" in n for n in result.notes)
+    assert any("does not store NAV_WAYPOINT param2" in n for n in result.notes)
+    rounded_up = dataclasses.replace(truncated, param1=3.0)
+    assert not compare_readback([HOME, sent], [HOME, rounded_up], storage).verified
+
+
+def test_arduplane_keeps_radii_up_to_255_and_drops_hold_time() -> None:
+    storage = Storage(Autopilot.ARDUPILOT, PLANE)
+    sent = dataclasses.replace(WP, param1=5.0, param2=300.0, param3=40.0)
+    stored = dataclasses.replace(sent, param1=0.0, param2=255.0, param4=0.0)
+    result = compare_readback([HOME, sent], [HOME, stored], storage)
+    assert result.verified, result.differences
+    wrong_radius = dataclasses.replace(stored, param3=12.0)
+    assert compare_readback([HOME, sent], [HOME, wrong_radius], storage).differences == [
+        "seq 1: param3 (pass radius) 12, sent 40"
+    ]
+
+
+def test_px4_compares_hold_time_acceptance_radius_and_yaw() -> None:
+    for index in (1, 2):
+        got = dataclasses.replace(WP, **{f"param{index}": 99.0})
+        assert readback_differences([WP], [got], Autopilot.PX4), index
+    assert readback_differences([WP], [dataclasses.replace(WP, param4=45.0)], Autopilot.PX4)
+
+
+@given(hold_s=st.floats(0, 65535, allow_nan=False), delta=st.floats(1.01, 100))
+def test_ardupilot_accepts_exactly_the_truncated_or_the_sent_hold_time(
+    hold_s: float, delta: float
+) -> None:
+    storage = Storage(Autopilot.ARDUPILOT, COPTER)
+    sent = dataclasses.replace(WP, param1=f32(hold_s))
+    for held in (float(math.trunc(f32(hold_s))), f32(hold_s)):
+        assert compare_readback(
+            [HOME, sent], [HOME, dataclasses.replace(WP, param1=held)], storage
+        ).verified
+    off = dataclasses.replace(WP, param1=f32(hold_s) + delta)
+    assert not compare_readback([HOME, sent], [HOME, off], storage).verified
