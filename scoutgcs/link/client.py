@@ -18,7 +18,7 @@ from typing import Any, TypeVar
 from scoutgcs.config import LinkSettings
 from scoutgcs.errors import ConfigError, TransferFailed
 from scoutgcs.link.connection import Connection
-from scoutgcs.link.messages import Ack, Item, Message, MissionResult
+from scoutgcs.link.messages import Ack, CurrentSeq, Item, Message, MissionResult
 from scoutgcs.link.readback import Storage, compare_readback
 from scoutgcs.link.transfer import (
     Clear,
@@ -106,6 +106,8 @@ class Session:
         self.deadline_s = deadline_s
         self.timeout_s = timeout_s
         """The user's bound (for the message), when the deadline came from one."""
+        self.mission_totals: list[tuple[float, int]] = []
+        """(time, total) of each MISSION_CURRENT that carried an item count."""
         self.pending_final_ack: tuple[int, int] | None = None
         """(mission_type, count) of the last finished download: its final ACK may be lost."""
 
@@ -128,6 +130,8 @@ class Session:
                 incoming = conn.recv(wait_s) if wait_s > 0 else None
                 now_s = conn.now_s()
                 out = machine.receive(incoming, now_s) if incoming is not None else []
+                if isinstance(incoming, CurrentSeq) and incoming.total > 0:
+                    self.mission_totals.append((now_s, incoming.total))
                 if incoming is not None and not out:
                     out = self._answer_stale(incoming)
                 out += machine.poll(now_s)
@@ -362,6 +366,7 @@ def upload(
             report.cleared = True
             continue
         _upload_list(session, items, kind, report, progress)
+        accepted_s = session.conn.now_s()
         if verify:
             verify_started_s = session.conn.now_s()
             got = download(session, kind, progress=_renamed(progress, "verify"))
@@ -374,11 +379,30 @@ def upload(
                     f"verify of the {kind.name.lower()} list failed: the vehicle ACCEPTED the "
                     f"upload but reads back differently: {shown}"
                 )
+            if kind == MissionType.MISSION:
+                _check_mission_total(session, len(items), stack, accepted_s)
             report.readback_notes = result.notes
             report.verified = True
     out.duration_s = session.conn.now_s() - started_s
     out.rtt_s = session.rtt.srtt_s
     return out
+
+
+def _check_mission_total(session: Session, sent: int, stack: Autopilot, accepted_s: float) -> None:
+    """The vehicle's own count (MISSION_CURRENT.total) after our ACK must be our mission's.
+
+    A different total means the mission changed after we finished: another ground station
+    uploaded or cleared. ArduPilot may count its home item or not, so both are accepted there.
+    """
+    expected = {sent, sent - 1} if stack == Autopilot.ARDUPILOT else {sent}
+    margin_s = session.rtt.timeout_s()
+    for seen_s, total in session.mission_totals:
+        if seen_s > accepted_s + margin_s and total not in expected:
+            raise TransferFailed(
+                f"the vehicle reported {total} mission items (MISSION_CURRENT) after accepting "
+                f"our {sent}: another ground station changed its mission; check with "
+                "scoutgcs download"
+            )
 
 
 def _renamed(progress: ProgressCallback | None, verb: str) -> ProgressCallback | None:

@@ -38,6 +38,7 @@ from scoutgcs.link.messages import (
     CommandLong,
     Count,
     CurrentSeq,
+    ForeignTransfer,
     GlobalPosition,
     Item,
     ItemReached,
@@ -180,6 +181,19 @@ _TYPE_LABELS = {
 }  # fmt: skip
 _AUTOPILOT_LABELS = {0: "generic", 3: "ArduPilot", 8: "none", 12: "PX4"}
 MAV_CMD_REQUEST_MESSAGE = 512
+MISSION_PROTOCOL_TYPES = frozenset(
+    {
+        "MISSION_COUNT",
+        "MISSION_REQUEST",
+        "MISSION_REQUEST_INT",
+        "MISSION_ITEM",
+        "MISSION_ITEM_INT",
+        "MISSION_ACK",
+        "MISSION_REQUEST_LIST",
+        "MISSION_CLEAR_ALL",
+        "MISSION_WRITE_PARTIAL_LIST",
+    }
+)
 
 
 def is_autopilot(mav_type: int, mav_autopilot: int) -> bool:
@@ -435,15 +449,38 @@ class Connection:
             if raw.get_srcSystem() != vehicle.sysid or raw.get_srcComponent() != vehicle.compid:
                 self._watch_foreign(raw)
                 self.foreign_dropped += 1
+                foreign = self._other_station(raw, vehicle)
+                if foreign is not None:
+                    return foreign
                 continue
             self.vehicle_signs = self.vehicle_signs or bool(raw.get_signed()) or _has_signature(raw)
             target = getattr(raw, "target_system", 0)
-            if target not in (0, self.source_sysid):
+            target_comp = getattr(raw, "target_component", 0)
+            if target not in (0, self.source_sysid) or (
+                target == self.source_sysid and target_comp not in (0, self.source_compid)
+            ):
                 self.foreign_dropped += 1
+                if raw.get_type() in MISSION_PROTOCOL_TYPES:
+                    return ForeignTransfer(
+                        f"the vehicle sent {raw.get_type()} to sysid {target} compid "
+                        f"{target_comp}, not to us (sysid {self.source_sysid} compid "
+                        f"{self.source_compid})"
+                    )
                 continue
             msg = decode(raw)
             if msg is not None:
                 return msg
+
+    def _other_station(self, raw: Any, vehicle: Vehicle) -> ForeignTransfer | None:
+        """Another station's mission-protocol message to our vehicle (seen on a shared link)."""
+        if raw.get_type() not in MISSION_PROTOCOL_TYPES:
+            return None
+        if getattr(raw, "target_system", -1) != vehicle.sysid:
+            return None
+        src = (raw.get_srcSystem(), raw.get_srcComponent())
+        if src == (self.source_sysid, self.source_compid):
+            return None  # our own message echoed back by a router
+        return ForeignTransfer(f"sysid {src[0]} compid {src[1]} sent the vehicle {raw.get_type()}")
 
     def _watch_foreign(self, raw: Any) -> None:
         """A second autopilot heard mid-command: refuse to guess which one was meant."""
@@ -569,7 +606,9 @@ def decode(raw: Any) -> Message | None:
     if kind == "MISSION_ITEM_INT":
         return Item(MissionItem.from_wire(raw))
     if kind == "MISSION_CURRENT":
-        return CurrentSeq(raw.seq, int(getattr(raw, "mission_state", 0)))
+        return CurrentSeq(
+            raw.seq, int(getattr(raw, "mission_state", 0)), int(getattr(raw, "total", 0))
+        )
     if kind == "MISSION_ITEM_REACHED":
         return ItemReached(raw.seq)
     if kind == "GLOBAL_POSITION_INT":

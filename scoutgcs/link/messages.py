@@ -118,6 +118,19 @@ class CurrentSeq:
     seq: int
     mission_state: int = 0
     """MISSION_STATE (0 unknown, 1 no mission, 2 not started, 3 active, 4 paused, 5 complete)."""
+    total: int = 0
+    """Mission items the vehicle holds (a MAVLink 2 extension: 0 from firmware without it)."""
+
+
+@dataclass(frozen=True)
+class ForeignTransfer:
+    """A mission-protocol message between the vehicle and some other ground station.
+
+    Seen on shared links (routers, broadcast UDP): the vehicle answering someone else, or another
+    station's COUNT, item or request addressed to the vehicle. Our transfer cannot be trusted then.
+    """
+
+    description: str
 
 
 @dataclass(frozen=True)
@@ -165,6 +178,7 @@ Message = (
     | CommandAck
     | ItemReached
     | GlobalPosition
+    | ForeignTransfer
 )
 
 
@@ -191,6 +205,8 @@ def describe(msg: Message) -> str:
         return f"COMMAND_LONG {msg.command} p1={msg.param1:g}"
     if isinstance(msg, ItemReached):
         return f"MISSION_ITEM_REACHED seq {msg.seq}"
+    if isinstance(msg, ForeignTransfer):
+        return msg.description
     if isinstance(msg, GlobalPosition):
         return f"GLOBAL_POSITION_INT {msg.lat_e7 / 1e7:.7f}, {msg.lon_e7 / 1e7:.7f}"
     return f"COMMAND_ACK {msg.command} result {msg.result}"

@@ -45,6 +45,7 @@ from scoutgcs.link.messages import (
     CommandResult,
     Count,
     CurrentSeq,
+    ForeignTransfer,
     Item,
     Message,
     MissionResult,
@@ -149,6 +150,8 @@ class TransferMachine:
     """Timers, retry counting, statistics and failure bookkeeping shared by every machine."""
 
     operation = "transfer"
+    watch_other_stations = True
+    """Fail when another ground station's mission transfer shows up (not for commands)."""
 
     def __init__(self, mission_type: int, settings: LinkSettings, rtt: RttEstimator | None) -> None:
         self.mission_type = int(mission_type)
@@ -196,6 +199,15 @@ class TransferMachine:
         if self.done or not self._started:
             return []
         self.stats.received += 1
+        if isinstance(msg, ForeignTransfer) and self.watch_other_stations:
+            self._fail(
+                now_s,
+                "another ground station is using the vehicle's mission protocol "
+                f"({msg.description}); only one transfer can run at a time, so nothing it or we "
+                "send can be trusted until it stops",
+                retryable=False,
+            )
+            return []
         out = self._on_message(msg, now_s)
         if out is None:
             self.stats.ignored += 1
@@ -584,7 +596,18 @@ class Download(TransferMachine):
 
     def _on_message(self, msg: Message, now_s: float) -> list[Message] | None:
         if isinstance(msg, Count):
-            if msg.mission_type != self.mission_type or self.stage != "request list":
+            if msg.mission_type != self.mission_type:
+                return None
+            if self.stage == "items" and msg.count != self.n_items:
+                self._heard(msg)
+                self._fail(
+                    now_s,
+                    f"the vehicle's list changed during the download (count {self.n_items}, then "
+                    f"{msg.count}): another ground station may be changing it",
+                    retryable=True,
+                )
+                return []
+            if self.stage != "request list":
                 return None
             self._heard(msg)
             if self._list_sends == 1:
@@ -600,6 +623,19 @@ class Download(TransferMachine):
             return out
         if isinstance(msg, Item):
             item = msg.item
+            if (
+                self.stage == "items"
+                and item.mission_type == self.mission_type
+                and self._received.get(item.seq, item) != item
+            ):
+                self._heard(msg)
+                self._fail(
+                    now_s,
+                    f"the vehicle sent item {item.seq} twice with different contents: its list "
+                    "changed during the download (another ground station?)",
+                    retryable=True,
+                )
+                return []
             if (
                 item.mission_type != self.mission_type
                 or self.stage != "items"
@@ -704,6 +740,8 @@ class SetCurrentItem(TransferMachine):
     Success is only ever shown by MISSION_CURRENT reporting ``seq`` (protocol.md A4).
     """
 
+    watch_other_stations = False
+
     def __init__(
         self, seq: int, settings: LinkSettings | None = None, rtt: RttEstimator | None = None
     ) -> None:
@@ -768,6 +806,8 @@ class StartMission(TransferMachine):
     Only an ACCEPTED (or IN_PROGRESS) acknowledgement counts; a refusal names the MAV_RESULT. On a
     real vehicle the mode and arming state decide whether it is accepted.
     """
+
+    watch_other_stations = False
 
     def __init__(
         self, settings: LinkSettings | None = None, rtt: RttEstimator | None = None

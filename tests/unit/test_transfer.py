@@ -6,6 +6,7 @@ against a small simulated vehicle over a simulated link that drops, duplicates a
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import math
 from dataclasses import dataclass, field
@@ -26,6 +27,7 @@ from scoutgcs.link.messages import (
     CommandResult,
     Count,
     CurrentSeq,
+    ForeignTransfer,
     Item,
     Message,
     MissionResult,
@@ -376,8 +378,69 @@ def test_download_ignores_duplicates_and_foreign_items() -> None:
     dl.receive(Item(items[0]), 0.02)
     assert dl.receive(Item(items[0]), 0.02) == []
     assert dl.receive(Item(make_items(1, FENCE)[0]), 0.02) == []
-    assert dl.receive(Count(5, MISSION), 0.02) == []
+    assert dl.receive(Count(2, MISSION), 0.02) == []  # our resent REQUEST_LIST, answered again
     assert dl.status is TransferStatus.RUNNING and dl.received_count == 1
+
+
+def test_download_fails_retryably_when_the_list_changes_under_it() -> None:
+    items = make_items(3)
+    recount = Download(MISSION, FAST, window=4)
+    recount.start(0.0)
+    recount.receive(Count(3, MISSION), 0.01)
+    recount.receive(Item(items[0]), 0.02)
+    assert recount.receive(Count(5, MISSION), 0.03) == []
+    assert recount.diagnosis is not None and recount.diagnosis.retryable
+    assert "count 3, then 5" in recount.diagnosis.reason
+    altered = Download(MISSION, FAST, window=4)
+    altered.start(0.0)
+    altered.receive(Count(3, MISSION), 0.01)
+    altered.receive(Item(items[1]), 0.02)
+    altered.receive(Item(dataclasses.replace(items[1], z=items[1].z + 10.0)), 0.03)
+    assert altered.status is TransferStatus.FAILED
+    assert altered.diagnosis is not None and "item 1 twice" in altered.diagnosis.reason
+
+
+def test_a_transfer_fails_when_another_ground_station_talks_to_the_vehicle() -> None:
+    for machine in (
+        Upload(make_items(3), MISSION, FAST),
+        Download(MISSION, FAST),
+        Clear(MISSION, FAST),
+    ):
+        machine.start(0.0)
+        machine.receive(ForeignTransfer("sysid 254 compid 190 sent the vehicle MISSION_COUNT"), 0.1)
+        assert machine.status is TransferStatus.FAILED
+        assert machine.diagnosis is not None and not machine.diagnosis.retryable
+        assert "another ground station" in machine.diagnosis.reason
+        assert "sysid 254" in machine.diagnosis.reason
+
+
+def test_set_current_is_not_disturbed_by_other_stations() -> None:
+    machine = SetCurrentItem(2, FAST)
+    machine.start(0.0)
+    machine.receive(ForeignTransfer("sysid 254 compid 190 sent the vehicle MISSION_COUNT"), 0.1)
+    assert machine.status is TransferStatus.RUNNING
+
+
+def test_count_refused_as_busy_is_a_retryable_busy_failure() -> None:
+    up = Upload(make_items(3), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Ack(MissionResult.ERROR, MISSION), 0.05)
+    assert up.diagnosis is not None and up.diagnosis.busy and up.diagnosis.retryable
+    later = Upload(make_items(3), MISSION, FAST)
+    later.start(0.0)
+    later.receive(Request(0, MISSION), 0.01)
+    later.receive(Ack(MissionResult.ERROR, MISSION), 0.05)
+    assert later.diagnosis is not None and not later.diagnosis.busy
+
+
+def test_expire_fails_for_good_and_cancels_on_the_vehicle() -> None:
+    up = Upload(make_items(3), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Request(0, MISSION), 0.01)
+    out = up.expire(5.0, "the command's --timeout of 5 s ran out")
+    assert out == [Ack(MissionResult.OPERATION_CANCELLED, MISSION)]
+    assert up.diagnosis is not None and not up.diagnosis.retryable
+    assert "--timeout of 5 s" in str(up.diagnosis) and "items (seq 0)" in str(up.diagnosis)
 
 
 def test_download_gives_up_after_retries() -> None:
