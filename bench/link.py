@@ -20,7 +20,6 @@ import os
 import socket
 import statistics
 import sys
-import tempfile
 import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor
@@ -32,9 +31,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 os.environ.setdefault("MAVLINK20", "1")
 
-RESULTS = Path(__file__).with_name("RESULTS.md")
-START_MARK = "<!-- bench:link:start -->"
-END_MARK = "<!-- bench:link:end -->"
 LATENCY_S = 0.03
 NOMINAL_RTT_S = 2 * LATENCY_S
 TRIALS = 5
@@ -414,18 +410,9 @@ def targets(summaries: list[dict[str, Any]]) -> list[str]:
 
 def write_results(table: str) -> None:
     """Replace only the text between the link markers (re-read just before writing)."""
-    text = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else "# Benchmark results\n"
-    block = f"{START_MARK}\n{table}{END_MARK}"
-    if START_MARK in text and END_MARK in text:
-        head, rest = text.split(START_MARK, 1)
-        _, tail = rest.split(END_MARK, 1)
-        text = head + block + tail
-    else:
-        text = text.rstrip("\n") + "\n\n## Vehicle link\n\n" + block + "\n"
-    fd, tmp = tempfile.mkstemp(prefix=".RESULTS.", suffix=".tmp", dir=RESULTS.parent)
-    with os.fdopen(fd, "w", encoding="utf-8") as handle:
-        handle.write(text)
-    os.replace(tmp, RESULTS)
+    from bench.sections import write_section
+
+    write_section("link", "Vehicle link", table)
 
 
 def main(argv: list[str] | None = None) -> int:

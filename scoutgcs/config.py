@@ -282,8 +282,10 @@ class LinkSettings:
     """Upload restarts after the vehicle refused the count as busy (PX4 "IGN MISSION_COUNT")."""
     busy_wait_s: float = 5.5
     """Wait before such a restart: PX4 closes a stale transfer after 5 s of silence."""
-    silent_retries: int = 8
+    silent_retries: int = 5
     """Sends without any answer at all before a transfer gives up (a deaf or mis-keyed vehicle)."""
+    silent_give_up_s: float = 3.0
+    """...but never sooner than this after it started (a rebooting vehicle is back within it)."""
 
     def __post_init__(self) -> None:
         from scoutgcs.errors import ConfigError
@@ -304,7 +306,7 @@ class LinkSettings:
         ):
             if getattr(self, name) < 1:
                 raise ConfigError(f"link {name}: expected >= 1, got {getattr(self, name)}")
-        for name in ("total_timeout_s", "heartbeat_timeout_s", "busy_wait_s"):
+        for name in ("total_timeout_s", "heartbeat_timeout_s", "busy_wait_s", "silent_give_up_s"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"link {name}: expected > 0 s, got {getattr(self, name)}")
 

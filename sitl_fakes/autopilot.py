@@ -676,7 +676,12 @@ class FakeAutopilot:
                     t.last_activity_s = now_s
                     self._request(t, now_s)
                     return
-                self._text("Mission upload busy", now_s)
+                # PX4's texts: mid-upload "REJ. CMD: Busy", any other open transfer (a download
+                # waiting for its final ACK) "IGN MISSION_COUNT: Busy"; both answer ERROR.
+                receiving = t.direction == "up" and t.next_seq > 0
+                self._text(
+                    "WPM: REJ. CMD: Busy" if receiving else "WPM: IGN MISSION_COUNT: Busy", now_s
+                )
                 self._ack(peer, *src, R.MAV_MISSION_ERROR, mtype, now_s)
                 return
             if not same_peer:

@@ -22,7 +22,7 @@ COMMAND_TIMEOUT_S = 120.0
 TIMEOUT_HELP = (
     "bound in seconds on the whole command: heartbeat wait (at most 5 s of it), transfers and "
     f"readback (default {COMMAND_TIMEOUT_S:g}). Retry budget per transfer: a resend after an "
-    "adaptive timeout of 0.05-1 s, up to 20 in a row without progress (8 if the vehicle never "
+    "adaptive timeout of 0.05-1 s, up to 20 in a row without progress (5 if the vehicle never "
     "answers); an upload restarts up to 4 times, a download 3 times; a busy vehicle gets 2 "
     "retries after 5.5 s"
 )

@@ -302,10 +302,11 @@ def _upload_list(
             _wait_until_idle(session, report, diagnosis.reason)
             attempt -= 1  # a busy refusal stored nothing: it does not use up an attempt
             continue
+        if diagnosis is not None and diagnosis.busy:
+            retries = session.settings.busy_retries
+            raise TransferFailed(f"{diagnosis} (still busy after {retries} retries)")
         if diagnosis is None or not diagnosis.retryable or attempt >= attempts:
             suffix = f" (attempt {attempt} of {attempts})" if attempt > 1 else ""
-            if diagnosis is not None and diagnosis.busy:
-                suffix += f" (still busy after {session.settings.busy_retries} retries)"
             raise TransferFailed(f"{diagnosis}{_silence_hint(session, diagnosis)}{suffix}")
         # Tell the vehicle to drop the half-done transfer before restarting (PX4 needs it).
         session.conn.send(Ack(MissionResult.OPERATION_CANCELLED, kind))
@@ -395,9 +396,8 @@ def _check_mission_total(session: Session, sent: int, stack: Autopilot, accepted
     uploaded or cleared. ArduPilot may count its home item or not, so both are accepted there.
     """
     expected = {sent, sent - 1} if stack == Autopilot.ARDUPILOT else {sent}
-    margin_s = session.rtt.timeout_s()
     for seen_s, total in session.mission_totals:
-        if seen_s > accepted_s + margin_s and total not in expected:
+        if seen_s > accepted_s and total not in expected:
             raise TransferFailed(
                 f"the vehicle reported {total} mission items (MISSION_CURRENT) after accepting "
                 f"our {sent}: another ground station changed its mission; check with "

@@ -229,8 +229,11 @@ class TransferMachine:
             return []
         self._retries += 1
         limit = self._retry_limit()
-        if self._last_vehicle is None:
+        silent = self._last_vehicle is None
+        if silent:
             limit = min(limit, self.settings.silent_retries)
+            if self._retries > limit and now_s - self.started_s < self.settings.silent_give_up_s:
+                limit = self._retries  # a fast link's short timeouts: keep asking a while longer
         if self._retries > limit:
             if self._last_vehicle is None:
                 # No answer to anything we sent: a fresh attempt would only repeat the silence.

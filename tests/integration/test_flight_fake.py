@@ -8,7 +8,7 @@ from typing import Any
 import pytest
 
 from scoutgcs.errors import TransferFailed
-from scoutgcs.link.client import upload
+from scoutgcs.link.client import Session, upload
 from scoutgcs.link.connection import connect
 from scoutgcs.link.flight import start_mission, watch_mission
 from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, Mission, MissionItem
@@ -38,13 +38,15 @@ def _short_flight() -> Mission:
 def test_started_mission_is_followed_to_its_landing(
     fake_autopilot: Callable[..., Any], link_proxy: Callable[..., Any], loss: float
 ) -> None:
-    fake = fake_autopilot(flavor="ardupilot", home=HOME_DEG, speedup=30.0)
+    # Slow enough (about 1 s) that a start whose first ACK was lost still sees the climb.
+    fake = fake_autopilot(flavor="ardupilot", home=HOME_DEG, speedup=10.0)
     url = link_proxy(fake.connect_url, loss=loss, seed=3).connect_url if loss else fake.connect_url
     mission = _short_flight()
     with connect(url, timeout_s=5.0) as conn:
-        upload(conn, mission)
-        start_mission(conn)
-        report = watch_mission(conn, mission.items, timeout_s=30.0)
+        session = Session(conn)  # the start reuses the upload's round trip: a lost ACK costs 0.1 s
+        upload(session, mission)
+        start_mission(session)
+        report = watch_mission(session, mission.items, timeout_s=30.0)
     assert report.finished and report.last_seq == 4
     assert fake.flight_finished.wait(5.0) and fake.flight_state == "landed"
     assert report.max_rel_alt_m >= 20.0 - 0.5

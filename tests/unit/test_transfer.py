@@ -254,8 +254,18 @@ def test_upload_resends_count_until_the_first_request() -> None:
     assert up.stage == "items"
 
 
+def test_silence_is_retried_for_at_least_the_silent_give_up_time() -> None:
+    settings = dataclasses.replace(FAST, silent_give_up_s=3.0)
+    up = Upload(make_items(2), MISSION, settings)
+    up.start(0.0)
+    while not up.done:
+        up.poll(up.deadline_s)
+    assert up.finished_s >= settings.silent_give_up_s  # a rebooting vehicle is back in time
+    assert up.stats.sent > settings.max_retries + 1
+
+
 def test_upload_gives_up_after_retries() -> None:
-    up = Upload(make_items(2), MISSION, FAST)
+    up = Upload(make_items(2), MISSION, dataclasses.replace(FAST, silent_give_up_s=0.1))
     up.start(0.0)
     sent: list[Message] = []
     while not up.done:
