@@ -221,13 +221,21 @@ def _upload(args: argparse.Namespace) -> int:
             vehicle = conn.vehicle.autopilot if conn.vehicle else Autopilot.GENERIC
             stack = Autopilot.PX4 if vehicle == Autopilot.PX4 else Autopilot.ARDUPILOT
             mission = read_mission(args.file, autopilot=stack)
-        report = upload(
-            _session(args, conn),
-            mission,
-            (_TYPES[args.mission_type],),
-            verify=not args.no_verify,
-            progress=progress,
-        )
+        where = _Where(progress)
+        try:
+            report = upload(
+                _session(args, conn),
+                mission,
+                (_TYPES[args.mission_type],),
+                verify=not args.no_verify,
+                progress=where,
+            )
+        except KeyboardInterrupt:
+            print(
+                f"scoutgcs: interrupted: {where.what_the_vehicle_holds(conn, args)}",
+                file=sys.stderr,
+            )
+            return EXIT_INTERRUPTED
     summary = report.to_json()
     summary["file"] = args.file
     summary["verified"] = all(r.verified or r.cleared for r in report.lists)
@@ -242,6 +250,47 @@ def _upload(args: argparse.Namespace) -> int:
             print(f"note: {lst.mission_type} readback: {note}", file=sys.stderr)
     _emit(args, summary, f"{text} in {report.duration_s:.2f} s{_vehicle_text(conn)}: {state}")
     return 0
+
+
+EXIT_INTERRUPTED = 130
+"""Ctrl-C (128 + SIGINT, the shell convention)."""
+
+
+class _Where:
+    """Remembers how far an upload got (the progress stages), to say what an interrupt left."""
+
+    def __init__(self, inner: Callable[[str, int, int], None] | None) -> None:
+        self.inner = inner
+        self.stage = ""
+        self.done = 0
+        self.total = 0
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        self.stage, self.done, self.total = stage, done, total
+        if self.inner is not None:
+            self.inner(stage, done, total)
+
+    def what_the_vehicle_holds(self, conn: Connection, args: argparse.Namespace) -> str:
+        from scoutgcs.mission.items import Autopilot
+
+        check = f"check with: scoutgcs download --connect {args.connect} -o check.plan"
+        verb, _, name = self.stage.partition(" ")
+        vehicle = conn.vehicle.autopilot if conn.vehicle else Autopilot.GENERIC
+        if verb == "verify":
+            return f"the vehicle had ACCEPTED the {name} list, not yet verified; {check}"
+        if not verb:
+            return f"before any item went out; the vehicle keeps what it held; {check}"
+        stored = f"after the vehicle stored {self.done} of {self.total} {name} items"
+        if vehicle == Autopilot.ARDUPILOT and name == "mission":
+            held = (
+                "ArduPilot writes missions in place, so it may now hold a partial mission (the "
+                f"new items up to {max(self.done - 1, 0)}, then old ones): do not fly it"
+            )
+        elif vehicle == Autopilot.PX4 or name == "fence":  # ArduPilot buffers fences
+            held = f"the vehicle keeps its previous {name} list until an upload completes"
+        else:
+            held = "the vehicle may hold its previous, a partial or the new list"
+        return f"{stored}; {held}; {check}, then upload again or clear"
 
 
 def _download(args: argparse.Namespace) -> int:

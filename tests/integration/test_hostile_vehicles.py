@@ -188,3 +188,38 @@ def test_fake_px4_refuses_a_count_while_a_download_waits_for_its_final_ack(
     gcs.send(gcs.mav.mission_ack_encode(1, 1, mavlink.MAV_MISSION_ACCEPTED, 0))
     gcs.send(gcs.mav.mission_count_encode(1, 1, 3, 1))
     assert gcs.recv("MISSION_REQUEST_INT", where=lambda m: m.mission_type == 1) is not None
+
+
+@pytest.mark.parametrize(
+    ("flavor", "held"),
+    [("ardupilot", "may now hold a partial mission"), ("px4", "keeps its previous mission")],
+)
+def test_ctrl_c_during_an_upload_says_what_the_vehicle_may_hold(
+    tmp_path: Path, flavor: str, held: str
+) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    scenario = Scenario("slow", "one request every 0.2 s", honest=True, flavor=flavor,
+                        items=40, request_interval_s=0.2)  # fmt: skip
+    plan = tmp_path / "m.plan"
+    write_mission(plan, sample_mission(scenario))
+    with HostileVehicle(scenario) as vehicle:
+        url = vehicle.connect_url
+        cmd = [sys.executable, "-c", "from scoutgcs.cli import run; run()", "upload", str(plan),
+               "--connect", vehicle.connect_url, "--mission-type", "mission"]  # fmt: skip
+        proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+        deadline = time.monotonic() + 10.0
+        while len(vehicle.core.received) < 6 and time.monotonic() < deadline:
+            time.sleep(0.05)  # a few items stored
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=10)
+        cancelled = "MISSION_ACK" in vehicle.core.received
+    assert proc.returncode == 130, err
+    line = err.strip().splitlines()[-1]
+    assert line.startswith("scoutgcs: interrupted: after the vehicle stored ")
+    assert held in line and f"scoutgcs download --connect {url}" in line
+    assert "Traceback" not in err
+    assert cancelled  # the vehicle was told to drop the transfer
