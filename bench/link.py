@@ -1,6 +1,7 @@
 """Link benchmark: upload + verify time and success vs mission size and packet loss.
 
-Run ``python bench/link.py`` (about 15 minutes; ``--quick`` for a 2-minute subset). Each trial
+Run ``python bench/link.py`` (12 cells x 20 trials, about 15 minutes; ``--quick`` runs 5 trials a
+cell; ``--matrix`` the wider 45-cell plan of sizes and losses). Each trial
 starts its own vehicle (our fake autopilot in PX4 flavour, or MAVSDK's MissionRawServer), a
 LinkProxy with the given loss on *each* direction and 30 ms one-way latency, and one ground
 client: ours (scoutgcs.link.client.upload, which verifies by download) or MAVSDK's
@@ -33,7 +34,9 @@ os.environ.setdefault("MAVLINK20", "1")
 
 LATENCY_S = 0.03
 NOMINAL_RTT_S = 2 * LATENCY_S
-TRIALS = 5
+TRIALS = 20
+QUICK_TRIALS = 5
+TAIL_LOSSES = (0.0, 0.10, 0.20)
 CONNECT_TIMEOUT_S = 10.0
 HOME_E7 = (473977420, 85455940)
 SOAK_UPLOADS = 200
@@ -48,7 +51,18 @@ class Cell:
     loss: float
 
 
-def full_plan() -> list[Cell]:
+def tail_plan() -> list[Cell]:
+    """N = 100 at 0, 10 and 20 % loss, every client against every vehicle: the cells whose
+    medians and tails (p95, max) the issue's targets are about."""
+    return [
+        Cell(client, server, 100, loss)
+        for client in ("ours", "mavsdk")
+        for server in ("fake", "mavsdk")
+        for loss in TAIL_LOSSES
+    ]
+
+
+def matrix_plan() -> list[Cell]:
     """N = 10 and 100 at every loss for all four client/vehicle pairs; N = 500 loss-free for all
     and at 10 % loss for ours against the fake (each 500-item trial takes about a minute)."""
     cells = []
@@ -59,15 +73,6 @@ def full_plan() -> list[Cell]:
                 cells.append(Cell(client, server, 100, loss))
             cells.append(Cell(client, server, 500, 0.0))
     cells.append(Cell("ours", "fake", 500, 0.10))
-    return cells
-
-
-def quick_plan() -> list[Cell]:
-    cells = []
-    for client in ("ours", "mavsdk"):
-        for server in ("fake", "mavsdk"):
-            for loss in (0.0, 0.10, 0.30):
-                cells.append(Cell(client, server, 100 if loss != 0.30 else 10, loss))
     return cells
 
 
@@ -235,11 +240,20 @@ def run_cell(pool: ProcessPoolExecutor, cell: Cell, trials: int) -> dict[str, An
         "errors": sorted({r["error"] for r in results if r["error"]}),
     }
     for key in ("upload_s", "verify_s", "total_s"):
-        values = [r[key] for r in ok if r.get(key) is not None]
+        values = sorted(r[key] for r in ok if r.get(key) is not None)
         summary[key] = statistics.median(values) if values else None
+        summary[f"{key}_p95"] = _nearest_rank(values, 0.95) if values else None
+        summary[f"{key}_max"] = values[-1] if values else None
     rtts = [r["rtt_s"] for r in ok if r.get("rtt_s")]
     summary["rtt_s"] = statistics.median(rtts) if rtts else None
     return summary
+
+
+def _nearest_rank(ordered: list[float], q: float) -> float:
+    """The q-quantile by nearest rank (p95 of 20 trials is the 19th value)."""
+    import math
+
+    return ordered[max(0, math.ceil(q * len(ordered)) - 1)]
 
 
 def soak_specs(count: int) -> list[dict[str, Any]]:
@@ -330,40 +344,37 @@ def _fmt(value: float | None, digits: int = 2) -> str:
     return "" if value is None else f"{value:.{digits}f}"
 
 
+def _trio(s: dict[str, Any], key: str) -> str:
+    return " / ".join(_fmt(s.get(k)) for k in (key, f"{key}_p95", f"{key}_max"))
+
+
 def render(summaries: list[dict[str, Any]], soak: dict[str, Any] | None, note: str) -> str:
     lines = [
         f"_{note}_",
         "",
         "Loss is per direction; one-way latency 30 ms (nominal round trip 60 ms). Times are",
-        "medians over successful trials; `upload / N·RTT` sets the upload time against the",
-        "protocol's floor of one round trip per item (nominal RTT); an upload really needs",
-        "N + 1 round trips (COUNT first), which is why N = 10 sits near 1.1. MAVSDK's server",
-        "abandons a transfer after 5 repeats of one request and never re-sends its final ACK,",
-        "which caps every client against it at high loss (ours then starts the transfer over).",
+        "p50 / p95 / max over the successful trials (p95 by nearest rank); `total` is upload",
+        "plus the verifying download. `p95 vs loss-free` divides a cell's p95 by the p50 of the",
+        "same client and vehicle without loss. MAVSDK's server never re-sends a lost final ACK",
+        "and abandons a transfer after 5 repeats of one request; scoutgcs settles a lost final",
+        "ACK by reading the list back instead of uploading it again.",
         "",
-        "| client | vehicle | N | loss | success | upload s | verify s | upload / N·RTT "
-        "| vs loss-free | failures |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| client | vehicle | N | loss | success | upload s p50 / p95 / max | total s p50 / p95 / "
+        "max | p95 vs loss-free (upload, total) | failures |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
-    base: dict[tuple[str, str, int], float] = {}
     for s in summaries:
         c = s["cell"]
-        if c.loss == 0.0 and s["upload_s"] is not None:
-            base[(c.client, c.server, c.n)] = s["upload_s"]
-    for s in summaries:
-        c = s["cell"]
-        ratio = None if s["upload_s"] is None else s["upload_s"] / (c.n * NOMINAL_RTT_S)
-        ref = base.get((c.client, c.server, c.n))
-        vs = None if (ref is None or s["upload_s"] is None) else s["upload_s"] / ref
         success = f"{s['success']}/{s['trials']}"
         if s["false_success"]:
             success += f" ({s['false_success']} FALSE)"
         errors = "; ".join(e[:90] for e in s["errors"][:2]).replace("|", "/")
         server = "fake (PX4)" if c.server == "fake" else "MAVSDK server"
         client = "scoutgcs" if c.client == "ours" else "MAVSDK MissionRaw"
+        ratios = ", ".join(_fmt(_vs_free(summaries, s, key)) for key in ("upload_s", "total_s"))
         lines.append(
-            f"| {client} | {server} | {c.n} | {c.loss:.0%} | {success} | {_fmt(s['upload_s'])} "
-            f"| {_fmt(s['verify_s'])} | {_fmt(ratio)} | {_fmt(vs)} | {errors} |"
+            f"| {client} | {server} | {c.n} | {c.loss:.0%} | {success} | {_trio(s, 'upload_s')} "
+            f"| {_trio(s, 'total_s')} | {ratios} | {errors} |"
         )
     lines += ["", *targets(summaries)]
     if soak is not None:
@@ -379,32 +390,42 @@ def render(summaries: list[dict[str, Any]], soak: dict[str, Any] | None, note: s
     return "\n".join(lines) + "\n"
 
 
+def _vs_free(summaries: list[dict[str, Any]], s: dict[str, Any], key: str) -> float | None:
+    c = s["cell"]
+    base = next((b for b in summaries if b["cell"] == Cell(c.client, c.server, c.n, 0.0)), None)
+    if base is None or base.get(key) is None or s.get(f"{key}_p95") is None:
+        return None
+    return float(s[f"{key}_p95"]) / float(base[key])
+
+
 def targets(summaries: list[dict[str, Any]]) -> list[str]:
-    """The issue's targets for scoutgcs against the fake, checked against this run."""
-    ours = {(s["cell"].n, s["cell"].loss): s for s in summaries
-            if s["cell"].client == "ours" and s["cell"].server == "fake"}  # fmt: skip
-    out = ["Targets (scoutgcs against the fake):"]
-    free = [(n, s["upload_s"] / (n * NOMINAL_RTT_S)) for (n, loss), s in sorted(ours.items())
-            if loss == 0.0 and s["upload_s"] is not None and n >= 100]  # fmt: skip
-    if free:
-        shown = ", ".join(f"N={n}: {r:.2f}" for n, r in free)
-        verdict = "met" if all(r <= 1.1 for _, r in free) else "MISSED"
-        out.append(f"- loss-free upload within 1.1 x N x RTT: {shown} ({verdict})")
-    lossy = [(n, loss, s["success"], s["trials"]) for (n, loss), s in sorted(ours.items())
-             if loss >= 0.10]  # fmt: skip
-    if lossy:
-        shown = ", ".join(f"N={n} {loss:.0%}: {ok}/{t}" for n, loss, ok, t in lossy)
-        verdict = "met" if all(ok == t for _, _, ok, t in lossy) else "MISSED"
-        out.append(f"- 100 % success at 10, 20, 30 % loss: {shown} ({verdict})")
-    slow = []
-    for (n, loss), s in sorted(ours.items()):
-        base = ours.get((n, 0.0))
-        if loss == 0.10 and base and s["upload_s"] and base["upload_s"]:
-            slow.append((n, s["upload_s"] / base["upload_s"]))
-    if slow:
-        shown = ", ".join(f"N={n}: {r:.2f}" for n, r in slow)
-        verdict = "met" if all(r <= 1.6 for _, r in slow) else "MISSED"
-        out.append(f"- upload at 10 % loss <= 1.6 x loss-free: {shown} ({verdict})")
+    """The issue's tail targets for scoutgcs, against the fake and MAVSDK's server."""
+    out = ["Targets (scoutgcs, N = 100; p95 against the loss-free p50):"]
+    for server, label in (("mavsdk", "MAVSDK server"), ("fake", "fake (PX4)")):
+        cells = {
+            s["cell"].loss: s
+            for s in summaries
+            if (s["cell"].client, s["cell"].server, s["cell"].n) == ("ours", server, 100)
+        }
+        ten, twenty = cells.get(0.10), cells.get(0.20)
+        if ten is not None:
+            r_up, r_total = (_vs_free(summaries, ten, k) for k in ("upload_s", "total_s"))
+            if r_up is not None and r_total is not None:
+                verdict = "met" if r_up <= 1.6 else "MISSED"
+                out.append(
+                    f"- {label}, 10 % loss, p95 <= 1.6 x: upload {r_up:.2f}, total "
+                    f"{r_total:.2f} ({verdict} for the upload)"
+                )
+        if twenty is not None:
+            r_up, r_total = (_vs_free(summaries, twenty, k) for k in ("upload_s", "total_s"))
+            all_ok = twenty["success"] == twenty["trials"]
+            if r_up is not None and r_total is not None:
+                verdict = "met" if all_ok and r_up <= 2.5 else "MISSED"
+                out.append(
+                    f"- {label}, 20 % loss, 100 % success and p95 <= 2.5 x: "
+                    f"{twenty['success']}/{twenty['trials']}, upload {r_up:.2f}, total "
+                    f"{r_total:.2f} ({verdict} for the upload)"
+                )
     return out
 
 
@@ -417,13 +438,16 @@ def write_results(table: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="a 2-minute subset")
-    parser.add_argument("--trials", type=int, default=TRIALS)
-    parser.add_argument("--jobs", type=int, default=TRIALS, help="concurrent trial processes")
+    parser.add_argument("--quick", action="store_true", help=f"{QUICK_TRIALS} trials a cell")
+    parser.add_argument("--matrix", action="store_true", help="the 45-cell plan of sizes/losses")
+    parser.add_argument("--trials", type=int, default=None, help=f"default {TRIALS}")
+    parser.add_argument("--jobs", type=int, default=5, help="concurrent trial processes")
     parser.add_argument("--soak", type=int, default=None, help="soak uploads (default 200/40)")
     parser.add_argument("--no-write", action="store_true", help="print only")
     args = parser.parse_args(argv)
-    cells = quick_plan() if args.quick else full_plan()
+    cells = matrix_plan() if args.matrix else tail_plan()
+    if args.trials is None:
+        args.trials = QUICK_TRIALS if args.quick else TRIALS
     soak_count = args.soak if args.soak is not None else (40 if args.quick else SOAK_UPLOADS)
     started_s = time.monotonic()
     summaries = []

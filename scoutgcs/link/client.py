@@ -19,7 +19,7 @@ from scoutgcs.config import LinkSettings
 from scoutgcs.errors import ConfigError, TransferFailed
 from scoutgcs.link.connection import Connection
 from scoutgcs.link.messages import Ack, CurrentSeq, Item, Message, MissionResult
-from scoutgcs.link.readback import Storage, compare_readback
+from scoutgcs.link.readback import Readback, Storage, compare_readback
 from scoutgcs.link.transfer import (
     Clear,
     Download,
@@ -274,7 +274,10 @@ def _upload_list(
     kind: MissionType,
     report: ListReport,
     progress: ProgressCallback | None,
-) -> None:
+    probe: Callable[[], Readback | None] | None = None,
+) -> Readback | None:
+    """Upload one list, restarting after retryable failures. Returns the readback when it was
+    already taken (to settle a lost final ACK); None when the vehicle's ACK confirmed it."""
     name = kind.name.lower()
     attempts = session.settings.upload_attempts
     busy_left = session.settings.busy_retries
@@ -295,8 +298,17 @@ def _upload_list(
         report.upload_s += machine.duration_s
         report.warnings.extend(collapse_warnings(machine.warnings))
         if machine.status is TransferStatus.SUCCEEDED:
-            return
+            return None
         diagnosis = machine.diagnosis
+        if diagnosis is not None and diagnosis.unconfirmed and probe is not None:
+            # Restarting costs a whole upload; reading back costs the same as the verify we owe.
+            result = probe()
+            if result is not None and result.verified:
+                report.warnings.append(
+                    f"the vehicle's final ACK never came ({diagnosis.reason}); the readback "
+                    "shows it holds the list"
+                )
+                return result
         if diagnosis is not None and diagnosis.busy and busy_left > 0:
             busy_left -= 1
             _wait_until_idle(session, report, diagnosis.reason)
@@ -358,6 +370,7 @@ def upload(
     stack = vehicle.autopilot
     if stack == Autopilot.GENERIC and mission.autopilot == Autopilot.ARDUPILOT:
         stack = Autopilot.ARDUPILOT  # a generic peer stores seq 0 verbatim; skipping it is harmless
+    storage = Storage(stack, vehicle.vehicle_type)
     for kind, clear_if_empty in kinds:
         items = mission.items_of(kind)
         report = ListReport(kind.name.lower(), len(items))
@@ -366,13 +379,27 @@ def upload(
             clear(session, kind)
             report.cleared = True
             continue
-        _upload_list(session, items, kind, report, progress)
+
+        def read_back(
+            items: Sequence[MissionItem] = items,
+            kind: MissionType = kind,
+            report: ListReport = report,
+        ) -> Readback:
+            started_s = session.conn.now_s()
+            got = download(session, kind, progress=_renamed(progress, "verify"))
+            report.verify_s += session.conn.now_s() - started_s
+            return compare_readback(items, got, storage, kind)
+
+        def probe() -> Readback | None:
+            try:
+                return read_back()
+            except TransferFailed:
+                return None
+
+        early = _upload_list(session, items, kind, report, progress, probe if verify else None)
         accepted_s = session.conn.now_s()
         if verify:
-            verify_started_s = session.conn.now_s()
-            got = download(session, kind, progress=_renamed(progress, "verify"))
-            report.verify_s = session.conn.now_s() - verify_started_s
-            result = compare_readback(items, got, Storage(stack, vehicle.vehicle_type), kind)
+            result = early if early is not None else read_back()
             diffs = result.differences
             if diffs:
                 shown = "; ".join(diffs[:3]) + ("" if len(diffs) <= 3 else f"; +{len(diffs) - 3}")

@@ -96,6 +96,9 @@ class Diagnosis:
     """True when a fresh attempt may succeed (timeouts, lost ACK); False for a vehicle NACK."""
     busy: bool = False
     """The vehicle refused to start because another transfer is still open on it (PX4)."""
+    unconfirmed: bool = False
+    """Every item went out as requested and only the final ACK is missing: the vehicle may well
+    hold the list (MAVSDK's server never re-sends a lost ACK), so a readback can settle it."""
 
     def __str__(self) -> str:
         where = self.stage if self.seq is None else f"{self.stage} (seq {self.seq})"
@@ -305,6 +308,9 @@ class TransferMachine:
         self.stage = "done"
         self.finished_s = now_s
 
+    def _unconfirmed(self) -> bool:
+        return False
+
     def _fail(self, now_s: float, reason: str, *, retryable: bool, busy: bool = False) -> None:
         self.status = TransferStatus.FAILED
         self.finished_s = now_s
@@ -319,6 +325,7 @@ class TransferMachine:
             retried=self.stats.retried,
             retryable=retryable,
             busy=busy,
+            unconfirmed=retryable and self._unconfirmed(),
         )
 
 
@@ -377,6 +384,7 @@ class Upload(TransferMachine):
         """The vehicle has stored every item below this seq."""
         self._first_sent_s: dict[int, float] = {}
         self._sends: dict[int, int] = {}
+        self._last_sent_s: dict[int, float] = {}
         self._count_sent_s = math.nan
         self._count_sends = 0
         self._final_refusals = 0
@@ -411,6 +419,7 @@ class Upload(TransferMachine):
 
     def _send_item(self, seq: int, now_s: float) -> Item:
         self._sends[seq] = self._sends.get(seq, 0) + 1
+        self._last_sent_s[seq] = now_s
         self._first_sent_s.setdefault(seq, now_s)
         return Item(self.items[seq])
 
@@ -447,11 +456,24 @@ class Upload(TransferMachine):
             self._progress()
         elif seq in self._sends:
             self.stats.rerequested += 1
+            if now_s - self._last_sent_s.get(seq, -math.inf) < self._echo_window_s():
+                # The same request twice within a fraction of a round trip is a duplicate on
+                # the link (or PX4 re-asking after a duplicated item): answering every copy
+                # multiplies them on a duplicating radio.
+                return []
         if self.highest_requested == self.n_items - 1:
             self.stage = "final ack"
         out: list[Message] = [self._send_item(seq, now_s)]
         self._arm(now_s)
         return out
+
+    def _echo_window_s(self) -> float:
+        srtt_s = self.rtt.srtt_s
+        return (
+            self.settings.min_timeout_s
+            if srtt_s is None
+            else max(self.settings.min_timeout_s, srtt_s / 2)
+        )
 
     def _on_ack(self, result: int, now_s: float) -> list[Message]:
         if result == MissionResult.ACCEPTED:
@@ -518,6 +540,9 @@ class Upload(TransferMachine):
     @property
     def _last_item_sent(self) -> bool:
         return self.n_items - 1 in self._sends
+
+    def _unconfirmed(self) -> bool:
+        return self.stage == "final ack" and self._last_item_sent
 
     def _on_timeout(self, now_s: float) -> list[Message]:
         if self.stage == "count":

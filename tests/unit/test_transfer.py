@@ -135,17 +135,26 @@ def test_upload_serves_any_rerequested_seq_without_advancing() -> None:
     up.receive(Request(0, MISSION), 0.01)
     up.receive(Request(1, MISSION), 0.02)
     up.receive(Request(2, MISSION), 0.03)
-    assert items_sent(up.receive(Request(0, MISSION), 0.04)) == [0]
-    assert items_sent(up.receive(Request(1, MISSION), 0.05)) == [1]
+    assert items_sent(up.receive(Request(0, MISSION), 0.30)) == [0]  # a vehicle re-request timer
+    assert items_sent(up.receive(Request(1, MISSION), 0.31)) == [1]
     assert up.highest_requested == 2
     assert up.stats.rerequested == 2
+
+
+def test_upload_answers_a_request_duplicated_on_the_link_once() -> None:
+    up = Upload(make_items(4), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Request(0, MISSION), 0.01)
+    assert items_sent(up.receive(Request(1, MISSION), 0.02)) == [1]
+    assert up.receive(Request(1, MISSION), 0.021) == []  # the radio's copy, 1 ms later
+    assert items_sent(up.receive(Request(1, MISSION), 0.5)) == [1]  # the vehicle asking again
 
 
 def test_upload_handles_duplicated_and_reordered_requests() -> None:
     up = Upload(make_items(3), MISSION, FAST)
     up.start(0.0)
     answered = [items_sent(up.receive(Request(seq, MISSION), 0.01)) for seq in (0, 0, 2, 1, 2)]
-    assert answered == [[0], [0], [2], [1], [2]]  # each request gets the item it asked for
+    assert answered == [[0], [], [2], [1], []]  # each request answered, its instant copy not
     assert up.receive(Ack(MissionResult.ACCEPTED, MISSION), 0.02) == []
     assert up.status is TransferStatus.SUCCEEDED
     assert up.receive(Ack(MissionResult.ACCEPTED, MISSION), 0.03) == []  # a duplicate ACK
