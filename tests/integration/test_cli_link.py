@@ -267,3 +267,43 @@ def test_upload_of_a_plan_puts_its_fence_on_the_vehicle_by_default(
     summary = json.loads(capsys.readouterr().out)
     assert [r["mission_type"] for r in summary["lists"]] == ["mission"]
     assert len(fake.stored(MissionType.FENCE)) == len(mission.fence)
+
+
+def test_help_states_the_whole_command_timeout_and_the_retry_budget(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["upload", "--help"]) == EXIT_OK
+    text = " ".join(capsys.readouterr().out.split())
+    assert "bound in seconds on the whole command" in text and "(default 120)" in text
+    assert "up to 20 in a row without progress" in text
+    assert "an upload restarts up to 4 times, a download 3 times" in text
+
+
+def test_download_and_clear_summaries_name_the_vehicle(
+    fake_autopilot: Callable[..., Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake = fake_autopilot(flavor="px4", sysid=7, compid=1)
+    fake.set_stored(MissionType.MISSION, px4_mission(3).items)
+    out_path = tmp_path / "down.plan"
+    url = fake.connect_url
+    assert main(["download", "--connect", url, "-o", str(out_path), "--json"]) == EXIT_OK
+    out, err = capsys.readouterr()
+    assert json.loads(out)["vehicle"] == {"sysid": 7, "compid": 1}
+    assert "(vehicle sysid 7 compid 1, PX4)" in err
+    assert main(["clear", "--connect", url, "--json"]) == EXIT_OK
+    out, err = capsys.readouterr()
+    assert json.loads(out)["vehicle"] == {"sysid": 7, "compid": 1}
+    assert "cleared the vehicle's mission list (vehicle sysid 7 compid 1, PX4)" in err
+
+
+def test_waiting_for_a_heartbeat_shows_progress_each_second(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as silent:
+        silent.bind(("127.0.0.1", 0))
+        port = silent.getsockname()[1]
+        code = main(["clear", "--connect", f"udpout:127.0.0.1:{port}", "--timeout", "2.5"])
+    err = capsys.readouterr().err
+    assert code == EXIT_LINK
+    assert f"waiting for a vehicle heartbeat on udpout:127.0.0.1:{port} (1 of 2.5 s)" in err
+    assert err.strip().splitlines()[-1].endswith("no vehicle heartbeat within 2.5 s")
