@@ -591,8 +591,21 @@ def catalogue() -> list[Scenario]:
             flavor="ardupilot",
             accept_after=3,
         ),
-        Scenario("never-acks", "stores everything, never ACKs", never_ack=True),
-        Scenario("ack-wrong-type", "final ACK names the fence list", ack_type_offset=1),
+        # A vehicle that holds the whole list but whose ACK never comes right: the readback
+        # settles it (it holds what was sent), so verifying is the truth, not a false success.
+        Scenario("never-acks", "stores everything, never ACKs", honest=True, never_ack=True),
+        Scenario(
+            "ack-wrong-type",
+            "stores everything, ACKs for the fence list",
+            honest=True,
+            ack_type_offset=1,
+        ),
+        Scenario(
+            "never-acks-stores-less",
+            "ACK never comes and it kept 5 of 6",
+            never_ack=True,
+            download_count_offset=-1,
+        ),
         Scenario("request-beyond-count", "asks for seq == count", request_beyond=True),
         Scenario("mute", "heartbeats, never answers", mute=True),
         Scenario("no-heartbeat", "nothing at all", heartbeats=False, mute=True),

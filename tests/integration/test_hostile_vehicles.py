@@ -44,6 +44,7 @@ DISHONEST_FAST = [
     "altered-altitude-ap",
     "altered-autocontinue",
     "nack-4",
+    "never-acks-stores-less",
 ]
 
 
@@ -64,7 +65,8 @@ def test_dishonest_vehicles_are_diagnosed_never_verified() -> None:
 
 @pytest.mark.parametrize(
     "name", ["honest-px4", "ardupilot-normalises", "gcs-heartbeat-flood", "companion-camera-gimbal",
-             "two-autopilots-sysid-given", "duplicating-radio", "invalid-sequence-once"],
+             "two-autopilots-sysid-given", "duplicating-radio", "invalid-sequence-once",
+             "never-acks"],
 )  # fmt: skip
 def test_honest_vehicles_verify(name: str) -> None:
     row = run_scenario(BY_NAME[name])
@@ -223,3 +225,13 @@ def test_ctrl_c_during_an_upload_says_what_the_vehicle_may_hold(
     assert held in line and f"scoutgcs download --connect {url}" in line
     assert "Traceback" not in err
     assert cancelled  # the vehicle was told to drop the transfer
+
+
+def test_a_lost_final_ack_is_settled_by_the_readback_not_a_second_upload() -> None:
+    scenario = BY_NAME["never-acks"]
+    with HostileVehicle(scenario) as vehicle, connect(vehicle.connect_url, timeout_s=3.0) as conn:
+        report = upload(Session(conn), sample_mission(scenario))
+        counts = vehicle.core.received.count("MISSION_COUNT")
+    listed = report.lists[0]
+    assert listed.verified and listed.attempts == 1 and counts == 1
+    assert any("final ACK never came" in w and "holds the list" in w for w in listed.warnings)
