@@ -229,6 +229,8 @@ AUTOPILOT_COMPID = 1
 LINK_HEARTBEAT_INTERVAL_S = 1.0
 """Our heartbeat rate while connected (MAVLink's customary 1 Hz)."""
 LINK_SIGNING_KEY_BYTES = 32
+LINK_COMMAND_TIMEOUT_S = 120.0
+"""Default --timeout of upload/download/clear: the bound on the whole command."""
 LINK_DISCOVERY_S = 0.4
 """How long to keep listening after the first autopilot heartbeat for a second one (every system
 is asked for a heartbeat at once, so this covers a round trip; the watch continues all command)."""

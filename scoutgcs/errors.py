@@ -28,6 +28,8 @@ EXIT_USAGE = 2
 EXIT_BAD_INPUT = 3
 EXIT_INFEASIBLE = 4
 EXIT_LINK = 5
+EXIT_INTERRUPTED = 130
+"""Ctrl-C: 128 + SIGINT, the shell convention."""
 
 
 class ScoutError(Exception):

@@ -14,18 +14,30 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
+from scoutgcs.config import LINK_COMMAND_TIMEOUT_S
+from scoutgcs.errors import EXIT_INTERRUPTED
+
 if TYPE_CHECKING:
+    from scoutgcs.link.client import Session
     from scoutgcs.link.connection import Connection
 
 _TYPES = {"mission": 0, "fence": 1, "rally": 2, "all": 255}
-COMMAND_TIMEOUT_S = 120.0
-TIMEOUT_HELP = (
-    "bound in seconds on the whole command: heartbeat wait (at most 5 s of it), transfers and "
-    f"readback (default {COMMAND_TIMEOUT_S:g}). Retry budget per transfer: a resend after an "
-    "adaptive timeout of 0.05-1 s, up to 20 in a row without progress (5 if the vehicle never "
-    "answers); an upload restarts up to 4 times, a download 3 times; a busy vehicle gets 2 "
-    "retries after 5.5 s"
-)
+
+
+def _timeout_help() -> str:
+    """--timeout's help, with the defaults and the retry budget taken from the settings."""
+    from scoutgcs.config import LINK_COMMAND_TIMEOUT_S, LinkSettings
+
+    s = LinkSettings()
+    return (
+        f"bound in seconds on the whole command: heartbeat wait (at most "
+        f"{s.heartbeat_timeout_s:g} s of it), transfers and readback (default "
+        f"{LINK_COMMAND_TIMEOUT_S:g}). Retry budget per transfer: a resend after an adaptive "
+        f"timeout of {s.min_timeout_s:g}-{s.max_timeout_s:g} s, up to {s.max_retries} in a row "
+        f"without progress ({s.silent_retries} if the vehicle never answers); an upload restarts "
+        f"up to {s.upload_attempts} times, a download {s.download_attempts} times; a busy "
+        f"vehicle gets {s.busy_retries} retries after {s.busy_wait_s:g} s"
+    )
 
 
 UPLOAD_TYPES_HELP = (
@@ -63,9 +75,9 @@ def _common(
     parser.add_argument(
         "--timeout",
         type=float,
-        default=COMMAND_TIMEOUT_S,
+        default=LINK_COMMAND_TIMEOUT_S,
         metavar="S",
-        help=TIMEOUT_HELP,
+        help=_timeout_help(),
     )
     parser.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
 
@@ -134,7 +146,7 @@ def _connect(args: argparse.Namespace) -> Connection:
     )
 
 
-def _session(args: argparse.Namespace, conn: Connection) -> Any:
+def _session(args: argparse.Namespace, conn: Connection) -> Session:
     """The link session, bounded by the command's ``--timeout``."""
     from scoutgcs.link.client import Session
 
@@ -250,10 +262,6 @@ def _upload(args: argparse.Namespace) -> int:
             print(f"note: {lst.mission_type} readback: {note}", file=sys.stderr)
     _emit(args, summary, f"{text} in {report.duration_s:.2f} s{_vehicle_text(conn)}: {state}")
     return 0
-
-
-EXIT_INTERRUPTED = 130
-"""Ctrl-C (128 + SIGINT, the shell convention)."""
 
 
 class _Where:
