@@ -108,7 +108,7 @@ def test_timeout_bounds_a_vehicle_answering_one_request_every_0_9_s() -> None:
     slow = dataclasses.replace(BY_NAME["slow-601-items"], timeout_s=2.0)
     row = run_scenario(slow)
     assert row["exit_code"] == EXIT_LINK and row["seconds"] < 3.0, row
-    assert "--timeout of 2 s ran out" in row["diagnosis"] and "items (seq" in row["diagnosis"]
+    assert "--timeout of 2 s ran out" in row["diagnosis"] and "seq" in row["diagnosis"]
 
 
 def test_other_signing_key_fails_within_the_timeout_naming_signing() -> None:

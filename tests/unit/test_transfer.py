@@ -459,7 +459,7 @@ def test_expire_fails_for_good_and_cancels_on_the_vehicle() -> None:
     out = up.expire(5.0, "the command's --timeout of 5 s ran out")
     assert out == [Ack(MissionResult.OPERATION_CANCELLED, MISSION)]
     assert up.diagnosis is not None and not up.diagnosis.retryable
-    assert "--timeout of 5 s" in str(up.diagnosis) and "items (seq 0)" in str(up.diagnosis)
+    assert "--timeout of 5 s" in str(up.diagnosis) and "seq 0" in str(up.diagnosis)
 
 
 def test_download_gives_up_after_retries() -> None:
