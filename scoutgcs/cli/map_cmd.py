@@ -7,6 +7,8 @@ import json
 import sys
 from typing import Any
 
+from scoutgcs.config import MESH_MARGIN_M
+
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser("map", help="inspect obstacle maps")
@@ -20,13 +22,46 @@ def register(subparsers: Any) -> None:
         metavar="R",
         help="cell size in metres for sources without one (meshes, .npy, .png, built-ins)",
     )
+    info.add_argument(
+        "--extent",
+        metavar="X0,Y0,X1,Y1|M",
+        help=f"for a mesh: the map's extent in metres, or a margin of ground around the mesh "
+        f"(default {MESH_MARGIN_M:g} m)",
+    )
     info.set_defaults(func=_info)
+
+
+def with_extent(source: str, extent: str | None) -> str:
+    """``source`` with ``--extent`` as its mesh option: four numbers are the extent, one a margin.
+
+    Written into the source, the choice travels with it into path files, so pictures redraw it.
+    """
+    if extent is None:
+        return source
+    from pathlib import PurePath
+
+    from scoutgcs.errors import ConfigError
+    from scoutgcs.maps.mesh import MESH_SUFFIXES
+    from scoutgcs.maps.registry import split_options
+
+    name, query = split_options(source)
+    if PurePath(name).suffix.lower() not in MESH_SUFFIXES or source.startswith("builtin:"):
+        raise ConfigError(
+            f"--extent {extent}: only a mesh map ({' '.join(MESH_SUFFIXES)}) takes an extent; "
+            f"{source} has its own"
+        )
+    key = "extent" if "," in extent else "margin"
+    return f"{name}?{'&'.join(filter(None, [query, f'{key}={extent.strip()}']))}"
 
 
 def _info(args: argparse.Namespace) -> int:
     from scoutgcs.maps import load_map, map_summary
 
-    summary = map_summary(load_map(args.map, resolution_m=args.resolution))
+    source = with_extent(args.map, args.extent)
+    m = load_map(source, resolution_m=args.resolution)
+    for note in m.notes:
+        print(f"scoutgcs: warning: {note}", file=sys.stderr)
+    summary = map_summary(m)
     if args.json:
         print(json.dumps(summary))
     else:
@@ -48,14 +83,42 @@ def _print_table(summary: dict[str, Any]) -> None:
     rows = [
         ("map", str(summary["source"])),
         ("kind", summary["kind"]),
-        ("shape (cells)", " x ".join(str(n) for n in summary["shape"])),
+        ("shape (cells)", " x ".join(str(n) for n in summary["shape"]) + " (x by y)"),
         ("resolution", f"{summary['resolution_m']:g} m" + (f" (z {z_res:g} m)" if z_res else "")),
         ("extent", f"{width:g} m x {height:g} m"),
         ("bounds", f"x {x0:g}..{x1:g} m, y {y0:g}..{y1:g} m"),
         ("occupied", f"{100 * summary['occupied_fraction']:.1f} %"),
         ("unknown", f"{100 * summary['unknown_fraction']:.1f} %"),
         ("max height", "unbounded" if max_h is None else f"{max_h:g} m"),
+        ("axes", str(summary["axes"])),
+        *([("map edge", str(summary["edge"]))] if summary["edge"] else []),
     ]
+    rows += _terrain_rows(summary)
     for name, value in rows:
         table.add_row(name, value)
     Console(file=sys.stdout, width=100, highlight=False).print(table)
+
+
+def _terrain_rows(summary: dict[str, Any]) -> list[tuple[str, str]]:
+    """Rows for a georeferenced or terrain map: where it is and how high its ground lies."""
+    rows: list[tuple[str, str]] = []
+    if "crs" in summary:
+        lon0, lat0, lon1, lat1 = summary["bounds_lonlat"]
+        home = summary["home"]
+        g0, g1 = summary["ground_range_amsl_m"]
+        rows += [
+            ("CRS", str(summary["crs"])),
+            ("lat/lon extent", f"lat {lat0:.6f}..{lat1:.6f}, lon {lon0:.6f}..{lon1:.6f}"),
+            (
+                "local origin",
+                f"{home['lat_deg']:.6f}, {home['lon_deg']:.6f}, {home['alt_amsl_m']:.1f} m AMSL"
+                " (x, y count from here)",
+            ),
+            ("ground", f"{g0:.1f}..{g1:.1f} m AMSL"),
+        ]
+    elif "ground_range_m" in summary:
+        g0, g1 = summary["ground_range_m"]
+        rows.append(("ground", f"{g0:.1f}..{g1:.1f} m"))
+    if "max_obstacle_height_m" in summary:
+        rows.append(("obstacles", f"up to {summary['max_obstacle_height_m']:.1f} m above ground"))
+    return rows

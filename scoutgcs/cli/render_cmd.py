@@ -74,12 +74,20 @@ def picture_from_scenario(path: Path) -> PlanPicture:
     Raises the default method's error when it finds no verified path (nothing to draw then).
     """
     from scoutgcs.app.outputs import outcome_note, plan_picture
-    from scoutgcs.app.pipeline import plan_outcome
+    from scoutgcs.app.pipeline import TerrainOptions, plan_outcome
     from scoutgcs.app.scenario import load_scenario
+    from scoutgcs.geodata import is_georeferenced
     from scoutgcs.maps import load_map
+    from scoutgcs.maps.base import ObstacleMap
 
     sc = load_scenario(path)
-    m = load_map(sc.map_source, resolution_m=sc.map_resolution_m)
+    # A georeferenced scenario is read around its own points (and in its coordinates).
+    terrain = TerrainOptions(coords=sc.coords, ground=sc.ground)
+    m: ObstacleMap | str = (
+        sc.map_source
+        if is_georeferenced(sc.map_source)
+        else load_map(sc.map_source, resolution_m=sc.map_resolution_m)
+    )
     outcomes: dict[str, PlanOutcome] = {}
     for method in ("default", COMPARED_METHOD):
         outcomes[method] = plan_outcome(
@@ -89,12 +97,16 @@ def picture_from_scenario(path: Path) -> PlanPicture:
             vehicle=sc.vehicle,
             settings=dataclasses.replace(sc.planner, method=method),
             via=sc.via,
+            map_resolution_m=sc.map_resolution_m,
+            terrain=terrain,
         )
     default = outcomes["default"]
     if default.error is not None:
         raise default.error
     assert default.planned is not None
-    pic = plan_picture(default.planned, {COMPARED_METHOD: outcomes[COMPARED_METHOD]})
+    pic = plan_picture(
+        default.planned, {COMPARED_METHOD: outcomes[COMPARED_METHOD]}, mission_settings=sc.mission
+    )
     notes = {method: outcome_note(o) for method, o in outcomes.items()}
     title = f"{path.name}: default vs seed method ({sc.planner.projection} projection)"
     return dataclasses.replace(pic, title=title, notes=notes)
@@ -104,13 +116,13 @@ def picture_from_path_file(path: Path) -> PlanPicture:
     """The picture of the path file at ``path``, over the map and with the settings it names."""
     import numpy as np
 
+    from scoutgcs.app.georoute import load_map_for_path
+    from scoutgcs.app.outputs import path_picture
     from scoutgcs.app.pathfile import PathSettings, read_path_json
     from scoutgcs.app.pipeline import blocked_footprint
-    from scoutgcs.app.render import AltitudeProfile, PlanPicture
     from scoutgcs.config import PlannerSettings, VehicleLimits
-    from scoutgcs.maps import load_map, resolve_map_source
-    from scoutgcs.planning.altitude import leg_floors_m
-    from scoutgcs.trajectory import cumulative_distance_m, resample_polyline
+    from scoutgcs.maps import resolve_map_source
+    from scoutgcs.wording import counted
 
     pf = read_path_json(path)
     if pf.map is None:
@@ -119,9 +131,13 @@ def picture_from_path_file(path: Path) -> PlanPicture:
             "(re-plan with scoutgcs plan -o, which records it)"
         )
     try:
-        m = load_map(
+        m = load_map_for_path(
             resolve_map_source(pf.map.source, path.resolve().parent),
-            resolution_m=pf.map.resolution_m,
+            pf.map.resolution_m,
+            None
+            if pf.origin is None
+            else (pf.origin.lat_deg, pf.origin.lon_deg, pf.origin.alt_amsl_m),
+            np.asarray(pf.waypoints_m),
         )
     except MapError as exc:
         raise MapError(f"{path}: map: {exc}") from None
@@ -133,25 +149,18 @@ def picture_from_path_file(path: Path) -> PlanPicture:
     vehicle, planner = settings.vehicle(), settings.planner()
     _, blocked = blocked_footprint(m, vehicle, planner)
     waypoints = np.asarray(pf.waypoints_m)
-    samples = resample_polyline(waypoints[:, :2], planner.sample_spacing_m)
     method = pf.metrics.get("method")
     label = method if isinstance(method, str) and method else "default"
     length = pf.metrics.get("length_m")
     if isinstance(length, int | float):
-        notes[label] = f"{float(length):.0f} m, {len(waypoints)} waypoints"
-    return PlanPicture(
-        grid=m.grid,
-        heightmap_m=m.heightmap_m,
-        inflated=blocked,
-        paths={label: waypoints},
-        start_m=pf.start_m,
-        target_m=pf.target_m,
-        profile=AltitudeProfile(
-            cumulative_distance_m(samples),
-            leg_floors_m(samples, m.heightmap_m, m.grid, vehicle),
-            vehicle.max_alt_m,
-            planner.scout_height_m,
-        ),
+        notes[label] = f"{float(length):.0f} m, {counted(len(waypoints), 'waypoint')}"
+    return path_picture(
+        m,
+        blocked,
+        {label: waypoints},
+        (pf.start_m, pf.target_m),
+        vehicle,
+        planner,
         title=f"{path.name} ({settings.projection} projection, radius {settings.radius_m:g} m)",
         notes=notes,
     )

@@ -32,6 +32,7 @@ from scoutgcs.config import (
 )
 from scoutgcs.errors import ConfigError, ConnectionFailed
 from scoutgcs.link.messages import (
+    MAV_CMD_REQUEST_MESSAGE,
     Ack,
     ClearAll,
     CommandAck,
@@ -40,6 +41,7 @@ from scoutgcs.link.messages import (
     CurrentSeq,
     ForeignTransfer,
     GlobalPosition,
+    HomePosition,
     Item,
     ItemReached,
     Message,
@@ -180,7 +182,6 @@ _TYPE_LABELS = {
     30: "camera",
 }  # fmt: skip
 _AUTOPILOT_LABELS = {0: "generic", 3: "ArduPilot", 8: "none", 12: "PX4"}
-MAV_CMD_REQUEST_MESSAGE = 512
 MISSION_PROTOCOL_TYPES = frozenset(
     {
         "MISSION_COUNT",
@@ -266,6 +267,9 @@ class Connection:
         self.vehicle_signs = False
         """The vehicle's messages carry a MAVLink 2 signature (seen whether or not we verify)."""
         self.last_error: str | None = None
+        self.listeners: list[Callable[[Any, Any], None]] = []
+        """Called with every raw message from the vehicle and the pymavlink encoder, before the
+        transfers see it: services beside the mission protocol (terrain) answer through it."""
         self._next_heartbeat_s = 0.0
         kwargs: dict[str, Any] = {
             "source_system": source_sysid,
@@ -467,6 +471,8 @@ class Connection:
                         f"{self.source_compid})"
                     )
                 continue
+            for listener in self.listeners:
+                listener(raw, self._mav.mav)
             msg = decode(raw)
             if msg is not None:
                 return msg
@@ -615,6 +621,8 @@ def decode(raw: Any) -> Message | None:
         return GlobalPosition(raw.lat, raw.lon, raw.relative_alt / 1000.0)
     if kind == "COMMAND_ACK":
         return CommandAck(raw.command, raw.result)
+    if kind == "HOME_POSITION":
+        return HomePosition(raw.latitude, raw.longitude, raw.altitude / 1000.0)
     return None
 
 

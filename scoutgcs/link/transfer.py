@@ -56,6 +56,7 @@ from scoutgcs.link.messages import (
     result_name,
 )
 from scoutgcs.mission.items import MissionItem, MissionType
+from scoutgcs.wording import counted
 
 
 class TransferStatus(Enum):
@@ -101,7 +102,10 @@ class Diagnosis:
     hold the list (MAVSDK's server never re-sends a lost ACK), so a readback can settle it."""
 
     def __str__(self) -> str:
-        where = self.stage if self.seq is None else f"{self.stage} (seq {self.seq})"
+        if self.stage == "items" and self.seq is not None:
+            where = f"item seq {self.seq}"
+        else:
+            where = f"the {self.stage} stage" + ("" if self.seq is None else f" (seq {self.seq})")
         last = self.last_vehicle_message or "nothing"
         return (
             f"{self.operation} failed at {where}: {self.reason}; vehicle's last message: {last}; "
@@ -378,7 +382,7 @@ class Upload(TransferMachine):
         check_upload_items(items, int(mission_type))
         settings = settings if settings is not None else LinkSettings()
         super().__init__(mission_type, settings, rtt)
-        self.operation = f"upload of {len(items)} {_type_name(self.mission_type)} items"
+        self.operation = f"upload of {counted(len(items), _type_name(self.mission_type) + ' item')}"
         self.items = tuple(items)
         self.highest_requested = -1
         """The vehicle has stored every item below this seq."""

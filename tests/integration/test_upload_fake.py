@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from scoutgcs.config import LinkSettings
-from scoutgcs.errors import ConfigError, TransferFailed
+from scoutgcs.errors import TransferFailed
 from scoutgcs.link.client import Session, clear, download, set_current, upload
 from scoutgcs.link.connection import Connection, connect
 from scoutgcs.link.readback import readback_differences
@@ -21,6 +21,7 @@ __all__ = ["fake_autopilot", "link_proxy"]  # fixtures used by name below
 pytestmark = pytest.mark.timeout(60)
 
 HOME = (473977420, 85455940, 488.0)
+SOAK_CONNECT_TIMEOUT_S = 15.0
 
 
 def mission_for(autopilot: Autopilot, n: int, *, fence: int = 0) -> Mission:
@@ -103,21 +104,30 @@ def test_upload_nack_fails_naming_the_vehicle_answer(fake_autopilot: Callable[..
     assert "seq 3" in str(info.value)
 
 
-def test_upload_refuses_a_mission_built_for_another_autopilot(
+def test_an_ardupilot_mission_uploaded_to_px4_drops_its_home_placeholder_and_says_so(
     fake_autopilot: Callable[..., Any],
 ) -> None:
     fake = fake_autopilot(flavor="px4")
-    with _connect(fake.connect_url) as conn, pytest.raises(ConfigError, match="ARDUPILOT"):
-        upload(conn, mission_for(Autopilot.ARDUPILOT, 3))
+    mission = mission_for(Autopilot.ARDUPILOT, 4)
+    with _connect(fake.connect_url) as conn:
+        report = upload(conn, mission)
+    assert report.changes[0] == "retargeted from ARDUPILOT to PX4"
+    assert any("home placeholder" in c for c in report.changes)
+    stored = fake.stored()
+    assert [(i.x, i.y) for i in stored] == [(i.x, i.y) for i in mission.items[1:]]
 
 
-def test_upload_refuses_a_generic_mission_for_ardupilot(
+def test_a_generic_mission_uploaded_to_ardupilot_gets_the_vehicles_home_in_front(
     fake_autopilot: Callable[..., Any],
 ) -> None:
-    fake = fake_autopilot(flavor="ardupilot")
-    with _connect(fake.connect_url) as conn, pytest.raises(ConfigError, match="seq 0"):
-        upload(conn, mission_for(Autopilot.GENERIC, 3))
-    assert fake.counters.uploads_completed[MissionType.MISSION] == 0
+    fake = fake_autopilot(flavor="ardupilot", home=(47.4, 8.5, 500.0))
+    mission = mission_for(Autopilot.GENERIC, 3)
+    with _connect(fake.connect_url) as conn:
+        report = upload(conn, mission)
+    assert any("HOME_POSITION (47.4000000, 8.5000000, 500 m AMSL)" in c for c in report.changes)
+    stored = fake.stored()
+    assert len(stored) == 4 and stored[0].command == MavCmd.NAV_WAYPOINT
+    assert [(i.x, i.y) for i in stored[1:]] == [(i.x, i.y) for i in mission.items]
 
 
 def test_download_returns_the_uploaded_mission_and_clear_empties_it(
@@ -180,12 +190,15 @@ def test_random_fault_soak_never_reports_a_false_success(
             faults["reject_at_seq"] = int(rng.integers(1, 5))
         fake = fake_autopilot(flavor=flavor, seed=trial, **faults)
         mission = mission_for(autopilot, int(rng.integers(2, 15)))
-        with _connect(fake.connect_url) as conn:
+        # At 30 % loss each way, one heartbeat round trip in five seconds fails about 1 in 40
+        # connects: the soak is about uploads, so it gives discovery room.
+        with connect(fake.connect_url, timeout_s=SOAK_CONNECT_TIMEOUT_S) as conn:
             try:
                 upload(conn, mission, settings=settings)
             except TransferFailed as exc:
                 outcomes["failed"] += 1
                 assert "failed" in str(exc) and ("vehicle" in str(exc) or "retries" in str(exc))
+                fake.stop()  # a finished trial's fake stops polling, so later ones see no load
                 continue
         stored = fake.stored()
         assert readback_differences(mission.items, stored, autopilot) == [], faults

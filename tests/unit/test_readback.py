@@ -204,3 +204,12 @@ def test_ardupilot_accepts_exactly_the_truncated_or_the_sent_hold_time(
         ).verified
     off = dataclasses.replace(WP, param1=f32(hold_s) + delta)
     assert not compare_readback([HOME, sent], [HOME, off], storage).verified
+
+
+def test_ardupilot_fence_points_read_back_in_frame_0_at_altitude_0_and_still_match():
+    sent = MissionItem(seq=0, frame=3, command=MavCmd.NAV_FENCE_RETURN_POINT, x=1, y=2, z=55.0,
+                       mission_type=MissionType.FENCE)  # fmt: skip
+    got = MissionItem(seq=0, frame=0, command=MavCmd.NAV_FENCE_RETURN_POINT, x=1, y=2, z=0.0,
+                      autocontinue=0, mission_type=MissionType.FENCE)  # fmt: skip
+    assert readback_differences([sent], [got], Autopilot.ARDUPILOT, MissionType.FENCE) == []
+    assert readback_differences([sent], [got], Autopilot.PX4, MissionType.FENCE) != []
