@@ -30,7 +30,8 @@ def test_ardupilot_upload_counts_the_mission_items_and_names_the_home_apart(
     line = capsys.readouterr().err.strip().splitlines()[-1]
     assert line.startswith("uploaded 1 mission item (+ the home at seq 0: 2 on the vehicle)"), line
     assert not re.search(r"\b0\.00 s\b", line)
-    assert re.search(r" in (under 1 ms|\d+ ms|\d+\.\d s): verified$", line), line
+    vehicle = r" \(vehicle sysid 1 compid 1, ArduPilot\)"
+    assert re.search(rf" in (under 1 ms|\d+ ms|\d+\.\d s){vehicle}: verified$", line), line
 
 
 def test_px4_upload_and_download_count_every_item(
@@ -44,7 +45,10 @@ def test_px4_upload_and_download_count_every_item(
     back = tmp_path / "back.plan"
     assert main(["download", "--connect", fake.connect_url, "-o", str(back)]) == EXIT_OK
     err = capsys.readouterr().err.strip().splitlines()
-    assert err[-1] == f"downloaded 3 mission items (no fence or rally on the vehicle) to {back}"
+    assert err[-1] == (
+        f"downloaded 3 mission items (no fence or rally on the vehicle) to {back}"
+        " (vehicle sysid 1 compid 1, PX4)"
+    )
     assert "home: the vehicle's HOME_POSITION" in err[0]  # PX4 has no home item
 
 
@@ -60,4 +64,5 @@ def test_clear_names_the_lists_it_cleared_in_words(
 ) -> None:
     fake = fake_autopilot(flavor="px4")
     assert main(["clear", "--connect", fake.connect_url, "--mission-type", mission_type]) == 0
-    assert capsys.readouterr().err.strip() == f"cleared the vehicle's {said}"
+    said_of = f"cleared the vehicle's {said} (vehicle sysid 1 compid 1, PX4)"
+    assert capsys.readouterr().err.strip() == said_of
