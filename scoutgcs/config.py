@@ -18,6 +18,25 @@ PAPER_SCOUT_HEIGHT_M = 35.0
 PAPER_CLIMB_STEP_M = 1.0
 PAPER_STEP_CELLS = math.sqrt(2.0)
 
+# --- Flight-time objective and 3D decisions (scoutgcs.planning.decide3d) -----------------------
+COSTS = ("length", "time")
+"""``length``: the shortest path at the scouting height (flying over only what sits below the
+band); ``time``: the quickest flight, climbing over taller obstacles when that beats the detour."""
+CLIMB_RATE_M_S = 2.5
+"""Vertical speed up, as ArduPilot's WPNAV_SPEED_UP default (250 cm/s)."""
+DESCENT_RATE_M_S = 1.5
+"""Vertical speed down, as ArduPilot's WPNAV_SPEED_DN default (150 cm/s)."""
+OFF_HEIGHT_PENALTY_S_PER_M_S = 0.01
+"""Cost of flying away from the scouting height: this many seconds per metre-second (|z - h| dt),
+so 10 m above the scouting height for 100 s costs as much as 10 s more flight."""
+DECIDE_MAX_LEVELS = 6
+"""Band tops tried by the time objective besides the scouting height (distinct obstacle tops)."""
+DECIDE_LEVEL_STEP_M = 5.0
+"""Obstacle tops are grouped into levels this far apart (one plan per level)."""
+TIME_FLOOR_REL_TOL = 1e-4
+"""A candidate within this fraction of the straight-line time ends the time objective's search:
+no other could save more than that share of the flight (a nearly straight band plan is final)."""
+
 
 @dataclass(frozen=True)
 class VehicleLimits:
@@ -59,6 +78,17 @@ class PlannerSettings:
     """Horizontal spacing of altitude samples along the 2D path."""
     unknown_is_free: bool = False
     """Treat unknown cells (0.20 < p < 0.65) as free instead of occupied."""
+    cost: str = "length"
+    """``length`` or ``time`` (see ``COSTS``): what the plan minimises."""
+    speed_m_s: float | None = None
+    """Horizontal speed the flight-time objective assumes (None: ``MISSION_SPEED_M_S``, the
+    mission's DO_CHANGE_SPEED)."""
+    climb_rate_m_s: float = CLIMB_RATE_M_S
+    descent_rate_m_s: float = DESCENT_RATE_M_S
+    off_height_penalty_s_per_m_s: float = OFF_HEIGHT_PENALTY_S_PER_M_S
+    band_top_m: float | None = None
+    """Highest altitude the band projection lets the vehicle use (None: the scouting height, or
+    the ceiling if lower); the time objective raises it to climb over taller obstacles."""
 
 
 # Numerical tolerances.
@@ -76,6 +106,9 @@ INFLATE_DILATION_MAX_CELLS = 12
 CLEARANCE_SHIFT_MAX_OFFSETS = 48
 """A capped clearance field with at most this many cell offsets inside the cap is built from
 shifted masks; larger caps use the distance transform."""
+MESH_MARGIN_M = 10.0
+"""A mesh map reaches this far beyond the mesh's bounds, as open ground, unless ``?margin=M`` or
+``?extent=X0,Y0,X1,Y1`` says otherwise: a building standing alone gets ground to be flown round."""
 MESH_RASTER_BATCH_PAIRS = 4_000_000
 """About how many (triangle, cell centre) pairs the mesh rasteriser tests per batch (memory)."""
 DEFAULT_MAP_RESOLUTION_M = 1.0
@@ -95,6 +128,34 @@ RANDOM_FILL = 0.25
 """The paper's random maps: about a quarter of the cells blocked."""
 RANDOM_MIN_RECT_CELLS = 2
 RANDOM_MAX_RECT_FRACTION = 0.12
+
+
+# --- Georeferenced maps and terrain (scoutgcs.geodata) -------------------------------------------
+GEO_WINDOW_MARGIN_M = 300.0
+"""A windowed read covers the endpoints' bounding box plus this much on every side."""
+GEO_LATTICE_CELLS = 16
+"""Cell centres are projected exactly every this many cells and interpolated in between (the
+map-projection distortion over 16 m is far below a millimetre)."""
+GEO_MIN_OBSTACLE_M = 0.5
+"""DSM minus DTM below this is ground (survey noise), not an obstacle."""
+GEO_MAX_MAP_CELLS = 60_000_000
+"""Largest local grid a georeferenced map may be read into (about 1 GB of working arrays)."""
+TERRAIN_ALTITUDE_TOLERANCE_M = 1.0
+"""Over terrain, altitude breakpoints may be dropped where the flown line stays this close to the
+QP profile (floors and ceilings still hold exactly): a 0.05 m tolerance would follow every bump
+of the ground with a waypoint."""
+BUILDING_LEVEL_HEIGHT_M = 3.0
+"""Height of one storey: a footprint with ``building:levels`` = n stands n x 3 m tall."""
+BUILDING_DEFAULT_HEIGHT_M = 10.0
+"""Height of a footprint with neither ``height`` nor ``building:levels`` (a warning says so)."""
+FOOTPRINT_MARGIN_M = 50.0
+"""Footprints loaded whole are mapped with this much open ground around them."""
+LIDAR_GROUND_CLASS = 2
+"""ASPRS LAS classification of ground points (the DTM is built from them)."""
+LIDAR_MIN_GAP_M = 3.0
+"""Space under an overhang (ground seen below the lowest return) must be this tall to be kept."""
+ROOF_MIN_HEIGHT_M = 2.0
+"""A start or target standing on an obstacle taller than this is on a roof, not on the ground."""
 
 
 # --- Planner core: altitude QP, seed method, verification ---------------------------------------
@@ -121,6 +182,12 @@ SEED_STEP_BUDGET_FACTOR = 4.0
 """Step budget: this many times the straight-line distance in steps (plus the stall window)."""
 SEED_VIA_SPACING_CELLS = 100.0
 """On large maps the seed method heads for intermediate points at most this many cells apart."""
+SEED_REDUCE_TOL_CELLS = 0.5
+"""A reached seed path is reduced to the waypoints a mission needs by Douglas-Peucker within this
+many cells of the published stepwise path (every kept leg still checked free)."""
+SEED_REDUCE_HALVINGS = 8
+"""If a reduced leg crosses an inflated obstacle, the tolerance is halved up to this many times
+before the reduction keeps only the exact repeats' removal."""
 VERIFY_CLEARANCE_GROUPS = 32
 """Altitude groups for the clearance metric; more groups are merged conservatively."""
 VERIFY_CLEARANCE_CHUNK = 512
@@ -148,7 +215,7 @@ GEOJSON_MATCH_TOL_DEG = 1e-7
 """Largest gap between a GeoJSON Point and its item's degE7 x/y before the reader refuses it."""
 
 MISSION_ENDS = ("land", "rtl")
-MISSION_ALT_FRAMES = ("relative", "amsl")
+MISSION_ALT_FRAMES = ("relative", "amsl", "terrain")
 MISSION_AUTOPILOTS = ("ardupilot", "px4")
 
 
@@ -171,7 +238,8 @@ class MissionSettings:
     end: str = "land"
     """``land`` at the target or ``rtl`` (return to launch)."""
     alt_frame: str = "relative"
-    """``relative`` (MAV_FRAME_GLOBAL_RELATIVE_ALT, above home) or ``amsl`` (MAV_FRAME_GLOBAL)."""
+    """``relative`` (MAV_FRAME_GLOBAL_RELATIVE_ALT, above home), ``amsl`` (MAV_FRAME_GLOBAL) or
+    ``terrain`` (MAV_FRAME_GLOBAL_TERRAIN_ALT, above the ground beneath; needs a terrain map)."""
     autopilot: str = "ardupilot"
     """``ardupilot`` (seq 0 is the home placeholder) or ``px4``; also selects the item limits."""
     fence: bool = True
@@ -219,6 +287,46 @@ class MissionSettings:
                 )
 
 
+# --- Scouting tasks: survey, many sites, sorties (scoutgcs.tasks, scoutgcs.fleet) ----------------
+SURVEY_SIDE_OVERLAP = 0.6
+"""Side overlap between neighbouring lanes' footprints (a common survey figure)."""
+SURVEY_FRONT_OVERLAP = CAMERA_OVERLAP
+CAMERA_VFOV_DEG = 55.0
+"""Vertical (along-track) field of view of the default camera: 4:3 with the 70 deg HFOV."""
+NAMED_CAMERAS_MM: dict[str, tuple[float, float, float]] = {
+    "rx100": (13.2, 8.8, 10.4),
+    "phantom4pro": (13.2, 8.8, 8.8),
+    "a6000-20mm": (23.5, 15.6, 20.0),
+}
+"""Sensor width, sensor height and focal length in millimetres; the width lies across track."""
+SURVEY_ANGLE_CANDIDATES = 12
+"""--lane-angle auto tries this many directions over 180 deg (plus the area's own edges)."""
+SURVEY_ANGLE_SHORTLIST = 4
+"""... and lays lanes in full only for this many of them, those with the fewest rows."""
+SURVEY_MIN_LANE_M = 1.0
+"""Lane pieces shorter than this are dropped (their neighbours' footprints cover them)."""
+SURVEY_SAMPLES_PER_CELL = 4
+"""Lanes are cut around blocked cells by sampling the footprint this many times per cell."""
+SURVEY_HOVER_S = 2.0
+"""--capture hover: how long the vehicle holds at each capture point."""
+TASK_EDGE_MARGIN_M = FENCE_MARGIN_M + 1.0
+"""Lanes and sites stay this far inside the map edge, so they are inside the geofence."""
+TRANSIT_WINDOW_MIN_M = 60.0
+TRANSIT_WINDOW_FACTOR = 0.5
+"""A transit is first planned on the map cut to its ends' bounding box plus the larger of
+MIN and FACTOR x their distance (much faster on large maps); the whole map if that fails."""
+SITES_EXACT_MAX = 10
+"""Up to this many sites the best order is exact (Held-Karp); beyond it 2-opt and Or-opt."""
+SITES_FIELD_CELLS = 40_000
+"""Distance fields are computed on a grid pooled to about this many cells (conservatively
+blocked), which keeps one Dijkstra per site fast on large maps."""
+FLEET_ALT_SEPARATION_M = 10.0
+"""Vehicle k of a fleet flies k times this much above the scouting height: own altitude band."""
+SITES_LOCAL_ROUNDS = 200
+"""Bound on improvement rounds of the site-order local search."""
+SITES_KICKS = 25
+"""Double-bridge restarts of the site-order local search (iterated local search)."""
+
 # --- Vehicle link: connection, transfer timers, readback (scoutgcs.link) --------------------------
 GCS_SYSID = 255
 """Our own MAVLink system id (the usual ground-station id)."""
@@ -227,6 +335,15 @@ GCS_COMPID = 190
 AUTOPILOT_COMPID = 1
 """MAV_COMP_ID_AUTOPILOT1: where transfers are addressed when the vehicle's compid is unknown."""
 LINK_HEARTBEAT_INTERVAL_S = 1.0
+TERRAIN_GRIDS_EAST = 8
+TERRAIN_GRIDS_NORTH = 7
+"""A TERRAIN_REQUEST mask covers 8 x 7 grids (56 bits, row major from the south-west)."""
+TERRAIN_GRID_POINTS = 4
+"""Each grid (one TERRAIN_DATA) holds 4 x 4 heights, ``grid_spacing`` apart."""
+TERRAIN_SERVE_IDLE_S = 1.5
+"""After an upload, terrain requests are answered until the vehicle is quiet this long ..."""
+TERRAIN_SERVE_MAX_S = 20.0
+"""... or for at most this long."""
 """Our heartbeat rate while connected (MAVLink's customary 1 Hz)."""
 LINK_SIGNING_KEY_BYTES = 32
 LINK_COMMAND_TIMEOUT_S = 120.0
@@ -280,6 +397,8 @@ class LinkSettings:
     """Whole-download attempts (from REQUEST_LIST again) after a retryable failure."""
     heartbeat_timeout_s: float = 5.0
     """How long to wait for the vehicle's first heartbeat (within the command's --timeout)."""
+    home_wait_s: float = 1.0
+    """How long to wait for HOME_POSITION after asking for it (only when a home is missing)."""
     busy_retries: int = 2
     """Upload restarts after the vehicle refused the count as busy (PX4 "IGN MISSION_COUNT")."""
     busy_wait_s: float = 5.5
@@ -308,7 +427,13 @@ class LinkSettings:
         ):
             if getattr(self, name) < 1:
                 raise ConfigError(f"link {name}: expected >= 1, got {getattr(self, name)}")
-        for name in ("total_timeout_s", "heartbeat_timeout_s", "busy_wait_s", "silent_give_up_s"):
+        for name in (
+            "total_timeout_s",
+            "heartbeat_timeout_s",
+            "home_wait_s",
+            "busy_wait_s",
+            "silent_give_up_s",
+        ):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"link {name}: expected > 0 s, got {getattr(self, name)}")
 
@@ -338,3 +463,19 @@ REFERENCE_REGION_FACTOR = 1.03
 """Any-angle reference: 16-connected distances exceed Euclidean ones by at most this factor."""
 REFERENCE_EDGE_BATCH = 4096
 """Any-angle reference: sight lines checked per segments_free call."""
+
+# --- Exact any-angle search (scoutgcs.planning.path2d.visgraph) -------------------------------
+EXACT_CORNER_OFFSET_M = 1e-3
+"""Bends sit this far from the obstacle corner they wrap (diagonally, in free space): the infimum
+touches the corner, which the supercover rule forbids; the excess is <= this x total turning."""
+EXACT_MAX_CANDIDATES = 8_000
+"""The exact search gives up (the grid planner's path stands) above this many corners in reach.
+Its cost grows about as the square of that count on dense maps (measured on 25 % random grids:
+2,800 corners 1 s, 10,000 corners 9 s, 23,000 corners 40 s); city maps have a few hundred."""
+EXACT_SIGHT_STEP_CELLS = 4.0
+"""Batched sight lines march outwards in pieces of this many cells at first (most lines among
+dense obstacles die in the first piece)."""
+EXACT_SIGHT_GROWTH = 4.0
+"""Each round's piece is this many times longer: few rounds (numpy calls) for long free lines."""
+EXACT_TOL_M = 1e-9
+"""Length comparisons of the exact search (relaxation, the ellipse bound, straight-vertex drops)."""

@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from scoutgcs.config import PlannerSettings, VehicleLimits
+from scoutgcs.config import GEOMETRY_TOL_M, PlannerSettings, VehicleLimits
 from scoutgcs.errors import (
+    ConfigError,
     InputError,
     InvalidEndpointError,
     PlanningError,
@@ -32,16 +33,20 @@ if TYPE_CHECKING:
 
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.planning.altitude import AltitudeProfile
-    from scoutgcs.planning.path2d.base import Planner2D, PlanResult
+    from scoutgcs.planning.path2d.base import Planner2D, PlanningProblem, PlanResult
     from scoutgcs.planning.verify import VerifyReport
 
 __all__ = [
     "PlanOutcome",
     "PlannedPath",
+    "TerrainOptions",
     "blocked_footprint",
+    "clearance_metrics",
+    "clearance_summary",
     "make_planner",
     "plan_outcome",
     "plan_path",
+    "planning_problem",
 ]
 
 PointLike = Sequence[float | None]
@@ -89,6 +94,11 @@ class PlanOutcome:
     map: ObstacleMap = field(repr=False)
     blocked: NDArray[np.bool_] | None = field(default=None, repr=False)
     metrics: dict[str, Metric] = field(default_factory=dict)
+    start_m: tuple[float, float, float] | None = None
+    target_m: tuple[float, float, float] | None = None
+    """The ends as planned (z filled in), so a failed plan can still be drawn."""
+    settings: PlannerSettings | None = None
+    vehicle: VehicleLimits | None = None
 
     @property
     def ok(self) -> bool:
@@ -121,12 +131,48 @@ def _point3(value: PointLike, role: str, height_m: float) -> tuple[float, float,
     return out
 
 
+def _check_under_ceiling(
+    role: str, z_given: bool, point: tuple[float, float, float], vehicle: VehicleLimits
+) -> None:
+    """An end height above the ceiling contradicts the user's own settings: bad input (exit 3)."""
+    z_m = point[2]
+    if z_m <= vehicle.max_alt_m + GEOMETRY_TOL_M:
+        return
+    source = f"its Z in --{role}" if z_given else "--height, which its Z defaults to"
+    raise ConfigError(
+        f"{role} altitude {z_m:g} m is above the ceiling {vehicle.max_alt_m:g} m (--max-alt): "
+        f"lower {source}, or raise --max-alt"
+    )
+
+
 def blocked_footprint(
     m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
     """The columns the planner must fly around, before and after inflation by the radius."""
     raw, blocked, _ = _footprint_stages(m, vehicle, settings)
     return raw, blocked
+
+
+def planning_problem(
+    m: ObstacleMap,
+    start_m: Sequence[float],
+    target_m: Sequence[float],
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+) -> PlanningProblem:
+    """The 2D query the planner of ``settings.method`` solves between two points (for tasks that
+    join many legs and check the whole flight once, instead of one pipeline run per leg)."""
+    from scoutgcs.planning.path2d.base import PlanningProblem
+
+    _, blocked, clearance_m = _footprint_stages(m, vehicle, settings)
+    return PlanningProblem(
+        m.grid,
+        blocked,
+        clearance_m,
+        (float(start_m[0]), float(start_m[1])),
+        (float(target_m[0]), float(target_m[1])),
+        clearance_weight=settings.clearance_weight,
+    )
 
 
 def _footprint_stages(
@@ -143,10 +189,90 @@ def _footprint_stages(
     # The band reaches the scouting height, or the ceiling if that is lower: anything taller must be
     # flown around.
     band_top_m = min(settings.scout_height_m, vehicle.max_alt_m)
+    if settings.band_top_m is not None:  # the time objective's raised bands
+        band_top_m = settings.band_top_m
     raw = footprint(m, settings.projection, band_top_m, vehicle.vertical_clearance_m)
     cap_m = math.inf if settings.clearance_weight > 0 else vehicle.radius_m
     blocked, clearance_m = inflate_with_clearance(raw, m.grid.resolution_m, vehicle.radius_m, cap_m)
     return raw, blocked, clearance_m
+
+
+CLEARANCE_KEYS = ("min_horizontal_clearance_m", "min_vertical_clearance_m", "min_clearance_m")
+"""Horizontal clearance to the obstacles beside the path, vertical clearance over the roofs flown
+over, and the path file's original name for the horizontal one (kept for its readers)."""
+
+
+def clearance_metrics(report: VerifyReport) -> dict[str, Metric]:
+    """The clearances that have something to be measured to; an absent key means nothing (never
+    infinity): no obstacle beside the path reaches the flight height, or no roof is flown over."""
+    values = (report.min_clearance_m, report.min_vertical_clearance_m, report.min_clearance_m)
+    return {k: v for k, v in zip(CLEARANCE_KEYS, values, strict=True) if math.isfinite(v)}
+
+
+def clearance_summary(metrics: dict[str, Metric]) -> str:
+    """Both clearances in words: beside the path (horizontal) and over the roofs (vertical)."""
+    beside = metrics.get("min_horizontal_clearance_m")
+    over = metrics.get("min_vertical_clearance_m")
+    horizontal = (
+        "no obstacle beside the path reaches the flight height"
+        if not isinstance(beside, int | float)
+        else f"horizontal clearance {float(beside):.2f} m to the obstacles beside the path"
+    )
+    vertical = (
+        "no roof flown over"
+        if not isinstance(over, int | float)
+        else f"vertical clearance {float(over):.2f} m over the roofs flown over"
+    )
+    return f"{horizontal}, {vertical}"
+
+
+@dataclass(frozen=True)
+class TerrainOptions:
+    """How a plan meets real terrain: point coordinates, a ground model, roofs at the ends."""
+
+    coords: str = "local"
+    """``local`` (metres east/north of the map origin) or ``wgs84`` (LAT,LON degrees)."""
+    ground: str | Path | None = None
+    """A bare-earth DTM GeoTIFF for a DSM map (obstacles = DSM - DTM)."""
+    area: tuple[tuple[float, float], ...] = ()
+    """Corners of the area to read (in ``coords``); default: around the endpoints."""
+    start_on_roof: bool = False
+    target_on_roof: bool = False
+
+
+def _georeferenced(source: str | Path) -> bool:
+    from scoutgcs.geodata import is_georeferenced
+
+    return is_georeferenced(source)
+
+
+def _on_ground(m: ObstacleMap, point: tuple[float, float, float]) -> tuple[float, float, float]:
+    """A point whose z is height above the ground beneath, in the map's local z."""
+    if not m.has_terrain:
+        return point
+    import numpy as np
+
+    ground = float(m.ground_at_m(np.asarray(point[:2], dtype=np.float64)))
+    return (point[0], point[1], point[2] + ground)
+
+
+def _roof_refusal(
+    m: ObstacleMap,
+    start: tuple[float, float, float],
+    target: tuple[float, float, float],
+    opts: TerrainOptions,
+) -> tuple[str, str] | None:
+    from scoutgcs.planning.takeoff import roof_problem
+
+    if not opts.start_on_roof:
+        msg = roof_problem(m, (start[0], start[1]), "start", "--start-on-roof")
+        if msg is not None:
+            return "invalid_start", msg
+    if not opts.target_on_roof:
+        msg = roof_problem(m, (target[0], target[1]), "target", "--target-on-roof")
+        if msg is not None:
+            return "invalid_target", msg
+    return None
 
 
 def _fmt(p: Sequence[float]) -> str:
@@ -162,9 +288,16 @@ def plan_outcome(
     settings: PlannerSettings,
     via: Sequence[Sequence[float]] = (),
     map_resolution_m: float | None = None,
+    terrain: TerrainOptions | None = None,
 ) -> PlanOutcome:
-    """Run every stage and report the outcome as a value (errors in bad input still raise)."""
+    """Run every stage and report the outcome as a value (errors in bad input still raise).
 
+    ``terrain`` says how points are given (local metres or WGS84), which ground model to use and
+    whether the start or target may be a roof. Heights given (Z, the scouting height) are above
+    the ground beneath; over a flat map that ground is z = 0.
+    """
+
+    from scoutgcs.app.georoute import route_map
     from scoutgcs.app.scenario import validate_settings
     from scoutgcs.maps import load_map
     from scoutgcs.maps.base import ObstacleMap
@@ -175,14 +308,48 @@ def plan_outcome(
 
     validate_settings(vehicle, settings, "settings")
     t0 = time.perf_counter()
-    m = (
-        map_or_source
-        if isinstance(map_or_source, ObstacleMap)
-        else load_map(map_or_source, resolution_m=map_resolution_m)
-    )
+    opts = terrain or TerrainOptions()
+    if (
+        opts.coords == "local"
+        and opts.ground is None
+        and not opts.area
+        and (isinstance(map_or_source, ObstacleMap) or not _georeferenced(map_or_source))
+    ):
+        m = (
+            map_or_source
+            if isinstance(map_or_source, ObstacleMap)
+            else load_map(map_or_source, resolution_m=map_resolution_m)
+        )
+    else:
+        routed = route_map(
+            map_or_source,
+            start,
+            target,
+            via,
+            coords=opts.coords,
+            ground=opts.ground,
+            area=opts.area,
+            resolution_m=map_resolution_m,
+        )
+        m, start, target, via = routed.map, routed.start, routed.target, routed.via
+    if settings.cost == "time":
+        from scoutgcs.app.timeplan import plan_by_time
+
+        return plan_by_time(m, start, target, vehicle=vehicle, settings=settings, via=via)
+    from scoutgcs.planning.decide3d import TimeModel
+
+    TimeModel.from_settings(settings)  # the cost settings are checked whichever cost is used
     h = settings.scout_height_m
     s3 = _point3(start, "start", h)
     t3 = _point3(target, "target", h)
+    for role, given, point in (("start", start, s3), ("target", target, t3)):
+        _check_under_ceiling(
+            role, len(list(given)) == 3 and list(given)[2] is not None, point, vehicle
+        )
+    # Heights given are above the ground beneath (checked against the ceiling as such); the
+    # planner works in local z, the ground there plus that height.
+    s3 = _on_ground(m, s3)
+    t3 = _on_ground(m, t3)
     via_m = tuple((float(v[0]), float(v[1])) for v in via)
     t_loaded = time.perf_counter()
     _, blocked, clearance_m = _footprint_stages(m, vehicle, settings)
@@ -201,11 +368,25 @@ def plan_outcome(
     def failed(status: str, error: ScoutError, plan: PlanResult | None) -> PlanOutcome:
         metrics["status"] = status
         metrics["plan_time_s"] = time.perf_counter() - t0
-        return PlanOutcome(status, None, plan, error, m, blocked, metrics)
+        return PlanOutcome(
+            status, None, plan, error, m, blocked, metrics, s3, t3, settings, vehicle
+        )
 
     bad = check_endpoints(problem)
     if bad is not None:
-        return failed(bad.status.value, InvalidEndpointError(bad.message), None)
+        message = bad.message
+        import numpy as np
+
+        ends = np.array([s3[:2], *via_m, t3[:2]], dtype=np.float64)
+        if not bool(m.grid.contains(ends).all()):  # which way the axes run is the usual mistake
+            from scoutgcs.maps.info import axes_note
+
+            message += f" ({axes_note(m)})"
+        return failed(bad.status.value, InvalidEndpointError(message), None)
+    roof = _roof_refusal(m, s3, t3, opts)
+    if roof is not None:
+        status, message = roof
+        return failed(status, InvalidEndpointError(message), None)
     planner = make_planner(settings.method)
     result = planner.plan(problem)
     t_planned = time.perf_counter()
@@ -225,7 +406,14 @@ def plan_outcome(
         return failed(result.status.value, PlanningError(message), result)
     try:
         profile = plan_altitude(
-            result.path, m.heightmap_m, m.grid, s3[2], t3[2], vehicle=vehicle, settings=settings
+            result.path,
+            m.heightmap_m,
+            m.grid,
+            s3[2],
+            t3[2],
+            vehicle=vehicle,
+            settings=settings,
+            ground_m=m.ground if m.has_terrain else None,
         )
     except PlanningError as exc:
         return failed("altitude_infeasible", exc, result)
@@ -238,10 +426,12 @@ def plan_outcome(
             "status": "ok" if report.ok else "verification_failed",
             "length_m": path3d.length_m,
             "horizontal_length_m": path3d.horizontal_length_m,
-            "min_clearance_m": report.min_clearance_m,
             "min_height_above_obstacles_m": report.min_height_above_obstacles_m,
             "max_climb_slope": report.max_climb_slope,
             "max_alt_m": report.max_alt_m,
+            "min_height_above_ground_m": report.min_height_above_ground_m,
+            "max_height_above_ground_m": report.max_height_above_ground_m,
+            "terrain": m.has_terrain,
             "altitude_rmse_m": profile.rmse_m,
             "altitude_objective_m2": profile.objective_m2,
             "qp_time_s": profile.solve_time_s,
@@ -254,10 +444,23 @@ def plan_outcome(
             "pipeline_time_s": time.perf_counter() - t_loaded,
         }
     )
-    metrics.update({f"planner_{k}": float(v) for k, v in result.stats.items()})
+    metrics.update(result_metrics(result, path3d.points_m, settings))
+    metrics.update(clearance_metrics(report))
     if not report.ok:
         error = VerificationError(f"planned path fails the final map check: {report.failure}")
-        return PlanOutcome("verification_failed", None, result, error, m, blocked, metrics)
+        return PlanOutcome(
+            "verification_failed",
+            None,
+            result,
+            error,
+            m,
+            blocked,
+            metrics,
+            s3,
+            t3,
+            settings,
+            vehicle,
+        )
     planned = PlannedPath(
         path3d=path3d,
         path2d=result.path,
@@ -273,7 +476,22 @@ def plan_outcome(
         vehicle=vehicle,
         settings=settings,
     )
-    return PlanOutcome("ok", planned, result, None, m, blocked, metrics)
+    return PlanOutcome("ok", planned, result, None, m, blocked, metrics, s3, t3, settings, vehicle)
+
+
+def result_metrics(
+    result: PlanResult, points_m: NDArray[np.float64], settings: PlannerSettings
+) -> dict[str, Metric]:
+    """The 2D planner's counts and the flown path's time and cost (whatever the objective)."""
+    from scoutgcs.planning.decide3d import TimeModel, flight_cost
+
+    cost = flight_cost(points_m, TimeModel.from_settings(settings))
+    return {
+        **{f"planner_{k}": float(v) for k, v in result.stats.items()},
+        "flight_time_s": cost.time_s,
+        "off_height_m_s": cost.off_height_m_s,
+        "time_cost_s": cost.cost_s,
+    }
 
 
 def plan_path(
@@ -285,6 +503,7 @@ def plan_path(
     settings: PlannerSettings | None = None,
     via: Sequence[Sequence[float]] = (),
     map_resolution_m: float | None = None,
+    terrain: TerrainOptions | None = None,
 ) -> PlannedPath:
     """Plan a verified 3D path from ``start`` to ``target`` (z defaults to the scouting height).
 
@@ -300,6 +519,7 @@ def plan_path(
         settings=settings or PlannerSettings(),
         via=via,
         map_resolution_m=map_resolution_m,
+        terrain=terrain,
     )
     if outcome.error is not None:
         raise outcome.error

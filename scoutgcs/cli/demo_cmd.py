@@ -22,12 +22,33 @@ def register(subparsers: Any) -> None:
         "the mission files and a picture, upload them to a simulated autopilot behind a lossy "
         "radio link, verify, start the mission and follow the flight.",
     )
-    p.add_argument("--outdir", default=DEFAULT_OUTDIR, metavar="DIR", help="where files go")
     p.add_argument(
-        "--loss", type=float, default=None, metavar="P", help="radio packet loss each way (0.1)"
+        "--outdir",
+        default=DEFAULT_OUTDIR,
+        metavar="DIR",
+        help=f"folder the files are written to (default {DEFAULT_OUTDIR}/, created if missing)",
     )
-    p.add_argument("--seed", type=int, default=1, help="seed of the simulated radio's losses")
+    p.add_argument(
+        "--loss",
+        type=float,
+        default=None,
+        metavar="P",
+        help="radio packet loss probability each way, in [0, 1) (default 0.1)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=1,
+        metavar="N",
+        help="seed of the simulated radio's losses (default 1)",
+    )
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    p.add_argument(
+        "--task",
+        choices=("flight", "survey", "sites"),
+        default="flight",
+        help="flight: start to target (default); survey or sites: a scouting task, two vehicles",
+    )
     p.set_defaults(func=_demo)
 
 
@@ -49,6 +70,8 @@ def _demo(args: argparse.Namespace) -> int:
     if not 0.0 <= loss < 1.0:
         raise ConfigError(f"--loss {loss:g}: expected a probability in [0, 1)")
     err = Console(stderr=True, highlight=False)
+    if args.task != "flight":
+        return _task_demo(args, loss, err)
     columns = (
         SpinnerColumn(),
         TextColumn("[bold]{task.description}"),
@@ -89,7 +112,8 @@ def _summary(report: Any) -> dict[str, Any]:
             entry.update(
                 length_m=round(float(m["length_m"]), 1),
                 waypoints=int(m["waypoint_count"]),
-                min_clearance_m=round(float(m["min_clearance_m"]), 2),
+                min_horizontal_clearance_m=_rounded(m.get("min_horizontal_clearance_m")),
+                min_vertical_clearance_m=_rounded(m.get("min_vertical_clearance_m")),
                 plan_time_s=round(float(m["plan_time_s"]), 3),
             )
         entry["result"] = "reached" if outcome.planned is not None else outcome.status
@@ -120,11 +144,22 @@ def _summary(report: Any) -> dict[str, Any]:
     }
 
 
+def _rounded(value_m: object) -> float | None:
+    return round(float(value_m), 2) if isinstance(value_m, int | float) else None
+
+
+def _metres(value_m: object) -> str:
+    """A clearance cell: metres, or "-" where there was nothing to measure it to."""
+    return f"{value_m} m" if isinstance(value_m, int | float) else "-"
+
+
 def _print_summary(out: Any, s: dict[str, Any]) -> None:
     from rich.table import Table
 
+    from scoutgcs.wording import counted, duration_text, list_count
+
     plans = Table(title="Plans over builtin:city-block (paper settings: h 35 m, prism footprint)")
-    for col in ("method", "result", "length", "waypoints", "min clearance", "time"):
+    for col in ("method", "result", "length", "waypoints", "clear beside", "clear over", "time"):
         plans.add_column(col)
     for method, p in s["plans"].items():
         plans.add_row(
@@ -132,7 +167,8 @@ def _print_summary(out: Any, s: dict[str, Any]) -> None:
             p["result"],
             f"{p['length_m']} m" if "length_m" in p else "-",
             str(p.get("waypoints", "-")),
-            f"{p['min_clearance_m']} m" if "min_clearance_m" in p else "-",
+            _metres(p.get("min_horizontal_clearance_m")),
+            _metres(p.get("min_vertical_clearance_m")),
             f"{p['plan_time_s']} s" if "plan_time_s" in p else "-",
         )
     out.print(plans)
@@ -141,20 +177,21 @@ def _print_summary(out: Any, s: dict[str, Any]) -> None:
             out.print(f"[bold]{method}[/bold]: {p['detail']}")
     up = s["upload"]
     radio = s["radio"]
+    home_at_seq0 = up["autopilot"] == "ardupilot"
     lists = ", ".join(
-        f"{lst['mission_type']} {lst['items']} items ({lst['retried']} resent)"
+        f"{list_count(lst['mission_type'], lst['items'], home_at_seq0)} ({lst['retried']} resent)"
         for lst in up["lists"]
     )
     out.print(
         f"[bold]Upload[/bold] to the fake ArduPilot through a radio losing "
         f"{radio['loss_each_way']:.0%} each way ({radio['up_dropped']} up and "
         f"{radio['down_dropped']} down packets dropped): {lists}; verified by download in "
-        f"{up['duration_s']:.2f} s, round trip {1000 * (up['rtt_s'] or 0):.0f} ms."
+        f"{duration_text(up['duration_s'])}, round trip {duration_text(up['rtt_s'] or 0)}."
     )
     f = s["flight"]
     out.print(
         f"[bold]Flight[/bold]: {'finished' if f['finished'] else 'NOT finished'} — "
-        f"{f['items_reached']} items reached, last item {f['last_item']}, vehicle "
+        f"{counted(f['items_reached'], 'item')} reached, last item {f['last_item']}, vehicle "
         f"{f['vehicle_state']}, peak {f['max_rel_alt_m']} m above home, "
         f"{f['duration_s']} s (simulated faster than real time)."
     )
@@ -165,3 +202,27 @@ def _print_summary(out: Any, s: dict[str, Any]) -> None:
         f"(open city.plan in QGroundControl; city.png shows both paths). "
         f"Done in {s['duration_s']} s."
     )
+
+
+def _task_demo(args: argparse.Namespace, loss: float, err: Any) -> int:
+    from scoutgcs.app.demo_tasks import run_task_demo
+    from scoutgcs.errors import EXIT_LINK
+
+    report = run_task_demo(
+        args.task,
+        args.outdir,
+        loss=loss,
+        seed=args.seed,
+        step=lambda text: err.print(f"[dim]•[/dim] {text}"),
+    )
+    if args.json:
+        print(json.dumps(report.to_json()))
+    else:
+        print(report.summary_line)
+        for v in report.vehicles:
+            state = f"verified, {v['items']} items" if v["ok"] else f"FAILED: {v['error']}"
+            print(f"vehicle {v['vehicle']}: {v['file']}: {state} in {v['duration_s']:.2f} s")
+        for warning in report.warnings:
+            print(f"note: {warning}")
+        print(f"wrote {', '.join(str(p) for p in report.files)} in {report.duration_s:.1f} s")
+    return 0 if all(v["ok"] for v in report.vehicles) else EXIT_LINK

@@ -1,0 +1,297 @@
+"""True 3D decisions: fly over an obstacle or around it, judged by flight time.
+
+The band projection flies around everything that reaches into the flight band. A climb over a
+long wall is often far quicker than the detour, so the time objective plans once per *band top*
+(the scouting height, then each group of taller obstacle tops up to the ceiling, plus the vertical
+clearance), each with the same exact 2D planner and altitude QP, and keeps the plan of least cost:
+
+    cost_s = flight time + OFF_HEIGHT_PENALTY_S_PER_M_S x integral of |z - h| dt
+
+Flight time follows a multicopter's waypoint navigation (ArduPilot's WPNAV_SPEED,
+WPNAV_SPEED_UP / _DN): horizontal and vertical motion run together, so each straight leg takes the
+longest of horizontal distance / speed and climb / climb rate (or descent / descent rate). The
+penalty is what the scouting height is worth: the sensors see best there. Since the band plan at
+the scouting height is always one of the candidates, the time objective is never worse than it.
+
+This module is the pure part (levels, costs, which obstacles a path went over); the pipeline runs
+the candidate plans.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from scoutgcs.config import (
+    COSTS,
+    DECIDE_LEVEL_STEP_M,
+    DECIDE_MAX_LEVELS,
+    MISSION_SPEED_M_S,
+    OCCUPIED_P,
+    PlannerSettings,
+    VehicleLimits,
+)
+from scoutgcs.errors import ConfigError
+from scoutgcs.maps.base import ObstacleMap
+from scoutgcs.planning.geometry import footprint
+from scoutgcs.planning.verify import sample_legs
+from scoutgcs.trajectory import FloatArray, IntArray
+
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class TimeModel:
+    """Speeds of the flight-time objective and the price of leaving the scouting height."""
+
+    speed_m_s: float
+    climb_rate_m_s: float
+    descent_rate_m_s: float
+    off_height_penalty_s_per_m_s: float
+    scout_height_m: float
+
+    @classmethod
+    def from_settings(cls, settings: PlannerSettings) -> TimeModel:
+        """The model a plan's settings describe; ConfigError names the first bad value."""
+        if settings.cost not in COSTS:
+            raise ConfigError(f"planner cost {settings.cost!r}: expected one of {', '.join(COSTS)}")
+        speed = MISSION_SPEED_M_S if settings.speed_m_s is None else settings.speed_m_s
+        for name, value in (
+            ("speed_m_s", speed),
+            ("climb_rate_m_s", settings.climb_rate_m_s),
+            ("descent_rate_m_s", settings.descent_rate_m_s),
+        ):
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"planner {name} {value!r}: expected a speed > 0 m/s")
+        penalty = settings.off_height_penalty_s_per_m_s
+        if not (math.isfinite(penalty) and penalty >= 0):
+            raise ConfigError(
+                f"planner off_height_penalty_s_per_m_s {penalty!r}: expected >= 0 s per m s"
+            )
+        return cls(
+            speed_m_s=float(speed),
+            climb_rate_m_s=float(settings.climb_rate_m_s),
+            descent_rate_m_s=float(settings.descent_rate_m_s),
+            off_height_penalty_s_per_m_s=float(penalty),
+            scout_height_m=float(settings.scout_height_m),
+        )
+
+
+@dataclass(frozen=True)
+class FlightCost:
+    """Flight time, metre-seconds away from the scouting height, and the combined cost."""
+
+    time_s: float
+    off_height_m_s: float
+    cost_s: float
+
+
+def flight_cost(points_m: FloatArray, model: TimeModel) -> FlightCost:
+    """Cost of flying the straight legs of ``points_m`` (N, 3), altitude linear along each leg."""
+    pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
+    if len(pts) < 2:
+        return FlightCost(0.0, 0.0, 0.0)
+    horizontal_m = np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1)
+    dz_m = np.diff(pts[:, 2])
+    vertical_s = np.where(dz_m > 0, dz_m / model.climb_rate_m_s, -dz_m / model.descent_rate_m_s)
+    leg_s = np.maximum(horizontal_m / model.speed_m_s, vertical_s)
+    # |z - h| is linear along a leg; its integral over the leg's duration in closed form.
+    a = pts[:-1, 2] - model.scout_height_m
+    b = pts[1:, 2] - model.scout_height_m
+    same_side = a * b >= 0
+    total = np.abs(a) + np.abs(b)
+    mean_off = np.where(
+        same_side,
+        0.5 * total,
+        np.divide(a * a + b * b, 2.0 * total, out=np.zeros_like(total), where=total > 0),
+    )
+    off_m_s = float((leg_s * mean_off).sum())
+    time_s = float(leg_s.sum())
+    return FlightCost(time_s, off_m_s, time_s + model.off_height_penalty_s_per_m_s * off_m_s)
+
+
+def rate_matched_vehicle(vehicle: VehicleLimits, model: TimeModel) -> VehicleLimits | None:
+    """The vehicle with its climb slope capped where climb and descent rates keep pace with the
+    horizontal speed (None when its own slope is already that gentle)."""
+    slope = min(model.climb_rate_m_s, model.descent_rate_m_s) / model.speed_m_s
+    if slope >= vehicle.max_climb_slope:
+        return None
+    return dataclasses.replace(vehicle, max_climb_m=slope * vehicle.step_m)
+
+
+def default_band_top_m(vehicle: VehicleLimits, settings: PlannerSettings) -> float:
+    """Today's band: up to the scouting height, or the ceiling if that is lower."""
+    return min(settings.scout_height_m, vehicle.max_alt_m)
+
+
+def band_levels_m(m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings) -> list[float]:
+    """Band tops to try, lowest first: today's band, then levels that clear taller obstacles.
+
+    An obstacle the band blocks can be flown over when its top plus the vertical clearance is
+    under the ceiling; such tops are grouped into ``DECIDE_LEVEL_STEP_M`` levels (rounded up, so
+    each level clears its whole group), at most ``DECIDE_MAX_LEVELS`` of them, spread over the
+    range. A 2D map (no heights) has only today's band.
+    """
+    base_m = default_band_top_m(vehicle, settings)
+    levels = [base_m]
+    if not m.has_heights:
+        return levels
+    clear_m = vehicle.vertical_clearance_m
+    tops = np.asarray(m.heightmap_m, dtype=np.float64)
+    need = tops[(tops > 0) & np.isfinite(tops)] + clear_m
+    need = need[(need > base_m) & (need <= vehicle.max_alt_m)]
+    if len(need) == 0:
+        return levels
+    grouped = np.unique(
+        np.minimum(np.ceil(need / DECIDE_LEVEL_STEP_M) * DECIDE_LEVEL_STEP_M, vehicle.max_alt_m)
+    )
+    if len(grouped) > DECIDE_MAX_LEVELS:
+        pick = np.unique(np.linspace(0, len(grouped) - 1, DECIDE_MAX_LEVELS).round().astype(int))
+        grouped = grouped[pick]
+    levels += [float(v) for v in grouped if v > base_m]
+    return levels
+
+
+@dataclass(frozen=True)
+class Overflight:
+    """One obstacle the band at the scouting height would fly around, which this path went over."""
+
+    label: int
+    top_m: float
+    centre_m: tuple[float, float]
+    flown_at_m: float
+    """Lowest altitude of the path above the obstacle."""
+
+
+def overflown_obstacles(
+    m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings, points_m: FloatArray
+) -> list[Overflight]:
+    """The obstacles (8-connected groups of columns) that today's band would have flown around
+    and that the flown polyline ``points_m`` (N, 3) crosses, in flight order."""
+    blocked = footprint(
+        m, "band", default_band_top_m(vehicle, settings), vehicle.vertical_clearance_m
+    )
+    if not blocked.any():
+        return []
+    labels, _ = ndimage.label(blocked, structure=np.ones((3, 3), dtype=bool))
+    grid = m.grid
+    samples, _ = sample_legs(np.asarray(points_m, dtype=np.float64), 0.25 * grid.resolution_m)
+    cells = grid.metres2cell(samples[:, :2])
+    inside = (
+        (cells[:, 0] >= 0)
+        & (cells[:, 0] < grid.shape[0])
+        & (cells[:, 1] >= 0)
+        & (cells[:, 1] < grid.shape[1])
+    )
+    cells, samples = cells[inside], samples[inside]
+    hit = labels[cells[:, 0], cells[:, 1]]
+    out: list[Overflight] = []
+    for label in dict.fromkeys(int(v) for v in hit if v > 0):
+        where = np.argwhere(labels == label)
+        centre = grid.cell2metres(where).mean(axis=0)
+        out.append(
+            Overflight(
+                label=label,
+                top_m=float(m.heightmap_m[where[:, 0], where[:, 1]].max()),
+                centre_m=(float(centre[0]), float(centre[1])),
+                flown_at_m=float(samples[hit == label, 2].min()),
+            )
+        )
+    return out
+
+
+def under_levels_m(
+    m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings
+) -> list[float]:
+    """Cruise altitudes under overhangs (3D occupancy only), highest first: each underside of a
+    solid that has nothing beneath it gives ``bottom - vertical clearance``, kept when that is
+    still the vertical clearance above the ground and below the scouting height."""
+    occ = m.occupancy
+    if occ is None or occ.ndim != 3:
+        return []
+    z_res = m.z_resolution_m if m.z_resolution_m is not None else m.resolution_m
+    solid = occ >= OCCUPIED_P
+    empty_below = np.cumsum(solid, axis=2) == 0  # nothing solid from the ground up to here
+    underside = solid[:, :, 1:] & empty_below[:, :, :-1]
+    if not underside.any():
+        return []
+    bottoms_m = (np.unique(np.nonzero(underside)[2]) + 1) * z_res
+    clear_m = vehicle.vertical_clearance_m
+    lowest_m = max(clear_m, vehicle.min_alt_m)
+    cruise = bottoms_m - clear_m
+    cruise = cruise[(cruise >= lowest_m) & (cruise < default_band_top_m(vehicle, settings))]
+    grouped = np.unique(np.floor(cruise / DECIDE_LEVEL_STEP_M) * DECIDE_LEVEL_STEP_M)
+    grouped = np.maximum(grouped, lowest_m)
+    return [float(v) for v in np.unique(grouped)[::-1][:DECIDE_MAX_LEVELS]]
+
+
+def clear_under_mask(m: ObstacleMap, cruise_m: float, vertical_clearance_m: float) -> BoolArray:
+    """Columns with nothing solid from the ground up to ``cruise_m`` + the vertical clearance:
+    where the vehicle may pass at ``cruise_m`` whatever is above it."""
+    occ = m.occupancy
+    if occ is None or occ.ndim != 3:
+        return np.asarray(m.heightmap_m <= 0, dtype=np.bool_)
+    z_res = m.z_resolution_m if m.z_resolution_m is not None else m.resolution_m
+    layers = min(occ.shape[2], math.ceil((cruise_m + vertical_clearance_m) / z_res - 1e-9))
+    return np.asarray(~(occ[:, :, :layers] >= OCCUPIED_P).any(axis=2), dtype=np.bool_)
+
+
+def envelope_profile(
+    distance_m: FloatArray,
+    lower_m: FloatArray,
+    upper_m: FloatArray,
+    height_m: float,
+    slope: float,
+) -> FloatArray | None:
+    """Altitudes nearest ``height_m`` inside per-sample bounds with |dz/ds| <= ``slope``.
+
+    The bounds are tightened by what the slope lets the vehicle reach (a forward and a backward
+    pass), then the height is clipped into them; min and max of slope-limited functions are
+    slope-limited, so the result keeps the slope. None when the bounds cross (no profile exists).
+    With one floor per sample and no ceilings below the band this is what the altitude QP finds.
+    """
+    d = np.asarray(distance_m, dtype=np.float64)
+    lo = np.asarray(lower_m, dtype=np.float64).copy()
+    hi = np.asarray(upper_m, dtype=np.float64).copy()
+    step = np.diff(d) * slope
+    for i in range(1, len(d)):
+        lo[i] = max(lo[i], lo[i - 1] - step[i - 1])
+        hi[i] = min(hi[i], hi[i - 1] + step[i - 1])
+    for i in range(len(d) - 2, -1, -1):
+        lo[i] = max(lo[i], lo[i + 1] - step[i])
+        hi[i] = min(hi[i], hi[i + 1] + step[i])
+    if np.any(lo > hi + 1e-9):
+        return None
+    return np.asarray(np.clip(height_m, lo, hi))
+
+
+def breakpoints(distance_m: FloatArray, z_m: FloatArray, keep: IntArray) -> IntArray:
+    """Indices where the piecewise-linear altitude changes slope, plus ``keep`` and both ends:
+    the flown legs then reproduce the profile exactly (no tolerance against ceilings)."""
+    d = np.asarray(distance_m, dtype=np.float64)
+    z = np.asarray(z_m, dtype=np.float64)
+    slope = np.diff(z) / np.maximum(np.diff(d), 1e-12)
+    bend = np.flatnonzero(np.abs(np.diff(slope)) > 1e-9) + 1
+    return np.unique(np.concatenate([[0, len(d) - 1], bend, np.asarray(keep, dtype=np.int64)]))
+
+
+def sample_polyline(points_m: FloatArray, spacing_m: float) -> tuple[FloatArray, IntArray]:
+    """Points along each leg at most ``spacing_m`` apart (every vertex exactly, once) and the
+    index of each vertex among them."""
+    pts = np.asarray(points_m, dtype=np.float64)
+    parts = [pts[:1]]
+    vertex_idx = [0]
+    for a, b in itertools.pairwise(pts):
+        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / spacing_m - 1e-9))
+        t = np.arange(1, n + 1)[:, None] / n
+        leg = (1.0 - t) * a + t * b
+        leg[-1] = b
+        parts.append(leg)
+        vertex_idx.append(vertex_idx[-1] + n)
+    return np.vstack(parts), np.asarray(vertex_idx, dtype=np.int64)
