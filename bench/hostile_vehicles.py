@@ -72,7 +72,8 @@ def run_scenario(scenario: Any) -> dict[str, Any]:
         if code == 0 and scenario.command == "upload":
             sent = sample_mission(scenario)
             holds_sent = compare_readback(sent.items, vehicle.stored(), sent.autopilot).verified
-    lines = [line for line in err.getvalue().splitlines() if line.strip()]
+    # The scratch folder is this run's, not the result's: name files without it.
+    lines = [line.replace(f"{tmp}/", "") for line in err.getvalue().splitlines() if line.strip()]
     traceback_seen = traceback_seen or any(line.startswith("Traceback") for line in lines)
     false_success = code == 0 and (not scenario.honest or not holds_sent)
     if code == 0:
