@@ -387,6 +387,13 @@ TERRAIN_SERVE_MAX_S = 20.0
 """... or for at most this long."""
 """Our heartbeat rate while connected (MAVLink's customary 1 Hz)."""
 LINK_SIGNING_KEY_BYTES = 32
+LINK_COMMAND_TIMEOUT_S = 120.0
+"""Default --timeout of upload/download/clear: the bound on the whole command."""
+LINK_DISCOVERY_S = 0.4
+"""How long to keep listening after the first autopilot heartbeat for a second one (every system
+is asked for a heartbeat at once, so this covers a round trip; the watch continues all command)."""
+LINK_WAIT_REPORT_S = 1.0
+"""How often "waiting for a heartbeat" progress is reported while nothing answers."""
 RTT_WINDOW_SAMPLES = 16
 """Round-trip samples kept; the timeout follows their median, robust to vehicle-side retries."""
 RTT_MARGIN_FACTOR = 1.25
@@ -430,9 +437,17 @@ class LinkSettings:
     download_attempts: int = 3
     """Whole-download attempts (from REQUEST_LIST again) after a retryable failure."""
     heartbeat_timeout_s: float = 5.0
-    """How long to wait for the vehicle's first heartbeat."""
+    """How long to wait for the vehicle's first heartbeat (within the command's --timeout)."""
     home_wait_s: float = 1.0
     """How long to wait for HOME_POSITION after asking for it (only when a home is missing)."""
+    busy_retries: int = 2
+    """Upload restarts after the vehicle refused the count as busy (PX4 "IGN MISSION_COUNT")."""
+    busy_wait_s: float = 5.5
+    """Wait before such a restart: PX4 closes a stale transfer after 5 s of silence."""
+    silent_retries: int = 5
+    """Sends without any answer at all before a transfer gives up (a deaf or mis-keyed vehicle)."""
+    silent_give_up_s: float = 3.0
+    """...but never sooner than this after it started (a rebooting vehicle is back within it)."""
 
     def __post_init__(self) -> None:
         from scoutgcs.errors import ConfigError
@@ -449,10 +464,17 @@ class LinkSettings:
             "upload_attempts",
             "download_item_retries",
             "download_attempts",
+            "silent_retries",
         ):
             if getattr(self, name) < 1:
                 raise ConfigError(f"link {name}: expected >= 1, got {getattr(self, name)}")
-        for name in ("total_timeout_s", "heartbeat_timeout_s", "home_wait_s"):
+        for name in (
+            "total_timeout_s",
+            "heartbeat_timeout_s",
+            "home_wait_s",
+            "busy_wait_s",
+            "silent_give_up_s",
+        ):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"link {name}: expected > 0 s, got {getattr(self, name)}")
 

@@ -15,12 +15,31 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
+from scoutgcs.config import LINK_COMMAND_TIMEOUT_S
+from scoutgcs.errors import EXIT_INTERRUPTED
 from scoutgcs.wording import duration_text, list_count
 
 if TYPE_CHECKING:
+    from scoutgcs.link.client import Session
     from scoutgcs.link.connection import Connection
 
 _TYPES = {"mission": 0, "fence": 1, "rally": 2, "all": 255}
+
+
+def _timeout_help() -> str:
+    """--timeout's help, with the defaults and the retry budget taken from the settings."""
+    from scoutgcs.config import LINK_COMMAND_TIMEOUT_S, LinkSettings
+
+    s = LinkSettings()
+    return (
+        f"bound in seconds on the whole command: heartbeat wait (at most "
+        f"{s.heartbeat_timeout_s:g} s of it), transfers and readback (default "
+        f"{LINK_COMMAND_TIMEOUT_S:g}). Retry budget per transfer: a resend after an adaptive "
+        f"timeout of {s.min_timeout_s:g}-{s.max_timeout_s:g} s, up to {s.max_retries} in a row "
+        f"without progress ({s.silent_retries} if the vehicle never answers); an upload restarts "
+        f"up to {s.upload_attempts} times, a download {s.download_attempts} times; a busy "
+        f"vehicle gets {s.busy_retries} retries after {s.busy_wait_s:g} s"
+    )
 
 
 UPLOAD_TYPES_HELP = (
@@ -57,7 +76,13 @@ def _common(
         default=types_default,
         help=types_help or f"which list(s) (default {types_default})",
     )
-    parser.add_argument("--sysid", type=int, default=None, help="the vehicle's system id")
+    parser.add_argument(
+        "--sysid",
+        type=int,
+        default=None,
+        help="the vehicle's system id (needed when several autopilots share the link; default: "
+        "the only autopilot heard)",
+    )
     parser.add_argument("--compid", type=int, default=None, help="the vehicle's component id")
     parser.add_argument(
         "--signing-key", metavar="HEX", default=None, help="MAVLink 2 signing key (64 hex digits)"
@@ -65,9 +90,9 @@ def _common(
     parser.add_argument(
         "--timeout",
         type=float,
-        default=5.0,
+        default=LINK_COMMAND_TIMEOUT_S,
         metavar="S",
-        help="seconds to wait for the vehicle's heartbeat (default 5)",
+        help=_timeout_help(),
     )
     parser.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
 
@@ -124,22 +149,56 @@ def register(subparsers: Any) -> None:
 
 
 def _connect(args: argparse.Namespace) -> Connection:
+    """Open the link and select the vehicle; starts the clock of the command's ``--timeout``."""
+    import time
+
+    from scoutgcs.config import LinkSettings
     from scoutgcs.errors import ConfigError, ConnectionFailed
     from scoutgcs.link.connection import connect, parse_url
 
-    if not args.timeout > 0:
-        raise ConfigError(f"--timeout {args.timeout}: expected > 0 s")
+    if not (args.timeout > 0 and math.isfinite(args.timeout)):
+        raise ConfigError(f"--timeout {args.timeout}: expected a number of seconds > 0")
     try:
         parse_url(args.connect)
     except ConnectionFailed as exc:  # a malformed URL is bad input (exit 3), not a link failure
         raise ConfigError(f"--connect: {exc}") from None
+    args.deadline_s = time.monotonic() + args.timeout
+
+    def waiting(elapsed_s: float, limit_s: float) -> None:
+        print(
+            f"waiting for a vehicle heartbeat on {args.connect} ({elapsed_s:.0f} of {limit_s:g} s)",
+            file=sys.stderr,
+        )
+
     return connect(
         args.connect,
         sysid=args.sysid,
         compid=args.compid,
         signing_key=args.signing_key,
-        timeout_s=args.timeout,
+        timeout_s=min(args.timeout, LinkSettings().heartbeat_timeout_s),
+        on_wait=waiting,
     )
+
+
+def _session(args: argparse.Namespace, conn: Connection) -> Session:
+    """The link session, bounded by the command's ``--timeout``."""
+    from scoutgcs.link.client import Session
+
+    return Session(conn, deadline_s=args.deadline_s, timeout_s=args.timeout)
+
+
+def _vehicle_json(conn: Connection) -> dict[str, Any]:
+    vehicle = conn.vehicle
+    if vehicle is None:
+        return {}
+    return {"sysid": vehicle.sysid, "compid": vehicle.compid}
+
+
+def _vehicle_text(conn: Connection) -> str:
+    vehicle = conn.vehicle
+    if vehicle is None:
+        return ""
+    return f" (vehicle sysid {vehicle.sysid} compid {vehicle.compid}, {vehicle.autopilot_label})"
 
 
 @contextmanager
@@ -226,13 +285,21 @@ def _upload(args: argparse.Namespace) -> int:
         if chosen is None and vehicle == Autopilot.PX4:
             mission = read_mission(args.file, autopilot=vehicle)  # a WPL home line is not an item
         warn_notes(args.file, notes(mission))
-        report = upload(
-            conn,
-            mission,
-            kinds,
-            verify=not args.no_verify,
-            progress=progress,
-        )
+        where = _Where(progress)
+        try:
+            report = upload(
+                _session(args, conn),
+                mission,
+                kinds,
+                verify=not args.no_verify,
+                progress=where,
+            )
+        except KeyboardInterrupt:
+            print(
+                f"scoutgcs: interrupted: {where.what_the_vehicle_holds(conn, args)}",
+                file=sys.stderr,
+            )
+            return EXIT_INTERRUPTED
         if terrain is not None:
             from scoutgcs.link.terrain import serve_terrain
 
@@ -253,8 +320,49 @@ def _upload(args: argparse.Namespace) -> int:
         if cleared
         else ""
     )
-    _emit(args, summary, f"{text} in {duration_text(report.duration_s)}: {state}")
+    for lst in report.lists:
+        for note in lst.readback_notes:
+            print(f"note: {lst.mission_type} readback: {note}", file=sys.stderr)
+    took = duration_text(report.duration_s)
+    _emit(args, summary, f"{text} in {took}{_vehicle_text(conn)}: {state}")
     return 0
+
+
+class _Where:
+    """Remembers how far an upload got (the progress stages), to say what an interrupt left."""
+
+    def __init__(self, inner: Callable[[str, int, int], None] | None) -> None:
+        self.inner = inner
+        self.stage = ""
+        self.done = 0
+        self.total = 0
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        self.stage, self.done, self.total = stage, done, total
+        if self.inner is not None:
+            self.inner(stage, done, total)
+
+    def what_the_vehicle_holds(self, conn: Connection, args: argparse.Namespace) -> str:
+        from scoutgcs.mission.items import Autopilot
+
+        check = f"check with: scoutgcs download --connect {args.connect} -o check.plan"
+        verb, _, name = self.stage.partition(" ")
+        vehicle = conn.vehicle.autopilot if conn.vehicle else Autopilot.GENERIC
+        if verb == "verify":
+            return f"the vehicle had ACCEPTED the {name} list, not yet verified; {check}"
+        if not verb:
+            return f"before any item went out; the vehicle keeps what it held; {check}"
+        stored = f"after the vehicle stored {self.done} of {self.total} {name} items"
+        if vehicle == Autopilot.ARDUPILOT and name == "mission":
+            held = (
+                "ArduPilot writes missions in place, so it may now hold a partial mission (the "
+                f"new items up to {max(self.done - 1, 0)}, then old ones): do not fly it"
+            )
+        elif vehicle == Autopilot.PX4 or name == "fence":  # ArduPilot buffers fences
+            held = f"the vehicle keeps its previous {name} list until an upload completes"
+        else:
+            held = "the vehicle may hold its previous, a partial or the new list"
+        return f"{stored}; {held}; {check}, then upload again or clear"
 
 
 def _check_vehicle_values(lists: dict[Any, tuple[Any, ...]], args: argparse.Namespace) -> None:
@@ -287,7 +395,7 @@ def _download(args: argparse.Namespace) -> int:
 
     from scoutgcs.cli.notes import warn_notes
     from scoutgcs.errors import ConfigError
-    from scoutgcs.link.client import Session, download, vehicle_home
+    from scoutgcs.link.client import download, vehicle_home
     from scoutgcs.mission.formats import format_for, write_mission
     from scoutgcs.mission.items import Autopilot, Mission, MissionType
     from scoutgcs.mission.retarget import planned_home
@@ -307,7 +415,7 @@ def _download(args: argparse.Namespace) -> int:
             )
     notes: list[str] = []
     with _connect(args) as conn, _progress_bar(sys.stderr.isatty()) as progress:
-        session = Session(conn)
+        session = _session(args, conn)
         lists = {kind: tuple(download(session, kind, progress=progress)) for kind in kinds}
         _check_vehicle_values(lists, args)
         autopilot = session.autopilot
@@ -341,7 +449,13 @@ def _download(args: argparse.Namespace) -> int:
         # An empty vehicle is an answer, not a link failure: exit 0, say so, write nothing.
         _emit(
             args,
-            {"ok": True, "file": None, "empty": True, "autopilot": autopilot.name.lower()},
+            {
+                "ok": True,
+                "file": None,
+                "empty": True,
+                "autopilot": autopilot.name.lower(),
+                "vehicle": _vehicle_json(conn),
+            },
             f"download: the vehicle's {asked} empty{only_home}{dropped if left_out else ''}; "
             f"nothing written to {args.output}",
         )
@@ -363,6 +477,7 @@ def _download(args: argparse.Namespace) -> int:
         "ok": True,
         "file": args.output,
         "autopilot": autopilot.name.lower(),
+        "vehicle": _vehicle_json(conn),
         "left_out": left_out,
         "notes": notes,
         **counts,
@@ -372,7 +487,11 @@ def _download(args: argparse.Namespace) -> int:
     empty = [k for k in counts if k not in present]
     text += f" (no {' or '.join(empty)} on the vehicle)" if empty else ""
     note = f" ({' and '.join(left_out)} left out: {fmt.SUFFIXES[0]} cannot hold them)"
-    _emit(args, summary, f"downloaded {text} to {args.output}{note if left_out else ''}")
+    _emit(
+        args,
+        summary,
+        f"downloaded {text} to {args.output}{note if left_out else ''}{_vehicle_text(conn)}",
+    )
     return 0
 
 
@@ -382,7 +501,7 @@ def _clear(args: argparse.Namespace) -> int:
     Each list is cleared with its own MISSION_CLEAR_ALL rather than one for MAV_MISSION_TYPE_ALL,
     which not every stack answers.
     """
-    from scoutgcs.link.client import Session, clear
+    from scoutgcs.link.client import clear
     from scoutgcs.mission.items import MissionType
 
     kinds = (
@@ -391,13 +510,18 @@ def _clear(args: argparse.Namespace) -> int:
         else (MissionType(_TYPES[args.mission_type]),)
     )
     with _connect(args) as conn:
-        session = Session(conn)
+        session = _session(args, conn)
         for kind in kinds:
             clear(session, kind)
     names = [kind.name.lower() for kind in kinds]
     lists = (
         "mission, fence and rally lists" if len(names) == len(_TYPES) - 1 else f"{names[0]} list"
     )
-    summary = {"ok": True, "cleared": args.mission_type, "lists": names}
-    _emit(args, summary, f"cleared the vehicle's {lists}")
+    summary = {
+        "ok": True,
+        "cleared": args.mission_type,
+        "lists": names,
+        "vehicle": _vehicle_json(conn),
+    }
+    _emit(args, summary, f"cleared the vehicle's {lists}{_vehicle_text(conn)}")
     return 0

@@ -9,6 +9,7 @@ raises :class:`TransferFailed` with the machine's diagnosis.
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -22,10 +23,13 @@ from scoutgcs.link.messages import (
     MSG_ID_HOME_POSITION,
     Ack,
     CommandLong,
+    CurrentSeq,
     HomePosition,
+    Item,
+    Message,
     MissionResult,
 )
-from scoutgcs.link.readback import readback_differences
+from scoutgcs.link.readback import Readback, Storage, compare_readback
 from scoutgcs.link.transfer import (
     Clear,
     Download,
@@ -60,6 +64,8 @@ class ListReport:
     received: int = 0
     retried: int = 0
     warnings: list[str] = field(default_factory=list)
+    readback_notes: list[str] = field(default_factory=list)
+    """Fields the vehicle normalised or does not store, as its stack is known to (not failures)."""
 
 
 @dataclass
@@ -93,12 +99,31 @@ class UploadReport:
 
 
 class Session:
-    """Per-connection state the transfers share: settings and the round-trip estimate."""
+    """Per-connection state the transfers share: settings, the round-trip estimate, the deadline.
 
-    def __init__(self, conn: Connection, settings: LinkSettings | None = None) -> None:
+    ``deadline_s`` (on the connection's monotonic clock) bounds everything run in the session:
+    a transfer still running then is cancelled and fails naming where it stood, so a command's
+    ``--timeout`` holds however slowly the vehicle answers.
+    """
+
+    def __init__(
+        self,
+        conn: Connection,
+        settings: LinkSettings | None = None,
+        *,
+        deadline_s: float = math.inf,
+        timeout_s: float | None = None,
+    ) -> None:
         self.conn = conn
         self.settings = settings if settings is not None else LinkSettings()
         self.rtt = RttEstimator(self.settings)
+        self.deadline_s = deadline_s
+        self.timeout_s = timeout_s
+        """The user's bound (for the message), when the deadline came from one."""
+        self.mission_totals: list[tuple[float, int]] = []
+        """(time, total) of each MISSION_CURRENT that carried an item count."""
+        self.pending_final_ack: tuple[int, int] | None = None
+        """(mission_type, count) of the last finished download: its final ACK may be lost."""
         self.home: HomeDegM | None = None
         """The vehicle's last HOME_POSITION (lat_deg, lon_deg, alt_amsl_m), once one is seen."""
 
@@ -117,11 +142,19 @@ class Session:
             conn.send(msg)
         try:
             while not machine.done:
-                wait_s = machine.deadline_s - conn.now_s()
+                if conn.now_s() >= self.deadline_s:
+                    for msg in machine.expire(conn.now_s(), self._expired_reason()):
+                        conn.send(msg)
+                    break
+                wait_s = min(machine.deadline_s, self.deadline_s) - conn.now_s()
                 incoming = conn.recv(wait_s) if wait_s > 0 else None
                 self._note(incoming)
                 now_s = conn.now_s()
                 out = machine.receive(incoming, now_s) if incoming is not None else []
+                if isinstance(incoming, CurrentSeq) and incoming.total > 0:
+                    self.mission_totals.append((now_s, incoming.total))
+                if incoming is not None and not out:
+                    out = self._answer_stale(incoming)
                 out += machine.poll(now_s)
                 for msg in out:
                     conn.send(msg)
@@ -132,6 +165,22 @@ class Session:
                 conn.send(msg)
             raise
         return machine
+
+    def _expired_reason(self) -> str:
+        bound = f"--timeout of {self.timeout_s:g} s" if self.timeout_s else "deadline"
+        return f"the command's {bound} ran out (raise --timeout for a slow link)"
+
+    def _answer_stale(self, msg: Message) -> list[Message]:
+        """Re-send the final ACK of the previous download when the vehicle re-sends its last item
+        (PX4 keeps the download open, busy, until that ACK or its 5 s timeout)."""
+        pending = self.pending_final_ack
+        if (
+            pending is not None
+            and isinstance(msg, Item)
+            and (msg.item.mission_type, msg.item.seq + 1) == pending
+        ):
+            return [Ack(MissionResult.ACCEPTED, pending[0])]
+        return []
 
 
 def _session(conn: Connection | Session, settings: LinkSettings | None) -> Session:
@@ -203,10 +252,12 @@ def download(
             progress(f"download {name}", m.received_count, m.n_items)
 
     attempts = session.settings.download_attempts
+    session.pending_final_ack = None
     for attempt in range(1, attempts + 1):
         machine = Download(mission_type, session.settings, session.rtt, window=_window(session))
         session.run(machine, report)
         if machine.status is TransferStatus.SUCCEEDED:
+            session.pending_final_ack = (int(mission_type), machine.n_items)
             return list(machine.items)
         diagnosis = machine.diagnosis
         if diagnosis is None or not diagnosis.retryable or attempt == attempts:
@@ -262,10 +313,16 @@ def _upload_list(
     kind: MissionType,
     report: ListReport,
     progress: ProgressCallback | None,
-) -> None:
+    probe: Callable[[], Readback | None] | None = None,
+) -> Readback | None:
+    """Upload one list, restarting after retryable failures. Returns the readback when it was
+    already taken (to settle a lost final ACK); None when the vehicle's ACK confirmed it."""
     name = kind.name.lower()
     attempts = session.settings.upload_attempts
-    for attempt in range(1, attempts + 1):
+    busy_left = session.settings.busy_retries
+    attempt = 0
+    while True:
+        attempt += 1
         report.attempts = attempt
         machine = Upload(items, kind, session.settings, session.rtt)
 
@@ -280,14 +337,51 @@ def _upload_list(
         report.upload_s += machine.duration_s
         report.warnings.extend(collapse_warnings(machine.warnings))
         if machine.status is TransferStatus.SUCCEEDED:
-            return
+            return None
         diagnosis = machine.diagnosis
-        if diagnosis is None or not diagnosis.retryable or attempt == attempts:
+        if diagnosis is not None and diagnosis.unconfirmed and probe is not None:
+            # Restarting costs a whole upload; reading back costs the same as the verify we owe.
+            result = probe()
+            if result is not None and result.verified:
+                report.warnings.append(
+                    f"the vehicle's final ACK never came ({diagnosis.reason}); the readback "
+                    "shows it holds the list"
+                )
+                return result
+        if diagnosis is not None and diagnosis.busy and busy_left > 0:
+            busy_left -= 1
+            _wait_until_idle(session, report, diagnosis.reason)
+            attempt -= 1  # a busy refusal stored nothing: it does not use up an attempt
+            continue
+        if diagnosis is not None and diagnosis.busy:
+            retries = session.settings.busy_retries
+            raise TransferFailed(f"{diagnosis} (still busy after {retries} retries)")
+        if diagnosis is None or not diagnosis.retryable or attempt >= attempts:
             suffix = f" (attempt {attempt} of {attempts})" if attempt > 1 else ""
             raise TransferFailed(f"{diagnosis}{_silence_hint(session, diagnosis)}{suffix}")
         # Tell the vehicle to drop the half-done transfer before restarting (PX4 needs it).
         session.conn.send(Ack(MissionResult.OPERATION_CANCELLED, kind))
         report.warnings.append(f"attempt {attempt} failed ({diagnosis.reason}); restarting")
+
+
+def _wait_until_idle(session: Session, report: ListReport, reason: str) -> None:
+    """A busy vehicle: close our own previous download if that is what keeps it busy (its final
+    ACK was lost), else wait out the vehicle's operation timeout (PX4: 5 s) before retrying."""
+    pending = session.pending_final_ack
+    if pending is not None:
+        session.pending_final_ack = None
+        session.conn.send(Ack(MissionResult.ACCEPTED, pending[0]))
+        report.warnings.append(f"{reason}; re-sent the final ACK of our last download, retrying")
+        wait_s = session.rtt.timeout_s()
+    else:
+        report.warnings.append(
+            f"{reason}; retrying after the vehicle's {session.settings.busy_wait_s:g} s timeout"
+        )
+        wait_s = session.settings.busy_wait_s
+    conn = session.conn
+    until_s = min(conn.now_s() + wait_s, session.deadline_s)
+    while conn.now_s() < until_s:
+        conn.recv(until_s - conn.now_s())
 
 
 def upload(
@@ -318,6 +412,7 @@ def upload(
     stack = vehicle.autopilot
     if stack == Autopilot.GENERIC and mission.autopilot == Autopilot.ARDUPILOT:
         stack = Autopilot.ARDUPILOT  # a generic peer stores seq 0 verbatim; skipping it is harmless
+    storage = Storage(stack, vehicle.vehicle_type)
     for kind, clear_if_empty in kinds:
         items = mission.items_of(kind)
         report = ListReport(kind.name.lower(), len(items))
@@ -326,22 +421,57 @@ def upload(
             clear(session, kind)
             report.cleared = True
             continue
-        _upload_list(session, items, kind, report, progress)
-        if verify:
-            verify_started_s = session.conn.now_s()
+
+        def read_back(
+            items: Sequence[MissionItem] = items,
+            kind: MissionType = kind,
+            report: ListReport = report,
+        ) -> Readback:
+            started_s = session.conn.now_s()
             got = download(session, kind, progress=_renamed(progress, "verify"))
-            report.verify_s = session.conn.now_s() - verify_started_s
-            diffs = readback_differences(items, got, stack, kind)
+            report.verify_s += session.conn.now_s() - started_s
+            return compare_readback(items, got, storage, kind)
+
+        def probe() -> Readback | None:
+            try:
+                return read_back()
+            except TransferFailed:
+                return None
+
+        early = _upload_list(session, items, kind, report, progress, probe if verify else None)
+        accepted_s = session.conn.now_s()
+        if verify:
+            result = early if early is not None else read_back()
+            diffs = result.differences
             if diffs:
                 shown = "; ".join(diffs[:3]) + ("" if len(diffs) <= 3 else f"; +{len(diffs) - 3}")
                 raise TransferFailed(
                     f"verify of the {kind.name.lower()} list failed: the vehicle ACCEPTED the "
                     f"upload but reads back differently: {shown}"
                 )
+            if kind == MissionType.MISSION:
+                _check_mission_total(session, len(items), stack, accepted_s)
+            report.readback_notes = result.notes
             report.verified = True
     out.duration_s = session.conn.now_s() - started_s
     out.rtt_s = session.rtt.srtt_s
     return out
+
+
+def _check_mission_total(session: Session, sent: int, stack: Autopilot, accepted_s: float) -> None:
+    """The vehicle's own count (MISSION_CURRENT.total) after our ACK must be our mission's.
+
+    A different total means the mission changed after we finished: another ground station
+    uploaded or cleared. ArduPilot may count its home item or not, so both are accepted there.
+    """
+    expected = {sent, sent - 1} if stack == Autopilot.ARDUPILOT else {sent}
+    for seen_s, total in session.mission_totals:
+        if seen_s > accepted_s and total not in expected:
+            raise TransferFailed(
+                f"the vehicle reported {total} mission items (MISSION_CURRENT) after accepting "
+                f"our {sent}: another ground station changed its mission; check with "
+                "scoutgcs download"
+            )
 
 
 def _renamed(progress: ProgressCallback | None, verb: str) -> ProgressCallback | None:

@@ -45,6 +45,7 @@ from scoutgcs.link.messages import (
     CommandResult,
     Count,
     CurrentSeq,
+    ForeignTransfer,
     Item,
     Message,
     MissionResult,
@@ -94,6 +95,11 @@ class Diagnosis:
     retried: int
     retryable: bool
     """True when a fresh attempt may succeed (timeouts, lost ACK); False for a vehicle NACK."""
+    busy: bool = False
+    """The vehicle refused to start because another transfer is still open on it (PX4)."""
+    unconfirmed: bool = False
+    """Every item went out as requested and only the final ACK is missing: the vehicle may well
+    hold the list (MAVSDK's server never re-sends a lost ACK), so a readback can settle it."""
 
     def __str__(self) -> str:
         if self.stage == "items" and self.seq is not None:
@@ -151,6 +157,8 @@ class TransferMachine:
     """Timers, retry counting, statistics and failure bookkeeping shared by every machine."""
 
     operation = "transfer"
+    watch_other_stations = True
+    """Fail when another ground station's mission transfer shows up (not for commands)."""
 
     def __init__(self, mission_type: int, settings: LinkSettings, rtt: RttEstimator | None) -> None:
         self.mission_type = int(mission_type)
@@ -198,6 +206,15 @@ class TransferMachine:
         if self.done or not self._started:
             return []
         self.stats.received += 1
+        if isinstance(msg, ForeignTransfer) and self.watch_other_stations:
+            self._fail(
+                now_s,
+                "another ground station is using the vehicle's mission protocol "
+                f"({msg.description}); only one transfer can run at a time, so nothing it or we "
+                "send can be trusted until it stops",
+                retryable=False,
+            )
+            return []
         out = self._on_message(msg, now_s)
         if out is None:
             self.stats.ignored += 1
@@ -219,6 +236,11 @@ class TransferMachine:
             return []
         self._retries += 1
         limit = self._retry_limit()
+        silent = self._last_vehicle is None
+        if silent:
+            limit = min(limit, self.settings.silent_retries)
+            if self._retries > limit and now_s - self.started_s < self.settings.silent_give_up_s:
+                limit = self._retries  # a fast link's short timeouts: keep asking a while longer
         if self._retries > limit:
             if self._last_vehicle is None:
                 # No answer to anything we sent: a fresh attempt would only repeat the silence.
@@ -240,6 +262,13 @@ class TransferMachine:
         out = self._on_timeout(now_s)
         self._arm(now_s)
         return self._count(out)
+
+    def expire(self, now_s: float, reason: str) -> list[Message]:
+        """The caller's overall deadline passed: fail (not retryable) and tell the vehicle."""
+        if self.done:
+            return []
+        self._fail(now_s, reason, retryable=False)
+        return self._count([Ack(MissionResult.OPERATION_CANCELLED, self.mission_type)])
 
     def cancel(self, now_s: float) -> list[Message]:
         """Abort: tell the vehicle with MISSION_ACK(OPERATION_CANCELLED) so that it goes idle."""
@@ -283,7 +312,10 @@ class TransferMachine:
         self.stage = "done"
         self.finished_s = now_s
 
-    def _fail(self, now_s: float, reason: str, *, retryable: bool) -> None:
+    def _unconfirmed(self) -> bool:
+        return False
+
+    def _fail(self, now_s: float, reason: str, *, retryable: bool, busy: bool = False) -> None:
         self.status = TransferStatus.FAILED
         self.finished_s = now_s
         self.diagnosis = Diagnosis(
@@ -296,6 +328,8 @@ class TransferMachine:
             received=self.stats.received,
             retried=self.stats.retried,
             retryable=retryable,
+            busy=busy,
+            unconfirmed=retryable and self._unconfirmed(),
         )
 
 
@@ -354,6 +388,7 @@ class Upload(TransferMachine):
         """The vehicle has stored every item below this seq."""
         self._first_sent_s: dict[int, float] = {}
         self._sends: dict[int, int] = {}
+        self._last_sent_s: dict[int, float] = {}
         self._count_sent_s = math.nan
         self._count_sends = 0
         self._final_refusals = 0
@@ -388,6 +423,7 @@ class Upload(TransferMachine):
 
     def _send_item(self, seq: int, now_s: float) -> Item:
         self._sends[seq] = self._sends.get(seq, 0) + 1
+        self._last_sent_s[seq] = now_s
         self._first_sent_s.setdefault(seq, now_s)
         return Item(self.items[seq])
 
@@ -424,11 +460,24 @@ class Upload(TransferMachine):
             self._progress()
         elif seq in self._sends:
             self.stats.rerequested += 1
+            if now_s - self._last_sent_s.get(seq, -math.inf) < self._echo_window_s():
+                # The same request twice within a fraction of a round trip is a duplicate on
+                # the link (or PX4 re-asking after a duplicated item): answering every copy
+                # multiplies them on a duplicating radio.
+                return []
         if self.highest_requested == self.n_items - 1:
             self.stage = "final ack"
         out: list[Message] = [self._send_item(seq, now_s)]
         self._arm(now_s)
         return out
+
+    def _echo_window_s(self) -> float:
+        srtt_s = self.rtt.srtt_s
+        return (
+            self.settings.min_timeout_s
+            if srtt_s is None
+            else max(self.settings.min_timeout_s, srtt_s / 2)
+        )
 
     def _on_ack(self, result: int, now_s: float) -> list[Message]:
         if result == MissionResult.ACCEPTED:
@@ -477,6 +526,17 @@ class Upload(TransferMachine):
             )
             self._arm(now_s)
             return [self._send_item(self.n_items - 1, now_s)]
+        if result == MissionResult.ERROR and self.stage == "count":
+            # PX4 refuses a COUNT with ERROR while any transfer is open on it ("IGN MISSION_COUNT:
+            # Busy"), e.g. a download whose final ACK was lost: worth retrying once it is idle.
+            self._fail(
+                now_s,
+                f"vehicle refused the count with {result_name(result)} (busy with another "
+                "transfer)",
+                retryable=True,
+                busy=True,
+            )
+            return []
         reason = f"vehicle rejected the upload with {result_name(result)}"
         self._fail(now_s, reason, retryable=self._probed_last)
         return []
@@ -484,6 +544,9 @@ class Upload(TransferMachine):
     @property
     def _last_item_sent(self) -> bool:
         return self.n_items - 1 in self._sends
+
+    def _unconfirmed(self) -> bool:
+        return self.stage == "final ack" and self._last_item_sent
 
     def _on_timeout(self, now_s: float) -> list[Message]:
         if self.stage == "count":
@@ -565,7 +628,18 @@ class Download(TransferMachine):
 
     def _on_message(self, msg: Message, now_s: float) -> list[Message] | None:
         if isinstance(msg, Count):
-            if msg.mission_type != self.mission_type or self.stage != "request list":
+            if msg.mission_type != self.mission_type:
+                return None
+            if self.stage == "items" and msg.count != self.n_items:
+                self._heard(msg)
+                self._fail(
+                    now_s,
+                    f"the vehicle's list changed during the download (count {self.n_items}, then "
+                    f"{msg.count}): another ground station may be changing it",
+                    retryable=True,
+                )
+                return []
+            if self.stage != "request list":
                 return None
             self._heard(msg)
             if self._list_sends == 1:
@@ -581,6 +655,19 @@ class Download(TransferMachine):
             return out
         if isinstance(msg, Item):
             item = msg.item
+            if (
+                self.stage == "items"
+                and item.mission_type == self.mission_type
+                and self._received.get(item.seq, item) != item
+            ):
+                self._heard(msg)
+                self._fail(
+                    now_s,
+                    f"the vehicle sent item {item.seq} twice with different contents: its list "
+                    "changed during the download (another ground station?)",
+                    retryable=True,
+                )
+                return []
             if (
                 item.mission_type != self.mission_type
                 or self.stage != "items"
@@ -685,6 +772,8 @@ class SetCurrentItem(TransferMachine):
     Success is only ever shown by MISSION_CURRENT reporting ``seq`` (protocol.md A4).
     """
 
+    watch_other_stations = False
+
     def __init__(
         self, seq: int, settings: LinkSettings | None = None, rtt: RttEstimator | None = None
     ) -> None:
@@ -749,6 +838,8 @@ class StartMission(TransferMachine):
     Only an ACCEPTED (or IN_PROGRESS) acknowledgement counts; a refusal names the MAV_RESULT. On a
     real vehicle the mode and arming state decide whether it is accepted.
     """
+
+    watch_other_stations = False
 
     def __init__(
         self, settings: LinkSettings | None = None, rtt: RttEstimator | None = None

@@ -62,7 +62,8 @@ def test_download_of_an_empty_vehicle_is_done_not_a_link_failure(
     printed = capsys.readouterr()
     assert "nothing written" in printed.err
     assert json.loads(printed.out) == {
-        "ok": True, "file": None, "empty": True, "autopilot": "ardupilot"
+        "ok": True, "file": None, "empty": True, "autopilot": "ardupilot",
+        "vehicle": {"sysid": 1, "compid": 1},
     }  # fmt: skip
     assert not out.exists()
 
