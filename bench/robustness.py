@@ -206,11 +206,13 @@ def summarise(outcomes: list[Outcome], vehicles: list[dict[str, Any]] | None, qu
         lines.append("Hostile-vehicle scenarios: not present (bench/hostile_vehicles.py).")
     else:
         false_success = sum(bool(r.get("false_success")) for r in vehicles)
+        tracebacks = sum(bool(r.get("traceback")) for r in vehicles)
         worst = max((float(r.get("seconds", 0.0)) for r in vehicles), default=0.0)
         lines += [
-            "| hostile vehicles | scenarios | false successes | max s |",
-            "|---|---|---|---|",
-            f"| all | {len(vehicles)} | {false_success} | {worst:.1f} |",
+            "| hostile vehicles (bench/hostile_vehicles.py) | scenarios | false successes "
+            "| tracebacks | max s |",
+            "|---|---|---|---|---|",
+            f"| all | {len(vehicles)} | {false_success} | {tracebacks} | {worst:.1f} |",
         ]
     return "\n".join(lines)
 
