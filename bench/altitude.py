@@ -25,8 +25,6 @@ from scoutgcs.planning.altitude import (
 )
 
 RESULTS = Path(__file__).with_name("RESULTS.md")
-START_MARK = "<!-- bench:altitude:start -->"
-END_MARK = "<!-- bench:altitude:end -->"
 CEILING_M = 120.0
 GROUND_FLOOR_M = 5.0
 BLOCK_FLOOR_RANGE_M = (10.0, 60.0)
@@ -127,15 +125,9 @@ NOTE = (
 
 
 def write_results(rows: list[str]) -> None:
-    block = "\n".join([START_MARK, "### Altitude QP", "", NOTE, "", *rows, END_MARK])
-    text = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else ""
-    if START_MARK in text and END_MARK in text:
-        head, rest = text.split(START_MARK, 1)
-        _, tail = rest.split(END_MARK, 1)
-        text = head + block + tail
-    else:
-        text = text.rstrip("\n") + ("\n\n" if text else "") + block + "\n"
-    RESULTS.write_text(text, encoding="utf-8")
+    from sections import write_section  # bench/ is on sys.path when a bench runs as a script
+
+    write_section("altitude", "Altitude QP", "\n".join(["### Altitude QP", "", NOTE, "", *rows]))
 
 
 def main() -> None:

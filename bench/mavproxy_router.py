@@ -26,8 +26,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 os.environ.setdefault("MAVLINK20", "1")
 
 RESULTS = Path(__file__).with_name("RESULTS.md")
-START_MARK = "<!-- bench:files:start -->"
-END_MARK = "<!-- bench:files:end -->"
 FIELD = Path(__file__).resolve().parent.parent / "tests" / "data" / "field"
 PLAN = FIELD / "px4_multicopter_mission_geofence_avoid.plan"
 LOSSES = (0.0, 0.10, 0.20)
@@ -213,21 +211,9 @@ def table(rows: list[dict[str, Any]], gcs: list[tuple[float, int, int]], note: s
 
 
 def write_results(text_block: str) -> None:
-    """Replace only the text between the files markers (re-read just before writing)."""
-    text = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else "# Benchmark results\n"
-    block = f"{START_MARK}\n{text_block}{END_MARK}"
-    if START_MARK in text and END_MARK in text:
-        head, rest = text.split(START_MARK, 1)
-        _, tail = rest.split(END_MARK, 1)
-        text = head + block + tail
-    else:
-        text = (
-            text.rstrip("\n") + "\n\n## Field set-up: uploads through MAVProxy\n\n" + block + "\n"
-        )
-    fd, tmp = tempfile.mkstemp(prefix=".RESULTS.", suffix=".tmp", dir=RESULTS.parent)
-    with os.fdopen(fd, "w", encoding="utf-8") as handle:
-        handle.write(text)
-    os.replace(tmp, RESULTS)
+    from sections import write_section  # bench/ is on sys.path when a bench runs as a script
+
+    write_section("files", "Field set-up: uploads through MAVProxy", text_block)
 
 
 def main(argv: list[str] | None = None) -> int:

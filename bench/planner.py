@@ -393,17 +393,9 @@ def pipeline_rows(sizes_m: tuple[int, ...]) -> list[str]:
 
 
 def write_results(table: str) -> None:
-    block = f"{START_MARK}\n{table}\n{END_MARK}"
-    text = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
-    if START_MARK in text and END_MARK in text:
-        head, rest = text.split(START_MARK, 1)
-        _, tail = rest.split(END_MARK, 1)
-        text = head + block + tail
-    else:
-        text = text.rstrip("\n") + "\n\n## 2D planners\n\n" + block + "\n"
-    tmp = RESULTS.with_suffix(".md.tmp")
-    tmp.write_text(text)
-    tmp.replace(RESULTS)
+    from sections import write_section  # bench/ is on sys.path when a bench runs as a script
+
+    write_section("planner", "2D planners", table)
 
 
 SUB_START = "<!-- planner:3d:start -->"

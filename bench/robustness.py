@@ -34,7 +34,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 
-from results_md import write_section  # noqa: E402
+from sections import write_section  # noqa: E402
 
 from hostile_inputs.corpus import Case, build_corpus, make_base_files  # noqa: E402
 from scoutgcs.cli import main  # noqa: E402
@@ -243,7 +243,7 @@ def main_bench(argv: Sequence[str] | None = None) -> int:
             print(f"FAIL {o.case[:80]}: {o.code} {o.seconds:.1f}s {o.rss_mb:.0f}MB "
                   f"{o.stderr_lines}l {o.first_line}", file=sys.stderr)  # fmt: skip
     if not args.no_write and not args.only:
-        write_section("robustness", table, "Robustness (fuzz corpus)")
+        write_section("robustness", "Robustness (fuzz corpus)", table)
     return 0
 
 

@@ -39,8 +39,6 @@ from scoutgcs.tasks.lanes import Lane, axes
 from scoutgcs.tasks.survey import SurveyRequest, fly_survey, lay_survey
 
 RESULTS = Path(__file__).with_name("RESULTS.md")
-START_MARK = "<!-- bench:tasks:start -->"
-END_MARK = "<!-- bench:tasks:end -->"
 QGC_TURNAROUND_M = 10.0
 """QGroundControl's default turnaround distance beyond the polygon at each transect end."""
 LENGTH_BOUND_FACTOR = 1.15
@@ -181,17 +179,9 @@ def survey_cases(quick: bool) -> list[SurveyCase]:
 
 
 def write_results(table: str) -> None:
-    block = f"{START_MARK}\n{table}\n{END_MARK}"
-    text = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
-    if START_MARK in text and END_MARK in text:
-        head, rest = text.split(START_MARK, 1)
-        _, tail = rest.split(END_MARK, 1)
-        text = head + block + tail
-    else:
-        text = text.rstrip("\n") + "\n\n## Scouting tasks\n\n" + block + "\n"
-    tmp = RESULTS.with_suffix(".md.tmp")
-    tmp.write_text(text)
-    tmp.replace(RESULTS)
+    from sections import write_section  # bench/ is on sys.path when a bench runs as a script
+
+    write_section("tasks", "Scouting tasks", table)
 
 
 def ortools_order(table: np.ndarray, time_limit_s: float) -> list[int]:

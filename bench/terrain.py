@@ -28,8 +28,6 @@ from pathlib import Path
 import numpy as np
 
 RESULTS = Path(__file__).with_name("RESULTS.md")
-START_MARK = "<!-- bench:terrain:start -->"
-END_MARK = "<!-- bench:terrain:end -->"
 UTM32N = "EPSG:32632"
 WEST_M, SOUTH_M = 465_000.0, 5_247_000.0
 HEIGHT_M = 35.0
@@ -284,17 +282,9 @@ def big_rows(folder: Path, size_px: int) -> list[str]:
 
 
 def write_results(table: str) -> None:
-    block = f"{START_MARK}\n{table}\n{END_MARK}"
-    text = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
-    if START_MARK in text and END_MARK in text:
-        head, rest = text.split(START_MARK, 1)
-        _, tail = rest.split(END_MARK, 1)
-        text = head + block + tail
-    else:
-        text = text.rstrip("\n") + "\n\n## Terrain\n\n" + block + "\n"
-    tmp = RESULTS.with_suffix(".md.tmp")
-    tmp.write_text(text)
-    tmp.replace(RESULTS)
+    from sections import write_section  # bench/ is on sys.path when a bench runs as a script
+
+    write_section("terrain", "Terrain", table)
 
 
 def main(argv: list[str] | None = None) -> int:

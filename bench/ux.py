@@ -23,8 +23,6 @@ from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatu
 from scoutgcs.planning.path2d.seed import SeedPlanner
 
 RESULTS = Path(__file__).with_name("RESULTS.md")
-START_MARK = "<!-- bench:ux:start -->"
-END_MARK = "<!-- bench:ux:end -->"
 REPEATS = 3
 CASES = [
     ("builtin:city-block", (5.0, 5.0), (210.0, 205.0)),
@@ -92,18 +90,9 @@ def run(quick: bool) -> str:
 
 
 def write_results(table: str) -> None:
-    block = f"{START_MARK}\n{table}\n{END_MARK}"
-    text = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
-    if START_MARK in text and END_MARK in text:
-        head, rest = text.split(START_MARK, 1)
-        _, tail = rest.split(END_MARK, 1)
-        text = head + block + tail
-    else:
-        text = text.rstrip("\n") + "\n\n## Seed method: mission waypoints after reduction\n\n"
-        text += block + "\n"
-    tmp = RESULTS.with_suffix(".md.tmp")
-    tmp.write_text(text)
-    tmp.replace(RESULTS)
+    from sections import write_section  # bench/ is on sys.path when a bench runs as a script
+
+    write_section("ux", "Seed method: mission waypoints after reduction", table)
 
 
 def main(argv: list[str] | None = None) -> int:
