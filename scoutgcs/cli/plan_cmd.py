@@ -14,6 +14,7 @@ import sys
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
+from scoutgcs.cli.plan_settings import map_origin, mission_settings_from_flags, parse_flag_point
 from scoutgcs.config import (
     COSTS,
     MESH_MARGIN_M,
@@ -239,7 +240,9 @@ def _terrain_options(args: argparse.Namespace, sc: Any) -> Any:
     from scoutgcs.app.pipeline import TerrainOptions
 
     coords = args.coords or (sc.coords if sc is not None else "local")
-    area = tuple(_point(c, "--area", (2,), coords) for c in (args.area or "").split(";") if c)
+    area = tuple(
+        parse_flag_point(c, "--area", (2,), coords) for c in (args.area or "").split(";") if c
+    )
     return TerrainOptions(
         coords=coords,
         ground=args.ground or (sc.ground if sc is not None else None),
@@ -247,22 +250,6 @@ def _terrain_options(args: argparse.Namespace, sc: Any) -> Any:
         start_on_roof=args.start_on_roof,
         target_on_roof=args.target_on_roof,
     )
-
-
-def _point(
-    text: str, flag: str, dims: tuple[int, ...] = (2, 3), coords: str = "local"
-) -> tuple[float, ...]:
-    parts = [s.strip() for s in text.split(",")]
-    names = {2: "X,Y", 3: "X,Y,Z"} if coords == "local" else {2: "LAT,LON", 3: "LAT,LON,H"}
-    shape = " or ".join(names[d] for d in dims)
-    unit = "in metres" if coords == "local" else "(degrees; H in metres above ground)"
-    try:
-        values = tuple(float(s) for s in parts)
-    except ValueError:
-        raise ConfigError(f"{flag} {text!r}: expected {shape} {unit}") from None
-    if len(values) not in dims or not all(math.isfinite(v) for v in values):
-        raise ConfigError(f"{flag} {text!r}: expected {shape} {unit} (finite numbers)")
-    return values
 
 
 def _in(
@@ -343,11 +330,11 @@ def _plan(args: argparse.Namespace) -> int:
 
         map_source = with_extent(map_source, args.extent)
     if args.start:
-        start = _point(args.start, "--start", coords=terrain.coords)
+        start = parse_flag_point(args.start, "--start", coords=terrain.coords)
     if args.target:
-        target = _point(args.target, "--target", coords=terrain.coords)
+        target = parse_flag_point(args.target, "--target", coords=terrain.coords)
     if args.via:
-        via = [_point(v, "--via", (2,), terrain.coords) for v in args.via]
+        via = [parse_flag_point(v, "--via", (2,), terrain.coords) for v in args.via]
     if map_source is None or start is None or target is None:
         print(
             "scoutgcs plan: give SCENARIO.toml, or --map, --start and --target",
@@ -387,7 +374,7 @@ def _plan(args: argparse.Namespace) -> int:
     )
     if args.origin:
         origin = GeoOrigin.parse(args.origin)
-    mission_settings = _mission_settings(args, mission_settings)
+    mission_settings = mission_settings_from_flags(args, mission_settings)
     if planner.speed_m_s is None:  # the time objective flies at the mission's speed
         planner = dataclasses.replace(planner, speed_m_s=mission_settings.speed_m_s)
     outputs = [*args.output, *([args.png] if args.png else [])]
@@ -424,7 +411,7 @@ def _plan(args: argparse.Namespace) -> int:
         raise outcome.error
     planned = outcome.planned
     assert planned is not None
-    origin = _map_origin(planned.map, origin, bool(args.origin))
+    origin = map_origin(planned.map, origin, bool(args.origin))
     written: list[str] = []
     try:
         result = write_plan_outputs(
@@ -464,20 +451,6 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def _map_origin(m: Any, origin: Any, from_flag: bool) -> Any:
-    """A georeferenced map brings its own origin (home = the start on the ground)."""
-    from scoutgcs.mission.geo import GeoOrigin
-
-    if m.geo is None:
-        return origin
-    if from_flag:
-        raise ConfigError(
-            f"--origin is not used with the georeferenced map {m.source}: home is the start on "
-            "the ground, placed by the map"
-        )
-    return GeoOrigin(m.geo.lat_deg, m.geo.lon_deg, m.geo.alt_amsl_m)
-
-
 def _draw_failure(outcome: PlanOutcome, outputs: list[str]) -> list[str]:
     """A failed plan still gets its pictures (where the method stopped is what they are for);
     no other output is written for it."""
@@ -499,31 +472,6 @@ def _draw_failure(outcome: PlanOutcome, outputs: list[str]) -> list[str]:
         drawn.append(png)
         print(f"scoutgcs: drew the failed plan to where it stopped: {png}", file=sys.stderr)
     return drawn
-
-
-def _mission_settings(args: argparse.Namespace, base: MissionSettings) -> MissionSettings:
-    """The scenario's [mission] settings with the command-line flags on top."""
-    rally = tuple(_point(r, "--rally") for r in args.rally)
-    changes = {
-        k: v
-        for k, v in {
-            "autopilot": args.autopilot,
-            "speed_m_s": args.speed,
-            "trigger_distance_m": args.trigger_distance,
-            "overlap": args.overlap,
-            "camera_hfov_deg": args.camera_fov,
-            "camera": False if args.no_camera else None,
-            "acceptance_radius_m": args.acceptance_radius,
-            "end": args.end,
-            "alt_frame": args.alt_frame,
-            "fence": args.fence,
-            "fence_margin_m": args.fence_margin,
-            "rally_points_m": rally or None,
-            "scout_height_m": args.height,
-        }.items()
-        if v is not None
-    }
-    return dataclasses.replace(base, **changes)
 
 
 def _jsonable(metrics: dict[str, Any]) -> dict[str, Any]:

@@ -46,7 +46,7 @@ def plan_sites(args: argparse.Namespace) -> int:
     from scoutgcs.app.task_inputs import parse_point, parse_sites
     from scoutgcs.app.task_outputs import write_task_outputs
     from scoutgcs.app.task_shares import Endurance
-    from scoutgcs.cli.plan_cmd import _mission_settings
+    from scoutgcs.cli.plan_settings import mission_settings_from_flags
     from scoutgcs.config import MissionSettings
     from scoutgcs.maps import load_map
     from scoutgcs.mission.geo import GeoOrigin
@@ -55,15 +55,13 @@ def plan_sites(args: argparse.Namespace) -> int:
         print("scoutgcs plan --visit: give --map and --start", file=sys.stderr)
         return EXIT_USAGE
     coords = getattr(args, "coords", None) or "local"
-    from scoutgcs.cli.plan_cmd import _map_origin
+    from scoutgcs.cli.plan_settings import map_origin
 
     m = load_map(args.map, resolution_m=args.resolution)
     # A georeferenced map places itself (and WGS84 input); --origin places any other map.
-    origin = _map_origin(
-        m, GeoOrigin.parse(args.origin) if args.origin else None, bool(args.origin)
-    )
+    origin = map_origin(m, GeoOrigin.parse(args.origin) if args.origin else None, bool(args.origin))
     vehicle, planner = task_flags.vehicle_and_planner(args)
-    mission = _mission_settings(args, MissionSettings())
+    mission = mission_settings_from_flags(args, MissionSettings())
     endurance = Endurance(
         task_flags.positive(args.max_distance, "--max-distance"),
         task_flags.positive(args.max_flight_time, "--max-flight-time"),

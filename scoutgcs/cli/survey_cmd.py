@@ -109,16 +109,14 @@ def _survey(args: argparse.Namespace) -> int:
     from scoutgcs.app.task_inputs import parse_area, parse_point
     from scoutgcs.app.task_outputs import write_task_outputs
     from scoutgcs.app.task_shares import Endurance
-    from scoutgcs.cli.plan_cmd import _map_origin
+    from scoutgcs.cli.plan_settings import map_origin
     from scoutgcs.maps import load_map
     from scoutgcs.mission.geo import GeoOrigin
     from scoutgcs.tasks.survey import SurveyRequest
 
     m = load_map(args.map, resolution_m=args.resolution)
     # A georeferenced map places itself (and WGS84 input); --origin places any other map.
-    origin = _map_origin(
-        m, GeoOrigin.parse(args.origin) if args.origin else None, bool(args.origin)
-    )
+    origin = map_origin(m, GeoOrigin.parse(args.origin) if args.origin else None, bool(args.origin))
     vehicle, planner = task_flags.vehicle_and_planner(args)
     mission = task_flags.mission_settings(args)
     endurance = Endurance(
