@@ -271,11 +271,26 @@ def clear(
     mission_type: int = MissionType.MISSION,
     *,
     settings: LinkSettings | None = None,
+    warnings: list[str] | None = None,
 ) -> None:
-    """MISSION_CLEAR_ALL for ``mission_type`` (255 clears all three lists)."""
+    """MISSION_CLEAR_ALL for ``mission_type`` (255 clears all three lists).
+
+    PX4 ignores a clear without a word while any transfer is open (e.g. our last download whose
+    final ACK was lost), so on PX4 an unanswered clear is retried the way a busy count is
+    (:func:`_wait_until_idle`, at most ``busy_retries`` times). ``warnings`` collects what that
+    did, for the caller's report.
+    """
     session = _session(conn, settings)
-    machine = session.run(Clear(mission_type, session.settings, session.rtt))
-    if machine.status is not TransferStatus.SUCCEEDED:
+    busy_left = session.settings.busy_retries
+    while True:
+        machine = session.run(Clear(mission_type, session.settings, session.rtt))
+        if machine.status is TransferStatus.SUCCEEDED:
+            return
+        diagnosis = machine.diagnosis
+        if busy_left > 0 and session.autopilot == Autopilot.PX4 and diagnosis is not None:
+            busy_left -= 1
+            _wait_until_idle(session, warnings if warnings is not None else [], diagnosis.reason)
+            continue
         raise _failed(machine, session)
 
 
@@ -350,7 +365,7 @@ def _upload_list(
                 return result
         if diagnosis is not None and diagnosis.busy and busy_left > 0:
             busy_left -= 1
-            _wait_until_idle(session, report, diagnosis.reason)
+            _wait_until_idle(session, report.warnings, diagnosis.reason)
             attempt -= 1  # a busy refusal stored nothing: it does not use up an attempt
             continue
         if diagnosis is not None and diagnosis.busy:
@@ -364,17 +379,17 @@ def _upload_list(
         report.warnings.append(f"attempt {attempt} failed ({diagnosis.reason}); restarting")
 
 
-def _wait_until_idle(session: Session, report: ListReport, reason: str) -> None:
+def _wait_until_idle(session: Session, warnings: list[str], reason: str) -> None:
     """A busy vehicle: close our own previous download if that is what keeps it busy (its final
     ACK was lost), else wait out the vehicle's operation timeout (PX4: 5 s) before retrying."""
     pending = session.pending_final_ack
     if pending is not None:
         session.pending_final_ack = None
         session.conn.send(Ack(MissionResult.ACCEPTED, pending[0]))
-        report.warnings.append(f"{reason}; re-sent the final ACK of our last download, retrying")
+        warnings.append(f"{reason}; re-sent the final ACK of our last download, retrying")
         wait_s = session.rtt.timeout_s()
     else:
-        report.warnings.append(
+        warnings.append(
             f"{reason}; retrying after the vehicle's {session.settings.busy_wait_s:g} s timeout"
         )
         wait_s = session.settings.busy_wait_s
@@ -418,7 +433,7 @@ def upload(
         report = ListReport(kind.name.lower(), len(items))
         out.lists.append(report)
         if not items and clear_if_empty:
-            clear(session, kind)
+            clear(session, kind, warnings=report.warnings)
             report.cleared = True
             continue
 

@@ -205,3 +205,33 @@ def test_random_fault_soak_never_reports_a_false_success(
         outcomes["verified"] += 1
         fake.stop()
     assert outcomes["verified"] > 0 and outcomes["failed"] > 0  # both branches were exercised
+
+
+@pytest.mark.timeout(30)
+def test_px4_busy_with_an_unfinished_download_still_gets_its_clear(
+    fake_autopilot: Callable[..., Any],
+) -> None:
+    # PX4 ignores MISSION_CLEAR_ALL without a word while a transfer is open, here a download of
+    # ours whose items were never requested (as after a lost final ACK): it stays busy for its
+    # 5 s operation timeout, longer than one clear's retries last.
+    from scoutgcs.link.messages import Count, RequestList
+
+    fake = fake_autopilot(flavor="px4")
+    rally = MissionItem(0, MavFrame.GLOBAL_RELATIVE_ALT, MavCmd.NAV_RALLY_POINT, x=HOME[0],
+                        y=HOME[1], z=20.0, mission_type=MissionType.RALLY)  # fmt: skip
+    fake.set_stored(MissionType.RALLY, [rally])
+    fake.set_stored(MissionType.MISSION, [
+        MissionItem(seq, MavFrame.GLOBAL_RELATIVE_ALT_INT, MavCmd.NAV_WAYPOINT,
+                    current=int(seq == 0), x=HOME[0], y=HOME[1], z=20.0) for seq in range(2)
+    ])  # fmt: skip
+    settings = LinkSettings(busy_wait_s=2.5)
+    with connect(fake.connect_url, timeout_s=3.0) as conn:
+        conn.send(RequestList(MissionType.MISSION))
+        deadline_s = conn.now_s() + 2.0
+        while conn.now_s() < deadline_s and not isinstance(conn.recv(0.2), Count):
+            pass
+        assert fake.busy
+        warnings: list[str] = []
+        clear(conn, MissionType.RALLY, settings=settings, warnings=warnings)
+    assert fake.stored(MissionType.RALLY) == []
+    assert any("timeout" in w for w in warnings)
