@@ -58,6 +58,12 @@ def gentle(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     )
 
 
+def _plan_over_ridge(dsm: Path, dtm: Path, out: Path, *extra: str) -> int:
+    """``scoutgcs plan`` across the gentle DSM/DTM pair, valley to far slope, into ``out``."""
+    argv = ["plan", "--map", str(dsm), "--ground", str(dtm), "--start", "30,150"]
+    return main([*argv, "--target", "1150,1000", *extra, "-o", str(out)])
+
+
 def _dtm_amsl_at(dtm: Path, lat: float, lon: float) -> float:
     """The DTM under a WGS84 point, read straight from the raster (an independent check)."""
     import rasterio
@@ -78,22 +84,7 @@ def test_mission_altitudes_over_terrain_are_the_height_above_the_dtm(
 ) -> None:
     dsm, dtm = gentle
     out = tmp_path / "m.plan"
-    argv = [
-        "plan",
-        "--map",
-        str(dsm),
-        "--ground",
-        str(dtm),
-        "--start",
-        "30,150",
-        "--target",
-        "1150,1000",
-        "--alt-frame",
-        frame,
-        "-o",
-        str(out),
-    ]
-    assert main(argv) == EXIT_OK
+    assert _plan_over_ridge(dsm, dtm, out, "--alt-frame", frame) == EXIT_OK
     plan = json.loads(out.read_text())
     home_lat, home_lon, home_alt = plan["mission"]["plannedHomePosition"]
     assert home_alt == pytest.approx(_dtm_amsl_at(dtm, home_lat, home_lon), abs=0.5)
@@ -111,22 +102,7 @@ def test_terrain_frame_items_carry_the_height_above_ground(
 ) -> None:
     dsm, dtm = gentle
     out = tmp_path / "t.plan"
-    argv = [
-        "plan",
-        "--map",
-        str(dsm),
-        "--ground",
-        str(dtm),
-        "--start",
-        "30,150",
-        "--target",
-        "1150,1000",
-        "--alt-frame",
-        "terrain",
-        "-o",
-        str(out),
-    ]
-    assert main(argv) == EXIT_OK
+    assert _plan_over_ridge(dsm, dtm, out, "--alt-frame", "terrain") == EXIT_OK
     items = json.loads(out.read_text())["mission"]["items"]
     flown = _positional(items)
     assert flown and all(it["frame"] == 10 and it["AltitudeMode"] == 4 for it in flown)
@@ -322,22 +298,7 @@ def test_geojson_of_a_terrain_frame_mission_says_what_its_altitudes_are(
 ) -> None:
     dsm, dtm = gentle
     out = tmp_path / "t.geojson"
-    argv = [
-        "plan",
-        "--map",
-        str(dsm),
-        "--ground",
-        str(dtm),
-        "--start",
-        "30,150",
-        "--target",
-        "1150,1000",
-        "--alt-frame",
-        "terrain",
-        "-o",
-        str(out),
-    ]
-    assert main(argv) == EXIT_OK
+    assert _plan_over_ridge(dsm, dtm, out, "--alt-frame", "terrain") == EXIT_OK
     line = next(
         f
         for f in json.loads(out.read_text())["features"]
@@ -396,20 +357,7 @@ def test_a_path_file_over_a_geotiff_redraws_and_exports_in_its_own_frame(
 
     dsm, dtm = gentle
     local = tmp_path / "ridge.json"
-    argv = [
-        "plan",
-        "--map",
-        str(dsm),
-        "--ground",
-        str(dtm),
-        "--start",
-        "30,150",
-        "--target",
-        "1150,1000",
-        "-o",
-        str(local),
-    ]
-    assert main(argv) == EXIT_OK
+    assert _plan_over_ridge(dsm, dtm, local) == EXIT_OK
     pf = read_path_json(local)
     assert pf.origin is not None and pf.map is not None
     origin = (pf.origin.lat_deg, pf.origin.lon_deg, pf.origin.alt_amsl_m)
