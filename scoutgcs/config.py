@@ -116,8 +116,10 @@ MAX_MAP_CELLS = 400_000_000
 allocating, from headers and extents (:mod:`scoutgcs.maps.budget`)."""
 MAX_CELLS_FLAG = "--max-cells"
 """The command-line option that raises the map size budget (named in every refusal)."""
-MAP_BYTES_PER_CELL = 8
-"""Bytes one cell takes in a float64 layer (what a refusal reports as the size)."""
+MAP_BYTES_PER_CELL = 50
+"""Peak memory a plan needs per map cell, measured (a 16 M-cell PNG: 27 bytes a cell to load, its
+float64 probability and height layers; about 47 a cell at the peak of a plan, with the footprint,
+the inflation and the grid search): what a refusal reports as the size it would take."""
 DEFAULT_MAP_RESOLUTION_M = 1.0
 """Cell size for sources that carry none (.npy, .png, meshes, built-ins)."""
 CITY_SIZE_M = 220.0

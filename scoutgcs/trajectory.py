@@ -16,8 +16,21 @@ IntArray = NDArray[np.int64]
 
 
 def frozen_array(values: object, dtype: type = np.float64) -> NDArray:  # type: ignore[type-arg]
-    """A read-only copy of ``values``: stage outputs are shared, so nobody may write into them."""
+    """A read-only copy of ``values``: stage outputs are shared, so nobody may write into them.
+
+    An array that is already read-only and of ``dtype`` is shared, not copied: freezing is its
+    owner's promise that nobody writes into it, and a map of a hundred million cells should not
+    briefly need twice its memory on the way into a dataclass.
+    """
+    if isinstance(values, np.ndarray) and not values.flags.writeable and values.dtype == dtype:
+        return values
     array: NDArray = np.array(values, dtype=dtype, copy=True)  # type: ignore[type-arg]
+    array.setflags(write=False)
+    return array
+
+
+def frozen_in_place(array: NDArray) -> NDArray:  # type: ignore[type-arg]
+    """``array`` itself made read-only: for a fresh array its maker hands over and never touches."""
     array.setflags(write=False)
     return array
 

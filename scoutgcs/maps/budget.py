@@ -63,7 +63,8 @@ def check_map_cells(source: object, shape: Sequence[int | float], what: str = "t
         gib = cells * MAP_BYTES_PER_CELL / 2**30
         size = f"{gib:,.1f} GiB" if gib < 1e6 else f"{gib:.1e} GiB"
         raise MapError(
-            f"{source}: {what} would be {dims} = {_count(cells)} cells (about {size}), over the "
+            f"{source}: {what} would be {dims} = {_count(cells)} cells (about {size} to plan "
+            f"over), over the "
             f"map budget of {budget:,} cells; raise it with {MAX_CELLS_FLAG} N if that is intended"
         )
     return cells

@@ -22,7 +22,7 @@ from scoutgcs.errors import MapError
 from scoutgcs.maps.base import UNBOUNDED_HEIGHT_M, ObstacleMap
 from scoutgcs.maps.budget import check_map_cells
 from scoutgcs.maps.registry import register_suffix
-from scoutgcs.trajectory import FloatArray, GridSpec
+from scoutgcs.trajectory import FloatArray, GridSpec, frozen_in_place
 
 NPZ_KEYS = ("occupancy", "heightmap_m", "resolution_m", "z_resolution_m", "origin_m")
 NPZ_MAX_ITEM_BYTES = 16
@@ -46,12 +46,13 @@ def occupancy_map(
     """
     p = _checked_occupancy(occupancy, source)
     res = _checked_resolution(resolution_m, "resolution_m", source)
-    unknown = (p > FREE_P) & (p < OCCUPIED_P)
+    unknown = frozen_in_place((p > FREE_P) & (p < OCCUPIED_P))
     solid = p >= OCCUPIED_P
     solid |= unknown
     grid = GridSpec((p.shape[0], p.shape[1]), res, origin_m)
     if p.ndim == 2:
-        heights = np.where(solid, UNBOUNDED_HEIGHT_M, 0.0)
+        heights = frozen_in_place(np.where(solid, UNBOUNDED_HEIGHT_M, 0.0))
+        del solid
         return ObstacleMap(
             grid, heights, occupancy=p, unknown=unknown, has_heights=False, source=source
         )
@@ -60,7 +61,7 @@ def occupancy_map(
     any_solid = solid.any(axis=2)
     # argmax on the reversed column finds the highest solid layer.
     top = p.shape[2] - 1 - np.argmax(solid[:, :, ::-1], axis=2)
-    heights = np.where(any_solid, (top + 1) * z_res, 0.0)
+    heights = frozen_in_place(np.where(any_solid, (top + 1) * z_res, 0.0))
     return ObstacleMap(
         grid, heights, occupancy=p, z_resolution_m=z_res, unknown=unknown, source=source
     )
@@ -156,7 +157,7 @@ def load_png(path: Path, resolution_m: float | None) -> ObstacleMap:
                 with Image.open(path) as img:
                     width_px, height_px = img.size
                     check_map_cells(src, (width_px, height_px), "the image")
-                    grey = np.asarray(img.convert("L"), dtype=np.float64)
+                    grey = np.asarray(img.convert("L"), dtype=np.uint8)
             finally:
                 Image.MAX_IMAGE_PIXELS = pillow_limit
     except MapError:
@@ -165,9 +166,12 @@ def load_png(path: Path, resolution_m: float | None) -> ObstacleMap:
         raise MapError(f"{src}: not a readable image ({_reason(exc)})") from None
     if grey.size == 0:
         raise MapError(f"{src}: the image is empty")
-    darkness = 1.0 - grey / 255.0
     # Image rows run north to south and columns west to east; maps are [ix (east), iy (north)].
-    occupancy = darkness[::-1, :].T
+    # A 256-entry table turns the bytes into probabilities in one pass: no float copy of the
+    # image on the way (a big image would otherwise need three times the map's memory here).
+    darkness = 1.0 - np.arange(256, dtype=np.float64) / 255.0
+    occupancy = frozen_in_place(darkness[grey[::-1, :].T])
+    del grey
     res = DEFAULT_MAP_RESOLUTION_M if resolution_m is None else resolution_m
     return occupancy_map(occupancy, res, source=src)
 
@@ -238,7 +242,7 @@ def _checked_numeric(values: NDArray[np.generic], name: str, src: str) -> FloatA
         raise MapError(f"{src}: {name} must hold numbers or booleans, got dtype {arr.dtype}")
     if arr.size == 0:
         raise MapError(f"{src}: {name} is empty (shape {arr.shape})")
-    out = arr.astype(np.float64)
+    out = arr.astype(np.float64, copy=False)  # a read-only float array is shared, not copied
     if not np.all(np.isfinite(out)):
         raise MapError(f"{src}: {name} contains NaN or infinite values")
     return out

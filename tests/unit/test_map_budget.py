@@ -24,7 +24,7 @@ from scoutgcs.maps import load_map
 from scoutgcs.maps.budget import check_map_cells, map_cell_budget, map_cells, max_map_cells
 
 ONE_LINE_BUDGET = re.compile(
-    r"= [\d,.e+]+ cells \(about .* GiB\), over the map budget of [\d,]+ cells; "
+    r"= [\d,.e+]+ cells \(about .* GiB to plan over\), over the map budget of [\d,]+ cells; "
     r"raise it with --max-cells N"
 )
 

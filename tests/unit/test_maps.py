@@ -55,6 +55,28 @@ def test_2d_occupancy_is_unbounded_where_occupied_or_unknown() -> None:
     np.testing.assert_array_equal(m.unknown, [[0, 0, 1], [1, 0, 0]])
 
 
+def test_a_map_never_changes_when_the_callers_array_does() -> None:
+    occ = np.zeros((3, 3))
+    m = occupancy_map(occ, 1.0)
+    occ[1, 1] = 1.0
+    assert m.occupancy is not None and m.occupancy[1, 1] == 0.0
+    assert not np.isinf(m.heightmap_m).any()
+    with pytest.raises(ValueError):
+        m.occupancy[0, 0] = 1.0  # type: ignore[index]
+
+
+def test_a_png_map_holds_its_probabilities_once(tmp_path: Path) -> None:
+    """The loader hands its fresh array over: the map shares it instead of copying it again."""
+    path = tmp_path / "grey.png"
+    Image.fromarray(np.array([[0, 128, 255]], dtype=np.uint8), "L").save(path)
+    m = load_map(path)
+    assert m.occupancy is not None
+    np.testing.assert_allclose(m.occupancy[:, 0], [1.0, 1 - 128 / 255, 0.0])
+    assert m.occupancy.base is None or not m.occupancy.base.flags.writeable
+    again = occupancy_map(m.occupancy, 1.0)
+    assert again.occupancy is m.occupancy
+
+
 def test_layered_npz_fixture_reads_heights_origin_and_unknown() -> None:
     m = load_map(DATA / "layers.npz")
     assert m.grid.origin_m == (100.0, -50.0)
