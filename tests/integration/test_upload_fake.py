@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from typing import Any
 
@@ -235,3 +236,59 @@ def test_px4_busy_with_an_unfinished_download_still_gets_its_clear(
         clear(conn, MissionType.RALLY, settings=settings, warnings=warnings)
     assert fake.stored(MissionType.RALLY) == []
     assert any("timeout" in w for w in warnings)
+
+
+@pytest.mark.parametrize(
+    ("flavor", "autopilot"), [("ardupilot", Autopilot.ARDUPILOT), ("px4", Autopilot.PX4)]
+)
+def test_concurrent_uploads_from_five_stations_leave_the_last_verified_mission_on_the_vehicle(
+    fake_autopilot: Callable[..., Any], flavor: str, autopilot: Autopilot
+) -> None:
+    """Five stations upload different missions at once: the vehicle serialises them (PX4 refuses
+    a second count as busy), each verify reads back after its own final ACK, so whatever each
+    says holds at its moment, and what the vehicle keeps is the mission verified last: never a
+    mixture, never a station that verified a mission the vehicle did not hold after it."""
+    import threading
+    import time
+
+    fake = fake_autopilot(flavor=flavor)
+    base = mission_for(autopilot, 30)
+    missions = [
+        dataclasses.replace(
+            base,
+            items=tuple(
+                dataclasses.replace(it, z=it.z + 10.0 * k) if it.seq > 0 else it
+                for it in base.items
+            ),
+        )
+        for k in range(5)
+    ]
+    start = threading.Barrier(len(missions))
+    outcomes: dict[int, tuple[bool, float]] = {}
+
+    def station(k: int) -> None:
+        with _connect(fake.connect_url) as conn:
+            start.wait()
+            try:
+                report = upload(conn, missions[k])
+                outcomes[k] = (report.lists[0].verified, time.monotonic())
+            except TransferFailed:
+                outcomes[k] = (False, time.monotonic())
+
+    threads = [threading.Thread(target=station, args=(k,)) for k in range(len(missions))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=45)
+    assert sorted(outcomes) == list(range(len(missions)))  # nobody hung
+    verified = [k for k, (ok, _) in outcomes.items() if ok]
+    assert verified, outcomes
+    held = fake.stored()
+    holders = [
+        k
+        for k in range(len(missions))
+        if not readback_differences(missions[k].items, held, autopilot)
+    ]
+    assert len(holders) == 1  # one whole mission, not a mixture
+    last_verified = max(verified, key=lambda k: outcomes[k][1])
+    assert holders == [last_verified]
