@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from scoutgcs import __version__
-from scoutgcs.config import MAX_CELLS_FLAG, MAX_MAP_CELLS
+from scoutgcs.config import MAP_BYTES_PER_CELL, MAX_CELLS_FLAG, MAX_MAP_CELLS
 from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_USAGE, ScoutError
 
 # One module per subcommand (scoutgcs/cli/<name>.py), in the order --help lists them.
@@ -159,6 +159,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc()
         print(f"scoutgcs: error: {_os_error_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except MemoryError as exc:
+        # A legitimately large input on a machine with less free memory than it needs: the
+        # budget (--max-cells) refuses what no machine could hold; this is the rest.
+        if args.debug:
+            traceback.print_exc()
+        print(f"scoutgcs: error: {_memory_error_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("scoutgcs: interrupted", file=sys.stderr)
         return 130
@@ -178,6 +185,14 @@ def _os_error_line(exc: OSError) -> str:
         name = f"{name[:MESSAGE_PATH_CHARS]}... ({len(name):,} characters)"
     reason = exc.strerror or type(exc).__name__
     return f"{name}: {reason}" if name else reason
+
+
+def _memory_error_line(exc: MemoryError) -> str:
+    detail = str(exc).splitlines()[0] if str(exc) else "an allocation failed"
+    return (
+        f"out of memory ({detail}): the input needs more memory than is free here; a map takes "
+        f"about {MAP_BYTES_PER_CELL} bytes a cell to plan over"
+    )
 
 
 MESSAGE_PATH_CHARS = 120

@@ -171,3 +171,35 @@ def test_a_path_file_over_the_waypoint_limit_is_refused_by_count(
     )
     code, err = _run(["export", str(path), "-o", str(tmp_path / "m.plan")], capsys)
     assert code == EXIT_BAD_INPUT and "100,001 waypoints; a path holds at most 100,000" in err
+
+
+def test_a_map_larger_than_the_free_memory_is_one_line_not_a_traceback(tmp_path: Path) -> None:
+    """Inside the cell budget but beyond this process's memory (an address-space limit stands in
+    for a small machine): the allocation failure is one line naming it, exit 3, nothing written."""
+    import resource
+    import subprocess
+    import sys
+
+    from PIL import Image
+
+    png = tmp_path / "wide.png"
+    Image.fromarray(np.full((6000, 6000), 255, dtype=np.uint8)).save(png)  # 36 M cells, 48 KB
+    limit = 800 * 2**20
+
+    def small_machine() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+    out = tmp_path / "plan.json"
+    argv = ["plan", "--map", str(png), "--start", "1,1", "--target", "5000,5000", "-o", str(out)]
+    done = subprocess.run(
+        [sys.executable, "-m", "scoutgcs", *argv],
+        capture_output=True,
+        text=True,
+        preexec_fn=small_machine,
+        timeout=120,
+    )
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == EXIT_BAD_INPUT, done.stderr
+    assert len(lines) == 1 and lines[0].startswith("scoutgcs: error: out of memory ("), lines
+    assert "bytes a cell" in lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["wide.png"]
