@@ -25,7 +25,7 @@ import tempfile
 import threading
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -62,6 +62,7 @@ class Outcome:
     litter: tuple[str, ...]
     first_line: str
     limit_s: float
+    limit_mb: float = MAX_RSS_MB
 
     @property
     def ok(self) -> bool:
@@ -71,19 +72,26 @@ class Outcome:
             and not self.timed_out
             and (self.code == 0 or self.stderr_lines == 1)
             and self.seconds <= self.limit_s
-            and self.rss_mb <= MAX_RSS_MB
+            and self.rss_mb <= self.limit_mb
             and not self.litter
         )
 
 
-def _limit_child() -> None:
-    resource.setrlimit(resource.RLIMIT_AS, (ADDRESS_SPACE_CAP_BYTES, ADDRESS_SPACE_CAP_BYTES))
+def _child_limit(limit_mb: float) -> Callable[[], None]:
+    """RLIMIT_AS for a child: the safety net, or twice a larger stated limit."""
+    cap = max(ADDRESS_SPACE_CAP_BYTES, int(2 * limit_mb * 2**20))
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
+
+    return limit
 
 
 def run_case(case: Case, workdir: Path, timeout_s: float) -> Outcome:
     """Run one case as a real CLI subprocess and judge it."""
     case.materialise(workdir)
     before = set(os.listdir(workdir))
+    limit_mb = case.memory_limit_mb or MAX_RSS_MB
     env = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "100"}
     with (workdir.parent / f"{workdir.name}.err").open("w+b") as err:
         start = time.perf_counter()
@@ -94,7 +102,7 @@ def run_case(case: Case, workdir: Path, timeout_s: float) -> Outcome:
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
             stderr=err,
-            preexec_fn=_limit_child,
+            preexec_fn=_child_limit(limit_mb),
         )
         timed_out = threading.Event()
 
@@ -126,6 +134,7 @@ def run_case(case: Case, workdir: Path, timeout_s: float) -> Outcome:
         litter=litter,
         first_line=(lines[0] if lines else "")[:160],
         limit_s=limit_s,
+        limit_mb=limit_mb,
     )
 
 
@@ -182,16 +191,16 @@ def summarise(outcomes: list[Outcome], vehicles: list[dict[str, Any]] | None, qu
             f"| {sum(o.traceback for o in group)} "
             f"| {sum(o.code != 0 and o.stderr_lines > 1 for o in group)} "
             f"| {sum(o.timed_out or o.seconds > o.limit_s for o in group)} "
-            f"| {sum(o.rss_mb > MAX_RSS_MB for o in group)} "
+            f"| {sum(o.rss_mb > o.limit_mb for o in group)} "
             f"| {', '.join(f'{k}: {v}' for k, v in sorted(codes.items()))} "
             f"| {statistics.median(seconds):.2f} | {max(seconds):.2f} "
             f"| {max(o.rss_mb for o in group):.0f} |"
         )
-    large = [o for o in outcomes if o.limit_s > TIMEOUT_S]
+    large = [o for o in outcomes if o.limit_s > TIMEOUT_S or o.limit_mb > MAX_RSS_MB]
     for o in large:
         lines.append(
-            f"\nLegitimately large (stated limit {o.limit_s:g} s): `{o.case}` took "
-            f"{o.seconds:.1f} s, {o.rss_mb:.0f} MB, exit {o.code}."
+            f"\nLegitimately large (stated limits {o.limit_s:g} s, {o.limit_mb:g} MB): `{o.case}` "
+            f"took {o.seconds:.1f} s, {o.rss_mb:.0f} MB, exit {o.code}."
         )
     failed = [o for o in outcomes if not o.ok]
     if failed:

@@ -23,6 +23,7 @@ from hostile_inputs.maps import (
     npz_bomb,
     npz_lying_header,
     png_header_bomb,
+    sparse_png,
     wide_mesh_obj,
 )
 
@@ -53,6 +54,9 @@ LEGIT_LARGE_MAPS = frozenset({"npz-bomb-small"})
 """Maps inside the budget (4 M cells) that are only hostile to a loader that expands blindly."""
 LEGIT_LARGE_TIME_S = 60.0
 """The stated limit for inputs that are legitimately large (a 20 km city at 10 m, planned)."""
+LEGIT_LARGE_MEMORY_MB = 4096.0
+"""The stated memory limit for them: a 143 KB PNG of 11,000 x 11,000 pixels is 121 M cells, and
+a map takes about 27 bytes a cell to load (its float64 probabilities and heights)."""
 
 CLI_VALUES: tuple[str, ...] = ("nan", "inf", "-1", "0", "1e308", "-1e308", "1e-300", HUGE_DIGITS)
 
@@ -69,6 +73,8 @@ class Case:
     """Functions that write large or binary files into the case directory."""
     time_limit_s: float | None = None
     """A stated longer limit for a legitimately large input (None: the bench's default)."""
+    memory_limit_mb: float | None = None
+    """A stated larger peak memory for a legitimately large input (None: the bench's default)."""
 
     def materialise(self, directory: Path) -> None:
         directory.mkdir(parents=True, exist_ok=True)
@@ -463,6 +469,14 @@ def _map_cases() -> Iterator[Case]:
          "--target", "19990,19990", "--max-alt", "200"),
         time_limit_s=LEGIT_LARGE_TIME_S,
     )  # fmt: skip
+    yield Case(
+        "map-info:png-11000-square",
+        "map",
+        (*info, "big.png"),
+        makers=(lambda d: sparse_png(d / "big.png", 11_000, 11_000),),
+        time_limit_s=LEGIT_LARGE_TIME_S,
+        memory_limit_mb=LEGIT_LARGE_MEMORY_MB,
+    )
     for flag_value in ("1e-6", "0", "nan", "inf", "-1", "1e308", HUGE_DIGITS):
         yield Case(
             f"map:--resolution={flag_value[:12]}",

@@ -67,6 +67,19 @@ def png_header_bomb(path: Path, width_px: int, height_px: int) -> Path:
     return path
 
 
+def sparse_png(path: Path, width_px: int, height_px: int) -> Path:
+    """A real, all-white PNG of ``width_px`` x ``height_px`` with one dark wall across it: tiny on
+    disk (zlib packs the white rows), every pixel a map cell once decoded."""
+    from PIL import Image
+
+    grey = np.full((height_px, width_px), 255, dtype=np.uint8)
+    grey[
+        height_px // 2 : height_px // 2 + max(1, height_px // 100), width_px // 10 : -width_px // 10
+    ] = 0
+    Image.fromarray(grey, "L").save(path)
+    return path
+
+
 def wide_mesh_obj(path: Path, span_m: float) -> Path:
     """A closed tetrahedron ``span_m`` wide (a valid, watertight mesh of absurd extent)."""
     s = span_m
