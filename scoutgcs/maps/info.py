@@ -22,7 +22,13 @@ ARRAY_AXES = "array axis 0 is x (east), axis 1 y (north); cell [0, 0] at the sou
 IMAGE_AXES = "image row 0 is the north edge, column 0 the west edge"
 MESH_AXES = "mesh x is east, y north, z up, in metres"
 LOCAL_AXES = "x is east, y north, in metres"
-_AXES_BY_SUFFIX = {".npz": ARRAY_AXES, ".npy": ARRAY_AXES, ".png": IMAGE_AXES}
+MOVINGAI_AXES = "the first row after 'map' is the north edge, column 0 the west edge"
+_AXES_BY_SUFFIX = {
+    ".npz": ARRAY_AXES,
+    ".npy": ARRAY_AXES,
+    ".png": IMAGE_AXES,
+    ".map": MOVINGAI_AXES,
+}
 _MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
 
 
