@@ -439,6 +439,22 @@ def _map_cases() -> Iterator[Case]:
         ),
         ("osm-billion-laughs", "m.osm", lambda d: (d / "m.osm").write_text(_LAUGHS)),
         ("long-name", "n" * 300 + ".npy", lambda d: None),
+        (
+            "movingai-bomb",
+            "m.map",
+            lambda d: (d / "m.map").write_text("type octile\nheight 1000000\nwidth 1000000\nmap\n"),
+        ),
+        (
+            "movingai-ragged",
+            "m.map",
+            lambda d: (d / "m.map").write_text("type octile\nheight 3\nwidth 3\nmap\n...\n..\n"),
+        ),
+        ("movingai-garbage", "m.map", lambda d: (d / "m.map").write_bytes(bytes(range(256)) * 4)),
+        (
+            "movingai-symbols",
+            "m.map",
+            lambda d: (d / "m.map").write_text("type octile\nheight 2\nwidth 2\nmap\n.\x00\n..\n"),
+        ),
     ]
     for label, name, make in files:
         yield Case(f"map:{label}", "map", (*info, name), makers=(make,))
