@@ -8,6 +8,7 @@ ENU at the start (home), and the points are returned in that frame.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -119,6 +120,8 @@ def route_map(
             ground=None if ground is None else Path(ground),
         )
         m = load_georeferenced(source, request)
+        if ground is not None:
+            m = dataclasses.replace(m, ground_source=str(ground))
         assert m.geo is not None
         frame = EnuFrame(m.geo.lat_deg, m.geo.lon_deg, m.geo.alt_amsl_m)
     ll = np.asarray(lonlat, dtype=np.float64)
@@ -141,15 +144,17 @@ def load_map_for_path(
     resolution_m: float | None,
     origin_deg: tuple[float, float, float] | None,
     waypoints_m: FloatArray,
+    ground: str | None = None,
+    *,
+    ground_recorded: bool = True,
 ) -> ObstacleMap:
     """The map a path file was planned on, in the path's own frame.
 
     A georeferenced map is read around the waypoints with its local frame at the path's origin
-    (home), so the path and the map line up; the path file does not record a ``--ground`` model,
-    so the surface model is read as the ground (a note says so). Other maps load as they are.
+    (home), so the path and the map line up, over the ``--ground`` model the plan used (recorded
+    in the path file). A file from before that was recorded gets a note: its surface model is read
+    as the ground. Other maps load as they are.
     """
-    import dataclasses
-
     from scoutgcs.geodata import GeoRequest, is_georeferenced, load_georeferenced
     from scoutgcs.geodata.georef import EnuFrame
     from scoutgcs.maps import load_map
@@ -162,8 +167,16 @@ def load_map_for_path(
         (f"waypoint {i}", float(a), float(b))
         for i, (a, b) in enumerate(zip(lon.tolist(), lat.tolist(), strict=True))
     )
-    m = load_georeferenced(
-        source, GeoRequest(home_lonlat=(lon0, lat0), points=points, resolution_m=resolution_m)
+    request = GeoRequest(
+        home_lonlat=(lon0, lat0),
+        points=points,
+        resolution_m=resolution_m,
+        ground=None if ground is None else Path(ground),
     )
+    m = load_georeferenced(source, request)
+    if ground is not None:
+        return dataclasses.replace(m, ground_source=ground)
+    if ground_recorded:
+        return m
     note = f"{source}: drawn without the ground model the plan may have used (not in the path file)"
     return dataclasses.replace(m, notes=(*m.notes, note))

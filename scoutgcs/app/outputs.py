@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     import numpy as np
     from numpy.typing import NDArray
 
+    from scoutgcs.app.pathfile import MapRef
     from scoutgcs.app.pipeline import PlannedPath, PlanOutcome
     from scoutgcs.app.render import PlanPicture
     from scoutgcs.maps.base import ObstacleMap
@@ -159,12 +160,14 @@ def mission_for_path_file(
         )
     obstacle_map = None
     if pf.map is not None and settings.fence:
-        source = resolve_map_source(pf.map.source, Path(path).resolve().parent)
+        folder = Path(path).resolve().parent
         obstacle_map = load_map_for_path(
-            source,
+            resolve_map_source(pf.map.source, folder),
             pf.map.resolution_m,
             (chosen.lat_deg, chosen.lon_deg, chosen.alt_amsl_m),
             pf.waypoints_m,
+            None if pf.map.ground is None else resolve_map_source(pf.map.ground, folder),
+            ground_recorded=pf.map.ground_recorded,
         )
     ceiling_m = pf.settings.max_alt_m if pf.settings is not None else VehicleLimits().max_alt_m
     return build_mission(
@@ -356,6 +359,14 @@ def _terrain_profile(
     }
 
 
+def map_ref_for(out: Path, m: ObstacleMap) -> MapRef:
+    """How the path file at ``out`` names the map ``m`` came from, and its ground model if any."""
+    from scoutgcs.app.pathfile import MapRef
+
+    ground = _map_source_for(out, m.ground_source) if m.ground_source else None
+    return MapRef(_map_source_for(out, m.source), m.resolution_m, ground)
+
+
 def _map_source_for(out: Path, source: str) -> str:
     """``source`` as the file at ``out`` should name it: a map file relative to its directory.
 
@@ -407,7 +418,7 @@ def write_plan_outputs(
     ``.json`` is the local path file; ``.plan``/``.waypoints``/``.geojson`` the mission (needs
     ``origin``); ``.png`` the picture (``picture`` builds it, by default from ``planned`` alone).
     """
-    from scoutgcs.app.pathfile import MapRef, PathFile, PathSettings, write_path_json
+    from scoutgcs.app.pathfile import PathFile, PathSettings, write_path_json
     from scoutgcs.mission.formats import dropped_lists, format_for, write_mission
 
     paths = [Path(o) for o in outputs]
@@ -429,9 +440,7 @@ def write_plan_outputs(
                     origin,
                     dict(planned.metrics),
                     # A map built in memory has no source to reload it from.
-                    MapRef(_map_source_for(p, planned.map.source), planned.map.resolution_m)
-                    if planned.map.source
-                    else None,
+                    map_ref_for(p, planned.map) if planned.map.source else None,
                     PathSettings.from_settings(planned.vehicle, planned.settings),
                 ),
             )

@@ -2,7 +2,8 @@
 
 ``{"frame": "local_enu", "units": "m", "waypoints": [[x, y, z], ...], "start": [x, y, z],
 "target": [x, y, z], "origin": {"lat_deg", "lon_deg", "alt_amsl_m"} | null, "metrics": {...}}``,
-optionally with ``"map": {"source", "resolution_m"}`` and ``"settings": {"radius_m",
+optionally with ``"map": {"source", "resolution_m", "ground"}`` (``ground``: the ``--ground`` DTM
+the plan used, or null) and ``"settings": {"radius_m",
 "vertical_clearance_m", "max_alt_m", "min_alt_m", "scout_height_m", "projection"}`` so that a
 picture can be redrawn from the file alone (older files without them still load). A relative map
 source is relative to the directory of the path file. Parsing is pure (``str`` in, value out) and
@@ -48,6 +49,11 @@ class MapRef:
 
     source: str
     resolution_m: float
+    ground: str | None = None
+    """The ``--ground`` DTM the plan used (relative like ``source``), None if it used none."""
+    ground_recorded: bool = True
+    """False for path files written before ``ground`` was recorded: which ground they used is
+    unknown, so a reader says so."""
 
 
 _SETTINGS_FIELDS = (
@@ -137,7 +143,11 @@ def dumps_path_json(data: PathFile) -> str:
         "metrics": metrics,
     }
     if data.map is not None:
-        doc["map"] = {"source": data.map.source, "resolution_m": float(data.map.resolution_m)}
+        doc["map"] = {
+            "source": data.map.source,
+            "resolution_m": float(data.map.resolution_m),
+            "ground": data.map.ground,
+        }
     if data.settings is not None:
         doc["settings"] = {
             key: getattr(data.settings, key)
@@ -232,9 +242,13 @@ def _number(value: object, where: str) -> float:
 def _map_ref(raw: object, source: str) -> MapRef | None:
     if raw is None:
         return None
-    if not isinstance(raw, dict) or set(raw) != {"source", "resolution_m"}:
+    if not isinstance(raw, dict) or not (
+        {"source", "resolution_m"} <= set(raw) <= {"source", "resolution_m", "ground"}
+    ):
         got = sorted(raw) if isinstance(raw, dict) else type(raw).__name__
-        raise MissionFormatError(f"{source}: map needs exactly source and resolution_m, got {got}")
+        raise MissionFormatError(
+            f"{source}: map needs source and resolution_m (and optionally ground), got {got}"
+        )
     src = raw["source"]
     if not isinstance(src, str) or not src:
         raise MissionFormatError(
@@ -243,7 +257,12 @@ def _map_ref(raw: object, source: str) -> MapRef | None:
     res = _number(raw["resolution_m"], f"{source}: map.resolution_m")
     if res <= 0:
         raise MissionFormatError(f"{source}: map.resolution_m = {res:g}, expected > 0")
-    return MapRef(src, res)
+    ground = raw.get("ground")
+    if ground is not None and (not isinstance(ground, str) or not ground):
+        raise MissionFormatError(
+            f"{source}: map.ground: expected a DTM file name or null, got {ground!r}"
+        )
+    return MapRef(src, res, ground, ground_recorded="ground" in raw)
 
 
 def _path_settings(raw: object, source: str) -> PathSettings | None:

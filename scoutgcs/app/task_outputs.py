@@ -60,9 +60,9 @@ def write_task_outputs(
         PATH_SUFFIX,
         PICTURE_SUFFIX,
         _check_outputs,
-        _map_source_for,
+        map_ref_for,
     )
-    from scoutgcs.app.pathfile import MapRef, PathFile, PathSettings, write_path_json
+    from scoutgcs.app.pathfile import PathFile, PathSettings, write_path_json
     from scoutgcs.app.task_mission import task_mission
     from scoutgcs.mission.formats import dropped_lists, write_mission
 
@@ -104,9 +104,7 @@ def write_task_outputs(
                         tuple(float(v) for v in pts[-1]),  # type: ignore[arg-type]
                         origin,
                         dict(flight.metrics),
-                        MapRef(_map_source_for(out, obstacle_map.source), obstacle_map.resolution_m)
-                        if obstacle_map.source
-                        else None,
+                        map_ref_for(out, obstacle_map) if obstacle_map.source else None,
                         PathSettings.from_settings(vehicle, settings),
                     ),
                 )

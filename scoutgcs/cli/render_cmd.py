@@ -131,13 +131,16 @@ def picture_from_path_file(path: Path) -> PlanPicture:
             "(re-plan with scoutgcs plan -o, which records it)"
         )
     try:
+        folder = path.resolve().parent
         m = load_map_for_path(
-            resolve_map_source(pf.map.source, path.resolve().parent),
+            resolve_map_source(pf.map.source, folder),
             pf.map.resolution_m,
             None
             if pf.origin is None
             else (pf.origin.lat_deg, pf.origin.lon_deg, pf.origin.alt_amsl_m),
             np.asarray(pf.waypoints_m),
+            None if pf.map.ground is None else resolve_map_source(pf.map.ground, folder),
+            ground_recorded=pf.map.ground_recorded,
         )
     except MapError as exc:
         raise MapError(f"{path}: map: {exc}") from None

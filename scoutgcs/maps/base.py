@@ -56,6 +56,9 @@ class ObstacleMap:
     """The geodetic reference of a georeferenced map (GeoTIFF, footprints, LiDAR); else None."""
     notes: tuple[str, ...] = ()
     """What the loader assumed that the user should hear (a default height, flat ground)."""
+    ground_source: str = ""
+    """The bare-earth model the ground was read from when it is not ``source`` itself (``--ground
+    DTM.tif``): a path file records it, so a re-render or export reads the same ground."""
     _terrain: bool = field(init=False, repr=False, compare=False, default=False)
 
     def __post_init__(self) -> None:

@@ -117,7 +117,12 @@ def test_a_path_file_without_settings_is_drawn_with_the_defaults(
     [
         ("nomap.json", lambda d: d.pop("map"), ('no "map" field',)),
         ("badres.json", lambda d: d["map"].update(resolution_m=-1), ("map.resolution_m",)),
-        ("badkey.json", lambda d: d["map"].update(scale=2), ("map needs exactly",)),
+        (
+            "badkey.json",
+            lambda d: d["map"].update(scale=2),
+            ("map needs source and resolution_m (and optionally ground)",),
+        ),
+        ("badground.json", lambda d: d["map"].update(ground=3), ("map.ground",)),
         ("badradius.json", lambda d: d["settings"].update(radius_m="1"), ("settings.radius_m",)),
         ("badproj.json", lambda d: d["settings"].update(projection="x"), ("projection",)),
         ("gone.json", lambda d: d["map"].update(source="gone.npz"), ("gone.npz", "not found")),

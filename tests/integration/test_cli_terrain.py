@@ -377,6 +377,49 @@ def test_a_path_file_over_a_geotiff_redraws_and_exports_in_its_own_frame(
     assert flown and all(ring.contains(Point(p)) for p in flown)
 
 
+def test_a_path_file_records_its_ground_model_so_a_redraw_reads_the_same_ground(
+    gentle: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from scoutgcs.app.georoute import load_map_for_path, route_map
+    from scoutgcs.app.pathfile import read_path_json
+    from scoutgcs.maps import resolve_map_source
+
+    dsm, dtm = gentle
+    local = tmp_path / "ridge.json"
+    assert _plan_over_ridge(dsm, dtm, local) == EXIT_OK
+    doc = json.loads(local.read_text())
+    assert doc["map"]["ground"] == "dtm.tif" or Path(doc["map"]["ground"]).name == "dtm.tif"
+    pf = read_path_json(local)
+    assert pf.origin is not None and pf.map is not None and pf.map.ground is not None
+    origin = (pf.origin.lat_deg, pf.origin.lon_deg, pf.origin.alt_amsl_m)
+    ground = resolve_map_source(pf.map.ground, local.parent)
+    again = load_map_for_path(
+        str(dsm), pf.map.resolution_m, origin, np.asarray(pf.waypoints_m), ground
+    )
+    planned = route_map(dsm, (30.0, 150.0), (1150.0, 1000.0), (), ground=dtm).map
+    # Same ground under the path as when it was planned (the DSM would stand on the roofs).
+    xy = np.asarray(pf.waypoints_m)[:, :2]
+    home_shift = planned.geo.alt_amsl_m - again.geo.alt_amsl_m  # type: ignore[union-attr]
+    np.testing.assert_allclose(
+        again.ground_at_m(xy), planned.ground_at_m(xy) + home_shift, atol=0.5
+    )
+    capsys.readouterr()
+    assert main(["render", str(local), "-o", str(tmp_path / "again.png")]) == EXIT_OK
+    assert "ground model" not in capsys.readouterr().err
+    # A path file from before the ground was recorded still redraws, noting what it assumed.
+    del doc["map"]["ground"]
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps(doc))
+    assert main(["render", str(old), "-o", str(tmp_path / "old.png")]) == EXIT_OK
+    old_ref = read_path_json(old).map
+    assert old_ref is not None and not old_ref.ground_recorded
+    unknown = load_map_for_path(
+        str(dsm), old_ref.resolution_m, origin, np.asarray(pf.waypoints_m), ground_recorded=False
+    )
+    assert any("without the ground model" in n for n in unknown.notes)
+    assert not any("ground model" in n for n in again.notes)
+
+
 def test_wgs84_via_points_are_visited(gentle: tuple[Path, Path], tmp_path: Path) -> None:
     import pymap3d
 
