@@ -11,7 +11,8 @@ one line of error, bounded time and memory.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Iterator
+import zlib
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -141,14 +142,32 @@ def _json_with(doc: Any, where: tuple[Any, ...], fragment: str) -> bytes:
     return json.dumps(copy, indent=1).replace(json.dumps(_MARK), fragment).encode()
 
 
+PINNED: dict[str, frozenset[tuple[str, str]]] = {
+    "plan": frozenset(
+        {("geoFence/polygons/0/polygon/2", "1e308"), ("mission/items/3/params/4", "1e308")}
+    ),
+    "waypoints": frozenset({("line1:field10", "inf")}),
+}
+"""(position, value) cases that once failed: always in the corpus, whatever the random draw."""
+
+
+def _with_pinned(
+    reader: str, label: str, tokens: tuple[str, ...], drawn: Iterable[int]
+) -> list[str]:
+    """The drawn tokens, plus any pinned for this position (each once)."""
+    picked = [tokens[int(i)] for i in drawn]
+    pinned = [t for (at, t) in sorted(PINNED.get(reader, ())) if at == label and t not in picked]
+    return picked + pinned
+
+
 def _json_cases(
     reader: str, text: str, name: str, argv: list[str], rng: np.random.Generator, per_leaf: int
 ) -> Iterator[Case]:
     doc = json.loads(text)
     for where in _leaves(doc):
         label = "/".join(str(k) for k in where)
-        for index in rng.choice(len(JSON_VALUES), size=per_leaf, replace=False):
-            fragment = JSON_VALUES[int(index)]
+        drawn = rng.choice(len(JSON_VALUES), size=per_leaf, replace=False)
+        for fragment in _with_pinned(reader, label, JSON_VALUES, drawn):
             yield Case(
                 f"{reader}:{label}={fragment[:12]}",
                 reader,
@@ -200,8 +219,8 @@ def _wpl_cases(text: str, rng: np.random.Generator, per_field: int) -> Iterator[
     for row in range(1, len(lines)):
         fields = lines[row].split("\t")
         for col in range(len(fields)):
-            for index in rng.choice(len(WPL_TOKENS), size=per_field, replace=False):
-                token = WPL_TOKENS[int(index)]
+            drawn = rng.choice(len(WPL_TOKENS), size=per_field, replace=False)
+            for token in _with_pinned("waypoints", f"line{row}:field{col}", WPL_TOKENS, drawn):
                 changed = list(fields)
                 changed[col] = token
                 body = [*lines[:row], "\t".join(changed), *lines[row + 1 :]]
@@ -591,17 +610,29 @@ def _cli_cases() -> Iterator[Case]:
 
 
 def build_corpus(base: BaseFiles, seed: int = 0) -> list[Case]:
-    """Every case, in a fixed order (the same ``seed`` gives the same corpus)."""
-    rng = np.random.default_rng(seed)
+    """Every case, in a fixed order (the same ``seed`` gives the same corpus).
+
+    Each reader draws from its own random stream, so a field added to one base file (a new key in
+    the path JSON) does not reshuffle the cases of every reader after it."""
+
+    def rng_for(reader: str) -> np.random.Generator:
+        return np.random.default_rng([seed, zlib.crc32(reader.encode())])
+
     cases: list[Case] = []
     cases += _json_cases(
-        "plan", base.plan, "m.plan", ["export", "m.plan", "-o", "out.geojson"], rng, 1
+        "plan", base.plan, "m.plan", ["export", "m.plan", "-o", "out.geojson"], rng_for("plan"), 1
     )
     cases += list(
         _json_cases(
-            "geojson", base.geojson, "m.geojson", ["export", "m.geojson", "-o", "out.plan"], rng, 1
+            "geojson",
+            base.geojson,
+            "m.geojson",
+            ["export", "m.geojson", "-o", "out.plan"],
+            rng_for("geojson"),
+            1,
         )
     )[::3]
+    rng = rng_for("path")
     cases += _json_cases(
         "path", base.path_json, "p.json", ["export", "p.json", "-o", "out.plan"], rng, 2
     )
@@ -615,8 +646,8 @@ def build_corpus(base: BaseFiles, seed: int = 0) -> list[Case]:
         )
         for c in _json_cases("path", base.path_json, "p.json", [], rng, 1)
     ][::3]
-    cases += _wpl_cases(base.waypoints, rng, 2)
-    cases += _toml_cases(base.scenario, rng, 3)
+    cases += _wpl_cases(base.waypoints, rng_for("waypoints"), 2)
+    cases += _toml_cases(base.scenario, rng_for("scenario"), 3)
     cases += _map_cases()
     cases += _cli_cases()
     cases += _path_specials(base.path_json)
