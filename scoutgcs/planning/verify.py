@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from scoutgcs.config import (
     FREE_P,
@@ -108,63 +109,128 @@ def _column_conflicts(
     m: ObstacleMap,
     below: np.ndarray | None,
     cells: np.ndarray,
+    tops: FloatArray,
     z_m: FloatArray,
     vertical_clearance_m: float,
 ) -> np.ndarray:
-    """True where a column holds obstacle within ``vertical_clearance_m`` of altitude z."""
-    ix, iy = cells[:, 0], cells[:, 1]
+    """True where a column (``tops``: its height-map top) holds obstacle within vc of altitude z."""
     if below is not None and m.z_resolution_m:
+        ix, iy = cells[:, 0], cells[:, 1]
         zr = float(m.z_resolution_m)
         nz = below.shape[2] - 1
         # Voxel k spans [k*zr, (k+1)*zr]; it conflicts when it overlaps (z - vc, z + vc).
         lo = np.clip(np.floor((z_m - vertical_clearance_m) / zr + 1e-12), 0, nz).astype(np.int64)
         hi = np.clip(np.ceil((z_m + vertical_clearance_m) / zr - 1e-12), 0, nz).astype(np.int64)
         hits = below[ix, iy, hi] - below[ix, iy, lo] > 0
-        return np.asarray(hits | (m.heightmap_m[ix, iy] == np.inf))
-    tops = m.heightmap_m[ix, iy]
+        return np.asarray(hits | (tops == np.inf))
     return np.asarray((tops > 0) & (tops > z_m - vertical_clearance_m + QP_CONSTRAINT_TOL_M))
+
+
+def _clearance_thresholds(samples: FloatArray, vertical_clearance_m: float) -> FloatArray:
+    """Per sample, the top a column must exceed to count as beside the path (not flown over).
+
+    With too many distinct altitudes each threshold is rounded down to a group edge: a lower
+    threshold counts more columns as obstacles, so the reported clearance can only be smaller.
+    """
+    thresholds = samples[:, 2] - vertical_clearance_m
+    levels = np.unique(thresholds)
+    if len(levels) > VERIFY_CLEARANCE_GROUPS:
+        edges = np.quantile(levels, np.linspace(0.0, 1.0, VERIFY_CLEARANCE_GROUPS))
+        thresholds = edges[np.searchsorted(edges, thresholds, side="right") - 1]
+    return np.asarray(thresholds, dtype=np.float64)
+
+
+def _clearance_tops(m: ObstacleMap) -> FloatArray | None:
+    """Column tops in the path's altitude frame; None when no column stands above the ground."""
+    tops = m.heightmap_m
+    if not np.any(tops > 0):
+        return None
+    if m.has_terrain:
+        # Obstacles stand on the ground: compare their absolute tops with the path's altitude.
+        tops = np.where(tops > 0, tops + m.ground, -np.inf)
+    return np.asarray(tops, dtype=np.float64)
 
 
 def _min_clearance_m(m: ObstacleMap, samples: FloatArray, vertical_clearance_m: float) -> float:
     """Horizontal distance to the nearest column not cleared vertically (height-map reading).
 
-    Consecutive samples are taken in chunks; each chunk searches a window around its bounding box
-    that doubles until the nearest obstacle found is inside it, so the answer equals a search of
-    the whole map while large maps only pay for the cells near the path.
+    Exact, and equal to :func:`_min_clearance_windowed` over every sample, but only the samples
+    that could hold the minimum are searched. One distance transform of the columns taller than
+    the LOWEST threshold (the most columns any sample counts) gives each sample's cell centre its
+    distance D to the nearest such centre; every square a sample counts is then at least
+    ``D - |sample - its centre| - half a cell diagonal`` away. Samples whose bound is not below
+    the minimum found so far cannot lower it, so after at most two rounds of the exact search on
+    the rest the answer is the exact minimum.
     """
-    tops = m.heightmap_m
-    if not np.any(tops > 0):
+    from scipy import ndimage
+
+    tops = _clearance_tops(m)
+    if tops is None or len(samples) == 0:
         return math.inf
-    if m.has_terrain:
-        # Obstacles stand on the ground: compare their absolute tops with the path's altitude.
-        tops = np.where(tops > 0, tops + m.ground, -np.inf)
-    thresholds = samples[:, 2] - vertical_clearance_m
-    levels = np.unique(thresholds)
-    if len(levels) > VERIFY_CLEARANCE_GROUPS:
-        # Too many distinct altitudes: round each threshold down to a group edge. A lower threshold
-        # counts more columns as obstacles, so the reported clearance can only be smaller.
-        edges = np.quantile(levels, np.linspace(0.0, 1.0, VERIFY_CLEARANCE_GROUPS))
-        thresholds = edges[np.searchsorted(edges, thresholds, side="right") - 1]
+    thresholds = _clearance_thresholds(samples, vertical_clearance_m)
+    counted = tops > float(thresholds.min()) + QP_CONSTRAINT_TOL_M
+    if not counted.any():
+        return math.inf
     grid = m.grid
+    res = grid.resolution_m
+    centre_m = ndimage.distance_transform_edt(~counted, sampling=res)
+    cells = np.floor((samples[:, :2] - np.asarray(grid.origin_m)) / res).astype(np.int64)
+    on_map = np.all((cells >= 0) & (cells < np.array(grid.shape)), axis=1)
+    ix = np.where(on_map, cells[:, 0], 0)
+    iy = np.where(on_map, cells[:, 1], 0)
+    off_centre_m = np.hypot(*(samples[:, :2] - grid.cell2metres(np.column_stack([ix, iy]))).T)
+    # The slack absorbs rounding in the transform and the centres (far below a micrometre).
+    slack_m = res * math.sqrt(0.5) + 1e-9 * max(1.0, res)
+    bound = np.where(on_map, centre_m[ix, iy] - off_centre_m - slack_m, -math.inf)
+    # First round: the samples within two cell diagonals of the smallest bound, where the
+    # minimum usually is; if it is not below that cut, a second round takes the samples below it.
+    near_m = bound[on_map]
+    cut = (float(near_m.min()) if len(near_m) else 0.0) + 4.0 * slack_m
+    first = bound < cut
+    best = _min_clearance_windowed(tops, grid, samples[first], thresholds[first])
+    if best > cut:
+        more = ~first & (bound < best)
+        best = min(best, _min_clearance_windowed(tops, grid, samples[more], thresholds[more]))
+    return best
+
+
+def _min_clearance_windowed(
+    tops: FloatArray, grid: GridSpec, samples: FloatArray, thresholds: FloatArray
+) -> float:
+    """Exact smallest distance from ``samples`` to the squares of columns above their threshold.
+
+    Samples are searched in groups of nearby ones (tiles of the map, then chunks); each group
+    searches a window around its bounding box that doubles until the nearest obstacle found is
+    inside it, so the answer equals a search of the whole map while large maps only pay for the
+    cells near the path.
+    """
+    if len(samples) == 0:
+        return math.inf
     res = grid.resolution_m
     origin = np.asarray(grid.origin_m)
     shape = np.array(grid.shape)
+    tile = np.floor((samples[:, :2] - origin) / (VERIFY_CLEARANCE_WINDOW_CELLS * res))
+    _, group = np.unique(tile, axis=0, return_inverse=True)
+    order = np.argsort(group.ravel(), kind="stable")
+    bounds = np.flatnonzero(np.diff(group.ravel()[order])) + 1
     best = math.inf
-    for first in range(0, len(samples), VERIFY_CLEARANCE_CHUNK):
-        pts = samples[first : first + VERIFY_CLEARANCE_CHUNK, :2]
-        level = thresholds[first : first + VERIFY_CLEARANCE_CHUNK]
-        window_m = VERIFY_CLEARANCE_WINDOW_CELLS * res
-        while True:
-            lo = np.clip(np.floor((pts.min(axis=0) - window_m - origin) / res), 0, shape)
-            hi = np.clip(np.floor((pts.max(axis=0) + window_m - origin) / res) + 1, 0, shape)
-            i0, j0 = (int(v) for v in lo)
-            i1, j1 = (int(v) for v in hi)
-            found = _nearest_in_window(tops[i0:i1, j0:j1], (i0, j0), pts, level, grid)
-            whole_map = i0 == 0 and j0 == 0 and i1 == shape[0] and j1 == shape[1]
-            if found <= window_m or whole_map:
-                best = min(best, found)
-                break
-            window_m *= 2.0
+    for members in np.split(order, bounds):
+        for first in range(0, len(members), VERIFY_CLEARANCE_CHUNK):
+            chunk = members[first : first + VERIFY_CLEARANCE_CHUNK]
+            pts = samples[chunk, :2]
+            level = thresholds[chunk]
+            window_m = VERIFY_CLEARANCE_WINDOW_CELLS * res
+            while True:
+                lo = np.clip(np.floor((pts.min(axis=0) - window_m - origin) / res), 0, shape)
+                hi = np.clip(np.floor((pts.max(axis=0) + window_m - origin) / res) + 1, 0, shape)
+                i0, j0 = (int(v) for v in lo)
+                i1, j1 = (int(v) for v in hi)
+                found = _nearest_in_window(tops[i0:i1, j0:j1], (i0, j0), pts, level, grid)
+                whole_map = i0 == 0 and j0 == 0 and i1 == shape[0] and j1 == shape[1]
+                if found <= window_m or whole_map:
+                    best = min(best, found)
+                    break
+                window_m *= 2.0
     return best
 
 
@@ -206,27 +272,45 @@ def _nearest_in_window(
     return best
 
 
+def near_offsets(radius_m: float, resolution_m: float, max_cells: int) -> list[tuple[int, int]]:
+    """Cell offsets from a point's own cell to the cells whose square can lie within the radius.
+
+    A point anywhere in its cell is at least ``max(|d| - 1, 0)`` cells from a square ``d`` cells
+    away on each axis, so offsets at least the radius away from every point of the cell never
+    count and are not visited. Offsets beyond the map's size never land on it: a radius of 1e6 m
+    must not mean 4e12 loops.
+    """
+    reach = min(math.ceil(radius_m / resolution_m) + 1, max_cells)
+    out = []
+    for dx in range(-reach, reach + 1):
+        for dy in range(-reach, reach + 1):
+            gap_m = math.hypot(max(abs(dx) - 1, 0), max(abs(dy) - 1, 0)) * resolution_m
+            if gap_m < radius_m:
+                out.append((dx, dy))
+    return out
+
+
 def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyReport:
     """Check ``path`` against the original map ``m``; the first failure along the path is kept."""
     grid = m.grid
     pts = path.points_m
     spacing_m = grid.resolution_m / VERIFY_SAMPLES_PER_CELL
     samples, leg = sample_legs(pts, spacing_m)
-    fail_at = np.full(len(samples), "", dtype=object)
+    # Per sample, the index + 1 in ``reasons`` of its first failure (0: none yet).
+    fail_at = np.zeros(len(samples), dtype=np.int16)
+    reasons: list[str] = []
 
     def flag(mask: np.ndarray, what: str) -> None:
-        fresh = mask & (fail_at == "")
-        fail_at[fresh] = what
+        reasons.append(what)
+        fail_at[mask & (fail_at == 0)] = len(reasons)
 
     inside = grid.contains(samples[:, :2])
     flag(~inside, "outside the map")
     ground_floor_m = max(vehicle.min_alt_m, vehicle.vertical_clearance_m)
     terrain = m.has_terrain
-    ground = m.ground
     # Over terrain, heights are above the ground beneath: the ground under each sample is its
     # cell's, and the ground floor holds over the highest ground within the radius (found below).
     ground_own = m.ground_at_m(samples[:, :2]) if terrain else np.zeros(len(samples))
-    ground_near = ground_own.copy()
     if not terrain:
         flag(
             samples[:, 2] < ground_floor_m - QP_CONSTRAINT_TOL_M,
@@ -236,47 +320,15 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
         samples[:, 2] - ground_own > vehicle.max_alt_m + QP_CONSTRAINT_TOL_M,
         f"above the ceiling {vehicle.max_alt_m:g} m" + (" above ground" if terrain else ""),
     )
-
-    # Every cell whose square is closer than the radius, around each sample.
-    res = grid.resolution_m
-    # Offsets beyond the map's size never land on it: a radius of 1e6 m must not mean 4e12 loops.
-    reach = min(math.ceil(vehicle.radius_m / res) + 1, max(grid.shape))
-    base = np.floor((samples[:, :2] - np.asarray(grid.origin_m)) / res).astype(np.int64)
-    below = _solid_below(m)
-    top_near = ground_own.copy()
-    over_roof_m = np.full(len(samples), math.inf)
-    conflict = np.zeros(len(samples), dtype=bool)
-    for dx in range(-reach, reach + 1):
-        for dy in range(-reach, reach + 1):
-            cells = base + np.array([dx, dy])
-            valid = inside & np.all((cells >= 0) & (cells < np.array(grid.shape)), axis=1)
-            if not valid.any():
-                continue
-            k = np.nonzero(valid)[0]
-            d = _square_distance(samples[k, :2], cells[k], grid)
-            near = d < vehicle.radius_m - GEOMETRY_TOL_M
-            k, c = k[near], cells[k][near]
-            if len(k) == 0:
-                continue
-            g = ground[c[:, 0], c[:, 1]]
-            tops = m.heightmap_m[c[:, 0], c[:, 1]]
-            top_near[k] = np.maximum(top_near[k], g + tops)
-            ground_near[k] = np.maximum(ground_near[k], g)
-            # Finite tops above the ground are roofs (a 2D map's walls are never flown over).
-            roof = (tops > 0) & np.isfinite(tops)
-            over_roof_m[k[roof]] = np.minimum(
-                over_roof_m[k[roof]], samples[k[roof], 2] - (g + tops)[roof]
-            )
-            hit = _column_conflicts(m, below, c, samples[k, 2] - g, vehicle.vertical_clearance_m)
-            conflict[k[hit]] = True
+    near = _near_columns(m, samples, inside, ground_own, vehicle)
     if terrain:
         flag(
-            samples[:, 2] - ground_near < ground_floor_m - QP_CONSTRAINT_TOL_M,
+            samples[:, 2] - near.ground_m < ground_floor_m - QP_CONSTRAINT_TOL_M,
             f"below the ground clearance {ground_floor_m:.2f} m above the terrain within "
             f"{vehicle.radius_m:g} m",
         )
     flag(
-        conflict,
+        near.conflict,
         f"an obstacle within {vehicle.radius_m:g} m horizontally and "
         f"{vehicle.vertical_clearance_m:g} m vertically",
     )
@@ -290,22 +342,22 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
             leg_slope = np.where(rise > QP_CONSTRAINT_TOL_M, rise / horiz, 0.0)
         max_slope = float(leg_slope.max())
         steep = leg_slope > slope + QP_CONSTRAINT_TOL_M
-        flag(steep[leg] & (fail_at == ""), f"climb slope above {slope:.3f} m/m")
+        flag(steep[leg], f"climb slope above {slope:.3f} m/m")
 
     failure = None
-    bad = np.nonzero(fail_at != "")[0]
+    bad = np.flatnonzero(fail_at)
     if len(bad):
         i = int(bad[0])
         x, y, z = (float(v) for v in samples[i])
-        what = str(fail_at[i])
+        what = reasons[int(fail_at[i]) - 1]
         if what.startswith("climb"):
             what = f"climb slope {leg_slope[leg[i]]:.3f} m/m above {slope:.3f} m/m"
         failure = VerifyFailure(int(leg[i]), (x, y, z), what)
     return VerifyReport(
         ok=failure is None,
         min_clearance_m=_min_clearance_m(m, samples, vehicle.vertical_clearance_m),
-        min_height_above_obstacles_m=float(np.min(samples[:, 2] - top_near)),
-        min_vertical_clearance_m=float(over_roof_m.min()),
+        min_height_above_obstacles_m=float(np.min(samples[:, 2] - near.top_m)),
+        min_vertical_clearance_m=float(near.over_roof_m.min()),
         max_climb_slope=max_slope,
         max_alt_m=float(samples[:, 2].max()),
         samples=len(samples),
@@ -313,3 +365,62 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
         min_height_above_ground_m=float(np.min(samples[:, 2] - ground_own)),
         max_height_above_ground_m=float(np.max(samples[:, 2] - ground_own)),
     )
+
+
+@dataclass(frozen=True)
+class _NearColumns:
+    """Per sample, what the columns whose square lies within the radius hold."""
+
+    top_m: FloatArray
+    """Highest obstacle top (or ground) within the radius."""
+    ground_m: FloatArray
+    """Highest ground within the radius (the sample's own where no cell is near)."""
+    over_roof_m: FloatArray
+    """Smallest height above a finite roof within the radius (inf: none)."""
+    conflict: NDArray[np.bool_]
+    """An obstacle within the radius and the vertical clearance."""
+
+
+def _near_columns(
+    m: ObstacleMap,
+    samples: FloatArray,
+    inside: NDArray[np.bool_],
+    ground_own: FloatArray,
+    vehicle: VehicleLimits,
+) -> _NearColumns:
+    """Visit every cell whose square is closer than the radius to each sample on the map."""
+    grid = m.grid
+    res = grid.resolution_m
+    nx, ny = grid.shape
+    terrain = m.has_terrain
+    base = np.floor((samples[:, :2] - np.asarray(grid.origin_m)) / res).astype(np.int64)
+    below = _solid_below(m)
+    flat_tops = m.heightmap_m.ravel()
+    flat_ground = m.ground.ravel()
+    z = samples[:, 2]
+    top_near = ground_own.copy()
+    ground_near = ground_own.copy()
+    over_roof_m = np.full(len(samples), math.inf)
+    conflict = np.zeros(len(samples), dtype=bool)
+    for dx, dy in near_offsets(vehicle.radius_m, res, max(grid.shape)):
+        ix, iy = base[:, 0] + dx, base[:, 1] + dy
+        k = np.flatnonzero(inside & (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny))
+        if len(k) == 0:
+            continue
+        c = np.column_stack([ix[k], iy[k]])
+        d = _square_distance(samples[k, :2], c, grid)
+        close = d < vehicle.radius_m - GEOMETRY_TOL_M
+        k, c = k[close], c[close]
+        if len(k) == 0:
+            continue
+        flat = c[:, 0] * ny + c[:, 1]
+        tops = flat_tops[flat]
+        g = flat_ground[flat] if terrain else np.zeros(len(k))
+        top_near[k] = np.maximum(top_near[k], g + tops)
+        ground_near[k] = np.maximum(ground_near[k], g)
+        # Finite tops above the ground are roofs (a 2D map's walls are never flown over).
+        roof = (tops > 0) & np.isfinite(tops)
+        over_roof_m[k[roof]] = np.minimum(over_roof_m[k[roof]], z[k[roof]] - (g + tops)[roof])
+        hit = _column_conflicts(m, below, c, tops, z[k] - g, vehicle.vertical_clearance_m)
+        conflict[k[hit]] = True
+    return _NearColumns(top_near, ground_near, over_roof_m, conflict)

@@ -193,3 +193,97 @@ def test_two_d_walls_are_never_counted_as_roofs_flown_over() -> None:
     m = ObstacleMap(GridSpec((20, 20), 1.0), heights, has_heights=False)
     report = verify_path(_path((9.0, 1, 100), (9.0, 19, 100)), m, VEHICLE)
     assert report.min_vertical_clearance_m == np.inf
+
+
+def _random_city(rng: np.random.Generator, shape: tuple[int, int], res: float) -> ObstacleMap:
+    heights = np.zeros(shape)
+    for _ in range(rng.integers(1, 12)):
+        x0, y0 = rng.integers(0, shape[0]), rng.integers(0, shape[1])
+        w, h = rng.integers(1, 6, size=2)
+        heights[x0 : x0 + w, y0 : y0 + h] = rng.choice([8.0, 25.0, 40.0, 70.0])
+    return ObstacleMap(GridSpec(shape, res, (-3.0, 2.0)), heights)  # type: ignore[arg-type]
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_pruned_min_clearance_equals_the_search_over_every_sample(seed: int) -> None:
+    """The distance-transform bound only skips samples that cannot hold the minimum."""
+    from scoutgcs.planning.verify import (
+        _clearance_thresholds,
+        _clearance_tops,
+        _min_clearance_m,
+        _min_clearance_windowed,
+    )
+
+    rng = np.random.default_rng(seed)
+    res = float(rng.choice([0.5, 1.0, 2.0]))
+    m = _random_city(rng, (int(rng.integers(8, 60)), int(rng.integers(8, 60))), res)
+    x0, y0, x1, y1 = m.grid.bounds_m
+    n = int(rng.integers(2, 8))
+    # Some vertices off the map too: the metric is reported for every sample.
+    xy = np.column_stack([rng.uniform(x0 - 3, x1 + 3, n), rng.uniform(y0 - 3, y1 + 3, n)])
+    z = rng.choice([20.0, 35.0, 50.0], n) if rng.random() < 0.5 else rng.uniform(10, 80, n)
+    samples, _ = sample_legs(np.column_stack([xy, z]), res / 4)
+    vc = float(rng.choice([2.0, 5.0]))
+    tops = _clearance_tops(m)
+    fast = _min_clearance_m(m, samples, vc)
+    if tops is None:
+        assert fast == np.inf
+        return
+    every = _min_clearance_windowed(tops, m.grid, samples, _clearance_thresholds(samples, vc))
+    assert fast == every
+
+
+def _brute_near(
+    m: ObstacleMap, samples: np.ndarray, radius_m: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Top near, height over roofs and conflicts by looking at every cell of the map."""
+    grid = m.grid
+    cells = np.argwhere(np.ones(grid.shape, dtype=bool))
+    lo = cells * grid.resolution_m + np.asarray(grid.origin_m)
+    tops = m.heightmap_m[cells[:, 0], cells[:, 1]]
+    top_near, over_roof, conflict = [], [], []
+    inside = grid.contains(samples[:, :2])
+    for p, on_map in zip(samples, inside, strict=True):
+        gap = np.maximum(np.maximum(lo - p[:2], p[:2] - (lo + grid.resolution_m)), 0.0)
+        near = on_map & (np.hypot(gap[:, 0], gap[:, 1]) < radius_m - 1e-9)
+        t = tops[near]
+        top_near.append(max(0.0, float(t.max())) if len(t) else 0.0)
+        roofs = t[(t > 0) & np.isfinite(t)]
+        over_roof.append(float(p[2] - roofs.max()) if len(roofs) else np.inf)
+        conflict.append(bool(np.any((t > 0) & (t > p[2] - VEHICLE.vertical_clearance_m + 1e-6))))
+    return np.array(top_near), np.array(over_roof), np.array(conflict)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_visited_neighbourhood_equals_a_look_at_every_cell(seed: int) -> None:
+    """Only offsets that can reach within the radius are visited; nothing near is missed."""
+    rng = np.random.default_rng(seed)
+    res = float(rng.choice([0.5, 1.0, 2.0]))
+    m = _random_city(rng, (int(rng.integers(8, 30)), int(rng.integers(8, 30))), res)
+    radius_m = float(rng.choice([0.3, 1.0, 1.5, 2.0, 3.7]))
+    x0, y0, x1, y1 = m.grid.bounds_m
+    n = int(rng.integers(2, 5))
+    # On the map and level (no other failure comes first), at a height that meets some roofs.
+    xy = np.column_stack([rng.uniform(x0, x1, n), rng.uniform(y0, y1, n)])
+    pts = np.column_stack([xy, np.full(n, rng.choice([12.0, 28.0, 45.0, 80.0]))])
+    vehicle = VehicleLimits(radius_m=radius_m, vertical_clearance_m=5.0)
+    report = verify_path(Path3D(pts), m, vehicle)
+    samples, _ = sample_legs(pts, res / 4)
+    top_near, over_roof, conflict = _brute_near(m, samples, radius_m)
+    assert report.min_height_above_obstacles_m == float(np.min(samples[:, 2] - top_near))
+    assert report.min_vertical_clearance_m == float(over_roof.min())
+    if conflict.any():
+        assert report.failure is not None and "obstacle within" in report.failure.what
+        assert report.failure.point_m == tuple(float(v) for v in samples[np.argmax(conflict)])
+    else:
+        assert report.failure is None
+
+
+def test_the_visited_offsets_are_the_ones_a_point_in_the_cell_can_reach() -> None:
+    from scoutgcs.planning.verify import near_offsets
+
+    assert len(near_offsets(1.0, 1.0, 100)) == 9  # a 1 m radius on 1 m cells: the 3 x 3 block
+    assert len(near_offsets(1.01, 1.0, 100)) == 21  # just over: the 5 x 5 block minus corners
+    assert near_offsets(1e6, 1.0, 3) == [(dx, dy) for dx in range(-3, 4) for dy in range(-3, 4)]
