@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -242,29 +243,51 @@ def check_altitude_feasible(
                 f"from the floor {f[i]:.1f} m to the ceiling {c[i]:.1f} m: give its Z "
                 f"(it defaults to --height) within the band or {fix}"
             )
-    step = np.diff(d) * max_slope
-    lo, hi = start_z_m, start_z_m
-    fwd_lo = np.empty(n)
-    fwd_hi = np.empty(n)
-    fwd_lo[0], fwd_hi[0] = lo, hi
-    for i in range(1, n):
-        lo = max(f[i], lo - step[i - 1])
-        hi = min(c[i], hi + step[i - 1])
-        if lo > hi + tol:
-            raise AltitudeInfeasibleError(
-                f"climb limit {max_slope:.3f} m/m is too tight to clear the floor {f[i]:.1f} m "
-                f"{_where(d, xy_m, i)} from the start altitude {start_z_m:.1f} m"
-            )
-        fwd_lo[i], fwd_hi[i] = lo, hi
-    lo, hi = target_z_m, target_z_m
-    for i in range(n - 2, -1, -1):
-        lo = max(f[i], lo - step[i])
-        hi = min(c[i], hi + step[i])
-        if max(lo, fwd_lo[i]) > min(hi, fwd_hi[i]) + tol:
-            raise AltitudeInfeasibleError(
-                f"climb limit {max_slope:.3f} m/m is too tight to reach the target altitude "
-                f"{target_z_m:.1f} m: the leg {_where(d, xy_m, i)} cannot meet both ends"
-            )
+    fwd_lo, fwd_hi = _forward_band(d, f, c, start_z_m, max_slope)
+    bad = np.flatnonzero(fwd_lo > fwd_hi + tol)
+    if len(bad):
+        i = int(bad[0])
+        raise AltitudeInfeasibleError(
+            f"climb limit {max_slope:.3f} m/m is too tight to clear the floor {f[i]:.1f} m "
+            f"{_where(d, xy_m, i)} from the start altitude {start_z_m:.1f} m"
+        )
+    back_lo, back_hi = _backward_band(d, f, c, target_z_m, max_slope)
+    meet = np.maximum(back_lo, fwd_lo)[:-1] > np.minimum(back_hi, fwd_hi)[:-1] + tol
+    bad = np.flatnonzero(meet)
+    if len(bad):
+        i = int(bad[-1])  # the sweep runs back from the target: the last conflict meets it first
+        raise AltitudeInfeasibleError(
+            f"climb limit {max_slope:.3f} m/m is too tight to reach the target altitude "
+            f"{target_z_m:.1f} m: the leg {_where(d, xy_m, i)} cannot meet both ends"
+        )
+
+
+def _forward_band(
+    d: FloatArray, f: FloatArray, c: FloatArray, start_z_m: float, max_slope: float
+) -> tuple[FloatArray, FloatArray]:
+    """The altitudes reachable at each sample from the start under the floors and ceilings.
+
+    ``lo[i] = max(f[i], lo[i-1] - s (d[i] - d[i-1]))`` unrolls to a running maximum of
+    ``f[j] + s d[j]`` minus ``s d[i]`` (and alike for ``hi``), so one accumulate replaces the loop.
+    """
+    sd = max_slope * d
+    lo_key = np.concatenate([[start_z_m + sd[0]], f[1:] + sd[1:]])
+    hi_key = np.concatenate([[start_z_m - sd[0]], c[1:] - sd[1:]])
+    lo = np.maximum.accumulate(lo_key) - sd
+    hi = np.minimum.accumulate(hi_key) + sd
+    return np.asarray(lo), np.asarray(hi)
+
+
+def _backward_band(
+    d: FloatArray, f: FloatArray, c: FloatArray, target_z_m: float, max_slope: float
+) -> tuple[FloatArray, FloatArray]:
+    """The altitudes from which the target can still be reached, per sample (see the forward)."""
+    sd = max_slope * d
+    lo_key = np.concatenate([f[:-1] - sd[:-1], [target_z_m - sd[-1]]])
+    hi_key = np.concatenate([c[:-1] + sd[:-1], [target_z_m + sd[-1]]])
+    lo = np.maximum.accumulate(lo_key[::-1])[::-1] + sd
+    hi = np.minimum.accumulate(hi_key[::-1])[::-1] - sd
+    return np.asarray(lo), np.asarray(hi)
 
 
 def altitude_objective(z_m: FloatArray, height_m: float | FloatArray) -> float:
@@ -320,10 +343,13 @@ def solve_altitude_qp(
 
     Feasibility is checked first so that an impossible profile gets a precise message; OSQP then
     solves the sparse QP with tight tolerances and solution polishing.
-    """
-    import osqp
-    import scipy.sparse as sp
 
+    With one scouting height the QP splits: every feasible profile lies between the slope-limited
+    envelopes through the bounds (:func:`altitude_envelope_solution`), so a sample strictly inside
+    them with h between them holds exactly h at the optimum. Fixing those samples leaves
+    independent stretches (climbs over roofs, descents to the ends), and OSQP solves only those,
+    each tied to its fixed neighbours; a survey flown level at the scouting height needs no solve.
+    """
     d = np.asarray(distance_m, dtype=np.float64)
     f = np.asarray(floor_m, dtype=np.float64)
     n = len(d)
@@ -336,17 +362,83 @@ def solve_altitude_qp(
     lower[0] = upper[0] = start_z_m
     lower[-1] = upper[-1] = target_z_m
     step = np.diff(d) * max_slope
+    solve = np.ones(n, dtype=bool)
+    if np.ndim(height_m) == 0:
+        h = float(height_m)
+        fwd_lo, fwd_hi = _forward_band(d, lower, upper, start_z_m, max_slope)
+        back_lo, back_hi = _backward_band(d, lower, upper, target_z_m, max_slope)
+        low, high = np.maximum(fwd_lo, back_lo), np.minimum(fwd_hi, back_hi)
+        # A margin far above the sweeps' rounding: a sample this close to an envelope is solved.
+        held = (low <= h - QP_CONSTRAINT_TOL_M) & (high >= h + QP_CONSTRAINT_TOL_M)
+        held[[0, -1]] = False
+        lower[held] = upper[held] = h
+        solve = ~held
+        solve[[0, -1]] = False  # the ends are fixed by their own equal bounds
+    z = lower.copy()  # held samples and the two ends keep their (equal) bounds
+    result = None
+    # Runs of solved samples do not share a constraint: each is its own small QP.
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], solve.view(np.int8), [0]])))
+    for first, stop in edges.reshape(-1, 2).tolist():
+        z[first:stop], result = _osqp_run(lower, upper, target, step, first, stop)
+    # The problem is feasible, so tiny solver residuals are clipped into the bounds; anything bigger
+    # than the tolerance after that is a solver failure, never silently accepted.
+    z = np.clip(z, lower, upper)
+    # Polishing leaves ~1e-14 noise on active values; snap it so that waypoints read 35.0.
+    for level in (lower, upper, target):
+        z = np.where(np.abs(z - level) <= ALTITUDE_SNAP_M, level, z)
+    worst = float(np.max(np.abs(np.diff(z)) - step))
+    if worst > QP_CONSTRAINT_TOL_M and np.ndim(height_m) == 0:
+        # OSQP settled on a slightly wrong active set. With one scouting height the exact optimum
+        # is known in O(n) (the clipped envelope), so take it rather than fail a feasible plan.
+        z = altitude_envelope_solution(
+            d, f, ceiling_m, start_z_m, target_z_m, float(height_m), max_slope
+        )
+        worst = float(np.max(np.abs(np.diff(z)) - step))
+    if worst > QP_CONSTRAINT_TOL_M:
+        i = int(np.argmax(np.abs(np.diff(z)) - step))
+        status = result.info.status if result is not None else "no solve"
+        raise PlanningError(
+            f"altitude QP ({status}) exceeds the climb limit by {worst:.2e} m {_where(d, xy_m, i)}"
+        )
+    return z
+
+
+def _osqp_run(
+    lower: FloatArray,
+    upper: FloatArray,
+    target: FloatArray,
+    step: FloatArray,
+    first: int,
+    stop: int,
+) -> tuple[FloatArray, Any]:
+    """OSQP's altitudes at samples ``first:stop``; the samples around the run are fixed.
+
+    Next to a fixed sample (at its equal bounds) the climb limit is a bound of the run's end,
+    within one climb step of the fixed value, so nothing outside the run enters the QP.
+    """
+    import osqp
+    import scipy.sparse as sp
+
+    n = stop - first
+    lo, hi = lower[first:stop].copy(), upper[first:stop].copy()
+    want, run_step = target[first:stop], step[first : stop - 1]
+    if first > 0:
+        lo[0] = max(lo[0], lower[first - 1] - step[first - 1])
+        hi[0] = min(hi[0], lower[first - 1] + step[first - 1])
+    if stop < len(lower):
+        lo[-1] = max(lo[-1], lower[stop] - step[stop - 1])
+        hi[-1] = min(hi[-1], lower[stop] + step[stop - 1])
+    # The problem is feasible, so these bounds can cross only by rounding (a pinned sample).
+    hi = np.maximum(hi, lo)
     diff = sp.diags([-np.ones(n - 1), np.ones(n - 1)], [0, 1], shape=(n - 1, n))
     a_mat = sp.vstack([sp.identity(n), diff], format="csc")
-    l_vec = np.concatenate([lower, -step])
-    u_vec = np.concatenate([upper, step])
     solver = osqp.OSQP()
     solver.setup(
         sp.identity(n, format="csc") * 2.0,
-        -2.0 * target,
+        -2.0 * want,
         a_mat,
-        l_vec,
-        u_vec,
+        np.concatenate([lo, -run_step]),
+        np.concatenate([hi, run_step]),
         verbose=False,
         eps_abs=ALTITUDE_QP_EPS[0],
         eps_rel=ALTITUDE_QP_EPS[0],
@@ -366,9 +458,9 @@ def solve_altitude_qp(
         if x.shape != (n,) or not np.all(np.isfinite(x)):
             continue
         worst = max(
-            float(np.max(lower - x)),
-            float(np.max(x - upper)),
-            float(np.max(np.abs(np.diff(x)) - step)),
+            float(np.max(lo - x)),
+            float(np.max(x - hi)),
+            float(np.max(np.abs(np.diff(x)) - run_step, initial=0.0)),
         )
         if (
             result.info.status_polish == 1
@@ -376,30 +468,10 @@ def solve_altitude_qp(
             and result.info.dual_res <= QP_CONSTRAINT_TOL_M
         ):
             break
-    z = np.asarray(result.x, dtype=np.float64)
-    if z.shape != (n,) or not np.all(np.isfinite(z)):
+    x = np.asarray(result.x, dtype=np.float64)
+    if x.shape != (n,) or not np.all(np.isfinite(x)):
         raise PlanningError(f"altitude QP failed ({result.info.status}) on {n} samples")
-    # The problem is feasible, so tiny solver residuals are clipped into the bounds; anything bigger
-    # than the tolerance after that is a solver failure, never silently accepted.
-    z = np.clip(z, lower, upper)
-    # Polishing leaves ~1e-14 noise on active values; snap it so that waypoints read 35.0.
-    for level in (lower, upper, target):
-        z = np.where(np.abs(z - level) <= ALTITUDE_SNAP_M, level, z)
-    worst = float(np.max(np.abs(np.diff(z)) - step)) if n > 1 else 0.0
-    if worst > QP_CONSTRAINT_TOL_M and np.ndim(height_m) == 0:
-        # OSQP settled on a slightly wrong active set. With one scouting height the exact optimum
-        # is known in O(n) (the clipped envelope), so take it rather than fail a feasible plan.
-        z = altitude_envelope_solution(
-            d, f, ceiling_m, start_z_m, target_z_m, float(height_m), max_slope
-        )
-        worst = float(np.max(np.abs(np.diff(z)) - step))
-    if worst > QP_CONSTRAINT_TOL_M:
-        i = int(np.argmax(np.abs(np.diff(z)) - step))
-        raise PlanningError(
-            f"altitude QP ({result.info.status}) exceeds the climb limit by {worst:.2e} m "
-            f"{_where(d, xy_m, i)}"
-        )
-    return z
+    return x, result
 
 
 def simplify_altitude(

@@ -339,3 +339,93 @@ def test_end_height_outside_the_band_reads_as_one_clause_naming_the_place() -> N
     message = str(caught.value)
     assert "start altitude 2.0 m is outside the allowed band at the start (5.0, 5.0), " in message
     assert "from the floor 5.0 m to the ceiling 120.0 m: give its Z" in message
+
+
+def _sweep_reference(
+    d: np.ndarray, f: np.ndarray, c: float, start: float, target: float, slope: float
+) -> str:
+    """The reachable-band sweeps written as plain loops: the first conflict they meet, or ""."""
+    tol = QP_CONSTRAINT_TOL_M
+    step = np.diff(d) * slope
+    n = len(d)
+    lo = hi = start
+    fwd = [(lo, hi)]
+    for i in range(1, n):
+        lo, hi = max(f[i], lo - step[i - 1]), min(c, hi + step[i - 1])
+        if lo > hi + tol:
+            return f"clear the floor at {i}"
+        fwd.append((lo, hi))
+    lo = hi = target
+    for i in range(n - 2, -1, -1):
+        lo, hi = max(f[i], lo - step[i]), min(c, hi + step[i])
+        if max(lo, fwd[i][0]) > min(hi, fwd[i][1]) + tol:
+            return f"meet both ends at {i}"
+    return ""
+
+
+@settings(max_examples=200)
+@given(
+    st.lists(st.floats(0.1, 3.0), min_size=1, max_size=40),
+    st.lists(st.floats(0.0, 90.0), min_size=41, max_size=41),
+    st.floats(0.05, 2.0),
+    st.floats(20.0, 60.0),
+    st.floats(20.0, 60.0),
+)
+def test_feasibility_sweeps_name_the_sample_the_loops_name(
+    steps: list[float], floors: list[float], slope: float, start: float, target: float
+) -> None:
+    d = np.concatenate([[0.0], np.cumsum(steps)])
+    f = np.minimum(np.array(floors[: len(d)]), 60.0)
+    f[0], f[-1] = min(f[0], start), min(f[-1], target)
+    expected = _sweep_reference(d, f, CEILING_M, start, target, slope)
+    xy = np.column_stack([d, np.zeros(len(d))])
+    try:
+        check_altitude_feasible(d, f, CEILING_M, start, target, slope, xy_m=xy)
+    except AltitudeInfeasibleError as caught:
+        where = f"{d[int(expected.split()[-1])]:.1f} m along the path" if expected else "none"
+        assert expected and where in str(caught)
+        assert ("clear the floor" in str(caught)) == expected.startswith("clear")
+    else:
+        assert expected == ""
+
+
+@st.composite
+def level_profiles_with_roofs(draw: st.DrawFn) -> dict[str, object]:
+    """Long stretches at the scouting height broken by roofs to climb over (several QP runs)."""
+    n = draw(st.integers(30, 300))
+    distance = np.arange(n, dtype=np.float64) * draw(st.floats(0.25, 2.0))
+    floors = np.full(n, 5.0)
+    for _ in range(draw(st.integers(0, 6))):
+        at = draw(st.integers(1, n - 2))
+        floors[at : at + draw(st.integers(1, 12))] = draw(st.floats(10.0, 70.0))
+    height = draw(st.floats(15.0, 40.0))
+    return {
+        "distance_m": distance,
+        "floor_m": floors,
+        "ceiling_m": CEILING_M,
+        "start_z_m": max(height, floors[0]),
+        "target_z_m": max(height, floors[-1]),
+        "height_m": height,
+        "max_slope": draw(st.floats(0.5, 3.0)),
+    }
+
+
+@settings(max_examples=60, deadline=None)
+@given(level_profiles_with_roofs())
+def test_split_qp_matches_the_exact_optimum_around_every_roof(p: dict[str, object]) -> None:
+    """Solving only the stretches off the scouting height gives the whole QP's optimum."""
+    try:
+        exact = altitude_envelope_solution(**p)  # type: ignore[arg-type]
+        z = solve_altitude_qp(**p)  # type: ignore[arg-type]
+    except AltitudeInfeasibleError:
+        return  # too steep a roof for this climb limit: nothing to compare
+    _assert_constraints_hold(z, p)
+    np.testing.assert_allclose(z, exact, atol=1e-5)
+    at_height = exact == p["height_m"]
+    assert np.all(z[at_height] == exact[at_height])  # held samples are exact, not solved
+
+
+def test_a_long_level_flight_holds_the_scouting_height_exactly() -> None:
+    d = np.arange(50_001, dtype=np.float64)
+    z = solve_altitude_qp(d, np.full(len(d), 5.0), CEILING_M, 35.0, 35.0, 35.0, 0.5)
+    assert np.all(z == 35.0)
