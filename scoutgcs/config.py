@@ -354,8 +354,13 @@ TASK_EDGE_MARGIN_M = FENCE_MARGIN_M + 1.0
 """Lanes and sites stay this far inside the map edge, so they are inside the geofence."""
 TRANSIT_WINDOW_MIN_M = 60.0
 TRANSIT_WINDOW_FACTOR = 0.5
-"""A transit is first planned on the map cut to its ends' bounding box plus the larger of
-MIN and FACTOR x their distance (much faster on large maps); the whole map if that fails."""
+"""A transit is planned on the map cut to its ends' bounding box plus the larger of MIN and
+FACTOR x their distance (much faster on large maps); the whole map if that fails."""
+TRANSIT_TIGHT_WINDOW_MIN_M = 20.0
+TRANSIT_TIGHT_WINDOW_FACTOR = 0.25
+"""With the exact default planner a transit is first planned in this tighter window; its length
+L proves it shortest when the ellipse of paths no longer than L (foci at the ends) lies inside,
+and otherwise bounds the window cut to that ellipse."""
 SITES_EXACT_MAX = 10
 """Up to this many sites the best order is exact (Held-Karp); beyond it 2-opt and Or-opt."""
 SITES_FIELD_CELLS = 40_000

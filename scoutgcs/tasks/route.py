@@ -4,6 +4,11 @@ A task (survey lanes, sites) is a list of stops in flight order. Consecutive sto
 straight leg are flown straight; the others get a transit from the pipeline's planner (whichever
 method the settings name). The whole horizontal path then goes through the altitude QP once and is
 verified against the original map, so every transit and lane is checked in 3D together.
+
+The footprint is inflated once for the whole map and every transit plans on a window cut from it.
+With the exact default planner a transit is first planned in a tight window and proved shortest
+(or re-planned once in a window that must hold the shortest path) by the ellipse bound of
+:func:`ellipse_box`; otherwise, or when that fails, in the wider window and then on the whole map.
 """
 
 from __future__ import annotations
@@ -17,6 +22,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from scoutgcs.config import (
+    TRANSIT_TIGHT_WINDOW_FACTOR,
+    TRANSIT_TIGHT_WINDOW_MIN_M,
     TRANSIT_WINDOW_FACTOR,
     TRANSIT_WINDOW_MIN_M,
     PlannerSettings,
@@ -30,6 +37,7 @@ if TYPE_CHECKING:
 
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.planning.altitude import AltitudeProfile
+    from scoutgcs.planning.path2d.base import Planner2D, PlanningProblem, PlanResult
     from scoutgcs.planning.verify import VerifyReport
 
 
@@ -98,7 +106,7 @@ def join_stops(
     and free (survey lanes are laid that way). Raises InvalidEndpointError naming a bad stop,
     PlanningError naming a leg no transit joins, VerificationError if the 3D check fails.
     """
-    from scoutgcs.app.pipeline import blocked_footprint
+    from scoutgcs.app.pipeline import make_planner, planning_problem
     from scoutgcs.planning.altitude import plan_altitude
     from scoutgcs.planning.geometry import segments_free
     from scoutgcs.planning.verify import verify_path
@@ -108,9 +116,12 @@ def join_stops(
         raise ValueError(
             f"need >= 2 stops and one work flag per leg, got {len(stops)}, {len(work)}"
         )
-    _, blocked = blocked_footprint(m, vehicle, settings)
+    # One inflation for the whole map: every transit plans on a window cut from it.
+    whole = planning_problem(m, stops[0], stops[-1], vehicle, settings)
+    blocked = whole.blocked
     check_stops(stops, blocked, m, labels)
     straight = segments_free(blocked, m.grid, stops[:-1], stops[1:])
+    planner: Planner2D | None = None
     pieces: list[FloatArray] = [stops[:1]]
     piece_work: list[bool] = []
     transit_count = 0
@@ -126,7 +137,8 @@ def join_stops(
             )
         else:
             transit_count += 1
-            leg = _transit(m, a, b, vehicle, settings, _label(labels, i), _label(labels, i + 1))
+            planner = planner or make_planner(settings.method)
+            leg = _transit(planner, whole, a, b, _label(labels, i), _label(labels, i + 1))
         pieces.append(leg)
         piece_work.extend([bool(work[i])] * len(leg))
     xy = np.vstack(pieces)
@@ -160,31 +172,133 @@ def join_stops(
 
 
 def _transit(
-    m: ObstacleMap,
+    planner: Planner2D,
+    whole: PlanningProblem,
     a: FloatArray,
     b: FloatArray,
-    vehicle: VehicleLimits,
-    settings: PlannerSettings,
     from_label: str,
     to_label: str,
 ) -> FloatArray:
     """The planner's horizontal path from ``a`` to ``b`` (without ``a``), in a window first."""
-    from scoutgcs.app.pipeline import make_planner, planning_problem
-
-    planner = make_planner(settings.method)
-    result = None
-    for where in (crop_map(m, a, b), m):
-        result = planner.plan(planning_problem(where, tuple(a), tuple(b), vehicle, settings))
-        if result.status and result.path is not None:
-            leg = np.array(result.path.points_m[1:], dtype=np.float64)
-            leg[-1] = b
-            return leg
-        if where is m:
-            break
-    assert result is not None
+    result = _shortest_in_tight_window(planner, whole, a, b)
+    if result is None:
+        wide = _window_around(whole.grid, a, b, _margin_m(a, b, wide=True))
+        result = planner.plan(_cut(whole, wide, a, b))
+        if not (result.status and result.path is not None) and wide != _whole_window(whole.grid):
+            result = planner.plan(_cut(whole, None, a, b))
+    if result.status and result.path is not None:
+        leg = np.array(result.path.points_m[1:], dtype=np.float64)
+        leg[-1] = b
+        return leg
     raise PlanningError(
         f"no transit from {from_label} ({a[0]:.1f}, {a[1]:.1f}) m to {to_label} "
         f"({b[0]:.1f}, {b[1]:.1f}) m: {result.message or result.status.value}"
+    )
+
+
+Window = tuple[int, int, int, int]
+"""Cells ``[i0, i1) x [j0, j1)`` of the map's grid."""
+
+
+def _shortest_in_tight_window(
+    planner: Planner2D, whole: PlanningProblem, a: FloatArray, b: FloatArray
+) -> PlanResult | None:
+    """The exact planner's shortest transit, found in a small window; None if not proved so.
+
+    A path of length L from ``a`` to ``b`` lies inside the ellipse of points whose distances to
+    ``a`` and ``b`` sum to at most L. When the exact shortest path in the window is that long and
+    the ellipse, with a cell to spare, lies inside the window, no path leaving the window can be
+    as short: it is the shortest on the whole map. Otherwise its length bounds the shortest one,
+    so one more search in the window holding that ellipse finds it.
+    """
+    if planner.name != "default" or whole.clearance_weight > 0:
+        return None  # only the exact search's answer is a proven shortest path
+    grid = whole.grid
+    bounds = _window_around(grid, a, b, _margin_m(a, b, wide=False))
+    for _ in range(2):
+        result = planner.plan(_cut(whole, bounds, a, b))
+        if not (result.status and result.path is not None) or result.stats.get("exact") != 1.0:
+            return None
+        box_lo, box_hi = ellipse_box(a, b, result.path.length_m)
+        if _holds(grid, bounds, box_lo, box_hi):
+            return result
+        bounds = _window_of_box(grid, box_lo - grid.resolution_m, box_hi + grid.resolution_m)
+    return result  # planned in the window that holds the ellipse: the shortest
+
+
+def ellipse_box(a_m: FloatArray, b_m: FloatArray, length_m: float) -> tuple[FloatArray, FloatArray]:
+    """Bounding box of every point whose distances to ``a_m`` and ``b_m`` sum to ``length_m``.
+
+    The ellipse has semi-axes L/2 along a-b and sqrt((L/2)^2 - (|ab|/2)^2) across it; its extent
+    along each map axis follows from the axis' direction cosines. A hair of slack absorbs
+    rounding, so the box never cuts the ellipse.
+    """
+    a = np.asarray(a_m, dtype=np.float64)
+    b = np.asarray(b_m, dtype=np.float64)
+    half_focal = math.dist(a, b) / 2
+    major = max(length_m / 2, half_focal) * (1 + 1e-9) + 1e-9
+    minor2 = major**2 - half_focal**2
+    u = (b - a) / (2 * half_focal) if half_focal > 0 else np.array([1.0, 0.0])
+    half = np.sqrt(major**2 * u**2 + minor2 * u[::-1] ** 2)
+    centre = (a + b) / 2
+    return centre - half, centre + half
+
+
+def _holds(grid: GridSpec, bounds: Window, box_lo: FloatArray, box_hi: FloatArray) -> bool:
+    """Whether the box lies inside the window by a whole cell on every side not on the map edge.
+
+    Then every cell a path inside the box touches (corners included) is a cell of the window.
+    """
+    i0, i1, j0, j1 = bounds
+    res = grid.resolution_m
+    ox, oy = grid.origin_m
+    nx, ny = grid.shape
+    return bool(
+        (i0 == 0 or box_lo[0] >= ox + (i0 + 1) * res)
+        and (i1 == nx or box_hi[0] <= ox + (i1 - 1) * res)
+        and (j0 == 0 or box_lo[1] >= oy + (j0 + 1) * res)
+        and (j1 == ny or box_hi[1] <= oy + (j1 - 1) * res)
+    )
+
+
+def _margin_m(a_m: FloatArray, b_m: FloatArray, *, wide: bool) -> float:
+    if wide:
+        return max(TRANSIT_WINDOW_MIN_M, TRANSIT_WINDOW_FACTOR * math.dist(a_m, b_m))
+    return max(TRANSIT_TIGHT_WINDOW_MIN_M, TRANSIT_TIGHT_WINDOW_FACTOR * math.dist(a_m, b_m))
+
+
+def _window_around(grid: GridSpec, a_m: FloatArray, b_m: FloatArray, margin_m: float) -> Window:
+    """The cells of the ends' bounding box plus ``margin_m``, clipped to the map."""
+    return _window_of_box(grid, np.minimum(a_m, b_m) - margin_m, np.maximum(a_m, b_m) + margin_m)
+
+
+def _whole_window(grid: GridSpec) -> Window:
+    return 0, grid.shape[0], 0, grid.shape[1]
+
+
+def _window_of_box(grid: GridSpec, lo_m: FloatArray, hi_m: FloatArray) -> Window:
+    c_lo = np.clip(grid.metres2cell(lo_m), 0, np.array(grid.shape))
+    c_hi = np.clip(grid.metres2cell(hi_m) + 1, 0, np.array(grid.shape))
+    return int(c_lo[0]), int(c_hi[0]), int(c_lo[1]), int(c_hi[1])
+
+
+def _cut(
+    whole: PlanningProblem, bounds: Window | None, a_m: FloatArray, b_m: FloatArray
+) -> PlanningProblem:
+    """The query from ``a_m`` to ``b_m`` on the whole map's footprint cut to ``bounds``."""
+    ends = {"start_m": (float(a_m[0]), float(a_m[1])), "target_m": (float(b_m[0]), float(b_m[1]))}
+    grid = whole.grid
+    if bounds is None or bounds == _whole_window(grid):
+        return dataclasses.replace(whole, **ends)  # type: ignore[arg-type]
+    i0, i1, j0, j1 = bounds
+    origin = grid.cell2metres(np.array([i0, j0], dtype=np.float64)) - grid.resolution_m / 2
+    window = GridSpec((i1 - i0, j1 - j0), grid.resolution_m, (float(origin[0]), float(origin[1])))
+    return dataclasses.replace(
+        whole,
+        grid=window,
+        blocked=whole.blocked[i0:i1, j0:j1],
+        clearance_m=whole.clearance_m[i0:i1, j0:j1],
+        **ends,  # type: ignore[arg-type]
     )
 
 
@@ -197,32 +311,3 @@ def _stop_indices(xy: FloatArray, stops: FloatArray) -> list[int]:
             j += 1
         out.append(j)
     return out
-
-
-def crop_map(m: ObstacleMap, a_m: FloatArray, b_m: FloatArray) -> ObstacleMap:
-    """``m`` cut to the window a transit from ``a_m`` to ``b_m`` is first planned in.
-
-    Every array field laid out on the map's grid is sliced alike, so map kinds with more layers
-    (occupancy, unknown cells, ground) stay consistent.
-    """
-    grid = m.grid
-    margin_m = max(TRANSIT_WINDOW_MIN_M, TRANSIT_WINDOW_FACTOR * math.dist(a_m, b_m))
-    lo = np.minimum(a_m, b_m) - margin_m
-    hi = np.maximum(a_m, b_m) + margin_m
-    c_lo = np.clip(grid.metres2cell(lo), 0, np.array(grid.shape))
-    c_hi = np.clip(grid.metres2cell(hi) + 1, 0, np.array(grid.shape))
-    if np.all(c_lo == 0) and np.all(c_hi == np.array(grid.shape)):
-        return m
-    sx, sy = slice(int(c_lo[0]), int(c_hi[0])), slice(int(c_lo[1]), int(c_hi[1]))
-    origin = grid.cell2metres(c_lo.astype(np.float64)) - grid.resolution_m / 2
-    window = GridSpec(
-        (sx.stop - sx.start, sy.stop - sy.start),
-        grid.resolution_m,
-        (float(origin[0]), float(origin[1])),
-    )
-    changes: dict[str, object] = {"grid": window}
-    for f in dataclasses.fields(m):
-        value = getattr(m, f.name)
-        if isinstance(value, np.ndarray) and value.shape[:2] == grid.shape:
-            changes[f.name] = value[sx, sy]
-    return dataclasses.replace(m, **changes)  # type: ignore[arg-type]
