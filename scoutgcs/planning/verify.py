@@ -108,13 +108,13 @@ def _solid_below(m: ObstacleMap) -> np.ndarray | None:
 def _column_conflicts(
     m: ObstacleMap,
     below: np.ndarray | None,
-    cells: np.ndarray,
+    cells: np.ndarray | None,
     tops: FloatArray,
     z_m: FloatArray,
     vertical_clearance_m: float,
 ) -> np.ndarray:
     """True where a column (``tops``: its height-map top) holds obstacle within vc of altitude z."""
-    if below is not None and m.z_resolution_m:
+    if below is not None and cells is not None and m.z_resolution_m:
         ix, iy = cells[:, 0], cells[:, 1]
         zr = float(m.z_resolution_m)
         nz = below.shape[2] - 1
@@ -155,12 +155,13 @@ def _min_clearance_m(m: ObstacleMap, samples: FloatArray, vertical_clearance_m: 
     """Horizontal distance to the nearest column not cleared vertically (height-map reading).
 
     Exact, and equal to :func:`_min_clearance_windowed` over every sample, but only the samples
-    that could hold the minimum are searched. One distance transform of the columns taller than
-    the LOWEST threshold (the most columns any sample counts) gives each sample's cell centre its
-    distance D to the nearest such centre; every square a sample counts is then at least
-    ``D - |sample - its centre| - half a cell diagonal`` away. Samples whose bound is not below
-    the minimum found so far cannot lower it, so after at most two rounds of the exact search on
-    the rest the answer is the exact minimum.
+    that could hold the minimum are searched. One chessboard distance transform of the columns
+    taller than the LOWEST threshold (the most columns any sample counts) bounds each sample's
+    cell centre's Euclidean distance D to them from below; every square a sample counts is then at
+    least ``D - |sample - its centre| - half a cell diagonal`` away. For a radius T, the samples
+    bounded below T are checked against every square that can lie within T of their cell; a
+    minimum found below T is the answer (no other sample or square can come closer), otherwise T
+    doubles. Radii too wide for that hand over to the windowed search on the samples below them.
     """
     from scipy import ndimage
 
@@ -173,24 +174,61 @@ def _min_clearance_m(m: ObstacleMap, samples: FloatArray, vertical_clearance_m: 
         return math.inf
     grid = m.grid
     res = grid.resolution_m
-    centre_m = ndimage.distance_transform_edt(~counted, sampling=res)
+    steps = ndimage.distance_transform_cdt(~counted, metric="chessboard")
     cells = np.floor((samples[:, :2] - np.asarray(grid.origin_m)) / res).astype(np.int64)
     on_map = np.all((cells >= 0) & (cells < np.array(grid.shape)), axis=1)
     ix = np.where(on_map, cells[:, 0], 0)
     iy = np.where(on_map, cells[:, 1], 0)
     off_centre_m = np.hypot(*(samples[:, :2] - grid.cell2metres(np.column_stack([ix, iy]))).T)
-    # The slack absorbs rounding in the transform and the centres (far below a micrometre).
+    # The slack absorbs rounding in the centres (far below a micrometre).
     slack_m = res * math.sqrt(0.5) + 1e-9 * max(1.0, res)
-    bound = np.where(on_map, centre_m[ix, iy] - off_centre_m - slack_m, -math.inf)
-    # First round: the samples within two cell diagonals of the smallest bound, where the
-    # minimum usually is; if it is not below that cut, a second round takes the samples below it.
+    bound = np.where(on_map, steps[ix, iy] * res - off_centre_m - slack_m, -math.inf)
     near_m = bound[on_map]
-    cut = (float(near_m.min()) if len(near_m) else 0.0) + 4.0 * slack_m
-    first = bound < cut
-    best = _min_clearance_windowed(tops, grid, samples[first], thresholds[first])
-    if best > cut:
-        more = ~first & (bound < best)
+    radius_m = max(float(near_m.min()) if len(near_m) else 0.0, 0.0) + 2.0 * slack_m
+    while True:
+        within = bound < radius_m
+        offsets = near_offsets(radius_m, res, max(grid.shape))
+        if len(offsets) > _CLEARANCE_MAX_OFFSETS:
+            break
+        best = _nearest_by_offsets(
+            tops, grid, samples[within], cells[within], thresholds[within], offsets
+        )
+        if best < radius_m:
+            return best
+        radius_m *= 2.0
+    # A wide radius: the windowed search on the samples below it, then on any below its answer.
+    best = _min_clearance_windowed(tops, grid, samples[within], thresholds[within])
+    if best > radius_m:
+        more = ~within & (bound < best)
         best = min(best, _min_clearance_windowed(tops, grid, samples[more], thresholds[more]))
+    return best
+
+
+_CLEARANCE_MAX_OFFSETS = 225
+"""Most cell offsets the clearance bound visits per sample (a radius of about 8 cells)."""
+
+
+def _nearest_by_offsets(
+    tops: FloatArray,
+    grid: GridSpec,
+    samples: FloatArray,
+    cells: np.ndarray,
+    thresholds: FloatArray,
+    offsets: list[tuple[int, int]],
+) -> float:
+    """Smallest distance from ``samples`` (in ``cells``) to a square at one of the ``offsets``
+    whose column is taller than the sample's threshold; inf if there is none."""
+    nx, ny = grid.shape
+    flat_tops = tops.ravel()
+    pts = samples[:, :2]
+    best = math.inf
+    for dx, dy in offsets:
+        ix, iy = cells[:, 0] + dx, cells[:, 1] + dy
+        k = np.flatnonzero((ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny))
+        k = k[flat_tops[ix[k] * ny + iy[k]] > thresholds[k] + QP_CONSTRAINT_TOL_M]
+        if len(k):
+            d = _square_distance(pts[k], np.column_stack([ix[k], iy[k]]), grid)
+            best = min(best, float(d.min()))
     return best
 
 
@@ -388,39 +426,89 @@ def _near_columns(
     ground_own: FloatArray,
     vehicle: VehicleLimits,
 ) -> _NearColumns:
-    """Visit every cell whose square is closer than the radius to each sample on the map."""
+    """Visit every cell whose square is closer than the radius to each sample on the map.
+
+    On a flat height map a sample with nothing but bare ground (top 0) in reach keeps the
+    starting values (ground 0, no roof, no conflict), so only the samples that have some column
+    in reach are visited.
+    """
     grid = m.grid
     res = grid.resolution_m
     nx, ny = grid.shape
+    origin = np.asarray(grid.origin_m)
     terrain = m.has_terrain
-    base = np.floor((samples[:, :2] - np.asarray(grid.origin_m)) / res).astype(np.int64)
     below = _solid_below(m)
-    flat_tops = m.heightmap_m.ravel()
-    flat_ground = m.ground.ravel()
-    z = samples[:, 2]
+    offsets = near_offsets(vehicle.radius_m, res, max(grid.shape))
     top_near = ground_own.copy()
     ground_near = ground_own.copy()
     over_roof_m = np.full(len(samples), math.inf)
     conflict = np.zeros(len(samples), dtype=bool)
-    for dx, dy in near_offsets(vehicle.radius_m, res, max(grid.shape)):
-        ix, iy = base[:, 0] + dx, base[:, 1] + dy
-        k = np.flatnonzero(inside & (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny))
-        if len(k) == 0:
+    base = np.floor((samples[:, :2] - origin) / res).astype(np.int64)
+    todo = inside.copy()
+    if not terrain and below is None and len(offsets) <= _PREFILTER_MAX_OFFSETS:
+        todo &= _columns_in_reach(m.heightmap_m, offsets, base)
+    k_all = np.flatnonzero(todo)
+    pts, cell = samples[k_all], base[k_all]
+    z = pts[:, 2]
+    # The gap to a square along each axis, as _square_distance computes it.
+    gaps = [
+        {d: _axis_gap(pts[:, axis], cell[:, axis] + d, res, float(origin[axis])) for d in steps}
+        for axis, steps in enumerate(({o[0] for o in offsets}, {o[1] for o in offsets}))
+    ]
+    flat_tops = m.heightmap_m.ravel()
+    flat_ground = m.ground.ravel()
+    for dx, dy in offsets:
+        ix, iy = cell[:, 0] + dx, cell[:, 1] + dy
+        on_map = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+        close = on_map & (np.hypot(gaps[0][dx], gaps[1][dy]) < vehicle.radius_m - GEOMETRY_TOL_M)
+        j = np.flatnonzero(close)
+        if len(j) == 0:
             continue
-        c = np.column_stack([ix[k], iy[k]])
-        d = _square_distance(samples[k, :2], c, grid)
-        close = d < vehicle.radius_m - GEOMETRY_TOL_M
-        k, c = k[close], c[close]
-        if len(k) == 0:
-            continue
-        flat = c[:, 0] * ny + c[:, 1]
+        k = k_all[j]
+        flat = ix[j] * ny + iy[j]
         tops = flat_tops[flat]
-        g = flat_ground[flat] if terrain else np.zeros(len(k))
-        top_near[k] = np.maximum(top_near[k], g + tops)
-        ground_near[k] = np.maximum(ground_near[k], g)
+        if terrain:
+            g = flat_ground[flat]
+            top_near[k] = np.maximum(top_near[k], g + tops)
+            ground_near[k] = np.maximum(ground_near[k], g)
+        else:  # the ground is 0 everywhere: no ground to raise
+            g = np.zeros(len(k))
+            top_near[k] = np.maximum(top_near[k], tops)
         # Finite tops above the ground are roofs (a 2D map's walls are never flown over).
         roof = (tops > 0) & np.isfinite(tops)
-        over_roof_m[k[roof]] = np.minimum(over_roof_m[k[roof]], z[k[roof]] - (g + tops)[roof])
-        hit = _column_conflicts(m, below, c, tops, z[k] - g, vehicle.vertical_clearance_m)
+        over_roof_m[k[roof]] = np.minimum(over_roof_m[k[roof]], z[j[roof]] - (g + tops)[roof])
+        c = np.column_stack([ix[j], iy[j]]) if below is not None else None
+        hit = _column_conflicts(m, below, c, tops, z[j] - g, vehicle.vertical_clearance_m)
         conflict[k[hit]] = True
     return _NearColumns(top_near, ground_near, over_roof_m, conflict)
+
+
+_PREFILTER_MAX_OFFSETS = 121
+"""Radii up to about five cells: beyond that the reach filter costs more than it saves."""
+
+
+def _columns_in_reach(
+    tops: FloatArray, offsets: list[tuple[int, int]], base: np.ndarray
+) -> NDArray[np.bool_]:
+    """Per sample (by its cell), whether any column in reach has a top other than bare ground.
+
+    A cell off the map (a sample on the far edge) always counts.
+    """
+    from scipy import ndimage
+
+    reach = max(max(abs(dx), abs(dy)) for dx, dy in offsets)
+    shape = np.zeros((2 * reach + 1, 2 * reach + 1), dtype=bool)
+    for dx, dy in offsets:
+        shape[reach + dx, reach + dy] = True
+    # The offsets are symmetric, so dilating by them marks every cell that has a column in reach.
+    marked = ndimage.binary_dilation(tops != 0, structure=shape)
+    nx, ny = tops.shape
+    on_map = (base[:, 0] >= 0) & (base[:, 0] < nx) & (base[:, 1] >= 0) & (base[:, 1] < ny)
+    out = np.ones(len(base), dtype=bool)
+    out[on_map] = marked[base[on_map, 0], base[on_map, 1]]
+    return out
+
+
+def _axis_gap(p: FloatArray, cell: np.ndarray, res: float, origin: float) -> FloatArray:
+    lo = cell * res + origin
+    return np.asarray(np.maximum(np.maximum(lo - p, p - (lo + res)), 0.0))
