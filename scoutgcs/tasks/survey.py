@@ -209,25 +209,26 @@ def _tour(layout: LaneLayout, start_m: Point) -> list[tuple[int, bool]]:
     """Cells greedily by nearest entry corner; inside a cell, lanes back and forth."""
     lanes = layout.lanes
     remaining = set(range(len(layout.cells)))
-    here = np.asarray(start_m)
+    here = (float(start_m[0]), float(start_m[1]))
     order: list[tuple[int, bool]] = []
     while remaining:
-        best: tuple[float, int, list[tuple[int, bool]]] | None = None
+        # (distance, cell, lanes in flying order, first lane flown b to a)
+        best: tuple[float, int, tuple[int, ...], bool] | None = None
         for c in sorted(remaining):
-            rows = list(layout.cells[c])
+            rows = layout.cells[c]
             for seq in (rows, rows[::-1]):
                 for first_reversed in (False, True):
                     entry = lanes[seq[0]].b_m if first_reversed else lanes[seq[0]].a_m
-                    d = float(np.linalg.norm(np.asarray(entry) - here))
+                    d = math.hypot(entry[0] - here[0], entry[1] - here[1])
                     if best is None or d < best[0]:
-                        flown = [(i, first_reversed ^ (k % 2 == 1)) for k, i in enumerate(seq)]
-                        best = (d, c, flown)
+                        best = (d, c, seq, first_reversed)
         assert best is not None
-        _, cell, flown = best
+        _, cell, seq, first_reversed = best
+        flown = [(i, first_reversed ^ (k % 2 == 1)) for k, i in enumerate(seq)]
         remaining.discard(cell)
         order.extend(flown)
         last, rev = flown[-1]
-        here = np.asarray(lanes[last].a_m if rev else lanes[last].b_m)
+        here = lanes[last].a_m if rev else lanes[last].b_m
     return order
 
 
