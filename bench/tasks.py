@@ -42,7 +42,7 @@ RESULTS = Path(__file__).with_name("RESULTS.md")
 QGC_TURNAROUND_M = 10.0
 """QGroundControl's default turnaround distance beyond the polygon at each transect end."""
 LENGTH_BOUND_FACTOR = 1.15
-SURVEY_REPEATS = 3
+SURVEY_REPEATS = 5
 
 
 @dataclass(frozen=True)
@@ -104,7 +104,7 @@ def _length(path: np.ndarray) -> float:
 def survey_rows(cases: list[SurveyCase]) -> list[str]:
     rows = [
         "| area | method | lanes | cells | length km | bound km | coverage % | collisions "
-        "| plan s (median) | stages s (last run) |",
+        "| plan s median (worst) | stages s (last run) |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     vehicle, planner = VehicleLimits(), PlannerSettings()
@@ -133,7 +133,10 @@ def survey_rows(cases: list[SurveyCase]) -> list[str]:
             f"| {case.name} | scoutgcs | {len(survey.order)} | {len(survey.layout.cells)} "
             f"| {route.path3d.horizontal_length_m / 1000:.2f} | {bound_km:.2f} "
             f"| {100 * cov.fraction:.2f} | {collisions} (3D check ok) "
-            f"| {statistics.median(times):.2f} | {stage[0]:.2f} lanes, {stage[1]:.2f} flight |"
+            f"| {statistics.median(times):.2f} ({max(times):.2f}) "
+            f"| {stage[0]:.2f} lanes, {stage[1]:.2f} flight ({route.stage_s['transits']:.2f} "
+            f"transits, {route.stage_s['altitude']:.2f} altitude, "
+            f"{route.stage_s['verify']:.2f} 3D check) |"
         )
         lanes, path = qgc_survey(case.area, survey.spacing_m, survey.layout.angle_deg, case.start_m)
         qcov = coverage_report(
@@ -376,7 +379,9 @@ def main(argv: list[str] | None = None) -> int:
     rows.append(
         "Survey: default camera (70 x 55 deg), 35 m, side overlap 0.6, front 0.7; coverage = "
         "flyable cells inside some lane's picture swath; collisions = legs crossing the inflated "
-        "footprint at the scouting height; bound = 1.15 x flyable area / spacing + transit. "
+        "footprint at the scouting height; bound = 1.15 x flyable area / spacing + transit; "
+        f"plan s = lanes and the verified flight, median and worst of {SURVEY_REPEATS} runs in one "
+        "process (the flight's stages: transits planned, altitude QP, 3D check on the map). "
         "QGC-rule lanes run across the whole polygon and count one per transect; ours count "
         "lane pieces between tall obstacles. Fields2Cover: `pip install fields2cover` does not "
         "build here (its CMake build cannot find TinyXML2), so it is not compared. "

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -55,6 +56,8 @@ class Route:
     report: VerifyReport = field(repr=False)
     transit_count: int = 0
     """How many stop-to-stop legs needed the planner (no straight free leg)."""
+    stage_s: dict[str, float] = field(default_factory=dict, repr=False, compare=False)
+    """Seconds spent in each stage: ``transits``, ``altitude``, ``verify``."""
 
     @property
     def length_m(self) -> float:
@@ -125,6 +128,7 @@ def join_stops(
     pieces: list[FloatArray] = [stops[:1]]
     piece_work: list[bool] = []
     transit_count = 0
+    started = time.perf_counter()
     for i in range(len(stops) - 1):
         a, b = stops[i], stops[i + 1]
         if math.dist(a, b) == 0:
@@ -143,6 +147,7 @@ def join_stops(
         piece_work.extend([bool(work[i])] * len(leg))
     xy = np.vstack(pieces)
     path2d = Path2D(xy)
+    planned = time.perf_counter()
     # Over terrain the flight starts and ends at the scouting height above the ground there.
     ends_z_m = settings.scout_height_m + (
         m.ground_at_m(xy[[0, -1]]) if m.has_terrain else np.zeros(2)
@@ -157,7 +162,13 @@ def join_stops(
         settings=settings,
         ground_m=m.ground if m.has_terrain else None,
     )
+    climbed = time.perf_counter()
     report = verify_path(profile.path3d, m, vehicle)
+    stage_s = {
+        "transits": planned - started,
+        "altitude": climbed - planned,
+        "verify": time.perf_counter() - climbed,
+    }
     if not report.ok:
         raise VerificationError(f"task flight fails the final map check: {report.failure}")
     path3d = profile.path3d
@@ -168,7 +179,7 @@ def join_stops(
     work_leg = tuple(bool(piece_work[j]) for j in leg2) if piece_work else ()
     stop_d = d2[_stop_indices(xy, stops)]
     stop_vertex = tuple(int(j) for j in np.searchsorted(d3, stop_d - 1e-6))
-    return Route(path3d, path2d, stop_vertex, work_leg, profile, report, transit_count)
+    return Route(path3d, path2d, stop_vertex, work_leg, profile, report, transit_count, stage_s)
 
 
 def _transit(
