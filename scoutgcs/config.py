@@ -33,9 +33,9 @@ DECIDE_MAX_LEVELS = 6
 """Band tops tried by the time objective besides the scouting height (distinct obstacle tops)."""
 DECIDE_LEVEL_STEP_M = 5.0
 """Obstacle tops are grouped into levels this far apart (one plan per level)."""
-TIME_FLOOR_REL_TOL = 1e-4
-"""A candidate within this fraction of the straight-line time ends the time objective's search:
-no other could save more than that share of the flight (a nearly straight band plan is final)."""
+TIME_BOUND_REL_TOL = 1e-9
+"""A candidate whose cost bound comes within this share of the best cost so far is skipped: the
+bound and the cost add up the same legs in another order, so they may differ by float noise."""
 
 
 @dataclass(frozen=True)

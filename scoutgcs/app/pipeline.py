@@ -1,42 +1,44 @@
-"""The planning pipeline: map -> footprint -> inflate -> 2D plan -> altitude QP -> verify.
+"""The planning pipeline's entry: the map and the points resolved, then the objective's plan.
 
-:func:`plan_outcome` runs the stages and returns what happened as a value, including the partial
-path of a seed run that stalled or collided (for benchmarks and pictures). :func:`plan_path` is the
-API edge: it raises the typed error for any outcome short of a verified path.
-Writing the results is :mod:`scoutgcs.app.outputs`' job.
+:func:`plan_outcome` loads (or routes, for georeferenced sources) the map, then hands it to the
+objective the settings name: the band plan (:mod:`scoutgcs.app.bandplan`: map -> footprint ->
+inflate -> 2D plan -> altitude QP -> verify) for ``length``, the cheapest of several band plans
+(:mod:`scoutgcs.app.timeplan`) for ``time``. It returns what happened as a value, including the
+partial path of a seed run that stalled or collided (for benchmarks and pictures).
+:func:`plan_path` is the API edge: it raises the typed error for any outcome short of a verified
+path. Writing the results is :mod:`scoutgcs.app.outputs`' job.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from scoutgcs.config import GEOMETRY_TOL_M, PlannerSettings, VehicleLimits
-from scoutgcs.errors import (
-    ConfigError,
-    InputError,
-    InvalidEndpointError,
-    PlanningError,
-    ScoutError,
-    UnreachableError,
-    VerificationError,
+from scoutgcs.app.bandplan import (
+    CLEARANCE_KEYS,
+    Metric,
+    PlannedPath,
+    PlanOutcome,
+    PointLike,
+    blocked_footprint,
+    clearance_metrics,
+    clearance_summary,
+    make_planner,
+    plan_band,
+    planning_problem,
 )
-from scoutgcs.trajectory import Path2D, Path3D
+from scoutgcs.app.timeplan import plan_by_time
+from scoutgcs.config import PlannerSettings, VehicleLimits
 
 if TYPE_CHECKING:
-    import numpy as np
-    from numpy.typing import NDArray
-
     from scoutgcs.maps.base import ObstacleMap
-    from scoutgcs.planning.altitude import AltitudeProfile
-    from scoutgcs.planning.path2d.base import Planner2D, PlanningProblem, PlanResult
-    from scoutgcs.planning.verify import VerifyReport
 
 __all__ = [
+    "CLEARANCE_KEYS",
+    "Metric",
     "PlanOutcome",
     "PlannedPath",
     "TerrainOptions",
@@ -48,182 +50,6 @@ __all__ = [
     "plan_path",
     "planning_problem",
 ]
-
-PointLike = Sequence[float | None]
-Metric = float | int | str
-
-
-@dataclass(frozen=True)
-class PlannedPath:
-    """A verified plan: the flyable 3D path and everything that explains it."""
-
-    path3d: Path3D
-    """Waypoints from start to target; straight legs, altitude linear along each."""
-    path2d: Path2D
-    """The planner's horizontal path (before altitude breakpoints were added)."""
-    plan: PlanResult
-    profile: AltitudeProfile
-    """Dense altitude samples: distance, floor, QP altitude, ceiling (for profile pictures)."""
-    report: VerifyReport
-    metrics: dict[str, Metric]
-    map: ObstacleMap = field(repr=False)
-    blocked: NDArray[np.bool_] = field(repr=False)
-    """The inflated footprint the planner saw."""
-    start_m: tuple[float, float, float]
-    target_m: tuple[float, float, float]
-    via_m: tuple[tuple[float, float], ...] = ()
-    vehicle: VehicleLimits = field(default_factory=VehicleLimits)
-    """The limits it was planned with (path files keep them so pictures can be redrawn)."""
-    settings: PlannerSettings = field(default_factory=PlannerSettings)
-
-
-@dataclass(frozen=True)
-class PlanOutcome:
-    """What :func:`plan_outcome` found, without raising: a plan, or the error plan_path would raise.
-
-    ``plan`` (the planner's own result, partial path included) is None when planning never started
-    (bad endpoints). ``planned`` is set only for a verified path.
-    """
-
-    status: str
-    """``ok`` or the failing stage's status: invalid_start, unreachable, stuck, collided,
-    altitude_infeasible, verification_failed."""
-    planned: PlannedPath | None
-    plan: PlanResult | None
-    error: ScoutError | None
-    map: ObstacleMap = field(repr=False)
-    blocked: NDArray[np.bool_] | None = field(default=None, repr=False)
-    metrics: dict[str, Metric] = field(default_factory=dict)
-    start_m: tuple[float, float, float] | None = None
-    target_m: tuple[float, float, float] | None = None
-    """The ends as planned (z filled in), so a failed plan can still be drawn."""
-    settings: PlannerSettings | None = None
-    vehicle: VehicleLimits | None = None
-
-    @property
-    def ok(self) -> bool:
-        return self.planned is not None
-
-
-def make_planner(name: str) -> Planner2D:
-    """The 2D planner called ``name`` (``default`` or ``seed``)."""
-    if name == "default":
-        from scoutgcs.planning.path2d.default import DefaultPlanner
-
-        return DefaultPlanner()
-    if name == "seed":
-        from scoutgcs.planning.path2d.seed import SeedPlanner
-
-        return SeedPlanner()
-    from scoutgcs.errors import ConfigError
-
-    raise ConfigError(f"planner method {name!r} is not one of default, seed")
-
-
-def _point3(value: PointLike, role: str, height_m: float) -> tuple[float, float, float]:
-    vals = list(value)
-    if len(vals) not in (2, 3) or vals[0] is None or vals[1] is None:
-        raise InputError(f"{role} {tuple(value)!r}: expected (x, y) or (x, y, z) in metres")
-    z = vals[2] if len(vals) == 3 and vals[2] is not None else height_m
-    out = (float(vals[0]), float(vals[1]), float(z))
-    if not all(math.isfinite(v) for v in out):
-        raise InputError(f"{role} {out!r}: coordinates must be finite")
-    return out
-
-
-def _check_under_ceiling(
-    role: str, z_given: bool, point: tuple[float, float, float], vehicle: VehicleLimits
-) -> None:
-    """An end height above the ceiling contradicts the user's own settings: bad input (exit 3)."""
-    z_m = point[2]
-    if z_m <= vehicle.max_alt_m + GEOMETRY_TOL_M:
-        return
-    source = f"its Z in --{role}" if z_given else "--height, which its Z defaults to"
-    raise ConfigError(
-        f"{role} altitude {z_m:g} m is above the ceiling {vehicle.max_alt_m:g} m (--max-alt): "
-        f"lower {source}, or raise --max-alt"
-    )
-
-
-def blocked_footprint(
-    m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings
-) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """The columns the planner must fly around, before and after inflation by the radius."""
-    raw, blocked, _ = _footprint_stages(m, vehicle, settings)
-    return raw, blocked
-
-
-def planning_problem(
-    m: ObstacleMap,
-    start_m: Sequence[float],
-    target_m: Sequence[float],
-    vehicle: VehicleLimits,
-    settings: PlannerSettings,
-) -> PlanningProblem:
-    """The 2D query the planner of ``settings.method`` solves between two points (for tasks that
-    join many legs and check the whole flight once, instead of one pipeline run per leg)."""
-    from scoutgcs.planning.path2d.base import PlanningProblem
-
-    _, blocked, clearance_m = _footprint_stages(m, vehicle, settings)
-    return PlanningProblem(
-        m.grid,
-        blocked,
-        clearance_m,
-        (float(start_m[0]), float(start_m[1])),
-        (float(target_m[0]), float(target_m[1])),
-        clearance_weight=settings.clearance_weight,
-    )
-
-
-def _footprint_stages(
-    m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings
-) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.float64]]:
-    """Raw footprint, inflated footprint and the clearance field, from one distance computation.
-
-    Only a clearance preference reads the field far from obstacles; otherwise it is capped at the
-    radius (a lower bound, exact inside the inflated cells that endpoint messages quote), which
-    costs a few mask passes instead of a map-wide distance transform.
-    """
-    from scoutgcs.planning.geometry import footprint, inflate_with_clearance
-
-    # The band reaches the scouting height, or the ceiling if that is lower: anything taller must be
-    # flown around.
-    band_top_m = min(settings.scout_height_m, vehicle.max_alt_m)
-    if settings.band_top_m is not None:  # the time objective's raised bands
-        band_top_m = settings.band_top_m
-    raw = footprint(m, settings.projection, band_top_m, vehicle.vertical_clearance_m)
-    cap_m = math.inf if settings.clearance_weight > 0 else vehicle.radius_m
-    blocked, clearance_m = inflate_with_clearance(raw, m.grid.resolution_m, vehicle.radius_m, cap_m)
-    return raw, blocked, clearance_m
-
-
-CLEARANCE_KEYS = ("min_horizontal_clearance_m", "min_vertical_clearance_m", "min_clearance_m")
-"""Horizontal clearance to the obstacles beside the path, vertical clearance over the roofs flown
-over, and the path file's original name for the horizontal one (kept for its readers)."""
-
-
-def clearance_metrics(report: VerifyReport) -> dict[str, Metric]:
-    """The clearances that have something to be measured to; an absent key means nothing (never
-    infinity): no obstacle beside the path reaches the flight height, or no roof is flown over."""
-    values = (report.min_clearance_m, report.min_vertical_clearance_m, report.min_clearance_m)
-    return {k: v for k, v in zip(CLEARANCE_KEYS, values, strict=True) if math.isfinite(v)}
-
-
-def clearance_summary(metrics: dict[str, Metric]) -> str:
-    """Both clearances in words: beside the path (horizontal) and over the roofs (vertical)."""
-    beside = metrics.get("min_horizontal_clearance_m")
-    over = metrics.get("min_vertical_clearance_m")
-    horizontal = (
-        "no obstacle beside the path reaches the flight height"
-        if not isinstance(beside, int | float)
-        else f"horizontal clearance {float(beside):.2f} m to the obstacles beside the path"
-    )
-    vertical = (
-        "no roof flown over"
-        if not isinstance(over, int | float)
-        else f"vertical clearance {float(over):.2f} m over the roofs flown over"
-    )
-    return f"{horizontal}, {vertical}"
 
 
 @dataclass(frozen=True)
@@ -244,39 +70,6 @@ def _georeferenced(source: str | Path) -> bool:
     from scoutgcs.geodata import is_georeferenced
 
     return is_georeferenced(source)
-
-
-def _on_ground(m: ObstacleMap, point: tuple[float, float, float]) -> tuple[float, float, float]:
-    """A point whose z is height above the ground beneath, in the map's local z."""
-    if not m.has_terrain:
-        return point
-    import numpy as np
-
-    ground = float(m.ground_at_m(np.asarray(point[:2], dtype=np.float64)))
-    return (point[0], point[1], point[2] + ground)
-
-
-def _roof_refusal(
-    m: ObstacleMap,
-    start: tuple[float, float, float],
-    target: tuple[float, float, float],
-    opts: TerrainOptions,
-) -> tuple[str, str] | None:
-    from scoutgcs.planning.takeoff import roof_problem
-
-    if not opts.start_on_roof:
-        msg = roof_problem(m, (start[0], start[1]), "start", "--start-on-roof")
-        if msg is not None:
-            return "invalid_start", msg
-    if not opts.target_on_roof:
-        msg = roof_problem(m, (target[0], target[1]), "target", "--target-on-roof")
-        if msg is not None:
-            return "invalid_target", msg
-    return None
-
-
-def _fmt(p: Sequence[float]) -> str:
-    return f"({p[0]:.2f}, {p[1]:.2f})"
 
 
 def plan_outcome(
@@ -301,10 +94,6 @@ def plan_outcome(
     from scoutgcs.app.scenario import validate_settings
     from scoutgcs.maps import load_map
     from scoutgcs.maps.base import ObstacleMap
-    from scoutgcs.planning.altitude import plan_altitude
-    from scoutgcs.planning.path2d.base import PlanningProblem, PlanStatus
-    from scoutgcs.planning.path2d.endpoints import check_endpoints
-    from scoutgcs.planning.verify import verify_path
 
     validate_settings(vehicle, settings, "settings")
     t0 = time.perf_counter()
@@ -332,166 +121,14 @@ def plan_outcome(
             resolution_m=map_resolution_m,
         )
         m, start, target, via = routed.map, routed.start, routed.target, routed.via
-    if settings.cost == "time":
-        from scoutgcs.app.timeplan import plan_by_time
-
-        return plan_by_time(m, start, target, vehicle=vehicle, settings=settings, via=via)
     from scoutgcs.planning.decide3d import TimeModel
 
     TimeModel.from_settings(settings)  # the cost settings are checked whichever cost is used
-    h = settings.scout_height_m
-    s3 = _point3(start, "start", h)
-    t3 = _point3(target, "target", h)
-    for role, given, point in (("start", start, s3), ("target", target, t3)):
-        _check_under_ceiling(
-            role, len(list(given)) == 3 and list(given)[2] is not None, point, vehicle
-        )
-    # Heights given are above the ground beneath (checked against the ceiling as such); the
-    # planner works in local z, the ground there plus that height.
-    s3 = _on_ground(m, s3)
-    t3 = _on_ground(m, t3)
-    via_m = tuple((float(v[0]), float(v[1])) for v in via)
-    t_loaded = time.perf_counter()
-    _, blocked, clearance_m = _footprint_stages(m, vehicle, settings)
-    t_footprint = time.perf_counter()
-    problem = PlanningProblem(
-        m.grid,
-        blocked,
-        clearance_m,
-        (s3[0], s3[1]),
-        (t3[0], t3[1]),
-        via_m=via_m,
-        clearance_weight=settings.clearance_weight,
-    )
-    metrics: dict[str, Metric] = {"method": settings.method, "projection": settings.projection}
-
-    def failed(status: str, error: ScoutError, plan: PlanResult | None) -> PlanOutcome:
-        metrics["status"] = status
-        metrics["plan_time_s"] = time.perf_counter() - t0
-        return PlanOutcome(
-            status, None, plan, error, m, blocked, metrics, s3, t3, settings, vehicle
-        )
-
-    bad = check_endpoints(problem)
-    if bad is not None:
-        message = bad.message
-        import numpy as np
-
-        ends = np.array([s3[:2], *via_m, t3[:2]], dtype=np.float64)
-        if not bool(m.grid.contains(ends).all()):  # which way the axes run is the usual mistake
-            from scoutgcs.maps.info import axes_note
-
-            message += f" ({axes_note(m)})"
-        return failed(bad.status.value, InvalidEndpointError(message), None)
-    roof = _roof_refusal(m, s3, t3, opts)
-    if roof is not None:
-        status, message = roof
-        return failed(status, InvalidEndpointError(message), None)
-    planner = make_planner(settings.method)
-    result = planner.plan(problem)
-    t_planned = time.perf_counter()
-    metrics["planner_time_s"] = t_planned - t0
-    # Stage times, map loading excluded (for benchmarks: where the time of a plan goes).
-    metrics["footprint_stage_s"] = t_footprint - t_loaded
-    metrics["planner_stage_s"] = t_planned - t_footprint
-    if result.status is PlanStatus.UNREACHABLE:
-        msg = f"target {_fmt(t3)} is unreachable from start {_fmt(s3)}"
-        if via_m:
-            msg += f" ({result.message})"
-        return failed("unreachable", UnreachableError(msg), result)
-    if result.status in (PlanStatus.INVALID_START, PlanStatus.INVALID_TARGET):
-        return failed(result.status.value, InvalidEndpointError(result.message), result)
-    if result.status is not PlanStatus.REACHED or result.path is None:
-        message = result.message or f"{planner.name} planner: {result.status.value}"
-        return failed(result.status.value, PlanningError(message), result)
-    try:
-        profile = plan_altitude(
-            result.path,
-            m.heightmap_m,
-            m.grid,
-            s3[2],
-            t3[2],
-            vehicle=vehicle,
-            settings=settings,
-            ground_m=m.ground if m.has_terrain else None,
-        )
-    except PlanningError as exc:
-        return failed("altitude_infeasible", exc, result)
-    t_altitude = time.perf_counter()
-    report = verify_path(profile.path3d, m, vehicle)
-    t_verified = time.perf_counter()
-    path3d = profile.path3d
-    metrics.update(
-        {
-            "status": "ok" if report.ok else "verification_failed",
-            "length_m": path3d.length_m,
-            "horizontal_length_m": path3d.horizontal_length_m,
-            "min_height_above_obstacles_m": report.min_height_above_obstacles_m,
-            "max_climb_slope": report.max_climb_slope,
-            "max_alt_m": report.max_alt_m,
-            "min_height_above_ground_m": report.min_height_above_ground_m,
-            "max_height_above_ground_m": report.max_height_above_ground_m,
-            "terrain": m.has_terrain,
-            "altitude_rmse_m": profile.rmse_m,
-            "altitude_objective_m2": profile.objective_m2,
-            "qp_time_s": profile.solve_time_s,
-            "altitude_samples": len(profile.z_m),
-            "planner_vertices": len(result.path),
-            "waypoint_count": len(path3d),
-            "plan_time_s": time.perf_counter() - t0,
-            "altitude_stage_s": t_altitude - t_planned,
-            "verify_stage_s": t_verified - t_altitude,
-            "pipeline_time_s": time.perf_counter() - t_loaded,
-        }
-    )
-    metrics.update(result_metrics(result, path3d.points_m, settings))
-    metrics.update(clearance_metrics(report))
-    if not report.ok:
-        error = VerificationError(f"planned path fails the final map check: {report.failure}")
-        return PlanOutcome(
-            "verification_failed",
-            None,
-            result,
-            error,
-            m,
-            blocked,
-            metrics,
-            s3,
-            t3,
-            settings,
-            vehicle,
-        )
-    planned = PlannedPath(
-        path3d=path3d,
-        path2d=result.path,
-        plan=result,
-        profile=profile,
-        report=report,
-        metrics=metrics,
-        map=m,
-        blocked=blocked,
-        start_m=s3,
-        target_m=t3,
-        via_m=via_m,
-        vehicle=vehicle,
-        settings=settings,
-    )
-    return PlanOutcome("ok", planned, result, None, m, blocked, metrics, s3, t3, settings, vehicle)
-
-
-def result_metrics(
-    result: PlanResult, points_m: NDArray[np.float64], settings: PlannerSettings
-) -> dict[str, Metric]:
-    """The 2D planner's counts and the flown path's time and cost (whatever the objective)."""
-    from scoutgcs.planning.decide3d import TimeModel, flight_cost
-
-    cost = flight_cost(points_m, TimeModel.from_settings(settings))
-    return {
-        **{f"planner_{k}": float(v) for k, v in result.stats.items()},
-        "flight_time_s": cost.time_s,
-        "off_height_m_s": cost.off_height_m_s,
-        "time_cost_s": cost.cost_s,
-    }
+    roofs = (opts.start_on_roof, opts.target_on_roof)
+    objective = plan_by_time if settings.cost == "time" else plan_band
+    outcome = objective(m, start, target, vehicle=vehicle, settings=settings, via=via, roofs=roofs)
+    outcome.metrics["plan_time_s"] = time.perf_counter() - t0  # map load included
+    return outcome
 
 
 def plan_path(

@@ -1,42 +1,90 @@
 """The ``time`` objective's plans: over or around (raised bands) and under overhangs.
 
-:func:`plan_by_time` plans once per candidate and keeps the cheapest in flight time plus the
+:func:`plan_by_time` keeps the cheapest of several candidate plans in flight time plus the
 penalty away from the scouting height (see :mod:`scoutgcs.planning.decide3d`): today's band plan
 first (the one to beat, so the answer is never costlier), then each raised band top (climbing over
 what it clears), then each cruise altitude under an overhang of a 3D occupancy map, each with the
 vehicle's own climb slope and with the slope its climb and descent rates keep pace with.
+
+Most candidates cannot win, and planning them is what made this objective slow, so it is a
+branch and bound. A raised band counts only if its path flies over something the band below it
+flies around, and a pass underneath only if it goes under something: either must then climb to
+that obstacle's top (or dip under the overhang) and back, which with the straight-line time gives
+a lower bound on its cost (:func:`~scoutgcs.planning.decide3d.cost_floor_s`). Candidates are
+planned cheapest bound first, and one whose bound reaches the best cost so far is skipped; the
+two vehicles of one band top share its 2D path (only the altitude differs).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import itertools
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from scoutgcs.app.pipeline import (
+from scoutgcs.app.bandplan import (
+    Horizontal,
     Metric,
     PlannedPath,
     PlanOutcome,
     PointLike,
-    _point3,
+    band_finish,
+    band_horizontal,
     clearance_metrics,
     make_planner,
-    plan_outcome,
+    point3,
     result_metrics,
 )
-from scoutgcs.config import TIME_FLOOR_REL_TOL, PlannerSettings, VehicleLimits
+from scoutgcs.config import (
+    QP_CONSTRAINT_TOL_M,
+    TIME_BOUND_REL_TOL,
+    PlannerSettings,
+    VehicleLimits,
+)
 from scoutgcs.errors import AltitudeInfeasibleError, PlanningError, VerificationError
+from scoutgcs.planning.decide3d import (
+    TimeModel,
+    band_levels_m,
+    cost_floor_s,
+    lowest_need_m,
+    overflown_obstacles,
+    raised_needs_m,
+    rate_matched_vehicle,
+    under_levels_m,
+)
 
 if TYPE_CHECKING:
     from scoutgcs.maps.base import ObstacleMap
 
 __all__ = ["plan_by_time"]
+
+SLOPE_SLACK = 1e-3
+"""Share by which a verified path's climb slope is taken to exceed the limit in the bounds."""
+NOTHING_NEW = "nothing_new"
+"""Status of a candidate whose path crosses nothing the band below it flies around: it adds
+nothing a lower candidate does not have, so it is not counted (and its bound would not hold)."""
+
+
+@dataclass(frozen=True)
+class _Candidate:
+    label: str
+    level_m: float
+    """The band top, or the cruise altitude under the overhangs."""
+    under: bool
+    vehicle: VehicleLimits
+    needs_m: float | None
+    """A raised band counts only if its path meets a floor this high (the lowest top plus
+    clearance that the band below it flies around); None for the band at the scouting height."""
+    below_m: float
+    """The band top below this one (for the message when it crosses nothing new)."""
+    peak: tuple[float | None, float | None]
+    """What a counted plan must reach, altitude over (or under) which it flies, for its bound."""
+    bound_s: float
 
 
 def plan_by_time(
@@ -46,67 +94,154 @@ def plan_by_time(
     *,
     vehicle: VehicleLimits,
     settings: PlannerSettings,
-    via: Sequence[Sequence[float]],
+    via: Sequence[Sequence[float]] = (),
+    roofs: tuple[bool, bool] = (False, False),
+    prune: bool = True,
 ) -> PlanOutcome:
-    """The cheapest verified plan among the candidates; today's band plan's failure if none."""
-    from scoutgcs.planning.decide3d import (
-        TimeModel,
-        band_levels_m,
-        overflown_obstacles,
-        rate_matched_vehicle,
-        under_levels_m,
-    )
+    """The cheapest verified plan among the candidates; today's band plan's failure if none.
 
+    ``prune=False`` plans every candidate (what the tests hold the pruned search to).
+    """
     t0 = time.perf_counter()
     model = TimeModel.from_settings(settings)
-    vehicles = [vehicle]  # first: tried[0] is today's band plan, the one to beat
+    vehicles = [vehicle]  # first: the first candidate is today's band plan, the one to beat
     matched = rate_matched_vehicle(vehicle, model)
     if matched is not None:
         vehicles.append(matched)
-    # No plan beats flying the straight lines between the stops at cruise speed: once one does
-    # that, the rest need not be planned (a straight band plan ends the search at once).
-    stops = [_point3(p, "stop", 0.0)[:2] for p in (start, *via, target)]
-    floor_s = sum(math.dist(a, b) for a, b in itertools.pairwise(stops)) / model.speed_m_s
-    plain = dataclasses.replace(settings, cost="length")
-    plans: list[tuple[str, Callable[[], PlanOutcome]]] = []
-    for level_m in band_levels_m(m, vehicle, settings):
-        level = dataclasses.replace(settings, cost="length", band_top_m=level_m)
-        plans += [
-            (
+    h = settings.scout_height_m
+    ends = (point3(start, "start", h), point3(target, "target", h))
+    stops = [point3(p, "stop", 0.0)[:2] for p in (start, *via, target)]
+    straight_m = sum(math.dist(a, b) for a, b in itertools.pairwise(stops))
+    # Over terrain the heights are above a varying ground: only the straight-line time bounds.
+    flat = not m.has_terrain
+    ends_z = (ends[0][2], ends[1][2])
+
+    def bound(
+        horizontal_m: float, limits: VehicleLimits, peak: tuple[float | None, float | None]
+    ) -> float:
+        over_m, under_m = peak if flat else (None, None)
+        # The map check lets a slope through a hair over the limit: a little slack keeps it a bound.
+        slope = limits.max_climb_slope * (1.0 + SLOPE_SLACK)
+        return cost_floor_s(horizontal_m, ends_z, model, slope, over_m=over_m, under_m=under_m)
+
+    base_m = min(h, vehicle.max_alt_m)
+    cands: list[_Candidate] = []
+    # The prism projection blocks every column whatever the band top: no band to raise.
+    needs = raised_needs_m(m, vehicle, settings) if settings.projection == "band" else np.zeros(0)
+    levels = band_levels_m(m, vehicle, settings, needs)
+    for below_m, level_m in zip([-math.inf, *levels], levels, strict=False):
+        needs_m = None if level_m == levels[0] else lowest_need_m(needs, below_m, level_m)
+        if level_m != levels[0] and needs_m is None:
+            continue  # clears nothing the band below it flies around
+        # A counted plan meets that floor; its altitude stays within the QP's and the
+        # simplification's tolerances above it.
+        slack_m = settings.altitude_tolerance_m + QP_CONSTRAINT_TOL_M
+        peak = (None if needs_m is None else needs_m - slack_m, None)
+        cands += [
+            _Candidate(
                 f"band {level_m:g} m, slope {limits.max_climb_slope:.2f}",
-                functools.partial(
-                    plan_outcome, m, start, target, vehicle=limits, settings=level, via=via
-                ),
+                level_m,
+                False,
+                limits,
+                needs_m,
+                below_m,
+                peak,
+                bound(straight_m, limits, peak),
             )
             for limits in vehicles
         ]
     for cruise_m in under_levels_m(m, vehicle, settings):
-        plans += [
-            (
+        cands += [
+            _Candidate(
                 f"under at {cruise_m:g} m, slope {limits.max_climb_slope:.2f}",
-                functools.partial(
-                    plan_under, m, start, target, cruise_m, vehicle=limits, settings=plain, via=via
-                ),
+                cruise_m,
+                True,
+                limits,
+                None,
+                base_m,
+                (None, cruise_m + QP_CONSTRAINT_TOL_M),
+                bound(straight_m, limits, (None, cruise_m + QP_CONSTRAINT_TOL_M)),
             )
             for limits in vehicles
         ]
-    tried: list[tuple[str, PlanOutcome]] = []
-    for label, run in plans:
-        outcome = run()
-        tried.append((label, outcome))
-        cost_s = float(outcome.metrics.get("time_cost_s", math.inf))
-        if outcome.planned is not None and cost_s <= floor_s * (1.0 + TIME_FLOOR_REL_TOL):
-            break
-    done = [(label, o) for label, o in tried if o.planned is not None]
+    order = [cands[0], *sorted(cands[1:], key=lambda c: c.bound_s)]
+    horizontals: dict[tuple[bool, float], Horizontal | PlanOutcome] = {}
+    tried: list[tuple[_Candidate, PlanOutcome | None, float]] = []
+    best_s = math.inf
+    for cand in order:
+        key = (cand.under, cand.level_m)
+        floor_s = cand.bound_s
+        known = horizontals.get(key)
+        if isinstance(known, Horizontal):  # its 2D path is planned: its length bounds better
+            floor_s = max(floor_s, bound(known.length_m, cand.vehicle, cand.peak))
+        if prune and floor_s >= best_s * (1.0 - TIME_BOUND_REL_TOL):
+            tried.append((cand, None, floor_s))
+            continue
+        if key not in horizontals:
+            if cand.under:
+                horizontals[key] = _under_horizontal(m, ends, cand.level_m, vehicle, settings, via)
+            else:
+                level = dataclasses.replace(settings, cost="length", band_top_m=cand.level_m)
+                horizontals[key] = band_horizontal(
+                    m, start, target, vehicle=vehicle, settings=level, via=via, roofs=roofs
+                )
+        outcome = _finish(horizontals[key], cand, settings, flat)
+        tried.append((cand, outcome, floor_s))
+        if outcome.planned is not None:
+            best_s = min(best_s, float(outcome.metrics["time_cost_s"]))
+    return _chosen(m, vehicle, settings, tried, t0)
+
+
+def _finish(
+    hz: Horizontal | PlanOutcome, cand: _Candidate, settings: PlannerSettings, flat: bool
+) -> PlanOutcome:
+    """The candidate's plan along its 2D path; NOTHING_NEW when it crosses nothing new."""
+    if isinstance(hz, PlanOutcome):  # the 2D stage failed: every vehicle shares that answer
+        return hz
+    if cand.under:
+        return _under_finish(hz, cand.level_m, cand.vehicle, settings, counted=flat)
+    level = dataclasses.replace(settings, cost="length", band_top_m=cand.level_m)
+    outcome = band_finish(hz, vehicle=cand.vehicle, settings=level)
+    if outcome.planned is None or cand.needs_m is None or not flat:
+        return outcome
+    floors = outcome.planned.profile.floor_m
+    if float(np.max(floors)) >= cand.needs_m:
+        return outcome
+    below = f"band {cand.below_m:g} m"
+    message = f"band {cand.level_m:g} m flies over nothing that {below} flies around"
+    return dataclasses.replace(
+        outcome, status=NOTHING_NEW, planned=None, error=PlanningError(message)
+    )
+
+
+def _chosen(
+    m: ObstacleMap,
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+    tried: list[tuple[_Candidate, PlanOutcome | None, float]],
+    t0: float,
+) -> PlanOutcome:
+    """The cheapest plan tried, with the decision and every candidate's fate in its metrics."""
+    done = [(c, o) for c, o, _ in tried if o is not None and o.planned is not None]
+    first = tried[0][1]
+    assert first is not None  # the band plan at the scouting height is never skipped
     if not done:
-        return tried[0][1]
-    best_label, best = min(done, key=lambda item: float(item[1].metrics["time_cost_s"]))
+        return first
+    best_cand, best = min(done, key=lambda item: float(item[1].metrics["time_cost_s"]))
     assert best.planned is not None
-    band = tried[0][1]
-    crossed = overflown_obstacles(m, vehicle, settings, best.planned.path3d.points_m)
-    summary = "; ".join(
-        f"{label}: " + (f"{float(o.metrics['time_cost_s']):.1f} s" if o.planned else o.status)
-        for label, o in tried
+
+    def fate(cand: _Candidate, o: PlanOutcome | None, floor_s: float) -> str:
+        if o is None:
+            return f"{cand.label}: skipped (at least {floor_s:.1f} s)"
+        return f"{cand.label}: " + (
+            f"{float(o.metrics['time_cost_s']):.1f} s" if o.planned else o.status
+        )
+
+    summary = "; ".join(fate(*item) for item in tried)
+    # The band at the scouting height flies around everything its footprint holds: nothing to list.
+    at_base = not best_cand.under and best_cand.needs_m is None
+    crossed = (
+        [] if at_base else overflown_obstacles(m, vehicle, settings, best.planned.path3d.points_m)
     )
     if not crossed:
         why = "no obstacle flown over or under: going around (or nothing in the way) is quickest"
@@ -118,72 +253,61 @@ def plan_by_time(
             for o in crossed
         )
         cost_s = float(best.metrics["time_cost_s"])
-        if band.planned is not None:
-            base_s = float(band.metrics["time_cost_s"])
+        if first.planned is not None:
+            base_s = float(first.metrics["time_cost_s"])
             gain_s = base_s - cost_s
             why = (
                 f"{names}: cost {cost_s:.1f} s against {base_s:.1f} s around "
                 f"({gain_s:.1f} s, {100 * gain_s / base_s:.0f} % less)"
             )
         else:
-            why = f"{names}: the band at the scouting height gives no plan ({band.status})"
+            why = f"{names}: the band at the scouting height gives no plan ({first.status})"
+    elapsed_s = time.perf_counter() - t0
     metrics = dict(best.metrics)
     metrics.update(
         {
             "cost": "time",
-            "chosen": best_label,
+            "chosen": best_cand.label,
             "crossed_count": len(crossed),
             "decision": why,
             "candidates": summary,
-            "plan_time_s": time.perf_counter() - t0,
+            "candidates_planned": sum(1 for _, o, _ in tried if o is not None),
+            "candidates_skipped": sum(1 for _, o, _ in tried if o is None),
+            "plan_time_s": elapsed_s,
+            "pipeline_time_s": elapsed_s,
         }
     )
     planned = dataclasses.replace(best.planned, metrics=metrics, settings=settings)
-    return dataclasses.replace(best, planned=planned, metrics=metrics)
+    return dataclasses.replace(best, planned=planned, metrics=metrics, settings=settings)
 
 
-def plan_under(
+def _under_horizontal(
     m: ObstacleMap,
-    start: PointLike,
-    target: PointLike,
+    ends: tuple[tuple[float, float, float], tuple[float, float, float]],
     cruise_m: float,
-    *,
     vehicle: VehicleLimits,
     settings: PlannerSettings,
     via: Sequence[Sequence[float]],
-) -> PlanOutcome:
-    """A plan that may pass under overhangs at ``cruise_m`` where the band would fly around.
+) -> Horizontal | PlanOutcome:
+    """The 2D path of a pass under overhangs at ``cruise_m`` where the band would fly around.
 
     Horizontally, a column is closed only when neither the band nor ``cruise_m`` lets the vehicle
-    through. Vertically, each sample whose radius disk is all band-passable keeps the altitude
-    floors of the band (and the ceiling); a sample that is passable only underneath must fly
-    between the ground clearance and ``cruise_m``. The profile nearest the scouting height inside
-    those bounds follows in closed form (:func:`~scoutgcs.planning.decide3d.envelope_profile`),
-    its slope breakpoints are the waypoints, and the map check has the last word.
+    through (both vehicles of this cruise altitude share the path: only the radius counts).
     """
-    from scoutgcs.planning.altitude import AltitudeProfile, altitude_objective, leg_floors_m
-    from scoutgcs.planning.decide3d import (
-        breakpoints,
-        clear_under_mask,
-        default_band_top_m,
-        envelope_profile,
-        sample_polyline,
-    )
-    from scoutgcs.planning.geometry import footprint, inflate, inflate_with_clearance
+    from scoutgcs.planning.decide3d import clear_under_mask, default_band_top_m
+    from scoutgcs.planning.geometry import footprint, inflate_with_clearance
     from scoutgcs.planning.path2d.base import PlanningProblem
-    from scoutgcs.planning.verify import verify_path
-    from scoutgcs.trajectory import Path3D
 
     t0 = time.perf_counter()
-    h = settings.scout_height_m
-    s3 = _point3(start, "start", h)
-    t3 = _point3(target, "target", h)
-    grid, res, clear_m = m.grid, m.grid.resolution_m, vehicle.vertical_clearance_m
+    s3, t3 = ends
+    clear_m = vehicle.vertical_clearance_m
     band_raw = footprint(m, settings.projection, default_band_top_m(vehicle, settings), clear_m)
     under_ok = clear_under_mask(m, cruise_m, clear_m)
-    blocked, clearance = inflate_with_clearance(band_raw & ~under_ok, res, vehicle.radius_m)
+    blocked, clearance = inflate_with_clearance(
+        band_raw & ~under_ok, m.grid.resolution_m, vehicle.radius_m
+    )
     problem = PlanningProblem(
-        grid,
+        m.grid,
         blocked,
         clearance,
         s3[:2],
@@ -196,11 +320,57 @@ def plan_under(
         metrics["status"] = result.status.value
         error = PlanningError(f"under at {cruise_m:g} m: {result.message or result.status.value}")
         return PlanOutcome(result.status.value, None, result, error, m, blocked, metrics)
+    t1 = time.perf_counter()
+    return Horizontal(m, blocked, result, s3, t3, problem.via_m, metrics, t0, t0, t1)
+
+
+def _under_finish(
+    hz: Horizontal,
+    cruise_m: float,
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+    *,
+    counted: bool,
+) -> PlanOutcome:
+    """The altitude of a pass under overhangs along its 2D path, then the map check.
+
+    Each sample whose radius disk is all band-passable keeps the altitude floors of the band (and
+    the ceiling); a sample that is passable only underneath must fly between the ground clearance
+    and ``cruise_m``. The profile nearest the scouting height inside those bounds follows in
+    closed form (:func:`~scoutgcs.planning.decide3d.envelope_profile`), its slope breakpoints are
+    the waypoints, and the map check has the last word. With ``counted``, a path that passes
+    under nothing is NOTHING_NEW (the band plan has it already).
+    """
+    from scoutgcs.planning.altitude import AltitudeProfile, altitude_objective, leg_floors_m
+    from scoutgcs.planning.decide3d import (
+        breakpoints,
+        clear_under_mask,
+        default_band_top_m,
+        envelope_profile,
+        sample_polyline,
+    )
+    from scoutgcs.planning.geometry import footprint, inflate
+    from scoutgcs.planning.verify import verify_path
+    from scoutgcs.trajectory import Path3D
+
+    t0 = time.perf_counter()
+    m, result, s3, t3 = hz.map, hz.plan, hz.start_m, hz.target_m
+    assert result.path is not None
+    h = settings.scout_height_m
+    grid, res, clear_m = m.grid, m.grid.resolution_m, vehicle.vertical_clearance_m
+    metrics = dict(hz.metrics)
+    band_raw = footprint(m, settings.projection, default_band_top_m(vehicle, settings), clear_m)
+    under_ok = clear_under_mask(m, cruise_m, clear_m)
     samples, vertex_idx = sample_polyline(result.path.points_m, settings.sample_spacing_m)
     d = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(samples, axis=0), axis=1))])
     cells = grid.metres2cell(samples)
     by_band = ~inflate(band_raw, res, vehicle.radius_m)[cells[:, 0], cells[:, 1]]
     by_under = ~inflate(~under_ok, res, vehicle.radius_m)[cells[:, 0], cells[:, 1]]
+
+    def failed(status: str, error: PlanningError) -> PlanOutcome:
+        metrics["status"] = status
+        return PlanOutcome(status, None, result, error, m, hz.blocked, metrics)
+
     # Floors of the band plan, from the columns with something beneath the cruise altitude only.
     floors = leg_floors_m(samples, np.where(under_ok, 0.0, m.heightmap_m), grid, vehicle)
     lowest_m = max(clear_m, vehicle.min_alt_m)
@@ -211,13 +381,10 @@ def plan_under(
     lower[1:] = np.maximum(lower[1:], lower[:-1].copy())
     upper[:-1] = np.minimum(upper[:-1], upper[1:].copy())
     upper[1:] = np.minimum(upper[1:], upper[:-1].copy())
+    if counted and not bool((upper[1:-1] <= cruise_m).any()):
+        return failed(NOTHING_NEW, PlanningError(f"under at {cruise_m:g} m passes under nothing"))
     lower[0], upper[0], lower[-1], upper[-1] = s3[2], s3[2], t3[2], t3[2]
     z = envelope_profile(d, lower, upper, h, vehicle.max_climb_slope)
-
-    def failed(status: str, error: PlanningError) -> PlanOutcome:
-        metrics["status"] = status
-        return PlanOutcome(status, None, result, error, m, blocked, metrics)
-
     if z is None:
         return failed(
             "altitude_infeasible",
@@ -255,7 +422,7 @@ def plan_under(
             "max_alt_m": report.max_alt_m,
             "altitude_rmse_m": profile.rmse_m,
             "waypoint_count": len(path3d),
-            "plan_time_s": time.perf_counter() - t0,
+            "plan_time_s": hz.planned_s - hz.started_s + time.perf_counter() - t0,
         }
     )
     metrics.update(result_metrics(result, path3d.points_m, settings))
@@ -268,11 +435,11 @@ def plan_under(
         report=report,
         metrics=metrics,
         map=m,
-        blocked=blocked,
+        blocked=hz.blocked,
         start_m=s3,
         target_m=t3,
-        via_m=problem.via_m,
+        via_m=hz.via_m,
         vehicle=vehicle,
         settings=settings,
     )
-    return PlanOutcome("ok", planned, result, None, m, blocked, metrics)
+    return PlanOutcome("ok", planned, result, None, m, hz.blocked, metrics)

@@ -117,6 +117,45 @@ def flight_cost(points_m: FloatArray, model: TimeModel) -> FlightCost:
     return FlightCost(time_s, off_m_s, time_s + model.off_height_penalty_s_per_m_s * off_m_s)
 
 
+def cost_floor_s(
+    horizontal_m: float,
+    ends_z_m: tuple[float, float],
+    model: TimeModel,
+    slope: float,
+    *,
+    over_m: float | None = None,
+    under_m: float | None = None,
+) -> float:
+    """A lower bound on the cost of any flight of at least ``horizontal_m`` between ends at
+    ``ends_z_m`` that climbs to ``over_m`` (or dips to ``under_m``) on the way, at climb slopes up
+    to ``slope``: what lets the time objective skip a candidate that cannot beat the best so far.
+
+    Time is at least the horizontal distance at cruise speed and at least the climb and descent
+    at their rates; each leg's vertical speed is at most its rate and at most the slope times the
+    cruise speed, so crossing each metre between the scouting height and the peak (or dip) takes
+    at least 1 / that speed, on the way there and back: the least metre-seconds off the height.
+    """
+    up = min(model.climb_rate_m_s, slope * model.speed_m_s)
+    down = min(model.descent_rate_m_s, slope * model.speed_m_s)
+    h = model.scout_height_m
+    z_start, z_target = ends_z_m
+    time_s = horizontal_m / model.speed_m_s
+    off_m_s = 0.0
+    if over_m is not None and up > 0 and down > 0:
+        vertical_s = max(over_m - z_start, 0.0) / up + max(over_m - z_target, 0.0) / down
+        time_s = max(time_s, vertical_s)
+        peak = max(over_m - h, 0.0) ** 2
+        off_m_s += max(peak - max(z_start - h, 0.0) ** 2, 0.0) / (2.0 * up)
+        off_m_s += max(peak - max(z_target - h, 0.0) ** 2, 0.0) / (2.0 * down)
+    if under_m is not None and up > 0 and down > 0:
+        vertical_s = max(z_start - under_m, 0.0) / down + max(z_target - under_m, 0.0) / up
+        time_s = max(time_s, vertical_s)
+        dip = max(h - under_m, 0.0) ** 2
+        off_m_s += max(dip - max(h - z_start, 0.0) ** 2, 0.0) / (2.0 * down)
+        off_m_s += max(dip - max(h - z_target, 0.0) ** 2, 0.0) / (2.0 * up)
+    return time_s + model.off_height_penalty_s_per_m_s * off_m_s
+
+
 def rate_matched_vehicle(vehicle: VehicleLimits, model: TimeModel) -> VehicleLimits | None:
     """The vehicle with its climb slope capped where climb and descent rates keep pace with the
     horizontal speed (None when its own slope is already that gentle)."""
@@ -131,22 +170,38 @@ def default_band_top_m(vehicle: VehicleLimits, settings: PlannerSettings) -> flo
     return min(settings.scout_height_m, vehicle.max_alt_m)
 
 
-def band_levels_m(m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings) -> list[float]:
+def raised_needs_m(m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings) -> FloatArray:
+    """Sorted altitudes (obstacle top plus the vertical clearance) of the cells the band at the
+    scouting height flies around and a band raised under the ceiling could fly over."""
+    if not m.has_heights:
+        return np.zeros(0)
+    base_m = default_band_top_m(vehicle, settings)
+    clear_m = vehicle.vertical_clearance_m
+    tops = np.asarray(m.heightmap_m, dtype=np.float64)
+    # One pass over the map picks the few tall cells; the rest of the tests run on those.
+    tall = tops[tops > max(base_m - clear_m, 0.0)]
+    need = tall[np.isfinite(tall)] + clear_m
+    need = need[(need > base_m) & (need <= vehicle.max_alt_m)]
+    return np.sort(need)
+
+
+def band_levels_m(
+    m: ObstacleMap,
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+    needs_m: FloatArray | None = None,
+) -> list[float]:
     """Band tops to try, lowest first: today's band, then levels that clear taller obstacles.
 
     An obstacle the band blocks can be flown over when its top plus the vertical clearance is
     under the ceiling; such tops are grouped into ``DECIDE_LEVEL_STEP_M`` levels (rounded up, so
     each level clears its whole group), at most ``DECIDE_MAX_LEVELS`` of them, spread over the
-    range. A 2D map (no heights) has only today's band.
+    range. A 2D map (no heights) has only today's band. ``needs_m``: :func:`raised_needs_m`,
+    if the caller has it already.
     """
     base_m = default_band_top_m(vehicle, settings)
     levels = [base_m]
-    if not m.has_heights:
-        return levels
-    clear_m = vehicle.vertical_clearance_m
-    tops = np.asarray(m.heightmap_m, dtype=np.float64)
-    need = tops[(tops > 0) & np.isfinite(tops)] + clear_m
-    need = need[(need > base_m) & (need <= vehicle.max_alt_m)]
+    need = raised_needs_m(m, vehicle, settings) if needs_m is None else needs_m
     if len(need) == 0:
         return levels
     grouped = np.unique(
@@ -157,6 +212,15 @@ def band_levels_m(m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSetti
         grouped = grouped[pick]
     levels += [float(v) for v in grouped if v > base_m]
     return levels
+
+
+def lowest_need_m(needs_m: FloatArray, above_m: float, upto_m: float) -> float | None:
+    """The lowest of the sorted ``needs_m`` (:func:`raised_needs_m`) in (above_m, upto_m]: what
+    a band topped at ``upto_m`` flies over and one topped at ``above_m`` flies around (or None)."""
+    i = int(np.searchsorted(needs_m, above_m, side="right"))
+    if i >= len(needs_m) or needs_m[i] > upto_m:
+        return None
+    return float(needs_m[i])
 
 
 @dataclass(frozen=True)

@@ -237,11 +237,73 @@ def test_a_scenario_asks_for_the_time_objective_in_its_planner_table(
     assert "band 50 m" in summary["metrics"]["candidates"]
 
 
-def test_a_straight_band_plan_ends_the_search_before_any_other_level() -> None:
+def test_a_straight_band_plan_ends_the_search_before_any_other_candidate() -> None:
     heights = np.zeros((100, 120))
     heights[5:10, 100:110] = 90.0  # a tower well off the straight line: a level, never needed
     m = ObstacleMap(GridSpec(heights.shape, 1.0), heights)
     assert band_levels_m(m, VehicleLimits(), PlannerSettings()) == [35.0, 95.0]
     quick = plan(m, "time")
-    assert quick["candidates"] == "band 35 m, slope 0.71: 16.0 s"
+    # 16 s is the straight line's time: no candidate's bound is below it, so none is planned.
+    assert quick["candidates"] == (
+        "band 35 m, slope 0.71: 16.0 s; band 35 m, slope 0.30: skipped (at least 16.0 s); "
+        "band 95 m, slope 0.71: skipped (at least 83.1 s); "
+        "band 95 m, slope 0.30: skipped (at least 103.8 s)"
+    )
+    assert quick["candidates_planned"] == 1 and quick["candidates_skipped"] == 3
     assert float(quick["flight_time_s"]) == pytest.approx(80.0 / 5.0)
+
+
+def _random_scene(rng: np.random.Generator, with_deck: bool) -> ObstacleMap:
+    """70 x 70 m: a wall across the way with a gap somewhere, a few boxes, maybe a deck on piers."""
+    nx, ny, nz = 70, 70, 100
+    heights = np.zeros((nx, ny))
+    x = int(rng.integers(25, 45))
+    gap = int(rng.integers(0, 60))
+    heights[x : x + 2, :] = rng.choice([20.0, 42.0, 48.0, 63.0, 90.0])
+    heights[x : x + 2, gap : gap + 6] = 0.0
+    for _ in range(int(rng.integers(0, 6))):
+        bx, by = rng.integers(12, 58, size=2)
+        heights[bx : bx + rng.integers(2, 9), by : by + rng.integers(2, 9)] = rng.choice(
+            [15.0, 38.0, 52.0, 70.0, 110.0]
+        )
+    heights[:10, :10] = heights[-10:, -10:] = 0.0
+    if not with_deck:
+        return ObstacleMap(GridSpec(heights.shape, 1.0), heights)
+    solid = np.arange(nz)[None, None, :] < heights[:, :, None]
+    dx = int(rng.integers(15, 50))
+    bottom, top = int(rng.choice([12, 18])), int(rng.choice([40, 70]))
+    solid[dx : dx + 5, 12:58, bottom:top] = True
+    solid[dx : dx + 5, 12:15, :bottom] = solid[dx : dx + 5, 55:58, :bottom] = True
+    occ = solid.astype(np.float32)
+    tops = np.where(solid.any(axis=2), nz - np.argmax(solid[:, :, ::-1], axis=2), 0).astype(float)
+    return ObstacleMap(GridSpec((nx, ny), 1.0), tops, occupancy=occ, z_resolution_m=1.0)
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    seed=st.integers(0, 2**31),
+    with_deck=st.booleans(),
+    penalty=st.sampled_from([0.0, 0.01, 0.2]),
+    climb=st.sampled_from([1.0, 2.5, 6.0]),
+)
+def test_pruned_search_costs_the_same_as_planning_every_candidate(
+    seed: int, with_deck: bool, penalty: float, climb: float
+) -> None:
+    from scoutgcs.app.timeplan import plan_by_time
+
+    rng = np.random.default_rng(seed)
+    m = _random_scene(rng, with_deck)
+    kw = {"off_height_penalty_s_per_m_s": penalty, "climb_rate_m_s": climb}
+    args = (m, (5.5, 5.5), (64.5, float(rng.uniform(5.5, 64.5))))
+    vehicle, plan_settings = VehicleLimits(), PlannerSettings(cost="time", **kw)  # type: ignore[arg-type]
+    pruned = plan_by_time(*args, vehicle=vehicle, settings=plan_settings)
+    full = plan_by_time(*args, vehicle=vehicle, settings=plan_settings, prune=False)
+    assert full.metrics.get("candidates_skipped", 0) == 0
+    assert (pruned.planned is None) == (full.planned is None)
+    if full.planned is None:
+        assert pruned.status == full.status
+        return
+    assert float(pruned.metrics["time_cost_s"]) == pytest.approx(
+        float(full.metrics["time_cost_s"]), rel=1e-9
+    )
+    assert int(pruned.metrics["candidates_planned"]) <= int(full.metrics["candidates_planned"])

@@ -18,6 +18,8 @@ PLANNER_CORE = [
     "planning",
     "maps",
     "app/pipeline.py",
+    "app/bandplan.py",
+    "app/timeplan.py",
     "tasks",
 ]
 MAVLINK_WORLD = ("pymavlink", "mavsdk", "scoutgcs.link", "scoutgcs.mission")
@@ -72,6 +74,13 @@ def _offending(paths: list[Path], forbidden: tuple[str, ...]) -> list[str]:
 @pytest.mark.parametrize("part", PLANNER_CORE)
 def test_planner_core_never_imports_mavlink_the_link_or_the_formats(part: str) -> None:
     assert _offending(_modules(part), MAVLINK_WORLD) == []
+
+
+def test_the_objectives_sit_below_the_pipeline_that_picks_one() -> None:
+    # pipeline -> timeplan -> bandplan and pipeline -> bandplan: no arrow back up, no cycle.
+    stages = _modules("app/bandplan.py") + _modules("app/timeplan.py")
+    assert _offending(stages, ("scoutgcs.app.pipeline",)) == []
+    assert _offending(_modules("app/bandplan.py"), ("scoutgcs.app.timeplan",)) == []
 
 
 def test_link_never_imports_the_planner() -> None:
