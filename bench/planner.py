@@ -345,18 +345,19 @@ STAGES = (
 
 
 def pipeline_rows(sizes_m: tuple[int, ...]) -> list[str]:
-    """End-to-end default-method plans on the built-in city (load excluded), medians per stage."""
+    """End-to-end default plans (the time objective) on the built-in city (load excluded), medians
+    per stage, beside the band plan alone (``--cost length``) in the same runs."""
     from scoutgcs.app.pipeline import blocked_footprint, plan_outcome
     from scoutgcs.config import PlannerSettings, VehicleLimits
     from scoutgcs.maps import load_map
 
     vehicle = VehicleLimits(radius_m=RADIUS_M)
     settings = PlannerSettings()
+    band = PlannerSettings(cost="length")
     rows = [
-        "| map | cells | status | waypoints | length m | end-to-end s (median) "
-        + "".join(f"| {label} s " for _, label in STAGES)
-        + "|",
-        "|---|---|---|---|---|---" + "|---" * len(STAGES) + "|",
+        "| map | cells | status | waypoints | length m | end-to-end s (median) | worst s "
+        "| --cost length s (median) " + "".join(f"| {label} s " for _, label in STAGES) + "|",
+        "|---|---|---|---|---|---|---|---" + "|---" * len(STAGES) + "|",
     ]
     total_s: dict[int, float] = {}
     planner_s: dict[int, float] = {}
@@ -367,26 +368,31 @@ def pipeline_rows(sizes_m: tuple[int, ...]) -> list[str]:
         ground = blocked | (m.heightmap_m > 0)
         s = _nearest_free(ground, m.resolution_m, (0.02 * size_m, 0.02 * size_m))
         t = _nearest_free(ground, m.resolution_m, (0.98 * size_m, 0.97 * size_m))
-        runs = []
+        runs, band_runs = [], []
         for _ in range(PIPELINE_REPEATS + 1):
-            outcome = plan_outcome(m, s, t, vehicle=vehicle, settings=settings)
-            runs.append(outcome.metrics)
-        runs = runs[1:]  # the first run pays for imports and cold caches
+            runs.append(plan_outcome(m, s, t, vehicle=vehicle, settings=settings).metrics)
+            band_runs.append(plan_outcome(m, s, t, vehicle=vehicle, settings=band).metrics)
+        runs, band_runs = runs[1:], band_runs[1:]  # the first pays for imports and cold caches
         last = runs[-1]
         med = {k: statistics.median(float(r[k]) for r in runs) for k, _ in STAGES}
         total_s[size_m] = statistics.median(float(r["pipeline_time_s"]) for r in runs)
+        worst_s = max(float(r["pipeline_time_s"]) for r in runs)
+        band_s = statistics.median(float(r["pipeline_time_s"]) for r in band_runs)
         planner_s[size_m] = med["planner_stage_s"]
         rows.append(
             f"| city {size_m} m | {m.grid.shape[0] * m.grid.shape[1]:,} | {last['status']} "
             f"| {last.get('waypoint_count', '')} | {float(last.get('length_m', math.nan)):.1f} "
-            f"| {total_s[size_m]:.3f} " + "".join(f"| {med[k]:.3f} " for k, _ in STAGES) + "|"
+            f"| {total_s[size_m]:.3f} | {worst_s:.3f} | {band_s:.3f} "
+            + "".join(f"| {med[k]:.3f} " for k, _ in STAGES)
+            + "|"
         )
     if 1000 in total_s and 4000 in total_s:
         rows += [
             "",
             f"4 km / 1 km: end to end {total_s[4000] / total_s[1000]:.1f} x, "
             f"2D planner alone {planner_s[4000] / planner_s[1000]:.1f} x (16 x the cells). "
-            f"Radius {RADIUS_M} m, default settings (band projection, 35 m scouting height); "
+            f"Radius {RADIUS_M} m, default settings (the time objective over the band "
+            "projection, 35 m scouting height; the stage columns are its chosen candidate's); "
             f"median of {PIPELINE_REPEATS} runs after one warm-up.",
         ]
     return rows
@@ -474,7 +480,7 @@ def main(argv: list[str] | None = None) -> int:
         rows += run_case(case, available)
     print("pipeline ...", file=sys.stderr, flush=True)
     sizes = PIPELINE_SIZES_M if not args.quick else PIPELINE_SIZES_M[:1]
-    pipeline = ["", "End-to-end pipeline (default method, map load excluded):", ""]
+    pipeline = ["", "End-to-end pipeline (default settings, map load excluded):", ""]
     pipeline += pipeline_rows(sizes)
     notes = [
         "",

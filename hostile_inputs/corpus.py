@@ -27,7 +27,12 @@ from hostile_inputs.maps import (
 )
 
 BASE_MAP = "builtin:city-block?size=120"
-BASE_ARGS = ["--start", "5,5", "--target", "110,110", "--origin", "47.39,8.54,488"]
+BASE_ARGS = [
+    *("--start", "5,5", "--target", "110,110", "--origin", "47.39,8.54,488"),
+    # The band plan's path file: the tokens of every case come from one generator, so the
+    # regression cases keep their names only while the base files keep their fields.
+    *("--cost", "length"),
+]
 HUGE_DIGITS = "9" * 5000
 DEEP = 2000
 

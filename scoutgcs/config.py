@@ -19,9 +19,10 @@ PAPER_CLIMB_STEP_M = 1.0
 PAPER_STEP_CELLS = math.sqrt(2.0)
 
 # --- Flight-time objective and 3D decisions (scoutgcs.planning.decide3d) -----------------------
-COSTS = ("length", "time")
-"""``length``: the shortest path at the scouting height (flying over only what sits below the
-band); ``time``: the quickest flight, climbing over taller obstacles when that beats the detour."""
+COSTS = ("time", "length")
+"""``time`` (the default): the quickest flight, climbing over taller obstacles (or under an
+overhang) when that beats the detour; ``length``: the band plan alone, the shortest path at the
+scouting height (flying over only what sits below the band)."""
 CLIMB_RATE_M_S = 2.5
 """Vertical speed up, as ArduPilot's WPNAV_SPEED_UP default (250 cm/s)."""
 DESCENT_RATE_M_S = 1.5
@@ -78,8 +79,10 @@ class PlannerSettings:
     """Horizontal spacing of altitude samples along the 2D path."""
     unknown_is_free: bool = False
     """Treat unknown cells (0.20 < p < 0.65) as free instead of occupied."""
-    cost: str = "length"
-    """``length`` or ``time`` (see ``COSTS``): what the plan minimises."""
+    cost: str = "time"
+    """``time`` or ``length`` (see ``COSTS``): what the plan minimises. ``time`` plans the band
+    plan first and keeps it unless a climb over (or a pass under) is cheaper, at about the band
+    plan's own planning time where nothing can beat it."""
     speed_m_s: float | None = None
     """Horizontal speed the flight-time objective assumes (None: ``MISSION_SPEED_M_S``, the
     mission's DO_CHANGE_SPEED)."""

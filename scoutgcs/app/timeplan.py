@@ -244,7 +244,10 @@ def _chosen(
         [] if at_base else overflown_obstacles(m, vehicle, settings, best.planned.path3d.points_m)
     )
     if not crossed:
-        why = "no obstacle flown over or under: going around (or nothing in the way) is quickest"
+        why = (
+            "the band plan is quickest: "
+            "no obstacle taller than the band is worth flying over or under"
+        )
     else:
         names = ", ".join(
             f"{'over' if o.flown_at_m >= o.top_m else 'under'} the obstacle at "

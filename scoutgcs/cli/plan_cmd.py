@@ -104,11 +104,12 @@ def register(subparsers: Any) -> None:
         metavar="W",
         help="prefer clearance (>= 0; default 0: shortest)",
     )
-    t = p.add_argument_group("flight-time objective (--cost time)")
+    t = p.add_argument_group("flight-time objective (the default; --cost length: the band plan)")
     t.add_argument(
         "--cost",
         choices=COSTS,
-        help=f"minimise path length or flight time, climbing over obstacles when quicker "
+        help="time: the quickest flight, climbing over (or passing under) obstacles when that "
+        "beats the band plan's detour; length: the band plan, shortest at the scouting height "
         f"(default {_P.cost})",
     )
     t.add_argument(

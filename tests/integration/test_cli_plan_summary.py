@@ -26,7 +26,13 @@ def test_a_plan_high_over_a_roof_reports_both_clearances_in_words_never_inf(
     argv = ["plan", "--map", _low_block_map(tmp_path), "--start", "1,5", "--target", "29,5"]
     assert main([*argv, "--json"]) == 0
     out, err = capsys.readouterr()
-    line = err.strip().splitlines()[-1]
+    planned, decided = err.strip().splitlines()[-2:]
+    # The time objective (the default) says below the plan line why nothing was flown over.
+    assert decided == (
+        "flight time 5.6 s; the band plan is quickest: "
+        "no obstacle taller than the band is worth flying over or under"
+    )
+    line = planned
     assert "inf" not in line
     assert "no obstacle beside the path reaches the flight height" in line
     assert "vertical clearance 15.00 m over the roofs flown over" in line

@@ -116,7 +116,8 @@ def test_a_tall_short_wall_is_flown_around_like_the_band_plan() -> None:
     m = wall_map(100.0, (40, 80))
     band = plan(m, "length")
     quick = plan(m, "time")
-    assert quick["crossed_count"] == 0 and "no obstacle flown over" in str(quick["decision"])
+    assert quick["crossed_count"] == 0
+    assert str(quick["decision"]).startswith("the band plan is quickest")
     assert float(quick["time_cost_s"]) == pytest.approx(float(band["time_cost_s"]))  # type: ignore[arg-type]
 
 
