@@ -61,7 +61,7 @@ from scoutgcs.planning.decide3d import (
 if TYPE_CHECKING:
     from scoutgcs.maps.base import ObstacleMap
 
-__all__ = ["plan_by_time"]
+__all__ = ["Candidate", "Tried", "plan_by_time", "search_candidates"]
 
 SLOPE_SLACK = 1e-3
 """Share by which a verified path's climb slope is taken to exceed the limit in the bounds."""
@@ -71,7 +71,9 @@ nothing a lower candidate does not have, so it is not counted (and its bound wou
 
 
 @dataclass(frozen=True)
-class _Candidate:
+class Candidate:
+    """One plan the time objective may try: a band top or a cruise altitude, and a vehicle."""
+
     label: str
     level_m: float
     """The band top, or the cruise altitude under the overhangs."""
@@ -84,6 +86,15 @@ class _Candidate:
     """The band top below this one (for the message when it crosses nothing new)."""
     peak: tuple[float | None, float | None]
     """What a counted plan must reach, altitude over (or under) which it flies, for its bound."""
+    bound_s: float
+
+
+@dataclass(frozen=True)
+class Tried:
+    """A candidate's fate: its plan's outcome (None: skipped) and the cost bound it had then."""
+
+    candidate: Candidate
+    outcome: PlanOutcome | None
     bound_s: float
 
 
@@ -103,6 +114,25 @@ def plan_by_time(
     ``prune=False`` plans every candidate (what the tests hold the pruned search to).
     """
     t0 = time.perf_counter()
+    tried = search_candidates(
+        m, start, target, vehicle=vehicle, settings=settings, via=via, roofs=roofs, prune=prune
+    )
+    return _chosen(m, vehicle, settings, tried, t0)
+
+
+def search_candidates(
+    m: ObstacleMap,
+    start: PointLike,
+    target: PointLike,
+    *,
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+    via: Sequence[Sequence[float]] = (),
+    roofs: tuple[bool, bool] = (False, False),
+    prune: bool = True,
+) -> list[Tried]:
+    """Every candidate in the order tried (the band plan at the scouting height first), each
+    planned, or skipped because its bound reached the best cost so far (only with ``prune``)."""
     model = TimeModel.from_settings(settings)
     vehicles = [vehicle]  # first: the first candidate is today's band plan, the one to beat
     matched = rate_matched_vehicle(vehicle, model)
@@ -125,7 +155,7 @@ def plan_by_time(
         return cost_floor_s(horizontal_m, ends_z, model, slope, over_m=over_m, under_m=under_m)
 
     base_m = min(h, vehicle.max_alt_m)
-    cands: list[_Candidate] = []
+    cands: list[Candidate] = []
     # The prism projection blocks every column whatever the band top: no band to raise.
     needs = raised_needs_m(m, vehicle, settings) if settings.projection == "band" else np.zeros(0)
     levels = band_levels_m(m, vehicle, settings, needs)
@@ -138,7 +168,7 @@ def plan_by_time(
         slack_m = settings.altitude_tolerance_m + QP_CONSTRAINT_TOL_M
         peak = (None if needs_m is None else needs_m - slack_m, None)
         cands += [
-            _Candidate(
+            Candidate(
                 f"band {level_m:g} m, slope {limits.max_climb_slope:.2f}",
                 level_m,
                 False,
@@ -152,7 +182,7 @@ def plan_by_time(
         ]
     for cruise_m in under_levels_m(m, vehicle, settings):
         cands += [
-            _Candidate(
+            Candidate(
                 f"under at {cruise_m:g} m, slope {limits.max_climb_slope:.2f}",
                 cruise_m,
                 True,
@@ -166,7 +196,7 @@ def plan_by_time(
         ]
     order = [cands[0], *sorted(cands[1:], key=lambda c: c.bound_s)]
     horizontals: dict[tuple[bool, float], Horizontal | PlanOutcome] = {}
-    tried: list[tuple[_Candidate, PlanOutcome | None, float]] = []
+    tried: list[Tried] = []
     best_s = math.inf
     for cand in order:
         key = (cand.under, cand.level_m)
@@ -175,7 +205,7 @@ def plan_by_time(
         if isinstance(known, Horizontal):  # its 2D path is planned: its length bounds better
             floor_s = max(floor_s, bound(known.length_m, cand.vehicle, cand.peak))
         if prune and floor_s >= best_s * (1.0 - TIME_BOUND_REL_TOL):
-            tried.append((cand, None, floor_s))
+            tried.append(Tried(cand, None, floor_s))
             continue
         if key not in horizontals:
             if cand.under:
@@ -186,14 +216,14 @@ def plan_by_time(
                     m, start, target, vehicle=vehicle, settings=level, via=via, roofs=roofs
                 )
         outcome = _finish(horizontals[key], cand, settings, flat)
-        tried.append((cand, outcome, floor_s))
+        tried.append(Tried(cand, outcome, floor_s))
         if outcome.planned is not None:
             best_s = min(best_s, float(outcome.metrics["time_cost_s"]))
-    return _chosen(m, vehicle, settings, tried, t0)
+    return tried
 
 
 def _finish(
-    hz: Horizontal | PlanOutcome, cand: _Candidate, settings: PlannerSettings, flat: bool
+    hz: Horizontal | PlanOutcome, cand: Candidate, settings: PlannerSettings, flat: bool
 ) -> PlanOutcome:
     """The candidate's plan along its 2D path; NOTHING_NEW when it crosses nothing new."""
     if isinstance(hz, PlanOutcome):  # the 2D stage failed: every vehicle shares that answer
@@ -218,26 +248,28 @@ def _chosen(
     m: ObstacleMap,
     vehicle: VehicleLimits,
     settings: PlannerSettings,
-    tried: list[tuple[_Candidate, PlanOutcome | None, float]],
+    tried: list[Tried],
     t0: float,
 ) -> PlanOutcome:
     """The cheapest plan tried, with the decision and every candidate's fate in its metrics."""
-    done = [(c, o) for c, o, _ in tried if o is not None and o.planned is not None]
-    first = tried[0][1]
+    done = [(t.candidate, t.outcome) for t in tried if t.outcome and t.outcome.planned]
+    first = tried[0].outcome
     assert first is not None  # the band plan at the scouting height is never skipped
     if not done:
         return first
     best_cand, best = min(done, key=lambda item: float(item[1].metrics["time_cost_s"]))
     assert best.planned is not None
 
-    def fate(cand: _Candidate, o: PlanOutcome | None, floor_s: float) -> str:
-        if o is None:
-            return f"{cand.label}: skipped (at least {floor_s:.1f} s)"
-        return f"{cand.label}: " + (
-            f"{float(o.metrics['time_cost_s']):.1f} s" if o.planned else o.status
+    def fate(t: Tried) -> str:
+        if t.outcome is None:
+            return f"{t.candidate.label}: skipped (at least {t.bound_s:.1f} s)"
+        return f"{t.candidate.label}: " + (
+            f"{float(t.outcome.metrics['time_cost_s']):.1f} s"
+            if t.outcome.planned
+            else t.outcome.status
         )
 
-    summary = "; ".join(fate(*item) for item in tried)
+    summary = "; ".join(fate(t) for t in tried)
     # The band at the scouting height flies around everything its footprint holds: nothing to list.
     at_base = not best_cand.under and best_cand.needs_m is None
     crossed = (
@@ -274,8 +306,8 @@ def _chosen(
             "crossed_count": len(crossed),
             "decision": why,
             "candidates": summary,
-            "candidates_planned": sum(1 for _, o, _ in tried if o is not None),
-            "candidates_skipped": sum(1 for _, o, _ in tried if o is None),
+            "candidates_planned": sum(1 for t in tried if t.outcome is not None),
+            "candidates_skipped": sum(1 for t in tried if t.outcome is None),
             "plan_time_s": elapsed_s,
             "pipeline_time_s": elapsed_s,
         }

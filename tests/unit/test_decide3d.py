@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 from pathlib import Path
@@ -290,16 +291,21 @@ def _random_scene(rng: np.random.Generator, with_deck: bool) -> ObstacleMap:
 def test_pruned_search_costs_the_same_as_planning_every_candidate(
     seed: int, with_deck: bool, penalty: float, climb: float
 ) -> None:
-    from scoutgcs.app.timeplan import plan_by_time
+    from scoutgcs.app.timeplan import plan_by_time, search_candidates
 
     rng = np.random.default_rng(seed)
     m = _random_scene(rng, with_deck)
     kw = {"off_height_penalty_s_per_m_s": penalty, "climb_rate_m_s": climb}
     args = (m, (5.5, 5.5), (64.5, float(rng.uniform(5.5, 64.5))))
     vehicle, plan_settings = VehicleLimits(), PlannerSettings(cost="time", **kw)  # type: ignore[arg-type]
+    # Every counted candidate costs at least its bound: what makes skipping it safe.
+    every = search_candidates(*args, vehicle=vehicle, settings=plan_settings, prune=False)
+    assert all(t.outcome is not None for t in every)
+    for t in every:
+        if t.outcome is not None and t.outcome.planned is not None:
+            assert t.bound_s <= float(t.outcome.metrics["time_cost_s"]) * (1 + 1e-9), t
     pruned = plan_by_time(*args, vehicle=vehicle, settings=plan_settings)
     full = plan_by_time(*args, vehicle=vehicle, settings=plan_settings, prune=False)
-    assert full.metrics.get("candidates_skipped", 0) == 0
     assert (pruned.planned is None) == (full.planned is None)
     if full.planned is None:
         assert pruned.status == full.status
@@ -308,3 +314,29 @@ def test_pruned_search_costs_the_same_as_planning_every_candidate(
         float(full.metrics["time_cost_s"]), rel=1e-9
     )
     assert int(pruned.metrics["candidates_planned"]) <= int(full.metrics["candidates_planned"])
+
+
+@given(
+    legs=st.lists(st.tuples(st.floats(0.5, 80.0), st.floats(-1.0, 1.0)), min_size=1, max_size=8),
+    z0=st.floats(5.0, 60.0),
+    slope=st.floats(0.05, 2.0),
+    penalty=st.sampled_from([0.0, 0.01, 0.5]),
+)
+def test_no_flight_costs_less_than_its_bound(
+    legs: list[tuple[float, float]], z0: float, slope: float, penalty: float
+) -> None:
+    """Random climb-limited polylines: the cost is at least the bound for their own peak, dip,
+    ends and horizontal length (the bound the time objective skips candidates by)."""
+    from scoutgcs.planning.decide3d import cost_floor_s
+
+    model = dataclasses.replace(MODEL, off_height_penalty_s_per_m_s=penalty)
+    pts = [np.array([0.0, 0.0, z0])]
+    for run_m, rise in legs:
+        z = max(0.0, float(pts[-1][2]) + rise * slope * run_m)
+        pts.append(np.array([float(pts[-1][0]) + run_m, 0.0, z]))
+    path = np.stack(pts)
+    cost = flight_cost(path, model).cost_s
+    ends = (float(path[0, 2]), float(path[-1, 2]))
+    run = float(path[-1, 0])
+    for peak in ({"over_m": float(path[:, 2].max())}, {"under_m": float(path[:, 2].min())}, {}):
+        assert cost_floor_s(run, ends, model, slope, **peak) <= cost * (1 + 1e-9) + 1e-9
