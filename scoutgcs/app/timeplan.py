@@ -134,22 +134,24 @@ def search_candidates(
     """Every candidate in the order tried (the band plan at the scouting height first), each
     planned, or skipped because its bound reached the best cost so far (only with ``prune``)."""
     model = TimeModel.from_settings(settings)
+    # Over terrain the objective's altitudes are local z, not heights above the ground, so its
+    # cost cannot tell a climb over a roof from the ground's own rise, nor bound a candidate:
+    # there the band plan is the only candidate (as --cost length plans it).
+    alone = m.has_terrain
     vehicles = [vehicle]  # first: the first candidate is today's band plan, the one to beat
     matched = rate_matched_vehicle(vehicle, model)
-    if matched is not None:
+    if matched is not None and not alone:
         vehicles.append(matched)
     h = settings.scout_height_m
     ends = (point3(start, "start", h), point3(target, "target", h))
     stops = [point3(p, "stop", 0.0)[:2] for p in (start, *via, target)]
     straight_m = sum(math.dist(a, b) for a, b in itertools.pairwise(stops))
-    # Over terrain the heights are above a varying ground: only the straight-line time bounds.
-    flat = not m.has_terrain
     ends_z = (ends[0][2], ends[1][2])
 
     def bound(
         horizontal_m: float, limits: VehicleLimits, peak: tuple[float | None, float | None]
     ) -> float:
-        over_m, under_m = peak if flat else (None, None)
+        over_m, under_m = peak
         # The map check lets a slope through a hair over the limit: a little slack keeps it a bound.
         slope = limits.max_climb_slope * (1.0 + SLOPE_SLACK)
         return cost_floor_s(horizontal_m, ends_z, model, slope, over_m=over_m, under_m=under_m)
@@ -157,7 +159,8 @@ def search_candidates(
     base_m = min(h, vehicle.max_alt_m)
     cands: list[Candidate] = []
     # The prism projection blocks every column whatever the band top: no band to raise.
-    needs = raised_needs_m(m, vehicle, settings) if settings.projection == "band" else np.zeros(0)
+    raise_band = settings.projection == "band" and not alone
+    needs = raised_needs_m(m, vehicle, settings) if raise_band else np.zeros(0)
     levels = band_levels_m(m, vehicle, settings, needs)
     for below_m, level_m in zip([-math.inf, *levels], levels, strict=False):
         needs_m = None if level_m == levels[0] else lowest_need_m(needs, below_m, level_m)
@@ -180,7 +183,7 @@ def search_candidates(
             )
             for limits in vehicles
         ]
-    for cruise_m in under_levels_m(m, vehicle, settings):
+    for cruise_m in [] if alone else under_levels_m(m, vehicle, settings):
         cands += [
             Candidate(
                 f"under at {cruise_m:g} m, slope {limits.max_climb_slope:.2f}",
@@ -215,7 +218,7 @@ def search_candidates(
                 horizontals[key] = band_horizontal(
                     m, start, target, vehicle=vehicle, settings=level, via=via, roofs=roofs
                 )
-        outcome = _finish(horizontals[key], cand, settings, flat)
+        outcome = _finish(horizontals[key], cand, settings)
         tried.append(Tried(cand, outcome, floor_s))
         if outcome.planned is not None:
             best_s = min(best_s, float(outcome.metrics["time_cost_s"]))
@@ -223,16 +226,16 @@ def search_candidates(
 
 
 def _finish(
-    hz: Horizontal | PlanOutcome, cand: Candidate, settings: PlannerSettings, flat: bool
+    hz: Horizontal | PlanOutcome, cand: Candidate, settings: PlannerSettings
 ) -> PlanOutcome:
     """The candidate's plan along its 2D path; NOTHING_NEW when it crosses nothing new."""
     if isinstance(hz, PlanOutcome):  # the 2D stage failed: every vehicle shares that answer
         return hz
     if cand.under:
-        return _under_finish(hz, cand.level_m, cand.vehicle, settings, counted=flat)
+        return _under_finish(hz, cand.level_m, cand.vehicle, settings)
     level = dataclasses.replace(settings, cost="length", band_top_m=cand.level_m)
     outcome = band_finish(hz, vehicle=cand.vehicle, settings=level)
-    if outcome.planned is None or cand.needs_m is None or not flat:
+    if outcome.planned is None or cand.needs_m is None:
         return outcome
     floors = outcome.planned.profile.floor_m
     if float(np.max(floors)) >= cand.needs_m:
@@ -275,7 +278,9 @@ def _chosen(
     crossed = (
         [] if at_base else overflown_obstacles(m, vehicle, settings, best.planned.path3d.points_m)
     )
-    if not crossed:
+    if m.has_terrain:
+        why = "over terrain the band plan is the only candidate (heights follow the ground)"
+    elif not crossed:
         why = (
             "the band plan is quickest: "
             "no obstacle taller than the band is worth flying over or under"
@@ -364,8 +369,6 @@ def _under_finish(
     cruise_m: float,
     vehicle: VehicleLimits,
     settings: PlannerSettings,
-    *,
-    counted: bool,
 ) -> PlanOutcome:
     """The altitude of a pass under overhangs along its 2D path, then the map check.
 
@@ -373,8 +376,8 @@ def _under_finish(
     the ceiling); a sample that is passable only underneath must fly between the ground clearance
     and ``cruise_m``. The profile nearest the scouting height inside those bounds follows in
     closed form (:func:`~scoutgcs.planning.decide3d.envelope_profile`), its slope breakpoints are
-    the waypoints, and the map check has the last word. With ``counted``, a path that passes
-    under nothing is NOTHING_NEW (the band plan has it already).
+    the waypoints, and the map check has the last word. A path that passes under nothing is
+    NOTHING_NEW (the band plan has it already).
     """
     from scoutgcs.planning.altitude import AltitudeProfile, altitude_objective, leg_floors_m
     from scoutgcs.planning.decide3d import (
@@ -416,7 +419,7 @@ def _under_finish(
     lower[1:] = np.maximum(lower[1:], lower[:-1].copy())
     upper[:-1] = np.minimum(upper[:-1], upper[1:].copy())
     upper[1:] = np.minimum(upper[1:], upper[:-1].copy())
-    if counted and not bool((upper[1:-1] <= cruise_m).any()):
+    if not bool((upper[1:-1] <= cruise_m).any()):
         return failed(NOTHING_NEW, PlanningError(f"under at {cruise_m:g} m passes under nothing"))
     lower[0], upper[0], lower[-1], upper[-1] = s3[2], s3[2], t3[2], t3[2]
     z = envelope_profile(d, lower, upper, h, vehicle.max_climb_slope)

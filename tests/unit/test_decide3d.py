@@ -340,3 +340,14 @@ def test_no_flight_costs_less_than_its_bound(
     run = float(path[-1, 0])
     for peak in ({"over_m": float(path[:, 2].max())}, {"under_m": float(path[:, 2].min())}, {}):
         assert cost_floor_s(run, ends, model, slope, **peak) <= cost * (1 + 1e-9) + 1e-9
+
+
+def test_over_terrain_the_band_plan_is_the_only_candidate() -> None:
+    # The long wall again, on a gentle slope: the objective's altitudes would be local z there.
+    flat = wall_map(45.0)
+    ground = np.linspace(0.0, 20.0, flat.shape[0])[:, None] * np.ones(flat.shape)
+    m = ObstacleMap(flat.grid, flat.heightmap_m, ground_m=ground)
+    band, quick = plan(m, "length"), plan(m, "time")
+    assert quick["candidates"] == f"band 35 m, slope 0.71: {float(band['time_cost_s']):.1f} s"
+    assert str(quick["decision"]).startswith("over terrain the band plan is the only candidate")
+    np.testing.assert_array_equal(quick["points"], band["points"])  # type: ignore[arg-type]
