@@ -283,11 +283,12 @@ def under_levels_m(
         return []
     z_res = m.z_resolution_m if m.z_resolution_m is not None else m.resolution_m
     solid = occ >= OCCUPIED_P
-    empty_below = np.cumsum(solid, axis=2) == 0  # nothing solid from the ground up to here
-    underside = solid[:, :, 1:] & empty_below[:, :, :-1]
-    if not underside.any():
+    # A column's lowest solid voxel is an underside when there is air below it (index > 0).
+    first = np.argmax(solid, axis=2)
+    over_air = first[(first > 0) & solid.any(axis=2)]
+    if len(over_air) == 0:
         return []
-    bottoms_m = (np.unique(np.nonzero(underside)[2]) + 1) * z_res
+    bottoms_m = np.unique(over_air) * z_res
     clear_m = vehicle.vertical_clearance_m
     lowest_m = max(clear_m, vehicle.min_alt_m)
     cruise = bottoms_m - clear_m

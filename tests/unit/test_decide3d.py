@@ -351,3 +351,22 @@ def test_over_terrain_the_band_plan_is_the_only_candidate() -> None:
     assert quick["candidates"] == f"band 35 m, slope 0.71: {float(band['time_cost_s']):.1f} s"
     assert str(quick["decision"]).startswith("over terrain the band plan is the only candidate")
     np.testing.assert_array_equal(quick["points"], band["points"])  # type: ignore[arg-type]
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31))
+def test_under_levels_are_the_undersides_with_air_beneath(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    occ = (rng.random((6, 5, 40)) < 0.04).astype(np.float32)
+    tops = np.where(occ.any(axis=2), 40 - np.argmax(occ[:, :, ::-1], axis=2), 0).astype(float)
+    m = ObstacleMap(GridSpec((6, 5), 1.0), tops, occupancy=occ, z_resolution_m=1.0)
+    # The obvious rule, voxel by voxel: solid here, and nothing solid anywhere beneath.
+    bottoms = {
+        k
+        for i, j, k in itertools.product(range(6), range(5), range(1, 40))
+        if occ[i, j, k] > 0 and not occ[i, j, :k].any()
+    }
+    lowest = max(VehicleLimits().vertical_clearance_m, VehicleLimits().min_alt_m)
+    cruise = {b - 5.0 for b in bottoms if lowest <= b - 5.0 < 35.0}
+    grouped = sorted({max(np.floor(c / 5.0) * 5.0, lowest) for c in cruise}, reverse=True)
+    assert under_levels_m(m, VehicleLimits(), PlannerSettings()) == grouped[:6]
