@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 from pathlib import Path
@@ -116,7 +117,8 @@ def test_a_tall_short_wall_is_flown_around_like_the_band_plan() -> None:
     m = wall_map(100.0, (40, 80))
     band = plan(m, "length")
     quick = plan(m, "time")
-    assert quick["crossed_count"] == 0 and "no obstacle flown over" in str(quick["decision"])
+    assert quick["crossed_count"] == 0
+    assert str(quick["decision"]).startswith("the band plan is quickest")
     assert float(quick["time_cost_s"]) == pytest.approx(float(band["time_cost_s"]))  # type: ignore[arg-type]
 
 
@@ -237,11 +239,134 @@ def test_a_scenario_asks_for_the_time_objective_in_its_planner_table(
     assert "band 50 m" in summary["metrics"]["candidates"]
 
 
-def test_a_straight_band_plan_ends_the_search_before_any_other_level() -> None:
+def test_a_straight_band_plan_ends_the_search_before_any_other_candidate() -> None:
     heights = np.zeros((100, 120))
     heights[5:10, 100:110] = 90.0  # a tower well off the straight line: a level, never needed
     m = ObstacleMap(GridSpec(heights.shape, 1.0), heights)
     assert band_levels_m(m, VehicleLimits(), PlannerSettings()) == [35.0, 95.0]
     quick = plan(m, "time")
-    assert quick["candidates"] == "band 35 m, slope 0.71: 16.0 s"
+    # 16 s is the straight line's time: no candidate's bound is below it, so none is planned.
+    assert quick["candidates"] == (
+        "band 35 m, slope 0.71: 16.0 s; band 35 m, slope 0.30: skipped (at least 16.0 s); "
+        "band 95 m, slope 0.71: skipped (at least 83.1 s); "
+        "band 95 m, slope 0.30: skipped (at least 103.8 s)"
+    )
+    assert quick["candidates_planned"] == 1 and quick["candidates_skipped"] == 3
     assert float(quick["flight_time_s"]) == pytest.approx(80.0 / 5.0)
+
+
+def _random_scene(rng: np.random.Generator, with_deck: bool) -> ObstacleMap:
+    """70 x 70 m: a wall across the way with a gap somewhere, a few boxes, maybe a deck on piers."""
+    nx, ny, nz = 70, 70, 100
+    heights = np.zeros((nx, ny))
+    x = int(rng.integers(25, 45))
+    gap = int(rng.integers(0, 60))
+    heights[x : x + 2, :] = rng.choice([20.0, 42.0, 48.0, 63.0, 90.0])
+    heights[x : x + 2, gap : gap + 6] = 0.0
+    for _ in range(int(rng.integers(0, 6))):
+        bx, by = rng.integers(12, 58, size=2)
+        heights[bx : bx + rng.integers(2, 9), by : by + rng.integers(2, 9)] = rng.choice(
+            [15.0, 38.0, 52.0, 70.0, 110.0]
+        )
+    heights[:10, :10] = heights[-10:, -10:] = 0.0
+    if not with_deck:
+        return ObstacleMap(GridSpec(heights.shape, 1.0), heights)
+    solid = np.arange(nz)[None, None, :] < heights[:, :, None]
+    dx = int(rng.integers(15, 50))
+    bottom, top = int(rng.choice([12, 18])), int(rng.choice([40, 70]))
+    solid[dx : dx + 5, 12:58, bottom:top] = True
+    solid[dx : dx + 5, 12:15, :bottom] = solid[dx : dx + 5, 55:58, :bottom] = True
+    occ = solid.astype(np.float32)
+    tops = np.where(solid.any(axis=2), nz - np.argmax(solid[:, :, ::-1], axis=2), 0).astype(float)
+    return ObstacleMap(GridSpec((nx, ny), 1.0), tops, occupancy=occ, z_resolution_m=1.0)
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    seed=st.integers(0, 2**31),
+    with_deck=st.booleans(),
+    penalty=st.sampled_from([0.0, 0.01, 0.2]),
+    climb=st.sampled_from([1.0, 2.5, 6.0]),
+)
+def test_pruned_search_costs_the_same_as_planning_every_candidate(
+    seed: int, with_deck: bool, penalty: float, climb: float
+) -> None:
+    from scoutgcs.app.timeplan import plan_by_time, search_candidates
+
+    rng = np.random.default_rng(seed)
+    m = _random_scene(rng, with_deck)
+    kw = {"off_height_penalty_s_per_m_s": penalty, "climb_rate_m_s": climb}
+    args = (m, (5.5, 5.5), (64.5, float(rng.uniform(5.5, 64.5))))
+    vehicle, plan_settings = VehicleLimits(), PlannerSettings(cost="time", **kw)  # type: ignore[arg-type]
+    # Every counted candidate costs at least its bound: what makes skipping it safe.
+    every = search_candidates(*args, vehicle=vehicle, settings=plan_settings, prune=False)
+    assert all(t.outcome is not None for t in every)
+    for t in every:
+        if t.outcome is not None and t.outcome.planned is not None:
+            assert t.bound_s <= float(t.outcome.metrics["time_cost_s"]) * (1 + 1e-9), t
+    pruned = plan_by_time(*args, vehicle=vehicle, settings=plan_settings)
+    full = plan_by_time(*args, vehicle=vehicle, settings=plan_settings, prune=False)
+    assert (pruned.planned is None) == (full.planned is None)
+    if full.planned is None:
+        assert pruned.status == full.status
+        return
+    assert float(pruned.metrics["time_cost_s"]) == pytest.approx(
+        float(full.metrics["time_cost_s"]), rel=1e-9
+    )
+    assert int(pruned.metrics["candidates_planned"]) <= int(full.metrics["candidates_planned"])
+
+
+@given(
+    legs=st.lists(st.tuples(st.floats(0.5, 80.0), st.floats(-1.0, 1.0)), min_size=1, max_size=8),
+    z0=st.floats(5.0, 60.0),
+    slope=st.floats(0.05, 2.0),
+    penalty=st.sampled_from([0.0, 0.01, 0.5]),
+)
+def test_no_flight_costs_less_than_its_bound(
+    legs: list[tuple[float, float]], z0: float, slope: float, penalty: float
+) -> None:
+    """Random climb-limited polylines: the cost is at least the bound for their own peak, dip,
+    ends and horizontal length (the bound the time objective skips candidates by)."""
+    from scoutgcs.planning.decide3d import cost_floor_s
+
+    model = dataclasses.replace(MODEL, off_height_penalty_s_per_m_s=penalty)
+    pts = [np.array([0.0, 0.0, z0])]
+    for run_m, rise in legs:
+        z = max(0.0, float(pts[-1][2]) + rise * slope * run_m)
+        pts.append(np.array([float(pts[-1][0]) + run_m, 0.0, z]))
+    path = np.stack(pts)
+    cost = flight_cost(path, model).cost_s
+    ends = (float(path[0, 2]), float(path[-1, 2]))
+    run = float(path[-1, 0])
+    for peak in ({"over_m": float(path[:, 2].max())}, {"under_m": float(path[:, 2].min())}, {}):
+        assert cost_floor_s(run, ends, model, slope, **peak) <= cost * (1 + 1e-9) + 1e-9
+
+
+def test_over_terrain_the_band_plan_is_the_only_candidate() -> None:
+    # The long wall again, on a gentle slope: the objective's altitudes would be local z there.
+    flat = wall_map(45.0)
+    ground = np.linspace(0.0, 20.0, flat.shape[0])[:, None] * np.ones(flat.shape)
+    m = ObstacleMap(flat.grid, flat.heightmap_m, ground_m=ground)
+    band, quick = plan(m, "length"), plan(m, "time")
+    assert quick["candidates"] == f"band 35 m, slope 0.71: {float(band['time_cost_s']):.1f} s"
+    assert str(quick["decision"]).startswith("over terrain the band plan is the only candidate")
+    np.testing.assert_array_equal(quick["points"], band["points"])  # type: ignore[arg-type]
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31))
+def test_under_levels_are_the_undersides_with_air_beneath(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    occ = (rng.random((6, 5, 40)) < 0.04).astype(np.float32)
+    tops = np.where(occ.any(axis=2), 40 - np.argmax(occ[:, :, ::-1], axis=2), 0).astype(float)
+    m = ObstacleMap(GridSpec((6, 5), 1.0), tops, occupancy=occ, z_resolution_m=1.0)
+    # The obvious rule, voxel by voxel: solid here, and nothing solid anywhere beneath.
+    bottoms = {
+        k
+        for i, j, k in itertools.product(range(6), range(5), range(1, 40))
+        if occ[i, j, k] > 0 and not occ[i, j, :k].any()
+    }
+    lowest = max(VehicleLimits().vertical_clearance_m, VehicleLimits().min_alt_m)
+    cruise = {b - 5.0 for b in bottoms if lowest <= b - 5.0 < 35.0}
+    grouped = sorted({max(np.floor(c / 5.0) * 5.0, lowest) for c in cruise}, reverse=True)
+    assert under_levels_m(m, VehicleLimits(), PlannerSettings()) == grouped[:6]
