@@ -428,7 +428,15 @@ class LinkSettings:
     download_window: int = 4
     """Item requests kept outstanding while downloading from ArduPilot (others get 1)."""
     final_ack_retries: int = 5
-    """Resends of the last item while waiting for the final ACK (it may simply have been lost)."""
+    """Resends of the last item while waiting for the final ACK (it may simply have been lost).
+    They are not backed off: MAVSDK's server never repeats a lost ACK, so five round trips of
+    silence already make a stored list far likelier than five lost items, and a readback then
+    settles it."""
+    resend_window: int = 4
+    """Most items one timeout resends: from the last one requested up to one past the furthest
+    already sent, one further per timeout without progress. Lost requests in a row are then
+    repaired in a few round trips; MAVSDK's server would not re-ask for them while our stray
+    items keep restarting its timer."""
     upload_attempts: int = 4
     """Whole-upload attempts (cancel, then restart) after a retryable failure such as a lost ACK."""
     download_item_retries: int = 8
@@ -460,6 +468,7 @@ class LinkSettings:
         for name in (
             "max_retries",
             "final_ack_retries",
+            "resend_window",
             "download_window",
             "upload_attempts",
             "download_item_retries",

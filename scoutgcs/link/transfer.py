@@ -16,7 +16,11 @@ messages). And the uploader does not wait for the vehicle's slow re-request time
 the next request is late by one timeout it re-sends the last requested item *and* the one after it.
 If the item was lost, the first copy repairs it; if the vehicle's request was lost, the vehicle has
 already stored the item and accepts the second copy as the next in order. Either way a loss costs
-about one round-trip timeout.
+about one round-trip timeout. Each further timeout without progress reaches one item further (up
+to ``resend_window``), because the request for the item sent ahead may be lost too, and MAVSDK's
+server never re-asks while stray items keep arriving. Once the last item is out, silence is
+answered at the round-trip pace without backing off: a vehicle that stored it and lost its ACK
+(MAVSDK never repeats one) is then settled by a readback instead of a long wait.
 """
 
 from __future__ import annotations
@@ -254,7 +258,7 @@ class TransferMachine:
             self._fail(
                 now_s,
                 f"gave up after {limit} retries "
-                f"(timeout {self.rtt.timeout_s(self._retries):.3g} s)",
+                f"(timeout {self.rtt.timeout_s(self._backoff()):.3g} s)",
                 retryable=True,
             )
             return []
@@ -294,8 +298,12 @@ class TransferMachine:
     def _retry_limit(self) -> int:
         return self.settings.max_retries
 
+    def _backoff(self) -> int:
+        """How many times the next timeout is stretched: once per timeout without progress."""
+        return self._retries
+
     def _arm(self, now_s: float) -> None:
-        self._timer_s = now_s + self.rtt.timeout_s(self._retries)
+        self._timer_s = now_s + self.rtt.timeout_s(self._backoff())
 
     def _progress(self) -> None:
         self._retries = 0
@@ -394,6 +402,10 @@ class Upload(TransferMachine):
         self._final_refusals = 0
         self._final_resent = False
         self._probed_last = False
+        self._furthest_sent = -1
+        self._strays = 0
+        """Items other than the last in resends that also carried the last: a finished vehicle
+        refuses each of them before it re-ACKs the last, so that many refusals are expected."""
 
     @property
     def n_items(self) -> int:
@@ -410,9 +422,14 @@ class Upload(TransferMachine):
         return None if self.highest_requested < 0 else self.highest_requested
 
     def _retry_limit(self) -> int:
-        if self.stage == "final ack":
+        if self._last_item_sent:
             return min(self.settings.max_retries, self.settings.final_ack_retries)
         return self.settings.max_retries
+
+    def _backoff(self) -> int:
+        # Once the last item is out, silence means a lost ACK far more often than a slow link:
+        # keep the round-trip timeout instead of stretching it (see final_ack_retries).
+        return 0 if self._last_item_sent else self._retries
 
     def _on_start(self, now_s: float) -> list[Message]:
         self.stage = "count"
@@ -425,6 +442,7 @@ class Upload(TransferMachine):
         self._sends[seq] = self._sends.get(seq, 0) + 1
         self._last_sent_s[seq] = now_s
         self._first_sent_s.setdefault(seq, now_s)
+        self._furthest_sent = max(self._furthest_sent, seq)
         return Item(self.items[seq])
 
     def _on_message(self, msg: Message, now_s: float) -> list[Message] | None:
@@ -496,7 +514,7 @@ class Upload(TransferMachine):
             # ArduPilot answers every duplicate or stray item this way and keeps waiting (A6). But
             # refusals after we re-sent the last item on a timeout mean it is no longer receiving:
             # its ACK was lost. (Before that, they answer stale duplicates still in flight.)
-            if self._final_resent:
+            if self._final_resent and not self._expected_refusal():
                 self._final_refusals += 1
                 if self._final_refusals >= 2:
                     self._fail(
@@ -515,6 +533,9 @@ class Upload(TransferMachine):
                 now_s, f"vehicle cancelled the upload ({result_name(result)})", retryable=True
             )
             return []
+        expected = (
+            result == MissionResult.ERROR and self._last_item_sent and self._expected_refusal()
+        )
         if result == MissionResult.ERROR and self._last_item_sent and not self._probed_last:
             # PX4 answers a stray duplicate with ERROR once it has finished (its ACK was lost), and
             # re-ACKs a repeat of the last item: ask it with the last item instead of giving up.
@@ -526,6 +547,8 @@ class Upload(TransferMachine):
             )
             self._arm(now_s)
             return [self._send_item(self.n_items - 1, now_s)]
+        if expected:
+            return []  # a stray of the same resend; the answer to its last item is still to come
         if result == MissionResult.ERROR and self.stage == "count":
             # PX4 refuses a COUNT with ERROR while any transfer is open on it ("IGN MISSION_COUNT:
             # Busy"), e.g. a download whose final ACK was lost: worth retrying once it is idle.
@@ -545,19 +568,32 @@ class Upload(TransferMachine):
     def _last_item_sent(self) -> bool:
         return self.n_items - 1 in self._sends
 
+    def _expected_refusal(self) -> bool:
+        """Count one refusal against the strays of our resends; True if it was one of those."""
+        if self._strays <= 0:
+            return False
+        self._strays -= 1
+        return True
+
     def _unconfirmed(self) -> bool:
-        return self.stage == "final ack" and self._last_item_sent
+        return self.stage in ("items", "final ack") and self._last_item_sent
 
     def _on_timeout(self, now_s: float) -> list[Message]:
         if self.stage == "count":
             self._count_sends += 1
             return [Count(self.n_items, self.mission_type)]
-        seq = self.highest_requested
-        self._final_resent = self._final_resent or seq == self.n_items - 1
-        out: list[Message] = [self._send_item(seq, now_s)]
-        if seq + 1 < self.n_items:
-            out.append(self._send_item(seq + 1, now_s))
-        return out
+        # The vehicle wants some seq from the last one it asked for up to one past the furthest
+        # we sent (its requests for the ones between may all have been lost). In order, so it
+        # takes whichever it wants and then the rest; a vehicle ignores the others (MAVSDK, PX4)
+        # or refuses them without giving up (ArduPilot's INVALID_SEQUENCE).
+        first = self.highest_requested
+        last = min(
+            self.n_items - 1, self._furthest_sent + 1, first + self.settings.resend_window - 1
+        )
+        self._final_resent = self._final_resent or first == self.n_items - 1
+        if last == self.n_items - 1:
+            self._strays += last - first
+        return [self._send_item(seq, now_s) for seq in range(first, last + 1)]
 
 
 class Download(TransferMachine):

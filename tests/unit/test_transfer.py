@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import heapq
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -618,6 +619,8 @@ class FaultyLink:
     dup: float
     latency_s: float = 0.03
     jitter_s: float = 0.02
+    drop: Callable[[str, Message], bool] | None = None
+    """A scripted loss: ``drop(to, msg)`` True loses that copy (besides the random ``loss``)."""
     queue: list[tuple[float, int, str, Message]] = field(default_factory=list)
     order: int = 0
 
@@ -627,16 +630,73 @@ class FaultyLink:
             for _ in range(copies):
                 if self.rng.random() < self.loss:
                     continue
+                if self.drop is not None and self.drop(to, msg):
+                    continue
                 t = now_s + self.latency_s + self.rng.random() * self.jitter_s
                 self.order += 1
                 heapq.heappush(self.queue, (t, self.order, to, msg))
 
 
+@dataclass
+class MavsdkSimVehicle(SimVehicle):
+    """MAVSDK's MissionRawServer receiving an upload (mavlink_mission_transfer_server.cpp).
+
+    It re-requests after 0.5 s without an item, but *any* item restarts that timer, the wrong
+    ones included; it ignores items it did not ask for without a word, gives up after 5
+    requests for one seq, sends its final ACK once and is silent from then on.
+    """
+
+    retry_s: float = 0.5
+    requests: int = 0
+    completed_s: float = math.nan
+
+    def request(self, now_s: float) -> list[Message]:
+        self.requests += 1
+        return [Request(self.expected, MISSION)]
+
+    def receive(self, msg: Message, now_s: float) -> list[Message]:
+        if isinstance(msg, Count):
+            if self.expected >= 0:
+                return []  # busy: MAVSDK tells its user, not the link
+            self.count, self.expected, self.stored = msg.count, 0, []
+            self.timer_s, self.requests = now_s + self.retry_s, 0
+            return self.request(now_s)
+        if not isinstance(msg, Item) or self.expected < 0:
+            return []
+        self.timer_s = now_s + self.retry_s
+        if msg.item.seq != self.expected:
+            return []
+        self.stored.append(msg.item)
+        self.expected += 1
+        if self.expected == self.count:
+            self.expected, self.timer_s = -1, math.inf
+            self.committed, self.completed_s = list(self.stored), now_s
+            return [Ack(MissionResult.ACCEPTED, MISSION)]
+        self.requests = 0
+        return self.request(now_s)
+
+    def poll(self, now_s: float) -> list[Message]:
+        if now_s < self.timer_s:
+            return []
+        if self.requests >= 5:
+            self.expected, self.timer_s = -1, math.inf
+            return []
+        self.timer_s = now_s + self.retry_s
+        return self.request(now_s)
+
+
 def run_upload(
-    items: list[MissionItem], flavor: str, seed: int, loss: float, dup: float
+    items: list[MissionItem],
+    flavor: str,
+    seed: int,
+    loss: float,
+    dup: float,
+    *,
+    drop: Callable[[str, Message], bool] | None = None,
+    jitter_s: float = 0.02,
 ) -> tuple[Upload, SimVehicle]:
-    link = FaultyLink(np.random.default_rng(seed), loss, dup)
-    vehicle = SimVehicle(flavor)
+    link = FaultyLink(np.random.default_rng(seed), loss, dup, jitter_s=jitter_s, drop=drop)
+    vehicle = MavsdkSimVehicle(flavor) if flavor == "mavsdk" else SimVehicle(flavor)
     up = Upload(items, MISSION, LinkSettings(max_retries=12, total_timeout_s=60.0))
     now = 0.0
     link.send("vehicle", up.start(now), now)
@@ -662,10 +722,94 @@ def test_simulated_upload_succeeds_through_thirty_percent_loss() -> None:
     assert vehicle.committed == items
 
 
+SIM_RTT_S = 2 * 0.03
+"""The simulated link's round trip when it has no jitter."""
+
+
+def lose_first(kind: type, seqs: set[int]) -> Callable[[str, Message], bool]:
+    """A scripted loss: the first copy of each vehicle message ``kind`` for a seq in ``seqs``."""
+    pending = set(seqs)
+
+    def drop(to: str, msg: Message) -> bool:
+        seq = getattr(msg, "seq", None)
+        if to == "ground" and isinstance(msg, kind) and seq in pending:
+            pending.discard(seq)
+            return True
+        return False
+
+    return drop
+
+
+def test_two_requests_lost_in_a_row_cost_a_few_round_trips_not_mavsdk_s_retry_timer() -> None:
+    # The request for 5 is lost, then (after item 5 went out ahead) the request for 6: item 6
+    # must go out without waiting for MAVSDK, whose 0.5 s re-request timer every stray item of
+    # ours restarts.
+    items = make_items(20)
+    clean, _ = run_upload(items, "mavsdk", seed=1, loss=0.0, dup=0.0, jitter_s=0.0)
+    up, vehicle = run_upload(
+        items, "mavsdk", seed=1, loss=0.0, dup=0.0, jitter_s=0.0, drop=lose_first(Request, {5, 6})
+    )
+    assert up.status is TransferStatus.SUCCEEDED
+    assert vehicle.committed == items
+    assert up.duration_s - clean.duration_s <= 6 * SIM_RTT_S
+
+
+def test_resends_reach_one_item_further_per_timeout_up_to_the_window() -> None:
+    up = Upload(make_items(10), MISSION, FAST)
+    up.start(0.0)
+    up.receive(Request(0, MISSION), 0.01)
+    up.receive(Request(1, MISSION), 0.02)
+    bursts = [items_sent(up.poll(up.deadline_s)) for _ in range(4)]
+    window = FAST.resend_window
+    assert bursts[0] == [1, 2]
+    assert bursts[1] == [1, 2, 3]
+    assert bursts[-1] == list(range(1, 1 + window))
+
+
+@pytest.mark.parametrize(
+    "lost_requests", [set(), {8, 9}], ids=["last-item-requested", "last-item-sent-ahead"]
+)
+def test_a_lost_final_ack_is_given_up_on_within_a_few_round_trips(lost_requests: set[int]) -> None:
+    # MAVSDK never repeats its final ACK: waiting longer only delays the readback that settles it.
+    # With the requests for 8 and 9 lost too, 8 and 9 go out ahead of them; the vehicle stores
+    # both, and then it is the same silence.
+    items = make_items(10)
+    lost_request = lose_first(Request, lost_requests)
+    lost_ack = lose_first(Ack, {None})
+
+    def drop(to: str, msg: Message) -> bool:
+        return lost_request(to, msg) or lost_ack(to, msg)
+
+    up, vehicle = run_upload(items, "mavsdk", seed=1, loss=0.0, dup=0.0, jitter_s=0.0, drop=drop)
+    assert vehicle.committed == items
+    assert up.status is TransferStatus.FAILED
+    assert up.diagnosis is not None and up.diagnosis.unconfirmed
+    assert isinstance(vehicle, MavsdkSimVehicle)
+    assert up.finished_s - vehicle.completed_s <= 10 * SIM_RTT_S
+
+
+def test_px4_errors_for_the_strays_of_a_resend_do_not_hide_its_re_ack_of_the_last_item() -> None:
+    # PX4 is done (its ACK was lost); a resend of 2, 3, 4 earns ERROR, ERROR ("No transfer")
+    # and then, for the repeated last item, ACCEPTED.
+    up = Upload(make_items(5), MISSION, FAST)
+    up.start(0.0)
+    for seq in range(3):
+        up.receive(Request(seq, MISSION), 0.01 * (seq + 1))
+    for _ in range(2):
+        up.poll(up.deadline_s)  # resends 2, 3, then 2, 3, 4
+    now = up.deadline_s
+    assert items_sent(up.poll(now))[-1] == 4
+    for dt in (0.01, 0.02):
+        up.receive(Ack(MissionResult.ERROR, MISSION), now + dt)
+    assert up.status is TransferStatus.RUNNING
+    up.receive(Ack(MissionResult.ACCEPTED, MISSION), now + 0.03)
+    assert up.status is TransferStatus.SUCCEEDED
+
+
 @settings(max_examples=60)
 @given(
     n=st.integers(1, 25),
-    flavor=st.sampled_from(["px4", "ardupilot"]),
+    flavor=st.sampled_from(["px4", "ardupilot", "mavsdk"]),
     seed=st.integers(0, 2**32 - 1),
     loss=st.sampled_from([0.0, 0.1, 0.3, 0.6, 0.9]),
     dup=st.sampled_from([0.0, 0.1, 0.4]),
