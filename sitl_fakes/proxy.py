@@ -14,6 +14,7 @@ import select
 import socket
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -30,6 +31,8 @@ class LinkProxy:
     ``up`` shapes ground -> vehicle, ``down`` vehicle -> ground. The shorthands (``loss``,
     ``latency_s``, ``jitter_s``, ``bandwidth_bytes_s``, ``duplicate``, ``reorder``) apply to both
     directions when ``up``/``down`` are not given. ``seed`` (or ``rng``) makes a run repeatable.
+    ``drop(direction, datagram)`` (direction ``"up"`` or ``"down"``) scripts a loss: it sees every
+    datagram before its lane does and drops the ones it returns True for.
     """
 
     def __init__(
@@ -41,6 +44,7 @@ class LinkProxy:
         down: LaneSettings | None = None,
         seed: int = 0,
         rng: np.random.Generator | None = None,
+        drop: Callable[[str, bytes], bool] | None = None,
         **both: Any,
     ) -> None:
         self.listen_endpoint = parse_endpoint(listen, allowed=("udpin",))
@@ -50,6 +54,7 @@ class LinkProxy:
         rng_up, rng_down = parent.spawn(2)
         self._up: Lane[tuple[str, int]] = Lane(up or shared, rng_up)
         self._down: Lane[tuple[str, int]] = Lane(down or shared, rng_down)
+        self._drop = drop
         self._listen: socket.socket | None = None
         self._upstream: socket.socket | None = None
         self._target_addr: tuple[str, int] | None = None
@@ -143,8 +148,9 @@ class LinkProxy:
                     for data, addr in _read_all(sock):
                         if sock is listen:
                             self.gcs_address = addr
-                            self._up.push(now_s, data, target)
-                        elif self.gcs_address is not None:
+                            if not self._dropped("up", data):
+                                self._up.push(now_s, data, target)
+                        elif self.gcs_address is not None and not self._dropped("down", data):
                             self._down.push(now_s, data, self.gcs_address)
                 up_due = self._up.pop_due(now_s)
                 down_due = self._down.pop_due(now_s)
@@ -152,6 +158,9 @@ class LinkProxy:
                 _send(upstream, data, dest)
             for data, dest in down_due:
                 _send(listen, data, dest)
+
+    def _dropped(self, direction: str, data: bytes) -> bool:
+        return self._drop is not None and self._drop(direction, data)
 
 
 def _read_all(sock: socket.socket) -> list[tuple[bytes, tuple[str, int]]]:

@@ -112,3 +112,47 @@ def test_mavsdk_server_through_a_lossy_link_receives_our_items(
     assert mavsdk_vehicle.arrived.wait(RECEIVE_WAIT_S)
     got = [as_ours(i) for i in mavsdk_vehicle.received[-1]]
     assert readback_differences(mission.items, got, Autopilot.GENERIC) == []
+
+
+class RequestScript:
+    """A proxy ``drop`` hook: loses the server's first request for each seq in ``lose`` and
+    counts every request it sends, so a re-request by its own 0.5 s timer shows up as a second."""
+
+    def __init__(self, lose: set[int]) -> None:
+        from pymavlink.dialects.v20 import common as mavlink2
+
+        self._parser = mavlink2.MAVLink(None)
+        self._lose = set(lose)
+        self.requests: dict[int, int] = {}
+
+    def __call__(self, direction: str, data: bytes) -> bool:
+        if direction != "down":
+            return False
+        messages = self._parser.parse_buffer(data) or []
+        seqs = [m.seq for m in messages if m.get_type() == "MISSION_REQUEST_INT"]
+        for seq in seqs:
+            self.requests[seq] = self.requests.get(seq, 0) + 1
+        lost = [seq for seq in seqs if seq in self._lose]
+        self._lose.difference_update(lost)
+        return bool(lost)
+
+
+def test_two_lost_requests_in_a_row_are_repaired_before_mavsdk_re_asks(
+    mavsdk_vehicle: MavsdkVehicle, link_proxy: Callable[..., Any]
+) -> None:
+    # Lost: the request for 10 (we send 9 and 10 again) and then the one for 11. MAVSDK's server
+    # re-asks only after 0.5 s without any item, and our stray 9s and 10s keep restarting that
+    # timer: unless item 11 goes out unasked, the upload waits for our own backoff to pass 0.5 s.
+    script = RequestScript(lose={10, 11})
+    proxy = link_proxy(f"udpout:127.0.0.1:{mavsdk_vehicle.port}", latency_s=0.03, drop=script)
+    mission = generic_mission(30)
+    with connect(proxy.connect_url, timeout_s=5.0) as conn:
+        report = upload(conn, mission)
+    assert report.lists[0].verified
+    assert mavsdk_vehicle.arrived.wait(RECEIVE_WAIT_S)
+    got = [as_ours(i) for i in mavsdk_vehicle.received[-1]]
+    assert readback_differences(mission.items, got, Autopilot.GENERIC) == []
+    # Every item was asked for once: the server's own timer never had to re-ask (seq 0 is left
+    # out, its request answers the count, which has no measured round trip to time it by yet).
+    asked = {seq: n for seq, n in script.requests.items() if seq > 0}
+    assert asked == dict.fromkeys(range(1, 30), 1)
