@@ -1,7 +1,8 @@
 """Link benchmark: upload + verify time and success vs mission size and packet loss.
 
 Run ``python bench/link.py`` (12 cells x 20 trials, about 15 minutes; ``--quick`` runs 5 trials a
-cell; ``--matrix`` the wider 45-cell plan of sizes and losses). Each trial
+cell; ``--matrix`` the wider 45-cell plan of sizes and losses; ``--client``/``--server`` keep only
+the cells of one ground client or vehicle, e.g. to try a change of the uploader). Each trial
 starts its own vehicle (our fake autopilot in PX4 flavour, or MAVSDK's MissionRawServer), a
 LinkProxy with the given loss on *each* direction and 30 ms one-way latency, and one ground
 client: ours (scoutgcs.link.client.upload, which verifies by download) or MAVSDK's
@@ -444,8 +445,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=5, help="concurrent trial processes")
     parser.add_argument("--soak", type=int, default=None, help="soak uploads (default 200/40)")
     parser.add_argument("--no-write", action="store_true", help="print only")
+    parser.add_argument("--client", choices=("ours", "mavsdk"), help="only this ground client")
+    parser.add_argument("--server", choices=("fake", "mavsdk"), help="only this vehicle")
     args = parser.parse_args(argv)
-    cells = matrix_plan() if args.matrix else tail_plan()
+    cells = [
+        cell
+        for cell in (matrix_plan() if args.matrix else tail_plan())
+        if args.client in (None, cell.client) and args.server in (None, cell.server)
+    ]
     if args.trials is None:
         args.trials = QUICK_TRIALS if args.quick else TRIALS
     soak_count = args.soak if args.soak is not None else (40 if args.quick else SOAK_UPLOADS)
