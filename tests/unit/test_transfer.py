@@ -694,7 +694,10 @@ def run_upload(
     *,
     drop: Callable[[str, Message], bool] | None = None,
     jitter_s: float = 0.02,
+    sent: list[tuple[bool, list[int]]] | None = None,
 ) -> tuple[Upload, SimVehicle]:
+    """Upload ``items`` to a simulated vehicle; ``sent`` collects the seqs of every batch of
+    items the ground sent, with True for a timeout's resend and False for answers."""
     link = FaultyLink(np.random.default_rng(seed), loss, dup, jitter_s=jitter_s, drop=drop)
     vehicle = MavsdkSimVehicle(flavor) if flavor == "mavsdk" else SimVehicle(flavor)
     up = Upload(items, MISSION, LinkSettings(max_retries=12, total_timeout_s=60.0))
@@ -709,8 +712,14 @@ def run_upload(
             if to == "vehicle":
                 link.send("ground", vehicle.receive(msg, now), now)
             else:
-                link.send("vehicle", up.receive(msg, now), now)
-        link.send("vehicle", up.poll(now), now)
+                answer = up.receive(msg, now)
+                if sent is not None and items_sent(answer):
+                    sent.append((False, items_sent(answer)))
+                link.send("vehicle", answer, now)
+        resent = up.poll(now)
+        if sent is not None and items_sent(resent):
+            sent.append((True, items_sent(resent)))
+        link.send("vehicle", resent, now)
         link.send("ground", vehicle.poll(now), now)
     return up, vehicle
 
@@ -825,6 +834,30 @@ def test_faulty_link_never_yields_a_false_upload_success(
         assert vehicle.committed == items
     else:
         assert up.diagnosis is not None and up.diagnosis.reason
+
+
+@settings(max_examples=40)
+@given(
+    n=st.integers(1, 25),
+    flavor=st.sampled_from(["px4", "ardupilot", "mavsdk"]),
+    seed=st.integers(0, 2**32 - 1),
+    loss=st.sampled_from([0.1, 0.3, 0.6]),
+)
+def test_a_timeout_resends_a_short_run_in_order_never_a_flood(
+    n: int, flavor: str, seed: int, loss: float
+) -> None:
+    # Politeness towards the real stacks: at most resend_window items per timeout, consecutive
+    # and ascending, from an item the vehicle asked for to at most one past the furthest sent.
+    sent: list[tuple[bool, list[int]]] = []
+    run_upload(make_items(n), flavor, seed, loss, dup=0.1, sent=sent)
+    window = LinkSettings().resend_window
+    furthest = -1
+    for is_resend, seqs in sent:
+        if is_resend:
+            assert 1 <= len(seqs) <= window
+            assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+            assert seqs[-1] <= furthest + 1
+        furthest = max(furthest, seqs[-1])
 
 
 def run_download(
