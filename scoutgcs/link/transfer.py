@@ -102,8 +102,9 @@ class Diagnosis:
     busy: bool = False
     """The vehicle refused to start because another transfer is still open on it (PX4)."""
     unconfirmed: bool = False
-    """Every item went out as requested and only the final ACK is missing: the vehicle may well
-    hold the list (MAVSDK's server never re-sends a lost ACK), so a readback can settle it."""
+    """Every item went out (the last one as requested, or ahead of a lost request) and only the
+    final ACK is missing: the vehicle may well hold the list (MAVSDK's server never re-sends a
+    lost ACK), so a readback can settle it."""
 
     def __str__(self) -> str:
         if self.stage == "items" and self.seq is not None:
