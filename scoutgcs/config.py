@@ -509,10 +509,26 @@ REFERENCE_EDGE_BATCH = 4096
 EXACT_CORNER_OFFSET_M = 1e-3
 """Bends sit this far from the obstacle corner they wrap (diagonally, in free space): the infimum
 touches the corner, which the supercover rule forbids; the excess is <= this x total turning."""
-EXACT_MAX_CANDIDATES = 8_000
-"""The exact search gives up (the grid planner's path stands) above this many corners in reach.
-Its cost grows about as the square of that count on dense maps (measured on 25 % random grids:
-2,800 corners 1 s, 10,000 corners 9 s, 23,000 corners 40 s); city maps have a few hundred."""
+EXACT_MAX_CANDIDATES = 2_000_000
+"""The exact search gives up (the grid planner's path stands) above this many corners in reach: a
+memory guard only (a 1000^2 field of scattered cells has about 260,000 in reach)."""
+EXACT_ASTAR_MAX_CANDIDATES = 2_000
+"""Up to this many corners in reach the A* of visgraph runs (few expansions on open maps, but cost
+about the square of the corners on dense ones); above it the taut graph is built in bulk."""
+EXACT_GUIDE_TUBE_CELLS = 10
+"""The bulk search first solves among the corners this close to the grid planner's path, whose
+length then bounds the full search (its ellipse holds about half the corners)."""
+EXACT_BULK_RADII = (3, 6, 10, 16, 24, 32, 48, 64, 128)
+"""Box radii (cells) at which the bulk graph tries to prove that a corner sees nothing farther;
+corners open beyond the last check every candidate with marched sight lines."""
+EXACT_BULK_SECTORS = 64
+"""Direction sectors of the bulk graph's sight certificates: a ring of farther corners is paired
+only in the sectors a nearer box leaves open (finer sectors, fewer pairs, more bookkeeping)."""
+EXACT_BULK_STENCIL_RADIUS = 16
+"""Rings of the bulk graph up to this radius keep every pair stencil between calls (a few MB);
+farther rings build the stencils of the pairs they meet."""
+EXACT_BULK_CHUNK_ELEMENTS = 4_000_000
+"""Array elements per vectorised chunk of the bulk graph's certificates and pairs (memory bound)."""
 EXACT_SIGHT_STEP_CELLS = 4.0
 """Batched sight lines march outwards in pieces of this many cells at first (most lines among
 dense obstacles die in the first piece)."""

@@ -529,6 +529,7 @@ def _exact_legs(
             (float(leg[-1, 0]), float(leg[-1, 1])),
             bound_m,
             max_candidates=max_candidates,
+            guide_m=leg,
         )
         if found is not None and found.length_m <= bound_m:
             expansions += found.expansions

@@ -36,15 +36,18 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 
 from scoutgcs.config import (
+    EXACT_ASTAR_MAX_CANDIDATES,
     EXACT_CORNER_OFFSET_M,
+    EXACT_GUIDE_TUBE_CELLS,
     EXACT_MAX_CANDIDATES,
-    EXACT_SIGHT_GROWTH,
-    EXACT_SIGHT_STEP_CELLS,
     EXACT_TOL_M,
 )
-from scoutgcs.planning.geometry import segments_free
+from scoutgcs.planning.geometry import segment_cells, segments_free
+from scoutgcs.planning.path2d.sight import sight_lines
+from scoutgcs.planning.path2d.tautgraph import taut_graph_path
 from scoutgcs.trajectory import FloatArray, GridSpec, IntArray
 
 BoolArray = NDArray[np.bool_]
@@ -113,12 +116,14 @@ def shortest_path(
     bound_m: float,
     corners: Corners | None = None,
     max_candidates: int = EXACT_MAX_CANDIDATES,
+    guide_m: FloatArray | None = None,
 ) -> ExactResult | None:
     """The shortest collision-free polyline from start to target no longer than ``bound_m``.
 
     None when no such path exists within the bound, or when more than ``max_candidates`` corners
     lie inside the bound's ellipse (the caller keeps its own path then). ``corners`` may be given
-    to share one extraction between legs.
+    to share one extraction between legs. ``guide_m``, a known path of length at most the bound,
+    lets a search over many corners first tighten the bound in a tube around it.
     """
     s = np.asarray(start_m, dtype=np.float64)
     t = np.asarray(target_m, dtype=np.float64)
@@ -130,8 +135,11 @@ def shortest_path(
         corners = convex_corners(blocked, grid, _ellipse_window(grid, s, t, bound))
     bend = corners.bend_m
     inside = np.linalg.norm(bend - s, axis=1) + np.linalg.norm(bend - t, axis=1) <= bound
-    if int(inside.sum()) > max_candidates:
+    count = int(inside.sum())
+    if count > max_candidates:
         return None
+    if count > EXACT_ASTAR_MAX_CANDIDATES:
+        return _bulk_path(blocked, grid, s, t, bound, corners, inside, guide_m)
     res = grid.resolution_m
     origin = np.asarray(grid.origin_m, dtype=np.float64)
     xy = np.vstack([s, t, bend[inside]])
@@ -211,32 +219,79 @@ def shortest_path(
     return ExactResult(pts, length_m, expansions, n - 2)
 
 
-def sight_lines(blocked: BoolArray, grid: GridSpec, a_m: FloatArray, b_m: FloatArray) -> BoolArray:
-    """:func:`segments_free` from one point ``a_m`` to many ``b_m`` (K, 2), marching outwards.
+def _bulk_path(
+    blocked: BoolArray,
+    grid: GridSpec,
+    s: FloatArray,
+    t: FloatArray,
+    bound: float,
+    corners: Corners,
+    inside: BoolArray,
+    guide_m: FloatArray | None,
+) -> ExactResult | None:
+    """The taut-graph search over the corners ``inside``, after an optional tube pass.
 
-    Each round checks the next piece of every still-open sight line (pieces grow geometrically), and
-    drops the blocked ones, so the work follows the distance to the first obstacle, not the full
-    length: among dense obstacles most lines die within a few cells. The union of the pieces'
-    touched squares is the whole segment's.
+    The tube pass (corners within ``EXACT_GUIDE_TUBE_CELLS`` of the guide) is cheap and its path,
+    a real one, is usually within a fraction of a percent of the optimum; the ellipse of that
+    length holds about half the corners of the guide's own, which the full pass then searches.
     """
-    a = np.asarray(a_m, dtype=np.float64).reshape(1, 2)
-    b = np.asarray(b_m, dtype=np.float64).reshape(-1, 2)
-    d = b - a
-    span_cells = np.maximum(np.abs(d).max(axis=1) / grid.resolution_m, 1e-12)
-    out = np.zeros(len(b), dtype=np.bool_)
-    alive = np.arange(len(b))
-    t0 = np.zeros(len(b))
-    step_cells = EXACT_SIGHT_STEP_CELLS
-    while len(alive):
-        t1 = np.minimum(1.0, t0[alive] + step_cells / span_cells[alive])
-        p0 = a + t0[alive, None] * d[alive]
-        p1 = np.where((t1 >= 1.0)[:, None], b[alive], a + t1[:, None] * d[alive])
-        free = segments_free(blocked, grid, p0, p1)
-        done = free & (t1 >= 1.0)
-        out[alive[done]] = True
-        t0[alive] = t1
-        alive = alive[free & ~done]
-        step_cells *= EXACT_SIGHT_GROWTH
+    count = int(inside.sum())
+    if guide_m is not None and len(guide_m) >= 2:
+        near = inside & _near_polyline(grid, corners.vertex_cells, guide_m, EXACT_GUIDE_TUBE_CELLS)
+        if int(near.sum()) < count:
+            first = taut_graph_path(
+                blocked,
+                grid,
+                s,
+                t,
+                bound,
+                corners.vertex_cells[near],
+                corners.towards[near],
+                corners.bend_m[near],
+            )
+            if first is not None:
+                tight = float(np.linalg.norm(np.diff(first, axis=0), axis=1).sum()) + EXACT_TOL_M
+                bend = corners.bend_m
+                inside = inside & (
+                    np.linalg.norm(bend - s, axis=1) + np.linalg.norm(bend - t, axis=1) <= tight
+                )
+                bound = min(bound, tight)
+    found = taut_graph_path(
+        blocked,
+        grid,
+        s,
+        t,
+        bound,
+        corners.vertex_cells[inside],
+        corners.towards[inside],
+        corners.bend_m[inside],
+    )
+    if found is None:
+        return None
+    pts = drop_straight_vertices(blocked, grid, found)
+    if not bool(segments_free(blocked, grid, pts[:-1], pts[1:]).all()):
+        return None  # a stencil disagreeing with segments_free: the caller keeps its path
+    length_m = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+    return ExactResult(pts, length_m, 0, count)
+
+
+def _near_polyline(
+    grid: GridSpec, vertex_cells: IntArray, points_m: FloatArray, width_cells: int
+) -> BoolArray:
+    """Vertices within about ``width_cells`` (L-infinity) of the cells a polyline touches."""
+    cells = segment_cells(grid, points_m[:-1], points_m[1:])
+    if len(cells) == 0:
+        return np.zeros(len(vertex_cells), dtype=np.bool_)
+    pad = width_cells + 1
+    lo = cells.min(axis=0) - pad
+    hi = cells.max(axis=0) + pad + 1
+    mask = np.zeros(tuple(int(v) for v in hi - lo), dtype=np.bool_)
+    mask[cells[:, 0] - lo[0], cells[:, 1] - lo[1]] = True
+    mask = ndimage.maximum_filter(mask, size=2 * width_cells + 2)
+    rel = vertex_cells - lo
+    ok = (rel >= 0).all(axis=1) & (rel < np.asarray(mask.shape)).all(axis=1)
+    out = np.zeros(len(vertex_cells), dtype=np.bool_)
+    out[ok] = mask[rel[ok, 0], rel[ok, 1]]
     return out
 
 
