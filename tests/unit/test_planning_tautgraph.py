@@ -1,0 +1,126 @@
+"""The bulk taut-graph search: the oracle on small maps, the A* on dense ones, many corners."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from scoutgcs.config import EXACT_CORNER_OFFSET_M, EXACT_MAX_CANDIDATES
+from scoutgcs.planning.geometry import clearance_field_m, segments_free
+from scoutgcs.planning.path2d.base import PlanningProblem, PlanStatus
+from scoutgcs.planning.path2d.default import DefaultPlanner
+from scoutgcs.planning.path2d.tautgraph import taut_graph_path
+from scoutgcs.planning.path2d.visgraph import convex_corners, shortest_path
+from scoutgcs.trajectory import GridSpec
+from tests.exact_oracle import oracle_length_cells
+from tests.strategies import planning_problems
+
+FLOAT_NOISE_M = 1e-6
+OLD_CAP_CANDIDATES = 8_000
+"""Above this many corners in reach the planner used to keep its grid path."""
+
+
+def _bulk_length_m(blocked: np.ndarray, grid: GridSpec, s: np.ndarray, t: np.ndarray) -> float:
+    """Length of the bulk search over every corner of the map (``inf`` when it finds none)."""
+    corners = convex_corners(blocked, grid)
+    bound_m = 4.0 * blocked.size * grid.resolution_m
+    pts = taut_graph_path(
+        blocked, grid, s, t, bound_m, corners.vertex_cells, corners.towards, corners.bend_m
+    )
+    if pts is None:
+        return math.inf
+    assert segments_free(blocked, grid, pts[:-1], pts[1:]).all()
+    assert np.array_equal(pts[0], s) and np.array_equal(pts[-1], t)
+    return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    problem=planning_problems(max_side=16),
+    resolution_m=st.sampled_from([1.0, 0.5, 2.5]),
+    origin_m=st.sampled_from([(0.0, 0.0), (-7.25, 3.5)]),
+)
+def test_bulk_graph_matches_the_brute_force_oracle(
+    problem: PlanningProblem, resolution_m: float, origin_m: tuple[float, float]
+) -> None:
+    blocked = problem.blocked
+    grid = GridSpec(blocked.shape, resolution_m, origin_m)
+    origin = np.asarray(origin_m)
+    s = origin + resolution_m * np.asarray(problem.start_m)
+    t = origin + resolution_m * np.asarray(problem.target_m)
+    if not segments_free(blocked, grid, np.stack([s, t]), np.stack([s, t])).all():
+        return  # an end touching a blocked square: no planner starts there
+    if segments_free(blocked, grid, s[None], t[None])[0]:
+        return  # the caller answers a straight line itself
+    oracle_m = resolution_m * oracle_length_cells(blocked, problem.start_m, problem.target_m)
+    length_m = _bulk_length_m(blocked, grid, s, t)
+    if not math.isfinite(oracle_m):
+        assert not math.isfinite(length_m)
+        return
+    assert oracle_m - FLOAT_NOISE_M <= length_m <= 1.002 * oracle_m + FLOAT_NOISE_M
+
+
+def test_bulk_graph_and_astar_agree_on_dense_random_maps() -> None:
+    # 25 % scattered cells: every corner has many near neighbours and a few long sight lines.
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        blocked = rng.random((40, 40)) < 0.25
+        blocked[:2, :2] = blocked[-2:, -2:] = False
+        grid = GridSpec(blocked.shape, 1.0)
+        s, t = np.array([0.5, 0.5]), np.array([39.5, 39.5])
+        astar = shortest_path(blocked, grid, (0.5, 0.5), (39.5, 39.5), 80.0)
+        bulk_m = _bulk_length_m(blocked, grid, s, t)
+        if astar is None:
+            assert not math.isfinite(bulk_m)
+            continue
+        assert astar.candidates < 2_000  # the A* answered, not the bulk search
+        assert math.isclose(bulk_m, astar.length_m, rel_tol=1e-12)
+
+
+def _wall_in_a_field() -> tuple[PlanningProblem, float]:
+    """A 300 x 130 field of 25 % scattered cells with a wall across it, kept clear 2 m around the
+    analytic shortest path over the wall's top: that path's length is the exact optimum (more
+    obstacles never shorten it, and none touches it)."""
+    rng = np.random.default_rng(5)
+    blocked = rng.random((300, 130)) < 0.25
+    path = np.array([(100.5, 50.5), (150.0, 100.0), (151.0, 100.0), (200.5, 50.5)])
+    centres = np.argwhere(blocked) + 0.5
+    gap = np.full(len(centres), np.inf)
+    for a, b in itertools.pairwise(path):
+        d = b - a
+        along = np.clip((centres - a) @ d / (d @ d), 0.0, 1.0)
+        gap = np.minimum(gap, np.linalg.norm(centres - (a + along[:, None] * d), axis=1))
+    cells = np.argwhere(blocked)[gap < 2.0]
+    blocked[cells[:, 0], cells[:, 1]] = False
+    blocked[150, :100] = True
+    grid = GridSpec(blocked.shape, 1.0)
+    problem = PlanningProblem(
+        grid, blocked, clearance_field_m(blocked, 1.0), (100.5, 50.5), (200.5, 50.5)
+    )
+    infimum_m = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    return problem, infimum_m
+
+
+def test_more_corners_than_the_old_cap_still_give_the_exact_length() -> None:
+    problem, infimum_m = _wall_in_a_field()
+    found = shortest_path(
+        problem.blocked, problem.grid, problem.start_m, problem.target_m, 1.35 * infimum_m
+    )
+    assert found is not None
+    assert OLD_CAP_CANDIDATES < found.candidates <= EXACT_MAX_CANDIDATES
+    assert infimum_m <= found.length_m <= infimum_m + 4 * EXACT_CORNER_OFFSET_M
+    assert len(found.points_m) == 4  # start, the wall's two top corners, target
+    pts = found.points_m
+    assert segments_free(problem.blocked, problem.grid, pts[:-1], pts[1:]).all()
+
+
+def test_the_planner_is_exact_on_the_wall_in_a_field() -> None:
+    problem, infimum_m = _wall_in_a_field()
+    result = DefaultPlanner().plan(problem)
+    assert result.status is PlanStatus.REACHED and result.path is not None
+    assert result.stats["exact"] == 1.0
+    assert infimum_m <= result.path.length_m <= infimum_m + 4 * EXACT_CORNER_OFFSET_M
