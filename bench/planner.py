@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from scoutgcs.config import EXACT_MAX_CANDIDATES
 from scoutgcs.planning.geometry import (
     clearance_at_m,
     clearance_field_m,
@@ -41,8 +42,10 @@ RADIUS_M = 2.0
 """Inflation for the city, trap, maze and enclosure maps (vehicle radius plus margin)."""
 OMPL_BUDGET_S = 1.0
 REPEATS = 3
-REFERENCE_MAX_CANDIDATES = 100_000
-"""The exact solver's corner budget for the optimum column (large scattered maps exceed it)."""
+REFERENCE_MAX_CANDIDATES = EXACT_MAX_CANDIDATES
+"""The exact solver's corner budget for the optimum column: its memory guard, so the optimum is
+exact on every map here (the 1000^2 field of scattered cells has about 300,000 corners in reach of
+the baselines' paths)."""
 CLEARANCE_SAMPLES_PER_M = 4
 
 
@@ -255,23 +258,29 @@ def min_clearance_m(problem: PlanningProblem, pts: np.ndarray) -> float:
 
 def _optimum_m(case: Case, paths: dict[str, np.ndarray]) -> tuple[float, str]:
     """The exact shortest length (``exact``), else the shortest collision-free length found
-    by any planner in this run (``best known``), with which of the two it is."""
+    by any planner in this run (``best known``), with which of the two it is.
+
+    The exact solver's bound comes from the baselines' collision-free paths when there are any,
+    not from the default planner's, so the optimum is computed apart from the plan it judges
+    (any bound at or above the optimum gives the same exact length).
+    """
     problem = case.problem
-    free_lengths = [
-        float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
-        for pts in paths.values()
+    free = {
+        name: float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+        for name, pts in paths.items()
         if segments_free(problem.blocked, problem.grid, pts[:-1], pts[1:]).all()
-    ]
-    if not free_lengths:
+    }
+    if not free:
         return math.nan, "n/a"
-    best_m = min(free_lengths)
+    best_m = min(free.values())
+    baselines = [length for name, length in free.items() if name != "default"]
     if "reference" not in case.skip:
         found = shortest_path(
             problem.blocked,
             problem.grid,
             problem.start_m,
             problem.target_m,
-            best_m,
+            min(baselines) if baselines else best_m,
             max_candidates=REFERENCE_MAX_CANDIDATES,
         )
         if found is not None:
@@ -482,10 +491,12 @@ def main(argv: list[str] | None = None) -> int:
         "(35 m band, 5 m vertical clearance). OMPL: "
         f"{OMPL_BUDGET_S} s budget, path-length objective, motion checks every 1/4 cell; its C++ "
         "memory is not seen by tracemalloc. Optimum: the exact shortest length "
-        "(scoutgcs.planning.path2d.visgraph, bounded by the shortest collision-free path of "
-        "the run; checked in the tests against a brute-force visibility graph and "
-        f"extremitypathfinder), or the best known where more than {REFERENCE_MAX_CANDIDATES} "
-        "corners are in reach. Ratios below 1 belong to paths that cut corners (collisions > 0). "
+        "(scoutgcs.planning.path2d.visgraph: A* over few corners, the bulk taut graph of "
+        "tautgraph over many; bounded by the shortest collision-free baseline path of the run, "
+        "not the default plan; checked in the tests against a brute-force visibility graph, "
+        f"extremitypathfinder and an analytic optimum), or the best known where more than "
+        f"{REFERENCE_MAX_CANDIDATES:,} corners are in reach. "
+        "Ratios below 1 belong to paths that cut corners (collisions > 0). "
         "Collisions count legs that fail segments_free on the inflated grid / the raw footprint.",
     ]
     table = "\n".join(rows + notes + pipeline)

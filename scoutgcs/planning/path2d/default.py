@@ -50,7 +50,6 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
-from scipy.spatial import cKDTree
 
 from scoutgcs.config import (
     DEFAULT_CLEARANCE_DECAY_M,
@@ -167,8 +166,8 @@ def _search(
     sub = mask[x0:x1, y0:y1]
     sub_cost = None if cost_per_m is None else cost_per_m[x0:x1, y0:y1]
     graph = build_graph(sub, grid.resolution_m, DEFAULT_NEIGHBOURHOOD, sub_cost)
-    s = int(graph.node_of[start_cell[0] - x0, start_cell[1] - y0])
-    t = int(graph.node_of[target_cell[0] - x0, target_cell[1] - y0])
+    s = graph.node(int(start_cell[0]) - x0, int(start_cell[1]) - y0)
+    t = graph.node(int(target_cell[0]) - x0, int(target_cell[1]) - y0)
     if s < 0 or t < 0:
         return None
     found = shortest_cell_path(graph, s, t)
@@ -269,8 +268,7 @@ def _relocate(
     points_m: FloatArray,
     fixed: BoolArray,
     legs: _Legs,
-    corner_tree: cKDTree | None,
-    corner_xy_m: FloatArray,
+    corners: _CornersNear,
     radius_m: float,
 ) -> tuple[FloatArray, BoolArray]:
     """Drop vertices that are no longer needed and slide the rest onto nearby corner cells.
@@ -297,12 +295,9 @@ def _relocate(
             work = [j - 1 if j > i else j for j in work if j != i]
             work.extend(j for j in (i - 1, i) if 0 < j < len(pts) - 1)
             continue
-        if corner_tree is None:
+        cand = corners.near(cur, radius_m)
+        if len(cand) == 0:
             continue
-        near = corner_tree.query_ball_point(cur, radius_m)
-        if not near:
-            continue
-        cand = corner_xy_m[np.asarray(near, dtype=np.int64)]
         total = legs.cost(prev, cand) + legs.cost(cand, nxt)
         better = np.flatnonzero(total < here - DEFAULT_IMPROVE_TOL_M)
         if len(better) == 0:
@@ -377,15 +372,12 @@ def _fewest_vertices(
 
 def _dedupe(points_m: FloatArray, fixed: BoolArray) -> tuple[FloatArray, BoolArray]:
     """Merge consecutive repeated vertices (a start exactly on its cell centre, say); fixed wins."""
-    out: list[FloatArray] = [points_m[0]]
-    flags: list[bool] = [bool(fixed[0])]
-    for point, flag in zip(points_m[1:], fixed[1:], strict=True):
-        if np.array_equal(point, out[-1]):
-            flags[-1] = flags[-1] or bool(flag)
-        else:
-            out.append(point)
-            flags.append(bool(flag))
-    return np.asarray(out, dtype=np.float64), np.asarray(flags, dtype=np.bool_)
+    pts = np.asarray(points_m, dtype=np.float64)
+    repeat = np.concatenate([[False], (pts[1:] == pts[:-1]).all(axis=1)])
+    group = np.cumsum(~repeat) - 1
+    flags = np.zeros(int(group[-1]) + 1, dtype=np.bool_)
+    np.logical_or.at(flags, group, np.asarray(fixed, dtype=np.bool_))
+    return pts[~repeat], flags
 
 
 class DefaultPlanner:
@@ -459,14 +451,14 @@ class DefaultPlanner:
         legs = _Legs(problem, cost_per_m)
         pts, fixed = _shorten(raw, raw_fixed, legs)
         stats["shortened_vertices"] = float(len(pts))
-        tree, corner_xy = self._corners_near(problem, pts)
+        corners = _CornersNear(problem.blocked, grid)
         radius_m = DEFAULT_RELOCATE_RADIUS_CELLS * grid.resolution_m
-        pts, fixed = _relocate(pts, fixed, legs, tree, corner_xy, radius_m)
+        pts, fixed = _relocate(pts, fixed, legs, corners, radius_m)
         relocated = len(pts)
         pts, fixed = _fewest_vertices(pts, fixed, legs)
         if len(pts) < relocated:
             # Fewer vertices can open new corner moves; relocation only ever lowers the cost.
-            pts, fixed = _relocate(pts, fixed, legs, tree, corner_xy, radius_m)
+            pts, fixed = _relocate(pts, fixed, legs, corners, radius_m)
         stats["relocated_vertices"] = float(relocated)
         if cost_per_m is None and self.exact:
             pts, fixed = _exact_legs(problem, pts, fixed, self.exact_max_candidates, stats)
@@ -482,24 +474,35 @@ class DefaultPlanner:
         stats["waypoints"] = float(len(pts))
         return PlanResult(PlanStatus.REACHED, Path2D(pts), "", stats)
 
-    @staticmethod
-    def _corners_near(
-        problem: PlanningProblem, points_m: FloatArray
-    ) -> tuple[cKDTree | None, FloatArray]:
-        """Corner cells in the bounding box of the path (plus the relocation radius)."""
-        grid = problem.grid
-        cells = grid.metres2cell(points_m)
-        margin = math.ceil(DEFAULT_RELOCATE_RADIUS_CELLS) + 2
-        x0 = max(0, int(cells[:, 0].min()) - margin)
-        y0 = max(0, int(cells[:, 1].min()) - margin)
-        x1 = min(grid.shape[0], int(cells[:, 0].max()) + margin + 1)
-        y1 = min(grid.shape[1], int(cells[:, 1].max()) + margin + 1)
-        sub = np.asarray(problem.blocked, dtype=np.bool_)[x0:x1, y0:y1]
-        found = np.argwhere(corner_cells(sub)) + np.array([x0, y0])
+
+class _CornersNear:
+    """Corner cells (:func:`corner_cells`) near a point, found in a small window on demand.
+
+    Relocation asks around a handful of path vertices only, so a window per question is far
+    cheaper on a large map than extracting the corners of the path's whole bounding box (the
+    whole map for a diagonal path).
+    """
+
+    def __init__(self, blocked: BoolArray, grid: GridSpec) -> None:
+        self.blocked = np.asarray(blocked, dtype=np.bool_)
+        self.grid = grid
+
+    def near(self, point_m: FloatArray, radius_m: float) -> FloatArray:
+        """Centres (K, 2) of the corner cells within ``radius_m`` of ``point_m``."""
+        grid = self.grid
+        cell = grid.metres2cell(np.asarray(point_m, dtype=np.float64)[None])[0]
+        # One cell more than the radius reaches, and one more so that the window's own edge
+        # (where corner_cells would take outside cells as free) never decides a kept cell.
+        margin = math.ceil(radius_m / grid.resolution_m) + 2
+        lo = np.maximum(cell - margin, 0)
+        hi = np.minimum(cell + margin + 1, np.asarray(grid.shape))
+        sub = self.blocked[lo[0] : hi[0], lo[1] : hi[1]]
+        found = np.argwhere(corner_cells(sub)) + lo
         if len(found) == 0:
-            return None, np.zeros((0, 2))
+            return np.zeros((0, 2))
         xy = grid.cell2metres(found)
-        return cKDTree(xy), xy
+        keep = np.linalg.norm(xy - np.asarray(point_m, dtype=np.float64), axis=1) <= radius_m
+        return np.asarray(xy[keep])
 
 
 def _exact_legs(

@@ -9,7 +9,7 @@ cells free (no corner squeezing), and knight moves need the two cells the segmen
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -73,9 +73,19 @@ class CellGraph:
     """The free cells of a mask (``cells[k]`` is node k) and their edges in CSR form."""
 
     cells: IntArray
-    node_of: NDArray[np.int32]
-    """Node id of each cell of the (unpadded) mask, -1 where the cell is not a node."""
+    ids_plus_one: NDArray[np.int32] = field(repr=False)
+    """Node id + 1 of each cell of the (unpadded) mask, 0 where the cell is not a node: zero is
+    the untouched state of fresh memory, so a large sparse mask costs no fill."""
     matrix: sparse.csr_matrix
+
+    @property
+    def node_of(self) -> NDArray[np.int32]:
+        """Node id of each cell of the mask, -1 where the cell is not a node (a new array)."""
+        return np.asarray(self.ids_plus_one - 1, dtype=np.int32)
+
+    def node(self, ix: int, iy: int) -> int:
+        """Node id of cell (ix, iy), -1 where it is not a node."""
+        return int(self.ids_plus_one[ix, iy]) - 1
 
 
 def build_graph(
@@ -98,8 +108,8 @@ def build_graph(
     flat_free = padded.ravel()
     cells = np.argwhere(mask).astype(np.int64)
     n = len(cells)
-    node_pad = np.full(padded.shape, -1, dtype=np.int32)
-    node_pad[p : p + nx, p : p + ny][mask] = np.arange(n, dtype=np.int32)
+    node_pad = np.zeros(padded.shape, dtype=np.int32)  # id + 1; zeros are free to allocate
+    node_pad[p : p + nx, p : p + ny][mask] = np.arange(1, n + 1, dtype=np.int32)
     flat_node = node_pad.ravel()
     here = (cells[:, 0] + p) * pny + (cells[:, 1] + p)
     node_cost = None if cost_per_m is None else np.asarray(cost_per_m, dtype=np.float64)[mask]
@@ -113,7 +123,7 @@ def build_graph(
         valid = flat_free[there]
         for ex, ey in mv.side_cells:
             valid &= flat_free[here + (ex * pny + ey)]
-        target = flat_node[there]
+        target = flat_node[there] - 1
         ok[:, j] = valid
         nbr[:, j] = target
         step_m = mv.length_cells * resolution_m
@@ -125,7 +135,7 @@ def build_graph(
     counts = ok.sum(axis=1)
     indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     matrix = sparse.csr_matrix((weight[ok], nbr[ok], indptr), shape=(n, n))
-    return CellGraph(cells=cells, node_of=node_pad[p : p + nx, p : p + ny], matrix=matrix)
+    return CellGraph(cells=cells, ids_plus_one=node_pad[p : p + nx, p : p + ny], matrix=matrix)
 
 
 def shortest_cell_path(graph: CellGraph, source: int, target: int) -> tuple[IntArray, float] | None:
