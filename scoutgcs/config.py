@@ -512,7 +512,7 @@ touches the corner, which the supercover rule forbids; the excess is <= this x t
 EXACT_MAX_CANDIDATES = 2_000_000
 """The exact search gives up (the grid planner's path stands) above this many corners in reach: a
 memory guard only (a 1000^2 field of scattered cells has about 260,000 in reach)."""
-EXACT_ASTAR_MAX_CANDIDATES = 2_000
+EXACT_ASTAR_MAX_CANDIDATES = 1_000
 """Up to this many corners in reach the A* of visgraph runs (few expansions on open maps, but cost
 about the square of the corners on dense ones); above it the taut graph is built in bulk."""
 EXACT_GUIDE_TUBE_CELLS = 10
@@ -527,7 +527,7 @@ only in the sectors a nearer box leaves open (finer sectors, fewer pairs, more b
 EXACT_BULK_STENCIL_RADIUS = 16
 """Rings of the bulk graph up to this radius keep every pair stencil between calls (a few MB);
 farther rings build the stencils of the pairs they meet."""
-EXACT_BULK_CHUNK_ELEMENTS = 4_000_000
+EXACT_BULK_CHUNK_ELEMENTS = 2_000_000
 """Array elements per vectorised chunk of the bulk graph's certificates and pairs (memory bound)."""
 EXACT_SIGHT_STEP_CELLS = 4.0
 """Batched sight lines march outwards in pieces of this many cells at first (most lines among

@@ -29,6 +29,7 @@ The caller checks the legs with :func:`~scoutgcs.planning.geometry.segments_free
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -426,7 +427,7 @@ def taut_graph_path(
             break
         ring = _ring(inner, int(radius), eps_cells)
         a, b = _ring_edges(
-            window, active, open_prev, ring, kind, q, xy, to_s, to_t, limit, eps_cells, res
+            window, active, open_prev, ring, kind, q, to_s, to_t, limit, eps_cells, res
         )
         src.append(a)
         dst.append(b)
@@ -506,7 +507,6 @@ def _ring_edges(
     ring: _Ring,
     kind: IntArray,
     q: IntArray,
-    xy: FloatArray,
     to_s: FloatArray,
     to_t: FloatArray,
     limit: float,
@@ -514,7 +514,58 @@ def _ring_edges(
     res: float,
 ) -> tuple[IntArray, IntArray]:
     """Visible taut edges (graph node ids) from corners ``active`` to the corners of ``ring``
-    around them, only in the sectors ``open_prev`` leaves open (all, when None)."""
+    around them, only in the sectors ``open_prev`` leaves open (all, when None).
+
+    Works through the corners in chunks of about ``EXACT_BULK_CHUNK_ELEMENTS`` candidate pairs.
+    """
+    if open_prev is None:
+        per_row = np.full(len(active), len(ring.offsets))
+    else:
+        qc = (q[active] + 1) // 2
+        per_row = (open_prev.astype(np.int64) @ ring.entry_len.T)[np.arange(len(active)), qc]
+    # Chunk boundaries: about EXACT_BULK_CHUNK_ELEMENTS candidate pairs each.
+    total = np.cumsum(per_row)
+    cuts = (
+        np.searchsorted(
+            total,
+            np.arange(1, 1 + int(total[-1]) // EXACT_BULK_CHUNK_ELEMENTS)
+            * EXACT_BULK_CHUNK_ELEMENTS,
+        )
+        if len(total)
+        else np.zeros(0, np.int64)
+    )
+    bounds = [0, *sorted(set((cuts + 1).tolist()) - {0}), len(active)]
+    src: list[IntArray] = []
+    dst: list[IntArray] = []
+    for lo, hi in itertools.pairwise(bounds):
+        if hi <= lo:
+            continue
+        sub = None if open_prev is None else open_prev[lo:hi]
+        u, w = _ring_chunk(
+            window, active[lo:hi], sub, ring, kind, q, to_s, to_t, limit, eps_cells, res
+        )
+        src.append(u)
+        dst.append(w)
+    if not src:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    return np.concatenate(src), np.concatenate(dst)
+
+
+def _ring_chunk(
+    window: _Window,
+    active: IntArray,
+    open_prev: BoolArray | None,
+    ring: _Ring,
+    kind: IntArray,
+    q: IntArray,
+    to_s: FloatArray,
+    to_t: FloatArray,
+    limit: float,
+    eps_cells: float,
+    res: float,
+) -> tuple[IntArray, IntArray]:
+    """:func:`_ring_edges` for one chunk of corners."""
     offsets = ring.offsets
     n_off = len(offsets)
     qc = (q[active] + 1) // 2
@@ -537,32 +588,18 @@ def _ring_edges(
     dd = offsets[:, 0] * offsets[:, 1]
     # A lower bound on each pair's length (bend points are within 2 sqrt(2) eps of the vertices).
     reach = (ring.length - 3.0 * eps_cells) * res
-    us: list[IntArray] = []
-    ws: list[IntArray] = []
-    keys: list[IntArray] = []
-    step = EXACT_BULK_CHUNK_ELEMENTS
-    for lo in range(0, len(row), step):
-        r, c = row[lo : lo + step], col[lo : lo + step]
-        u = active[r]
-        w = window.node_at[window.here[u] + flat_off[c]]
-        ok = w >= 0
-        r, c, u, w = r[ok], c[ok], u[ok], w[ok]
-        ok = q[w] * dd[c] <= 0
-        ok &= to_s[u + 2] + reach[c] + to_t[w + 2] <= limit
-        r, c, u, w = r[ok], c[ok], u[ok], w[ok]
-        pair = kind[u] * 4 + kind[w]
-        if open_prev is not None:
-            good = open_prev[r, ring.sector[pair, c]]
-            c, u, w, pair = c[good], u[good], w[good], pair[good]
-        us.append(u)
-        ws.append(w)
-        keys.append(pair * n_off + c)
-    if not us:
-        empty = np.zeros(0, dtype=np.int64)
-        return empty, empty
-    uu = np.concatenate(us)
-    ww = np.concatenate(ws)
+    u = active[row]
+    w = window.node_at[window.here[u] + flat_off[col]]
+    ok = w >= 0
+    row, col, u, w = row[ok], col[ok], u[ok], w[ok]
+    ok = q[w] * dd[col] <= 0
+    ok &= to_s[u + 2] + reach[col] + to_t[w + 2] <= limit
+    row, col, u, w = row[ok], col[ok], u[ok], w[ok]
+    pair = kind[u] * 4 + kind[w]
+    if open_prev is not None:
+        good = open_prev[row, ring.sector[pair, col]]
+        col, u, w, pair = col[good], u[good], w[good], pair[good]
     seen = _visible_pairs(
-        window.free_flat, window.stride, window.here[uu], np.concatenate(keys), ring, eps_cells
+        window.free_flat, window.stride, window.here[u], pair * n_off + col, ring, eps_cells
     )
-    return uu[seen] + 2, ww[seen] + 2
+    return u[seen] + 2, w[seen] + 2
