@@ -25,10 +25,11 @@ Algorithm (chosen by measurement on the 1 km city, 1M cells; numbers in bench/RE
    then relocation runs once more.
 6. **Exact optimum.** Without a clearance preference, each leg between stops is replaced by the
    exact Euclidean shortest path (:mod:`~scoutgcs.planning.path2d.visgraph`: A* over the taut
-   visibility graph of convex corners), with the refined grid path's length as the bound that
-   limits the corners it considers. The grid path stays the answer only where that search gives
-   up (more than ``EXACT_MAX_CANDIDATES`` corners in reach, e.g. a 200^2 field of scattered
-   cells); ``stats["exact"]`` says which happened.
+   visibility graph of convex corners, or above ``EXACT_ASTAR_MAX_CANDIDATES`` corners the bulk
+   graph of :mod:`~scoutgcs.planning.path2d.tautgraph`), with the refined grid path's length as
+   the bound that limits the corners it considers and the path itself as a guide. The grid path
+   stays the answer only past the memory guard ``EXACT_MAX_CANDIDATES``; ``stats["exact"]`` says
+   which happened.
 
 Why not the alternatives: a pure-Python Theta* or A* over 1M cells takes seconds (per-node heap
 work); a full-resolution compiled Dijkstra costs about 0.2 s for the search plus graph construction

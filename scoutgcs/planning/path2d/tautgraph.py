@@ -380,8 +380,9 @@ class _Window:
         self.cover_flat = cover.ravel()
         self.free_flat = free.ravel()
         self.here = (vertex_cells[:, 0] - self.lo[0]) * wy + (vertex_cells[:, 1] - self.lo[1])
-        self.node_at = np.full(wx * wy, -1, dtype=np.int64)
-        self.node_at[self.here] = np.arange(len(vertex_cells))
+        # Corner index + 1 at each vertex, 0 elsewhere (zeroed memory costs nothing to fill).
+        self.node_at = np.zeros(wx * wy, dtype=np.int32)
+        self.node_at[self.here] = np.arange(1, len(vertex_cells) + 1, dtype=np.int32)
 
 
 def taut_graph_path(
@@ -589,7 +590,7 @@ def _ring_chunk(
     # A lower bound on each pair's length (bend points are within 2 sqrt(2) eps of the vertices).
     reach = (ring.length - 3.0 * eps_cells) * res
     u = active[row]
-    w = window.node_at[window.here[u] + flat_off[col]]
+    w = window.node_at[window.here[u] + flat_off[col]].astype(np.int64) - 1
     ok = w >= 0
     row, col, u, w = row[ok], col[ok], u[ok], w[ok]
     ok = q[w] * dd[col] <= 0

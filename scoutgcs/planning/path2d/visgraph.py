@@ -27,6 +27,11 @@ Search (ENLSVG's ideas, vectorised with numpy rather than a per-node heap):
 A* with the Euclidean heuristic (consistent) pops every node at its exact distance, so the target
 is popped at the exact length. The open set is a masked ``argmin`` over the candidate arrays,
 which for a few thousand candidates beats a Python heap fed thousands of pushes per expansion.
+
+Each expansion still costs work in proportion to the candidates, so the whole search grows as
+their square. Above ``EXACT_ASTAR_MAX_CANDIDATES`` corners in reach the graph is built in bulk
+instead (:mod:`~scoutgcs.planning.path2d.tautgraph`, work per corner set by its neighbourhood),
+after a pass over the corners near a guide path that tightens the bound.
 """
 
 from __future__ import annotations
