@@ -477,33 +477,49 @@ class DefaultPlanner:
 
 
 class _CornersNear:
-    """Corner cells (:func:`corner_cells`) near a point, found in a small window on demand.
+    """Corner cells (:func:`corner_cells`) near a point, from tiles extracted on first use.
 
-    Relocation asks around a handful of path vertices only, so a window per question is far
-    cheaper on a large map than extracting the corners of the path's whole bounding box (the
-    whole map for a diagonal path).
+    Relocation asks around the path's vertices only: tiles along the path cost far less than the
+    corners of the path's whole bounding box on a large map (the whole map for a diagonal path),
+    and repeated questions in the same place (the worklist revisits vertices) cost a lookup.
     """
+
+    TILE_CELLS = 32
 
     def __init__(self, blocked: BoolArray, grid: GridSpec) -> None:
         self.blocked = np.asarray(blocked, dtype=np.bool_)
         self.grid = grid
+        self.tiles: dict[tuple[int, int], FloatArray] = {}
+
+    def _tile(self, tx: int, ty: int) -> FloatArray:
+        found = self.tiles.get((tx, ty))
+        if found is None:
+            n = self.TILE_CELLS
+            nx, ny = self.grid.shape
+            # One cell of halo so the tile's own edge never decides a corner (inside the map;
+            # the map's edge is padded as free, as corner_cells does for the whole map).
+            x0, y0 = max(0, tx * n - 1), max(0, ty * n - 1)
+            x1, y1 = min(nx, (tx + 1) * n + 1), min(ny, (ty + 1) * n + 1)
+            cells = np.argwhere(corner_cells(self.blocked[x0:x1, y0:y1])) + np.array([x0, y0])
+            own = (cells // n == np.array([tx, ty])).all(axis=1)
+            found = self.grid.cell2metres(cells[own]).reshape(-1, 2)
+            self.tiles[(tx, ty)] = found
+        return found
 
     def near(self, point_m: FloatArray, radius_m: float) -> FloatArray:
         """Centres (K, 2) of the corner cells within ``radius_m`` of ``point_m``."""
         grid = self.grid
-        cell = grid.metres2cell(np.asarray(point_m, dtype=np.float64)[None])[0]
-        # One cell more than the radius reaches, and one more so that the window's own edge
-        # (where corner_cells would take outside cells as free) never decides a kept cell.
-        margin = math.ceil(radius_m / grid.resolution_m) + 2
-        lo = np.maximum(cell - margin, 0)
-        hi = np.minimum(cell + margin + 1, np.asarray(grid.shape))
-        sub = self.blocked[lo[0] : hi[0], lo[1] : hi[1]]
-        found = np.argwhere(corner_cells(sub)) + lo
-        if len(found) == 0:
-            return np.zeros((0, 2))
-        xy = grid.cell2metres(found)
-        keep = np.linalg.norm(xy - np.asarray(point_m, dtype=np.float64), axis=1) <= radius_m
-        return np.asarray(xy[keep])
+        point = np.asarray(point_m, dtype=np.float64)
+        reach = radius_m / grid.resolution_m + 1.0
+        rel = (point - np.asarray(grid.origin_m)) / grid.resolution_m
+        n = self.TILE_CELLS
+        tx0, ty0 = (max(0, math.floor(v - reach)) // n for v in rel)
+        tx1 = min(grid.shape[0] - 1, math.floor(rel[0] + reach)) // n
+        ty1 = min(grid.shape[1] - 1, math.floor(rel[1] + reach)) // n
+        parts = [self._tile(tx, ty) for tx in range(tx0, tx1 + 1) for ty in range(ty0, ty1 + 1)]
+        xy = np.concatenate(parts) if len(parts) > 1 else parts[0]
+        d = xy - point
+        return np.asarray(xy[d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= radius_m * radius_m])
 
 
 def _exact_legs(
