@@ -8,11 +8,12 @@ import math
 
 import numpy as np
 from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy import ndimage
 
 from scoutgcs.planning.geometry import clearance_field_m, inflate, segments_free
 from scoutgcs.planning.path2d.base import PlanningProblem, PlanStatus
-from scoutgcs.planning.path2d.default import DefaultPlanner, corner_cells
+from scoutgcs.planning.path2d.default import DefaultPlanner, _CornersNear, corner_cells
 from scoutgcs.planning.path2d.endpoints import check_endpoints
 from scoutgcs.planning.path2d.reference import any_angle_reference_length
 from scoutgcs.trajectory import GridSpec
@@ -241,3 +242,26 @@ def test_nested_corridors_keep_a_large_block_factor_within_one_percent_of_the_fu
     assert got.path.length_m <= 1.01 * exact.path.length_m
     pts = got.path.points_m
     assert segments_free(problem.blocked, problem.grid, pts[:-1], pts[1:]).all()
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    shape=st.tuples(st.integers(1, 90), st.integers(1, 90)),
+    fill=st.sampled_from([0.05, 0.25, 0.5]),
+    resolution_m=st.sampled_from([1.0, 2.0]),
+    radius_cells=st.sampled_from([1.5, 4.0, 40.0]),
+)
+def test_tiled_corner_lookup_finds_what_the_whole_map_has(
+    seed: int, shape: tuple[int, int], fill: float, resolution_m: float, radius_cells: float
+) -> None:
+    rng = np.random.default_rng(seed)
+    blocked = rng.random(shape) < fill
+    grid = GridSpec(shape, resolution_m, (3.0, -2.0))
+    every = grid.cell2metres(np.argwhere(corner_cells(blocked))).reshape(-1, 2)
+    lookup = _CornersNear(blocked, grid)
+    radius_m = radius_cells * resolution_m
+    for point in rng.random((5, 2)) * np.asarray(grid.extent_m) + np.asarray(grid.origin_m):
+        want = every[np.linalg.norm(every - point, axis=1) <= radius_m]
+        got = lookup.near(point, radius_m)
+        assert sorted(map(tuple, got.tolist())) == sorted(map(tuple, want.tolist()))
