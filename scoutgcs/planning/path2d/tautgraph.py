@@ -73,7 +73,7 @@ def _offsets(inner: int, outer: int) -> IntArray:
     return np.asarray(d[(ring > inner) & (ring <= outer)], dtype=np.int64)
 
 
-@lru_cache(maxsize=32)
+@lru_cache(maxsize=256)
 def _cover_table(radius: int, eps_cells: float, kind: int) -> _CoverTable:
     """Square offsets of the box around a corner of type ``kind``, and their direction intervals.
 
@@ -169,7 +169,7 @@ def _sector_edges() -> FloatArray:
     return edges
 
 
-@lru_cache(maxsize=32)
+@lru_cache(maxsize=256)
 def _sector_table(radius: int, eps_cells: float, kind: int) -> tuple[_CoverTable, ...]:
     """Per sector, the interval pieces of the box's squares that reach into it, sorted by start:
     (squares (L, 2), piece starts, piece ends) as in :func:`_cover_table`, owner taken."""

@@ -143,7 +143,9 @@ def shortest_path(
     count = int(inside.sum())
     if count > max_candidates:
         return None
-    if count > EXACT_ASTAR_MAX_CANDIDATES:
+    # The bulk graph's certificates take the bend point to lie in the free square opposite its
+    # corner's: true while the offset is a small part of a cell (cells over 4 cm).
+    if count > EXACT_ASTAR_MAX_CANDIDATES and 0.025 * grid.resolution_m > EXACT_CORNER_OFFSET_M:
         return _bulk_path(blocked, grid, s, t, bound, corners, inside, guide_m)
     res = grid.resolution_m
     origin = np.asarray(grid.origin_m, dtype=np.float64)
