@@ -208,8 +208,9 @@ def _corridor(
         structure=np.ones((3, 3), dtype=np.bool_),
         iterations=DEFAULT_CORRIDOR_HALF_WIDTH_BLOCKS,
     )
-    fine = np.repeat(np.repeat(blocks, k, axis=0), k, axis=1)[:nx, :ny]
-    return np.asarray(fine & component, dtype=np.bool_)
+    # The component's cells in the chosen blocks, in one pass over the padded block view.
+    fine = padded.reshape(bx, k, by, k) & blocks[:, None, :, None]
+    return np.ascontiguousarray(fine.reshape(bx * k, by * k)[:nx, :ny])
 
 
 def _shorten(points_m: FloatArray, fixed: BoolArray, legs: _Legs) -> tuple[FloatArray, BoolArray]:
