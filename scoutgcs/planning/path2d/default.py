@@ -25,10 +25,11 @@ Algorithm (chosen by measurement on the 1 km city, 1M cells; numbers in bench/RE
    then relocation runs once more.
 6. **Exact optimum.** Without a clearance preference, each leg between stops is replaced by the
    exact Euclidean shortest path (:mod:`~scoutgcs.planning.path2d.visgraph`: A* over the taut
-   visibility graph of convex corners), with the refined grid path's length as the bound that
-   limits the corners it considers. The grid path stays the answer only where that search gives
-   up (more than ``EXACT_MAX_CANDIDATES`` corners in reach, e.g. a 200^2 field of scattered
-   cells); ``stats["exact"]`` says which happened.
+   visibility graph of convex corners, or above ``EXACT_ASTAR_MAX_CANDIDATES`` corners the bulk
+   graph of :mod:`~scoutgcs.planning.path2d.tautgraph`), with the refined grid path's length as
+   the bound that limits the corners it considers and the path itself as a guide. The grid path
+   stays the answer only past the memory guard ``EXACT_MAX_CANDIDATES``; ``stats["exact"]`` says
+   which happened.
 
 Why not the alternatives: a pure-Python Theta* or A* over 1M cells takes seconds (per-node heap
 work); a full-resolution compiled Dijkstra costs about 0.2 s for the search plus graph construction
@@ -50,7 +51,6 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
-from scipy.spatial import cKDTree
 
 from scoutgcs.config import (
     DEFAULT_CLEARANCE_DECAY_M,
@@ -167,8 +167,8 @@ def _search(
     sub = mask[x0:x1, y0:y1]
     sub_cost = None if cost_per_m is None else cost_per_m[x0:x1, y0:y1]
     graph = build_graph(sub, grid.resolution_m, DEFAULT_NEIGHBOURHOOD, sub_cost)
-    s = int(graph.node_of[start_cell[0] - x0, start_cell[1] - y0])
-    t = int(graph.node_of[target_cell[0] - x0, target_cell[1] - y0])
+    s = graph.node(int(start_cell[0]) - x0, int(start_cell[1]) - y0)
+    t = graph.node(int(target_cell[0]) - x0, int(target_cell[1]) - y0)
     if s < 0 or t < 0:
         return None
     found = shortest_cell_path(graph, s, t)
@@ -208,8 +208,9 @@ def _corridor(
         structure=np.ones((3, 3), dtype=np.bool_),
         iterations=DEFAULT_CORRIDOR_HALF_WIDTH_BLOCKS,
     )
-    fine = np.repeat(np.repeat(blocks, k, axis=0), k, axis=1)[:nx, :ny]
-    return np.asarray(fine & component, dtype=np.bool_)
+    # The component's cells in the chosen blocks, in one pass over the padded block view.
+    fine = padded.reshape(bx, k, by, k) & blocks[:, None, :, None]
+    return np.ascontiguousarray(fine.reshape(bx * k, by * k)[:nx, :ny])
 
 
 def _shorten(points_m: FloatArray, fixed: BoolArray, legs: _Legs) -> tuple[FloatArray, BoolArray]:
@@ -269,8 +270,7 @@ def _relocate(
     points_m: FloatArray,
     fixed: BoolArray,
     legs: _Legs,
-    corner_tree: cKDTree | None,
-    corner_xy_m: FloatArray,
+    corners: _CornersNear,
     radius_m: float,
 ) -> tuple[FloatArray, BoolArray]:
     """Drop vertices that are no longer needed and slide the rest onto nearby corner cells.
@@ -297,12 +297,9 @@ def _relocate(
             work = [j - 1 if j > i else j for j in work if j != i]
             work.extend(j for j in (i - 1, i) if 0 < j < len(pts) - 1)
             continue
-        if corner_tree is None:
+        cand = corners.near(cur, radius_m)
+        if len(cand) == 0:
             continue
-        near = corner_tree.query_ball_point(cur, radius_m)
-        if not near:
-            continue
-        cand = corner_xy_m[np.asarray(near, dtype=np.int64)]
         total = legs.cost(prev, cand) + legs.cost(cand, nxt)
         better = np.flatnonzero(total < here - DEFAULT_IMPROVE_TOL_M)
         if len(better) == 0:
@@ -377,15 +374,12 @@ def _fewest_vertices(
 
 def _dedupe(points_m: FloatArray, fixed: BoolArray) -> tuple[FloatArray, BoolArray]:
     """Merge consecutive repeated vertices (a start exactly on its cell centre, say); fixed wins."""
-    out: list[FloatArray] = [points_m[0]]
-    flags: list[bool] = [bool(fixed[0])]
-    for point, flag in zip(points_m[1:], fixed[1:], strict=True):
-        if np.array_equal(point, out[-1]):
-            flags[-1] = flags[-1] or bool(flag)
-        else:
-            out.append(point)
-            flags.append(bool(flag))
-    return np.asarray(out, dtype=np.float64), np.asarray(flags, dtype=np.bool_)
+    pts = np.asarray(points_m, dtype=np.float64)
+    repeat = np.concatenate([[False], (pts[1:] == pts[:-1]).all(axis=1)])
+    group = np.cumsum(~repeat) - 1
+    flags = np.zeros(int(group[-1]) + 1, dtype=np.bool_)
+    np.logical_or.at(flags, group, np.asarray(fixed, dtype=np.bool_))
+    return pts[~repeat], flags
 
 
 class DefaultPlanner:
@@ -459,14 +453,14 @@ class DefaultPlanner:
         legs = _Legs(problem, cost_per_m)
         pts, fixed = _shorten(raw, raw_fixed, legs)
         stats["shortened_vertices"] = float(len(pts))
-        tree, corner_xy = self._corners_near(problem, pts)
+        corners = _CornersNear(problem.blocked, grid)
         radius_m = DEFAULT_RELOCATE_RADIUS_CELLS * grid.resolution_m
-        pts, fixed = _relocate(pts, fixed, legs, tree, corner_xy, radius_m)
+        pts, fixed = _relocate(pts, fixed, legs, corners, radius_m)
         relocated = len(pts)
         pts, fixed = _fewest_vertices(pts, fixed, legs)
         if len(pts) < relocated:
             # Fewer vertices can open new corner moves; relocation only ever lowers the cost.
-            pts, fixed = _relocate(pts, fixed, legs, tree, corner_xy, radius_m)
+            pts, fixed = _relocate(pts, fixed, legs, corners, radius_m)
         stats["relocated_vertices"] = float(relocated)
         if cost_per_m is None and self.exact:
             pts, fixed = _exact_legs(problem, pts, fixed, self.exact_max_candidates, stats)
@@ -482,24 +476,51 @@ class DefaultPlanner:
         stats["waypoints"] = float(len(pts))
         return PlanResult(PlanStatus.REACHED, Path2D(pts), "", stats)
 
-    @staticmethod
-    def _corners_near(
-        problem: PlanningProblem, points_m: FloatArray
-    ) -> tuple[cKDTree | None, FloatArray]:
-        """Corner cells in the bounding box of the path (plus the relocation radius)."""
-        grid = problem.grid
-        cells = grid.metres2cell(points_m)
-        margin = math.ceil(DEFAULT_RELOCATE_RADIUS_CELLS) + 2
-        x0 = max(0, int(cells[:, 0].min()) - margin)
-        y0 = max(0, int(cells[:, 1].min()) - margin)
-        x1 = min(grid.shape[0], int(cells[:, 0].max()) + margin + 1)
-        y1 = min(grid.shape[1], int(cells[:, 1].max()) + margin + 1)
-        sub = np.asarray(problem.blocked, dtype=np.bool_)[x0:x1, y0:y1]
-        found = np.argwhere(corner_cells(sub)) + np.array([x0, y0])
-        if len(found) == 0:
-            return None, np.zeros((0, 2))
-        xy = grid.cell2metres(found)
-        return cKDTree(xy), xy
+
+class _CornersNear:
+    """Corner cells (:func:`corner_cells`) near a point, from tiles extracted on first use.
+
+    Relocation asks around the path's vertices only: tiles along the path cost far less than the
+    corners of the path's whole bounding box on a large map (the whole map for a diagonal path),
+    and repeated questions in the same place (the worklist revisits vertices) cost a lookup.
+    """
+
+    TILE_CELLS = 32
+
+    def __init__(self, blocked: BoolArray, grid: GridSpec) -> None:
+        self.blocked = np.asarray(blocked, dtype=np.bool_)
+        self.grid = grid
+        self.tiles: dict[tuple[int, int], FloatArray] = {}
+
+    def _tile(self, tx: int, ty: int) -> FloatArray:
+        found = self.tiles.get((tx, ty))
+        if found is None:
+            n = self.TILE_CELLS
+            nx, ny = self.grid.shape
+            # One cell of halo so the tile's own edge never decides a corner (inside the map;
+            # the map's edge is padded as free, as corner_cells does for the whole map).
+            x0, y0 = max(0, tx * n - 1), max(0, ty * n - 1)
+            x1, y1 = min(nx, (tx + 1) * n + 1), min(ny, (ty + 1) * n + 1)
+            cells = np.argwhere(corner_cells(self.blocked[x0:x1, y0:y1])) + np.array([x0, y0])
+            own = (cells // n == np.array([tx, ty])).all(axis=1)
+            found = self.grid.cell2metres(cells[own]).reshape(-1, 2)
+            self.tiles[(tx, ty)] = found
+        return found
+
+    def near(self, point_m: FloatArray, radius_m: float) -> FloatArray:
+        """Centres (K, 2) of the corner cells within ``radius_m`` of ``point_m``."""
+        grid = self.grid
+        point = np.asarray(point_m, dtype=np.float64)
+        reach = radius_m / grid.resolution_m + 1.0
+        rel = (point - np.asarray(grid.origin_m)) / grid.resolution_m
+        n = self.TILE_CELLS
+        tx0, ty0 = (max(0, math.floor(v - reach)) // n for v in rel)
+        tx1 = min(grid.shape[0] - 1, math.floor(rel[0] + reach)) // n
+        ty1 = min(grid.shape[1] - 1, math.floor(rel[1] + reach)) // n
+        parts = [self._tile(tx, ty) for tx in range(tx0, tx1 + 1) for ty in range(ty0, ty1 + 1)]
+        xy = np.concatenate(parts) if len(parts) > 1 else parts[0]
+        d = xy - point
+        return np.asarray(xy[d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= radius_m * radius_m])
 
 
 def _exact_legs(
@@ -529,6 +550,7 @@ def _exact_legs(
             (float(leg[-1, 0]), float(leg[-1, 1])),
             bound_m,
             max_candidates=max_candidates,
+            guide_m=leg,
         )
         if found is not None and found.length_m <= bound_m:
             expansions += found.expansions
