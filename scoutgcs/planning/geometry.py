@@ -260,7 +260,7 @@ def segment_cells(grid: GridSpec, a_m: FloatArray, b_m: FloatArray) -> IntArray:
     side).
     """
     ua, ub = _to_cell_units(grid, a_m, b_m)
-    _, t, low, high = _touch_events(ua, ub)
+    _, t, low, high = touch_events(ua, ub)
     cells = np.stack(
         [
             np.column_stack([low[:, 0], low[:, 1]]),
@@ -343,7 +343,7 @@ def _free_in_map(
     flat_mask: BoolArray, shape: tuple[int, int], ua: FloatArray, ub: FloatArray
 ) -> BoolArray:
     """Segments with both ends in the map (cell units): True where no touched cell is blocked."""
-    seg, _, low, high = _touch_events(ua, ub)
+    seg, _, low, high = touch_events(ua, ub)
     # Ends are inside the map, so an index of -1 or n only arises on the map's edge line, where its
     # partner cell (0 or n - 1) is touched too: clipping onto the partner is exact.
     upper = np.array(shape, dtype=np.int64) - 1
@@ -355,9 +355,7 @@ def _free_in_map(
     return np.asarray(np.bincount(seg[hit], minlength=len(ua)) == 0, dtype=np.bool_)
 
 
-def _touch_events(
-    ua: FloatArray, ub: FloatArray
-) -> tuple[IntArray, FloatArray, IntArray, IntArray]:
+def touch_events(ua: FloatArray, ub: FloatArray) -> tuple[IntArray, FloatArray, IntArray, IntArray]:
     """Event points of each segment (its ends and every grid-line crossing) and their cells.
 
     The cells touched by a segment are exactly the closed squares holding one of its event points:

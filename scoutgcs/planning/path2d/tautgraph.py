@@ -47,7 +47,7 @@ from scoutgcs.config import (
     EXACT_CORNER_OFFSET_M,
     EXACT_TOL_M,
 )
-from scoutgcs.planning.geometry import _touch_events
+from scoutgcs.planning.geometry import touch_events
 from scoutgcs.planning.path2d.sight import sight_lines
 from scoutgcs.trajectory import FloatArray, GridSpec, IntArray
 
@@ -234,7 +234,7 @@ def _stencils(
     """
     ua = -eps_cells * _TYPES[tu].astype(np.float64)
     ub = d - eps_cells * _TYPES[tw].astype(np.float64)
-    seg, t, low, high = _touch_events(ua, ub)
+    seg, t, low, high = touch_events(ua, ub)
     seg4 = np.repeat(seg, 4)
     t4 = np.repeat(t, 4)
     cx = np.stack([low[:, 0], low[:, 0], high[:, 0], high[:, 0]], axis=1).ravel()
