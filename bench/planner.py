@@ -108,6 +108,21 @@ def random_case(
     return Case(f"random {side}^2 seed {seed} (25 % cells)", problem, fp, skip, note)
 
 
+def movingai_case() -> Case:
+    """The Moving AI Lab's public benchmark grid random-32-32-20 (a map nobody here generated),
+    corner to corner on the cell grid as published, no inflation."""
+    from scoutgcs.maps import load_map
+
+    m = load_map(
+        Path(__file__).resolve().parents[1] / "tests/data/maps/movingai_random-32-32-20.map"
+    )
+    raw = np.isinf(m.heightmap_m)
+    s = _nearest_free(raw, 1.0, (0.0, 0.0))
+    t = _nearest_free(raw, 1.0, (32.0, 32.0))
+    problem, fp = _problem(raw, 1.0, 0.0, s, t)
+    return Case("Moving AI random-32-32-20 (public)", problem, fp, frozenset(), "no inflation")
+
+
 def u_trap_case() -> Case:
     raw = np.zeros((200, 200), dtype=bool)
     raw[120, 40:160] = True
@@ -460,6 +475,7 @@ def main(argv: list[str] | None = None) -> int:
         # Seeds the planner was never tuned on.
         lambda: random_case(100, seed=41),
         lambda: random_case(100, seed=57),
+        movingai_case,
         u_trap_case,
         enclosed_case,
     ]
