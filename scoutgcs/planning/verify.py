@@ -438,7 +438,10 @@ def _near_columns(
     origin = np.asarray(grid.origin_m)
     terrain = m.has_terrain
     below = _solid_below(m)
-    offsets = near_offsets(vehicle.radius_m, res, max(grid.shape))
+    # A body of zero radius still occupies its point: the squares it touches are in reach (the
+    # supercover rule, as in planning), so a point vehicle cannot verify through a tower.
+    reach_m = max(vehicle.radius_m - GEOMETRY_TOL_M, GEOMETRY_TOL_M)
+    offsets = near_offsets(reach_m, res, max(grid.shape))
     top_near = ground_own.copy()
     ground_near = ground_own.copy()
     over_roof_m = np.full(len(samples), math.inf)
@@ -460,7 +463,7 @@ def _near_columns(
     for dx, dy in offsets:
         ix, iy = cell[:, 0] + dx, cell[:, 1] + dy
         on_map = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-        close = on_map & (np.hypot(gaps[0][dx], gaps[1][dy]) < vehicle.radius_m - GEOMETRY_TOL_M)
+        close = on_map & (np.hypot(gaps[0][dx], gaps[1][dy]) < reach_m)
         j = np.flatnonzero(close)
         if len(j) == 0:
             continue
@@ -496,14 +499,16 @@ def _columns_in_reach(
     """
     from scipy import ndimage
 
+    nx, ny = tops.shape
+    on_map = (base[:, 0] >= 0) & (base[:, 0] < nx) & (base[:, 1] >= 0) & (base[:, 1] < ny)
+    if not offsets:  # a zero radius: no column is within reach of any sample
+        return ~on_map
     reach = max(max(abs(dx), abs(dy)) for dx, dy in offsets)
     shape = np.zeros((2 * reach + 1, 2 * reach + 1), dtype=bool)
     for dx, dy in offsets:
         shape[reach + dx, reach + dy] = True
     # The offsets are symmetric, so dilating by them marks every cell that has a column in reach.
     marked = ndimage.binary_dilation(tops != 0, structure=shape)
-    nx, ny = tops.shape
-    on_map = (base[:, 0] >= 0) & (base[:, 0] < nx) & (base[:, 1] >= 0) & (base[:, 1] < ny)
     out = np.ones(len(base), dtype=bool)
     out[on_map] = marked[base[on_map, 0], base[on_map, 1]]
     return out

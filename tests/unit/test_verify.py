@@ -139,6 +139,23 @@ def test_altitude_profile_over_random_low_blocks_always_verifies(seed: int) -> N
     assert report.ok, report.failure
 
 
+def test_a_zero_radius_checks_only_the_columns_the_path_flies_through() -> None:
+    """``--radius 0`` is a point vehicle: only what is under the path is in reach."""
+    heights = np.zeros((30, 10))
+    heights[10:12, 0:3] = 50.0  # beside the path (y = 5)
+    heights[20, 4:7] = 50.0  # under it
+    m = _height_map(heights)
+    point = VehicleLimits(radius_m=0.0, vertical_clearance_m=5.0, max_alt_m=120.0)
+    low = Path3D(np.array([[0.5, 5.5, 30.0], [29.5, 5.5, 30.0]]))
+    report = verify_path(low, m, point)
+    assert not report.ok and report.failure is not None
+    assert (
+        19.99 <= report.failure.point_m[0] <= 21.01
+    )  # the tower under the path, not the one beside
+    high = Path3D(np.array([[0.5, 5.5, 60.0], [29.5, 5.5, 60.0]]))
+    assert verify_path(high, m, point).ok
+
+
 @settings(max_examples=25)
 @given(st.integers(0, 2**32 - 1))
 def test_min_clearance_matches_a_brute_force_search(seed: int) -> None:
