@@ -502,7 +502,7 @@ def _columns_in_reach(
     nx, ny = tops.shape
     on_map = (base[:, 0] >= 0) & (base[:, 0] < nx) & (base[:, 1] >= 0) & (base[:, 1] < ny)
     if not offsets:  # a zero radius: no column is within reach of any sample
-        return ~on_map
+        return np.asarray(~on_map, dtype=np.bool_)
     reach = max(max(abs(dx), abs(dy)) for dx, dy in offsets)
     shape = np.zeros((2 * reach + 1, 2 * reach + 1), dtype=bool)
     for dx, dy in offsets:
