@@ -297,8 +297,9 @@ def _optimum_m(case: Case, paths: dict[str, np.ndarray]) -> tuple[float, str]:
             problem.target_m,
             min(baselines) if baselines else best_m,
             max_candidates=REFERENCE_MAX_CANDIDATES,
+            max_work=math.inf,  # the reference spends what it takes
         )
-        if found is not None:
+        if found is not None and found.proven:
             return found.length_m, "exact"
     return best_m, "best known"
 

@@ -531,6 +531,12 @@ touches the corner, which the supercover rule forbids; the excess is <= this x t
 EXACT_MAX_CANDIDATES = 2_000_000
 """The exact search gives up (the grid planner's path stands) above this many corners in reach: a
 memory guard only (a 1000^2 field of scattered cells has about 260,000 in reach)."""
+EXACT_BULK_MAX_WORK = 500_000_000
+"""Most corner-offset slots the bulk exact search may visit in its rings (about 25 ns each): the
+1000^2 field of scattered cells needs 270 M, where sight is short and corners close fast. On a
+regular street grid long open streets keep nearly every corner open out to the last ring (a 20 km
+city at 10 m: 1.2 G); past the budget the search keeps the best path it has proved, the tube
+pass's or the grid planner's, and says it is not the proven optimum."""
 EXACT_ASTAR_MAX_CANDIDATES = 1_000
 """Up to this many corners in reach the A* of visgraph runs (few expansions on open maps, but cost
 about the square of the corners on dense ones); above it the taut graph is built in bulk."""

@@ -124,3 +124,40 @@ def test_the_planner_is_exact_on_the_wall_in_a_field() -> None:
     assert result.status is PlanStatus.REACHED and result.path is not None
     assert result.stats["exact"] == 1.0
     assert infimum_m <= result.path.length_m <= infimum_m + 4 * EXACT_CORNER_OFFSET_M
+
+
+def _street_grid(blocks: int, block_cells: int = 4, street_cells: int = 2) -> np.ndarray:
+    """A regular city of square blocks: long open streets keep the bulk search's sectors open."""
+    period = block_cells + street_cells
+    side = blocks * period + street_cells
+    blocked = np.zeros((side, side), dtype=bool)
+    for i in range(blocks):
+        for j in range(blocks):
+            x0, y0 = street_cells + i * period, street_cells + j * period
+            blocked[x0 : x0 + block_cells, y0 : y0 + block_cells] = True
+    blocked[street_cells + 2 * period : street_cells + 3 * period, : side - 4] = True  # a long wall
+    return blocked
+
+
+def test_past_its_work_budget_the_bulk_search_keeps_a_free_path_and_says_it_is_unproven() -> None:
+    blocked = _street_grid(30)
+    grid = GridSpec(blocked.shape, 1.0)
+    side = blocked.shape[0]
+    s, t = (1.0, 1.0), (side - 1.0, side - 1.0)
+    problem = PlanningProblem(grid, blocked, clearance_field_m(blocked, 1.0), s, t)
+    grid_path = DefaultPlanner(exact_max_candidates=0).plan(problem).path
+    assert grid_path is not None
+    bound_m = grid_path.length_m
+    proven = shortest_path(blocked, grid, s, t, bound_m, guide_m=grid_path.points_m)
+    assert proven is not None and proven.proven
+    # Room for the tube pass but not for the full one: the tube's path, checked, not proven.
+    spent = shortest_path(blocked, grid, s, t, bound_m, guide_m=grid_path.points_m, max_work=1e8)
+    assert spent is not None and not spent.proven
+    pts = spent.points_m
+    assert segments_free(blocked, grid, pts[:-1], pts[1:]).all()
+    assert proven.length_m - FLOAT_NOISE_M <= spent.length_m <= bound_m + FLOAT_NOISE_M
+    # No room even for the tube: nothing, so the caller keeps its grid path.
+    assert (
+        shortest_path(blocked, grid, s, t, bound_m, guide_m=grid_path.points_m, max_work=1e5)
+        is None
+    )

@@ -27,9 +27,10 @@ Algorithm (chosen by measurement on the 1 km city, 1M cells; numbers in bench/RE
    exact Euclidean shortest path (:mod:`~scoutgcs.planning.path2d.visgraph`: A* over the taut
    visibility graph of convex corners, or above ``EXACT_ASTAR_MAX_CANDIDATES`` corners the bulk
    graph of :mod:`~scoutgcs.planning.path2d.tautgraph`), with the refined grid path's length as
-   the bound that limits the corners it considers and the path itself as a guide. The grid path
-   stays the answer only past the memory guard ``EXACT_MAX_CANDIDATES``; ``stats["exact"]`` says
-   which happened.
+   the bound that limits the corners it considers and the path itself as a guide. Past the bulk
+   search's work budget ``EXACT_BULK_MAX_WORK`` (long open streets of a regular city at coarse
+   cells) the leg is the best path the search proved free, the tube pass's; past the memory guard
+   ``EXACT_MAX_CANDIDATES`` the grid path stays. ``stats["exact"]`` is 1 only for proven optima.
 
 Why not the alternatives: a pure-Python Theta* or A* over 1M cells takes seconds (per-node heap
 work); a full-resolution compiled Dijkstra costs about 0.2 s for the search plus graph construction
@@ -556,6 +557,7 @@ def _exact_legs(
             expansions += found.expansions
             candidates += found.candidates
             leg = found.points_m
+            exact_all &= found.proven
         else:
             exact_all = False
         pieces.append(leg[1:])

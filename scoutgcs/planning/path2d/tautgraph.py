@@ -385,6 +385,24 @@ class _Window:
         self.node_at[self.here] = np.arange(1, len(vertex_cells) + 1, dtype=np.int32)
 
 
+class WorkBudgetExceeded(Exception):
+    """The rings ahead would visit more corner-offset slots than the budget allows."""
+
+
+@dataclass
+class WorkBudget:
+    """Corner-offset slots the rings may visit (``limit``) and those visited so far (``spent``)."""
+
+    limit: float
+    spent: float = 0.0
+
+    def charge(self, slots: float) -> None:
+        """Count ``slots`` about to be visited; raise :class:`WorkBudgetExceeded` past the limit."""
+        if self.spent + slots > self.limit:
+            raise WorkBudgetExceeded(f"{self.spent + slots:.3g} slots over {self.limit:.3g}")
+        self.spent += slots
+
+
 def taut_graph_path(
     blocked: BoolArray,
     grid: GridSpec,
@@ -394,12 +412,15 @@ def taut_graph_path(
     vertex_cells: IntArray,
     towards: IntArray,
     bend_m: FloatArray,
+    budget: WorkBudget | None = None,
 ) -> FloatArray | None:
     """Waypoints of the shortest path over the given corners no longer than ``bound_m``, or None.
 
     ``vertex_cells``, ``towards`` and ``bend_m`` describe the candidate corners (those in the
     bound's ellipse, see :mod:`~scoutgcs.planning.path2d.visgraph`). The start and target must not
-    see each other (the caller answers that case directly).
+    see each other (the caller answers that case directly). With a ``budget``, each ring is charged
+    before it is visited (open corners x ring offsets, and the far candidates of the corners still
+    open after the last ring); :class:`WorkBudgetExceeded` ends the search early.
     """
     n = len(vertex_cells)
     if n == 0:
@@ -426,6 +447,8 @@ def taut_graph_path(
     for radius in EXACT_BULK_RADII:
         if not len(active):
             break
+        if budget is not None:
+            budget.charge(float(len(active)) * len(_offsets(inner, int(radius))))
         ring = _ring(inner, int(radius), eps_cells)
         a, b = _ring_edges(
             window, active, open_prev, ring, kind, q, to_s, to_t, limit, eps_cells, res
@@ -459,6 +482,8 @@ def taut_graph_path(
         inner = radius
 
     # Corners open past the last radius: every farther candidate in their open sectors.
+    if budget is not None:
+        budget.charge(float(len(active)) * n)
     vert = vertex_cells.astype(np.float64)
     last_open = open_prev if open_prev is not None else np.ones((len(active), 1), dtype=np.bool_)
     for row, u in enumerate(active.tolist()):

@@ -45,6 +45,7 @@ from scipy import ndimage
 
 from scoutgcs.config import (
     EXACT_ASTAR_MAX_CANDIDATES,
+    EXACT_BULK_MAX_WORK,
     EXACT_CORNER_OFFSET_M,
     EXACT_GUIDE_TUBE_CELLS,
     EXACT_MAX_CANDIDATES,
@@ -52,7 +53,7 @@ from scoutgcs.config import (
 )
 from scoutgcs.planning.geometry import segment_cells, segments_free
 from scoutgcs.planning.path2d.sight import sight_lines
-from scoutgcs.planning.path2d.tautgraph import taut_graph_path
+from scoutgcs.planning.path2d.tautgraph import WorkBudget, WorkBudgetExceeded, taut_graph_path
 from scoutgcs.trajectory import FloatArray, GridSpec, IntArray
 
 BoolArray = NDArray[np.bool_]
@@ -111,6 +112,9 @@ class ExactResult:
     length_m: float
     expansions: int
     candidates: int
+    proven: bool = True
+    """False when the search ran out of its work budget and this is the best path it proved
+    collision-free, not the proven shortest."""
 
 
 def shortest_path(
@@ -122,13 +126,16 @@ def shortest_path(
     corners: Corners | None = None,
     max_candidates: int = EXACT_MAX_CANDIDATES,
     guide_m: FloatArray | None = None,
+    max_work: float = EXACT_BULK_MAX_WORK,
 ) -> ExactResult | None:
     """The shortest collision-free polyline from start to target no longer than ``bound_m``.
 
     None when no such path exists within the bound, or when more than ``max_candidates`` corners
     lie inside the bound's ellipse (the caller keeps its own path then). ``corners`` may be given
     to share one extraction between legs. ``guide_m``, a known path of length at most the bound,
-    lets a search over many corners first tighten the bound in a tube around it.
+    lets a search over many corners first tighten the bound in a tube around it. Past
+    ``max_work`` (see ``EXACT_BULK_MAX_WORK``) the result is the tube pass's path with
+    ``proven=False``, or None.
     """
     s = np.asarray(start_m, dtype=np.float64)
     t = np.asarray(target_m, dtype=np.float64)
@@ -146,7 +153,7 @@ def shortest_path(
     # The bulk graph's certificates take the bend point to lie in the free square opposite its
     # corner's: true while the offset is a small part of a cell (cells over 4 cm).
     if count > EXACT_ASTAR_MAX_CANDIDATES and 0.025 * grid.resolution_m > EXACT_CORNER_OFFSET_M:
-        return _bulk_path(blocked, grid, s, t, bound, corners, inside, guide_m)
+        return _bulk_path(blocked, grid, s, t, bound, corners, inside, guide_m, max_work)
     res = grid.resolution_m
     origin = np.asarray(grid.origin_m, dtype=np.float64)
     xy = np.vstack([s, t, bend[inside]])
@@ -235,6 +242,7 @@ def _bulk_path(
     corners: Corners,
     inside: BoolArray,
     guide_m: FloatArray | None,
+    max_work: float,
 ) -> ExactResult | None:
     """The taut-graph search over the corners ``inside``, after an optional tube pass.
 
@@ -243,19 +251,25 @@ def _bulk_path(
     length holds about half the corners of the guide's own, which the full pass then searches.
     """
     count = int(inside.sum())
+    first: FloatArray | None = None
     if guide_m is not None and len(guide_m) >= 2:
         near = inside & _near_polyline(grid, corners.vertex_cells, guide_m, EXACT_GUIDE_TUBE_CELLS)
         if int(near.sum()) < count:
-            first = taut_graph_path(
-                blocked,
-                grid,
-                s,
-                t,
-                bound,
-                corners.vertex_cells[near],
-                corners.towards[near],
-                corners.bend_m[near],
-            )
+            tube_budget = WorkBudget(max_work)
+            try:
+                first = taut_graph_path(
+                    blocked,
+                    grid,
+                    s,
+                    t,
+                    bound,
+                    corners.vertex_cells[near],
+                    corners.towards[near],
+                    corners.bend_m[near],
+                    tube_budget,
+                )
+            except WorkBudgetExceeded:
+                return None  # not even the tube fits the budget: the grid path stands
             if first is not None:
                 tight = float(np.linalg.norm(np.diff(first, axis=0), axis=1).sum()) + EXACT_TOL_M
                 bend = corners.bend_m
@@ -263,16 +277,25 @@ def _bulk_path(
                     np.linalg.norm(bend - s, axis=1) + np.linalg.norm(bend - t, axis=1) <= tight
                 )
                 bound = min(bound, tight)
-    found = taut_graph_path(
-        blocked,
-        grid,
-        s,
-        t,
-        bound,
-        corners.vertex_cells[inside],
-        corners.towards[inside],
-        corners.bend_m[inside],
-    )
+            # The full pass meets the same kind of streets with more corners: the tube's work
+            # per corner predicts its cost (within a few % on scattered cells and street grids).
+            predicted = tube_budget.spent * int(inside.sum()) / max(int(near.sum()), 1)
+            if predicted > max_work:
+                return _unproven(blocked, grid, first, count)
+    try:
+        found = taut_graph_path(
+            blocked,
+            grid,
+            s,
+            t,
+            bound,
+            corners.vertex_cells[inside],
+            corners.towards[inside],
+            corners.bend_m[inside],
+            WorkBudget(max_work),
+        )
+    except WorkBudgetExceeded:
+        return _unproven(blocked, grid, first, count)
     if found is None:
         return None
     pts = drop_straight_vertices(blocked, grid, found)
@@ -280,6 +303,19 @@ def _bulk_path(
         return None  # a stencil disagreeing with segments_free: the caller keeps its path
     length_m = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
     return ExactResult(pts, length_m, 0, count)
+
+
+def _unproven(
+    blocked: BoolArray, grid: GridSpec, points_m: FloatArray | None, candidates: int
+) -> ExactResult | None:
+    """The tube pass's path as a result that is collision-free but not proven shortest."""
+    if points_m is None:
+        return None
+    pts = drop_straight_vertices(blocked, grid, points_m)
+    if not bool(segments_free(blocked, grid, pts[:-1], pts[1:]).all()):
+        return None
+    length_m = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+    return ExactResult(pts, length_m, 0, candidates, proven=False)
 
 
 def _near_polyline(
