@@ -37,6 +37,11 @@ DECIDE_LEVEL_STEP_M = 5.0
 TIME_BOUND_REL_TOL = 1e-9
 """A candidate whose cost bound comes within this share of the best cost so far is skipped: the
 bound and the cost add up the same legs in another order, so they may differ by float noise."""
+TIME_OBJECTIVE_GAP = 0.005
+"""The time objective's optimality gap, as a MIP solver states one: a candidate that could save at
+most this share of the best cost so far is not planned. Across a 20 km city at 10 m the band plan
+runs 0.3 % over the straight line; every raised band would cost a full plan (47 s in all) to save
+at most seconds of a 95-minute flight. The plan kept costs at most 1 / (1 - gap) x the optimum."""
 
 
 @dataclass(frozen=True)

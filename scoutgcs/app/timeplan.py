@@ -43,6 +43,7 @@ from scoutgcs.app.bandplan import (
 from scoutgcs.config import (
     QP_CONSTRAINT_TOL_M,
     TIME_BOUND_REL_TOL,
+    TIME_OBJECTIVE_GAP,
     PlannerSettings,
     VehicleLimits,
 )
@@ -207,7 +208,7 @@ def search_candidates(
         known = horizontals.get(key)
         if isinstance(known, Horizontal):  # its 2D path is planned: its length bounds better
             floor_s = max(floor_s, bound(known.length_m, cand.vehicle, cand.peak))
-        if prune and floor_s >= best_s * (1.0 - TIME_BOUND_REL_TOL):
+        if prune and floor_s >= best_s * (1.0 - TIME_BOUND_REL_TOL - TIME_OBJECTIVE_GAP):
             tried.append(Tried(cand, None, floor_s))
             continue
         if key not in horizontals:

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from scoutgcs.app.pipeline import plan_outcome
 from scoutgcs.cli import main
-from scoutgcs.config import PlannerSettings, VehicleLimits
+from scoutgcs.config import TIME_OBJECTIVE_GAP, PlannerSettings, VehicleLimits
 from scoutgcs.errors import EXIT_BAD_INPUT, ConfigError
 from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.planning.decide3d import (
@@ -288,7 +288,7 @@ def _random_scene(rng: np.random.Generator, with_deck: bool) -> ObstacleMap:
     penalty=st.sampled_from([0.0, 0.01, 0.2]),
     climb=st.sampled_from([1.0, 2.5, 6.0]),
 )
-def test_pruned_search_costs_the_same_as_planning_every_candidate(
+def test_pruned_search_costs_within_the_stated_gap_of_planning_every_candidate(
     seed: int, with_deck: bool, penalty: float, climb: float
 ) -> None:
     from scoutgcs.app.timeplan import plan_by_time, search_candidates
@@ -310,9 +310,8 @@ def test_pruned_search_costs_the_same_as_planning_every_candidate(
     if full.planned is None:
         assert pruned.status == full.status
         return
-    assert float(pruned.metrics["time_cost_s"]) == pytest.approx(
-        float(full.metrics["time_cost_s"]), rel=1e-9
-    )
+    best_s, found_s = float(full.metrics["time_cost_s"]), float(pruned.metrics["time_cost_s"])
+    assert best_s * (1 - 1e-9) <= found_s <= best_s / (1 - TIME_OBJECTIVE_GAP) * (1 + 1e-9)
     assert int(pruned.metrics["candidates_planned"]) <= int(full.metrics["candidates_planned"])
 
 
