@@ -25,6 +25,12 @@ from scoutgcs.errors import (
     UnreachableError,
     VerificationError,
 )
+from scoutgcs.planning.problem import (
+    blocked_footprint,
+    footprint_stages,
+    make_planner,
+    planning_problem,
+)
 from scoutgcs.trajectory import Path2D, Path3D
 
 if TYPE_CHECKING:
@@ -33,7 +39,7 @@ if TYPE_CHECKING:
 
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.planning.altitude import AltitudeProfile
-    from scoutgcs.planning.path2d.base import Planner2D, PlanningProblem, PlanResult
+    from scoutgcs.planning.path2d.base import PlanResult
     from scoutgcs.planning.verify import VerifyReport
 
 __all__ = [
@@ -111,21 +117,6 @@ class PlanOutcome:
         return self.planned is not None
 
 
-def make_planner(name: str) -> Planner2D:
-    """The 2D planner called ``name`` (``default`` or ``seed``)."""
-    if name == "default":
-        from scoutgcs.planning.path2d.default import DefaultPlanner
-
-        return DefaultPlanner()
-    if name == "seed":
-        from scoutgcs.planning.path2d.seed import SeedPlanner
-
-        return SeedPlanner()
-    from scoutgcs.errors import ConfigError
-
-    raise ConfigError(f"planner method {name!r} is not one of default, seed")
-
-
 def point3(value: PointLike, role: str, height_m: float) -> tuple[float, float, float]:
     vals = list(value)
     if len(vals) not in (2, 3) or vals[0] is None or vals[1] is None:
@@ -149,58 +140,6 @@ def _check_under_ceiling(
         f"{role} altitude {z_m:g} m is above the ceiling {vehicle.max_alt_m:g} m (--max-alt): "
         f"lower {source}, or raise --max-alt"
     )
-
-
-def blocked_footprint(
-    m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings
-) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """The columns the planner must fly around, before and after inflation by the radius."""
-    raw, blocked, _ = _footprint_stages(m, vehicle, settings)
-    return raw, blocked
-
-
-def planning_problem(
-    m: ObstacleMap,
-    start_m: Sequence[float],
-    target_m: Sequence[float],
-    vehicle: VehicleLimits,
-    settings: PlannerSettings,
-) -> PlanningProblem:
-    """The 2D query the planner of ``settings.method`` solves between two points (for tasks that
-    join many legs and check the whole flight once, instead of one pipeline run per leg)."""
-    from scoutgcs.planning.path2d.base import PlanningProblem
-
-    _, blocked, clearance_m = _footprint_stages(m, vehicle, settings)
-    return PlanningProblem(
-        m.grid,
-        blocked,
-        clearance_m,
-        (float(start_m[0]), float(start_m[1])),
-        (float(target_m[0]), float(target_m[1])),
-        clearance_weight=settings.clearance_weight,
-    )
-
-
-def _footprint_stages(
-    m: ObstacleMap, vehicle: VehicleLimits, settings: PlannerSettings
-) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.float64]]:
-    """Raw footprint, inflated footprint and the clearance field, from one distance computation.
-
-    Only a clearance preference reads the field far from obstacles; otherwise it is capped at the
-    radius (a lower bound, exact inside the inflated cells that endpoint messages quote), which
-    costs a few mask passes instead of a map-wide distance transform.
-    """
-    from scoutgcs.planning.geometry import footprint, inflate_with_clearance
-
-    # The band reaches the scouting height, or the ceiling if that is lower: anything taller must be
-    # flown around.
-    band_top_m = min(settings.scout_height_m, vehicle.max_alt_m)
-    if settings.band_top_m is not None:  # the time objective's raised bands
-        band_top_m = settings.band_top_m
-    raw = footprint(m, settings.projection, band_top_m, vehicle.vertical_clearance_m)
-    cap_m = math.inf if settings.clearance_weight > 0 else vehicle.radius_m
-    blocked, clearance_m = inflate_with_clearance(raw, m.grid.resolution_m, vehicle.radius_m, cap_m)
-    return raw, blocked, clearance_m
 
 
 CLEARANCE_KEYS = ("min_horizontal_clearance_m", "min_vertical_clearance_m", "min_clearance_m")
@@ -337,7 +276,7 @@ def band_horizontal(
     t3 = _on_ground(m, t3)
     via_m = tuple((float(v[0]), float(v[1])) for v in via)
     t_loaded = time.perf_counter()
-    _, blocked, clearance_m = _footprint_stages(m, vehicle, settings)
+    _, blocked, clearance_m = footprint_stages(m, vehicle, settings)
     t_footprint = time.perf_counter()
     problem = PlanningProblem(
         m.grid,

@@ -109,9 +109,9 @@ def join_stops(
     and free (survey lanes are laid that way). Raises InvalidEndpointError naming a bad stop,
     PlanningError naming a leg no transit joins, VerificationError if the 3D check fails.
     """
-    from scoutgcs.app.pipeline import make_planner, planning_problem
     from scoutgcs.planning.altitude import plan_altitude
     from scoutgcs.planning.geometry import segments_free
+    from scoutgcs.planning.problem import make_planner, planning_problem
     from scoutgcs.planning.verify import verify_path
 
     stops = np.asarray(stops_m, dtype=np.float64).reshape(-1, 2)

@@ -127,7 +127,7 @@ def lay_survey(
     m: ObstacleMap, request: SurveyRequest, *, vehicle: VehicleLimits, settings: PlannerSettings
 ) -> SurveyLayout:
     """Lanes at the side-overlap spacing over ``request.area``, and the order to fly them."""
-    from scoutgcs.app.pipeline import blocked_footprint
+    from scoutgcs.planning.problem import blocked_footprint
 
     t0 = time.perf_counter()
     height_m = settings.scout_height_m

@@ -83,6 +83,12 @@ def test_the_objectives_sit_below_the_pipeline_that_picks_one() -> None:
     assert _offending(_modules("app/bandplan.py"), ("scoutgcs.app.timeplan",)) == []
 
 
+@pytest.mark.parametrize("part", ["planning", "tasks"])
+def test_planning_and_tasks_never_reach_up_into_the_app(part: str) -> None:
+    # The tasks build on the planner's query (planning/problem.py), not on the app that wires it.
+    assert _offending(_modules(part), ("scoutgcs.app", "scoutgcs.cli", "scoutgcs.fleet")) == []
+
+
 def test_link_never_imports_the_planner() -> None:
     assert _offending(_modules("link"), PLANNER_WORLD) == []
 
