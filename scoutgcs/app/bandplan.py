@@ -415,23 +415,49 @@ def band_finish(
             settings,
             vehicle,
         )
+    return verified_outcome(hz, profile, report, metrics, vehicle=vehicle, settings=settings)
+
+
+def verified_outcome(
+    hz: Horizontal,
+    profile: AltitudeProfile,
+    report: VerifyReport,
+    metrics: dict[str, Metric],
+    *,
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+) -> PlanOutcome:
+    """The ``ok`` outcome of a verified flight along ``hz``'s 2D path (a band plan's or an
+    under-pass's profile): every stage's result in one :class:`PlannedPath`."""
+    result = hz.plan
+    assert result.path is not None
     planned = PlannedPath(
-        path3d=path3d,
+        path3d=profile.path3d,
         path2d=result.path,
         plan=result,
         profile=profile,
         report=report,
         metrics=metrics,
-        map=m,
+        map=hz.map,
         blocked=hz.blocked,
-        start_m=s3,
-        target_m=t3,
+        start_m=hz.start_m,
+        target_m=hz.target_m,
         via_m=hz.via_m,
         vehicle=vehicle,
         settings=settings,
     )
     return PlanOutcome(
-        "ok", planned, result, None, m, hz.blocked, metrics, s3, t3, settings, vehicle
+        "ok",
+        planned,
+        result,
+        None,
+        hz.map,
+        hz.blocked,
+        metrics,
+        hz.start_m,
+        hz.target_m,
+        settings,
+        vehicle,
     )
 
 

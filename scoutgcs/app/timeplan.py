@@ -30,7 +30,6 @@ import numpy as np
 from scoutgcs.app.bandplan import (
     Horizontal,
     Metric,
-    PlannedPath,
     PlanOutcome,
     PointLike,
     band_finish,
@@ -39,6 +38,7 @@ from scoutgcs.app.bandplan import (
     make_planner,
     point3,
     result_metrics,
+    verified_outcome,
 )
 from scoutgcs.config import (
     QP_CONSTRAINT_TOL_M,
@@ -466,19 +466,4 @@ def _under_finish(
     )
     metrics.update(result_metrics(result, path3d.points_m, settings))
     metrics.update(clearance_metrics(report))
-    planned = PlannedPath(
-        path3d=path3d,
-        path2d=result.path,
-        plan=result,
-        profile=profile,
-        report=report,
-        metrics=metrics,
-        map=m,
-        blocked=hz.blocked,
-        start_m=s3,
-        target_m=t3,
-        via_m=hz.via_m,
-        vehicle=vehicle,
-        settings=settings,
-    )
-    return PlanOutcome("ok", planned, result, None, m, hz.blocked, metrics)
+    return verified_outcome(hz, profile, report, metrics, vehicle=vehicle, settings=settings)

@@ -447,9 +447,9 @@ def taut_graph_path(
     for radius in EXACT_BULK_RADII:
         if not len(active):
             break
-        if budget is not None:
-            budget.charge(float(len(active)) * len(_offsets(inner, int(radius))))
         ring = _ring(inner, int(radius), eps_cells)
+        if budget is not None:
+            budget.charge(float(len(active)) * len(ring.offsets))
         a, b = _ring_edges(
             window, active, open_prev, ring, kind, q, to_s, to_t, limit, eps_cells, res
         )
