@@ -27,6 +27,13 @@ CLIMB_RATE_M_S = 2.5
 """Vertical speed up, as ArduPilot's WPNAV_SPEED_UP default (250 cm/s)."""
 DESCENT_RATE_M_S = 1.5
 """Vertical speed down, as ArduPilot's WPNAV_SPEED_DN default (150 cm/s)."""
+WPNAV_ACCEL_M_S2 = 2.5
+"""Horizontal acceleration in waypoint navigation, as ArduPilot's WPNAV_ACCEL default (250 cm/s/s):
+what a turn costs in the flight-time model (:mod:`scoutgcs.flight_time`)."""
+LAND_SPEED_M_S = 0.5
+"""Final descent speed of a landing, as ArduPilot's LAND_SPEED default (50 cm/s)."""
+LAND_ALT_LOW_M = 10.0
+"""Height above the ground below which a landing slows to ``LAND_SPEED_M_S`` (LAND_ALT_LOW)."""
 OFF_HEIGHT_PENALTY_S_PER_M_S = 0.01
 """Cost of flying away from the scouting height: this many seconds per metre-second (|z - h| dt),
 so 10 m above the scouting height for 100 s costs as much as 10 s more flight."""

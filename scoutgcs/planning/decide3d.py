@@ -39,6 +39,7 @@ from scoutgcs.config import (
     VehicleLimits,
 )
 from scoutgcs.errors import ConfigError
+from scoutgcs.flight_time import FlightTimeModel
 from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.planning.geometry import footprint
 from scoutgcs.planning.verify import sample_legs
@@ -56,6 +57,15 @@ class TimeModel:
     descent_rate_m_s: float
     off_height_penalty_s_per_m_s: float
     scout_height_m: float
+
+    @property
+    def flight_time(self) -> FlightTimeModel:
+        """The one flight-time model at these speeds: the objective's legs are timed by it."""
+        return FlightTimeModel(
+            cruise_speed_m_s=self.speed_m_s,
+            climb_rate_m_s=self.climb_rate_m_s,
+            descent_rate_m_s=self.descent_rate_m_s,
+        )
 
     @classmethod
     def from_settings(cls, settings: PlannerSettings) -> TimeModel:
@@ -98,10 +108,7 @@ def flight_cost(points_m: FloatArray, model: TimeModel) -> FlightCost:
     pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
     if len(pts) < 2:
         return FlightCost(0.0, 0.0, 0.0)
-    horizontal_m = np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1)
-    dz_m = np.diff(pts[:, 2])
-    vertical_s = np.where(dz_m > 0, dz_m / model.climb_rate_m_s, -dz_m / model.descent_rate_m_s)
-    leg_s = np.maximum(horizontal_m / model.speed_m_s, vertical_s)
+    leg_s = model.flight_time.leg_times_s(pts)
     # |z - h| is linear along a leg; its integral over the leg's duration in closed form.
     a = pts[:-1, 2] - model.scout_height_m
     b = pts[1:, 2] - model.scout_height_m
