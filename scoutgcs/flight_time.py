@@ -70,7 +70,8 @@ class FlightTimeModel:
         horizontal_m = np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1)
         dz_m = np.diff(pts[:, 2])
         vertical_s = np.where(dz_m > 0, dz_m / self.climb_rate_m_s, -dz_m / self.descent_rate_m_s)
-        return np.maximum(horizontal_m / self.cruise_speed_m_s, vertical_s)
+        leg_s: FloatArray = np.maximum(horizontal_m / self.cruise_speed_m_s, vertical_s)
+        return leg_s
 
     def turn_times_s(self, points_m: FloatArray) -> FloatArray:
         """Time lost turning at each interior vertex of ``points_m`` (N, 3): (N - 2,) seconds.
