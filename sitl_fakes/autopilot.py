@@ -13,8 +13,10 @@ support, required signing) are injected from one seed, so a failing run can be r
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import logging
 import math
+import os
 import threading
 import time
 from collections import Counter
@@ -29,6 +31,8 @@ from scoutgcs.mission.items import GLOBAL_FRAMES, MavCmd, MavFrame, MissionItem,
 from sitl_fakes.endpoints import Endpoint, PeerKey, Transport, parse_endpoint
 from sitl_fakes.flight import FlightSim, Position
 from sitl_fakes.lanes import Lane, LaneSettings, LaneStats
+from sitl_fakes.modes import Answer, ModeState
+from sitl_fakes.params import FakeParams
 from sitl_fakes.terrain import VehicleTerrain
 
 Flavor = Literal["ardupilot", "px4"]
@@ -59,15 +63,30 @@ PX4_SHARED_SLOT = -1
 """PX4's one transfer state machine for every mission type (mavlink_mission.cpp)."""
 PX4_FLOAT_FRAMES: dict[int, int] = {5: 0, 6: 3}
 """Frames PX4 reports in a float MISSION_ITEM (legacy MISSION_REQUEST): the non-_INT ones."""
-PX4_MAIN_MODE_AUTO = 4
-PX4_SUB_MODE_AUTO_LOITER = 3
-PX4_SUB_MODE_AUTO_MISSION = 4
-PX4_MAIN_MODE_SHIFT = 16
-PX4_SUB_MODE_SHIFT = 24
-"""px4_custom_mode.h: custom_mode carries the main mode in byte 2 and the sub mode in byte 3."""
-AP_COPTER_MODE_STABILIZE = 0
-AP_COPTER_MODE_AUTO = 3
-"""ArduCopter's custom_mode numbers (STABILIZE, AUTO)."""
+MSG_ID_AUTOPILOT_VERSION = 148
+MSG_ID_PROTOCOL_VERSION = 300
+MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
+MAV_CMD_REQUEST_PROTOCOL_VERSION = 519
+FORCE_DISARM_MAGIC = 21196
+"""COMPONENT_ARM_DISARM param2 that forces a disarm in the air (both stacks)."""
+MAVLINK_VERSION_200 = 200
+AP_FIRMWARE = (4, 5, 7)
+PX4_FIRMWARE = (1, 15, 4)
+FIRMWARE_TYPE_OFFICIAL = 255
+"""AUTOPILOT_VERSION.flight_sw_version: major, minor, patch and FIRMWARE_VERSION_TYPE bytes."""
+AUTOPILOT_CAPABILITIES = (
+    mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+)
+"""What both stacks announce that a ground station relies on for missions."""
+_UIDS = itertools.count(1)
+"""A distinct AUTOPILOT_VERSION uid for every fake made in this process, unless one is given."""
 SIM_STEP_S = 0.05
 POLL_S = 0.01
 DEFAULT_REBOOT_S = 2.0
@@ -103,6 +122,18 @@ MISSION_STATE_ACTIVE = 3
 MISSION_STATE_COMPLETE = 5
 
 R = mavlink  # MAV_MISSION_* and MAV_RESULT_* constants live in the dialect module
+NAV_COMMANDS_END = 95
+"""MAV_CMD_NAV_LAST: commands below it are navigation commands."""
+
+
+def _finite_or_zero(value: float) -> float:
+    """A command param as a number; NaN (MAVSDK's "unset") reads as 0 as the stacks take it."""
+    return float(value) if math.isfinite(value) else 0.0
+
+
+def _param_name(raw: Any) -> str:
+    text = raw.decode(errors="replace") if isinstance(raw, bytes) else str(raw)
+    return text.split("\x00", 1)[0]
 
 
 def _signing_now() -> int:
@@ -152,6 +183,12 @@ class FakeSettings:
     """Multiplies the stack's re-request and timeout timers (tests shrink the 8 s / 5 s waits)."""
     terrain_spacing_m: int = 100
     """ArduPilot's TERRAIN_SPACING: the grid it requests for terrain-frame items."""
+    prearm_failure: str | None = None
+    """A failing pre-arm check's text ("Compass not calibrated"): arming is refused with it."""
+    uid: int | None = None
+    """AUTOPILOT_VERSION.uid (None: one of its own; two fakes given one uid act as one board)."""
+    answers_autopilot_version: bool = True
+    """False: ignore requests for AUTOPILOT_VERSION, as some old or stripped stacks do."""
 
     def __post_init__(self) -> None:
         if self.flavor not in ("ardupilot", "px4"):
@@ -216,6 +253,8 @@ class FakeCounters:
     acks_sent: list[tuple[int, int]] = field(default_factory=list)
     """(MAV_MISSION_RESULT, mission_type) of every MISSION_ACK sent, in order."""
     statustexts: list[str] = field(default_factory=list)
+    commands: Counter[int] = field(default_factory=Counter)
+    """COMMAND_LONG / COMMAND_INT commands received, by MAV_CMD number."""
     ignored: Counter[str] = field(default_factory=Counter)
     """Messages dropped on purpose, by type (PX4: mission messages addressed to system 0)."""
 
@@ -322,7 +361,10 @@ class FakeAutopilot:
         self._next_home_s = 0.0
         self._next_sim_s = 0.0
         self.current_seq = 0
-        self.armed = False
+        self.modes = ModeState.initial(s.flavor)
+        """Flight mode and arming, changed only by the stack's own rules (sitl_fakes.modes)."""
+        self.uid = s.uid if s.uid is not None else (os.getpid() << 24) | next(_UIDS)
+        self.params = FakeParams.defaults(s.flavor, s.sysid)
         self._flight: FlightSim | None = None
         self.flight_state = "idle"
         """``idle``, ``flying``, ``landed`` or ``complete``."""
@@ -399,6 +441,19 @@ class FakeAutopilot:
                 for i, it in enumerate(items)
             ]
 
+    def pilot_arm(self) -> bool:
+        """The pilot arms with the RC switch (not over MAVLink): the stack's own pre-arm and
+        mode rules decide, as for COMPONENT_ARM_DISARM; False (and the stack's text) if refused."""
+        with self._lock:
+            before = (self.modes.name, self.modes.armed)
+            answer = self.modes.arm(
+                prearm_failure=self.settings.prearm_failure,
+                mission_ready=self._mission_ready(),
+                flying=self._flying,
+            )
+            self._after(answer, time.monotonic(), before)
+            return answer.ok
+
     def reboot(self, duration_s: float | None = None) -> None:
         """Power-cycle: drop the transfer and queued output, stay silent for ``duration_s``."""
         with self._lock:
@@ -407,7 +462,7 @@ class FakeAutopilot:
             self._lane_out.clear()
             self._lane_in.clear()
             self._flight = None
-            self.armed = False
+            self.modes = ModeState.initial(self.settings.flavor)
             self.flight_state = "idle"
             self.current_seq = 0
             wait_s = self.settings.reboot_s if duration_s is None else duration_s
@@ -620,24 +675,25 @@ class FakeAutopilot:
             outbound.pushed,
         )
 
+    @property
+    def armed(self) -> bool:
+        return self.modes.armed
+
+    @property
+    def last_text(self) -> str:
+        """The last STATUSTEXT the vehicle sent ("" if none): why it refused, when it did."""
+        return self.counters.statustexts[-1] if self.counters.statustexts else ""
+
     def _heartbeat(self, now_s: float) -> None:
         base_mode = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-        if self.armed:
+        if self.modes.armed:
             base_mode |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
         autopilot = (
             mavlink.MAV_AUTOPILOT_PX4 if self._is_px4 else mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
         )
-        flying = self.flight_state == "flying"
-        status = MAV_STATE_ACTIVE if flying else MAV_STATE_STANDBY
-        if self._is_px4:  # AUTO_MISSION while flying the mission, AUTO_LOITER otherwise
-            sub_mode = PX4_SUB_MODE_AUTO_MISSION if flying else PX4_SUB_MODE_AUTO_LOITER
-            custom_mode = (PX4_MAIN_MODE_AUTO << PX4_MAIN_MODE_SHIFT) | (
-                sub_mode << PX4_SUB_MODE_SHIFT
-            )
-        else:
-            custom_mode = AP_COPTER_MODE_AUTO if flying else AP_COPTER_MODE_STABILIZE
+        status = MAV_STATE_ACTIVE if self.flight_state == "flying" else MAV_STATE_STANDBY
         msg = self._mav.heartbeat_encode(
-            mavlink.MAV_TYPE_QUADROTOR, autopilot, base_mode, custom_mode, status
+            mavlink.MAV_TYPE_QUADROTOR, autopilot, base_mode, self.modes.custom_mode, status
         )
         self._send(msg, None, now_s)
 
@@ -702,30 +758,56 @@ class FakeAutopilot:
             elif event.kind == "finished":
                 self.flight_state = flight.state
                 log.info("mission finished: %s", flight.state)
-                self.armed = flight.state != "landed"
+                if flight.state == "landed":
+                    self.modes.landed()
                 self._flight = None
                 self._mission_current(now_s)
                 self.flight_finished.set()
         self.position = flight.position
 
-    def _start_mission(self, first_seq: int, last_seq: int, now_s: float) -> bool:
+    def _mission_present(self) -> bool:
         items = self._lists[MissionType.MISSION]
         lo = 0 if self._is_px4 else 1
-        start = max(lo, self.current_seq if first_seq == 0 and last_seq == 0 else first_seq)
-        if len(items) <= lo or start >= len(items) or self._get(MissionType.MISSION) is not None:
+        return len(items) > lo and self._get(MissionType.MISSION) is None
+
+    def _starts_with_takeoff(self) -> bool:
+        lo = 0 if self._is_px4 else 1
+        for item in self._lists[MissionType.MISSION][lo:]:
+            if item.command in (MavCmd.NAV_TAKEOFF, MavCmd.NAV_VTOL_TAKEOFF):
+                return True
+            if item.command < NAV_COMMANDS_END:  # the first navigation command decides
+                return False
+        return False
+
+    def _mission_ready(self) -> bool:
+        """Whether the stack would fly the stored mission from the ground now."""
+        if not self._mission_present():
             return False
+        if self._is_px4:
+            return True
+        return not self.modes.armed or self._starts_with_takeoff()
+
+    @property
+    def _flying(self) -> bool:
+        return self.flight_state == "flying"
+
+    def _take_off(self, now_s: float) -> None:
+        """An armed vehicle in its mission mode on the ground: fly from the current item."""
+        items = self._lists[MissionType.MISSION]
+        lo = 0 if self._is_px4 else 1
+        start = max(lo, self.current_seq)
+        if start >= len(items):
+            start = lo
         home = Position(self.settings.home[0], self.settings.home[1], 0.0)
         self._flight = FlightSim(
             items, home, self.settings.home[2], self.settings.cruise_speed_m_s, start
         )
         self.flight_finished.clear()
         self.reached = []
-        self.armed = True
         self.flight_state = "flying"
         self.position = home
         self._next_sim_s = now_s
-        log.info("mission started at item %d of %d: armed, taking off", start, len(items) - 1)
-        return True
+        log.info("mission started at item %d of %d: taking off", start, len(items) - 1)
 
     # ----------------------------------------------------------------- readback quirks
     def _readback(self, item: MissionItem, as_float: bool = False) -> MissionItem:
@@ -1105,34 +1187,152 @@ class FakeAutopilot:
         self._set_current(int(msg.seq), now_s)
 
     def _on_command_long(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        params = (
+            msg.param1,
+            msg.param2,
+            msg.param3,
+            msg.param4,
+            msg.param5,
+            msg.param6,
+            msg.param7,
+        )
+        self._command(msg, params, peer, now_s)
+
+    def _on_command_int(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        # Both stacks take the commands a ground station sends for missions in either form.
+        params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.x, msg.y, msg.z)
+        self._command(msg, params, peer, now_s)
+
+    def _on_set_mode(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        """The legacy SET_MODE message: no acknowledgement but the next heartbeat."""
+        custom = int(msg.custom_mode)
+        if self._is_px4:
+            main, sub = (custom >> 16) & 0xFF, (custom >> 24) & 0xFF
+        else:
+            main, sub = custom, 0
+        before = (self.modes.name, self.modes.armed)
+        answer = self.modes.set_mode(
+            int(msg.base_mode), main, sub, mission_ready=self._mission_ready(), flying=self._flying
+        )
+        self._after(answer, now_s, before)
+
+    def _after(self, answer: Answer, now_s: float, before: tuple[str, bool]) -> None:
+        """What follows a command: the stack's text, and a take-off when it decided one."""
+        mode, armed = self.modes.name, self.modes.armed
+        if (mode, armed) != before:
+            log.info("%s in %s", "armed" if armed else "disarmed", mode)
+        elif not answer.ok:
+            log.info("refused: %s", answer.text or f"MAV_RESULT {answer.result}")
+        if answer.text:
+            severity = mavlink.MAV_SEVERITY_INFO if answer.ok else mavlink.MAV_SEVERITY_CRITICAL
+            self._text(answer.text, now_s, severity)
+        if answer.takeoff:
+            self._take_off(now_s)
+        self._heartbeat(now_s)  # both stacks show a new mode or arming state at once
+
+    def _command(self, msg: Any, params: tuple[float, ...], peer: PeerKey, now_s: float) -> None:
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         if msg.target_component not in (0, self.settings.compid):
             return
         cmd = int(msg.command)
+        self.counters.commands[cmd] += 1
+        before = (self.modes.name, self.modes.armed)
+        p1, p2, p3 = (_finite_or_zero(v) for v in params[:3])
+        answer: Answer | None = None
+        reply: Any = None
         if cmd == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
-            ok = self._set_current(int(msg.param1), now_s)
+            ok = self._set_current(int(p1), now_s)
+            answer = Answer(mavlink.MAV_RESULT_ACCEPTED if ok else mavlink.MAV_RESULT_FAILED)
         elif cmd == mavlink.MAV_CMD_MISSION_START:
-            ok = self._start_mission(int(msg.param1), int(msg.param2), now_s)
-        elif cmd == mavlink.MAV_CMD_GET_HOME_POSITION or (
-            cmd == mavlink.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == MSG_ID_HOME_POSITION
-        ):
-            self._send(
-                self._mav.command_ack_encode(cmd, mavlink.MAV_RESULT_ACCEPTED, 0, 0, *src),
-                peer,
-                now_s,
+            answer = self.modes.mission_start(
+                int(p1),
+                int(p2),
+                total=len(self._lists[MissionType.MISSION]),
+                mission_ready=self._mission_ready(),
+                prearm_failure=self.settings.prearm_failure,
+                flying=self._flying,
             )
-            self._home_position(now_s)
-            return
+        elif cmd == mavlink.MAV_CMD_DO_SET_MODE:
+            answer = self.modes.set_mode(
+                int(p1), int(p2), int(p3), mission_ready=self._mission_ready(), flying=self._flying
+            )
         elif cmd == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
-            ok = self.flight_state != "flying" or msg.param1 >= 1
-            if ok:
-                self.armed = msg.param1 >= 1
+            if p1 >= 1:
+                answer = self.modes.arm(
+                    prearm_failure=self.settings.prearm_failure,
+                    mission_ready=self._mission_ready(),
+                    flying=self._flying,
+                )
+            else:
+                answer = self.modes.disarm(flying=self._flying, force=int(p2) == FORCE_DISARM_MAGIC)
+        elif cmd == mavlink.MAV_CMD_GET_HOME_POSITION or (
+            cmd == mavlink.MAV_CMD_REQUEST_MESSAGE and int(p1) == MSG_ID_HOME_POSITION
+        ):
+            answer, reply = Answer(mavlink.MAV_RESULT_ACCEPTED), self._home_position
+        elif (
+            cmd == mavlink.MAV_CMD_REQUEST_MESSAGE and int(p1) == MSG_ID_AUTOPILOT_VERSION
+        ) or cmd == MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            if not self.settings.answers_autopilot_version:
+                return
+            answer, reply = Answer(mavlink.MAV_RESULT_ACCEPTED), self._autopilot_version
+        elif (
+            cmd == mavlink.MAV_CMD_REQUEST_MESSAGE and int(p1) == MSG_ID_PROTOCOL_VERSION
+        ) or cmd == MAV_CMD_REQUEST_PROTOCOL_VERSION:
+            answer, reply = Answer(mavlink.MAV_RESULT_ACCEPTED), self._protocol_version
+        elif cmd == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
+            answer = Answer(mavlink.MAV_RESULT_ACCEPTED)  # rates stay the stack's own
         else:
-            result = mavlink.MAV_RESULT_UNSUPPORTED
-            self._send(self._mav.command_ack_encode(cmd, result, 0, 0, *src), peer, now_s)
-            return
-        result = mavlink.MAV_RESULT_ACCEPTED if ok else mavlink.MAV_RESULT_FAILED
-        self._send(self._mav.command_ack_encode(cmd, result, 0, 0, *src), peer, now_s)
+            answer = Answer(mavlink.MAV_RESULT_UNSUPPORTED)
+        self._send(self._mav.command_ack_encode(cmd, answer.result, 0, 0, *src), peer, now_s)
+        if reply is not None:
+            reply(now_s)
+        if cmd in (
+            mavlink.MAV_CMD_MISSION_START,
+            mavlink.MAV_CMD_DO_SET_MODE,
+            mavlink.MAV_CMD_COMPONENT_ARM_DISARM,
+        ):
+            self._after(answer, now_s, before)
+
+    def _autopilot_version(self, now_s: float) -> None:
+        major, minor, patch = PX4_FIRMWARE if self._is_px4 else AP_FIRMWARE
+        version = (major << 24) | (minor << 16) | (patch << 8) | FIRMWARE_TYPE_OFFICIAL
+        caps = AUTOPILOT_CAPABILITIES
+        if not self._is_px4:
+            caps |= mavlink.MAV_PROTOCOL_CAPABILITY_TERRAIN
+        msg = self._mav.autopilot_version_encode(
+            caps, version, 0, 0, 0, bytes(8), bytes(8), bytes(8), 0, 0, self.uid, bytes(18)
+        )
+        self._send(msg, None, now_s)
+
+    def _protocol_version(self, now_s: float) -> None:
+        msg = self._mav.protocol_version_encode(
+            MAVLINK_VERSION_200, 100, MAVLINK_VERSION_200, bytes(8), bytes(8)
+        )
+        self._send(msg, None, now_s)
+
+    # ----------------------------------------------------------------- parameters
+    def _param_value(self, index: int, peer: PeerKey, now_s: float) -> None:
+        name, value = self.params.at(index)
+        msg = self._mav.param_value_encode(
+            name.encode(), value, mavlink.MAV_PARAM_TYPE_REAL32, len(self.params), index
+        )
+        self._send(msg, peer, now_s)
+
+    def _on_param_request_list(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        for index in range(len(self.params)):
+            self._param_value(index, peer, now_s)
+
+    def _on_param_request_read(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        index = int(msg.param_index)
+        if index < 0:
+            index = self.params.index_of(_param_name(msg.param_id))
+        if 0 <= index < len(self.params):
+            self._param_value(index, peer, now_s)
+
+    def _on_param_set(self, msg: Any, peer: PeerKey, now_s: float) -> None:
+        index = self.params.set(_param_name(msg.param_id), float(msg.param_value))
+        if index >= 0:  # both stacks answer a set with the value they now hold
+            self._param_value(index, peer, now_s)
 
     def _on_heartbeat(self, msg: Any, peer: PeerKey, now_s: float) -> None:
         self._peers[peer] = now_s

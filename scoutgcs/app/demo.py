@@ -113,6 +113,7 @@ def run_demo(
     from scoutgcs.app.outputs import outcome_note, plan_picture, write_plan_outputs
     from scoutgcs.app.pathfile import PathFile, write_path_json
     from scoutgcs.app.pipeline import plan_outcome
+    from scoutgcs.errors import TransferFailed
     from scoutgcs.link import connect, upload
     from scoutgcs.link.flight import start_mission, watch_mission
     from scoutgcs.maps import load_map
@@ -182,6 +183,9 @@ def run_demo(
             say("uploading the mission and geofence, then verifying them by download")
             kinds = [MissionType.MISSION] + ([MissionType.FENCE] if mission.fence else [])
             report.upload = upload(conn, mission, kinds, verify=True, progress=progress)
+            say("the pilot arms the vehicle (scoutgcs never arms one)")
+            if not fake.pilot_arm():
+                raise TransferFailed(f"the simulated vehicle refused to arm: {fake.last_text}")
             say("starting the mission and watching the flight")
             start_mission(conn)
             report.flight = watch_mission(

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from scoutgcs.config import LinkSettings
+from scoutgcs.config import LINK_HEARTBEAT_INTERVAL_S, LinkSettings
 from scoutgcs.errors import TransferFailed
 from scoutgcs.link.client import Session, _session
 from scoutgcs.link.connection import Connection
@@ -20,6 +20,10 @@ from scoutgcs.mission.items import MissionItem
 
 MISSION_STATE_COMPLETE = 5
 """MISSION_STATE_COMPLETE in MISSION_CURRENT.mission_state."""
+MAV_MODE_FLAG_SAFETY_ARMED = 128
+"""HEARTBEAT.base_mode bit set while the motors are armed."""
+ARMED_STATE_WAIT_HEARTBEATS = 2.5
+"""Heartbeat periods to wait for the vehicle's arming state before starting a mission."""
 
 
 @dataclass
@@ -38,9 +42,44 @@ class FlightReport:
     final_rel_alt_m: float | None = None
 
 
-def start_mission(conn: Connection | Session, settings: LinkSettings | None = None) -> None:
-    """Send MISSION_START until the vehicle acknowledges it; :class:`TransferFailed` if refused."""
+def vehicle_armed(conn: Connection | Session, settings: LinkSettings | None = None) -> bool | None:
+    """The arming state in the vehicle's next heartbeat; None if no heartbeat came in time."""
     session = _session(conn, settings)
+    link = session.conn
+    seen: list[bool] = []
+
+    def on_raw(raw: object, _mav: object) -> None:
+        if getattr(raw, "get_type", lambda: "")() == "HEARTBEAT":
+            seen.append(bool(int(getattr(raw, "base_mode", 0)) & MAV_MODE_FLAG_SAFETY_ARMED))
+
+    link.listeners.append(on_raw)
+    try:
+        deadline_s = link.now_s() + ARMED_STATE_WAIT_HEARTBEATS * LINK_HEARTBEAT_INTERVAL_S
+        while not seen and (left_s := deadline_s - link.now_s()) > 0:
+            session._note(link.recv(left_s))
+    finally:
+        link.listeners.remove(on_raw)
+    return seen[-1] if seen else None
+
+
+def start_mission(conn: Connection | Session, settings: LinkSettings | None = None) -> None:
+    """Send MISSION_START until the vehicle acknowledges it; :class:`TransferFailed` if refused.
+
+    scoutgcs never arms a vehicle, and PX4 arms itself on MISSION_START, so a vehicle that is not
+    armed is refused before anything is sent: the pilot arms it, then the mission is started.
+    """
+    session = _session(conn, settings)
+    armed = vehicle_armed(session)
+    if armed is None:
+        raise TransferFailed(
+            "start mission: no heartbeat from the vehicle, so its arming state is unknown; "
+            "nothing was sent"
+        )
+    if not armed:
+        raise TransferFailed(
+            "start mission: the vehicle is disarmed. scoutgcs never arms a vehicle: arm it "
+            "(RC switch or your ground station), then start the mission; nothing was sent"
+        )
     machine = session.run(StartMission(session.settings, session.rtt))
     if machine.status is not TransferStatus.SUCCEEDED:
         raise TransferFailed(str(machine.diagnosis))

@@ -670,6 +670,8 @@ def test_mission_start_flies_the_items_and_lands(
         MissionItem(seq=4, frame=6, command=21, x=lat_e7 + 9000, y=lon_e7 + 9000, z=0.0),
     ]
     fake.set_stored(MissionType.MISSION, body)
+    if flavor == "ardupilot":  # ArduCopter's MISSION_START never arms; PX4's arms by itself
+        assert fake.pilot_arm()
     gcs = raw_gcs(fake.address)
     gcs.send(gcs.mav.command_long_encode(1, 1, 300, 0, 0, 0, 0, 0, 0, 0, 0))
     ack = gcs.recv("COMMAND_ACK")

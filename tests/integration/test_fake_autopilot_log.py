@@ -39,6 +39,7 @@ def test_the_fake_logs_the_connection_the_transfers_and_the_flight(
     mission = _short_flight()
     with connect(fake.connect_url, timeout_s=5.0) as conn:
         upload(conn, mission)
+        assert fake.pilot_arm()
         start_mission(conn)
         watch_mission(conn, mission.items, timeout_s=30.0)
     assert fake.flight_finished.wait(5.0)
@@ -47,7 +48,12 @@ def test_the_fake_logs_the_connection_the_transfers_and_the_flight(
     assert "upload of 5 mission items started" in said
     assert "upload complete: stored 5 mission items" in said
     assert "download of the mission list: 5 items" in said  # the verify readback
-    assert "mission started at item 1 of 4: armed, taking off" in said
+    assert "armed in STABILIZE" in said  # the pilot's switch
+    assert "disarmed in AUTO" not in said[: said.index("armed in STABILIZE")]
+    assert "mission started at item 1 of 4: taking off" in said
+    assert said.index("armed in STABILIZE") < said.index(
+        "mission started at item 1 of 4: taking off"
+    )
     assert [m for m in said if m.startswith("reached item")][-1] == "reached item 4 of 4"
     assert "mission finished: landed" in said
     # A sensible rate: one line per event, not per message (heartbeats, positions, items).

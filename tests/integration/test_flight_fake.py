@@ -11,6 +11,7 @@ from scoutgcs.errors import TransferFailed
 from scoutgcs.link.client import Session, upload
 from scoutgcs.link.connection import connect
 from scoutgcs.link.flight import start_mission, watch_mission
+from scoutgcs.link.messages import MAV_CMD_MISSION_START
 from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, Mission, MissionItem
 from tests.fakes_fixtures import fake_autopilot, link_proxy
 
@@ -45,6 +46,7 @@ def test_started_mission_is_followed_to_its_landing(
     with connect(url, timeout_s=5.0) as conn:
         session = Session(conn)  # the start reuses the upload's round trip: a lost ACK costs 0.1 s
         upload(session, mission)
+        assert fake.pilot_arm()
         start_mission(session)
         report = watch_mission(session, mission.items, timeout_s=30.0)
     assert report.finished and report.last_seq == 4
@@ -56,11 +58,27 @@ def test_started_mission_is_followed_to_its_landing(
 
 def test_start_without_a_mission_is_refused_by_name(fake_autopilot: Callable[..., Any]) -> None:
     fake = fake_autopilot(flavor="ardupilot")
+    assert fake.pilot_arm()
     with (
         connect(fake.connect_url, timeout_s=5.0) as conn,
         pytest.raises(TransferFailed, match="refused MISSION_START"),
     ):
         start_mission(conn)
+
+
+@pytest.mark.parametrize("flavor", ["ardupilot", "px4"])
+def test_a_disarmed_vehicle_is_never_sent_mission_start(
+    fake_autopilot: Callable[..., Any], flavor: str
+) -> None:
+    # PX4 arms itself on MISSION_START; scoutgcs leaves arming to the pilot on every stack.
+    fake = fake_autopilot(flavor=flavor, home=HOME_DEG)
+    mission = _short_flight()
+    with connect(fake.connect_url, timeout_s=5.0) as conn:
+        upload(conn, mission)
+        with pytest.raises(TransferFailed, match=r"disarmed\. scoutgcs never arms"):
+            start_mission(conn)
+    assert not fake.armed and fake.flight_state == "idle"
+    assert fake.counters.commands[MAV_CMD_MISSION_START] == 0
 
 
 def test_watch_gives_up_with_the_last_item_reached(fake_autopilot: Callable[..., Any]) -> None:
