@@ -64,12 +64,9 @@ PX4_SHARED_SLOT = -1
 PX4_FLOAT_FRAMES: dict[int, int] = {5: 0, 6: 3}
 """Frames PX4 reports in a float MISSION_ITEM (legacy MISSION_REQUEST): the non-_INT ones."""
 MSG_ID_AUTOPILOT_VERSION = 148
-MSG_ID_PROTOCOL_VERSION = 300
 MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
-MAV_CMD_REQUEST_PROTOCOL_VERSION = 519
 FORCE_DISARM_MAGIC = 21196
 """COMPONENT_ARM_DISARM param2 that forces a disarm in the air (both stacks)."""
-MAVLINK_VERSION_200 = 200
 AP_FIRMWARE = (4, 5, 7)
 PX4_FIRMWARE = (1, 15, 4)
 FIRMWARE_TYPE_OFFICIAL = 255
@@ -1275,10 +1272,6 @@ class FakeAutopilot:
             if not self.settings.answers_autopilot_version:
                 return
             answer, reply = Answer(mavlink.MAV_RESULT_ACCEPTED), self._autopilot_version
-        elif (
-            cmd == mavlink.MAV_CMD_REQUEST_MESSAGE and int(p1) == MSG_ID_PROTOCOL_VERSION
-        ) or cmd == MAV_CMD_REQUEST_PROTOCOL_VERSION:
-            answer, reply = Answer(mavlink.MAV_RESULT_ACCEPTED), self._protocol_version
         elif cmd == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
             answer = Answer(mavlink.MAV_RESULT_ACCEPTED)  # rates stay the stack's own
         else:
@@ -1301,12 +1294,6 @@ class FakeAutopilot:
             caps |= mavlink.MAV_PROTOCOL_CAPABILITY_TERRAIN
         msg = self._mav.autopilot_version_encode(
             caps, version, 0, 0, 0, bytes(8), bytes(8), bytes(8), 0, 0, self.uid, bytes(18)
-        )
-        self._send(msg, None, now_s)
-
-    def _protocol_version(self, now_s: float) -> None:
-        msg = self._mav.protocol_version_encode(
-            MAVLINK_VERSION_200, 100, MAVLINK_VERSION_200, bytes(8), bytes(8)
         )
         self._send(msg, None, now_s)
 
