@@ -160,7 +160,8 @@ def fence_lists(draw: st.DrawFn, max_polygons: int = 3) -> tuple[object, ...]:
 
 @st.composite
 def rally_lists(draw: st.DrawFn) -> tuple[object, ...]:
-    """Rally items as the readers build them: 5100, relative frame, mission_type 2."""
+    """Rally items as the readers build them: 5100, relative frame, autocontinue 0 (as QGC and
+    MAVSDK send them), mission_type 2."""
     from scoutgcs.mission.items import MavCmd, MavFrame, MissionItem, MissionType
 
     count = draw(st.integers(0, 4))
@@ -170,6 +171,7 @@ def rally_lists(draw: st.DrawFn) -> tuple[object, ...]:
             frame=MavFrame.GLOBAL_RELATIVE_ALT,
             command=MavCmd.NAV_RALLY_POINT,
             current=1 if i == 0 else 0,
+            autocontinue=0,
             x=draw(_LAT_E7),
             y=draw(_LON_E7),
             z=draw(_ALT),

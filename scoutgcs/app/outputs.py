@@ -44,7 +44,7 @@ __all__ = [
 
 PATH_SUFFIX = ".json"
 PICTURE_SUFFIX = ".png"
-MISSION_SUFFIXES = (".plan", ".waypoints", ".geojson", ".txt")
+MISSION_SUFFIXES = (".plan", ".waypoints", ".geojson", ".txt", ".kml", ".kmz")
 """Mission files by suffix; ".txt" is WPL, and "x.fence.txt" / "x.rally.txt" hold that list."""
 OUTPUT_SUFFIXES = (PATH_SUFFIX, *MISSION_SUFFIXES, PICTURE_SUFFIX)
 

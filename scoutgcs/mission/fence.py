@@ -70,6 +70,7 @@ def _fence_item(
         frame=MavFrame.GLOBAL,
         command=command,
         current=1 if seq == 0 else 0,
+        autocontinue=0,  # fence points do not sequence a flight (QGC, MAVSDK, ArduPilot: 0)
         param1=param1,
         x=deg2e7(lat_deg),
         y=deg2e7(lon_deg),
@@ -188,6 +189,7 @@ def rally_items(
             frame=MavFrame.GLOBAL_RELATIVE_ALT,
             command=MavCmd.NAV_RALLY_POINT,
             current=1 if i == 0 else 0,
+            autocontinue=0,  # rally points are not flown in sequence (QGC, MAVSDK: 0)
             x=deg2e7(float(lat_a[i])),
             y=deg2e7(float(lon_a[i])),
             z=wire_float(float(xyz[i, 2])),

@@ -8,7 +8,8 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 
 from scoutgcs.mission.formats import geojson, qgc_plan, qgc_wpl, read_mission
-from scoutgcs.mission.items import Mission, MissionType
+from scoutgcs.mission.formats.options import WriteOptions
+from scoutgcs.mission.items import Autopilot, Mission, MissionType, looks_like_home
 from tests.strategies import missions
 
 
@@ -24,8 +25,11 @@ def test_any_format_saved_under_an_uninformative_name_reads_back_the_same(
         path.write_text(module.dumps(mission), encoding="utf-8")
         assert read_mission(path) == mission
     if mission.items:
-        path.write_text(qgc_wpl.dumps(mission), encoding="utf-8")
+        path.write_text(qgc_wpl.dumps(mission, options=WriteOptions(loader="qgc")), "utf-8")
         assert read_mission(path, autopilot=mission.autopilot).items == mission.items
+        if not looks_like_home(mission.items[0]) or mission.autopilot == Autopilot.ARDUPILOT:
+            path.write_text(qgc_wpl.dumps(mission), encoding="utf-8")
+            assert read_mission(path, autopilot=mission.autopilot).items == mission.items
 
 
 @settings(suppress_health_check=[HealthCheck.function_scoped_fixture], max_examples=30)

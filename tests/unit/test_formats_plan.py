@@ -265,7 +265,7 @@ def test_ardupilot_writer_refuses_a_mission_without_a_home_placeholder():
 
 
 def test_registry_picks_the_format_by_suffix_case_insensitively():
-    from scoutgcs.mission.formats import format_for, geojson, qgc_wpl
+    from scoutgcs.mission.formats import format_for, geojson, kml, qgc_wpl
 
     assert format_for("a/b/m.PLAN") is qgc_plan
     assert format_for("m.waypoints") is qgc_wpl
@@ -273,8 +273,9 @@ def test_registry_picks_the_format_by_suffix_case_insensitively():
     assert format_for("m.TXT") is qgc_wpl
     assert format_for("m.Fence.txt") is qgc_wpl.FENCE_FILE
     assert format_for("m.rally.txt") is qgc_wpl.RALLY_FILE
-    with pytest.raises(MissionFormatError, match=r"m\.kml.*\.geojson, \.plan, .*\.waypoints"):
-        format_for("m.kml")
+    assert format_for("m.KMZ") is kml
+    with pytest.raises(MissionFormatError, match=r"m\.gpx.*\.geojson, \.kml, .*\.waypoints"):
+        format_for("m.gpx")
 
 
 def test_write_then_read_gives_back_the_mission_with_ordinary_permissions(tmp_path):

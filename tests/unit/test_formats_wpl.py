@@ -10,6 +10,7 @@ from hypothesis import given
 
 from scoutgcs.errors import InputError, MissionFormatError
 from scoutgcs.mission.formats import qgc_wpl
+from scoutgcs.mission.formats.options import WriteOptions
 from scoutgcs.mission.items import Autopilot, MavCmd, MissionType, looks_like_home
 from scoutgcs.mission.retarget import retarget
 from tests.strategies import missions, scout_mission
@@ -17,18 +18,48 @@ from tests.strategies import missions, scout_mission
 DATA = Path(__file__).resolve().parents[1] / "data" / "missions"
 
 
+FOR_QGC = WriteOptions(loader="qgc")
+
+
 @given(missions(with_fence=False))
 def test_loads_dumps_round_trips_exactly_nan_included(mission):
-    assert qgc_wpl.loads(qgc_wpl.dumps(mission), autopilot=mission.autopilot) == mission
+    """For QGC and Mission Planner a PX4 file keeps its planned home on line 0: all of it reads
+    back; the default (MAVProxy) form has no home line, so a PX4 mission reads back without one."""
+    assert qgc_wpl.loads(qgc_wpl.dumps(mission, options=FOR_QGC), autopilot=mission.autopilot) == (
+        mission
+    )
+    read = qgc_wpl.loads(qgc_wpl.dumps(mission), autopilot=mission.autopilot)
+    if mission.autopilot == Autopilot.ARDUPILOT:
+        assert read == mission
+    elif not (mission.items and looks_like_home(mission.items[0])):
+        # (A PX4 list that starts with what looks like a home line is read as having one.)
+        assert read.items == mission.items and not read.has_home
 
 
-@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
-def test_writer_matches_the_golden_file(autopilot):
-    golden = (DATA / f"scout_{autopilot}.waypoints").read_text(encoding="utf-8")
+@given(missions(with_fence=False))
+def test_every_file_has_one_current_line_and_no_lowercase_nan(mission):
+    for options in (FOR_QGC, WriteOptions(loader="mavproxy"), WriteOptions()):
+        rows = [ln.split("\t") for ln in qgc_wpl.dumps(mission, options=options).split("\n")[1:-1]]
+        assert sum(row[1] == "1" for row in rows) == (1 if rows else 0)
+        assert not any(field in ("nan", "-nan", "inf") for row in rows for field in row)
+
+
+@pytest.mark.parametrize(
+    ("autopilot", "name", "options"),
+    [
+        ("ardupilot", "scout_ardupilot.waypoints", WriteOptions()),
+        ("px4", "scout_px4.waypoints", FOR_QGC),
+        ("px4", "scout_px4_mavproxy.waypoints", WriteOptions()),
+    ],
+)
+def test_writer_matches_the_golden_file(autopilot, name, options):
+    golden = (DATA / name).read_text(encoding="utf-8")
     mission = scout_mission(autopilot, with_fence=False)
-    assert qgc_wpl.dumps(mission) == golden
+    assert qgc_wpl.dumps(mission, options=options) == golden
     ap = Autopilot.ARDUPILOT if autopilot == "ardupilot" else Autopilot.PX4
-    assert qgc_wpl.loads(golden, "golden", autopilot=ap) == mission
+    read = qgc_wpl.loads(golden, "golden", autopilot=ap)
+    assert read.items == mission.items
+    assert read == mission or not qgc_wpl.writes_home_line(mission, options)
 
 
 def test_layout_is_header_then_twelve_tab_separated_fields_with_lf_endings():
@@ -53,9 +84,18 @@ def test_ardupilot_line_0_is_item_0_the_home():
     assert lines[2].split("\t")[3] == str(int(MavCmd.NAV_TAKEOFF))
 
 
-def test_px4_line_0_is_the_home_line_and_not_an_item():
+def test_px4_line_0_is_the_takeoff_by_default_so_mavproxy_invents_no_waypoint():
     mission = scout_mission("px4", with_fence=False)
     lines = qgc_wpl.dumps(mission).split("\n")
+    assert len(lines) == len(mission.items) + 2
+    takeoff = lines[1].split("\t")
+    assert takeoff[:4] == ["0", "1", "3", "22"]
+    assert "MAVProxy" in (qgc_wpl.loader_note(mission) or "")
+
+
+def test_px4_for_qgc_line_0_is_the_home_line_and_not_an_item():
+    mission = scout_mission("px4", with_fence=False)
+    lines = qgc_wpl.dumps(mission, options=FOR_QGC).split("\n")
     assert len(lines) == len(mission.items) + 3
     home = lines[1].split("\t")
     assert home[3] == "16" and float(home[10]) == mission.home_alt_amsl_m
@@ -248,7 +288,7 @@ def test_a_fence_item_among_mission_items_is_refused_naming_its_line():
 
 @given(missions(autopilot=Autopilot.PX4, with_fence=False))
 def test_without_a_home_line_every_line_is_an_item(mission):
-    lines = qgc_wpl.dumps(mission).split("\n")
+    lines = qgc_wpl.dumps(mission, options=FOR_QGC).split("\n")
     del lines[1]  # the home line
     renumbered = "\n".join(
         [lines[0], *("\t".join([str(i), *ln.split("\t")[1:]]) for i, ln in enumerate(lines[1:-1]))]

@@ -1,8 +1,11 @@
 """Mission file formats, one module per format, joined in a registry by file suffix.
 
-Each format module is pure ``str <-> Mission``: ``dumps(mission, *, strict=False) -> str`` and
-``loads(text, source_name, *, autopilot=None) -> Mission``, plus ``SUFFIXES``, ``LISTS`` (which
-of the mission, fence and rally lists it holds) and ``HOLDS_FENCE``. This module adds the file
+Each format module is pure ``str <-> Mission``: ``dumps(mission, *, strict=False, options) -> str``
+and ``loads(text, source_name, *, autopilot=None) -> Mission``, plus ``SUFFIXES``, ``LISTS`` (which
+of the mission, fence and rally lists it holds) and ``HOLDS_FENCE``. A format written as bytes
+(KMZ) sets ``BINARY`` and adds ``dumpb(mission, suffix, *, strict, options) -> bytes``.
+:class:`~scoutgcs.mission.formats.options.WriteOptions` says which loader a file is for and what
+survey area it shows. This module adds the file
 edge: reading with one line per error, and atomic writing (a temporary file in the same
 directory, then ``os.replace``).
 
@@ -22,11 +25,13 @@ from typing import Protocol, cast
 
 import numpy as np
 
+from scoutgcs.atomic import write_atomically
 from scoutgcs.atomic import write_text_atomic as _write_text_atomic
 from scoutgcs.config import MissionSettings
 from scoutgcs.errors import MissionFormatError
 from scoutgcs.inputs import read_text_file
-from scoutgcs.mission.formats import geojson, mavproxy_text, qgc_plan, qgc_wpl
+from scoutgcs.mission.formats import geojson, kml, mavproxy_text, qgc_plan, qgc_wpl
+from scoutgcs.mission.formats.options import DEFAULT_OPTIONS, WriteOptions
 from scoutgcs.mission.geo import GeoOrigin
 from scoutgcs.mission.items import Autopilot, Mission, MissionItem, MissionType, expand_mission
 
@@ -38,7 +43,9 @@ class MissionFormat(Protocol):
     LISTS: tuple[MissionType, ...]
     HOLDS_FENCE: bool
 
-    def dumps(self, mission: Mission, *, strict: bool = False) -> str: ...
+    def dumps(
+        self, mission: Mission, *, strict: bool = False, options: WriteOptions = ...
+    ) -> str: ...
 
     def loads(
         self, text: str, source_name: str = ..., *, autopilot: Autopilot | None = None
@@ -49,6 +56,7 @@ _FORMATS: tuple[ModuleType | qgc_wpl.ListFile, ...] = (
     qgc_plan,
     qgc_wpl,
     geojson,
+    kml,
     qgc_wpl.FENCE_FILE,
     qgc_wpl.RALLY_FILE,
 )
@@ -142,6 +150,8 @@ def read_mission(path: str | os.PathLike[str], *, autopilot: Autopilot | None = 
     is ``scoutgcs clear``).
     """
     suffix = _suffix(path)
+    if getattr(REGISTRY.get(suffix), "BINARY", False):
+        return REGISTRY[suffix].loads("", str(path), autopilot=autopilot)
     text = read_text(path)
     if suffix in BY_CONTENT_SUFFIXES:
         reader = reader_for_content(text, str(path))
@@ -162,18 +172,56 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
     _write_text_atomic(path, text, error=MissionFormatError)
 
 
-def write_mission(path: str | os.PathLike[str], mission: Mission, *, strict: bool = False) -> None:
+def write_mission(
+    path: str | os.PathLike[str],
+    mission: Mission,
+    *,
+    strict: bool = False,
+    options: WriteOptions = DEFAULT_OPTIONS,
+) -> None:
     """Write ``mission`` in the format of ``path``'s suffix, atomically.
 
     With ``strict``, a format that cannot hold the fence or rally list refuses instead of
-    leaving them out.
+    leaving them out. ``options`` names the loader a file is for (``--for``) and the survey area
+    (``--qgc-survey``, KML).
     """
     fmt = format_for(path)
     try:
-        text = fmt.dumps(mission, strict=strict)
+        if getattr(fmt, "BINARY", False):
+            data: bytes = fmt.dumpb(  # type: ignore[attr-defined]
+                mission, _suffix(path), strict=strict, options=options
+            )
+        else:
+            text = fmt.dumps(mission, strict=strict, options=options)
     except MissionFormatError as exc:
         raise MissionFormatError(f"{path}: {exc}") from None
-    write_text_atomic(path, text)
+    if getattr(fmt, "BINARY", False):
+
+        def write(tmp: Path) -> None:
+            tmp.write_bytes(data)
+
+        write_atomically(path, write, error=MissionFormatError)
+    else:
+        write_text_atomic(path, text)
+
+
+def loader_notes(
+    path: str | os.PathLike[str], mission: Mission, options: WriteOptions = DEFAULT_OPTIONS
+) -> list[str]:
+    """What the summary should say about a file written for some loaders only (a PX4
+    ``.waypoints``), or about a QGC survey that QGC regenerates when edited."""
+    fmt = format_for(path)
+    out: list[str] = []
+    if fmt is REGISTRY[qgc_wpl.SUFFIXES[0]] and mission.items:
+        note = qgc_wpl.loader_note(mission, options)
+        if note:
+            out.append(f"{path}: {note}")
+    if fmt is REGISTRY[qgc_plan.SUFFIXES[0]] and options.qgc_complex:
+        out.append(
+            f"{path}: the survey is a QGC survey item flying our lanes; editing it in "
+            "QGroundControl regenerates QGC's own lanes, which know no obstacles"
+        )
+    return out
 
 
 def dropped_lists(path: str | os.PathLike[str], mission: Mission) -> tuple[str, ...]:
@@ -220,9 +268,11 @@ def mission_from_path(
 __all__ = [
     "REGISTRY",
     "MissionFormat",
+    "WriteOptions",
     "dropped_lists",
     "format_for",
     "lists_in_file",
+    "loader_notes",
     "mission_from_path",
     "notes",
     "read_mission",

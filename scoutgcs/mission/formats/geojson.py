@@ -22,6 +22,7 @@ from scoutgcs.config import GEOJSON_MATCH_TOL_DEG
 from scoutgcs.errors import InputError, MissionFormatError
 from scoutgcs.mission.fence import fence_shapes
 from scoutgcs.mission.formats._util import integer, json_float, number
+from scoutgcs.mission.formats.options import DEFAULT_OPTIONS, WriteOptions
 from scoutgcs.mission.formats.jsontext import json_object, parse_json_object
 from scoutgcs.mission.items import (
     Autopilot,
@@ -93,8 +94,10 @@ def _item_feature(item: MissionItem, list_name: str) -> dict[str, Any]:
     }
 
 
-def dumps(mission: Mission, *, strict: bool = False) -> str:
-    """The GeoJSON text for ``mission`` (every list; ``strict`` is unused)."""
+def dumps(
+    mission: Mission, *, strict: bool = False, options: WriteOptions = DEFAULT_OPTIONS
+) -> str:
+    """The GeoJSON text for ``mission`` (every list; ``strict`` and ``options`` are unused)."""
     features: list[dict[str, Any]] = []
     flight = [it for it in mission.items if it.located]
     if len(flight) >= 2:

@@ -128,6 +128,7 @@ def loads_rally(text: str, source_name: str = "<string>") -> Mission:
                     frame=MavFrame.GLOBAL_RELATIVE_ALT,
                     command=MavCmd.NAV_RALLY_POINT,
                     current=int(not items),
+                    autocontinue=0,
                     x=_degrees(fields[1], "latitude", where),
                     y=_degrees(fields[2], "longitude", where),
                     z=alt_m,

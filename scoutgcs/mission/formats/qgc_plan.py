@@ -1,7 +1,11 @@
 """QGroundControl ``.plan`` (JSON): mission v2, geoFence v2, rallyPoints v2 <-> :class:`Mission`.
 
 Writes what QGC and MAVSDK load (fileType "Plan", version 1, 7-element params with null for NaN,
-doJumpId, AltitudeMode/Altitude, full double precision). For ArduPilot, mission item 0 (the home
+doJumpId, AltitudeMode/Altitude, full double precision). The plan-wide altitude mode is the one
+every item flies (Mixed when they differ, as QGC itself saves it), and the cruise and hover
+speeds are the mission's own DO_CHANGE_SPEED (QGC copies them into the user's settings). With
+``WriteOptions.qgc_complex`` a survey's items go into a QGC ``survey`` ComplexItem
+(:mod:`~scoutgcs.mission.formats.qgc_transect`). For ArduPilot, mission item 0 (the home
 placeholder) is written as ``plannedHomePosition`` and comes back as item 0 on reading, as QGC and
 MAVSDK do. The reader accepts CRLF, unknown keys and the legacy SimpleItem forms, reads a survey's
 or corridor scan's expanded items, ignores version-1 geoFence/rallyPoints sections as QGC does
@@ -20,6 +24,8 @@ from scoutgcs.errors import InputError, MissionFormatError
 from scoutgcs.mission.fence import FenceCircle, FencePolygon, FenceShapes, fence_items, fence_shapes
 from scoutgcs.mission.formats._util import degrees2e7, integer, json_float, number
 from scoutgcs.mission.formats.jsontext import json_object, parse_json_object
+from scoutgcs.mission.formats.options import DEFAULT_OPTIONS, WriteOptions
+from scoutgcs.mission.formats.qgc_transect import survey_span, transect_item
 from scoutgcs.mission.items import (
     GLOBAL_FRAMES,
     Autopilot,
@@ -44,12 +50,15 @@ POLYGON_VERSION = 1
 CIRCLE_VERSION = 1
 GROUND_STATION = "scoutgcs"
 VEHICLE_TYPE_QUADROTOR = 2
+"""MAV_TYPE_QUADROTOR: scoutgcs plans rotorcraft (vertical take-off and landing, hover)."""
 CRUISE_SPEED_M_S = 15
 HOVER_SPEED_M_S = 5
+"""QGC's own defaults, written only for a mission without a DO_CHANGE_SPEED."""
 PARAM_COUNT = 7
 LEGACY_PARAM_COUNT = 4
 
 # QGC AltMode (QGroundControlQmlGlobal.h) for each frame with an altitude.
+ALT_MODE_MIXED = 0
 ALT_MODE_RELATIVE = 1
 ALT_MODE_ABSOLUTE = 2
 ALT_MODE_CALC_ABOVE_TERRAIN = 3
@@ -144,11 +153,56 @@ def _geofence(mission: Mission) -> dict[str, Any]:
     return out
 
 
-def dumps(mission: Mission, *, strict: bool = False) -> str:
-    """The ``.plan`` JSON text for ``mission`` (fence and rally included; ``strict`` is unused)."""
+def global_altitude_mode(items: tuple[MissionItem, ...]) -> int:
+    """QGC's ``globalPlanAltitudeMode``: the mode every item with an altitude flies, Mixed (0)
+    when they differ. QGC gives a new item the plan's mode, and copies the previous item's only
+    when the plan is Mixed (``MissionController::_insertSimpleMissionItemWorker``)."""
+    modes = {_ALT_MODE[MavFrame(it.frame)] for it in items if it.frame in _ALT_MODE}
+    if len(modes) == 1:
+        return modes.pop()
+    return ALT_MODE_MIXED if modes else ALT_MODE_RELATIVE
+
+
+def mission_speed_m_s(items: tuple[MissionItem, ...]) -> float | None:
+    """The speed the mission's first DO_CHANGE_SPEED sets (what ``--speed`` asked for)."""
+    for item in items:
+        if item.command == MavCmd.DO_CHANGE_SPEED and math.isfinite(item.param2):
+            if item.param2 > 0:
+                return float(item.param2)
+    return None
+
+
+def _plan_items(
+    items: tuple[MissionItem, ...], seq2jump: Mapping[int, int], options: WriteOptions
+) -> list[dict[str, Any]]:
+    """The mission's items as SimpleItems, or with a survey's span as one ComplexItem."""
+    written = [_simple_item(it, i + 1, seq2jump) for i, it in enumerate(items)]
+    if not options.qgc_complex or options.area is None:
+        return written
+    start, end = survey_span(items)
+
+    def wrapped(item: MissionItem, jump_id: int) -> dict[str, Any]:
+        # As QGC's MissionItem::save writes a ComplexItem's Items: no AltitudeMode keys.
+        out = _simple_item(item, jump_id, seq2jump)
+        for key in ("AltitudeMode", "Altitude", "AMSLAltAboveTerrain"):
+            out.pop(key, None)
+        return out
+
+    complex_item = transect_item(items[start:end], options.area, wrapped, start + 1)
+    return [*written[:start], complex_item, *written[end:]]
+
+
+def dumps(
+    mission: Mission, *, strict: bool = False, options: WriteOptions = DEFAULT_OPTIONS
+) -> str:
+    """The ``.plan`` JSON text for ``mission`` (fence and rally included; ``strict`` is unused).
+
+    ``options.qgc_complex`` writes the survey as a QGC ComplexItem around our own items.
+    """
     home, items = _home(mission)
     first_seq = len(mission.items) - len(items)
     seq2jump = {first_seq + i: i + 1 for i in range(len(items))}
+    speed_m_s = mission_speed_m_s(items)
     body = {
         "fileType": FILE_TYPE,
         "version": PLAN_VERSION,
@@ -157,11 +211,11 @@ def dumps(mission: Mission, *, strict: bool = False) -> str:
             "version": MISSION_VERSION,
             "firmwareType": int(mission.autopilot),
             "vehicleType": VEHICLE_TYPE_QUADROTOR,
-            "cruiseSpeed": CRUISE_SPEED_M_S,
-            "hoverSpeed": HOVER_SPEED_M_S,
-            "globalPlanAltitudeMode": ALT_MODE_RELATIVE,
+            "cruiseSpeed": CRUISE_SPEED_M_S if speed_m_s is None else speed_m_s,
+            "hoverSpeed": HOVER_SPEED_M_S if speed_m_s is None else speed_m_s,
+            "globalPlanAltitudeMode": global_altitude_mode(items),
             "plannedHomePosition": home,
-            "items": [_simple_item(it, i + 1, seq2jump) for i, it in enumerate(items)],
+            "items": _plan_items(items, seq2jump, options),
         },
         "geoFence": _geofence(mission),
         "rallyPoints": {
@@ -416,6 +470,7 @@ def _read_rally(root: Mapping[str, Any], notes: list[str]) -> tuple[MissionItem,
             frame=MavFrame.GLOBAL_RELATIVE_ALT,
             command=MavCmd.NAV_RALLY_POINT,
             current=1 if i == 0 else 0,
+            autocontinue=0,  # as QGC's RallyPointManager and MAVSDK send rally points
             x=degrees2e7(number(point[0], f"{where} latitude"), where),
             y=degrees2e7(number(point[1], f"{where} longitude"), where),
             z=number(point[2], f"{where} altitude", allow_null=True),

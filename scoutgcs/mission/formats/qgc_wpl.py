@@ -4,8 +4,17 @@ ArduPilot's own format.
 Twelve tab-separated fields per line (seq, current, frame, command, p1-p4, lat, lon, alt,
 autocontinue), LF endings. Latitude and longitude are written as exact decimal degE7 with 8
 places, so they read back to the same integer; other numbers use the shortest text that reads
-back exactly. Writers put the home on line 0 (for PX4 missions, which have no home item, it is
-only the planned home). Readers take line 0 as the home only when it looks like one
+back exactly, and an unset value is ``NaN`` (the spelling Mission Planner's ``double.Parse``, Qt,
+Python and C all read). One item is current.
+
+Line 0 is where loaders disagree. An ArduPilot mission's item 0 is its home placeholder, which
+every loader reads alike. A PX4 mission has no home item: QGroundControl and Mission Planner take
+line 0 as the home whatever it holds, while MAVProxy's ``wp load``, pymavlink and MAVSDK's
+importer keep it as an item (and would fly a planned-home line as a ground-level waypoint). No
+one form reads alike in all of them, so a PX4 file is written for one loader
+(:class:`~scoutgcs.mission.formats.options.WriteOptions` ``loader``): by default, and with
+``mavproxy``, the items from line 0 and no home line; with ``qgc`` or ``mp``, the planned home on
+line 0 and the items after it. Readers take line 0 as the home only when it looks like one
 (:func:`looks_like_home`); anything else there is a mission item. A file holds one list: a file of
 fence (5000-5004) or rally (5100) items reads into that list, and :class:`ListFile` writes one.
 The format names no autopilot: readers pass ``autopilot`` where it matters.
@@ -19,6 +28,7 @@ from dataclasses import replace
 from scoutgcs.config import WPL_MIN_DECIMALS
 from scoutgcs.errors import InputError, MissionFormatError
 from scoutgcs.mission.formats._util import degrees2e7, e7_text, float_text
+from scoutgcs.mission.formats.options import DEFAULT_OPTIONS, HOME_LINE_LOADERS, WriteOptions
 from scoutgcs.mission.items import (
     FENCE_COMMANDS,
     GLOBAL_FRAMES,
@@ -43,8 +53,17 @@ HEADER = "QGC WPL 110"
 FIELD_COUNT = 12
 
 
+UNSET_TEXT = "NaN"
+"""How an unset (NaN) value is written: .NET's invariant NaN symbol, which Mission Planner's
+``double.Parse`` needs (it refuses ``nan``); Qt, Python and C read it too."""
+
+
 def _line(fields: list[str]) -> str:
     return "\t".join(fields)
+
+
+def _number_text(value: float, min_decimals: int = 1) -> str:
+    return UNSET_TEXT if math.isnan(value) else float_text(value, min_decimals)
 
 
 def _item_line(item: MissionItem, file_seq: int) -> str:
@@ -59,10 +78,10 @@ def _item_line(item: MissionItem, file_seq: int) -> str:
             str(item.current),
             str(int(item.frame)),
             str(int(item.command)),
-            *(float_text(p) for p in item.params),
+            *(_number_text(p) for p in item.params),
             x,
             y,
-            float_text(item.z),
+            _number_text(item.z),
             str(item.autocontinue),
         ]
     )
@@ -70,7 +89,7 @@ def _item_line(item: MissionItem, file_seq: int) -> str:
 
 def _home_line(mission: Mission) -> str:
     def deg(value: float) -> str:
-        return float_text(value, WPL_MIN_DECIMALS)
+        return _number_text(value, WPL_MIN_DECIMALS)
 
     return _line(
         [
@@ -84,7 +103,7 @@ def _home_line(mission: Mission) -> str:
             "0",
             deg(mission.home_lat_deg),
             deg(mission.home_lon_deg),
-            float_text(mission.home_alt_amsl_m),
+            _number_text(mission.home_alt_amsl_m),
             "1",
         ]
     )
@@ -102,9 +121,35 @@ def _list_text(items: tuple[MissionItem, ...]) -> str:
     return "\n".join([HEADER, *(_item_line(item, item.seq) for item in items)]) + "\n"
 
 
-def dumps(mission: Mission, *, strict: bool = False) -> str:
+def writes_home_line(mission: Mission, options: WriteOptions = DEFAULT_OPTIONS) -> bool:
+    """Whether the file of ``mission`` has a planned-home line 0 before the items: a PX4 (or
+    generic) mission written for QGroundControl or Mission Planner. ArduPilot's item 0 is its
+    home already."""
+    return mission.autopilot != Autopilot.ARDUPILOT and options.loader in HOME_LINE_LOADERS
+
+
+def loader_note(mission: Mission, options: WriteOptions = DEFAULT_OPTIONS) -> str | None:
+    """One line for the summary when the file suits some loaders only (a PX4 mission)."""
+    if mission.autopilot == Autopilot.ARDUPILOT or not mission.items:
+        return None
+    if writes_home_line(mission, options):
+        return (
+            "PX4 .waypoints written for QGroundControl and Mission Planner (planned home on "
+            "line 0); MAVProxy and MAVSDK would fly that line as a waypoint: use --for mavproxy"
+        )
+    return (
+        "PX4 .waypoints written for MAVProxy, pymavlink and MAVSDK (items from line 0, no home "
+        "line); QGroundControl and Mission Planner drop line 0 as the home: use --for qgc or mp, "
+        "or the .plan"
+    )
+
+
+def dumps(
+    mission: Mission, *, strict: bool = False, options: WriteOptions = DEFAULT_OPTIONS
+) -> str:
     """The WPL text for the mission list (or the fence/rally list of a mission without one,
-    :func:`lists_written`); the lists left out raise with ``strict``."""
+    :func:`lists_written`); the lists left out raise with ``strict``. A PX4 mission's line 0
+    depends on ``options.loader`` (:func:`writes_home_line`)."""
     (kind,) = lists_written(mission)
     left_out = [
         (k.name.lower(), len(mission.items_of(k)))
@@ -120,11 +165,12 @@ def dumps(mission: Mission, *, strict: bool = False) -> str:
     if kind != MissionType.MISSION:
         return _list_text(mission.items_of(kind))
     lines = [HEADER]
-    if mission.autopilot == Autopilot.ARDUPILOT:
-        lines += [_item_line(item, item.seq) for item in mission.items]
-    else:
+    if writes_home_line(mission, options):
+        # The home line is the current one, as Mission Planner writes it; the items follow.
         lines.append(_home_line(mission))
-        lines += [_item_line(item, item.seq + 1) for item in mission.items]
+        lines += [_item_line(replace(item, current=0), item.seq + 1) for item in mission.items]
+    else:
+        lines += [_item_line(item, item.seq) for item in mission.items]
     return "\n".join(lines) + "\n"
 
 
@@ -322,7 +368,9 @@ class ListFile:
         self.SUFFIXES = (suffix,)
         self.LISTS = (kind,)
 
-    def dumps(self, mission: Mission, *, strict: bool = False) -> str:
+    def dumps(
+        self, mission: Mission, *, strict: bool = False, options: WriteOptions = DEFAULT_OPTIONS
+    ) -> str:
         """The WPL text of the ``kind`` list; the other lists raise with ``strict``."""
         others = [
             (k.name.lower(), len(mission.items_of(k)))
