@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     from scoutgcs.app.pipeline import PlannedPath, PlanOutcome
     from scoutgcs.app.render import PlanPicture
     from scoutgcs.maps.base import ObstacleMap
+    from scoutgcs.mission.formats.options import WriteOptions
     from scoutgcs.mission.geo import GeoOrigin
     from scoutgcs.mission.items import Mission
 
@@ -412,6 +413,7 @@ def write_plan_outputs(
     origin: GeoOrigin | None = None,
     mission_settings: MissionSettings | None = None,
     picture: Callable[[], PlanPicture] | None = None,
+    write_options: WriteOptions | None = None,
 ) -> PlanWriteResult:
     """Write ``planned`` to each output by suffix; every output is checked before any is written.
 
@@ -419,7 +421,8 @@ def write_plan_outputs(
     ``origin``); ``.png`` the picture (``picture`` builds it, by default from ``planned`` alone).
     """
     from scoutgcs.app.pathfile import PathFile, PathSettings, write_path_json
-    from scoutgcs.mission.formats import dropped_lists, format_for, write_mission
+    from scoutgcs.mission.formats import dropped_lists, format_for, loader_notes, write_mission
+    from scoutgcs.mission.formats.options import DEFAULT_OPTIONS
 
     paths = [Path(o) for o in outputs]
     _check_outputs(paths, origin)
@@ -455,7 +458,9 @@ def write_plan_outputs(
             render_plan(drawn, p)
         else:
             assert mission is not None
-            write_mission(p, mission)
+            options = write_options or DEFAULT_OPTIONS
+            write_mission(p, mission, options=options)
+            warnings.extend(loader_notes(p, mission, options))
             dropped = dropped_lists(p, mission)
             if dropped:
                 kind = format_for(p).SUFFIXES[0]

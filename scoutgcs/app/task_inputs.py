@@ -10,14 +10,16 @@ import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from scoutgcs.errors import ConfigError, InputError
+from scoutgcs.geodata.vector import VECTOR_SUFFIXES
 
 if TYPE_CHECKING:
     from shapely.geometry import Polygon
+    from shapely.geometry.base import BaseGeometry
 
     from scoutgcs.mission.geo import GeoOrigin
 
@@ -100,6 +102,14 @@ def parse_area(text: str, coords: str, origin: GeoOrigin | None) -> Polygon:
     if coords not in COORDS:
         raise ConfigError(f"--coords {coords!r} is not one of {', '.join(COORDS)}")
     path = Path(text)
+    if path.suffix.lower() in VECTOR_SUFFIXES:
+        area = vector_area_m(path, origin)
+        if area.geom_type != "Polygon":
+            raise InputError(
+                f"area {path}: {len(getattr(area, 'geoms', []))} separate polygons; survey one "
+                "area at a time (or join them into one polygon)"
+            )
+        return cast("Polygon", area)
     if path.suffix.lower() in GEOJSON_SUFFIXES:
         polys = [g for g in _geometries(_geojson(path, "area")) if g.get("type") == "Polygon"]
         if not polys:
@@ -129,6 +139,9 @@ def parse_sites(
     sites: list[tuple[float, float]] = []
     for value in values:
         path = Path(value)
+        if path.suffix.lower() in VECTOR_SUFFIXES:
+            sites.extend(vector_sites_m(path, origin))
+            continue
         if path.suffix.lower() in GEOJSON_SUFFIXES:
             points = [g for g in _geometries(_geojson(path, "sites")) if g.get("type") == "Point"]
             if not points:
@@ -141,3 +154,62 @@ def parse_sites(
         else:
             sites.append(parse_point(value, "--visit", coords, origin))
     return sites
+
+
+# --- KML, KMZ and shapefiles (scoutgcs.geodata.vector) ------------------------------------------
+
+
+def _vector_ring_m(coords: Any, origin: GeoOrigin | None, what: str) -> list[tuple[float, float]]:
+    return _to_local([(float(y), float(x)) for x, y, *_ in coords], origin, what)
+
+
+def vector_area_m(path: Path, origin: GeoOrigin | None) -> BaseGeometry:
+    """Every polygon of a KML, KMZ or shapefile in local metres, holes kept: one Polygon, or a
+    MultiPolygon when the file holds several that do not touch."""
+    from shapely.geometry import Polygon
+    from shapely.ops import unary_union
+    from shapely.validation import explain_validity
+
+    from scoutgcs.geodata.vector import read_vector
+
+    found = read_vector(path, "area")
+    polygons = found.polygons()
+    if not polygons:
+        raise InputError(f"area {path}: no polygon in the file (it holds {found.summary()})")
+    local = []
+    for number, polygon in enumerate(polygons):
+        what = f"area {path} polygon {number + 1}"
+        shell = _vector_ring_m(polygon.exterior.coords, origin, what)
+        holes = [_vector_ring_m(r.coords, origin, what) for r in polygon.interiors]
+        poly = Polygon(shell, holes)
+        if not poly.is_valid or poly.area <= 0:
+            raise InputError(f"{what}: not a simple polygon ({explain_validity(poly)})")
+        local.append(poly)
+    merged: BaseGeometry = unary_union(local) if len(local) > 1 else local[0]
+    return merged
+
+
+def vector_sites_m(path: Path, origin: GeoOrigin | None) -> list[tuple[float, float]]:
+    """Every point of a KML, KMZ or shapefile, in file order, as local (x, y) metres."""
+    from scoutgcs.geodata.vector import read_vector
+
+    found = read_vector(path, "sites")
+    points = found.points()
+    if not points:
+        raise InputError(f"sites {path}: no point in the file (it holds {found.summary()})")
+    return _to_local(points, origin, f"sites {path}")
+
+
+def vector_route_m(path: Path, origin: GeoOrigin | None) -> list[tuple[float, float]]:
+    """The one line of a KML, KMZ or shapefile (a route or corridor centre line) in local metres;
+    a file with several lines is refused rather than joined in a guessed order."""
+    from scoutgcs.geodata.vector import read_vector
+
+    found = read_vector(path, "route")
+    lines = found.lines()
+    if len(lines) != 1:
+        raise InputError(
+            f"route {path}: expected one line, found {len(lines)} (the file holds "
+            f"{found.summary()})"
+        )
+    return _to_local(lines[0], origin, f"route {path}")

@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from scoutgcs.app.render_tasks import TaskPicture
     from scoutgcs.app.task_mission import VertexAction
     from scoutgcs.maps.base import ObstacleMap
+    from scoutgcs.mission.formats.options import WriteOptions
     from scoutgcs.mission.geo import GeoOrigin
     from scoutgcs.mission.items import Mission
 
@@ -53,6 +54,7 @@ def write_task_outputs(
     origin: GeoOrigin | None,
     mission_settings: MissionSettings,
     picture: Callable[[], TaskPicture],
+    write_options: WriteOptions | None = None,
 ) -> tuple[list[Path], list[str]]:
     """Write every flight to each output; returns the files written and warnings to show."""
     from scoutgcs.app.outputs import (
@@ -64,7 +66,8 @@ def write_task_outputs(
     )
     from scoutgcs.app.pathfile import PathFile, PathSettings, write_path_json
     from scoutgcs.app.task_mission import task_mission
-    from scoutgcs.mission.formats import dropped_lists, write_mission
+    from scoutgcs.mission.formats import dropped_lists, loader_notes, write_mission
+    from scoutgcs.mission.formats.options import DEFAULT_OPTIONS
 
     paths = [Path(o) for o in outputs]
     _check_outputs(paths, origin)
@@ -110,7 +113,9 @@ def write_task_outputs(
                 )
             else:
                 assert mission is not None
-                write_mission(out, mission)
+                options = write_options or DEFAULT_OPTIONS
+                write_mission(out, mission, options=options)
+                warnings.extend(n for n in loader_notes(out, mission, options) if n not in warnings)
                 dropped = dropped_lists(out, mission)
                 if dropped:
                     warnings.append(

@@ -14,6 +14,7 @@ import sys
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
+from scoutgcs.cli import task_flags
 from scoutgcs.cli.plan_settings import map_origin, mission_settings_from_flags, parse_flag_point
 from scoutgcs.config import (
     COSTS,
@@ -144,10 +145,12 @@ def register(subparsers: Any) -> None:
         action="append",
         default=[],
         metavar="OUT",
-        help="output file by suffix: .json (path), .plan .waypoints .geojson (mission), .png",
+        help="output file by suffix: .json (path), .plan .waypoints .geojson (mission), "
+        ".kml .kmz (Google Earth), .png",
     )
     p.add_argument("--png", metavar="PIC.png", help="also draw the plan (same as -o PIC.png)")
     m = p.add_argument_group("mission (for .plan .waypoints .geojson; needs --origin)")
+    task_flags.add_loader_flag(m)
     m.add_argument(
         "--autopilot",
         choices=("ardupilot", "px4"),
@@ -416,7 +419,11 @@ def _plan(args: argparse.Namespace) -> int:
     written: list[str] = []
     try:
         result = write_plan_outputs(
-            outputs, planned, origin=origin, mission_settings=mission_settings
+            outputs,
+            planned,
+            origin=origin,
+            mission_settings=mission_settings,
+            write_options=task_flags.write_options(args),
         )
         written = [str(p) for p in result.written]
         for warning in result.warnings:

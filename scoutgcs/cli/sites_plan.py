@@ -96,6 +96,7 @@ def plan_sites(args: argparse.Namespace) -> int:
         origin=origin,
         mission_settings=mission,
         picture=lambda: sites_picture(job, m, raw, "Sites"),
+        write_options=task_flags.write_options(args),
     )
     for w in warnings:
         print(f"scoutgcs: warning: {w}", file=sys.stderr)

@@ -33,7 +33,8 @@ def register(subparsers: Any) -> None:
         "--area",
         required=True,
         metavar="AREA",
-        help='polygon "x,y;x,y;..." (local m; LAT,LON with --coords wgs84) or a GeoJSON file',
+        help='polygon "x,y;x,y;..." (local m; LAT,LON with --coords wgs84) or a GeoJSON, KML, '
+        "KMZ or shapefile (.shp, .zip)",
     )
     p.add_argument("--coords", choices=("local", "wgs84"), default="local", help="default local")
     p.add_argument("--start", required=True, metavar="X,Y", help="take-off and landing point")
@@ -73,6 +74,12 @@ def register(subparsers: Any) -> None:
     )
     task_flags.add_vehicle_flags(p)
     task_flags.add_mission_flags(p)
+    p.add_argument(
+        "--qgc-survey",
+        action="store_true",
+        help="write the survey in a .plan as a QGroundControl survey item flying our lanes "
+        "(editing it in QGC regenerates QGC's own lanes, which know no obstacles)",
+    )
     p.set_defaults(func=_survey)
 
 
@@ -154,6 +161,7 @@ def _survey(args: argparse.Namespace) -> int:
         origin=origin,
         mission_settings=mission,
         picture=lambda: survey_picture(job, m, "Survey"),
+        write_options=_write_options(args, job, request, origin, planner),
     )
     for w in warnings:
         print(f"scoutgcs: warning: {w}", file=sys.stderr)
@@ -161,6 +169,26 @@ def _survey(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(_summary(job, endurance, [str(p) for p in written])))
     return 0
+
+
+def _write_options(
+    args: argparse.Namespace, job: Any, request: Any, origin: Any, planner: Any
+) -> Any:
+    """The loader (``--for``), and the survey area for KML and ``--qgc-survey``."""
+    if origin is None:
+        return task_flags.write_options(args)
+    from scoutgcs.mission.formats.options import transect_area_from_local
+
+    s = job.survey
+    area = transect_area_from_local(
+        request.area,
+        origin,
+        lane_angle_deg=s.layout.angle_deg,
+        spacing_m=s.spacing_m,
+        trigger_distance_m=s.trigger_distance_m,
+        distance_to_surface_m=planner.scout_height_m,
+    )
+    return task_flags.write_options(args, area=area, qgc_complex=bool(args.qgc_survey))
 
 
 def _summary(job: Any, endurance: Any, written: list[str]) -> dict[str, Any]:

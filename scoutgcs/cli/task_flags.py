@@ -70,6 +70,7 @@ def add_mission_flags(p: Any) -> None:
         "--end", choices=("land", "rtl"), help="land at the end or return (default land)"
     )
     m.add_argument("--alt-frame", choices=("relative", "amsl"), help="default relative to home")
+    add_loader_flag(m)
     m.add_argument(
         "--fence",
         action=argparse.BooleanOptionalAction,
@@ -83,10 +84,29 @@ def add_mission_flags(p: Any) -> None:
         action="append",
         default=[],
         metavar="OUT",
-        help="output file by suffix: .json (path), .plan .waypoints .geojson (mission), .png",
+        help="output file by suffix: .json (path), .plan .waypoints .geojson (mission), "
+        ".kml .kmz (Google Earth), .png",
     )
     p.add_argument("--png", metavar="PIC.png", help="also draw the task (same as -o PIC.png)")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+
+
+def add_loader_flag(group: Any) -> None:
+    """``--for``: the tool a PX4 ``.waypoints`` file is for, where their rules differ."""
+    group.add_argument(
+        "--for",
+        dest="for_loader",
+        choices=("qgc", "mavproxy", "mp"),
+        help="PX4 .waypoints for QGroundControl or Mission Planner (planned home on line 0), or "
+        "for MAVProxy, pymavlink and MAVSDK (items from line 0; the default)",
+    )
+
+
+def write_options(args: argparse.Namespace, **extra: Any) -> Any:
+    """The :class:`~scoutgcs.mission.formats.options.WriteOptions` the flags ask for."""
+    from scoutgcs.mission.formats.options import WriteOptions
+
+    return WriteOptions(loader=getattr(args, "for_loader", None), **extra)
 
 
 def vehicle_and_planner(args: argparse.Namespace) -> tuple[VehicleLimits, PlannerSettings]:

@@ -34,7 +34,8 @@ if TYPE_CHECKING:
 
 __all__ = ["FOOTPRINT_SUFFIXES", "Building", "load_footprints", "read_buildings"]
 
-FOOTPRINT_SUFFIXES = (".geojson", ".osm")
+FOOTPRINT_SUFFIXES = (".geojson", ".osm", ".kml", ".kmz", ".shp", ".zip")
+"""GeoJSON and OSM are read here; KML, KMZ and (zipped) shapefiles by :mod:`.vector`."""
 _NUMBER = re.compile(r"^\s*([0-9]+(?:\.[0-9]*)?)\s*(m|metres|meters)?\s*$")
 _OUTLINE_POINTS = 16
 
@@ -142,9 +143,30 @@ def _osm_buildings(text: str, src: str) -> list[Building]:
     return out
 
 
+def _vector_buildings(path: Path) -> list[Building]:
+    """Footprints from a KML, KMZ or shapefile; heights from a ``height`` or ``building:levels``
+    attribute (a shapefile's or KML ExtendedData's), as for GeoJSON."""
+    from scoutgcs.errors import InputError
+    from scoutgcs.geodata.vector import read_vector
+
+    try:
+        found = read_vector(path, "building footprints")
+    except InputError as exc:
+        raise MapError(str(exc)) from None
+    out: list[Building] = []
+    for feature in found.of_kind("Polygon", "MultiPolygon"):
+        out.append(Building(feature.geometry, *_height(feature.properties)))
+    return out
+
+
 def read_buildings(path: Path) -> list[Building]:
-    """The building footprints of a GeoJSON or OSM file; MapError if there are none."""
+    """The building footprints of a GeoJSON, OSM, KML, KMZ or shapefile; MapError if none."""
     src = str(path)
+    if path.suffix.lower() in (".kml", ".kmz", ".shp", ".zip"):
+        buildings = _vector_buildings(path)
+        if not buildings:
+            raise MapError(f"{src}: no building footprints (polygons) in the file")
+        return buildings
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:

@@ -111,6 +111,30 @@ def test_mavproxy_wp_load_list_save_agrees_with_our_reading(
         _same(tuple(stored[1:]), list(back.items[1:]))
 
 
+@pytest.mark.parametrize("loader", ["mavproxy", "qgc"])
+def test_mavproxy_stores_a_px4_waypoints_file_for_it_with_no_invented_waypoint(
+    loader: str, mavproxy: object, tmp_path: Path
+) -> None:
+    """The default PX4 .waypoints (--for mavproxy) is stored item for item; the QGC form's
+    planned-home line would become a ground-level waypoint before the take-off."""
+    out = tmp_path / "px4.waypoints"
+    argv = ["plan", "--map", "builtin:city-block", "--start", "5,5", "--target", "215,215"]
+    argv += ["--origin", "47.3977,8.5456,488", "--autopilot", "px4", "--no-fence"]
+    assert main([*argv, "--for", loader, "-o", str(out)]) == EXIT_OK
+    ours = read_mission(out)
+    with FakeAutopilot(flavor="px4") as fake:
+        proxy = mavproxy(fake.connect_url)  # type: ignore[operator]
+        proxy.run(f"wp load {out}", r"Loaded \d+ waypoints")
+        if loader == "mavproxy":
+            stored = _wait_stored(fake, MissionType.MISSION, len(ours.items))
+            _same(ours.items, stored)
+            assert stored[0].command == 22  # the take-off, not a home line
+        else:
+            stored = _wait_stored(fake, MissionType.MISSION, len(ours.items))
+            assert stored[0].command == 16 and stored[0].frame == 0  # the invented waypoint
+            assert stored[1].command == 22
+
+
 def test_mavproxy_fence_and_rally_load_what_we_read_from_the_same_files(
     mavproxy: object, tmp_path: Path
 ) -> None:

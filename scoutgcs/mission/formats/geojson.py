@@ -22,8 +22,8 @@ from scoutgcs.config import GEOJSON_MATCH_TOL_DEG
 from scoutgcs.errors import InputError, MissionFormatError
 from scoutgcs.mission.fence import fence_shapes
 from scoutgcs.mission.formats._util import integer, json_float, number
-from scoutgcs.mission.formats.options import DEFAULT_OPTIONS, WriteOptions
 from scoutgcs.mission.formats.jsontext import json_object, parse_json_object
+from scoutgcs.mission.formats.options import DEFAULT_OPTIONS, WriteOptions
 from scoutgcs.mission.items import (
     Autopilot,
     MavCmd,

@@ -1,4 +1,4 @@
-"""KML and KMZ drawings of a mission, as QGroundControl's ``saveToKml`` makes them, for Google Earth.
+"""KML and KMZ drawings of a mission, as QGroundControl's ``saveToKml`` makes them (Google Earth).
 
 The document has QGC's parts (``KMLPlanDomDocument``): a "Flight Path" line at absolute altitude
 that goes straight up from home to the take-off altitude, and an "Items" folder with one extruded
@@ -16,6 +16,7 @@ import io
 import math
 import zipfile
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from scoutgcs.errors import MissionFormatError
 from scoutgcs.mission.fence import fence_shapes
@@ -29,6 +30,11 @@ from scoutgcs.mission.items import (
     MissionItem,
     MissionType,
 )
+
+if TYPE_CHECKING:
+    from fastkml import Placemark
+    from fastkml.geometry import Point
+    from fastkml.styles import StyleUrl
 
 SUFFIXES = (".kml", ".kmz")
 HOLDS_FENCE = True
@@ -105,7 +111,9 @@ def _circle(center_deg: tuple[float, float], radius_m: float) -> list[tuple[floa
     geod = Geod(ellps="WGS84")
     azimuths = [360.0 * k / CIRCLE_VERTICES for k in range(CIRCLE_VERTICES)]
     lat, lon = center_deg
-    lons, lats, _ = geod.fwd([lon] * len(azimuths), [lat] * len(azimuths), azimuths, [radius_m] * len(azimuths))
+    lons, lats, _ = geod.fwd(
+        [lon] * len(azimuths), [lat] * len(azimuths), azimuths, [radius_m] * len(azimuths)
+    )
     ring = list(zip(lons, lats, strict=True))
     return [*ring, ring[0]]
 
@@ -261,7 +269,7 @@ def _point_coords(
     return out
 
 
-def _rally_point(item: MissionItem, mission: Mission) -> object:
+def _rally_point(item: MissionItem, mission: Mission) -> Point:
     from fastkml.enums import AltitudeMode
     from fastkml.geometry import Point
     from pygeoif import geometry as geo
@@ -280,7 +288,7 @@ def _rally_point(item: MissionItem, mission: Mission) -> object:
     )
 
 
-def _area_placemark(area: TransectArea, style_url: object) -> object:
+def _area_placemark(area: TransectArea, style_url: StyleUrl) -> Placemark:
     from fastkml import Placemark
     from fastkml.enums import AltitudeMode
     from fastkml.geometry import Polygon

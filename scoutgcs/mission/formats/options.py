@@ -8,6 +8,7 @@ callers that know nothing of these options write the same files as before.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from scoutgcs.errors import ConfigError
 
@@ -64,3 +65,46 @@ class WriteOptions:
 
 
 DEFAULT_OPTIONS = WriteOptions()
+
+
+def qgc_grid_angle_deg(lane_angle_deg: float) -> float:
+    """QGC's survey ``angle`` (lane bearing, degrees clockwise from north, 0..180) for lanes at
+    ``lane_angle_deg`` (counter-clockwise from east, as the survey planner lays them)."""
+    return (90.0 - lane_angle_deg) % 180.0
+
+
+def transect_area_from_local(
+    area_m: object,
+    origin: object,
+    *,
+    lane_angle_deg: float,
+    spacing_m: float,
+    trigger_distance_m: float,
+    distance_to_surface_m: float,
+) -> TransectArea:
+    """The :class:`TransectArea` of a local-metre shapely (Multi)Polygon: its largest part's
+    outer ring and holes, in degrees (a QGC survey is one polygon)."""
+    import numpy as np
+
+    from scoutgcs.mission.geo import GeoOrigin, enu2geodetic
+
+    assert isinstance(origin, GeoOrigin)
+    parts = list(getattr(area_m, "geoms", [area_m]))
+    polygon = max(parts, key=lambda p: float(p.area))
+
+    def ring_deg(ring: Any) -> tuple[tuple[float, float], ...]:
+        xy = np.asarray(ring.coords, dtype=np.float64)[:-1, :2]
+        lat, lon, _ = enu2geodetic(np.column_stack([xy, np.zeros(len(xy))]), origin)
+        return tuple(
+            (float(a), float(b))
+            for a, b in zip(np.atleast_1d(lat), np.atleast_1d(lon), strict=True)
+        )
+
+    return TransectArea(
+        outline_deg=ring_deg(polygon.exterior),
+        holes_deg=tuple(ring_deg(r) for r in polygon.interiors),
+        angle_deg=qgc_grid_angle_deg(lane_angle_deg),
+        spacing_m=spacing_m,
+        trigger_distance_m=trigger_distance_m,
+        distance_to_surface_m=distance_to_surface_m,
+    )

@@ -166,9 +166,9 @@ def global_altitude_mode(items: tuple[MissionItem, ...]) -> int:
 def mission_speed_m_s(items: tuple[MissionItem, ...]) -> float | None:
     """The speed the mission's first DO_CHANGE_SPEED sets (what ``--speed`` asked for)."""
     for item in items:
-        if item.command == MavCmd.DO_CHANGE_SPEED and math.isfinite(item.param2):
-            if item.param2 > 0:
-                return float(item.param2)
+        speed = item.param2
+        if item.command == MavCmd.DO_CHANGE_SPEED and math.isfinite(speed) and speed > 0:
+            return float(speed)
     return None
 
 
