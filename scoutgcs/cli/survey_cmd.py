@@ -165,7 +165,13 @@ def _survey(args: argparse.Namespace) -> int:
     )
     for w in warnings:
         print(f"scoutgcs: warning: {w}", file=sys.stderr)
-    print(_summary_line(job, endurance, written), file=sys.stderr)
+    line = _summary_line(job, endurance, written)
+    if args.qgc_survey and any(str(p).lower().endswith(".plan") for p in written):
+        line += (
+            "; the .plan holds a QGC survey item flying these lanes: editing it in "
+            "QGroundControl regenerates QGC's own lanes, which know no obstacles"
+        )
+    print(line, file=sys.stderr)
     if args.json:
         print(json.dumps(_summary(job, endurance, [str(p) for p in written])))
     return 0

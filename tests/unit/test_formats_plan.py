@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -11,7 +12,7 @@ from hypothesis import given
 
 from scoutgcs.errors import InputError, MissionFormatError, MissionLimitError
 from scoutgcs.mission.formats import qgc_plan
-from scoutgcs.mission.items import Autopilot, MavCmd, Mission, MissionItem
+from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, Mission, MissionItem
 from tests.strategies import missions, scout_mission
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "missions"
@@ -353,3 +354,44 @@ def test_an_ardupilot_plan_without_a_planned_home_keeps_every_item_and_says_so()
         i.command for i in scout_mission("ardupilot").items[1:]
     ]
     assert any("without plannedHomePosition" in n for n in mission.extras["notes"])
+
+
+@pytest.mark.parametrize(("alt_frame", "mode"), [("relative", 1), ("amsl", 2)])
+def test_the_plan_altitude_mode_is_the_frame_every_item_flies(alt_frame, mode):
+    """QGC gives a new item the plan's mode, and copies the previous item's only when the plan is
+    Mixed (MissionController::_insertSimpleMissionItemWorker): an AMSL plan must say AMSL."""
+    import json
+
+    import numpy as np
+
+    from scoutgcs.config import MissionSettings
+    from scoutgcs.mission.geo import GeoOrigin
+    from scoutgcs.mission.items import expand_mission
+
+    pts = np.array([[0.0, 0.0, 30.0], [80.0, 10.0, 40.0], [120.0, 60.0, 30.0]])
+    settings = MissionSettings(alt_frame=alt_frame, autopilot="px4", speed_m_s=7.5)
+    mission = expand_mission(pts, GeoOrigin(47.0, 8.0, 500.0), settings)
+    body = json.loads(qgc_plan.dumps(mission))["mission"]
+    assert body["globalPlanAltitudeMode"] == mode
+    assert {it["AltitudeMode"] for it in body["items"] if "AltitudeMode" in it} == {mode}
+    # the speeds QGC copies into its settings are the ones the mission flies
+    assert body["cruiseSpeed"] == body["hoverSpeed"] == 7.5
+
+
+def test_a_plan_of_mixed_frames_says_mixed():
+    import json
+
+    mission = scout_mission("px4")
+    items = list(mission.items)
+    first = next(i for i, it in enumerate(items) if it.command == MavCmd.NAV_WAYPOINT)
+    items[first] = replace(items[first], frame=MavFrame.GLOBAL, z=items[first].z + 488.0)
+    mixed = replace(mission, items=tuple(items))
+    assert json.loads(qgc_plan.dumps(mixed))["mission"]["globalPlanAltitudeMode"] == 0
+
+
+def test_fence_and_rally_items_do_not_autocontinue_as_qgc_and_mavsdk_send_them():
+    mission = scout_mission("ardupilot")
+    assert mission.fence and mission.rally
+    assert {it.autocontinue for it in (*mission.fence, *mission.rally)} == {0}
+    back = qgc_plan.loads(qgc_plan.dumps(mission))
+    assert {it.autocontinue for it in (*back.fence, *back.rally)} == {0}

@@ -209,18 +209,13 @@ def loader_notes(
     path: str | os.PathLike[str], mission: Mission, options: WriteOptions = DEFAULT_OPTIONS
 ) -> list[str]:
     """What the summary should say about a file written for some loaders only (a PX4
-    ``.waypoints``), or about a QGC survey that QGC regenerates when edited."""
+    ``.waypoints``)."""
     fmt = format_for(path)
     out: list[str] = []
     if fmt is REGISTRY[qgc_wpl.SUFFIXES[0]] and mission.items:
         note = qgc_wpl.loader_note(mission, options)
         if note:
             out.append(f"{path}: {note}")
-    if fmt is REGISTRY[qgc_plan.SUFFIXES[0]] and options.qgc_complex:
-        out.append(
-            f"{path}: the survey is a QGC survey item flying our lanes; editing it in "
-            "QGroundControl regenerates QGC's own lanes, which know no obstacles"
-        )
     return out
 
 

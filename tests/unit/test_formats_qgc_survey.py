@@ -1,0 +1,215 @@
+"""--qgc-survey: the survey as a QGroundControl ``survey`` ComplexItem around our own items.
+
+QGC cannot run here, so its loader's rules are written down as a table, key by key, and every
+file we write is checked against it. Provenance (mavlink/qgroundcontrol, src/MissionManager/):
+
+- ``SurveyComplexItem::load`` / ``_loadV4V5``: version 2..5 (5 current), type, complexItemType,
+  entryLocation, angle, flyAlternateTransects (optional), splitConcavePolygons (version 5);
+  ``_saveCommon`` writes version 5.
+- ``QGCMapPolygon::loadFromJson`` (required): ``polygon``, an array of [lat, lon].
+- ``TransectStyleComplexItem::_load``: ``TransectStyleComplexItem`` object, version 2 (``_save``
+  writes 2), TurnAroundDistance, CameraTriggerInTurnAround, HoverAndCapture, Refly90Degrees,
+  CameraCalc, VisualTransectPoints and Items (required unless a preset), CameraShots; with
+  DistanceMode 3 also TerrainAdjustTolerance/MaxClimbRate/MaxDescentRate.
+- ``CameraCalc::load``: version 2 (1 is converted), CameraName, AdjustedFootprintSide,
+  AdjustedFootprintFrontal, DistanceToSurface, DistanceMode; a camera other than
+  "Manual (no camera specs)" also needs ValueSetIsDistance, ImageDensity, FrontalOverlap,
+  SideOverlap and the CameraSpec keys.
+- ``MissionItem::load`` (each of Items): type "SimpleItem", frame, command, autoContinue, params
+  (7 values, null for NaN), doJumpId (optional).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+from typing import Any
+
+import pytest
+
+from scoutgcs.mission.formats import qgc_plan
+from scoutgcs.mission.formats.options import TransectArea, WriteOptions, qgc_grid_angle_deg
+from scoutgcs.mission.items import MavCmd
+from tests.strategies import scout_mission
+
+NUMBER, STRING, BOOL, ARRAY, OBJECT = "number", "string", "bool", "array", "object"
+
+SURVEY_KEYS = {  # key: (type, required)
+    "version": (NUMBER, True),
+    "type": (STRING, True),
+    "complexItemType": (STRING, True),
+    "entryLocation": (NUMBER, True),
+    "angle": (NUMBER, True),
+    "flyAlternateTransects": (BOOL, False),
+    "splitConcavePolygons": (BOOL, True),
+    "polygon": (ARRAY, True),
+    "TransectStyleComplexItem": (OBJECT, True),
+}
+TRANSECT_KEYS = {
+    "version": (NUMBER, True),
+    "TurnAroundDistance": (NUMBER, True),
+    "CameraTriggerInTurnAround": (BOOL, True),
+    "HoverAndCapture": (BOOL, True),
+    "Refly90Degrees": (BOOL, True),
+    "CameraCalc": (OBJECT, True),
+    "VisualTransectPoints": (ARRAY, True),
+    "Items": (ARRAY, True),
+    "CameraShots": (NUMBER, True),
+}
+CAMERA_CALC_KEYS = {
+    "version": (NUMBER, True),
+    "CameraName": (STRING, True),
+    "AdjustedFootprintSide": (NUMBER, True),
+    "AdjustedFootprintFrontal": (NUMBER, True),
+    "DistanceToSurface": (NUMBER, True),
+    "DistanceMode": (NUMBER, True),
+}
+ITEM_KEYS = {
+    "type": (STRING, True),
+    "frame": (NUMBER, True),
+    "command": (NUMBER, True),
+    "autoContinue": (BOOL, True),
+    "params": (ARRAY, True),
+    "doJumpId": (NUMBER, False),
+}
+SUPPORTED = {"survey": (2, 5), "transect": (2, 2), "camera_calc": (1, 2)}
+MANUAL_CAMERA = "Manual (no camera specs)"
+CALC_ABOVE_TERRAIN = 3
+
+
+def _is(kind: str, value: Any) -> bool:
+    """QJsonValue's types: a JSON number is Double (bool is not a number in JSON)."""
+    return {
+        NUMBER: isinstance(value, int | float) and not isinstance(value, bool),
+        STRING: isinstance(value, str),
+        BOOL: isinstance(value, bool),
+        ARRAY: isinstance(value, list),
+        OBJECT: isinstance(value, dict),
+    }[kind]
+
+
+def _validate(obj: dict[str, Any], table: dict[str, tuple[str, bool]], where: str) -> None:
+    """JsonHelper::validateKeys: required keys present, every listed key of its type."""
+    for key, (kind, required) in table.items():
+        if key not in obj:
+            assert not required, f"{where}: missing required key {key!r}"
+            continue
+        assert _is(kind, obj[key]), f"{where}: {key!r} is not a {kind}: {obj[key]!r}"
+
+
+def qgc_loads_survey(item: dict[str, Any]) -> list[dict[str, Any]]:
+    """What QGC's loaders accept of a survey ComplexItem; returns its Items."""
+    _validate(item, SURVEY_KEYS, "survey")
+    lo, hi = SUPPORTED["survey"]
+    assert lo <= item["version"] <= hi and item["version"] == 5
+    assert (item["type"], item["complexItemType"]) == ("ComplexItem", "survey")
+    polygon = item["polygon"]
+    assert len(polygon) >= 3 and all(len(v) in (2, 3) for v in polygon)
+    assert all(-90 <= v[0] <= 90 and -180 <= v[1] <= 180 for v in polygon)
+    transect = item["TransectStyleComplexItem"]
+    _validate(transect, TRANSECT_KEYS, "TransectStyleComplexItem")
+    assert transect["version"] == 2
+    camera = transect["CameraCalc"]
+    _validate(camera, CAMERA_CALC_KEYS, "CameraCalc")
+    assert camera["version"] == 2
+    assert camera["CameraName"] == MANUAL_CAMERA  # else the camera-spec keys are needed
+    if camera["DistanceMode"] == CALC_ABOVE_TERRAIN:
+        for key in ("TerrainAdjustTolerance", "TerrainAdjustMaxClimbRate"):
+            assert _is(NUMBER, transect.get(key))
+    assert camera["DistanceMode"] in (1, 2, 3, 4)
+    assert all(len(p) in (2, 3) for p in transect["VisualTransectPoints"])
+    for i, sub in enumerate(transect["Items"]):
+        _validate(sub, ITEM_KEYS, f"Items[{i}]")
+        assert sub["type"] == "SimpleItem" and len(sub["params"]) == 7
+        assert all(p is None or _is(NUMBER, p) for p in sub["params"])
+    return list(transect["Items"])
+
+
+def _area() -> TransectArea:
+    return TransectArea(
+        outline_deg=((47.3978, 8.5457), (47.3986, 8.5457), (47.3986, 8.5480), (47.3978, 8.5480)),
+        holes_deg=(((47.3981, 8.5465), (47.3983, 8.5465), (47.3983, 8.5470)),),
+        angle_deg=qgc_grid_angle_deg(0.0),
+        spacing_m=22.4,
+        trigger_distance_m=12.5,
+        distance_to_surface_m=40.0,
+    )
+
+
+def _plan(autopilot: str) -> tuple[Any, dict[str, Any]]:
+    mission = scout_mission(autopilot)
+    text = qgc_plan.dumps(mission, options=WriteOptions(area=_area(), qgc_complex=True))
+    return mission, json.loads(text)
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_every_key_qgc_reads_is_there_with_its_type(autopilot):
+    _, plan = _plan(autopilot)
+    complex_items = [it for it in plan["mission"]["items"] if it["type"] == "ComplexItem"]
+    assert len(complex_items) == 1
+    wrapped = qgc_loads_survey(complex_items[0])
+    assert wrapped and all(sub["command"] != MavCmd.NAV_TAKEOFF for sub in wrapped)
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_reading_our_survey_plan_back_gives_the_same_flight(autopilot):
+    mission, plan = _plan(autopilot)
+    read = qgc_plan.loads(json.dumps(plan))
+    assert read == mission
+    # and the doJumpIds run on through the survey, as QGC numbers them
+    ids = [it.get("doJumpId") for it in plan["mission"]["items"] if it["type"] == "SimpleItem"]
+    inner = [
+        sub["doJumpId"]
+        for it in plan["mission"]["items"]
+        if it["type"] == "ComplexItem"
+        for sub in it["TransectStyleComplexItem"]["Items"]
+    ]
+    assert sorted(ids + inner) == list(range(1, len(ids) + len(inner) + 1))
+
+
+def test_the_survey_wraps_everything_between_the_speed_change_and_the_landing():
+    mission, plan = _plan("px4")
+    items = plan["mission"]["items"]
+    assert [it.get("command") for it in items[:2]] == [MavCmd.NAV_TAKEOFF, MavCmd.DO_CHANGE_SPEED]
+    assert items[2]["type"] == "ComplexItem" and items[-1]["command"] == MavCmd.NAV_LAND
+    wrapped = items[2]["TransectStyleComplexItem"]["Items"]
+    assert len(wrapped) == len(mission.items) - 3
+    points = items[2]["TransectStyleComplexItem"]["VisualTransectPoints"]
+    located = [s for s in wrapped if s["command"] == MavCmd.NAV_WAYPOINT]
+    assert points == [s["params"][4:6] for s in located]
+
+
+def test_the_camera_numbers_and_the_angle_are_qgcs_conventions():
+    _, plan = _plan("px4")
+    survey = next(it for it in plan["mission"]["items"] if it["type"] == "ComplexItem")
+    camera = survey["TransectStyleComplexItem"]["CameraCalc"]
+    assert (camera["AdjustedFootprintSide"], camera["AdjustedFootprintFrontal"]) == (22.4, 12.5)
+    assert camera["DistanceToSurface"] == 40.0 and camera["DistanceMode"] == 1  # relative
+    # lanes along east (0 deg counter-clockwise from east) run at bearing 90 in QGC
+    assert math.isclose(survey["angle"], 90.0)
+    assert math.isclose(qgc_grid_angle_deg(90.0), 0.0)
+    assert survey["polygon"] == [list(v) for v in _area().outline_deg]
+
+
+def test_a_mission_with_nothing_between_takeoff_and_landing_is_refused():
+    from scoutgcs.errors import MissionFormatError
+    from scoutgcs.mission.items import Mission
+
+    mission = scout_mission("px4")
+    kept = [it for it in mission.items if it.command != MavCmd.NAV_WAYPOINT]
+    bare = Mission(
+        items=tuple(replace(it, seq=i) for i, it in enumerate(kept)),
+        home_lat_deg=mission.home_lat_deg,
+        home_lon_deg=mission.home_lon_deg,
+        home_alt_amsl_m=mission.home_alt_amsl_m,
+        autopilot=mission.autopilot,
+    )
+    with pytest.raises(MissionFormatError, match="--qgc-survey: the mission has no waypoints"):
+        qgc_plan.dumps(bare, options=WriteOptions(area=_area(), qgc_complex=True))
+
+
+def test_the_default_stays_plain_items():
+    mission = scout_mission("px4")
+    plain = json.loads(qgc_plan.dumps(mission, options=WriteOptions(area=_area())))
+    assert all(it["type"] == "SimpleItem" for it in plain["mission"]["items"])
