@@ -71,15 +71,19 @@ def _absolute_m(item: MissionItem, mission: Mission) -> float | None:
     return float(item.z) + mission.home_alt_amsl_m
 
 
-def _flight(mission: Mission) -> tuple[list[tuple[float, float, float]], bool, list[MissionItem]]:
-    """(lon, lat, alt) of the flight path, whether its altitudes are absolute, and the items drawn
-    as points. The take-off rises straight up from home, as QGC draws it."""
+def _flight(
+    mission: Mission,
+) -> tuple[
+    list[tuple[float, float, float]], bool, list[tuple[MissionItem, tuple[float, float, float]]]
+]:
+    """(lon, lat, alt) of the flight path, whether its altitudes are absolute, and each item drawn
+    as a point with its coordinate. The take-off rises straight up from home, as QGC draws it;
+    a point that repeats the one before it is drawn once."""
     items = list(mission.items)
     if mission.autopilot == Autopilot.ARDUPILOT and items:
         items = items[1:]  # the home placeholder: drawn as the home
     located = [it for it in items if it.located]
     absolute = all(_absolute_m(it, mission) is not None for it in located)
-    coords: list[tuple[float, float, float]] = []
 
     def alt(item: MissionItem) -> float:
         value = _absolute_m(item, mission) if absolute else None
@@ -89,14 +93,23 @@ def _flight(mission: Mission) -> tuple[list[tuple[float, float, float]], bool, l
             return float(item.z) - mission.home_alt_amsl_m
         return float(item.z)
 
+    coords: list[tuple[float, float, float]] = []
+
+    def add(point: tuple[float, float, float]) -> None:
+        if not coords or coords[-1] != point:
+            coords.append(point)
+
     if mission.has_home:
         ground = mission.home_alt_amsl_m if absolute else 0.0
-        coords.append((mission.home_lon_deg, mission.home_lat_deg, ground))
+        add((mission.home_lon_deg, mission.home_lat_deg, ground))
+    drawn = []
     for item in located:
+        point = (item.lon_deg, item.lat_deg, alt(item))
         if item.command == MavCmd.NAV_TAKEOFF and mission.has_home:
-            coords.append((mission.home_lon_deg, mission.home_lat_deg, alt(item)))
-        coords.append((item.lon_deg, item.lat_deg, alt(item)))
-    return coords, absolute, located
+            add((mission.home_lon_deg, mission.home_lat_deg, point[2]))
+        add(point)
+        drawn.append((item, point))
+    return coords, absolute, drawn
 
 
 def _ring(vertices_deg: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
@@ -184,7 +197,7 @@ def document(mission: Mission, options: WriteOptions = DEFAULT_OPTIONS) -> str:
                 ),
             )
         )
-    for item, (lon, lat, alt) in zip(located, _point_coords(coords, located, mission), strict=True):
+    for item, (lon, lat, alt) in located:
         label = "" if item.command == MavCmd.NAV_WAYPOINT else f" {_command_name(item.command)}"
         points.append(
             Placemark(
@@ -253,20 +266,6 @@ def document(mission: Mission, options: WriteOptions = DEFAULT_OPTIONS) -> str:
     doc = Document(name=DOCUMENT_NAME, styles=styles, features=features)
     text: str = KML(features=[doc]).to_string(prettyprint=True)
     return text
-
-
-def _point_coords(
-    coords: list[tuple[float, float, float]], located: list[MissionItem], mission: Mission
-) -> list[tuple[float, float, float]]:
-    """The flight path's coordinate of each located item (the take-off's is its own, up high)."""
-    out: list[tuple[float, float, float]] = []
-    index = 1 if mission.has_home else 0
-    for item in located:
-        if item.command == MavCmd.NAV_TAKEOFF and mission.has_home:
-            index += 1
-        out.append(coords[index])
-        index += 1
-    return out
 
 
 def _rally_point(item: MissionItem, mission: Mission) -> Point:
