@@ -24,7 +24,9 @@ from hypothesis import strategies as st
 from scoutgcs.config import MissionSettings
 from scoutgcs.mission.fence import FenceShapes, fence_items, fence_shapes
 from scoutgcs.mission.formats import qgc_plan, qgc_wpl, write_mission
+from scoutgcs.mission.formats.options import WriteOptions
 from scoutgcs.mission.items import Mission, MissionItem, expand_mission
+from tests import loader_rules
 from tests.strategies import enu_points, fence_lists, geo_origins, scout_mission
 
 pytestmark = pytest.mark.mavsdk
@@ -147,22 +149,39 @@ def _check_plan(importers: dict[str, Any], mission: Mission, autopilot: str) -> 
 
 
 def _check_wpl(importers: dict[str, Any], mission: Mission, autopilot: str) -> None:
+    """Every loader reads the file written for it item by item; where the loaders' rules differ
+    (line 0 of a PX4 file) each gets its own form (``--for``)."""
     text = qgc_wpl.dumps(mission)
     theirs = importers[autopilot].import_mission_planner_mission_from_string(text).mission_items
-    # MAVSDK keeps line 0 (home) as an item; for ArduPilot it also puts a copy of it in front.
     if autopilot == "ardupilot":
+        # MAVSDK keeps line 0 (the home item) and, for ArduPilot, also puts a copy of it in front.
         assert len(theirs) == len(mission.items) + 1
         for ours, got in zip(mission.items, theirs[1:], strict=True):
             _assert_same(ours, got, seq_offset=1, current=False)
     else:
-        assert len(theirs) == len(mission.items) + 1
-        home = theirs[0]
-        assert (home.x, home.y) == (
-            round(mission.home_lat_deg * 1e7),
-            round(mission.home_lon_deg * 1e7),
-        )
-        for ours, got in zip(mission.items, theirs[1:], strict=True):
-            _assert_same(ours, got, seq_offset=1, current=False)
+        # The default PX4 form is MAVSDK's (and MAVProxy's): no invented home waypoint.
+        _assert_list(mission.items, theirs)
+    for_qgc = qgc_wpl.dumps(mission, options=WriteOptions(loader="qgc"))
+    for_mp = qgc_wpl.dumps(mission, options=WriteOptions(loader="mp"))
+    assert for_mp == for_qgc
+    flown = mission.items[1:] if autopilot == "ardupilot" else mission.items
+    for reader in (loader_rules.qgc_reads, loader_rules.mission_planner_reads):
+        home, items = reader(for_qgc)
+        if mission.has_home:
+            assert [float(v) for v in home[8:11]] == pytest.approx(
+                [mission.home_lat_deg, mission.home_lon_deg, mission.home_alt_amsl_m], abs=1e-7
+            )
+        assert len(items) == len(flown)
+        assert sum(row[-1] for row in items) + int(home[1]) == 1  # one current line
+        for ours, (frame, command, params, lat, lon, alt, _) in zip(flown, items, strict=True):
+            assert (frame, command) == (ours.frame, ours.command)
+            mine = (*ours.params, ours.z)
+            assert all(
+                (math.isnan(a) and math.isnan(b)) or a == b
+                for a, b in zip(mine, (*params, alt), strict=True)
+            )
+            if ours.has_position:
+                assert (round(lat * 1e7), round(lon * 1e7)) == (ours.x, ours.y)
 
 
 @pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
@@ -223,13 +242,9 @@ def test_pymavlink_loads_our_waypoints_with_the_same_items(tmp_path, autopilot):
     path = tmp_path / f"scout_{autopilot}.waypoints"
     write_mission(path, mission)
     loader = mavwp.MAVWPLoader()
-    assert loader.load(str(path)) == len(mission.items) + (autopilot == "px4")
+    # the default PX4 form is pymavlink's: every line an item, none invented
+    assert loader.load(str(path)) == len(mission.items)
     loaded = [loader.wp(i) for i in range(loader.count())]
-    if autopilot == "px4":
-        home, loaded = loaded[0], loaded[1:]
-        assert (home.x, home.y, home.z) == pytest.approx(
-            (mission.home_lat_deg, mission.home_lon_deg, mission.home_alt_amsl_m)
-        )
     for ours, got in zip(mission.items, loaded, strict=True):
         assert (got.frame, got.command, got.current, got.autocontinue) == (
             ours.frame,
@@ -287,4 +302,24 @@ def test_files_from_scoutgcs_plan_are_read_by_mavsdk_and_pymavlink(tmp_path, imp
     assert mission_only.items == mission.items
     _check_wpl(importers, mission_only, autopilot)
     loader = mavwp.MAVWPLoader()
-    assert loader.load(str(wpl)) == len(mission.items) + (autopilot == "px4")
+    assert loader.load(str(wpl)) == len(mission.items)
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_mavsdk_flies_our_qgc_survey_items_as_they_are(tmp_path, importers, autopilot):
+    """--qgc-survey: MAVSDK flattens the survey ComplexItem into exactly our planned items."""
+    from scoutgcs.cli import main
+    from scoutgcs.mission.formats import read_mission
+
+    plain, survey = tmp_path / "plain.plan", tmp_path / "survey.plan"
+    argv = ["survey", "--map", "builtin:city-block", "--area", "20,20;200,20;200,120;20,120"]
+    argv += ["--start", "5,5", "--height", "40", "--origin", "47.3977,8.5456,488"]
+    argv += ["--autopilot", autopilot, "--no-fence"]
+    assert main([*argv, "-o", str(plain)]) == 0
+    assert main([*argv, "--qgc-survey", "-o", str(survey)]) == 0
+    text = survey.read_text(encoding="utf-8")
+    assert '"complexItemType": "survey"' in text
+    mission = read_mission(plain)
+    assert read_mission(survey) == mission
+    data = importers[autopilot].import_qgroundcontrol_mission_from_string(text)
+    _assert_list(mission.items, data.mission_items, current=autopilot == "px4")

@@ -131,7 +131,8 @@ def test_mavproxy_stores_a_px4_waypoints_file_for_it_with_no_invented_waypoint(
             assert stored[0].command == 22  # the take-off, not a home line
         else:
             stored = _wait_stored(fake, MissionType.MISSION, len(ours.items))
-            assert stored[0].command == 16 and stored[0].frame == 0  # the invented waypoint
+            # the invented waypoint: NAV_WAYPOINT at the ground's altitude AMSL, before take-off
+            assert (stored[0].command, stored[0].frame, stored[0].z) == (16, 5, 488.0)
             assert stored[1].command == 22
 
 

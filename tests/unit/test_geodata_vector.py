@@ -40,7 +40,9 @@ def test_a_kmz_reads_like_the_kml_inside_it(tmp_path):
         archive.write(SAMPLES, "doc.kml")
     plain, zipped = read_vector(SAMPLES), read_vector(kmz)
     assert [f.name for f in zipped.features] == [f.name for f in plain.features]
-    assert all(a.geometry.equals(b.geometry) for a, b in zip(plain.features, zipped.features))
+    assert all(
+        a.geometry.equals(b.geometry) for a, b in zip(plain.features, zipped.features, strict=True)
+    )
 
 
 def _shapefile(folder: Path, crs: str | None) -> tuple[Path, list[tuple[float, float]]]:
@@ -122,9 +124,7 @@ def test_survey_area_sites_and_route_come_from_kml_in_local_metres():
     assert area.geom_type == "MultiPolygon"  # the sample holds ten polygons
     with pytest.raises(InputError, match="separate polygons; survey one area at a time"):
         parse_area(str(SAMPLES), "local", origin)
-    pentagon = next(
-        f.geometry for f in read_vector(SAMPLES).features if f.name == "The Pentagon"
-    )
+    pentagon = next(f.geometry for f in read_vector(SAMPLES).features if f.name == "The Pentagon")
     lon, lat = pentagon.exterior.coords[0]
     expected = geodetic2enu(lat, lon, 0.0, origin)[:2]
     local = [g for g in getattr(area, "geoms", [area]) if len(g.interiors) == 1]
