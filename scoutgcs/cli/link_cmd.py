@@ -15,6 +15,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
+from scoutgcs.cli import task_flags
 from scoutgcs.config import LINK_COMMAND_TIMEOUT_S
 from scoutgcs.errors import EXIT_INTERRUPTED
 from scoutgcs.wording import duration_text, list_count
@@ -136,6 +137,7 @@ def register(subparsers: Any) -> None:
         description="Download the vehicle's list(s) and write them to FILE (format by suffix).",
     )
     down.add_argument("-o", "--output", metavar="FILE", required=True, help="where to write")
+    task_flags.add_loader_flag(down)
     _common(down, types_default=None, types_help=DOWNLOAD_TYPES_HELP)
     down.set_defaults(func=_download)
 
@@ -396,7 +398,7 @@ def _download(args: argparse.Namespace) -> int:
     from scoutgcs.cli.notes import warn_notes
     from scoutgcs.errors import ConfigError
     from scoutgcs.link.client import download, vehicle_home
-    from scoutgcs.mission.formats import format_for, write_mission
+    from scoutgcs.mission.formats import format_for, loader_notes, write_mission
     from scoutgcs.mission.items import Autopilot, Mission, MissionType
     from scoutgcs.mission.retarget import planned_home
 
@@ -470,8 +472,11 @@ def _download(args: argparse.Namespace) -> int:
         home_alt_amsl_m=home[2],
         autopilot=autopilot,
     )
-    write_mission(args.output, mission)
+    options = task_flags.write_options(args)
+    write_mission(args.output, mission, options=options)
     warn_notes(args.output, notes)
+    for note in loader_notes(args.output, mission, options):
+        print(f"scoutgcs: note: {note}", file=sys.stderr)
     counts = {kind.name.lower(): len(items) for kind, items in lists.items()}
     summary = {
         "ok": True,

@@ -92,8 +92,8 @@ def test_bad_input_exits_3_with_one_line_and_leaves_outputs_untouched(
 
 
 def test_unknown_suffix_and_missing_file_exit_3(plan_file, tmp_path, capsys):
-    assert main(["export", str(plan_file), "-o", str(tmp_path / "x.kml")]) == EXIT_BAD_INPUT
-    assert "unknown mission file suffix '.kml'" in capsys.readouterr().err
+    assert main(["export", str(plan_file), "-o", str(tmp_path / "x.gpx")]) == EXIT_BAD_INPUT
+    assert "unknown mission file suffix '.gpx'" in capsys.readouterr().err
     assert main(["export", str(tmp_path / "nope.plan"), "-o", str(tmp_path / "x.plan")]) == 3
     assert "no such file" in capsys.readouterr().err
 

@@ -345,8 +345,13 @@ def test_px4_download_writes_the_vehicles_home_position_and_says_so(
 ) -> None:
     fake = fake_autopilot(flavor="px4", home=(47.25, 8.5, 420.0))
     fake.set_stored(MissionType.MISSION, px4_mission(3).items)
-    for out in (tmp_path / "back.plan", tmp_path / "back.waypoints"):
-        assert main(["download", "--connect", fake.connect_url, "-o", str(out)]) == EXIT_OK
+    # a PX4 .waypoints keeps the planned home on line 0 only in QGC's form (--for qgc)
+    for out, extra in (
+        (tmp_path / "back.plan", []),
+        (tmp_path / "back.waypoints", ["--for", "qgc"]),
+    ):
+        argv = ["download", "--connect", fake.connect_url, "-o", str(out), *extra]
+        assert main(argv) == EXIT_OK
         mission = read_mission(out, autopilot=Autopilot.PX4)
         assert (mission.home_lat_deg, mission.home_lon_deg, mission.home_alt_amsl_m) == (
             47.25,

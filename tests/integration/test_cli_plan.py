@@ -125,10 +125,10 @@ def test_unreachable_target_exits_4_naming_start_and_target(
 def test_unsupported_output_suffix_exits_3_and_writes_nothing(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    out_json, out_txt = tmp_path / "p.json", tmp_path / "p.kml"
+    out_json, out_txt = tmp_path / "p.json", tmp_path / "p.gpx"
     argv = ["plan", "--map", SMALL, "--start", "0.5,0.5", "--target", "29.5,29.5"]
     assert main([*argv, "-o", str(out_json), "-o", str(out_txt)]) == 3
-    assert "unsupported suffix '.kml'" in capsys.readouterr().err
+    assert "unsupported suffix '.gpx'" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
 
 

@@ -81,8 +81,8 @@ def test_mission_output_without_origin_writes_nothing(planned: PlannedPath, tmp_
 
 
 def test_unknown_suffix_writes_nothing(planned: PlannedPath, tmp_path: Path) -> None:
-    with pytest.raises(InputError, match=r"unsupported suffix '\.kml'"):
-        write_plan_outputs([tmp_path / "p.json", tmp_path / "p.kml"], planned, origin=ORIGIN)
+    with pytest.raises(InputError, match=r"unsupported suffix '\.gpx'"):
+        write_plan_outputs([tmp_path / "p.json", tmp_path / "p.gpx"], planned, origin=ORIGIN)
     assert list(tmp_path.iterdir()) == []
 
 
