@@ -18,6 +18,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from scoutgcs.cli import task_flags
+
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
@@ -42,7 +44,7 @@ def register(subparsers: Any) -> None:
         action="append",
         required=True,
         help="output file (repeatable): .plan, .geojson, .waypoints/.txt (WPL), .fence.txt or "
-        ".rally.txt (one list, as MAVProxy saves it)",
+        ".rally.txt (one list, as MAVProxy saves it), .kml/.kmz (a drawing for Google Earth)",
     )
     parser.add_argument(
         "--autopilot",
@@ -52,6 +54,7 @@ def register(subparsers: Any) -> None:
         "placeholder, DO_JUMP targets, NaN yaw) and each change is named; also how to read a "
         "WPL input, which does not say (default: keep the input's own)",
     )
+    task_flags.add_loader_flag(parser)
     parser.add_argument(
         "--strict",
         action="store_true",
@@ -63,12 +66,14 @@ def register(subparsers: Any) -> None:
 
 def _export(args: argparse.Namespace) -> int:
     from scoutgcs.cli.notes import say_retargeted, warn_notes
-    from scoutgcs.errors import ConfigError, MissionFormatError
+    from scoutgcs.errors import ConfigError
     from scoutgcs.mission.formats import (
         dropped_lists,
         format_for,
+        loader_notes,
         read_mission,
-        write_text_atomic,
+        render_mission,
+        write_rendered,
     )
     from scoutgcs.mission.formats import notes as reader_notes
     from scoutgcs.mission.items import autopilot_from_name
@@ -99,16 +104,15 @@ def _export(args: argparse.Namespace) -> int:
                 say_retargeted(args.input, before.name, autopilot.name, changed)
             else:
                 warn_notes(args.input, changed)
-    rendered: list[tuple[str, str]] = []
+    rendered: list[tuple[str, str | bytes]] = []
+    options = task_flags.write_options(args)
     for out in args.output:
-        fmt = format_for(out)
         _check_writable(out)
-        try:
-            rendered.append((out, fmt.dumps(mission, strict=args.strict)))
-        except MissionFormatError as exc:
-            raise MissionFormatError(f"{out}: {exc}") from None
-    for out, text in rendered:
-        write_text_atomic(out, text)
+        rendered.append((out, render_mission(out, mission, strict=args.strict, options=options)))
+    for out, content in rendered:
+        write_rendered(out, content)
+        for note in loader_notes(out, mission, options):
+            print(f"scoutgcs: note: {note}", file=sys.stderr)
         left_out = dropped_lists(out, mission)
         if left_out:
             print(

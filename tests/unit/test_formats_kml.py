@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from scoutgcs.errors import MissionFormatError
 from scoutgcs.mission.fence import fence_shapes
@@ -78,10 +80,12 @@ def test_gdal_reads_the_flight_items_fence_rally_and_area_we_drew(tmp_path, auto
     assert len(area.interiors) == 1 and area.area > 0
 
 
-def _close(got: list[tuple[float, ...]], expected: list[tuple[float, ...]]) -> None:
-    """Equal to 1e-7 deg (1 cm) and 1 mm, point for point."""
+def _close(
+    got: list[tuple[float, ...]], expected: list[tuple[float, ...]], atol: float = 1e-7
+) -> None:
+    """Equal to ``atol`` (1e-7 deg is 1 cm; metres to 0.1 um), point for point."""
     assert len(got) == len(expected)
-    np.testing.assert_allclose(np.array(got), np.array(expected), rtol=0, atol=1e-7)
+    np.testing.assert_allclose(np.array(got), np.array(expected), rtol=0, atol=atol)
 
 
 def _label(item) -> str:
@@ -120,3 +124,44 @@ def test_a_kml_drawing_is_not_read_as_a_mission(tmp_path):
     write_mission(out, scout_mission("px4"))
     with pytest.raises(MissionFormatError, match=r"drawn\.kmz: a KML/KMZ file is a drawing"):
         read_mission(out)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    center=st.tuples(st.floats(-60, 60), st.floats(-179, 179)),
+    radii=st.lists(st.floats(50.0, 2_000.0), min_size=3, max_size=12),
+    hole=st.booleans(),
+)
+def test_a_drawn_survey_area_reads_back_vertex_for_vertex(tmp_path_factory, center, radii, hole):
+    """Property: the area we draw (a star-shaped ring, maybe with a hole) is the polygon GDAL
+    reads, to 1e-9 deg, so an area can go out to Google Earth and come back as --area."""
+    from scoutgcs.geodata.vector import read_vector
+
+    lat0, lon0 = center
+    n = len(radii)
+    ring = tuple(
+        (
+            lat0 + r / 111_000.0 * np.sin(2 * np.pi * k / n),
+            lon0 + r / 111_000.0 * np.cos(2 * np.pi * k / n),
+        )
+        for k, r in enumerate(radii)
+    )
+    inner = min(radii) / 4 / 111_000.0
+    holes = (((lat0, lon0 + inner), (lat0 + inner, lon0), (lat0, lon0 - inner)),) if hole else ()
+    area = TransectArea(outline_deg=ring, holes_deg=holes)
+    out = tmp_path_factory.mktemp("kml") / "area.kml"
+    write_mission(out, scout_mission("px4"), options=WriteOptions(area=area))
+    found = read_vector(out)
+    (polygon,) = [f.geometry for f in found.features if f.name == "Survey area"]
+    _close(list(polygon.exterior.coords), [(lon, lat) for lat, lon in (*ring, ring[0])], 1e-9)
+    assert len(polygon.interiors) == len(holes)
+
+
+def test_export_draws_any_mission_file_as_kmz(tmp_path):
+    from scoutgcs.cli import main
+
+    plan = tmp_path / "m.plan"
+    write_mission(plan, scout_mission("ardupilot"))
+    out = tmp_path / "m.kmz"
+    assert main(["export", str(plan), "-o", str(out)]) == 0
+    assert "Flight Path" in dict(_layers(out)["scoutgcs Plan KML"])

@@ -172,6 +172,38 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
     _write_text_atomic(path, text, error=MissionFormatError)
 
 
+def render_mission(
+    path: str | os.PathLike[str],
+    mission: Mission,
+    *,
+    strict: bool = False,
+    options: WriteOptions = DEFAULT_OPTIONS,
+) -> str | bytes:
+    """The file's content for ``path``'s suffix: text, or bytes for a binary format (KMZ)."""
+    fmt = format_for(path)
+    try:
+        if getattr(fmt, "BINARY", False):
+            data: bytes = fmt.dumpb(  # type: ignore[attr-defined]
+                mission, _suffix(path), strict=strict, options=options
+            )
+            return data
+        return fmt.dumps(mission, strict=strict, options=options)
+    except MissionFormatError as exc:
+        raise MissionFormatError(f"{path}: {exc}") from None
+
+
+def write_rendered(path: str | os.PathLike[str], content: str | bytes) -> None:
+    """Write what :func:`render_mission` made, atomically."""
+    if isinstance(content, str):
+        write_text_atomic(path, content)
+        return
+
+    def write(tmp: Path) -> None:
+        tmp.write_bytes(content)
+
+    write_atomically(path, write, error=MissionFormatError)
+
+
 def write_mission(
     path: str | os.PathLike[str],
     mission: Mission,
@@ -185,24 +217,7 @@ def write_mission(
     leaving them out. ``options`` names the loader a file is for (``--for``) and the survey area
     (``--qgc-survey``, KML).
     """
-    fmt = format_for(path)
-    try:
-        if getattr(fmt, "BINARY", False):
-            data: bytes = fmt.dumpb(  # type: ignore[attr-defined]
-                mission, _suffix(path), strict=strict, options=options
-            )
-        else:
-            text = fmt.dumps(mission, strict=strict, options=options)
-    except MissionFormatError as exc:
-        raise MissionFormatError(f"{path}: {exc}") from None
-    if getattr(fmt, "BINARY", False):
-
-        def write(tmp: Path) -> None:
-            tmp.write_bytes(data)
-
-        write_atomically(path, write, error=MissionFormatError)
-    else:
-        write_text_atomic(path, text)
+    write_rendered(path, render_mission(path, mission, strict=strict, options=options))
 
 
 def loader_notes(
@@ -273,6 +288,8 @@ __all__ = [
     "read_mission",
     "read_text",
     "reader_for_content",
+    "render_mission",
     "write_mission",
+    "write_rendered",
     "write_text_atomic",
 ]
