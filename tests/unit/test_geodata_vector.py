@@ -164,3 +164,30 @@ def test_kml_building_footprints_take_their_height_or_the_default(tmp_path):
     path, _ = _shapefile(tmp_path, UTM_18N)
     (building,) = read_buildings(path)
     assert (building.height_m, building.defaulted) == (12.5, False)
+
+
+BUILDINGS_KML = """<?xml version="1.0" encoding="UTF-8"?>
+<kml xmlns="http://www.opengis.net/kml/2.2"><Document>
+<Placemark><name>tower</name>
+<ExtendedData><Data name="height"><value>25</value></Data></ExtendedData>
+<Polygon><outerBoundaryIs><LinearRing><coordinates>
+8.5460,47.3980 8.5463,47.3980 8.5463,47.3982 8.5460,47.3982 8.5460,47.3980
+</coordinates></LinearRing></outerBoundaryIs></Polygon></Placemark>
+<Placemark><name>shed</name>
+<Polygon><outerBoundaryIs><LinearRing><coordinates>
+8.5466,47.3980 8.5468,47.3980 8.5468,47.3981 8.5466,47.3981 8.5466,47.3980
+</coordinates></LinearRing></outerBoundaryIs></Polygon></Placemark>
+</Document></kml>
+"""
+
+
+def test_a_kml_of_buildings_is_a_map_of_their_heights(tmp_path):
+    from scoutgcs.config import BUILDING_DEFAULT_HEIGHT_M
+    from scoutgcs.maps import load_map
+
+    path = tmp_path / "buildings.kml"
+    path.write_text(BUILDINGS_KML, encoding="utf-8")
+    m = load_map(str(path))
+    heights = np.asarray(m.heightmap_m)
+    tops = sorted({float(v) for v in np.unique(heights) if v > 0})
+    assert tops == [BUILDING_DEFAULT_HEIGHT_M, 25.0]
