@@ -111,21 +111,28 @@ def test_mavproxy_wp_load_list_save_agrees_with_our_reading(
         _same(tuple(stored[1:]), list(back.items[1:]))
 
 
-@pytest.mark.parametrize("loader", ["mavproxy", "qgc"])
-def test_mavproxy_stores_a_px4_waypoints_file_for_it_with_no_invented_waypoint(
-    loader: str, mavproxy: object, tmp_path: Path
+@pytest.mark.parametrize(
+    ("autopilot", "loader"), [("px4", "mavproxy"), ("px4", "qgc"), ("ardupilot", "mavproxy")]
+)
+def test_mavproxy_stores_a_waypoints_file_for_it_with_no_invented_waypoint(
+    autopilot: str, loader: str, mavproxy: object, tmp_path: Path
 ) -> None:
     """The default PX4 .waypoints (--for mavproxy) is stored item for item; the QGC form's
-    planned-home line would become a ground-level waypoint before the take-off."""
-    out = tmp_path / "px4.waypoints"
+    planned-home line would become a ground-level waypoint before the take-off. An ArduPilot
+    file is one form for all: its line 0 is the home item the vehicle keeps as its own."""
+    out = tmp_path / f"{autopilot}.waypoints"
     argv = ["plan", "--map", "builtin:city-block", "--start", "5,5", "--target", "215,215"]
-    argv += ["--origin", "47.3977,8.5456,488", "--autopilot", "px4", "--no-fence"]
+    argv += ["--origin", "47.3977,8.5456,488", "--autopilot", autopilot, "--no-fence"]
     assert main([*argv, "--for", loader, "-o", str(out)]) == EXIT_OK
     ours = read_mission(out)
-    with FakeAutopilot(flavor="px4") as fake:
+    with FakeAutopilot(flavor=autopilot) as fake:
         proxy = mavproxy(fake.connect_url)  # type: ignore[operator]
         proxy.run(f"wp load {out}", r"Loaded \d+ waypoints")
-        if loader == "mavproxy":
+        if autopilot == "ardupilot":
+            stored = _wait_stored(fake, MissionType.MISSION, len(ours.items))
+            _same(ours.items[1:], stored[1:])
+            assert stored[1].command == 22
+        elif loader == "mavproxy":
             stored = _wait_stored(fake, MissionType.MISSION, len(ours.items))
             _same(ours.items, stored)
             assert stored[0].command == 22  # the take-off, not a home line

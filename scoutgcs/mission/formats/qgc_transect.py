@@ -13,7 +13,7 @@ loadFromJson``; the test suite holds that table.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from scoutgcs.errors import MissionFormatError
@@ -147,10 +147,3 @@ def transect_item(
     else:
         raise MissionFormatError(f"QGC ComplexItem {area.kind!r} is not written yet")
     return out
-
-
-def count_wrapped(raw: Mapping[str, Any]) -> int:
-    """How many items a ComplexItem dict carries (its ``TransectStyleComplexItem.Items``)."""
-    transect = raw.get("TransectStyleComplexItem")
-    items = transect.get("Items") if isinstance(transect, dict) else None
-    return len(items) if isinstance(items, list) else 0
