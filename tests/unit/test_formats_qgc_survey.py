@@ -213,3 +213,31 @@ def test_the_default_stays_plain_items():
     mission = scout_mission("px4")
     plain = json.loads(qgc_plan.dumps(mission, options=WriteOptions(area=_area())))
     assert all(it["type"] == "SimpleItem" for it in plain["mission"]["items"])
+
+
+def test_scoutgcs_survey_qgc_survey_writes_what_qgc_loads_and_says_what_editing_does(
+    tmp_path, capsys
+):
+    from scoutgcs.cli import main
+    from scoutgcs.mission.formats import read_mission
+
+    plan, kml = tmp_path / "s.plan", tmp_path / "s.kml"
+    argv = ["survey", "--map", "builtin:city-block", "--area", "20,20;200,20;200,120;20,120"]
+    argv += ["--start", "5,5", "--height", "40", "--origin", "47.3977,8.5456,488"]
+    assert main([*argv, "--qgc-survey", "-o", str(plan), "-o", str(kml)]) == 0
+    err = capsys.readouterr().err
+    assert "editing it in QGroundControl regenerates QGC's own lanes" in err
+    body = json.loads(plan.read_text(encoding="utf-8"))
+    (survey,) = [it for it in body["mission"]["items"] if it["type"] == "ComplexItem"]
+    wrapped = qgc_loads_survey(survey)
+    mission = read_mission(plan)
+    assert len(wrapped) == len(mission.items) - 4  # home, take-off, speed ... land
+    camera = survey["TransectStyleComplexItem"]["CameraCalc"]
+    assert camera["DistanceToSurface"] == 40.0
+    # the polygon is the --area, placed by --origin (first vertex 20 m east, 20 m north)
+    from scoutgcs.mission.geo import GeoOrigin, geodetic2enu
+
+    lat, lon = survey["polygon"][0]
+    east, north, _ = geodetic2enu(lat, lon, 488.0, GeoOrigin(47.3977, 8.5456, 488.0))
+    assert (east, north) == pytest.approx((20.0, 20.0), abs=1e-6)
+    assert "<name>Survey area</name>" in kml.read_text(encoding="utf-8")

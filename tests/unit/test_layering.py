@@ -34,6 +34,8 @@ OWNERS = {
     "osqp": {"planning/altitude.py"},
     "pymap3d": {"mission/geo.py"},
     "matplotlib": {"app/render.py", "app/render_tasks.py"},
+    "pyogrio": {"geodata/vector.py"},
+    "fastkml": {"mission/formats/kml.py"},
 }
 
 
