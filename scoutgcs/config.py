@@ -573,3 +573,6 @@ EXACT_SIGHT_GROWTH = 4.0
 """Each round's piece is this many times longer: few rounds (numpy calls) for long free lines."""
 EXACT_TOL_M = 1e-9
 """Length comparisons of the exact search (relaxation, the ellipse bound, straight-vertex drops)."""
+FLEET_LAUNCH_SPACING_M = 10.0
+"""A fleet's take-off and landing points spread automatically around --start lie at least this
+far apart, so that no two vehicles climb out of or land on the same spot."""

@@ -110,9 +110,11 @@ def run_demo(
     progress: Callable[[str, int, int], None] | None = None,
 ) -> DemoReport:
     """Run the demo, writing into ``outdir``; ``step(text)`` announces each stage."""
-    from scoutgcs.app.outputs import outcome_note, plan_picture, write_plan_outputs
+    from scoutgcs.app.outputs import write_plan_outputs
     from scoutgcs.app.pathfile import PathFile, write_path_json
+    from scoutgcs.app.pictures import outcome_note, plan_picture
     from scoutgcs.app.pipeline import plan_outcome
+    from scoutgcs.app.render import render_plan
     from scoutgcs.link import connect, upload
     from scoutgcs.link.flight import start_mission, watch_mission
     from scoutgcs.maps import load_map
@@ -146,14 +148,17 @@ def run_demo(
         planned,
         origin=origin,
         mission_settings=mission_settings,
-        picture=lambda: dataclasses.replace(
-            plan_picture(
-                planned,
-                {"seed": report.outcomes["seed"]},
-                title="Scouting flight over the city block: default vs. seed (paper) method",
-                mission_settings=mission_settings,
+        picture=lambda p: render_plan(
+            dataclasses.replace(
+                plan_picture(
+                    planned,
+                    {"seed": report.outcomes["seed"]},
+                    title="Scouting flight over the city block: default vs. seed (paper) method",
+                    mission_settings=mission_settings,
+                ),
+                notes={m: outcome_note(o) for m, o in report.outcomes.items()},
             ),
-            notes={m: outcome_note(o) for m, o in report.outcomes.items()},
+            p,
         ),
     )
     report.files.extend(result.written)

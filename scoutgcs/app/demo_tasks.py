@@ -65,10 +65,10 @@ def run_task_demo(
     """Plan ``task`` on the city, write its files, upload them to a fake fleet and verify."""
     from shapely.geometry import box
 
-    from scoutgcs.app.pipeline import blocked_footprint
-    from scoutgcs.app.sites_job import SiteAction, plan_sites_job, site_task_flights, sites_picture
-    from scoutgcs.app.survey_job import plan_survey_job, survey_picture, task_flights
-    from scoutgcs.app.task_outputs import flight_path, write_task_outputs
+    from scoutgcs.app.outputs import sortie_output, write_outputs
+    from scoutgcs.app.render_tasks import render_task
+    from scoutgcs.app.sites_job import SiteAction, plan_sites_job, sites_picture
+    from scoutgcs.app.survey_job import plan_survey_job, survey_picture
     from scoutgcs.errors import ConfigError
     from scoutgcs.fleet.upload import VehicleJob, upload_fleet
     from scoutgcs.maps import load_map
@@ -90,6 +90,7 @@ def run_task_demo(
     say(f"loading {DEMO_MAP}")
     city = load_map(DEMO_MAP)
     x0, y0, x1, y1 = city.grid.bounds_m
+    draw: Callable[[Path], object]
     if task == "survey":
         say(f"laying survey lanes over the whole city for {DEMO_VEHICLES} vehicles")
         job = plan_survey_job(
@@ -97,19 +98,21 @@ def run_task_demo(
             SurveyRequest(box(x0, y0, x1, y1), DEMO_START_M),
             vehicle=vehicle,
             settings=planner,
+            mission=mission,
+            origin=origin,
             vehicles=DEMO_VEHICLES,
         )
-        flights = task_flights(job, mission)
+        plan = job.plan
         cov = job.coverage
         report.summary_line = (
             f"survey: {len(job.survey.order)} lanes in {len(job.survey.layout.cells)} cells, "
             f"coverage {100 * cov.fraction:.2f} % of the flyable area, "
-            f"{sum(f.route.length_m for _, _, f in job.flights):.0f} m over "
+            f"{sum(s.length_m for s in plan.sorties):.0f} m over "
             f"{DEMO_VEHICLES} vehicles"
         )
 
-        def picture() -> Any:
-            return survey_picture(job, city, "Survey of the city by two vehicles")
+        def draw(p: Path) -> object:
+            return render_task(survey_picture(job, "Survey of the city by two vehicles"), p)
 
     else:
         say(f"ordering {len(DEMO_SITES_M)} sites on flown distances for {DEMO_VEHICLES} vehicles")
@@ -122,34 +125,26 @@ def run_task_demo(
             action=SiteAction(photo=True),
             vehicle=vehicle,
             settings=planner,
+            mission=mission,
+            origin=origin,
             vehicles=DEMO_VEHICLES,
         )
-        flights = site_task_flights(sites_job)
-        raw, _ = blocked_footprint(city, vehicle, planner)
+        plan = sites_job.plan
         report.summary_line = (
             f"sites: best order {' '.join(str(i + 1) for i in sites_job.order)} "
             f"({sites_job.ordered_length_m:.0f} m against {sites_job.given_length_m:.0f} m as "
             f"listed), a photo at each, shared by {DEMO_VEHICLES} vehicles"
         )
 
-        def picture() -> Any:
-            return sites_picture(sites_job, city, raw, "Sites in the best order, two vehicles")
+        def draw(p: Path) -> object:
+            return render_task(sites_picture(sites_job, "Sites in the best order, two vehicles"), p)
 
     say("writing the mission files and the picture")
     outputs = [out / f"{task}.plan", out / f"{task}.json", out / f"{task}.png"]
-    written, warnings = write_task_outputs(
-        outputs,
-        flights,
-        obstacle_map=city,
-        vehicle=vehicle,
-        settings=planner,
-        origin=origin,
-        mission_settings=mission,
-        picture=picture,
-    )
-    report.files.extend(written)
-    report.warnings.extend(warnings)
-    plans = [str(flight_path(outputs[0], f, len(flights) > 1)) for f in flights]
+    result = write_outputs(outputs, plan, picture=draw)
+    report.files.extend(result.written)
+    report.warnings.extend(result.warnings)
+    plans = [str(sortie_output(outputs[0], plan, s)) for s in plan.sorties]
     say(f"starting {len(plans)} fake autopilots, {loss:.0%} loss each way on each radio")
     with FakeFleet.on_consecutive_ports(
         "udpin:127.0.0.1:0",

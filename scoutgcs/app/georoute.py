@@ -12,6 +12,7 @@ import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,7 +20,20 @@ from scoutgcs.errors import ConfigError
 from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.trajectory import FloatArray
 
-__all__ = ["COORDS", "RoutedMap", "load_map_for_path", "route_map"]
+if TYPE_CHECKING:
+    from scoutgcs.app.userframe import UserFrame
+    from scoutgcs.mission.geo import GeoOrigin
+
+__all__ = [
+    "COORDS",
+    "RoutedMap",
+    "load_job_map",
+    "load_map_for_path",
+    "origin_for_map",
+    "parse_origin_flag",
+    "route_map",
+    "user_frame_for",
+]
 
 COORDS = ("local", "wgs84")
 
@@ -180,3 +194,70 @@ def load_map_for_path(
         return m
     note = f"{source}: drawn without the ground model the plan may have used (not in the path file)"
     return dataclasses.replace(m, notes=(*m.notes, note))
+
+
+def origin_for_map(m: ObstacleMap, origin_text: str | None) -> GeoOrigin | None:
+    """The geodetic position of the map's local (0, 0, 0): a georeferenced map's own, else
+    ``--origin LAT,LON,ALT``.
+
+    A georeferenced map places itself, so an ``--origin`` beside it is refused; an origin
+    without its altitude is refused too, since only a ground model could give it (a
+    georeferenced map's, which places itself): a silent 0 m AMSL would put an AMSL mission
+    underground.
+    """
+    from scoutgcs.mission.geo import GeoOrigin
+
+    if m.geo is not None:
+        if origin_text:
+            raise ConfigError(
+                f"--origin is not used with the georeferenced map {m.source}: home is the start "
+                "on the ground, placed by the map"
+            )
+        return GeoOrigin(m.geo.lat_deg, m.geo.lon_deg, m.geo.alt_amsl_m)
+    return parse_origin_flag(origin_text)
+
+
+def parse_origin_flag(origin_text: str | None) -> GeoOrigin | None:
+    """``--origin LAT,LON,ALT``; LAT,LON alone is refused (no ground model gives its altitude)."""
+    from scoutgcs.mission.geo import GeoOrigin
+
+    if not origin_text:
+        return None
+    if len([p for p in origin_text.split(",") if p.strip()]) == 2:
+        raise ConfigError(
+            f"--origin {origin_text}: give its altitude too, LAT,LON,ALT in metres AMSL "
+            "(only a georeferenced map's ground model could supply it, and it places itself)"
+        )
+    return GeoOrigin.parse(origin_text)
+
+
+def load_job_map(
+    source: str, *, ground: str | None = None, resolution_m: float | None = None
+) -> ObstacleMap:
+    """The whole map a job plans on (a survey, a site visit, ``map info``), over the ``--ground``
+    DTM when given. Its local frame is the map's own: a georeferenced map's south-west corner."""
+    from scoutgcs.geodata import GeoRequest, is_georeferenced, load_georeferenced
+    from scoutgcs.maps import load_map
+
+    if ground is None:
+        return load_map(source, resolution_m=resolution_m)
+    if not is_georeferenced(source):
+        raise ConfigError(f"--ground needs a georeferenced map (GeoTIFF), not {source}")
+    m = load_georeferenced(source, GeoRequest(resolution_m=resolution_m, ground=Path(ground)))
+    return dataclasses.replace(m, ground_source=str(ground))
+
+
+def user_frame_for(
+    source: ObstacleMap | str | Path, coords: str, origin: GeoOrigin | None
+) -> UserFrame:
+    """How positions of a plan framed at ``origin`` are shown in the frame the user typed: a
+    georeferenced source read around its points is framed at home, but local metres count from
+    the source's own local origin (its south-west corner)."""
+    from scoutgcs.app.userframe import UserFrame
+    from scoutgcs.geodata import is_georeferenced, source_reference
+    from scoutgcs.mission.geo import GeoOrigin
+
+    if coords == "local" and not isinstance(source, ObstacleMap) and is_georeferenced(source):
+        lon, lat, alt = source_reference(source)
+        return UserFrame(coords, origin, GeoOrigin(lat, lon, alt))
+    return UserFrame(coords, origin)

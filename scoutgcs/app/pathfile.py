@@ -2,8 +2,10 @@
 
 ``{"frame": "local_enu", "units": "m", "waypoints": [[x, y, z], ...], "start": [x, y, z],
 "target": [x, y, z], "origin": {"lat_deg", "lon_deg", "alt_amsl_m"} | null, "metrics": {...}}``,
-optionally with ``"map": {"source", "resolution_m", "ground"}`` (``ground``: the ``--ground`` DTM
-the plan used, or null) and ``"settings": {"radius_m",
+optionally with ``"home": [x, y, z]`` (the take-off point on the ground, in the same frame: the
+mission's home; files without it take off from the first waypoint at the origin's altitude), with
+``"map": {"source", "resolution_m", "ground"}`` (``ground``: the ``--ground`` DTM the plan used,
+or null) and ``"settings": {"radius_m",
 "vertical_clearance_m", "max_alt_m", "min_alt_m", "scout_height_m", "projection"}`` so that a
 picture can be redrawn from the file alone (older files without them still load). A relative map
 source is relative to the directory of the path file. Parsing is pure (``str`` in, value out) and
@@ -113,6 +115,8 @@ class PathFile:
     metrics: dict[str, Metric] = field(default_factory=dict)
     map: MapRef | None = None
     settings: PathSettings | None = None
+    home_m: tuple[float, float, float] | None = None
+    """The take-off point on the ground (local frame); None: the first waypoint, z = 0."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "waypoints_m", frozen_array(self.waypoints_m))
@@ -142,6 +146,8 @@ def dumps_path_json(data: PathFile) -> str:
         },
         "metrics": metrics,
     }
+    if data.home_m is not None:
+        doc["home"] = [float(v) for v in data.home_m]
     if data.map is not None:
         doc["map"] = {
             "source": data.map.source,
@@ -216,6 +222,7 @@ def loads_path_json(text: str, source: str = "<string>") -> PathFile:
             origin = GeoOrigin(**raw_origin)
         except ConfigError as exc:
             raise MissionFormatError(f"{source}: {exc}") from exc
+    home = None if doc.get("home") is None else _point(doc["home"], f"{source}: home")
     metrics = doc.get("metrics", {})
     if not isinstance(metrics, dict):
         raise MissionFormatError(f"{source}: metrics must be an object")
@@ -230,6 +237,7 @@ def loads_path_json(text: str, source: str = "<string>") -> PathFile:
         dict(metrics),
         _map_ref(doc.get("map"), source),
         _path_settings(doc.get("settings"), source),
+        home,
     )
 
 

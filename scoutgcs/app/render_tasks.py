@@ -41,7 +41,8 @@ class TaskPicture:
     heightmap_m: FloatArray
     too_tall: NDArray[np.bool_] | None
     flights: tuple[TaskFlightPicture, ...]
-    start_m: tuple[float, float]
+    launches_m: tuple[tuple[float, float], ...]
+    """Each vehicle's take-off and landing point."""
     area_m: FloatArray | None = None
     """Exterior ring (M, 2) of the survey area."""
     cells_m: tuple[FloatArray, ...] = ()
@@ -98,7 +99,17 @@ def _draw(ax: Axes, pic: TaskPicture) -> None:
             for k, (sx, sy) in enumerate(np.asarray(flight.sites_m)):
                 ax.plot(sx, sy, "o", ms=9, color=colour, mec="k")
                 ax.annotate(str(k + 1), (sx, sy), ha="center", va="center", fontsize=7, color="w")
-    ax.plot(*pic.start_m, marker="^", ms=12, color="#2ca02c", mec="k", ls="", label="take-off")
+    launches = np.asarray(pic.launches_m, dtype=np.float64).reshape(-1, 2)
+    ax.plot(
+        launches[:, 0],
+        launches[:, 1],
+        marker="^",
+        ms=12,
+        color="#2ca02c",
+        mec="k",
+        ls="",
+        label="take-off" if len(launches) == 1 else "take-off points",
+    )
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")

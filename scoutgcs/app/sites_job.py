@@ -1,8 +1,8 @@
-"""A many-sites job: the best order on flown distances, cut into sorties and vehicles, verified.
+"""A many-sites job: the best order on flown distances, shared over vehicles, cut into sorties.
 
-Order and distances come from :mod:`scoutgcs.tasks.sites`, shares from :mod:`scoutgcs.fleet`,
-the flights from :mod:`scoutgcs.tasks.route`; each flight becomes a
-:class:`~scoutgcs.app.task_outputs.TaskFlight` with its photo or loiter at every site.
+Order and distances come from :mod:`scoutgcs.tasks.sites`, shares and launch points from
+:mod:`scoutgcs.fleet`, the flights from :mod:`scoutgcs.tasks.route`; they end in the job's
+:class:`~scoutgcs.app.flightplan.FlightPlan`, each sortie with its photo or loiter at every site.
 """
 
 from __future__ import annotations
@@ -13,15 +13,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from scoutgcs.config import PlannerSettings, VehicleLimits
+from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import ConfigError
 
 if TYPE_CHECKING:
+    from scoutgcs.app.flightplan import FlightPlan, Sortie
     from scoutgcs.app.render_tasks import TaskPicture
-    from scoutgcs.app.task_outputs import TaskFlight
-    from scoutgcs.app.task_shares import Endurance
+    from scoutgcs.app.sorties import Endurance
+    from scoutgcs.app.userframe import UserFrame
     from scoutgcs.maps.base import ObstacleMap
-    from scoutgcs.tasks.route import Route
+    from scoutgcs.mission.geo import GeoOrigin
 
 Point = tuple[float, float]
 
@@ -53,14 +54,6 @@ class SiteAction:
 
 
 @dataclass(frozen=True)
-class SitesFlight:
-    route: Route
-    sites: tuple[int, ...]
-    """Site indices (0-based, as given) in flying order."""
-    metrics: dict[str, float | int | str]
-
-
-@dataclass(frozen=True)
 class SitesJob:
     sites_m: tuple[Point, ...]
     start_m: Point
@@ -71,18 +64,13 @@ class SitesJob:
     """Length of that order on the distance fields (start to end)."""
     given_length_m: float
     """Length of the order as given, for comparison."""
-    flights: tuple[tuple[int, int, SitesFlight], ...]
+    plan: FlightPlan
     action: SiteAction
     exact: bool
     order_time_s: float
     plan_time_s: float
-
-    @property
-    def vehicles(self) -> int:
-        return max(v for v, _, _ in self.flights) + 1
-
-    def sorties_of(self, vehicle: int) -> int:
-        return sum(1 for v, _, _ in self.flights if v == vehicle)
+    too_tall: object
+    """The raw footprint (obstacles too tall to overfly), for the picture."""
 
 
 def plan_sites_job(
@@ -95,12 +83,29 @@ def plan_sites_job(
     action: SiteAction,
     vehicle: VehicleLimits,
     settings: PlannerSettings,
+    mission: MissionSettings | None = None,
+    origin: GeoOrigin | None = None,
+    frame: UserFrame | None = None,
     vehicles: int = 1,
+    launches_m: Sequence[Point] = (),
     endurance: Endurance | None = None,
+    end_given: bool = False,
 ) -> SitesJob:
-    """Order the sites (best or as given), share them over vehicles, cut sorties, verify each."""
+    """Order the sites (best or as given), share them over vehicles (each from its own launch
+    point), cut sorties within the endurance, verify each."""
+    import numpy as np
+
+    from scoutgcs.app.flightplan import (
+        FlightPlan,
+        Sortie,
+        VertexAction,
+        home_at,
+        sortie_time,
+        time_model_for,
+    )
     from scoutgcs.app.pipeline import blocked_footprint
-    from scoutgcs.app.task_shares import Endurance, share_and_split
+    from scoutgcs.app.sorties import Endurance, launch_points, share_and_split, sortie_end
+    from scoutgcs.app.userframe import UserFrame
     from scoutgcs.config import SITES_EXACT_MAX
     from scoutgcs.tasks.route import check_stops, join_stops
     from scoutgcs.tasks.sites import best_order, distance_table, route_length_m
@@ -108,59 +113,104 @@ def plan_sites_job(
     t0 = time.perf_counter()
     if not sites_m:
         raise ConfigError("--visit: give at least one site")
+    if end_m is not None and max(vehicles, len(launches_m)) > 1:
+        raise ConfigError(
+            "--target with a fleet: each vehicle lands back on its own launch point; "
+            "give --target for one vehicle only"
+        )
+    mission = mission or MissionSettings()
     endurance = endurance or Endurance()
+    model = time_model_for(settings, mission)
     end = start_m if end_m is None else end_m
-    _, blocked = blocked_footprint(m, vehicle, settings)
-    import numpy as np
-
-    labels = ["start", *(f"site {i + 1}" for i in range(len(sites_m))), "target"]
-    check_stops(np.asarray([start_m, *sites_m, end], dtype=np.float64), blocked, m, labels)
+    raw, blocked = blocked_footprint(m, vehicle, settings)
+    launches, spacing_m = launch_points(m, lambda: blocked, start_m, vehicles, launches_m)
+    labels = [
+        "start",
+        *(f"site {i + 1}" for i in range(len(sites_m))),
+        "target",
+        *(f"launch {k + 1}" for k in range(len(launches))),
+    ]
+    stops = np.asarray([start_m, *sites_m, end, *launches], dtype=np.float64)
+    check_stops(stops, blocked, m, labels)
     table = distance_table(blocked, m.grid, start_m, sites_m, end)
     given = list(range(1, len(sites_m) + 1))
     order = best_order(table.metres) if best else given
     t_order = time.perf_counter()
     d = table.metres
     seq = [n - 1 for n in order]
+    act = VertexAction(hold_s=action.loiter_s, photo=action.photo)
 
     def piece_m(i: int, j: int) -> float:
         """Flown-distance estimate of sites [i, j) of the order, from the start and back."""
         nodes = [0, *(s + 1 for s in seq[i:j]), 0]
         return float(sum(d[a, b] for a, b in itertools.pairwise(nodes)))
 
-    def fly(ks: Sequence[int], own: PlannerSettings, last: bool) -> SitesFlight:
-        stops = [start_m, *(sites_m[seq[k]] for k in ks), end if last else start_m]
-        names = ["start", *(f"site {seq[k] + 1}" for k in ks), "target" if last else "start"]
+    def plan(
+        i: int, j: int, own: PlannerSettings, last: bool, v: int, launch: tuple[float, float]
+    ) -> Sortie:
+        # The last sortie lands at the target when there is one (one vehicle only).
+        lands_at_target = end_m is not None and last
+        ks = range(i, j)
+        stops = [launch, *(sites_m[seq[k]] for k in ks), end if lands_at_target else launch]
+        names = [
+            "start",
+            *(f"site {seq[k] + 1}" for k in ks),
+            "target" if lands_at_target else "start",
+        ]
         route = join_stops(
             m, stops, work=[False] * (len(stops) - 1), vehicle=vehicle, settings=own, labels=names
         )
-        metrics: dict[str, float | int | str] = {
+        actions = (
+            {route.stop_vertex[k + 1]: act for k in range(len(ks))}
+            if act.photo or act.hold_s > 0
+            else {}
+        )
+        home = home_at(m, launch, origin)
+        pts = route.path3d.points_m
+        ground_end_m = float(m.ground_at_m(pts[-1, :2])) if m.has_terrain else 0.0
+        timing = sortie_time(
+            model, pts, home, ground_end_m, end=mission.end, hold_s=act.hold_s * len(ks)
+        )
+        metrics: dict[str, float | int | str | bool | None] = {
             "site_count": len(ks),
             "length_m": route.length_m,
             "scout_height_m": own.scout_height_m,
             "waypoint_count": len(route.path3d),
             "min_clearance_m": route.report.min_clearance_m,
+            "flight_time_s": timing.total_s,
         }
-        return SitesFlight(route, tuple(seq[k] for k in ks), metrics)
-
-    def plan(i: int, j: int, own: PlannerSettings, last: bool) -> SitesFlight:
-        # Each vehicle's last sortie lands at the target when there is one.
-        return fly(range(i, j), own, end_m is not None and last)
+        sites = tuple(seq[k] for k in ks)
+        return Sortie(v, 0, home, pts, route.work_leg, actions, timing, metrics, sites)
 
     def unit_name(k: int) -> str:
         x, y = sites_m[seq[k]]
-        return f"site {seq[k] + 1} ({x:g}, {y:g})"
+        where = (frame or UserFrame()).show(x, y)
+        return f"site {seq[k] + 1} {where}"
 
     flights = share_and_split(
         len(seq),
-        vehicles,
+        launches,
         settings,
         endurance,
+        model,
         cost_m=piece_m,
         hold_estimate_s=lambda i, j: action.loiter_s * (j - i),
         plan=plan,
-        length_m=lambda f: f.route.length_m,
-        hold_s=lambda f: action.loiter_s * len(f.sites),
         unit_name=unit_name,
+    )
+    final = sortie_end(mission, end_given, [len(f.sorties) for f in flights])
+    flight_plan = FlightPlan(
+        job="sites",
+        map=m,
+        origin=origin,
+        frame=frame or UserFrame(plan_origin=origin),
+        vehicles=flights,
+        vehicle_limits=vehicle,
+        settings=settings,
+        mission=final,
+        time_model=model,
+        launch_spacing_m=spacing_m,
+        sites_m=tuple((float(x), float(y)) for x, y in sites_m),
     )
     return SitesJob(
         sites_m=tuple(sites_m),
@@ -169,55 +219,24 @@ def plan_sites_job(
         order=tuple(seq),
         ordered_length_m=route_length_m(d, order),
         given_length_m=route_length_m(d, given),
-        flights=tuple(flights),
+        plan=flight_plan,
         action=action,
         exact=best and len(sites_m) <= SITES_EXACT_MAX,
         order_time_s=t_order - t0,
         plan_time_s=time.perf_counter() - t0,
+        too_tall=raw,
     )
 
 
-def site_task_flights(job: SitesJob) -> list[TaskFlight]:
-    """Each flight with a photo and/or loiter at every site vertex, and its file suffix."""
-    from scoutgcs.app.task_mission import VertexAction
-    from scoutgcs.app.task_outputs import TaskFlight
-
-    out: list[TaskFlight] = []
-    act = VertexAction(hold_s=job.action.loiter_s, photo=job.action.photo)
-    for v, s, flight in job.flights:
-        route = flight.route
-        actions = (
-            {route.stop_vertex[k + 1]: act for k in range(len(flight.sites))}
-            if act.photo or act.hold_s > 0
-            else {}
-        )
-        suffix = (f"-v{v + 1}" if job.vehicles > 1 else "") + (
-            f"-{s + 1}" if job.sorties_of(v) > 1 else ""
-        )
-        out.append(TaskFlight(suffix, route.path3d, route.work_leg, actions, dict(flight.metrics)))
-    return out
-
-
-def sites_picture(job: SitesJob, m: ObstacleMap, too_tall: object, title: str = "") -> TaskPicture:
+def sites_picture(job: SitesJob, title: str = "") -> TaskPicture:
+    """The sites' picture: each sortie with its sites numbered in visiting order."""
     import numpy as np
 
-    from scoutgcs.app.render_tasks import TaskFlightPicture, TaskPicture
+    from scoutgcs.app.pictures import job_picture
 
-    flights = tuple(
-        TaskFlightPicture(
-            f"vehicle {v + 1}" + (f" sortie {s + 1}" if job.sorties_of(v) > 1 else ""),
-            f.route.path3d.points_m,
-            f.route.work_leg,
-            np.asarray([job.sites_m[i] for i in f.sites]),
-        )
-        for v, s, f in job.flights
-    )
-    return TaskPicture(
-        grid=m.grid,
-        heightmap_m=m.heightmap_m,
-        too_tall=np.asarray(too_tall, dtype=bool),
-        flights=flights,
-        start_m=job.start_m,
-        title=title,
+    return job_picture(
+        job.plan,
+        np.asarray(job.too_tall, dtype=bool),
+        title,
         notes={"order": "exact" if job.exact else "2-opt + Or-opt"},
     )

@@ -1,46 +1,46 @@
-"""A survey job: lanes over the area, cut into sorties and vehicles, each planned and verified.
+"""A survey job: lanes over the area, shared over vehicles, cut into sorties, each verified.
 
-The planning lives in :mod:`scoutgcs.tasks` (lanes, routes) and :mod:`scoutgcs.fleet` (shares);
-this module strings them together for the CLI and the demo, and turns each flight into a
-:class:`~scoutgcs.app.task_outputs.TaskFlight` with its camera actions.
+The planning lives in :mod:`scoutgcs.tasks` (lanes, routes) and :mod:`scoutgcs.fleet` (shares,
+launch points); this module strings them together into the job's
+:class:`~scoutgcs.app.flightplan.FlightPlan`, each sortie with its camera actions (on along the
+lanes, off on transits, or a hold and a picture at each hover stop).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from scoutgcs.app.task_shares import Endurance, share_and_split
+from scoutgcs.app.flightplan import (
+    FlightPlan,
+    Sortie,
+    VertexAction,
+    home_at,
+    sortie_time,
+    time_model_for,
+)
+from scoutgcs.app.sorties import Endurance, launch_points, share_and_split, sortie_end
+from scoutgcs.app.userframe import UserFrame
 from scoutgcs.config import SURVEY_HOVER_S, MissionSettings, PlannerSettings, VehicleLimits
-from scoutgcs.tasks.survey import SurveyFlight, SurveyLayout, SurveyRequest, fly_survey, lay_survey
+from scoutgcs.tasks.survey import SurveyLayout, SurveyRequest, fly_survey, lay_survey
 
 if TYPE_CHECKING:
     from scoutgcs.app.render_tasks import TaskPicture
-    from scoutgcs.app.task_outputs import TaskFlight
     from scoutgcs.maps.base import ObstacleMap
+    from scoutgcs.mission.geo import GeoOrigin
     from scoutgcs.tasks.coverage import CoverageReport
 
 
 @dataclass(frozen=True)
 class SurveyJob:
     survey: SurveyLayout
-    flights: tuple[tuple[int, int, SurveyFlight], ...]
-    """(vehicle, sortie, flight), vehicles and sorties counted from 0."""
+    plan: FlightPlan
     coverage: CoverageReport
     plan_time_s: float
-
-    @property
-    def vehicles(self) -> int:
-        return max(v for v, _, _ in self.flights) + 1
-
-    def sorties_of(self, vehicle: int) -> int:
-        return sum(1 for v, _, _ in self.flights if v == vehicle)
-
-
-def hover_hold_s(flight: SurveyFlight) -> float:
-    return SURVEY_HOVER_S * len(flight.capture_points_m)
 
 
 def plan_survey_job(
@@ -49,15 +49,29 @@ def plan_survey_job(
     *,
     vehicle: VehicleLimits,
     settings: PlannerSettings,
+    mission: MissionSettings | None = None,
+    origin: GeoOrigin | None = None,
+    frame: UserFrame | None = None,
     vehicles: int = 1,
+    launches_m: Sequence[tuple[float, float]] = (),
     endurance: Endurance | None = None,
+    end_given: bool = False,
 ) -> SurveyJob:
-    """Lay the lanes, share them over ``vehicles`` and cut each share into sorties."""
+    """Lay the lanes, share them over ``vehicles`` (each from its own launch point) and cut
+    each share into sorties within the endurance."""
+    from scoutgcs.app.missions import lane_actions
+    from scoutgcs.app.pipeline import blocked_footprint
+
     t0 = time.perf_counter()
+    mission = mission or MissionSettings()
     survey = lay_survey(m, request, vehicle=vehicle, settings=settings)
     endurance = endurance or Endurance()
+    model = time_model_for(settings, mission)
     cost_m = survey.piece_cost_m(request.start_m)
     hover = request.capture == "hover"
+    launches, spacing_m = launch_points(
+        m, lambda: blocked_footprint(m, vehicle, settings)[1], request.start_m, vehicles, launches_m
+    )
 
     def est_hold_s(i: int, j: int) -> float:
         if not hover:
@@ -65,54 +79,69 @@ def plan_survey_job(
         lane_m = sum(math.dist(*survey.lane_ends(k)) for k in range(i, j))
         return SURVEY_HOVER_S * (lane_m / survey.trigger_distance_m + 2 * (j - i))
 
-    def plan(i: int, j: int, own: PlannerSettings, _last: bool) -> SurveyFlight:
-        return fly_survey(m, survey, range(i, j), vehicle=vehicle, settings=own)
-
-    flights = share_and_split(
-        len(survey.order),
-        vehicles,
-        settings,
-        endurance,
-        cost_m=cost_m,
-        hold_estimate_s=est_hold_s,
-        plan=plan,
-        length_m=lambda f: f.route.length_m,
-        hold_s=hover_hold_s,
-        unit_name=lambda k: f"lane {survey.order[k][0]}",
-    )
-    return SurveyJob(survey, tuple(flights), survey.coverage(), time.perf_counter() - t0)
-
-
-def task_flights(job: SurveyJob, mission_settings: MissionSettings) -> list[TaskFlight]:
-    """Each flight with its camera actions and the suffix its files get."""
-    from scoutgcs.app.task_mission import VertexAction, lane_actions
-    from scoutgcs.app.task_outputs import TaskFlight
-
-    out: list[TaskFlight] = []
-    for v, s, flight in job.flights:
+    def plan(
+        i: int, j: int, own: PlannerSettings, _last: bool, v: int, launch: tuple[float, float]
+    ) -> Sortie:
+        from_launch = dataclasses.replace(
+            survey, request=dataclasses.replace(survey.request, start_m=launch)
+        )
+        flight = fly_survey(m, from_launch, range(i, j), vehicle=vehicle, settings=own)
         route = flight.route
+        actions: dict[int, VertexAction]
         if flight.capture_points_m:
             hold = VertexAction(hold_s=SURVEY_HOVER_S, photo=True)
             captures = {(round(x, 6), round(y, 6)) for x, y in flight.capture_points_m}
             actions = {
-                j: hold
-                for j, (x, y) in enumerate(route.path3d.xy_m)
+                k: hold
+                for k, (x, y) in enumerate(route.path3d.xy_m)
                 if (round(float(x), 6), round(float(y), 6)) in captures
             }
         else:
-            actions = lane_actions(route.work_leg, job.survey.trigger_distance_m)
-        suffix = (f"-v{v + 1}" if job.vehicles > 1 else "") + (
-            f"-{s + 1}" if job.sorties_of(v) > 1 else ""
-        )
-        out.append(TaskFlight(suffix, route.path3d, route.work_leg, actions, dict(flight.metrics)))
-    return out
+            actions = lane_actions(route.work_leg, survey.trigger_distance_m)
+        home = home_at(m, launch, origin)
+        pts = route.path3d.points_m
+        hold_s = sum(a.hold_s for a in actions.values())
+        ground_end_m = float(m.ground_at_m(pts[-1, :2])) if m.has_terrain else 0.0
+        timing = sortie_time(model, pts, home, ground_end_m, end=mission.end, hold_s=hold_s)
+        metrics: dict[str, float | int | str | bool | None] = {
+            **flight.metrics,
+            "flight_time_s": timing.total_s,
+        }
+        return Sortie(v, 0, home, pts, route.work_leg, actions, timing, metrics)
+
+    flights = share_and_split(
+        len(survey.order),
+        launches,
+        settings,
+        endurance,
+        model,
+        cost_m=cost_m,
+        hold_estimate_s=est_hold_s,
+        plan=plan,
+        unit_name=lambda k: f"lane {survey.order[k][0]}",
+    )
+    final = sortie_end(mission, end_given, [len(f.sorties) for f in flights])
+    flight_plan = FlightPlan(
+        job="survey",
+        map=m,
+        origin=origin,
+        frame=frame or UserFrame(plan_origin=origin),
+        vehicles=flights,
+        vehicle_limits=vehicle,
+        settings=settings,
+        mission=final,
+        time_model=model,
+        launch_spacing_m=spacing_m,
+    )
+    return SurveyJob(survey, flight_plan, survey.coverage(), time.perf_counter() - t0)
 
 
-def survey_picture(job: SurveyJob, m: ObstacleMap, title: str = "") -> TaskPicture:
+def survey_picture(job: SurveyJob, title: str = "") -> TaskPicture:
+    """The survey's picture: area, cells, the ground the pictures see, every sortie."""
     import numpy as np
     from shapely.geometry import MultiPoint
 
-    from scoutgcs.app.render_tasks import TaskFlightPicture, TaskPicture
+    from scoutgcs.app.pictures import job_picture
     from scoutgcs.tasks.coverage import swaths
 
     layout = job.survey.layout
@@ -124,23 +153,12 @@ def survey_picture(job: SurveyJob, m: ObstacleMap, title: str = "") -> TaskPictu
             cells.append(np.asarray(hull.exterior.coords))
     seen = swaths(layout.lanes, layout.angle_deg, job.survey.footprint_m)
     rings = [np.asarray(g.exterior.coords) for g in getattr(seen, "geoms", [seen]) if g.area > 0]
-    flights = tuple(
-        TaskFlightPicture(
-            f"vehicle {v + 1}" + (f" sortie {s + 1}" if job.sorties_of(v) > 1 else ""),
-            f.route.path3d.points_m,
-            f.route.work_leg,
-        )
-        for v, s, f in job.flights
-    )
-    return TaskPicture(
-        grid=m.grid,
-        heightmap_m=m.heightmap_m,
-        too_tall=job.survey.too_tall,
-        flights=flights,
-        start_m=job.survey.request.start_m,
+    return job_picture(
+        job.plan,
+        job.survey.too_tall,
+        title,
         area_m=np.asarray(job.survey.request.area.exterior.coords),
         cells_m=tuple(cells),
         coverage_m=tuple(rings),
-        title=title,
         notes={"coverage": f"{100 * job.coverage.fraction:.2f} % of the flyable area"},
     )

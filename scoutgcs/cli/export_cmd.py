@@ -76,7 +76,7 @@ def _export(args: argparse.Namespace) -> int:
 
     autopilot = autopilot_from_name(args.autopilot) if args.autopilot else None
     if Path(args.input).suffix.lower() == ".json":
-        from scoutgcs.app.outputs import mission_for_path_file
+        from scoutgcs.app.missions import mission_for_path_file
         from scoutgcs.config import MissionSettings
         from scoutgcs.mission.geo import GeoOrigin
 

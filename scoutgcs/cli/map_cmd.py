@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from typing import Any
 
@@ -15,6 +14,18 @@ def register(subparsers: Any) -> None:
     actions = parser.add_subparsers(dest="map_action", metavar="{info}", required=True)
     info = actions.add_parser("info", help="extent, resolution, occupied fraction, heights")
     info.add_argument("map", metavar="MAP", help="a map file or builtin:NAME[?key=value&...]")
+    info.add_argument("--ground", metavar="DTM.tif", help="bare-earth DTM for a DSM map")
+    info.add_argument(
+        "--origin",
+        metavar="LAT,LON,ALT",
+        help="geodetic position of local (0, 0, 0) for a map without its own, altitude AMSL",
+    )
+    info.add_argument(
+        "--coords",
+        choices=("local", "wgs84"),
+        default="local",
+        help="also give the bounds as LAT,LON (wgs84; needs a placed map)",
+    )
     info.add_argument("--json", action="store_true", help="print a JSON object instead of a table")
     info.add_argument(
         "--resolution",
@@ -55,18 +66,48 @@ def with_extent(source: str, extent: str | None) -> str:
 
 
 def _info(args: argparse.Namespace) -> int:
-    from scoutgcs.maps import load_map, map_summary
+    from scoutgcs.app.georoute import load_job_map, origin_for_map
+    from scoutgcs.jsontext import dumps_json
+    from scoutgcs.maps import map_summary
 
     source = with_extent(args.map, args.extent)
-    m = load_map(source, resolution_m=args.resolution)
+    m = load_job_map(source, ground=args.ground, resolution_m=args.resolution)
+    origin = origin_for_map(m, args.origin)
     for note in m.notes:
         print(f"scoutgcs: warning: {note}", file=sys.stderr)
     summary = map_summary(m)
+    if m.geo is None and origin is not None:
+        summary["origin"] = {
+            "lat_deg": origin.lat_deg,
+            "lon_deg": origin.lon_deg,
+            "alt_amsl_m": origin.alt_amsl_m,
+        }
+    if args.coords == "wgs84":
+        summary["corners_latlon"] = _corners_latlon(m, origin, args.map)
     if args.json:
-        print(json.dumps(summary))
+        print(dumps_json(summary))
     else:
         _print_table(summary)
     return 0
+
+
+def _corners_latlon(m: Any, origin: Any, source: str) -> list[list[float]]:
+    """The map's corners (SW, SE, NE, NW) as [lat, lon], for ``--coords wgs84``."""
+    import numpy as np
+
+    from scoutgcs.errors import ConfigError
+    from scoutgcs.mission.geo import enu2geodetic
+
+    if origin is None:
+        raise ConfigError(
+            f"--coords wgs84: {source} has no geodetic reference; give --origin LAT,LON,ALT"
+        )
+    x0, y0, x1, y1 = m.bounds_m
+    corners = np.array([[x0, y0, 0.0], [x1, y0, 0.0], [x1, y1, 0.0], [x0, y1, 0.0]])
+    lat, lon, _ = enu2geodetic(corners, origin)
+    return [
+        [float(a), float(b)] for a, b in zip(np.atleast_1d(lat), np.atleast_1d(lon), strict=True)
+    ]
 
 
 def _print_table(summary: dict[str, Any]) -> None:
@@ -94,6 +135,18 @@ def _print_table(summary: dict[str, Any]) -> None:
         *([("map edge", str(summary["edge"]))] if summary["edge"] else []),
     ]
     rows += _terrain_rows(summary)
+    if "origin" in summary:
+        o = summary["origin"]
+        rows.append(
+            (
+                "local origin",
+                f"{o['lat_deg']:.6f}, {o['lon_deg']:.6f}, {o['alt_amsl_m']:.1f} m AMSL",
+            )
+        )
+    if "corners_latlon" in summary:
+        rows.append(
+            ("corners", "; ".join(f"{a:.6f}, {b:.6f}" for a, b in summary["corners_latlon"]))
+        )
     for name, value in rows:
         table.add_row(name, value)
     Console(file=sys.stdout, width=100, highlight=False).print(table)

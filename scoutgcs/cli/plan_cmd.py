@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import sys
 from collections.abc import Callable
@@ -296,10 +295,15 @@ def _check_flag_values(args: argparse.Namespace) -> None:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from scoutgcs.app.outputs import write_plan_outputs
+    from scoutgcs.app.georoute import parse_origin_flag, user_frame_for
+    from scoutgcs.app.outputs import write_outputs
+    from scoutgcs.app.pictures import plan_picture
     from scoutgcs.app.pipeline import CLEARANCE_KEYS, clearance_summary, plan_outcome
+    from scoutgcs.app.render import render_plan
+    from scoutgcs.app.route_job import route_flight_plan
     from scoutgcs.app.scenario import load_scenario
-    from scoutgcs.mission.geo import GeoOrigin
+    from scoutgcs.cli.job_report import plan_json, sortie_time_text
+    from scoutgcs.jsontext import dumps_json
     from scoutgcs.wording import counted, duration_text
 
     _check_flag_values(args)
@@ -374,7 +378,7 @@ def _plan(args: argparse.Namespace) -> int:
         },
     )
     if args.origin:
-        origin = GeoOrigin.parse(args.origin)
+        origin = parse_origin_flag(args.origin)
     mission_settings = mission_settings_from_flags(args, mission_settings)
     if planner.speed_m_s is None:  # the time objective flies at the mission's speed
         planner = dataclasses.replace(planner, speed_m_s=mission_settings.speed_m_s)
@@ -393,14 +397,14 @@ def _plan(args: argparse.Namespace) -> int:
         )
     except ScoutError as exc:  # a map or setting no stage can use: --json still gets its summary
         if args.json:
-            print(json.dumps({"status": "invalid_input", "map": map_source, "error": str(exc)}))
+            print(dumps_json({"status": "invalid_input", "map": map_source, "error": str(exc)}))
         raise
     for note in outcome.map.notes:
         print(f"scoutgcs: warning: {note}", file=sys.stderr)
     summary: dict[str, Any] = {
         "status": outcome.status,
         "map": map_source,
-        "metrics": _jsonable(outcome.metrics),
+        "metrics": dict(outcome.metrics),
     }
     if outcome.planned is not None:  # null: nothing beside the path / no roof flown over
         summary["metrics"].update({k: outcome.metrics.get(k) for k in CLEARANCE_KEYS})
@@ -408,15 +412,21 @@ def _plan(args: argparse.Namespace) -> int:
         summary["error"] = str(outcome.error)
         summary["outputs"] = _draw_failure(outcome, outputs)
         if args.json:
-            print(json.dumps(summary))
+            print(dumps_json(summary))
         raise outcome.error
     planned = outcome.planned
     assert planned is not None
     origin = map_origin(planned.map, origin, bool(args.origin))
+    frame = user_frame_for(map_source, terrain.coords, origin)
+    plan = route_flight_plan(planned, origin, mission_settings, frame)
     written: list[str] = []
     try:
-        result = write_plan_outputs(
-            outputs, planned, origin=origin, mission_settings=mission_settings
+        result = write_outputs(
+            outputs,
+            plan,
+            picture=lambda p: render_plan(
+                plan_picture(planned, mission_settings=mission_settings), p
+            ),
         )
         written = [str(p) for p in result.written]
         for warning in result.warnings:
@@ -424,7 +434,7 @@ def _plan(args: argparse.Namespace) -> int:
     except ScoutError as exc:
         summary.update(status="output_failed", error=str(exc))
         if args.json:
-            print(json.dumps(summary))
+            print(dumps_json(summary))
         raise
     m = planned.metrics
     waypoints = counted(int(m["waypoint_count"]), "waypoint")
@@ -442,13 +452,18 @@ def _plan(args: argparse.Namespace) -> int:
         + (f"; wrote {', '.join(written)}" if written else ""),
         file=sys.stderr,
     )
-    if "decision" in m:
-        print(f"flight time {float(m['flight_time_s']):.1f} s; {m['decision']}", file=sys.stderr)
+    sortie = plan.sorties[0]
+    print(
+        f"flight time {sortie_time_text(sortie)}"
+        + (f"; {m['decision']}" if "decision" in m else ""),
+        file=sys.stderr,
+    )
     if args.json:
         summary["outputs"] = written
-        summary["waypoints"] = planned.path3d.points_m.tolist()
+        summary.update(plan_json(plan))
+        summary["waypoints"] = plan.frame.positions(sortie.points_m)
         summary["origin"] = None if origin is None else dataclasses.asdict(origin)
-        print(json.dumps(summary))
+        print(dumps_json(summary))
     return 0
 
 
@@ -457,7 +472,8 @@ def _draw_failure(outcome: PlanOutcome, outputs: list[str]) -> list[str]:
     no other output is written for it."""
     from pathlib import Path
 
-    from scoutgcs.app.outputs import PICTURE_SUFFIX, failure_picture
+    from scoutgcs.app.outputs import PICTURE_SUFFIX
+    from scoutgcs.app.pictures import failure_picture
     from scoutgcs.app.render import render_plan
 
     pngs = [o for o in outputs if Path(o).suffix.lower() == PICTURE_SUFFIX]
@@ -473,11 +489,3 @@ def _draw_failure(outcome: PlanOutcome, outputs: list[str]) -> list[str]:
         drawn.append(png)
         print(f"scoutgcs: drew the failed plan to where it stopped: {png}", file=sys.stderr)
     return drawn
-
-
-def _jsonable(metrics: dict[str, Any]) -> dict[str, Any]:
-    """JSON has no infinity: non-finite numbers become null."""
-    return {
-        k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-        for k, v in metrics.items()
-    }

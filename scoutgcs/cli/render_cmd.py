@@ -73,7 +73,7 @@ def picture_from_scenario(path: Path) -> PlanPicture:
 
     Raises the default method's error when it finds no verified path (nothing to draw then).
     """
-    from scoutgcs.app.outputs import outcome_note, plan_picture
+    from scoutgcs.app.pictures import outcome_note, plan_picture
     from scoutgcs.app.pipeline import TerrainOptions, plan_outcome
     from scoutgcs.app.scenario import load_scenario
     from scoutgcs.geodata import is_georeferenced
@@ -117,8 +117,8 @@ def picture_from_path_file(path: Path) -> PlanPicture:
     import numpy as np
 
     from scoutgcs.app.georoute import load_map_for_path
-    from scoutgcs.app.outputs import path_picture
     from scoutgcs.app.pathfile import PathSettings, read_path_json
+    from scoutgcs.app.pictures import path_picture
     from scoutgcs.app.pipeline import blocked_footprint
     from scoutgcs.config import PlannerSettings, VehicleLimits
     from scoutgcs.maps import resolve_map_source

@@ -6,7 +6,6 @@ A human summary goes to stderr; ``--json`` prints a machine-readable summary on 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from typing import Any
 
@@ -27,15 +26,13 @@ def register(subparsers: Any) -> None:
         description="Lay lanes over --area at the spacing the side overlap needs, fly them cell by "
         "cell from --start and back, camera on along lanes only; report the coverage.",
     )
-    p.add_argument("--map", required=True, metavar="MAP", help="map file or builtin:NAME")
-    p.add_argument("--resolution", type=float, metavar="M", help="cell size for sources without")
+    task_flags.add_map_flags(p)
     p.add_argument(
         "--area",
         required=True,
         metavar="AREA",
         help='polygon "x,y;x,y;..." (local m; LAT,LON with --coords wgs84) or a GeoJSON file',
     )
-    p.add_argument("--coords", choices=("local", "wgs84"), default="local", help="default local")
     p.add_argument("--start", required=True, metavar="X,Y", help="take-off and landing point")
     cam = p.add_argument_group("camera (nadir)")
     cam.add_argument("--camera", metavar="NAME", help="a named camera (rx100, phantom4pro, ...)")
@@ -105,24 +102,24 @@ def _angle(text: str) -> float | None:
 
 @task_flags.json_errors
 def _survey(args: argparse.Namespace) -> int:
-    from scoutgcs.app.survey_job import plan_survey_job, survey_picture, task_flights
+    from scoutgcs.app.georoute import load_job_map, origin_for_map
+    from scoutgcs.app.outputs import write_outputs
+    from scoutgcs.app.render_tasks import render_task
+    from scoutgcs.app.sorties import Endurance
+    from scoutgcs.app.survey_job import plan_survey_job, survey_picture
     from scoutgcs.app.task_inputs import parse_area, parse_point
-    from scoutgcs.app.task_outputs import write_task_outputs
-    from scoutgcs.app.task_shares import Endurance
-    from scoutgcs.cli.plan_settings import map_origin
-    from scoutgcs.maps import load_map
-    from scoutgcs.mission.geo import GeoOrigin
+    from scoutgcs.app.userframe import UserFrame
+    from scoutgcs.jsontext import dumps_json
     from scoutgcs.tasks.survey import SurveyRequest
 
-    m = load_map(args.map, resolution_m=args.resolution)
+    m = load_job_map(args.map, ground=args.ground, resolution_m=args.resolution)
     # A georeferenced map places itself (and WGS84 input); --origin places any other map.
-    origin = map_origin(m, GeoOrigin.parse(args.origin) if args.origin else None, bool(args.origin))
+    origin = origin_for_map(m, args.origin)
     vehicle, planner = task_flags.vehicle_and_planner(args)
     mission = task_flags.mission_settings(args)
     endurance = Endurance(
         task_flags.positive(args.max_distance, "--max-distance"),
         task_flags.positive(args.max_flight_time, "--max-flight-time"),
-        mission.speed_m_s,
     )
     request = SurveyRequest(
         area=parse_area(args.area, args.coords, origin),
@@ -138,33 +135,30 @@ def _survey(args: argparse.Namespace) -> int:
         request,
         vehicle=vehicle,
         settings=planner,
-        vehicles=args.vehicles,
-        endurance=endurance,
-    )
-    mission = task_flags.sortie_mission_settings(
-        mission, args.end, [job.sorties_of(v) for v in range(job.vehicles)]
-    )
-    flights = task_flights(job, mission)
-    written, warnings = write_task_outputs(
-        task_flags.outputs(args),
-        flights,
-        obstacle_map=m,
-        vehicle=vehicle,
-        settings=planner,
+        mission=mission,
         origin=origin,
-        mission_settings=mission,
-        picture=lambda: survey_picture(job, m, "Survey"),
+        frame=UserFrame(args.coords, origin),
+        vehicles=args.vehicles,
+        launches_m=task_flags.launches(args, args.coords, origin),
+        endurance=endurance,
+        end_given=args.end is not None,
     )
-    for w in warnings:
+    result = write_outputs(
+        task_flags.outputs(args),
+        job.plan,
+        picture=lambda p: render_task(survey_picture(job, "Survey"), p),
+    )
+    written = [str(p) for p in result.written]
+    for w in result.warnings:
         print(f"scoutgcs: warning: {w}", file=sys.stderr)
-    print(_summary_line(job, endurance, written), file=sys.stderr)
+    print(_summary_line(job, written), file=sys.stderr)
     if args.json:
-        print(json.dumps(_summary(job, endurance, [str(p) for p in written])))
+        print(dumps_json(_summary(job, written)))
     return 0
 
 
-def _summary(job: Any, endurance: Any, written: list[str]) -> dict[str, Any]:
-    from scoutgcs.app.survey_job import hover_hold_s
+def _summary(job: Any, written: list[str]) -> dict[str, Any]:
+    from scoutgcs.cli.job_report import plan_json
 
     s = job.survey
     return {
@@ -176,39 +170,35 @@ def _summary(job: Any, endurance: Any, written: list[str]) -> dict[str, Any]:
         "trigger_distance_m": s.trigger_distance_m,
         "coverage": job.coverage.as_dict(),
         "plan_time_s": job.plan_time_s,
-        "flights": [
-            {
-                "vehicle": v + 1,
-                "sortie": k + 1,
-                "scout_height_m": f.metrics["scout_height_m"],
-                "length_m": f.route.length_m,
-                "flight_time_s": endurance.flight_time_s(f.route.length_m, hover_hold_s(f)),
-                "metrics": f.metrics,
-            }
-            for v, k, f in job.flights
-        ],
+        **plan_json(job.plan),
         "outputs": written,
     }
 
 
-def _summary_line(job: Any, endurance: Any, written: list[Any]) -> str:
-    s, cov = job.survey, job.coverage
-    total_m = sum(f.route.length_m for _, _, f in job.flights)
+def _summary_line(job: Any, written: list[str]) -> str:
+    from scoutgcs.cli.job_report import launch_note, sortie_lines
+
+    s, cov, plan = job.survey, job.coverage, job.plan
+    total_m = sum(f.length_m for f in plan.sorties)
     missed = "; ".join(f"{k} {v:.0f} m²" for k, v in cov.uncovered_m2.items())
     split = ""
-    if len(job.flights) > 1:
+    if plan.several:
         parts = []
-        for v in range(job.vehicles):
-            n = job.sorties_of(v)
+        for v in range(len(plan.vehicles)):
+            n = plan.sorties_of(v)
             parts.append(f"vehicle {v + 1}: {n} sortie{'s' if n > 1 else ''}")
-        split = f"; {len(job.flights)} missions ({', '.join(parts)}, RTL between sorties)"
-    return (
-        f"survey: {len(s.order)} lanes in {len(s.layout.cells)} cells at "
-        f"{s.layout.angle_deg:.1f} deg, {s.spacing_m:.1f} m apart, pictures every "
-        f"{s.trigger_distance_m:.1f} m; {total_m / 1000:.2f} km in all; coverage "
-        f"{100 * cov.fraction:.2f} % of {cov.flyable_m2 / 1e6:.3f} km² flyable"
-        + (f" (not covered: {missed})" if missed else "")
-        + split
-        + f"; {job.plan_time_s:.2f} s"
-        + (f"; wrote {', '.join(str(p) for p in written)}" if written else "")
+        split = f"; {len(plan.sorties)} missions ({', '.join(parts)}, RTL between sorties)"
+    return "\n".join(
+        [
+            f"survey: {len(s.order)} lanes in {len(s.layout.cells)} cells at "
+            f"{s.layout.angle_deg:.1f} deg, {s.spacing_m:.1f} m apart, pictures every "
+            f"{s.trigger_distance_m:.1f} m; {total_m / 1000:.2f} km in all; coverage "
+            f"{100 * cov.fraction:.2f} % of {cov.flyable_m2 / 1e6:.3f} km² flyable"
+            + (f" (not covered: {missed})" if missed else "")
+            + split
+            + launch_note(plan)
+            + f"; {job.plan_time_s:.2f} s"
+            + (f"; wrote {', '.join(written)}" if written else ""),
+            *sortie_lines(plan),
+        ]
     )

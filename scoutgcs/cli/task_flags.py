@@ -7,12 +7,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 from collections.abc import Callable
 from typing import Any
 
-from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
+from scoutgcs.config import FLEET_LAUNCH_SPACING_M, MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import ConfigError
 
 _V, _P, _M = VehicleLimits(), PlannerSettings(), MissionSettings()
@@ -49,7 +48,8 @@ def add_endurance_flags(g: Any) -> None:
         "--max-flight-time",
         type=float,
         metavar="S",
-        help="longest sortie in seconds at --speed (holds included); more becomes sorties",
+        help="longest sortie in seconds, take-off to landing (climbs, turns and holds included, "
+        "at --speed and the default climb and descent rates); more becomes sorties",
     )
     g.add_argument(
         "--max-distance", type=float, metavar="M", help="longest sortie in metres of flight"
@@ -57,11 +57,23 @@ def add_endurance_flags(g: Any) -> None:
     g.add_argument(
         "--vehicles", type=int, metavar="N", default=1, help="share over N vehicles (default 1)"
     )
+    g.add_argument(
+        "--launch",
+        action="append",
+        default=[],
+        metavar="X,Y",
+        help="a vehicle's own take-off and landing point, once per vehicle (default: spread "
+        f"{FLEET_LAUNCH_SPACING_M:g} m apart around --start)",
+    )
 
 
 def add_mission_flags(p: Any) -> None:
     m = p.add_argument_group("mission (for .plan .waypoints .geojson; needs --origin)")
-    m.add_argument("--origin", metavar="LAT,LON,ALT", help="geodetic position of local (0, 0, 0)")
+    m.add_argument(
+        "--origin",
+        metavar="LAT,LON,ALT",
+        help="geodetic position of local (0, 0, 0), altitude in metres AMSL",
+    )
     m.add_argument("--autopilot", choices=("ardupilot", "px4"), help="default ardupilot")
     m.add_argument(
         "--speed", type=float, metavar="M_S", help=f"ground speed (default {_M.speed_m_s:g} m/s)"
@@ -136,16 +148,6 @@ def outputs(args: argparse.Namespace) -> list[str]:
     return [*args.output, *([args.png] if args.png else [])]
 
 
-def sortie_mission_settings(
-    base: MissionSettings, end_flag: str | None, sorties_per_vehicle: list[int]
-) -> MissionSettings:
-    """A task split into sorties ends each with RTL (unless --end says otherwise): the vehicle is
-    back over its take-off point, and RTL lands it there on the autopilot's own rules."""
-    if end_flag is None and max(sorties_per_vehicle, default=1) > 1:
-        return dataclasses.replace(base, end="rtl")
-    return base
-
-
 def json_errors(
     handler: Callable[[argparse.Namespace], int],
 ) -> Callable[[argparse.Namespace], int]:
@@ -154,6 +156,7 @@ def json_errors(
 
     def run(args: argparse.Namespace) -> int:
         from scoutgcs.errors import ScoutError
+        from scoutgcs.jsontext import dumps_json
 
         try:
             return handler(args)
@@ -165,7 +168,27 @@ def json_errors(
                     "exit_code": exc.exit_code,
                     "error": str(exc),
                 }
-                print(json.dumps(summary))
+                print(dumps_json(summary))
             raise
 
     return run
+
+
+def add_map_flags(p: Any, *, required: bool = True) -> None:
+    """The map flags every job takes: the map, its ground model, its resolution, the coords."""
+    p.add_argument("--map", required=required, metavar="MAP", help="map file or builtin:NAME")
+    p.add_argument("--ground", metavar="DTM.tif", help="bare-earth DTM for a DSM --map")
+    p.add_argument("--resolution", type=float, metavar="M", help="cell size for sources without")
+    p.add_argument(
+        "--coords",
+        choices=("local", "wgs84"),
+        default="local",
+        help="points as local X,Y metres from the map's origin (default) or LAT,LON degrees",
+    )
+
+
+def launches(args: argparse.Namespace, coords: str, origin: Any) -> list[tuple[float, float]]:
+    """The ``--launch`` points in local metres (LAT,LON with --coords wgs84)."""
+    from scoutgcs.app.task_inputs import parse_point
+
+    return [parse_point(text, "--launch", coords, origin) for text in args.launch]

@@ -1,5 +1,5 @@
 """Scouting tasks built on the planner: survey an area, visit many sites in the best order.
 
 Planning-side only: these modules see maps, planners, the altitude QP and verification, never
-MAVLink or mission files (missions for tasks are built in :mod:`scoutgcs.app.task_mission`).
+MAVLink or mission files (missions for every job are built in :mod:`scoutgcs.app.missions`).
 """

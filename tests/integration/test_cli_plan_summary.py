@@ -27,9 +27,12 @@ def test_a_plan_high_over_a_roof_reports_both_clearances_in_words_never_inf(
     assert main([*argv, "--json"]) == 0
     out, err = capsys.readouterr()
     planned, decided = err.strip().splitlines()[-2:]
-    # The time objective (the default) says below the plan line why nothing was flown over.
+    # The time objective (the default) says below the plan line why nothing was flown over,
+    # after the sortie's time: 35 m up at 2.5 m/s, 28 m at 5 m/s, 25 m down at 1.5 m/s and the
+    # last 10 m at 0.5 m/s.
     assert decided == (
-        "flight time 5.6 s; the band plan is quickest: "
+        "flight time 56 s (take-off 14, legs 6, turns 0, holds 0, landing 37); "
+        "the band plan is quickest: "
         "no obstacle taller than the band is worth flying over or under"
     )
     line = planned

@@ -69,7 +69,7 @@ def test_max_flight_time_splits_into_sorties_that_each_fit(tmp_path: Path) -> No
         "--order",
         "best",
         "--max-flight-time",
-        "130",
+        "180",
         "--speed",
         "5",
         "-o",
@@ -78,7 +78,7 @@ def test_max_flight_time_splits_into_sorties_that_each_fit(tmp_path: Path) -> No
     assert code == 0
     flights = summary["flights"]
     assert isinstance(flights, list) and len(flights) >= 2
-    assert all(f["flight_time_s"] <= 130 for f in flights)
+    assert all(f["flight_time_s"] <= 180 for f in flights)
     assert sorted(i for f in flights for i in f["sites"]) == list(range(1, len(SITES) + 1))
     assert len(list(tmp_path.glob("s-*.json"))) == len(flights)
 

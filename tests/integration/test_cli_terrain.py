@@ -275,7 +275,7 @@ def test_the_readme_terrain_commands_run_as_written(
 def test_the_picture_of_a_terrain_plan_shows_ground_obstacles_and_limits(
     gentle: tuple[Path, Path], tmp_path: Path
 ) -> None:
-    from scoutgcs.app.outputs import plan_picture
+    from scoutgcs.app.pictures import plan_picture
     from scoutgcs.app.pipeline import TerrainOptions, plan_path
     from scoutgcs.app.render import render_plan
 

@@ -8,9 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from scoutgcs.app.outputs import mission_for_plan, write_plan_outputs
+from scoutgcs.app.outputs import write_plan_outputs
 from scoutgcs.app.pathfile import read_path_json
 from scoutgcs.app.pipeline import PlannedPath, plan_path
+from scoutgcs.app.route_job import mission_for_plan
 from scoutgcs.config import MissionSettings, VehicleLimits
 from scoutgcs.errors import InputError
 from scoutgcs.maps.base import ObstacleMap
@@ -105,7 +106,7 @@ def test_path_json_metrics_are_plain_json(planned: PlannedPath, tmp_path: Path) 
 
 
 def test_the_picture_of_a_plan_draws_the_fence_its_mission_gets(planned: PlannedPath) -> None:
-    from scoutgcs.app.outputs import plan_picture
+    from scoutgcs.app.pictures import plan_picture
     from scoutgcs.mission.fence import fence_outlines_m
 
     pic = plan_picture(planned)
@@ -125,6 +126,6 @@ def test_the_picture_of_a_plan_marks_its_via_points() -> None:
         ObstacleMap(GridSpec((40, 20), 1.0), heights), (2, 2), (38, 2), via=[(20, 15)],
         vehicle=VEHICLE,
     )  # fmt: skip
-    from scoutgcs.app.outputs import plan_picture
+    from scoutgcs.app.pictures import plan_picture
 
     assert plan_picture(planned).via_m == ((20.0, 15.0),)

@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from scoutgcs.app.missions import lane_actions
 from scoutgcs.app.task_inputs import parse_area, parse_point, parse_sites
-from scoutgcs.app.task_mission import lane_actions
 from scoutgcs.errors import ConfigError, InputError
 from scoutgcs.mission.geo import GeoOrigin, enu2geodetic
 

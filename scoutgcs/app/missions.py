@@ -1,0 +1,232 @@
+"""Missions from the flight plan: one sortie, one :class:`Mission` (items, geofence, rally).
+
+Here the planning half meets the mission half. A sortie's polyline, in the plan's local frame,
+is put in the frame of its home (the take-off point on the ground: the vehicle measures relative
+altitudes from where it stands), expanded by the one expansion
+(:func:`scoutgcs.mission.items.expand_mission`), and then the job's vertex actions are put in:
+DO_SET_CAM_TRIGG_DIST on where a survey lane starts and off where it ends (so transits take no
+pictures), a hold and IMAGE_START_CAPTURE for a hover picture or a site photo, a hold for a
+loiter. Items are renumbered after insertion. The geofence and rally points stay in the map's
+frame, placed by the plan's origin.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from scoutgcs.app.flightplan import Home, VertexAction
+from scoutgcs.config import MissionSettings
+from scoutgcs.errors import InputError
+from scoutgcs.trajectory import FloatArray
+
+if TYPE_CHECKING:
+    from scoutgcs.app.flightplan import FlightPlan, Sortie
+    from scoutgcs.maps.base import ObstacleMap
+    from scoutgcs.mission.geo import GeoOrigin
+    from scoutgcs.mission.items import Mission, MissionItem
+
+__all__ = [
+    "CAPTURE_ALL_CAMERAS",
+    "CAPTURE_SINGLE_IMAGE",
+    "lane_actions",
+    "mission_for_path_file",
+    "sortie_mission",
+]
+
+CAPTURE_ALL_CAMERAS = 0.0
+"""IMAGE_START_CAPTURE param1 (target camera id): 0 addresses every camera."""
+CAPTURE_SINGLE_IMAGE = 1.0
+"""IMAGE_START_CAPTURE param3 (total images): one picture, param2 (interval) 0."""
+
+
+def lane_actions(work_leg: tuple[bool, ...], trigger_distance_m: float) -> dict[int, VertexAction]:
+    """Camera on at each vertex where work legs begin, off where they end (vertex index)."""
+    actions: dict[int, VertexAction] = {}
+    previous = False
+    for j, working in enumerate([*work_leg, False]):
+        if working and not previous:
+            actions[j] = VertexAction(camera_trigger_m=trigger_distance_m)
+        elif previous and not working:
+            actions[j] = VertexAction(camera_trigger_m=0.0)
+        previous = working
+    return actions
+
+
+def _in_home_frame(points_m: FloatArray, origin: GeoOrigin, home: Home) -> FloatArray:
+    """``points_m`` (plan frame, placed by ``origin``) in ENU at home, z up from home."""
+    from scoutgcs.mission.geo import enu2geodetic, geodetic2enu
+
+    assert home.geo is not None
+    pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
+    if home.position_m == (0.0, 0.0, 0.0):
+        return pts.copy()
+    lat, lon, _ = enu2geodetic(pts, origin)
+    enu = np.asarray(geodetic2enu(lat, lon, home.geo.alt_amsl_m, home.geo)).reshape(-1, 3)
+    return np.column_stack([enu[:, 0], enu[:, 1], pts[:, 2] - home.position_m[2]])
+
+
+def _mission(
+    points_m: FloatArray,
+    home: Home,
+    origin: GeoOrigin,
+    settings: MissionSettings,
+    actions: Mapping[int, VertexAction],
+    *,
+    obstacle_map: ObstacleMap | None,
+    ceiling_m: float,
+) -> tuple[Mission, tuple[str, ...]]:
+    """The mission flying ``points_m`` from ``home`` with ``actions`` keyed by vertex."""
+    from scoutgcs.mission.fence import geofence_from_heightmap, rally_for_settings
+    from scoutgcs.mission.items import expand_mission
+
+    pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
+    ground_m: FloatArray | None = None
+    if obstacle_map is not None and obstacle_map.has_terrain:
+        ground_m = obstacle_map.ground_at_m(pts[:, :2]) - home.position_m[2]
+    elif home.position_m[2] != 0.0:
+        ground_m = np.full(len(pts), -home.position_m[2])
+    notes: tuple[str, ...] = ()
+    fence_items: tuple[MissionItem, ...] = ()
+    if settings.fence and obstacle_map is None:
+        notes = ("no map to draw a geofence from: the mission has none",)
+    elif settings.fence and obstacle_map is not None:
+        fence = geofence_from_heightmap(
+            obstacle_map.heightmap_m, obstacle_map.grid, origin, settings, ceiling_m, path_enu=pts
+        )
+        fence_items = tuple(fence.items)
+        notes = tuple(fence.notes)
+    assert home.geo is not None
+    base = expand_mission(
+        _in_home_frame(pts, origin, home),
+        home.geo,
+        settings,
+        fence=fence_items,
+        rally=rally_for_settings(origin, settings),
+        ground_m=ground_m,
+    )
+    return _with_actions(base, actions), notes
+
+
+def _with_actions(base: Mission, actions: Mapping[int, VertexAction]) -> Mission:
+    from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, Mission, MissionItem, wire_float
+
+    if not actions:
+        return base
+
+    def command(cmd: MavCmd, *params: float) -> MissionItem:
+        p = [wire_float(v) for v in (*params, 0.0, 0.0, 0.0, 0.0)[:4]]
+        return MissionItem(0, MavFrame.MISSION, cmd, 0, 1, p[0], p[1], p[2], p[3])
+
+    def extra(action: VertexAction) -> list[MissionItem]:
+        out: list[MissionItem] = []
+        if action.photo:
+            out.append(
+                command(MavCmd.IMAGE_START_CAPTURE, CAPTURE_ALL_CAMERAS, 0.0, CAPTURE_SINGLE_IMAGE)
+            )
+        if action.camera_trigger_m is not None:
+            out.append(command(MavCmd.DO_SET_CAM_TRIGG_DIST, action.camera_trigger_m))
+        return out
+
+    items: list[MissionItem] = []
+    vertex = 0
+    # ArduPilot's seq 0 is the home placeholder, not a path vertex.
+    skip_home = base.autopilot == Autopilot.ARDUPILOT
+    for index, item in enumerate(base.items):
+        if index == 0 and skip_home:
+            items.append(item)
+            continue
+        if item.command == MavCmd.NAV_WAYPOINT:
+            vertex += 1
+            action = actions.get(vertex)
+            if action is not None and action.hold_s > 0:
+                item = dataclasses.replace(item, param1=wire_float(action.hold_s))
+            items.append(item)
+            if action is not None:
+                items.extend(extra(action))
+            continue
+        items.append(item)
+        if item.command == MavCmd.DO_CHANGE_SPEED and 0 in actions:
+            items.extend(extra(actions[0]))
+    renumbered = tuple(
+        dataclasses.replace(it, seq=i, current=1 if i == 0 else 0) for i, it in enumerate(items)
+    )
+    return Mission(
+        items=renumbered,
+        fence=base.fence,
+        rally=base.rally,
+        home_lat_deg=base.home_lat_deg,
+        home_lon_deg=base.home_lon_deg,
+        home_alt_amsl_m=base.home_alt_amsl_m,
+        autopilot=base.autopilot,
+    )
+
+
+def sortie_mission(
+    plan: FlightPlan, sortie: Sortie, settings: MissionSettings | None = None
+) -> tuple[Mission, tuple[str, ...]]:
+    """The mission that flies ``sortie`` of ``plan`` from its home, and notes (geofence).
+
+    A route keeps the mission's own camera setting (triggering along the whole flight); a task's
+    camera is switched by its vertex actions only.
+    """
+    chosen = settings or plan.mission
+    if plan.origin is None or sortie.home.geo is None:
+        raise InputError(
+            "a mission file needs the map's geodetic origin "
+            "(--origin LAT,LON,ALT or [origin] in the scenario)"
+        )
+    if plan.job != "route":
+        chosen = dataclasses.replace(chosen, camera=False)
+    return _mission(
+        sortie.points_m,
+        sortie.home,
+        plan.origin,
+        chosen,
+        sortie.actions,
+        obstacle_map=plan.map,
+        ceiling_m=plan.vehicle_limits.max_alt_m,
+    )
+
+
+def mission_for_path_file(
+    path: str | Path, origin: GeoOrigin | None, settings: MissionSettings
+) -> tuple[Mission, tuple[str, ...]]:
+    """The mission for a path ``.json`` file: its own origin unless ``origin`` is given, its
+    recorded home (older files: the first waypoint on the origin's ground), and the geofence
+    from the map it names (resolved against the file's folder)."""
+    from scoutgcs.app.georoute import load_map_for_path
+    from scoutgcs.app.pathfile import read_path_json
+    from scoutgcs.config import VehicleLimits
+    from scoutgcs.maps import resolve_map_source
+    from scoutgcs.mission.geo import GeoOrigin, enu2geodetic
+
+    pf = read_path_json(path)
+    chosen = origin if origin is not None else pf.origin
+    if chosen is None:
+        raise InputError(
+            f"{path}: the path file has no origin; give --origin LAT,LON,ALT to place it on Earth"
+        )
+    obstacle_map = None
+    if pf.map is not None and settings.fence:
+        folder = Path(path).resolve().parent
+        obstacle_map = load_map_for_path(
+            resolve_map_source(pf.map.source, folder),
+            pf.map.resolution_m,
+            (chosen.lat_deg, chosen.lon_deg, chosen.alt_amsl_m),
+            pf.waypoints_m,
+            None if pf.map.ground is None else resolve_map_source(pf.map.ground, folder),
+            ground_recorded=pf.map.ground_recorded,
+        )
+    first = pf.waypoints_m[0]
+    home_m = pf.home_m or (float(first[0]), float(first[1]), 0.0)
+    lat, lon, _ = enu2geodetic(np.asarray(home_m, dtype=np.float64), chosen)
+    home = Home(home_m, GeoOrigin(float(lat), float(lon), chosen.alt_amsl_m + home_m[2]))
+    ceiling_m = pf.settings.max_alt_m if pf.settings is not None else VehicleLimits().max_alt_m
+    return _mission(
+        pf.waypoints_m, home, chosen, settings, {}, obstacle_map=obstacle_map, ceiling_m=ceiling_m
+    )
