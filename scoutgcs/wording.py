@@ -1,11 +1,52 @@
-"""How counts and durations read in messages: "1 waypoint", "3 waypoints", "40 ms", "2.5 s".
+"""How counts, durations and positions read in messages: "1 waypoint", "40 ms", "(5.00, 3.00) m".
 
-Shared by the CLI, the link and the app, so that no message says "1 waypoints" or "in 0.00 s".
+Shared by the CLI, the link, the app and the planners, so that no message says "1 waypoints" or
+"in 0.00 s", and every message quotes a position the way the user typed it: a job that knows
+the user's frame shows positions through it (:func:`positions_shown_by`), and every message
+that names a position writes it with :func:`position_text`.
 """
 
 from __future__ import annotations
 
-__all__ = ["counted", "duration_text", "list_count"]
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
+
+__all__ = [
+    "counted",
+    "duration_text",
+    "list_count",
+    "local_position_text",
+    "position_text",
+    "positions_shown_by",
+]
+
+
+def local_position_text(x_m: float, y_m: float) -> str:
+    """A position in local metres as given: ``(x, y) m``."""
+    return f"({x_m:.2f}, {y_m:.2f}) m"
+
+
+_SHOWN: ContextVar[Callable[[float, float], str]] = ContextVar(
+    "position_text", default=local_position_text
+)
+
+
+def position_text(x_m: float, y_m: float) -> str:
+    """A local position as messages write it: in the user's frame while a job shows positions
+    that way, else ``(x, y) m``."""
+    return _SHOWN.get()(float(x_m), float(y_m))
+
+
+@contextmanager
+def positions_shown_by(show: Callable[[float, float], str]) -> Iterator[None]:
+    """Within the block, :func:`position_text` writes local positions with ``show``."""
+    token = _SHOWN.set(show)
+    try:
+        yield
+    finally:
+        _SHOWN.reset(token)
+
 
 MS_BELOW_S = 1.0
 """Durations shorter than this read in milliseconds."""

@@ -9,7 +9,7 @@ ENU at the start (home), and the points are returned in that frame.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -19,6 +19,7 @@ import numpy as np
 from scoutgcs.errors import ConfigError
 from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.trajectory import FloatArray
+from scoutgcs.wording import local_position_text
 
 if TYPE_CHECKING:
     from scoutgcs.app.userframe import UserFrame
@@ -48,6 +49,8 @@ class RoutedMap:
     start: tuple[float | None, ...]
     target: tuple[float | None, ...]
     via: tuple[tuple[float, float], ...]
+    show: Callable[[float, float], str]
+    """Writes a position of the map's local frame as the user typed their points."""
 
 
 def _xy(point: Point, role: str, coords: str) -> tuple[float, float]:
@@ -108,7 +111,11 @@ def route_map(
         )
         if coords == "local":
             return RoutedMap(
-                m, tuple(start), tuple(target), tuple(_xy(v, "via", coords) for v in via)
+                m,
+                tuple(start),
+                tuple(target),
+                tuple(_xy(v, "via", coords) for v in via),
+                local_position_text,
             )
         if m.geo is None:
             raise ConfigError(
@@ -145,11 +152,18 @@ def route_map(
         extra = tuple(list(p)[2:3])
         return (float(xy[0]), float(xy[1]), *extra)
 
+    from scoutgcs.mission.geo import GeoOrigin
+
+    assert m.geo is not None
+    shown = user_frame_for(
+        source, coords, GeoOrigin(m.geo.lat_deg, m.geo.lon_deg, m.geo.alt_amsl_m)
+    )
     return RoutedMap(
         m,
         with_height(start, local[0]),
         with_height(target, local[-1]),
         tuple((float(x), float(y)) for x, y in local[1:-1]),
+        shown.show,
     )
 
 

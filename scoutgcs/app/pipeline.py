@@ -12,7 +12,7 @@ path. Writing the results is :mod:`scoutgcs.app.outputs`' job.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -94,10 +94,13 @@ def plan_outcome(
     from scoutgcs.app.scenario import validate_settings
     from scoutgcs.maps import load_map
     from scoutgcs.maps.base import ObstacleMap
+    from scoutgcs.wording import local_position_text, positions_shown_by
 
     validate_settings(vehicle, settings, "settings")
     t0 = time.perf_counter()
     opts = terrain or TerrainOptions()
+    # Messages show local metres as given, unless the map places the points.
+    show: Callable[[float, float], str] = local_position_text
     if (
         opts.coords == "local"
         and opts.ground is None
@@ -121,12 +124,16 @@ def plan_outcome(
             resolution_m=map_resolution_m,
         )
         m, start, target, via = routed.map, routed.start, routed.target, routed.via
+        show = routed.show
     from scoutgcs.planning.decide3d import TimeModel
 
     TimeModel.from_settings(settings)  # the cost settings are checked whichever cost is used
     roofs = (opts.start_on_roof, opts.target_on_roof)
     objective = plan_by_time if settings.cost == "time" else plan_band
-    outcome = objective(m, start, target, vehicle=vehicle, settings=settings, via=via, roofs=roofs)
+    with positions_shown_by(show):  # messages quote positions as the user typed them
+        outcome = objective(
+            m, start, target, vehicle=vehicle, settings=settings, via=via, roofs=roofs
+        )
     outcome.metrics["plan_time_s"] = time.perf_counter() - t0  # map load included
     return outcome
 

@@ -109,8 +109,10 @@ def plan_sites_job(
     from scoutgcs.config import SITES_EXACT_MAX
     from scoutgcs.tasks.route import check_stops, join_stops
     from scoutgcs.tasks.sites import best_order, distance_table, route_length_m
+    from scoutgcs.wording import positions_shown_by
 
     t0 = time.perf_counter()
+    frame = frame or UserFrame(plan_origin=origin)
     if not sites_m:
         raise ConfigError("--visit: give at least one site")
     if end_m is not None and max(vehicles, len(launches_m)) > 1:
@@ -131,8 +133,9 @@ def plan_sites_job(
         *(f"launch {k + 1}" for k in range(len(launches))),
     ]
     stops = np.asarray([start_m, *sites_m, end, *launches], dtype=np.float64)
-    check_stops(stops, blocked, m, labels)
-    table = distance_table(blocked, m.grid, start_m, sites_m, end)
+    with positions_shown_by(frame.show):  # messages quote positions as the user typed them
+        check_stops(stops, blocked, m, labels)
+        table = distance_table(blocked, m.grid, start_m, sites_m, end)
     given = list(range(1, len(sites_m) + 1))
     order = best_order(table.metres) if best else given
     t_order = time.perf_counter()
@@ -184,26 +187,27 @@ def plan_sites_job(
 
     def unit_name(k: int) -> str:
         x, y = sites_m[seq[k]]
-        where = (frame or UserFrame()).show(x, y)
+        where = frame.show(x, y)
         return f"site {seq[k] + 1} {where}"
 
-    flights = share_and_split(
-        len(seq),
-        launches,
-        settings,
-        endurance,
-        model,
-        cost_m=piece_m,
-        hold_estimate_s=lambda i, j: action.loiter_s * (j - i),
-        plan=plan,
-        unit_name=unit_name,
-    )
+    with positions_shown_by(frame.show):
+        flights = share_and_split(
+            len(seq),
+            launches,
+            settings,
+            endurance,
+            model,
+            cost_m=piece_m,
+            hold_estimate_s=lambda i, j: action.loiter_s * (j - i),
+            plan=plan,
+            unit_name=unit_name,
+        )
     final = sortie_end(mission, end_given, [len(f.sorties) for f in flights])
     flight_plan = FlightPlan(
         job="sites",
         map=m,
         origin=origin,
-        frame=frame or UserFrame(plan_origin=origin),
+        frame=frame,
         vehicles=flights,
         vehicle_limits=vehicle,
         settings=settings,

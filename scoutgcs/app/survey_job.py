@@ -59,13 +59,44 @@ def plan_survey_job(
 ) -> SurveyJob:
     """Lay the lanes, share them over ``vehicles`` (each from its own launch point) and cut
     each share into sorties within the endurance."""
+    from scoutgcs.wording import positions_shown_by
+
+    frame = frame or UserFrame(plan_origin=origin)
+    with positions_shown_by(frame.show):  # messages quote positions as the user typed them
+        return _plan_survey_job(
+            m,
+            request,
+            vehicle=vehicle,
+            settings=settings,
+            mission=mission or MissionSettings(),
+            origin=origin,
+            frame=frame,
+            vehicles=vehicles,
+            launches_m=launches_m,
+            endurance=endurance or Endurance(),
+            end_given=end_given,
+        )
+
+
+def _plan_survey_job(
+    m: ObstacleMap,
+    request: SurveyRequest,
+    *,
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+    mission: MissionSettings,
+    origin: GeoOrigin | None,
+    frame: UserFrame,
+    vehicles: int,
+    launches_m: Sequence[tuple[float, float]],
+    endurance: Endurance,
+    end_given: bool,
+) -> SurveyJob:
     from scoutgcs.app.missions import lane_actions
     from scoutgcs.app.pipeline import blocked_footprint
 
     t0 = time.perf_counter()
-    mission = mission or MissionSettings()
     survey = lay_survey(m, request, vehicle=vehicle, settings=settings)
-    endurance = endurance or Endurance()
     model = time_model_for(settings, mission)
     cost_m = survey.piece_cost_m(request.start_m)
     hover = request.capture == "hover"
@@ -125,7 +156,7 @@ def plan_survey_job(
         job="survey",
         map=m,
         origin=origin,
-        frame=frame or UserFrame(plan_origin=origin),
+        frame=frame,
         vehicles=flights,
         vehicle_limits=vehicle,
         settings=settings,

@@ -13,6 +13,7 @@ import numpy as np
 
 from scoutgcs.config import ROOF_MIN_HEIGHT_M
 from scoutgcs.maps.base import ObstacleMap
+from scoutgcs.wording import position_text
 
 __all__ = ["roof_height_m", "roof_problem"]
 
@@ -38,6 +39,6 @@ def roof_problem(
     x, y = point_xy_m
     verb = "take off from" if role == "start" else "land on"
     return (
-        f"{role} ({x:.2f}, {y:.2f}) is on a roof {height_m:.1f} m above the ground; move it to "
+        f"{role} {position_text(x, y)} is on a roof {height_m:.1f} m above the ground; move it to "
         f"open ground, or pass {flag} to {verb} the roof"
     )

@@ -32,6 +32,7 @@ from scoutgcs.config import (
 )
 from scoutgcs.errors import InvalidEndpointError, PlanningError, VerificationError
 from scoutgcs.trajectory import FloatArray, GridSpec, Path2D, Path3D, cumulative_distance_m
+from scoutgcs.wording import position_text
 
 if TYPE_CHECKING:
     from numpy.typing import NDArray
@@ -84,12 +85,12 @@ def check_stops(
         if not inside[i]:
             x0, y0, x1, y1 = m.grid.bounds_m
             raise InvalidEndpointError(
-                f"{_label(labels, i)} ({x:.2f}, {y:.2f}) m is outside the map "
+                f"{_label(labels, i)} {position_text(x, y)} is outside the map "
                 f"({x0:g}..{x1:g}, {y0:g}..{y1:g}) m"
             )
         if blocked[cells[i, 0], cells[i, 1]]:
             raise InvalidEndpointError(
-                f"{_label(labels, i)} ({x:.2f}, {y:.2f}) m is inside an obstacle or its keep-out "
+                f"{_label(labels, i)} {position_text(x, y)} is inside an obstacle or its keep-out "
                 "margin (too tall to overfly at the scouting height)"
             )
 

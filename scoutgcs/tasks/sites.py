@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from scoutgcs.config import SITES_EXACT_MAX, SITES_FIELD_CELLS, SITES_KICKS, SITES_LOCAL_ROUNDS
 from scoutgcs.errors import UnreachableError
 from scoutgcs.trajectory import FloatArray, GridSpec
+from scoutgcs.wording import position_text
 
 Point = tuple[float, float]
 
@@ -87,7 +88,7 @@ def distance_table(
         name = "the end" if n == len(nodes) - 1 else f"site {n}"
         x, y = nodes[n]
         raise UnreachableError(
-            f"{name} ({x:.1f}, {y:.1f}) m cannot be reached from the start: no free corridor"
+            f"{name} {position_text(x, y)} cannot be reached from the start: no free corridor"
         )
     table = np.minimum(table, table.T)
     return DistanceTable(nodes, table)

@@ -82,7 +82,7 @@ def test_distance_table_goes_around_a_wall_and_names_an_enclosed_site() -> None:
     assert around_m - 1.0 <= table.metres[0, 1] <= around_m * 1.05
     assert np.allclose(table.metres, table.metres.T)
     blocked[40:50, 40] = blocked[40:50, 50] = blocked[40, 40:51] = blocked[50, 40:51] = True
-    with pytest.raises(UnreachableError, match=r"site 2 \(45.0, 45.0\)"):
+    with pytest.raises(UnreachableError, match=r"site 2 \(45.00, 45.00\) m"):
         distance_table(blocked, grid, (10.0, 10.0), [(50.0, 10.0), (45.0, 45.0)], (10.0, 10.0))
 
 

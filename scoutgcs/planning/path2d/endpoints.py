@@ -6,6 +6,7 @@ import numpy as np
 
 from scoutgcs.planning.geometry import segments_free
 from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatus
+from scoutgcs.wording import position_text
 
 
 def point_problem(problem: PlanningProblem, point_m: tuple[float, float], role: str) -> str | None:
@@ -17,7 +18,7 @@ def point_problem(problem: PlanningProblem, point_m: tuple[float, float], role: 
     """
     grid = problem.grid
     x_m, y_m = float(point_m[0]), float(point_m[1])
-    where = f"{role} ({x_m:.2f}, {y_m:.2f}) m"
+    where = f"{role} {position_text(x_m, y_m)}"
     if not (np.isfinite(x_m) and np.isfinite(y_m)):
         return f"{where} is not a finite point"
     pt = np.array([[x_m, y_m]])
@@ -69,7 +70,7 @@ def check_reachable(problem: PlanningProblem) -> PlanResult | None:
             return PlanResult(
                 PlanStatus.UNREACHABLE,
                 None,
-                f"{names[leg + 1]} ({b[0]:.2f}, {b[1]:.2f}) m cannot be reached from "
-                f"{names[leg]} ({a[0]:.2f}, {a[1]:.2f}) m: no free corridor joins them",
+                f"{names[leg + 1]} {position_text(b[0], b[1])} cannot be reached from "
+                f"{names[leg]} {position_text(a[0], a[1])}: no free corridor joins them",
             )
     return None
