@@ -140,9 +140,9 @@ def launch_points(
 
     Given points (``--launch``, once per vehicle) are used as they are, if far enough apart;
     otherwise the points are spread around ``start_m``, ``FLEET_LAUNCH_SPACING_M`` apart, on
-    free ground of the map (``blocked()``: the inflated footprint, computed only then).
+    free ground inside the map's geofence (``blocked()``: the inflated footprint, computed only then).
     """
-    from scoutgcs.config import FLEET_LAUNCH_SPACING_M
+    from scoutgcs.config import FLEET_LAUNCH_SPACING_M, TASK_EDGE_MARGIN_M
     from scoutgcs.errors import ConfigError
     from scoutgcs.fleet.assign import check_launch_points, spread_launch_points
 
@@ -159,8 +159,14 @@ def launch_points(
 
     keep_out = np.asarray(blocked(), dtype=bool)
 
+    x0, y0, x1, y1 = m.grid.bounds_m
+    edge_m = TASK_EDGE_MARGIN_M
+
     def usable(points_m: FloatArray) -> NDArray[np.bool_]:
-        inside = np.asarray(m.grid.contains(points_m), dtype=bool)
+        # On the map and inside its geofence (the map less a margin), like the lanes and sites.
+        px, py = points_m[:, 0], points_m[:, 1]
+        inside = (px >= x0 + edge_m) & (px <= x1 - edge_m) & (py >= y0 + edge_m)
+        inside &= py <= y1 - edge_m
         cells = np.clip(m.grid.metres2cell(points_m), 0, np.array(m.grid.shape) - 1)
         free = ~keep_out[cells[:, 0], cells[:, 1]]
         ok: NDArray[np.bool_] = inside & free

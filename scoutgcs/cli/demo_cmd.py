@@ -7,9 +7,10 @@ machine-readable one).
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Any
+
+from scoutgcs.jsontext import dumps_json
 
 DEFAULT_OUTDIR = "scoutgcs-demo"
 
@@ -95,7 +96,7 @@ def _demo(args: argparse.Namespace) -> int:
         report = run_demo(args.outdir, loss=loss, seed=args.seed, step=step, progress=progress)
     summary = _summary(report)
     if args.json:
-        print(json.dumps(summary))
+        print(dumps_json(summary))
     else:
         _print_summary(Console(highlight=False), summary)
     return 0
@@ -216,7 +217,7 @@ def _task_demo(args: argparse.Namespace, loss: float, err: Any) -> int:
         step=lambda text: err.print(f"[dim]•[/dim] {text}"),
     )
     if args.json:
-        print(json.dumps(report.to_json()))
+        print(dumps_json(report.to_json()))
     else:
         print(report.summary_line)
         for v in report.vehicles:

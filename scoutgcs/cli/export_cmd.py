@@ -13,10 +13,11 @@ or an unrepresentable mission leaves existing output files untouched.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
+
+from scoutgcs.jsontext import dumps_json
 
 
 def register(subparsers: Any) -> None:
@@ -125,7 +126,7 @@ def _export(args: argparse.Namespace) -> int:
         "rally_items": len(mission.rally),
     }
     if args.json:
-        print(json.dumps(summary))
+        print(dumps_json(summary))
     else:
         print(
             f"{args.input}: {len(mission.items)} mission, {len(mission.fence)} fence, "

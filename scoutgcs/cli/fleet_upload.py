@@ -7,13 +7,13 @@ one result line per vehicle at the end, exit 5 if any vehicle failed.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
 from scoutgcs.errors import EXIT_LINK, ConfigError
+from scoutgcs.jsontext import dumps_json
 
 _TYPES = {"mission": 0, "fence": 1, "rally": 2, "all": 255}
 
@@ -66,7 +66,7 @@ def upload_several(args: argparse.Namespace) -> int:
     ok = all(r.ok for r in results)
     if args.json:
         print(
-            json.dumps(
+            dumps_json(
                 {
                     "ok": ok,
                     "vehicles": [

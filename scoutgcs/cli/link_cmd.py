@@ -8,7 +8,6 @@ input (exit 3); a port in use or a silent vehicle ends with exit 5 and one line,
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from collections.abc import Callable, Iterator
@@ -17,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from scoutgcs.config import LINK_COMMAND_TIMEOUT_S
 from scoutgcs.errors import EXIT_INTERRUPTED
+from scoutgcs.jsontext import dumps_json
 from scoutgcs.wording import duration_text, list_count
 
 if TYPE_CHECKING:
@@ -229,7 +229,7 @@ def _progress_bar(enabled: bool) -> Iterator[Callable[[str, int, int], None] | N
 
 def _emit(args: argparse.Namespace, summary: dict[str, Any], line: str) -> None:
     if args.json:
-        print(json.dumps(summary, sort_keys=True))
+        print(dumps_json(summary, sort_keys=True))
     print(line, file=sys.stderr)
 
 
