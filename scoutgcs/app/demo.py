@@ -110,11 +110,11 @@ def run_demo(
     progress: Callable[[str, int, int], None] | None = None,
 ) -> DemoReport:
     """Run the demo, writing into ``outdir``; ``step(text)`` announces each stage."""
-    from scoutgcs.app.outputs import write_plan_outputs
     from scoutgcs.app.pathfile import PathFile, write_path_json
     from scoutgcs.app.pictures import outcome_note, plan_picture
     from scoutgcs.app.pipeline import plan_outcome
     from scoutgcs.app.render import render_plan
+    from scoutgcs.app.route_job import write_plan_outputs
     from scoutgcs.link import connect, upload
     from scoutgcs.link.flight import start_mission, watch_mission
     from scoutgcs.maps import load_map

@@ -55,6 +55,11 @@ class VertexAction:
     camera_trigger_m: float | None = None
     """Start distance triggering with this spacing (0 stops it)."""
 
+    @property
+    def active(self) -> bool:
+        """Whether the vehicle does anything here."""
+        return self.hold_s > 0 or self.photo or self.camera_trigger_m is not None
+
 
 @dataclass(frozen=True)
 class Home:

@@ -21,7 +21,6 @@ from scoutgcs.errors import InputError
 if TYPE_CHECKING:
     from scoutgcs.app.flightplan import FlightPlan, Sortie
     from scoutgcs.app.pathfile import MapRef
-    from scoutgcs.app.pipeline import PlannedPath
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.mission.geo import GeoOrigin
     from scoutgcs.mission.items import Mission
@@ -35,7 +34,6 @@ __all__ = [
     "check_outputs",
     "sortie_output",
     "write_outputs",
-    "write_plan_outputs",
 ]
 
 PATH_SUFFIX = ".json"
@@ -188,26 +186,3 @@ def write_outputs(
                     warnings.append(f"{out}: {kind} files cannot hold the {' and '.join(dropped)}")
             written.append(out)
     return PlanWriteResult(tuple(written), tuple(missions), tuple(warnings))
-
-
-def write_plan_outputs(
-    outputs: Sequence[str | Path],
-    planned: PlannedPath,
-    *,
-    origin: GeoOrigin | None = None,
-    mission_settings: MissionSettings | None = None,
-    picture: Drawer | None = None,
-) -> PlanWriteResult:
-    """Write a planned route (one vehicle, one sortie) by suffix: its flight plan, written by
-    :func:`write_outputs`; the picture by default from ``planned`` alone."""
-    from scoutgcs.app.route_job import route_flight_plan
-
-    plan = route_flight_plan(planned, origin, mission_settings or MissionSettings())
-
-    def draw(p: Path) -> object:
-        from scoutgcs.app.pictures import plan_picture
-        from scoutgcs.app.render import render_plan
-
-        return render_plan(plan_picture(planned, mission_settings=mission_settings), p)
-
-    return write_outputs(outputs, plan, picture=picture or draw)

@@ -8,6 +8,8 @@ setting triggers along the whole route), and the sortie's time under the flight-
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from scoutgcs.app.flightplan import (
@@ -22,11 +24,12 @@ from scoutgcs.app.userframe import UserFrame
 from scoutgcs.config import ROOF_MIN_HEIGHT_M, MissionSettings
 
 if TYPE_CHECKING:
+    from scoutgcs.app.outputs import Drawer, PlanWriteResult
     from scoutgcs.app.pipeline import PlannedPath
     from scoutgcs.mission.geo import GeoOrigin
     from scoutgcs.mission.items import Mission
 
-__all__ = ["mission_for_plan", "route_flight_plan"]
+__all__ = ["mission_for_plan", "route_flight_plan", "write_plan_outputs"]
 
 
 def route_flight_plan(
@@ -75,3 +78,26 @@ def mission_for_plan(
 
     plan = route_flight_plan(planned, origin, settings)
     return sortie_mission(plan, plan.sorties[0])
+
+
+def write_plan_outputs(
+    outputs: Sequence[str | Path],
+    planned: PlannedPath,
+    *,
+    origin: GeoOrigin | None = None,
+    mission_settings: MissionSettings | None = None,
+    picture: Drawer | None = None,
+) -> PlanWriteResult:
+    """Write a planned route (one vehicle, one sortie) by suffix: its flight plan, written by
+    :func:`scoutgcs.app.outputs.write_outputs`; the picture by default from ``planned`` alone."""
+    from scoutgcs.app.outputs import write_outputs
+
+    plan = route_flight_plan(planned, origin, mission_settings or MissionSettings())
+
+    def draw(p: Path) -> object:
+        from scoutgcs.app.pictures import plan_picture
+        from scoutgcs.app.render import render_plan
+
+        return render_plan(plan_picture(planned, mission_settings=mission_settings), p)
+
+    return write_outputs(outputs, plan, picture=picture or draw)

@@ -23,6 +23,7 @@ if TYPE_CHECKING:
     from scoutgcs.app.userframe import UserFrame
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.mission.geo import GeoOrigin
+    from scoutgcs.tasks.route import Route
 
 Point = tuple[float, float]
 
@@ -95,19 +96,18 @@ def plan_sites_job(
     point), cut sorties within the endurance, verify each."""
     import numpy as np
 
-    from scoutgcs.app.flightplan import (
-        FlightPlan,
-        Sortie,
-        VertexAction,
-        home_at,
-        sortie_time,
-        time_model_for,
-    )
+    from scoutgcs.app.flightplan import FlightPlan, VertexAction, time_model_for
     from scoutgcs.app.pipeline import blocked_footprint
-    from scoutgcs.app.sorties import Endurance, launch_points, share_and_split, sortie_end
+    from scoutgcs.app.sorties import (
+        Endurance,
+        flown_sortie,
+        launch_points,
+        share_and_split,
+        sortie_end,
+    )
     from scoutgcs.app.userframe import UserFrame
     from scoutgcs.config import SITES_EXACT_MAX
-    from scoutgcs.tasks.route import check_stops, join_stops
+    from scoutgcs.tasks.route import check_stops
     from scoutgcs.tasks.sites import best_order, distance_table, route_length_m
     from scoutgcs.wording import positions_shown_by
 
@@ -152,38 +152,37 @@ def plan_sites_job(
         i: int, j: int, own: PlannerSettings, last: bool, v: int, launch: tuple[float, float]
     ) -> Sortie:
         # The last sortie lands at the target when there is one (one vehicle only).
-        lands_at_target = end_m is not None and last
-        ks = range(i, j)
-        stops = [launch, *(sites_m[seq[k]] for k in ks), end if lands_at_target else launch]
-        names = [
-            "start",
-            *(f"site {seq[k] + 1}" for k in ks),
-            "target" if lands_at_target else "start",
-        ]
-        route = join_stops(
-            m, stops, work=[False] * (len(stops) - 1), vehicle=vehicle, settings=own, labels=names
+        ks = [seq[k] for k in range(i, j)]
+        route = _site_route(
+            m,
+            launch,
+            sites_m,
+            ks,
+            end if end_m is not None and last else None,
+            vehicle=vehicle,
+            settings=own,
         )
-        actions = (
-            {route.stop_vertex[k + 1]: act for k in range(len(ks))}
-            if act.photo or act.hold_s > 0
-            else {}
-        )
-        home = home_at(m, launch, origin)
-        pts = route.path3d.points_m
-        ground_end_m = float(m.ground_at_m(pts[-1, :2])) if m.has_terrain else 0.0
-        timing = sortie_time(
-            model, pts, home, ground_end_m, end=mission.end, hold_s=act.hold_s * len(ks)
-        )
-        metrics: dict[str, float | int | str | bool | None] = {
+        actions = {route.stop_vertex[n + 1]: act for n in range(len(ks))} if act.active else {}
+        metrics = {
             "site_count": len(ks),
             "length_m": route.length_m,
             "scout_height_m": own.scout_height_m,
             "waypoint_count": len(route.path3d),
             "min_clearance_m": route.report.min_clearance_m,
-            "flight_time_s": timing.total_s,
         }
-        sites = tuple(seq[k] for k in ks)
-        return Sortie(v, 0, home, pts, route.work_leg, actions, timing, metrics, sites)
+        return flown_sortie(
+            m,
+            route.path3d.points_m,
+            route.work_leg,
+            actions,
+            vehicle=v,
+            launch_m=launch,
+            origin=origin,
+            model=model,
+            end=mission.end,
+            metrics=metrics,
+            sites=tuple(ks),
+        )
 
     def unit_name(k: int) -> str:
         x, y = sites_m[seq[k]]
@@ -229,6 +228,27 @@ def plan_sites_job(
         order_time_s=t_order - t0,
         plan_time_s=time.perf_counter() - t0,
         too_tall=raw,
+    )
+
+
+def _site_route(
+    m: ObstacleMap,
+    launch_m: Point,
+    sites_m: Sequence[Point],
+    ks: Sequence[int],
+    target_m: Point | None,
+    *,
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+) -> Route:
+    """The verified flight from ``launch_m`` through sites ``ks`` (in that order) and back, or
+    on to ``target_m``."""
+    from scoutgcs.tasks.route import join_stops
+
+    stops = [launch_m, *(sites_m[k] for k in ks), launch_m if target_m is None else target_m]
+    names = ["start", *(f"site {k + 1}" for k in ks), "start" if target_m is None else "target"]
+    return join_stops(
+        m, stops, work=[False] * (len(stops) - 1), vehicle=vehicle, settings=settings, labels=names
     )
 
 

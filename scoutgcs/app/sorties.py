@@ -11,20 +11,28 @@ then every planned sortie is held to the limits by its own time, take-off to lan
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from scoutgcs.app.flightplan import Sortie, VehicleFlight
+from scoutgcs.app.flightplan import (
+    Metric,
+    Sortie,
+    VehicleFlight,
+    VertexAction,
+    home_at,
+    sortie_time,
+)
 from scoutgcs.config import MissionSettings, PlannerSettings
 from scoutgcs.flight_time import FlightTimeModel
 from scoutgcs.trajectory import FloatArray
 
 if TYPE_CHECKING:
     from scoutgcs.maps.base import ObstacleMap
+    from scoutgcs.mission.geo import GeoOrigin
 
 
 @dataclass(frozen=True)
@@ -140,7 +148,8 @@ def launch_points(
 
     Given points (``--launch``, once per vehicle) are used as they are, if far enough apart;
     otherwise the points are spread around ``start_m``, ``FLEET_LAUNCH_SPACING_M`` apart, on
-    free ground inside the map's geofence (``blocked()``: the inflated footprint, computed only then).
+    free ground inside the map's geofence (``blocked()``: the inflated footprint, computed only
+    then).
     """
     from scoutgcs.config import FLEET_LAUNCH_SPACING_M, TASK_EDGE_MARGIN_M
     from scoutgcs.errors import ConfigError
@@ -184,3 +193,28 @@ def sortie_end(
     if not end_given and max(sorties_per_vehicle, default=1) > 1:
         return dataclasses.replace(mission, end="rtl")
     return mission
+
+
+def flown_sortie(
+    m: ObstacleMap,
+    points_m: FloatArray,
+    work_leg: tuple[bool, ...],
+    actions: Mapping[int, VertexAction],
+    *,
+    vehicle: int,
+    launch_m: tuple[float, float],
+    origin: GeoOrigin | None,
+    model: FlightTimeModel,
+    end: str,
+    metrics: Mapping[str, Metric],
+    sites: tuple[int, ...] = (),
+) -> Sortie:
+    """A verified flight from ``launch_m`` as a sortie: home on the ground there, its time
+    (holds from its actions, the landing at its end) under ``model``."""
+    home = home_at(m, launch_m, origin)
+    pts = np.asarray(points_m, dtype=np.float64)
+    ground_end_m = float(m.ground_at_m(pts[-1, :2])) if m.has_terrain else 0.0
+    hold_s = sum(a.hold_s for a in actions.values())
+    timing = sortie_time(model, pts, home, ground_end_m, end=end, hold_s=hold_s)
+    own = {**metrics, "flight_time_s": timing.total_s}
+    return Sortie(vehicle, 0, home, pts, work_leg, actions, timing, own, sites)

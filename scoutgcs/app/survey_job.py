@@ -15,18 +15,23 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from scoutgcs.app.flightplan import (
-    FlightPlan,
-    Sortie,
-    VertexAction,
-    home_at,
-    sortie_time,
-    time_model_for,
+from scoutgcs.app.flightplan import FlightPlan, Sortie, VertexAction, time_model_for
+from scoutgcs.app.sorties import (
+    Endurance,
+    flown_sortie,
+    launch_points,
+    share_and_split,
+    sortie_end,
 )
-from scoutgcs.app.sorties import Endurance, launch_points, share_and_split, sortie_end
 from scoutgcs.app.userframe import UserFrame
 from scoutgcs.config import SURVEY_HOVER_S, MissionSettings, PlannerSettings, VehicleLimits
-from scoutgcs.tasks.survey import SurveyLayout, SurveyRequest, fly_survey, lay_survey
+from scoutgcs.tasks.survey import (
+    SurveyFlight,
+    SurveyLayout,
+    SurveyRequest,
+    fly_survey,
+    lay_survey,
+)
 
 if TYPE_CHECKING:
     from scoutgcs.app.render_tasks import TaskPicture
@@ -92,7 +97,6 @@ def _plan_survey_job(
     endurance: Endurance,
     end_given: bool,
 ) -> SurveyJob:
-    from scoutgcs.app.missions import lane_actions
     from scoutgcs.app.pipeline import blocked_footprint
 
     t0 = time.perf_counter()
@@ -118,27 +122,18 @@ def _plan_survey_job(
         )
         flight = fly_survey(m, from_launch, range(i, j), vehicle=vehicle, settings=own)
         route = flight.route
-        actions: dict[int, VertexAction]
-        if flight.capture_points_m:
-            hold = VertexAction(hold_s=SURVEY_HOVER_S, photo=True)
-            captures = {(round(x, 6), round(y, 6)) for x, y in flight.capture_points_m}
-            actions = {
-                k: hold
-                for k, (x, y) in enumerate(route.path3d.xy_m)
-                if (round(float(x), 6), round(float(y), 6)) in captures
-            }
-        else:
-            actions = lane_actions(route.work_leg, survey.trigger_distance_m)
-        home = home_at(m, launch, origin)
-        pts = route.path3d.points_m
-        hold_s = sum(a.hold_s for a in actions.values())
-        ground_end_m = float(m.ground_at_m(pts[-1, :2])) if m.has_terrain else 0.0
-        timing = sortie_time(model, pts, home, ground_end_m, end=mission.end, hold_s=hold_s)
-        metrics: dict[str, float | int | str | bool | None] = {
-            **flight.metrics,
-            "flight_time_s": timing.total_s,
-        }
-        return Sortie(v, 0, home, pts, route.work_leg, actions, timing, metrics)
+        return flown_sortie(
+            m,
+            route.path3d.points_m,
+            route.work_leg,
+            _camera_actions(flight, survey),
+            vehicle=v,
+            launch_m=launch,
+            origin=origin,
+            model=model,
+            end=mission.end,
+            metrics=flight.metrics,
+        )
 
     flights = share_and_split(
         len(survey.order),
@@ -165,6 +160,22 @@ def _plan_survey_job(
         launch_spacing_m=spacing_m,
     )
     return SurveyJob(survey, flight_plan, survey.coverage(), time.perf_counter() - t0)
+
+
+def _camera_actions(flight: SurveyFlight, survey: SurveyLayout) -> dict[int, VertexAction]:
+    """Camera on along the lanes and off on transits, or a hold and a picture at each stop."""
+    from scoutgcs.app.missions import lane_actions
+
+    route = flight.route
+    if not flight.capture_points_m:
+        return lane_actions(route.work_leg, survey.trigger_distance_m)
+    hold = VertexAction(hold_s=SURVEY_HOVER_S, photo=True)
+    captures = {(round(x, 6), round(y, 6)) for x, y in flight.capture_points_m}
+    return {
+        k: hold
+        for k, (x, y) in enumerate(route.path3d.xy_m)
+        if (round(float(x), 6), round(float(y), 6)) in captures
+    }
 
 
 def survey_picture(job: SurveyJob, title: str = "") -> TaskPicture:

@@ -8,10 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from scoutgcs.app.outputs import write_plan_outputs
 from scoutgcs.app.pathfile import read_path_json
 from scoutgcs.app.pipeline import PlannedPath, plan_path
-from scoutgcs.app.route_job import mission_for_plan
+from scoutgcs.app.route_job import mission_for_plan, write_plan_outputs
 from scoutgcs.config import MissionSettings, VehicleLimits
 from scoutgcs.errors import InputError
 from scoutgcs.maps.base import ObstacleMap
