@@ -271,7 +271,7 @@ def user_frame_for(
     from scoutgcs.geodata import is_georeferenced, source_reference
     from scoutgcs.mission.geo import GeoOrigin
 
-    if coords == "local" and not isinstance(source, ObstacleMap) and is_georeferenced(source):
+    if not isinstance(source, ObstacleMap) and is_georeferenced(source):
         lon, lat, alt = source_reference(source)
         return UserFrame(coords, origin, GeoOrigin(lat, lon, alt))
     return UserFrame(coords, origin)

@@ -27,6 +27,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "failure_picture",
+    "in_map_metres",
     "job_picture",
     "outcome_note",
     "path_picture",
@@ -261,4 +262,36 @@ def job_picture(
         coverage_m=coverage_m,
         title=title,
         notes=dict(notes or {}),
+    )
+
+
+def in_map_metres(pic: PlanPicture, offset_m: tuple[float, float]) -> PlanPicture:
+    """``pic`` moved by ``offset_m`` (the plan frame's origin in the map's own metres), so a
+    route framed at home is drawn on the axes the user's local metres and a survey use."""
+    import dataclasses
+
+    import numpy as np
+
+    dx, dy = offset_m
+    if dx == 0.0 and dy == 0.0:
+        return pic
+    shift3, shift2 = np.array([dx, dy, 0.0]), np.array([dx, dy])
+
+    def moved(p: tuple[float, float, float]) -> tuple[float, float, float]:
+        return (p[0] + dx, p[1] + dy, p[2])
+
+    grid = dataclasses.replace(
+        pic.grid, origin_m=(pic.grid.origin_m[0] + dx, pic.grid.origin_m[1] + dy)
+    )
+    return dataclasses.replace(
+        pic,
+        grid=grid,
+        paths={k: np.asarray(v) + shift3 for k, v in pic.paths.items()},
+        start_m=moved(pic.start_m),
+        target_m=moved(pic.target_m),
+        via_m=tuple((x + dx, y + dy) for x, y in pic.via_m),
+        fence_boundary_m=None
+        if pic.fence_boundary_m is None
+        else np.asarray(pic.fence_boundary_m) + shift2,
+        fence_exclusions_m=tuple(np.asarray(r) + shift2 for r in pic.fence_exclusions_m),
     )

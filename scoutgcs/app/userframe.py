@@ -42,17 +42,24 @@ class UserFrame:
     plan_origin: GeoOrigin | None = None
     """The geodetic position of the plan's local (0, 0, 0) (None: not placed on Earth)."""
     user_origin: GeoOrigin | None = None
-    """The geodetic position of the user's local (0, 0, 0) when it is not the plan's (a
-    georeferenced route, framed at home, given in metres from the map's south-west corner)."""
+    """The geodetic position of the map's own local (0, 0, 0), in which the user gives local
+    metres, when it is not the plan's (a georeferenced route is framed at home, but local metres
+    count from the map's south-west corner)."""
 
     def _user_xyz(self, points_m: FloatArray) -> FloatArray:
-        from scoutgcs.mission.geo import enu2geodetic, geodetic2enu
+        from scoutgcs.mission.geo import enu2geodetic
 
         pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
         if self.coords == "wgs84" and self.plan_origin is not None:
             lat, lon, _ = enu2geodetic(pts, self.plan_origin)
             alt = self.plan_origin.alt_amsl_m + pts[:, 2]
             return np.column_stack([np.atleast_1d(lat), np.atleast_1d(lon), alt])
+        return self._map_xyz(pts)
+
+    def _map_xyz(self, pts: FloatArray) -> FloatArray:
+        """Local points in metres from the map's own local origin (``user_origin``)."""
+        from scoutgcs.mission.geo import enu2geodetic, geodetic2enu
+
         if self.user_origin is None or self.plan_origin is None:
             return pts
         lat, lon, _ = enu2geodetic(pts, self.plan_origin)
@@ -60,6 +67,13 @@ class UserFrame:
         enu = np.asarray(enu, dtype=np.float64).reshape(-1, 3)
         z = pts[:, 2] + (self.plan_origin.alt_amsl_m - self.user_origin.alt_amsl_m)
         return np.column_stack([enu[:, 0], enu[:, 1], z])
+
+    @property
+    def map_offset_m(self) -> tuple[float, float]:
+        """Where the plan's local (0, 0) lies in metres from the map's own local origin, for
+        pictures (drawn in the map's metres whatever the coords): (0, 0) when they coincide."""
+        x, y, _ = self._map_xyz(np.zeros((1, 3)))[0]
+        return float(x), float(y)
 
     @property
     def shown_coords(self) -> str:

@@ -297,7 +297,7 @@ def _check_flag_values(args: argparse.Namespace) -> None:
 def _plan(args: argparse.Namespace) -> int:
     from scoutgcs.app.georoute import parse_origin_flag, user_frame_for
     from scoutgcs.app.outputs import write_outputs
-    from scoutgcs.app.pictures import plan_picture
+    from scoutgcs.app.pictures import in_map_metres, plan_picture
     from scoutgcs.app.pipeline import CLEARANCE_KEYS, clearance_summary, plan_outcome
     from scoutgcs.app.render import render_plan
     from scoutgcs.app.route_job import route_flight_plan
@@ -425,7 +425,10 @@ def _plan(args: argparse.Namespace) -> int:
             outputs,
             plan,
             picture=lambda p: render_plan(
-                plan_picture(planned, mission_settings=mission_settings), p
+                in_map_metres(
+                    plan_picture(planned, mission_settings=mission_settings), frame.map_offset_m
+                ),
+                p,
             ),
         )
         written = [str(p) for p in result.written]

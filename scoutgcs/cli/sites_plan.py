@@ -99,7 +99,8 @@ def plan_sites(args: argparse.Namespace) -> int:
     split = ""
     if plan.several:
         parts = [f"vehicle {v + 1}: {plan.sorties_of(v)}" for v in range(len(plan.vehicles))]
-        split = f"; {len(plan.sorties)} missions (sorties per {', '.join(parts)}; RTL between)"
+        rtl = "; RTL between" if len(plan.sorties) > len(plan.vehicles) else ""
+        split = f"; {len(plan.sorties)} missions (sorties per {', '.join(parts)}{rtl})"
     print(
         f"sites: {len(sites)} in {'the best' if args.order == 'best' else 'the given'} order "
         f"({'exact' if job.exact else '2-opt + Or-opt' if args.order == 'best' else 'as listed'}):"

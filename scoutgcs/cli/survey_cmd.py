@@ -187,7 +187,8 @@ def _summary_line(job: Any, written: list[str]) -> str:
         for v in range(len(plan.vehicles)):
             n = plan.sorties_of(v)
             parts.append(f"vehicle {v + 1}: {n} sortie{'s' if n > 1 else ''}")
-        split = f"; {len(plan.sorties)} missions ({', '.join(parts)}, RTL between sorties)"
+        rtl = ", RTL between sorties" if len(plan.sorties) > len(plan.vehicles) else ""
+        split = f"; {len(plan.sorties)} missions ({', '.join(parts)}{rtl})"
     return "\n".join(
         [
             f"survey: {len(s.order)} lanes in {len(s.layout.cells)} cells at "

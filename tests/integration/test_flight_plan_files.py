@@ -289,6 +289,20 @@ def test_every_commands_json_is_strict(tmp_path: Path) -> None:
         assert (code == 0) == (doc.get("status", "ok") == "ok"), (argv, code, doc)
 
 
+def test_local_input_on_a_georeferenced_route_is_answered_in_the_same_metres(
+    slope: tuple[Path, Path],
+) -> None:
+    dsm, dtm = slope
+    argv = ["plan", "--map", str(dsm), "--ground", str(dtm), "--start", "260,30"]
+    code, out = _run([*argv, "--target", "150,220", "--json"])
+    assert code == 0
+    doc = _strict(out)
+    # The plan is framed at home, but the answer counts from the map's south-west corner.
+    assert doc["waypoints"][0][:2] == pytest.approx([260, 30], abs=0.01)
+    assert doc["waypoints"][-1][:2] == pytest.approx([150, 220], abs=0.01)
+    assert doc["flights"][0]["home"]["position"] == pytest.approx([260, 30], abs=0.01)
+
+
 def test_wgs84_input_is_answered_in_wgs84(slope: tuple[Path, Path], tmp_path: Path) -> None:
     from pyproj import Transformer
 
