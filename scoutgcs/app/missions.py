@@ -1,8 +1,8 @@
 """Missions from the flight plan: one sortie, one :class:`Mission` (items, geofence, rally).
 
 Here the planning half meets the mission half. A sortie's polyline, in the plan's local frame,
-is put in the frame of its home (the take-off point on the ground: the vehicle measures relative
-altitudes from where it stands), expanded by the one expansion
+takes its relative altitudes from its home (the take-off point on the ground: the vehicle
+measures them from where it stands) and is expanded by the one expansion
 (:func:`scoutgcs.mission.items.expand_mission`), and then the job's vertex actions are put in:
 DO_SET_CAM_TRIGG_DIST on where a survey lane starts and off where it ends (so transits take no
 pictures), a hold and IMAGE_START_CAPTURE for a hover picture or a site photo, a hold for a
@@ -57,19 +57,6 @@ def lane_actions(work_leg: tuple[bool, ...], trigger_distance_m: float) -> dict[
     return actions
 
 
-def _in_home_frame(points_m: FloatArray, origin: GeoOrigin, home: Home) -> FloatArray:
-    """``points_m`` (plan frame, placed by ``origin``) in ENU at home, z up from home."""
-    from scoutgcs.mission.geo import enu2geodetic, geodetic2enu
-
-    assert home.geo is not None
-    pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
-    if home.position_m == (0.0, 0.0, 0.0):
-        return pts.copy()
-    lat, lon, _ = enu2geodetic(pts, origin)
-    enu = np.asarray(geodetic2enu(lat, lon, home.geo.alt_amsl_m, home.geo)).reshape(-1, 3)
-    return np.column_stack([enu[:, 0], enu[:, 1], pts[:, 2] - home.position_m[2]])
-
-
 def _mission(
     points_m: FloatArray,
     home: Home,
@@ -80,8 +67,10 @@ def _mission(
     obstacle_map: ObstacleMap | None,
     ceiling_m: float,
 ) -> tuple[Mission, tuple[str, ...]]:
-    """The mission flying ``points_m`` from ``home`` with ``actions`` keyed by vertex."""
+    """The mission flying ``points_m`` from ``home`` (the ground under its first vertex) with
+    ``actions`` keyed by vertex."""
     from scoutgcs.mission.fence import geofence_from_heightmap, rally_for_settings
+    from scoutgcs.mission.geo import GeoOrigin
     from scoutgcs.mission.items import expand_mission
 
     pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
@@ -100,10 +89,13 @@ def _mission(
         )
         fence_items = tuple(fence.items)
         notes = tuple(fence.notes)
-    assert home.geo is not None
+    # Relative altitudes count from home: the frame's origin raised to home's altitude, every z
+    # lowered by as much (latitudes and longitudes stay those of the plan's own frame).
+    home_z_m = home.position_m[2]
+    at_home = GeoOrigin(origin.lat_deg, origin.lon_deg, origin.alt_amsl_m + home_z_m)
     base = expand_mission(
-        _in_home_frame(pts, origin, home),
-        home.geo,
+        pts - np.array([0.0, 0.0, home_z_m]),
+        at_home,
         settings,
         fence=fence_items,
         rally=rally_for_settings(origin, settings),

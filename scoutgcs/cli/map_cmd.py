@@ -24,7 +24,7 @@ def register(subparsers: Any) -> None:
         "--coords",
         choices=("local", "wgs84"),
         default="local",
-        help="also give the bounds as LAT,LON (wgs84; needs a placed map)",
+        help="local (default), or wgs84: also give the corners as LAT,LON (needs a placed map)",
     )
     info.add_argument("--json", action="store_true", help="print a JSON object instead of a table")
     info.add_argument(
