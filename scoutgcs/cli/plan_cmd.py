@@ -464,6 +464,7 @@ def _plan(args: argparse.Namespace) -> int:
     if args.json:
         summary["outputs"] = written
         summary.update(plan_json(plan))
+        summary["metrics"]["flight_time_s"] = sortie.time.total_s  # the one flight-time model
         summary["waypoints"] = plan.frame.positions(sortie.points_m)
         summary["origin"] = None if origin is None else dataclasses.asdict(origin)
         print(dumps_json(summary))

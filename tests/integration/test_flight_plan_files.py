@@ -153,6 +153,20 @@ def test_every_job_puts_home_on_the_dtm_at_take_off(
             assert rel + alt - _dtm_at(dtm, wlat, wlon) > 5.0
 
 
+def test_a_path_file_exported_later_takes_off_from_the_same_home(
+    slope: tuple[Path, Path], tmp_path: Path
+) -> None:
+    dsm, dtm = slope
+    area = "120,60;260,60;260,200;120,200"
+    argv = ["survey", "--map", str(dsm), "--ground", str(dtm), "--area", area, "--start", "260,30"]
+    path_file, plan, exported = tmp_path / "s.json", tmp_path / "s.plan", tmp_path / "e.plan"
+    assert _run([*argv, "-o", str(path_file), "-o", str(plan)])[0] == 0
+    assert _run(["export", str(path_file), "-o", str(exported)])[0] == 0
+    home = _plan_doc(plan)["mission"]["plannedHomePosition"]
+    assert _plan_doc(exported)["mission"]["plannedHomePosition"] == pytest.approx(home, abs=1e-6)
+    assert home[2] == pytest.approx(_dtm_at(dtm, home[0], home[1]), abs=1.0)
+
+
 # --- honest endurance -----------------------------------------------------------------------
 
 
