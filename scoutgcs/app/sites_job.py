@@ -17,10 +17,11 @@ from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import ConfigError
 
 if TYPE_CHECKING:
-    from scoutgcs.app.flightplan import FlightPlan, Sortie
+    from scoutgcs.app.flightplan import FlightPlan, Sortie, VertexAction
     from scoutgcs.app.render_tasks import TaskPicture
     from scoutgcs.app.sorties import Endurance
     from scoutgcs.app.userframe import UserFrame
+    from scoutgcs.flight_time import FlightTimeModel
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.mission.geo import GeoOrigin
     from scoutgcs.tasks.route import Route
@@ -98,13 +99,7 @@ def plan_sites_job(
 
     from scoutgcs.app.flightplan import FlightPlan, VertexAction, time_model_for
     from scoutgcs.app.pipeline import blocked_footprint
-    from scoutgcs.app.sorties import (
-        Endurance,
-        flown_sortie,
-        launch_points,
-        share_and_split,
-        sortie_end,
-    )
+    from scoutgcs.app.sorties import Endurance, launch_points, share_and_split, sortie_end
     from scoutgcs.app.userframe import UserFrame
     from scoutgcs.config import SITES_EXACT_MAX
     from scoutgcs.tasks.route import check_stops
@@ -148,41 +143,7 @@ def plan_sites_job(
         nodes = [0, *(s + 1 for s in seq[i:j]), 0]
         return float(sum(d[a, b] for a, b in itertools.pairwise(nodes)))
 
-    def plan(
-        i: int, j: int, own: PlannerSettings, last: bool, v: int, launch: tuple[float, float]
-    ) -> Sortie:
-        # The last sortie lands at the target when there is one (one vehicle only).
-        ks = [seq[k] for k in range(i, j)]
-        route = _site_route(
-            m,
-            launch,
-            sites_m,
-            ks,
-            end if end_m is not None and last else None,
-            vehicle=vehicle,
-            settings=own,
-        )
-        actions = {route.stop_vertex[n + 1]: act for n in range(len(ks))} if act.active else {}
-        metrics = {
-            "site_count": len(ks),
-            "length_m": route.length_m,
-            "scout_height_m": own.scout_height_m,
-            "waypoint_count": len(route.path3d),
-            "min_clearance_m": route.report.min_clearance_m,
-        }
-        return flown_sortie(
-            m,
-            route.path3d.points_m,
-            route.work_leg,
-            actions,
-            vehicle=v,
-            launch_m=launch,
-            origin=origin,
-            model=model,
-            end=mission.end,
-            metrics=metrics,
-            sites=tuple(ks),
-        )
+    fly = _SiteSorties(m, sites_m, tuple(seq), end_m, vehicle, act, origin, model, mission.end)
 
     def unit_name(k: int) -> str:
         x, y = sites_m[seq[k]]
@@ -198,7 +159,7 @@ def plan_sites_job(
             model,
             cost_m=piece_m,
             hold_estimate_s=lambda i, j: action.loiter_s * (j - i),
-            plan=plan,
+            plan=fly,
             unit_name=unit_name,
         )
     final = sortie_end(mission, end_given, [len(f.sorties) for f in flights])
@@ -229,6 +190,57 @@ def plan_sites_job(
         plan_time_s=time.perf_counter() - t0,
         too_tall=raw,
     )
+
+
+@dataclass(frozen=True)
+class _SiteSorties:
+    """Flies a run of the site order from a launch point as a sortie (``share_and_split``'s
+    ``plan``): back to the launch point, or on to the target on the last sortie."""
+
+    m: ObstacleMap
+    sites_m: Sequence[Point]
+    seq: tuple[int, ...]
+    """Site indices in the order flown."""
+    target_m: Point | None
+    vehicle: VehicleLimits
+    act: VertexAction
+    origin: GeoOrigin | None
+    model: FlightTimeModel
+    end: str
+
+    def __call__(
+        self, i: int, j: int, own: PlannerSettings, last: bool, v: int, launch: Point
+    ) -> Sortie:
+        from scoutgcs.app.sorties import flown_sortie
+
+        ks = list(self.seq[i:j])
+        target = self.target_m if last else None
+        route = _site_route(
+            self.m, launch, self.sites_m, ks, target, vehicle=self.vehicle, settings=own
+        )
+        actions = (
+            {route.stop_vertex[n + 1]: self.act for n in range(len(ks))} if self.act.active else {}
+        )
+        metrics = {
+            "site_count": len(ks),
+            "length_m": route.length_m,
+            "scout_height_m": own.scout_height_m,
+            "waypoint_count": len(route.path3d),
+            "min_clearance_m": route.report.min_clearance_m,
+        }
+        return flown_sortie(
+            self.m,
+            route.path3d.points_m,
+            route.work_leg,
+            actions,
+            vehicle=v,
+            launch_m=launch,
+            origin=self.origin,
+            model=self.model,
+            end=self.end,
+            metrics=metrics,
+            sites=tuple(ks),
+        )
 
 
 def _site_route(
