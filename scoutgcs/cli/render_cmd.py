@@ -109,7 +109,24 @@ def picture_from_scenario(path: Path) -> PlanPicture:
     )
     notes = {method: outcome_note(o) for method, o in outcomes.items()}
     title = f"{path.name}: default vs seed method ({sc.planner.projection} projection)"
-    return dataclasses.replace(pic, title=title, notes=notes)
+    return _in_map_metres(
+        dataclasses.replace(pic, title=title, notes=notes), sc.map_source, default.planned.map.geo
+    )
+
+
+def _in_map_metres(pic: PlanPicture, source: str, geo: Any) -> PlanPicture:
+    """``pic`` drawn in the map's own metres (a georeferenced plan is framed at home)."""
+    from scoutgcs.app.georoute import user_frame_for
+    from scoutgcs.app.pictures import in_map_metres
+    from scoutgcs.mission.geo import GeoOrigin
+
+    if geo is None:
+        return pic
+    if isinstance(geo, GeoOrigin):
+        origin = geo
+    else:
+        origin = GeoOrigin(geo.lat_deg, geo.lon_deg, geo.alt_amsl_m)
+    return in_map_metres(pic, user_frame_for(source, "local", origin).map_offset_m)
 
 
 def picture_from_path_file(path: Path) -> PlanPicture:
@@ -157,7 +174,7 @@ def picture_from_path_file(path: Path) -> PlanPicture:
     length = pf.metrics.get("length_m")
     if isinstance(length, int | float):
         notes[label] = f"{float(length):.0f} m, {counted(len(waypoints), 'waypoint')}"
-    return path_picture(
+    pic = path_picture(
         m,
         blocked,
         {label: waypoints},
@@ -167,3 +184,5 @@ def picture_from_path_file(path: Path) -> PlanPicture:
         title=f"{path.name} ({settings.projection} projection, radius {settings.radius_m:g} m)",
         notes=notes,
     )
+    source = resolve_map_source(pf.map.source, folder)
+    return _in_map_metres(pic, source, pf.origin)

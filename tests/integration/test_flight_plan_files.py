@@ -317,6 +317,24 @@ def test_local_input_on_a_georeferenced_route_is_answered_in_the_same_metres(
     assert doc["flights"][0]["home"]["position"] == pytest.approx([260, 30], abs=0.01)
 
 
+def test_a_route_picture_is_drawn_in_the_maps_own_metres(slope: tuple[Path, Path]) -> None:
+    from scoutgcs.app.georoute import user_frame_for
+    from scoutgcs.app.pictures import in_map_metres, plan_picture
+    from scoutgcs.app.pipeline import TerrainOptions, plan_path
+    from scoutgcs.mission.geo import GeoOrigin
+
+    dsm, dtm = slope
+    planned = plan_path(str(dsm), (260, 30), (150, 220), terrain=TerrainOptions(ground=str(dtm)))
+    geo = planned.map.geo
+    assert geo is not None and planned.start_m[:2] == pytest.approx((0, 0))  # framed at home
+    frame = user_frame_for(str(dsm), "local", GeoOrigin(geo.lat_deg, geo.lon_deg, geo.alt_amsl_m))
+    pic = in_map_metres(plan_picture(planned), frame.map_offset_m)
+    assert pic.start_m[:2] == pytest.approx((260, 30), abs=0.01)
+    assert pic.target_m[:2] == pytest.approx((150, 220), abs=0.01)
+    x0, y0, x1, y1 = pic.grid.bounds_m
+    assert min(x0, y0) >= -3 and max(x1, y1) <= 303  # the raster's 300 m, not home's
+
+
 def test_wgs84_input_is_answered_in_wgs84(slope: tuple[Path, Path], tmp_path: Path) -> None:
     from pyproj import Transformer
 
