@@ -167,6 +167,17 @@ def test_a_path_file_exported_later_takes_off_from_the_same_home(
     assert home[2] == pytest.approx(_dtm_at(dtm, home[0], home[1]), abs=1.0)
 
 
+def test_map_info_reads_the_obstacles_over_the_ground_model_a_job_would(
+    slope: tuple[Path, Path],
+) -> None:
+    dsm, dtm = slope
+    code, out = _run(["map", "info", str(dsm), "--ground", str(dtm), "--json"])
+    assert code == 0
+    assert _strict(out)["max_obstacle_height_m"] == pytest.approx(80.0, abs=0.5)  # the tower
+    code, out = _run(["map", "info", str(dsm), "--json"])
+    assert code == 0 and _strict(out)["max_obstacle_height_m"] == pytest.approx(0.0, abs=0.5)
+
+
 # --- honest endurance -----------------------------------------------------------------------
 
 
