@@ -311,6 +311,11 @@ def _plan(args: argparse.Namespace) -> int:
         from scoutgcs.cli.sites_plan import plan_sites
 
         return plan_sites(args)
+    if args.vehicles != 1 or args.launch:
+        raise ConfigError(
+            "--vehicles and --launch share a job over a fleet: give them with --visit or to "
+            "survey; a route from --start to --target flies one vehicle"
+        )
     mission_settings = MissionSettings()
     sc = None
     if args.scenario:
@@ -419,6 +424,13 @@ def _plan(args: argparse.Namespace) -> int:
     origin = map_origin(planned.map, origin, bool(args.origin))
     frame = user_frame_for(map_source, terrain.coords, origin)
     plan = route_flight_plan(planned, origin, mission_settings, frame)
+    try:
+        _check_endurance(args, plan.sorties[0])
+    except ScoutError as exc:
+        summary.update(status="infeasible", error=str(exc))
+        if args.json:
+            print(dumps_json(summary))
+        raise
     written: list[str] = []
     try:
         result = write_outputs(
@@ -469,6 +481,21 @@ def _plan(args: argparse.Namespace) -> int:
         summary["origin"] = None if origin is None else dataclasses.asdict(origin)
         print(dumps_json(summary))
     return 0
+
+
+def _check_endurance(args: argparse.Namespace, sortie: Any) -> None:
+    """A route over ``--max-flight-time`` or ``--max-distance`` cannot be cut into sorties: it
+    is infeasible (exit 4), and says by how much."""
+    from scoutgcs.app.sorties import Endurance
+    from scoutgcs.cli.task_flags import positive
+    from scoutgcs.errors import PlanningError
+
+    endurance = Endurance(
+        positive(args.max_distance, "--max-distance"),
+        positive(args.max_flight_time, "--max-flight-time"),
+    )
+    if not endurance.fits(sortie):
+        raise PlanningError(endurance.too_big("the route", sortie))
 
 
 def _draw_failure(outcome: PlanOutcome, outputs: list[str]) -> list[str]:

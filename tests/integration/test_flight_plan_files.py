@@ -213,6 +213,19 @@ def test_site_sorties_with_loiters_fly_within_max_flight_time_by_their_own_items
     assert all(_sortie_time_s(_plan_doc(p)) <= 200.0 for p in files)
 
 
+def test_a_route_over_max_flight_time_is_infeasible_and_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    plan = tmp_path / "r.plan"
+    argv = ["plan", "--map", CITY, "--start", "5,5", "--target", "215,215", "--origin", ORIGIN]
+    assert main([*argv, "--max-flight-time", "60", "-o", str(plan), "--json"]) == 4
+    out, err = capsys.readouterr()
+    assert _strict(out)["status"] == "infeasible" and "over --max-flight-time 60 s" in err
+    assert not plan.exists()
+    assert main([*argv, "--max-flight-time", "200", "-o", str(plan)]) == 0
+    assert _sortie_time_s(_plan_doc(plan)) <= 200.0
+
+
 # --- a fleet on the ground ------------------------------------------------------------------
 
 
