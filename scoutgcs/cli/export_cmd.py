@@ -13,12 +13,12 @@ or an unrepresentable mission leaves existing output files untouched.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
 from scoutgcs.cli import task_flags
+from scoutgcs.jsontext import dumps_json
 
 
 def register(subparsers: Any) -> None:
@@ -81,7 +81,7 @@ def _export(args: argparse.Namespace) -> int:
 
     autopilot = autopilot_from_name(args.autopilot) if args.autopilot else None
     if Path(args.input).suffix.lower() == ".json":
-        from scoutgcs.app.outputs import mission_for_path_file
+        from scoutgcs.app.missions import mission_for_path_file
         from scoutgcs.config import MissionSettings
         from scoutgcs.mission.geo import GeoOrigin
 
@@ -129,7 +129,7 @@ def _export(args: argparse.Namespace) -> int:
         "rally_items": len(mission.rally),
     }
     if args.json:
-        print(json.dumps(summary))
+        print(dumps_json(summary))
     else:
         print(
             f"{args.input}: {len(mission.items)} mission, {len(mission.fence)} fence, "
