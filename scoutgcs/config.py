@@ -51,6 +51,12 @@ runs 0.3 % over the straight line; every raised band would cost a full plan (47 
 at most seconds of a 95-minute flight. The plan kept costs at most 1 / (1 - gap) x the optimum."""
 
 
+MIN_AGL_HEIGHT_FRACTION = 2.0 / 3.0
+"""The default ``--min-agl``: this share of the scouting height (35 m: 23.3 m). Below the height
+the profile holds where it can, so that the climb limit has room to hold it over rising ground,
+and high enough that a cliff edge or the top of a slope is never grazed."""
+
+
 @dataclass(frozen=True)
 class VehicleLimits:
     """What the vehicle and the airspace allow."""
@@ -66,11 +72,20 @@ class VehicleLimits:
     """Largest altitude change per ``step_m`` of horizontal travel."""
     step_m: float = PAPER_STEP_CELLS
     """Horizontal distance over which ``max_climb_m`` applies."""
+    min_agl_m: float | None = None
+    """Hard floor of height above the ground model along every flown leg (``--min-agl``); None:
+    :data:`MIN_AGL_HEIGHT_FRACTION` of the scouting height (:meth:`min_agl_floor_m`)."""
 
     @property
     def max_climb_slope(self) -> float:
         """Largest |dz/ds|, metres of altitude per metre of horizontal travel."""
         return self.max_climb_m / self.step_m
+
+    def min_agl_floor_m(self, scout_height_m: float) -> float:
+        """The height above the ground beneath that every flown leg keeps, for this height."""
+        if self.min_agl_m is not None:
+            return self.min_agl_m
+        return MIN_AGL_HEIGHT_FRACTION * scout_height_m
 
 
 @dataclass(frozen=True)
@@ -225,6 +240,17 @@ many cells of the published stepwise path (every kept leg still checked free).""
 SEED_REDUCE_HALVINGS = 8
 """If a reduced leg crosses an inflated obstacle, the tolerance is halved up to this many times
 before the reduction keeps only the exact repeats' removal."""
+FLOOR_CHECK_SAMPLES_PER_CELL = 4
+"""After breakpoint reduction the flown legs are checked against the ground model this many times
+per cell; a leg that cuts under the floor gets back the breakpoint where it cuts deepest."""
+FLOOR_REPAIR_MAX_ROUNDS = 64
+"""Rounds of breakpoints added back; each round restores one per failing leg (every sample kept
+holds the floor, so this bounds only pathological inputs, which are then refused)."""
+TERRAIN_FRAME_SAMPLES_PER_CELL = 4
+"""Terrain-frame legs are followed this many times per cell to measure their climb."""
+TERRAIN_FRAME_MAX_ADDED_ITEMS = 2000
+"""Most intermediate items the terrain frame may add to keep the climb limit; beyond it the plan is
+refused naming the leg (ArduPilot stores about 700 items on small boards)."""
 VERIFY_CLEARANCE_GROUPS = 32
 """Altitude groups for the clearance metric; more groups are merged conservatively."""
 VERIFY_CLEARANCE_CHUNK = 512

@@ -370,7 +370,9 @@ def band_finish(
             vehicle,
         )
     t_altitude = time.perf_counter()
-    report = verify_path(profile.path3d, m, vehicle)
+    report = verify_path(
+        profile.path3d, m, vehicle, min_agl_m=vehicle.min_agl_floor_m(settings.scout_height_m)
+    )
     t_verified = time.perf_counter()
     path3d = profile.path3d
     # A second finish on the same 2D path counts its own stages, not the first one's.

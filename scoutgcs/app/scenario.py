@@ -191,6 +191,12 @@ def validate_settings(vehicle: VehicleLimits, planner: PlannerSettings, where: s
         ("vehicle min_alt_m", vehicle.min_alt_m, vehicle.min_alt_m >= 0, ">= 0"),
         ("vehicle max_climb_m", vehicle.max_climb_m, vehicle.max_climb_m > 0, "> 0"),
         ("vehicle step_m", vehicle.step_m, vehicle.step_m > 0, "> 0"),
+        (
+            "vehicle min_agl_m",
+            vehicle.min_agl_floor_m(planner.scout_height_m),
+            vehicle.min_agl_floor_m(planner.scout_height_m) >= 0,
+            ">= 0",
+        ),
         ("planner scout_height_m", planner.scout_height_m, planner.scout_height_m > 0, "> 0"),
         (
             "planner clearance_weight",

@@ -411,8 +411,14 @@ def _under_finish(
         return PlanOutcome(status, None, result, error, m, hz.blocked, metrics)
 
     # Floors of the band plan, from the columns with something beneath the cruise altitude only.
-    floors = leg_floors_m(samples, np.where(under_ok, 0.0, m.heightmap_m), grid, vehicle)
-    lowest_m = max(clear_m, vehicle.min_alt_m)
+    floors = leg_floors_m(
+        samples,
+        np.where(under_ok, 0.0, m.heightmap_m),
+        grid,
+        vehicle,
+        min_agl_m=vehicle.min_agl_floor_m(h),
+    )
+    lowest_m = max(clear_m, vehicle.min_alt_m, vehicle.min_agl_floor_m(h))
     lower = np.where(by_band, floors, np.where(by_under, lowest_m, np.inf))
     upper = np.where(by_band, vehicle.max_alt_m, np.where(by_under, cruise_m, -np.inf))
     # Altitude is linear along each leg, so a leg's bounds hold at both its ends.
@@ -431,7 +437,7 @@ def _under_finish(
         )
     kept = breakpoints(d, z, vertex_idx)
     path3d = Path3D(np.column_stack([samples[kept], z[kept]]))
-    report = verify_path(path3d, m, vehicle)
+    report = verify_path(path3d, m, vehicle, min_agl_m=vehicle.min_agl_floor_m(h))
     if not report.ok:
         return failed(
             "verification_failed",

@@ -18,6 +18,7 @@ from scoutgcs.cli.plan_settings import map_origin, mission_settings_from_flags, 
 from scoutgcs.config import (
     COSTS,
     MESH_MARGIN_M,
+    MIN_AGL_HEIGHT_FRACTION,
     MissionSettings,
     PlannerSettings,
     VehicleLimits,
@@ -97,6 +98,14 @@ def register(subparsers: Any) -> None:
         type=float,
         metavar="M",
         help=f"horizontal distance of --max-climb (default {_V.step_m:.3g} m)",
+    )
+    p.add_argument(
+        "--min-agl",
+        type=float,
+        metavar="M",
+        help=f"hard floor of height above the ground along every leg, not only at the waypoints "
+        f"(default {MIN_AGL_HEIGHT_FRACTION:.3g} x --height); a plan that cannot keep it is "
+        "refused",
     )
     p.add_argument(
         "--clearance-weight",
@@ -276,6 +285,7 @@ FLAG_RANGES: dict[str, tuple[Callable[[float], bool], str]] = {
     "max_alt": (_POSITIVE, "metres > 0"),
     "max_climb": (_POSITIVE, "metres > 0"),
     "step": (_POSITIVE, "metres > 0"),
+    "min_agl": (_NON_NEGATIVE, "metres >= 0"),
     "clearance_weight": (_NON_NEGATIVE, "a weight >= 0"),
     "speed": (_POSITIVE, "m/s > 0"),
     "trigger_distance": (_POSITIVE, "metres > 0"),
@@ -352,6 +362,7 @@ def _plan(args: argparse.Namespace) -> int:
                 "max_alt_m": args.max_alt,
                 "max_climb_m": args.max_climb,
                 "step_m": args.step,
+                "min_agl_m": args.min_agl,
             }.items()
             if v is not None
         },

@@ -12,7 +12,12 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
+from scoutgcs.config import (
+    MIN_AGL_HEIGHT_FRACTION,
+    MissionSettings,
+    PlannerSettings,
+    VehicleLimits,
+)
 from scoutgcs.errors import ConfigError
 
 _V, _P, _M = VehicleLimits(), PlannerSettings(), MissionSettings()
@@ -26,6 +31,11 @@ _VEHICLE_FLAGS = {
     "max_alt": ("max_alt_m", f"ceiling above ground (default {_V.max_alt_m:g} m)"),
     "max_climb": ("max_climb_m", f"altitude change per --step (default {_V.max_climb_m:g} m)"),
     "step": ("step_m", f"horizontal distance of --max-climb (default {_V.step_m:g} m)"),
+    "min_agl": (
+        "min_agl_m",
+        f"hard floor above the ground along every leg (default "
+        f"{MIN_AGL_HEIGHT_FRACTION:.3g} x --height)",
+    ),
 }
 
 

@@ -21,6 +21,8 @@ from scoutgcs.config import (
     ALTITUDE_QP_RHO,
     ALTITUDE_SNAP_M,
     ALTITUDE_SPACING_SLACK,
+    FLOOR_CHECK_SAMPLES_PER_CELL,
+    FLOOR_REPAIR_MAX_ROUNDS,
     GEOMETRY_TOL_M,
     QP_CONSTRAINT_TOL_M,
     TERRAIN_ALTITUDE_TOLERANCE_M,
@@ -42,6 +44,7 @@ __all__ = [
     "altitude_envelope_solution",
     "altitude_objective",
     "check_altitude_feasible",
+    "hold_floor_between_breakpoints",
     "leg_ceilings_m",
     "leg_floors_m",
     "plan_altitude",
@@ -100,6 +103,7 @@ def leg_floors_m(
     grid: GridSpec,
     vehicle: VehicleLimits,
     ground_m: FloatArray | None = None,
+    min_agl_m: float = 0.0,
 ) -> FloatArray:
     """The lowest safe altitude at each sample, counting the legs on either side of it.
 
@@ -108,11 +112,13 @@ def leg_floors_m(
     of a leg get its floor: the altitude is linear along a leg, so it then stays above the floor
     everywhere on it. Unbounded (2D) obstacles are walls the 2D planner keeps away from, not
     floors. Over terrain (``ground_m``, local z of the ground per cell) obstacles stand on the
-    ground and the ground floor is kept above the highest ground near the leg.
+    ground and the ground floor is kept above the highest ground near the leg. ``min_agl_m`` (the
+    hard floor above the ground, ``--min-agl``) raises the ground floor; roofs keep the vertical
+    clearance.
     """
     pts = np.asarray(samples_xy_m, dtype=np.float64)
     n = len(pts)
-    ground_floor_m = max(vehicle.min_alt_m, vehicle.vertical_clearance_m)
+    ground_floor_m = max(vehicle.min_alt_m, vehicle.vertical_clearance_m, min_agl_m)
     if ground_m is not None:
         tops = np.where(np.isfinite(heightmap_m) & (heightmap_m > 0), heightmap_m, -np.inf)
         surface = np.maximum(
@@ -215,16 +221,20 @@ def check_altitude_feasible(
     target_z_m: float,
     max_slope: float,
     xy_m: FloatArray | None = None,
+    ground_m: FloatArray | None = None,
 ) -> None:
     """Raise :class:`AltitudeInfeasibleError` naming the first place the constraints conflict.
 
     Forward and backward sweeps of the reachable altitude interval find the exact sample: a
     ceiling below a floor, a start or target outside its bounds, or a climb limit too tight to get
-    over a floor or down to the target. ``ceiling_m`` may vary per sample (over terrain).
+    over a floor or down to the target. ``ceiling_m`` may vary per sample (over terrain). A climb
+    refusal also says how high above the ground (``ground_m`` per sample; 0 on flat maps) the
+    vehicle could at best be there.
     """
     d = np.asarray(distance_m, dtype=np.float64)
     f = np.asarray(floor_m, dtype=np.float64)
     n = len(d)
+    g = np.zeros(n) if ground_m is None else np.asarray(ground_m, dtype=np.float64)
     c = np.broadcast_to(np.asarray(ceiling_m, dtype=np.float64), (n,))
     tol = QP_CONSTRAINT_TOL_M
     bad = np.nonzero(f > c + tol)[0]
@@ -236,7 +246,7 @@ def check_altitude_feasible(
         )
     for name, z, i in (("start", start_z_m, 0), ("target", target_z_m, n - 1)):
         if z < f[i] - tol or z > c[i] + tol:
-            fix = "raise --max-alt" if z > c[i] else "lower --vertical-clearance"
+            fix = "raise --max-alt" if z > c[i] else "lower --min-agl or --vertical-clearance"
             at = "" if xy_m is None else f" ({xy_m[i, 0]:.1f}, {xy_m[i, 1]:.1f})"
             raise AltitudeInfeasibleError(
                 f"{name} altitude {z:.1f} m is outside the allowed band at the {name}{at}, "
@@ -249,16 +259,21 @@ def check_altitude_feasible(
         i = int(bad[0])
         raise AltitudeInfeasibleError(
             f"climb limit {max_slope:.3f} m/m is too tight to clear the floor {f[i]:.1f} m "
-            f"{_where(d, xy_m, i)} from the start altitude {start_z_m:.1f} m"
+            f"{_where(d, xy_m, i)} from the start altitude {start_z_m:.1f} m: at most "
+            f"{fwd_hi[i] - g[i]:.1f} m above the ground there, the floor is "
+            f"{f[i] - g[i]:.1f} m above it"
         )
     back_lo, back_hi = _backward_band(d, f, c, target_z_m, max_slope)
     meet = np.maximum(back_lo, fwd_lo)[:-1] > np.minimum(back_hi, fwd_hi)[:-1] + tol
     bad = np.flatnonzero(meet)
     if len(bad):
         i = int(bad[-1])  # the sweep runs back from the target: the last conflict meets it first
+        low = max(back_lo[i], fwd_lo[i])
         raise AltitudeInfeasibleError(
             f"climb limit {max_slope:.3f} m/m is too tight to reach the target altitude "
-            f"{target_z_m:.1f} m: the leg {_where(d, xy_m, i)} cannot meet both ends"
+            f"{target_z_m:.1f} m: the leg {_where(d, xy_m, i)} cannot meet both ends "
+            f"(it would need {low - g[i]:.1f} m above the ground there, at most "
+            f"{min(back_hi[i], fwd_hi[i]) - g[i]:.1f} m reachable)"
         )
 
 
@@ -338,6 +353,7 @@ def solve_altitude_qp(
     height_m: float | FloatArray,
     max_slope: float,
     xy_m: FloatArray | None = None,
+    ground_m: FloatArray | None = None,
 ) -> FloatArray:
     """Altitudes z_i minimising sum (z_i - h)^2 under the floor, ceiling, climb and end constraints.
 
@@ -353,7 +369,7 @@ def solve_altitude_qp(
     d = np.asarray(distance_m, dtype=np.float64)
     f = np.asarray(floor_m, dtype=np.float64)
     n = len(d)
-    check_altitude_feasible(d, f, ceiling_m, start_z_m, target_z_m, max_slope, xy_m)
+    check_altitude_feasible(d, f, ceiling_m, start_z_m, target_z_m, max_slope, xy_m, ground_m)
     if n == 1:
         return np.array([start_z_m])
     lower = f.copy()
@@ -582,7 +598,8 @@ def plan_altitude(
     vertices = _dedupe(path.points_m)
     samples, vertex_idx = sample_legs(vertices, settings.sample_spacing_m)
     d = cumulative_distance_m(samples)
-    floors = leg_floors_m(samples, heightmap_m, grid, vehicle, ground_m)
+    min_agl_m = vehicle.min_agl_floor_m(settings.scout_height_m)
+    floors = leg_floors_m(samples, heightmap_m, grid, vehicle, ground_m, min_agl_m)
     under: FloatArray | None = None
     ceiling: float | FloatArray = vehicle.max_alt_m
     wanted: float | FloatArray = settings.scout_height_m
@@ -603,6 +620,7 @@ def plan_altitude(
         wanted,
         vehicle.max_climb_slope,
         samples,
+        under,
     )
     solve_time_s = time.perf_counter() - t0
     kept = simplify_altitude(
@@ -615,6 +633,7 @@ def plan_altitude(
         keep=vertex_idx,
         ceiling_m=None if under is None else np.asarray(ceiling),
     )
+    kept = hold_floor_between_breakpoints(samples, z, kept, grid, ground_m, min_agl_m)
     pts3 = np.column_stack([samples[kept], z[kept]])
     return AltitudeProfile(
         samples_xy_m=samples,
@@ -630,6 +649,63 @@ def plan_altitude(
         solve_time_s=solve_time_s,
         ground_m=under,
         ceiling_profile_m=None if under is None else np.asarray(ceiling),
+    )
+
+
+def hold_floor_between_breakpoints(
+    samples_xy_m: FloatArray,
+    z_m: FloatArray,
+    kept: np.ndarray,
+    grid: GridSpec,
+    ground_m: FloatArray | None,
+    min_agl_m: float,
+) -> np.ndarray:
+    """``kept`` with the breakpoints back that the flown legs need to stay ``min_agl_m`` above
+    the ground model.
+
+    The autopilot flies straight legs between the kept breakpoints, altitude linear. Each leg is
+    checked against the ground beneath (``ground_m`` per cell; 0 on a flat map) at
+    ``FLOOR_CHECK_SAMPLES_PER_CELL`` points per cell; where one cuts under the floor, the QP
+    sample nearest its deepest point is kept again, and the check repeats. Every QP sample holds
+    the floor over the ground within the radius of its legs, so keeping them all always holds it;
+    a leg that still cuts under with no sample left inside is refused, naming where.
+    """
+    from scoutgcs.planning.verify import sample_legs as sample_flown_legs
+
+    xy = np.asarray(samples_xy_m, dtype=np.float64)
+    z = np.asarray(z_m, dtype=np.float64)
+    idx = np.asarray(kept, dtype=np.int64)
+    spacing_m = grid.resolution_m / FLOOR_CHECK_SAMPLES_PER_CELL
+    upper = np.asarray(grid.shape) - 1
+    for _ in range(FLOOR_REPAIR_MAX_ROUNDS):
+        flown, leg = sample_flown_legs(np.column_stack([xy[idx], z[idx]]), spacing_m)
+        if ground_m is None:
+            agl = flown[:, 2]
+        else:
+            cells = np.clip(grid.metres2cell(flown[:, :2]), 0, upper)
+            agl = flown[:, 2] - np.asarray(ground_m)[cells[:, 0], cells[:, 1]]
+        short = agl < min_agl_m - QP_CONSTRAINT_TOL_M
+        if not short.any():
+            return idx
+        added = []
+        for k in np.unique(leg[short]).tolist():
+            on_leg = np.flatnonzero(short & (leg == k))
+            worst = int(on_leg[np.argmin(agl[on_leg])])
+            first, last = int(idx[k]), int(idx[k + 1])
+            if last - first < 2:
+                x, y = flown[worst, :2]
+                raise AltitudeInfeasibleError(
+                    f"the flown leg at ({x:.1f}, {y:.1f}) is {agl[worst]:.1f} m above the "
+                    f"ground, below --min-agl {min_agl_m:g} m, with no breakpoint left to keep"
+                )
+            inner = np.arange(first + 1, last)
+            gap = np.linalg.norm(xy[inner] - flown[worst, :2], axis=1)
+            added.append(int(inner[np.argmin(gap)]))
+        idx = np.union1d(idx, np.asarray(added, dtype=np.int64))
+    x, y = xy[idx[0]]
+    raise AltitudeInfeasibleError(
+        f"the flown legs from ({x:.1f}, {y:.1f}) still cut under --min-agl {min_agl_m:g} m "
+        f"after {FLOOR_REPAIR_MAX_ROUNDS} rounds of breakpoints added back"
     )
 
 

@@ -297,7 +297,7 @@ def under_levels_m(
         return []
     bottoms_m = np.unique(over_air) * z_res
     clear_m = vehicle.vertical_clearance_m
-    lowest_m = max(clear_m, vehicle.min_alt_m)
+    lowest_m = max(clear_m, vehicle.min_alt_m, vehicle.min_agl_floor_m(settings.scout_height_m))
     cruise = bottoms_m - clear_m
     cruise = cruise[(cruise >= lowest_m) & (cruise < default_band_top_m(vehicle, settings))]
     grouped = np.unique(np.floor(cruise / DECIDE_LEVEL_STEP_M) * DECIDE_LEVEL_STEP_M)

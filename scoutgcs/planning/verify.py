@@ -5,8 +5,8 @@ sampled at ``VERIFY_SAMPLES_PER_CELL`` points per cell; at each sample, every ce
 closer than the vehicle radius must be clear vertically by the vertical clearance: in a 3D occupancy
 grid no occupied (or unknown) voxel within that band, in a height map the top below
 ``z - vertical_clearance``; a 2D map's obstacles are walls of unbounded height. Climb slope,
-ceiling, ground clearance and map bounds are checked too. The result is a value; the pipeline
-raises.
+ceiling, ground clearance, the floor above the ground (``--min-agl``) and map bounds are checked
+too. The result is a value; the pipeline raises.
 """
 
 from __future__ import annotations
@@ -67,8 +67,11 @@ class VerifyReport:
     """Vertical clearance: smallest height of the path above a roof it flies over (an obstacle
     top within the radius horizontally; inf if it flies over none)."""
     min_height_above_ground_m: float = math.nan
-    """Lowest height of the flown legs above the ground beneath (the DTM over terrain)."""
+    """Lowest height of the flown legs above the ground beneath (the DTM over terrain), at every
+    sample of every leg (sub-cell)."""
     max_height_above_ground_m: float = math.nan
+    min_agl_floor_m: float = math.nan
+    """The floor above the ground the legs were held to (``--min-agl``; NaN: none checked)."""
 
 
 def sample_legs(points_m: FloatArray, spacing_m: float) -> tuple[FloatArray, np.ndarray]:
@@ -328,8 +331,15 @@ def near_offsets(radius_m: float, resolution_m: float, max_cells: int) -> list[t
     return out
 
 
-def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyReport:
-    """Check ``path`` against the original map ``m``; the first failure along the path is kept."""
+def verify_path(
+    path: Path3D, m: ObstacleMap, vehicle: VehicleLimits, *, min_agl_m: float | None = None
+) -> VerifyReport:
+    """Check ``path`` against the original map ``m``; the first failure along the path is kept.
+
+    ``min_agl_m`` (``--min-agl``; None: the vehicle's own ``min_agl_m``, or no floor beyond the
+    ground clearance) is the hard floor of height above the ground beneath, at every sample of
+    every flown leg.
+    """
     grid = m.grid
     pts = path.points_m
     spacing_m = grid.resolution_m / VERIFY_SAMPLES_PER_CELL
@@ -349,13 +359,17 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
     # Over terrain, heights are above the ground beneath: the ground under each sample is its
     # cell's, and the ground floor holds over the highest ground within the radius (found below).
     ground_own = m.ground_at_m(samples[:, :2]) if terrain else np.zeros(len(samples))
+    agl_m = samples[:, 2] - ground_own
+    floor_m = vehicle.min_agl_m if min_agl_m is None else min_agl_m
     if not terrain:
         flag(
             samples[:, 2] < ground_floor_m - QP_CONSTRAINT_TOL_M,
             f"below the ground clearance {ground_floor_m:.2f} m",
         )
+    if floor_m is not None:
+        flag(agl_m < floor_m - QP_CONSTRAINT_TOL_M, f"below --min-agl {floor_m:g} m")
     flag(
-        samples[:, 2] - ground_own > vehicle.max_alt_m + QP_CONSTRAINT_TOL_M,
+        agl_m > vehicle.max_alt_m + QP_CONSTRAINT_TOL_M,
         f"above the ceiling {vehicle.max_alt_m:g} m" + (" above ground" if terrain else ""),
     )
     near = _near_columns(m, samples, inside, ground_own, vehicle)
@@ -390,6 +404,8 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
         what = reasons[int(fail_at[i]) - 1]
         if what.startswith("climb"):
             what = f"climb slope {leg_slope[leg[i]]:.3f} m/m above {slope:.3f} m/m"
+        elif what.startswith("below --min-agl"):
+            what = f"{agl_m[i]:.2f} m above the ground, {what}"
         failure = VerifyFailure(int(leg[i]), (x, y, z), what)
     return VerifyReport(
         ok=failure is None,
@@ -400,8 +416,9 @@ def verify_path(path: Path3D, m: ObstacleMap, vehicle: VehicleLimits) -> VerifyR
         max_alt_m=float(samples[:, 2].max()),
         samples=len(samples),
         failure=failure,
-        min_height_above_ground_m=float(np.min(samples[:, 2] - ground_own)),
-        max_height_above_ground_m=float(np.max(samples[:, 2] - ground_own)),
+        min_height_above_ground_m=float(np.min(agl_m)),
+        max_height_above_ground_m=float(np.max(agl_m)),
+        min_agl_floor_m=math.nan if floor_m is None else float(floor_m),
     )
 
 

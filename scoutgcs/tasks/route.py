@@ -163,7 +163,9 @@ def join_stops(
         ground_m=m.ground if m.has_terrain else None,
     )
     climbed = time.perf_counter()
-    report = verify_path(profile.path3d, m, vehicle)
+    report = verify_path(
+        profile.path3d, m, vehicle, min_agl_m=vehicle.min_agl_floor_m(settings.scout_height_m)
+    )
     stage_s = {
         "transits": planned - started,
         "altitude": climbed - planned,

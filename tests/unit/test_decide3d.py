@@ -176,9 +176,20 @@ def bridge_map(deck_top_m: int) -> ObstacleMap:
     return ObstacleMap(GridSpec(occ.shape[:2], 1.0), top, occupancy=occ, z_resolution_m=1.0)
 
 
+LOW_FLOOR = VehicleLimits(min_agl_m=5.0)
+"""Passes under a deck at 10 m need a floor above the ground below the default (2/3 of 35 m)."""
+
+
 def test_under_levels_are_deck_bottoms_less_the_clearance() -> None:
-    assert under_levels_m(bridge_map(90), VehicleLimits(), PlannerSettings()) == [10.0]
-    assert under_levels_m(wall_map(45.0), VehicleLimits(), PlannerSettings()) == []
+    assert under_levels_m(bridge_map(90), LOW_FLOOR, PlannerSettings()) == [10.0]
+    assert under_levels_m(wall_map(45.0), LOW_FLOOR, PlannerSettings()) == []
+
+
+def test_under_levels_below_the_floor_above_the_ground_are_never_tried() -> None:
+    assert under_levels_m(bridge_map(90), VehicleLimits(), PlannerSettings()) == []
+    assert under_levels_m(bridge_map(90), VehicleLimits(min_agl_m=10.0), PlannerSettings()) == [
+        10.0
+    ]
 
 
 def test_time_objective_flies_under_a_tall_deck_and_the_map_check_agrees() -> None:
@@ -186,7 +197,7 @@ def test_time_objective_flies_under_a_tall_deck_and_the_map_check_agrees() -> No
         bridge_map(90),
         (5.5, 120.5),
         (115.5, 120.5),
-        vehicle=VehicleLimits(),
+        vehicle=LOW_FLOOR,
         settings=PlannerSettings(cost="time"),
     )
     assert outcome.planned is not None and outcome.planned.report.ok
@@ -365,7 +376,7 @@ def test_under_levels_are_the_undersides_with_air_beneath(seed: int) -> None:
         for i, j, k in itertools.product(range(6), range(5), range(1, 40))
         if occ[i, j, k] > 0 and not occ[i, j, :k].any()
     }
-    lowest = max(VehicleLimits().vertical_clearance_m, VehicleLimits().min_alt_m)
+    lowest = max(LOW_FLOOR.vertical_clearance_m, LOW_FLOOR.min_alt_m, 5.0)
     cruise = {b - 5.0 for b in bottoms if lowest <= b - 5.0 < 35.0}
     grouped = sorted({max(np.floor(c / 5.0) * 5.0, lowest) for c in cruise}, reverse=True)
-    assert under_levels_m(m, VehicleLimits(), PlannerSettings()) == grouped[:6]
+    assert under_levels_m(m, LOW_FLOOR, PlannerSettings()) == grouped[:6]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -76,7 +78,7 @@ def test_low_ceiling_makes_the_band_lower_so_blocks_are_avoided_not_infeasible()
     heights = np.zeros((40, 20))
     heights[18:22, 0:12] = 22.0
     m = ObstacleMap(GridSpec((40, 20), 1.0), heights)
-    vehicle = VehicleLimits(max_alt_m=25.0)
+    vehicle = VehicleLimits(max_alt_m=25.0, min_agl_m=15.0)  # ends at 20 m, under 2/3 of 35 m
     planned = plan_path(
         m, (2.0, 5.0, 20.0), (38.0, 5.0, 20.0), vehicle=vehicle, settings=PlannerSettings()
     )
@@ -124,8 +126,9 @@ def test_climb_limit_too_tight_from_a_low_start_is_altitude_infeasible() -> None
     heights = np.zeros((40, 20))
     heights[6:10, :] = 28.0
     m = ObstacleMap(GridSpec((40, 20), 1.0), heights)
+    low_floor = dataclasses.replace(VEHICLE, min_agl_m=5.0)  # a start at 6 m is above the floor
     with pytest.raises(AltitudeInfeasibleError, match="too tight"):
-        plan_path(m, (2.0, 10.0, 6.0), (38.0, 10.0), vehicle=VEHICLE)
+        plan_path(m, (2.0, 10.0, 6.0), (38.0, 10.0), vehicle=low_floor)
 
 
 def test_plan_path_is_exported_from_the_package() -> None:
