@@ -259,3 +259,32 @@ def scout_mission(autopilot: str = "ardupilot", with_fence: bool = True) -> obje
     if not with_fence:
         fence, rally = (), ()
     return expand_mission(path, origin, settings, fence=fence, rally=rally)
+
+
+# --- ground models: ramps, cliffs and steps (scoutgcs.planning.altitude, terrain frame) ---
+
+
+@st.composite
+def ground_models(draw: st.DrawFn, length_cells: int = 90, width_cells: int = 8) -> np.ndarray:
+    """A ground [ix, iy] (local z, 1 m cells) rising along x: a ramp, a cliff or a staircase.
+
+    Each starts and ends flat for 10 cells (a take-off and a landing on level ground) and may
+    fall again (the descent side of a ridge).
+    """
+    kind = draw(st.sampled_from(["ramp", "cliff", "steps"]))
+    x = np.arange(length_cells, dtype=np.float64) + 0.5
+    rise_m = draw(st.floats(5.0, 45.0))
+    lo = draw(st.integers(15, 35))
+    hi = draw(st.integers(lo + 1, length_cells - 30))
+    if kind == "ramp":
+        profile = np.clip((x - lo) / (hi - lo), 0.0, 1.0) * rise_m
+    elif kind == "cliff":
+        profile = np.where(x >= lo, rise_m, 0.0)
+    else:
+        count = draw(st.integers(2, 5))
+        edges = np.linspace(lo, hi, count)
+        profile = np.searchsorted(edges, x, side="right") * (rise_m / count)
+    if draw(st.booleans()):  # a ridge: down again before the landing
+        fall_at = draw(st.integers(hi + 1, length_cells - 12))
+        profile = np.where(x >= fall_at, 0.0, profile)
+    return np.tile(profile[:, None], (1, width_cells))

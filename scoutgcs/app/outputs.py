@@ -27,6 +27,7 @@ if TYPE_CHECKING:
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.mission.geo import GeoOrigin
     from scoutgcs.mission.items import Mission
+    from scoutgcs.terrain_follow import TerrainFollowing
 
 __all__ = [
     "MISSION_SUFFIXES",
@@ -66,6 +67,7 @@ def build_mission(
     obstacle_map: ObstacleMap | None,
     ceiling_m: float,
     ground_m: FloatArray | None = None,
+    terrain: TerrainFollowing | None = None,
 ) -> tuple[Mission, tuple[str, ...]]:
     """The mission that flies ``path_enu`` (local ENU, start first) from ``origin``, and notes.
 
@@ -98,6 +100,7 @@ def build_mission(
         fence=fence_items,
         rally=rally_for_settings(origin, settings),
         ground_m=ground_m,
+        terrain=terrain,
     )
     return mission, notes
 
@@ -125,6 +128,16 @@ def mission_for_plan(
         origin = dataclasses.replace(origin, alt_amsl_m=origin.alt_amsl_m + roof_m)
         path[:, 2] -= roof_m
         ground = (np.zeros(len(path)) if ground is None else ground) - roof_m
+    terrain = None
+    if settings.alt_frame == "terrain" and planned.map.has_terrain:
+        from scoutgcs.terrain_follow import TerrainFollowing
+
+        terrain = TerrainFollowing(
+            planned.map.ground - roof_m,
+            planned.map.grid,
+            planned.vehicle.max_climb_slope,
+            planned.vehicle.min_agl_floor_m(planned.settings.scout_height_m),
+        )
     return build_mission(
         path,
         origin,
@@ -132,6 +145,7 @@ def mission_for_plan(
         obstacle_map=planned.map,
         ceiling_m=float(planned.profile.ceiling_m),
         ground_m=ground,
+        terrain=terrain,
     )
 
 

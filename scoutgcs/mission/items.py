@@ -19,6 +19,7 @@ from scoutgcs.config import LOCAL_MAX_ABS_M, SPEED_TYPE_GROUND, THROTTLE_NO_CHAN
 from scoutgcs.errors import MissionFormatError, MissionLimitError
 from scoutgcs.inputs import show_number
 from scoutgcs.mission.geo import GeoOrigin, enu2geodetic
+from scoutgcs.terrain_follow import TerrainFollowing, keep_terrain_limits
 from scoutgcs.trajectory import FloatArray
 
 
@@ -609,6 +610,7 @@ def expand_mission(
     fence: Sequence[MissionItem] = (),
     rally: Sequence[MissionItem] = (),
     ground_m: FloatArray | None = None,
+    terrain: TerrainFollowing | None = None,
 ) -> Mission:
     """The mission that flies ``path_enu`` ((N, 3) local ENU metres, start first) from ``origin``.
 
@@ -618,17 +620,24 @@ def expand_mission(
     ``fence`` and ``rally`` (built by :mod:`scoutgcs.mission.fence`) are carried as they are.
     ``ground_m`` (local z of the ground under each vertex) is needed by the terrain frame, whose
     altitudes are above the ground beneath; it also lets a path dip below home's altitude.
-    Parameters and altitudes are stored at float32, as MAVLink carries them.
+    In the terrain frame, ``terrain`` (the ground the autopilot follows and the limits) adds the
+    intermediate items that keep the climb limit and the floor between two items, where the
+    autopilot follows the ground (:mod:`scoutgcs.terrain_follow`), or refuses naming the leg;
+    the items' heights are then above that terrain. Parameters and altitudes are stored at
+    float32, as MAVLink carries them.
     """
     from scoutgcs.errors import InputError
 
     pts = _path_array(path_enu, ground_m)
     autopilot = autopilot_from_name(settings.autopilot)
     frame = _ALT_FRAMES[settings.alt_frame]
-    if frame == MavFrame.GLOBAL_TERRAIN_ALT and ground_m is None:
+    if frame == MavFrame.GLOBAL_TERRAIN_ALT and ground_m is None and terrain is None:
         raise InputError(
             "--alt-frame terrain needs the ground beneath each waypoint: plan over a terrain map"
         )
+    if frame == MavFrame.GLOBAL_TERRAIN_ALT and terrain is not None:
+        pts = keep_terrain_limits(pts, terrain)
+        ground_m = terrain.terrain_at_m(pts[:, :2])
     wps = waypoints_from_enu(pts, origin, settings, ground_m)
     ground0_m = 0.0 if ground_m is None else float(np.asarray(ground_m)[0])
     home_lat_deg = e72deg(deg2e7(wps[0].lat_deg))
