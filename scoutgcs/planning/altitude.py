@@ -209,7 +209,7 @@ def _leg_reduce(
 def _where(distance_m: FloatArray, xy_m: FloatArray | None, i: int) -> str:
     at = f"{distance_m[i]:.1f} m along the path"
     if xy_m is not None:
-        at += f" at ({xy_m[i, 0]:.1f}, {xy_m[i, 1]:.1f})"
+        at += f" at ({xy_m[i, 0] + 0.0:.1f}, {xy_m[i, 1] + 0.0:.1f})"  # + 0.0: never "-0.0"
     return at
 
 
