@@ -6,6 +6,7 @@ from __future__ import annotations
 import itertools
 import math
 import re
+from collections.abc import Callable
 
 import numpy as np
 import pymap3d
@@ -23,7 +24,7 @@ from scoutgcs.mission.geo import GeoOrigin
 from scoutgcs.mission.items import MavCmd, MavFrame
 from scoutgcs.planning.altitude import plan_altitude
 from scoutgcs.planning.verify import verify_path
-from scoutgcs.terrain_follow import TerrainFollowing, keep_terrain_limits
+from scoutgcs.terrain_follow import TerrainFollowing, check_terrain_legs, keep_terrain_limits
 from scoutgcs.trajectory import GridSpec, Path2D, Path3D
 from tests.strategies import ground_models
 
@@ -163,23 +164,33 @@ def test_a_path_below_the_floor_fails_the_final_check_naming_its_height() -> Non
 ORIGIN = GeoOrigin(47.0, 8.0, 400.0)
 
 
-def _terrain_flown(items_local: np.ndarray, ground_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Altitude flown between terrain-frame items (x, y, height above terrain): the terrain read
-    bilinearly between cell centres plus the height interpolated along the leg; returns the
-    samples' (x, y, z) and their height above the cells' ground."""
+def _terrain(ground_m: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """The terrain an autopilot follows: the ground read bilinearly between cell centres (1 m
+    cells), flat beyond the outermost centres."""
     nx, ny = ground_m.shape
-    terrain = RegularGridInterpolator(
-        (np.arange(nx) + 0.5, np.arange(ny) + 0.5), ground_m, bounds_error=False, fill_value=None
-    )
+    read = RegularGridInterpolator((np.arange(nx) + 0.5, np.arange(ny) + 0.5), ground_m)
+
+    def at(xy: np.ndarray) -> np.ndarray:
+        clipped = np.column_stack(
+            [np.clip(xy[:, 0], 0.5, nx - 0.5), np.clip(xy[:, 1], 0.5, ny - 0.5)]
+        )
+        return np.asarray(read(clipped))
+
+    return at
+
+
+def _terrain_flown(items_local: np.ndarray, ground_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Altitude flown between terrain-frame items (x, y, height above terrain): the terrain plus
+    the height interpolated along the leg; returns the samples' (x, y, z) and their height above
+    the cells' ground."""
+    nx, ny = ground_m.shape
+    terrain = _terrain(ground_m)
     flown, agl = [], []
     for a, b in itertools.pairwise(items_local):
         run_m = math.hypot(b[0] - a[0], b[1] - a[1])
         t = np.linspace(0.0, 1.0, max(2, math.ceil(run_m * SAMPLES_PER_M) + 1))
         xy = a[:2] + t[:, None] * (b[:2] - a[:2])
-        clipped = np.column_stack(
-            [np.clip(xy[:, 0], 0.5, nx - 0.5), np.clip(xy[:, 1], 0.5, ny - 0.5)]
-        )
-        z = terrain(clipped) + (1 - t) * a[2] + t * b[2]
+        z = terrain(xy) + (1 - t) * a[2] + t * b[2]
         ix = np.clip(np.floor(xy[:, 0]).astype(int), 0, nx - 1)
         iy = np.clip(np.floor(xy[:, 1]).astype(int), 0, ny - 1)
         flown.append(np.column_stack([xy, z]))
@@ -245,3 +256,51 @@ def test_a_terrain_frame_leg_that_cannot_keep_the_floor_is_refused_naming_where(
     message = str(refused.value)
     assert "--alt-frame terrain" in message and WHERE.search(message), message
     assert "m above the ground" in message and "\n" not in message
+
+
+@settings(max_examples=25, deadline=None)
+@given(ground=ground_models(), height_m=st.floats(15.0, 50.0), slope=st.floats(0.5, 2.0))
+def test_terrain_frame_legs_over_ramps_cliffs_and_steps_keep_the_climb_limit_and_floor(
+    ground: np.ndarray, height_m: float, slope: float
+) -> None:
+    nx = ground.shape[0]
+    grid = GridSpec(ground.shape, 1.0)
+    vehicle = VehicleLimits(max_climb_m=slope, step_m=1.0)
+    try:
+        profile = plan_altitude(
+            Path2D(np.array([[2.5, 4.0], [nx / 2, 6.5], [nx - 2.5, 3.0]])),
+            np.zeros(ground.shape),
+            grid,
+            float(ground[2, 4]) + height_m,
+            float(ground[-3, 3]) + height_m,
+            vehicle=vehicle,
+            settings=PlannerSettings(scout_height_m=height_m),
+            ground_m=ground,
+        )
+    except AltitudeInfeasibleError:
+        return  # the straight-leg plan is already refused (the property above covers that)
+    floor_m = vehicle.min_agl_floor_m(height_m)
+    follow = TerrainFollowing(ground, grid, vehicle.max_climb_slope, floor_m)
+    planned = profile.path3d.points_m
+    try:
+        items = keep_terrain_limits(planned, follow)
+    except AltitudeInfeasibleError as refused:
+        assert WHERE.search(str(refused)) and "m above the ground" in str(refused)
+        return
+    assert check_terrain_legs(items, follow) is None
+    # Every planned waypoint is an item, in order, and every added item lies on a planned leg.
+    kept = [int(np.flatnonzero(np.all(items == p, axis=1))[0]) for p in planned]
+    assert kept == sorted(kept) and kept[0] == 0 and kept[-1] == len(items) - 1
+    heights = items[:, 2] - _terrain(ground)(items[:, :2])
+    flown, agl = _terrain_flown(np.column_stack([items[:, :2], heights]), ground)
+    assert _climb_excess_m(flown, vehicle.max_climb_slope) <= 1e-6
+    assert agl.min() >= floor_m - 1e-6
+
+
+def test_the_straight_planned_legs_up_a_cliff_fail_the_terrain_frame_check_at_its_face() -> None:
+    ground = _cliff()
+    follow = TerrainFollowing(ground, GridSpec(ground.shape, 1.0), 0.7, 20.0)
+    finding = check_terrain_legs(np.array([[5.0, 20.0, 30.0], [150.0, 20.0, 75.0]]), follow)
+    assert finding is not None and finding.leg == 0
+    assert 99.0 <= finding.point_m[0] <= 101.0 and "climb limit" in finding.what
+    assert "deg" in str(finding) and "above the ground" in str(finding)
