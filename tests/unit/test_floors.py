@@ -198,9 +198,9 @@ def _terrain_flown(items_local: np.ndarray, ground_m: np.ndarray) -> tuple[np.nd
     return np.concatenate(flown), np.concatenate(agl)
 
 
-ROUNDING_BUMP_M = 0.5
+ROUNDING_BUMP_M = 0.3
 """degE7 places an item up to 0.6 cm off where it was planned; on a cliff face rising 40 m per
-metre the terrain there differs by 0.24 m, at either end of a leg."""
+metre that moves the terrain under it by up to 0.24 m (the flights here stray under 0.1 m)."""
 
 
 def _climb_excess_m(flown: np.ndarray, slope: float) -> float:
