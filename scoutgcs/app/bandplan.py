@@ -387,6 +387,7 @@ def band_finish(
             "max_alt_m": report.max_alt_m,
             "min_height_above_ground_m": report.min_height_above_ground_m,
             "max_height_above_ground_m": report.max_height_above_ground_m,
+            "min_agl_floor_m": report.min_agl_floor_m,
             "terrain": m.has_terrain,
             "altitude_rmse_m": profile.rmse_m,
             "altitude_objective_m2": profile.objective_m2,

@@ -225,6 +225,12 @@ def validate_settings(vehicle: VehicleLimits, planner: PlannerSettings, where: s
             )
         if not ok:
             raise ConfigError(f"{where}: {name} = {value:g}, expected {expected}")
+    min_agl_m = vehicle.min_agl_floor_m(planner.scout_height_m)
+    if min_agl_m >= vehicle.max_alt_m:
+        raise ConfigError(
+            f"{where}: vehicle min_agl_m = {min_agl_m:g} (--min-agl), expected below the "
+            f"ceiling max_alt_m = {vehicle.max_alt_m:g} (--max-alt)"
+        )
     if planner.method not in METHODS:
         raise ConfigError(
             f"{where}: planner method {planner.method!r}, expected one of {', '.join(METHODS)}"

@@ -46,6 +46,7 @@ def test_the_default_floor_holds_two_thirds_of_the_height_and_min_agl_lowers_it(
     held = _summary(capsys)["metrics"]
     assert isinstance(held, dict)
     assert float(held["min_height_above_ground_m"]) >= 20.0 - 1e-6
+    assert held["min_agl_floor_m"] == pytest.approx(20.0)
     assert main([*_plan(cliff, "--min-agl", "5"), "--json"]) == EXIT_OK
     lowered = _summary(capsys)["metrics"]
     assert isinstance(lowered, dict)

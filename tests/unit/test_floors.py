@@ -304,3 +304,28 @@ def test_the_straight_planned_legs_up_a_cliff_fail_the_terrain_frame_check_at_it
     assert finding is not None and finding.leg == 0
     assert 99.0 <= finding.point_m[0] <= 101.0 and "climb limit" in finding.what
     assert "deg" in str(finding) and "above the ground" in str(finding)
+
+
+SCENARIO = """
+[map]
+source = "builtin:random?size=30&seed=2"
+[start]
+x = 1
+y = 2.5
+[target]
+x = 20.0
+y = 21.0
+[vehicle]
+min_agl_m = {min_agl}
+"""
+
+
+def test_a_scenario_sets_the_floor_and_one_at_or_over_the_ceiling_is_refused() -> None:
+    from scoutgcs.app.scenario import loads_scenario
+    from scoutgcs.errors import ConfigError
+
+    assert loads_scenario(SCENARIO.format(min_agl=12.5)).vehicle.min_agl_m == 12.5
+    with pytest.raises(ConfigError, match=r"min_agl_m = -1, expected >= 0"):
+        loads_scenario(SCENARIO.format(min_agl=-1))
+    with pytest.raises(ConfigError, match=r"min_agl_m = 130 \(--min-agl\), expected below"):
+        loads_scenario(SCENARIO.format(min_agl=130))

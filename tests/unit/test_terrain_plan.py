@@ -143,6 +143,8 @@ def test_floors_and_ceilings_over_random_terrain_hold_along_the_flown_legs(
     tol = 1e-6
     assert np.all(samples[:, 2] - under <= ceiling_m + tol)
     assert np.all(samples[:, 2] - under >= vehicle.vertical_clearance_m - tol)
+    assert np.all(samples[:, 2] - under >= vehicle.min_agl_floor_m(height_m) - tol)
+    assert report.min_height_above_ground_m >= vehicle.min_agl_floor_m(height_m) - tol
     assert np.all(samples[:, 2] >= under + top + vehicle.vertical_clearance_m - tol)
 
 
