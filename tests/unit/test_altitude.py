@@ -13,6 +13,7 @@ from scoutgcs.planning.altitude import (
     altitude_envelope_solution,
     altitude_objective,
     check_altitude_feasible,
+    hold_floor_between_breakpoints,
     leg_floors_m,
     plan_altitude,
     sample_legs,
@@ -429,3 +430,28 @@ def test_a_long_level_flight_holds_the_scouting_height_exactly() -> None:
     d = np.arange(50_001, dtype=np.float64)
     z = solve_altitude_qp(d, np.full(len(d), 5.0), CEILING_M, 35.0, 35.0, 35.0, 0.5)
     assert np.all(z == 35.0)
+
+
+def test_reduced_legs_that_cut_under_the_floor_get_their_breakpoints_back() -> None:
+    # A ridge 2 m wide: the QP climbs over it, a chord from end to end would cut through it.
+    grid = GridSpec((40, 4), 1.0)
+    ground = np.zeros((40, 4))
+    ground[19:21, :] = 30.0
+    xy = np.column_stack([np.arange(40) + 0.5, np.full(40, 2.0)])
+    z = np.where(np.abs(xy[:, 0] - 20.0) < 12.0, 55.0, 25.0)  # any profile safe at its samples
+    kept = hold_floor_between_breakpoints(xy, z, np.array([0, 39]), grid, ground, 20.0)
+    assert kept[0] == 0 and kept[-1] == 39 and len(kept) > 2
+    flown = np.interp(np.linspace(0.5, 39.5, 4001), xy[kept, 0], z[kept])
+    under = ground[np.clip(np.floor(np.linspace(0.5, 39.5, 4001)).astype(int), 0, 39), 0]
+    assert np.all(flown - under >= 20.0 - 1e-9)
+
+
+def test_a_leg_under_the_floor_with_no_breakpoint_left_is_refused_naming_where() -> None:
+    grid = GridSpec((10, 4), 1.0)
+    ground = np.zeros((10, 4))
+    ground[5, :] = 30.0
+    xy = np.array([[0.5, 2.0], [9.5, 2.0]])
+    with pytest.raises(AltitudeInfeasibleError, match=r"at \(5\.\d, 2\.0\) is .* m above the"):
+        hold_floor_between_breakpoints(
+            xy, np.array([40.0, 40.0]), np.array([0, 1]), grid, ground, 20.0
+        )
