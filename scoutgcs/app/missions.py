@@ -29,6 +29,7 @@ if TYPE_CHECKING:
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.mission.geo import GeoOrigin
     from scoutgcs.mission.items import Mission, MissionItem
+    from scoutgcs.terrain_follow import TerrainFollowing
 
 __all__ = [
     "CAPTURE_ALL_CAMERAS",
@@ -66,9 +67,11 @@ def _mission(
     *,
     obstacle_map: ObstacleMap | None,
     ceiling_m: float,
+    terrain: TerrainFollowing | None = None,
 ) -> tuple[Mission, tuple[str, ...]]:
     """The mission flying ``points_m`` from ``home`` (the ground under its first vertex) with
-    ``actions`` keyed by vertex."""
+    ``actions`` keyed by vertex; in the terrain frame ``terrain`` (the ground the autopilot
+    follows, in home's frame) adds the items that keep its climb and floor limits."""
     from scoutgcs.mission.fence import geofence_from_heightmap, rally_for_settings
     from scoutgcs.mission.geo import GeoOrigin
     from scoutgcs.mission.items import expand_mission
@@ -100,6 +103,7 @@ def _mission(
         fence=fence_items,
         rally=rally_for_settings(origin, settings),
         ground_m=ground_m,
+        terrain=terrain,
     )
     return _with_actions(base, actions), notes
 
@@ -174,6 +178,18 @@ def sortie_mission(
         )
     if plan.job != "route":
         chosen = dataclasses.replace(chosen, camera=False)
+    terrain = None
+    m = plan.map
+    if chosen.alt_frame == "terrain" and m is not None and m.has_terrain:
+        from scoutgcs.terrain_follow import TerrainFollowing
+
+        limits = plan.vehicle_limits
+        terrain = TerrainFollowing(
+            m.ground - sortie.home.position_m[2],
+            m.grid,
+            limits.max_climb_slope,
+            limits.min_agl_floor_m(plan.settings.scout_height_m),
+        )
     return _mission(
         sortie.points_m,
         sortie.home,
@@ -182,6 +198,7 @@ def sortie_mission(
         sortie.actions,
         obstacle_map=plan.map,
         ceiling_m=plan.vehicle_limits.max_alt_m,
+        terrain=terrain,
     )
 
 
