@@ -225,8 +225,10 @@ def validate_settings(vehicle: VehicleLimits, planner: PlannerSettings, where: s
             )
         if not ok:
             raise ConfigError(f"{where}: {name} = {value:g}, expected {expected}")
+    # A floor the user gave must fit under the ceiling; the default one follows the scouting
+    # height, whose own clash with the ceiling is named where the start altitude is checked.
     min_agl_m = vehicle.min_agl_floor_m(planner.scout_height_m)
-    if min_agl_m >= vehicle.max_alt_m:
+    if vehicle.min_agl_m is not None and min_agl_m >= vehicle.max_alt_m:
         raise ConfigError(
             f"{where}: vehicle min_agl_m = {min_agl_m:g} (--min-agl), expected below the "
             f"ceiling max_alt_m = {vehicle.max_alt_m:g} (--max-alt)"

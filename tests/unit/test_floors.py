@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import RegularGridInterpolator
 
-from scoutgcs.app.outputs import mission_for_plan
+from scoutgcs.app.route_job import mission_for_plan
 from scoutgcs.app.pipeline import plan_path
 from scoutgcs.config import MIN_AGL_HEIGHT_FRACTION, MissionSettings, PlannerSettings, VehicleLimits
 from scoutgcs.errors import AltitudeInfeasibleError
