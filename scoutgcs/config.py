@@ -573,3 +573,39 @@ EXACT_SIGHT_GROWTH = 4.0
 """Each round's piece is this many times longer: few rounds (numpy calls) for long free lines."""
 EXACT_TOL_M = 1e-9
 """Length comparisons of the exact search (relaxation, the ellipse bound, straight-vertex drops)."""
+
+# --- Preflight check of mission files (scoutgcs.check) ----------------------------------------
+CHECK_SAMPLE_SPACING_CELLS = 0.25
+"""The flown line is sampled at most this many map cells apart (a quarter cell: an obstacle is
+missed only where the line passes within an eighth of a cell of the vehicle's radius)."""
+CHECK_MAX_SAMPLE_SPACING_M = 2.0
+"""Sample spacing with no map, or over a map coarser than this allows (fence, fleet, figures)."""
+CHECK_CHUNK_ELEMENTS = 1_000_000
+"""Sample x neighbour-cell pairs evaluated per chunk of the flown line: one windowed raster read
+each, so memory stays bounded on any flight length."""
+CHECK_RADIUS_TOL_M = 0.02
+"""An obstacle counts as within the vehicle radius when it is closer than the radius less this:
+mission files round positions to 1e-7 degrees (about 1.1 cm), so a leg planned at exactly the
+radius may come back a centimetre closer."""
+CHECK_HOME_GROUND_TOL_M = 1.0
+"""A mission's home may differ this much from the ground (or the roof) beneath it."""
+CHECK_CLIMB_ANGLE_TOL_DEG = 0.5
+"""Climb and descent angles within this much of the limit pass (the planner keeps altitude
+breakpoints to a few centimetres, which tilts a short leg by a fraction of a degree)."""
+CHECK_TOUCHDOWN_CLEARANCE_M = 0.5
+"""Take-off and landing are checked for obstacles from this height above the touchdown surface
+(the surface the vehicle stands on is not an obstacle to it)."""
+CHECK_RTL_ALT_ARDUPILOT_M = 15.0
+"""Least return altitude above home of an ArduPilot RTL (RTL_ALT default, 1500 cm)."""
+CHECK_RTL_ALT_PX4_M = 60.0
+"""Least return altitude above home of a PX4 RTL (RTL_RETURN_ALT default)."""
+CHECK_FLEET_MIN_HOME_DISTANCE_M = 5.0
+"""Two vehicles of a fleet must take off at least this far apart."""
+CHECK_FLEET_HORIZONTAL_SEPARATION_M = 10.0
+"""Two vehicles closer than this horizontally ..."""
+CHECK_FLEET_VERTICAL_SEPARATION_M = 5.0
+"""... and this vertically (less than the fleet's altitude bands, FLEET_ALT_SEPARATION_M) ..."""
+CHECK_FLEET_TIME_WINDOW_S = 10.0
+"""... within this many seconds of each other (all sorties launch together) are a conflict."""
+CHECK_FLEET_SAMPLE_SPACING_M = 2.0
+"""The fleet check compares the flown lines at points this far apart."""
