@@ -592,6 +592,10 @@ CHECK_HOME_GROUND_TOL_M = 1.0
 CHECK_CLIMB_ANGLE_TOL_DEG = 0.5
 """Climb and descent angles within this much of the limit pass (the planner keeps altitude
 breakpoints to a few centimetres, which tilts a short leg by a fraction of a degree)."""
+CHECK_TERRAIN_WINDOW_M = 10.0
+"""The climb a terrain-following leg demands is measured over this much horizontal travel: an
+autopilot does not chase bumps shorter than this (a DTM's cell-to-cell noise), while a cliff is
+steeper over it than any climb limit."""
 CHECK_TOUCHDOWN_CLEARANCE_M = 0.5
 """Take-off and landing are checked for obstacles from this height above the touchdown surface
 (the surface the vehicle stands on is not an obstacle to it)."""

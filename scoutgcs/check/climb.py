@@ -2,9 +2,10 @@
 
 A leg between waypoints in the relative or AMSL frame climbs linearly, so its angle is the
 angle between its ends. A terrain-following leg holds a height above the ground beneath, so the
-vehicle climbs as the terrain does: each short piece of it is judged, and a cliff under the leg
-demands a climb no vehicle limit allows. Vertical take-offs, landings and RTL climbs are not
-legs (the autopilot flies them straight up or down).
+vehicle climbs as the terrain does: the climb over every ``CHECK_TERRAIN_WINDOW_M`` of it is
+judged (shorter bumps, a DTM's cell-to-cell noise, are not chased by the altitude controller),
+and a cliff under the leg demands a climb no vehicle limit allows. Vertical take-offs, landings
+and RTL climbs are not legs (the autopilot flies them straight up or down).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numpy as np
 from scoutgcs.check.findings import Finding, Severity, runs
 from scoutgcs.check.flown import FlownLine
 from scoutgcs.check.limits import CheckLimits
-from scoutgcs.config import CHECK_CLIMB_ANGLE_TOL_DEG
+from scoutgcs.config import CHECK_CLIMB_ANGLE_TOL_DEG, CHECK_TERRAIN_WINDOW_M
 from scoutgcs.mission.geo import enu2geodetic
 from scoutgcs.trajectory import FloatArray
 
@@ -23,13 +24,26 @@ _MIN_LEG_M = 1e-6
 
 
 def leg_angles_deg(line: FlownLine) -> FloatArray:
-    """The angle of each path leg from the horizontal (NaN for vertical moves), (M - 1,)."""
+    """The angle from the horizontal of each path leg (NaN for vertical moves), (M - 1,).
+
+    On a terrain-following stretch, the angle at a point is the climb over the next
+    ``CHECK_TERRAIN_WINDOW_M`` of it (or what is left of the stretch).
+    """
     p = line.path_m
     if len(p) < 2:
         return np.zeros(0)
     dh = np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1)
     dz = np.diff(p[:, 2])
     angle = np.degrees(np.arctan2(dz, np.maximum(dh, _MIN_LEG_M)))
+    terrain = line.path_terrain[1:]
+    for lo, hi in runs(terrain):
+        along = np.concatenate([[0.0], np.cumsum(dh[lo:hi])])
+        ahead = np.searchsorted(along, along[:-1] + CHECK_TERRAIN_WINDOW_M)
+        ahead = np.clip(ahead, np.arange(1, hi - lo + 1), hi - lo)
+        start = np.arange(hi - lo)
+        rise = p[lo + ahead, 2] - p[lo + start, 2]
+        run_m = along[ahead] - along[start]
+        angle[lo:hi] = np.degrees(np.arctan2(rise, np.maximum(run_m, _MIN_LEG_M)))
     return np.where(dh > _MIN_LEG_M, angle, np.nan)
 
 

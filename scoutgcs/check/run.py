@@ -51,6 +51,8 @@ class MapSpec:
     source: str | None = None
     ground: Path | None = None
     origin: GeoOrigin | None = None
+    resolution_m: float | None = None
+    """Cell size for sources without one of their own (meshes, built-ins), as for ``plan``."""
 
 
 @dataclass(frozen=True)
@@ -189,7 +191,7 @@ def _surface(
             raise ConfigError(
                 f"--origin is not used with the georeferenced map {source}: it carries its CRS"
             )
-        grid: Surface = _georeferenced_grid(source, spec.ground, routes)
+        grid: Surface = _georeferenced_grid(source, spec, routes)
         yield grid, None
         return
     if spec.ground is not None:
@@ -202,11 +204,12 @@ def _surface(
         )
     from scoutgcs.maps import load_map
 
-    local: Surface = GridSurface(load_map(source), spec.origin, description=source)
+    m = load_map(source, resolution_m=spec.resolution_m)
+    local: Surface = GridSurface(m, spec.origin, description=source)
     yield local, spec.origin
 
 
-def _georeferenced_grid(source: str, ground: Path | None, routes: list[Route]) -> GridSurface:
+def _georeferenced_grid(source: str, spec: MapSpec, routes: list[Route]) -> GridSurface:
     """A footprints or LiDAR map over the area every route spans, ENU at the first home."""
     from scoutgcs.geodata import GeoRequest, load_georeferenced
 
@@ -234,7 +237,8 @@ def _georeferenced_grid(source: str, ground: Path | None, routes: list[Route]) -
         home_lonlat=(home.lon_deg, home.lat_deg),
         points=(("home", home.lon_deg, home.lat_deg),),
         area_lonlat=area,
-        ground=ground,
+        ground=spec.ground,
+        resolution_m=spec.resolution_m,
     )
     m = load_georeferenced(source, request)
     assert m.geo is not None

@@ -41,6 +41,9 @@ def register(subparsers: Any) -> None:
         metavar="LAT,LON,ALT",
         help="geodetic position of a local map's (0, 0, 0), as for plan",
     )
+    p.add_argument(
+        "--resolution", type=float, metavar="M", help="cell size for sources without one"
+    )
     v = p.add_argument_group("vehicle and airspace")
     v.add_argument(
         "--radius",
@@ -171,6 +174,7 @@ def _check(args: argparse.Namespace) -> int:
         source=args.map,
         ground=Path(args.ground) if args.ground else None,
         origin=parse_origin(args.origin) if args.origin else None,
+        resolution_m=_positive(args, "resolution"),
     )
     report = check_missions(args.missions, spec, limits)
     for line in human_lines(report):
