@@ -587,6 +587,11 @@ CHECK_RADIUS_TOL_M = 0.02
 """An obstacle counts as within the vehicle radius when it is closer than the radius less this:
 mission files round positions to 1e-7 degrees (about 1.1 cm), so a leg planned at exactly the
 radius may come back a centimetre closer."""
+CHECK_CHUNK_SAMPLES = 4096
+"""At most this many consecutive samples per chunk (about a thousand cells of flight at the
+sample spacing), so that even a diagonal stretch reads a window of about a square kilometre."""
+CHECK_CHUNK_JUMP_CELLS = 64.0
+"""A chunk also ends where consecutive points lie farther apart than this many cells."""
 CHECK_HOME_GROUND_TOL_M = 1.0
 """A mission's home may differ this much from the ground (or the roof) beneath it."""
 CHECK_CLIMB_ANGLE_TOL_DEG = 0.5

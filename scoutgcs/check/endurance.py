@@ -62,15 +62,14 @@ def timeline(line: FlownLine, model: FlightTimeModel) -> Timeline:
             holds_s=float(holds.sum()),
             landing_s=0.0 if landing is None else model.landing_s(landing),
         )
-    depart = np.zeros(len(path))
-    arrive = np.zeros(len(path))
-    t = takeoff
-    for j in range(len(path)):
-        if j:
-            t += legs[j - 1]
-        arrive[j] = t
-        t += holds[j] + turns[j]
-        depart[j] = t
+    # Arrive at point j after the take-off, the legs before it and the holds and turns at the
+    # points before it; depart after its own hold and turn.
+    stay = holds + turns
+    before = np.concatenate([[0.0], np.cumsum(legs)]) + np.concatenate(
+        [[0.0], np.cumsum(stay)[:-1]]
+    )
+    arrive = takeoff + before
+    depart = arrive + stay
     return Timeline(sortie, arrive, depart, legs)
 
 

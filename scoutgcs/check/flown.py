@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -346,9 +347,12 @@ def fly(r: Route, surface: Surface, radius_m: float, cruise_speed_m_s: float) ->
     lat_a = np.atleast_1d(np.asarray(lat, dtype=np.float64))
     lon_a = np.atleast_1d(np.asarray(lon, dtype=np.float64))
     samples = surface.sample(lat_a, lon_a, radius_m)
-    beneath = surface.sample(lat_a, lon_a, 0.0)  # the surface right under each point
     item = np.concatenate(b.item)
     vertical = np.concatenate(b.vertical)
+    # The surface right under the take-off and landing spots (a roof to stand on, or the ground).
+    beneath = np.full(len(xy), np.nan)
+    spots = np.flatnonzero(vertical)
+    beneath[spots] = surface.sample(lat_a[spots], lon_a[spots], 0.0).surface_amsl_m
     move = np.concatenate(b.move)
     return _settle(
         r, xy, lat_a, lon_a, item, vertical, move, samples, beneath, spacing, cruise_speed_m_s
@@ -370,25 +374,37 @@ def _home_as_flown(r: Route, ground: float, surface: float) -> float:
 
 @dataclass
 class _Path:
-    """The flight-time model's polyline, built point by point."""
+    """The flight-time model's polyline, built a stretch at a time."""
 
     speed_m_s: float
-    points: list[tuple[float, float, float]] = field(default_factory=list)
-    speeds: list[float] = field(default_factory=list)
-    holds: list[float] = field(default_factory=list)
-    items: list[int] = field(default_factory=list)
-    terrain: list[bool] = field(default_factory=list)
+    count: int = 0
+    points: list[FloatArray] = field(default_factory=list)
+    speeds: list[FloatArray] = field(default_factory=list)
+    """The speed flown toward each point (the first point's is never used)."""
+    holds: list[FloatArray] = field(default_factory=list)
+    items: list[NDArray[np.int64]] = field(default_factory=list)
+    terrain: list[NDArray[np.bool_]] = field(default_factory=list)
 
-    def add(
-        self, x: float, y: float, z: float, hold_s: float, item: int, terrain: bool = False
-    ) -> int:
-        if self.points:
-            self.speeds.append(self.speed_m_s)
-        self.points.append((x, y, z))
-        self.holds.append(hold_s)
-        self.items.append(item)
-        self.terrain.append(terrain)
-        return len(self.points) - 1
+    def add_many(
+        self, xyz: FloatArray, hold_last_s: float, item: int, terrain: bool = False
+    ) -> NDArray[np.int64]:
+        """Append points (k, 3); the last one holds ``hold_last_s``. Their indices."""
+        k = len(xyz)
+        holds = np.zeros(k)
+        holds[-1] = hold_last_s
+        self.points.append(np.asarray(xyz, dtype=np.float64).reshape(k, 3))
+        self.speeds.append(np.full(k, self.speed_m_s))
+        self.holds.append(holds)
+        self.items.append(np.full(k, item, dtype=np.int64))
+        self.terrain.append(np.full(k, terrain, dtype=bool))
+        self.count += k
+        return np.arange(self.count - k, self.count, dtype=np.int64)
+
+    def add(self, x: float, y: float, z: float, hold_s: float, item: int) -> int:
+        return int(self.add_many(np.array([[x, y, z]]), hold_s, item)[0])
+
+    def array(self, parts: list[NDArray[Any]], dtype: type) -> NDArray[Any]:
+        return np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype=dtype)
 
 
 def _settle(
@@ -400,14 +416,13 @@ def _settle(
     vertical: NDArray[np.bool_],
     move: NDArray[np.int64],
     samples: SurfaceSamples,
-    beneath: SurfaceSamples,
+    beneath: FloatArray,
     spacing: float,
     cruise_speed_m_s: float,
 ) -> FlownLine:
     known = np.isfinite(samples.ground_amsl_m)
     # The surface a vehicle would stand on: a roof right beneath, else the ground.
-    stand = np.where(np.isfinite(beneath.surface_amsl_m), beneath.surface_amsl_m, np.nan)
-    stand = np.where(np.isfinite(stand), stand, samples.ground_amsl_m)
+    stand = np.where(np.isfinite(beneath), beneath, samples.ground_amsl_m)
     home_ground, home_stand = float(samples.ground_amsl_m[0]), float(stand[0])
     home_amsl = _home_as_flown(r, home_ground, home_stand)
     ground = np.where(known, samples.ground_amsl_m, home_amsl)
@@ -447,15 +462,12 @@ def _settle(
                 start_agl = current - float(ground[lo - 1])
                 alt[lo:hi] = ground[lo:hi] + start_agl + t * (mv.altitude.z_m - start_agl)
                 terrain[lo:hi] = True
-                for k in range(lo, hi):
-                    hold = mv.hold_s if k == hi - 1 else 0.0
-                    point[k] = path.add(
-                        float(xy[k, 0]), float(xy[k, 1]), float(alt[k]), hold, mv.item, True
-                    )
+                stretch = np.column_stack([xy[lo:hi], alt[lo:hi]])
+                point[lo:hi] = path.add_many(stretch, mv.hold_s, mv.item, terrain=True)
             else:
                 end = target_amsl(mv.altitude, hi - 1)
                 alt[lo:hi] = current + t * (end - current)
-                point[lo:hi] = len(path.points) - 1
+                point[lo:hi] = path.count - 1
                 frac[lo:hi] = t
                 last = path.add(float(xy[hi - 1, 0]), float(xy[hi - 1, 1]), end, mv.hold_s, mv.item)
                 point[hi - 1], frac[hi - 1] = last, 0.0
@@ -466,21 +478,21 @@ def _settle(
             end = float(stand[lo])
             alt[lo] = end + CHECK_TOUCHDOWN_CLEARANCE_M
             landing_descent = max(current - end, 0.0)
-            point[lo] = max(len(path.points) - 1, 0)
+            point[lo] = max(path.count - 1, 0)
             current = end
             continue
         if mv.kind is MoveKind.RTL_CLIMB:
             end = max(current, rtl_min)
         else:
             end = target_amsl(mv.altitude, lo)
-        if not path.points:
+        if not path.count:
             takeoff_climb = max(end - home_amsl, 0.0)
             alt[lo] = home_amsl + CHECK_TOUCHDOWN_CLEARANCE_M
         else:
             alt[lo] = min(current, end)
         point[lo] = path.add(x, y, end, mv.hold_s, mv.item)
         current = end
-    if not path.points:
+    if not path.count:
         path.add(0.0, 0.0, home_amsl, 0.0, 0)
     return FlownLine(
         route=r,
@@ -496,11 +508,11 @@ def _settle(
         terrain_leg=terrain,
         move=move,
         samples=samples,
-        path_m=np.asarray(path.points, dtype=np.float64),
-        path_speed_m_s=np.asarray(path.speeds, dtype=np.float64),
-        path_hold_s=np.asarray(path.holds, dtype=np.float64),
-        path_item=np.asarray(path.items, dtype=np.int64),
-        path_terrain=np.asarray(path.terrain, dtype=bool),
+        path_m=np.concatenate(path.points).reshape(-1, 3),
+        path_speed_m_s=path.array(path.speeds, np.float64)[1:],
+        path_hold_s=path.array(path.holds, np.float64),
+        path_item=path.array(path.items, np.int64),
+        path_terrain=path.array(path.terrain, np.bool_),
         sample_point=point,
         sample_frac=frac,
         takeoff_climb_m=takeoff_climb,

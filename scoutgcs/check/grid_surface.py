@@ -52,7 +52,9 @@ class GridSurface:
         row_f = (xy[:, 1] - grid.origin_m[1]) / grid.resolution_m
         res = grid.resolution_m
         per_point = neighbours_per_point(res, res, radius_m)
-        return in_chunks(len(xy), per_point, lambda s: self._chunk(col_f[s], row_f[s], radius_m))
+        return in_chunks(
+            col_f, row_f, per_point, lambda s: self._chunk(col_f[s], row_f[s], radius_m)
+        )
 
     def _chunk(self, col_f: FloatArray, row_f: FloatArray, radius_m: float) -> SurfaceSamples:
         m = self.obstacle_map

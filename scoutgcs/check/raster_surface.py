@@ -103,7 +103,7 @@ class RasterSurface:
         def chunk(s: slice) -> SurfaceSamples:
             return self._chunk(surface, col[s], row[s], gx[s], gy[s], col_m, row_m, radius_m)
 
-        return in_chunks(len(lat), per_point, chunk)
+        return in_chunks(col, row, per_point, chunk)
 
     def _chunk(
         self,
@@ -138,7 +138,15 @@ class RasterSurface:
             unknown |= (wanted & ~ok[ri, ci]).any(axis=1)
             highest = np.where(valid, values, -np.inf).max(axis=1)
             if self._dsm is not None and self._dtm is not None:
-                base = self._ground_under_pixels(surface, discs.col[valid], discs.row[valid])
+                if self._same_grid():
+                    dtm_band = self._dtm.ds.read(
+                        1, window=Window(c0, r0, c1 - c0, r1 - r0), masked=True
+                    )
+                    dtm_data = np.asarray(dtm_band.filled(np.inf), dtype=np.float64)
+                    dtm_data[~np.isfinite(dtm_data)] = np.inf
+                    base = dtm_data[ri[valid], ci[valid]]
+                else:
+                    base = self._ground_under_pixels(surface, discs.col[valid], discs.row[valid])
                 rise = np.full(values.shape, -np.inf)
                 rise[valid] = values[valid] - base
                 obstacle = valid & (rise >= GEO_MIN_OBSTACLE_M)
@@ -150,6 +158,17 @@ class RasterSurface:
             np.asarray(top, dtype=np.float64),
             np.asarray(highest, dtype=np.float64),
             np.asarray(unknown | ~ground.valid, dtype=bool),
+        )
+
+    def _same_grid(self) -> bool:
+        """The DTM shares the DSM's pixels: its value at a DSM pixel is read, not resampled."""
+        dsm, dtm = self._dsm, self._dtm
+        return (
+            dsm is not None
+            and dtm is not None
+            and dsm.crs.equals(dtm.crs)
+            and dsm.ds.transform == dtm.ds.transform
+            and dsm.ds.shape == dtm.ds.shape
         )
 
     def _ground_under_pixels(self, surface: _Layer, col: FloatArray, row: FloatArray) -> FloatArray:

@@ -10,6 +10,7 @@ same inflated obstacles as an exact segment-versus-box test. Sources: an in-memo
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,7 +19,12 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from scoutgcs.config import CHECK_CHUNK_ELEMENTS, CHECK_RADIUS_TOL_M
+from scoutgcs.config import (
+    CHECK_CHUNK_ELEMENTS,
+    CHECK_CHUNK_JUMP_CELLS,
+    CHECK_CHUNK_SAMPLES,
+    CHECK_RADIUS_TOL_M,
+)
 from scoutgcs.trajectory import FloatArray
 
 BoolArray = NDArray[np.bool_]
@@ -108,14 +114,26 @@ def neighbours_per_point(col_m: float, row_m: float, radius_m: float) -> int:
 
 
 def in_chunks(
-    count: int, per_point: int, sample: Callable[[slice], SurfaceSamples]
+    col_f: FloatArray,
+    row_f: FloatArray,
+    per_point: int,
+    sample: Callable[[slice], SurfaceSamples],
 ) -> SurfaceSamples:
-    """``sample`` over consecutive slices of ``count`` points, each of bounded work: the flown
-    line is in flight order, so a slice is a short stretch of it and its window is small."""
-    step = max(16, CHECK_CHUNK_ELEMENTS // max(per_point, 1))
-    return SurfaceSamples.concat(
-        [sample(slice(start, min(start + step, count))) for start in range(0, count, step)]
+    """``sample`` over consecutive slices of the points (fractional cell coordinates), each of
+    bounded work and compact: a slice ends after ``CHECK_CHUNK_SAMPLES`` points, or where the
+    next point jumps more than ``CHECK_CHUNK_JUMP_CELLS`` away (the take-off and landing spots
+    of a long flight are far apart), so every window read is small."""
+    count = len(col_f)
+    step = min(max(16, CHECK_CHUNK_ELEMENTS // max(per_point, 1)), CHECK_CHUNK_SAMPLES)
+    jumps = np.flatnonzero(
+        np.maximum(np.abs(np.diff(col_f)), np.abs(np.diff(row_f))) > CHECK_CHUNK_JUMP_CELLS
     )
+    cuts = sorted({0, count, *range(0, count, step), *(int(j) + 1 for j in jumps)})
+    parts: list[SurfaceSamples] = []
+    for lo, hi in itertools.pairwise(cuts):
+        for start in range(lo, hi, step):
+            parts.append(sample(slice(start, min(start + step, hi))))
+    return SurfaceSamples.concat(parts)
 
 
 @dataclass(frozen=True)
