@@ -16,6 +16,7 @@ The table goes into bench/RESULTS.md between the check markers; the rest of that
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import statistics
 import subprocess
@@ -89,16 +90,18 @@ def write_mission(path: Path, size_px: int, flight_m: float) -> float:
         west, east = margin, margin + round(lane_m / 100) * 100  # ends between the buildings
         xs = (west, east) if k % 2 == 0 else (east, west)
         corners += [(xs[0], y), (xs[1], y)]
-    length = float(sum(np.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(corners, corners[1:])))
+    length = float(sum(np.hypot(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(corners)))
 
     def item(seq: int, command: int, frame: int, xy: tuple[float, float], z: float) -> MissionItem:
         lon, lat = to_lonlat.transform(WEST_M + xy[0], SOUTH_M + xy[1])
         return MissionItem(seq, frame, command, int(seq == 0), x=deg2e7(lat), y=deg2e7(lon), z=z)
 
     terrain = MavFrame.GLOBAL_TERRAIN_ALT
-    ground0 = 400.0 + 60.0 * np.sin(corners[0][0] / 900.0) * np.cos(
-        (size_px - corners[0][1]) / 700.0
-    ) + corners[0][0] / 100.0
+    ground0 = (
+        400.0
+        + 60.0 * np.sin(corners[0][0] / 900.0) * np.cos((size_px - corners[0][1]) / 700.0)
+        + corners[0][0] / 100.0
+    )
     items = [item(0, MavCmd.NAV_WAYPOINT, MavFrame.GLOBAL, corners[0], float(ground0))]
     items.append(item(1, MavCmd.NAV_TAKEOFF, terrain, corners[0], FLIGHT_AGL_M))
     items += [

@@ -68,7 +68,8 @@ def fence_findings(mission: Mission, line: FlownLine | None, file: str) -> list[
                     Finding(
                         "geofence",
                         Severity.ERROR,
-                        f"the flight leaves the fence's {name}",
+                        f"the flight {'leaves' if name.startswith('inclusion') else 'enters'} "
+                        f"the fence's {name}",
                         file,
                         item=int(line.item[lo]),
                         lat_deg=float(line.lat_deg[lo]),

@@ -13,13 +13,15 @@ import math
 from scoutgcs.check.findings import Finding, Severity
 from scoutgcs.check.flown import FlownLine
 from scoutgcs.config import CHECK_HOME_GROUND_TOL_M
+from scoutgcs.mission.items import Autopilot
 
 
 def home_findings(line: FlownLine, file: str) -> list[Finding]:
     home = line.route.home
     where = {"lat_deg": home.lat_deg, "lon_deg": home.lon_deg}
     ground, roof, stated = line.home_ground_amsl_m, line.home_surface_amsl_m, home.file_amsl_m
-    item = 0 if home.source == "home" else None
+    # ArduPilot's item 0 is the home; other autopilots keep it apart from the items.
+    item = 0 if home.source == "home" and line.route.autopilot == Autopilot.ARDUPILOT else None
     if not math.isfinite(stated):
         return [
             Finding(

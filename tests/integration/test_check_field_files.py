@@ -53,3 +53,18 @@ def test_a_qgc_survey_flies_its_transects_at_their_altitude(
     flown = [i.z for i in mission.items if i.command == 16 and i.frame in (3, 6)]
     assert figures["max_agl_m"] == pytest.approx(max(flown), abs=1e-3)
     assert figures["flight_time_s"] > figures["length_m"] / 15.0  # no faster than QGC's cruise
+
+
+def test_px4s_fence_avoidance_mission_is_found_crossing_its_exclusion_zones(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # PX4's test mission is laid straight through an exclusion polygon and circle, for the
+    # vehicle's fence avoidance to steer around them: flown as written, it enters both.
+    path = DATA / "field" / "px4_multicopter_mission_geofence_avoid.plan"
+    assert main(["check", str(path), "--json"]) == 4
+    findings = json.loads(capsys.readouterr().out)["files"][0]["findings"]
+    entered = sorted(f["message"] for f in findings if f["check"] == "geofence")
+    assert entered == [
+        "the flight enters the fence's exclusion circle 1",
+        "the flight enters the fence's exclusion polygon 1",
+    ]
