@@ -15,7 +15,7 @@ from scoutgcs.check.findings import Finding, Severity, runs
 from scoutgcs.check.flown import FlownLine
 from scoutgcs.mission.fence import FenceShapes, fence_shapes
 from scoutgcs.mission.geo import GeoOrigin, geodetic2enu
-from scoutgcs.mission.items import Mission
+from scoutgcs.mission.items import MissionItem
 from scoutgcs.trajectory import FloatArray
 
 
@@ -49,46 +49,62 @@ def breaches(
     return found
 
 
-def fence_findings(mission: Mission, line: FlownLine | None, file: str) -> list[Finding]:
-    if not mission.fence:
+Lists = list[tuple[str, tuple[MissionItem, ...]]]
+"""Fence or rally lists with the file each came from ("" for the mission file's own)."""
+
+
+def _named(name: str, source: str) -> str:
+    return f"{name} ({source})" if source else name
+
+
+def fence_findings(
+    fences: Lists, rallies: Lists, line: FlownLine | None, file: str
+) -> list[Finding]:
+    """The flight and every rally point against every fence list."""
+    fences = [(src, items) for src, items in fences if items]
+    located = [(src, r) for src, items in rallies for r in items if r.located]
+    if not fences:
         return []
-    shapes = fence_shapes(mission.fence)
     if line is not None:
         frame = line.route.frame
-    elif mission.rally:
-        first = mission.rally[0]
+    elif located:
+        first = located[0][1]
         frame = GeoOrigin(first.lat_deg, first.lon_deg, 0.0)
     else:
         return []
     found: list[Finding] = []
-    if line is not None:
-        for name, out in breaches(shapes, line.xy_m, frame):
-            for lo, _hi in runs(out):
-                found.append(
-                    Finding(
-                        "geofence",
-                        Severity.ERROR,
-                        f"the flight {'leaves' if name.startswith('inclusion') else 'enters'} "
-                        f"the fence's {name}",
-                        file,
-                        item=int(line.item[lo]),
-                        lat_deg=float(line.lat_deg[lo]),
-                        lon_deg=float(line.lon_deg[lo]),
+    for source, items in fences:
+        shapes = fence_shapes(items)
+        if line is not None:
+            for name, out in breaches(shapes, line.xy_m, frame):
+                verb = "leaves" if name.startswith("inclusion") else "enters"
+                for lo, _hi in runs(out):
+                    found.append(
+                        Finding(
+                            "geofence",
+                            Severity.ERROR,
+                            f"the flight {verb} the fence's {_named(name, source)}",
+                            file,
+                            item=int(line.item[lo]),
+                            lat_deg=float(line.lat_deg[lo]),
+                            lon_deg=float(line.lon_deg[lo]),
+                        )
                     )
-                )
-    located = [r for r in mission.rally if r.located]
-    if located:
-        lat = np.array([r.lat_deg for r in located])
-        lon = np.array([r.lon_deg for r in located])
+        if not located:
+            continue
+        lat = np.array([r.lat_deg for _, r in located])
+        lon = np.array([r.lon_deg for _, r in located])
         for name, out in breaches(shapes, _local(lat, lon, frame), frame):
             for k in np.flatnonzero(out):
+                rally_source, rally = located[k]
                 found.append(
                     Finding(
                         "rally",
                         Severity.ERROR,
-                        f"rally point {located[k].seq} is outside the fence's {name}",
+                        f"{_named(f'rally point {rally.seq}', rally_source)} is outside the "
+                        f"fence's {_named(name, source)}",
                         file,
-                        item=located[k].seq,
+                        item=rally.seq,
                         lat_deg=float(lat[k]),
                         lon_deg=float(lon[k]),
                     )

@@ -26,7 +26,7 @@ from scoutgcs.check.endurance import endurance_findings, sample_times_s, timelin
 from scoutgcs.check.findings import Finding, Severity, is_failure
 from scoutgcs.check.fleet import Sortie, fleet_findings
 from scoutgcs.check.flown import FlownLine, Route, fly, route
-from scoutgcs.check.geofence import fence_findings
+from scoutgcs.check.geofence import Lists, fence_findings
 from scoutgcs.check.grid_surface import GridSurface
 from scoutgcs.check.home import home_findings
 from scoutgcs.check.limits import CheckLimits
@@ -88,11 +88,23 @@ def check_missions(paths: Sequence[str | Path], spec: MapSpec, limits: CheckLimi
     """Check every mission in ``paths`` (a fleet when there are several)."""
     missions = [(str(p), read_mission(p)) for p in paths]
     routes = [(name, mission, route(mission)) for name, mission in missions]
+    # A fence or rally file given beside missions (MAVProxy and Mission Planner keep them apart)
+    # applies to every one of them; with no mission at all, the rally points of each file are
+    # checked against every fence given.
+    flights = any(m.items for _, m in missions)
+    side_fences = [(n, m.fence) for n, m in missions if not m.items and m.fence]
+    side_rally = [(n, m.rally) for n, m in missions if not m.items and m.rally]
     with _surface(spec, [r for _, _, r in routes if r is not None]) as (surface, local):
         reports: list[FileReport] = []
         sorties: list[Sortie] = []
         for name, mission, r in routes:
-            report, sortie = _check_one(name, mission, r, surface, limits)
+            if flights and not mission.items:
+                note = "checked with the missions given beside it"
+                reports.append(FileReport(name, [], {"flies": False}, [note]))
+                continue
+            fences = [("", mission.fence), *((n, f) for n, f in side_fences if n != name)]
+            rallies = [("", mission.rally), *(side_rally if flights else [])]
+            report, sortie = _check_one(name, mission, r, surface, limits, fences, rallies)
             reports.append(report)
             if sortie is not None:
                 sorties.append(sortie)
@@ -101,11 +113,17 @@ def check_missions(paths: Sequence[str | Path], spec: MapSpec, limits: CheckLimi
 
 
 def _check_one(
-    name: str, mission: Mission, r: Route | None, surface: Surface | None, limits: CheckLimits
+    name: str,
+    mission: Mission,
+    r: Route | None,
+    surface: Surface | None,
+    limits: CheckLimits,
+    fences: Lists,
+    rallies: Lists,
 ) -> tuple[FileReport, Sortie | None]:
     notes = reader_notes(mission)
     if r is None or not r.flies:
-        findings = fence_findings(mission, None, name)
+        findings = fence_findings(fences, rallies, None, name)
         return FileReport(name, findings, {"flies": False}, notes), None
     if surface is None:
         stated = r.home.file_amsl_m
@@ -119,7 +137,7 @@ def _check_one(
         *height_findings(line, limits, name),
         *climb_findings(line, limits, name),
         *endurance_findings(line, tl, limits, name),
-        *fence_findings(mission, line, name),
+        *fence_findings(fences, rallies, line, name),
         *unknown_findings(line, limits, name),
         *_ending_findings(line, name),
     ]

@@ -68,3 +68,25 @@ def test_px4s_fence_avoidance_mission_is_found_crossing_its_exclusion_zones(
         "the flight enters the fence's exclusion circle 1",
         "the flight enters the fence's exclusion polygon 1",
     ]
+
+
+def test_fence_and_rally_files_given_beside_a_mission_apply_to_it(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    field = DATA / "field"
+    # MAVProxy keeps fence and rally points in files of their own: its Spring Valley rally
+    # points lie inside its Spring Valley fence, and nowhere near ArduPilot's CMAC fence.
+    rally = str(field / "mavproxy_springvalley_foamy.rally.txt")
+    assert main(["check", rally, str(field / "mavproxy_springvalley_foamy.fence.txt")]) == 0
+    capsys.readouterr()
+    code = main(["check", rally, str(field / "ardupilot_cmac.fence.txt"), "--json"])
+    assert code == 4
+    findings = json.loads(capsys.readouterr().out)["files"][0]["findings"]
+    assert findings and all(f["check"] == "rally" for f in findings)
+    assert "ardupilot_cmac.fence.txt" in findings[0]["message"]
+    # ArduPilot's CMAC copter mission flies inside the CMAC fence, not inside Spring Valley's.
+    mission = str(field / "ardupilot_cmac_copter_navtest.txt")
+    assert main(["check", mission, str(field / "ardupilot_cmac.fence.txt")]) == 0
+    fence = str(field / "mavproxy_springvalley_foamy.fence.txt")
+    assert main(["check", mission, fence]) == 4
+    assert "leaves the fence's inclusion polygon 1 (" in capsys.readouterr().err
