@@ -95,10 +95,16 @@ def register(subparsers: Any) -> None:
         help=f"cruise speed until a DO_CHANGE_SPEED (default {MISSION_SPEED_M_S:g} m/s)",
     )
     v.add_argument(
-        "--climb-rate", type=float, metavar="M/S", help=f"default {CLIMB_RATE_M_S:g} m/s"
+        "--climb-rate",
+        type=float,
+        metavar="M/S",
+        help=f"vertical speed up (default {CLIMB_RATE_M_S:g} m/s, as WPNAV_SPEED_UP)",
     )
     v.add_argument(
-        "--descent-rate", type=float, metavar="M/S", help=f"default {DESCENT_RATE_M_S:g} m/s"
+        "--descent-rate",
+        type=float,
+        metavar="M/S",
+        help=f"vertical speed down (default {DESCENT_RATE_M_S:g} m/s, as WPNAV_SPEED_DN)",
     )
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(func=json_errors(_check))

@@ -123,6 +123,9 @@ def test_a_dip_below_min_agl_over_a_ridge_between_two_waypoints(
     code, summary, _ = run_check(capsys, high, *common)
     assert code == 0, summary
     assert summary["files"][0]["figures"]["min_agl_m"] == pytest.approx(25.0, abs=0.3)
+    # A DTM alone is the ground with nothing on it: the dip is found all the same.
+    code, summary, _ = run_check(capsys, low, "--ground", ridge, "--min-agl", "10")
+    assert code == 4 and checks_of(summary) == {"min-agl"}
 
 
 def test_home_thirty_metres_above_the_dtm_is_an_error(
