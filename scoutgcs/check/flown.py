@@ -243,8 +243,8 @@ def _local_xy(item: MissionItem, frame: GeoOrigin) -> tuple[float, float]:
 
 
 def _hold_s(item: MissionItem) -> float:
-    """Seconds the vehicle stays at the item: a waypoint's hold, a timed loiter; turns at the
-    loiter radius are timed by the flight-time model's cruise speed elsewhere (not here)."""
+    """Seconds the vehicle stays at the item: a waypoint's hold, a timed loiter (loiter turns
+    are not timed: their radius and speed are the autopilot's parameters, not the file's)."""
     if item.command in (MavCmd.NAV_WAYPOINT, MavCmd.NAV_LOITER_TIME):
         value = item.param1
         return float(value) if math.isfinite(value) and value > 0 else 0.0
