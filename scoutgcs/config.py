@@ -602,3 +602,49 @@ EXACT_TOL_M = 1e-9
 FLEET_LAUNCH_SPACING_M = 10.0
 """A fleet's take-off and landing points spread automatically around --start lie at least this
 far apart, so that no two vehicles climb out of or land on the same spot."""
+
+
+# --- Preflight check of mission files (scoutgcs.check) ----------------------------------------
+CHECK_SAMPLE_SPACING_CELLS = 0.25
+"""The flown line is sampled at most this many map cells apart (a quarter cell: an obstacle is
+missed only where the line passes within an eighth of a cell of the vehicle's radius)."""
+CHECK_MAX_SAMPLE_SPACING_M = 2.0
+"""Sample spacing with no map, or over a map coarser than this allows (fence, fleet, figures)."""
+CHECK_CHUNK_ELEMENTS = 1_000_000
+"""Sample x neighbour-cell pairs evaluated per chunk of the flown line: one windowed raster read
+each, so memory stays bounded on any flight length."""
+CHECK_RADIUS_TOL_M = 0.02
+"""An obstacle counts as within the vehicle radius when it is closer than the radius less this:
+mission files round positions to 1e-7 degrees (about 1.1 cm), so a leg planned at exactly the
+radius may come back a centimetre closer."""
+CHECK_CHUNK_SAMPLES = 4096
+"""At most this many consecutive samples per chunk (about a thousand cells of flight at the
+sample spacing), so that even a diagonal stretch reads a window of about a square kilometre."""
+CHECK_CHUNK_JUMP_CELLS = 64.0
+"""A chunk also ends where consecutive points lie farther apart than this many cells."""
+CHECK_HOME_GROUND_TOL_M = 1.0
+"""A mission's home may differ this much from the ground (or the roof) beneath it."""
+CHECK_CLIMB_ANGLE_TOL_DEG = 0.5
+"""Climb and descent angles within this much of the limit pass (the planner keeps altitude
+breakpoints to a few centimetres, which tilts a short leg by a fraction of a degree)."""
+CHECK_TERRAIN_WINDOW_M = 10.0
+"""The climb a terrain-following leg demands is measured over this much horizontal travel: an
+autopilot does not chase bumps shorter than this (a DTM's cell-to-cell noise), while a cliff is
+steeper over it than any climb limit."""
+CHECK_TOUCHDOWN_CLEARANCE_M = 0.5
+"""Take-off and landing are checked for obstacles from this height above the touchdown surface
+(the surface the vehicle stands on is not an obstacle to it)."""
+CHECK_RTL_ALT_ARDUPILOT_M = 15.0
+"""Least return altitude above home of an ArduPilot RTL (RTL_ALT default, 1500 cm)."""
+CHECK_RTL_ALT_PX4_M = 60.0
+"""Least return altitude above home of a PX4 RTL (RTL_RETURN_ALT default)."""
+CHECK_FLEET_MIN_HOME_DISTANCE_M = 5.0
+"""Two vehicles of a fleet must take off at least this far apart."""
+CHECK_FLEET_HORIZONTAL_SEPARATION_M = 10.0
+"""Two vehicles closer than this horizontally ..."""
+CHECK_FLEET_VERTICAL_SEPARATION_M = 5.0
+"""... and this vertically (less than the fleet's altitude bands, FLEET_ALT_SEPARATION_M) ..."""
+CHECK_FLEET_TIME_WINDOW_S = 10.0
+"""... within this many seconds of each other (all sorties launch together) are a conflict."""
+CHECK_FLEET_SAMPLE_SPACING_M = 2.0
+"""The fleet check compares the flown lines at points this far apart."""
