@@ -32,7 +32,7 @@ from scoutgcs.config import (
     TERRAIN_FRAME_SAMPLES_PER_CELL,
 )
 from scoutgcs.errors import AltitudeInfeasibleError
-from scoutgcs.trajectory import FloatArray, GridSpec
+from scoutgcs.trajectory import FloatArray, GridSpec, bilinear_at_m
 
 __all__ = ["TerrainFinding", "TerrainFollowing", "check_terrain_legs", "keep_terrain_limits"]
 
@@ -57,20 +57,7 @@ class TerrainFollowing:
     def terrain_at_m(self, points_xy_m: FloatArray) -> FloatArray:
         """The terrain the autopilot follows at each point (..., 2): bilinear between cell
         centres, held flat beyond the outermost centres."""
-        ground = np.asarray(self.ground_m, dtype=np.float64)
-        rel = (np.asarray(points_xy_m, dtype=np.float64)[..., :2] - self.grid.origin_m) / (
-            self.grid.resolution_m
-        ) - 0.5
-        nx, ny = ground.shape
-        fx = np.clip(rel[..., 0], 0.0, nx - 1.0)
-        fy = np.clip(rel[..., 1], 0.0, ny - 1.0)
-        ix = np.minimum(np.floor(fx).astype(np.int64), max(nx - 2, 0))
-        iy = np.minimum(np.floor(fy).astype(np.int64), max(ny - 2, 0))
-        ix1, iy1 = np.minimum(ix + 1, nx - 1), np.minimum(iy + 1, ny - 1)
-        tx, ty = fx - ix, fy - iy
-        south = ground[ix, iy] * (1 - tx) + ground[ix1, iy] * tx
-        north = ground[ix, iy1] * (1 - tx) + ground[ix1, iy1] * tx
-        return np.asarray(south * (1 - ty) + north * ty, dtype=np.float64)
+        return bilinear_at_m(self.ground_m, self.grid, points_xy_m)
 
     def ground_at_m(self, points_xy_m: FloatArray) -> FloatArray:
         """The ground model under each point (..., 2): its cell's value, clipped to the map."""

@@ -179,3 +179,23 @@ class Path3D:
 
     def __len__(self) -> int:
         return len(self.points_m)
+
+
+def bilinear_at_m(values: FloatArray, grid: GridSpec, points_xy_m: FloatArray) -> FloatArray:
+    """A per-cell field ``values[ix, iy]`` read at points (..., 2): bilinear between cell
+    centres, held flat beyond the outermost centres. The ground a vehicle stands on and the
+    terrain an autopilot follows are smooth between cells, unlike obstacle columns."""
+    field = np.asarray(values, dtype=np.float64)
+    rel = (np.asarray(points_xy_m, dtype=np.float64)[..., :2] - grid.origin_m) / (
+        grid.resolution_m
+    ) - 0.5
+    nx, ny = field.shape
+    fx = np.clip(rel[..., 0], 0.0, nx - 1.0)
+    fy = np.clip(rel[..., 1], 0.0, ny - 1.0)
+    ix = np.minimum(np.floor(fx).astype(np.int64), max(nx - 2, 0))
+    iy = np.minimum(np.floor(fy).astype(np.int64), max(ny - 2, 0))
+    ix1, iy1 = np.minimum(ix + 1, nx - 1), np.minimum(iy + 1, ny - 1)
+    tx, ty = fx - ix, fy - iy
+    south = field[ix, iy] * (1 - tx) + field[ix1, iy] * tx
+    north = field[ix, iy1] * (1 - tx) + field[ix1, iy1] * tx
+    return np.asarray(south * (1 - ty) + north * ty, dtype=np.float64)

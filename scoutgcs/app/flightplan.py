@@ -89,11 +89,12 @@ def home_at(
     waypoint's AMSL altitude (local z is up from the origin's altitude).
     """
     from scoutgcs.mission.geo import GeoOrigin, enu2geodetic
+    from scoutgcs.trajectory import bilinear_at_m
 
     x, y = float(xy_m[0]), float(xy_m[1])
     ground_m = 0.0
-    if m is not None and m.has_terrain:
-        ground_m = float(m.ground_at_m(np.array([x, y])))
+    if m is not None and m.has_terrain:  # the ground where the vehicle stands, between cells
+        ground_m = float(bilinear_at_m(m.ground, m.grid, np.array([x, y])))
     z = ground_m + max(roof_m, 0.0)
     geo = None
     if origin is not None:

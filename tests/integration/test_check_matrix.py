@@ -3,8 +3,8 @@
 
 The full cross product is large; this keeps one case per (job, map, frame) combination that
 exercises something the others do not, on tiny maps. A combination that fails today because of
-a known planner defect is marked ``xfail(strict=True)`` naming the defect, so that fixing it
-turns the case into an unexpected pass that must be unmarked.
+a known planner defect would be marked ``xfail(strict=True)`` naming the defect, so that fixing
+it turns the case into an unexpected pass that must be unmarked.
 """
 
 from __future__ import annotations
@@ -134,26 +134,11 @@ def _jobs(map_kind: str) -> dict[str, Job]:
     }
 
 
-HOME_AT_CORNER = pytest.mark.xfail(
+SPARSE_LIDAR = pytest.mark.xfail(
     strict=True,
-    reason="plan --visit / survey over a GeoTIFF write home at the ground of the map's "
-    "south-west corner, not of the start: on the ridge home is 130 m below the ground there",
-)
-TERRAIN_CLIMB = pytest.mark.xfail(
-    strict=True,
-    reason="plan --alt-frame terrain keeps only the waypoints of the AMSL profile; the autopilot "
-    "following the terrain between them climbs the ridge at about 60 deg, over the climb limit",
-)
-SORTIE_LEGS_ONLY = pytest.mark.xfail(
-    strict=True,
-    reason="--max-flight-time splits sorties on leg time alone (length / speed): take-off, turns "
-    "and landing are left out, so a sortie held to 150 s flies about 151 s by the flight-time "
-    "model",
-)
-SHARED_TAKEOFF = pytest.mark.xfail(
-    strict=True,
-    reason="--vehicles N takes every vehicle off at --start (no --launch yet): the fleet shares "
-    "one take-off spot",
+    reason="a LiDAR cell that catches no return becomes a column of unbounded height, so the "
+    "planner's and the check's rasterisations of one sparse cloud (about 4 returns per cell) "
+    "put such columns in different places",
 )
 
 CASES = [
@@ -161,21 +146,21 @@ CASES = [
     pytest.param("route", "builtin", "amsl", id="route-builtin-amsl"),
     pytest.param("route", "mesh", "relative", id="route-mesh-relative"),
     pytest.param("route", "geotiff", "relative", id="route-geotiff-relative"),
-    pytest.param("route", "geotiff", "terrain", id="route-geotiff-terrain", marks=TERRAIN_CLIMB),
+    pytest.param("route", "geotiff", "terrain", id="route-geotiff-terrain"),
     pytest.param("route", "footprints", "relative", id="route-footprints-relative"),
     pytest.param("route", "las", "terrain", id="route-las-terrain"),
     pytest.param("visit", "builtin", "relative", id="visit-builtin-relative"),
-    pytest.param("visit", "geotiff", "relative", id="visit-geotiff-relative", marks=HOME_AT_CORNER),
+    pytest.param("visit", "geotiff", "relative", id="visit-geotiff-relative"),
     pytest.param("survey", "builtin", "amsl", id="survey-builtin-amsl"),
-    pytest.param(
-        "survey", "geotiff-dsm", "relative", id="survey-geotiff-relative", marks=HOME_AT_CORNER
-    ),
-    pytest.param(
-        "sorties", "builtin", "relative", id="sorties-builtin-relative", marks=SORTIE_LEGS_ONLY
-    ),
-    pytest.param(
-        "vehicles", "builtin", "relative", id="vehicles-builtin-relative", marks=SHARED_TAKEOFF
-    ),
+    pytest.param("survey", "geotiff", "relative", id="survey-geotiff-relative"),
+    pytest.param("survey", "geotiff-dsm", "relative", id="survey-geotiff-dsm-relative"),
+    pytest.param("visit", "geotiff", "amsl", id="visit-geotiff-amsl"),
+    pytest.param("sorties", "geotiff", "relative", id="sorties-geotiff-relative"),
+    pytest.param("vehicles", "geotiff", "amsl", id="vehicles-geotiff-amsl"),
+    pytest.param("survey", "footprints", "relative", id="survey-footprints-relative"),
+    pytest.param("visit", "las", "relative", id="visit-las-relative", marks=SPARSE_LIDAR),
+    pytest.param("sorties", "builtin", "relative", id="sorties-builtin-relative"),
+    pytest.param("vehicles", "builtin", "relative", id="vehicles-builtin-relative"),
 ]
 
 
