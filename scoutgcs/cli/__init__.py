@@ -29,6 +29,7 @@ COMMAND_MODULES: list[str] = [
     "map_cmd",
     "render_cmd",
     "export_cmd",
+    "view_cmd",
     "link_cmd",
     "fakes_cmd",
 ]
