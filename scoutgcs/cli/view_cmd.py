@@ -29,7 +29,11 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("files", metavar="FILE", nargs="+", help="mission files or path .json")
     parser.add_argument(
-        "-o", "--output", metavar="PAGE.html", default=DEFAULT_PAGE, help="the page to write"
+        "-o",
+        "--output",
+        metavar="PAGE.html",
+        default=DEFAULT_PAGE,
+        help=f"the page to write (default {DEFAULT_PAGE})",
     )
     parser.add_argument(
         "--map", metavar="MAP", help="obstacle map or DSM GeoTIFF under the flights"
