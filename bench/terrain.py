@@ -184,9 +184,12 @@ def ridge_rows(folder: Path) -> list[str]:
     ]
 
 
-def big_raster(path: Path, size_px: int) -> float:
+def big_raster(path: Path, size_px: int, dtm_path: Path | None = None) -> float:
     """A size x size DSM at 1 m: rolling terrain with a 100 m block grid of buildings, written
-    in row blocks so memory stays small. Returns seconds spent writing."""
+    in row blocks so memory stays small; with ``dtm_path``, its ground (DTM) beside it. Returns
+    seconds spent writing."""
+    import contextlib
+
     import rasterio
     from affine import Affine
     from rasterio.windows import Window
@@ -194,31 +197,35 @@ def big_raster(path: Path, size_px: int) -> float:
     t0 = time.perf_counter()
     transform = Affine(1.0, 0.0, WEST_M, 0.0, -1.0, SOUTH_M + size_px)
     cols = np.arange(size_px, dtype=np.float64)
-    with rasterio.open(
-        path,
-        "w",
-        driver="GTiff",
-        height=size_px,
-        width=size_px,
-        count=1,
-        dtype="float32",
-        crs=UTM32N,
-        transform=transform,
-        tiled=True,
-        blockxsize=512,
-        blockysize=512,
-        BIGTIFF="YES",
-    ) as ds:
+    profile = {
+        "driver": "GTiff",
+        "height": size_px,
+        "width": size_px,
+        "count": 1,
+        "dtype": "float32",
+        "crs": UTM32N,
+        "transform": transform,
+        "tiled": True,
+        "blockxsize": 512,
+        "blockysize": 512,
+        "BIGTIFF": "YES",
+    }
+    with contextlib.ExitStack() as stack:
+        ds = stack.enter_context(rasterio.open(path, "w", **profile))
+        dtm = (
+            None
+            if dtm_path is None
+            else stack.enter_context(rasterio.open(dtm_path, "w", **profile))
+        )
         step = 512
         for r0 in range(0, size_px, step):
             rows = np.arange(r0, min(r0 + step, size_px), dtype=np.float64)[:, None]
             ground = 400.0 + 60.0 * np.sin(cols / 900.0) * np.cos(rows / 700.0) + cols / 100.0
             block = ((cols % 100) < 25) & ((rows % 100) < 25)
-            ds.write(
-                (ground + np.where(block, 12.0, 0.0)).astype(np.float32),
-                1,
-                window=Window(0, r0, size_px, len(rows)),
-            )
+            window = Window(0, r0, size_px, len(rows))
+            ds.write((ground + np.where(block, 12.0, 0.0)).astype(np.float32), 1, window=window)
+            if dtm is not None:
+                dtm.write(ground.astype(np.float32), 1, window=window)
     return time.perf_counter() - t0
 
 

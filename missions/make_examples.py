@@ -71,6 +71,52 @@ def write_mesh_city(path: Path) -> Path:
     return path
 
 
+PAGE_EXAMPLE = "city-block"
+"""The scenario whose map page is shown in the README, as a screenshot (``NAME-page.png``)."""
+PAGE_ORIGIN = "47.3977,8.5456,488"
+
+
+def view_argv(scenario: Path, outdir: Path) -> list[str]:
+    """``scoutgcs view`` of the scenario's mission over its map, as the README's tour runs it."""
+    return [
+        "view",
+        str(outdir / f"{scenario.stem}.plan"),
+        "--map",
+        "builtin:city-block",
+        "--origin",
+        PAGE_ORIGIN,
+        "--min-agl",
+        "20",
+        "-o",
+        str(outdir / f"{scenario.stem}.html"),
+    ]
+
+
+def page_screenshot(html: Path, png: Path) -> bool:
+    """A screenshot of the page in headless Chromium, hovering mid-profile; False without one."""
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        return False
+    sys.path.insert(0, str(MISSIONS_DIR.parent))
+    from tests.browser import CHROMIUM_ARGS, chromium_path
+
+    path = chromium_path()
+    if path is None:
+        return False
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=path, args=CHROMIUM_ARGS)
+        page = browser.new_page(viewport={"width": 1100, "height": 760})
+        page.goto(html.resolve().as_uri())
+        page.wait_for_function("window.scoutgcsPage && window.scoutgcsPage.ready")
+        box = page.locator("#profile rect.hit").bounding_box()
+        if box is not None:
+            page.mouse.move(box["x"] + 0.45 * box["width"], box["y"] + 0.5 * box["height"])
+        page.screenshot(path=str(png))
+        browser.close()
+    return True
+
+
 def main() -> int:
     write_mesh_city(MISSIONS_DIR / MESH_CITY_OBJ)
     for scenario in scenarios():
@@ -79,6 +125,14 @@ def main() -> int:
             if code != 0:
                 print(f"{scenario.name}: scoutgcs {argv[0]} failed (exit {code})", file=sys.stderr)
                 return code
+    page_scenario = MISSIONS_DIR / f"{PAGE_EXAMPLE}.toml"
+    html = MISSIONS_DIR / f"{PAGE_EXAMPLE}.html"
+    if scoutgcs_main(view_argv(page_scenario, MISSIONS_DIR)) != 0:
+        return 1
+    shot = MISSIONS_DIR / f"{PAGE_EXAMPLE}-page.png"
+    if not page_screenshot(html, shot):
+        print(f"no Chromium: {shot.name} not redrawn", file=sys.stderr)
+    html.unlink()  # the page is rebuilt by the tour; only its picture is shipped
     return 0
 
 

@@ -54,6 +54,19 @@ def _run(*argv: str) -> tuple[int, dict[str, Any]]:
     return code, (json.loads(text) if text.strip() else {})
 
 
+def markers_shown(page: Any) -> int:
+    return int(page.evaluate("window.scoutgcsPage.markersShown()"))
+
+
+def click_marker(page: Any, flight: int, index: int) -> str:
+    """Click item marker ``index`` of flight ``flight`` where it is drawn; the popup's text."""
+    x, y = page.evaluate(f"window.scoutgcsPage.markerPoints({flight})")[index]
+    page.mouse.click(x, y + page.locator("#map").bounding_box()["y"])
+    popup = page.locator(".leaflet-popup-content")
+    popup.wait_for(timeout=5000)
+    return str(popup.inner_text())
+
+
 def _page(chromium: Any, html: Path, shot: Path) -> OpenedPage:
     opened = OpenedPage(chromium, html)
     opened.page.screenshot(path=str(shot))
@@ -79,12 +92,8 @@ def test_route_page_marks_every_positioned_item_and_opens_a_popup(
     page = opened.page
     assert opened.errors == []
     assert all(url.startswith(("file:", "data:")) for url in opened.requests)
-    assert page.locator("path.item-marker").count() == positioned_items_in_plan(plan)
-    assert page.locator("path.home-marker").count() == 1
-    page.locator("path.item-marker").last.click(force=True)
-    popup = page.locator(".leaflet-popup-content")
-    popup.wait_for(timeout=5000)
-    text = popup.inner_text()
+    assert markers_shown(page) == positioned_items_in_plan(plan)
+    text = click_marker(page, 0, -1)
     assert "item " in text and "NAV_LAND" in text and "height above ground" in text
     assert "unknown" not in text  # the map gives the ground under it
     flight = page.locator("#profile path[data-series=flight_m]").get_attribute("d") or ""
@@ -107,13 +116,13 @@ def test_hovering_the_profile_marks_the_map_and_layers_toggle(
     assert page.locator("#profile line.cursor").get_attribute("visibility") == "visible"
     assert "along the flight" in page.locator("#profile-readout").inner_text()
     assert page.evaluate("window.scoutgcsPage.map.hasLayer !== undefined")
-    markers = page.locator("path.item-marker").count()
+    markers = markers_shown(page)
     assert markers == positioned_items_in_plan(plan) > 0
     toggle = page.locator(".leaflet-control-layers-overlays label", has_text="city-block.plan")
     toggle.locator("input").uncheck()
-    assert page.locator("path.item-marker").count() == 0
+    assert markers_shown(page) == 0
     toggle.locator("input").check()
-    assert page.locator("path.item-marker").count() == markers
+    assert markers_shown(page) == markers
     obstacles = page.locator(".leaflet-control-layers-overlays label", has_text="obstacles")
     assert page.locator("img.leaflet-image-layer").count() == 1
     obstacles.locator("input").uncheck()
@@ -140,7 +149,7 @@ def test_survey_sorties_and_fleet_pages_show_each_flight_in_its_own_layer(
     opened = _page(chromium, html, tmp_path / "fleet.png")
     page = opened.page
     assert opened.errors == []
-    assert page.locator("path.item-marker").count() == sum(map(positioned_items_in_plan, plans))
+    assert markers_shown(page) == sum(map(positioned_items_in_plan, plans))
     labels = page.locator(".leaflet-control-layers-overlays label").all_inner_texts()
     assert all(any(p.name in label for label in labels) for p in plans)
     options = page.locator("#profile-flight option").all_inner_texts()
@@ -159,5 +168,4 @@ def test_a_page_without_a_map_says_heights_above_ground_are_unknown(
     opened = _page(chromium, html, tmp_path / "bare.png")
     assert opened.errors == []
     assert "no --map given" in opened.page.locator("#notes").inner_text()
-    opened.page.locator("path.item-marker").nth(1).click(force=True)  # the first is at home
-    assert "unknown" in opened.page.locator(".leaflet-popup-content").inner_text()
+    assert "unknown" in click_marker(opened.page, 0, 1)  # the first is at home

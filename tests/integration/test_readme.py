@@ -89,7 +89,14 @@ def test_the_five_minute_tour_runs_as_written(
     for fake in fake_threads:
         fake.join(30)
     assert ran >= 8 and fake_threads
-    for produced in ("city.json", "city.plan", "city.png", "prism.png", "readback.plan"):
+    for produced in (
+        "city.json",
+        "city.plan",
+        "city.png",
+        "city.html",
+        "prism.png",
+        "readback.plan",
+    ):
         assert (tmp_path / produced).stat().st_size > 0, produced
 
 

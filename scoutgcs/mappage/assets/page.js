@@ -2,6 +2,7 @@
 // Offline by design: Leaflet is inlined, overlays are data URLs, a base map only with --tiles.
 (function () {
   "use strict";
+  var t0 = performance.now();
   var data = JSON.parse(document.getElementById("scoutgcs-data").textContent);
   var map = L.map("map", { preferCanvas: false, zoomSnap: 0.25 });
   var overlays = {};
@@ -80,31 +81,41 @@
   var hoverMarker = L.circleMarker([0, 0], { radius: 7, color: "#000", weight: 2,
     fillColor: "#fff", fillOpacity: 1, interactive: false });
   var flights = data.flights || [];
+  // Legs are many (a survey has thousands): they go on one canvas; markers stay SVG elements.
+  var legRenderer = L.canvas({ padding: 0.5 });
+  var markerRenderer = L.canvas({ padding: 0.5, tolerance: 3 });
 
+  var RAMP_BINS = 32;
+  var markers = [];
   flights.forEach(function (fl, fi) {
     var group = L.layerGroup();
     var line = fl.line;
+    var lls = line.map(function (p) { return [p.lat, p.lon]; });
     var hmin = fl.color_range ? fl.color_range[0] : 0, hmax = fl.color_range ? fl.color_range[1] : 1;
-    for (var k = 0; k + 1 < line.length; k++) {
-      var a = line[k], b = line[k + 1];
-      var h = a.color_value === null || b.color_value === null ? null
-        : 0.5 * (a.color_value + b.color_value);
-      var seg = L.polyline([[a.lat, a.lon], [b.lat, b.lon]], {
-        color: h === null ? fl.color : rampColor((h - hmin) / Math.max(hmax - hmin, 1e-6)),
-        weight: 4, opacity: 0.95, className: "flight-leg",
-      });
-      (function (k0) {
-        seg.on("mousemove", function (e) { markProfileAt(fi, nearestDistance(fl, e.latlng, k0)); });
-      })(k);
-      seg.addTo(group);
-      bounds.extend([a.lat, a.lon]);
+    var binOf = function (k) {
+      var a = line[k].color_value, b = line[k + 1].color_value;
+      if (a === null || b === null) { return -1; }
+      var t = (0.5 * (a + b) - hmin) / Math.max(hmax - hmin, 1e-6);
+      return Math.round(Math.max(0, Math.min(1, t)) * (RAMP_BINS - 1));
+    };
+    L.polyline(lls, { color: fl.color, weight: 9, opacity: 0.25, interactive: false,
+      renderer: legRenderer }).addTo(group);
+    // Consecutive legs of one colour are one polyline: a survey of thousands of legs stays light.
+    for (var k = 0; k + 1 < line.length;) {
+      var bin = binOf(k), run = [lls[k]];
+      while (k + 1 < line.length && binOf(k) === bin) { run.push(lls[k + 1]); k++; }
+      L.polyline(run, { color: bin < 0 ? fl.color : rampColor(bin / (RAMP_BINS - 1)), weight: 4,
+        opacity: 0.95, interactive: false, renderer: legRenderer }).addTo(group);
     }
-    if (line.length) { bounds.extend([line[line.length - 1].lat, line[line.length - 1].lon]); }
-    L.polyline(line.map(function (p) { return [p.lat, p.lon]; }), { color: fl.color, weight: 9,
-      opacity: 0.25, interactive: false }).addTo(group);
+    lls.forEach(function (ll) { bounds.extend(ll); });
+    // One wide, invisible line takes the hover and marks the profile at the nearest point.
+    var hover = L.polyline(lls, { weight: 14, opacity: 0, renderer: legRenderer });
+    hover.on("mousemove", function (e) { markProfileAt(fi, nearestDistance(fl, e.latlng)); });
+    hover.addTo(group);
+    var own = [];
     fl.items.forEach(function (it) {
       var marker = L.circleMarker([it.lat, it.lon], { radius: 5, color: fl.color, weight: 2,
-        fillColor: "#ffffff", fillOpacity: 1, className: "item-marker" });
+        fillColor: "#ffffff", fillOpacity: 1, renderer: markerRenderer });
       var rows = [
         "<b>" + escapeHtml(fl.label) + "</b>",
         "item " + it.seq + ": " + escapeHtml(it.command),
@@ -114,13 +125,15 @@
       rows.push("height above ground: " + (it.agl === null ? "unknown (no ground model)" : fmt(it.agl) + " m"));
       marker.bindPopup(rows.join("<br>"));
       marker.addTo(group);
+      own.push(marker);
     });
     if (fl.home) {
       L.circleMarker([fl.home.lat, fl.home.lon], { radius: 7, color: "#000", fillColor: fl.color,
-        fillOpacity: 1, className: "home-marker" })
+        fillOpacity: 1, renderer: markerRenderer })
         .bindPopup("<b>home of " + escapeHtml(fl.label) + "</b><br>" + fmt(fl.home.amsl) + " m AMSL")
         .addTo(group);
     }
+    markers.push(own);
     group.addTo(map);
     overlays[fl.label] = group;
   });
@@ -256,13 +269,24 @@
     hoverMarker.setLatLng(ll);
     if (!map.hasLayer(hoverMarker)) { hoverMarker.addTo(map); }
   }
-  function nearestDistance(fl, latlng, k) {
-    var a = fl.line[k], b = fl.line[k + 1];
-    var pa = map.latLngToLayerPoint([a.lat, a.lon]), pb = map.latLngToLayerPoint([b.lat, b.lon]);
-    var pp = map.latLngToLayerPoint(latlng);
-    var vx = pb.x - pa.x, vy = pb.y - pa.y, len2 = vx * vx + vy * vy;
-    var f = len2 > 0 ? Math.max(0, Math.min(1, ((pp.x - pa.x) * vx + (pp.y - pa.y) * vy) / len2)) : 0;
-    return a.dist_m + f * (b.dist_m - a.dist_m);
+  function nearestDistance(fl, latlng) {
+    var pp = map.latLngToLayerPoint(latlng), best = Infinity, at = 0;
+    for (var k = 0; k + 1 < fl.line.length; k++) {
+      var a = fl.line[k], b = fl.line[k + 1];
+      var pa = map.latLngToLayerPoint([a.lat, a.lon]), pb = map.latLngToLayerPoint([b.lat, b.lon]);
+      var vx = pb.x - pa.x, vy = pb.y - pa.y, len2 = vx * vx + vy * vy;
+      var f = len2 > 0 ? Math.max(0, Math.min(1, ((pp.x - pa.x) * vx + (pp.y - pa.y) * vy) / len2)) : 0;
+      var dx = pa.x + f * vx - pp.x, dy = pa.y + f * vy - pp.y, d2 = dx * dx + dy * dy;
+      if (d2 < best) { best = d2; at = a.dist_m + f * (b.dist_m - a.dist_m); }
+    }
+    return at;
+  }
+  // Where each item marker is on screen now, for tests and for anyone scripting the page.
+  function markerPoints(fi) {
+    return markers[fi].filter(function (m) { return map.hasLayer(m); }).map(function (m) {
+      var p = map.latLngToContainerPoint(m.getLatLng());
+      return [p.x, p.y];
+    });
   }
   // The legend names only what this page's profiles draw.
   var drawn = {};
@@ -277,5 +301,13 @@
   select.addEventListener("change", function () { drawProfile(Number(select.value)); });
   profile.setAttribute("viewBox", "0 0 " + W + " " + H);
   drawProfile(0);
-  window.scoutgcsPage = { map: map, overlays: overlays, flights: flights, ready: true };
+  window.scoutgcsPage = {
+    map: map, overlays: overlays, flights: flights, markerPoints: markerPoints,
+    markersShown: function () {
+      return markers.reduce(function (n, own) {
+        return n + own.filter(function (m) { return map.hasLayer(m); }).length;
+      }, 0);
+    },
+    drawMs: performance.now() - t0, ready: true,
+  };
 })();
