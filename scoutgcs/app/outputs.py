@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from scoutgcs.config import MissionSettings
 from scoutgcs.errors import InputError
 
@@ -29,6 +31,7 @@ if TYPE_CHECKING:
 __all__ = [
     "MISSION_SUFFIXES",
     "OUTPUT_SUFFIXES",
+    "PAGE_SUFFIX",
     "PATH_SUFFIX",
     "PICTURE_SUFFIX",
     "PlanWriteResult",
@@ -39,9 +42,11 @@ __all__ = [
 
 PATH_SUFFIX = ".json"
 PICTURE_SUFFIX = ".png"
+PAGE_SUFFIX = ".html"
+"""The map page (:mod:`scoutgcs.mappage`), drawn from the same missions the mission files hold."""
 MISSION_SUFFIXES = (".plan", ".waypoints", ".geojson", ".txt", ".kml", ".kmz")
 """Mission files by suffix; ".txt" is WPL, and "x.fence.txt" / "x.rally.txt" hold that list."""
-OUTPUT_SUFFIXES = (PATH_SUFFIX, *MISSION_SUFFIXES, PICTURE_SUFFIX)
+OUTPUT_SUFFIXES = (PATH_SUFFIX, *MISSION_SUFFIXES, PICTURE_SUFFIX, PAGE_SUFFIX)
 
 Drawer = Callable[[Path], object]
 """Draws the plan's picture into the given .png file."""
@@ -107,7 +112,7 @@ def check_outputs(paths: Sequence[Path], origin: GeoOrigin | None) -> None:
             raise InputError(f"output {p}: directory {p.parent} does not exist")
         if p.is_dir():
             raise InputError(f"output {p}: is a directory; expected a file name")
-        if suffix in MISSION_SUFFIXES and origin is None:
+        if suffix in (*MISSION_SUFFIXES, PAGE_SUFFIX) and origin is None:
             raise InputError(
                 f"output {p}: a mission file needs the map's geodetic origin "
                 "(--origin LAT,LON,ALT or [origin] in the scenario)"
@@ -164,7 +169,8 @@ def write_outputs(
     missions: list[Mission | None] = []
     for sortie in plan.sorties:
         mission = None
-        if plan.origin is not None and any(p.suffix.lower() in MISSION_SUFFIXES for p in paths):
+        wanted = (*MISSION_SUFFIXES, PAGE_SUFFIX)
+        if plan.origin is not None and any(p.suffix.lower() in wanted for p in paths):
             mission, notes = sortie_mission(plan, sortie, mission_settings)
             warnings.extend(f"geofence: {n}" for n in notes if f"geofence: {n}" not in warnings)
         missions.append(mission)
@@ -174,6 +180,10 @@ def write_outputs(
         if suffix == PICTURE_SUFFIX:
             assert picture is not None
             picture(p)
+            written.append(p)
+            continue
+        if suffix == PAGE_SUFFIX:
+            _map_page(p, plan, missions)
             written.append(p)
             continue
         for sortie, mission in zip(plan.sorties, missions, strict=True):
@@ -191,3 +201,42 @@ def write_outputs(
                     warnings.append(f"{out}: {kind} files cannot hold the {' and '.join(dropped)}")
             written.append(out)
     return PlanWriteResult(tuple(written), tuple(missions), tuple(warnings))
+
+
+def _map_page(out: Path, plan: FlightPlan, missions: Sequence[Mission | None]) -> None:
+    """The plan's map page: every sortie's mission as its file holds it, over the plan's map,
+    each named as its file is, with the sites numbered as the summary numbers them."""
+    from scoutgcs.mappage.data import ProfileLimits
+    from scoutgcs.mappage.layers import LocalTerrain, local_map_layers
+    from scoutgcs.mappage.page import Page, PageFlight, Raster, Site, write_page
+    from scoutgcs.mission.geo import enu2geodetic
+
+    assert plan.origin is not None
+    flights = []
+    for sortie, mission in zip(plan.sorties, missions, strict=True):
+        assert mission is not None
+        name = plan.label(sortie) if plan.several else plan.job
+        flights.append(PageFlight(name, mission))
+    rasters: tuple[Raster, ...] = ()
+    terrain: LocalTerrain | None = None
+    if plan.map is not None:
+        rasters = tuple(local_map_layers(plan.map, plan.origin))
+        terrain = LocalTerrain(plan.map, plan.origin)
+    sites = []
+    for k, (x, y) in enumerate(plan.sites_m):
+        lat, lon, _ = enu2geodetic(np.array([x, y, 0.0]), plan.origin)
+        sites.append(Site(f"site {k + 1}", float(lat), float(lon)))
+    limits = plan.vehicle_limits
+    write_page(
+        out,
+        Page(
+            title=f"{out.stem}: {plan.job}, {len(plan.sorties)} mission(s)",
+            flights=tuple(flights),
+            rasters=rasters,
+            terrain=terrain,
+            limits=ProfileLimits(
+                limits.min_agl_floor_m(plan.settings.scout_height_m), limits.max_alt_m
+            ),
+            sites=tuple(sites),
+        ),
+    )

@@ -60,7 +60,7 @@ def _read(path: str, origin_text: str | None) -> Any:
     from scoutgcs.mission.formats import read_mission
 
     if Path(path).suffix.lower() == ".json":
-        from scoutgcs.app.outputs import mission_for_path_file
+        from scoutgcs.app.missions import mission_for_path_file
         from scoutgcs.config import MissionSettings
         from scoutgcs.mission.geo import GeoOrigin
 

@@ -57,6 +57,15 @@ class Area:
 
 
 @dataclass(frozen=True)
+class Site:
+    """A place the job visits, labelled as the summary numbers it."""
+
+    label: str
+    lat_deg: float
+    lon_deg: float
+
+
+@dataclass(frozen=True)
 class PageFlight:
     """One mission on the page, with the name it is shown by (a file, a vehicle, a sortie)."""
 
@@ -72,6 +81,7 @@ class Page:
     flights: tuple[PageFlight, ...]
     rasters: tuple[Raster, ...] = ()
     areas: tuple[Area, ...] = ()
+    sites: tuple[Site, ...] = ()
     notes: tuple[str, ...] = ()
     terrain: Terrain | None = None
     limits: ProfileLimits | None = None
@@ -153,6 +163,7 @@ def page_data(page: Page) -> dict[str, Any]:
             }
             for a in page.areas
         ],
+        "sites": [{"label": x.label, "lat": x.lat_deg, "lon": x.lon_deg} for x in page.sites],
         "tiles": page.tiles,
         **page.extras,
     }

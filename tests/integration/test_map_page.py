@@ -169,3 +169,24 @@ def test_a_page_without_a_map_says_heights_above_ground_are_unknown(
     assert opened.errors == []
     assert "no --map given" in opened.page.locator("#notes").inner_text()
     assert "unknown" in click_marker(opened.page, 0, 1)  # the first is at home
+
+
+def test_a_job_writes_its_page_beside_its_missions_and_numbers_sites_as_the_summary(
+    chromium: Any, tmp_path: Path
+) -> None:
+    base, html = tmp_path / "v.plan", tmp_path / "v.html"
+    visits = ["--visit", "100,5", "--visit", "5,100", "--visit", "105,105"]
+    code, _ = _run(
+        "plan", "--map", CITY, "--start", "5,5", *visits, "--origin", ORIGIN, "--vehicles", "2",
+        "-o", str(base), "-o", str(html), "--json",
+    )  # fmt: skip
+    assert code == 0 and html.exists()
+    plans = sorted(tmp_path.glob("v-*.plan"))
+    assert len(plans) == 2
+    opened = _page(chromium, html, tmp_path / "job.png")
+    page = opened.page
+    assert opened.errors == []
+    assert markers_shown(page) == sum(map(positioned_items_in_plan, plans))
+    labels = page.locator(".site-label").all_inner_texts()
+    assert sorted(labels) == [f"site {k}" for k in range(1, 4)]
+    assert page.locator("#profile-flight option").count() == 2

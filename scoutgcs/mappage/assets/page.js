@@ -69,6 +69,17 @@
     overlays[a.name] = layer;
   });
 
+  if ((data.sites || []).length) {
+    var sites = L.layerGroup();
+    data.sites.forEach(function (x) {
+      L.marker([x.lat, x.lon], { icon: L.divIcon({ className: "site-label", html: escapeHtml(x.label),
+        iconSize: null }) }).bindTooltip(escapeHtml(x.label)).addTo(sites);
+      bounds.extend([x.lat, x.lon]);
+    });
+    sites.addTo(map);
+    overlays["sites (numbered as in the summary)"] = sites;
+  }
+
   // Height above ground -> colour, on a fixed 5-stop ramp (purple low, yellow high).
   var RAMP = [[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]];
   var rampColor = function (t) {
