@@ -416,12 +416,10 @@ RTT_VARIANCE_FACTOR = 4.0
 """Timeout = RTT_MARGIN_FACTOR x median RTT + this many median deviations (K of RFC 6298)."""
 RTT_BACKOFF_FACTOR = 1.5
 """Each consecutive timeout without progress stretches the next one by this factor."""
-READBACK_LATLON_TOL_E7 = 1
-"""Latitude/longitude readback tolerance, degE7 (one unit of rounding)."""
-READBACK_ALT_TOL_M = 0.01
-"""Altitude readback tolerance: ArduPilot stores altitude in centimetres."""
-READBACK_PARAM_REL_TOL = 1e-6
-"""Parameters travel as float32; compare them to float32 precision."""
+ARDUPILOT_ALT_STEPS_PER_M = 100
+"""ArduPilot stores a mission altitude as a whole number of centimetres (AP_Mission.cpp); every
+other field of MISSION_ITEM_INT (degE7 integers, float32 altitude and parameters) reads back
+exactly, so nothing else has a tolerance."""
 READBACK_YAW_TOL_DEG = 0.01
 """PX4 stores yaw in radians and wraps it; compare yaw modulo 360 degrees."""
 

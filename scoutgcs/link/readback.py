@@ -7,25 +7,23 @@ radius as whole metres up to 255 on Plane; altitude in centimetres; autocontinue
 _INT twin (0≡5, 3≡6, 10≡11).
 
 So every field is compared against what the stack is known to keep, per autopilot, vehicle type
-and command: a field the stack keeps must match; a field it normalises must match either the sent
-value or its normalised form; a field it drops may read back as sent or as 0. Whenever a readback
-equals only the normalised or dropped form, :func:`compare_readback` says so in its ``notes``
-instead of skipping the field silently.
+and command: a field the stack keeps must match exactly (MISSION_ITEM_INT carries degE7 integers
+and float32 values, which survive the trip bit for bit); a field it normalises must match either
+the sent value or exactly the form that stack writes; a field it drops must read back as sent or
+as the value that stack writes in its place (0 for a parameter, 1 for ArduPilot's autocontinue).
+Whenever a readback equals only the normalised or dropped form, :func:`compare_readback` says so
+in its ``notes`` instead of skipping the field silently.
 """
 
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 
-from scoutgcs.config import (
-    READBACK_ALT_TOL_M,
-    READBACK_LATLON_TOL_E7,
-    READBACK_PARAM_REL_TOL,
-    READBACK_YAW_TOL_DEG,
-)
+from scoutgcs.config import ARDUPILOT_ALT_STEPS_PER_M, READBACK_YAW_TOL_DEG
 from scoutgcs.mission.items import Autopilot, MavCmd, MavFrame, MissionItem, MissionType
 
 _FRAME_CLASS = {
@@ -59,6 +57,8 @@ class Keep(Enum):
     """Only the sign survives: reads back -1 or 1 (ArduPilot NAV_LAND yaw direction)."""
     YAW = "yaw"
     """Stored as an angle: equal modulo 360 degrees (PX4)."""
+    CENTIMETRES = "whole centimetres"
+    """Stored as a whole number of centimetres (ArduPilot altitudes)."""
 
 
 _K, _D, _W = Keep.KEPT, Keep.DROPPED, Keep.WHOLE
@@ -142,9 +142,14 @@ class Storage:
             return [_PX4.get(command, _ALL_KEPT)]
         return [_ALL_KEPT]
 
-    @property
-    def autocontinue(self) -> Keep:
-        return Keep.DROPPED if self.autopilot == Autopilot.ARDUPILOT else Keep.KEPT
+    def autocontinue_written(self, mission_type: int) -> int | None:
+        """The autocontinue the stack reads back whatever was sent (None: it keeps the sent one).
+
+        ArduPilot does not store the flag: mission items and rally points read back 1, fence
+        points 0 (MissionItemProtocol_Fence.cpp)."""
+        if self.autopilot != Autopilot.ARDUPILOT:
+            return None
+        return 0 if mission_type == MissionType.FENCE else 1
 
 
 def storage_for(autopilot: Autopilot, vehicle_type: int | None = None) -> Storage:
@@ -165,10 +170,30 @@ class Readback:
         return not self.differences
 
 
+def f32(value: float) -> float:
+    """``value`` as the float32 the wire carries (what any vehicle receives and can store)."""
+    try:
+        return float(struct.unpack("<f", struct.pack("<f", value))[0])
+    except OverflowError:
+        return math.copysign(math.inf, value)
+
+
 def _same_param(sent: float, got: float) -> bool:
+    """Equal as float32, bit for bit (NaN only equals NaN): the wire loses nothing else."""
     if math.isnan(sent) or math.isnan(got):
         return math.isnan(sent) and math.isnan(got)
-    return math.isclose(sent, got, rel_tol=READBACK_PARAM_REL_TOL, abs_tol=READBACK_PARAM_REL_TOL)
+    return f32(sent) == f32(got)
+
+
+def _ardupilot_altitudes_m(sent_m: float) -> tuple[float, ...]:
+    """What ArduPilot can read back for altitude ``sent_m``: whole centimetres, cut or rounded
+    (its float-to-int conversion truncates; float32 arithmetic may land either side)."""
+    if not math.isfinite(sent_m):
+        return (sent_m,)
+    steps = f32(sent_m) * ARDUPILOT_ALT_STEPS_PER_M
+    return tuple(
+        f32(whole / ARDUPILOT_ALT_STEPS_PER_M) for whole in {math.trunc(steps), round(steps)}
+    )
 
 
 def _same_yaw(sent_deg: float, got_deg: float) -> bool:
@@ -290,15 +315,17 @@ def _compare_item(
         else:
             out.append(f"{where}: frame {got.frame}, sent {sent.frame}")
     if sent.has_position:
-        if abs(sent.x - got.x) > READBACK_LATLON_TOL_E7:
+        if sent.x != got.x:
             out.append(f"{where}: latitude {got.x} degE7, sent {sent.x}")
-        if abs(sent.y - got.y) > READBACK_LATLON_TOL_E7:
+        if sent.y != got.y:
             out.append(f"{where}: longitude {got.y} degE7, sent {sent.y}")
-        if not abs(sent.z - got.z) <= READBACK_ALT_TOL_M:
-            if ap_fence:  # fence points carry no altitude on ArduPilot
+        if not _same_param(sent.z, got.z):
+            if ap_fence and got.z == 0.0:  # fence points carry no altitude on ArduPilot
                 notes.add(sent.command, "altitude", Keep.DROPPED, sent.seq, sent.z, got.z)
+            elif ardupilot and not ap_fence and f32(got.z) in _ardupilot_altitudes_m(sent.z):
+                notes.add(sent.command, "altitude", Keep.CENTIMETRES, sent.seq, sent.z, got.z)
             else:
-                out.append(f"{where}: altitude {got.z:.3f} m, sent {sent.z:.3f} m")
+                out.append(f"{where}: altitude {got.z:.4f} m, sent {sent.z:.4f} m")
     else:
         if (sent.x, sent.y) != (got.x, got.y):
             out.append(f"{where}: x/y {got.x}/{got.y}, sent {sent.x}/{sent.y}")
@@ -306,7 +333,7 @@ def _compare_item(
             out.append(f"{where}: z {got.z:g}, sent {sent.z:g}")
     out.extend(_compare_params(sent, got, storage, notes))
     if sent.autocontinue != got.autocontinue:
-        if storage.autocontinue == Keep.DROPPED:  # ArduPilot: 1 for items, 0 for fence points
+        if got.autocontinue == storage.autocontinue_written(sent.mission_type):
             notes.add(
                 sent.command, "autocontinue", Keep.DROPPED, sent.seq,
                 sent.autocontinue, got.autocontinue,

@@ -39,8 +39,41 @@ def test_px4_readback_with_int_frame_and_wrapped_yaw_matches() -> None:
 
 def test_ardupilot_readback_drops_waypoint_params_and_replaces_home() -> None:
     home_now = dataclasses.replace(HOME, x=1, y=2, z=500.0)
-    got = dataclasses.replace(WP, param2=0.0, param3=0.0, param4=0.0, z=35.004)
-    assert readback_differences([HOME, WP], [home_now, got], Autopilot.ARDUPILOT) == []
+    sent = dataclasses.replace(WP, z=35.004)
+    got = dataclasses.replace(WP, param2=0.0, param3=0.0, param4=0.0, z=f32(35.0))
+    assert readback_differences([HOME, sent], [home_now, got], Autopilot.ARDUPILOT) == []
+
+
+@given(
+    stack=st.sampled_from([Autopilot.GENERIC, Autopilot.PX4, Autopilot.ARDUPILOT]),
+    field=st.sampled_from(["x", "y"]),
+    offset=st.sampled_from([-1, 1]),
+)
+def test_one_dege7_off_is_never_verified(stack: Autopilot, field: str, offset: int) -> None:
+    got = dataclasses.replace(WP, **{field: getattr(WP, field) + offset})
+    assert readback_differences([HOME, WP], [HOME, got], stack) != []
+
+
+def test_nine_millimetres_of_altitude_are_never_verified() -> None:
+    got = dataclasses.replace(WP, z=f32(35.009))
+    for stack in (Autopilot.GENERIC, Autopilot.PX4, Autopilot.ARDUPILOT):
+        assert readback_differences([HOME, WP], [HOME, got], stack) != [], stack
+
+
+def test_ardupilot_altitude_in_whole_centimetres_is_a_note() -> None:
+    sent = dataclasses.replace(WP, z=35.0071)
+    got = dataclasses.replace(sent, z=f32(35.0))
+    result = compare_readback([HOME, sent], [HOME, got], Storage(Autopilot.ARDUPILOT, COPTER))
+    assert result.verified and any("whole centimetres" in n for n in result.notes)
+    assert not compare_readback([HOME, sent], [HOME, got], Autopilot.PX4).verified
+
+
+def test_ardupilot_autocontinue_0_for_an_item_sent_with_1_is_not_verified() -> None:
+    got = dataclasses.replace(WP, autocontinue=0)
+    storage = Storage(Autopilot.ARDUPILOT, COPTER)
+    assert readback_differences([HOME, WP], [HOME, got], storage) == [
+        "seq 1: autocontinue 0, sent 1"
+    ]
 
 
 def test_position_error_beyond_one_dege7_is_reported() -> None:
@@ -84,6 +117,8 @@ def test_ardupilot_fence_altitude_is_not_compared() -> None:
     got = dataclasses.replace(vertex, z=0.0)
     assert readback_differences([vertex], [got], Autopilot.ARDUPILOT, MissionType.FENCE) == []
     assert readback_differences([vertex], [got], Autopilot.PX4, MissionType.FENCE) != []
+    other = dataclasses.replace(vertex, z=7.0)  # neither sent nor what ArduPilot writes (0)
+    assert readback_differences([vertex], [other], Autopilot.ARDUPILOT, MissionType.FENCE) != []
 
 
 def test_nan_matches_only_nan() -> None:
