@@ -409,6 +409,9 @@ LINK_DISCOVERY_S = 0.4
 is asked for a heartbeat at once, so this covers a round trip; the watch continues all command)."""
 LINK_WAIT_REPORT_S = 1.0
 """How often "waiting for a heartbeat" progress is reported while nothing answers."""
+LINK_WRONG_TYPE_ANSWERS = 2
+"""Answers for another list (mission_type) in one transfer before it fails naming them: one may
+be a late duplicate of the previous transfer, a second means the vehicle mixes the lists up."""
 RTT_WINDOW_SAMPLES = 16
 """Round-trip samples kept; the timeout follows their median, robust to vehicle-side retries."""
 RTT_MARGIN_FACTOR = 1.25

@@ -41,6 +41,7 @@ from scoutgcs.link.transfer import (
 )
 from scoutgcs.mission.items import Autopilot, Mission, MissionItem, MissionType, e72deg
 from scoutgcs.mission.retarget import HomeDegM, retarget
+from scoutgcs.wording import counted
 
 ProgressCallback = Callable[[str, int, int], None]
 """``progress(stage, done, total)``: stage is e.g. ``upload mission`` or ``verify fence``."""
@@ -266,14 +267,44 @@ def download(
     raise AssertionError("unreachable")
 
 
+def count_held(
+    conn: Connection | Session,
+    mission_type: int = MissionType.MISSION,
+    *,
+    settings: LinkSettings | None = None,
+) -> int:
+    """How many items of ``mission_type`` the vehicle holds: its COUNT for a download, which is
+    then closed at once (ArduPilot counts its home as a mission item)."""
+    session = _session(conn, settings)
+    attempts = session.settings.download_attempts
+    session.pending_final_ack = None
+    for attempt in range(1, attempts + 1):
+        machine = Download(mission_type, session.settings, session.rtt, count_only=True)
+        session.run(machine)
+        if machine.status is TransferStatus.SUCCEEDED:
+            return machine.n_items
+        diagnosis = machine.diagnosis
+        if diagnosis is None or not diagnosis.retryable or attempt == attempts:
+            raise TransferFailed(f"{diagnosis}{_silence_hint(session, diagnosis)}")
+    raise AssertionError("unreachable")
+
+
+def _empty_count(session: Session, mission_type: int) -> int:
+    """The most items an empty list reads back with: ArduPilot's mission keeps its home."""
+    ardupilot = session.autopilot == Autopilot.ARDUPILOT
+    return 1 if ardupilot and mission_type == MissionType.MISSION else 0
+
+
 def clear(
     conn: Connection | Session,
     mission_type: int = MissionType.MISSION,
     *,
     settings: LinkSettings | None = None,
     warnings: list[str] | None = None,
+    verify: bool = True,
 ) -> None:
-    """MISSION_CLEAR_ALL for ``mission_type`` (255 clears all three lists).
+    """MISSION_CLEAR_ALL for ``mission_type`` (255 clears all three lists), then (``verify``)
+    a count of each cleared list: an ACK alone does not show that the vehicle dropped anything.
 
     PX4 ignores a clear without a word while any transfer is open (e.g. our last download whose
     final ACK was lost), so on PX4 an unanswered clear is retried the way a busy count is
@@ -285,6 +316,8 @@ def clear(
     while True:
         machine = session.run(Clear(mission_type, session.settings, session.rtt))
         if machine.status is TransferStatus.SUCCEEDED:
+            if verify:
+                _check_cleared(session, mission_type)
             return
         diagnosis = machine.diagnosis
         if busy_left > 0 and session.autopilot == Autopilot.PX4 and diagnosis is not None:
@@ -292,6 +325,20 @@ def clear(
             _wait_until_idle(session, warnings if warnings is not None else [], diagnosis.reason)
             continue
         raise _failed(machine, session)
+
+
+def _check_cleared(session: Session, mission_type: int) -> None:
+    kinds = _UPLOADABLE if mission_type == MissionType.ALL else (MissionType(mission_type),)
+    for kind in kinds:
+        held = count_held(session, kind)
+        if held > _empty_count(session, kind):
+            name = kind.name.lower()
+            home = " besides its home" if _empty_count(session, kind) else ""
+            raise TransferFailed(
+                f"clear of the {name} list not verified: the vehicle ACCEPTED the clear but "
+                f"still holds {counted(held - _empty_count(session, kind), name + ' item')}"
+                f"{home}; check with scoutgcs download, then clear again or upload over it"
+            )
 
 
 def set_current(

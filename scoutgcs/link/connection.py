@@ -39,6 +39,7 @@ from scoutgcs.link.messages import (
     CommandLong,
     Count,
     CurrentSeq,
+    FloatItem,
     ForeignTransfer,
     GlobalPosition,
     HomePosition,
@@ -611,6 +612,8 @@ def decode(raw: Any) -> Message | None:
         return Count(raw.count, raw.mission_type)
     if kind == "MISSION_ITEM_INT":
         return Item(MissionItem.from_wire(raw))
+    if kind == "MISSION_ITEM":
+        return FloatItem(raw.seq, raw.mission_type)
     if kind == "MISSION_CURRENT":
         return CurrentSeq(
             raw.seq, int(getattr(raw, "mission_state", 0)), int(getattr(raw, "total", 0))

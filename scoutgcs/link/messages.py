@@ -85,6 +85,15 @@ class Item:
 
 
 @dataclass(frozen=True)
+class FloatItem:
+    """MISSION_ITEM (39), the deprecated float form: x/y in float32 degrees lose up to 1.7 m, so
+    nothing it carries can verify a degE7 position. Only its address is kept."""
+
+    seq: int
+    mission_type: int
+
+
+@dataclass(frozen=True)
 class Ack:
     """MISSION_ACK (47)."""
 
@@ -180,6 +189,7 @@ Message = (
     Count
     | Request
     | Item
+    | FloatItem
     | Ack
     | RequestList
     | ClearAll
@@ -203,6 +213,8 @@ def describe(msg: Message) -> str:
         return f"{name} seq {msg.seq} (type {msg.mission_type})"
     if isinstance(msg, Item):
         return f"MISSION_ITEM_INT seq {msg.item.seq} (type {msg.item.mission_type})"
+    if isinstance(msg, FloatItem):
+        return f"MISSION_ITEM (float) seq {msg.seq} (type {msg.mission_type})"
     if isinstance(msg, Ack):
         return f"MISSION_ACK {result_name(msg.result)} (type {msg.mission_type})"
     if isinstance(msg, RequestList):

@@ -42,6 +42,10 @@ HeightAt = Callable[[FloatArray, FloatArray], FloatArray]
 
 GRID_BITS = TERRAIN_GRIDS_EAST * TERRAIN_GRIDS_NORTH
 INT16_RANGE = (-32768, 32767)
+MAX_LAT_E7 = 900_000_000
+MAX_LON_E7 = 1_800_000_000
+SHORTEST_DEG_LAT_M = 110_574.0
+"""Metres in one degree of latitude at the equator (the shortest): bounds a block's extent."""
 
 
 @dataclass(frozen=True)
@@ -72,8 +76,8 @@ def terrain_blocks(
 ) -> tuple[list[TerrainBlock], list[int]]:
     """The answers to one request, and the requested bits the heights do not cover."""
     bits = [b for b in range(GRID_BITS) if mask >> b & 1]
-    if not bits or spacing_m <= 0:
-        return [], bits
+    if not bits or spacing_m <= 0 or not _on_earth(lat_e7, lon_e7, spacing_m):
+        return [], bits  # a corrupt or hostile request gets no answer, never an exception
     lats, lons = zip(*(grid_points_deg(lat_e7, lon_e7, spacing_m, b) for b in bits), strict=True)
     heights = np.asarray(height_at(np.concatenate(lats), np.concatenate(lons)), dtype=np.float64)
     per_grid = heights.reshape(len(bits), TERRAIN_GRID_POINTS * TERRAIN_GRID_POINTS)
@@ -86,6 +90,13 @@ def terrain_blocks(
         clipped = np.clip(np.round(values), *INT16_RANGE).astype(int)
         answered.append(TerrainBlock(lat_e7, lon_e7, spacing_m, bit, tuple(clipped.tolist())))
     return answered, unknown
+
+
+def _on_earth(lat_e7: int, lon_e7: int, spacing_m: int) -> bool:
+    """The whole block (28 x 32 spacings north and east of its corner) lies on the globe."""
+    span_m = spacing_m * TERRAIN_GRID_POINTS * max(TERRAIN_GRIDS_EAST, TERRAIN_GRIDS_NORTH)
+    span_e7 = span_m / SHORTEST_DEG_LAT_M * 1e7
+    return abs(lat_e7) + span_e7 < MAX_LAT_E7 and abs(lon_e7) <= MAX_LON_E7
 
 
 @dataclass

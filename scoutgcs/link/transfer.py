@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 from scoutgcs.config import (
+    LINK_WRONG_TYPE_ANSWERS,
     RTT_BACKOFF_FACTOR,
     RTT_MARGIN_FACTOR,
     RTT_VARIANCE_FACTOR,
@@ -49,6 +50,7 @@ from scoutgcs.link.messages import (
     CommandResult,
     Count,
     CurrentSeq,
+    FloatItem,
     ForeignTransfer,
     Item,
     Message,
@@ -181,6 +183,7 @@ class TransferMachine:
         self._give_up_s = math.inf
         self._last_vehicle: str | None = None
         self._started = False
+        self._wrong_type_answers = 0
 
     # -- public driver interface -------------------------------------------------------------
     @property
@@ -283,6 +286,22 @@ class TransferMachine:
         return self._count([Ack(MissionResult.OPERATION_CANCELLED, self.mission_type)])
 
     # -- for subclasses ----------------------------------------------------------------------
+    def _wrong_list(self, msg: Message, got_type: int, now_s: float) -> list[Message] | None:
+        """The vehicle answered about another list (mission_type) than this transfer's: ignored
+        once (a late duplicate), a failure naming what it sent the second time."""
+        self._wrong_type_answers += 1
+        if self._wrong_type_answers < LINK_WRONG_TYPE_ANSWERS:
+            return None
+        self._heard(msg)
+        self._fail(
+            now_s,
+            f"the vehicle answered this {_type_name(self.mission_type)} transfer with "
+            f"{describe(msg)}, for its {_type_name(got_type)} list: it mixes up the lists "
+            "(mission_type), so nothing it holds can be verified; check its firmware",
+            retryable=False,
+        )
+        return []
+
     def _on_start(self, now_s: float) -> list[Message]:
         raise NotImplementedError
 
@@ -449,7 +468,7 @@ class Upload(TransferMachine):
     def _on_message(self, msg: Message, now_s: float) -> list[Message] | None:
         if isinstance(msg, Request):
             if msg.mission_type != self.mission_type:
-                return None
+                return self._wrong_list(msg, msg.mission_type, now_s)
             self._heard(msg)
             return self._on_request(msg.seq, now_s)
         if isinstance(msg, Ack):
@@ -598,7 +617,11 @@ class Upload(TransferMachine):
 
 
 class Download(TransferMachine):
-    """Vehicle -> ground: REQUEST_LIST, COUNT, a small window of pipelined requests, final ACK."""
+    """Vehicle -> ground: REQUEST_LIST, COUNT, a small window of pipelined requests, final ACK.
+
+    With ``count_only`` it ends at the COUNT (and ACKs it, so the vehicle closes the transfer):
+    how many items the vehicle holds, for a clear's check or a lost final ACK without a readback.
+    """
 
     def __init__(
         self,
@@ -606,10 +629,14 @@ class Download(TransferMachine):
         settings: LinkSettings | None = None,
         rtt: RttEstimator | None = None,
         window: int | None = None,
+        *,
+        count_only: bool = False,
     ) -> None:
         settings = settings if settings is not None else LinkSettings()
         super().__init__(mission_type, settings, rtt)
-        self.operation = f"download of the {_type_name(self.mission_type)} list"
+        self.count_only = count_only
+        what = "count" if count_only else "download"
+        self.operation = f"{what} of the {_type_name(self.mission_type)} list"
         self.window = settings.download_window if window is None else max(1, int(window))
         self.n_items = -1
         self._received: dict[int, MissionItem] = {}
@@ -664,9 +691,23 @@ class Download(TransferMachine):
         self._timer_s = max(now_s, oldest_s + self.rtt.timeout_s(self._retries))
 
     def _on_message(self, msg: Message, now_s: float) -> list[Message] | None:
+        if isinstance(msg, FloatItem):
+            if msg.mission_type != self.mission_type or self.stage != "items":
+                return None
+            self._heard(msg)
+            self._fail(
+                now_s,
+                f"the vehicle answered MISSION_REQUEST_INT with the float MISSION_ITEM (seq "
+                f"{msg.seq}), whose float32 degrees cannot carry a degE7 position exactly (0.4-1.7 "
+                "m steps): its list cannot be verified; it needs MISSION_ITEM_INT support",
+                retryable=False,
+            )
+            return []
         if isinstance(msg, Count):
             if msg.mission_type != self.mission_type:
-                return None
+                if self.stage != "request list":
+                    return None
+                return self._wrong_list(msg, msg.mission_type, now_s)
             if self.stage == "items" and msg.count != self.n_items:
                 self._heard(msg)
                 self._fail(
@@ -683,7 +724,7 @@ class Download(TransferMachine):
                 self.rtt.sample(now_s - self._list_sent_s)
             self._progress()
             self.n_items = msg.count
-            if msg.count == 0:
+            if msg.count == 0 or self.count_only:
                 self._succeed(now_s)
                 return [Ack(MissionResult.ACCEPTED, self.mission_type)]
             self.stage = "items"

@@ -75,3 +75,21 @@ def test_the_responder_answers_terrain_requests_and_ignores_the_rest() -> None:
     assert [s[3] for s in enc.sent] == [0, 1, 3]
     assert all(s[:3] == (LAT_E7, LON_E7, 50) and len(s[4]) == 16 for s in enc.sent)
     assert responder.requests == 1 and responder.blocks_sent == 3
+
+
+@given(
+    lat_e7=st.integers(-(2**31), 2**31 - 1),
+    lon_e7=st.integers(-(2**31), 2**31 - 1),
+    spacing_m=st.integers(0, 65535),
+    mask=st.integers(0, 2**56 - 1),
+)
+@settings(max_examples=60, deadline=None)
+def test_any_wire_request_is_answered_or_left_unanswered_never_raised(
+    lat_e7: int, lon_e7: int, spacing_m: int, mask: int
+) -> None:
+    answered, unknown = terrain_blocks(
+        lat_e7, lon_e7, spacing_m, mask, lambda lat, lon: np.zeros_like(lat)
+    )
+    assert len(answered) + len(unknown) == bin(mask).count("1")
+    if abs(lat_e7) > 900_000_000 or abs(lon_e7) > 1_800_000_000:
+        assert answered == []
