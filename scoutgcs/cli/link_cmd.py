@@ -8,6 +8,7 @@ input (exit 3); a port in use or a silent vehicle ends with exit 5 and one line,
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import sys
@@ -16,7 +17,7 @@ from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
 from scoutgcs.config import LINK_COMMAND_TIMEOUT_S
-from scoutgcs.errors import EXIT_INTERRUPTED
+from scoutgcs.errors import EXIT_INTERRUPTED, ScoutError
 from scoutgcs.wording import duration_text, list_count
 
 if TYPE_CHECKING:
@@ -128,7 +129,7 @@ def register(subparsers: Any) -> None:
         "during the upload and until the vehicle stops asking",
     )
     _common(up, types_default=None, types_help=UPLOAD_TYPES_HELP, many=True)
-    up.set_defaults(func=_upload)
+    up.set_defaults(func=_json_errors(_upload))
 
     down = subparsers.add_parser(
         "download",
@@ -137,7 +138,7 @@ def register(subparsers: Any) -> None:
     )
     down.add_argument("-o", "--output", metavar="FILE", required=True, help="where to write")
     _common(down, types_default=None, types_help=DOWNLOAD_TYPES_HELP)
-    down.set_defaults(func=_download)
+    down.set_defaults(func=_json_errors(_download))
 
     clr = subparsers.add_parser(
         "clear",
@@ -145,7 +146,24 @@ def register(subparsers: Any) -> None:
         description="Send MISSION_CLEAR_ALL for each list and wait for the vehicle's ACKs.",
     )
     _common(clr, types_default="all", types_help=CLEAR_TYPES_HELP)
-    clr.set_defaults(func=_clear)
+    clr.set_defaults(func=_json_errors(_clear))
+
+
+def _json_errors(command: Callable[[argparse.Namespace], int]) -> Callable[..., int]:
+    """With ``--json``, a failure is a JSON object on stdout too (``ok`` false, the one-line
+    error, the exit code), so a script reading stdout never gets nothing."""
+
+    @functools.wraps(command)
+    def run(args: argparse.Namespace) -> int:
+        try:
+            return command(args)
+        except ScoutError as exc:
+            if getattr(args, "json", False):
+                error = {"ok": False, "error": str(exc), "exit_code": exc.exit_code}
+                print(json.dumps(error, sort_keys=True))
+            raise
+
+    return run
 
 
 def _connect(args: argparse.Namespace) -> Connection:
@@ -295,10 +313,11 @@ def _upload(args: argparse.Namespace) -> int:
                 progress=where,
             )
         except KeyboardInterrupt:
-            print(
-                f"scoutgcs: interrupted: {where.what_the_vehicle_holds(conn, args)}",
-                file=sys.stderr,
-            )
+            held = where.what_the_vehicle_holds(conn, args)
+            if args.json:
+                error = {"ok": False, "error": f"interrupted: {held}", "exit_code": EXIT_INTERRUPTED}
+                print(json.dumps(error, sort_keys=True))
+            print(f"scoutgcs: interrupted: {held}", file=sys.stderr)
             return EXIT_INTERRUPTED
         if terrain is not None:
             from scoutgcs.link.terrain import serve_terrain
@@ -307,9 +326,11 @@ def _upload(args: argparse.Namespace) -> int:
     warn_notes(args.file, report.changes)
     summary = report.to_json()
     summary["file"] = args.file
-    summary["verified"] = all(r.verified or r.cleared for r in report.lists)
+    summary["verified"] = all(r.verified for r in report.lists)
     state = "verified" if summary["verified"] else "accepted (not verified)"
-    home_at_seq0 = mission.autopilot == Autopilot.ARDUPILOT
+    # Count what the vehicle holds: only ArduPilot keeps a home at seq 0 (a file's home line
+    # went nowhere on PX4).
+    home_at_seq0 = report.autopilot == Autopilot.ARDUPILOT.name.lower()
     sent = ", ".join(
         list_count(r.mission_type, r.items, home_at_seq0) for r in report.lists if not r.cleared
     )

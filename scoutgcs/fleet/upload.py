@@ -117,7 +117,7 @@ def _one(
                     progress(index, stage, done, total)
 
             up = upload(conn, mission, mission_types, verify=True, progress=report)
-        result.ok = all(r.verified or r.cleared for r in up.lists)
+        result.ok = all(r.verified for r in up.lists)
         result.items = up.items
         result.report = up.to_json()
         if not result.ok:

@@ -375,10 +375,11 @@ def _upload_list(
     kind: MissionType,
     report: ListReport,
     progress: ProgressCallback | None,
-    probe: Callable[[], Readback | None] | None = None,
+    probe: Callable[[str], Readback | None] | None = None,
 ) -> Readback | None:
-    """Upload one list, restarting after retryable failures. Returns the readback when it was
-    already taken (to settle a lost final ACK); None when the vehicle's ACK confirmed it."""
+    """Upload one list, restarting after retryable failures. Returns what settled a lost final
+    ACK (``probe(reason)``: the readback, or an empty one after a count); None when the
+    vehicle's ACK confirmed it."""
     name = kind.name.lower()
     attempts = session.settings.upload_attempts
     busy_left = session.settings.busy_retries
@@ -402,13 +403,10 @@ def _upload_list(
             return None
         diagnosis = machine.diagnosis
         if diagnosis is not None and diagnosis.unconfirmed and probe is not None:
-            # Restarting costs a whole upload; reading back costs the same as the verify we owe.
-            result = probe()
-            if result is not None and result.verified:
-                report.warnings.append(
-                    f"the vehicle's final ACK never came ({diagnosis.reason}); the readback "
-                    "shows it holds the list"
-                )
+            # Restarting costs a whole upload; reading back costs the same as the verify we owe,
+            # and without a verify one count query settles it.
+            result = probe(diagnosis.reason)
+            if result is not None:
                 return result
         if diagnosis is not None and diagnosis.busy and busy_left > 0:
             busy_left -= 1
@@ -480,8 +478,9 @@ def upload(
         report = ListReport(kind.name.lower(), len(items))
         out.lists.append(report)
         if not items and clear_if_empty:
-            clear(session, kind, warnings=report.warnings)
+            clear(session, kind, warnings=report.warnings, verify=verify)
             report.cleared = True
+            report.verified = verify  # the count read back 0 (ArduPilot's mission: its home)
             continue
 
         def read_back(
@@ -494,13 +493,29 @@ def upload(
             report.verify_s += session.conn.now_s() - started_s
             return compare_readback(items, got, storage, kind)
 
-        def probe() -> Readback | None:
+        def probe(
+            reason: str,
+            items: Sequence[MissionItem] = items,
+            kind: MissionType = kind,
+            report: ListReport = report,
+        ) -> Readback | None:
             try:
-                return read_back()
+                if verify:
+                    result = read_back(items, kind, report)
+                    settled = result.verified
+                    how = "the readback shows it holds the list"
+                else:
+                    held = count_held(session, kind)
+                    result, settled = Readback(), held == len(items)
+                    how = f"it reports {held} items (a count, not a readback of their contents)"
             except TransferFailed:
                 return None
+            if not settled:
+                return None
+            report.warnings.append(f"the vehicle's final ACK never came ({reason}); {how}")
+            return result
 
-        early = _upload_list(session, items, kind, report, progress, probe if verify else None)
+        early = _upload_list(session, items, kind, report, progress, probe)
         accepted_s = session.conn.now_s()
         if verify:
             result = early if early is not None else read_back()

@@ -11,6 +11,7 @@ messages addressed to someone else, are dropped here.
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
 import os
 import re
@@ -284,12 +285,23 @@ class Connection:
             _require_pyserial(endpoint)
             kwargs["baud"] = endpoint.baud
         _probe_listen(endpoint)
+        _silence_library()
         try:
             self._mav: Any = mavutil.mavlink_connection(endpoint.mavutil_url, **kwargs)
         except OSError as exc:
             raise ConnectionFailed(f"connection {endpoint}: {_os_reason(exc, endpoint)}") from None
+        if endpoint.kind == "tcp":
+            # pymavlink answers a closed peer by printing a line and reading again, forever.
+            self._mav.handle_eof = self._peer_closed
+            self._mav.handle_disconnect = self._peer_closed
         if signing_key is not None:
             self._mav.setup_signing(signing_key, sign_outgoing=True)
+
+    def _peer_closed(self) -> None:
+        raise ConnectionFailed(
+            f"connection {self.endpoint}: the TCP peer closed the connection (is it a MAVLink "
+            "endpoint, and does it take only one client at a time?)"
+        )
 
     # -- lifecycle ---------------------------------------------------------------------------
     def close(self) -> None:
@@ -519,6 +531,21 @@ def _has_signature(raw: Any) -> bool:
     except (AttributeError, TypeError):
         return False
     return len(header) > 2 and header[0] == MAVLINK2_MAGIC and bool(header[2] & INCOMPAT_SIGNED)
+
+
+_LIBRARY_LOG = logging.getLogger("scoutgcs.link.pymavlink")
+
+
+def _library_print(*args: object, **_kwargs: object) -> None:
+    _LIBRARY_LOG.debug(" ".join(str(a) for a in args))
+
+
+def _silence_library() -> None:
+    """pymavlink prints its own notices (a closed TCP peer, reconnect attempts) on stdout, where
+    they would break ``--json``: route its module's ``print`` to a debug log instead."""
+    from pymavlink import mavutil
+
+    setattr(mavutil, "print", _library_print)  # a module global shadows the builtin
 
 
 def _require_pyserial(endpoint: Endpoint) -> None:
