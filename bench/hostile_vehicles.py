@@ -43,7 +43,13 @@ def _argv(scenario: Any, url: str, workdir: Path) -> list[str]:
     if scenario.command == "upload":
         plan = workdir / "sent.plan"
         write_mission(plan, sample_mission(scenario))
-        return ["upload", str(plan), "--mission-type", "mission", *common]
+        return ["upload", str(plan), "--mission-type", scenario.upload_types, *common]
+    if scenario.command == "fleet":  # the one vehicle, spelled twice
+        plan = workdir / "sent.plan"
+        write_mission(plan, sample_mission(scenario))
+        again = url.replace("127.0.0.1", "localhost")
+        rest = ["--json", "--timeout", f"{scenario.timeout_s:g}", *scenario.cli_args]
+        return ["upload", str(plan), str(plan), "--connect", url, "--connect", again, *rest]
     if scenario.command == "download":
         return ["download", "-o", str(workdir / "got.plan"), *common]
     return ["clear", *common]
@@ -53,6 +59,7 @@ def run_scenario(scenario: Any) -> dict[str, Any]:
     """Run one scenario; the row described in the module docstring."""
     from scoutgcs.cli import main
     from scoutgcs.link.readback import compare_readback
+    from scoutgcs.mission.items import MissionType
     from sitl_fakes.hostile import HostileVehicle, sample_mission
 
     err = io.StringIO()
@@ -69,9 +76,16 @@ def run_scenario(scenario: Any) -> dict[str, Any]:
             err.write(f"{type(exc).__name__}: {exc}\n")
         seconds = time.monotonic() - started_s
         holds_sent = True
-        if code == 0 and scenario.command == "upload":
+        if code == 0 and scenario.command in ("upload", "fleet"):
             sent = sample_mission(scenario)
             holds_sent = compare_readback(sent.items, vehicle.stored(), sent.autopilot).verified
+            if vehicle.twin is not None:  # both halves of the id must hold it
+                twin = vehicle.twin.stored[MissionType.MISSION]
+                holds_sent = holds_sent and compare_readback(sent.items, twin, sent.autopilot).verified
+            if scenario.upload_types == "all" or scenario.command == "clear":
+                holds_sent = holds_sent and not vehicle.stored(MissionType.RALLY)
+        if code == 0 and scenario.command == "clear":
+            holds_sent = not any(vehicle.stored(kind) for kind in (MissionType.FENCE, MissionType.RALLY))
     # The scratch folder is this run's, not the result's: name files without it.
     lines = [line.replace(f"{tmp}/", "") for line in err.getvalue().splitlines() if line.strip()]
     traceback_seen = traceback_seen or any(line.startswith("Traceback") for line in lines)

@@ -409,6 +409,18 @@ LINK_DISCOVERY_S = 0.4
 is asked for a heartbeat at once, so this covers a round trip; the watch continues all command)."""
 LINK_WAIT_REPORT_S = 1.0
 """How often "waiting for a heartbeat" progress is reported while nothing answers."""
+LINK_TWIN_REWINDS = 3
+"""Backward jumps of one (sysid, compid)'s packet sequence that prove two senders share it (one
+sender's counter only skips ahead on loss)."""
+LINK_REORDER_TOLERANCE = 8
+"""A backward jump of at most this many packets is reordering on the link, not a second sender."""
+LINK_IDENTITY_WAIT_S = 0.5
+"""How long a fleet member's AUTOPILOT_VERSION (its hardware uid) is awaited; stacks that send
+none are told apart by their ids and resolved address."""
+FLEET_MAX_VEHICLES = 100
+"""Most vehicles one fleet upload takes (each holds a socket); larger fleets are refused."""
+FLEET_MAX_PARALLEL = 16
+"""Vehicles connected or uploaded at the same time; the rest wait for a free slot."""
 LINK_WRONG_TYPE_ANSWERS = 2
 """Answers for another list (mission_type) in one transfer before it fails naming them: one may
 be a late duplicate of the previous transfer, a second means the vehicle mixes the lists up."""

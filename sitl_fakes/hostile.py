@@ -27,7 +27,7 @@ from scoutgcs.mission.items import Autopilot, Mission, MissionItem, MissionType
 from sitl_fakes.endpoints import PeerKey, Transport, parse_endpoint
 
 Flavor = Literal["ardupilot", "px4"]
-Command = Literal["upload", "download", "clear"]
+Command = Literal["upload", "download", "clear", "fleet"]
 HEARTBEAT_PERIOD_S = 1.0
 CURRENT_PERIOD_S = 0.002
 """MISSION_CURRENT rate: fast, so that one always arrives during a readback."""
@@ -40,6 +40,8 @@ SIGNING_EPOCH_UNIX_S = 1420070400
 SIGNING_TICKS_PER_S = 100_000
 DEFAULT_HOME = (47.397742, 8.545594, 488.0)
 DEGE7 = 1e7
+TWIN_FIRST_SEQ = 100
+"""Where the twin's packet counter starts (any sender's counter is its own)."""
 R = mavlink
 
 
@@ -68,6 +70,8 @@ class Scenario:
     """...claiming to be autopilots (else ground stations)."""
     mute: bool = False
     """Heartbeats only: never answers the mission protocol."""
+    deaf: bool = False
+    """Heartbeats and streams MISSION_CURRENT but ignores every message (a twin's other half)."""
     signing_key: bytes | None = None
     """Sign everything with this key and drop whatever is not signed with it."""
     reply_sysid: int | None = None
@@ -116,6 +120,29 @@ class Scenario:
     """Ask with MISSION_REQUEST (40) even on PX4."""
     preload: int = 0
     """Items already on the vehicle (for download scenarios)."""
+    preload_rally: int = 0
+    """Rally points already on the vehicle."""
+    upload_types: str = "mission"
+    """--mission-type of an upload scenario (``all`` clears the lists the file leaves empty)."""
+    clear_keeps: tuple[int, ...] = ()
+    """ACK MISSION_CLEAR_ALL (or a count-0 upload) of these mission types, but keep the list."""
+    twin: bool = False
+    """A second autopilot answers as the same sysid/compid on the same link: it keeps its old
+    mission (``preload`` items), heartbeats, streams MISSION_CURRENT, ignores uploads."""
+    offset_e7: int = 0
+    """Store every item's latitude and longitude this many degE7 off..."""
+    offset_alt_m: float = 0.0
+    """...and its altitude this many metres off (a vehicle rounding what it is sent)."""
+    reply_float: bool = False
+    """Answer download requests with the float MISSION_ITEM (39), not MISSION_ITEM_INT."""
+    wrong_type_requests: bool = False
+    """Request the items of an upload with mission_type + 1 (fence requests for a mission)."""
+    wrong_type_count: bool = False
+    """Answer REQUEST_LIST with the COUNT of the mission list whatever type was asked for."""
+    uid: int = 0
+    """Answer MAV_CMD_REQUEST_MESSAGE(AUTOPILOT_VERSION) with this hardware uid (0: no answer)."""
+    terrain_request: tuple[int, int, int, int] | None = None
+    """(lat_e7, lon_e7, spacing_m, mask) of a TERRAIN_REQUEST sent when an upload starts."""
 
 
 @dataclass
@@ -151,6 +178,11 @@ class HostileCore:
                     len(self.stored[0]), 6, 16, x=self.home.x + 100 * seq, y=self.home.y, z=30.0
                 )
             )
+        for seq in range(s.preload_rally):
+            self.stored[2].append(
+                MissionItem(seq, 3, 5100, x=self.home.x - 300 * seq, y=self.home.y, z=40.0,
+                            mission_type=MissionType.RALLY)
+            )  # fmt: skip
         self.upload: _Upload | None = None
         self.download_open: tuple[int, int] | None = None
         self.last_done: tuple[int, int] | None = None
@@ -190,7 +222,8 @@ class HostileCore:
             if float_form
             else (mavlink.MAVLink_mission_request_int_message)
         )
-        out = self._out(cls(*self._gcs, t.next_seq, t.mission_type))
+        asked_type = (t.mission_type + 1) % 3 if self.scenario.wrong_type_requests else t.mission_type
+        out = self._out(cls(*self._gcs, t.next_seq, asked_type))
         if self.scenario.other_gcs_requests:
             self.requests_to_others += 1
             out += self._out(cls(*OTHER_GCS, t.next_seq, t.mission_type))
@@ -209,6 +242,10 @@ class HostileCore:
             item = dataclasses.replace(
                 item, **{name: type(getattr(item, name))(getattr(item, name) + delta)}
             )
+        if s.offset_e7 or s.offset_alt_m:
+            item = dataclasses.replace(
+                item, x=item.x + s.offset_e7, y=item.y + s.offset_e7, z=item.z + s.offset_alt_m
+            )
         if s.normalise_ardupilot and item.command == 16:
             item = dataclasses.replace(
                 item, param1=float(int(item.param1)), param2=0.0, param3=0.0, param4=0.0,
@@ -219,7 +256,7 @@ class HostileCore:
     # ------------------------------------------------------------------ inbound
     def receive(self, msg: Any, now_s: float) -> list[tuple[Any, tuple[int, int]]]:
         s = self.scenario
-        if now_s < self.silent_until_s or s.mute:
+        if now_s < self.silent_until_s or s.mute or s.deaf:
             return []
         mtype = msg.get_type()
         target = getattr(msg, "target_system", None)
@@ -249,8 +286,11 @@ class HostileCore:
             out += self._out(
                 mavlink.MAVLink_mission_count_message(s.sysid, s.compid, 3, mtype), OTHER_GCS
             )
+        if s.terrain_request is not None:
+            out += self._out(mavlink.MAVLink_terrain_request_message(*s.terrain_request))
         if int(msg.count) == 0:
-            self.stored[mtype] = [self.home] if self._ap_mission(mtype) else []
+            if mtype not in s.clear_keeps:
+                self.stored[mtype] = [self.home] if self._ap_mission(mtype) else []
             self.upload = None
             return out + self._ack(R.MAV_MISSION_ACCEPTED, mtype)
         return out + self._schedule_request(self.upload, now_s)
@@ -321,10 +361,11 @@ class HostileCore:
         mtype = int(msg.mission_type)
         if self.upload is not None:
             return self._ack(R.MAV_MISSION_DENIED, mtype)
-        count = max(0, len(self.stored[mtype]) + s.download_count_offset)
+        answered_type = MissionType.MISSION if s.wrong_type_count else mtype
+        count = max(0, len(self.stored[answered_type]) + s.download_count_offset)
         if s.busy_until_ack and count:
             self.download_open = (mtype, count)
-        return self._out(mavlink.MAVLink_mission_count_message(*self._gcs, count, mtype))
+        return self._out(mavlink.MAVLink_mission_count_message(*self._gcs, count, answered_type))
 
     def _on_mission_request_int(self, msg: Any, now_s: float) -> list[tuple[Any, tuple[int, int]]]:
         s = self.scenario
@@ -335,6 +376,14 @@ class HostileCore:
         if not 0 <= seq < len(items):
             return self._ack(R.MAV_MISSION_INVALID_SEQUENCE, mtype)
         it = items[seq]
+        if s.reply_float:
+            return self._out(
+                mavlink.MAVLink_mission_item_message(
+                    *self._gcs, it.seq, it.frame, it.command, it.current, it.autocontinue,
+                    it.param1, it.param2, it.param3, it.param4, it.x / DEGE7, it.y / DEGE7, it.z,
+                    mtype,
+                )
+            )  # fmt: skip
         return self._out(
             mavlink.MAVLink_mission_item_int_message(
                 *self._gcs, it.seq, it.frame, it.command, it.current, it.autocontinue,
@@ -358,8 +407,22 @@ class HostileCore:
     def _on_mission_clear_all(self, msg: Any, now_s: float) -> list[tuple[Any, tuple[int, int]]]:
         mtype = int(msg.mission_type)
         for kind in (0, 1, 2) if mtype == 255 else (mtype,):
-            self.stored[kind] = [self.home] if self._ap_mission(kind) else []
+            if kind not in self.scenario.clear_keeps:
+                self.stored[kind] = [self.home] if self._ap_mission(kind) else []
         return self._ack(R.MAV_MISSION_ACCEPTED, mtype)
+
+    def _on_command_long(self, msg: Any, now_s: float) -> list[tuple[Any, tuple[int, int]]]:
+        s = self.scenario
+        wants_version = (
+            msg.command == R.MAV_CMD_REQUEST_MESSAGE
+            and int(msg.param1) == R.MAVLINK_MSG_ID_AUTOPILOT_VERSION
+        )
+        if not wants_version or not s.uid:
+            return []
+        version = mavlink.MAVLink_autopilot_version_message(
+            0, 0, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, s.uid
+        )
+        return self._out(version)
 
     # ------------------------------------------------------------------ periodic
     def greet(self) -> None:
@@ -424,6 +487,14 @@ class HostileVehicle:
             self._parser.signing.allow_unsigned_callback = lambda _mav, _msgid: False
         self._peers: list[PeerKey] = []
         self.lock = threading.Lock()
+        self.twin: HostileCore | None = None
+        """The second autopilot behind the same id (``scenario.twin``)."""
+        self._twin_packers: dict[tuple[int, int], mavlink.MAVLink] = {}
+        if scenario.twin:
+            other = dataclasses.replace(
+                scenario, twin=False, deaf=True, preload=max(3, scenario.preload)
+            )
+            self.twin = HostileCore(other, np.random.default_rng(seed + 1))
 
     def __enter__(self) -> HostileVehicle:
         self._transport = Transport(self._endpoint, "hostile vehicle")
@@ -448,23 +519,26 @@ class HostileVehicle:
         with self.lock:
             return list(self.core.stored[mission_type])
 
-    def _packer(self, src: tuple[int, int]) -> mavlink.MAVLink:
-        packer = self._packers.get(src)
+    def _packer(self, src: tuple[int, int], twin: bool = False) -> mavlink.MAVLink:
+        packers = self._twin_packers if twin else self._packers
+        packer = packers.get(src)
         if packer is None:
             packer = mavlink.MAVLink(None, srcSystem=src[0], srcComponent=src[1])
+            packer.seq = TWIN_FIRST_SEQ if twin else 0  # its own counter, as any sender has
             key = self.scenario.signing_key
             if key is not None:
                 packer.signing.secret_key = key
                 packer.signing.sign_outgoing = True
                 packer.signing.timestamp = _signing_now()
-            self._packers[src] = packer
+            packers[src] = packer
         return packer
 
-    def _send(self, out: list[tuple[Any, tuple[int, int]]]) -> None:
+    def _send(self, out: list[tuple[Any, tuple[int, int]]], twin: bool = False) -> None:
         assert self._transport is not None
         for msg, src in out:
-            data = bytes(msg.pack(self._packer(src)))
-            self._packer(src).seq = (self._packer(src).seq + 1) % 256
+            packer = self._packer(src, twin)
+            data = bytes(msg.pack(packer))
+            packer.seq = (packer.seq + 1) % 256
             for peer in self._peers:
                 self._transport.send(peer, data)
 
@@ -477,6 +551,8 @@ class HostileVehicle:
                     self._peers.append(peer)
                     with self.lock:  # greet a new ground station at once, as autopilots do
                         self.core.greet()
+                        if self.twin is not None:
+                            self.twin.greet()
                 msgs = self._parser.parse_buffer(data) or []
                 for msg in msgs:
                     if msg.get_type() in ("BAD_DATA", "UNKNOWN"):
@@ -486,7 +562,9 @@ class HostileVehicle:
                     self._send(out)
             with self.lock:
                 out = self.core.tick(time.monotonic())
+                twin_out = self.twin.tick(time.monotonic()) if self.twin is not None else []
             self._send(out)
+            self._send(twin_out, twin=True)
 
 
 def sample_mission(scenario: Scenario) -> Mission:
@@ -690,6 +768,87 @@ def catalogue() -> list[Scenario]:
         ),
         Scenario(
             "readback-count-long", "readback COUNT one more than stored", download_count_offset=1
+        ),
+    ]
+    # --- what "verified" must not hide: lists kept after a clear, twins, offsets, wrong types
+    out += [
+        Scenario(
+            "clear-keeps-rally",
+            "ACKs the clear of its 3 rally points and keeps them",
+            command="upload",
+            upload_types="all",
+            preload_rally=3,
+            clear_keeps=(MissionType.RALLY,),
+        ),
+        Scenario(
+            "clear-command-keeps-rally",
+            "scoutgcs clear: ACKs every clear, keeps its 3 rally points",
+            command="clear",
+            preload_rally=3,
+            clear_keeps=(MissionType.RALLY,),
+        ),
+        Scenario(
+            "twin-autopilots-one-id",
+            "two autopilots both sysid 1 compid 1; one keeps its old mission",
+            twin=True,
+        ),
+        Scenario(
+            "one-vehicle-twice-in-a-fleet",
+            "a fleet naming one vehicle as 127.0.0.1 and as localhost",
+            command="fleet",
+        ),
+        Scenario(
+            "offset-1e-7-and-9-mm",
+            "holds every waypoint 1e-7 deg and 9 mm off",
+            offset_e7=1,
+            offset_alt_m=0.009,
+        ),
+        Scenario(
+            "offset-1e-7-ap",
+            "ArduPilot holding every waypoint 1e-7 deg off",
+            flavor="ardupilot",
+            offset_e7=1,
+        ),
+        Scenario(
+            "altered-autocontinue-ap",
+            "presents as ArduPilot, reads back autocontinue 0",
+            flavor="ardupilot",
+            alter=("autocontinue", -1),
+            alter_seq=2,
+        ),
+        Scenario("float-items-readback", "answers the readback with float MISSION_ITEM",
+                 reply_float=True),  # fmt: skip
+        Scenario(
+            "float-items-download",
+            "answers a download with float MISSION_ITEM",
+            command="download",
+            preload=4,
+            reply_float=True,
+        ),
+        Scenario(
+            "fence-requests-in-a-mission-upload",
+            "asks for fence items while a mission is uploaded",
+            wrong_type_requests=True,
+        ),
+        Scenario(
+            "wrong-type-count",
+            "answers a fence download with the mission's COUNT",
+            command="download",
+            preload=4,
+            wrong_type_count=True,
+            cli_args=("--mission-type", "fence"),
+        ),
+        Scenario(
+            "terrain-request-off-the-globe",
+            "asks for terrain at latitude INT32_MAX during the upload",
+            honest=True,
+            terrain_request=(2**31 - 1, 0, 100, 1),
+        ),
+        Scenario(
+            "honest-with-uid",
+            "a well-behaved PX4 that sends its AUTOPILOT_VERSION uid",
+            honest=True,
+            uid=0x1234_5678_9ABC,
         ),
     ]
     for name, fld, delta in (

@@ -59,8 +59,18 @@ def upload_several(args: argparse.Namespace) -> int:
     for job in jobs:  # refuse an unknown suffix before any link is opened
         format_for(job.file)
     kinds = (_TYPES[args.mission_type or "all"],)
+
+    def waiting(index: int, elapsed_s: float, limit_s: float) -> None:
+        print(
+            f"vehicle {index + 1} ({jobs[index].connect}): waiting for a heartbeat "
+            f"({elapsed_s:.0f} of {limit_s:g} s)",
+            file=sys.stderr,
+        )
+
     with _bars(sys.stderr.isatty(), len(jobs)) as progress:
-        results = upload_fleet(jobs, kinds, timeout_s=args.timeout, progress=progress)
+        results = upload_fleet(
+            jobs, kinds, timeout_s=args.timeout, progress=progress, on_wait=waiting
+        )
     for i, r in enumerate(results):
         print(r.line(i), file=sys.stderr)
     ok = all(r.ok for r in results)

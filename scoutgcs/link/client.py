@@ -210,6 +210,8 @@ def _silence_hint(session: Session, diagnosis: object) -> str:
     """Why a vehicle whose heartbeats arrive may say nothing to us (protocol.md A11)."""
     if diagnosis is None or getattr(diagnosis, "last_vehicle_message", "") is not None:
         return ""
+    if getattr(diagnosis, "expired", False):
+        return ""  # our own deadline ended it: the vehicle's silence proves nothing
     conn = session.conn
     if conn.vehicle_signs and not conn.signing:
         return (

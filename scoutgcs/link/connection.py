@@ -27,11 +27,13 @@ from scoutgcs.config import (
     GCS_SYSID,
     LINK_DISCOVERY_S,
     LINK_HEARTBEAT_INTERVAL_S,
+    LINK_IDENTITY_WAIT_S,
     LINK_SIGNING_KEY_BYTES,
     LINK_WAIT_REPORT_S,
     LinkSettings,
 )
 from scoutgcs.errors import ConfigError, ConnectionFailed
+from scoutgcs.link.identity import TwinWatch, VehicleIdentity, twins_refusal
 from scoutgcs.link.messages import (
     MAV_CMD_REQUEST_MESSAGE,
     Ack,
@@ -59,6 +61,7 @@ MAV_TYPE_GCS = 6
 MAV_AUTOPILOT_INVALID = 8
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_AUTOPILOT_PX4 = 12
+MSG_ID_AUTOPILOT_VERSION = 148
 MAVLINK2_MAGIC = 0xFD
 INCOMPAT_SIGNED = 0x01
 MAX_PORT = 65535
@@ -149,6 +152,23 @@ def parse_url(url: str) -> Endpoint:
     if kind in ("udpout", "tcp") and not host:
         raise ConnectionFailed(f"connection {url!r}: {kind} needs a host to send to")
     return Endpoint(kind, host=host, port=_port(url, match.group("port")))
+
+
+def resolved(endpoint: Endpoint) -> str:
+    """``endpoint`` with its host resolved to an IPv4 address, so that two spellings of one
+    address (``localhost`` and ``127.0.0.1``) compare equal; a listening endpoint is its port."""
+    import socket
+
+    if endpoint.kind == "serial":
+        return f"serial:{os.path.realpath(endpoint.device)}"
+    if endpoint.kind in ("udpin", "tcpin"):
+        return f"{endpoint.kind}:*:{endpoint.port}"
+    try:
+        infos = socket.getaddrinfo(endpoint.host, endpoint.port, socket.AF_INET)
+    except (OSError, UnicodeError):
+        return str(endpoint)
+    host = str(infos[0][4][0]) if infos else endpoint.host
+    return f"{endpoint.kind}:{host}:{endpoint.port}"
 
 
 def parse_signing_key(text: str) -> bytes:
@@ -273,6 +293,11 @@ class Connection:
         """Called with every raw message from the vehicle and the pymavlink encoder, before the
         transfers see it: services beside the mission protocol (terrain) answer through it."""
         self._next_heartbeat_s = 0.0
+        self._twins = TwinWatch()
+        self._heartbeat_kinds: dict[tuple[int, int], tuple[int, int]] = {}
+        """(MAV_TYPE, MAV_AUTOPILOT) of each autopilot heard: one autopilot never changes them."""
+        self.uid = 0
+        """The vehicle's AUTOPILOT_VERSION uid, once one arrived (0: none)."""
         kwargs: dict[str, Any] = {
             "source_system": source_sysid,
             "source_component": source_compid,
@@ -445,11 +470,56 @@ class Connection:
                     if "signature" in str(getattr(msg, "reason", "")):
                         self.bad_signature_dropped += 1
                     continue
+                self._watch_identity(msg)
                 return msg
             remaining_s = deadline_s - self.now_s()
             if remaining_s <= 0:
                 return None
             self._mav.select(remaining_s)
+
+    def _watch_identity(self, raw: Any) -> None:
+        """Refuse when one autopilot id is answered by more than one system (identity.py)."""
+        key = (raw.get_srcSystem(), raw.get_srcComponent())
+        if key == (self.source_sysid, self.source_compid):
+            return  # our own packets echoed by a router
+        kind = raw.get_type()
+        if kind == "HEARTBEAT" and is_autopilot(raw.type, raw.autopilot):
+            seen = self._heartbeat_kinds.setdefault(key, (raw.type, raw.autopilot))
+            if seen != (raw.type, raw.autopilot):
+                first = Vehicle(key[0], key[1], seen[1], seen[0])
+                now = Vehicle(key[0], key[1], raw.autopilot, raw.type)
+                raise ConfigError(
+                    twins_refusal(
+                        str(self.endpoint),
+                        key,
+                        f"its heartbeats say both {first.autopilot_label} "
+                        f"{_type_label(first.vehicle_type)} and {now.autopilot_label} "
+                        f"{_type_label(now.vehicle_type)}",
+                    )
+                )
+        if kind == "AUTOPILOT_VERSION" and self.vehicle is not None:
+            if key == (self.vehicle.sysid, self.vehicle.compid):
+                self.uid = int(raw.uid) or int.from_bytes(bytes(raw.uid2), "big")
+        watched = (
+            key in self._heartbeat_kinds
+            if self.vehicle is None
+            else key == (self.vehicle.sysid, self.vehicle.compid)
+        )
+        if self._twins.see(key, raw.get_seq()) and watched:
+            raise ConfigError(twins_refusal(str(self.endpoint), key, self._twins.evidence(key)))
+
+    def identity(self, wait_s: float = LINK_IDENTITY_WAIT_S) -> VehicleIdentity:
+        """Who the selected vehicle is: its ids, its AUTOPILOT_VERSION uid (asked for with
+        MAV_CMD_REQUEST_MESSAGE and awaited ``wait_s``; 0 if it sends none) and the resolved
+        address of this link."""
+        vehicle = self._selected()
+        if not self.uid:
+            self.send(CommandLong(MAV_CMD_REQUEST_MESSAGE, float(MSG_ID_AUTOPILOT_VERSION)))
+            deadline_s = self.now_s() + wait_s
+            while not self.uid and (left_s := deadline_s - self.now_s()) > 0:
+                self._heartbeat_due()
+                self._recv_raw(min(left_s, LINK_HEARTBEAT_INTERVAL_S))
+        return VehicleIdentity(vehicle.sysid, vehicle.compid, self.uid, resolved(self.endpoint))
 
     def recv(self, timeout_s: float) -> Message | None:
         """The next mission-protocol message from the selected vehicle, or None on timeout."""

@@ -25,6 +25,7 @@ answered at the round-trip pace without backing off: a vehicle that stored it an
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from collections.abc import Sequence
@@ -103,6 +104,8 @@ class Diagnosis:
     """True when a fresh attempt may succeed (timeouts, lost ACK); False for a vehicle NACK."""
     busy: bool = False
     """The vehicle refused to start because another transfer is still open on it (PX4)."""
+    expired: bool = False
+    """The caller's deadline ran out (the vehicle's silence says nothing then)."""
     unconfirmed: bool = False
     """Every item went out (the last one as requested, or ahead of a lost request) and only the
     final ACK is missing: the vehicle may well hold the list (MAVSDK's server never re-sends a
@@ -276,6 +279,8 @@ class TransferMachine:
         if self.done:
             return []
         self._fail(now_s, reason, retryable=False)
+        if self.diagnosis is not None:
+            self.diagnosis = dataclasses.replace(self.diagnosis, expired=True)
         return self._count([Ack(MissionResult.OPERATION_CANCELLED, self.mission_type)])
 
     def cancel(self, now_s: float) -> list[Message]:

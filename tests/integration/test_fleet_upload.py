@@ -109,3 +109,84 @@ def test_fake_autopilot_serves_several_vehicles_on_consecutive_ports(
     err = capsys.readouterr().err
     assert code == 0
     assert [f"vehicle {k}: sysid {k}" in err for k in (1, 2, 3)] == [True] * 3
+
+
+def _hostile_plan(tmp_path: Path, name: str) -> str:
+    from sitl_fakes.hostile import Scenario, sample_mission
+
+    path = tmp_path / f"{name}.plan"
+    write_mission(path, sample_mission(Scenario(name, "a PX4", honest=True)))
+    return str(path)
+
+
+@pytest.mark.timeout(10)
+def test_upload_refuses_same_vehicle_twice_spelled_two_ways(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from sitl_fakes.hostile import HostileVehicle, Scenario
+
+    plan = _hostile_plan(tmp_path, "m")
+    with HostileVehicle(Scenario("px4", "a PX4", honest=True)) as vehicle:
+        url = vehicle.connect_url
+        again = url.replace("127.0.0.1", "localhost")
+        code = main(["upload", plan, plan, "--connect", url, "--connect", again])
+        counts = vehicle.core.received.count("MISSION_COUNT")
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 3 and counts == 0
+    assert len(err) == 1 and "are the same endpoint" in err[0] and again in err[0]
+
+
+@pytest.mark.timeout(10)
+def test_upload_refuses_one_vehicle_reached_at_two_addresses_by_its_uid(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Two ports, one hardware uid (AUTOPILOT_VERSION): one vehicle, whatever the links say."""
+    from sitl_fakes.hostile import HostileVehicle, Scenario
+
+    plan = _hostile_plan(tmp_path, "m")
+    scenario = Scenario("uid", "a PX4 with a uid", honest=True, uid=0xABCDEF)
+    with HostileVehicle(scenario) as a, HostileVehicle(scenario) as b:
+        code = main(["upload", plan, plan, "--connect", a.connect_url, "--connect", b.connect_url])
+        counts = a.core.received.count("MISSION_COUNT") + b.core.received.count("MISSION_COUNT")
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 3 and counts == 0
+    assert len(err) == 1 and "are one vehicle (both report AUTOPILOT_VERSION uid 0xabcdef)" in err[0]
+
+
+@pytest.mark.timeout(10)
+def test_a_dead_member_fails_alone_within_the_heartbeat_wait_with_progress_lines(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from sitl_fakes.hostile import HostileVehicle, Scenario
+
+    plan = _hostile_plan(tmp_path, "m")
+    with HostileVehicle(Scenario("px4", "a PX4", honest=True)) as vehicle:
+        dead = "udpout:127.0.0.1:9"
+        argv = ["upload", plan, plan, "--connect", vehicle.connect_url, "--connect", dead]
+        code = main([*argv, "--timeout", "1.6"])
+        stored = len(vehicle.stored())
+    err = capsys.readouterr().err
+    assert code == 5 and stored == 6
+    assert f"vehicle 2 ({dead}): waiting for a heartbeat (1 of 1.6 s)" in err
+    assert "vehicle 1 (" in err and ": verified" in err
+    assert "no vehicle heartbeat within 1.6 s" in err
+
+
+def test_a_fleet_too_large_is_refused_in_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from scoutgcs.config import FLEET_MAX_VEHICLES
+
+    n = FLEET_MAX_VEHICLES + 1
+    toml = "".join(
+        f'[[vehicle]]\nfile = "m.plan"\nconnect = "udpout:127.0.0.1:{20000 + k}"\n\n'
+        for k in range(n)
+    )
+    (tmp_path / "fleet.toml").write_text(toml)
+    _hostile_plan(tmp_path, "m")
+    assert main(["upload", "--fleet", str(tmp_path / "fleet.toml")]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        f"scoutgcs: error: fleet: {n} vehicles, at most {FLEET_MAX_VEHICLES} per upload; "
+        "split the fleet into several uploads"
+    ]
