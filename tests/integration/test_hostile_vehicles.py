@@ -235,3 +235,52 @@ def test_a_lost_final_ack_is_settled_by_the_readback_not_a_second_upload() -> No
     listed = report.lists[0]
     assert listed.verified and listed.attempts == 1 and counts == 1
     assert any("final ACK never came" in w and "holds the list" in w for w in listed.warnings)
+
+
+@pytest.mark.parametrize(
+    ("name", "code", "expected"),
+    [
+        ("clear-keeps-rally", EXIT_LINK, "ACCEPTED the clear but still holds 3 rally items"),
+        ("clear-command-keeps-rally", EXIT_LINK, "still holds 3 rally items"),
+        ("twin-autopilots-one-id", EXIT_BAD_INPUT, "more than one system answers as sysid 1"),
+        ("one-vehicle-twice-in-a-fleet", EXIT_BAD_INPUT, "are the same endpoint"),
+        ("offset-1e-7-and-9-mm", EXIT_LINK, "latitude 473977421 degE7, sent 473977420"),
+        ("offset-1e-7-ap", EXIT_LINK, "latitude 473977461 degE7, sent 473977460"),
+        ("altered-autocontinue-ap", EXIT_LINK, "seq 2: autocontinue 0, sent 1"),
+        ("float-items-readback", EXIT_LINK, "with the float MISSION_ITEM (seq 0)"),
+        ("float-items-download", EXIT_LINK, "with the float MISSION_ITEM (seq 0)"),
+        ("fence-requests-in-a-mission-upload", EXIT_LINK, "MISSION_REQUEST_INT seq 0 (type 1)"),
+        ("wrong-type-count", EXIT_LINK, "with MISSION_COUNT 4 (type 0), for its mission list"),
+    ],
+)
+def test_what_verified_must_not_hide_is_diagnosed_in_one_line(
+    name: str, code: int, expected: str
+) -> None:
+    row = run_scenario(BY_NAME[name])
+    assert row["exit_code"] == code and not row["false_success"], row
+    assert expected in row["diagnosis"], row
+    assert row["seconds"] < 2.0, row
+
+
+def test_nine_millimetres_alone_are_not_verified() -> None:
+    scenario = dataclasses.replace(BY_NAME["offset-1e-7-and-9-mm"], offset_e7=0)
+    row = run_scenario(scenario)
+    assert row["exit_code"] == EXIT_LINK and "altitude 30.0090 m, sent 30.0000 m" in row["diagnosis"]
+
+
+def test_a_terrain_request_off_the_globe_is_left_unanswered_and_the_upload_verifies(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from tests.geotiffs import ridge_terrain, write_tif
+
+    dem = write_tif(tmp_path / "dem.tif", ridge_terrain(size_px=40, pixel_m=10.0).dtm_m, pixel=10.0)
+    scenario = BY_NAME["terrain-request-off-the-globe"]
+    plan = tmp_path / "m.plan"
+    write_mission(plan, sample_mission(scenario))
+    with HostileVehicle(scenario) as vehicle:
+        argv = ["upload", str(plan), "--connect", vehicle.connect_url, "--mission-type", "mission"]
+        code = main([*argv, "--terrain", str(dem), "--json"])
+        stored = vehicle.stored()
+    out, err = capsys.readouterr()
+    assert code == EXIT_OK, err
+    assert json.loads(out)["verified"] is True and len(stored) == scenario.items
