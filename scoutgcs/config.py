@@ -421,6 +421,9 @@ FLEET_MAX_VEHICLES = 100
 """Most vehicles one fleet upload takes (each holds a socket); larger fleets are refused."""
 FLEET_MAX_PARALLEL = 16
 """Vehicles connected or uploaded at the same time; the rest wait for a free slot."""
+GROUND_LEVEL_TOL_M = 2.0
+"""A downloaded first waypoint this close to the home altitude is "on the ground" (a second home
+left by another tool's import, scoutgcs.link.traps)."""
 LINK_WRONG_TYPE_ANSWERS = 2
 """Answers for another list (mission_type) in one transfer before it fails naming them: one may
 be a late duplicate of the previous transfer, a second means the vehicle mixes the lists up."""

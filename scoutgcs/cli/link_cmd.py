@@ -417,6 +417,7 @@ def _download(args: argparse.Namespace) -> int:
     from scoutgcs.cli.notes import warn_notes
     from scoutgcs.errors import ConfigError
     from scoutgcs.link.client import download, vehicle_home
+    from scoutgcs.link.traps import second_home
     from scoutgcs.mission.formats import format_for, write_mission
     from scoutgcs.mission.items import Autopilot, Mission, MissionType
     from scoutgcs.mission.retarget import planned_home
@@ -440,6 +441,9 @@ def _download(args: argparse.Namespace) -> int:
         lists = {kind: tuple(download(session, kind, progress=progress)) for kind in kinds}
         _check_vehicle_values(lists, args)
         autopilot = session.autopilot
+        trap = second_home(lists.get(MissionType.MISSION, ()), autopilot)
+        if trap is not None:
+            notes.append(trap)
         mission_items = tuple(
             replace(item, current=int(item.seq == 0)) for item in lists.get(MissionType.MISSION, ())
         )

@@ -30,6 +30,7 @@ from scoutgcs.link.messages import (
     MissionResult,
 )
 from scoutgcs.link.readback import Readback, Storage, compare_readback
+from scoutgcs.link.traps import BUSY_ADVICE, BUSY_HINT
 from scoutgcs.link.transfer import (
     Clear,
     Download,
@@ -326,6 +327,12 @@ def clear(
             busy_left -= 1
             _wait_until_idle(session, warnings if warnings is not None else [], diagnosis.reason)
             continue
+        if session.autopilot == Autopilot.PX4 and diagnosis is not None:
+            if diagnosis.last_vehicle_message is None and not diagnosis.expired:
+                raise TransferFailed(
+                    f"{diagnosis}; PX4 ignores a clear without a word while a mission transfer "
+                    f"is open on it: most likely {BUSY_HINT}; {BUSY_ADVICE}"
+                )
         raise _failed(machine, session)
 
 
@@ -417,7 +424,9 @@ def _upload_list(
             continue
         if diagnosis is not None and diagnosis.busy:
             retries = session.settings.busy_retries
-            raise TransferFailed(f"{diagnosis} (still busy after {retries} retries)")
+            raise TransferFailed(
+                f"{diagnosis} (still busy after {retries} retries): {BUSY_HINT}; {BUSY_ADVICE}"
+            )
         if diagnosis is None or not diagnosis.retryable or attempt >= attempts:
             suffix = f" (attempt {attempt} of {attempts})" if attempt > 1 else ""
             raise TransferFailed(f"{diagnosis}{_silence_hint(session, diagnosis)}{suffix}")
@@ -437,7 +446,8 @@ def _wait_until_idle(session: Session, warnings: list[str], reason: str) -> None
         wait_s = session.rtt.timeout_s()
     else:
         warnings.append(
-            f"{reason}; retrying after the vehicle's {session.settings.busy_wait_s:g} s timeout"
+            f"{reason}: {BUSY_HINT}; retrying after the vehicle's "
+            f"{session.settings.busy_wait_s:g} s timeout"
         )
         wait_s = session.settings.busy_wait_s
     conn = session.conn
