@@ -81,11 +81,15 @@ def run_scenario(scenario: Any) -> dict[str, Any]:
             holds_sent = compare_readback(sent.items, vehicle.stored(), sent.autopilot).verified
             if vehicle.twin is not None:  # both halves of the id must hold it
                 twin = vehicle.twin.stored[MissionType.MISSION]
-                holds_sent = holds_sent and compare_readback(sent.items, twin, sent.autopilot).verified
+                holds_sent = (
+                    holds_sent and compare_readback(sent.items, twin, sent.autopilot).verified
+                )
             if scenario.upload_types == "all" or scenario.command == "clear":
                 holds_sent = holds_sent and not vehicle.stored(MissionType.RALLY)
         if code == 0 and scenario.command == "clear":
-            holds_sent = not any(vehicle.stored(kind) for kind in (MissionType.FENCE, MissionType.RALLY))
+            holds_sent = not any(
+                vehicle.stored(kind) for kind in (MissionType.FENCE, MissionType.RALLY)
+            )
     # The scratch folder is this run's, not the result's: name files without it.
     lines = [line.replace(f"{tmp}/", "") for line in err.getvalue().splitlines() if line.strip()]
     traceback_seen = traceback_seen or any(line.startswith("Traceback") for line in lines)

@@ -38,6 +38,9 @@ NOMINAL_RTT_S = 2 * LATENCY_S
 TRIALS = 20
 QUICK_TRIALS = 5
 TAIL_LOSSES = (0.0, 0.10, 0.20)
+WORST_RATIO = 2.5
+"""The worst trial at 20 % loss against the loss-free median (a lost final ACK must not cost a
+second upload)."""
 CONNECT_TIMEOUT_S = 10.0
 HOME_E7 = (473977420, 85455940)
 SOAK_UPLOADS = 200
@@ -60,6 +63,14 @@ def tail_plan() -> list[Cell]:
         for client in ("ours", "mavsdk")
         for server in ("fake", "mavsdk")
         for loss in TAIL_LOSSES
+    ]
+
+
+def worst_plan() -> list[Cell]:
+    """N = 100 against MAVSDK's server (it never repeats a lost final ACK) loss-free and at 20 %
+    loss, with and without the verifying download: the worst trial against the loss-free p50."""
+    return [
+        Cell(client, "mavsdk", 100, loss) for client in ("ours", "ours-nv") for loss in (0.0, 0.20)
     ]
 
 
@@ -158,13 +169,14 @@ def run_trial(cell: Cell, seed: int) -> dict[str, Any]:
             "udpin:127.0.0.1:0", target, loss=cell.loss, latency_s=LATENCY_S, seed=seed
         ).start()
         started_s = time.monotonic()
-        if cell.client == "ours":
+        if cell.client in ("ours", "ours-nv"):
             from scoutgcs.link.client import upload
             from scoutgcs.link.connection import connect
 
+            mission = Mission(items=tuple(items), autopilot=Autopilot.GENERIC)
             with connect(proxy.connect_url, timeout_s=CONNECT_TIMEOUT_S) as conn:
                 t0 = time.monotonic()
-                report = upload(conn, Mission(items=tuple(items), autopilot=Autopilot.GENERIC))
+                report = upload(conn, mission, verify=cell.client == "ours")
             listed = report.lists[0]
             out.update(
                 upload_s=listed.upload_s,
@@ -371,7 +383,9 @@ def render(summaries: list[dict[str, Any]], soak: dict[str, Any] | None, note: s
             success += f" ({s['false_success']} FALSE)"
         errors = "; ".join(e[:90] for e in s["errors"][:2]).replace("|", "/")
         server = "fake (PX4)" if c.server == "fake" else "MAVSDK server"
-        client = "scoutgcs" if c.client == "ours" else "MAVSDK MissionRaw"
+        client = {"ours": "scoutgcs", "ours-nv": "scoutgcs --no-verify"}.get(
+            c.client, "MAVSDK MissionRaw"
+        )
         ratios = ", ".join(_fmt(_vs_free(summaries, s, key)) for key in ("upload_s", "total_s"))
         lines.append(
             f"| {client} | {server} | {c.n} | {c.loss:.0%} | {success} | {_trio(s, 'upload_s')} "
@@ -402,6 +416,19 @@ def _vs_free(summaries: list[dict[str, Any]], s: dict[str, Any], key: str) -> fl
 def targets(summaries: list[dict[str, Any]]) -> list[str]:
     """The issue's tail targets for scoutgcs, against the fake and MAVSDK's server."""
     out = ["Targets (scoutgcs, N = 100; p95 against the loss-free p50):"]
+    for client, label in (("ours", "with the readback"), ("ours-nv", "with --no-verify")):
+        lossy = next((x for x in summaries if x["cell"] == Cell(client, "mavsdk", 100, 0.20)), None)
+        free = next((x for x in summaries if x["cell"] == Cell(client, "mavsdk", 100, 0.0)), None)
+        if lossy is None or free is None or not free.get("total_s") or not lossy.get("total_s"):
+            continue
+        worst = float(lossy["total_s_max"]) / float(free["total_s"])
+        all_ok = lossy["success"] == lossy["trials"]
+        verdict = "met" if all_ok and worst <= WORST_RATIO else "MISSED"
+        out.append(
+            f"- MAVSDK server, 20 % loss, {label}: worst of {lossy['trials']} trials "
+            f"{worst:.2f} x the loss-free p50 (target <= {WORST_RATIO:g} x, "
+            f"{lossy['success']}/{lossy['trials']} succeeded: {verdict})"
+        )
     for server, label in (("mavsdk", "MAVSDK server"), ("fake", "fake (PX4)")):
         cells = {
             s["cell"].loss: s
@@ -441,16 +468,23 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help=f"{QUICK_TRIALS} trials a cell")
     parser.add_argument("--matrix", action="store_true", help="the 45-cell plan of sizes/losses")
+    parser.add_argument(
+        "--worst",
+        action="store_true",
+        help="scoutgcs with and without --no-verify against MAVSDK's server at 0 and 20 %% loss",
+    )
     parser.add_argument("--trials", type=int, default=None, help=f"default {TRIALS}")
     parser.add_argument("--jobs", type=int, default=5, help="concurrent trial processes")
     parser.add_argument("--soak", type=int, default=None, help="soak uploads (default 200/40)")
     parser.add_argument("--no-write", action="store_true", help="print only")
-    parser.add_argument("--client", choices=("ours", "mavsdk"), help="only this ground client")
+    parser.add_argument(
+        "--client", choices=("ours", "ours-nv", "mavsdk"), help="only this ground client"
+    )
     parser.add_argument("--server", choices=("fake", "mavsdk"), help="only this vehicle")
     args = parser.parse_args(argv)
     cells = [
         cell
-        for cell in (matrix_plan() if args.matrix else tail_plan())
+        for cell in (worst_plan() if args.worst else matrix_plan() if args.matrix else tail_plan())
         if args.client in (None, cell.client) and args.server in (None, cell.server)
     ]
     if args.trials is None:

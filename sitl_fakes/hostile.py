@@ -222,7 +222,9 @@ class HostileCore:
             if float_form
             else (mavlink.MAVLink_mission_request_int_message)
         )
-        asked_type = (t.mission_type + 1) % 3 if self.scenario.wrong_type_requests else t.mission_type
+        asked_type = (
+            (t.mission_type + 1) % 3 if self.scenario.wrong_type_requests else t.mission_type
+        )
         out = self._out(cls(*self._gcs, t.next_seq, asked_type))
         if self.scenario.other_gcs_requests:
             self.requests_to_others += 1
@@ -816,8 +818,9 @@ def catalogue() -> list[Scenario]:
             alter=("autocontinue", -1),
             alter_seq=2,
         ),
-        Scenario("float-items-readback", "answers the readback with float MISSION_ITEM",
-                 reply_float=True),  # fmt: skip
+        Scenario(
+            "float-items-readback", "answers the readback with float MISSION_ITEM", reply_float=True
+        ),
         Scenario(
             "float-items-download",
             "answers a download with float MISSION_ITEM",

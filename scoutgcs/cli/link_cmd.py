@@ -315,7 +315,11 @@ def _upload(args: argparse.Namespace) -> int:
         except KeyboardInterrupt:
             held = where.what_the_vehicle_holds(conn, args)
             if args.json:
-                error = {"ok": False, "error": f"interrupted: {held}", "exit_code": EXIT_INTERRUPTED}
+                error = {
+                    "ok": False,
+                    "error": f"interrupted: {held}",
+                    "exit_code": EXIT_INTERRUPTED,
+                }
                 print(json.dumps(error, sort_keys=True))
             print(f"scoutgcs: interrupted: {held}", file=sys.stderr)
             return EXIT_INTERRUPTED

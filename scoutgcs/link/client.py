@@ -30,7 +30,6 @@ from scoutgcs.link.messages import (
     MissionResult,
 )
 from scoutgcs.link.readback import Readback, Storage, compare_readback
-from scoutgcs.link.traps import BUSY_ADVICE, BUSY_HINT
 from scoutgcs.link.transfer import (
     Clear,
     Download,
@@ -40,6 +39,7 @@ from scoutgcs.link.transfer import (
     TransferStatus,
     Upload,
 )
+from scoutgcs.link.traps import BUSY_ADVICE, BUSY_HINT
 from scoutgcs.mission.items import Autopilot, Mission, MissionItem, MissionType, e72deg
 from scoutgcs.mission.retarget import HomeDegM, retarget
 from scoutgcs.wording import counted
@@ -327,13 +327,17 @@ def clear(
             busy_left -= 1
             _wait_until_idle(session, warnings if warnings is not None else [], diagnosis.reason)
             continue
-        if session.autopilot == Autopilot.PX4 and diagnosis is not None:
-            if diagnosis.last_vehicle_message is None and not diagnosis.expired:
-                raise TransferFailed(
-                    f"{diagnosis}; PX4 ignores a clear without a word while a mission transfer "
-                    f"is open on it: most likely {BUSY_HINT}; {BUSY_ADVICE}"
-                )
+        unanswered = diagnosis is not None and diagnosis.last_vehicle_message is None
+        if session.autopilot == Autopilot.PX4 and unanswered and not _expired(diagnosis):
+            raise TransferFailed(
+                f"{diagnosis}; PX4 ignores a clear without a word while a mission transfer "
+                f"is open on it: most likely {BUSY_HINT}; {BUSY_ADVICE}"
+            )
         raise _failed(machine, session)
+
+
+def _expired(diagnosis: object) -> bool:
+    return bool(getattr(diagnosis, "expired", False))
 
 
 def _check_cleared(session: Session, mission_type: int) -> None:

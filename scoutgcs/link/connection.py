@@ -497,14 +497,10 @@ class Connection:
                         f"{_type_label(now.vehicle_type)}",
                     )
                 )
-        if kind == "AUTOPILOT_VERSION" and self.vehicle is not None:
-            if key == (self.vehicle.sysid, self.vehicle.compid):
-                self.uid = int(raw.uid) or int.from_bytes(bytes(raw.uid2), "big")
-        watched = (
-            key in self._heartbeat_kinds
-            if self.vehicle is None
-            else key == (self.vehicle.sysid, self.vehicle.compid)
-        )
+        vehicle_key = None if self.vehicle is None else (self.vehicle.sysid, self.vehicle.compid)
+        if kind == "AUTOPILOT_VERSION" and key == vehicle_key:
+            self.uid = int(raw.uid) or int.from_bytes(bytes(raw.uid2), "big")
+        watched = key in self._heartbeat_kinds if vehicle_key is None else key == vehicle_key
         if self._twins.see(key, raw.get_seq()) and watched:
             raise ConfigError(twins_refusal(str(self.endpoint), key, self._twins.evidence(key)))
 
@@ -615,7 +611,7 @@ def _silence_library() -> None:
     they would break ``--json``: route its module's ``print`` to a debug log instead."""
     from pymavlink import mavutil
 
-    setattr(mavutil, "print", _library_print)  # a module global shadows the builtin
+    mavutil.print = _library_print  # type: ignore[attr-defined]  # shadows the builtin
 
 
 def _require_pyserial(endpoint: Endpoint) -> None:

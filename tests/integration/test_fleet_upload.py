@@ -150,7 +150,9 @@ def test_upload_refuses_one_vehicle_reached_at_two_addresses_by_its_uid(
         counts = a.core.received.count("MISSION_COUNT") + b.core.received.count("MISSION_COUNT")
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 3 and counts == 0
-    assert len(err) == 1 and "are one vehicle (both report AUTOPILOT_VERSION uid 0xabcdef)" in err[0]
+    assert (
+        len(err) == 1 and "are one vehicle (both report AUTOPILOT_VERSION uid 0xabcdef)" in err[0]
+    )
 
 
 @pytest.mark.timeout(10)

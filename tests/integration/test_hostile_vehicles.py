@@ -265,7 +265,9 @@ def test_what_verified_must_not_hide_is_diagnosed_in_one_line(
 def test_nine_millimetres_alone_are_not_verified() -> None:
     scenario = dataclasses.replace(BY_NAME["offset-1e-7-and-9-mm"], offset_e7=0)
     row = run_scenario(scenario)
-    assert row["exit_code"] == EXIT_LINK and "altitude 30.0090 m, sent 30.0000 m" in row["diagnosis"]
+    assert (
+        row["exit_code"] == EXIT_LINK and "altitude 30.0090 m, sent 30.0000 m" in row["diagnosis"]
+    )
 
 
 def test_a_terrain_request_off_the_globe_is_left_unanswered_and_the_upload_verifies(

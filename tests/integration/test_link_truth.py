@@ -107,9 +107,8 @@ def test_a_download_another_station_never_acked_is_named_as_the_reason_px4_is_bu
         assert other.recv("MISSION_COUNT" if seq == 0 else "MISSION_ITEM_INT") is not None
         other.send(other.mav.mission_request_int_encode(1, 1, seq, 0))
     assert other.recv("MISSION_ITEM_INT") is not None
-    with connect(fake.connect_url, timeout_s=3.0) as conn:
-        with pytest.raises(TransferFailed) as info:
-            upload(Session(conn, LinkSettings(busy_retries=0)), mission)
+    with connect(fake.connect_url, timeout_s=3.0) as conn, pytest.raises(TransferFailed) as info:
+        upload(Session(conn, LinkSettings(busy_retries=0)), mission)
     text = str(info.value)
     assert "busy with another transfer" in text and "never ACKs a download" in text
     assert "then upload again" in text
