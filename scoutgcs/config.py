@@ -434,6 +434,8 @@ RTT_VARIANCE_FACTOR = 4.0
 """Timeout = RTT_MARGIN_FACTOR x median RTT + this many median deviations (K of RFC 6298)."""
 RTT_BACKOFF_FACTOR = 1.5
 """Each consecutive timeout without progress stretches the next one by this factor."""
+DOWNLOAD_BACKOFF_MAX = 2
+"""A download's item re-requests stretch their timeout at most this many times (x 2.25)."""
 ARDUPILOT_ALT_STEPS_PER_M = 100
 """ArduPilot stores a mission altitude as a whole number of centimetres (AP_Mission.cpp); every
 other field of MISSION_ITEM_INT (degE7 integers, float32 altitude and parameters) reads back

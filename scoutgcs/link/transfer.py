@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 from scoutgcs.config import (
+    DOWNLOAD_BACKOFF_MAX,
     LINK_WRONG_TYPE_ANSWERS,
     RTT_BACKOFF_FACTOR,
     RTT_MARGIN_FACTOR,
@@ -688,12 +689,18 @@ class Download(TransferMachine):
             self._next_seq += 1
         return out
 
+    def _item_backoff(self) -> int:
+        """Item re-requests stretch their timeout only a little: on a lossy link the answer is
+        lost, not late, and a vehicle that gave up (MAVSDK's server, after 5 repeats) is then
+        found within a few round trips instead of seconds."""
+        return min(self._retries, DOWNLOAD_BACKOFF_MAX)
+
     def _arm_items(self, now_s: float) -> None:
         if not self._outstanding:
             self._timer_s = math.inf
             return
         oldest_s = min(sent_s for sent_s, _ in self._outstanding.values())
-        self._timer_s = max(now_s, oldest_s + self.rtt.timeout_s(self._retries))
+        self._timer_s = max(now_s, oldest_s + self.rtt.timeout_s(self._item_backoff()))
 
     def _on_message(self, msg: Message, now_s: float) -> list[Message] | None:
         if isinstance(msg, FloatItem):
@@ -793,7 +800,7 @@ class Download(TransferMachine):
         if self.stage == "request list":
             self._list_sends += 1
             return [RequestList(self.mission_type)]
-        timeout_s = self.rtt.timeout_s(self._retries - 1)
+        timeout_s = self.rtt.timeout_s(min(self._retries - 1, DOWNLOAD_BACKOFF_MAX))
         due = [seq for seq, (sent_s, _) in self._outstanding.items() if sent_s + timeout_s <= now_s]
         if not due and self._outstanding:
             due = [min(self._outstanding)]
