@@ -28,6 +28,7 @@ from scoutgcs.link.messages import (
     CommandResult,
     Count,
     CurrentSeq,
+    FloatItem,
     ForeignTransfer,
     Item,
     Message,
@@ -1020,3 +1021,46 @@ def test_diagnosis_of_a_one_item_upload_reads_in_the_singular_and_names_the_stag
         up.poll(up.deadline_s)
     text = str(up.diagnosis)
     assert text.startswith("upload of 1 mission item failed at the count stage:"), text
+
+
+def test_a_count_only_download_ends_at_the_count_and_closes_it() -> None:
+    dl = Download(MISSION, FAST, count_only=True)
+    dl.start(0.0)
+    assert dl.receive(Count(7, MISSION), 0.01) == [Ack(MissionResult.ACCEPTED, MISSION)]
+    assert dl.status is TransferStatus.SUCCEEDED and dl.n_items == 7 and dl.items == ()
+
+
+def test_download_fails_naming_a_count_for_another_list_when_it_repeats() -> None:
+    dl = Download(FENCE, FAST)
+    dl.start(0.0)
+    assert dl.receive(Count(4, MISSION), 0.01) == []  # once: a late duplicate, perhaps
+    assert dl.status is TransferStatus.RUNNING
+    dl.receive(Count(4, MISSION), 0.02)
+    assert dl.status is TransferStatus.FAILED and dl.diagnosis is not None
+    assert "with MISSION_COUNT 4 (type 0), for its mission list" in dl.diagnosis.reason
+    assert not dl.diagnosis.retryable
+
+
+def test_download_fails_on_a_float_item_naming_it() -> None:
+    dl = Download(MISSION, FAST)
+    dl.start(0.0)
+    dl.receive(Count(2, MISSION), 0.01)
+    dl.receive(FloatItem(0, MISSION), 0.02)
+    assert dl.status is TransferStatus.FAILED and dl.diagnosis is not None
+    assert "float MISSION_ITEM (seq 0)" in dl.diagnosis.reason
+
+
+def test_upload_fails_naming_requests_for_another_list() -> None:
+    up = Upload(make_items(3), MISSION, FAST)
+    up.start(0.0)
+    assert up.receive(Request(0, FENCE), 0.01) == []
+    up.receive(Request(0, FENCE), 0.02)
+    assert up.status is TransferStatus.FAILED and up.diagnosis is not None
+    assert "MISSION_REQUEST_INT seq 0 (type 1), for its fence list" in up.diagnosis.reason
+
+
+def test_an_expired_transfer_says_so_in_its_diagnosis() -> None:
+    up = Upload(make_items(3), MISSION, FAST)
+    up.start(0.0)
+    assert up.expire(0.5, "out of time") == [Ack(MissionResult.OPERATION_CANCELLED, MISSION)]
+    assert up.diagnosis is not None and up.diagnosis.expired
