@@ -1,8 +1,10 @@
 """Link benchmark: upload + verify time and success vs mission size and packet loss.
 
 Run ``python bench/link.py`` (12 cells x 20 trials, about 15 minutes; ``--quick`` runs 5 trials a
-cell; ``--matrix`` the wider 45-cell plan of sizes and losses; ``--client``/``--server`` keep only
-the cells of one ground client or vehicle, e.g. to try a change of the uploader). Each trial
+cell; ``--matrix`` the wider 45-cell plan of sizes and losses; ``--worst --trials 10`` scoutgcs
+with and without ``--no-verify`` against MAVSDK's server at 0 and 20 % loss, judged by its worst
+trial; ``--client``/``--server`` keep only the cells of one ground client or vehicle, e.g. to try a
+change of the uploader). Each trial
 starts its own vehicle (our fake autopilot in PX4 flavour, or MAVSDK's MissionRawServer), a
 LinkProxy with the given loss on *each* direction and 30 ms one-way latency, and one ground
 client: ours (scoutgcs.link.client.upload, which verifies by download) or MAVSDK's
@@ -370,7 +372,8 @@ def render(summaries: list[dict[str, Any]], soak: dict[str, Any] | None, note: s
         "plus the verifying download. `p95 vs loss-free` divides a cell's p95 by the p50 of the",
         "same client and vehicle without loss. MAVSDK's server never re-sends a lost final ACK",
         "and abandons a transfer after 5 repeats of one request; scoutgcs settles a lost final",
-        "ACK by reading the list back instead of uploading it again.",
+        "ACK by reading the list back (with --no-verify, by one count query) instead of",
+        "uploading it again.",
         "",
         "| client | vehicle | N | loss | success | upload s p50 / p95 / max | total s p50 / p95 / "
         "max | p95 vs loss-free (upload, total) | failures |",
@@ -457,11 +460,15 @@ def targets(summaries: list[dict[str, Any]]) -> list[str]:
     return out
 
 
-def write_results(table: str) -> None:
-    """Replace only the text between the link markers (re-read just before writing)."""
+def write_results(table: str, worst: bool = False) -> None:
+    """Replace only the text between the link markers (re-read just before writing); the
+    ``--worst`` plan has its own section."""
     from bench.sections import write_section
 
-    write_section("link", "Vehicle link", table)
+    if worst:
+        write_section("link-worst", "Vehicle link: the worst trial at 20 % loss", table)
+    else:
+        write_section("link", "Vehicle link", table)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -514,7 +521,7 @@ def main(argv: list[str] | None = None) -> int:
     table = render(summaries, soak, note)
     print(table)
     if not args.no_write:
-        write_results(table)
+        write_results(table, worst=args.worst)
     return 0
 
 
