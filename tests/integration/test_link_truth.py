@@ -143,3 +143,16 @@ def test_a_second_home_left_by_mavsdks_waypoints_import_is_named_on_download(
     assert code == 0, err
     assert any("a second copy of the home" in n for n in json.loads(stdout)["notes"])
     assert "mission seq 1 is a waypoint at ground level" in err
+
+
+def test_the_px4_summary_counts_no_home_for_a_file_written_for_ardupilot(
+    fake_autopilot: Callable[..., Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fake = fake_autopilot(flavor="px4")
+    plan = tmp_path / "ap.plan"
+    write_mission(plan, sample_mission(Scenario("ap", "an ArduPilot file", flavor="ardupilot")))
+    argv = ["upload", str(plan), "--connect", fake.connect_url, "--mission-type", "mission"]
+    assert main(argv) == 0
+    held = len(fake.stored(MissionType.MISSION))
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert last.startswith(f"uploaded {held} mission items in ") and "home" not in last, last
