@@ -501,7 +501,7 @@ class Connection:
         if kind == "AUTOPILOT_VERSION" and key == vehicle_key:
             self.uid = int(raw.uid) or int.from_bytes(bytes(raw.uid2), "big")
         watched = key in self._heartbeat_kinds if vehicle_key is None else key == vehicle_key
-        if self._twins.see(key, raw.get_seq()) and watched:
+        if self._twins.see(key, raw.get_seq(), _fingerprint(raw)) and watched:
             raise ConfigError(twins_refusal(str(self.endpoint), key, self._twins.evidence(key)))
 
     def identity(self, wait_s: float = LINK_IDENTITY_WAIT_S) -> VehicleIdentity:
@@ -588,6 +588,14 @@ class Connection:
         if self.vehicle is None:
             raise ConnectionFailed(f"connection {self.endpoint}: no vehicle selected yet")
         return self.vehicle
+
+
+def _fingerprint(raw: Any) -> object:
+    """What tells a copy of a packet from a new one: its type and its checksum."""
+    try:
+        return (raw.get_msgId(), raw.get_crc())
+    except (AttributeError, TypeError):
+        return None
 
 
 def _has_signature(raw: Any) -> bool:

@@ -14,9 +14,13 @@ Three kinds of evidence are used, all sans-IO (fed by :mod:`scoutgcs.link.connec
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections import deque
+from dataclasses import dataclass, field
 
 from scoutgcs.config import LINK_REORDER_TOLERANCE, LINK_TWIN_REWINDS
+
+RECENT_PACKETS = 256
+"""Packets remembered per id, so that a copy arriving late by another path is not a rewind."""
 
 SEQ_MODULO = 256
 
@@ -29,11 +33,13 @@ class _Stream:
     last_seq: int
     rewinds: int = 0
     packets: int = 1
+    recent: deque[object] = field(default_factory=lambda: deque(maxlen=RECENT_PACKETS))
 
 
 class TwinWatch:
     """Counts sequence rewinds per (sysid, compid); :meth:`see` says when a key has shown more
-    than one sender. A duplicated packet (same number) and small reordering are not rewinds."""
+    than one sender. A duplicated packet (same number, or a copy seen before: two routes to one
+    vehicle) and small reordering are not rewinds."""
 
     def __init__(
         self, rewinds: int = LINK_TWIN_REWINDS, reorder_tolerance: int = LINK_REORDER_TOLERANCE
@@ -42,12 +48,20 @@ class TwinWatch:
         self._tolerance = reorder_tolerance
         self._streams: dict[Key, _Stream] = {}
 
-    def see(self, key: Key, seq: int) -> bool:
-        """Record packet ``seq`` from ``key``; True once ``key`` has rewound too often."""
+    def see(self, key: Key, seq: int, fingerprint: object = None) -> bool:
+        """Record packet ``seq`` from ``key``; True once ``key`` has rewound too often.
+
+        ``fingerprint`` (e.g. the packet's checksum) identifies a copy of a packet already seen:
+        it arrived again by a slower route and says nothing about who sent it."""
         stream = self._streams.get(key)
+        mark = (seq % SEQ_MODULO, fingerprint)
         if stream is None:
             self._streams[key] = _Stream(seq % SEQ_MODULO)
+            self._streams[key].recent.append(mark)
             return False
+        if fingerprint is not None and mark in stream.recent:
+            return False
+        stream.recent.append(mark)
         step = (seq - stream.last_seq) % SEQ_MODULO
         stream.packets += 1
         if step != 0:

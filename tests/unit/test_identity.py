@@ -51,6 +51,14 @@ def test_two_senders_behind_one_id_are_found_within_a_few_switches(seed: int, of
     )
 
 
+def test_copies_arriving_late_by_a_second_route_are_not_a_second_sender() -> None:
+    watch = TwinWatch()
+    for n in range(600):  # the same packets again, 20 packets behind (a slower router path)
+        assert not watch.see(KEY, n % 256, ("packet", n))
+        if n >= 20:
+            assert not watch.see(KEY, (n - 20) % 256, ("packet", n - 20))
+
+
 def test_other_ids_do_not_count_against_each_other() -> None:
     watch = TwinWatch()
     for n in range(300):
