@@ -285,6 +285,8 @@ def count_held(
         machine = Download(mission_type, session.settings, session.rtt, count_only=True)
         session.run(machine)
         if machine.status is TransferStatus.SUCCEEDED:
+            # Its closing ACK may be lost too: a busy PX4 then gets it again (_wait_until_idle).
+            session.pending_final_ack = (int(mission_type), machine.n_items)
             return machine.n_items
         diagnosis = machine.diagnosis
         if diagnosis is None or not diagnosis.retryable or attempt == attempts:
@@ -327,17 +329,17 @@ def clear(
             busy_left -= 1
             _wait_until_idle(session, warnings if warnings is not None else [], diagnosis.reason)
             continue
-        unanswered = diagnosis is not None and diagnosis.last_vehicle_message is None
-        if session.autopilot == Autopilot.PX4 and unanswered and not _expired(diagnosis):
+        unanswered = (
+            diagnosis is not None
+            and diagnosis.last_vehicle_message is None
+            and not diagnosis.expired
+        )
+        if session.autopilot == Autopilot.PX4 and unanswered:
             raise TransferFailed(
                 f"{diagnosis}; PX4 ignores a clear without a word while a mission transfer "
                 f"is open on it: most likely {BUSY_HINT}; {BUSY_ADVICE}"
             )
         raise _failed(machine, session)
-
-
-def _expired(diagnosis: object) -> bool:
-    return bool(getattr(diagnosis, "expired", False))
 
 
 def _check_cleared(session: Session, mission_type: int) -> None:
