@@ -442,6 +442,24 @@ LINK_DISCOVERY_S = 0.4
 is asked for a heartbeat at once, so this covers a round trip; the watch continues all command)."""
 LINK_WAIT_REPORT_S = 1.0
 """How often "waiting for a heartbeat" progress is reported while nothing answers."""
+LINK_TWIN_REWINDS = 3
+"""Backward jumps of one (sysid, compid)'s packet sequence that prove two senders share it (one
+sender's counter only skips ahead on loss)."""
+LINK_REORDER_TOLERANCE = 8
+"""A backward jump of at most this many packets is reordering on the link, not a second sender."""
+LINK_IDENTITY_WAIT_S = 0.5
+"""How long a fleet member's AUTOPILOT_VERSION (its hardware uid) is awaited; stacks that send
+none are told apart by their ids and resolved address."""
+FLEET_MAX_VEHICLES = 100
+"""Most vehicles one fleet upload takes (each holds a socket); larger fleets are refused."""
+FLEET_MAX_PARALLEL = 16
+"""Vehicles connected or uploaded at the same time; the rest wait for a free slot."""
+GROUND_LEVEL_TOL_M = 2.0
+"""A downloaded first waypoint this close to the home altitude is "on the ground" (a second home
+left by another tool's import, scoutgcs.link.traps)."""
+LINK_WRONG_TYPE_ANSWERS = 2
+"""Answers for another list (mission_type) in one transfer before it fails naming them: one may
+be a late duplicate of the previous transfer, a second means the vehicle mixes the lists up."""
 RTT_WINDOW_SAMPLES = 16
 """Round-trip samples kept; the timeout follows their median, robust to vehicle-side retries."""
 RTT_MARGIN_FACTOR = 1.25
@@ -449,12 +467,12 @@ RTT_VARIANCE_FACTOR = 4.0
 """Timeout = RTT_MARGIN_FACTOR x median RTT + this many median deviations (K of RFC 6298)."""
 RTT_BACKOFF_FACTOR = 1.5
 """Each consecutive timeout without progress stretches the next one by this factor."""
-READBACK_LATLON_TOL_E7 = 1
-"""Latitude/longitude readback tolerance, degE7 (one unit of rounding)."""
-READBACK_ALT_TOL_M = 0.01
-"""Altitude readback tolerance: ArduPilot stores altitude in centimetres."""
-READBACK_PARAM_REL_TOL = 1e-6
-"""Parameters travel as float32; compare them to float32 precision."""
+DOWNLOAD_BACKOFF_MAX = 2
+"""A download's item re-requests stretch their timeout at most this many times (x 2.25)."""
+ARDUPILOT_ALT_STEPS_PER_M = 100
+"""ArduPilot stores a mission altitude as a whole number of centimetres (AP_Mission.cpp); every
+other field of MISSION_ITEM_INT (degE7 integers, float32 altitude and parameters) reads back
+exactly, so nothing else has a tolerance."""
 READBACK_YAW_TOL_DEG = 0.01
 """PX4 stores yaw in radians and wraps it; compare yaw modulo 360 degrees."""
 

@@ -39,8 +39,10 @@ from scoutgcs.link.transfer import (
     TransferStatus,
     Upload,
 )
+from scoutgcs.link.traps import BUSY_ADVICE, BUSY_HINT
 from scoutgcs.mission.items import Autopilot, Mission, MissionItem, MissionType, e72deg
 from scoutgcs.mission.retarget import HomeDegM, retarget
+from scoutgcs.wording import counted
 
 ProgressCallback = Callable[[str, int, int], None]
 """``progress(stage, done, total)``: stage is e.g. ``upload mission`` or ``verify fence``."""
@@ -209,6 +211,8 @@ def _silence_hint(session: Session, diagnosis: object) -> str:
     """Why a vehicle whose heartbeats arrive may say nothing to us (protocol.md A11)."""
     if diagnosis is None or getattr(diagnosis, "last_vehicle_message", "") is not None:
         return ""
+    if getattr(diagnosis, "expired", False):
+        return ""  # our own deadline ended it: the vehicle's silence proves nothing
     conn = session.conn
     if conn.vehicle_signs and not conn.signing:
         return (
@@ -266,14 +270,46 @@ def download(
     raise AssertionError("unreachable")
 
 
+def count_held(
+    conn: Connection | Session,
+    mission_type: int = MissionType.MISSION,
+    *,
+    settings: LinkSettings | None = None,
+) -> int:
+    """How many items of ``mission_type`` the vehicle holds: its COUNT for a download, which is
+    then closed at once (ArduPilot counts its home as a mission item)."""
+    session = _session(conn, settings)
+    attempts = session.settings.download_attempts
+    session.pending_final_ack = None
+    for attempt in range(1, attempts + 1):
+        machine = Download(mission_type, session.settings, session.rtt, count_only=True)
+        session.run(machine)
+        if machine.status is TransferStatus.SUCCEEDED:
+            # Its closing ACK may be lost too: a busy PX4 then gets it again (_wait_until_idle).
+            session.pending_final_ack = (int(mission_type), machine.n_items)
+            return machine.n_items
+        diagnosis = machine.diagnosis
+        if diagnosis is None or not diagnosis.retryable or attempt == attempts:
+            raise TransferFailed(f"{diagnosis}{_silence_hint(session, diagnosis)}")
+    raise AssertionError("unreachable")
+
+
+def _empty_count(session: Session, mission_type: int) -> int:
+    """The most items an empty list reads back with: ArduPilot's mission keeps its home."""
+    ardupilot = session.autopilot == Autopilot.ARDUPILOT
+    return 1 if ardupilot and mission_type == MissionType.MISSION else 0
+
+
 def clear(
     conn: Connection | Session,
     mission_type: int = MissionType.MISSION,
     *,
     settings: LinkSettings | None = None,
     warnings: list[str] | None = None,
+    verify: bool = True,
 ) -> None:
-    """MISSION_CLEAR_ALL for ``mission_type`` (255 clears all three lists).
+    """MISSION_CLEAR_ALL for ``mission_type`` (255 clears all three lists), then (``verify``)
+    a count of each cleared list: an ACK alone does not show that the vehicle dropped anything.
 
     PX4 ignores a clear without a word while any transfer is open (e.g. our last download whose
     final ACK was lost), so on PX4 an unanswered clear is retried the way a busy count is
@@ -285,13 +321,39 @@ def clear(
     while True:
         machine = session.run(Clear(mission_type, session.settings, session.rtt))
         if machine.status is TransferStatus.SUCCEEDED:
+            if verify:
+                _check_cleared(session, mission_type)
             return
         diagnosis = machine.diagnosis
         if busy_left > 0 and session.autopilot == Autopilot.PX4 and diagnosis is not None:
             busy_left -= 1
             _wait_until_idle(session, warnings if warnings is not None else [], diagnosis.reason)
             continue
+        unanswered = (
+            diagnosis is not None
+            and diagnosis.last_vehicle_message is None
+            and not diagnosis.expired
+        )
+        if session.autopilot == Autopilot.PX4 and unanswered:
+            raise TransferFailed(
+                f"{diagnosis}; PX4 ignores a clear without a word while a mission transfer "
+                f"is open on it: most likely {BUSY_HINT}; {BUSY_ADVICE}"
+            )
         raise _failed(machine, session)
+
+
+def _check_cleared(session: Session, mission_type: int) -> None:
+    kinds = _UPLOADABLE if mission_type == MissionType.ALL else (MissionType(mission_type),)
+    for kind in kinds:
+        held = count_held(session, kind)
+        if held > _empty_count(session, kind):
+            name = kind.name.lower()
+            home = " besides its home" if _empty_count(session, kind) else ""
+            raise TransferFailed(
+                f"clear of the {name} list not verified: the vehicle ACCEPTED the clear but "
+                f"still holds {counted(held - _empty_count(session, kind), name + ' item')}"
+                f"{home}; check with scoutgcs download, then clear again or upload over it"
+            )
 
 
 def set_current(
@@ -328,10 +390,11 @@ def _upload_list(
     kind: MissionType,
     report: ListReport,
     progress: ProgressCallback | None,
-    probe: Callable[[], Readback | None] | None = None,
+    probe: Callable[[str], Readback | None] | None = None,
 ) -> Readback | None:
-    """Upload one list, restarting after retryable failures. Returns the readback when it was
-    already taken (to settle a lost final ACK); None when the vehicle's ACK confirmed it."""
+    """Upload one list, restarting after retryable failures. Returns what settled a lost final
+    ACK (``probe(reason)``: the readback, or an empty one after a count); None when the
+    vehicle's ACK confirmed it."""
     name = kind.name.lower()
     attempts = session.settings.upload_attempts
     busy_left = session.settings.busy_retries
@@ -355,13 +418,10 @@ def _upload_list(
             return None
         diagnosis = machine.diagnosis
         if diagnosis is not None and diagnosis.unconfirmed and probe is not None:
-            # Restarting costs a whole upload; reading back costs the same as the verify we owe.
-            result = probe()
-            if result is not None and result.verified:
-                report.warnings.append(
-                    f"the vehicle's final ACK never came ({diagnosis.reason}); the readback "
-                    "shows it holds the list"
-                )
+            # Restarting costs a whole upload; reading back costs the same as the verify we owe,
+            # and without a verify one count query settles it.
+            result = probe(diagnosis.reason)
+            if result is not None:
                 return result
         if diagnosis is not None and diagnosis.busy and busy_left > 0:
             busy_left -= 1
@@ -370,7 +430,9 @@ def _upload_list(
             continue
         if diagnosis is not None and diagnosis.busy:
             retries = session.settings.busy_retries
-            raise TransferFailed(f"{diagnosis} (still busy after {retries} retries)")
+            raise TransferFailed(
+                f"{diagnosis} (still busy after {retries} retries): {BUSY_HINT}; {BUSY_ADVICE}"
+            )
         if diagnosis is None or not diagnosis.retryable or attempt >= attempts:
             suffix = f" (attempt {attempt} of {attempts})" if attempt > 1 else ""
             raise TransferFailed(f"{diagnosis}{_silence_hint(session, diagnosis)}{suffix}")
@@ -390,7 +452,8 @@ def _wait_until_idle(session: Session, warnings: list[str], reason: str) -> None
         wait_s = session.rtt.timeout_s()
     else:
         warnings.append(
-            f"{reason}; retrying after the vehicle's {session.settings.busy_wait_s:g} s timeout"
+            f"{reason}: {BUSY_HINT}; retrying after the vehicle's "
+            f"{session.settings.busy_wait_s:g} s timeout"
         )
         wait_s = session.settings.busy_wait_s
     conn = session.conn
@@ -433,8 +496,9 @@ def upload(
         report = ListReport(kind.name.lower(), len(items))
         out.lists.append(report)
         if not items and clear_if_empty:
-            clear(session, kind, warnings=report.warnings)
+            clear(session, kind, warnings=report.warnings, verify=verify)
             report.cleared = True
+            report.verified = verify  # the count read back 0 (ArduPilot's mission: its home)
             continue
 
         def read_back(
@@ -447,13 +511,29 @@ def upload(
             report.verify_s += session.conn.now_s() - started_s
             return compare_readback(items, got, storage, kind)
 
-        def probe() -> Readback | None:
+        def probe(
+            reason: str,
+            items: Sequence[MissionItem] = items,
+            kind: MissionType = kind,
+            report: ListReport = report,
+        ) -> Readback | None:
             try:
-                return read_back()
+                if verify:
+                    result = read_back(items, kind, report)
+                    settled = result.verified
+                    how = "the readback shows it holds the list"
+                else:
+                    held = count_held(session, kind)
+                    result, settled = Readback(), held == len(items)
+                    how = f"it reports {held} items (a count, not a readback of their contents)"
             except TransferFailed:
                 return None
+            if not settled:
+                return None
+            report.warnings.append(f"the vehicle's final ACK never came ({reason}); {how}")
+            return result
 
-        early = _upload_list(session, items, kind, report, progress, probe if verify else None)
+        early = _upload_list(session, items, kind, report, progress, probe)
         accepted_s = session.conn.now_s()
         if verify:
             result = early if early is not None else read_back()

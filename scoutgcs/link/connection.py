@@ -11,6 +11,7 @@ messages addressed to someone else, are dropped here.
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
 import os
 import re
@@ -26,11 +27,13 @@ from scoutgcs.config import (
     GCS_SYSID,
     LINK_DISCOVERY_S,
     LINK_HEARTBEAT_INTERVAL_S,
+    LINK_IDENTITY_WAIT_S,
     LINK_SIGNING_KEY_BYTES,
     LINK_WAIT_REPORT_S,
     LinkSettings,
 )
 from scoutgcs.errors import ConfigError, ConnectionFailed
+from scoutgcs.link.identity import TwinWatch, VehicleIdentity, twins_refusal
 from scoutgcs.link.messages import (
     MAV_CMD_REQUEST_MESSAGE,
     Ack,
@@ -39,6 +42,7 @@ from scoutgcs.link.messages import (
     CommandLong,
     Count,
     CurrentSeq,
+    FloatItem,
     ForeignTransfer,
     GlobalPosition,
     HomePosition,
@@ -57,6 +61,7 @@ MAV_TYPE_GCS = 6
 MAV_AUTOPILOT_INVALID = 8
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_AUTOPILOT_PX4 = 12
+MSG_ID_AUTOPILOT_VERSION = 148
 MAVLINK2_MAGIC = 0xFD
 INCOMPAT_SIGNED = 0x01
 MAX_PORT = 65535
@@ -147,6 +152,23 @@ def parse_url(url: str) -> Endpoint:
     if kind in ("udpout", "tcp") and not host:
         raise ConnectionFailed(f"connection {url!r}: {kind} needs a host to send to")
     return Endpoint(kind, host=host, port=_port(url, match.group("port")))
+
+
+def resolved(endpoint: Endpoint) -> str:
+    """``endpoint`` with its host resolved to an IPv4 address, so that two spellings of one
+    address (``localhost`` and ``127.0.0.1``) compare equal; a listening endpoint is its port."""
+    import socket
+
+    if endpoint.kind == "serial":
+        return f"serial:{os.path.realpath(endpoint.device)}"
+    if endpoint.kind in ("udpin", "tcpin"):
+        return f"{endpoint.kind}:*:{endpoint.port}"
+    try:
+        infos = socket.getaddrinfo(endpoint.host, endpoint.port, socket.AF_INET)
+    except (OSError, UnicodeError):
+        return str(endpoint)
+    host = str(infos[0][4][0]) if infos else endpoint.host
+    return f"{endpoint.kind}:{host}:{endpoint.port}"
 
 
 def parse_signing_key(text: str) -> bytes:
@@ -271,6 +293,11 @@ class Connection:
         """Called with every raw message from the vehicle and the pymavlink encoder, before the
         transfers see it: services beside the mission protocol (terrain) answer through it."""
         self._next_heartbeat_s = 0.0
+        self._twins = TwinWatch()
+        self._heartbeat_kinds: dict[tuple[int, int], tuple[int, int]] = {}
+        """(MAV_TYPE, MAV_AUTOPILOT) of each autopilot heard: one autopilot never changes them."""
+        self.uid = 0
+        """The vehicle's AUTOPILOT_VERSION uid, once one arrived (0: none)."""
         kwargs: dict[str, Any] = {
             "source_system": source_sysid,
             "source_component": source_compid,
@@ -283,12 +310,23 @@ class Connection:
             _require_pyserial(endpoint)
             kwargs["baud"] = endpoint.baud
         _probe_listen(endpoint)
+        _silence_library()
         try:
             self._mav: Any = mavutil.mavlink_connection(endpoint.mavutil_url, **kwargs)
         except OSError as exc:
             raise ConnectionFailed(f"connection {endpoint}: {_os_reason(exc, endpoint)}") from None
+        if endpoint.kind == "tcp":
+            # pymavlink answers a closed peer by printing a line and reading again, forever.
+            self._mav.handle_eof = self._peer_closed
+            self._mav.handle_disconnect = self._peer_closed
         if signing_key is not None:
             self._mav.setup_signing(signing_key, sign_outgoing=True)
+
+    def _peer_closed(self) -> None:
+        raise ConnectionFailed(
+            f"connection {self.endpoint}: the TCP peer closed the connection (is it a MAVLink "
+            "endpoint, and does it take only one client at a time?)"
+        )
 
     # -- lifecycle ---------------------------------------------------------------------------
     def close(self) -> None:
@@ -432,11 +470,52 @@ class Connection:
                     if "signature" in str(getattr(msg, "reason", "")):
                         self.bad_signature_dropped += 1
                     continue
+                self._watch_identity(msg)
                 return msg
             remaining_s = deadline_s - self.now_s()
             if remaining_s <= 0:
                 return None
             self._mav.select(remaining_s)
+
+    def _watch_identity(self, raw: Any) -> None:
+        """Refuse when one autopilot id is answered by more than one system (identity.py)."""
+        key = (raw.get_srcSystem(), raw.get_srcComponent())
+        if key == (self.source_sysid, self.source_compid):
+            return  # our own packets echoed by a router
+        kind = raw.get_type()
+        if kind == "HEARTBEAT" and is_autopilot(raw.type, raw.autopilot):
+            seen = self._heartbeat_kinds.setdefault(key, (raw.type, raw.autopilot))
+            if seen != (raw.type, raw.autopilot):
+                first = Vehicle(key[0], key[1], seen[1], seen[0])
+                now = Vehicle(key[0], key[1], raw.autopilot, raw.type)
+                raise ConfigError(
+                    twins_refusal(
+                        str(self.endpoint),
+                        key,
+                        f"its heartbeats say both {first.autopilot_label} "
+                        f"{_type_label(first.vehicle_type)} and {now.autopilot_label} "
+                        f"{_type_label(now.vehicle_type)}",
+                    )
+                )
+        vehicle_key = None if self.vehicle is None else (self.vehicle.sysid, self.vehicle.compid)
+        if kind == "AUTOPILOT_VERSION" and key == vehicle_key:
+            self.uid = int(raw.uid) or int.from_bytes(bytes(raw.uid2), "big")
+        watched = key in self._heartbeat_kinds if vehicle_key is None else key == vehicle_key
+        if self._twins.see(key, raw.get_seq(), _fingerprint(raw)) and watched:
+            raise ConfigError(twins_refusal(str(self.endpoint), key, self._twins.evidence(key)))
+
+    def identity(self, wait_s: float = LINK_IDENTITY_WAIT_S) -> VehicleIdentity:
+        """Who the selected vehicle is: its ids, its AUTOPILOT_VERSION uid (asked for with
+        MAV_CMD_REQUEST_MESSAGE and awaited ``wait_s``; 0 if it sends none) and the resolved
+        address of this link."""
+        vehicle = self._selected()
+        if not self.uid:
+            self.send(CommandLong(MAV_CMD_REQUEST_MESSAGE, float(MSG_ID_AUTOPILOT_VERSION)))
+            deadline_s = self.now_s() + wait_s
+            while not self.uid and (left_s := deadline_s - self.now_s()) > 0:
+                self._heartbeat_due()
+                self._recv_raw(min(left_s, LINK_HEARTBEAT_INTERVAL_S))
+        return VehicleIdentity(vehicle.sysid, vehicle.compid, self.uid, resolved(self.endpoint))
 
     def recv(self, timeout_s: float) -> Message | None:
         """The next mission-protocol message from the selected vehicle, or None on timeout."""
@@ -511,6 +590,14 @@ class Connection:
         return self.vehicle
 
 
+def _fingerprint(raw: Any) -> object:
+    """What tells a copy of a packet from a new one: its type and its checksum."""
+    try:
+        return (raw.get_msgId(), raw.get_crc())
+    except (AttributeError, TypeError):
+        return None
+
+
 def _has_signature(raw: Any) -> bool:
     """A MAVLink 2 frame with the signed flag, which pymavlink leaves unchecked without a key."""
     try:
@@ -518,6 +605,21 @@ def _has_signature(raw: Any) -> bool:
     except (AttributeError, TypeError):
         return False
     return len(header) > 2 and header[0] == MAVLINK2_MAGIC and bool(header[2] & INCOMPAT_SIGNED)
+
+
+_LIBRARY_LOG = logging.getLogger("scoutgcs.link.pymavlink")
+
+
+def _library_print(*args: object, **_kwargs: object) -> None:
+    _LIBRARY_LOG.debug(" ".join(str(a) for a in args))
+
+
+def _silence_library() -> None:
+    """pymavlink prints its own notices (a closed TCP peer, reconnect attempts) on stdout, where
+    they would break ``--json``: route its module's ``print`` to a debug log instead."""
+    from pymavlink import mavutil
+
+    mavutil.print = _library_print  # type: ignore[attr-defined]  # shadows the builtin
 
 
 def _require_pyserial(endpoint: Endpoint) -> None:
@@ -611,6 +713,8 @@ def decode(raw: Any) -> Message | None:
         return Count(raw.count, raw.mission_type)
     if kind == "MISSION_ITEM_INT":
         return Item(MissionItem.from_wire(raw))
+    if kind == "MISSION_ITEM":
+        return FloatItem(raw.seq, raw.mission_type)
     if kind == "MISSION_CURRENT":
         return CurrentSeq(
             raw.seq, int(getattr(raw, "mission_state", 0)), int(getattr(raw, "total", 0))
