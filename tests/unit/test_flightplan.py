@@ -35,12 +35,13 @@ def _sloped_map() -> ObstacleMap:
 def test_home_stands_on_the_ground_at_take_off_and_its_altitude_is_the_origins_plus_it() -> None:
     m = _sloped_map()
     home = home_at(m, (60.2, 10.0), ORIGIN)
-    assert home.position_m == pytest.approx((60.2, 10.0, 30.25))
-    assert home.geo is not None and home.geo.alt_amsl_m == pytest.approx(488.0 + 30.25)
+    # The ground where it stands: 0.5 m per metre east, between the cell centres.
+    assert home.position_m == pytest.approx((60.2, 10.0, 30.1))
+    assert home.geo is not None and home.geo.alt_amsl_m == pytest.approx(488.0 + 30.1)
     lat, lon, _ = enu2geodetic(np.array([60.2, 10.0, 0.0]), ORIGIN)
     assert (home.geo.lat_deg, home.geo.lon_deg) == pytest.approx((float(lat), float(lon)), abs=1e-7)
     on_roof = home_at(m, (60.2, 10.0), ORIGIN, roof_m=12.0)
-    assert on_roof.position_m[2] == pytest.approx(42.25)
+    assert on_roof.position_m[2] == pytest.approx(42.1)
     assert home_at(m, (1.0, 1.0), None).geo is None
 
 
