@@ -172,6 +172,18 @@ BUILDING_DEFAULT_HEIGHT_M = 10.0
 """Height of a footprint with neither ``height`` nor ``building:levels`` (a warning says so)."""
 FOOTPRINT_MARGIN_M = 50.0
 """Footprints loaded whole are mapped with this much open ground around them."""
+BUILDING_MAX_HEIGHT_M = 1000.0
+"""A footprint height above this is refused as absurd (the tallest building stands 828 m)."""
+FEET_TO_M = 0.3048
+"""One international foot, for heights given as ``150 ft`` or ``150'``."""
+DSM_BELOW_DTM_TOLERANCE_M = 2.0
+"""A DSM whose median lies more than this below its DTM is refused: the two use different
+vertical datums (a surface never stands below the bare earth it covers)."""
+LIDAR_NOISE_CLASSES = (7, 18)
+"""ASPRS LAS classes of low noise (7) and high noise (18): dropped and counted, never obstacles."""
+LIDAR_MAX_ABOVE_GROUND_M = 1000.0
+"""A return higher than this above its ground is an outlier (birds, clouds, multipath), dropped
+and counted: no structure is taller, and one such point would stretch every 3D column."""
 LIDAR_GROUND_CLASS = 2
 """ASPRS LAS classification of ground points (the DTM is built from them)."""
 LIDAR_MIN_GAP_M = 3.0

@@ -6,6 +6,7 @@ exit code::
     ScoutError                      base; ``exit_code`` says how the CLI ends
     ├── InputError(ValueError)      bad file, field or value (exit 3)
     │   ├── MapError                an obstacle map that cannot be used
+    │   │   └── CoordinateError     map coordinates out of range, swapped or not in degrees
     │   ├── MissionFormatError      a .plan / .waypoints / .geojson / path .json that cannot be read
     │   └── ConfigError             a scenario TOML or option value out of range
     ├── PlanningError               no plan exists for valid input (exit 4)
@@ -46,6 +47,10 @@ class InputError(ScoutError, ValueError):
 
 class MapError(InputError):
     """An obstacle map that cannot be loaded or used."""
+
+
+class CoordinateError(MapError):
+    """Map coordinates that cannot be WGS84 degrees: out of range, [lat, lon] order, projected."""
 
 
 class MissionFormatError(InputError):

@@ -65,6 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help=f"map size budget: most cells a map may have (default {MAX_MAP_CELLS:,})",
     )
+    parser.add_argument("--band", type=_band_number, default=None, metavar="N", help=_BAND_HELP)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(f"scoutgcs.cli.{name}").register(sub)
@@ -79,7 +80,25 @@ def build_parser() -> argparse.ArgumentParser:
                 metavar="N",
                 help=f"map size budget in cells (default {MAX_MAP_CELLS:,})",
             )
+            leaf.add_argument(
+                "--band", type=_band_number, default=argparse.SUPPRESS, metavar="N", help=_BAND_HELP
+            )
     return parser
+
+
+_BAND_HELP = "the band of a multi-band GeoTIFF that holds the heights (1-based)"
+
+
+def _band_number(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a band number (1, 2, ...), got {text!r}"
+        ) from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a band number from 1, got {value}")
+    return value
 
 
 _NO_MAP_COMMANDS = frozenset({"upload", "download", "clear", "fake-autopilot", "link-proxy"})
@@ -220,6 +239,15 @@ def _handle_sigterm() -> Any:
 
 
 def _run_command(args: argparse.Namespace) -> int:
+    if args.band is not None:
+        from scoutgcs.geodata.geotiff import raster_band
+
+        with raster_band(args.band):
+            return _within_budget(args)
+    return _within_budget(args)
+
+
+def _within_budget(args: argparse.Namespace) -> int:
     if args.max_cells == MAX_MAP_CELLS:  # the default: no need to import the map package
         return int(args.func(args) or 0)
     from scoutgcs.maps.budget import map_cell_budget

@@ -24,6 +24,7 @@ __all__ = [
     "LabelledPoint",
     "check_cell_budget",
     "grid_lonlat_bounds",
+    "intersect_grids",
     "local_grid",
     "rectangle_outline",
 ]
@@ -76,15 +77,38 @@ def grid_lonlat_bounds(grid: GridSpec, frame: EnuFrame) -> tuple[float, float, f
 
 def _inscribed(outline_enu: FloatArray) -> tuple[FloatArray, FloatArray]:
     """The largest axis-aligned box inside a source's outline (from :func:`rectangle_outline`:
-    bottom, right, top and left edges in turn). A raster in another CRS is slightly rotated in
-    ENU; its bounding box would add slivers of no data along every edge."""
+    its four edges in turn). A raster in another CRS is rotated in ENU (slightly in UTM, by up to
+    180 deg in a polar stereographic CRS, and a south-up raster's first edge is its north one);
+    its bounding box would add slivers of no data along every edge. Each edge is named by where
+    it lies in ENU, not by its place in the outline."""
     n = len(outline_enu) // 4
     if n * 4 != len(outline_enu) or n < 2:
         return outline_enu.min(axis=0), outline_enu.max(axis=0)
-    bottom, right, top, left = (outline_enu[k * n : (k + 1) * n] for k in range(4))
+    edges = [outline_enu[k * n : (k + 1) * n] for k in range(4)]
+    offsets = np.array([e.mean(axis=0) for e in edges])
+    offsets -= offsets.mean(axis=0)
+    bottom, top = edges[int(np.argmin(offsets[:, 1]))], edges[int(np.argmax(offsets[:, 1]))]
+    left, right = edges[int(np.argmin(offsets[:, 0]))], edges[int(np.argmax(offsets[:, 0]))]
     lo = np.array([left[:, 0].max(), bottom[:, 1].max()])
     hi = np.array([right[:, 0].min(), top[:, 1].min()])
     return lo, hi
+
+
+def _window_in_outline(
+    outline_enu: FloatArray, lo: FloatArray | None, hi: FloatArray | None
+) -> tuple[FloatArray, FloatArray] | None:
+    """The bounding box of the part of the outline inside the window [lo, hi] (the whole
+    outline without one): where no axis-aligned box fits inside a strongly rotated source, its
+    corners beyond the data are read as unknown, the safe reading. None: they do not meet."""
+    from shapely.geometry import Polygon, box
+
+    shape = Polygon(outline_enu).buffer(0)
+    if lo is not None and hi is not None:
+        shape = shape.intersection(box(lo[0], lo[1], hi[0], hi[1]))
+    if shape.is_empty or shape.area <= 0.0:
+        return None
+    x0, y0, x1, y1 = shape.bounds
+    return np.array([x0, y0]), np.array([x1, y1])
 
 
 def check_cell_budget(shape: tuple[int, int], resolution_m: float, source: str) -> None:
@@ -114,21 +138,41 @@ def local_grid(
     lon, lat = source_outline_lonlat
     outline = frame.lonlat2enu(lon, lat)[..., :2]
     lo, hi = _inscribed(outline)
+    want_lo: FloatArray | None = None
+    want_hi: FloatArray | None = None
     if request.area_lonlat:
         a = np.asarray(request.area_lonlat, dtype=np.float64)
         pts = frame.lonlat2enu(a[:, 0], a[:, 1])[:, :2]
-        lo, hi = np.maximum(lo, pts.min(axis=0)), np.minimum(hi, pts.max(axis=0))
+        want_lo, want_hi = pts.min(axis=0), pts.max(axis=0)
     elif request.points:
         p = np.asarray([(pt[1], pt[2]) for pt in request.points], dtype=np.float64)
         pts = frame.lonlat2enu(p[:, 0], p[:, 1])[:, :2]
         margin = request.margin_m
-        lo = np.maximum(lo, pts.min(axis=0) - margin)
-        hi = np.minimum(hi, pts.max(axis=0) + margin)
+        want_lo, want_hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
+    if want_lo is not None and want_hi is not None:
+        lo, hi = np.maximum(lo, want_lo), np.minimum(hi, want_hi)
     if not np.all(hi > lo):
-        raise MapError(f"{source}: the requested area does not overlap the map")
+        found = _window_in_outline(outline, want_lo, want_hi)
+        if found is None:
+            raise MapError(f"{source}: the requested area does not overlap the map")
+        lo, hi = found
     res = resolution_m
     # Cells on the lattice of the local frame, all inside [lo, hi]: none reaches beyond the data.
     origin = np.ceil(lo / res - 1e-9) * res + 0.0  # + 0.0: no "-0" in map info
     shape = tuple(max(1, math.floor((hi[k] - origin[k]) / res + 1e-9)) for k in (0, 1))
     check_cell_budget((int(shape[0]), int(shape[1])), res, source)
     return GridSpec((int(shape[0]), int(shape[1])), res, (float(origin[0]), float(origin[1])))
+
+
+def intersect_grids(a: GridSpec, b: GridSpec, source: str) -> GridSpec:
+    """The cells two grids on one lattice (the same frame and resolution) share."""
+    res = a.resolution_m
+    lo = np.maximum(np.asarray(a.origin_m), np.asarray(b.origin_m))
+    hi = np.minimum(
+        np.asarray(a.origin_m) + np.asarray(a.shape) * res,
+        np.asarray(b.origin_m) + np.asarray(b.shape) * res,
+    )
+    shape = tuple(round(float(hi[k] - lo[k]) / res) for k in (0, 1))
+    if min(shape) < 1:
+        raise MapError(f"{source}: does not overlap the area the plan needs")
+    return GridSpec((shape[0], shape[1]), res, (float(lo[0]), float(lo[1])))

@@ -9,155 +9,135 @@ reading) onto the local ENU grid, over a ``--ground`` DTM or flat ground.
 from __future__ import annotations
 
 import json
-import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from scoutgcs.config import (
     BUILDING_DEFAULT_HEIGHT_M,
-    BUILDING_LEVEL_HEIGHT_M,
     DEFAULT_MAP_RESOLUTION_M,
     FOOTPRINT_MARGIN_M,
 )
 from scoutgcs.errors import MapError
 from scoutgcs.geodata.area import GeoRequest, grid_lonlat_bounds, local_grid, rectangle_outline
-from scoutgcs.geodata.georef import EnuFrame
+from scoutgcs.geodata.buildings import Building, Tally, building_height, polygonal
+from scoutgcs.geodata.georef import (
+    EnuFrame,
+    check_lonlat_deg,
+    crs2lonlat,
+    unwrap_lon_deg,
+    western_edge_deg,
+)
 from scoutgcs.maps.base import MapGeoref, ObstacleMap
 from scoutgcs.trajectory import FloatArray, GridSpec
 
-if TYPE_CHECKING:
-    from shapely.geometry.base import BaseGeometry
-
-__all__ = ["FOOTPRINT_SUFFIXES", "Building", "load_footprints", "read_buildings"]
+__all__ = [
+    "FOOTPRINT_SUFFIXES",
+    "Building",
+    "FootprintRead",
+    "load_footprints",
+    "read_buildings",
+    "read_footprints",
+]
 
 FOOTPRINT_SUFFIXES = (".geojson", ".osm")
-_NUMBER = re.compile(r"^\s*([0-9]+(?:\.[0-9]*)?)\s*(m|metres|meters)?\s*$")
 _OUTLINE_POINTS = 16
 
 
-@dataclass(frozen=True)
-class Building:
-    """One footprint in WGS84 (shapely geometry, x = lon, y = lat) and its height above ground."""
+def _geojson_crs(doc: dict[str, Any], src: str) -> Any:
+    """The pre-RFC 7946 ``crs`` member's CRS, when it names one other than WGS84 degrees."""
+    from scoutgcs.geodata.georef import parse_crs
 
-    footprint: BaseGeometry
-    height_m: float
-    defaulted: bool
-    """True when the source gave neither a height nor a level count."""
-
-
-def _height(tags: dict[str, Any]) -> tuple[float, bool]:
-    for key, factor in (("height", 1.0), ("building:levels", BUILDING_LEVEL_HEIGHT_M)):
-        value = tags.get(key)
-        if isinstance(value, bool) or value is None:
-            continue
-        if isinstance(value, int | float) and math.isfinite(value) and value > 0:
-            return float(value) * factor, False
-        match = _NUMBER.match(str(value))
-        if match and float(match.group(1)) > 0:
-            return float(match.group(1)) * factor, False
-    return BUILDING_DEFAULT_HEIGHT_M, True
+    member = doc.get("crs")
+    if not isinstance(member, dict):
+        return None
+    name = (member.get("properties") or {}).get("name") if member.get("type") == "name" else None
+    if not isinstance(name, str):
+        return None
+    crs = parse_crs(name, f"{src}: crs {name!r}")
+    return None if crs.is_geographic else crs
 
 
-def _geojson_buildings(text: str, src: str) -> list[Building]:
+def _geojson_buildings(text: str, src: str) -> tuple[list[Building], Tally]:
+    import shapely
     from shapely.geometry import shape
 
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise MapError(f"{src}: not valid GeoJSON ({exc.msg} at line {exc.lineno})") from None
+    except RecursionError:
+        raise MapError(f"{src}: not valid GeoJSON (nested too deeply)") from None
     if not isinstance(doc, dict):
         raise MapError(f"{src}: GeoJSON must be an object (FeatureCollection or Feature)")
+    projected = _geojson_crs(doc, src)
     features = doc.get("features") if doc.get("type") == "FeatureCollection" else [doc]
+    tally = Tally()
     out: list[Building] = []
     for i, feature in enumerate(features if isinstance(features, list) else []):
-        if not isinstance(feature, dict):
-            continue
-        geometry = feature.get("geometry")
+        geometry = feature.get("geometry") if isinstance(feature, dict) else None
         if not isinstance(geometry, dict) or geometry.get("type") not in (
             "Polygon",
             "MultiPolygon",
         ):
+            tally.ignored += 1
             continue
+        assert isinstance(feature, dict)
+        ident = feature.get("id")
+        name = f"feature {i}" + (f" (id {ident!r})" if isinstance(ident, str | int) else "")
         try:
             geom = shape(geometry)
-        except (ValueError, TypeError, AttributeError) as exc:
-            raise MapError(f"{src}: feature {i}: unreadable polygon ({exc})") from None
+        except (ValueError, TypeError, AttributeError, IndexError) as exc:
+            raise MapError(f"{src}: {name}: unreadable polygon ({exc})") from None
+        if projected is not None:
+            geom = shapely.transform(geom, lambda c: np.stack(crs2lonlat(projected, *c.T), -1))
+        coords = shapely.get_coordinates(geom)
+        check_lonlat_deg(coords[:, 0], coords[:, 1], f"{src}: {name}")
         props = feature.get("properties") or {}
-        height, defaulted = _height(props if isinstance(props, dict) else {})
-        out.append(Building(geom, height, defaulted))
-    return out
+        height = building_height(props if isinstance(props, dict) else {}, f"{src}: {name}")
+        valid = polygonal(geom, name, tally)
+        if valid is not None:
+            out.append(Building(valid, *height, name=name))
+    return out, tally
 
 
-def _osm_buildings(text: str, src: str) -> list[Building]:
-    import xml.etree.ElementTree as ET
+@dataclass(frozen=True)
+class FootprintRead:
+    """The buildings of a file and the reader's account of them."""
 
-    from shapely.geometry import Polygon
-    from shapely.ops import unary_union
-
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise MapError(f"{src}: not valid OSM XML ({exc})") from None
-    nodes = {
-        n.get("id"): (float(n.get("lon", "nan")), float(n.get("lat", "nan")))
-        for n in root.iter("node")
-    }
-
-    def tags(el: ET.Element) -> dict[str, str]:
-        return {t.get("k", ""): t.get("v", "") for t in el.findall("tag")}
-
-    def ring(way: ET.Element) -> Polygon | None:
-        refs = [nd.get("ref") for nd in way.findall("nd")]
-        if len(refs) < 4 or refs[0] != refs[-1] or any(r not in nodes for r in refs):
-            return None
-        poly = Polygon([nodes[r] for r in refs])
-        return poly if poly.is_valid and poly.area > 0 else None
-
-    ways = {w.get("id"): w for w in root.iter("way")}
-    out: list[Building] = []
-    for way in ways.values():
-        t = tags(way)
-        if t.get("building", "no") != "no":
-            poly = ring(way)
-            if poly is not None:
-                out.append(Building(poly, *_height(t)))
-    for rel in root.iter("relation"):
-        t = tags(rel)
-        if t.get("type") != "multipolygon" or t.get("building", "no") == "no":
-            continue
-        parts: dict[str, list[Polygon]] = {"outer": [], "inner": []}
-        for member in rel.findall("member"):
-            found = ways.get(member.get("ref"))
-            role = member.get("role", "outer") or "outer"
-            poly = ring(found) if found is not None else None
-            if poly is not None and role in parts:
-                parts[role].append(poly)
-        if parts["outer"]:
-            geom = unary_union(parts["outer"]).difference(unary_union(parts["inner"]))
-            out.append(Building(geom, *_height(t)))
-    return out
+    buildings: list[Building]
+    summary: str
+    """``read 1,204 buildings, 3 repaired (...), 0 dropped``."""
 
 
-def read_buildings(path: Path) -> list[Building]:
+def read_footprints(path: Path) -> FootprintRead:
     """The building footprints of a GeoJSON or OSM file; MapError if there are none."""
+    from scoutgcs.geodata.osm import osm_buildings
+
     src = str(path)
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise MapError(f"{src}: cannot read building footprints ({exc})") from None
     if path.suffix.lower() == ".osm":
-        buildings = _osm_buildings(text, src)
+        buildings, tally = osm_buildings(text, src)
         what = "closed building ways or multipolygons"
     else:
-        buildings = _geojson_buildings(text, src)
+        buildings, tally = _geojson_buildings(text, src)
         what = "Polygon or MultiPolygon features"
     if not buildings:
-        raise MapError(f"{src}: no building footprints ({what}) in the file")
-    return buildings
+        dropped = tally.summary(0) if tally.dropped else ""
+        raise MapError(
+            f"{src}: no building footprints ({what}) in the file" + (f": {dropped}" * bool(dropped))
+        )
+    return FootprintRead(buildings, f"{src}: {tally.summary(len(buildings))}")
+
+
+def read_buildings(path: Path) -> list[Building]:
+    """The building footprints of a GeoJSON or OSM file; MapError if there are none."""
+    return read_footprints(path).buildings
 
 
 def _extent_outline(
@@ -165,8 +145,17 @@ def _extent_outline(
 ) -> tuple[EnuFrame, tuple[FloatArray, FloatArray]]:
     """A frame at the south-west corner of buildings and points plus the margin, and that box's
     outline in WGS84 (footprints do not end the world: the map extends around them)."""
-    lon0, lat0, lon1, lat1 = np.array([b.footprint.bounds for b in buildings]).T
-    lons = [*lon0, *lon1, *(p[1] for p in request.points)]
+    import shapely
+
+    coords = [shapely.get_coordinates(b.footprint) for b in buildings]
+    all_lon = np.concatenate([c[:, 0] for c in coords] + [np.array([p[1] for p in request.points])])
+    # Longitudes continue across the antimeridian: 179.99 and -179.99 are 2 km apart, not 40,000.
+    west = western_edge_deg(all_lon)
+    lon0 = [float(unwrap_lon_deg(c[:, 0], west).min()) for c in coords]
+    lon1 = [float(unwrap_lon_deg(c[:, 0], west).max()) for c in coords]
+    lat0 = [float(c[:, 1].min()) for c in coords]
+    lat1 = [float(c[:, 1].max()) for c in coords]
+    lons = [*lon0, *lon1, *(float(unwrap_lon_deg(np.array(p[1]), west)) for p in request.points)]
     lats = [*lat0, *lat1, *(p[2] for p in request.points)]
     frame = EnuFrame(min(lats), min(lons))
     corners = frame.lonlat2enu(np.array([min(lons), max(lons)]), np.array([min(lats), max(lats)]))
@@ -207,18 +196,25 @@ def rasterise_heights(buildings: list[Building], grid: GridSpec, frame: EnuFrame
 
 def load_footprints(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
     """Buildings of ``path`` rasterised onto a local ENU grid (over ``request.ground`` if given)."""
-    from scoutgcs.geodata.geotiff import ground_at, ground_on_grid
+    from scoutgcs.geodata.geotiff import (
+        check_ground_covers,
+        ground_at,
+        ground_on_grid,
+        within_ground,
+    )
 
     req = request or GeoRequest()
     src = str(path)
-    buildings = read_buildings(path)
+    found = read_footprints(path)
+    buildings = found.buildings
     sw, outline = _extent_outline(buildings, req)
     home_lon, home_lat = (
         req.home_lonlat if req.home_lonlat is not None else (sw.lon_deg, sw.lat_deg)
     )
-    notes: list[str] = []
+    notes: list[str] = [found.summary]
     home_alt = 0.0
     if req.ground is not None:
+        check_ground_covers(req.ground, req)
         at_home = ground_at(req.ground, home_lon, home_lat)
         home_alt = float(at_home.values[0]) if at_home.valid[0] else 0.0
     else:
@@ -226,18 +222,23 @@ def load_footprints(path: Path, request: GeoRequest | None = None) -> ObstacleMa
     frame = EnuFrame(home_lat, home_lon, home_alt)
     res = req.resolution_m or DEFAULT_MAP_RESOLUTION_M
     grid = local_grid(frame, outline, req, res, src)
+    if req.ground is not None:
+        grid = within_ground(req.ground, grid, frame, req, notes)
     heights = rasterise_heights(buildings, grid, frame)
     ground = None
     if req.ground is not None:
         sampled = ground_on_grid(req.ground, grid, frame, src)
         if not sampled.valid.all():
-            raise MapError(f"{req.ground}: the ground model does not cover the whole area of {src}")
+            raise MapError(
+                f"{req.ground}: the ground model has no data (nodata) in "
+                f"{int(np.count_nonzero(~sampled.valid)):,} cells of the area of {src}"
+            )
         ground = sampled.values - home_alt
     defaulted = sum(b.defaulted for b in buildings)
     if defaulted:
         notes.append(
-            f"{src}: {defaulted} of {len(buildings)} buildings have no height or building:levels; "
-            f"taken as {BUILDING_DEFAULT_HEIGHT_M:g} m"
+            f"{src}: {defaulted} of {len(buildings)} buildings have no height or building:levels "
+            f"tag; taken as {BUILDING_DEFAULT_HEIGHT_M:g} m"
         )
     geo = MapGeoref(
         lat_deg=home_lat,

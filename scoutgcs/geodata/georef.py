@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from scoutgcs.config import GEO_LATTICE_CELLS
-from scoutgcs.errors import MapError
+from scoutgcs.errors import CoordinateError, MapError
 from scoutgcs.trajectory import FloatArray, GridSpec
 
 if TYPE_CHECKING:
@@ -22,15 +22,70 @@ if TYPE_CHECKING:
 
 __all__ = [
     "EnuFrame",
+    "check_lonlat_deg",
     "crs2lonlat",
     "crs_label",
     "grid_centres_in_crs",
     "lonlat2crs",
     "parse_crs",
+    "unwrap_lon_deg",
+    "western_edge_deg",
 ]
 
 WGS84_3D = "EPSG:4979"
 """Geodetic WGS84 with ellipsoidal height: the frame the ENU conversion starts from."""
+
+
+LON_MAX_DEG = 360.0
+"""Longitudes up to 360 deg (the 0..360 convention) are accepted and read modulo 360."""
+
+
+def check_lonlat_deg(lon_deg: FloatArray, lat_deg: FloatArray, where: str) -> None:
+    """Refuse coordinates that cannot be WGS84 degrees, in one line naming the likely cause:
+    projected metres, [lat, lon] order, or a value out of range. ``where`` names the feature."""
+    lon = np.asarray(lon_deg, dtype=np.float64).ravel()
+    lat = np.asarray(lat_deg, dtype=np.float64).ravel()
+    if lon.size == 0:
+        return
+    bad_value = ~(np.isfinite(lon) & np.isfinite(lat))
+    if bad_value.any():
+        i = int(np.argmax(bad_value))
+        raise CoordinateError(f"{where}: coordinate ({lon[i]!r}, {lat[i]!r}) is not a number")
+    off = (np.abs(lat) > 90.0) | (lon < -180.0) | (lon > LON_MAX_DEG)
+    if not off.any():
+        return
+    i = int(np.argmax(off))
+    x, y = float(lon[i]), float(lat[i])
+    if max(abs(x), abs(y)) > 1000.0:
+        cause = (
+            "these look like projected metres, not degrees; GeoJSON and OSM are WGS84 "
+            "longitude, latitude (RFC 7946): reproject to EPSG:4326 (e.g. ogr2ogr -t_srs EPSG:4326)"
+        )
+    elif abs(y) > 90.0 and abs(x) <= 90.0:
+        cause = (
+            f"latitude {y:g} is beyond +-90; if the positions are [latitude, longitude], swap "
+            "them: GeoJSON and OSM give longitude first"
+        )
+    else:
+        cause = "expected longitude -180..180 and latitude -90..90 degrees"
+    raise CoordinateError(f"{where}: coordinate (lon {x:g}, lat {y:g}) is out of range: {cause}")
+
+
+def western_edge_deg(lon_deg: FloatArray) -> float:
+    """The western end of the shortest arc of longitude holding every ``lon_deg``: data that
+    straddles the antimeridian (179.9 and -179.9) starts at 179.9, not at -179.9."""
+    lon = np.unique(np.mod(np.asarray(lon_deg, dtype=np.float64).ravel(), 360.0))
+    if lon.size < 2:
+        return float(lon[0]) if lon.size else 0.0
+    gaps = np.diff(np.concatenate([lon, lon[:1] + 360.0]))
+    west = float(lon[(int(np.argmax(gaps)) + 1) % lon.size])
+    return west - 360.0 if west > 180.0 else west
+
+
+def unwrap_lon_deg(lon_deg: FloatArray, west_deg: float) -> FloatArray:
+    """``lon_deg`` moved by whole turns into [west_deg, west_deg + 360): continuous across 180."""
+    lon = np.asarray(lon_deg, dtype=np.float64)
+    return np.asarray(west_deg + np.mod(lon - west_deg, 360.0), dtype=np.float64)
 
 
 def parse_crs(value: object, source: str) -> CRS:
@@ -65,13 +120,22 @@ def crs2lonlat(crs: CRS, x: FloatArray, y: FloatArray) -> tuple[FloatArray, Floa
     return np.asarray(lon, dtype=np.float64), np.asarray(lat, dtype=np.float64)
 
 
-def lonlat2crs(crs: CRS, lon_deg: FloatArray, lat_deg: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """WGS84 longitude and latitude in degrees to coordinates in ``crs``."""
+def lonlat2crs(
+    crs: CRS, lon_deg: FloatArray, lat_deg: FloatArray, lon_west_deg: float | None = None
+) -> tuple[FloatArray, FloatArray]:
+    """WGS84 longitude and latitude in degrees to coordinates in ``crs``.
+
+    In a geographic ``crs`` the longitude is taken by whole turns into [lon_west_deg,
+    lon_west_deg + 360) when that is given: a raster from 179.9 to 180.1 holds -179.95 at 180.05.
+    """
     from pyproj import Transformer
 
     t = Transformer.from_crs("EPSG:4326", crs, always_xy=True)
     x, y = t.transform(np.asarray(lon_deg, float), np.asarray(lat_deg, float))
-    return np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64)
+    if lon_west_deg is not None and crs.is_geographic:
+        x = unwrap_lon_deg(x, lon_west_deg)
+    return x, np.asarray(y, dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -127,7 +191,9 @@ class EnuFrame:
         )
 
 
-def grid_centres_in_crs(grid: GridSpec, frame: EnuFrame, crs: CRS) -> tuple[FloatArray, FloatArray]:
+def grid_centres_in_crs(
+    grid: GridSpec, frame: EnuFrame, crs: CRS, lon_west_deg: float | None = None
+) -> tuple[FloatArray, FloatArray]:
     """Coordinates in ``crs`` of every cell centre of ``grid`` (ENU at ``frame``), ``[ix, iy]``.
 
     Only a lattice every ``GEO_LATTICE_CELLS`` cells goes through PROJ; the centres in between are
@@ -141,7 +207,7 @@ def grid_centres_in_crs(grid: GridSpec, frame: EnuFrame, crs: CRS) -> tuple[Floa
     cx, cy = np.meshgrid(lx, ly, indexing="ij")
     centres = grid.cell2metres(np.stack([cx, cy], axis=-1))
     lon, lat, _ = frame.enu2lonlat(centres)
-    x_crs, y_crs = lonlat2crs(crs, lon, lat)
+    x_crs, y_crs = lonlat2crs(crs, lon, lat, lon_west_deg)
     return _bilinear_from_lattice(x_crs, nx, ny, step), _bilinear_from_lattice(y_crs, nx, ny, step)
 
 

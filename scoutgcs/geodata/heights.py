@@ -33,11 +33,15 @@ class RasterHeights:
         self._stack = ExitStack()
         self._ds: DatasetReader = self._stack.enter_context(open_raster(self.path, "DEM"))
         self._crs: CRS = parse_crs(self._ds.crs, str(self.path))
+        bounds = self._ds.bounds
+        self._west_deg = min(bounds.left, bounds.right) if self._crs.is_geographic else None
 
     def __call__(self, lat_deg: FloatArray, lon_deg: FloatArray) -> FloatArray:
         from scoutgcs.geodata.geotiff import sample_raster
 
-        x, y = lonlat2crs(self._crs, np.asarray(lon_deg, float), np.asarray(lat_deg, float))
+        x, y = lonlat2crs(
+            self._crs, np.asarray(lon_deg, float), np.asarray(lat_deg, float), self._west_deg
+        )
         found = sample_raster(self._ds, x, y, bilinear=True)
         return np.where(found.valid, found.values, np.nan)
 

@@ -21,12 +21,15 @@ from scoutgcs.config import (
     DEFAULT_MAP_RESOLUTION_M,
     GEO_MIN_OBSTACLE_M,
     LIDAR_GROUND_CLASS,
+    LIDAR_MAX_ABOVE_GROUND_M,
     LIDAR_MIN_GAP_M,
+    LIDAR_NOISE_CLASSES,
 )
 from scoutgcs.errors import MapError
 from scoutgcs.geodata.area import GeoRequest, grid_lonlat_bounds, local_grid, rectangle_outline
 from scoutgcs.geodata.georef import EnuFrame, crs2lonlat, crs_label, parse_crs
 from scoutgcs.maps.base import UNBOUNDED_HEIGHT_M, MapGeoref, ObstacleMap
+from scoutgcs.maps.budget import check_map_cells
 from scoutgcs.trajectory import FloatArray
 
 if TYPE_CHECKING:
@@ -85,9 +88,12 @@ def load_lidar(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
     req = request or GeoRequest()
     src = str(path)
     las, crs = _read(path)
-    x, y, z = (np.asarray(v, dtype=np.float64) for v in (las.x, las.y, las.z))
-    is_ground = np.asarray(las.classification) == LIDAR_GROUND_CLASS
-    first = np.asarray(las.return_number) <= 1
+    classes = np.asarray(las.classification)
+    signal = ~np.isin(classes, LIDAR_NOISE_CLASSES)
+    x, y, z = (np.asarray(v, dtype=np.float64)[signal] for v in (las.x, las.y, las.z))
+    is_ground = classes[signal] == LIDAR_GROUND_CLASS
+    first = np.asarray(las.return_number)[signal] <= 1
+    read_count, noise_count = len(classes), int(np.count_nonzero(~signal))
     lon, lat = crs2lonlat(crs, x, y)
     if req.home_lonlat is not None:
         home_lon, home_lat = req.home_lonlat
@@ -106,6 +112,7 @@ def load_lidar(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
     xy = frame.lonlat2enu(lon, lat)[:, :2]
     cells = np.floor((xy - np.asarray(grid.origin_m)) / res).astype(np.int64)
     inside = np.all((cells >= 0) & (cells < np.asarray(grid.shape)), axis=1)
+    outside_count = int(np.count_nonzero(~inside))
     cells, z, is_ground, first = cells[inside], z[inside], is_ground[inside], first[inside]
     flat = np.ravel_multi_index((cells[:, 0], cells[:, 1]), grid.shape)
     n = grid.shape[0] * grid.shape[1]
@@ -121,6 +128,13 @@ def load_lidar(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
         raise MapError(f"{src}: no ground points in the requested area")
     idx = distance_transform_edt(~known_ground, return_distances=False, return_indices=True)
     ground = ground_low[idx[0], idx[1]]
+    # A return far above its ground (a bird, a cloud, multipath) is no structure: dropped and
+    # counted, or one point 10 km up would stretch every 3D column to 10 km.
+    outlier = ~is_ground & (z - ground.ravel()[flat] > LIDAR_MAX_ABOVE_GROUND_M)
+    outlier_count = int(np.count_nonzero(outlier))
+    if outlier_count:
+        keep = ~outlier
+        flat, z, is_ground, first = flat[keep], z[keep], is_ground[keep], first[keep]
     surface = reduce(z, first | is_ground, np.maximum, -np.inf)
     lowest_object = reduce(z, ~is_ground, np.minimum, np.inf)
     ground_seen = reduce(z, is_ground, np.maximum, -np.inf)
@@ -131,7 +145,13 @@ def load_lidar(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
     overhang = (top_m > 0) & np.isfinite(ground_seen) & (gap_m >= LIDAR_MIN_GAP_M)
     unknown = ~any_return
     heights = np.where(unknown, UNBOUNDED_HEIGHT_M, top_m)
-    occupancy = _occupancy(top_m, gap_m, overhang, unknown, res) if overhang.any() else None
+    occupancy = _occupancy(top_m, gap_m, overhang, unknown, res, src) if overhang.any() else None
+    notes = (
+        f"{src}: read {read_count:,} points: {read_count - noise_count - outlier_count:,} used "
+        f"({outside_count:,} of them outside the area), {noise_count:,} noise (ASPRS class "
+        f"{'/'.join(map(str, LIDAR_NOISE_CLASSES))}) dropped, {outlier_count:,} more than "
+        f"{LIDAR_MAX_ABOVE_GROUND_M:g} m above the ground dropped",
+    )
     geo = MapGeoref(
         lat_deg=home_lat,
         lon_deg=home_lon,
@@ -150,15 +170,23 @@ def load_lidar(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
         source=src,
         ground_m=ground - float(home_ground),
         geo=geo,
+        notes=notes,
     )
 
 
 def _occupancy(
-    top_m: FloatArray, gap_m: FloatArray, overhang: np.ndarray, unknown: np.ndarray, z_res: float
+    top_m: FloatArray,
+    gap_m: FloatArray,
+    overhang: np.ndarray,
+    unknown: np.ndarray,
+    z_res: float,
+    src: str,
 ) -> FloatArray:
     """Voxels from the ground up: solid from the ground (or, under an overhang, from its
-    underside) to the top; unknown columns are unknown all the way (p = 0.5)."""
+    underside) to the top; unknown columns are unknown all the way (p = 0.5). The layers count
+    against the map budget before anything is allocated."""
     layers = max(1, math.ceil(float(np.max(top_m)) / z_res))
+    check_map_cells(src, (*top_m.shape, layers), "the 3D grid")
     k = (np.arange(layers) + 0.5) * z_res
     bottom = np.where(overhang, gap_m, 0.0)[:, :, None]
     solid = (k[None, None, :] >= bottom - z_res / 2) & (k[None, None, :] <= top_m[:, :, None])
