@@ -70,7 +70,8 @@ class Tally:
         dropped = sum(len(v) for v in self.dropped.values())
         ignored = f"; {self.ignored:,} features that are not buildings ignored" * bool(self.ignored)
         return (
-            f"read {buildings:,} buildings, {repaired:,} repaired{self._detail(self.repaired)}, "
+            f"read {buildings:,} building{'s' * (buildings != 1)}, "
+            f"{repaired:,} repaired{self._detail(self.repaired)}, "
             f"{dropped:,} dropped{self._detail(self.dropped)}{ignored}"
         )
 

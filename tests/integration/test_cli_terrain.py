@@ -185,7 +185,10 @@ def test_origin_with_a_georeferenced_map_is_refused(
             ["--coords", "wgs84", "--start", "47.0,8.0", "--target", "47.3850,8.5500"],
             "outside the raster",
         ),
-        (["--start", "30,150", "--target", "300,300", "--ground", "FAR"], "is outside the ground model"),
+        (
+            ["--start", "30,150", "--target", "300,300", "--ground", "FAR"],
+            "is outside the ground model",
+        ),
     ],
 )
 def test_bad_terrain_input_is_one_line_exit_3(

@@ -26,7 +26,13 @@ def _ground_z(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return 400.0 + 0.1 * x + 0.05 * y
 
 
-def write_cloud(path: Path, *, ground_class: int = 2, crs: bool = True) -> Path:
+def write_cloud(
+    path: Path,
+    *,
+    ground_class: int = 2,
+    crs: bool = True,
+    extra: tuple[tuple[float, float, float, int], ...] = (),
+) -> Path:
     """A 120 m square: sloping ground, a building seen only from above (roof returns), a bridge
     deck with ground returns beneath it, and a 10 m hole with no returns at all."""
     import laspy
@@ -54,6 +60,8 @@ def write_cloud(path: Path, *, ground_class: int = 2, crs: bool = True) -> Path:
     bxs, bys = dx0 + (dx1 - dx0) * u, dy0 + (dy1 - dy0) * v
     deck = _ground_z(bxs, bys) + rng.uniform(d_lo, d_hi, len(u))
     pts.append((bxs, bys, deck, 17, 1))  # class 17: bridge deck
+    for ex, ey, ez, ec in extra:  # (x, y in m from the SW corner, z AMSL, class)
+        pts.append((np.array([ex]), np.array([ey]), np.array([ez]), ec, 1))
     xs = np.concatenate([p[0] for p in pts]) + WEST
     ys = np.concatenate([p[1] for p in pts]) + SOUTH
     zs = np.concatenate([p[2] for p in pts])
@@ -160,3 +168,31 @@ def test_a_ground_model_beside_a_point_cloud_is_refused(cloud: Path, tmp_path: P
 
     with pytest.raises(MapError, match="brings its own ground"):
         load_georeferenced(cloud, GeoRequest(ground=tmp_path / "dtm.tif"))
+
+
+def test_noise_classes_and_returns_far_above_the_ground_are_dropped_and_counted(
+    tmp_path: Path,
+) -> None:
+    ground = float(_ground_z(np.array([60.0]), np.array([60.0]))[0])
+    extra = (
+        (60.0, 60.0, ground + 2000.0, 18),  # high noise
+        (20.0, 80.0, ground - 500.0, 7),  # low noise
+        (90.0, 40.0, ground + 2000.0, 1),  # unclassified, 2 km up: an outlier
+    )
+    m = load_map(write_cloud(tmp_path / "noisy.las", extra=extra))
+    assert m.occupancy is not None
+    assert m.occupancy.shape[2] * m.z_resolution_m <= 20.0  # the bridge and the roof, not 2 km
+    (note,) = [n for n in m.notes if "points:" in n]
+    assert "2 noise (ASPRS class 7/18) dropped" in note
+    assert "1 more than 1000 m above the ground dropped" in note
+    assert np.nanmax(np.where(np.isinf(m.heightmap_m), np.nan, m.heightmap_m)) < 20.0
+
+
+def test_the_layers_of_a_3d_grid_count_against_the_map_budget(cloud: Path) -> None:
+    from scoutgcs.maps.budget import map_cell_budget
+
+    flat = load_map(cloud)
+    assert flat.occupancy is not None
+    nx, ny, layers = flat.occupancy.shape
+    with map_cell_budget(nx * ny * (layers - 1)), pytest.raises(MapError, match="the 3D grid"):
+        load_map(cloud)
