@@ -3,6 +3,7 @@ degrees, data across the antimeridian. No obstacle may vanish without the reader
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 
@@ -90,7 +91,7 @@ def test_only_buildings_without_a_height_tag_are_said_to_have_none(tmp_path: Pat
 
 def _sample_legs(waypoints: np.ndarray, step_m: float = 0.1) -> np.ndarray:
     out = [waypoints[:1]]
-    for a, b in zip(waypoints[:-1], waypoints[1:], strict=True):
+    for a, b in itertools.pairwise(waypoints):
         n = max(2, int(np.ceil(np.linalg.norm(b[:2] - a[:2]) / step_m)) + 1)
         t = np.linspace(0.0, 1.0, n)[:, None]
         out.append(a + (b - a) * t)
@@ -239,7 +240,7 @@ def test_buildings_either_side_of_the_antimeridian_make_one_small_map(tmp_path: 
     assert min(p[0] for p in east) < 0.0 < min(p[0] for p in west)
     path = _geojson(tmp_path / "fiji.geojson", [west, east], [{"height": 20}, {"height": 30}])
     m = load_map(path)
-    x0, y0, x1, y1 = m.bounds_m
+    x0, _, x1, _ = m.bounds_m
     assert 60.0 + 2 * 50.0 - 2.0 <= x1 - x0 <= 60.0 + 2 * 50.0 + 2.0
     assert _components(m) == 2 and set(np.unique(m.heightmap_m)) == {0.0, 20.0, 30.0}
 
