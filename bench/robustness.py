@@ -63,6 +63,8 @@ class Outcome:
     first_line: str
     limit_s: float
     limit_mb: float = MAX_RSS_MB
+    unsaid: bool = False
+    """The case names text its stderr must hold (what a reader dropped), and it is missing."""
 
     @property
     def ok(self) -> bool:
@@ -74,6 +76,7 @@ class Outcome:
             and self.seconds <= self.limit_s
             and self.rss_mb <= self.limit_mb
             and not self.litter
+            and not self.unsaid
         )
 
 
@@ -135,6 +138,7 @@ def run_case(case: Case, workdir: Path, timeout_s: float) -> Outcome:
         first_line=(lines[0] if lines else "")[:160],
         limit_s=limit_s,
         limit_mb=limit_mb,
+        unsaid=not all(text in stderr for text in case.expect_stderr),
     )
 
 
@@ -174,11 +178,12 @@ def summarise(outcomes: list[Outcome], vehicles: list[dict[str, Any]] | None, qu
         f"Fuzz corpus{' (--quick: every fifth case)' if quick else ''}: {len(outcomes)} malformed "
         f"inputs, each the real CLI in a subprocess. Pass = exit code 0/2/3/4, no traceback, one "
         f"stderr line on failure, <= {TIMEOUT_S:g} s, <= {MAX_RSS_MB:g} MB peak RSS, no temp files "
-        "left.",
+        "left, and where a case names what its reader must say (what it read, repaired and "
+        'dropped), that said ("unsaid" counts the cases where it was not).',
         "",
-        "| reader | cases | pass | tracebacks | multi-line | over time | over memory | exit codes "
-        "| p50 s | max s | max MB |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| reader | cases | pass | tracebacks | multi-line | over time | over memory | unsaid "
+        "| exit codes | p50 s | max s | max MB |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     by_reader: dict[str, list[Outcome]] = {}
     for outcome in outcomes:
@@ -192,6 +197,7 @@ def summarise(outcomes: list[Outcome], vehicles: list[dict[str, Any]] | None, qu
             f"| {sum(o.code != 0 and o.stderr_lines > 1 for o in group)} "
             f"| {sum(o.timed_out or o.seconds > o.limit_s for o in group)} "
             f"| {sum(o.rss_mb > o.limit_mb for o in group)} "
+            f"| {sum(o.unsaid for o in group)} "
             f"| {', '.join(f'{k}: {v}' for k, v in sorted(codes.items()))} "
             f"| {statistics.median(seconds):.2f} | {max(seconds):.2f} "
             f"| {max(o.rss_mb for o in group):.0f} |"

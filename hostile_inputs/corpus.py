@@ -81,6 +81,9 @@ class Case:
     """A stated longer limit for a legitimately large input (None: the bench's default)."""
     memory_limit_mb: float | None = None
     """A stated larger peak memory for a legitimately large input (None: the bench's default)."""
+    expect_stderr: tuple[str, ...] = ()
+    """Text the case's stderr must hold (a reader's account of what it dropped): without it the
+    case fails, however it ends, because something would have been dropped silently."""
 
     def materialise(self, directory: Path) -> None:
         directory.mkdir(parents=True, exist_ok=True)
@@ -658,6 +661,9 @@ def build_corpus(base: BaseFiles, seed: int = 0) -> list[Case]:
     cases += _path_specials(base.path_json)
     cases += _geojson_specials(base.geojson)
     cases += _mavproxy_text_cases()
+    from hostile_inputs.geodata import geodata_cases  # it builds on Case, defined here
+
+    cases += geodata_cases()
     return cases
 
 

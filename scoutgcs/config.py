@@ -174,6 +174,10 @@ FOOTPRINT_MARGIN_M = 50.0
 """Footprints loaded whole are mapped with this much open ground around them."""
 BUILDING_MAX_HEIGHT_M = 1000.0
 """A footprint height above this is refused as absurd (the tallest building stands 828 m)."""
+FOOTPRINT_REPAIR_MAX_VERTICES = 1000
+"""An invalid outline with more vertices than this is repaired as its convex hull (it covers the
+whole outline: the safe reading) instead of by ``make_valid``, which takes minutes on a ring that
+runs round the same nodes thousands of times."""
 FEET_TO_M = 0.3048
 """One international foot, for heights given as ``150 ft`` or ``150'``."""
 DSM_BELOW_DTM_TOLERANCE_M = 2.0

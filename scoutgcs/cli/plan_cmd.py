@@ -395,8 +395,6 @@ def _plan(args: argparse.Namespace) -> int:
         if args.json:
             print(json.dumps({"status": "invalid_input", "map": map_source, "error": str(exc)}))
         raise
-    for note in outcome.map.notes:
-        print(f"scoutgcs: warning: {note}", file=sys.stderr)
     summary: dict[str, Any] = {
         "status": outcome.status,
         "map": map_source,
@@ -410,6 +408,8 @@ def _plan(args: argparse.Namespace) -> int:
         if args.json:
             print(json.dumps(summary))
         raise outcome.error
+    for note in outcome.map.notes:  # after a failure the error is the one line
+        print(f"scoutgcs: warning: {note}", file=sys.stderr)
     planned = outcome.planned
     assert planned is not None
     origin = map_origin(planned.map, origin, bool(args.origin))

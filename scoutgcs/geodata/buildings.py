@@ -15,6 +15,7 @@ from scoutgcs.config import (
     BUILDING_DEFAULT_HEIGHT_M,
     BUILDING_LEVEL_HEIGHT_M,
     BUILDING_MAX_HEIGHT_M,
+    FOOTPRINT_REPAIR_MAX_VERTICES,
 )
 from scoutgcs.errors import MapError
 from scoutgcs.geodata.lengths import LengthError, parse_count, parse_length_m
@@ -68,7 +69,8 @@ class Tally:
         """``1,204 buildings, 3 repaired (...), 0 dropped``: the reader's one line."""
         repaired = sum(len(v) for v in self.repaired.values())
         dropped = sum(len(v) for v in self.dropped.values())
-        ignored = f"; {self.ignored:,} features that are not buildings ignored" * bool(self.ignored)
+        n = self.ignored
+        ignored = f"; {n:,} feature{'s' * (n != 1)} that are not buildings ignored" * bool(n)
         return (
             f"read {buildings:,} building{'s' * (buildings != 1)}, "
             f"{repaired:,} repaired{self._detail(self.repaired)}, "
@@ -111,6 +113,19 @@ def building_height(tags: dict[str, Any], name: str) -> tuple[float, bool]:
     return BUILDING_DEFAULT_HEIGHT_M, True
 
 
+def _revisits_a_vertex(geom: BaseGeometry) -> bool:
+    """A ring that passes a vertex twice is invalid; found in O(n log n), where GEOS' own
+    validity check takes seconds on a ring that runs round the same nodes thousands of times."""
+    import numpy as np
+    import shapely
+
+    for ring in shapely.get_rings(geom):
+        coords = shapely.get_coordinates(ring)[:-1]
+        if len(np.unique(coords, axis=0)) < len(coords):
+            return True
+    return False
+
+
 def polygonal(geom: BaseGeometry, name: str, tally: Tally) -> BaseGeometry | None:
     """``geom`` as a valid polygon or multipolygon: a self-intersecting outline is made valid
     (shapely ``make_valid``, counted as repaired); None when no area is left (counted dropped)."""
@@ -120,14 +135,19 @@ def polygonal(geom: BaseGeometry, name: str, tally: Tally) -> BaseGeometry | Non
     if geom.is_empty:
         tally.drop("with an empty outline", name)
         return None
-    if not geom.is_valid:
-        fixed = shapely.make_valid(geom)
-        parts = [p for p in shapely.get_parts(fixed) if isinstance(p, Polygon | MultiPolygon)]
-        geom = shapely.unary_union(parts) if parts else shapely.Polygon()
+    big = shapely.get_num_coordinates(geom) > FOOTPRINT_REPAIR_MAX_VERTICES
+    if (big and _revisits_a_vertex(geom)) or not geom.is_valid:
+        if big:
+            geom = geom.convex_hull
+            tally.repair("invalid outlines of many vertices taken as their convex hull", name)
+        else:
+            fixed = shapely.make_valid(geom)
+            parts = [p for p in shapely.get_parts(fixed) if isinstance(p, Polygon | MultiPolygon)]
+            geom = shapely.unary_union(parts) if parts else shapely.Polygon()
+            tally.repair("invalid (self-intersecting) outlines made valid", name)
         if geom.is_empty or geom.area <= 0.0:
             tally.drop("with an outline of no area", name)
             return None
-        tally.repair("invalid (self-intersecting) outlines made valid", name)
     if geom.area <= 0.0:
         tally.drop("with an outline of no area", name)
         return None

@@ -62,6 +62,7 @@ def _geojson_crs(doc: dict[str, Any], src: str) -> Any:
 
 def _geojson_buildings(text: str, src: str) -> tuple[list[Building], Tally]:
     import shapely
+    from shapely.errors import GEOSException
     from shapely.geometry import shape
 
     try:
@@ -89,7 +90,7 @@ def _geojson_buildings(text: str, src: str) -> tuple[list[Building], Tally]:
         name = f"feature {i}" + (f" (id {ident!r})" if isinstance(ident, str | int) else "")
         try:
             geom = shape(geometry)
-        except (ValueError, TypeError, AttributeError, IndexError) as exc:
+        except (ValueError, TypeError, AttributeError, IndexError, GEOSException) as exc:
             raise MapError(f"{src}: {name}: unreadable polygon ({exc})") from None
         if projected is not None:
             geom = shapely.transform(geom, lambda c: np.stack(crs2lonlat(projected, *c.T), -1))

@@ -95,11 +95,21 @@ def parse_crs(value: object, source: str) -> CRS:
 
     if value is None:
         raise MapError(f"{source}: the file has no coordinate reference system (CRS)")
+    from pyproj.exceptions import ProjError
+
     text = value.to_wkt() if hasattr(value, "to_wkt") else value
     try:
-        return CRS.from_user_input(text)
+        crs = CRS.from_user_input(text)
     except CRSError as exc:
         raise MapError(f"{source}: unreadable coordinate reference system ({exc})") from None
+    try:
+        _to_lonlat(crs)
+    except ProjError:
+        raise MapError(
+            f"{source}: the coordinate reference system {crs_label(crs)!r} has no conversion to "
+            "WGS84 (a local or engineering CRS?); georeference the file in a geodetic CRS"
+        ) from None
+    return crs
 
 
 def crs_label(crs: CRS) -> str:

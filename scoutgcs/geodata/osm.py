@@ -140,12 +140,13 @@ def osm_buildings(text: str, src: str) -> tuple[list[Building], Tally]:
         raise MapError(f"{src}: not valid OSM XML ({exc})") from None
     nodes = _nodes(root, src)
     ways = {w.get("id", ""): w for w in root.iter("way")}
+    members = {m.get("ref", "") for rel in root.iter("relation") for m in rel.findall("member")}
     tally = Tally()
     out: list[Building] = []
     for ident, way in ways.items():
         tags = _tags(way)
         if tags.get("building", "no") == "no":
-            tally.ignored += 1
+            tally.ignored += ident not in members  # a ring of a relation is read with it
             continue
         name = f"way {ident}"
         coords, missing = _way_coords(way, nodes)
