@@ -160,6 +160,9 @@ GEO_LATTICE_CELLS = 16
 map-projection distortion over 16 m is far below a millimetre)."""
 GEO_MIN_OBSTACLE_M = 0.5
 """DSM minus DTM below this is ground (survey noise), not an obstacle."""
+GEO_MAX_AREA_SIDE_M = 500_000.0
+"""Longest side of a georeferenced map's local grid: one flat ENU frame (the tangent plane at
+home) drops 20 km below the Earth's surface 500 km away; beyond that it is no map to fly by."""
 GEO_MAX_MAP_CELLS = 60_000_000
 """Largest local grid a georeferenced map may be read into (about 1 GB of working arrays)."""
 TERRAIN_ALTITUDE_TOLERANCE_M = 1.0

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from scoutgcs.config import GEO_MAX_MAP_CELLS, GEO_WINDOW_MARGIN_M
+from scoutgcs.config import GEO_MAX_AREA_SIDE_M, GEO_MAX_MAP_CELLS, GEO_WINDOW_MARGIN_M
 from scoutgcs.errors import MapError
 from scoutgcs.geodata.georef import EnuFrame
 from scoutgcs.maps.budget import check_map_cells
@@ -156,6 +156,13 @@ def local_grid(
         if found is None:
             raise MapError(f"{source}: the requested area does not overlap the map")
         lo, hi = found
+    side_m = float(np.max(hi - lo))
+    if side_m > GEO_MAX_AREA_SIDE_M:
+        raise MapError(
+            f"{source}: the area spans {side_m / 1000:,.0f} km; one local frame holds for "
+            f"{GEO_MAX_AREA_SIDE_M / 1000:,.0f} km at most: give --area, or endpoints closer "
+            "together"
+        )
     res = resolution_m
     # Cells on the lattice of the local frame, all inside [lo, hi]: none reaches beyond the data.
     origin = np.ceil(lo / res - 1e-9) * res + 0.0  # + 0.0: no "-0" in map info

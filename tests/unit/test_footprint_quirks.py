@@ -275,3 +275,23 @@ def test_a_file_whose_only_buildings_are_dropped_says_why(tmp_path: Path) -> Non
     body = _nodes(NODES) + _way(4, [1, 2, 999, 1], {"building": "yes"})
     with pytest.raises(MapError, match="way 4"):
         read_buildings(_osm(tmp_path / "m.osm", body))
+
+
+@pytest.mark.timeout(30)
+def test_a_way_running_round_its_nodes_thousands_of_times_is_repaired_in_seconds(
+    tmp_path: Path,
+) -> None:
+    body = _nodes(NODES) + _way(1, [1, 2, 3, 4] * 2500 + [1], {"building": "yes"})
+    found = read_footprints(_osm(tmp_path / "m.osm", body))
+    (building,) = found.buildings
+    assert "taken as their convex hull: way 1" in found.summary
+    lat_m = 111_200.0
+    lon_m = lat_m * np.cos(np.radians(LAT0))
+    assert building.footprint.area * lat_m * lon_m == pytest.approx(400.0, rel=0.02)
+
+
+def test_footprints_a_continent_apart_are_refused_as_no_local_map(tmp_path: Path) -> None:
+    far = [_ring(_box(0, 0, 10, 10)), _ring(_box(0, 0, 10, 10), -40.0, -120.0)]
+    path = _geojson(tmp_path / "b.geojson", far, [{"height": 10}, {"height": 10}])
+    with pytest.raises(MapError, match="one local frame holds for 500 km"):
+        load_map(path)
