@@ -138,13 +138,14 @@ def _crs_cases() -> Iterator[Case]:
     south_up = (2.0, 0.0, x0, 0.0, 2.0, y0)
     a = _lonlat(UTM, x0 + 30.0, y0 + 30.0)
     b = _lonlat(UTM, x0 + 170.0, y0 + 170.0)
+    mercator = _xy("EPSG:3857", *_lonlat(UTM, x0, y0))
     variants: dict[str, tuple[str | None, tuple[float, ...], np.ndarray]] = {
         "north-up": (UTM, north_up, dem),
         "south-up": (UTM, south_up, dem[:, ::-1]),
         "east-left": ((UTM), (-2.0, 0.0, x0 + 200.0, 0.0, -2.0, y0 + 200.0), dem[:, :, ::-1]),
         "rotated-30": (UTM, (1.732, -1.0, x0, -1.0, -1.732, y0 + 200.0), dem),
         "no-crs": (None, north_up, dem),
-        "web-mercator": ("EPSG:3857", (2.0, 0, 1_121_000.0, 0, -2.0, 6_130_000.0), dem),
+        "web-mercator": ("EPSG:3857", (3.0, 0, *mercator[:1], 0, -3.0, mercator[1] + 300.0), dem),
     }
     for label, (crs, transform, data) in variants.items():
         yield from _both(
