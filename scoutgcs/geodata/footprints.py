@@ -1,9 +1,12 @@
 """Building footprints with heights: GeoJSON (RFC 7946, WGS84) or OpenStreetMap ``.osm`` XML.
 
-Polygons and multipolygons become obstacles of their ``height`` (metres) or ``building:levels``
-times ``BUILDING_LEVEL_HEIGHT_M``; a building with neither gets ``BUILDING_DEFAULT_HEIGHT_M`` and
-the map says so in its notes. They are rasterised (rasterio.features, every touched cell: the safe
-reading) onto the local ENU grid, over a ``--ground`` DTM or flat ground.
+Polygons and multipolygons become obstacles of their ``height`` or ``building:levels`` times
+``BUILDING_LEVEL_HEIGHT_M`` (:mod:`.buildings`, :mod:`.lengths`); a building with neither gets
+``BUILDING_DEFAULT_HEIGHT_M`` and the map says so in its notes, as it says what the reader read,
+repaired and dropped. Coordinates that cannot be WGS84 degrees are refused naming the likely
+cause; longitudes are unwrapped across the antimeridian. The buildings are rasterised
+(rasterio.features, every touched cell: the safe reading) onto the local ENU grid, over a
+``--ground`` DTM or flat ground.
 """
 
 from __future__ import annotations
