@@ -182,6 +182,9 @@ GEO_LATTICE_CELLS = 16
 map-projection distortion over 16 m is far below a millimetre)."""
 GEO_MIN_OBSTACLE_M = 0.5
 """DSM minus DTM below this is ground (survey noise), not an obstacle."""
+GEO_MAX_AREA_SIDE_M = 500_000.0
+"""Longest side of a georeferenced map's local grid: one flat ENU frame (the tangent plane at
+home) drops 20 km below the Earth's surface 500 km away; beyond that it is no map to fly by."""
 GEO_MAX_MAP_CELLS = 60_000_000
 """Largest local grid a georeferenced map may be read into (about 1 GB of working arrays)."""
 TERRAIN_ALTITUDE_TOLERANCE_M = 1.0
@@ -194,6 +197,22 @@ BUILDING_DEFAULT_HEIGHT_M = 10.0
 """Height of a footprint with neither ``height`` nor ``building:levels`` (a warning says so)."""
 FOOTPRINT_MARGIN_M = 50.0
 """Footprints loaded whole are mapped with this much open ground around them."""
+BUILDING_MAX_HEIGHT_M = 1000.0
+"""A footprint height above this is refused as absurd (the tallest building stands 828 m)."""
+FOOTPRINT_REPAIR_MAX_VERTICES = 1000
+"""An invalid outline with more vertices than this is repaired as its convex hull (it covers the
+whole outline: the safe reading) instead of by ``make_valid``, which takes minutes on a ring that
+runs round the same nodes thousands of times."""
+FEET_TO_M = 0.3048
+"""One international foot, for heights given as ``150 ft`` or ``150'``."""
+DSM_BELOW_DTM_TOLERANCE_M = 2.0
+"""A DSM whose median lies more than this below its DTM is refused: the two use different
+vertical datums (a surface never stands below the bare earth it covers)."""
+LIDAR_NOISE_CLASSES = (7, 18)
+"""ASPRS LAS classes of low noise (7) and high noise (18): dropped and counted, never obstacles."""
+LIDAR_MAX_ABOVE_GROUND_M = 1000.0
+"""A return higher than this above its ground is an outlier (birds, clouds, multipath), dropped
+and counted: no structure is taller, and one such point would stretch every 3D column."""
 LIDAR_GROUND_CLASS = 2
 """ASPRS LAS classification of ground points (the DTM is built from them)."""
 LIDAR_MIN_GAP_M = 3.0
