@@ -217,6 +217,9 @@ LIDAR_GROUND_CLASS = 2
 """ASPRS LAS classification of ground points (the DTM is built from them)."""
 LIDAR_MIN_GAP_M = 3.0
 """Space under an overhang (ground seen below the lowest return) must be this tall to be kept."""
+LIDAR_FILL_MIN_NEIGHBOURS = 5
+"""A LiDAR cell with no return but at least this many of its 8 neighbours with returns is a gap
+in the sampling (filled from the tallest neighbour), not an unknown column of unbounded height."""
 ROOF_MIN_HEIGHT_M = 2.0
 """A start or target standing on an obstacle taller than this is on a roof, not on the ground."""
 

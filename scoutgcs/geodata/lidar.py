@@ -20,6 +20,7 @@ import numpy as np
 from scoutgcs.config import (
     DEFAULT_MAP_RESOLUTION_M,
     GEO_MIN_OBSTACLE_M,
+    LIDAR_FILL_MIN_NEIGHBOURS,
     LIDAR_GROUND_CLASS,
     LIDAR_MAX_ABOVE_GROUND_M,
     LIDAR_MIN_GAP_M,
@@ -83,7 +84,7 @@ def lidar_reference(path: Path) -> tuple[float, float, float]:
 
 def load_lidar(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
     """The part of a point cloud a plan needs, binned onto a local ENU grid."""
-    from scipy.ndimage import distance_transform_edt
+    from scipy.ndimage import convolve, distance_transform_edt, maximum_filter
 
     req = request or GeoRequest()
     src = str(path)
@@ -143,14 +144,28 @@ def load_lidar(path: Path, request: GeoRequest | None = None) -> ObstacleMap:
     top_m = np.where(top_m >= GEO_MIN_OBSTACLE_M, top_m, 0.0)
     gap_m = np.where(np.isfinite(lowest_object), lowest_object - ground, 0.0)
     overhang = (top_m > 0) & np.isfinite(ground_seen) & (gap_m >= LIDAR_MIN_GAP_M)
-    unknown = ~any_return
+    # A cell that caught no return while most of its neighbours did is a gap in the sampling, not
+    # an unknown column: it takes the tallest top beside it (never lower than what stands there),
+    # solid to the ground. A larger hole (water, a shadow) stays unknown.
+    neighbours = convolve(any_return.astype(np.int64), np.ones((3, 3), dtype=np.int64),
+                          mode="constant") - any_return  # fmt: skip
+    filled = ~any_return & (neighbours >= LIDAR_FILL_MIN_NEIGHBOURS)
+    if filled.any():
+        beside = maximum_filter(np.where(any_return, top_m, -np.inf), size=3, mode="constant",
+                                cval=-np.inf)  # fmt: skip
+        top_m = np.where(filled, np.maximum(beside, 0.0), top_m)
+        overhang &= ~filled
+    filled_count = int(np.count_nonzero(filled))
+    unknown = ~any_return & ~filled
     heights = np.where(unknown, UNBOUNDED_HEIGHT_M, top_m)
     occupancy = _occupancy(top_m, gap_m, overhang, unknown, res, src) if overhang.any() else None
     notes = (
         f"{src}: read {read_count:,} points: {read_count - noise_count - outlier_count:,} used "
         f"({outside_count:,} of them outside the area), {noise_count:,} noise (ASPRS class "
         f"{'/'.join(map(str, LIDAR_NOISE_CLASSES))}) dropped, {outlier_count:,} more than "
-        f"{LIDAR_MAX_ABOVE_GROUND_M:g} m above the ground dropped",
+        f"{LIDAR_MAX_ABOVE_GROUND_M:g} m above the ground dropped; {filled_count:,} cells "
+        f"without a return between cells with returns filled from their tallest neighbour, "
+        f"{int(np.count_nonzero(unknown)):,} left unknown (unbounded height)",
     )
     geo = MapGeoref(
         lat_deg=home_lat,

@@ -4,7 +4,7 @@
 The full cross product is large; this keeps one case per (job, map, frame) combination that
 exercises something the others do not, on tiny maps. A combination that fails today because of
 a known planner defect would be marked ``xfail(strict=True)`` naming the defect, so that fixing
-it turns the case into an unexpected pass that must be unmarked.
+it turns the case into an unexpected pass that must be unmarked; none is marked today.
 """
 
 from __future__ import annotations
@@ -134,13 +134,6 @@ def _jobs(map_kind: str) -> dict[str, Job]:
     }
 
 
-SPARSE_LIDAR = pytest.mark.xfail(
-    strict=True,
-    reason="a LiDAR cell that catches no return becomes a column of unbounded height, so the "
-    "planner's and the check's rasterisations of one sparse cloud (about 4 returns per cell) "
-    "put such columns in different places",
-)
-
 CASES = [
     pytest.param("route", "builtin", "relative", id="route-builtin-relative"),
     pytest.param("route", "builtin", "amsl", id="route-builtin-amsl"),
@@ -158,7 +151,7 @@ CASES = [
     pytest.param("sorties", "geotiff", "relative", id="sorties-geotiff-relative"),
     pytest.param("vehicles", "geotiff", "amsl", id="vehicles-geotiff-amsl"),
     pytest.param("survey", "footprints", "relative", id="survey-footprints-relative"),
-    pytest.param("visit", "las", "relative", id="visit-las-relative", marks=SPARSE_LIDAR),
+    pytest.param("visit", "las", "relative", id="visit-las-relative"),
     pytest.param("sorties", "builtin", "relative", id="sorties-builtin-relative"),
     pytest.param("vehicles", "builtin", "relative", id="vehicles-builtin-relative"),
 ]

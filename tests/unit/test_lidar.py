@@ -196,3 +196,58 @@ def test_the_layers_of_a_3d_grid_count_against_the_map_budget(cloud: Path) -> No
     nx, ny, layers = flat.occupancy.shape
     with map_cell_budget(nx * ny * (layers - 1)), pytest.raises(MapError, match="the 3D grid"):
         load_map(cloud)
+
+
+def _sparse_cloud(path: Path, per_m2: float, roof: bool) -> Path:
+    """A 60 m square of returns at ``per_m2`` (a 2 m cell then misses some by chance), with a
+    20 m roof in the middle when ``roof``."""
+    import laspy
+    import pyproj
+
+    rng = np.random.default_rng(11)
+    n = int(per_m2 * 60 * 60)
+    x, y = rng.uniform(0, 60, (2, n))
+    on_roof = roof & (x > 20) & (x < 40) & (y > 20) & (y < 40)
+    z = np.where(on_roof, 420.0, 400.0)
+    header = laspy.LasHeader(point_format=3, version="1.4")
+    header.scales = np.array([0.01, 0.01, 0.01])
+    header.offsets = np.array([WEST, SOUTH, 0.0])
+    header.add_crs(pyproj.CRS.from_epsg(32632))
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = x + WEST, y + SOUTH, z
+    las.classification = np.where(on_roof, 6, 2).astype(np.uint8)
+    las.return_number = np.ones(n, np.uint8)
+    las.number_of_returns = np.ones(n, np.uint8)
+    las.write(path)
+    return path
+
+
+def test_cells_that_miss_a_return_by_chance_are_filled_from_their_tallest_neighbour(
+    tmp_path: Path,
+) -> None:
+    import laspy
+
+    path = _sparse_cloud(tmp_path / "sparse.las", per_m2=0.6, roof=True)
+    m = load_map(path, resolution_m=2.0)
+    # Which cells caught a return, counted here from the points themselves.
+    las = laspy.read(path)
+    xs, ys = np.asarray(las.x) - WEST, np.asarray(las.y) - SOUTH
+    caught = np.zeros((30, 30), dtype=bool)
+    caught[np.clip((xs // 2).astype(int), 0, 29), np.clip((ys // 2).astype(int), 0, 29)] = True
+    missed = int((~caught).sum())
+    assert missed > 30  # the cloud really is sparse
+    # Left unknown: only cells most of whose neighbours missed too (pairs of gaps, map edges).
+    unknown = np.isinf(m.heightmap_m)
+    assert unknown.sum() <= missed // 4
+    # A gap on the roof stands as tall as the roof: never lower than what is beside it.
+    rx, ry = _cell_at(m, WEST + 30.0, SOUTH + 30.0)
+    assert m.heightmap_m[rx, ry] == pytest.approx(20.0, abs=0.5)
+    assert any("filled from their tallest neighbour" in n for n in m.notes)
+
+
+def test_a_real_hole_stays_unknown_while_sampling_gaps_are_filled(cloud: Path) -> None:
+    m = load_map(cloud)
+    hx, hy = _cell_at(m, WEST + 105.0, SOUTH + 105.0)
+    assert m.unknown is not None and bool(np.all(m.unknown[hx, hy]))
+    (note,) = [n for n in m.notes if "left unknown" in n]
+    assert "cells without a return" in note
