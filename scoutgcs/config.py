@@ -666,3 +666,9 @@ CHECK_FLEET_TIME_WINDOW_S = 10.0
 """... within this many seconds of each other (all sorties launch together) are a conflict."""
 CHECK_FLEET_SAMPLE_SPACING_M = 2.0
 """The fleet check compares the flown lines at points this far apart."""
+
+
+# --- Pictures and the map page (scoutgcs.app.render, render_tasks, scoutgcs.mappage) -----------
+OBSTACLE_COLOUR_RAMP = ("#ffeda0", "#feb24c", "#f03b20", "#bd0026", "#5a0014")
+"""Obstacle heights, low to high: warm colours, apart from the terrain's grey hillshade and
+from the flight's colours, so a 15 m building never reads as a hill."""

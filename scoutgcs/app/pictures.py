@@ -230,6 +230,7 @@ def _flight_pictures(plan: FlightPlan) -> tuple[TaskFlightPicture, ...]:
             s.points_m,
             s.work_leg,
             np.asarray([plan.sites_m[i] for i in s.sites]) if s.sites else None,
+            tuple(str(i + 1) for i in s.sites),
         )
         for s in plan.sorties
     )
@@ -262,6 +263,7 @@ def job_picture(
         coverage_m=coverage_m,
         title=title,
         notes=dict(notes or {}),
+        ground_m=plan.map.ground if plan.map.has_terrain else None,
     )
 
 

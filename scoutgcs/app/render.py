@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from scoutgcs.atomic import write_atomically
 from scoutgcs.errors import InputError
-from scoutgcs.trajectory import FloatArray, GridSpec, cumulative_distance_m
+from scoutgcs.trajectory import FloatArray, GridSpec, bilinear_at_m, cumulative_distance_m
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -33,6 +33,7 @@ PATH_STYLES: dict[str, dict[str, Any]] = {
 }
 FALLBACK_COLOURS = ("#2ca02c", "#9467bd", "#8c564b", "#e377c2")
 WALL_COLOUR = "#2b2b2b"
+TERRAIN_COLOUR = "#c8a46e"
 MARGIN_COLOUR = "#f4a582"
 FENCE_COLOUR = "#7b3294"
 START_COLOUR = "#2ca02c"
@@ -107,7 +108,7 @@ def _draw_map(ax: Axes, pic: PlanPicture) -> None:
 
     x0, y0, x1, y1 = pic.grid.bounds_m
     if pic.ground_m is not None:
-        _shade_relief(ax, pic)
+        shade_relief(ax, pic.ground_m, pic.grid)
     extent = (x0, x1, y0, y1)
     heights = _finite_heights(pic.heightmap_m)
     walls = _walls(pic.heightmap_m)
@@ -116,9 +117,13 @@ def _draw_map(ax: Axes, pic: PlanPicture) -> None:
     # imshow wants [row, col] = [y, x] with origin at the bottom: transpose our [ix, iy] arrays.
     if np.any(heights > 0):
         shown = np.ma.masked_where(heights <= 0, heights)
-        cmap = mcolors.LinearSegmentedColormap.from_list("buildings", ["#c9c9c9", "#3a3a3a"])
         image = ax.imshow(
-            shown.T, origin="lower", extent=extent, cmap=cmap, interpolation="nearest"
+            shown.T,
+            origin="lower",
+            extent=extent,
+            cmap=obstacle_colour_map(),
+            interpolation="nearest",
+            vmin=0.0,
         )
     if walls.any():
         ax.imshow(
@@ -181,6 +186,26 @@ def _draw_map(ax: Axes, pic: PlanPicture) -> None:
         ax.figure.colorbar(image, ax=ax, shrink=0.7, label="obstacle height [m]")
 
 
+def obstacle_colour_map() -> Any:
+    """The obstacles' own colour scale (warm), kept apart from the hillshade's greys."""
+    import matplotlib.colors as mcolors
+
+    from scoutgcs.config import OBSTACLE_COLOUR_RAMP
+
+    return mcolors.LinearSegmentedColormap.from_list("obstacles", list(OBSTACLE_COLOUR_RAMP))
+
+
+def _pool(values: FloatArray, step: int, how: str) -> FloatArray:
+    """Decimate a per-cell field by blocks of ``step`` cells: ``max`` keeps thin towers."""
+    nx, ny = values.shape
+    px, py = (nx // step) * step, (ny // step) * step
+    blocks = np.asarray(values, dtype=np.float64)[:px, :py].reshape(
+        px // step, step, py // step, step
+    )
+    pooled: FloatArray = blocks.max(axis=(1, 3)) if how == "max" else blocks.mean(axis=(1, 3))
+    return pooled
+
+
 def _polygon(
     ax: Axes, vertices_m: FloatArray, colour: str, label: str | None, ls: str = "--"
 ) -> None:
@@ -193,32 +218,46 @@ def _draw_3d(ax: Axes3D, pic: PlanPicture) -> None:
     walls = _walls(pic.heightmap_m)
     nx, ny = heights.shape
     step = max(1, math.ceil(max(nx, ny) / MAX_SURFACE_CELLS))
-    # Max-pool so thin towers survive the decimation.
-    px, py = (nx // step) * step, (ny // step) * step
-    pooled = heights[:px, :py].reshape(px // step, step, py // step, step).max(axis=(1, 3))
+    pooled = _pool(heights, step, "max")  # max-pool so thin towers survive the decimation
+    ground = np.zeros_like(pooled) if pic.ground_m is None else _pool(pic.ground_m, step, "mean")
     xs = pic.grid.origin_m[0] + (np.arange(pooled.shape[0]) + 0.5) * step * pic.grid.resolution_m
     ys = pic.grid.origin_m[1] + (np.arange(pooled.shape[1]) + 0.5) * step * pic.grid.resolution_m
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
-    if np.any(pooled > 0):
+    if pic.ground_m is not None or np.any(pooled > 0):
+        # One surface: the terrain (brown) with the buildings standing on it in their own
+        # colours, so a climb over a hill reads as one and a tower as a tower.
+        import matplotlib.colors as mcolors
+
+        cmap = obstacle_colour_map()
+        top = float(max(np.max(pooled), 1.0))
+        colours = cmap(np.clip(pooled / top, 0.0, 1.0))
+        colours[pooled <= 0] = mcolors.to_rgba(TERRAIN_COLOUR)
+        colours[..., 3] = np.where(pooled > 0, 0.85, 0.45)
         ax.plot_surface(
-            gx, gy, pooled, cmap="Greys", linewidth=0, antialiased=False, alpha=0.55, vmin=-20
-        )
+            gx, gy, ground + pooled, facecolors=colours, linewidth=0, antialiased=False,
+            shade=False,
+        )  # fmt: skip
     if walls.any():
         # Walls of unbounded height have no top to draw: their footprint is laid on the ground.
-        wall_pool = walls[:px, :py].reshape(px // step, step, py // step, step).any(axis=(1, 3))
+        wall_pool = _pool(walls.astype(np.float64), step, "max") > 0
         ax.contourf(
-            gx, gy, wall_pool.astype(float), levels=[0.5, 1.5], zdir="z", offset=0.0,
-            colors=[WALL_COLOUR],
+            gx, gy, wall_pool.astype(float), levels=[0.5, 1.5], zdir="z",
+            offset=float(np.min(ground)), colors=[WALL_COLOUR],
         )  # fmt: skip
     # Paths and markers are drawn over the buildings (computed_zorder is off): a flight hidden
     # behind a tower says nothing.
     for i, (label, pts) in enumerate(pic.paths.items()):
         p = np.asarray(pts)
         style = _style(label, i)
+        under = (
+            np.zeros(len(p))
+            if pic.ground_m is None
+            else bilinear_at_m(pic.ground_m, pic.grid, p[:, :2])
+        )
         ax.plot(
             p[:, 0],
             p[:, 1],
-            np.zeros(len(p)),
+            under,
             color=style["color"],
             lw=0.9,
             ls=":",
@@ -231,11 +270,12 @@ def _draw_3d(ax: Axes3D, pic: PlanPicture) -> None:
     ax.set_xlabel("east x [m]")
     ax.set_ylabel("north y [m]")
     ax.set_zlabel("height z [m]")
-    ax.set_title(
-        "3D view (dotted: ground track; walls drawn at their footprint)"
-        if walls.any()
-        else "3D view (dotted: ground track)"
-    )
+    said = ["dotted: ground track"]
+    if pic.ground_m is not None:
+        said.insert(0, "terrain in brown")
+    if walls.any():
+        said.append("walls drawn at their footprint")
+    ax.set_title(f"3D view ({'; '.join(said)})")
     ax.view_init(elev=32, azim=-60)
 
 
@@ -297,15 +337,14 @@ def _draw_terrain_profile(ax: Axes, pic: PlanPicture, prof: AltitudeProfile) -> 
     ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
 
 
-def _shade_relief(ax: Axes, pic: PlanPicture) -> None:
-    """Hill shading of the ground under the map view (terrain maps only)."""
+def shade_relief(ax: Axes, ground_m: FloatArray, grid: GridSpec) -> None:
+    """Hill shading of the ground under a map view (terrain maps only), in greys of its own."""
     from matplotlib.colors import LightSource
 
-    assert pic.ground_m is not None
-    x0, y0, x1, y1 = pic.grid.bounds_m
-    res = pic.grid.resolution_m
+    x0, y0, x1, y1 = grid.bounds_m
+    res = grid.resolution_m
     shade = LightSource(azdeg=315, altdeg=45).hillshade(
-        np.asarray(pic.ground_m).T, vert_exag=1.0, dx=res, dy=res
+        np.asarray(ground_m).T, vert_exag=1.0, dx=res, dy=res
     )
     ax.imshow(
         shade,

@@ -19,6 +19,7 @@ from scoutgcs.trajectory import FloatArray, GridSpec
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 VEHICLE_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2")
 CELL_COLOURS = ("#fde0dd", "#e0f3db", "#deebf7", "#fff7bc", "#efedf5", "#fee6ce")
@@ -32,7 +33,9 @@ class TaskFlightPicture:
     points_m: FloatArray
     work_leg: tuple[bool, ...]
     sites_m: FloatArray | None = None
-    """Sites in visiting order (K, 2), numbered on the picture."""
+    """Sites in visiting order (K, 2)."""
+    site_labels: tuple[str, ...] = ()
+    """Each site's number as the summary gives it (input order), in visiting order."""
 
 
 @dataclass(frozen=True)
@@ -51,16 +54,31 @@ class TaskPicture:
     """Exterior rings of the ground the pictures see."""
     title: str = ""
     notes: dict[str, str] = field(default_factory=dict)
+    ground_m: FloatArray | None = None
+    """The map's ground ``[ix, iy]`` (local z) over terrain: shaded under the map, and the
+    ground line of the profile."""
 
 
 def _draw(ax: Axes, pic: TaskPicture) -> None:
     import matplotlib.colors as mcolors
 
+    from scoutgcs.app.render import obstacle_colour_map, shade_relief
+
     x0, y0, x1, y1 = pic.grid.bounds_m
+    if pic.ground_m is not None:
+        shade_relief(ax, pic.ground_m, pic.grid)
     hm = np.asarray(pic.heightmap_m, dtype=np.float64)
     shown = np.ma.masked_where(~np.isfinite(hm) | (hm <= 0), hm)
-    cmap = mcolors.LinearSegmentedColormap.from_list("buildings", ["#e6e6e6", "#7a7a7a"])
-    ax.imshow(shown.T, origin="lower", extent=(x0, x1, y0, y1), cmap=cmap, interpolation="nearest")
+    image = None
+    if shown.count():
+        image = ax.imshow(
+            shown.T,
+            origin="lower",
+            extent=(x0, x1, y0, y1),
+            cmap=obstacle_colour_map(),
+            interpolation="nearest",
+            vmin=0.0,
+        )
     if pic.too_tall is not None:
         tall = np.ma.masked_where(~np.asarray(pic.too_tall), np.ones(pic.too_tall.shape))
         ax.imshow(
@@ -97,8 +115,9 @@ def _draw(ax: Axes, pic: TaskPicture) -> None:
             )
         if flight.sites_m is not None:
             for k, (sx, sy) in enumerate(np.asarray(flight.sites_m)):
-                ax.plot(sx, sy, "o", ms=9, color=colour, mec="k")
-                ax.annotate(str(k + 1), (sx, sy), ha="center", va="center", fontsize=7, color="w")
+                ax.plot(sx, sy, "o", ms=11, color=colour, mec="k")
+                label = flight.site_labels[k] if k < len(flight.site_labels) else str(k + 1)
+                ax.annotate(label, (sx, sy), ha="center", va="center", fontsize=7, color="w")
     launches = np.asarray(pic.launches_m, dtype=np.float64).reshape(-1, 2)
     ax.plot(
         launches[:, 0],
@@ -115,29 +134,87 @@ def _draw(ax: Axes, pic: TaskPicture) -> None:
     ax.set_aspect("equal")
     ax.set_xlabel("east x [m]")
     ax.set_ylabel("north y [m]")
-    ax.set_title("Task from above (black: too tall to overfly; solid: camera on, dashed: transit)")
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+    said = []
+    if pic.too_tall is not None and np.asarray(pic.too_tall).any():
+        said.append("black: too tall to overfly")
+    if any(any(f.work_leg) for f in pic.flights):
+        said.append("solid: camera on, dashed: transit")
+    else:
+        said.append("dashed: flight")
+    if any(f.sites_m is not None for f in pic.flights):
+        said.append("sites numbered as in the summary")
+    ax.set_title("Task from above\n" + "; ".join(said), fontsize=10)
+    # Below the map, outside it: inside, the legend would hide a site or part of a route.
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.07), ncol=4, fontsize=8, frameon=False)
+    if image is not None:
+        ax.figure.colorbar(image, ax=ax, shrink=0.6, label="obstacle height above ground [m]")
 
 
-def render_task(pic: TaskPicture, out_png: str | Path) -> Path:
-    """Draw the task into one PNG, written atomically; returns the path written."""
+def _draw_profile(ax: Axes, pic: TaskPicture) -> None:
+    """Each flight's altitude over its distance, with the ground and the obstacles under it."""
+    from scoutgcs.trajectory import bilinear_at_m, cumulative_distance_m, resample_polyline
+
+    hm = np.where(np.isfinite(pic.heightmap_m), pic.heightmap_m, np.nan)
+    longest = 0.0
+    for v, flight in enumerate(pic.flights):
+        colour = VEHICLE_COLOURS[v % len(VEHICLE_COLOURS)]
+        p = np.asarray(flight.points_m)
+        d = cumulative_distance_m(p[:, :2])
+        longest = max(longest, float(d[-1]))
+        ax.plot(d, p[:, 2], color=colour, lw=1.4, label=f"{flight.label} altitude")
+        samples = resample_polyline(p[:, :2], pic.grid.resolution_m / 2)
+        ds = cumulative_distance_m(samples)
+        cells = pic.grid.metres2cell(samples)
+        ix = np.clip(cells[:, 0], 0, pic.grid.shape[0] - 1)
+        iy = np.clip(cells[:, 1], 0, pic.grid.shape[1] - 1)
+        ground = (
+            np.zeros(len(samples))
+            if pic.ground_m is None
+            else bilinear_at_m(pic.ground_m, pic.grid, samples)
+        )
+        tops = ground + np.nan_to_num(hm[ix, iy], nan=0.0, posinf=0.0)
+        if v == 0:
+            ax.fill_between(ds, ground.min() - 5, ground, color="#c8a46e", alpha=0.6,
+                            label="ground")  # fmt: skip
+            ax.fill_between(ds, ground, tops, where=tops > ground, color="#bd0026", alpha=0.5,
+                            step="mid", label="obstacles under the first flight")  # fmt: skip
+    ax.set_xlim(0, max(longest, 1.0))
+    ax.set_xlabel("distance along the flight [m]")
+    ax.set_ylabel("altitude, local z [m]")
+    ax.set_title("Altitude profile")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+
+
+def draw_task(pic: TaskPicture) -> Figure:
+    """The task's map from above and its altitude profile in one figure (the caller closes it)."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
-    out = Path(out_png)
-    if out.suffix.lower() != ".png":
-        raise InputError(f"{out}: pictures are written as .png, got {out.suffix or '(none)'!r}")
     if not pic.flights:
         raise InputError("nothing to draw: no flight was given")
-    fig = plt.figure(figsize=(10, 10), dpi=110, layout="constrained")
-    _draw(fig.add_subplot(1, 1, 1), pic)
+    fig = plt.figure(figsize=(10, 13), dpi=110, layout="constrained")
+    grid = fig.add_gridspec(2, 1, height_ratios=(3.0, 1.0))
+    _draw(fig.add_subplot(grid[0]), pic)
+    _draw_profile(fig.add_subplot(grid[1]), pic)
     if pic.title:
         fig.suptitle(pic.title, fontsize=13)
     if pic.notes:
         notes = "   ".join(f"{k}: {v}" for k, v in pic.notes.items())
         fig.supxlabel(notes, fontsize=8.5, family="monospace", x=0.01, ha="left")
+    return fig
+
+
+def render_task(pic: TaskPicture, out_png: str | Path) -> Path:
+    """Draw the task into one PNG, written atomically; returns the path written."""
+    out = Path(out_png)
+    if out.suffix.lower() != ".png":
+        raise InputError(f"{out}: pictures are written as .png, got {out.suffix or '(none)'!r}")
+    fig = draw_task(pic)  # selects the Agg backend before pyplot is imported
+    import matplotlib.pyplot as plt
+
     try:
         write_atomically(out, lambda tmp: fig.savefig(tmp, format="png"))
     finally:

@@ -179,3 +179,100 @@ def test_the_3d_view_has_a_ground_track_under_each_path(figure_of: Any) -> None:
     drawn_xy = [np.column_stack(line.get_data_3d()[:2]).tolist() for line in tracks]
     for path in pic.paths.values():
         assert path[:, :2].tolist() in drawn_xy
+
+
+# --- pictures that tell the truth over terrain, and task pictures --------------------------------
+
+
+def _terrain_picture() -> PlanPicture:
+    ground = np.tile(np.linspace(0.0, 60.0, 60)[:, None], (1, 40))  # rises 60 m to the east
+    heights = np.zeros((60, 40))
+    heights[45:50, 15:25] = 20.0  # a 20 m building high on the slope
+    path = np.array([[2.0, 20.0, 35.0], [30.0, 20.0, 70.0], [58.0, 20.0, 100.0]])
+    distance = np.linspace(0.0, 56.0, 57)
+    return PlanPicture(
+        grid=GridSpec((60, 40), 1.0),
+        heightmap_m=heights,
+        inflated=heights > 0,
+        paths={"default": path},
+        start_m=(2.0, 20.0, 35.0),
+        target_m=(58.0, 20.0, 100.0),
+        profile=AltitudeProfile(distance, np.full(57, 5.0), 120.0, 35.0),
+        ground_m=ground,
+    )
+
+
+def test_the_3d_view_stands_the_buildings_on_the_terrain_and_the_track_on_the_ground(
+    figure_of: Any,
+) -> None:
+    pic = _terrain_picture()
+    _, three_d, _ = _views(figure_of(pic))
+    (surface,) = [c for c in three_d.collections if type(c).__name__ == "Poly3DCollection"]
+    z = np.concatenate([np.asarray(face)[:, 2] for face in surface._faces])
+    # The roof stands on the slope (about 46-49 m of ground plus 20 m), not on a flat plane.
+    assert np.nanmax(z) > 60.0 and np.nanmin(z) < 5.0
+    track = next(line for line in three_d.get_lines() if line.get_linestyle() == ":")
+    x, _, zt = track.get_data_3d()
+    assert np.allclose(zt, np.interp(x, np.arange(60) + 0.5, pic.ground_m[:, 0]), atol=1.0)
+
+
+def test_obstacle_colours_are_apart_from_the_hillshade_greys(figure_of: Any) -> None:
+    fig = figure_of(_terrain_picture())
+    (bar,) = [ax for ax in fig.axes if ax.get_label() == "<colorbar>"]
+    cmap = bar.collections[0].cmap if bar.collections else bar.images[0].cmap
+    rgb = np.asarray([cmap(t)[:3] for t in np.linspace(0.0, 1.0, 9)])
+    assert (rgb.max(axis=1) - rgb.min(axis=1)).min() > 0.2  # no grey anywhere on the scale
+
+
+def _task(sites_visited: list[int], work: bool) -> Any:
+    from scoutgcs.app.render_tasks import TaskFlightPicture, TaskPicture
+
+    sites = np.array([[10.0, 10.0], [50.0, 10.0], [30.0, 35.0]])
+    order = sites[sites_visited]
+    path = np.column_stack([np.vstack([[2.0, 2.0], order, [2.0, 2.0]]), np.full(5, 35.0)])
+    flight = TaskFlightPicture(
+        "vehicle 1",
+        path,
+        (work,) * 4,
+        order,
+        tuple(str(i + 1) for i in sites_visited),
+    )
+    ground = np.tile(np.linspace(0.0, 30.0, 60)[:, None], (1, 40))
+    return TaskPicture(
+        grid=GridSpec((60, 40), 1.0),
+        heightmap_m=np.zeros((60, 40)),
+        too_tall=None,
+        flights=(flight,),
+        launches_m=((2.0, 2.0),),
+        ground_m=ground,
+    )
+
+
+def test_task_sites_are_numbered_as_the_summary_numbers_them_and_titles_say_what_is_drawn() -> None:
+    import matplotlib.pyplot as plt
+
+    from scoutgcs.app.render_tasks import draw_task
+
+    fig = draw_task(_task([2, 0, 1], work=False))
+    try:
+        top, profile = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+        numbers = [t.get_text() for t in top.texts]
+        assert numbers == ["3", "1", "2"]  # visiting order, each with its input number
+        assert "camera on" not in top.get_title() and "sites numbered" in top.get_title()
+        assert profile.get_title() == "Altitude profile"
+        assert any(c.get_label() == "ground" for c in profile.collections)
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        assert (
+            not top.get_legend()
+            .get_window_extent(renderer)
+            .overlaps(top.get_window_extent(renderer))
+        )
+    finally:
+        plt.close(fig)
+    fig = draw_task(_task([0, 1, 2], work=True))
+    try:
+        top = next(ax for ax in fig.axes if ax.get_label() != "<colorbar>")
+        assert "solid: camera on" in top.get_title()
+    finally:
+        plt.close(fig)
