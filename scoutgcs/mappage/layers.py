@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from scoutgcs.config import OBSTACLE_COLOUR_RAMP
 from scoutgcs.mappage.page import Raster
 from scoutgcs.trajectory import FloatArray
 
@@ -36,10 +37,9 @@ OBSTACLE_MIN_HEIGHT_M = 1.0
 HILLSHADE_AZIMUTH_DEG = 315.0
 HILLSHADE_ALTITUDE_DEG = 45.0
 OBSTACLE_RAMP = np.array(
-    [[255, 237, 160], [254, 178, 76], [240, 59, 32], [189, 0, 38], [90, 0, 20]], dtype=float
+    [[int(c[i : i + 2], 16) for i in (1, 3, 5)] for c in OBSTACLE_COLOUR_RAMP], dtype=float
 )
-"""Obstacle height colours, low to high (yellow to dark red): apart from the hillshade's greys
-and from the flight's height colours."""
+"""Obstacle height colours, low to high: the pictures' own scale (config), as RGB."""
 WEB_MERCATOR = "EPSG:3857"
 
 
