@@ -206,8 +206,9 @@ def write_outputs(
 def _map_page(out: Path, plan: FlightPlan, missions: Sequence[Mission | None]) -> None:
     """The plan's map page: every sortie's mission as its file holds it, over the plan's map,
     each named as its file is, with the sites numbered as the summary numbers them."""
+    from scoutgcs.check.grid_surface import GridSurface
     from scoutgcs.mappage.data import ProfileLimits
-    from scoutgcs.mappage.layers import LocalTerrain, local_map_layers
+    from scoutgcs.mappage.layers import local_map_layers
     from scoutgcs.mappage.page import Page, PageFlight, Raster, Site, write_page
     from scoutgcs.mission.geo import enu2geodetic
 
@@ -218,10 +219,10 @@ def _map_page(out: Path, plan: FlightPlan, missions: Sequence[Mission | None]) -
         name = plan.label(sortie) if plan.several else plan.job
         flights.append(PageFlight(name, mission))
     rasters: tuple[Raster, ...] = ()
-    terrain: LocalTerrain | None = None
+    surface: GridSurface | None = None
     if plan.map is not None:
         rasters = tuple(local_map_layers(plan.map, plan.origin))
-        terrain = LocalTerrain(plan.map, plan.origin)
+        surface = GridSurface(plan.map, plan.origin)
     sites = []
     for k, (x, y) in enumerate(plan.sites_m):
         lat, lon, _ = enu2geodetic(np.array([x, y, 0.0]), plan.origin)
@@ -233,7 +234,7 @@ def _map_page(out: Path, plan: FlightPlan, missions: Sequence[Mission | None]) -
             title=f"{out.stem}: {plan.job}, {len(plan.sorties)} mission(s)",
             flights=tuple(flights),
             rasters=rasters,
-            terrain=terrain,
+            surface=surface,
             limits=ProfileLimits(
                 limits.min_agl_floor_m(plan.settings.scout_height_m), limits.max_alt_m
             ),

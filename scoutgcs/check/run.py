@@ -94,7 +94,7 @@ def check_missions(paths: Sequence[str | Path], spec: MapSpec, limits: CheckLimi
     flights = any(m.items for _, m in missions)
     side_fences = [(n, m.fence) for n, m in missions if not m.items and m.fence]
     side_rally = [(n, m.rally) for n, m in missions if not m.items and m.rally]
-    with _surface(spec, [r for _, _, r in routes if r is not None]) as (surface, local):
+    with map_surface(spec, [r for _, _, r in routes if r is not None]) as (surface, local):
         reports: list[FileReport] = []
         sorties: list[Sortie] = []
         for name, mission, r in routes:
@@ -183,10 +183,11 @@ def _length_m(line: FlownLine) -> float:
 
 
 @contextmanager
-def _surface(
+def map_surface(
     spec: MapSpec, routes: list[Route]
 ) -> Iterator[tuple[Surface | None, GeoOrigin | None]]:
-    """The map as a check surface, open while the checks run; and the local origin, if any."""
+    """The map as a surface, open while the caller samples it (the checks, the map page); and
+    the local origin, if any. A footprints or LiDAR map is read over the area ``routes`` span."""
     source = spec.source
     if source is None and spec.ground is None:
         if spec.origin is not None:

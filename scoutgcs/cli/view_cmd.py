@@ -16,6 +16,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 DEFAULT_PAGE = "scoutgcs-view.html"
 
 
@@ -71,9 +73,12 @@ def _read(path: str, origin_text: str | None) -> Any:
 
 
 def _view(args: argparse.Namespace) -> int:
+    from scoutgcs.check.flown import route
+    from scoutgcs.check.run import MapSpec, map_surface
     from scoutgcs.errors import InputError, MapError
     from scoutgcs.mappage.data import ProfileLimits, positioned_count
     from scoutgcs.mappage.page import Page, PageFlight, write_page
+    from scoutgcs.mission.geo import GeoOrigin
 
     out = Path(args.output)
     if out.suffix.lower() not in (".html", ".htm"):
@@ -89,27 +94,33 @@ def _view(args: argparse.Namespace) -> int:
         if positioned_count(mission) == 0:
             raise InputError(f"{name}: no positioned mission item, so there is nothing to draw")
         flights.append(PageFlight(Path(name).name, mission))
-    rasters: list[Any] = []
-    terrain: Any = None
+    routes = [r for f in flights if (r := route(f.mission)) is not None]
+    spec = MapSpec(
+        source=args.map,
+        ground=Path(args.ground) if args.ground else None,
+        origin=GeoOrigin.parse(args.origin) if args.origin and args.map else None,
+    )
     notes: list[str] = []
-    if args.map:
-        try:
-            rasters, terrain = _map_layers(args, flights)
-        except (OSError, ValueError) as exc:
-            raise MapError(f"--map {args.map}: {exc}") from None
-    else:
+    if not args.map:
         notes.append("no --map given: heights above ground are unknown, no terrain is drawn")
     limits = ProfileLimits(args.min_agl, args.max_alt)
-    page = Page(
-        title=", ".join(f.label for f in flights),
-        flights=tuple(flights),
-        rasters=tuple(rasters),
-        notes=tuple(notes),
-        terrain=terrain,
-        limits=limits if args.min_agl is not None or args.max_alt is not None else None,
-        tiles=args.tiles,
-    )
-    write_page(out, page)
+    try:
+        with map_surface(spec, routes) as (surface, _local):
+            rasters = _layers(args, surface, routes)
+            page = Page(
+                title=", ".join(f.label for f in flights),
+                flights=tuple(flights),
+                rasters=tuple(rasters),
+                notes=tuple(notes),
+                surface=surface,
+                limits=limits if args.min_agl is not None or args.max_alt is not None else None,
+                tiles=args.tiles,
+            )
+            write_page(out, page)
+    except (OSError, ValueError) as exc:
+        if isinstance(exc, InputError | MapError):
+            raise
+        raise MapError(f"--map {args.map}: {exc}") from None
     summary = {
         "page": str(out),
         "bytes": out.stat().st_size,
@@ -129,34 +140,27 @@ def _view(args: argparse.Namespace) -> int:
     return 0
 
 
-def _map_layers(args: argparse.Namespace, flights: list[Any]) -> tuple[list[Any], Any]:
-    """The raster layers and the ground model for ``--map`` around the flights."""
-    from scoutgcs.errors import ConfigError
-    from scoutgcs.mappage.data import flight_json
-    from scoutgcs.mappage.layers import (
-        LocalTerrain,
-        RasterTerrain,
-        geotiff_layers,
-        local_map_layers,
-    )
+def _layers(args: argparse.Namespace, surface: Any, routes: list[Any]) -> list[Any]:
+    """The raster layers of ``--map`` around the flights: a GeoTIFF's hillshade and obstacles
+    by window, or the drawn arrays of the map the surface holds."""
+    from scoutgcs.check.grid_surface import GridSurface
+    from scoutgcs.mappage.layers import geotiff_layers, local_map_layers
+    from scoutgcs.mission.geo import enu2geodetic
 
+    if surface is None:
+        return []
+    if isinstance(surface, GridSurface):
+        return local_map_layers(surface.obstacle_map, surface.origin)
     lats, lons = [], []
-    for f in flights:
-        for p in flight_json(f.label, f.mission, "#000")["line"]:
-            lats.append(p["lat"])
-            lons.append(p["lon"])
+    for r in routes:
+        lats.append(r.home.lat_deg)
+        lons.append(r.home.lon_deg)
+        for mv in r.moves:
+            if mv.xy_m is not None:
+                lat, lon, _ = enu2geodetic(np.array([*mv.xy_m, 0.0]), r.frame)
+                lats.append(float(lat))  # type: ignore[arg-type]
+                lons.append(float(lon))  # type: ignore[arg-type]
     around = (min(lats), min(lons), max(lats), max(lons))
-    source = Path(args.map)
-    if source.suffix.lower() in (".tif", ".tiff"):
-        dtm = Path(args.ground) if args.ground else None
-        return geotiff_layers(source, dtm, around), RasterTerrain(source, dtm)
-    if args.ground:
-        raise ConfigError("--ground applies to a GeoTIFF --map (a DSM); this map has its ground")
-    if not args.origin:
-        raise ConfigError(f"--map {args.map} is a local map: give --origin LAT,LON,ALT to place it")
-    from scoutgcs.maps import load_map
-    from scoutgcs.mission.geo import GeoOrigin
-
-    origin = GeoOrigin.parse(args.origin)
-    obstacle_map = load_map(args.map)
-    return local_map_layers(obstacle_map, origin), LocalTerrain(obstacle_map, origin)
+    dsm = Path(args.map) if args.map else Path(args.ground)
+    dtm = Path(args.ground) if args.ground and args.map else None
+    return geotiff_layers(dsm, dtm, around)

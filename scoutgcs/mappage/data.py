@@ -1,23 +1,27 @@
 """What the map page shows, as JSON-ready values, taken from missions as their files hold them.
 
 The page draws the missions (the items a vehicle stores), never a planner's own idea of the
-flight, so it shows what the written files make a vehicle fly: every positioned item with its
-command and its altitude in its own frame, the line flown from home through them, the geofence
-and the rally points. Heights above ground need a ground model (:class:`Terrain`); without one
-the page says so instead of guessing.
+flight: the line is the one the preflight check judges (:func:`scoutgcs.check.flown.route` and
+:func:`~scoutgcs.check.flown.fly`, each item's altitude in its own frame, terrain-following legs
+following the ground) sampled against the same map surface. So the page shows what the written
+files make a vehicle fly: every positioned item with its command and its altitude in its frame,
+the flown line from home, its altitude profile over the ground, the geofence and rally points.
+Without a map the ground is taken as level with home, and the page says so.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
+from scoutgcs.check.flown import FlownLine, fly, route
+from scoutgcs.check.surface import NoSurface, Surface
+from scoutgcs.config import MISSION_SPEED_M_S
 from scoutgcs.mission.fence import fence_shapes
-from scoutgcs.mission.items import MavCmd, MavFrame, Mission, MissionItem, looks_like_home
+from scoutgcs.mission.items import MavCmd, MavFrame, Mission
 from scoutgcs.trajectory import FloatArray
 
 PALETTE = (
@@ -33,27 +37,19 @@ PALETTE = (
 """One colour per flight (vehicle or sortie), in order."""
 PROFILE_MAX_SAMPLES = 1500
 """Samples of the altitude profile per flight: enough for a screen, small for a 50 km flight."""
-EARTH_RADIUS_M = 6_371_008.8
-"""Mean Earth radius, for distances along the flight (metres, to well under 0.5 %)."""
+LINE_MAX_POINTS = 2500
+"""Points of the flown line drawn on the map per flight (every item's point is kept)."""
 
-RELATIVE_FRAMES = frozenset({MavFrame.GLOBAL_RELATIVE_ALT, MavFrame.GLOBAL_RELATIVE_ALT_INT})
-AMSL_FRAMES = frozenset({MavFrame.GLOBAL, MavFrame.GLOBAL_INT})
-TERRAIN_FRAMES = frozenset({MavFrame.GLOBAL_TERRAIN_ALT, MavFrame.GLOBAL_TERRAIN_ALT_INT})
-FRAME_WORDS = {
-    **{f: "above home" for f in RELATIVE_FRAMES},
-    **{f: "AMSL" for f in AMSL_FRAMES},
-    **{f: "above the terrain" for f in TERRAIN_FRAMES},
+FRAME_WORDS: dict[int, str] = {
+    MavFrame.GLOBAL_RELATIVE_ALT: "above home",
+    MavFrame.GLOBAL_RELATIVE_ALT_INT: "above home",
+    MavFrame.GLOBAL: "AMSL",
+    MavFrame.GLOBAL_INT: "AMSL",
+    MavFrame.GLOBAL_TERRAIN_ALT: "above the terrain",
+    MavFrame.GLOBAL_TERRAIN_ALT_INT: "above the terrain",
 }
 TAKEOFFS = frozenset({MavCmd.NAV_TAKEOFF, MavCmd.NAV_VTOL_TAKEOFF})
 LANDINGS = frozenset({MavCmd.NAV_LAND, MavCmd.NAV_VTOL_LAND})
-
-
-class Terrain(Protocol):
-    """The ground model under a flight, in AMSL metres at WGS84 points (NaN where unknown)."""
-
-    def ground_amsl_m(self, lat_deg: FloatArray, lon_deg: FloatArray) -> FloatArray: ...
-
-    def surface_amsl_m(self, lat_deg: FloatArray, lon_deg: FloatArray) -> FloatArray: ...
 
 
 @dataclass(frozen=True)
@@ -72,61 +68,59 @@ def _command_name(command: int) -> str:
         return f"MAV_CMD {command}"
 
 
-def _home(mission: Mission) -> tuple[float, float, float] | None:
-    if mission.has_home:
-        return (mission.home_lat_deg, mission.home_lon_deg, mission.home_alt_amsl_m)
-    if mission.items and looks_like_home(mission.items[0]):
-        first = mission.items[0]
-        return (first.lat_deg, first.lon_deg, first.z)
-    return None
-
-
 def _finite(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
-def haversine_m(
-    lat1: FloatArray, lon1: FloatArray, lat2: FloatArray, lon2: FloatArray
-) -> FloatArray:
-    """Great-circle distances between point pairs, metres."""
-    p1, p2 = np.radians(lat1), np.radians(lat2)
-    dp, dl = p2 - p1, np.radians(np.asarray(lon2) - np.asarray(lon1))
-    a = np.sin(dp / 2) ** 2 + np.cos(p1) * np.cos(p2) * np.sin(dl / 2) ** 2
-    distance_m: FloatArray = 2 * EARTH_RADIUS_M * np.arcsin(np.sqrt(np.clip(a, 0.0, 1.0)))
-    return distance_m
+def _frame_words(frame: int) -> str:
+    return FRAME_WORDS.get(int(frame), f"in frame {frame}")
 
 
-@dataclass(frozen=True)
-class _Vertex:
-    lat_deg: float
-    lon_deg: float
-    alt_m: float
-    frame: int
-    item: MissionItem | None
+def marked(mission: Mission) -> list[int]:
+    """The items the page marks: those with a place, and take-offs and landings (which act
+    where the vehicle is), as flown; ArduPilot's home placeholder is home, not an item."""
+    r = route(mission)
+    if r is None:
+        return []
+    flown = {mv.item for mv in r.moves}
+    items = {it.seq: it for it in mission.items}
+    return [
+        seq
+        for seq in sorted(flown)
+        if seq in items and (items[seq].located or items[seq].command in TAKEOFFS | LANDINGS)
+    ]
 
 
-def _flown_vertices(mission: Mission, home: tuple[float, float, float] | None) -> list[_Vertex]:
-    """Home on the ground, then each positioned item in order (a take-off climbs over its start,
-    a landing or return ends on the ground), as the autopilot steps through them."""
-    items = list(mission.items)
-    if items and home is not None and mission.items and looks_like_home(items[0]):
-        items = items[1:]
-    out: list[_Vertex] = []
-    here = (home[0], home[1]) if home is not None else None
-    if home is not None:
-        out.append(_Vertex(home[0], home[1], 0.0, MavFrame.GLOBAL_RELATIVE_ALT, None))
-    for item in items:
-        if not item.has_position:
-            if item.command == MavCmd.NAV_RETURN_TO_LAUNCH and home is not None and out:
-                last = out[-1]
-                out.append(_Vertex(home[0], home[1], last.alt_m, last.frame, item))
-                out.append(_Vertex(home[0], home[1], 0.0, MavFrame.GLOBAL_RELATIVE_ALT, item))
-            continue
-        if item.located:
-            here = (item.lat_deg, item.lon_deg)
-        elif item.command not in TAKEOFFS | LANDINGS or here is None:
-            continue
-        out.append(_Vertex(here[0], here[1], item.z, item.frame, item))
+def positioned_count(mission: Mission) -> int:
+    """How many markers the page draws for ``mission``: its positioned items."""
+    return len(marked(mission))
+
+
+def flown_line(mission: Mission, surface: Surface | None) -> FlownLine | None:
+    """The line ``mission`` makes a vehicle fly over ``surface`` (None: no map, the ground level
+    with home), as the check flies it; None when it flies nowhere."""
+    r = route(mission)
+    if r is None or not r.flies:
+        return None
+    if surface is None:
+        stated = r.home.file_amsl_m
+        surface = NoSurface(stated if math.isfinite(stated) else 0.0)
+    return fly(r, surface, 0.0, MISSION_SPEED_M_S)
+
+
+def _thin(keep: np.ndarray, most: int) -> np.ndarray:
+    """Indices to draw: every ``keep`` one plus an even stride, at most about ``most``."""
+    n = len(keep)
+    stride = max(1, math.ceil(n / most))
+    chosen = keep.copy()
+    chosen[::stride] = True
+    chosen[-1] = True
+    return np.flatnonzero(chosen)
+
+
+def _distance_m(line: FlownLine) -> FloatArray:
+    step = np.linalg.norm(np.diff(line.xy_m, axis=0), axis=1)
+    out: FloatArray = np.concatenate([[0.0], np.cumsum(step)])
     return out
 
 
@@ -134,101 +128,100 @@ def flight_json(
     label: str,
     mission: Mission,
     color: str,
-    terrain: Terrain | None = None,
+    surface: Surface | None = None,
     limits: ProfileLimits | None = None,
 ) -> dict[str, Any]:
     """One flight for the page: markers for its positioned items, its flown line, its profile."""
-    home = _home(mission)
-    vertices = _flown_vertices(mission, home)
-    lat = np.array([v.lat_deg for v in vertices], dtype=float)
-    lon = np.array([v.lon_deg for v in vertices], dtype=float)
-    ground = terrain.ground_amsl_m(lat, lon) if terrain is not None and len(lat) else None
-    amsl = np.full(len(vertices), math.nan)
-    for k, v in enumerate(vertices):
-        if v.frame in AMSL_FRAMES:
-            amsl[k] = v.alt_m
-        elif v.frame in RELATIVE_FRAMES and home is not None:
-            amsl[k] = home[2] + v.alt_m
-        elif v.frame in TERRAIN_FRAMES and ground is not None:
-            amsl[k] = ground[k] + v.alt_m
-    if home is not None and len(vertices) and vertices[0].item is None:
-        amsl[0] = home[2]  # home stands on the ground at its own altitude
-    agl = amsl - ground if ground is not None else np.full(len(vertices), math.nan)
-    leg_m = haversine_m(lat[:-1], lon[:-1], lat[1:], lon[1:]) if len(lat) > 1 else np.zeros(0)
-    dist = np.concatenate([[0.0], np.cumsum(leg_m)]) if len(lat) else np.zeros(0)
-    color_values = agl if np.isfinite(agl).any() else amsl
-    finite = color_values[np.isfinite(color_values)]
+    line = flown_line(mission, surface)
+    if line is None:
+        return {
+            "label": label, "color": color, "home": None, "items": [], "line": [],
+            "color_range": None, "color_by": "altitude AMSL",
+            "profile": {"dist_m": [], "flight_m": [], "datum": "AMSL"},
+        }  # fmt: skip
+    known_ground = surface is not None and bool(np.isfinite(line.samples.ground_amsl_m).any())
+    agl = line.agl_m if known_ground else np.full(len(line.alt_amsl_m), np.nan)
+    dist = _distance_m(line)
+    items = {it.seq: it for it in mission.items}
     markers = []
-    for k, v in enumerate(vertices):
-        if v.item is None or (not v.item.located and v.item.command not in TAKEOFFS | LANDINGS):
+    for seq in marked(mission):
+        where = np.flatnonzero(line.item == seq)
+        if not len(where):
             continue
+        k = int(where[-1])  # where the item's move ends
+        it = items[seq]
+        top = np.flatnonzero(line.path_item == seq)
+        amsl = float(line.path_m[int(top[-1]), 2]) if len(top) else float(line.alt_amsl_m[k])
+        ground = float(line.samples.ground_amsl_m[k]) if known_ground else math.nan
         markers.append(
             {
-                "seq": v.item.seq,
-                "command": _command_name(v.item.command),
-                "lat": v.lat_deg,
-                "lon": v.lon_deg,
-                "alt": _finite(v.alt_m),
-                "frame": FRAME_WORDS.get(MavFrame(v.frame), f"in frame {v.frame}")
-                if v.frame in FRAME_WORDS
-                else f"in frame {v.frame}",
-                "amsl": _finite(amsl[k]),
-                "agl": _finite(agl[k]),
+                "seq": seq,
+                "command": _command_name(it.command),
+                "lat": float(line.lat_deg[k]),
+                "lon": float(line.lon_deg[k]),
+                "alt": _finite(it.z),
+                "frame": _frame_words(it.frame),
+                "amsl": _finite(amsl),
+                "agl": _finite(amsl - ground),
             }
         )
+    vertex = np.concatenate([[True], line.item[1:] != line.item[:-1]])
+    shown = _thin(vertex, LINE_MAX_POINTS)
+    color_values = agl if known_ground else line.alt_amsl_m
+    finite = color_values[np.isfinite(color_values)]
     return {
         "label": label,
         "color": color,
-        "home": None if home is None else {"lat": home[0], "lon": home[1], "amsl": home[2]},
+        "home": {
+            "lat": line.route.home.lat_deg,
+            "lon": line.route.home.lon_deg,
+            "amsl": _finite(line.home_amsl_m),
+        },
         "items": markers,
         "line": [
             {
-                "lat": float(lat[k]),
-                "lon": float(lon[k]),
-                "amsl": _finite(amsl[k]),
+                "lat": float(line.lat_deg[k]),
+                "lon": float(line.lon_deg[k]),
+                "amsl": _finite(float(line.alt_amsl_m[k])),
                 "dist_m": float(dist[k]),
-                "color_value": _finite(color_values[k]),
+                "color_value": _finite(float(color_values[k])),
             }
-            for k in range(len(vertices))
+            for k in shown
         ],
         "color_range": [float(finite.min()), float(finite.max())] if finite.size else None,
-        "color_by": "height above ground" if np.isfinite(agl).any() else "altitude AMSL",
-        "profile": _profile(lat, lon, amsl, dist, terrain, limits, vertices),
+        "color_by": "height above ground" if known_ground else "altitude AMSL",
+        "profile": _profile(line, dist, vertex, known_ground, limits),
     }
 
 
 def _profile(
-    lat: FloatArray,
-    lon: FloatArray,
-    amsl: FloatArray,
+    line: FlownLine,
     dist: FloatArray,
-    terrain: Terrain | None,
+    vertex: np.ndarray,
+    known_ground: bool,
     limits: ProfileLimits | None,
-    vertices: Sequence[_Vertex],
 ) -> dict[str, Any]:
-    """The flight, the ground and the obstacle tops over distance, sampled along the legs.
-
-    A terrain-frame leg follows the ground between its ends, as the autopilot flies it.
-    """
-    if len(dist) < 2 or not np.isfinite(amsl).any():
-        return {"dist_m": [], "flight_m": [], "datum": "AMSL"}
-    n = int(min(PROFILE_MAX_SAMPLES, max(2 * len(dist), 200)))
-    d = np.unique(np.concatenate([np.linspace(0.0, float(dist[-1]), n), dist]))
-    slat, slon = np.interp(d, dist, lat), np.interp(d, dist, lon)
-    ground = terrain.ground_amsl_m(slat, slon) if terrain is not None else None
-    surface = terrain.surface_amsl_m(slat, slon) if terrain is not None else None
-    flight = np.interp(d, dist, amsl)
-    terrain_leg = np.array(
-        [
-            vertices[k + 1].frame in TERRAIN_FRAMES and vertices[k].frame in TERRAIN_FRAMES
-            for k in range(len(vertices) - 1)
-        ]
-    )
-    if ground is not None and terrain_leg.any():
-        leg = np.clip(np.searchsorted(dist, d, side="right") - 1, 0, len(dist) - 2)
-        rel = np.interp(d, dist, [v.alt_m if v.frame in TERRAIN_FRAMES else 0.0 for v in vertices])
-        follows = terrain_leg[leg]
-        flight = np.where(follows, ground + rel, flight)
+    """The flight, the ground and the obstacle tops over distance, as the samples have them; a
+    vertical take-off or landing is drawn from its lowest to its highest altitude."""
+    keep = _thin(vertex | line.vertical, PROFILE_MAX_SAMPLES)
+    d = dist[keep]
+    flight = line.alt_amsl_m[keep].astype(np.float64)
+    ground = line.samples.ground_amsl_m[keep] if known_ground else None
+    surface = line.samples.surface_amsl_m[keep] if known_ground else None
+    # A climb or descent stands at one point as its lowest altitude: add its top beside it.
+    tops = []
+    for j, k in enumerate(keep):
+        if line.vertical[k]:
+            top = np.flatnonzero(line.path_item == line.item[k])
+            if len(top):
+                tops.append((j, float(line.path_m[int(top[-1]), 2])))
+    for offset, (j, z) in enumerate(tops):
+        at = j + offset + 1
+        d = np.insert(d, at, d[at - 1])
+        flight = np.insert(flight, at, z)
+        if ground is not None and surface is not None:
+            ground = np.insert(ground, at, ground[at - 1])
+            surface = np.insert(surface, at, surface[at - 1])
 
     def listed(values: FloatArray | None) -> list[float | None] | None:
         if values is None or not np.isfinite(values).any():
@@ -266,21 +259,7 @@ def fence_json(mission: Mission) -> tuple[list[dict[str, Any]], list[dict[str, A
 
 def rally_json(mission: Mission) -> list[dict[str, Any]]:
     return [
-        {
-            "lat": r.lat_deg,
-            "lon": r.lon_deg,
-            "alt": _finite(r.z),
-            "frame": FRAME_WORDS.get(MavFrame(r.frame), "") if r.frame in FRAME_WORDS else "",
-        }
+        {"lat": r.lat_deg, "lon": r.lon_deg, "alt": _finite(r.z), "frame": _frame_words(r.frame)}
         for r in mission.rally
         if r.located or r.command == MavCmd.NAV_RALLY_POINT
     ]
-
-
-def positioned_count(mission: Mission) -> int:
-    """How many markers the page draws for ``mission``: its positioned items."""
-    return sum(
-        1
-        for v in _flown_vertices(mission, _home(mission))
-        if v.item is not None and (v.item.located or v.item.command in TAKEOFFS | LANDINGS)
-    )

@@ -5,14 +5,13 @@ A georeferenced DSM/DTM is read only in the window around the flights, decimated
 A local map (grid, height map, mesh) placed by a :class:`~scoutgcs.mission.geo.GeoOrigin` is
 drawn from its own arrays. The hillshade is grey and the obstacles use their own warm colour
 ramp, so a 15 m building never reads as a hill. The same sources give the page its ground model
-(:class:`RasterTerrain`, :class:`LocalTerrain`), for heights above ground and the profile.
+(the check's surfaces, :mod:`scoutgcs.check`), for heights above ground and the profile.
 """
 
 from __future__ import annotations
 
 import io
 import math
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -94,67 +93,6 @@ def _obstacle_layer(
         bounds,
         opacity=0.9,
     )
-
-
-@dataclass(frozen=True)
-class RasterTerrain:
-    """Ground (DTM) and surface (DSM) AMSL at WGS84 points, read from GeoTIFFs by window."""
-
-    dsm: Path
-    dtm: Path | None = None
-
-    def _sample(self, path: Path, lat_deg: FloatArray, lon_deg: FloatArray) -> FloatArray:
-        from scoutgcs.geodata.georef import lonlat2crs
-        from scoutgcs.geodata.geotiff import open_raster, sample_raster
-
-        with open_raster(path, "map") as ds:
-            x, y = lonlat2crs(ds.crs, lon_deg, lat_deg)
-            s = sample_raster(ds, x, y, bilinear=True)
-        out: FloatArray = np.where(s.valid, s.values, np.nan)
-        return out
-
-    def ground_amsl_m(self, lat_deg: FloatArray, lon_deg: FloatArray) -> FloatArray:
-        return self._sample(self.dtm or self.dsm, lat_deg, lon_deg)
-
-    def surface_amsl_m(self, lat_deg: FloatArray, lon_deg: FloatArray) -> FloatArray:
-        return self._sample(self.dsm, lat_deg, lon_deg)
-
-
-@dataclass(frozen=True)
-class LocalTerrain:
-    """A local map placed by an origin: ground = origin altitude + the map's ground level."""
-
-    obstacle_map: ObstacleMap
-    origin: GeoOrigin
-
-    def _cells(self, lat_deg: FloatArray, lon_deg: FloatArray) -> tuple[np.ndarray, np.ndarray]:
-        from scoutgcs.mission.geo import geodetic2enu
-
-        enu = geodetic2enu(lat_deg, lon_deg, self.origin.alt_amsl_m, self.origin)
-        grid = self.obstacle_map.grid
-        idx = grid.metres2cell(enu[..., :2])
-        nx, ny = grid.shape
-        inside = (idx[..., 0] >= 0) & (idx[..., 0] < nx) & (idx[..., 1] >= 0) & (idx[..., 1] < ny)
-        return idx, inside
-
-    def ground_amsl_m(self, lat_deg: FloatArray, lon_deg: FloatArray) -> FloatArray:
-        idx, inside = self._cells(lat_deg, lon_deg)
-        ix = np.clip(idx[..., 0], 0, self.obstacle_map.grid.shape[0] - 1)
-        iy = np.clip(idx[..., 1], 0, self.obstacle_map.grid.shape[1] - 1)
-        ground = self.obstacle_map.ground[ix, iy] + self.origin.alt_amsl_m
-        out: FloatArray = np.where(inside, ground, np.nan)
-        return out
-
-    def surface_amsl_m(self, lat_deg: FloatArray, lon_deg: FloatArray) -> FloatArray:
-        idx, inside = self._cells(lat_deg, lon_deg)
-        ix = np.clip(idx[..., 0], 0, self.obstacle_map.grid.shape[0] - 1)
-        iy = np.clip(idx[..., 1], 0, self.obstacle_map.grid.shape[1] - 1)
-        m = self.obstacle_map
-        tops = np.where(np.isfinite(m.heightmap_m), m.heightmap_m, 0.0)
-        out: FloatArray = np.where(
-            inside, m.ground[ix, iy] + tops[ix, iy] + self.origin.alt_amsl_m, np.nan
-        )
-        return out
 
 
 def local_map_layers(obstacle_map: ObstacleMap, origin: GeoOrigin) -> list[Raster]:

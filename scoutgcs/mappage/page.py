@@ -19,10 +19,10 @@ from pathlib import Path
 from string import Template
 from typing import Any
 
+from scoutgcs.check.surface import Surface
 from scoutgcs.mappage.data import (
     PALETTE,
     ProfileLimits,
-    Terrain,
     fence_json,
     flight_json,
     rally_json,
@@ -83,7 +83,8 @@ class Page:
     areas: tuple[Area, ...] = ()
     sites: tuple[Site, ...] = ()
     notes: tuple[str, ...] = ()
-    terrain: Terrain | None = None
+    surface: Surface | None = None
+    """The map under the flights, as the check samples it (None: no map)."""
     limits: ProfileLimits | None = None
     tiles: str | None = None
     frames: str = "positions WGS84 degrees; altitudes in metres, in each item's own frame"
@@ -124,7 +125,7 @@ def _html_text(text: str) -> str:
 def page_data(page: Page) -> dict[str, Any]:
     """The page's data, as the script reads it (strict JSON: no NaN or infinity)."""
     flights = [
-        flight_json(f.label, f.mission, PALETTE[i % len(PALETTE)], page.terrain, page.limits)
+        flight_json(f.label, f.mission, PALETTE[i % len(PALETTE)], page.surface, page.limits)
         for i, f in enumerate(page.flights)
     ]
     _share_color_range(flights)
