@@ -72,6 +72,10 @@ def _finite(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
+def _rounded(value: float, digits: int) -> float | None:
+    return round(value, digits) if math.isfinite(value) else None
+
+
 def _frame_words(frame: int) -> str:
     return FRAME_WORDS.get(int(frame), f"in frame {frame}")
 
@@ -135,7 +139,8 @@ def flight_json(
     line = flown_line(mission, surface)
     if line is None:
         return {
-            "label": label, "color": color, "home": None, "items": [], "line": [],
+            "label": label, "color": color, "home": None, "items": [],
+            "line": {"lat": [], "lon": [], "dist_m": [], "color_value": []},
             "color_range": None, "color_by": "altitude AMSL",
             "profile": {"dist_m": [], "flight_m": [], "datum": "AMSL"},
         }  # fmt: skip
@@ -178,16 +183,14 @@ def flight_json(
             "amsl": _finite(line.home_amsl_m),
         },
         "items": markers,
-        "line": [
-            {
-                "lat": float(line.lat_deg[k]),
-                "lon": float(line.lon_deg[k]),
-                "amsl": _finite(float(line.alt_amsl_m[k])),
-                "dist_m": float(dist[k]),
-                "color_value": _finite(float(color_values[k])),
-            }
-            for k in shown
-        ],
+        # Columns, rounded (0.01 m of position, 0.1 m along, 1 cm of height): a 50 km survey's
+        # line stays small; the page's script rebuilds the points.
+        "line": {
+            "lat": [round(float(v), 7) for v in line.lat_deg[shown]],
+            "lon": [round(float(v), 7) for v in line.lon_deg[shown]],
+            "dist_m": [round(float(v), 1) for v in dist[shown]],
+            "color_value": [_rounded(float(v), 2) for v in color_values[shown]],
+        },
         "color_range": [float(finite.min()), float(finite.max())] if finite.size else None,
         "color_by": "height above ground" if known_ground else "altitude AMSL",
         "profile": _profile(line, dist, vertex, known_ground, limits),
@@ -226,7 +229,7 @@ def _profile(
     def listed(values: FloatArray | None) -> list[float | None] | None:
         if values is None or not np.isfinite(values).any():
             return None
-        return [_finite(round(float(v), 2)) for v in values]
+        return [_rounded(float(v), 1) for v in values]
 
     out: dict[str, Any] = {
         "dist_m": [round(float(v), 1) for v in d],

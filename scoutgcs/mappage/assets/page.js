@@ -92,6 +92,12 @@
   var hoverMarker = L.circleMarker([0, 0], { radius: 7, color: "#000", weight: 2,
     fillColor: "#fff", fillOpacity: 1, interactive: false });
   var flights = data.flights || [];
+  flights.forEach(function (fl) {  // the line comes as columns; the drawing wants points
+    var c = fl.line;
+    fl.line = c.lat.map(function (lat, k) {
+      return { lat: lat, lon: c.lon[k], dist_m: c.dist_m[k], color_value: c.color_value[k] };
+    });
+  });
   // Legs are many (a survey has thousands): they go on one canvas; markers stay SVG elements.
   var legRenderer = L.canvas({ padding: 0.5 });
   var markerRenderer = L.canvas({ padding: 0.5, tolerance: 3 });
