@@ -80,7 +80,8 @@ def plan_survey_job(
         hold_s=hover_hold_s,
         unit_name=lambda k: f"lane {survey.order[k][0]}",
     )
-    return SurveyJob(survey, tuple(flights), survey.coverage(), time.perf_counter() - t0)
+    coverage = survey.coverage_of([f for _, _, f in flights])
+    return SurveyJob(survey, tuple(flights), coverage, time.perf_counter() - t0)
 
 
 def task_flights(job: SurveyJob, mission_settings: MissionSettings) -> list[TaskFlight]:
@@ -100,7 +101,9 @@ def task_flights(job: SurveyJob, mission_settings: MissionSettings) -> list[Task
                 if (round(float(x), 6), round(float(y), 6)) in captures
             }
         else:
-            actions = lane_actions(route.work_leg, job.survey.trigger_distance_m)
+            actions = lane_actions(
+                route.work_leg, flight.trigger_m or job.survey.trigger_distance_m
+            )
         suffix = (f"-v{v + 1}" if job.vehicles > 1 else "") + (
             f"-{s + 1}" if job.sorties_of(v) > 1 else ""
         )

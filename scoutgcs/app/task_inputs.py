@@ -2,6 +2,8 @@
 
 Text is ``x,y;x,y;...`` in local ENU metres, or ``lat,lon;lat,lon;...`` with ``coords="wgs84"``.
 A GeoJSON file is WGS84 ``[lon, lat]`` by RFC 7946, so it needs the origin to be placed locally.
+An area file may hold several Polygons and MultiPolygons, with holes: all of them are read (holes
+kept, overlapping polygons merged), and :func:`area_note` says what was read.
 """
 
 from __future__ import annotations
@@ -17,7 +19,8 @@ import numpy as np
 from scoutgcs.errors import ConfigError, InputError
 
 if TYPE_CHECKING:
-    from shapely.geometry import Polygon
+    from shapely.geometry import MultiPolygon, Polygon
+    from shapely.geometry.base import BaseGeometry
 
     from scoutgcs.mission.geo import GeoOrigin
 
@@ -92,8 +95,73 @@ def _lon_lat(coords: Any, where: str) -> tuple[float, float]:
     return float(coords[1]), float(coords[0])
 
 
-def parse_area(text: str, coords: str, origin: GeoOrigin | None) -> Polygon:
-    """The survey polygon in local metres from ``--area`` text or a GeoJSON file."""
+def _geojson_polygons(path: Path, origin: GeoOrigin | None) -> list[Polygon]:
+    """Every Polygon (and each part of every MultiPolygon) in the file, holes kept, in metres."""
+    from shapely.geometry import Polygon
+    from shapely.validation import explain_validity
+
+    rings_of: list[list[Any]] = []
+    for g in _geometries(_geojson(path, "area")):
+        if g.get("type") == "Polygon":
+            rings_of.append(g.get("coordinates") or [])
+        elif g.get("type") == "MultiPolygon":
+            rings_of.extend(g.get("coordinates") or [])
+    if not rings_of:
+        raise InputError(f"area {path}: no GeoJSON Polygon or MultiPolygon in the file")
+    polys = []
+    for k, rings in enumerate(rings_of):
+        where = f"area {path} polygon {k + 1}"
+        if not isinstance(rings, list) or not rings:
+            raise InputError(f"{where}: expected a list of rings, got {rings!r}")
+        local = []
+        for r, ring in enumerate(rings):
+            if not isinstance(ring, list):
+                raise InputError(f"{where} ring {r}: expected a list of positions, got {ring!r}")
+            latlon = [_lon_lat(c, f"{where} ring {r} vertex {i}") for i, c in enumerate(ring)]
+            points = _to_local(latlon, origin, f"area {path}")
+            if len({tuple(p) for p in points}) < 3:
+                raise InputError(f"{where} ring {r}: a ring needs at least 3 distinct vertices")
+            local.append(points)
+        poly = Polygon(local[0], local[1:])
+        if not poly.is_valid or poly.area <= 0:
+            raise InputError(f"{where}: not a simple polygon ({explain_validity(poly)})")
+        polys.append(poly)
+    return polys
+
+
+def _one_area(polys: list[Polygon]) -> Polygon | MultiPolygon:
+    import shapely
+    from shapely.geometry import MultiPolygon, Polygon
+
+    if len(polys) == 1:
+        return polys[0]
+    multi = MultiPolygon(polys)
+    if multi.is_valid:
+        return multi
+    merged = shapely.union_all(polys)  # overlapping or touching polygons become one
+    if isinstance(merged, (Polygon, MultiPolygon)):
+        return merged
+    return MultiPolygon([g for g in getattr(merged, "geoms", []) if isinstance(g, Polygon)])
+
+
+def area_note(area: BaseGeometry, read: int | None = None) -> str:
+    """What an area holds, for the reader to say: polygons, holes, square metres (and how many
+    polygons the file gave, when overlapping ones were merged)."""
+    parts = list(getattr(area, "geoms", [area]))
+    holes = sum(len(p.interiors) for p in parts)
+    text = (
+        f"{len(parts)} polygon{'s' if len(parts) != 1 else ''}, "
+        f"{holes} hole{'s' if holes != 1 else ''}, {area.area:.0f} m²"
+    )
+    if read is not None and read != len(parts):
+        text += f" (the file's {read} polygons, overlapping ones merged)"
+    return text
+
+
+def read_area(
+    text: str, coords: str, origin: GeoOrigin | None
+) -> tuple[Polygon | MultiPolygon, str | None]:
+    """:func:`parse_area`, and what a file held (None for ``--area`` text): the reader's note."""
     from shapely.geometry import Polygon
     from shapely.validation import explain_validity
 
@@ -101,25 +169,27 @@ def parse_area(text: str, coords: str, origin: GeoOrigin | None) -> Polygon:
         raise ConfigError(f"--coords {coords!r} is not one of {', '.join(COORDS)}")
     path = Path(text)
     if path.suffix.lower() in GEOJSON_SUFFIXES:
-        polys = [g for g in _geometries(_geojson(path, "area")) if g.get("type") == "Polygon"]
-        if not polys:
-            raise InputError(f"area {path}: no GeoJSON Polygon in the file")
-        ring = (polys[0].get("coordinates") or [[]])[0]
-        latlon = [_lon_lat(c, f"area {path} vertex {i}") for i, c in enumerate(ring)]
-        points = _to_local(latlon, origin, f"area {path}")
+        polys = _geojson_polygons(path, origin)
+        area = _one_area(polys)
+        return area, f"area {path}: read {area_note(area, len(polys))}"
+    pieces = [p for p in text.split(";") if p.strip()]
+    if coords == "wgs84":
+        latlon = [_numbers(p, "--area vertex", "LAT,LON in degrees") for p in pieces]
+        points = _to_local(latlon, origin, "--area")
     else:
-        pieces = [p for p in text.split(";") if p.strip()]
-        if coords == "wgs84":
-            latlon = [_numbers(p, "--area vertex", "LAT,LON in degrees") for p in pieces]
-            points = _to_local(latlon, origin, "--area")
-        else:
-            points = [_numbers(p, "--area vertex", "X,Y in metres") for p in pieces]
+        points = [_numbers(p, "--area vertex", "X,Y in metres") for p in pieces]
     if len({tuple(p) for p in points}) < 3:
         raise ConfigError(f"area {text!r}: a polygon needs at least 3 distinct vertices")
     poly = Polygon(points)
     if not poly.is_valid or poly.area <= 0:
         raise ConfigError(f"area {text!r}: not a simple polygon ({explain_validity(poly)})")
-    return poly
+    return poly, None
+
+
+def parse_area(text: str, coords: str, origin: GeoOrigin | None) -> Polygon | MultiPolygon:
+    """The survey area in local metres from ``--area`` text (one polygon) or a GeoJSON file
+    (every polygon in it, holes kept)."""
+    return read_area(text, coords, origin)[0]
 
 
 def parse_sites(

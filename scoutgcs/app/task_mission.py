@@ -2,7 +2,9 @@
 
 The path becomes items through the one expansion (:func:`scoutgcs.app.outputs.build_mission`,
 camera off), then task actions are put in: DO_SET_CAM_TRIGG_DIST on where a survey lane starts
-and off where it ends (so transits take no pictures), a hold and IMAGE_START_CAPTURE for a hover
+and off where it ends (so transits take no pictures), each with param3 = 1 so the camera also takes
+one picture right there, as QGroundControl writes a survey (ArduPilot triggers once immediately;
+:mod:`scoutgcs.tasks.photos` models the rule), a hold and IMAGE_START_CAPTURE for a hover
 picture or a site photo, a hold for a loiter. Items are renumbered after insertion.
 """
 
@@ -25,6 +27,8 @@ CAPTURE_ALL_CAMERAS = 0.0
 """IMAGE_START_CAPTURE param1 (target camera id): 0 addresses every camera."""
 CAPTURE_SINGLE_IMAGE = 1.0
 """IMAGE_START_CAPTURE param3 (total images): one picture, param2 (interval) 0."""
+TRIGGER_ONCE_NOW = 1.0
+"""DO_SET_CAM_TRIGG_DIST param3: 1 = also take one picture as the item runs (lane entry, exit)."""
 
 
 @dataclass(frozen=True)
@@ -37,13 +41,23 @@ class VertexAction:
     """Start distance triggering with this spacing (0 stops it)."""
 
 
-def lane_actions(work_leg: Sequence[bool], trigger_distance_m: float) -> dict[int, VertexAction]:
-    """Camera on at each vertex where work legs begin, off where they end (vertex index)."""
+def lane_actions(
+    work_leg: Sequence[bool], trigger_distance_m: float | Sequence[float]
+) -> dict[int, VertexAction]:
+    """Camera on at each vertex where work legs begin, off where they end (vertex index); the
+    distance is one for all lanes, or one per run of work legs in order."""
     actions: dict[int, VertexAction] = {}
     previous = False
+    runs = 0
     for j, working in enumerate([*work_leg, False]):
         if working and not previous:
-            actions[j] = VertexAction(camera_trigger_m=trigger_distance_m)
+            distance_m = (
+                trigger_distance_m
+                if isinstance(trigger_distance_m, (int, float))
+                else trigger_distance_m[runs]
+            )
+            runs += 1
+            actions[j] = VertexAction(camera_trigger_m=float(distance_m))
         elif previous and not working:
             actions[j] = VertexAction(camera_trigger_m=0.0)
         previous = working
@@ -89,7 +103,11 @@ def task_mission(
                 command(MavCmd.IMAGE_START_CAPTURE, CAPTURE_ALL_CAMERAS, 0.0, CAPTURE_SINGLE_IMAGE)
             )
         if action.camera_trigger_m is not None:
-            out.append(command(MavCmd.DO_SET_CAM_TRIGG_DIST, action.camera_trigger_m))
+            out.append(
+                command(
+                    MavCmd.DO_SET_CAM_TRIGG_DIST, action.camera_trigger_m, 0.0, TRIGGER_ONCE_NOW
+                )
+            )
         return out
 
     items: list[MissionItem] = []

@@ -60,6 +60,13 @@ def register(subparsers: Any) -> None:
         help=f"overlap of neighbouring lanes (default {SURVEY_SIDE_OVERLAP:g})",
     )
     cam.add_argument(
+        "--overlap-at",
+        choices=("ground", "surface"),
+        default="ground",
+        help="keep the overlaps on the ground, or on the highest overflown roof of each lane "
+        "(closer lanes, shorter trigger distance where roofs rise; default ground)",
+    )
+    cam.add_argument(
         "--lane-angle",
         default="auto",
         metavar="DEG|auto",
@@ -106,7 +113,7 @@ def _angle(text: str) -> float | None:
 @task_flags.json_errors
 def _survey(args: argparse.Namespace) -> int:
     from scoutgcs.app.survey_job import plan_survey_job, survey_picture, task_flights
-    from scoutgcs.app.task_inputs import parse_area, parse_point
+    from scoutgcs.app.task_inputs import parse_point, read_area
     from scoutgcs.app.task_outputs import write_task_outputs
     from scoutgcs.app.task_shares import Endurance
     from scoutgcs.cli.plan_settings import map_origin
@@ -124,14 +131,18 @@ def _survey(args: argparse.Namespace) -> int:
         task_flags.positive(args.max_flight_time, "--max-flight-time"),
         mission.speed_m_s,
     )
+    area, note = read_area(args.area, args.coords, origin)
+    if note:
+        print(f"scoutgcs: {note}", file=sys.stderr)
     request = SurveyRequest(
-        area=parse_area(args.area, args.coords, origin),
+        area=area,
         start_m=parse_point(args.start, "--start", args.coords, origin),
         camera=_camera(args),
         front_overlap=args.front_overlap,
         side_overlap=args.side_overlap,
         lane_angle_deg=_angle(args.lane_angle),
         capture=args.capture,
+        overlap_at=args.overlap_at,
     )
     job = plan_survey_job(
         m,
@@ -195,6 +206,14 @@ def _summary_line(job: Any, endurance: Any, written: list[Any]) -> str:
     s, cov = job.survey, job.coverage
     total_m = sum(f.route.length_m for _, _, f in job.flights)
     missed = "; ".join(f"{k} {v:.0f} m²" for k, v in cov.uncovered_m2.items())
+    overlap = ""
+    if cov.overlap is not None:
+        seen = [
+            (n, o) for n, o in (("ground", cov.overlap.ground), ("roofs", cov.overlap.roofs)) if o
+        ]
+        overlap = "; overlap side/front " + ", ".join(
+            f"{100 * o.side:.0f}/{100 * o.front:.0f} % on {n}" for n, o in seen
+        )
     split = ""
     if len(job.flights) > 1:
         parts = []
@@ -208,6 +227,7 @@ def _summary_line(job: Any, endurance: Any, written: list[Any]) -> str:
         f"{s.trigger_distance_m:.1f} m; {total_m / 1000:.2f} km in all; coverage "
         f"{100 * cov.fraction:.2f} % of {cov.flyable_m2 / 1e6:.3f} km² flyable"
         + (f" (not covered: {missed})" if missed else "")
+        + overlap
         + split
         + f"; {job.plan_time_s:.2f} s"
         + (f"; wrote {', '.join(str(p) for p in written)}" if written else "")

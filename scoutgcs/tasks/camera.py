@@ -5,8 +5,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from scoutgcs.config import CAMERA_HFOV_DEG, CAMERA_VFOV_DEG, NAMED_CAMERAS_MM
 from scoutgcs.errors import ConfigError
+from scoutgcs.trajectory import FloatArray
 
 
 @dataclass(frozen=True)
@@ -40,6 +43,14 @@ class Camera:
         return (
             2 * height_m * math.tan(math.radians(self.hfov_deg) / 2),
             2 * height_m * math.tan(math.radians(self.vfov_deg) / 2),
+        )
+
+    def footprints_m(self, heights_m: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """:meth:`footprint_m` for an array of heights (across, along), in metres."""
+        h = np.asarray(heights_m, dtype=np.float64)
+        return (
+            2 * h * math.tan(math.radians(self.hfov_deg) / 2),
+            2 * h * math.tan(math.radians(self.vfov_deg) / 2),
         )
 
 

@@ -1,9 +1,16 @@
-"""How much of a survey area the pictures cover, and why the rest is not covered.
+"""How much of a survey area the pictures cover, how much they overlap, and why the rest is not
+covered.
 
 Counted on the map's cells (centres) inside the area. The *flyable* part is the area inside the
-map, less obstacles too tall to overfly. A cell is covered when it lies inside some lane's swath:
-the camera footprint swept from the lane's first to its last picture (footprint width across,
-half a footprint beyond each end along track).
+map, less obstacles too tall to overfly and ground no vehicle can reach (enclosed by them). A cell
+is covered when its centre lies inside the footprint of some picture: the rectangle a nadir
+camera sees from the height above the surface right below it (:mod:`scoutgcs.tasks.photos`),
+along track in the direction of travel. :func:`swaths` is the older lane-swath model, kept for
+layouts without a flight (the QGroundControl baseline of the benchmark).
+
+Overlap is reported per surface: pictures over the ground and over overflown roofs, each with the
+side overlap (lane spacing against the footprint width there) and the front overlap (distance to
+the next picture against the footprint length there); the worst picture of each counts.
 """
 
 from __future__ import annotations
@@ -17,8 +24,51 @@ from numpy.typing import NDArray
 from shapely.geometry import LineString, Polygon, box
 from shapely.geometry.base import BaseGeometry
 
+from scoutgcs.tasks.camera import Camera
 from scoutgcs.tasks.lanes import Lane, axes
-from scoutgcs.trajectory import GridSpec
+from scoutgcs.tasks.photos import Photos
+from scoutgcs.trajectory import FloatArray, GridSpec
+
+ENCLOSED = "enclosed by obstacles too tall to overfly"
+"""The reason given for ground no vehicle can reach from the take-off point."""
+
+
+@dataclass(frozen=True)
+class SurfaceOverlap:
+    """The worst side and front overlap of the pictures over one kind of surface."""
+
+    side: float
+    front: float
+    photos: int
+    highest_top_m: float
+    """The highest obstacle top under these pictures (0 for the ground)."""
+
+    def as_dict(self) -> dict[str, float | int]:
+        return {
+            "side": self.side,
+            "front": self.front,
+            "photos": self.photos,
+            "highest_top_m": self.highest_top_m,
+        }
+
+
+@dataclass(frozen=True)
+class OverlapReport:
+    """Asked overlaps, the surface they were kept on, and what the ground and roofs get."""
+
+    asked_side: float
+    asked_front: float
+    kept_at: str
+    ground: SurfaceOverlap | None
+    roofs: SurfaceOverlap | None
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "asked": {"side": self.asked_side, "front": self.asked_front},
+            "kept_at": self.kept_at,
+            "ground": self.ground.as_dict() if self.ground else None,
+            "roofs": self.roofs.as_dict() if self.roofs else None,
+        }
 
 
 @dataclass(frozen=True)
@@ -29,6 +79,9 @@ class CoverageReport:
     flyable_m2: float
     covered_m2: float
     uncovered_m2: dict[str, float] = field(default_factory=dict)
+    overlap: OverlapReport | None = None
+    photos: int | None = None
+    """How many pictures the flights take (None for the lane-swath model)."""
 
     @property
     def fraction(self) -> float:
@@ -42,6 +95,8 @@ class CoverageReport:
             "covered_m2": self.covered_m2,
             "coverage": self.fraction,
             "uncovered_m2": dict(self.uncovered_m2),
+            "photos": self.photos,
+            "overlap": self.overlap.as_dict() if self.overlap else None,
         }
 
 
@@ -60,15 +115,80 @@ def swaths(
     return shapely.union_all(strips) if strips else Polygon()
 
 
+def footprints_mask(grid: GridSpec, photos: Photos, camera: Camera) -> NDArray[np.bool_]:
+    """Map cells whose centre lies inside the footprint of some picture."""
+    res = grid.resolution_m
+    x0, y0, _, _ = grid.bounds_m
+    seen = np.zeros(grid.shape, dtype=np.bool_)
+    half = np.column_stack(camera.footprints_m(photos.height_above_m)) / 2  # (across, along)
+    for p, t, (h_across, h_along) in zip(photos.xyz_m[:, :2], photos.along, half, strict=True):
+        n = np.array([-t[1], t[0]])
+        reach = (
+            abs(t[0]) * h_along + abs(n[0]) * h_across,
+            abs(t[1]) * h_along + abs(n[1]) * h_across,
+        )
+        i0 = max(0, int(np.floor((p[0] - reach[0] - x0) / res)))
+        i1 = min(grid.shape[0], int(np.ceil((p[0] + reach[0] - x0) / res)) + 1)
+        j0 = max(0, int(np.floor((p[1] - reach[1] - y0) / res)))
+        j1 = min(grid.shape[1], int(np.ceil((p[1] + reach[1] - y0) / res)) + 1)
+        if i0 >= i1 or j0 >= j1:
+            continue
+        dx = x0 + (np.arange(i0, i1) + 0.5) * res - p[0]
+        dy = y0 + (np.arange(j0, j1) + 0.5) * res - p[1]
+        u = dx[:, None] * t[0] + dy[None, :] * t[1]
+        v = dx[:, None] * n[0] + dy[None, :] * n[1]
+        seen[i0:i1, j0:j1] |= (np.abs(u) <= h_along) & (np.abs(v) <= h_across)
+    return seen
+
+
+def overlap_report(
+    photos: Photos,
+    camera: Camera,
+    side_gap_m: FloatArray,
+    *,
+    asked_side: float,
+    asked_front: float,
+    kept_at: str,
+) -> OverlapReport:
+    """Side and front overlap at each picture's own surface, worst over the ground and over
+    roofs apart; ``side_gap_m`` is each picture's distance to the neighbouring lane."""
+    across_m, along_m = camera.footprints_m(photos.height_above_m)
+    side = 1.0 - np.asarray(side_gap_m, dtype=np.float64) / np.maximum(across_m, 1e-9)
+    xy = photos.xyz_m[:, :2]
+    step_m = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+    same_run = photos.run[1:] == photos.run[:-1]
+    front = np.full(len(photos), np.inf)
+    front[:-1] = np.where(same_run, 1.0 - step_m / np.maximum(along_m[:-1], 1e-9), np.inf)
+    roof = photos.surface_top_m > 0
+
+    def worst(mask: NDArray[np.bool_]) -> SurfaceOverlap | None:
+        if not mask.any():
+            return None
+        fronts = front[mask]
+        finite = fronts[np.isfinite(fronts)]
+        return SurfaceOverlap(
+            side=float(side[mask].min()),
+            front=float(finite.min()) if finite.size else asked_front,
+            photos=int(mask.sum()),
+            highest_top_m=float(photos.surface_top_m[mask].max()),
+        )
+
+    return OverlapReport(asked_side, asked_front, kept_at, worst(~roof), worst(roof))
+
+
 def coverage_report(
-    area: Polygon,
+    area: BaseGeometry,
     grid: GridSpec,
     too_tall: NDArray[np.bool_],
-    covered_by: BaseGeometry,
+    covered_by: BaseGeometry | NDArray[np.bool_],
     edge_margin_m: float,
+    *,
+    unreachable: NDArray[np.bool_] | None = None,
 ) -> CoverageReport:
-    """Coverage of ``area`` by ``covered_by`` (from :func:`swaths`); ``too_tall`` is the raw
-    footprint (before inflation): obstacles that cannot be overflown, hence not flyable."""
+    """Coverage of ``area`` by ``covered_by`` (a geometry from :func:`swaths`, or a cell mask
+    from :func:`footprints_mask`); ``too_tall`` is the raw footprint (before inflation):
+    obstacles that cannot be overflown, hence not flyable; ``unreachable`` marks free cells no
+    vehicle can reach from the take-off point (not flyable either, and named)."""
     res = grid.resolution_m
     cell_m2 = res * res
     x0, y0, x1, y1 = grid.bounds_m
@@ -81,8 +201,12 @@ def coverage_report(
     cx, cy = x0 + (gx + 0.5) * res, y0 + (gy + 0.5) * res
     inside = shapely.contains_xy(area, cx, cy)
     tall = inside & too_tall[gx, gy]
-    flyable = inside & ~tall
-    seen = flyable & shapely.contains_xy(covered_by, cx, cy)
+    enclosed = (inside & ~tall & unreachable[gx, gy]) if unreachable is not None else None
+    flyable = inside & ~tall if enclosed is None else inside & ~tall & ~enclosed
+    if isinstance(covered_by, np.ndarray):
+        seen = flyable & covered_by[gx, gy]
+    else:
+        seen = flyable & shapely.contains_xy(covered_by, cx, cy)
     missed = flyable & ~seen
     near_edge = (
         (cx < x0 + edge_margin_m)
@@ -93,6 +217,7 @@ def coverage_report(
     uncovered = {
         "outside the map": outside_map_m2,
         "obstacles too tall to overfly": float(tall.sum()) * cell_m2,
+        ENCLOSED: float(enclosed.sum()) * cell_m2 if enclosed is not None else 0.0,
         "outside the geofence margin": float((missed & near_edge).sum()) * cell_m2,
         "beside tall obstacles, out of the lanes' reach": float((missed & ~near_edge).sum())
         * cell_m2,

@@ -7,17 +7,22 @@ a straight, collision-free leg. Pieces are grouped into boustrophedon cells: a p
 cell of the piece on the previous lane when each is the other's only overlapping neighbour; an
 obstacle that splits or merges the lanes starts new cells (the critical events of a boustrophedon
 decomposition). Inside a cell the vehicle flies the lanes back and forth.
+
+The area may be several polygons, with holes: lanes are clipped to all of it, so they skip the
+holes and every polygon gets its lanes. Lanes are evenly spaced unless row offsets are given
+(:func:`surface_row_offsets`: closer where overflown roofs rise, so the side overlap holds on them).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import shapely
 from numpy.typing import NDArray
-from shapely.geometry import LineString, Polygon, box
+from shapely.geometry import LineString, MultiPolygon, Polygon, box
 from shapely.geometry.base import BaseGeometry
 
 from scoutgcs.config import SURVEY_ANGLE_SHORTLIST, SURVEY_MIN_LANE_M, SURVEY_SAMPLES_PER_CELL
@@ -52,8 +57,17 @@ class LaneLayout:
     lanes: tuple[Lane, ...]
     cells: tuple[tuple[int, ...], ...]
     """Indices into ``lanes`` per cell, in row order."""
-    region: Polygon
+    region: Polygon | MultiPolygon
     """Where lanes may lie: the area inside the map less the edge margin."""
+    row_offsets_m: tuple[float, ...] = ()
+    """Across-track offset of each row (index = ``Lane.row``)."""
+
+    def side_gap_m(self, lane_index: int) -> float:
+        """The larger distance from a lane's row to a neighbouring row that has lanes."""
+        row = self.lanes[lane_index].row
+        offsets = self.row_offsets_m
+        gaps = [abs(offsets[r] - offsets[row]) for r in (row - 1, row + 1) if 0 <= r < len(offsets)]
+        return max(gaps) if gaps else self.spacing_m
 
     @property
     def length_m(self) -> float:
@@ -66,8 +80,11 @@ def axes(angle_deg: float) -> tuple[FloatArray, FloatArray]:
     return np.array([math.cos(t), math.sin(t)]), np.array([-math.sin(t), math.cos(t)])
 
 
-def lane_region(area: Polygon, grid: GridSpec, edge_margin_m: float) -> Polygon:
-    """The part of ``area`` that lies inside the map, ``edge_margin_m`` in from its edge."""
+def lane_region(
+    area: Polygon | MultiPolygon, grid: GridSpec, edge_margin_m: float
+) -> Polygon | MultiPolygon:
+    """The part of ``area`` that lies inside the map, ``edge_margin_m`` in from its edge (every
+    polygon of it, holes kept)."""
     x0, y0, x1, y1 = grid.bounds_m
     inner = box(x0 + edge_margin_m, y0 + edge_margin_m, x1 - edge_margin_m, y1 - edge_margin_m)
     region = area.intersection(inner)
@@ -78,13 +95,18 @@ def lane_region(area: Polygon, grid: GridSpec, edge_margin_m: float) -> Polygon:
             f"area ({b[0]:.0f}, {b[1]:.0f})-({b[2]:.0f}, {b[3]:.0f}) m does not overlap the map "
             f"({x0:.0f}, {y0:.0f})-({x1:.0f}, {y1:.0f}) m less its {edge_margin_m:g} m edge margin"
         )
-    largest = max(polys, key=lambda p: p.area)
-    return largest if len(polys) == 1 else _union_polygon(polys, largest)
-
-
-def _union_polygon(polys: list[Polygon], largest: Polygon) -> Polygon:
+    if len(polys) == 1:
+        return polys[0]
     merged = shapely.union_all(polys)
-    return merged if isinstance(merged, Polygon) else largest
+    if isinstance(merged, (Polygon, MultiPolygon)):
+        return merged
+    return MultiPolygon(polys)
+
+
+def outline_coords(region: BaseGeometry) -> FloatArray:
+    """The vertices of every outer ring of ``region`` (a Polygon or MultiPolygon), stacked."""
+    parts = getattr(region, "geoms", [region])
+    return np.vstack([np.asarray(p.exterior.coords, dtype=np.float64) for p in parts])
 
 
 def _lines(geom: BaseGeometry) -> list[LineString]:
@@ -121,28 +143,85 @@ def _free_runs(
     return [(pts[i], pts[j]) for i, j in zip(starts, stops, strict=True) if j > i]
 
 
+def even_row_offsets(region: BaseGeometry, spacing_m: float, angle_deg: float) -> list[float]:
+    """Rows ``spacing_m`` apart across ``region``, centred (the margins at both sides equal)."""
+    v = outline_coords(region) @ axes(angle_deg % 180.0)[1]
+    width_m = float(v.max() - v.min())
+    n_rows = max(1, math.ceil(width_m / spacing_m))
+    first = float(v.min()) + (width_m - (n_rows - 1) * spacing_m) / 2
+    return [first + row * spacing_m for row in range(n_rows)]
+
+
+def surface_row_offsets(
+    region: BaseGeometry,
+    top_m: FloatArray,
+    grid: GridSpec,
+    angle_deg: float,
+    spacing_for_top: Callable[[float], float],
+) -> list[float]:
+    """Rows across ``region`` each as far from the previous as the highest overflown top
+    (``top_m`` per cell) in the strip between them allows: ``spacing_for_top(top)``."""
+    across = axes(angle_deg % 180.0)[1]
+    v_all = outline_coords(region) @ across
+    v_lo, v_hi = float(v_all.min()), float(v_all.max())
+    ix, iy = np.nonzero(top_m > 0)
+    centres = grid.cell2metres(np.column_stack([ix, iy])) if ix.size else np.zeros((0, 2))
+    keep = shapely.contains_xy(region.buffer(grid.resolution_m), centres[:, 0], centres[:, 1])
+    v_cells = centres[keep] @ across
+    order = np.argsort(v_cells)
+    v_sorted, tops = v_cells[order], top_m[ix[keep], iy[keep]][order]
+
+    def highest(lo: float, hi: float) -> float:
+        a, b = np.searchsorted(v_sorted, [lo, hi])
+        return float(tops[a:b].max()) if b > a else 0.0
+
+    def gap(at: float) -> float:
+        step = spacing_for_top(0.0)
+        for _ in range(3):  # the strip shrinks as the step does; keep the smallest step seen
+            step = min(step, spacing_for_top(highest(at, at + step)))
+        return step
+
+    offsets = [v_lo + gap(v_lo) / 2]
+    while offsets[-1] + gap(offsets[-1]) / 2 < v_hi:
+        offsets.append(offsets[-1] + gap(offsets[-1]))
+    return offsets
+
+
+def lane_top_m(lane: Lane, top_m: FloatArray, grid: GridSpec) -> float:
+    """The highest obstacle top (``top_m`` per cell) right under a lane."""
+    a, b = np.asarray(lane.a_m), np.asarray(lane.b_m)
+    n = max(2, math.ceil(lane.length_m * SURVEY_SAMPLES_PER_CELL / grid.resolution_m) + 1)
+    pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+    cells = grid.metres2cell(pts)
+    ix = np.clip(cells[:, 0], 0, grid.shape[0] - 1)
+    iy = np.clip(cells[:, 1], 0, grid.shape[1] - 1)
+    return float(top_m[ix, iy].max())
+
+
 def lay_lanes(
-    region: Polygon,
+    region: Polygon | MultiPolygon,
     blocked: BoolArray,
     grid: GridSpec,
     spacing_m: float,
     angle_deg: float,
+    row_offsets_m: Sequence[float] | None = None,
 ) -> LaneLayout:
-    """Lanes at ``spacing_m`` along ``angle_deg`` over ``region``, cut around ``blocked`` cells."""
+    """Lanes at ``spacing_m`` along ``angle_deg`` over ``region``, cut around ``blocked`` cells
+    (or on the rows at ``row_offsets_m`` across track, when given)."""
     if not (math.isfinite(spacing_m) and spacing_m > 0):
         raise InputError(f"lane spacing must be > 0 m, got {spacing_m}")
     # Lanes at 180 + a degrees are the lanes at a: one direction names them (a in [0, 180)).
     angle_deg = angle_deg % 180.0
     along, across = axes(angle_deg)
-    coords = np.asarray(region.exterior.coords, dtype=np.float64)
-    u, v = coords @ along, coords @ across
-    width_m = float(v.max() - v.min())
-    n_rows = max(1, math.ceil(width_m / spacing_m))
-    first = float(v.min()) + (width_m - (n_rows - 1) * spacing_m) / 2
+    u = outline_coords(region) @ along
+    offsets = (
+        list(row_offsets_m)
+        if row_offsets_m is not None
+        else even_row_offsets(region, spacing_m, angle_deg)
+    )
     u_lo, u_hi = float(u.min()) - 1.0, float(u.max()) + 1.0
     pieces: list[tuple[int, FloatArray, FloatArray]] = []
-    for row in range(n_rows):
-        offset = first + row * spacing_m
+    for row, offset in enumerate(offsets):
         line = LineString([offset * across + u_lo * along, offset * across + u_hi * along])
         for part in _lines(region.intersection(line)):
             for a, b in _free_runs(part, blocked, grid):
@@ -161,7 +240,7 @@ def lay_lanes(
     )
     n_cells = max(cell_of, default=-1) + 1
     cells = tuple(tuple(i for i, c in enumerate(cell_of) if c == k) for k in range(n_cells))
-    return LaneLayout(angle_deg, spacing_m, lanes, cells, region)
+    return LaneLayout(angle_deg, spacing_m, lanes, cells, region, tuple(offsets))
 
 
 def _cells(spans: list[tuple[int, float, float]]) -> list[int]:
@@ -189,7 +268,7 @@ def _cells(spans: list[tuple[int, float, float]]) -> list[int]:
     return cell_of
 
 
-def candidate_angles_deg(region: Polygon, count: int) -> list[float]:
+def candidate_angles_deg(region: Polygon | MultiPolygon, count: int) -> list[float]:
     """Directions worth trying for the fewest lanes: evenly spread, plus the area's own edges."""
     coords = np.asarray(region.minimum_rotated_rectangle.exterior.coords, dtype=np.float64)
     hull = np.asarray(region.convex_hull.exterior.coords, dtype=np.float64)
@@ -201,11 +280,11 @@ def candidate_angles_deg(region: Polygon, count: int) -> list[float]:
 
 
 def fewest_turns_layout(
-    region: Polygon, blocked: BoolArray, grid: GridSpec, spacing_m: float, count: int
+    region: Polygon | MultiPolygon, blocked: BoolArray, grid: GridSpec, spacing_m: float, count: int
 ) -> LaneLayout:
     """The layout with the fewest lane pieces (each one a turn) over the candidate directions;
     ties go to fewer cells, then the shorter total lane length."""
-    coords = np.asarray(region.exterior.coords, dtype=np.float64)
+    coords = outline_coords(region)
 
     def rows(angle: float) -> int:
         across = axes(angle)[1]
