@@ -15,6 +15,7 @@ the next picture against the footprint length there); the worst picture of each 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -26,11 +27,13 @@ from shapely.geometry.base import BaseGeometry
 
 from scoutgcs.tasks.camera import Camera
 from scoutgcs.tasks.lanes import Lane, axes
-from scoutgcs.tasks.photos import Photos
+from scoutgcs.tasks.photos import Photos, SurfaceModel
 from scoutgcs.trajectory import FloatArray, GridSpec
 
 ENCLOSED = "enclosed by obstacles too tall to overfly"
 """The reason given for ground no vehicle can reach from the take-off point."""
+ROOF_GAPS = "on overflown roofs, between the pictures (too close to the camera for the overlap)"
+"""The reason given for roof cells the pictures miss (see ``--overlap-at surface``)."""
 
 
 @dataclass(frozen=True)
@@ -115,29 +118,37 @@ def swaths(
     return shapely.union_all(strips) if strips else Polygon()
 
 
-def footprints_mask(grid: GridSpec, photos: Photos, camera: Camera) -> NDArray[np.bool_]:
-    """Map cells whose centre lies inside the footprint of some picture."""
+def footprints_mask(
+    grid: GridSpec, photos: Photos, camera: Camera, surface: SurfaceModel
+) -> NDArray[np.bool_]:
+    """Map cells some picture sees: a nadir camera at height H above a cell's own surface sees
+    it when it lies within H tan(fov / 2) of the camera across and along track (a roof is seen
+    in a smaller rectangle than the ground around it, from the same picture)."""
     res = grid.resolution_m
     x0, y0, _, _ = grid.bounds_m
     seen = np.zeros(grid.shape, dtype=np.bool_)
-    half = np.column_stack(camera.footprints_m(photos.height_above_m)) / 2  # (across, along)
-    for p, t, (h_across, h_along) in zip(photos.xyz_m[:, :2], photos.along, half, strict=True):
+    tan_across = math.tan(math.radians(camera.hfov_deg) / 2)
+    tan_along = math.tan(math.radians(camera.vfov_deg) / 2)
+    level_m = surface.ground_m + surface.top_m
+    lowest_m = float(level_m.min()) if level_m.size else 0.0
+    for p, t in zip(photos.xyz_m, photos.along, strict=True):
         n = np.array([-t[1], t[0]])
-        reach = (
-            abs(t[0]) * h_along + abs(n[0]) * h_across,
-            abs(t[1]) * h_along + abs(n[1]) * h_across,
-        )
-        i0 = max(0, int(np.floor((p[0] - reach[0] - x0) / res)))
-        i1 = min(grid.shape[0], int(np.ceil((p[0] + reach[0] - x0) / res)) + 1)
-        j0 = max(0, int(np.floor((p[1] - reach[1] - y0) / res)))
-        j1 = min(grid.shape[1], int(np.ceil((p[1] + reach[1] - y0) / res)) + 1)
+        h_max = max(float(p[2]) - lowest_m, 0.0)
+        h_along, h_across = h_max * tan_along, h_max * tan_across
+        reach_x = abs(t[0]) * h_along + abs(n[0]) * h_across
+        reach_y = abs(t[1]) * h_along + abs(n[1]) * h_across
+        i0 = max(0, int(np.floor((p[0] - reach_x - x0) / res)))
+        i1 = min(grid.shape[0], int(np.ceil((p[0] + reach_x - x0) / res)) + 1)
+        j0 = max(0, int(np.floor((p[1] - reach_y - y0) / res)))
+        j1 = min(grid.shape[1], int(np.ceil((p[1] + reach_y - y0) / res)) + 1)
         if i0 >= i1 or j0 >= j1:
             continue
         dx = x0 + (np.arange(i0, i1) + 0.5) * res - p[0]
         dy = y0 + (np.arange(j0, j1) + 0.5) * res - p[1]
         u = dx[:, None] * t[0] + dy[None, :] * t[1]
         v = dx[:, None] * n[0] + dy[None, :] * n[1]
-        seen[i0:i1, j0:j1] |= (np.abs(u) <= h_along) & (np.abs(v) <= h_across)
+        h = p[2] - level_m[i0:i1, j0:j1]
+        seen[i0:i1, j0:j1] |= (np.abs(u) <= h * tan_along) & (np.abs(v) <= h * tan_across)
     return seen
 
 
@@ -184,11 +195,13 @@ def coverage_report(
     edge_margin_m: float,
     *,
     unreachable: NDArray[np.bool_] | None = None,
+    roof: NDArray[np.bool_] | None = None,
 ) -> CoverageReport:
     """Coverage of ``area`` by ``covered_by`` (a geometry from :func:`swaths`, or a cell mask
     from :func:`footprints_mask`); ``too_tall`` is the raw footprint (before inflation):
     obstacles that cannot be overflown, hence not flyable; ``unreachable`` marks free cells no
-    vehicle can reach from the take-off point (not flyable either, and named)."""
+    vehicle can reach from the take-off point (not flyable either, and named); ``roof`` marks
+    overflown obstacles, whose missed cells are named apart (pictures too small up there)."""
     res = grid.resolution_m
     cell_m2 = res * res
     x0, y0, x1, y1 = grid.bounds_m
@@ -214,13 +227,15 @@ def coverage_report(
         | (cy < y0 + edge_margin_m)
         | (cy > y1 - edge_margin_m)
     )
+    on_roof = (missed & ~near_edge & roof[gx, gy]) if roof is not None else None
+    beside = missed & ~near_edge if on_roof is None else missed & ~near_edge & ~on_roof
     uncovered = {
         "outside the map": outside_map_m2,
         "obstacles too tall to overfly": float(tall.sum()) * cell_m2,
         ENCLOSED: float(enclosed.sum()) * cell_m2 if enclosed is not None else 0.0,
         "outside the geofence margin": float((missed & near_edge).sum()) * cell_m2,
-        "beside tall obstacles, out of the lanes' reach": float((missed & ~near_edge).sum())
-        * cell_m2,
+        "beside tall obstacles, out of the lanes' reach": float(beside.sum()) * cell_m2,
+        ROOF_GAPS: float(on_roof.sum()) * cell_m2 if on_roof is not None else 0.0,
     }
     return CoverageReport(
         area_m2=float(area.area),

@@ -175,10 +175,13 @@ def surface_row_offsets(
         a, b = np.searchsorted(v_sorted, [lo, hi])
         return float(tops[a:b].max()) if b > a else 0.0
 
+    # A cell a lane crosses counts for it: the strip reaches one cell beyond both lanes.
+    res = grid.resolution_m
+
     def gap(at: float) -> float:
         step = spacing_for_top(0.0)
         for _ in range(3):  # the strip shrinks as the step does; keep the smallest step seen
-            step = min(step, spacing_for_top(highest(at, at + step)))
+            step = min(step, spacing_for_top(highest(at - res, at + step + res)))
         return step
 
     offsets = [v_lo + gap(v_lo) / 2]

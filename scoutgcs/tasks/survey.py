@@ -129,13 +129,15 @@ class SurveyLayout:
             gaps.append(np.asarray(lane_gap, dtype=np.float64)[f.photos.run])
         photos = Photos.concat(parts)
         request = self.request
+        surface = self.surface or _flat_surface(self.grid)
         report = coverage_report(
             request.area,
             self.grid,
             self.too_tall,
-            footprints_mask(self.grid, photos, request.camera),
+            footprints_mask(self.grid, photos, request.camera, surface),
             self.edge_margin_m,
             unreachable=self.unreachable,
+            roof=surface.top_m > 0,
         )
         overlap = overlap_report(
             photos,
