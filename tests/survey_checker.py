@@ -244,6 +244,10 @@ def overlap_on(
         ).convex_hull
         for lane, idx in by_lane.items()
     }
+    xy = np.array([(s.x_m, s.y_m) for s in shots])
+    lanes_in_order = np.array([s.lane for s in shots])
+    starts = np.flatnonzero(np.r_[True, lanes_in_order[1:] != lanes_in_order[:-1]])
+    lane_ids = lanes_in_order[starts]
     for i in mine:
         fp = footprint(shots[i], surface.height_m, hfov_deg, vfov_deg)
         nxt = i + 1
@@ -254,23 +258,17 @@ def overlap_on(
                 fronts.append(fp.intersection(other).area / fp.area)
         # Side: the nearest lane on each side whose pictures span this one along track.
         tx, ty = shots[i].heading
-        offsets = {}
-        for lane, idx in by_lane.items():
-            if lane == shots[i].lane:
-                continue
-            dx = np.array([shots[j].x_m - shots[i].x_m for j in idx])
-            dy = np.array([shots[j].y_m - shots[i].y_m for j in idx])
-            along, cross = dx * tx + dy * ty, dx * -ty + dy * tx
-            if (
-                along.min() <= SPAN_TOL_M
-                and along.max() >= -SPAN_TOL_M
-                and abs(cross[0]) > SPAN_TOL_M
-            ):
-                offsets[lane] = float(np.median(cross))
-        left = [ln for ln, c in offsets.items() if c > 0]
-        right = [ln for ln, c in offsets.items() if c < 0]
-        near = [min(left, key=lambda ln: offsets[ln])] if left else []
-        near += [max(right, key=lambda ln: offsets[ln])] if right else []
+        rel = xy - xy[i]
+        along, cross = rel @ np.array([tx, ty]), rel @ np.array([-ty, tx])
+        lo = np.minimum.reduceat(along, starts)
+        hi = np.maximum.reduceat(along, starts)
+        offset = cross[starts]  # lanes are straight: any of their pictures gives the offset
+        spans = (lo <= SPAN_TOL_M) & (hi >= -SPAN_TOL_M) & (lane_ids != shots[i].lane)
+        near = []
+        for side in (offset > SPAN_TOL_M, offset < -SPAN_TOL_M):
+            candidates = np.flatnonzero(spans & side)
+            if candidates.size:
+                near.append(int(lane_ids[candidates[np.argmin(np.abs(offset[candidates]))]]))
         ratios = [fp.intersection(strips[ln]).area / fp.area for ln in near]
         if ratios:
             sides.append(min(ratios))

@@ -45,7 +45,13 @@ def test_survey_writes_a_mission_with_the_camera_on_only_along_lanes(tmp_path: P
     plan = tmp_path / "s.plan"
     code, summary = _survey(tmp_path, "-o", str(plan), "-o", str(tmp_path / "s.json"))
     assert code == 0
-    assert summary["coverage"]["coverage"] >= 0.99  # type: ignore[index]
+    cov = summary["coverage"]
+    assert isinstance(cov, dict)
+    # Every square metre is either covered or named (the city's low roofs, seen from close by,
+    # fall between the pictures at the ground's spacing).
+    assert cov["covered_m2"] + sum(cov["uncovered_m2"].values()) == pytest.approx(cov["area_m2"])
+    assert cov["overlap"]["ground"]["side"] == pytest.approx(0.6)
+    assert cov["overlap"]["roofs"]["side"] < 0.6
     mission = read_mission(plan)
     cmds = [it.command for it in mission.items]
     triggers = [it.param1 for it in mission.items if it.command == MavCmd.DO_SET_CAM_TRIGG_DIST]
@@ -56,6 +62,9 @@ def test_survey_writes_a_mission_with_the_camera_on_only_along_lanes(tmp_path: P
     assert triggers[0] == pytest.approx(summary["trigger_distance_m"], rel=1e-6)
     on = [i for i, it in enumerate(mission.items) if it.command == MavCmd.DO_SET_CAM_TRIGG_DIST]
     assert all(cmds[i - 1] == MavCmd.NAV_WAYPOINT for i in on)
+    # param3 = 1: a picture at every lane entry and exit, as QGroundControl writes it.
+    assert all(mission.items[i].param3 == 1.0 for i in on)
+    assert cov["photos"] > 2 * lanes
     assert cmds[-1] == MavCmd.NAV_LAND
     path = read_path_json(tmp_path / "s.json")
     assert path.waypoints_m[0, :2].tolist() == [5.0, 5.0] == path.waypoints_m[-1, :2].tolist()

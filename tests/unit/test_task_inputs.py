@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from scoutgcs.app.task_inputs import parse_area, parse_point, parse_sites
+from scoutgcs.app.task_inputs import parse_area, parse_point, parse_sites, read_area
 from scoutgcs.app.task_mission import lane_actions
 from scoutgcs.errors import ConfigError, InputError
 from scoutgcs.mission.geo import GeoOrigin, enu2geodetic
@@ -97,3 +97,61 @@ def test_camera_goes_on_where_work_starts_and_off_where_it_ends(work: list[bool]
     assert on == [j for j in range(len(work)) if work[j] and not flags[j]]
     assert off == [j for j in range(1, len(work) + 1) if flags[j] and not flags[j + 1]]
     assert len(on) == len(off)
+
+
+def _lonlat_ring(ring: list[tuple[float, float]]) -> list[list[float]]:
+    out = []
+    for x, y in ring:
+        lat, lon, _ = enu2geodetic(np.array([x, y, 0.0]), ORIGIN)
+        out.append([float(lon), float(lat)])
+    return out
+
+
+def test_geojson_holes_and_every_polygon_are_read_and_counted(tmp_path: Path) -> None:
+    outer, hole = _square(0.0, 0.0, 100.0), _square(20.0, 20.0, 30.0)
+    parts = [[_lonlat_ring(_square(x, 0.0, 50.0))] for x in (200.0, 300.0)]
+    holed = {"type": "Polygon", "coordinates": [_lonlat_ring(outer), _lonlat_ring(hole)]}
+    features = [holed, {"type": "MultiPolygon", "coordinates": parts}]
+    doc = {
+        "type": "FeatureCollection",
+        "features": [{"type": "Feature", "geometry": g} for g in features],
+    }
+    f = tmp_path / "area.geojson"
+    f.write_text(json.dumps(doc))
+    area, note = read_area(str(f), "local", ORIGIN)
+    assert area.geom_type == "MultiPolygon" and len(area.geoms) == 3
+    assert area.area == pytest.approx(100 * 100 - 30 * 30 + 2 * 50 * 50, rel=1e-4)
+    assert note is not None and "read 3 polygons, 1 hole," in note and "area.geojson" in note
+    assert parse_area(str(f), "local", ORIGIN).equals(area)
+
+
+def test_overlapping_polygons_are_merged_and_the_note_says_so(tmp_path: Path) -> None:
+    polys = [_square(0.0, 0.0, 100.0), _square(50.0, 0.0, 100.0)]
+    doc = {
+        "type": "GeometryCollection",
+        "geometries": [{"type": "Polygon", "coordinates": [_lonlat_ring(p)]} for p in polys],
+    }
+    f = tmp_path / "two.geojson"
+    f.write_text(json.dumps(doc))
+    area, note = read_area(str(f), "local", ORIGIN)
+    assert area.geom_type == "Polygon" and area.area == pytest.approx(150 * 100, rel=1e-4)
+    assert note is not None and "the file's 2 polygons, overlapping ones merged" in note
+
+
+def test_a_bad_ring_in_an_area_file_names_its_polygon_and_ring(tmp_path: Path) -> None:
+    ring = _lonlat_ring(_square(0.0, 0.0, 100.0))
+    doc = {"type": "Polygon", "coordinates": [ring, ring[:2]]}
+    f = tmp_path / "bad.geojson"
+    f.write_text(json.dumps(doc))
+    with pytest.raises(InputError, match=r"bad.geojson polygon 1 ring 1: .*3 distinct"):
+        parse_area(str(f), "local", ORIGIN)
+
+
+def test_text_areas_have_no_reader_note() -> None:
+    assert read_area("0,0;10,0;10,10", "local", None)[1] is None
+
+
+def test_each_lane_can_have_its_own_trigger_distance() -> None:
+    actions = lane_actions([False, True, False, True, True, False], [12.5, 4.0])
+    on = {j: a.camera_trigger_m for j, a in actions.items() if a.camera_trigger_m}
+    assert on == {1: 12.5, 3: 4.0}

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from shapely.geometry import Point, Polygon, box
+from shapely.geometry import LineString, Point, Polygon, box
 
 from scoutgcs.config import PlannerSettings, VehicleLimits
 from scoutgcs.errors import ConfigError, InputError
@@ -238,3 +238,59 @@ def test_survey_over_rising_ground_holds_the_height_above_the_ground() -> None:
     work = np.asarray(flight.route.work_leg)
     lane_starts = np.flatnonzero(work)
     assert np.allclose(above_m[lane_starts], 35.0, atol=1.0)
+
+
+def test_ground_enclosed_by_towers_is_left_out_and_named_instead_of_failing_the_flight() -> None:
+    from scoutgcs.tasks.coverage import ENCLOSED
+
+    m = _map(120, [(40, 40, 90, 90)])
+    hm = np.array(m.heightmap_m)
+    hm[50:80, 50:80] = 0.0  # a 30 m courtyard inside a ring of towers
+    m = ObstacleMap(m.grid, hm)
+    request = SurveyRequest(box(10, 10, 110, 110), (5.0, 5.0))
+    vehicle, planner = VehicleLimits(), PlannerSettings()
+    survey = lay_survey(m, request, vehicle=vehicle, settings=planner)
+    yard = box(50, 50, 80, 80)
+    assert not any(yard.intersects(Point(lane.a_m)) for lane in survey.layout.lanes)
+    flight = fly_survey(m, survey, range(len(survey.order)), vehicle=vehicle, settings=planner)
+    report = survey.coverage_of([flight])
+    assert report.uncovered_m2[ENCLOSED] == pytest.approx(yard.area, rel=0.05)
+    assert report.flyable_m2 == pytest.approx(100 * 100 - 50 * 50 + 30 * 30 - yard.area, rel=0.01)
+    assert report.fraction >= 0.99
+
+
+def test_lanes_skip_holes_and_cover_every_polygon_of_the_area() -> None:
+    from shapely.geometry import MultiPolygon
+
+    m = _map(200, [])
+    holed = Polygon(
+        [(10, 10), (90, 10), (90, 190), (10, 190)], [[(30, 60), (70, 60), (70, 140), (30, 140)]]
+    )
+    area = MultiPolygon([holed, box(120, 10, 190, 190)])
+    region = lane_region(area, m.grid, 3.0)
+    layout = lay_lanes(region, np.zeros(m.grid.shape, bool), m.grid, 8.0, 90.0)
+    hole = box(30, 60, 70, 140).buffer(-1e-6)
+    assert not any(LineString([ln.a_m, ln.b_m]).intersects(hole) for ln in layout.lanes)
+    xs = [ln.a_m[0] for ln in layout.lanes]
+    assert min(xs) < 20 and max(xs) > 180 and any(125 < x < 185 for x in xs)
+
+
+def test_surface_rows_close_up_over_a_roof_to_keep_the_side_overlap_there() -> None:
+    from scoutgcs.tasks.lanes import surface_row_offsets
+
+    grid = GridSpec((100, 100), 1.0)
+    top = np.zeros(grid.shape)
+    top[:, 40:60] = 20.0  # a roof across the whole map, 20 m rows north-south
+    cam = Camera(90.0, 90.0)
+
+    def spacing(t: float) -> float:
+        return lane_spacing_m(cam, 35.0 - t, 0.5)
+
+    rows = surface_row_offsets(box(0, 0, 100, 100), top, grid, 0.0, spacing)
+    gaps = np.diff(rows)
+    # Ground: 70 m footprint, 35 m apart; over the roof 15 m above it: 30 m, 15 m apart.
+    assert gaps.max() == pytest.approx(35.0) and gaps.min() == pytest.approx(15.0)
+    for a, b in itertools.pairwise(rows):
+        strip = top[:, max(0, int(a) - 1) : min(100, int(b) + 2)]
+        assert b - a <= spacing(float(strip.max())) + 1e-9
+    assert rows[0] > 0 and rows[-1] < 100 and rows[-1] + gaps[-1] / 2 >= 100
