@@ -123,7 +123,7 @@ def survey_rows(cases: list[SurveyCase]) -> list[str]:
             )
             times.append(time.perf_counter() - t0)
             stage = (t1 - t0, time.perf_counter() - t1)
-        cov = survey.coverage()
+        cov = survey.coverage_of([flight])
         route = flight.route
         transit_m = route.length_m - route.work_length_m
         bound_km = (LENGTH_BOUND_FACTOR * cov.flyable_m2 / survey.spacing_m + transit_m) / 1000
@@ -378,7 +378,9 @@ def main(argv: list[str] | None = None) -> int:
         rows += [f"**{name}**", "", *run(args.quick), ""]
     rows.append(
         "Survey: default camera (70 x 55 deg), 35 m, side overlap 0.6, front 0.7; coverage = "
-        "flyable cells inside some lane's picture swath; collisions = legs crossing the inflated "
+        "flyable cells seen by some picture (ours: the pictures ArduPilot's distance trigger takes "
+        "on the flight, each seeing the ground and overflown roofs from its height above them; "
+        "QGC rule: lane swaths at the scouting height, as if the ground were flat); collisions = legs crossing the inflated "
         "footprint at the scouting height; bound = 1.15 x flyable area / spacing + transit; "
         f"plan s = lanes and the verified flight, median and worst of {SURVEY_REPEATS} runs in one "
         "process (the flight's stages: transits planned, altitude QP, 3D check on the map). "

@@ -17,10 +17,13 @@ from scoutgcs.config import SURVEY_HOVER_S, MissionSettings, PlannerSettings, Ve
 from scoutgcs.tasks.survey import SurveyFlight, SurveyLayout, SurveyRequest, fly_survey, lay_survey
 
 if TYPE_CHECKING:
+    from shapely.geometry.base import BaseGeometry
+
     from scoutgcs.app.render_tasks import TaskPicture
     from scoutgcs.app.task_outputs import TaskFlight
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.tasks.coverage import CoverageReport
+    from scoutgcs.trajectory import FloatArray
 
 
 @dataclass(frozen=True)
@@ -141,9 +144,23 @@ def survey_picture(job: SurveyJob, m: ObstacleMap, title: str = "") -> TaskPictu
         too_tall=job.survey.too_tall,
         flights=flights,
         start_m=job.survey.request.start_m,
-        area_m=np.asarray(job.survey.request.area.exterior.coords),
+        area_m=_rings_m(job.survey.request.area),
         cells_m=tuple(cells),
         coverage_m=tuple(rings),
         title=title,
         notes={"coverage": f"{100 * job.coverage.fraction:.2f} % of the flyable area"},
     )
+
+
+def _rings_m(area: BaseGeometry) -> FloatArray:
+    """Every ring of the area (outlines and holes of each polygon), NaN rows between them so a
+    plot draws them apart."""
+    import numpy as np
+
+    rings = [
+        np.asarray(ring.coords)
+        for poly in getattr(area, "geoms", [area])
+        for ring in (poly.exterior, *poly.interiors)
+    ]
+    gap = np.full((1, 2), np.nan)
+    return np.vstack([part for ring in rings for part in (ring[:, :2], gap)][:-1])

@@ -30,6 +30,8 @@ from scoutgcs.tasks.lanes import Lane, axes
 from scoutgcs.tasks.photos import Photos, SurfaceModel
 from scoutgcs.trajectory import FloatArray, GridSpec
 
+FOOTPRINT_BATCH = 128
+"""Pictures whose footprints are tested against the map cells together (bounds the memory)."""
 ENCLOSED = "enclosed by obstacles too tall to overfly"
 """The reason given for ground no vehicle can reach from the take-off point."""
 ROOF_GAPS = "on overflown roofs, between the pictures (too close to the camera for the overlap)"
@@ -126,29 +128,34 @@ def footprints_mask(
     in a smaller rectangle than the ground around it, from the same picture)."""
     res = grid.resolution_m
     x0, y0, _, _ = grid.bounds_m
+    nx, ny = grid.shape
     seen = np.zeros(grid.shape, dtype=np.bool_)
     tan_across = math.tan(math.radians(camera.hfov_deg) / 2)
     tan_along = math.tan(math.radians(camera.vfov_deg) / 2)
     level_m = surface.ground_m + surface.top_m
     lowest_m = float(level_m.min()) if level_m.size else 0.0
-    for p, t in zip(photos.xyz_m, photos.along, strict=True):
-        n = np.array([-t[1], t[0]])
-        h_max = max(float(p[2]) - lowest_m, 0.0)
-        h_along, h_across = h_max * tan_along, h_max * tan_across
-        reach_x = abs(t[0]) * h_along + abs(n[0]) * h_across
-        reach_y = abs(t[1]) * h_along + abs(n[1]) * h_across
-        i0 = max(0, int(np.floor((p[0] - reach_x - x0) / res)))
-        i1 = min(grid.shape[0], int(np.ceil((p[0] + reach_x - x0) / res)) + 1)
-        j0 = max(0, int(np.floor((p[1] - reach_y - y0) / res)))
-        j1 = min(grid.shape[1], int(np.ceil((p[1] + reach_y - y0) / res)) + 1)
-        if i0 >= i1 or j0 >= j1:
-            continue
-        dx = x0 + (np.arange(i0, i1) + 0.5) * res - p[0]
-        dy = y0 + (np.arange(j0, j1) + 0.5) * res - p[1]
-        u = dx[:, None] * t[0] + dy[None, :] * t[1]
-        v = dx[:, None] * n[0] + dy[None, :] * n[1]
-        h = p[2] - level_m[i0:i1, j0:j1]
-        seen[i0:i1, j0:j1] |= (np.abs(u) <= h * tan_along) & (np.abs(v) <= h * tan_across)
+    xyz, t = photos.xyz_m, photos.along
+    n = np.column_stack([-t[:, 1], t[:, 0]])
+    # The largest rectangle a picture can see (on the lowest surface), as cell reach in x and y.
+    h_max = np.maximum(xyz[:, 2] - lowest_m, 0.0)
+    reach_x = np.abs(t[:, 0]) * h_max * tan_along + np.abs(n[:, 0]) * h_max * tan_across
+    reach_y = np.abs(t[:, 1]) * h_max * tan_along + np.abs(n[:, 1]) * h_max * tan_across
+    centre = np.floor((xyz[:, :2] - np.array([x0, y0])) / res).astype(np.int64)
+    for lo in range(0, len(xyz), FOOTPRINT_BATCH):
+        k = slice(lo, lo + FOOTPRINT_BATCH)
+        rx = int(np.ceil(reach_x[k].max() / res)) + 1
+        ry = int(np.ceil(reach_y[k].max() / res)) + 1
+        ix = centre[k, 0, None, None] + np.arange(-rx, rx + 1)[None, :, None]
+        iy = centre[k, 1, None, None] + np.arange(-ry, ry + 1)[None, None, :]
+        ix, iy = np.broadcast_arrays(ix, iy)
+        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+        dx = x0 + (ix + 0.5) * res - xyz[k, 0, None, None]
+        dy = y0 + (iy + 0.5) * res - xyz[k, 1, None, None]
+        u = dx * t[k, 0, None, None] + dy * t[k, 1, None, None]
+        v = dx * n[k, 0, None, None] + dy * n[k, 1, None, None]
+        h = xyz[k, 2, None, None] - level_m[np.clip(ix, 0, nx - 1), np.clip(iy, 0, ny - 1)]
+        hit = inside & (np.abs(u) <= h * tan_along) & (np.abs(v) <= h * tan_across)
+        seen[ix[hit], iy[hit]] = True
     return seen
 
 

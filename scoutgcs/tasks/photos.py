@@ -23,6 +23,8 @@ from numpy.typing import NDArray
 from scoutgcs.trajectory import FloatArray, GridSpec
 
 IntArray = NDArray[np.int64]
+STRAIGHT_TOL_M = 1e-6
+"""A run whose vertices lie this close to the line from its first to its last is straight."""
 
 
 @dataclass(frozen=True)
@@ -119,13 +121,46 @@ def distance_trigger_photos(
     run_of: list[int] = []
     for k, (i, j) in enumerate(runs):
         pts = np.asarray(points_m[i : j + 1], dtype=np.float64)
+        straight = _straight_run(pts, float(trigger_m[k]))
+        if straight is not None:
+            xyz.append(straight[0])
+            along.append(straight[1])
+            run_of.extend([k] * len(straight[0]))
+            continue
         for s, t in _trigger_points(pts, float(trigger_m[k])):
             a, b = pts[s], pts[s + 1]
-            xyz.append(a + t * (b - a))
+            xyz.append((a + t * (b - a))[None, :])
             d = b[:2] - a[:2]
-            along.append(d / max(float(np.linalg.norm(d)), 1e-12))
+            along.append((d / max(float(np.linalg.norm(d)), 1e-12))[None, :])
             run_of.append(k)
-    return surface.photos(np.asarray(xyz).reshape(-1, 3), np.asarray(along).reshape(-1, 2), run_of)
+    return surface.photos(
+        np.vstack(xyz).reshape(-1, 3) if xyz else np.zeros((0, 3)),
+        np.vstack(along).reshape(-1, 2) if along else np.zeros((0, 2)),
+        run_of,
+    )
+
+
+def _straight_run(pts: FloatArray, distance_m: float) -> tuple[FloatArray, FloatArray] | None:
+    """The pictures of a straight run (a lane, with any altitude breakpoints on it) at once: on a
+    straight line the distance from the last picture is the distance flown, so they fall at
+    0, d, 2d, ... and the end. None when the run bends."""
+    xy = pts[:, :2]
+    chord = xy[-1] - xy[0]
+    length_m = float(np.hypot(*chord))
+    if length_m == 0 or distance_m <= 0:
+        return None
+    t = chord / length_m
+    rel = xy - xy[0]
+    u = rel @ t
+    if np.abs(rel @ np.array([-t[1], t[0]])).max() > STRAIGHT_TOL_M or np.any(np.diff(u) < 0):
+        return None
+    count = math.floor(length_m / distance_m * (1 + 1e-12))
+    at = np.concatenate([[0.0], distance_m * np.arange(1, count + 1), [length_m]])
+    at = at[(at <= length_m)]
+    positions = np.column_stack(
+        [xy[0, 0] + at * t[0], xy[0, 1] + at * t[1], np.interp(at, u, pts[:, 2])]
+    )
+    return positions, np.tile(t, (len(at), 1))
 
 
 def hover_photos(
