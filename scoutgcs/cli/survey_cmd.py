@@ -185,6 +185,9 @@ def _summary(job: Any, endurance: Any, written: list[str]) -> dict[str, Any]:
         "lane_angle_deg": s.layout.angle_deg,
         "lane_spacing_m": s.spacing_m,
         "trigger_distance_m": s.trigger_distance_m,
+        "overlap_at": s.request.overlap_at,
+        "closest_lane_spacing_m": s.closest_spacing_m,
+        "shortest_trigger_distance_m": s.shortest_trigger_m,
         "coverage": job.coverage.as_dict(),
         "plan_time_s": job.plan_time_s,
         "flights": [
@@ -223,8 +226,9 @@ def _summary_line(job: Any, endurance: Any, written: list[Any]) -> str:
         split = f"; {len(job.flights)} missions ({', '.join(parts)}, RTL between sorties)"
     return (
         f"survey: {len(s.order)} lanes in {len(s.layout.cells)} cells at "
-        f"{s.layout.angle_deg:.1f} deg, {s.spacing_m:.1f} m apart, pictures every "
-        f"{s.trigger_distance_m:.1f} m; {total_m / 1000:.2f} km in all; coverage "
+        f"{s.layout.angle_deg:.1f} deg, {_range(s.closest_spacing_m, s.spacing_m)} m apart, "
+        f"pictures every {_range(s.shortest_trigger_m, s.trigger_distance_m)} m; "
+        f"{total_m / 1000:.2f} km in all; coverage "
         f"{100 * cov.fraction:.2f} % of {cov.flyable_m2 / 1e6:.3f} km² flyable"
         + (f" (not covered: {missed})" if missed else "")
         + overlap
@@ -232,3 +236,8 @@ def _summary_line(job: Any, endurance: Any, written: list[Any]) -> str:
         + f"; {job.plan_time_s:.2f} s"
         + (f"; wrote {', '.join(str(p) for p in written)}" if written else "")
     )
+
+
+def _range(low: float, high: float) -> str:
+    """``high`` in metres, or ``low-high`` where lanes over roofs close up."""
+    return f"{high:.1f}" if low >= high - 0.05 else f"{low:.1f}-{high:.1f}"

@@ -114,6 +114,19 @@ class SurveyLayout:
     unreachable: NDArray[np.bool_] | None = field(default=None, repr=False)
     """Free cells no vehicle can reach from the take-off point (None: there are none)."""
 
+    @property
+    def closest_spacing_m(self) -> float:
+        """The smallest distance between neighbouring rows (``spacing_m`` unless rows close up
+        over roofs)."""
+        gaps = np.diff(self.layout.row_offsets_m)
+        return float(gaps.min()) if gaps.size else self.spacing_m
+
+    @property
+    def shortest_trigger_m(self) -> float:
+        """The shortest trigger distance of any lane (``trigger_distance_m`` unless lanes over
+        roofs trigger sooner)."""
+        return min(self.lane_trigger_m, default=self.trigger_distance_m)
+
     def lane_ends(self, k: int) -> tuple[Point, Point]:
         """Entry and exit of the k-th lane in flight order."""
         lane_index, reversed_ = self.order[k]
