@@ -5,7 +5,8 @@ as ArduPilot would for the camera: NAV_TAKEOFF climbs over home, NAV_WAYPOINT fl
 (altitude linear along it), DO_SET_CAM_TRIGG_DIST sets the trigger distance (0 stops it) and, with
 param3 = 1, takes one picture at once (AP_Mission ``start_command_camera``); while the distance is
 set, a picture is taken each time the vehicle is that far (horizontally, in a straight line) from
-the last one (AP_Camera_Backend ``update``).
+the last one (AP_Camera_Backend ``update``). IMAGE_START_CAPTURE takes its pictures where the
+vehicle holds (a hover survey: coverage only, they belong to no lane).
 
 Each picture is a nadir pinhole camera: a flat surface H metres below it is seen in a rectangle
 2 H tan(hfov / 2) across track by 2 H tan(vfov / 2) along it (the direction of the leg it was taken
@@ -35,8 +36,11 @@ from shapely.geometry.base import BaseGeometry
 NAV_WAYPOINT = 16
 NAV_TAKEOFF = 22
 DO_SET_CAM_TRIGG_DIST = 206
+IMAGE_START_CAPTURE = 2000
 FRAME_GLOBAL = 0
 FRAME_GLOBAL_RELATIVE_ALT = 3
+HOVER_LANE = -1
+"""The lane of held pictures (not grouped into lanes: their overlap is not measured)."""
 SPAN_TOL_M = 0.5
 """A neighbouring lane spans a picture when its pictures reach this close to it along track."""
 
@@ -101,6 +105,10 @@ def shots_from_plan(plan_path: Path, origin: tuple[float, float, float]) -> list
                     raw.append((pos, lane, len(legs) - 1))
                     last_shot = pos
             here = target
+        elif command == IMAGE_START_CAPTURE:
+            # Held pictures face the way the vehicle arrived (ArduCopter keeps its yaw).
+            for _ in range(max(1, int(p[2]))):
+                raw.append((here.copy(), HOVER_LANE, len(legs) - 1))
         elif command == DO_SET_CAM_TRIGG_DIST:
             starting = p[0] > 0 and trigger_m <= 0
             if starting:

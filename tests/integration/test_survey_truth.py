@@ -91,6 +91,16 @@ def test_flat_map_coverage_and_overlap_match_the_checker(tmp_path: Path) -> None
     assert cov["overlap"]["roofs"] is None
 
 
+def test_hover_pictures_match_the_checker(tmp_path: Path) -> None:
+    map_path, hm = _roofs(tmp_path)
+    summary = _survey(tmp_path, map_path, "--capture", "hover")
+    shots, surfaces = _checked(summary, hm)
+    cov = summary["coverage"]
+    assert len(shots) == cov["photos"]
+    seen_m2 = checker.covered(shots, surfaces, HFOV_DEG, VFOV_DEG).intersection(AREA).area
+    assert cov["covered_m2"] == pytest.approx(seen_m2, abs=COVERAGE_TOL * AREA.area)
+
+
 def _pictures_per_lane(shots: list[checker.Shot]) -> dict[int, list[checker.Shot]]:
     lanes: dict[int, list[checker.Shot]] = {}
     for s in shots:
