@@ -367,6 +367,11 @@ SURVEY_SAMPLES_PER_CELL = 4
 """Lanes are cut around blocked cells by sampling the footprint this many times per cell."""
 SURVEY_HOVER_S = 2.0
 """--capture hover: how long the vehicle holds at each capture point."""
+SURVEY_FOOTPRINT_BATCH = 128
+"""Pictures whose footprints are tested against the map cells together (bounds the memory)."""
+SURVEY_STRAIGHT_TOL_M = 1e-6
+"""A work run whose vertices lie this close to the line from its first to its last is straight
+(its pictures are placed at once)."""
 TASK_EDGE_MARGIN_M = FENCE_MARGIN_M + 1.0
 """Lanes and sites stay this far inside the map edge, so they are inside the geofence."""
 TRANSIT_WINDOW_MIN_M = 60.0

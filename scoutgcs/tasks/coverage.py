@@ -25,13 +25,12 @@ from numpy.typing import NDArray
 from shapely.geometry import LineString, Polygon, box
 from shapely.geometry.base import BaseGeometry
 
+from scoutgcs.config import SURVEY_FOOTPRINT_BATCH
 from scoutgcs.tasks.camera import Camera
 from scoutgcs.tasks.lanes import Lane, axes
 from scoutgcs.tasks.photos import Photos, SurfaceModel
 from scoutgcs.trajectory import FloatArray, GridSpec
 
-FOOTPRINT_BATCH = 128
-"""Pictures whose footprints are tested against the map cells together (bounds the memory)."""
 ENCLOSED = "enclosed by obstacles too tall to overfly"
 """The reason given for ground no vehicle can reach from the take-off point."""
 ROOF_GAPS = "on overflown roofs, between the pictures (too close to the camera for the overlap)"
@@ -141,8 +140,8 @@ def footprints_mask(
     reach_x = np.abs(t[:, 0]) * h_max * tan_along + np.abs(n[:, 0]) * h_max * tan_across
     reach_y = np.abs(t[:, 1]) * h_max * tan_along + np.abs(n[:, 1]) * h_max * tan_across
     centre = np.floor((xyz[:, :2] - np.array([x0, y0])) / res).astype(np.int64)
-    for lo in range(0, len(xyz), FOOTPRINT_BATCH):
-        k = slice(lo, lo + FOOTPRINT_BATCH)
+    for lo in range(0, len(xyz), SURVEY_FOOTPRINT_BATCH):
+        k = slice(lo, lo + SURVEY_FOOTPRINT_BATCH)
         rx = int(np.ceil(reach_x[k].max() / res)) + 1
         ry = int(np.ceil(reach_y[k].max() / res)) + 1
         ix = centre[k, 0, None, None] + np.arange(-rx, rx + 1)[None, :, None]

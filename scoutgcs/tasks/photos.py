@@ -20,11 +20,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from scoutgcs.config import SURVEY_STRAIGHT_TOL_M
 from scoutgcs.trajectory import FloatArray, GridSpec
 
 IntArray = NDArray[np.int64]
-STRAIGHT_TOL_M = 1e-6
-"""A run whose vertices lie this close to the line from its first to its last is straight."""
 
 
 @dataclass(frozen=True)
@@ -152,7 +151,9 @@ def _straight_run(pts: FloatArray, distance_m: float) -> tuple[FloatArray, Float
     t = chord / length_m
     rel = xy - xy[0]
     u = rel @ t
-    if np.abs(rel @ np.array([-t[1], t[0]])).max() > STRAIGHT_TOL_M or np.any(np.diff(u) < 0):
+    if np.abs(rel @ np.array([-t[1], t[0]])).max() > SURVEY_STRAIGHT_TOL_M or np.any(
+        np.diff(u) < 0
+    ):
         return None
     count = math.floor(length_m / distance_m * (1 + 1e-12))
     at = np.concatenate([[0.0], distance_m * np.arange(1, count + 1), [length_m]])
