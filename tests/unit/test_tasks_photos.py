@@ -107,3 +107,40 @@ def test_overlap_is_worst_per_surface_and_negative_when_pictures_leave_gaps() ->
     assert report.roofs.side == pytest.approx(1 - 35 / 20)
     assert report.roofs.front == pytest.approx(1 - 10 / 20)
     assert report.roofs.highest_top_m == 25.0
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.floats(0.0, 60.0), st.floats(0.0, 60.0), st.floats(8.0, 40.0), st.floats(0, 6.3)
+        ),
+        min_size=1,
+        max_size=6,
+    ),
+    st.integers(0, 3),
+)
+def test_the_footprint_mask_is_every_cell_some_picture_sees_from_above_its_surface(
+    shots: list[tuple[float, float, float, float]], roof_seed: int
+) -> None:
+    grid = GridSpec((60, 60), 1.0)
+    top = np.zeros(grid.shape)
+    top[10 * roof_seed : 10 * roof_seed + 15, 20:35] = 6.0
+    surface = SurfaceModel(grid, np.zeros(grid.shape), top)
+    xyz = np.array([(x, y, z) for x, y, z, _ in shots])
+    along = np.array([(math.cos(a), math.sin(a)) for *_, a in shots])
+    photos = surface.photos(xyz, along, [0] * len(shots))
+    cam = Camera(70.0, 55.0)
+    mask = footprints_mask(grid, photos, cam, surface)
+    ta, tc = math.tan(math.radians(27.5)), math.tan(math.radians(35.0))
+    # Reference: every cell centre of the map against every picture, no windows.
+    cx, cy = np.meshgrid(np.arange(60) + 0.5, np.arange(60) + 0.5, indexing="ij")
+    surely, maybe = np.zeros(grid.shape, dtype=bool), np.zeros(grid.shape, dtype=bool)
+    eps_m = 1e-9  # cells exactly on a footprint edge may go either way by rounding
+    for p, t in zip(xyz, along, strict=True):
+        h = p[2] - top
+        u = np.abs((cx - p[0]) * t[0] + (cy - p[1]) * t[1])
+        v = np.abs(-(cx - p[0]) * t[1] + (cy - p[1]) * t[0])
+        surely |= (u <= h * ta - eps_m) & (v <= h * tc - eps_m)
+        maybe |= (u <= h * ta + eps_m) & (v <= h * tc + eps_m)
+    assert np.all(mask[surely]) and not np.any(mask[~maybe])
