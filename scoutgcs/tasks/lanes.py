@@ -63,7 +63,7 @@ class LaneLayout:
     """Across-track offset of each row (index = ``Lane.row``)."""
 
     def side_gap_m(self, lane_index: int) -> float:
-        """The larger distance from a lane's row to a neighbouring row that has lanes."""
+        """The larger distance from a lane's row to a neighbouring row (the worse side)."""
         row = self.lanes[lane_index].row
         offsets = self.row_offsets_m
         gaps = [abs(offsets[r] - offsets[row]) for r in (row - 1, row + 1) if 0 <= r < len(offsets)]

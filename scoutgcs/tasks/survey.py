@@ -354,7 +354,7 @@ def fly_survey(
         else survey.trigger_distance_m
         for k in ks
     )
-    photos = _photos(survey, route, ks, trigger, [len(p) for p in lane_stops])
+    photos = _photos(survey, route, trigger, [len(p) for p in lane_stops])
     metrics: dict[str, float | int | str] = {
         "lane_count": len(flown),
         "cell_count": len({lane.cell for lane in flown}),
@@ -374,7 +374,6 @@ def fly_survey(
 def _photos(
     survey: SurveyLayout,
     route: Route,
-    ks: Sequence[int],
     trigger_m: tuple[float, ...],
     stops_per_lane: Sequence[int],
 ) -> Photos:
