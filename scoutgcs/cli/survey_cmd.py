@@ -180,6 +180,7 @@ def _summary(job: Any, endurance: Any, written: list[str]) -> dict[str, Any]:
     s = job.survey
     return {
         "status": "ok",
+        "area": _area_counts(s.request.area),
         "lane_count": len(s.order),
         "cell_count": len(s.layout.cells),
         "lane_angle_deg": s.layout.angle_deg,
@@ -241,3 +242,8 @@ def _summary_line(job: Any, endurance: Any, written: list[Any]) -> str:
 def _range(low: float, high: float) -> str:
     """``high`` in metres, or ``low-high`` where lanes over roofs close up."""
     return f"{high:.1f}" if low >= high - 0.05 else f"{low:.1f}-{high:.1f}"
+
+
+def _area_counts(area: Any) -> dict[str, int]:
+    parts = list(getattr(area, "geoms", [area]))
+    return {"polygons": len(parts), "holes": sum(len(p.interiors) for p in parts)}

@@ -202,6 +202,7 @@ def test_an_area_file_with_a_hole_and_two_polygons_is_surveyed_whole(
     capsys.readouterr()
     summary = _survey(tmp_path, map_path, "--lane-angle", "90", area=str(area_file))
     assert "read 2 polygons, 1 hole" in capsys.readouterr().err
+    assert summary["area"] == {"polygons": 2, "holes": 1}
     shots, surfaces = _checked(summary, hm)
     hole_inner = box(40, 60, 90, 140).buffer(-1.0)
     assert not any(hole_inner.contains(Point(s.x_m, s.y_m)) for s in shots)
