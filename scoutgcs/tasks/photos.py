@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from scoutgcs.config import SURVEY_STRAIGHT_TOL_M
-from scoutgcs.trajectory import FloatArray, GridSpec
+from scoutgcs.trajectory import FloatArray, GridSpec, frozen_array
 
 IntArray = NDArray[np.int64]
 
@@ -37,6 +37,11 @@ class Photos:
     run: IntArray = field(repr=False)
     height_above_m: FloatArray = field(repr=False)
     surface_top_m: FloatArray = field(repr=False)
+
+    def __post_init__(self) -> None:
+        for name in ("xyz_m", "along", "height_above_m", "surface_top_m"):
+            object.__setattr__(self, name, frozen_array(getattr(self, name)))
+        object.__setattr__(self, "run", frozen_array(self.run, dtype=np.int64))
 
     def __len__(self) -> int:
         return len(self.xyz_m)
@@ -188,6 +193,10 @@ class SurfaceModel:
     top_m: FloatArray = field(repr=False)
     """Obstacle top above the ground per cell; 0 where nothing stands or where the obstacle is
     too tall to overfly (flown around, never below the camera)."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "ground_m", frozen_array(self.ground_m))
+        object.__setattr__(self, "top_m", frozen_array(self.top_m))
 
     def at(self, xy_m: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(surface height in local z, obstacle top above ground) under points (N, 2)."""
