@@ -131,8 +131,8 @@ def footprints_mask(
     seen = np.zeros(grid.shape, dtype=np.bool_)
     tan_across = math.tan(math.radians(camera.hfov_deg) / 2)
     tan_along = math.tan(math.radians(camera.vfov_deg) / 2)
-    level_m = surface.ground_m + surface.top_m
-    lowest_m = float(level_m.min()) if level_m.size else 0.0
+    ground_m, top_m = surface.ground_m, surface.top_m
+    lowest_m = float(ground_m.min()) if ground_m.size else 0.0  # tops are never below ground
     xyz, t = photos.xyz_m, photos.along
     n = np.column_stack([-t[:, 1], t[:, 0]])
     # The largest rectangle a picture can see (on the lowest surface), as cell reach in x and y.
@@ -152,7 +152,8 @@ def footprints_mask(
         dy = y0 + (iy + 0.5) * res - xyz[k, 1, None, None]
         u = dx * t[k, 0, None, None] + dy * t[k, 1, None, None]
         v = dx * n[k, 0, None, None] + dy * n[k, 1, None, None]
-        h = xyz[k, 2, None, None] - level_m[np.clip(ix, 0, nx - 1), np.clip(iy, 0, ny - 1)]
+        cx, cy = np.clip(ix, 0, nx - 1), np.clip(iy, 0, ny - 1)
+        h = xyz[k, 2, None, None] - ground_m[cx, cy] - top_m[cx, cy]
         hit = inside & (np.abs(u) <= h * tan_along) & (np.abs(v) <= h * tan_across)
         seen[ix[hit], iy[hit]] = True
     return seen
