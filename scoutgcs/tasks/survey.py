@@ -333,7 +333,8 @@ def fly_survey(
     lane_stops: list[list[Point]] = []
     for k in ks:
         i, rev = survey.order[k]
-        pts = _lane_stops(survey.layout.lanes[i], rev, survey.trigger_distance_m if hover else None)
+        spacing_m = survey.lane_trigger_m[i] if survey.lane_trigger_m else survey.trigger_distance_m
+        pts = _lane_stops(survey.layout.lanes[i], rev, spacing_m if hover else None)
         lane_stops.append(pts)
         stops.extend(pts)
         work.append(False)
