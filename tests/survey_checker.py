@@ -114,8 +114,13 @@ def shots_from_plan(plan_path: Path, origin: tuple[float, float, float]) -> list
             if starting:
                 lane += 1
             if p[2] == 1:
-                # Entry picture faces the leg to come, the exit one the leg flown: marked by -1/-2.
+                # The entry picture faces the leg to come (-1, filled in below), the exit one the
+                # leg flown.
                 raw.append((here.copy(), lane, -1 if starting else len(legs) - 1))
+                last_shot = here.copy()
+            elif starting:
+                # Without the immediate picture ArduPilot measures from where it first sees the
+                # distance set: the first picture comes d metres into the lane.
                 last_shot = here.copy()
             trigger_m = p[0]
             if trigger_m <= 0:

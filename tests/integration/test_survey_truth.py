@@ -213,3 +213,27 @@ def test_an_area_file_with_a_hole_and_two_polygons_is_surveyed_whole(
     seen_m2 = checker.covered(shots, surfaces, HFOV_DEG, VFOV_DEG).intersection(area).area
     assert cov["covered_m2"] == pytest.approx(seen_m2, abs=COVERAGE_TOL * area.area)
     assert seen_m2 >= 0.99 * area.area
+
+
+def test_without_the_immediate_trigger_the_checker_sees_the_gap_at_each_lane_start(
+    tmp_path: Path,
+) -> None:
+    map_path, hm = _flat(tmp_path)
+    # At 20 % overlaps the trigger distance exceeds half a footprint (a lane's first distance
+    # picture does not reach back to where it starts) and neighbouring lanes do not fill in.
+    low = ("--front-overlap", "0.2", "--side-overlap", "0.2")
+    summary = _survey(tmp_path, map_path, "--lane-angle", "0", *low)
+    assert summary["coverage"]["coverage"] >= 0.999
+    plan = summary["plan"]
+    doc = json.loads(plan.read_text())
+    for item in doc["mission"]["items"]:
+        if item["command"] == checker.DO_SET_CAM_TRIGG_DIST:
+            item["params"][2] = 0  # what the mission used to say
+    old = tmp_path / "old.plan"
+    old.write_text(json.dumps(doc))
+    shots = checker.shots_from_plan(old, ORIGIN)
+    surfaces = checker.surfaces_from_heights(hm, 1.0, overflown_below_m=OVERFLOWN_BELOW_M)
+    seen_m2 = checker.covered(shots, surfaces, HFOV_DEG, VFOV_DEG).intersection(AREA).area
+    # No picture at either end of a lane: a strip at each end goes unseen.
+    assert len(shots) < summary["coverage"]["photos"] - summary["lane_count"]
+    assert seen_m2 < 0.97 * AREA.area
