@@ -51,6 +51,12 @@ runs 0.3 % over the straight line; every raised band would cost a full plan (47 
 at most seconds of a 95-minute flight. The plan kept costs at most 1 / (1 - gap) x the optimum."""
 
 
+MIN_AGL_HEIGHT_FRACTION = 2.0 / 3.0
+"""The default ``--min-agl``: this share of the scouting height (35 m: 23.3 m). Below the height
+the profile holds where it can, so that the climb limit has room to hold it over rising ground,
+and high enough that a cliff edge or the top of a slope is never grazed."""
+
+
 @dataclass(frozen=True)
 class VehicleLimits:
     """What the vehicle and the airspace allow."""
@@ -66,11 +72,20 @@ class VehicleLimits:
     """Largest altitude change per ``step_m`` of horizontal travel."""
     step_m: float = PAPER_STEP_CELLS
     """Horizontal distance over which ``max_climb_m`` applies."""
+    min_agl_m: float | None = None
+    """Hard floor of height above the ground model along every flown leg (``--min-agl``); None:
+    :data:`MIN_AGL_HEIGHT_FRACTION` of the scouting height (:meth:`min_agl_floor_m`)."""
 
     @property
     def max_climb_slope(self) -> float:
         """Largest |dz/ds|, metres of altitude per metre of horizontal travel."""
         return self.max_climb_m / self.step_m
+
+    def min_agl_floor_m(self, scout_height_m: float) -> float:
+        """The height above the ground beneath that every flown leg keeps, for this height."""
+        if self.min_agl_m is not None:
+            return self.min_agl_m
+        return MIN_AGL_HEIGHT_FRACTION * scout_height_m
 
 
 @dataclass(frozen=True)
@@ -167,6 +182,9 @@ GEO_LATTICE_CELLS = 16
 map-projection distortion over 16 m is far below a millimetre)."""
 GEO_MIN_OBSTACLE_M = 0.5
 """DSM minus DTM below this is ground (survey noise), not an obstacle."""
+GEO_MAX_AREA_SIDE_M = 500_000.0
+"""Longest side of a georeferenced map's local grid: one flat ENU frame (the tangent plane at
+home) drops 20 km below the Earth's surface 500 km away; beyond that it is no map to fly by."""
 GEO_MAX_MAP_CELLS = 60_000_000
 """Largest local grid a georeferenced map may be read into (about 1 GB of working arrays)."""
 TERRAIN_ALTITUDE_TOLERANCE_M = 1.0
@@ -179,10 +197,29 @@ BUILDING_DEFAULT_HEIGHT_M = 10.0
 """Height of a footprint with neither ``height`` nor ``building:levels`` (a warning says so)."""
 FOOTPRINT_MARGIN_M = 50.0
 """Footprints loaded whole are mapped with this much open ground around them."""
+BUILDING_MAX_HEIGHT_M = 1000.0
+"""A footprint height above this is refused as absurd (the tallest building stands 828 m)."""
+FOOTPRINT_REPAIR_MAX_VERTICES = 1000
+"""An invalid outline with more vertices than this is repaired as its convex hull (it covers the
+whole outline: the safe reading) instead of by ``make_valid``, which takes minutes on a ring that
+runs round the same nodes thousands of times."""
+FEET_TO_M = 0.3048
+"""One international foot, for heights given as ``150 ft`` or ``150'``."""
+DSM_BELOW_DTM_TOLERANCE_M = 2.0
+"""A DSM whose median lies more than this below its DTM is refused: the two use different
+vertical datums (a surface never stands below the bare earth it covers)."""
+LIDAR_NOISE_CLASSES = (7, 18)
+"""ASPRS LAS classes of low noise (7) and high noise (18): dropped and counted, never obstacles."""
+LIDAR_MAX_ABOVE_GROUND_M = 1000.0
+"""A return higher than this above its ground is an outlier (birds, clouds, multipath), dropped
+and counted: no structure is taller, and one such point would stretch every 3D column."""
 LIDAR_GROUND_CLASS = 2
 """ASPRS LAS classification of ground points (the DTM is built from them)."""
 LIDAR_MIN_GAP_M = 3.0
 """Space under an overhang (ground seen below the lowest return) must be this tall to be kept."""
+LIDAR_FILL_MIN_NEIGHBOURS = 5
+"""A LiDAR cell with no return but at least this many of its 8 neighbours with returns is a gap
+in the sampling (filled from the tallest neighbour), not an unknown column of unbounded height."""
 ROOF_MIN_HEIGHT_M = 2.0
 """A start or target standing on an obstacle taller than this is on a roof, not on the ground."""
 
@@ -225,6 +262,17 @@ many cells of the published stepwise path (every kept leg still checked free).""
 SEED_REDUCE_HALVINGS = 8
 """If a reduced leg crosses an inflated obstacle, the tolerance is halved up to this many times
 before the reduction keeps only the exact repeats' removal."""
+FLOOR_CHECK_SAMPLES_PER_CELL = 4
+"""After breakpoint reduction the flown legs are checked against the ground model this many times
+per cell; a leg that cuts under the floor gets back the breakpoint where it cuts deepest."""
+FLOOR_REPAIR_MAX_ROUNDS = 64
+"""Rounds of breakpoints added back; each round restores one per failing leg (every sample kept
+holds the floor, so this bounds only pathological inputs, which are then refused)."""
+TERRAIN_FRAME_SAMPLES_PER_CELL = 4
+"""Terrain-frame legs are followed this many times per cell to measure their climb."""
+TERRAIN_FRAME_MAX_ADDED_ITEMS = 2000
+"""Most intermediate items the terrain frame may add to keep the climb limit; beyond it the plan is
+refused naming the leg (ArduPilot stores about 700 items on small boards)."""
 VERIFY_CLEARANCE_GROUPS = 32
 """Altitude groups for the clearance metric; more groups are merged conservatively."""
 VERIFY_CLEARANCE_CHUNK = 512
@@ -421,6 +469,24 @@ LINK_DISCOVERY_S = 0.4
 is asked for a heartbeat at once, so this covers a round trip; the watch continues all command)."""
 LINK_WAIT_REPORT_S = 1.0
 """How often "waiting for a heartbeat" progress is reported while nothing answers."""
+LINK_TWIN_REWINDS = 3
+"""Backward jumps of one (sysid, compid)'s packet sequence that prove two senders share it (one
+sender's counter only skips ahead on loss)."""
+LINK_REORDER_TOLERANCE = 8
+"""A backward jump of at most this many packets is reordering on the link, not a second sender."""
+LINK_IDENTITY_WAIT_S = 0.5
+"""How long a fleet member's AUTOPILOT_VERSION (its hardware uid) is awaited; stacks that send
+none are told apart by their ids and resolved address."""
+FLEET_MAX_VEHICLES = 100
+"""Most vehicles one fleet upload takes (each holds a socket); larger fleets are refused."""
+FLEET_MAX_PARALLEL = 16
+"""Vehicles connected or uploaded at the same time; the rest wait for a free slot."""
+GROUND_LEVEL_TOL_M = 2.0
+"""A downloaded first waypoint this close to the home altitude is "on the ground" (a second home
+left by another tool's import, scoutgcs.link.traps)."""
+LINK_WRONG_TYPE_ANSWERS = 2
+"""Answers for another list (mission_type) in one transfer before it fails naming them: one may
+be a late duplicate of the previous transfer, a second means the vehicle mixes the lists up."""
 RTT_WINDOW_SAMPLES = 16
 """Round-trip samples kept; the timeout follows their median, robust to vehicle-side retries."""
 RTT_MARGIN_FACTOR = 1.25
@@ -428,12 +494,12 @@ RTT_VARIANCE_FACTOR = 4.0
 """Timeout = RTT_MARGIN_FACTOR x median RTT + this many median deviations (K of RFC 6298)."""
 RTT_BACKOFF_FACTOR = 1.5
 """Each consecutive timeout without progress stretches the next one by this factor."""
-READBACK_LATLON_TOL_E7 = 1
-"""Latitude/longitude readback tolerance, degE7 (one unit of rounding)."""
-READBACK_ALT_TOL_M = 0.01
-"""Altitude readback tolerance: ArduPilot stores altitude in centimetres."""
-READBACK_PARAM_REL_TOL = 1e-6
-"""Parameters travel as float32; compare them to float32 precision."""
+DOWNLOAD_BACKOFF_MAX = 2
+"""A download's item re-requests stretch their timeout at most this many times (x 2.25)."""
+ARDUPILOT_ALT_STEPS_PER_M = 100
+"""ArduPilot stores a mission altitude as a whole number of centimetres (AP_Mission.cpp); every
+other field of MISSION_ITEM_INT (degE7 integers, float32 altitude and parameters) reads back
+exactly, so nothing else has a tolerance."""
 READBACK_YAW_TOL_DEG = 0.01
 """PX4 stores yaw in radians and wraps it; compare yaw modulo 360 degrees."""
 
@@ -578,3 +644,52 @@ EXACT_SIGHT_GROWTH = 4.0
 """Each round's piece is this many times longer: few rounds (numpy calls) for long free lines."""
 EXACT_TOL_M = 1e-9
 """Length comparisons of the exact search (relaxation, the ellipse bound, straight-vertex drops)."""
+FLEET_LAUNCH_SPACING_M = 10.0
+"""A fleet's take-off and landing points spread automatically around --start lie at least this
+far apart, so that no two vehicles climb out of or land on the same spot."""
+
+
+# --- Preflight check of mission files (scoutgcs.check) ----------------------------------------
+CHECK_SAMPLE_SPACING_CELLS = 0.25
+"""The flown line is sampled at most this many map cells apart (a quarter cell: an obstacle is
+missed only where the line passes within an eighth of a cell of the vehicle's radius)."""
+CHECK_MAX_SAMPLE_SPACING_M = 2.0
+"""Sample spacing with no map, or over a map coarser than this allows (fence, fleet, figures)."""
+CHECK_CHUNK_ELEMENTS = 1_000_000
+"""Sample x neighbour-cell pairs evaluated per chunk of the flown line: one windowed raster read
+each, so memory stays bounded on any flight length."""
+CHECK_RADIUS_TOL_M = 0.02
+"""An obstacle counts as within the vehicle radius when it is closer than the radius less this:
+mission files round positions to 1e-7 degrees (about 1.1 cm), so a leg planned at exactly the
+radius may come back a centimetre closer."""
+CHECK_CHUNK_SAMPLES = 4096
+"""At most this many consecutive samples per chunk (about a thousand cells of flight at the
+sample spacing), so that even a diagonal stretch reads a window of about a square kilometre."""
+CHECK_CHUNK_JUMP_CELLS = 64.0
+"""A chunk also ends where consecutive points lie farther apart than this many cells."""
+CHECK_HOME_GROUND_TOL_M = 1.0
+"""A mission's home may differ this much from the ground (or the roof) beneath it."""
+CHECK_CLIMB_ANGLE_TOL_DEG = 0.5
+"""Climb and descent angles within this much of the limit pass (the planner keeps altitude
+breakpoints to a few centimetres, which tilts a short leg by a fraction of a degree)."""
+CHECK_TERRAIN_WINDOW_M = 10.0
+"""The climb a terrain-following leg demands is measured over this much horizontal travel: an
+autopilot does not chase bumps shorter than this (a DTM's cell-to-cell noise), while a cliff is
+steeper over it than any climb limit."""
+CHECK_TOUCHDOWN_CLEARANCE_M = 0.5
+"""Take-off and landing are checked for obstacles from this height above the touchdown surface
+(the surface the vehicle stands on is not an obstacle to it)."""
+CHECK_RTL_ALT_ARDUPILOT_M = 15.0
+"""Least return altitude above home of an ArduPilot RTL (RTL_ALT default, 1500 cm)."""
+CHECK_RTL_ALT_PX4_M = 60.0
+"""Least return altitude above home of a PX4 RTL (RTL_RETURN_ALT default)."""
+CHECK_FLEET_MIN_HOME_DISTANCE_M = 5.0
+"""Two vehicles of a fleet must take off at least this far apart."""
+CHECK_FLEET_HORIZONTAL_SEPARATION_M = 10.0
+"""Two vehicles closer than this horizontally ..."""
+CHECK_FLEET_VERTICAL_SEPARATION_M = 5.0
+"""... and this vertically (less than the fleet's altitude bands, FLEET_ALT_SEPARATION_M) ..."""
+CHECK_FLEET_TIME_WINDOW_S = 10.0
+"""... within this many seconds of each other (all sorties launch together) are a conflict."""
+CHECK_FLEET_SAMPLE_SPACING_M = 2.0
+"""The fleet check compares the flown lines at points this far apart."""

@@ -160,7 +160,8 @@ def fence_lists(draw: st.DrawFn, max_polygons: int = 3) -> tuple[object, ...]:
 
 @st.composite
 def rally_lists(draw: st.DrawFn) -> tuple[object, ...]:
-    """Rally items as the readers build them: 5100, relative frame, mission_type 2."""
+    """Rally items as the readers build them: 5100, relative frame, autocontinue 0 (as QGC and
+    MAVSDK send them), mission_type 2."""
     from scoutgcs.mission.items import MavCmd, MavFrame, MissionItem, MissionType
 
     count = draw(st.integers(0, 4))
@@ -170,6 +171,7 @@ def rally_lists(draw: st.DrawFn) -> tuple[object, ...]:
             frame=MavFrame.GLOBAL_RELATIVE_ALT,
             command=MavCmd.NAV_RALLY_POINT,
             current=1 if i == 0 else 0,
+            autocontinue=0,
             x=draw(_LAT_E7),
             y=draw(_LON_E7),
             z=draw(_ALT),
@@ -259,3 +261,32 @@ def scout_mission(autopilot: str = "ardupilot", with_fence: bool = True) -> obje
     if not with_fence:
         fence, rally = (), ()
     return expand_mission(path, origin, settings, fence=fence, rally=rally)
+
+
+# --- ground models: ramps, cliffs and steps (scoutgcs.planning.altitude, terrain frame) ---
+
+
+@st.composite
+def ground_models(draw: st.DrawFn, length_cells: int = 90, width_cells: int = 8) -> np.ndarray:
+    """A ground [ix, iy] (local z, 1 m cells) rising along x: a ramp, a cliff or a staircase.
+
+    Each starts and ends flat for 10 cells (a take-off and a landing on level ground) and may
+    fall again (the descent side of a ridge).
+    """
+    kind = draw(st.sampled_from(["ramp", "cliff", "steps"]))
+    x = np.arange(length_cells, dtype=np.float64) + 0.5
+    rise_m = draw(st.floats(5.0, 45.0))
+    lo = draw(st.integers(15, 35))
+    hi = draw(st.integers(lo + 1, length_cells - 30))
+    if kind == "ramp":
+        profile = np.clip((x - lo) / (hi - lo), 0.0, 1.0) * rise_m
+    elif kind == "cliff":
+        profile = np.where(x >= lo, rise_m, 0.0)
+    else:
+        count = draw(st.integers(2, 5))
+        edges = np.linspace(lo, hi, count)
+        profile = np.searchsorted(edges, x, side="right") * (rise_m / count)
+    if draw(st.booleans()):  # a ridge: down again before the landing
+        fall_at = draw(st.integers(hi + 1, length_cells - 12))
+        profile = np.where(x >= fall_at, 0.0, profile)
+    return np.tile(profile[:, None], (1, width_cells))

@@ -1,27 +1,44 @@
-"""A survey job: lanes over the area, cut into sorties and vehicles, each planned and verified.
+"""A survey job: lanes over the area, shared over vehicles, cut into sorties, each verified.
 
-The planning lives in :mod:`scoutgcs.tasks` (lanes, routes) and :mod:`scoutgcs.fleet` (shares);
-this module strings them together for the CLI and the demo, and turns each flight into a
-:class:`~scoutgcs.app.task_outputs.TaskFlight` with its camera actions.
+The planning lives in :mod:`scoutgcs.tasks` (lanes, routes) and :mod:`scoutgcs.fleet` (shares,
+launch points); this module strings them together into the job's
+:class:`~scoutgcs.app.flightplan.FlightPlan`, each sortie with its camera actions (on along the
+lanes, off on transits, or a hold and a picture at each hover stop).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from scoutgcs.app.task_shares import Endurance, share_and_split
+from scoutgcs.app.flightplan import FlightPlan, Sortie, VertexAction, time_model_for
+from scoutgcs.app.sorties import (
+    Endurance,
+    flown_sortie,
+    launch_points,
+    share_and_split,
+    sortie_end,
+)
+from scoutgcs.app.userframe import UserFrame
 from scoutgcs.config import SURVEY_HOVER_S, MissionSettings, PlannerSettings, VehicleLimits
-from scoutgcs.tasks.survey import SurveyFlight, SurveyLayout, SurveyRequest, fly_survey, lay_survey
+from scoutgcs.tasks.survey import (
+    SurveyFlight,
+    SurveyLayout,
+    SurveyRequest,
+    fly_survey,
+    lay_survey,
+)
 
 if TYPE_CHECKING:
     from shapely.geometry.base import BaseGeometry
 
     from scoutgcs.app.render_tasks import TaskPicture
-    from scoutgcs.app.task_outputs import TaskFlight
     from scoutgcs.maps.base import ObstacleMap
+    from scoutgcs.mission.geo import GeoOrigin
     from scoutgcs.tasks.coverage import CoverageReport
     from scoutgcs.trajectory import FloatArray
 
@@ -29,21 +46,9 @@ if TYPE_CHECKING:
 @dataclass(frozen=True)
 class SurveyJob:
     survey: SurveyLayout
-    flights: tuple[tuple[int, int, SurveyFlight], ...]
-    """(vehicle, sortie, flight), vehicles and sorties counted from 0."""
+    plan: FlightPlan
     coverage: CoverageReport
     plan_time_s: float
-
-    @property
-    def vehicles(self) -> int:
-        return max(v for v, _, _ in self.flights) + 1
-
-    def sorties_of(self, vehicle: int) -> int:
-        return sum(1 for v, _, _ in self.flights if v == vehicle)
-
-
-def hover_hold_s(flight: SurveyFlight) -> float:
-    return SURVEY_HOVER_S * len(flight.capture_points_m)
 
 
 def plan_survey_job(
@@ -52,15 +57,61 @@ def plan_survey_job(
     *,
     vehicle: VehicleLimits,
     settings: PlannerSettings,
+    mission: MissionSettings | None = None,
+    origin: GeoOrigin | None = None,
+    frame: UserFrame | None = None,
     vehicles: int = 1,
+    launches_m: Sequence[tuple[float, float]] = (),
     endurance: Endurance | None = None,
+    end_given: bool = False,
 ) -> SurveyJob:
-    """Lay the lanes, share them over ``vehicles`` and cut each share into sorties."""
+    """Lay the lanes, share them over ``vehicles`` (each from its own launch point) and cut
+    each share into sorties within the endurance."""
+    from scoutgcs.wording import positions_shown_by
+
+    frame = frame or UserFrame(plan_origin=origin)
+    with positions_shown_by(frame.show):  # messages quote positions as the user typed them
+        return _plan_survey_job(
+            m,
+            request,
+            vehicle=vehicle,
+            settings=settings,
+            mission=mission or MissionSettings(),
+            origin=origin,
+            frame=frame,
+            vehicles=vehicles,
+            launches_m=launches_m,
+            endurance=endurance or Endurance(),
+            end_given=end_given,
+        )
+
+
+def _plan_survey_job(
+    m: ObstacleMap,
+    request: SurveyRequest,
+    *,
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+    mission: MissionSettings,
+    origin: GeoOrigin | None,
+    frame: UserFrame,
+    vehicles: int,
+    launches_m: Sequence[tuple[float, float]],
+    endurance: Endurance,
+    end_given: bool,
+) -> SurveyJob:
+    from scoutgcs.app.pipeline import blocked_footprint
+
     t0 = time.perf_counter()
     survey = lay_survey(m, request, vehicle=vehicle, settings=settings)
-    endurance = endurance or Endurance()
+    model = time_model_for(settings, mission)
     cost_m = survey.piece_cost_m(request.start_m)
     hover = request.capture == "hover"
+    launches, spacing_m = launch_points(
+        m, lambda: blocked_footprint(m, vehicle, settings)[1], request.start_m, vehicles, launches_m
+    )
+
+    flown: list[tuple[FloatArray, SurveyFlight]] = []  # every flight planned, by its polyline
 
     def est_hold_s(i: int, j: int) -> float:
         if not hover:
@@ -68,57 +119,82 @@ def plan_survey_job(
         lane_m = sum(math.dist(*survey.lane_ends(k)) for k in range(i, j))
         return SURVEY_HOVER_S * (lane_m / survey.trigger_distance_m + 2 * (j - i))
 
-    def plan(i: int, j: int, own: PlannerSettings, _last: bool) -> SurveyFlight:
-        return fly_survey(m, survey, range(i, j), vehicle=vehicle, settings=own)
+    def plan(
+        i: int, j: int, own: PlannerSettings, _last: bool, v: int, launch: tuple[float, float]
+    ) -> Sortie:
+        from_launch = dataclasses.replace(
+            survey, request=dataclasses.replace(survey.request, start_m=launch)
+        )
+        flight = fly_survey(m, from_launch, range(i, j), vehicle=vehicle, settings=own)
+        route = flight.route
+        sortie = flown_sortie(
+            m,
+            route.path3d.points_m,
+            route.work_leg,
+            _camera_actions(flight, survey),
+            vehicle=v,
+            launch_m=launch,
+            origin=origin,
+            model=model,
+            end=mission.end,
+            metrics=flight.metrics,
+        )
+        # Renumbering a sortie shares its (read-only) polyline, so the array names the flight.
+        flown.append((sortie.points_m, flight))
+        return sortie
 
     flights = share_and_split(
         len(survey.order),
-        vehicles,
+        launches,
         settings,
         endurance,
+        model,
         cost_m=cost_m,
         hold_estimate_s=est_hold_s,
         plan=plan,
-        length_m=lambda f: f.route.length_m,
-        hold_s=hover_hold_s,
         unit_name=lambda k: f"lane {survey.order[k][0]}",
     )
-    coverage = survey.coverage_of([f for _, _, f in flights])
-    return SurveyJob(survey, tuple(flights), coverage, time.perf_counter() - t0)
+    final = sortie_end(mission, end_given, [len(f.sorties) for f in flights])
+    flight_plan = FlightPlan(
+        job="survey",
+        map=m,
+        origin=origin,
+        frame=frame,
+        vehicles=flights,
+        vehicle_limits=vehicle,
+        settings=settings,
+        mission=final,
+        time_model=model,
+        launch_spacing_m=spacing_m,
+    )
+    # Coverage from the pictures of the sorties kept (a split may plan runs it then drops).
+    kept = [next(f for pts, f in flown if pts is s.points_m) for s in flight_plan.sorties]
+    return SurveyJob(survey, flight_plan, survey.coverage_of(kept), time.perf_counter() - t0)
 
 
-def task_flights(job: SurveyJob, mission_settings: MissionSettings) -> list[TaskFlight]:
-    """Each flight with its camera actions and the suffix its files get."""
-    from scoutgcs.app.task_mission import VertexAction, lane_actions
-    from scoutgcs.app.task_outputs import TaskFlight
+def _camera_actions(flight: SurveyFlight, survey: SurveyLayout) -> dict[int, VertexAction]:
+    """Camera on along the lanes (each at its own trigger distance) and off on transits, or a
+    hold and a picture at each stop."""
+    from scoutgcs.app.missions import lane_actions
 
-    out: list[TaskFlight] = []
-    for v, s, flight in job.flights:
-        route = flight.route
-        if flight.capture_points_m:
-            hold = VertexAction(hold_s=SURVEY_HOVER_S, photo=True)
-            captures = {(round(x, 6), round(y, 6)) for x, y in flight.capture_points_m}
-            actions = {
-                j: hold
-                for j, (x, y) in enumerate(route.path3d.xy_m)
-                if (round(float(x), 6), round(float(y), 6)) in captures
-            }
-        else:
-            actions = lane_actions(
-                route.work_leg, flight.trigger_m or job.survey.trigger_distance_m
-            )
-        suffix = (f"-v{v + 1}" if job.vehicles > 1 else "") + (
-            f"-{s + 1}" if job.sorties_of(v) > 1 else ""
-        )
-        out.append(TaskFlight(suffix, route.path3d, route.work_leg, actions, dict(flight.metrics)))
-    return out
+    route = flight.route
+    if not flight.capture_points_m:
+        return lane_actions(route.work_leg, flight.trigger_m or survey.trigger_distance_m)
+    hold = VertexAction(hold_s=SURVEY_HOVER_S, photo=True)
+    captures = {(round(x, 6), round(y, 6)) for x, y in flight.capture_points_m}
+    return {
+        k: hold
+        for k, (x, y) in enumerate(route.path3d.xy_m)
+        if (round(float(x), 6), round(float(y), 6)) in captures
+    }
 
 
-def survey_picture(job: SurveyJob, m: ObstacleMap, title: str = "") -> TaskPicture:
+def survey_picture(job: SurveyJob, title: str = "") -> TaskPicture:
+    """The survey's picture: area, cells, the ground the pictures see, every sortie."""
     import numpy as np
     from shapely.geometry import MultiPoint
 
-    from scoutgcs.app.render_tasks import TaskFlightPicture, TaskPicture
+    from scoutgcs.app.pictures import job_picture
     from scoutgcs.tasks.coverage import swaths
 
     layout = job.survey.layout
@@ -130,24 +206,13 @@ def survey_picture(job: SurveyJob, m: ObstacleMap, title: str = "") -> TaskPictu
             cells.append(np.asarray(hull.exterior.coords))
     seen = swaths(layout.lanes, layout.angle_deg, job.survey.footprint_m)
     rings = [np.asarray(g.exterior.coords) for g in getattr(seen, "geoms", [seen]) if g.area > 0]
-    flights = tuple(
-        TaskFlightPicture(
-            f"vehicle {v + 1}" + (f" sortie {s + 1}" if job.sorties_of(v) > 1 else ""),
-            f.route.path3d.points_m,
-            f.route.work_leg,
-        )
-        for v, s, f in job.flights
-    )
-    return TaskPicture(
-        grid=m.grid,
-        heightmap_m=m.heightmap_m,
-        too_tall=job.survey.too_tall,
-        flights=flights,
-        start_m=job.survey.request.start_m,
+    return job_picture(
+        job.plan,
+        job.survey.too_tall,
+        title,
         area_m=_rings_m(job.survey.request.area),
         cells_m=tuple(cells),
         coverage_m=tuple(rings),
-        title=title,
         notes={"coverage": f"{100 * job.coverage.fraction:.2f} % of the flyable area"},
     )
 

@@ -1,9 +1,10 @@
 """Task inputs from the command line or files: the survey area and site lists, in local metres.
 
 Text is ``x,y;x,y;...`` in local ENU metres, or ``lat,lon;lat,lon;...`` with ``coords="wgs84"``.
-A GeoJSON file is WGS84 ``[lon, lat]`` by RFC 7946, so it needs the origin to be placed locally.
-An area file may hold several Polygons and MultiPolygons, with holes: all of them are read (holes
-kept, overlapping polygons merged), and :func:`area_note` says what was read.
+A GeoJSON file is WGS84 ``[lon, lat]`` by RFC 7946, so it needs the origin to be placed locally;
+KML, KMZ and shapefiles are read by :mod:`scoutgcs.geodata.vector` (in WGS84 too). An area file
+may hold several polygons and multipolygons, with holes: all of them are read (holes kept,
+overlapping polygons merged), and :func:`area_note` says what was read.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from scoutgcs.errors import ConfigError, InputError
+from scoutgcs.geodata.vector import VECTOR_SUFFIXES
 
 if TYPE_CHECKING:
     from shapely.geometry import MultiPolygon, Polygon
@@ -161,13 +163,18 @@ def area_note(area: BaseGeometry, read: int | None = None) -> str:
 def read_area(
     text: str, coords: str, origin: GeoOrigin | None
 ) -> tuple[Polygon | MultiPolygon, str | None]:
-    """:func:`parse_area`, and what a file held (None for ``--area`` text): the reader's note."""
+    """:func:`parse_area`, and what a file held (None for ``--area`` text): the reader's note.
+    A GeoJSON, KML, KMZ or shapefile gives every polygon in it, holes kept."""
     from shapely.geometry import Polygon
     from shapely.validation import explain_validity
 
     if coords not in COORDS:
         raise ConfigError(f"--coords {coords!r} is not one of {', '.join(COORDS)}")
     path = Path(text)
+    if path.suffix.lower() in VECTOR_SUFFIXES:
+        polys, held = vector_polygons_m(path, origin)
+        area = _one_area(polys)
+        return area, f"area {path}: read {area_note(area, len(polys))}; the file holds {held}"
     if path.suffix.lower() in GEOJSON_SUFFIXES:
         polys = _geojson_polygons(path, origin)
         area = _one_area(polys)
@@ -187,8 +194,8 @@ def read_area(
 
 
 def parse_area(text: str, coords: str, origin: GeoOrigin | None) -> Polygon | MultiPolygon:
-    """The survey area in local metres from ``--area`` text (one polygon) or a GeoJSON file
-    (every polygon in it, holes kept)."""
+    """The survey area in local metres from ``--area`` text (one polygon) or a GeoJSON, KML,
+    KMZ or shapefile (every polygon in it, holes kept)."""
     return read_area(text, coords, origin)[0]
 
 
@@ -199,6 +206,9 @@ def parse_sites(
     sites: list[tuple[float, float]] = []
     for value in values:
         path = Path(value)
+        if path.suffix.lower() in VECTOR_SUFFIXES:
+            sites.extend(vector_sites_m(path, origin))
+            continue
         if path.suffix.lower() in GEOJSON_SUFFIXES:
             points = [g for g in _geometries(_geojson(path, "sites")) if g.get("type") == "Point"]
             if not points:
@@ -211,3 +221,66 @@ def parse_sites(
         else:
             sites.append(parse_point(value, "--visit", coords, origin))
     return sites
+
+
+# --- KML, KMZ and shapefiles (scoutgcs.geodata.vector) ------------------------------------------
+
+
+def _vector_ring_m(coords: Any, origin: GeoOrigin | None, what: str) -> list[tuple[float, float]]:
+    return _to_local([(float(y), float(x)) for x, y, *_ in coords], origin, what)
+
+
+def vector_area_m(path: Path, origin: GeoOrigin | None) -> Polygon | MultiPolygon:
+    """Every polygon of a KML, KMZ or shapefile in local metres, holes kept: one Polygon, or a
+    MultiPolygon when the file holds several (overlapping ones merged)."""
+    return _one_area(vector_polygons_m(path, origin)[0])
+
+
+def vector_polygons_m(path: Path, origin: GeoOrigin | None) -> tuple[list[Polygon], str]:
+    """Each polygon of a KML, KMZ or shapefile in local metres (multipolygons split, holes
+    kept), and what the file held (its features by kind, for the reader's note)."""
+    from shapely.geometry import Polygon
+    from shapely.validation import explain_validity
+
+    from scoutgcs.geodata.vector import read_vector
+
+    found = read_vector(path, "area")
+    polygons = found.polygons()
+    if not polygons:
+        raise InputError(f"area {path}: no polygon in the file (it holds {found.summary()})")
+    local = []
+    for number, polygon in enumerate(polygons):
+        what = f"area {path} polygon {number + 1}"
+        shell = _vector_ring_m(polygon.exterior.coords, origin, what)
+        holes = [_vector_ring_m(r.coords, origin, what) for r in polygon.interiors]
+        poly = Polygon(shell, holes)
+        if not poly.is_valid or poly.area <= 0:
+            raise InputError(f"{what}: not a simple polygon ({explain_validity(poly)})")
+        local.append(poly)
+    return local, found.summary()
+
+
+def vector_sites_m(path: Path, origin: GeoOrigin | None) -> list[tuple[float, float]]:
+    """Every point of a KML, KMZ or shapefile, in file order, as local (x, y) metres."""
+    from scoutgcs.geodata.vector import read_vector
+
+    found = read_vector(path, "sites")
+    points = found.points()
+    if not points:
+        raise InputError(f"sites {path}: no point in the file (it holds {found.summary()})")
+    return _to_local(points, origin, f"sites {path}")
+
+
+def vector_route_m(path: Path, origin: GeoOrigin | None) -> list[tuple[float, float]]:
+    """The one line of a KML, KMZ or shapefile (a route or corridor centre line) in local metres;
+    a file with several lines is refused rather than joined in a guessed order."""
+    from scoutgcs.geodata.vector import read_vector
+
+    found = read_vector(path, "route")
+    lines = found.lines()
+    if len(lines) != 1:
+        raise InputError(
+            f"route {path}: expected one line, found {len(lines)} (the file holds "
+            f"{found.summary()})"
+        )
+    return _to_local(lines[0], origin, f"route {path}")

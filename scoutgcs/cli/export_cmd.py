@@ -13,10 +13,12 @@ or an unrepresentable mission leaves existing output files untouched.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
+
+from scoutgcs.cli import task_flags
+from scoutgcs.jsontext import dumps_json
 
 
 def register(subparsers: Any) -> None:
@@ -42,7 +44,7 @@ def register(subparsers: Any) -> None:
         action="append",
         required=True,
         help="output file (repeatable): .plan, .geojson, .waypoints/.txt (WPL), .fence.txt or "
-        ".rally.txt (one list, as MAVProxy saves it)",
+        ".rally.txt (one list, as MAVProxy saves it), .kml/.kmz (a drawing for Google Earth)",
     )
     parser.add_argument(
         "--autopilot",
@@ -52,6 +54,7 @@ def register(subparsers: Any) -> None:
         "placeholder, DO_JUMP targets, NaN yaw) and each change is named; also how to read a "
         "WPL input, which does not say (default: keep the input's own)",
     )
+    task_flags.add_loader_flag(parser)
     parser.add_argument(
         "--strict",
         action="store_true",
@@ -63,12 +66,14 @@ def register(subparsers: Any) -> None:
 
 def _export(args: argparse.Namespace) -> int:
     from scoutgcs.cli.notes import say_retargeted, warn_notes
-    from scoutgcs.errors import ConfigError, MissionFormatError
+    from scoutgcs.errors import ConfigError
     from scoutgcs.mission.formats import (
         dropped_lists,
         format_for,
+        loader_notes,
         read_mission,
-        write_text_atomic,
+        render_mission,
+        write_rendered,
     )
     from scoutgcs.mission.formats import notes as reader_notes
     from scoutgcs.mission.items import autopilot_from_name
@@ -76,7 +81,7 @@ def _export(args: argparse.Namespace) -> int:
 
     autopilot = autopilot_from_name(args.autopilot) if args.autopilot else None
     if Path(args.input).suffix.lower() == ".json":
-        from scoutgcs.app.outputs import mission_for_path_file
+        from scoutgcs.app.missions import mission_for_path_file
         from scoutgcs.config import MissionSettings
         from scoutgcs.mission.geo import GeoOrigin
 
@@ -99,16 +104,15 @@ def _export(args: argparse.Namespace) -> int:
                 say_retargeted(args.input, before.name, autopilot.name, changed)
             else:
                 warn_notes(args.input, changed)
-    rendered: list[tuple[str, str]] = []
+    rendered: list[tuple[str, str | bytes]] = []
+    options = task_flags.write_options(args)
     for out in args.output:
-        fmt = format_for(out)
         _check_writable(out)
-        try:
-            rendered.append((out, fmt.dumps(mission, strict=args.strict)))
-        except MissionFormatError as exc:
-            raise MissionFormatError(f"{out}: {exc}") from None
-    for out, text in rendered:
-        write_text_atomic(out, text)
+        rendered.append((out, render_mission(out, mission, strict=args.strict, options=options)))
+    for out, content in rendered:
+        write_rendered(out, content)
+        for note in loader_notes(out, mission, options):
+            print(f"scoutgcs: note: {note}", file=sys.stderr)
         left_out = dropped_lists(out, mission)
         if left_out:
             print(
@@ -125,7 +129,7 @@ def _export(args: argparse.Namespace) -> int:
         "rally_items": len(mission.rally),
     }
     if args.json:
-        print(json.dumps(summary))
+        print(dumps_json(summary))
     else:
         print(
             f"{args.input}: {len(mission.items)} mission, {len(mission.fence)} fence, "

@@ -8,15 +8,17 @@ input (exit 3); a port in use or a silent vehicle ends with exit 5 and one line,
 from __future__ import annotations
 
 import argparse
-import json
+import functools
 import math
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
+from scoutgcs.cli import task_flags
 from scoutgcs.config import LINK_COMMAND_TIMEOUT_S
-from scoutgcs.errors import EXIT_INTERRUPTED
+from scoutgcs.errors import EXIT_INTERRUPTED, ScoutError
+from scoutgcs.jsontext import dumps_json
 from scoutgcs.wording import duration_text, list_count
 
 if TYPE_CHECKING:
@@ -128,7 +130,7 @@ def register(subparsers: Any) -> None:
         "during the upload and until the vehicle stops asking",
     )
     _common(up, types_default=None, types_help=UPLOAD_TYPES_HELP, many=True)
-    up.set_defaults(func=_upload)
+    up.set_defaults(func=_json_errors(_upload))
 
     down = subparsers.add_parser(
         "download",
@@ -136,8 +138,9 @@ def register(subparsers: Any) -> None:
         description="Download the vehicle's list(s) and write them to FILE (format by suffix).",
     )
     down.add_argument("-o", "--output", metavar="FILE", required=True, help="where to write")
+    task_flags.add_loader_flag(down)
     _common(down, types_default=None, types_help=DOWNLOAD_TYPES_HELP)
-    down.set_defaults(func=_download)
+    down.set_defaults(func=_json_errors(_download))
 
     clr = subparsers.add_parser(
         "clear",
@@ -145,7 +148,24 @@ def register(subparsers: Any) -> None:
         description="Send MISSION_CLEAR_ALL for each list and wait for the vehicle's ACKs.",
     )
     _common(clr, types_default="all", types_help=CLEAR_TYPES_HELP)
-    clr.set_defaults(func=_clear)
+    clr.set_defaults(func=_json_errors(_clear))
+
+
+def _json_errors(command: Callable[[argparse.Namespace], int]) -> Callable[..., int]:
+    """With ``--json``, a failure is a JSON object on stdout too (``ok`` false, the one-line
+    error, the exit code), so a script reading stdout never gets nothing."""
+
+    @functools.wraps(command)
+    def run(args: argparse.Namespace) -> int:
+        try:
+            return command(args)
+        except ScoutError as exc:
+            if getattr(args, "json", False):
+                error = {"ok": False, "error": str(exc), "exit_code": exc.exit_code}
+                print(dumps_json(error, sort_keys=True))
+            raise
+
+    return run
 
 
 def _connect(args: argparse.Namespace) -> Connection:
@@ -229,7 +249,7 @@ def _progress_bar(enabled: bool) -> Iterator[Callable[[str, int, int], None] | N
 
 def _emit(args: argparse.Namespace, summary: dict[str, Any], line: str) -> None:
     if args.json:
-        print(json.dumps(summary, sort_keys=True))
+        print(dumps_json(summary, sort_keys=True))
     print(line, file=sys.stderr)
 
 
@@ -295,10 +315,15 @@ def _upload(args: argparse.Namespace) -> int:
                 progress=where,
             )
         except KeyboardInterrupt:
-            print(
-                f"scoutgcs: interrupted: {where.what_the_vehicle_holds(conn, args)}",
-                file=sys.stderr,
-            )
+            held = where.what_the_vehicle_holds(conn, args)
+            if args.json:
+                error = {
+                    "ok": False,
+                    "error": f"interrupted: {held}",
+                    "exit_code": EXIT_INTERRUPTED,
+                }
+                print(dumps_json(error, sort_keys=True))
+            print(f"scoutgcs: interrupted: {held}", file=sys.stderr)
             return EXIT_INTERRUPTED
         if terrain is not None:
             from scoutgcs.link.terrain import serve_terrain
@@ -307,9 +332,11 @@ def _upload(args: argparse.Namespace) -> int:
     warn_notes(args.file, report.changes)
     summary = report.to_json()
     summary["file"] = args.file
-    summary["verified"] = all(r.verified or r.cleared for r in report.lists)
+    summary["verified"] = all(r.verified for r in report.lists)
     state = "verified" if summary["verified"] else "accepted (not verified)"
-    home_at_seq0 = mission.autopilot == Autopilot.ARDUPILOT
+    # Count what the vehicle holds: only ArduPilot keeps a home at seq 0 (a file's home line
+    # went nowhere on PX4).
+    home_at_seq0 = report.autopilot == Autopilot.ARDUPILOT.name.lower()
     sent = ", ".join(
         list_count(r.mission_type, r.items, home_at_seq0) for r in report.lists if not r.cleared
     )
@@ -396,7 +423,8 @@ def _download(args: argparse.Namespace) -> int:
     from scoutgcs.cli.notes import warn_notes
     from scoutgcs.errors import ConfigError
     from scoutgcs.link.client import download, vehicle_home
-    from scoutgcs.mission.formats import format_for, write_mission
+    from scoutgcs.link.traps import second_home
+    from scoutgcs.mission.formats import format_for, loader_notes, write_mission
     from scoutgcs.mission.items import Autopilot, Mission, MissionType
     from scoutgcs.mission.retarget import planned_home
 
@@ -419,6 +447,9 @@ def _download(args: argparse.Namespace) -> int:
         lists = {kind: tuple(download(session, kind, progress=progress)) for kind in kinds}
         _check_vehicle_values(lists, args)
         autopilot = session.autopilot
+        trap = second_home(lists.get(MissionType.MISSION, ()), autopilot)
+        if trap is not None:
+            notes.append(trap)
         mission_items = tuple(
             replace(item, current=int(item.seq == 0)) for item in lists.get(MissionType.MISSION, ())
         )
@@ -470,8 +501,11 @@ def _download(args: argparse.Namespace) -> int:
         home_alt_amsl_m=home[2],
         autopilot=autopilot,
     )
-    write_mission(args.output, mission)
+    options = task_flags.write_options(args)
+    write_mission(args.output, mission, options=options)
     warn_notes(args.output, notes)
+    for note in loader_notes(args.output, mission, options):
+        print(f"scoutgcs: note: {note}", file=sys.stderr)
     counts = {kind.name.lower(): len(items) for kind, items in lists.items()}
     summary = {
         "ok": True,

@@ -8,16 +8,17 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import sys
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
+from scoutgcs.cli import task_flags
 from scoutgcs.cli.plan_settings import map_origin, mission_settings_from_flags, parse_flag_point
 from scoutgcs.config import (
     COSTS,
     MESH_MARGIN_M,
+    MIN_AGL_HEIGHT_FRACTION,
     MissionSettings,
     PlannerSettings,
     VehicleLimits,
@@ -99,6 +100,14 @@ def register(subparsers: Any) -> None:
         help=f"horizontal distance of --max-climb (default {_V.step_m:.3g} m)",
     )
     p.add_argument(
+        "--min-agl",
+        type=float,
+        metavar="M",
+        help=f"hard floor of height above the ground along every leg, not only at the waypoints "
+        f"(default {MIN_AGL_HEIGHT_FRACTION:.3g} x --height); a plan that cannot keep it is "
+        "refused",
+    )
+    p.add_argument(
         "--clearance-weight",
         type=float,
         metavar="W",
@@ -144,10 +153,12 @@ def register(subparsers: Any) -> None:
         action="append",
         default=[],
         metavar="OUT",
-        help="output file by suffix: .json (path), .plan .waypoints .geojson (mission), .png",
+        help="output file by suffix: .json (path), .plan .waypoints .geojson (mission), "
+        ".kml .kmz (Google Earth), .png",
     )
     p.add_argument("--png", metavar="PIC.png", help="also draw the plan (same as -o PIC.png)")
     m = p.add_argument_group("mission (for .plan .waypoints .geojson; needs --origin)")
+    task_flags.add_loader_flag(m)
     m.add_argument(
         "--autopilot",
         choices=("ardupilot", "px4"),
@@ -276,6 +287,7 @@ FLAG_RANGES: dict[str, tuple[Callable[[float], bool], str]] = {
     "max_alt": (_POSITIVE, "metres > 0"),
     "max_climb": (_POSITIVE, "metres > 0"),
     "step": (_POSITIVE, "metres > 0"),
+    "min_agl": (_NON_NEGATIVE, "metres >= 0"),
     "clearance_weight": (_NON_NEGATIVE, "a weight >= 0"),
     "speed": (_POSITIVE, "m/s > 0"),
     "trigger_distance": (_POSITIVE, "metres > 0"),
@@ -296,10 +308,15 @@ def _check_flag_values(args: argparse.Namespace) -> None:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from scoutgcs.app.outputs import write_plan_outputs
+    from scoutgcs.app.georoute import parse_origin_flag, user_frame_for
+    from scoutgcs.app.outputs import write_outputs
+    from scoutgcs.app.pictures import in_map_metres, plan_picture
     from scoutgcs.app.pipeline import CLEARANCE_KEYS, clearance_summary, plan_outcome
+    from scoutgcs.app.render import render_plan
+    from scoutgcs.app.route_job import route_flight_plan
     from scoutgcs.app.scenario import load_scenario
-    from scoutgcs.mission.geo import GeoOrigin
+    from scoutgcs.cli.job_report import plan_json, sortie_time_text
+    from scoutgcs.jsontext import dumps_json
     from scoutgcs.wording import counted, duration_text
 
     _check_flag_values(args)
@@ -307,6 +324,11 @@ def _plan(args: argparse.Namespace) -> int:
         from scoutgcs.cli.sites_plan import plan_sites
 
         return plan_sites(args)
+    if args.vehicles != 1 or args.launch:
+        raise ConfigError(
+            "--vehicles and --launch share a job over a fleet: give them with --visit or to "
+            "survey; a route from --start to --target flies one vehicle"
+        )
     mission_settings = MissionSettings()
     sc = None
     if args.scenario:
@@ -352,6 +374,7 @@ def _plan(args: argparse.Namespace) -> int:
                 "max_alt_m": args.max_alt,
                 "max_climb_m": args.max_climb,
                 "step_m": args.step,
+                "min_agl_m": args.min_agl,
             }.items()
             if v is not None
         },
@@ -374,7 +397,7 @@ def _plan(args: argparse.Namespace) -> int:
         },
     )
     if args.origin:
-        origin = GeoOrigin.parse(args.origin)
+        origin = parse_origin_flag(args.origin)
     mission_settings = mission_settings_from_flags(args, mission_settings)
     if planner.speed_m_s is None:  # the time objective flies at the mission's speed
         planner = dataclasses.replace(planner, speed_m_s=mission_settings.speed_m_s)
@@ -393,14 +416,12 @@ def _plan(args: argparse.Namespace) -> int:
         )
     except ScoutError as exc:  # a map or setting no stage can use: --json still gets its summary
         if args.json:
-            print(json.dumps({"status": "invalid_input", "map": map_source, "error": str(exc)}))
+            print(dumps_json({"status": "invalid_input", "map": map_source, "error": str(exc)}))
         raise
-    for note in outcome.map.notes:
-        print(f"scoutgcs: warning: {note}", file=sys.stderr)
     summary: dict[str, Any] = {
         "status": outcome.status,
         "map": map_source,
-        "metrics": _jsonable(outcome.metrics),
+        "metrics": dict(outcome.metrics),
     }
     if outcome.planned is not None:  # null: nothing beside the path / no roof flown over
         summary["metrics"].update({k: outcome.metrics.get(k) for k in CLEARANCE_KEYS})
@@ -408,15 +429,34 @@ def _plan(args: argparse.Namespace) -> int:
         summary["error"] = str(outcome.error)
         summary["outputs"] = _draw_failure(outcome, outputs)
         if args.json:
-            print(json.dumps(summary))
+            print(dumps_json(summary))
         raise outcome.error
+    for note in outcome.map.notes:  # after a failure the error is the one line
+        print(f"scoutgcs: warning: {note}", file=sys.stderr)
     planned = outcome.planned
     assert planned is not None
     origin = map_origin(planned.map, origin, bool(args.origin))
+    frame = user_frame_for(map_source, terrain.coords, origin)
+    plan = route_flight_plan(planned, origin, mission_settings, frame)
+    try:
+        _check_endurance(args, plan.sorties[0])
+    except ScoutError as exc:
+        summary.update(status="infeasible", error=str(exc))
+        if args.json:
+            print(dumps_json(summary))
+        raise
     written: list[str] = []
     try:
-        result = write_plan_outputs(
-            outputs, planned, origin=origin, mission_settings=mission_settings
+        result = write_outputs(
+            outputs,
+            plan,
+            picture=lambda p: render_plan(
+                in_map_metres(
+                    plan_picture(planned, mission_settings=mission_settings), frame.map_offset_m
+                ),
+                p,
+            ),
+            write_options=task_flags.write_options(args),
         )
         written = [str(p) for p in result.written]
         for warning in result.warnings:
@@ -424,7 +464,7 @@ def _plan(args: argparse.Namespace) -> int:
     except ScoutError as exc:
         summary.update(status="output_failed", error=str(exc))
         if args.json:
-            print(json.dumps(summary))
+            print(dumps_json(summary))
         raise
     m = planned.metrics
     waypoints = counted(int(m["waypoint_count"]), "waypoint")
@@ -442,14 +482,35 @@ def _plan(args: argparse.Namespace) -> int:
         + (f"; wrote {', '.join(written)}" if written else ""),
         file=sys.stderr,
     )
-    if "decision" in m:
-        print(f"flight time {float(m['flight_time_s']):.1f} s; {m['decision']}", file=sys.stderr)
+    sortie = plan.sorties[0]
+    print(
+        f"flight time {sortie_time_text(sortie)}"
+        + (f"; {m['decision']}" if "decision" in m else ""),
+        file=sys.stderr,
+    )
     if args.json:
         summary["outputs"] = written
-        summary["waypoints"] = planned.path3d.points_m.tolist()
+        summary.update(plan_json(plan))
+        summary["metrics"]["flight_time_s"] = sortie.time.total_s  # the one flight-time model
+        summary["waypoints"] = plan.frame.positions(sortie.points_m)
         summary["origin"] = None if origin is None else dataclasses.asdict(origin)
-        print(json.dumps(summary))
+        print(dumps_json(summary))
     return 0
+
+
+def _check_endurance(args: argparse.Namespace, sortie: Any) -> None:
+    """A route over ``--max-flight-time`` or ``--max-distance`` cannot be cut into sorties: it
+    is infeasible (exit 4), and says by how much."""
+    from scoutgcs.app.sorties import Endurance
+    from scoutgcs.cli.task_flags import positive
+    from scoutgcs.errors import PlanningError
+
+    endurance = Endurance(
+        positive(args.max_distance, "--max-distance"),
+        positive(args.max_flight_time, "--max-flight-time"),
+    )
+    if not endurance.fits(sortie):
+        raise PlanningError(endurance.too_big("the route", sortie))
 
 
 def _draw_failure(outcome: PlanOutcome, outputs: list[str]) -> list[str]:
@@ -457,7 +518,8 @@ def _draw_failure(outcome: PlanOutcome, outputs: list[str]) -> list[str]:
     no other output is written for it."""
     from pathlib import Path
 
-    from scoutgcs.app.outputs import PICTURE_SUFFIX, failure_picture
+    from scoutgcs.app.outputs import PICTURE_SUFFIX
+    from scoutgcs.app.pictures import failure_picture
     from scoutgcs.app.render import render_plan
 
     pngs = [o for o in outputs if Path(o).suffix.lower() == PICTURE_SUFFIX]
@@ -473,11 +535,3 @@ def _draw_failure(outcome: PlanOutcome, outputs: list[str]) -> list[str]:
         drawn.append(png)
         print(f"scoutgcs: drew the failed plan to where it stopped: {png}", file=sys.stderr)
     return drawn
-
-
-def _jsonable(metrics: dict[str, Any]) -> dict[str, Any]:
-    """JSON has no infinity: non-finite numbers become null."""
-    return {
-        k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-        for k, v in metrics.items()
-    }

@@ -7,12 +7,17 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 from collections.abc import Callable
 from typing import Any
 
-from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
+from scoutgcs.config import (
+    FLEET_LAUNCH_SPACING_M,
+    MIN_AGL_HEIGHT_FRACTION,
+    MissionSettings,
+    PlannerSettings,
+    VehicleLimits,
+)
 from scoutgcs.errors import ConfigError
 
 _V, _P, _M = VehicleLimits(), PlannerSettings(), MissionSettings()
@@ -26,6 +31,11 @@ _VEHICLE_FLAGS = {
     "max_alt": ("max_alt_m", f"ceiling above ground (default {_V.max_alt_m:g} m)"),
     "max_climb": ("max_climb_m", f"altitude change per --step (default {_V.max_climb_m:g} m)"),
     "step": ("step_m", f"horizontal distance of --max-climb (default {_V.step_m:g} m)"),
+    "min_agl": (
+        "min_agl_m",
+        f"hard floor above the ground along every leg (default "
+        f"{MIN_AGL_HEIGHT_FRACTION:.3g} x --height)",
+    ),
 }
 
 
@@ -49,7 +59,8 @@ def add_endurance_flags(g: Any) -> None:
         "--max-flight-time",
         type=float,
         metavar="S",
-        help="longest sortie in seconds at --speed (holds included); more becomes sorties",
+        help="longest sortie in seconds, take-off to landing (climbs, turns and holds included, "
+        "at --speed and the default climb and descent rates); more becomes sorties",
     )
     g.add_argument(
         "--max-distance", type=float, metavar="M", help="longest sortie in metres of flight"
@@ -57,11 +68,23 @@ def add_endurance_flags(g: Any) -> None:
     g.add_argument(
         "--vehicles", type=int, metavar="N", default=1, help="share over N vehicles (default 1)"
     )
+    g.add_argument(
+        "--launch",
+        action="append",
+        default=[],
+        metavar="X,Y",
+        help="a vehicle's own take-off and landing point, once per vehicle (default: spread "
+        f"{FLEET_LAUNCH_SPACING_M:g} m apart around --start)",
+    )
 
 
 def add_mission_flags(p: Any) -> None:
     m = p.add_argument_group("mission (for .plan .waypoints .geojson; needs --origin)")
-    m.add_argument("--origin", metavar="LAT,LON,ALT", help="geodetic position of local (0, 0, 0)")
+    m.add_argument(
+        "--origin",
+        metavar="LAT,LON,ALT",
+        help="geodetic position of local (0, 0, 0), altitude in metres AMSL",
+    )
     m.add_argument("--autopilot", choices=("ardupilot", "px4"), help="default ardupilot")
     m.add_argument(
         "--speed", type=float, metavar="M_S", help=f"ground speed (default {_M.speed_m_s:g} m/s)"
@@ -70,6 +93,7 @@ def add_mission_flags(p: Any) -> None:
         "--end", choices=("land", "rtl"), help="land at the end or return (default land)"
     )
     m.add_argument("--alt-frame", choices=("relative", "amsl"), help="default relative to home")
+    add_loader_flag(m)
     m.add_argument(
         "--fence",
         action=argparse.BooleanOptionalAction,
@@ -83,10 +107,29 @@ def add_mission_flags(p: Any) -> None:
         action="append",
         default=[],
         metavar="OUT",
-        help="output file by suffix: .json (path), .plan .waypoints .geojson (mission), .png",
+        help="output file by suffix: .json (path), .plan .waypoints .geojson (mission), "
+        ".kml .kmz (Google Earth), .png",
     )
     p.add_argument("--png", metavar="PIC.png", help="also draw the task (same as -o PIC.png)")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+
+
+def add_loader_flag(group: Any) -> None:
+    """``--for``: the tool a PX4 ``.waypoints`` file is for, where their rules differ."""
+    group.add_argument(
+        "--for",
+        dest="for_loader",
+        choices=("qgc", "mavproxy", "mp"),
+        help="PX4 .waypoints for QGroundControl or Mission Planner (planned home on line 0), or "
+        "for MAVProxy, pymavlink and MAVSDK (items from line 0; the default)",
+    )
+
+
+def write_options(args: argparse.Namespace, **extra: Any) -> Any:
+    """The :class:`~scoutgcs.mission.formats.options.WriteOptions` the flags ask for."""
+    from scoutgcs.mission.formats.options import WriteOptions
+
+    return WriteOptions(loader=getattr(args, "for_loader", None), **extra)
 
 
 def vehicle_and_planner(args: argparse.Namespace) -> tuple[VehicleLimits, PlannerSettings]:
@@ -136,16 +179,6 @@ def outputs(args: argparse.Namespace) -> list[str]:
     return [*args.output, *([args.png] if args.png else [])]
 
 
-def sortie_mission_settings(
-    base: MissionSettings, end_flag: str | None, sorties_per_vehicle: list[int]
-) -> MissionSettings:
-    """A task split into sorties ends each with RTL (unless --end says otherwise): the vehicle is
-    back over its take-off point, and RTL lands it there on the autopilot's own rules."""
-    if end_flag is None and max(sorties_per_vehicle, default=1) > 1:
-        return dataclasses.replace(base, end="rtl")
-    return base
-
-
 def json_errors(
     handler: Callable[[argparse.Namespace], int],
 ) -> Callable[[argparse.Namespace], int]:
@@ -154,6 +187,7 @@ def json_errors(
 
     def run(args: argparse.Namespace) -> int:
         from scoutgcs.errors import ScoutError
+        from scoutgcs.jsontext import dumps_json
 
         try:
             return handler(args)
@@ -165,7 +199,27 @@ def json_errors(
                     "exit_code": exc.exit_code,
                     "error": str(exc),
                 }
-                print(json.dumps(summary))
+                print(dumps_json(summary))
             raise
 
     return run
+
+
+def add_map_flags(p: Any, *, required: bool = True) -> None:
+    """The map flags every job takes: the map, its ground model, its resolution, the coords."""
+    p.add_argument("--map", required=required, metavar="MAP", help="map file or builtin:NAME")
+    p.add_argument("--ground", metavar="DTM.tif", help="bare-earth DTM for a DSM --map")
+    p.add_argument("--resolution", type=float, metavar="M", help="cell size for sources without")
+    p.add_argument(
+        "--coords",
+        choices=("local", "wgs84"),
+        default="local",
+        help="points as local X,Y metres from the map's origin (default) or LAT,LON degrees",
+    )
+
+
+def launches(args: argparse.Namespace, coords: str, origin: Any) -> list[tuple[float, float]]:
+    """The ``--launch`` points in local metres (LAT,LON with --coords wgs84)."""
+    from scoutgcs.app.task_inputs import parse_point
+
+    return [parse_point(text, "--launch", coords, origin) for text in args.launch]

@@ -185,7 +185,10 @@ def test_origin_with_a_georeferenced_map_is_refused(
             ["--coords", "wgs84", "--start", "47.0,8.0", "--target", "47.3850,8.5500"],
             "outside the raster",
         ),
-        (["--start", "30,150", "--target", "300,300", "--ground", "FAR"], "does not overlap"),
+        (
+            ["--start", "30,150", "--target", "300,300", "--ground", "FAR"],
+            "is outside the ground model",
+        ),
     ],
 )
 def test_bad_terrain_input_is_one_line_exit_3(
@@ -275,7 +278,7 @@ def test_the_readme_terrain_commands_run_as_written(
 def test_the_picture_of_a_terrain_plan_shows_ground_obstacles_and_limits(
     gentle: tuple[Path, Path], tmp_path: Path
 ) -> None:
-    from scoutgcs.app.outputs import plan_picture
+    from scoutgcs.app.pictures import plan_picture
     from scoutgcs.app.pipeline import TerrainOptions, plan_path
     from scoutgcs.app.render import render_plan
 

@@ -26,7 +26,13 @@ def _ground_z(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return 400.0 + 0.1 * x + 0.05 * y
 
 
-def write_cloud(path: Path, *, ground_class: int = 2, crs: bool = True) -> Path:
+def write_cloud(
+    path: Path,
+    *,
+    ground_class: int = 2,
+    crs: bool = True,
+    extra: tuple[tuple[float, float, float, int], ...] = (),
+) -> Path:
     """A 120 m square: sloping ground, a building seen only from above (roof returns), a bridge
     deck with ground returns beneath it, and a 10 m hole with no returns at all."""
     import laspy
@@ -54,6 +60,8 @@ def write_cloud(path: Path, *, ground_class: int = 2, crs: bool = True) -> Path:
     bxs, bys = dx0 + (dx1 - dx0) * u, dy0 + (dy1 - dy0) * v
     deck = _ground_z(bxs, bys) + rng.uniform(d_lo, d_hi, len(u))
     pts.append((bxs, bys, deck, 17, 1))  # class 17: bridge deck
+    for ex, ey, ez, ec in extra:  # (x, y in m from the SW corner, z AMSL, class)
+        pts.append((np.array([ex]), np.array([ey]), np.array([ez]), ec, 1))
     xs = np.concatenate([p[0] for p in pts]) + WEST
     ys = np.concatenate([p[1] for p in pts]) + SOUTH
     zs = np.concatenate([p[2] for p in pts])
@@ -160,3 +168,86 @@ def test_a_ground_model_beside_a_point_cloud_is_refused(cloud: Path, tmp_path: P
 
     with pytest.raises(MapError, match="brings its own ground"):
         load_georeferenced(cloud, GeoRequest(ground=tmp_path / "dtm.tif"))
+
+
+def test_noise_classes_and_returns_far_above_the_ground_are_dropped_and_counted(
+    tmp_path: Path,
+) -> None:
+    ground = float(_ground_z(np.array([60.0]), np.array([60.0]))[0])
+    extra = (
+        (60.0, 60.0, ground + 2000.0, 18),  # high noise
+        (20.0, 80.0, ground - 500.0, 7),  # low noise
+        (90.0, 40.0, ground + 2000.0, 1),  # unclassified, 2 km up: an outlier
+    )
+    m = load_map(write_cloud(tmp_path / "noisy.las", extra=extra))
+    assert m.occupancy is not None
+    assert m.occupancy.shape[2] * m.z_resolution_m <= 20.0  # the bridge and the roof, not 2 km
+    (note,) = [n for n in m.notes if "points:" in n]
+    assert "2 noise (ASPRS class 7/18) dropped" in note
+    assert "1 more than 1000 m above the ground dropped" in note
+    assert np.nanmax(np.where(np.isinf(m.heightmap_m), np.nan, m.heightmap_m)) < 20.0
+
+
+def test_the_layers_of_a_3d_grid_count_against_the_map_budget(cloud: Path) -> None:
+    from scoutgcs.maps.budget import map_cell_budget
+
+    flat = load_map(cloud)
+    assert flat.occupancy is not None
+    nx, ny, layers = flat.occupancy.shape
+    with map_cell_budget(nx * ny * (layers - 1)), pytest.raises(MapError, match="the 3D grid"):
+        load_map(cloud)
+
+
+def _sparse_cloud(path: Path, per_m2: float, roof: bool) -> Path:
+    """A 60 m square of returns at ``per_m2`` (a 2 m cell then misses some by chance), with a
+    20 m roof in the middle when ``roof``."""
+    import laspy
+    import pyproj
+
+    rng = np.random.default_rng(11)
+    n = int(per_m2 * 60 * 60)
+    x, y = rng.uniform(0, 60, (2, n))
+    on_roof = roof & (x > 20) & (x < 40) & (y > 20) & (y < 40)
+    z = np.where(on_roof, 420.0, 400.0)
+    header = laspy.LasHeader(point_format=3, version="1.4")
+    header.scales = np.array([0.01, 0.01, 0.01])
+    header.offsets = np.array([WEST, SOUTH, 0.0])
+    header.add_crs(pyproj.CRS.from_epsg(32632))
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = x + WEST, y + SOUTH, z
+    las.classification = np.where(on_roof, 6, 2).astype(np.uint8)
+    las.return_number = np.ones(n, np.uint8)
+    las.number_of_returns = np.ones(n, np.uint8)
+    las.write(path)
+    return path
+
+
+def test_cells_that_miss_a_return_by_chance_are_filled_from_their_tallest_neighbour(
+    tmp_path: Path,
+) -> None:
+    import laspy
+
+    path = _sparse_cloud(tmp_path / "sparse.las", per_m2=0.6, roof=True)
+    m = load_map(path, resolution_m=2.0)
+    # Which cells caught a return, counted here from the points themselves.
+    las = laspy.read(path)
+    xs, ys = np.asarray(las.x) - WEST, np.asarray(las.y) - SOUTH
+    caught = np.zeros((30, 30), dtype=bool)
+    caught[np.clip((xs // 2).astype(int), 0, 29), np.clip((ys // 2).astype(int), 0, 29)] = True
+    missed = int((~caught).sum())
+    assert missed > 30  # the cloud really is sparse
+    # Left unknown: only cells most of whose neighbours missed too (pairs of gaps, map edges).
+    unknown = np.isinf(m.heightmap_m)
+    assert unknown.sum() <= missed // 4
+    # A gap on the roof stands as tall as the roof: never lower than what is beside it.
+    rx, ry = _cell_at(m, WEST + 30.0, SOUTH + 30.0)
+    assert m.heightmap_m[rx, ry] == pytest.approx(20.0, abs=0.5)
+    assert any("filled from their tallest neighbour" in n for n in m.notes)
+
+
+def test_a_real_hole_stays_unknown_while_sampling_gaps_are_filled(cloud: Path) -> None:
+    m = load_map(cloud)
+    hx, hy = _cell_at(m, WEST + 105.0, SOUTH + 105.0)
+    assert m.unknown is not None and bool(np.all(m.unknown[hx, hy]))
+    (note,) = [n for n in m.notes if "left unknown" in n]
+    assert "cells without a return" in note
