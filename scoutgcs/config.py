@@ -315,6 +315,9 @@ SPEED_TYPE_GROUND = 1
 """DO_CHANGE_SPEED param1: 0 airspeed, 1 ground speed."""
 THROTTLE_NO_CHANGE = -1.0
 """DO_CHANGE_SPEED param3: -1 keeps the throttle setting."""
+TRIGGER_ONCE_NOW = 1.0
+"""DO_SET_CAM_TRIGG_DIST param3: 1 = also take one picture as the item runs (where triggering
+starts and where it stops), as QGroundControl writes it."""
 WPL_MIN_DECIMALS = 8
 """Decimals written for lat/lon in QGC WPL files (1.1 mm); enough for degE7 to round-trip."""
 GEOJSON_MATCH_TOL_DEG = 1e-7

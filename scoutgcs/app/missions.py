@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from scoutgcs.app.flightplan import Home, VertexAction
-from scoutgcs.config import MissionSettings
+from scoutgcs.config import TRIGGER_ONCE_NOW, MissionSettings
 from scoutgcs.errors import InputError
 from scoutgcs.trajectory import FloatArray
 
@@ -36,7 +36,6 @@ if TYPE_CHECKING:
 __all__ = [
     "CAPTURE_ALL_CAMERAS",
     "CAPTURE_SINGLE_IMAGE",
-    "TRIGGER_ONCE_NOW",
     "lane_actions",
     "mission_for_path_file",
     "sortie_mission",
@@ -46,8 +45,6 @@ CAPTURE_ALL_CAMERAS = 0.0
 """IMAGE_START_CAPTURE param1 (target camera id): 0 addresses every camera."""
 CAPTURE_SINGLE_IMAGE = 1.0
 """IMAGE_START_CAPTURE param3 (total images): one picture, param2 (interval) 0."""
-TRIGGER_ONCE_NOW = 1.0
-"""DO_SET_CAM_TRIGG_DIST param3: 1 = also take one picture as the item runs (lane entry, exit)."""
 
 
 def lane_actions(

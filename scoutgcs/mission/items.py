@@ -15,7 +15,13 @@ from typing import cast
 
 import numpy as np
 
-from scoutgcs.config import LOCAL_MAX_ABS_M, SPEED_TYPE_GROUND, THROTTLE_NO_CHANGE, MissionSettings
+from scoutgcs.config import (
+    LOCAL_MAX_ABS_M,
+    SPEED_TYPE_GROUND,
+    THROTTLE_NO_CHANGE,
+    TRIGGER_ONCE_NOW,
+    MissionSettings,
+)
 from scoutgcs.errors import MissionFormatError, MissionLimitError
 from scoutgcs.inputs import show_number
 from scoutgcs.mission.geo import GeoOrigin, enu2geodetic
@@ -617,6 +623,8 @@ def expand_mission(
     Items: [ArduPilot: home placeholder] -> NAV_TAKEOFF to the first altitude -> DO_CHANGE_SPEED ->
     [DO_SET_CAM_TRIGG_DIST d] -> NAV_WAYPOINT per later vertex -> [DO_SET_CAM_TRIGG_DIST 0] ->
     NAV_LAND at the target or NAV_RETURN_TO_LAUNCH. Home is the first vertex at ground level.
+    Both trigger items have param3 = 1, as QGroundControl writes them: the camera also takes one
+    picture right there, so the first and the last point of the flight are photographed.
     ``fence`` and ``rally`` (built by :mod:`scoutgcs.mission.fence`) are carried as they are.
     ``ground_m`` (local z of the ground under each vertex) is needed by the terrain frame, whose
     altitudes are above the ground beneath; it also lets a path dip below home's altitude.
@@ -685,7 +693,8 @@ def expand_mission(
     if settings.camera:
         height_m = settings.scout_height_m or float(lift_m[airborne].min())
         distance_m = camera_trigger_distance_m(settings, height_m)
-        items.append(_command(seq(), MavCmd.DO_SET_CAM_TRIGG_DIST, (distance_m, 0.0, 0.0, 0.0)))
+        trigger = (distance_m, 0.0, TRIGGER_ONCE_NOW, 0.0)
+        items.append(_command(seq(), MavCmd.DO_SET_CAM_TRIGG_DIST, trigger))
     for wp in wps[1:]:
         items.append(
             _positional(
@@ -698,7 +707,9 @@ def expand_mission(
             )
         )
     if settings.camera:
-        items.append(_command(seq(), MavCmd.DO_SET_CAM_TRIGG_DIST, (0.0, 0.0, 0.0, 0.0)))
+        items.append(
+            _command(seq(), MavCmd.DO_SET_CAM_TRIGG_DIST, (0.0, 0.0, TRIGGER_ONCE_NOW, 0.0))
+        )
     if settings.end == "land":
         target = wps[-1]
         land_m = {

@@ -127,6 +127,13 @@ def test_camera_trigger_distance_comes_from_field_of_view_and_overlap():
     assert [t.param1 for t in triggers] == [pytest.approx(40.0), 0.0]
 
 
+def test_camera_takes_a_picture_where_triggering_starts_and_where_it_stops():
+    mission = expand_mission(PATH, ORIGIN, MissionSettings(trigger_distance_m=12.0))
+    triggers = [i for i in mission.items if i.command == MavCmd.DO_SET_CAM_TRIGG_DIST]
+    # param3 = 1: trigger once as the item runs (QGroundControl writes its surveys so).
+    assert [(t.param1, t.param3) for t in triggers] == [(12.0, 1.0), (0.0, 1.0)]
+
+
 def test_camera_trigger_uses_the_lowest_flight_altitude_by_default():
     settings = MissionSettings(camera_hfov_deg=90.0, overlap=0.5)
     mission = expand_mission(PATH, ORIGIN, settings)
