@@ -242,7 +242,7 @@ def job_picture(
     *,
     area_m: FloatArray | None = None,
     cells_m: tuple[FloatArray, ...] = (),
-    coverage_m: tuple[FloatArray, ...] = (),
+    seen: NDArray[np.bool_] | None = None,
     notes: dict[str, str] | None = None,
 ) -> TaskPicture:
     """The picture of a job's plan: every sortie from its own take-off point, over the map."""
@@ -259,7 +259,7 @@ def job_picture(
         launches_m=tuple(v.launch_m for v in plan.vehicles),
         area_m=area_m,
         cells_m=cells_m,
-        coverage_m=coverage_m,
+        seen=seen,
         title=title,
         notes=dict(notes or {}),
     )

@@ -22,6 +22,8 @@ if TYPE_CHECKING:
 
 VEHICLE_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2")
 CELL_COLOURS = ("#fde0dd", "#e0f3db", "#deebf7", "#fff7bc", "#efedf5", "#fee6ce")
+COVERAGE_COLOUR = "#80cdc1"
+COVERAGE_ALPHA = 0.55
 
 
 @dataclass(frozen=True)
@@ -47,8 +49,8 @@ class TaskPicture:
     """Exterior ring (M, 2) of the survey area."""
     cells_m: tuple[FloatArray, ...] = ()
     """Each cell's lanes as the hull ring (M, 2) of their end points."""
-    coverage_m: tuple[FloatArray, ...] = ()
-    """Exterior rings of the ground the pictures see."""
+    seen: NDArray[np.bool_] | None = None
+    """Map cells the pictures see (on the ground or on the roof they photograph)."""
     title: str = ""
     notes: dict[str, str] = field(default_factory=dict)
 
@@ -72,14 +74,18 @@ def _draw(ax: Axes, pic: TaskPicture) -> None:
         )
     for i, ring in enumerate(pic.cells_m):
         ax.fill(ring[:, 0], ring[:, 1], color=CELL_COLOURS[i % len(CELL_COLOURS)], alpha=0.45)
-    for k, ring in enumerate(pic.coverage_m):
-        ax.fill(
-            ring[:, 0],
-            ring[:, 1],
-            color="#80cdc1",
-            alpha=0.25,
-            label="picture coverage" if k == 0 else None,
+    if pic.seen is not None and pic.seen.any():
+        seen = np.ma.masked_where(~np.asarray(pic.seen), np.ones(pic.seen.shape))
+        ax.imshow(
+            seen.T,
+            origin="lower",
+            extent=(x0, x1, y0, y1),
+            cmap=mcolors.ListedColormap([COVERAGE_COLOUR]),
+            alpha=COVERAGE_ALPHA,
+            interpolation="nearest",
         )
+        # An image has no legend entry: an empty patch of its colour stands for it.
+        ax.fill([], [], color=COVERAGE_COLOUR, alpha=COVERAGE_ALPHA, label="picture coverage")
     if pic.area_m is not None:
         ax.plot(pic.area_m[:, 0], pic.area_m[:, 1], color="#ffbf00", lw=2.2, label="area")
     for v, flight in enumerate(pic.flights):

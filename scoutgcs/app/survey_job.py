@@ -190,12 +190,12 @@ def _camera_actions(flight: SurveyFlight, survey: SurveyLayout) -> dict[int, Ver
 
 
 def survey_picture(job: SurveyJob, title: str = "") -> TaskPicture:
-    """The survey's picture: area, cells, the ground the pictures see, every sortie."""
+    """The survey's picture: area, cells, the cells the flights' pictures see (ground and
+    overflown roofs, from the photos the mission takes), every sortie."""
     import numpy as np
     from shapely.geometry import MultiPoint
 
     from scoutgcs.app.pictures import job_picture
-    from scoutgcs.tasks.coverage import swaths
 
     layout = job.survey.layout
     cells = []
@@ -204,15 +204,13 @@ def survey_picture(job: SurveyJob, title: str = "") -> TaskPicture:
         hull = MultiPoint(pts).convex_hull.buffer(job.survey.spacing_m / 2, cap_style="flat")
         if hull.geom_type == "Polygon":
             cells.append(np.asarray(hull.exterior.coords))
-    seen = swaths(layout.lanes, layout.angle_deg, job.survey.footprint_m)
-    rings = [np.asarray(g.exterior.coords) for g in getattr(seen, "geoms", [seen]) if g.area > 0]
     return job_picture(
         job.plan,
         job.survey.too_tall,
         title,
         area_m=_rings_m(job.survey.request.area),
         cells_m=tuple(cells),
-        coverage_m=tuple(rings),
+        seen=job.coverage.seen,
         notes={"coverage": f"{100 * job.coverage.fraction:.2f} % of the flyable area"},
     )
 

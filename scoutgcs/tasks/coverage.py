@@ -86,6 +86,8 @@ class CoverageReport:
     overlap: OverlapReport | None = None
     photos: int | None = None
     """How many pictures the flights take (None for the lane-swath model)."""
+    seen: NDArray[np.bool_] | None = field(default=None, repr=False, compare=False)
+    """Map cells some picture sees (None for the lane-swath model), for the survey picture."""
 
     @property
     def fraction(self) -> float:

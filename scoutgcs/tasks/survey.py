@@ -143,11 +143,13 @@ class SurveyLayout:
         photos = Photos.concat(parts)
         request = self.request
         surface = self.surface or _flat_surface(self.grid)
+        seen = footprints_mask(self.grid, photos, request.camera, surface)
+        seen.setflags(write=False)
         report = coverage_report(
             request.area,
             self.grid,
             self.too_tall,
-            footprints_mask(self.grid, photos, request.camera, surface),
+            seen,
             self.edge_margin_m,
             unreachable=self.unreachable,
             roof=surface.top_m > 0,
@@ -160,7 +162,7 @@ class SurveyLayout:
             asked_front=request.front_overlap,
             kept_at=request.overlap_at,
         )
-        return dataclasses.replace(report, overlap=overlap, photos=len(photos))
+        return dataclasses.replace(report, overlap=overlap, photos=len(photos), seen=seen)
 
     def coverage(self, ks: Sequence[int] | None = None) -> CoverageReport:
         """Coverage by the swaths of the lanes at positions ``ks`` of the order (all by default),

@@ -294,3 +294,31 @@ def test_surface_rows_close_up_over_a_roof_to_keep_the_side_overlap_there() -> N
         strip = top[:, max(0, int(a) - 1) : min(100, int(b) + 2)]
         assert b - a <= spacing(float(strip.max())) + 1e-9
     assert rows[0] > 0 and rows[-1] < 100 and rows[-1] + gaps[-1] / 2 >= 100
+
+
+def test_survey_picture_shows_what_the_pictures_see_not_the_lane_swaths(tmp_path) -> None:
+    from shapely import contains_xy
+
+    from scoutgcs.app.render_tasks import render_task
+    from scoutgcs.app.survey_job import plan_survey_job, survey_picture
+
+    hm = np.zeros((120, 120))
+    hm[30:90, 30:90] = 25.0  # a roof 10 m below the scouting height, nearer the camera
+    m = ObstacleMap(GridSpec((120, 120), 1.0), hm)
+    request = SurveyRequest(box(10, 10, 110, 110), (5.0, 5.0), Camera(70.0, 55.0), 0.7, 0.6, 0.0)
+    job = plan_survey_job(m, request, vehicle=VehicleLimits(), settings=PlannerSettings())
+    pic = survey_picture(job)
+    assert pic.seen is not None
+    missed = (hm > 0) & ~pic.seen
+    # The picture leaves out exactly the roof the report names as missed ...
+    (roof_missed_m2,) = [v for k, v in job.coverage.uncovered_m2.items() if "roofs" in k]
+    assert missed.sum() * m.grid.resolution_m**2 == pytest.approx(roof_missed_m2)
+    assert roof_missed_m2 > 0
+    # ... which the lane swaths (the ground each lane sees) would have drawn as seen.
+    lay = job.survey.layout
+    ix, iy = np.nonzero(missed)
+    strips = swaths(lay.lanes, lay.angle_deg, job.survey.footprint_m)
+    assert contains_xy(strips, ix + 0.5, iy + 0.5).all()
+    out = tmp_path / "survey.png"
+    render_task(pic, out)
+    assert out.stat().st_size > 0
