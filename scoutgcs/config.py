@@ -315,6 +315,9 @@ SPEED_TYPE_GROUND = 1
 """DO_CHANGE_SPEED param1: 0 airspeed, 1 ground speed."""
 THROTTLE_NO_CHANGE = -1.0
 """DO_CHANGE_SPEED param3: -1 keeps the throttle setting."""
+TRIGGER_ONCE_NOW = 1.0
+"""DO_SET_CAM_TRIGG_DIST param3: 1 = also take one picture as the item runs (where triggering
+starts and where it stops), as QGroundControl writes it."""
 WPL_MIN_DECIMALS = 8
 """Decimals written for lat/lon in QGC WPL files (1.1 mm); enough for degE7 to round-trip."""
 GEOJSON_MATCH_TOL_DEG = 1e-7
@@ -415,6 +418,11 @@ SURVEY_SAMPLES_PER_CELL = 4
 """Lanes are cut around blocked cells by sampling the footprint this many times per cell."""
 SURVEY_HOVER_S = 2.0
 """--capture hover: how long the vehicle holds at each capture point."""
+SURVEY_FOOTPRINT_BATCH = 128
+"""Pictures whose footprints are tested against the map cells together (bounds the memory)."""
+SURVEY_STRAIGHT_TOL_M = 1e-6
+"""A work run whose vertices lie this close to the line from its first to its last is straight
+(its pictures are placed at once)."""
 TASK_EDGE_MARGIN_M = FENCE_MARGIN_M + 1.0
 """Lanes and sites stay this far inside the map edge, so they are inside the geofence."""
 TRANSIT_WINDOW_MIN_M = 60.0

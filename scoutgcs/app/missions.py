@@ -5,7 +5,9 @@ takes its relative altitudes from its home (the take-off point on the ground: th
 measures them from where it stands) and is expanded by the one expansion
 (:func:`scoutgcs.mission.items.expand_mission`), and then the job's vertex actions are put in:
 DO_SET_CAM_TRIGG_DIST on where a survey lane starts and off where it ends (so transits take no
-pictures), a hold and IMAGE_START_CAPTURE for a hover picture or a site photo, a hold for a
+pictures), each with param3 = 1 so the camera also takes one picture right there, as
+QGroundControl writes a survey (ArduPilot triggers once immediately; :mod:`scoutgcs.tasks.photos`
+models the rule), a hold and IMAGE_START_CAPTURE for a hover picture or a site photo, a hold for a
 loiter. Items are renumbered after insertion. The geofence and rally points stay in the map's
 frame, placed by the plan's origin.
 """
@@ -13,14 +15,14 @@ frame, placed by the plan's origin.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from scoutgcs.app.flightplan import Home, VertexAction
-from scoutgcs.config import MissionSettings
+from scoutgcs.config import TRIGGER_ONCE_NOW, MissionSettings
 from scoutgcs.errors import InputError
 from scoutgcs.trajectory import FloatArray
 
@@ -45,13 +47,23 @@ CAPTURE_SINGLE_IMAGE = 1.0
 """IMAGE_START_CAPTURE param3 (total images): one picture, param2 (interval) 0."""
 
 
-def lane_actions(work_leg: tuple[bool, ...], trigger_distance_m: float) -> dict[int, VertexAction]:
-    """Camera on at each vertex where work legs begin, off where they end (vertex index)."""
+def lane_actions(
+    work_leg: Sequence[bool], trigger_distance_m: float | Sequence[float]
+) -> dict[int, VertexAction]:
+    """Camera on at each vertex where work legs begin, off where they end (vertex index); the
+    distance is one for all lanes, or one per run of work legs in order."""
     actions: dict[int, VertexAction] = {}
     previous = False
+    runs = 0
     for j, working in enumerate([*work_leg, False]):
         if working and not previous:
-            actions[j] = VertexAction(camera_trigger_m=trigger_distance_m)
+            distance_m = (
+                trigger_distance_m
+                if isinstance(trigger_distance_m, (int, float))
+                else trigger_distance_m[runs]
+            )
+            runs += 1
+            actions[j] = VertexAction(camera_trigger_m=float(distance_m))
         elif previous and not working:
             actions[j] = VertexAction(camera_trigger_m=0.0)
         previous = working
@@ -125,7 +137,11 @@ def _with_actions(base: Mission, actions: Mapping[int, VertexAction]) -> Mission
                 command(MavCmd.IMAGE_START_CAPTURE, CAPTURE_ALL_CAMERAS, 0.0, CAPTURE_SINGLE_IMAGE)
             )
         if action.camera_trigger_m is not None:
-            out.append(command(MavCmd.DO_SET_CAM_TRIGG_DIST, action.camera_trigger_m))
+            out.append(
+                command(
+                    MavCmd.DO_SET_CAM_TRIGG_DIST, action.camera_trigger_m, 0.0, TRIGGER_ONCE_NOW
+                )
+            )
         return out
 
     items: list[MissionItem] = []

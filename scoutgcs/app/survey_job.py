@@ -34,10 +34,13 @@ from scoutgcs.tasks.survey import (
 )
 
 if TYPE_CHECKING:
+    from shapely.geometry.base import BaseGeometry
+
     from scoutgcs.app.render_tasks import TaskPicture
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.mission.geo import GeoOrigin
     from scoutgcs.tasks.coverage import CoverageReport
+    from scoutgcs.trajectory import FloatArray
 
 
 @dataclass(frozen=True)
@@ -108,6 +111,8 @@ def _plan_survey_job(
         m, lambda: blocked_footprint(m, vehicle, settings)[1], request.start_m, vehicles, launches_m
     )
 
+    flown: list[tuple[FloatArray, SurveyFlight]] = []  # every flight planned, by its polyline
+
     def est_hold_s(i: int, j: int) -> float:
         if not hover:
             return 0.0
@@ -122,7 +127,7 @@ def _plan_survey_job(
         )
         flight = fly_survey(m, from_launch, range(i, j), vehicle=vehicle, settings=own)
         route = flight.route
-        return flown_sortie(
+        sortie = flown_sortie(
             m,
             route.path3d.points_m,
             route.work_leg,
@@ -134,6 +139,9 @@ def _plan_survey_job(
             end=mission.end,
             metrics=flight.metrics,
         )
+        # Renumbering a sortie shares its (read-only) polyline, so the array names the flight.
+        flown.append((sortie.points_m, flight))
+        return sortie
 
     flights = share_and_split(
         len(survey.order),
@@ -159,16 +167,19 @@ def _plan_survey_job(
         time_model=model,
         launch_spacing_m=spacing_m,
     )
-    return SurveyJob(survey, flight_plan, survey.coverage(), time.perf_counter() - t0)
+    # Coverage from the pictures of the sorties kept (a split may plan runs it then drops).
+    kept = [next(f for pts, f in flown if pts is s.points_m) for s in flight_plan.sorties]
+    return SurveyJob(survey, flight_plan, survey.coverage_of(kept), time.perf_counter() - t0)
 
 
 def _camera_actions(flight: SurveyFlight, survey: SurveyLayout) -> dict[int, VertexAction]:
-    """Camera on along the lanes and off on transits, or a hold and a picture at each stop."""
+    """Camera on along the lanes (each at its own trigger distance) and off on transits, or a
+    hold and a picture at each stop."""
     from scoutgcs.app.missions import lane_actions
 
     route = flight.route
     if not flight.capture_points_m:
-        return lane_actions(route.work_leg, survey.trigger_distance_m)
+        return lane_actions(route.work_leg, flight.trigger_m or survey.trigger_distance_m)
     hold = VertexAction(hold_s=SURVEY_HOVER_S, photo=True)
     captures = {(round(x, 6), round(y, 6)) for x, y in flight.capture_points_m}
     return {
@@ -179,12 +190,12 @@ def _camera_actions(flight: SurveyFlight, survey: SurveyLayout) -> dict[int, Ver
 
 
 def survey_picture(job: SurveyJob, title: str = "") -> TaskPicture:
-    """The survey's picture: area, cells, the ground the pictures see, every sortie."""
+    """The survey's picture: area, cells, the cells the flights' pictures see (ground and
+    overflown roofs, from the photos the mission takes), every sortie."""
     import numpy as np
     from shapely.geometry import MultiPoint
 
     from scoutgcs.app.pictures import job_picture
-    from scoutgcs.tasks.coverage import swaths
 
     layout = job.survey.layout
     cells = []
@@ -193,14 +204,26 @@ def survey_picture(job: SurveyJob, title: str = "") -> TaskPicture:
         hull = MultiPoint(pts).convex_hull.buffer(job.survey.spacing_m / 2, cap_style="flat")
         if hull.geom_type == "Polygon":
             cells.append(np.asarray(hull.exterior.coords))
-    seen = swaths(layout.lanes, layout.angle_deg, job.survey.footprint_m)
-    rings = [np.asarray(g.exterior.coords) for g in getattr(seen, "geoms", [seen]) if g.area > 0]
     return job_picture(
         job.plan,
         job.survey.too_tall,
         title,
-        area_m=np.asarray(job.survey.request.area.exterior.coords),
+        area_m=_rings_m(job.survey.request.area),
         cells_m=tuple(cells),
-        coverage_m=tuple(rings),
+        seen=job.coverage.seen,
         notes={"coverage": f"{100 * job.coverage.fraction:.2f} % of the flyable area"},
     )
+
+
+def _rings_m(area: BaseGeometry) -> FloatArray:
+    """Every ring of the area (outlines and holes of each polygon), NaN rows between them so a
+    plot draws them apart."""
+    import numpy as np
+
+    rings = [
+        np.asarray(ring.coords)
+        for poly in getattr(area, "geoms", [area])
+        for ring in (poly.exterior, *poly.interiors)
+    ]
+    gap = np.full((1, 2), np.nan)
+    return np.vstack([part for ring in rings for part in (ring[:, :2], gap)][:-1])

@@ -1,7 +1,10 @@
 """Task inputs from the command line or files: the survey area and site lists, in local metres.
 
 Text is ``x,y;x,y;...`` in local ENU metres, or ``lat,lon;lat,lon;...`` with ``coords="wgs84"``.
-A GeoJSON file is WGS84 ``[lon, lat]`` by RFC 7946, so it needs the origin to be placed locally.
+A GeoJSON file is WGS84 ``[lon, lat]`` by RFC 7946, so it needs the origin to be placed locally;
+KML, KMZ and shapefiles are read by :mod:`scoutgcs.geodata.vector` (in WGS84 too). An area file
+may hold several polygons and multipolygons, with holes: all of them are read (holes kept,
+overlapping polygons merged), and :func:`area_note` says what was read.
 """
 
 from __future__ import annotations
@@ -10,7 +13,7 @@ import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,7 +21,7 @@ from scoutgcs.errors import ConfigError, InputError
 from scoutgcs.geodata.vector import VECTOR_SUFFIXES
 
 if TYPE_CHECKING:
-    from shapely.geometry import Polygon
+    from shapely.geometry import MultiPolygon, Polygon
     from shapely.geometry.base import BaseGeometry
 
     from scoutgcs.mission.geo import GeoOrigin
@@ -94,8 +97,74 @@ def _lon_lat(coords: Any, where: str) -> tuple[float, float]:
     return float(coords[1]), float(coords[0])
 
 
-def parse_area(text: str, coords: str, origin: GeoOrigin | None) -> Polygon:
-    """The survey polygon in local metres from ``--area`` text or a GeoJSON file."""
+def _geojson_polygons(path: Path, origin: GeoOrigin | None) -> list[Polygon]:
+    """Every Polygon (and each part of every MultiPolygon) in the file, holes kept, in metres."""
+    from shapely.geometry import Polygon
+    from shapely.validation import explain_validity
+
+    rings_of: list[list[Any]] = []
+    for g in _geometries(_geojson(path, "area")):
+        if g.get("type") == "Polygon":
+            rings_of.append(g.get("coordinates") or [])
+        elif g.get("type") == "MultiPolygon":
+            rings_of.extend(g.get("coordinates") or [])
+    if not rings_of:
+        raise InputError(f"area {path}: no GeoJSON Polygon or MultiPolygon in the file")
+    polys = []
+    for k, rings in enumerate(rings_of):
+        where = f"area {path} polygon {k + 1}"
+        if not isinstance(rings, list) or not rings:
+            raise InputError(f"{where}: expected a list of rings, got {rings!r}")
+        local = []
+        for r, ring in enumerate(rings):
+            if not isinstance(ring, list):
+                raise InputError(f"{where} ring {r}: expected a list of positions, got {ring!r}")
+            latlon = [_lon_lat(c, f"{where} ring {r} vertex {i}") for i, c in enumerate(ring)]
+            points = _to_local(latlon, origin, f"area {path}")
+            if len({tuple(p) for p in points}) < 3:
+                raise InputError(f"{where} ring {r}: a ring needs at least 3 distinct vertices")
+            local.append(points)
+        poly = Polygon(local[0], local[1:])
+        if not poly.is_valid or poly.area <= 0:
+            raise InputError(f"{where}: not a simple polygon ({explain_validity(poly)})")
+        polys.append(poly)
+    return polys
+
+
+def _one_area(polys: list[Polygon]) -> Polygon | MultiPolygon:
+    import shapely
+    from shapely.geometry import MultiPolygon, Polygon
+
+    if len(polys) == 1:
+        return polys[0]
+    multi = MultiPolygon(polys)
+    if multi.is_valid:
+        return multi
+    merged = shapely.union_all(polys)  # overlapping or touching polygons become one
+    if isinstance(merged, (Polygon, MultiPolygon)):
+        return merged
+    return MultiPolygon([g for g in getattr(merged, "geoms", []) if isinstance(g, Polygon)])
+
+
+def area_note(area: BaseGeometry, read: int | None = None) -> str:
+    """What an area holds, for the reader to say: polygons, holes, square metres (and how many
+    polygons the file gave, when overlapping ones were merged)."""
+    parts = list(getattr(area, "geoms", [area]))
+    holes = sum(len(p.interiors) for p in parts)
+    text = (
+        f"{len(parts)} polygon{'s' if len(parts) != 1 else ''}, "
+        f"{holes} hole{'s' if holes != 1 else ''}, {area.area:.0f} m²"
+    )
+    if read is not None and read != len(parts):
+        text += f" (the file's {read} polygons, overlapping ones merged)"
+    return text
+
+
+def read_area(
+    text: str, coords: str, origin: GeoOrigin | None
+) -> tuple[Polygon | MultiPolygon, str | None]:
+    """:func:`parse_area`, and what a file held (None for ``--area`` text): the reader's note.
+    A GeoJSON, KML, KMZ or shapefile gives every polygon in it, holes kept."""
     from shapely.geometry import Polygon
     from shapely.validation import explain_validity
 
@@ -103,33 +172,31 @@ def parse_area(text: str, coords: str, origin: GeoOrigin | None) -> Polygon:
         raise ConfigError(f"--coords {coords!r} is not one of {', '.join(COORDS)}")
     path = Path(text)
     if path.suffix.lower() in VECTOR_SUFFIXES:
-        area = vector_area_m(path, origin)
-        if area.geom_type != "Polygon":
-            raise InputError(
-                f"area {path}: {len(getattr(area, 'geoms', []))} separate polygons; survey one "
-                "area at a time (or join them into one polygon)"
-            )
-        return cast("Polygon", area)
+        polys, held = vector_polygons_m(path, origin)
+        area = _one_area(polys)
+        return area, f"area {path}: read {area_note(area, len(polys))}; the file holds {held}"
     if path.suffix.lower() in GEOJSON_SUFFIXES:
-        polys = [g for g in _geometries(_geojson(path, "area")) if g.get("type") == "Polygon"]
-        if not polys:
-            raise InputError(f"area {path}: no GeoJSON Polygon in the file")
-        ring = (polys[0].get("coordinates") or [[]])[0]
-        latlon = [_lon_lat(c, f"area {path} vertex {i}") for i, c in enumerate(ring)]
-        points = _to_local(latlon, origin, f"area {path}")
+        polys = _geojson_polygons(path, origin)
+        area = _one_area(polys)
+        return area, f"area {path}: read {area_note(area, len(polys))}"
+    pieces = [p for p in text.split(";") if p.strip()]
+    if coords == "wgs84":
+        latlon = [_numbers(p, "--area vertex", "LAT,LON in degrees") for p in pieces]
+        points = _to_local(latlon, origin, "--area")
     else:
-        pieces = [p for p in text.split(";") if p.strip()]
-        if coords == "wgs84":
-            latlon = [_numbers(p, "--area vertex", "LAT,LON in degrees") for p in pieces]
-            points = _to_local(latlon, origin, "--area")
-        else:
-            points = [_numbers(p, "--area vertex", "X,Y in metres") for p in pieces]
+        points = [_numbers(p, "--area vertex", "X,Y in metres") for p in pieces]
     if len({tuple(p) for p in points}) < 3:
         raise ConfigError(f"area {text!r}: a polygon needs at least 3 distinct vertices")
     poly = Polygon(points)
     if not poly.is_valid or poly.area <= 0:
         raise ConfigError(f"area {text!r}: not a simple polygon ({explain_validity(poly)})")
-    return poly
+    return poly, None
+
+
+def parse_area(text: str, coords: str, origin: GeoOrigin | None) -> Polygon | MultiPolygon:
+    """The survey area in local metres from ``--area`` text (one polygon) or a GeoJSON, KML,
+    KMZ or shapefile (every polygon in it, holes kept)."""
+    return read_area(text, coords, origin)[0]
 
 
 def parse_sites(
@@ -163,11 +230,16 @@ def _vector_ring_m(coords: Any, origin: GeoOrigin | None, what: str) -> list[tup
     return _to_local([(float(y), float(x)) for x, y, *_ in coords], origin, what)
 
 
-def vector_area_m(path: Path, origin: GeoOrigin | None) -> BaseGeometry:
+def vector_area_m(path: Path, origin: GeoOrigin | None) -> Polygon | MultiPolygon:
     """Every polygon of a KML, KMZ or shapefile in local metres, holes kept: one Polygon, or a
-    MultiPolygon when the file holds several that do not touch."""
+    MultiPolygon when the file holds several (overlapping ones merged)."""
+    return _one_area(vector_polygons_m(path, origin)[0])
+
+
+def vector_polygons_m(path: Path, origin: GeoOrigin | None) -> tuple[list[Polygon], str]:
+    """Each polygon of a KML, KMZ or shapefile in local metres (multipolygons split, holes
+    kept), and what the file held (its features by kind, for the reader's note)."""
     from shapely.geometry import Polygon
-    from shapely.ops import unary_union
     from shapely.validation import explain_validity
 
     from scoutgcs.geodata.vector import read_vector
@@ -185,8 +257,7 @@ def vector_area_m(path: Path, origin: GeoOrigin | None) -> BaseGeometry:
         if not poly.is_valid or poly.area <= 0:
             raise InputError(f"{what}: not a simple polygon ({explain_validity(poly)})")
         local.append(poly)
-    merged: BaseGeometry = unary_union(local) if len(local) > 1 else local[0]
-    return merged
+    return local, found.summary()
 
 
 def vector_sites_m(path: Path, origin: GeoOrigin | None) -> list[tuple[float, float]]:

@@ -58,6 +58,13 @@ def register(subparsers: Any) -> None:
         help=f"overlap of neighbouring lanes (default {SURVEY_SIDE_OVERLAP:g})",
     )
     cam.add_argument(
+        "--overlap-at",
+        choices=("ground", "surface"),
+        default="ground",
+        help="keep the overlaps on the ground, or on the highest overflown roof of each lane "
+        "(closer lanes, shorter trigger distance where roofs rise; default ground)",
+    )
+    cam.add_argument(
         "--lane-angle",
         default="auto",
         metavar="DEG|auto",
@@ -114,7 +121,7 @@ def _survey(args: argparse.Namespace) -> int:
     from scoutgcs.app.render_tasks import render_task
     from scoutgcs.app.sorties import Endurance
     from scoutgcs.app.survey_job import plan_survey_job, survey_picture
-    from scoutgcs.app.task_inputs import parse_area, parse_point
+    from scoutgcs.app.task_inputs import parse_point, read_area
     from scoutgcs.app.userframe import UserFrame
     from scoutgcs.jsontext import dumps_json
     from scoutgcs.tasks.survey import SurveyRequest
@@ -128,14 +135,18 @@ def _survey(args: argparse.Namespace) -> int:
         task_flags.positive(args.max_distance, "--max-distance"),
         task_flags.positive(args.max_flight_time, "--max-flight-time"),
     )
+    area, note = read_area(args.area, args.coords, origin)
+    if note:
+        print(f"scoutgcs: {note}", file=sys.stderr)
     request = SurveyRequest(
-        area=parse_area(args.area, args.coords, origin),
+        area=area,
         start_m=parse_point(args.start, "--start", args.coords, origin),
         camera=_camera(args),
         front_overlap=args.front_overlap,
         side_overlap=args.side_overlap,
         lane_angle_deg=_angle(args.lane_angle),
         capture=args.capture,
+        overlap_at=args.overlap_at,
     )
     job = plan_survey_job(
         m,
@@ -197,11 +208,15 @@ def _summary(job: Any, written: list[str]) -> dict[str, Any]:
     s = job.survey
     return {
         "status": "ok",
+        "area": _area_counts(s.request.area),
         "lane_count": len(s.order),
         "cell_count": len(s.layout.cells),
         "lane_angle_deg": s.layout.angle_deg,
         "lane_spacing_m": s.spacing_m,
         "trigger_distance_m": s.trigger_distance_m,
+        "overlap_at": s.request.overlap_at,
+        "closest_lane_spacing_m": s.closest_spacing_m,
+        "shortest_trigger_distance_m": s.shortest_trigger_m,
         "coverage": job.coverage.as_dict(),
         "plan_time_s": job.plan_time_s,
         **plan_json(job.plan),
@@ -215,6 +230,14 @@ def _summary_line(job: Any, written: list[str]) -> str:
     s, cov, plan = job.survey, job.coverage, job.plan
     total_m = sum(f.length_m for f in plan.sorties)
     missed = "; ".join(f"{k} {v:.0f} m²" for k, v in cov.uncovered_m2.items())
+    overlap = ""
+    if cov.overlap is not None:
+        seen = [
+            (n, o) for n, o in (("ground", cov.overlap.ground), ("roofs", cov.overlap.roofs)) if o
+        ]
+        overlap = "; overlap side/front " + ", ".join(
+            f"{100 * o.side:.0f}/{100 * o.front:.0f} % on {n}" for n, o in seen
+        )
     split = ""
     if plan.several:
         parts = []
@@ -226,10 +249,12 @@ def _summary_line(job: Any, written: list[str]) -> str:
     return "\n".join(
         [
             f"survey: {len(s.order)} lanes in {len(s.layout.cells)} cells at "
-            f"{s.layout.angle_deg:.1f} deg, {s.spacing_m:.1f} m apart, pictures every "
-            f"{s.trigger_distance_m:.1f} m; {total_m / 1000:.2f} km in all; coverage "
+            f"{s.layout.angle_deg:.1f} deg, {_range(s.closest_spacing_m, s.spacing_m)} m apart, "
+            f"pictures every {_range(s.shortest_trigger_m, s.trigger_distance_m)} m; "
+            f"{total_m / 1000:.2f} km in all; coverage "
             f"{100 * cov.fraction:.2f} % of {cov.flyable_m2 / 1e6:.3f} km² flyable"
             + (f" (not covered: {missed})" if missed else "")
+            + overlap
             + split
             + launch_note(plan)
             + f"; {job.plan_time_s:.2f} s"
@@ -237,3 +262,13 @@ def _summary_line(job: Any, written: list[str]) -> str:
             *sortie_lines(plan),
         ]
     )
+
+
+def _range(low: float, high: float) -> str:
+    """``high`` in metres, or ``low-high`` where lanes over roofs close up."""
+    return f"{high:.1f}" if low >= high - 0.05 else f"{low:.1f}-{high:.1f}"
+
+
+def _area_counts(area: Any) -> dict[str, int]:
+    parts = list(getattr(area, "geoms", [area]))
+    return {"polygons": len(parts), "holes": sum(len(p.interiors) for p in parts)}

@@ -117,13 +117,18 @@ def test_unreadable_and_empty_files_are_one_line(tmp_path, content, expected):
 
 
 def test_survey_area_sites_and_route_come_from_kml_in_local_metres():
-    from scoutgcs.app.task_inputs import parse_area, vector_area_m, vector_route_m
+    from scoutgcs.app.task_inputs import parse_area, read_area, vector_area_m, vector_route_m
 
     origin = PENTAGON_ORIGIN
     area = vector_area_m(SAMPLES, origin)
     assert area.geom_type == "MultiPolygon"  # the sample holds ten polygons
-    with pytest.raises(InputError, match="separate polygons; survey one area at a time"):
-        parse_area(str(SAMPLES), "local", origin)
+    # A survey flies every polygon of the file, and the reader says what it read and passed over.
+    surveyed, note = read_area(str(SAMPLES), "local", origin)
+    assert surveyed.equals(area) and parse_area(str(SAMPLES), "local", origin).equals(area)
+    assert note is not None
+    assert f"read {len(area.geoms)} polygons, 1 hole" in note
+    assert "the file's 10 polygons, overlapping ones merged" in note
+    assert "6 LineString, 4 Point, 10 Polygon" in note
     pentagon = next(f.geometry for f in read_vector(SAMPLES).features if f.name == "The Pentagon")
     lon, lat = pentagon.exterior.coords[0]
     expected = geodetic2enu(lat, lon, 0.0, origin)[:2]
