@@ -549,9 +549,21 @@ EXACT_BULK_MAX_WORK = 500_000_000
 regular street grid long open streets keep nearly every corner open out to the last ring (a 20 km
 city at 10 m: 1.2 G); past the budget the search keeps the best path it has proved, the tube
 pass's or the grid planner's, and says it is not the proven optimum."""
-EXACT_ASTAR_MAX_CANDIDATES = 1_000
-"""Up to this many corners in reach the A* of visgraph runs (few expansions on open maps, but cost
-about the square of the corners on dense ones); above it the taut graph is built in bulk."""
+EXACT_ASTAR_MAX_CANDIDATES = 200_000
+"""Up to this many corners in reach the compiled A* of visgraph runs (a street map of 2048^2 cells
+has about 76,000); above it the taut graph is built in bulk."""
+EXACT_RING_RADIUS_CELLS = 16
+"""The compiled A* looks for a corner's neighbours ring by ring out to this radius, collecting the
+directions nearby squares hide; a corner that still sees out past it scans every candidate."""
+EXACT_SHADOW_SECTORS = 2048
+"""Direction sectors of the hidden-direction record (finer sectors close sooner at long range)."""
+EXACT_BLOCK_CELLS = 16
+"""Past the rings a corner takes the candidates of the blocks of this many vertices a side that
+reach into a direction it may still see."""
+"""Direction sectors of the hidden-direction record (finer sectors close sooner at long range)."""
+EXACT_MAP_CACHE_SIZE = 4
+"""Maps whose corner index the exact search keeps (most recently used first): the legs of one
+site, survey or campaign share one map."""
 EXACT_GUIDE_TUBE_CELLS = 10
 """The bulk search first solves among the corners this close to the grid planner's path, whose
 length then bounds the full search (its ellipse holds about half the corners)."""
@@ -566,10 +578,5 @@ EXACT_BULK_STENCIL_RADIUS = 16
 farther rings build the stencils of the pairs they meet."""
 EXACT_BULK_CHUNK_ELEMENTS = 2_000_000
 """Array elements per vectorised chunk of the bulk graph's certificates and pairs (memory bound)."""
-EXACT_SIGHT_STEP_CELLS = 4.0
-"""Batched sight lines march outwards in pieces of this many cells at first (most lines among
-dense obstacles die in the first piece)."""
-EXACT_SIGHT_GROWTH = 4.0
-"""Each round's piece is this many times longer: few rounds (numpy calls) for long free lines."""
 EXACT_TOL_M = 1e-9
 """Length comparisons of the exact search (relaxation, the ellipse bound, straight-vertex drops)."""

@@ -13,7 +13,8 @@ from scoutgcs.config import EXACT_CORNER_OFFSET_M
 from scoutgcs.planning.geometry import clearance_field_m, segments_free
 from scoutgcs.planning.path2d.base import PlanningProblem, PlanStatus
 from scoutgcs.planning.path2d.default import DefaultPlanner
-from scoutgcs.planning.path2d.visgraph import convex_corners, shortest_path, sight_lines
+from scoutgcs.planning.path2d.sight import sight_lines
+from scoutgcs.planning.path2d.visgraph import convex_corners, shortest_path
 from scoutgcs.trajectory import GridSpec
 from tests.exact_oracle import oracle_length_cells
 from tests.strategies import planning_problems, quarter_points

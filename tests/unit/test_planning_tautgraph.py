@@ -139,6 +139,23 @@ def _street_grid(blocks: int, block_cells: int = 4, street_cells: int = 2) -> np
     return blocked
 
 
+def test_the_compiled_astar_proves_the_street_grid_the_bulk_search_runs_out_on() -> None:
+    blocked = _street_grid(30)
+    grid = GridSpec(blocked.shape, 1.0)
+    side = blocked.shape[0]
+    s, t = (1.0, 1.0), (side - 1.0, side - 1.0)
+    bound_m = 2.0 * math.dist(s, t)
+    found = shortest_path(blocked, grid, s, t, bound_m, max_work=1e5)
+    assert found is not None and found.proven and found.expansions > 0
+    pts = found.points_m
+    assert segments_free(blocked, grid, pts[:-1], pts[1:]).all()
+    unlimited = shortest_path(
+        blocked, grid, s, t, bound_m, max_work=math.inf, astar_max_candidates=0
+    )
+    assert unlimited is not None and unlimited.proven and unlimited.expansions == 0
+    assert math.isclose(found.length_m, unlimited.length_m, rel_tol=1e-12)
+
+
 def test_past_its_work_budget_the_bulk_search_keeps_a_free_path_and_says_it_is_unproven() -> None:
     blocked = _street_grid(30)
     grid = GridSpec(blocked.shape, 1.0)
@@ -150,14 +167,15 @@ def test_past_its_work_budget_the_bulk_search_keeps_a_free_path_and_says_it_is_u
     bound_m = grid_path.length_m
     proven = shortest_path(blocked, grid, s, t, bound_m, guide_m=grid_path.points_m)
     assert proven is not None and proven.proven
+    bulk = {"guide_m": grid_path.points_m, "astar_max_candidates": 0}
     # Room for the tube pass but not for the full one: the tube's path, checked, not proven.
-    spent = shortest_path(blocked, grid, s, t, bound_m, guide_m=grid_path.points_m, max_work=1e8)
+    spent = shortest_path(blocked, grid, s, t, bound_m, max_work=1e8, **bulk)  # type: ignore[arg-type]
     assert spent is not None and not spent.proven
     pts = spent.points_m
     assert segments_free(blocked, grid, pts[:-1], pts[1:]).all()
     assert proven.length_m - FLOAT_NOISE_M <= spent.length_m <= bound_m + FLOAT_NOISE_M
     # No room even for the tube: nothing, so the caller keeps its grid path.
     assert (
-        shortest_path(blocked, grid, s, t, bound_m, guide_m=grid_path.points_m, max_work=1e5)
+        shortest_path(blocked, grid, s, t, bound_m, max_work=1e5, **bulk)  # type: ignore[arg-type]
         is None
     )

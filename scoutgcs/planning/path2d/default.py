@@ -70,6 +70,7 @@ from scoutgcs.planning.geometry import segments_free
 from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatus
 from scoutgcs.planning.path2d.endpoints import check_endpoints
 from scoutgcs.planning.path2d.gridgraph import build_graph, shortest_cell_path
+from scoutgcs.planning.path2d.kernels import sight_free
 from scoutgcs.planning.path2d.visgraph import shortest_path
 from scoutgcs.trajectory import FloatArray, GridSpec, IntArray, Path2D
 
@@ -112,7 +113,7 @@ class _Legs:
         a = np.asarray(a_m, dtype=np.float64).reshape(-1, 2)
         b = np.asarray(b_m, dtype=np.float64).reshape(-1, 2)
         a, b = np.broadcast_arrays(a, b)
-        return segments_free(self.problem.blocked, self.problem.grid, a, b)
+        return sight_free(self.problem.blocked, self.problem.grid, a, b)
 
     def cost(self, a_m: FloatArray, b_m: FloatArray) -> FloatArray:
         """Cost of each leg: its length, times the mean cost per metre along it when weighted."""
@@ -466,10 +467,11 @@ class DefaultPlanner:
         if cost_per_m is None and self.exact:
             pts, fixed = _exact_legs(problem, pts, fixed, self.exact_max_candidates, stats)
 
-        if not bool(np.all(legs.free(pts[:-1], pts[1:]))):
+        # The final word is the vectorised check, which shares no code with the compiled one.
+        if not bool(np.all(segments_free(problem.blocked, grid, pts[:-1], pts[1:]))):
             # Refinement only accepts checked legs, so this is a defect; the raw grid path is safe.
             pts = raw
-            if not bool(np.all(legs.free(pts[:-1], pts[1:]))):
+            if not bool(np.all(segments_free(problem.blocked, grid, pts[:-1], pts[1:]))):
                 return PlanResult(
                     PlanStatus.COLLIDED, Path2D(pts), "a leg crosses an inflated obstacle", stats
                 )

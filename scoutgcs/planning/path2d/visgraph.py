@@ -36,8 +36,13 @@ after a pass over the corners near a guide path that tightens the bound.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import math
+import time
+from collections import OrderedDict
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -45,14 +50,19 @@ from scipy import ndimage
 
 from scoutgcs.config import (
     EXACT_ASTAR_MAX_CANDIDATES,
+    EXACT_BLOCK_CELLS,
     EXACT_BULK_MAX_WORK,
     EXACT_CORNER_OFFSET_M,
     EXACT_GUIDE_TUBE_CELLS,
+    EXACT_MAP_CACHE_SIZE,
     EXACT_MAX_CANDIDATES,
+    EXACT_RING_RADIUS_CELLS,
+    EXACT_SHADOW_SECTORS,
     EXACT_TOL_M,
+    GEOMETRY_EPS_CELLS,
 )
 from scoutgcs.planning.geometry import segment_cells, segments_free
-from scoutgcs.planning.path2d.sight import sight_lines
+from scoutgcs.planning.path2d.kernels import sight_free, taut_astar, to_cell_units
 from scoutgcs.planning.path2d.tautgraph import WorkBudget, WorkBudgetExceeded, taut_graph_path
 from scoutgcs.trajectory import FloatArray, GridSpec, IntArray
 
@@ -115,6 +125,53 @@ class ExactResult:
     proven: bool = True
     """False when the search ran out of its work budget and this is the best path it proved
     collision-free, not the proven shortest."""
+    preprocess_s: float = 0.0
+    """Time this call spent on the map's per-map index (0 when a cached one was reused)."""
+
+
+@dataclass(frozen=True)
+class MapCorners:
+    """The per-map part of the exact search: every convex corner of one inflated grid.
+
+    Sites, surveys and campaigns plan hundreds of legs on one map, so it is built once and reused
+    (see :func:`map_corners`); ``built_s`` is what building it cost.
+    """
+
+    corners: Corners
+    node_at: NDArray[np.int32]
+    """Corner index at each grid vertex ((nx + 1, ny + 1), -1 where there is none)."""
+    built_s: float
+
+
+def vertex_index(corners: Corners, shape: tuple[int, int]) -> NDArray[np.int32]:
+    """The corner index at each grid vertex, -1 elsewhere."""
+    node_at = np.full((shape[0] + 1, shape[1] + 1), -1, dtype=np.int32)
+    v = corners.vertex_cells
+    node_at[v[:, 0], v[:, 1]] = np.arange(len(v), dtype=np.int32)
+    return node_at
+
+
+_MAP_CACHE: OrderedDict[tuple[object, ...], MapCorners] = OrderedDict()
+
+
+def map_corners(blocked: BoolArray, grid: GridSpec) -> MapCorners:
+    """The convex corners of the whole map, from a cache keyed by the grid and a hash of the
+    blocked mask (a few ms on 4M cells, far below the extraction it saves); the
+    ``EXACT_MAP_CACHE_SIZE`` most recently used maps are kept."""
+    mask = np.ascontiguousarray(blocked, dtype=np.bool_)
+    digest = hashlib.blake2b(np.packbits(mask).tobytes(), digest_size=16).digest()
+    key = (grid.shape, float(grid.resolution_m), tuple(map(float, grid.origin_m)), digest)
+    found = _MAP_CACHE.get(key)
+    if found is not None:
+        _MAP_CACHE.move_to_end(key)
+        return MapCorners(found.corners, found.node_at, 0.0)
+    started = time.perf_counter()
+    corners = convex_corners(mask, grid)
+    built = MapCorners(corners, vertex_index(corners, grid.shape), time.perf_counter() - started)
+    _MAP_CACHE[key] = built
+    while len(_MAP_CACHE) > EXACT_MAP_CACHE_SIZE:
+        _MAP_CACHE.popitem(last=False)
+    return built
 
 
 def shortest_path(
@@ -127,6 +184,7 @@ def shortest_path(
     max_candidates: int = EXACT_MAX_CANDIDATES,
     guide_m: FloatArray | None = None,
     max_work: float = EXACT_BULK_MAX_WORK,
+    astar_max_candidates: int = EXACT_ASTAR_MAX_CANDIDATES,
 ) -> ExactResult | None:
     """The shortest collision-free polyline from start to target no longer than ``bound_m``.
 
@@ -135,16 +193,21 @@ def shortest_path(
     to share one extraction between legs. ``guide_m``, a known path of length at most the bound,
     lets a search over many corners first tighten the bound in a tube around it. Past
     ``max_work`` (see ``EXACT_BULK_MAX_WORK``) the result is the tube pass's path with
-    ``proven=False``, or None.
+    ``proven=False``, or None. Up to ``astar_max_candidates`` corners in reach the compiled A*
+    answers (no budget: it is exact), above it the bulk graph.
     """
     s = np.asarray(start_m, dtype=np.float64)
     t = np.asarray(target_m, dtype=np.float64)
     direct = float(np.linalg.norm(t - s))
-    if bool(segments_free(blocked, grid, s[None], t[None])[0]):
+    if bool(sight_free(blocked, grid, s[None], t[None])[0]):
         return ExactResult(np.stack([s, t]), direct, 0, 0)
     bound = float(bound_m) + EXACT_TOL_M
+    preprocess_s = 0.0
     if corners is None:
-        corners = convex_corners(blocked, grid, _ellipse_window(grid, s, t, bound))
+        index = map_corners(blocked, grid)
+        corners, node_at, preprocess_s = index.corners, index.node_at, index.built_s
+    else:
+        node_at = vertex_index(corners, grid.shape)
     bend = corners.bend_m
     inside = np.linalg.norm(bend - s, axis=1) + np.linalg.norm(bend - t, axis=1) <= bound
     count = int(inside.sum())
@@ -152,85 +215,105 @@ def shortest_path(
         return None
     # The bulk graph's certificates take the bend point to lie in the free square opposite its
     # corner's: true while the offset is a small part of a cell (cells over 4 cm).
-    if count > EXACT_ASTAR_MAX_CANDIDATES and 0.025 * grid.resolution_m > EXACT_CORNER_OFFSET_M:
-        return _bulk_path(blocked, grid, s, t, bound, corners, inside, guide_m, max_work)
+    if count > astar_max_candidates and 0.025 * grid.resolution_m > EXACT_CORNER_OFFSET_M:
+        found = _bulk_path(blocked, grid, s, t, bound, corners, inside, guide_m, max_work)
+        if found is None or preprocess_s == 0.0:
+            return found
+        return dataclasses.replace(found, preprocess_s=preprocess_s)
     res = grid.resolution_m
     origin = np.asarray(grid.origin_m, dtype=np.float64)
-    xy = np.vstack([s, t, bend[inside]])
+    xy = np.ascontiguousarray(np.vstack([s, t, bend[inside]]))
     # Tangency and turns are judged on the exact vertices (integers in cell units); the start and
     # target stand for themselves.
-    vert = np.vstack([(s - origin) / res, (t - origin) / res, corners.vertex_cells[inside]])
-    towards = np.vstack([np.zeros((2, 2), dtype=np.int64), corners.towards[inside]])
-    q_sign = towards[:, 0] * towards[:, 1]
-    n = len(xy)
-    h = np.linalg.norm(xy - t, axis=1)
-    g = np.full(n, np.inf)
-    parent = np.full(n, -1, dtype=np.int64)
-    closed = np.zeros(n, dtype=np.bool_)
-    g[0] = 0.0
-    is_corner = np.ones(n, dtype=np.bool_)
-    is_corner[:2] = False
-    expansions = 0
-    # Partial expansion: a closed node relaxes its candidates in batches of rising f, the rest
-    # wait under the key ``resume[u]`` (their smallest f) until the search frontier reaches it.
-    resume = np.full(n, np.inf)
-    waiting: dict[int, tuple[IntArray, FloatArray]] = {}
-
-    def relax(u: int, idx: IntArray, frontier: float) -> None:
-        """Check sight lines from ``u`` to the waiting candidates ``idx`` with f up to halfway
-        between the frontier and the bound; keep the rest waiting."""
-        limit = min(bound, float(g[1]) + EXACT_TOL_M)  # nothing longer than a known path helps
-        new_g = g[u] + np.linalg.norm(xy[idx] - xy[u], axis=1)
-        f_via = new_g + h[idx]
-        keep = ~closed[idx] & (new_g < g[idx] - EXACT_TOL_M) & (f_via <= limit)
-        idx, new_g, f_via = idx[keep], new_g[keep], f_via[keep]
-        now = f_via <= frontier + 0.5 * (limit - frontier) + EXACT_TOL_M
-        if (~now).any():
-            waiting[u] = (idx[~now], f_via[~now])
-            resume[u] = float(f_via[~now].min())
-        else:
-            waiting.pop(u, None)
-            resume[u] = np.inf
-        idx, new_g = idx[now], new_g[now]
-        if len(idx) == 0:
-            return
-        seen = sight_lines(blocked, grid, xy[u], xy[idx])
-        g[idx[seen]] = new_g[seen]
-        parent[idx[seen]] = u
-
-    while True:
-        f = np.where(closed, np.inf, g + h)
-        u = int(np.argmin(f))
-        r = int(np.argmin(resume))
-        if resume[r] < f[u]:
-            relax(r, waiting[r][0], float(resume[r]))
-            continue
-        if not math.isfinite(float(f[u])) or f[u] > bound:
-            return None
-        closed[u] = True
-        expansions += 1
-        if u == 1:
-            break
-        d_vec = vert - vert[u]
-        ok = ~closed.copy()
-        # Tangent at the far corner: the line does not enter its square there.
-        ok &= ~is_corner | (q_sign * d_vec[:, 0] * d_vec[:, 1] <= 0)
-        if is_corner[u]:
-            # Tangent here too, and turning around this corner's square (square inside the turn).
-            ok &= q_sign[u] * d_vec[:, 0] * d_vec[:, 1] <= 0
-            a = vert[u] - vert[parent[u]]
-            turn = a[0] * d_vec[:, 1] - a[1] * d_vec[:, 0]
-            side = a[0] * towards[u, 1] - a[1] * towards[u, 0]
-            ok &= turn * side >= 0
-        relax(u, np.flatnonzero(ok), float(f[u]))
-
+    vert = np.ascontiguousarray(
+        np.vstack([(s - origin) / res, (t - origin) / res, corners.vertex_cells[inside]]),
+        dtype=np.float64,
+    )
+    towards = np.ascontiguousarray(
+        np.vstack([np.zeros((2, 2), dtype=np.int64), corners.towards[inside]])
+    )
+    local = np.full(len(corners.vertex_cells), -1, dtype=np.int64)
+    local[np.flatnonzero(inside)] = np.arange(2, count + 2)
+    eps_cells = EXACT_CORNER_OFFSET_M / res
+    g, parent, expansions = taut_astar(
+        np.ascontiguousarray(blocked, dtype=np.bool_),
+        to_cell_units(grid, xy),
+        xy,
+        vert,
+        towards,
+        node_at,
+        local,
+        _direction_table(EXACT_RING_RADIUS_CELLS, eps_cells),
+        _taut_sector_table(EXACT_SHADOW_SECTORS, eps_cells),
+        *_vertex_blocks(corners.vertex_cells[inside], grid.shape),
+        EXACT_BLOCK_CELLS,
+        float(origin[0]),
+        float(origin[1]),
+        float(res),
+        bound,
+        EXACT_TOL_M,
+        GEOMETRY_EPS_CELLS,
+    )
+    if not math.isfinite(float(g[1])):
+        return None
     chain = [1]
     while chain[-1] != 0:
         chain.append(int(parent[chain[-1]]))
     pts = xy[np.asarray(chain[::-1], dtype=np.int64)]
     pts = drop_straight_vertices(blocked, grid, pts)
     length_m = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
-    return ExactResult(pts, length_m, expansions, n - 2)
+    return ExactResult(pts, length_m, int(expansions), len(xy) - 2, preprocess_s=preprocess_s)
+
+
+_TYPES = np.array([[-1, -1], [-1, 1], [1, -1], [1, 1]], dtype=np.float64)
+"""Corner types as the compiled search numbers them: 2 (x > 0) + (y > 0) of the diagonal."""
+
+
+def _vertex_blocks(vertex_cells: IntArray, shape: tuple[int, int]) -> tuple[IntArray, IntArray]:
+    """The candidates (node ids from 2) grouped by block of ``EXACT_BLOCK_CELLS`` vertices:
+    (start of each block's run, plus the end; node ids in block order)."""
+    size = EXACT_BLOCK_CELLS
+    n_by = (shape[1] + 1 + size - 1) // size
+    n_bx = (shape[0] + 1 + size - 1) // size
+    block = (vertex_cells[:, 0] // size) * n_by + vertex_cells[:, 1] // size
+    order = np.argsort(block, kind="stable")
+    counts = np.bincount(block, minlength=n_bx * n_by)
+    start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    return start, (order + 2).astype(np.int64)
+
+
+@lru_cache(maxsize=8)
+def _direction_table(radius: int, eps_cells: float) -> FloatArray:
+    """(4, 2r + 1, 2r + 1): direction (radians) of each grid point at offset (dx, dy) from a
+    corner's vertex, seen from the corner's bend point, per corner type."""
+    span = np.arange(-radius, radius + 1, dtype=np.float64)
+    dx, dy = np.meshgrid(span, span, indexing="ij")
+    out = np.empty((4, len(span), len(span)))
+    for kind, t in enumerate(_TYPES):
+        out[kind] = np.arctan2(dy + eps_cells * t[1], dx + eps_cells * t[0])
+    return out
+
+
+@lru_cache(maxsize=8)
+def _taut_sector_table(n_sectors: int, eps_cells: float) -> BoolArray:
+    """(4, S): sectors holding a direction an edge tangent at a corner of each type may take.
+
+    Tangency is judged on the vertices (d_x d_y q <= 0, q the type's sign product); bend points
+    are at most ``2 sqrt(2) eps`` off that direction over one cell or more: the margin.
+    """
+    width = 2.0 * math.pi / n_sectors
+    a = -math.pi + width * np.arange(n_sectors)
+    b = a + width
+    margin = math.asin(min(1.0, 3.0 * eps_cells)) + 1e-9
+    out = np.zeros((4, n_sectors), dtype=np.bool_)
+    for kind, t in enumerate(_TYPES):
+        quads = [(math.pi / 2, math.pi), (-math.pi / 2, 0.0)]
+        if t[0] * t[1] < 0:
+            quads = [(0.0, math.pi / 2), (-math.pi, -math.pi / 2)]
+        for q_lo, q_hi in quads:
+            out[kind] |= (a <= q_hi + margin) & (b >= q_lo - margin)
+    out[:, 0] = out[:, -1] = True  # the -pi / pi seam, where a margin wraps round
+    return out
 
 
 def _bulk_path(
@@ -350,7 +433,7 @@ def drop_straight_vertices(blocked: BoolArray, grid: GridSpec, points_m: FloatAr
         a, b, c = pts[i - 1], pts[i], pts[i + 1]
         via = float(np.linalg.norm(b - a) + np.linalg.norm(c - b))
         if float(np.linalg.norm(c - a)) <= via + EXACT_TOL_M and bool(
-            segments_free(blocked, grid, a[None], c[None])[0]
+            sight_free(blocked, grid, a[None], c[None])[0]
         ):
             del pts[i]
             i = max(1, i - 1)
