@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
+import os
 import statistics
 import sys
 import time
@@ -423,6 +424,158 @@ def pipeline_rows(sizes_m: tuple[int, ...]) -> list[str]:
     return rows
 
 
+MOVINGAI_PAIRS_SEED = 7
+
+
+def _movingai_raw() -> np.ndarray:
+    from scoutgcs.maps import load_map
+
+    m = load_map(
+        Path(__file__).resolve().parents[1] / "tests/data/maps/movingai_random-32-32-20.map"
+    )
+    return np.asarray(np.isinf(m.heightmap_m), dtype=np.bool_)
+
+
+def _query_pairs(blocked: np.ndarray, count: int) -> list[tuple[tuple[float, float], ...]]:
+    """Cell-centre pairs drawn from the largest 4-connected free component (fixed seed)."""
+    from scipy import ndimage
+
+    labels, _ = ndimage.label(~blocked)
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    cells = np.argwhere(labels == int(np.argmax(sizes)))
+    rng = np.random.default_rng(MOVINGAI_PAIRS_SEED)
+    out = []
+    for _ in range(count):
+        a, b = cells[rng.integers(len(cells), size=2)]
+        out.append(((a[0] + 0.5, a[1] + 0.5), (b[0] + 0.5, b[1] + 0.5)))
+    return out
+
+
+def _tcod_astar_s(blocked: np.ndarray, a: tuple[float, float], b: tuple[float, float]) -> float:
+    """tcod's 8-connected A* (C), graph set-up included, as a query's time."""
+    import tcod.path
+
+    t0 = time.perf_counter()
+    astar = tcod.path.AStar(np.where(blocked, 0, 1).astype(np.int8), diagonal=math.sqrt(2.0))
+    astar.get_path(int(a[0]), int(a[1]), int(b[0]), int(b[1]))
+    return time.perf_counter() - t0
+
+
+def movingai_rows(quick: bool = False) -> list[str]:
+    """Per map: the 2D stage's query time over tcod's A* on the same pairs, the per-map
+    preprocessing, and the length over the exact oracle (the bulk taut graph, a construction
+    independent of the compiled A*)."""
+    from scoutgcs.planning.path2d import visgraph
+
+    raw = _movingai_raw()
+    # numba's code is loaded (or compiled) by a first query; its cost is in compile_rows.
+    warm = PlanningProblem(
+        GridSpec(raw.shape, 1.0), raw, clearance_field_m(raw, 1.0), *_query_pairs(raw, 1)[0]
+    )
+    DefaultPlanner().plan(warm)
+    maps: list[tuple[str, np.ndarray, int, bool]] = [
+        ("random-32-32-20 (Moving AI, as published)", raw, 40, True),
+        ("  upscaled x4 (128^2, cells grow)", np.kron(raw, np.ones((4, 4), dtype=bool)), 10, True),
+        ("  tiled 8 x 8 (256^2, corners grow)", np.tile(raw, (8, 8)), 10, True),
+    ]
+    if not quick:
+        maps += [
+            ("  upscaled x16 (512^2)", np.kron(raw, np.ones((16, 16), dtype=bool)), 5, True),
+            ("  tiled 16 x 16 (512^2)", np.tile(raw, (16, 16)), 5, True),
+            ("  tiled 32 x 32 (1024^2)", np.tile(raw, (32, 32)), 3, False),
+        ]
+        city = city_case(1000, frozenset(), "").problem.blocked
+        maps.append(("city 1 km tiled 2 x 2 (2000^2 streets)", np.tile(city, (2, 2)), 3, False))
+    rows = [
+        "| map | corners | queries | preprocess s | 2D stage median s | / A* median | / A* worst "
+        "| A* median s | exact | length / oracle (worst) | collisions |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, blocked, count, with_oracle in maps:
+        print(f"{name.strip()} ...", file=sys.stderr, flush=True)
+        grid = GridSpec(blocked.shape, 1.0)
+        clearance = clearance_field_m(blocked, 1.0)
+        visgraph._MAP_CACHE.clear()
+        index = visgraph.map_corners(blocked, grid)
+        ratios, times, astar_times, length_ratios = [], [], [], []
+        exact = collisions = 0
+        planner = DefaultPlanner()
+        for a, b in _query_pairs(blocked, count):
+            problem = PlanningProblem(grid, blocked, clearance, a, b)
+            astar_s = _tcod_astar_s(blocked, a, b)
+            t0 = time.perf_counter()
+            result = planner.plan(problem)
+            plan_s = time.perf_counter() - t0
+            times.append(plan_s)
+            astar_times.append(astar_s)
+            ratios.append(plan_s / astar_s)
+            if result.path is None:
+                continue
+            pts = result.path.points_m
+            collisions += int((~segments_free(blocked, grid, pts[:-1], pts[1:])).sum())
+            exact += int(result.stats.get("exact", 0.0) == 1.0)
+            if not with_oracle:  # the unbudgeted bulk graph takes minutes here
+                continue
+            oracle = shortest_path(
+                blocked,
+                grid,
+                a,
+                b,
+                result.path.length_m + 1e-6,
+                max_work=math.inf,
+                astar_max_candidates=0,
+            )
+            if oracle is not None and oracle.length_m > 0:
+                length_ratios.append(result.path.length_m / oracle.length_m)
+        worst_len = f"{max(length_ratios):.6f}" if length_ratios else "n/a"
+        rows.append(
+            f"| {name} | {len(index.corners.vertex_cells):,} | {count} | {index.built_s:.3f} "
+            f"| {statistics.median(times):.4f} | {statistics.median(ratios):.1f} "
+            f"| {max(ratios):.1f} | {statistics.median(astar_times):.4f} | {exact} / {count} "
+            f"| {worst_len} | {collisions} |"
+        )
+    return rows
+
+
+COLD_SNIPPET = """
+import time, numpy as np
+t0 = time.perf_counter()
+from scoutgcs.planning.path2d.default import DefaultPlanner
+from scoutgcs.planning.path2d.base import PlanningProblem
+from scoutgcs.planning.geometry import clearance_field_m
+from scoutgcs.trajectory import GridSpec
+b = np.zeros((40, 40), dtype=bool); b[20, 5:35] = True
+p = PlanningProblem(GridSpec(b.shape, 1.0), b, clearance_field_m(b, 1.0), (5.5, 20.5), (35.5, 22.5))
+t1 = time.perf_counter(); DefaultPlanner().plan(p); t2 = time.perf_counter()
+DefaultPlanner().plan(p); t3 = time.perf_counter()
+print(f"{t1 - t0:.2f} {t2 - t1:.2f} {t3 - t2:.4f}")
+"""
+
+
+def compile_rows() -> list[str]:
+    """numba's compile cost: a first query in a fresh process with an empty cache, then with
+    the cache numba wrote (``cache=True``), then a second query in the same process."""
+    import os
+    import subprocess
+    import tempfile
+
+    out = ["| numba cache | import s | first query s | second query s |", "|---|---|---|---|"]
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for label in ("empty (cold)", "written by the run above (warm)"):
+            done = subprocess.run(
+                [sys.executable, "-c", COLD_SNIPPET],
+                env=env,
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+            imp, first, second = done.stdout.split()
+            out.append(f"| {label} | {imp} | {first} | {second} |")
+    return out
+
+
 def write_results(table: str) -> None:
     from sections import write_section  # bench/ is on sys.path when a bench runs as a script
 
@@ -464,7 +617,37 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--only-3d", action="store_true", help="rerun the 3D table only, keeping the 2D tables"
     )
+    parser.add_argument(
+        "--movingai",
+        action="store_true",
+        help="only the Moving AI table against tcod's A* and the exact oracle, and numba's "
+        "compile cost",
+    )
     args = parser.parse_args(argv)
+    if args.movingai:
+        from sections import write_section
+
+        load = os.getloadavg()
+        lines = [*movingai_rows(args.quick), "", *compile_rows()]
+        if not args.quick:
+            print("pipeline ...", file=sys.stderr, flush=True)
+            lines += ["", "End-to-end (bench/planner.py's pipeline rows):", ""]
+            lines += pipeline_rows((1000, 4000))
+        lines += [
+            "",
+            "Same process, same pairs (cell centres from the largest free component, seed "
+            f"{MOVINGAI_PAIRS_SEED}), 1 m cells, no inflation. 2D stage = DefaultPlanner.plan "
+            "with the map's corner index built (preprocess s, once per map) and numba's code "
+            "loaded. A* = tcod.path.AStar (C, 8-connected, diagonal sqrt 2), building its graph "
+            "from the grid in every query. Oracle = the bulk taut graph without a work budget "
+            "(tautgraph; it shares no search code with the compiled A*). Load average during "
+            f"the run: {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on 2 cores shared with "
+            "other work.",
+        ]
+        table = "\n".join(lines)
+        write_section("planner-movingai", "2D planner on Moving AI maps against tcod's A*", table)
+        print(table)
+        return 0
     if args.only_3d:
         table = replace_3d(current_block(), three_d_block())
         write_results(table)

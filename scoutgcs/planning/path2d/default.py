@@ -64,6 +64,7 @@ from scoutgcs.config import (
     DEFAULT_RELOCATE_MAX_ROUNDS,
     DEFAULT_RELOCATE_RADIUS_CELLS,
     DEFAULT_SKIP_WINDOW,
+    EXACT_ASTAR_MAX_CANDIDATES,
     EXACT_MAX_CANDIDATES,
 )
 from scoutgcs.planning.geometry import segments_free
@@ -71,7 +72,7 @@ from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatu
 from scoutgcs.planning.path2d.endpoints import check_endpoints
 from scoutgcs.planning.path2d.gridgraph import build_graph, shortest_cell_path
 from scoutgcs.planning.path2d.kernels import sight_free
-from scoutgcs.planning.path2d.visgraph import shortest_path
+from scoutgcs.planning.path2d.visgraph import map_corners, shortest_path
 from scoutgcs.trajectory import FloatArray, GridSpec, IntArray, Path2D
 
 BoolArray = NDArray[np.bool_]
@@ -415,6 +416,23 @@ class DefaultPlanner:
         k = _coarse_factor(grid.shape, self.coarse_target_cells)
         stats: dict[str, float] = {"coarse_factor": float(k), "fallbacks": 0.0}
 
+        if cost_per_m is None and self.exact:
+            for leg in range(len(stops) - 1):
+                a_cell, b_cell = stop_cells[leg], stop_cells[leg + 1]
+                if labels[a_cell[0], a_cell[1]] != labels[b_cell[0], b_cell[1]]:
+                    return PlanResult(
+                        PlanStatus.UNREACHABLE,
+                        None,
+                        f"{names[leg + 1]} {_fmt(stops[leg + 1])} m cannot be reached from "
+                        f"{names[leg]} {_fmt(stops[leg])} m: no free corridor joins them",
+                        stats,
+                    )
+            direct = _direct_exact(problem, stops, self.exact_max_candidates, stats)
+            if direct is not None:
+                stats["time_s"] = time.perf_counter() - started
+                stats["waypoints"] = float(len(direct))
+                return PlanResult(PlanStatus.REACHED, Path2D(direct), "", stats)
+
         pieces: list[FloatArray] = [np.asarray([stops[0]], dtype=np.float64)]
         fixed_parts: list[BoolArray] = [np.array([True])]
         for leg in range(len(stops) - 1):
@@ -570,6 +588,41 @@ def _exact_legs(
     stats["exact_expansions"] = expansions
     stats["exact_candidates"] = candidates
     return np.vstack(pieces), np.concatenate(flags)
+
+
+def _direct_exact(
+    problem: PlanningProblem,
+    stops: list[tuple[float, float]],
+    max_candidates: int,
+    stats: dict[str, float],
+) -> FloatArray | None:
+    """The exact path through the stops straight from the compiled A*, without a grid path.
+
+    Why: the A* with the Euclidean heuristic needs no bound to be exact, and on a map whose
+    corners all fit the compiled search (``EXACT_ASTAR_MAX_CANDIDATES``) it answers faster than the
+    grid stages that would only give it one. None (the grid stages run) when the map has more
+    corners, or a leg finds nothing, or the path fails the vectorised check.
+    """
+    index = map_corners(problem.blocked, problem.grid)
+    if len(index.corners.vertex_cells) > min(max_candidates, EXACT_ASTAR_MAX_CANDIDATES):
+        return None
+    pieces: list[FloatArray] = [np.asarray([stops[0]], dtype=np.float64)]
+    expansions = candidates = 0.0
+    for a, b in itertools.pairwise(stops):
+        found = shortest_path(problem.blocked, problem.grid, a, b, math.inf)
+        if found is None or not found.proven:
+            return None
+        expansions += found.expansions
+        candidates += found.candidates
+        pieces.append(found.points_m[1:])
+    pts = np.vstack(pieces)
+    if not bool(np.all(segments_free(problem.blocked, problem.grid, pts[:-1], pts[1:]))):
+        return None
+    stats["exact"] = 1.0
+    stats["exact_expansions"] = expansions
+    stats["exact_candidates"] = candidates
+    stats["exact_preprocess_s"] = index.built_s
+    return np.asarray(pts)
 
 
 def _fmt(point_m: tuple[float, float]) -> str:

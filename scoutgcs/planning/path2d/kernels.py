@@ -276,6 +276,9 @@ def _sectors_hidden(
     return True
 
 
+_DEFER_SPAN = 0.2
+"""Partial expansion looks at most this fraction of the start-target distance past the frontier."""
+
 _SHADOW_MARGIN_RAD = 1e-9
 """A sector counts as shadowed only when it lies this far inside a square's directions (far above
 the rounding of atan2, far below any real gap between squares)."""
@@ -373,7 +376,9 @@ def taut_astar(
                 break
         frontier = key
         limit = min(bound, g[1] + tol)
-        cut = frontier + 0.5 * (limit - frontier) + tol
+        # Without a bound (or a loose one) the batch still ends a fraction of the start's
+        # straight-line distance past the frontier; any cut at or past the frontier is exact.
+        cut = frontier + 0.5 * (min(limit, frontier + _DEFER_SPAN * h[0]) - frontier) + tol
         lower = done_upto[u]
         nxt = np.inf
         ux = vert[u, 0]
