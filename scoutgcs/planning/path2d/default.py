@@ -23,6 +23,9 @@ Algorithm (chosen by measurement on the 1 km city, 1M cells; numbers in bench/RE
 5. **Fewest vertices.** A hop-count DP over legs that skip up to ``DEFAULT_SKIP_WINDOW`` vertices
    keeps the fewest vertices whose legs are all free (never longer, by the triangle inequality),
    then relocation runs once more.
+0. **Exact at once.** Without a clearance preference, on a map whose corners all fit the compiled
+   A* (``EXACT_ASTAR_MAX_CANDIDATES``), each leg is the exact shortest path straight from it (no
+   bound needed), and the steps below run only if that fails.
 6. **Exact optimum.** Without a clearance preference, each leg between stops is replaced by the
    exact Euclidean shortest path (:mod:`~scoutgcs.planning.path2d.visgraph`: A* over the taut
    visibility graph of convex corners, or above ``EXACT_ASTAR_MAX_CANDIDATES`` corners the bulk

@@ -9,29 +9,27 @@ bends are placed ``EXACT_CORNER_OFFSET_M`` outward along the corner's diagonal; 
 infimum is at most that offset times the path's total turning, far below the 0.2 % the planner
 promises.
 
-Search (ENLSVG's ideas, vectorised with numpy rather than a per-node heap):
+Search (ENLSVG's ideas, compiled with numba in :mod:`~scoutgcs.planning.path2d.kernels`):
 
 * **Candidates** are the corners inside the ellipse ``|s - c| + |c - t| <= bound`` (``bound`` is
-  any known path length, e.g. the grid planner's): no shorter path can use another corner.
+  any known path length, e.g. the grid planner's, or infinite): no shorter path uses another.
 * **Taut edges only.** An edge must be tangent to the obstacle at each corner end, and at a corner
   the path must turn around that corner's square (the square on the inside of the turn); a shortest
   path has no other edges.
-* **Sight lines in batches**, only to the candidates an expansion would improve, marched outwards
-  piece by piece so a blocked line costs the distance to its first obstacle (:func:`sight_lines`).
-  Partial expansion: a node first checks the candidates whose f (via it) is at most halfway from
-  the search frontier to the bound; the rest wait under a key (their least f) in the open set and
-  are checked only if the frontier reaches it, which for most never happens. (Checking lazily,
-  when a node is popped, was measured slower on dense maps: most optimistic parents fail and each
-  failure re-derives a parent.)
+* **Neighbours by rings.** A corner meets its candidates ring by ring around its vertex while the
+  blocked squares it passes hide their directions; once every taut direction is hidden nothing
+  farther is visible, and past ``EXACT_RING_RADIUS_CELLS`` only the blocks of vertices that reach
+  into a direction still in view are read. A candidate in a hidden direction needs no sight line;
+  the others are walked in order and stop at the first blocked square.
+* **Partial expansion:** a node first checks the candidates whose f (via it) is at most halfway
+  from the search frontier to the bound; the rest wait in the heap under their least f and are
+  checked only if the frontier reaches it, which for most never happens.
 
 A* with the Euclidean heuristic (consistent) pops every node at its exact distance, so the target
-is popped at the exact length. The open set is a masked ``argmin`` over the candidate arrays,
-which for a few thousand candidates beats a Python heap fed thousands of pushes per expansion.
-
-Each expansion still costs work in proportion to the candidates, so the whole search grows as
-their square. Above ``EXACT_ASTAR_MAX_CANDIDATES`` corners in reach the graph is built in bulk
-instead (:mod:`~scoutgcs.planning.path2d.tautgraph`, work per corner set by its neighbourhood),
-after a pass over the corners near a guide path that tightens the bound.
+is popped at the exact length. The map's corners are found once per map and cached
+(:func:`map_corners`). Above ``EXACT_ASTAR_MAX_CANDIDATES`` corners in reach the graph is built in
+bulk instead (:mod:`~scoutgcs.planning.path2d.tautgraph`), after a pass over the corners near a
+guide path that tightens the bound.
 """
 
 from __future__ import annotations
