@@ -552,15 +552,20 @@ pass's or the grid planner's, and says it is not the proven optimum."""
 EXACT_ASTAR_MAX_CANDIDATES = 200_000
 """Up to this many corners in reach the compiled A* of visgraph runs (a street map of 2048^2 cells
 has about 76,000); above it the taut graph is built in bulk."""
+EXACT_DIRECT_MAX_CORNERS = 2_000
+"""On maps with at most this many corners the default planner asks the compiled A* for each leg
+straight away (2-3 ms on a 32^2 Moving AI map against 5 ms through the grid stages); on larger
+maps the grid path's bound pays (a 2048^2 street grid: 1.1 s against 6.3 s a query)."""
 EXACT_RING_RADIUS_CELLS = 16
 """The compiled A* looks for a corner's neighbours ring by ring out to this radius, collecting the
-directions nearby squares hide; a corner that still sees out past it scans every candidate."""
-EXACT_SHADOW_SECTORS = 2048
-"""Direction sectors of the hidden-direction record (finer sectors close sooner at long range)."""
+directions nearby squares hide; a corner that still sees out past it reads the blocks of
+vertices that reach into a direction it may still see (16: measured against 8 and 24)."""
+EXACT_SHADOW_SECTORS = 512
+"""Direction sectors of the hidden-direction record: finer sectors close sooner at long range but
+cost more per square (512 measured 1.5-2 x faster than 2048 and 256 on street and dense maps)."""
 EXACT_BLOCK_CELLS = 16
 """Past the rings a corner takes the candidates of the blocks of this many vertices a side that
-reach into a direction it may still see."""
-"""Direction sectors of the hidden-direction record (finer sectors close sooner at long range)."""
+reach into a direction it may still see, and whose f via it may be within the frontier's batch."""
 EXACT_MAP_CACHE_SIZE = 4
 """Maps whose corner index the exact search keeps (most recently used first): the legs of one
 site, survey or campaign share one map."""

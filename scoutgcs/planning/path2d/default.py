@@ -23,9 +23,9 @@ Algorithm (chosen by measurement on the 1 km city, 1M cells; numbers in bench/RE
 5. **Fewest vertices.** A hop-count DP over legs that skip up to ``DEFAULT_SKIP_WINDOW`` vertices
    keeps the fewest vertices whose legs are all free (never longer, by the triangle inequality),
    then relocation runs once more.
-0. **Exact at once.** Without a clearance preference, on a map whose corners all fit the compiled
-   A* (``EXACT_ASTAR_MAX_CANDIDATES``), each leg is the exact shortest path straight from it (no
-   bound needed), and the steps below run only if that fails.
+0. **Exact at once.** Without a clearance preference, on a map with few corners
+   (``EXACT_DIRECT_MAX_CORNERS``), each leg is the exact shortest path straight from the compiled
+   A* (no bound needed), and the steps below run only if that fails.
 6. **Exact optimum.** Without a clearance preference, each leg between stops is replaced by the
    exact Euclidean shortest path (:mod:`~scoutgcs.planning.path2d.visgraph`: A* over the taut
    visibility graph of convex corners, or above ``EXACT_ASTAR_MAX_CANDIDATES`` corners the bulk
@@ -67,7 +67,7 @@ from scoutgcs.config import (
     DEFAULT_RELOCATE_MAX_ROUNDS,
     DEFAULT_RELOCATE_RADIUS_CELLS,
     DEFAULT_SKIP_WINDOW,
-    EXACT_ASTAR_MAX_CANDIDATES,
+    EXACT_DIRECT_MAX_CORNERS,
     EXACT_MAX_CANDIDATES,
 )
 from scoutgcs.planning.geometry import segments_free
@@ -601,13 +601,13 @@ def _direct_exact(
 ) -> FloatArray | None:
     """The exact path through the stops straight from the compiled A*, without a grid path.
 
-    Why: the A* with the Euclidean heuristic needs no bound to be exact, and on a map whose
-    corners all fit the compiled search (``EXACT_ASTAR_MAX_CANDIDATES``) it answers faster than the
-    grid stages that would only give it one. None (the grid stages run) when the map has more
+    Why: the A* with the Euclidean heuristic needs no bound to be exact, and on a map with few
+    corners (``EXACT_DIRECT_MAX_CORNERS``) it answers faster than the grid stages that would only
+    give it one; on larger maps the bound's ellipse saves more than those stages cost. None (the grid stages run) when the map has more
     corners, or a leg finds nothing, or the path fails the vectorised check.
     """
     index = map_corners(problem.blocked, problem.grid)
-    if len(index.corners.vertex_cells) > min(max_candidates, EXACT_ASTAR_MAX_CANDIDATES):
+    if len(index.corners.vertex_cells) > min(max_candidates, EXACT_DIRECT_MAX_CORNERS):
         return None
     pieces: list[FloatArray] = [np.asarray([stops[0]], dtype=np.float64)]
     expansions = candidates = 0.0

@@ -227,6 +227,27 @@ def _close_sectors(
     return shut
 
 
+@njit(cache=True, inline="always")
+def _box_gap(
+    px: float,
+    py: float,
+    bx: int,
+    by: int,
+    bucket_cells: int,
+    origin_x: float,
+    origin_y: float,
+    res: float,
+) -> float:
+    """Distance (metres) from a point to block (bx, by)'s square, grown by a cell for bend
+    points off their vertices: a lower bound on the distance to any of its candidates."""
+    x0 = origin_x + res * (bx * bucket_cells - 1)
+    y0 = origin_y + res * (by * bucket_cells - 1)
+    side = res * (bucket_cells + 2)
+    gx = max(x0 - px, 0.0, px - (x0 + side))
+    gy = max(y0 - py, 0.0, py - (y0 + side))
+    return math.hypot(gx, gy)
+
+
 @njit(cache=True)
 def _block_hidden(
     shadow: np.ndarray,
@@ -298,6 +319,8 @@ def taut_astar(
     bucket_start: np.ndarray,
     bucket_items: np.ndarray,
     bucket_cells: int,
+    block_lo: np.ndarray,
+    block_hi: np.ndarray,
     origin_x: float,
     origin_y: float,
     res: float,
@@ -438,10 +461,23 @@ def taut_astar(
                 # Beyond the rings: the candidates of the blocks of vertices that reach into a
                 # sector still open and taut.
                 count = 0
-                for bx in range(n_bx):
-                    for by in range(n_by):
+                for bx in range(block_lo[0], block_hi[0] + 1):
+                    for by in range(block_lo[1], block_hi[1] + 1):
                         b = bx * n_by + by
                         if bucket_start[b + 1] == bucket_start[b]:
+                            continue
+                        # No candidate of the block has f via u below this bound: the block
+                        # waits (or is dropped past the limit) as its candidates would.
+                        f_low = g[u] + _box_gap(
+                            xy[u, 0], xy[u, 1], bx, by, bucket_cells, origin_x, origin_y, res
+                        )
+                        f_low += _box_gap(
+                            xy[1, 0], xy[1, 1], bx, by, bucket_cells, origin_x, origin_y, res
+                        )
+                        if f_low > limit:
+                            continue
+                        if f_low > cut:
+                            nxt = min(nxt, f_low)
                             continue
                         if _block_hidden(
                             shadow,

@@ -230,6 +230,10 @@ def shortest_path(
     towards = np.ascontiguousarray(
         np.vstack([np.zeros((2, 2), dtype=np.int64), corners.towards[inside]])
     )
+    # The blocks that hold candidates lie in their bounding box (the bound's ellipse).
+    held = corners.vertex_cells[inside] // EXACT_BLOCK_CELLS
+    block_lo = held.min(axis=0) if count else np.zeros(2, dtype=np.int64)
+    block_hi = held.max(axis=0) if count else np.full(2, -1, dtype=np.int64)
     local = np.full(len(corners.vertex_cells), -1, dtype=np.int64)
     local[np.flatnonzero(inside)] = np.arange(2, count + 2)
     eps_cells = EXACT_CORNER_OFFSET_M / res
@@ -245,6 +249,8 @@ def shortest_path(
         _taut_sector_table(EXACT_SHADOW_SECTORS, eps_cells),
         *_vertex_blocks(corners.vertex_cells[inside], grid.shape),
         EXACT_BLOCK_CELLS,
+        block_lo,
+        block_hi,
         float(origin[0]),
         float(origin[1]),
         float(res),
