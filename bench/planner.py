@@ -452,6 +452,23 @@ def _query_pairs(blocked: np.ndarray, count: int) -> list[tuple[tuple[float, flo
     return out
 
 
+def street_grid_2048(seed: int = 3) -> np.ndarray:
+    """A 2048^2 city of 10-cell blocks (8-10 cells each side, one in ten left out as a square)
+    on 5-cell streets: about 66,000 corners with long sight lines down the streets, the size of
+    a tiled Moving AI street map (none ships here)."""
+    rng = np.random.default_rng(seed)
+    side, block, street = 2048, 10, 5
+    blocked = np.zeros((side, side), dtype=bool)
+    for x0 in range(street, side - block, block + street):
+        for y0 in range(street, side - block, block + street):
+            if rng.random() < 0.1:
+                continue
+            w = block - int(rng.integers(0, 3))
+            h = block - int(rng.integers(0, 3))
+            blocked[x0 : x0 + w, y0 : y0 + h] = True
+    return blocked
+
+
 def _tcod_astar_s(blocked: np.ndarray, a: tuple[float, float], b: tuple[float, float]) -> float:
     """tcod's 8-connected A* (C), graph set-up included, as a query's time."""
     import tcod.path
@@ -485,6 +502,7 @@ def movingai_rows(quick: bool = False) -> list[str]:
             ("  tiled 16 x 16 (512^2)", np.tile(raw, (16, 16)), 5, True),
             ("  tiled 32 x 32 (1024^2)", np.tile(raw, (32, 32)), 3, False),
         ]
+        maps.append(("street grid 2048^2 (synthetic, see note)", street_grid_2048(), 5, False))
         city = city_case(1000, frozenset(), "").problem.blocked
         maps.append(("city 1 km tiled 2 x 2 (2000^2 streets)", np.tile(city, (2, 2)), 3, False))
     rows = [

@@ -603,8 +603,9 @@ def _direct_exact(
 
     Why: the A* with the Euclidean heuristic needs no bound to be exact, and on a map with few
     corners (``EXACT_DIRECT_MAX_CORNERS``) it answers faster than the grid stages that would only
-    give it one; on larger maps the bound's ellipse saves more than those stages cost. None (the grid stages run) when the map has more
-    corners, or a leg finds nothing, or the path fails the vectorised check.
+    give it one; on larger maps the bound's ellipse saves more than those stages cost. None (the
+    grid stages run) when the map has more corners, or a leg finds nothing, or the path fails the
+    vectorised check.
     """
     index = map_corners(problem.blocked, problem.grid)
     if len(index.corners.vertex_cells) > min(max_candidates, EXACT_DIRECT_MAX_CORNERS):

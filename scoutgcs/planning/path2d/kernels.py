@@ -372,7 +372,6 @@ def taut_astar(
     reach_down = np.empty(n_sec)
     ring_nodes = np.empty(max(8 * radius + 9, n), dtype=np.int64)
     n_by = (nvy + bucket_cells - 1) // bucket_cells
-    n_bx = (nvx + bucket_cells - 1) // bucket_cells
     keys = np.empty(1024)
     ids = np.empty(1024, dtype=np.int64)
     size = 0
