@@ -321,6 +321,8 @@ def taut_astar(
     bucket_cells: int,
     block_lo: np.ndarray,
     block_hi: np.ndarray,
+    vertex_lo: np.ndarray,
+    vertex_hi: np.ndarray,
     origin_x: float,
     origin_y: float,
     res: float,
@@ -426,7 +428,18 @@ def taut_astar(
                 reach_down[k] = -math.pi + (k + 1) * width + _SHADOW_MARGIN_RAD
                 if taut_sectors[kind[u], k]:
                     open_taut += 1
+        # No candidate lies farther than this ring (their vertices' bounding box).
+        reach = 0
+        if corner_u:
+            reach = max(
+                ivx[u] - vertex_lo[0],
+                vertex_hi[0] - ivx[u],
+                ivy[u] - vertex_lo[1],
+                vertex_hi[1] - ivy[u],
+            )
         while True:
+            if corner_u and ring > max(reach, 1):
+                break
             count = 0
             if corner_u and ring == 1:
                 ring_nodes[0] = 1  # the target is no vertex: it is checked with the first ring

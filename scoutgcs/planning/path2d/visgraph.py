@@ -231,9 +231,10 @@ def shortest_path(
         np.vstack([np.zeros((2, 2), dtype=np.int64), corners.towards[inside]])
     )
     # The blocks that hold candidates lie in their bounding box (the bound's ellipse).
-    held = corners.vertex_cells[inside] // EXACT_BLOCK_CELLS
-    block_lo = held.min(axis=0) if count else np.zeros(2, dtype=np.int64)
-    block_hi = held.max(axis=0) if count else np.full(2, -1, dtype=np.int64)
+    held = corners.vertex_cells[inside]
+    vertex_lo = held.min(axis=0) if count else np.zeros(2, dtype=np.int64)
+    vertex_hi = held.max(axis=0) if count else np.full(2, -1, dtype=np.int64)
+    block_lo, block_hi = vertex_lo // EXACT_BLOCK_CELLS, vertex_hi // EXACT_BLOCK_CELLS
     local = np.full(len(corners.vertex_cells), -1, dtype=np.int64)
     local[np.flatnonzero(inside)] = np.arange(2, count + 2)
     eps_cells = EXACT_CORNER_OFFSET_M / res
@@ -251,6 +252,8 @@ def shortest_path(
         EXACT_BLOCK_CELLS,
         block_lo,
         block_hi,
+        vertex_lo,
+        vertex_hi,
         float(origin[0]),
         float(origin[1]),
         float(res),
