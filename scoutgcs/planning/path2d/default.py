@@ -23,6 +23,9 @@ Algorithm (chosen by measurement on the 1 km city, 1M cells; numbers in bench/RE
 5. **Fewest vertices.** A hop-count DP over legs that skip up to ``DEFAULT_SKIP_WINDOW`` vertices
    keeps the fewest vertices whose legs are all free (never longer, by the triangle inequality),
    then relocation runs once more.
+0. **Exact at once.** Without a clearance preference, on a map with few corners
+   (``EXACT_DIRECT_MAX_CORNERS``), each leg is the exact shortest path straight from the compiled
+   A* (no bound needed), and the steps below run only if that fails.
 6. **Exact optimum.** Without a clearance preference, each leg between stops is replaced by the
    exact Euclidean shortest path (:mod:`~scoutgcs.planning.path2d.visgraph`: A* over the taut
    visibility graph of convex corners, or above ``EXACT_ASTAR_MAX_CANDIDATES`` corners the bulk
@@ -64,13 +67,15 @@ from scoutgcs.config import (
     DEFAULT_RELOCATE_MAX_ROUNDS,
     DEFAULT_RELOCATE_RADIUS_CELLS,
     DEFAULT_SKIP_WINDOW,
+    EXACT_DIRECT_MAX_CORNERS,
     EXACT_MAX_CANDIDATES,
 )
 from scoutgcs.planning.geometry import segments_free
 from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatus
 from scoutgcs.planning.path2d.endpoints import check_endpoints
 from scoutgcs.planning.path2d.gridgraph import build_graph, shortest_cell_path
-from scoutgcs.planning.path2d.visgraph import shortest_path
+from scoutgcs.planning.path2d.kernels import sight_free
+from scoutgcs.planning.path2d.visgraph import map_corners, shortest_path
 from scoutgcs.trajectory import FloatArray, GridSpec, IntArray, Path2D
 
 BoolArray = NDArray[np.bool_]
@@ -112,7 +117,7 @@ class _Legs:
         a = np.asarray(a_m, dtype=np.float64).reshape(-1, 2)
         b = np.asarray(b_m, dtype=np.float64).reshape(-1, 2)
         a, b = np.broadcast_arrays(a, b)
-        return segments_free(self.problem.blocked, self.problem.grid, a, b)
+        return sight_free(self.problem.blocked, self.problem.grid, a, b)
 
     def cost(self, a_m: FloatArray, b_m: FloatArray) -> FloatArray:
         """Cost of each leg: its length, times the mean cost per metre along it when weighted."""
@@ -414,6 +419,23 @@ class DefaultPlanner:
         k = _coarse_factor(grid.shape, self.coarse_target_cells)
         stats: dict[str, float] = {"coarse_factor": float(k), "fallbacks": 0.0}
 
+        if cost_per_m is None and self.exact:
+            for leg in range(len(stops) - 1):
+                a_cell, b_cell = stop_cells[leg], stop_cells[leg + 1]
+                if labels[a_cell[0], a_cell[1]] != labels[b_cell[0], b_cell[1]]:
+                    return PlanResult(
+                        PlanStatus.UNREACHABLE,
+                        None,
+                        f"{names[leg + 1]} {_fmt(stops[leg + 1])} m cannot be reached from "
+                        f"{names[leg]} {_fmt(stops[leg])} m: no free corridor joins them",
+                        stats,
+                    )
+            direct = _direct_exact(problem, stops, self.exact_max_candidates, stats)
+            if direct is not None:
+                stats["time_s"] = time.perf_counter() - started
+                stats["waypoints"] = float(len(direct))
+                return PlanResult(PlanStatus.REACHED, Path2D(direct), "", stats)
+
         pieces: list[FloatArray] = [np.asarray([stops[0]], dtype=np.float64)]
         fixed_parts: list[BoolArray] = [np.array([True])]
         for leg in range(len(stops) - 1):
@@ -466,10 +488,11 @@ class DefaultPlanner:
         if cost_per_m is None and self.exact:
             pts, fixed = _exact_legs(problem, pts, fixed, self.exact_max_candidates, stats)
 
-        if not bool(np.all(legs.free(pts[:-1], pts[1:]))):
+        # The final word is the vectorised check, which shares no code with the compiled one.
+        if not bool(np.all(segments_free(problem.blocked, grid, pts[:-1], pts[1:]))):
             # Refinement only accepts checked legs, so this is a defect; the raw grid path is safe.
             pts = raw
-            if not bool(np.all(legs.free(pts[:-1], pts[1:]))):
+            if not bool(np.all(segments_free(problem.blocked, grid, pts[:-1], pts[1:]))):
                 return PlanResult(
                     PlanStatus.COLLIDED, Path2D(pts), "a leg crosses an inflated obstacle", stats
                 )
@@ -568,6 +591,42 @@ def _exact_legs(
     stats["exact_expansions"] = expansions
     stats["exact_candidates"] = candidates
     return np.vstack(pieces), np.concatenate(flags)
+
+
+def _direct_exact(
+    problem: PlanningProblem,
+    stops: list[tuple[float, float]],
+    max_candidates: int,
+    stats: dict[str, float],
+) -> FloatArray | None:
+    """The exact path through the stops straight from the compiled A*, without a grid path.
+
+    Why: the A* with the Euclidean heuristic needs no bound to be exact, and on a map with few
+    corners (``EXACT_DIRECT_MAX_CORNERS``) it answers faster than the grid stages that would only
+    give it one; on larger maps the bound's ellipse saves more than those stages cost. None (the
+    grid stages run) when the map has more corners, or a leg finds nothing, or the path fails the
+    vectorised check.
+    """
+    index = map_corners(problem.blocked, problem.grid)
+    if len(index.corners.vertex_cells) > min(max_candidates, EXACT_DIRECT_MAX_CORNERS):
+        return None
+    pieces: list[FloatArray] = [np.asarray([stops[0]], dtype=np.float64)]
+    expansions = candidates = 0.0
+    for a, b in itertools.pairwise(stops):
+        found = shortest_path(problem.blocked, problem.grid, a, b, math.inf)
+        if found is None or not found.proven:
+            return None
+        expansions += found.expansions
+        candidates += found.candidates
+        pieces.append(found.points_m[1:])
+    pts = np.vstack(pieces)
+    if not bool(np.all(segments_free(problem.blocked, problem.grid, pts[:-1], pts[1:]))):
+        return None
+    stats["exact"] = 1.0
+    stats["exact_expansions"] = expansions
+    stats["exact_candidates"] = candidates
+    stats["exact_preprocess_s"] = index.built_s
+    return np.asarray(pts)
 
 
 def _fmt(point_m: tuple[float, float]) -> str:
