@@ -517,7 +517,7 @@ def main(argv: list[str] | None = None) -> int:
         "(scoutgcs.planning.path2d.visgraph: A* over few corners, the bulk taut graph of "
         "tautgraph over many; bounded by the shortest collision-free baseline path of the run, "
         "not the default plan; checked in the tests against a brute-force visibility graph, "
-        f"extremitypathfinder and an analytic optimum), or the best known where more than "
+        f"a GEOS visibility graph and an analytic optimum), or the best known where more than "
         f"{REFERENCE_MAX_CANDIDATES:,} corners are in reach. "
         "Ratios below 1 belong to paths that cut corners (collisions > 0). "
         "Collisions count legs that fail segments_free on the inflated grid / the raw footprint.",

@@ -217,8 +217,7 @@ def test_a_failed_task_still_prints_its_json_summary(
 
 def _flat_utm_grid(tmp_path: Path) -> Path:
     """A flat 400 m ESRI ASCII grid in UTM 32N (near 47 N, 9 E): a georeferenced map."""
-    pytest.importorskip("rasterio")
-    CRS = pytest.importorskip("pyproj").CRS
+    from pyproj import CRS
 
     n = 40
     rows = "\n".join(" ".join("0" for _ in range(n)) for _ in range(n))

@@ -10,15 +10,14 @@ from collections.abc import Callable, Iterator
 from dataclasses import replace
 from typing import Any
 
+import mavsdk
 import pytest
+from mavsdk.plugins.mission_raw import mission_raw
 
 from scoutgcs.mission.items import MissionItem, MissionType
 from sitl_fakes.autopilot import FakeAutopilot
 from sitl_fakes.proxy import LinkProxy
 from tests.fakes_fixtures import fake_autopilot, link_proxy
-
-mavsdk = pytest.importorskip("mavsdk")
-mission_raw = pytest.importorskip("mavsdk.plugins.mission_raw.mission_raw")
 
 __all__ = ["fake_autopilot", "link_proxy"]  # fixtures used by name below
 

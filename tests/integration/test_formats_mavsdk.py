@@ -28,7 +28,6 @@ from scoutgcs.mission.items import Mission, MissionItem, expand_mission
 from tests.strategies import enu_points, fence_lists, geo_origins, scout_mission
 
 pytestmark = pytest.mark.mavsdk
-mavsdk = pytest.importorskip("mavsdk")
 
 HEARTBEAT_PERIOD_S = 0.2
 DISCOVERY_TIMEOUT_S = 5.0

@@ -16,6 +16,7 @@ import socket
 from collections.abc import Iterator
 from pathlib import Path
 
+import pexpect
 import pytest
 
 from scoutgcs.cli import main
@@ -24,7 +25,6 @@ from scoutgcs.mission.formats import read_mission
 from scoutgcs.mission.items import MissionItem, MissionType
 from sitl_fakes.autopilot import FakeAutopilot
 
-pexpect = pytest.importorskip("pexpect")
 pytestmark = [
     pytest.mark.mavproxy,
     pytest.mark.timeout(90),

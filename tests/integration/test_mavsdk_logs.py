@@ -7,7 +7,6 @@ import socket
 
 import pytest
 
-mavsdk = pytest.importorskip("mavsdk")
 pytestmark = [pytest.mark.mavsdk, pytest.mark.timeout(30)]
 
 

@@ -20,7 +20,6 @@ from tests.fakes_fixtures import link_proxy
 
 __all__ = ["link_proxy"]  # fixture used by name below
 
-mavsdk = pytest.importorskip("mavsdk")
 pytestmark = [pytest.mark.mavsdk, pytest.mark.timeout(60)]
 RECEIVE_WAIT_S = 10.0
 

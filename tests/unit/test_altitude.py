@@ -75,30 +75,18 @@ def test_qp_objective_equals_exact_envelope_solution(p: dict[str, object]) -> No
     assert altitude_objective(z, h) == pytest.approx(expected, rel=1e-6, abs=1e-6)
 
 
-def test_qp_objective_matches_scipy_slsqp_on_a_small_case() -> None:
-    from scipy.optimize import minimize
-
+def test_qp_matches_the_analytic_optimum_over_a_tall_block() -> None:
+    # 1.5 m spacing at slope 4: 6 m per sample. Floors of 50 m at samples 5-7 force the climb
+    # from z0 = 20 at the limit (each z_i >= 50 - 6 (5 - i) and <= 20 + 6 i, so equal); the block
+    # is held at its floor; the descent runs at the limit until the scouting height 35 is within
+    # reach, then the end 30 m (a 5 m step). Exact by hand, no reference solver to drift.
     d = np.arange(12, dtype=np.float64) * 1.5
     floors = np.full(12, 5.0)
     floors[5:8] = 50.0
-    slope = 4.0
-    z = solve_altitude_qp(d, floors, CEILING_M, 20.0, 30.0, 35.0, slope)
-    cons = [
-        {"type": "ineq", "fun": lambda v: slope * np.diff(d) - np.diff(v)},
-        {"type": "ineq", "fun": lambda v: slope * np.diff(d) + np.diff(v)},
-        {"type": "eq", "fun": lambda v: np.array([v[0] - 20.0, v[-1] - 30.0])},
-    ]
-    ref = minimize(
-        lambda v: np.sum((v - 35.0) ** 2),
-        jac=lambda v: 2.0 * (v - 35.0),
-        x0=np.clip(np.full(12, 35.0), floors, None),
-        method="SLSQP",
-        bounds=[(f, CEILING_M) for f in floors],
-        constraints=cons,
-        options={"ftol": 1e-12, "maxiter": 500},
-    )
-    assert ref.success
-    assert altitude_objective(z, 35.0) == pytest.approx(ref.fun, rel=1e-6)
+    z = solve_altitude_qp(d, floors, CEILING_M, 20.0, 30.0, 35.0, 4.0)
+    expected = np.array([20, 26, 32, 38, 44, 50, 50, 50, 44, 38, 35, 30], dtype=np.float64)
+    np.testing.assert_allclose(z, expected, atol=1e-6)
+    assert altitude_objective(z, 35.0) == pytest.approx(1195.0, abs=1e-5)
 
 
 def test_qp_holds_height_and_ramps_at_the_climb_limit_from_low_start() -> None:

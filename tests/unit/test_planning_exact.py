@@ -1,4 +1,4 @@
-"""The exact any-angle search: checked against a brute-force oracle and extremitypathfinder."""
+"""The exact any-angle search: checked against a brute-force oracle and a GEOS visibility graph."""
 
 from __future__ import annotations
 
@@ -8,6 +8,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy import sparse
+from scipy.sparse import csgraph
+from shapely.geometry import LineString, box
 
 from scoutgcs.config import EXACT_CORNER_OFFSET_M
 from scoutgcs.planning.geometry import clearance_field_m, segments_free
@@ -109,7 +112,7 @@ def test_batched_sight_lines_agree_with_segments_free(
 @st.composite
 def separated_boxes(draw: st.DrawFn) -> tuple[np.ndarray, list[tuple[int, int, int, int]]]:
     """A 16 x 16 map of up to 5 axis-aligned boxes that keep a free cell between each other and
-    the map edge (simple polygons, the input extremitypathfinder takes)."""
+    the map edge (disjoint simple polygons)."""
     blocked = np.zeros((16, 16), dtype=bool)
     boxes: list[tuple[int, int, int, int]] = []
     for _ in range(draw(st.integers(1, 5))):
@@ -123,32 +126,59 @@ def separated_boxes(draw: st.DrawFn) -> tuple[np.ndarray, list[tuple[int, int, i
     return blocked, boxes
 
 
+def geos_shortest_m(
+    boxes: list[tuple[int, int, int, int]], a: tuple[float, float], b: tuple[float, float]
+) -> float:
+    """Euclidean shortest path among closed boxes by the visibility-graph theorem (the shortest
+    path bends only at obstacle corners), every sight line judged by GEOS (shapely): a segment
+    is blocked when its interior meets a box's interior. Shares nothing with the planner."""
+    polygons = [box(x0, y0, x1, y1) for x0, y0, x1, y1 in boxes]
+    nodes = [
+        a,
+        b,
+        *(
+            (float(x), float(y))
+            for x0, y0, x1, y1 in boxes
+            for x, y in ((x0, y0), (x0, y1), (x1, y0), (x1, y1))
+        ),
+    ]
+    n = len(nodes)
+    weights = np.zeros((n, n))
+    for i in range(n):
+        for j in range(i + 1, n):
+            segment = LineString([nodes[i], nodes[j]])
+            if not any(segment.relate_pattern(p, "T********") for p in polygons):
+                weights[i, j] = weights[j, i] = math.dist(nodes[i], nodes[j]) or FLOAT_NOISE_M
+    lengths = csgraph.dijkstra(sparse.csr_matrix(weights), directed=False, indices=0)
+    return float(lengths[1])
+
+
 @settings(max_examples=30, deadline=None)
-# Ends strictly inside the map: on its edge extremitypathfinder reports detours, e.g. 2.66 m for
-# (0, 0) to (0, 0.25), where the edge itself is free here.
 @given(world=separated_boxes(), a=quarter_points(0.25, 15.75), b=quarter_points(0.25, 15.75))
-def test_default_agrees_with_extremitypathfinder(
+def test_default_agrees_with_a_geos_visibility_graph(
     world: tuple[np.ndarray, list[tuple[int, int, int, int]]],
     a: tuple[float, float],
     b: tuple[float, float],
 ) -> None:
-    epf = pytest.importorskip("extremitypathfinder")
     blocked, boxes = world
     problem = PlanningProblem(
         GridSpec(blocked.shape, 1.0), blocked, clearance_field_m(blocked, 1.0), a, b
     )
     result = DefaultPlanner().plan(problem)
     if result.status is not PlanStatus.REACHED:
-        return  # an end touching a box: invalid here, on the boundary there
+        return  # an end touching a box: invalid here (touching is a collision)
     assert result.path is not None
-    env = epf.PolygonEnvironment()
-    # Boundary counter-clockwise, holes clockwise (the library's convention).
-    holes = [[(x0, y0), (x0, y1), (x1, y1), (x1, y0)] for x0, y0, x1, y1 in boxes]
-    env.store([(0, 0), (16, 0), (16, 16), (0, 16)], holes, validate=True)
-    _, reference_m = env.find_shortest_path(a, b)
-    assert reference_m is not None
+    reference_m = geos_shortest_m(boxes, a, b)
+    assert math.isfinite(reference_m)
     length_m = result.path.length_m
     assert reference_m - FLOAT_NOISE_M <= length_m <= EXACT_FACTOR * reference_m + FLOAT_NOISE_M
+
+
+def test_geos_reference_goes_round_a_box_by_its_corners() -> None:
+    # From (0, 2) to (4, 2) past the box [1, 3] x [1, 3]: over the corners (1, 3) and (3, 3).
+    expected_m = 2 * math.hypot(1.0, 1.0) + 2.0
+    assert geos_shortest_m([(1, 1, 3, 3)], (0.0, 2.0), (4.0, 2.0)) == pytest.approx(expected_m)
+    assert geos_shortest_m([], (0.0, 0.0), (3.0, 4.0)) == pytest.approx(5.0)
 
 
 @settings(max_examples=25, deadline=None)

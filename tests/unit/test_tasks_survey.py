@@ -215,8 +215,11 @@ def test_lanes_at_180_degrees_are_the_lanes_at_0() -> None:
     zero = lay_lanes(region, blocked, m.grid, 6.0, 0.0)
     half_turn = lay_lanes(region, blocked, m.grid, 6.0, 180.0)
     assert half_turn.angle_deg == 0.0
-    assert [(lane.a_m, lane.b_m) for lane in half_turn.lanes] == pytest.approx(
-        [(lane.a_m, lane.b_m) for lane in zero.lanes]
+    np.testing.assert_allclose(
+        [(lane.a_m, lane.b_m) for lane in half_turn.lanes],
+        [(lane.a_m, lane.b_m) for lane in zero.lanes],
+        rtol=1e-12,
+        atol=1e-9,
     )
 
 
