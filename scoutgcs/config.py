@@ -236,6 +236,14 @@ write beside it (no single write takes a minute)."""
 INPUT_FILE_MAX_BYTES = 32 * 2**20
 """Largest mission, path or scenario file read (32 MiB): a 65,535-item .plan as QGroundControl
 indents it is about 26 MB; anything larger is refused before it is read."""
+MAP_WHOLE_READ_MAX_BYTES = 128 * 2**20
+"""Largest map file of a kind that is read whole before its size is known in cells (building
+GeoJSON and OSM, meshes, Moving AI and ESRI ASCII grids): 128 MiB of GeoJSON already parses into
+about 1.5 GB of Python objects. Rasters and point clouds are read in windows and are not bound by
+it; a larger vector file is cut to the area first."""
+MAP_WHOLE_READ_SUFFIXES = frozenset(
+    {".geojson", ".osm", ".stl", ".obj", ".ply", ".off", ".glb", ".map", ".asc"}
+)
 INPUT_MAX_NESTING = 64
 """Deepest JSON nesting accepted (a .plan nests 6 levels, GeoJSON coordinates 5)."""
 INPUT_MAX_INT_DIGITS = 40

@@ -5,7 +5,9 @@ by its size before it is read (``INPUT_FILE_MAX_BYTES``), JSON by its nesting de
 parsed (``INPUT_MAX_NESTING``; deeper documents make the parsers recurse until Python gives up),
 integer literals by their digit count (``INPUT_MAX_INT_DIGITS``; Python refuses to convert more
 than 4,300 digits, with a three-line error), and operating-system failures such as a file name
-too long become one line naming the file.
+too long become one line naming the file. Only regular files are read: a FIFO would block the open
+until some writer came (past any ``--timeout``), and a device never ends, so both are refused
+from ``stat`` before anything is opened (:func:`check_regular_file`).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import json
 import math
 import os
 import re
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -24,8 +27,10 @@ from scoutgcs.errors import InputError
 
 __all__ = [
     "check_json_nesting",
+    "check_regular_file",
     "loads_json",
     "loads_toml",
+    "non_regular_kind",
     "read_text_file",
     "show_number",
 ]
@@ -45,12 +50,59 @@ def show_number(value: object) -> str:
     return text if len(text) <= SHOW_TEXT_CHARS else f"{text[:SHOW_TEXT_CHARS]}..."
 
 
+_NON_REGULAR_KINDS = (
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+    (stat.S_ISDIR, "a directory"),
+)
+
+
+def non_regular_kind(mode: int) -> str | None:
+    """What a ``st_mode`` is when it is not a regular file ("a FIFO (named pipe)", ...)."""
+    for test, kind in _NON_REGULAR_KINDS:
+        if test(mode):
+            return kind
+    return None
+
+
+def check_regular_file(
+    path: str | os.PathLike[str],
+    *,
+    error: type[InputError],
+    what: str,
+    max_bytes: int | None = None,
+) -> int:
+    """The size of ``path`` if it is a regular file within ``max_bytes``; else ``error``.
+
+    Judged by ``stat`` alone, before any open: opening a FIFO blocks until a writer comes.
+    """
+    p = Path(path)
+    try:
+        info = os.stat(p)
+    except FileNotFoundError:
+        raise error(f"{p}: cannot read {what} (no such file)") from None
+    except (OSError, ValueError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) else str(exc)
+        raise error(f"{p}: cannot read {what} ({reason or type(exc).__name__})") from None
+    kind = non_regular_kind(info.st_mode)
+    if kind is not None:
+        raise error(f"{p}: is {kind}, expected a regular {what} file")
+    if max_bytes is not None and info.st_size > max_bytes:
+        raise error(
+            f"{p}: {info.st_size:,} bytes is over the {max_bytes:,}-byte limit for {what} files"
+        )
+    return int(info.st_size)
+
+
 def read_text_file(path: str | os.PathLike[str], *, error: type[InputError], what: str) -> str:
     """The UTF-8 text of ``path``; ``error`` (one line naming the file) for anything else.
 
     ``what`` names the kind of file in the size message ("mission", "path", "scenario").
     """
     p = Path(path)
+    check_regular_file(p, error=error, what=what, max_bytes=INPUT_FILE_MAX_BYTES)
     try:
         with p.open("rb") as handle:
             size_bytes = os.fstat(handle.fileno()).st_size

@@ -78,6 +78,8 @@ def build_mission(
 
     notes: tuple[str, ...] = ()
     fence_items: tuple[MissionItem, ...] = ()
+    if obstacle_map is not None:
+        check_rally_points(settings, obstacle_map, ceiling_m, path_enu)
     if settings.fence and obstacle_map is None:
         notes = ("no map to draw a geofence from: the mission has none",)
     elif settings.fence and obstacle_map is not None:
@@ -100,6 +102,39 @@ def build_mission(
         ground_m=ground_m,
     )
     return mission, notes
+
+
+def check_rally_points(
+    settings: MissionSettings, obstacle_map: ObstacleMap, ceiling_m: float, path_enu: FloatArray
+) -> None:
+    """Every rally point inside the map and, with a geofence, inside its boundary and outside
+    its exclusions: a vehicle sent to a rally point beyond the fence breaches it on the way."""
+    if not settings.rally_points_m:
+        return
+    from shapely.geometry import Point, Polygon
+
+    from scoutgcs.errors import ConfigError
+    from scoutgcs.mission.fence import fence_outlines_m
+
+    x0, y0, x1, y1 = obstacle_map.grid.bounds_m
+    outlines = (
+        fence_outlines_m(obstacle_map.heightmap_m, obstacle_map.grid, settings, ceiling_m, path_enu)
+        if settings.fence
+        else None
+    )
+    for index, point in enumerate(settings.rally_points_m):
+        x, y = float(point[0]), float(point[1])
+        where = f"--rally {x:g},{y:g} (rally point {index + 1})"
+        if not (x0 <= x <= x1 and y0 <= y <= y1):
+            raise ConfigError(
+                f"{where} is outside the map [{x0:.2f}, {x1:.2f}] x [{y0:.2f}, {y1:.2f}] m"
+            )
+        if outlines is None:
+            continue
+        if not Polygon(outlines.boundary_m).covers(Point(x, y)):
+            raise ConfigError(f"{where} is outside the geofence (the map less --fence-margin)")
+        if any(Polygon(o).contains(Point(x, y)) for o in outlines.exclusions_m):
+            raise ConfigError(f"{where} is inside a geofence exclusion (an obstacle too tall)")
 
 
 def mission_for_plan(

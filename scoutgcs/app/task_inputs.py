@@ -60,11 +60,13 @@ def parse_point(text: str, flag: str, coords: str, origin: GeoOrigin | None) -> 
 
 
 def _geojson(path: Path, what: str) -> Any:
+    """The parsed file, read within the input limits (regular files only, size, nesting)."""
+    from scoutgcs.inputs import loads_json, read_text_file
+
+    text = read_text_file(path, error=InputError, what=what)
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"{what} {path}: cannot read ({exc.strerror})") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        return loads_json(text, error=InputError)
+    except json.JSONDecodeError as exc:
         raise InputError(f"{what} {path}: not JSON ({exc})") from None
 
 

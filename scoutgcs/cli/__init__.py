@@ -2,12 +2,18 @@
 
 Each subcommand lives in its own module here and registers itself through ``register(subparsers)``;
 this module only builds the parser and maps :class:`~scoutgcs.errors.ScoutError` to exit codes.
+What every command shares is enforced here once: numeric flags in range at parse time
+(:mod:`scoutgcs.cli.flag_ranges`), every file input a regular file and no output over an input
+(:mod:`scoutgcs.cli.file_args`), a JSON error object on stdout with ``--json``, and a quiet end
+when the reader of stdout goes away (``scoutgcs ... | head -1``).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import json
+import os
 import re
 import signal
 import sys
@@ -69,7 +75,10 @@ def build_parser() -> argparse.ArgumentParser:
     for name in COMMAND_MODULES:
         importlib.import_module(f"scoutgcs.cli.{name}").register(sub)
     _accept_debug_everywhere(sub)
+    from scoutgcs.cli.flag_ranges import check_ranges
+
     for leaf in _leaf_parsers(parser):
+        check_ranges(leaf)
         if leaf.prog.split()[-1] not in _NO_MAP_COMMANDS:
             # Also after the subcommand; SUPPRESS keeps a top-level value when it is not given.
             leaf.add_argument(
@@ -128,10 +137,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI in-process; exit code 0 ok, 2 usage, 3 bad input, 4 infeasible, 5 link."""
     args_list = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
+    stdout = _Watched(sys.stdout)
     try:
         args = parser.parse_args(args_list)
     except _UsageError as exc:
         print(exc, file=sys.stderr)
+        if "--json" in args_list:
+            _print_json_error(stdout, EXIT_USAGE, str(exc))
         return EXIT_USAGE
     except SystemExit as exc:  # --help and --version
         return int(exc.code or 0)
@@ -140,10 +152,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     caught: list[warnings.WarningMessage] = []
     previous_handler = _handle_sigterm()
+    wants_json = bool(getattr(args, "json", False))
+    previous_stdout, sys.stdout = sys.stdout, stdout  # type: ignore[assignment]
     try:
+        from scoutgcs.cli.file_args import check_file_args
+
+        check_file_args(args)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("default")
             code = _run_command(args)
+    except BrokenPipeError:
+        return _quiet_after_closed_pipe()
     except ScoutError as exc:
         # The error line says what went wrong; library warnings on the way there (numpy
         # overflow, Pillow's size warning) would only bury it.
@@ -151,6 +170,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc()
             _print_warnings(caught)
         print(f"scoutgcs: error: {exc}", file=sys.stderr)
+        if wants_json:
+            _print_json_error(stdout, exc.exit_code, str(exc))
         return exc.exit_code
     except OSError as exc:
         # A file the operating system refused (a name too long, a full disk) on a path no
@@ -158,6 +179,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.debug:
             traceback.print_exc()
         print(f"scoutgcs: error: {_os_error_line(exc)}", file=sys.stderr)
+        if wants_json:
+            _print_json_error(stdout, EXIT_BAD_INPUT, _os_error_line(exc))
         return EXIT_BAD_INPUT
     except MemoryError as exc:
         # A legitimately large input on a machine with less free memory than it needs: the
@@ -165,6 +188,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.debug:
             traceback.print_exc()
         print(f"scoutgcs: error: {_memory_error_line(exc)}", file=sys.stderr)
+        if wants_json:
+            _print_json_error(stdout, EXIT_BAD_INPUT, _memory_error_line(exc))
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("scoutgcs: interrupted", file=sys.stderr)
@@ -173,10 +198,61 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("scoutgcs: terminated", file=sys.stderr)
         return EXIT_TERMINATED
     finally:
+        sys.stdout = previous_stdout
         if previous_handler is not None:
             signal.signal(signal.SIGTERM, previous_handler)
     _print_warnings(caught)
     return code
+
+
+class _Watched:
+    """stdout that remembers whether anything was written, so that a failed ``--json`` command
+    that printed its own summary is not given a second JSON document."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+        self.written = False
+
+    def write(self, text: str) -> int:
+        if text:
+            self.written = True
+        return int(self._stream.write(text))
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
+_STATUS_BY_CODE = {EXIT_USAGE: "usage_error", EXIT_BAD_INPUT: "invalid_input", 4: "infeasible"}
+
+
+def _print_json_error(stdout: _Watched, code: int, message: str) -> None:
+    """``{"status", "exit_code", "error": {"code", "message"}}`` on stdout (strict JSON), unless
+    the command already printed its summary there."""
+    if stdout.written:
+        return
+    status = _STATUS_BY_CODE.get(code, "link_failed" if code == 5 else "failed")
+    document = {"status": status, "exit_code": code, "error": {"code": code, "message": message}}
+    try:
+        print(json.dumps(document, allow_nan=False), file=stdout)
+        stdout.flush()
+    except BrokenPipeError:
+        _quiet_after_closed_pipe()
+
+
+EXIT_CLOSED_PIPE = 128 + signal.SIGPIPE
+"""The shell's code for a writer whose reader went away (``... | head -1``)."""
+
+
+def _quiet_after_closed_pipe() -> int:
+    """The reader of stdout is gone: no error line, and nothing more for Python to flush at exit
+    (which would print "Exception ignored ... BrokenPipeError")."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.__stdout__.fileno() if sys.__stdout__ else 1)
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
+    return EXIT_CLOSED_PIPE
 
 
 def _os_error_line(exc: OSError) -> str:
@@ -240,4 +316,9 @@ def _print_warnings(caught: Sequence[warnings.WarningMessage]) -> None:
 
 def run() -> None:
     """Console-script entry point."""
-    sys.exit(main())
+    try:
+        code = main()
+        sys.stdout.flush()
+    except BrokenPipeError:
+        code = _quiet_after_closed_pipe()
+    sys.exit(code)

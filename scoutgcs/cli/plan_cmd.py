@@ -393,7 +393,18 @@ def _plan(args: argparse.Namespace) -> int:
         )
     except ScoutError as exc:  # a map or setting no stage can use: --json still gets its summary
         if args.json:
-            print(json.dumps({"status": "invalid_input", "map": map_source, "error": str(exc)}))
+            error = {"code": exc.exit_code, "message": str(exc)}
+            status = "invalid_input" if exc.exit_code == 3 else "infeasible"
+            print(
+                json.dumps(
+                    {
+                        "status": status,
+                        "exit_code": exc.exit_code,
+                        "map": map_source,
+                        "error": error,
+                    }
+                )
+            )
         raise
     for note in outcome.map.notes:
         print(f"scoutgcs: warning: {note}", file=sys.stderr)
@@ -405,7 +416,8 @@ def _plan(args: argparse.Namespace) -> int:
     if outcome.planned is not None:  # null: nothing beside the path / no roof flown over
         summary["metrics"].update({k: outcome.metrics.get(k) for k in CLEARANCE_KEYS})
     if outcome.error is not None:
-        summary["error"] = str(outcome.error)
+        summary["exit_code"] = outcome.error.exit_code
+        summary["error"] = {"code": outcome.error.exit_code, "message": str(outcome.error)}
         summary["outputs"] = _draw_failure(outcome, outputs)
         if args.json:
             print(json.dumps(summary))
@@ -422,7 +434,8 @@ def _plan(args: argparse.Namespace) -> int:
         for warning in result.warnings:
             print(f"scoutgcs: warning: {warning}", file=sys.stderr)
     except ScoutError as exc:
-        summary.update(status="output_failed", error=str(exc))
+        error = {"code": exc.exit_code, "message": str(exc)}
+        summary.update(status="output_failed", exit_code=exc.exit_code, error=error)
         if args.json:
             print(json.dumps(summary))
         raise

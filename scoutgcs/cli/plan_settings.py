@@ -7,7 +7,7 @@ import dataclasses
 import math
 from typing import Any
 
-from scoutgcs.config import MissionSettings
+from scoutgcs.config import LOCAL_MAX_ABS_M, MissionSettings
 from scoutgcs.errors import ConfigError
 
 
@@ -25,6 +25,10 @@ def parse_flag_point(
         raise ConfigError(f"{flag} {text!r}: expected {shape} {unit}") from None
     if len(values) not in dims or not all(math.isfinite(v) for v in values):
         raise ConfigError(f"{flag} {text!r}: expected {shape} {unit} (finite numbers)")
+    if not all(abs(v) <= LOCAL_MAX_ABS_M for v in values):
+        raise ConfigError(
+            f"{flag} {text!r}: expected {shape} {unit} within {LOCAL_MAX_ABS_M:g} of the origin"
+        )
     return values
 
 

@@ -39,7 +39,6 @@ def add_site_flags(p: Any) -> None:
     task_flags.add_endurance_flags(g)
 
 
-@task_flags.json_errors
 def plan_sites(args: argparse.Namespace) -> int:
     from scoutgcs.app.pipeline import blocked_footprint
     from scoutgcs.app.sites_job import SiteAction, plan_sites_job, site_task_flights, sites_picture

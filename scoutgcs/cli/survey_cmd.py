@@ -103,7 +103,6 @@ def _angle(text: str) -> float | None:
     return value
 
 
-@task_flags.json_errors
 def _survey(args: argparse.Namespace) -> int:
     from scoutgcs.app.survey_job import plan_survey_job, survey_picture, task_flights
     from scoutgcs.app.task_inputs import parse_area, parse_point

@@ -7,9 +7,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
-from collections.abc import Callable
 from typing import Any
 
 from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
@@ -144,28 +142,3 @@ def sortie_mission_settings(
     if end_flag is None and max(sorties_per_vehicle, default=1) > 1:
         return dataclasses.replace(base, end="rtl")
     return base
-
-
-def json_errors(
-    handler: Callable[[argparse.Namespace], int],
-) -> Callable[[argparse.Namespace], int]:
-    """With ``--json``, a failed task still prints its summary on stdout (status, exit code,
-    the one-line error) before the error ends the command, as ``plan`` does."""
-
-    def run(args: argparse.Namespace) -> int:
-        from scoutgcs.errors import ScoutError
-
-        try:
-            return handler(args)
-        except ScoutError as exc:
-            if args.json:
-                status = {3: "invalid_input", 4: "infeasible", 5: "link_failed"}
-                summary = {
-                    "status": status.get(exc.exit_code, "failed"),
-                    "exit_code": exc.exit_code,
-                    "error": str(exc),
-                }
-                print(json.dumps(summary))
-            raise
-
-    return run

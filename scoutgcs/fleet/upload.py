@@ -51,18 +51,10 @@ class VehicleResult:
 
 def read_fleet_file(path: str | Path) -> list[VehicleJob]:
     """The ``[[vehicle]]`` tables of a fleet TOML file; files are relative to it."""
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib  # type: ignore[no-redef]
+    from scoutgcs.inputs import loads_toml, read_text_file
 
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"fleet file {p}: cannot read ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"fleet file {p}: not TOML ({exc})") from None
+    data = loads_toml(read_text_file(p, error=ConfigError, what="fleet"), error=ConfigError)
     tables = data.get("vehicle")
     if not isinstance(tables, list) or not tables:
         raise ConfigError(f"fleet file {p}: expected one [[vehicle]] table per vehicle")

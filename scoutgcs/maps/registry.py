@@ -10,7 +10,9 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
+from scoutgcs.config import MAP_WHOLE_READ_MAX_BYTES, MAP_WHOLE_READ_SUFFIXES
 from scoutgcs.errors import MapError
+from scoutgcs.inputs import check_regular_file
 from scoutgcs.maps.base import ObstacleMap
 
 FileLoader = Callable[[Path, "float | None"], ObstacleMap]
@@ -99,7 +101,7 @@ def load_map(source: str | Path, *, resolution_m: float | None = None) -> Obstac
     name, query = split_options(text)
     path = Path(name)
     try:
-        is_dir, is_file = path.is_dir(), path.is_file()
+        is_dir = path.is_dir()
     except OSError as exc:  # e.g. a file name too long
         raise MapError(f"{_short(text)}: cannot read map ({exc.strerror})") from None
     if query:
@@ -109,8 +111,7 @@ def load_map(source: str | Path, *, resolution_m: float | None = None) -> Obstac
                 f"{text}: options after '?' are read only for meshes "
                 f"({', '.join(sorted(_OPTIONS_LOADERS))}), not {path.suffix or 'this file'}"
             )
-        if not is_file:
-            raise MapError(f"{path}: map file not found")
+        _check_map_file(path)
         return options_loader(path, resolution_m, query)
     if is_dir:
         raise MapError(f"{path}: is a directory; expected a map file or builtin:NAME")
@@ -122,9 +123,19 @@ def load_map(source: str | Path, *, resolution_m: float | None = None) -> Obstac
             f"{path}: unknown map type {path.suffix or '(no suffix)'!r}; expected one of {known}"
             f" or {schemes}NAME"
         )
-    if not is_file:
-        raise MapError(f"{path}: map file not found")
+    _check_map_file(path)
     return loader(path, resolution_m)
+
+
+def _check_map_file(path: Path) -> None:
+    """A regular file (a FIFO would block the loader's open), and within the size limit for a
+    kind that is read whole."""
+    if not path.exists():
+        raise MapError(f"{path}: map file not found")
+    whole = path.suffix.lower() in MAP_WHOLE_READ_SUFFIXES
+    check_regular_file(
+        path, error=MapError, what="map", max_bytes=MAP_WHOLE_READ_MAX_BYTES if whole else None
+    )
 
 
 def _short(text: str) -> str:

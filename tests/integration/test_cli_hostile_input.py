@@ -148,16 +148,16 @@ def corpus_base(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_a_radius_far_larger_than_the_map_plans_in_bounded_time(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    # The clearance loops once walked (2 r / cell)^2 offsets: 4e12 for r = 1e6 m.
+    # The clearance loops once walked (2 r / cell)^2 offsets: 4e8 for r = 1e4 m (the flag's top).
     import time
 
     argv = ["plan", "--map", "builtin:city-block?size=50", "--start", "5,5", "--target", "45,45"]
     start_s = time.perf_counter()
-    code, err = _run([*argv, "--radius", "1e6"], capsys)
+    code, err = _run([*argv, "--radius", "1e4"], capsys)
     assert code in (EXIT_OK, EXIT_BAD_INPUT, 4), err
     assert time.perf_counter() - start_s < 10
     code, err = _run([*argv, "--radius", "1e308"], capsys)
-    assert code == EXIT_BAD_INPUT and "radius_m = 1e+308, expected a finite number within" in err
+    assert code == EXIT_USAGE and "--radius: 1e308 is out of range: expected metres in [0," in err
 
 
 def test_a_path_file_over_the_waypoint_limit_is_refused_by_count(
@@ -203,3 +203,35 @@ def test_a_map_larger_than_the_free_memory_is_one_line_not_a_traceback(tmp_path:
     assert len(lines) == 1 and lines[0].startswith("scoutgcs: error: out of memory ("), lines
     assert "bytes a cell" in lines[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["wide.png"]
+
+
+@pytest.mark.parametrize("flag", ["--via", "--rally"])
+@pytest.mark.parametrize("value", ["1e308,5", "5,1e308", "1e9,5", "nan,5"])
+def test_a_point_far_beyond_any_map_is_one_line(
+    flag: str, value: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["plan", "--map", "builtin:city-block?size=60", "--start", "5,5", "--target", "50,50"]
+    out = tmp_path / "m.plan"
+    code, err = _run([*argv, f"{flag}={value}", "--origin", "47,8,400", "-o", str(out)], capsys)
+    assert code == EXIT_BAD_INPUT and flag in err, err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("value", "needle"),
+    [
+        ("-1,5", "outside the map"),
+        ("59.5,30", "outside the geofence"),
+        ("70,30", "outside the map"),
+    ],
+)
+def test_a_rally_point_outside_the_map_or_the_fence_is_refused(
+    value: str, needle: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["plan", "--map", "builtin:city-block?size=60", "--start", "5,5", "--target", "50,50"]
+    out = tmp_path / "m.plan"
+    code, err = _run([*argv, f"--rally={value}", "--origin", "47,8,400", "-o", str(out)], capsys)
+    assert code == EXIT_BAD_INPUT and needle in err and "--rally" in err, err
+    assert not out.exists()
+    code, err = _run([*argv, "--rally=30,30", "--origin", "47,8,400", "-o", str(out)], capsys)
+    assert code == EXIT_OK and out.exists(), err

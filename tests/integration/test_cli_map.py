@@ -70,7 +70,7 @@ def test_map_info_of_a_saved_map_file(tmp_path: Path, capsys: pytest.CaptureFixt
         ["map", "info", str(DATA / "empty.obj")],
         ["map", "info", "builtin:moon"],
         ["map", "info", "builtin:random?colour=red"],
-        ["map", "info", "builtin:random", "--resolution", "-1"],
+        ["map", "info", "builtin:random?resolution=-1"],
     ],
 )
 def test_bad_map_exits_3_with_exactly_one_stderr_line(

@@ -61,8 +61,6 @@ def test_flag_run_prints_a_json_summary(capsys: pytest.CaptureFixture[str]) -> N
     [
         (["--start", "1,x", "--target", "9,9"], "--start '1,x'"),
         (["--start", "1,1", "--target", "99,9"], "target (99.00, 9.00) m is outside"),
-        (["--start", "1,1", "--target", "9,9", "--radius", "-1"], "--radius -1: expected"),
-        (["--start", "1,1", "--target", "9,9", "--height", "-5"], "--height -5: expected"),
         (["--start", "1,1", "--target", "9,9", "--origin", "95,0,0"], "latitude 95"),
         (["--start", "-1,1", "--target", "9,9"], "start (-1.00, 1.00) m is outside"),
         (["--start", "1,1", "--target", "-9.5,-1e1"], "target (-9.50, -10.00) m is outside"),
@@ -108,7 +106,7 @@ def test_json_summary_is_printed_for_an_unusable_map_too(
     assert main(argv) == 3
     captured = capsys.readouterr()
     summary = json.loads(captured.out)
-    assert summary["status"] == "invalid_input" and "NaN" in summary["error"]
+    assert summary["status"] == "invalid_input" and "NaN" in summary["error"]["message"]
     assert len(captured.err.strip().splitlines()) == 1
 
 

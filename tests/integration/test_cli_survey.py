@@ -212,7 +212,7 @@ def test_a_failed_task_still_prints_its_json_summary(
     out, err = capsys.readouterr()
     summary = json.loads(out)
     assert summary["status"] == status and summary["exit_code"] == code
-    assert summary["error"] in err
+    assert summary["error"]["message"] in err
 
 
 def _flat_utm_grid(tmp_path: Path) -> Path:

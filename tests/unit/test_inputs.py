@@ -105,3 +105,21 @@ def test_show_number_keeps_messages_short() -> None:
     assert show_number(-(10**30)) == "a negative integer of about 30 digits"
     assert show_number(12) == "12" and show_number("x" * 100).endswith("...")
     assert os.linesep not in show_number("a\nb")
+
+
+def test_read_text_file_refuses_a_fifo_without_opening_it(tmp_path: Path) -> None:
+    fifo = tmp_path / "m.plan"
+    os.mkfifo(fifo)  # an open() would block here until a writer came
+    with pytest.raises(MissionFormatError, match=r"is a FIFO \(named pipe\), expected a regular"):
+        read_text_file(fifo, error=MissionFormatError, what="mission")
+
+
+@pytest.mark.parametrize("name", ["city.stl", "b.geojson", "b.osm", "m.npz", "dsm.tif"])
+def test_load_map_refuses_a_fifo(tmp_path: Path, name: str) -> None:
+    from scoutgcs.errors import MapError
+    from scoutgcs.maps import load_map
+
+    fifo = tmp_path / name
+    os.mkfifo(fifo)
+    with pytest.raises(MapError, match="is a FIFO"):
+        load_map(fifo)
