@@ -5,6 +5,11 @@ write leaves the old one untouched. A replaced file keeps its permissions; a new
 0o666 less the umask (not mkstemp's private 0o600). The temporary file is removed on any exception,
 KeyboardInterrupt and (through the CLI's handler) SIGTERM; one left by SIGKILL or a power cut is
 removed by the next write beside it once it is ``STALE_TEMP_AGE_S`` old.
+
+Several files that belong together (a fleet's missions, a task's sorties, a plan's mission and its
+picture) are written inside :func:`all_or_nothing`: each goes to its temporary file as usual, and
+only when every one is written are they all renamed over their targets; a failure on the way
+removes every temporary file, so no target is touched.
 """
 
 from __future__ import annotations
@@ -14,7 +19,9 @@ import re
 import stat
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
 
 from scoutgcs.config import STALE_TEMP_AGE_S
@@ -69,6 +76,56 @@ def remove_stale_temp_files(target: Path, *, now_s: float | None = None) -> list
     return removed
 
 
+_PENDING: ContextVar[list[tuple[Path, Path]] | None] = ContextVar(
+    "scoutgcs_pending_renames", default=None
+)
+"""Inside :func:`all_or_nothing`: (temporary file, target) written and waiting to be renamed."""
+
+
+@contextmanager
+def all_or_nothing(*, error: type[InputError] = InputError) -> Iterator[None]:
+    """Writes inside the block land together or not at all (see the module's docstring).
+
+    A block inside another joins the outer one. If a rename itself fails (the directory vanished
+    between the writes and the renames), the remaining temporary files are removed, so are the
+    targets this block created, and ``error`` names the file.
+    """
+    if _PENDING.get() is not None:
+        yield
+        return
+    pending: list[tuple[Path, Path]] = []
+    token = _PENDING.set(pending)
+    try:
+        yield
+    except BaseException:
+        for tmp, _ in pending:
+            tmp.unlink(missing_ok=True)
+        raise
+    finally:
+        _PENDING.reset(token)
+    _rename_all(pending, error)
+
+
+def _rename_all(pending: list[tuple[Path, Path]], error: type[InputError]) -> None:
+    created: list[Path] = []
+    for k, (tmp, target) in enumerate(pending):
+        existed = os.path.lexists(target)
+        try:
+            os.replace(tmp, target)
+        except OSError as exc:
+            for later, _ in pending[k:]:
+                later.unlink(missing_ok=True)
+            for path in created:
+                path.unlink(missing_ok=True)
+            raise error(f"{target}: cannot write ({exc.strerror})") from None
+        except BaseException:
+            for later, _ in pending[k:]:
+                later.unlink(missing_ok=True)
+            raise
+        if not existed:
+            created.append(target)
+
+
 def write_atomically(
     path: str | os.PathLike[str],
     write: Callable[[Path], None],
@@ -94,7 +151,11 @@ def write_atomically(
     try:
         write(tmp)
         os.chmod(tmp, _file_mode(target))
-        os.replace(tmp, target)
+        pending = _PENDING.get()
+        if pending is not None:  # renamed with the rest when the batch ends
+            pending.append((tmp, target))
+        else:
+            os.replace(tmp, target)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
         raise error(f"{path}: cannot write ({exc.strerror})") from None

@@ -379,6 +379,31 @@ TRANSIT_TIGHT_WINDOW_FACTOR = 0.25
 """With the exact default planner a transit is first planned in this tighter window; its length
 L proves it shortest when the ellipse of paths no longer than L (foci at the ends) lies inside,
 and otherwise bounds the window cut to that ellipse."""
+SURVEY_MIN_LANE_SPACING_M = 1.0
+"""Closest lanes a survey lays: finer needs a camera no drone flies (a 70 deg lens at 1.4 m)."""
+SURVEY_MIN_TRIGGER_M = 0.5
+"""Closest pictures along a lane: the floor of the trigger distance (below it a camera at 5 m/s
+would need 10 pictures a second)."""
+SURVEY_MAX_LANE_M = 600_000.0
+"""Most lane metres one survey job lays (600 km: a 4 km x 4 km area at 35 m with the default
+camera, about 30 s to plan); more is refused before the lanes are laid, which alone took minutes
+for 4,000 km."""
+SURVEY_MAX_ROWS = 5_000
+"""Most lane rows across the area (each row is laid and cut around obstacles at every candidate
+angle)."""
+SURVEY_MAX_CAPTURES = 20_000
+"""Most hover capture points in one survey job (each is a stop the route is planned through)."""
+SITES_MAX = 300
+"""Most sites one ``--visit`` job takes: one distance field per site, then an order over all
+of them (about 12 s of CPU at 300 sites on an open 1 km map); refused at once beyond it."""
+SIZING_FLIGHT_SHARE = 0.9
+"""A flight whose straight-line length is over this share of what one altitude profile holds is
+refused before it is planned: detours around obstacles and the samples at every vertex add up to
+the rest (a 4 km city survey: 496 km in straight lines, 512,236 samples as flown)."""
+MISSION_ITEMS_PER_LANE = 4
+"""Fewest mission items a surveyed lane needs: its two waypoints and the camera on and off."""
+MISSION_ITEMS_FIXED = 3
+"""Items every task mission has besides its work: take-off, speed, land or return."""
 SITES_EXACT_MAX = 10
 """Up to this many sites the best order is exact (Held-Karp); beyond it 2-opt and Or-opt."""
 SITES_FIELD_CELLS = 40_000

@@ -13,6 +13,7 @@ exit code::
     │   ├── UnreachableError        the target cannot be reached from the start
     │   ├── AltitudeInfeasibleError the altitude constraints cannot all hold on some leg
     │   ├── VerificationError       a plan failed the final collision check
+    │   ├── DeadlineError           planning ran past --timeout
     │   └── MissionLimitError       a mission over the autopilot's item limits (exit 3)
     └── LinkError                   the vehicle link failed (exit 5)
         ├── ConnectionFailed        bad URL, port in use, no heartbeat
@@ -96,3 +97,7 @@ class ConnectionFailed(LinkError):
 
 class TransferFailed(LinkError):
     """A mission transfer did not complete; the message is the diagnosis."""
+
+
+class DeadlineError(PlanningError):
+    """Planning ran past the command's ``--timeout`` (exit 4: no plan within the time given)."""

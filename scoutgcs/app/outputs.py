@@ -454,6 +454,7 @@ def write_plan_outputs(
     ``origin``); ``.png`` the picture (``picture`` builds it, by default from ``planned`` alone).
     """
     from scoutgcs.app.pathfile import PathFile, PathSettings, write_path_json
+    from scoutgcs.atomic import all_or_nothing
     from scoutgcs.mission.formats import dropped_lists, format_for, write_mission
 
     paths = [Path(o) for o in outputs]
@@ -463,36 +464,37 @@ def write_plan_outputs(
     if origin is not None and any(p.suffix.lower() in MISSION_SUFFIXES for p in paths):
         mission, notes = mission_for_plan(planned, origin, mission_settings or MissionSettings())
         warnings.extend(f"geofence: {n}" for n in notes)
-    for p in paths:
-        suffix = p.suffix.lower()
-        if suffix == PATH_SUFFIX:
-            write_path_json(
-                p,
-                PathFile(
-                    planned.path3d.points_m,
-                    planned.start_m,
-                    planned.target_m,
-                    origin,
-                    dict(planned.metrics),
-                    # A map built in memory has no source to reload it from.
-                    map_ref_for(p, planned.map) if planned.map.source else None,
-                    PathSettings.from_settings(planned.vehicle, planned.settings),
-                ),
-            )
-        elif suffix == PICTURE_SUFFIX:
-            from scoutgcs.app.render import render_plan
+    with all_or_nothing():  # every output lands, or none does
+        for p in paths:
+            suffix = p.suffix.lower()
+            if suffix == PATH_SUFFIX:
+                write_path_json(
+                    p,
+                    PathFile(
+                        planned.path3d.points_m,
+                        planned.start_m,
+                        planned.target_m,
+                        origin,
+                        dict(planned.metrics),
+                        # A map built in memory has no source to reload it from.
+                        map_ref_for(p, planned.map) if planned.map.source else None,
+                        PathSettings.from_settings(planned.vehicle, planned.settings),
+                    ),
+                )
+            elif suffix == PICTURE_SUFFIX:
+                from scoutgcs.app.render import render_plan
 
-            drawn = (
-                picture()
-                if picture is not None
-                else plan_picture(planned, mission_settings=mission_settings)
-            )
-            render_plan(drawn, p)
-        else:
-            assert mission is not None
-            write_mission(p, mission)
-            dropped = dropped_lists(p, mission)
-            if dropped:
-                kind = format_for(p).SUFFIXES[0]
-                warnings.append(f"{p}: {kind} files cannot hold the {' and '.join(dropped)}")
+                drawn = (
+                    picture()
+                    if picture is not None
+                    else plan_picture(planned, mission_settings=mission_settings)
+                )
+                render_plan(drawn, p)
+            else:
+                assert mission is not None
+                write_mission(p, mission)
+                dropped = dropped_lists(p, mission)
+                if dropped:
+                    kind = format_for(p).SUFFIXES[0]
+                    warnings.append(f"{p}: {kind} files cannot hold the {' and '.join(dropped)}")
     return PlanWriteResult(tuple(paths), mission, tuple(warnings))

@@ -51,11 +51,33 @@ def plan_survey_job(
     settings: PlannerSettings,
     vehicles: int = 1,
     endurance: Endurance | None = None,
+    item_limit: int | None = None,
+    autopilot: str = "ardupilot",
 ) -> SurveyJob:
-    """Lay the lanes, share them over ``vehicles`` and cut each share into sorties."""
+    """Lay the lanes, share them over ``vehicles`` and cut each share into sorties.
+
+    With ``item_limit`` (the mission list the outputs must fit), the laid lanes are counted
+    against it before any flight is planned.
+    """
+    from scoutgcs.tasks.sizing import check_flight_length, check_survey_items
+
     t0 = time.perf_counter()
     survey = lay_survey(m, request, vehicle=vehicle, settings=settings)
     endurance = endurance or Endurance()
+    check_survey_items(
+        len(survey.order),
+        vehicles=vehicles,
+        split=endurance.limited,
+        item_limit=item_limit,
+        autopilot=autopilot,
+    )
+    check_flight_length(  # lanes, hops and the way out and back in straight lines
+        survey.piece_cost_m(request.start_m)(0, len(survey.order)),
+        vehicles=vehicles,
+        split=endurance.limited,
+        sample_spacing_m=settings.sample_spacing_m,
+        what="survey",
+    )
     cost_m = survey.piece_cost_m(request.start_m)
     hover = request.capture == "hover"
 

@@ -64,6 +64,7 @@ def write_task_outputs(
     )
     from scoutgcs.app.pathfile import PathFile, PathSettings, write_path_json
     from scoutgcs.app.task_mission import task_mission
+    from scoutgcs.atomic import all_or_nothing
     from scoutgcs.mission.formats import dropped_lists, write_mission
 
     paths = [Path(o) for o in outputs]
@@ -84,37 +85,38 @@ def write_task_outputs(
             )
             warnings.extend(f"geofence: {n}" for n in notes if f"geofence: {n}" not in warnings)
         missions.append(mission)
-    written: list[Path] = []
-    for p in paths:
-        suffix = p.suffix.lower()
-        if suffix == PICTURE_SUFFIX:
-            from scoutgcs.app.render_tasks import render_task
+    with all_or_nothing():  # every output lands, or none does
+        written: list[Path] = []
+        for p in paths:
+            suffix = p.suffix.lower()
+            if suffix == PICTURE_SUFFIX:
+                from scoutgcs.app.render_tasks import render_task
 
-            written.append(render_task(picture(), p))
-            continue
-        for flight, mission in zip(flights, missions, strict=True):
-            out = flight_path(p, flight, several)
-            if suffix == PATH_SUFFIX:
-                pts = flight.path3d.points_m
-                write_path_json(
-                    out,
-                    PathFile(
-                        pts,
-                        tuple(float(v) for v in pts[0]),  # type: ignore[arg-type]
-                        tuple(float(v) for v in pts[-1]),  # type: ignore[arg-type]
-                        origin,
-                        dict(flight.metrics),
-                        map_ref_for(out, obstacle_map) if obstacle_map.source else None,
-                        PathSettings.from_settings(vehicle, settings),
-                    ),
-                )
-            else:
-                assert mission is not None
-                write_mission(out, mission)
-                dropped = dropped_lists(out, mission)
-                if dropped:
-                    warnings.append(
-                        f"{out}: {suffix} files cannot hold the {' and '.join(dropped)}"
+                written.append(render_task(picture(), p))
+                continue
+            for flight, mission in zip(flights, missions, strict=True):
+                out = flight_path(p, flight, several)
+                if suffix == PATH_SUFFIX:
+                    pts = flight.path3d.points_m
+                    write_path_json(
+                        out,
+                        PathFile(
+                            pts,
+                            tuple(float(v) for v in pts[0]),  # type: ignore[arg-type]
+                            tuple(float(v) for v in pts[-1]),  # type: ignore[arg-type]
+                            origin,
+                            dict(flight.metrics),
+                            map_ref_for(out, obstacle_map) if obstacle_map.source else None,
+                            PathSettings.from_settings(vehicle, settings),
+                        ),
                     )
-            written.append(out)
+                else:
+                    assert mission is not None
+                    write_mission(out, mission)
+                    dropped = dropped_lists(out, mission)
+                    if dropped:
+                        warnings.append(
+                            f"{out}: {suffix} files cannot hold the {' and '.join(dropped)}"
+                        )
+                written.append(out)
     return written, warnings

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import TypeVar
 
 from scoutgcs.config import MissionSettings, PlannerSettings
+from scoutgcs.deadline import check_deadline
 
 T = TypeVar("T")
 
@@ -76,6 +77,7 @@ def share_and_split(
     shares = fleet_shares(n_units, vehicles, cost_m)
     heights = fleet_heights_m(settings.scout_height_m, len(shares))
     for v, ((lo, hi), height_m) in enumerate(zip(shares, heights, strict=True)):
+        check_deadline("planning the flights of a fleet")
         own = dataclasses.replace(settings, scout_height_m=height_m)
 
         def run(i: int, j: int, lo: int = lo, hi: int = hi, own: PlannerSettings = own) -> T:

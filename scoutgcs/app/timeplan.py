@@ -47,6 +47,7 @@ from scoutgcs.config import (
     PlannerSettings,
     VehicleLimits,
 )
+from scoutgcs.deadline import check_deadline
 from scoutgcs.errors import AltitudeInfeasibleError, PlanningError, VerificationError
 from scoutgcs.planning.decide3d import (
     TimeModel,
@@ -203,6 +204,7 @@ def search_candidates(
     tried: list[Tried] = []
     best_s = math.inf
     for cand in order:
+        check_deadline("planning the flight-time candidates")
         key = (cand.under, cand.level_m)
         floor_s = cand.bound_s
         known = horizontals.get(key)

@@ -296,12 +296,16 @@ def _handle_sigterm() -> Any:
 
 
 def _run_command(args: argparse.Namespace) -> int:
-    if args.max_cells == MAX_MAP_CELLS:  # the default: no need to import the map package
-        return int(args.func(args) or 0)
-    from scoutgcs.maps.budget import map_cell_budget
+    from scoutgcs.deadline import planning_deadline
 
-    with map_cell_budget(args.max_cells):
-        return int(args.func(args) or 0)
+    timeout_s = args.timeout if getattr(args, "planning_deadline", False) else None
+    with planning_deadline(timeout_s):
+        if args.max_cells == MAX_MAP_CELLS:  # the default: no need to import the map package
+            return int(args.func(args) or 0)
+        from scoutgcs.maps.budget import map_cell_budget
+
+        with map_cell_budget(args.max_cells):
+            return int(args.func(args) or 0)
 
 
 def _print_warnings(caught: Sequence[warnings.WarningMessage]) -> None:

@@ -212,6 +212,9 @@ def register(subparsers: Any) -> None:
     from scoutgcs.cli.sites_plan import add_site_flags
 
     add_site_flags(p)
+    from scoutgcs.cli.task_flags import add_timeout_flag
+
+    add_timeout_flag(p)
     p.set_defaults(func=_plan)
 
 

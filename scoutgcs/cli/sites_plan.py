@@ -70,6 +70,16 @@ def plan_sites(args: argparse.Namespace) -> int:
     target = parse_point(args.target, "--target", coords, origin) if args.target else None
     sites = parse_sites(args.visit, coords, origin)
     action = SiteAction.parse(args.at_site) if args.at_site else SiteAction()
+    from scoutgcs.tasks.sizing import check_sites_size
+
+    check_sites_size(  # before any distance field: one per site
+        len(sites),
+        items_per_site=1 + int(action.photo),
+        vehicles=args.vehicles,
+        split=endurance.limited,
+        item_limit=task_flags.mission_item_limit(args, mission),
+        autopilot=mission.autopilot,
+    )
     job = plan_sites_job(
         m,
         start,

@@ -73,6 +73,7 @@ def register(subparsers: Any) -> None:
     )
     task_flags.add_vehicle_flags(p)
     task_flags.add_mission_flags(p)
+    task_flags.add_timeout_flag(p)
     p.set_defaults(func=_survey)
 
 
@@ -132,6 +133,7 @@ def _survey(args: argparse.Namespace) -> int:
         lane_angle_deg=_angle(args.lane_angle),
         capture=args.capture,
     )
+    _check_size(args, m, request, planner, mission, endurance.limited)
     job = plan_survey_job(
         m,
         request,
@@ -139,6 +141,8 @@ def _survey(args: argparse.Namespace) -> int:
         settings=planner,
         vehicles=args.vehicles,
         endurance=endurance,
+        item_limit=task_flags.mission_item_limit(args, mission),
+        autopilot=mission.autopilot,
     )
     mission = task_flags.sortie_mission_settings(
         mission, args.end, [job.sorties_of(v) for v in range(job.vehicles)]
@@ -160,6 +164,30 @@ def _survey(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(_summary(job, endurance, [str(p) for p in written])))
     return 0
+
+
+def _check_size(
+    args: argparse.Namespace, m: Any, request: Any, planner: Any, mission: Any, split: bool
+) -> None:
+    """The job's size from the request alone, refused at once when over a budget."""
+    from scoutgcs.tasks.camera import lane_spacing_m, trigger_distance_m
+    from scoutgcs.tasks.sizing import check_survey_items, check_survey_size, survey_size
+
+    height_m = planner.scout_height_m
+    size = survey_size(
+        request.area,
+        m.grid,
+        lane_spacing_m(request.camera, height_m, request.side_overlap),
+        trigger_distance_m(request.camera, height_m, request.front_overlap),
+    )
+    check_survey_size(size, hover=request.capture == "hover")
+    check_survey_items(
+        size.rows,
+        vehicles=args.vehicles,
+        split=split,
+        item_limit=task_flags.mission_item_limit(args, mission),
+        autopilot=mission.autopilot,
+    )
 
 
 def _summary(job: Any, endurance: Any, written: list[str]) -> dict[str, Any]:

@@ -142,3 +142,27 @@ def sortie_mission_settings(
     if end_flag is None and max(sorties_per_vehicle, default=1) > 1:
         return dataclasses.replace(base, end="rtl")
     return base
+
+
+def mission_item_limit(args: argparse.Namespace, mission: MissionSettings) -> int | None:
+    """The mission list limit the outputs must fit (None when no mission file is asked for)."""
+    from pathlib import Path
+
+    from scoutgcs.app.outputs import MISSION_SUFFIXES
+    from scoutgcs.mission.items import ITEM_LIMITS, Autopilot, MissionType
+
+    if not any(Path(o).suffix.lower() in MISSION_SUFFIXES for o in outputs(args)):
+        return None
+    return ITEM_LIMITS[Autopilot[mission.autopilot.upper()]][MissionType.MISSION]
+
+
+def add_timeout_flag(p: Any) -> None:
+    """``--timeout S``: a wall-clock bound on planning, checked between stages and in the
+    planner's loops; past it the command ends with exit 4 and one line."""
+    p.add_argument(
+        "--timeout",
+        type=float,
+        metavar="S",
+        help="give up planning after S seconds of wall-clock time (default: no limit)",
+    )
+    p.set_defaults(planning_deadline=True)

@@ -21,6 +21,7 @@ from shapely.geometry import LineString, Polygon, box
 from shapely.geometry.base import BaseGeometry
 
 from scoutgcs.config import SURVEY_ANGLE_SHORTLIST, SURVEY_MIN_LANE_M, SURVEY_SAMPLES_PER_CELL
+from scoutgcs.deadline import check_deadline
 from scoutgcs.errors import InputError
 from scoutgcs.planning.geometry import segments_free
 from scoutgcs.trajectory import FloatArray, GridSpec
@@ -142,6 +143,7 @@ def lay_lanes(
     u_lo, u_hi = float(u.min()) - 1.0, float(u.max()) + 1.0
     pieces: list[tuple[int, FloatArray, FloatArray]] = []
     for row in range(n_rows):
+        check_deadline("laying lane rows")
         offset = first + row * spacing_m
         line = LineString([offset * across + u_lo * along, offset * across + u_hi * along])
         for part in _lines(region.intersection(line)):

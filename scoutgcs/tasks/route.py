@@ -30,6 +30,7 @@ from scoutgcs.config import (
     PlannerSettings,
     VehicleLimits,
 )
+from scoutgcs.deadline import check_deadline
 from scoutgcs.errors import InvalidEndpointError, PlanningError, VerificationError
 from scoutgcs.trajectory import FloatArray, GridSpec, Path2D, Path3D, cumulative_distance_m
 
@@ -130,6 +131,7 @@ def join_stops(
     transit_count = 0
     started = time.perf_counter()
     for i in range(len(stops) - 1):
+        check_deadline("joining the stops of a route")
         a, b = stops[i], stops[i + 1]
         if math.dist(a, b) == 0:
             continue

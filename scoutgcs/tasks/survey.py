@@ -32,6 +32,7 @@ from scoutgcs.tasks.camera import Camera, lane_spacing_m, trigger_distance_m
 from scoutgcs.tasks.coverage import CoverageReport, coverage_report, swaths
 from scoutgcs.tasks.lanes import Lane, LaneLayout, fewest_turns_layout, lane_region, lay_lanes
 from scoutgcs.tasks.route import Route, join_stops
+from scoutgcs.tasks.sizing import check_survey_size, survey_size
 from scoutgcs.trajectory import GridSpec
 
 if TYPE_CHECKING:
@@ -133,6 +134,8 @@ def lay_survey(
     height_m = settings.scout_height_m
     spacing_m = lane_spacing_m(request.camera, height_m, request.side_overlap)
     trigger_m = trigger_distance_m(request.camera, height_m, request.front_overlap)
+    size = survey_size(request.area, m.grid, spacing_m, trigger_m)
+    check_survey_size(size, hover=request.capture == "hover")  # before any lane is laid
     raw, blocked = blocked_footprint(m, vehicle, settings)
     margin_m = max(TASK_EDGE_MARGIN_M, vehicle.radius_m)
     region = lane_region(request.area, m.grid, margin_m)

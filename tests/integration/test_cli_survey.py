@@ -252,3 +252,30 @@ def test_a_georeferenced_map_places_wgs84_input_and_the_mission_itself(tmp_path:
     assert (
         main([*argv, "--start", latlon(20, 20), "--origin", ORIGIN]) == 3
     )  # the map places itself
+
+
+def test_sorties_whose_last_file_cannot_be_written_leave_no_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """All or nothing: with the last sortie's name taken by a directory, no sortie is written."""
+    out = tmp_path / "s.plan"
+    argv = [
+        *(
+            "survey",
+            "--map",
+            "builtin:city-block?size=300",
+            "--area",
+            "20,20;280,20;280,280;20,280",
+        ),
+        *("--start", "5,5", "--origin", "47.39,8.54,488", "--max-flight-time", "300"),
+    ]
+    assert main([*argv, "--json", "-o", str(out)]) == 0
+    count = len(json.loads(capsys.readouterr().out)["flights"])
+    assert count > 1
+    written = sorted(p.name for p in tmp_path.iterdir())
+    for name in written:
+        (tmp_path / name).unlink()
+    (tmp_path / f"s-{count}.plan").mkdir()
+    assert main([*argv, "-o", str(out)]) == 3
+    assert f"s-{count}.plan" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"s-{count}.plan"]

@@ -89,3 +89,45 @@ def test_only_names_of_our_own_pattern_are_ever_removed(tmp_path: Path) -> None:
     (tmp_path / ".m.plan.ab12_XYZ.tmp.plan").mkdir()
     assert remove_stale_temp_files(out, now_s=time.time() + 3600) == []
     assert len(os.listdir(tmp_path)) == len(keep) + 1
+
+
+def test_writes_in_a_batch_land_together_when_all_succeed(tmp_path: Path) -> None:
+    from scoutgcs.atomic import all_or_nothing
+
+    old = tmp_path / "a.plan"
+    old.write_text("old")
+    with all_or_nothing():
+        write_text_atomic(old, "new a")
+        write_text_atomic(tmp_path / "b.plan", "new b")
+        assert old.read_text() == "old" and not (tmp_path / "b.plan").exists()  # not yet
+    assert old.read_text() == "new a" and (tmp_path / "b.plan").read_text() == "new b"
+    assert _ours(tmp_path) == []
+
+
+def test_a_failure_in_a_batch_leaves_every_target_untouched(tmp_path: Path) -> None:
+    import pytest
+
+    from scoutgcs.atomic import all_or_nothing
+    from scoutgcs.errors import InputError
+
+    old = tmp_path / "a.plan"
+    old.write_text("old")
+    with pytest.raises(InputError, match="missing"), all_or_nothing():
+        write_text_atomic(old, "new a")
+        write_text_atomic(tmp_path / "b.plan", "new b")
+        write_text_atomic(tmp_path / "missing" / "c.plan", "never")
+    assert old.read_text() == "old" and not (tmp_path / "b.plan").exists()
+    assert _ours(tmp_path) == []
+
+
+def test_a_rename_that_fails_in_a_batch_removes_what_the_batch_created(tmp_path: Path) -> None:
+    import pytest
+
+    from scoutgcs.atomic import all_or_nothing
+    from scoutgcs.errors import InputError
+
+    (tmp_path / "z.plan").mkdir()  # the last rename meets a directory
+    with pytest.raises(InputError, match=r"z\.plan: cannot write"), all_or_nothing():
+        write_text_atomic(tmp_path / "a.plan", "a")
+        write_text_atomic(tmp_path / "z.plan", "z")
+    assert sorted(os.listdir(tmp_path)) == ["z.plan"]

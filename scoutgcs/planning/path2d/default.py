@@ -66,6 +66,7 @@ from scoutgcs.config import (
     DEFAULT_SKIP_WINDOW,
     EXACT_MAX_CANDIDATES,
 )
+from scoutgcs.deadline import check_deadline
 from scoutgcs.planning.geometry import segments_free
 from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatus
 from scoutgcs.planning.path2d.endpoints import check_endpoints
@@ -417,6 +418,7 @@ class DefaultPlanner:
         pieces: list[FloatArray] = [np.asarray([stops[0]], dtype=np.float64)]
         fixed_parts: list[BoolArray] = [np.array([True])]
         for leg in range(len(stops) - 1):
+            check_deadline("planning a leg")
             a_cell, b_cell = stop_cells[leg], stop_cells[leg + 1]
             label = labels[a_cell[0], a_cell[1]]
             if labels[b_cell[0], b_cell[1]] != label:

@@ -28,6 +28,7 @@ from scoutgcs.config import (
     SEED_TARGET_WEIGHT_MIN,
     SEED_VIA_SPACING_CELLS,
 )
+from scoutgcs.deadline import check_deadline
 from scoutgcs.planning.geometry import segments_free
 from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatus
 from scoutgcs.planning.path2d.endpoints import check_endpoints, check_reachable
@@ -181,6 +182,7 @@ class SeedPlanner:
         best_m = float(np.linalg.norm(goal - start))
         since_best = 0
         for _ in range(budget):
+            check_deadline("stepping the seed method")
             prev = points[-1]
             dist_m = float(np.linalg.norm(goal - prev))
             if dist_m <= step_m:

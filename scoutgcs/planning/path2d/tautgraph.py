@@ -47,6 +47,7 @@ from scoutgcs.config import (
     EXACT_CORNER_OFFSET_M,
     EXACT_TOL_M,
 )
+from scoutgcs.deadline import check_deadline
 from scoutgcs.planning.geometry import touch_events
 from scoutgcs.planning.path2d.sight import sight_lines
 from scoutgcs.trajectory import FloatArray, GridSpec, IntArray
@@ -346,6 +347,7 @@ def _visible_pairs(
     alive = np.arange(len(keys))
     slot = 0
     while len(alive):
+        check_deadline("searching the taut graph")
         kk = k[alive]
         has = lengths[kk] > slot
         alive, kk = alive[has], kk[has]
