@@ -655,6 +655,9 @@ def build_corpus(base: BaseFiles, seed: int = 0) -> list[Case]:
     cases += _toml_cases(base.scenario, rng_for("scenario"), 3)
     cases += _map_cases()
     cases += _cli_cases()
+    from hostile_inputs.files_and_flags import file_and_flag_cases  # it builds on this module
+
+    cases += file_and_flag_cases(base)
     cases += _path_specials(base.path_json)
     cases += _geojson_specials(base.geojson)
     cases += _mavproxy_text_cases()

@@ -235,3 +235,36 @@ def test_a_rally_point_outside_the_map_or_the_fence_is_refused(
     assert not out.exists()
     code, err = _run([*argv, "--rally=30,30", "--origin", "47,8,400", "-o", str(out)], capsys)
     assert code == EXIT_OK and out.exists(), err
+
+
+def test_hostile_files_and_flag_values_end_in_one_line_and_harm_no_input(
+    corpus: list[Case],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Every case of the files and flags families (FIFOs, devices, an output over its input,
+    wrong encodings, each numeric flag at nan, inf, 1e308, 1e-9), in-process."""
+    import time
+
+    ours = [c for c in corpus if c.reader in ("files", "flags")]
+    assert len(ours) >= 150
+    failures = []
+    for index, case in enumerate(ours):
+        where = tmp_path / f"case{index}"
+        case.materialise(where)
+        before = {p.name: p.read_bytes() for p in where.iterdir() if p.is_file()}
+        monkeypatch.chdir(where)
+        start_s = time.perf_counter()
+        code = main(list(case.argv))
+        seconds = time.perf_counter() - start_s
+        lines = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+        after = {name: (where / name).read_bytes() for name in before}
+        if (
+            code not in (0, 2, 3, 4)
+            or (code and len(lines) != 1)
+            or after != before
+            or seconds > 10.0
+        ):
+            failures.append(f"{case.name}: exit {code} in {seconds:.1f} s, {lines[:3]}")
+    assert failures == []
