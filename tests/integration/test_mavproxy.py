@@ -13,6 +13,7 @@ from __future__ import annotations
 import re
 import shutil
 import socket
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -25,11 +26,11 @@ from scoutgcs.mission.formats import read_mission
 from scoutgcs.mission.items import MissionItem, MissionType
 from sitl_fakes.autopilot import FakeAutopilot
 
-pytestmark = [
-    pytest.mark.mavproxy,
-    pytest.mark.timeout(90),
-    pytest.mark.skipif(shutil.which("mavproxy.py") is None, reason="MAVProxy is not installed"),
-]
+pytestmark = [pytest.mark.mavproxy, pytest.mark.timeout(90)]
+
+# MAVProxy is in the test extra: its script sits beside this interpreter even when that folder is
+# not on PATH (a venv's python run by its full name). Missing, the tests fail: a broken install.
+MAVPROXY = shutil.which("mavproxy.py") or str(Path(sys.executable).with_name("mavproxy.py"))
 
 FIELD = Path(__file__).resolve().parents[1] / "data" / "field"
 MAVPROXY_SYSID = 250
@@ -46,7 +47,7 @@ class MavProxy:
         args += ["--default-modules", "wp,fence,rally", "--state-basedir", str(workdir)]
         args += ["--streamrate", "-1", *extra]
         self.child = pexpect.spawn(
-            "mavproxy.py", args, cwd=str(workdir), encoding="utf-8", timeout=PROMPT_WAIT_S
+            MAVPROXY, args, cwd=str(workdir), encoding="utf-8", timeout=PROMPT_WAIT_S
         )
         self.child.expect(r"online system \d+")
 
