@@ -97,6 +97,10 @@ def plan_outcome(
 
     validate_settings(vehicle, settings, "settings")
     t0 = time.perf_counter()
+    if not isinstance(map_or_source, ObstacleMap):  # before any loader, georeferenced or not
+        from scoutgcs.maps.registry import check_map_source
+
+        check_map_source(map_or_source)
     opts = terrain or TerrainOptions()
     if (
         opts.coords == "local"

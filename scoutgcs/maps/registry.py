@@ -7,6 +7,7 @@ source touches only its own file (the trimesh ``exchange`` pattern).
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -125,6 +126,25 @@ def load_map(source: str | Path, *, resolution_m: float | None = None) -> Obstac
         )
     _check_map_file(path)
     return loader(path, resolution_m)
+
+
+def check_map_source(source: str | Path) -> None:
+    """For a map source naming a file: a regular file within the size limit for its kind.
+
+    For the loaders outside this registry too (georeferenced maps are routed, not loaded here):
+    called before anything opens the file. Scheme sources and missing files are left to them.
+    """
+    text = str(source)
+    scheme, sep, _rest = text.partition(":")
+    if sep and scheme in _SCHEME_LOADERS and not isinstance(source, Path):
+        return
+    path = Path(split_options(text)[0]) if not isinstance(source, Path) else source
+    try:
+        exists = os.path.lexists(path)
+    except (OSError, ValueError):
+        return
+    if exists and not path.is_dir():
+        _check_map_file(path)
 
 
 def _check_map_file(path: Path) -> None:

@@ -15,6 +15,8 @@ from scoutgcs.errors import EXIT_BAD_INPUT
 CITY = "builtin:city-block?size=100"
 PLAN = ["plan", "--map", CITY, "--start", "5,5", "--target", "90,90", "--cost", "length"]
 FIFO_WAIT_LIMIT_S = 5.0
+AT_ONCE_S = 10.0
+"""Imports and the parse on a busy machine; reading the file whole would take far longer."""
 
 
 def _one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
@@ -53,15 +55,24 @@ def test_a_character_device_is_no_mission(capsys: pytest.CaptureFixture[str]) ->
     assert "character device" in _one_error_line(capsys)
 
 
+@pytest.mark.parametrize(
+    ("name", "argv"),
+    [
+        ("huge.geojson", ["map", "info", "{}"]),
+        ("huge.geojson", ["plan", "--map", "{}", "--start", "5,5", "--target", "9,9"]),
+        ("huge.osm", ["plan", "--map", "{}", "--start", "5,5", "--target", "9,9"]),
+        ("huge.stl", ["survey", "--map", "{}", "--area", "1,1;5,1;5,5", "--start", "1,1"]),
+    ],
+)
 def test_a_whole_read_map_over_the_size_limit_is_refused_unread(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, name: str, argv: list[str], capsys: pytest.CaptureFixture[str]
 ) -> None:
-    big = tmp_path / "huge.geojson"
+    big = tmp_path / name
     with open(big, "wb") as handle:  # sparse: no disk used, nothing worth reading
         handle.truncate(MAP_WHOLE_READ_MAX_BYTES + 1)
     start_s = time.perf_counter()
-    assert main(["map", "info", str(big)]) == EXIT_BAD_INPUT
-    assert time.perf_counter() - start_s < 2.0
+    assert main([str(big) if a == "{}" else a for a in argv]) == EXIT_BAD_INPUT
+    assert time.perf_counter() - start_s < AT_ONCE_S
     assert f"{MAP_WHOLE_READ_MAX_BYTES:,}-byte limit" in _one_error_line(capsys)
 
 
@@ -110,3 +121,17 @@ def test_survey_refuses_to_write_over_its_area(
     assert main(argv) == EXIT_BAD_INPUT
     assert "is the same file as the input --area" in _one_error_line(capsys)
     assert area.read_bytes() == before
+
+
+def test_a_scenario_naming_a_fifo_map_is_refused_at_once(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    os.mkfifo(tmp_path / "city.osm")
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(
+        '[map]\nsource = "city.osm"\n[start]\nx = 1\ny = 1\n[target]\nx = 2\ny = 2\n'
+    )
+    start_s = time.perf_counter()
+    assert main(["plan", str(scenario)]) == EXIT_BAD_INPUT
+    assert time.perf_counter() - start_s < FIFO_WAIT_LIMIT_S
+    assert "FIFO" in _one_error_line(capsys)
