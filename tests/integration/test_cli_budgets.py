@@ -76,15 +76,17 @@ def test_a_survey_over_the_item_list_is_refused_before_it_is_flown(
 
 
 def test_one_flight_too_long_for_an_altitude_profile_names_the_sortie_flags(
-    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    area = "10,10;3990,10;3990,3990;10,3990"
-    argv = ["survey", "--map", "builtin:city-block?size=4000&resolution=8", "--area", area]
-    start_s = time.perf_counter()
-    assert main([*argv, "--start", "5,5", "--height", "60"]) == EXIT_BAD_INPUT
-    assert time.perf_counter() - start_s < 30.0  # the lanes are laid; nothing is flown
-    err = capsys.readouterr().err
-    assert "in one flight" in err and "--max-flight-time or --max-distance" in err
+    # An open 1.7 km square at 10 m height: 300 lanes 5.6 m apart, 507 km in straight lines.
+    import numpy as np
+
+    open_map = tmp_path / "open.npz"
+    np.savez(open_map, occupancy=np.zeros((170, 170)), resolution_m=10.0)
+    area = "10,10;1690,10;1690,1690;10,1690"
+    argv = ["survey", "--map", str(open_map), "--area", area, "--start", "5,5", "--height", "10"]
+    err = _refused([*argv, "--lane-angle", "0"], EXIT_BAD_INPUT, capsys)
+    assert "507 km in one flight" in err and "--max-flight-time or --max-distance" in err
 
 
 def _sites(count: int) -> list[str]:
