@@ -25,7 +25,7 @@ from typing import Any
 
 from scoutgcs import __version__
 from scoutgcs.config import MAP_BYTES_PER_CELL, MAX_CELLS_FLAG, MAX_MAP_CELLS
-from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_USAGE, ScoutError
+from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_LINK, EXIT_USAGE, ScoutError
 
 # One module per subcommand (scoutgcs/cli/<name>.py), in the order --help lists them.
 COMMAND_MODULES: list[str] = [
@@ -222,7 +222,12 @@ class _Watched:
         return getattr(self._stream, name)
 
 
-_STATUS_BY_CODE = {EXIT_USAGE: "usage_error", EXIT_BAD_INPUT: "invalid_input", 4: "infeasible"}
+_STATUS_BY_CODE = {
+    EXIT_USAGE: "usage_error",
+    EXIT_BAD_INPUT: "invalid_input",
+    EXIT_INFEASIBLE: "infeasible",
+    EXIT_LINK: "link_failed",
+}
 
 
 def _print_json_error(stdout: _Watched, code: int, message: str) -> None:
@@ -230,7 +235,7 @@ def _print_json_error(stdout: _Watched, code: int, message: str) -> None:
     the command already printed its summary there."""
     if stdout.written:
         return
-    status = _STATUS_BY_CODE.get(code, "link_failed" if code == 5 else "failed")
+    status = _STATUS_BY_CODE.get(code, "failed")
     document = {"status": status, "exit_code": code, "error": {"code": code, "message": message}}
     try:
         print(json.dumps(document, allow_nan=False), file=stdout)
