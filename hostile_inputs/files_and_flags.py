@@ -172,6 +172,26 @@ def numeric_flag_cases() -> Iterator[Case]:
             yield Case(f"flags:{argv[0]}:{flag}={value}", "flags", (*argv, f"{flag}={value}"))
 
 
+def simulator_flag_cases() -> Iterator[Case]:
+    """The simulators' numeric flags (checked by their commands, exit 3) at the same values, each
+    run for a moment on an ephemeral port."""
+    fake = ("fake-autopilot", "--listen", "udpin:127.0.0.1:0", "--quiet", "--duration", "0.05")
+    proxy = (
+        *("link-proxy", "--listen", "udpin:127.0.0.1:0", "--target", "udpout:127.0.0.1:9"),
+        *("--duration", "0.05"),
+    )
+    flags = {
+        fake: ("--latency", "--speedup", "--sysid", "--compid", "--seed", "--loss", "--duration"),
+        proxy: ("--latency", "--jitter", "--bandwidth", "--seed", "--loss", "--duration"),
+    }
+    for argv, names in flags.items():
+        for flag in names:
+            for value in FLAG_VALUES:
+                yield Case(f"flags:{argv[0]}:{flag}={value}", "flags", (*argv, f"{flag}={value}"))
+    for value in ("nan", "inf", "1e308"):  # 1e-9 is a fine loss: the whole demo would run
+        yield Case(f"flags:demo:--loss={value}", "flags", ("demo", f"--loss={value}"))
+
+
 def file_and_flag_cases(base: BaseFiles) -> list[Case]:
     """The families of this module, in a fixed order."""
     return [
@@ -179,4 +199,5 @@ def file_and_flag_cases(base: BaseFiles) -> list[Case]:
         *same_file_cases(base),
         *encoding_cases(base),
         *numeric_flag_cases(),
+        *simulator_flag_cases(),
     ]

@@ -67,8 +67,9 @@ NUMERIC_FLAG_RANGES: dict[str, FlagRange] = {
     "max_flight_time": FlagRange(1.0, 1e6, "seconds"),
     "max_distance": FlagRange(1.0, 1e7, "metres"),
     "vehicles": FlagRange(1, 100, "vehicles"),
-    # Deadlines.
+    # Deadlines and run times.
     "timeout": FlagRange(0.0, 1e6, "seconds", low_open=True),
+    "duration": FlagRange(0.0, 1e6, "seconds"),
 }
 """Ranges by argparse ``dest``; a flag of that name on any command is checked against it."""
 
