@@ -133,7 +133,7 @@ def _survey(args: argparse.Namespace) -> int:
         lane_angle_deg=_angle(args.lane_angle),
         capture=args.capture,
     )
-    _check_size(args, m, request, planner, mission, endurance.limited)
+    _check_size(m, request, planner)
     job = plan_survey_job(
         m,
         request,
@@ -166,12 +166,11 @@ def _survey(args: argparse.Namespace) -> int:
     return 0
 
 
-def _check_size(
-    args: argparse.Namespace, m: Any, request: Any, planner: Any, mission: Any, split: bool
-) -> None:
-    """The job's size from the request alone, refused at once when over a budget."""
+def _check_size(m: Any, request: Any, planner: Any) -> None:
+    """The job's size from the request alone, refused at once when over a budget (the mission
+    items are counted on the laid lanes, before any is flown: ``plan_survey_job``)."""
     from scoutgcs.tasks.camera import lane_spacing_m, trigger_distance_m
-    from scoutgcs.tasks.sizing import check_survey_items, check_survey_size, survey_size
+    from scoutgcs.tasks.sizing import check_survey_size, survey_size
 
     height_m = planner.scout_height_m
     size = survey_size(
@@ -181,13 +180,6 @@ def _check_size(
         trigger_distance_m(request.camera, height_m, request.front_overlap),
     )
     check_survey_size(size, hover=request.capture == "hover")
-    check_survey_items(
-        size.rows,
-        vehicles=args.vehicles,
-        split=split,
-        item_limit=task_flags.mission_item_limit(args, mission),
-        autopilot=mission.autopilot,
-    )
 
 
 def _summary(job: Any, endurance: Any, written: list[str]) -> dict[str, Any]:

@@ -4,9 +4,10 @@ Every number here comes from the request alone (the area, the camera, the height
 sites, the fleet and endurance flags), in microseconds, so that a job that would run for minutes
 or fail at the end (a 10 km square laid at 20 m spacing, 2,000 sites, a picture every 0.36 mm) is
 refused at once with a message naming the flag that changes it. Estimates of work (lane metres,
-rows, capture points) are from the area's geometry; estimates of mission items are lower bounds
-(a lane needs at least its two waypoints and the camera on and off), so a job refused for its
-item count would have failed the autopilot's limit after planning too.
+rows, capture points) are from the area's geometry. Mission items are counted on the laid lanes
+(before any is flown) as a lower bound (a lane needs at least its two waypoints and the camera on
+and off), so a job refused for its item count would have failed the autopilot's limit after
+planning too.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from scoutgcs.config import (
     SURVEY_MAX_ROWS,
     SURVEY_MIN_LANE_SPACING_M,
     SURVEY_MIN_TRIGGER_M,
+    TASK_EDGE_MARGIN_M,
 )
 from scoutgcs.errors import ConfigError
 from scoutgcs.trajectory import GridSpec
@@ -40,11 +42,12 @@ class SurveySize:
     """A survey's size from its request: what laying and flying it will take."""
 
     area_m2: float
-    """The area's part inside the map."""
+    """The area's part inside the map less its edge margin."""
     spacing_m: float
     trigger_m: float
     rows: int
-    """Lane rows across the area's narrowest width (each cut around obstacles adds pieces)."""
+    """Lane rows across the area's narrowest width, an estimate: a row wholly inside obstacles
+    lays no lane, a row cut around them lays several."""
     lane_m: float
     """Lane metres: the area over the spacing."""
     captures: int
@@ -52,8 +55,11 @@ class SurveySize:
 
 
 def survey_size(area: Polygon, grid: GridSpec, spacing_m: float, trigger_m: float) -> SurveySize:
-    """The size of laying lanes ``spacing_m`` apart over ``area`` (clipped to the map)."""
-    inside = area.intersection(box(*grid.bounds_m))
+    """The size of laying lanes ``spacing_m`` apart over ``area`` (clipped to the map less the
+    edge margin lanes keep)."""
+    x0, y0, x1, y1 = grid.bounds_m
+    margin_m = TASK_EDGE_MARGIN_M
+    inside = area.intersection(box(x0 + margin_m, y0 + margin_m, x1 - margin_m, y1 - margin_m))
     area_m2 = float(inside.area)
     if area_m2 <= 0 or spacing_m <= 0 or trigger_m <= 0:
         return SurveySize(area_m2, spacing_m, trigger_m, 0, 0.0, 0)
@@ -108,9 +114,8 @@ def check_survey_items(
     lanes: int, *, vehicles: int, split: bool, item_limit: int | None, autopilot: str
 ) -> None:
     """Refuse a survey whose missions cannot fit the autopilot's item list: each of ``vehicles``
-    flies one mission unless ``split`` (an endurance limit makes sorties), and each of ``lanes``
-    (the rows before any lane is laid, the laid lanes after) needs at least
-    ``MISSION_ITEMS_PER_LANE`` items."""
+    flies one mission unless ``split`` (an endurance limit makes sorties), and each of the laid
+    ``lanes`` needs at least ``MISSION_ITEMS_PER_LANE`` items."""
     if item_limit is None or split or lanes == 0:
         return
     items = MISSION_ITEMS_PER_LANE * math.ceil(lanes / vehicles) + MISSION_ITEMS_FIXED

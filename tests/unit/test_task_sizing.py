@@ -19,6 +19,7 @@ from scoutgcs.config import (
     SURVEY_MAX_LANE_M,
     SURVEY_MIN_LANE_SPACING_M,
     SURVEY_MIN_TRIGGER_M,
+    TASK_EDGE_MARGIN_M,
 )
 from scoutgcs.errors import ConfigError
 from scoutgcs.tasks.sizing import (
@@ -52,11 +53,13 @@ def test_a_rectangle_has_its_area_over_the_spacing_in_lanes_and_its_width_in_row
     assert max(1, math.floor(rows - 1e-6)) <= size.rows <= max(1, math.floor(rows + 1e-6))
 
 
-def test_only_the_part_inside_the_map_counts() -> None:
+def test_only_the_part_inside_the_map_less_its_edge_margin_counts() -> None:
     grid = GridSpec((100, 100), 1.0)
     size = survey_size(box(50, 50, 150, 150), grid, 5.0, 2.0)
-    assert size.area_m2 == pytest.approx(2_500.0)
-    assert size.lane_m == pytest.approx(500.0) and size.captures == 250
+    side_m = 100.0 - TASK_EDGE_MARGIN_M - 50.0
+    assert size.area_m2 == pytest.approx(side_m**2)
+    assert size.lane_m == pytest.approx(side_m**2 / 5.0)
+    assert size.captures == math.ceil(side_m**2 / 5.0 / 2.0)
 
 
 @pytest.mark.parametrize(
