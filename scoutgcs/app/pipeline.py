@@ -97,11 +97,12 @@ def plan_outcome(
 
     validate_settings(vehicle, settings, "settings")
     t0 = time.perf_counter()
-    if not isinstance(map_or_source, ObstacleMap):  # before any loader, georeferenced or not
-        from scoutgcs.maps.registry import check_map_source
-
-        check_map_source(map_or_source)
     opts = terrain or TerrainOptions()
+    from scoutgcs.maps.registry import check_map_source
+
+    for source in (map_or_source, opts.ground):  # before any loader, georeferenced or not
+        if source is not None and not isinstance(source, ObstacleMap):
+            check_map_source(source)
     if (
         opts.coords == "local"
         and opts.ground is None

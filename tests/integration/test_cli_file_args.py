@@ -123,14 +123,19 @@ def test_survey_refuses_to_write_over_its_area(
     assert area.read_bytes() == before
 
 
+@pytest.mark.parametrize(
+    ("fifo", "table"),
+    [
+        ("city.osm", 'source = "city.osm"'),
+        ("dtm.tif", f'source = "{CITY}"\nground = "dtm.tif"'),
+    ],
+)
 def test_a_scenario_naming_a_fifo_map_is_refused_at_once(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, fifo: str, table: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    os.mkfifo(tmp_path / "city.osm")
+    os.mkfifo(tmp_path / fifo)
     scenario = tmp_path / "s.toml"
-    scenario.write_text(
-        '[map]\nsource = "city.osm"\n[start]\nx = 1\ny = 1\n[target]\nx = 2\ny = 2\n'
-    )
+    scenario.write_text(f"[map]\n{table}\n[start]\nx = 1\ny = 1\n[target]\nx = 2\ny = 2\n")
     start_s = time.perf_counter()
     assert main(["plan", str(scenario)]) == EXIT_BAD_INPUT
     assert time.perf_counter() - start_s < FIFO_WAIT_LIMIT_S
