@@ -14,8 +14,10 @@ removes every temporary file, so no target is touched.
 
 from __future__ import annotations
 
+import errno
 import os
 import re
+import secrets
 import stat
 import tempfile
 import time
@@ -86,9 +88,10 @@ _PENDING: ContextVar[list[tuple[Path, Path]] | None] = ContextVar(
 def all_or_nothing(*, error: type[InputError] = InputError) -> Iterator[None]:
     """Writes inside the block land together or not at all (see the module's docstring).
 
-    A block inside another joins the outer one. If a rename itself fails (the directory vanished
-    between the writes and the renames), the remaining temporary files are removed, so are the
-    targets this block created, and ``error`` names the file.
+    A block inside another joins the outer one. If a rename itself fails (a target turned into a
+    directory, the directory vanished between the writes and the renames), every target is put
+    back as it was (one already replaced from a hard link to its old file, one created removed),
+    the remaining temporary files are removed, and ``error`` names the file.
     """
     if _PENDING.get() is not None:
         yield
@@ -107,23 +110,62 @@ def all_or_nothing(*, error: type[InputError] = InputError) -> Iterator[None]:
 
 
 def _rename_all(pending: list[tuple[Path, Path]], error: type[InputError]) -> None:
-    created: list[Path] = []
+    """Rename every temporary file over its target; if one rename fails, put every target back
+    as it was (a replaced one from its hard-linked copy, a created one removed)."""
+    done: list[tuple[Path, Path | None]] = []  # (target, its old file's copy or None: created)
     for k, (tmp, target) in enumerate(pending):
-        existed = os.path.lexists(target)
         try:
-            os.replace(tmp, target)
+            old = _keep_old(target)
+            try:
+                os.replace(tmp, target)
+            except BaseException:
+                if old is not None:
+                    old.unlink(missing_ok=True)
+                raise
         except OSError as exc:
-            for later, _ in pending[k:]:
-                later.unlink(missing_ok=True)
-            for path in created:
-                path.unlink(missing_ok=True)
+            _undo(pending[k:], done)
             raise error(f"{target}: cannot write ({exc.strerror})") from None
         except BaseException:
-            for later, _ in pending[k:]:
-                later.unlink(missing_ok=True)
+            _undo(pending[k:], done)
             raise
-        if not existed:
-            created.append(target)
+        done.append((target, old))
+    for _, old in done:
+        if old is not None:
+            old.unlink(missing_ok=True)
+
+
+def _keep_old(target: Path) -> Path | None:
+    """A hard link to the file ``target`` names now (None: there is none), under a temporary
+    name of ours (so a copy left by SIGKILL is removed like any stale temporary file)."""
+    try:
+        if not stat.S_ISREG(target.lstat().st_mode):
+            return None  # nothing to restore; a directory fails the rename itself
+    except FileNotFoundError:
+        return None
+    for _ in range(_KEEP_ATTEMPTS):
+        keep = target.with_name(f".{target.name}.{secrets.token_hex(4)}.tmp{target.suffix}")
+        try:
+            os.link(target, keep)
+        except FileExistsError:
+            continue
+        return keep
+    raise FileExistsError(errno.EEXIST, "no free temporary name", str(target))
+
+
+_KEEP_ATTEMPTS = 8
+
+
+def _undo(remaining: list[tuple[Path, Path]], done: list[tuple[Path, Path | None]]) -> None:
+    for tmp, _ in remaining:
+        tmp.unlink(missing_ok=True)
+    for target, old in reversed(done):
+        try:
+            if old is None:
+                target.unlink(missing_ok=True)
+            else:
+                os.replace(old, target)
+        except OSError:
+            continue  # the directory itself is gone: nothing left to put back
 
 
 def write_atomically(

@@ -370,7 +370,9 @@ def band_finish(
             vehicle,
         )
     t_altitude = time.perf_counter()
-    report = verify_path(profile.path3d, m, vehicle)
+    report = verify_path(
+        profile.path3d, m, vehicle, min_agl_m=vehicle.min_agl_floor_m(settings.scout_height_m)
+    )
     t_verified = time.perf_counter()
     path3d = profile.path3d
     # A second finish on the same 2D path counts its own stages, not the first one's.
@@ -385,6 +387,7 @@ def band_finish(
             "max_alt_m": report.max_alt_m,
             "min_height_above_ground_m": report.min_height_above_ground_m,
             "max_height_above_ground_m": report.max_height_above_ground_m,
+            "min_agl_floor_m": report.min_agl_floor_m,
             "terrain": m.has_terrain,
             "altitude_rmse_m": profile.rmse_m,
             "altitude_objective_m2": profile.objective_m2,

@@ -4,15 +4,15 @@ Each subcommand lives in its own module here and registers itself through ``regi
 this module only builds the parser and maps :class:`~scoutgcs.errors.ScoutError` to exit codes.
 What every command shares is enforced here once: numeric flags in range at parse time
 (:mod:`scoutgcs.cli.flag_ranges`), every file input a regular file and no output over an input
-(:mod:`scoutgcs.cli.file_args`), a JSON error object on stdout with ``--json``, and a quiet end
-when the reader of stdout goes away (``scoutgcs ... | head -1``).
+(:mod:`scoutgcs.cli.file_args`), the one JSON error object on stdout with ``--json``
+(:mod:`scoutgcs.cli.json_errors`), and a quiet end when the reader of stdout goes away
+(``scoutgcs ... | head -1``).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import os
 import re
 import signal
@@ -20,21 +20,23 @@ import sys
 import threading
 import traceback
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from scoutgcs import __version__
 from scoutgcs.config import MAP_BYTES_PER_CELL, MAX_CELLS_FLAG, MAX_MAP_CELLS
-from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_LINK, EXIT_USAGE, ScoutError
+from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_USAGE, ScoutError
 
 # One module per subcommand (scoutgcs/cli/<name>.py), in the order --help lists them.
 COMMAND_MODULES: list[str] = [
     "demo_cmd",
     "plan_cmd",
     "survey_cmd",
+    "check_cmd",
     "map_cmd",
     "render_cmd",
     "export_cmd",
+    "view_cmd",
     "link_cmd",
     "fakes_cmd",
 ]
@@ -71,6 +73,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help=f"map size budget: most cells a map may have (default {MAX_MAP_CELLS:,})",
     )
+    parser.add_argument("--band", type=_band_number, default=None, metavar="N", help=_BAND_HELP)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(f"scoutgcs.cli.{name}").register(sub)
@@ -88,7 +91,25 @@ def build_parser() -> argparse.ArgumentParser:
                 metavar="N",
                 help=f"map size budget in cells (default {MAX_MAP_CELLS:,})",
             )
+            leaf.add_argument(
+                "--band", type=_band_number, default=argparse.SUPPRESS, metavar="N", help=_BAND_HELP
+            )
     return parser
+
+
+_BAND_HELP = "the band of a multi-band GeoTIFF that holds the heights (1-based)"
+
+
+def _band_number(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a band number (1, 2, ...), got {text!r}"
+        ) from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a band number from 1, got {value}")
+    return value
 
 
 _NO_MAP_COMMANDS = frozenset({"upload", "download", "clear", "fake-autopilot", "link-proxy"})
@@ -171,7 +192,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             _print_warnings(caught)
         print(f"scoutgcs: error: {exc}", file=sys.stderr)
         if wants_json:
-            _print_json_error(stdout, exc.exit_code, str(exc))
+            from scoutgcs.cli.json_errors import summary_of
+
+            _print_json_error(stdout, exc.exit_code, str(exc), summary_of(exc))
         return exc.exit_code
     except OSError as exc:
         # A file the operating system refused (a name too long, a full disk) on a path no
@@ -222,23 +245,18 @@ class _Watched:
         return getattr(self._stream, name)
 
 
-_STATUS_BY_CODE = {
-    EXIT_USAGE: "usage_error",
-    EXIT_BAD_INPUT: "invalid_input",
-    EXIT_INFEASIBLE: "infeasible",
-    EXIT_LINK: "link_failed",
-}
-
-
-def _print_json_error(stdout: _Watched, code: int, message: str) -> None:
-    """``{"status", "exit_code", "error": {"code", "message"}}`` on stdout (strict JSON), unless
-    the command already printed its summary there."""
+def _print_json_error(
+    stdout: _Watched, code: int, message: str, summary: Mapping[str, Any] | None = None
+) -> None:
+    """The error object (:mod:`scoutgcs.cli.json_errors`) on stdout as strict JSON, unless the
+    command already printed its own document there."""
     if stdout.written:
         return
-    status = _STATUS_BY_CODE.get(code, "failed")
-    document = {"status": status, "exit_code": code, "error": {"code": code, "message": message}}
+    from scoutgcs.cli.json_errors import error_document
+    from scoutgcs.jsontext import dumps_json
+
     try:
-        print(json.dumps(document, allow_nan=False), file=stdout)
+        print(dumps_json(error_document(code, message, summary)), file=stdout)
         stdout.flush()
     except BrokenPipeError:
         _quiet_after_closed_pipe()
@@ -305,12 +323,21 @@ def _run_command(args: argparse.Namespace) -> int:
 
     timeout_s = args.timeout if getattr(args, "planning_deadline", False) else None
     with planning_deadline(timeout_s):
-        if args.max_cells == MAX_MAP_CELLS:  # the default: no need to import the map package
-            return int(args.func(args) or 0)
-        from scoutgcs.maps.budget import map_cell_budget
+        if args.band is not None:
+            from scoutgcs.geodata.geotiff import raster_band
 
-        with map_cell_budget(args.max_cells):
-            return int(args.func(args) or 0)
+            with raster_band(args.band):
+                return _within_budget(args)
+        return _within_budget(args)
+
+
+def _within_budget(args: argparse.Namespace) -> int:
+    if args.max_cells == MAX_MAP_CELLS:  # the default: no need to import the map package
+        return int(args.func(args) or 0)
+    from scoutgcs.maps.budget import map_cell_budget
+
+    with map_cell_budget(args.max_cells):
+        return int(args.func(args) or 0)
 
 
 def _print_warnings(caught: Sequence[warnings.WarningMessage]) -> None:

@@ -40,7 +40,7 @@ flies that, and the job's size grows as 1 / (1 - overlap)."""
 _FOV = FlagRange(0.5, 170.0, "degrees")
 
 NUMERIC_FLAG_RANGES: dict[str, FlagRange] = {
-    # Vehicle and planner (plan, survey, plan --visit).
+    # Vehicle and planner (plan, survey, plan --visit; check and view where they share a name).
     "height": FlagRange(0.5, 10_000.0, "metres above ground"),
     "resolution": FlagRange(0.001, 10_000.0, "metres"),
     "radius": FlagRange(0.0, 10_000.0, "metres"),
@@ -52,6 +52,10 @@ NUMERIC_FLAG_RANGES: dict[str, FlagRange] = {
     "climb_rate": FlagRange(0.01, 100.0, "m/s"),
     "descent_rate": FlagRange(0.01, 100.0, "m/s"),
     "height_penalty": FlagRange(0.0, 1e6, "s per metre-second"),
+    "min_agl": FlagRange(0.0, 10_000.0, "metres above ground"),
+    # Check's slope limits: a climb or descent angle from the horizontal.
+    "climb_angle": FlagRange(0.0, 90.0, "degrees", low_open=True),
+    "descent_angle": FlagRange(0.0, 90.0, "degrees", low_open=True),
     # Mission and camera.
     "speed": FlagRange(0.1, 100.0, "m/s"),
     "trigger_distance": FlagRange(0.5, 100_000.0, "metres"),

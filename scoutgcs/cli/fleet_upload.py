@@ -7,13 +7,13 @@ one result line per vehicle at the end, exit 5 if any vehicle failed.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
 from scoutgcs.errors import EXIT_LINK, ConfigError
+from scoutgcs.jsontext import dumps_json
 
 _TYPES = {"mission": 0, "fence": 1, "rally": 2, "all": 255}
 
@@ -59,14 +59,24 @@ def upload_several(args: argparse.Namespace) -> int:
     for job in jobs:  # refuse an unknown suffix before any link is opened
         format_for(job.file)
     kinds = (_TYPES[args.mission_type or "all"],)
+
+    def waiting(index: int, elapsed_s: float, limit_s: float) -> None:
+        print(
+            f"vehicle {index + 1} ({jobs[index].connect}): waiting for a heartbeat "
+            f"({elapsed_s:.0f} of {limit_s:g} s)",
+            file=sys.stderr,
+        )
+
     with _bars(sys.stderr.isatty(), len(jobs)) as progress:
-        results = upload_fleet(jobs, kinds, timeout_s=args.timeout, progress=progress)
+        results = upload_fleet(
+            jobs, kinds, timeout_s=args.timeout, progress=progress, on_wait=waiting
+        )
     for i, r in enumerate(results):
         print(r.line(i), file=sys.stderr)
     ok = all(r.ok for r in results)
     if args.json:
         print(
-            json.dumps(
+            dumps_json(
                 {
                     "ok": ok,
                     "vehicles": [

@@ -33,6 +33,7 @@ from scoutgcs.config import (
 from scoutgcs.deadline import check_deadline
 from scoutgcs.errors import InvalidEndpointError, PlanningError, VerificationError
 from scoutgcs.trajectory import FloatArray, GridSpec, Path2D, Path3D, cumulative_distance_m
+from scoutgcs.wording import position_text
 
 if TYPE_CHECKING:
     from numpy.typing import NDArray
@@ -85,12 +86,12 @@ def check_stops(
         if not inside[i]:
             x0, y0, x1, y1 = m.grid.bounds_m
             raise InvalidEndpointError(
-                f"{_label(labels, i)} ({x:.2f}, {y:.2f}) m is outside the map "
+                f"{_label(labels, i)} {position_text(x, y)} is outside the map "
                 f"({x0:g}..{x1:g}, {y0:g}..{y1:g}) m"
             )
         if blocked[cells[i, 0], cells[i, 1]]:
             raise InvalidEndpointError(
-                f"{_label(labels, i)} ({x:.2f}, {y:.2f}) m is inside an obstacle or its keep-out "
+                f"{_label(labels, i)} {position_text(x, y)} is inside an obstacle or its keep-out "
                 "margin (too tall to overfly at the scouting height)"
             )
 
@@ -165,7 +166,9 @@ def join_stops(
         ground_m=m.ground if m.has_terrain else None,
     )
     climbed = time.perf_counter()
-    report = verify_path(profile.path3d, m, vehicle)
+    report = verify_path(
+        profile.path3d, m, vehicle, min_agl_m=vehicle.min_agl_floor_m(settings.scout_height_m)
+    )
     stage_s = {
         "transits": planned - started,
         "altitude": climbed - planned,

@@ -71,8 +71,8 @@ def test_the_height_range_is_exactly_what_the_parser_accepts(value: float) -> No
 def test_json_usage_error_is_a_json_error_object(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["plan", "--speed", "nan", "--json"]) == EXIT_USAGE
     doc = json.loads(capsys.readouterr().out, parse_constant=_refuse)
-    assert doc["exit_code"] == EXIT_USAGE and doc["error"]["code"] == EXIT_USAGE
-    assert "--speed" in doc["error"]["message"]
+    assert doc["ok"] is False and doc["status"] == "usage_error"
+    assert doc["exit_code"] == EXIT_USAGE and "--speed" in doc["error"]
 
 
 def test_json_failure_of_a_task_prints_one_error_object(
@@ -84,10 +84,42 @@ def test_json_failure_of_a_task_prints_one_error_object(
     (line,) = out.strip().splitlines()
     doc = json.loads(line, parse_constant=_refuse)
     assert doc == {
+        "ok": False,
         "status": "invalid_input",
         "exit_code": EXIT_BAD_INPUT,
-        "error": {"code": EXIT_BAD_INPUT, "message": err.strip().removeprefix("scoutgcs: error: ")},
+        "error": err.strip().removeprefix("scoutgcs: error: "),
     }
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["check", "none.plan"],
+        ["view", "none.plan"],
+        ["map", "info", "none.npz"],
+        ["upload", "none.plan", "--connect", "udpout:127.0.0.1:9"],
+        ["download", "-o", "x.plan", "--connect", "nowhere://x"],
+        ["plan", "--map", "none.npz", "--start", "1,1", "--target", "9,9"],
+    ],
+)
+def test_every_command_fails_with_the_one_json_error_object(
+    argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch = pytest.MonkeyPatch()
+    monkeypatch.chdir(tmp_path)
+    try:
+        assert main([*argv, "--json"]) == EXIT_BAD_INPUT
+    finally:
+        monkeypatch.undo()
+    out, err = capsys.readouterr()
+    (line,) = out.strip().splitlines()
+    doc = json.loads(line, parse_constant=_refuse)
+    assert {k: doc[k] for k in ("ok", "status", "exit_code")} == {
+        "ok": False,
+        "status": "invalid_input",
+        "exit_code": EXIT_BAD_INPUT,
+    }
+    assert err.strip().splitlines()[-1] == f"scoutgcs: error: {doc['error']}"
 
 
 def _refuse(constant: str) -> None:

@@ -100,6 +100,20 @@ def test_two_vehicles_get_separate_lanes_and_altitude_bands(tmp_path: Path) -> N
     assert (tmp_path / "f-v1.plan").exists() and (tmp_path / "f-v2.plan").exists()
 
 
+def test_a_fleet_output_that_cannot_land_leaves_every_file_of_the_job_as_it_was(
+    tmp_path: Path,
+) -> None:
+    # The second vehicle's path file meets a directory when the files are renamed into place:
+    # the first vehicle's mission (already there) keeps its old text, and nothing new is left.
+    (tmp_path / "f-v1.plan").write_text("old v1")
+    (tmp_path / "f-v2.json").mkdir()
+    outputs = ("-o", str(tmp_path / "f.plan"), "-o", str(tmp_path / "f.json"))
+    code, summary = _survey(tmp_path, "--vehicles", "2", *outputs, "-o", str(tmp_path / "f.html"))
+    assert code == 3 and summary["ok"] is False and "f-v2.json" in str(summary["error"])
+    assert (tmp_path / "f-v1.plan").read_text() == "old v1"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f-v1.plan", "f-v2.json"]
+
+
 @pytest.mark.parametrize(
     ("area", "message"),
     [
@@ -211,8 +225,9 @@ def test_a_failed_task_still_prints_its_json_summary(
     assert main([*argv, "--json"]) == code
     out, err = capsys.readouterr()
     summary = json.loads(out)
+    assert summary["ok"] is False
     assert summary["status"] == status and summary["exit_code"] == code
-    assert summary["error"]["message"] in err
+    assert err.strip().splitlines()[-1] == f"scoutgcs: error: {summary['error']}"
 
 
 def _flat_utm_grid(tmp_path: Path) -> Path:

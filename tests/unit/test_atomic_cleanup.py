@@ -131,3 +131,23 @@ def test_a_rename_that_fails_in_a_batch_removes_what_the_batch_created(tmp_path:
         write_text_atomic(tmp_path / "a.plan", "a")
         write_text_atomic(tmp_path / "z.plan", "z")
     assert sorted(os.listdir(tmp_path)) == ["z.plan"]
+
+
+def test_a_rename_that_fails_in_a_batch_puts_back_a_target_already_replaced(
+    tmp_path: Path,
+) -> None:
+    import pytest
+
+    from scoutgcs.atomic import all_or_nothing
+    from scoutgcs.errors import InputError
+
+    old = tmp_path / "a.plan"
+    old.write_text("old a")
+    old.chmod(0o640)
+    (tmp_path / "z.plan").mkdir()  # renamed last, after a.plan was replaced
+    with pytest.raises(InputError, match=r"z\.plan: cannot write"), all_or_nothing():
+        write_text_atomic(old, "new a")
+        write_text_atomic(tmp_path / "b.plan", "new b")
+        write_text_atomic(tmp_path / "z.plan", "z")
+    assert old.read_text() == "old a" and old.stat().st_mode & 0o777 == 0o640
+    assert sorted(os.listdir(tmp_path)) == ["a.plan", "z.plan"]
