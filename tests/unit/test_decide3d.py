@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from scoutgcs.app.pipeline import plan_outcome
 from scoutgcs.cli import main
 from scoutgcs.config import TIME_OBJECTIVE_GAP, PlannerSettings, VehicleLimits
-from scoutgcs.errors import EXIT_BAD_INPUT, ConfigError
+from scoutgcs.errors import EXIT_USAGE, ConfigError
 from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.planning.decide3d import (
     TimeModel,
@@ -162,9 +162,11 @@ def test_cli_cost_time_reports_the_decision(
     assert main([*argv, "--cost", "time"]) == 0
     err = capsys.readouterr().err
     assert "flight time" in err and "over the obstacle at (51, 60) m" in err
-    assert main([*argv, "--cost", "time", "--descent-rate", "0"]) == EXIT_BAD_INPUT
+    # A rate out of its range is refused while the flags are parsed, naming flag and range.
+    assert main([*argv, "--cost", "time", "--descent-rate", "0"]) == EXIT_USAGE
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "descent_rate_m_s 0.0" in err[0]
+    assert len(err) == 1 and "--descent-rate: 0 is out of range" in err[0]
+    assert "m/s in [0.01, 100]" in err[0]
 
 
 def bridge_map(deck_top_m: int) -> ObstacleMap:
