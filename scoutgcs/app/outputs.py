@@ -5,7 +5,9 @@ sortie becomes one mission (:func:`scoutgcs.app.missions.sortie_mission`) that e
 format writes, and one path file; a plan of several sorties or vehicles gives each output name
 the sortie's suffix before its extension (``survey.plan`` -> ``survey-1.plan``,
 ``survey-v2.plan``). Every output is checked and every mission built before anything is written,
-so a bad output or a mission over the item limit leaves no file half done.
+so a bad output or a mission over the item limit leaves no file half done; and the files land
+together (:func:`scoutgcs.atomic.all_or_nothing`): a write failing half way leaves every target
+as it was.
 """
 
 from __future__ import annotations
@@ -158,6 +160,7 @@ def write_outputs(
     the plan's origin); ``.png`` the picture, drawn once for the whole plan by ``picture``.
     """
     from scoutgcs.app.missions import sortie_mission
+    from scoutgcs.atomic import all_or_nothing
     from scoutgcs.mission.formats import dropped_lists, format_for, loader_notes, write_mission
     from scoutgcs.mission.formats.options import DEFAULT_OPTIONS
 
@@ -175,31 +178,36 @@ def write_outputs(
             warnings.extend(f"geofence: {n}" for n in notes if f"geofence: {n}" not in warnings)
         missions.append(mission)
     written: list[Path] = []
-    for p in paths:
-        suffix = p.suffix.lower()
-        if suffix == PICTURE_SUFFIX:
-            assert picture is not None
-            picture(p)
-            written.append(p)
-            continue
-        if suffix == PAGE_SUFFIX:
-            _map_page(p, plan, missions)
-            written.append(p)
-            continue
-        for sortie, mission in zip(plan.sorties, missions, strict=True):
-            out = sortie_output(p, plan, sortie)
-            if suffix == PATH_SUFFIX:
-                _path_file(out, plan, sortie)
-            else:
-                assert mission is not None
-                options = write_options or DEFAULT_OPTIONS
-                write_mission(out, mission, options=options)
-                warnings.extend(n for n in loader_notes(out, mission, options) if n not in warnings)
-                dropped = dropped_lists(out, mission)
-                if dropped:
-                    kind = format_for(out).SUFFIXES[0]
-                    warnings.append(f"{out}: {kind} files cannot hold the {' and '.join(dropped)}")
-            written.append(out)
+    with all_or_nothing():  # every output of the job (sorties, vehicles, page) lands, or none
+        for p in paths:
+            suffix = p.suffix.lower()
+            if suffix == PICTURE_SUFFIX:
+                assert picture is not None
+                picture(p)
+                written.append(p)
+                continue
+            if suffix == PAGE_SUFFIX:
+                _map_page(p, plan, missions)
+                written.append(p)
+                continue
+            for sortie, mission in zip(plan.sorties, missions, strict=True):
+                out = sortie_output(p, plan, sortie)
+                if suffix == PATH_SUFFIX:
+                    _path_file(out, plan, sortie)
+                else:
+                    assert mission is not None
+                    options = write_options or DEFAULT_OPTIONS
+                    write_mission(out, mission, options=options)
+                    warnings.extend(
+                        n for n in loader_notes(out, mission, options) if n not in warnings
+                    )
+                    dropped = dropped_lists(out, mission)
+                    if dropped:
+                        kind = format_for(out).SUFFIXES[0]
+                        warnings.append(
+                            f"{out}: {kind} files cannot hold the {' and '.join(dropped)}"
+                        )
+                written.append(out)
     return PlanWriteResult(tuple(written), tuple(missions), tuple(warnings))
 
 

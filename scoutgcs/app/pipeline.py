@@ -99,6 +99,11 @@ def plan_outcome(
     validate_settings(vehicle, settings, "settings")
     t0 = time.perf_counter()
     opts = terrain or TerrainOptions()
+    from scoutgcs.maps.registry import check_map_source
+
+    for source in (map_or_source, opts.ground):  # before any loader, georeferenced or not
+        if source is not None and not isinstance(source, ObstacleMap):
+            check_map_source(source)
     # Messages show local metres as given, unless the map places the points.
     show: Callable[[float, float], str] = local_position_text
     if (

@@ -27,6 +27,7 @@ from scoutgcs.app.flightplan import (
     sortie_time,
 )
 from scoutgcs.config import MissionSettings, PlannerSettings
+from scoutgcs.deadline import check_deadline
 from scoutgcs.flight_time import FlightTimeModel
 from scoutgcs.trajectory import FloatArray
 
@@ -106,6 +107,7 @@ def share_and_split(
     shares = fleet_shares(n_units, len(launches_m), cost_m)
     heights = fleet_heights_m(settings.scout_height_m, len(shares))
     for v, ((lo, hi), height_m) in enumerate(zip(shares, heights, strict=True)):
+        check_deadline("planning the flights of a fleet")
         own = dataclasses.replace(settings, scout_height_m=height_m)
         launch = launches_m[v]
 

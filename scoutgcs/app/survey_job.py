@@ -64,9 +64,14 @@ def plan_survey_job(
     launches_m: Sequence[tuple[float, float]] = (),
     endurance: Endurance | None = None,
     end_given: bool = False,
+    item_limit: int | None = None,
 ) -> SurveyJob:
     """Lay the lanes, share them over ``vehicles`` (each from its own launch point) and cut
-    each share into sorties within the endurance."""
+    each share into sorties within the endurance.
+
+    With ``item_limit`` (the mission list the outputs must fit), the laid lanes are counted
+    against it, and the flight's length against its budget, before any flight is planned.
+    """
     from scoutgcs.wording import positions_shown_by
 
     frame = frame or UserFrame(plan_origin=origin)
@@ -83,6 +88,7 @@ def plan_survey_job(
             launches_m=launches_m,
             endurance=endurance or Endurance(),
             end_given=end_given,
+            item_limit=item_limit,
         )
 
 
@@ -99,13 +105,29 @@ def _plan_survey_job(
     launches_m: Sequence[tuple[float, float]],
     endurance: Endurance,
     end_given: bool,
+    item_limit: int | None,
 ) -> SurveyJob:
     from scoutgcs.app.pipeline import blocked_footprint
+    from scoutgcs.tasks.sizing import check_flight_length, check_survey_items
 
     t0 = time.perf_counter()
     survey = lay_survey(m, request, vehicle=vehicle, settings=settings)
-    model = time_model_for(settings, mission)
+    check_survey_items(
+        len(survey.order),
+        vehicles=vehicles,
+        split=endurance.limited,
+        item_limit=item_limit,
+        autopilot=mission.autopilot,
+    )
     cost_m = survey.piece_cost_m(request.start_m)
+    check_flight_length(  # lanes, hops and the way out and back in straight lines
+        cost_m(0, len(survey.order)),
+        vehicles=vehicles,
+        split=endurance.limited,
+        sample_spacing_m=settings.sample_spacing_m,
+        what="survey",
+    )
+    model = time_model_for(settings, mission)
     hover = request.capture == "hover"
     launches, spacing_m = launch_points(
         m, lambda: blocked_footprint(m, vehicle, settings)[1], request.start_m, vehicles, launches_m

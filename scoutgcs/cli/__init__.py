@@ -2,19 +2,25 @@
 
 Each subcommand lives in its own module here and registers itself through ``register(subparsers)``;
 this module only builds the parser and maps :class:`~scoutgcs.errors.ScoutError` to exit codes.
+What every command shares is enforced here once: numeric flags in range at parse time
+(:mod:`scoutgcs.cli.flag_ranges`), every file input a regular file and no output over an input
+(:mod:`scoutgcs.cli.file_args`), the one JSON error object on stdout with ``--json``
+(:mod:`scoutgcs.cli.json_errors`), and a quiet end when the reader of stdout goes away
+(``scoutgcs ... | head -1``).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import re
 import signal
 import sys
 import threading
 import traceback
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from scoutgcs import __version__
@@ -72,7 +78,10 @@ def build_parser() -> argparse.ArgumentParser:
     for name in COMMAND_MODULES:
         importlib.import_module(f"scoutgcs.cli.{name}").register(sub)
     _accept_debug_everywhere(sub)
+    from scoutgcs.cli.flag_ranges import check_ranges
+
     for leaf in _leaf_parsers(parser):
+        check_ranges(leaf)
         if leaf.prog.split()[-1] not in _NO_MAP_COMMANDS:
             # Also after the subcommand; SUPPRESS keeps a top-level value when it is not given.
             leaf.add_argument(
@@ -149,10 +158,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI in-process; exit code 0 ok, 2 usage, 3 bad input, 4 infeasible, 5 link."""
     args_list = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
+    stdout = _Watched(sys.stdout)
     try:
         args = parser.parse_args(args_list)
     except _UsageError as exc:
         print(exc, file=sys.stderr)
+        if "--json" in args_list:
+            _print_json_error(stdout, EXIT_USAGE, str(exc))
         return EXIT_USAGE
     except SystemExit as exc:  # --help and --version
         return int(exc.code or 0)
@@ -161,10 +173,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     caught: list[warnings.WarningMessage] = []
     previous_handler = _handle_sigterm()
+    wants_json = bool(getattr(args, "json", False))
+    previous_stdout, sys.stdout = sys.stdout, stdout  # type: ignore[assignment]
     try:
+        from scoutgcs.cli.file_args import check_file_args
+
+        check_file_args(args)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("default")
             code = _run_command(args)
+    except BrokenPipeError:
+        return _quiet_after_closed_pipe()
     except ScoutError as exc:
         # The error line says what went wrong; library warnings on the way there (numpy
         # overflow, Pillow's size warning) would only bury it.
@@ -172,6 +191,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc()
             _print_warnings(caught)
         print(f"scoutgcs: error: {exc}", file=sys.stderr)
+        if wants_json:
+            from scoutgcs.cli.json_errors import summary_of
+
+            _print_json_error(stdout, exc.exit_code, str(exc), summary_of(exc))
         return exc.exit_code
     except OSError as exc:
         # A file the operating system refused (a name too long, a full disk) on a path no
@@ -179,6 +202,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.debug:
             traceback.print_exc()
         print(f"scoutgcs: error: {_os_error_line(exc)}", file=sys.stderr)
+        if wants_json:
+            _print_json_error(stdout, EXIT_BAD_INPUT, _os_error_line(exc))
         return EXIT_BAD_INPUT
     except MemoryError as exc:
         # A legitimately large input on a machine with less free memory than it needs: the
@@ -186,6 +211,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.debug:
             traceback.print_exc()
         print(f"scoutgcs: error: {_memory_error_line(exc)}", file=sys.stderr)
+        if wants_json:
+            _print_json_error(stdout, EXIT_BAD_INPUT, _memory_error_line(exc))
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("scoutgcs: interrupted", file=sys.stderr)
@@ -194,10 +221,61 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("scoutgcs: terminated", file=sys.stderr)
         return EXIT_TERMINATED
     finally:
+        sys.stdout = previous_stdout
         if previous_handler is not None:
             signal.signal(signal.SIGTERM, previous_handler)
     _print_warnings(caught)
     return code
+
+
+class _Watched:
+    """stdout that remembers whether anything was written, so that a failed ``--json`` command
+    that printed its own summary is not given a second JSON document."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+        self.written = False
+
+    def write(self, text: str) -> int:
+        if text:
+            self.written = True
+        return int(self._stream.write(text))
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
+def _print_json_error(
+    stdout: _Watched, code: int, message: str, summary: Mapping[str, Any] | None = None
+) -> None:
+    """The error object (:mod:`scoutgcs.cli.json_errors`) on stdout as strict JSON, unless the
+    command already printed its own document there."""
+    if stdout.written:
+        return
+    from scoutgcs.cli.json_errors import error_document
+    from scoutgcs.jsontext import dumps_json
+
+    try:
+        print(dumps_json(error_document(code, message, summary)), file=stdout)
+        stdout.flush()
+    except BrokenPipeError:
+        _quiet_after_closed_pipe()
+
+
+EXIT_CLOSED_PIPE = 128 + signal.SIGPIPE
+"""The shell's code for a writer whose reader went away (``... | head -1``)."""
+
+
+def _quiet_after_closed_pipe() -> int:
+    """The reader of stdout is gone: no error line, and nothing more for Python to flush at exit
+    (which would print "Exception ignored ... BrokenPipeError")."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.__stdout__.fileno() if sys.__stdout__ else 1)
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
+    return EXIT_CLOSED_PIPE
 
 
 def _os_error_line(exc: OSError) -> str:
@@ -241,12 +319,16 @@ def _handle_sigterm() -> Any:
 
 
 def _run_command(args: argparse.Namespace) -> int:
-    if args.band is not None:
-        from scoutgcs.geodata.geotiff import raster_band
+    from scoutgcs.deadline import planning_deadline
 
-        with raster_band(args.band):
-            return _within_budget(args)
-    return _within_budget(args)
+    timeout_s = args.timeout if getattr(args, "planning_deadline", False) else None
+    with planning_deadline(timeout_s):
+        if args.band is not None:
+            from scoutgcs.geodata.geotiff import raster_band
+
+            with raster_band(args.band):
+                return _within_budget(args)
+        return _within_budget(args)
 
 
 def _within_budget(args: argparse.Namespace) -> int:
@@ -270,4 +352,9 @@ def _print_warnings(caught: Sequence[warnings.WarningMessage]) -> None:
 
 def run() -> None:
     """Console-script entry point."""
-    sys.exit(main())
+    try:
+        code = main()
+        sys.stdout.flush()
+    except BrokenPipeError:
+        code = _quiet_after_closed_pipe()
+    sys.exit(code)

@@ -13,7 +13,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from scoutgcs.cli.task_flags import json_errors
 from scoutgcs.config import CLIMB_RATE_M_S, DESCENT_RATE_M_S, MISSION_SPEED_M_S, VehicleLimits
 from scoutgcs.errors import EXIT_INFEASIBLE, EXIT_OK, ConfigError
 
@@ -107,7 +106,7 @@ def register(subparsers: Any) -> None:
         help=f"vertical speed down (default {DESCENT_RATE_M_S:g} m/s, as WPNAV_SPEED_DN)",
     )
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
-    p.set_defaults(func=json_errors(_check))
+    p.set_defaults(func=_check)
 
 
 def _positive(args: argparse.Namespace, name: str, allow_zero: bool = False) -> float | None:

@@ -8,7 +8,6 @@ input (exit 3); a port in use or a silent vehicle ends with exit 5 and one line,
 from __future__ import annotations
 
 import argparse
-import functools
 import math
 import sys
 from collections.abc import Callable, Iterator
@@ -17,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from scoutgcs.cli import task_flags
 from scoutgcs.config import LINK_COMMAND_TIMEOUT_S
-from scoutgcs.errors import EXIT_INTERRUPTED, ScoutError
+from scoutgcs.errors import EXIT_INTERRUPTED
 from scoutgcs.jsontext import dumps_json
 from scoutgcs.wording import duration_text, list_count
 
@@ -130,7 +129,7 @@ def register(subparsers: Any) -> None:
         "during the upload and until the vehicle stops asking",
     )
     _common(up, types_default=None, types_help=UPLOAD_TYPES_HELP, many=True)
-    up.set_defaults(func=_json_errors(_upload))
+    up.set_defaults(func=_upload)
 
     down = subparsers.add_parser(
         "download",
@@ -140,7 +139,7 @@ def register(subparsers: Any) -> None:
     down.add_argument("-o", "--output", metavar="FILE", required=True, help="where to write")
     task_flags.add_loader_flag(down)
     _common(down, types_default=None, types_help=DOWNLOAD_TYPES_HELP)
-    down.set_defaults(func=_json_errors(_download))
+    down.set_defaults(func=_download)
 
     clr = subparsers.add_parser(
         "clear",
@@ -148,24 +147,7 @@ def register(subparsers: Any) -> None:
         description="Send MISSION_CLEAR_ALL for each list and wait for the vehicle's ACKs.",
     )
     _common(clr, types_default="all", types_help=CLEAR_TYPES_HELP)
-    clr.set_defaults(func=_json_errors(_clear))
-
-
-def _json_errors(command: Callable[[argparse.Namespace], int]) -> Callable[..., int]:
-    """With ``--json``, a failure is a JSON object on stdout too (``ok`` false, the one-line
-    error, the exit code), so a script reading stdout never gets nothing."""
-
-    @functools.wraps(command)
-    def run(args: argparse.Namespace) -> int:
-        try:
-            return command(args)
-        except ScoutError as exc:
-            if getattr(args, "json", False):
-                error = {"ok": False, "error": str(exc), "exit_code": exc.exit_code}
-                print(dumps_json(error, sort_keys=True))
-            raise
-
-    return run
+    clr.set_defaults(func=_clear)
 
 
 def _connect(args: argparse.Namespace) -> Connection:
@@ -317,11 +299,9 @@ def _upload(args: argparse.Namespace) -> int:
         except KeyboardInterrupt:
             held = where.what_the_vehicle_holds(conn, args)
             if args.json:
-                error = {
-                    "ok": False,
-                    "error": f"interrupted: {held}",
-                    "exit_code": EXIT_INTERRUPTED,
-                }
+                from scoutgcs.cli.json_errors import error_document
+
+                error = error_document(EXIT_INTERRUPTED, f"interrupted: {held}")
                 print(dumps_json(error, sort_keys=True))
             print(f"scoutgcs: interrupted: {held}", file=sys.stderr)
             return EXIT_INTERRUPTED

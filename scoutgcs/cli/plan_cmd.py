@@ -14,6 +14,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from scoutgcs.cli import task_flags
+from scoutgcs.cli.json_errors import with_summary
 from scoutgcs.cli.plan_settings import map_origin, mission_settings_from_flags, parse_flag_point
 from scoutgcs.config import (
     COSTS,
@@ -223,6 +224,9 @@ def register(subparsers: Any) -> None:
     from scoutgcs.cli.sites_plan import add_site_flags
 
     add_site_flags(p)
+    from scoutgcs.cli.task_flags import add_timeout_flag
+
+    add_timeout_flag(p)
     p.set_defaults(func=_plan)
 
 
@@ -414,9 +418,8 @@ def _plan(args: argparse.Namespace) -> int:
             map_resolution_m=resolution,
             terrain=terrain,
         )
-    except ScoutError as exc:  # a map or setting no stage can use: --json still gets its summary
-        if args.json:
-            print(dumps_json({"status": "invalid_input", "map": map_source, "error": str(exc)}))
+    except ScoutError as exc:  # a map or setting no stage can use: --json still names the map
+        with_summary(exc, {"map": map_source})
         raise
     summary: dict[str, Any] = {
         "status": outcome.status,
@@ -425,12 +428,9 @@ def _plan(args: argparse.Namespace) -> int:
     }
     if outcome.planned is not None:  # null: nothing beside the path / no roof flown over
         summary["metrics"].update({k: outcome.metrics.get(k) for k in CLEARANCE_KEYS})
-    if outcome.error is not None:
-        summary["error"] = str(outcome.error)
+    if outcome.error is not None:  # --json gets the summary in the error object
         summary["outputs"] = _draw_failure(outcome, outputs)
-        if args.json:
-            print(dumps_json(summary))
-        raise outcome.error
+        raise with_summary(outcome.error, summary)
     for note in outcome.map.notes:  # after a failure the error is the one line
         print(f"scoutgcs: warning: {note}", file=sys.stderr)
     planned = outcome.planned
@@ -441,9 +441,7 @@ def _plan(args: argparse.Namespace) -> int:
     try:
         _check_endurance(args, plan.sorties[0])
     except ScoutError as exc:
-        summary.update(status="infeasible", error=str(exc))
-        if args.json:
-            print(dumps_json(summary))
+        with_summary(exc, {**summary, "status": "infeasible"})
         raise
     written: list[str] = []
     try:
@@ -462,9 +460,7 @@ def _plan(args: argparse.Namespace) -> int:
         for warning in result.warnings:
             print(f"scoutgcs: warning: {warning}", file=sys.stderr)
     except ScoutError as exc:
-        summary.update(status="output_failed", error=str(exc))
-        if args.json:
-            print(dumps_json(summary))
+        with_summary(exc, {**summary, "status": "output_failed"})
         raise
     m = planned.metrics
     waypoints = counted(int(m["waypoint_count"]), "waypoint")

@@ -38,7 +38,6 @@ def add_site_flags(p: Any) -> None:
     task_flags.add_endurance_flags(g)
 
 
-@task_flags.json_errors
 def plan_sites(args: argparse.Namespace) -> int:
     from scoutgcs.app.georoute import load_job_map, origin_for_map
     from scoutgcs.app.outputs import write_outputs
@@ -69,6 +68,16 @@ def plan_sites(args: argparse.Namespace) -> int:
     target = parse_point(args.target, "--target", coords, origin) if args.target else None
     sites = parse_sites(args.visit, coords, origin)
     action = SiteAction.parse(args.at_site) if args.at_site else SiteAction()
+    from scoutgcs.tasks.sizing import check_sites_size
+
+    check_sites_size(  # before any distance field: one per site
+        len(sites),
+        items_per_site=1 + int(action.photo),
+        vehicles=args.vehicles,
+        split=endurance.limited,
+        item_limit=task_flags.mission_item_limit(args, mission),
+        autopilot=mission.autopilot,
+    )
     job = plan_sites_job(
         m,
         start,

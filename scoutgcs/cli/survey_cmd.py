@@ -78,6 +78,7 @@ def register(subparsers: Any) -> None:
     )
     task_flags.add_vehicle_flags(p)
     task_flags.add_mission_flags(p)
+    task_flags.add_timeout_flag(p)
     p.add_argument(
         "--qgc-survey",
         action="store_true",
@@ -114,7 +115,6 @@ def _angle(text: str) -> float | None:
     return value
 
 
-@task_flags.json_errors
 def _survey(args: argparse.Namespace) -> int:
     from scoutgcs.app.georoute import load_job_map, origin_for_map
     from scoutgcs.app.outputs import write_outputs
@@ -148,6 +148,7 @@ def _survey(args: argparse.Namespace) -> int:
         capture=args.capture,
         overlap_at=args.overlap_at,
     )
+    _check_size(m, request, planner)
     job = plan_survey_job(
         m,
         request,
@@ -160,6 +161,7 @@ def _survey(args: argparse.Namespace) -> int:
         launches_m=task_flags.launches(args, args.coords, origin),
         endurance=endurance,
         end_given=args.end is not None,
+        item_limit=task_flags.mission_item_limit(args, mission),
     )
     result = write_outputs(
         task_flags.outputs(args),
@@ -180,6 +182,22 @@ def _survey(args: argparse.Namespace) -> int:
     if args.json:
         print(dumps_json(_summary(job, written)))
     return 0
+
+
+def _check_size(m: Any, request: Any, planner: Any) -> None:
+    """The job's size from the request alone, refused at once when over a budget (the mission
+    items are counted on the laid lanes, before any is flown: ``plan_survey_job``)."""
+    from scoutgcs.tasks.camera import lane_spacing_m, trigger_distance_m
+    from scoutgcs.tasks.sizing import check_survey_size, survey_size
+
+    height_m = planner.scout_height_m
+    size = survey_size(
+        request.area,
+        m.grid,
+        lane_spacing_m(request.camera, height_m, request.side_overlap),
+        trigger_distance_m(request.camera, height_m, request.front_overlap),
+    )
+    check_survey_size(size, hover=request.capture == "hover")
 
 
 def _write_options(

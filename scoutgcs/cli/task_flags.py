@@ -8,7 +8,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-from collections.abc import Callable
 from typing import Any
 
 from scoutgcs.config import (
@@ -179,30 +178,28 @@ def outputs(args: argparse.Namespace) -> list[str]:
     return [*args.output, *([args.png] if args.png else [])]
 
 
-def json_errors(
-    handler: Callable[[argparse.Namespace], int],
-) -> Callable[[argparse.Namespace], int]:
-    """With ``--json``, a failed task still prints its summary on stdout (status, exit code,
-    the one-line error) before the error ends the command, as ``plan`` does."""
+def mission_item_limit(args: argparse.Namespace, mission: MissionSettings) -> int | None:
+    """The mission list limit the outputs must fit (None when no mission file is asked for)."""
+    from pathlib import Path
 
-    def run(args: argparse.Namespace) -> int:
-        from scoutgcs.errors import ScoutError
-        from scoutgcs.jsontext import dumps_json
+    from scoutgcs.app.outputs import MISSION_SUFFIXES
+    from scoutgcs.mission.items import ITEM_LIMITS, Autopilot, MissionType
 
-        try:
-            return handler(args)
-        except ScoutError as exc:
-            if args.json:
-                status = {3: "invalid_input", 4: "infeasible", 5: "link_failed"}
-                summary = {
-                    "status": status.get(exc.exit_code, "failed"),
-                    "exit_code": exc.exit_code,
-                    "error": str(exc),
-                }
-                print(dumps_json(summary))
-            raise
+    if not any(Path(o).suffix.lower() in MISSION_SUFFIXES for o in outputs(args)):
+        return None
+    return ITEM_LIMITS[Autopilot[mission.autopilot.upper()]][MissionType.MISSION]
 
-    return run
+
+def add_timeout_flag(p: Any) -> None:
+    """``--timeout S``: a wall-clock bound on planning, checked between stages and in the
+    planner's loops; past it the command ends with exit 4 and one line."""
+    p.add_argument(
+        "--timeout",
+        type=float,
+        metavar="S",
+        help="give up planning after S seconds of wall-clock time (default: no limit)",
+    )
+    p.set_defaults(planning_deadline=True)
 
 
 def add_map_flags(p: Any, *, required: bool = True) -> None:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from scoutgcs.cli import main
-from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_OK
+from scoutgcs.errors import EXIT_INFEASIBLE, EXIT_OK, EXIT_USAGE
 from tests.geotiffs import write_tif
 
 PIXEL_M = 2.0
@@ -66,10 +66,10 @@ def test_a_floor_the_climb_limit_cannot_keep_is_one_line_exit_4_naming_where(
     assert not out.exists()
 
 
-def test_a_negative_min_agl_is_one_line_exit_3(
+def test_a_negative_min_agl_is_one_line_exit_2(
     cliff: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(_plan(cliff, "--min-agl", "-3")) == EXIT_BAD_INPUT
+    assert main(_plan(cliff, "--min-agl", "-3")) == EXIT_USAGE
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--min-agl" in err
 

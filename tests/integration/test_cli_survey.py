@@ -109,6 +109,20 @@ def test_two_vehicles_get_separate_lanes_and_altitude_bands(tmp_path: Path) -> N
     assert (tmp_path / "f-v1.plan").exists() and (tmp_path / "f-v2.plan").exists()
 
 
+def test_a_fleet_output_that_cannot_land_leaves_every_file_of_the_job_as_it_was(
+    tmp_path: Path,
+) -> None:
+    # The second vehicle's path file meets a directory when the files are renamed into place:
+    # the first vehicle's mission (already there) keeps its old text, and nothing new is left.
+    (tmp_path / "f-v1.plan").write_text("old v1")
+    (tmp_path / "f-v2.json").mkdir()
+    outputs = ("-o", str(tmp_path / "f.plan"), "-o", str(tmp_path / "f.json"))
+    code, summary = _survey(tmp_path, "--vehicles", "2", *outputs, "-o", str(tmp_path / "f.html"))
+    assert code == 3 and summary["ok"] is False and "f-v2.json" in str(summary["error"])
+    assert (tmp_path / "f-v1.plan").read_text() == "old v1"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f-v1.plan", "f-v2.json"]
+
+
 @pytest.mark.parametrize(
     ("area", "message"),
     [
@@ -220,14 +234,14 @@ def test_a_failed_task_still_prints_its_json_summary(
     assert main([*argv, "--json"]) == code
     out, err = capsys.readouterr()
     summary = json.loads(out)
+    assert summary["ok"] is False
     assert summary["status"] == status and summary["exit_code"] == code
-    assert summary["error"] in err
+    assert err.strip().splitlines()[-1] == f"scoutgcs: error: {summary['error']}"
 
 
 def _flat_utm_grid(tmp_path: Path) -> Path:
     """A flat 400 m ESRI ASCII grid in UTM 32N (near 47 N, 9 E): a georeferenced map."""
-    pytest.importorskip("rasterio")
-    CRS = pytest.importorskip("pyproj").CRS
+    from pyproj import CRS
 
     n = 40
     rows = "\n".join(" ".join("0" for _ in range(n)) for _ in range(n))
@@ -262,3 +276,30 @@ def test_a_georeferenced_map_places_wgs84_input_and_the_mission_itself(tmp_path:
     assert (
         main([*argv, "--start", latlon(20, 20), "--origin", ORIGIN]) == 3
     )  # the map places itself
+
+
+def test_sorties_whose_last_file_cannot_be_written_leave_no_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """All or nothing: with the last sortie's name taken by a directory, no sortie is written."""
+    out = tmp_path / "s.plan"
+    argv = [
+        *(
+            "survey",
+            "--map",
+            "builtin:city-block?size=300",
+            "--area",
+            "20,20;280,20;280,280;20,280",
+        ),
+        *("--start", "5,5", "--origin", "47.39,8.54,488", "--max-flight-time", "300"),
+    ]
+    assert main([*argv, "--json", "-o", str(out)]) == 0
+    count = len(json.loads(capsys.readouterr().out)["flights"])
+    assert count > 1
+    written = sorted(p.name for p in tmp_path.iterdir())
+    for name in written:
+        (tmp_path / name).unlink()
+    (tmp_path / f"s-{count}.plan").mkdir()
+    assert main([*argv, "-o", str(out)]) == 3
+    assert f"s-{count}.plan" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"s-{count}.plan"]

@@ -67,7 +67,7 @@ def test_a_tcp_peer_that_closes_gives_one_json_error_and_no_library_output(
     assert len(lines) == 1, out[:500]
     error = json.loads(lines[0])
     assert error["ok"] is False and error["exit_code"] == EXIT_LINK
-    assert "closed the connection" in error["error"]
+    assert error["status"] == "link_failed" and "closed the connection" in error["error"]
     assert err.strip().splitlines()[-1] == f"scoutgcs: error: {error['error']}"
 
 
@@ -82,6 +82,7 @@ def test_upload_json_on_a_silent_link_prints_the_error_object(
     error = json.loads(out)
     assert code == EXIT_LINK and error == {
         "ok": False,
+        "status": "link_failed",
         "exit_code": EXIT_LINK,
         "error": error["error"],
     }
