@@ -666,3 +666,27 @@ CHECK_FLEET_TIME_WINDOW_S = 10.0
 """... within this many seconds of each other (all sorties launch together) are a conflict."""
 CHECK_FLEET_SAMPLE_SPACING_M = 2.0
 """The fleet check compares the flown lines at points this far apart."""
+
+# --- Building inspection and corridor scans (scoutgcs.tasks.inspect, scoutgcs.tasks.corridor) ---
+INSPECT_MIN_BUILDING_M = 2.0
+"""A column taller than this above the ground is part of a building (--building X,Y)."""
+INSPECT_BOTTOM_M = 6.0
+"""Default lowest orbit, metres above the ground at the building (above the 5 m clearance)."""
+INSPECT_ROOF_MARGIN_M = 2.0
+"""The highest orbit flies this far above the roof, so the roof edge is imaged."""
+INSPECT_STANDOFF_M = 15.0
+"""Default distance from the facade when neither --standoff nor --gsd is given."""
+INSPECT_STANDOFF_CLEARANCE_M = 2.0
+"""A standoff must exceed the vehicle radius by at least this much."""
+INSPECT_IMAGE_WIDTH_PX = 4000
+"""Default picture width in pixels, for --gsd (the ground sample distance across the image)."""
+INSPECT_ARC_SEGMENTS = 6
+"""Orbit corners are arcs of this many legs per quarter turn (the standoff holds to ~1 %)."""
+INSPECT_KEEP_OUT_M = 0.5
+"""A neighbour is kept this far beyond the vehicle radius when the orbit bends around it."""
+INSPECT_RAMP_SLOPE_FRACTION = 0.9
+"""Climbs between orbits use this share of the vehicle's steepest climb slope."""
+INSPECT_FACADE_SAMPLE_M = 0.5
+"""The facade is sampled this finely (along and up) to measure what the pictures see."""
+INSPECT_WINDOW_M = 60.0
+"""Neighbours are looked for this far beyond the orbit."""

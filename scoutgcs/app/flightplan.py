@@ -54,11 +54,21 @@ class VertexAction:
     photo: bool = False
     camera_trigger_m: float | None = None
     """Start distance triggering with this spacing (0 stops it)."""
+    yaw_deg: float | None = None
+    """Turn to this heading (degrees clockwise from north) for the legs that follow."""
+    gimbal_pitch_deg: float | None = None
+    """Tilt the camera to this pitch (degrees, 0 level, -90 straight down)."""
 
     @property
     def active(self) -> bool:
         """Whether the vehicle does anything here."""
-        return self.hold_s > 0 or self.photo or self.camera_trigger_m is not None
+        return (
+            self.hold_s > 0
+            or self.photo
+            or self.camera_trigger_m is not None
+            or self.yaw_deg is not None
+            or self.gimbal_pitch_deg is not None
+        )
 
 
 @dataclass(frozen=True)
@@ -190,7 +200,7 @@ class FlightPlan:
     shaped them. Outputs read it; none of them plans, places or times anything again."""
 
     job: str
-    """``route``, ``sites`` or ``survey``."""
+    """``route``, ``sites``, ``survey``, ``inspect`` or ``corridor``."""
     map: ObstacleMap | None
     origin: GeoOrigin | None
     """The geodetic position of local (0, 0, 0); None: the plan is not placed on Earth."""

@@ -6,7 +6,8 @@ measures them from where it stands) and is expanded by the one expansion
 (:func:`scoutgcs.mission.items.expand_mission`), and then the job's vertex actions are put in:
 DO_SET_CAM_TRIGG_DIST on where a survey lane starts and off where it ends (so transits take no
 pictures), a hold and IMAGE_START_CAPTURE for a hover picture or a site photo, a hold for a
-loiter. Items are renumbered after insertion. The geofence and rally points stay in the map's
+loiter, CONDITION_YAW and a gimbal pitch (DO_MOUNT_CONTROL on ArduPilot,
+DO_GIMBAL_MANAGER_PITCHYAW on PX4) where an inspection faces the camera at a wall. Items are renumbered after insertion. The geofence and rally points stay in the map's
 frame, placed by the plan's origin.
 """
 
@@ -43,6 +44,10 @@ CAPTURE_ALL_CAMERAS = 0.0
 """IMAGE_START_CAPTURE param1 (target camera id): 0 addresses every camera."""
 CAPTURE_SINGLE_IMAGE = 1.0
 """IMAGE_START_CAPTURE param3 (total images): one picture, param2 (interval) 0."""
+YAW_ABSOLUTE = 0.0
+"""CONDITION_YAW param4: the angle is a heading (clockwise from north), not an offset."""
+MOUNT_MODE_MAVLINK_TARGETING = 2.0
+"""DO_MOUNT_CONTROL param7 (MAV_MOUNT_MODE): point where the pitch and yaw given say."""
 
 
 def lane_actions(work_leg: tuple[bool, ...], trigger_distance_m: float) -> dict[int, VertexAction]:
@@ -120,6 +125,10 @@ def _with_actions(base: Mission, actions: Mapping[int, VertexAction]) -> Mission
 
     def extra(action: VertexAction) -> list[MissionItem]:
         out: list[MissionItem] = []
+        if action.gimbal_pitch_deg is not None:
+            out.append(gimbal_pitch(action.gimbal_pitch_deg))
+        if action.yaw_deg is not None:
+            out.append(command(MavCmd.CONDITION_YAW, action.yaw_deg, 0.0, 0.0, YAW_ABSOLUTE))
         if action.photo:
             out.append(
                 command(MavCmd.IMAGE_START_CAPTURE, CAPTURE_ALL_CAMERAS, 0.0, CAPTURE_SINGLE_IMAGE)
@@ -127,6 +136,14 @@ def _with_actions(base: Mission, actions: Mapping[int, VertexAction]) -> Mission
         if action.camera_trigger_m is not None:
             out.append(command(MavCmd.DO_SET_CAM_TRIGG_DIST, action.camera_trigger_m))
         return out
+
+    def gimbal_pitch(pitch_deg: float) -> MissionItem:
+        # ArduPilot: DO_MOUNT_CONTROL (pitch, roll, yaw; param7 the mount mode); PX4: the gimbal
+        # manager's pitch and yaw (yaw 0: ahead, in the vehicle frame).
+        if base.autopilot == Autopilot.ARDUPILOT:
+            item = command(MavCmd.DO_MOUNT_CONTROL, pitch_deg, 0.0, 0.0)
+            return dataclasses.replace(item, z=MOUNT_MODE_MAVLINK_TARGETING)
+        return command(MavCmd.DO_GIMBAL_MANAGER_PITCHYAW, pitch_deg, 0.0)
 
     items: list[MissionItem] = []
     vertex = 0

@@ -213,3 +213,40 @@ def vector_route_m(path: Path, origin: GeoOrigin | None) -> list[tuple[float, fl
             f"{found.summary()})"
         )
     return _to_local(lines[0], origin, f"route {path}")
+
+
+def parse_polygon(text: str, flag: str, coords: str, origin: GeoOrigin | None) -> Polygon:
+    """A polygon given to ``flag`` (text or file, as :func:`parse_area` reads it); errors name
+    the flag."""
+    try:
+        return parse_area(text, coords, origin)
+    except InputError as exc:
+        raise type(exc)(f"{flag}: {exc}") from None
+
+
+def parse_line(text: str, flag: str, coords: str, origin: GeoOrigin | None) -> list[tuple[float, float]]:
+    """A polyline: ``"x,y;x,y;..."`` (LAT,LON with wgs84), or the one line of a GeoJSON, KML,
+    KMZ or shapefile; at least two distinct points."""
+    path = Path(text)
+    if path.suffix.lower() in VECTOR_SUFFIXES:
+        points = vector_route_m(path, origin)
+    elif path.suffix.lower() in GEOJSON_SUFFIXES:
+        lines = [
+            g for g in _geometries(_geojson(path, flag)) if g.get("type") == "LineString"
+        ]
+        if len(lines) != 1:
+            raise InputError(f"{flag} {path}: expected one GeoJSON LineString, found {len(lines)}")
+        coords_ll = lines[0].get("coordinates") or []
+        latlon = [_lon_lat(c, f"{flag} {path} vertex {i}") for i, c in enumerate(coords_ll)]
+        points = _to_local(latlon, origin, f"{flag} {path}")
+    else:
+        pieces = [p for p in text.split(";") if p.strip()]
+        if coords == "wgs84":
+            latlon = [_numbers(p, f"{flag} vertex", "LAT,LON in degrees") for p in pieces]
+            points = _to_local(latlon, origin, flag)
+        else:
+            points = [_numbers(p, f"{flag} vertex", "X,Y in metres") for p in pieces]
+    distinct = [p for i, p in enumerate(points) if i == 0 or p != points[i - 1]]
+    if len(distinct) < 2:
+        raise InputError(f"{flag} {text!r}: a line needs at least 2 distinct points")
+    return distinct

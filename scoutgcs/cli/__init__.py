@@ -26,6 +26,8 @@ COMMAND_MODULES: list[str] = [
     "demo_cmd",
     "plan_cmd",
     "survey_cmd",
+    "inspect_cmd",
+    "corridor_cmd",
     "check_cmd",
     "map_cmd",
     "render_cmd",

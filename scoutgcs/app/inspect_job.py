@@ -1,0 +1,303 @@
+"""An inspection job: orbits around a building in layers, entered and left by the planner.
+
+The orbits come from :mod:`scoutgcs.tasks.inspect`; the flight to the entry point and back (and
+the roof pass, lanes over the roof at the scouting height) from :func:`scoutgcs.tasks.route.join_stops`.
+The whole polyline, transits and orbits together, is verified once against the map; the orbits
+may fly below the scouting height's floor, down to ``--bottom``. Layers are the units shared over
+vehicles and cut into sorties.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from scoutgcs.app.flightplan import FlightPlan, Sortie, VertexAction, time_model_for
+from scoutgcs.app.sorties import Endurance, flown_sortie, launch_points, share_and_split, sortie_end
+from scoutgcs.app.userframe import UserFrame
+from scoutgcs.config import QP_CONSTRAINT_TOL_M, MissionSettings, PlannerSettings, VehicleLimits
+from scoutgcs.errors import VerificationError
+from scoutgcs.tasks.inspect import (
+    Building,
+    FacadeCoverage,
+    InspectRequest,
+    Layers,
+    Photo,
+    Ring,
+    entry_point,
+    facade_coverage,
+    facing_deg,
+    find_building,
+    orbit_flight,
+    orbit_ring,
+    plan_layers,
+)
+from scoutgcs.trajectory import FloatArray, Path3D
+
+if TYPE_CHECKING:
+    from scoutgcs.app.render_tasks import TaskPicture
+    from scoutgcs.maps.base import ObstacleMap
+    from scoutgcs.mission.geo import GeoOrigin
+
+ROOF_PITCH_DEG = -90.0
+"""The gimbal looks straight down over the roof."""
+
+
+@dataclass(frozen=True)
+class InspectJob:
+    building: Building
+    layers: Layers
+    rings: tuple[Ring, ...]
+    entry_m: tuple[float, float]
+    plan: FlightPlan
+    coverage: FacadeCoverage
+    plan_time_s: float
+
+
+def plan_inspect_job(
+    m: ObstacleMap,
+    request: InspectRequest,
+    *,
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+    mission: MissionSettings | None = None,
+    origin: GeoOrigin | None = None,
+    frame: UserFrame | None = None,
+    vehicles: int = 1,
+    launches_m: Sequence[tuple[float, float]] = (),
+    endurance: Endurance | None = None,
+    end_given: bool = False,
+) -> InspectJob:
+    """Find the building, lay the layers and orbits, and fly them from the launch points."""
+    from scoutgcs.app.pipeline import blocked_footprint
+    from scoutgcs.wording import positions_shown_by
+
+    frame = frame or UserFrame(plan_origin=origin)
+    mission = mission or MissionSettings()
+    endurance = endurance or Endurance()
+    with positions_shown_by(frame.show):
+        t0 = time.perf_counter()
+        building = find_building(m, request)
+        layers = plan_layers(building, request, vehicle)
+        z_of = [building.ground_z_m + h for h in layers.heights_m]
+        rings = tuple(orbit_ring(m, building, layers.standoff_m, z, vehicle) for z in z_of)
+        entry = entry_point(rings, request.start_m)
+        model = time_model_for(settings, mission)
+        launches, spacing_m = launch_points(
+            m,
+            lambda: blocked_footprint(m, vehicle, settings)[1],
+            request.start_m,
+            vehicles,
+            launches_m,
+        )
+        loops = [r.loop.length for r in rings]
+
+        def cost_m(i: int, j: int) -> float:
+            return 2 * math.dist(request.start_m, entry) + sum(loops[i:j])
+
+        def plan(
+            i: int, j: int, own: PlannerSettings, _last: bool, v: int, launch: tuple[float, float]
+        ) -> Sortie:
+            pts, work, actions, metrics = _fly_layers(
+                m, building, layers, rings[i:j], z_of[i:j], entry, launch, request,
+                vehicle=vehicle, settings=own, with_roof=request.roof and i == 0,
+            )
+            return flown_sortie(
+                m, pts, work, actions, vehicle=v, launch_m=launch, origin=origin, model=model,
+                end=mission.end, metrics=metrics,
+            )
+
+        flights = share_and_split(
+            len(rings),
+            launches,
+            settings,
+            endurance,
+            model,
+            cost_m=cost_m,
+            hold_estimate_s=lambda i, j: 0.0,
+            plan=plan,
+            unit_name=lambda k: f"orbit {k + 1} at {layers.heights_m[k]:.1f} m",
+        )
+        final = sortie_end(mission, end_given, [len(f.sorties) for f in flights])
+        flight_plan = FlightPlan(
+            job="inspect",
+            map=m,
+            origin=origin,
+            frame=frame,
+            vehicles=flights,
+            vehicle_limits=vehicle,
+            settings=settings,
+            mission=final,
+            time_model=model,
+            launch_spacing_m=spacing_m,
+        )
+        photos = [p for s in flight_plan.sorties for p in sortie_photos(s.points_m, s.actions)]
+        coverage = facade_coverage(
+            photos, building, m, request.camera, request.front_overlap, 2 * layers.standoff_m
+        )
+        return InspectJob(
+            building, layers, rings, entry, flight_plan, coverage, time.perf_counter() - t0
+        )
+
+
+def _roof_stops(
+    building: Building, request: InspectRequest, settings: PlannerSettings
+) -> tuple[list[tuple[float, float]], float]:
+    """Lanes over the roof at the scouting height (back and forth), and their trigger distance."""
+    from scoutgcs.errors import ConfigError
+    from scoutgcs.tasks.camera import lane_spacing_m, trigger_distance_m
+
+    above_m = settings.scout_height_m - building.roof_m
+    if above_m <= 0:
+        raise ConfigError(
+            f"--roof: the roof at {building.roof_m:.1f} m is not below --height "
+            f"{settings.scout_height_m:g} m"
+        )
+    spacing = lane_spacing_m(request.camera, above_m, request.side_overlap)
+    trigger = trigger_distance_m(request.camera, above_m, request.front_overlap)
+    rect = np.asarray(building.footprint.minimum_rotated_rectangle.exterior.coords)
+    e0, e1 = rect[1] - rect[0], rect[2] - rect[1]
+    along, across = (e0, e1) if np.linalg.norm(e0) >= np.linalg.norm(e1) else (e1, e0)
+    width = float(np.linalg.norm(across))
+    n = max(1, math.ceil(width / spacing - 1e-9))
+    corner = rect[0] if np.linalg.norm(e0) >= np.linalg.norm(e1) else rect[1]
+    unit_across = across / width
+    stops: list[tuple[float, float]] = []
+    for k in range(n):
+        off = corner + unit_across * (width * (k + 0.5) / n)
+        a, b = off, off + along
+        if k % 2:
+            a, b = b, a
+        stops.extend([(float(a[0]), float(a[1])), (float(b[0]), float(b[1]))])
+    return stops, trigger
+
+
+def _fly_layers(
+    m: ObstacleMap,
+    building: Building,
+    layers: Layers,
+    rings: Sequence[Ring],
+    z_of: Sequence[float],
+    entry: tuple[float, float],
+    launch: tuple[float, float],
+    request: InspectRequest,
+    *,
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+    with_roof: bool,
+) -> tuple[FloatArray, tuple[bool, ...], dict[int, VertexAction], dict[str, float | int | str]]:
+    """One sortie: to the entry point (over the roof first), the orbits, and back; verified."""
+    from scoutgcs.planning.verify import verify_path
+    from scoutgcs.tasks.route import join_stops
+
+    t0 = time.perf_counter()
+    stops: list[tuple[float, float]] = [launch]
+    work: list[bool] = []
+    labels = ["start"]
+    roof_trigger = 0.0
+    if with_roof:
+        roof, roof_trigger = _roof_stops(building, request, settings)
+        for k in range(0, len(roof), 2):
+            stops.extend(roof[k : k + 2])
+            work.extend([False, True])
+            labels.extend([f"roof lane {k // 2 + 1} start", f"roof lane {k // 2 + 1} end"])
+    stops.append(entry)
+    work.append(False)
+    labels.append("orbit entry")
+    into = join_stops(m, stops, work=work, vehicle=vehicle, settings=settings, labels=labels)
+    z_entry = float(into.path3d.points_m[-1, 2])
+    orbit, last_loop = orbit_flight(
+        rings, z_of, entry, z_entry, z_entry, vehicle.max_climb_slope
+    )
+    exit_at = (float(orbit[-1, 0]), float(orbit[-1, 1]))
+    back = join_stops(
+        m, [exit_at, launch], work=[False], vehicle=vehicle, settings=settings,
+        labels=["orbit exit", "start (return)"],
+    )
+    pts = np.vstack([into.path3d.points_m, orbit[1:], back.path3d.points_m[1:]])
+    n_in = len(into.path3d.points_m) - 1  # vertex index of the entry point
+    floor_m = min(vehicle.min_agl_floor_m(settings.scout_height_m), request.bottom_m)
+    report = verify_path(Path3D(pts), m, vehicle, min_agl_m=floor_m - QP_CONSTRAINT_TOL_M)
+    if not report.ok:
+        raise VerificationError(f"inspection flight fails the final map check: {report.failure}")
+    orbit_end = n_in + last_loop
+    work_leg = (
+        *(w for w in into.work_leg),
+        *([True] * last_loop),
+        *([False] * (len(pts) - 1 - orbit_end)),
+    )
+    actions: dict[int, VertexAction] = {}
+    if with_roof:
+        from scoutgcs.app.missions import lane_actions
+
+        for k, a in lane_actions(into.work_leg, roof_trigger).items():
+            pitch = ROOF_PITCH_DEG if a.camera_trigger_m else None
+            actions[k] = VertexAction(camera_trigger_m=a.camera_trigger_m, gimbal_pitch_deg=pitch)
+    headings = facing_deg(pts[n_in : orbit_end + 1], building.footprint)
+    for j, heading in enumerate(headings):
+        k = n_in + j
+        trig = layers.trigger_distance_m if j == 0 else None
+        actions[k] = VertexAction(
+            camera_trigger_m=trig, yaw_deg=heading, gimbal_pitch_deg=0.0 if j == 0 else None
+        )
+    actions[orbit_end] = VertexAction(camera_trigger_m=0.0)
+    metrics: dict[str, float | int | str] = {
+        "orbit_count": len(rings),
+        "length_m": float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()),
+        "min_clearance_m": report.min_clearance_m,
+        "waypoint_count": len(pts),
+        "scout_height_m": settings.scout_height_m,
+        "route_time_s": time.perf_counter() - t0,
+    }
+    return pts, tuple(work_leg), actions, metrics
+
+
+def sortie_photos(points_m: FloatArray, actions: Mapping[int, VertexAction]) -> list[Photo]:
+    """Where a sortie takes its pictures: every trigger distance along the legs while the
+    distance trigger is on, at the heading and gimbal pitch last set."""
+    pts = np.asarray(points_m, dtype=np.float64)
+    photos: list[Photo] = []
+    spacing: float | None = None
+    heading, pitch = 0.0, 0.0
+    next_at = 0.0
+    for k in range(len(pts) - 1):
+        a = actions.get(k)
+        if a is not None:
+            if a.yaw_deg is not None:
+                heading = a.yaw_deg
+            if a.gimbal_pitch_deg is not None:
+                pitch = a.gimbal_pitch_deg
+            if a.camera_trigger_m is not None:
+                spacing = a.camera_trigger_m if a.camera_trigger_m > 0 else None
+                next_at = 0.0
+        if spacing is None:
+            continue
+        leg = pts[k + 1] - pts[k]
+        length = float(np.linalg.norm(leg))
+        while next_at <= length:
+            p = pts[k] + leg * (next_at / length if length > 0 else 0.0)
+            photos.append(Photo((float(p[0]), float(p[1]), float(p[2])), heading, pitch))
+            next_at += spacing
+        next_at -= length
+    return photos
+
+
+def inspect_picture(job: InspectJob, title: str = "") -> TaskPicture:
+    """The inspection's picture: the building, its orbits, every sortie."""
+    from scoutgcs.app.pictures import job_picture
+
+    rings = tuple(np.asarray(r.loop.coords) for r in job.rings)
+    return job_picture(
+        job.plan,
+        job.building.cells,
+        title,
+        area_m=np.asarray(job.building.footprint.exterior.coords),
+        cells_m=rings,
+        coverage_m=(),
+        notes={"facade": f"{100 * job.coverage.fraction:.1f} % at the requested overlap"},
+    )

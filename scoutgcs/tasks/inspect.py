@@ -1,0 +1,491 @@
+"""Plan a building inspection: orbits around the facade in layers, the camera facing the wall.
+
+Flow: the building (the connected obstacle under a point, or a given footprint) -> the standoff
+(given, or from the ground sample distance) -> layer heights from the bottom to the roof plus a
+margin, spaced for the side overlap on the facade -> per layer the orbit: the footprint offset by
+the standoff, bent outward around every neighbour too tall to pass over at that height
+(:func:`orbit_ring`) -> one 3D polyline: down ramps along the orbit of the lower layer, a full loop
+per layer, a ramp back up (:func:`orbit_flight`). Entry and exit are joined by the planner in
+:mod:`scoutgcs.app.inspect_job`; the whole flight is verified there.
+
+The camera looks horizontally at the facade: each vertex turns the vehicle to face the nearest
+facade point of the leg it starts (:func:`facing_deg`). :func:`facade_coverage` measures which
+facade points the pictures see, per side.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry import LineString, Point, Polygon, box
+from shapely.geometry.polygon import orient
+
+from scoutgcs.config import (
+    INSPECT_ARC_SEGMENTS,
+    INSPECT_BOTTOM_M,
+    INSPECT_FACADE_SAMPLE_M,
+    INSPECT_IMAGE_WIDTH_PX,
+    INSPECT_KEEP_OUT_M,
+    INSPECT_MIN_BUILDING_M,
+    INSPECT_RAMP_SLOPE_FRACTION,
+    INSPECT_ROOF_MARGIN_M,
+    INSPECT_STANDOFF_CLEARANCE_M,
+    INSPECT_STANDOFF_M,
+    INSPECT_WINDOW_M,
+    SURVEY_FRONT_OVERLAP,
+    SURVEY_SIDE_OVERLAP,
+    VehicleLimits,
+)
+from scoutgcs.errors import ConfigError, InputError, PlanningError
+from scoutgcs.tasks.camera import Camera, check_overlap
+from scoutgcs.trajectory import FloatArray, GridSpec
+from scoutgcs.wording import position_text
+
+if TYPE_CHECKING:
+    from scoutgcs.maps.base import ObstacleMap
+
+Point2 = tuple[float, float]
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class InspectRequest:
+    """What to inspect and how. ``building_m`` or ``footprint`` names the building."""
+
+    start_m: Point2
+    building_m: Point2 | None = None
+    footprint: Polygon | None = None
+    camera: Camera = field(default_factory=Camera)
+    standoff_m: float | None = None
+    gsd_m: float | None = None
+    """Wanted ground sample distance on the facade (metres per pixel), sets the standoff."""
+    image_width_px: int = INSPECT_IMAGE_WIDTH_PX
+    bottom_m: float = INSPECT_BOTTOM_M
+    """Lowest orbit, above the ground at the building."""
+    roof_margin_m: float = INSPECT_ROOF_MARGIN_M
+    front_overlap: float = SURVEY_FRONT_OVERLAP
+    side_overlap: float = SURVEY_SIDE_OVERLAP
+    roof: bool = False
+    """Add a nadir pass over the roof at the scouting height."""
+
+    def __post_init__(self) -> None:
+        if (self.building_m is None) == (self.footprint is None):
+            raise ConfigError("give the building as --building X,Y or --footprint FILE (one)")
+        if self.standoff_m is not None and self.gsd_m is not None:
+            raise ConfigError("--standoff and --gsd: give one or the other")
+        for name in ("standoff_m", "gsd_m"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"--{name[:-2]} {value}: expected a finite number > 0")
+        if not (math.isfinite(self.bottom_m) and self.bottom_m > 0):
+            raise ConfigError(f"--bottom {self.bottom_m}: expected a height > 0 m")
+        check_overlap(self.front_overlap, "front overlap")
+        check_overlap(self.side_overlap, "side overlap")
+
+    def standoff(self) -> float:
+        """The distance from the facade: given, from the GSD, or the default."""
+        if self.standoff_m is not None:
+            return self.standoff_m
+        if self.gsd_m is not None:
+            half = math.tan(math.radians(self.camera.hfov_deg) / 2)
+            return self.gsd_m * self.image_width_px / (2 * half)
+        return INSPECT_STANDOFF_M
+
+
+@dataclass(frozen=True)
+class Building:
+    """The building inspected: its footprint (local metres), its cells, its roof and ground."""
+
+    footprint: Polygon
+    cells: BoolArray = field(repr=False)
+    roof_m: float
+    """Roof height above the ground at the building."""
+    ground_z_m: float
+    """Local z of the ground at the building (0 on flat maps)."""
+
+
+def _cells_polygon(mask: BoolArray, grid: GridSpec) -> Polygon:
+    """The outline of ``mask`` cells (their squares joined), without courtyards."""
+    res = grid.resolution_m
+    ox, oy = grid.origin_m
+    ix, iy = np.nonzero(mask)
+    boxes = shapely.box(ox + ix * res, oy + iy * res, ox + (ix + 1) * res, oy + (iy + 1) * res)
+    joined = shapely.union_all(boxes)
+    parts = [g for g in getattr(joined, "geoms", [joined]) if isinstance(g, Polygon)]
+    largest = max(parts, key=lambda g: g.area)
+    return Polygon(largest.exterior).simplify(0)
+
+
+def find_building(m: ObstacleMap, request: InspectRequest) -> Building:
+    """The building under ``request.building_m`` (connected tall cells) or inside the footprint."""
+    from scipy import ndimage
+
+    if not m.has_heights:
+        raise InputError(f"map {m.source or ''}: a 2D map has no building heights to inspect")
+    heights = np.asarray(m.heightmap_m, dtype=np.float64)
+    tall = heights > INSPECT_MIN_BUILDING_M
+    grid = m.grid
+    if request.footprint is not None:
+        fp = request.footprint
+        if not (fp.is_valid and fp.area > 0):
+            raise InputError("--footprint: not a simple polygon with an area")
+        res = grid.resolution_m
+        ix, iy = np.meshgrid(np.arange(grid.shape[0]), np.arange(grid.shape[1]), indexing="ij")
+        cx = grid.origin_m[0] + (ix + 0.5) * res
+        cy = grid.origin_m[1] + (iy + 0.5) * res
+        cells = shapely.contains_xy(fp.buffer(res / 2), cx, cy) & tall
+        if not cells.any():
+            b = fp.bounds
+            raise InputError(
+                f"--footprint ({b[0]:.0f}, {b[1]:.0f})-({b[2]:.0f}, {b[3]:.0f}) m: no obstacle "
+                f"taller than {INSPECT_MIN_BUILDING_M:g} m stands inside it"
+            )
+        footprint = orient(Polygon(fp.exterior))
+    else:
+        assert request.building_m is not None
+        x, y = request.building_m
+        cell = grid.metres2cell(np.array([[x, y]]))[0]
+        inside = bool(grid.contains(np.array([[x, y]]))[0])
+        if not inside or not tall[cell[0], cell[1]]:
+            what = "outside the map" if not inside else f"{heights[cell[0], cell[1]]:.1f} m high"
+            raise InputError(
+                f"--building {position_text(x, y)}: no building there ({what}; a building is "
+                f"taller than {INSPECT_MIN_BUILDING_M:g} m)"
+            )
+        labels, _ = ndimage.label(tall)
+        cells = labels == labels[cell[0], cell[1]]
+        footprint = orient(_cells_polygon(cells, grid))
+    roof = float(heights[cells].max())
+    if not math.isfinite(roof):
+        raise InputError("the building has no height on this map (unbounded obstacle)")
+    ground = float(m.ground[cells].max()) if m.has_terrain else 0.0
+    return Building(footprint, cells, roof, ground)
+
+
+@dataclass(frozen=True)
+class Layers:
+    """Orbit heights (above the building's ground, highest first) and the camera spacing."""
+
+    heights_m: tuple[float, ...]
+    standoff_m: float
+    trigger_distance_m: float
+    """Distance between pictures along an orbit (front overlap on the facade)."""
+    layer_spacing_m: float
+    """Largest allowed vertical distance between orbits (side overlap on the facade)."""
+    picture_m: tuple[float, float]
+    """Picture size on the facade at the standoff: (width along the orbit, height)."""
+
+
+def plan_layers(
+    building: Building, request: InspectRequest, vehicle: VehicleLimits
+) -> Layers:
+    """Layer heights from the bottom to the roof plus its margin, at most a spacing apart."""
+    standoff = request.standoff()
+    least = vehicle.radius_m + INSPECT_STANDOFF_CLEARANCE_M
+    if standoff < least:
+        raise ConfigError(
+            f"standoff {standoff:.1f} m is below the vehicle radius {vehicle.radius_m:g} m plus "
+            f"the clearance {INSPECT_STANDOFF_CLEARANCE_M:g} m ({least:g} m)"
+        )
+    floor_m = max(vehicle.vertical_clearance_m, vehicle.min_alt_m)
+    if request.bottom_m < floor_m:
+        raise ConfigError(
+            f"--bottom {request.bottom_m:g} m is below the ground clearance {floor_m:g} m"
+        )
+    width_m, height_m = request.camera.footprint_m(standoff)
+    spacing = height_m * (1 - request.side_overlap)
+    trigger = width_m * (1 - request.front_overlap)
+    top = building.roof_m + request.roof_margin_m
+    if top > vehicle.max_alt_m:
+        raise PlanningError(
+            f"the roof at {building.roof_m:.1f} m plus {request.roof_margin_m:g} m is above "
+            f"the ceiling {vehicle.max_alt_m:g} m"
+        )
+    if top <= request.bottom_m:
+        heights = (request.bottom_m,)
+    else:
+        n = math.ceil((top - request.bottom_m) / spacing - 1e-9) + 1
+        heights = tuple(float(h) for h in np.linspace(top, request.bottom_m, n))
+    return Layers(heights, standoff, trigger, spacing, (width_m, height_m))
+
+
+@dataclass(frozen=True)
+class Ring:
+    """The orbit at one height: a closed counter-clockwise loop; ``bent`` if neighbours shaped it."""
+
+    loop: LineString
+    bent: bool
+
+
+def _neighbours(
+    m: ObstacleMap, building: Building, z_m: float, vehicle: VehicleLimits, window: Polygon
+) -> Polygon | None:
+    """Columns near the orbit that reach within the vertical clearance of ``z_m`` (the building
+    itself left out), inflated by the radius and a keep-out margin."""
+    grid = m.grid
+    res = grid.resolution_m
+    x0, y0, x1, y1 = window.bounds
+    lo = np.clip(grid.metres2cell(np.array([[x0, y0]]))[0], 0, np.array(grid.shape) - 1)
+    hi = np.clip(grid.metres2cell(np.array([[x1, y1]]))[0] + 1, 0, np.array(grid.shape))
+    tops = np.asarray(m.heightmap_m, dtype=np.float64)[lo[0] : hi[0], lo[1] : hi[1]]
+    if m.has_terrain:
+        tops = tops + m.ground[lo[0] : hi[0], lo[1] : hi[1]]
+    near = (tops > z_m - vehicle.vertical_clearance_m) & ~building.cells[lo[0] : hi[0], lo[1] : hi[1]]
+    near &= np.asarray(m.heightmap_m)[lo[0] : hi[0], lo[1] : hi[1]] > 0
+    if not near.any():
+        return None
+    ix, iy = np.nonzero(near)
+    ix, iy = ix + lo[0], iy + lo[1]
+    ox, oy = grid.origin_m
+    boxes = shapely.box(ox + ix * res, oy + iy * res, ox + (ix + 1) * res, oy + (iy + 1) * res)
+    grown = shapely.union_all(boxes).buffer(vehicle.radius_m + INSPECT_KEEP_OUT_M, quad_segs=4)
+    return grown  # type: ignore[no-any-return]
+
+
+def orbit_ring(
+    m: ObstacleMap, building: Building, standoff_m: float, z_m: float, vehicle: VehicleLimits
+) -> Ring:
+    """The orbit at local height ``z_m``: the footprint offset by the standoff, grown outward
+    around every inflated neighbour it meets (which then stands inside the loop)."""
+    base = building.footprint.buffer(standoff_m, quad_segs=INSPECT_ARC_SEGMENTS)
+    window = base.buffer(INSPECT_WINDOW_M)
+    grown = _neighbours(m, building, z_m, vehicle, window)
+    region = base
+    bent = False
+    if grown is not None:
+        parts = list(getattr(grown, "geoms", [grown]))
+        changed = True
+        while changed:  # neighbours that touch the grown loop join it too
+            changed = False
+            for part in list(parts):
+                if region.intersects(part):
+                    region = region.union(part)
+                    parts.remove(part)
+                    changed = bent = True
+    if not isinstance(region, Polygon):
+        region = max(getattr(region, "geoms", []), key=lambda g: g.area)
+    loop = orient(Polygon(region.exterior)).exterior
+    x0, y0, x1, y1 = m.grid.bounds_m
+    if not box(x0, y0, x1, y1).buffer(-vehicle.radius_m).contains(loop):
+        raise PlanningError(
+            f"the orbit at {z_m:.1f} m around the building leaves the map "
+            f"({x0:g}..{x1:g}, {y0:g}..{y1:g}) m: a smaller --standoff or a larger map"
+        )
+    return Ring(LineString(loop.coords), bent)
+
+
+def entry_point(rings: Sequence[Ring], start_m: Point2, sample_m: float = 1.0) -> Point2:
+    """The point nearest ``start_m`` that lies on every ring (where no neighbour bent them)."""
+    first = rings[0].loop
+    n = max(8, int(first.length / sample_m))
+    candidates = [first.interpolate(i * first.length / n) for i in range(n)]
+    candidates.sort(key=lambda p: p.distance(Point(start_m)))
+    for p in candidates:
+        if all(r.loop.distance(p) < 1e-6 for r in rings):
+            return float(p.x), float(p.y)
+    raise PlanningError(
+        "the orbits share no point to enter and leave them by (neighbours bend every side): "
+        "a larger --standoff"
+    )
+
+
+def _walk(loop: LineString, start: Point2, length_m: float) -> tuple[FloatArray, FloatArray]:
+    """Points (x, y) and their distance from the start, walking ``length_m`` counter-clockwise
+    along the closed ``loop`` from ``start`` (through every vertex on the way)."""
+    coords = np.asarray(loop.coords, dtype=np.float64)
+    seg = np.linalg.norm(np.diff(coords, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    perimeter = float(cum[-1])
+    s0 = float(loop.project(Point(start)))
+    laps = math.floor((s0 + length_m) / perimeter) + 1
+    marks = np.concatenate([cum[:-1] + k * perimeter for k in range(laps + 1)])
+    inner = marks[(marks > s0 + 1e-9) & (marks < s0 + length_m - 1e-9)]
+    s = np.concatenate([[s0], inner, [s0 + length_m]])
+    xy = np.array([loop.interpolate(float(v % perimeter)).coords[0] for v in s])
+    xy[0] = start
+    return xy, s - s0
+
+
+def orbit_flight(
+    rings: Sequence[Ring],
+    heights_z_m: Sequence[float],
+    entry_m: Point2,
+    entry_z_m: float,
+    exit_z_m: float,
+    climb_slope: float,
+) -> tuple[FloatArray, int]:
+    """The 3D polyline from ``entry_m`` at ``entry_z_m`` down through every orbit (local z,
+    highest first, ring i at height i) and back up to ``exit_z_m`` along the lowest orbit.
+
+    A descent to the next orbit ramps along that (lower) orbit, then the loop closes at its height
+    back at the entry point. A climb ramps along the orbit of the lower height. Returns the points
+    and the index of the vertex where the last loop ends (the final climb begins).
+    """
+    slope = climb_slope * INSPECT_RAMP_SLOPE_FRACTION
+    pts: list[FloatArray] = [np.array([[entry_m[0], entry_m[1], entry_z_m]])]
+    z_prev = entry_z_m
+    for k, (ring, z) in enumerate(zip(rings, heights_z_m, strict=True)):
+        loop = ring.loop
+        if z > z_prev and k == 0:  # climbing to the first orbit: ramp on the ring below
+            loop = rings[-1].loop  # the lowest orbit avoids every neighbour of the heights above
+        ramp_m = abs(z - z_prev) / slope
+        laps = max(1, math.ceil(ramp_m / loop.length - 1e-9))
+        xy, s = _walk(loop, entry_m, laps * loop.length)
+        zs = np.where(s < ramp_m, z_prev + (z - z_prev) * np.minimum(s / max(ramp_m, 1e-9), 1), z)
+        if ramp_m > 0 and not np.any(np.isclose(s, ramp_m)):  # a vertex where the ramp ends
+            j = int(np.searchsorted(s, ramp_m))
+            p = np.array(loop.interpolate(loop.project(Point(entry_m)) + ramp_m).coords[0])
+            xy = np.insert(xy, j, p, axis=0)
+            zs = np.insert(zs, j, z)
+        pts.append(np.column_stack([xy, zs])[1:])
+        z_prev = z
+    last_loop_end = sum(len(p) for p in pts) - 1
+    lowest = rings[-1].loop
+    ramp_m = abs(exit_z_m - z_prev) / slope
+    if ramp_m > 0:
+        xy, s = _walk(lowest, entry_m, ramp_m)
+        zs = z_prev + (exit_z_m - z_prev) * s / ramp_m
+        pts.append(np.column_stack([xy, zs])[1:])
+    return np.vstack(pts), last_loop_end
+
+
+def facing_deg(points_m: FloatArray, footprint: Polygon) -> list[float]:
+    """Per leg, the heading (degrees clockwise from north) from its midpoint to the nearest
+    facade point: the camera faces the wall square on."""
+    ring = footprint.exterior
+    out: list[float] = []
+    for a, b in zip(points_m[:-1], points_m[1:], strict=True):
+        mid = Point((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)
+        q = ring.interpolate(ring.project(mid))
+        dx, dy = q.x - mid.x, q.y - mid.y
+        out.append(math.degrees(math.atan2(dx, dy)) % 360.0)
+    return out
+
+
+@dataclass(frozen=True)
+class Photo:
+    """A picture: where (local x, y, z), heading (deg from north, clockwise), pitch (deg, up +)."""
+
+    position_m: tuple[float, float, float]
+    heading_deg: float
+    pitch_deg: float
+
+
+@dataclass(frozen=True)
+class FacadeCoverage:
+    """Per facade side: its area and the share seen in enough pictures for the front overlap."""
+
+    sides: tuple[dict[str, object], ...]
+    area_m2: float
+    covered_m2: float
+
+    @property
+    def fraction(self) -> float:
+        return self.covered_m2 / self.area_m2 if self.area_m2 > 0 else 1.0
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "area_m2": self.area_m2,
+            "covered_m2": self.covered_m2,
+            "coverage": self.fraction,
+            "sides": [dict(s) for s in self.sides],
+        }
+
+
+def pictures_needed(front_overlap: float) -> int:
+    """How many pictures of one orbit see each facade point at the front overlap."""
+    return max(1, math.floor(1 / (1 - front_overlap) + 1e-9))
+
+
+def facade_coverage(
+    photos: Sequence[Photo],
+    building: Building,
+    m: ObstacleMap,
+    camera: Camera,
+    front_overlap: float,
+    max_range_m: float,
+) -> FacadeCoverage:
+    """Which facade points (every :data:`INSPECT_FACADE_SAMPLE_M`, ground to roof) are seen by
+    at least :func:`pictures_needed` pictures: in the field of view, facing the wall, within
+    ``max_range_m``, the line of sight clear of every other obstacle."""
+    need = pictures_needed(front_overlap)
+    coords = np.asarray(building.footprint.exterior.coords, dtype=np.float64)
+    pos = np.array([p.position_m for p in photos], dtype=np.float64).reshape(-1, 3)
+    heading = np.radians([p.heading_deg for p in photos])
+    pitch = np.radians([p.pitch_deg for p in photos])
+    look = np.column_stack(
+        [np.sin(heading) * np.cos(pitch), np.cos(heading) * np.cos(pitch), np.sin(pitch)]
+    )
+    half_h = math.radians(camera.hfov_deg) / 2
+    half_v = math.radians(camera.vfov_deg) / 2
+    heights = np.asarray(m.heightmap_m, dtype=np.float64)
+    if m.has_terrain:
+        heights = heights + m.ground
+    other = np.where(building.cells, -np.inf, heights)
+    sides: list[dict[str, object]] = []
+    total = covered = 0.0
+    step = INSPECT_FACADE_SAMPLE_M
+    zs = building.ground_z_m + np.arange(step / 2, building.roof_m, step)
+    for i, (a, b) in enumerate(zip(coords[:-1], coords[1:], strict=True)):
+        length = float(np.linalg.norm(b - a))
+        if length < 1e-9:
+            continue
+        u = (b - a) / length
+        normal = np.array([u[1], -u[0]])  # outward for a counter-clockwise ring
+        ts = np.arange(step / 2, length, step)
+        base = a + ts[:, None] * u
+        q = np.column_stack(
+            [np.repeat(base, len(zs), axis=0), np.tile(zs, len(base))]
+        )  # (n, 3)
+        seen = np.zeros(len(q), dtype=np.int32)
+        for k in range(len(pos)):
+            v = pos[k] - q
+            dist = np.linalg.norm(v, axis=1)
+            front = v[:, :2] @ normal > 0
+            d = -v / np.maximum(dist, 1e-9)[:, None]  # from the camera to the point
+            along = d @ look[k]
+            ok = front & (dist <= max_range_m) & (along > 0)
+            if not ok.any():
+                continue
+            yaw_off = np.arctan2(d[:, 0], d[:, 1]) - heading[k]
+            yaw_off = (yaw_off + np.pi) % (2 * np.pi) - np.pi
+            elev_off = np.arcsin(np.clip(d[:, 2], -1, 1)) - pitch[k]
+            ok &= (np.abs(yaw_off) <= half_h) & (np.abs(elev_off) <= half_v)
+            idx = np.flatnonzero(ok)
+            if len(idx):
+                idx = idx[_clear_sight(pos[k], q[idx], other, m.grid)]
+                seen[idx] += 1
+        side_area = length * building.roof_m
+        good = float((seen >= need).mean()) if len(seen) else 0.0
+        sides.append(
+            {
+                "side": i,
+                "from_m": (float(a[0]), float(a[1])),
+                "to_m": (float(b[0]), float(b[1])),
+                "area_m2": side_area,
+                "coverage": good,
+            }
+        )
+        total += side_area
+        covered += side_area * good
+    return FacadeCoverage(tuple(sides), total, covered)
+
+
+def _clear_sight(
+    eye_m: FloatArray, targets_m: FloatArray, tops: FloatArray, grid: GridSpec
+) -> NDArray[np.bool_]:
+    """Whether each target is visible from ``eye_m``: no column on the way reaches the line."""
+    n = max(2, int(np.max(np.linalg.norm(targets_m - eye_m, axis=1)) / (grid.resolution_m / 2)))
+    t = np.linspace(0.0, 1.0, n)[1:-1]
+    line = eye_m[None, None, :] + t[None, :, None] * (targets_m[:, None, :] - eye_m[None, None, :])
+    cells = grid.metres2cell(line[..., :2].reshape(-1, 2))
+    cx = np.clip(cells[:, 0], 0, grid.shape[0] - 1)
+    cy = np.clip(cells[:, 1], 0, grid.shape[1] - 1)
+    blocked = (tops[cx, cy] >= line[..., 2].reshape(-1)).reshape(line.shape[:2])
+    return ~blocked.any(axis=1)  # type: ignore[no-any-return]
