@@ -1,7 +1,8 @@
 """An inspection job: orbits around a building in layers, entered and left by the planner.
 
 The orbits come from :mod:`scoutgcs.tasks.inspect`; the flight to the entry point and back (and
-the roof pass, lanes over the roof at the scouting height) from :func:`scoutgcs.tasks.route.join_stops`.
+the roof pass, lanes over the roof at the scouting height) from
+:func:`scoutgcs.tasks.route.join_stops`.
 The whole polyline, transits and orbits together, is verified once against the map; the orbits
 may fly below the scouting height's floor, down to ``--bottom``. Layers are the units shared over
 vehicles and cut into sorties.
@@ -104,12 +105,29 @@ def plan_inspect_job(
             i: int, j: int, own: PlannerSettings, _last: bool, v: int, launch: tuple[float, float]
         ) -> Sortie:
             pts, work, actions, metrics = _fly_layers(
-                m, building, layers, rings[i:j], z_of[i:j], entry, launch, request,
-                vehicle=vehicle, settings=own, with_roof=request.roof and i == 0,
+                m,
+                building,
+                layers,
+                rings[i:j],
+                z_of[i:j],
+                entry,
+                launch,
+                request,
+                vehicle=vehicle,
+                settings=own,
+                with_roof=request.roof and i == 0,
             )
             return flown_sortie(
-                m, pts, work, actions, vehicle=v, launch_m=launch, origin=origin, model=model,
-                end=mission.end, metrics=metrics,
+                m,
+                pts,
+                work,
+                actions,
+                vehicle=v,
+                launch_m=launch,
+                origin=origin,
+                model=model,
+                end=mission.end,
+                metrics=metrics,
             )
 
         flights = share_and_split(
@@ -211,12 +229,14 @@ def _fly_layers(
     labels.append("orbit entry")
     into = join_stops(m, stops, work=work, vehicle=vehicle, settings=settings, labels=labels)
     z_entry = float(into.path3d.points_m[-1, 2])
-    orbit, last_loop = orbit_flight(
-        rings, z_of, entry, z_entry, z_entry, vehicle.max_climb_slope
-    )
+    orbit, last_loop = orbit_flight(rings, z_of, entry, z_entry, z_entry, vehicle.max_climb_slope)
     exit_at = (float(orbit[-1, 0]), float(orbit[-1, 1]))
     back = join_stops(
-        m, [exit_at, launch], work=[False], vehicle=vehicle, settings=settings,
+        m,
+        [exit_at, launch],
+        work=[False],
+        vehicle=vehicle,
+        settings=settings,
         labels=["orbit exit", "start (return)"],
     )
     pts = np.vstack([into.path3d.points_m, orbit[1:], back.path3d.points_m[1:]])

@@ -7,7 +7,8 @@ measures them from where it stands) and is expanded by the one expansion
 DO_SET_CAM_TRIGG_DIST on where a survey lane starts and off where it ends (so transits take no
 pictures), a hold and IMAGE_START_CAPTURE for a hover picture or a site photo, a hold for a
 loiter, CONDITION_YAW and a gimbal pitch (DO_MOUNT_CONTROL on ArduPilot,
-DO_GIMBAL_MANAGER_PITCHYAW on PX4) where an inspection faces the camera at a wall. Items are renumbered after insertion. The geofence and rally points stay in the map's
+DO_GIMBAL_MANAGER_PITCHYAW on PX4) where an inspection faces the camera at a wall. Items are
+renumbered after insertion. The geofence and rally points stay in the map's
 frame, placed by the plan's origin.
 """
 

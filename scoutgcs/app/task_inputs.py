@@ -224,16 +224,16 @@ def parse_polygon(text: str, flag: str, coords: str, origin: GeoOrigin | None) -
         raise type(exc)(f"{flag}: {exc}") from None
 
 
-def parse_line(text: str, flag: str, coords: str, origin: GeoOrigin | None) -> list[tuple[float, float]]:
+def parse_line(
+    text: str, flag: str, coords: str, origin: GeoOrigin | None
+) -> list[tuple[float, float]]:
     """A polyline: ``"x,y;x,y;..."`` (LAT,LON with wgs84), or the one line of a GeoJSON, KML,
     KMZ or shapefile; at least two distinct points."""
     path = Path(text)
     if path.suffix.lower() in VECTOR_SUFFIXES:
         points = vector_route_m(path, origin)
     elif path.suffix.lower() in GEOJSON_SUFFIXES:
-        lines = [
-            g for g in _geometries(_geojson(path, flag)) if g.get("type") == "LineString"
-        ]
+        lines = [g for g in _geometries(_geojson(path, flag)) if g.get("type") == "LineString"]
         if len(lines) != 1:
             raise InputError(f"{flag} {path}: expected one GeoJSON LineString, found {len(lines)}")
         coords_ll = lines[0].get("coordinates") or []

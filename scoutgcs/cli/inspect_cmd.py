@@ -39,20 +39,31 @@ def register(subparsers: Any) -> None:
     p.add_argument("--start", required=True, metavar="X,Y", help="take-off and landing point")
     g = p.add_argument_group("orbits and camera")
     g.add_argument(
-        "--standoff", type=float, metavar="M", help=f"distance from the facade (default "
-        f"{INSPECT_STANDOFF_M:g} m, or from --gsd)"
+        "--standoff",
+        type=float,
+        metavar="M",
+        help=f"distance from the facade (default {INSPECT_STANDOFF_M:g} m, or from --gsd)",
     )
     g.add_argument("--gsd", type=float, metavar="CM", help="wanted cm per pixel on the facade")
     g.add_argument(
-        "--image-width", type=int, default=INSPECT_IMAGE_WIDTH_PX, metavar="PX",
+        "--image-width",
+        type=int,
+        default=INSPECT_IMAGE_WIDTH_PX,
+        metavar="PX",
         help=f"picture width in pixels, for --gsd (default {INSPECT_IMAGE_WIDTH_PX})",
     )
     g.add_argument(
-        "--bottom", type=float, default=INSPECT_BOTTOM_M, metavar="M",
+        "--bottom",
+        type=float,
+        default=INSPECT_BOTTOM_M,
+        metavar="M",
         help=f"lowest orbit above the ground (default {INSPECT_BOTTOM_M:g} m)",
     )
     g.add_argument(
-        "--roof-margin", type=float, default=INSPECT_ROOF_MARGIN_M, metavar="M",
+        "--roof-margin",
+        type=float,
+        default=INSPECT_ROOF_MARGIN_M,
+        metavar="M",
         help=f"highest orbit above the roof (default {INSPECT_ROOF_MARGIN_M:g} m)",
     )
     g.add_argument("--roof", action="store_true", help="add a nadir pass over the roof")
@@ -60,11 +71,17 @@ def register(subparsers: Any) -> None:
     g.add_argument("--hfov", type=float, metavar="DEG", help="horizontal FOV")
     g.add_argument("--vfov", type=float, metavar="DEG", help="vertical FOV")
     g.add_argument(
-        "--front-overlap", type=float, default=SURVEY_FRONT_OVERLAP, metavar="F",
+        "--front-overlap",
+        type=float,
+        default=SURVEY_FRONT_OVERLAP,
+        metavar="F",
         help=f"overlap of pictures along an orbit (default {SURVEY_FRONT_OVERLAP:g})",
     )
     g.add_argument(
-        "--side-overlap", type=float, default=SURVEY_SIDE_OVERLAP, metavar="F",
+        "--side-overlap",
+        type=float,
+        default=SURVEY_SIDE_OVERLAP,
+        metavar="F",
         help=f"overlap of neighbouring orbits (default {SURVEY_SIDE_OVERLAP:g})",
     )
     task_flags.add_vehicle_flags(p)

@@ -15,6 +15,7 @@ facade points the pictures see, per side.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -182,9 +183,7 @@ class Layers:
     """Picture size on the facade at the standoff: (width along the orbit, height)."""
 
 
-def plan_layers(
-    building: Building, request: InspectRequest, vehicle: VehicleLimits
-) -> Layers:
+def plan_layers(building: Building, request: InspectRequest, vehicle: VehicleLimits) -> Layers:
     """Layer heights from the bottom to the roof plus its margin, at most a spacing apart."""
     standoff = request.standoff()
     least = vehicle.radius_m + INSPECT_STANDOFF_CLEARANCE_M
@@ -208,7 +207,7 @@ def plan_layers(
             f"the ceiling {vehicle.max_alt_m:g} m"
         )
     if top <= request.bottom_m:
-        heights = (request.bottom_m,)
+        heights: tuple[float, ...] = (request.bottom_m,)
     else:
         n = math.ceil((top - request.bottom_m) / spacing - 1e-9) + 1
         heights = tuple(float(h) for h in np.linspace(top, request.bottom_m, n))
@@ -217,7 +216,7 @@ def plan_layers(
 
 @dataclass(frozen=True)
 class Ring:
-    """The orbit at one height: a closed counter-clockwise loop; ``bent`` if neighbours shaped it."""
+    """The orbit at one height: a closed counter-clockwise loop; ``bent``: neighbours shaped it."""
 
     loop: LineString
     bent: bool
@@ -236,7 +235,9 @@ def _neighbours(
     tops = np.asarray(m.heightmap_m, dtype=np.float64)[lo[0] : hi[0], lo[1] : hi[1]]
     if m.has_terrain:
         tops = tops + m.ground[lo[0] : hi[0], lo[1] : hi[1]]
-    near = (tops > z_m - vehicle.vertical_clearance_m) & ~building.cells[lo[0] : hi[0], lo[1] : hi[1]]
+    near = (tops > z_m - vehicle.vertical_clearance_m) & ~building.cells[
+        lo[0] : hi[0], lo[1] : hi[1]
+    ]
     near &= np.asarray(m.heightmap_m)[lo[0] : hi[0], lo[1] : hi[1]] > 0
     if not near.any():
         return None
@@ -360,7 +361,7 @@ def facing_deg(points_m: FloatArray, footprint: Polygon) -> list[float]:
     facade point: the camera faces the wall square on."""
     ring = footprint.exterior
     out: list[float] = []
-    for a, b in zip(points_m[:-1], points_m[1:], strict=True):
+    for a, b in itertools.pairwise(points_m):
         mid = Point((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)
         q = ring.interpolate(ring.project(mid))
         dx, dy = q.x - mid.x, q.y - mid.y
@@ -432,7 +433,7 @@ def facade_coverage(
     total = covered = 0.0
     step = INSPECT_FACADE_SAMPLE_M
     zs = building.ground_z_m + np.arange(step / 2, building.roof_m, step)
-    for i, (a, b) in enumerate(zip(coords[:-1], coords[1:], strict=True)):
+    for i, (a, b) in enumerate(itertools.pairwise(coords)):
         length = float(np.linalg.norm(b - a))
         if length < 1e-9:
             continue
@@ -440,9 +441,7 @@ def facade_coverage(
         normal = np.array([u[1], -u[0]])  # outward for a counter-clockwise ring
         ts = np.arange(step / 2, length, step)
         base = a + ts[:, None] * u
-        q = np.column_stack(
-            [np.repeat(base, len(zs), axis=0), np.tile(zs, len(base))]
-        )  # (n, 3)
+        q = np.column_stack([np.repeat(base, len(zs), axis=0), np.tile(zs, len(base))])  # (n, 3)
         seen = np.zeros(len(q), dtype=np.int32)
         for k in range(len(pos)):
             v = pos[k] - q
@@ -488,4 +487,5 @@ def _clear_sight(
     cx = np.clip(cells[:, 0], 0, grid.shape[0] - 1)
     cy = np.clip(cells[:, 1], 0, grid.shape[1] - 1)
     blocked = (tops[cx, cy] >= line[..., 2].reshape(-1)).reshape(line.shape[:2])
-    return ~blocked.any(axis=1)  # type: ignore[no-any-return]
+    visible: NDArray[np.bool_] = np.logical_not(np.any(blocked, axis=1))
+    return visible

@@ -1,0 +1,168 @@
+"""A corridor job: lanes along a centre line, shared over vehicles, cut into sorties, verified.
+
+The lanes come from :mod:`scoutgcs.tasks.corridor`; each sortie flies its pieces from its launch
+point and back through :func:`scoutgcs.tasks.route.join_stops` (the planner around what cuts the
+lanes, the altitude QP, the 3D check), the camera triggered by distance along the lanes only.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from scoutgcs.app.flightplan import FlightPlan, Sortie, time_model_for
+from scoutgcs.app.sorties import Endurance, flown_sortie, launch_points, share_and_split, sortie_end
+from scoutgcs.app.userframe import UserFrame
+from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
+from scoutgcs.tasks.corridor import CorridorLayout, CorridorRequest, lay_corridor
+
+if TYPE_CHECKING:
+    from scoutgcs.app.render_tasks import TaskPicture
+    from scoutgcs.maps.base import ObstacleMap
+    from scoutgcs.mission.geo import GeoOrigin
+    from scoutgcs.tasks.coverage import CoverageReport
+
+
+@dataclass(frozen=True)
+class CorridorJob:
+    layout: CorridorLayout
+    plan: FlightPlan
+    coverage: CoverageReport
+    plan_time_s: float
+
+
+def plan_corridor_job(
+    m: ObstacleMap,
+    request: CorridorRequest,
+    *,
+    vehicle: VehicleLimits,
+    settings: PlannerSettings,
+    mission: MissionSettings | None = None,
+    origin: GeoOrigin | None = None,
+    frame: UserFrame | None = None,
+    vehicles: int = 1,
+    launches_m: Sequence[tuple[float, float]] = (),
+    endurance: Endurance | None = None,
+    end_given: bool = False,
+) -> CorridorJob:
+    """Lay the corridor's lanes and fly them from the launch points, within the endurance."""
+    from scoutgcs.app.missions import lane_actions
+    from scoutgcs.app.pipeline import blocked_footprint
+    from scoutgcs.tasks.route import join_stops
+    from scoutgcs.wording import positions_shown_by
+
+    frame = frame or UserFrame(plan_origin=origin)
+    mission = mission or MissionSettings()
+    endurance = endurance or Endurance()
+    with positions_shown_by(frame.show):
+        t0 = time.perf_counter()
+        layout = lay_corridor(m, request, vehicle=vehicle, settings=settings)
+        model = time_model_for(settings, mission)
+        launches, spacing_m = launch_points(
+            m,
+            lambda: blocked_footprint(m, vehicle, settings)[1],
+            request.start_m,
+            vehicles,
+            launches_m,
+        )
+        pieces = layout.pieces
+        lengths = [sum(math.dist(a, b) for a, b in itertools.pairwise(p)) for p in pieces]
+
+        def cost_m(i: int, j: int) -> float:
+            hops = sum(math.dist(pieces[k][-1], pieces[k + 1][0]) for k in range(i, j - 1))
+            return (
+                math.dist(request.start_m, pieces[i][0])
+                + sum(lengths[i:j])
+                + hops
+                + math.dist(pieces[j - 1][-1], request.start_m)
+            )
+
+        def plan(
+            i: int, j: int, own: PlannerSettings, _last: bool, v: int, launch: tuple[float, float]
+        ) -> Sortie:
+            stops: list[tuple[float, float]] = [launch]
+            work: list[bool] = []
+            labels = ["start"]
+            for k in range(i, j):
+                stops.extend(pieces[k])
+                work.append(False)
+                work.extend([True] * (len(pieces[k]) - 1))
+                labels.extend(f"lane piece {k + 1} point {n}" for n in range(len(pieces[k])))
+            stops.append(launch)
+            work.append(False)
+            labels.append("start (return)")
+            route = join_stops(m, stops, work=work, vehicle=vehicle, settings=own, labels=labels)
+            metrics: dict[str, float | int | str] = {
+                "piece_count": j - i,
+                "length_m": route.length_m,
+                "lane_length_m": float(sum(lengths[i:j])),
+                "planned_transits": route.transit_count,
+                "min_clearance_m": route.report.min_clearance_m,
+                "waypoint_count": len(route.path3d),
+                "scout_height_m": own.scout_height_m,
+            }
+            return flown_sortie(
+                m,
+                route.path3d.points_m,
+                route.work_leg,
+                lane_actions(route.work_leg, layout.trigger_distance_m),
+                vehicle=v,
+                launch_m=launch,
+                origin=origin,
+                model=model,
+                end=mission.end,
+                metrics=metrics,
+            )
+
+        flights = share_and_split(
+            len(pieces),
+            launches,
+            settings,
+            endurance,
+            model,
+            cost_m=cost_m,
+            hold_estimate_s=lambda i, j: 0.0,
+            plan=plan,
+            unit_name=lambda k: f"lane piece {k + 1}",
+        )
+        final = sortie_end(mission, end_given, [len(f.sorties) for f in flights])
+        flight_plan = FlightPlan(
+            job="corridor",
+            map=m,
+            origin=origin,
+            frame=frame,
+            vehicles=flights,
+            vehicle_limits=vehicle,
+            settings=settings,
+            mission=final,
+            time_model=model,
+            launch_spacing_m=spacing_m,
+        )
+        return CorridorJob(layout, flight_plan, layout.coverage(), time.perf_counter() - t0)
+
+
+def corridor_picture(job: CorridorJob, title: str = "") -> TaskPicture:
+    """The corridor's picture: its outline, the ground the pictures see, every sortie."""
+    import numpy as np
+    import shapely
+    from shapely.geometry import LineString
+
+    from scoutgcs.app.pictures import job_picture
+
+    half = job.layout.footprint_m[0] / 2
+    seen = shapely.union_all(
+        [LineString(p).buffer(half, cap_style="flat") for p in job.layout.pieces]
+    )
+    rings = [np.asarray(g.exterior.coords) for g in getattr(seen, "geoms", [seen]) if g.area > 0]
+    return job_picture(
+        job.plan,
+        job.layout.too_tall,
+        title,
+        area_m=np.asarray(job.layout.request.area.exterior.coords),
+        coverage_m=tuple(rings),
+        notes={"coverage": f"{100 * job.coverage.fraction:.2f} % of the flyable corridor"},
+    )
