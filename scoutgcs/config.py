@@ -690,3 +690,6 @@ INSPECT_FACADE_SAMPLE_M = 0.5
 """The facade is sampled this finely (along and up) to measure what the pictures see."""
 INSPECT_WINDOW_M = 60.0
 """Neighbours are looked for this far beyond the orbit."""
+INSPECT_MAX_INCIDENCE_DEG = 45.0
+"""A facade point counts as imaged only by pictures looking at its wall at most this far off
+square (steeper views smear the facade)."""

@@ -156,7 +156,13 @@ def plan_inspect_job(
         )
         photos = [p for s in flight_plan.sorties for p in sortie_photos(s.points_m, s.actions)]
         coverage = facade_coverage(
-            photos, building, m, request.camera, request.front_overlap, 2 * layers.standoff_m
+            photos,
+            building,
+            m,
+            request.camera,
+            request.front_overlap,
+            2 * layers.standoff_m,
+            layers.standoff_m,
         )
         return InspectJob(
             building, layers, rings, entry, flight_plan, coverage, time.perf_counter() - t0
@@ -179,11 +185,11 @@ def _roof_stops(
     spacing = lane_spacing_m(request.camera, above_m, request.side_overlap)
     trigger = trigger_distance_m(request.camera, above_m, request.front_overlap)
     rect = np.asarray(building.footprint.minimum_rotated_rectangle.exterior.coords)
-    e0, e1 = rect[1] - rect[0], rect[2] - rect[1]
-    along, across = (e0, e1) if np.linalg.norm(e0) >= np.linalg.norm(e1) else (e1, e0)
+    corner = rect[0]
+    e1, e3 = rect[1] - corner, rect[3] - corner  # the two edges that leave the corner
+    along, across = (e1, e3) if np.linalg.norm(e1) >= np.linalg.norm(e3) else (e3, e1)
     width = float(np.linalg.norm(across))
     n = max(1, math.ceil(width / spacing - 1e-9))
-    corner = rect[0] if np.linalg.norm(e0) >= np.linalg.norm(e1) else rect[1]
     unit_across = across / width
     stops: list[tuple[float, float]] = []
     for k in range(n):

@@ -1,7 +1,7 @@
 """Plan a corridor scan: lanes that follow a centre line, cut around what is too tall to overfly.
 
 Rows are the centre line offset to each side at the side-overlap spacing (as few as cover the
-width with the footprint); each row is cut where it meets the inflated footprint, so every piece
+width with the footprint, rounded up to an even count so the scan ends where it began); each row is cut where it meets the inflated footprint, so every piece
 is a run of straight, free legs. Rows are flown back and forth, turning at the ends; the pieces are
 joined by the planner (:func:`scoutgcs.tasks.route.join_stops`), which flies around what cuts them.
 Coverage is the survey's: cells of the corridor inside some piece's swath, tall obstacles named.
@@ -111,6 +111,9 @@ def lay_corridor(
     # As few rows as cover the width: (n - 1) spacings plus one footprint.
     across_m = request.camera.footprint_m(height_m)[0]
     n_rows = max(1, math.ceil((request.width_m - across_m) / spacing - 1e-9) + 1)
+    # An even count ends the scan where it began (the way back is a row, not a transit), and
+    # the second row sees beside what cuts the first.
+    n_rows += n_rows % 2
     offsets = [(k - (n_rows - 1) / 2) * spacing for k in range(n_rows)]
     centre = LineString(request.centre_m)
     area = request.area

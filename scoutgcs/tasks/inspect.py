@@ -33,6 +33,7 @@ from scoutgcs.config import (
     INSPECT_FACADE_SAMPLE_M,
     INSPECT_IMAGE_WIDTH_PX,
     INSPECT_KEEP_OUT_M,
+    INSPECT_MAX_INCIDENCE_DEG,
     INSPECT_MIN_BUILDING_M,
     INSPECT_RAMP_SLOPE_FRACTION,
     INSPECT_ROOF_MARGIN_M,
@@ -411,11 +412,15 @@ def facade_coverage(
     camera: Camera,
     front_overlap: float,
     max_range_m: float,
+    standoff_m: float,
 ) -> FacadeCoverage:
     """Which facade points (every :data:`INSPECT_FACADE_SAMPLE_M`, ground to roof) are seen by
-    at least :func:`pictures_needed` pictures: in the field of view, facing the wall, within
-    ``max_range_m``, the line of sight clear of every other obstacle."""
+    at least :func:`pictures_needed` pictures: in the field of view, in front of the wall at most
+    :data:`INSPECT_MAX_INCIDENCE_DEG` off square, within ``max_range_m``, the line of sight clear
+    of every other obstacle. A side not fully seen says why when a neighbour stands closer to it
+    than ``standoff_m``."""
     need = pictures_needed(front_overlap)
+    cos_incidence = math.cos(math.radians(INSPECT_MAX_INCIDENCE_DEG))
     coords = np.asarray(building.footprint.exterior.coords, dtype=np.float64)
     pos = np.array([p.position_m for p in photos], dtype=np.float64).reshape(-1, 3)
     heading = np.radians([p.heading_deg for p in photos])
@@ -449,7 +454,8 @@ def facade_coverage(
             front = v[:, :2] @ normal > 0
             d = -v / np.maximum(dist, 1e-9)[:, None]  # from the camera to the point
             along = d @ look[k]
-            ok = front & (dist <= max_range_m) & (along > 0)
+            square_on = (v[:, :2] @ normal) / np.maximum(dist, 1e-9)  # cos of the incidence
+            ok = front & (dist <= max_range_m) & (along > 0) & (square_on >= cos_incidence)
             if not ok.any():
                 continue
             yaw_off = np.arctan2(d[:, 0], d[:, 1]) - heading[k]
@@ -462,6 +468,15 @@ def facade_coverage(
                 seen[idx] += 1
         side_area = length * building.roof_m
         good = float((seen >= need).mean()) if len(seen) else 0.0
+        why = ""
+        if good < 1.0:
+            gap = _nearest_other_m(a, b, other > building.ground_z_m + INSPECT_MIN_BUILDING_M, m)
+            why = (
+                f"a neighbour {gap:.1f} m from this side, closer than the standoff "
+                f"{standoff_m:g} m: the orbit bends around it and the view is blocked or oblique"
+                if gap < standoff_m
+                else "out of the pictures' reach (below the lowest or above the highest orbit)"
+            )
         sides.append(
             {
                 "side": i,
@@ -469,11 +484,32 @@ def facade_coverage(
                 "to_m": (float(b[0]), float(b[1])),
                 "area_m2": side_area,
                 "coverage": good,
+                "not_covered": why,
             }
         )
         total += side_area
         covered += side_area * good
     return FacadeCoverage(tuple(sides), total, covered)
+
+
+def _nearest_other_m(a: FloatArray, b: FloatArray, others: BoolArray, m: ObstacleMap) -> float:
+    """Horizontal distance from the wall a-b to the nearest cell of ``others``."""
+    grid = m.grid
+    side = LineString([a, b])
+    window = side.buffer(INSPECT_WINDOW_M)
+    x0, y0, x1, y1 = window.bounds
+    lo = np.clip(grid.metres2cell(np.array([[x0, y0]]))[0], 0, np.array(grid.shape) - 1)
+    hi = np.clip(grid.metres2cell(np.array([[x1, y1]]))[0] + 1, 0, np.array(grid.shape))
+    ix, iy = np.nonzero(others[lo[0] : hi[0], lo[1] : hi[1]])
+    if not len(ix):
+        return math.inf
+    res = grid.resolution_m
+    ox, oy = grid.origin_m
+    boxes = shapely.box(
+        ox + (ix + lo[0]) * res, oy + (iy + lo[1]) * res,
+        ox + (ix + lo[0] + 1) * res, oy + (iy + lo[1] + 1) * res,
+    )
+    return float(np.min(shapely.distance(side, boxes)))
 
 
 def _clear_sight(

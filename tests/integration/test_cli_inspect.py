@@ -1,0 +1,175 @@
+"""`scoutgcs inspect`: orbits around a box building among neighbours, judged from the written .plan
+(pictures read back with json, the independent ``scoutgcs check`` on the file), and bad input."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scoutgcs.cli import main
+from scoutgcs.maps.base import ObstacleMap
+from scoutgcs.maps.grid import save_npz
+from scoutgcs.trajectory import GridSpec
+from tests.plan_photos import box_facade_coverage, read_plan_photos
+
+ORIGIN = (47.3977, 8.5456, 488.0)
+ORIGIN_TEXT = ",".join(str(v) for v in ORIGIN)
+BOX = (85.0, 90.0, 115.0, 110.0)
+"""The building: 30 x 20 m, 25 m high."""
+ROOF_M = 25.0
+STANDOFF_M = 15.0
+
+
+def _scene(tmp_path: Path) -> Path:
+    """The box among neighbours: 12 m east a 20 m block (taller than the lower orbits can pass
+    over), 12 m north a 6 m shed (low enough to fly over from the second orbit up)."""
+    h = np.zeros((200, 200))
+    h[85:115, 90:110] = ROOF_M
+    h[127:137, 85:115] = 20.0
+    h[90:110, 122:128] = 6.0
+    path = tmp_path / "scene.npz"
+    save_npz(path, ObstacleMap(GridSpec((200, 200), 1.0, (0.0, 0.0)), h))
+    return path
+
+
+def _run(*argv: str) -> tuple[int, dict[str, object]]:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = main(list(argv))
+    text = out.getvalue()
+    return code, (json.loads(text) if text.strip().startswith("{") else {})
+
+
+@pytest.fixture(scope="module")
+def inspected(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, dict[str, object]]:
+    tmp = tmp_path_factory.mktemp("inspect")
+    scene = _scene(tmp)
+    plan = tmp / "box.plan"
+    code, summary = _run(
+        "inspect", "--map", str(scene), "--building", "100,100", "--start", "20,20",
+        "--standoff", str(STANDOFF_M), "--origin", ORIGIN_TEXT, "--json",
+        "-o", str(plan), "-o", str(tmp / "box.json"),
+    )
+    assert code == 0
+    return scene, plan, summary
+
+
+def test_inspect_mission_passes_the_independent_check(
+    inspected: tuple[Path, Path, dict[str, object]],
+) -> None:
+    scene, plan, _ = inspected
+    code, report = _run("check", str(plan), "--map", str(scene), "--origin", ORIGIN_TEXT, "--json")
+    assert code == 0, report
+
+
+def test_inspect_covers_the_open_facade_at_the_requested_overlap(
+    inspected: tuple[Path, Path, dict[str, object]],
+) -> None:
+    scene, plan, summary = inspected
+    heights = np.load(scene)["heightmap_m"] if "heightmap_m" in np.load(scene) else None
+    assert heights is not None
+    photos = read_plan_photos(plan, ORIGIN)
+    need = math.floor(1 / (1 - 0.7) + 1e-9)  # default front overlap 0.7: 3 pictures per point
+    cov = box_facade_coverage(
+        photos, BOX, ROOF_M, heights, 1.0, hfov_deg=70.0, vfov_deg=55.0, need=need,
+        max_range_m=2 * STANDOFF_M,
+    )
+    for side in ("south", "west", "north"):
+        assert cov[side] >= 0.95, cov
+    # The side behind the neighbour is covered or said not to be, per side.
+    facade = summary["facade"]
+    assert isinstance(facade, dict)
+    east = next(s for s in facade["sides"] if s["from_m"] == [115.0, 90.0])
+    assert east["coverage"] == pytest.approx(cov["east"], abs=0.05)
+
+
+def test_inspect_orbits_hold_the_standoff_where_no_neighbour_bends_them(
+    inspected: tuple[Path, Path, dict[str, object]],
+) -> None:
+    from shapely.geometry import Point, box
+
+    scene, plan, _ = inspected
+    heights = np.load(scene)["heightmap_m"]
+    photos = read_plan_photos(plan, ORIGIN)
+    building = box(*BOX)
+    near_free = []
+    ii, jj = np.nonzero(heights > 0)
+    cells = np.column_stack([ii + 0.5, jj + 0.5])
+    inside = building.contains
+    others = np.array([c for c in cells if not inside(Point(c))])
+    for p in photos.camera_on_m:
+        tall = others[heights[others[:, 0].astype(int), others[:, 1].astype(int)] > p[2] - 5.0]
+        d_neighbour = np.min(np.max(np.abs(tall - p[:2]) - 0.5, axis=1)) if len(tall) else np.inf
+        if d_neighbour > 2.0:  # the orbit is not bent here
+            near_free.append(building.distance(Point(p[:2])))
+    assert len(near_free) > 100
+    assert np.all(np.abs(np.array(near_free) - STANDOFF_M) <= 1.0)
+
+
+def test_inspect_points_the_camera_at_the_facade(
+    inspected: tuple[Path, Path, dict[str, object]],
+) -> None:
+    _, plan, _ = inspected
+    items = json.loads(plan.read_text())["mission"]["items"]
+    commands = [it["command"] for it in items]
+    assert 115 in commands  # CONDITION_YAW
+    assert 205 in commands  # DO_MOUNT_CONTROL (ArduPilot)
+    pitches = [it["params"][0] for it in items if it["command"] == 205]
+    assert pitches == [0.0]
+
+
+@pytest.mark.parametrize(
+    ("argv", "code", "words"),
+    [
+        (["--building", "20,20"], 3, "no building there"),
+        (["--building", "100,100", "--standoff", "2"], 3, "below the vehicle radius"),
+        (["--building", "100,100", "--bottom", "1"], 3, "--bottom 1"),
+        (["--footprint", "10,10;20,20"], 3, "--footprint"),
+    ],
+)
+def test_inspect_refuses_bad_input_in_one_line(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    argv: list[str],
+    code: int,
+    words: str,
+) -> None:
+    scene = _scene(tmp_path)
+    got = main(["inspect", "--map", str(scene), "--start", "20,20", *argv])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert got == code
+    assert len(err) == 1 and words in err[0] and "Traceback" not in err[0]
+
+
+def test_inspect_footprint_file_that_is_a_line_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scene = _scene(tmp_path)
+    line = tmp_path / "line.geojson"
+    line.write_text(
+        json.dumps({"type": "LineString", "coordinates": [[8.5457, 47.3978], [8.5458, 47.3979]]})
+    )
+    got = main(
+        ["inspect", "--map", str(scene), "--start", "20,20", "--footprint", str(line),
+         "--origin", ORIGIN_TEXT]
+    )
+    err = capsys.readouterr().err
+    assert got == 3 and "no GeoJSON Polygon" in err and str(line) in err
+
+
+def test_inspect_splits_orbits_into_sorties_within_the_flight_time(tmp_path: Path) -> None:
+    scene = _scene(tmp_path)
+    code, summary = _run(
+        "inspect", "--map", str(scene), "--building", "100,100", "--start", "20,20",
+        "--max-flight-time", "220", "--json",
+    )
+    assert code == 0
+    flights = summary["flights"]
+    assert isinstance(flights, list) and len(flights) >= 2
+    assert all(f["flight_time_s"] <= 220 for f in flights)
