@@ -80,7 +80,10 @@ def read_plan_photos(path: Path, origin: tuple[float, float, float]) -> PlanPhot
             next_at += trig
         next_at -= length
     return PlanPhotos(
-        wp, np.array(photos).reshape(-1, 3), np.array(heads), np.array(pitches),
+        wp,
+        np.array(photos).reshape(-1, 3),
+        np.array(heads),
+        np.array(pitches),
         np.array(on).reshape(-1, 3),
     )
 

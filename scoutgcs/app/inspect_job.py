@@ -86,7 +86,10 @@ def plan_inspect_job(
         building = find_building(m, request)
         layers = plan_layers(building, request, vehicle)
         z_of = [building.ground_z_m + h for h in layers.heights_m]
-        rings = tuple(orbit_ring(m, building, layers.standoff_m, z, vehicle) for z in z_of)
+        rings = tuple(
+            orbit_ring(m, building, layers.standoff_m, z, vehicle, layers.layer_spacing_m)
+            for z in z_of
+        )
         entry = entry_point(rings, request.start_m)
         model = time_model_for(settings, mission)
         launches, spacing_m = launch_points(
@@ -235,7 +238,9 @@ def _fly_layers(
     labels.append("orbit entry")
     into = join_stops(m, stops, work=work, vehicle=vehicle, settings=settings, labels=labels)
     z_entry = float(into.path3d.points_m[-1, 2])
-    orbit, last_loop = orbit_flight(rings, z_of, entry, z_entry, z_entry, vehicle.max_climb_slope)
+    orbit, last_loop, nominal_z = orbit_flight(
+        rings, z_of, entry, z_entry, z_entry, vehicle.max_climb_slope
+    )
     exit_at = (float(orbit[-1, 0]), float(orbit[-1, 1]))
     back = join_stops(
         m,
@@ -265,12 +270,19 @@ def _fly_layers(
             pitch = ROOF_PITCH_DEG if a.camera_trigger_m else None
             actions[k] = VertexAction(camera_trigger_m=a.camera_trigger_m, gimbal_pitch_deg=pitch)
     headings = facing_deg(pts[n_in : orbit_end + 1], building.footprint)
+    last_yaw = last_pitch = math.inf
     for j, heading in enumerate(headings):
         k = n_in + j
-        trig = layers.trigger_distance_m if j == 0 else None
+        # Lifted over a low neighbour, the camera tilts down to the orbit's own height.
+        pitch = -math.degrees(math.atan2(orbit[j, 2] - nominal_z[j], layers.standoff_m))
+        pitch = round(pitch, 1) + 0.0
+        yaw = round(heading, 1)
         actions[k] = VertexAction(
-            camera_trigger_m=trig, yaw_deg=heading, gimbal_pitch_deg=0.0 if j == 0 else None
+            camera_trigger_m=layers.trigger_distance_m if j == 0 else None,
+            yaw_deg=None if yaw == last_yaw else yaw,
+            gimbal_pitch_deg=None if pitch == last_pitch else pitch,
         )
+        last_yaw, last_pitch = yaw, pitch
     actions[orbit_end] = VertexAction(camera_trigger_m=0.0)
     metrics: dict[str, float | int | str] = {
         "orbit_count": len(rings),

@@ -1,10 +1,11 @@
 """Plan a corridor scan: lanes that follow a centre line, cut around what is too tall to overfly.
 
-Rows are the centre line offset to each side at the side-overlap spacing (as few as cover the
-width with the footprint, rounded up to an even count so the scan ends where it began); each row is cut where it meets the inflated footprint, so every piece
-is a run of straight, free legs. Rows are flown back and forth, turning at the ends; the pieces are
-joined by the planner (:func:`scoutgcs.tasks.route.join_stops`), which flies around what cuts them.
-Coverage is the survey's: cells of the corridor inside some piece's swath, tall obstacles named.
+Rows are the centre line offset to each side at the side-overlap spacing: as few as cover the
+width with the footprint, rounded up to an even count so the scan ends where it began. Each row
+is cut where it meets the inflated footprint, so every piece is a run of straight, free legs.
+Rows are flown back and forth, turning at the ends; the pieces are joined by the planner
+(:func:`scoutgcs.tasks.route.join_stops`), which flies around what cuts them. Coverage is the
+survey's: cells of the corridor inside some piece's swath, tall obstacles named.
 """
 
 from __future__ import annotations

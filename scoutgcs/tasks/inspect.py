@@ -217,51 +217,79 @@ def plan_layers(building: Building, request: InspectRequest, vehicle: VehicleLim
 
 @dataclass(frozen=True)
 class Ring:
-    """The orbit at one height: a closed counter-clockwise loop; ``bent``: neighbours shaped it."""
+    """The orbit at one height: a closed counter-clockwise loop, and the least height along it.
+
+    ``floor_z_m`` (per loop vertex) is where the orbit climbs over a low neighbour: the
+    neighbour's top plus the vertical clearance, ramped down on both sides at the climb slope
+    (-inf: nothing to climb over). ``bent``: tall neighbours bent the loop outward."""
 
     loop: LineString
     bent: bool
+    floor_z_m: FloatArray = field(repr=False)
+
+    @property
+    def climbs(self) -> bool:
+        return bool(np.isfinite(self.floor_z_m).any())
+
+    def floor_at(self, s_m: FloatArray) -> FloatArray:
+        """The least height at distances ``s_m`` along the loop (any number of laps)."""
+        coords = np.asarray(self.loop.coords, dtype=np.float64)
+        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(coords, axis=0), axis=1))])
+        floor = np.where(np.isfinite(self.floor_z_m), self.floor_z_m, -1e9)
+        out: FloatArray = np.interp(np.asarray(s_m) % cum[-1], cum, floor)
+        return out
 
 
-def _neighbours(
+def _neighbour_cells(
     m: ObstacleMap, building: Building, z_m: float, vehicle: VehicleLimits, window: Polygon
-) -> Polygon | None:
-    """Columns near the orbit that reach within the vertical clearance of ``z_m`` (the building
-    itself left out), inflated by the radius and a keep-out margin."""
+) -> tuple[FloatArray, FloatArray]:
+    """Cells near the orbit that reach within the vertical clearance of ``z_m`` (the building
+    left out): their centres (K, 2) and their tops (local z)."""
     grid = m.grid
     res = grid.resolution_m
     x0, y0, x1, y1 = window.bounds
     lo = np.clip(grid.metres2cell(np.array([[x0, y0]]))[0], 0, np.array(grid.shape) - 1)
     hi = np.clip(grid.metres2cell(np.array([[x1, y1]]))[0] + 1, 0, np.array(grid.shape))
-    tops = np.asarray(m.heightmap_m, dtype=np.float64)[lo[0] : hi[0], lo[1] : hi[1]]
-    if m.has_terrain:
-        tops = tops + m.ground[lo[0] : hi[0], lo[1] : hi[1]]
-    near = (tops > z_m - vehicle.vertical_clearance_m) & ~building.cells[
-        lo[0] : hi[0], lo[1] : hi[1]
-    ]
-    near &= np.asarray(m.heightmap_m)[lo[0] : hi[0], lo[1] : hi[1]] > 0
-    if not near.any():
-        return None
+    own = np.asarray(m.heightmap_m, dtype=np.float64)[lo[0] : hi[0], lo[1] : hi[1]]
+    tops = own + (m.ground[lo[0] : hi[0], lo[1] : hi[1]] if m.has_terrain else 0.0)
+    near = (tops > z_m - vehicle.vertical_clearance_m) & (own > 0)
+    near &= ~building.cells[lo[0] : hi[0], lo[1] : hi[1]]
     ix, iy = np.nonzero(near)
-    ix, iy = ix + lo[0], iy + lo[1]
-    ox, oy = grid.origin_m
-    boxes = shapely.box(ox + ix * res, oy + iy * res, ox + (ix + 1) * res, oy + (iy + 1) * res)
+    centres = np.column_stack(
+        [grid.origin_m[0] + (ix + lo[0] + 0.5) * res, grid.origin_m[1] + (iy + lo[1] + 0.5) * res]
+    )
+    return centres, tops[ix, iy]
+
+
+def _grown(centres: FloatArray, res: float, vehicle: VehicleLimits) -> list[Polygon]:
+    """The cells' squares joined and inflated by the radius and the keep-out margin."""
+    half = res / 2
+    boxes = shapely.box(
+        centres[:, 0] - half, centres[:, 1] - half, centres[:, 0] + half, centres[:, 1] + half
+    )
     grown = shapely.union_all(boxes).buffer(vehicle.radius_m + INSPECT_KEEP_OUT_M, quad_segs=4)
-    return grown  # type: ignore[no-any-return]
+    return list(getattr(grown, "geoms", [grown]))
 
 
 def orbit_ring(
-    m: ObstacleMap, building: Building, standoff_m: float, z_m: float, vehicle: VehicleLimits
+    m: ObstacleMap,
+    building: Building,
+    standoff_m: float,
+    z_m: float,
+    vehicle: VehicleLimits,
+    climb_over_m: float = 0.0,
 ) -> Ring:
-    """The orbit at local height ``z_m``: the footprint offset by the standoff, grown outward
-    around every inflated neighbour it meets (which then stands inside the loop)."""
+    """The orbit at local height ``z_m``: the footprint offset by the standoff. A neighbour the
+    orbit would pass within its clearance of is climbed over when that takes at most
+    ``climb_over_m`` more height, else the loop grows outward around it (it then stands inside)."""
     base = building.footprint.buffer(standoff_m, quad_segs=INSPECT_ARC_SEGMENTS)
     window = base.buffer(INSPECT_WINDOW_M)
-    grown = _neighbours(m, building, z_m, vehicle, window)
+    centres, tops = _neighbour_cells(m, building, z_m, vehicle, window)
+    low = tops + vehicle.vertical_clearance_m + INSPECT_KEEP_OUT_M - z_m <= climb_over_m
     region = base
     bent = False
-    if grown is not None:
-        parts = list(getattr(grown, "geoms", [grown]))
+    if (~low).any():
+        parts = _grown(centres[~low], m.grid.resolution_m, vehicle)
         changed = True
         while changed:  # neighbours that touch the grown loop join it too
             changed = False
@@ -279,17 +307,64 @@ def orbit_ring(
             f"the orbit at {z_m:.1f} m around the building leaves the map "
             f"({x0:g}..{x1:g}, {y0:g}..{y1:g}) m: a smaller --standoff or a larger map"
         )
-    return Ring(LineString(loop.coords), bent)
+    line = LineString(loop.coords)
+    if low.any():
+        line, floor = _climb_floor(line, centres[low], tops[low], m.grid.resolution_m, z_m, vehicle)
+    else:
+        floor = np.full(len(line.coords), -np.inf)
+    return Ring(line, bent, floor)
+
+
+def _climb_floor(
+    loop: LineString,
+    centres: FloatArray,
+    tops: FloatArray,
+    res: float,
+    z_m: float,
+    vehicle: VehicleLimits,
+) -> tuple[LineString, FloatArray]:
+    """The loop with a vertex every metre where it climbs, and its least height per vertex."""
+    dense = np.asarray(shapely.segmentize(loop, 1.0).coords, dtype=np.float64)
+    reach = vehicle.radius_m + INSPECT_KEEP_OUT_M
+    dx = np.maximum(np.abs(dense[:, None, 0] - centres[None, :, 0]) - res / 2, 0.0)
+    dy = np.maximum(np.abs(dense[:, None, 1] - centres[None, :, 1]) - res / 2, 0.0)
+    within = np.hypot(dx, dy) <= reach
+    need = np.where(
+        within, tops[None, :] + vehicle.vertical_clearance_m + INSPECT_KEEP_OUT_M, -np.inf
+    )
+    floor = need.max(axis=1)
+    step = np.linalg.norm(np.diff(dense, axis=0), axis=1)
+    slope = vehicle.max_climb_slope * INSPECT_RAMP_SLOPE_FRACTION
+    n = len(dense)
+    for _ in range(2):  # twice round the closed loop, both ways: ramps across the seam
+        for i in range(1, n):
+            floor[i] = max(floor[i], floor[i - 1] - slope * step[i - 1])
+        floor[0] = floor[-1] = max(floor[0], floor[-1])
+        for i in range(n - 2, -1, -1):
+            floor[i] = max(floor[i], floor[i + 1] - slope * step[i])
+        floor[0] = floor[-1] = max(floor[0], floor[-1])
+    # Keep the loop's own vertices and the dense ones where the floor lifts the orbit.
+    original = {(round(float(x), 9), round(float(y), 9)) for x, y in loop.coords}
+    lifted = floor > z_m - 1e-9
+    keep = lifted.copy()
+    keep[1:] |= lifted[:-1]
+    keep[:-1] |= lifted[1:]
+    keep |= np.array([(round(float(x), 9), round(float(y), 9)) in original for x, y in dense])
+    keep[0] = keep[-1] = True
+    floor = np.where(lifted, floor, -np.inf)
+    return LineString(dense[keep]), floor[keep]
 
 
 def entry_point(rings: Sequence[Ring], start_m: Point2, sample_m: float = 1.0) -> Point2:
-    """The point nearest ``start_m`` that lies on every ring (where no neighbour bent them)."""
+    """The point nearest ``start_m`` that lies on every ring, where no neighbour bends or
+    lifts them."""
     first = rings[0].loop
     n = max(8, int(first.length / sample_m))
     candidates = [first.interpolate(i * first.length / n) for i in range(n)]
     candidates.sort(key=lambda p: p.distance(Point(start_m)))
     for p in candidates:
-        if all(r.loop.distance(p) < 1e-6 for r in rings):
+        on_all = all(r.loop.distance(p) < 1e-6 for r in rings)
+        if on_all and all(r.floor_at(np.array([r.loop.project(p)]))[0] < -1e8 for r in rings):
             return float(p.x), float(p.y)
     raise PlanningError(
         "the orbits share no point to enter and leave them by (neighbours bend every side): "
@@ -321,40 +396,47 @@ def orbit_flight(
     entry_z_m: float,
     exit_z_m: float,
     climb_slope: float,
-) -> tuple[FloatArray, int]:
+) -> tuple[FloatArray, int, FloatArray]:
     """The 3D polyline from ``entry_m`` at ``entry_z_m`` down through every orbit (local z,
     highest first, ring i at height i) and back up to ``exit_z_m`` along the lowest orbit.
 
     A descent to the next orbit ramps along that (lower) orbit, then the loop closes at its height
-    back at the entry point. A climb ramps along the orbit of the lower height. Returns the points
-    and the index of the vertex where the last loop ends (the final climb begins).
+    back at the entry point. A climb ramps along the orbit of the lower height. Where a ring climbs
+    over a low neighbour the flight keeps above its floor. Returns the points, the index of the
+    vertex where the last loop ends (the final climb begins), and each vertex's orbit height
+    before any climb (where the camera should look).
     """
     slope = climb_slope * INSPECT_RAMP_SLOPE_FRACTION
     pts: list[FloatArray] = [np.array([[entry_m[0], entry_m[1], entry_z_m]])]
+    nominal: list[FloatArray] = [np.array([entry_z_m])]
     z_prev = entry_z_m
+
+    def leg(ring: Ring, length_m: float, z_of_s: object) -> None:
+        xy, s = _walk(ring.loop, entry_m, length_m)
+        z_nom = np.asarray(z_of_s(s))  # type: ignore[operator]
+        lifted = np.maximum(z_nom, ring.floor_at(ring.loop.project(Point(entry_m)) + s))
+        pts.append(np.column_stack([xy, lifted])[1:])
+        nominal.append(z_nom[1:])
+
     for k, (ring, z) in enumerate(zip(rings, heights_z_m, strict=True)):
-        loop = ring.loop
-        if z > z_prev and k == 0:  # climbing to the first orbit: ramp on the ring below
-            loop = rings[-1].loop  # the lowest orbit avoids every neighbour of the heights above
+        used = rings[-1] if (z > z_prev and k == 0) else ring  # a climb ramps on the ring below
         ramp_m = abs(z - z_prev) / slope
-        laps = max(1, math.ceil(ramp_m / loop.length - 1e-9))
-        xy, s = _walk(loop, entry_m, laps * loop.length)
-        zs = np.where(s < ramp_m, z_prev + (z - z_prev) * np.minimum(s / max(ramp_m, 1e-9), 1), z)
-        if ramp_m > 0 and not np.any(np.isclose(s, ramp_m)):  # a vertex where the ramp ends
-            j = int(np.searchsorted(s, ramp_m))
-            p = np.array(loop.interpolate(loop.project(Point(entry_m)) + ramp_m).coords[0])
-            xy = np.insert(xy, j, p, axis=0)
-            zs = np.insert(zs, j, z)
-        pts.append(np.column_stack([xy, zs])[1:])
+        laps = max(1, math.ceil(ramp_m / used.loop.length - 1e-9))
+        zp = z_prev
+        leg(
+            used,
+            laps * used.loop.length,
+            lambda s, zp=zp, z=z, ramp_m=ramp_m: np.where(
+                s < ramp_m, zp + (z - zp) * np.minimum(s / max(ramp_m, 1e-9), 1.0), z
+            ),
+        )
         z_prev = z
     last_loop_end = sum(len(p) for p in pts) - 1
-    lowest = rings[-1].loop
     ramp_m = abs(exit_z_m - z_prev) / slope
     if ramp_m > 0:
-        xy, s = _walk(lowest, entry_m, ramp_m)
-        zs = z_prev + (exit_z_m - z_prev) * s / ramp_m
-        pts.append(np.column_stack([xy, zs])[1:])
-    return np.vstack(pts), last_loop_end
+        zp = z_prev
+        leg(rings[-1], ramp_m, lambda s, zp=zp: zp + (exit_z_m - zp) * s / ramp_m)
+    return np.vstack(pts), last_loop_end, np.concatenate(nominal)
 
 
 def facing_deg(points_m: FloatArray, footprint: Polygon) -> list[float]:
@@ -506,8 +588,10 @@ def _nearest_other_m(a: FloatArray, b: FloatArray, others: BoolArray, m: Obstacl
     res = grid.resolution_m
     ox, oy = grid.origin_m
     boxes = shapely.box(
-        ox + (ix + lo[0]) * res, oy + (iy + lo[1]) * res,
-        ox + (ix + lo[0] + 1) * res, oy + (iy + lo[1] + 1) * res,
+        ox + (ix + lo[0]) * res,
+        oy + (iy + lo[1]) * res,
+        ox + (ix + lo[0] + 1) * res,
+        oy + (iy + lo[1] + 1) * res,
     )
     return float(np.min(shapely.distance(side, boxes)))
 

@@ -52,9 +52,22 @@ def inspected(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, dic
     scene = _scene(tmp)
     plan = tmp / "box.plan"
     code, summary = _run(
-        "inspect", "--map", str(scene), "--building", "100,100", "--start", "20,20",
-        "--standoff", str(STANDOFF_M), "--origin", ORIGIN_TEXT, "--json",
-        "-o", str(plan), "-o", str(tmp / "box.json"),
+        "inspect",
+        "--map",
+        str(scene),
+        "--building",
+        "100,100",
+        "--start",
+        "20,20",
+        "--standoff",
+        str(STANDOFF_M),
+        "--origin",
+        ORIGIN_TEXT,
+        "--json",
+        "-o",
+        str(plan),
+        "-o",
+        str(tmp / "box.json"),
     )
     assert code == 0
     return scene, plan, summary
@@ -77,7 +90,14 @@ def test_inspect_covers_the_open_facade_at_the_requested_overlap(
     photos = read_plan_photos(plan, ORIGIN)
     need = math.floor(1 / (1 - 0.7) + 1e-9)  # default front overlap 0.7: 3 pictures per point
     cov = box_facade_coverage(
-        photos, BOX, ROOF_M, heights, 1.0, hfov_deg=70.0, vfov_deg=55.0, need=need,
+        photos,
+        BOX,
+        ROOF_M,
+        heights,
+        1.0,
+        hfov_deg=70.0,
+        vfov_deg=55.0,
+        need=need,
         max_range_m=2 * STANDOFF_M,
     )
     for side in ("south", "west", "north"):
@@ -121,7 +141,9 @@ def test_inspect_points_the_camera_at_the_facade(
     assert 115 in commands  # CONDITION_YAW
     assert 205 in commands  # DO_MOUNT_CONTROL (ArduPilot)
     pitches = [it["params"][0] for it in items if it["command"] == 205]
-    assert pitches == [0.0]
+    assert pitches[0] == 0.0 and all(-45.0 <= p <= 0.0 for p in pitches)
+    # Lifted over the shed, the camera tilts down to the orbit's own height.
+    assert min(pitches) < -5.0
 
 
 @pytest.mark.parametrize(
@@ -156,8 +178,17 @@ def test_inspect_footprint_file_that_is_a_line_is_refused(
         json.dumps({"type": "LineString", "coordinates": [[8.5457, 47.3978], [8.5458, 47.3979]]})
     )
     got = main(
-        ["inspect", "--map", str(scene), "--start", "20,20", "--footprint", str(line),
-         "--origin", ORIGIN_TEXT]
+        [
+            "inspect",
+            "--map",
+            str(scene),
+            "--start",
+            "20,20",
+            "--footprint",
+            str(line),
+            "--origin",
+            ORIGIN_TEXT,
+        ]
     )
     err = capsys.readouterr().err
     assert got == 3 and "no GeoJSON Polygon" in err and str(line) in err
@@ -166,8 +197,16 @@ def test_inspect_footprint_file_that_is_a_line_is_refused(
 def test_inspect_splits_orbits_into_sorties_within_the_flight_time(tmp_path: Path) -> None:
     scene = _scene(tmp_path)
     code, summary = _run(
-        "inspect", "--map", str(scene), "--building", "100,100", "--start", "20,20",
-        "--max-flight-time", "220", "--json",
+        "inspect",
+        "--map",
+        str(scene),
+        "--building",
+        "100,100",
+        "--start",
+        "20,20",
+        "--max-flight-time",
+        "220",
+        "--json",
     )
     assert code == 0
     flights = summary["flights"]
