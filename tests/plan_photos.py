@@ -110,8 +110,8 @@ def box_facade_coverage(
         "west": ((x0, y1), (x0, y0), (-1.0, 0.0)),
     }
     own = np.zeros_like(heights, dtype=bool)
-    i0, i1 = int(round(x0 / resolution_m)), int(round(x1 / resolution_m))
-    j0, j1 = int(round(y0 / resolution_m)), int(round(y1 / resolution_m))
+    i0, i1 = round(x0 / resolution_m), round(x1 / resolution_m)
+    j0, j1 = round(y0 / resolution_m), round(y1 / resolution_m)
     own[i0:i1, j0:j1] = True
     tops = np.where(own, -np.inf, heights)
     out: dict[str, float] = {}

@@ -85,7 +85,7 @@ def test_inspect_covers_the_open_facade_at_the_requested_overlap(
     inspected: tuple[Path, Path, dict[str, object]],
 ) -> None:
     scene, plan, summary = inspected
-    heights = np.load(scene)["heightmap_m"] if "heightmap_m" in np.load(scene) else None
+    heights = np.load(scene).get("heightmap_m", None)
     assert heights is not None
     photos = read_plan_photos(plan, ORIGIN)
     need = math.floor(1 / (1 - 0.7) + 1e-9)  # default front overlap 0.7: 3 pictures per point
