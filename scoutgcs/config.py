@@ -680,8 +680,11 @@ INSPECT_STANDOFF_CLEARANCE_M = 2.0
 """A standoff must exceed the vehicle radius by at least this much."""
 INSPECT_IMAGE_WIDTH_PX = 4000
 """Default picture width in pixels, for --gsd (the ground sample distance across the image)."""
-INSPECT_ARC_SEGMENTS = 6
-"""Orbit corners are arcs of this many legs per quarter turn (the standoff holds to ~1 %)."""
+INSPECT_ARC_SEGMENTS = 4
+"""Orbit corners are arcs of this many legs per quarter turn (the standoff holds to 2 %)."""
+INSPECT_SIMPLIFY_M = 0.25
+"""An orbit bent around neighbours drops vertices that move it less than this (well inside the
+keep-out margin), so its mission stays short."""
 INSPECT_KEEP_OUT_M = 0.5
 """A neighbour is kept this far beyond the vehicle radius when the orbit bends around it."""
 INSPECT_RAMP_SLOPE_FRACTION = 0.9

@@ -1,9 +1,11 @@
-"""``scoutgcs demo --task survey|sites``: a scouting task end to end on the built-in city.
+"""``scoutgcs demo --task survey|sites|inspect|corridor``: a scouting task end to end on the city.
 
 Survey: the whole city photographed by two vehicles (their own lanes and altitude bands). Sites:
-eight sites in the best order, a photo at each, shared by two vehicles. Both write the mission
-files and the task picture, then upload every vehicle's mission in parallel to a simulated fleet
-(one fake ArduPilot per vehicle, each dropping packets on its radio) and verify them by download.
+eight sites in the best order, a photo at each, shared by two vehicles. Inspect: a block of the
+city orbited in layers, the layers shared by two vehicles. Corridor: a strip along two streets.
+Each writes the mission files and the task picture, then uploads every vehicle's mission in
+parallel to a simulated fleet (one fake ArduPilot per vehicle, each dropping packets on its
+radio) and verifies them by download.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from typing import Any
 from scoutgcs.app.demo import DEMO_MAP, DEMO_ORIGIN, DEMO_START_M
 from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
 
-DEMO_TASKS = ("survey", "sites")
+DEMO_TASKS = ("survey", "sites", "inspect", "corridor")
 DEMO_VEHICLES = 2
 DEMO_SITES_M = (
     (100.0, 5.0),
@@ -30,6 +32,11 @@ DEMO_SITES_M = (
     (55.0, 155.0),
 )
 """Street corners and crossings of the built-in city (free of its buildings and towers)."""
+DEMO_BUILDING_M = (130.0, 130.0)
+"""A point on a 17 m block of the built-in city (the building ``demo --task inspect`` orbits)."""
+DEMO_CORRIDOR_M = ((5.0, 105.0), (105.0, 105.0), (105.0, 215.0))
+"""Two streets of the built-in city, joined at their crossing (``demo --task corridor``)."""
+DEMO_CORRIDOR_WIDTH_M = 40.0
 DEMO_UPLOAD_TIMEOUT_S = 10.0
 
 
@@ -113,6 +120,55 @@ def run_task_demo(
 
         def draw(p: Path) -> object:
             return render_task(survey_picture(job, "Survey of the city by two vehicles"), p)
+
+    elif task == "inspect":
+        from scoutgcs.app.inspect_job import inspect_picture, plan_inspect_job
+        from scoutgcs.tasks.inspect import InspectRequest
+
+        say(f"laying orbits around a block for {DEMO_VEHICLES} vehicles")
+        inspect_job = plan_inspect_job(
+            city,
+            InspectRequest(DEMO_START_M, building_m=DEMO_BUILDING_M),
+            vehicle=vehicle,
+            settings=planner,
+            mission=mission,
+            origin=origin,
+            vehicles=DEMO_VEHICLES,
+        )
+        plan = inspect_job.plan
+        report.summary_line = (
+            f"inspect: {len(inspect_job.layers.heights_m)} orbits around a "
+            f"{inspect_job.building.roof_m:.0f} m block, facade "
+            f"{100 * inspect_job.coverage.fraction:.1f} % at the requested overlap, "
+            f"{sum(s.length_m for s in plan.sorties):.0f} m over {DEMO_VEHICLES} vehicles"
+        )
+
+        def draw(p: Path) -> object:
+            return render_task(inspect_picture(inspect_job, "Block inspection, two vehicles"), p)
+
+    elif task == "corridor":
+        from scoutgcs.app.corridor_job import corridor_picture, plan_corridor_job
+        from scoutgcs.tasks.corridor import CorridorRequest
+
+        say(f"laying corridor lanes along two streets for {DEMO_VEHICLES} vehicles")
+        corridor_job = plan_corridor_job(
+            city,
+            CorridorRequest(DEMO_CORRIDOR_M, DEMO_CORRIDOR_WIDTH_M, DEMO_START_M),
+            vehicle=vehicle,
+            settings=planner,
+            mission=mission,
+            origin=origin,
+            vehicles=DEMO_VEHICLES,
+        )
+        plan = corridor_job.plan
+        report.summary_line = (
+            f"corridor: {len(corridor_job.layout.pieces)} lane pieces, coverage "
+            f"{100 * corridor_job.coverage.fraction:.2f} % of the flyable corridor, "
+            f"{sum(s.length_m for s in plan.sorties):.0f} m over {DEMO_VEHICLES} vehicles"
+        )
+
+        def draw(p: Path) -> object:
+            return render_task(corridor_picture(corridor_job, "Corridor, two vehicles"), p)
 
     else:
         say(f"ordering {len(DEMO_SITES_M)} sites on flown distances for {DEMO_VEHICLES} vehicles")

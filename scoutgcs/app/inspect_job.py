@@ -18,10 +18,22 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from scoutgcs.app.flightplan import FlightPlan, Sortie, VertexAction, time_model_for
+from scoutgcs.app.flightplan import (
+    FlightPlan,
+    Sortie,
+    VehicleFlight,
+    VertexAction,
+    time_model_for,
+)
 from scoutgcs.app.sorties import Endurance, flown_sortie, launch_points, share_and_split, sortie_end
 from scoutgcs.app.userframe import UserFrame
-from scoutgcs.config import QP_CONSTRAINT_TOL_M, MissionSettings, PlannerSettings, VehicleLimits
+from scoutgcs.config import (
+    CHECK_FLEET_TIME_WINDOW_S,
+    QP_CONSTRAINT_TOL_M,
+    MissionSettings,
+    PlannerSettings,
+    VehicleLimits,
+)
 from scoutgcs.errors import VerificationError
 from scoutgcs.tasks.inspect import (
     Building,
@@ -30,7 +42,7 @@ from scoutgcs.tasks.inspect import (
     Layers,
     Photo,
     Ring,
-    entry_point,
+    entry_points,
     facade_coverage,
     facing_deg,
     find_building,
@@ -42,6 +54,7 @@ from scoutgcs.trajectory import FloatArray, Path3D
 
 if TYPE_CHECKING:
     from scoutgcs.app.render_tasks import TaskPicture
+    from scoutgcs.flight_time import FlightTimeModel
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.mission.geo import GeoOrigin
 
@@ -90,7 +103,6 @@ def plan_inspect_job(
             orbit_ring(m, building, layers.standoff_m, z, vehicle, layers.layer_spacing_m)
             for z in z_of
         )
-        entry = entry_point(rings, request.start_m)
         model = time_model_for(settings, mission)
         launches, spacing_m = launch_points(
             m,
@@ -100,6 +112,8 @@ def plan_inspect_job(
             launches_m,
         )
         loops = [r.loop.length for r in rings]
+        entries = entry_points(rings, request.start_m, len(launches))
+        entry = entries[0]
 
         def cost_m(i: int, j: int) -> float:
             return 2 * math.dist(request.start_m, entry) + sum(loops[i:j])
@@ -113,7 +127,7 @@ def plan_inspect_job(
                 layers,
                 rings[i:j],
                 z_of[i:j],
-                entry,
+                entries[v],
                 launch,
                 request,
                 vehicle=vehicle,
@@ -144,6 +158,7 @@ def plan_inspect_job(
             plan=plan,
             unit_name=lambda k: f"orbit {k + 1} at {layers.heights_m[k]:.1f} m",
         )
+        flights = _start_orbits_together(m, flights, model, origin, mission.end)
         final = sortie_end(mission, end_given, [len(f.sorties) for f in flights])
         flight_plan = FlightPlan(
             job="inspect",
@@ -170,6 +185,71 @@ def plan_inspect_job(
         return InspectJob(
             building, layers, rings, entry, flight_plan, coverage, time.perf_counter() - t0
         )
+
+
+def _start_orbits_together(
+    m: ObstacleMap,
+    flights: tuple[VehicleFlight, ...],
+    model: FlightTimeModel,
+    origin: GeoOrigin | None,
+    end: str,
+) -> tuple[VehicleFlight, ...]:
+    """Vehicles sharing the orbits (vehicle 1 the highest block of layers, the next ones below)
+    are kept apart in time where their heights cross.
+
+    Each enters at its own point spread around the building; the first sorties hold at their
+    entry (in their own altitude bands) until the last vehicle arrives, so they orbit that far
+    apart while each descends to its layers. A vehicle then holds at the end of its lowest orbit
+    (below every vehicle above it) until those have climbed out, before it climbs through their
+    heights. Later sorties of a vehicle are not timed against the others.
+    """
+    import dataclasses
+
+    if len(flights) < 2:
+        return flights
+    firsts = [f.sorties[0] for f in flights]
+
+    def at_s(s: Sortie, actions: Mapping[int, VertexAction], k: int) -> float:
+        """When the sortie reaches vertex k: take-off, legs, turns and the holds before k."""
+        climb = float(s.points_m[0, 2] - s.home.position_m[2])
+        t = model.sortie(s.points_m[: k + 1], takeoff_climb_m=climb, landing_descent_m=None)
+        return t.total_s + sum(a.hold_s for j, a in actions.items() if j < k)
+
+    def vertex(s: Sortie, name: str) -> int:
+        return int(s.metrics[name])  # type: ignore[arg-type]
+
+    actions = [dict(s.actions) for s in firsts]
+    arrive = [
+        at_s(s, a, vertex(s, "orbit_entry_vertex")) for s, a in zip(firsts, actions, strict=True)
+    ]
+    for s, a, t in zip(firsts, actions, arrive, strict=True):
+        k = vertex(s, "orbit_entry_vertex")
+        a[k] = dataclasses.replace(a[k], hold_s=round(max(arrive) - t, 1))
+    for v in range(1, len(firsts)):
+        s, a = firsts[v], actions[v]
+        k = vertex(s, "orbit_end_vertex")
+        above_out = max(
+            at_s(firsts[u], actions[u], vertex(firsts[u], "orbit_exit_vertex")) for u in range(v)
+        )
+        wait = above_out + CHECK_FLEET_TIME_WINDOW_S - at_s(s, a, k)
+        if wait > 0:
+            a[k] = dataclasses.replace(a[k], hold_s=round(a[k].hold_s + wait, 1))
+    out = []
+    for f, s, a in zip(flights, firsts, actions, strict=True):
+        held = flown_sortie(
+            m,
+            s.points_m,
+            s.work_leg,
+            a,
+            vehicle=s.vehicle,
+            launch_m=s.home.xy_m,
+            origin=origin,
+            model=model,
+            end=end,
+            metrics=s.metrics,
+        )
+        out.append(dataclasses.replace(f, sorties=(held, *f.sorties[1:])))
+    return tuple(out)
 
 
 def _roof_stops(
@@ -286,6 +366,9 @@ def _fly_layers(
     actions[orbit_end] = VertexAction(camera_trigger_m=0.0)
     metrics: dict[str, float | int | str] = {
         "orbit_count": len(rings),
+        "orbit_entry_vertex": n_in,
+        "orbit_end_vertex": orbit_end,
+        "orbit_exit_vertex": n_in + len(orbit) - 1,
         "length_m": float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()),
         "min_clearance_m": report.min_clearance_m,
         "waypoint_count": len(pts),

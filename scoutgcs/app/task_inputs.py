@@ -250,3 +250,10 @@ def parse_line(
     if len(distinct) < 2:
         raise InputError(f"{flag} {text!r}: a line needs at least 2 distinct points")
     return distinct
+
+
+def road_ways_m(path: str, origin: GeoOrigin | None) -> list[list[tuple[float, float]]]:
+    """The roads of an ``.osm`` or GeoJSON file as local polylines (placed by ``origin``)."""
+    from scoutgcs.tasks.roads import road_ways
+
+    return [_to_local(way, origin, f"roads {path}") for way in road_ways(path)]

@@ -67,9 +67,10 @@ def _centre(args: argparse.Namespace, origin: Any) -> list[tuple[float, float]]:
             raise ConfigError("--path and --roads: give one or the other")
         if args.from_ is None or args.to is None:
             raise ConfigError("--roads needs --from X,Y and --to X,Y")
-        from scoutgcs.tasks.roads import read_roads, road_route
+        from scoutgcs.app.task_inputs import road_ways_m
+        from scoutgcs.tasks.roads import road_graph, road_route
 
-        graph = read_roads(args.roads, origin)
+        graph = road_graph(road_ways_m(args.roads, origin))
         return road_route(
             graph,
             parse_point(args.from_, "--from", args.coords, origin),

@@ -46,9 +46,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.add_argument(
         "--task",
-        choices=("flight", "survey", "sites"),
+        choices=("flight", "survey", "sites", "inspect", "corridor"),
         default="flight",
-        help="flight: start to target (default); survey or sites: a scouting task, two vehicles",
+        help="flight: start to target (default); survey, sites, inspect or corridor: a scouting "
+        "task, two vehicles",
     )
     p.set_defaults(func=_demo)
 

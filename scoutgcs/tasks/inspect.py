@@ -37,6 +37,7 @@ from scoutgcs.config import (
     INSPECT_MIN_BUILDING_M,
     INSPECT_RAMP_SLOPE_FRACTION,
     INSPECT_ROOF_MARGIN_M,
+    INSPECT_SIMPLIFY_M,
     INSPECT_STANDOFF_CLEARANCE_M,
     INSPECT_STANDOFF_M,
     INSPECT_WINDOW_M,
@@ -300,7 +301,10 @@ def orbit_ring(
                     changed = bent = True
     if not isinstance(region, Polygon):
         region = max(getattr(region, "geoms", []), key=lambda g: g.area)
-    loop = orient(Polygon(region.exterior)).exterior
+    outline = Polygon(region.exterior)
+    if bent:
+        outline = outline.simplify(INSPECT_SIMPLIFY_M)
+    loop = orient(outline).exterior
     x0, y0, x1, y1 = m.grid.bounds_m
     if not box(x0, y0, x1, y1).buffer(-vehicle.radius_m).contains(loop):
         raise PlanningError(
@@ -343,33 +347,45 @@ def _climb_floor(
         for i in range(n - 2, -1, -1):
             floor[i] = max(floor[i], floor[i + 1] - slope * step[i])
         floor[0] = floor[-1] = max(floor[0], floor[-1])
-    # Keep the loop's own vertices and the dense ones where the floor lifts the orbit.
+    # Keep the loop's own vertices and the dense ones where the lifted profile bends (between
+    # them it is straight: a plateau over the neighbour, a ramp at the slope either side).
     original = {(round(float(x), 9), round(float(y), 9)) for x, y in loop.coords}
     lifted = floor > z_m - 1e-9
-    keep = lifted.copy()
-    keep[1:] |= lifted[:-1]
-    keep[:-1] |= lifted[1:]
-    keep |= np.array([(round(float(x), 9), round(float(y), 9)) in original for x, y in dense])
+    z = np.maximum(floor, z_m)
+    s = np.concatenate([[0.0], np.cumsum(step)])
+    bend = np.zeros(n, dtype=bool)
+    if n > 2:
+        slope_ab = np.diff(z) / np.maximum(np.diff(s), 1e-12)
+        bend[1:-1] = np.abs(np.diff(slope_ab)) > 1e-6
+    keep = bend | np.array([(round(float(x), 9), round(float(y), 9)) in original for x, y in dense])
     keep[0] = keep[-1] = True
     floor = np.where(lifted, floor, -np.inf)
     return LineString(dense[keep]), floor[keep]
 
 
-def entry_point(rings: Sequence[Ring], start_m: Point2, sample_m: float = 1.0) -> Point2:
-    """The point nearest ``start_m`` that lies on every ring, where no neighbour bends or
-    lifts them."""
+def entry_points(
+    rings: Sequence[Ring], start_m: Point2, count: int = 1, sample_m: float = 1.0
+) -> list[Point2]:
+    """Where ``count`` vehicles enter and leave the orbits: points on every ring where no
+    neighbour bends or lifts them; the first nearest ``start_m``, each next one as far as can be
+    from those before (vehicles sharing the layers orbit apart, not on top of each other)."""
     first = rings[0].loop
     n = max(8, int(first.length / sample_m))
-    candidates = [first.interpolate(i * first.length / n) for i in range(n)]
-    candidates.sort(key=lambda p: p.distance(Point(start_m)))
-    for p in candidates:
+    candidates = []
+    for i in range(n):
+        p = first.interpolate(i * first.length / n)
         on_all = all(r.loop.distance(p) < 1e-6 for r in rings)
         if on_all and all(r.floor_at(np.array([r.loop.project(p)]))[0] < -1e8 for r in rings):
-            return float(p.x), float(p.y)
-    raise PlanningError(
-        "the orbits share no point to enter and leave them by (neighbours bend every side): "
-        "a larger --standoff"
-    )
+            candidates.append((float(p.x), float(p.y)))
+    if not candidates:
+        raise PlanningError(
+            "the orbits share no point to enter and leave them by (neighbours bend every side): "
+            "a larger --standoff"
+        )
+    chosen = [min(candidates, key=lambda c: math.dist(c, start_m))]
+    while len(chosen) < count:
+        chosen.append(max(candidates, key=lambda c: min(math.dist(c, q) for q in chosen)))
+    return chosen
 
 
 def _walk(loop: LineString, start: Point2, length_m: float) -> tuple[FloatArray, FloatArray]:

@@ -1,7 +1,8 @@
 """A road network and the shortest route along it: the centre line of a corridor scan.
 
 Roads come from an OpenStreetMap extract (``.osm`` XML: every way tagged ``highway``) or a GeoJSON
-file of LineStrings, placed in the local frame by the map's origin. Each way's consecutive nodes
+file of LineStrings (read here as latitude and longitude; the caller places them in the local
+frame). Each way's consecutive nodes
 become edges weighted by their length in metres; the route is networkx's shortest path between the
 nodes nearest the two ends given.
 """
@@ -20,8 +21,6 @@ from scoutgcs.wording import position_text
 
 if TYPE_CHECKING:
     import networkx as nx
-
-    from scoutgcs.mission.geo import GeoOrigin
 
 Point2 = tuple[float, float]
 
@@ -59,33 +58,29 @@ def _geojson_ways(path: Path) -> list[list[tuple[float, float]]]:
     return ways
 
 
-def read_roads(path_text: str, origin: GeoOrigin | None) -> nx.Graph:
-    """The road graph of ``path_text`` in local metres (nodes are (x, y) tuples)."""
-    import networkx as nx
-
-    from scoutgcs.mission.geo import geodetic2enu
-
-    if origin is None:
-        raise ConfigError(f"roads {path_text}: WGS84 roads need --origin LAT,LON,ALT to place them")
+def road_ways(path_text: str) -> list[list[tuple[float, float]]]:
+    """The (lat, lon) polylines of the roads in an ``.osm`` or GeoJSON file."""
     path = Path(path_text)
     if not path.is_file():
         raise InputError(f"roads {path}: no such file")
     ways = _osm_ways(path) if path.suffix.lower() == ".osm" else _geojson_ways(path)
-    graph: nx.Graph = nx.Graph()
-    for way in ways:
-        if len(way) < 2:
-            continue
-        lat = [p[0] for p in way]
-        lon = [p[1] for p in way]
-        import numpy as np
+    ways = [w for w in ways if len(w) >= 2]
+    if not ways:
+        raise InputError(f"roads {path}: no road (a way tagged highway, or a LineString) in it")
+    return ways
 
-        enu = geodetic2enu(np.asarray(lat), np.asarray(lon), origin.alt_amsl_m, origin)
-        pts = [(round(float(e), 3), round(float(n), 3)) for e, n in enu[:, :2]]
+
+def road_graph(ways_m: list[list[Point2]]) -> nx.Graph:
+    """The road graph of local polylines: nodes are (x, y) tuples (to the millimetre), edges
+    weighted by their length in metres."""
+    import networkx as nx
+
+    graph: nx.Graph = nx.Graph()
+    for way in ways_m:
+        pts = [(round(float(x), 3), round(float(y), 3)) for x, y in way]
         for a, b in itertools.pairwise(pts):
             if a != b:
                 graph.add_edge(a, b, weight=math.dist(a, b))
-    if graph.number_of_edges() == 0:
-        raise InputError(f"roads {path}: no road (a way tagged highway, or a LineString) in it")
     return graph
 
 

@@ -212,3 +212,30 @@ def test_inspect_splits_orbits_into_sorties_within_the_flight_time(tmp_path: Pat
     flights = summary["flights"]
     assert isinstance(flights, list) and len(flights) >= 2
     assert all(f["flight_time_s"] <= 220 for f in flights)
+
+
+def test_inspect_shared_by_two_vehicles_keeps_them_apart(tmp_path: Path) -> None:
+    scene = _scene(tmp_path)
+    plan = tmp_path / "two.plan"
+    code, summary = _run(
+        "inspect",
+        "--map",
+        str(scene),
+        "--building",
+        "100,100",
+        "--start",
+        "20,20",
+        "--vehicles",
+        "2",
+        "--origin",
+        ORIGIN_TEXT,
+        "--json",
+        "-o",
+        str(plan),
+    )
+    assert code == 0
+    files = [str(tmp_path / "two-v1.plan"), str(tmp_path / "two-v2.plan")]
+    heights = [f["metrics"]["orbit_count"] for f in summary["flights"]]  # type: ignore[index, union-attr]
+    assert sum(heights) == len(summary["orbit_heights_m"])  # type: ignore[arg-type]
+    code, report = _run("check", *files, "--map", str(scene), "--origin", ORIGIN_TEXT, "--json")
+    assert code == 0, report  # the fleet check included: no two vehicles meet

@@ -1,4 +1,5 @@
-"""`scoutgcs demo --task survey|sites`: plan, write, upload to a fake fleet, verify each."""
+"""`scoutgcs demo --task survey|sites|inspect|corridor`: plan, write, upload to a fake fleet,
+verify each."""
 
 from __future__ import annotations
 
@@ -17,7 +18,12 @@ from scoutgcs.mission.items import MavCmd
 @pytest.mark.timeout(90)
 @pytest.mark.parametrize(
     ("task", "marker"),
-    [("survey", MavCmd.DO_SET_CAM_TRIGG_DIST), ("sites", MavCmd.IMAGE_START_CAPTURE)],
+    [
+        ("survey", MavCmd.DO_SET_CAM_TRIGG_DIST),
+        ("sites", MavCmd.IMAGE_START_CAPTURE),
+        ("inspect", MavCmd.CONDITION_YAW),
+        ("corridor", MavCmd.DO_SET_CAM_TRIGG_DIST),
+    ],
 )
 def test_task_demo_verifies_every_vehicle_and_writes_its_files(
     tmp_path: Path, task: str, marker: MavCmd
