@@ -148,3 +148,47 @@ def box_facade_coverage(
             count[idx[clear]] += 1
         out[name] = float(np.mean(count >= need))
     return out
+
+
+def nadir_coverage(
+    photos: PlanPhotos,
+    centre_m: list[tuple[float, float]],
+    width_m: float,
+    heights: np.ndarray,
+    resolution_m: float,
+    *,
+    height_m: float,
+    clearance_m: float,
+    hfov_deg: float,
+    vfov_deg: float,
+) -> float:
+    """Share of a corridor's flyable cells (lower than the height less the clearance) inside
+    some nadir picture's ground footprint, each picture aligned with the leg it was taken on."""
+    from shapely import contains_xy
+    from shapely.geometry import LineString
+
+    area = LineString(centre_m).buffer(width_m / 2, cap_style="flat")
+    ix, iy = np.meshgrid(np.arange(heights.shape[0]), np.arange(heights.shape[1]), indexing="ij")
+    cx, cy = (ix + 0.5) * resolution_m, (iy + 0.5) * resolution_m
+    flyable = contains_xy(area, cx, cy) & (heights + clearance_m <= height_m)
+    x0, y0, x1, y1 = area.bounds
+    box_cells = (cx >= x0 - 50) & (cx <= x1 + 50) & (cy >= y0 - 50) & (cy <= y1 + 50)
+    cx, cy, flyable = cx[box_cells], cy[box_cells], flyable[box_cells]
+    seen = np.zeros_like(flyable)
+    half_across = height_m * math.tan(math.radians(hfov_deg / 2))
+    half_along = height_m * math.tan(math.radians(vfov_deg / 2))
+    wp = photos.waypoints_m[:, :2]
+    legs = wp[1:] - wp[:-1]
+    lengths = np.linalg.norm(legs, axis=1)
+    for p in photos.photos_m:
+        # The leg the picture lies on gives the track direction.
+        rel = p[:2] - wp[:-1]
+        t = np.clip(np.einsum("ij,ij->i", rel, legs) / np.maximum(lengths**2, 1e-12), 0, 1)
+        off = np.linalg.norm(rel - t[:, None] * legs, axis=1) + 1e9 * (lengths == 0)
+        k = int(np.argmin(off))
+        u = legs[k] / lengths[k]
+        rx, ry = cx - p[0], cy - p[1]
+        seen |= (np.abs(rx * u[0] + ry * u[1]) <= half_along) & (
+            np.abs(-rx * u[1] + ry * u[0]) <= half_across
+        )
+    return float((seen & flyable).sum() / max(flyable.sum(), 1))

@@ -18,7 +18,7 @@ import pytest
 
 from scoutgcs.cli import main
 from scoutgcs.maps import load_map
-from tests.plan_photos import read_plan_photos
+from tests.plan_photos import nadir_coverage, read_plan_photos
 
 CITY = "builtin:city-block"
 ORIGIN = (47.3977, 8.5456, 488.0)
@@ -38,37 +38,19 @@ def _run(*argv: str) -> tuple[int, dict[str, object]]:
 
 
 def _coverage_from_plan(plan: Path, centre: list[tuple[float, float]], width_m: float) -> float:
-    """Share of the corridor's flyable cells inside some picture's ground footprint."""
-    from shapely import contains_xy
-    from shapely.geometry import LineString
-
     m = load_map(CITY)
     h = np.asarray(m.heightmap_m)
-    photos = read_plan_photos(plan, ORIGIN)
-    area = LineString(centre).buffer(width_m / 2, cap_style="flat")
-    ix, iy = np.meshgrid(np.arange(h.shape[0]), np.arange(h.shape[1]), indexing="ij")
-    cx, cy = ix + 0.5, iy + 0.5
-    flyable = contains_xy(area, cx, cy) & (h + CLEARANCE_M <= HEIGHT_M)
-    seen = np.zeros_like(flyable)
-    half_across = HEIGHT_M * math.tan(math.radians(HFOV_DEG / 2))
-    half_along = HEIGHT_M * math.tan(math.radians(VFOV_DEG / 2))
-    wp = photos.waypoints_m
-    for p in photos.photos_m:
-        # The leg the picture was taken on gives the track direction.
-        d = np.linalg.norm(
-            np.cross(
-                np.c_[wp[1:, :2] - wp[:-1, :2], np.zeros(len(wp) - 1)],
-                np.c_[p[:2] - wp[:-1, :2], np.zeros(len(wp) - 1)],
-            ),
-            axis=1,
-        )
-        k = int(np.argmin(d + 1e6 * (np.linalg.norm(wp[1:, :2] - wp[:-1, :2], axis=1) == 0)))
-        u = (wp[k + 1, :2] - wp[k, :2]) / np.linalg.norm(wp[k + 1, :2] - wp[k, :2])
-        rx, ry = cx - p[0], cy - p[1]
-        along = np.abs(rx * u[0] + ry * u[1])
-        across = np.abs(-rx * u[1] + ry * u[0])
-        seen |= (along <= half_along) & (across <= half_across)
-    return float((seen & flyable).sum() / flyable.sum())
+    return nadir_coverage(
+        read_plan_photos(plan, ORIGIN),
+        centre,
+        width_m,
+        h,
+        1.0,
+        height_m=HEIGHT_M,
+        clearance_m=CLEARANCE_M,
+        hfov_deg=HFOV_DEG,
+        vfov_deg=VFOV_DEG,
+    )
 
 
 def test_corridor_covers_the_flyable_strip_and_passes_the_check(tmp_path: Path) -> None:

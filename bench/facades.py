@@ -1,0 +1,298 @@
+"""Building inspections and corridor scans against QGroundControl's rules (python bench/facades.py).
+
+Each of ours is judged from the written ``.plan`` alone: pictures read back with json
+(tests/plan_photos.py), collisions counted by ``scoutgcs check`` on the file.
+
+Inspect: a 30 x 20 x 25 m box, a 20 m block 12 m east of it, a 6 m shed 12 m north; standoff
+15 m. Facade covered = share of each side seen by enough pictures for the front overlap (in the
+field of view, at most 45 deg off square, within twice the standoff, line of sight clear);
+standoff = share of camera-on path within 1 m of 15 m where no neighbour is within 2 m. QGC's
+Structure Scan rule, re-implemented: the footprint offset by the scan distance (mitred corners),
+one orbit per layer from the bottom to the roof at the same layer spacing, no map; legs that pass
+within the radius horizontally and the clearance vertically of an obstacle are counted.
+
+Corridor: 2 km x 40 m over the 2 km city, straight along a street and with a right-angle turn.
+Coverage = flyable corridor cells inside some nadir picture. Bound = 1.15 x flyable area / lane
+spacing + transit. QGC's Corridor Scan rule: ceil(width / spacing) offset lines end to end at the
+scouting height, no map; legs crossing the inflated footprint are counted.
+
+Results go into bench/RESULTS.md between the facades markers; other sections are kept.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import re
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from shapely.geometry import LineString, Point, box
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from scoutgcs.cli import main
+from scoutgcs.config import PlannerSettings, VehicleLimits
+from scoutgcs.maps import load_map
+from scoutgcs.maps.base import ObstacleMap
+from scoutgcs.maps.grid import save_npz
+from scoutgcs.planning.geometry import segments_free
+from scoutgcs.planning.problem import blocked_footprint
+from scoutgcs.trajectory import GridSpec
+from tests.plan_photos import box_facade_coverage, nadir_coverage, read_plan_photos
+
+ORIGIN = (47.3977, 8.5456, 488.0)
+ORIGIN_TEXT = ",".join(str(v) for v in ORIGIN)
+BOX = (85.0, 90.0, 115.0, 110.0)
+ROOF_M, STANDOFF_M, BOTTOM_M = 25.0, 15.0, 6.0
+HFOV_DEG, VFOV_DEG, FRONT, SIDE = 70.0, 55.0, 0.7, 0.6
+CITY = "builtin:city-block?size=2000"
+RESULTS = Path(__file__).with_name("RESULTS.md")
+START, END = "<!-- bench:facades:start -->", "<!-- bench:facades:end -->"
+
+
+def _run(*argv: str) -> tuple[int, dict[str, object]]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(list(argv))
+    text = out.getvalue()
+    return code, (json.loads(text) if text.strip().startswith("{") else {})
+
+
+def _check_errors(files: list[str], map_source: str) -> int:
+    _, report = _run("check", *files, "--map", map_source, "--origin", ORIGIN_TEXT, "--json")
+    files_ = report.get("files", [])
+    assert isinstance(files_, list)
+    count = sum(
+        1 for f in files_ for x in f.get("findings", []) if x.get("severity") == "error"
+    ) + sum(1 for x in report.get("fleet", []) if x.get("severity") == "error")  # type: ignore[union-attr]
+    return count
+
+
+def _scene(directory: Path) -> tuple[Path, np.ndarray]:
+    h = np.zeros((200, 200))
+    h[85:115, 90:110] = ROOF_M
+    h[127:137, 85:115] = 20.0
+    h[90:110, 122:128] = 6.0
+    path = directory / "scene.npz"
+    save_npz(path, ObstacleMap(GridSpec((200, 200), 1.0, (0.0, 0.0)), h))
+    return path, h
+
+
+def _leg_hits(h: np.ndarray, a: np.ndarray, b: np.ndarray, z: float, v: VehicleLimits) -> bool:
+    """Whether a level leg at height z passes within the radius of a column reaching z - clear."""
+    n = max(2, int(np.linalg.norm(b - a) / 0.25))
+    pts = a + np.linspace(0, 1, n)[:, None] * (b - a)
+    reach = int(math.ceil(v.radius_m)) + 1
+    for p in pts:
+        i, j = int(p[0]), int(p[1])
+        win = h[max(0, i - reach) : i + reach + 1, max(0, j - reach) : j + reach + 1]
+        ii, jj = np.nonzero(win > z - v.vertical_clearance_m)
+        if not len(ii):
+            continue
+        cx = ii + max(0, i - reach) + 0.5
+        cy = jj + max(0, j - reach) + 0.5
+        d = np.hypot(np.maximum(np.abs(cx - p[0]) - 0.5, 0), np.maximum(np.abs(cy - p[1]) - 0.5, 0))
+        if np.any(d < v.radius_m):
+            return True
+    return False
+
+
+def qgc_structure_scan(h: np.ndarray, v: VehicleLimits) -> tuple[int, int, int, float]:
+    """QGC's rule on the box: (orbits, legs, legs that hit, length m)."""
+    ring = np.asarray(
+        box(*BOX).buffer(STANDOFF_M, join_style="mitre").exterior.coords, dtype=np.float64
+    )
+    layer_m = 2 * STANDOFF_M * math.tan(math.radians(VFOV_DEG) / 2) * (1 - SIDE)
+    heights = np.arange(BOTTOM_M, ROOF_M + 1e-9, layer_m)
+    legs = hits = 0
+    length = 0.0
+    for z in heights:
+        for a, b in zip(ring[:-1], ring[1:], strict=True):
+            legs += 1
+            hits += _leg_hits(h, a, b, float(z), v)
+            length += float(np.linalg.norm(b - a))
+    return len(heights), legs, hits, length
+
+
+def inspect_rows() -> list[str]:
+    rows = [
+        "| scene | method | orbits | length km | facade covered % (S, E, N, W) | standoff held % "
+        "| collisions |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    v = VehicleLimits()
+    with tempfile.TemporaryDirectory() as tmp:
+        scene, h = _scene(Path(tmp))
+        plan = Path(tmp) / "box.plan"
+        code, summary = _run(
+            "inspect",
+            "--map",
+            str(scene),
+            "--building",
+            "100,100",
+            "--start",
+            "20,20",
+            "--standoff",
+            str(STANDOFF_M),
+            "--origin",
+            ORIGIN_TEXT,
+            "--json",
+            "-o",
+            str(plan),
+        )
+        assert code == 0, summary
+        photos = read_plan_photos(plan, ORIGIN)
+        need = math.floor(1 / (1 - FRONT) + 1e-9)
+        cov = box_facade_coverage(
+            photos,
+            BOX,
+            ROOF_M,
+            h,
+            1.0,
+            hfov_deg=HFOV_DEG,
+            vfov_deg=VFOV_DEG,
+            need=need,
+            max_range_m=2 * STANDOFF_M,
+        )
+        held = _standoff_held(photos.camera_on_m, h)
+        errors = _check_errors([str(plan)], str(scene))
+        sides = ", ".join(f"{100 * cov[k]:.0f}" for k in ("south", "east", "north", "west"))
+        flights = summary["flights"]
+        assert isinstance(flights, list)
+        length = sum(f["length_m"] for f in flights) / 1000
+        orbits = len(summary["orbit_heights_m"])  # type: ignore[arg-type]
+        rows.append(
+            f"| box among neighbours | scoutgcs | {orbits} | {length:.2f} | {sides} "
+            f"| {100 * held:.1f} | {errors} (scoutgcs check) |"
+        )
+        orbits, legs, hits, qlen = qgc_structure_scan(h, v)
+        rows.append(
+            f"| box among neighbours | QGC Structure Scan rule | {orbits} | {qlen / 1000:.2f} "
+            f"| – | 100 (no map) | {hits} of {legs} legs |"
+        )
+    return rows
+
+
+def _standoff_held(points: np.ndarray, h: np.ndarray) -> float:
+    """Share of camera-on samples within 1 m of the standoff, where no neighbour is near."""
+    building = box(*BOX)
+    ii, jj = np.nonzero(h > 0)
+    cells = np.column_stack([ii + 0.5, jj + 0.5])
+    others = np.array([c for c in cells if not building.contains(Point(c))])
+    good = total = 0
+    for p in points:
+        tall = others[h[others[:, 0].astype(int), others[:, 1].astype(int)] > p[2] - 5.0]
+        near = np.min(np.max(np.abs(tall - p[:2]) - 0.5, axis=1)) if len(tall) else np.inf
+        if near > 2.0:
+            total += 1
+            good += abs(building.distance(Point(p[:2])) - STANDOFF_M) <= 1.0
+    return good / max(total, 1)
+
+
+def qgc_corridor(centre: list[tuple[float, float]], width_m: float, spacing_m: float) -> np.ndarray:
+    """QGC's Corridor Scan rule: offset lines end to end, back and forth, no map."""
+    n = max(1, math.ceil(width_m / spacing_m))
+    line = LineString(centre)
+    path: list[np.ndarray] = []
+    for k in range(n):
+        off = (k - (n - 1) / 2) * spacing_m
+        row = line if off == 0 else line.offset_curve(off, join_style="mitre")
+        pts = np.asarray(row.coords)
+        path.extend(pts[::-1] if k % 2 else pts)
+    return np.asarray(path)
+
+
+def corridor_rows() -> list[str]:
+    rows = [
+        "| corridor | method | rows | length km | bound km | coverage % | collisions |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    m = load_map(CITY)
+    h = np.asarray(m.heightmap_m)
+    v, planner = VehicleLimits(), PlannerSettings()
+    _, blocked = blocked_footprint(m, v, planner)
+    cases = {
+        "2 km straight": [(5.0, 105.0), (1995.0, 105.0)],
+        "2 km with a turn": [(5.0, 105.0), (1005.0, 105.0), (1005.0, 1105.0)],
+    }
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, centre in cases.items():
+            plan = Path(tmp) / "c.plan"
+            code, summary = _run(
+                "corridor",
+                "--map",
+                CITY,
+                "--path",
+                ";".join(f"{x:g},{y:g}" for x, y in centre),
+                "--width",
+                "40",
+                "--start",
+                "5,5",
+                "--origin",
+                ORIGIN_TEXT,
+                "--json",
+                "-o",
+                str(plan),
+            )
+            assert code == 0, summary
+            photos = read_plan_photos(plan, ORIGIN)
+            cov = nadir_coverage(
+                photos,
+                centre,
+                40.0,
+                h,
+                1.0,
+                height_m=planner.scout_height_m,
+                clearance_m=v.vertical_clearance_m,
+                hfov_deg=HFOV_DEG,
+                vfov_deg=VFOV_DEG,
+            )
+            flights = summary["flights"]
+            assert isinstance(flights, list)
+            length = sum(f["length_m"] for f in flights)
+            lanes = float(summary["lane_length_m"])  # type: ignore[arg-type]
+            spacing = float(summary["lane_spacing_m"])  # type: ignore[arg-type]
+            flyable = float(summary["coverage"]["flyable_m2"])  # type: ignore[index]
+            bound = 1.15 * flyable / spacing + (length - lanes)
+            errors = _check_errors([str(plan)], CITY)
+            rows.append(
+                f"| {name} | scoutgcs | {summary['row_count']} | {length / 1000:.2f} "
+                f"| {bound / 1000:.2f} | {100 * cov:.2f} | {errors} (scoutgcs check) |"
+            )
+            path = qgc_corridor(centre, 40.0, spacing)
+            a, b = path[:-1], path[1:]
+            hits = int(np.sum(~segments_free(blocked, m.grid, a, b)))
+            qlen = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+            rows.append(
+                f"| {name} | QGC Corridor Scan rule | {max(1, math.ceil(40.0 / spacing))} "
+                f"| {qlen / 1000:.2f} | – | – | {hits} of {len(a)} legs |"
+            )
+    return rows
+
+
+def write_results(table: str) -> None:
+    text = RESULTS.read_text(encoding="utf-8")
+    block = f"{START}\n{table}\n{END}"
+    if START in text:
+        text = re.sub(re.escape(START) + ".*?" + re.escape(END), lambda _: block, text, flags=re.S)
+    else:
+        text = text.rstrip() + "\n\n## Building inspection and corridor scans\n\n" + block + "\n"
+    RESULTS.write_text(text, encoding="utf-8")
+
+
+def main_bench() -> int:
+    rows = ["**inspect**", "", *inspect_rows(), "", "**corridor**", "", *corridor_rows(), ""]
+    rows.append(__doc__.split("\n\n", 1)[1].split("Results go")[0].strip().replace("\n", " "))
+    table = "\n".join(rows)
+    write_results(table)
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main_bench())
