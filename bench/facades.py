@@ -35,6 +35,8 @@ from shapely.geometry import LineString, Point, box
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import itertools
+
 from scoutgcs.cli import main
 from scoutgcs.config import PlannerSettings, VehicleLimits
 from scoutgcs.maps import load_map
@@ -87,7 +89,7 @@ def _leg_hits(h: np.ndarray, a: np.ndarray, b: np.ndarray, z: float, v: VehicleL
     """Whether a level leg at height z passes within the radius of a column reaching z - clear."""
     n = max(2, int(np.linalg.norm(b - a) / 0.25))
     pts = a + np.linspace(0, 1, n)[:, None] * (b - a)
-    reach = int(math.ceil(v.radius_m)) + 1
+    reach = math.ceil(v.radius_m) + 1
     for p in pts:
         i, j = int(p[0]), int(p[1])
         win = h[max(0, i - reach) : i + reach + 1, max(0, j - reach) : j + reach + 1]
@@ -112,7 +114,7 @@ def qgc_structure_scan(h: np.ndarray, v: VehicleLimits) -> tuple[int, int, int, 
     legs = hits = 0
     length = 0.0
     for z in heights:
-        for a, b in zip(ring[:-1], ring[1:], strict=True):
+        for a, b in itertools.pairwise(ring):
             legs += 1
             hits += _leg_hits(h, a, b, float(z), v)
             length += float(np.linalg.norm(b - a))
