@@ -239,3 +239,42 @@ def test_inspect_shared_by_two_vehicles_keeps_them_apart(tmp_path: Path) -> None
     assert sum(heights) == len(summary["orbit_heights_m"])  # type: ignore[arg-type]
     code, report = _run("check", *files, "--map", str(scene), "--origin", ORIGIN_TEXT, "--json")
     assert code == 0, report  # the fleet check included: no two vehicles meet
+
+
+def test_inspect_roof_pass_looks_down_over_the_roof_and_passes_the_check(tmp_path: Path) -> None:
+    import pymap3d
+
+    scene = _scene(tmp_path)
+    plan = tmp_path / "roof.plan"
+    lat, lon, _ = pymap3d.enu2geodetic(100.0, 100.0, 0.0, *ORIGIN)
+    start_lat, start_lon, _ = pymap3d.enu2geodetic(20.0, 20.0, 0.0, *ORIGIN)
+    code, summary = _run(
+        "inspect",
+        "--map",
+        str(scene),
+        "--coords",
+        "wgs84",
+        "--building",
+        f"{lat},{lon}",
+        "--start",
+        f"{start_lat},{start_lon}",
+        "--roof",
+        "--origin",
+        ORIGIN_TEXT,
+        "--json",
+        "-o",
+        str(plan),
+    )
+    assert code == 0
+    items = json.loads(plan.read_text())["mission"]["items"]
+    pitches = [it["params"][0] for it in items if it["command"] == 205]
+    assert pitches[0] == -90.0  # the roof lanes come first, camera straight down
+    photos = read_plan_photos(plan, ORIGIN)
+    down = photos.photos_m[photos.pitch_deg == -90.0]
+    assert len(down) > 10
+    x0, y0, x1, y1 = BOX
+    inside = (down[:, 0] >= x0 - 0.01) & (down[:, 0] <= x1 + 0.01)
+    assert np.all(inside & (down[:, 1] >= y0 - 0.01) & (down[:, 1] <= y1 + 0.01))
+    assert summary["positions"] != "local"  # positions shown as typed: LAT,LON
+    code, report = _run("check", str(plan), "--map", str(scene), "--origin", ORIGIN_TEXT, "--json")
+    assert code == 0, report
