@@ -696,3 +696,6 @@ INSPECT_WINDOW_M = 60.0
 INSPECT_MAX_INCIDENCE_DEG = 45.0
 """A facade point counts as imaged only by pictures looking at its wall at most this far off
 square (steeper views smear the facade)."""
+CORRIDOR_PIECE_M = 250.0
+"""Corridor lanes are cut into pieces at most this long: the units sorties and vehicles share (a
+2 km lane need not fit one sortie)."""

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from shapely.geometry import LineString, Polygon
 
 from scoutgcs.config import (
+    CORRIDOR_PIECE_M,
     SURVEY_FRONT_OVERLAP,
     SURVEY_MIN_LANE_M,
     SURVEY_SIDE_OVERLAP,
@@ -146,7 +147,7 @@ def lay_corridor(
                 row_pieces.append(tuple(run))
         if row % 2:  # back and forth: odd rows flown from the far end
             row_pieces = [tuple(reversed(p)) for p in reversed(row_pieces)]
-        pieces.extend(row_pieces)
+        pieces.extend(q for p in row_pieces for q in _chunks(p, CORRIDOR_PIECE_M))
     if not pieces:
         raise PlanningError(
             "corridor: no lane fits (all inside obstacles too tall to overfly, or off the map)"
@@ -162,6 +163,21 @@ def lay_corridor(
         edge_margin_m=margin_m,
         grid=grid,
     )
+
+
+def _chunks(piece: tuple[Point2, ...], most_m: float) -> list[tuple[Point2, ...]]:
+    """``piece`` cut into runs of at most ``most_m`` (each ends where the next begins)."""
+    from shapely.ops import substring
+
+    line = LineString(piece)
+    n = max(1, math.ceil(line.length / most_m - 1e-9))
+    if n == 1:
+        return [piece]
+    out = []
+    for k in range(n):
+        part = substring(line, k * line.length / n, (k + 1) * line.length / n)
+        out.append(tuple((float(x), float(y)) for x, y in part.coords))
+    return out
 
 
 def _lines(geom: object) -> list[LineString]:

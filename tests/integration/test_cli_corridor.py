@@ -212,3 +212,40 @@ def test_corridor_refuses_bad_input_in_one_line(
     got = main(["corridor", "--map", CITY, "--start", "5,5", *argv])
     err = capsys.readouterr().err.strip().splitlines()
     assert got == 3 and len(err) == 1 and words in err[0]
+
+
+def test_corridor_shared_by_two_vehicles_in_sorties_passes_the_fleet_check(tmp_path: Path) -> None:
+    plan = tmp_path / "f.plan"
+    code, summary = _run(
+        "corridor",
+        "--map",
+        CITY,
+        "--path",
+        "10,105;210,105;210,210;10,210",
+        "--width",
+        "40",
+        "--start",
+        "5,5",
+        "--vehicles",
+        "2",
+        "--max-flight-time",
+        "200",
+        "--origin",
+        ORIGIN_TEXT,
+        "--json",
+        "-o",
+        str(plan),
+    )
+    assert code == 0
+    flights = summary["flights"]
+    assert isinstance(flights, list) and len(flights) >= 3
+    assert {f["vehicle"] for f in flights} == {1, 2}
+    assert all(f["flight_time_s"] <= 200 for f in flights)
+    files = sorted(str(p) for p in tmp_path.glob("f-*.plan"))
+    assert len(files) == len(flights)
+    # The vehicles fly at once; a vehicle's sorties one after another (each checked alone).
+    together = [f for f in files if f.endswith("-1.plan")]
+    assert len(together) == 2
+    for group in [together, *([f] for f in files if f not in together)]:
+        code, report = _run("check", *group, "--map", CITY, "--origin", ORIGIN_TEXT, "--json")
+        assert code == 0, report
