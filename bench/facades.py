@@ -14,7 +14,9 @@ within the radius horizontally and the clearance vertically of an obstacle are c
 Corridor: 2 km x 40 m over the 2 km city, straight along a street and with a right-angle turn.
 Coverage = flyable corridor cells inside some nadir picture. Bound = 1.15 x flyable area / lane
 spacing + transit. QGC's Corridor Scan rule: ceil(width / spacing) offset lines end to end at the
-scouting height, no map; legs crossing the inflated footprint are counted.
+scouting height, no map; legs crossing the inflated footprint are counted. Roads: an OSM
+extract written here, the corridor's centre line against networkx's shortest path on the graph
+read back from the same file.
 
 Results go into bench/RESULTS.md between the facades markers; other sections are kept.
 """
@@ -23,6 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import itertools
 import json
 import math
 import re
@@ -35,7 +38,6 @@ from shapely.geometry import LineString, Point, box
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import itertools
 
 from scoutgcs.cli import main
 from scoutgcs.config import PlannerSettings, VehicleLimits
@@ -277,6 +279,76 @@ def corridor_rows() -> list[str]:
     return rows
 
 
+def roads_rows() -> list[str]:
+    """The corridor's centre line on a road grid with a shortcut, against networkx."""
+    import xml.etree.ElementTree as ET
+
+    import networkx as nx
+    import pymap3d
+
+    from tests.integration.test_cli_corridor import _osm, _street_grid
+
+    rows = [
+        "| road network | route m (ours) | shortest m (networkx) | legs on roads |",
+        "|---|---|---|---|",
+    ]
+    with tempfile.TemporaryDirectory() as tmp:
+        osm = Path(tmp) / "roads.osm"
+        edges = [
+            *_street_grid({(2, 1, "n"), (1, 2, "e"), (3, 0, "n")}),
+            ((55.0, 55.0), (155.0, 155.0)),
+        ]
+        _osm(osm, edges)
+        code, summary = _run(
+            "corridor",
+            "--map",
+            "builtin:city-block",
+            "--roads",
+            str(osm),
+            "--from",
+            "6,4",
+            "--to",
+            "204,206",
+            "--width",
+            "20",
+            "--start",
+            "5,5",
+            "--origin",
+            ORIGIN_TEXT,
+            "--json",
+        )
+        assert code == 0, summary
+        root = ET.parse(osm).getroot()
+        pos = {}
+        for n in root.iter("node"):
+            e, nn, _ = pymap3d.geodetic2enu(
+                float(n.get("lat", "nan")), float(n.get("lon", "nan")), ORIGIN[2], *ORIGIN
+            )
+            pos[n.get("id")] = (e, nn)
+        g = nx.Graph()
+        for way in root.iter("way"):
+            if any(t.get("k") == "highway" for t in way.iter("tag")):
+                a, b = (pos[nd.get("ref")] for nd in way.iter("nd"))
+                g.add_edge(a, b, weight=math.dist(a, b))
+        src = min(g.nodes, key=lambda p: math.dist(p, (6, 4)))
+        dst = min(g.nodes, key=lambda p: math.dist(p, (204, 206)))
+        want = nx.shortest_path_length(g, src, dst, weight="weight")
+        centre = np.asarray(summary["centre_m"], dtype=float)
+        got = float(np.linalg.norm(np.diff(centre, axis=0), axis=1).sum())
+        on_roads = sum(
+            any(
+                min(math.dist(a, u) + math.dist(b, v), math.dist(a, v) + math.dist(b, u)) < 0.02
+                for u, v in g.edges
+            )
+            for a, b in itertools.pairwise(centre)
+        )
+        rows.append(
+            f"| 5 x 5 street grid, 3 streets cut, one diagonal | {got:.2f} | {want:.2f} "
+            f"| {on_roads} of {len(centre) - 1} |"
+        )
+    return rows
+
+
 def write_results(table: str) -> None:
     text = RESULTS.read_text(encoding="utf-8")
     block = f"{START}\n{table}\n{END}"
@@ -289,7 +361,9 @@ def write_results(table: str) -> None:
 
 def main_bench() -> int:
     rows = ["**inspect**", "", *inspect_rows(), "", "**corridor**", "", *corridor_rows(), ""]
-    rows.append(__doc__.split("\n\n", 1)[1].split("Results go")[0].strip().replace("\n", " "))
+    rows += ["**roads**", "", *roads_rows(), ""]
+    notes = __doc__.split("\n\n", 1)[1].split("Results go")[0].strip()
+    rows.append("\n\n".join(p.replace("\n", " ") for p in notes.split("\n\n")))
     table = "\n".join(rows)
     write_results(table)
     print(table)
