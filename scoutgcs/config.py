@@ -699,3 +699,5 @@ square (steeper views smear the facade)."""
 CORRIDOR_PIECE_M = 250.0
 """Corridor lanes are cut into pieces at most this long: the units sorties and vehicles share (a
 2 km lane need not fit one sortie)."""
+INSPECT_EXIT_ROUNDS = 6
+"""Rounds to settle where the climb out of the orbits ends over uneven ground."""

@@ -29,12 +29,13 @@ from scoutgcs.app.sorties import Endurance, flown_sortie, launch_points, share_a
 from scoutgcs.app.userframe import UserFrame
 from scoutgcs.config import (
     CHECK_FLEET_TIME_WINDOW_S,
+    INSPECT_EXIT_ROUNDS,
     QP_CONSTRAINT_TOL_M,
     MissionSettings,
     PlannerSettings,
     VehicleLimits,
 )
-from scoutgcs.errors import VerificationError
+from scoutgcs.errors import PlanningError, VerificationError
 from scoutgcs.tasks.inspect import (
     Building,
     FacadeCoverage,
@@ -100,7 +101,9 @@ def plan_inspect_job(
         layers = plan_layers(building, request, vehicle)
         z_of = [building.ground_z_m + h for h in layers.heights_m]
         rings = tuple(
-            orbit_ring(m, building, layers.standoff_m, z, vehicle, layers.layer_spacing_m)
+            orbit_ring(
+                m, building, layers.standoff_m, z, vehicle, layers.layer_spacing_m, request.bottom_m
+            )
             for z in z_of
         )
         model = time_model_for(settings, mission)
@@ -318,10 +321,24 @@ def _fly_layers(
     labels.append("orbit entry")
     into = join_stops(m, stops, work=work, vehicle=vehicle, settings=settings, labels=labels)
     z_entry = float(into.path3d.points_m[-1, 2])
-    orbit, last_loop, nominal_z = orbit_flight(
-        rings, z_of, entry, z_entry, z_entry, vehicle.max_climb_slope
-    )
-    exit_at = (float(orbit[-1, 0]), float(orbit[-1, 1]))
+    # The way back starts at the scouting height over the ground where the last climb ends,
+    # which depends on how far that climb goes: a few rounds settle it.
+    z_exit = z_entry
+    for _ in range(INSPECT_EXIT_ROUNDS):
+        orbit, last_loop, nominal_z = orbit_flight(
+            rings, z_of, entry, z_entry, z_exit, vehicle.max_climb_slope
+        )
+        exit_at = (float(orbit[-1, 0]), float(orbit[-1, 1]))
+        ground_m = float(m.ground_at_m(np.array([exit_at]))[0]) if m.has_terrain else 0.0
+        wanted = settings.scout_height_m + ground_m
+        if abs(wanted - float(orbit[-1, 2])) <= QP_CONSTRAINT_TOL_M:
+            break
+        z_exit = wanted
+    else:
+        raise PlanningError(
+            f"the last climb out of the orbits ends {float(orbit[-1, 2]) - wanted:+.1f} m off "
+            "the scouting height over the ground there: a larger --standoff or --bottom"
+        )
     back = join_stops(
         m,
         [exit_at, launch],

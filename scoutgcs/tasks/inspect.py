@@ -279,10 +279,13 @@ def orbit_ring(
     z_m: float,
     vehicle: VehicleLimits,
     climb_over_m: float = 0.0,
+    above_ground_m: float = 0.0,
 ) -> Ring:
     """The orbit at local height ``z_m``: the footprint offset by the standoff. A neighbour the
     orbit would pass within its clearance of is climbed over when that takes at most
-    ``climb_over_m`` more height, else the loop grows outward around it (it then stands inside)."""
+    ``climb_over_m`` more height, else the loop grows outward around it (it then stands inside).
+    Over rising ground the orbit keeps ``above_ground_m`` (and the clearance) over the highest
+    ground within the radius."""
     base = building.footprint.buffer(standoff_m, quad_segs=INSPECT_ARC_SEGMENTS)
     window = base.buffer(INSPECT_WINDOW_M)
     centres, tops = _neighbour_cells(m, building, z_m, vehicle, window)
@@ -312,22 +315,40 @@ def orbit_ring(
             f"({x0:g}..{x1:g}, {y0:g}..{y1:g}) m: a smaller --standoff or a larger map"
         )
     line = LineString(loop.coords)
-    if low.any():
-        line, floor = _climb_floor(line, centres[low], tops[low], m.grid.resolution_m, z_m, vehicle)
+    if low.any() or m.has_terrain:
+        line, floor = _climb_floor(line, centres[low], tops[low], m, z_m, vehicle, above_ground_m)
     else:
         floor = np.full(len(line.coords), -np.inf)
     return Ring(line, bent, floor)
+
+
+def _ground_floor(
+    m: ObstacleMap, points_m: FloatArray, reach_m: float, above_m: float
+) -> FloatArray:
+    """The least local z over the highest ground cell within ``reach_m`` of each point."""
+    grid = m.grid
+    highest = np.full(len(points_m), -np.inf)
+    for dx in (-reach_m, 0.0, reach_m):
+        for dy in (-reach_m, 0.0, reach_m):
+            cells = grid.metres2cell(points_m + np.array([dx, dy]))
+            ix = np.clip(cells[:, 0], 0, grid.shape[0] - 1)
+            iy = np.clip(cells[:, 1], 0, grid.shape[1] - 1)
+            highest = np.maximum(highest, m.ground[ix, iy])
+    floor: FloatArray = highest + above_m + INSPECT_KEEP_OUT_M
+    return floor
 
 
 def _climb_floor(
     loop: LineString,
     centres: FloatArray,
     tops: FloatArray,
-    res: float,
+    m: ObstacleMap,
     z_m: float,
     vehicle: VehicleLimits,
+    above_ground_m: float,
 ) -> tuple[LineString, FloatArray]:
     """The loop with a vertex every metre where it climbs, and its least height per vertex."""
+    res = m.grid.resolution_m
     dense = np.asarray(shapely.segmentize(loop, 1.0).coords, dtype=np.float64)
     reach = vehicle.radius_m + INSPECT_KEEP_OUT_M
     dx = np.maximum(np.abs(dense[:, None, 0] - centres[None, :, 0]) - res / 2, 0.0)
@@ -336,7 +357,10 @@ def _climb_floor(
     need = np.where(
         within, tops[None, :] + vehicle.vertical_clearance_m + INSPECT_KEEP_OUT_M, -np.inf
     )
-    floor = need.max(axis=1)
+    floor = need.max(axis=1) if len(centres) else np.full(len(dense), -np.inf)
+    if m.has_terrain:
+        clear_m = max(vehicle.vertical_clearance_m, vehicle.min_alt_m, above_ground_m)
+        floor = np.maximum(floor, _ground_floor(m, dense, reach, clear_m))
     step = np.linalg.norm(np.diff(dense, axis=0), axis=1)
     slope = vehicle.max_climb_slope * INSPECT_RAMP_SLOPE_FRACTION
     n = len(dense)

@@ -131,6 +131,26 @@ def _jobs(map_kind: str) -> dict[str, Job]:
         "vehicles": Job(
             ["survey", "--start", start, "--area", area, "--vehicles", "2"], fleet=True
         ),
+        "inspect": Job(
+            [
+                "inspect",
+                "--start",
+                "10,20" if on_ridge else start,
+                "--building",
+                "70,100" if on_ridge else "130,130",
+            ]
+        ),
+        "corridor": Job(
+            [
+                "corridor",
+                "--start",
+                start,
+                "--path",
+                "20,60;180,60;180,150" if on_ridge else "5,105;105,105;105,215",
+                "--width",
+                "30",
+            ]
+        ),
     }
 
 
@@ -161,6 +181,10 @@ CASES = [
     pytest.param("visit", "las", "relative", id="visit-las-relative", marks=SPARSE_LIDAR),
     pytest.param("sorties", "builtin", "relative", id="sorties-builtin-relative"),
     pytest.param("vehicles", "builtin", "relative", id="vehicles-builtin-relative"),
+    pytest.param("inspect", "builtin", "amsl", id="inspect-builtin-amsl"),
+    pytest.param("inspect", "geotiff", "relative", id="inspect-geotiff-relative"),
+    pytest.param("corridor", "builtin", "relative", id="corridor-builtin-relative"),
+    pytest.param("corridor", "geotiff", "relative", id="corridor-geotiff-relative"),
 ]
 
 
