@@ -5,7 +5,9 @@ Each of ours is judged from the written ``.plan`` alone: pictures read back with
 
 Inspect: a 30 x 20 x 25 m box, a 20 m block 12 m east of it, a 6 m shed 12 m north; standoff
 15 m. Facade covered = share of each side seen by enough pictures for the front overlap (in the
-field of view, at most 45 deg off square, within twice the standoff, line of sight clear);
+field of view, at most 45 deg off square, within twice the standoff, line of sight clear: 3
+pictures for the front overlap 0.7; 6 = 3 x 2 for both overlaps, the side overlap 0.6 asking for
+two orbits);
 standoff = share of camera-on path within 1 m of 15 m where no neighbour is within 2 m. QGC's
 Structure Scan rule, re-implemented: the footprint offset by the scan distance (mitred corners),
 one orbit per layer from the bottom to the roof at the same layer spacing, no map; legs that pass
@@ -125,9 +127,9 @@ def qgc_structure_scan(h: np.ndarray, v: VehicleLimits) -> tuple[int, int, int, 
 
 def inspect_rows() -> list[str]:
     rows = [
-        "| scene | method | orbits | length km | facade covered % (S, E, N, W) | standoff held % "
-        "| collisions |",
-        "|---|---|---|---|---|---|---|",
+        "| scene | method | orbits | length km | facade covered % (S, E, N, W) "
+        "| in >= 6 pictures % (S, E, N, W) | standoff held % | collisions |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     v = VehicleLimits()
     with tempfile.TemporaryDirectory() as tmp:
@@ -163,6 +165,18 @@ def inspect_rows() -> list[str]:
             need=need,
             max_range_m=2 * STANDOFF_M,
         )
+        both = box_facade_coverage(
+            photos,
+            BOX,
+            ROOF_M,
+            h,
+            1.0,
+            hfov_deg=HFOV_DEG,
+            vfov_deg=VFOV_DEG,
+            need=need * math.floor(1 / (1 - SIDE) + 1e-9),
+            max_range_m=2 * STANDOFF_M,
+        )
+        both_sides = ", ".join(f"{100 * both[k]:.0f}" for k in ("south", "east", "north", "west"))
         held = _standoff_held(photos.camera_on_m, h)
         errors = _check_errors([str(plan)], str(scene))
         sides = ", ".join(f"{100 * cov[k]:.0f}" for k in ("south", "east", "north", "west"))
@@ -172,12 +186,12 @@ def inspect_rows() -> list[str]:
         orbits = len(summary["orbit_heights_m"])  # type: ignore[arg-type]
         rows.append(
             f"| box among neighbours | scoutgcs | {orbits} | {length:.2f} | {sides} "
-            f"| {100 * held:.1f} | {errors} (scoutgcs check) |"
+            f"| {both_sides} | {100 * held:.1f} | {errors} (scoutgcs check) |"
         )
         orbits, legs, hits, qlen = qgc_structure_scan(h, v)
         rows.append(
             f"| box among neighbours | QGC Structure Scan rule | {orbits} | {qlen / 1000:.2f} "
-            f"| – | 100 (no map) | {hits} of {legs} legs |"
+            f"| – | – | 100 (no map) | {hits} of {legs} legs |"
         )
     return rows
 

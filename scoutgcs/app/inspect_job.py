@@ -36,6 +36,7 @@ from scoutgcs.config import (
     VehicleLimits,
 )
 from scoutgcs.errors import PlanningError, VerificationError
+from scoutgcs.tasks.camera import Camera
 from scoutgcs.tasks.inspect import (
     Building,
     FacadeCoverage,
@@ -370,8 +371,12 @@ def _fly_layers(
     last_yaw = last_pitch = math.inf
     for j, heading in enumerate(headings):
         k = n_in + j
-        # Lifted over a low neighbour, the camera tilts down to the orbit's own height.
+        # Lifted over a low neighbour, the camera tilts down to the orbit's own height; a low
+        # orbit tilts further, down to the foot of the wall (see ``ground_tilt_deg``).
         pitch = -math.degrees(math.atan2(orbit[j, 2] - nominal_z[j], layers.standoff_m))
+        pitch -= ground_tilt_deg(
+            float(nominal_z[j]) - building.ground_z_m, layers, request.camera, request.side_overlap
+        )
         pitch = round(pitch, 1) + 0.0
         yaw = round(heading, 1)
         actions[k] = VertexAction(
@@ -393,6 +398,21 @@ def _fly_layers(
         "route_time_s": time.perf_counter() - t0,
     }
     return pts, tuple(work_leg), actions, metrics
+
+
+def ground_tilt_deg(height_m: float, layers: Layers, camera: Camera, side_overlap: float) -> float:
+    """How far an orbit at ``height_m`` above the building's ground tilts the camera down so
+    that the foot of the wall is seen by as many orbits as the side overlap asks of any other
+    facade point: the orbits above the lowest, up to that count, tilt until the bottom of their
+    view reaches the ground (the lowest orbit sees it level, or tilts as well)."""
+    orbits = max(1, math.floor(1 / (1 - side_overlap) + 1e-9))
+    lowest = sorted(layers.heights_m)[: min(orbits, len(layers.heights_m))]
+    if height_m > lowest[-1] + 1e-6:
+        return 0.0
+    half_v = math.degrees(
+        math.atan(camera.footprint_m(layers.standoff_m)[1] / 2 / layers.standoff_m)
+    )
+    return max(0.0, math.degrees(math.atan2(height_m, layers.standoff_m)) - half_v)
 
 
 def sortie_photos(points_m: FloatArray, actions: Mapping[int, VertexAction]) -> list[Photo]:

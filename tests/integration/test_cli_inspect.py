@@ -102,6 +102,20 @@ def test_inspect_covers_the_open_facade_at_the_requested_overlap(
     )
     for side in ("south", "west", "north"):
         assert cov[side] >= 0.95, cov
+    # Both overlaps: 3 pictures along each orbit, and 2 orbits for the side overlap 0.6.
+    both = box_facade_coverage(
+        photos,
+        BOX,
+        ROOF_M,
+        heights,
+        1.0,
+        hfov_deg=70.0,
+        vfov_deg=55.0,
+        need=2 * need,
+        max_range_m=2 * STANDOFF_M,
+    )
+    for side in ("south", "west", "north"):
+        assert both[side] >= 0.95, both
     # The side behind the neighbour is covered or said not to be, per side.
     facade = summary["facade"]
     assert isinstance(facade, dict)
