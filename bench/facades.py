@@ -10,8 +10,9 @@ pictures for the front overlap 0.7; 6 = 3 x 2 for both overlaps, the side overla
 two orbits);
 standoff = share of camera-on path within 1 m of 15 m where no neighbour is within 2 m. QGC's
 Structure Scan rule, re-implemented: the footprint offset by the scan distance (mitred corners),
-one orbit per layer from the bottom to the roof at the same layer spacing, no map; legs that pass
-within the radius horizontally and the clearance vertically of an obstacle are counted.
+ceil((roof - bottom) / layer) orbits at the same layer spacing, the first half a layer above the
+bottom, the camera turned 90 deg off the track (ROI_WPNEXT_OFFSET), no map; legs that pass within
+the radius horizontally and the clearance vertically of an obstacle are counted.
 
 Corridor: 2 km x 40 m over the 2 km city, straight along a street and with a right-angle turn.
 Coverage = flyable corridor cells inside some nadir picture. Bound = 1.15 x flyable area / lane
@@ -114,7 +115,10 @@ def qgc_structure_scan(h: np.ndarray, v: VehicleLimits) -> tuple[int, int, int, 
         box(*BOX).buffer(STANDOFF_M, join_style="mitre").exterior.coords, dtype=np.float64
     )
     layer_m = 2 * STANDOFF_M * math.tan(math.radians(VFOV_DEG) / 2) * (1 - SIDE)
-    heights = np.arange(BOTTOM_M, ROOF_M + 1e-9, layer_m)
+    # QGC: ceil(structure height above the bottom / layer height) layers, the first half a
+    # layer above the bottom.
+    count = max(1, math.ceil((ROOF_M - BOTTOM_M) / layer_m))
+    heights = BOTTOM_M + layer_m / 2 + layer_m * np.arange(count)
     legs = hits = 0
     length = 0.0
     for z in heights:
