@@ -3,7 +3,8 @@
 The file is read with json; waypoints are placed in the map's local frame with pymap3d from the
 origin the mission was written with; pictures are taken every trigger distance along the flown
 legs while DO_SET_CAM_TRIGG_DIST is on, at the heading of the last CONDITION_YAW and the pitch of
-the last DO_MOUNT_CONTROL / DO_GIMBAL_MANAGER_PITCHYAW. A facade point of a box building counts
+the last DO_MOUNT_CONTROL / DO_GIMBAL_MANAGER_PITCHYAW (on PX4 the heading is the yaw of the
+waypoint that ends the leg). A facade point of a box building counts
 as covered when enough pictures see it: in the field of view, in front of its wall at most 45 deg
 off square, within range, and no column of the map reaching the line of sight.
 """
@@ -43,6 +44,7 @@ def read_plan_photos(path: Path, origin: tuple[float, float, float]) -> PlanPhot
     state: list[tuple[float | None, float, float]] = []  # per waypoint: trigger, heading, pitch
     trigger: float | None = None
     heading = pitch = 0.0
+    wp_yaw: list[float | None] = []  # PX4: the heading of the leg a waypoint ends
     for item in mission["items"]:
         cmd, p = item.get("command"), item.get("params", [])
         if cmd == WAYPOINT:
@@ -50,6 +52,7 @@ def read_plan_photos(path: Path, origin: tuple[float, float, float]) -> PlanPhot
             e, n, u = pymap3d.geodetic2enu(float(p[4]), float(p[5]), alt, lat0, lon0, alt0)
             pts.append(np.array([e, n, u]))
             state.append((trigger, heading, pitch))
+            wp_yaw.append(None if p[3] is None else float(p[3]))
         elif cmd == TRIGGER_DISTANCE:
             trigger = float(p[0]) if float(p[0]) > 0 else None
         elif cmd == CONDITION_YAW:
@@ -59,11 +62,14 @@ def read_plan_photos(path: Path, origin: tuple[float, float, float]) -> PlanPhot
         if cmd != WAYPOINT and state:  # commands after a waypoint act from that waypoint on
             state[-1] = (trigger, heading, pitch)
     wp = np.array(pts)
+    yaw_items = any(item.get("command") == CONDITION_YAW for item in mission["items"])
     photos, heads, pitches, on = [], [], [], []
     next_at = 0.0
     prev_trigger: float | None = None
     for k in range(len(wp) - 1):
         trig, head, pit = state[k]
+        if not yaw_items and wp_yaw[k + 1] is not None:
+            head = float(wp_yaw[k + 1])  # type: ignore[arg-type]
         if trig is not None and prev_trigger is None:
             next_at = 0.0
         prev_trigger = trig

@@ -6,8 +6,9 @@ measures them from where it stands) and is expanded by the one expansion
 (:func:`scoutgcs.mission.items.expand_mission`), and then the job's vertex actions are put in:
 DO_SET_CAM_TRIGG_DIST on where a survey lane starts and off where it ends (so transits take no
 pictures), a hold and IMAGE_START_CAPTURE for a hover picture or a site photo, a hold for a
-loiter, CONDITION_YAW and a gimbal pitch (DO_MOUNT_CONTROL on ArduPilot,
-DO_GIMBAL_MANAGER_PITCHYAW on PX4) where an inspection faces the camera at a wall. Items are
+loiter, the heading (CONDITION_YAW on ArduPilot, the waypoints' yaw on PX4) and a gimbal pitch
+(DO_MOUNT_CONTROL on ArduPilot, DO_GIMBAL_MANAGER_PITCHYAW on PX4) where an inspection faces
+the camera at a wall. Items are
 renumbered after insertion. The geofence and rally points stay in the map's
 frame, placed by the plan's origin.
 """
@@ -128,7 +129,7 @@ def _with_actions(base: Mission, actions: Mapping[int, VertexAction]) -> Mission
         out: list[MissionItem] = []
         if action.gimbal_pitch_deg is not None:
             out.append(gimbal_pitch(action.gimbal_pitch_deg))
-        if action.yaw_deg is not None:
+        if action.yaw_deg is not None and not px4:
             out.append(command(MavCmd.CONDITION_YAW, action.yaw_deg, 0.0, 0.0, YAW_ABSOLUTE))
         if action.photo:
             out.append(
@@ -150,6 +151,18 @@ def _with_actions(base: Mission, actions: Mapping[int, VertexAction]) -> Mission
     vertex = 0
     # ArduPilot's seq 0 is the home placeholder, not a path vertex.
     skip_home = base.autopilot == Autopilot.ARDUPILOT
+    px4 = base.autopilot == Autopilot.PX4
+    # PX4 missions take no CONDITION_YAW: the heading goes into the yaw (param4) of the waypoint
+    # that ends each leg, from the last heading set until the camera is switched off.
+    yaw_now: float | None = None
+
+    def follow_yaw(action: VertexAction | None) -> None:
+        nonlocal yaw_now
+        if action is not None and action.yaw_deg is not None:
+            yaw_now = action.yaw_deg
+        if action is not None and action.camera_trigger_m == 0.0:
+            yaw_now = None
+
     for index, item in enumerate(base.items):
         if index == 0 and skip_home:
             items.append(item)
@@ -159,13 +172,17 @@ def _with_actions(base: Mission, actions: Mapping[int, VertexAction]) -> Mission
             action = actions.get(vertex)
             if action is not None and action.hold_s > 0:
                 item = dataclasses.replace(item, param1=wire_float(action.hold_s))
+            if px4 and yaw_now is not None:
+                item = dataclasses.replace(item, param4=wire_float(yaw_now))
             items.append(item)
             if action is not None:
                 items.extend(extra(action))
+            follow_yaw(action)
             continue
         items.append(item)
         if item.command == MavCmd.DO_CHANGE_SPEED and 0 in actions:
             items.extend(extra(actions[0]))
+            follow_yaw(actions[0])
     renumbered = tuple(
         dataclasses.replace(it, seq=i, current=1 if i == 0 else 0) for i, it in enumerate(items)
     )

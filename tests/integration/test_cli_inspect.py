@@ -292,3 +292,46 @@ def test_inspect_roof_pass_looks_down_over_the_roof_and_passes_the_check(tmp_pat
     assert summary["positions"] != "local"  # positions shown as typed: LAT,LON
     code, report = _run("check", str(plan), "--map", str(scene), "--origin", ORIGIN_TEXT, "--json")
     assert code == 0, report
+
+
+def test_inspect_for_px4_puts_the_heading_in_the_waypoints_and_passes_the_check(
+    tmp_path: Path,
+) -> None:
+    scene = _scene(tmp_path)
+    plan = tmp_path / "px4.plan"
+    code, _ = _run(
+        "inspect",
+        "--map",
+        str(scene),
+        "--building",
+        "100,100",
+        "--start",
+        "20,20",
+        "--autopilot",
+        "px4",
+        "--origin",
+        ORIGIN_TEXT,
+        "--json",
+        "-o",
+        str(plan),
+    )
+    assert code == 0
+    items = json.loads(plan.read_text())["mission"]["items"]
+    commands = {it["command"] for it in items}
+    assert 115 not in commands and 1000 in commands  # no CONDITION_YAW; the gimbal manager
+    assert any(it["command"] == 16 and it["params"][3] is not None for it in items)
+    photos = read_plan_photos(plan, ORIGIN)
+    cov = box_facade_coverage(
+        photos,
+        BOX,
+        ROOF_M,
+        np.load(scene)["heightmap_m"],
+        1.0,
+        hfov_deg=70.0,
+        vfov_deg=55.0,
+        need=3,
+        max_range_m=2 * STANDOFF_M,
+    )
+    assert min(cov["south"], cov["west"], cov["north"]) >= 0.95, cov
+    code, report = _run("check", str(plan), "--map", str(scene), "--origin", ORIGIN_TEXT, "--json")
+    assert code == 0, report
