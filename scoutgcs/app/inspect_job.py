@@ -163,6 +163,15 @@ def plan_inspect_job(
             unit_name=lambda k: f"orbit {k + 1} at {layers.heights_m[k]:.1f} m",
         )
         flights = _start_orbits_together(m, flights, model, origin, mission.end)
+        for f in flights:
+            first = f.sorties[0]
+            if not endurance.fits(first):
+                raise PlanningError(
+                    f"vehicle {f.vehicle + 1}: holding {first.hold_s:.0f} s to keep clear of "
+                    f"the other vehicles' orbits, its first sortie needs "
+                    f"{first.time.total_s:.0f} s, over the endurance: fewer --vehicles or a "
+                    "longer --max-flight-time"
+                )
         final = sortie_end(mission, end_given, [len(f.sorties) for f in flights])
         flight_plan = FlightPlan(
             job="inspect",

@@ -335,3 +335,26 @@ def test_inspect_for_px4_puts_the_heading_in_the_waypoints_and_passes_the_check(
     assert min(cov["south"], cov["west"], cov["north"]) >= 0.95, cov
     code, report = _run("check", str(plan), "--map", str(scene), "--origin", ORIGIN_TEXT, "--json")
     assert code == 0, report
+
+
+def test_inspect_says_when_keeping_a_fleet_apart_breaks_the_endurance(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scene = _scene(tmp_path)
+    got = main(
+        [
+            "inspect",
+            "--map",
+            str(scene),
+            "--building",
+            "100,100",
+            "--start",
+            "20,20",
+            "--vehicles",
+            "2",
+            "--max-flight-time",
+            "200",
+        ]
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert got == 4 and len(err) == 1 and "to keep clear of the other vehicles" in err[0]
