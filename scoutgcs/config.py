@@ -747,3 +747,38 @@ CHECK_FLEET_SAMPLE_SPACING_M = 2.0
 OBSTACLE_COLOUR_RAMP = ("#ffeda0", "#feb24c", "#f03b20", "#bd0026", "#5a0014")
 """Obstacle heights, low to high: warm colours, apart from the terrain's grey hillshade and
 from the flight's colours, so a 15 m building never reads as a hill."""
+
+# --- Building inspection and corridor scans (scoutgcs.tasks.inspect, scoutgcs.tasks.corridor) ---
+INSPECT_MIN_BUILDING_M = 2.0
+"""A column taller than this above the ground is part of a building (--building X,Y)."""
+INSPECT_BOTTOM_M = 6.0
+"""Default lowest orbit, metres above the ground at the building (above the 5 m clearance)."""
+INSPECT_ROOF_MARGIN_M = 2.0
+"""The highest orbit flies this far above the roof, so the roof edge is imaged."""
+INSPECT_STANDOFF_M = 15.0
+"""Default distance from the facade when neither --standoff nor --gsd is given."""
+INSPECT_STANDOFF_CLEARANCE_M = 2.0
+"""A standoff must exceed the vehicle radius by at least this much."""
+INSPECT_IMAGE_WIDTH_PX = 4000
+"""Default picture width in pixels, for --gsd (the ground sample distance across the image)."""
+INSPECT_ARC_SEGMENTS = 4
+"""Orbit corners are arcs of this many legs per quarter turn (the standoff holds to 2 %)."""
+INSPECT_SIMPLIFY_M = 0.25
+"""An orbit bent around neighbours drops vertices that move it less than this (well inside the
+keep-out margin), so its mission stays short."""
+INSPECT_KEEP_OUT_M = 0.5
+"""A neighbour is kept this far beyond the vehicle radius when the orbit bends around it."""
+INSPECT_RAMP_SLOPE_FRACTION = 0.9
+"""Climbs between orbits use this share of the vehicle's steepest climb slope."""
+INSPECT_FACADE_SAMPLE_M = 0.5
+"""The facade is sampled this finely (along and up) to measure what the pictures see."""
+INSPECT_WINDOW_M = 60.0
+"""Neighbours are looked for this far beyond the orbit."""
+INSPECT_MAX_INCIDENCE_DEG = 45.0
+"""A facade point counts as imaged only by pictures looking at its wall at most this far off
+square (steeper views smear the facade)."""
+CORRIDOR_PIECE_M = 250.0
+"""Corridor lanes are cut into pieces at most this long: the units sorties and vehicles share (a
+2 km lane need not fit one sortie)."""
+INSPECT_EXIT_ROUNDS = 6
+"""Rounds to settle where the climb out of the orbits ends over uneven ground."""
