@@ -666,3 +666,25 @@ CHECK_FLEET_TIME_WINDOW_S = 10.0
 """... within this many seconds of each other (all sorties launch together) are a conflict."""
 CHECK_FLEET_SAMPLE_SPACING_M = 2.0
 """The fleet check compares the flown lines at points this far apart."""
+
+
+# --- Region-scale campaigns on Dask (scoutgcs.campaign) ---
+CAMPAIGN_BLOCK_FILL = 0.8
+"""A block is sized so its estimated sortie (take-off, transit from the farthest launch site,
+lanes, return, landing) uses this fraction of --max-flight-time: turns and detours only show
+once it is planned, and a block that still overflows becomes two sorties, never a longer one."""
+CAMPAIGN_MIN_BLOCK_M = 30.0
+"""The smallest block side: below it a sortie would be mostly take-off and transit."""
+CAMPAIGN_WINDOW_MARGIN_M = 60.0
+"""A block's task reads the DSM/DTM over the box around the block and its launch spot, widened
+by this much: home and the lanes stay clear of the mission's geofence (the window's edge)."""
+CAMPAIGN_TURNAROUND_S = 300.0
+"""Time on the ground between two sorties of one vehicle (land, swap the battery, take off)."""
+CAMPAIGN_RETRIES = 2
+"""Dask re-runs a block this many times after an unexpected failure or a lost worker."""
+CAMPAIGN_CONNECT_TIMEOUT_S = 5.0
+"""How long to wait for a ``--scheduler tcp://HOST:PORT`` to answer."""
+CAMPAIGN_PREFLIGHT_TIMEOUT_S = 30.0
+"""How long the pre-flight task (import scoutgcs, open the rasters) may take on every worker."""
+CAMPAIGN_TILE_RESOLUTION_TOL = 1e-6
+"""Tiles of one mosaic must agree on pixel size to this relative tolerance."""

@@ -39,7 +39,7 @@ from scoutgcs.mission.formats import read_mission
 from scoutgcs.mission.geo import GeoOrigin
 from scoutgcs.mission.items import Mission
 
-_GEOTIFF = (".tif", ".tiff", ".asc")
+_GEOTIFF = (".tif", ".tiff", ".asc", ".vrt")
 _METRES_PER_DEG_LAT = 111_320.0
 """About a degree of latitude in metres: enough to widen a window by a margin."""
 

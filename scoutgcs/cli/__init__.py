@@ -26,6 +26,7 @@ COMMAND_MODULES: list[str] = [
     "demo_cmd",
     "plan_cmd",
     "survey_cmd",
+    "campaign_cmd",
     "check_cmd",
     "map_cmd",
     "render_cmd",

@@ -47,8 +47,9 @@ __all__ = [
     "sample_raster",
 ]
 
-GEOTIFF_SUFFIXES = (".tif", ".tiff", ".asc")
-"""GeoTIFF, and the ESRI ASCII grid (``.asc`` with its ``.prj``) that GDAL reads the same way."""
+GEOTIFF_SUFFIXES = (".tif", ".tiff", ".asc", ".vrt")
+"""GeoTIFF, the ESRI ASCII grid (``.asc`` with its ``.prj``) and a GDAL VRT mosaic of GeoTIFF
+tiles, all of which GDAL reads the same way."""
 _OUTLINE_POINTS = 32
 """Points per raster edge when its outline is projected (edges bend in other CRSs)."""
 _EDGE_TOL_PX = 1e-6

@@ -1,0 +1,168 @@
+"""Run a campaign's block tasks on Dask: a LocalCluster by default, or an existing scheduler.
+
+Before any block, a pre-flight task runs on every worker (scoutgcs imports, every raster file
+opens), so a worker that lacks either is named in one line. Blocks are submitted with
+``retries=CAMPAIGN_RETRIES``; each finished block is cached the moment it arrives, so a lost
+worker or a stopped run loses nothing already planned. Progress goes to stderr.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+from collections.abc import Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any
+
+from scoutgcs.campaign.cache import BlockCache
+from scoutgcs.campaign.rasters import RasterSource
+from scoutgcs.campaign.tasks import BlockResult, BlockTask, plan_block, preflight
+from scoutgcs.config import (
+    CAMPAIGN_CONNECT_TIMEOUT_S,
+    CAMPAIGN_PREFLIGHT_TIMEOUT_S,
+    CAMPAIGN_RETRIES,
+)
+from scoutgcs.errors import ConfigError, ConnectionFailed, MapError
+
+if TYPE_CHECKING:
+    from distributed import Client
+
+__all__ = ["connect", "run_blocks"]
+
+LOCAL = "local"
+
+
+@contextlib.contextmanager
+def connect(scheduler: str, workers: int | None = None) -> Iterator[Client]:
+    """A Dask client: a LocalCluster on 127.0.0.1 (worker processes, one thread each) for
+    ``local``, else the scheduler at ``tcp://HOST:PORT`` (one line if it does not answer)."""
+    from distributed import Client, LocalCluster
+
+    if scheduler == LOCAL:
+        import os
+
+        n = workers or max(1, min(os.cpu_count() or 1, 8))
+        cluster = LocalCluster(  # type: ignore[no-untyped-call]
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
+        try:
+            with Client(cluster) as client:  # type: ignore[no-untyped-call]
+                yield client
+        finally:
+            cluster.close()  # type: ignore[no-untyped-call]
+        return
+    if not scheduler.startswith(("tcp://", "tls://")):
+        raise ConfigError(f"--scheduler {scheduler!r}: expected local or tcp://HOST:PORT")
+    try:
+        client = Client(scheduler, timeout=CAMPAIGN_CONNECT_TIMEOUT_S)  # type: ignore[no-untyped-call]
+    except (OSError, TimeoutError) as exc:
+        raise ConnectionFailed(
+            f"--scheduler {scheduler}: no Dask scheduler answered within "
+            f"{CAMPAIGN_CONNECT_TIMEOUT_S:g} s ({type(exc).__name__})"
+        ) from None
+    try:
+        yield client
+    finally:
+        client.close()  # type: ignore[no-untyped-call]
+
+
+def check_workers(client: Client, sources: Sequence[RasterSource]) -> int:
+    """Run the pre-flight task on every worker; one line naming the first that fails."""
+    try:
+        client.wait_for_workers(1, timeout=CAMPAIGN_PREFLIGHT_TIMEOUT_S)
+    except TimeoutError:
+        raise ConnectionFailed(
+            f"the Dask cluster has no worker (waited {CAMPAIGN_PREFLIGHT_TIMEOUT_S:g} s)"
+        ) from None
+    paths = tuple(f for s in sources for f in s.files)
+    answers: dict[str, Any] = client.run(preflight, paths, tuple(sources), on_error="return")
+    for worker, answer in sorted(answers.items()):
+        if isinstance(answer, BaseException):
+            name = type(answer).__name__
+            what = (
+                f"cannot import scoutgcs ({answer})"
+                if isinstance(answer, ImportError)
+                else f"{name}: {answer}"
+            )
+            raise MapError(f"worker {worker}: {what}")
+        if not answer.get("ok"):
+            raise MapError(f"worker {worker}: {answer.get('problem')}")
+    return len(answers)
+
+
+def run_blocks(
+    client: Client,
+    tasks: Sequence[BlockTask],
+    cache: BlockCache,
+    *,
+    progress: bool = True,
+    on_submitted: Callable[[Sequence[Any]], None] | None = None,
+) -> list[BlockResult]:
+    """Plan every task on the cluster; failed blocks come back with their reason."""
+    from distributed import as_completed
+
+    if not tasks:
+        return []
+    futures = [
+        client.submit(
+            plan_block, t, key=f"block-{t.block_id}-{t.key[:16]}", retries=CAMPAIGN_RETRIES
+        )
+        for t in tasks
+    ]
+    by_key = {f.key: t for f, t in zip(futures, tasks, strict=True)}
+    if on_submitted is not None:
+        on_submitted(futures)
+    results: list[BlockResult] = []
+    with _progress(len(tasks), progress) as advance:
+        for future in as_completed(futures):  # type: ignore[no-untyped-call]
+            task = by_key[future.key]
+            if future.status == "finished":
+                result: BlockResult = future.result()
+                cache.put(result)
+            else:
+                exc = future.exception()
+                result = BlockResult(
+                    task.block_id,
+                    task.key,
+                    "failed",
+                    f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}".rstrip(
+                        ": "
+                    ),
+                )
+            results.append(result)
+            advance(result)
+            future.release()
+    return results
+
+
+@contextlib.contextmanager
+def _progress(total: int, shown: bool) -> Iterator[Callable[[BlockResult], None]]:
+    """A rich progress bar over the blocks on stderr (nothing when not ``shown``)."""
+    if not shown:
+        yield lambda r: None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    failed = 0
+    with Progress(
+        TextColumn("planning blocks"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[failed]} failed"),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+        transient=False,
+    ) as bar:
+        task = bar.add_task("blocks", total=total, failed=0)
+
+        def advance(r: BlockResult) -> None:
+            nonlocal failed
+            failed += r.status != "ok"
+            bar.update(task, advance=1, failed=failed)
+
+        yield advance

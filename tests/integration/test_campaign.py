@@ -1,0 +1,320 @@
+"""`scoutgcs campaign` on a real Dask LocalCluster (2 worker processes on 127.0.0.1): the
+blocks it plans, what a lost worker and a re-run do, and the faults it names in one line.
+
+Every mission written is judged by `scoutgcs check` against the DSM/DTM (its own code path)."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import signal
+import socket
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from scoutgcs.cli import main
+from tests.geotiffs import SW_CORNER_UTM, UTM32N, ridge_terrain, write_tif
+
+distributed = pytest.importorskip("distributed")
+
+MAX_FLIGHT_S = 420.0
+SPEED = "8"
+TOWER = (420.0, 330.0, 500.0, 410.0)
+"""A 70 m tower (x0, y0, x1, y1 metres from the raster's SW corner): too tall to overfly."""
+
+
+def _lonlat(points_m: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    from pyproj import Transformer
+
+    tr = Transformer.from_crs(UTM32N, "EPSG:4326", always_xy=True)
+    w, s = SW_CORNER_UTM
+    return [tuple(tr.transform(w + x, s + y)) for x, y in points_m]  # type: ignore[misc]
+
+
+def _box(x0: float, y0: float, x1: float, y1: float) -> list[tuple[float, float]]:
+    return _lonlat([(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)])
+
+
+def _region(path: Path, *boxes: tuple[float, float, float, float]) -> Path:
+    feats = [
+        {
+            "type": "Feature",
+            "properties": {},
+            "geometry": {"type": "Polygon", "coordinates": [_box(*b)]},
+        }
+        for b in boxes
+    ]
+    path.write_text(json.dumps({"type": "FeatureCollection", "features": feats}), encoding="utf-8")
+    return path
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    d = tmp_path_factory.mktemp("campaign-data")
+    t = ridge_terrain(size_px=300, pixel_m=2.0, relief_m=40.0)
+    dsm = t.dsm_m.copy()
+    rows = dsm.shape[0]
+    x0, y0, x1, y1 = (int(v / 2.0) for v in TOWER)
+    dsm[rows - y1 : rows - y0, x0:x1] += 70.0
+    lat_lon = _lonlat([(80.0, 260.0)])[0]
+    return {
+        "dsm": write_tif(d / "dsm.tif", dsm),
+        "dtm": write_tif(d / "dtm.tif", t.dtm_m),
+        "region": _region(d / "region.geojson", (100.0, 150.0, 400.0, 400.0)),
+        "launch": f"{lat_lon[1]:.7f},{lat_lon[0]:.7f}",
+        "folder": d,
+    }
+
+
+@pytest.fixture(scope="module")
+def cluster() -> Iterator[Any]:
+    with distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        silence_logs=50,
+    ) as c:
+        yield c
+
+
+def _run(
+    data: dict[str, Any], out: Path, *extra: str, region: Path | None = None
+) -> tuple[int, dict[str, Any], str]:
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        code = main(
+            [
+                "campaign",
+                "--area", str(region or data["region"]),
+                "--map", str(data["dsm"]),
+                "--ground", str(data["dtm"]),
+                "--vehicles", "2",
+                "--launch", data["launch"],
+                "--max-flight-time", str(MAX_FLIGHT_S),
+                "--speed", SPEED,
+                "--no-page",
+                "-o", str(out),
+                "--json",
+                *extra,
+            ]
+        )  # fmt: skip
+    text = stdout.getvalue()
+    return code, (json.loads(text) if text.strip() else {}), stderr.getvalue()
+
+
+def _missions(out: Path) -> dict[str, str]:
+    return {
+        p.relative_to(out).as_posix(): p.read_text() for p in sorted(out.glob("vehicle-*/*.plan"))
+    }
+
+
+def _check(data: dict[str, Any], *files: Path) -> int:
+    with contextlib.redirect_stderr(io.StringIO()):
+        return main(
+            ["check", *map(str, files), "--map", str(data["dsm"]), "--ground", str(data["dtm"]),
+             "--max-flight-time", str(MAX_FLIGHT_S), "--speed", SPEED]
+        )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def on_cluster(
+    data: dict[str, Any], cluster: Any, tmp_path_factory: pytest.TempPathFactory
+) -> dict[str, Any]:
+    out = tmp_path_factory.mktemp("campaign") / "out"
+    code, summary, err = _run(data, out, "--scheduler", cluster.scheduler_address)
+    assert code == 0, err
+    return {"out": out, "summary": summary}
+
+
+def test_campaign_on_two_workers_covers_the_region_in_sorties_that_pass_check(
+    data: dict[str, Any], on_cluster: dict[str, Any]
+) -> None:
+    out, summary = on_cluster["out"], on_cluster["summary"]
+    assert 4 <= summary["blocks"] <= 8
+    assert summary["blocks_ok"] == summary["blocks"] and summary["workers"] == 2
+    assert summary["coverage"] >= 0.99
+    files = sorted(out.glob("vehicle-*/*.plan"))
+    assert len(files) == summary["sorties"] >= summary["blocks"]
+    assert summary["max_sortie_time_s"] <= MAX_FLIGHT_S
+    for f in files:  # each on its own: one vehicle flies its sorties one after another
+        assert _check(data, f) == 0, f
+    # The first sorties of the vehicles do fly at once: as a fleet they keep apart.
+    firsts = [sorted(d.glob("*.plan"))[0] for d in sorted(out.glob("vehicle-*"))]
+    assert len(firsts) == 2 and _check(data, *firsts) == 0
+    blocks = json.loads((out / "campaign.geojson").read_text())["features"]
+    assert {b["properties"]["status"] for b in blocks} == {"ok"}
+    assert {b["properties"]["scout_height_m"] for b in blocks} == {35.0, 45.0}
+
+
+def test_the_local_scheduler_plans_the_same_missions_as_the_cluster(
+    data: dict[str, Any], on_cluster: dict[str, Any], tmp_path: Path
+) -> None:
+    code, _, err = _run(data, tmp_path / "local", "--workers", "1")
+    assert code == 0, err
+    assert _missions(tmp_path / "local") == _missions(on_cluster["out"])
+
+
+def test_a_second_run_plans_nothing_new(data: dict[str, Any], on_cluster: dict[str, Any]) -> None:
+    out = on_cluster["out"]
+    before = _missions(out)
+    t0 = time.perf_counter()
+    code, summary, err = _run(data, out, "--scheduler", "tcp://127.0.0.1:9")  # never contacted
+    assert code == 0, err
+    assert summary["blocks_cached"] == summary["blocks"] and summary["blocks_planned"] == 0
+    assert _missions(out) == before
+    assert time.perf_counter() - t0 < 10
+
+
+def test_killing_a_worker_mid_run_loses_no_block(
+    data: dict[str, Any], cluster: Any, on_cluster: dict[str, Any], tmp_path: Path
+) -> None:
+    from distributed import Client
+
+    from scoutgcs.campaign.job import plan_campaign
+    from scoutgcs.cli import build_parser
+    from scoutgcs.cli.campaign_cmd import request_from_args
+
+    args = build_parser().parse_args(
+        ["campaign", "--area", str(data["region"]), "--map", str(data["dsm"]), "--ground",
+         str(data["dtm"]), "--vehicles", "2", "--launch", data["launch"], "--max-flight-time",
+         str(MAX_FLIGHT_S), "--speed", SPEED, "-o", str(tmp_path)]
+    )  # fmt: skip
+    killed: list[int] = []
+    with Client(cluster) as probe:
+        pids = probe.run(os.getpid)
+
+    def kill_one(futures: Any) -> None:
+        pid = sorted(pids.values())[0]
+        os.kill(pid, signal.SIGKILL)
+        killed.append(pid)
+
+    result = plan_campaign(
+        request_from_args(args), tmp_path, scheduler=cluster.scheduler_address,
+        progress=False, on_submitted=kill_one,
+    )  # fmt: skip
+    assert killed
+    assert len(result.results) == on_cluster["summary"]["blocks"]
+    assert {r.status for r in result.results.values()} == {"ok"}
+    by_block = {bid: r.missions for bid, r in result.results.items()}
+    cached = sorted(p.name for p in (on_cluster["out"] / ".campaign-cache").glob("*.json"))
+    assert sorted(f"{r.key}.json" for r in result.results.values()) == cached
+    assert all(by_block.values())
+
+
+def test_a_block_that_fails_is_named_with_its_reason_and_the_rest_is_written(
+    data: dict[str, Any], cluster: Any, tmp_path: Path
+) -> None:
+    x0, y0, x1, y1 = TOWER
+    region = _region(
+        tmp_path / "r.geojson", (x0 + 10, y0 + 10, x1 - 10, y1 - 10), (150, 200, 250, 280)
+    )
+    code, summary, err = _run(
+        data, tmp_path / "out", "--scheduler", cluster.scheduler_address, region=region
+    )
+    assert code == 4
+    assert (
+        len(summary["blocks_failed"]) == 1
+        and "no lane fits" in summary["blocks_failed"][0]["reason"]
+    )
+    assert summary["blocks_ok"] >= 1 and sorted((tmp_path / "out").glob("vehicle-*/*.plan"))
+    assert "failed: survey: no lane fits" in err
+
+
+def _one_line(err: str) -> str:
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+def test_a_region_outside_the_dsm_is_one_line(data: dict[str, Any], tmp_path: Path) -> None:
+    far = _region(tmp_path / "far.geojson", (5000.0, 5000.0, 5200.0, 5200.0))
+    t0 = time.perf_counter()
+    code, _, err = _run(data, tmp_path / "out", region=far)
+    assert code == 3 and "lies outside the DSM" in _one_line(err)
+    assert time.perf_counter() - t0 < 10
+
+
+def test_a_scheduler_that_does_not_answer_is_named_in_one_line(
+    data: dict[str, Any], tmp_path: Path
+) -> None:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    t0 = time.perf_counter()
+    code, _, err = _run(data, tmp_path / "out", "--scheduler", address)
+    assert code == 5 and address in _one_line(err)
+    assert time.perf_counter() - t0 < 10
+
+
+def test_a_worker_that_cannot_read_the_data_is_named(cluster: Any, tmp_path: Path) -> None:
+    from distributed import Client
+
+    from scoutgcs.campaign.rasters import raster_source
+    from scoutgcs.campaign.run import check_workers
+    from scoutgcs.errors import MapError
+
+    tif = write_tif(tmp_path / "gone.tif", np.zeros((4, 4)))
+    source = raster_source(str(tif), "DSM", "dsm.vrt")
+    tif.unlink()  # gone before the workers look: as on a worker without the share mounted
+    with (
+        Client(cluster) as client,
+        pytest.raises(MapError, match=r"^worker tcp://127\.0\.0\.1:\d+: cannot read"),
+    ):
+        check_workers(client, [source])
+
+
+def _tiles(folder: Path, heights: Any, *, odd: dict[str, Any] | None = None) -> Path:
+    folder.mkdir()
+    n = heights.shape[0] // 2
+    w, s = SW_CORNER_UTM
+    for r in range(2):
+        for c in range(2):
+            part = heights[r * n : (r + 1) * n, c * n : (c + 1) * n]
+            kw: dict[str, Any] = {"west": w + c * n * 2.0, "south": s + (1 - r) * n * 2.0}
+            if odd and (r, c) == (1, 1):
+                kw.update(odd)
+            write_tif(folder / f"t{r}{c}.tif", part, **kw)
+    return folder
+
+
+def test_a_folder_of_tiles_reads_as_the_one_raster_it_was_cut_from(tmp_path: Path) -> None:
+    import rasterio
+
+    from scoutgcs.campaign.rasters import raster_source
+
+    t = ridge_terrain(size_px=40, pixel_m=2.0)
+    whole = write_tif(tmp_path / "whole.tif", t.dsm_m)
+    src = raster_source(str(_tiles(tmp_path / "tiles", t.dsm_m)), "DSM", "dsm.vrt")
+    vrt = src.materialise(tmp_path / "built")
+    with rasterio.open(vrt) as a, rasterio.open(whole) as b:
+        assert a.transform == b.transform and a.shape == b.shape
+        assert np.array_equal(a.read(1), b.read(1))
+    assert len(src.identity) == 4
+
+
+@pytest.mark.parametrize(
+    ("odd", "said"), [({"crs": "EPSG:32633"}, "tile CRS"), ({"pixel": 1.0}, "tile pixel")]
+)
+def test_tiles_that_do_not_share_a_crs_or_resolution_name_the_odd_tile(
+    data: dict[str, Any], tmp_path: Path, odd: dict[str, Any], said: str
+) -> None:
+    t = ridge_terrain(size_px=40, pixel_m=2.0)
+    folder = _tiles(tmp_path / "tiles", t.dsm_m, odd=odd)
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        code = main(
+            ["campaign", "--area", str(data["region"]), "--map", str(folder), "--vehicles", "1",
+             "--launch", data["launch"], "--max-flight-time", "400", "-o", str(tmp_path / "o")]
+        )  # fmt: skip
+    line = _one_line(stderr.getvalue())
+    assert code == 3 and said in line and "t11.tif" in line
