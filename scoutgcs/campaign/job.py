@@ -216,7 +216,9 @@ def plan_campaign(
     from scoutgcs.campaign.run import check_workers, connect, run_blocks
 
     t0 = time.perf_counter()
-    scratch = outdir / ".campaign-inputs"
+    from scoutgcs.campaign.report import INPUTS
+
+    scratch = outdir / INPUTS
     frame, blocks, assignment, tasks, side, notes = build_tasks(req, scratch)
     cache = BlockCache(outdir)
     results: dict[int, BlockResult] = {}

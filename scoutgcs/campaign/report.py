@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from scoutgcs.atomic import write_text_atomic
+from scoutgcs.campaign.airspace import ScheduledSortie, airspace_conflicts
 from scoutgcs.config import CAMPAIGN_TURNAROUND_S
 
 if TYPE_CHECKING:
@@ -23,6 +24,8 @@ VEHICLE_DIR = re.compile(r"^vehicle-\d{2,}$")
 SUMMARY_JSON = "campaign.json"
 SUMMARY_GEOJSON = "campaign.geojson"
 PAGE = "campaign.html"
+INPUTS = ".campaign-inputs"
+"""Where a mosaic of tiles is written as a VRT (``scoutgcs check --map`` reads it too)."""
 
 
 def _vehicle_dir(outdir: Path, vehicle: int) -> Path:
@@ -39,6 +42,7 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
     features = []
     vehicles_json: list[dict[str, Any]] = []
     written: list[tuple[str, Path]] = []
+    scheduled: list[ScheduledSortie] = []
     sortie_times: list[float] = []
     covered = flyable = 0.0
     for v in result.assignment.vehicles:
@@ -78,6 +82,7 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
                         }
                     )
                     sortie_times.append(t)
+                    scheduled.append(ScheduledSortie(name, v.vehicle, clock_s))
                     clock_s += t + CAMPAIGN_TURNAROUND_S
                     number += 1
                 cov = r.coverage
@@ -117,6 +122,7 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
         for r in sorted(result.results.values(), key=lambda r: r.block_id)
         if r.status != "ok"
     ]
+    conflicts = _conflicts(result, outdir, scheduled)
     summary: dict[str, Any] = {
         "status": "ok" if not failed else "partial",
         "blocks": len(result.blocks),
@@ -132,6 +138,19 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
         "covered_m2": covered,
         "flyable_m2": flyable,
         "campaign_time_s": max((v["busy_s"] for v in vehicles_json), default=0.0),
+        "airspace_conflicts": len(conflicts),
+        "conflicts": [
+            {
+                "a": Path(a).relative_to(outdir).as_posix(),
+                "b": Path(b).relative_to(outdir).as_posix(),
+                "at_s": t,
+            }
+            for a, b, t in conflicts
+        ],
+        "dsm": str(result.request.dsm.materialise(outdir / INPUTS)),
+        "dtm": None
+        if result.request.dtm is None
+        else str(result.request.dtm.materialise(outdir / INPUTS)),
         "workers": result.workers,
         "wall_s": result.wall_s,
         "vehicles": vehicles_json,
@@ -146,6 +165,19 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
         summary["page"] = PAGE
     write_text_atomic(outdir / SUMMARY_JSON, dumps_json(summary))
     return summary
+
+
+def _conflicts(
+    result: CampaignResult, outdir: Path, scheduled: list[ScheduledSortie]
+) -> list[tuple[str, str, float]]:
+    """Conflicts between vehicles over the campaign's timetable, from the written files."""
+    from scoutgcs.app.flightplan import time_model_for
+
+    req = result.request
+    dsm = req.dsm.materialise(outdir / INPUTS)
+    dtm = None if req.dtm is None else req.dtm.materialise(outdir / INPUTS)
+    model = time_model_for(req.planner, req.mission)
+    return airspace_conflicts(scheduled, dsm, dtm, model, req.vehicle.radius_m)
 
 
 def _geometry(result: CampaignResult, bid: int) -> dict[str, Any]:

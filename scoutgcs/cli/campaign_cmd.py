@@ -182,6 +182,11 @@ def _campaign(args: argparse.Namespace) -> int:
     longest_s = summary["max_sortie_time_s"]
     for note in result.notes:
         print(f"scoutgcs: warning: {note}", file=sys.stderr)
+    for c in summary["conflicts"]:
+        print(
+            f"scoutgcs: airspace conflict: {c['a']} and {c['b']} at {c['at_s']:.0f} s",
+            file=sys.stderr,
+        )
     for f in summary["blocks_failed"]:
         print(f"scoutgcs: block {f['block']} failed: {f['reason']}", file=sys.stderr)
     cov = summary["coverage"]
@@ -189,7 +194,8 @@ def _campaign(args: argparse.Namespace) -> int:
         f"campaign: {summary['blocks']} blocks of {result.side_m:.0f} m ({summary['blocks_ok']} "
         f"planned, {len(summary['blocks_failed'])} failed; {result.cached} from the cache, "
         f"{result.planned} planned now on {result.workers} workers), {summary['sorties']} sorties "
-        f"over {vehicles} vehicles, longest {longest_s:.0f} s; "
+        f"over {vehicles} vehicles, longest {longest_s:.0f} s, "
+        f"{summary['airspace_conflicts']} airspace conflicts; "
         f"coverage {'n/a' if cov is None else f'{100 * cov:.2f} %'} of "
         f"{summary['flyable_m2'] / 1e6:.3f} km² flyable; "
         f"campaign {summary['campaign_time_s'] / 3600:.2f} h; "
@@ -198,4 +204,4 @@ def _campaign(args: argparse.Namespace) -> int:
     )
     if args.json:
         print(dumps_json(summary))
-    return 0 if not summary["blocks_failed"] else 4
+    return 0 if not summary["blocks_failed"] and not summary["conflicts"] else 4

@@ -318,3 +318,21 @@ def test_tiles_that_do_not_share_a_crs_or_resolution_name_the_odd_tile(
         )  # fmt: skip
     line = _one_line(stderr.getvalue())
     assert code == 3 and said in line and "t11.tif" in line
+
+
+def test_the_airspace_check_sees_two_vehicles_flying_one_line_at_once_but_not_apart(
+    data: dict[str, Any], on_cluster: dict[str, Any]
+) -> None:
+    from scoutgcs.campaign.airspace import ScheduledSortie, airspace_conflicts
+    from scoutgcs.flight_time import FlightTimeModel
+
+    assert on_cluster["summary"]["airspace_conflicts"] == 0
+    f = sorted(on_cluster["out"].glob("vehicle-01/*.plan"))[0]
+    model = FlightTimeModel(cruise_speed_m_s=float(SPEED))
+
+    def conflicts(second_start_s: float) -> int:
+        pair = [ScheduledSortie(f, 0, 0.0), ScheduledSortie(f, 1, second_start_s)]
+        return len(airspace_conflicts(pair, data["dsm"], data["dtm"], model, 1.0))
+
+    assert conflicts(5.0) == 1
+    assert conflicts(MAX_FLIGHT_S + 60.0) == 0
