@@ -220,12 +220,53 @@ def big_raster(path: Path, size_px: int, dtm_path: Path | None = None) -> float:
         step = 512
         for r0 in range(0, size_px, step):
             rows = np.arange(r0, min(r0 + step, size_px), dtype=np.float64)[:, None]
-            ground = 400.0 + 60.0 * np.sin(cols / 900.0) * np.cos(rows / 700.0) + cols / 100.0
-            block = ((cols % 100) < 25) & ((rows % 100) < 25)
+            ground, surface = big_heights(cols, rows)
             window = Window(0, r0, size_px, len(rows))
-            ds.write((ground + np.where(block, 12.0, 0.0)).astype(np.float32), 1, window=window)
+            ds.write(surface.astype(np.float32), 1, window=window)
             if dtm is not None:
                 dtm.write(ground.astype(np.float32), 1, window=window)
+    return time.perf_counter() - t0
+
+
+def big_heights(cols: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ground and surface (AMSL, m) of the large raster at pixel columns and rows (row 0 north):
+    rolling terrain and a 100 m block grid of 12 m buildings."""
+    ground = 400.0 + 60.0 * np.sin(cols / 900.0) * np.cos(rows / 700.0) + cols / 100.0
+    block = ((cols % 100) < 25) & ((rows % 100) < 25)
+    return ground, ground + np.where(block, 12.0, 0.0)
+
+
+def big_tiles(dsm_dir: Path, dtm_dir: Path, size_px: int, tiles_per_side: int) -> float:
+    """The large raster (DSM and DTM) cut into tiles_per_side² GeoTIFF tiles of one pixel grid,
+    each written in row blocks; returns seconds spent writing."""
+    import rasterio
+    from affine import Affine
+    from rasterio.windows import Window
+
+    t0 = time.perf_counter()
+    n = size_px // tiles_per_side
+    dsm_dir.mkdir(parents=True, exist_ok=True)
+    dtm_dir.mkdir(parents=True, exist_ok=True)
+    for tr in range(tiles_per_side):
+        for tc in range(tiles_per_side):
+            transform = Affine(1.0, 0.0, WEST_M + tc * n, 0.0, -1.0, SOUTH_M + size_px - tr * n)
+            profile = {
+                "driver": "GTiff", "height": n, "width": n, "count": 1, "dtype": "float32",
+                "crs": UTM32N, "transform": transform, "tiled": True, "blockxsize": 512,
+                "blockysize": 512, "nodata": -9999.0,
+            }  # fmt: skip
+            cols = np.arange(tc * n, (tc + 1) * n, dtype=np.float64)
+            name = f"tile_{tr:02d}_{tc:02d}.tif"
+            with (
+                rasterio.open(dsm_dir / name, "w", **profile) as ds,
+                rasterio.open(dtm_dir / name, "w", **profile) as dtm,
+            ):
+                for r0 in range(0, n, 512):
+                    rows = np.arange(tr * n + r0, tr * n + min(r0 + 512, n), dtype=np.float64)
+                    ground, surface = big_heights(cols, rows[:, None])
+                    window = Window(0, r0, n, len(rows))
+                    ds.write(surface.astype(np.float32), 1, window=window)
+                    dtm.write(ground.astype(np.float32), 1, window=window)
     return time.perf_counter() - t0
 
 

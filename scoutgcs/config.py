@@ -688,3 +688,7 @@ CAMPAIGN_PREFLIGHT_TIMEOUT_S = 30.0
 """How long the pre-flight task (import scoutgcs, open the rasters) may take on every worker."""
 CAMPAIGN_TILE_RESOLUTION_TOL = 1e-6
 """Tiles of one mosaic must agree on pixel size to this relative tolerance."""
+CAMPAIGN_HOLD_STEP_S = 60.0
+"""A sortie that would meet another vehicle waits this much longer on the ground, per round."""
+CAMPAIGN_DECONFLICT_ROUNDS = 60
+"""At most this many rounds of holds; what still meets after them is reported as a conflict."""

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from scoutgcs.atomic import write_text_atomic
-from scoutgcs.campaign.airspace import ScheduledSortie, airspace_conflicts
+from scoutgcs.campaign.airspace import ScheduledSortie
 from scoutgcs.config import CAMPAIGN_TURNAROUND_S
 
 if TYPE_CHECKING:
@@ -43,6 +43,7 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
     vehicles_json: list[dict[str, Any]] = []
     written: list[tuple[str, Path]] = []
     scheduled: list[ScheduledSortie] = []
+    flat: list[dict[str, Any]] = []
     sortie_times: list[float] = []
     covered = flyable = 0.0
     for v in result.assignment.vehicles:
@@ -71,7 +72,7 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
                     written.append((f"vehicle {v.vehicle + 1} sortie {number + 1}", name))
                     files.append(name.relative_to(outdir).as_posix())
                     t = r.sortie_time_s[k]
-                    v_sorties.append(
+                    flat.append(
                         {
                             "sortie": number + 1,
                             "block": bid,
@@ -81,6 +82,7 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
                             "length_m": r.sortie_length_m[k],
                         }
                     )
+                    v_sorties.append(flat[-1])
                     sortie_times.append(t)
                     scheduled.append(ScheduledSortie(name, v.vehicle, clock_s))
                     clock_s += t + CAMPAIGN_TURNAROUND_S
@@ -122,7 +124,9 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
         for r in sorted(result.results.values(), key=lambda r: r.block_id)
         if r.status != "ok"
     ]
-    conflicts = _conflicts(result, outdir, scheduled)
+    conflicts = _schedule(result, outdir, scheduled, flat)
+    for vj in vehicles_json:
+        vj["busy_s"] = max((s["start_s"] + s["flight_time_s"] for s in vj["sorties"]), default=0.0)
     summary: dict[str, Any] = {
         "status": "ok" if not failed else "partial",
         "blocks": len(result.blocks),
@@ -139,6 +143,7 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
         "flyable_m2": flyable,
         "campaign_time_s": max((v["busy_s"] for v in vehicles_json), default=0.0),
         "airspace_conflicts": len(conflicts),
+        "ground_holds_s": sum(float(d["hold_s"]) for d in flat),
         "conflicts": [
             {
                 "a": Path(a).relative_to(outdir).as_posix(),
@@ -167,17 +172,32 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
     return summary
 
 
-def _conflicts(
-    result: CampaignResult, outdir: Path, scheduled: list[ScheduledSortie]
+def _schedule(
+    result: CampaignResult,
+    outdir: Path,
+    scheduled: list[ScheduledSortie],
+    flat: list[dict[str, Any]],
 ) -> list[tuple[str, str, float]]:
-    """Conflicts between vehicles over the campaign's timetable, from the written files."""
+    """Every sortie's take-off time, held on the ground where two vehicles would meet (judged
+    from the written files); what still meets after the holds."""
     from scoutgcs.app.flightplan import time_model_for
+    from scoutgcs.campaign.airspace import deconflict, flown_tracks
 
     req = result.request
     dsm = req.dsm.materialise(outdir / INPUTS)
     dtm = None if req.dtm is None else req.dtm.materialise(outdir / INPUTS)
     model = time_model_for(req.planner, req.mission)
-    return airspace_conflicts(scheduled, dsm, dtm, model, req.vehicle.radius_m)
+    tracks = flown_tracks([s.file for s in scheduled], dsm, dtm, model, req.vehicle.radius_m)
+    starts, holds, left = deconflict(
+        tracks,
+        [s.vehicle for s in scheduled],
+        [float(d["flight_time_s"]) for d in flat],
+        CAMPAIGN_TURNAROUND_S,
+    )
+    for d, start, hold in zip(flat, starts, holds, strict=True):
+        d["start_s"] = start
+        d["hold_s"] = hold
+    return [(str(scheduled[i].file), str(scheduled[j].file), t) for i, j, t in left]
 
 
 def _geometry(result: CampaignResult, bid: int) -> dict[str, Any]:

@@ -1,0 +1,163 @@
+"""Campaign bench: a synthetic region over a tiled 1 m DSM/DTM, many vehicles, 1 and 2 workers.
+
+The full size is 100 km² (10 km x 10 km at 1 m: 100 M cells in 16 tiles), 20 vehicles and 3
+launch sites: ``python bench/campaign.py``. ``--km 3`` runs a 9 km² region the same way. Each
+run is a fresh ``scoutgcs campaign`` process on a local Dask cluster (no cache); the figures come
+from its summary and from the per-block records it caches (plan time, peak RSS per worker).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from terrain import SOUTH_M, UTM32N, WEST_M, big_tiles
+
+EDGE_M = 60.0
+"""The region stays this far inside the raster."""
+
+
+def _lat_lon(x_m: float, y_m: float) -> tuple[float, float]:
+    from pyproj import Transformer
+
+    lon, lat = Transformer.from_crs(UTM32N, "EPSG:4326", always_xy=True).transform(
+        WEST_M + x_m, SOUTH_M + y_m
+    )
+    return lat, lon
+
+
+def _region(path: Path, size_m: float) -> None:
+    ring = [(EDGE_M, EDGE_M), (size_m - EDGE_M, EDGE_M), (size_m - EDGE_M, size_m - EDGE_M),
+            (EDGE_M, size_m - EDGE_M), (EDGE_M, EDGE_M)]  # fmt: skip
+    coords = [[lon, lat] for lat, lon in (_lat_lon(x, y) for x, y in ring)]
+    doc = {"type": "Polygon", "coordinates": [coords]}
+    path.write_text(json.dumps(doc), encoding="utf-8")
+
+
+def run_once(folder: Path, size_m: float, workers: int, args: argparse.Namespace) -> dict[str, Any]:
+    """One fresh campaign run; its summary with per-block figures added."""
+    sites = [(0.25, 0.3), (0.75, 0.3), (0.5, 0.75)]
+    launches = []
+    for fx, fy in sites:
+        lat, lon = _lat_lon(fx * size_m, fy * size_m)
+        launches += ["--launch", f"{lat:.7f},{lon:.7f}"]
+    out = folder / f"out-{workers}"
+    cmd = [
+        sys.executable, "-m", "scoutgcs", "campaign", "--area", str(folder / "region.geojson"),
+        "--map", str(folder / "dsm"), "--ground", str(folder / "dtm"), *launches,
+        "--vehicles", str(args.vehicles), "--max-flight-time", str(args.max_flight_time),
+        "--speed", str(args.speed), "--workers", str(workers), "--no-page", "-o", str(out),
+        "--json",
+    ]  # fmt: skip
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - t0
+    if not proc.stdout.strip():
+        raise SystemExit(f"campaign failed: {proc.stderr.strip().splitlines()[-1:]}")
+    summary: dict[str, Any] = json.loads(proc.stdout)
+    records = [json.loads(p.read_text()) for p in (out / ".campaign-cache").glob("*.json")]
+    summary["process_wall_s"] = wall
+    summary["block_plan_s"] = [r["plan_time_s"] for r in records]
+    summary["peak_rss_mb"] = max((r["peak_rss_mb"] for r in records), default=0.0)
+    summary["exit_code"] = proc.returncode
+    return summary
+
+
+def bench(km: float, args: argparse.Namespace, workers: list[int]) -> dict[str, Any]:
+    size_px = round(km * 1000)
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        write_s = big_tiles(folder / "dsm", folder / "dtm", size_px, args.tiles)
+        _region(folder / "region.geojson", float(size_px))
+        runs = {w: run_once(folder, float(size_px), w, args) for w in workers}
+    return {"km": km, "write_s": write_s, "runs": runs}
+
+
+def _row(b: dict[str, Any], w: int) -> str:
+    s = b["runs"][w]
+    per_block = sum(s["block_plan_s"]) / max(len(s["block_plan_s"]), 1)
+    area_km2 = (b["km"] * 1000 - 2 * EDGE_M) ** 2 / 1e6
+    return (
+        f"| {area_km2:.2f} km² | {w} | {s['blocks']} ({s['blocks_ok']} ok) | {s['sorties']} | "
+        f"{100 * (s['coverage'] or 0):.2f} % | {s['airspace_conflicts']} | "
+        f"{s['max_sortie_time_s']:.0f} s / {s['max_flight_time_s']:.0f} s | "
+        f"{s['process_wall_s']:.1f} s | {s['peak_rss_mb']:.0f} MB | {per_block:.2f} s | "
+        f"{sum(s['block_plan_s']) / area_km2:.1f} s |"
+    )
+
+
+def table(results: list[dict[str, Any]], args: argparse.Namespace) -> str:
+    rows = [
+        f"Synthetic rolling terrain with a 100 m grid of 12 m buildings, 1 m DSM+DTM in "
+        f"{args.tiles}x{args.tiles} tiles per side, {args.vehicles} vehicles, 3 launch sites, "
+        f"--max-flight-time {args.max_flight_time:g} s, --speed {args.speed:g} m/s; each run a "
+        "fresh process on a local Dask cluster, no cache.",
+        "",
+        "| region | workers | blocks | sorties | coverage | conflicts | longest sortie / limit | "
+        "wall | peak RSS per worker | per block | CPU s per km² |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for b in results:
+        for w in sorted(b["runs"]):
+            rows.append(_row(b, w))
+    big = results[-1]
+    runs = big["runs"]
+    area_km2 = (big["km"] * 1000 - 2 * EDGE_M) ** 2 / 1e6
+    cpu_per_km2 = sum(runs[min(runs)]["block_plan_s"]) / area_km2
+    if 1 in runs and 2 in runs:
+        ratio = runs[2]["process_wall_s"] / runs[1]["process_wall_s"]
+        rows += ["", f"2 workers / 1 worker wall time: {ratio:.2f} (target ≤ 0.6)."]
+        efficiency = min(1.0, 1.0 / (2 * ratio))
+    else:
+        efficiency = 1.0
+    if len(results) > 1:
+        small = results[0]
+        s_area = (small["km"] * 1000 - 2 * EDGE_M) ** 2 / 1e6
+        s_cost = sum(small["runs"][min(small["runs"])]["block_plan_s"]) / s_area
+        rows.append(
+            f"CPU per km² at {area_km2:.1f} km² / at {s_area:.1f} km²: {cpu_per_km2 / s_cost:.2f} "
+            "(target ≤ 1.2)."
+        )
+    est_h = 1000 * cpu_per_km2 / (64 * efficiency) / 3600
+    rows.append(
+        f"Estimate, not measured: a 1,000 km² campaign on 64 workers ≈ {est_h:.1f} h of wall "
+        f"time, from the model wall = area x CPU-s per km² ({cpu_per_km2:.1f} s, measured at "
+        f"{area_km2:.1f} km²) / (64 x the parallel efficiency measured on 2 workers, "
+        f"{efficiency:.2f}); it assumes the per-km² cost stays as measured (windows grow with "
+        "the transit to the nearest launch site, so launch sites must stay as close as here) "
+        "and ignores the scheduler and the final writing."
+    )
+    return "\n".join(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--km", type=float, default=10.0, help="region side (default 10 km)")
+    parser.add_argument("--ref-km", type=float, default=3.0, help="reference side (9 km²)")
+    parser.add_argument("--tiles", type=int, default=4, help="tiles per side (default 4: 16)")
+    parser.add_argument("--vehicles", type=int, default=20)
+    parser.add_argument("--max-flight-time", type=float, default=1200.0)
+    parser.add_argument("--speed", type=float, default=10.0)
+    parser.add_argument("--no-write", action="store_true", help="print only")
+    args = parser.parse_args(argv)
+    results = [bench(args.ref_km, args, [1])] if args.ref_km < args.km else []
+    results.append(bench(args.km, args, [1, 2]))
+    text = table(results, args)
+    print(text)
+    if not args.no_write:
+        from sections import write_section
+
+        write_section("campaign", "Campaign", text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
