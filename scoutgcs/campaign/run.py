@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import re
 from collections.abc import Callable, Iterator, Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -29,6 +30,17 @@ if TYPE_CHECKING:
 __all__ = ["connect", "run_blocks"]
 
 LOCAL = "local"
+LOCAL_CLUSTER_OPTIONS: dict[str, Any] = {
+    "threads_per_worker": 1,
+    "processes": True,
+    "host": "127.0.0.1",
+    "dashboard_address": None,
+    # No dashboard, and the scheduler's small HTTP server on a free port: the default, 8787, is
+    # often taken by another cluster on the machine.
+    "scheduler_kwargs": {"dashboard_address": "127.0.0.1:0"},
+    "silence_logs": logging.ERROR,
+}
+"""How the local cluster is started: worker processes on 127.0.0.1, one thread each."""
 
 
 @contextlib.contextmanager
@@ -41,14 +53,7 @@ def connect(scheduler: str, workers: int | None = None) -> Iterator[Client]:
         import os
 
         n = workers or max(1, min(os.cpu_count() or 1, 8))
-        cluster = LocalCluster(  # type: ignore[no-untyped-call]
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-            silence_logs=logging.ERROR,
-        )
+        cluster = LocalCluster(n_workers=n, **LOCAL_CLUSTER_OPTIONS)  # type: ignore[no-untyped-call]
         try:
             with Client(cluster) as client:  # type: ignore[no-untyped-call]
                 yield client
@@ -82,12 +87,15 @@ def check_workers(client: Client, sources: Sequence[RasterSource]) -> int:
     answers: dict[str, Any] = client.run(preflight, paths, tuple(sources), on_error="return")
     for worker, answer in sorted(answers.items()):
         if isinstance(answer, BaseException):
-            name = type(answer).__name__
-            what = (
-                f"cannot import scoutgcs ({answer})"
-                if isinstance(answer, ImportError)
-                else f"{name}: {answer}"
-            )
+            # The worker could not even load the pre-flight task: say what it could not import.
+            text = str(answer)
+            missing = re.search(r"No module named '[^']+'", text)
+            if missing is not None:
+                what = f"cannot import scoutgcs ({missing.group(0)})"
+            elif isinstance(answer, ImportError):
+                what = f"cannot import scoutgcs ({text})"
+            else:
+                what = f"{type(answer).__name__}: {text}"
             raise MapError(f"worker {worker}: {what}")
         if not answer.get("ok"):
             raise MapError(f"worker {worker}: {answer.get('problem')}")

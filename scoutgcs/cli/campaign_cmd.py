@@ -99,7 +99,12 @@ def register(subparsers: Any) -> None:
     cam.add_argument(
         "--lane-angle", default="auto", metavar="DEG|auto", help="lane direction (default auto)"
     )
-    cam.add_argument("--capture", choices=("distance", "hover"), default="distance")
+    cam.add_argument(
+        "--capture",
+        choices=("distance", "hover"),
+        default="distance",
+        help="trigger by distance along lanes, or stop for each picture (default distance)",
+    )
     task_flags.add_vehicle_flags(p)
     m = p.add_argument_group("mission")
     m.add_argument("--autopilot", choices=("ardupilot", "px4"), help="default ardupilot")

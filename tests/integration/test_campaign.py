@@ -75,14 +75,9 @@ def data(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
 
 @pytest.fixture(scope="module")
 def cluster() -> Iterator[Any]:
-    with distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        silence_logs=50,
-    ) as c:
+    from scoutgcs.campaign.run import LOCAL_CLUSTER_OPTIONS
+
+    with distributed.LocalCluster(n_workers=2, **LOCAL_CLUSTER_OPTIONS) as c:
         yield c
 
 
@@ -336,3 +331,38 @@ def test_the_airspace_check_sees_two_vehicles_flying_one_line_at_once_but_not_ap
 
     assert conflicts(5.0) == 1
     assert conflicts(MAX_FLIGHT_S + 60.0) == 0
+
+
+def test_a_worker_without_scoutgcs_is_named_before_any_block(data: dict[str, Any]) -> None:
+    import subprocess
+    import sys
+
+    from distributed import Client
+
+    from scoutgcs.campaign.rasters import raster_source
+    from scoutgcs.campaign.run import check_workers
+    from scoutgcs.errors import MapError
+
+    # A real worker process in which scoutgcs cannot be imported, as on a machine without it.
+    code = (
+        "import sys; sys.modules['scoutgcs'] = None; "
+        "from distributed.cli.dask_worker import main; main()"
+    )
+    from scoutgcs.campaign.run import LOCAL_CLUSTER_OPTIONS
+
+    with distributed.LocalCluster(n_workers=0, **LOCAL_CLUSTER_OPTIONS) as cluster:
+        worker = subprocess.Popen(
+            [sys.executable, "-c", code, cluster.scheduler_address, "--nworkers", "1",
+             "--nthreads", "1", "--no-nanny", "--host", "127.0.0.1"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )  # fmt: skip
+        try:
+            with Client(cluster) as client:
+                source = raster_source(str(data["dsm"]), "DSM", "dsm.vrt")
+                with pytest.raises(
+                    MapError, match=r"^worker tcp://127\.0\.0\.1:\d+: cannot import scoutgcs"
+                ):
+                    check_workers(client, [source])
+        finally:
+            worker.terminate()
+            worker.wait(10)
