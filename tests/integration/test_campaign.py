@@ -366,3 +366,25 @@ def test_a_worker_without_scoutgcs_is_named_before_any_block(data: dict[str, Any
         finally:
             worker.terminate()
             worker.wait(10)
+
+
+def test_a_campaign_over_folders_of_tiles_checks_against_the_mosaic_it_wrote(
+    data: dict[str, Any], cluster: Any, tmp_path: Path
+) -> None:
+    import rasterio
+
+    with rasterio.open(data["dsm"]) as a, rasterio.open(data["dtm"]) as b:
+        dsm, dtm = a.read(1), b.read(1)
+    tiles = {"dsm": _tiles(tmp_path / "dsm", dsm), "dtm": _tiles(tmp_path / "dtm", dtm)}
+    region = _region(tmp_path / "r.geojson", (150.0, 200.0, 250.0, 280.0))
+    out = tmp_path / "out"
+    on_tiles = {**data, **tiles}
+    code, summary, err = _run(
+        on_tiles, out, "--scheduler", cluster.scheduler_address, region=region
+    )
+    assert code == 0, err
+    assert summary["dsm"].endswith("dsm.vrt") and summary["blocks_ok"] == summary["blocks"] >= 1
+    files = sorted(out.glob("vehicle-*/*.plan"))
+    assert files
+    for f in files:
+        assert _check({"dsm": summary["dsm"], "dtm": summary["dtm"]}, f) == 0
