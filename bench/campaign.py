@@ -21,6 +21,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from terrain import SOUTH_M, UTM32N, WEST_M, big_tiles
 
+FULL_KM = 10.0
+"""The target size: 10 km x 10 km at 1 m, 100 M cells."""
 EDGE_M = 60.0
 """The region stays this far inside the raster."""
 
@@ -57,9 +59,12 @@ def run_once(folder: Path, size_m: float, workers: int, args: argparse.Namespace
         "--speed", str(args.speed), "--workers", str(workers), "--no-page", "-o", str(out),
         "--json",
     ]  # fmt: skip
+    import os
+
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     wall = time.perf_counter() - t0
+    load = os.getloadavg()[1]  # the machine's load over the last 5 minutes, for the reader
     if not proc.stdout.strip():
         raise SystemExit(f"campaign failed: {proc.stderr.strip().splitlines()[-1:]}")
     summary: dict[str, Any] = json.loads(proc.stdout)
@@ -68,6 +73,7 @@ def run_once(folder: Path, size_m: float, workers: int, args: argparse.Namespace
     summary["block_plan_s"] = [r["plan_time_s"] for r in records]
     summary["peak_rss_mb"] = max((r["peak_rss_mb"] for r in records), default=0.0)
     summary["exit_code"] = proc.returncode
+    summary["load_avg"] = load
     return summary
 
 
@@ -90,7 +96,7 @@ def _row(b: dict[str, Any], w: int) -> str:
         f"{100 * (s['coverage'] or 0):.2f} % | {s['airspace_conflicts']} | "
         f"{s['max_sortie_time_s']:.0f} s / {s['max_flight_time_s']:.0f} s | "
         f"{s['process_wall_s']:.1f} s | {s['peak_rss_mb']:.0f} MB | {per_block:.2f} s | "
-        f"{sum(s['block_plan_s']) / area_km2:.1f} s |"
+        f"{sum(s['block_plan_s']) / area_km2:.1f} s | {s['load_avg']:.1f} |"
     )
 
 
@@ -99,11 +105,13 @@ def table(results: list[dict[str, Any]], args: argparse.Namespace) -> str:
         f"Synthetic rolling terrain with a 100 m grid of 12 m buildings, 1 m DSM+DTM in "
         f"{args.tiles}x{args.tiles} tiles per side, {args.vehicles} vehicles, 3 launch sites, "
         f"--max-flight-time {args.max_flight_time:g} s, --speed {args.speed:g} m/s; each run a "
-        "fresh process on a local Dask cluster, no cache.",
+        "fresh process on a local Dask cluster, no cache. The machine (2 cores) is shared: "
+        "'machine load' is its 5-minute load average after the run; times under a higher load "
+        "are longer for reasons of their own.",
         "",
         "| region | workers | blocks | sorties | coverage | conflicts | longest sortie / limit | "
-        "wall | peak RSS per worker | per block | CPU s per km² |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "wall | peak RSS per worker | per block | CPU s per km² | machine load |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for b in results:
         for w in sorted(b["runs"]):
@@ -135,17 +143,24 @@ def table(results: list[dict[str, Any]], args: argparse.Namespace) -> str:
         "the transit to the nearest launch site, so launch sites must stay as close as here) "
         "and ignores the scheduler and the final writing."
     )
+    if big["km"] < FULL_KM:
+        rows.append(
+            f"This run is smaller than the target of {FULL_KM * FULL_KM:g} km² over a 100 M-cell "
+            f"raster; the full size is `python bench/campaign.py` (default --km {FULL_KM:g})."
+        )
     return "\n".join(rows)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--km", type=float, default=10.0, help="region side (default 10 km)")
+    parser.add_argument("--km", type=float, default=FULL_KM, help="region side (default 10 km)")
     parser.add_argument("--ref-km", type=float, default=3.0, help="reference side (9 km²)")
     parser.add_argument("--tiles", type=int, default=4, help="tiles per side (default 4: 16)")
     parser.add_argument("--vehicles", type=int, default=20)
-    parser.add_argument("--max-flight-time", type=float, default=1200.0)
-    parser.add_argument("--speed", type=float, default=10.0)
+    # 30 min sorties at 15 m/s: the farthest corner of the 10 km square is 5.6 km from its
+    # nearest launch site, and the way there and back must leave room for a block.
+    parser.add_argument("--max-flight-time", type=float, default=1800.0)
+    parser.add_argument("--speed", type=float, default=15.0)
     parser.add_argument("--no-write", action="store_true", help="print only")
     args = parser.parse_args(argv)
     results = [bench(args.ref_km, args, [1])] if args.ref_km < args.km else []

@@ -9,8 +9,10 @@ import contextlib
 import io
 import json
 import os
+import re
 import signal
 import socket
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -82,7 +84,7 @@ def cluster() -> Iterator[Any]:
 
 
 def _run(
-    data: dict[str, Any], out: Path, *extra: str, region: Path | None = None
+    data: dict[str, Any], out: Path, *extra: str, region: Path | None = None, page: bool = False
 ) -> tuple[int, dict[str, Any], str]:
     stdout, stderr = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
@@ -96,7 +98,7 @@ def _run(
                 "--launch", data["launch"],
                 "--max-flight-time", str(MAX_FLIGHT_S),
                 "--speed", SPEED,
-                "--no-page",
+                *([] if page else ["--no-page"]),
                 "-o", str(out),
                 "--json",
                 *extra,
@@ -184,25 +186,35 @@ def test_killing_a_worker_mid_run_loses_no_block(
          str(MAX_FLIGHT_S), "--speed", SPEED, "-o", str(tmp_path)]
     )  # fmt: skip
     killed: list[int] = []
-    with Client(cluster) as probe:
-        pids = probe.run(os.getpid)
+    cache = tmp_path / ".campaign-cache"
 
-    def kill_one(futures: Any) -> None:
-        pid = sorted(pids.values())[0]
-        os.kill(pid, signal.SIGKILL)
-        killed.append(pid)
+    def kill_once_a_block_is_done_and_another_runs() -> None:
+        with Client(cluster) as probe:
+            pids = probe.run(os.getpid)
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline:
+                busy = [w for w, keys in probe.processing().items() if keys and w in pids]
+                if busy and any(cache.glob("*.json")):
+                    os.kill(pids[busy[0]], signal.SIGKILL)
+                    killed.append(pids[busy[0]])
+                    return
+                time.sleep(0.02)
+
+    def start_killer(futures: Any) -> None:
+        threading.Thread(target=kill_once_a_block_is_done_and_another_runs, daemon=True).start()
 
     result = plan_campaign(
         request_from_args(args), tmp_path, scheduler=cluster.scheduler_address,
-        progress=False, on_submitted=kill_one,
+        progress=False, on_submitted=start_killer,
     )  # fmt: skip
-    assert killed
+    assert killed, "no worker was killed while a block ran"
     assert len(result.results) == on_cluster["summary"]["blocks"]
     assert {r.status for r in result.results.values()} == {"ok"}
-    by_block = {bid: r.missions for bid, r in result.results.items()}
-    cached = sorted(p.name for p in (on_cluster["out"] / ".campaign-cache").glob("*.json"))
-    assert sorted(f"{r.key}.json" for r in result.results.values()) == cached
-    assert all(by_block.values())
+    reference = {
+        p.stem: json.loads(p.read_text())["missions"]
+        for p in (on_cluster["out"] / ".campaign-cache").glob("*.json")
+    }
+    assert {r.key: list(r.missions) for r in result.results.values()} == reference
 
 
 def test_a_block_that_fails_is_named_with_its_reason_and_the_rest_is_written(
@@ -212,8 +224,9 @@ def test_a_block_that_fails_is_named_with_its_reason_and_the_rest_is_written(
     region = _region(
         tmp_path / "r.geojson", (x0 + 10, y0 + 10, x1 - 10, y1 - 10), (150, 200, 250, 280)
     )
+    out = tmp_path / "out"
     code, summary, err = _run(
-        data, tmp_path / "out", "--scheduler", cluster.scheduler_address, region=region
+        data, out, "--scheduler", cluster.scheduler_address, region=region, page=True
     )
     assert code == 4
     assert (
@@ -222,6 +235,12 @@ def test_a_block_that_fails_is_named_with_its_reason_and_the_rest_is_written(
     )
     assert summary["blocks_ok"] >= 1 and sorted((tmp_path / "out").glob("vehicle-*/*.plan"))
     assert "failed: survey: no lane fits" in err
+    blocks = json.loads((out / "campaign.geojson").read_text())["features"]
+    assert sorted(b["properties"]["status"] for b in blocks) == ["failed", "ok"]
+    # The map page draws the written missions and the blocks by status.
+    html = (out / "campaign.html").read_text()
+    assert "blocks failed" in html and "blocks planned" in html
+    assert re.search(r"vehicle \d sortie 1", html)
 
 
 def _one_line(err: str) -> str:
