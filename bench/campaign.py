@@ -71,6 +71,7 @@ def run_once(folder: Path, size_m: float, workers: int, args: argparse.Namespace
     records = [json.loads(p.read_text()) for p in (out / ".campaign-cache").glob("*.json")]
     summary["process_wall_s"] = wall
     summary["block_plan_s"] = [r["plan_time_s"] for r in records]
+    summary["block_cpu_s"] = [r["cpu_s"] for r in records]
     summary["peak_rss_mb"] = max((r["peak_rss_mb"] for r in records), default=0.0)
     summary["exit_code"] = proc.returncode
     summary["load_avg"] = load
@@ -89,14 +90,16 @@ def bench(km: float, args: argparse.Namespace, workers: list[int]) -> dict[str, 
 
 def _row(b: dict[str, Any], w: int) -> str:
     s = b["runs"][w]
-    per_block = sum(s["block_plan_s"]) / max(len(s["block_plan_s"]), 1)
+    n = max(len(s["block_plan_s"]), 1)
+    per_block, per_block_cpu = sum(s["block_plan_s"]) / n, sum(s["block_cpu_s"]) / n
     area_km2 = (b["km"] * 1000 - 2 * EDGE_M) ** 2 / 1e6
     return (
         f"| {area_km2:.2f} km² | {w} | {s['blocks']} ({s['blocks_ok']} ok) | {s['sorties']} | "
         f"{100 * (s['coverage'] or 0):.2f} % | {s['airspace_conflicts']} | "
         f"{s['max_sortie_time_s']:.0f} s / {s['max_flight_time_s']:.0f} s | "
-        f"{s['process_wall_s']:.1f} s | {s['peak_rss_mb']:.0f} MB | {per_block:.2f} s | "
-        f"{sum(s['block_plan_s']) / area_km2:.1f} s | {s['load_avg']:.1f} |"
+        f"{s['process_wall_s']:.1f} s | {s['peak_rss_mb']:.0f} MB | {per_block:.2f} s "
+        f"({per_block_cpu:.2f} s CPU) | {sum(s['block_cpu_s']) / area_km2:.1f} s | "
+        f"{s['load_avg']:.1f} |"
     )
 
 
@@ -110,7 +113,7 @@ def table(results: list[dict[str, Any]], args: argparse.Namespace) -> str:
         "are longer for reasons of their own.",
         "",
         "| region | workers | blocks | sorties | coverage | conflicts | longest sortie / limit | "
-        "wall | peak RSS per worker | per block | CPU s per km² | machine load |",
+        "wall | peak RSS per worker | per block (wall, CPU) | CPU s per km² | machine load |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for b in results:
@@ -119,27 +122,33 @@ def table(results: list[dict[str, Any]], args: argparse.Namespace) -> str:
     big = results[-1]
     runs = big["runs"]
     area_km2 = (big["km"] * 1000 - 2 * EDGE_M) ** 2 / 1e6
-    cpu_per_km2 = sum(runs[min(runs)]["block_plan_s"]) / area_km2
+    cpu_per_km2 = sum(runs[min(runs)]["block_cpu_s"]) / area_km2
     if 1 in runs and 2 in runs:
         ratio = runs[2]["process_wall_s"] / runs[1]["process_wall_s"]
         rows += ["", f"2 workers / 1 worker wall time: {ratio:.2f} (target ≤ 0.6)."]
         efficiency = min(1.0, 1.0 / (2 * ratio))
+        rows.append(
+            "On a dedicated machine each worker has its own core; here two workers share two "
+            "cores with other jobs, so this ratio measures the machine's load as much as the "
+            "scaling (the per-block CPU time is the steadier figure)."
+        )
     else:
         efficiency = 1.0
     if len(results) > 1:
         small = results[0]
         s_area = (small["km"] * 1000 - 2 * EDGE_M) ** 2 / 1e6
-        s_cost = sum(small["runs"][min(small["runs"])]["block_plan_s"]) / s_area
+        s_cost = sum(small["runs"][min(small["runs"])]["block_cpu_s"]) / s_area
         rows.append(
             f"CPU per km² at {area_km2:.1f} km² / at {s_area:.1f} km²: {cpu_per_km2 / s_cost:.2f} "
             "(target ≤ 1.2)."
         )
-    est_h = 1000 * cpu_per_km2 / (64 * efficiency) / 3600
+    est_h = 1000 * cpu_per_km2 / 64 / 3600
     rows.append(
-        f"Estimate, not measured: a 1,000 km² campaign on 64 workers ≈ {est_h:.1f} h of wall "
-        f"time, from the model wall = area x CPU-s per km² ({cpu_per_km2:.1f} s, measured at "
-        f"{area_km2:.1f} km²) / (64 x the parallel efficiency measured on 2 workers, "
-        f"{efficiency:.2f}); it assumes the per-km² cost stays as measured (windows grow with "
+        f"Estimate, not measured: a 1,000 km² campaign on 64 workers ≈ {est_h:.2f} h of wall "
+        f"time (≈ {est_h / efficiency:.2f} h at the efficiency measured here on 2 workers, "
+        f"{efficiency:.2f}), from the model wall = area x CPU-s per km² ({cpu_per_km2:.1f} s, "
+        f"measured at {area_km2:.1f} km²) / (64 workers x efficiency), one core per worker; "
+        "it assumes the per-km² cost stays as measured (windows grow with "
         "the transit to the nearest launch site, so launch sites must stay as close as here) "
         "and ignores the scheduler and the final writing."
     )

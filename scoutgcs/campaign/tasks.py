@@ -67,6 +67,8 @@ class BlockResult:
     sortie_length_m: tuple[float, ...] = ()
     coverage: dict[str, Any] = field(default_factory=dict)
     plan_time_s: float = 0.0
+    cpu_s: float = 0.0
+    """CPU time the block took on its worker (its wall time depends on what else runs there)."""
     peak_rss_mb: float = 0.0
     worker: str = ""
 
@@ -81,6 +83,7 @@ class BlockResult:
             "sortie_length_m": list(self.sortie_length_m),
             "coverage": self.coverage,
             "plan_time_s": self.plan_time_s,
+            "cpu_s": self.cpu_s,
             "peak_rss_mb": self.peak_rss_mb,
             "worker": self.worker,
         }
@@ -97,6 +100,7 @@ class BlockResult:
             sortie_length_m=tuple(float(t) for t in d.get("sortie_length_m", ())),
             coverage=dict(d.get("coverage", {})),
             plan_time_s=float(d.get("plan_time_s", 0.0)),
+            cpu_s=float(d.get("cpu_s", 0.0)),
             peak_rss_mb=float(d.get("peak_rss_mb", 0.0)),
             worker=str(d.get("worker", "")),
         )
@@ -121,7 +125,7 @@ def plan_block(task: BlockTask) -> BlockResult:
     """Plan one block on this worker (see the module docstring)."""
     from scoutgcs.errors import ScoutError
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     worker = f"{os.uname().nodename}:{os.getpid()}"
     try:
         result = _plan(task)
@@ -132,6 +136,7 @@ def plan_block(task: BlockTask) -> BlockResult:
             "failed",
             str(exc),
             plan_time_s=time.perf_counter() - t0,
+            cpu_s=time.process_time() - c0,
             peak_rss_mb=_peak_rss_mb(),
             worker=worker,
         )
@@ -144,6 +149,7 @@ def plan_block(task: BlockTask) -> BlockResult:
         sortie_length_m=result[2],
         coverage=result[3],
         plan_time_s=time.perf_counter() - t0,
+        cpu_s=time.process_time() - c0,
         peak_rss_mb=_peak_rss_mb(),
         worker=worker,
     )
