@@ -34,6 +34,7 @@ COMMAND_MODULES: list[str] = [
     "survey_cmd",
     "inspect_cmd",
     "corridor_cmd",
+    "campaign_cmd",
     "check_cmd",
     "map_cmd",
     "render_cmd",
