@@ -224,6 +224,40 @@ def fakes() -> Iterator[dict[str, FakeAutopilot]]:
             fake.stop()
 
 
+PX4_INT_FRAMES = {0: 5, 3: 6}
+"""PX4 holds a global frame as its _INT variant (mavlink_mission.cpp, the int protocol)."""
+YAW_COMMANDS = {16, 21, 22}
+"""NAV_WAYPOINT, NAV_LAND, NAV_TAKEOFF: param4 is a yaw PX4 flies and ArduPilot ignores."""
+
+
+def stack_conventions(mission: Any, stack: Autopilot) -> list[tuple[Any, ...]]:
+    """The list ``stack`` holds for ``mission`` as (command, frame, params, x, y, z) per item:
+    ArduPilot keeps a home in seq 0 and refuses NaN parameters (sent as 0); PX4 has no home item
+    and takes a yaw of 0 from an ArduPilot file as unset (NaN, since 0 means north). DO_JUMP
+    targets count the home slot where there is one; PX4 holds global frames as _INT ones."""
+    items = list(mission.items)
+    src_has_home = mission.autopilot == Autopilot.ARDUPILOT
+    flight = items[1:] if src_has_home else items
+    out: list[tuple[Any, ...]] = []
+    shift = 0
+    if stack == Autopilot.ARDUPILOT:
+        out.append((16, 0, (0.0, 0.0, 0.0, 0.0), None, None, None))  # the home placeholder
+        shift = 0 if src_has_home else 1
+    else:
+        shift = -1 if src_has_home else 0
+    for it in flight:
+        params = list(it.params)
+        if it.command == 177 and math.isfinite(params[0]):  # DO_JUMP: its target's seq
+            params[0] += shift
+        if stack == Autopilot.ARDUPILOT:
+            params = [0.0 if math.isnan(p) else p for p in params]
+        elif src_has_home and it.command in YAW_COMMANDS and params[3] == 0.0:
+            params[3] = math.nan
+        frame = PX4_INT_FRAMES.get(it.frame, it.frame) if stack == Autopilot.PX4 else it.frame
+        out.append((it.command, frame, tuple(params), it.x, it.y, it.z))
+    return out
+
+
 def _error_line(err: str) -> str:
     lines = [line for line in err.splitlines() if line.startswith("scoutgcs: error:")]
     assert len(lines) == 1, err
@@ -250,6 +284,26 @@ def test_upload_to_each_flavour_then_download_gives_the_retargeted_lists(
     assert code == EXIT_OK, err
     stack = Autopilot.PX4 if flavor == "px4" else Autopilot.ARDUPILOT
     mission = read_mission(FIELD / name, autopilot=Autopilot.PX4 if flavor == "px4" else None)
+    # What the vehicle holds, field by field, against the conventions as the stacks state them
+    # (written here, not taken from the uploader's own retargeting).
+    if mission.items:
+        held = fake.stored(MissionType.MISSION)
+        want = stack_conventions(mission, stack)
+        skip = 1 if stack == Autopilot.ARDUPILOT else 0  # the placeholder holds the vehicle's home
+        assert len(held) == len(want)
+        for got_item, (command, frame, params, x, y, z) in zip(
+            held[skip:], want[skip:], strict=True
+        ):
+            assert (got_item.command, got_item.frame, got_item.x, got_item.y) == (
+                command, frame, x, y,
+            ), got_item.seq  # fmt: skip
+            assert (math.isnan(got_item.z) and math.isnan(z)) or float(
+                np.float32(got_item.z)
+            ) == float(np.float32(z)), got_item.seq
+            for got_p, want_p in zip(got_item.params, params, strict=True):
+                assert (math.isnan(got_p) and math.isnan(want_p)) or float(
+                    np.float32(got_p)
+                ) == float(np.float32(want_p)), got_item.seq
     expected, _ = retarget(mission, stack) if mission.items else (mission, [])
     back = tmp_path / "back.plan"
     assert main(["download", "--connect", url, "-o", str(back)]) == EXIT_OK, capsys.readouterr().err
