@@ -6,7 +6,6 @@ A human summary goes to stderr; ``--json`` prints a machine-readable summary on 
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
 from scoutgcs.cli import task_flags
@@ -92,13 +91,11 @@ def register(subparsers: Any) -> None:
 def _inspect(args: argparse.Namespace) -> int:
     from scoutgcs.app.georoute import load_job_map, origin_for_map
     from scoutgcs.app.inspect_job import inspect_picture, plan_inspect_job
-    from scoutgcs.app.outputs import write_outputs
     from scoutgcs.app.render_tasks import render_task
     from scoutgcs.app.sorties import Endurance
     from scoutgcs.app.task_inputs import parse_point, parse_polygon
-    from scoutgcs.app.userframe import UserFrame
+    from scoutgcs.cli.job_report import write_and_report
     from scoutgcs.cli.survey_cmd import _camera
-    from scoutgcs.jsontext import dumps_json
     from scoutgcs.tasks.inspect import InspectRequest
 
     m = load_job_map(args.map, ground=args.ground, resolution_m=args.resolution)
@@ -128,31 +125,15 @@ def _inspect(args: argparse.Namespace) -> int:
         roof=args.roof,
     )
     job = plan_inspect_job(
-        m,
-        request,
-        vehicle=vehicle,
-        settings=planner,
-        mission=mission,
-        origin=origin,
-        frame=UserFrame(args.coords, origin),
-        vehicles=args.vehicles,
-        launches_m=task_flags.launches(args, args.coords, origin),
-        endurance=endurance,
-        end_given=args.end is not None,
+        m, request, **task_flags.job_options(args, origin, vehicle, planner, mission, endurance)
     )
-    result = write_outputs(
-        task_flags.outputs(args),
-        job.plan,
-        picture=lambda p: render_task(inspect_picture(job, "Inspection"), p),
-        write_options=task_flags.write_options(args),
+    return write_and_report(
+        args,
+        job,
+        lambda p: render_task(inspect_picture(job, "Inspection"), p),
+        summary_line,
+        summary,
     )
-    written = [str(p) for p in result.written]
-    for w in result.warnings:
-        print(f"scoutgcs: warning: {w}", file=sys.stderr)
-    print(summary_line(job, written), file=sys.stderr)
-    if args.json:
-        print(dumps_json(summary(job, written)))
-    return 0
 
 
 def summary(job: Any, written: list[str]) -> dict[str, Any]:

@@ -3,6 +3,8 @@ time by part, in the frame the user typed their points in; the same facts for ``
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -82,3 +84,33 @@ def launch_note(plan: FlightPlan) -> str:
             f"{plan.launch_spacing_m:g} m apart around --start"
         )
     return "; each vehicle takes off and lands on its own --launch point"
+
+
+def write_and_report(
+    args: Any,
+    job: Any,
+    draw: Callable[[Path], object],
+    line: Callable[[Any, list[str]], str],
+    summary: Callable[[Any, list[str]], dict[str, Any]],
+) -> int:
+    """Write a job's outputs (every sortie, the picture ``draw`` makes, the page), then its
+    warnings and summary line on stderr and, with ``--json``, its summary on stdout."""
+    import sys
+
+    from scoutgcs.app.outputs import write_outputs
+    from scoutgcs.cli import task_flags
+    from scoutgcs.jsontext import dumps_json
+
+    result = write_outputs(
+        task_flags.outputs(args),
+        job.plan,
+        picture=draw,
+        write_options=task_flags.write_options(args),
+    )
+    written = [str(p) for p in result.written]
+    for w in result.warnings:
+        print(f"scoutgcs: warning: {w}", file=sys.stderr)
+    print(line(job, written), file=sys.stderr)
+    if args.json:
+        print(dumps_json(summary(job, written)))
+    return 0

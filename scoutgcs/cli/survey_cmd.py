@@ -122,7 +122,6 @@ def _survey(args: argparse.Namespace) -> int:
     from scoutgcs.app.sorties import Endurance
     from scoutgcs.app.survey_job import plan_survey_job, survey_picture
     from scoutgcs.app.task_inputs import parse_point, read_area
-    from scoutgcs.app.userframe import UserFrame
     from scoutgcs.jsontext import dumps_json
     from scoutgcs.tasks.survey import SurveyRequest
 
@@ -152,15 +151,7 @@ def _survey(args: argparse.Namespace) -> int:
     job = plan_survey_job(
         m,
         request,
-        vehicle=vehicle,
-        settings=planner,
-        mission=mission,
-        origin=origin,
-        frame=UserFrame(args.coords, origin),
-        vehicles=args.vehicles,
-        launches_m=task_flags.launches(args, args.coords, origin),
-        endurance=endurance,
-        end_given=args.end is not None,
+        **task_flags.job_options(args, origin, vehicle, planner, mission, endurance),
         item_limit=task_flags.mission_item_limit(args, mission),
     )
     result = write_outputs(

@@ -220,3 +220,29 @@ def launches(args: argparse.Namespace, coords: str, origin: Any) -> list[tuple[f
     from scoutgcs.app.task_inputs import parse_point
 
     return [parse_point(text, "--launch", coords, origin) for text in args.launch]
+
+
+def job_options(
+    args: argparse.Namespace,
+    origin: Any,
+    vehicle: VehicleLimits,
+    planner: PlannerSettings,
+    mission: MissionSettings,
+    endurance: Any,
+) -> dict[str, Any]:
+    """The keyword arguments every area job (survey, inspect, corridor) takes from the common
+    flags: the vehicle and its settings, the user's frame, the fleet and its launch points, the
+    endurance, and whether the ending was chosen."""
+    from scoutgcs.app.userframe import UserFrame
+
+    return {
+        "vehicle": vehicle,
+        "settings": planner,
+        "mission": mission,
+        "origin": origin,
+        "frame": UserFrame(args.coords, origin),
+        "vehicles": args.vehicles,
+        "launches_m": launches(args, args.coords, origin),
+        "endurance": endurance,
+        "end_given": args.end is not None,
+    }
