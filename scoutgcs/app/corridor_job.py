@@ -10,20 +10,18 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from scoutgcs.app.flightplan import FlightPlan, Sortie, time_model_for
-from scoutgcs.app.sorties import Endurance, flown_sortie, launch_points, share_and_split, sortie_end
-from scoutgcs.app.userframe import UserFrame
-from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
+from scoutgcs.app.flightplan import FlightPlan, Sortie
+from scoutgcs.app.job_options import JobOptions
+from scoutgcs.app.sorties import flown_sortie, share_and_split
+from scoutgcs.config import PlannerSettings
 from scoutgcs.tasks.corridor import CorridorLayout, CorridorRequest, lay_corridor
 
 if TYPE_CHECKING:
     from scoutgcs.app.render_tasks import TaskPicture
     from scoutgcs.maps.base import ObstacleMap
-    from scoutgcs.mission.geo import GeoOrigin
     from scoutgcs.tasks.coverage import CoverageReport
 
 
@@ -35,40 +33,18 @@ class CorridorJob:
     plan_time_s: float
 
 
-def plan_corridor_job(
-    m: ObstacleMap,
-    request: CorridorRequest,
-    *,
-    vehicle: VehicleLimits,
-    settings: PlannerSettings,
-    mission: MissionSettings | None = None,
-    origin: GeoOrigin | None = None,
-    frame: UserFrame | None = None,
-    vehicles: int = 1,
-    launches_m: Sequence[tuple[float, float]] = (),
-    endurance: Endurance | None = None,
-    end_given: bool = False,
-) -> CorridorJob:
+def plan_corridor_job(m: ObstacleMap, request: CorridorRequest, options: JobOptions) -> CorridorJob:
     """Lay the corridor's lanes and fly them from the launch points, within the endurance."""
     from scoutgcs.app.missions import lane_actions
-    from scoutgcs.app.pipeline import blocked_footprint
     from scoutgcs.tasks.route import join_stops
     from scoutgcs.wording import positions_shown_by
 
-    frame = frame or UserFrame(plan_origin=origin)
-    mission = mission or MissionSettings()
-    endurance = endurance or Endurance()
-    with positions_shown_by(frame.show):
+    vehicle, settings, mission = options.vehicle, options.settings, options.mission
+    with positions_shown_by(options.shown_in.show):
         t0 = time.perf_counter()
         layout = lay_corridor(m, request, vehicle=vehicle, settings=settings)
-        model = time_model_for(settings, mission)
-        launches, spacing_m = launch_points(
-            m,
-            lambda: blocked_footprint(m, vehicle, settings)[1],
-            request.start_m,
-            vehicles,
-            launches_m,
-        )
+        model = options.time_model()
+        launches, spacing_m = options.launch_points(m, request.start_m)
         pieces = layout.pieces
         lengths = [sum(math.dist(a, b) for a, b in itertools.pairwise(p)) for p in pieces]
 
@@ -112,7 +88,7 @@ def plan_corridor_job(
                 lane_actions(route.work_leg, layout.trigger_distance_m),
                 vehicle=v,
                 launch_m=launch,
-                origin=origin,
+                origin=options.origin,
                 model=model,
                 end=mission.end,
                 metrics=metrics,
@@ -122,26 +98,14 @@ def plan_corridor_job(
             len(pieces),
             launches,
             settings,
-            endurance,
+            options.endurance,
             model,
             cost_m=cost_m,
             hold_estimate_s=lambda i, j: 0.0,
             plan=plan,
             unit_name=lambda k: f"lane piece {k + 1}",
         )
-        final = sortie_end(mission, end_given, [len(f.sorties) for f in flights])
-        flight_plan = FlightPlan(
-            job="corridor",
-            map=m,
-            origin=origin,
-            frame=frame,
-            vehicles=flights,
-            vehicle_limits=vehicle,
-            settings=settings,
-            mission=final,
-            time_model=model,
-            launch_spacing_m=spacing_m,
-        )
+        flight_plan = options.flight_plan("corridor", m, flights, model, spacing_m)
         return CorridorJob(layout, flight_plan, layout.coverage(), time.perf_counter() - t0)
 
 

@@ -72,6 +72,7 @@ def run_task_demo(
     """Plan ``task`` on the city, write its files, upload them to a fake fleet and verify."""
     from shapely.geometry import box
 
+    from scoutgcs.app.job_options import JobOptions
     from scoutgcs.app.outputs import sortie_output, write_outputs
     from scoutgcs.app.render_tasks import render_task
     from scoutgcs.app.sites_job import SiteAction, plan_sites_job, sites_picture
@@ -94,6 +95,7 @@ def run_task_demo(
     vehicle, planner = VehicleLimits(), PlannerSettings()
     mission = MissionSettings()
     origin = GeoOrigin(*DEMO_ORIGIN)
+    options = JobOptions(vehicle, planner, mission, origin, vehicles=DEMO_VEHICLES)
     say(f"loading {DEMO_MAP}")
     city = load_map(DEMO_MAP)
     x0, y0, x1, y1 = city.grid.bounds_m
@@ -103,11 +105,7 @@ def run_task_demo(
         job = plan_survey_job(
             city,
             SurveyRequest(box(x0, y0, x1, y1), DEMO_START_M),
-            vehicle=vehicle,
-            settings=planner,
-            mission=mission,
-            origin=origin,
-            vehicles=DEMO_VEHICLES,
+            options,
         )
         plan = job.plan
         cov = job.coverage
@@ -129,11 +127,7 @@ def run_task_demo(
         inspect_job = plan_inspect_job(
             city,
             InspectRequest(DEMO_START_M, building_m=DEMO_BUILDING_M),
-            vehicle=vehicle,
-            settings=planner,
-            mission=mission,
-            origin=origin,
-            vehicles=DEMO_VEHICLES,
+            options,
         )
         plan = inspect_job.plan
         report.summary_line = (
@@ -154,11 +148,7 @@ def run_task_demo(
         corridor_job = plan_corridor_job(
             city,
             CorridorRequest(DEMO_CORRIDOR_M, DEMO_CORRIDOR_WIDTH_M, DEMO_START_M),
-            vehicle=vehicle,
-            settings=planner,
-            mission=mission,
-            origin=origin,
-            vehicles=DEMO_VEHICLES,
+            options,
         )
         plan = corridor_job.plan
         report.summary_line = (
@@ -179,11 +169,7 @@ def run_task_demo(
             end_m=None,
             best=True,
             action=SiteAction(photo=True),
-            vehicle=vehicle,
-            settings=planner,
-            mission=mission,
-            origin=origin,
-            vehicles=DEMO_VEHICLES,
+            options=options,
         )
         plan = sites_job.plan
         report.summary_line = (

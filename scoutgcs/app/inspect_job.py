@@ -23,15 +23,13 @@ from scoutgcs.app.flightplan import (
     Sortie,
     VehicleFlight,
     VertexAction,
-    time_model_for,
 )
-from scoutgcs.app.sorties import Endurance, flown_sortie, launch_points, share_and_split, sortie_end
-from scoutgcs.app.userframe import UserFrame
+from scoutgcs.app.job_options import JobOptions
+from scoutgcs.app.sorties import flown_sortie, share_and_split
 from scoutgcs.config import (
     CHECK_FLEET_TIME_WINDOW_S,
     INSPECT_EXIT_ROUNDS,
     QP_CONSTRAINT_TOL_M,
-    MissionSettings,
     PlannerSettings,
     VehicleLimits,
 )
@@ -75,28 +73,13 @@ class InspectJob:
     plan_time_s: float
 
 
-def plan_inspect_job(
-    m: ObstacleMap,
-    request: InspectRequest,
-    *,
-    vehicle: VehicleLimits,
-    settings: PlannerSettings,
-    mission: MissionSettings | None = None,
-    origin: GeoOrigin | None = None,
-    frame: UserFrame | None = None,
-    vehicles: int = 1,
-    launches_m: Sequence[tuple[float, float]] = (),
-    endurance: Endurance | None = None,
-    end_given: bool = False,
-) -> InspectJob:
+def plan_inspect_job(m: ObstacleMap, request: InspectRequest, options: JobOptions) -> InspectJob:
     """Find the building, lay the layers and orbits, and fly them from the launch points."""
-    from scoutgcs.app.pipeline import blocked_footprint
     from scoutgcs.wording import positions_shown_by
 
-    frame = frame or UserFrame(plan_origin=origin)
-    mission = mission or MissionSettings()
-    endurance = endurance or Endurance()
-    with positions_shown_by(frame.show):
+    vehicle, settings, mission = options.vehicle, options.settings, options.mission
+    origin, endurance = options.origin, options.endurance
+    with positions_shown_by(options.shown_in.show):
         t0 = time.perf_counter()
         building = find_building(m, request)
         layers = plan_layers(building, request, vehicle)
@@ -107,14 +90,8 @@ def plan_inspect_job(
             )
             for z in z_of
         )
-        model = time_model_for(settings, mission)
-        launches, spacing_m = launch_points(
-            m,
-            lambda: blocked_footprint(m, vehicle, settings)[1],
-            request.start_m,
-            vehicles,
-            launches_m,
-        )
+        model = options.time_model()
+        launches, spacing_m = options.launch_points(m, request.start_m)
         loops = [r.loop.length for r in rings]
         entries = entry_points(rings, request.start_m, len(launches))
         entry = entries[0]
@@ -172,19 +149,7 @@ def plan_inspect_job(
                     f"{first.time.total_s:.0f} s, over the endurance: fewer --vehicles or a "
                     "longer --max-flight-time"
                 )
-        final = sortie_end(mission, end_given, [len(f.sorties) for f in flights])
-        flight_plan = FlightPlan(
-            job="inspect",
-            map=m,
-            origin=origin,
-            frame=frame,
-            vehicles=flights,
-            vehicle_limits=vehicle,
-            settings=settings,
-            mission=final,
-            time_model=model,
-            launch_spacing_m=spacing_m,
-        )
+        flight_plan = options.flight_plan("inspect", m, flights, model, spacing_m)
         photos = [p for s in flight_plan.sorties for p in sortie_photos(s.points_m, s.actions)]
         coverage = facade_coverage(
             photos,

@@ -13,14 +13,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from scoutgcs.config import MissionSettings, PlannerSettings, VehicleLimits
+from scoutgcs.config import PlannerSettings, VehicleLimits
 from scoutgcs.errors import ConfigError
 
 if TYPE_CHECKING:
     from scoutgcs.app.flightplan import FlightPlan, Sortie, VertexAction
+    from scoutgcs.app.job_options import JobOptions
     from scoutgcs.app.render_tasks import TaskPicture
-    from scoutgcs.app.sorties import Endurance
-    from scoutgcs.app.userframe import UserFrame
     from scoutgcs.flight_time import FlightTimeModel
     from scoutgcs.maps.base import ObstacleMap
     from scoutgcs.mission.geo import GeoOrigin
@@ -83,44 +82,34 @@ def plan_sites_job(
     end_m: Point | None,
     best: bool,
     action: SiteAction,
-    vehicle: VehicleLimits,
-    settings: PlannerSettings,
-    mission: MissionSettings | None = None,
-    origin: GeoOrigin | None = None,
-    frame: UserFrame | None = None,
-    vehicles: int = 1,
-    launches_m: Sequence[Point] = (),
-    endurance: Endurance | None = None,
-    end_given: bool = False,
+    options: JobOptions,
 ) -> SitesJob:
     """Order the sites (best or as given), share them over vehicles (each from its own launch
     point), cut sorties within the endurance, verify each."""
     import numpy as np
 
-    from scoutgcs.app.flightplan import FlightPlan, VertexAction, time_model_for
+    from scoutgcs.app.flightplan import VertexAction
     from scoutgcs.app.pipeline import blocked_footprint
-    from scoutgcs.app.sorties import Endurance, launch_points, share_and_split, sortie_end
-    from scoutgcs.app.userframe import UserFrame
+    from scoutgcs.app.sorties import share_and_split
     from scoutgcs.config import SITES_EXACT_MAX
     from scoutgcs.tasks.route import check_stops
     from scoutgcs.tasks.sites import best_order, distance_table, route_length_m
     from scoutgcs.wording import positions_shown_by
 
     t0 = time.perf_counter()
-    frame = frame or UserFrame(plan_origin=origin)
+    vehicle, settings, mission = options.vehicle, options.settings, options.mission
+    frame = options.shown_in
     if not sites_m:
         raise ConfigError("--visit: give at least one site")
-    if end_m is not None and max(vehicles, len(launches_m)) > 1:
+    if end_m is not None and max(options.vehicles, len(options.launches_m)) > 1:
         raise ConfigError(
             "--target with a fleet: each vehicle lands back on its own launch point; "
             "give --target for one vehicle only"
         )
-    mission = mission or MissionSettings()
-    endurance = endurance or Endurance()
-    model = time_model_for(settings, mission)
+    model = options.time_model()
     end = start_m if end_m is None else end_m
     raw, blocked = blocked_footprint(m, vehicle, settings)
-    launches, spacing_m = launch_points(m, lambda: blocked, start_m, vehicles, launches_m)
+    launches, spacing_m = options.launch_points(m, start_m, lambda: blocked)
     labels = [
         "start",
         *(f"site {i + 1}" for i in range(len(sites_m))),
@@ -143,7 +132,9 @@ def plan_sites_job(
         nodes = [0, *(s + 1 for s in seq[i:j]), 0]
         return float(sum(d[a, b] for a, b in itertools.pairwise(nodes)))
 
-    fly = _SiteSorties(m, sites_m, tuple(seq), end_m, vehicle, act, origin, model, mission.end)
+    fly = _SiteSorties(
+        m, sites_m, tuple(seq), end_m, vehicle, act, options.origin, model, mission.end
+    )
 
     def unit_name(k: int) -> str:
         x, y = sites_m[seq[k]]
@@ -155,27 +146,14 @@ def plan_sites_job(
             len(seq),
             launches,
             settings,
-            endurance,
+            options.endurance,
             model,
             cost_m=piece_m,
             hold_estimate_s=lambda i, j: action.loiter_s * (j - i),
             plan=fly,
             unit_name=unit_name,
         )
-    final = sortie_end(mission, end_given, [len(f.sorties) for f in flights])
-    flight_plan = FlightPlan(
-        job="sites",
-        map=m,
-        origin=origin,
-        frame=frame,
-        vehicles=flights,
-        vehicle_limits=vehicle,
-        settings=settings,
-        mission=final,
-        time_model=model,
-        launch_spacing_m=spacing_m,
-        sites_m=tuple((float(x), float(y)) for x, y in sites_m),
-    )
+    flight_plan = options.flight_plan("sites", m, flights, model, spacing_m, sites_m)
     return SitesJob(
         sites_m=tuple(sites_m),
         start_m=start_m,

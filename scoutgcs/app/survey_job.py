@@ -11,20 +11,16 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from scoutgcs.app.flightplan import FlightPlan, Sortie, VertexAction, time_model_for
+from scoutgcs.app.flightplan import FlightPlan, Sortie, VertexAction
+from scoutgcs.app.job_options import JobOptions
 from scoutgcs.app.sorties import (
-    Endurance,
     flown_sortie,
-    launch_points,
     share_and_split,
-    sortie_end,
 )
-from scoutgcs.app.userframe import UserFrame
-from scoutgcs.config import SURVEY_HOVER_S, MissionSettings, PlannerSettings, VehicleLimits
+from scoutgcs.config import SURVEY_HOVER_S, PlannerSettings
 from scoutgcs.tasks.survey import (
     SurveyFlight,
     SurveyLayout,
@@ -38,7 +34,6 @@ if TYPE_CHECKING:
 
     from scoutgcs.app.render_tasks import TaskPicture
     from scoutgcs.maps.base import ObstacleMap
-    from scoutgcs.mission.geo import GeoOrigin
     from scoutgcs.tasks.coverage import CoverageReport
     from scoutgcs.trajectory import FloatArray
 
@@ -54,62 +49,29 @@ class SurveyJob:
 def plan_survey_job(
     m: ObstacleMap,
     request: SurveyRequest,
+    options: JobOptions,
     *,
-    vehicle: VehicleLimits,
-    settings: PlannerSettings,
-    mission: MissionSettings | None = None,
-    origin: GeoOrigin | None = None,
-    frame: UserFrame | None = None,
-    vehicles: int = 1,
-    launches_m: Sequence[tuple[float, float]] = (),
-    endurance: Endurance | None = None,
-    end_given: bool = False,
     item_limit: int | None = None,
 ) -> SurveyJob:
-    """Lay the lanes, share them over ``vehicles`` (each from its own launch point) and cut
-    each share into sorties within the endurance.
+    """Lay the lanes, share them over the fleet (each vehicle from its own launch point) and
+    cut each share into sorties within the endurance.
 
     With ``item_limit`` (the mission list the outputs must fit), the laid lanes are counted
     against it, and the flight's length against its budget, before any flight is planned.
     """
     from scoutgcs.wording import positions_shown_by
 
-    frame = frame or UserFrame(plan_origin=origin)
-    with positions_shown_by(frame.show):  # messages quote positions as the user typed them
-        return _plan_survey_job(
-            m,
-            request,
-            vehicle=vehicle,
-            settings=settings,
-            mission=mission or MissionSettings(),
-            origin=origin,
-            frame=frame,
-            vehicles=vehicles,
-            launches_m=launches_m,
-            endurance=endurance or Endurance(),
-            end_given=end_given,
-            item_limit=item_limit,
-        )
+    with positions_shown_by(options.shown_in.show):  # messages quote positions as typed
+        return _plan_survey_job(m, request, options, item_limit)
 
 
 def _plan_survey_job(
-    m: ObstacleMap,
-    request: SurveyRequest,
-    *,
-    vehicle: VehicleLimits,
-    settings: PlannerSettings,
-    mission: MissionSettings,
-    origin: GeoOrigin | None,
-    frame: UserFrame,
-    vehicles: int,
-    launches_m: Sequence[tuple[float, float]],
-    endurance: Endurance,
-    end_given: bool,
-    item_limit: int | None,
+    m: ObstacleMap, request: SurveyRequest, options: JobOptions, item_limit: int | None
 ) -> SurveyJob:
-    from scoutgcs.app.pipeline import blocked_footprint
     from scoutgcs.tasks.sizing import check_flight_length, check_survey_items
 
+    vehicle, settings, mission = options.vehicle, options.settings, options.mission
+    vehicles, endurance = options.vehicles, options.endurance
     t0 = time.perf_counter()
     survey = lay_survey(m, request, vehicle=vehicle, settings=settings)
     check_survey_items(
@@ -127,11 +89,9 @@ def _plan_survey_job(
         sample_spacing_m=settings.sample_spacing_m,
         what="survey",
     )
-    model = time_model_for(settings, mission)
+    model = options.time_model()
     hover = request.capture == "hover"
-    launches, spacing_m = launch_points(
-        m, lambda: blocked_footprint(m, vehicle, settings)[1], request.start_m, vehicles, launches_m
-    )
+    launches, spacing_m = options.launch_points(m, request.start_m)
 
     flown: list[tuple[FloatArray, SurveyFlight]] = []  # every flight planned, by its polyline
 
@@ -156,7 +116,7 @@ def _plan_survey_job(
             _camera_actions(flight, survey),
             vehicle=v,
             launch_m=launch,
-            origin=origin,
+            origin=options.origin,
             model=model,
             end=mission.end,
             metrics=flight.metrics,
@@ -176,19 +136,7 @@ def _plan_survey_job(
         plan=plan,
         unit_name=lambda k: f"lane {survey.order[k][0]}",
     )
-    final = sortie_end(mission, end_given, [len(f.sorties) for f in flights])
-    flight_plan = FlightPlan(
-        job="survey",
-        map=m,
-        origin=origin,
-        frame=frame,
-        vehicles=flights,
-        vehicle_limits=vehicle,
-        settings=settings,
-        mission=final,
-        time_model=model,
-        launch_spacing_m=spacing_m,
-    )
+    flight_plan = options.flight_plan("survey", m, flights, model, spacing_m)
     # Coverage from the pictures of the sorties kept (a split may plan runs it then drops).
     kept = [next(f for pts, f in flown if pts is s.points_m) for s in flight_plan.sorties]
     return SurveyJob(survey, flight_plan, survey.coverage_of(kept), time.perf_counter() - t0)

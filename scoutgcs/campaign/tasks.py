@@ -164,6 +164,7 @@ def _plan(
     from shapely.geometry import Polygon
 
     from scoutgcs.app.georoute import origin_for_map
+    from scoutgcs.app.job_options import JobOptions
     from scoutgcs.app.outputs import write_outputs
     from scoutgcs.app.sorties import Endurance
     from scoutgcs.app.survey_job import plan_survey_job
@@ -206,11 +207,13 @@ def _plan(
     job = plan_survey_job(
         m,
         survey,
-        vehicle=task.vehicle,
-        settings=task.planner,
-        mission=task.mission,
-        origin=origin,
-        endurance=Endurance(task.max_distance_m, task.max_flight_time_s),
+        JobOptions(
+            task.vehicle,
+            task.planner,
+            task.mission,
+            origin,
+            endurance=Endurance(task.max_distance_m, task.max_flight_time_s),
+        ),
     )
     out = scratch / f"block-{task.block_id}-{task.key[:12]}.plan"
     written = write_outputs([out], job.plan).written

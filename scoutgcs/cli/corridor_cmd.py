@@ -107,7 +107,7 @@ def _corridor(args: argparse.Namespace) -> int:
         side_overlap=args.side_overlap,
     )
     job = plan_corridor_job(
-        m, request, **task_flags.job_options(args, origin, vehicle, planner, mission, endurance)
+        m, request, task_flags.job_options(args, origin, vehicle, planner, mission, endurance)
     )
     return write_and_report(
         args,

@@ -125,7 +125,7 @@ def _inspect(args: argparse.Namespace) -> int:
         roof=args.roof,
     )
     job = plan_inspect_job(
-        m, request, **task_flags.job_options(args, origin, vehicle, planner, mission, endurance)
+        m, request, task_flags.job_options(args, origin, vehicle, planner, mission, endurance)
     )
     return write_and_report(
         args,

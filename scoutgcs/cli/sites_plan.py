@@ -45,7 +45,6 @@ def plan_sites(args: argparse.Namespace) -> int:
     from scoutgcs.app.sites_job import SiteAction, plan_sites_job, sites_picture
     from scoutgcs.app.sorties import Endurance
     from scoutgcs.app.task_inputs import parse_point, parse_sites
-    from scoutgcs.app.userframe import UserFrame
     from scoutgcs.cli.job_report import launch_note, plan_json, sortie_lines
     from scoutgcs.cli.plan_settings import mission_settings_from_flags
     from scoutgcs.config import MissionSettings
@@ -85,15 +84,7 @@ def plan_sites(args: argparse.Namespace) -> int:
         end_m=target,
         best=args.order == "best",
         action=action,
-        vehicle=vehicle,
-        settings=planner,
-        mission=mission,
-        origin=origin,
-        frame=UserFrame(coords, origin),
-        vehicles=args.vehicles,
-        launches_m=task_flags.launches(args, coords, origin),
-        endurance=endurance,
-        end_given=args.end is not None,
+        options=task_flags.job_options(args, origin, vehicle, planner, mission, endurance),
     )
     plan = job.plan
     result = write_outputs(

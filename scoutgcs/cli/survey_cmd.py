@@ -151,7 +151,7 @@ def _survey(args: argparse.Namespace) -> int:
     job = plan_survey_job(
         m,
         request,
-        **task_flags.job_options(args, origin, vehicle, planner, mission, endurance),
+        task_flags.job_options(args, origin, vehicle, planner, mission, endurance),
         item_limit=task_flags.mission_item_limit(args, mission),
     )
     result = write_outputs(

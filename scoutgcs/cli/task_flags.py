@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from scoutgcs.config import (
     FLEET_LAUNCH_SPACING_M,
@@ -18,6 +18,9 @@ from scoutgcs.config import (
     VehicleLimits,
 )
 from scoutgcs.errors import ConfigError
+
+if TYPE_CHECKING:
+    from scoutgcs.app.job_options import JobOptions
 
 _V, _P, _M = VehicleLimits(), PlannerSettings(), MissionSettings()
 
@@ -229,20 +232,22 @@ def job_options(
     planner: PlannerSettings,
     mission: MissionSettings,
     endurance: Any,
-) -> dict[str, Any]:
-    """The keyword arguments every area job (survey, inspect, corridor) takes from the common
+) -> JobOptions:
+    """The options every fleet job (sites, survey, inspect, corridor) takes from the common
     flags: the vehicle and its settings, the user's frame, the fleet and its launch points, the
     endurance, and whether the ending was chosen."""
+    from scoutgcs.app.job_options import JobOptions
     from scoutgcs.app.userframe import UserFrame
 
-    return {
-        "vehicle": vehicle,
-        "settings": planner,
-        "mission": mission,
-        "origin": origin,
-        "frame": UserFrame(args.coords, origin),
-        "vehicles": args.vehicles,
-        "launches_m": launches(args, args.coords, origin),
-        "endurance": endurance,
-        "end_given": args.end is not None,
-    }
+    coords = getattr(args, "coords", None) or "local"
+    return JobOptions(
+        vehicle=vehicle,
+        settings=planner,
+        mission=mission,
+        origin=origin,
+        frame=UserFrame(coords, origin),
+        vehicles=args.vehicles,
+        launches_m=tuple(launches(args, coords, origin)),
+        endurance=endurance,
+        end_given=args.end is not None,
+    )

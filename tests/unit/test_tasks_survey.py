@@ -299,6 +299,7 @@ def test_surface_rows_close_up_over_a_roof_to_keep_the_side_overlap_there() -> N
 def test_survey_picture_shows_what_the_pictures_see_not_the_lane_swaths(tmp_path) -> None:
     from shapely import contains_xy
 
+    from scoutgcs.app.job_options import JobOptions
     from scoutgcs.app.render_tasks import render_task
     from scoutgcs.app.survey_job import plan_survey_job, survey_picture
 
@@ -306,7 +307,7 @@ def test_survey_picture_shows_what_the_pictures_see_not_the_lane_swaths(tmp_path
     hm[30:90, 30:90] = 25.0  # a roof 10 m below the scouting height, nearer the camera
     m = ObstacleMap(GridSpec((120, 120), 1.0), hm)
     request = SurveyRequest(box(10, 10, 110, 110), (5.0, 5.0), Camera(70.0, 55.0), 0.7, 0.6, 0.0)
-    job = plan_survey_job(m, request, vehicle=VehicleLimits(), settings=PlannerSettings())
+    job = plan_survey_job(m, request, JobOptions(VehicleLimits(), PlannerSettings()))
     pic = survey_picture(job)
     assert pic.seen is not None
     missed = (hm > 0) & ~pic.seen
