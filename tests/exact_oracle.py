@@ -58,12 +58,31 @@ def segment_touches_square(a: np.ndarray, b: np.ndarray, lo: np.ndarray) -> np.n
 
 
 def oracle_length_cells(
-    blocked: np.ndarray, start: tuple[float, float], target: tuple[float, float]
+    blocked: np.ndarray,
+    start: tuple[float, float],
+    target: tuple[float, float],
+    bound_cells: float = math.inf,
 ) -> float:
-    """Shortest path length in cell units (``inf`` if none); the map is [0, nx] x [0, ny]."""
+    """Shortest path length in cell units (``inf`` if none); the map is [0, nx] x [0, ny].
+
+    With ``bound_cells`` (the length of some known path at least as long as the shortest), only
+    what a path of that length can reach is looked at: corners ``c`` with ``|s c| + |c t|`` within
+    the bound (a path bending at ``c`` is at least that long), and blocked squares meeting the
+    disc of radius bound / 2 about the midpoint, which holds every such path. With a bound at or
+    above the shortest length the answer is the same (below it, never shorter); the work shrinks
+    from the whole map to the ellipse, so large maps stay cheap.
+    """
     squares = np.argwhere(blocked).astype(np.float64)
     ends = np.asarray([start, target], dtype=np.float64)
-    nodes = np.vstack([ends, convex_corner_points(blocked)])
+    corners = convex_corner_points(blocked)
+    if math.isfinite(bound_cells):
+        reach = bound_cells * (1.0 + 1e-9) + 1e-6
+        via = np.linalg.norm(corners - ends[0], axis=1) + np.linalg.norm(corners - ends[1], axis=1)
+        corners = corners[via <= reach]
+        centre = ends.mean(axis=0)
+        near = (squares + 1.0 >= centre - reach / 2) & (squares <= centre + reach / 2)
+        squares = squares[near.all(axis=1)]
+    nodes = np.vstack([ends, corners])
     n = len(nodes)
     rows, cols, lengths = [], [], []
     for i in range(n):
