@@ -37,6 +37,7 @@ from scoutgcs.planning.path2d.visgraph import shortest_path
 from scoutgcs.trajectory import GridSpec, Path2D
 
 RESULTS = Path(__file__).with_name("RESULTS.md")
+MAPS_DIR = Path(__file__).resolve().parents[1] / "tests/data/maps"
 START_MARK = "<!-- bench:planner:start -->"
 END_MARK = "<!-- bench:planner:end -->"
 RADIUS_M = 2.0
@@ -114,9 +115,7 @@ def movingai_case() -> Case:
     corner to corner on the cell grid as published, no inflation."""
     from scoutgcs.maps import load_map
 
-    m = load_map(
-        Path(__file__).resolve().parents[1] / "tests/data/maps/movingai_random-32-32-20.map"
-    )
+    m = load_map(MAPS_DIR / "movingai_random-32-32-20.map")
     raw = np.isinf(m.heightmap_m)
     s = _nearest_free(raw, 1.0, (0.0, 0.0))
     t = _nearest_free(raw, 1.0, (32.0, 32.0))
@@ -425,14 +424,31 @@ def pipeline_rows(sizes_m: tuple[int, ...]) -> list[str]:
 
 
 MOVINGAI_PAIRS_SEED = 7
+MOVINGAI_FAMILIES: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("street", ("Berlin_1_256",)),
+    ("Dragon Age", ("arena", "lak103d", "den520d")),
+    ("Baldur's Gate", ("AR0607SR", "AR0308SR")),
+    ("rooms", ("room-32-32-4", "room-64-64-8")),
+    ("mazes", ("maze-32-32-2", "maze-32-32-4")),
+    ("random", ("random-32-32-20", "random-64-64-10")),
+    ("warehouse", ("warehouse-10-20-10-2-1",)),
+)
+"""The published Moving AI maps the project ships (tests/data/README.md), by family."""
+MOVINGAI_QUERIES = 50
+MOVINGAI_QUERIES_QUICK = 10
+TARGET_MEDIAN_OVER_ASTAR = 3.0
+TARGET_LENGTH_OVER_ORACLE = 1.0005
 
 
-def _movingai_raw() -> np.ndarray:
+def _movingai_path(name: str) -> Path:
+    shipped = MAPS_DIR / "movingai" / f"{name}.map"
+    return shipped if shipped.exists() else MAPS_DIR / f"movingai_{name}.map"
+
+
+def _movingai_raw(name: str = "random-32-32-20") -> np.ndarray:
     from scoutgcs.maps import load_map
 
-    m = load_map(
-        Path(__file__).resolve().parents[1] / "tests/data/maps/movingai_random-32-32-20.map"
-    )
+    m = load_map(_movingai_path(name))
     return np.asarray(np.isinf(m.heightmap_m), dtype=np.bool_)
 
 
@@ -455,7 +471,7 @@ def _query_pairs(blocked: np.ndarray, count: int) -> list[tuple[tuple[float, flo
 def street_grid_2048(seed: int = 3) -> np.ndarray:
     """A 2048^2 city of 10-cell blocks (8-10 cells each side, one in ten left out as a square)
     on 5-cell streets: about 66,000 corners with long sight lines down the streets, the size of
-    a tiled Moving AI street map (none ships here)."""
+    a tiled Moving AI street map (the shipped Berlin_1_256 is 256^2)."""
     rng = np.random.default_rng(seed)
     side, block, street = 2048, 10, 5
     blocked = np.zeros((side, side), dtype=bool)
@@ -479,18 +495,133 @@ def _tcod_astar_s(blocked: np.ndarray, a: tuple[float, float], b: tuple[float, f
     return time.perf_counter() - t0
 
 
-def movingai_rows(quick: bool = False) -> list[str]:
-    """Per map: the 2D stage's query time over tcod's A* on the same pairs, the per-map
-    preprocessing, and the length over the exact oracle (the bulk taut graph, a construction
-    independent of the compiled A*)."""
+@dataclass
+class MapTimes:
+    """One map's queries: the 2D stage against tcod's A* and the exact oracle, same pairs."""
+
+    corners: int
+    queries: int
+    preprocess_s: float
+    plan_s: list[float]
+    astar_s: list[float]
+    length_ratios: list[float]
+    exact: int
+    collisions: int
+    unmatched: int = 0
+    """Queries the oracle was asked about and gave no length for (counted, not dropped)."""
+
+    @property
+    def ratios(self) -> list[float]:
+        return [p / a for p, a in zip(self.plan_s, self.astar_s, strict=True)]
+
+
+def measure_map(blocked: np.ndarray, count: int, with_oracle: bool) -> MapTimes:
+    """The corner index built once (preprocess), then ``count`` seeded pairs, each planned by the
+    2D stage and by tcod's A*, and (``with_oracle``) solved by the unbudgeted bulk taut graph."""
     from scoutgcs.planning.path2d import visgraph
 
-    raw = _movingai_raw()
-    # numba's code is loaded (or compiled) by a first query; its cost is in compile_rows.
-    warm = PlanningProblem(
-        GridSpec(raw.shape, 1.0), raw, clearance_field_m(raw, 1.0), *_query_pairs(raw, 1)[0]
+    grid = GridSpec(blocked.shape, 1.0)
+    clearance = clearance_field_m(blocked, 1.0)
+    visgraph._MAP_CACHE.clear()
+    index = visgraph.map_corners(blocked, grid)
+    out = MapTimes(len(index.corners.vertex_cells), count, index.built_s, [], [], [], 0, 0)
+    planner = DefaultPlanner()
+    for a, b in _query_pairs(blocked, count):
+        problem = PlanningProblem(grid, blocked, clearance, a, b)
+        out.astar_s.append(_tcod_astar_s(blocked, a, b))
+        t0 = time.perf_counter()
+        result = planner.plan(problem)
+        out.plan_s.append(time.perf_counter() - t0)
+        if result.path is None:
+            continue
+        pts = result.path.points_m
+        out.collisions += int((~segments_free(blocked, grid, pts[:-1], pts[1:])).sum())
+        out.exact += int(result.stats.get("exact", 0.0) == 1.0)
+        if not with_oracle:  # the unbudgeted bulk graph takes minutes on the largest maps
+            continue
+        oracle = shortest_path(
+            blocked,
+            grid,
+            a,
+            b,
+            result.path.length_m + 1e-6,
+            max_work=math.inf,
+            astar_max_candidates=0,
+        )
+        if oracle is not None and oracle.length_m > 0:
+            out.length_ratios.append(result.path.length_m / oracle.length_m)
+        else:
+            out.unmatched += 1
+    return out
+
+
+def _times_cells(t: MapTimes) -> str:
+    worst_len = f"{max(t.length_ratios):.6f}" if t.length_ratios else "n/a"
+    if t.unmatched:
+        worst_len += f" ({t.unmatched} without an oracle length)"
+    return (
+        f"{t.corners:,} | {t.queries} | {t.preprocess_s:.4f} | {statistics.median(t.plan_s):.4f} "
+        f"| {statistics.median(t.ratios):.1f} | {max(t.ratios):.1f} "
+        f"| {statistics.median(t.astar_s):.4f} | {t.exact} / {t.queries} | {worst_len} "
+        f"| {t.collisions}"
     )
-    DefaultPlanner().plan(warm)
+
+
+def _family_cells(maps: list[MapTimes]) -> str:
+    """Median of the maps' median ratios, the worst query, the slowest preprocessing, the worst
+    length; and whether the family meets the targets."""
+    median_ratio = statistics.median(statistics.median(t.ratios) for t in maps)
+    worst_ratio = max(max(t.ratios) for t in maps)
+    lengths = [r for t in maps for r in t.length_ratios]
+    worst_len = max(lengths) if lengths else math.nan
+    unmatched = sum(t.unmatched for t in maps)
+    collisions = sum(t.collisions for t in maps)
+    queries = sum(t.queries for t in maps)
+    met = (
+        median_ratio <= TARGET_MEDIAN_OVER_ASTAR
+        and worst_len <= TARGET_LENGTH_OVER_ORACLE
+        and collisions == 0
+        and unmatched == 0
+    )
+    return (
+        f"{sum(t.corners for t in maps):,} | {queries} "
+        f"| {max(t.preprocess_s for t in maps):.4f} (max) "
+        f"| {statistics.median(statistics.median(t.plan_s) for t in maps):.4f} "
+        f"| **{median_ratio:.1f}** | {worst_ratio:.1f} "
+        f"| {statistics.median(statistics.median(t.astar_s) for t in maps):.4f} "
+        f"| {sum(t.exact for t in maps)} / {queries} | {worst_len:.6f} | {collisions} "
+        f"| {'yes' if met else 'no'}"
+    )
+
+
+def family_rows(quick: bool = False) -> list[str]:
+    """Per published map and per family (a summary row after the family's maps)."""
+    count = MOVINGAI_QUERIES_QUICK if quick else MOVINGAI_QUERIES
+    rows = [
+        "| family | map | cells | corners | queries | preprocess s | 2D stage median s "
+        "| / A* median | / A* worst | A* median s | exact | length / oracle (worst) | collisions "
+        "| target met |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for family, names in MOVINGAI_FAMILIES:
+        measured = []
+        for name in names:
+            print(f"{family}: {name} ...", file=sys.stderr, flush=True)
+            blocked = _movingai_raw(name)
+            times = measure_map(blocked, count, with_oracle=True)
+            measured.append(times)
+            nx, ny = blocked.shape
+            rows.append(f"| {family} | {name} | {nx} x {ny} | {_times_cells(times)} | |")
+        rows.append(
+            f"| **{family}** | median of {len(names)} map(s) | | {_family_cells(measured)} |"
+        )
+    return rows
+
+
+def scaling_rows(quick: bool = False) -> list[str]:
+    """random-32-32-20 as published, upscaled (cells grow, corners stay) and tiled (corners
+    grow), and two large street grids."""
+    raw = _movingai_raw()
     maps: list[tuple[str, np.ndarray, int, bool]] = [
         ("random-32-32-20 (Moving AI, as published)", raw, 40, True),
         ("  upscaled x4 (128^2, cells grow)", np.kron(raw, np.ones((4, 4), dtype=bool)), 10, True),
@@ -512,48 +643,27 @@ def movingai_rows(quick: bool = False) -> list[str]:
     ]
     for name, blocked, count, with_oracle in maps:
         print(f"{name.strip()} ...", file=sys.stderr, flush=True)
-        grid = GridSpec(blocked.shape, 1.0)
-        clearance = clearance_field_m(blocked, 1.0)
-        visgraph._MAP_CACHE.clear()
-        index = visgraph.map_corners(blocked, grid)
-        ratios, times, astar_times, length_ratios = [], [], [], []
-        exact = collisions = 0
-        planner = DefaultPlanner()
-        for a, b in _query_pairs(blocked, count):
-            problem = PlanningProblem(grid, blocked, clearance, a, b)
-            astar_s = _tcod_astar_s(blocked, a, b)
-            t0 = time.perf_counter()
-            result = planner.plan(problem)
-            plan_s = time.perf_counter() - t0
-            times.append(plan_s)
-            astar_times.append(astar_s)
-            ratios.append(plan_s / astar_s)
-            if result.path is None:
-                continue
-            pts = result.path.points_m
-            collisions += int((~segments_free(blocked, grid, pts[:-1], pts[1:])).sum())
-            exact += int(result.stats.get("exact", 0.0) == 1.0)
-            if not with_oracle:  # the unbudgeted bulk graph takes minutes here
-                continue
-            oracle = shortest_path(
-                blocked,
-                grid,
-                a,
-                b,
-                result.path.length_m + 1e-6,
-                max_work=math.inf,
-                astar_max_candidates=0,
-            )
-            if oracle is not None and oracle.length_m > 0:
-                length_ratios.append(result.path.length_m / oracle.length_m)
-        worst_len = f"{max(length_ratios):.6f}" if length_ratios else "n/a"
-        rows.append(
-            f"| {name} | {len(index.corners.vertex_cells):,} | {count} | {index.built_s:.3f} "
-            f"| {statistics.median(times):.4f} | {statistics.median(ratios):.1f} "
-            f"| {max(ratios):.1f} | {statistics.median(astar_times):.4f} | {exact} / {count} "
-            f"| {worst_len} | {collisions} |"
-        )
+        rows.append(f"| {name} | {_times_cells(measure_map(blocked, count, with_oracle))} |")
     return rows
+
+
+def movingai_rows(quick: bool = False) -> list[str]:
+    """The published maps by family, then the scaling: the 2D stage's query time over tcod's A*
+    on the same pairs, the per-map preprocessing, and the length over the exact oracle (the bulk
+    taut graph, a construction independent of the compiled A*)."""
+    raw = _movingai_raw()
+    # numba's code is loaded (or compiled) by a first query; its cost is in compile_rows.
+    warm = PlanningProblem(
+        GridSpec(raw.shape, 1.0), raw, clearance_field_m(raw, 1.0), *_query_pairs(raw, 1)[0]
+    )
+    DefaultPlanner().plan(warm)
+    return [
+        *family_rows(quick),
+        "",
+        "Scaling (cells grow when upscaled, corners grow when tiled):",
+        "",
+        *scaling_rows(quick),
+    ]
 
 
 COLD_SNIPPET = """
@@ -653,7 +763,14 @@ def main(argv: list[str] | None = None) -> int:
             lines += pipeline_rows((1000, 4000))
         lines += [
             "",
-            "Same process, same pairs (cell centres from the largest free component, seed "
+            "Published maps: tests/data/maps/movingai/ and movingai_random-32-32-20.map "
+            "(provenance in tests/data/README.md); a family's row gives the median of its maps' "
+            "median ratios, the worst query of all, the slowest preprocessing and the worst "
+            f"length. Target: median <= {TARGET_MEDIAN_OVER_ASTAR:g} x A* per family, length "
+            f"<= {TARGET_LENGTH_OVER_ORACLE} x the oracle, no collisions. "
+            f"{MOVINGAI_QUERIES} queries per published map ({MOVINGAI_QUERIES_QUICK} with "
+            "--quick). No Moving AI .scen files ship, so the pairs are drawn: "
+            "same process, same pairs (cell centres from the largest free component, seed "
             f"{MOVINGAI_PAIRS_SEED}), 1 m cells, no inflation. 2D stage = DefaultPlanner.plan "
             "with the map's corner index built (preprocess s, once per map) and numba's code "
             "loaded. A* = tcod.path.AStar (C, 8-connected, diagonal sqrt 2), building its graph "
