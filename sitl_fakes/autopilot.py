@@ -105,6 +105,8 @@ FENCE_COMMANDS = frozenset(range(5000, 5005))
 RALLY_COMMANDS = frozenset({5100})
 PX4_RALLY_EXTRA = frozenset({int(MavCmd.NAV_LOITER_TO_ALT)})
 CM_PER_M = 100.0
+AP_BYTE_MAX = 255
+"""Largest value of a one-byte field of an ArduPilot mission command."""
 MS_PER_S = 1000.0
 DEGE7 = 1e7
 # MAVLink 2 signing timestamps count 10 us units since 2015-01-01 00:00:00 UTC.
@@ -822,6 +824,16 @@ class FakeAutopilot:
             # autocontinue, z 0 (MissionItemProtocol_Fence.cpp)
             return dataclasses.replace(item, frame=int(MavFrame.GLOBAL), autocontinue=0, z=0.0)
         z_m = round(item.z * CM_PER_M) / CM_PER_M if math.isfinite(item.z) else item.z
+        if item.command == MavCmd.DO_SET_CAM_TRIGG_DIST:
+            # AP_Mission.cpp (4.1 on): mavlink_int_to_mission_cmd keeps the distance (float) and
+            # the "trigger once now" flag (one byte) of param3; mission_cmd_to_mavlink_int
+            # returns those two and zero for param2 and param4.
+            once = (
+                min(AP_BYTE_MAX, max(0, math.trunc(item.param3)))
+                if math.isfinite(item.param3)
+                else 0
+            )
+            item = dataclasses.replace(item, param2=0.0, param3=float(once), param4=0.0)
         return dataclasses.replace(item, autocontinue=1, z=z_m)
 
     def _item_msg(self, item: MissionItem, sysid: int, compid: int, as_float: bool) -> Any:

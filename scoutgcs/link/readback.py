@@ -78,7 +78,11 @@ _AP: dict[int, tuple[Keep, Keep, Keep, Keep]] = {
     MavCmd.NAV_VTOL_TAKEOFF: (_D, _D, _D, _D),
     MavCmd.NAV_VTOL_LAND: (_D, _D, _D, _D),
     MavCmd.DO_CHANGE_SPEED: (_W, _K, _K, _D),
-    MavCmd.DO_SET_CAM_TRIGG_DIST: (_K, _D, _D, _D),
+    # AP_Mission.cpp (4.1 on): mavlink_int_to_mission_cmd keeps param1 as the float distance and
+    # param3 as the one-byte "trigger once now" of its Cam_Trigg_Distance, and
+    # mission_cmd_to_mavlink_int returns both; param2 (shutter) and param4 are not stored. (4.0
+    # and older dropped param3: such a vehicle takes no picture there, and the readback says so.)
+    MavCmd.DO_SET_CAM_TRIGG_DIST: (_K, _D, Keep.WHOLE_255, _D),
     MavCmd.DO_JUMP: (_W, _K, _D, _D),
     MavCmd.DO_SET_ROI: (_W, _D, _D, _D),
     MavCmd.DO_LAND_START: (_D, _D, _D, _D),
@@ -102,6 +106,7 @@ _PARAM_NAMES: dict[int, tuple[str, str, str, str]] = {
     MavCmd.NAV_WAYPOINT: ("hold time", "acceptance radius", "pass radius", "yaw"),
     MavCmd.NAV_TAKEOFF: ("pitch", "param2", "param3", "yaw"),
     MavCmd.NAV_LAND: ("abort altitude", "precision land", "param3", "yaw"),
+    MavCmd.DO_SET_CAM_TRIGG_DIST: ("distance", "shutter", "trigger once now", "param4"),
 }
 
 

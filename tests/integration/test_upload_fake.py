@@ -66,6 +66,53 @@ def test_upload_stores_the_mission_and_verifies_it(
     assert readback_differences(mission.items, fake.stored(), autopilot) == []
 
 
+def _survey_lane(trigger_once: float) -> Mission:
+    """An ArduPilot mission flying one lane with the camera on along it, as surveys are written:
+    DO_SET_CAM_TRIGG_DIST at both ends with param3 (trigger once now), and a shutter time."""
+    lane = mission_for(Autopilot.ARDUPILOT, 3).items
+    on = MissionItem(
+        2,
+        MavFrame.MISSION,
+        MavCmd.DO_SET_CAM_TRIGG_DIST,
+        param1=12.5,
+        param2=40.0,
+        param3=trigger_once,
+    )
+    off = MissionItem(4, MavFrame.MISSION, MavCmd.DO_SET_CAM_TRIGG_DIST, param3=trigger_once)
+    items = [lane[0], lane[1], on, dataclasses.replace(lane[2], seq=3), off]  # fmt: skip
+    return Mission(items=tuple(items), autopilot=Autopilot.ARDUPILOT)
+
+
+def test_camera_trigger_with_trigger_once_verifies_as_ardupilot_stores_it(
+    fake_autopilot: Callable[..., Any],
+) -> None:
+    fake = fake_autopilot(flavor="ardupilot")
+    mission = _survey_lane(trigger_once=1.0)
+    with _connect(fake.connect_url) as conn:
+        report = upload(conn, mission)
+    assert report.lists[0].verified
+    # AP_Mission.cpp: the distance and param3 come back, the shutter (param2) as 0
+    held = [(it.param1, it.param2, it.param3, it.param4) for it in fake.stored()[2::2]]
+    assert held == [(12.5, 0.0, 1.0, 0.0), (0.0, 0.0, 1.0, 0.0)]
+
+
+def test_camera_trigger_held_without_trigger_once_is_a_readback_difference(
+    fake_autopilot: Callable[..., Any],
+) -> None:
+    fake = fake_autopilot(flavor="ardupilot")
+    mission = _survey_lane(trigger_once=1.0)
+    with _connect(fake.connect_url) as conn:
+        session = Session(conn)
+        upload(session, mission, verify=False)
+        # as a vehicle that dropped param3 would hold it (ArduPilot 4.0 and older)
+        fake.set_stored(MissionType.MISSION, _survey_lane(trigger_once=0.0).items[1:])
+        got = download(session)
+    assert readback_differences(mission.items, got, Autopilot.ARDUPILOT) == [
+        "seq 2: param3 (trigger once now) 0, sent 1",
+        "seq 4: param3 (trigger once now) 0, sent 1",
+    ]
+
+
 def test_upload_all_puts_fence_on_the_vehicle_and_clears_empty_rally(
     fake_autopilot: Callable[..., Any],
 ) -> None:

@@ -248,3 +248,31 @@ def test_ardupilot_fence_points_read_back_in_frame_0_at_altitude_0_and_still_mat
                       autocontinue=0, mission_type=MissionType.FENCE)  # fmt: skip
     assert readback_differences([sent], [got], Autopilot.ARDUPILOT, MissionType.FENCE) == []
     assert readback_differences([sent], [got], Autopilot.PX4, MissionType.FENCE) != []
+
+
+# AP_Mission.cpp keeps DO_SET_CAM_TRIGG_DIST's distance (param1) and its "trigger once now" byte
+# (param3), and returns 0 for the shutter (param2) and param4.
+TRIGGER = MissionItem(
+    2, MavFrame.MISSION, MavCmd.DO_SET_CAM_TRIGG_DIST, param1=12.5, param2=40.0, param3=1.0
+)
+
+
+def test_ardupilot_camera_trigger_keeps_distance_and_trigger_once_and_drops_the_shutter() -> None:
+    as_ardupilot_holds_it = dataclasses.replace(TRIGGER, param2=0.0)
+    result = compare_readback([HOME, TRIGGER], [HOME, as_ardupilot_holds_it], Autopilot.ARDUPILOT)
+    assert result.verified
+    assert result.notes == [
+        "ArduPilot does not store DO_SET_CAM_TRIGG_DIST param2 (shutter): 1 item read back as "
+        "stored (seq 2: sent 40, holds 0)"
+    ]
+
+
+def test_ardupilot_camera_trigger_that_lost_its_trigger_once_is_not_verified() -> None:
+    lost = dataclasses.replace(TRIGGER, param2=0.0, param3=0.0)  # what a 4.0 vehicle holds
+    assert readback_differences([HOME, TRIGGER], [HOME, lost], Autopilot.ARDUPILOT) == [
+        "seq 2: param3 (trigger once now) 0, sent 1"
+    ]
+    farther = dataclasses.replace(TRIGGER, param1=15.0, param2=0.0)
+    assert readback_differences([HOME, TRIGGER], [HOME, farther], Autopilot.ARDUPILOT) == [
+        "seq 2: param1 (distance) 15, sent 12.5"
+    ]
