@@ -166,8 +166,8 @@ def _survey(args: argparse.Namespace) -> int:
     line = _summary_line(job, written)
     if args.qgc_survey and any(str(p).lower().endswith(".plan") for p in written):
         line += (
-            "; the .plan holds a QGC survey item flying these lanes: editing it in "
-            "QGroundControl regenerates QGC's own lanes, which know no obstacles"
+            "; the .plan holds a QGC survey item (one per polygon) flying these lanes: editing "
+            "it in QGroundControl regenerates QGC's own lanes, which know no obstacles"
         )
     print(line, file=sys.stderr)
     if args.json:
@@ -207,6 +207,7 @@ def _write_options(
         spacing_m=s.spacing_m,
         trigger_distance_m=s.trigger_distance_m,
         distance_to_surface_m=planner.scout_height_m,
+        source=f"area {args.area}",
     )
     return task_flags.write_options(args, area=area, qgc_complex=bool(args.qgc_survey))
 

@@ -227,10 +227,13 @@ def loader_notes(
     ``.waypoints``)."""
     fmt = format_for(path)
     out: list[str] = []
+    note = None
     if fmt is REGISTRY[qgc_wpl.SUFFIXES[0]] and mission.items:
         note = qgc_wpl.loader_note(mission, options)
-        if note:
-            out.append(f"{path}: {note}")
+    elif fmt is REGISTRY[qgc_plan.SUFFIXES[0]] and mission.items:
+        note = qgc_plan.loader_note(mission, options)
+    if note:
+        out.append(f"{path}: {note}")
     return out
 
 

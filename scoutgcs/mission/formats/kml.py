@@ -262,7 +262,10 @@ def document(mission: Mission, options: WriteOptions = DEFAULT_OPTIONS) -> str:
     if rally:
         features.append(Folder(name="Rally points", features=rally))
     if options.area is not None:
-        features.append(_area_placemark(options.area, url("surveyArea")))
+        parts = options.area.polygons()
+        for k, part in enumerate(parts):
+            which = f" (polygon {k + 1} of {len(parts)})" if len(parts) > 1 else ""
+            features.append(_area_placemark(part, url("surveyArea"), which))
     doc = Document(name=DOCUMENT_NAME, styles=styles, features=features)
     text: str = KML(features=[doc]).to_string(prettyprint=True)
     return text
@@ -287,7 +290,7 @@ def _rally_point(item: MissionItem, mission: Mission) -> Point:
     )
 
 
-def _area_placemark(area: TransectArea, style_url: StyleUrl) -> Placemark:
+def _area_placemark(area: TransectArea, style_url: StyleUrl, which: str = "") -> Placemark:
     from fastkml import Placemark
     from fastkml.enums import AltitudeMode
     from fastkml.geometry import Polygon
@@ -296,7 +299,7 @@ def _area_placemark(area: TransectArea, style_url: StyleUrl) -> Placemark:
     shell = _ring(area.outline_deg)
     holes = [_ring(h) for h in area.holes_deg]
     return Placemark(
-        name="Survey area",
+        name=f"Survey area{which}",
         description=(
             f"Lanes at {area.angle_deg:.1f} deg, {area.spacing_m:.1f} m apart; pictures every "
             f"{area.trigger_distance_m:.1f} m at {area.distance_to_surface_m:.1f} m"

@@ -7,6 +7,7 @@ callers that know nothing of these options write the same files as before.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,28 +22,47 @@ HOME_LINE_LOADERS = frozenset({"qgc", "mp"})
 ``MissionController::_loadTextMissionFile``, Mission Planner); the others keep it as an item."""
 
 
+Ring = tuple[tuple[float, float], ...]
+"""A ring as (lat_deg, lon_deg) vertices, open (the first vertex not repeated)."""
+
+
 @dataclass(frozen=True)
 class TransectArea:
     """A transect-style job's area and the camera numbers QGC's CameraCalc keeps.
 
-    ``outline_deg`` is the outer ring as (lat_deg, lon_deg), open (first vertex not repeated);
-    ``holes_deg`` the rings inside it. ``distance_to_surface_m`` is the scouting height.
+    ``outline_deg`` is the outer ring of the area's first polygon, ``holes_deg`` the rings
+    inside it; a multi-polygon area lists its other polygons, in the order it holds them, in
+    ``more_polygons_deg``. ``distance_to_surface_m`` is the scouting height.
     """
 
-    outline_deg: tuple[tuple[float, float], ...]
-    holes_deg: tuple[tuple[tuple[float, float], ...], ...] = ()
+    outline_deg: Ring
+    holes_deg: tuple[Ring, ...] = ()
     angle_deg: float = 0.0
     spacing_m: float = 0.0
     trigger_distance_m: float = 0.0
     distance_to_surface_m: float = 0.0
     kind: str = "survey"
     """QGC's complexItemType: ``survey`` (``CorridorScan`` reuses the writer later)."""
+    more_polygons_deg: tuple[tuple[Ring, tuple[Ring, ...]], ...] = ()
+    """The area's other polygons as (outline, holes)."""
+    source: str = "survey area"
+    """Where the area came from (``area FILE``), for messages."""
 
     def __post_init__(self) -> None:
-        if len(self.outline_deg) < 3:
-            raise ConfigError(
-                f"survey area: {len(self.outline_deg)} vertices, a polygon needs at least 3"
-            )
+        for outline, _holes in ((self.outline_deg, ()), *self.more_polygons_deg):
+            if len(outline) < 3:
+                raise ConfigError(
+                    f"{self.source}: {len(outline)} vertices, a polygon needs at least 3"
+                )
+
+    def polygons(self) -> tuple[TransectArea, ...]:
+        """Each polygon as an area of its own with the same camera numbers (a QGC survey holds
+        one polygon)."""
+        rings = ((self.outline_deg, self.holes_deg), *self.more_polygons_deg)
+        return tuple(
+            dataclasses.replace(self, outline_deg=outline, holes_deg=holes, more_polygons_deg=())
+            for outline, holes in rings
+        )
 
 
 @dataclass(frozen=True)
@@ -81,16 +101,16 @@ def transect_area_from_local(
     spacing_m: float,
     trigger_distance_m: float,
     distance_to_surface_m: float,
+    source: str = "survey area",
 ) -> TransectArea:
-    """The :class:`TransectArea` of a local-metre shapely (Multi)Polygon: its largest part's
-    outer ring and holes, in degrees (a QGC survey is one polygon)."""
+    """The :class:`TransectArea` of a local-metre shapely (Multi)Polygon: every part's outer
+    ring and holes, in degrees, in the order the area holds them."""
     import numpy as np
 
     from scoutgcs.mission.geo import GeoOrigin, enu2geodetic
 
     assert isinstance(origin, GeoOrigin)
     parts = list(getattr(area_m, "geoms", [area_m]))
-    polygon = max(parts, key=lambda p: float(p.area))
 
     def ring_deg(ring: Any) -> tuple[tuple[float, float], ...]:
         xy = np.asarray(ring.coords, dtype=np.float64)[:-1, :2]
@@ -100,11 +120,14 @@ def transect_area_from_local(
             for a, b in zip(np.atleast_1d(lat), np.atleast_1d(lon), strict=True)
         )
 
+    rings = [(ring_deg(p.exterior), tuple(ring_deg(r) for r in p.interiors)) for p in parts]
     return TransectArea(
-        outline_deg=ring_deg(polygon.exterior),
-        holes_deg=tuple(ring_deg(r) for r in polygon.interiors),
+        outline_deg=rings[0][0],
+        holes_deg=rings[0][1],
         angle_deg=qgc_grid_angle_deg(lane_angle_deg),
         spacing_m=spacing_m,
         trigger_distance_m=trigger_distance_m,
         distance_to_surface_m=distance_to_surface_m,
+        more_polygons_deg=tuple(rings[1:]),
+        source=source,
     )

@@ -4,13 +4,13 @@ Writes what QGC and MAVSDK load (fileType "Plan", version 1, 7-element params wi
 doJumpId, AltitudeMode/Altitude, full double precision). The plan-wide altitude mode is the one
 every item flies (Mixed when they differ, as QGC itself saves it), and the cruise and hover
 speeds are the mission's own DO_CHANGE_SPEED (QGC copies them into the user's settings). With
-``WriteOptions.qgc_complex`` a survey's items go into a QGC ``survey`` ComplexItem
-(:mod:`~scoutgcs.mission.formats.qgc_transect`). For ArduPilot, mission item 0 (the home
-placeholder) is written as ``plannedHomePosition`` and comes back as item 0 on reading, as QGC and
-MAVSDK do. The reader accepts CRLF, unknown keys and the legacy SimpleItem forms, reads a survey's
-or corridor scan's expanded items, ignores version-1 geoFence/rallyPoints sections as QGC does
-(with a note), and refuses other ComplexItems, other versions and other file types with one line
-naming the item.
+``WriteOptions.qgc_complex`` a survey's items go into a QGC ``survey`` ComplexItem, one per
+polygon of the area (:mod:`~scoutgcs.mission.formats.qgc_transect`). For ArduPilot, mission
+item 0 (the home placeholder) is written as ``plannedHomePosition`` and comes back as item 0 on
+reading, as QGC and MAVSDK do. The reader accepts CRLF, unknown keys and the legacy SimpleItem
+forms, reads a survey's or corridor scan's expanded items, ignores version-1 geoFence/rallyPoints
+sections as QGC does (with a note), and refuses other ComplexItems, other versions and other file
+types with one line naming the item.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from scoutgcs.mission.fence import FenceCircle, FencePolygon, FenceShapes, fence
 from scoutgcs.mission.formats._util import degrees2e7, integer, json_float, number
 from scoutgcs.mission.formats.jsontext import json_object, parse_json_object
 from scoutgcs.mission.formats.options import DEFAULT_OPTIONS, WriteOptions
-from scoutgcs.mission.formats.qgc_transect import survey_span, transect_item
+from scoutgcs.mission.formats.qgc_transect import survey_pieces, survey_span, transect_item
 from scoutgcs.mission.items import (
     GLOBAL_FRAMES,
     Autopilot,
@@ -188,8 +188,40 @@ def _plan_items(
             out.pop(key, None)
         return out
 
-    complex_item = transect_item(items[start:end], options.area, wrapped, start + 1)
-    return [*written[:start], complex_item, *written[end:]]
+    polygons = options.area.polygons()
+    surveys = [
+        transect_item(items[lo:hi], polygons[k], wrapped, lo + 1)
+        for lo, hi, k in survey_pieces(items, start, end, options.area)
+    ]
+    return [*written[:start], *surveys, *written[end:]]
+
+
+def loader_note(mission: Mission, options: WriteOptions = DEFAULT_OPTIONS) -> str | None:
+    """What QGroundControl shows of a ``--qgc-survey`` plan that differs from the area: one
+    survey item per polygon (a QGC survey holds one), and no holes (QGC's survey has none)."""
+    area = options.area
+    if not options.qgc_complex or area is None:
+        return None
+    _, items = _home(mission)
+    start, end = survey_span(items)
+    pieces = survey_pieces(items, start, end, area)
+    polygons = area.polygons()
+    said = []
+    if len(polygons) > 1:
+        flown = ", ".join(str(k + 1) for _, _, k in pieces)
+        said.append(
+            f"{len(pieces)} QGC survey item{'s' if len(pieces) != 1 else ''}, one per polygon "
+            f"of {area.source} in flight order (polygon{'s' if len(pieces) != 1 else ''} "
+            f"{flown} of {len(polygons)})"
+        )
+    holes = sum(len(polygons[k].holes_deg) for _, _, k in pieces)
+    if holes:
+        what, it = ("the hole", "it") if holes == 1 else (f"the {holes} holes", "them")
+        said.append(
+            f"QGC's survey has no holes: it shows {what} in {area.source} as ground to survey; "
+            f"the saved lanes skip {it}, but lanes QGC lays when the survey is edited cross {it}"
+        )
+    return "; ".join(said) or None
 
 
 def dumps(

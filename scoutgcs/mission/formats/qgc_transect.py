@@ -4,7 +4,11 @@ planned ourselves.
 QGC keeps a survey as its polygon and camera numbers plus the items it flies
 (``TransectStyleComplexItem.Items``), and uploads those items as they are until the survey is
 edited. Editing it (moving a vertex, changing the angle or spacing) makes QGC regenerate its own
-lanes, which know nothing of the obstacles scoutgcs planned around. The keys and versions are the
+lanes, which know nothing of the obstacles scoutgcs planned around. A QGC survey holds one
+polygon and no holes (``QGCMapPolygon::loadFromJson`` reads one array of vertices), so a
+multi-polygon area is written as one survey per polygon, in flight order, when the flight does
+all of one polygon's lanes before the next (:func:`survey_pieces`), and refused otherwise; the
+.plan's note says that QGC shows a hole as ground to survey. The keys and versions are the
 ones QGC's loaders read: ``SurveyComplexItem::_loadV4V5`` (version 5), ``TransectStyleComplexItem::
 _load`` (version 2), ``CameraCalc::load`` (version 2, manual camera) and ``QGCMapPolygon::
 loadFromJson``; the test suite holds that table.
@@ -61,6 +65,89 @@ def survey_span(items: Sequence[MissionItem]) -> tuple[int, int]:
             "wrap in a QGC survey"
         )
     return start, end
+
+
+def _work_items(items: Sequence[MissionItem]) -> list[int]:
+    """Indices of the located items where the survey works: reached with distance triggering
+    on (a lane), or followed by a camera command before the next located item (a lane's entry,
+    a hover picture)."""
+    work: list[int] = []
+    triggering = False
+    last_located: int | None = None
+    for index, item in enumerate(items):
+        if item.located:
+            if triggering:
+                work.append(index)
+            last_located = index
+        elif item.command in SURVEY_CAMERA_COMMANDS:
+            if last_located is not None and (not work or work[-1] != last_located):
+                work.append(last_located)
+            if item.command == MavCmd.DO_SET_CAM_TRIGG_DIST:
+                triggering = item.param1 > 0
+    return work
+
+
+def _polygon_of(item: MissionItem, polygons: Sequence[Any]) -> int:
+    """The polygon (index) holding ``item``, or the nearest one (a lane ends inside its polygon,
+    at the edge margin; degrees are close enough to choose between polygons apart)."""
+    from shapely.geometry import Point
+
+    point = Point(item.lon_deg, item.lat_deg)
+    return min(range(len(polygons)), key=lambda k: float(polygons[k].distance(point)))
+
+
+def survey_pieces(
+    items: Sequence[MissionItem], start: int, end: int, area: TransectArea
+) -> list[tuple[int, int, int]]:
+    """The span [start, end) cut into one (lo, hi, polygon index) per polygon flown, in flight
+    order: a QGC survey holds one polygon, so a multi-polygon area is written as one survey per
+    polygon (the index is into :meth:`TransectArea.polygons`). A polygon's piece ends with its
+    last lane (and the camera commands after it); the way on to the next polygon goes with the
+    next survey, as the way from the take-off to the first lane goes with the first.
+
+    Raises when the flight goes back to a polygon it has left: its lanes are not one piece.
+    """
+    polygons = area.polygons()
+    if len(polygons) == 1:
+        return [(start, end, 0)]
+    from shapely.geometry import Polygon
+
+    shapes = [
+        Polygon(
+            [(lon, lat) for lat, lon in p.outline_deg],
+            [[(b, a) for a, b in h] for h in p.holes_deg],
+        )
+        for p in polygons
+    ]
+    span = items[start:end]
+    runs: list[tuple[int, int]] = []  # (polygon, index in span of its last work item)
+    for index in _work_items(span):
+        k = _polygon_of(span[index], shapes)
+        if runs and runs[-1][0] == k:
+            runs[-1] = (k, index)
+            continue
+        if any(polygon == k for polygon, _ in runs):
+            raise MissionFormatError(
+                f"--qgc-survey: {area.source} has {len(polygons)} polygons and the flight goes "
+                f"back to polygon {k + 1} after polygon {runs[-1][0] + 1}, so its lanes cannot "
+                "be one QGC survey item each (a QGC survey holds one polygon); write the plan "
+                "without --qgc-survey, or survey each polygon on its own"
+            )
+        runs.append((k, index))
+    if not runs:
+        raise MissionFormatError(
+            f"--qgc-survey: {area.source} has {len(polygons)} polygons and the mission takes no "
+            "pictures to tell their lanes apart; write the plan without --qgc-survey"
+        )
+    pieces: list[tuple[int, int, int]] = []
+    lo = start
+    for n, (k, last) in enumerate(runs):
+        hi = end
+        if n + 1 < len(runs):
+            hi = start + next((i for i in range(last + 1, len(span)) if span[i].located), len(span))
+        pieces.append((lo, hi, k))
+        lo = hi
+    return pieces
 
 
 def _camera_shots(items: Sequence[MissionItem], area: TransectArea) -> int:
