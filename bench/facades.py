@@ -1,7 +1,8 @@
 """Building inspections and corridor scans against QGroundControl's rules (python bench/facades.py).
 
 Each of ours is judged from the written ``.plan`` alone: pictures read back with json
-(tests/plan_photos.py), collisions counted by ``scoutgcs check`` on the file.
+(tests/plan_photos.py), collisions counted by ``scoutgcs check`` on the file. The scenes are the
+ones the inspect and corridor tests fly (tests/scenes.py).
 
 Inspect: a 30 x 20 x 25 m box, a 20 m block 12 m east of it, a 6 m shed 12 m north; standoff
 15 m. Facade covered = share of each side seen by enough pictures for the front overlap (in the
@@ -45,17 +46,26 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from scoutgcs.cli import main
 from scoutgcs.config import PlannerSettings, VehicleLimits
 from scoutgcs.maps import load_map
-from scoutgcs.maps.base import ObstacleMap
-from scoutgcs.maps.grid import save_npz
 from scoutgcs.planning.geometry import segments_free
 from scoutgcs.planning.problem import blocked_footprint
-from scoutgcs.trajectory import GridSpec
 from tests.plan_photos import box_facade_coverage, nadir_coverage, read_plan_photos
+from tests.scenes import (
+    BOX,
+    ORIGIN,
+    ORIGIN_TEXT,
+    ROOF_M,
+    SHORTCUT_ROADS,
+    STANDOFF_M,
+    box_among_neighbours,
+    corridor_argv,
+    inspect_box_argv,
+    road_graph,
+    roads_argv,
+    shortest_road,
+    write_osm,
+)
 
-ORIGIN = (47.3977, 8.5456, 488.0)
-ORIGIN_TEXT = ",".join(str(v) for v in ORIGIN)
-BOX = (85.0, 90.0, 115.0, 110.0)
-ROOF_M, STANDOFF_M, BOTTOM_M = 25.0, 15.0, 6.0
+BOTTOM_M = 6.0
 HFOV_DEG, VFOV_DEG, FRONT, SIDE = 70.0, 55.0, 0.7, 0.6
 CITY = "builtin:city-block?size=2000"
 RESULTS = Path(__file__).with_name("RESULTS.md")
@@ -78,16 +88,6 @@ def _check_errors(files: list[str], map_source: str) -> int:
         1 for f in files_ for x in f.get("findings", []) if x.get("severity") == "error"
     ) + sum(1 for x in report.get("fleet", []) if x.get("severity") == "error")  # type: ignore[union-attr]
     return count
-
-
-def _scene(directory: Path) -> tuple[Path, np.ndarray]:
-    h = np.zeros((200, 200))
-    h[85:115, 90:110] = ROOF_M
-    h[127:137, 85:115] = 20.0
-    h[90:110, 122:128] = 6.0
-    path = directory / "scene.npz"
-    save_npz(path, ObstacleMap(GridSpec((200, 200), 1.0, (0.0, 0.0)), h))
-    return path, h
 
 
 def _leg_hits(h: np.ndarray, a: np.ndarray, b: np.ndarray, z: float, v: VehicleLimits) -> bool:
@@ -137,24 +137,9 @@ def inspect_rows() -> list[str]:
     ]
     v = VehicleLimits()
     with tempfile.TemporaryDirectory() as tmp:
-        scene, h = _scene(Path(tmp))
+        scene, h = box_among_neighbours(Path(tmp))
         plan = Path(tmp) / "box.plan"
-        code, summary = _run(
-            "inspect",
-            "--map",
-            str(scene),
-            "--building",
-            "100,100",
-            "--start",
-            "20,20",
-            "--standoff",
-            str(STANDOFF_M),
-            "--origin",
-            ORIGIN_TEXT,
-            "--json",
-            "-o",
-            str(plan),
-        )
+        code, summary = _run(*inspect_box_argv(scene, plan))
         assert code == 0, summary
         photos = read_plan_photos(plan, ORIGIN)
         need = math.floor(1 / (1 - FRONT) + 1e-9)
@@ -245,22 +230,7 @@ def corridor_rows() -> list[str]:
     with tempfile.TemporaryDirectory() as tmp:
         for name, centre in cases.items():
             plan = Path(tmp) / "c.plan"
-            code, summary = _run(
-                "corridor",
-                "--map",
-                CITY,
-                "--path",
-                ";".join(f"{x:g},{y:g}" for x, y in centre),
-                "--width",
-                "40",
-                "--start",
-                "5,5",
-                "--origin",
-                ORIGIN_TEXT,
-                "--json",
-                "-o",
-                str(plan),
-            )
+            code, summary = _run(*corridor_argv(CITY, centre, 40.0, plan))
             assert code == 0, summary
             photos = read_plan_photos(plan, ORIGIN)
             cov = nadir_coverage(
@@ -299,12 +269,6 @@ def corridor_rows() -> list[str]:
 
 def roads_rows() -> list[str]:
     """The corridor's centre line on a road grid with a shortcut, against networkx."""
-    import xml.etree.ElementTree as ET
-
-    import networkx as nx
-    import pymap3d
-
-    from tests.integration.test_cli_corridor import _osm, _street_grid
 
     rows = [
         "| road network | route m (ours) | shortest m (networkx) | legs on roads |",
@@ -312,45 +276,11 @@ def roads_rows() -> list[str]:
     ]
     with tempfile.TemporaryDirectory() as tmp:
         osm = Path(tmp) / "roads.osm"
-        edges = [
-            *_street_grid({(2, 1, "n"), (1, 2, "e"), (3, 0, "n")}),
-            ((55.0, 55.0), (155.0, 155.0)),
-        ]
-        _osm(osm, edges)
-        code, summary = _run(
-            "corridor",
-            "--map",
-            "builtin:city-block",
-            "--roads",
-            str(osm),
-            "--from",
-            "6,4",
-            "--to",
-            "204,206",
-            "--width",
-            "20",
-            "--start",
-            "5,5",
-            "--origin",
-            ORIGIN_TEXT,
-            "--json",
-        )
+        write_osm(osm, SHORTCUT_ROADS)
+        code, summary = _run(*roads_argv(osm))
         assert code == 0, summary
-        root = ET.parse(osm).getroot()
-        pos = {}
-        for n in root.iter("node"):
-            e, nn, _ = pymap3d.geodetic2enu(
-                float(n.get("lat", "nan")), float(n.get("lon", "nan")), ORIGIN[2], *ORIGIN
-            )
-            pos[n.get("id")] = (e, nn)
-        g = nx.Graph()
-        for way in root.iter("way"):
-            if any(t.get("k") == "highway" for t in way.iter("tag")):
-                a, b = (pos[nd.get("ref")] for nd in way.iter("nd"))
-                g.add_edge(a, b, weight=math.dist(a, b))
-        src = min(g.nodes, key=lambda p: math.dist(p, (6, 4)))
-        dst = min(g.nodes, key=lambda p: math.dist(p, (204, 206)))
-        want = nx.shortest_path_length(g, src, dst, weight="weight")
+        g = road_graph(osm)
+        *_, want = shortest_road(g)
         centre = np.asarray(summary["centre_m"], dtype=float)
         got = float(np.linalg.norm(np.diff(centre, axis=0), axis=1).sum())
         on_roads = sum(

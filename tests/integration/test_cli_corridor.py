@@ -8,23 +8,26 @@ import io
 import itertools
 import json
 import math
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import networkx as nx
 import numpy as np
-import pymap3d
 import pytest
 
 from scoutgcs.cli import main
 from scoutgcs.maps import load_map
 from tests.plan_photos import nadir_coverage, read_plan_photos
+from tests.scenes import (
+    CITY,
+    ORIGIN,
+    ORIGIN_TEXT,
+    SHORTCUT_ROADS,
+    corridor_argv,
+    road_graph,
+    roads_argv,
+    shortest_road,
+    write_osm,
+)
 
-CITY = "builtin:city-block"
-ORIGIN = (47.3977, 8.5456, 488.0)
-ORIGIN_TEXT = ",".join(str(v) for v in ORIGIN)
-STREETS_M = (5.0, 55.0, 105.0, 155.0, 205.0)
-"""The centre lines of the built-in city's streets (both ways)."""
 HEIGHT_M, CLEARANCE_M = 35.0, 5.0
 HFOV_DEG, VFOV_DEG = 70.0, 55.0
 
@@ -56,22 +59,7 @@ def _coverage_from_plan(plan: Path, centre: list[tuple[float, float]], width_m: 
 def test_corridor_covers_the_flyable_strip_and_passes_the_check(tmp_path: Path) -> None:
     plan = tmp_path / "c.plan"
     centre = [(10.0, 105.0), (105.0, 105.0), (105.0, 210.0)]
-    code, _summary = _run(
-        "corridor",
-        "--map",
-        CITY,
-        "--path",
-        ";".join(f"{x:g},{y:g}" for x, y in centre),
-        "--width",
-        "40",
-        "--start",
-        "5,5",
-        "--origin",
-        ORIGIN_TEXT,
-        "--json",
-        "-o",
-        str(plan),
-    )
+    code, _summary = _run(*corridor_argv(CITY, centre, 40.0, plan))
     assert code == 0
     assert _coverage_from_plan(plan, centre, 40.0) >= 0.99
     code, report = _run("check", str(plan), "--map", CITY, "--origin", ORIGIN_TEXT, "--json")
@@ -81,80 +69,14 @@ def test_corridor_covers_the_flyable_strip_and_passes_the_check(tmp_path: Path) 
     assert triggers[0] > 0 and triggers[-1] == 0  # on along the lanes, off before the way home
 
 
-def _osm(path: Path, edges: list[tuple[tuple[float, float], tuple[float, float]]]) -> None:
-    """An OSM extract: one node per crossing, one highway way per edge, one non-road way."""
-    root = ET.Element("osm", version="0.6")
-    ids: dict[tuple[float, float], int] = {}
-    for a, b in edges:
-        for p in (a, b):
-            if p not in ids:
-                ids[p] = len(ids) + 1
-                lat, lon, _ = pymap3d.enu2geodetic(p[0], p[1], 0.0, *ORIGIN)
-                ET.SubElement(root, "node", id=str(ids[p]), lat=f"{lat:.9f}", lon=f"{lon:.9f}")
-    for n, (a, b) in enumerate(edges):
-        way = ET.SubElement(root, "way", id=str(1000 + n))
-        ET.SubElement(way, "nd", ref=str(ids[a]))
-        ET.SubElement(way, "nd", ref=str(ids[b]))
-        ET.SubElement(way, "tag", k="highway", v="residential")
-    river = ET.SubElement(root, "way", id="9999")  # not a road: left out
-    ET.SubElement(river, "nd", ref="1")
-    ET.SubElement(river, "nd", ref=str(len(ids)))
-    ET.SubElement(river, "tag", k="waterway", v="river")
-    ET.ElementTree(root).write(path)
-
-
-def _street_grid(
-    skip: set[tuple[int, int, str]],
-) -> list[tuple[tuple[float, float], tuple[float, float]]]:
-    edges = []
-    for i, x in enumerate(STREETS_M):
-        for j, y in enumerate(STREETS_M):
-            if i + 1 < len(STREETS_M) and (i, j, "e") not in skip:
-                edges.append(((x, y), (STREETS_M[i + 1], y)))
-            if j + 1 < len(STREETS_M) and (i, j, "n") not in skip:
-                edges.append(((x, y), (x, STREETS_M[j + 1])))
-    return edges
-
-
 def test_corridor_follows_the_shortest_road_route(tmp_path: Path) -> None:
-    skip = {(2, 1, "n"), (1, 2, "e"), (3, 0, "n")}
-    edges = [*_street_grid(skip), ((55.0, 55.0), (155.0, 155.0))]  # and a diagonal shortcut
     osm = tmp_path / "roads.osm"
-    _osm(osm, edges)
-    code, summary = _run(
-        "corridor",
-        "--map",
-        CITY,
-        "--roads",
-        str(osm),
-        "--from",
-        "6,4",
-        "--to",
-        "204,206",
-        "--width",
-        "20",
-        "--start",
-        "5,5",
-        "--origin",
-        ORIGIN_TEXT,
-        "--json",
-    )
+    write_osm(osm, SHORTCUT_ROADS)
+    code, summary = _run(*roads_argv(osm))
     assert code == 0
     # The same graph, built here from the file's own coordinates.
-    tree = ET.parse(osm).getroot()
-    pos = {}
-    for n in tree.iter("node"):
-        lat, lon = float(n.get("lat", "nan")), float(n.get("lon", "nan"))
-        e, nn, _ = pymap3d.geodetic2enu(lat, lon, ORIGIN[2], *ORIGIN)
-        pos[n.get("id")] = (e, nn)
-    g = nx.Graph()
-    for way in tree.iter("way"):
-        if any(t.get("k") == "highway" for t in way.iter("tag")):
-            a, b = (pos[nd.get("ref")] for nd in way.iter("nd"))
-            g.add_edge(a, b, weight=math.dist(a, b))
-    src = min(g.nodes, key=lambda p: math.dist(p, (6, 4)))
-    dst = min(g.nodes, key=lambda p: math.dist(p, (204, 206)))
-    want = nx.shortest_path_length(g, src, dst, weight="weight")
+    g = road_graph(osm)
+    src, dst, want = shortest_road(g)
     centre = np.asarray(summary["centre_m"], dtype=float)
     got = float(np.linalg.norm(np.diff(centre, axis=0), axis=1).sum())
     assert got == pytest.approx(want, abs=0.01)
@@ -173,7 +95,7 @@ def test_corridor_refuses_roads_that_do_not_join_the_points(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     osm = tmp_path / "apart.osm"
-    _osm(osm, [((5.0, 5.0), (55.0, 5.0)), ((155.0, 205.0), (205.0, 205.0))])
+    write_osm(osm, [((5.0, 5.0), (55.0, 5.0)), ((155.0, 205.0), (205.0, 205.0))])
     got = main(
         [
             "corridor",

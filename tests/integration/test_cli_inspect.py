@@ -13,29 +13,20 @@ import numpy as np
 import pytest
 
 from scoutgcs.cli import main
-from scoutgcs.maps.base import ObstacleMap
-from scoutgcs.maps.grid import save_npz
-from scoutgcs.trajectory import GridSpec
 from tests.plan_photos import box_facade_coverage, read_plan_photos
-
-ORIGIN = (47.3977, 8.5456, 488.0)
-ORIGIN_TEXT = ",".join(str(v) for v in ORIGIN)
-BOX = (85.0, 90.0, 115.0, 110.0)
-"""The building: 30 x 20 m, 25 m high."""
-ROOF_M = 25.0
-STANDOFF_M = 15.0
+from tests.scenes import (
+    BOX,
+    ORIGIN,
+    ORIGIN_TEXT,
+    ROOF_M,
+    STANDOFF_M,
+    box_among_neighbours,
+    inspect_box_argv,
+)
 
 
 def _scene(tmp_path: Path) -> Path:
-    """The box among neighbours: 12 m east a 20 m block (taller than the lower orbits can pass
-    over), 12 m north a 6 m shed (low enough to fly over from the second orbit up)."""
-    h = np.zeros((200, 200))
-    h[85:115, 90:110] = ROOF_M
-    h[127:137, 85:115] = 20.0
-    h[90:110, 122:128] = 6.0
-    path = tmp_path / "scene.npz"
-    save_npz(path, ObstacleMap(GridSpec((200, 200), 1.0, (0.0, 0.0)), h))
-    return path
+    return box_among_neighbours(tmp_path)[0]
 
 
 def _run(*argv: str) -> tuple[int, dict[str, object]]:
@@ -51,24 +42,7 @@ def inspected(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, dic
     tmp = tmp_path_factory.mktemp("inspect")
     scene = _scene(tmp)
     plan = tmp / "box.plan"
-    code, summary = _run(
-        "inspect",
-        "--map",
-        str(scene),
-        "--building",
-        "100,100",
-        "--start",
-        "20,20",
-        "--standoff",
-        str(STANDOFF_M),
-        "--origin",
-        ORIGIN_TEXT,
-        "--json",
-        "-o",
-        str(plan),
-        "-o",
-        str(tmp / "box.json"),
-    )
+    code, summary = _run(*inspect_box_argv(scene, plan, tmp / "box.json"))
     assert code == 0
     return scene, plan, summary
 
