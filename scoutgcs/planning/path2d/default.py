@@ -220,6 +220,40 @@ def _corridor(
     return np.ascontiguousarray(fine.reshape(bx * k, by * k)[:nx, :ny])
 
 
+def _corridor_search(
+    component: BoolArray,
+    grid: GridSpec,
+    start_cell: IntArray,
+    target_cell: IntArray,
+    cost_per_m: FloatArray | None,
+    k: int,
+    stats: dict[str, float],
+) -> IntArray | None:
+    """The cell path inside the nested corridors; None when even the coarsest one cuts the way.
+
+    Blocks that hold a free cell need not join their free cells, so a fine corridor can cut the
+    way (two in ten pairs of a 2048^2 street grid of 10-cell blocks on 5-cell streets). The
+    previous, wider corridor is searched then, and coarser ones after it: each costs a small
+    fraction of the whole component's search (seconds on 4M cells), which the caller is left
+    with only when every corridor fails. ``stats["corridor_retries"]`` counts the wider tries.
+    """
+    corridors: list[BoolArray] = []
+    corridor: BoolArray | None = component
+    for kk in _block_factors(k):
+        if corridor is None:
+            break
+        corridor = _corridor(corridor, grid, start_cell, target_cell, cost_per_m, kk)
+        if corridor is not None:
+            corridors.append(corridor)
+    for tries, mask in enumerate(reversed(corridors)):
+        if tries:
+            stats["corridor_retries"] = stats.get("corridor_retries", 0.0) + 1.0
+        cells = _search(mask, grid, start_cell, target_cell, cost_per_m)
+        if cells is not None:
+            return cells
+    return None
+
+
 def _shorten(points_m: FloatArray, fixed: BoolArray, legs: _Legs) -> tuple[FloatArray, BoolArray]:
     """Greedy string pulling: from each kept vertex jump to the farthest one still in sight.
 
@@ -454,12 +488,7 @@ class DefaultPlanner:
             component = np.asarray(labels == label, dtype=np.bool_)
             cells = None
             if k > 1:
-                corridor: BoolArray | None = component
-                for kk in _block_factors(k):
-                    if corridor is not None:
-                        corridor = _corridor(corridor, grid, a_cell, b_cell, cost_per_m, kk)
-                if corridor is not None:
-                    cells = _search(corridor, grid, a_cell, b_cell, cost_per_m)
+                cells = _corridor_search(component, grid, a_cell, b_cell, cost_per_m, k, stats)
             if cells is None:
                 stats["fallbacks"] += 1.0
                 cells = _search(component, grid, a_cell, b_cell, cost_per_m)
