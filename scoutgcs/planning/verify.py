@@ -165,9 +165,10 @@ def _min_clearance_m(m: ObstacleMap, samples: FloatArray, vertical_clearance_m: 
     bounded below T are checked against every square that can lie within T of their cell; a
     minimum found below T is the answer (no other sample or square can come closer), otherwise T
     doubles. Radii too wide for that hand over to the windowed search on the samples below them.
+    D is counted only out to ``_CLEARANCE_STEPS_CAP_CELLS`` (a smaller bound is still a bound),
+    around the samples' cells alone: a whole-map distance transform cost a third of a second on
+    16M cells for a path that touches a few thousand of them.
     """
-    from scipy import ndimage
-
     tops = _clearance_tops(m)
     if tops is None or len(samples) == 0:
         return math.inf
@@ -177,15 +178,15 @@ def _min_clearance_m(m: ObstacleMap, samples: FloatArray, vertical_clearance_m: 
         return math.inf
     grid = m.grid
     res = grid.resolution_m
-    steps = ndimage.distance_transform_cdt(~counted, metric="chessboard")
     cells = np.floor((samples[:, :2] - np.asarray(grid.origin_m)) / res).astype(np.int64)
     on_map = np.all((cells >= 0) & (cells < np.array(grid.shape)), axis=1)
     ix = np.where(on_map, cells[:, 0], 0)
     iy = np.where(on_map, cells[:, 1], 0)
+    steps = chessboard_steps(counted, np.column_stack([ix, iy]), _CLEARANCE_STEPS_CAP_CELLS)
     off_centre_m = np.hypot(*(samples[:, :2] - grid.cell2metres(np.column_stack([ix, iy]))).T)
     # The slack absorbs rounding in the centres (far below a micrometre).
     slack_m = res * math.sqrt(0.5) + 1e-9 * max(1.0, res)
-    bound = np.where(on_map, steps[ix, iy] * res - off_centre_m - slack_m, -math.inf)
+    bound = np.where(on_map, steps * res - off_centre_m - slack_m, -math.inf)
     near_m = bound[on_map]
     radius_m = max(float(near_m.min()) if len(near_m) else 0.0, 0.0) + 2.0 * slack_m
     while True:
@@ -205,6 +206,51 @@ def _min_clearance_m(m: ObstacleMap, samples: FloatArray, vertical_clearance_m: 
         more = ~within & (bound < best)
         best = min(best, _min_clearance_windowed(tops, grid, samples[more], thresholds[more]))
     return best
+
+
+_CLEARANCE_STEPS_CAP_CELLS = 16
+"""Farthest chessboard distance :func:`chessboard_steps` counts for the clearance bound: twice
+the radius (about 8 cells) past which the bound's search hands over to the windowed one."""
+
+
+def chessboard_steps(marked: NDArray[np.bool_], cells: np.ndarray, cap: int) -> np.ndarray:
+    """Per cell (N, 2, on the map), the chessboard distance to the nearest ``marked`` cell, or
+    ``cap`` when none is nearer (what ``distance_transform_cdt`` gives, clipped at ``cap``).
+
+    Square rings around each distinct cell, in one gather per ring, stop at the first marked one;
+    work is the path's cells times the rings they need, not the map's area.
+    """
+    nx, ny = marked.shape
+    flat = np.asarray(marked, dtype=np.bool_).ravel()
+    code = cells[:, 0] * ny + cells[:, 1]
+    unique, back = np.unique(code, return_inverse=True)
+    cx, cy = unique // ny, unique % ny
+    out = np.full(len(unique), cap, dtype=np.int64)
+    todo = np.arange(len(unique))
+    for r in range(cap):
+        if not len(todo):
+            break
+        if r == 0:
+            ring = np.zeros((1, 2), dtype=np.int64)
+        else:
+            span = np.arange(-r, r + 1)
+            ring = np.concatenate(
+                [
+                    np.column_stack([span, np.full(len(span), -r)]),
+                    np.column_stack([span, np.full(len(span), r)]),
+                    np.column_stack([np.full(len(span) - 2, -r), span[1:-1]]),
+                    np.column_stack([np.full(len(span) - 2, r), span[1:-1]]),
+                ]
+            )
+        rx = cx[todo, None] + ring[None, :, 0]
+        ry = cy[todo, None] + ring[None, :, 1]
+        on_map = (rx >= 0) & (rx < nx) & (ry >= 0) & (ry < ny)
+        hit = np.zeros(rx.shape, dtype=np.bool_)
+        hit[on_map] = flat[rx[on_map] * ny + ry[on_map]]
+        found = hit.any(axis=1)
+        out[todo[found]] = r
+        todo = todo[~found]
+    return np.asarray(out[back.ravel()])
 
 
 _CLEARANCE_MAX_OFFSETS = 225
@@ -512,22 +558,25 @@ def _columns_in_reach(
 ) -> NDArray[np.bool_]:
     """Per sample (by its cell), whether any column in reach has a top other than bare ground.
 
-    A cell off the map (a sample on the far edge) always counts.
+    A cell off the map (a sample on the far edge) always counts. Each distinct cell of the
+    samples looks at its offsets (a dilation of the whole map cost a third of a second on 16M
+    cells for a path over a few thousand).
     """
-    from scipy import ndimage
-
     nx, ny = tops.shape
     on_map = (base[:, 0] >= 0) & (base[:, 0] < nx) & (base[:, 1] >= 0) & (base[:, 1] < ny)
     if not offsets:  # a zero radius: no column is within reach of any sample
         return np.asarray(~on_map, dtype=np.bool_)
-    reach = max(max(abs(dx), abs(dy)) for dx, dy in offsets)
-    shape = np.zeros((2 * reach + 1, 2 * reach + 1), dtype=bool)
+    flat = tops.ravel()
+    k = np.flatnonzero(on_map)
+    unique, back = np.unique(base[k, 0] * ny + base[k, 1], return_inverse=True)
+    cx, cy = unique // ny, unique % ny
+    near = np.zeros(len(unique), dtype=np.bool_)
     for dx, dy in offsets:
-        shape[reach + dx, reach + dy] = True
-    # The offsets are symmetric, so dilating by them marks every cell that has a column in reach.
-    marked = ndimage.binary_dilation(tops != 0, structure=shape)
+        ix, iy = cx + dx, cy + dy
+        j = np.flatnonzero(~near & (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny))
+        near[j] = flat[ix[j] * ny + iy[j]] != 0
     out = np.ones(len(base), dtype=bool)
-    out[on_map] = marked[base[on_map, 0], base[on_map, 1]]
+    out[k] = near[back.ravel()]
     return out
 
 

@@ -12,6 +12,7 @@ from scoutgcs.maps.base import ObstacleMap
 from scoutgcs.planning.altitude import plan_altitude
 from scoutgcs.planning.verify import sample_legs, verify_path
 from scoutgcs.trajectory import GridSpec, Path2D, Path3D
+from tests.strategies import blocked_masks
 
 VEHICLE = VehicleLimits(radius_m=1.0, vertical_clearance_m=5.0, max_alt_m=120.0)
 
@@ -304,3 +305,56 @@ def test_the_visited_offsets_are_the_ones_a_point_in_the_cell_can_reach() -> Non
     assert len(near_offsets(1.0, 1.0, 100)) == 9  # a 1 m radius on 1 m cells: the 3 x 3 block
     assert len(near_offsets(1.01, 1.0, 100)) == 21  # just over: the 5 x 5 block minus corners
     assert near_offsets(1e6, 1.0, 3) == [(dx, dy) for dx in range(-3, 4) for dy in range(-3, 4)]
+
+
+@settings(max_examples=60, deadline=None)
+@given(blocked_masks(max_side=20), st.integers(1, 6), st.integers(0, 2**32 - 1))
+def test_chessboard_steps_equal_the_clipped_distance_transform(
+    marked: np.ndarray, cap: int, seed: int
+) -> None:
+    """The ring search around the path's cells gives what scipy's transform of the whole map
+    does, clipped at the cap (where nothing is marked, the cap)."""
+    from scipy import ndimage
+
+    from scoutgcs.planning.verify import chessboard_steps
+
+    rng = np.random.default_rng(seed)
+    cells = np.column_stack(
+        [rng.integers(0, marked.shape[0], 30), rng.integers(0, marked.shape[1], 30)]
+    )
+    got = chessboard_steps(marked, cells, cap)
+    if marked.any():
+        whole = ndimage.distance_transform_cdt(~marked, metric="chessboard")
+        want = np.minimum(whole[cells[:, 0], cells[:, 1]], cap)
+    else:
+        want = np.full(len(cells), cap)
+    assert np.array_equal(got, want)
+
+
+@settings(max_examples=60, deadline=None)
+@given(blocked_masks(max_side=20), st.floats(0.0, 4.0), st.integers(0, 2**32 - 1))
+def test_columns_in_reach_match_a_dilation_of_the_whole_map(
+    columns: np.ndarray, radius_m: float, seed: int
+) -> None:
+    from scipy import ndimage
+
+    from scoutgcs.planning.verify import _columns_in_reach, near_offsets
+
+    rng = np.random.default_rng(seed)
+    nx, ny = columns.shape
+    # Some cells off the map, as samples beyond the far edge have.
+    base = np.column_stack([rng.integers(-2, nx + 2, 40), rng.integers(-2, ny + 2, 40)])
+    offsets = near_offsets(radius_m, 1.0, max(nx, ny))
+    got = _columns_in_reach(np.where(columns, 7.0, 0.0), offsets, base)
+    on_map = (base[:, 0] >= 0) & (base[:, 0] < nx) & (base[:, 1] >= 0) & (base[:, 1] < ny)
+    want = np.ones(len(base), dtype=bool)
+    if offsets:
+        reach = max(max(abs(dx), abs(dy)) for dx, dy in offsets)
+        shape = np.zeros((2 * reach + 1, 2 * reach + 1), dtype=bool)
+        for dx, dy in offsets:
+            shape[reach + dx, reach + dy] = True
+        marked = ndimage.binary_dilation(columns, structure=shape)
+        want[on_map] = marked[base[on_map, 0], base[on_map, 1]]
+    else:
+        want = ~on_map
+    assert np.array_equal(got, want)
