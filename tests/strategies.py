@@ -9,6 +9,22 @@ from hypothesis.extra import numpy as hnp
 # --- maps and grids (scoutgcs.planning.geometry, scoutgcs.maps) ---
 
 
+def street_blocks(side: int, seed: int) -> np.ndarray:
+    """A square city of 8-10 cell blocks on 5-cell streets, one block in ten left out: long sight
+    lines down the streets (the hard case of the exact planner's large-map search)."""
+    rng = np.random.default_rng(seed)
+    block, street = 10, 5
+    blocked = np.zeros((side, side), dtype=bool)
+    for x0 in range(street, side - block, block + street):
+        for y0 in range(street, side - block, block + street):
+            if rng.random() < 0.1:
+                continue
+            w = block - int(rng.integers(0, 3))
+            h = block - int(rng.integers(0, 3))
+            blocked[x0 : x0 + w, y0 : y0 + h] = True
+    return blocked
+
+
 @st.composite
 def blocked_masks(draw: st.DrawFn, max_side: int = 12) -> np.ndarray:
     """A small [ix, iy] boolean mask, from empty to mostly blocked."""

@@ -265,3 +265,26 @@ def test_tiled_corner_lookup_finds_what_the_whole_map_has(
         want = every[np.linalg.norm(every - point, axis=1) <= radius_m]
         got = lookup.near(point, radius_m)
         assert sorted(map(tuple, got.tolist())) == sorted(map(tuple, want.tolist()))
+
+
+def test_a_corridor_that_cuts_the_way_is_widened_before_the_whole_map_is_searched() -> None:
+    # On this street grid the 5-cell corridor of the pair holds blocks whose free cells do not
+    # join; the 12-cell corridor around it holds the way, so the whole map is never searched.
+    from scoutgcs.planning.path2d.visgraph import shortest_path
+    from tests.strategies import street_blocks
+
+    blocked = street_blocks(600, 3)
+    grid = GridSpec(blocked.shape, 1.0)
+    s, t = (230.5, 378.5), (151.5, 117.5)
+    problem = PlanningProblem(grid, blocked, clearance_field_m(blocked, 1.0), s, t)
+    result = DefaultPlanner(coarse_target_cells=2975).plan(problem)
+    assert result.status is PlanStatus.REACHED and result.path is not None
+    assert result.stats["corridor_retries"] == 1.0 and result.stats["fallbacks"] == 0.0
+    assert result.stats["exact"] == 1.0
+    pts = result.path.points_m
+    assert segments_free(blocked, grid, pts[:-1], pts[1:]).all()
+    oracle = shortest_path(
+        blocked, grid, s, t, result.path.length_m + 1e-6, max_work=math.inf, astar_max_candidates=0
+    )
+    assert oracle is not None
+    assert math.isclose(result.path.length_m, oracle.length_m, rel_tol=1e-9)

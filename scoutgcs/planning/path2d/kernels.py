@@ -26,9 +26,9 @@ BoolArray = np.ndarray
 
 
 @njit(cache=True, inline="always")
-def _point_free(mask: np.ndarray, px: float, py: float, eps: float) -> bool:
-    """True when no square holding the point (cell units) is blocked (squares off the map are
-    clipped onto their partner inside, as the vectorised check does)."""
+def _point_blocked(mask: np.ndarray, px: float, py: float, eps: float) -> int:
+    """A blocked square holding the point (cell units), as ``x * ny + y``, or -1 when none is
+    (squares off the map are clipped onto their partner inside, as the vectorised check does)."""
     nx, ny = mask.shape
     rx = np.rint(px)
     ry = np.rint(py)
@@ -44,23 +44,34 @@ def _point_free(mask: np.ndarray, px: float, py: float, eps: float) -> bool:
     hx = min(max(hx, 0), nx - 1)
     ly = min(max(ly, 0), ny - 1)
     hy = min(max(hy, 0), ny - 1)
-    return not (mask[lx, ly] or mask[lx, hy] or mask[hx, ly] or mask[hx, hy])
+    if mask[lx, ly]:
+        return lx * ny + ly
+    if mask[lx, hy]:
+        return lx * ny + hy
+    if mask[hx, ly]:
+        return hx * ny + ly
+    if mask[hx, hy]:
+        return hx * ny + hy
+    return -1
 
 
 @njit(cache=True)
-def segment_free_cells(
-    mask: np.ndarray, ax: float, ay: float, bx: float, by: float, eps: float
-) -> bool:
-    """One segment in cell units: inside the map and touching no blocked square."""
+def first_blocked(mask: np.ndarray, ax: float, ay: float, bx: float, by: float, eps: float) -> int:
+    """The first blocked square (``x * ny + y``) along one segment in cell units; -1 when the
+    segment is inside the map and touches none, -2 when it leaves the map."""
     nx, ny = mask.shape
     lim_x = nx + eps
     lim_y = ny + eps
     if not (ax >= -eps and ax <= lim_x and bx >= -eps and bx <= lim_x) or not (
         ay >= -eps and ay <= lim_y and by >= -eps and by <= lim_y
     ):
-        return False
-    if not _point_free(mask, ax, ay, eps) or not _point_free(mask, bx, by, eps):
-        return False
+        return -2
+    hit = _point_blocked(mask, ax, ay, eps)
+    if hit >= 0:
+        return hit
+    hit = _point_blocked(mask, bx, by, eps)
+    if hit >= 0:
+        return hit
     dx = bx - ax
     dy = by - ay
     # Crossings of the x lines and the y lines, each in order of t, merged.
@@ -103,9 +114,18 @@ def segment_free_cells(
             px = ax + ty * dx
             py = ky
             j += 1
-        if not _point_free(mask, px, py, eps):
-            return False
-    return True
+        hit = _point_blocked(mask, px, py, eps)
+        if hit >= 0:
+            return hit
+    return -1
+
+
+@njit(cache=True)
+def segment_free_cells(
+    mask: np.ndarray, ax: float, ay: float, bx: float, by: float, eps: float
+) -> bool:
+    """One segment in cell units: inside the map and touching no blocked square."""
+    return first_blocked(mask, ax, ay, bx, by, eps) == -1
 
 
 @njit(cache=True)
@@ -305,6 +325,142 @@ _SHADOW_MARGIN_RAD = 1e-9
 the rounding of atan2, far below any real gap between squares)."""
 
 
+_BOXES = 16
+"""Blocked rectangles the A* keeps (the most recently found) to settle sight lines without
+walking them."""
+
+_BOX_REACH_CELLS = 32
+"""How far a found blocked square grows into a blocked rectangle, each way along each axis."""
+
+_BOX_SHRINK_CELLS = 1e-6
+"""A segment counts as hitting a kept rectangle only through this much of its inside, far above
+rounding: such a segment touches a blocked square, which the walked rule reports too."""
+
+
+@njit(cache=True)
+def _grow_box(mask: np.ndarray, code: int, boxes: np.ndarray, slot: int) -> None:
+    """Store in ``boxes[slot]`` a blocked rectangle (cell units, shrunk) around square ``code``:
+    its row's blocked run, then the neighbouring rows while the whole run is blocked."""
+    nx, ny = mask.shape
+    cx = code // ny
+    cy = code % ny
+    x0 = cx
+    while x0 > 0 and cx - x0 < _BOX_REACH_CELLS and mask[x0 - 1, cy]:
+        x0 -= 1
+    x1 = cx
+    while x1 < nx - 1 and x1 - cx < _BOX_REACH_CELLS and mask[x1 + 1, cy]:
+        x1 += 1
+    y0 = cy
+    while y0 > 0 and cy - y0 < _BOX_REACH_CELLS and _run_blocked(mask, x0, x1, y0 - 1):
+        y0 -= 1
+    y1 = cy
+    while y1 < ny - 1 and y1 - cy < _BOX_REACH_CELLS and _run_blocked(mask, x0, x1, y1 + 1):
+        y1 += 1
+    boxes[slot, 0] = x0 + _BOX_SHRINK_CELLS
+    boxes[slot, 1] = y0 + _BOX_SHRINK_CELLS
+    boxes[slot, 2] = x1 + 1.0 - _BOX_SHRINK_CELLS
+    boxes[slot, 3] = y1 + 1.0 - _BOX_SHRINK_CELLS
+
+
+@njit(cache=True, inline="always")
+def _run_blocked(mask: np.ndarray, x0: int, x1: int, y: int) -> bool:
+    for x in range(x0, x1 + 1):  # noqa: SIM110 (a loop numba compiles)
+        if not mask[x, y]:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def _hits_box(ax: float, ay: float, bx: float, by: float, box: np.ndarray) -> bool:
+    """Whether the segment meets the rectangle (x0, y0, x1, y1): the slab test."""
+    t0 = 0.0
+    t1 = 1.0
+    dx = bx - ax
+    if dx == 0.0:
+        if ax < box[0] or ax > box[2]:
+            return False
+    else:
+        ta = (box[0] - ax) / dx
+        tb = (box[2] - ax) / dx
+        t0 = max(t0, min(ta, tb))
+        t1 = min(t1, max(ta, tb))
+        if t0 > t1:
+            return False
+    dy = by - ay
+    if dy == 0.0:
+        return box[1] <= ay <= box[3]
+    ta = (box[1] - ay) / dy
+    tb = (box[3] - ay) / dy
+    t0 = max(t0, min(ta, tb))
+    t1 = min(t1, max(ta, tb))
+    return t0 <= t1
+
+
+_GROUP_BLOCKS = 8
+"""Blocks per side of the groups the scan past the rings settles first (the ellipse's box holds
+thousands of blocks on a 2048^2 street grid, most of them out of the ellipse around a corner)."""
+
+
+@njit(cache=True)
+def _read_blocks(
+    out: np.ndarray,
+    count: int,
+    bx0: int,
+    bx1: int,
+    by0: int,
+    by1: int,
+    n_by: int,
+    bucket_start: np.ndarray,
+    bucket_items: np.ndarray,
+    bucket_cells: int,
+    shadow: np.ndarray,
+    taut: np.ndarray,
+    xy: np.ndarray,
+    u: int,
+    g_u: float,
+    limit: float,
+    cut: float,
+    origin_x: float,
+    origin_y: float,
+    res: float,
+) -> tuple[int, float]:
+    """Append to ``out`` (from ``count``) the candidates of the blocks [bx0, bx1] x [by0, by1]
+    that may hold a neighbour of u now; returns the new count and the least f of the blocks that
+    wait (inf when none does)."""
+    wait = np.inf
+    for bx in range(bx0, bx1 + 1):
+        for by in range(by0, by1 + 1):
+            b = bx * n_by + by
+            if bucket_start[b + 1] == bucket_start[b]:
+                continue
+            # No candidate of the block has f via u below this bound: the block waits (or is
+            # dropped past the limit) as its candidates would.
+            f_low = g_u + _box_gap(
+                xy[u, 0], xy[u, 1], bx, by, bucket_cells, origin_x, origin_y, res
+            )
+            f_low += _box_gap(xy[1, 0], xy[1, 1], bx, by, bucket_cells, origin_x, origin_y, res)
+            if f_low > limit:
+                continue
+            if f_low > cut:
+                wait = min(wait, f_low)
+                continue
+            if _block_hidden(
+                shadow,
+                taut,
+                xy[u, 0],
+                xy[u, 1],
+                # One cell of margin: bend points sit off their vertices.
+                origin_x + res * (bx * bucket_cells - 1),
+                origin_y + res * (by * bucket_cells - 1),
+                res * (bucket_cells + 2),
+            ):
+                continue
+            for it in range(bucket_start[b], bucket_start[b + 1]):
+                out[count] = bucket_items[it]
+                count += 1
+    return count, wait
+
+
 @njit(cache=True)
 def taut_astar(
     mask: np.ndarray,
@@ -374,6 +530,9 @@ def taut_astar(
     reach_down = np.empty(n_sec)
     ring_nodes = np.empty(max(8 * radius + 9, n), dtype=np.int64)
     n_by = (nvy + bucket_cells - 1) // bucket_cells
+    boxes = np.empty((_BOXES, 4))
+    n_boxes = 0
+    box_slot = 0
     keys = np.empty(1024)
     ids = np.empty(1024, dtype=np.int64)
     size = 0
@@ -473,38 +632,59 @@ def taut_astar(
                 # Beyond the rings: the candidates of the blocks of vertices that reach into a
                 # sector still open and taut.
                 count = 0
-                for bx in range(block_lo[0], block_hi[0] + 1):
-                    for by in range(block_lo[1], block_hi[1] + 1):
-                        b = bx * n_by + by
-                        if bucket_start[b + 1] == bucket_start[b]:
-                            continue
-                        # No candidate of the block has f via u below this bound: the block
-                        # waits (or is dropped past the limit) as its candidates would.
-                        f_low = g[u] + _box_gap(
-                            xy[u, 0], xy[u, 1], bx, by, bucket_cells, origin_x, origin_y, res
+                # Blocks of blocks first: a group beyond the limit, waiting, or hidden as a whole
+                # settles every block in it (each block's square lies inside the group's).
+                group = bucket_cells * _GROUP_BLOCKS
+                for gx in range(block_lo[0] // _GROUP_BLOCKS, block_hi[0] // _GROUP_BLOCKS + 1):
+                    for gy in range(block_lo[1] // _GROUP_BLOCKS, block_hi[1] // _GROUP_BLOCKS + 1):
+                        g_low = g[u] + _box_gap(
+                            xy[u, 0], xy[u, 1], gx, gy, group, origin_x, origin_y, res
                         )
-                        f_low += _box_gap(
-                            xy[1, 0], xy[1, 1], bx, by, bucket_cells, origin_x, origin_y, res
+                        g_low += _box_gap(
+                            xy[1, 0], xy[1, 1], gx, gy, group, origin_x, origin_y, res
                         )
-                        if f_low > limit:
+                        if g_low > limit:
                             continue
-                        if f_low > cut:
-                            nxt = min(nxt, f_low)
+                        if g_low > cut:
+                            nxt = min(nxt, g_low)
                             continue
                         if _block_hidden(
                             shadow,
                             taut_sectors[kind[u]],
                             xy[u, 0],
                             xy[u, 1],
-                            # One cell of margin: bend points sit off their vertices.
-                            origin_x + res * (bx * bucket_cells - 1),
-                            origin_y + res * (by * bucket_cells - 1),
-                            res * (bucket_cells + 2),
+                            origin_x + res * (gx * group - 1),
+                            origin_y + res * (gy * group - 1),
+                            res * (group + 2),
                         ):
                             continue
-                        for it in range(bucket_start[b], bucket_start[b + 1]):
-                            ring_nodes[count] = bucket_items[it]
-                            count += 1
+                        bx0 = max(block_lo[0], gx * _GROUP_BLOCKS)
+                        bx1 = min(block_hi[0], gx * _GROUP_BLOCKS + _GROUP_BLOCKS - 1)
+                        by0 = max(block_lo[1], gy * _GROUP_BLOCKS)
+                        by1 = min(block_hi[1], gy * _GROUP_BLOCKS + _GROUP_BLOCKS - 1)
+                        count, wait = _read_blocks(
+                            ring_nodes,
+                            count,
+                            bx0,
+                            bx1,
+                            by0,
+                            by1,
+                            n_by,
+                            bucket_start,
+                            bucket_items,
+                            bucket_cells,
+                            shadow,
+                            taut_sectors[kind[u]],
+                            xy,
+                            u,
+                            g[u],
+                            limit,
+                            cut,
+                            origin_x,
+                            origin_y,
+                            res,
+                        )
+                        nxt = min(nxt, wait)
                 scanning = True
             else:
                 break
@@ -537,7 +717,20 @@ def taut_astar(
                 if f_via > cut:
                     nxt = min(nxt, f_via)
                     continue
-                if segment_free_cells(mask, uxy[u, 0], uxy[u, 1], uxy[w, 0], uxy[w, 1], eps):
+                # A kept blocked rectangle settles the sight line without a walk.
+                boxed = False
+                for bi in range(n_boxes):
+                    if _hits_box(uxy[u, 0], uxy[u, 1], uxy[w, 0], uxy[w, 1], boxes[bi]):
+                        boxed = True
+                        break
+                if boxed:
+                    continue
+                hit = first_blocked(mask, uxy[u, 0], uxy[u, 1], uxy[w, 0], uxy[w, 1], eps)
+                if hit >= 0:
+                    _grow_box(mask, hit, boxes, box_slot)
+                    box_slot = (box_slot + 1) % _BOXES
+                    n_boxes = min(n_boxes + 1, _BOXES)
+                elif hit == -1:
                     g[w] = new_g
                     parent[w] = u
                     keys, ids = _grow(keys, ids, size)
