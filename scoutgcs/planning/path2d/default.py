@@ -59,10 +59,8 @@ from scipy import ndimage
 from scoutgcs.config import (
     DEFAULT_CLEARANCE_DECAY_M,
     DEFAULT_COARSE_TARGET_CELLS,
-    DEFAULT_CORRIDOR_HALF_WIDTH_BLOCKS,
     DEFAULT_FINE_BLOCK_CELLS,
     DEFAULT_IMPROVE_TOL_M,
-    DEFAULT_NEIGHBOURHOOD,
     DEFAULT_REFINE_RATIO,
     DEFAULT_RELOCATE_MAX_ROUNDS,
     DEFAULT_RELOCATE_RADIUS_CELLS,
@@ -73,8 +71,8 @@ from scoutgcs.config import (
 from scoutgcs.deadline import check_deadline
 from scoutgcs.planning.geometry import segments_free
 from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatus
+from scoutgcs.planning.path2d.corridor import Corridor, search_mask
 from scoutgcs.planning.path2d.endpoints import check_endpoints
-from scoutgcs.planning.path2d.gridgraph import build_graph, shortest_cell_path
 from scoutgcs.planning.path2d.kernels import sight_free
 from scoutgcs.planning.path2d.visgraph import map_corners, shortest_path
 from scoutgcs.trajectory import FloatArray, GridSpec, IntArray, Path2D
@@ -158,68 +156,6 @@ def _block_factors(k: int) -> list[int]:
     return levels
 
 
-def _search(
-    mask: BoolArray,
-    grid: GridSpec,
-    start_cell: IntArray,
-    target_cell: IntArray,
-    cost_per_m: FloatArray | None,
-) -> IntArray | None:
-    """Least-cost cell path inside ``mask``, cropped to its bounding box to keep the graph small."""
-    rows = np.flatnonzero(mask.any(axis=1))
-    cols = np.flatnonzero(mask.any(axis=0))
-    if len(rows) == 0:
-        return None
-    x0, x1, y0, y1 = int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
-    sub = mask[x0:x1, y0:y1]
-    sub_cost = None if cost_per_m is None else cost_per_m[x0:x1, y0:y1]
-    graph = build_graph(sub, grid.resolution_m, DEFAULT_NEIGHBOURHOOD, sub_cost)
-    s = graph.node(int(start_cell[0]) - x0, int(start_cell[1]) - y0)
-    t = graph.node(int(target_cell[0]) - x0, int(target_cell[1]) - y0)
-    if s < 0 or t < 0:
-        return None
-    found = shortest_cell_path(graph, s, t)
-    if found is None:
-        return None
-    return np.asarray(found[0] + np.array([x0, y0]), dtype=np.int64)
-
-
-def _corridor(
-    component: BoolArray,
-    grid: GridSpec,
-    start_cell: IntArray,
-    target_cell: IntArray,
-    cost_per_m: FloatArray | None,
-    k: int,
-) -> BoolArray | None:
-    """Cells of ``component`` within a few blocks of the least-cost path on the k x k block grid."""
-    nx, ny = component.shape
-    bx, by = math.ceil(nx / k), math.ceil(ny / k)
-    padded = np.zeros((bx * k, by * k), dtype=np.bool_)
-    padded[:nx, :ny] = component
-    usable = np.asarray(padded.reshape(bx, k, by, k).any(axis=(1, 3)), dtype=np.bool_)
-    block_cost = None
-    if cost_per_m is not None:
-        cost = np.zeros((bx * k, by * k))
-        cost[:nx, :ny] = np.where(component, cost_per_m, 0.0)
-        count = padded.reshape(bx, k, by, k).sum(axis=(1, 3))
-        block_cost = cost.reshape(bx, k, by, k).sum(axis=(1, 3)) / np.maximum(count, 1)
-    coarse_grid = GridSpec((bx, by), grid.resolution_m * k, grid.origin_m)
-    path = _search(usable, coarse_grid, start_cell // k, target_cell // k, block_cost)
-    if path is None:
-        return None
-    blocks = np.zeros((bx, by), dtype=np.bool_)
-    blocks[path[:, 0], path[:, 1]] = True
-    blocks = ndimage.binary_dilation(
-        blocks,
-        structure=np.ones((3, 3), dtype=np.bool_),
-        iterations=DEFAULT_CORRIDOR_HALF_WIDTH_BLOCKS,
-    )
-    # The component's cells in the chosen blocks, in one pass over the padded block view.
-    fine = padded.reshape(bx, k, by, k) & blocks[:, None, :, None]
-    return np.ascontiguousarray(fine.reshape(bx * k, by * k)[:nx, :ny])
-
-
 def _corridor_search(
     component: BoolArray,
     grid: GridSpec,
@@ -237,18 +173,18 @@ def _corridor_search(
     fraction of the whole component's search (seconds on 4M cells), which the caller is left
     with only when every corridor fails. ``stats["corridor_retries"]`` counts the wider tries.
     """
-    corridors: list[BoolArray] = []
-    corridor: BoolArray | None = component
+    corridors: list[Corridor] = []
+    corridor: Corridor | None = Corridor(component)
     for kk in _block_factors(k):
         if corridor is None:
             break
-        corridor = _corridor(corridor, grid, start_cell, target_cell, cost_per_m, kk)
+        corridor = corridor.refine(grid, start_cell, target_cell, cost_per_m, kk)
         if corridor is not None:
             corridors.append(corridor)
-    for tries, mask in enumerate(reversed(corridors)):
+    for tries, wider in enumerate(reversed(corridors)):
         if tries:
             stats["corridor_retries"] = stats.get("corridor_retries", 0.0) + 1.0
-        cells = _search(mask, grid, start_cell, target_cell, cost_per_m)
+        cells = wider.search(grid, start_cell, target_cell, cost_per_m)
         if cells is not None:
             return cells
     return None
@@ -491,7 +427,7 @@ class DefaultPlanner:
                 cells = _corridor_search(component, grid, a_cell, b_cell, cost_per_m, k, stats)
             if cells is None:
                 stats["fallbacks"] += 1.0
-                cells = _search(component, grid, a_cell, b_cell, cost_per_m)
+                cells = search_mask(component, grid, a_cell, b_cell, cost_per_m)
             if cells is None:  # 4-connected cells are always joined by orthogonal moves
                 return PlanResult(PlanStatus.UNREACHABLE, None, "grid search found no path", stats)
             centres = grid.cell2metres(cells)

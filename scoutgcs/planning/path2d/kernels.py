@@ -29,7 +29,8 @@ BoolArray = np.ndarray
 def _point_blocked(mask: np.ndarray, px: float, py: float, eps: float) -> int:
     """A blocked square holding the point (cell units), as ``x * ny + y``, or -1 when none is
     (squares off the map are clipped onto their partner inside, as the vectorised check does)."""
-    nx, ny = mask.shape
+    nx: int = mask.shape[0]
+    ny: int = mask.shape[1]
     rx = np.rint(px)
     ry = np.rint(py)
     if abs(px - rx) <= eps:
@@ -388,7 +389,7 @@ def _hits_box(ax: float, ay: float, bx: float, by: float, box: np.ndarray) -> bo
             return False
     dy = by - ay
     if dy == 0.0:
-        return box[1] <= ay <= box[3]
+        return bool(box[1] <= ay <= box[3])
     ta = (box[1] - ay) / dy
     tb = (box[3] - ay) / dy
     t0 = max(t0, min(ta, tb))
