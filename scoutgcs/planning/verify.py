@@ -226,7 +226,17 @@ def chessboard_steps(marked: NDArray[np.bool_], cells: np.ndarray, cap: int) -> 
     unique, back = np.unique(code, return_inverse=True)
     cx, cy = unique // ny, unique % ny
     out = np.full(len(unique), cap, dtype=np.int64)
-    todo = np.arange(len(unique))
+    # Blocks of ``cap`` cells that hold a marked cell: a cell none of whose blocks within one
+    # block holds one is at least ``cap`` away (most of a path's cells, where marks are sparse).
+    bx, by = -(-nx // cap), -(-ny // cap)
+    padded = np.zeros((bx * cap, by * cap), dtype=np.bool_)
+    padded[:nx, :ny] = marked
+    pooled = np.pad(padded.reshape(bx, cap, by, cap).any(axis=(1, 3)), 1)
+    near = np.zeros(len(unique), dtype=np.bool_)
+    for dx in (0, 1, 2):
+        for dy in (0, 1, 2):
+            near |= pooled[cx // cap + dx, cy // cap + dy]
+    todo = np.flatnonzero(near)
     for r in range(cap):
         if not len(todo):
             break
