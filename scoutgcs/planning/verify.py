@@ -213,18 +213,32 @@ _CLEARANCE_STEPS_CAP_CELLS = 16
 the radius (about 8 cells) past which the bound's search hands over to the windowed one."""
 
 
-def chessboard_steps(marked: NDArray[np.bool_], cells: np.ndarray, cap: int) -> np.ndarray:
+def chessboard_steps(
+    marked: NDArray[np.bool_], cells: np.ndarray, cap: int, whole_map: bool | None = None
+) -> np.ndarray:
     """Per cell (N, 2, on the map), the chessboard distance to the nearest ``marked`` cell, or
     ``cap`` when none is nearer (what ``distance_transform_cdt`` gives, clipped at ``cap``).
 
     Square rings around each distinct cell, in one gather per ring, stop at the first marked one;
-    work is the path's cells times the rings they need, not the map's area.
+    work is the path's cells times the rings they need, not the map's area (a path with many
+    cells for its map's size takes scipy's whole-map transform instead; ``whole_map`` forces
+    either way).
     """
     nx, ny = marked.shape
     flat = np.asarray(marked, dtype=np.bool_).ravel()
     code = cells[:, 0] * ny + cells[:, 1]
     unique, back = np.unique(code, return_inverse=True)
     cx, cy = unique // ny, unique % ny
+    if whole_map is None:
+        whole_map = len(unique) * _RINGS_PER_MAP_CELL > flat.size
+    if whole_map:
+        # A long path over a small map: one transform of the whole map costs less.
+        from scipy import ndimage
+
+        if not flat.any():
+            return np.full(len(cells), cap, dtype=np.int64)
+        whole = ndimage.distance_transform_cdt(~marked, metric="chessboard")
+        return np.asarray(np.minimum(whole[cells[:, 0], cells[:, 1]], cap), dtype=np.int64)
     out = np.full(len(unique), cap, dtype=np.int64)
     # Blocks of ``cap`` cells that hold a marked cell: a cell none of whose blocks within one
     # block holds one is at least ``cap`` away (most of a path's cells, where marks are sparse).
@@ -261,6 +275,16 @@ def chessboard_steps(marked: NDArray[np.bool_], cells: np.ndarray, cap: int) -> 
         out[todo[found]] = r
         todo = todo[~found]
     return np.asarray(out[back.ravel()])
+
+
+_RINGS_PER_MAP_CELL = 256
+"""The ring search of :func:`chessboard_steps` runs while the path's distinct cells times this
+stay under the map's cells (a ring search near columns costs a few hundred times a cell of
+scipy's whole-map transform); past it, the whole-map transform does."""
+
+_GATHERS_PER_MAP_CELL = 4
+"""The same switch for the reach filter: gathers (distinct cells x offsets) against this many
+times the map's cells, past which one whole-map dilation does."""
 
 
 _CLEARANCE_MAX_OFFSETS = 225
@@ -564,13 +588,18 @@ _PREFILTER_MAX_OFFSETS = 121
 
 
 def _columns_in_reach(
-    tops: FloatArray, offsets: list[tuple[int, int]], base: np.ndarray
+    tops: FloatArray,
+    offsets: list[tuple[int, int]],
+    base: np.ndarray,
+    whole_map: bool | None = None,
 ) -> NDArray[np.bool_]:
     """Per sample (by its cell), whether any column in reach has a top other than bare ground.
 
     A cell off the map (a sample on the far edge) always counts. Each distinct cell of the
     samples looks at its offsets (a dilation of the whole map cost a third of a second on 16M
-    cells for a path over a few thousand).
+    cells for a path over a few thousand), unless the path's cells are so many for the map's
+    size that one dilation of the whole map costs less (a survey's lanes over its map;
+    ``whole_map`` forces either way).
     """
     nx, ny = tops.shape
     on_map = (base[:, 0] >= 0) & (base[:, 0] < nx) & (base[:, 1] >= 0) & (base[:, 1] < ny)
@@ -579,13 +608,27 @@ def _columns_in_reach(
     flat = tops.ravel()
     k = np.flatnonzero(on_map)
     unique, back = np.unique(base[k, 0] * ny + base[k, 1], return_inverse=True)
+    out = np.ones(len(base), dtype=bool)
+    if whole_map is None:
+        whole_map = len(unique) * len(offsets) > _GATHERS_PER_MAP_CELL * flat.size
+    if whole_map:
+        # A long path over a small map: one dilation of the whole map costs less.
+        from scipy import ndimage
+
+        reach = max(max(abs(dx), abs(dy)) for dx, dy in offsets)
+        shape = np.zeros((2 * reach + 1, 2 * reach + 1), dtype=bool)
+        for dx, dy in offsets:
+            shape[reach + dx, reach + dy] = True
+        # The offsets are symmetric: dilating by them marks every cell with a column in reach.
+        marked = ndimage.binary_dilation(tops != 0, structure=shape)
+        out[on_map] = marked[base[on_map, 0], base[on_map, 1]]
+        return out
     cx, cy = unique // ny, unique % ny
     near = np.zeros(len(unique), dtype=np.bool_)
     for dx, dy in offsets:
         ix, iy = cx + dx, cy + dy
         j = np.flatnonzero(~near & (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny))
         near[j] = flat[ix[j] * ny + iy[j]] != 0
-    out = np.ones(len(base), dtype=bool)
     out[k] = near[back.ravel()]
     return out
 

@@ -308,9 +308,14 @@ def test_the_visited_offsets_are_the_ones_a_point_in_the_cell_can_reach() -> Non
 
 
 @settings(max_examples=60, deadline=None)
-@given(blocked_masks(max_side=20), st.integers(1, 6), st.integers(0, 2**32 - 1))
+@given(
+    blocked_masks(max_side=20),
+    st.integers(1, 6),
+    st.integers(0, 2**32 - 1),
+    st.sampled_from([None, False, True]),
+)
 def test_chessboard_steps_equal_the_clipped_distance_transform(
-    marked: np.ndarray, cap: int, seed: int
+    marked: np.ndarray, cap: int, seed: int, whole_map: bool | None
 ) -> None:
     """The ring search around the path's cells gives what scipy's transform of the whole map
     does, clipped at the cap (where nothing is marked, the cap)."""
@@ -322,7 +327,7 @@ def test_chessboard_steps_equal_the_clipped_distance_transform(
     cells = np.column_stack(
         [rng.integers(0, marked.shape[0], 30), rng.integers(0, marked.shape[1], 30)]
     )
-    got = chessboard_steps(marked, cells, cap)
+    got = chessboard_steps(marked, cells, cap, whole_map)
     if marked.any():
         whole = ndimage.distance_transform_cdt(~marked, metric="chessboard")
         want = np.minimum(whole[cells[:, 0], cells[:, 1]], cap)
@@ -332,9 +337,14 @@ def test_chessboard_steps_equal_the_clipped_distance_transform(
 
 
 @settings(max_examples=60, deadline=None)
-@given(blocked_masks(max_side=20), st.floats(0.0, 4.0), st.integers(0, 2**32 - 1))
+@given(
+    blocked_masks(max_side=20),
+    st.floats(0.0, 4.0),
+    st.integers(0, 2**32 - 1),
+    st.sampled_from([None, False, True]),
+)
 def test_columns_in_reach_match_a_dilation_of_the_whole_map(
-    columns: np.ndarray, radius_m: float, seed: int
+    columns: np.ndarray, radius_m: float, seed: int, whole_map: bool | None
 ) -> None:
     from scipy import ndimage
 
@@ -345,7 +355,7 @@ def test_columns_in_reach_match_a_dilation_of_the_whole_map(
     # Some cells off the map, as samples beyond the far edge have.
     base = np.column_stack([rng.integers(-2, nx + 2, 40), rng.integers(-2, ny + 2, 40)])
     offsets = near_offsets(radius_m, 1.0, max(nx, ny))
-    got = _columns_in_reach(np.where(columns, 7.0, 0.0), offsets, base)
+    got = _columns_in_reach(np.where(columns, 7.0, 0.0), offsets, base, whole_map)
     on_map = (base[:, 0] >= 0) & (base[:, 0] < nx) & (base[:, 1] >= 0) & (base[:, 1] < ny)
     want = np.ones(len(base), dtype=bool)
     if offsets:
