@@ -12,11 +12,14 @@ Algorithm (chosen by measurement on the 1 km city, 1M cells; numbers in bench/RE
    ``DEFAULT_CORRIDOR_HALF_WIDTH_BLOCKS``, form a corridor. On large maps the corridor is refined
    by nested searches with blocks ``DEFAULT_REFINE_RATIO`` times smaller, down to
    ``DEFAULT_FINE_BLOCK_CELLS``, each inside the previous corridor, so the fine corridor's width in
-   cells does not grow with the map (4 km city: blocks of 20 then 5 cells).
+   cells does not grow with the map (4 km city: blocks of 20 then 5 cells). The corridors are
+   kept as their blocks (:mod:`~scoutgcs.planning.path2d.corridor`), so no step pays for the
+   whole map a diagonal corridor spans.
 3. **Fine search.** 16-connected Dijkstra (moves up to knight steps, each edge only when its
    centre-to-centre segment is free, so the metric is within about 3 % of Euclidean rather than the
-   8 % of 8-connected grids) inside the corridor; if the corridor happens to cut the way, the whole
-   component is searched instead, which keeps the planner complete.
+   8 % of 8-connected grids) inside the corridor; if the corridor happens to cut the way, the
+   wider corridors around it are searched, then the whole component, which keeps the planner
+   complete.
 4. **Any-angle refinement.** Greedy line-of-sight shortening of the cell path, then a local
    relocation of each vertex onto nearby convex obstacle-corner cells (where taut paths bend) while
    it shortens the path; both steps only accept legs that :func:`segments_free` passes.

@@ -500,9 +500,11 @@ def taut_astar(
     blocked squares hide (``angles``: grid-point directions seen from a bend point, per corner
     type, out to the table's radius, in ``taut_sectors``' sectors); once every taut sector is hidden
     no farther corner can be seen, and a candidate in a hidden sector needs no sight line. Past the
-    table's radius the remaining candidates are scanned. Partial expansion: a closed node checks the
-    candidates whose f via it is at most halfway from the frontier to the bound, and waits in the
-    heap, keyed by the least f left, for the rest.
+    table's radius the remaining candidates are scanned, by groups of blocks then blocks. A
+    blocked sight line's square grows into a blocked rectangle (``_grow_box``); the last
+    ``_BOXES`` of them settle later sight lines that cross them without a walk. Partial
+    expansion: a closed node checks the candidates whose f via it is at most halfway from the
+    frontier to the bound, and waits in the heap, keyed by the least f left, for the rest.
     """
     n = xy.shape[0]
     nvx, nvy = node_at.shape

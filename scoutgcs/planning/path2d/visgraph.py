@@ -19,8 +19,10 @@ Search (ENLSVG's ideas, compiled with numba in :mod:`~scoutgcs.planning.path2d.k
 * **Neighbours by rings.** A corner meets its candidates ring by ring around its vertex while the
   blocked squares it passes hide their directions; once every taut direction is hidden nothing
   farther is visible, and past ``EXACT_RING_RADIUS_CELLS`` only the blocks of vertices that reach
-  into a direction still in view are read. A candidate in a hidden direction needs no sight line;
-  the others are walked in order and stop at the first blocked square.
+  into a direction still in view are read (groups of 8 x 8 blocks first, so a group out of the
+  ellipse or out of view costs one test). A candidate in a hidden direction needs no sight line;
+  the others are walked in order and stop at the first blocked square, which grows into a blocked
+  rectangle; the most recent rectangles settle later sight lines through them without a walk.
 * **Partial expansion:** a node first checks the candidates whose f (via it) is at most halfway
   from the search frontier to the bound; the rest wait in the heap under their least f and are
   checked only if the frontier reaches it, which for most never happens.
