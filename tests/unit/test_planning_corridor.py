@@ -36,10 +36,12 @@ def test_a_block_corridor_finds_the_path_its_mask_gives(
     grid = GridSpec(shape, 1.0)
     labels, _ = ndimage.label(~blocked)
     free = np.argwhere(~blocked)
-    if len(free) < 2:
+    if len(free) == 0:
         return
-    a, b = free[rng.integers(len(free), size=2)]
+    a = free[rng.integers(len(free))]
     component = labels == labels[a[0], a[1]]
+    joined = np.argwhere(component)  # the planner searches only within the start's component
+    b = joined[rng.integers(len(joined))]
     cost = rng.uniform(1.0, 3.0, shape) if weighted else None
     corridor: Corridor | None = Corridor(component)
     for k in factors:

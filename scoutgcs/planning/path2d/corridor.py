@@ -45,6 +45,9 @@ def search_mask(
     x0, x1, y0, y1 = int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
     sub = mask[x0:x1, y0:y1]
     sub_cost = None if cost_per_m is None else cost_per_m[x0:x1, y0:y1]
+    for cell in (start_cell, target_cell):
+        if not (x0 <= int(cell[0]) < x1 and y0 <= int(cell[1]) < y1):
+            return None  # outside the mask (a negative index would wrap round)
     graph = build_graph(sub, grid.resolution_m, DEFAULT_NEIGHBOURHOOD, sub_cost)
     s = graph.node(int(start_cell[0]) - x0, int(start_cell[1]) - y0)
     t = graph.node(int(target_cell[0]) - x0, int(target_cell[1]) - y0)
