@@ -692,6 +692,35 @@ EXACT_BULK_CHUNK_ELEMENTS = 2_000_000
 """Array elements per vectorised chunk of the bulk graph's certificates and pairs (memory bound)."""
 EXACT_TOL_M = 1e-9
 """Length comparisons of the exact search (relaxation, the ellipse bound, straight-vertex drops)."""
+CORNER_GRAPH_MAX_CELLS = 1_100_000
+"""Maps of at most this many cells (a 1 km city at 1 m) may get the per-map taut visibility graph
+(scoutgcs.planning.path2d.corner_graph) and answer each query in one compiled call; larger maps
+keep the general exact search (its per-cell lists would cost memory for every cell)."""
+CORNER_GRAPH_MAX_CORNERS = 60_000
+"""...and at most this many convex corners (a 256^2 map of scattered cells has 28,000; building
+its graph takes several seconds); larger maps keep the general exact search."""
+CORNER_GRAPH_EAGER_CORNERS = 4_000
+"""Maps with at most this many corners build their graph at the first query (well under a
+second); larger ones wait for their CORNER_GRAPH_LAZY_QUERIES-th query."""
+CORNER_GRAPH_LAZY_QUERIES = 4
+"""The query on one map that builds its graph when the map has more than
+CORNER_GRAPH_EAGER_CORNERS corners: one-off queries keep the general search's small set-up,
+the legs of a site, survey or campaign win the build back many times over."""
+CORNER_GRAPH_MAX_CELL_ENTRIES = 20_000_000
+"""Most (free cell, corner it may see) pairs the per-map graph keeps (12 bytes each while built,
+4 after), so that a query's start reads its candidates instead of scanning for them."""
+CORNER_GRAPH_MAX_FAR = 256
+"""A query's start reads the per-cell lists while at most this many corners see out past the
+rings (each is checked by every start); above it the start scans for its neighbours."""
+CORNER_GRAPH_RING_RADIUS_CELLS = 32
+"""The per-map graph finds each corner's neighbours ring by ring out to this radius; corners still
+seeing out past it read the blocks of vertices beyond, and are checked by every query's start."""
+CORNER_GRAPH_SECTORS = 128
+"""Direction sectors of the per-map graph's hidden-direction record (its rings rarely pass 16
+cells, where a square spans several 128ths of a turn)."""
+CORNER_GRAPH_MAX_EDGES = 6_000_000
+"""Most taut edges the per-map graph may hold (4 bytes each): long open sight lines on a
+street map give each corner hundreds; past it the map keeps the general exact search."""
 FLEET_LAUNCH_SPACING_M = 10.0
 """A fleet's take-off and landing points spread automatically around --start lie at least this
 far apart, so that no two vehicles climb out of or land on the same spot."""

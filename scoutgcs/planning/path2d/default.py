@@ -69,10 +69,17 @@ from scoutgcs.config import (
     DEFAULT_SKIP_WINDOW,
     EXACT_DIRECT_MAX_CORNERS,
     EXACT_MAX_CANDIDATES,
+    GEOMETRY_EPS_CELLS,
 )
 from scoutgcs.deadline import check_deadline
 from scoutgcs.planning.geometry import segments_free
 from scoutgcs.planning.path2d.base import PlanningProblem, PlanResult, PlanStatus
+from scoutgcs.planning.path2d.corner_graph import (
+    corner_graph,
+    graph_path,
+    points_usable,
+    same_component,
+)
 from scoutgcs.planning.path2d.endpoints import check_endpoints
 from scoutgcs.planning.path2d.gridgraph import build_graph, shortest_cell_path
 from scoutgcs.planning.path2d.kernels import sight_free
@@ -407,6 +414,11 @@ class DefaultPlanner:
 
     def plan(self, problem: PlanningProblem) -> PlanResult:
         started = time.perf_counter()
+        if self.exact and float(problem.clearance_weight) <= 0.0:
+            fast = _graph_plan(problem, self.exact_max_candidates, self.coarse_target_cells)
+            if fast is not None:
+                fast.stats["time_s"] = time.perf_counter() - started
+                return fast
         bad = check_endpoints(problem)
         if bad is not None:
             return bad
@@ -629,6 +641,61 @@ def _direct_exact(
     stats["exact_candidates"] = candidates
     stats["exact_preprocess_s"] = index.built_s
     return np.asarray(pts)
+
+
+def _graph_plan(
+    problem: PlanningProblem, max_candidates: int, coarse_target_cells: int
+) -> PlanResult | None:
+    """The exact plan from the map's taut visibility graph (:mod:`.corner_graph`), or None when
+    the map has none (over budget, or not yet built) or anything needs the general stages.
+
+    Why: on maps the graph fits, a query is one compiled call per leg and a lookup of the
+    cells' free components, instead of milliseconds of labelling, arrays and checks. The stops
+    are checked with the compiled form of the endpoint rule; any stop it does not pass goes
+    the general way, whose checks name what is wrong. Reachability comes from the components
+    built with the graph, so an unreachable stop is reported before any search.
+    """
+    grid = problem.grid
+    check_deadline("planning a leg")
+    graph, built_s = corner_graph(problem.blocked, grid)
+    if graph is None or len(graph.uxy) > max_candidates:
+        return None
+    mask = np.ascontiguousarray(problem.blocked, dtype=np.bool_)
+    stops = [problem.start_m, *problem.via_m, problem.target_m]
+    res = grid.resolution_m
+    ox, oy = float(grid.origin_m[0]), float(grid.origin_m[1])
+    ux = np.array([(float(p[0]) - ox) / res for p in stops])
+    uy = np.array([(float(p[1]) - oy) / res for p in stops])
+    if not points_usable(mask, ux, uy, GEOMETRY_EPS_CELLS):
+        return None
+    names = ["start", *(f"via point {i}" for i in range(len(problem.via_m))), "target"]
+    k = _coarse_factor(grid.shape, coarse_target_cells)
+    stats: dict[str, float] = {"coarse_factor": float(k), "fallbacks": 0.0}
+    for leg in range(len(stops) - 1):
+        if not same_component(graph, grid, stops[leg], stops[leg + 1]):
+            return PlanResult(
+                PlanStatus.UNREACHABLE,
+                None,
+                f"{names[leg + 1]} {_fmt(stops[leg + 1])} m cannot be reached from "
+                f"{names[leg]} {_fmt(stops[leg])} m: no free corridor joins them",
+                stats,
+            )
+    pieces: list[FloatArray] = []
+    expansions = 0
+    for leg in range(len(stops) - 1):
+        check_deadline("planning a leg")
+        found = graph_path(graph, mask, grid, stops[leg], stops[leg + 1])
+        if found is None:
+            return None  # components said reachable: a defect, and the general stages decide
+        pieces.append(found.points_m if leg == 0 else found.points_m[1:])
+        expansions += found.expansions
+    pts = pieces[0] if len(pieces) == 1 else np.vstack(pieces)
+    stats["exact"] = 1.0
+    stats["exact_expansions"] = float(expansions)
+    stats["exact_candidates"] = float(len(graph.uxy))
+    stats["exact_preprocess_s"] = built_s
+    stats["waypoints"] = float(len(pts))
+    return PlanResult(PlanStatus.REACHED, Path2D(pts), "", stats)
 
 
 def _fmt(point_m: tuple[float, float]) -> str:
