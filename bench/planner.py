@@ -483,7 +483,7 @@ def movingai_rows(quick: bool = False) -> list[str]:
     """Per map: the 2D stage's query time over tcod's A* on the same pairs, the per-map
     preprocessing, and the length over the exact oracle (the bulk taut graph, a construction
     independent of the compiled A*)."""
-    from scoutgcs.planning.path2d import visgraph
+    from scoutgcs.planning.path2d import corner_graph, visgraph
 
     raw = _movingai_raw()
     # numba's code is loaded (or compiled) by a first query; its cost is in compile_rows.
@@ -515,7 +515,10 @@ def movingai_rows(quick: bool = False) -> list[str]:
         grid = GridSpec(blocked.shape, 1.0)
         clearance = clearance_field_m(blocked, 1.0)
         visgraph._MAP_CACHE.clear()
+        corner_graph._GRAPH_CACHE.clear()
         index = visgraph.map_corners(blocked, grid)
+        # The per-map graph, where it fits its budget, is preprocessing too.
+        _, graph_s = corner_graph.corner_graph(blocked, grid, eager=True)
         ratios, times, astar_times, length_ratios = [], [], [], []
         exact = collisions = 0
         planner = DefaultPlanner()
@@ -548,7 +551,8 @@ def movingai_rows(quick: bool = False) -> list[str]:
                 length_ratios.append(result.path.length_m / oracle.length_m)
         worst_len = f"{max(length_ratios):.6f}" if length_ratios else "n/a"
         rows.append(
-            f"| {name} | {len(index.corners.vertex_cells):,} | {count} | {index.built_s:.3f} "
+            f"| {name} | {len(index.corners.vertex_cells):,} | {count} "
+            f"| {index.built_s + graph_s:.3f} "
             f"| {statistics.median(times):.4f} | {statistics.median(ratios):.1f} "
             f"| {max(ratios):.1f} | {statistics.median(astar_times):.4f} | {exact} / {count} "
             f"| {worst_len} | {collisions} |"

@@ -108,7 +108,7 @@ class CornerGraph:
     """What building this graph (corners included) cost."""
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _direction(dx: float, dy: float) -> float:
     """A monotone stand-in for ``atan2(dy, dx)`` on [-pi, pi] (the diamond angle, scaled): exact
     on the axes and diagonals, opposite directions pi apart, and a few divisions instead of a
@@ -142,8 +142,6 @@ def _box_hidden(
     (kernels._block_hidden in :func:`_direction` units, plus the exact intervals)."""
     if x0 <= px <= x0 + side and y0 <= py <= y0 + side:
         return False
-    n_sec = len(shadow)
-    width = 2.0 * math.pi / n_sec
     a0 = _direction(x0 - px, y0 - py)
     a1 = _direction(x0 + side - px, y0 - py)
     a2 = _direction(x0 - px, y0 + side - py)
@@ -158,17 +156,17 @@ def _box_hidden(
                 neg = max(neg, a)
             else:
                 pos = min(pos, a)
-        upper = _covered(cover_lo, cover_hi, m, pos, math.pi) or _sectors_hidden(
-            shadow, taut, pos, math.pi, width
+        upper = _covered(cover_lo, cover_hi, m, pos, math.pi) or _hidden_run(
+            shadow, taut, pos, math.pi
         )
         return upper and (
             _covered(cover_lo, cover_hi, m, -math.pi, neg)
-            or _sectors_hidden(shadow, taut, -math.pi, neg, width)
+            or _hidden_run(shadow, taut, -math.pi, neg)
         )
-    return _covered(cover_lo, cover_hi, m, lo, hi) or _sectors_hidden(shadow, taut, lo, hi, width)
+    return _covered(cover_lo, cover_hi, m, lo, hi) or _hidden_run(shadow, taut, lo, hi)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _consider(
     mask: np.ndarray,
     px: float,
@@ -201,7 +199,7 @@ def _consider(
     return segment_free_cells(mask, px, py, uxy[w, 0], uxy[w, 1], eps)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _covered(cover_lo: np.ndarray, cover_hi: np.ndarray, m: int, a: float, b: float) -> bool:
     """True when the directions [a, b] lie inside one hidden interval, with the margin."""
     lo = a - _SHADOW_MARGIN_RAD
@@ -286,7 +284,7 @@ def _hide(
     return m, shut
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _ring_square(ring: int, i: int) -> tuple[int, int]:
     """Lower-left offset of the i-th of the 8 ring - 4 squares between the boxes of rings
     ring - 1 and ring."""
@@ -346,7 +344,8 @@ def _scan(
         shadow[k] = False
         if taut_row[k]:
             open_taut += 1
-    m = 0  # hidden intervals in cover_lo / cover_hi
+    # Plain int64s, not literals: a literal argument makes numba compile a callee once more.
+    m = np.int64(0)  # hidden intervals in cover_lo / cover_hi
     record = cell_out.shape[0] > 1
     info[0] = 0
     info[1] = 0
@@ -360,7 +359,7 @@ def _scan(
     count = 0
     reach = max(max(cx, nvx - 1 - cx), max(cy, nvy - 1 - cy))
     all_hidden = False
-    ring = 0
+    ring = np.int64(0)
     while ring <= reach and ring <= radius:
         # The vertices of this ring, before its squares hide anything.
         n_vertices = 1 if ring == 0 else 8 * ring
@@ -379,7 +378,7 @@ def _scan(
             vy = cy + dy
             if vx < 0 or vy < 0 or vx >= nvx or vy >= nvy:
                 continue
-            w = node_at[vx, vy]
+            w = np.int64(node_at[vx, vy])
             if w < 0 or w == origin:
                 continue
             if _consider(
@@ -591,6 +590,22 @@ def _build_edges(
 
 
 @njit(cache=True)
+def _push(
+    keys: np.ndarray, ids: np.ndarray, size: int, key: float, node: int
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """One heap push, growing the heap when full (one call site of the inlined heap code keeps
+    numba's compile time down)."""
+    keys, ids = _grow(keys, ids, size)
+    return keys, ids, _heap_push(keys, ids, size, key, node)
+
+
+@njit(cache=True)
+def _hidden_run(shadow: np.ndarray, taut: np.ndarray, lo: float, hi: float) -> bool:
+    """True when no sector of [lo, hi] (one further each side) is both taut and open."""
+    return _sectors_hidden(shadow, taut, lo, hi, 2.0 * math.pi / len(shadow))
+
+
+@njit(cache=True)
 def _graph_query(
     mask: np.ndarray,
     sx: float,
@@ -642,7 +657,7 @@ def _graph_query(
     closed = np.zeros(n + 1, dtype=np.bool_)
     keys = np.empty(256)
     ids = np.empty(256, dtype=np.int64)
-    size = 0
+    size = np.int64(0)
     c = 0
     if use_cells:
         nx, ny = mask.shape
@@ -659,17 +674,17 @@ def _graph_query(
                 out[c] = w
                 c += 1
     else:
+        no_cells = np.empty(1, dtype=np.int64)
         c = _scan(
-            mask, sx, sy, -1, every, uxy, vert, q_sign, node_at, bucket_start, bucket_items,
-            bucket_cells, radius, shadow, cover_lo, cover_hi, out, eps, out[:1],
+            mask, sx, sy, np.int64(-1), every, uxy, vert, q_sign, node_at, bucket_start,
+            bucket_items, bucket_cells, radius, shadow, cover_lo, cover_hi, out, eps, no_cells,
             np.zeros(2, dtype=np.int64),
         )  # fmt: skip
     for i in range(c):
         w = out[i]
         g[w] = math.hypot(uxy[w, 0] - sx, uxy[w, 1] - sy)
         h[w] = math.hypot(uxy[w, 0] - tx, uxy[w, 1] - ty)
-        keys, ids = _grow(keys, ids, size)
-        size = _heap_push(keys, ids, size, g[w] + h[w], w)
+        keys, ids, size = _push(keys, ids, size, g[w] + h[w], w)
     expansions = 0
     while size > 0:
         u = ids[0]
@@ -694,10 +709,9 @@ def _graph_query(
         ):
             g[n] = last
             parent[n] = u
-            keys, ids = _grow(keys, ids, size)
-            size = _heap_push(keys, ids, size, last, n)
+            keys, ids, size = _push(keys, ids, size, last, n)
         for e in range(offsets[u], offsets[u + 1]):
-            w = targets[e]
+            w = np.int64(targets[e])
             if closed[w]:
                 continue
             new_g = gu + math.hypot(uxy[w, 0] - uxy[u, 0], uxy[w, 1] - uxy[u, 1])
@@ -706,8 +720,7 @@ def _graph_query(
                     h[w] = math.hypot(uxy[w, 0] - tx, uxy[w, 1] - ty)
                 g[w] = new_g
                 parent[w] = u
-                keys, ids = _grow(keys, ids, size)
-                size = _heap_push(keys, ids, size, new_g + h[w], w)
+                keys, ids, size = _push(keys, ids, size, new_g + h[w], w)
     if not closed[n]:
         return none, expansions
     # The chain back from the target, then the vertices it runs straight through dropped.
@@ -835,15 +848,18 @@ _GRAPH_CACHE: OrderedDict[tuple[object, ...], CornerGraph | int | None] = Ordere
 """Per map: its graph, None when over budget, or how many queries it has had without one."""
 
 
-def corner_graph(blocked: BoolArray, grid: GridSpec) -> tuple[CornerGraph | None, float]:
+def corner_graph(
+    blocked: BoolArray, grid: GridSpec, *, eager: bool = False
+) -> tuple[CornerGraph | None, float]:
     """The map's graph from a cache keyed by the grid and a hash of the mask (so a changed map or
     inflation never meets a stale graph), and what this call spent building it (0 when reused).
 
     Maps of up to ``CORNER_GRAPH_EAGER_CORNERS`` corners get theirs at the first query (well under
     a second); larger ones only at their ``CORNER_GRAPH_LAZY_QUERIES``-th, so a single query on a
     big map never pays seconds of preprocessing that only many queries win back. A map over
-    budget is remembered as None, so its queries do not try again. The
-    ``EXACT_MAP_CACHE_SIZE`` most recently used maps are kept.
+    budget is remembered as None, so its queries do not try again. ``eager`` builds at once (for
+    callers that know many legs follow). The ``EXACT_MAP_CACHE_SIZE`` most recently used maps
+    are kept.
     """
     mask = np.ascontiguousarray(blocked, dtype=np.bool_)
     if mask.size > CORNER_GRAPH_MAX_CELLS:
@@ -856,7 +872,7 @@ def corner_graph(blocked: BoolArray, grid: GridSpec) -> tuple[CornerGraph | None
     if entry is None or isinstance(entry, CornerGraph):
         return entry, 0.0
     seen = entry + 1
-    if seen < CORNER_GRAPH_LAZY_QUERIES:
+    if not eager and seen < CORNER_GRAPH_LAZY_QUERIES:
         corners = len(map_corners(mask, grid).corners.vertex_cells)
         if corners > CORNER_GRAPH_EAGER_CORNERS:
             _remember(key, seen)

@@ -23,6 +23,11 @@ Algorithm (chosen by measurement on the 1 km city, 1M cells; numbers in bench/RE
 5. **Fewest vertices.** A hop-count DP over legs that skip up to ``DEFAULT_SKIP_WINDOW`` vertices
    keeps the fewest vertices whose legs are all free (never longer, by the triangle inequality),
    then relocation runs once more.
+00. **Per-map graph.** Without a clearance preference, on a map whose taut visibility graph fits
+   its budget (:mod:`~scoutgcs.planning.path2d.corner_graph`: built once per map and cached, at
+   the first query on small maps and at a repeated one on large maps), each leg is one compiled
+   A* over that graph, reachability a lookup of the components built with it, and the stops are
+   checked by the compiled endpoint rule; everything below runs only when there is no graph.
 0. **Exact at once.** Without a clearance preference, on a map with few corners
    (``EXACT_DIRECT_MAX_CORNERS``), each leg is the exact shortest path straight from the compiled
    A* (no bound needed), and the steps below run only if that fails.
