@@ -88,8 +88,9 @@ class CornerGraph:
     """Corner vertices in cell units (n, 2), integers: tangency is judged on them."""
     q_sign: IntArray
     """Sign product of each corner's diagonal into its blocked square."""
-    node_at: NDArray[np.int32]
-    """Corner index at each grid vertex ((nx + 1, ny + 1), -1 where there is none)."""
+    node_at: IntArray
+    """Corner index at each grid vertex ((nx + 1, ny + 1), -1 where there is none; int64 like
+    every other corner id the compiled code reads, so each helper compiles once)."""
     offsets: IntArray
     """Corner u's neighbours are ``targets[offsets[u]:offsets[u + 1]]``."""
     targets: NDArray[np.int32]
@@ -344,11 +345,12 @@ def _scan(
         shadow[k] = False
         if taut_row[k]:
             open_taut += 1
-    # Plain int64s, not literals: a literal argument makes numba compile a callee once more.
-    m = np.int64(0)  # hidden intervals in cover_lo / cover_hi
     record = cell_out.shape[0] > 1
     info[0] = 0
     info[1] = 0
+    # Counters read from an array: a literal 0 passed on would make numba compile a callee
+    # once more for that literal.
+    m = info[1]  # hidden intervals in cover_lo / cover_hi
     q_origin = 0
     ox = px
     oy = py
@@ -359,7 +361,7 @@ def _scan(
     count = 0
     reach = max(max(cx, nvx - 1 - cx), max(cy, nvy - 1 - cy))
     all_hidden = False
-    ring = np.int64(0)
+    ring = info[1]
     while ring <= reach and ring <= radius:
         # The vertices of this ring, before its squares hide anything.
         n_vertices = 1 if ring == 0 else 8 * ring
@@ -378,7 +380,7 @@ def _scan(
             vy = cy + dy
             if vx < 0 or vy < 0 or vx >= nvx or vy >= nvy:
                 continue
-            w = np.int64(node_at[vx, vy])
+            w = node_at[vx, vy]
             if w < 0 or w == origin:
                 continue
             if _consider(
@@ -657,7 +659,8 @@ def _graph_query(
     closed = np.zeros(n + 1, dtype=np.bool_)
     keys = np.empty(256)
     ids = np.empty(256, dtype=np.int64)
-    size = np.int64(0)
+    counters = np.zeros(1, dtype=np.int64)  # a plain int64 (see _scan), not a literal
+    size = counters[0]
     c = 0
     if use_cells:
         nx, ny = mask.shape
@@ -676,7 +679,7 @@ def _graph_query(
     else:
         no_cells = np.empty(1, dtype=np.int64)
         c = _scan(
-            mask, sx, sy, np.int64(-1), every, uxy, vert, q_sign, node_at, bucket_start,
+            mask, sx, sy, counters[0] - 1, every, uxy, vert, q_sign, node_at, bucket_start,
             bucket_items, bucket_cells, radius, shadow, cover_lo, cover_hi, out, eps, no_cells,
             np.zeros(2, dtype=np.int64),
         )  # fmt: skip
@@ -711,7 +714,7 @@ def _graph_query(
             parent[n] = u
             keys, ids, size = _push(keys, ids, size, last, n)
         for e in range(offsets[u], offsets[u + 1]):
-            w = np.int64(targets[e])
+            w = targets[e] + size * 0  # int64, as every other corner id (one compile)
             if closed[w]:
                 continue
             new_g = gu + math.hypot(uxy[w, 0] - uxy[u, 0], uxy[w, 1] - uxy[u, 1])
@@ -807,6 +810,7 @@ def build_corner_graph(
     q_sign = np.ascontiguousarray(towards[:, 0] * towards[:, 1], dtype=np.int64)
     kind = np.ascontiguousarray(2 * (towards[:, 0] > 0) + (towards[:, 1] > 0), dtype=np.int64)
     bucket_start, bucket_items = _blocks(corners.vertex_cells.reshape(-1, 2), grid.shape)
+    node_at = np.ascontiguousarray(index.node_at, dtype=np.int64)
     offsets, targets, cell_offsets, cell_items, far, fits = _build_edges(
         mask,
         uxy,
@@ -814,7 +818,7 @@ def build_corner_graph(
         q_sign,
         kind,
         taut_sector_table(CORNER_GRAPH_SECTORS, eps_cells),
-        index.node_at,
+        node_at,
         bucket_start,
         bucket_items,
         EXACT_BLOCK_CELLS,
@@ -831,7 +835,7 @@ def build_corner_graph(
         uxy,
         vert,
         q_sign,
-        index.node_at,
+        node_at,
         offsets,
         targets,
         bucket_start,
