@@ -700,12 +700,16 @@ CORNER_GRAPH_MAX_CORNERS = 60_000
 """...and at most this many convex corners (a 256^2 map of scattered cells has 28,000; building
 its graph takes several seconds); larger maps keep the general exact search."""
 CORNER_GRAPH_EAGER_CORNERS = 4_000
-"""Maps with at most this many corners build their graph at the first query (well under a
-second); larger ones wait for their CORNER_GRAPH_LAZY_QUERIES-th query."""
+"""Maps with at most this many corners (and CORNER_GRAPH_EAGER_CELLS cells) build their graph at
+the first query (well under a second); larger ones wait for their CORNER_GRAPH_LAZY_QUERIES-th."""
+CORNER_GRAPH_EAGER_CELLS = 300_000
+"""...and at most this many cells: on a 1 km city at 1 m (1M cells, 288 corners) the graph takes
+0.8 s, open streets sending every corner's search past its rings, against 50 ms for one query."""
 CORNER_GRAPH_LAZY_QUERIES = 4
 """The query on one map that builds its graph when the map has more than
-CORNER_GRAPH_EAGER_CORNERS corners: one-off queries keep the general search's small set-up,
-the legs of a site, survey or campaign win the build back many times over."""
+CORNER_GRAPH_EAGER_CORNERS corners or CORNER_GRAPH_EAGER_CELLS cells: one-off queries keep the
+general search's small set-up, the legs of a site, survey or campaign win the build back many
+times over."""
 CORNER_GRAPH_MAX_CELL_ENTRIES = 20_000_000
 """Most (free cell, corner it may see) pairs the per-map graph keeps (12 bytes each while built,
 4 after), so that a query's start reads its candidates instead of scanning for them."""

@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from scoutgcs.config import (
+    CORNER_GRAPH_EAGER_CELLS,
     CORNER_GRAPH_EAGER_CORNERS,
     CORNER_GRAPH_LAZY_QUERIES,
     CORNER_GRAPH_MAX_CELL_ENTRIES,
@@ -858,9 +859,10 @@ def corner_graph(
     """The map's graph from a cache keyed by the grid and a hash of the mask (so a changed map or
     inflation never meets a stale graph), and what this call spent building it (0 when reused).
 
-    Maps of up to ``CORNER_GRAPH_EAGER_CORNERS`` corners get theirs at the first query (well under
-    a second); larger ones only at their ``CORNER_GRAPH_LAZY_QUERIES``-th, so a single query on a
-    big map never pays seconds of preprocessing that only many queries win back. A map over
+    Maps of up to ``CORNER_GRAPH_EAGER_CORNERS`` corners and ``CORNER_GRAPH_EAGER_CELLS`` cells
+    get theirs at the first query (well under a second); larger ones only at their
+    ``CORNER_GRAPH_LAZY_QUERIES``-th, so a single query on a big map never pays preprocessing
+    that only many queries win back. A map over
     budget is remembered as None, so its queries do not try again. ``eager`` builds at once (for
     callers that know many legs follow). The ``EXACT_MAP_CACHE_SIZE`` most recently used maps
     are kept.
@@ -878,7 +880,7 @@ def corner_graph(
     seen = entry + 1
     if not eager and seen < CORNER_GRAPH_LAZY_QUERIES:
         corners = len(map_corners(mask, grid).corners.vertex_cells)
-        if corners > CORNER_GRAPH_EAGER_CORNERS:
+        if corners > CORNER_GRAPH_EAGER_CORNERS or mask.size > CORNER_GRAPH_EAGER_CELLS:
             _remember(key, seen)
             return None, 0.0
     started = time.perf_counter()
