@@ -189,3 +189,33 @@ def test_via_points_join_exact_legs() -> None:
     ]
     expected_m = sum(leg.length_m for leg in legs if leg is not None)
     assert abs(result.path.length_m - expected_m) <= REL_TOL * expected_m
+
+
+@pytest.mark.parametrize(("radius", "max_far"), [(2, 256), (3, 0), (32, 0)])
+@settings(max_examples=40, deadline=None)
+@given(problem=scaled_problems())
+def test_short_rings_and_scanned_starts_still_find_every_taut_neighbour(
+    radius: int, max_far: int, problem: PlanningProblem
+) -> None:
+    """Rings shorter than the map send corners to the block scan and the far list, and no far
+    list makes the start scan: the answers must not change."""
+    if check_endpoints(problem) is not None:
+        return
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(cg, "CORNER_GRAPH_RING_RADIUS_CELLS", radius)
+        patch.setattr(cg, "CORNER_GRAPH_MAX_FAR", max_far)
+        graph = cg.build_corner_graph(problem.blocked, problem.grid)
+        assert graph is not None
+        found = cg.graph_path(
+            graph, problem.blocked, problem.grid, problem.start_m, problem.target_m
+        )
+    general = shortest_path(
+        problem.blocked, problem.grid, problem.start_m, problem.target_m, math.inf
+    )
+    if general is None:
+        assert found is None
+        return
+    assert found is not None
+    pts = found.points_m
+    assert abs(_length_m(pts) - general.length_m) <= REL_TOL * general.length_m + 1e-9
+    assert segments_free(problem.blocked, problem.grid, pts[:-1], pts[1:]).all()
