@@ -518,13 +518,18 @@ class MapTimes:
 def measure_map(blocked: np.ndarray, count: int, with_oracle: bool) -> MapTimes:
     """The corner index built once (preprocess), then ``count`` seeded pairs, each planned by the
     2D stage and by tcod's A*, and (``with_oracle``) solved by the unbudgeted bulk taut graph."""
-    from scoutgcs.planning.path2d import visgraph
+    from scoutgcs.planning.path2d import corner_graph, visgraph
 
     grid = GridSpec(blocked.shape, 1.0)
     clearance = clearance_field_m(blocked, 1.0)
     visgraph._MAP_CACHE.clear()
+    corner_graph._GRAPH_CACHE.clear()
     index = visgraph.map_corners(blocked, grid)
-    out = MapTimes(len(index.corners.vertex_cells), count, index.built_s, [], [], [], 0, 0)
+    # The per-map corner graph, where it fits its budget, is preprocessing too.
+    _, graph_s = corner_graph.corner_graph(blocked, grid, eager=True)
+    out = MapTimes(
+        len(index.corners.vertex_cells), count, index.built_s + graph_s, [], [], [], 0, 0
+    )
     planner = DefaultPlanner()
     for a, b in _query_pairs(blocked, count):
         problem = PlanningProblem(grid, blocked, clearance, a, b)
