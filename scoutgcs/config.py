@@ -785,14 +785,27 @@ INSPECT_EXIT_ROUNDS = 6
 
 # --- Region-scale campaigns on Dask (scoutgcs.campaign) ---
 CAMPAIGN_BLOCK_FILL = 0.8
-"""A block is sized so its estimated sortie (take-off, transit from the farthest launch site,
-lanes, return, landing) uses this fraction of --max-flight-time: turns and detours only show
-once it is planned, and a block that still overflows becomes two sorties, never a longer one."""
+"""A block is sized so its estimated sortie (take-off, its own transit from its launch site and
+back, lanes, landing) uses this fraction of --max-flight-time: turns, detours and the transit's
+climbs only show once it is planned, and a block that still overflows becomes two sorties, never
+a longer one."""
 CAMPAIGN_MIN_BLOCK_M = 30.0
 """The smallest block side: below it a sortie would be mostly take-off and transit."""
 CAMPAIGN_WINDOW_MARGIN_M = 60.0
-"""A block's task reads the DSM/DTM over the box around the block and its launch spot, widened
-by this much: home and the lanes stay clear of the mission's geofence (the window's edge)."""
+"""A block's task reads the DSM/DTM over the box around the block (never its launch spot),
+widened by this much: the entry point and the ways between lanes may leave the block a little."""
+CAMPAIGN_TRANSIT_STEP_M = 100.0
+"""The transit's legs: the DSM is read in one small window per leg, and each vertex flies above
+the highest surface of the legs beside it."""
+CAMPAIGN_TRANSIT_SLOPE_SHARE = 0.8
+"""The transit climbs and descends at most this share of the vehicle's climb limit."""
+CAMPAIGN_TRANSIT_TOL_M = 0.5
+"""Added to the vehicle radius around the transit line when its highest surface is read."""
+CAMPAIGN_FIT_ROUNDS = 3
+"""A block's survey is planned again at most this many times with less endurance when a composed
+sortie (transit out, survey, transit back) comes out over --max-flight-time."""
+CAMPAIGN_FIT_MARGIN_S = 5.0
+"""Taken off the survey's endurance, beyond the overshoot, when it is planned again."""
 CAMPAIGN_TURNAROUND_S = 300.0
 """Time on the ground between two sorties of one vehicle (land, swap the battery, take off)."""
 CAMPAIGN_RETRIES = 2

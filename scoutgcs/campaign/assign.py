@@ -11,7 +11,6 @@ nearest first, one sortie after another with ``CAMPAIGN_TURNAROUND_S`` between t
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -132,13 +131,3 @@ def assign_blocks(
                 )
             )
     return Assignment(tuple(plans))
-
-
-def farthest_transit_m(
-    region_corners_m: Sequence[tuple[float, float]], sites_m: Sequence[tuple[float, float]]
-) -> float:
-    """The longest way from a region point to its nearest launch site (over the given points)."""
-    best = 0.0
-    for p in region_corners_m:
-        best = max(best, min(math.dist(p, s) for s in sites_m))
-    return best

@@ -1,9 +1,12 @@
 """Cut the region into blocks, each sized to one sortie under the flight-time model.
 
-The campaign works in one ENU frame at the region's centre (:class:`CampaignFrame`). A block is
-a square of the region's grid, clipped to the region; its side is the largest whose estimated
-sortie (take-off, the transit from the farthest launch site and back, the lanes at the
-side-overlap spacing, landing) uses ``CAMPAIGN_BLOCK_FILL`` of ``--max-flight-time``. Slivers
+The campaign works in one ENU frame at the region's centre (:class:`CampaignFrame`). Each block
+is sized for its own sortie, not for the region's worst one (:func:`cut_fitted_blocks`): a coarse
+grid of the largest block that fits with no transit at all is laid over the region, and a cell
+whose estimated sortie (take-off, its own transit from its nearest launch site and back, the
+lanes at the side-overlap spacing, landing) is over ``CAMPAIGN_BLOCK_FILL`` of
+``--max-flight-time`` is split in four, again, until each piece fits. Blocks near a site stay
+large and only the far ones shrink, so the work per km² does not grow with the region. Slivers
 left by the clipping join their neighbour, so no sortie is spent on a corner.
 """
 
@@ -25,7 +28,14 @@ if TYPE_CHECKING:
     from shapely.geometry import Polygon
     from shapely.geometry.base import BaseGeometry
 
-__all__ = ["Block", "CampaignFrame", "block_side_m", "cut_blocks", "estimated_sortie_s"]
+__all__ = [
+    "Block",
+    "CampaignFrame",
+    "block_side_m",
+    "cut_blocks",
+    "cut_fitted_blocks",
+    "estimated_sortie_s",
+]
 
 SLIVER_FRACTION = 0.15
 """A clipped piece smaller than this share of a full block joins its neighbour."""
@@ -119,6 +129,59 @@ def block_side_m(
     return side
 
 
+def cut_fitted_blocks(
+    region_m: BaseGeometry,
+    sites_m: Sequence[tuple[float, float]],
+    model: FlightTimeModel,
+    max_flight_time_s: float,
+    spacing_m: float,
+    height_m: float,
+) -> tuple[list[Block], float]:
+    """Blocks each sized to its own sortie (see the module docstring); and the coarse side."""
+    from shapely.geometry import Point, box
+
+    side0 = block_side_m(model, max_flight_time_s, spacing_m, 0.0, height_m)
+    budget_s = CAMPAIGN_BLOCK_FILL * max_flight_time_s
+    sites = [Point(s) for s in sites_m]
+    x0, y0, x1, y1 = region_m.bounds
+    cols = max(1, math.ceil((x1 - x0) / side0 - 1e-9))
+    rows = max(1, math.ceil((y1 - y0) / side0 - 1e-9))
+    ox = x0 - (cols * side0 - (x1 - x0)) / 2.0
+    oy = y0 - (rows * side0 - (y1 - y0)) / 2.0
+    pieces: list[tuple[int, int, Polygon, float]] = []
+    todo = [(ox + c * side0, oy + r * side0, side0) for r in range(rows) for c in range(cols)]
+    while todo:
+        cx, cy, side = todo.pop()
+        cell = box(cx, cy, cx + side, cy + side)
+        part = region_m.intersection(cell)
+        polys = _polygons(part)
+        if not polys:
+            continue
+        transit_m = max(min(p.distance(s) for s in sites) for p in polys)
+        area_m2 = sum(p.area for p in polys)
+        if estimated_sortie_s(model, area_m2, side, spacing_m, transit_m, height_m) <= budget_s:
+            r, c = round((cy - oy) / CAMPAIGN_MIN_BLOCK_M), round((cx - ox) / CAMPAIGN_MIN_BLOCK_M)
+            pieces.extend((r, c, p, side) for p in polys)
+            continue
+        if side / 2.0 < CAMPAIGN_MIN_BLOCK_M:
+            raise ConfigError(
+                f"--max-flight-time {max_flight_time_s:g} s: a sortie to the block "
+                f"{transit_m:.0f} m from its nearest launch site and back leaves room for no "
+                f"block of {CAMPAIGN_MIN_BLOCK_M:g} m; add --launch sites nearer the area or "
+                "allow longer sorties"
+            )
+        h = side / 2.0
+        todo.extend([(cx, cy, h), (cx + h, cy, h), (cx, cy + h, h), (cx + h, cy + h, h)])
+    return _merge_slivers_sized(pieces), side0
+
+
+def _merge_slivers_sized(pieces: Sequence[tuple[int, int, Polygon, float]]) -> list[Block]:
+    """Each piece smaller than its own cell's sliver share joins a neighbour."""
+    big = [(r, c, p) for r, c, p, side in pieces if p.area >= SLIVER_FRACTION * side * side]
+    small = [(r, c, p) for r, c, p, side in pieces if p.area < SLIVER_FRACTION * side * side]
+    return _merge_pieces(big, small)
+
+
 def cut_blocks(region_m: BaseGeometry, side_m: float) -> list[Block]:
     """Squares of ``side_m`` over the region, clipped to it; slivers join a neighbour."""
     from shapely.geometry import box
@@ -157,10 +220,17 @@ class _Piece:
 
 
 def _merge_slivers(pieces: Sequence[tuple[int, int, Polygon]], least_m2: float) -> list[Block]:
-    big: list[_Piece] = [_Piece(*p) for p in pieces if p[2].area >= least_m2]
-    small = [p for p in pieces if p[2].area < least_m2]
+    return _merge_pieces(
+        [p for p in pieces if p[2].area >= least_m2], [p for p in pieces if p[2].area < least_m2]
+    )
+
+
+def _merge_pieces(
+    big_pieces: Sequence[tuple[int, int, Polygon]], small: Sequence[tuple[int, int, Polygon]]
+) -> list[Block]:
+    big: list[_Piece] = [_Piece(*p) for p in big_pieces]
     if not big:  # the whole region is smaller than one block's sliver: it is one block
-        big = [_Piece(*p) for p in pieces]
+        big = [_Piece(*p) for p in small]
         small = []
     for r, c, poly in sorted(small, key=lambda p: -p[2].area):
         shared = [float(poly.boundary.intersection(b.polygon.boundary).length) for b in big]

@@ -12,12 +12,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from scoutgcs.campaign.assign import Assignment, assign_blocks, farthest_transit_m
+from scoutgcs.campaign.assign import Assignment, assign_blocks
 from scoutgcs.campaign.blocks import (
     Block,
     CampaignFrame,
-    block_side_m,
-    cut_blocks,
+    cut_fitted_blocks,
     estimated_sortie_s,
 )
 from scoutgcs.campaign.cache import BlockCache, task_key
@@ -25,6 +24,7 @@ from scoutgcs.campaign.rasters import RasterSource
 from scoutgcs.campaign.tasks import BlockResult, BlockTask
 from scoutgcs.config import (
     CAMPAIGN_WINDOW_MARGIN_M,
+    MAX_MAP_CELLS,
     MissionSettings,
     PlannerSettings,
     VehicleLimits,
@@ -56,6 +56,8 @@ class CampaignRequest:
     side_overlap: float
     lane_angle_deg: float | None = None
     capture: str = "distance"
+    max_cells: int = MAX_MAP_CELLS
+    """The map cell budget (``--max-cells``) every block's window is read under."""
 
 
 @dataclass(frozen=True)
@@ -71,7 +73,10 @@ class CampaignResult:
     workers: int
     wall_s: float
     side_m: float
+    """The coarse grid's side: the largest block (near a launch site)."""
     notes: tuple[str, ...] = field(default=())
+    phases_s: dict[str, float] = field(default_factory=dict)
+    """Wall time of each serial phase in this process (cutting, cluster start, ...)."""
 
 
 def _raster_outline_lonlat(src: RasterSource, scratch: Path) -> BaseGeometry:
@@ -126,7 +131,9 @@ def build_tasks(
     req: CampaignRequest, scratch: Path
 ) -> tuple[CampaignFrame, list[Block], Assignment, list[BlockTask], float, list[str]]:
     """Cut, assign and describe every block as a task (nothing is planned yet)."""
-    from shapely.geometry import MultiPoint
+    import math
+
+    from shapely.geometry import Point
 
     from scoutgcs.geodata.georef import EnuFrame
     from scoutgcs.tasks.camera import lane_spacing_m
@@ -141,19 +148,16 @@ def build_tasks(
     model = _time_model(req)
     height = req.planner.scout_height_m
     spacing = lane_spacing_m(req.camera, height, req.side_overlap)
-    corners = [(float(x), float(y)) for x, y in _all_coords(region_m)]
-    transit = farthest_transit_m(corners, sites_m)
-    side = block_side_m(model, req.max_flight_time_s, spacing, transit, height)
-    blocks = cut_blocks(region_m, side)
+    blocks, side = cut_fitted_blocks(
+        region_m, sites_m, model, req.max_flight_time_s, spacing, height
+    )
     est = [
         estimated_sortie_s(
             model,
             b.area_m2,
-            side,
+            math.sqrt(b.area_m2),
             spacing,
-            min(
-                ((b.centre_m[0] - s[0]) ** 2 + (b.centre_m[1] - s[1]) ** 2) ** 0.5 for s in sites_m
-            ),
+            min(b.polygon_m.distance(Point(s)) for s in sites_m),
             height,
         )
         for b in blocks
@@ -166,9 +170,8 @@ def build_tasks(
         planner = dataclasses.replace(req.planner, scout_height_m=v.scout_height_m)
         for bid in v.blocks:
             b = blocks[bid]
-            window = MultiPoint([*b.polygon_m.exterior.coords, v.launch_m]).envelope.buffer(
-                CAMPAIGN_WINDOW_MARGIN_M, join_style="mitre"
-            )
+            # The block alone: the transit from the launch spot is read along its line.
+            window = b.polygon_m.envelope.buffer(CAMPAIGN_WINDOW_MARGIN_M, join_style="mitre")
             t = BlockTask(
                 block_id=bid,
                 key="",
@@ -179,22 +182,19 @@ def build_tasks(
                 dtm=req.dtm,
                 vehicle=req.vehicle,
                 planner=planner,
-                mission=req.mission,
+                # The block's window cannot hold a geofence around the transit: none is written.
+                mission=dataclasses.replace(req.mission, fence=False),
                 camera=req.camera,
                 front_overlap=req.front_overlap,
                 side_overlap=req.side_overlap,
                 lane_angle_deg=req.lane_angle_deg,
                 capture=req.capture,
                 max_flight_time_s=req.max_flight_time_s,
+                max_cells=req.max_cells,
             )
             tasks.append(dataclasses.replace(t, key=task_key(t)))
     tasks.sort(key=lambda t: t.block_id)
     return frame, blocks, assignment, tasks, side, notes
-
-
-def _all_coords(geom: BaseGeometry) -> list[tuple[float, float]]:
-    parts = getattr(geom, "geoms", [geom])
-    return [(x, y) for p in parts for x, y, *_ in p.exterior.coords]
 
 
 def _time_model(req: CampaignRequest) -> Any:
@@ -219,7 +219,9 @@ def plan_campaign(
     from scoutgcs.campaign.report import INPUTS
 
     scratch = outdir / INPUTS
+    phases: dict[str, float] = {}
     frame, blocks, assignment, tasks, side, notes = build_tasks(req, scratch)
+    phases["cut_and_assign_s"] = time.perf_counter() - t0
     cache = BlockCache(outdir)
     results: dict[int, BlockResult] = {}
     pending: list[BlockTask] = []
@@ -231,13 +233,21 @@ def plan_campaign(
             pending.append(t)
     n_workers = 0
     if pending:
+        mark = time.perf_counter()
         with connect(scheduler, workers) as client:
+            phases["cluster_start_s"] = time.perf_counter() - mark
+            mark = time.perf_counter()
             sources = [req.dsm] + ([req.dtm] if req.dtm is not None else [])
             n_workers = check_workers(client, sources)
+            phases["worker_preflight_s"] = time.perf_counter() - mark
+            mark = time.perf_counter()
             for r in run_blocks(
                 client, pending, cache, progress=progress, on_submitted=on_submitted
             ):
                 results[r.block_id] = r
+            phases["blocks_s"] = time.perf_counter() - mark
+            mark = time.perf_counter()
+        phases["cluster_stop_s"] = time.perf_counter() - mark
     return CampaignResult(
         request=req,
         frame=frame,
@@ -251,4 +261,5 @@ def plan_campaign(
         wall_s=time.perf_counter() - t0,
         side_m=side,
         notes=tuple(notes),
+        phases_s=phases,
     )

@@ -1,6 +1,9 @@
 """What a campaign writes into OUTDIR: each vehicle's sorties in flight order (``.plan`` files as
 the survey job's writers made them), the blocks as GeoJSON with status, time and coverage, the
 summary JSON, and the map page. A failed block is listed with its reason; the rest is written.
+A block the check found a collision in (status ``collision``) or another error in
+(``check-failed``) is listed with the check's first finding, and its missions are not written
+among the sorties to fly. The check's findings over every block are summed in ``check``.
 """
 
 from __future__ import annotations
@@ -34,8 +37,12 @@ def _vehicle_dir(outdir: Path, vehicle: int) -> Path:
 
 def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -> dict[str, Any]:
     """Write every output; returns the summary (also written as ``campaign.json``)."""
+    import time
+
     from scoutgcs.jsontext import dumps_json
 
+    t_write = time.perf_counter()
+    phases = dict(result.phases_s)
     for old in outdir.iterdir():  # an earlier run's missions: replaced, never mixed in
         if old.is_dir() and VEHICLE_DIR.match(old.name):
             shutil.rmtree(old)
@@ -101,6 +108,10 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
                 )
             elif r is not None:
                 props["reason"] = r.reason
+            if r is not None and r.status != "failed":
+                props["check_errors"] = dict(r.check_errors)
+                props["check_warnings"] = dict(r.check_warnings)
+                props["transit_m"] = r.transit_m
             features.append(
                 {
                     "type": "Feature",
@@ -120,11 +131,20 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
             }
         )
     failed = [
-        {"block": r.block_id, "reason": r.reason}
+        {"block": r.block_id, "status": r.status, "reason": r.reason}
         for r in sorted(result.results.values(), key=lambda r: r.block_id)
         if r.status != "ok"
     ]
+    check_errors: dict[str, int] = {}
+    check_warnings: dict[str, int] = {}
+    for r in result.results.values():
+        for into, found in ((check_errors, r.check_errors), (check_warnings, r.check_warnings)):
+            for kind, n in found.items():
+                into[kind] = into.get(kind, 0) + n
+    phases["write_missions_s"] = time.perf_counter() - t_write
+    mark = time.perf_counter()
     conflicts = _schedule(result, outdir, scheduled, flat)
+    phases["airspace_s"] = time.perf_counter() - mark
     for vj in vehicles_json:
         vj["busy_s"] = max((s["start_s"] + s["flight_time_s"] for s in vj["sorties"]), default=0.0)
     summary: dict[str, Any] = {
@@ -143,6 +163,8 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
         "flyable_m2": flyable,
         "campaign_time_s": max((v["busy_s"] for v in vehicles_json), default=0.0),
         "airspace_conflicts": len(conflicts),
+        "collisions": check_errors.get("collision", 0),
+        "check": {"errors": check_errors, "warnings": check_warnings},
         "ground_holds_s": sum(float(d["hold_s"]) for d in flat),
         "conflicts": [
             {
@@ -160,14 +182,17 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
         "wall_s": result.wall_s,
         "vehicles": vehicles_json,
         "notes": list(result.notes),
+        "phases_s": phases,
     }
     write_text_atomic(
         outdir / SUMMARY_GEOJSON,
         json.dumps({"type": "FeatureCollection", "features": features}, indent=1),
     )
     if page and written:
+        mark = time.perf_counter()
         _page(result, outdir / PAGE, written)
         summary["page"] = PAGE
+        phases["page_s"] = time.perf_counter() - mark
     write_text_atomic(outdir / SUMMARY_JSON, dumps_json(summary))
     return summary
 

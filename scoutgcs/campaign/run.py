@@ -30,6 +30,24 @@ if TYPE_CHECKING:
 __all__ = ["connect", "run_blocks"]
 
 LOCAL = "local"
+WORKER_ENV: dict[str, str] = {
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "NUMEXPR_NUM_THREADS": "1",
+    "NUMBA_NUM_THREADS": "1",
+    "GDAL_NUM_THREADS": "1",
+}
+"""Every worker process runs its numerical libraries on one thread: a worker already is one
+thread of a cluster sized to the cores, and a BLAS, OpenMP, numba or GDAL pool per worker on top
+would oversubscribe them (2 workers x N threads on N cores). They are set through the nanny's
+``env`` (given to LocalCluster, passed to each worker's Nanny), which places them in the worker
+process's environment before it starts and imports numpy: a thread pool reads its size once,
+when its library loads, so a ``client.run`` afterwards would be too late for the libraries
+already imported. (Dask's own ``distributed.nanny.pre-spawn-environ`` sets the first three by
+default; naming them here keeps them whatever the user's Dask configuration says.) OSQP solves
+on the calling thread. Workers of a ``--scheduler`` cluster are started by whoever runs it, with
+``dask worker --nthreads 1`` and these variables."""
 LOCAL_CLUSTER_OPTIONS: dict[str, Any] = {
     "threads_per_worker": 1,
     "processes": True,
@@ -39,6 +57,7 @@ LOCAL_CLUSTER_OPTIONS: dict[str, Any] = {
     # often taken by another cluster on the machine.
     "scheduler_kwargs": {"dashboard_address": "127.0.0.1:0"},
     "silence_logs": logging.ERROR,
+    "env": WORKER_ENV,
 }
 """How the local cluster is started: worker processes on 127.0.0.1, one thread each."""
 

@@ -14,6 +14,7 @@ from scoutgcs.cli import task_flags
 from scoutgcs.config import (
     CAMERA_HFOV_DEG,
     CAMERA_VFOV_DEG,
+    MAX_MAP_CELLS,
     SURVEY_FRONT_OVERLAP,
     SURVEY_SIDE_OVERLAP,
 )
@@ -163,6 +164,7 @@ def request_from_args(args: argparse.Namespace) -> Any:
         side_overlap=args.side_overlap,
         lane_angle_deg=_angle(args.lane_angle),
         capture=args.capture,
+        max_cells=getattr(args, "max_cells", MAX_MAP_CELLS),
     )
 
 
@@ -192,14 +194,19 @@ def _campaign(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     for f in summary["blocks_failed"]:
-        print(f"scoutgcs: block {f['block']} failed: {f['reason']}", file=sys.stderr)
+        said = {"collision": "collides (check)", "check-failed": "fails the check"}
+        print(
+            f"scoutgcs: block {f['block']} {said.get(f['status'], 'failed')}: {f['reason']}",
+            file=sys.stderr,
+        )
     cov = summary["coverage"]
     print(
         f"campaign: {summary['blocks']} blocks of {result.side_m:.0f} m ({summary['blocks_ok']} "
         f"planned, {len(summary['blocks_failed'])} failed; {result.cached} from the cache, "
         f"{result.planned} planned now on {result.workers} workers), {summary['sorties']} sorties "
         f"over {vehicles} vehicles, longest {longest_s:.0f} s, "
-        f"{summary['airspace_conflicts']} airspace conflicts; "
+        f"{summary['airspace_conflicts']} airspace conflicts, "
+        f"{summary['collisions']} collisions found by the check; "
         f"coverage {'n/a' if cov is None else f'{100 * cov:.2f} %'} of "
         f"{summary['flyable_m2'] / 1e6:.3f} km² flyable; "
         f"campaign {summary['campaign_time_s'] / 3600:.2f} h; "
