@@ -407,3 +407,142 @@ def test_a_campaign_over_folders_of_tiles_checks_against_the_mosaic_it_wrote(
     assert files
     for f in files:
         assert _check({"dsm": summary["dsm"], "dtm": summary["dtm"]}, f) == 0
+
+
+def _check_json(data: dict[str, Any], f: Path) -> dict[str, Any]:
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(io.StringIO()):
+        main(
+            ["check", str(f), "--map", str(data["dsm"]), "--ground", str(data["dtm"]),
+             "--max-flight-time", str(MAX_FLIGHT_S), "--speed", SPEED, "--json"]
+        )  # fmt: skip
+    report: dict[str, Any] = json.loads(stdout.getvalue())
+    return report["files"][0]
+
+
+def test_every_sortie_is_within_the_flight_time_as_the_check_times_the_written_file(
+    data: dict[str, Any], on_cluster: dict[str, Any]
+) -> None:
+    from pyproj import Geod
+
+    out, summary = on_cluster["out"], on_cluster["summary"]
+    said = {s["file"]: s for v in summary["vehicles"] for s in v["sorties"]}
+    launches = {v["vehicle"]: v["launch"] for v in summary["vehicles"]}
+    assert said
+    for name, sortie in said.items():
+        judged = _check_json(data, out / name)
+        assert not [f for f in judged["findings"] if f["check"] == "flight-time"], name
+        flown_s = judged["figures"]["flight_time_s"]
+        assert flown_s <= MAX_FLIGHT_S
+        # One flight-time model: the summary's figure is the check's, transit included.
+        assert abs(flown_s - sortie["flight_time_s"]) < 1.0, name
+        home = judged["figures"]["home"]
+        lat, lon = launches[int(name.split("/")[0].removeprefix("vehicle-"))]
+        _, _, apart_m = Geod(ellps="WGS84").inv(lon, lat, home["lon_deg"], home["lat_deg"])
+        assert apart_m < 1.0, name  # the sortie takes off at the vehicle's launch spot
+    assert summary["max_sortie_time_s"] <= MAX_FLIGHT_S
+    assert summary["collisions"] == 0 and summary["check"]["errors"] == {}
+
+
+def test_a_tower_on_the_transit_line_is_overflown_and_the_check_passes_the_block(
+    data: dict[str, Any], cluster: Any, tmp_path: Path
+) -> None:
+    import rasterio
+
+    with rasterio.open(data["dsm"]) as ds:
+        dsm = ds.read(1).astype(np.float64)
+    rows = dsm.shape[0]
+    tower_m = 50.0  # taller than the scouting height (35 m): a transit at it would hit it
+    x0, y0, x1, y1 = 300, 262, 340, 288  # across the line from the launch to the block
+    dsm[rows - y1 // 2 : rows - y0 // 2, x0 // 2 : x1 // 2] += tower_m
+    towered = {**data, "dsm": write_tif(tmp_path / "towered.tif", dsm)}
+    region = _region(tmp_path / "east.geojson", (520.0, 290.0, 580.0, 350.0))
+    out = tmp_path / "out"
+    code, summary, err = _run(towered, out, "--scheduler", cluster.scheduler_address, region=region)
+    assert code == 0, err
+    assert summary["blocks_ok"] == summary["blocks"] and summary["collisions"] == 0
+    files = sorted(out.glob("vehicle-*/*.plan"))
+    assert files
+    for f in files:
+        judged = _check_json(towered, f)
+        assert judged["status"] == "ok", judged["findings"]
+        assert judged["figures"]["max_agl_m"] >= tower_m + 30.0  # over it, not beside it
+
+
+def test_a_mission_the_check_finds_colliding_makes_its_block_a_collision_never_ok(
+    data: dict[str, Any], on_cluster: dict[str, Any], tmp_path: Path
+) -> None:
+    import rasterio
+
+    from scoutgcs.campaign.tasks import check_mission_texts, status_of
+
+    summary = on_cluster["summary"]
+    first = summary["vehicles"][0]["sorties"][0]
+    text = (on_cluster["out"] / first["file"]).read_text()
+    tasks = json.loads((on_cluster["out"] / "campaign.geojson").read_text())["features"]
+    block = next(b for b in tasks if b["properties"]["block"] == first["block"])
+    lon, lat = np.asarray(block["geometry"]["coordinates"][0]).mean(axis=0)
+    with rasterio.open(data["dsm"]) as ds:
+        dsm = ds.read(1).astype(np.float64)
+        row, col = ds.index(*_lonlat_to_utm(lon, lat))
+    dsm[row - 60 : row + 60, col - 60 : col + 60] += 150.0  # a block grown since it was planned
+    grown = write_tif(tmp_path / "grown.tif", dsm)
+    from scoutgcs.campaign.tasks import check_limits_for
+    from scoutgcs.cli import build_parser
+    from scoutgcs.cli.campaign_cmd import request_from_args
+
+    args = build_parser().parse_args(
+        ["campaign", "--area", str(data["region"]), "--map", str(data["dsm"]), "--ground",
+         str(data["dtm"]), "--vehicles", "2", "--launch", data["launch"], "--max-flight-time",
+         str(MAX_FLIGHT_S), "--speed", SPEED, "-o", str(tmp_path / "o")]
+    )  # fmt: skip
+    from scoutgcs.campaign.job import build_tasks
+
+    req = request_from_args(args)
+    task = build_tasks(req, tmp_path / "scratch")[3][0]
+    found = check_mission_texts([text], tmp_path, grown, data["dtm"], check_limits_for(task), "b")
+    assert found["check_errors"].get("collision", 0) >= 1
+    assert "collision" in found["check_first"] and found["check_first"].startswith("sortie 1:")
+    assert status_of(found["check_errors"]) == "collision"
+    clean = check_mission_texts(
+        [text], tmp_path, data["dsm"], data["dtm"], check_limits_for(task), "b"
+    )
+    assert status_of(clean["check_errors"]) == "ok"
+
+
+def _lonlat_to_utm(lon: float, lat: float) -> tuple[float, float]:
+    from pyproj import Transformer
+
+    x, y = Transformer.from_crs("EPSG:4326", UTM32N, always_xy=True).transform(lon, lat)
+    return float(x), float(y)
+
+
+def test_a_blocks_window_does_not_grow_when_its_launch_site_moves_away(
+    data: dict[str, Any], tmp_path: Path
+) -> None:
+    from shapely.geometry import Polygon
+
+    from scoutgcs.campaign.job import build_tasks
+    from scoutgcs.campaign.tasks import plan_block
+    from scoutgcs.cli import build_parser
+    from scoutgcs.cli.campaign_cmd import request_from_args
+
+    region = _region(tmp_path / "small.geojson", (400.0, 470.0, 470.0, 530.0))
+    seen = {}
+    for name, (x, y) in {"near": (380.0, 450.0), "far": (40.0, 40.0)}.items():
+        lon, lat = _lonlat([(x, y)])[0]
+        args = build_parser().parse_args(
+            ["campaign", "--area", str(region), "--map", str(data["dsm"]), "--ground",
+             str(data["dtm"]), "--vehicles", "1", "--launch", f"{lat:.7f},{lon:.7f}",
+             "--max-flight-time", str(MAX_FLIGHT_S), "--speed", SPEED, "-o", str(tmp_path)]
+        )  # fmt: skip
+        frame, _, _, tasks, _, _ = build_tasks(request_from_args(args), tmp_path / name)
+        assert len(tasks) == 1
+        window_m2 = frame.to_m(Polygon(tasks[0].window_lonlat)).area
+        seen[name] = (window_m2, plan_block(tasks[0]))
+    (near_m2, near), (far_m2, far) = seen["near"], seen["far"]
+    assert near.status == far.status == "ok", (near.reason, far.reason)
+    assert far.transit_m > near.transit_m + 400.0
+    assert far_m2 == pytest.approx(near_m2, rel=1e-6)
+    assert far.window_cells == near.window_cells
+    assert far.peak_rss_mb > 0 and far.check_errors == {}
