@@ -3,7 +3,9 @@
 The full size is 100 km² (10 km x 10 km at 1 m: 100 M cells in 16 tiles), 20 vehicles and 3
 launch sites: ``python bench/campaign.py``. ``--km 3`` runs a 9 km² region the same way. Each
 run is a fresh ``scoutgcs campaign`` process on a local Dask cluster (no cache); the figures come
-from its summary and from the per-block records it caches (plan time, peak RSS per worker).
+from its summary (the collisions are those the check found in the written missions; the serial
+phases of the client process) and from the per-block records it caches (plan time, CPU time,
+peak RSS of each worker process, transit length, window cells).
 """
 
 from __future__ import annotations
@@ -73,12 +75,19 @@ def run_once(folder: Path, size_m: float, workers: int, args: argparse.Namespace
     summary["block_plan_s"] = [r["plan_time_s"] for r in records]
     summary["block_cpu_s"] = [r["cpu_s"] for r in records]
     summary["peak_rss_mb"] = max((r["peak_rss_mb"] for r in records), default=0.0)
+    by_worker: dict[str, float] = {}
+    for r in records:
+        by_worker[r["worker"]] = max(by_worker.get(r["worker"], 0.0), r["peak_rss_mb"])
+    summary["peak_rss_by_worker_mb"] = sorted(by_worker.values())
+    summary["transit_m"] = [r.get("transit_m", 0.0) for r in records]
+    summary["window_cells"] = [r.get("window_cells", 0) for r in records]
     summary["exit_code"] = proc.returncode
     summary["load_avg"] = load
     return summary
 
 
 def bench(km: float, args: argparse.Namespace, workers: list[int]) -> dict[str, Any]:
+    """One synthetic raster of ``km`` side, and a fresh campaign on each worker count."""
     size_px = round(km * 1000)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -95,11 +104,25 @@ def _row(b: dict[str, Any], w: int) -> str:
     area_km2 = (b["km"] * 1000 - 2 * EDGE_M) ** 2 / 1e6
     return (
         f"| {area_km2:.2f} km² | {w} | {s['blocks']} ({s['blocks_ok']} ok) | {s['sorties']} | "
-        f"{100 * (s['coverage'] or 0):.2f} % | {s['airspace_conflicts']} | "
+        f"{100 * (s['coverage'] or 0):.2f} % | {s['collisions']} | {s['airspace_conflicts']} | "
         f"{s['max_sortie_time_s']:.0f} s / {s['max_flight_time_s']:.0f} s | "
-        f"{s['process_wall_s']:.1f} s | {s['peak_rss_mb']:.0f} MB | {per_block:.2f} s "
+        f"{s['process_wall_s']:.1f} s | "
+        f"{' / '.join(f'{m:.0f}' for m in s['peak_rss_by_worker_mb'])} MB | {per_block:.2f} s "
         f"({per_block_cpu:.2f} s CPU) | {sum(s['block_cpu_s']) / area_km2:.1f} s | "
         f"{s['load_avg']:.1f} |"
+    )
+
+
+def _phases(b: dict[str, Any], w: int) -> str:
+    s = b["runs"][w]
+    phases = ", ".join(f"{k.removesuffix('_s')} {v:.1f}" for k, v in s["phases_s"].items())
+    transit = s["transit_m"] or [0.0]
+    cells = s["window_cells"] or [0]
+    errors = s["check"]["errors"] or "none"
+    return (
+        f"- {b['km']:g} km side, {w} worker(s): {phases}; transit {min(transit):.0f}.."
+        f"{max(transit):.0f} m; largest window {max(cells) / 1e6:.2f} M cells; check errors "
+        f"{errors}, warnings {s['check']['warnings'] or 'none'}"
     )
 
 
@@ -112,17 +135,23 @@ def table(results: list[dict[str, Any]], args: argparse.Namespace) -> str:
         "'machine load' is its 5-minute load average after the run; times under a higher load "
         "are longer for reasons of their own.",
         "",
-        "| region | workers | blocks | sorties | coverage | conflicts | longest sortie / limit | "
-        "wall | peak RSS per worker | per block (wall, CPU) | CPU s per km² | machine load |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| region | workers | blocks | sorties | coverage | collisions (check) | airspace "
+        "conflicts | longest sortie / limit | wall | peak RSS per worker | per block (wall, CPU) "
+        "| CPU s per km² | machine load |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for b in results:
         for w in sorted(b["runs"]):
             rows.append(_row(b, w))
+    rows += ["", "Serial phases of the client process (s), transits and windows:", ""]
+    for b in results:
+        for w in sorted(b["runs"]):
+            rows.append(_phases(b, w))
     big = results[-1]
     runs = big["runs"]
     area_km2 = (big["km"] * 1000 - 2 * EDGE_M) ** 2 / 1e6
     cpu_per_km2 = sum(runs[min(runs)]["block_cpu_s"]) / area_km2
+    efficiency = 1.0
     if 1 in runs and 2 in runs:
         ratio = runs[2]["process_wall_s"] / runs[1]["process_wall_s"]
         rows += ["", f"2 workers / 1 worker wall time: {ratio:.2f} (target ≤ 0.6)."]
@@ -132,8 +161,6 @@ def table(results: list[dict[str, Any]], args: argparse.Namespace) -> str:
             "cores with other jobs, so this ratio measures the machine's load as much as the "
             "scaling (the per-block CPU time is the steadier figure)."
         )
-    else:
-        efficiency = 1.0
     if len(results) > 1:
         small = results[0]
         s_area = (small["km"] * 1000 - 2 * EDGE_M) ** 2 / 1e6
@@ -148,9 +175,9 @@ def table(results: list[dict[str, Any]], args: argparse.Namespace) -> str:
         f"time (≈ {est_h / efficiency:.2f} h at the efficiency measured here on 2 workers, "
         f"{efficiency:.2f}), from the model wall = area x CPU-s per km² ({cpu_per_km2:.1f} s, "
         f"measured at {area_km2:.1f} km²) / (64 workers x efficiency), one core per worker; "
-        "it assumes the per-km² cost stays as measured (windows grow with "
-        "the transit to the nearest launch site, so launch sites must stay as close as here) "
-        "and ignores the scheduler and the final writing."
+        "it assumes the per-km² cost stays as measured (a block's window is its own, whatever "
+        "its transit; only the transit's line reads grow with the distance to the site) and "
+        "leaves out the client's serial phases listed above (cutting, airspace, writing)."
     )
     if big["km"] < FULL_KM:
         rows.append(
@@ -170,12 +197,17 @@ def main(argv: list[str] | None = None) -> int:
     # nearest launch site, and the way there and back must leave room for a block.
     parser.add_argument("--max-flight-time", type=float, default=1800.0)
     parser.add_argument("--speed", type=float, default=15.0)
+    parser.add_argument("--workers", default="1,2", help="worker counts to run (default 1,2)")
+    parser.add_argument("--json", metavar="FILE", help="also keep every run's figures here")
     parser.add_argument("--no-write", action="store_true", help="print only")
     args = parser.parse_args(argv)
-    results = [bench(args.ref_km, args, [1])] if args.ref_km < args.km else []
-    results.append(bench(args.km, args, [1, 2]))
+    workers = [int(w) for w in args.workers.split(",")]
+    results = [bench(args.ref_km, args, [1])] if 0 < args.ref_km < args.km else []
+    results.append(bench(args.km, args, workers))
     text = table(results, args)
     print(text)
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=1, default=str), encoding="utf-8")
     if not args.no_write:
         from sections import write_section
 

@@ -794,9 +794,12 @@ CAMPAIGN_MIN_BLOCK_M = 30.0
 CAMPAIGN_WINDOW_MARGIN_M = 60.0
 """A block's task reads the DSM/DTM over the box around the block (never its launch spot),
 widened by this much: the entry point and the ways between lanes may leave the block a little."""
-CAMPAIGN_TRANSIT_STEP_M = 100.0
+CAMPAIGN_TRANSIT_STEP_M = 50.0
 """The transit's legs: the DSM is read in one small window per leg, and each vertex flies above
 the highest surface of the legs beside it."""
+CAMPAIGN_TRANSIT_CLEARANCE_M = 10.0
+"""The transit flies at least this far above the highest surface within the radius of each leg
+(over open ground it keeps its band's height above the ground, like the survey)."""
 CAMPAIGN_TRANSIT_SLOPE_SHARE = 0.8
 """The transit climbs and descends at most this share of the vehicle's climb limit."""
 CAMPAIGN_TRANSIT_TOL_M = 0.5

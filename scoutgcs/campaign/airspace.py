@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -25,7 +26,16 @@ from scoutgcs.config import (
 )
 from scoutgcs.flight_time import FlightTimeModel
 
-__all__ = ["ScheduledSortie", "airspace_conflicts", "conflicts", "deconflict", "flown_tracks"]
+__all__ = [
+    "GeoTrack",
+    "ScheduledSortie",
+    "airspace_conflicts",
+    "conflicts",
+    "deconflict",
+    "flown_tracks",
+    "geodetic_track",
+    "local_tracks",
+]
 
 
 @dataclass(frozen=True)
@@ -40,34 +50,60 @@ Track = np.ndarray
 """(N, 4): east, north (m, one frame for all), altitude AMSL (m), seconds after take-off."""
 
 
+GeoTrack = tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...]]
+"""A flown track as it travels from a worker: latitudes, longitudes (deg), altitudes AMSL (m),
+seconds after take-off."""
+
+
+def geodetic_track(mission: Any, surface: Any, model: FlightTimeModel, radius_m: float) -> GeoTrack:
+    """One mission flown as the check flies it: its cruise samples every few metres, timed."""
+    from scoutgcs.check.endurance import sample_times_s, timeline
+    from scoutgcs.check.flown import fly, route
+
+    r = route(mission)
+    if r is None or not r.flies:
+        return ((), (), (), ())
+    line = fly(r, surface, radius_m, model.cruise_speed_m_s)
+    times = sample_times_s(line, timeline(line, model))
+    step = max(1, int(CHECK_FLEET_SAMPLE_SPACING_M // max(line.spacing_m, 1e-9)))
+    keep = np.flatnonzero(line.cruise)[::step]
+    return (
+        tuple(np.round(line.lat_deg[keep], 8).tolist()),
+        tuple(np.round(line.lon_deg[keep], 8).tolist()),
+        tuple(np.round(line.alt_amsl_m[keep], 3).tolist()),
+        tuple(np.round(times[keep], 3).tolist()),
+    )
+
+
+def local_tracks(geo: Sequence[GeoTrack]) -> list[Track]:
+    """Tracks in one frame (ENU at the first track's first point)."""
+    from scoutgcs.mission.geo import GeoOrigin, geodetic2enu
+
+    first = next((g for g in geo if g[0]), None)
+    if first is None:
+        return [np.zeros((0, 4)) for _ in geo]
+    frame = GeoOrigin(first[0][0], first[1][0], 0.0)
+    out: list[Track] = []
+    for lat, lon, alt, t in geo:
+        if not lat:
+            out.append(np.zeros((0, 4)))
+            continue
+        enu = geodetic2enu(np.asarray(lat), np.asarray(lon), 0.0, frame)
+        xy = np.asarray(enu, dtype=np.float64).reshape(-1, 3)[:, :2]
+        out.append(np.column_stack([xy, np.asarray(alt), np.asarray(t)]))
+    return out
+
+
 def flown_tracks(
     files: Sequence[Path], dsm: Path, dtm: Path | None, model: FlightTimeModel, radius_m: float
 ) -> list[Track]:
     """Each mission flown as the check flies it: its cruise samples every few metres, timed."""
-    from scoutgcs.check.endurance import sample_times_s, timeline
-    from scoutgcs.check.flown import fly, route
     from scoutgcs.check.raster_surface import RasterSurface
     from scoutgcs.mission.formats import read_mission
-    from scoutgcs.mission.geo import GeoOrigin, geodetic2enu
 
-    tracks: list[Track] = []
-    frame: GeoOrigin | None = None
     with RasterSurface(dsm, dtm) as surface:
-        for f in files:
-            r = route(read_mission(f))
-            if r is None or not r.flies:
-                tracks.append(np.zeros((0, 4)))
-                continue
-            line = fly(r, surface, radius_m, model.cruise_speed_m_s)
-            times = sample_times_s(line, timeline(line, model))
-            step = max(1, int(CHECK_FLEET_SAMPLE_SPACING_M // max(line.spacing_m, 1e-9)))
-            keep = np.flatnonzero(line.cruise)[::step]
-            if frame is None:
-                frame = GeoOrigin(r.home.lat_deg, r.home.lon_deg, 0.0)
-            enu = geodetic2enu(line.lat_deg[keep], line.lon_deg[keep], 0.0, frame)
-            xy = np.asarray(enu, dtype=np.float64).reshape(-1, 3)[:, :2]
-            tracks.append(np.column_stack([xy, line.alt_amsl_m[keep], times[keep]]))
-    return tracks
+        geo = [geodetic_track(read_mission(f), surface, model, radius_m) for f in files]
+    return local_tracks(geo)
 
 
 def conflicts(

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from scoutgcs.atomic import write_text_atomic
-from scoutgcs.campaign.airspace import ScheduledSortie
+from scoutgcs.campaign.airspace import GeoTrack, ScheduledSortie
 from scoutgcs.config import CAMPAIGN_TURNAROUND_S
 
 if TYPE_CHECKING:
@@ -50,6 +50,7 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
     vehicles_json: list[dict[str, Any]] = []
     written: list[tuple[str, Path]] = []
     scheduled: list[ScheduledSortie] = []
+    flown: list[GeoTrack | None] = []
     flat: list[dict[str, Any]] = []
     sortie_times: list[float] = []
     covered = flyable = 0.0
@@ -92,6 +93,7 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
                     v_sorties.append(flat[-1])
                     sortie_times.append(t)
                     scheduled.append(ScheduledSortie(name, v.vehicle, clock_s))
+                    flown.append(r.tracks[k] if len(r.tracks) == len(r.missions) else None)
                     clock_s += t + CAMPAIGN_TURNAROUND_S
                     number += 1
                 cov = r.coverage
@@ -143,7 +145,7 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
                 into[kind] = into.get(kind, 0) + n
     phases["write_missions_s"] = time.perf_counter() - t_write
     mark = time.perf_counter()
-    conflicts = _schedule(result, outdir, scheduled, flat)
+    conflicts = _schedule(result, outdir, scheduled, flat, flown)
     phases["airspace_s"] = time.perf_counter() - mark
     for vj in vehicles_json:
         vj["busy_s"] = max((s["start_s"] + s["flight_time_s"] for s in vj["sorties"]), default=0.0)
@@ -202,17 +204,23 @@ def _schedule(
     outdir: Path,
     scheduled: list[ScheduledSortie],
     flat: list[dict[str, Any]],
+    flown: list[GeoTrack | None],
 ) -> list[tuple[str, str, float]]:
     """Every sortie's take-off time, held on the ground where two vehicles would meet (judged
-    from the written files); what still meets after the holds."""
+    from the written files, as the block's task flew them, or flown here for blocks cached
+    before tasks did); what still meets after the holds."""
     from scoutgcs.app.flightplan import time_model_for
-    from scoutgcs.campaign.airspace import deconflict, flown_tracks
+    from scoutgcs.campaign.airspace import deconflict, flown_tracks, local_tracks
 
     req = result.request
     dsm = req.dsm.materialise(outdir / INPUTS)
     dtm = None if req.dtm is None else req.dtm.materialise(outdir / INPUTS)
     model = time_model_for(req.planner, req.mission)
-    tracks = flown_tracks([s.file for s in scheduled], dsm, dtm, model, req.vehicle.radius_m)
+    if all(t is not None for t in flown):
+        tracks = local_tracks([t for t in flown if t is not None])
+    else:
+        files = [s.file for s in scheduled]
+        tracks = flown_tracks(files, dsm, dtm, model, req.vehicle.radius_m)
     starts, holds, left = deconflict(
         tracks,
         [s.vehicle for s in scheduled],

@@ -86,6 +86,9 @@ class BlockResult:
     """The transit's length each way."""
     window_cells: int = 0
     """Cells of the window the task read for its survey."""
+    tracks: tuple[Any, ...] = ()
+    """Each sortie flown as the check flies it (:func:`~.airspace.geodetic_track`), for the
+    campaign's airspace timetable: flown here, in parallel, not in the client afterwards."""
 
     def as_json(self) -> dict[str, Any]:
         return {
@@ -106,6 +109,7 @@ class BlockResult:
             "check_first": self.check_first,
             "transit_m": self.transit_m,
             "window_cells": self.window_cells,
+            "tracks": [list(map(list, t)) for t in self.tracks],
         }
 
     @classmethod
@@ -128,6 +132,9 @@ class BlockResult:
             check_first=str(d.get("check_first", "")),
             transit_m=float(d.get("transit_m", 0.0)),
             window_cells=int(d.get("window_cells", 0)),
+            tracks=tuple(
+                tuple(tuple(float(v) for v in part) for part in t) for t in d.get("tracks", ())
+            ),
         )
 
 
@@ -278,6 +285,7 @@ def _plan_within_budget(task: BlockTask) -> dict[str, Any]:
         )
     texts = _write_texts(task, scratch, model_plan)
     findings = _check_texts(task, scratch, texts, dsm, dtm)
+    tracks = _fly_tracks(task, scratch, texts, dsm, dtm)
     return {
         "missions": tuple(texts),
         "sortie_time_s": tuple(float(s.time.total_s) for s in model_plan.sorties),
@@ -285,8 +293,32 @@ def _plan_within_budget(task: BlockTask) -> dict[str, Any]:
         "coverage": job.coverage.as_dict(),
         "transit_m": transit_length_m(transit),
         "window_cells": int(m.grid.shape[0] * m.grid.shape[1]),
+        "tracks": tracks,
         **findings,
     }
+
+
+def _fly_tracks(
+    task: BlockTask, scratch: Path, texts: Sequence[str], dsm: Path, dtm: Path | None
+) -> tuple[Any, ...]:
+    """Each written mission flown as the check flies it, for the airspace timetable."""
+    from scoutgcs.app.flightplan import time_model_for
+    from scoutgcs.campaign.airspace import geodetic_track
+    from scoutgcs.check.raster_surface import RasterSurface
+    from scoutgcs.mission.formats import read_mission
+
+    model = time_model_for(task.planner, task.mission)
+    out = []
+    with RasterSurface(dsm, dtm) as surface:
+        for k, text in enumerate(texts):
+            f = scratch / f"block-{task.block_id}-track-{k + 1}.plan"
+            f.write_text(text, encoding="utf-8")
+            try:
+                mission = read_mission(f)
+            finally:
+                f.unlink()
+            out.append(geodetic_track(mission, surface, model, task.vehicle.radius_m))
+    return tuple(out)
 
 
 def transit_length_m(transit: Any) -> float:

@@ -4,14 +4,16 @@ apart from the block's survey so that no task reads more than its block's window
 The line from the launch spot to the block's entry point is cut into legs of
 ``CAMPAIGN_TRANSIT_STEP_M``. For each leg the DSM is read in its own small window (rasterio
 windows, never one envelope of the whole line) and the highest surface within the vehicle radius
-(plus half a pixel's diagonal) of the leg is found; every vertex flies at least ``clearance_m``
-above the highest surface of the legs beside it. The profile is then raised where needed so that
+(plus half a pixel's diagonal) of the leg is found; each leg asks for the vehicle's band
+(``clearance_m``) above the highest ground beneath it, and at least
+``CAMPAIGN_TRANSIT_CLEARANCE_M`` above that highest surface, and every vertex flies at what the
+legs beside it ask. The profile is then raised where needed so that
 no leg climbs or descends steeper than ``CAMPAIGN_TRANSIT_SLOPE_SHARE`` of the vehicle's limit
 (the lowest profile over every floor within that slope: the upper envelope of cones). Since the
 altitude is linear along a leg and both ends are above the leg's highest surface, the whole leg is.
 The take-off at the launch and the descent to the survey at the entry are vertical moves.
-A leg whose height above the lowest ground beneath it would pass the ceiling is refused in one
-line: a straight transit cannot fly there.
+Where the height above the ground beneath (the DTM, every metre, as the check measures it) would
+pass the ceiling, the transit is refused in one line: a straight line cannot fly there.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from scoutgcs.config import (
+    CAMPAIGN_TRANSIT_CLEARANCE_M,
     CAMPAIGN_TRANSIT_SLOPE_SHARE,
     CAMPAIGN_TRANSIT_STEP_M,
     CAMPAIGN_TRANSIT_TOL_M,
@@ -171,30 +174,34 @@ def plan_transit(
             except MapError as exc:
                 raise MapError(f"{what}: {exc}") from None
             largest = max(largest, cells)
-    # The ground under each leg, every metre or so along it (for the ceiling and the base).
+    # The ground under the line, every metre or so along it (for the band and the ceiling).
     n = max(2, math.ceil(length_m) + 1)
-    along = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+    frac = np.linspace(0.0, 1.0, n)
+    along = a + frac[:, None] * (b - a)
     ground = ground_amsl_at(dsm, dtm, frame, along, what)
-    leg_of = np.minimum((np.linspace(0.0, 1.0, n) * legs).astype(int), legs - 1)
-    ground_min = np.full(legs, np.inf)
-    np.minimum.at(ground_min, leg_of, ground)
+    leg_of = np.minimum((frac * legs).astype(int), legs - 1)
+    ground_max = np.full(legs, -np.inf)
+    np.maximum.at(ground_max, leg_of, ground)
+    # Each leg at the band's height above its ground, and clear of its highest surface.
+    leg_need = np.maximum(ground_max + clearance_m, floors + CAMPAIGN_TRANSIT_CLEARANCE_M)
     need = np.empty(legs + 1)
-    need[0] = floors[0]
-    need[-1] = floors[-1]
-    need[1:-1] = np.maximum(floors[:-1], floors[1:])
-    need += clearance_m
+    need[0] = leg_need[0]
+    need[-1] = leg_need[-1]
+    need[1:-1] = np.maximum(leg_need[:-1], leg_need[1:])
     dist = np.linspace(0.0, length_m, legs + 1)
     slope = CAMPAIGN_TRANSIT_SLOPE_SHARE * max_slope
     z = np.max(need[None, :] - slope * np.abs(dist[:, None] - dist[None, :]), axis=1)
-    for k in range(legs):
-        agl = max(z[k], z[k + 1]) - ground_min[k]
-        if agl > ceiling_agl_m:
-            raise PlanningError(
-                f"{what}: the straight transit must fly {agl:.0f} m above the ground (a surface "
-                f"of {floors[k]:.1f} m AMSL within {radius_m:g} m of the line, "
-                f"{k * CAMPAIGN_TRANSIT_STEP_M:.0f} m from the launch), over the ceiling "
-                f"{ceiling_agl_m:g} m; add a launch site nearer the block or raise --max-alt"
-            )
+    # The height above the ground as the check measures it: the linear profile over the DTM.
+    agl = np.interp(frac * length_m, dist, z) - ground
+    worst = int(np.argmax(agl))
+    if agl[worst] > ceiling_agl_m:
+        k = int(leg_of[worst])
+        raise PlanningError(
+            f"{what}: the straight transit must fly {agl[worst]:.0f} m above the ground "
+            f"{frac[worst] * length_m:.0f} m from the launch (a surface of {floors[k]:.1f} m AMSL "
+            f"within {radius_m:g} m of the line there), over the ceiling {ceiling_agl_m:g} m; "
+            "add a launch site nearer the block or raise --max-alt"
+        )
     keep = _bends(dist, z)
     return Transit(
         xy_m=xy[keep],

@@ -466,7 +466,7 @@ def test_a_tower_on_the_transit_line_is_overflown_and_the_check_passes_the_block
     for f in files:
         judged = _check_json(towered, f)
         assert judged["status"] == "ok", judged["findings"]
-        assert judged["figures"]["max_agl_m"] >= tower_m + 30.0  # over it, not beside it
+        assert judged["figures"]["max_agl_m"] >= tower_m + 5.0  # over it, not beside it
 
 
 def test_a_mission_the_check_finds_colliding_makes_its_block_a_collision_never_ok(
