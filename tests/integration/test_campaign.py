@@ -546,3 +546,14 @@ def test_a_blocks_window_does_not_grow_when_its_launch_site_moves_away(
     assert far_m2 == pytest.approx(near_m2, rel=1e-6)
     assert far.window_cells == near.window_cells
     assert far.peak_rss_mb > 0 and far.check_errors == {}
+
+
+def test_the_map_cell_budget_reaches_the_workers(
+    data: dict[str, Any], cluster: Any, tmp_path: Path
+) -> None:
+    code, summary, err = _run(
+        data, tmp_path / "out", "--scheduler", cluster.scheduler_address, "--max-cells", "5000"
+    )
+    assert code == 4 and summary["blocks_ok"] == 0 and summary["blocks_failed"]
+    for f in summary["blocks_failed"]:
+        assert "map budget of 5,000 cells" in f["reason"] and "--max-cells" in f["reason"]
