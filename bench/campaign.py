@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import subprocess
 import sys
 import tempfile
@@ -46,12 +47,20 @@ def _region(path: Path, size_m: float) -> None:
     path.write_text(json.dumps(doc), encoding="utf-8")
 
 
+def _street(x_m: float, y_m: float, size_m: float) -> tuple[float, float]:
+    """The point of the street grid near (x, y): the terrain's buildings fill the first 25 m of
+    every 100 m in columns and in rows from the north, and a take-off spot must be free ground."""
+    col = math.floor(x_m / 100.0) * 100.0 + 62.5
+    row = math.floor((size_m - y_m) / 100.0) * 100.0 + 62.5
+    return col, size_m - row
+
+
 def run_once(folder: Path, size_m: float, workers: int, args: argparse.Namespace) -> dict[str, Any]:
     """One fresh campaign run; its summary with per-block figures added."""
     sites = [(0.25, 0.3), (0.75, 0.3), (0.5, 0.75)]
     launches = []
     for fx, fy in sites:
-        lat, lon = _lat_lon(fx * size_m, fy * size_m)
+        lat, lon = _lat_lon(*_street(fx * size_m, fy * size_m, size_m))
         launches += ["--launch", f"{lat:.7f},{lon:.7f}"]
     out = folder / f"out-{workers}"
     cmd = [

@@ -800,6 +800,9 @@ the highest surface of the legs beside it."""
 CAMPAIGN_TRANSIT_CLEARANCE_M = 10.0
 """The transit flies at least this far above the highest surface within the radius of each leg
 (over open ground it keeps its band's height above the ground, like the survey)."""
+CAMPAIGN_LAUNCH_OBSTACLE_M = 1.0
+"""A take-off spot is free ground when the DSM stands at most this far above the DTM at it and
+around it at the vehicle radius."""
 CAMPAIGN_TRANSIT_SLOPE_SHARE = 0.8
 """The transit climbs and descends at most this share of the vehicle's climb limit."""
 CAMPAIGN_TRANSIT_TOL_M = 0.5

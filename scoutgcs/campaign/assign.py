@@ -4,14 +4,16 @@ Each block goes to its nearest launch site, so a site's blocks (and the straight
 them) lie in that site's Voronoi cell: vehicles of different sites work apart. The vehicles are
 shared over the sites by their work; at one site each vehicle flies its own altitude band
 (``FLEET_ALT_SEPARATION_M`` apart, the lowest at the scouting height) and takes off from its own
-spot ``FLEET_LAUNCH_SPACING_M`` from the others. A site's blocks go to its vehicles longest
-first, each to the vehicle with the least work so far (LPT), and each vehicle flies its blocks
-nearest first, one sortie after another with ``CAMPAIGN_TURNAROUND_S`` between them.
+spot ``FLEET_LAUNCH_SPACING_M`` from the others, on free ground (nothing standing within the
+vehicle radius: a vertical take-off beside a wall would hit it). A site's blocks go to its
+vehicles longest first, each to the vehicle with the least work so far (LPT), and each vehicle
+flies its blocks nearest first, one sortie after another with ``CAMPAIGN_TURNAROUND_S`` between
+them.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,8 +76,10 @@ def assign_blocks(
     vehicles: int,
     scout_height_m: float,
     ceiling_m: float,
+    usable: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Assignment:
-    """Every block to one vehicle; see the module docstring for the rules."""
+    """Every block to one vehicle; see the module docstring for the rules. ``usable`` says
+    which take-off spots (K, 2) stand on free ground (None: all do)."""
     from scoutgcs.fleet.assign import spread_launch_points
 
     if vehicles < 1:
@@ -109,7 +113,7 @@ def assign_blocks(
             (float(sites[k, 0]), float(sites[k, 1])),
             counts[k],
             FLEET_LAUNCH_SPACING_M,
-            lambda p: np.ones(len(p), dtype=bool),
+            usable or (lambda p: np.ones(len(p), dtype=bool)),
         )
         mine = [int(i) for i in np.flatnonzero(site_of == k)]
         loads = [0.0] * counts[k]

@@ -133,6 +133,7 @@ def build_tasks(
     """Cut, assign and describe every block as a task (nothing is planned yet)."""
     import math
 
+    import numpy as np
     from shapely.geometry import Point
 
     from scoutgcs.geodata.georef import EnuFrame
@@ -162,7 +163,18 @@ def build_tasks(
         )
         for b in blocks
     ]
-    assignment = assign_blocks(blocks, est, sites_m, req.vehicles, height, req.vehicle.max_alt_m)
+    usable = _free_ground(req, scratch, frame)
+    for k, site in enumerate(sites_m):
+        if not usable(np.array([site]))[0]:
+            lon, lat = req.sites_lonlat[k]
+            raise ConfigError(
+                f"--launch {k + 1} ({lat:.6f}, {lon:.6f}): something stands within "
+                f"{req.vehicle.radius_m:g} m of it on the DSM {req.dsm.given} (over the DTM); "
+                "give a launch site on free ground"
+            )
+    assignment = assign_blocks(
+        blocks, est, sites_m, req.vehicles, height, req.vehicle.max_alt_m, usable
+    )
     tasks = []
     for v in assignment.vehicles:
         import dataclasses
@@ -195,6 +207,19 @@ def build_tasks(
             tasks.append(dataclasses.replace(t, key=task_key(t)))
     tasks.sort(key=lambda t: t.block_id)
     return frame, blocks, assignment, tasks, side, notes
+
+
+def _free_ground(req: CampaignRequest, scratch: Path, frame: CampaignFrame) -> Any:
+    """Which campaign-frame points stand on free ground (:func:`.transit.free_ground`)."""
+    from scoutgcs.campaign.transit import free_ground
+
+    dsm = req.dsm.materialise(scratch)
+    dtm = None if req.dtm is None else req.dtm.materialise(scratch)
+
+    def usable(points_m: Any) -> Any:
+        return free_ground(dsm, dtm, frame.enu, points_m, req.vehicle.radius_m)
+
+    return usable
 
 
 def _time_model(req: CampaignRequest) -> Any:

@@ -35,7 +35,7 @@ from scoutgcs.errors import MapError, PlanningError
 from scoutgcs.geodata.georef import EnuFrame
 from scoutgcs.trajectory import FloatArray
 
-__all__ = ["Transit", "ground_amsl_at", "plan_transit"]
+__all__ = ["Transit", "free_ground", "ground_amsl_at", "plan_transit"]
 
 
 @dataclass(frozen=True)
@@ -139,6 +139,35 @@ def ground_amsl_at(
     if not bool(np.all(s.valid)):
         raise MapError(f"{given}: the ground there is not on the {'DTM' if dtm else 'DSM'}")
     return np.asarray(s.values, dtype=np.float64)
+
+
+def free_ground(
+    dsm: Path, dtm: Path | None, frame: EnuFrame, xy_m: FloatArray, radius_m: float
+) -> NDArray[np.bool_]:
+    """Which local points (K, 2) stand on free ground: at the point and around it at the vehicle
+    radius, the DSM is within ``CAMPAIGN_LAUNCH_OBSTACLE_M`` of the DTM (without a DTM nothing
+    tells an obstacle from the ground: every point is free)."""
+    from scoutgcs.config import CAMPAIGN_LAUNCH_OBSTACLE_M
+    from scoutgcs.geodata.georef import lonlat2crs, parse_crs
+    from scoutgcs.geodata.geotiff import open_raster, sample_raster
+
+    pts = np.asarray(xy_m, dtype=np.float64).reshape(-1, 2)
+    if dtm is None or not len(pts):
+        return np.ones(len(pts), dtype=bool)
+    angles = np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False)
+    reach = radius_m + CAMPAIGN_TRANSIT_TOL_M
+    ring = np.vstack([[0.0, 0.0], reach * np.column_stack([np.cos(angles), np.sin(angles)])])
+    probe = (pts[:, None, :] + ring[None, :, :]).reshape(-1, 2)
+    lon, lat, _ = frame.enu2lonlat(probe)
+    heights = []
+    for path in (dsm, dtm):
+        with open_raster(path, "map") as ds:
+            x, y = lonlat2crs(parse_crs(ds.crs, str(path)), lon, lat)
+            s = sample_raster(ds, np.asarray(x), np.asarray(y), bilinear=False)
+            heights.append(np.where(s.valid, s.values, np.inf if path == dsm else -np.inf))
+    tall = (heights[0] - heights[1]).reshape(len(pts), len(ring)) > CAMPAIGN_LAUNCH_OBSTACLE_M
+    free: NDArray[np.bool_] = np.asarray(~tall.any(axis=1), dtype=bool)
+    return free
 
 
 def plan_transit(

@@ -551,9 +551,32 @@ def test_a_blocks_window_does_not_grow_when_its_launch_site_moves_away(
 def test_the_map_cell_budget_reaches_the_workers(
     data: dict[str, Any], cluster: Any, tmp_path: Path
 ) -> None:
-    code, summary, err = _run(
+    code, summary, _ = _run(
         data, tmp_path / "out", "--scheduler", cluster.scheduler_address, "--max-cells", "5000"
     )
     assert code == 4 and summary["blocks_ok"] == 0 and summary["blocks_failed"]
     for f in summary["blocks_failed"]:
         assert "map budget of 5,000 cells" in f["reason"] and "--max-cells" in f["reason"]
+
+
+def test_a_launch_site_on_an_obstacle_is_one_line(data: dict[str, Any], tmp_path: Path) -> None:
+    x0, y0, x1, y1 = TOWER
+    lon, lat = _lonlat([((x0 + x1) / 2, (y0 + y1) / 2)])[0]
+    code, _, err = _run({**data, "launch": f"{lat:.7f},{lon:.7f}"}, tmp_path / "out")
+    line = _one_line(err)
+    assert code == 3 and "--launch 1" in line and "free ground" in line
+
+
+def test_launch_spots_are_spread_onto_free_ground_only(data: dict[str, Any]) -> None:
+    from scoutgcs.campaign.transit import free_ground
+    from scoutgcs.geodata.georef import EnuFrame
+
+    x0, y0, x1, y1 = TOWER
+    lonlat = np.array(_lonlat([((x0 + x1) / 2, (y0 + y1) / 2), (x0 - 0.5, 370.0), (80.0, 260.0)]))
+    frame = EnuFrame(float(lonlat[2, 1]), float(lonlat[2, 0]), 0.0)
+    points = frame.lonlat2enu(lonlat[:, 0], lonlat[:, 1])[:, :2]
+    assert free_ground(data["dsm"], data["dtm"], frame, points, 1.0).tolist() == [
+        False,
+        False,
+        True,
+    ]
