@@ -19,6 +19,8 @@ import numpy as np
 
 from scoutgcs.app.flightplan import FlightPlan, Home, Sortie, VehicleFlight, sortie_time
 from scoutgcs.campaign.transit import Transit
+from scoutgcs.config import CAMPAIGN_TRANSIT_TOL_M
+from scoutgcs.errors import PlanningError
 
 if TYPE_CHECKING:
     from shapely.geometry.base import BaseGeometry
@@ -94,7 +96,18 @@ def compose_sorties(
     composed: list[Sortie] = []
     for s in survey.sorties:
         pts = np.asarray(s.points_m, dtype=np.float64) + np.array([0.0, 0.0, shift])
-        path = np.vstack([out, pts, out[::-1]])
+        # The descent to the survey and the climb back are vertical: the transit meets the
+        # survey's own first and last points (the planner may end a few cm off the entry, and a
+        # leg of 30 m down over 10 cm is no vertical move but a 89.8 deg descent).
+        there, back = out.copy(), out[::-1].copy()
+        for leg, end_xy in ((there[-1], pts[0, :2]), (back[0], pts[-1, :2])):
+            if float(np.hypot(*(leg[:2] - end_xy))) > CAMPAIGN_TRANSIT_TOL_M:
+                raise PlanningError(
+                    f"the survey starts or ends {float(np.hypot(*(leg[:2] - end_xy))):.1f} m "
+                    "from the transit's entry point"
+                )
+            leg[:2] = end_xy
+        path = np.vstack([there, pts, back])
         lead = len(out)
         work = (False,) * lead + tuple(s.work_leg) + (False,) * len(out)
         actions = {k + lead: a for k, a in s.actions.items()}
