@@ -783,6 +783,11 @@ CORRIDOR_PIECE_M = 250.0
 INSPECT_EXIT_ROUNDS = 6
 """Rounds to settle where the climb out of the orbits ends over uneven ground."""
 
+FLIGHT_TIME_VERTICAL_LEG_M = 1e-3
+"""A leg shorter than this horizontally is a vertical move to the flight-time model (no turn at
+its ends): a climb straight up, placed in a local frame whose up axis leans away from its origin,
+moves a few mm in x, y, far below a mission file's position resolution (1e-7 deg, about 1 cm)."""
+
 # --- Region-scale campaigns on Dask (scoutgcs.campaign) ---
 CAMPAIGN_BLOCK_FILL = 0.8
 """A block is sized so its estimated sortie (take-off, its own transit from its launch site and

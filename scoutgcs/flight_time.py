@@ -26,6 +26,7 @@ import numpy as np
 from scoutgcs.config import (
     CLIMB_RATE_M_S,
     DESCENT_RATE_M_S,
+    FLIGHT_TIME_VERTICAL_LEG_M,
     LAND_ALT_LOW_M,
     LAND_SPEED_M_S,
     MISSION_SPEED_M_S,
@@ -85,7 +86,7 @@ class FlightTimeModel:
         d = np.diff(pts[:, :2], axis=0)
         n = np.linalg.norm(d, axis=1)
         a, b, na, nb = d[:-1], d[1:], n[:-1], n[1:]
-        ok = (na > 1e-9) & (nb > 1e-9)
+        ok = (na > FLIGHT_TIME_VERTICAL_LEG_M) & (nb > FLIGHT_TIME_VERTICAL_LEG_M)
         cos = np.ones(len(a))
         cos[ok] = np.clip((a[ok] * b[ok]).sum(axis=1) / (na[ok] * nb[ok]), -1.0, 1.0)
         lost_s: FloatArray = (self.cruise_speed_m_s / self.accel_m_s2) * (1.0 - cos) / 2.0

@@ -96,17 +96,17 @@ def compose_sorties(
     composed: list[Sortie] = []
     for s in survey.sorties:
         pts = np.asarray(s.points_m, dtype=np.float64) + np.array([0.0, 0.0, shift])
-        # The descent to the survey and the climb back are vertical: the transit meets the
-        # survey's own first and last points (the planner may end a few cm off the entry, and a
-        # leg of 30 m down over 10 cm is no vertical move but a 89.8 deg descent).
+        # The descent to the survey and the climb back are vertical moves: the transit meets
+        # the survey's own first and last points, straight above them.
         there, back = out.copy(), out[::-1].copy()
-        for leg, end_xy in ((there[-1], pts[0, :2]), (back[0], pts[-1, :2])):
+        for leg, meet in ((there[-1], pts[0]), (back[0], pts[-1])):
+            end_xy = meet[:2]
             if float(np.hypot(*(leg[:2] - end_xy))) > CAMPAIGN_TRANSIT_TOL_M:
                 raise PlanningError(
                     f"the survey starts or ends {float(np.hypot(*(leg[:2] - end_xy))):.1f} m "
                     "from the transit's entry point"
                 )
-            leg[:2] = end_xy
+            leg[:2] = _same_place_xy(end_xy, float(leg[2]), float(meet[2]), plan_origin)
         path = np.vstack([there, pts, back])
         lead = len(out)
         work = (False,) * lead + tuple(s.work_leg) + (False,) * len(out)
@@ -127,6 +127,23 @@ def compose_sorties(
             )
         )
     return composed, plan_origin
+
+
+def _same_place_xy(
+    xy_m: np.ndarray, z_m: float, z_at_m: float, plan_origin: GeoOrigin
+) -> tuple[float, float]:
+    """The local x, y at height ``z_m`` straight above (the local vertical, not the frame's
+    up axis) the point ``xy_m`` at ``z_at_m``: away from the frame's origin its up axis leans,
+    so the same x, y at another height is a few mm off in latitude and longitude, enough to
+    round to another 1e-7 degree in the mission file and read as a 89.8 deg descent there."""
+    from scoutgcs.mission.geo import enu2geodetic, geodetic2enu
+
+    lat, lon, h = enu2geodetic(np.array([xy_m[0], xy_m[1], z_at_m]), plan_origin)
+    above = np.array([xy_m[0], xy_m[1], z_at_m], dtype=np.float64)
+    for _ in range(3):  # along the local vertical until the frame's z is z_m (converges at once)
+        h = h + (z_m - above[2])
+        above = np.asarray(geodetic2enu(lat, lon, h, plan_origin), dtype=np.float64)
+    return float(above[0]), float(above[1])
 
 
 def sortie_plan(
