@@ -816,16 +816,40 @@ CORRIDOR_PIECE_M = 250.0
 INSPECT_EXIT_ROUNDS = 6
 """Rounds to settle where the climb out of the orbits ends over uneven ground."""
 
+FLIGHT_TIME_VERTICAL_LEG_M = 1e-3
+"""A leg shorter than this horizontally is a vertical move to the flight-time model (no turn at
+its ends): a climb straight up, placed in a local frame whose up axis leans away from its origin,
+moves a few mm in x, y, far below a mission file's position resolution (1e-7 deg, about 1 cm)."""
+
 # --- Region-scale campaigns on Dask (scoutgcs.campaign) ---
 CAMPAIGN_BLOCK_FILL = 0.8
-"""A block is sized so its estimated sortie (take-off, transit from the farthest launch site,
-lanes, return, landing) uses this fraction of --max-flight-time: turns and detours only show
-once it is planned, and a block that still overflows becomes two sorties, never a longer one."""
+"""A block is sized so its estimated sortie (take-off, its own transit from its launch site and
+back, lanes, landing) uses this fraction of --max-flight-time: turns, detours and the transit's
+climbs only show once it is planned, and a block that still overflows becomes two sorties, never
+a longer one."""
 CAMPAIGN_MIN_BLOCK_M = 30.0
 """The smallest block side: below it a sortie would be mostly take-off and transit."""
 CAMPAIGN_WINDOW_MARGIN_M = 60.0
-"""A block's task reads the DSM/DTM over the box around the block and its launch spot, widened
-by this much: home and the lanes stay clear of the mission's geofence (the window's edge)."""
+"""A block's task reads the DSM/DTM over the box around the block (never its launch spot),
+widened by this much: the entry point and the ways between lanes may leave the block a little."""
+CAMPAIGN_TRANSIT_STEP_M = 50.0
+"""The transit's legs: the DSM is read in one small window per leg, and each vertex flies above
+the highest surface of the legs beside it."""
+CAMPAIGN_TRANSIT_CLEARANCE_M = 10.0
+"""The transit flies at least this far above the highest surface within the radius of each leg
+(over open ground it keeps its band's height above the ground, like the survey)."""
+CAMPAIGN_LAUNCH_OBSTACLE_M = 1.0
+"""A take-off spot is free ground when the DSM stands at most this far above the DTM at it and
+around it at the vehicle radius."""
+CAMPAIGN_TRANSIT_SLOPE_SHARE = 0.8
+"""The transit climbs and descends at most this share of the vehicle's climb limit."""
+CAMPAIGN_TRANSIT_TOL_M = 0.5
+"""Added to the vehicle radius around the transit line when its highest surface is read."""
+CAMPAIGN_FIT_ROUNDS = 3
+"""A block's survey is planned again at most this many times with less endurance when a composed
+sortie (transit out, survey, transit back) comes out over --max-flight-time."""
+CAMPAIGN_FIT_MARGIN_S = 5.0
+"""Taken off the survey's endurance, beyond the overshoot, when it is planned again."""
 CAMPAIGN_TURNAROUND_S = 300.0
 """Time on the ground between two sorties of one vehicle (land, swap the battery, take off)."""
 CAMPAIGN_RETRIES = 2

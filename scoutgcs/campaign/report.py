@@ -1,6 +1,9 @@
 """What a campaign writes into OUTDIR: each vehicle's sorties in flight order (``.plan`` files as
 the survey job's writers made them), the blocks as GeoJSON with status, time and coverage, the
 summary JSON, and the map page. A failed block is listed with its reason; the rest is written.
+A block the check found a collision in (status ``collision``) or another error in
+(``check-failed``) is listed with the check's first finding, and its missions are not written
+among the sorties to fly. The check's findings over every block are summed in ``check``.
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from scoutgcs.atomic import write_text_atomic
-from scoutgcs.campaign.airspace import ScheduledSortie
+from scoutgcs.campaign.airspace import GeoTrack, ScheduledSortie
 from scoutgcs.config import CAMPAIGN_TURNAROUND_S
 
 if TYPE_CHECKING:
@@ -34,8 +37,12 @@ def _vehicle_dir(outdir: Path, vehicle: int) -> Path:
 
 def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -> dict[str, Any]:
     """Write every output; returns the summary (also written as ``campaign.json``)."""
+    import time
+
     from scoutgcs.jsontext import dumps_json
 
+    t_write = time.perf_counter()
+    phases = dict(result.phases_s)
     for old in outdir.iterdir():  # an earlier run's missions: replaced, never mixed in
         if old.is_dir() and VEHICLE_DIR.match(old.name):
             shutil.rmtree(old)
@@ -43,6 +50,7 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
     vehicles_json: list[dict[str, Any]] = []
     written: list[tuple[str, Path]] = []
     scheduled: list[ScheduledSortie] = []
+    flown: list[GeoTrack | None] = []
     flat: list[dict[str, Any]] = []
     sortie_times: list[float] = []
     covered = flyable = 0.0
@@ -85,6 +93,7 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
                     v_sorties.append(flat[-1])
                     sortie_times.append(t)
                     scheduled.append(ScheduledSortie(name, v.vehicle, clock_s))
+                    flown.append(r.tracks[k] if len(r.tracks) == len(r.missions) else None)
                     clock_s += t + CAMPAIGN_TURNAROUND_S
                     number += 1
                 cov = r.coverage
@@ -101,6 +110,10 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
                 )
             elif r is not None:
                 props["reason"] = r.reason
+            if r is not None and r.status != "failed":
+                props["check_errors"] = dict(r.check_errors)
+                props["check_warnings"] = dict(r.check_warnings)
+                props["transit_m"] = r.transit_m
             features.append(
                 {
                     "type": "Feature",
@@ -120,11 +133,20 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
             }
         )
     failed = [
-        {"block": r.block_id, "reason": r.reason}
+        {"block": r.block_id, "status": r.status, "reason": r.reason}
         for r in sorted(result.results.values(), key=lambda r: r.block_id)
         if r.status != "ok"
     ]
-    conflicts = _schedule(result, outdir, scheduled, flat)
+    check_errors: dict[str, int] = {}
+    check_warnings: dict[str, int] = {}
+    for r in result.results.values():
+        for into, found in ((check_errors, r.check_errors), (check_warnings, r.check_warnings)):
+            for kind, n in found.items():
+                into[kind] = into.get(kind, 0) + n
+    phases["write_missions_s"] = time.perf_counter() - t_write
+    mark = time.perf_counter()
+    conflicts = _schedule(result, outdir, scheduled, flat, flown)
+    phases["airspace_s"] = time.perf_counter() - mark
     for vj in vehicles_json:
         vj["busy_s"] = max((s["start_s"] + s["flight_time_s"] for s in vj["sorties"]), default=0.0)
     summary: dict[str, Any] = {
@@ -143,6 +165,8 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
         "flyable_m2": flyable,
         "campaign_time_s": max((v["busy_s"] for v in vehicles_json), default=0.0),
         "airspace_conflicts": len(conflicts),
+        "collisions": check_errors.get("collision", 0),
+        "check": {"errors": check_errors, "warnings": check_warnings},
         "ground_holds_s": sum(float(d["hold_s"]) for d in flat),
         "conflicts": [
             {
@@ -160,14 +184,17 @@ def write_campaign(result: CampaignResult, outdir: Path, *, page: bool = True) -
         "wall_s": result.wall_s,
         "vehicles": vehicles_json,
         "notes": list(result.notes),
+        "phases_s": phases,
     }
     write_text_atomic(
         outdir / SUMMARY_GEOJSON,
         json.dumps({"type": "FeatureCollection", "features": features}, indent=1),
     )
     if page and written:
+        mark = time.perf_counter()
         _page(result, outdir / PAGE, written)
         summary["page"] = PAGE
+        phases["page_s"] = time.perf_counter() - mark
     write_text_atomic(outdir / SUMMARY_JSON, dumps_json(summary))
     return summary
 
@@ -177,17 +204,23 @@ def _schedule(
     outdir: Path,
     scheduled: list[ScheduledSortie],
     flat: list[dict[str, Any]],
+    flown: list[GeoTrack | None],
 ) -> list[tuple[str, str, float]]:
     """Every sortie's take-off time, held on the ground where two vehicles would meet (judged
-    from the written files); what still meets after the holds."""
+    from the written files, as the block's task flew them, or flown here for blocks cached
+    before tasks did); what still meets after the holds."""
     from scoutgcs.app.flightplan import time_model_for
-    from scoutgcs.campaign.airspace import deconflict, flown_tracks
+    from scoutgcs.campaign.airspace import deconflict, flown_tracks, local_tracks
 
     req = result.request
     dsm = req.dsm.materialise(outdir / INPUTS)
     dtm = None if req.dtm is None else req.dtm.materialise(outdir / INPUTS)
     model = time_model_for(req.planner, req.mission)
-    tracks = flown_tracks([s.file for s in scheduled], dsm, dtm, model, req.vehicle.radius_m)
+    if all(t is not None for t in flown):
+        tracks = local_tracks([t for t in flown if t is not None])
+    else:
+        files = [s.file for s in scheduled]
+        tracks = flown_tracks(files, dsm, dtm, model, req.vehicle.radius_m)
     starts, holds, left = deconflict(
         tracks,
         [s.vehicle for s in scheduled],
