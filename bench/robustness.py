@@ -36,7 +36,8 @@ sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 
 from sections import write_section  # noqa: E402
 
-from hostile_inputs.corpus import Case, build_corpus, make_base_files  # noqa: E402
+from hostile_inputs.case import Case, make_base_files  # noqa: E402
+from hostile_inputs.corpus import build_corpus  # noqa: E402
 from scoutgcs.cli import main  # noqa: E402
 
 CONTRACT_CODES = frozenset({0, 2, 3, 4})

@@ -11,7 +11,7 @@ import os
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from hostile_inputs.corpus import BASE_ARGS, BASE_MAP, BaseFiles, Case
+from hostile_inputs.case import BASE_ARGS, BASE_MAP, BaseFiles, Case
 
 FLAG_VALUES = ("nan", "inf", "1e308", "1e-9")
 SURVEY_ARGS = ("--area", "10,10;110,10;110,110;10,110", "--start", "5,5")

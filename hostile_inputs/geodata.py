@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from hostile_inputs.corpus import Case
+from hostile_inputs.case import Case
 
 UTM = "EPSG:32632"
 SW_UTM = (465_000.0, 5_247_000.0)

@@ -241,7 +241,7 @@ def plan_campaign(
     from scoutgcs.campaign.run import check_workers, connect, run_blocks
 
     t0 = time.perf_counter()
-    from scoutgcs.campaign.report import INPUTS
+    from scoutgcs.campaign.rasters import INPUTS
 
     scratch = outdir / INPUTS
     phases: dict[str, float] = {}

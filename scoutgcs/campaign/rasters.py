@@ -16,6 +16,10 @@ from xml.sax.saxutils import escape
 from scoutgcs.config import CAMPAIGN_TILE_RESOLUTION_TOL
 from scoutgcs.errors import MapError
 
+INPUTS = ".campaign-inputs"
+"""The output folder's sub-folder where a mosaic of tiles is written as a VRT (``scoutgcs check
+--map`` reads it too)."""
+
 __all__ = ["RasterSource", "raster_source"]
 
 TILE_SUFFIXES = (".tif", ".tiff")

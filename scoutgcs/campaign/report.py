@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from scoutgcs.atomic import write_text_atomic
 from scoutgcs.campaign.airspace import GeoTrack, ScheduledSortie
+from scoutgcs.campaign.rasters import INPUTS
 from scoutgcs.config import CAMPAIGN_TURNAROUND_S
 
 if TYPE_CHECKING:
@@ -27,8 +28,6 @@ VEHICLE_DIR = re.compile(r"^vehicle-\d{2,}$")
 SUMMARY_JSON = "campaign.json"
 SUMMARY_GEOJSON = "campaign.geojson"
 PAGE = "campaign.html"
-INPUTS = ".campaign-inputs"
-"""Where a mosaic of tiles is written as a VRT (``scoutgcs check --map`` reads it too)."""
 
 
 def _vehicle_dir(outdir: Path, vehicle: int) -> Path:

@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hostile_inputs.corpus import Case, build_corpus, make_base_files
+from hostile_inputs.case import Case, make_base_files
+from hostile_inputs.corpus import build_corpus
 from scoutgcs.cli import main
 from scoutgcs.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_USAGE
 
