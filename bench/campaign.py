@@ -122,6 +122,10 @@ def _row(b: dict[str, Any], w: int) -> str:
     )
 
 
+def _area_km2(b: dict[str, Any]) -> float:
+    return float((b["km"] * 1000 - 2 * EDGE_M) ** 2 / 1e6)
+
+
 def _phases(b: dict[str, Any], w: int) -> str:
     s = b["runs"][w]
     phases = ", ".join(f"{k.removesuffix('_s')} {v:.1f}" for k, v in s["phases_s"].items())
@@ -158,35 +162,39 @@ def table(results: list[dict[str, Any]], args: argparse.Namespace) -> str:
             rows.append(_phases(b, w))
     big = results[-1]
     runs = big["runs"]
-    area_km2 = (big["km"] * 1000 - 2 * EDGE_M) ** 2 / 1e6
+    area_km2 = _area_km2(big)
     cpu_per_km2 = sum(runs[min(runs)]["block_cpu_s"]) / area_km2
     efficiency = 1.0
-    if 1 in runs and 2 in runs:
-        ratio = runs[2]["process_wall_s"] / runs[1]["process_wall_s"]
-        rows += ["", f"2 workers / 1 worker wall time: {ratio:.2f} (target ≤ 0.6)."]
+    paired = [b for b in reversed(results) if 1 in b["runs"] and 2 in b["runs"]]
+    if paired:
+        p = paired[0]
+        ratio = p["runs"][2]["process_wall_s"] / p["runs"][1]["process_wall_s"]
+        rows += [
+            "",
+            f"2 workers / 1 worker wall time, at {_area_km2(p):.1f} km²: {ratio:.2f} "
+            "(target ≤ 0.6).",
+        ]
         efficiency = min(1.0, 1.0 / (2 * ratio))
-        rows.append(
-            "On a dedicated machine each worker has its own core; here two workers share two "
-            "cores with other jobs, so this ratio measures the machine's load as much as the "
-            "scaling (the per-block CPU time is the steadier figure)."
-        )
     if len(results) > 1:
         small = results[0]
-        s_area = (small["km"] * 1000 - 2 * EDGE_M) ** 2 / 1e6
-        s_cost = sum(small["runs"][min(small["runs"])]["block_cpu_s"]) / s_area
+        s_cost = sum(small["runs"][min(small["runs"])]["block_cpu_s"]) / _area_km2(small)
         rows.append(
-            f"CPU per km² at {area_km2:.1f} km² / at {s_area:.1f} km²: {cpu_per_km2 / s_cost:.2f} "
-            "(target ≤ 1.2)."
+            f"CPU per km² at {area_km2:.1f} km² / at {_area_km2(small):.1f} km²: "
+            f"{cpu_per_km2 / s_cost:.2f} (target ≤ 1.2)."
         )
-    est_h = 1000 * cpu_per_km2 / 64 / 3600
+    serial_s = sum(v for k, v in runs[max(runs)]["phases_s"].items() if k != "blocks_s")
+    est_blocks_h = 1000 * cpu_per_km2 / (64 * efficiency) / 3600
+    est_serial_h = serial_s * 1000 / area_km2 / 3600
     rows.append(
-        f"Estimate, not measured: a 1,000 km² campaign on 64 workers ≈ {est_h:.2f} h of wall "
-        f"time (≈ {est_h / efficiency:.2f} h at the efficiency measured here on 2 workers, "
-        f"{efficiency:.2f}), from the model wall = area x CPU-s per km² ({cpu_per_km2:.1f} s, "
-        f"measured at {area_km2:.1f} km²) / (64 workers x efficiency), one core per worker; "
-        "it assumes the per-km² cost stays as measured (a block's window is its own, whatever "
-        "its transit; only the transit's line reads grow with the distance to the site) and "
-        "leaves out the client's serial phases listed above (cutting, airspace, writing)."
+        f"Estimate, not measured: a 1,000 km² campaign on 64 workers ≈ "
+        f"{est_blocks_h + est_serial_h:.2f} h of wall time, from the model wall = area x CPU-s "
+        f"per km² ({cpu_per_km2:.1f} s, measured at {area_km2:.1f} km²) / (64 workers x "
+        f"{efficiency:.2f}, the 2-worker efficiency measured here) + the client's serial phases "
+        f"({serial_s:.0f} s at {area_km2:.1f} km², taken to grow with the area: "
+        f"{est_serial_h:.2f} h). It assumes one core per worker and that the per-km² cost stays "
+        "as measured (a block's window is its own, whatever its transit; only the transit's "
+        "line reads grow with the distance to the site, and with 3 launch sites over 1,000 km² "
+        "most blocks would lie beyond a 30 min sortie's reach: such a region needs more sites)."
     )
     if big["km"] < FULL_KM:
         rows.append(
@@ -207,11 +215,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-flight-time", type=float, default=1800.0)
     parser.add_argument("--speed", type=float, default=15.0)
     parser.add_argument("--workers", default="1,2", help="worker counts to run (default 1,2)")
+    parser.add_argument(
+        "--ref-workers", default="1", help="worker counts for the reference region (default 1)"
+    )
     parser.add_argument("--json", metavar="FILE", help="also keep every run's figures here")
     parser.add_argument("--no-write", action="store_true", help="print only")
     args = parser.parse_args(argv)
     workers = [int(w) for w in args.workers.split(",")]
-    results = [bench(args.ref_km, args, [1])] if 0 < args.ref_km < args.km else []
+    ref_workers = [int(w) for w in args.ref_workers.split(",")]
+    results = [bench(args.ref_km, args, ref_workers)] if 0 < args.ref_km < args.km else []
     results.append(bench(args.km, args, workers))
     text = table(results, args)
     print(text)
