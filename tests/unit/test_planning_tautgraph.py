@@ -24,18 +24,21 @@ OLD_CAP_CANDIDATES = 8_000
 """Above this many corners in reach the planner used to keep its grid path."""
 
 
-def _bulk_length_m(blocked: np.ndarray, grid: GridSpec, s: np.ndarray, t: np.ndarray) -> float:
-    """Length of the bulk search over every corner of the map (``inf`` when it finds none)."""
+def _bulk_length_m(
+    blocked: np.ndarray, grid: GridSpec, s: np.ndarray, t: np.ndarray
+) -> tuple[float, int]:
+    """Length of the bulk search over every corner of the map (``inf`` when it finds none), and
+    its number of bends."""
     corners = convex_corners(blocked, grid)
     bound_m = 4.0 * blocked.size * grid.resolution_m
     pts = taut_graph_path(
         blocked, grid, s, t, bound_m, corners.vertex_cells, corners.towards, corners.bend_m
     )
     if pts is None:
-        return math.inf
+        return math.inf, 0
     assert segments_free(blocked, grid, pts[:-1], pts[1:]).all()
     assert np.array_equal(pts[0], s) and np.array_equal(pts[-1], t)
-    return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+    return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()), len(pts) - 2
 
 
 @settings(max_examples=150, deadline=None)
@@ -57,11 +60,14 @@ def test_bulk_graph_matches_the_brute_force_oracle(
     if segments_free(blocked, grid, s[None], t[None])[0]:
         return  # the caller answers a straight line itself
     oracle_m = resolution_m * oracle_length_cells(blocked, problem.start_m, problem.target_m)
-    length_m = _bulk_length_m(blocked, grid, s, t)
+    length_m, bends = _bulk_length_m(blocked, grid, s, t)
     if not math.isfinite(oracle_m):
         assert not math.isfinite(length_m)
         return
-    assert oracle_m - FLOAT_NOISE_M <= length_m <= 1.002 * oracle_m + FLOAT_NOISE_M
+    # Each bend sits EXACT_CORNER_OFFSET_M off its corner: at most twice that longer per bend,
+    # which on a path of a metre or two is more than the relative tolerance.
+    slack_m = 2 * EXACT_CORNER_OFFSET_M * bends + FLOAT_NOISE_M
+    assert oracle_m - FLOAT_NOISE_M <= length_m <= 1.002 * oracle_m + slack_m
 
 
 def test_bulk_graph_and_astar_agree_on_dense_random_maps() -> None:
@@ -73,7 +79,7 @@ def test_bulk_graph_and_astar_agree_on_dense_random_maps() -> None:
         grid = GridSpec(blocked.shape, 1.0)
         s, t = np.array([0.5, 0.5]), np.array([39.5, 39.5])
         astar = shortest_path(blocked, grid, (0.5, 0.5), (39.5, 39.5), 80.0)
-        bulk_m = _bulk_length_m(blocked, grid, s, t)
+        bulk_m, _ = _bulk_length_m(blocked, grid, s, t)
         if astar is None:
             assert not math.isfinite(bulk_m)
             continue
