@@ -64,6 +64,7 @@ from scoutgcs.planning.path2d.kernels import (
     _heap_push,
     _sectors_hidden,
     segment_free_cells,
+    square_span,
 )
 from scoutgcs.planning.path2d.visgraph import Corners, _taut_sector_table, map_corners
 from scoutgcs.trajectory import FloatArray, GridSpec, IntArray
@@ -148,22 +149,13 @@ def _box_hidden(
     a1 = _direction(x0 + side - px, y0 - py)
     a2 = _direction(x0 - px, y0 + side - py)
     a3 = _direction(x0 + side - px, y0 + side - py)
-    lo = min(min(a0, a1), min(a2, a3))
-    hi = max(max(a0, a1), max(a2, a3))
-    if hi - lo > math.pi:
-        neg = -math.pi
-        pos = math.pi
-        for a in (a0, a1, a2, a3):
-            if a < 0:
-                neg = max(neg, a)
-            else:
-                pos = min(pos, a)
-        upper = _covered(cover_lo, cover_hi, m, pos, math.pi) or _hidden_run(
-            shadow, taut, pos, math.pi
+    wraps, lo, hi = square_span(a0, a1, a2, a3)
+    if wraps:  # [lo, pi] and [-pi, hi]
+        upper = _covered(cover_lo, cover_hi, m, lo, math.pi) or _hidden_run(
+            shadow, taut, lo, math.pi
         )
         return upper and (
-            _covered(cover_lo, cover_hi, m, -math.pi, neg)
-            or _hidden_run(shadow, taut, -math.pi, neg)
+            _covered(cover_lo, cover_hi, m, -math.pi, hi) or _hidden_run(shadow, taut, -math.pi, hi)
         )
     return _covered(cover_lo, cover_hi, m, lo, hi) or _hidden_run(shadow, taut, lo, hi)
 
@@ -427,21 +419,11 @@ def _scan(
                 a1 = _direction(qx + 1 - px, qy - py)
                 a2 = _direction(qx - px, qy + 1 - py)
                 a3 = _direction(qx + 1 - px, qy + 1 - py)
-                lo = min(min(a0, a1), min(a2, a3))
-                hi = max(max(a0, a1), max(a2, a3))
-                if hi - lo > math.pi:
-                    # Seen across the -x direction: (max of the negatives, pi] and
-                    # [-pi, min of the positives).
-                    neg = -math.pi
-                    pos = math.pi
-                    for a in (a0, a1, a2, a3):
-                        if a < 0:
-                            neg = max(neg, a)
-                        else:
-                            pos = min(pos, a)
-                    m, shut = _hide(shadow, taut_row, cover_lo, cover_hi, m, pos, math.pi)
+                wraps, lo, hi = square_span(a0, a1, a2, a3)
+                if wraps:  # seen across the -x direction: [lo, pi] and [-pi, hi]
+                    m, shut = _hide(shadow, taut_row, cover_lo, cover_hi, m, lo, math.pi)
                     open_taut -= shut
-                    m, shut = _hide(shadow, taut_row, cover_lo, cover_hi, m, -math.pi, neg)
+                    m, shut = _hide(shadow, taut_row, cover_lo, cover_hi, m, -math.pi, hi)
                     open_taut -= shut
                 else:
                     m, shut = _hide(shadow, taut_row, cover_lo, cover_hi, m, lo, hi)

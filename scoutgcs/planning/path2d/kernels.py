@@ -208,6 +208,26 @@ def _grow(keys: np.ndarray, ids: np.ndarray, size: int) -> tuple[np.ndarray, np.
     )
 
 
+@njit(cache=True, inline="always")
+def square_span(a0: float, a1: float, a2: float, a3: float) -> tuple[bool, float, float]:
+    """The directions a square's four corners (angles on [-pi, pi]) span, seen from outside it:
+    ``(False, lo, hi)``, or ``(True, pos, neg)`` when it is seen across the -x direction and
+    spans the two pieces [pos, pi] and [-pi, neg] (the smallest positive, the largest negative
+    corner angle). One rule for every shadow test of the exact searches."""
+    lo = min(min(a0, a1), min(a2, a3))
+    hi = max(max(a0, a1), max(a2, a3))
+    if hi - lo <= math.pi:
+        return False, lo, hi
+    neg = -math.pi
+    pos = math.pi
+    for a in (a0, a1, a2, a3):
+        if a < 0:
+            neg = max(neg, a)
+        else:
+            pos = min(pos, a)
+    return True, pos, neg
+
+
 @njit(cache=True)
 def _close_sectors(
     closed: np.ndarray,
@@ -289,18 +309,10 @@ def _block_hidden(
     a1 = math.atan2(y0 - py, x0 + side - px)
     a2 = math.atan2(y0 + side - py, x0 - px)
     a3 = math.atan2(y0 + side - py, x0 + side - px)
-    lo = min(min(a0, a1), min(a2, a3))
-    hi = max(max(a0, a1), max(a2, a3))
-    if hi - lo > math.pi:
-        neg = -math.pi
-        pos = math.pi
-        for a in (a0, a1, a2, a3):
-            if a < 0:
-                neg = max(neg, a)
-            else:
-                pos = min(pos, a)
-        return _sectors_hidden(shadow, taut, pos, math.pi, width) and _sectors_hidden(
-            shadow, taut, -math.pi, neg, width
+    wraps, lo, hi = square_span(a0, a1, a2, a3)
+    if wraps:  # lo, hi = pos, neg
+        return _sectors_hidden(shadow, taut, lo, math.pi, width) and _sectors_hidden(
+            shadow, taut, -math.pi, hi, width
         )
     return _sectors_hidden(shadow, taut, lo, hi, width)
 
@@ -765,23 +777,13 @@ def taut_astar(
                     a1 = angles[kk, sx + 1 + radius, sy + radius]
                     a2 = angles[kk, sx + radius, sy + 1 + radius]
                     a3 = angles[kk, sx + 1 + radius, sy + 1 + radius]
-                    lo = min(min(a0, a1), min(a2, a3))
-                    hi = max(max(a0, a1), max(a2, a3))
-                    if hi - lo > math.pi:
-                        # Seen across the -x direction: two pieces, (max of the negatives, pi]
-                        # and [-pi, min of the positives).
-                        neg = -math.pi
-                        pos = math.pi
-                        for a in (a0, a1, a2, a3):
-                            if a < 0:
-                                neg = max(neg, a)
-                            else:
-                                pos = min(pos, a)
+                    wraps, lo, hi = square_span(a0, a1, a2, a3)
+                    if wraps:  # seen across the -x direction: [lo, pi] and [-pi, hi]
                         open_taut -= _close_sectors(
-                            shadow, reach_up, reach_down, taut_sectors[kk], pos, math.pi
+                            shadow, reach_up, reach_down, taut_sectors[kk], lo, math.pi
                         )
                         open_taut -= _close_sectors(
-                            shadow, reach_up, reach_down, taut_sectors[kk], -math.pi, neg
+                            shadow, reach_up, reach_down, taut_sectors[kk], -math.pi, hi
                         )
                     else:
                         open_taut -= _close_sectors(
